@@ -1,0 +1,6 @@
+//! `solve`: the Robotics 2 exercise solver, as a library.
+//!
+//! Data flows one way: TOML text → [`problem`] (typed, validated) → [`model`] (immutable
+//! robot) → solvers → `report::Report` (plain data) → renderers.
+pub mod model;
+pub mod problem;

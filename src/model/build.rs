@@ -1,0 +1,139 @@
+//! Compiling robot descriptions (planar chains, DH tables) into a [`RobotModel`].
+//!
+//! The descriptions here are plain numbers, already validated by the problem layer.
+
+use super::{Body, ChainKind, Frame, Joint, JointKind, RobotModel};
+use nalgebra::{Matrix3, Vector2, Vector3};
+
+/// One link of a planar chain.
+///
+/// Joint i sits at the end of link i−1 (at distance `length` of link i−1 along its x
+/// axis). A revolute joint turns body i by `q_i + angle` about z; a prismatic joint
+/// first turns the sliding direction by `angle` and then displaces body i by `q_i` along
+/// it. Body frame i has its x axis along link i.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanarLink {
+    pub kind: JointKind,
+    /// Link length [m]: distance from joint i to joint i+1 along the body x axis.
+    pub length: f64,
+    /// Constant angle offset [rad].
+    pub angle: f64,
+    pub mass: f64,
+    /// Centre of mass in the body frame [m]: (along the link, across it).
+    pub com: Vector2<f64>,
+    /// Barycentric inertia about the z axis [kg·m²].
+    pub inertia: f64,
+}
+
+/// DH convention of a table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DhConvention {
+    /// `A_i = Rz(θ_i) Tz(d_i) Tx(a_i) Rx(α_i)`; joint i about/along z_{i−1}.
+    Standard,
+    /// `A_i = Rx(α_{i−1}) Tx(a_{i−1}) Rz(θ_i) Tz(d_i)`; joint i about/along z_i.
+    Modified,
+}
+
+/// One row of a DH table. For a revolute joint θ_i = q_i + `theta`; for a prismatic one
+/// d_i = q_i + `d`. In the modified convention `a`, `alpha` hold a_{i−1}, α_{i−1}.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DhLink {
+    pub kind: JointKind,
+    pub a: f64,
+    pub alpha: f64,
+    pub d: f64,
+    pub theta: f64,
+    pub mass: f64,
+    /// Centre of mass in frame i [m].
+    pub com: Vector3<f64>,
+    /// Inertia about the centre of mass, axes of frame i [kg·m²].
+    pub inertia: Matrix3<f64>,
+}
+
+/// Builds a planar chain; `gravity` is the 2-vector in the base x–y plane [m/s²].
+pub fn planar(links: &[PlanarLink], gravity: Vector2<f64>) -> RobotModel {
+    let mut joints = Vec::with_capacity(links.len());
+    let mut bodies = Vec::with_capacity(links.len());
+    let mut prev_length = 0.0;
+    for link in links {
+        let pre = Frame::translation(Vector3::new(prev_length, 0.0, 0.0))
+            .compose(&Frame::rotation(&Vector3::z(), link.angle));
+        let axis = match link.kind {
+            JointKind::Revolute => Vector3::z(),
+            JointKind::Prismatic => Vector3::x(),
+        };
+        joints.push(Joint {
+            kind: link.kind,
+            pre,
+            axis,
+            post: Frame::identity(),
+        });
+        bodies.push(Body {
+            mass: link.mass,
+            com: Vector3::new(link.com.x, link.com.y, 0.0),
+            inertia: Matrix3::from_diagonal(&Vector3::new(0.0, 0.0, link.inertia)),
+        });
+        prev_length = link.length;
+    }
+    RobotModel {
+        joints,
+        bodies,
+        gravity: Vector3::new(gravity.x, gravity.y, 0.0),
+        tool: Frame::translation(Vector3::new(prev_length, 0.0, 0.0)),
+        chain: ChainKind::Planar,
+    }
+}
+
+/// Builds a spatial chain from a DH table; `tool` is the end-effector point in the last
+/// frame [m], `gravity` the 3-vector in the base frame [m/s²].
+pub fn dh(
+    links: &[DhLink],
+    convention: DhConvention,
+    gravity: Vector3<f64>,
+    tool: Vector3<f64>,
+) -> RobotModel {
+    let rz = |t: f64| Frame::rotation(&Vector3::z(), t);
+    let rx = |t: f64| Frame::rotation(&Vector3::x(), t);
+    let tz = |d: f64| Frame::translation(Vector3::new(0.0, 0.0, d));
+    let tx = |a: f64| Frame::translation(Vector3::new(a, 0.0, 0.0));
+    let mut joints = Vec::with_capacity(links.len());
+    let mut bodies = Vec::with_capacity(links.len());
+    for l in links {
+        let (pre, post) = match (convention, l.kind) {
+            (DhConvention::Standard, JointKind::Revolute) => {
+                (rz(l.theta), tz(l.d).compose(&tx(l.a)).compose(&rx(l.alpha)))
+            }
+            (DhConvention::Standard, JointKind::Prismatic) => {
+                (rz(l.theta).compose(&tz(l.d)), tx(l.a).compose(&rx(l.alpha)))
+            }
+            (DhConvention::Modified, JointKind::Revolute) => {
+                (rx(l.alpha).compose(&tx(l.a)).compose(&rz(l.theta)), tz(l.d))
+            }
+            (DhConvention::Modified, JointKind::Prismatic) => (
+                rx(l.alpha)
+                    .compose(&tx(l.a))
+                    .compose(&rz(l.theta))
+                    .compose(&tz(l.d)),
+                Frame::identity(),
+            ),
+        };
+        joints.push(Joint {
+            kind: l.kind,
+            pre,
+            axis: Vector3::z(),
+            post,
+        });
+        bodies.push(Body {
+            mass: l.mass,
+            com: l.com,
+            inertia: l.inertia,
+        });
+    }
+    RobotModel {
+        joints,
+        bodies,
+        gravity,
+        tool: Frame::translation(tool),
+        chain: ChainKind::Spatial,
+    }
+}

@@ -1,0 +1,417 @@
+//! Expression strings of the problem files: `"pi/4"`, `"m*l^2/12"`, `"sqrt(2)/2"`.
+//!
+//! Owns the grammar, the parser into an [`Ast`], and its floating-point evaluation.
+//! The exact symbolic core converts the same [`Ast`] into its own canonical form, so
+//! there is one grammar for every consumer.
+//!
+//! Grammar (usual precedence, `^` right-associative and binding tighter than unary minus,
+//! so `-x^2 = -(x^2)`):
+//! ```text
+//! expr   := term (('+' | '-') term)*
+//! term   := unary (('*' | '/') unary)*
+//! unary  := ('-' | '+') unary | power
+//! power  := atom ('^' unary)?
+//! atom   := number | name | name '(' expr (',' expr)* ')' | '(' expr ')'
+//! ```
+//! Names: `pi` (π), declared symbols, and the functions `sqrt sin cos tan asin acos atan
+//! atan2 exp ln abs`.
+
+use std::collections::BTreeSet;
+use std::fmt;
+
+/// A parsed expression.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Ast {
+    /// A literal number as written (kept as text too, so exact consumers can read
+    /// `0.1` as 1/10 rather than its binary approximation).
+    Num(f64, String),
+    /// The constant π.
+    Pi,
+    /// A symbol name (a declared symbol, or a joint variable for symbolic consumers).
+    Sym(String),
+    Neg(Box<Ast>),
+    Add(Box<Ast>, Box<Ast>),
+    Sub(Box<Ast>, Box<Ast>),
+    Mul(Box<Ast>, Box<Ast>),
+    Div(Box<Ast>, Box<Ast>),
+    Pow(Box<Ast>, Box<Ast>),
+    /// A function call, e.g. `sqrt(2)`, `cos(q2 + q4)`, `atan2(y, x)`.
+    Call(String, Vec<Ast>),
+}
+
+/// Functions the grammar knows, with their number of arguments.
+pub const FUNCTIONS: &[(&str, usize)] = &[
+    ("sqrt", 1),
+    ("sin", 1),
+    ("cos", 1),
+    ("tan", 1),
+    ("asin", 1),
+    ("acos", 1),
+    ("atan", 1),
+    ("atan2", 2),
+    ("exp", 1),
+    ("ln", 1),
+    ("abs", 1),
+];
+
+/// A parse error: what went wrong and the byte offset in the expression string.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParseError {
+    pub message: String,
+    pub offset: usize,
+}
+
+impl fmt::Display for ParseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} (at character {})", self.message, self.offset + 1)
+    }
+}
+
+impl std::error::Error for ParseError {}
+
+/// Parses an expression string into an [`Ast`].
+pub fn parse(text: &str) -> Result<Ast, ParseError> {
+    let tokens = lex(text)?;
+    let mut p = Parser { tokens, pos: 0 };
+    let ast = p.expr()?;
+    if p.pos < p.tokens.len() {
+        let (tok, off) = &p.tokens[p.pos];
+        return Err(ParseError {
+            message: format!("unexpected `{}`", tok),
+            offset: *off,
+        });
+    }
+    Ok(ast)
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum Tok {
+    Num(f64, String),
+    Name(String),
+    Op(char),
+}
+
+impl fmt::Display for Tok {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Tok::Num(_, s) | Tok::Name(s) => write!(f, "{s}"),
+            Tok::Op(c) => write!(f, "{c}"),
+        }
+    }
+}
+
+fn lex(text: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
+    let bytes: Vec<char> = text.chars().collect();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < bytes.len() {
+        let c = bytes[i];
+        if c.is_whitespace() {
+            i += 1;
+        } else if c.is_ascii_digit() || c == '.' {
+            let start = i;
+            while i < bytes.len() && (bytes[i].is_ascii_digit() || bytes[i] == '.') {
+                i += 1;
+            }
+            if i < bytes.len() && (bytes[i] == 'e' || bytes[i] == 'E') {
+                let mut j = i + 1;
+                if j < bytes.len() && (bytes[j] == '+' || bytes[j] == '-') {
+                    j += 1;
+                }
+                if j < bytes.len() && bytes[j].is_ascii_digit() {
+                    i = j;
+                    while i < bytes.len() && bytes[i].is_ascii_digit() {
+                        i += 1;
+                    }
+                }
+            }
+            let s: String = bytes[start..i].iter().collect();
+            let v: f64 = s.parse().map_err(|_| ParseError {
+                message: format!("`{s}` is not a number"),
+                offset: start,
+            })?;
+            out.push((Tok::Num(v, s), start));
+        } else if c.is_alphabetic() || c == '_' {
+            let start = i;
+            while i < bytes.len() && (bytes[i].is_alphanumeric() || bytes[i] == '_') {
+                i += 1;
+            }
+            out.push((Tok::Name(bytes[start..i].iter().collect()), start));
+        } else if "+-*/^(),".contains(c) {
+            out.push((Tok::Op(c), i));
+            i += 1;
+        } else if c == '·' || c == '×' {
+            out.push((Tok::Op('*'), i));
+            i += 1;
+        } else if c == '−' {
+            out.push((Tok::Op('-'), i));
+            i += 1;
+        } else if c == 'π' {
+            out.push((Tok::Name("pi".into()), i));
+            i += 1;
+        } else {
+            return Err(ParseError {
+                message: format!("unexpected character `{c}`"),
+                offset: i,
+            });
+        }
+    }
+    Ok(out)
+}
+
+struct Parser {
+    tokens: Vec<(Tok, usize)>,
+    pos: usize,
+}
+
+impl Parser {
+    fn peek_op(&self) -> Option<char> {
+        match self.tokens.get(self.pos) {
+            Some((Tok::Op(c), _)) => Some(*c),
+            _ => None,
+        }
+    }
+
+    fn offset(&self) -> usize {
+        self.tokens
+            .get(self.pos)
+            .map(|t| t.1)
+            .or_else(|| self.tokens.last().map(|t| t.1 + 1))
+            .unwrap_or(0)
+    }
+
+    fn expect_op(&mut self, c: char) -> Result<(), ParseError> {
+        if self.peek_op() == Some(c) {
+            self.pos += 1;
+            Ok(())
+        } else {
+            Err(ParseError {
+                message: format!("expected `{c}`"),
+                offset: self.offset(),
+            })
+        }
+    }
+
+    fn expr(&mut self) -> Result<Ast, ParseError> {
+        let mut lhs = self.term()?;
+        while let Some(op @ ('+' | '-')) = self.peek_op() {
+            self.pos += 1;
+            let rhs = self.term()?;
+            lhs = if op == '+' {
+                Ast::Add(Box::new(lhs), Box::new(rhs))
+            } else {
+                Ast::Sub(Box::new(lhs), Box::new(rhs))
+            };
+        }
+        Ok(lhs)
+    }
+
+    fn term(&mut self) -> Result<Ast, ParseError> {
+        let mut lhs = self.unary()?;
+        while let Some(op @ ('*' | '/')) = self.peek_op() {
+            self.pos += 1;
+            let rhs = self.unary()?;
+            lhs = if op == '*' {
+                Ast::Mul(Box::new(lhs), Box::new(rhs))
+            } else {
+                Ast::Div(Box::new(lhs), Box::new(rhs))
+            };
+        }
+        Ok(lhs)
+    }
+
+    fn unary(&mut self) -> Result<Ast, ParseError> {
+        match self.peek_op() {
+            Some('-') => {
+                self.pos += 1;
+                Ok(Ast::Neg(Box::new(self.unary()?)))
+            }
+            Some('+') => {
+                self.pos += 1;
+                self.unary()
+            }
+            _ => self.power(),
+        }
+    }
+
+    fn power(&mut self) -> Result<Ast, ParseError> {
+        let base = self.atom()?;
+        if self.peek_op() == Some('^') {
+            self.pos += 1;
+            let exp = self.unary()?;
+            return Ok(Ast::Pow(Box::new(base), Box::new(exp)));
+        }
+        Ok(base)
+    }
+
+    fn atom(&mut self) -> Result<Ast, ParseError> {
+        let off = self.offset();
+        let Some((tok, _)) = self.tokens.get(self.pos).cloned() else {
+            return Err(ParseError {
+                message: "expression ends too early".into(),
+                offset: off,
+            });
+        };
+        self.pos += 1;
+        match tok {
+            Tok::Num(v, s) => Ok(Ast::Num(v, s)),
+            Tok::Op('(') => {
+                let e = self.expr()?;
+                self.expect_op(')')?;
+                Ok(e)
+            }
+            Tok::Name(name) => {
+                if self.peek_op() == Some('(') {
+                    self.pos += 1;
+                    let Some(&(_, arity)) = FUNCTIONS.iter().find(|(f, _)| *f == name) else {
+                        return Err(ParseError {
+                            message: format!(
+                                "unknown function `{name}` (known: {})",
+                                FUNCTIONS
+                                    .iter()
+                                    .map(|f| f.0)
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            ),
+                            offset: off,
+                        });
+                    };
+                    let mut args = vec![self.expr()?];
+                    while self.peek_op() == Some(',') {
+                        self.pos += 1;
+                        args.push(self.expr()?);
+                    }
+                    self.expect_op(')')?;
+                    if args.len() != arity {
+                        return Err(ParseError {
+                            message: format!(
+                                "`{name}` takes {arity} argument(s), got {}",
+                                args.len()
+                            ),
+                            offset: off,
+                        });
+                    }
+                    Ok(Ast::Call(name, args))
+                } else if name == "pi" {
+                    Ok(Ast::Pi)
+                } else {
+                    Ok(Ast::Sym(name))
+                }
+            }
+            Tok::Op(c) => Err(ParseError {
+                message: format!("unexpected `{c}`"),
+                offset: off,
+            }),
+        }
+    }
+}
+
+impl Ast {
+    /// The symbol names the expression uses, sorted.
+    pub fn symbols(&self) -> BTreeSet<String> {
+        let mut out = BTreeSet::new();
+        self.collect(&mut out);
+        out
+    }
+
+    fn collect(&self, out: &mut BTreeSet<String>) {
+        match self {
+            Ast::Num(..) | Ast::Pi => {}
+            Ast::Sym(s) => {
+                out.insert(s.clone());
+            }
+            Ast::Neg(a) => a.collect(out),
+            Ast::Add(a, b) | Ast::Sub(a, b) | Ast::Mul(a, b) | Ast::Div(a, b) | Ast::Pow(a, b) => {
+                a.collect(out);
+                b.collect(out);
+            }
+            Ast::Call(_, args) => args.iter().for_each(|a| a.collect(out)),
+        }
+    }
+
+    /// Evaluates in floating point; `lookup` gives each symbol's value (None: unknown).
+    pub fn eval(&self, lookup: &dyn Fn(&str) -> Option<f64>) -> Result<f64, String> {
+        Ok(match self {
+            Ast::Num(v, _) => *v,
+            Ast::Pi => std::f64::consts::PI,
+            Ast::Sym(s) => lookup(s).ok_or_else(|| format!("symbol `{s}` has no value"))?,
+            Ast::Neg(a) => -a.eval(lookup)?,
+            Ast::Add(a, b) => a.eval(lookup)? + b.eval(lookup)?,
+            Ast::Sub(a, b) => a.eval(lookup)? - b.eval(lookup)?,
+            Ast::Mul(a, b) => a.eval(lookup)? * b.eval(lookup)?,
+            Ast::Div(a, b) => a.eval(lookup)? / b.eval(lookup)?,
+            Ast::Pow(a, b) => {
+                let (x, y) = (a.eval(lookup)?, b.eval(lookup)?);
+                if y.fract() == 0.0 && y.abs() < 64.0 {
+                    x.powi(y as i32)
+                } else {
+                    x.powf(y)
+                }
+            }
+            Ast::Call(f, args) => {
+                let x = args[0].eval(lookup)?;
+                match f.as_str() {
+                    "sqrt" => x.sqrt(),
+                    "sin" => x.sin(),
+                    "cos" => x.cos(),
+                    "tan" => x.tan(),
+                    "asin" => x.asin(),
+                    "acos" => x.acos(),
+                    "atan" => x.atan(),
+                    "atan2" => x.atan2(args[1].eval(lookup)?),
+                    "exp" => x.exp(),
+                    "ln" => x.ln(),
+                    "abs" => x.abs(),
+                    other => return Err(format!("unknown function `{other}`")),
+                }
+            }
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ev(s: &str) -> f64 {
+        parse(s)
+            .unwrap()
+            .eval(&|n| match n {
+                "l" => Some(2.0),
+                "m" => Some(3.0),
+                _ => None,
+            })
+            .unwrap()
+    }
+
+    #[test]
+    fn precedence_and_constants() {
+        assert!((ev("pi/4") - std::f64::consts::FRAC_PI_4).abs() < 1e-15);
+        assert!((ev("-pi/2") + std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        assert_eq!(ev("m*l^2/12"), 1.0);
+        assert_eq!(ev("-l^2"), -4.0);
+        assert_eq!(ev("2^3^2"), 512.0);
+        assert_eq!(ev("l/2"), 1.0);
+        assert!((ev("sqrt(2)/2") - 0.5f64.sqrt()).abs() < 1e-15);
+        assert_eq!(ev("1e-3 * 1000"), 1.0);
+        assert_eq!(ev("atan2(1, 1) * 4 / pi"), 1.0);
+    }
+
+    #[test]
+    fn symbols_are_collected() {
+        let s = parse("m*l^2/12 + cos(q2 + q4)").unwrap().symbols();
+        assert_eq!(
+            s.into_iter().collect::<Vec<_>>(),
+            vec!["l", "m", "q2", "q4"]
+        );
+    }
+
+    #[test]
+    fn errors_point_at_the_problem() {
+        assert_eq!(parse("1 +").unwrap_err().message, "expression ends too early");
+        assert!(parse("foo(1)").unwrap_err().message.contains("unknown function"));
+        assert!(parse("(1").unwrap_err().message.contains("expected `)`"));
+        assert_eq!(parse("2 $ 3").unwrap_err().offset, 2);
+        assert!(parse("atan2(1)").unwrap_err().message.contains("2 argument"));
+    }
+}

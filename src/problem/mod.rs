@@ -1,0 +1,2 @@
+//! The problem files: serde structs, expression values, validation.
+pub mod expr;
