@@ -2,5 +2,7 @@
 //!
 //! Data flows one way: TOML text → [`problem`] (typed, validated) → [`model`] (immutable
 //! robot) → solvers → `report::Report` (plain data) → renderers.
+pub mod dynamics;
+pub mod kinematics;
 pub mod model;
 pub mod problem;

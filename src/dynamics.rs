@@ -1,0 +1,589 @@
+//! Numeric rigid-body dynamics of a [`RobotModel`]:
+//!
+//! `M(q) q̈ + c(q, q̇) + g(q) = τ`, with `c = C(q, q̇) q̇` (Christoffel symbols) and
+//! `g = ∂U/∂q` (the torque that holds the robot still against gravity).
+//!
+//! Units: τ in N·m (revolute) or N (prismatic); M in kg·m², kg·m or kg; q̇ in rad/s or
+//! m/s. Indices are 0-based: joint i moves body i. No motor inertia, no friction.
+//!
+//! The fast paths ([`rnea_in`], [`mass_matrix_in`]) run in body coordinates over a
+//! preallocated [`Workspace`]; the Jacobian-based routines work in base coordinates from a
+//! [`ChainState`] and serve as independent cross-checks.
+
+use crate::kinematics::{body_motions, jacobian_at, ChainState};
+use crate::model::{skew, JointKind, RobotModel};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use std::fmt;
+
+/// A dynamics computation that has no answer.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DynamicsError {
+    /// The Cholesky factorization of M(q) failed: some body lacks mass or inertia along a
+    /// direction a joint moves it.
+    MassMatrixNotPositiveDefinite,
+}
+
+impl fmt::Display for DynamicsError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            DynamicsError::MassMatrixNotPositiveDefinite => write!(
+                f,
+                "the mass matrix M(q) is not positive definite: give every moving body a \
+                 positive mass and an inertia about each axis it rotates about"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for DynamicsError {}
+
+/// Per-link scratch data, in the coordinates of body i (or i−1 where stated).
+#[derive(Debug, Clone, Copy)]
+struct Link {
+    /// Joint axis in body-i coordinates, `post_iᵀ axis_i` (constant).
+    z: Vector3<f64>,
+    /// Body-i origin relative to the joint origin, body-i coordinates, `post_iᵀ p_post`
+    /// (constant; the joint origin lies on the axis).
+    r: Vector3<f64>,
+    /// `R_i`: rotation from body-i to body-(i−1) coordinates.
+    rot: Matrix3<f64>,
+    /// `p_i`: origin of body i in body-(i−1) coordinates.
+    pos: Vector3<f64>,
+    /// Newton–Euler: force and moment about the body origin (body-i coordinates).
+    f: Vector3<f64>,
+    n: Vector3<f64>,
+    /// CRBA: composite mass, first moment `h = m c` and rotational inertia about the body
+    /// origin, body-i coordinates.
+    mass: f64,
+    h: Vector3<f64>,
+    inertia: Matrix3<f64>,
+}
+
+/// Preallocated scratch for [`rnea_in`] and [`mass_matrix_in`]; build once per model
+/// (`Workspace::new(&model)`) and reuse: those calls then allocate nothing.
+#[derive(Debug, Clone)]
+pub struct Workspace {
+    links: Vec<Link>,
+}
+
+impl Workspace {
+    pub fn new(model: &RobotModel) -> Self {
+        let links = model
+            .joints
+            .iter()
+            .map(|j| Link {
+                z: j.post.r.transpose() * j.axis,
+                r: j.post.r.transpose() * j.post.p,
+                rot: Matrix3::identity(),
+                pos: Vector3::zeros(),
+                f: Vector3::zeros(),
+                n: Vector3::zeros(),
+                mass: 0.0,
+                h: Vector3::zeros(),
+                inertia: Matrix3::zeros(),
+            })
+            .collect();
+        Workspace { links }
+    }
+
+    /// Relative transforms `(R_i, p_i) = pre_i · motion_i(q_i) · post_i` for all links.
+    fn set_transforms(&mut self, model: &RobotModel, q: &[f64]) {
+        for ((link, joint), &qi) in self.links.iter_mut().zip(&model.joints).zip(q) {
+            let (rm, pm) = match joint.kind {
+                JointKind::Revolute => {
+                    // Rodrigues: R = c I + s [a]× + (1 − c) a aᵀ.
+                    let a = joint.axis;
+                    let (s, c) = qi.sin_cos();
+                    let rm = Matrix3::identity() * c + skew(&a) * s + a * a.transpose() * (1.0 - c);
+                    (rm, rm * joint.post.p)
+                }
+                JointKind::Prismatic => (Matrix3::identity(), joint.post.p + joint.axis * qi),
+            };
+            link.rot = joint.pre.r * rm * joint.post.r;
+            link.pos = joint.pre.r * pm + joint.pre.p;
+        }
+    }
+}
+
+/// Torque of joint i from the wrench (moment n about the body-i origin, force f) that
+/// body i−1 exerts on body i, body-i coordinates: revolute `τ = zᵀ (n + r × f)` (moment
+/// about the joint axis), prismatic `τ = zᵀ f`.
+#[inline]
+fn project(kind: JointKind, link: &Link, n: &Vector3<f64>, f: &Vector3<f64>) -> f64 {
+    match kind {
+        JointKind::Revolute => link.z.dot(&(n + link.r.cross(f))),
+        JointKind::Prismatic => link.z.dot(f),
+    }
+}
+
+/// Recursive Newton–Euler inverse dynamics into `tau` (length n), allocation-free:
+/// `τ = M(q) q̈ + c(q, q̇) + g(q)` for the gravitational acceleration `gravity` [m/s²]
+/// (base frame; pass zero to drop g).
+///
+/// Body coordinates, base "acceleration" `a_0 = −gravity`; forward, for body i with
+/// `(R_i, p_i)` the placement in body i−1 and `ω, ω̇, a` of the parent expressed in it:
+/// revolute `ω_i = R_iᵀω + q̇_i z`, `ω̇_i = R_iᵀω̇ + q̈_i z + R_iᵀω × q̇_i z`,
+/// `a_i = R_iᵀ(a + ω̇ × p_o + ω × (ω × p_o)) + ω̇_i × r + ω_i × (ω_i × r)`;
+/// prismatic `ω_i = R_iᵀω`, `ω̇_i = R_iᵀω̇`,
+/// `a_i = R_iᵀ(a + ω̇ × p_i + ω × (ω × p_i)) + 2 ω_i × q̇_i z + q̈_i z`;
+/// `F_i = m_i a_ci`, `N_i = I_i ω̇_i + ω_i × I_i ω_i`. Backward:
+/// `f_i = F_i + R_{i+1} f_{i+1}`, `n_i = N_i + c_i × F_i + R_{i+1} n_{i+1} + p_{i+1} × R_{i+1} f_{i+1}`,
+/// and `τ_i` the projection of (n_i, f_i) on the joint axis.
+pub fn rnea_in(
+    model: &RobotModel,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    gravity: &Vector3<f64>,
+    tau: &mut [f64],
+) {
+    let n = model.dof();
+    assert!(
+        q.len() == n && qd.len() == n && qdd.len() == n && tau.len() == n && ws.links.len() == n,
+        "rnea: q, q̇, q̈, τ and the workspace must all have {n} entries"
+    );
+    ws.set_transforms(model, q);
+    let (mut w, mut dw, mut a) = (Vector3::zeros(), Vector3::zeros(), -gravity);
+    for i in 0..n {
+        let joint = &model.joints[i];
+        let body = &model.bodies[i];
+        let link = &mut ws.links[i];
+        let rt = link.rot.transpose();
+        let z = link.z;
+        match joint.kind {
+            JointKind::Revolute => {
+                let po = joint.pre.p;
+                let a_o = a + dw.cross(&po) + w.cross(&w.cross(&po));
+                let w_in = rt * w;
+                let wz = z * qd[i];
+                w = w_in + wz;
+                dw = rt * dw + z * qdd[i] + w_in.cross(&wz);
+                let r = link.r;
+                a = rt * a_o + dw.cross(&r) + w.cross(&w.cross(&r));
+            }
+            JointKind::Prismatic => {
+                let p = link.pos;
+                let a_p = a + dw.cross(&p) + w.cross(&w.cross(&p));
+                w = rt * w;
+                dw = rt * dw;
+                a = rt * a_p + w.cross(&(z * qd[i])) * 2.0 + z * qdd[i];
+            }
+        }
+        let c = body.com;
+        let a_c = a + dw.cross(&c) + w.cross(&w.cross(&c));
+        let f = a_c * body.mass;
+        link.f = f;
+        link.n = body.inertia * dw + w.cross(&(body.inertia * w)) + c.cross(&f);
+    }
+    let (mut f, mut m) = (Vector3::zeros(), Vector3::zeros());
+    for i in (0..n).rev() {
+        let link = &ws.links[i];
+        if i + 1 < n {
+            let child = &ws.links[i + 1];
+            let fc = child.rot * f;
+            m = link.n + child.rot * m + child.pos.cross(&fc);
+            f = link.f + fc;
+        } else {
+            f = link.f;
+            m = link.n;
+        }
+        tau[i] = project(model.joints[i].kind, link, &m, &f);
+    }
+}
+
+/// Inverse dynamics `τ = M(q) q̈ + c(q, q̇) + g(q)` (n-vector) with the model's gravity,
+/// by recursive Newton–Euler ([`rnea_in`]).
+pub fn rnea(
+    model: &RobotModel,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+    qdd: &DVector<f64>,
+) -> DVector<f64> {
+    rnea_with_gravity(model, q, qd, qdd, &model.gravity)
+}
+
+/// Inverse dynamics `τ = M q̈ + c + g` with gravity replaced by `gravity` [m/s², base
+/// frame]; `Vector3::zeros()` gives `M q̈ + c`.
+pub fn rnea_with_gravity(
+    model: &RobotModel,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+    qdd: &DVector<f64>,
+    gravity: &Vector3<f64>,
+) -> DVector<f64> {
+    let mut ws = Workspace::new(model);
+    let mut tau = DVector::zeros(model.dof());
+    rnea_in(
+        model,
+        &mut ws,
+        q.as_slice(),
+        qd.as_slice(),
+        qdd.as_slice(),
+        gravity,
+        tau.as_mut_slice(),
+    );
+    tau
+}
+
+/// Gravity torque `g(q) = ∂U/∂q = τ(q, 0, 0)` (n-vector).
+pub fn gravity(model: &RobotModel, q: &DVector<f64>) -> DVector<f64> {
+    let z = DVector::zeros(model.dof());
+    rnea(model, q, &z, &z)
+}
+
+/// Velocity terms `c(q, q̇) = C(q, q̇) q̇ = τ(q, q̇, 0) − g(q)` (n-vector), computed as
+/// Newton–Euler without gravity.
+pub fn velocity_terms(model: &RobotModel, q: &DVector<f64>, qd: &DVector<f64>) -> DVector<f64> {
+    let z = DVector::zeros(model.dof());
+    rnea_with_gravity(model, q, qd, &z, &Vector3::zeros())
+}
+
+/// Composite-rigid-body algorithm into `m` (n×n), allocation-free.
+///
+/// Composite inertias `I^c_i = I_i + X_{i+1}* I^c_{i+1}` (spatial inertia as mass m,
+/// first moment h = m c and rotational inertia Ī about the body origin; moving to the
+/// parent with `(R, p)`: `h' = R h + m p`,
+/// `Ī' = R Ī Rᵀ + 2 (p·Rh) 1 − Rh pᵀ − p (Rh)ᵀ + m (|p|² 1 − p pᵀ)`); then for each joint
+/// i the wrench `F = I^c_i S_i` (`f = m v − h × ω`, `n = Ī ω + h × v`, with
+/// `S = (z, z × r)` revolute or `(0, z)` prismatic) is carried down the chain and
+/// `M_ji = M_ij = S_jᵀ F` for j ≤ i.
+pub fn mass_matrix_in(model: &RobotModel, ws: &mut Workspace, q: &[f64], m: &mut DMatrix<f64>) {
+    let n = model.dof();
+    assert!(
+        q.len() == n && m.nrows() == n && m.ncols() == n && ws.links.len() == n,
+        "mass_matrix: q, M and the workspace must have {n} entries"
+    );
+    ws.set_transforms(model, q);
+    for (link, body) in ws.links.iter_mut().zip(&model.bodies) {
+        let c = body.com;
+        link.mass = body.mass;
+        link.h = c * body.mass;
+        link.inertia =
+            body.inertia + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * body.mass;
+    }
+    for i in (1..n).rev() {
+        let (parents, rest) = ws.links.split_at_mut(i);
+        let child = &rest[0];
+        let parent = &mut parents[i - 1];
+        let (r, p, mc) = (child.rot, child.pos, child.mass);
+        let rh = r * child.h;
+        parent.mass += mc;
+        parent.h += rh + p * mc;
+        parent.inertia += r * child.inertia * r.transpose()
+            + Matrix3::identity() * (2.0 * p.dot(&rh) + mc * p.norm_squared())
+            - rh * p.transpose()
+            - p * rh.transpose()
+            - p * p.transpose() * mc;
+    }
+    for i in 0..n {
+        let link = &ws.links[i];
+        let (omega, v) = match model.joints[i].kind {
+            JointKind::Revolute => (link.z, link.z.cross(&link.r)),
+            JointKind::Prismatic => (Vector3::zeros(), link.z),
+        };
+        let mut f = v * link.mass - link.h.cross(&omega);
+        let mut nm = link.inertia * omega + link.h.cross(&v);
+        m[(i, i)] = project(model.joints[i].kind, link, &nm, &f);
+        for j in (0..i).rev() {
+            let child = &ws.links[j + 1];
+            let fr = child.rot * f;
+            nm = child.rot * nm + child.pos.cross(&fr);
+            f = fr;
+            let mij = project(model.joints[j].kind, &ws.links[j], &nm, &f);
+            m[(i, j)] = mij;
+            m[(j, i)] = mij;
+        }
+    }
+}
+
+/// Inertia matrix M(q) (n×n, symmetric positive definite) by the composite-rigid-body
+/// algorithm ([`mass_matrix_in`]).
+pub fn mass_matrix(model: &RobotModel, q: &DVector<f64>) -> DMatrix<f64> {
+    let n = model.dof();
+    let mut ws = Workspace::new(model);
+    let mut m = DMatrix::zeros(n, n);
+    mass_matrix_in(model, &mut ws, q.as_slice(), &mut m);
+    m
+}
+
+/// Inertia of body i about its COM in base axes, `R_i I_i R_iᵀ` [kg·m²].
+fn world_inertia(state: &ChainState, model: &RobotModel, i: usize) -> Matrix3<f64> {
+    let r = state.frames[i].r;
+    r * model.bodies[i].inertia * r.transpose()
+}
+
+/// Inertia matrix as the sum over bodies of the textbook kinetic-energy form,
+/// `M(q) = Σ_i m_i J_viᵀ J_vi + J_ωiᵀ R_i I_i R_iᵀ J_ωi`, with `J_vi`, `J_ωi` the 3×n
+/// Jacobians of the COM of body i (base coordinates). An independent cross-check of
+/// [`mass_matrix`].
+pub fn mass_matrix_from_jacobians(model: &RobotModel, q: &DVector<f64>) -> DMatrix<f64> {
+    let s = ChainState::new(model, q);
+    let n = model.dof();
+    let mut m = DMatrix::zeros(n, n);
+    for i in 0..n {
+        let j = jacobian_at(&s, model, i, &s.coms[i]);
+        let iw = DMatrix::from_iterator(3, 3, world_inertia(&s, model, i).iter().copied());
+        m += j.linear.transpose() * &j.linear * model.bodies[i].mass
+            + j.angular.transpose() * iw * &j.angular;
+    }
+    m
+}
+
+/// Exact partial derivatives `∂M/∂q_k` (n matrices of n×n), from the derivatives of the
+/// COM Jacobian columns in `M = Σ_i m_i J_viᵀ J_vi + J_ωiᵀ I_wi J_ωi`:
+/// moving q_k moves bodies ≥ k, so (z_j, o_j fixed to body j−1 move iff j > k; the COM
+/// x_i moves iff i ≥ k) revolute k: vectors `∂v = z_k × v`, points `∂x = z_k × (x − o_k)`,
+/// `∂I_wi = [z_k]× I_wi − I_wi [z_k]×`; prismatic k: points `∂x = z_k`, vectors fixed.
+/// Column j of J_vi is `z_j × (x_i − o_j)` (revolute) or `z_j` (prismatic).
+pub fn mass_matrix_derivatives(model: &RobotModel, q: &DVector<f64>) -> Vec<DMatrix<f64>> {
+    let s = ChainState::new(model, q);
+    let n = model.dof();
+    let mut dm = vec![DMatrix::zeros(n, n); n];
+    let to_d = |m: &Matrix3<f64>| DMatrix::from_iterator(3, 3, m.iter().copied());
+    for i in 0..n {
+        let x = s.coms[i];
+        let jac = jacobian_at(&s, model, i, &x);
+        let iw = world_inertia(&s, model, i);
+        let iw_d = to_d(&iw);
+        let mass = model.bodies[i].mass;
+        for (k, dmk) in dm.iter_mut().enumerate() {
+            let zk = s.axes[k];
+            let ok = s.origins[k];
+            let rev_k = model.joints[k].kind == JointKind::Revolute;
+            // Derivative of a point fixed to a body ≥ k.
+            let dpoint = |p: &Vector3<f64>| if rev_k { zk.cross(&(p - ok)) } else { zk };
+            let dx = if i >= k { dpoint(&x) } else { Vector3::zeros() };
+            let mut djv = DMatrix::zeros(3, n);
+            let mut djw = DMatrix::zeros(3, n);
+            for j in 0..=i {
+                let zj = s.axes[j];
+                let moved = j > k;
+                let dz = if moved && rev_k {
+                    zk.cross(&zj)
+                } else {
+                    Vector3::zeros()
+                };
+                match model.joints[j].kind {
+                    JointKind::Revolute => {
+                        let oj = s.origins[j];
+                        let doj = if moved { dpoint(&oj) } else { Vector3::zeros() };
+                        let dv = dz.cross(&(x - oj)) + zj.cross(&(dx - doj));
+                        djv.fixed_view_mut::<3, 1>(0, j).copy_from(&dv);
+                        djw.fixed_view_mut::<3, 1>(0, j).copy_from(&dz);
+                    }
+                    JointKind::Prismatic => {
+                        djv.fixed_view_mut::<3, 1>(0, j).copy_from(&dz);
+                    }
+                }
+            }
+            let cross = djv.transpose() * &jac.linear * mass;
+            let rot_part = djw.transpose() * &iw_d * &jac.angular;
+            *dmk += &cross + cross.transpose() + &rot_part + rot_part.transpose();
+            if i >= k && rev_k {
+                let sk = skew(&zk);
+                let diw = to_d(&(sk * iw - iw * sk));
+                *dmk += jac.angular.transpose() * diw * &jac.angular;
+            }
+        }
+    }
+    dm
+}
+
+/// Christoffel symbols of the first kind, indexed `[i][j][k]`:
+/// `Γ_ijk = ½ (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)`, so that
+/// `c_i = Σ_jk Γ_ijk q̇_j q̇_k`.
+pub fn christoffel(model: &RobotModel, q: &DVector<f64>) -> Vec<Vec<Vec<f64>>> {
+    let dm = mass_matrix_derivatives(model, q);
+    let n = model.dof();
+    (0..n)
+        .map(|i| {
+            (0..n)
+                .map(|j| {
+                    (0..n)
+                        .map(|k| 0.5 * (dm[k][(i, j)] + dm[j][(i, k)] - dm[i][(j, k)]))
+                        .collect()
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Coriolis/centrifugal matrix `C_ij(q, q̇) = Σ_k Γ_ijk q̇_k` (n×n): `c = C q̇` and
+/// `Ṁ − 2C` is skew-symmetric.
+pub fn coriolis_matrix(model: &RobotModel, q: &DVector<f64>, qd: &DVector<f64>) -> DMatrix<f64> {
+    let g = christoffel(model, q);
+    let n = model.dof();
+    DMatrix::from_fn(n, n, |i, j| (0..n).map(|k| g[i][j][k] * qd[k]).sum())
+}
+
+/// Time derivative of the inertia matrix along the motion, `Ṁ = Σ_k (∂M/∂q_k) q̇_k` (n×n).
+pub fn mass_matrix_dot(model: &RobotModel, q: &DVector<f64>, qd: &DVector<f64>) -> DMatrix<f64> {
+    let n = model.dof();
+    mass_matrix_derivatives(model, q)
+        .iter()
+        .zip(qd.iter())
+        .fold(DMatrix::zeros(n, n), |acc, (d, &v)| acc + d * v)
+}
+
+/// Forward dynamics: solves `M(q) q̈ = τ − c(q, q̇) − g(q)` for q̈ by Cholesky.
+pub fn forward_dynamics(
+    model: &RobotModel,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+    tau: &DVector<f64>,
+) -> Result<DVector<f64>, DynamicsError> {
+    let bias = rnea(model, q, qd, &DVector::zeros(model.dof()));
+    let chol = mass_matrix(model, q)
+        .cholesky()
+        .ok_or(DynamicsError::MassMatrixNotPositiveDefinite)?;
+    Ok(chol.solve(&(tau - bias)))
+}
+
+/// Kinetic energy [J] from the body velocities,
+/// `T = Σ_i ½ m_i |v_ci|² + ½ ω_iᵀ R_i I_i R_iᵀ ω_i` (equal to `½ q̇ᵀ M(q) q̇`).
+pub fn kinetic_energy(model: &RobotModel, q: &DVector<f64>, qd: &DVector<f64>) -> f64 {
+    let s = ChainState::new(model, q);
+    let zero = vec![0.0; model.dof()];
+    body_motions(model, &s, qd.as_slice(), &zero)
+        .iter()
+        .enumerate()
+        .map(|(i, bm)| {
+            let (vc, _) = bm.point(&s.frames[i].p, &s.coms[i]);
+            let w = bm.omega;
+            0.5 * model.bodies[i].mass * vc.norm_squared()
+                + 0.5 * w.dot(&(world_inertia(&s, model, i) * w))
+        })
+        .sum()
+}
+
+/// Potential energy [J] of gravity, `U(q) = −Σ_i m_i gᵀ p_ci` (zero at the base origin;
+/// g the model's gravitational acceleration), so that `g(q) = ∂U/∂q`.
+pub fn potential_energy(model: &RobotModel, q: &DVector<f64>) -> f64 {
+    let s = ChainState::new(model, q);
+    s.coms
+        .iter()
+        .zip(&model.bodies)
+        .map(|(p, b)| -b.mass * model.gravity.dot(p))
+        .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::build::{planar, PlanarLink};
+    use nalgebra::Vector2;
+
+    /// A uniform rod pendulum: M = I + m dc², g = m g0 dc cos q.
+    #[test]
+    fn pendulum_matches_closed_form() {
+        let (m, l, dc, izz, g0) = (2.0, 1.2, 0.5, 0.3, 9.81);
+        let model = planar(
+            &[PlanarLink {
+                kind: JointKind::Revolute,
+                length: l,
+                angle: 0.0,
+                mass: m,
+                com: Vector2::new(dc, 0.0),
+                inertia: izz,
+            }],
+            Vector2::new(0.0, -g0),
+        );
+        let q = DVector::from_vec(vec![0.4]);
+        let mm = mass_matrix(&model, &q);
+        assert!((mm[(0, 0)] - (izz + m * dc * dc)).abs() < 1e-14);
+        let g = gravity(&model, &q);
+        assert!((g[0] - m * g0 * dc * q[0].cos()).abs() < 1e-13);
+        let tau = rnea(
+            &model,
+            &q,
+            &DVector::from_vec(vec![3.0]),
+            &DVector::from_vec(vec![1.5]),
+        );
+        assert!((tau[0] - (mm[(0, 0)] * 1.5 + g[0])).abs() < 1e-13);
+        let u = potential_energy(&model, &q);
+        assert!((u - m * g0 * dc * q[0].sin()).abs() < 1e-13);
+    }
+
+    /// A body on a horizontal prismatic joint needs no gravity force; on a vertical one,
+    /// the holding force is m g0 (positive, upward).
+    #[test]
+    fn prismatic_holding_force() {
+        let link = |angle: f64| PlanarLink {
+            kind: JointKind::Prismatic,
+            length: 0.0,
+            angle,
+            mass: 3.0,
+            com: Vector2::new(0.1, 0.0),
+            inertia: 0.2,
+        };
+        let g0 = 9.81;
+        let q = DVector::from_vec(vec![0.7]);
+        let horizontal = planar(&[link(0.0)], Vector2::new(0.0, -g0));
+        assert!(gravity(&horizontal, &q)[0].abs() < 1e-14);
+        let vertical = planar(&[link(std::f64::consts::FRAC_PI_2)], Vector2::new(0.0, -g0));
+        assert!((gravity(&vertical, &q)[0] - 3.0 * g0).abs() < 1e-13);
+        let m = mass_matrix(&vertical, &q);
+        assert!((m[(0, 0)] - 3.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn massless_robot_is_rejected_by_forward_dynamics() {
+        let model = planar(
+            &[PlanarLink {
+                kind: JointKind::Revolute,
+                length: 1.0,
+                angle: 0.0,
+                mass: 0.0,
+                com: Vector2::zeros(),
+                inertia: 0.0,
+            }],
+            Vector2::new(0.0, -9.81),
+        );
+        let z = DVector::zeros(1);
+        assert_eq!(
+            forward_dynamics(&model, &z, &z, &z),
+            Err(DynamicsError::MassMatrixNotPositiveDefinite)
+        );
+    }
+
+    #[test]
+    fn workspace_reuse_gives_identical_results() {
+        let link = |kind, l: f64| PlanarLink {
+            kind,
+            length: l,
+            angle: 0.2,
+            mass: 1.5,
+            com: Vector2::new(l / 2.0, 0.05),
+            inertia: 0.1,
+        };
+        let model = planar(
+            &[
+                link(JointKind::Revolute, 1.0),
+                link(JointKind::Prismatic, 0.5),
+                link(JointKind::Revolute, 0.3),
+            ],
+            Vector2::new(0.0, -9.81),
+        );
+        let mut ws = Workspace::new(&model);
+        let mut tau = [0.0; 3];
+        let mut mm = DMatrix::zeros(3, 3);
+        for q in [[0.1, 0.2, 0.3], [-1.0, 0.7, 2.0]] {
+            let qv = DVector::from_column_slice(&q);
+            let qd = DVector::from_vec(vec![0.5, -0.3, 1.1]);
+            let qdd = DVector::from_vec(vec![-0.2, 0.9, 0.4]);
+            rnea_in(
+                &model,
+                &mut ws,
+                &q,
+                qd.as_slice(),
+                qdd.as_slice(),
+                &model.gravity,
+                &mut tau,
+            );
+            assert_eq!(tau.as_slice(), rnea(&model, &qv, &qd, &qdd).as_slice());
+            mass_matrix_in(&model, &mut ws, &q, &mut mm);
+            assert_eq!(mm, mass_matrix(&model, &qv));
+        }
+    }
+}
