@@ -67,6 +67,8 @@ pub struct Workspace {
 }
 
 impl Workspace {
+    /// Scratch sized for `model` (one entry per joint), with the constant joint data
+    /// (axis `z = post_iᵀ axis_i`, offset `r = post_iᵀ p_post`) precomputed.
     pub fn new(model: &RobotModel) -> Self {
         let links = model
             .joints
@@ -91,10 +93,7 @@ impl Workspace {
         for ((link, joint), &qi) in self.links.iter_mut().zip(&model.joints).zip(q) {
             let (rm, pm) = match joint.kind {
                 JointKind::Revolute => {
-                    // Rodrigues: R = c I + s [a]× + (1 − c) a aᵀ.
-                    let a = joint.axis;
-                    let (s, c) = qi.sin_cos();
-                    let rm = Matrix3::identity() * c + skew(&a) * s + a * a.transpose() * (1.0 - c);
+                    let rm = rodrigues(&joint.axis, qi);
                     (rm, rm * joint.post.p)
                 }
                 JointKind::Prismatic => (Matrix3::identity(), joint.post.p + joint.axis * qi),
@@ -103,6 +102,26 @@ impl Workspace {
             link.pos = joint.pre.r * pm + joint.pre.p;
         }
     }
+}
+
+/// Rodrigues' formula written out entry by entry, `R = c 1 + s [a]× + (1 − c) a aᵀ`
+/// for the unit axis a and angle θ [rad] (c = cos θ, s = sin θ).
+#[inline]
+fn rodrigues(a: &Vector3<f64>, theta: f64) -> Matrix3<f64> {
+    let (s, c) = theta.sin_cos();
+    let v = 1.0 - c;
+    let (x, y, z) = (a.x, a.y, a.z);
+    Matrix3::new(
+        c + x * x * v,
+        x * y * v - z * s,
+        x * z * v + y * s,
+        x * y * v + z * s,
+        c + y * y * v,
+        y * z * v - x * s,
+        x * z * v - y * s,
+        y * z * v + x * s,
+        c + z * z * v,
+    )
 }
 
 /// Torque of joint i from the wrench (moment n about the body-i origin, force f) that
@@ -545,6 +564,13 @@ mod tests {
             forward_dynamics(&model, &z, &z, &z),
             Err(DynamicsError::MassMatrixNotPositiveDefinite)
         );
+    }
+
+    #[test]
+    fn rodrigues_matches_the_model_rotation() {
+        let a = Vector3::new(0.3, -0.5, 0.8).normalize();
+        let r = rodrigues(&a, 1.234);
+        assert!((r - crate::model::rotation_matrix(&a, 1.234)).amax() < 1e-15);
     }
 
     #[test]
