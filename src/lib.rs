@@ -1,8 +1,12 @@
 //! `solve`: the Robotics 2 exercise solver, as a library.
 //!
 //! Data flows one way: TOML text → [`problem`] (typed, validated) → [`model`] (immutable
-//! robot) → solvers → `report::Report` (plain data) → renderers.
+//! robot) → [`solvers`] → [`report::Report`] (plain data) → renderers.
+pub mod check;
 pub mod dynamics;
+pub mod error;
 pub mod kinematics;
 pub mod model;
 pub mod problem;
+pub mod report;
+pub mod solvers;

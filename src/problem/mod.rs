@@ -1,2 +1,520 @@
-//! The problem files: serde structs, expression values, validation.
+//! The problem files: serde structs (one per section, unknown keys rejected), the
+//! symbol table, and the evaluation environment that turns written values into numbers
+//! with errors that name the file, the key and the position.
+//!
+//! A problem file is read once ([`load`], [`parse_str`]); solvers evaluate its values in
+//! an [`Env`] that binds every declared symbol to a number (its declared value, or a
+//! probe value when the solver derives parametric factors).
+
 pub mod expr;
+pub mod robot;
+pub mod value;
+
+use crate::error::InputError;
+use expr::Ast;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::ops::Range;
+pub use value::{MatOrDiag, Name, Num, NumOrVec, NumVec, Raw};
+
+/// Every section a problem file may hold. Solvers take the sections they need and
+/// reject the ones they do not use.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProblemFile {
+    /// One-line description printed as the report's heading.
+    pub title: Option<String>,
+    /// Which solver runs: `redundancy`, `dynamic_model`, `time_scaling`, ...
+    pub solver: Name,
+    /// Free text (where the exercise comes from, assumptions).
+    pub description: Option<String>,
+    /// Symbols the values may use: `l = "link length [m]"` or
+    /// `l = { description = "link length [m]", value = 0.5 }`.
+    #[serde(default)]
+    pub symbols: BTreeMap<String, SymbolDecl>,
+    pub robot: Option<robot::RobotSection>,
+    pub configuration: Option<ConfigurationSection>,
+    pub task: Option<TaskSection>,
+    pub objective: Option<ObjectiveSection>,
+    /// Expected results, checked by `--check` (free-form: keys are report paths).
+    pub expect: Option<toml::Table>,
+}
+
+/// A declared symbol.
+#[derive(Debug, Clone)]
+pub enum SymbolDecl {
+    /// Only a description: the symbol stays free (results become parametric in it).
+    Description(String),
+    /// A description and, optionally, a numeric value.
+    Full {
+        description: Option<String>,
+        value: Option<Num>,
+    },
+}
+
+impl<'de> Deserialize<'de> for SymbolDecl {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = SymbolDecl;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a description string, or { description = \"...\", value = ... }")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<SymbolDecl, E> {
+                Ok(SymbolDecl::Description(v.to_string()))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut m: A,
+            ) -> Result<SymbolDecl, A::Error> {
+                let (mut description, mut value) = (None, None);
+                while let Some(k) = m.next_key::<String>()? {
+                    match k.as_str() {
+                        "description" => description = Some(m.next_value::<String>()?),
+                        "value" => value = Some(m.next_value::<Num>()?),
+                        other => {
+                            return Err(serde::de::Error::unknown_field(
+                                other,
+                                &["description", "value"],
+                            ))
+                        }
+                    }
+                }
+                Ok(SymbolDecl::Full { description, value })
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+impl SymbolDecl {
+    pub fn value(&self) -> Option<&Num> {
+        match self {
+            SymbolDecl::Description(_) => None,
+            SymbolDecl::Full { value, .. } => value.as_ref(),
+        }
+    }
+    pub fn description(&self) -> Option<&str> {
+        match self {
+            SymbolDecl::Description(d) => Some(d),
+            SymbolDecl::Full { description, .. } => description.as_deref(),
+        }
+    }
+}
+
+/// `[configuration]`: the robot state.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConfigurationSection {
+    /// Joint positions q [rad | m], one per joint.
+    pub q: NumVec,
+    /// Joint velocities q̇ [rad/s | m/s]; zero when omitted.
+    pub qdot: Option<NumVec>,
+    /// Joint accelerations q̈ (for solvers that take them).
+    pub qddot: Option<NumVec>,
+}
+
+/// `[task]`: what the end effector (or another task output) must do.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskSection {
+    /// `position` (end-effector position) or `pose` (planar position and orientation).
+    pub kind: Name,
+    /// Desired task acceleration (acceleration level) [m/s², rad/s²].
+    pub acceleration: Option<NumVec>,
+    /// Desired task velocity (velocity level) [m/s, rad/s].
+    pub velocity: Option<NumVec>,
+}
+
+/// `[objective]`: what the redundancy resolution minimizes.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectiveSection {
+    /// One or more of `joint_acceleration`, `absolute_joint_acceleration`,
+    /// `inertia_weighted_acceleration`, `torque`, `weighted_acceleration`,
+    /// `weighted_torque`.
+    pub minimize: toml::Spanned<Vec<Name>>,
+    /// The user matrix W of `weighted_acceleration` / `weighted_torque`.
+    pub weight: Option<MatOrDiag>,
+    /// Damped least squares: λ ≥ 0 in J#_λ = Jᵀ(J Jᵀ + λ² I)⁻¹.
+    pub damping: Option<Num>,
+    /// A null-space acceleration q̈₀ added as (I − J#J) q̈₀.
+    pub null_space: Option<NumVec>,
+    /// Null-space damping K_v: q̈₀ = −K_v q̇ (scalar, diagonal or full matrix).
+    pub null_space_damping: Option<MatOrDiag>,
+}
+
+/// A declared symbol after validation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Symbol {
+    pub name: String,
+    pub description: Option<String>,
+    /// The value the file gives it; `None` keeps it free.
+    pub value: Option<Num>,
+}
+
+/// A read, syntactically valid problem file.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    /// The file name as given by the user (used in every message).
+    pub file: String,
+    /// The file's text (to turn byte offsets into lines and columns).
+    pub text: String,
+    pub doc: ProblemFile,
+    pub symbols: Vec<Symbol>,
+}
+
+/// Names that cannot be declared as symbols.
+const RESERVED: &[&str] = &["pi", "e", "t", "s"];
+
+/// Reads and parses a problem file.
+pub fn load(path: &std::path::Path) -> Result<Problem, InputError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| InputError {
+        file: file.clone(),
+        key: String::new(),
+        position: None,
+        message: format!("cannot read the file: {e}"),
+        hint: None,
+    })?;
+    parse_str(&file, &text)
+}
+
+/// Parses the text of a problem file; `file` names it in messages.
+pub fn parse_str(file: &str, text: &str) -> Result<Problem, InputError> {
+    // Syntax first, so that a syntax error says so; then the schema, with spans.
+    if let Err(e) = text.parse::<toml::Table>() {
+        let mut err = toml_error(file, text, &e);
+        err.message = format!("TOML syntax error: {}", err.message);
+        err.hint = Some("see https://toml.io for the syntax; strings need closing quotes".into());
+        return Err(err);
+    }
+    let doc: ProblemFile = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
+    let mut symbols = Vec::new();
+    for (name, decl) in &doc.symbols {
+        let bad = name.is_empty()
+            || !name.chars().next().is_some_and(|c| c.is_alphabetic())
+            || !name.chars().all(|c| c.is_alphanumeric() || c == '_');
+        if bad || RESERVED.contains(&name.as_str()) || expr::FUNCTIONS.iter().any(|f| f.0 == name) {
+            return Err(InputError {
+                file: file.into(),
+                key: format!("symbols.{name}"),
+                position: None,
+                message: format!("`{name}` cannot be a symbol name"),
+                hint: Some(
+                    "use a letter followed by letters, digits or `_`, other than pi, e, t, s \
+                     and the function names"
+                        .into(),
+                ),
+            });
+        }
+        symbols.push(Symbol {
+            name: name.clone(),
+            description: decl.description().map(str::to_string),
+            value: decl.value().cloned(),
+        });
+    }
+    Ok(Problem {
+        file: file.into(),
+        text: text.into(),
+        doc,
+        symbols,
+    })
+}
+
+/// Turns a TOML error into an [`InputError`] with the key it names and its position.
+fn toml_error(file: &str, text: &str, e: &toml::de::Error) -> InputError {
+    let message = e.message().trim().to_string();
+    let position = e.span().map(|s| line_col(text, s.start));
+    let key = message
+        .strip_prefix("unknown field `")
+        .and_then(|r| r.split('`').next())
+        .unwrap_or("")
+        .to_string();
+    let hint = if message.starts_with("unknown field") {
+        Some("remove the key or correct its spelling (the README lists every key)".into())
+    } else if message.starts_with("missing field") {
+        Some("add the key (the README lists every key with an example)".into())
+    } else {
+        None
+    };
+    InputError {
+        file: file.into(),
+        key,
+        position,
+        message,
+        hint,
+    }
+}
+
+/// 1-based line and column of a byte offset.
+pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let offset = offset.min(text.len());
+    let before = &text[..offset];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
+
+impl Problem {
+    /// The symbols without a value: results become parametric in them.
+    pub fn free_symbols(&self) -> Vec<String> {
+        self.symbols
+            .iter()
+            .filter(|s| s.value.is_none())
+            .map(|s| s.name.clone())
+            .collect()
+    }
+
+    /// The solver name.
+    pub fn solver(&self) -> &str {
+        self.doc.solver.get_ref()
+    }
+
+    /// The report heading.
+    pub fn title(&self) -> String {
+        self.doc.title.clone().unwrap_or_else(|| self.file.clone())
+    }
+
+    /// An input error at `span` for `key`.
+    pub fn error(
+        &self,
+        key: &str,
+        span: Range<usize>,
+        message: impl Into<String>,
+        hint: Option<String>,
+    ) -> InputError {
+        let position = (span.end > 0).then(|| line_col(&self.text, span.start));
+        InputError {
+            file: self.file.clone(),
+            key: key.into(),
+            position,
+            message: message.into(),
+            hint,
+        }
+    }
+
+    /// Requires an optional section, or fails with a message naming it.
+    pub fn require<'a, T>(&self, section: &'a Option<T>, name: &str) -> Result<&'a T, InputError> {
+        section.as_ref().ok_or_else(|| InputError {
+            file: self.file.clone(),
+            key: name.into(),
+            position: None,
+            message: format!(
+                "solver `{}` needs a [{name}] section",
+                self.doc.solver.get_ref()
+            ),
+            hint: Some("see the README for an example problem file of this solver".into()),
+        })
+    }
+
+    /// Fails if a section the solver does not use is present (so nothing is silently
+    /// ignored).
+    pub fn reject_unused(&self, used: &[&str]) -> Result<(), InputError> {
+        let d = &self.doc;
+        let present = [
+            ("robot", d.robot.is_some()),
+            ("configuration", d.configuration.is_some()),
+            ("task", d.task.is_some()),
+            ("objective", d.objective.is_some()),
+        ];
+        for (name, here) in present {
+            if here && !used.contains(&name) {
+                return Err(InputError {
+                    file: self.file.clone(),
+                    key: name.into(),
+                    position: None,
+                    message: format!(
+                        "solver `{}` does not use a [{name}] section",
+                        d.solver.get_ref()
+                    ),
+                    hint: Some(format!("remove [{name}] or choose another solver")),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Binds every symbol to a number and evaluates the file's values.
+#[derive(Debug, Clone)]
+pub struct Env<'p> {
+    pub problem: &'p Problem,
+    /// Value of every symbol (declared values and probe values of free symbols).
+    pub values: BTreeMap<String, f64>,
+}
+
+impl<'p> Env<'p> {
+    /// An environment where every free symbol takes the value `probe(name)`.
+    pub fn new(problem: &'p Problem, probe: &dyn Fn(&str) -> f64) -> Result<Self, InputError> {
+        let mut env = Env {
+            problem,
+            values: BTreeMap::new(),
+        };
+        // Declared values may use earlier declared values; resolve in passes.
+        let mut pending: Vec<&Symbol> = Vec::new();
+        for s in &problem.symbols {
+            match &s.value {
+                None => {
+                    env.values.insert(s.name.clone(), probe(&s.name));
+                }
+                Some(_) => pending.push(s),
+            }
+        }
+        while !pending.is_empty() {
+            let before = pending.len();
+            let mut rest = Vec::new();
+            for s in pending {
+                let num = s.value.as_ref().expect("pending symbols have values");
+                let ast = num.ast().map_err(|m| {
+                    problem.error(&format!("symbols.{}", s.name), num.span.clone(), m, None)
+                })?;
+                if ast.symbols().iter().all(|n| env.values.contains_key(n)) {
+                    let v = env.num(num, &format!("symbols.{}.value", s.name))?;
+                    env.values.insert(s.name.clone(), v);
+                } else {
+                    rest.push(s);
+                }
+            }
+            if rest.len() == before {
+                let s = rest[0];
+                let num = s.value.as_ref().expect("pending symbols have values");
+                return Err(problem.error(
+                    &format!("symbols.{}.value", s.name),
+                    num.span.clone(),
+                    "the value uses an undeclared symbol or depends on itself",
+                    Some("give symbol values as numbers or in terms of other symbols".into()),
+                ));
+            }
+            pending = rest;
+        }
+        Ok(env)
+    }
+
+    /// Evaluates one value; `key` names it in errors. Rejects non-finite results.
+    pub fn num(&self, n: &Num, key: &str) -> Result<f64, InputError> {
+        let ast = n
+            .ast()
+            .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?;
+        self.eval_ast(&ast, n, key)
+    }
+
+    fn eval_ast(&self, ast: &Ast, n: &Num, key: &str) -> Result<f64, InputError> {
+        if let Some(undeclared) = ast
+            .symbols()
+            .into_iter()
+            .find(|s| !self.values.contains_key(s))
+        {
+            return Err(self.problem.error(
+                key,
+                n.span.clone(),
+                format!("`{n}` uses the undeclared symbol `{undeclared}`"),
+                Some(format!(
+                    "declare it in [symbols], e.g. {undeclared} = \"what it is [unit]\""
+                )),
+            ));
+        }
+        let v = ast
+            .eval(&|s| self.values.get(s).copied())
+            .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?;
+        if !v.is_finite() {
+            return Err(self.problem.error(
+                key,
+                n.span.clone(),
+                format!("`{n}` evaluates to {v}, not a finite number"),
+                None,
+            ));
+        }
+        Ok(v)
+    }
+
+    /// Evaluates a list; with `len`, its length must be exactly that.
+    pub fn vec(&self, v: &NumVec, key: &str, len: Option<usize>) -> Result<Vec<f64>, InputError> {
+        if let Some(n) = len {
+            if v.get_ref().len() != n {
+                return Err(self.problem.error(
+                    key,
+                    v.span(),
+                    format!("has {} entries, expected {n}", v.get_ref().len()),
+                    Some(format!("give {n} values, one per entry")),
+                ));
+            }
+        }
+        v.get_ref()
+            .iter()
+            .enumerate()
+            .map(|(i, n)| self.num(n, &format!("{key}[{i}]")))
+            .collect()
+    }
+
+    /// Evaluates an n×n matrix given in full, by its diagonal, or as a scalar times I.
+    pub fn square(&self, m: &MatOrDiag, key: &str, n: usize) -> Result<Vec<Vec<f64>>, InputError> {
+        let mut out = vec![vec![0.0; n]; n];
+        match m {
+            MatOrDiag::Scalar(x) => {
+                let v = self.num(x, key)?;
+                (0..n).for_each(|i| out[i][i] = v);
+            }
+            MatOrDiag::Diagonal(d, span) => {
+                if d.len() != n {
+                    return Err(self.problem.error(
+                        key,
+                        span.clone(),
+                        format!("has {} diagonal entries, expected {n}", d.len()),
+                        Some(format!("give a scalar, {n} diagonal entries or {n} rows")),
+                    ));
+                }
+                for (i, x) in d.iter().enumerate() {
+                    out[i][i] = self.num(x, &format!("{key}[{i}]"))?;
+                }
+            }
+            MatOrDiag::Full(rows, span) => {
+                if rows.len() != n || rows.iter().any(|r| r.len() != n) {
+                    return Err(self.problem.error(
+                        key,
+                        span.clone(),
+                        format!("must be {n}×{n}"),
+                        Some(format!("give {n} rows of {n} values")),
+                    ));
+                }
+                for (i, r) in rows.iter().enumerate() {
+                    for (j, x) in r.iter().enumerate() {
+                        out[i][j] = self.num(x, &format!("{key}[{i}][{j}]"))?;
+                    }
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_and_column_are_one_based() {
+        assert_eq!(line_col("ab\ncd", 0), (1, 1));
+        assert_eq!(line_col("ab\ncd", 4), (2, 2));
+    }
+
+    #[test]
+    fn unknown_top_level_key_is_named() {
+        let e = parse_str("x.toml", "solver = \"redundancy\"\nsolvr = 1\n").unwrap_err();
+        assert_eq!(e.key, "solvr");
+        assert_eq!(e.position, Some((2, 1)));
+    }
+
+    #[test]
+    fn symbol_values_resolve_in_order() {
+        let p = parse_str(
+            "x.toml",
+            "solver = \"redundancy\"\n[symbols]\nl = { value = \"2*h\" }\nh = { value = 0.5 }\nm = \"mass\"\n",
+        )
+        .unwrap();
+        let env = Env::new(&p, &|_| 3.0).unwrap();
+        assert_eq!(env.values["l"], 1.0);
+        assert_eq!(env.values["m"], 3.0);
+        assert_eq!(p.free_symbols(), vec!["m"]);
+    }
+}

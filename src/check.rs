@@ -1,0 +1,431 @@
+//! `--check`: compares a report with expected values (a problem file's `[expect]`
+//! block, or a separate answers file), one row per expectation.
+//!
+//! An expectation is `path = value` or `path = { value = ..., factor = "m*l",
+//! tolerance = 1e-3, note = "..." }`, where `path` is a report item's `section.key`
+//! (nested TOML tables spell the same path: `[expect.kinematics] J = ...`). Numbers
+//! match within an absolute tolerance (`tolerance`, default 1e-4, since official
+//! solutions print four decimals); expressions match when they agree at random values of
+//! their symbols (relative 1e-9); text matches ignoring case and surrounding space.
+
+use crate::error::InputError;
+use crate::problem::expr;
+use crate::report::{format, Factor, Report, Value};
+use std::collections::{BTreeMap, BTreeSet};
+
+/// Default absolute tolerance for numbers.
+pub const DEFAULT_TOLERANCE: f64 = 1e-4;
+/// Relative tolerance for expression equality at random points.
+pub const EXPRESSION_TOLERANCE: f64 = 1e-9;
+
+/// One expected result.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Expectation {
+    pub path: String,
+    pub value: toml::Value,
+    pub factor: Option<Factor>,
+    pub tolerance: f64,
+    pub note: Option<String>,
+}
+
+/// The outcome of one expectation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckRow {
+    pub path: String,
+    pub expected: String,
+    pub computed: String,
+    /// Largest absolute difference, for numbers.
+    pub difference: Option<f64>,
+    pub pass: bool,
+    /// Why it failed, or what was not compared.
+    pub note: Option<String>,
+}
+
+/// Reads an `[expect]` table (or an answers file's top level) into expectations.
+pub fn expectations(table: &toml::Table, file: &str) -> Result<Vec<Expectation>, InputError> {
+    let err = |key: &str, message: String| InputError {
+        file: file.into(),
+        key: key.into(),
+        position: None,
+        message,
+        hint: Some("see the README, section `[expect]`".into()),
+    };
+    let mut tolerance = DEFAULT_TOLERANCE;
+    if let Some(t) = table.get("tolerance") {
+        tolerance = as_f64(t).ok_or_else(|| err("expect.tolerance", "must be a number".into()))?;
+    }
+    let mut out = Vec::new();
+    flatten(table, "", tolerance, &mut out, &err)?;
+    Ok(out)
+}
+
+fn as_f64(v: &toml::Value) -> Option<f64> {
+    match v {
+        toml::Value::Float(x) => Some(*x),
+        toml::Value::Integer(i) => Some(*i as f64),
+        toml::Value::String(s) => expr::parse(s).ok()?.eval(&|_| None).ok(),
+        _ => None,
+    }
+}
+
+type ErrFn<'a> = dyn Fn(&str, String) -> InputError + 'a;
+
+fn flatten(
+    t: &toml::Table,
+    prefix: &str,
+    tolerance: f64,
+    out: &mut Vec<Expectation>,
+    err: &ErrFn,
+) -> Result<(), InputError> {
+    for (k, v) in t {
+        if prefix.is_empty() && k == "tolerance" {
+            continue;
+        }
+        let path = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match v {
+            toml::Value::Table(inner) if inner.contains_key("value") => {
+                let mut e = Expectation {
+                    path: path.clone(),
+                    value: inner["value"].clone(),
+                    factor: None,
+                    tolerance,
+                    note: None,
+                };
+                for (ik, iv) in inner {
+                    match (ik.as_str(), iv) {
+                        ("value", _) => {}
+                        ("factor", toml::Value::String(s)) => {
+                            e.factor = Some(
+                                Factor::parse(s)
+                                    .map_err(|m| err(&format!("expect.{path}.factor"), m))?,
+                            )
+                        }
+                        ("tolerance", x) => {
+                            e.tolerance = as_f64(x).ok_or_else(|| {
+                                err(&format!("expect.{path}.tolerance"), "must be a number".into())
+                            })?
+                        }
+                        ("note", toml::Value::String(s)) => e.note = Some(s.clone()),
+                        (other, _) => {
+                            return Err(err(
+                                &format!("expect.{path}.{other}"),
+                                format!(
+                                    "unknown key `{other}` in an expectation (known: value, factor, tolerance, note)"
+                                ),
+                            ))
+                        }
+                    }
+                }
+                out.push(e);
+            }
+            toml::Value::Table(inner) => flatten(inner, &path, tolerance, out, err)?,
+            _ => out.push(Expectation {
+                path,
+                value: v.clone(),
+                factor: None,
+                tolerance,
+                note: None,
+            }),
+        }
+    }
+    Ok(())
+}
+
+/// Compares every expectation with the report.
+pub fn check(report: &Report, exps: &[Expectation], digits: usize) -> Vec<CheckRow> {
+    exps.iter().map(|e| check_one(report, e, digits)).collect()
+}
+
+fn short(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+fn check_one(report: &Report, e: &Expectation, digits: usize) -> CheckRow {
+    let mut row = CheckRow {
+        path: e.path.clone(),
+        expected: short(&e.value),
+        computed: String::new(),
+        difference: None,
+        pass: false,
+        note: None,
+    };
+    let Some(item) = report.item(&e.path) else {
+        row.computed = "—".into();
+        let known: Vec<String> = report.items().map(|(p, _)| p).collect();
+        row.note = Some(format!(
+            "no result `{}` (results: {})",
+            e.path,
+            known.join(", ")
+        ));
+        return row;
+    };
+    if let Some(f) = &e.factor {
+        row.expected = format!("{}{}", format::factor_prefix(f), row.expected);
+    }
+    row.computed = format!(
+        "{}{}",
+        format::factor_prefix(&item.factor),
+        format::value_inline(&item.value, digits.max(6))
+    );
+    let mut notes = Vec::new();
+    let factor_ok = match &e.factor {
+        Some(f) if *f != item.factor => {
+            notes.push(format!(
+                "factor differs: expected {}, computed {}",
+                f.text(),
+                item.factor.text()
+            ));
+            false
+        }
+        None if item.value.is_numeric() && !item.factor.is_one() => {
+            notes.push("factor not checked".into());
+            true
+        }
+        _ => true,
+    };
+    let value_ok = match &item.value {
+        v if v.is_numeric() || matches!(v, Value::Int(_)) => match numbers(&e.value) {
+            Some((shape, xs)) => {
+                let cs = v.numbers();
+                if shape != shape_of(v) {
+                    notes.push(format!(
+                        "shape differs: expected {}, computed {}",
+                        shape_text(&shape),
+                        shape_text(&shape_of(v))
+                    ));
+                    false
+                } else {
+                    let d = xs
+                        .iter()
+                        .zip(&cs)
+                        .map(|(a, b)| (a - b).abs())
+                        .fold(0.0, f64::max);
+                    row.difference = Some(d);
+                    d <= e.tolerance
+                }
+            }
+            None => {
+                notes.push("expected a number or an array of numbers".into());
+                false
+            }
+        },
+        Value::Bool(b) => match &e.value {
+            toml::Value::Boolean(x) => x == b,
+            _ => {
+                notes.push("expected true or false".into());
+                false
+            }
+        },
+        Value::Text(t) => match &e.value {
+            toml::Value::String(s) => s.trim().eq_ignore_ascii_case(t.trim()),
+            _ => {
+                notes.push("expected a string".into());
+                false
+            }
+        },
+        Value::Expr(x) => expr_equal(&e.value, &x.infix, &mut notes),
+        Value::ExprVector(v) => match &e.value {
+            toml::Value::Array(a) if a.len() == v.len() => a
+                .iter()
+                .zip(v)
+                .all(|(ev, x)| expr_equal(ev, &x.infix, &mut notes)),
+            _ => {
+                notes.push(format!("expected an array of {} expressions", v.len()));
+                false
+            }
+        },
+        Value::ExprMatrix(m) => {
+            let flat: Vec<&str> = m.iter().flatten().map(|x| x.infix.as_str()).collect();
+            match &e.value {
+                toml::Value::Array(rows)
+                    if rows.len() == m.len()
+                        && rows
+                            .iter()
+                            .zip(m)
+                            .all(|(r, mr)| r.as_array().is_some_and(|r| r.len() == mr.len())) =>
+                {
+                    let exp: Vec<&toml::Value> = rows
+                        .iter()
+                        .flat_map(|r| r.as_array().expect("checked above"))
+                        .collect();
+                    exp.iter()
+                        .zip(flat)
+                        .all(|(ev, x)| expr_equal(ev, x, &mut notes))
+                }
+                _ => {
+                    notes.push("expected a matrix of expressions of the same shape".into());
+                    false
+                }
+            }
+        }
+        _ => false,
+    };
+    row.pass = factor_ok && value_ok;
+    if let Some(n) = &e.note {
+        notes.push(n.clone());
+    }
+    if !notes.is_empty() {
+        row.note = Some(notes.join("; "));
+    }
+    row
+}
+
+fn shape_of(v: &Value) -> Vec<usize> {
+    match v {
+        Value::Scalar(_) | Value::Int(_) => vec![],
+        Value::Vector(x) => vec![x.len()],
+        Value::Matrix(m) => vec![m.len(), m.first().map_or(0, Vec::len)],
+        _ => vec![0],
+    }
+}
+
+fn shape_text(s: &[usize]) -> String {
+    match s.len() {
+        0 => "a scalar".into(),
+        1 => format!("a {}-vector", s[0]),
+        _ => format!("a {}×{} matrix", s[0], s[1]),
+    }
+}
+
+/// Flattens an expected numeric value into (shape, numbers); strings are evaluated as
+/// constant expressions (`"sqrt(2)/2"`).
+fn numbers(v: &toml::Value) -> Option<(Vec<usize>, Vec<f64>)> {
+    match v {
+        toml::Value::Array(a) => {
+            if a.iter().all(|x| x.is_array()) && !a.is_empty() {
+                let rows: Vec<(Vec<usize>, Vec<f64>)> =
+                    a.iter().map(numbers).collect::<Option<_>>()?;
+                let cols = rows[0].0.clone();
+                if cols.len() != 1 || rows.iter().any(|r| r.0 != cols) {
+                    return None;
+                }
+                Some((
+                    vec![a.len(), cols[0]],
+                    rows.into_iter().flat_map(|r| r.1).collect(),
+                ))
+            } else {
+                let xs: Vec<f64> = a.iter().map(as_f64).collect::<Option<_>>()?;
+                Some((vec![xs.len()], xs))
+            }
+        }
+        other => as_f64(other).map(|x| (vec![], vec![x])),
+    }
+}
+
+/// Expression equality at random points: both sides evaluated with the same random
+/// values (in [0.6, 1.6]) for every symbol either uses, five times.
+fn expr_equal(expected: &toml::Value, computed_infix: &str, notes: &mut Vec<String>) -> bool {
+    let exp_text = match expected {
+        toml::Value::String(s) => s.clone(),
+        toml::Value::Integer(i) => i.to_string(),
+        toml::Value::Float(x) => format!("{x:?}"),
+        _ => {
+            notes.push("expected an expression string".into());
+            return false;
+        }
+    };
+    let (a, b) = match (expr::parse(&exp_text), expr::parse(computed_infix)) {
+        (Ok(a), Ok(b)) => (a, b),
+        (Err(e), _) => {
+            notes.push(format!("cannot read the expected `{exp_text}`: {e}"));
+            return false;
+        }
+        (_, Err(e)) => {
+            notes.push(format!(
+                "internal: cannot read the computed expression: {e}"
+            ));
+            return false;
+        }
+    };
+    let names: BTreeSet<String> = a.symbols().union(&b.symbols()).cloned().collect();
+    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+    for _ in 0..5 {
+        let values: BTreeMap<&str, f64> = names
+            .iter()
+            .map(|n| {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                (n.as_str(), 0.6 + (seed % 10_000) as f64 / 10_000.0)
+            })
+            .collect();
+        let look = |s: &str| values.get(s).copied();
+        match (a.eval(&look), b.eval(&look)) {
+            (Ok(x), Ok(y)) => {
+                if (x - y).abs() > EXPRESSION_TOLERANCE * (1.0 + x.abs().max(y.abs())) {
+                    notes.push(format!("`{exp_text}` differs from `{computed_infix}`"));
+                    return false;
+                }
+            }
+            _ => {
+                notes.push(format!("cannot evaluate `{exp_text}`"));
+                return false;
+            }
+        }
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::Section;
+
+    fn report() -> Report {
+        let mut s = Section::new("kin", "Kinematics");
+        s.push(
+            "J",
+            "J",
+            Value::Matrix(vec![vec![1.0, 2.0], vec![3.0, 4.0]]),
+        )
+        .factor = Factor::parse("l").unwrap();
+        s.push("ok", "ok", Value::Bool(true));
+        s.push(
+            "e",
+            "e",
+            Value::Expr(crate::report::Expression {
+                text: "c1".into(),
+                infix: "cos(q1)^2".into(),
+                latex: String::new(),
+            }),
+        );
+        Report {
+            sections: vec![s],
+            ..Default::default()
+        }
+    }
+
+    fn run(toml_text: &str) -> Vec<CheckRow> {
+        let t: toml::Table = toml::from_str(toml_text).unwrap();
+        check(&report(), &expectations(&t, "x").unwrap(), 4)
+    }
+
+    #[test]
+    fn numbers_factors_and_tolerance() {
+        let rows = run("[kin]\nJ = { factor = \"l\", value = [[1.00004, 2], [3, 4]] }\n");
+        assert!(rows[0].pass, "{rows:?}");
+        let rows = run("[kin]\nJ = { factor = \"m\", value = [[1, 2], [3, 4]] }\n");
+        assert!(!rows[0].pass);
+        let rows = run("tolerance = 1e-6\n[kin]\nJ = [[1.00004, 2], [3, 4]]\n");
+        assert!(!rows[0].pass);
+        let rows = run("kin.J = [1, 2, 3, 4]\n");
+        assert!(!rows[0].pass);
+        assert!(rows[0].note.as_ref().unwrap().contains("shape"));
+    }
+
+    #[test]
+    fn booleans_expressions_and_missing() {
+        let rows = run("kin.ok = true\nkin.e = \"1 - sin(q1)^2\"\nkin.nothing = 1\n");
+        assert!(rows[0].pass && rows[1].pass);
+        assert!(!rows[2].pass);
+        let rows = run("kin.e = \"sin(q1)^2\"\n");
+        assert!(!rows[0].pass);
+    }
+}

@@ -1,0 +1,45 @@
+//! The command line: clap structs and nothing else.
+
+use clap::{Parser, ValueEnum};
+use std::path::PathBuf;
+
+/// Solves Robotics 2 exercises from TOML problem files.
+#[derive(Debug, Parser)]
+#[command(name = "solve", version, about, long_about = None)]
+pub struct Cli {
+    /// Problem files (TOML). Each is solved and reported on its own; a bad file is
+    /// reported without stopping the others.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
+
+    /// Digits after the decimal point in text output.
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u8).range(0..=15))]
+    pub digits: u8,
+
+    /// Compare the results with each file's [expect] block (or with --answers); exit 1
+    /// when any expectation fails.
+    #[arg(long)]
+    pub check: bool,
+
+    /// With --check: an answers file (same keys as [expect]) to grade instead of the
+    /// problem's own [expect] block.
+    #[arg(long, requires = "check", value_name = "ANSWERS.toml")]
+    pub answers: Option<PathBuf>,
+}
+
+/// How results are printed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    /// Readable tables (default).
+    Table,
+    /// One JSON document (schema `solve-report/1`).
+    Json,
+    /// Markdown.
+    Markdown,
+    /// LaTeX display equations.
+    Latex,
+}

@@ -1,0 +1,316 @@
+//! `[robot]`: a planar chain or a DH table, validated and compiled into a
+//! [`RobotModel`](crate::model::RobotModel).
+
+use super::value::{MatOrDiag, Name, Num, NumOrVec, NumVec};
+use super::Env;
+use crate::error::InputError;
+use crate::model::build::{self, DhConvention, DhLink, PlanarLink};
+use crate::model::{JointKind, RobotModel};
+use nalgebra::{Matrix3, SymmetricEigen, Vector2, Vector3};
+use serde::Deserialize;
+use toml::Spanned;
+
+/// `[robot]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSection {
+    /// `planar` or `dh`.
+    #[serde(rename = "type")]
+    pub kind: Name,
+    /// Gravitational acceleration in the base frame [m/s²]: 2 entries (planar), 3 (dh).
+    pub gravity: NumVec,
+    /// DH convention: `standard` (default) or `modified`.
+    pub convention: Option<Name>,
+    /// End-effector point in the last DH frame [m] (default: its origin).
+    pub tool: Option<NumVec>,
+    pub links: Spanned<Vec<Spanned<LinkSpec>>>,
+}
+
+/// One link. Planar keys: `length`, `angle`; DH keys: `a`, `alpha`, `d`, `theta`.
+/// Both: `joint`, `mass`, `com`, `inertia`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkSpec {
+    /// `R` (revolute) or `P` (prismatic).
+    pub joint: Name,
+    pub length: Option<Num>,
+    pub angle: Option<Num>,
+    pub a: Option<Num>,
+    pub alpha: Option<Num>,
+    pub d: Option<Num>,
+    pub theta: Option<Num>,
+    /// Mass [kg]; 0 when omitted.
+    pub mass: Option<Num>,
+    /// Centre of mass: planar: distance along the link or a 2-vector in the link frame;
+    /// DH: a 3-vector in frame i [m].
+    pub com: Option<NumOrVec>,
+    /// Barycentric inertia: planar: the scalar I_zz; DH: 3×3, its diagonal, or a scalar
+    /// times I [kg·m²].
+    pub inertia: Option<MatOrDiag>,
+}
+
+/// Compiles the section into a model, checking every value.
+pub fn build(env: &Env, r: &RobotSection) -> Result<RobotModel, InputError> {
+    let p = env.problem;
+    let links = r.links.get_ref();
+    if links.is_empty() {
+        return Err(p.error(
+            "robot.links",
+            r.links.span(),
+            "the robot has no links",
+            Some("list one inline table per link, e.g. { joint = \"R\", length = 1 }".into()),
+        ));
+    }
+    let kinds = links
+        .iter()
+        .enumerate()
+        .map(|(i, l)| joint_kind(env, &l.get_ref().joint, i))
+        .collect::<Result<Vec<_>, _>>()?;
+    match r.kind.get_ref().as_str() {
+        "planar" => {
+            let g = env.vec(&r.gravity, "robot.gravity", Some(2))?;
+            if let Some(c) = &r.convention {
+                return Err(p.error(
+                    "robot.convention",
+                    c.span(),
+                    "a planar chain has no DH convention",
+                    Some("remove `convention`, or use type = \"dh\"".into()),
+                ));
+            }
+            if let Some(t) = &r.tool {
+                return Err(p.error(
+                    "robot.tool",
+                    t.span(),
+                    "a planar chain ends at the tip of its last link",
+                    Some("set the last link's `length` instead".into()),
+                ));
+            }
+            let mut out = Vec::new();
+            for (i, (l, kind)) in links.iter().zip(&kinds).enumerate() {
+                out.push(planar_link(env, l, *kind, i)?);
+            }
+            Ok(build::planar(&out, Vector2::new(g[0], g[1])))
+        }
+        "dh" => {
+            let g = env.vec(&r.gravity, "robot.gravity", Some(3))?;
+            let convention = match r.convention.as_ref().map(|c| c.get_ref().as_str()) {
+                None | Some("standard") => DhConvention::Standard,
+                Some("modified") => DhConvention::Modified,
+                Some(other) => {
+                    let c = r.convention.as_ref().expect("matched Some");
+                    return Err(p.error(
+                        "robot.convention",
+                        c.span(),
+                        format!("unknown DH convention `{other}`"),
+                        Some("use \"standard\" or \"modified\"".into()),
+                    ));
+                }
+            };
+            let tool = match &r.tool {
+                Some(t) => env.vec(t, "robot.tool", Some(3))?,
+                None => vec![0.0; 3],
+            };
+            let mut out = Vec::new();
+            for (i, (l, kind)) in links.iter().zip(&kinds).enumerate() {
+                out.push(dh_link(env, l, *kind, i)?);
+            }
+            Ok(build::dh(
+                &out,
+                convention,
+                Vector3::new(g[0], g[1], g[2]),
+                Vector3::new(tool[0], tool[1], tool[2]),
+            ))
+        }
+        other => Err(p.error(
+            "robot.type",
+            r.kind.span(),
+            format!("unknown robot type `{other}`"),
+            Some("use \"planar\" (a chain in the x–y plane) or \"dh\" (a DH table)".into()),
+        )),
+    }
+}
+
+fn joint_kind(env: &Env, j: &Name, i: usize) -> Result<JointKind, InputError> {
+    match j.get_ref().as_str() {
+        "R" | "r" | "revolute" => Ok(JointKind::Revolute),
+        "P" | "p" | "prismatic" => Ok(JointKind::Prismatic),
+        other => Err(env.problem.error(
+            &format!("robot.links[{i}].joint"),
+            j.span(),
+            format!("unknown joint type `{other}`"),
+            Some("use \"R\" (revolute) or \"P\" (prismatic)".into()),
+        )),
+    }
+}
+
+fn opt(env: &Env, n: &Option<Num>, key: &str) -> Result<f64, InputError> {
+    n.as_ref().map_or(Ok(0.0), |n| env.num(n, key))
+}
+
+fn non_negative(env: &Env, n: &Option<Num>, key: &str, what: &str) -> Result<f64, InputError> {
+    let v = opt(env, n, key)?;
+    if v < 0.0 {
+        let n = n.as_ref().expect("a negative value was given");
+        return Err(env.problem.error(
+            key,
+            n.span.clone(),
+            format!("{what} must be ≥ 0, got {v}"),
+            Some(format!("give a non-negative {what}")),
+        ));
+    }
+    Ok(v)
+}
+
+fn misplaced(
+    env: &Env,
+    n: &Option<Num>,
+    key: &str,
+    robot: &str,
+    use_: &str,
+) -> Result<(), InputError> {
+    match n {
+        Some(n) => Err(env.problem.error(
+            key,
+            n.span.clone(),
+            format!(
+                "a {robot} link has no `{}`",
+                key.rsplit('.').next().unwrap_or(key)
+            ),
+            Some(use_.into()),
+        )),
+        None => Ok(()),
+    }
+}
+
+fn planar_link(
+    env: &Env,
+    l: &Spanned<LinkSpec>,
+    kind: JointKind,
+    i: usize,
+) -> Result<PlanarLink, InputError> {
+    let k = |name: &str| format!("robot.links[{i}].{name}");
+    let s = l.get_ref();
+    let dh_hint = "planar links take `length` and `angle`; use type = \"dh\" for a DH table";
+    misplaced(env, &s.a, &k("a"), "planar", dh_hint)?;
+    misplaced(env, &s.alpha, &k("alpha"), "planar", dh_hint)?;
+    misplaced(env, &s.d, &k("d"), "planar", dh_hint)?;
+    misplaced(env, &s.theta, &k("theta"), "planar", dh_hint)?;
+    let length = non_negative(env, &s.length, &k("length"), "length")?;
+    let mass = non_negative(env, &s.mass, &k("mass"), "mass")?;
+    let com = match &s.com {
+        None => Vector2::zeros(),
+        Some(NumOrVec::One(n)) => Vector2::new(env.num(n, &k("com"))?, 0.0),
+        Some(NumOrVec::Many(v, span)) => {
+            if v.len() != 2 {
+                return Err(env.problem.error(
+                    &k("com"),
+                    span.clone(),
+                    format!("has {} entries, expected 2", v.len()),
+                    Some("give the distance along the link, or [along, across]".into()),
+                ));
+            }
+            Vector2::new(env.num(&v[0], &k("com[0]"))?, env.num(&v[1], &k("com[1]"))?)
+        }
+    };
+    let inertia = match &s.inertia {
+        None => 0.0,
+        Some(MatOrDiag::Scalar(n)) => {
+            let v = env.num(n, &k("inertia"))?;
+            if v < 0.0 {
+                return Err(env.problem.error(
+                    &k("inertia"),
+                    n.span.clone(),
+                    format!("inertia must be ≥ 0, got {v}"),
+                    Some("give the barycentric moment of inertia about z".into()),
+                ));
+            }
+            v
+        }
+        Some(m) => {
+            return Err(env.problem.error(
+                &k("inertia"),
+                m.span(),
+                "a planar link takes one inertia value (about the z axis)",
+                Some("write e.g. inertia = \"m*l^2/12\"".into()),
+            ))
+        }
+    };
+    Ok(PlanarLink {
+        kind,
+        length,
+        angle: opt(env, &s.angle, &k("angle"))?,
+        mass,
+        com,
+        inertia,
+    })
+}
+
+fn dh_link(
+    env: &Env,
+    l: &Spanned<LinkSpec>,
+    kind: JointKind,
+    i: usize,
+) -> Result<DhLink, InputError> {
+    let k = |name: &str| format!("robot.links[{i}].{name}");
+    let s = l.get_ref();
+    let hint = "DH links take `a`, `alpha`, `d`, `theta`; use type = \"planar\" for a planar chain";
+    misplaced(env, &s.length, &k("length"), "DH", hint)?;
+    misplaced(env, &s.angle, &k("angle"), "DH", hint)?;
+    let mass = non_negative(env, &s.mass, &k("mass"), "mass")?;
+    let com = match &s.com {
+        None => Vector3::zeros(),
+        Some(NumOrVec::Many(v, _)) if v.len() == 3 => Vector3::new(
+            env.num(&v[0], &k("com[0]"))?,
+            env.num(&v[1], &k("com[1]"))?,
+            env.num(&v[2], &k("com[2]"))?,
+        ),
+        Some(c) => {
+            return Err(env.problem.error(
+                &k("com"),
+                c.span(),
+                "a DH link's centre of mass is a 3-vector in frame i",
+                Some("write e.g. com = [-0.25, 0, 0]".into()),
+            ))
+        }
+    };
+    let inertia = match &s.inertia {
+        None => Matrix3::zeros(),
+        Some(m) => {
+            let rows = env.square(m, &k("inertia"), 3)?;
+            let i3 = Matrix3::from_fn(|r, c| rows[r][c]);
+            let asym = (i3 - i3.transpose()).abs().max();
+            let scale = i3.abs().max().max(1e-300);
+            if asym > 1e-9 * scale {
+                return Err(env.problem.error(
+                    &k("inertia"),
+                    m.span(),
+                    "the inertia matrix is not symmetric",
+                    Some("give I_xy = I_yx, I_xz = I_zx, I_yz = I_zy".into()),
+                ));
+            }
+            let eig = SymmetricEigen::new(i3).eigenvalues;
+            let min = eig.min();
+            if min < -1e-12 * scale {
+                return Err(env.problem.error(
+                    &k("inertia"),
+                    m.span(),
+                    format!(
+                        "the inertia matrix is not positive semi-definite (eigenvalue {min:.6})"
+                    ),
+                    Some("check the signs of the products of inertia".into()),
+                ));
+            }
+            i3
+        }
+    };
+    Ok(DhLink {
+        kind,
+        a: opt(env, &s.a, &k("a"))?,
+        alpha: opt(env, &s.alpha, &k("alpha"))?,
+        d: opt(env, &s.d, &k("d"))?,
+        theta: opt(env, &s.theta, &k("theta"))?,
+        mass,
+        com,
+        inertia,
+    })
+}

@@ -1,0 +1,120 @@
+//! Number formatting, in exactly one place: precision, negative zero, factors, units.
+//! Every text renderer goes through these functions so that outputs stay byte-stable.
+
+use super::{Cell, Factor, Item, Value};
+
+/// Fixed-point with `digits` decimals; `-0.0000` prints as `0.0000`; non-finite values
+/// print as `inf`, `-inf`, `NaN`.
+pub fn num(x: f64, digits: usize) -> String {
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    let s = format!("{:.*}", digits, x);
+    if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
+        s[1..].to_string()
+    } else {
+        s
+    }
+}
+
+/// `(a, b, c)`.
+pub fn vector(v: &[f64], digits: usize) -> String {
+    let parts: Vec<String> = v.iter().map(|x| num(*x, digits)).collect();
+    format!("({})", parts.join(", "))
+}
+
+/// `[[a, b], [c, d]]` on one line.
+pub fn matrix_inline(m: &[Vec<f64>], digits: usize) -> String {
+    let rows: Vec<String> = m
+        .iter()
+        .map(|r| {
+            let c: Vec<String> = r.iter().map(|x| num(*x, digits)).collect();
+            format!("[{}]", c.join(", "))
+        })
+        .collect();
+    format!("[{}]", rows.join(", "))
+}
+
+/// The prefix a factor puts before numbers: `m·l² · `, `(1/l) · `, or nothing.
+pub fn factor_prefix(f: &Factor) -> String {
+    match f {
+        Factor::NotMonomial => String::new(),
+        _ if f.is_one() => String::new(),
+        Factor::Monomial(_) => {
+            let t = f.text();
+            if t.contains('/') {
+                format!("({t}) · ")
+            } else {
+                format!("{t} · ")
+            }
+        }
+    }
+}
+
+/// ` [N·m]` or nothing.
+pub fn unit_suffix(item: &Item) -> String {
+    item.unit
+        .as_ref()
+        .map_or(String::new(), |u| format!(" [{u}]"))
+}
+
+/// A value on one line (scalars, vectors, inline matrices, text).
+pub fn value_inline(v: &Value, digits: usize) -> String {
+    match v {
+        Value::Scalar(x) => num(*x, digits),
+        Value::Vector(x) => vector(x, digits),
+        Value::Matrix(m) => matrix_inline(m, digits),
+        Value::Int(i) => i.to_string(),
+        Value::Bool(b) => if *b { "yes" } else { "no" }.to_string(),
+        Value::Text(t) => t.clone(),
+        Value::Expr(e) => e.text.clone(),
+        Value::ExprVector(v) => format!(
+            "({})",
+            v.iter()
+                .map(|e| e.text.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        Value::ExprMatrix(m) => format!(
+            "[{}]",
+            m.iter()
+                .map(|r| format!(
+                    "[{}]",
+                    r.iter()
+                        .map(|e| e.text.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+/// A table cell as text.
+pub fn cell(c: &Cell, digits: usize) -> String {
+    match c {
+        Cell::Num(x) => num(*x, digits),
+        Cell::Text(t) => t.clone(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn negative_zero_is_zero() {
+        assert_eq!(num(-0.00001, 4), "0.0000");
+        assert_eq!(num(-0.0, 2), "0.00");
+        assert_eq!(num(-0.12346, 4), "-0.1235");
+        assert_eq!(num(f64::INFINITY, 4), "inf");
+    }
+
+    #[test]
+    fn factor_prefixes() {
+        assert_eq!(factor_prefix(&Factor::parse("m*l^2").unwrap()), "m·l² · ");
+        assert_eq!(factor_prefix(&Factor::parse("1/l").unwrap()), "(1/l) · ");
+        assert_eq!(factor_prefix(&Factor::one()), "");
+    }
+}

@@ -1,0 +1,203 @@
+//! The `Report`: what a solver found, as plain data (sections of matrices, vectors,
+//! scalars, expressions and tables, with parametric factors, units and notes). Solvers
+//! build it; the renderers in this module's children print it; `check` compares it with
+//! expected values. Nothing here computes robotics.
+
+pub mod factor;
+pub mod format;
+pub mod json;
+pub mod latex;
+pub mod markdown;
+pub mod table;
+
+pub use factor::Factor;
+
+/// A solver's whole answer for one problem file.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Report {
+    pub title: String,
+    pub solver: String,
+    /// The problem file.
+    pub file: String,
+    /// Free symbols the results are parametric in (e.g. `l`, `m`).
+    pub symbols: Vec<String>,
+    pub sections: Vec<Section>,
+    /// Notes on assumptions and method, printed at the end.
+    pub notes: Vec<String>,
+}
+
+/// A group of results, in the order of the official solution's steps.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Section {
+    /// Stable identifier, the first part of every item path (`kinematics`, ...).
+    pub id: String,
+    pub title: String,
+    pub items: Vec<Item>,
+    pub tables: Vec<Table>,
+    pub notes: Vec<String>,
+}
+
+/// One named result.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Item {
+    /// Key inside the section (`J`, `tau`); the item's path is `section.key`.
+    pub key: String,
+    /// How the course writes it (`J(q̄)`, `τ_A`).
+    pub label: String,
+    pub value: Value,
+    /// Parametric factor multiplying the numbers (e.g. m·l²).
+    pub factor: Factor,
+    /// Unit of the numbers after the factor is applied, e.g. `N·m`.
+    pub unit: Option<String>,
+}
+
+/// An exact expression, printed three ways by the symbolic core.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Expression {
+    /// Course notation: `a1 + 2 m4 dc4 c24`.
+    pub text: String,
+    /// Plain infix that SymPy's `parse_expr` reads back: `a1 + 2*m4*dc4*cos(q2 + q4)`.
+    pub infix: String,
+    pub latex: String,
+}
+
+/// The value of an item.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Value {
+    Scalar(f64),
+    Vector(Vec<f64>),
+    /// Row-major.
+    Matrix(Vec<Vec<f64>>),
+    Int(i64),
+    Bool(bool),
+    Text(String),
+    Expr(Expression),
+    ExprVector(Vec<Expression>),
+    ExprMatrix(Vec<Vec<Expression>>),
+}
+
+impl Value {
+    /// The value's kind as JSON and `--check` name it.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Value::Scalar(_) => "scalar",
+            Value::Vector(_) => "vector",
+            Value::Matrix(_) => "matrix",
+            Value::Int(_) => "integer",
+            Value::Bool(_) => "boolean",
+            Value::Text(_) => "text",
+            Value::Expr(_) => "expression",
+            Value::ExprVector(_) => "expression_vector",
+            Value::ExprMatrix(_) => "expression_matrix",
+        }
+    }
+
+    /// All numbers of a numeric value, flattened row-major (empty otherwise).
+    pub fn numbers(&self) -> Vec<f64> {
+        match self {
+            Value::Scalar(x) => vec![*x],
+            Value::Vector(v) => v.clone(),
+            Value::Matrix(m) => m.iter().flatten().copied().collect(),
+            Value::Int(i) => vec![*i as f64],
+            _ => Vec::new(),
+        }
+    }
+
+    /// Rebuilds a numeric value of the same shape from flattened numbers.
+    pub fn with_numbers(&self, xs: &[f64]) -> Value {
+        match self {
+            Value::Scalar(_) => Value::Scalar(xs[0]),
+            Value::Vector(_) => Value::Vector(xs.to_vec()),
+            Value::Matrix(m) => {
+                let cols = m.first().map_or(0, Vec::len);
+                Value::Matrix(xs.chunks(cols.max(1)).map(<[f64]>::to_vec).collect())
+            }
+            other => other.clone(),
+        }
+    }
+
+    /// Whether the value carries floating-point numbers (and so may take a factor).
+    pub fn is_numeric(&self) -> bool {
+        matches!(self, Value::Scalar(_) | Value::Vector(_) | Value::Matrix(_))
+    }
+}
+
+/// A table of rows (comparisons, time series, iterations).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Table {
+    pub id: String,
+    pub title: String,
+    pub columns: Vec<String>,
+    pub rows: Vec<Vec<Cell>>,
+}
+
+/// A table cell.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Cell {
+    Num(f64),
+    Text(String),
+}
+
+impl Report {
+    /// Finds an item by its path `section.key`.
+    pub fn item(&self, path: &str) -> Option<&Item> {
+        let (sec, key) = path.split_once('.')?;
+        self.sections
+            .iter()
+            .find(|s| s.id == sec)?
+            .items
+            .iter()
+            .find(|i| i.key == key)
+    }
+
+    /// Every item with its path.
+    pub fn items(&self) -> impl Iterator<Item = (String, &Item)> {
+        self.sections.iter().flat_map(|s| {
+            s.items
+                .iter()
+                .map(move |i| (format!("{}.{}", s.id, i.key), i))
+        })
+    }
+}
+
+impl Section {
+    pub fn new(id: &str, title: &str) -> Self {
+        Section {
+            id: id.into(),
+            title: title.into(),
+            ..Default::default()
+        }
+    }
+
+    /// Adds an item without factor or unit.
+    pub fn push(&mut self, key: &str, label: &str, value: Value) -> &mut Item {
+        self.items.push(Item {
+            key: key.into(),
+            label: label.into(),
+            value,
+            factor: Factor::one(),
+            unit: None,
+        });
+        self.items.last_mut().expect("just pushed")
+    }
+}
+
+impl Item {
+    pub fn unit(&mut self, u: &str) -> &mut Self {
+        self.unit = Some(u.into());
+        self
+    }
+}
+
+/// Options shared by every renderer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RenderOptions {
+    /// Digits after the decimal point in tables and text.
+    pub digits: usize,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions { digits: 4 }
+    }
+}
