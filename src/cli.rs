@@ -29,6 +29,15 @@ pub struct Cli {
     /// problem's own [expect] block.
     #[arg(long, requires = "check", value_name = "ANSWERS.toml")]
     pub answers: Option<PathBuf>,
+
+    /// Also write SVG plots of the time profiles into DIR (created if needed), one file
+    /// per plot, named `<problem>_<plot>.svg`.
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
+
+    /// Also write the time series as CSV to FILE (one problem file only).
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
 }
 
 /// How results are printed.

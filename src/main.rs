@@ -43,9 +43,15 @@ fn main() -> ExitCode {
         },
         None => None,
     };
+    if cli.csv.is_some() && cli.files.len() > 1 {
+        eprintln!("error: --csv writes one file: give a single problem file");
+        return ExitCode::from(2);
+    }
     let mut outcomes = Vec::new();
     for file in &cli.files {
-        let outcome = match run_file(file, cli.check, answers.as_ref()) {
+        let outcome = match run_file(file, cli.check, answers.as_ref())
+            .and_then(|(r, rows)| write_outputs(&cli, file, &r).map(|()| (r, rows)))
+        {
             Ok((r, rows)) => Outcome::Solved(Box::new(r), rows),
             Err(e) => Outcome::Failed(format!("{e:#}")),
         };
@@ -57,6 +63,40 @@ fn main() -> ExitCode {
         _ => print_text(&outcomes, cli.format, &opts, cli.check),
     }
     ExitCode::from(status)
+}
+
+/// Writes the files `--plot` and `--csv` ask for, and nothing else.
+fn write_outputs(cli: &Cli, file: &Path, r: &Report) -> anyhow::Result<()> {
+    use anyhow::Context;
+    if cli.plot.is_none() && cli.csv.is_none() {
+        return Ok(());
+    }
+    if r.series.is_empty() {
+        anyhow::bail!(
+            "{}: solver `{}` produces no time profiles to plot or tabulate",
+            file.display(),
+            r.solver
+        );
+    }
+    if let Some(dir) = &cli.plot {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create the plot folder {}", dir.display()))?;
+        let stem = file
+            .file_stem()
+            .map_or("problem".into(), |s| s.to_string_lossy());
+        for s in &r.series {
+            let path = dir.join(format!("{stem}_{}.svg", s.id));
+            std::fs::write(&path, report::plot::svg(s))
+                .with_context(|| format!("cannot write {}", path.display()))?;
+            eprintln!("wrote {}", path.display());
+        }
+    }
+    if let Some(path) = &cli.csv {
+        std::fs::write(path, report::plot::csv(&r.series))
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
 }
 
 /// Reads an answers file: its top level (or its `[expect]` table) holds the answers.

@@ -186,7 +186,7 @@ pub fn parse_str(file: &str, text: &str) -> Result<Problem, InputError> {
     if let Err(e) = text.parse::<toml::Table>() {
         let mut err = toml_error(file, text, &e);
         err.message = format!("TOML syntax error: {}", err.message);
-        err.hint = Some("see https://toml.io for the syntax; strings need closing quotes".into());
+        err.hint = Some("check the TOML syntax at that line (quotes, brackets, commas)".into());
         return Err(err);
     }
     let doc: ProblemFile = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;

@@ -8,6 +8,7 @@ pub mod format;
 pub mod json;
 pub mod latex;
 pub mod markdown;
+pub mod plot;
 pub mod table;
 
 pub use factor::Factor;
@@ -24,6 +25,29 @@ pub struct Report {
     pub sections: Vec<Section>,
     /// Notes on assumptions and method, printed at the end.
     pub notes: Vec<String>,
+    /// Time profiles for `--plot` (SVG) and `--csv`.
+    pub series: Vec<Series>,
+}
+
+/// One plot: several lines over a common abscissa (usually time).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Series {
+    /// File-name suffix: the plot is written as `<problem>_<id>.svg`.
+    pub id: String,
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub x: Vec<f64>,
+    pub lines: Vec<Line>,
+    /// Horizontal reference lines (bounds such as ±τ_max), drawn dashed.
+    pub bounds: Vec<f64>,
+}
+
+/// One line of a [`Series`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Line {
+    pub label: String,
+    pub y: Vec<f64>,
 }
 
 /// A group of results, in the order of the official solution's steps.
