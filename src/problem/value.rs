@@ -109,19 +109,54 @@ pub enum NumOrVec {
     Many(Vec<Num>, Range<usize>),
 }
 
+/// One element of a list: a scalar or a row (a nested list).
+enum Elem {
+    One(Raw),
+    Row(Vec<Num>),
+}
+
+struct ElemVisitor;
+
+impl<'de> Visitor<'de> for ElemVisitor {
+    type Value = Elem;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a number, an expression string, or a list of them")
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<Elem, E> {
+        Ok(Elem::One(Raw::Number(v as f64)))
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<Elem, E> {
+        Ok(Elem::One(Raw::Number(v as f64)))
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Elem, E> {
+        Ok(Elem::One(Raw::Number(v)))
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<Elem, E> {
+        Ok(Elem::One(Raw::Text(v.to_string())))
+    }
+    fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<Elem, A::Error> {
+        let mut out = Vec::new();
+        while let Some(n) = seq.next_element::<Num>()? {
+            out.push(n);
+        }
+        Ok(Elem::Row(out))
+    }
+}
+
+impl<'de> Deserialize<'de> for Elem {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(ElemVisitor)
+    }
+}
+
 impl<'de> Deserialize<'de> for NumOrVec {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        #[derive(Deserialize)]
-        #[serde(untagged)]
-        enum Either {
-            One(Raw),
-            Many(Vec<Num>),
-        }
-        let s = Spanned::<Either>::deserialize(d)?;
+        let s = Spanned::<Elem>::deserialize(d)?;
         let span = s.span();
         Ok(match s.into_inner() {
-            Either::One(raw) => NumOrVec::One(Num { raw, span }),
-            Either::Many(v) => NumOrVec::Many(v, span),
+            Elem::One(raw) => NumOrVec::One(Num { raw, span }),
+            Elem::Row(v) => NumOrVec::Many(v, span),
         })
     }
 }
@@ -135,7 +170,8 @@ impl NumOrVec {
     }
 }
 
-/// A matrix given as a full list of rows, or by its diagonal only.
+/// A matrix given as a full list of rows, or by its diagonal only, or as a scalar
+/// (times the identity).
 #[derive(Debug, Clone, PartialEq)]
 pub enum MatOrDiag {
     Full(Vec<Vec<Num>>, Range<usize>),
@@ -143,21 +179,81 @@ pub enum MatOrDiag {
     Scalar(Num),
 }
 
+/// The shapes a matrix key accepts, before positions are attached.
+enum Shape {
+    Scalar(Raw),
+    List(Vec<Elem>),
+}
+
+struct ShapeVisitor;
+
+impl<'de> Visitor<'de> for ShapeVisitor {
+    type Value = Shape;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a scalar, a list (the diagonal), or a list of rows")
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<Shape, E> {
+        Ok(Shape::Scalar(Raw::Number(v as f64)))
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<Shape, E> {
+        Ok(Shape::Scalar(Raw::Number(v as f64)))
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Shape, E> {
+        Ok(Shape::Scalar(Raw::Number(v)))
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<Shape, E> {
+        Ok(Shape::Scalar(Raw::Text(v.to_string())))
+    }
+    fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<Shape, A::Error> {
+        let mut out = Vec::new();
+        while let Some(e) = seq.next_element::<Elem>()? {
+            out.push(e);
+        }
+        Ok(Shape::List(out))
+    }
+}
+
+impl<'de> Deserialize<'de> for Shape {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(ShapeVisitor)
+    }
+}
+
 impl<'de> Deserialize<'de> for MatOrDiag {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        #[derive(Deserialize)]
-        #[serde(untagged)]
-        enum Shape {
-            Scalar(Raw),
-            Diagonal(Vec<Num>),
-            Full(Vec<Vec<Num>>),
-        }
         let s = Spanned::<Shape>::deserialize(d)?;
         let span = s.span();
         Ok(match s.into_inner() {
             Shape::Scalar(raw) => MatOrDiag::Scalar(Num { raw, span }),
-            Shape::Diagonal(v) => MatOrDiag::Diagonal(v, span),
-            Shape::Full(m) => MatOrDiag::Full(m, span),
+            Shape::List(elems) => {
+                if elems.iter().all(|e| matches!(e, Elem::One(_))) {
+                    let nums = elems
+                        .into_iter()
+                        .map(|e| match e {
+                            Elem::One(raw) => Num {
+                                raw,
+                                span: span.clone(),
+                            },
+                            Elem::Row(_) => unreachable!("all scalars"),
+                        })
+                        .collect();
+                    MatOrDiag::Diagonal(nums, span)
+                } else if elems.iter().all(|e| matches!(e, Elem::Row(_))) {
+                    let rows = elems
+                        .into_iter()
+                        .map(|e| match e {
+                            Elem::Row(r) => r,
+                            Elem::One(_) => unreachable!("all rows"),
+                        })
+                        .collect();
+                    MatOrDiag::Full(rows, span)
+                } else {
+                    return Err(de::Error::custom(
+                        "a matrix is a list of numbers (its diagonal) or a list of rows, not a mix",
+                    ));
+                }
+            }
         })
     }
 }
@@ -168,5 +264,35 @@ impl MatOrDiag {
             MatOrDiag::Full(_, s) | MatOrDiag::Diagonal(_, s) => s.clone(),
             MatOrDiag::Scalar(n) => n.span.clone(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Deserialize)]
+    struct T {
+        a: MatOrDiag,
+        b: MatOrDiag,
+        c: MatOrDiag,
+        d: NumOrVec,
+        e: NumOrVec,
+    }
+
+    #[test]
+    fn shapes_keep_positions() {
+        let t: T = toml::from_str(
+            "a = [[1, \"x\"], [3, 4]]\nb = [1, 2, 3]\nc = \"m*l^2\"\nd = [1, 2]\ne = 0.5\n",
+        )
+        .unwrap();
+        match t.a {
+            MatOrDiag::Full(r, _) => assert_eq!(r[0][1].raw, Raw::Text("x".into())),
+            _ => panic!(),
+        }
+        assert!(matches!(t.b, MatOrDiag::Diagonal(ref v, _) if v.len() == 3));
+        assert!(matches!(t.c, MatOrDiag::Scalar(_)));
+        assert!(matches!(t.d, NumOrVec::Many(ref v, _) if v.len() == 2 && v[1].span.start > 0));
+        assert!(matches!(t.e, NumOrVec::One(_)));
     }
 }
