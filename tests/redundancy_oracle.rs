@@ -136,11 +136,12 @@ fn angles(q: &[f64]) -> [f64; 3] {
 fn point_jacobian(q: &[f64], i: usize, d: f64) -> [[f64; 3]; 2] {
     let th = angles(q);
     let mut j = [[0.0; 3]; 2];
-    for k in 0..=i {
-        for m in k..=i {
+    // Column k: Σ_{m = k..=i} len_m (−sin θ_m, cos θ_m).
+    for (k, _) in th.iter().enumerate().take(i + 1) {
+        for (m, t) in th.iter().enumerate().take(i + 1).skip(k) {
             let len = if m == i { d } else { L };
-            j[0][k] -= len * th[m].sin();
-            j[1][k] += len * th[m].cos();
+            j[0][k] -= len * t.sin();
+            j[1][k] += len * t.cos();
         }
     }
     j
