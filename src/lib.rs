@@ -4,3 +4,4 @@
 //! robot) → solvers → `report::Report` (plain data) → renderers.
 pub mod model;
 pub mod problem;
+pub mod symbolic;

@@ -267,11 +267,7 @@ impl Parser {
                         return Err(ParseError {
                             message: format!(
                                 "unknown function `{name}` (known: {})",
-                                FUNCTIONS
-                                    .iter()
-                                    .map(|f| f.0)
-                                    .collect::<Vec<_>>()
-                                    .join(", ")
+                                FUNCTIONS.iter().map(|f| f.0).collect::<Vec<_>>().join(", ")
                             ),
                             offset: off,
                         });
@@ -408,10 +404,19 @@ mod tests {
 
     #[test]
     fn errors_point_at_the_problem() {
-        assert_eq!(parse("1 +").unwrap_err().message, "expression ends too early");
-        assert!(parse("foo(1)").unwrap_err().message.contains("unknown function"));
+        assert_eq!(
+            parse("1 +").unwrap_err().message,
+            "expression ends too early"
+        );
+        assert!(parse("foo(1)")
+            .unwrap_err()
+            .message
+            .contains("unknown function"));
         assert!(parse("(1").unwrap_err().message.contains("expected `)`"));
         assert_eq!(parse("2 $ 3").unwrap_err().offset, 2);
-        assert!(parse("atan2(1)").unwrap_err().message.contains("2 argument"));
+        assert!(parse("atan2(1)")
+            .unwrap_err()
+            .message
+            .contains("2 argument"));
     }
 }

@@ -1,0 +1,337 @@
+//! Exact substitution and evaluation, and compiled fast f64 evaluation.
+//!
+//! Owns `Expr::subst`, `Expr::subst_angle`, `Expr::eval_exact` and [`Compiled`]: an
+//! expression flattened into index arrays, terms grouped by frequency so each distinct
+//! `cos/sin(k·θ)` costs one `sin_cos` per evaluation.
+
+use std::collections::{BTreeMap, HashMap};
+use std::ops::Range;
+
+use super::expr::{Expr, Freq, Harmonic, Monomial, Var};
+use super::number::{Angle, Number};
+use super::ratfun::RatFun;
+use super::SymbolicError;
+
+impl Expr {
+    /// `e[v := by]` for a polynomial occurrence of v: Σ c · m/v^p · by^p.
+    /// An error when v = q_j also appears inside a harmonic (use [`Expr::subst_angle`]).
+    pub fn subst(&self, v: Var, by: &Expr) -> Result<Expr, SymbolicError> {
+        if let Some(j) = v.joint_q() {
+            if self
+                .terms()
+                .any(|((_, h), _)| h.freq().is_some_and(|k| k.coeff(j) != 0))
+            {
+                return Err(SymbolicError::new(format!(
+                    "q{j} appears inside cos/sin: substitute a constant angle instead"
+                )));
+            }
+        }
+        let mut powers = vec![Expr::one()];
+        let mut out = Expr::zero();
+        for ((m, h), c) in self.terms() {
+            let p = m.power(v) as usize;
+            if p == 0 {
+                out.add_term((m.clone(), h.clone()), c.clone());
+                continue;
+            }
+            while powers.len() <= p {
+                let next = powers.last().unwrap() * by;
+                powers.push(next);
+            }
+            let (_, rest) = m.partition(|x| x == v);
+            let t = Expr::term(c.clone(), rest, h.clone());
+            out += &(&t * &powers[p]);
+        }
+        Ok(out)
+    }
+
+    /// `e[q_j := α]` for a constant angle α, everywhere q_j appears. Inside harmonics
+    /// with k·θ = k'·θ' + k_j q_j:
+    /// cos(k·θ) = cos(k'·θ') cos(k_j α) − sin(k'·θ') sin(k_j α),
+    /// sin(k·θ) = sin(k'·θ') cos(k_j α) + cos(k'·θ') sin(k_j α),
+    /// exact when k_j α is a multiple of π/12. A polynomial occurrence of q_j takes
+    /// [`Angle::value`] (exact when α has no π part).
+    pub fn subst_angle(&self, j: u16, alpha: &Angle) -> Expr {
+        let v = Var::q(j);
+        let mut out = Expr::zero();
+        let value = alpha.value();
+        for ((m, h), c) in self.terms() {
+            let p = m.power(v);
+            let (m, c) = if p > 0 {
+                (m.partition(|x| x == v).1, c * &value.powi(p))
+            } else {
+                (m.clone(), c.clone())
+            };
+            let kj = h.freq().map_or(0, |k| k.coeff(j));
+            if kj == 0 {
+                out.add_term((m, h.clone()), c);
+                continue;
+            }
+            let k = h.freq().unwrap();
+            let rest: Vec<_> = k.pairs().iter().copied().filter(|p| p.0 != j).collect();
+            let beta = alpha.times(kj as i64);
+            let (cb, sb) = (beta.cos(), beta.sin());
+            let (cr, sr) = (Expr::cos(&rest), Expr::sin(&rest));
+            let e = match h {
+                Harmonic::Cos(_) => cr.scale(&cb) - sr.scale(&sb),
+                Harmonic::Sin(_) => sr.scale(&cb) + cr.scale(&sb),
+                Harmonic::One => unreachable!(),
+            };
+            out += &e.mul_monomial(&m).scale(&c);
+        }
+        out
+    }
+
+    /// The exact value with every variable given: `poly(x)` for polynomial variables
+    /// (for q_j, falling back to `angle(j)`), `angle(j)` for the joint angles inside
+    /// harmonics. Exact as long as each harmonic's combined angle is a multiple of π/12
+    /// (otherwise its cos/sin is the rational of the f64 value, see [`Angle::cos`]).
+    pub fn eval_exact(
+        &self,
+        poly: &dyn Fn(Var) -> Option<Number>,
+        angle: &dyn Fn(u16) -> Option<Angle>,
+    ) -> Result<Number, SymbolicError> {
+        let missing = |v: Var| SymbolicError::new(format!("no value for `{}`", v.name()));
+        let mut cache: HashMap<Var, Number> = HashMap::new();
+        let mut value = |v: Var| -> Result<Number, SymbolicError> {
+            if let Some(x) = cache.get(&v) {
+                return Ok(x.clone());
+            }
+            let x = poly(v)
+                .or_else(|| v.joint_q().and_then(angle).map(|a| a.value()))
+                .ok_or_else(|| missing(v))?;
+            cache.insert(v, x.clone());
+            Ok(x)
+        };
+        let mut total = Number::zero();
+        for ((m, h), c) in self.terms() {
+            let mut t = c.clone();
+            for &(v, e) in m.factors() {
+                t = &t * &value(v)?.powi(e);
+            }
+            if let Some(k) = h.freq() {
+                let mut a = Angle::pi_times(0, 1);
+                for &(j, kj) in k.pairs() {
+                    let aj = angle(j).ok_or_else(|| missing(Var::q(j)))?;
+                    a = a.plus(&aj.times(kj as i64));
+                }
+                let hv = if matches!(h, Harmonic::Cos(_)) {
+                    a.cos()
+                } else {
+                    a.sin()
+                };
+                t = &t * &hv;
+            }
+            total = &total + &t;
+        }
+        Ok(total)
+    }
+}
+
+/// An expression compiled for fast f64 evaluation at `x[i]` = value of `vars[i]`.
+#[derive(Clone, Debug)]
+pub struct Compiled {
+    n_inputs: usize,
+    groups: Vec<Group>,
+    terms: Vec<Term>,
+    factors: Vec<(u32, i32)>,
+    angles: Vec<(u32, f64)>,
+}
+
+#[derive(Clone, Debug)]
+struct Group {
+    /// θ = Σ k x[i] over `angles[angle]` (empty: the constant harmonic).
+    angle: Range<usize>,
+    terms: Range<usize>,
+}
+
+#[derive(Clone, Debug)]
+struct Term {
+    coef: f64,
+    /// 0: 1, 1: cos θ, 2: sin θ.
+    kind: u8,
+    factors: Range<usize>,
+}
+
+/// Compiles `e` for evaluation with inputs ordered as `vars`; every variable of `e`
+/// (joint angles inside harmonics as `Var::q(j)`) must be listed.
+pub fn compile(e: &Expr, vars: &[Var]) -> Result<Compiled, SymbolicError> {
+    let index: HashMap<Var, u32> = vars
+        .iter()
+        .enumerate()
+        .map(|(i, v)| (*v, i as u32))
+        .collect();
+    let idx = |v: Var| {
+        index.get(&v).copied().ok_or_else(|| {
+            SymbolicError::new(format!("compile: `{}` is not among the inputs", v.name()))
+        })
+    };
+    let mut by_freq: BTreeMap<Option<&Freq>, Vec<(&Monomial, u8, &Number)>> = BTreeMap::new();
+    for ((m, h), c) in e.terms() {
+        let kind = match h {
+            Harmonic::One => 0,
+            Harmonic::Cos(_) => 1,
+            Harmonic::Sin(_) => 2,
+        };
+        by_freq.entry(h.freq()).or_default().push((m, kind, c));
+    }
+    let mut out = Compiled {
+        n_inputs: vars.len(),
+        groups: Vec::new(),
+        terms: Vec::new(),
+        factors: Vec::new(),
+        angles: Vec::new(),
+    };
+    for (k, terms) in by_freq {
+        let a0 = out.angles.len();
+        if let Some(k) = k {
+            for &(j, kj) in k.pairs() {
+                out.angles.push((idx(Var::q(j))?, kj as f64));
+            }
+        }
+        let t0 = out.terms.len();
+        for (m, kind, c) in terms {
+            let f0 = out.factors.len();
+            for &(v, p) in m.factors() {
+                out.factors.push((idx(v)?, p as i32));
+            }
+            out.terms.push(Term {
+                coef: c.to_f64(),
+                kind,
+                factors: f0..out.factors.len(),
+            });
+        }
+        out.groups.push(Group {
+            angle: a0..out.angles.len(),
+            terms: t0..out.terms.len(),
+        });
+    }
+    Ok(out)
+}
+
+impl Compiled {
+    /// Σ c · Π x_i^e_i · (1 | cos θ | sin θ).
+    ///
+    /// # Panics
+    /// When `x` is shorter than the input list.
+    pub fn eval(&self, x: &[f64]) -> f64 {
+        assert!(x.len() >= self.n_inputs, "Compiled::eval: too few inputs");
+        let mut total = 0.0;
+        for g in &self.groups {
+            let theta: f64 = self.angles[g.angle.clone()]
+                .iter()
+                .map(|&(i, k)| k * x[i as usize])
+                .sum();
+            let (s, c) = if g.angle.is_empty() {
+                (0.0, 1.0)
+            } else {
+                theta.sin_cos()
+            };
+            for t in &self.terms[g.terms.clone()] {
+                let mut p = t.coef;
+                for &(i, e) in &self.factors[t.factors.clone()] {
+                    p *= x[i as usize].powi(e);
+                }
+                total += match t.kind {
+                    0 => p,
+                    1 => p * c,
+                    _ => p * s,
+                };
+            }
+        }
+        total
+    }
+}
+
+/// A rational function compiled for fast f64 evaluation.
+#[derive(Clone, Debug)]
+pub struct CompiledRatFun {
+    num: Compiled,
+    den: Compiled,
+}
+
+impl RatFun {
+    /// Compiles `num/den` with inputs ordered as `vars` (see [`compile`]).
+    pub fn compile(&self, vars: &[Var]) -> Result<CompiledRatFun, SymbolicError> {
+        Ok(CompiledRatFun {
+            num: compile(&self.num, vars)?,
+            den: compile(&self.den, vars)?,
+        })
+    }
+}
+
+impl CompiledRatFun {
+    /// num(x) / den(x).
+    pub fn eval(&self, x: &[f64]) -> f64 {
+        self.num.eval(x) / self.den.eval(x)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::symbolic::convert::{parse_expr, Symbols};
+    use crate::symbolic::number::rat;
+
+    fn ex(s: &str) -> Expr {
+        parse_expr(s, &Symbols::default()).unwrap()
+    }
+
+    #[test]
+    fn substitution_of_polynomial_variables() {
+        let e = ex("m*q3^2 + q3*cos(q1)");
+        let r = e.subst(Var::q(3), &ex("a + 1")).unwrap();
+        assert_eq!(r, ex("m*(a + 1)^2 + (a + 1)*cos(q1)"));
+        assert!(e.subst(Var::q(1), &ex("2")).is_err());
+    }
+
+    #[test]
+    fn substitution_of_angles_is_exact_when_special() {
+        let e = ex("cos(q1 + q2) + q1*sin(2*q1)");
+        let r = e.subst_angle(1, &Angle::pi_times(1, 4));
+        // cos(q2 + π/4) = (√2/2)(cos q2 − sin q2); sin(π/2) = 1; q1 → f64 of π/4
+        let want = &ex("sqrt(2)/2*(cos(q2) - sin(q2))")
+            + &Expr::constant(Number::from_f64(std::f64::consts::FRAC_PI_4).unwrap());
+        assert_eq!(r, want);
+        let r = ex("q1*cos(q1)").subst_angle(1, &Angle::rational(rat(0, 1)));
+        assert_eq!(r, Expr::zero());
+    }
+
+    #[test]
+    fn exact_and_compiled_evaluation_agree() {
+        let e = ex("a*q3^2*cos(q1 - q2) + sqrt(2)*qd1*sin(q2) - 1/3");
+        let poly = |v: Var| match v.name().as_str() {
+            "a" => Some(Number::ratio(3, 2)),
+            "q3" => Some(Number::ratio(1, 5)),
+            "qd1" => Some(Number::int(2)),
+            _ => None,
+        };
+        let angle = |j: u16| match j {
+            1 => Some(Angle::pi_times(1, 3)),
+            2 => Some(Angle::pi_times(1, 6)),
+            _ => None,
+        };
+        // 3/2 · 1/25 · cos(π/6) + √2 · 2 · 1/2 − 1/3
+        let exact = e.eval_exact(&poly, &angle).unwrap();
+        assert_eq!(
+            exact,
+            ex("3/50*sqrt(3)/2 + sqrt(2) - 1/3").as_constant().unwrap()
+        );
+        let vars = [Var::param("a"), Var::q(3), Var::qd(1), Var::q(1), Var::q(2)];
+        let c = compile(&e, &vars).unwrap();
+        let x = [
+            1.5,
+            0.2,
+            2.0,
+            std::f64::consts::FRAC_PI_3,
+            std::f64::consts::FRAC_PI_6,
+        ];
+        assert!((c.eval(&x) - exact.to_f64()).abs() < 1e-14);
+        assert!(compile(&e, &vars[..2]).is_err());
+        assert!(e
+            .eval_exact(&|_| None, &angle)
+            .unwrap_err()
+            .message
+            .contains("no value"));
+    }
+}

@@ -1,0 +1,906 @@
+//! The canonical ring of robot-dynamics expressions.
+//!
+//! Owns variables ([`Var`]), monomials, harmonics and [`Expr`], with the ring
+//! operations, partial and time derivatives and the coefficient split.
+//!
+//! Every expression is one sparse sum
+//! `Σ c · x1^e1 ⋯ xn^en · h`,  h ∈ {1, cos(k·θ), sin(k·θ)},
+//! with c an exact [`Number`], x polynomial variables (parameters, q, q̇, q̈, free
+//! variables such as `s`) and θ = (q1, q2, ...) the joint angles. The frequency k is an
+//! integer vector whose first non-zero entry is positive (cos(−x) = cos x,
+//! sin(−x) = −sin x). A joint variable qj is a polynomial variable where it appears
+//! polynomially and an angle where it appears inside cos/sin: qj, cos(qj) and sin(qj)
+//! are algebraically independent apart from cos² + sin² = 1, which product-to-sum
+//! already applies, so the form stays unique. Terms live in a `BTreeMap`, so equality is
+//! structural.
+
+use num_rational::BigRational;
+use num_traits::One;
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::sync::{OnceLock, RwLock};
+
+use super::number::{rat, Number};
+
+/// A variable: an interned id (copyable, cheap to compare).
+///
+/// Ids encode the kind in the top two bits: joint positions, velocities and
+/// accelerations carry their 1-based index; parameters and free variables are
+/// interned by name in a process-wide table.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Debug)]
+pub struct Var(u32);
+
+/// What a [`Var`] stands for (ordered for display: parameters, q, q̇, q̈, free).
+#[derive(Clone, PartialEq, Eq, PartialOrd, Ord, Hash, Debug)]
+pub enum VarKind {
+    /// A declared symbol (`a1`, `m3`, `g0`, `K_P1`): constant in time.
+    Param(String),
+    /// Joint position q_i (1-based): an angle inside cos/sin, else polynomial.
+    Q(u16),
+    /// Joint velocity q̇_i.
+    Qd(u16),
+    /// Joint acceleration q̈_i.
+    Qdd(u16),
+    /// A free polynomial variable (e.g. Laplace `s`): constant in time.
+    Free(String),
+}
+
+const TAG_SHIFT: u32 = 30;
+const TAG_Q: u32 = 0;
+const TAG_QD: u32 = 1;
+const TAG_QDD: u32 = 2;
+const TAG_NAMED: u32 = 3;
+
+#[derive(Default)]
+struct Interner {
+    names: Vec<VarKind>,
+    ids: HashMap<VarKind, u32>,
+}
+
+fn interner() -> &'static RwLock<Interner> {
+    static I: OnceLock<RwLock<Interner>> = OnceLock::new();
+    I.get_or_init(Default::default)
+}
+
+impl Var {
+    /// Joint position q_i (i ≥ 1).
+    pub fn q(i: u16) -> Var {
+        Var((TAG_Q << TAG_SHIFT) | i as u32)
+    }
+    /// Joint velocity q̇_i.
+    pub fn qd(i: u16) -> Var {
+        Var((TAG_QD << TAG_SHIFT) | i as u32)
+    }
+    /// Joint acceleration q̈_i.
+    pub fn qdd(i: u16) -> Var {
+        Var((TAG_QDD << TAG_SHIFT) | i as u32)
+    }
+    /// The declared symbol `name`.
+    pub fn param(name: &str) -> Var {
+        Var::named(VarKind::Param(name.to_string()))
+    }
+    /// The free polynomial variable `name`.
+    pub fn free(name: &str) -> Var {
+        Var::named(VarKind::Free(name.to_string()))
+    }
+
+    fn named(kind: VarKind) -> Var {
+        if let Some(&id) = interner().read().unwrap().ids.get(&kind) {
+            return Var((TAG_NAMED << TAG_SHIFT) | id);
+        }
+        let mut w = interner().write().unwrap();
+        let next = w.names.len() as u32;
+        let id = *w.ids.entry(kind.clone()).or_insert(next);
+        if id == next {
+            w.names.push(kind);
+        }
+        Var((TAG_NAMED << TAG_SHIFT) | id)
+    }
+
+    /// The joint index when this is q_i (the angle θ_i inside harmonics).
+    pub fn joint_q(self) -> Option<u16> {
+        (self.0 >> TAG_SHIFT == TAG_Q).then_some(self.0 as u16)
+    }
+
+    /// The joint index when this is q̇_i.
+    pub fn joint_qd(self) -> Option<u16> {
+        (self.0 >> TAG_SHIFT == TAG_QD).then_some(self.0 as u16)
+    }
+
+    /// `true` for q_i, q̇_i, q̈_i.
+    pub fn is_joint(self) -> bool {
+        self.0 >> TAG_SHIFT != TAG_NAMED
+    }
+
+    /// What the variable stands for.
+    pub fn kind(self) -> VarKind {
+        let i = (self.0 & ((1 << TAG_SHIFT) - 1)) as u16;
+        match self.0 >> TAG_SHIFT {
+            TAG_Q => VarKind::Q(i),
+            TAG_QD => VarKind::Qd(i),
+            TAG_QDD => VarKind::Qdd(i),
+            _ => {
+                interner().read().unwrap().names[(self.0 & ((1 << TAG_SHIFT) - 1)) as usize].clone()
+            }
+        }
+    }
+
+    /// The name in plain notation: `q1`, `qd1`, `qdd1`, or the symbol name.
+    pub fn name(self) -> String {
+        match self.kind() {
+            VarKind::Q(i) => format!("q{i}"),
+            VarKind::Qd(i) => format!("qd{i}"),
+            VarKind::Qdd(i) => format!("qdd{i}"),
+            VarKind::Param(s) | VarKind::Free(s) => s,
+        }
+    }
+}
+
+/// A monomial `x1^e1 ⋯ xn^en`: sorted by variable, all powers ≥ 1.
+#[derive(Clone, PartialEq, Eq, PartialOrd, Ord, Hash, Debug, Default)]
+pub struct Monomial(pub(crate) Vec<(Var, u32)>);
+
+impl Monomial {
+    /// The empty monomial 1.
+    pub fn one() -> Self {
+        Monomial(Vec::new())
+    }
+
+    /// The single variable `x`.
+    pub fn var(v: Var) -> Self {
+        Monomial(vec![(v, 1)])
+    }
+
+    /// Builds a monomial from factors in any order (repeated variables add powers).
+    pub fn from_factors(factors: impl IntoIterator<Item = (Var, u32)>) -> Self {
+        let mut m = Monomial::one();
+        for (v, e) in factors {
+            if e > 0 {
+                m = m.mul(&Monomial(vec![(v, e)]));
+            }
+        }
+        m
+    }
+
+    /// The factors `(x, e)`, sorted by variable.
+    pub fn factors(&self) -> &[(Var, u32)] {
+        &self.0
+    }
+
+    /// `true` for the monomial 1.
+    pub fn is_one(&self) -> bool {
+        self.0.is_empty()
+    }
+
+    /// The power of `v`.
+    pub fn power(&self, v: Var) -> u32 {
+        self.0
+            .binary_search_by_key(&v, |f| f.0)
+            .map(|i| self.0[i].1)
+            .unwrap_or(0)
+    }
+
+    /// Total degree Σ e_i.
+    pub fn degree(&self) -> u32 {
+        self.0.iter().map(|f| f.1).sum()
+    }
+
+    /// Product: merge of the sorted factor lists.
+    pub fn mul(&self, o: &Monomial) -> Monomial {
+        if o.0.is_empty() {
+            return self.clone();
+        }
+        if self.0.is_empty() {
+            return o.clone();
+        }
+        let (a, b) = (&self.0, &o.0);
+        let mut out = Vec::with_capacity(a.len() + b.len());
+        let (mut i, mut j) = (0, 0);
+        while i < a.len() && j < b.len() {
+            match a[i].0.cmp(&b[j].0) {
+                std::cmp::Ordering::Less => {
+                    out.push(a[i]);
+                    i += 1;
+                }
+                std::cmp::Ordering::Greater => {
+                    out.push(b[j]);
+                    j += 1;
+                }
+                std::cmp::Ordering::Equal => {
+                    out.push((a[i].0, a[i].1 + b[j].1));
+                    i += 1;
+                    j += 1;
+                }
+            }
+        }
+        out.extend_from_slice(&a[i..]);
+        out.extend_from_slice(&b[j..]);
+        Monomial(out)
+    }
+
+    /// `self / o` when o divides self.
+    pub fn div(&self, o: &Monomial) -> Option<Monomial> {
+        let mut out = self.0.clone();
+        for &(v, e) in &o.0 {
+            let i = out.binary_search_by_key(&v, |f| f.0).ok()?;
+            if out[i].1 < e {
+                return None;
+            }
+            out[i].1 -= e;
+        }
+        out.retain(|f| f.1 > 0);
+        Some(Monomial(out))
+    }
+
+    /// Greatest common divisor (minimum powers).
+    pub fn gcd(&self, o: &Monomial) -> Monomial {
+        Monomial(
+            self.0
+                .iter()
+                .filter_map(|&(v, e)| {
+                    let f = o.power(v);
+                    (f > 0).then_some((v, e.min(f)))
+                })
+                .collect(),
+        )
+    }
+
+    /// Splits into (factors with `pred`, the others).
+    pub fn partition(&self, pred: impl Fn(Var) -> bool) -> (Monomial, Monomial) {
+        let (a, b) = self.0.iter().partition(|f| pred(f.0));
+        (Monomial(a), Monomial(b))
+    }
+
+    /// ∂/∂v: `(e, m / v)` when v appears with power e ≥ 1.
+    fn diff(&self, v: Var) -> Option<(u32, Monomial)> {
+        let i = self.0.binary_search_by_key(&v, |f| f.0).ok()?;
+        let mut out = self.0.clone();
+        let e = out[i].1;
+        if e == 1 {
+            out.remove(i);
+        } else {
+            out[i].1 -= 1;
+        }
+        Some((e, Monomial(out)))
+    }
+}
+
+/// An integer frequency vector k over the joint angles: sorted `(joint, k_j)` pairs,
+/// k_j ≠ 0, first entry positive.
+#[derive(Clone, PartialEq, Eq, PartialOrd, Ord, Hash, Debug)]
+pub struct Freq(pub(crate) Vec<(u16, i32)>);
+
+impl Freq {
+    /// Builds k·θ from `(joint, k_j)` pairs in any order; returns the normalised
+    /// frequency and the sign s with k·θ = s·(normalised) (None: k = 0).
+    pub fn new(pairs: impl IntoIterator<Item = (u16, i32)>) -> Option<(Freq, i32)> {
+        let mut map: BTreeMap<u16, i32> = BTreeMap::new();
+        for (j, k) in pairs {
+            *map.entry(j).or_default() += k;
+        }
+        Freq::normalise(map.into_iter().filter(|p| p.1 != 0).collect())
+    }
+
+    fn normalise(mut v: Vec<(u16, i32)>) -> Option<(Freq, i32)> {
+        let first = v.first()?.1;
+        if first < 0 {
+            v.iter_mut().for_each(|p| p.1 = -p.1);
+            Some((Freq(v), -1))
+        } else {
+            Some((Freq(v), 1))
+        }
+    }
+
+    /// The pairs `(joint, k_j)`.
+    pub fn pairs(&self) -> &[(u16, i32)] {
+        &self.0
+    }
+
+    /// k_j.
+    pub fn coeff(&self, j: u16) -> i32 {
+        self.0
+            .binary_search_by_key(&j, |p| p.0)
+            .map(|i| self.0[i].1)
+            .unwrap_or(0)
+    }
+
+    /// a ± b (sign = ±1), normalised.
+    fn combine(&self, o: &Freq, sign: i32) -> Option<(Freq, i32)> {
+        let (a, b) = (&self.0, &o.0);
+        let mut out = Vec::with_capacity(a.len() + b.len());
+        let (mut i, mut j) = (0, 0);
+        while i < a.len() || j < b.len() {
+            let take_a = j >= b.len() || (i < a.len() && a[i].0 < b[j].0);
+            let take_b = i >= a.len() || (j < b.len() && b[j].0 < a[i].0);
+            if take_a {
+                out.push(a[i]);
+                i += 1;
+            } else if take_b {
+                out.push((b[j].0, sign * b[j].1));
+                j += 1;
+            } else {
+                let k = a[i].1 + sign * b[j].1;
+                if k != 0 {
+                    out.push((a[i].0, k));
+                }
+                i += 1;
+                j += 1;
+            }
+        }
+        Freq::normalise(out)
+    }
+}
+
+/// The trigonometric factor of a term.
+#[derive(Clone, PartialEq, Eq, PartialOrd, Ord, Hash, Debug)]
+pub enum Harmonic {
+    One,
+    Cos(Freq),
+    Sin(Freq),
+}
+
+impl Harmonic {
+    /// `cos(s·k·θ)` for a signed, normalised frequency: cos is even.
+    fn cos_of(f: Option<(Freq, i32)>) -> (Harmonic, i32) {
+        match f {
+            None => (Harmonic::One, 1),
+            Some((k, _)) => (Harmonic::Cos(k), 1),
+        }
+    }
+
+    /// `sin(s·k·θ) = s sin(k·θ)`; sin 0 = 0 (sign 0).
+    fn sin_of(f: Option<(Freq, i32)>) -> (Harmonic, i32) {
+        match f {
+            None => (Harmonic::One, 0),
+            Some((k, s)) => (Harmonic::Sin(k), s),
+        }
+    }
+
+    /// The frequency, if any.
+    pub fn freq(&self) -> Option<&Freq> {
+        match self {
+            Harmonic::One => None,
+            Harmonic::Cos(k) | Harmonic::Sin(k) => Some(k),
+        }
+    }
+
+    /// Product to sum. Returns `(halved, [(h, sign)])`: the product equals
+    /// `(½ if halved) · Σ sign·h`.
+    ///   cos a cos b = ½[cos(a−b) + cos(a+b)],  sin a sin b = ½[cos(a−b) − cos(a+b)],
+    ///   sin a cos b = ½[sin(a+b) + sin(a−b)],  cos a sin b = ½[sin(a+b) − sin(a−b)].
+    fn mul(&self, o: &Harmonic) -> (bool, [(Harmonic, i32); 2]) {
+        use Harmonic::*;
+        match (self, o) {
+            (One, h) | (h, One) => (false, [(h.clone(), 1), (One, 0)]),
+            (Cos(a), Cos(b)) => {
+                let (d, _) = Harmonic::cos_of(a.combine(b, -1));
+                let (s, _) = Harmonic::cos_of(a.combine(b, 1));
+                (true, [(d, 1), (s, 1)])
+            }
+            (Sin(a), Sin(b)) => {
+                let (d, _) = Harmonic::cos_of(a.combine(b, -1));
+                let (s, _) = Harmonic::cos_of(a.combine(b, 1));
+                (true, [(d, 1), (s, -1)])
+            }
+            (Sin(a), Cos(b)) => {
+                let (s, ss) = Harmonic::sin_of(a.combine(b, 1));
+                let (d, sd) = Harmonic::sin_of(a.combine(b, -1));
+                (true, [(s, ss), (d, sd)])
+            }
+            (Cos(a), Sin(b)) => {
+                let (s, ss) = Harmonic::sin_of(a.combine(b, 1));
+                let (d, sd) = Harmonic::sin_of(a.combine(b, -1));
+                (true, [(s, ss), (d, -sd)])
+            }
+        }
+    }
+}
+
+/// A term's key: monomial × harmonic.
+pub type Key = (Monomial, Harmonic);
+
+/// An expression in canonical form: `Σ coefficient × monomial × harmonic`.
+#[derive(Clone, PartialEq, Eq, Hash, Debug, Default)]
+pub struct Expr {
+    pub(crate) terms: BTreeMap<Key, Number>,
+}
+
+impl Expr {
+    /// 0.
+    pub fn zero() -> Self {
+        Expr::default()
+    }
+
+    /// 1.
+    pub fn one() -> Self {
+        Expr::constant(Number::one())
+    }
+
+    /// The integer `n`.
+    pub fn int(n: i64) -> Self {
+        Expr::constant(Number::int(n))
+    }
+
+    /// The rational `n/d`.
+    pub fn ratio(n: i64, d: i64) -> Self {
+        Expr::constant(Number::ratio(n, d))
+    }
+
+    /// A constant.
+    pub fn constant(c: Number) -> Self {
+        Expr::term(c, Monomial::one(), Harmonic::One)
+    }
+
+    /// The variable `v`.
+    pub fn var(v: Var) -> Self {
+        Expr::term(Number::one(), Monomial::var(v), Harmonic::One)
+    }
+
+    /// The parameter `name`.
+    pub fn param(name: &str) -> Self {
+        Expr::var(Var::param(name))
+    }
+
+    /// q_i, q̇_i, q̈_i.
+    pub fn q(i: u16) -> Self {
+        Expr::var(Var::q(i))
+    }
+    /// q̇_i.
+    pub fn qd(i: u16) -> Self {
+        Expr::var(Var::qd(i))
+    }
+    /// q̈_i.
+    pub fn qdd(i: u16) -> Self {
+        Expr::var(Var::qdd(i))
+    }
+
+    /// `cos(Σ k_j q_j)` for `(j, k_j)` pairs.
+    pub fn cos(pairs: &[(u16, i32)]) -> Self {
+        let (h, s) = Harmonic::cos_of(Freq::new(pairs.iter().copied()));
+        Expr::term(Number::int(s as i64), Monomial::one(), h)
+    }
+
+    /// `sin(Σ k_j q_j)` for `(j, k_j)` pairs.
+    pub fn sin(pairs: &[(u16, i32)]) -> Self {
+        let (h, s) = Harmonic::sin_of(Freq::new(pairs.iter().copied()));
+        Expr::term(Number::int(s as i64), Monomial::one(), h)
+    }
+
+    /// One term `c · m · h` (zero when c = 0).
+    pub fn term(c: Number, m: Monomial, h: Harmonic) -> Self {
+        let mut e = Expr::zero();
+        e.add_term((m, h), c);
+        e
+    }
+
+    /// The terms `((monomial, harmonic), coefficient)` in storage order.
+    pub fn terms(&self) -> impl Iterator<Item = (&Key, &Number)> {
+        self.terms.iter()
+    }
+
+    /// Number of terms.
+    pub fn len(&self) -> usize {
+        self.terms.len()
+    }
+
+    /// No terms (same as [`Expr::is_zero`]).
+    pub fn is_empty(&self) -> bool {
+        self.terms.is_empty()
+    }
+
+    /// `e = 0`.
+    pub fn is_zero(&self) -> bool {
+        self.terms.is_empty()
+    }
+
+    /// No variables and no harmonics.
+    pub fn is_constant(&self) -> bool {
+        self.terms
+            .keys()
+            .all(|(m, h)| m.is_one() && *h == Harmonic::One)
+    }
+
+    /// The value when constant.
+    pub fn as_constant(&self) -> Option<Number> {
+        match self.terms.len() {
+            0 => Some(Number::zero()),
+            1 if self.is_constant() => self.terms.values().next().cloned(),
+            _ => None,
+        }
+    }
+
+    /// Every variable that appears (joint angles inside harmonics as q_j).
+    pub fn vars(&self) -> BTreeSet<Var> {
+        let mut out = BTreeSet::new();
+        for (m, h) in self.terms.keys() {
+            out.extend(m.0.iter().map(|f| f.0));
+            if let Some(k) = h.freq() {
+                out.extend(k.0.iter().map(|p| Var::q(p.0)));
+            }
+        }
+        out
+    }
+
+    /// Adds `c · key` in place.
+    pub(crate) fn add_term(&mut self, key: Key, c: Number) {
+        if c.is_zero() {
+            return;
+        }
+        use std::collections::btree_map::Entry;
+        match self.terms.entry(key) {
+            Entry::Vacant(v) => {
+                v.insert(c);
+            }
+            Entry::Occupied(mut o) => {
+                let s = o.get() + &c;
+                if s.is_zero() {
+                    o.remove();
+                } else {
+                    *o.get_mut() = s;
+                }
+            }
+        }
+    }
+
+    /// `self += c · o`.
+    pub fn add_scaled(&mut self, o: &Expr, c: &Number) {
+        for (k, v) in &o.terms {
+            self.add_term(k.clone(), v * c);
+        }
+    }
+
+    /// `c · e`.
+    pub fn scale(&self, c: &Number) -> Expr {
+        if c.is_zero() {
+            return Expr::zero();
+        }
+        Expr {
+            terms: self.terms.iter().map(|(k, v)| (k.clone(), v * c)).collect(),
+        }
+    }
+
+    /// `e · m` for a monomial m.
+    pub fn mul_monomial(&self, m: &Monomial) -> Expr {
+        Expr {
+            terms: self
+                .terms
+                .iter()
+                .map(|((mm, h), v)| ((mm.mul(m), h.clone()), v.clone()))
+                .collect(),
+        }
+    }
+
+    /// Product, term by term, with product-to-sum on the harmonics.
+    pub fn mul_expr(&self, o: &Expr) -> Expr {
+        let mut out = Expr::zero();
+        let half = Number::ratio(1, 2);
+        for ((m1, h1), c1) in &self.terms {
+            for ((m2, h2), c2) in &o.terms {
+                let m = m1.mul(m2);
+                let c = c1 * c2;
+                let (halved, hs) = h1.mul(h2);
+                let c = if halved { &c * &half } else { c };
+                let [(ha, sa), (hb, sb)] = hs;
+                if sb != 0 {
+                    out.add_term((m.clone(), hb), if sb > 0 { c.clone() } else { -&c });
+                }
+                if sa != 0 {
+                    out.add_term((m, ha), if sa > 0 { c } else { -c });
+                }
+            }
+        }
+        out
+    }
+
+    /// `e^n`, by repeated squaring.
+    pub fn powi(&self, mut n: u32) -> Expr {
+        let mut base = self.clone();
+        let mut out = Expr::one();
+        while n > 0 {
+            if n & 1 == 1 {
+                out = out.mul_expr(&base);
+            }
+            n >>= 1;
+            if n > 0 {
+                base = base.mul_expr(&base);
+            }
+        }
+        out
+    }
+
+    /// ∂e/∂v. For v = q_j also through the harmonics:
+    /// ∂cos(k·θ)/∂q_j = −k_j sin(k·θ), ∂sin(k·θ)/∂q_j = k_j cos(k·θ).
+    pub fn diff(&self, v: Var) -> Expr {
+        let mut out = Expr::zero();
+        let joint = v.joint_q();
+        for ((m, h), c) in &self.terms {
+            if let Some((e, dm)) = m.diff(v) {
+                out.add_term((dm, h.clone()), c.scale(&rat(e as i64, 1)));
+            }
+            if let (Some(j), Some(k)) = (joint, h.freq()) {
+                let kj = k.coeff(j) as i64;
+                if kj != 0 {
+                    let (dh, s) = match h {
+                        Harmonic::Cos(k) => (Harmonic::Sin(k.clone()), -kj),
+                        Harmonic::Sin(k) => (Harmonic::Cos(k.clone()), kj),
+                        Harmonic::One => unreachable!(),
+                    };
+                    out.add_term((m.clone(), dh), c.scale(&rat(s, 1)));
+                }
+            }
+        }
+        out
+    }
+
+    /// Time derivative along a joint trajectory:
+    /// de/dt = Σ_j (∂e/∂q_j) q̇_j + (∂e/∂q̇_j) q̈_j; parameters and free variables are
+    /// constant.
+    ///
+    /// # Panics
+    /// When `e` contains a joint acceleration (its derivative, the jerk, is not a
+    /// variable of this ring).
+    pub fn dt(&self) -> Expr {
+        let mut out = Expr::zero();
+        for v in self.vars() {
+            match v.kind() {
+                VarKind::Q(j) => {
+                    out += &self.diff(v).mul_monomial(&Monomial::var(Var::qd(j)));
+                }
+                VarKind::Qd(j) => {
+                    out += &self.diff(v).mul_monomial(&Monomial::var(Var::qdd(j)));
+                }
+                VarKind::Qdd(j) => panic!("d/dt of an expression with qdd{j} (jerk)"),
+                VarKind::Param(_) | VarKind::Free(_) => {}
+            }
+        }
+        out
+    }
+
+    /// Collects coefficients: `e = Σ_i outer_i · inner_i`, where `inner_i` are
+    /// polynomials in the variables with `is_inner` (coefficients included) and
+    /// `outer_i` distinct unit-coefficient products of the other variables and a
+    /// harmonic. Example: with dynamic parameters inner, `M q̈ = Σ outer_i(q, q̈) ·
+    /// inner_i(params)`. Sorted by outer key.
+    pub fn split(&self, is_inner: impl Fn(Var) -> bool) -> Vec<(Expr, Expr)> {
+        let mut groups: BTreeMap<Key, Expr> = BTreeMap::new();
+        for ((m, h), c) in &self.terms {
+            let (inner, outer) = m.partition(&is_inner);
+            groups
+                .entry((outer, h.clone()))
+                .or_default()
+                .add_term((inner, Harmonic::One), c.clone());
+        }
+        groups
+            .into_iter()
+            .map(|((m, h), inner)| (Expr::term(Number::one(), m, h), inner))
+            .collect()
+    }
+
+    /// Content: the greatest common monomial factor of all terms (1 for 0).
+    pub fn monomial_content(&self) -> Monomial {
+        let mut it = self.terms.keys();
+        let Some((first, _)) = it.next() else {
+            return Monomial::one();
+        };
+        let mut g = first.clone();
+        for (m, _) in it {
+            if g.is_one() {
+                break;
+            }
+            g = g.gcd(m);
+        }
+        g
+    }
+
+    /// `e / m` when the monomial m divides every term.
+    pub fn div_monomial(&self, m: &Monomial) -> Option<Expr> {
+        let mut terms = BTreeMap::new();
+        for ((mm, h), c) in &self.terms {
+            terms.insert((mm.div(m)?, h.clone()), c.clone());
+        }
+        Some(Expr { terms })
+    }
+
+    /// `true` when no term has a harmonic.
+    pub fn is_polynomial(&self) -> bool {
+        self.terms.keys().all(|(_, h)| *h == Harmonic::One)
+    }
+
+    /// Coefficient of the rational `BigRational` is a common use: `q · e`.
+    pub fn scale_rational(&self, q: &BigRational) -> Expr {
+        if q.is_one() {
+            return self.clone();
+        }
+        self.scale(&Number::rational(q.clone()))
+    }
+}
+
+// --- std::ops for &Expr and Expr ---
+
+impl std::ops::AddAssign<&Expr> for Expr {
+    fn add_assign(&mut self, o: &Expr) {
+        for (k, v) in &o.terms {
+            self.add_term(k.clone(), v.clone());
+        }
+    }
+}
+
+impl std::ops::SubAssign<&Expr> for Expr {
+    fn sub_assign(&mut self, o: &Expr) {
+        for (k, v) in &o.terms {
+            self.add_term(k.clone(), -v);
+        }
+    }
+}
+
+impl std::ops::Add for &Expr {
+    type Output = Expr;
+    fn add(self, o: &Expr) -> Expr {
+        let mut out = self.clone();
+        out += o;
+        out
+    }
+}
+
+impl std::ops::Sub for &Expr {
+    type Output = Expr;
+    fn sub(self, o: &Expr) -> Expr {
+        let mut out = self.clone();
+        out -= o;
+        out
+    }
+}
+
+impl std::ops::Mul for &Expr {
+    type Output = Expr;
+    fn mul(self, o: &Expr) -> Expr {
+        self.mul_expr(o)
+    }
+}
+
+impl std::ops::Neg for &Expr {
+    type Output = Expr;
+    fn neg(self) -> Expr {
+        Expr {
+            terms: self.terms.iter().map(|(k, v)| (k.clone(), -v)).collect(),
+        }
+    }
+}
+
+impl std::ops::Neg for Expr {
+    type Output = Expr;
+    fn neg(mut self) -> Expr {
+        for v in self.terms.values_mut() {
+            *v = -&*v;
+        }
+        self
+    }
+}
+
+impl std::ops::AddAssign for Expr {
+    fn add_assign(&mut self, o: Expr) {
+        if self.terms.len() < o.terms.len() {
+            let mine = std::mem::replace(self, o);
+            *self += &mine;
+        } else {
+            *self += &o;
+        }
+    }
+}
+
+impl std::ops::SubAssign for Expr {
+    fn sub_assign(&mut self, o: Expr) {
+        *self -= &o;
+    }
+}
+
+impl std::ops::MulAssign<&Expr> for Expr {
+    fn mul_assign(&mut self, o: &Expr) {
+        *self = self.mul_expr(o);
+    }
+}
+
+macro_rules! owned_binops {
+    ($($tr:ident $f:ident),*) => {$(
+        impl std::ops::$tr<Expr> for Expr {
+            type Output = Expr;
+            fn $f(self, o: Expr) -> Expr { std::ops::$tr::$f(&self, &o) }
+        }
+        impl std::ops::$tr<&Expr> for Expr {
+            type Output = Expr;
+            fn $f(self, o: &Expr) -> Expr { std::ops::$tr::$f(&self, o) }
+        }
+        impl std::ops::$tr<Expr> for &Expr {
+            type Output = Expr;
+            fn $f(self, o: Expr) -> Expr { std::ops::$tr::$f(self, &o) }
+        }
+    )*};
+}
+owned_binops!(Add add, Sub sub, Mul mul);
+
+impl std::ops::Mul<&Number> for &Expr {
+    type Output = Expr;
+    fn mul(self, c: &Number) -> Expr {
+        self.scale(c)
+    }
+}
+
+impl From<Number> for Expr {
+    fn from(c: Number) -> Self {
+        Expr::constant(c)
+    }
+}
+
+impl From<Var> for Expr {
+    fn from(v: Var) -> Self {
+        Expr::var(v)
+    }
+}
+
+impl From<i64> for Expr {
+    fn from(n: i64) -> Self {
+        Expr::int(n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pythagoras_reduces_to_one() {
+        let c = Expr::cos(&[(1, 1)]);
+        let s = Expr::sin(&[(1, 1)]);
+        assert_eq!(&(&c * &c) + &(&s * &s), Expr::one());
+        let c12 = Expr::cos(&[(1, 1), (2, 1)]);
+        let s12 = Expr::sin(&[(1, 1), (2, 1)]);
+        assert_eq!(&c12.powi(2) + &s12.powi(2), Expr::one());
+    }
+
+    #[test]
+    fn harmonics_are_normalised() {
+        assert_eq!(Expr::sin(&[(1, -1)]), -Expr::sin(&[(1, 1)]));
+        assert_eq!(Expr::cos(&[(2, -1), (1, 1)]), Expr::cos(&[(1, -1), (2, 1)]));
+        assert_eq!(Expr::sin(&[(1, 0)]), Expr::zero());
+        assert_eq!(Expr::cos(&[]), Expr::one());
+        // 2 sin q cos q = sin 2q
+        let s = Expr::sin(&[(1, 1)]);
+        let c = Expr::cos(&[(1, 1)]);
+        assert_eq!(&(&s * &c) * &Expr::int(2), Expr::sin(&[(1, 2)]));
+    }
+
+    #[test]
+    fn derivatives_through_polynomials_and_harmonics() {
+        let q1 = Expr::q(1);
+        let e = &(&q1 * &q1) * &Expr::cos(&[(1, 2), (2, 1)]);
+        let d = e.diff(Var::q(1));
+        let want = &(&Expr::int(2) * &q1) * &Expr::cos(&[(1, 2), (2, 1)])
+            - &(&Expr::int(2) * &(&q1 * &q1)) * &Expr::sin(&[(1, 2), (2, 1)]);
+        assert_eq!(d, want);
+        // d/dt cos q1 = −sin q1 q̇1 ; d/dt q̇1² = 2 q̇1 q̈1
+        assert_eq!(
+            Expr::cos(&[(1, 1)]).dt(),
+            -(&Expr::sin(&[(1, 1)]) * &Expr::qd(1))
+        );
+        assert_eq!(
+            Expr::qd(1).powi(2).dt(),
+            &(&Expr::int(2) * &Expr::qd(1)) * &Expr::qdd(1)
+        );
+    }
+
+    #[test]
+    fn split_collects_parameter_polynomials() {
+        let (m3, m4, a1) = (Expr::param("m3"), Expr::param("m4"), Expr::param("a1"));
+        let q3 = Expr::q(3);
+        let c2 = Expr::cos(&[(2, 1)]);
+        let e = &(&(&m3 + &m4) * &q3.powi(2)) + &(&(&a1 * &m3) * &c2);
+        let parts = e.split(|v| matches!(v.kind(), VarKind::Param(_)));
+        assert_eq!(parts.len(), 2);
+        let total = parts
+            .iter()
+            .fold(Expr::zero(), |acc, (o, i)| &acc + &(o * i));
+        assert_eq!(total, e);
+        assert!(parts
+            .iter()
+            .any(|(o, i)| *o == q3.powi(2) && *i == &m3 + &m4));
+    }
+}

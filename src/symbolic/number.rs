@@ -1,0 +1,530 @@
+//! The exact coefficient field: rationals extended by square roots of square-free
+//! integers, Q(√2, √3, √5, ...), and exact constant angles `p/q·π + r`.
+//!
+//! Owns [`Number`] (one canonical form per value: `Σ c_r √r` over distinct square-free
+//! radicands r with non-zero rational c_r; (√2)² = 2, √2·√3 = √6), [`Angle`] and the
+//! exact cosine table of multiples of π/12.
+
+use num_bigint::BigInt;
+use num_integer::Integer;
+use num_rational::BigRational;
+use num_traits::{One, Signed, ToPrimitive, Zero};
+use std::collections::BTreeMap;
+use std::fmt;
+
+use super::SymbolicError;
+
+/// An exact real number `Σ c_r √r`: rational coefficients c_r, square-free radicands r.
+///
+/// Plain rationals (the common case) are stored without the radical list.
+#[derive(Clone, PartialEq, Eq, Hash, Debug)]
+pub struct Number(Repr);
+
+#[derive(Clone, PartialEq, Eq, Hash, Debug)]
+enum Repr {
+    /// A rational value.
+    Rat(BigRational),
+    /// At least one radicand ≠ 1; sorted by radicand, no zero coefficient.
+    Surd(Vec<(u64, BigRational)>),
+}
+
+/// Builds a rational `n/d` (d ≠ 0).
+pub fn rat(n: i64, d: i64) -> BigRational {
+    BigRational::new(BigInt::from(n), BigInt::from(d))
+}
+
+impl Number {
+    /// 0.
+    pub fn zero() -> Self {
+        Number(Repr::Rat(BigRational::zero()))
+    }
+
+    /// 1.
+    pub fn one() -> Self {
+        Number(Repr::Rat(BigRational::one()))
+    }
+
+    /// The integer `n`.
+    pub fn int(n: i64) -> Self {
+        Number(Repr::Rat(BigRational::from_integer(n.into())))
+    }
+
+    /// The rational `n/d` (d ≠ 0).
+    pub fn ratio(n: i64, d: i64) -> Self {
+        Number(Repr::Rat(rat(n, d)))
+    }
+
+    /// The rational `q`.
+    pub fn rational(q: BigRational) -> Self {
+        Number(Repr::Rat(q))
+    }
+
+    /// The exact binary value of a finite f64 (`0.1_f64` is 3602879701896397/2^55).
+    pub fn from_f64(x: f64) -> Result<Self, SymbolicError> {
+        BigRational::from_float(x)
+            .map(Number::rational)
+            .ok_or_else(|| SymbolicError::new(format!("{x} is not a finite number")))
+    }
+
+    /// `√q` of a non-negative rational, exactly: √(n/d) = s√r / d with n·d = s²·r,
+    /// r square-free (e.g. √(8/9) = 2√2/3).
+    pub fn sqrt_rational(q: &BigRational) -> Result<Self, SymbolicError> {
+        if q.is_negative() {
+            return Err(SymbolicError::new(format!(
+                "sqrt of the negative number {q} is not real"
+            )));
+        }
+        if q.is_zero() {
+            return Ok(Number::zero());
+        }
+        let nd = q.numer() * q.denom();
+        let (s, r) = square_free_split(&nd).ok_or_else(|| {
+            SymbolicError::new(format!(
+                "sqrt({q}): the number is too large to factor into an exact radical"
+            ))
+        })?;
+        let c = BigRational::new(s, q.denom().clone());
+        Ok(Number::from_parts(vec![(r, c)]))
+    }
+
+    fn from_parts(mut parts: Vec<(u64, BigRational)>) -> Self {
+        parts.retain(|(_, c)| !c.is_zero());
+        match parts.len() {
+            0 => Number::zero(),
+            1 if parts[0].0 == 1 => Number(Repr::Rat(parts.pop().unwrap().1)),
+            _ => Number(Repr::Surd(parts)),
+        }
+    }
+
+    fn from_map(map: BTreeMap<u64, BigRational>) -> Self {
+        Number::from_parts(map.into_iter().collect())
+    }
+
+    /// The parts `(radicand, coefficient)`, sorted by radicand (rational: `[(1, q)]`).
+    pub fn parts(&self) -> Vec<(u64, BigRational)> {
+        match &self.0 {
+            Repr::Rat(q) if q.is_zero() => vec![],
+            Repr::Rat(q) => vec![(1, q.clone())],
+            Repr::Surd(p) => p.clone(),
+        }
+    }
+
+    /// The value as a rational, when it is one.
+    pub fn as_rational(&self) -> Option<&BigRational> {
+        match &self.0 {
+            Repr::Rat(q) => Some(q),
+            Repr::Surd(_) => None,
+        }
+    }
+
+    /// `x = 0`.
+    pub fn is_zero(&self) -> bool {
+        matches!(&self.0, Repr::Rat(q) if q.is_zero())
+    }
+
+    /// `x = 1`.
+    pub fn is_one(&self) -> bool {
+        matches!(&self.0, Repr::Rat(q) if q.is_one())
+    }
+
+    /// The value in floating point: `Σ c_r · √r`.
+    pub fn to_f64(&self) -> f64 {
+        match &self.0 {
+            Repr::Rat(q) => q.to_f64().unwrap_or(f64::NAN),
+            Repr::Surd(p) => p
+                .iter()
+                .map(|(r, c)| c.to_f64().unwrap_or(f64::NAN) * (*r as f64).sqrt())
+                .sum(),
+        }
+    }
+
+    /// Sign of the leading part (radicand order); for rationals the true sign.
+    pub fn leading_sign(&self) -> i32 {
+        match &self.0 {
+            Repr::Rat(q) if q.is_zero() => 0,
+            Repr::Rat(q) => {
+                if q.is_negative() {
+                    -1
+                } else {
+                    1
+                }
+            }
+            Repr::Surd(p) => {
+                if p[0].1.is_negative() {
+                    -1
+                } else {
+                    1
+                }
+            }
+        }
+    }
+
+    /// `x · q` for a rational q.
+    pub fn scale(&self, q: &BigRational) -> Number {
+        match &self.0 {
+            Repr::Rat(a) => Number(Repr::Rat(a * q)),
+            Repr::Surd(p) => Number::from_parts(p.iter().map(|(r, c)| (*r, c * q)).collect()),
+        }
+    }
+
+    /// `x^n`.
+    pub fn powi(&self, n: u32) -> Number {
+        let mut out = Number::one();
+        for _ in 0..n {
+            out = &out * self;
+        }
+        out
+    }
+
+    /// `1/x`, by conjugates: with p the largest prime under a radical,
+    /// x = a + b√p ⇒ 1/x = (a − b√p) / (a² − p b²), recursively.
+    pub fn inv(&self) -> Result<Number, SymbolicError> {
+        match &self.0 {
+            Repr::Rat(q) if q.is_zero() => Err(SymbolicError::new("division by zero")),
+            Repr::Rat(q) => Ok(Number(Repr::Rat(q.recip()))),
+            Repr::Surd(parts) => {
+                let p = parts
+                    .iter()
+                    .filter_map(|(r, _)| largest_prime_factor(*r))
+                    .max()
+                    .expect("a surd has a radicand > 1");
+                let (mut a, mut b) = (Vec::new(), Vec::new());
+                for (r, c) in parts {
+                    if r % p == 0 {
+                        b.push((*r, c.clone()));
+                    } else {
+                        a.push((*r, c.clone()));
+                    }
+                }
+                let a = Number::from_parts(a);
+                let b = Number::from_parts(b);
+                let conj = &a - &b;
+                let norm = self * &conj; // = a² − p b², free of √p
+                Ok(&conj * &norm.inv()?)
+            }
+        }
+    }
+}
+
+/// n = s²·r with r square-free, for n > 0 (None when n is too large to factor).
+fn square_free_split(n: &BigInt) -> Option<(BigInt, u64)> {
+    let mut m = n.to_u128()?;
+    let (mut s, mut r) = (1u128, 1u64);
+    let mut p = 2u128;
+    while p * p <= m && p < 1_000_000 {
+        let mut e = 0;
+        while m % p == 0 {
+            m /= p;
+            e += 1;
+        }
+        for _ in 0..e / 2 {
+            s *= p;
+        }
+        if e % 2 == 1 {
+            r = r.checked_mul(p as u64)?;
+        }
+        p += if p == 2 { 1 } else { 2 };
+    }
+    if m > 1 {
+        let t = isqrt(m);
+        if t * t == m {
+            s *= t;
+        } else if p * p > m {
+            r = r.checked_mul(u64::try_from(m).ok()?)?; // m is prime
+        } else {
+            return None;
+        }
+    }
+    Some((BigInt::from(s), r))
+}
+
+fn isqrt(m: u128) -> u128 {
+    let mut t = (m as f64).sqrt() as u128;
+    while t * t > m {
+        t -= 1;
+    }
+    while (t + 1) * (t + 1) <= m {
+        t += 1;
+    }
+    t
+}
+
+fn largest_prime_factor(mut r: u64) -> Option<u64> {
+    if r < 2 {
+        return None;
+    }
+    let mut best = 1;
+    let mut p = 2;
+    while p * p <= r {
+        while r.is_multiple_of(p) {
+            best = p;
+            r /= p;
+        }
+        p += 1;
+    }
+    Some(if r > 1 { r } else { best })
+}
+
+impl std::ops::Add for &Number {
+    type Output = Number;
+    fn add(self, o: &Number) -> Number {
+        if let (Repr::Rat(a), Repr::Rat(b)) = (&self.0, &o.0) {
+            return Number(Repr::Rat(a + b));
+        }
+        let mut map: BTreeMap<u64, BigRational> = self.parts().into_iter().collect();
+        for (r, c) in o.parts() {
+            *map.entry(r).or_insert_with(BigRational::zero) += c;
+        }
+        Number::from_map(map)
+    }
+}
+
+impl std::ops::Sub for &Number {
+    type Output = Number;
+    fn sub(self, o: &Number) -> Number {
+        self + &(-o)
+    }
+}
+
+impl std::ops::Neg for &Number {
+    type Output = Number;
+    fn neg(self) -> Number {
+        match &self.0 {
+            Repr::Rat(a) => Number(Repr::Rat(-a)),
+            Repr::Surd(p) => Number(Repr::Surd(p.iter().map(|(r, c)| (*r, -c)).collect())),
+        }
+    }
+}
+
+impl std::ops::Mul for &Number {
+    type Output = Number;
+    /// √a·√b = g √(a/g · b/g) with g = gcd(a, b).
+    fn mul(self, o: &Number) -> Number {
+        match (&self.0, &o.0) {
+            (Repr::Rat(a), Repr::Rat(b)) => Number(Repr::Rat(a * b)),
+            (Repr::Rat(a), _) => o.scale(a),
+            (_, Repr::Rat(b)) => self.scale(b),
+            (Repr::Surd(x), Repr::Surd(y)) => {
+                let mut map = BTreeMap::new();
+                for (r1, c1) in x {
+                    for (r2, c2) in y {
+                        let g = r1.gcd(r2);
+                        let r = (r1 / g)
+                            .checked_mul(r2 / g)
+                            .expect("radicand overflow (product of radicands exceeds u64)");
+                        let c = c1 * c2 * BigRational::from_integer(g.into());
+                        *map.entry(r).or_insert_with(BigRational::zero) += c;
+                    }
+                }
+                Number::from_map(map)
+            }
+        }
+    }
+}
+
+macro_rules! forward_owned {
+    ($($tr:ident $f:ident),*) => {$(
+        impl std::ops::$tr for Number {
+            type Output = Number;
+            fn $f(self, o: Number) -> Number { std::ops::$tr::$f(&self, &o) }
+        }
+    )*};
+}
+forward_owned!(Add add, Sub sub, Mul mul);
+
+impl std::ops::Neg for Number {
+    type Output = Number;
+    fn neg(self) -> Number {
+        -&self
+    }
+}
+
+impl fmt::Display for Number {
+    /// Plain infix: `3/4`, `sqrt(2)/2`, `(sqrt(6)/4 + sqrt(2)/4)`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let parts = self.parts();
+        if parts.is_empty() {
+            return write!(f, "0");
+        }
+        let many = parts.len() > 1;
+        if many {
+            write!(f, "(")?;
+        }
+        for (i, (r, c)) in parts.iter().enumerate() {
+            let (n, d) = (c.numer(), c.denom());
+            if i > 0 {
+                write!(f, "{}", if n.is_negative() { " - " } else { " + " })?;
+            } else if n.is_negative() {
+                write!(f, "-")?;
+            }
+            let n = n.abs();
+            match (*r == 1, n.is_one()) {
+                (true, _) => write!(f, "{n}")?,
+                (false, true) => write!(f, "sqrt({r})")?,
+                (false, false) => write!(f, "{n}*sqrt({r})")?,
+            }
+            if !d.is_one() {
+                write!(f, "/{d}")?;
+            }
+        }
+        if many {
+            write!(f, ")")?;
+        }
+        Ok(())
+    }
+}
+
+/// A constant angle `pi·π + rest` [rad] with rational `pi` and `rest`.
+#[derive(Clone, PartialEq, Eq, Debug)]
+pub struct Angle {
+    /// Coefficient of π.
+    pub pi: BigRational,
+    /// Rational remainder [rad].
+    pub rest: BigRational,
+}
+
+impl Angle {
+    /// The angle `p/q · π`.
+    pub fn pi_times(p: i64, q: i64) -> Self {
+        Angle {
+            pi: rat(p, q),
+            rest: BigRational::zero(),
+        }
+    }
+
+    /// A rational angle [rad] (no π part).
+    pub fn rational(rest: BigRational) -> Self {
+        Angle {
+            pi: BigRational::zero(),
+            rest,
+        }
+    }
+
+    /// The value in floating point.
+    pub fn to_f64(&self) -> f64 {
+        self.pi.to_f64().unwrap_or(f64::NAN) * std::f64::consts::PI
+            + self.rest.to_f64().unwrap_or(f64::NAN)
+    }
+
+    /// The angle as a number: exact when there is no π part, otherwise the exact
+    /// rational of its f64 value (π is transcendental).
+    pub fn value(&self) -> Number {
+        if self.pi.is_zero() {
+            Number::rational(self.rest.clone())
+        } else {
+            Number::from_f64(self.to_f64()).unwrap_or_else(|_| Number::zero())
+        }
+    }
+
+    /// `k · α`.
+    pub fn times(&self, k: i64) -> Angle {
+        let k = BigRational::from_integer(k.into());
+        Angle {
+            pi: &self.pi * &k,
+            rest: &self.rest * &k,
+        }
+    }
+
+    /// `α + β`.
+    pub fn plus(&self, o: &Angle) -> Angle {
+        Angle {
+            pi: &self.pi + &o.pi,
+            rest: &self.rest + &o.rest,
+        }
+    }
+
+    /// The multiple of π/12 when the angle is exactly n·π/12.
+    fn twelfths(&self) -> Option<i64> {
+        if !self.rest.is_zero() {
+            return None;
+        }
+        let n = &self.pi * BigRational::from_integer(12.into());
+        if !n.is_integer() {
+            return None;
+        }
+        n.to_integer().mod_floor(&BigInt::from(24)).to_i64()
+    }
+
+    /// `cos α`: exact for multiples of π/12 (cos(π/12) = (√6 + √2)/4, cos(π/4) = √2/2,
+    /// ...); otherwise the exact rational of the f64 value of cos α.
+    pub fn cos(&self) -> Number {
+        match self.twelfths() {
+            Some(n) => cos_twelfths(n),
+            None => Number::from_f64(self.to_f64().cos()).unwrap_or_else(|_| Number::zero()),
+        }
+    }
+
+    /// `sin α = cos(π/2 − α)`, exact under the same conditions as [`Angle::cos`].
+    pub fn sin(&self) -> Number {
+        match self.twelfths() {
+            Some(n) => cos_twelfths(6 - n),
+            None => Number::from_f64(self.to_f64().sin()).unwrap_or_else(|_| Number::zero()),
+        }
+    }
+}
+
+/// cos(n π/12), exactly, for any integer n.
+fn cos_twelfths(n: i64) -> Number {
+    let n = n.rem_euclid(24);
+    let n = if n > 12 { 24 - n } else { n }; // cos(2π − x) = cos x
+    if n > 6 {
+        return -cos_twelfths(12 - n); // cos(π − x) = −cos x
+    }
+    let half = rat(1, 2);
+    let quarter = rat(1, 4);
+    match n {
+        0 => Number::one(),
+        1 => Number::from_parts(vec![(2, quarter.clone()), (6, quarter)]),
+        2 => Number::from_parts(vec![(3, half)]),
+        3 => Number::from_parts(vec![(2, half)]),
+        4 => Number::rational(half),
+        5 => Number::from_parts(vec![(2, -quarter.clone()), (6, quarter)]),
+        _ => Number::zero(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sqrt(n: i64, d: i64) -> Number {
+        Number::sqrt_rational(&rat(n, d)).unwrap()
+    }
+
+    #[test]
+    fn radicals_are_canonical() {
+        assert_eq!(&sqrt(2, 1) * &sqrt(2, 1), Number::int(2));
+        assert_eq!(&sqrt(2, 1) * &sqrt(3, 1), sqrt(6, 1));
+        assert_eq!(sqrt(8, 9), (&Number::ratio(2, 3) * &sqrt(2, 1)));
+        assert_eq!(sqrt(1, 4), Number::ratio(1, 2));
+        assert_eq!(sqrt(12, 1).to_string(), "2*sqrt(3)");
+        assert!(Number::sqrt_rational(&rat(-1, 1)).is_err());
+    }
+
+    #[test]
+    fn inverse_by_conjugates() {
+        let x = &(&Number::one() + &sqrt(2, 1)) + &sqrt(3, 1);
+        let y = x.inv().unwrap();
+        assert_eq!(&x * &y, Number::one());
+        assert!(Number::zero().inv().is_err());
+    }
+
+    #[test]
+    fn exact_cosines_of_twelfths() {
+        let pi4 = Angle::pi_times(1, 4);
+        assert_eq!(&pi4.cos() * &pi4.cos(), Number::ratio(1, 2));
+        assert_eq!(Angle::pi_times(1, 3).cos(), Number::ratio(1, 2));
+        assert_eq!(Angle::pi_times(1, 2).sin(), Number::one());
+        assert_eq!(Angle::pi_times(1, 2).cos(), Number::zero());
+        assert_eq!(Angle::pi_times(-1, 6).sin(), Number::ratio(-1, 2));
+        assert_eq!(
+            Angle::pi_times(1, 12).cos().to_string(),
+            "(sqrt(2)/4 + sqrt(6)/4)"
+        );
+        for n in -30..30 {
+            let a = Angle::pi_times(n, 12);
+            assert!((a.cos().to_f64() - a.to_f64().cos()).abs() < 1e-15, "{n}");
+            assert!((a.sin().to_f64() - a.to_f64().sin()).abs() < 1e-15, "{n}");
+        }
+    }
+}

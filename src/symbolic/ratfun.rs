@@ -1,0 +1,311 @@
+//! Rational functions `num / den` of canonical expressions: 2×2 inverses, Routh tables
+//! with symbolic gains, `q3 = m3 dc3 / (m3 + m4)`.
+//!
+//! Owns [`RatFun`] and its cheap normalisation: common monomial factors cancel, the
+//! denominator's leading term (in display order) gets coefficient 1, and when one side
+//! divides the other exactly (multivariate division of polynomials, per harmonic of the
+//! numerator) the quotient replaces it; sums over a denominator that divides the other
+//! use it as the common denominator. No general polynomial gcd: `(x² − 1)/(x − 1)`
+//! becomes `x + 1`, but `(x y − x)/(y² − 1)` keeps its common factor `y − 1`.
+
+use std::cmp::Ordering;
+use std::collections::BTreeMap;
+
+use super::expr::{Expr, Harmonic, Monomial, Var};
+use super::number::Number;
+use super::SymbolicError;
+
+/// `num / den` with `den ≠ 0`.
+#[derive(Clone, PartialEq, Eq, Debug)]
+pub struct RatFun {
+    pub num: Expr,
+    pub den: Expr,
+}
+
+impl From<Expr> for RatFun {
+    fn from(num: Expr) -> Self {
+        RatFun {
+            num,
+            den: Expr::one(),
+        }
+    }
+}
+
+impl RatFun {
+    /// `num / den`, normalised; an error when `den = 0`.
+    pub fn new(num: Expr, den: Expr) -> Result<Self, SymbolicError> {
+        if den.is_zero() {
+            return Err(SymbolicError::new(
+                "rational function with zero denominator",
+            ));
+        }
+        Ok(normalise(num, den))
+    }
+
+    /// Equality as functions: a/b = c/d ⇔ a d = c b (the normal form is not unique
+    /// without a polynomial gcd, so structural `==` may miss equal values).
+    pub fn equals(&self, o: &RatFun) -> bool {
+        &self.num * &o.den == &o.num * &self.den
+    }
+
+    /// `r = 0`.
+    pub fn is_zero(&self) -> bool {
+        self.num.is_zero()
+    }
+
+    /// The expression, when the denominator is 1.
+    pub fn as_expr(&self) -> Option<&Expr> {
+        (self.den == Expr::one()).then_some(&self.num)
+    }
+
+    /// `1 / r`.
+    pub fn inv(&self) -> Result<RatFun, SymbolicError> {
+        RatFun::new(self.den.clone(), self.num.clone())
+    }
+
+    /// `a / b`.
+    pub fn div(&self, o: &RatFun) -> Result<RatFun, SymbolicError> {
+        Ok(self * &o.inv()?)
+    }
+
+    /// `r^n` for any integer n (n < 0 needs r ≠ 0).
+    pub fn powi(&self, n: i64) -> Result<RatFun, SymbolicError> {
+        let p = n.unsigned_abs() as u32;
+        let r = RatFun {
+            num: self.num.powi(p),
+            den: self.den.powi(p),
+        };
+        if n < 0 {
+            r.inv()
+        } else {
+            Ok(normalise(r.num, r.den))
+        }
+    }
+
+    /// ∂r/∂v = (∂n/∂v · d − n · ∂d/∂v) / d².
+    pub fn diff(&self, v: Var) -> RatFun {
+        let dd = self.den.diff(v);
+        if dd.is_zero() {
+            return normalise(self.num.diff(v), self.den.clone());
+        }
+        let num = &self.num.diff(v) * &self.den - &self.num * &dd;
+        normalise(num, &self.den * &self.den)
+    }
+
+    /// `c · r`.
+    pub fn scale(&self, c: &Number) -> RatFun {
+        normalise(self.num.scale(c), self.den.clone())
+    }
+}
+
+impl std::ops::Add for &RatFun {
+    type Output = RatFun;
+    /// a/b + c/d = (a d + c b) / (b d); when d | b: (a + c (b/d)) / b.
+    fn add(self, o: &RatFun) -> RatFun {
+        if self.den == o.den {
+            return normalise(&self.num + &o.num, self.den.clone());
+        }
+        if let Some(q) = exact_div(&self.den, &o.den) {
+            return normalise(&self.num + &(&o.num * &q), self.den.clone());
+        }
+        if let Some(q) = exact_div(&o.den, &self.den) {
+            return normalise(&(&self.num * &q) + &o.num, o.den.clone());
+        }
+        normalise(
+            &(&self.num * &o.den) + &(&o.num * &self.den),
+            &self.den * &o.den,
+        )
+    }
+}
+
+impl std::ops::Sub for &RatFun {
+    type Output = RatFun;
+    fn sub(self, o: &RatFun) -> RatFun {
+        self + &(-o)
+    }
+}
+
+impl std::ops::Mul for &RatFun {
+    type Output = RatFun;
+    /// (a/b)(c/d) = (a c)/(b d), cancelling a with d and c with b first when one
+    /// divides the other.
+    fn mul(self, o: &RatFun) -> RatFun {
+        let cross = |n: &Expr, d: &Expr| {
+            if let Some(q) = exact_div(n, d) {
+                (q, Expr::one())
+            } else if let Some(q) = exact_div(d, n) {
+                (Expr::one(), q)
+            } else {
+                (n.clone(), d.clone())
+            }
+        };
+        let (a, d) = cross(&self.num, &o.den);
+        let (c, b) = cross(&o.num, &self.den);
+        normalise(&a * &c, &b * &d)
+    }
+}
+
+impl std::ops::Neg for &RatFun {
+    type Output = RatFun;
+    fn neg(self) -> RatFun {
+        RatFun {
+            num: -&self.num,
+            den: self.den.clone(),
+        }
+    }
+}
+
+fn normalise(num: Expr, den: Expr) -> RatFun {
+    if num.is_zero() {
+        return RatFun::from(Expr::zero());
+    }
+    if let Some(c) = den.as_constant() {
+        let inv = c.inv().expect("non-zero denominator");
+        return RatFun::from(num.scale(&inv));
+    }
+    // Common monomial factor.
+    let g = num.monomial_content().gcd(&den.monomial_content());
+    let (mut num, mut den) = if g.is_one() {
+        (num, den)
+    } else {
+        (
+            num.div_monomial(&g).expect("g divides num"),
+            den.div_monomial(&g).expect("g divides den"),
+        )
+    };
+    // Exact division either way.
+    if let Some(q) = exact_div(&num, &den) {
+        return RatFun::from(q);
+    }
+    if let Some(q) = exact_div(&den, &num) {
+        (num, den) = (Expr::one(), q);
+        if let Some(c) = den.as_constant() {
+            return RatFun::from(Expr::constant(c.inv().expect("non-zero")));
+        }
+    }
+    // Leading denominator coefficient 1 (display order, so printing is stable).
+    let lead = den
+        .terms()
+        .min_by(|a, b| display_cmp(a.0, b.0))
+        .map(|(_, c)| c.clone())
+        .expect("non-zero denominator");
+    if !lead.is_one() {
+        let inv = lead.inv().expect("non-zero coefficient");
+        num = num.scale(&inv);
+        den = den.scale(&inv);
+    }
+    RatFun { num, den }
+}
+
+fn display_cmp(a: &(Monomial, Harmonic), b: &(Monomial, Harmonic)) -> Ordering {
+    super::print::term_order(a, b)
+}
+
+/// Lexicographic monomial order on exponent vectors (variables by id): a monomial
+/// order, so leading terms multiply.
+fn lex_cmp(a: &Monomial, b: &Monomial) -> Ordering {
+    let (a, b) = (a.factors(), b.factors());
+    let (mut i, mut j) = (0, 0);
+    loop {
+        match (a.get(i), b.get(j)) {
+            (None, None) => return Ordering::Equal,
+            (Some(_), None) => return Ordering::Greater,
+            (None, Some(_)) => return Ordering::Less,
+            (Some(&(va, ea)), Some(&(vb, eb))) => match va.cmp(&vb) {
+                Ordering::Less => return Ordering::Greater,
+                Ordering::Greater => return Ordering::Less,
+                Ordering::Equal => match ea.cmp(&eb) {
+                    Ordering::Equal => {
+                        i += 1;
+                        j += 1;
+                    }
+                    o => return o,
+                },
+            },
+        }
+    }
+}
+
+/// `num / den` when it is exact and `den` has no harmonics: num = Σ_h p_h · h and
+/// den · q = num ⇔ each p_h is divisible, so divide per harmonic.
+pub fn exact_div(num: &Expr, den: &Expr) -> Option<Expr> {
+    if !den.is_polynomial() || den.is_zero() {
+        return None;
+    }
+    let mut by_h: BTreeMap<&Harmonic, Expr> = BTreeMap::new();
+    for ((m, h), c) in num.terms() {
+        by_h.entry(h)
+            .or_default()
+            .add_term((m.clone(), Harmonic::One), c.clone());
+    }
+    let mut out = Expr::zero();
+    for (h, p) in by_h {
+        let q = poly_div(&p, den)?;
+        let hx = Expr::term(Number::one(), Monomial::one(), h.clone());
+        out += &(&q * &hx);
+    }
+    Some(out)
+}
+
+/// Exact multivariate division of polynomials (None when den ∤ num).
+fn poly_div(num: &Expr, den: &Expr) -> Option<Expr> {
+    let lead = |e: &Expr| {
+        e.terms()
+            .max_by(|a, b| lex_cmp(&a.0 .0, &b.0 .0))
+            .map(|(k, c)| (k.0.clone(), c.clone()))
+    };
+    let (ld_m, ld_c) = lead(den)?;
+    let ld_inv = ld_c.inv().ok()?;
+    let mut r = num.clone();
+    let mut q = Expr::zero();
+    for _ in 0..100_000 {
+        let Some((m, c)) = lead(&r) else {
+            return Some(q);
+        };
+        let t = Expr::term(&c * &ld_inv, m.div(&ld_m)?, Harmonic::One);
+        r -= &(&t * den);
+        q += &t;
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::symbolic::convert::{parse_expr, Symbols};
+
+    fn ex(s: &str) -> Expr {
+        parse_expr(s, &Symbols::default()).unwrap()
+    }
+
+    fn rf(n: &str, d: &str) -> RatFun {
+        RatFun::new(ex(n), ex(d)).unwrap()
+    }
+
+    #[test]
+    fn normalisation_cancels_what_is_cheap() {
+        assert_eq!(rf("x^2 - 1", "x - 1"), RatFun::from(ex("x + 1")));
+        assert_eq!(rf("x - 1", "x^2 - 1"), rf("1", "x + 1"));
+        assert_eq!(rf("2*a*b", "4*a*c"), rf("b", "2*c"));
+        assert_eq!(
+            rf("a*cos(q1) + b*cos(q1)", "a + b"),
+            RatFun::from(ex("cos(q1)"))
+        );
+        assert_eq!(rf("m3*dc3", "2*m3 + 2*m4").den, ex("m3 + m4"));
+        assert!(RatFun::new(ex("1"), ex("0")).is_err());
+    }
+
+    #[test]
+    fn field_operations() {
+        let a = rf("x", "y + 1");
+        let b = rf("y", "x - 2");
+        let s = &a + &b;
+        assert!((&s - &b).equals(&a));
+        assert_eq!(&(&a + &a) - &a, a);
+        assert_eq!((&a * &b).div(&b).unwrap(), a);
+        assert_eq!(&a * &a.inv().unwrap(), RatFun::from(Expr::one()));
+        assert_eq!(a.powi(-2).unwrap(), rf("(y + 1)^2", "x^2"));
+        let d = a.diff(Var::param("y"));
+        assert_eq!(d, rf("-x", "(y + 1)^2"));
+    }
+}
