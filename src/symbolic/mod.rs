@@ -49,3 +49,6 @@ impl fmt::Display for SymbolicError {
 }
 
 impl std::error::Error for SymbolicError {}
+
+#[cfg(test)]
+mod proptests;
