@@ -641,15 +641,12 @@ impl Expr {
     pub fn dt(&self) -> Expr {
         let mut out = Expr::zero();
         for v in self.vars() {
-            match v.kind() {
-                VarKind::Q(j) => {
-                    out += &self.diff(v).mul_monomial(&Monomial::var(Var::qd(j)));
-                }
-                VarKind::Qd(j) => {
-                    out += &self.diff(v).mul_monomial(&Monomial::var(Var::qdd(j)));
-                }
-                VarKind::Qdd(j) => panic!("d/dt of an expression with qdd{j} (jerk)"),
-                VarKind::Param(_) | VarKind::Free(_) => {}
+            if let Some(j) = v.joint_q() {
+                out += &self.diff(v).mul_monomial(&Monomial::var(Var::qd(j)));
+            } else if let Some(j) = v.joint_qd() {
+                out += &self.diff(v).mul_monomial(&Monomial::var(Var::qdd(j)));
+            } else if v.is_joint() {
+                panic!("d/dt of an expression with {} (jerk)", v.name());
             }
         }
         out

@@ -5,7 +5,7 @@
 //! - [`number`]: the coefficient field and exact constant angles;
 //! - [`expr`]: variables and the canonical ring (arithmetic, ∂/∂x, d/dt, split);
 //! - [`convert`]: from the project's one expression grammar ([`crate::problem::expr`]);
-//! - [`print`]: course text notation, LaTeX and re-parseable infix;
+//! - [`print`](mod@print): course text notation, LaTeX and re-parseable infix;
 //! - [`eval`]: exact substitution/evaluation and compiled fast f64 evaluation;
 //! - [`ratfun`]: quotients of expressions.
 //!
@@ -21,10 +21,10 @@ pub mod print;
 pub mod ratfun;
 
 pub use convert::{parse_expr, to_angle, to_expr, to_ratfun, Symbols};
-pub use eval::{compile, Compiled};
+pub use eval::{compile, Compiled, CompiledRatFun};
 pub use expr::{Expr, Freq, Harmonic, Monomial, Var, VarKind};
 pub use number::{Angle, Number};
-pub use print::{to_infix, to_latex, to_text, TextOptions};
+pub use print::{to_infix, to_latex, to_text, to_text_with, TextOptions};
 pub use ratfun::RatFun;
 
 /// A symbolic operation that has no exact result in this ring (division by a

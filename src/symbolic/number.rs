@@ -374,12 +374,12 @@ impl fmt::Display for Number {
     }
 }
 
-/// A constant angle `pi·π + rest` [rad] with rational `pi` and `rest`.
+/// A constant angle `pi·π + rest` \[rad\] with rational `pi` and `rest`.
 #[derive(Clone, PartialEq, Eq, Debug)]
 pub struct Angle {
     /// Coefficient of π.
     pub pi: BigRational,
-    /// Rational remainder [rad].
+    /// Rational remainder \[rad\].
     pub rest: BigRational,
 }
 
@@ -392,7 +392,7 @@ impl Angle {
         }
     }
 
-    /// A rational angle [rad] (no π part).
+    /// A rational angle \[rad\] (no π part).
     pub fn rational(rest: BigRational) -> Self {
         Angle {
             pi: BigRational::zero(),
