@@ -74,7 +74,8 @@ impl Var {
     pub fn qdd(i: u16) -> Var {
         Var((TAG_QDD << TAG_SHIFT) | i as u32)
     }
-    /// The declared symbol `name`.
+    /// The declared symbol `name` (names of the form `q1`, `qd1`, `qdd1` are read
+    /// back as joint variables by the converter, so avoid them for parameters).
     pub fn param(name: &str) -> Var {
         Var::named(VarKind::Param(name.to_string()))
     }
@@ -440,7 +441,7 @@ impl Expr {
         Expr::var(Var::param(name))
     }
 
-    /// q_i, q̇_i, q̈_i.
+    /// q_i.
     pub fn q(i: u16) -> Self {
         Expr::var(Var::q(i))
     }
@@ -702,7 +703,7 @@ impl Expr {
         self.terms.keys().all(|(_, h)| *h == Harmonic::One)
     }
 
-    /// Coefficient of the rational `BigRational` is a common use: `q · e`.
+    /// `q · e` for a rational q.
     pub fn scale_rational(&self, q: &BigRational) -> Expr {
         if q.is_one() {
             return self.clone();
