@@ -258,3 +258,67 @@ fn missing_file_is_exit_2() {
         .code(2)
         .stderr(predicate::str::contains("does/not/exist.toml"));
 }
+
+const DH_4R: &str = r#"solver = "redundancy"
+[robot]
+type = "dh"
+gravity = [0, 0, -9.81]
+links = [
+  { joint = "R", a = 1, alpha = "pi/2", mass = 1, com = [-0.5, 0, 0], inertia = [0.1, 0.1, 0.1] },
+  { joint = "R", a = 1, mass = 1, com = [-0.5, 0, 0], inertia = [0.1, 0.1, 0.1] },
+  { joint = "R", a = 1, mass = 1, com = [-0.5, 0, 0], inertia = [0.1, 0.1, 0.1] },
+  { joint = "R", a = 1, alpha = "pi/2", mass = 1, com = [-0.5, 0, 0], inertia = [0.1, 0.1, 0.1] },
+]
+[configuration]
+q = [0.1, 0.5, -0.4, 0.3]
+[task]
+kind = "position"
+acceleration = [1, 0, 0]
+[objective]
+minimize = ["joint_acceleration"]
+"#;
+
+#[test]
+fn a_dh_table_solves() {
+    let p = scratch("dh_ok.toml", DH_4R);
+    solve()
+        .arg(&p)
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("τ_A"));
+}
+
+#[test]
+fn inertia_not_positive_semidefinite() {
+    bad_input(
+        "inertia.toml",
+        &DH_4R.replacen(
+            "inertia = [0.1, 0.1, 0.1]",
+            "inertia = [[0.1, 0.3, 0], [0.3, 0.1, 0], [0, 0, 0.1]]",
+            1,
+        ),
+        &[
+            "robot.links[0].inertia",
+            "not positive semi-definite",
+            "inertia.toml:",
+        ],
+    );
+}
+
+#[test]
+fn non_finite_value() {
+    bad_input(
+        "nonfinite.toml",
+        &DH_4R.replacen("a = 1,", "a = \"1/0\",", 1),
+        &["robot.links[0].a", "not a finite number"],
+    );
+}
+
+#[test]
+fn planar_key_in_a_dh_table() {
+    bad_input(
+        "dh_length.toml",
+        &DH_4R.replacen("a = 1,", "length = 1,", 1),
+        &["robot.links[0].length", "DH link has no `length`"],
+    );
+}
