@@ -111,17 +111,23 @@ pub enum NumOrVec {
 
 impl<'de> Deserialize<'de> for NumOrVec {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        // Untagged enums buffer their input, which loses the inner spans (a `Num`
+        // inside would fail to deserialize): entries take the span of the whole value.
         #[derive(Deserialize)]
         #[serde(untagged)]
         enum Either {
             One(Raw),
-            Many(Vec<Num>),
+            Many(Vec<Raw>),
         }
         let s = Spanned::<Either>::deserialize(d)?;
         let span = s.span();
+        let num = |raw| Num {
+            raw,
+            span: span.clone(),
+        };
         Ok(match s.into_inner() {
-            Either::One(raw) => NumOrVec::One(Num { raw, span }),
-            Either::Many(v) => NumOrVec::Many(v, span),
+            Either::One(raw) => NumOrVec::One(num(raw)),
+            Either::Many(v) => NumOrVec::Many(v.into_iter().map(num).collect(), span.clone()),
         })
     }
 }
@@ -145,19 +151,31 @@ pub enum MatOrDiag {
 
 impl<'de> Deserialize<'de> for MatOrDiag {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        // As for `NumOrVec`: entries take the span of the whole value.
         #[derive(Deserialize)]
         #[serde(untagged)]
         enum Shape {
             Scalar(Raw),
-            Diagonal(Vec<Num>),
-            Full(Vec<Vec<Num>>),
+            Diagonal(Vec<Raw>),
+            Full(Vec<Vec<Raw>>),
         }
         let s = Spanned::<Shape>::deserialize(d)?;
         let span = s.span();
+        let num = |raw| Num {
+            raw,
+            span: span.clone(),
+        };
         Ok(match s.into_inner() {
-            Shape::Scalar(raw) => MatOrDiag::Scalar(Num { raw, span }),
-            Shape::Diagonal(v) => MatOrDiag::Diagonal(v, span),
-            Shape::Full(m) => MatOrDiag::Full(m, span),
+            Shape::Scalar(raw) => MatOrDiag::Scalar(num(raw)),
+            Shape::Diagonal(v) => {
+                MatOrDiag::Diagonal(v.into_iter().map(num).collect(), span.clone())
+            }
+            Shape::Full(m) => MatOrDiag::Full(
+                m.into_iter()
+                    .map(|r| r.into_iter().map(num).collect())
+                    .collect(),
+                span.clone(),
+            ),
         })
     }
 }
@@ -168,5 +186,28 @@ impl MatOrDiag {
             MatOrDiag::Full(_, s) | MatOrDiag::Diagonal(_, s) => s.clone(),
             MatOrDiag::Scalar(n) => n.span.clone(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Deserialize)]
+    struct Doc {
+        v: NumOrVec,
+        m: MatOrDiag,
+        d: MatOrDiag,
+    }
+
+    #[test]
+    fn lists_and_matrices_of_numbers_deserialize() {
+        let doc: Doc = toml::from_str("v = [\"l/2\", 0]\nm = [[1, 2], [3, \"pi\"]]\nd = [1, 2]\n")
+            .expect("lists of numbers and expressions are valid");
+        assert!(matches!(&doc.v, NumOrVec::Many(xs, _) if xs.len() == 2));
+        assert!(
+            matches!(&doc.m, MatOrDiag::Full(rows, _) if rows.len() == 2 && rows[1].len() == 2)
+        );
+        assert!(matches!(&doc.d, MatOrDiag::Diagonal(xs, _) if xs.len() == 2));
     }
 }

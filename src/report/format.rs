@@ -17,6 +17,17 @@ pub fn num(x: f64, digits: usize) -> String {
     }
 }
 
+/// A scalar result: as [`num`], except that a non-zero value too small for `digits`
+/// decimals prints in scientific notation with 3 significant digits (`4.37e-12`), so that
+/// a tolerance-sized result (a deviation, a residual) does not read as zero.
+pub fn scalar(x: f64, digits: usize) -> String {
+    if x != 0.0 && x.is_finite() && x.abs() < 0.5 * 10f64.powi(-(digits as i32)) {
+        format!("{x:.2e}")
+    } else {
+        num(x, digits)
+    }
+}
+
 /// `(a, b, c)`.
 pub fn vector(v: &[f64], digits: usize) -> String {
     let parts: Vec<String> = v.iter().map(|x| num(*x, digits)).collect();
@@ -61,7 +72,7 @@ pub fn unit_suffix(item: &Item) -> String {
 /// A value on one line (scalars, vectors, inline matrices, text).
 pub fn value_inline(v: &Value, digits: usize) -> String {
     match v {
-        Value::Scalar(x) => num(*x, digits),
+        Value::Scalar(x) => scalar(*x, digits),
         Value::Vector(x) => vector(x, digits),
         Value::Matrix(m) => matrix_inline(m, digits),
         Value::Int(i) => i.to_string(),
@@ -109,6 +120,15 @@ mod tests {
         assert_eq!(num(-0.0, 2), "0.00");
         assert_eq!(num(-0.12346, 4), "-0.1235");
         assert_eq!(num(f64::INFINITY, 4), "inf");
+    }
+
+    #[test]
+    fn tiny_scalars_are_scientific() {
+        assert_eq!(scalar(4.4e-12, 4), "4.40e-12");
+        assert_eq!(scalar(-3.0e-5, 4), "-3.00e-5");
+        assert_eq!(scalar(0.0, 4), "0.0000");
+        assert_eq!(scalar(0.00005, 4), "0.0001");
+        assert_eq!(scalar(1.5, 4), "1.5000");
     }
 
     #[test]

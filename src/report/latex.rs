@@ -33,7 +33,7 @@ fn item(i: &Item, o: &RenderOptions) -> String {
     let f = i.factor.latex();
     let f = if f.is_empty() { f } else { format!("{f}\\,") };
     let body = match &i.value {
-        Value::Scalar(x) => format!("{f}{}", num(*x, o.digits)),
+        Value::Scalar(x) => format!("{f}{}", super::format::scalar(*x, o.digits)),
         Value::Vector(v) => format!(
             "{f}\\begin{{pmatrix}} {} \\end{{pmatrix}}",
             v.iter()
