@@ -3,10 +3,13 @@
 //! Data flows one way: TOML text → [`problem`] (typed, validated) → [`model`] (immutable
 //! robot) → [`solvers`] → [`report::Report`] (plain data) → renderers.
 pub mod check;
+pub mod control;
 pub mod dynamics;
 pub mod error;
 pub mod kinematics;
 pub mod model;
+pub mod ode;
 pub mod problem;
 pub mod report;
+pub mod simulation;
 pub mod solvers;

@@ -8,6 +8,7 @@
 
 pub mod expr;
 pub mod robot;
+pub mod simulation;
 pub mod value;
 
 use crate::error::InputError;
@@ -36,6 +37,10 @@ pub struct ProblemFile {
     pub configuration: Option<ConfigurationSection>,
     pub task: Option<TaskSection>,
     pub objective: Option<ObjectiveSection>,
+    /// `[controller]`: a control law (solver `simulation`).
+    pub controller: Option<simulation::ControllerSection>,
+    /// `[simulation]`: horizon, tolerances, stop conditions (solver `simulation`).
+    pub simulation: Option<simulation::SimulationSection>,
     /// Expected results, checked by `--check` (free-form: keys are report paths).
     pub expect: Option<toml::Table>,
 }
@@ -317,6 +322,8 @@ impl Problem {
             ("configuration", d.configuration.is_some()),
             ("task", d.task.is_some()),
             ("objective", d.objective.is_some()),
+            ("controller", d.controller.is_some()),
+            ("simulation", d.simulation.is_some()),
         ];
         for (name, here) in present {
             if here && !used.contains(&name) {

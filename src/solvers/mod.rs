@@ -6,6 +6,7 @@
 //! at an independent point. Symbolic solvers carry the symbols exactly themselves.
 
 pub mod redundancy;
+pub mod simulation;
 
 use crate::error::InputError;
 use crate::problem::{Env, Problem};
@@ -28,11 +29,18 @@ pub struct Solver {
 }
 
 /// Every solver, by name.
-pub const SOLVERS: &[Solver] = &[Solver {
-    name: "redundancy",
-    summary: "redundancy resolution for a task of a redundant robot",
-    mode: Mode::Numeric(redundancy::solve),
-}];
+pub const SOLVERS: &[Solver] = &[
+    Solver {
+        name: "redundancy",
+        summary: "redundancy resolution for a task of a redundant robot",
+        mode: Mode::Numeric(redundancy::solve),
+    },
+    Solver {
+        name: "simulation",
+        summary: "closed-loop simulation of a torque control law",
+        mode: Mode::Numeric(simulation::solve),
+    },
+];
 
 /// The probe value each free symbol takes, in turn, to reveal its exponent.
 const PROBE: f64 = 1.37;

@@ -1,0 +1,844 @@
+//! `solver = "simulation"`: closed-loop simulation of a torque control law on a robot,
+//! `M(q) q̈ + c(q, q̇) + g(q) = τ(q, q̇)`, integrated by Dormand–Prince 5(4).
+//!
+//! Reads `[robot]` (the plant), `[configuration]` (the nominal initial state, which also
+//! fixes the default end-effector set-point p_d = f(q)), `[controller]` (the law, its
+//! gains and targets, an optional model mismatch) and `[simulation]` (horizon,
+//! tolerances, saturation, initial errors, stop conditions). Reports the final state,
+//! the convergence of every target, the largest end-effector deviation, the singularity
+//! margin along the motion, peak torques, and the time series for `--csv`/`--plot`.
+//! See: Robotics 2, 4 Feb 2021, Ex. 3.
+
+use crate::control::{self, position_task, scaled_model, Controller, Law};
+use crate::error::unsolvable;
+use crate::model::RobotModel;
+use crate::ode::Tolerances;
+use crate::problem::simulation::{ControllerSection, SimulationSection};
+use crate::problem::{robot, Env, MatOrDiag, Num, NumOrVec};
+use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
+use crate::simulation::{simulate, Options, Plant, SimError, Stop, Trajectory};
+use crate::solvers::key_error;
+use nalgebra::{DMatrix, DVector};
+
+/// The laws, with the keys each one takes (besides `law` and `model`).
+const LAWS: &[(&str, &str, &[&str])] = &[
+    (
+        "pd_gravity",
+        "PD with gravity compensation: τ = K_P (q_d − q) − K_D q̇ + ĝ(q)",
+        &["q_d", "kp", "kd"],
+    ),
+    (
+        "computed_torque",
+        "feedback linearization, joint PD: τ = M̂ (K_P (q_d − q) − K_D q̇) + ĉ + ĝ",
+        &["q_d", "kp", "kd"],
+    ),
+    (
+        "cartesian_computed_torque",
+        "feedback linearization, Cartesian PD: a = J# (K_P e_p − K_D J q̇ − J̇q̇) − (I − J#J) K_v q̇",
+        &["p_d", "kp", "kd", "kv"],
+    ),
+    (
+        "null_space",
+        "feedback linearization, eq. (12): a = J# (K_P e_p − K_D J q̇ − J̇q̇) + (I − J#J)(α e_k − K_v q̇)",
+        &["p_d", "kp", "kd", "kv", "joint", "target", "alpha"],
+    ),
+    (
+        "joint_decomposition",
+        "feedback linearization, joint-space decomposition, eqs. (14)–(19)",
+        &["p_d", "kp", "kd", "joint", "target", "kp_joint", "kd_joint"],
+    ),
+];
+
+fn law_names() -> String {
+    LAWS.iter().map(|l| l.0).collect::<Vec<_>>().join(", ")
+}
+
+/// The solver entry point.
+pub fn solve(env: &Env) -> anyhow::Result<Report> {
+    let p = env.problem;
+    p.reject_unused(&["robot", "configuration", "controller", "simulation"])?;
+    if let Some(s) = p.free_symbols().first() {
+        return Err(key_error(
+            p,
+            &format!("symbols.{s}"),
+            format!("a simulation needs numbers, but `{s}` has no value"),
+            Some("give it one: name = { description = \"...\", value = 1 }"),
+        )
+        .into());
+    }
+    let model = robot::build(env, p.require(&p.doc.robot, "robot")?)?;
+    let n = model.dof();
+    let conf = p.require(&p.doc.configuration, "configuration")?;
+    let q_nom = env.vec(&conf.q, "configuration.q", Some(n))?;
+    let qd_nom = match &conf.qdot {
+        Some(v) => env.vec(v, "configuration.qdot", Some(n))?,
+        None => vec![0.0; n],
+    };
+    if let Some(v) = &conf.qddot {
+        return Err(p
+            .error(
+                "configuration.qddot",
+                v.span(),
+                "a simulation starts from positions and velocities only",
+                Some("remove `qddot`".into()),
+            )
+            .into());
+    }
+    let ctrl_sec = p.require(&p.doc.controller, "controller")?;
+    let sim_sec = p.require(&p.doc.simulation, "simulation")?;
+    let (law, law_title) = build_law(env, ctrl_sec, &model, &q_nom)?;
+    let opts = build_options(env, sim_sec, n)?;
+    let add = |base: &[f64], err: &Option<crate::problem::NumVec>, key: &str| match err {
+        Some(v) => env
+            .vec(v, key, Some(n))
+            .map(|e| base.iter().zip(e).map(|(a, b)| a + b).collect::<Vec<_>>()),
+        None => Ok(base.to_vec()),
+    };
+    let q0 = add(&q_nom, &sim_sec.q_error, "simulation.q_error")?;
+    let qd0 = add(&qd_nom, &sim_sec.qdot_error, "simulation.qdot_error")?;
+    let scale = match ctrl_sec.model.as_ref().and_then(|m| m.mass_scale.as_ref()) {
+        Some(s) => Some(per_joint(env, s, "controller.model.mass_scale", n, true)?),
+        None => None,
+    };
+    let ctrl_model = match &scale {
+        Some(s) => scaled_model(&model, s),
+        None => model.clone(),
+    };
+    let mut plant = Plant::new(model.clone());
+    let mut controller = Controller::new(ctrl_model, law.clone());
+    let traj = simulate(&mut plant, &mut controller, &q0, &qd0, &opts).map_err(|e| match e {
+        SimError::SingularAtStart { .. } => unsolvable(
+            e.to_string(),
+            Some(
+                "start from a configuration where the law is defined (for the decomposition, \
+                 the end effector not aligned with the first link), or lower \
+                 `simulation.singular_threshold`"
+                    .into(),
+            ),
+        ),
+        SimError::MassMatrix => unsolvable(
+            e.to_string(),
+            Some("give every moving body a positive mass and inertia".into()),
+        ),
+        SimError::Ode(_) => unsolvable(
+            e.to_string(),
+            Some("loosen `simulation.rtol`, add a `torque_limit`, or shorten the horizon".into()),
+        ),
+    })?;
+    let sim_interval = match &sim_sec.output_interval {
+        Some(v) => nonneg(env, v, "simulation.output_interval")?,
+        None => opts.horizon / 500.0,
+    };
+    Ok(report(Ctx {
+        model: &model,
+        law: &law,
+        law_title,
+        opts: &opts,
+        traj: &traj,
+        scale: scale.as_deref(),
+        output_interval: sim_interval,
+    }))
+}
+
+fn num_positive(env: &Env, v: &Num, key: &str) -> anyhow::Result<f64> {
+    let x = env.num(v, key)?;
+    if x <= 0.0 {
+        return Err(env
+            .problem
+            .error(key, v.span.clone(), format!("must be > 0, got {x}"), None)
+            .into());
+    }
+    Ok(x)
+}
+
+fn nonneg(env: &Env, v: &Num, key: &str) -> anyhow::Result<f64> {
+    let x = env.num(v, key)?;
+    if x < 0.0 {
+        return Err(env
+            .problem
+            .error(key, v.span.clone(), format!("must be ≥ 0, got {x}"), None)
+            .into());
+    }
+    Ok(x)
+}
+
+/// A scalar (repeated n times) or one value per joint, each > 0.
+fn per_joint(
+    env: &Env,
+    v: &NumOrVec,
+    key: &str,
+    n: usize,
+    positive: bool,
+) -> anyhow::Result<Vec<f64>> {
+    let xs = match v {
+        NumOrVec::One(x) => vec![env.num(x, key)?; n],
+        NumOrVec::Many(xs, span) => {
+            if xs.len() != n {
+                return Err(env
+                    .problem
+                    .error(
+                        key,
+                        span.clone(),
+                        format!("has {} entries, expected {n}", xs.len()),
+                        Some(format!("give a scalar or {n} values, one per joint")),
+                    )
+                    .into());
+            }
+            xs.iter()
+                .enumerate()
+                .map(|(i, x)| env.num(x, &format!("{key}[{i}]")))
+                .collect::<Result<_, _>>()?
+        }
+    };
+    if positive && xs.iter().any(|x| *x <= 0.0) {
+        return Err(env
+            .problem
+            .error(key, v.span(), "every entry must be > 0", None)
+            .into());
+    }
+    Ok(xs)
+}
+
+fn matrix(
+    env: &Env,
+    m: &MatOrDiag,
+    key: &str,
+    dim: usize,
+    definite: bool,
+) -> anyhow::Result<DMatrix<f64>> {
+    let rows = env.square(m, key, dim)?;
+    let k = DMatrix::from_fn(dim, dim, |i, j| rows[i][j]);
+    let sym = (&k - k.transpose()).abs().max() <= 1e-12 * k.abs().max().max(1.0);
+    let ok = sym
+        && if definite {
+            k.clone().cholesky().is_some()
+        } else {
+            k.clone()
+                .symmetric_eigenvalues()
+                .iter()
+                .all(|e| *e >= -1e-12)
+        };
+    if !ok {
+        return Err(env
+            .problem
+            .error(
+                key,
+                m.span(),
+                format!(
+                    "must be symmetric positive {}definite",
+                    if definite { "" } else { "semi-" }
+                ),
+                Some(format!(
+                    "give positive gains, e.g. a scalar or {dim} diagonal entries"
+                )),
+            )
+            .into());
+    }
+    Ok(k)
+}
+
+/// Builds the law, rejecting keys it does not use and naming missing ones.
+fn build_law(
+    env: &Env,
+    c: &ControllerSection,
+    model: &RobotModel,
+    q_nom: &[f64],
+) -> anyhow::Result<(Law, &'static str)> {
+    let p = env.problem;
+    let name = c.law.get_ref().as_str();
+    let Some(&(_, title, keys)) = LAWS.iter().find(|l| l.0 == name) else {
+        return Err(p
+            .error(
+                "controller.law",
+                c.law.span(),
+                format!("unknown control law `{name}`"),
+                Some(format!("use one of: {}", law_names())),
+            )
+            .into());
+    };
+    let spans: [(&str, Option<std::ops::Range<usize>>); 10] = [
+        ("q_d", c.q_d.as_ref().map(|v| v.span())),
+        ("p_d", c.p_d.as_ref().map(|v| v.span())),
+        ("kp", c.kp.as_ref().map(MatOrDiag::span)),
+        ("kd", c.kd.as_ref().map(MatOrDiag::span)),
+        ("kv", c.kv.as_ref().map(MatOrDiag::span)),
+        ("joint", c.joint.as_ref().map(|v| v.span.clone())),
+        ("target", c.target.as_ref().map(|v| v.span.clone())),
+        ("kp_joint", c.kp_joint.as_ref().map(|v| v.span.clone())),
+        ("kd_joint", c.kd_joint.as_ref().map(|v| v.span.clone())),
+        ("alpha", c.alpha.as_ref().map(|v| v.span.clone())),
+    ];
+    for (k, span) in &spans {
+        if let Some(span) = span {
+            if !keys.contains(k) {
+                return Err(p
+                    .error(
+                        &format!("controller.{k}"),
+                        span.clone(),
+                        format!("law `{name}` does not use `{k}`"),
+                        Some(format!("remove it; `{name}` takes: {}", keys.join(", "))),
+                    )
+                    .into());
+            }
+        }
+    }
+    let n = model.dof();
+    let m = control::task_dim(model);
+    let missing = |k: &str, what: &str| -> anyhow::Error {
+        key_error(
+            p,
+            &format!("controller.{k}"),
+            format!("law `{name}` needs `{k}` ({what})"),
+            Some(&format!(
+                "add it to [controller]; `{name}` takes: {}",
+                keys.join(", ")
+            )),
+        )
+        .into()
+    };
+    let task_law = keys.contains(&"p_d");
+    let dim = if task_law { m } else { n };
+    let shape = if task_law {
+        format!("{m}×{m}, on the end-effector position")
+    } else {
+        format!("{n}×{n}, on the joints")
+    };
+    let kp = matrix(
+        env,
+        c.kp.as_ref()
+            .ok_or_else(|| missing("kp", &format!("K_P, {shape}")))?,
+        "controller.kp",
+        dim,
+        true,
+    )?;
+    let kd = matrix(
+        env,
+        c.kd.as_ref()
+            .ok_or_else(|| missing("kd", &format!("K_D, {shape}")))?,
+        "controller.kd",
+        dim,
+        true,
+    )?;
+    if !task_law {
+        let q_d = env.vec(
+            c.q_d
+                .as_ref()
+                .ok_or_else(|| missing("q_d", "the joint set-point"))?,
+            "controller.q_d",
+            Some(n),
+        )?;
+        let q_d = DVector::from_vec(q_d);
+        let law = if name == "pd_gravity" {
+            Law::PdGravity { q_d, kp, kd }
+        } else {
+            Law::ComputedTorque { q_d, kp, kd }
+        };
+        return Ok((law, title));
+    }
+    let p_d = match &c.p_d {
+        Some(v) => DVector::from_vec(env.vec(v, "controller.p_d", Some(m))?),
+        None => position_task(model, q_nom, &vec![0.0; n]).p,
+    };
+    let joint = || -> anyhow::Result<(usize, f64)> {
+        let j = c
+            .joint
+            .as_ref()
+            .ok_or_else(|| missing("joint", "the joint with its own target, 1-based"))?;
+        let x = env.num(j, "controller.joint")?;
+        if x.fract() != 0.0 || !(1.0..=n as f64).contains(&x) {
+            return Err(p
+                .error(
+                    "controller.joint",
+                    j.span.clone(),
+                    format!("must be a joint number from 1 to {n}, got {x}"),
+                    None,
+                )
+                .into());
+        }
+        let t = c
+            .target
+            .as_ref()
+            .ok_or_else(|| missing("target", "that joint's target"))?;
+        Ok((x as usize - 1, env.num(t, "controller.target")?))
+    };
+    let law = match name {
+        "cartesian_computed_torque" | "null_space" => {
+            let kv = match &c.kv {
+                Some(k) => matrix(env, k, "controller.kv", n, false)?,
+                None if name == "null_space" => {
+                    return Err(missing("kv", &format!("K_v, {n}×{n} null-space damping")))
+                }
+                None => DMatrix::zeros(n, n),
+            };
+            if m > n {
+                return Err(key_error(
+                    p,
+                    "controller.law",
+                    format!("the robot has {n} joints for {m} task coordinates"),
+                    Some("a position task needs at least as many joints as coordinates"),
+                )
+                .into());
+            }
+            let joint = if name == "null_space" {
+                let (k, t) = joint()?;
+                let a = c
+                    .alpha
+                    .as_ref()
+                    .ok_or_else(|| missing("alpha", "α > 0, eq. (12)"))?;
+                Some((k, t, num_positive(env, a, "controller.alpha")?))
+            } else {
+                None
+            };
+            Law::Cartesian {
+                p_d,
+                kp,
+                kd,
+                kv,
+                joint,
+            }
+        }
+        _ => {
+            if n != m + 1 {
+                return Err(key_error(
+                    p,
+                    "controller.law",
+                    format!(
+                        "the joint-space decomposition needs n = m + 1 joints (one driven joint, \
+                         a square J_r), here n = {n} and m = {m}"
+                    ),
+                    Some("use `null_space` or `cartesian_computed_torque` instead"),
+                )
+                .into());
+            }
+            let (k, target) = joint()?;
+            let kpj = c
+                .kp_joint
+                .as_ref()
+                .ok_or_else(|| missing("kp_joint", "k_p of the joint PD, eq. (14)"))?;
+            let kdj = c
+                .kd_joint
+                .as_ref()
+                .ok_or_else(|| missing("kd_joint", "k_d of the joint PD, eq. (14)"))?;
+            Law::JointDecomposition {
+                p_d,
+                kp,
+                kd,
+                joint: k,
+                target,
+                kp_joint: num_positive(env, kpj, "controller.kp_joint")?,
+                kd_joint: num_positive(env, kdj, "controller.kd_joint")?,
+            }
+        }
+    };
+    Ok((law, title))
+}
+
+fn build_options(env: &Env, s: &SimulationSection, n: usize) -> anyhow::Result<Options> {
+    let p = env.problem;
+    let horizon = num_positive(env, &s.horizon, "simulation.horizon")?;
+    let rtol = match &s.rtol {
+        Some(v) => num_positive(env, v, "simulation.rtol")?,
+        None => 1e-9,
+    };
+    if !(1e-14..1.0).contains(&rtol) {
+        let span = s.rtol.as_ref().map_or(0..0, |v| v.span.clone());
+        return Err(p
+            .error(
+                "simulation.rtol",
+                span,
+                format!("{rtol:e} is outside [1e-14, 1)"),
+                Some("f64 cannot resolve tighter tolerances; 1e-9 is a good default".into()),
+            )
+            .into());
+    }
+    let atol = match &s.atol {
+        Some(v) => num_positive(env, v, "simulation.atol")?,
+        None => 1e-12,
+    };
+    let max_step = match &s.max_step {
+        Some(v) => num_positive(env, v, "simulation.max_step")?,
+        None => horizon / 500.0,
+    };
+    let torque_limit = match &s.torque_limit {
+        Some(v) => Some(per_joint(env, v, "simulation.torque_limit", n, true)?),
+        None => None,
+    };
+    let tolerance = match &s.tolerance {
+        Some(v) => num_positive(env, v, "simulation.tolerance")?,
+        None => 1e-6,
+    };
+    let singular_threshold = match &s.singular_threshold {
+        Some(v) => nonneg(env, v, "simulation.singular_threshold")?,
+        None => 1e-6,
+    };
+    Ok(Options {
+        horizon,
+        tol: Tolerances { rtol, atol },
+        max_step,
+        torque_limit,
+        tolerance,
+        stop_at_convergence: s.stop_at_convergence.as_ref().is_some_and(|b| *b.get_ref()),
+        singular_threshold,
+    })
+}
+
+struct Ctx<'a> {
+    model: &'a RobotModel,
+    law: &'a Law,
+    law_title: &'static str,
+    opts: &'a Options,
+    traj: &'a Trajectory,
+    scale: Option<&'a [f64]>,
+    output_interval: f64,
+}
+
+fn norm(e: &[f64], idx: &[usize]) -> f64 {
+    idx.iter().map(|&i| e[i] * e[i]).sum::<f64>().sqrt()
+}
+
+/// The largest value of `f` over the samples, and when.
+fn arg_max(traj: &Trajectory, f: impl Fn(&crate::simulation::Sample) -> f64) -> (f64, f64) {
+    traj.samples
+        .iter()
+        .map(|s| (f(s), s.t))
+        .fold(
+            (f64::NEG_INFINITY, 0.0),
+            |a, b| if b.0 > a.0 { b } else { a },
+        )
+}
+
+fn report(c: Ctx) -> Report {
+    let n = c.model.dof();
+    let m = control::task_dim(c.model);
+    let samples = &c.traj.samples;
+    let first = &samples[0];
+    let last = samples.last().expect("the initial sample is recorded");
+    let tol = c.opts.tolerance;
+    let mut r = Report::default();
+
+    let mut setup = Section::new("setup", "Control law and initial state");
+    setup.push("law", "law", Value::Text(c.law_title.into()));
+    setup
+        .push("q0", "q(0)", Value::Vector(first.q.clone()))
+        .unit("rad");
+    setup
+        .push("qdot0", "q̇(0)", Value::Vector(first.qd.clone()))
+        .unit("rad/s");
+    if let Law::Cartesian { p_d, .. } | Law::JointDecomposition { p_d, .. } = c.law {
+        setup
+            .push(
+                "p_d",
+                "p_d (P_in)",
+                Value::Vector(p_d.iter().copied().collect()),
+            )
+            .unit("m");
+        if let Some(p0) = &first.p {
+            setup
+                .push("p0", "p(0) = f(q(0))", Value::Vector(p0.clone()))
+                .unit("m");
+        }
+    }
+    if let Some((k, t)) = c.law.joint_target() {
+        setup
+            .push("joint_target", &format!("q{},d", k + 1), Value::Scalar(t))
+            .unit("rad");
+    }
+    if let Some(d) = first.det {
+        setup
+            .push("abs_det_J12", "|det J12(q(0))|", Value::Scalar(d))
+            .unit("m²");
+    }
+    if let Some(s) = first.sigma {
+        setup
+            .push("sigma_min_J", "σ_min(J(q(0)))", Value::Scalar(s))
+            .unit("m");
+    }
+    if let Some(s) = c.scale {
+        setup.push(
+            "mass_scale",
+            "controller model: mass and inertia × ",
+            Value::Vector(s.to_vec()),
+        );
+        setup
+            .notes
+            .push("model mismatch: the controller's M̂, ĉ, ĝ use scaled masses and inertias".into());
+    }
+    r.sections.push(setup);
+
+    let mut fin = Section::new("final", "Final state");
+    fin.push("t", "t_final", Value::Scalar(last.t)).unit("s");
+    fin.push("stop", "stopped by", Value::Text(c.traj.stop.name().into()));
+    fin.push("q", "q(t_final)", Value::Vector(last.q.clone()))
+        .unit("rad");
+    fin.push("qdot", "q̇(t_final)", Value::Vector(last.qd.clone()))
+        .unit("rad/s");
+    if let Some(p) = &last.p {
+        fin.push("p", "p(t_final)", Value::Vector(p.clone()))
+            .unit("m");
+    }
+    fin.push("tau", "τ(t_final)", Value::Vector(last.tau.clone()))
+        .unit("N·m");
+    r.sections.push(fin);
+
+    let mut conv = Section::new("convergence", "Convergence of the targets");
+    let mut table = Table {
+        id: "targets".into(),
+        title: format!("time to within {tol:e} (after which the error stays below it)"),
+        columns: [
+            "quantity",
+            "initial error",
+            "final error",
+            "largest error",
+            "at t [s]",
+            "within tol at t [s]",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows: Vec::new(),
+    };
+    let mut all = true;
+    for target in c.law.targets(n, m) {
+        let e = |s: &crate::simulation::Sample| norm(&s.error, &target.indices);
+        let (peak, peak_t) = arg_max(c.traj, e);
+        let last_out = samples.iter().rposition(|s| e(s) >= tol);
+        let within = match last_out {
+            None => Some(0.0),
+            Some(i) if i + 1 < samples.len() => Some(samples[i + 1].t),
+            Some(_) => None,
+        };
+        all &= within.is_some();
+        let label = if target.key == "p" {
+            "‖p_d − p‖".to_string()
+        } else {
+            format!("|{0},d − {0}|", target.key)
+        };
+        conv.push(
+            &format!("{}_error", target.key),
+            &format!("{label} at t_final"),
+            Value::Scalar(e(last)),
+        );
+        match within {
+            Some(t) => conv
+                .push(
+                    &format!("{}_time", target.key),
+                    &format!("{label} < tol from t"),
+                    Value::Scalar(t),
+                )
+                .unit("s"),
+            None => conv.push(
+                &format!("{}_time", target.key),
+                &format!("{label} < tol"),
+                Value::Text("not reached".into()),
+            ),
+        };
+        table.rows.push(vec![
+            Cell::Text(label),
+            Cell::Num(e(first)),
+            Cell::Num(e(last)),
+            Cell::Num(peak),
+            Cell::Num(peak_t),
+            within.map_or(Cell::Text("not reached".into()), Cell::Num),
+        ]);
+    }
+    let qd_norm = last.qd.iter().map(|v| v * v).sum::<f64>().sqrt();
+    conv.push("qdot_norm", "‖q̇(t_final)‖", Value::Scalar(qd_norm))
+        .unit("rad/s");
+    conv.push(
+        "converged",
+        &format!("every target within {tol:e}"),
+        Value::Bool(all),
+    );
+    conv.tables.push(table);
+    r.sections.push(conv);
+
+    if c.law.has_task() {
+        let mut task = Section::new("task", "End-effector deviation from p_d");
+        let (dev, dev_t) = arg_max(c.traj, |s| norm(&s.error, &(0..m).collect::<Vec<_>>()));
+        task.push("max_deviation", "max ‖p − p_d‖", Value::Scalar(dev))
+            .unit("m");
+        task.push("max_deviation_time", "at t", Value::Scalar(dev_t))
+            .unit("s");
+        r.sections.push(task);
+
+        let mut sing = Section::new("singularity", "Singularity margin along the motion");
+        if first.det.is_some() {
+            let (d, t) = arg_max(c.traj, |s| -s.det.unwrap_or(f64::INFINITY));
+            sing.push("min_abs_det_J12", "min |det J12|", Value::Scalar(-d))
+                .unit("m²");
+            sing.push("min_abs_det_J12_time", "at t", Value::Scalar(t))
+                .unit("s");
+        }
+        let (s_min, t) = arg_max(c.traj, |s| -s.sigma.unwrap_or(f64::INFINITY));
+        sing.push("min_sigma_J", "min σ_min(J)", Value::Scalar(-s_min))
+            .unit("m");
+        sing.push("min_sigma_J_time", "at t", Value::Scalar(t))
+            .unit("s");
+        sing.push(
+            "threshold",
+            "stop threshold",
+            Value::Scalar(c.opts.singular_threshold),
+        );
+        sing.push(
+            "met",
+            "singularity met",
+            Value::Bool(c.traj.stop == Stop::Singularity),
+        );
+        r.sections.push(sing);
+    }
+
+    let mut torq = Section::new("torques", "Torques");
+    let mut peak = vec![0.0; n];
+    let mut peak_t = vec![0.0; n];
+    for s in samples {
+        for i in 0..n {
+            if s.tau[i].abs() > peak[i] {
+                peak[i] = s.tau[i].abs();
+                peak_t[i] = s.t;
+            }
+        }
+    }
+    torq.push("peak", "max |τ_i|", Value::Vector(peak))
+        .unit("N·m");
+    torq.push("peak_time", "at t", Value::Vector(peak_t))
+        .unit("s");
+    if let Some(l) = &c.opts.torque_limit {
+        torq.push("limit", "τ_max", Value::Vector(l.clone()))
+            .unit("N·m");
+        torq.push(
+            "saturated",
+            "saturation reached",
+            Value::Bool(samples.iter().any(|s| s.saturated)),
+        );
+    }
+    r.sections.push(torq);
+
+    let st = c.traj.stats;
+    let mut integ = Section::new("integration", "Integration (Dormand–Prince 5(4))");
+    integ.push("rtol", "relative tolerance", Value::Scalar(c.opts.tol.rtol));
+    integ.push("atol", "absolute tolerance", Value::Scalar(c.opts.tol.atol));
+    integ.push("steps", "accepted steps", Value::Int(st.accepted as i64));
+    integ.push("rejected", "rejected steps", Value::Int(st.rejected as i64));
+    integ.push(
+        "evaluations",
+        "evaluations of the dynamics",
+        Value::Int(st.evaluations as i64),
+    );
+    r.sections.push(integ);
+
+    r.series = series(&c);
+    r.notes.push(format!(
+        "plant: M(q) q̈ + c(q,q̇) + g(q) = τ, integrated from t = 0 to {} s; monitors evaluated at every accepted step.",
+        last.t
+    ));
+    if c.law.has_task() {
+        r.notes.push("end-effector PD term −(K_D J + J̇) q̇ as in eq. (18); eqs. (19)–(20) of the official text print −(K_D J − J̇) q̇, a typo.".into());
+    }
+    match c.traj.stop {
+        Stop::Singularity => r.notes.push(format!(
+            "stopped at t = {} s: the singularity measure fell below {:e}",
+            last.t, c.opts.singular_threshold
+        )),
+        Stop::Convergence => r.notes.push(format!(
+            "stopped at t = {} s: every target within {tol:e}",
+            last.t
+        )),
+        Stop::Horizon => {}
+    }
+    r
+}
+
+/// The time series for `--plot` and `--csv`, sampled every `output_interval` seconds
+/// (plus the last step).
+fn series(c: &Ctx) -> Vec<Series> {
+    let n = c.model.dof();
+    let samples = &c.traj.samples;
+    let mut keep = Vec::new();
+    let mut next = 0.0;
+    for (i, s) in samples.iter().enumerate() {
+        if s.t >= next || i + 1 == samples.len() {
+            keep.push(s);
+            next = s.t + c.output_interval * (1.0 - 1e-9);
+        }
+    }
+    let x: Vec<f64> = keep.iter().map(|s| s.t).collect();
+    let lines = |label: &dyn Fn(usize) -> String,
+                 k: usize,
+                 f: &dyn Fn(&crate::simulation::Sample, usize) -> f64| {
+        (0..k)
+            .map(|i| Line {
+                label: label(i),
+                y: keep.iter().map(|s| f(s, i)).collect(),
+            })
+            .collect::<Vec<_>>()
+    };
+    let mk = |id: &str, title: &str, y_label: &str, lines: Vec<Line>, bounds: Vec<f64>| Series {
+        id: id.into(),
+        title: title.into(),
+        x_label: "t [s]".into(),
+        y_label: y_label.into(),
+        x: x.clone(),
+        lines,
+        bounds,
+    };
+    let mut out = vec![
+        mk(
+            "q",
+            "joint positions",
+            "q [rad]",
+            lines(&|i| format!("q{}", i + 1), n, &|s, i| s.q[i]),
+            vec![],
+        ),
+        mk(
+            "qdot",
+            "joint velocities",
+            "q̇ [rad/s]",
+            lines(&|i| format!("qdot{}", i + 1), n, &|s, i| s.qd[i]),
+            vec![],
+        ),
+    ];
+    let bounds = match &c.opts.torque_limit {
+        Some(l) if l.iter().all(|x| *x == l[0]) => vec![l[0], -l[0]],
+        _ => vec![],
+    };
+    out.push(mk(
+        "tau",
+        "joint torques",
+        "τ [N·m]",
+        lines(&|i| format!("tau{}", i + 1), n, &|s, i| s.tau[i]),
+        bounds,
+    ));
+    let m = control::task_dim(c.model);
+    let labels: Vec<String> = if c.law.has_task() {
+        let mut l: Vec<String> = ["e_x", "e_y", "e_z"][..m]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        if let Some((k, _)) = c.law.joint_target() {
+            l.push(format!("e_q{}", k + 1));
+        }
+        l
+    } else {
+        (1..=n).map(|i| format!("e_q{i}")).collect()
+    };
+    let k = labels.len();
+    out.push(mk(
+        "error",
+        "task error (target − actual)",
+        "error [m | rad]",
+        lines(&|i| labels[i].clone(), k, &|s, i| s.error[i]),
+        vec![],
+    ));
+    if samples[0].det.is_some() {
+        out.push(mk(
+            "singularity",
+            "singularity margin",
+            "[m²]",
+            vec![Line {
+                label: "|det J12|".into(),
+                y: keep.iter().map(|s| s.det.unwrap_or(f64::NAN)).collect(),
+            }],
+            vec![],
+        ));
+    }
+    out
+}
