@@ -59,8 +59,8 @@ pub struct SimulationSection {
     pub atol: Option<Num>,
     /// Largest integrator step [s] (default horizon/500).
     pub max_step: Option<Num>,
-    /// Spacing of the samples written by `--csv` and `--plot` [s] (default horizon/500;
-    /// 0 writes every integrator step).
+    /// `--csv` and `--plot` write the integrator steps at least this far apart [s]
+    /// (default horizon/500; 0 writes every step). The last step is always written.
     pub output_interval: Option<Num>,
     /// |τ_i| ≤ limit [N·m | N]: a scalar or one per joint.
     pub torque_limit: Option<NumOrVec>,
