@@ -175,7 +175,6 @@ fn self_motion_reaches_q3_and_keeps_the_end_effector() {
         .samples
         .iter()
         .all(|s| s.q[2] >= -PI / 2.0 - 1e-9 && s.q[2] <= -PI / 4.0 + 1e-12));
-    eprintln!("{:?}", traj.stats);
 }
 
 #[test]
@@ -236,4 +235,56 @@ fn singular_start_is_an_error() {
     let mut ctrl = Controller::new(model, decomposition(p));
     let e = simulate(&mut plant, &mut ctrl, &q, &[0.0; 3], &options(1.0, 1e-8)).unwrap_err();
     assert!(e.to_string().contains("det J12"), "{e}");
+}
+
+#[test]
+fn exact_cartesian_feedback_linearization_gives_the_linear_task_dynamics() {
+    // Cartesian computed torque, K_P = ω² I, K_D = 2ω I, exact model, q̇(0) = 0: each
+    // end-effector error obeys ë + 2ω ė + ω² e = 0, e(t) = e0 (1 + ωt) e^(−ωt) (critically
+    // damped), whatever the null-space damping does. Bound: 1e-7 at rtol = 1e-10.
+    let model = three_r(1.0, 9.81);
+    let w = 5.0;
+    let p_d = DVector::from_vec(vec![1.5, 1.2]);
+    let law = Law::Cartesian {
+        p_d: p_d.clone(),
+        kp: DMatrix::identity(2, 2) * (w * w),
+        kd: DMatrix::identity(2, 2) * (2.0 * w),
+        kv: DMatrix::identity(3, 3) * 3.0,
+        joint: None,
+    };
+    let mut plant = Plant::new(model.clone());
+    let mut ctrl = Controller::new(model.clone(), law);
+    let q0 = q_in();
+    let e0 = &p_d - position_task(&model, &q0, &[0.0; 3]).p;
+    let traj = simulate(&mut plant, &mut ctrl, &q0, &[0.0; 3], &options(4.0, 1e-10)).unwrap();
+    let mut worst = 0.0f64;
+    for s in &traj.samples {
+        let shape = (1.0 + w * s.t) * (-w * s.t).exp();
+        for i in 0..2 {
+            worst = worst.max((s.error[i] - e0[i] * shape).abs());
+        }
+    }
+    assert!(e0.norm() > 0.05);
+    assert!(
+        worst < 1e-7,
+        "largest deviation from the closed form {worst:e}"
+    );
+}
+
+#[test]
+fn a_singularity_met_during_the_motion_stops_the_run() {
+    // |det J12| falls from 1.85 to 1.17 along the exam's motion: with a threshold of 1.5 the
+    // run stops when the margin first reaches it.
+    let model = three_r(1.0, 9.81);
+    let p_in = position_task(&model, &q_in(), &[0.0; 3]).p;
+    let mut plant = Plant::new(model.clone());
+    let mut ctrl = Controller::new(model, decomposition(p_in));
+    let mut opts = options(10.0, 1e-9);
+    opts.singular_threshold = 1.5;
+    let traj = simulate(&mut plant, &mut ctrl, &q_in(), &[0.0; 3], &opts).unwrap();
+    assert_eq!(traj.stop, Stop::Singularity);
+    let n = traj.samples.len();
+    assert!(traj.samples[n - 1].det.unwrap() <= 1.5);
+    assert!(traj.samples[n - 2].det.unwrap() > 1.5);
+    assert!(traj.samples[n - 1].t < 10.0);
 }
