@@ -8,6 +8,7 @@
 
 pub mod expr;
 pub mod robot;
+pub mod task;
 pub mod value;
 
 use crate::error::InputError;
@@ -15,6 +16,7 @@ use expr::Ast;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::ops::Range;
+pub use task::{ObjectiveSection, TaskSection};
 pub use value::{MatOrDiag, Name, Num, NumOrVec, NumVec, Raw};
 
 /// Every section a problem file may hold. Solvers take the sections they need and
@@ -112,36 +114,6 @@ pub struct ConfigurationSection {
     pub qdot: Option<NumVec>,
     /// Joint accelerations q̈ (for solvers that take them).
     pub qddot: Option<NumVec>,
-}
-
-/// `[task]`: what the end effector (or another task output) must do.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TaskSection {
-    /// `position` (end-effector position) or `pose` (planar position and orientation).
-    pub kind: Name,
-    /// Desired task acceleration (acceleration level) [m/s², rad/s²].
-    pub acceleration: Option<NumVec>,
-    /// Desired task velocity (velocity level) [m/s, rad/s].
-    pub velocity: Option<NumVec>,
-}
-
-/// `[objective]`: what the redundancy resolution minimizes.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ObjectiveSection {
-    /// One or more of `joint_acceleration`, `absolute_joint_acceleration`,
-    /// `inertia_weighted_acceleration`, `torque`, `weighted_acceleration`,
-    /// `weighted_torque`.
-    pub minimize: toml::Spanned<Vec<Name>>,
-    /// The user matrix W of `weighted_acceleration` / `weighted_torque`.
-    pub weight: Option<MatOrDiag>,
-    /// Damped least squares: λ ≥ 0 in J#_λ = Jᵀ(J Jᵀ + λ² I)⁻¹.
-    pub damping: Option<Num>,
-    /// A null-space acceleration q̈₀ added as (I − J#J) q̈₀.
-    pub null_space: Option<NumVec>,
-    /// Null-space damping K_v: q̈₀ = −K_v q̇ (scalar, diagonal or full matrix).
-    pub null_space_damping: Option<MatOrDiag>,
 }
 
 /// A declared symbol after validation.

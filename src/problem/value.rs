@@ -111,18 +111,67 @@ pub enum NumOrVec {
 
 impl<'de> Deserialize<'de> for NumOrVec {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        #[derive(Deserialize)]
-        #[serde(untagged)]
-        enum Either {
-            One(Raw),
-            Many(Vec<Num>),
-        }
-        let s = Spanned::<Either>::deserialize(d)?;
+        // Not `#[serde(untagged)]`: its buffering drops the spans that `Num` needs.
+        let s = Spanned::<Shape>::deserialize(d)?;
         let span = s.span();
-        Ok(match s.into_inner() {
-            Either::One(raw) => NumOrVec::One(Num { raw, span }),
-            Either::Many(v) => NumOrVec::Many(v, span),
-        })
+        let num = |raw| Num {
+            raw,
+            span: span.clone(),
+        };
+        match s.into_inner() {
+            Shape::One(raw) => Ok(NumOrVec::One(num(raw))),
+            Shape::List(items) => {
+                let mut v = Vec::new();
+                for it in items {
+                    match it {
+                        Shape::One(raw) => v.push(num(raw)),
+                        Shape::List(_) => {
+                            return Err(de::Error::custom("expected a number or a list of numbers"))
+                        }
+                    }
+                }
+                Ok(NumOrVec::Many(v, span.clone()))
+            }
+        }
+    }
+}
+
+/// A scalar or a (nested) list, read without buffering; entries take the span of the
+/// whole value.
+enum Shape {
+    One(Raw),
+    List(Vec<Shape>),
+}
+
+impl<'de> Deserialize<'de> for Shape {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = Shape;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number, an expression string, or a list of them")
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Shape, E> {
+                Ok(Shape::One(Raw::Number(v as f64)))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Shape, E> {
+                Ok(Shape::One(Raw::Number(v as f64)))
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Shape, E> {
+                Ok(Shape::One(Raw::Number(v)))
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Shape, E> {
+                Ok(Shape::One(Raw::Text(v.to_string())))
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<Shape, A::Error> {
+                let mut v = Vec::new();
+                while let Some(x) = seq.next_element::<Shape>()? {
+                    v.push(x);
+                }
+                Ok(Shape::List(v))
+            }
+        }
+        d.deserialize_any(V)
     }
 }
 
@@ -145,20 +194,41 @@ pub enum MatOrDiag {
 
 impl<'de> Deserialize<'de> for MatOrDiag {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        #[derive(Deserialize)]
-        #[serde(untagged)]
-        enum Shape {
-            Scalar(Raw),
-            Diagonal(Vec<Num>),
-            Full(Vec<Vec<Num>>),
-        }
         let s = Spanned::<Shape>::deserialize(d)?;
         let span = s.span();
-        Ok(match s.into_inner() {
-            Shape::Scalar(raw) => MatOrDiag::Scalar(Num { raw, span }),
-            Shape::Diagonal(v) => MatOrDiag::Diagonal(v, span),
-            Shape::Full(m) => MatOrDiag::Full(m, span),
-        })
+        let num = |raw| Num {
+            raw,
+            span: span.clone(),
+        };
+        let bad = || de::Error::custom("expected a number, a list of numbers, or a list of rows");
+        match s.into_inner() {
+            Shape::One(raw) => Ok(MatOrDiag::Scalar(num(raw))),
+            Shape::List(items) if items.iter().all(|x| matches!(x, Shape::One(_))) => {
+                let v = items
+                    .into_iter()
+                    .map(|x| match x {
+                        Shape::One(raw) => num(raw),
+                        Shape::List(_) => unreachable!("checked above"),
+                    })
+                    .collect();
+                Ok(MatOrDiag::Diagonal(v, span.clone()))
+            }
+            Shape::List(rows) => {
+                let mut m = Vec::new();
+                for r in rows {
+                    let Shape::List(r) = r else { return Err(bad()) };
+                    let mut row = Vec::new();
+                    for x in r {
+                        let Shape::One(raw) = x else {
+                            return Err(bad());
+                        };
+                        row.push(num(raw));
+                    }
+                    m.push(row);
+                }
+                Ok(MatOrDiag::Full(m, span.clone()))
+            }
+        }
     }
 }
 

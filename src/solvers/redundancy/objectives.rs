@@ -1,5 +1,6 @@
-//! `solver = "redundancy"`: resolution of redundancy at the acceleration level for a
-//! torque-controlled robot, as an instantaneous LQ problem.
+//! `[objective] minimize = [...]`: resolution of redundancy at the acceleration level
+//! for a torque-controlled robot, as an instantaneous LQ problem, objectives compared by
+//! the torques they need.
 //!
 //! With the task p̈ = J q̈ + J̇q̇ and the dynamics M q̈ + n = τ (n = c + g), every objective
 //! is a weighted minimum-norm solution of J q̈ = b, b = p̈_d − J̇q̇:
@@ -18,7 +19,8 @@ use crate::dynamics;
 use crate::error::unsolvable;
 use crate::kinematics;
 use crate::model::{ChainKind, RobotModel};
-use crate::problem::{robot, Env, ObjectiveSection, TaskSection};
+use crate::problem::task::TaskSpec;
+use crate::problem::{robot, Env, ObjectiveSection};
 use crate::report::{Cell, Report, Section, Table, Value};
 use crate::solvers::key_error;
 use nalgebra::{DMatrix, DVector};
@@ -103,10 +105,14 @@ pub fn singular_range(j: &DMatrix<f64>) -> (f64, f64) {
     )
 }
 
-/// The solver entry point.
-pub fn solve(env: &Env) -> anyhow::Result<Report> {
+/// The `minimize` path: `task` is the single task, `minimize` the objectives.
+pub fn solve(
+    env: &Env,
+    task: &TaskSpec,
+    obj: &ObjectiveSection,
+    minimize: &toml::Spanned<Vec<crate::problem::Name>>,
+) -> anyhow::Result<Report> {
     let p = env.problem;
-    p.reject_unused(&["robot", "configuration", "task", "objective"])?;
     let model = robot::build(env, p.require(&p.doc.robot, "robot")?)?;
     let n = model.dof();
     let conf = p.require(&p.doc.configuration, "configuration")?;
@@ -125,8 +131,6 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
             )
             .into());
     }
-    let task: &TaskSection = p.require(&p.doc.task, "task")?;
-    let obj: &ObjectiveSection = p.require(&p.doc.objective, "objective")?;
     let kind = task.kind.get_ref().as_str();
     let Some((j, jdot_qd, rows)) = task_terms(&model, kind, &q, &qd) else {
         let valid = match model.chain {
@@ -162,7 +166,7 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
         )
         .into());
     };
-    let pdd = DVector::from_vec(env.vec(acc, "task.acceleration", Some(m_task))?);
+    let pdd = DVector::from_vec(super::numbers(env, acc, "task.acceleration", m_task)?);
     let lambda = match &obj.damping {
         Some(d) => {
             let v = env.num(d, "objective.damping")?;
@@ -248,11 +252,11 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
     }
     kin.push("b", "p̈_d − J̇q̇", to_vec(&b)).unit("m/s²");
 
-    if obj.minimize.get_ref().is_empty() {
+    if minimize.get_ref().is_empty() {
         return Err(p
             .error(
                 "objective.minimize",
-                obj.minimize.span(),
+                minimize.span(),
                 "no objective given",
                 Some(hint_objectives()),
             )
@@ -270,7 +274,7 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
 
     let mut sections = Vec::new();
     let mut summary: Vec<(String, String, DVector<f64>, DVector<f64>)> = Vec::new();
-    for (idx, name_spanned) in obj.minimize.get_ref().iter().enumerate() {
+    for (idx, name_spanned) in minimize.get_ref().iter().enumerate() {
         let name = name_spanned.get_ref().as_str();
         let key = format!("objective.minimize[{idx}]");
         let letter = char::from(b'A' + (idx as u8 % 26)).to_string();

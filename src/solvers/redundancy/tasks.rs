@@ -1,0 +1,708 @@
+//! The task kinds: each is a function r = f(q) evaluated over jets, which gives its
+//! value r(q), Jacobian J = ∂f/∂q and drift terms (J̇q̇ at the acceleration level,
+//! 2J̇q̈ + J̈q̇ at the jerk level) exactly from the robot model; and the right-hand side
+//! b of J x = b at the chosen level, with the feedback of closed-loop control.
+
+use super::jet::{self, Jet};
+use super::{numbers, Level};
+use crate::error::InputError;
+use crate::model::{ChainKind, JointKind, RobotModel};
+use crate::problem::task::TaskSpec;
+use crate::problem::{Env, MatOrDiag, NumOrVec};
+use nalgebra::{DMatrix, DVector};
+
+/// A task function of the joint variables.
+#[derive(Debug, Clone)]
+pub enum TaskFn {
+    /// Coordinates `comps` of the base-frame position of a point of body `body`.
+    Point {
+        body: usize,
+        offset: [f64; 3],
+        comps: Vec<usize>,
+    },
+    /// Planar absolute angle of body `body`: Σ_{j ≤ body} (offset_j + q_j [revolute]).
+    Angle { body: usize },
+    /// Planar pose (x, y, φ) of the end effector.
+    Pose,
+    /// ρ = ‖p − c‖ of a point of body `body`.
+    Distance {
+        body: usize,
+        offset: [f64; 3],
+        center: [f64; 3],
+    },
+    /// r = C q.
+    Linear(DMatrix<f64>),
+    /// J given; its drift at the level given (or zero).
+    Given(DMatrix<f64>, DVector<f64>),
+}
+
+/// The kinematic context: the model (if any) and the joint coordinates' meaning.
+pub struct Kin<'a> {
+    pub model: Option<&'a RobotModel>,
+    /// q are absolute link angles: q_rel,i = q_i − q_{i−1}.
+    pub absolute: bool,
+    pub n: usize,
+}
+
+impl Kin<'_> {
+    /// Relative (model) joint jets from the user's coordinates.
+    fn model_q(&self, q: &[Jet]) -> Vec<Jet> {
+        if !self.absolute {
+            return q.to_vec();
+        }
+        (0..q.len())
+            .map(|i| if i == 0 { q[0] } else { q[i] - q[i - 1] })
+            .collect()
+    }
+
+    /// Evaluates r along the jets q (user coordinates).
+    pub fn eval(&self, f: &TaskFn, q: &[Jet]) -> Vec<Jet> {
+        match f {
+            TaskFn::Linear(c) => (0..c.nrows())
+                .map(|i| (0..c.ncols()).fold(Jet::default(), |a, k| a + c[(i, k)] * q[k]))
+                .collect(),
+            TaskFn::Given(j, _) => (0..j.nrows())
+                .map(|i| (0..j.ncols()).fold(Jet::default(), |a, k| a + j[(i, k)] * q[k]))
+                .collect(),
+            _ => {
+                let model = self.model.expect("robot tasks have a model");
+                let qm = self.model_q(q);
+                match f {
+                    TaskFn::Point {
+                        body,
+                        offset,
+                        comps,
+                    } => {
+                        let p = jet::point(model, &qm, *body, offset);
+                        comps.iter().map(|c| p[*c]).collect()
+                    }
+                    TaskFn::Angle { body } => vec![planar_angle(model, &qm, *body)],
+                    TaskFn::Pose => {
+                        let last = model.dof() - 1;
+                        let p = jet::point(model, &qm, last, &jet::link_tip(model, last));
+                        vec![p[0], p[1], planar_angle(model, &qm, last)]
+                    }
+                    TaskFn::Distance {
+                        body,
+                        offset,
+                        center,
+                    } => {
+                        let p = jet::point(model, &qm, *body, offset);
+                        let d2 = (0..3).fold(Jet::default(), |a, i| {
+                            let d = p[i] - Jet::constant(center[i]);
+                            a + d * d
+                        });
+                        vec![d2.sqrt()]
+                    }
+                    _ => unreachable!(),
+                }
+            }
+        }
+    }
+
+    /// r(q).
+    pub fn value(&self, f: &TaskFn, q: &[f64]) -> DVector<f64> {
+        let z = vec![0.0; q.len()];
+        DVector::from_iterator(
+            self.out_dim(f),
+            self.eval(f, &jet::trajectory(q, &z, &z))
+                .iter()
+                .map(|x| x.value()),
+        )
+    }
+
+    fn out_dim(&self, f: &TaskFn) -> usize {
+        match f {
+            TaskFn::Point { comps, .. } => comps.len(),
+            TaskFn::Angle { .. } | TaskFn::Distance { .. } => 1,
+            TaskFn::Pose => 3,
+            TaskFn::Linear(c) => c.nrows(),
+            TaskFn::Given(j, _) => j.nrows(),
+        }
+    }
+
+    /// The k-th time derivative of r along q + u t + ½ w t².
+    pub fn derivative(
+        &self,
+        f: &TaskFn,
+        q: &[f64],
+        u: &[f64],
+        w: &[f64],
+        k: usize,
+    ) -> DVector<f64> {
+        DVector::from_iterator(
+            self.out_dim(f),
+            self.eval(f, &jet::trajectory(q, u, w))
+                .iter()
+                .map(|x| x.derivative(k)),
+        )
+    }
+
+    /// J(q) = ∂r/∂q, column i = ṙ along q + e_i t.
+    pub fn jacobian(&self, f: &TaskFn, q: &[f64]) -> DMatrix<f64> {
+        if let TaskFn::Given(j, _) = f {
+            return j.clone();
+        }
+        let n = q.len();
+        let z = vec![0.0; n];
+        let mut j = DMatrix::zeros(self.out_dim(f), n);
+        for i in 0..n {
+            let mut e = z.clone();
+            e[i] = 1.0;
+            j.set_column(i, &self.derivative(f, q, &e, &z, 1));
+        }
+        j
+    }
+
+    /// J̇(q, u) v by polarization of h(u) = J̇(q,u)u (the Hessian of r is symmetric):
+    /// `B(u, v) = [h(u + v) − h(u − v)] / 4`.
+    pub fn jdot_times(&self, f: &TaskFn, q: &[f64], u: &[f64], v: &[f64]) -> DVector<f64> {
+        let z = vec![0.0; q.len()];
+        let plus: Vec<f64> = u.iter().zip(v).map(|(a, b)| a + b).collect();
+        let minus: Vec<f64> = u.iter().zip(v).map(|(a, b)| a - b).collect();
+        (self.derivative(f, q, &plus, &z, 2) - self.derivative(f, q, &minus, &z, 2)) / 4.0
+    }
+}
+
+/// Absolute angle of a planar body, unwrapped: Σ_{j ≤ body} (offset_j + q_j [revolute]).
+fn planar_angle(model: &RobotModel, q: &[Jet], body: usize) -> Jet {
+    let mut a = Jet::default();
+    for (i, joint) in model.joints.iter().enumerate().take(body + 1) {
+        a = a + Jet::constant(joint.pre.r[(1, 0)].atan2(joint.pre.r[(0, 0)]));
+        if joint.kind == JointKind::Revolute {
+            a = a + joint.axis.z * q[i];
+        }
+    }
+    a
+}
+
+/// A task evaluated at the current state.
+#[derive(Debug, Clone)]
+pub struct Task {
+    /// How the report names it, e.g. `position of link 2`.
+    pub label: String,
+    /// Coordinate names, e.g. `x`, `y`.
+    pub rows: Vec<String>,
+    /// r(q), when the task is a function of q.
+    pub value: Option<DVector<f64>>,
+    pub j: DMatrix<f64>,
+    /// J̇q̇ (acceleration and jerk levels).
+    pub jdot_qdot: Option<DVector<f64>>,
+    /// J̇ and J̈q̇ (jerk level).
+    pub jdot: Option<DMatrix<f64>>,
+    pub jddot_qdot: Option<DVector<f64>>,
+    /// The drift at the level: 0, J̇q̇ or 2J̇q̈ + J̈q̇.
+    pub drift: DVector<f64>,
+    /// The desired derivative at the level (ṙ_d, r̈_d or r⃛_d).
+    pub desired: DVector<f64>,
+    /// The task error e = r_d − r, when given or computable.
+    pub error: Option<DVector<f64>>,
+    /// J x = b: the desired derivative plus feedback, minus the drift.
+    pub b: DVector<f64>,
+    /// The function, for gradients that need it.
+    pub f: TaskFn,
+}
+
+/// Builds task `k` (0-based) of the file at the state (q, q̇, q̈).
+#[allow(clippy::too_many_arguments)]
+pub fn build(
+    env: &Env,
+    kin: &Kin,
+    spec: &TaskSpec,
+    k: usize,
+    several: bool,
+    level: Level,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+) -> Result<Task, InputError> {
+    let p = env.problem;
+    let key = |s: &str| {
+        if several {
+            format!("task[{k}].{s}")
+        } else {
+            format!("task.{s}")
+        }
+    };
+    let kind = spec.kind.get_ref().as_str();
+    let kinds = "position, pose, angle, distance, linear, jacobian";
+    let model = kin.model;
+    let need_model = |what: &str| -> Result<&RobotModel, InputError> {
+        model.ok_or_else(|| {
+            p.error(
+                &key("kind"),
+                spec.kind.span(),
+                format!("a `{what}` task needs a [robot] section"),
+                Some("add [robot], or give the Jacobian with kind = \"jacobian\"".into()),
+            )
+        })
+    };
+    let planar_only = |m: &RobotModel, what: &str| -> Result<(), InputError> {
+        if m.chain != ChainKind::Planar {
+            return Err(p.error(
+                &key("kind"),
+                spec.kind.span(),
+                format!("a `{what}` task is defined for planar chains"),
+                Some("use kind = \"position\" for a DH robot".into()),
+            ));
+        }
+        Ok(())
+    };
+    let body_of = |m: &RobotModel| -> Result<usize, InputError> {
+        match &spec.link {
+            None => Ok(m.dof() - 1),
+            Some(l) => {
+                let v = *l.get_ref();
+                if v < 1 || v as usize > m.dof() {
+                    return Err(p.error(
+                        &key("link"),
+                        l.span(),
+                        format!("link {v} does not exist"),
+                        Some(format!("give a link from 1 to {}", m.dof())),
+                    ));
+                }
+                Ok(v as usize - 1)
+            }
+        }
+    };
+    let offset_of = |m: &RobotModel, body: usize, o: &Option<NumOrVec>, k2: &str| {
+        offset_point(env, m, body, o, &key(k2))
+    };
+    let forbid = |present: bool, name: &str, why: &str| -> Result<(), InputError> {
+        if present {
+            return Err(crate::solvers::key_error(
+                p,
+                &key(name),
+                format!("`{name}` is not used by a `{kind}` task"),
+                Some(why),
+            ));
+        }
+        Ok(())
+    };
+    forbid(
+        spec.center.is_some() && kind != "distance",
+        "center",
+        "`center` belongs to kind = \"distance\"",
+    )?;
+    forbid(
+        spec.coefficients.is_some() && kind != "linear",
+        "coefficients",
+        "`coefficients` belongs to kind = \"linear\"",
+    )?;
+    forbid(
+        (spec.jacobian.is_some() || spec.drift.is_some()) && kind != "jacobian",
+        if spec.jacobian.is_some() {
+            "jacobian"
+        } else {
+            "drift"
+        },
+        "`jacobian` and `drift` belong to kind = \"jacobian\"",
+    )?;
+    forbid(
+        spec.components.is_some() && kind != "position",
+        "components",
+        "`components` selects coordinates of a position task",
+    )?;
+    let (f, label, rows): (TaskFn, String, Vec<String>) = match kind {
+        "position" => {
+            let m = need_model(kind)?;
+            let body = body_of(m)?;
+            let offset = offset_of(m, body, &spec.offset, "offset")?;
+            let names: &[&str] = match m.chain {
+                ChainKind::Planar => &["x", "y"],
+                ChainKind::Spatial => &["x", "y", "z"],
+            };
+            let comps = match &spec.components {
+                None => (0..names.len()).collect(),
+                Some(c) => {
+                    let mut out = Vec::new();
+                    for (i, n) in c.get_ref().iter().enumerate() {
+                        let Some(ix) = names.iter().position(|x| x == n.get_ref()) else {
+                            return Err(p.error(
+                                &format!("{}[{i}]", key("components")),
+                                n.span(),
+                                format!("unknown coordinate `{}`", n.get_ref()),
+                                Some(format!("use some of: {}", names.join(", "))),
+                            ));
+                        };
+                        out.push(ix);
+                    }
+                    out
+                }
+            };
+            let rows = comps.iter().map(|c| names[*c].to_string()).collect();
+            let what = if spec.link.is_none() && spec.offset.is_none() {
+                "end-effector position".to_string()
+            } else {
+                format!("position of a point of link {}", body + 1)
+            };
+            (
+                TaskFn::Point {
+                    body,
+                    offset,
+                    comps,
+                },
+                what,
+                rows,
+            )
+        }
+        "pose" => {
+            let m = need_model(kind)?;
+            planar_only(m, kind)?;
+            forbid(
+                spec.link.is_some(),
+                "link",
+                "a pose task is the end effector's",
+            )?;
+            forbid(
+                spec.offset.is_some(),
+                "offset",
+                "a pose task is the end effector's",
+            )?;
+            (
+                TaskFn::Pose,
+                "end-effector pose".into(),
+                vec!["x".into(), "y".into(), "φ".into()],
+            )
+        }
+        "angle" => {
+            let m = need_model(kind)?;
+            planar_only(m, kind)?;
+            forbid(
+                spec.offset.is_some(),
+                "offset",
+                "an angle task has no point",
+            )?;
+            let body = body_of(m)?;
+            (
+                TaskFn::Angle { body },
+                format!("absolute angle of link {}", body + 1),
+                vec![format!("φ{}", body + 1)],
+            )
+        }
+        "distance" => {
+            let m = need_model(kind)?;
+            let body = body_of(m)?;
+            let offset = offset_of(m, body, &spec.offset, "offset")?;
+            let mut center = [0.0; 3];
+            if let Some(c) = &spec.center {
+                let dim = if m.chain == ChainKind::Planar { 2 } else { 3 };
+                let v = env.vec(c, &key("center"), Some(dim))?;
+                center[..dim].copy_from_slice(&v);
+            }
+            (
+                TaskFn::Distance {
+                    body,
+                    offset,
+                    center,
+                },
+                format!("distance ρ of link {}'s point from the centre", body + 1),
+                vec!["ρ".into()],
+            )
+        }
+        "linear" => {
+            forbid(
+                spec.link.is_some(),
+                "link",
+                "a linear task combines joint variables",
+            )?;
+            forbid(
+                spec.offset.is_some(),
+                "offset",
+                "a linear task combines joint variables",
+            )?;
+            let Some(c) = &spec.coefficients else {
+                return Err(crate::solvers::key_error(
+                    p,
+                    &key("coefficients"),
+                    "a linear task needs its coefficients",
+                    Some("add e.g. coefficients = [1, 1, 0] (r = q1 + q2)"),
+                ));
+            };
+            let c = rows_of(env, c, &key("coefficients"), kin.n)?;
+            let rows = (1..=c.nrows()).map(|i| format!("r{i}")).collect();
+            (
+                TaskFn::Linear(c),
+                "linear combination of joint variables".into(),
+                rows,
+            )
+        }
+        "jacobian" => {
+            forbid(spec.link.is_some(), "link", "a given Jacobian has no link")?;
+            forbid(
+                spec.offset.is_some(),
+                "offset",
+                "a given Jacobian has no point",
+            )?;
+            forbid(
+                spec.value.is_some(),
+                "value",
+                "a given Jacobian has no task function",
+            )?;
+            let Some(jm) = &spec.jacobian else {
+                return Err(crate::solvers::key_error(
+                    p,
+                    &key("jacobian"),
+                    "a `jacobian` task needs the matrix",
+                    Some("add jacobian = [[...], [...]] (m rows of n entries)"),
+                ));
+            };
+            let j = rows_of(env, jm, &key("jacobian"), kin.n)?;
+            let drift = match &spec.drift {
+                Some(d) => DVector::from_vec(numbers(env, d, &key("drift"), j.nrows())?),
+                None => DVector::zeros(j.nrows()),
+            };
+            let rows = (1..=j.nrows()).map(|i| format!("r{i}")).collect();
+            (TaskFn::Given(j, drift), "given Jacobian".into(), rows)
+        }
+        other => {
+            return Err(p.error(
+                &key("kind"),
+                spec.kind.span(),
+                format!("unknown task kind `{other}`"),
+                Some(format!("use one of: {kinds}")),
+            ))
+        }
+    };
+    let m = rows.len();
+    let j = kin.jacobian(&f, q);
+    let value = match f {
+        TaskFn::Given(..) => None,
+        _ => Some(kin.value(&f, q)),
+    };
+    let zero = vec![0.0; q.len()];
+    let given_drift = match &f {
+        TaskFn::Given(_, d) => Some(d.clone()),
+        _ => None,
+    };
+    let (mut jdot_qdot, mut jdot, mut jddot_qdot) = (None, None, None);
+    let drift = match level {
+        Level::Velocity => DVector::zeros(m),
+        Level::Acceleration => {
+            let h = given_drift
+                .clone()
+                .unwrap_or_else(|| kin.derivative(&f, q, qd, &zero, 2));
+            jdot_qdot = Some(h.clone());
+            h
+        }
+        Level::Jerk => match &given_drift {
+            Some(d) => d.clone(),
+            None => {
+                let total = kin.derivative(&f, q, qd, qdd, 3);
+                let mut jd = DMatrix::zeros(m, q.len());
+                for i in 0..q.len() {
+                    let mut e = zero.clone();
+                    e[i] = 1.0;
+                    jd.set_column(i, &kin.jdot_times(&f, q, qd, &e));
+                }
+                let qdd_v = DVector::from_column_slice(qdd);
+                jddot_qdot = Some(&total - 2.0 * (&jd * &qdd_v));
+                jdot_qdot = Some(kin.derivative(&f, q, qd, &zero, 2));
+                jdot = Some(jd);
+                total
+            }
+        },
+    };
+    // The level's desired derivative and the feedback terms.
+    let level_key = level.task_key();
+    let others = [
+        ("velocity", &spec.velocity),
+        ("acceleration", &spec.acceleration),
+        ("jerk", &spec.jerk),
+    ];
+    for (name, v) in others {
+        let allowed = match level {
+            Level::Velocity => name == "velocity",
+            Level::Acceleration => name != "jerk",
+            Level::Jerk => true,
+        };
+        if let (false, Some(v)) = (allowed, v) {
+            return Err(p.error(
+                &key(name),
+                v.span(),
+                format!("`{name}` is not used at the {} level", level.name()),
+                Some(format!(
+                    "give `{level_key}` (the desired task {level_key}), or set [objective] level"
+                )),
+            ));
+        }
+    }
+    let level_value = match level {
+        Level::Velocity => &spec.velocity,
+        Level::Acceleration => &spec.acceleration,
+        Level::Jerk => &spec.jerk,
+    };
+    let Some(dv) = level_value else {
+        return Err(crate::solvers::key_error(
+            p,
+            &key(level_key),
+            format!(
+                "at the {} level the task needs its desired {level_key}",
+                level.name()
+            ),
+            Some(&format!(
+                "add {level_key} = [...] ({m} entr{}), zero for a task held still",
+                if m == 1 { "y" } else { "ies" }
+            )),
+        ));
+    };
+    let desired = DVector::from_vec(numbers(env, dv, &key(level_key), m)?);
+    let error = match (&spec.error, &spec.value, &value) {
+        (Some(e), Some(_), _) => {
+            return Err(p.error(
+                &key("error"),
+                e.span(),
+                "give either `value` (r_d) or `error` (e = r_d − r), not both",
+                None,
+            ))
+        }
+        (Some(e), None, _) => Some(DVector::from_vec(numbers(env, e, &key("error"), m)?)),
+        (None, Some(v), Some(r)) => Some(DVector::from_vec(numbers(env, v, &key("value"), m)?) - r),
+        _ => None,
+    };
+    let gain = |g: &Option<MatOrDiag>, name: &str| -> Result<Option<DMatrix<f64>>, InputError> {
+        match g {
+            None => Ok(None),
+            Some(g) => {
+                let s = env.square(g, &key(name), m)?;
+                Ok(Some(DMatrix::from_fn(m, m, |i, c| s[i][c])))
+            }
+        }
+    };
+    let kp = gain(&spec.kp, "kp")?;
+    let kd = gain(&spec.kd, "kd")?;
+    let ka = gain(&spec.ka, "ka")?;
+    if let (Some(_), Level::Velocity) = (&spec.kd, level) {
+        return Err(crate::solvers::key_error(
+            p,
+            &key("kd"),
+            "`kd` (velocity-error gain) is not used at the velocity level",
+            Some("use `kp` for the gain on the task error"),
+        ));
+    }
+    if spec.ka.is_some() && level != Level::Jerk {
+        return Err(crate::solvers::key_error(
+            p,
+            &key("ka"),
+            "`ka` (acceleration-error gain) is used at the jerk level only",
+            None,
+        ));
+    }
+    let mut b = &desired - &drift;
+    if let Some(kp) = &kp {
+        let Some(e) = &error else {
+            return Err(crate::solvers::key_error(
+                p,
+                &key("kp"),
+                "`kp` needs the task error",
+                Some("add `value` (the desired r_d) or `error` (e = r_d − r)"),
+            ));
+        };
+        b += kp * e;
+    }
+    let qd_v = DVector::from_column_slice(qd);
+    if let Some(kd) = &kd {
+        let vd = match &spec.velocity {
+            Some(v) => DVector::from_vec(numbers(env, v, &key("velocity"), m)?),
+            None => DVector::zeros(m),
+        };
+        b += kd * (vd - &j * &qd_v);
+    }
+    if let Some(ka) = &ka {
+        let ad = match &spec.acceleration {
+            Some(v) => DVector::from_vec(numbers(env, v, &key("acceleration"), m)?),
+            None => DVector::zeros(m),
+        };
+        let qdd_v = DVector::from_column_slice(qdd);
+        let rdd = &j * qdd_v + jdot_qdot.clone().unwrap_or_else(|| DVector::zeros(m));
+        b += ka * (ad - rdd);
+    }
+    Ok(Task {
+        label,
+        rows,
+        value,
+        j,
+        jdot_qdot,
+        jdot,
+        jddot_qdot,
+        drift,
+        desired,
+        error,
+        b,
+        f,
+    })
+}
+
+/// A point of a link in its body frame: planar `along` or `[along, across]`, spatial
+/// `[x, y, z]`; default the link's tip.
+pub fn offset_point(
+    env: &Env,
+    m: &RobotModel,
+    body: usize,
+    o: &Option<NumOrVec>,
+    key: &str,
+) -> Result<[f64; 3], InputError> {
+    let p = env.problem;
+    match o {
+        None => Ok(jet::link_tip(m, body)),
+        Some(NumOrVec::One(x)) if m.chain == ChainKind::Planar => Ok([env.num(x, key)?, 0.0, 0.0]),
+        Some(v) => {
+            let dim = if m.chain == ChainKind::Planar { 2 } else { 3 };
+            let xs = numbers(env, v, key, dim).map_err(|_| {
+                p.error(
+                    key,
+                    v.span(),
+                    format!("the point needs {dim} coordinates in the link frame"),
+                    Some(if dim == 2 {
+                        "give `along` or [along, across] [m]".into()
+                    } else {
+                        "give [x, y, z] [m] in the link's DH frame".into()
+                    }),
+                )
+            })?;
+            let mut out = [0.0; 3];
+            out[..dim].copy_from_slice(&xs);
+            Ok(out)
+        }
+    }
+}
+
+/// A matrix of rows with n columns: one row (a list), several rows, or (n = 1) a scalar.
+fn rows_of(env: &Env, m: &MatOrDiag, key: &str, n: usize) -> Result<DMatrix<f64>, InputError> {
+    let p = env.problem;
+    let bad = |got: String| {
+        p.error(
+            key,
+            m.span(),
+            format!("{got}, but the robot has {n} joints"),
+            Some(format!("give rows of {n} entries, one per joint")),
+        )
+    };
+    match m {
+        MatOrDiag::Scalar(x) if n == 1 => Ok(DMatrix::from_element(1, 1, env.num(x, key)?)),
+        MatOrDiag::Scalar(_) => Err(bad("a single number".into())),
+        MatOrDiag::Diagonal(row, _) => {
+            if row.len() != n {
+                return Err(bad(format!("the row has {} entries", row.len())));
+            }
+            let v: Result<Vec<f64>, _> = row
+                .iter()
+                .enumerate()
+                .map(|(i, x)| env.num(x, &format!("{key}[{i}]")))
+                .collect();
+            Ok(DMatrix::from_row_slice(1, n, &v?))
+        }
+        MatOrDiag::Full(rows, _) => {
+            if rows.is_empty() || rows.iter().any(|r| r.len() != n) {
+                return Err(bad("a row does not have one entry per joint".into()));
+            }
+            let mut out = DMatrix::zeros(rows.len(), n);
+            for (i, r) in rows.iter().enumerate() {
+                for (c, x) in r.iter().enumerate() {
+                    out[(i, c)] = env.num(x, &format!("{key}[{i}][{c}]"))?;
+                }
+            }
+            Ok(out)
+        }
+    }
+}
