@@ -706,3 +706,81 @@ fn rows_of(env: &Env, m: &MatOrDiag, key: &str, n: usize) -> Result<DMatrix<f64>
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics;
+    use crate::model::build::{dh, DhConvention, DhLink};
+    use nalgebra::{Matrix3, Vector3};
+
+    fn robot() -> RobotModel {
+        let link = |kind, a: f64, alpha: f64, d: f64| DhLink {
+            kind,
+            a,
+            alpha,
+            d,
+            theta: 0.0,
+            mass: 1.0,
+            com: Vector3::zeros(),
+            inertia: Matrix3::identity(),
+        };
+        dh(
+            &[
+                link(JointKind::Revolute, 0.3, std::f64::consts::FRAC_PI_2, 0.4),
+                link(JointKind::Revolute, 0.7, 0.0, 0.0),
+                link(JointKind::Prismatic, 0.0, -std::f64::consts::FRAC_PI_2, 0.2),
+                link(JointKind::Revolute, 0.5, 0.3, 0.1),
+            ],
+            DhConvention::Standard,
+            Vector3::new(0.0, 0.0, -9.81),
+            Vector3::new(0.1, 0.05, 0.2),
+        )
+    }
+
+    /// The jets agree with the geometric Jacobian and the Newton–Euler-style J̇q̇ of
+    /// `kinematics` (two independent computations), to 1e−12.
+    #[test]
+    fn jets_match_the_geometric_jacobian_and_jdot_qdot() {
+        let m = robot();
+        let kin = Kin {
+            model: Some(&m),
+            absolute: false,
+            n: 4,
+        };
+        let last = m.dof() - 1;
+        let f = TaskFn::Point {
+            body: last,
+            offset: [m.tool.p.x, m.tool.p.y, m.tool.p.z],
+            comps: vec![0, 1, 2],
+        };
+        let q = [0.3, -0.7, 0.25, 1.1];
+        let qd = [0.4, -1.2, 0.3, 0.9];
+        let qv = DVector::from_column_slice(&q);
+        let jg = kinematics::jacobian(&m, &qv);
+        let j = kin.jacobian(&f, &q);
+        for r in 0..3 {
+            for c in 0..4 {
+                assert!((j[(r, c)] - jg.linear[(r, c)]).abs() < 1e-12);
+            }
+        }
+        let (a, _) = kinematics::jdot_qdot(&m, &qv, &DVector::from_column_slice(&qd));
+        let h = kin.derivative(&f, &q, &qd, &[0.0; 4], 2);
+        for r in 0..3 {
+            assert!((h[r] - a[r]).abs() < 1e-12);
+        }
+        // The jerk drift against a central difference of p̈ = J q̈ + J̇q̇ along the motion.
+        let qdd = [0.5, 0.2, -0.4, 0.7];
+        let drift = kin.derivative(&f, &q, &qd, &qdd, 3);
+        let dt = 1e-4;
+        let pdd = |t: f64| {
+            let qt: Vec<f64> = (0..4)
+                .map(|i| q[i] + qd[i] * t + 0.5 * qdd[i] * t * t)
+                .collect();
+            let vt: Vec<f64> = (0..4).map(|i| qd[i] + qdd[i] * t).collect();
+            kin.derivative(&f, &qt, &vt, &qdd, 2)
+        };
+        let fd = (pdd(dt) - pdd(-dt)) / (2.0 * dt);
+        assert!((&fd - &drift).norm() < 1e-6, "{fd} vs {drift}");
+    }
+}
