@@ -10,3 +10,4 @@ pub mod model;
 pub mod problem;
 pub mod report;
 pub mod solvers;
+pub mod trajectory;

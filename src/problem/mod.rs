@@ -8,6 +8,7 @@
 
 pub mod expr;
 pub mod robot;
+pub mod timing;
 pub mod value;
 
 use crate::error::InputError;
@@ -36,6 +37,10 @@ pub struct ProblemFile {
     pub configuration: Option<ConfigurationSection>,
     pub task: Option<TaskSection>,
     pub objective: Option<ObjectiveSection>,
+    pub trajectory: Option<timing::TrajectorySection>,
+    pub bounds: Option<timing::BoundsSection>,
+    pub scaling: Option<timing::ScalingSection>,
+    pub team: Option<timing::TeamSection>,
     /// Expected results, checked by `--check` (free-form: keys are report paths).
     pub expect: Option<toml::Table>,
 }
@@ -317,6 +322,10 @@ impl Problem {
             ("configuration", d.configuration.is_some()),
             ("task", d.task.is_some()),
             ("objective", d.objective.is_some()),
+            ("trajectory", d.trajectory.is_some()),
+            ("bounds", d.bounds.is_some()),
+            ("scaling", d.scaling.is_some()),
+            ("team", d.team.is_some()),
         ];
         for (name, here) in present {
             if here && !used.contains(&name) {

@@ -6,6 +6,7 @@
 //! at an independent point. Symbolic solvers carry the symbols exactly themselves.
 
 pub mod redundancy;
+pub mod time_scaling;
 
 use crate::error::InputError;
 use crate::problem::{Env, Problem};
@@ -28,11 +29,19 @@ pub struct Solver {
 }
 
 /// Every solver, by name.
-pub const SOLVERS: &[Solver] = &[Solver {
-    name: "redundancy",
-    summary: "redundancy resolution for a task of a redundant robot",
-    mode: Mode::Numeric(redundancy::solve),
-}];
+pub const SOLVERS: &[Solver] = &[
+    Solver {
+        name: "redundancy",
+        summary: "redundancy resolution for a task of a redundant robot",
+        mode: Mode::Numeric(redundancy::solve),
+    },
+    Solver {
+        name: "time_scaling",
+        summary:
+            "torques along a trajectory, minimum time and uniform time scaling under torque bounds",
+        mode: Mode::Numeric(time_scaling::solve),
+    },
+];
 
 /// The probe value each free symbol takes, in turn, to reveal its exponent.
 const PROBE: f64 = 1.37;

@@ -1,0 +1,303 @@
+//! Rest-to-rest trajectories in normalized time, and the minimum-time rest-to-rest motion
+//! of a double integrator under asymmetric acceleration bounds.
+//!
+//! A shape is a timing law σ(τ) on τ = t/T ∈ [0, 1] with σ(0) = 0, σ(1) = 1 and
+//! σ'(0) = σ'(1) = 0, so that only the duration T scales it: a joint-space motion is
+//! q(t) = q₀ + Δ σ(t/T), with q̇ = Δ σ'/T and q̈ = Δ σ''/T²; a Cartesian one moves the
+//! path parameter s(t) = L σ(t/T) along p(s) = p₀ + s (p₁ − p₀)/L.
+//!
+//! Shapes with phases (bang-bang, bang-coast-bang) are split into pieces on which σ is a
+//! polynomial; evaluating a piece at its ends gives the one-sided accelerations, so an
+//! extremum at a switching instant is seen from both sides.
+//! See: Robotics 2 lecture "Trajectory planning"; 13 Feb 2023, Ex. 2 (cubic).
+
+/// A rest-to-rest timing law in normalized time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shape {
+    /// σ = 3τ² − 2τ³ (zero boundary velocity).
+    Cubic,
+    /// σ = 10τ³ − 15τ⁴ + 6τ⁵ (zero boundary velocity and acceleration).
+    Quintic,
+    /// Constant acceleration +4 up to τ = ½, then −4: σ = 2τ² | 1 − 2(1 − τ)².
+    BangBang,
+    /// Bang-coast-bang (trapezoidal velocity): acceleration a = 1/(f(1 − f)) during the
+    /// first fraction f ∈ (0, ½] of the motion, coast at σ' = 1/(1 − f), symmetric stop.
+    Trapezoidal { fraction: f64 },
+}
+
+/// σ and its first two derivatives with respect to τ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timing {
+    pub s: f64,
+    pub ds: f64,
+    pub dds: f64,
+}
+
+impl Shape {
+    /// The name the `profile` key uses.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Shape::Cubic => "cubic",
+            Shape::Quintic => "quintic",
+            Shape::BangBang => "bang_bang",
+            Shape::Trapezoidal { .. } => "trapezoidal",
+        }
+    }
+
+    /// The pieces [τ_a, τ_b] on which σ is one polynomial, in order, covering [0, 1].
+    pub fn pieces(&self) -> Vec<(f64, f64)> {
+        match *self {
+            Shape::Cubic | Shape::Quintic => vec![(0.0, 1.0)],
+            Shape::BangBang => vec![(0.0, 0.5), (0.5, 1.0)],
+            Shape::Trapezoidal { fraction: f } if f >= 0.5 => vec![(0.0, 0.5), (0.5, 1.0)],
+            Shape::Trapezoidal { fraction: f } => vec![(0.0, f), (f, 1.0 - f), (1.0 - f, 1.0)],
+        }
+    }
+
+    /// σ(τ), σ'(τ), σ''(τ) with the formula of piece `piece` (so a piece's ends give
+    /// one-sided values).
+    pub fn eval_piece(&self, piece: usize, t: f64) -> Timing {
+        match *self {
+            Shape::Cubic => Timing {
+                s: t * t * (3.0 - 2.0 * t),
+                ds: 6.0 * t * (1.0 - t),
+                dds: 6.0 - 12.0 * t,
+            },
+            Shape::Quintic => Timing {
+                s: t * t * t * (10.0 + t * (-15.0 + 6.0 * t)),
+                ds: 30.0 * t * t * (1.0 - t) * (1.0 - t),
+                dds: 60.0 * t * (1.0 - t) * (1.0 - 2.0 * t),
+            },
+            Shape::BangBang => trapezoid(0.5, piece, t),
+            Shape::Trapezoidal { fraction } => trapezoid(fraction.min(0.5), piece, t),
+        }
+    }
+
+    /// σ, σ', σ'' at τ (the later piece at a switching instant).
+    pub fn eval(&self, t: f64) -> Timing {
+        let pieces = self.pieces();
+        let k = pieces
+            .iter()
+            .rposition(|(a, _)| t >= *a)
+            .unwrap_or(0)
+            .min(pieces.len() - 1);
+        self.eval_piece(k, t)
+    }
+}
+
+/// Bang-coast-bang with acceleration fraction f: pieces accelerate, coast, decelerate
+/// (coast absent when f = ½).
+fn trapezoid(f: f64, piece: usize, t: f64) -> Timing {
+    let v = 1.0 / (1.0 - f);
+    let a = v / f;
+    let last = if f >= 0.5 { 1 } else { 2 };
+    if piece == 0 {
+        Timing {
+            s: 0.5 * a * t * t,
+            ds: a * t,
+            dds: a,
+        }
+    } else if piece == last {
+        let r = 1.0 - t;
+        Timing {
+            s: 1.0 - 0.5 * a * r * r,
+            ds: a * r,
+            dds: -a,
+        }
+    } else {
+        Timing {
+            s: 0.5 * a * f * f + v * (t - f),
+            ds: v,
+            dds: 0.0,
+        }
+    }
+}
+
+/// The minimum-time rest-to-rest motion of ẍ = u over a distance D > 0 with
+/// −a_dec ≤ ẍ ≤ a_acc (a_acc, a_dec > 0) and optionally |ẋ| ≤ v_max: bang-bang, or
+/// bang-coast-bang when the bang-bang peak speed would exceed v_max.
+///
+/// Bang-bang: a_acc t₁ = a_dec t₂ and D = ½ a_acc t₁² + ½ a_dec t₂², so
+/// T = √(2D (a_acc + a_dec)/(a_acc a_dec)) and t₁ = √(2D a_dec/(a_acc (a_acc + a_dec)));
+/// with a_acc = a_dec = A this is T = 2√(D/A). Bang-coast-bang: t₁ = V/a_acc,
+/// t₂ = V/a_dec, coast (D − V²/(2a_acc) − V²/(2a_dec))/V.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RestToRest {
+    pub distance: f64,
+    pub accel: f64,
+    pub decel: f64,
+    /// Duration of the acceleration phase t₁ [s].
+    pub t_accel: f64,
+    /// Duration of the coast phase (0 for bang-bang) [s].
+    pub t_coast: f64,
+    /// Duration of the deceleration phase t₂ [s].
+    pub t_decel: f64,
+    /// Peak speed [unit/s].
+    pub v_peak: f64,
+}
+
+impl RestToRest {
+    /// The minimum-time motion; `None` unless D ≥ 0, both accelerations > 0 and
+    /// v_max (when given) > 0.
+    pub fn new(distance: f64, accel: f64, decel: f64, v_max: Option<f64>) -> Option<Self> {
+        if !(distance >= 0.0 && accel > 0.0 && decel > 0.0) || v_max.is_some_and(|v| v <= 0.0) {
+            return None;
+        }
+        let t1 = (2.0 * distance * decel / (accel * (accel + decel))).sqrt();
+        let v = accel * t1;
+        let r = match v_max {
+            Some(vm) if v > vm => RestToRest {
+                distance,
+                accel,
+                decel,
+                t_accel: vm / accel,
+                t_coast: (distance - vm * vm / (2.0 * accel) - vm * vm / (2.0 * decel)) / vm,
+                t_decel: vm / decel,
+                v_peak: vm,
+            },
+            _ => RestToRest {
+                distance,
+                accel,
+                decel,
+                t_accel: t1,
+                t_coast: 0.0,
+                t_decel: v / decel,
+                v_peak: v,
+            },
+        };
+        Some(r)
+    }
+
+    /// Total time T = t₁ + t_coast + t₂ [s].
+    pub fn total(&self) -> f64 {
+        self.t_accel + self.t_coast + self.t_decel
+    }
+
+    /// The switching instants: end of acceleration, and start of deceleration [s].
+    pub fn switches(&self) -> (f64, f64) {
+        (self.t_accel, self.t_accel + self.t_coast)
+    }
+
+    /// Which phase t lies in: 0 accelerate, 1 coast, 2 decelerate.
+    pub fn phase(&self, t: f64) -> usize {
+        let (a, b) = self.switches();
+        if t < a {
+            0
+        } else if t < b {
+            1
+        } else {
+            2
+        }
+    }
+
+    /// Position, velocity and acceleration at t ∈ [0, T].
+    pub fn at(&self, t: f64) -> Timing {
+        let (t1, _) = self.switches();
+        let total = self.total();
+        let t = t.clamp(0.0, total);
+        match self.phase(t) {
+            0 => Timing {
+                s: 0.5 * self.accel * t * t,
+                ds: self.accel * t,
+                dds: self.accel,
+            },
+            1 => Timing {
+                s: 0.5 * self.accel * t1 * t1 + self.v_peak * (t - t1),
+                ds: self.v_peak,
+                dds: 0.0,
+            },
+            _ => {
+                let r = total - t;
+                Timing {
+                    s: self.distance - 0.5 * self.decel * r * r,
+                    ds: self.decel * r,
+                    dds: -self.decel,
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SHAPES: [Shape; 5] = [
+        Shape::Cubic,
+        Shape::Quintic,
+        Shape::BangBang,
+        Shape::Trapezoidal { fraction: 0.25 },
+        Shape::Trapezoidal { fraction: 0.5 },
+    ];
+
+    #[test]
+    fn shapes_are_rest_to_rest_and_continuous() {
+        for sh in SHAPES {
+            let a = sh.eval(0.0);
+            let b = sh.eval(1.0);
+            assert!(a.s.abs() < 1e-15 && a.ds.abs() < 1e-15, "{sh:?}");
+            assert!((b.s - 1.0).abs() < 1e-15 && b.ds.abs() < 1e-15, "{sh:?}");
+            // σ and σ' continuous across pieces.
+            let p = sh.pieces();
+            for (k, piece) in p.iter().enumerate().skip(1) {
+                let l = sh.eval_piece(k - 1, piece.0);
+                let r = sh.eval_piece(k, piece.0);
+                assert!(
+                    (l.s - r.s).abs() < 1e-14 && (l.ds - r.ds).abs() < 1e-13,
+                    "{sh:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn derivatives_match_finite_differences() {
+        let h = 1e-6;
+        for sh in SHAPES {
+            for &t in &[0.1, 0.3, 0.55, 0.8, 0.95] {
+                let (m, c, p) = (sh.eval(t - h), sh.eval(t), sh.eval(t + h));
+                // Tolerances: central differences, O(h²) truncation and O(ε/h) rounding.
+                assert!(((p.s - m.s) / (2.0 * h) - c.ds).abs() < 1e-7, "{sh:?} {t}");
+                assert!(
+                    ((p.ds - m.ds) / (2.0 * h) - c.dds).abs() < 1e-6,
+                    "{sh:?} {t}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn cubic_acceleration_at_start_is_six() {
+        // See: Robotics 2, 13 Feb 2023, Ex. 2: θ̈_d(0) = 6π/T² for Δ = π.
+        assert_eq!(Shape::Cubic.eval(0.0).dds, 6.0);
+        assert_eq!(Shape::BangBang.eval(0.0).dds, 4.0);
+    }
+
+    #[test]
+    fn bang_bang_matches_the_double_integrator_formula() {
+        // Symmetric: T = 2√(D/A).
+        let r = RestToRest::new(2.0, 3.0, 3.0, None).unwrap();
+        assert!((r.total() - 2.0 * (2.0f64 / 3.0).sqrt()).abs() < 1e-14);
+        // Asymmetric: the position reaches D with zero speed at T.
+        let r = RestToRest::new(1.0, 10.19, 29.81, None).unwrap();
+        let end = r.at(r.total());
+        assert!((end.s - 1.0).abs() < 1e-12 && end.ds == 0.0);
+        let l = r.at(r.t_accel - 1e-12);
+        let rr = r.at(r.t_accel + 1e-12);
+        assert!((l.ds - rr.ds).abs() < 1e-9);
+        // See: Robotics 2, 21 Oct 2022, Ex. 1.6: T = 0.5132 s, switch at 0.3825 s.
+        assert!((r.total() - 0.5132).abs() < 1e-4);
+        assert!((r.t_accel - 0.3825).abs() < 1e-4);
+    }
+
+    #[test]
+    fn velocity_bound_gives_a_coast() {
+        let r = RestToRest::new(1.0, 4.0, 4.0, Some(1.0)).unwrap();
+        assert!((r.t_accel - 0.25).abs() < 1e-15);
+        assert!((r.t_coast - 0.75).abs() < 1e-15);
+        assert!((r.total() - 1.25).abs() < 1e-15);
+        let mid = r.at(0.6);
+        assert_eq!(mid.ds, 1.0);
+        assert!(RestToRest::new(1.0, 0.0, 1.0, None).is_none());
+    }
+}
