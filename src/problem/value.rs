@@ -111,19 +111,110 @@ pub enum NumOrVec {
 
 impl<'de> Deserialize<'de> for NumOrVec {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        #[derive(Deserialize)]
-        #[serde(untagged)]
-        enum Either {
-            One(Raw),
-            Many(Vec<Num>),
-        }
-        let s = Spanned::<Either>::deserialize(d)?;
+        let s = Spanned::<AnyShape>::deserialize(d)?;
         let span = s.span();
-        Ok(match s.into_inner() {
-            Either::One(raw) => NumOrVec::One(Num { raw, span }),
-            Either::Many(v) => NumOrVec::Many(v, span),
-        })
+        match s.into_inner() {
+            AnyShape::Scalar(raw) => Ok(NumOrVec::One(Num { raw, span })),
+            AnyShape::Seq(items) => Ok(NumOrVec::Many(scalars(items)?, span)),
+        }
     }
+}
+
+/// A scalar, or a list of scalars or of lists, read with explicit visitors: serde's
+/// untagged enums buffer their input and so lose the spans that [`Num`] needs.
+enum AnyShape {
+    Scalar(Raw),
+    Seq(Vec<Spanned<ElemShape>>),
+}
+
+/// An element of a list: a scalar or a list of scalars.
+enum ElemShape {
+    Scalar(Raw),
+    List(Vec<Num>),
+}
+
+struct AnyVisitor;
+
+impl<'de> Visitor<'de> for AnyVisitor {
+    type Value = AnyShape;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a number, an expression string, or a list of them")
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<AnyShape, E> {
+        RawVisitor.visit_i64(v).map(AnyShape::Scalar)
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<AnyShape, E> {
+        RawVisitor.visit_u64(v).map(AnyShape::Scalar)
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<AnyShape, E> {
+        RawVisitor.visit_f64(v).map(AnyShape::Scalar)
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<AnyShape, E> {
+        RawVisitor.visit_str(v).map(AnyShape::Scalar)
+    }
+    fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<AnyShape, A::Error> {
+        let mut out = Vec::new();
+        while let Some(e) = seq.next_element::<Spanned<ElemShape>>()? {
+            out.push(e);
+        }
+        Ok(AnyShape::Seq(out))
+    }
+}
+
+impl<'de> Deserialize<'de> for AnyShape {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(AnyVisitor)
+    }
+}
+
+struct ElemVisitor;
+
+impl<'de> Visitor<'de> for ElemVisitor {
+    type Value = ElemShape;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a number, an expression string, or a list of them")
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<ElemShape, E> {
+        RawVisitor.visit_i64(v).map(ElemShape::Scalar)
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<ElemShape, E> {
+        RawVisitor.visit_u64(v).map(ElemShape::Scalar)
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<ElemShape, E> {
+        RawVisitor.visit_f64(v).map(ElemShape::Scalar)
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<ElemShape, E> {
+        RawVisitor.visit_str(v).map(ElemShape::Scalar)
+    }
+    fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<ElemShape, A::Error> {
+        let mut out = Vec::new();
+        while let Some(e) = seq.next_element::<Num>()? {
+            out.push(e);
+        }
+        Ok(ElemShape::List(out))
+    }
+}
+
+impl<'de> Deserialize<'de> for ElemShape {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(ElemVisitor)
+    }
+}
+
+/// The elements of a list that must hold scalars only.
+fn scalars<E: de::Error>(items: Vec<Spanned<ElemShape>>) -> Result<Vec<Num>, E> {
+    items
+        .into_iter()
+        .map(|e| {
+            let span = e.span();
+            match e.into_inner() {
+                ElemShape::Scalar(raw) => Ok(Num { raw, span }),
+                ElemShape::List(_) => Err(E::custom(
+                    "expected a number or an expression, found a list",
+                )),
+            }
+        })
+        .collect()
 }
 
 impl NumOrVec {
@@ -145,20 +236,27 @@ pub enum MatOrDiag {
 
 impl<'de> Deserialize<'de> for MatOrDiag {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        #[derive(Deserialize)]
-        #[serde(untagged)]
-        enum Shape {
-            Scalar(Raw),
-            Diagonal(Vec<Num>),
-            Full(Vec<Vec<Num>>),
-        }
-        let s = Spanned::<Shape>::deserialize(d)?;
+        let s = Spanned::<AnyShape>::deserialize(d)?;
         let span = s.span();
-        Ok(match s.into_inner() {
-            Shape::Scalar(raw) => MatOrDiag::Scalar(Num { raw, span }),
-            Shape::Diagonal(v) => MatOrDiag::Diagonal(v, span),
-            Shape::Full(m) => MatOrDiag::Full(m, span),
-        })
+        match s.into_inner() {
+            AnyShape::Scalar(raw) => Ok(MatOrDiag::Scalar(Num { raw, span })),
+            AnyShape::Seq(items)
+                if items
+                    .iter()
+                    .all(|e| matches!(e.get_ref(), ElemShape::List(_)))
+                    && !items.is_empty() =>
+            {
+                let rows = items
+                    .into_iter()
+                    .map(|e| match e.into_inner() {
+                        ElemShape::List(r) => r,
+                        ElemShape::Scalar(_) => unreachable!("checked above"),
+                    })
+                    .collect();
+                Ok(MatOrDiag::Full(rows, span))
+            }
+            AnyShape::Seq(items) => Ok(MatOrDiag::Diagonal(scalars(items)?, span)),
+        }
     }
 }
 

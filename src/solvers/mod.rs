@@ -5,6 +5,7 @@
 //! values and derives each result's parametric factor (`m·l²`), verifying homogeneity
 //! at an independent point. Symbolic solvers carry the symbols exactly themselves.
 
+pub mod cooperative;
 pub mod redundancy;
 pub mod time_scaling;
 
@@ -40,6 +41,12 @@ pub const SOLVERS: &[Solver] = &[
         summary:
             "torques along a trajectory, minimum time and uniform time scaling under torque bounds",
         mode: Mode::Numeric(time_scaling::solve),
+    },
+    Solver {
+        name: "cooperative",
+        summary:
+            "minimum-time transport of a payload by Cartesian robots with minimum internal forces",
+        mode: Mode::Numeric(cooperative::solve),
     },
 ];
 

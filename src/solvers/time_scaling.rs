@@ -43,6 +43,8 @@ pub const DEFAULT_SAMPLES: usize = 400;
 const ACTIVE: f64 = 1e-9;
 /// Golden-section iterations: brackets of width 1/samples shrink below 1e-13.
 const GOLDEN_ITERATIONS: usize = 64;
+/// Grid local minima refined at most, best first.
+const MAX_CANDIDATES: usize = 6;
 
 /// The motion's geometry: a straight line in joint space or of the end-effector position.
 enum Geometry {
@@ -287,31 +289,41 @@ impl Motion<'_> {
         }
     }
 
-    /// The minimum of `f` over the motion: every grid local minimum within 5 % of the
-    /// best grid value, refined.
+    /// The minimum of `f` over the motion: the grid's local minima (a plateau counts
+    /// once, by its first point) within 5 % of the best grid value, at most
+    /// [`MAX_CANDIDATES`] of them, each refined.
     fn minimize(&mut self, f: &dyn Fn(&Sample) -> f64) -> (f64, Sample) {
         let vals: Vec<f64> = self.grid.iter().map(f).collect();
         let best = vals.iter().copied().fold(f64::INFINITY, f64::min);
-        let mut out: Option<(f64, Sample)> = None;
+        if !best.is_finite() {
+            return (best, self.grid[0].clone());
+        }
+        let margin = 0.05 * best.abs() + 1e-12;
+        let same_piece = |a: usize, b: usize| self.grid[a].piece == self.grid[b].piece;
+        let mut candidates: Vec<usize> = Vec::new();
         for k in 0..vals.len() {
-            let left =
-                k == 0 || self.grid[k - 1].piece != self.grid[k].piece || vals[k - 1] >= vals[k];
-            let right = k + 1 == vals.len()
-                || self.grid[k + 1].piece != self.grid[k].piece
-                || vals[k + 1] >= vals[k];
-            let near = if best >= 0.0 {
-                vals[k] <= best * 1.05 + 1e-300
-            } else {
-                vals[k] <= best * 0.95
-            };
-            if left && right && near && vals[k].is_finite() {
-                let r = self.refine(k, f);
-                if out.as_ref().is_none_or(|o| r.0 < o.0) {
-                    out = Some(r);
-                }
+            let plateau = k > 0 && same_piece(k - 1, k) && vals[k - 1] == vals[k];
+            let left = k == 0 || !same_piece(k - 1, k) || vals[k - 1] > vals[k];
+            let right = k + 1 == vals.len() || !same_piece(k + 1, k) || vals[k + 1] >= vals[k];
+            if !plateau && left && right && vals[k] <= best + margin {
+                candidates.push(k);
             }
         }
-        out.unwrap_or_else(|| (best, self.grid[0].clone()))
+        candidates.sort_by(|a, b| vals[*a].total_cmp(&vals[*b]).then(a.cmp(b)));
+        candidates.truncate(MAX_CANDIDATES);
+        candidates.sort_unstable();
+        let mut out: Option<(f64, Sample)> = None;
+        for k in candidates {
+            let r = self.refine(k, f);
+            // Ties (a bound active over an interval) keep the earliest instant.
+            if out.as_ref().is_none_or(|o| r.0 < o.0 - 1e-12 * o.0.abs()) {
+                out = Some(r);
+            }
+        }
+        out.unwrap_or_else(|| {
+            let k = vals.iter().position(|v| *v == best).unwrap_or(0);
+            (best, self.grid[k].clone())
+        })
     }
 
     /// Fails if gravity alone exceeds a bound somewhere on the path.
@@ -405,14 +417,20 @@ fn to_rows(m: &DMatrix<f64>) -> Value {
     )
 }
 
-/// Torque unit of a joint.
-fn unit(model: &RobotModel) -> &'static str {
-    if model.joints.iter().all(|j| j.kind == JointKind::Prismatic) {
-        "N"
-    } else if model.joints.iter().all(|j| j.kind == JointKind::Revolute) {
-        "N·m"
+/// Torque unit: N·m (revolute), N (prismatic), or one per joint for mixed chains.
+fn unit(model: &RobotModel) -> String {
+    let units: Vec<&str> = model
+        .joints
+        .iter()
+        .map(|j| match j.kind {
+            JointKind::Revolute => "N·m",
+            JointKind::Prismatic => "N",
+        })
+        .collect();
+    if units.iter().all(|u| *u == units[0]) {
+        units[0].to_string()
     } else {
-        "N·m | N"
+        units.join(", ")
     }
 }
 
@@ -603,7 +621,7 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
     let g_max = motion.check_gravity(&u, "bounds.torque")?;
     let b = motion.binding(&u)?;
     let t_min = b.t_min();
-    let tu = unit(&model);
+    let tu = &unit(&model);
 
     let mut dynsec = Section::new("dynamics", "Dynamics along the path");
     let m0 = dynamics::mass_matrix(&model, &q0);
@@ -1078,7 +1096,7 @@ fn minimum_time(
             diagonal = false;
         }
     }
-    let tu = unit(model);
+    let tu = &unit(model);
     // Line: τ_i = m_i s̈ + g_i, |τ_i| ≤ u_i ⇒ s̈ ∈ [lo_i, hi_i].
     let (mut hi, mut lo) = (f64::INFINITY, f64::NEG_INFINITY);
     let (mut hi_j, mut lo_j) = (0, 0);

@@ -1,0 +1,632 @@
+//! `solver = "cooperative"`: Cartesian (PP) robots rigidly holding one payload that moves
+//! rest to rest along a straight path p(s) = p₀ + u s, s ∈ [0, L], in minimum time under
+//! bounds on every joint force, with the forces that minimize H = Σ w τ² at every instant.
+//!
+//! Each robot's joints point along world ±x and ±y (robot B's vertical axis may point
+//! down, as in the exam). Joint k of robot j moves the mass M_jk (m₁ + m₂ for joint 1, m₂
+//! for joint 2); with F_j the force robot j applies to the payload, joint (j, k) with axis
+//! σ e_d obeys τ_jk = M_jk σ (p̈_d − g_d) + σ F_j,d, and the payload m_p (p̈ − g) = Σ F_j.
+//! Summing over the joints along each world axis d eliminates the exchanged forces:
+//!
+//!   Σ_{(j,k) on d} σ_jk τ_jk = M_d (p̈_d − g_d),   M_d = m_p + Σ_{(j,k) on d} M_jk,
+//!
+//! i.e. A τ = M (u s̈ − g). The feasible s̈ form an interval [−a_dec, a_acc] (each axis d
+//! with u_d ≠ 0 bounds it through |M_d (u_d s̈ − g_d)| ≤ U_d = Σ U_jk), so the minimum
+//! time is bang-bang in s (bang-coast-bang under a speed bound); for a horizontal path
+//! in a vertical plane T* = 2√(L m_tot/τ_max). At each instant the load of each axis is
+//! then shared by the weighted minimum-norm solution that respects the bounds
+//! (τ_jk = σ_jk clamp(λ/w_j, ±U_jk), λ by water-filling), which minimizes H among all
+//! minimum-time solutions; the null space of A holds the internal forces.
+//! See: Robotics 2, 4 Feb 2021, Ex. 2, eqs. (1)–(9).
+
+use crate::error::unsolvable;
+use crate::problem::timing::{positive_per_joint, TeamSection};
+use crate::problem::Env;
+use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
+use crate::trajectory::RestToRest;
+
+/// One joint of the team.
+#[derive(Debug, Clone)]
+struct TeamJoint {
+    /// `A1`, `B2`, ...
+    name: String,
+    robot: usize,
+    /// World axis: 0 = x, 1 = y.
+    axis: usize,
+    /// +1 or −1: the joint's direction along the world axis.
+    sign: f64,
+    /// Mass the joint moves along its axis [kg].
+    mass: f64,
+    bound: f64,
+    weight: f64,
+}
+
+/// min Σ w_k τ_k² subject to Σ σ_k τ_k = b and |τ_k| ≤ U_k: τ_k = σ_k clamp(λ/w_k, ±U_k),
+/// with λ found by saturating, one at a time, the entries that exceed their bound.
+/// `None` when |b| > Σ U_k.
+pub fn shared_load(b: f64, signs: &[f64], bounds: &[f64], weights: &[f64]) -> Option<Vec<f64>> {
+    let n = signs.len();
+    if b.abs() > bounds.iter().sum::<f64>() * (1.0 + 1e-12) {
+        return None;
+    }
+    let mut saturated: Vec<Option<f64>> = vec![None; n];
+    loop {
+        let fixed: f64 = saturated.iter().flatten().sum();
+        let inv_w: f64 = (0..n)
+            .filter(|&k| saturated[k].is_none())
+            .map(|k| 1.0 / weights[k])
+            .sum();
+        let lambda = if inv_w > 0.0 {
+            (b - fixed) / inv_w
+        } else {
+            0.0
+        };
+        let mut changed = false;
+        for k in 0..n {
+            if saturated[k].is_none() && (lambda / weights[k]).abs() > bounds[k] {
+                saturated[k] = Some(bounds[k] * lambda.signum());
+                changed = true;
+            }
+        }
+        if !changed {
+            // y_k = σ_k τ_k is the share of the axis load; τ_k = σ_k y_k.
+            return Some(
+                (0..n)
+                    .map(|k| signs[k] * saturated[k].unwrap_or(lambda / weights[k]))
+                    .collect(),
+            );
+        }
+    }
+}
+
+fn axis_of(text: &str) -> Option<(usize, f64)> {
+    match text {
+        "x" | "+x" => Some((0, 1.0)),
+        "-x" => Some((0, -1.0)),
+        "y" | "+y" => Some((1, 1.0)),
+        "-y" => Some((1, -1.0)),
+        _ => None,
+    }
+}
+
+const AXES: [&str; 2] = ["x", "y"];
+
+/// The solver entry point.
+pub fn solve(env: &Env) -> anyhow::Result<Report> {
+    let p = env.problem;
+    p.reject_unused(&["team"])?;
+    let team: &TeamSection = p.require(&p.doc.team, "team")?;
+    let g = env.vec(&team.gravity, "team.gravity", Some(2))?;
+    let mp = env.num(&team.payload_mass, "team.payload_mass")?;
+    if mp < 0.0 {
+        return Err(p
+            .error(
+                "team.payload_mass",
+                team.payload_mass.span.clone(),
+                format!("mass must be ≥ 0, got {mp}"),
+                None,
+            )
+            .into());
+    }
+    let p0 = env.vec(&team.start, "team.start", Some(2))?;
+    let p1 = env.vec(&team.goal, "team.goal", Some(2))?;
+    let d = [p1[0] - p0[0], p1[1] - p0[1]];
+    let length = d[0].hypot(d[1]);
+    if length == 0.0 {
+        return Err(p
+            .error(
+                "team.goal",
+                team.goal.span(),
+                "the goal equals the start: there is no motion to time",
+                Some("give a goal different from the start".into()),
+            )
+            .into());
+    }
+    let u = [d[0] / length, d[1] / length];
+    let v_max = match &team.speed_max {
+        Some(v) => {
+            let x = env.num(v, "team.speed_max")?;
+            if x <= 0.0 {
+                return Err(p
+                    .error(
+                        "team.speed_max",
+                        v.span.clone(),
+                        format!("a speed bound must be > 0, got {x}"),
+                        None,
+                    )
+                    .into());
+            }
+            Some(x)
+        }
+        None => None,
+    };
+    let robots = team.robots.get_ref();
+    if robots.is_empty() {
+        return Err(p
+            .error(
+                "team.robots",
+                team.robots.span(),
+                "the team has no robots",
+                Some("list one inline table per robot, e.g. { name = \"A\", axes = [\"x\", \"y\"], masses = [5, 3], force_max = 100 }".into()),
+            )
+            .into());
+    }
+    let mut joints: Vec<TeamJoint> = Vec::new();
+    let mut mass_total = mp;
+    for (j, r) in robots.iter().enumerate() {
+        let r = r.get_ref();
+        let key = |k: &str| format!("team.robots[{j}].{k}");
+        let axes = r.axes.get_ref();
+        let parsed: Vec<Option<(usize, f64)>> = axes.iter().map(|a| axis_of(a.get_ref())).collect();
+        if axes.len() != 2 {
+            return Err(p
+                .error(
+                    &key("axes"),
+                    r.axes.span(),
+                    format!("has {} entries: a Cartesian robot has 2 joints", axes.len()),
+                    Some("write e.g. axes = [\"x\", \"y\"]".into()),
+                )
+                .into());
+        }
+        for (k, a) in parsed.iter().enumerate() {
+            if a.is_none() {
+                return Err(p
+                    .error(
+                        &format!("{}[{k}]", key("axes")),
+                        axes[k].span(),
+                        format!("unknown axis `{}`", axes[k].get_ref()),
+                        Some("use \"x\", \"-x\", \"y\" or \"-y\" (world directions)".into()),
+                    )
+                    .into());
+            }
+        }
+        let (a1, a2) = (parsed[0].expect("checked"), parsed[1].expect("checked"));
+        if a1.0 == a2.0 {
+            return Err(p
+                .error(
+                    &key("axes"),
+                    r.axes.span(),
+                    "both joints move along the same world axis",
+                    Some("a Cartesian robot has one joint along x and one along y".into()),
+                )
+                .into());
+        }
+        let m = env.vec(&r.masses, &key("masses"), Some(2))?;
+        if let Some(k) = (0..2).find(|&k| m[k] < 0.0) {
+            return Err(p
+                .error(
+                    &format!("{}[{k}]", key("masses")),
+                    r.masses.span(),
+                    format!("mass must be ≥ 0, got {}", m[k]),
+                    None,
+                )
+                .into());
+        }
+        let ub = positive_per_joint(env, &r.force_max, &key("force_max"), 2)?;
+        let w = match &r.weight {
+            Some(w) => {
+                let x = env.num(w, &key("weight"))?;
+                if x <= 0.0 {
+                    return Err(p
+                        .error(
+                            &key("weight"),
+                            w.span.clone(),
+                            format!("a weight must be > 0, got {x}"),
+                            None,
+                        )
+                        .into());
+                }
+                x
+            }
+            None => 1.0,
+        };
+        mass_total += m[0] + m[1];
+        let name = r.name.get_ref();
+        for (k, (axis, sign)) in [a1, a2].into_iter().enumerate() {
+            joints.push(TeamJoint {
+                name: format!("{name}{}", k + 1),
+                robot: j,
+                axis,
+                sign,
+                mass: if k == 0 { m[0] + m[1] } else { m[1] },
+                bound: ub[k],
+                weight: w,
+            });
+        }
+    }
+    let nj = joints.len();
+    let on = |d: usize| joints.iter().filter(move |jt| jt.axis == d);
+    let m_axis: Vec<f64> = (0..2)
+        .map(|d| mp + on(d).map(|jt| jt.mass).sum::<f64>())
+        .collect();
+    let u_axis: Vec<f64> = (0..2).map(|d| on(d).map(|jt| jt.bound).sum()).collect();
+    // The path acceleration s̈ ∈ [lo, hi] and the load of each axis.
+    let (mut hi, mut lo) = (f64::INFINITY, f64::NEG_INFINITY);
+    let (mut hi_axis, mut lo_axis) = (0, 0);
+    for dd in 0..2 {
+        let hold = m_axis[dd] * g[dd];
+        if u[dd].abs() < 1e-15 || m_axis[dd] == 0.0 {
+            if hold.abs() > u_axis[dd] {
+                return Err(weight_error(dd, hold.abs(), u_axis[dd]));
+            }
+            continue;
+        }
+        let a = (-u_axis[dd] / m_axis[dd] + g[dd]) / u[dd];
+        let b = (u_axis[dd] / m_axis[dd] + g[dd]) / u[dd];
+        let (l, h) = if u[dd] > 0.0 { (a, b) } else { (b, a) };
+        if h < hi {
+            hi = h;
+            hi_axis = dd;
+        }
+        if l > lo {
+            lo = l;
+            lo_axis = dd;
+        }
+    }
+    if hi <= 0.0 || lo >= 0.0 {
+        let dd = if hi <= 0.0 { hi_axis } else { lo_axis };
+        return Err(weight_error(dd, (m_axis[dd] * g[dd]).abs(), u_axis[dd]));
+    }
+    let line = RestToRest::new(length, hi, -lo, v_max).expect("positive rates");
+    let forces_at = |sdd: f64| -> Vec<f64> {
+        let mut tau = vec![0.0; nj];
+        for dd in 0..2 {
+            let idx: Vec<usize> = (0..nj).filter(|&k| joints[k].axis == dd).collect();
+            let b = m_axis[dd] * (u[dd] * sdd - g[dd]);
+            let signs: Vec<f64> = idx.iter().map(|&k| joints[k].sign).collect();
+            let bounds: Vec<f64> = idx.iter().map(|&k| joints[k].bound).collect();
+            let weights: Vec<f64> = idx.iter().map(|&k| joints[k].weight).collect();
+            let share = shared_load(b, &signs, &bounds, &weights).expect("within the axis bound");
+            for (k, t) in idx.iter().zip(share) {
+                tau[*k] = t;
+            }
+        }
+        tau
+    };
+    let phases: Vec<(&str, f64)> = if line.t_coast > 0.0 {
+        vec![("accel", hi), ("coast", 0.0), ("decel", lo)]
+    } else {
+        vec![("accel", hi), ("decel", lo)]
+    };
+    let forces: Vec<Vec<f64>> = phases.iter().map(|(_, a)| forces_at(*a)).collect();
+
+    // Dynamic model.
+    let mut model = Section::new("model", "Dynamic model of the team and the payload");
+    model
+        .push(
+            "mass_total",
+            "m_tot = m_p + Σ link masses",
+            Value::Scalar(mass_total),
+        )
+        .unit("kg");
+    model
+        .push(
+            "M_axes",
+            "(M_x, M_y): masses moved along each world axis",
+            Value::Vector(m_axis.clone()),
+        )
+        .unit("kg");
+    model
+        .push(
+            "bound_axes",
+            "(U_x, U_y) = Σ τ_max of the joints along each axis",
+            Value::Vector(u_axis.clone()),
+        )
+        .unit("N");
+    model
+        .push(
+            "gravity_load",
+            "−M g: force the joints along x, y supply at rest",
+            Value::Vector((0..2).map(|dd| -m_axis[dd] * g[dd]).collect()),
+        )
+        .unit("N");
+    let a_rows: Vec<Vec<f64>> = (0..2)
+        .map(|dd| {
+            joints
+                .iter()
+                .map(|jt| if jt.axis == dd { jt.sign } else { 0.0 })
+                .collect()
+        })
+        .collect();
+    model.push("A", "A in A τ = M (p̈ − g)", Value::Matrix(a_rows));
+    let mut basis: Vec<Vec<f64>> = Vec::new();
+    for dd in 0..2 {
+        let idx: Vec<usize> = (0..nj).filter(|&k| joints[k].axis == dd).collect();
+        for &k in idx.iter().skip(1) {
+            let (f, s) = (idx[0], joints[idx[0]].sign);
+            let mut v = vec![0.0; nj];
+            v[f] = joints[k].sign;
+            v[k] = -s;
+            if v[f] < 0.0 {
+                v.iter_mut().for_each(|x| *x = -*x);
+            }
+            basis.push(v);
+        }
+    }
+    if !basis.is_empty() {
+        model.push(
+            "null_space",
+            "internal forces: rows Δτ with A Δτ = 0",
+            Value::Matrix(basis.clone()),
+        );
+    }
+    let names: Vec<String> = joints.iter().map(|jt| jt.name.clone()).collect();
+    model.notes.push(format!(
+        "joint order: {}; each row of A sums the joint forces along world x and y with their signs",
+        names.join(", ")
+    ));
+
+    let mut mt = Section::new("minimum_time", "Minimum-time transfer along the path");
+    mt.push("L", "L = ‖p_fin − p_in‖", Value::Scalar(length))
+        .unit("m");
+    mt.push("accel_max", "s̈_max", Value::Scalar(hi))
+        .unit("m/s²");
+    mt.push("decel_max", "|s̈_min|", Value::Scalar(-lo))
+        .unit("m/s²");
+    mt.push("T_star", "T*", Value::Scalar(line.total()))
+        .unit("s");
+    mt.push("t_switch", "switching instant", Value::Scalar(line.t_accel))
+        .unit("s");
+    if line.t_coast > 0.0 {
+        mt.push(
+            "t_coast_end",
+            "end of the coast",
+            Value::Scalar(line.switches().1),
+        )
+        .unit("s");
+    }
+    mt.push("v_peak", "peak speed ṡ", Value::Scalar(line.v_peak))
+        .unit("m/s");
+    let along_one_axis = u[0].abs() < 1e-15 || u[1].abs() < 1e-15;
+    let dd = if u[0].abs() >= u[1].abs() { 0 } else { 1 };
+    if along_one_axis && g[dd] == 0.0 && line.t_coast == 0.0 {
+        mt.push(
+            "T_closed_form",
+            "2√(L m/τ_max) (path along one axis, no gravity along it)",
+            Value::Scalar(2.0 * (length * m_axis[dd] / u_axis[dd]).sqrt()),
+        )
+        .unit("s");
+        mt.notes.push(format!(
+            "the path runs along world {}: m_path = {:.4} kg (here {}) and τ_max = {:.4} N, so T* = 2√(L m/τ_max)",
+            AXES[dd],
+            m_axis[dd],
+            if (m_axis[dd] - mass_total).abs() < 1e-12 * mass_total { "= m_tot" } else { "≠ m_tot: the axis carries only part of the links" },
+            u_axis[dd]
+        ));
+    }
+    mt.notes.push(format!(
+        "{}: acceleration limited by the joints along {}, deceleration by those along {}",
+        if line.t_coast > 0.0 {
+            "bang-coast-bang"
+        } else {
+            "bang-bang"
+        },
+        AXES[hi_axis],
+        AXES[lo_axis]
+    ));
+
+    let mut fs = Section::new(
+        "forces",
+        "Joint forces of minimum H = Σ w τ² among the minimum-time solutions",
+    );
+    for ((phase, sdd), tau) in phases.iter().zip(&forces) {
+        fs.push(
+            &format!("tau_{phase}"),
+            &format!("τ while {} (s̈ = {sdd:.4})", phase_word(phase)),
+            Value::Vector(tau.clone()),
+        )
+        .unit("N");
+        fs.push(
+            &format!("H_{phase}"),
+            &format!("H while {}", phase_word(phase)),
+            Value::Scalar(tau.iter().map(|t| t * t).sum()),
+        )
+        .unit("N²");
+    }
+    let mut table = Table {
+        id: "forces".into(),
+        title: String::new(),
+        columns: vec![
+            "joint".into(),
+            "axis".into(),
+            "moves [kg]".into(),
+            "τ_max".into(),
+        ],
+        rows: Vec::new(),
+    };
+    for (phase, _) in &phases {
+        table.columns.push(format!("τ ({})", phase_word(phase)));
+    }
+    for (k, jt) in joints.iter().enumerate() {
+        let mut row = vec![
+            Cell::Text(jt.name.clone()),
+            Cell::Text(format!(
+                "{}{}",
+                if jt.sign < 0.0 { "−" } else { "+" },
+                AXES[jt.axis]
+            )),
+            Cell::Num(jt.mass),
+            Cell::Num(jt.bound),
+        ];
+        row.extend(forces.iter().map(|f| Cell::Num(f[k])));
+        table.rows.push(row);
+    }
+    fs.tables.push(table);
+    for (dd, axis_name) in AXES.iter().enumerate() {
+        let sat: Vec<&str> = joints
+            .iter()
+            .enumerate()
+            .filter(|(k, jt)| {
+                jt.axis == dd
+                    && forces
+                        .iter()
+                        .any(|f| (f[*k].abs() - jt.bound).abs() <= 1e-9 * jt.bound)
+            })
+            .map(|(_, jt)| jt.name.as_str())
+            .collect();
+        if !sat.is_empty() {
+            fs.notes.push(format!(
+                "along {}: {} at the bound (no freedom left)",
+                axis_name,
+                sat.join(", ")
+            ));
+        }
+    }
+    fs.notes.push(
+        "each axis' load M_d (u_d s̈ − g_d) is shared by the weighted minimum-norm solution within the bounds; \
+         adding any row of model.null_space changes no motion and only raises H (internal forces)"
+            .into(),
+    );
+
+    // Series: the path profile and each robot's forces.
+    let total = line.total();
+    let mut xs = Vec::new();
+    let mut phase_of = Vec::new();
+    let (t1, t2) = line.switches();
+    let bounds_t = [(0.0, t1), (t1, t2), (t2, total)];
+    let phase_index = |k: usize| -> Option<usize> {
+        // Map RestToRest phases (0, 1, 2) to our phase list.
+        match k {
+            0 => Some(0),
+            1 => (line.t_coast > 0.0).then_some(1),
+            _ => Some(phases.len() - 1),
+        }
+    };
+    for (k, (a, b)) in bounds_t.iter().enumerate() {
+        let Some(pi) = phase_index(k) else { continue };
+        if b <= a {
+            continue;
+        }
+        for i in 0..=100 {
+            xs.push(a + (b - a) * i as f64 / 100.0);
+            phase_of.push(pi);
+        }
+    }
+    let path_at = |t: f64, pi: usize| {
+        let mut s = line.at(t);
+        s.dds = phases[pi].1;
+        s
+    };
+    let st: Vec<_> = xs
+        .iter()
+        .zip(&phase_of)
+        .map(|(t, pi)| path_at(*t, *pi))
+        .collect();
+    let mut series = vec![Series {
+        id: "path".into(),
+        title: format!("path parameter, T* = {total:.4} s"),
+        x_label: "t [s]".into(),
+        y_label: "s, ṡ, s̈".into(),
+        x: xs.clone(),
+        lines: vec![
+            Line {
+                label: "s [m]".into(),
+                y: st.iter().map(|s| s.s).collect(),
+            },
+            Line {
+                label: "ṡ [m/s]".into(),
+                y: st.iter().map(|s| s.ds).collect(),
+            },
+            Line {
+                label: "s̈ [m/s²]".into(),
+                y: st.iter().map(|s| s.dds).collect(),
+            },
+        ],
+        bounds: Vec::new(),
+    }];
+    for (j, r) in robots.iter().enumerate() {
+        let name = r.get_ref().name.get_ref();
+        let ks: Vec<usize> = (0..nj).filter(|&k| joints[k].robot == j).collect();
+        let mut bounds: Vec<f64> = ks
+            .iter()
+            .flat_map(|&k| [joints[k].bound, -joints[k].bound])
+            .collect();
+        bounds.sort_by(f64::total_cmp);
+        bounds.dedup();
+        series.push(Series {
+            id: format!("forces_{name}"),
+            title: format!("joint forces of robot {name}"),
+            x_label: "t [s]".into(),
+            y_label: "τ [N]".into(),
+            x: xs.clone(),
+            lines: ks
+                .iter()
+                .map(|&k| Line {
+                    label: format!("τ_{}", joints[k].name),
+                    y: phase_of.iter().map(|&pi| forces[pi][k]).collect(),
+                })
+                .collect(),
+            bounds,
+        });
+    }
+    let mut report = Report::default();
+    report.sections.push(model);
+    report.sections.push(mt);
+    report.sections.push(fs);
+    report.series = series;
+    report.notes.push(format!(
+        "payload path p(s) = p_in + u s, u = ({:.4}, {:.4}); joint forces are piecewise constant, switching at the \
+         instants of minimum_time.",
+        u[0], u[1]
+    ));
+    Ok(report)
+}
+
+fn phase_word(phase: &str) -> &'static str {
+    match phase {
+        "accel" => "accelerating",
+        "coast" => "coasting",
+        _ => "decelerating",
+    }
+}
+
+fn weight_error(axis: usize, need: f64, have: f64) -> anyhow::Error {
+    unsolvable(
+        format!(
+            "the joints along world {} cannot move the load: they must supply {need:.4} N against gravity \
+             (and more to accelerate), but their bounds sum to {have:.4} N",
+            AXES[axis]
+        ),
+        Some(format!("raise force_max of the joints along {}, or lighten the payload", AXES[axis])),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unsaturated_load_is_shared_by_the_weights() {
+        // See: Robotics 2, 4 Feb 2021, Ex. 2, eq. (9): τ_A2 = −τ_B2 = G/2.
+        let t = shared_load(78.48, &[1.0, -1.0], &[100.0, 100.0], &[1.0, 1.0]).unwrap();
+        assert!((t[0] - 39.24).abs() < 1e-12 && (t[1] + 39.24).abs() < 1e-12);
+        let t = shared_load(3.0, &[1.0, 1.0], &[10.0, 10.0], &[1.0, 2.0]).unwrap();
+        assert!((t[0] - 2.0).abs() < 1e-12 && (t[1] - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_saturated_share_moves_to_the_others() {
+        let t = shared_load(10.0, &[1.0, 1.0], &[3.0, 10.0], &[1.0, 1.0]).unwrap();
+        assert_eq!(t, vec![3.0, 7.0]);
+        assert!(shared_load(14.0, &[1.0, 1.0], &[3.0, 10.0], &[1.0, 1.0]).is_none());
+    }
+
+    #[test]
+    fn shared_load_is_the_constrained_minimum() {
+        // Against a brute-force scan of the one-dimensional feasible segment.
+        let (b, u, w) = (7.0, [2.0, 6.0], [1.0, 3.0]);
+        let t = shared_load(b, &[1.0, -1.0], &u, &w).unwrap();
+        let cost = |x: f64, y: f64| w[0] * x * x + w[1] * y * y;
+        let mut best = f64::INFINITY;
+        for i in 0..=200_000 {
+            let x = -u[0] + 2.0 * u[0] * i as f64 / 200_000.0;
+            let y = x - b; // x − y = b
+            if y.abs() <= u[1] {
+                best = best.min(cost(x, y));
+            }
+        }
+        // Tolerance: the scan's step 2e-5 changes the cost by O(1e-4).
+        assert!((cost(t[0], t[1]) - best).abs() < 1e-3);
+        assert!((t[0] - t[1] - b).abs() < 1e-12);
+    }
+}
