@@ -268,3 +268,31 @@ impl MatOrDiag {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Deserialize)]
+    struct Doc {
+        a: NumOrVec,
+        b: NumOrVec,
+        c: MatOrDiag,
+        d: MatOrDiag,
+        e: MatOrDiag,
+    }
+
+    #[test]
+    fn lists_keep_their_spans() {
+        let text = "a = 2\nb = [1, \"pi/2\"]\nc = 3\nd = [1, 2]\ne = [[1, 0], [0, \"x\"]]\n";
+        let doc: Doc = toml::from_str(text).unwrap();
+        assert!(matches!(doc.a, NumOrVec::One(_)));
+        let NumOrVec::Many(b, _) = &doc.b else {
+            panic!("b is a list")
+        };
+        assert_eq!(&text[b[1].span.clone()], "\"pi/2\"");
+        assert!(matches!(doc.c, MatOrDiag::Scalar(_)));
+        assert!(matches!(&doc.d, MatOrDiag::Diagonal(v, _) if v.len() == 2));
+        assert!(matches!(&doc.e, MatOrDiag::Full(r, _) if r.len() == 2 && r[1].len() == 2));
+    }
+}

@@ -1043,6 +1043,15 @@ fn minimum_time(
             )
             .into());
     }
+    if p.doc.scaling.is_some() {
+        return Err(crate::solvers::key_error(
+            p,
+            "scaling",
+            "the minimum-time profile has no fixed shape to scale",
+            Some("remove [scaling], or use a fixed profile (cubic, bang_bang, ...)"),
+        )
+        .into());
+    }
     let v = match &bounds.velocity {
         Some(v) => Some(positive_per_joint(env, v, "bounds.velocity", n)?),
         None => None,
