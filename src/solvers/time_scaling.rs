@@ -207,6 +207,9 @@ fn golden(a: f64, b: f64, f: &mut dyn FnMut(f64) -> f64) -> (f64, f64) {
     let mut x2 = lo + r * (hi - lo);
     let (mut f1, mut f2) = (f(x1), f(x2));
     for _ in 0..GOLDEN_ITERATIONS {
+        if hi - lo <= 1e-13 {
+            break;
+        }
         if f1 <= f2 {
             hi = x2;
             x2 = x1;
@@ -256,6 +259,10 @@ struct Motion<'m> {
 impl Motion<'_> {
     /// The sample at (piece, τ), seeded from the nearest grid sample.
     fn at(&mut self, piece: usize, tau: f64) -> Option<Sample> {
+        if let Geometry::Joint { q0, .. } = &self.sampler.geometry {
+            let q0 = q0.clone();
+            return self.sampler.at(piece, tau, &q0);
+        }
         let guess = self
             .grid
             .iter()
