@@ -14,3 +14,4 @@ pub mod report;
 pub mod simulation;
 pub mod solvers;
 pub mod symbolic;
+pub mod trajectory;

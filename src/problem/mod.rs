@@ -10,6 +10,7 @@ pub mod expr;
 pub mod robot;
 pub mod simulation;
 pub mod task;
+pub mod timing;
 pub mod value;
 
 use crate::error::InputError;
@@ -43,6 +44,10 @@ pub struct ProblemFile {
     pub controller: Option<simulation::ControllerSection>,
     /// `[simulation]`: horizon, tolerances, stop conditions (solver `simulation`).
     pub simulation: Option<simulation::SimulationSection>,
+    pub trajectory: Option<timing::TrajectorySection>,
+    pub bounds: Option<timing::BoundsSection>,
+    pub scaling: Option<timing::ScalingSection>,
+    pub team: Option<timing::TeamSection>,
     /// Expected results, checked by `--check` (free-form: keys are report paths).
     pub expect: Option<toml::Table>,
 }
@@ -296,6 +301,10 @@ impl Problem {
             ("objective", d.objective.is_some()),
             ("controller", d.controller.is_some()),
             ("simulation", d.simulation.is_some()),
+            ("trajectory", d.trajectory.is_some()),
+            ("bounds", d.bounds.is_some()),
+            ("scaling", d.scaling.is_some()),
+            ("team", d.team.is_some()),
         ];
         for (name, here) in present {
             if here && !used.contains(&name) {

@@ -5,8 +5,10 @@
 //! values and derives each result's parametric factor (`m·l²`), verifying homogeneity
 //! at an independent point. Symbolic solvers carry the symbols exactly themselves.
 
+pub mod cooperative;
 pub mod redundancy;
 pub mod simulation;
+pub mod time_scaling;
 
 use crate::error::InputError;
 use crate::problem::{Env, Problem};
@@ -39,6 +41,18 @@ pub const SOLVERS: &[Solver] = &[
         name: "simulation",
         summary: "closed-loop simulation of a torque control law",
         mode: Mode::Numeric(simulation::solve),
+    },
+    Solver {
+        name: "time_scaling",
+        summary:
+            "torques along a trajectory, minimum time and uniform time scaling under torque bounds",
+        mode: Mode::Numeric(time_scaling::solve),
+    },
+    Solver {
+        name: "cooperative",
+        summary:
+            "minimum-time transport of a payload by Cartesian robots with minimum internal forces",
+        mode: Mode::Numeric(cooperative::solve),
     },
 ];
 
