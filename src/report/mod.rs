@@ -146,6 +146,23 @@ impl Value {
     }
 }
 
+impl From<&nalgebra::DMatrix<f64>> for Value {
+    /// A matrix value, row-major.
+    fn from(m: &nalgebra::DMatrix<f64>) -> Value {
+        Value::Matrix(
+            (0..m.nrows())
+                .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+                .collect(),
+        )
+    }
+}
+
+impl From<&nalgebra::DVector<f64>> for Value {
+    fn from(v: &nalgebra::DVector<f64>) -> Value {
+        Value::Vector(v.iter().copied().collect())
+    }
+}
+
 /// A table of rows (comparisons, time series, iterations).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Table {

@@ -35,7 +35,7 @@ use crate::problem::{robot, Env};
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
 use crate::solvers::redundancy::task_terms;
 use crate::trajectory::{RestToRest, Shape};
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::{DVector, Vector3};
 
 /// Default number of grid samples over [0, 1] before refinement.
 pub const DEFAULT_SAMPLES: usize = 400;
@@ -408,20 +408,7 @@ impl Motion<'_> {
 }
 
 fn fmt_vec(v: &DVector<f64>) -> String {
-    let parts: Vec<String> = v.iter().map(|x| format!("{x:.4}")).collect();
-    format!("({})", parts.join(", "))
-}
-
-fn to_vec(v: &DVector<f64>) -> Value {
-    Value::Vector(v.iter().copied().collect())
-}
-
-fn to_rows(m: &DMatrix<f64>) -> Value {
-    Value::Matrix(
-        (0..m.nrows())
-            .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
-            .collect(),
-    )
+    crate::report::format::vector(v.as_slice(), 4)
 }
 
 /// Torque unit: N·m (revolute), N (prismatic), or one per joint for mixed chains.
@@ -536,12 +523,12 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
     let space = tr.space.as_ref().map_or("joint", |s| s.get_ref().as_str());
     let mut traj = Section::new("trajectory", "Trajectory");
     traj.push("profile", "profile", Value::Text(shape.name().into()));
-    traj.push("q_start", "q(0)", to_vec(&q0));
-    traj.push("q_goal", "q(T)", to_vec(&q1));
+    traj.push("q_start", "q(0)", Value::from(&q0));
+    traj.push("q_goal", "q(T)", Value::from(&q1));
     let geometry = match space {
         "joint" => {
             let dq = &q1 - &q0;
-            traj.push("delta", "Δq = q(T) − q(0)", to_vec(&dq));
+            traj.push("delta", "Δq = q(T) − q(0)", Value::from(&dq));
             Geometry::Joint { q0: q0.clone(), dq }
         }
         "cartesian" => {
@@ -565,8 +552,8 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
             let p0 = task_position(&model, &q0);
             let p1 = task_position(&model, &q1);
             let dp = &p1 - &p0;
-            traj.push("p_start", "p(0)", to_vec(&p0)).unit("m");
-            traj.push("p_goal", "p(T)", to_vec(&p1)).unit("m");
+            traj.push("p_start", "p(0)", Value::from(&p0)).unit("m");
+            traj.push("p_goal", "p(T)", Value::from(&p1)).unit("m");
             traj.push("length", "L = ‖p(T) − p(0)‖", Value::Scalar(dp.norm()))
                 .unit("m");
             Geometry::Cartesian { p0, dp }
@@ -632,7 +619,7 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
 
     let mut dynsec = Section::new("dynamics", "Dynamics along the path");
     let m0 = dynamics::mass_matrix(&model, &q0);
-    dynsec.push("M_start", "M(q(0))", to_rows(&m0));
+    dynsec.push("M_start", "M(q(0))", Value::from(&m0));
     dynsec
         .push(
             "gravity_max",
@@ -936,7 +923,7 @@ fn torque_table(
     }
     Table {
         id: id.into(),
-        title: format!("{title} = {t_total:.4} s"),
+        title: format!("{title} = {} s", crate::report::format::num(t_total, 4)),
         columns,
         rows,
     }
@@ -950,7 +937,10 @@ fn profile_series(motion: &Motion, t_total: f64, suffix: &str, when: &str) -> Ve
         |id: &str, title: &str, y_label: &str, f: &dyn Fn(&Sample, usize) -> f64, sym: &str| {
             Series {
                 id: format!("{id}{suffix}"),
-                title: format!("{title} {when} = {t_total:.4} s"),
+                title: format!(
+                    "{title} {when} = {} s",
+                    crate::report::format::num(t_total, 4)
+                ),
                 x_label: "t [s]".into(),
                 y_label: y_label.into(),
                 x: x.clone(),
@@ -1157,13 +1147,15 @@ fn minimum_time(
     })?;
     let mut traj = Section::new("trajectory", "Trajectory");
     traj.push("profile", "profile", Value::Text("minimum_time".into()));
-    traj.push("q_start", "q(0)", to_vec(q0));
-    traj.push("q_goal", "q(T)", to_vec(q1));
-    traj.push("delta", "Δq = q(T) − q(0)", to_vec(&dq));
+    traj.push("q_start", "q(0)", Value::from(q0));
+    traj.push("q_goal", "q(T)", Value::from(q1));
+    traj.push("delta", "Δq = q(T) − q(0)", Value::from(&dq));
     let mut dynsec = Section::new("dynamics", "Dynamics along the line q = q(0) + Δq s");
-    dynsec.push("M", "M(q)", to_rows(&m_start));
-    dynsec.push("m_line", "m = M(q) Δq", to_vec(&m)).unit(tu);
-    dynsec.push("g", "g(q)", to_vec(&g)).unit(tu);
+    dynsec.push("M", "M(q)", Value::from(&m_start));
+    dynsec
+        .push("m_line", "m = M(q) Δq", Value::from(&m))
+        .unit(tu);
+    dynsec.push("g", "g(q)", Value::from(&g)).unit(tu);
     let mut ls = Section::new("line", "Minimum time along the straight line");
     ls.push("accel_max", "s̈_max (acceleration)", Value::Scalar(hi))
         .unit("1/s²");
@@ -1196,13 +1188,13 @@ fn minimum_time(
     }
     let tau_acc = &m * hi + &g;
     let tau_dec = &m * lo + &g;
-    ls.push("tau_accel", "τ while accelerating", to_vec(&tau_acc))
+    ls.push("tau_accel", "τ while accelerating", Value::from(&tau_acc))
         .unit(tu);
     if line.t_coast > 0.0 {
-        ls.push("tau_coast", "τ while coasting", to_vec(&g))
+        ls.push("tau_coast", "τ while coasting", Value::from(&g))
             .unit(tu);
     }
-    ls.push("tau_decel", "τ while decelerating", to_vec(&tau_dec))
+    ls.push("tau_decel", "τ while decelerating", Value::from(&tau_dec))
         .unit(tu);
     let peak: Vec<f64> = (0..n)
         .map(|i| tau_acc[i].abs().max(tau_dec[i].abs()))
@@ -1335,7 +1327,10 @@ fn minimum_time(
     let st: Vec<_> = xs.iter().map(|t| line.at(*t)).collect();
     let mk = |id: &str, title: &str, f: &dyn Fn(usize, usize) -> f64, sym: &str| Series {
         id: id.into(),
-        title: format!("{title}, straight line, T* = {total:.4} s"),
+        title: format!(
+            "{title}, straight line, T* = {} s",
+            crate::report::format::num(total, 4)
+        ),
         x_label: "t [s]".into(),
         y_label: sym.into(),
         x: xs.clone(),

@@ -42,18 +42,6 @@ const OBJECTIVES: &[(&str, &str)] = &[
     ("weighted_torque", "min ½ τᵀ W τ (user W)"),
 ];
 
-fn to_rows(m: &DMatrix<f64>) -> Value {
-    Value::Matrix(
-        (0..m.nrows())
-            .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
-            .collect(),
-    )
-}
-
-fn to_vec(v: &DVector<f64>) -> Value {
-    Value::Vector(v.iter().copied().collect())
-}
-
 /// The task Jacobian and drift J̇q̇ for the task kind: `position` (x, y for planar
 /// chains; x, y, z otherwise) or `pose` (planar x, y and the orientation angle φ).
 pub fn task_terms(
@@ -237,20 +225,20 @@ pub fn solve(
     let b = &pdd - &jdot_qd;
 
     let mut kin = Section::new("kinematics", "Kinematics");
-    kin.push("J", "J(q)", to_rows(&j));
+    kin.push("J", "J(q)", Value::from(&j));
     let ident = DMatrix::identity(n, n);
     let j_pinv =
         weighted_pinv(&j, &ident, lambda).ok_or_else(|| unsolvable("J Jᵀ is singular", None))?;
     kin.push(
         "J_pinv",
         if lambda > 0.0 { "J#_λ (damped)" } else { "J#" },
-        to_rows(&j_pinv),
+        Value::from(&j_pinv),
     );
     kin.push("sigma_min", "σ_min(J)", Value::Scalar(s_min));
     if qd.iter().any(|x| *x != 0.0) {
-        kin.push("Jdot_qdot", "J̇(q,q̇) q̇", to_vec(&jdot_qd));
+        kin.push("Jdot_qdot", "J̇(q,q̇) q̇", Value::from(&jdot_qd));
     }
-    kin.push("b", "p̈_d − J̇q̇", to_vec(&b)).unit("m/s²");
+    kin.push("b", "p̈_d − J̇q̇", Value::from(&b)).unit("m/s²");
 
     if minimize.get_ref().is_empty() {
         return Err(p
@@ -264,11 +252,11 @@ pub fn solve(
     }
     let mut weights = Section::new("weights", "Weighting matrices");
     let mut dynsec = Section::new("dynamics", "Dynamics");
-    dynsec.push("M", "M(q)", to_rows(&mm));
-    dynsec.push("M_inv", "M⁻¹(q)", to_rows(&m_inv));
+    dynsec.push("M", "M(q)", Value::from(&mm));
+    dynsec.push("M_inv", "M⁻¹(q)", Value::from(&m_inv));
     if nvec.iter().any(|x| x.abs() > 0.0) {
         dynsec
-            .push("n", "n = c(q,q̇) + g(q)", to_vec(&nvec))
+            .push("n", "n = c(q,q̇) + g(q)", Value::from(&nvec))
             .unit("N·m");
     }
 
@@ -312,9 +300,9 @@ pub fn solve(
                         let w = t.transpose() * &t;
                         let w_inv = w.clone().try_inverse().expect("TᵀT is invertible");
                         if weights.items.is_empty() {
-                            weights.push("T", "T", to_rows(&t));
-                            weights.push("W", "W = TᵀT", to_rows(&w));
-                            weights.push("W_inv", "W⁻¹", to_rows(&w_inv));
+                            weights.push("T", "T", Value::from(&t));
+                            weights.push("W", "W = TᵀT", Value::from(&w));
+                            weights.push("W_inv", "W⁻¹", Value::from(&w_inv));
                         }
                         w_inv
                     }
@@ -328,10 +316,10 @@ pub fn solve(
                 match name {
                     "joint_acceleration" => {}
                     "inertia_weighted_acceleration" => {
-                        sec.push("J_M_pinv", "J_M# = M⁻¹Jᵀ(J M⁻¹ Jᵀ)⁻¹", to_rows(&jw));
+                        sec.push("J_M_pinv", "J_M# = M⁻¹Jᵀ(J M⁻¹ Jᵀ)⁻¹", Value::from(&jw));
                     }
                     _ => {
-                        sec.push("J_W_pinv", "J_W# = W⁻¹Jᵀ(J W⁻¹ Jᵀ)⁻¹", to_rows(&jw));
+                        sec.push("J_W_pinv", "J_W# = W⁻¹Jᵀ(J W⁻¹ Jᵀ)⁻¹", Value::from(&jw));
                     }
                 }
                 let proj = &ident - &jw * &j;
@@ -356,7 +344,7 @@ pub fn solve(
                     } else {
                         "(J M⁻¹)_W#"
                     },
-                    to_rows(&a_pinv),
+                    Value::from(&a_pinv),
                 );
                 let proj = &ident - &a_pinv * &a;
                 let tau = &a_pinv * (&b + &a * &nvec) + proj * (&mm * &qdd0);
@@ -367,9 +355,9 @@ pub fn solve(
         };
         // Relative task error, dimensionless: 0 when the task is realized exactly.
         let err = (&j * &qdd - &b).norm() / b.norm().max(f64::MIN_POSITIVE);
-        sec.push("tau", &format!("τ_{letter}"), to_vec(&tau))
+        sec.push("tau", &format!("τ_{letter}"), Value::from(&tau))
             .unit("N·m");
-        sec.push("qddot", &format!("q̈_{letter}"), to_vec(&qdd))
+        sec.push("qddot", &format!("q̈_{letter}"), Value::from(&qdd))
             .unit("rad/s²");
         sec.push(
             "tau_norm",

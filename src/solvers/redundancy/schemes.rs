@@ -1551,7 +1551,9 @@ fn scheme(
                         .join(", ")
                 }));
                 row.push(Cell::Text(match s.saturated {
-                    Some((i, v)) => format!("{sym}{} = {v:.4}", i + 1),
+                    Some((i, v)) => {
+                        format!("{sym}{} = {}", i + 1, crate::report::format::num(v, 4))
+                    }
                     None => "—".into(),
                 }));
                 row.push(Cell::Num(s.scale));
