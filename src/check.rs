@@ -26,6 +26,10 @@ pub struct Expectation {
     pub factor: Option<Factor>,
     pub tolerance: f64,
     pub note: Option<String>,
+    /// `compare = "span"`: an expected list of expressions matches any list with the
+    /// same linear span (a basis of dynamic coefficients), over the field of the
+    /// `known` symbols (held fixed while the others vary).
+    pub span: Option<Vec<String>>,
 }
 
 /// The outcome of one expectation.
@@ -94,10 +98,33 @@ fn flatten(
                     factor: None,
                     tolerance,
                     note: None,
+                    span: None,
                 };
+                let mut span = false;
+                let mut known = Vec::new();
                 for (ik, iv) in inner {
                     match (ik.as_str(), iv) {
                         ("value", _) => {}
+                        ("compare", toml::Value::String(c)) if c == "span" => span = true,
+                        ("compare", _) => {
+                            return Err(err(
+                                &format!("expect.{path}.compare"),
+                                "`compare` takes \"span\" (a basis with the same span)".into(),
+                            ))
+                        }
+                        ("known", toml::Value::Array(a)) => {
+                            for x in a {
+                                match x {
+                                    toml::Value::String(s) => known.push(s.clone()),
+                                    _ => {
+                                        return Err(err(
+                                            &format!("expect.{path}.known"),
+                                            "`known` lists symbol names as strings".into(),
+                                        ))
+                                    }
+                                }
+                            }
+                        }
                         ("factor", toml::Value::String(s)) => {
                             e.factor = Some(
                                 Factor::parse(s)
@@ -114,11 +141,19 @@ fn flatten(
                             return Err(err(
                                 &format!("expect.{path}.{other}"),
                                 format!(
-                                    "unknown key `{other}` in an expectation (known: value, factor, tolerance, note)"
+                                    "unknown key `{other}` in an expectation (known: value, factor, tolerance, note, compare, known)"
                                 ),
                             ))
                         }
                     }
+                }
+                if span {
+                    e.span = Some(known);
+                } else if !known.is_empty() {
+                    return Err(err(
+                        &format!("expect.{path}.known"),
+                        "`known` goes with compare = \"span\"".into(),
+                    ));
                 }
                 out.push(e);
             }
@@ -129,6 +164,7 @@ fn flatten(
                 factor: None,
                 tolerance,
                 note: None,
+                span: None,
             }),
         }
     }
@@ -231,6 +267,11 @@ fn check_one(report: &Report, e: &Expectation, digits: usize) -> CheckRow {
             }
         },
         Value::Expr(x) => expr_equal(&e.value, &x.infix, &mut notes),
+        Value::ExprVector(v) if e.span.is_some() => {
+            let known = e.span.as_deref().unwrap_or_default();
+            let computed: Vec<&str> = v.iter().map(|x| x.infix.as_str()).collect();
+            span_equal(&e.value, &computed, known, &mut notes)
+        }
         Value::ExprVector(v) => match &e.value {
             toml::Value::Array(a) if a.len() == v.len() => a
                 .iter()
@@ -317,6 +358,109 @@ fn numbers(v: &toml::Value) -> Option<(Vec<usize>, Vec<f64>)> {
         }
         other => as_f64(other).map(|x| (vec![], vec![x])),
     }
+}
+
+/// Two lists of expressions span the same space: at random values of the other
+/// symbols (rows) with the `known` symbols held at a random value, rank(A) = rank(B) =
+/// rank([A B]) (numerical rank, relative 1e-9), for two values of the known symbols.
+fn span_equal(
+    expected: &toml::Value,
+    computed: &[&str],
+    known: &[String],
+    notes: &mut Vec<String>,
+) -> bool {
+    let Some(exp) = expected.as_array() else {
+        notes.push("expected an array of expressions".into());
+        return false;
+    };
+    let mut texts: Vec<String> = Vec::new();
+    for x in exp {
+        match x {
+            toml::Value::String(s) => texts.push(s.clone()),
+            toml::Value::Integer(i) => texts.push(i.to_string()),
+            _ => {
+                notes.push("expected an array of expression strings".into());
+                return false;
+            }
+        }
+    }
+    let mut asts = Vec::new();
+    for t in texts
+        .iter()
+        .map(String::as_str)
+        .chain(computed.iter().copied())
+    {
+        match expr::parse(t) {
+            Ok(a) => asts.push(a),
+            Err(err) => {
+                notes.push(format!("cannot read `{t}`: {err}"));
+                return false;
+            }
+        }
+    }
+    let names: BTreeSet<String> = asts.iter().flat_map(|a| a.symbols()).collect();
+    let (pa, pb) = (texts.len(), computed.len());
+    let rows = 3 * (pa + pb) + 8;
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        0.5 + (seed % 100_000) as f64 / 100_000.0
+    };
+    let rank = |m: &nalgebra::DMatrix<f64>| {
+        if m.ncols() == 0 {
+            return 0;
+        }
+        let sv = m.clone().svd(false, false).singular_values;
+        let max = sv.max();
+        sv.iter().filter(|s| **s > 1e-9 * max.max(1e-300)).count()
+    };
+    let mut dims = (0, 0);
+    for _ in 0..2 {
+        let fixed: BTreeMap<&str, f64> = known.iter().map(|k| (k.as_str(), next())).collect();
+        let mut a = nalgebra::DMatrix::<f64>::zeros(rows, pa + pb);
+        for r in 0..rows {
+            let values: BTreeMap<&str, f64> = names
+                .iter()
+                .map(|n| {
+                    (
+                        n.as_str(),
+                        fixed.get(n.as_str()).copied().unwrap_or_else(&mut next),
+                    )
+                })
+                .collect();
+            for (c, ast) in asts.iter().enumerate() {
+                match ast.eval(&|s| values.get(s).copied()) {
+                    Ok(x) => a[(r, c)] = x,
+                    Err(err) => {
+                        notes.push(format!("cannot evaluate: {err}"));
+                        return false;
+                    }
+                }
+            }
+        }
+        let ra = rank(&a.columns(0, pa).into_owned());
+        let rb = rank(&a.columns(pa, pb).into_owned());
+        let rab = rank(&a);
+        dims = (ra, rb);
+        if !(ra == rab && rb == rab) {
+            notes.push(format!(
+                "spans differ: expected dimension {ra}, computed {rb}, together {rab}"
+            ));
+            return false;
+        }
+    }
+    let over = if known.is_empty() {
+        String::new()
+    } else {
+        format!(" over Q({})", known.join(", "))
+    };
+    notes.push(format!(
+        "compared as bases: same span{over} (dimension {}; {} expected, {} computed coefficients)",
+        dims.0, pa, pb
+    ));
+    true
 }
 
 /// Expression equality at random points: both sides evaluated with the same random

@@ -15,6 +15,7 @@ use expr::Ast;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::ops::Range;
+use toml::Spanned;
 pub use value::{MatOrDiag, Name, Num, NumOrVec, NumVec, Raw};
 
 /// Every section a problem file may hold. Solvers take the sections they need and
@@ -36,6 +37,8 @@ pub struct ProblemFile {
     pub configuration: Option<ConfigurationSection>,
     pub task: Option<TaskSection>,
     pub objective: Option<ObjectiveSection>,
+    /// `[dynamic_model]`: options of the symbolic dynamic-model solver.
+    pub dynamic_model: Option<DynamicModelSection>,
     /// Expected results, checked by `--check` (free-form: keys are report paths).
     pub expect: Option<toml::Table>,
 }
@@ -142,6 +145,26 @@ pub struct ObjectiveSection {
     pub null_space: Option<NumVec>,
     /// Null-space damping K_v: q̈₀ = −K_v q̇ (scalar, diagonal or full matrix).
     pub null_space_damping: Option<MatOrDiag>,
+}
+
+/// `[dynamic_model]`: what the symbolic dynamic model reports and how.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DynamicModelSection {
+    /// Symbols taken as known in the linear parametrization (kinematic data such as
+    /// `a1`, and `g0`); every other symbol is a dynamic parameter. Default: the symbols
+    /// of the geometric keys (`length`, `a`, `d`, `tool`) and of `gravity`.
+    pub known: Option<Spanned<Vec<Name>>>,
+    /// Print the linear parametrizations M q̈ = Y_M a_M, g = Y_g a_g, τ = Y a (default
+    /// true).
+    pub parametrization: Option<bool>,
+    /// Solve g(q) = 0 for the open-loop equilibria (default true).
+    pub equilibria: Option<bool>,
+    /// Limits of prismatic joint variables for the equilibria, e.g. `{ q3 = [0, 1.5] }`
+    /// [m]; revolute angles are reported in (−π, π].
+    pub limits: Option<Spanned<BTreeMap<String, NumVec>>>,
+    /// Print the Christoffel matrices C_i(q) with c_i = q̇ᵀ C_i q̇ (default true).
+    pub christoffel: Option<bool>,
 }
 
 /// A declared symbol after validation.
@@ -317,6 +340,7 @@ impl Problem {
             ("configuration", d.configuration.is_some()),
             ("task", d.task.is_some()),
             ("objective", d.objective.is_some()),
+            ("dynamic_model", d.dynamic_model.is_some()),
         ];
         for (name, here) in present {
             if here && !used.contains(&name) {

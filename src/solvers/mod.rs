@@ -5,6 +5,7 @@
 //! values and derives each result's parametric factor (`m·l²`), verifying homogeneity
 //! at an independent point. Symbolic solvers carry the symbols exactly themselves.
 
+pub mod dynamic_model;
 pub mod redundancy;
 
 use crate::error::InputError;
@@ -28,11 +29,18 @@ pub struct Solver {
 }
 
 /// Every solver, by name.
-pub const SOLVERS: &[Solver] = &[Solver {
-    name: "redundancy",
-    summary: "redundancy resolution for a task of a redundant robot",
-    mode: Mode::Numeric(redundancy::solve),
-}];
+pub const SOLVERS: &[Solver] = &[
+    Solver {
+        name: "redundancy",
+        summary: "redundancy resolution for a task of a redundant robot",
+        mode: Mode::Numeric(redundancy::solve),
+    },
+    Solver {
+        name: "dynamic_model",
+        summary: "exact symbolic M(q), c(q, q̇), g(q), linear parametrization, equilibria",
+        mode: Mode::Symbolic(dynamic_model::solve),
+    },
+];
 
 /// The probe value each free symbol takes, in turn, to reveal its exponent.
 const PROBE: f64 = 1.37;

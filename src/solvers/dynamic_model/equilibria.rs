@@ -1,0 +1,1188 @@
+//! Open-loop equilibria: every q with g(q) = 0.
+//!
+//! Triangular elimination first, the way the official solutions solve it: repeatedly
+//! take an equation that depends on a single harmonic direction φ = k·θ of the revolute
+//! angles (Σ_r A_r cos rφ + B_r sin rφ = 0) or linearly on one prismatic variable,
+//! solve it, substitute (θ_j = φ − Σ_{i≠j} k_i θ_i, or q_p = value) and branch on every
+//! value. With symbolic parameters a harmonic equation must be a single term
+//! `A cos rφ = 0` or `B sin rφ = 0` (A, B ≠ 0 assumed and listed), and q_p = −A₀/A₁ a
+//! rational function; with numbers, a trig polynomial is solved through t = tan(φ/2)
+//! (eigenvalues of the companion matrix, then Newton polish), which cannot miss an
+//! isolated root. When no equation qualifies, numeric problems fall back to a dense
+//! multistart Newton with deduplication and say so; symbolic ones report that no
+//! closed form was found. Joints left free at the end are continua of equilibria.
+
+#![allow(clippy::needless_range_loop)]
+
+use crate::symbolic::{compile, Angle, Expr, Harmonic, Number, RatFun, Var};
+use nalgebra::{DMatrix, DVector};
+use num_bigint::BigInt;
+use num_integer::Integer;
+use num_rational::BigRational;
+use num_traits::{One, Signed, ToPrimitive, Zero};
+use std::collections::BTreeSet;
+use std::f64::consts::PI;
+
+/// Exact (symbolic parameters) or numeric (every parameter a number).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    Exact,
+    Numeric,
+}
+
+/// The value of one joint in an equilibrium.
+#[derive(Clone, Debug, PartialEq)]
+pub enum JointValue {
+    /// A revolute angle in (−π, π] (exact when a multiple of π/12 or rational).
+    Angle(Angle),
+    /// A prismatic position, in closed form.
+    Length(RatFun),
+    /// A value found numerically.
+    Float(f64),
+    /// Arbitrary: a continuum of equilibria.
+    Free,
+}
+
+impl JointValue {
+    /// The value in floating point (NaN when free).
+    pub fn to_f64(&self) -> f64 {
+        match self {
+            JointValue::Angle(a) => a.to_f64(),
+            JointValue::Length(r) => {
+                let n = r.num.as_constant().map(|c| c.to_f64());
+                let d = r.den.as_constant().map(|c| c.to_f64());
+                match (n, d) {
+                    (Some(n), Some(d)) => n / d,
+                    _ => f64::NAN,
+                }
+            }
+            JointValue::Float(x) => *x,
+            JointValue::Free => f64::NAN,
+        }
+    }
+}
+
+/// How the equilibria were found.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Method {
+    /// Triangular elimination (complete for isolated solutions).
+    Triangular,
+    /// Multistart Newton from this many starts (may miss solutions).
+    Multistart(usize),
+    /// Symbolic parameters and no triangular form: nothing found in closed form.
+    NoClosedForm,
+}
+
+/// One elimination step, for the report.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Step {
+    /// Which equation (`g3`).
+    pub equation: String,
+    /// What it was solved for (`q1 + q2`, `q3`).
+    pub unknown: String,
+    /// The values (text).
+    pub values: Vec<String>,
+}
+
+/// The equilibria of g(q) = 0.
+#[derive(Clone, Debug)]
+pub struct Equilibria {
+    pub method: Method,
+    pub solutions: Vec<Vec<JointValue>>,
+    pub steps: Vec<Step>,
+    /// Non-constant factors assumed non-zero (text).
+    pub assumptions: Vec<String>,
+    /// g(q) ≡ 0.
+    pub identically_zero: bool,
+    /// Some solution has a free joint (or, numerically, a singular Jacobian).
+    pub continuum: bool,
+    /// Largest |g_i(q_e)| over the solutions, relative to the scale of g (numeric).
+    pub residual: Option<f64>,
+}
+
+/// Joint kinds and limits.
+pub struct Joints<'a> {
+    pub revolute: &'a [bool],
+    /// Limits of the prismatic variables [m].
+    pub limits: &'a [Option<(f64, f64)>],
+}
+
+#[derive(Clone, Debug)]
+enum Assign {
+    /// q_j = offset + Σ a_i q_i.
+    Angle(Angle, Vec<(u16, i32)>),
+    Length(RatFun),
+}
+
+#[derive(Clone)]
+struct Branch {
+    eqs: Vec<(usize, Expr)>,
+    assign: Vec<Option<Assign>>,
+}
+
+struct Ctx<'a> {
+    mode: Mode,
+    joints: &'a Joints<'a>,
+    scales: Vec<f64>,
+    steps: Vec<Step>,
+    assumptions: BTreeSet<String>,
+    assumed: Vec<Expr>,
+    solutions: Vec<Vec<Option<Assign>>>,
+}
+
+/// Solves g(q) = 0 (module header). In [`Mode::Numeric`] `g` must have numeric
+/// coefficients only.
+pub fn solve(g: &[Expr], joints: &Joints, mode: Mode) -> Equilibria {
+    let n = g.len();
+    if g.iter().all(Expr::is_zero) {
+        return Equilibria {
+            method: Method::Triangular,
+            solutions: vec![vec![JointValue::Free; n]],
+            steps: Vec::new(),
+            assumptions: Vec::new(),
+            identically_zero: true,
+            continuum: true,
+            residual: Some(0.0),
+        };
+    }
+    let scales: Vec<f64> = g
+        .iter()
+        .map(|e| e.terms().map(|(_, c)| c.to_f64().abs()).sum::<f64>())
+        .collect();
+    let mut ctx = Ctx {
+        mode,
+        joints,
+        scales,
+        steps: Vec::new(),
+        assumptions: BTreeSet::new(),
+        assumed: Vec::new(),
+        solutions: Vec::new(),
+    };
+    let start = Branch {
+        eqs: g.iter().cloned().enumerate().collect(),
+        assign: vec![None; n],
+    };
+    let ok = branch(&mut ctx, start, 0);
+    let mut out = Equilibria {
+        method: Method::Triangular,
+        solutions: Vec::new(),
+        steps: ctx.steps.clone(),
+        assumptions: ctx.assumptions.iter().cloned().collect(),
+        identically_zero: false,
+        continuum: false,
+        residual: None,
+    };
+    if !ok {
+        if mode == Mode::Exact {
+            out.method = Method::NoClosedForm;
+            out.steps.clear();
+            return out;
+        }
+        let (sols, starts, continuum) = multistart(g, joints);
+        out.method = Method::Multistart(starts);
+        out.steps.clear();
+        out.assumptions.clear();
+        out.continuum = continuum;
+        out.solutions = sols
+            .into_iter()
+            .map(|x| x.into_iter().map(JointValue::Float).collect())
+            .collect();
+    } else {
+        let mut sols: Vec<Vec<JointValue>> = ctx
+            .solutions
+            .iter()
+            .filter_map(|a| resolve(a, joints, mode))
+            .collect();
+        dedupe(&mut sols);
+        out.continuum = sols.iter().flatten().any(|v| *v == JointValue::Free);
+        out.solutions = sols;
+    }
+    if mode == Mode::Numeric {
+        out.residual = Some(residual(g, &out.solutions));
+    }
+    out
+}
+
+/// max_i |g_i(q)| / scale_i over the solutions without free joints.
+fn residual(g: &[Expr], sols: &[Vec<JointValue>]) -> f64 {
+    let n = g.len();
+    let vars: Vec<Var> = (1..=n as u16).map(Var::q).collect();
+    let compiled: Vec<_> = g
+        .iter()
+        .map(|e| compile(e, &vars).expect("q only"))
+        .collect();
+    let scales: Vec<f64> = g
+        .iter()
+        .map(|e| {
+            e.terms()
+                .map(|(_, c)| c.to_f64().abs())
+                .sum::<f64>()
+                .max(1e-300)
+        })
+        .collect();
+    let mut worst = 0.0f64;
+    for s in sols {
+        let x: Vec<f64> = s.iter().map(JointValue::to_f64).collect();
+        if x.iter().any(|v| v.is_nan()) {
+            continue;
+        }
+        for (c, sc) in compiled.iter().zip(&scales) {
+            worst = worst.max(c.eval(&x).abs() / sc);
+        }
+    }
+    worst
+}
+
+fn dedupe(sols: &mut Vec<Vec<JointValue>>) {
+    let mut out: Vec<Vec<JointValue>> = Vec::new();
+    for s in sols.drain(..) {
+        let same = |o: &Vec<JointValue>| {
+            o.iter().zip(&s).all(|(a, b)| match (a, b) {
+                (JointValue::Free, JointValue::Free) => true,
+                (JointValue::Length(x), JointValue::Length(y)) => x.equals(y),
+                (JointValue::Angle(x), JointValue::Angle(y))
+                    if exact_angle(x) && exact_angle(y) =>
+                {
+                    x == y
+                }
+                _ => {
+                    let (x, y) = (a.to_f64(), b.to_f64());
+                    (x - y).abs() < 1e-9
+                }
+            })
+        };
+        if !out.iter().any(same) {
+            out.push(s);
+        }
+    }
+    out.sort_by(|a, b| {
+        for (x, y) in a.iter().zip(b) {
+            let (x, y) = (x.to_f64(), y.to_f64());
+            match x.partial_cmp(&y) {
+                Some(std::cmp::Ordering::Equal) | None => continue,
+                Some(o) => return o,
+            }
+        }
+        std::cmp::Ordering::Equal
+    });
+    *sols = out;
+}
+
+fn exact_angle(a: &Angle) -> bool {
+    a.rest.is_zero()
+}
+
+/// Back-substitutes the assignments into joint values; None when out of limits.
+fn resolve(assign: &[Option<Assign>], joints: &Joints, mode: Mode) -> Option<Vec<JointValue>> {
+    let n = assign.len();
+    let mut out: Vec<Option<JointValue>> = vec![None; n];
+    fn angle_of(
+        j: usize,
+        assign: &[Option<Assign>],
+        memo: &mut Vec<Option<JointValue>>,
+    ) -> JointValue {
+        if let Some(v) = &memo[j] {
+            return v.clone();
+        }
+        let v = match &assign[j] {
+            None => JointValue::Free,
+            Some(Assign::Length(r)) => JointValue::Length(r.clone()),
+            Some(Assign::Angle(off, rest)) => {
+                let mut a = off.clone();
+                let mut free = false;
+                for &(i, k) in rest {
+                    match angle_of(i as usize - 1, assign, memo) {
+                        JointValue::Angle(b) => a = a.plus(&b.times(k as i64)),
+                        _ => free = true,
+                    }
+                }
+                if free {
+                    JointValue::Free
+                } else {
+                    JointValue::Angle(wrap(&a))
+                }
+            }
+        };
+        memo[j] = Some(v.clone());
+        v
+    }
+    for j in 0..n {
+        angle_of(j, assign, &mut out);
+    }
+    let vals: Vec<JointValue> = out.into_iter().map(|v| v.expect("resolved")).collect();
+    for (j, v) in vals.iter().enumerate() {
+        if joints.revolute[j] {
+            continue;
+        }
+        if let (Some((lo, hi)), JointValue::Length(_)) = (joints.limits[j], v) {
+            let x = v.to_f64();
+            if mode == Mode::Numeric && !(x >= lo - 1e-12 && x <= hi + 1e-12) {
+                return None;
+            }
+        }
+    }
+    Some(vals)
+}
+
+/// The angle in (−π, π].
+fn wrap(a: &Angle) -> Angle {
+    if a.rest.is_zero() {
+        // pi coefficient into (−1, 1].
+        let two = BigRational::from_integer(BigInt::from(2));
+        let mut p = a.pi.clone() % &two;
+        if p > BigRational::one() {
+            p -= &two;
+        }
+        if p <= -BigRational::one() {
+            p += &two;
+        }
+        return Angle {
+            pi: p,
+            rest: BigRational::zero(),
+        };
+    }
+    let x = a.to_f64();
+    let mut y = x.rem_euclid(2.0 * PI);
+    if y > PI {
+        y -= 2.0 * PI;
+    }
+    float_angle(y)
+}
+
+fn float_angle(x: f64) -> Angle {
+    Angle::rational(BigRational::from_float(x).unwrap_or_else(BigRational::zero))
+}
+
+fn unknown_joints(e: &Expr) -> BTreeSet<u16> {
+    e.vars()
+        .into_iter()
+        .filter_map(|v| v.joint_q())
+        .collect::<BTreeSet<_>>()
+}
+
+/// Rounds coefficients to f64 and drops the ones below `1e-10 · scale` (numeric mode).
+fn clean(e: &Expr, scale: f64) -> Expr {
+    let mut out = Expr::zero();
+    for ((m, h), c) in e.terms() {
+        let x = c.to_f64();
+        if x.abs() > 1e-10 * scale {
+            out += Expr::term(Number::from_f64(x).expect("finite"), m.clone(), h.clone());
+        }
+    }
+    out
+}
+
+/// Explores one branch; false when stuck (no equation of a solvable kind).
+fn branch(ctx: &mut Ctx, mut b: Branch, depth: usize) -> bool {
+    if depth > 64 {
+        return false;
+    }
+    // Constants: drop zeros; a non-zero constant ends the branch.
+    let mut eqs = Vec::new();
+    for (i, e) in std::mem::take(&mut b.eqs) {
+        let e = if ctx.mode == Mode::Numeric {
+            clean(&e, ctx.scales[i])
+        } else {
+            e
+        };
+        if e.is_zero() {
+            continue;
+        }
+        if unknown_joints(&e).is_empty() {
+            if ctx.mode == Mode::Exact {
+                ctx.assume(&e);
+            }
+            return true; // no equilibrium on this branch
+        }
+        eqs.push((i, e));
+    }
+    if eqs.is_empty() {
+        ctx.solutions.push(b.assign.clone());
+        return true;
+    }
+    // Pick the simplest solvable equation.
+    let mut best: Option<(usize, Choice)> = None;
+    for (pos, (_, e)) in eqs.iter().enumerate() {
+        if let Some(c) = classify(e, ctx) {
+            let better = match &best {
+                None => true,
+                Some((_, o)) => c.rank() < o.rank(),
+            };
+            if better {
+                best = Some((pos, c));
+            }
+        }
+    }
+    let Some((pos, choice)) = best else {
+        return false;
+    };
+    let (label, _solved) = eqs.remove(pos);
+    let label = format!("g{}", label + 1);
+    b.eqs = eqs;
+    match choice {
+        Choice::Linear { joint, a0, a1 } => {
+            let value = match ctx.mode {
+                Mode::Exact => {
+                    ctx.assume(&a1);
+                    match RatFun::new(-a0, a1) {
+                        Ok(r) => r,
+                        Err(_) => return false,
+                    }
+                }
+                Mode::Numeric => {
+                    let (x0, x1) = (a0.as_constant().unwrap(), a1.as_constant().unwrap());
+                    let v = -&(&x0 * &x1.inv().expect("non-zero"));
+                    RatFun::from(Expr::constant(v))
+                }
+            };
+            ctx.add_step(Step {
+                equation: label,
+                unknown: format!("q{joint}"),
+                values: vec![value.to_text()],
+            });
+            let mut nb = b.clone();
+            substitute_length(&mut nb, joint, &value);
+            nb.assign[joint as usize - 1] = Some(Assign::Length(value));
+            branch(ctx, nb, depth + 1)
+        }
+        Choice::Roots { joint, roots } => {
+            ctx.add_step(Step {
+                equation: label,
+                unknown: format!("q{joint}"),
+                values: roots.iter().map(|x| format!("{x:.6}")).collect(),
+            });
+            let mut ok = true;
+            for x in roots {
+                let value = RatFun::from(Expr::constant(Number::from_f64(x).expect("finite")));
+                let mut nb = b.clone();
+                substitute_length(&mut nb, joint, &value);
+                nb.assign[joint as usize - 1] = Some(Assign::Length(value));
+                ok &= branch(ctx, nb, depth + 1);
+            }
+            ok
+        }
+        Choice::Harmonic {
+            k,
+            phis,
+            coefficient,
+        } => {
+            if let Some(c) = &coefficient {
+                ctx.assume(c);
+            }
+            // θ_j = s φ − s Σ_{i≠j} k_i θ_i with |k_j| = 1, j the last such joint.
+            let Some(&(j, s)) = k.iter().rev().find(|p| p.1.abs() == 1) else {
+                return false;
+            };
+            let rest: Vec<(u16, i32)> = k
+                .iter()
+                .filter(|p| p.0 != j)
+                .map(|&(i, ki)| (i, -s * ki))
+                .collect();
+            ctx.add_step(Step {
+                equation: label,
+                unknown: combination_text(&k),
+                values: phis.iter().map(angle_text).collect(),
+            });
+            let mut ok = true;
+            for phi in phis {
+                let off = phi.times(s as i64);
+                let mut nb = b.clone();
+                for (_, e) in nb.eqs.iter_mut() {
+                    *e = subst_affine(e, j, &off, &rest);
+                }
+                nb.assign[j as usize - 1] = Some(Assign::Angle(off, rest.clone()));
+                ok &= branch(ctx, nb, depth + 1);
+            }
+            ok
+        }
+    }
+}
+
+enum Choice {
+    Linear {
+        joint: u16,
+        a0: Expr,
+        a1: Expr,
+    },
+    Roots {
+        joint: u16,
+        roots: Vec<f64>,
+    },
+    Harmonic {
+        k: Vec<(u16, i32)>,
+        phis: Vec<Angle>,
+        /// The single coefficient A of `A cos rφ = 0` (exact mode).
+        coefficient: Option<Expr>,
+    },
+}
+
+impl Ctx<'_> {
+    fn add_step(&mut self, s: Step) {
+        if !self.steps.contains(&s) {
+            self.steps.push(s);
+        }
+    }
+
+    /// Records `e ≠ 0` for a non-constant e as its factors: each symbol of its monomial
+    /// content, and the rest divided by the factors already assumed, leading
+    /// coefficient 1 (so that ±e and products of known factors appear once).
+    fn assume(&mut self, e: &Expr) {
+        if e.as_constant().is_some() {
+            return;
+        }
+        let content = e.monomial_content();
+        for &(v, _) in content.factors() {
+            self.assumed.push(Expr::var(v));
+        }
+        let mut rest = e.div_monomial(&content).expect("content divides");
+        for f in self.assumed.clone() {
+            while f.as_constant().is_none() {
+                match crate::symbolic::ratfun::exact_div(&rest, &f) {
+                    Some(q) => rest = q,
+                    None => break,
+                }
+            }
+        }
+        if rest.as_constant().is_none() {
+            let mut terms: Vec<_> = rest.terms().collect();
+            terms.sort_by(|a, b| crate::symbolic::print::term_order(a.0, b.0));
+            let lead = terms[0].1.clone();
+            let rest = rest.scale(&lead.inv().expect("non-zero"));
+            self.assumed.push(rest);
+        }
+        self.assumptions = self.assumed.iter().map(|x| format!("{x}")).collect();
+    }
+}
+
+impl Choice {
+    fn rank(&self) -> usize {
+        match self {
+            Choice::Linear { .. } => 0,
+            Choice::Harmonic { phis, .. } => 1 + phis.len(),
+            Choice::Roots { roots, .. } => 100 + roots.len(),
+        }
+    }
+}
+
+fn classify(e: &Expr, ctx: &Ctx) -> Option<Choice> {
+    let joints = unknown_joints(e);
+    let has_harmonic = e.terms().any(|((_, h), _)| *h != Harmonic::One);
+    // Polynomial unknowns (prismatic variables).
+    let poly: BTreeSet<u16> = e
+        .terms()
+        .flat_map(|((m, _), _)| m.factors().iter().filter_map(|f| f.0.joint_q()))
+        .collect();
+    if !has_harmonic && joints.len() == 1 && poly.len() == 1 {
+        let j = *joints.iter().next().unwrap();
+        if ctx.joints.revolute[j as usize - 1] {
+            return None;
+        }
+        let v = Var::q(j);
+        let deg = e.terms().map(|((m, _), _)| m.power(v)).max().unwrap_or(0);
+        if deg == 1 {
+            let a1 = e.diff(v);
+            let a0 = e - &(&a1 * &Expr::var(v));
+            return Some(Choice::Linear { joint: j, a0, a1 });
+        }
+        if ctx.mode == Mode::Numeric {
+            let mut coeffs = vec![0.0; deg as usize + 1];
+            for ((m, _), c) in e.terms() {
+                coeffs[m.power(v) as usize] += c.to_f64();
+            }
+            let limits = ctx.joints.limits[j as usize - 1];
+            let roots = real_poly_roots(&coeffs)
+                .into_iter()
+                .filter(|x| limits.is_none_or(|(lo, hi)| *x >= lo - 1e-12 && *x <= hi + 1e-12))
+                .collect();
+            return Some(Choice::Roots { joint: j, roots });
+        }
+        return None;
+    }
+    if !poly.is_empty() || !has_harmonic {
+        return None;
+    }
+    // One harmonic direction: every frequency is r · k.
+    let freqs: Vec<Vec<(u16, i32)>> = e
+        .terms()
+        .filter_map(|((_, h), _)| h.freq().map(|f| f.pairs().to_vec()))
+        .collect();
+    let first = &freqs[0];
+    let g = first.iter().fold(0i64, |g, p| g.gcd(&(p.1 as i64))).max(1) as i32;
+    let k: Vec<(u16, i32)> = first.iter().map(|&(j, c)| (j, c / g)).collect();
+    let mut a: Vec<Expr> = Vec::new(); // A_r
+    let mut bsin: Vec<Expr> = Vec::new(); // B_r
+    for ((m, h), c) in e.terms() {
+        let (r, is_cos) = match h {
+            Harmonic::One => (0usize, true),
+            Harmonic::Cos(f) | Harmonic::Sin(f) => {
+                let p = f.pairs();
+                if p.len() != k.len() || p[0].0 != k[0].0 || p[0].1 % k[0].1 != 0 {
+                    return None;
+                }
+                let r = p[0].1 / k[0].1;
+                if r <= 0 || p.iter().zip(&k).any(|(x, y)| x.0 != y.0 || x.1 != r * y.1) {
+                    return None;
+                }
+                (r as usize, matches!(h, Harmonic::Cos(_)))
+            }
+        };
+        let target = if is_cos { &mut a } else { &mut bsin };
+        while target.len() <= r {
+            target.push(Expr::zero());
+        }
+        target[r] += Expr::term(c.clone(), m.clone(), Harmonic::One);
+    }
+    let kmax = a.len().max(bsin.len()) - 1;
+    a.resize(kmax + 1, Expr::zero());
+    bsin.resize(kmax + 1, Expr::zero());
+    let mut coefficient = None;
+    let phis = match ctx.mode {
+        Mode::Exact => {
+            let (phis, c) = exact_phis(&a, &bsin)?;
+            coefficient = Some(c);
+            phis
+        }
+        Mode::Numeric => {
+            let af: Vec<f64> = a.iter().map(const_f64).collect();
+            let bf: Vec<f64> = bsin.iter().map(const_f64).collect();
+            trig_roots(&af, &bf)
+                .into_iter()
+                .map(|x| snap(x, &a, &bsin))
+                .collect()
+        }
+    };
+    Some(Choice::Harmonic {
+        k,
+        phis,
+        coefficient,
+    })
+}
+
+fn const_f64(x: &Expr) -> f64 {
+    x.as_constant().map_or(f64::NAN, |c| c.to_f64())
+}
+
+/// A single term `A cos rφ` or `B sin rφ`: its zeros in (−π, π].
+fn exact_phis(a: &[Expr], b: &[Expr]) -> Option<(Vec<Angle>, Expr)> {
+    let nz: Vec<(usize, bool)> = a
+        .iter()
+        .enumerate()
+        .filter(|x| !x.1.is_zero())
+        .map(|(r, _)| (r, true))
+        .chain(
+            b.iter()
+                .enumerate()
+                .filter(|x| !x.1.is_zero())
+                .map(|(r, _)| (r, false)),
+        )
+        .collect();
+    if nz.len() != 1 || nz[0].0 == 0 {
+        return None;
+    }
+    let (r, is_cos) = nz[0];
+    let coefficient = if is_cos { a[r].clone() } else { b[r].clone() };
+    let r = r as i64;
+    // cos rφ = 0: rφ = π/2 + mπ; sin rφ = 0: rφ = mπ; m over two periods of r.
+    let mut out: Vec<Angle> = (0..2 * r)
+        .map(|m| {
+            let num = if is_cos { 1 + 2 * m } else { 2 * m };
+            wrap(&Angle::pi_times(num, 2 * r))
+        })
+        .collect();
+    out.sort_by(|x, y| x.to_f64().partial_cmp(&y.to_f64()).unwrap());
+    out.dedup();
+    Some((out, coefficient))
+}
+
+/// A numeric root φ as an exact multiple of π/12 when the equation vanishes exactly
+/// there.
+fn snap(x: f64, a: &[Expr], b: &[Expr]) -> Angle {
+    let n = (x * 12.0 / PI).round();
+    if (x - n * PI / 12.0).abs() < 1e-8 {
+        let ang = wrap(&Angle::pi_times(n as i64, 12));
+        let mut v = Number::zero();
+        for r in 0..a.len() {
+            let ar = ang.times(r as i64);
+            if let Some(c) = a[r].as_constant() {
+                v = &v + &(&c * &ar.cos());
+            }
+            if let Some(c) = b[r].as_constant() {
+                v = &v + &(&c * &ar.sin());
+            }
+        }
+        if v.is_zero() {
+            return ang;
+        }
+    }
+    float_angle(x)
+}
+
+/// e[θ_j := off + Σ rest_i θ_i].
+fn subst_affine(e: &Expr, j: u16, off: &Angle, rest: &[(u16, i32)]) -> Expr {
+    let mut out = Expr::zero();
+    for ((m, h), c) in e.terms() {
+        let kj = h.freq().map_or(0, |f| f.coeff(j));
+        if kj == 0 {
+            out += Expr::term(c.clone(), m.clone(), h.clone());
+            continue;
+        }
+        let mut pairs: Vec<(u16, i32)> = h
+            .freq()
+            .unwrap()
+            .pairs()
+            .iter()
+            .copied()
+            .filter(|p| p.0 != j)
+            .collect();
+        pairs.extend(rest.iter().map(|&(i, a)| (i, a * kj)));
+        let beta = off.times(kj as i64);
+        let (cb, sb) = (Expr::constant(beta.cos()), Expr::constant(beta.sin()));
+        let (cx, sx) = (Expr::cos(&pairs), Expr::sin(&pairs));
+        let hx = match h {
+            Harmonic::Cos(_) => &cx * &cb - &sx * &sb,
+            Harmonic::Sin(_) => &sx * &cb + &cx * &sb,
+            Harmonic::One => unreachable!(),
+        };
+        out += &hx * &Expr::term(c.clone(), m.clone(), Harmonic::One);
+    }
+    out
+}
+
+/// Substitutes q_j = N/D in every equation, clearing the denominator (D ≠ 0).
+fn substitute_length(b: &mut Branch, j: u16, value: &RatFun) {
+    let v = Var::q(j);
+    for (_, e) in b.eqs.iter_mut() {
+        let d = e.terms().map(|((m, _), _)| m.power(v)).max().unwrap_or(0);
+        if d == 0 {
+            continue;
+        }
+        let mut out = Expr::zero();
+        let nums: Vec<Expr> = (0..=d).map(|p| value.num.powi(p)).collect();
+        let dens: Vec<Expr> = (0..=d).map(|p| value.den.powi(p)).collect();
+        for ((m, h), c) in e.terms() {
+            let p = m.power(v);
+            let (_, others) = m.partition(|x| x == v);
+            let t = Expr::term(c.clone(), others, h.clone());
+            out += &(&t * &nums[p as usize]) * &dens[(d - p) as usize];
+        }
+        *e = out;
+    }
+}
+
+fn combination_text(k: &[(u16, i32)]) -> String {
+    let mut s = String::new();
+    for (i, &(j, c)) in k.iter().enumerate() {
+        if i > 0 {
+            s.push_str(if c < 0 { " - " } else { " + " });
+        } else if c < 0 {
+            s.push('-');
+        }
+        if c.abs() != 1 {
+            s.push_str(&format!("{} ", c.abs()));
+        }
+        s.push_str(&format!("q{j}"));
+    }
+    s
+}
+
+/// `pi/2`, `-pi/2`, `0`, `pi`, `5*pi/12`, or the decimal value of an inexact angle.
+pub fn angle_text(a: &Angle) -> String {
+    angle_infix(a)
+}
+
+/// Plain infix of an angle (re-parseable).
+pub fn angle_infix(a: &Angle) -> String {
+    if !a.rest.is_zero() || !a.pi.is_integer() && a.pi.denom().to_i64().is_none() {
+        return format!("{}", a.to_f64());
+    }
+    let (n, d) = (a.pi.numer().clone(), a.pi.denom().clone());
+    if n.is_zero() {
+        return "0".into();
+    }
+    let sign = if n.is_negative() { "-" } else { "" };
+    let n = n.abs();
+    let num = if n.is_one() {
+        "pi".to_string()
+    } else {
+        format!("{n}*pi")
+    };
+    if d.is_one() {
+        format!("{sign}{num}")
+    } else {
+        format!("{sign}{num}/{d}")
+    }
+}
+
+/// LaTeX of an angle.
+pub fn angle_latex(a: &Angle) -> String {
+    if !a.rest.is_zero() {
+        return format!("{:.6}", a.to_f64());
+    }
+    let (n, d) = (a.pi.numer().clone(), a.pi.denom().clone());
+    if n.is_zero() {
+        return "0".into();
+    }
+    let sign = if n.is_negative() { "-" } else { "" };
+    let n = n.abs();
+    let num = if n.is_one() {
+        "\\pi".to_string()
+    } else {
+        format!("{n}\\pi")
+    };
+    if d.is_one() {
+        format!("{sign}{num}")
+    } else {
+        format!("{sign}\\frac{{{num}}}{{{d}}}")
+    }
+}
+
+// --- numeric roots ---
+
+/// Real roots of Σ c_i x^i (eigenvalues of the companion matrix, Newton-polished).
+pub fn real_poly_roots(c: &[f64]) -> Vec<f64> {
+    let scale = c.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if scale == 0.0 {
+        return Vec::new();
+    }
+    let mut c: Vec<f64> = c.to_vec();
+    while c.len() > 1 && c.last().unwrap().abs() <= 1e-14 * scale {
+        c.pop();
+    }
+    let deg = c.len() - 1;
+    if deg == 0 {
+        return Vec::new();
+    }
+    let lead = c[deg];
+    let mut comp = DMatrix::<f64>::zeros(deg, deg);
+    for i in 1..deg {
+        comp[(i, i - 1)] = 1.0;
+    }
+    for i in 0..deg {
+        comp[(i, deg - 1)] = -c[i] / lead;
+    }
+    let eig = comp.complex_eigenvalues();
+    let eval = |x: f64| c.iter().rev().fold(0.0, |acc, ci| acc * x + ci);
+    let deval = |x: f64| {
+        c.iter()
+            .enumerate()
+            .skip(1)
+            .rev()
+            .fold(0.0, |acc, (i, ci)| acc * x + i as f64 * ci)
+    };
+    let mut out: Vec<f64> = Vec::new();
+    for z in eig.iter() {
+        if z.im.abs() > 1e-6 * (1.0 + z.re.abs()) {
+            continue;
+        }
+        let mut x = z.re;
+        for _ in 0..20 {
+            let d = deval(x);
+            if d == 0.0 {
+                break;
+            }
+            let step = eval(x) / d;
+            if !step.is_finite() {
+                break;
+            }
+            x -= step;
+            if step.abs() < 1e-16 * (1.0 + x.abs()) {
+                break;
+            }
+        }
+        let bound = c.iter().map(|ci| ci.abs()).sum::<f64>() * (1.0 + x.abs()).powi(deg as i32);
+        if eval(x).abs() <= 1e-9 * bound
+            && !out.iter().any(|y| (y - x).abs() < 1e-9 * (1.0 + x.abs()))
+        {
+            out.push(x);
+        }
+    }
+    out.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    out
+}
+
+/// Roots in (−π, π] of p(φ) = Σ_r a_r cos rφ + b_r sin rφ, through t = tan(φ/2):
+/// e^{iφ} = (1 + it)² / (1 + t²), so (1 + t²)^K p(φ) is a real polynomial in t of
+/// degree ≤ 2K; φ = π (t = ∞) is tested directly.
+pub fn trig_roots(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let k = a.len() - 1;
+    // Complex polynomials as (re, im) coefficient vectors.
+    let mul = |p: &[(f64, f64)], q: &[(f64, f64)]| {
+        let mut out = vec![(0.0, 0.0); p.len() + q.len() - 1];
+        for (i, x) in p.iter().enumerate() {
+            for (j, y) in q.iter().enumerate() {
+                out[i + j].0 += x.0 * y.0 - x.1 * y.1;
+                out[i + j].1 += x.0 * y.1 + x.1 * y.0;
+            }
+        }
+        out
+    };
+    let one_it = [(1.0, 0.0), (0.0, 1.0)]; // 1 + i t
+    let one_t2 = [(1.0, 0.0), (0.0, 0.0), (1.0, 0.0)]; // 1 + t²
+    let mut poly = vec![0.0; 2 * k + 1];
+    for r in 0..=k {
+        let mut e = vec![(1.0, 0.0)];
+        for _ in 0..2 * r {
+            e = mul(&e, &one_it);
+        }
+        for _ in 0..(k - r) {
+            e = mul(&e, &one_t2);
+        }
+        for (i, z) in e.iter().enumerate() {
+            poly[i] += a[r] * z.0 + b[r] * z.1;
+        }
+    }
+    let p = |phi: f64| -> f64 {
+        (0..=k)
+            .map(|r| a[r] * (r as f64 * phi).cos() + b[r] * (r as f64 * phi).sin())
+            .sum()
+    };
+    let dp = |phi: f64| -> f64 {
+        (0..=k)
+            .map(|r| {
+                let rf = r as f64;
+                -a[r] * rf * (rf * phi).sin() + b[r] * rf * (rf * phi).cos()
+            })
+            .sum()
+    };
+    let scale: f64 = a.iter().chain(b).map(|x| x.abs()).sum();
+    let mut out: Vec<f64> = Vec::new();
+    let push = |x: f64, out: &mut Vec<f64>| {
+        let mut x = x;
+        for _ in 0..30 {
+            let d = dp(x);
+            if d == 0.0 {
+                break;
+            }
+            let step = p(x) / d;
+            if !step.is_finite() || step.abs() > 0.5 {
+                break;
+            }
+            x -= step;
+            if step.abs() < 1e-16 {
+                break;
+            }
+        }
+        let mut y = x.rem_euclid(2.0 * PI);
+        if y > PI {
+            y -= 2.0 * PI;
+        }
+        if y <= -PI + 1e-15 {
+            y = PI;
+        }
+        let dist = |u: f64, v: f64| {
+            let d = (u - v).rem_euclid(2.0 * PI);
+            d.min(2.0 * PI - d)
+        };
+        if p(y).abs() <= 1e-9 * scale && !out.iter().any(|z| dist(*z, y) < 1e-7) {
+            out.push(y);
+        }
+    };
+    for t in real_poly_roots(&poly) {
+        push(2.0 * t.atan(), &mut out);
+    }
+    if p(PI).abs() <= 1e-9 * scale {
+        push(PI, &mut out);
+    }
+    out.sort_by(|x, y| x.partial_cmp(y).unwrap());
+    out
+}
+
+/// Dense multistart Newton (Levenberg–Marquardt steps) on g(q) = 0, with dedupe.
+/// Returns the solutions, the number of starts, and whether a solution is singular.
+fn multistart(g: &[Expr], joints: &Joints) -> (Vec<Vec<f64>>, usize, bool) {
+    let n = g.len();
+    let vars: Vec<Var> = (1..=n as u16).map(Var::q).collect();
+    let f: Vec<_> = g
+        .iter()
+        .map(|e| compile(e, &vars).expect("q only"))
+        .collect();
+    let jac: Vec<Vec<_>> = g
+        .iter()
+        .map(|e| {
+            vars.iter()
+                .map(|v| compile(&e.diff(*v), &vars).expect("q only"))
+                .collect()
+        })
+        .collect();
+    let scale: f64 = g
+        .iter()
+        .flat_map(|e| e.terms().map(|(_, c)| c.to_f64().abs()))
+        .sum::<f64>()
+        .max(1e-300);
+    let per = |j: usize| -> Vec<f64> {
+        if joints.revolute[j] {
+            (0..8).map(|i| -PI + (i as f64 + 0.5) * PI / 4.0).collect()
+        } else {
+            let (lo, hi) = joints.limits[j].unwrap_or((-3.0, 3.0));
+            (0..6)
+                .map(|i| lo + (hi - lo) * (i as f64 + 0.5) / 6.0)
+                .collect()
+        }
+    };
+    let grids: Vec<Vec<f64>> = (0..n).map(per).collect();
+    let total: usize = grids.iter().map(Vec::len).product();
+    let cap = 20_000usize;
+    let mut starts: Vec<Vec<f64>> = Vec::new();
+    if total <= cap {
+        for mut idx in 0..total {
+            let mut x = vec![0.0; n];
+            for j in 0..n {
+                x[j] = grids[j][idx % grids[j].len()];
+                idx /= grids[j].len();
+            }
+            starts.push(x);
+        }
+    } else {
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..cap {
+            let x = (0..n)
+                .map(|j| {
+                    s ^= s << 13;
+                    s ^= s >> 7;
+                    s ^= s << 17;
+                    let u = (s % 1_000_000) as f64 / 1e6;
+                    let gr = &grids[j];
+                    let (lo, hi) = (gr[0], gr[gr.len() - 1]);
+                    lo + (hi - lo) * u
+                })
+                .collect();
+            starts.push(x);
+        }
+    }
+    let mut sols: Vec<Vec<f64>> = Vec::new();
+    let mut singular = false;
+    for x0 in &starts {
+        let mut x = DVector::from_vec(x0.clone());
+        let mut mu = 1e-6;
+        for _ in 0..60 {
+            let fx = DVector::from_iterator(n, f.iter().map(|c| c.eval(x.as_slice())));
+            if fx.norm() <= 1e-14 * scale {
+                break;
+            }
+            let jx = DMatrix::from_fn(n, n, |i, k| jac[i][k].eval(x.as_slice()));
+            let a = jx.transpose() * &jx + DMatrix::identity(n, n) * mu;
+            let Some(dx) = a.lu().solve(&(jx.transpose() * &fx)) else {
+                break;
+            };
+            let xn = &x - dx;
+            let fnew = DVector::from_iterator(n, f.iter().map(|c| c.eval(xn.as_slice())));
+            if fnew.norm() < fx.norm() {
+                x = xn;
+                mu = (mu * 0.3).max(1e-15);
+            } else {
+                mu *= 10.0;
+            }
+        }
+        let fx = DVector::from_iterator(n, f.iter().map(|c| c.eval(x.as_slice())));
+        if fx.norm() > 1e-12 * scale {
+            continue;
+        }
+        let mut y: Vec<f64> = x.iter().copied().collect();
+        let mut inside = true;
+        for j in 0..n {
+            if joints.revolute[j] {
+                let mut a = y[j].rem_euclid(2.0 * PI);
+                if a > PI {
+                    a -= 2.0 * PI;
+                }
+                y[j] = a;
+            } else if let Some((lo, hi)) = joints.limits[j] {
+                inside &= y[j] >= lo - 1e-12 && y[j] <= hi + 1e-12;
+            }
+        }
+        if !inside {
+            continue;
+        }
+        let close = |o: &Vec<f64>| {
+            o.iter().zip(&y).enumerate().all(|(j, (a, b))| {
+                let d = (a - b).abs();
+                if joints.revolute[j] {
+                    d.min(2.0 * PI - d) < 1e-6
+                } else {
+                    d < 1e-6 * (1.0 + a.abs())
+                }
+            })
+        };
+        if !sols.iter().any(close) {
+            let jx = DMatrix::from_fn(n, n, |i, k| jac[i][k].eval(&y));
+            let sv = jx.singular_values();
+            if sv.min() <= 1e-9 * sv.max().max(1e-300) {
+                singular = true;
+            }
+            sols.push(y);
+        }
+    }
+    sols.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+    (sols, starts.len(), singular)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::symbolic::{parse_expr, Symbols};
+
+    fn ex(s: &str) -> Expr {
+        parse_expr(s, &Symbols::default()).unwrap()
+    }
+
+    fn rrpr_g() -> Vec<Expr> {
+        // See: Robotics 2, 4 Feb 2021, Ex. 1 (corrected model, seeds/README.md).
+        vec![
+            ex("(m1*dc1 + (m2 + m3 + m4)*a1)*g0*cos(q1) + ((m3 + m4)*q3 - m3*dc3)*g0*cos(q1 + q2) + m4*dc4*g0*cos(q1 + q2 + q4)"),
+            ex("((m3 + m4)*q3 - m3*dc3)*g0*cos(q1 + q2) + m4*dc4*g0*cos(q1 + q2 + q4)"),
+            ex("(m3 + m4)*g0*sin(q1 + q2)"),
+            ex("m4*dc4*g0*cos(q1 + q2 + q4)"),
+        ]
+    }
+
+    #[test]
+    fn rrpr_has_eight_closed_form_equilibria() {
+        let rev = [true, true, false, true];
+        let lim = [None; 4];
+        let j = Joints {
+            revolute: &rev,
+            limits: &lim,
+        };
+        let e = solve(&rrpr_g(), &j, Mode::Exact);
+        assert_eq!(e.method, Method::Triangular);
+        assert_eq!(e.solutions.len(), 8, "{:?}", e.solutions);
+        let q3 = RatFun::new(ex("m3*dc3"), ex("m3 + m4")).unwrap();
+        for s in &e.solutions {
+            assert!(matches!(&s[2], JointValue::Length(r) if r.equals(&q3)));
+            for k in [0, 1, 3] {
+                let x = s[k].to_f64().abs();
+                assert!((x - PI / 2.0).abs() < 1e-15, "{s:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn trig_and_polynomial_roots() {
+        // cos φ − 1/2: ±π/3
+        let r = trig_roots(&[-0.5, 1.0], &[0.0, 0.0]);
+        assert_eq!(r.len(), 2);
+        assert!((r[1] - PI / 3.0).abs() < 1e-14);
+        // sin φ: 0 and π
+        let r = trig_roots(&[0.0, 0.0], &[0.0, 1.0]);
+        assert_eq!(r.len(), 2);
+        assert!((r[1] - PI).abs() < 1e-15);
+        // sin 2φ: 0, ±π/2, π
+        assert_eq!(trig_roots(&[0.0, 0.0, 0.0], &[0.0, 0.0, 1.0]).len(), 4);
+        // (x − 1)(x − 2)(x + 3) = x³ − 7x + 6
+        let r = real_poly_roots(&[6.0, -7.0, 0.0, 1.0]);
+        assert_eq!(r.len(), 3);
+        assert!((r[0] + 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn zero_gravity_is_a_continuum() {
+        let rev = [true, true];
+        let lim = [None; 2];
+        let j = Joints {
+            revolute: &rev,
+            limits: &lim,
+        };
+        let e = solve(&[Expr::zero(), Expr::zero()], &j, Mode::Numeric);
+        assert!(e.identically_zero && e.continuum);
+    }
+}

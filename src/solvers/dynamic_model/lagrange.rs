@@ -1,0 +1,502 @@
+//! Symbolic kinematics of a serial chain and its Lagrangian dynamic model, exactly, in
+//! the canonical ring of [`crate::symbolic`].
+//!
+//! Owns the symbolic chain ([`SymChain`], built like [`crate::model::build`] builds the
+//! numeric one, with every length, mass, centre of mass and inertia an [`Expr`] and
+//! every constant angle exact) and the textbook derivation:
+//!
+//! - body frames `X_i = X_{i−1} · pre_i · motion_i(q_i) · post_i`, centres of mass
+//!   `p_ci = X_i · com_i`, `v_ci = ṗ_ci`, `ω_i = Σ_{j ≤ i, revolute} z_j q̇_j`;
+//! - `T_i = ½ m_i v_ciᵀ v_ci + ½ ω_iᵀ R_i I_i R_iᵀ ω_i`, `U_i = −m_i gᵀ p_ci`;
+//! - `M_jk = ∂²T/∂q̇_j∂q̇_k`, Christoffel symbols
+//!   `c_ijk = ½ (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)`, `S_ij = Σ_k c_ijk q̇_k`,
+//!   `c = S q̇`, `g_i = ∂U/∂q_i`.
+//!
+//! See: Robotics 2 (De Luca), "Dynamic model of robots: Lagrangian approach".
+
+#![allow(clippy::needless_range_loop)] // index loops read as the textbook sums
+
+use crate::model::JointKind;
+use crate::symbolic::{Angle, Expr, Number, Var};
+
+/// A 3-vector of expressions.
+pub type V3 = [Expr; 3];
+/// A 3×3 matrix of expressions, row-major.
+pub type M3 = [[Expr; 3]; 3];
+
+fn zero3() -> V3 {
+    [Expr::zero(), Expr::zero(), Expr::zero()]
+}
+
+fn eye3() -> M3 {
+    let mut m: M3 = Default::default();
+    for i in 0..3 {
+        m[i][i] = Expr::one();
+    }
+    m
+}
+
+fn mat_mul(a: &M3, b: &M3) -> M3 {
+    let mut out: M3 = Default::default();
+    for i in 0..3 {
+        for j in 0..3 {
+            let mut s = Expr::zero();
+            for k in 0..3 {
+                if !a[i][k].is_zero() && !b[k][j].is_zero() {
+                    s += &a[i][k] * &b[k][j];
+                }
+            }
+            out[i][j] = s;
+        }
+    }
+    out
+}
+
+fn mat_vec(a: &M3, x: &V3) -> V3 {
+    let mut out = zero3();
+    for i in 0..3 {
+        for k in 0..3 {
+            if !a[i][k].is_zero() && !x[k].is_zero() {
+                out[i] += &a[i][k] * &x[k];
+            }
+        }
+    }
+    out
+}
+
+fn mat_t_vec(a: &M3, x: &V3) -> V3 {
+    let mut out = zero3();
+    for i in 0..3 {
+        for k in 0..3 {
+            if !a[k][i].is_zero() && !x[k].is_zero() {
+                out[i] += &a[k][i] * &x[k];
+            }
+        }
+    }
+    out
+}
+
+fn dot(a: &V3, b: &V3) -> Expr {
+    let mut s = Expr::zero();
+    for i in 0..3 {
+        if !a[i].is_zero() && !b[i].is_zero() {
+            s += &a[i] * &b[i];
+        }
+    }
+    s
+}
+
+/// A rigid transform with symbolic entries: `x ↦ r x + p`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SymFrame {
+    pub r: M3,
+    pub p: V3,
+}
+
+impl SymFrame {
+    pub fn identity() -> Self {
+        SymFrame {
+            r: eye3(),
+            p: zero3(),
+        }
+    }
+
+    /// Pure translation by `p`.
+    pub fn translation(p: V3) -> Self {
+        SymFrame { r: eye3(), p }
+    }
+
+    /// Rotation about z with `cos`, `sin` given: `Rz = [[c, −s, 0], [s, c, 0], [0, 0, 1]]`.
+    pub fn rot_z(c: Expr, s: Expr) -> Self {
+        let mut r = eye3();
+        r[0][0] = c.clone();
+        r[0][1] = -s.clone();
+        r[1][0] = s;
+        r[1][1] = c;
+        SymFrame { r, p: zero3() }
+    }
+
+    /// Rotation about x: `Rx = [[1, 0, 0], [0, c, −s], [0, s, c]]`.
+    pub fn rot_x(c: Expr, s: Expr) -> Self {
+        let mut r = eye3();
+        r[1][1] = c.clone();
+        r[1][2] = -s.clone();
+        r[2][1] = s;
+        r[2][2] = c;
+        SymFrame { r, p: zero3() }
+    }
+
+    /// Rotation about z by a constant angle (exact for multiples of π/12).
+    pub fn rot_z_const(a: &Angle) -> Self {
+        SymFrame::rot_z(Expr::constant(a.cos()), Expr::constant(a.sin()))
+    }
+
+    /// Rotation about x by a constant angle.
+    pub fn rot_x_const(a: &Angle) -> Self {
+        SymFrame::rot_x(Expr::constant(a.cos()), Expr::constant(a.sin()))
+    }
+
+    /// Translation along x by `a`.
+    pub fn tx(a: Expr) -> Self {
+        SymFrame::translation([a, Expr::zero(), Expr::zero()])
+    }
+
+    /// Translation along z by `d`.
+    pub fn tz(d: Expr) -> Self {
+        SymFrame::translation([Expr::zero(), Expr::zero(), d])
+    }
+
+    /// `self · o` (apply `o` first).
+    pub fn compose(&self, o: &SymFrame) -> SymFrame {
+        let mut p = mat_vec(&self.r, &o.p);
+        for i in 0..3 {
+            p[i] += &self.p[i];
+        }
+        SymFrame {
+            r: mat_mul(&self.r, &o.r),
+            p,
+        }
+    }
+
+    /// Maps a point of this frame into the parent frame.
+    pub fn apply(&self, x: &V3) -> V3 {
+        let mut p = mat_vec(&self.r, x);
+        for i in 0..3 {
+            p[i] += &self.p[i];
+        }
+        p
+    }
+}
+
+/// One joint: placement `pre`, motion about z (revolute) or along the constant unit
+/// `axis` (prismatic), then `post`.
+#[derive(Clone, Debug)]
+pub struct SymJoint {
+    pub kind: JointKind,
+    pub pre: SymFrame,
+    /// Unit axis in the joint frame (z for revolute joints).
+    pub axis: V3,
+    pub post: SymFrame,
+}
+
+/// The body a joint carries, in its body frame.
+#[derive(Clone, Debug)]
+pub struct SymBody {
+    /// Mass [kg].
+    pub mass: Expr,
+    /// Centre of mass [m].
+    pub com: V3,
+    /// Barycentric inertia, body-frame axes [kg·m²].
+    pub inertia: M3,
+}
+
+/// A serial chain with symbolic parameters.
+#[derive(Clone, Debug)]
+pub struct SymChain {
+    pub joints: Vec<SymJoint>,
+    pub bodies: Vec<SymBody>,
+    /// Gravitational acceleration in the base frame [m/s²].
+    pub gravity: V3,
+    /// Motion in the x–y plane with revolute axes along z (ω has only a z component).
+    pub planar: bool,
+}
+
+/// One link of a planar chain (see [`crate::model::build::PlanarLink`]).
+#[derive(Clone, Debug)]
+pub struct PlanarSpec {
+    pub kind: JointKind,
+    pub length: Expr,
+    pub angle: Angle,
+    pub mass: Expr,
+    /// (along the link, across it) [m].
+    pub com: [Expr; 2],
+    /// Barycentric I_zz [kg·m²].
+    pub inertia: Expr,
+}
+
+/// One DH row (see [`crate::model::build::DhLink`]).
+#[derive(Clone, Debug)]
+pub struct DhSpec {
+    pub kind: JointKind,
+    pub a: Expr,
+    pub alpha: Angle,
+    pub d: Expr,
+    pub theta: Angle,
+    pub mass: Expr,
+    pub com: V3,
+    pub inertia: M3,
+}
+
+/// The planar chain, placed exactly as [`crate::model::build::planar`] places it:
+/// joint i at distance `length_{i−1}` along the previous body's x axis, turned by
+/// `angle`; revolute about z, prismatic along the turned x axis.
+pub fn planar(links: &[PlanarSpec], gravity: [Expr; 2]) -> SymChain {
+    let mut joints = Vec::new();
+    let mut bodies = Vec::new();
+    let mut prev = Expr::zero();
+    for l in links {
+        let pre = SymFrame::tx(prev.clone()).compose(&SymFrame::rot_z_const(&l.angle));
+        let axis = match l.kind {
+            JointKind::Revolute => [Expr::zero(), Expr::zero(), Expr::one()],
+            JointKind::Prismatic => [Expr::one(), Expr::zero(), Expr::zero()],
+        };
+        joints.push(SymJoint {
+            kind: l.kind,
+            pre,
+            axis,
+            post: SymFrame::identity(),
+        });
+        let mut inertia: M3 = Default::default();
+        inertia[2][2] = l.inertia.clone();
+        bodies.push(SymBody {
+            mass: l.mass.clone(),
+            com: [l.com[0].clone(), l.com[1].clone(), Expr::zero()],
+            inertia,
+        });
+        prev = l.length.clone();
+    }
+    let [gx, gy] = gravity;
+    SymChain {
+        joints,
+        bodies,
+        gravity: [gx, gy, Expr::zero()],
+        planar: true,
+    }
+}
+
+/// The DH chain, as [`crate::model::build::dh`] builds it (standard:
+/// `A_i = Rz(θ) Tz(d) Tx(a) Rx(α)`; modified: `A_i = Rx(α) Tx(a) Rz(θ) Tz(d)`).
+pub fn dh(links: &[DhSpec], modified: bool, gravity: V3) -> SymChain {
+    let mut joints = Vec::new();
+    let mut bodies = Vec::new();
+    for l in links {
+        let rz = SymFrame::rot_z_const(&l.theta);
+        let rx = SymFrame::rot_x_const(&l.alpha);
+        let tz = SymFrame::tz(l.d.clone());
+        let tx = SymFrame::tx(l.a.clone());
+        let (pre, post) = match (modified, l.kind) {
+            (false, JointKind::Revolute) => (rz, tz.compose(&tx).compose(&rx)),
+            (false, JointKind::Prismatic) => (rz.compose(&tz), tx.compose(&rx)),
+            (true, JointKind::Revolute) => (rx.compose(&tx).compose(&rz), tz),
+            (true, JointKind::Prismatic) => (
+                rx.compose(&tx).compose(&rz).compose(&tz),
+                SymFrame::identity(),
+            ),
+        };
+        joints.push(SymJoint {
+            kind: l.kind,
+            pre,
+            axis: [Expr::zero(), Expr::zero(), Expr::one()],
+            post,
+        });
+        bodies.push(SymBody {
+            mass: l.mass.clone(),
+            com: l.com.clone(),
+            inertia: l.inertia.clone(),
+        });
+    }
+    SymChain {
+        joints,
+        bodies,
+        gravity,
+        planar: false,
+    }
+}
+
+/// Kinematics of one link, in the base frame.
+#[derive(Clone, Debug)]
+pub struct LinkKinematics {
+    /// Position of the centre of mass p_ci(q) [m].
+    pub p_c: V3,
+    /// Its velocity v_ci = ṗ_ci [m/s].
+    pub v_c: V3,
+    /// Angular velocity ω_i [rad/s].
+    pub omega: V3,
+    /// Orientation R_i of body frame i.
+    pub r: M3,
+}
+
+/// The whole symbolic model.
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub n: usize,
+    pub links: Vec<LinkKinematics>,
+    /// T_i(q, q̇) [J].
+    pub kinetic: Vec<Expr>,
+    /// U_i(q) [J] (zero level at the base origin).
+    pub potential: Vec<Expr>,
+    /// M(q), symmetric.
+    pub m: Vec<Vec<Expr>>,
+    /// Christoffel symbols `christoffel[i][j][k] = c_ijk`.
+    pub christoffel: Vec<Vec<Vec<Expr>>>,
+    /// S(q, q̇) with c = S q̇ and Ṁ − 2S skew-symmetric.
+    pub s: Vec<Vec<Expr>>,
+    /// c(q, q̇) [N·m | N].
+    pub c: Vec<Expr>,
+    /// g(q) [N·m | N].
+    pub g: Vec<Expr>,
+}
+
+fn qd(i: usize) -> Var {
+    Var::qd(i as u16 + 1)
+}
+fn q(i: usize) -> Var {
+    Var::q(i as u16 + 1)
+}
+
+/// Forward kinematics of the centres of mass, their velocities and the angular
+/// velocities.
+pub fn kinematics(chain: &SymChain) -> Vec<LinkKinematics> {
+    let mut x = SymFrame::identity();
+    let mut omega = zero3();
+    let mut out = Vec::new();
+    for (i, (j, b)) in chain.joints.iter().zip(&chain.bodies).enumerate() {
+        x = x.compose(&j.pre);
+        let z = mat_vec(&x.r, &j.axis);
+        let motion = match j.kind {
+            JointKind::Revolute => {
+                for k in 0..3 {
+                    if !z[k].is_zero() {
+                        omega[k] += &z[k] * &Expr::var(qd(i));
+                    }
+                }
+                // Revolute joints of both builders turn about the joint frame's z.
+                SymFrame::rot_z(
+                    Expr::cos(&[(i as u16 + 1, 1)]),
+                    Expr::sin(&[(i as u16 + 1, 1)]),
+                )
+            }
+            JointKind::Prismatic => {
+                let qi = Expr::var(q(i));
+                SymFrame::translation([&j.axis[0] * &qi, &j.axis[1] * &qi, &j.axis[2] * &qi])
+            }
+        };
+        x = x.compose(&motion).compose(&j.post);
+        let p_c = x.apply(&b.com);
+        let v_c = [p_c[0].dt(), p_c[1].dt(), p_c[2].dt()];
+        out.push(LinkKinematics {
+            p_c,
+            v_c,
+            omega: omega.clone(),
+            r: x.r.clone(),
+        });
+    }
+    out
+}
+
+/// The Lagrangian model: energies, M, Christoffel symbols, S, c and g.
+pub fn lagrange(chain: &SymChain) -> Model {
+    let links = kinematics(chain);
+    let n = chain.joints.len();
+    let half = Number::ratio(1, 2);
+    let mut kinetic = Vec::with_capacity(n);
+    let mut potential = Vec::with_capacity(n);
+    for (l, b) in links.iter().zip(&chain.bodies) {
+        let trans = (&b.mass * &dot(&l.v_c, &l.v_c)).scale(&half);
+        // ω in the body frame: R_iᵀ ω_i (planar: R_i turns about z, ω is along z).
+        let wb = if chain.planar {
+            l.omega.clone()
+        } else {
+            mat_t_vec(&l.r, &l.omega)
+        };
+        let rot = dot(&wb, &mat_vec(&b.inertia, &wb)).scale(&half);
+        kinetic.push(trans + rot);
+        potential.push(-(&b.mass * &dot(&chain.gravity, &l.p_c)));
+    }
+    let t = kinetic.iter().fold(Expr::zero(), |acc, x| acc + x);
+    let u = potential.iter().fold(Expr::zero(), |acc, x| acc + x);
+    let mut m = vec![vec![Expr::zero(); n]; n];
+    for i in 0..n {
+        let dti = t.diff(qd(i));
+        for j in i..n {
+            m[i][j] = dti.diff(qd(j));
+            m[j][i] = m[i][j].clone();
+        }
+    }
+    // ∂M_ij/∂q_k, once per unordered pair (i, j).
+    let mut dm = vec![vec![Vec::new(); n]; n];
+    for i in 0..n {
+        for j in i..n {
+            let d: Vec<Expr> = (0..n).map(|k| m[i][j].diff(q(k))).collect();
+            dm[j][i] = d.clone();
+            dm[i][j] = d;
+        }
+    }
+    let mut christoffel = vec![vec![vec![Expr::zero(); n]; n]; n];
+    for i in 0..n {
+        for j in 0..n {
+            for k in j..n {
+                let c = (&(&dm[i][j][k] + &dm[i][k][j]) - &dm[j][k][i]).scale(&half);
+                christoffel[i][k][j] = c.clone();
+                christoffel[i][j][k] = c;
+            }
+        }
+    }
+    let mut s = vec![vec![Expr::zero(); n]; n];
+    let mut c = vec![Expr::zero(); n];
+    for i in 0..n {
+        for j in 0..n {
+            for k in 0..n {
+                if !christoffel[i][j][k].is_zero() {
+                    s[i][j] += &christoffel[i][j][k] * &Expr::var(qd(k));
+                }
+            }
+            if !s[i][j].is_zero() {
+                c[i] += &s[i][j] * &Expr::var(qd(j));
+            }
+        }
+    }
+    let g = (0..n).map(|i| u.diff(q(i))).collect();
+    Model {
+        n,
+        links,
+        kinetic,
+        potential,
+        m,
+        christoffel,
+        s,
+        c,
+        g,
+    }
+}
+
+impl Model {
+    /// Ṁ − 2S is skew-symmetric, checked exactly: N = Ṁ − 2S, N + Nᵀ = 0.
+    pub fn skew_symmetric(&self) -> bool {
+        let n = self.n;
+        let two = Number::int(2);
+        let nm: Vec<Vec<Expr>> = (0..n)
+            .map(|i| {
+                (0..n)
+                    .map(|j| &self.m[i][j].dt() - &self.s[i][j].scale(&two))
+                    .collect()
+            })
+            .collect();
+        (0..n).all(|i| (i..n).all(|j| (&nm[i][j] + &nm[j][i]).is_zero()))
+    }
+
+    /// The Christoffel matrix C_i(q) with c_i = q̇ᵀ C_i q̇: `(C_i)_jk = c_ijk`.
+    pub fn christoffel_matrix(&self, i: usize) -> &Vec<Vec<Expr>> {
+        &self.christoffel[i]
+    }
+
+    /// M(q) q̈, entry by entry.
+    pub fn m_qdd(&self) -> Vec<Expr> {
+        (0..self.n)
+            .map(|i| {
+                (0..self.n).fold(Expr::zero(), |acc, j| {
+                    acc + &self.m[i][j] * &Expr::var(Var::qdd(j as u16 + 1))
+                })
+            })
+            .collect()
+    }
+
+    /// τ = M q̈ + c + g, entry by entry.
+    pub fn tau(&self) -> Vec<Expr> {
+        self.m_qdd()
+            .into_iter()
+            .zip(self.c.iter().zip(&self.g))
+            .map(|(a, (c, g))| a + c + g)
+            .collect()
+    }
+}

@@ -1,0 +1,762 @@
+//! `solver = "dynamic_model"`: the exact symbolic dynamic model of a planar or DH
+//! chain (kinetic and potential energy of each link, M(q), Christoffel symbols,
+//! c(q, q̇) = S(q, q̇) q̇ with Ṁ − 2S skew-symmetric, g(q)), its minimal linear
+//! parametrizations M q̈ = Y_M a_M, g = Y_g a_g, τ = Y a, and the open-loop equilibria
+//! g(q) = 0, numeric or in closed form.
+//!
+//! The symbols of the problem file stay symbols (a declared value is used only where a
+//! number is needed: the equilibria of a fully numeric model). Joint variables are
+//! `q1..qn`, velocities `qd1..qdn`, accelerations `qdd1..qddn`.
+//! See: Robotics 2, 4 Feb 2021, Ex. 1.
+
+#![allow(clippy::needless_range_loop)] // index loops over 3×3 inertia entries
+
+pub mod equilibria;
+pub mod lagrange;
+pub mod linear;
+
+use crate::error::InputError;
+use crate::model::JointKind;
+use crate::problem::robot::{self, LinkSpec, RobotSection};
+use crate::problem::{Env, MatOrDiag, Num, NumOrVec, Problem};
+use crate::report::{Cell, Expression, Report, Section, Table, Value};
+use crate::symbolic::{to_angle, to_expr, to_infix, to_latex, to_text, Angle, Expr, RatFun};
+use crate::symbolic::{Symbols, Var};
+use equilibria::{JointValue, Method, Mode};
+use lagrange::{DhSpec, Model, PlanarSpec, SymChain, M3, V3};
+use num_traits::Zero;
+use std::collections::{BTreeSet, HashMap};
+
+/// The largest chain the solver accepts (expressions grow quickly with n).
+pub const MAX_JOINTS: usize = 7;
+
+/// An expression in the report's three notations.
+pub fn expression(e: &Expr) -> Expression {
+    Expression {
+        text: to_text(e),
+        infix: to_infix(e),
+        latex: to_latex(e),
+    }
+}
+
+fn ratfun_expression(r: &RatFun) -> Expression {
+    Expression {
+        text: r.to_text(),
+        infix: r.to_infix(),
+        latex: r.to_latex(),
+    }
+}
+
+fn expr_vector(v: &[Expr]) -> Value {
+    Value::ExprVector(v.iter().map(expression).collect())
+}
+
+fn expr_matrix(m: &[Vec<Expr>]) -> Value {
+    Value::ExprMatrix(
+        m.iter()
+            .map(|r| r.iter().map(expression).collect())
+            .collect(),
+    )
+}
+
+/// Reads the problem's values as exact expressions.
+struct Conv<'p> {
+    problem: &'p Problem,
+    sy: Symbols,
+}
+
+impl Conv<'_> {
+    fn expr(&self, n: &Num, key: &str) -> Result<Expr, InputError> {
+        let ast = n
+            .ast()
+            .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?;
+        let e = to_expr(&ast, &self.sy).map_err(|m| {
+            self.problem.error(
+                key,
+                n.span.clone(),
+                format!("`{n}` has no exact symbolic form: {m}"),
+                Some("write it with + - * / ^, sqrt of numbers and cos/sin of constants".into()),
+            )
+        })?;
+        if e.vars().iter().any(|v| v.is_joint()) {
+            return Err(self.problem.error(
+                key,
+                n.span.clone(),
+                format!("`{n}` uses a joint variable"),
+                Some("robot data are constants; q1, qd1, qdd1 are the joint variables".into()),
+            ));
+        }
+        Ok(e)
+    }
+
+    fn opt(&self, n: &Option<Num>, key: &str) -> Result<Expr, InputError> {
+        n.as_ref().map_or(Ok(Expr::zero()), |n| self.expr(n, key))
+    }
+
+    fn angle(&self, n: &Option<Num>, key: &str) -> Result<Angle, InputError> {
+        let Some(n) = n else {
+            return Ok(Angle::pi_times(0, 1));
+        };
+        let ast = n
+            .ast()
+            .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?;
+        to_angle(&ast).map_err(|m| {
+            self.problem.error(
+                key,
+                n.span.clone(),
+                format!("`{n}` must be a constant angle for the symbolic model ({m})"),
+                Some("write a number or a multiple of pi, e.g. \"pi/2\"".into()),
+            )
+        })
+    }
+
+    fn vec(&self, v: &[Num], key: &str) -> Result<Vec<Expr>, InputError> {
+        v.iter()
+            .enumerate()
+            .map(|(i, n)| self.expr(n, &format!("{key}[{i}]")))
+            .collect()
+    }
+}
+
+fn joint_kind(l: &LinkSpec) -> JointKind {
+    match l.joint.get_ref().as_str() {
+        "P" | "p" | "prismatic" => JointKind::Prismatic,
+        _ => JointKind::Revolute,
+    }
+}
+
+/// The symbolic chain of a `[robot]` section (validated first by the numeric builder).
+pub fn sym_chain(problem: &Problem, r: &RobotSection) -> Result<SymChain, InputError> {
+    let env = Env::new(problem, &|_| 1.0)?;
+    robot::build(&env, r)?; // every key, sign and shape checked once, there
+    let declared: BTreeSet<String> = problem.symbols.iter().map(|s| s.name.clone()).collect();
+    let conv = Conv {
+        problem,
+        sy: Symbols {
+            params: Some(declared),
+            ..Default::default()
+        },
+    };
+    let links = r.links.get_ref();
+    let k = |i: usize, name: &str| format!("robot.links[{i}].{name}");
+    let gravity = conv.vec(r.gravity.get_ref(), "robot.gravity")?;
+    if r.kind.get_ref() == "planar" {
+        let mut specs = Vec::new();
+        for (i, l) in links.iter().enumerate() {
+            let l = l.get_ref();
+            let com = match &l.com {
+                None => [Expr::zero(), Expr::zero()],
+                Some(NumOrVec::One(n)) => [conv.expr(n, &k(i, "com"))?, Expr::zero()],
+                Some(NumOrVec::Many(v, _)) => {
+                    let v = conv.vec(v, &k(i, "com"))?;
+                    [v[0].clone(), v[1].clone()]
+                }
+            };
+            let inertia = match &l.inertia {
+                Some(MatOrDiag::Scalar(n)) => conv.expr(n, &k(i, "inertia"))?,
+                _ => Expr::zero(),
+            };
+            specs.push(PlanarSpec {
+                kind: joint_kind(l),
+                length: conv.opt(&l.length, &k(i, "length"))?,
+                angle: conv.angle(&l.angle, &k(i, "angle"))?,
+                mass: conv.opt(&l.mass, &k(i, "mass"))?,
+                com,
+                inertia,
+            });
+        }
+        Ok(lagrange::planar(
+            &specs,
+            [gravity[0].clone(), gravity[1].clone()],
+        ))
+    } else {
+        let modified = r
+            .convention
+            .as_ref()
+            .is_some_and(|c| c.get_ref() == "modified");
+        let mut specs = Vec::new();
+        for (i, l) in links.iter().enumerate() {
+            let l = l.get_ref();
+            let com: V3 = match &l.com {
+                Some(NumOrVec::Many(v, _)) => {
+                    let v = conv.vec(v, &k(i, "com"))?;
+                    [v[0].clone(), v[1].clone(), v[2].clone()]
+                }
+                _ => Default::default(),
+            };
+            let mut inertia: M3 = Default::default();
+            match &l.inertia {
+                None => {}
+                Some(MatOrDiag::Scalar(n)) => {
+                    let x = conv.expr(n, &k(i, "inertia"))?;
+                    for d in 0..3 {
+                        inertia[d][d] = x.clone();
+                    }
+                }
+                Some(MatOrDiag::Diagonal(v, _)) => {
+                    let v = conv.vec(v, &k(i, "inertia"))?;
+                    for d in 0..3 {
+                        inertia[d][d] = v[d].clone();
+                    }
+                }
+                Some(MatOrDiag::Full(rows, _)) => {
+                    for (a, row) in rows.iter().enumerate() {
+                        for (b, x) in row.iter().enumerate() {
+                            inertia[a][b] =
+                                conv.expr(x, &format!("{}[{a}][{b}]", k(i, "inertia")))?;
+                        }
+                    }
+                }
+            }
+            specs.push(DhSpec {
+                kind: joint_kind(l),
+                a: conv.opt(&l.a, &k(i, "a"))?,
+                alpha: conv.angle(&l.alpha, &k(i, "alpha"))?,
+                d: conv.opt(&l.d, &k(i, "d"))?,
+                theta: conv.angle(&l.theta, &k(i, "theta"))?,
+                mass: conv.opt(&l.mass, &k(i, "mass"))?,
+                com,
+                inertia,
+            });
+        }
+        Ok(lagrange::dh(
+            &specs,
+            modified,
+            [gravity[0].clone(), gravity[1].clone(), gravity[2].clone()],
+        ))
+    }
+}
+
+/// Symbols of the geometric keys and gravity: the default known symbols.
+fn geometric_symbols(r: &RobotSection) -> BTreeSet<String> {
+    let mut out = BTreeSet::new();
+    let mut add = |n: &Option<Num>| {
+        if let Some(ast) = n.as_ref().and_then(|n| n.ast().ok()) {
+            out.extend(ast.symbols());
+        }
+    };
+    for l in r.links.get_ref() {
+        let l = l.get_ref();
+        add(&l.length);
+        add(&l.a);
+        add(&l.d);
+    }
+    for n in r.gravity.get_ref() {
+        add(&Some(n.clone()));
+    }
+    out
+}
+
+/// Exact values of the symbols that have one (values may use other symbols).
+fn symbol_values(problem: &Problem) -> Result<HashMap<Var, Expr>, InputError> {
+    let declared: BTreeSet<String> = problem.symbols.iter().map(|s| s.name.clone()).collect();
+    let sy = Symbols {
+        params: Some(declared),
+        ..Default::default()
+    };
+    let mut raw: HashMap<Var, Expr> = HashMap::new();
+    for s in &problem.symbols {
+        if let Some(n) = &s.value {
+            let key = format!("symbols.{}.value", s.name);
+            let ast = n
+                .ast()
+                .map_err(|m| problem.error(&key, n.span.clone(), m, None))?;
+            let e = to_expr(&ast, &sy).map_err(|m| {
+                problem.error(
+                    &key,
+                    n.span.clone(),
+                    format!("no exact value: {m}"),
+                    Some("give the value as a number or an expression of numbers".into()),
+                )
+            })?;
+            raw.insert(Var::param(&s.name), e);
+        }
+    }
+    // Resolve values that use other symbols (Env::new already rejected cycles).
+    let mut out = raw.clone();
+    for _ in 0..raw.len() {
+        let snapshot = out.clone();
+        for e in out.values_mut() {
+            for v in e.vars() {
+                if let Some(by) = snapshot.get(&v) {
+                    *e = e.subst(v, by).expect("parameters are polynomial");
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Runs the solver.
+pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
+    problem.reject_unused(&["robot", "dynamic_model"])?;
+    let r = problem.require(&problem.doc.robot, "robot")?;
+    for s in &problem.symbols {
+        let as_joint = Symbols::default().var(&s.name).map(|v| v.is_joint());
+        if as_joint == Ok(true) {
+            return Err(problem
+                .error(
+                    &format!("symbols.{}", s.name),
+                    0..0,
+                    format!("`{}` is the name of a joint variable", s.name),
+                    Some("q1.., qd1.., qdd1.. are the joint positions, velocities and accelerations; rename the symbol".into()),
+                )
+                .into());
+        }
+    }
+    let n = r.links.get_ref().len();
+    if n > MAX_JOINTS {
+        return Err(problem
+            .error(
+                "robot.links",
+                r.links.span(),
+                format!("the symbolic model takes up to {MAX_JOINTS} joints, this robot has {n}"),
+                Some("split the chain or use a numeric solver".into()),
+            )
+            .into());
+    }
+    let opts = problem.doc.dynamic_model.as_ref();
+    let chain = sym_chain(problem, r)?;
+    let model = lagrange::lagrange(&chain);
+    let revolute: Vec<bool> = chain
+        .joints
+        .iter()
+        .map(|j| j.kind == JointKind::Revolute)
+        .collect();
+
+    // Known and dynamic symbols.
+    let declared: BTreeSet<String> = problem.symbols.iter().map(|s| s.name.clone()).collect();
+    let known: BTreeSet<String> = match opts.and_then(|o| o.known.as_ref()) {
+        Some(k) => {
+            let mut out = BTreeSet::new();
+            for name in k.get_ref() {
+                if !declared.contains(name.get_ref()) {
+                    return Err(problem
+                        .error(
+                            "dynamic_model.known",
+                            name.span(),
+                            format!("`{}` is not a declared symbol", name.get_ref()),
+                            Some(format!(
+                                "list symbols of [symbols] ({})",
+                                declared.iter().cloned().collect::<Vec<_>>().join(", ")
+                            )),
+                        )
+                        .into());
+                }
+                out.insert(name.get_ref().clone());
+            }
+            out
+        }
+        None => geometric_symbols(r),
+    };
+    let limits = read_limits(problem, opts, &revolute)?;
+
+    let mut report = Report::default();
+    report.sections.push(kinematics_section(&chain, &model));
+    report.sections.push(energy_section(&model));
+    let mut inertia = Section::new("inertia", "Inertia matrix");
+    inertia.push("M", "M(q)", expr_matrix(&model.m));
+    report.sections.push(inertia);
+    report.sections.push(coriolis_section(
+        &model,
+        opts.and_then(|o| o.christoffel).unwrap_or(true),
+    ));
+    let mut grav = Section::new("gravity", "Gravity vector g(q) = (∂U/∂q)ᵀ");
+    grav.push("g", "g(q)", expr_vector(&model.g));
+    report.sections.push(grav);
+
+    if opts.and_then(|o| o.parametrization).unwrap_or(true) {
+        report
+            .sections
+            .push(parametrization_section(&model, &known));
+    }
+    if opts.and_then(|o| o.equilibria).unwrap_or(true) {
+        let values = symbol_values(problem)?;
+        report
+            .sections
+            .push(equilibria_section(&model, &revolute, &limits, &values));
+    }
+    report.notes.push(format!(
+        "Exact symbolic derivation (Lagrange): every entry is in canonical form (sums of \
+         rational × monomial × cos/sin of joint-angle combinations); c124 = cos(q1 + q2 + q4), \
+         s12 = sin(q1 + q2); qd_i = q̇_i, qdd_i = q̈_i. Joints: {}.",
+        revolute
+            .iter()
+            .map(|r| if *r { 'R' } else { 'P' })
+            .collect::<String>()
+    ));
+    Ok(report)
+}
+
+fn read_limits(
+    problem: &Problem,
+    opts: Option<&crate::problem::DynamicModelSection>,
+    revolute: &[bool],
+) -> Result<Vec<Option<(f64, f64)>>, InputError> {
+    let mut out = vec![None; revolute.len()];
+    let Some(l) = opts.and_then(|o| o.limits.as_ref()) else {
+        return Ok(out);
+    };
+    let env = Env::new(problem, &|_| 1.0)?;
+    for (name, v) in l.get_ref() {
+        let key = format!("dynamic_model.limits.{name}");
+        let j = Symbols::default()
+            .var(name)
+            .ok()
+            .and_then(|v| v.joint_q())
+            .map(|j| j as usize)
+            .filter(|&j| j >= 1 && j <= revolute.len());
+        let Some(j) = j else {
+            return Err(problem.error(
+                &key,
+                l.span(),
+                format!("`{name}` is not a joint variable of this robot"),
+                Some(format!("use q1..q{}", revolute.len())),
+            ));
+        };
+        if revolute[j - 1] {
+            return Err(problem.error(
+                &key,
+                v.span(),
+                format!("joint {j} is revolute: angles are reported in (−π, π]"),
+                Some("give limits for prismatic joints only".into()),
+            ));
+        }
+        let x = env.vec(v, &key, Some(2))?;
+        if x[0] > x[1] {
+            return Err(problem.error(
+                &key,
+                v.span(),
+                format!("lower limit {} above upper limit {}", x[0], x[1]),
+                Some("write [lower, upper]".into()),
+            ));
+        }
+        out[j - 1] = Some((x[0], x[1]));
+    }
+    Ok(out)
+}
+
+fn kinematics_section(chain: &SymChain, model: &Model) -> Section {
+    let mut s = Section::new("kinematics", "Kinematics of the centres of mass");
+    let dims = if chain.planar { 2 } else { 3 };
+    for (i, l) in model.links.iter().enumerate() {
+        let i = i + 1;
+        s.push(
+            &format!("p_c{i}"),
+            &format!("p_c{i}(q)"),
+            expr_vector(&l.p_c[..dims]),
+        );
+        s.push(
+            &format!("v_c{i}"),
+            &format!("v_c{i}(q, q̇)"),
+            expr_vector(&l.v_c[..dims]),
+        );
+        if chain.planar {
+            s.push(
+                &format!("omega{i}"),
+                &format!("ω_{i}"),
+                Value::Expr(expression(&l.omega[2])),
+            );
+        } else {
+            s.push(
+                &format!("omega{i}"),
+                &format!("ω_{i}"),
+                expr_vector(&l.omega),
+            );
+        }
+    }
+    s
+}
+
+fn energy_section(model: &Model) -> Section {
+    let mut s = Section::new("energy", "Kinetic and potential energy");
+    for (i, t) in model.kinetic.iter().enumerate() {
+        s.push(
+            &format!("T{}", i + 1),
+            &format!("T_{}", i + 1),
+            Value::Expr(expression(t)),
+        )
+        .unit("J");
+    }
+    for (i, u) in model.potential.iter().enumerate() {
+        s.push(
+            &format!("U{}", i + 1),
+            &format!("U_{}", i + 1),
+            Value::Expr(expression(u)),
+        )
+        .unit("J");
+    }
+    let u = model.potential.iter().fold(Expr::zero(), |a, x| a + x);
+    s.push("U", "U(q)", Value::Expr(expression(&u))).unit("J");
+    s
+}
+
+fn coriolis_section(model: &Model, christoffel: bool) -> Section {
+    let mut s = Section::new(
+        "coriolis",
+        "Coriolis and centrifugal terms c(q, q̇) = S(q, q̇) q̇",
+    );
+    if christoffel {
+        for i in 0..model.n {
+            s.push(
+                &format!("C{}", i + 1),
+                &format!("C_{}(q)  (c_{} = q̇ᵀ C_{} q̇)", i + 1, i + 1, i + 1),
+                expr_matrix(model.christoffel_matrix(i)),
+            );
+        }
+    }
+    s.push("c", "c(q, q̇)", expr_vector(&model.c));
+    s.push("S", "S(q, q̇)", expr_matrix(&model.s));
+    s.push(
+        "skew",
+        "Ṁ − 2S skew-symmetric (exact)",
+        Value::Bool(model.skew_symmetric()),
+    );
+    s
+}
+
+fn parametrization_section(model: &Model, known: &BTreeSet<String>) -> Section {
+    let known_vars: Vec<Var> = known.iter().map(|k| Var::param(k)).collect();
+    let is_dynamic =
+        |v: Var| matches!(v.kind(), crate::symbolic::VarKind::Param(ref s) if !known.contains(s));
+    let split = linear::Split {
+        is_dynamic: &is_dynamic,
+        known: &known_vars,
+    };
+    let mut s = Section::new("parametrization", "Linear parametrization");
+    let known_text = if known.is_empty() {
+        "none".to_string()
+    } else {
+        known.iter().cloned().collect::<Vec<_>>().join(", ")
+    };
+    let mut over_q = false;
+    for (suffix, label, what, entries) in [
+        ("M", "M(q) q̈ = Y_M(q, q̈) a_M", "M q̈", model.m_qdd()),
+        ("g", "g(q) = Y_g(q) a_g", "g", model.g.clone()),
+        ("", "τ = Y(q, q̇, q̈) a", "τ", model.tau()),
+    ] {
+        let p = linear::parametrize(&entries, &split);
+        let (a, y, cnt, ver) = if suffix.is_empty() {
+            (
+                "a".to_string(),
+                "Y".to_string(),
+                "p".to_string(),
+                "verified".to_string(),
+            )
+        } else {
+            (
+                format!("a_{suffix}"),
+                format!("Y_{suffix}"),
+                format!("p_{suffix}"),
+                format!("verified_{suffix}"),
+            )
+        };
+        s.push(
+            &cnt,
+            &format!("number of coefficients of {what}"),
+            Value::Int(p.coefficients.len() as i64),
+        );
+        s.push(&a, &a, expr_vector(&p.coefficients));
+        s.push(&y, &format!("{y}  ({label})"), expr_matrix(&p.y));
+        if p.rest.iter().any(|e| !e.is_zero()) {
+            s.push(
+                &format!(
+                    "rest{}",
+                    if suffix.is_empty() {
+                        String::new()
+                    } else {
+                        format!("_{suffix}")
+                    }
+                ),
+                &format!("part of {what} without dynamic parameters"),
+                expr_vector(&p.rest),
+            );
+        }
+        s.push(
+            &ver,
+            &format!("{what} = {y} {a} verified exactly"),
+            Value::Bool(p.verified),
+        );
+        over_q |= !p.over_known;
+    }
+    s.notes.push(format!(
+        "Known symbols (in Y): {known_text}; every other symbol is a dynamic parameter. \
+         Each coefficient vector is a minimal basis: independent (checked exactly at a \
+         rational point of the known symbols) and spanning (Y a equals the model exactly)."
+    ));
+    if over_q {
+        s.notes.push(
+            "Some coefficient of a known symbol is not a polynomial: there the known symbols \
+             were kept in Y and the basis is minimal over the rationals."
+                .into(),
+        );
+    }
+    s
+}
+
+fn equilibria_section(
+    model: &Model,
+    revolute: &[bool],
+    limits: &[Option<(f64, f64)>],
+    values: &HashMap<Var, Expr>,
+) -> Section {
+    let mut s = Section::new("equilibria", "Open-loop equilibria g(q) = 0");
+    let params: BTreeSet<Var> = model
+        .g
+        .iter()
+        .flat_map(|e| e.vars())
+        .filter(|v| !v.is_joint())
+        .collect();
+    let numeric = params.iter().all(|v| values.contains_key(v));
+    let g: Vec<Expr> = if numeric {
+        model
+            .g
+            .iter()
+            .map(|e| {
+                params.iter().fold(e.clone(), |acc, v| {
+                    acc.subst(*v, &values[v])
+                        .expect("parameters are polynomial")
+                })
+            })
+            .collect()
+    } else {
+        model.g.clone()
+    };
+    let joints = equilibria::Joints { revolute, limits };
+    let mode = if numeric { Mode::Numeric } else { Mode::Exact };
+    let e = equilibria::solve(&g, &joints, mode);
+    let method = match &e.method {
+        Method::Triangular => "triangular elimination (complete)".to_string(),
+        Method::Multistart(k) => format!(
+            "multistart Newton from {k} starts (no triangular form; isolated solutions may be missed)"
+        ),
+        Method::NoClosedForm => {
+            "no closed form: the equations do not triangularize with symbolic parameters \
+             (give the symbols values for a numeric solution)"
+                .to_string()
+        }
+    };
+    s.push("method", "method", Value::Text(method));
+    s.push(
+        "identically_zero",
+        "g(q) ≡ 0",
+        Value::Bool(e.identically_zero),
+    );
+    s.push(
+        "continuum",
+        "continuum of equilibria",
+        Value::Bool(e.continuum),
+    );
+    if e.method != Method::NoClosedForm && !e.identically_zero {
+        s.push(
+            "count",
+            "number of equilibria",
+            Value::Int(e.solutions.len() as i64),
+        );
+        let has_free = e.solutions.iter().flatten().any(|v| *v == JointValue::Free);
+        if numeric && !has_free {
+            s.push(
+                "q_e",
+                "q_e (one row per equilibrium)",
+                Value::Matrix(
+                    e.solutions
+                        .iter()
+                        .map(|r| r.iter().map(JointValue::to_f64).collect())
+                        .collect(),
+                ),
+            );
+        } else if !numeric && !has_free {
+            s.push(
+                "q_e",
+                "q_e (one row per equilibrium)",
+                Value::ExprMatrix(
+                    e.solutions
+                        .iter()
+                        .map(|r| r.iter().map(joint_expression).collect())
+                        .collect(),
+                ),
+            );
+        }
+        let mut t = Table {
+            id: "solutions".into(),
+            title: "Equilibria".into(),
+            columns: std::iter::once("#".to_string())
+                .chain((1..=model.n).map(|j| format!("q{j}")))
+                .collect(),
+            rows: Vec::new(),
+        };
+        for (k, r) in e.solutions.iter().enumerate() {
+            let mut row = vec![Cell::Text((k + 1).to_string())];
+            for v in r {
+                row.push(match v {
+                    JointValue::Float(x) => Cell::Num(*x),
+                    JointValue::Angle(a) if !a.rest.is_zero() => Cell::Num(a.to_f64()),
+                    JointValue::Length(_) if numeric => Cell::Num(v.to_f64()),
+                    JointValue::Free => Cell::Text("any".into()),
+                    other => Cell::Text(joint_expression(other).text),
+                });
+            }
+            t.rows.push(row);
+        }
+        s.tables.push(t);
+    }
+    if !e.steps.is_empty() {
+        let mut t = Table {
+            id: "steps".into(),
+            title: "Triangular elimination (each step after substituting the previous ones)".into(),
+            columns: vec!["equation".into(), "solved for".into(), "values".into()],
+            rows: Vec::new(),
+        };
+        for st in &e.steps {
+            t.rows.push(vec![
+                Cell::Text(st.equation.clone()),
+                Cell::Text(st.unknown.clone()),
+                Cell::Text(st.values.join(", ")),
+            ]);
+        }
+        s.tables.push(t);
+    }
+    if let Some(r) = e.residual {
+        s.push(
+            "residual",
+            "max |g_i(q_e)| / Σ|coefficients of g_i|",
+            Value::Scalar(r),
+        );
+    }
+    if numeric {
+        s.notes
+            .push("Numeric parameters: the declared symbol values are substituted in g(q).".into());
+    }
+    if !e.assumptions.is_empty() {
+        s.notes
+            .push(format!("Assumed non-zero: {}.", e.assumptions.join("; ")));
+    }
+    if e.identically_zero {
+        s.notes
+            .push("g(q) ≡ 0: every configuration is an equilibrium.".into());
+    } else if e.continuum {
+        s.notes.push("Some equilibria are not isolated (a joint is free, or the Jacobian of g is singular there).".into());
+    }
+    s
+}
+
+fn joint_expression(v: &JointValue) -> Expression {
+    match v {
+        JointValue::Angle(a) => Expression {
+            text: equilibria::angle_text(a),
+            infix: equilibria::angle_infix(a),
+            latex: equilibria::angle_latex(a),
+        },
+        JointValue::Length(r) => ratfun_expression(r),
+        JointValue::Float(x) => Expression {
+            text: format!("{x}"),
+            infix: format!("{x:?}"),
+            latex: format!("{x}"),
+        },
+        JointValue::Free => Expression {
+            text: "any".into(),
+            infix: "nan".into(),
+            latex: "\\text{any}".into(),
+        },
+    }
+}
