@@ -360,13 +360,25 @@ fn unknown_joints(e: &Expr) -> BTreeSet<u16> {
         .collect::<BTreeSet<_>>()
 }
 
-/// Rounds coefficients to f64 and drops the ones below `1e-10 · scale` (numeric mode).
+/// Drops coefficients below `1e-10 · scale` and rounds long ones to f64 (numeric mode).
 fn clean(e: &Expr, scale: f64) -> Expr {
+    let small = |c: &Number| {
+        c.parts()
+            .iter()
+            .all(|(_, q)| q.numer().bits() <= 64 && q.denom().bits() <= 64)
+    };
     let mut out = Expr::zero();
     for ((m, h), c) in e.terms() {
         let x = c.to_f64();
         if x.abs() > 1e-10 * scale {
-            out += Expr::term(Number::from_f64(x).expect("finite"), m.clone(), h.clone());
+            // Short exact values stay exact (4/35, √2/2); long ones from inexact roots
+            // are rounded so that coefficients do not grow.
+            let c = if small(c) {
+                c.clone()
+            } else {
+                Number::from_f64(x).expect("finite")
+            };
+            out += Expr::term(c, m.clone(), h.clone());
         }
     }
     out
@@ -989,7 +1001,7 @@ pub fn trig_roots(a: &[f64], b: &[f64]) -> Vec<f64> {
 
 /// Dense multistart Newton (Levenberg–Marquardt steps) on g(q) = 0, with dedupe.
 /// Returns the solutions, the number of starts, and whether a solution is singular.
-fn multistart(g: &[Expr], joints: &Joints) -> (Vec<Vec<f64>>, usize, bool) {
+pub fn multistart(g: &[Expr], joints: &Joints) -> (Vec<Vec<f64>>, usize, bool) {
     let n = g.len();
     let vars: Vec<Var> = (1..=n as u16).map(Var::q).collect();
     let f: Vec<_> = g
