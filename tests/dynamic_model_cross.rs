@@ -418,3 +418,72 @@ fn rrpr_json_expressions_match_pinocchio() {
         }
     }
 }
+
+/// In-process timings of the derivation, the whole solver and the rendering.
+/// Run with `cargo test --release --test dynamic_model_cross -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn timing() {
+    use std::time::Instant;
+    for file in [
+        "problems/feb2021_ex1.toml",
+        "bench/planar2r.toml",
+        "bench/planar3r.toml",
+        "bench/planar4r.toml",
+        "bench/planar5r.toml",
+        "bench/planar6r.toml",
+        "bench/planar6r_full.toml",
+    ] {
+        let text = std::fs::read_to_string(file).unwrap();
+        let problem = parse_str(file, &text).unwrap();
+        let reps = 10;
+        let t0 = Instant::now();
+        for _ in 0..reps {
+            let chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap()).unwrap();
+            std::hint::black_box(lagrange::lagrange(&chain));
+        }
+        let t_model = t0.elapsed().as_secs_f64() / reps as f64;
+        let chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap()).unwrap();
+        let model = lagrange::lagrange(&chain);
+        let ts = Instant::now();
+        assert!(model.skew_symmetric());
+        let t_skew = ts.elapsed().as_secs_f64();
+        let tp = Instant::now();
+        let mut all: Vec<&Expr> = model.m.iter().flatten().collect();
+        all.extend(model.c.iter());
+        all.extend(model.s.iter().flatten());
+        all.extend(model.christoffel.iter().flatten().flatten());
+        all.extend(model.kinetic.iter());
+        let mut chars = 0;
+        for e in &all {
+            chars += solve::solvers::dynamic_model::expression(e).text.len();
+        }
+        let t_print = tp.elapsed().as_secs_f64();
+        println!(
+            "  skew check {:.2} ms; printing {} expressions ({chars} chars, 3 notations) {:.2} ms",
+            t_skew * 1e3,
+            all.len(),
+            t_print * 1e3
+        );
+        let t1 = Instant::now();
+        let mut report = None;
+        for _ in 0..reps {
+            report = Some(solve::solvers::solve(&problem).unwrap());
+        }
+        let t_solve = t1.elapsed().as_secs_f64() / reps as f64;
+        let t2 = Instant::now();
+        let r = report.unwrap();
+        let opts = solve::report::RenderOptions::default();
+        let mut bytes = 0;
+        for _ in 0..reps {
+            bytes = solve::report::table::render(&r, &opts).len();
+        }
+        let t_render = t2.elapsed().as_secs_f64() / reps as f64;
+        println!(
+            "{file}: M, c, g {:.2} ms; whole solver {:.2} ms; table rendering {:.2} ms ({bytes} bytes)",
+            t_model * 1e3,
+            t_solve * 1e3,
+            t_render * 1e3
+        );
+    }
+}

@@ -112,6 +112,15 @@ impl Var {
         self.0 >> TAG_SHIFT != TAG_NAMED
     }
 
+    /// `true` for a declared symbol (a parameter), without copying its name.
+    pub fn is_param(self) -> bool {
+        self.0 >> TAG_SHIFT == TAG_NAMED
+            && matches!(
+                interner().read().unwrap().names[(self.0 & ((1 << TAG_SHIFT) - 1)) as usize],
+                VarKind::Param(_)
+            )
+    }
+
     /// What the variable stands for.
     pub fn kind(self) -> VarKind {
         let i = (self.0 & ((1 << TAG_SHIFT) - 1)) as u16;

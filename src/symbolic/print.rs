@@ -49,7 +49,7 @@ pub fn to_latex(e: &Expr) -> String {
 /// Plain infix that [`crate::problem::expr::parse`] and SymPy read back.
 pub fn to_infix(e: &Expr) -> String {
     let mut terms: Vec<_> = e.terms().collect();
-    terms.sort_by(|a, b| term_order(a.0, b.0));
+    terms.sort_by_cached_key(|t| term_key(t.0));
     let mut out = String::new();
     for (i, ((m, h), c)) in terms.into_iter().enumerate() {
         let (neg, c) = split_sign(c);
@@ -125,20 +125,24 @@ fn display_key(m: &Monomial) -> Vec<(VarKind, u32)> {
     f
 }
 
+/// The sort key of a term's display order (see [`term_order`]); sorting by cached
+/// keys avoids rebuilding them (and looking up variable names) at every comparison.
+pub(crate) type TermKey = (bool, Option<Freq>, u8, Vec<(VarKind, u32)>);
+
+/// The display sort key of a term.
+pub(crate) fn term_key(k: &Key) -> TermKey {
+    let (rank, freq) = match &k.1 {
+        Harmonic::One => (0, None),
+        Harmonic::Cos(f) => (1, Some(f.clone())),
+        Harmonic::Sin(f) => (2, Some(f.clone())),
+    };
+    (rank > 0, freq, rank, display_key(&k.0))
+}
+
 /// Display order of terms: constant harmonic first, then by frequency (cos before
 /// sin), then by monomial (variables compared by kind and name).
 pub(crate) fn term_order(a: &Key, b: &Key) -> Ordering {
-    let rank = |h: &Harmonic| match h {
-        Harmonic::One => (0, None),
-        Harmonic::Cos(k) => (1, Some(k.clone())),
-        Harmonic::Sin(k) => (2, Some(k.clone())),
-    };
-    let (ra, rb) = (rank(&a.1), rank(&b.1));
-    (ra.0 > 0)
-        .cmp(&(rb.0 > 0))
-        .then_with(|| ra.1.cmp(&rb.1))
-        .then_with(|| ra.0.cmp(&rb.0))
-        .then_with(|| display_key(&a.0).cmp(&display_key(&b.0)))
+    term_key(a).cmp(&term_key(b))
 }
 
 // --- styles ---
@@ -394,7 +398,7 @@ fn monomial_factors(st: &dyn Style, m: &Monomial) -> Vec<String> {
 /// Plain sum, one term at a time, in display order: `(negative?, text)` per term.
 fn flat_terms(st: &dyn Style, e: &Expr) -> Vec<(bool, String)> {
     let mut terms: Vec<_> = e.terms().collect();
-    terms.sort_by(|a, b| term_order(a.0, b.0));
+    terms.sort_by_cached_key(|t| term_key(t.0));
     terms
         .into_iter()
         .map(|((m, h), c)| {
@@ -443,9 +447,9 @@ fn rational_content(e: &Expr) -> BigRational {
 }
 
 fn grouped(e: &Expr, st: &dyn Style) -> String {
-    let mut groups = e.split(|v| matches!(v.kind(), VarKind::Param(_)));
+    let mut groups = e.split(Var::is_param);
     let key = |o: &Expr| o.terms().next().map(|(k, _)| k.clone()).unwrap();
-    groups.sort_by(|a, b| term_order(&key(&a.0), &key(&b.0)));
+    groups.sort_by_cached_key(|g| term_key(&key(&g.0)));
     let mut out = Vec::new();
     for (outer, inner) in groups {
         let (m, h) = key(&outer);
@@ -468,7 +472,7 @@ fn grouped(e: &Expr, st: &dyn Style) -> String {
         let content = rational_content(&inner);
         let rest = inner.div_monomial(&g).expect("content divides");
         let mut rest_terms: Vec<_> = rest.terms().collect();
-        rest_terms.sort_by(|a, b| term_order(a.0, b.0));
+        rest_terms.sort_by_cached_key(|t| term_key(t.0));
         let neg = rest_terms[0].1.leading_sign() < 0;
         let mut scale = content.recip();
         if neg {

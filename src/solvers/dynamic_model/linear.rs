@@ -17,7 +17,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::symbolic::ratfun::exact_div;
-use crate::symbolic::{Expr, Monomial, Number, Var, VarKind};
+use crate::symbolic::{Expr, Monomial, Number, Var};
 use std::collections::{BTreeMap, HashMap};
 
 /// The result of [`parametrize`].
@@ -44,7 +44,7 @@ pub struct Split<'a> {
 }
 
 fn is_param(v: Var) -> bool {
-    matches!(v.kind(), VarKind::Param(_))
+    v.is_param()
 }
 
 /// A candidate: entry i, the q-part `outer`, the parameter polynomial `inner`.
@@ -63,7 +63,7 @@ fn normalize(p: &Expr, split: &Split) -> (Expr, bool) {
     let b = p.div_monomial(&known_part).expect("content divides");
     // Rational content and sign from the first term in display order.
     let mut terms: Vec<_> = b.terms().collect();
-    terms.sort_by(|a, b| crate::symbolic::print::term_order(a.0, b.0));
+    terms.sort_by_cached_key(|t| crate::symbolic::print::term_key(t.0));
     let lead = terms[0].1.clone();
     let b = b.scale(&lead.inv().expect("non-zero"));
     let groups = b

@@ -517,8 +517,7 @@ fn coriolis_section(model: &Model, christoffel: bool) -> Section {
 
 fn parametrization_section(model: &Model, known: &BTreeSet<String>) -> Section {
     let known_vars: Vec<Var> = known.iter().map(|k| Var::param(k)).collect();
-    let is_dynamic =
-        |v: Var| matches!(v.kind(), crate::symbolic::VarKind::Param(ref s) if !known.contains(s));
+    let is_dynamic = |v: Var| v.is_param() && !known_vars.contains(&v);
     let split = linear::Split {
         is_dynamic: &is_dynamic,
         known: &known_vars,

@@ -1,0 +1,201 @@
+//! `solver = "dynamic_model"` as it is used: the RRPR exercise in every format, and one
+//! test per class of bad input (exit 2, file, key, position, hint).
+
+use assert_cmd::Command;
+use predicates::prelude::*;
+use std::path::PathBuf;
+
+fn solve() -> Command {
+    Command::cargo_bin("solve").expect("the binary is built")
+}
+
+fn scratch(name: &str, text: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("dynamic_model_cli");
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const EX1: &str = include_str!("../problems/feb2021_ex1.toml");
+
+// See: Robotics 2, 4 Feb 2021, Ex. 1 (corrected model in seeds/README.md).
+#[test]
+fn rrpr_prints_the_model_parametrization_and_equilibria() {
+    solve()
+        .arg("problems/feb2021_ex1.toml")
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("[3,3] = m3 + m4"))
+        .stdout(predicate::str::contains("[2,3] = -dc4 m4 s4"))
+        .stdout(predicate::str::contains("[4] = dc4 g0 m4 c124"))
+        .stdout(predicate::str::contains("[3] = g0 (m3 + m4) s12"))
+        .stdout(predicate::str::contains(
+            "number of coefficients of M q̈ = 6",
+        ))
+        .stdout(predicate::str::contains("number of coefficients of g = 4"))
+        .stdout(predicate::str::contains("number of coefficients of τ = 7"))
+        .stdout(predicate::str::contains(
+            "M q̈ = Y_M a_M verified exactly = yes",
+        ))
+        .stdout(predicate::str::contains(
+            "Ṁ − 2S skew-symmetric (exact) = yes",
+        ))
+        .stdout(predicate::str::contains("number of equilibria = 8"))
+        .stdout(predicate::str::contains("(dc3 m3)/(m3 + m4)"))
+        .stdout(predicate::str::contains("q1 + q2"));
+}
+
+#[test]
+fn check_accepts_the_official_basis_by_span() {
+    solve()
+        .args(["--check", "problems/feb2021_ex1.toml"])
+        .assert()
+        .success()
+        .stdout(predicate::str::contains(
+            "same span over Q(a1, g0) (dimension 6",
+        ));
+    // A basis with a different span fails.
+    let wrong = EX1.replace("\"I4 + m4*dc4^2\",\n] }", "\"I4\",\n] }");
+    assert_ne!(wrong, EX1);
+    let p = scratch("wrong_basis.toml", &wrong);
+    solve()
+        .arg("--check")
+        .arg(&p)
+        .assert()
+        .code(1)
+        .stdout(predicate::str::contains("spans differ"));
+}
+
+#[test]
+fn latex_and_json_carry_the_same_expressions() {
+    solve()
+        .args(["problems/feb2021_ex1.toml", "--format", "latex"])
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("c_{124}"))
+        .stdout(predicate::str::contains("d_{c4}"))
+        .stdout(predicate::str::contains("\\frac{\\pi}{2}"));
+    let out = solve()
+        .args(["problems/feb2021_ex1.toml", "--format", "json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let g = doc["sections"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["id"] == "gravity")
+        .unwrap()["items"][0]["value"]
+        .clone();
+    assert_eq!(g[3]["text"], "dc4 g0 m4 c124");
+    assert_eq!(g[3]["infix"], "dc4*g0*m4*cos(q1 + q2 + q4)");
+    assert_eq!(g[3]["latex"], "d_{c4} g_{0} m_{4} c_{124}");
+}
+
+#[test]
+fn numeric_variant_lists_eight_equilibria() {
+    solve()
+        .args(["--check", "problems/feb2021_ex1_numeric.toml"])
+        .assert()
+        .success();
+    solve()
+        .arg("problems/feb2021_ex1_numeric.toml")
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("number of equilibria = 8"))
+        .stdout(predicate::str::contains("4/35"));
+}
+
+#[test]
+fn zero_gravity_is_reported_as_a_continuum() {
+    let text = EX1.replace("gravity = [0, \"-g0\"]", "gravity = [0, 0]");
+    let p = scratch("horizontal.toml", text.split("[expect").next().unwrap());
+    solve()
+        .arg(&p)
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("g(q) ≡ 0 = yes"))
+        .stdout(predicate::str::contains(
+            "every configuration is an equilibrium",
+        ));
+}
+
+fn bad(name: &str, from: &str, to: &str) -> PathBuf {
+    let base = EX1.split("\n# See:").next().unwrap();
+    let text = base.replacen(from, to, 1);
+    assert_ne!(text, base, "the replacement applies");
+    scratch(name, &text)
+}
+
+#[test]
+fn an_unknown_known_symbol_is_named() {
+    let p = bad(
+        "known.toml",
+        "known = [\"a1\", \"g0\"]",
+        "known = [\"a1\", \"g9\"]",
+    );
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("`dynamic_model.known`"))
+        .stderr(predicate::str::contains("`g9` is not a declared symbol"))
+        .stderr(predicate::str::contains("hint:"));
+}
+
+#[test]
+fn a_symbolic_angle_is_rejected_with_its_key() {
+    let p = bad(
+        "angle.toml",
+        "{ joint = \"R\", length = 0, mass = \"m2\"",
+        "{ joint = \"R\", length = 0, angle = \"a1\", mass = \"m2\"",
+    );
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("robot.links[1].angle"))
+        .stderr(predicate::str::contains("must be a constant angle"));
+}
+
+#[test]
+fn limits_of_a_revolute_joint_are_rejected() {
+    let p = bad(
+        "limits.toml",
+        "known = [\"a1\", \"g0\"]",
+        "known = [\"a1\", \"g0\"]\nlimits = { q1 = [0, 1] }",
+    );
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dynamic_model.limits.q1"))
+        .stderr(predicate::str::contains("revolute"));
+}
+
+#[test]
+fn a_symbol_named_like_a_joint_variable_is_rejected() {
+    let p = bad(
+        "qname.toml",
+        "a1 = \"length",
+        "q1 = \"oops\"\na1 = \"length",
+    );
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("`symbols.q1`"))
+        .stderr(predicate::str::contains("joint variable"));
+}
+
+#[test]
+fn an_unknown_key_in_the_section_is_rejected() {
+    let p = bad("key.toml", "known = [", "knwon = [");
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("knwon"));
+}
