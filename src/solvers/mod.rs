@@ -6,6 +6,7 @@
 //! at an independent point. Symbolic solvers carry the symbols exactly themselves.
 
 pub mod cooperative;
+pub mod dynamic_model;
 pub mod redundancy;
 pub mod simulation;
 pub mod time_scaling;
@@ -53,6 +54,11 @@ pub const SOLVERS: &[Solver] = &[
         summary:
             "minimum-time transport of a payload by Cartesian robots with minimum internal forces",
         mode: Mode::Numeric(cooperative::solve),
+    },
+    Solver {
+        name: "dynamic_model",
+        summary: "exact symbolic M(q), c(q, q̇), g(q), linear parametrization, equilibria",
+        mode: Mode::Symbolic(dynamic_model::solve),
     },
 ];
 
