@@ -7,6 +7,7 @@
 //! probe value when the solver derives parametric factors).
 
 pub mod expr;
+pub mod linear;
 pub mod robot;
 pub mod value;
 
@@ -36,6 +37,13 @@ pub struct ProblemFile {
     pub configuration: Option<ConfigurationSection>,
     pub task: Option<TaskSection>,
     pub objective: Option<ObjectiveSection>,
+    /// `[system]`: bodies, springs, dampers, forces and sensors of a linear mechanical
+    /// system (`linear_system` solver).
+    pub system: Option<linear::SystemSection>,
+    /// `[[control]]`: one control law per actuator (`linear_system` solver).
+    pub control: Option<Vec<linear::ControlDecl>>,
+    /// `[analysis]`: numeric instance, alternatives and simulation (`linear_system`).
+    pub analysis: Option<linear::AnalysisSection>,
     /// Expected results, checked by `--check` (free-form: keys are report paths).
     pub expect: Option<toml::Table>,
 }
@@ -45,10 +53,12 @@ pub struct ProblemFile {
 pub enum SymbolDecl {
     /// Only a description: the symbol stays free (results become parametric in it).
     Description(String),
-    /// A description and, optionally, a numeric value.
+    /// A description and, optionally, a numeric value and a sign (`positive = true`:
+    /// the symbol is known to be > 0, which symbolic solvers use to decide signs).
     Full {
         description: Option<String>,
         value: Option<Num>,
+        positive: Option<bool>,
     },
 }
 
@@ -58,7 +68,9 @@ impl<'de> Deserialize<'de> for SymbolDecl {
         impl<'de> serde::de::Visitor<'de> for V {
             type Value = SymbolDecl;
             fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str("a description string, or { description = \"...\", value = ... }")
+                f.write_str(
+                    "a description string, or { description = \"...\", value = ..., positive = true }",
+                )
             }
             fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<SymbolDecl, E> {
                 Ok(SymbolDecl::Description(v.to_string()))
@@ -67,20 +79,25 @@ impl<'de> Deserialize<'de> for SymbolDecl {
                 self,
                 mut m: A,
             ) -> Result<SymbolDecl, A::Error> {
-                let (mut description, mut value) = (None, None);
+                let (mut description, mut value, mut positive) = (None, None, None);
                 while let Some(k) = m.next_key::<String>()? {
                     match k.as_str() {
                         "description" => description = Some(m.next_value::<String>()?),
                         "value" => value = Some(m.next_value::<Num>()?),
+                        "positive" => positive = Some(m.next_value::<bool>()?),
                         other => {
                             return Err(serde::de::Error::unknown_field(
                                 other,
-                                &["description", "value"],
+                                &["description", "value", "positive"],
                             ))
                         }
                     }
                 }
-                Ok(SymbolDecl::Full { description, value })
+                Ok(SymbolDecl::Full {
+                    description,
+                    value,
+                    positive,
+                })
             }
         }
         d.deserialize_any(V)
@@ -99,6 +116,16 @@ impl SymbolDecl {
             SymbolDecl::Description(d) => Some(d),
             SymbolDecl::Full { description, .. } => description.as_deref(),
         }
+    }
+    /// Whether the symbol is declared positive.
+    pub fn positive(&self) -> bool {
+        matches!(
+            self,
+            SymbolDecl::Full {
+                positive: Some(true),
+                ..
+            }
+        )
     }
 }
 
@@ -151,6 +178,8 @@ pub struct Symbol {
     pub description: Option<String>,
     /// The value the file gives it; `None` keeps it free.
     pub value: Option<Num>,
+    /// Declared `positive = true`.
+    pub positive: bool,
 }
 
 /// A read, syntactically valid problem file.
@@ -212,6 +241,7 @@ pub fn parse_str(file: &str, text: &str) -> Result<Problem, InputError> {
             name: name.clone(),
             description: decl.description().map(str::to_string),
             value: decl.value().cloned(),
+            positive: decl.positive(),
         });
     }
     Ok(Problem {
@@ -317,6 +347,9 @@ impl Problem {
             ("configuration", d.configuration.is_some()),
             ("task", d.task.is_some()),
             ("objective", d.objective.is_some()),
+            ("system", d.system.is_some()),
+            ("control", d.control.is_some()),
+            ("analysis", d.analysis.is_some()),
         ];
         for (name, here) in present {
             if here && !used.contains(&name) {
@@ -387,6 +420,19 @@ impl<'p> Env<'p> {
                 ));
             }
             pending = rest;
+        }
+        for s in &problem.symbols {
+            if let (true, Some(num)) = (s.positive, &s.value) {
+                let v = env.values[&s.name];
+                if v <= 0.0 {
+                    return Err(problem.error(
+                        &format!("symbols.{}.value", s.name),
+                        num.span.clone(),
+                        format!("`{}` is declared positive but its value is {v}", s.name),
+                        Some("give a positive value or remove `positive = true`".into()),
+                    ));
+                }
+            }
         }
         Ok(env)
     }

@@ -5,6 +5,7 @@
 //! values and derives each result's parametric factor (`m·l²`), verifying homogeneity
 //! at an independent point. Symbolic solvers carry the symbols exactly themselves.
 
+pub mod linear_system;
 pub mod redundancy;
 
 use crate::error::InputError;
@@ -28,11 +29,18 @@ pub struct Solver {
 }
 
 /// Every solver, by name.
-pub const SOLVERS: &[Solver] = &[Solver {
-    name: "redundancy",
-    summary: "redundancy resolution for a task of a redundant robot",
-    mode: Mode::Numeric(redundancy::solve),
-}];
+pub const SOLVERS: &[Solver] = &[
+    Solver {
+        name: "redundancy",
+        summary: "redundancy resolution for a task of a redundant robot",
+        mode: Mode::Numeric(redundancy::solve),
+    },
+    Solver {
+        name: "linear_system",
+        summary: "linear mechanical systems under feedback: equilibria, Lyapunov, Routh, transfer functions",
+        mode: Mode::Symbolic(linear_system::solve),
+    },
+];
 
 /// The probe value each free symbol takes, in turn, to reveal its exponent.
 const PROBE: f64 = 1.37;

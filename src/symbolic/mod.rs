@@ -7,7 +7,10 @@
 //! - [`convert`]: from the project's one expression grammar ([`crate::problem::expr`]);
 //! - [`print`](mod@print): course text notation, LaTeX and re-parseable infix;
 //! - [`eval`]: exact substitution/evaluation and compiled fast f64 evaluation;
-//! - [`ratfun`]: quotients of expressions.
+//! - [`ratfun`]: quotients of expressions;
+//! - [`linalg`]: determinants and Cramer solves of small polynomial matrices;
+//! - [`sign`]: signs under declared positive symbols, simplified inequalities;
+//! - [`routh`]: Routh tables with symbolic entries and their special cases.
 //!
 //! See ARCHITECTURE.md, "The exact symbolic core".
 
@@ -16,9 +19,12 @@ use std::fmt;
 pub mod convert;
 pub mod eval;
 pub mod expr;
+pub mod linalg;
 pub mod number;
 pub mod print;
 pub mod ratfun;
+pub mod routh;
+pub mod sign;
 
 pub use convert::{parse_expr, to_angle, to_expr, to_ratfun, Symbols};
 pub use eval::{compile, Compiled, CompiledRatFun};

@@ -1,0 +1,425 @@
+//! Exact analysis of a closed loop: equilibrium, definiteness (Sylvester), the energy
+//! Lyapunov function with V̇ verified, the characteristic polynomial, Routh conditions
+//! under the declared signs, transfer functions and steady-state errors, and the
+//! constant feedforward that puts the equilibrium on the target.
+
+// Index loops mirror the matrix formulas (Σ_j a_ij x_j).
+#![allow(clippy::needless_range_loop)]
+
+use super::model::{Law, Loop, Plant};
+use crate::symbolic::expr::{Expr, Var};
+use crate::symbolic::linalg::{coefficients, det, solve};
+use crate::symbolic::routh::{self, Event, Routh};
+use crate::symbolic::sign::{Assumptions, Inequality, Sign, Verdict};
+use crate::symbolic::{RatFun, SymbolicError};
+
+/// The Laplace variable.
+pub fn s_var() -> Var {
+    Var::free("s")
+}
+
+fn rf(e: &Expr) -> RatFun {
+    RatFun::from(e.clone())
+}
+
+fn zero() -> RatFun {
+    RatFun::from(Expr::zero())
+}
+
+/// The equilibrium x̄ = (q̄, z̄) of P(0) x = (b, r_I), with det P(0).
+pub struct Equilibrium {
+    pub q: Vec<RatFun>,
+    pub z: Vec<RatFun>,
+    pub det: Expr,
+}
+
+pub fn equilibrium(lp: &Loop) -> Result<Equilibrium, SymbolicError> {
+    let (x, d) = solve(&lp.matrix(&Expr::zero()), &lp.rhs())?;
+    Ok(Equilibrium {
+        q: x[..lp.n].to_vec(),
+        z: x[lp.n..].to_vec(),
+        det: d,
+    })
+}
+
+/// c·q at rest.
+pub fn output(c: &[Expr], q: &[RatFun]) -> RatFun {
+    c.iter()
+        .zip(q)
+        .fold(zero(), |acc, (ci, qi)| &acc + &(&rf(ci) * qi))
+}
+
+/// The control forces at the equilibrium: ū = K_P (r − ȳ) + K_I z̄ + Σ g ȳ_k + u_ffw.
+pub fn forces(plant: &Plant, laws: &[Law], eq: &Equilibrium) -> Vec<RatFun> {
+    let mut zi = 0;
+    laws.iter()
+        .map(|l| {
+            let y = output(&plant.sensors[l.sensor].c, &eq.q);
+            let mut u = &(&rf(&l.kp) * &(&l.r - &y)) + &l.ff;
+            if let Some(ki) = &l.ki {
+                u = &u + &(&rf(ki) * &eq.z[zi]);
+                zi += 1;
+            }
+            for (si, g) in &l.feedback {
+                u = &u + &(&rf(g) * &output(&plant.sensors[*si].c, &eq.q));
+            }
+            u
+        })
+        .collect()
+}
+
+/// What Sylvester's criterion decides about a symmetric matrix.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Definiteness {
+    PositiveDefinite,
+    PositiveSemidefinite,
+    NotPositiveSemidefinite,
+    Undecided,
+}
+
+impl Definiteness {
+    pub fn text(self) -> &'static str {
+        match self {
+            Definiteness::PositiveDefinite => "positive definite",
+            Definiteness::PositiveSemidefinite => "positive semidefinite (singular)",
+            Definiteness::NotPositiveSemidefinite => "not positive semidefinite",
+            Definiteness::Undecided => "undecided under the declared signs",
+        }
+    }
+}
+
+/// Whether A = Aᵀ.
+pub fn symmetric(a: &[Vec<Expr>]) -> bool {
+    (0..a.len()).all(|i| (0..i).all(|j| a[i][j] == a[j][i]))
+}
+
+fn principal(a: &[Vec<Expr>], idx: &[usize]) -> Vec<Vec<Expr>> {
+    idx.iter()
+        .map(|&i| idx.iter().map(|&j| a[i][j].clone()).collect())
+        .collect()
+}
+
+/// Sylvester's criterion on (A + Aᵀ)/2: positive definite iff every leading principal
+/// minor is > 0; positive semidefinite iff every principal minor is ≥ 0.
+pub fn definiteness(a: &[Vec<Expr>], asm: &Assumptions) -> Definiteness {
+    let n = a.len();
+    let half = crate::symbolic::Number::ratio(1, 2);
+    let sym: Vec<Vec<Expr>> = (0..n)
+        .map(|i| (0..n).map(|j| (&a[i][j] + &a[j][i]).scale(&half)).collect())
+        .collect();
+    let leading: Vec<Sign> = (1..=n)
+        .map(|k| asm.sign(&det(&principal(&sym, &(0..k).collect::<Vec<_>>()))))
+        .collect();
+    if leading.iter().all(|s| *s == Sign::Positive) {
+        return Definiteness::PositiveDefinite;
+    }
+    let mut all = Vec::new();
+    for mask in 1u32..(1 << n) {
+        let idx: Vec<usize> = (0..n).filter(|i| mask & (1 << i) != 0).collect();
+        all.push(asm.sign(&det(&principal(&sym, &idx))));
+    }
+    if all.contains(&Sign::Negative) {
+        Definiteness::NotPositiveSemidefinite
+    } else if all.iter().all(|s| matches!(s, Sign::Positive | Sign::Zero)) {
+        Definiteness::PositiveSemidefinite
+    } else {
+        Definiteness::Undecided
+    }
+}
+
+/// The energy Lyapunov function and its verified derivative.
+pub struct Lyapunov {
+    /// V = ½ q̇ᵀ M̄ q̇ + ½ Σ k (Δx)² + ½ Σ K_P (r − y)² − qᵀ f_c (constant forces), or
+    /// ½ q̇ᵀ M̄ q̇ + ½ qᵀ K̄ q − qᵀ b when the laws are not potential forces.
+    pub v: RatFun,
+    /// V̇ along the closed loop (q̈ = M̄⁻¹(b − D̄ q̇ − K̄ q)), computed.
+    pub v_dot: RatFun,
+    /// −q̇ᵀ D̄ q̇.
+    pub expected: Expr,
+    pub verified: bool,
+    /// ∇_q V = K̄ q − b and ∂²V/∂q̇² = M̄: V − V(q̄, 0) = ½ q̇ᵀM̄q̇ + ½ (q − q̄)ᵀK̄(q − q̄).
+    pub gradient_ok: bool,
+    /// Whether V is written as physical energies.
+    pub physical: bool,
+}
+
+fn half(r: &RatFun) -> RatFun {
+    r.scale(&crate::symbolic::Number::ratio(1, 2))
+}
+
+/// V, V̇ for a loop without integrators whose M̄ and K̄ are symmetric; `extra` are
+/// constant forces added to b (a feedforward), whose potential −qᵀ u enters V.
+pub fn lyapunov(plant: &Plant, laws: &[Law], lp: &Loop) -> Option<Lyapunov> {
+    if !lp.integrators.is_empty() || !symmetric(&lp.m) || !symmetric(&lp.k) {
+        return None;
+    }
+    let n = lp.n;
+    let q: Vec<Expr> = (1..=n as u16).map(Expr::q).collect();
+    let qd: Vec<Expr> = (1..=n as u16).map(Expr::qd).collect();
+    let quad = |a: &[Vec<Expr>], x: &[Expr]| -> Expr {
+        let mut s = Expr::zero();
+        for i in 0..n {
+            for j in 0..n {
+                s += &(&(&a[i][j] * &x[i]) * &x[j]);
+            }
+        }
+        s
+    };
+    let kinetic = half(&rf(&quad(&lp.m, &qd)));
+    let physical = laws
+        .iter()
+        .all(|l| l.feedback.is_empty() && plant.sensors[l.sensor].cv.iter().all(Expr::is_zero));
+    let potential = if physical {
+        let mut v = zero();
+        for sp in &plant.springs {
+            let dx = match sp.b {
+                Some(b) => &q[sp.a] - &q[b],
+                None => q[sp.a].clone(),
+            };
+            v = &v + &half(&rf(&(&sp.k * &(&dx * &dx))));
+        }
+        let mut consts: Vec<RatFun> = plant.f.clone();
+        for l in laws {
+            let y = output(
+                &plant.sensors[l.sensor].c,
+                &q.iter().map(rf).collect::<Vec<_>>(),
+            );
+            let e = &l.r - &y;
+            v = &v + &half(&(&rf(&l.kp) * &(&e * &e)));
+            consts[l.actuator] = &consts[l.actuator] + &l.ff;
+        }
+        for (i, f) in consts.iter().enumerate() {
+            v = &v - &(f * &rf(&q[i]));
+        }
+        v
+    } else {
+        let mut v = half(&rf(&quad(&lp.k, &q)));
+        for (i, b) in lp.b.iter().enumerate() {
+            v = &v - &(b * &rf(&q[i]));
+        }
+        v
+    };
+    let v = &kinetic + &potential;
+    // q̈ = M̄⁻¹ (b − D̄ q̇ − K̄ q).
+    let rhs: Vec<RatFun> = (0..n)
+        .map(|i| {
+            let mut e = Expr::zero();
+            for j in 0..n {
+                e -= &(&lp.d[i][j] * &qd[j]);
+                e -= &(&lp.k[i][j] * &q[j]);
+            }
+            &lp.b[i] + &rf(&e)
+        })
+        .collect();
+    let (qdd, _) = solve(&lp.m, &rhs).ok()?;
+    let mut v_dot = zero();
+    for i in 0..n {
+        v_dot = &v_dot + &(&v.diff(Var::q(i as u16 + 1)) * &rf(&qd[i]));
+        v_dot = &v_dot + &(&v.diff(Var::qd(i as u16 + 1)) * &qdd[i]);
+    }
+    let expected = -quad(&lp.d, &qd);
+    let verified = v_dot.equals(&rf(&expected));
+    let gradient_ok = (0..n).all(|i| {
+        let mut g = -&lp.b[i];
+        for j in 0..n {
+            g = &g + &rf(&(&lp.k[i][j] * &q[j]));
+        }
+        let hess_ok = (0..n).all(|j| {
+            v.diff(Var::qd(i as u16 + 1))
+                .diff(Var::qd(j as u16 + 1))
+                .equals(&rf(&lp.m[i][j]))
+        });
+        hess_ok && v.diff(Var::q(i as u16 + 1)).equals(&g)
+    });
+    Some(Lyapunov {
+        v,
+        v_dot,
+        expected,
+        verified,
+        gradient_ok,
+        physical,
+    })
+}
+
+/// The characteristic polynomial det P(s), as coefficients by power.
+pub fn characteristic(lp: &Loop) -> (Expr, Vec<Expr>) {
+    let s = s_var();
+    let p = det(&lp.matrix(&Expr::var(s)));
+    let c = coefficients(&p, s);
+    (p, c)
+}
+
+/// The Routh analysis of a characteristic polynomial.
+pub struct RouthResult {
+    pub table: Routh,
+    /// First column in the limit ε → 0⁺.
+    pub first_column: Vec<RatFun>,
+    /// Each first-column entry's condition (relative to the sign of a_n).
+    pub verdicts: Vec<Verdict>,
+    /// The distinct conditions.
+    pub conditions: Vec<Inequality>,
+    pub stability: Stability,
+}
+
+/// The verdict of the Routh criterion.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Stability {
+    Stable,
+    Unstable,
+    /// A row of zeros: roots symmetric about the origin; at best marginally stable.
+    NotAsymptotic,
+    Conditional,
+}
+
+impl Stability {
+    pub fn text(&self) -> &'static str {
+        match self {
+            Stability::Stable => "asymptotically stable",
+            Stability::Unstable => "unstable",
+            Stability::NotAsymptotic => {
+                "not asymptotically stable (roots symmetric about the origin)"
+            }
+            Stability::Conditional => "asymptotically stable iff the conditions hold",
+        }
+    }
+}
+
+pub fn routh_analysis(coeffs: &[Expr], asm: &Assumptions) -> Result<RouthResult, SymbolicError> {
+    let c: Vec<RatFun> = coeffs.iter().map(rf).collect();
+    let table = routh::table(&c)?;
+    let first_column = table.first_column_limit();
+    let lead = first_column[0].clone();
+    let lead_positive = asm.sign_ratfun(&lead) == Sign::Positive;
+    let mut verdicts = Vec::new();
+    for f in &first_column[1..] {
+        let r = if lead_positive {
+            f.clone()
+        } else {
+            f.div(&lead)?
+        };
+        verdicts.push(asm.positive_condition(&r));
+    }
+    let mut conditions: Vec<Inequality> = Vec::new();
+    for v in &verdicts {
+        if let Verdict::Requires(i) = v {
+            if !conditions.iter().any(|c| c.lhs().equals(&i.lhs())) {
+                conditions.push(i.clone());
+            }
+        }
+    }
+    let zero_row = table
+        .events
+        .iter()
+        .any(|e| matches!(e, Event::ZeroRow { .. }));
+    let stability = if verdicts.contains(&Verdict::Fails) {
+        Stability::Unstable
+    } else if zero_row {
+        Stability::NotAsymptotic
+    } else if conditions.is_empty() {
+        Stability::Stable
+    } else {
+        Stability::Conditional
+    };
+    Ok(RouthResult {
+        table,
+        first_column,
+        verdicts,
+        conditions,
+        stability,
+    })
+}
+
+/// Transfer functions of a single loop.
+pub struct Transfer {
+    /// P(s) = y(s)/u(s) of the open-loop plant.
+    pub plant: RatFun,
+    /// C(s) = K_P + K_I/s + K_D s.
+    pub controller: RatFun,
+    /// W(s) = y(s)/r(s) of the closed loop.
+    pub closed: RatFun,
+    /// W_e(s) = e(s)/r(s) = 1 − W(s).
+    pub error: RatFun,
+    /// lim_{s→0} W_e(s) (step), and lim_{s→0} W_e(s)/s (ramp; None = ∞).
+    pub step_error: Option<RatFun>,
+    pub ramp_error: Option<RatFun>,
+}
+
+fn at_zero(e: &Expr) -> Expr {
+    coefficients(e, s_var())[0].clone()
+}
+
+/// P(s), C(s), W(s), W_e(s) and the final-value errors of the one law.
+pub fn transfer(plant: &Plant, law: &Law, lp: &Loop) -> Result<Transfer, SymbolicError> {
+    let s = Expr::var(s_var());
+    let n = plant.names.len();
+    let sensor = &plant.sensors[law.sensor];
+    let ys: Vec<Expr> = (0..n)
+        .map(|i| &sensor.c[i] + &(&sensor.cv[i] * &s))
+        .collect();
+    let open: Vec<Vec<Expr>> = (0..n)
+        .map(|i| {
+            (0..n)
+                .map(|j| {
+                    &(&(&plant.m[i][j] * &(&s * &s)) + &(&plant.d[i][j] * &s)) + &plant.k[i][j]
+                })
+                .collect()
+        })
+        .collect();
+    let mut ea = vec![zero(); n];
+    ea[law.actuator] = RatFun::from(Expr::one());
+    let (x, _) = solve(&open, &ea)?;
+    let plant_tf = output(&ys, &x);
+    let mut controller = rf(&law.kp);
+    if let Some(ki) = &law.ki {
+        controller = &controller + &RatFun::new(ki.clone(), s.clone())?;
+    }
+    if let Some(kd) = &law.kd {
+        controller = &controller + &rf(&(kd * &s));
+    }
+    // ∂(rhs)/∂r: K_P on the actuator's row, 1 on the integrator's row.
+    let mut g = vec![zero(); lp.size()];
+    g[law.actuator] = rf(&law.kp);
+    if law.ki.is_some() {
+        g[n] = RatFun::from(Expr::one());
+    }
+    let (x, _) = solve(&lp.matrix(&s), &g)?;
+    let closed = output(&ys, &x[..n]);
+    let error = &RatFun::from(Expr::one()) - &closed;
+    let (n0, d0) = (at_zero(&error.num), at_zero(&error.den));
+    let step_error = RatFun::new(n0.clone(), d0.clone()).ok();
+    let ramp_error = if n0.is_zero() {
+        let n1 = coefficients(&error.num, s_var())
+            .get(1)
+            .cloned()
+            .unwrap_or_else(Expr::zero);
+        RatFun::new(n1, d0).ok()
+    } else {
+        None
+    };
+    Ok(Transfer {
+        plant: plant_tf,
+        controller,
+        closed,
+        error,
+        step_error,
+        ramp_error,
+    })
+}
+
+/// The constant feedforward u_ffw (one per law) with C q̄ = r at the equilibrium:
+/// [K̄ −B; C 0] (q̄, u_ffw) = (b, r). None when that system is singular.
+pub fn feedforward(plant: &Plant, laws: &[Law], lp: &Loop) -> Option<(Vec<RatFun>, Vec<RatFun>)> {
+    let (n, m) = (lp.n, laws.len());
+    let mut a = vec![vec![Expr::zero(); n + m]; n + m];
+    for i in 0..n {
+        a[i][..n].clone_from_slice(&lp.k[i]);
+    }
+    for (j, l) in laws.iter().enumerate() {
+        a[l.actuator][n + j] = -Expr::one();
+        a[n + j][..n].clone_from_slice(&plant.sensors[l.sensor].c);
+    }
+    let mut rhs = lp.b.clone();
+    rhs.extend(laws.iter().map(|l| l.r.clone()));
+    let (x, _) = solve(&a, &rhs).ok()?;
+    Some((x[..n].to_vec(), x[n..].to_vec()))
+}

@@ -1,0 +1,640 @@
+//! From the problem file to exact matrices: the plant M q̈ + D q̇ + K q = f + B u, its
+//! sensors y = C q + C_v q̇, the control laws, and the closed loop
+//!
+//!   M̄ q̈ + D̄ q̇ + K̄ q − B K_I z = b,   ż = r_I − C_I q − C_vI q̇,
+//!
+//! with, for a law u = K_P (r − y) + K_I z − K_D ẏ + Σ g y_k + u_ffw on body a:
+//! K̄_a += K_P c − Σ g c_k, D̄_a += K_P c_v + K_D c − Σ g c_{v,k}, M̄_a += K_D c_v,
+//! b_a += K_P r + u_ffw. In the Laplace domain the loop is P(s) x = b with x = (q, z).
+
+// Index loops mirror the matrix formulas (Σ_j a_ij x_j).
+#![allow(clippy::needless_range_loop)]
+
+use crate::error::InputError;
+use crate::problem::linear::{ControlDecl, SystemSection};
+use crate::problem::{Num, Problem};
+use crate::symbolic::expr::{Expr, Var};
+use crate::symbolic::sign::Assumptions;
+use crate::symbolic::{to_expr, to_ratfun, RatFun, Symbols};
+use std::collections::{BTreeMap, BTreeSet};
+
+/// Reads the file's values exactly: declared values substituted, free symbols kept.
+pub struct Reader<'p> {
+    pub problem: &'p Problem,
+    symbols: Symbols,
+    /// Declared values of bound symbols, exact.
+    bound: Vec<(Var, Expr)>,
+    pub assumptions: Assumptions,
+    /// The free symbols, in declaration order.
+    pub free: Vec<String>,
+}
+
+impl<'p> Reader<'p> {
+    pub fn new(problem: &'p Problem) -> Result<Self, InputError> {
+        let names: BTreeSet<String> = problem.symbols.iter().map(|s| s.name.clone()).collect();
+        let symbols = Symbols {
+            params: Some(names),
+            ..Default::default()
+        };
+        let mut r = Reader {
+            problem,
+            symbols,
+            bound: Vec::new(),
+            assumptions: Assumptions::default(),
+            free: problem.free_symbols(),
+        };
+        for s in &problem.symbols {
+            if s.positive {
+                r.assumptions.positive.insert(Var::param(&s.name));
+            }
+        }
+        // Bound symbols may use earlier ones: substitute until none is left.
+        let mut bound = Vec::new();
+        for s in &problem.symbols {
+            if let Some(v) = &s.value {
+                let key = format!("symbols.{}.value", s.name);
+                let e = r.expr(v, &key)?;
+                bound.push((Var::param(&s.name), e));
+            }
+        }
+        for _ in 0..=bound.len() {
+            let snapshot = bound.clone();
+            for (_, e) in bound.iter_mut() {
+                for (v, by) in &snapshot {
+                    if e.vars().contains(v) {
+                        *e = e.subst(*v, by).expect("parameters are polynomial");
+                    }
+                }
+            }
+        }
+        r.bound = bound;
+        Ok(r)
+    }
+
+    fn convert(&self, n: &Num, key: &str) -> Result<RatFun, InputError> {
+        let ast = n
+            .ast()
+            .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?;
+        to_ratfun(&ast, &self.symbols).map_err(|e| {
+            self.problem.error(
+                key,
+                n.span.clone(),
+                e.message,
+                Some("declare every symbol in [symbols]".into()),
+            )
+        })
+    }
+
+    fn substitute(&self, e: &Expr) -> Expr {
+        let mut e = e.clone();
+        for (v, by) in &self.bound {
+            if e.vars().contains(v) {
+                e = e.subst(*v, by).expect("parameters are polynomial");
+            }
+        }
+        e
+    }
+
+    /// A value that may be a rational function of the symbols (references, forces).
+    pub fn ratfun(&self, n: &Num, key: &str) -> Result<RatFun, InputError> {
+        let r = self.convert(n, key)?;
+        RatFun::new(self.substitute(&r.num), self.substitute(&r.den))
+            .map_err(|e| self.problem.error(key, n.span.clone(), e.message, None))
+    }
+
+    /// A value that enters a matrix: a polynomial in the symbols.
+    pub fn expr(&self, n: &Num, key: &str) -> Result<Expr, InputError> {
+        let ast = n
+            .ast()
+            .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?;
+        let e = to_expr(&ast, &self.symbols).map_err(|e| {
+            self.problem.error(
+                key,
+                n.span.clone(),
+                e.message,
+                Some(
+                    "masses, stiffnesses, dampings and gains must be polynomials in the symbols: \
+                     declare a symbol for a quotient such as k/T"
+                        .into(),
+                ),
+            )
+        })?;
+        Ok(self.substitute(&e))
+    }
+}
+
+/// A sensor y = c·q + c_v·q̇.
+#[derive(Clone, Debug)]
+pub struct Sensor {
+    pub name: String,
+    pub c: Vec<Expr>,
+    pub cv: Vec<Expr>,
+    /// Bodies whose coordinates the sensor reads.
+    pub bodies: BTreeSet<usize>,
+    /// `position of q1`, `force of spring K`.
+    pub what: String,
+}
+
+/// A spring between body a and body b (or the ground).
+#[derive(Clone, Debug)]
+pub struct Spring {
+    pub name: String,
+    pub a: usize,
+    pub b: Option<usize>,
+    pub k: Expr,
+}
+
+/// The plant: M q̈ + D q̇ + K q = f + B u.
+#[derive(Clone, Debug)]
+pub struct Plant {
+    pub names: Vec<String>,
+    pub rotational: Vec<bool>,
+    pub m: Vec<Vec<Expr>>,
+    pub d: Vec<Vec<Expr>>,
+    pub k: Vec<Vec<Expr>>,
+    pub f: Vec<RatFun>,
+    pub springs: Vec<Spring>,
+    pub sensors: Vec<Sensor>,
+}
+
+/// One control law, read.
+#[derive(Clone, Debug)]
+pub struct Law {
+    pub name: String,
+    pub actuator: usize,
+    pub sensor: usize,
+    pub r: RatFun,
+    pub kp: Expr,
+    pub ki: Option<Expr>,
+    pub kd: Option<Expr>,
+    pub ff: RatFun,
+    pub feedback: Vec<(usize, Expr)>,
+}
+
+impl Law {
+    /// `PD`, `PID`, ...
+    pub fn letters(&self) -> String {
+        let mut s = String::from("P");
+        if self.ki.is_some() {
+            s.push('I');
+        }
+        if self.kd.is_some() {
+            s.push('D');
+        }
+        s
+    }
+}
+
+/// The closed loop (see the module header).
+#[derive(Clone, Debug)]
+pub struct Loop {
+    pub n: usize,
+    pub m: Vec<Vec<Expr>>,
+    pub d: Vec<Vec<Expr>>,
+    pub k: Vec<Vec<Expr>>,
+    pub b: Vec<RatFun>,
+    pub integrators: Vec<Integrator>,
+}
+
+/// An integrator z with ż = r − c·q − c_v·q̇, adding K_I z to the force on `actuator`.
+#[derive(Clone, Debug)]
+pub struct Integrator {
+    pub actuator: usize,
+    pub ki: Expr,
+    pub c: Vec<Expr>,
+    pub cv: Vec<Expr>,
+    pub r: RatFun,
+}
+
+fn zeros(n: usize) -> Vec<Vec<Expr>> {
+    vec![vec![Expr::zero(); n]; n]
+}
+
+/// Adds w to the entries of a between bodies a and b (b = ground: only a).
+fn couple(m: &mut [Vec<Expr>], a: usize, b: Option<usize>, w: &Expr) {
+    m[a][a] += w;
+    if let Some(b) = b {
+        m[b][b] += w;
+        m[a][b] -= w;
+        m[b][a] -= w;
+    }
+}
+
+/// Reads `[system]`.
+pub fn plant(rd: &Reader, sys: &SystemSection) -> Result<Plant, InputError> {
+    let p = rd.problem;
+    let bodies = sys.bodies.get_ref();
+    if bodies.is_empty() {
+        return Err(p.error(
+            "system.bodies",
+            sys.bodies.span(),
+            "the system has no bodies",
+            Some("add e.g. bodies = [{ name = \"q1\", mass = \"m1\" }]".into()),
+        ));
+    }
+    let n = bodies.len();
+    let mut names = Vec::new();
+    let mut rotational = Vec::new();
+    let mut m = zeros(n);
+    for (i, b) in bodies.iter().enumerate() {
+        let key = format!("system.bodies[{i}]");
+        let name = b.name.get_ref().clone();
+        if name == "ground" || names.contains(&name) {
+            return Err(p.error(
+                &format!("{key}.name"),
+                b.name.span(),
+                format!("`{name}` cannot name a body (reserved or repeated)"),
+                Some("give every body its own name other than `ground`".into()),
+            ));
+        }
+        let (value, k, rot) = match (&b.mass, &b.inertia) {
+            (Some(v), None) => (v, "mass", false),
+            (None, Some(v)) => (v, "inertia", true),
+            _ => {
+                return Err(p.error(
+                    &key,
+                    b.name.span(),
+                    "a body needs exactly one of `mass` and `inertia`",
+                    Some("give mass = ... [kg] or inertia = ... [kg·m²]".into()),
+                ))
+            }
+        };
+        let e = rd.expr(value, &format!("{key}.{k}"))?;
+        if e.is_zero() {
+            return Err(p.error(
+                &format!("{key}.{k}"),
+                value.span.clone(),
+                format!("the {k} of `{name}` is zero"),
+                Some("every body needs a non-zero mass or inertia".into()),
+            ));
+        }
+        m[i][i] = e;
+        names.push(name);
+        rotational.push(rot);
+    }
+    let body = |name: &str, key: &str, span: std::ops::Range<usize>, ground: bool| {
+        if ground && name == "ground" {
+            return Ok(None);
+        }
+        names
+            .iter()
+            .position(|b| b == name)
+            .map(Some)
+            .ok_or_else(|| {
+                p.error(
+                    key,
+                    span,
+                    format!("unknown body `{name}`"),
+                    Some(format!(
+                        "use one of: {}{}",
+                        names.join(", "),
+                        if ground { ", ground" } else { "" }
+                    )),
+                )
+            })
+    };
+    let pair = |between: &toml::Spanned<Vec<String>>, key: &str| {
+        let v = between.get_ref();
+        if v.len() != 2 || v[0] == v[1] {
+            return Err(p.error(
+                key,
+                between.span(),
+                "needs two different names",
+                Some("write between = [\"q1\", \"q2\"] or [\"q1\", \"ground\"]".into()),
+            ));
+        }
+        let a = body(&v[0], key, between.span(), true)?;
+        let b = body(&v[1], key, between.span(), true)?;
+        match (a, b) {
+            (Some(a), b) => Ok((a, b)),
+            (None, Some(b)) => Ok((b, None)),
+            (None, None) => unreachable!("different names"),
+        }
+    };
+    let mut k = zeros(n);
+    let mut springs = Vec::new();
+    for (i, s) in sys.springs.iter().enumerate() {
+        let key = format!("system.springs[{i}]");
+        let (a, b) = pair(&s.between, &format!("{key}.between"))?;
+        let st = rd.expr(&s.stiffness, &format!("{key}.stiffness"))?;
+        couple(&mut k, a, b, &st);
+        let name = s
+            .name
+            .as_ref()
+            .map_or(format!("spring{}", i + 1), |n| n.get_ref().clone());
+        springs.push(Spring { name, a, b, k: st });
+    }
+    let mut d = zeros(n);
+    for (i, s) in sys.dampers.iter().enumerate() {
+        let key = format!("system.dampers[{i}]");
+        let (a, b) = pair(&s.between, &format!("{key}.between"))?;
+        let w = rd.expr(&s.damping, &format!("{key}.damping"))?;
+        couple(&mut d, a, b, &w);
+    }
+    let mut f = vec![RatFun::from(Expr::zero()); n];
+    for (i, fd) in sys.forces.iter().enumerate() {
+        let key = format!("system.forces[{i}]");
+        let a = body(
+            fd.body.get_ref(),
+            &format!("{key}.body"),
+            fd.body.span(),
+            false,
+        )?
+        .expect("not ground");
+        f[a] = &f[a] + &rd.ratfun(&fd.force, &format!("{key}.force"))?;
+    }
+    let mut sensors: Vec<Sensor> = Vec::new();
+    for (i, s) in sys.sensors.iter().enumerate() {
+        let key = format!("system.sensors[{i}]");
+        let name = s.name.get_ref().clone();
+        if sensors.iter().any(|x| x.name == name) {
+            return Err(p.error(
+                &format!("{key}.name"),
+                s.name.span(),
+                format!("the sensor `{name}` is defined twice"),
+                None,
+            ));
+        }
+        let gain = match &s.gain {
+            Some(g) => rd.expr(g, &format!("{key}.gain"))?,
+            None => Expr::one(),
+        };
+        let mut c = vec![Expr::zero(); n];
+        let mut cv = vec![Expr::zero(); n];
+        let mut bodies = BTreeSet::new();
+        let what = match (&s.position, &s.velocity, &s.spring_force) {
+            (Some(b), None, None) => {
+                let a = body(b.get_ref(), &format!("{key}.position"), b.span(), false)?
+                    .expect("not ground");
+                c[a] = gain.clone();
+                bodies.insert(a);
+                format!("position of {}", names[a])
+            }
+            (None, Some(b), None) => {
+                let a = body(b.get_ref(), &format!("{key}.velocity"), b.span(), false)?
+                    .expect("not ground");
+                cv[a] = gain.clone();
+                bodies.insert(a);
+                format!("velocity of {}", names[a])
+            }
+            (None, None, Some(sp)) => {
+                let Some(spring) = springs.iter().find(|x| &x.name == sp.get_ref()) else {
+                    return Err(p.error(
+                        &format!("{key}.spring_force"),
+                        sp.span(),
+                        format!("unknown spring `{}`", sp.get_ref()),
+                        Some(format!(
+                            "use one of: {}",
+                            springs
+                                .iter()
+                                .map(|x| x.name.clone())
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        )),
+                    ));
+                };
+                let w = &gain * &spring.k;
+                c[spring.a] += &w;
+                bodies.insert(spring.a);
+                if let Some(b) = spring.b {
+                    c[b] -= &w;
+                    bodies.insert(b);
+                }
+                format!("force of spring {}", spring.name)
+            }
+            _ => {
+                return Err(p.error(
+                    &format!("{key}.name"),
+                    s.name.span(),
+                    "a sensor needs exactly one of `position`, `velocity`, `spring_force`",
+                    Some("e.g. { name = \"y1\", position = \"q1\" }".into()),
+                ))
+            }
+        };
+        sensors.push(Sensor {
+            name,
+            c,
+            cv,
+            bodies,
+            what,
+        });
+    }
+    Ok(Plant {
+        names,
+        rotational,
+        m,
+        d,
+        k,
+        f,
+        springs,
+        sensors,
+    })
+}
+
+/// Reads `[[control]]`.
+pub fn laws(rd: &Reader, plant: &Plant, decls: &[ControlDecl]) -> Result<Vec<Law>, InputError> {
+    let p = rd.problem;
+    let sensor = |n: &crate::problem::Name, key: &str| {
+        plant
+            .sensors
+            .iter()
+            .position(|s| &s.name == n.get_ref())
+            .ok_or_else(|| {
+                let known: Vec<&str> = plant.sensors.iter().map(|s| s.name.as_str()).collect();
+                p.error(
+                    key,
+                    n.span(),
+                    format!("the law uses the undefined measurement `{}`", n.get_ref()),
+                    Some(if known.is_empty() {
+                        "define it in [system] sensors, e.g. { name = \"y1\", position = \"q1\" }"
+                            .into()
+                    } else {
+                        format!("defined measurements: {}", known.join(", "))
+                    }),
+                )
+            })
+    };
+    let mut out = Vec::new();
+    for (j, c) in decls.iter().enumerate() {
+        let key = format!("control[{j}]");
+        let actuator = plant
+            .names
+            .iter()
+            .position(|b| b == c.actuator.get_ref())
+            .ok_or_else(|| {
+                p.error(
+                    &format!("{key}.actuator"),
+                    c.actuator.span(),
+                    format!("unknown body `{}`", c.actuator.get_ref()),
+                    Some(format!("use one of: {}", plant.names.join(", "))),
+                )
+            })?;
+        let s = sensor(&c.measurement, &format!("{key}.measurement"))?;
+        let law = c.law.get_ref().to_ascii_uppercase();
+        if !["P", "PD", "PI", "PID"].contains(&law.as_str()) {
+            return Err(p.error(
+                &format!("{key}.law"),
+                c.law.span(),
+                format!("unknown law `{}`", c.law.get_ref()),
+                Some("use P, PD, PI or PID".into()),
+            ));
+        }
+        let gain = |letter: char, v: &Option<Num>, k: &str| -> Result<Option<Expr>, InputError> {
+            match (law.contains(letter), v) {
+                (true, Some(v)) => Ok(Some(rd.expr(v, &format!("{key}.{k}"))?)),
+                (false, None) => Ok(None),
+                (true, None) => Err(p.error(
+                    &format!("{key}.{k}"),
+                    c.law.span(),
+                    format!("a {law} law needs `{k}`"),
+                    Some(format!("add {k} = ... or change `law`")),
+                )),
+                (false, Some(v)) => Err(p.error(
+                    &format!("{key}.{k}"),
+                    v.span.clone(),
+                    format!("a {law} law has no `{k}`"),
+                    Some(format!("remove `{k}` or change `law`")),
+                )),
+            }
+        };
+        let kp = gain('P', &c.kp, "kp")?.expect("every law has P");
+        let ki = gain('I', &c.ki, "ki")?;
+        let kd = gain('D', &c.kd, "kd")?;
+        let r = match &c.reference {
+            Some(v) => rd.ratfun(v, &format!("{key}.reference"))?,
+            None => RatFun::from(Expr::zero()),
+        };
+        let ff = match &c.feedforward {
+            Some(v) => rd.ratfun(v, &format!("{key}.feedforward"))?,
+            None => RatFun::from(Expr::zero()),
+        };
+        let mut feedback = Vec::new();
+        for (i, t) in c.feedback.iter().enumerate() {
+            let fk = format!("{key}.feedback[{i}]");
+            let si = sensor(&t.measurement, &format!("{fk}.measurement"))?;
+            feedback.push((si, rd.expr(&t.gain, &format!("{fk}.gain"))?));
+        }
+        let name = c
+            .name
+            .as_ref()
+            .map_or(format!("u{}", j + 1), |n| n.get_ref().clone());
+        out.push(Law {
+            name,
+            actuator,
+            sensor: s,
+            r,
+            kp,
+            ki,
+            kd,
+            ff,
+            feedback,
+        });
+    }
+    Ok(out)
+}
+
+/// The closed loop of the plant under the laws.
+pub fn close(plant: &Plant, laws: &[Law]) -> Loop {
+    let n = plant.names.len();
+    let (mut m, mut d, mut k) = (plant.m.clone(), plant.d.clone(), plant.k.clone());
+    let mut b = plant.f.clone();
+    let mut integrators = Vec::new();
+    for law in laws {
+        let a = law.actuator;
+        let s = &plant.sensors[law.sensor];
+        for i in 0..n {
+            k[a][i] += &law.kp * &s.c[i];
+            d[a][i] += &law.kp * &s.cv[i];
+            if let Some(kd) = &law.kd {
+                d[a][i] += kd * &s.c[i];
+                m[a][i] += kd * &s.cv[i];
+            }
+            for (si, g) in &law.feedback {
+                let t = &plant.sensors[*si];
+                k[a][i] -= g * &t.c[i];
+                d[a][i] -= g * &t.cv[i];
+            }
+        }
+        b[a] = &(&b[a] + &(&RatFun::from(law.kp.clone()) * &law.r)) + &law.ff;
+        if let Some(ki) = &law.ki {
+            integrators.push(Integrator {
+                actuator: a,
+                ki: ki.clone(),
+                c: s.c.clone(),
+                cv: s.cv.clone(),
+                r: law.r.clone(),
+            });
+        }
+    }
+    Loop {
+        n,
+        m,
+        d,
+        k,
+        b,
+        integrators,
+    }
+}
+
+impl Loop {
+    /// Size of x = (q, z).
+    pub fn size(&self) -> usize {
+        self.n + self.integrators.len()
+    }
+
+    /// P(s) with `s` the given expression (P(0) is the equilibrium matrix).
+    pub fn matrix(&self, s: &Expr) -> Vec<Vec<Expr>> {
+        let (n, size) = (self.n, self.size());
+        let s2 = s * s;
+        let mut p = vec![vec![Expr::zero(); size]; size];
+        for i in 0..n {
+            for j in 0..n {
+                p[i][j] = &(&(&self.m[i][j] * &s2) + &(&self.d[i][j] * s)) + &self.k[i][j];
+            }
+        }
+        for (l, it) in self.integrators.iter().enumerate() {
+            p[it.actuator][n + l] = -&it.ki;
+            for j in 0..n {
+                p[n + l][j] = &it.c[j] + &(&it.cv[j] * s);
+            }
+            p[n + l][n + l] = s.clone();
+        }
+        p
+    }
+
+    /// The constant right-hand side (b, r_I).
+    pub fn rhs(&self) -> Vec<RatFun> {
+        let mut v = self.b.clone();
+        v.extend(self.integrators.iter().map(|i| i.r.clone()));
+        v
+    }
+}
+
+/// Values of the free symbols for the numeric checks.
+pub type Instance = BTreeMap<Var, crate::symbolic::Number>;
+
+/// Evaluates an expression at an instance (None when a symbol has no value).
+pub fn at(e: &Expr, inst: &Instance) -> Option<f64> {
+    e.eval_exact(&|v| inst.get(&v).cloned(), &|_| None)
+        .ok()
+        .map(|x| x.to_f64())
+}
+
+/// Substitutes the instance exactly.
+pub fn subst_all(e: &Expr, inst: &Instance) -> Expr {
+    let mut out = e.clone();
+    for (v, x) in inst {
+        if out.vars().contains(v) {
+            out = out
+                .subst(*v, &Expr::constant(x.clone()))
+                .expect("parameters are polynomial");
+        }
+    }
+    out
+}
+
+/// Substitutes the instance into a rational function (None when the denominator
+/// vanishes there).
+pub fn subst_ratfun(r: &RatFun, inst: &Instance) -> Option<RatFun> {
+    RatFun::new(subst_all(&r.num, inst), subst_all(&r.den, inst)).ok()
+}
