@@ -333,6 +333,10 @@ fn harmonic(is_cos: bool, lin: &Linear) -> Result<Expr, SymbolicError> {
 
 /// The exact value of a decimal literal: `0.1` = 1/10, `1e-3` = 1/1000, `.5` = 1/2.
 fn decimal(text: &str) -> Result<BigRational, SymbolicError> {
+    // TOML literals arrive as their f64 text, which may carry a sign (`-100.0`).
+    if let Some(rest) = text.strip_prefix('-') {
+        return decimal(rest).map(|q| -q);
+    }
     let bad = || SymbolicError::new(format!("`{text}` is not a decimal number"));
     let (mant, exp) = match text.find(['e', 'E']) {
         Some(i) => (&text[..i], text[i + 1..].parse::<i32>().map_err(|_| bad())?),
@@ -377,6 +381,7 @@ mod tests {
         assert_eq!(ex("2.5E+2"), Expr::int(250));
         assert_eq!(ex(".5"), Expr::ratio(1, 2));
         assert_eq!(ex("0.1 + 0.2"), ex("0.3"));
+        assert_eq!(decimal("-100.0").unwrap(), rat(-100, 1));
     }
 
     #[test]

@@ -129,7 +129,8 @@ pub fn definiteness(a: &[Vec<Expr>], asm: &Assumptions) -> Definiteness {
 
 /// The energy Lyapunov function and its verified derivative.
 pub struct Lyapunov {
-    /// V = ½ q̇ᵀ M̄ q̇ + ½ Σ k (Δx)² + ½ Σ K_P (r − y)² − qᵀ f_c (constant forces), or
+    /// V = ½ q̇ᵀ M̄ q̇ + ½ Σ k (Δx)² + ½ Σ K_P (r − y)²/γ − qᵀ f_c (constant forces;
+    /// collocated sensors y = γ q_a), or
     /// ½ q̇ᵀ M̄ q̇ + ½ qᵀ K̄ q − qᵀ b when the laws are not potential forces.
     pub v: RatFun,
     /// V̇ along the closed loop (q̈ = M̄⁻¹(b − D̄ q̇ − K̄ q)), computed.
@@ -166,9 +167,15 @@ pub fn lyapunov(plant: &Plant, laws: &[Law], lp: &Loop) -> Option<Lyapunov> {
         s
     };
     let kinetic = half(&rf(&quad(&lp.m, &qd)));
-    let physical = laws
-        .iter()
-        .all(|l| l.feedback.is_empty() && plant.sensors[l.sensor].cv.iter().all(Expr::is_zero));
+    // A law is a potential force when its sensor is collocated, y = γ q_a: then
+    // U = K_P (r − y)² / (2γ) has ∂U/∂q_a = −K_P (r − y).
+    let physical = laws.iter().all(|l| {
+        let s = &plant.sensors[l.sensor];
+        l.feedback.is_empty()
+            && s.cv.iter().all(Expr::is_zero)
+            && !s.c[l.actuator].is_zero()
+            && (0..n).all(|j| j == l.actuator || s.c[j].is_zero())
+    });
     let potential = if physical {
         let mut v = zero();
         for sp in &plant.springs {
@@ -185,7 +192,9 @@ pub fn lyapunov(plant: &Plant, laws: &[Law], lp: &Loop) -> Option<Lyapunov> {
                 &q.iter().map(rf).collect::<Vec<_>>(),
             );
             let e = &l.r - &y;
-            v = &v + &half(&(&rf(&l.kp) * &(&e * &e)));
+            let gamma = rf(&plant.sensors[l.sensor].c[l.actuator]);
+            let u = (&rf(&l.kp) * &(&e * &e)).div(&gamma).ok()?;
+            v = &v + &half(&u);
             consts[l.actuator] = &consts[l.actuator] + &l.ff;
         }
         for (i, f) in consts.iter().enumerate() {

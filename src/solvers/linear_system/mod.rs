@@ -606,7 +606,7 @@ pub fn solve(p: &Problem) -> anyhow::Result<Report> {
                 Value::Bool(ly.gradient_ok),
             );
             sec.notes.push(if ly.physical {
-                "V = kinetic energy + elastic energy of the springs + potential of the proportional laws (½ K_P (r − y)²) − work potential of the constant forces".into()
+                "V = kinetic energy + elastic energy of the springs + potential of the proportional laws (½ K_P (r − y)²/γ for y = γ q_a) − work potential of the constant forces".into()
             } else {
                 "V = ½ q̇ᵀ M̄ q̇ + ½ qᵀ K̄ q − qᵀ b (the laws are not potential forces)".into()
             });

@@ -1,0 +1,186 @@
+//! The `linear_system` solver as it is used: the two seed exercises in table, JSON and
+//! LaTeX, `--plot`, and each class of bad input with its message and exit status 2.
+
+use assert_cmd::Command;
+use predicates::prelude::*;
+use std::path::PathBuf;
+
+fn solve() -> Command {
+    Command::cargo_bin("solve").expect("the binary is built")
+}
+
+fn scratch(name: &str, text: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("linear_system_cli");
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const FEB2023: &str = include_str!("../problems/feb2023_ex3.toml");
+
+#[test]
+fn feb2023_ex3_prints_equilibrium_lyapunov_and_the_corrected_controller() {
+    // See: Robotics 2, 13 Feb 2023, Ex. 3, eqs. (18), (19), (23).
+    solve()
+        .arg("problems/feb2023_ex3.toml")
+        .assert()
+        .success()
+        .stdout(predicate::str::contains(
+            "[1] = (K K_P1 q1d + K K_P2 q2d + K_P1 K_P2 q1d)/(K K_P1 + K K_P2 + K_P1 K_P2)",
+        ))
+        .stdout(predicate::str::contains(
+            "det K̄ = K K_P1 + K K_P2 + K_P1 K_P2",
+        ))
+        .stdout(predicate::str::contains(
+            "V̇ (along the closed loop) = -K_D1 q̇1^2 - K_D2 q̇2^2",
+        ))
+        .stdout(predicate::str::contains(
+            "closed loop = globally asymptotically stable (Lyapunov/LaSalle)",
+        ))
+        .stdout(predicate::str::contains("[1] = K q1d - K q2d"))
+        .stdout(predicate::str::contains(
+            "q̄ with the feedforward (recomputed) =\n  [1] = q1d\n  [2] = q2d",
+        ));
+}
+
+#[test]
+fn feb2021_ex4_prints_the_routh_table_conditions_and_steady_state() {
+    // See: Robotics 2, 4 Feb 2021, Ex. 4: K_I > 0, 1 + K_P − m_r K_I/(b_r + b_s) > 0.
+    solve()
+        .arg("problems/feb2021_ex4.toml")
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("Routh table"))
+        .stdout(predicate::str::contains("│ s^3 ┆"))
+        .stdout(predicate::str::contains(
+            "1 + K_P − K_I m_r/(b_r + b_s) > 0",
+        ))
+        .stdout(predicate::str::contains("K_I > 0"))
+        .stdout(predicate::str::contains("q̄ =\n  [1] = F_d/k_s"))
+        .stdout(predicate::str::contains("control forces ū =\n  [1] = F_d"));
+}
+
+#[test]
+fn json_expressions_are_parseable_strings() {
+    let out = solve()
+        .args(["problems/feb2021_ex4.toml", "--format", "json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let items: Vec<&serde_json::Value> = v["sections"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|s| s["items"].as_array().unwrap())
+        .collect();
+    let find = |path: &str| {
+        *items
+            .iter()
+            .find(|i| i["path"] == path)
+            .unwrap_or_else(|| panic!("{path} missing"))
+    };
+    let conds = find("routh.conditions")["value"].as_array().unwrap();
+    assert_eq!(conds.len(), 2);
+    for c in conds {
+        let infix = c["infix"].as_str().unwrap();
+        solve::problem::expr::parse(infix).unwrap_or_else(|e| panic!("{infix}: {e:?}"));
+    }
+    assert_eq!(conds[1]["infix"], "K_I");
+    let q = &find("equilibrium.q_bar")["value"][0]["infix"];
+    assert_eq!(q, "(F_d)/(k_s)");
+    let w = find("transfer.W")["value"]["infix"].as_str().unwrap();
+    solve::problem::expr::parse(w).unwrap();
+}
+
+#[test]
+fn latex_output_has_fractions() {
+    solve()
+        .args(["problems/feb2023_ex3.toml", "--format", "latex"])
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("\\frac{"))
+        .stdout(predicate::str::contains("K_{P1}"));
+}
+
+#[test]
+fn plot_writes_the_step_response() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("linear_system_plot");
+    let _ = std::fs::remove_dir_all(&dir);
+    solve()
+        .arg("problems/feb2021_ex4.toml")
+        .arg("--plot")
+        .arg(&dir)
+        .assert()
+        .success();
+    let svg = std::fs::read_to_string(dir.join("feb2021_ex4_step_response.svg")).unwrap();
+    assert!(svg.starts_with("<svg") || svg.contains("<svg"));
+}
+
+#[test]
+fn singular_stiffness_is_unsolvable() {
+    let p = scratch(
+        "singular.toml",
+        r#"solver = "linear_system"
+[system]
+bodies = [{ name = "a", mass = 1 }, { name = "b", mass = 2 }]
+springs = [{ between = ["a", "b"], stiffness = 10 }]
+"#,
+    );
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("det K̄ = 0"))
+        .stderr(predicate::str::contains("hint:"));
+}
+
+#[test]
+fn an_undefined_measurement_is_named_with_its_position() {
+    let text = FEB2023.replacen("measurement = \"y2\"", "measurement = \"y3\"", 1);
+    let p = scratch("undefined_measurement.toml", &text);
+    let line = text.lines().position(|l| l.contains("\"y3\"")).unwrap() + 1;
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains(format!(":{line}:")))
+        .stderr(predicate::str::contains("`control[1].measurement`"))
+        .stderr(predicate::str::contains("undefined measurement `y3`"))
+        .stderr(predicate::str::contains("defined measurements: y1, y2"));
+}
+
+#[test]
+fn a_sign_assumption_that_contradicts_a_value_is_rejected() {
+    let text = FEB2023.replace(
+        "K = { description = \"contact stiffness [N/m]\", positive = true }",
+        "K = { description = \"contact stiffness [N/m]\", positive = true, value = -100 }",
+    );
+    let p = scratch("sign_value.toml", &text);
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("`symbols.K.value`"))
+        .stderr(predicate::str::contains("declared positive"));
+    let text = FEB2023.replace("K = 100,", "K = -100,");
+    let p = scratch("sign_instance.toml", &text);
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("`analysis.instance.K`"))
+        .stderr(predicate::str::contains("contradicts"));
+}
+
+#[test]
+fn a_law_with_a_missing_gain_is_rejected() {
+    let text = FEB2023.replacen("kd = \"K_D1\"\n", "", 1);
+    let p = scratch("missing_gain.toml", &text);
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("a PD law needs `kd`"));
+}
