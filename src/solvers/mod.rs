@@ -7,6 +7,7 @@
 
 pub mod cooperative;
 pub mod dynamic_model;
+pub mod linear_system;
 pub mod redundancy;
 pub mod simulation;
 pub mod time_scaling;
@@ -59,6 +60,11 @@ pub const SOLVERS: &[Solver] = &[
         name: "dynamic_model",
         summary: "exact symbolic M(q), c(q, q̇), g(q), linear parametrization, equilibria",
         mode: Mode::Symbolic(dynamic_model::solve),
+    },
+    Solver {
+        name: "linear_system",
+        summary: "linear mechanical systems under feedback: equilibria, Lyapunov, Routh, transfer functions",
+        mode: Mode::Symbolic(linear_system::solve),
     },
 ];
 

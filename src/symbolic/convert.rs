@@ -386,6 +386,7 @@ mod tests {
             to_expr(&neg, &Symbols::default()).unwrap(),
             Expr::ratio(-29, 200)
         );
+        assert_eq!(decimal("-100.0").unwrap(), rat(-100, 1));
     }
 
     #[test]
