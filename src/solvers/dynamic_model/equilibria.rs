@@ -701,7 +701,7 @@ fn exact_phis(a: &[Expr], b: &[Expr]) -> Option<(Vec<Angle>, Expr)> {
             wrap(&Angle::pi_times(num, 2 * r))
         })
         .collect();
-    out.sort_by(|x, y| x.to_f64().partial_cmp(&y.to_f64()).unwrap());
+    out.sort_by(|x, y| x.to_f64().total_cmp(&y.to_f64()));
     out.dedup();
     Some((out, coefficient))
 }
@@ -908,7 +908,7 @@ pub fn real_poly_roots(c: &[f64]) -> Vec<f64> {
             out.push(x);
         }
     }
-    out.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    out.sort_by(|a, b| a.total_cmp(b));
     out
 }
 
@@ -995,7 +995,7 @@ pub fn trig_roots(a: &[f64], b: &[f64]) -> Vec<f64> {
     if p(PI).abs() <= 1e-9 * scale {
         push(PI, &mut out);
     }
-    out.sort_by(|x, y| x.partial_cmp(y).unwrap());
+    out.sort_by(|x, y| x.total_cmp(y));
     out
 }
 
