@@ -30,6 +30,9 @@ use crate::symbolic::{to_expr, to_infix, to_latex, to_text_with, RatFun, Symbols
 use analysis::{Definiteness, RouthResult};
 use model::{at, Instance, Law, Loop, Plant, Reader};
 
+/// Most fixed RK4 steps a step-response check may take (a few seconds of work).
+const MAX_SIMULATION_STEPS: f64 = 2e6;
+
 fn text(e: &Expr) -> String {
     to_text_with(e, &TextOptions { unicode_dots: true })
 }
@@ -329,9 +332,21 @@ fn push_numeric(sec: &mut Section, prefix: &str, nl: &NumericLoop) {
         .eigenvalues
         .iter()
         .map(|e| e.0)
-        .fold(f64::NEG_INFINITY, f64::max);
+        // NaN (eigenvalues of a non-finite state matrix) propagates, so `stable` is false.
+        .fold(f64::NEG_INFINITY, |m, x| {
+            if x.is_nan() || m.is_nan() {
+                f64::NAN
+            } else {
+                m.max(x)
+            }
+        });
     sec.push(&k("max_real_part"), &l("max Re λ"), Value::Scalar(max_re));
     let stable = max_re < 0.0;
+    if max_re.is_nan() {
+        sec.notes.push(format!(
+            "{tag}the instance makes the state matrix non-finite: its eigenvalues are not available"
+        ));
+    }
     sec.push(
         &k("stable"),
         &l("asymptotically stable (eigenvalues)"),
@@ -925,6 +940,20 @@ pub fn solve(p: &Problem) -> anyhow::Result<Report> {
             }
             None => (duration / 2000.0).min(0.05 / fastest),
         };
+        let steps = duration / h;
+        if !steps.is_finite() || steps > MAX_SIMULATION_STEPS {
+            return Err(p
+                .error(
+                    "analysis.simulate.duration",
+                    simd.duration.span.clone(),
+                    format!(
+                        "{duration:.3e} s at a step of {h:.3e} s is {steps:.3e} RK4 steps, more than \
+                         the limit of {MAX_SIMULATION_STEPS:e} (the fastest mode has |λ| = {fastest:.3e} 1/s)"
+                    ),
+                    Some("shorten the duration, or give gains of a realistic size".into()),
+                )
+                .into());
+        }
         let (ts, xs) = numeric::simulate(&nl.ss, duration, h);
         let last = xs.last().expect("at least the initial state");
         let final_q: Vec<f64> = (0..n).map(|i| last[i]).collect();

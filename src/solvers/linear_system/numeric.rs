@@ -61,11 +61,18 @@ pub fn state_space(lp: &Loop, inst: &Instance) -> Option<StateSpace> {
 
 /// Eigenvalues (re, im), sorted by real part then imaginary part.
 pub fn eigenvalues(ss: &StateSpace) -> Vec<(f64, f64)> {
-    let mut ev: Vec<(f64, f64)> =
-        ss.a.complex_eigenvalues()
-            .iter()
-            .map(|z| (z.re, z.im))
-            .collect();
+    // The QR iteration does not terminate on non-finite entries: report NaN instead.
+    // Scaling by the largest entry keeps huge (but finite) gains well conditioned.
+    let scale = ss.a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if !scale.is_finite() {
+        return vec![(f64::NAN, f64::NAN); ss.a.nrows()];
+    }
+    let scale = if scale > 0.0 { scale } else { 1.0 };
+    let mut ev: Vec<(f64, f64)> = (&ss.a / scale)
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| (z.re * scale, z.im * scale))
+        .collect();
     ev.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)));
     ev
 }
