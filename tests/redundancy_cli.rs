@@ -356,3 +356,73 @@ fn unknown_schemes_levels_and_task_kinds_are_rejected() {
         &["needs bounds", "qdot"],
     );
 }
+
+/// A `weight` in a scheme's own table is the same W as `[objective] weight`, and
+/// several weightings run side by side, each J_W# a right inverse that minimizes
+/// q̇ᵀWq̇: J J_W# = I and J_W# = W⁻¹Jᵀ(J W⁻¹ Jᵀ)⁻¹ (checked by W J_W# ∈ range Jᵀ).
+#[test]
+fn per_scheme_weights_match_the_objective_weight() {
+    let task = "[task]\nkind = \"position\"\nvelocity = [0.3, -0.7]\n";
+    let shared = scratch(
+        "weight_shared.toml",
+        &format!(
+            "{BASE}{task}[objective]\nlevel = \"velocity\"\nweight = [1, 4, 9]\nschemes = [\"weighted\"]\n"
+        ),
+    );
+    let own = scratch(
+        "weight_own.toml",
+        &format!(
+            "{BASE}{task}[objective]\nlevel = \"velocity\"\nweight = [1, 4, 9]\nschemes = [\n  \
+             {{ scheme = \"weighted\", weight = [1, 4, 9], id = \"a\" }},\n  \
+             {{ scheme = \"weighted\", weight = [[2, 0.5, 0], [0.5, 1, 0], [0, 0, 3]], id = \"b\" }},\n  \
+             {{ scheme = \"weighted\", id = \"c\" }},\n]\n"
+        ),
+    );
+    let r0 = report(&shared);
+    let r = report(&own);
+    let x0 = item(&r0, "weighted.qdot");
+    for id in ["a", "c"] {
+        for (a, b) in item(&r, &format!("{id}.qdot")).iter().zip(&x0) {
+            assert!((a - b).abs() < 1e-12, "{id}");
+        }
+    }
+    let j = item(&r, "tasks.J");
+    let w = [[2.0, 0.5, 0.0], [0.5, 1.0, 0.0], [0.0, 0.0, 3.0]];
+    let jw = item(&r, "b.J_W_pinv"); // 3×2, row-major
+    for i in 0..2 {
+        for k in 0..2 {
+            let s: f64 = (0..3).map(|l| j[i * 3 + l] * jw[l * 2 + k]).sum();
+            assert!((s - if i == k { 1.0 } else { 0.0 }).abs() < 1e-12);
+        }
+    }
+    // W J_W# = Jᵀ (J W⁻¹ Jᵀ)⁻¹: each column of W J_W# is a combination of J's rows.
+    for k in 0..2 {
+        let c: Vec<f64> = (0..3)
+            .map(|i| (0..3).map(|l| w[i][l] * jw[l * 2 + k]).sum())
+            .collect();
+        // residual of c against span{J row 1, J row 2}: the triple product vanishes
+        let (r1, r2) = (&j[0..3], &j[3..6]);
+        let det = c[0] * (r1[1] * r2[2] - r1[2] * r2[1]) - c[1] * (r1[0] * r2[2] - r1[2] * r2[0])
+            + c[2] * (r1[0] * r2[1] - r1[1] * r2[0]);
+        assert!(det.abs() < 1e-12, "{det}");
+    }
+}
+
+#[test]
+fn a_weight_on_another_scheme_or_not_positive_definite_is_rejected() {
+    let task = "[task]\nkind = \"position\"\nvelocity = [0.3, -0.7]\n";
+    fails_with(
+        "weight_misplaced.toml",
+        &format!(
+            "{BASE}{task}[objective]\nlevel = \"velocity\"\nschemes = [{{ scheme = \"pseudoinverse\", weight = 2 }}]\n"
+        ),
+        &["objective.schemes[0].weight", "belongs to scheme `weighted`"],
+    );
+    fails_with(
+        "weight_indefinite.toml",
+        &format!(
+            "{BASE}{task}[objective]\nlevel = \"velocity\"\nschemes = [{{ scheme = \"weighted\", weight = [1, -1, 1] }}]\n"
+        ),
+        &["weight_indefinite.toml:14:", "objective.schemes[0].weight", "symmetric positive definite"],
+    );
+}

@@ -118,6 +118,9 @@ pub struct SchemeSpec {
     pub tasks: Option<Vec<i64>>,
     /// Section id in the report (default the scheme name).
     pub id: Option<String>,
+    /// `weighted` only: this scheme's W (n×n, a diagonal or a scalar), instead of
+    /// `[objective] weight`, so that several weightings run side by side.
+    pub weight: Option<MatOrDiag>,
 }
 
 #[derive(Deserialize)]
@@ -126,6 +129,7 @@ struct SchemeTable {
     scheme: String,
     tasks: Option<Vec<i64>>,
     id: Option<String>,
+    weight: Option<MatOrDiag>,
 }
 
 impl<'de> Deserialize<'de> for SchemeSpec {
@@ -134,13 +138,16 @@ impl<'de> Deserialize<'de> for SchemeSpec {
         impl<'de> Visitor<'de> for V {
             type Value = SchemeSpec;
             fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str("a scheme name, or { scheme = \"...\", tasks = [...], id = \"...\" }")
+                f.write_str(
+                    "a scheme name, or { scheme = \"...\", tasks = [...], id = \"...\", weight = ... }",
+                )
             }
             fn visit_str<E: de::Error>(self, v: &str) -> Result<SchemeSpec, E> {
                 Ok(SchemeSpec {
                     scheme: v.into(),
                     tasks: None,
                     id: None,
+                    weight: None,
                 })
             }
             fn visit_map<A: MapAccess<'de>>(self, m: A) -> Result<SchemeSpec, A::Error> {
@@ -149,6 +156,7 @@ impl<'de> Deserialize<'de> for SchemeSpec {
                     scheme: t.scheme,
                     tasks: t.tasks,
                     id: t.id,
+                    weight: t.weight,
                 })
             }
         }

@@ -22,7 +22,7 @@ use crate::dynamics;
 use crate::error::{unsolvable, InputError};
 use crate::model::{ChainKind, JointKind, RobotModel};
 use crate::problem::task::{BoundsSpec, GradientSpec, SchemeSpec};
-use crate::problem::{robot, Env, NumVec, ObjectiveSection, TaskSection};
+use crate::problem::{robot, Env, MatOrDiag, NumVec, ObjectiveSection, TaskSection};
 use crate::report::{Cell, Report, Section, Table, Value};
 use crate::solvers::key_error;
 use nalgebra::{DMatrix, DVector};
@@ -979,7 +979,27 @@ fn run(ctx: &Ctx, schemes: &toml::Spanned<Vec<SchemeSpec>>) -> anyhow::Result<Re
             id = format!("{name}_{k}");
         }
         ids.push(id.clone());
-        let out = scheme(ctx, name, &sel, &key, schemes.span(), mass.as_ref())?;
+        if spec.weight.is_some() && *name != "weighted" {
+            return Err(p
+                .error(
+                    &format!("{key}.weight"),
+                    schemes.span(),
+                    format!("`weight` belongs to scheme `weighted`, not `{name}`"),
+                    Some("remove it, or use scheme = \"weighted\"".into()),
+                )
+                .into());
+        }
+        let weight = spec
+            .weight
+            .as_ref()
+            .map(|w| (w, format!("{key}.weight")))
+            .or_else(|| {
+                ctx.obj
+                    .weight
+                    .as_ref()
+                    .map(|w| (w, "objective.weight".into()))
+            });
+        let out = scheme(ctx, name, &sel, &key, schemes.span(), mass.as_ref(), weight)?;
         let used: Vec<String> = sel.iter().map(|k| (k + 1).to_string()).collect();
         let mut sec = Section::new(
             &id,
@@ -1152,6 +1172,7 @@ fn scheme(
     key: &str,
     span: std::ops::Range<usize>,
     mass: Option<&DMatrix<f64>>,
+    weight: Option<(&MatOrDiag, String)>,
 ) -> anyhow::Result<Outcome> {
     let env = ctx.env;
     let p = env.problem;
@@ -1211,21 +1232,22 @@ fn scheme(
         "weighted" | "inertia_weighted" | "absolute_weighted" => {
             let w = match name {
                 "weighted" => {
-                    let Some(w) = &ctx.obj.weight else {
+                    let Some((wspec, wkey)) = weight else {
                         return Err(p
-                            .error(key, span.clone(), "scheme `weighted` needs a weight matrix", Some("add weight = [[...]] (n×n), a diagonal, or a scalar to [objective]".into()))
+                            .error(key, span.clone(), "scheme `weighted` needs a weight matrix", Some("add weight = [[...]] (n×n), a diagonal, or a scalar to [objective] or to the scheme's table".into()))
                             .into());
                     };
-                    let w = env.square(w, "objective.weight", n)?;
+                    let w = env.square(wspec, &wkey, n)?;
                     let w = DMatrix::from_fn(n, n, |i, k| w[i][k]);
                     if !linalg::is_spd(&w) {
-                        return Err(key_error(
-                            p,
-                            "objective.weight",
-                            "the weight matrix must be symmetric positive definite",
-                            None,
-                        )
-                        .into());
+                        return Err(p
+                            .error(
+                                &wkey,
+                                wspec.span(),
+                                "the weight matrix must be symmetric positive definite",
+                                None,
+                            )
+                            .into());
                     }
                     w
                 }
