@@ -23,6 +23,12 @@ pub enum Shape {
     /// Bang-coast-bang (trapezoidal velocity): acceleration a = 1/(f(1 − f)) during the
     /// first fraction f ∈ (0, ½] of the motion, coast at σ' = 1/(1 − f), symmetric stop.
     Trapezoidal { fraction: f64 },
+    /// σ = (1 − cos πτ)/2: q(t) = q₀ + (Δ/2)(1 − cos(πt/T)), zero boundary velocity,
+    /// boundary accelerations ±π²/2.
+    Harmonic,
+    /// σ = τ − sin(2πτ)/(2π): zero boundary velocity and acceleration, peak σ'' = 2π at
+    /// τ = ¼.
+    Cycloidal,
 }
 
 /// σ and its first two derivatives with respect to τ.
@@ -41,13 +47,18 @@ impl Shape {
             Shape::Quintic => "quintic",
             Shape::BangBang => "bang_bang",
             Shape::Trapezoidal { .. } => "trapezoidal",
+            Shape::Harmonic => "harmonic",
+            Shape::Cycloidal => "cycloidal",
         }
     }
 
-    /// The pieces [τ_a, τ_b] on which σ is one polynomial, in order, covering [0, 1].
+    /// The pieces [τ_a, τ_b] on which σ is one smooth formula (a polynomial, or the
+    /// trigonometric law of `harmonic` and `cycloidal`), in order, covering [0, 1].
     pub fn pieces(&self) -> Vec<(f64, f64)> {
         match *self {
-            Shape::Cubic | Shape::Quintic => vec![(0.0, 1.0)],
+            Shape::Cubic | Shape::Quintic | Shape::Harmonic | Shape::Cycloidal => {
+                vec![(0.0, 1.0)]
+            }
             Shape::BangBang => vec![(0.0, 0.5), (0.5, 1.0)],
             Shape::Trapezoidal { fraction: f } if f >= 0.5 => vec![(0.0, 0.5), (0.5, 1.0)],
             Shape::Trapezoidal { fraction: f } => vec![(0.0, f), (f, 1.0 - f), (1.0 - f, 1.0)],
@@ -70,6 +81,22 @@ impl Shape {
             },
             Shape::BangBang => trapezoid(0.5, piece, t),
             Shape::Trapezoidal { fraction } => trapezoid(fraction.min(0.5), piece, t),
+            Shape::Harmonic => {
+                let pi = std::f64::consts::PI;
+                Timing {
+                    s: 0.5 * (1.0 - (pi * t).cos()),
+                    ds: 0.5 * pi * (pi * t).sin(),
+                    dds: 0.5 * pi * pi * (pi * t).cos(),
+                }
+            }
+            Shape::Cycloidal => {
+                let w = 2.0 * std::f64::consts::PI;
+                Timing {
+                    s: t - (w * t).sin() / w,
+                    ds: 1.0 - (w * t).cos(),
+                    dds: w * (w * t).sin(),
+                }
+            }
         }
     }
 
@@ -222,12 +249,14 @@ impl RestToRest {
 mod tests {
     use super::*;
 
-    const SHAPES: [Shape; 5] = [
+    const SHAPES: [Shape; 7] = [
         Shape::Cubic,
         Shape::Quintic,
         Shape::BangBang,
         Shape::Trapezoidal { fraction: 0.25 },
         Shape::Trapezoidal { fraction: 0.5 },
+        Shape::Harmonic,
+        Shape::Cycloidal,
     ];
 
     #[test]
@@ -271,6 +300,21 @@ mod tests {
         // See: Robotics 2, 13 Feb 2023, Ex. 2: θ̈_d(0) = 6π/T² for Δ = π.
         assert_eq!(Shape::Cubic.eval(0.0).dds, 6.0);
         assert_eq!(Shape::BangBang.eval(0.0).dds, 4.0);
+    }
+
+    #[test]
+    fn trigonometric_shapes_have_their_boundary_accelerations() {
+        use std::f64::consts::PI;
+        // Harmonic: q̈(0) = (Δ/2)(π/T)², so σ''(0) = π²/2 and σ''(1) = −π²/2.
+        // See: Robotics 2, 19 Sep 2024, Ex. 5: τ1(0) = (a1 + m2 k²) b π²/T², Δ = 2b.
+        assert!((Shape::Harmonic.eval(0.0).dds - PI * PI / 2.0).abs() < 1e-15);
+        assert!((Shape::Harmonic.eval(1.0).dds + PI * PI / 2.0).abs() < 1e-14);
+        assert!((Shape::Harmonic.eval(0.5).ds - PI / 2.0).abs() < 1e-15);
+        // Cycloidal: zero boundary acceleration, peak 2π at τ = ¼, peak speed 2 at ½.
+        let c = Shape::Cycloidal;
+        assert!(c.eval(0.0).dds.abs() < 1e-15 && c.eval(1.0).dds.abs() < 1e-14);
+        assert!((c.eval(0.25).dds - 2.0 * PI).abs() < 1e-14);
+        assert!((c.eval(0.5).ds - 2.0).abs() < 1e-15);
     }
 
     #[test]

@@ -471,6 +471,8 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
         "cubic" => Shape::Cubic,
         "quintic" => Shape::Quintic,
         "bang_bang" => Shape::BangBang,
+        "harmonic" => Shape::Harmonic,
+        "cycloidal" => Shape::Cycloidal,
         "trapezoidal" => Shape::Trapezoidal {
             fraction: fraction.ok_or_else(|| {
                 p.error(
@@ -489,7 +491,7 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
                     tr.profile.span(),
                     format!("unknown profile `{other}`"),
                     Some(
-                        "use cubic, quintic, bang_bang, trapezoidal (with accel_fraction) or minimum_time"
+                        "use cubic, quintic, harmonic, cycloidal, bang_bang, trapezoidal (with accel_fraction) or minimum_time"
                             .into(),
                     ),
                 )
