@@ -184,3 +184,162 @@ fn a_law_with_a_missing_gain_is_rejected() {
         .code(2)
         .stderr(predicate::str::contains("a PD law needs `kd`"));
 }
+
+const DESIGN: &str = r#"solver = "linear_system"
+[symbols]
+m = { description = "mass", positive = true }
+k = { description = "spring", positive = true }
+d = { description = "damper", positive = true }
+[system]
+bodies = [{ name = "x", mass = "m" }, { name = "z", mass = 2 }]
+springs = [{ between = ["x", "ground"], stiffness = "k" }, { between = ["z", "ground"], stiffness = 8 }]
+dampers = [{ between = ["x", "ground"], damping = "d" }, { between = ["z", "ground"], damping = 1 }]
+sensors = [{ name = "y", position = "x" }, { name = "v", velocity = "x" }, { name = "yz", position = "z" }]
+[[control]]
+name = "u"
+actuator = "x"
+law = "PD"
+measurement = "y"
+POLES
+feedback = [{ measurement = "v", gain = "-0.5" }]
+[analysis]
+instance = { m = 3, k = 40, d = 2 }
+"#;
+
+fn json_items(text: &str, name: &str) -> serde_json::Value {
+    let out = solve()
+        .arg(scratch(name, text))
+        .args(["--format", "json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn find<'a>(r: &'a serde_json::Value, path: &str) -> &'a serde_json::Value {
+    r["sections"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|s| s["items"].as_array().unwrap())
+        .find(|i| i["path"] == path)
+        .unwrap_or_else(|| panic!("no {path}"))
+}
+
+/// Poles placed on a body with its own spring, damper and an extra velocity feedback:
+/// the gains are exact in the symbols (K_P = m p1 p2 − k, K_D = −m (p1 + p2) − d − 0.5:
+/// the feedback −0.5 ẋ already damps)
+/// and, cross-check, the numeric eigenvalues of the closed loop contain the poles asked
+/// for (the other body keeps its own 2 s² + s + 8, complex poles).
+#[test]
+fn placed_poles_give_exact_gains_and_the_eigenvalues() {
+    let r = json_items(
+        &DESIGN.replace("POLES", "poles = [-4, -6]"),
+        "design_poles.toml",
+    );
+    assert_eq!(find(&r, "control.u_kp")["value"]["infix"], "-k + 24*m");
+    assert_eq!(
+        find(&r, "control.u_kd")["value"]["infix"],
+        "-1/2 - d + 10*m"
+    );
+    let mut re: Vec<f64> = find(&r, "instance.eigenvalues")["value"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e[1].as_f64().unwrap().abs() < 1e-9)
+        .map(|e| e[0].as_f64().unwrap())
+        .collect();
+    re.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    assert_eq!(re.len(), 2, "{re:?}");
+    for (a, b) in re.iter().zip([-6.0, -4.0]) {
+        assert!((a - b).abs() < 1e-9, "{re:?}");
+    }
+    // ω_n, ζ: m (s² + 2ζω_n s + ω_n²), here ω_n = 5, ζ = 0.6: poles −3 ± 4i.
+    let r = json_items(
+        &DESIGN.replace("POLES", "natural_frequency = 5\ndamping_ratio = 0.6"),
+        "design_wn.toml",
+    );
+    let ev = find(&r, "instance.eigenvalues")["value"]
+        .as_array()
+        .unwrap()
+        .clone();
+    let placed = ev
+        .iter()
+        .map(|e| (e[0].as_f64().unwrap(), e[1].as_f64().unwrap()))
+        .filter(|(re, im)| (re + 3.0).abs() < 1e-9 && (im.abs() - 4.0).abs() < 1e-9)
+        .count();
+    assert_eq!(placed, 2, "{ev:?}");
+}
+
+#[test]
+fn pole_placement_errors_name_the_key() {
+    let cases = [
+        (
+            "poles = [-4, -6]\nkp = 1",
+            "`control[0].kp`",
+            "both fix the gains",
+        ),
+        (
+            "poles = [-1, -2, -3]",
+            "`control[0].poles`",
+            "places 2 poles, not 3",
+        ),
+        (
+            "natural_frequency = 5",
+            "`control[0].natural_frequency`",
+            "needs damping_ratio",
+        ),
+        (
+            "poles = [-1, -2]\nnatural_frequency = 5",
+            "`control[0].poles`",
+            "either poles or",
+        ),
+    ];
+    for (i, (keys, key, msg)) in cases.iter().enumerate() {
+        let p = scratch(
+            &format!("design_err{i}.toml"),
+            &DESIGN.replace("POLES", keys),
+        );
+        solve()
+            .arg(&p)
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(*key))
+            .stderr(predicate::str::contains(*msg));
+    }
+    // A PI law, a velocity measurement, and a body coupled by a spring.
+    let pi = DESIGN
+        .replace("law = \"PD\"", "law = \"PI\"\nki = 1")
+        .replace("POLES", "poles = [-1, -2]");
+    let p = scratch("design_pi.toml", &pi);
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("for a PD law, not PI"));
+    let vel = DESIGN
+        .replace("measurement = \"y\"\nPOLES", "measurement = \"v\"\nPOLES")
+        .replace("POLES", "poles = [-1, -2]");
+    let p = scratch("design_velocity.toml", &vel);
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("position measurement of `x`"));
+    let coupled = DESIGN
+        .replace(
+            "{ between = [\"x\", \"ground\"], stiffness = \"k\" }",
+            "{ between = [\"x\", \"z\"], stiffness = \"k\" }",
+        )
+        .replace("POLES", "poles = [-1, -2]");
+    let p = scratch("design_coupled.toml", &coupled);
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("coupled to other bodies in K"));
+}

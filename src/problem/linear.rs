@@ -97,6 +97,15 @@ pub struct ControlDecl {
     pub kp: Option<Num>,
     pub ki: Option<Num>,
     pub kd: Option<Num>,
+    /// `PD` only, instead of `kp` and `kd`: the two real closed-loop poles of the body
+    /// the law drives, `[p1, p2]`; the gains solve m s² + (d + k_d) s + (k + k_p) =
+    /// m (s − p1)(s − p2).
+    pub poles: Option<Spanned<Vec<Num>>>,
+    /// `PD` only, with `damping_ratio`, instead of `kp` and `kd`: the body's loop becomes
+    /// m (s² + 2ζω_n s + ω_n²) [rad/s].
+    pub natural_frequency: Option<Num>,
+    /// ζ of `natural_frequency` [-].
+    pub damping_ratio: Option<Num>,
     /// A constant feedforward u_ffw.
     pub feedforward: Option<Num>,
     /// Extra static feedback Σ g_k y_k: `[{ measurement = "y2", gain = "-K" }]`.

@@ -486,6 +486,20 @@ pub fn solve(p: &Problem) -> anyhow::Result<Report> {
                 if local { "local" } else { "not local" }
             )),
         );
+        if l.designed {
+            sec.push(
+                &format!("{}_kp", l.name),
+                &format!("K_P of {} (from the poles)", l.name),
+                Value::Expr(expr_value(&l.kp)),
+            );
+            if let Some(kd) = &l.kd {
+                sec.push(
+                    &format!("{}_kd", l.name),
+                    &format!("K_D of {} (from the poles)", l.name),
+                    Value::Expr(expr_value(kd)),
+                );
+            }
+        }
     }
     if !laws.is_empty() {
         sec.push("decentralized", "decentralized", Value::Bool(decentralized));

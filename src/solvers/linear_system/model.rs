@@ -169,6 +169,8 @@ pub struct Law {
     pub kd: Option<Expr>,
     pub ff: RatFun,
     pub feedback: Vec<(usize, Expr)>,
+    /// K_P and K_D were computed from requested poles.
+    pub designed: bool,
 }
 
 impl Law {
@@ -497,9 +499,13 @@ pub fn laws(rd: &Reader, plant: &Plant, decls: &[ControlDecl]) -> Result<Vec<Law
                 )),
             }
         };
-        let kp = gain('P', &c.kp, "kp")?.expect("every law has P");
-        let ki = gain('I', &c.ki, "ki")?;
-        let kd = gain('D', &c.kd, "kd")?;
+        let designed = c.poles.is_some() || c.natural_frequency.is_some();
+        let (kp, ki, kd) = if designed {
+            (Expr::zero(), gain('I', &c.ki, "ki")?, None)
+        } else {
+            let kp = gain('P', &c.kp, "kp")?.expect("every law has P");
+            (kp, gain('I', &c.ki, "ki")?, gain('D', &c.kd, "kd")?)
+        };
         let r = match &c.reference {
             Some(v) => rd.ratfun(v, &format!("{key}.reference"))?,
             None => RatFun::from(Expr::zero()),
@@ -514,6 +520,12 @@ pub fn laws(rd: &Reader, plant: &Plant, decls: &[ControlDecl]) -> Result<Vec<Law
             let si = sensor(&t.measurement, &format!("{fk}.measurement"))?;
             feedback.push((si, rd.expr(&t.gain, &format!("{fk}.gain"))?));
         }
+        let (kp, kd) = if designed {
+            let (kp, kd) = design(rd, plant, c, &key, &law, actuator, s, &feedback)?;
+            (kp, Some(kd))
+        } else {
+            (kp, kd)
+        };
         let name = c
             .name
             .as_ref()
@@ -528,9 +540,168 @@ pub fn laws(rd: &Reader, plant: &Plant, decls: &[ControlDecl]) -> Result<Vec<Law
             kd,
             ff,
             feedback,
+            designed,
         });
     }
+    // A designed law fixes the poles of its body only if nothing else acts on it.
+    for (j, c) in decls.iter().enumerate() {
+        if !out[j].designed {
+            continue;
+        }
+        if let Some(other) = out
+            .iter()
+            .enumerate()
+            .find(|(i, l)| *i != j && l.actuator == out[j].actuator)
+        {
+            return Err(p.error(
+                &format!("control[{j}].poles"),
+                design_span(c),
+                format!(
+                    "the law `{}` also acts on `{}`: the poles of one body need one law",
+                    other.1.name, plant.names[out[j].actuator]
+                ),
+                Some("give kp and kd instead".into()),
+            ));
+        }
+    }
     Ok(out)
+}
+
+/// Where a law's design keys are written.
+fn design_span(c: &ControlDecl) -> std::ops::Range<usize> {
+    c.poles
+        .as_ref()
+        .map(|p| p.span())
+        .or_else(|| c.natural_frequency.as_ref().map(|n| n.span.clone()))
+        .unwrap_or_else(|| c.law.span())
+}
+
+/// The PD gains that give the body `a` the requested poles: its row of the closed loop is
+/// m s² + (d + K_D − Σ g c_v) s + (k + K_P − Σ g c) = m (s² − σ s + π), σ = p1 + p2,
+/// π = p1 p2 (or σ = −2ζω_n, π = ω_n²), so K_P = m π − k + Σ g c and K_D = −m σ − d +
+/// Σ g c_v (the law's own extra feedback g y_k already adds −g c to K̄ and −g c_v to D̄). Needs a position measurement of the body itself (unit gain) and a body
+/// decoupled from the others in M, D and K (else the poles are not the body's own).
+#[allow(clippy::too_many_arguments)]
+fn design(
+    rd: &Reader,
+    plant: &Plant,
+    c: &ControlDecl,
+    key: &str,
+    law: &str,
+    a: usize,
+    sensor: usize,
+    feedback: &[(usize, Expr)],
+) -> Result<(Expr, Expr), InputError> {
+    let p = rd.problem;
+    let span = design_span(c);
+    let fail = |k: &str, msg: String, hint: &str| {
+        p.error(&format!("{key}.{k}"), span.clone(), msg, Some(hint.into()))
+    };
+    if law != "PD" {
+        return Err(fail(
+            "law",
+            format!("poles are placed for a PD law, not {law}"),
+            "use law = \"PD\", or give the gains",
+        ));
+    }
+    for (k, given) in [("kp", c.kp.is_some()), ("kd", c.kd.is_some())] {
+        if given {
+            return Err(fail(
+                k,
+                format!("`{k}` and the poles both fix the gains"),
+                "remove kp and kd, or remove the poles",
+            ));
+        }
+    }
+    let (sigma, pi) = match (&c.poles, &c.natural_frequency, &c.damping_ratio) {
+        (Some(poles), None, None) => {
+            let v = poles.get_ref();
+            if v.len() != 2 {
+                return Err(p.error(
+                    &format!("{key}.poles"),
+                    poles.span(),
+                    format!("a PD law places 2 poles, not {}", v.len()),
+                    Some(
+                        "give poles = [p1, p2] (real), or natural_frequency and damping_ratio"
+                            .into(),
+                    ),
+                ));
+            }
+            let p1 = rd.expr(&v[0], &format!("{key}.poles[0]"))?;
+            let p2 = rd.expr(&v[1], &format!("{key}.poles[1]"))?;
+            (&p1 + &p2, &p1 * &p2)
+        }
+        (None, Some(w), Some(z)) => {
+            let w = rd.expr(w, &format!("{key}.natural_frequency"))?;
+            let z = rd.expr(z, &format!("{key}.damping_ratio"))?;
+            (-(&(&Expr::int(2) * &z) * &w), &w * &w)
+        }
+        (None, Some(_), None) => {
+            return Err(fail(
+                "natural_frequency",
+                "natural_frequency needs damping_ratio".into(),
+                "add damping_ratio = ...",
+            ))
+        }
+        (None, None, Some(z)) => {
+            return Err(p.error(
+                &format!("{key}.damping_ratio"),
+                z.span.clone(),
+                "damping_ratio needs natural_frequency",
+                Some("add natural_frequency = ...".into()),
+            ))
+        }
+        _ => {
+            return Err(fail(
+                "poles",
+                "give either poles or natural_frequency with damping_ratio".into(),
+                "keep one of the two",
+            ))
+        }
+    };
+    let sn = &plant.sensors[sensor];
+    let own = |cc: &[Expr]| cc.iter().enumerate().all(|(i, e)| i == a || e.is_zero());
+    if !((&sn.c[a] - &Expr::one()).is_zero() && own(&sn.c) && sn.cv.iter().all(Expr::is_zero)) {
+        return Err(fail(
+            "measurement",
+            format!(
+                "poles are placed on a position measurement of `{}` with unit gain; `{}` is the {}",
+                plant.names[a], sn.name, sn.what
+            ),
+            "measure the body's position (sensors: { name = \"y\", position = \"...\" })",
+        ));
+    }
+    for (si, _) in feedback {
+        let f = &plant.sensors[*si];
+        if !(own(&f.c) && own(&f.cv)) {
+            return Err(fail(
+                "feedback",
+                format!("the feedback term `{}` reads other bodies", f.name),
+                "remove it, or give kp and kd",
+            ));
+        }
+    }
+    for (what, mat) in [("M", &plant.m), ("D", &plant.d), ("K", &plant.k)] {
+        if (0..mat.len()).any(|i| i != a && !mat[a][i].is_zero()) {
+            return Err(fail(
+                "poles",
+                format!(
+                    "`{}` is coupled to other bodies in {what}: its poles are not its own",
+                    plant.names[a]
+                ),
+                "give kp and kd, and read the poles from the instance eigenvalues",
+            ));
+        }
+    }
+    let (mut g, mut gv) = (Expr::zero(), Expr::zero());
+    for (si, gain) in feedback {
+        g += &(gain * &plant.sensors[*si].c[a]);
+        gv += &(gain * &plant.sensors[*si].cv[a]);
+    }
+    let m = &plant.m[a][a];
+    let kp = &(&(m * &pi) - &plant.k[a][a]) + &g;
+    let kd = &(&(-(m * &sigma)) - &plant.d[a][a]) + &gv;
+    Ok((kp, kd))
 }
 
 /// The closed loop of the plant under the laws.
