@@ -30,10 +30,13 @@ use super::number::{rat, Number};
 pub struct Var(u32);
 
 /// What a [`Var`] stands for (ordered for display: parameters, q, q̇, q̈, free).
-#[derive(Clone, PartialEq, Eq, PartialOrd, Ord, Hash, Debug)]
+///
+/// Names are interned for the life of the process (`&'static str`), so reading a
+/// variable's kind never allocates.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Debug)]
 pub enum VarKind {
     /// A declared symbol (`a1`, `m3`, `g0`, `K_P1`): constant in time.
-    Param(String),
+    Param(&'static str),
     /// Joint position q_i (1-based): an angle inside cos/sin, else polynomial.
     Q(u16),
     /// Joint velocity q̇_i.
@@ -41,7 +44,7 @@ pub enum VarKind {
     /// Joint acceleration q̈_i.
     Qdd(u16),
     /// A free polynomial variable (e.g. Laplace `s`): constant in time.
-    Free(String),
+    Free(&'static str),
 }
 
 const TAG_SHIFT: u32 = 30;
@@ -50,10 +53,13 @@ const TAG_QD: u32 = 1;
 const TAG_QDD: u32 = 2;
 const TAG_NAMED: u32 = 3;
 
+/// Named variables: `names[id]` and its inverse. Each distinct name is leaked once
+/// (a handful of symbols per process), which makes [`Var::kind`] a copy.
 #[derive(Default)]
 struct Interner {
     names: Vec<VarKind>,
-    ids: HashMap<VarKind, u32>,
+    params: HashMap<&'static str, u32>,
+    frees: HashMap<&'static str, u32>,
 }
 
 fn interner() -> &'static RwLock<Interner> {
@@ -77,22 +83,39 @@ impl Var {
     /// The declared symbol `name` (names of the form `q1`, `qd1`, `qdd1` are read
     /// back as joint variables by the converter, so avoid them for parameters).
     pub fn param(name: &str) -> Var {
-        Var::named(VarKind::Param(name.to_string()))
+        Var::named(name, false)
     }
     /// The free polynomial variable `name`.
     pub fn free(name: &str) -> Var {
-        Var::named(VarKind::Free(name.to_string()))
+        Var::named(name, true)
     }
 
-    fn named(kind: VarKind) -> Var {
-        if let Some(&id) = interner().read().unwrap().ids.get(&kind) {
+    fn named(name: &str, free: bool) -> Var {
+        fn map(i: &Interner, free: bool) -> &HashMap<&'static str, u32> {
+            if free {
+                &i.frees
+            } else {
+                &i.params
+            }
+        }
+        if let Some(&id) = map(&interner().read().unwrap(), free).get(name) {
             return Var((TAG_NAMED << TAG_SHIFT) | id);
         }
         let mut w = interner().write().unwrap();
-        let next = w.names.len() as u32;
-        let id = *w.ids.entry(kind.clone()).or_insert(next);
-        if id == next {
-            w.names.push(kind);
+        if let Some(&id) = map(&w, free).get(name) {
+            return Var((TAG_NAMED << TAG_SHIFT) | id);
+        }
+        let name: &'static str = Box::leak(name.to_string().into_boxed_str());
+        let id = w.names.len() as u32;
+        w.names.push(if free {
+            VarKind::Free(name)
+        } else {
+            VarKind::Param(name)
+        });
+        if free {
+            w.frees.insert(name, id);
+        } else {
+            w.params.insert(name, id);
         }
         Var((TAG_NAMED << TAG_SHIFT) | id)
     }
@@ -128,9 +151,7 @@ impl Var {
             TAG_Q => VarKind::Q(i),
             TAG_QD => VarKind::Qd(i),
             TAG_QDD => VarKind::Qdd(i),
-            _ => {
-                interner().read().unwrap().names[(self.0 & ((1 << TAG_SHIFT) - 1)) as usize].clone()
-            }
+            _ => interner().read().unwrap().names[(self.0 & ((1 << TAG_SHIFT) - 1)) as usize],
         }
     }
 
@@ -140,7 +161,7 @@ impl Var {
             VarKind::Q(i) => format!("q{i}"),
             VarKind::Qd(i) => format!("qd{i}"),
             VarKind::Qdd(i) => format!("qdd{i}"),
-            VarKind::Param(s) | VarKind::Free(s) => s,
+            VarKind::Param(s) | VarKind::Free(s) => s.to_string(),
         }
     }
 }

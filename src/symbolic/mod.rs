@@ -30,7 +30,10 @@ pub use convert::{parse_expr, to_angle, to_expr, to_ratfun, Symbols};
 pub use eval::{compile, Compiled, CompiledRatFun};
 pub use expr::{Expr, Freq, Harmonic, Monomial, Var, VarKind};
 pub use number::{Angle, Number};
-pub use print::{to_infix, to_latex, to_text, to_text_with, TextOptions};
+pub use print::{
+    to_infix, to_latex, to_notations, to_notations_with, to_text, to_text_with, Notations,
+    TextOptions,
+};
 pub use ratfun::RatFun;
 
 /// A symbolic operation that has no exact result in this ring (division by a

@@ -17,7 +17,7 @@
 use num_bigint::BigInt;
 use num_integer::Integer;
 use num_rational::BigRational;
-use num_traits::{One, Signed, Zero};
+use num_traits::{One, Signed, ToPrimitive, Zero};
 use std::cmp::Ordering;
 
 use super::expr::{Expr, Freq, Harmonic, Key, Monomial, Var, VarKind};
@@ -38,43 +38,52 @@ pub fn to_text(e: &Expr) -> String {
 
 /// Course text notation.
 pub fn to_text_with(e: &Expr, opts: &TextOptions) -> String {
-    grouped(e, &Text(opts.clone()))
+    let view = View::new(e);
+    let mut out = String::new();
+    view.grouped(&mut out, Notation::Text(opts.unicode_dots));
+    out
 }
 
 /// LaTeX (math mode, no delimiters).
 pub fn to_latex(e: &Expr) -> String {
-    grouped(e, &Latex)
+    let view = View::new(e);
+    let mut out = String::new();
+    view.grouped(&mut out, Notation::Latex);
+    out
 }
 
 /// Plain infix that [`crate::problem::expr::parse`] and SymPy read back.
 pub fn to_infix(e: &Expr) -> String {
-    let mut terms: Vec<_> = e.terms().collect();
-    terms.sort_by_cached_key(|t| term_key(t.0));
     let mut out = String::new();
-    for (i, ((m, h), c)) in terms.into_iter().enumerate() {
-        let (neg, c) = split_sign(c);
-        out.push_str(match (i, neg) {
-            (0, false) => "",
-            (0, true) => "-",
-            (_, false) => " + ",
-            (_, true) => " - ",
-        });
-        let mut factors: Vec<String> = sorted_factors(m)
-            .into_iter()
-            .map(|(v, e)| pow_infix(&v.name(), e))
-            .collect();
-        if let Some(h) = harmonic_infix(h) {
-            factors.push(h);
-        }
-        if !c.is_one() || factors.is_empty() {
-            factors.insert(0, c.to_string());
-        }
-        out.push_str(&factors.join("*"));
-    }
-    if out.is_empty() {
-        out.push('0');
-    }
+    View::new(e).infix(&mut out);
     out
+}
+
+/// One expression in the three notations (default text options), sharing the
+/// display order and the grouping between them.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Notations {
+    pub text: String,
+    pub infix: String,
+    pub latex: String,
+}
+
+/// [`to_text`], [`to_infix`] and [`to_latex`] of one expression, computed together.
+pub fn to_notations(e: &Expr) -> Notations {
+    to_notations_with(e, &TextOptions::default())
+}
+
+/// [`to_text_with`], [`to_infix`] and [`to_latex`] of one expression, computed together.
+pub fn to_notations_with(e: &Expr, opts: &TextOptions) -> Notations {
+    let view = View::new(e);
+    let mut text = String::new();
+    let mut latex = String::new();
+    let mut infix = String::new();
+    let groups = view.groups();
+    view.render_groups(&groups, &mut text, Notation::Text(opts.unicode_dots));
+    view.render_groups(&groups, &mut latex, Notation::Latex);
+    view.infix(&mut infix);
+    Notations { text, infix, latex }
 }
 
 impl RatFun {
@@ -113,12 +122,6 @@ impl std::fmt::Display for RatFun {
 
 // --- ordering ---
 
-fn sorted_factors(m: &Monomial) -> Vec<(Var, u32)> {
-    let mut f = m.factors().to_vec();
-    f.sort_by_cached_key(|(v, _)| v.kind());
-    f
-}
-
 fn display_key(m: &Monomial) -> Vec<(VarKind, u32)> {
     let mut f: Vec<_> = m.factors().iter().map(|&(v, e)| (v.kind(), e)).collect();
     f.sort();
@@ -145,160 +148,572 @@ pub(crate) fn term_order(a: &Key, b: &Key) -> Ordering {
     term_key(a).cmp(&term_key(b))
 }
 
-// --- styles ---
-
-trait Style {
-    fn var(&self, v: Var) -> String;
-    fn pow(&self, base: String, e: u32) -> String;
-    fn harmonic(&self, h: &Harmonic) -> Option<String>;
-    /// (text before the factors, text after them) for a positive coefficient.
-    fn coef(&self, c: &Number, has_factors: bool) -> (String, String);
-    fn paren(&self, s: &str) -> String;
-}
-
-struct Text(TextOptions);
-struct Latex;
-
-impl Style for Text {
-    fn var(&self, v: Var) -> String {
-        match (v.kind(), self.0.unicode_dots) {
-            (VarKind::Qd(i), true) => format!("q\u{307}{i}"),
-            (VarKind::Qdd(i), true) => format!("q\u{308}{i}"),
-            _ => v.name(),
-        }
-    }
-    fn pow(&self, base: String, e: u32) -> String {
-        if e == 1 {
-            base
-        } else {
-            format!("{base}^{e}")
-        }
-    }
-    fn harmonic(&self, h: &Harmonic) -> Option<String> {
-        let (f, k) = match h {
-            Harmonic::One => return None,
-            Harmonic::Cos(k) => ("c", k),
-            Harmonic::Sin(k) => ("s", k),
-        };
-        if let Some(ix) = unit_indices(k) {
-            return Some(format!("{f}{ix}"));
-        }
-        let name = if f == "c" { "cos" } else { "sin" };
-        Some(format!(
-            "{name}({})",
-            angle_text(k, " ", |j| format!("q{j}"))
-        ))
-    }
-    fn coef(&self, c: &Number, has_factors: bool) -> (String, String) {
-        let (num, den) = common_denominator(c);
-        let lead = numerator_text(&num, "sqrt(", ")", "(", ")");
-        let lead = if lead == "1" && has_factors {
-            String::new()
-        } else {
-            lead
-        };
-        let trail = if den.is_one() {
-            String::new()
-        } else {
-            format!("/{den}")
-        };
-        (lead, trail)
-    }
-    fn paren(&self, s: &str) -> String {
-        format!("({s})")
+/// The harmonic part of [`term_key`], borrowed.
+fn harmonic_key(h: &Harmonic) -> (bool, Option<&Freq>, u8) {
+    match h {
+        Harmonic::One => (false, None, 0),
+        Harmonic::Cos(f) => (true, Some(f), 1),
+        Harmonic::Sin(f) => (true, Some(f), 2),
     }
 }
 
-impl Style for Latex {
-    fn var(&self, v: Var) -> String {
-        match v.kind() {
-            VarKind::Q(i) => format!("q_{{{i}}}"),
-            VarKind::Qd(i) => format!("\\dot q_{{{i}}}"),
-            VarKind::Qdd(i) => format!("\\ddot q_{{{i}}}"),
-            VarKind::Param(s) | VarKind::Free(s) => latex_name(&s),
+// --- the display view of one expression ---
+
+#[derive(Clone, Copy)]
+enum Notation {
+    /// Course text; `true`: q̇/q̈ with combining dots.
+    Text(bool),
+    Latex,
+}
+
+/// The variables of one expression ranked in display order (by kind, then name), so
+/// monomials compare as `(rank, power)` lists exactly as [`display_key`] orders them,
+/// without touching the interner again.
+struct Vars {
+    /// Sorted by id, for lookup.
+    ids: Vec<Var>,
+    /// Display rank of `ids[i]`.
+    rank: Vec<u32>,
+    /// Kinds by rank.
+    kinds: Vec<VarKind>,
+    /// Ranks `0..params` are parameters (they sort first).
+    params: u32,
+}
+
+impl Vars {
+    fn new(e: &Expr) -> Vars {
+        let mut ids: Vec<Var> = Vec::new();
+        for ((m, _), _) in e.terms() {
+            for &(v, _) in m.factors() {
+                if let Err(i) = ids.binary_search(&v) {
+                    ids.insert(i, v);
+                }
+            }
+        }
+        let kinds_by_id: Vec<VarKind> = ids.iter().map(|v| v.kind()).collect();
+        let mut order: Vec<usize> = (0..ids.len()).collect();
+        order.sort_by(|&a, &b| kinds_by_id[a].cmp(&kinds_by_id[b]));
+        let mut rank = vec![0; ids.len()];
+        for (r, &i) in order.iter().enumerate() {
+            rank[i] = r as u32;
+        }
+        let kinds: Vec<VarKind> = order.iter().map(|&i| kinds_by_id[i]).collect();
+        let params = kinds
+            .iter()
+            .filter(|k| matches!(k, VarKind::Param(_)))
+            .count() as u32;
+        Vars {
+            ids,
+            rank,
+            kinds,
+            params,
         }
     }
-    fn pow(&self, base: String, e: u32) -> String {
-        if e == 1 {
-            base
-        } else {
-            format!("{base}^{{{e}}}")
+
+    fn rank(&self, v: Var) -> u32 {
+        self.rank[self
+            .ids
+            .binary_search(&v)
+            .expect("a variable of the expression")]
+    }
+}
+
+/// A monomial as `(display rank, power)` pairs in display order.
+type Disp = Vec<(u32, u32)>;
+
+struct Term<'a> {
+    disp: Disp,
+    h: &'a Harmonic,
+    c: &'a Number,
+}
+
+/// Terms with a common function of q (harmonic × joint/free-variable monomial) and
+/// their parameter monomials, in display order.
+struct Group<'t> {
+    outer: &'t [(u32, u32)],
+    h: &'t Harmonic,
+    inner: Vec<(&'t [(u32, u32)], &'t Number)>,
+}
+
+/// One expression prepared for printing: its variables ranked and every term's
+/// monomial in display order, computed once for all notations.
+struct View<'a> {
+    vars: Vars,
+    terms: Vec<Term<'a>>,
+}
+
+impl<'a> View<'a> {
+    fn new(e: &'a Expr) -> View<'a> {
+        let vars = Vars::new(e);
+        let terms = e
+            .terms()
+            .map(|((m, h), c)| {
+                let mut disp: Disp = m
+                    .factors()
+                    .iter()
+                    .map(|&(v, p)| (vars.rank(v), p))
+                    .collect();
+                disp.sort_unstable();
+                Term { disp, h, c }
+            })
+            .collect();
+        View { vars, terms }
+    }
+
+    /// Plain infix, one term at a time in display order.
+    fn infix(&self, out: &mut String) {
+        let mut order: Vec<&Term> = self.terms.iter().collect();
+        order.sort_by(|a, b| {
+            harmonic_key(a.h)
+                .cmp(&harmonic_key(b.h))
+                .then_with(|| a.disp.cmp(&b.disp))
+        });
+        for (i, t) in order.iter().enumerate() {
+            push_sign(out, i, t.c.leading_sign() < 0);
+            let has_factors = !t.disp.is_empty() || *t.h != Harmonic::One;
+            let mut first = true;
+            if !is_plus_minus_one(t.c) || !has_factors {
+                push_abs_infix(out, t.c);
+                first = false;
+            }
+            for &(r, p) in &t.disp {
+                if !first {
+                    out.push('*');
+                }
+                first = false;
+                push_plain_name(out, self.vars.kinds[r as usize]);
+                if p != 1 {
+                    push_u(out, '^', p);
+                }
+            }
+            let (f, k) = match t.h {
+                Harmonic::One => continue,
+                Harmonic::Cos(k) => ("cos(", k),
+                Harmonic::Sin(k) => ("sin(", k),
+            };
+            if !first {
+                out.push('*');
+            }
+            out.push_str(f);
+            push_angle(out, k, "*", "q", "");
+            out.push(')');
+        }
+        if self.terms.is_empty() {
+            out.push('0');
         }
     }
-    fn harmonic(&self, h: &Harmonic) -> Option<String> {
-        let (f, k) = match h {
-            Harmonic::One => return None,
-            Harmonic::Cos(k) => ("c", k),
-            Harmonic::Sin(k) => ("s", k),
+
+    /// The grouping of the text and LaTeX notations (see the module docs).
+    fn groups(&self) -> Vec<Group<'_>> {
+        let split = |t: &Term| t.disp.partition_point(|&(r, _)| r < self.vars.params);
+        let mut order: Vec<(&Term, usize)> = self.terms.iter().map(|t| (t, split(t))).collect();
+        order.sort_by(|(a, sa), (b, sb)| {
+            harmonic_key(a.h)
+                .cmp(&harmonic_key(b.h))
+                .then_with(|| a.disp[*sa..].cmp(&b.disp[*sb..]))
+                .then_with(|| a.disp[..*sa].cmp(&b.disp[..*sb]))
+        });
+        let mut groups: Vec<Group> = Vec::new();
+        for (t, s) in order {
+            let (inner, outer) = t.disp.split_at(s);
+            match groups.last_mut() {
+                Some(g) if g.h == t.h && g.outer == outer => g.inner.push((inner, t.c)),
+                _ => groups.push(Group {
+                    outer,
+                    h: t.h,
+                    inner: vec![(inner, t.c)],
+                }),
+            }
+        }
+        groups
+    }
+
+    fn grouped(&self, out: &mut String, nt: Notation) {
+        let groups = self.groups();
+        self.render_groups(&groups, out, nt);
+    }
+
+    fn render_groups(&self, groups: &[Group], out: &mut String, nt: Notation) {
+        let mut i = 0;
+        for g in groups {
+            let outer_empty = g.outer.is_empty() && *g.h == Harmonic::One;
+            if g.inner.len() == 1 || outer_empty {
+                // One term, or the constant part term by term.
+                for &(im, c) in &g.inner {
+                    push_sign(out, i, c.leading_sign() < 0);
+                    i += 1;
+                    let has_factors = !im.is_empty() || !outer_empty;
+                    self.product(out, nt, c, has_factors, |f| {
+                        f.mono(im);
+                        f.mono(g.outer);
+                        f.harmonic(g.h);
+                    });
+                }
+                continue;
+            }
+            // c · g · (rest) · outer, with rest's display-first coefficient positive.
+            let mut gcd: Disp = g.inner[0].0.to_vec();
+            for (m, _) in &g.inner[1..] {
+                if gcd.is_empty() {
+                    break;
+                }
+                gcd.retain_mut(|(r, p)| match m.binary_search_by_key(r, |x| x.0) {
+                    Ok(j) => {
+                        *p = (*p).min(m[j].1);
+                        true
+                    }
+                    Err(_) => false,
+                });
+            }
+            let content = rational_content(g.inner.iter().map(|x| x.1));
+            let mut rest: Vec<(Disp, &Number)> = g
+                .inner
+                .iter()
+                .map(|&(m, c)| (div_disp(m, &gcd), c))
+                .collect();
+            rest.sort_by(|a, b| a.0.cmp(&b.0));
+            let neg = rest[0].1.leading_sign() < 0;
+            let inv = (!content.is_one()).then(|| content.recip());
+            push_sign(out, i, neg);
+            i += 1;
+            self.product(out, nt, &Number::rational(content), true, |f| {
+                f.mono(&gcd);
+                f.sep();
+                f.out.push_str(match nt {
+                    Notation::Text(_) => "(",
+                    Notation::Latex => "\\left(",
+                });
+                for (j, (m, c)) in rest.iter().enumerate() {
+                    push_sign(f.out, j, (c.leading_sign() < 0) != neg);
+                    let scaled;
+                    let c = match &inv {
+                        Some(q) => {
+                            scaled = c.scale(q);
+                            &scaled
+                        }
+                        None => *c,
+                    };
+                    self.product(f.out, nt, c, !m.is_empty(), |f| f.mono(m));
+                }
+                f.out.push_str(match nt {
+                    Notation::Text(_) => ")",
+                    Notation::Latex => "\\right)",
+                });
+                f.mono(g.outer);
+                f.harmonic(g.h);
+            });
+        }
+        if i == 0 {
+            out.push('0');
+        }
+    }
+
+    /// `|c| · factors`: the coefficient's lead, the factors separated by spaces, then
+    /// the coefficient's trailing denominator (text).
+    fn product(
+        &self,
+        out: &mut String,
+        nt: Notation,
+        c: &Number,
+        has_factors: bool,
+        body: impl FnOnce(&mut Factors),
+    ) {
+        let (written, trail) = push_coef_lead(out, nt, c, has_factors);
+        let mut f = Factors {
+            out,
+            first: !written,
+            nt,
+            vars: &self.vars,
         };
-        if let Some(ix) = unit_indices(k) {
-            return Some(format!("{f}_{{{ix}}}"));
+        body(&mut f);
+        match trail {
+            Trail::None => {}
+            Trail::Den(d) => {
+                out.push('/');
+                push_int(out, d);
+            }
+            Trail::Text(t) => out.push_str(&t),
         }
-        let name = if f == "c" { "\\cos" } else { "\\sin" };
-        Some(format!(
-            "{name}({})",
-            angle_text(k, " ", |j| format!("q_{{{j}}}"))
-        ))
     }
-    fn coef(&self, c: &Number, has_factors: bool) -> (String, String) {
-        let (num, den) = common_denominator(c);
-        let lead = numerator_text(&num, "\\sqrt{", "}", "\\left(", "\\right)");
-        if den.is_one() {
+}
+
+/// Writes the factors of one product, space-separated.
+struct Factors<'o> {
+    out: &'o mut String,
+    first: bool,
+    nt: Notation,
+    vars: &'o Vars,
+}
+
+impl Factors<'_> {
+    fn sep(&mut self) {
+        if !self.first {
+            self.out.push(' ');
+        }
+        self.first = false;
+    }
+
+    fn mono(&mut self, m: &[(u32, u32)]) {
+        for &(r, p) in m {
+            self.sep();
+            let kind = self.vars.kinds[r as usize];
+            match self.nt {
+                Notation::Text(dots) => {
+                    push_text_name(self.out, kind, dots);
+                    if p != 1 {
+                        push_u(self.out, '^', p);
+                    }
+                }
+                Notation::Latex => {
+                    push_latex_var(self.out, kind);
+                    if p != 1 {
+                        self.out.push_str("^{");
+                        push_u(self.out, ' ', p);
+                        self.out.push('}');
+                    }
+                }
+            }
+        }
+    }
+
+    fn harmonic(&mut self, h: &Harmonic) {
+        let (f, k) = match h {
+            Harmonic::One => return,
+            Harmonic::Cos(k) => ('c', k),
+            Harmonic::Sin(k) => ('s', k),
+        };
+        self.sep();
+        let out = &mut *self.out;
+        let unit = k.pairs().iter().all(|&(j, c)| c == 1 && j < 10);
+        match (self.nt, unit) {
+            (Notation::Text(_), true) => {
+                out.push(f);
+                k.pairs().iter().for_each(|p| push_u(out, ' ', p.0 as u32));
+            }
+            (Notation::Latex, true) => {
+                out.push(f);
+                out.push_str("_{");
+                k.pairs().iter().for_each(|p| push_u(out, ' ', p.0 as u32));
+                out.push('}');
+            }
+            (Notation::Text(_), false) => {
+                out.push_str(if f == 'c' { "cos(" } else { "sin(" });
+                push_angle(out, k, " ", "q", "");
+                out.push(')');
+            }
+            (Notation::Latex, false) => {
+                out.push_str(if f == 'c' { "\\cos(" } else { "\\sin(" });
+                push_angle(out, k, " ", "q_{", "}");
+                out.push(')');
+            }
+        }
+    }
+}
+
+/// `m / g` for `g` dividing `m` (both in display order).
+fn div_disp(m: &[(u32, u32)], g: &[(u32, u32)]) -> Disp {
+    let mut out = Vec::with_capacity(m.len());
+    let mut j = 0;
+    for &(r, p) in m {
+        let e = if j < g.len() && g[j].0 == r {
+            j += 1;
+            p - g[j - 1].1
+        } else {
+            p
+        };
+        if e > 0 {
+            out.push((r, e));
+        }
+    }
+    out
+}
+
+/// `-` / ` + ` / ` - ` before the i-th term of a sum.
+fn push_sign(out: &mut String, i: usize, neg: bool) {
+    out.push_str(match (i, neg) {
+        (0, false) => "",
+        (0, true) => "-",
+        (_, false) => " + ",
+        (_, true) => " - ",
+    });
+}
+
+/// A small unsigned integer, after `prefix` (a space means none).
+fn push_u(out: &mut String, prefix: char, n: u32) {
+    use std::fmt::Write;
+    if prefix != ' ' {
+        out.push(prefix);
+    }
+    let _ = write!(out, "{n}");
+}
+
+/// An integer; machine-sized values skip the big-integer formatter.
+fn push_int(out: &mut String, n: &BigInt) {
+    use std::fmt::Write;
+    let _ = match n.to_i64() {
+        Some(v) => write!(out, "{v}"),
+        None => write!(out, "{n}"),
+    };
+}
+
+/// |n|.
+fn push_abs_int(out: &mut String, n: &BigInt) {
+    use std::fmt::Write;
+    let _ = match n.to_i64() {
+        Some(v) => write!(out, "{}", v.unsigned_abs()),
+        None => write!(out, "{}", n.magnitude()),
+    };
+}
+
+fn is_plus_minus_one(c: &Number) -> bool {
+    c.as_rational()
+        .is_some_and(|q| q.denom().is_one() && q.numer().magnitude().is_one())
+}
+
+/// |c| in plain infix (as `Number`'s `Display`).
+fn push_abs_infix(out: &mut String, c: &Number) {
+    use std::fmt::Write;
+    match c.as_rational() {
+        Some(q) => {
+            push_abs_int(out, q.numer());
+            if !q.denom().is_one() {
+                out.push('/');
+                push_int(out, q.denom());
+            }
+        }
+        None => {
+            let _ = write!(out, "{}", split_sign(c).1);
+        }
+    }
+}
+
+enum Trail<'c> {
+    None,
+    Den(&'c BigInt),
+    Text(String),
+}
+
+/// The lead of |c| before a product's factors (omitted for 1 with factors); returns
+/// whether anything was written and what follows the factors.
+fn push_coef_lead<'c>(
+    out: &mut String,
+    nt: Notation,
+    c: &'c Number,
+    has_factors: bool,
+) -> (bool, Trail<'c>) {
+    if let Some(q) = c.as_rational() {
+        let (n, d) = (q.numer(), q.denom());
+        let unit = n.magnitude().is_one();
+        return match nt {
+            Notation::Latex if !d.is_one() => {
+                out.push_str("\\frac{");
+                push_abs_int(out, n);
+                out.push_str("}{");
+                push_int(out, d);
+                out.push('}');
+                (true, Trail::None)
+            }
+            _ => {
+                let written = !(unit && has_factors);
+                if written {
+                    push_abs_int(out, n);
+                }
+                let trail = if d.is_one() {
+                    Trail::None
+                } else {
+                    Trail::Den(d)
+                };
+                (written, trail)
+            }
+        };
+    }
+    let (num, den) = common_denominator(&split_sign(c).1);
+    let (lead, trail) = match nt {
+        Notation::Text(_) => {
+            let lead = numerator_text(&num, "sqrt(", ")", "(", ")");
             let lead = if lead == "1" && has_factors {
                 String::new()
             } else {
                 lead
             };
-            (lead, String::new())
-        } else {
-            (format!("\\frac{{{lead}}}{{{den}}}"), String::new())
+            let trail = if den.is_one() {
+                String::new()
+            } else {
+                format!("/{den}")
+            };
+            (lead, trail)
         }
-    }
-    fn paren(&self, s: &str) -> String {
-        format!("\\left({s}\\right)")
-    }
-}
-
-/// `124` when k = e1 + e2 + e4 with all indices < 10.
-fn unit_indices(k: &Freq) -> Option<String> {
-    k.pairs()
-        .iter()
-        .all(|&(j, c)| c == 1 && j < 10)
-        .then(|| k.pairs().iter().map(|p| p.0.to_string()).collect())
-}
-
-/// `q2 - q4`, `2 q1 + q3` (sep between coefficient and name).
-fn angle_text(k: &Freq, sep: &str, name: impl Fn(u16) -> String) -> String {
-    let mut s = String::new();
-    for (i, &(j, c)) in k.pairs().iter().enumerate() {
-        s.push_str(match (i, c < 0) {
-            (0, false) => "",
-            (0, true) => "-",
-            (_, false) => " + ",
-            (_, true) => " - ",
-        });
-        if c.abs() != 1 {
-            s.push_str(&format!("{}{sep}", c.abs()));
+        Notation::Latex => {
+            let lead = numerator_text(&num, "\\sqrt{", "}", "\\left(", "\\right)");
+            if den.is_one() {
+                let lead = if lead == "1" && has_factors {
+                    String::new()
+                } else {
+                    lead
+                };
+                (lead, String::new())
+            } else {
+                (format!("\\frac{{{lead}}}{{{den}}}"), String::new())
+            }
         }
-        s.push_str(&name(j));
-    }
-    s
-}
-
-fn harmonic_infix(h: &Harmonic) -> Option<String> {
-    let (f, k) = match h {
-        Harmonic::One => return None,
-        Harmonic::Cos(k) => ("cos", k),
-        Harmonic::Sin(k) => ("sin", k),
     };
-    Some(format!("{f}({})", angle_text(k, "*", |j| format!("q{j}"))))
+    out.push_str(&lead);
+    (!lead.is_empty(), Trail::Text(trail))
 }
 
-fn pow_infix(base: &str, e: u32) -> String {
-    if e == 1 {
-        base.to_string()
-    } else {
-        format!("{base}^{e}")
+/// `q1`, `qd1`, `qdd1` or the symbol's name.
+fn push_plain_name(out: &mut String, k: VarKind) {
+    match k {
+        VarKind::Q(i) => push_u(out, 'q', i as u32),
+        VarKind::Qd(i) => {
+            out.push_str("qd");
+            push_u(out, ' ', i as u32);
+        }
+        VarKind::Qdd(i) => {
+            out.push_str("qdd");
+            push_u(out, ' ', i as u32);
+        }
+        VarKind::Param(s) | VarKind::Free(s) => out.push_str(s),
+    }
+}
+
+fn push_text_name(out: &mut String, k: VarKind, dots: bool) {
+    match (k, dots) {
+        (VarKind::Qd(i), true) => {
+            out.push_str("q\u{307}");
+            push_u(out, ' ', i as u32);
+        }
+        (VarKind::Qdd(i), true) => {
+            out.push_str("q\u{308}");
+            push_u(out, ' ', i as u32);
+        }
+        _ => push_plain_name(out, k),
+    }
+}
+
+fn push_latex_var(out: &mut String, k: VarKind) {
+    let (pre, i) = match k {
+        VarKind::Q(i) => ("q_{", i),
+        VarKind::Qd(i) => ("\\dot q_{", i),
+        VarKind::Qdd(i) => ("\\ddot q_{", i),
+        VarKind::Param(s) | VarKind::Free(s) => return out.push_str(&latex_name(s)),
+    };
+    out.push_str(pre);
+    push_u(out, ' ', i as u32);
+    out.push('}');
+}
+
+/// `q2 - q4`, `2 q1 + q3` (sep between coefficient and name; names `{pre}{j}{post}`).
+fn push_angle(out: &mut String, k: &Freq, sep: &str, pre: &str, post: &str) {
+    for (i, &(j, c)) in k.pairs().iter().enumerate() {
+        push_sign(out, i, c < 0);
+        if c.abs() != 1 {
+            push_u(out, ' ', c.unsigned_abs());
+            out.push_str(sep);
+        }
+        out.push_str(pre);
+        push_u(out, ' ', j as u32);
+        out.push_str(post);
     }
 }
 
@@ -376,115 +791,27 @@ fn latex_name(name: &str) -> String {
     }
 }
 
-// --- grouped sums (text and LaTeX) ---
-
-fn product(st: &dyn Style, c: &Number, factors: Vec<String>) -> String {
-    let (lead, trail) = st.coef(c, !factors.is_empty());
-    let mut parts = Vec::new();
-    if !lead.is_empty() {
-        parts.push(lead);
-    }
-    parts.extend(factors);
-    format!("{}{trail}", parts.join(" "))
-}
-
-fn monomial_factors(st: &dyn Style, m: &Monomial) -> Vec<String> {
-    sorted_factors(m)
-        .into_iter()
-        .map(|(v, e)| st.pow(st.var(v), e))
-        .collect()
-}
-
-/// Plain sum, one term at a time, in display order: `(negative?, text)` per term.
-fn flat_terms(st: &dyn Style, e: &Expr) -> Vec<(bool, String)> {
-    let mut terms: Vec<_> = e.terms().collect();
-    terms.sort_by_cached_key(|t| term_key(t.0));
-    terms
-        .into_iter()
-        .map(|((m, h), c)| {
-            let (neg, c) = split_sign(c);
-            let mut f = monomial_factors(st, m);
-            f.extend(st.harmonic(h));
-            (neg, product(st, &c, f))
-        })
-        .collect()
-}
-
-fn join_terms(terms: Vec<(bool, String)>) -> String {
-    let mut s = String::new();
-    for (i, (neg, t)) in terms.into_iter().enumerate() {
-        s.push_str(match (i, neg) {
-            (0, false) => "",
-            (0, true) => "-",
-            (_, false) => " + ",
-            (_, true) => " - ",
-        });
-        s.push_str(&t);
-    }
-    if s.is_empty() {
-        s.push('0');
-    }
-    s
-}
-
 /// The positive rational content of a polynomial with rational coefficients
 /// (gcd of numerators / lcm of denominators), else 1.
-fn rational_content(e: &Expr) -> BigRational {
+fn rational_content<'c>(cs: impl Iterator<Item = &'c Number>) -> BigRational {
     let mut num = BigInt::zero();
     let mut den = BigInt::one();
-    for (_, c) in e.terms() {
+    for c in cs {
         let Some(q) = c.as_rational() else {
             return BigRational::one();
         };
-        num = num.gcd(q.numer());
-        den = den.lcm(q.denom());
+        if !num.is_one() {
+            num = num.gcd(q.numer());
+        }
+        if !q.denom().is_one() {
+            den = den.lcm(q.denom());
+        }
     }
     if num.is_zero() {
         BigRational::one()
     } else {
         BigRational::new(num, den)
     }
-}
-
-fn grouped(e: &Expr, st: &dyn Style) -> String {
-    let mut groups = e.split(Var::is_param);
-    let key = |o: &Expr| o.terms().next().map(|(k, _)| k.clone()).unwrap();
-    groups.sort_by_cached_key(|g| term_key(&key(&g.0)));
-    let mut out = Vec::new();
-    for (outer, inner) in groups {
-        let (m, h) = key(&outer);
-        let mut outer_factors = monomial_factors(st, &m);
-        outer_factors.extend(st.harmonic(&h));
-        if inner.len() == 1 {
-            let ((im, _), c) = inner.terms().next().unwrap();
-            let (neg, c) = split_sign(c);
-            let mut f = monomial_factors(st, im);
-            f.extend(outer_factors);
-            out.push((neg, product(st, &c, f)));
-            continue;
-        }
-        if outer_factors.is_empty() {
-            out.extend(flat_terms(st, &inner)); // the constant part, term by term
-            continue;
-        }
-        // c · g · (rest) · outer, with rest's display-first coefficient positive.
-        let g = inner.monomial_content();
-        let content = rational_content(&inner);
-        let rest = inner.div_monomial(&g).expect("content divides");
-        let mut rest_terms: Vec<_> = rest.terms().collect();
-        rest_terms.sort_by_cached_key(|t| term_key(t.0));
-        let neg = rest_terms[0].1.leading_sign() < 0;
-        let mut scale = content.recip();
-        if neg {
-            scale = -scale;
-        }
-        let rest = rest.scale_rational(&scale);
-        let mut f = monomial_factors(st, &g);
-        f.push(st.paren(&join_terms(flat_terms(st, &rest))));
-        f.extend(outer_factors);
-        out.push((neg, product(st, &Number::rational(content), f)));
-    }
-    join_terms(out)
 }
 
 #[cfg(test)]
@@ -545,6 +872,26 @@ mod tests {
         );
         assert_eq!(to_infix(&ex("-cos(2*q1 - q3)/3")), "-1/3*cos(2*q1 - q3)");
         assert_eq!(to_infix(&ex("cos(pi/12)*x")), "(sqrt(2)/4 + sqrt(6)/4)*x");
+    }
+
+    #[test]
+    fn grouped_content_and_all_notations_at_once() {
+        let e = ex("(2*m1 + 4*m2)*cos(q1)/3 - (m1 - sqrt(2)*m2)*qd1^2*sin(q1 - 2*q2) + 5/7");
+        assert_eq!(
+            to_text(&e),
+            "5/7 + 2 (m1 + 2 m2) c1/3 - (m1 - sqrt(2) m2) qd1^2 sin(q1 - 2 q2)"
+        );
+        assert_eq!(
+            to_latex(&e),
+            "\\frac{5}{7} + \\frac{2}{3} \\left(m_{1} + 2 m_{2}\\right) c_{1} \
+             - \\left(m_{1} - \\sqrt{2} m_{2}\\right) \\dot q_{1}^{2} \\sin(q_{1} - 2 q_{2})"
+        );
+        for e in [e, Expr::zero(), ex("-sqrt(3)/2*a1*qd2"), ex("cos(pi/12)*x")] {
+            let n = to_notations(&e);
+            assert_eq!(n.text, to_text(&e));
+            assert_eq!(n.infix, to_infix(&e));
+            assert_eq!(n.latex, to_latex(&e));
+        }
     }
 
     #[test]

@@ -20,7 +20,7 @@ use crate::model::JointKind;
 use crate::problem::robot::{self, LinkSpec, RobotSection};
 use crate::problem::{Env, MatOrDiag, Num, NumOrVec, Problem};
 use crate::report::{Cell, Expression, Report, Section, Table, Value};
-use crate::symbolic::{to_angle, to_expr, to_infix, to_latex, to_text, Angle, Expr, RatFun};
+use crate::symbolic::{to_angle, to_expr, to_notations, Angle, Expr, RatFun};
 use crate::symbolic::{Symbols, Var};
 use equilibria::{JointValue, Method, Mode};
 use lagrange::{DhSpec, Model, PlanarSpec, SymChain, M3, V3};
@@ -32,10 +32,11 @@ pub const MAX_JOINTS: usize = 7;
 
 /// An expression in the report's three notations.
 pub fn expression(e: &Expr) -> Expression {
+    let n = to_notations(e);
     Expression {
-        text: to_text(e),
-        infix: to_infix(e),
-        latex: to_latex(e),
+        text: n.text,
+        infix: n.infix,
+        latex: n.latex,
     }
 }
 

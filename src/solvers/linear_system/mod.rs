@@ -26,7 +26,7 @@ use crate::report::{Cell, Expression, Line, Report, Section, Series, Table, Valu
 use crate::symbolic::expr::{Expr, Var};
 use crate::symbolic::routh::Event;
 use crate::symbolic::sign::{number_sign, Assumptions, Inequality, Sign};
-use crate::symbolic::{to_expr, to_infix, to_latex, to_text_with, RatFun, Symbols, TextOptions};
+use crate::symbolic::{to_expr, to_notations_with, to_text_with, RatFun, Symbols, TextOptions};
 use analysis::{Definiteness, RouthResult};
 use model::{at, Instance, Law, Loop, Plant, Reader};
 
@@ -36,10 +36,11 @@ fn text(e: &Expr) -> String {
 
 /// The three printed forms of an exact expression.
 pub fn expr_value(e: &Expr) -> Expression {
+    let n = to_notations_with(e, &TextOptions { unicode_dots: true });
     Expression {
-        text: text(e),
-        infix: to_infix(e),
-        latex: to_latex(e),
+        text: n.text,
+        infix: n.infix,
+        latex: n.latex,
     }
 }
 
