@@ -30,7 +30,13 @@ enum Repr {
 
 /// Builds a rational `n/d` (d ≠ 0).
 pub fn rat(n: i64, d: i64) -> BigRational {
-    BigRational::new(BigInt::from(n), BigInt::from(d))
+    assert!(d != 0, "denominator == 0");
+    let (n, d) = if d < 0 {
+        (-(n as i128), -(d as i128))
+    } else {
+        (n as i128, d as i128)
+    };
+    reduced(n, d)
 }
 
 impl Number {
@@ -162,8 +168,10 @@ impl Number {
     /// `x · q` for a rational q.
     pub fn scale(&self, q: &BigRational) -> Number {
         match &self.0 {
-            Repr::Rat(a) => Number(Repr::Rat(a * q)),
-            Repr::Surd(p) => Number::from_parts(p.iter().map(|(r, c)| (*r, c * q)).collect()),
+            Repr::Rat(a) => Number(Repr::Rat(rat_mul(a, q))),
+            Repr::Surd(p) => {
+                Number::from_parts(p.iter().map(|(r, c)| (*r, rat_mul(c, q))).collect())
+            }
         }
     }
 
@@ -265,11 +273,80 @@ fn largest_prime_factor(mut r: u64) -> Option<u64> {
     Some(if r > 1 { r } else { best })
 }
 
+// --- rational arithmetic with a machine-integer fast path ---
+//
+// Coefficients of robot models are almost always small (integers, halves): when both
+// operands fit in i64 the result is computed in i128 and built already reduced, which
+// skips the big-integer gcd and division of `BigRational`'s operators. The result is
+// the same canonical `BigRational` (reduced, positive denominator, 0 = 0/1).
+
+fn small(q: &BigRational) -> Option<(i64, i64)> {
+    Some((q.numer().to_i64()?, q.denom().to_i64()?))
+}
+
+fn gcd_u128(mut a: u128, mut b: u128) -> u128 {
+    if a == 0 {
+        return b;
+    }
+    if b == 0 {
+        return a;
+    }
+    let shift = (a | b).trailing_zeros();
+    a >>= a.trailing_zeros();
+    loop {
+        b >>= b.trailing_zeros();
+        if a > b {
+            std::mem::swap(&mut a, &mut b);
+        }
+        b -= a;
+        if b == 0 {
+            return a << shift;
+        }
+    }
+}
+
+/// n/d (d > 0), reduced.
+fn reduced(n: i128, d: i128) -> BigRational {
+    if n == 0 {
+        return BigRational::zero();
+    }
+    let g = gcd_u128(n.unsigned_abs(), d as u128) as i128;
+    BigRational::new_raw(BigInt::from(n / g), BigInt::from(d / g))
+}
+
+fn rat_mul(a: &BigRational, b: &BigRational) -> BigRational {
+    if b.is_one() {
+        return a.clone();
+    }
+    if a.is_one() {
+        return b.clone();
+    }
+    match (small(a), small(b)) {
+        (Some((an, ad)), Some((bn, bd))) => {
+            reduced(an as i128 * bn as i128, ad as i128 * bd as i128)
+        }
+        _ => a * b,
+    }
+}
+
+fn rat_add(a: &BigRational, b: &BigRational) -> BigRational {
+    match (small(a), small(b)) {
+        (Some((an, ad)), Some((bn, bd))) if ad == bd => {
+            reduced(an as i128 + bn as i128, ad as i128)
+        }
+        (Some((an, ad)), Some((bn, bd))) => reduced(
+            an as i128 * bd as i128 + bn as i128 * ad as i128,
+            ad as i128 * bd as i128,
+        ),
+        _ => a + b,
+    }
+}
+
 impl std::ops::Add for &Number {
     type Output = Number;
     fn add(self, o: &Number) -> Number {
         if let (Repr::Rat(a), Repr::Rat(b)) = (&self.0, &o.0) {
-            return Number(Repr::Rat(a + b));
+            return Number(Repr::Rat(rat_add(a, b)));
         }
         let mut map: BTreeMap<u64, BigRational> = self.parts().into_iter().collect();
         for (r, c) in o.parts() {
@@ -301,7 +378,7 @@ impl std::ops::Mul for &Number {
     /// √a·√b = g √(a/g · b/g) with g = gcd(a, b).
     fn mul(self, o: &Number) -> Number {
         match (&self.0, &o.0) {
-            (Repr::Rat(a), Repr::Rat(b)) => Number(Repr::Rat(a * b)),
+            (Repr::Rat(a), Repr::Rat(b)) => Number(Repr::Rat(rat_mul(a, b))),
             (Repr::Rat(a), _) => o.scale(a),
             (_, Repr::Rat(b)) => self.scale(b),
             (Repr::Surd(x), Repr::Surd(y)) => {
