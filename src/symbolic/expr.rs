@@ -603,23 +603,52 @@ impl Expr {
     /// Product, term by term, with product-to-sum on the harmonics.
     pub fn mul_expr(&self, o: &Expr) -> Expr {
         let mut out = Expr::zero();
-        let half = Number::ratio(1, 2);
-        for ((m1, h1), c1) in &self.terms {
-            for ((m2, h2), c2) in &o.terms {
-                let m = m1.mul(m2);
-                let c = c1 * c2;
-                let (halved, hs) = h1.mul(h2);
-                let c = if halved { &c * &half } else { c };
-                let [(ha, sa), (hb, sb)] = hs;
-                if sb != 0 {
-                    out.add_term((m.clone(), hb), if sb > 0 { c.clone() } else { -&c });
-                }
-                if sa != 0 {
-                    out.add_term((m, ha), if sa > 0 { c } else { -c });
-                }
+        for a in &self.terms {
+            for b in &o.terms {
+                out.add_term_product(a, b, false);
             }
         }
         out
+    }
+
+    /// `e²` = Σ t_i² + 2 Σ_{i<j} t_i t_j: the same canonical result as `e · e` (the
+    /// product of two terms does not depend on their order) with half the products.
+    pub fn square(&self) -> Expr {
+        let terms: Vec<_> = self.terms.iter().collect();
+        let mut out = Expr::zero();
+        for (i, &a) in terms.iter().enumerate() {
+            out.add_term_product(a, a, false);
+            for &b in &terms[i + 1..] {
+                out.add_term_product(a, b, true);
+            }
+        }
+        out
+    }
+
+    /// `self += (2 if doubled) · t1 · t2` for terms t1, t2 (product-to-sum on the
+    /// harmonics).
+    fn add_term_product(
+        &mut self,
+        (k1, c1): (&Key, &Number),
+        (k2, c2): (&Key, &Number),
+        doubled: bool,
+    ) {
+        let ((m1, h1), (m2, h2)) = (k1, k2);
+        let m = m1.mul(m2);
+        let c = c1 * c2;
+        let (halved, hs) = h1.mul(h2);
+        let c = match (halved, doubled) {
+            (true, false) => c.scale(&rat(1, 2)),
+            (false, true) => c.scale(&rat(2, 1)),
+            _ => c,
+        };
+        let [(ha, sa), (hb, sb)] = hs;
+        if sb != 0 {
+            self.add_term((m.clone(), hb), if sb > 0 { c.clone() } else { -&c });
+        }
+        if sa != 0 {
+            self.add_term((m, ha), if sa > 0 { c } else { -c });
+        }
     }
 
     /// `e^n`, by repeated squaring.
@@ -670,14 +699,41 @@ impl Expr {
     /// When `e` contains a joint acceleration (its derivative, the jerk, is not a
     /// variable of this ring).
     pub fn dt(&self) -> Expr {
+        let jerk = self
+            .terms
+            .keys()
+            .flat_map(|(m, _)| m.0.iter().map(|f| f.0))
+            .filter(|v| v.is_joint() && v.joint_q().is_none() && v.joint_qd().is_none())
+            .min();
+        if let Some(v) = jerk {
+            panic!("d/dt of an expression with {} (jerk)", v.name());
+        }
+        let times = |c: &Number, k: i64| match k {
+            1 => c.clone(),
+            -1 => -c,
+            _ => c.scale(&rat(k, 1)),
+        };
+        // Term by term: ∂/∂q_j (powers and harmonics) · q̇_j and ∂/∂q̇_j · q̈_j.
         let mut out = Expr::zero();
-        for v in self.vars() {
-            if let Some(j) = v.joint_q() {
-                out += &self.diff(v).mul_monomial(&Monomial::var(Var::qd(j)));
-            } else if let Some(j) = v.joint_qd() {
-                out += &self.diff(v).mul_monomial(&Monomial::var(Var::qdd(j)));
-            } else if v.is_joint() {
-                panic!("d/dt of an expression with {} (jerk)", v.name());
+        for ((m, h), c) in &self.terms {
+            for &(v, _) in &m.0 {
+                let w = match (v.joint_q(), v.joint_qd()) {
+                    (Some(j), _) => Var::qd(j),
+                    (_, Some(j)) => Var::qdd(j),
+                    _ => continue,
+                };
+                let (e, dm) = m.diff(v).expect("v is a factor of m");
+                out.add_term((dm.mul(&Monomial::var(w)), h.clone()), times(c, e as i64));
+            }
+            if let Some(k) = h.freq() {
+                for &(j, kj) in k.pairs() {
+                    let (dh, s) = match h {
+                        Harmonic::Cos(k) => (Harmonic::Sin(k.clone()), -(kj as i64)),
+                        Harmonic::Sin(k) => (Harmonic::Cos(k.clone()), kj as i64),
+                        Harmonic::One => unreachable!(),
+                    };
+                    out.add_term((m.mul(&Monomial::var(Var::qd(j))), dh), times(c, s));
+                }
             }
         }
         out
@@ -913,6 +969,25 @@ mod tests {
             Expr::qd(1).powi(2).dt(),
             &(&Expr::int(2) * &Expr::qd(1)) * &Expr::qdd(1)
         );
+    }
+
+    #[test]
+    fn square_and_dt_agree_with_their_definitions() {
+        let (a, m) = (Expr::param("a"), Expr::param("m"));
+        let e = &(&(&a * &Expr::cos(&[(1, 1), (2, 1)])) * &Expr::qd(1))
+            + &(&(&m * &Expr::q(3).powi(2)) * &Expr::sin(&[(2, 1), (3, -2)]))
+            + &(&Expr::qd(2) * &Expr::ratio(3, 2))
+            + &Expr::sin(&[(1, 1)]);
+        assert_eq!(e.square(), &e * &e);
+        let by_vars = e.vars().into_iter().fold(Expr::zero(), |acc, v| {
+            let w = match (v.joint_q(), v.joint_qd()) {
+                (Some(j), _) => Var::qd(j),
+                (_, Some(j)) => Var::qdd(j),
+                _ => return acc,
+            };
+            &acc + &(&e.diff(v) * &Expr::var(w))
+        });
+        assert_eq!(e.dt(), by_vars);
     }
 
     #[test]

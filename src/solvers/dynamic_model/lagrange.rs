@@ -392,7 +392,8 @@ pub fn lagrange(chain: &SymChain) -> Model {
     let mut kinetic = Vec::with_capacity(n);
     let mut potential = Vec::with_capacity(n);
     for (l, b) in links.iter().zip(&chain.bodies) {
-        let trans = (&b.mass * &dot(&l.v_c, &l.v_c)).scale(&half);
+        let vv = l.v_c.iter().fold(Expr::zero(), |acc, v| acc + v.square());
+        let trans = (&b.mass * &vv).scale(&half);
         // ω in the body frame: R_iᵀ ω_i (planar: R_i turns about z, ω is along z).
         let wb = if chain.planar {
             l.omega.clone()
@@ -465,14 +466,22 @@ impl Model {
     pub fn skew_symmetric(&self) -> bool {
         let n = self.n;
         let two = Number::int(2);
-        let nm: Vec<Vec<Expr>> = (0..n)
-            .map(|i| {
-                (0..n)
-                    .map(|j| &self.m[i][j].dt() - &self.s[i][j].scale(&two))
-                    .collect()
+        (0..n).all(|i| {
+            (i..n).all(|j| {
+                let (m, s) = (&self.m, &self.s);
+                if m[i][j] == m[j][i] {
+                    // N_ij + N_ji = 2 (Ṁ_ij − S_ij − S_ji) for a symmetric M.
+                    let mut r = m[i][j].dt();
+                    r -= &s[i][j];
+                    r -= &s[j][i];
+                    r.is_zero()
+                } else {
+                    let nij = &m[i][j].dt() - &s[i][j].scale(&two);
+                    let nji = &m[j][i].dt() - &s[j][i].scale(&two);
+                    (&nij + &nji).is_zero()
+                }
             })
-            .collect();
-        (0..n).all(|i| (i..n).all(|j| (&nm[i][j] + &nm[j][i]).is_zero()))
+        })
     }
 
     /// The Christoffel matrix C_i(q) with c_i = q̇ᵀ C_i q̇: `(C_i)_jk = c_ijk`.
