@@ -899,7 +899,49 @@ macro_rules! owned_binops {
         }
     )*};
 }
-owned_binops!(Add add, Sub sub, Mul mul);
+owned_binops!(Mul mul);
+
+// Sums with an owned left operand add into it instead of cloning it.
+impl std::ops::Add<Expr> for Expr {
+    type Output = Expr;
+    fn add(mut self, o: Expr) -> Expr {
+        self += o;
+        self
+    }
+}
+impl std::ops::Add<&Expr> for Expr {
+    type Output = Expr;
+    fn add(mut self, o: &Expr) -> Expr {
+        self += o;
+        self
+    }
+}
+impl std::ops::Add<Expr> for &Expr {
+    type Output = Expr;
+    fn add(self, o: Expr) -> Expr {
+        o + self
+    }
+}
+impl std::ops::Sub<Expr> for Expr {
+    type Output = Expr;
+    fn sub(mut self, o: Expr) -> Expr {
+        self -= &o;
+        self
+    }
+}
+impl std::ops::Sub<&Expr> for Expr {
+    type Output = Expr;
+    fn sub(mut self, o: &Expr) -> Expr {
+        self -= o;
+        self
+    }
+}
+impl std::ops::Sub<Expr> for &Expr {
+    type Output = Expr;
+    fn sub(self, o: Expr) -> Expr {
+        -o + self
+    }
+}
 
 impl std::ops::Mul<&Number> for &Expr {
     type Output = Expr;

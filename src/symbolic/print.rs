@@ -38,7 +38,7 @@ pub fn to_text(e: &Expr) -> String {
 
 /// Course text notation.
 pub fn to_text_with(e: &Expr, opts: &TextOptions) -> String {
-    let view = View::new(e);
+    let view = View::new(e, false);
     let mut out = String::new();
     view.grouped(&mut out, Notation::Text(opts.unicode_dots));
     out
@@ -46,7 +46,7 @@ pub fn to_text_with(e: &Expr, opts: &TextOptions) -> String {
 
 /// LaTeX (math mode, no delimiters).
 pub fn to_latex(e: &Expr) -> String {
-    let view = View::new(e);
+    let view = View::new(e, true);
     let mut out = String::new();
     view.grouped(&mut out, Notation::Latex);
     out
@@ -55,7 +55,7 @@ pub fn to_latex(e: &Expr) -> String {
 /// Plain infix that [`crate::problem::expr::parse`] and SymPy read back.
 pub fn to_infix(e: &Expr) -> String {
     let mut out = String::new();
-    View::new(e).infix(&mut out);
+    View::new(e, false).infix(&mut out);
     out
 }
 
@@ -75,7 +75,7 @@ pub fn to_notations(e: &Expr) -> Notations {
 
 /// [`to_text_with`], [`to_infix`] and [`to_latex`] of one expression, computed together.
 pub fn to_notations_with(e: &Expr, opts: &TextOptions) -> Notations {
-    let view = View::new(e);
+    let view = View::new(e, true);
     let mut text = String::new();
     let mut latex = String::new();
     let mut infix = String::new();
@@ -178,10 +178,12 @@ struct Vars {
     kinds: Vec<VarKind>,
     /// Ranks `0..params` are parameters (they sort first).
     params: u32,
+    /// LaTeX names of the named variables by rank (when LaTeX is printed).
+    latex: Vec<String>,
 }
 
 impl Vars {
-    fn new(e: &Expr) -> Vars {
+    fn new(e: &Expr, latex: bool) -> Vars {
         let mut ids: Vec<Var> = Vec::new();
         for ((m, _), _) in e.terms() {
             for &(v, _) in m.factors() {
@@ -202,11 +204,23 @@ impl Vars {
             .iter()
             .filter(|k| matches!(k, VarKind::Param(_)))
             .count() as u32;
+        let latex = if latex {
+            kinds
+                .iter()
+                .map(|k| match k {
+                    VarKind::Param(s) | VarKind::Free(s) => latex_name(s),
+                    _ => String::new(),
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
         Vars {
             ids,
             rank,
             kinds,
             params,
+            latex,
         }
     }
 
@@ -243,8 +257,8 @@ struct View<'a> {
 }
 
 impl<'a> View<'a> {
-    fn new(e: &'a Expr) -> View<'a> {
-        let vars = Vars::new(e);
+    fn new(e: &'a Expr, latex: bool) -> View<'a> {
+        let vars = Vars::new(e, latex);
         let terms = e
             .terms()
             .map(|((m, h), c)| {
@@ -465,7 +479,12 @@ impl Factors<'_> {
                     }
                 }
                 Notation::Latex => {
-                    push_latex_var(self.out, kind);
+                    match kind {
+                        VarKind::Param(_) | VarKind::Free(_) => {
+                            self.out.push_str(&self.vars.latex[r as usize])
+                        }
+                        _ => push_latex_var(self.out, kind),
+                    }
                     if p != 1 {
                         self.out.push_str("^{");
                         push_u(self.out, ' ', p);
@@ -544,7 +563,11 @@ fn push_u(out: &mut String, prefix: char, n: u32) {
     if prefix != ' ' {
         out.push(prefix);
     }
-    let _ = write!(out, "{n}");
+    if n < 10 {
+        out.push(char::from(b'0' + n as u8));
+    } else {
+        let _ = write!(out, "{n}");
+    }
 }
 
 /// An integer; machine-sized values skip the big-integer formatter.
@@ -560,6 +583,10 @@ fn push_int(out: &mut String, n: &BigInt) {
 fn push_abs_int(out: &mut String, n: &BigInt) {
     use std::fmt::Write;
     let _ = match n.to_i64() {
+        Some(v) if v.unsigned_abs() < 10 => {
+            out.push(char::from(b'0' + v.unsigned_abs() as u8));
+            Ok(())
+        }
         Some(v) => write!(out, "{}", v.unsigned_abs()),
         None => write!(out, "{}", n.magnitude()),
     };

@@ -52,12 +52,20 @@ fn expr_vector(v: &[Expr]) -> Value {
     Value::ExprVector(v.iter().map(expression).collect())
 }
 
+/// A matrix of expressions; an entry equal to its transposed one (M, the Christoffel
+/// matrices) reuses that entry's print.
 fn expr_matrix(m: &[Vec<Expr>]) -> Value {
-    Value::ExprMatrix(
-        m.iter()
-            .map(|r| r.iter().map(expression).collect())
-            .collect(),
-    )
+    let mut rows: Vec<Vec<Expression>> = Vec::with_capacity(m.len());
+    for (i, r) in m.iter().enumerate() {
+        let mut row = Vec::with_capacity(r.len());
+        for (j, e) in r.iter().enumerate() {
+            let mirror = (j < i && j < rows.len() && i < m[j].len() && m[j][i] == *e)
+                .then(|| rows[j][i].clone());
+            row.push(mirror.unwrap_or_else(|| expression(e)));
+        }
+        rows.push(row);
+    }
+    Value::ExprMatrix(rows)
 }
 
 /// Reads the problem's values as exact expressions.
