@@ -2,9 +2,10 @@
 """Times the textbook Lagrangian derivation of M(q), c(q, qd), g(q) in SymPy and the same
 derivation by `solve` (whole process, release build), and prints the ratio.
 
-Robots: the RRPR robot of Robotics 2, 4 Feb 2021, Ex. 1 (problems/feb2021_ex1.toml, whose
-`solve` run also does the linear parametrization and the equilibria) and planar nR chains
-with every parameter symbolic (bench/planar{n}r.toml: M, c, g, energies, Christoffel).
+Robots: the RRPR robot of Robotics 2, 4 Feb 2021, Ex. 1 (bench/rrpr_model.toml: the robot
+of problems/feb2021_ex1.toml with parametrization and equilibria off, so both sides derive
+the same model) and planar nR chains with every parameter symbolic (bench/planar{n}r.toml:
+M, c, g, energies, Christoffel). `solve` also prints every entry in three notations.
 
 SymPy path (no simplification unless --simplify): COM positions, v = J(q) qd,
 T = 1/2 m v.v + 1/2 I w^2, M = hessian(T, qd), c_i = sum_jk Gamma_ijk qd_j qd_k,
@@ -121,7 +122,7 @@ def main():
     print(f"SymPy {sp.__version__}; {'with' if args.simplify else 'without'} trigsimp; "
           f"solve: median of {args.runs} whole-process runs")
     print(f"{'robot':<8} {'SymPy [s]':>10} {'solve [ms]':>11} {'ratio':>8}")
-    rows = [("RRPR", lambda: rrpr(args.simplify), os.path.join(ROOT, "problems", "feb2021_ex1.toml"))]
+    rows = [("RRPR", lambda: rrpr(args.simplify), os.path.join(ROOT, "bench", "rrpr_model.toml"))]
     for n in range(2, args.max_n + 1):
         rows.append((f"{n}R", (lambda n=n: planar(n, args.simplify)),
                      os.path.join(ROOT, "bench", f"planar{n}r.toml")))

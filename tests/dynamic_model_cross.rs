@@ -427,6 +427,7 @@ fn timing() {
     use std::time::Instant;
     for file in [
         "problems/feb2021_ex1.toml",
+        "bench/rrpr_model.toml",
         "bench/planar2r.toml",
         "bench/planar3r.toml",
         "bench/planar4r.toml",
