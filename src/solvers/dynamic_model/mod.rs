@@ -20,7 +20,7 @@ use crate::model::JointKind;
 use crate::problem::robot::{self, LinkSpec, RobotSection};
 use crate::problem::{Env, MatOrDiag, Num, NumOrVec, Problem};
 use crate::report::{Cell, Expression, Report, Section, Table, Value};
-use crate::symbolic::{to_angle, to_expr, to_infix, to_latex, to_text, Angle, Expr, RatFun};
+use crate::symbolic::{to_angle, to_expr, to_notations, Angle, Expr, RatFun};
 use crate::symbolic::{Symbols, Var};
 use equilibria::{JointValue, Method, Mode};
 use lagrange::{DhSpec, Model, PlanarSpec, SymChain, M3, V3};
@@ -32,10 +32,11 @@ pub const MAX_JOINTS: usize = 7;
 
 /// An expression in the report's three notations.
 pub fn expression(e: &Expr) -> Expression {
+    let n = to_notations(e);
     Expression {
-        text: to_text(e),
-        infix: to_infix(e),
-        latex: to_latex(e),
+        text: n.text,
+        infix: n.infix,
+        latex: n.latex,
     }
 }
 
@@ -51,12 +52,20 @@ fn expr_vector(v: &[Expr]) -> Value {
     Value::ExprVector(v.iter().map(expression).collect())
 }
 
+/// A matrix of expressions; an entry equal to its transposed one (M, the Christoffel
+/// matrices) reuses that entry's print.
 fn expr_matrix(m: &[Vec<Expr>]) -> Value {
-    Value::ExprMatrix(
-        m.iter()
-            .map(|r| r.iter().map(expression).collect())
-            .collect(),
-    )
+    let mut rows: Vec<Vec<Expression>> = Vec::with_capacity(m.len());
+    for (i, r) in m.iter().enumerate() {
+        let mut row = Vec::with_capacity(r.len());
+        for (j, e) in r.iter().enumerate() {
+            let mirror = (j < i && j < rows.len() && i < m[j].len() && m[j][i] == *e)
+                .then(|| rows[j][i].clone());
+            row.push(mirror.unwrap_or_else(|| expression(e)));
+        }
+        rows.push(row);
+    }
+    Value::ExprMatrix(rows)
 }
 
 /// Reads the problem's values as exact expressions.
