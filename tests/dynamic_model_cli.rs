@@ -199,3 +199,96 @@ fn an_unknown_key_in_the_section_is_rejected() {
         .code(2)
         .stderr(predicate::str::contains("knwon"));
 }
+
+#[test]
+fn friction_of_the_wrong_length_is_rejected() {
+    let p = bad(
+        "friction.toml",
+        "known = [\"a1\", \"g0\"]",
+        "known = [\"a1\", \"g0\"]\nfriction = [1, 2]",
+    );
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dynamic_model.friction"))
+        .stderr(predicate::str::contains("hint:"));
+}
+
+#[test]
+fn negative_friction_is_rejected() {
+    let p = bad(
+        "friction_neg.toml",
+        "known = [\"a1\", \"g0\"]",
+        "known = [\"a1\", \"g0\"]\nfriction = [0, -1, 0, 0]",
+    );
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dynamic_model.friction[1]"))
+        .stderr(predicate::str::contains("≥ 0"));
+}
+
+#[test]
+fn unknown_coordinates_are_rejected() {
+    let p = bad(
+        "coords.toml",
+        "known = [\"a1\", \"g0\"]",
+        "known = [\"a1\", \"g0\"]\ncoordinates = \"polar\"",
+    );
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dynamic_model.coordinates"))
+        .stderr(predicate::str::contains("`polar`"));
+}
+
+// See: Robotics 2, 6 Jun 2016, Ex. 1 (a spatial robot has no absolute link angles).
+#[test]
+fn absolute_coordinates_of_a_dh_robot_are_rejected() {
+    let text = include_str!("../problems/jun2016_ex1.toml")
+        .split("\n# See:")
+        .next()
+        .unwrap()
+        .replacen(
+            "known = [\"g0\"]",
+            "known = [\"g0\"]\ncoordinates = \"absolute\"",
+            1,
+        );
+    let p = scratch("coords_dh.toml", &text);
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dynamic_model.coordinates"))
+        .stderr(predicate::str::contains("planar chains only"));
+}
+
+// See: Robotics 2, 5 Feb 2018, Ex. 2: F q̇ enters τ and its coefficients the basis (p = 7).
+#[test]
+fn friction_enters_tau_and_its_parametrization() {
+    solve()
+        .arg("problems/feb2018_ex2.toml")
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("F_v q̇ ="))
+        .stdout(predicate::str::contains("[3] = f3 qd3"))
+        .stdout(predicate::str::contains("number of coefficients of τ = 7"))
+        .stdout(predicate::str::contains(
+            "number of coefficients of M q̈ = 4",
+        ));
+}
+
+// See: Robotics 2, 11 Jul 2016, Ex. 1 (2R in absolute coordinates).
+#[test]
+fn absolute_coordinates_report_the_torque_map() {
+    solve()
+        .arg("problems/jul2016_ex1.toml")
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("T (q = T θ)"))
+        .stdout(predicate::str::contains("cos(q1 - q2)"))
+        .stdout(predicate::str::contains("u_θ = Tᵀ u"));
+}

@@ -174,6 +174,12 @@ pub struct DynamicModelSection {
     pub limits: Option<Spanned<BTreeMap<String, NumVec>>>,
     /// Print the Christoffel matrices C_i(q) with c_i = q̇ᵀ C_i q̇ (default true).
     pub christoffel: Option<bool>,
+    /// `relative` (default: DH-like joint variables) or `absolute` (planar chains: the
+    /// variable of each revolute joint is the angle of its link from the base x axis).
+    pub coordinates: Option<Name>,
+    /// Viscous friction coefficient of each joint [N·m·s/rad | N·s/m]: τ gains the term
+    /// F_v q̇, F_v = diag(friction), and the coefficients enter the parametrization of τ.
+    pub friction: Option<NumVec>,
 }
 
 /// A declared symbol after validation.

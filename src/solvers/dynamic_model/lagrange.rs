@@ -177,6 +177,10 @@ pub struct SymJoint {
     /// Unit axis in the joint frame (z for revolute joints).
     pub axis: V3,
     pub post: SymFrame,
+    /// Revolute joints in absolute coordinates: the index of the previous revolute
+    /// joint j, the joint then turns by `q_i − q_j` (q_i is the angle of body i from
+    /// the base x axis); `None`: it turns by `q_i` (relative, DH-like coordinates).
+    pub relative_to: Option<usize>,
 }
 
 /// The body a joint carries, in its body frame.
@@ -245,6 +249,7 @@ pub fn planar(links: &[PlanarSpec], gravity: [Expr; 2]) -> SymChain {
             pre,
             axis,
             post: SymFrame::identity(),
+            relative_to: None,
         });
         let mut inertia: M3 = Default::default();
         inertia[2][2] = l.inertia.clone();
@@ -288,6 +293,7 @@ pub fn dh(links: &[DhSpec], modified: bool, gravity: V3) -> SymChain {
             pre,
             axis: [Expr::zero(), Expr::zero(), Expr::one()],
             post,
+            relative_to: None,
         });
         bodies.push(SymBody {
             mass: l.mass.clone(),
@@ -301,6 +307,40 @@ pub fn dh(links: &[DhSpec], modified: bool, gravity: V3) -> SymChain {
         gravity,
         planar: false,
     }
+}
+
+/// Switches a planar chain to absolute coordinates: the variable of every revolute
+/// joint becomes the angle of its body from the base x axis (minus the constant
+/// `angle` offsets), i.e. q = T θ with θ the relative angles and T lower-triangular
+/// with ones over the revolute joints. Prismatic variables are unchanged.
+///
+/// See: Robotics 2, 11 Jul 2016, Ex. 1 (2R in absolute coordinates).
+pub fn use_absolute_coordinates(chain: &mut SymChain) {
+    let mut prev = None;
+    for (i, j) in chain.joints.iter_mut().enumerate() {
+        if j.kind == JointKind::Revolute {
+            j.relative_to = prev;
+            prev = Some(i);
+        }
+    }
+}
+
+/// The matrix T of q = T θ (rows: coordinates, columns: relative joint variables) of
+/// the chain's coordinates; the identity for relative coordinates.
+pub fn coordinate_map(chain: &SymChain) -> Vec<Vec<i64>> {
+    let n = chain.joints.len();
+    let mut t = vec![vec![0; n]; n];
+    for i in 0..n {
+        t[i][i] = 1;
+        if let Some(p) = chain.joints[i].relative_to {
+            // q_i = θ_i + q_p, and q_p is itself a combination of θ.
+            let row_p = t[p].clone();
+            for k in 0..n {
+                t[i][k] += row_p[k];
+            }
+        }
+    }
+    t
 }
 
 /// Kinematics of one link, in the base frame.
@@ -355,16 +395,20 @@ pub fn kinematics(chain: &SymChain) -> Vec<LinkKinematics> {
         let z = mat_vec(&x.r, &j.axis);
         let motion = match j.kind {
             JointKind::Revolute => {
+                // Relative rate q̇_i, or q̇_i − q̇_p in absolute coordinates.
+                let mut rate = Expr::var(qd(i));
+                let mut angle = vec![(i as u16 + 1, 1)];
+                if let Some(p) = j.relative_to {
+                    rate -= Expr::var(qd(p));
+                    angle.push((p as u16 + 1, -1));
+                }
                 for k in 0..3 {
                     if !z[k].is_zero() {
-                        omega[k] += &z[k] * &Expr::var(qd(i));
+                        omega[k] += &z[k] * &rate;
                     }
                 }
                 // Revolute joints of both builders turn about the joint frame's z.
-                SymFrame::rot_z(
-                    Expr::cos(&[(i as u16 + 1, 1)]),
-                    Expr::sin(&[(i as u16 + 1, 1)]),
-                )
+                SymFrame::rot_z(Expr::cos(&angle), Expr::sin(&angle))
             }
             JointKind::Prismatic => {
                 let qi = Expr::var(q(i));
@@ -498,5 +542,115 @@ impl Model {
             .zip(self.c.iter().zip(&self.g))
             .map(|(a, (c, g))| a + c + g)
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::symbolic::compile;
+
+    fn num(p: i64, q: i64) -> Expr {
+        Expr::constant(Number::ratio(p, q))
+    }
+
+    /// R, P, R, R planar chain with numeric data (the P joint turned by π/2).
+    fn chain() -> SymChain {
+        let link = |kind, length: Expr, angle: Angle, k: i64| PlanarSpec {
+            kind,
+            length,
+            angle,
+            mass: num(k + 1, 1),
+            com: [num(k + 2, 7), num(1, 5 + k)],
+            inertia: num(k + 1, 10),
+        };
+        planar(
+            &[
+                link(JointKind::Revolute, num(13, 10), Angle::pi_times(0, 1), 0),
+                link(JointKind::Prismatic, num(1, 2), Angle::pi_times(1, 2), 1),
+                link(JointKind::Revolute, num(9, 10), Angle::pi_times(0, 1), 2),
+                link(JointKind::Revolute, Expr::zero(), Angle::pi_times(0, 1), 3),
+            ],
+            [Expr::zero(), num(-981, 100)],
+        )
+    }
+
+    fn eval(e: &Expr, x: &[f64]) -> f64 {
+        let vars: Vec<Var> = (1..=4u16).flat_map(|i| [Var::q(i), Var::qd(i)]).collect();
+        let mut inputs = vec![0.0; 8];
+        for i in 0..4 {
+            inputs[2 * i] = x[i];
+            inputs[2 * i + 1] = x[4 + i];
+        }
+        compile(e, &vars)
+            .expect("all variables listed")
+            .eval(&inputs)
+    }
+
+    #[test]
+    fn coordinate_map_sums_the_revolute_angles_only() {
+        let mut c = chain();
+        assert_eq!(
+            coordinate_map(&c),
+            vec![
+                vec![1, 0, 0, 0],
+                vec![0, 1, 0, 0],
+                vec![0, 0, 1, 0],
+                vec![0, 0, 0, 1]
+            ]
+        );
+        use_absolute_coordinates(&mut c);
+        assert_eq!(
+            coordinate_map(&c),
+            vec![
+                vec![1, 0, 0, 0],
+                vec![0, 1, 0, 0],
+                vec![1, 0, 1, 0],
+                vec![1, 0, 1, 1]
+            ]
+        );
+    }
+
+    /// M_abs(q) = T⁻ᵀ M_rel(θ) T⁻¹, c_abs = T⁻ᵀ c_rel, g_abs = T⁻ᵀ g_rel at q = T θ,
+    /// q̇ = T θ̇ (T constant), checked numerically to 1e-12 (relative to the entries,
+    /// which are O(10)).
+    #[test]
+    fn absolute_coordinates_transform_the_model_congruently() {
+        let rel = lagrange(&chain());
+        let mut c = chain();
+        use_absolute_coordinates(&mut c);
+        let abs = lagrange(&c);
+        let t: Vec<Vec<f64>> = coordinate_map(&c)
+            .iter()
+            .map(|r| r.iter().map(|&x| x as f64).collect())
+            .collect();
+        let theta = [0.3, 0.7, -1.1, 0.4];
+        let theta_d = [0.5, -0.2, 0.9, -1.3];
+        let mul = |v: &[f64; 4]| -> Vec<f64> {
+            (0..4)
+                .map(|i| (0..4).map(|k| t[i][k] * v[k]).sum())
+                .collect()
+        };
+        let (q, qd) = (mul(&theta), mul(&theta_d));
+        let x_abs: Vec<f64> = q.iter().chain(&qd).copied().collect();
+        let x_rel: Vec<f64> = theta.iter().chain(&theta_d).copied().collect();
+        // Tᵀ M_abs T = M_rel, Tᵀ c_abs = c_rel, Tᵀ g_abs = g_rel.
+        for i in 0..4 {
+            for j in 0..4 {
+                let mut lhs = 0.0;
+                for a in 0..4 {
+                    for b in 0..4 {
+                        lhs += t[a][i] * eval(&abs.m[a][b], &x_abs) * t[b][j];
+                    }
+                }
+                let rhs = eval(&rel.m[i][j], &x_rel);
+                assert!((lhs - rhs).abs() < 1e-12, "M[{i}][{j}]: {lhs} vs {rhs}");
+            }
+            let lc: f64 = (0..4).map(|a| t[a][i] * eval(&abs.c[a], &x_abs)).sum();
+            let lg: f64 = (0..4).map(|a| t[a][i] * eval(&abs.g[a], &x_abs)).sum();
+            assert!((lc - eval(&rel.c[i], &x_rel)).abs() < 1e-12, "c[{i}]");
+            assert!((lg - eval(&rel.g[i], &x_rel)).abs() < 1e-12, "g[{i}]");
+        }
+        assert!(abs.skew_symmetric());
     }
 }

@@ -316,7 +316,12 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
             .into());
     }
     let opts = problem.doc.dynamic_model.as_ref();
-    let chain = sym_chain(problem, r)?;
+    let mut chain = sym_chain(problem, r)?;
+    let absolute = read_coordinates(problem, opts, chain.planar)?;
+    if absolute {
+        lagrange::use_absolute_coordinates(&mut chain);
+    }
+    let friction = read_friction(problem, opts, n)?;
     let model = lagrange::lagrange(&chain);
     let revolute: Vec<bool> = chain
         .joints
@@ -364,11 +369,23 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
     let mut grav = Section::new("gravity", "Gravity vector g(q) = (∂U/∂q)ᵀ");
     grav.push("g", "g(q)", expr_vector(&model.g));
     report.sections.push(grav);
+    let mut tau = model.tau();
+    if let Some(f) = &friction {
+        let mut s = Section::new("friction", "Viscous friction F_v q̇");
+        s.push("f", "F_v q̇", expr_vector(f));
+        report.sections.push(s);
+        for (t, f) in tau.iter_mut().zip(f) {
+            *t += f;
+        }
+    }
+    if absolute {
+        report.sections.push(coordinates_section(&chain));
+    }
 
     if opts.and_then(|o| o.parametrization).unwrap_or(true) {
         report
             .sections
-            .push(parametrization_section(&model, &known));
+            .push(parametrization_section(&model, &tau, &known));
     }
     if opts.and_then(|o| o.equilibria).unwrap_or(true) {
         let values = symbol_values(problem)?;
@@ -386,6 +403,113 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
             .collect::<String>()
     ));
     Ok(report)
+}
+
+/// `coordinates`: true for absolute link angles (planar chains only).
+fn read_coordinates(
+    problem: &Problem,
+    opts: Option<&crate::problem::DynamicModelSection>,
+    planar: bool,
+) -> Result<bool, InputError> {
+    let Some(c) = opts.and_then(|o| o.coordinates.as_ref()) else {
+        return Ok(false);
+    };
+    match c.get_ref().as_str() {
+        "relative" => Ok(false),
+        "absolute" if planar => Ok(true),
+        "absolute" => Err(problem.error(
+            "dynamic_model.coordinates",
+            c.span(),
+            "absolute link angles are defined for planar chains only",
+            Some("use type = \"planar\" in [robot], or coordinates = \"relative\"".into()),
+        )),
+        other => Err(problem.error(
+            "dynamic_model.coordinates",
+            c.span(),
+            format!("unknown coordinates `{other}`"),
+            Some("use \"relative\" (joint angles) or \"absolute\" (link angles from x0)".into()),
+        )),
+    }
+}
+
+/// `friction`: F_v q̇ as exact expressions, one coefficient per joint.
+fn read_friction(
+    problem: &Problem,
+    opts: Option<&crate::problem::DynamicModelSection>,
+    n: usize,
+) -> Result<Option<Vec<Expr>>, InputError> {
+    let Some(f) = opts.and_then(|o| o.friction.as_ref()) else {
+        return Ok(None);
+    };
+    let env = Env::new(problem, &|_| 1.0)?;
+    let values = env.vec(f, "dynamic_model.friction", Some(n))?;
+    for (i, v) in values.iter().enumerate() {
+        if *v < 0.0 {
+            return Err(problem.error(
+                &format!("dynamic_model.friction[{i}]"),
+                f.get_ref()[i].span.clone(),
+                format!("a viscous friction coefficient must be ≥ 0, got {v}"),
+                Some("give 0 for a joint without friction".into()),
+            ));
+        }
+    }
+    let declared: BTreeSet<String> = problem.symbols.iter().map(|s| s.name.clone()).collect();
+    let conv = Conv {
+        problem,
+        sy: Symbols {
+            params: Some(declared),
+            ..Default::default()
+        },
+    };
+    let coeffs = conv.vec(f.get_ref(), "dynamic_model.friction")?;
+    Ok(Some(
+        coeffs
+            .iter()
+            .enumerate()
+            .map(|(i, c)| c * &Expr::var(Var::qd(i as u16 + 1)))
+            .collect(),
+    ))
+}
+
+/// q = T θ and the generalized forces u = T⁻ᵀ u_θ of the absolute coordinates.
+fn coordinates_section(chain: &SymChain) -> Section {
+    let t = lagrange::coordinate_map(chain);
+    let n = t.len();
+    // T is unit lower-triangular: its inverse by forward substitution, exactly.
+    let mut inv = vec![vec![0i64; n]; n];
+    for col in 0..n {
+        for i in 0..n {
+            let mut x = if i == col { 1 } else { 0 };
+            for k in 0..i {
+                x -= t[i][k] * inv[k][col];
+            }
+            inv[i][col] = x;
+        }
+    }
+    let to_f = |m: &Vec<Vec<i64>>| -> Vec<Vec<f64>> {
+        m.iter()
+            .map(|r| r.iter().map(|&x| x as f64).collect())
+            .collect()
+    };
+    let inv_t: Vec<Vec<i64>> = (0..n)
+        .map(|i| (0..n).map(|j| inv[j][i]).collect())
+        .collect();
+    let mut s = Section::new(
+        "coordinates",
+        "Absolute link angles q = T θ (θ: joint angles)",
+    );
+    s.push("T", "T (q = T θ)", Value::Matrix(to_f(&t)));
+    s.push(
+        "T_inv_T",
+        "T⁻ᵀ: generalized forces u = T⁻ᵀ u_θ of the motor torques u_θ",
+        Value::Matrix(to_f(&inv_t)),
+    );
+    s.notes.push(
+        "The motor torques that realize the generalized forces u are u_θ = Tᵀ u (equal power \
+         q̇ᵀ u = θ̇ᵀ u_θ)."
+            .into(),
+    );
+    s
 }
 
 fn read_limits(
@@ -515,7 +639,7 @@ fn coriolis_section(model: &Model, christoffel: bool) -> Section {
     s
 }
 
-fn parametrization_section(model: &Model, known: &BTreeSet<String>) -> Section {
+fn parametrization_section(model: &Model, tau: &[Expr], known: &BTreeSet<String>) -> Section {
     let known_vars: Vec<Var> = known.iter().map(|k| Var::param(k)).collect();
     let is_dynamic = |v: Var| v.is_param() && !known_vars.contains(&v);
     let split = linear::Split {
@@ -532,7 +656,7 @@ fn parametrization_section(model: &Model, known: &BTreeSet<String>) -> Section {
     for (suffix, label, what, entries) in [
         ("M", "M(q) q̈ = Y_M(q, q̈) a_M", "M q̈", model.m_qdd()),
         ("g", "g(q) = Y_g(q) a_g", "g", model.g.clone()),
-        ("", "τ = Y(q, q̇, q̈) a", "τ", model.tau()),
+        ("", "τ = Y(q, q̇, q̈) a", "τ", tau.to_vec()),
     ] {
         let p = linear::parametrize(&entries, &split);
         let (a, y, cnt, ver) = if suffix.is_empty() {
