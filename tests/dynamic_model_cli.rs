@@ -292,3 +292,95 @@ fn absolute_coordinates_report_the_torque_map() {
         .stdout(predicate::str::contains("cos(q1 - q2)"))
         .stdout(predicate::str::contains("u_θ = Tᵀ u"));
 }
+
+const GIVEN: &str = include_str!("../problems/apr2019_ex4.toml");
+
+fn bad_given(name: &str, from: &str, to: &str) -> PathBuf {
+    let base = GIVEN.split("\n# See:").next().unwrap();
+    let text = base.replacen(from, to, 1);
+    assert_ne!(text, base, "the replacement applies");
+    scratch(name, &text)
+}
+
+// See: Robotics 2, Midterm 2018-19, Ex. 4 (a given M and two factorizations).
+#[test]
+fn a_given_inertia_matrix_tells_the_factorizations_apart() {
+    solve()
+        .arg("problems/apr2019_ex4.toml")
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("S1 q̇ = c(q, q̇) = yes"))
+        .stdout(predicate::str::contains("Ṁ − 2 S1 skew-symmetric = yes"))
+        .stdout(predicate::str::contains("Ṁ − 2 S2 skew-symmetric = no"))
+        .stdout(predicate::str::contains("leading principal minors"));
+}
+
+#[test]
+fn a_non_symmetric_inertia_matrix_is_rejected() {
+    let p = bad_given(
+        "nonsym.toml",
+        "[\"a2*sin(q2)\", \"a3\"]]",
+        "[\"a2*cos(q2)\", \"a3\"]]",
+    );
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dynamic_model.inertia"))
+        .stderr(predicate::str::contains("not symmetric"));
+}
+
+#[test]
+fn a_velocity_inside_the_inertia_matrix_is_rejected() {
+    let p = bad_given("qd.toml", "[[\"a1\", ", "[[\"a1*qd1\", ");
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dynamic_model.inertia[0][0]"))
+        .stderr(predicate::str::contains("`qd1`"));
+}
+
+#[test]
+fn a_factorization_of_the_wrong_size_is_rejected() {
+    let p = bad_given(
+        "fsize.toml",
+        "S1 = [[\"0\", \"a2*cos(q2)*qd2\"], [\"0\", \"0\"]]",
+        "S1 = [[\"0\"]]",
+    );
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dynamic_model.factorizations.S1"))
+        .stderr(predicate::str::contains("expected 2"));
+}
+
+#[test]
+fn a_given_inertia_matrix_and_a_robot_exclude_each_other() {
+    let text = format!(
+        "{}\n[robot]\ntype = \"planar\"\ngravity = [0, 0]\nlinks = [{{ joint = \"R\", length = 1 }}, {{ joint = \"R\", length = 1 }}]\n",
+        GIVEN.split("\n# See:").next().unwrap()
+    );
+    let p = scratch("both.toml", &text);
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("exclude each other"));
+}
+
+#[test]
+fn equilibria_of_a_given_inertia_matrix_are_rejected() {
+    let p = bad_given(
+        "equil.toml",
+        "parametrization = false",
+        "parametrization = false\nequilibria = true",
+    );
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dynamic_model.equilibria"))
+        .stderr(predicate::str::contains("needs a [robot]"));
+}

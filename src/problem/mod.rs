@@ -21,7 +21,7 @@ use std::collections::BTreeMap;
 use std::ops::Range;
 pub use task::{ObjectiveSection, TaskSection};
 use toml::Spanned;
-pub use value::{MatOrDiag, Name, Num, NumOrVec, NumVec, Raw};
+pub use value::{MatOrDiag, Name, Num, NumMat, NumOrVec, NumVec, Raw};
 
 /// Every section a problem file may hold. Solvers take the sections they need and
 /// reject the ones they do not use.
@@ -180,6 +180,11 @@ pub struct DynamicModelSection {
     /// Viscous friction coefficient of each joint [N·m·s/rad | N·s/m]: τ gains the term
     /// F_v q̇, F_v = diag(friction), and the coefficients enter the parametrization of τ.
     pub friction: Option<NumVec>,
+    /// A given inertia matrix M(q) (rows of expressions in q1..qn and the symbols),
+    /// instead of a `[robot]`: c, S, the skew-symmetry and the definiteness tests.
+    pub inertia: Option<NumMat>,
+    /// Factorizations S(q, q̇) to test, by name: S q̇ = c and Ṁ − 2S skew-symmetric.
+    pub factorizations: Option<Spanned<BTreeMap<String, NumMat>>>,
 }
 
 /// A declared symbol after validation.

@@ -457,6 +457,19 @@ pub fn lagrange(chain: &SymChain) -> Model {
             m[j][i] = m[i][j].clone();
         }
     }
+    let g = (0..n).map(|i| u.diff(q(i))).collect();
+    let mut model = from_inertia(m, g);
+    model.links = links;
+    model.kinetic = kinetic;
+    model.potential = potential;
+    model
+}
+
+/// The model terms that follow from a given inertia matrix M(q) (symmetric, n × n) and
+/// gravity vector g(q): Christoffel symbols, S, c = S q̇. Links and energies are empty.
+pub fn from_inertia(m: Vec<Vec<Expr>>, g: Vec<Expr>) -> Model {
+    let n = m.len();
+    let half = Number::ratio(1, 2);
     // ∂M_ij/∂q_k, once per unordered pair (i, j).
     let mut dm = vec![vec![Vec::new(); n]; n];
     for i in 0..n {
@@ -490,12 +503,11 @@ pub fn lagrange(chain: &SymChain) -> Model {
             }
         }
     }
-    let g = (0..n).map(|i| u.diff(q(i))).collect();
     Model {
         n,
-        links,
-        kinetic,
-        potential,
+        links: Vec::new(),
+        kinetic: Vec::new(),
+        potential: Vec::new(),
         m,
         christoffel,
         s,
@@ -507,16 +519,29 @@ pub fn lagrange(chain: &SymChain) -> Model {
 impl Model {
     /// Ṁ − 2S is skew-symmetric, checked exactly: N = Ṁ − 2S, N + Nᵀ = 0.
     pub fn skew_symmetric(&self) -> bool {
+        self.skew_with(&self.s)
+    }
+
+    /// Ṁ − 2S is skew-symmetric for a given factorization S (n × n), checked exactly.
+    pub fn skew_with(&self, s: &[Vec<Expr>]) -> bool {
         let n = self.n;
         let two = Number::int(2);
         let nm: Vec<Vec<Expr>> = (0..n)
             .map(|i| {
                 (0..n)
-                    .map(|j| &self.m[i][j].dt() - &self.s[i][j].scale(&two))
+                    .map(|j| &self.m[i][j].dt() - &s[i][j].scale(&two))
                     .collect()
             })
             .collect();
         (0..n).all(|i| (i..n).all(|j| (&nm[i][j] + &nm[j][i]).is_zero()))
+    }
+
+    /// S q̇ = c(q, q̇) exactly: S is a factorization of the velocity terms.
+    pub fn factorizes(&self, s: &[Vec<Expr>]) -> bool {
+        (0..self.n).all(|i| {
+            let sq = (0..self.n).fold(Expr::zero(), |acc, j| acc + &s[i][j] * &Expr::var(qd(j)));
+            (&sq - &self.c[i]).is_zero()
+        })
     }
 
     /// The Christoffel matrix C_i(q) with c_i = q̇ᵀ C_i q̇: `(C_i)_jk = c_ijk`.

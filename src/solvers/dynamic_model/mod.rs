@@ -12,6 +12,7 @@
 #![allow(clippy::needless_range_loop)] // index loops over 3×3 inertia entries
 
 pub mod equilibria;
+pub mod given;
 pub mod lagrange;
 pub mod linear;
 
@@ -290,6 +291,22 @@ fn symbol_values(problem: &Problem) -> Result<HashMap<Var, Expr>, InputError> {
 /// Runs the solver.
 pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
     problem.reject_unused(&["robot", "dynamic_model"])?;
+    let opts = problem.doc.dynamic_model.as_ref();
+    if let Some(m) = opts.and_then(|o| o.inertia.as_ref()) {
+        if problem.doc.robot.is_some() {
+            return Err(problem
+                .error(
+                    "dynamic_model.inertia",
+                    m.span(),
+                    "a given inertia matrix and a [robot] exclude each other",
+                    Some(
+                        "remove `inertia` to derive M(q) from the robot, or remove [robot]".into(),
+                    ),
+                )
+                .into());
+        }
+        return solve_given(problem, m);
+    }
     let r = problem.require(&problem.doc.robot, "robot")?;
     for s in &problem.symbols {
         let as_joint = Symbols::default().var(&s.name).map(|v| v.is_joint());
@@ -315,7 +332,6 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
             )
             .into());
     }
-    let opts = problem.doc.dynamic_model.as_ref();
     let mut chain = sym_chain(problem, r)?;
     let absolute = read_coordinates(problem, opts, chain.planar)?;
     if absolute {
@@ -381,6 +397,11 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
     if absolute {
         report.sections.push(coordinates_section(&chain));
     }
+    if let Some(f) = opts.and_then(|o| o.factorizations.as_ref()) {
+        report
+            .sections
+            .push(given::factorizations_section(problem, &model, f)?);
+    }
 
     if opts.and_then(|o| o.parametrization).unwrap_or(true) {
         report
@@ -402,6 +423,97 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
             .map(|r| if *r { 'R' } else { 'P' })
             .collect::<String>()
     ));
+    Ok(report)
+}
+
+/// The solver on a given inertia matrix: c, S, skew-symmetry, definiteness, given
+/// factorizations, and the parametrization of M q̈ and τ = M q̈ + c (+ F_v q̇).
+fn solve_given(problem: &Problem, m: &crate::problem::NumMat) -> anyhow::Result<Report> {
+    let opts = problem.doc.dynamic_model.as_ref();
+    // Keys that need a robot.
+    for (key, set) in [
+        ("coordinates", opts.is_some_and(|o| o.coordinates.is_some())),
+        ("limits", opts.is_some_and(|o| o.limits.is_some())),
+        (
+            "equilibria",
+            opts.is_some_and(|o| o.equilibria == Some(true)),
+        ),
+    ] {
+        if set {
+            return Err(problem
+                .error(
+                    &format!("dynamic_model.{key}"),
+                    m.span(),
+                    format!("`{key}` needs a [robot]: a given M(q) has no kinematics or gravity"),
+                    Some(format!("remove `{key}`")),
+                )
+                .into());
+        }
+    }
+    let mm = given::read_inertia(problem, m)?;
+    let n = mm.len();
+    let friction = read_friction(problem, opts, n)?;
+    let model = lagrange::from_inertia(mm, vec![Expr::zero(); n]);
+    let positive = crate::symbolic::sign::Assumptions::new(
+        problem
+            .symbols
+            .iter()
+            .filter(|s| s.positive)
+            .map(|s| Var::param(&s.name)),
+    );
+    let mut report = Report::default();
+    let mut inertia = Section::new("inertia", "Inertia matrix (given)");
+    inertia.push("M", "M(q)", expr_matrix(&model.m));
+    report.sections.push(inertia);
+    report
+        .sections
+        .push(given::definiteness_section(&model.m, &positive));
+    report.sections.push(coriolis_section(
+        &model,
+        opts.and_then(|o| o.christoffel).unwrap_or(true),
+    ));
+    if let Some(f) = opts.and_then(|o| o.factorizations.as_ref()) {
+        report
+            .sections
+            .push(given::factorizations_section(problem, &model, f)?);
+    }
+    let mut tau = model.tau();
+    if let Some(f) = &friction {
+        let mut s = Section::new("friction", "Viscous friction F_v q̇");
+        s.push("f", "F_v q̇", expr_vector(f));
+        report.sections.push(s);
+        for (t, f) in tau.iter_mut().zip(f) {
+            *t += f;
+        }
+    }
+    if opts.and_then(|o| o.parametrization).unwrap_or(true) {
+        let declared: BTreeSet<String> = problem.symbols.iter().map(|s| s.name.clone()).collect();
+        let mut known = BTreeSet::new();
+        for name in opts
+            .and_then(|o| o.known.as_ref())
+            .map_or(&[][..], |k| k.get_ref())
+        {
+            if !declared.contains(name.get_ref()) {
+                return Err(problem
+                    .error(
+                        "dynamic_model.known",
+                        name.span(),
+                        format!("`{}` is not a declared symbol", name.get_ref()),
+                        Some("list symbols of [symbols]".into()),
+                    )
+                    .into());
+            }
+            known.insert(name.get_ref().clone());
+        }
+        report
+            .sections
+            .push(parametrization_section(&model, &tau, &known));
+    }
+    report.notes.push(
+        "Given M(q): c_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i), S_ij = Σ_k c_ijk q̇_k, \
+         c = S q̇, exactly; no gravity (g = 0 in τ)."
+            .into(),
+    );
     Ok(report)
 }
 
