@@ -199,3 +199,188 @@ fn an_unknown_key_in_the_section_is_rejected() {
         .code(2)
         .stderr(predicate::str::contains("knwon"));
 }
+
+#[test]
+fn friction_of_the_wrong_length_is_rejected() {
+    let p = bad(
+        "friction.toml",
+        "known = [\"a1\", \"g0\"]",
+        "known = [\"a1\", \"g0\"]\nfriction = [1, 2]",
+    );
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dynamic_model.friction"))
+        .stderr(predicate::str::contains("hint:"));
+}
+
+#[test]
+fn negative_friction_is_rejected() {
+    let p = bad(
+        "friction_neg.toml",
+        "known = [\"a1\", \"g0\"]",
+        "known = [\"a1\", \"g0\"]\nfriction = [0, -1, 0, 0]",
+    );
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dynamic_model.friction[1]"))
+        .stderr(predicate::str::contains("≥ 0"));
+}
+
+#[test]
+fn unknown_coordinates_are_rejected() {
+    let p = bad(
+        "coords.toml",
+        "known = [\"a1\", \"g0\"]",
+        "known = [\"a1\", \"g0\"]\ncoordinates = \"polar\"",
+    );
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dynamic_model.coordinates"))
+        .stderr(predicate::str::contains("`polar`"));
+}
+
+// See: Robotics 2, 6 Jun 2016, Ex. 1 (a spatial robot has no absolute link angles).
+#[test]
+fn absolute_coordinates_of_a_dh_robot_are_rejected() {
+    let text = include_str!("../problems/jun2016_ex1.toml")
+        .split("\n# See:")
+        .next()
+        .unwrap()
+        .replacen(
+            "known = [\"g0\"]",
+            "known = [\"g0\"]\ncoordinates = \"absolute\"",
+            1,
+        );
+    let p = scratch("coords_dh.toml", &text);
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dynamic_model.coordinates"))
+        .stderr(predicate::str::contains("planar chains only"));
+}
+
+// See: Robotics 2, 5 Feb 2018, Ex. 2: F q̇ enters τ and its coefficients the basis (p = 7).
+#[test]
+fn friction_enters_tau_and_its_parametrization() {
+    solve()
+        .arg("problems/feb2018_ex2.toml")
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("F_v q̇ ="))
+        .stdout(predicate::str::contains("[3] = f3 qd3"))
+        .stdout(predicate::str::contains("number of coefficients of τ = 7"))
+        .stdout(predicate::str::contains(
+            "number of coefficients of M q̈ = 4",
+        ));
+}
+
+// See: Robotics 2, 11 Jul 2016, Ex. 1 (2R in absolute coordinates).
+#[test]
+fn absolute_coordinates_report_the_torque_map() {
+    solve()
+        .arg("problems/jul2016_ex1.toml")
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("T (q = T θ)"))
+        .stdout(predicate::str::contains("cos(q1 - q2)"))
+        .stdout(predicate::str::contains("u_θ = Tᵀ u"));
+}
+
+const GIVEN: &str = include_str!("../problems/apr2019_ex4.toml");
+
+fn bad_given(name: &str, from: &str, to: &str) -> PathBuf {
+    let base = GIVEN.split("\n# See:").next().unwrap();
+    let text = base.replacen(from, to, 1);
+    assert_ne!(text, base, "the replacement applies");
+    scratch(name, &text)
+}
+
+// See: Robotics 2, Midterm 2018-19, Ex. 4 (a given M and two factorizations).
+#[test]
+fn a_given_inertia_matrix_tells_the_factorizations_apart() {
+    solve()
+        .arg("problems/apr2019_ex4.toml")
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("S1 q̇ = c(q, q̇) = yes"))
+        .stdout(predicate::str::contains("Ṁ − 2 S1 skew-symmetric = yes"))
+        .stdout(predicate::str::contains("Ṁ − 2 S2 skew-symmetric = no"))
+        .stdout(predicate::str::contains("leading principal minors"));
+}
+
+#[test]
+fn a_non_symmetric_inertia_matrix_is_rejected() {
+    let p = bad_given(
+        "nonsym.toml",
+        "[\"a2*sin(q2)\", \"a3\"]]",
+        "[\"a2*cos(q2)\", \"a3\"]]",
+    );
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dynamic_model.inertia"))
+        .stderr(predicate::str::contains("not symmetric"));
+}
+
+#[test]
+fn a_velocity_inside_the_inertia_matrix_is_rejected() {
+    let p = bad_given("qd.toml", "[[\"a1\", ", "[[\"a1*qd1\", ");
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dynamic_model.inertia[0][0]"))
+        .stderr(predicate::str::contains("`qd1`"));
+}
+
+#[test]
+fn a_factorization_of_the_wrong_size_is_rejected() {
+    let p = bad_given(
+        "fsize.toml",
+        "S1 = [[\"0\", \"a2*cos(q2)*qd2\"], [\"0\", \"0\"]]",
+        "S1 = [[\"0\"]]",
+    );
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dynamic_model.factorizations.S1"))
+        .stderr(predicate::str::contains("expected 2"));
+}
+
+#[test]
+fn a_given_inertia_matrix_and_a_robot_exclude_each_other() {
+    let text = format!(
+        "{}\n[robot]\ntype = \"planar\"\ngravity = [0, 0]\nlinks = [{{ joint = \"R\", length = 1 }}, {{ joint = \"R\", length = 1 }}]\n",
+        GIVEN.split("\n# See:").next().unwrap()
+    );
+    let p = scratch("both.toml", &text);
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("exclude each other"));
+}
+
+#[test]
+fn equilibria_of_a_given_inertia_matrix_are_rejected() {
+    let p = bad_given(
+        "equil.toml",
+        "parametrization = false",
+        "parametrization = false\nequilibria = true",
+    );
+    solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dynamic_model.equilibria"))
+        .stderr(predicate::str::contains("needs a [robot]"));
+}

@@ -12,6 +12,7 @@
 #![allow(clippy::needless_range_loop)] // index loops over 3×3 inertia entries
 
 pub mod equilibria;
+pub mod given;
 pub mod lagrange;
 pub mod linear;
 
@@ -299,6 +300,22 @@ fn symbol_values(problem: &Problem) -> Result<HashMap<Var, Expr>, InputError> {
 /// Runs the solver.
 pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
     problem.reject_unused(&["robot", "dynamic_model"])?;
+    let opts = problem.doc.dynamic_model.as_ref();
+    if let Some(m) = opts.and_then(|o| o.inertia.as_ref()) {
+        if problem.doc.robot.is_some() {
+            return Err(problem
+                .error(
+                    "dynamic_model.inertia",
+                    m.span(),
+                    "a given inertia matrix and a [robot] exclude each other",
+                    Some(
+                        "remove `inertia` to derive M(q) from the robot, or remove [robot]".into(),
+                    ),
+                )
+                .into());
+        }
+        return solve_given(problem, m);
+    }
     let r = problem.require(&problem.doc.robot, "robot")?;
     for s in &problem.symbols {
         let as_joint = Symbols::default().var(&s.name).map(|v| v.is_joint());
@@ -324,8 +341,12 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
             )
             .into());
     }
-    let opts = problem.doc.dynamic_model.as_ref();
-    let chain = sym_chain(problem, r)?;
+    let mut chain = sym_chain(problem, r)?;
+    let absolute = read_coordinates(problem, opts, chain.planar)?;
+    if absolute {
+        lagrange::use_absolute_coordinates(&mut chain);
+    }
+    let friction = read_friction(problem, opts, n)?;
     let model = lagrange::lagrange(&chain);
     let revolute: Vec<bool> = chain
         .joints
@@ -373,11 +394,28 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
     let mut grav = Section::new("gravity", "Gravity vector g(q) = (∂U/∂q)ᵀ");
     grav.push("g", "g(q)", expr_vector(&model.g));
     report.sections.push(grav);
+    let mut tau = model.tau();
+    if let Some(f) = &friction {
+        let mut s = Section::new("friction", "Viscous friction F_v q̇");
+        s.push("f", "F_v q̇", expr_vector(f));
+        report.sections.push(s);
+        for (t, f) in tau.iter_mut().zip(f) {
+            *t += f;
+        }
+    }
+    if absolute {
+        report.sections.push(coordinates_section(&chain));
+    }
+    if let Some(f) = opts.and_then(|o| o.factorizations.as_ref()) {
+        report
+            .sections
+            .push(given::factorizations_section(problem, &model, f)?);
+    }
 
     if opts.and_then(|o| o.parametrization).unwrap_or(true) {
         report
             .sections
-            .push(parametrization_section(&model, &known));
+            .push(parametrization_section(&model, &tau, &known));
     }
     if opts.and_then(|o| o.equilibria).unwrap_or(true) {
         let values = symbol_values(problem)?;
@@ -395,6 +433,204 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
             .collect::<String>()
     ));
     Ok(report)
+}
+
+/// The solver on a given inertia matrix: c, S, skew-symmetry, definiteness, given
+/// factorizations, and the parametrization of M q̈ and τ = M q̈ + c (+ F_v q̇).
+fn solve_given(problem: &Problem, m: &crate::problem::NumMat) -> anyhow::Result<Report> {
+    let opts = problem.doc.dynamic_model.as_ref();
+    // Keys that need a robot.
+    for (key, set) in [
+        ("coordinates", opts.is_some_and(|o| o.coordinates.is_some())),
+        ("limits", opts.is_some_and(|o| o.limits.is_some())),
+        (
+            "equilibria",
+            opts.is_some_and(|o| o.equilibria == Some(true)),
+        ),
+    ] {
+        if set {
+            return Err(problem
+                .error(
+                    &format!("dynamic_model.{key}"),
+                    m.span(),
+                    format!("`{key}` needs a [robot]: a given M(q) has no kinematics or gravity"),
+                    Some(format!("remove `{key}`")),
+                )
+                .into());
+        }
+    }
+    let mm = given::read_inertia(problem, m)?;
+    let n = mm.len();
+    let friction = read_friction(problem, opts, n)?;
+    let model = lagrange::from_inertia(mm, vec![Expr::zero(); n]);
+    let positive = crate::symbolic::sign::Assumptions::new(
+        problem
+            .symbols
+            .iter()
+            .filter(|s| s.positive)
+            .map(|s| Var::param(&s.name)),
+    );
+    let mut report = Report::default();
+    let mut inertia = Section::new("inertia", "Inertia matrix (given)");
+    inertia.push("M", "M(q)", expr_matrix(&model.m));
+    report.sections.push(inertia);
+    report
+        .sections
+        .push(given::definiteness_section(&model.m, &positive));
+    report.sections.push(coriolis_section(
+        &model,
+        opts.and_then(|o| o.christoffel).unwrap_or(true),
+    ));
+    if let Some(f) = opts.and_then(|o| o.factorizations.as_ref()) {
+        report
+            .sections
+            .push(given::factorizations_section(problem, &model, f)?);
+    }
+    let mut tau = model.tau();
+    if let Some(f) = &friction {
+        let mut s = Section::new("friction", "Viscous friction F_v q̇");
+        s.push("f", "F_v q̇", expr_vector(f));
+        report.sections.push(s);
+        for (t, f) in tau.iter_mut().zip(f) {
+            *t += f;
+        }
+    }
+    if opts.and_then(|o| o.parametrization).unwrap_or(true) {
+        let declared: BTreeSet<String> = problem.symbols.iter().map(|s| s.name.clone()).collect();
+        let mut known = BTreeSet::new();
+        for name in opts
+            .and_then(|o| o.known.as_ref())
+            .map_or(&[][..], |k| k.get_ref())
+        {
+            if !declared.contains(name.get_ref()) {
+                return Err(problem
+                    .error(
+                        "dynamic_model.known",
+                        name.span(),
+                        format!("`{}` is not a declared symbol", name.get_ref()),
+                        Some("list symbols of [symbols]".into()),
+                    )
+                    .into());
+            }
+            known.insert(name.get_ref().clone());
+        }
+        report
+            .sections
+            .push(parametrization_section(&model, &tau, &known));
+    }
+    report.notes.push(
+        "Given M(q): c_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i), S_ij = Σ_k c_ijk q̇_k, \
+         c = S q̇, exactly; no gravity (g = 0 in τ)."
+            .into(),
+    );
+    Ok(report)
+}
+
+/// `coordinates`: true for absolute link angles (planar chains only).
+fn read_coordinates(
+    problem: &Problem,
+    opts: Option<&crate::problem::DynamicModelSection>,
+    planar: bool,
+) -> Result<bool, InputError> {
+    let Some(c) = opts.and_then(|o| o.coordinates.as_ref()) else {
+        return Ok(false);
+    };
+    match c.get_ref().as_str() {
+        "relative" => Ok(false),
+        "absolute" if planar => Ok(true),
+        "absolute" => Err(problem.error(
+            "dynamic_model.coordinates",
+            c.span(),
+            "absolute link angles are defined for planar chains only",
+            Some("use type = \"planar\" in [robot], or coordinates = \"relative\"".into()),
+        )),
+        other => Err(problem.error(
+            "dynamic_model.coordinates",
+            c.span(),
+            format!("unknown coordinates `{other}`"),
+            Some("use \"relative\" (joint angles) or \"absolute\" (link angles from x0)".into()),
+        )),
+    }
+}
+
+/// `friction`: F_v q̇ as exact expressions, one coefficient per joint.
+fn read_friction(
+    problem: &Problem,
+    opts: Option<&crate::problem::DynamicModelSection>,
+    n: usize,
+) -> Result<Option<Vec<Expr>>, InputError> {
+    let Some(f) = opts.and_then(|o| o.friction.as_ref()) else {
+        return Ok(None);
+    };
+    let env = Env::new(problem, &|_| 1.0)?;
+    let values = env.vec(f, "dynamic_model.friction", Some(n))?;
+    for (i, v) in values.iter().enumerate() {
+        if *v < 0.0 {
+            return Err(problem.error(
+                &format!("dynamic_model.friction[{i}]"),
+                f.get_ref()[i].span.clone(),
+                format!("a viscous friction coefficient must be ≥ 0, got {v}"),
+                Some("give 0 for a joint without friction".into()),
+            ));
+        }
+    }
+    let declared: BTreeSet<String> = problem.symbols.iter().map(|s| s.name.clone()).collect();
+    let conv = Conv {
+        problem,
+        sy: Symbols {
+            params: Some(declared),
+            ..Default::default()
+        },
+    };
+    let coeffs = conv.vec(f.get_ref(), "dynamic_model.friction")?;
+    Ok(Some(
+        coeffs
+            .iter()
+            .enumerate()
+            .map(|(i, c)| c * &Expr::var(Var::qd(i as u16 + 1)))
+            .collect(),
+    ))
+}
+
+/// q = T θ and the generalized forces u = T⁻ᵀ u_θ of the absolute coordinates.
+fn coordinates_section(chain: &SymChain) -> Section {
+    let t = lagrange::coordinate_map(chain);
+    let n = t.len();
+    // T is unit lower-triangular: its inverse by forward substitution, exactly.
+    let mut inv = vec![vec![0i64; n]; n];
+    for col in 0..n {
+        for i in 0..n {
+            let mut x = if i == col { 1 } else { 0 };
+            for k in 0..i {
+                x -= t[i][k] * inv[k][col];
+            }
+            inv[i][col] = x;
+        }
+    }
+    let to_f = |m: &Vec<Vec<i64>>| -> Vec<Vec<f64>> {
+        m.iter()
+            .map(|r| r.iter().map(|&x| x as f64).collect())
+            .collect()
+    };
+    let inv_t: Vec<Vec<i64>> = (0..n)
+        .map(|i| (0..n).map(|j| inv[j][i]).collect())
+        .collect();
+    let mut s = Section::new(
+        "coordinates",
+        "Absolute link angles q = T θ (θ: joint angles)",
+    );
+    s.push("T", "T (q = T θ)", Value::Matrix(to_f(&t)));
+    s.push(
+        "T_inv_T",
+        "T⁻ᵀ: generalized forces u = T⁻ᵀ u_θ of the motor torques u_θ",
+        Value::Matrix(to_f(&inv_t)),
+    );
+    s.notes.push(
+        "The motor torques that realize the generalized forces u are u_θ = Tᵀ u (equal power \
+         q̇ᵀ u = θ̇ᵀ u_θ)."
+            .into(),
+    );
+    s
 }
 
 fn read_limits(
@@ -524,7 +760,7 @@ fn coriolis_section(model: &Model, christoffel: bool) -> Section {
     s
 }
 
-fn parametrization_section(model: &Model, known: &BTreeSet<String>) -> Section {
+fn parametrization_section(model: &Model, tau: &[Expr], known: &BTreeSet<String>) -> Section {
     let known_vars: Vec<Var> = known.iter().map(|k| Var::param(k)).collect();
     let is_dynamic = |v: Var| v.is_param() && !known_vars.contains(&v);
     let split = linear::Split {
@@ -541,7 +777,7 @@ fn parametrization_section(model: &Model, known: &BTreeSet<String>) -> Section {
     for (suffix, label, what, entries) in [
         ("M", "M(q) q̈ = Y_M(q, q̈) a_M", "M q̈", model.m_qdd()),
         ("g", "g(q) = Y_g(q) a_g", "g", model.g.clone()),
-        ("", "τ = Y(q, q̇, q̈) a", "τ", model.tau()),
+        ("", "τ = Y(q, q̇, q̈) a", "τ", tau.to_vec()),
     ] {
         let p = linear::parametrize(&entries, &split);
         let (a, y, cnt, ver) = if suffix.is_empty() {
