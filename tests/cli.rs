@@ -1,21 +1,14 @@
 //! The program as it is used: exit codes, messages for each class of bad input,
 //! `--check` pass and fail, JSON output, batches.
 
-use assert_cmd::Command;
 use predicates::prelude::*;
 use std::path::PathBuf;
 
-fn solve() -> Command {
-    Command::cargo_bin("solve").expect("the binary is built")
-}
+mod common;
+use common::solve;
 
-/// Writes a problem file into the test's scratch directory.
 fn scratch(name: &str, text: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli");
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
+    common::scratch_file("cli", name, text)
 }
 
 const EX1: &str = include_str!("../problems/feb2023_ex1.toml");

@@ -1,20 +1,14 @@
 //! `solver = "dynamic_model"` as it is used: the RRPR exercise in every format, and one
 //! test per class of bad input (exit 2, file, key, position, hint).
 
-use assert_cmd::Command;
 use predicates::prelude::*;
 use std::path::PathBuf;
 
-fn solve() -> Command {
-    Command::cargo_bin("solve").expect("the binary is built")
-}
+mod common;
+use common::solve;
 
 fn scratch(name: &str, text: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("dynamic_model_cli");
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
+    common::scratch_file("dynamic_model_cli", name, text)
 }
 
 const EX1: &str = include_str!("../problems/feb2021_ex1.toml");

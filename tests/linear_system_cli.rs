@@ -1,20 +1,14 @@
 //! The `linear_system` solver as it is used: the two seed exercises in table, JSON and
 //! LaTeX, `--plot`, and each class of bad input with its message and exit status 2.
 
-use assert_cmd::Command;
 use predicates::prelude::*;
 use std::path::PathBuf;
 
-fn solve() -> Command {
-    Command::cargo_bin("solve").expect("the binary is built")
-}
+mod common;
+use common::solve;
 
 fn scratch(name: &str, text: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("linear_system_cli");
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
+    common::scratch_file("linear_system_cli", name, text)
 }
 
 const FEB2023: &str = include_str!("../problems/feb2023_ex3.toml");

@@ -2,21 +2,15 @@
 //! back from the JSON report of generated problem files, the archive answers the
 //! official solutions get wrong, and each class of bad input (exit status 2).
 
-use assert_cmd::Command;
 use predicates::prelude::*;
 use serde_json::Value;
 use std::path::PathBuf;
 
-fn solve() -> Command {
-    Command::cargo_bin("solve").expect("the binary is built")
-}
+mod common;
+use common::solve;
 
 fn scratch(name: &str, text: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("redundancy");
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
+    common::scratch_file("redundancy", name, text)
 }
 
 fn report(path: &PathBuf) -> Value {

@@ -2,24 +2,18 @@
 //! `--plot`, model mismatch and saturation, stop conditions, and each class of bad input
 //! (exit status 2 with the key and a hint).
 
-use assert_cmd::Command;
 use predicates::prelude::*;
 use std::path::PathBuf;
 
-fn solve() -> Command {
-    Command::cargo_bin("solve").expect("the binary is built")
-}
+mod common;
+use common::solve;
 
 fn scratch_dir() -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("simulation_cli");
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::scratch_dir("simulation_cli")
 }
 
 fn scratch(name: &str, text: &str) -> PathBuf {
-    let p = scratch_dir().join(name);
-    std::fs::write(&p, text).unwrap();
-    p
+    common::scratch_file("simulation_cli", name, text)
 }
 
 const EX3: &str = include_str!("../problems/feb2021_ex3.toml");

@@ -1,20 +1,14 @@
 //! The timing solvers as they are used: the seed exercises' printed answers, the note on
 //! where the bound binds, `--plot`, and each class of bad input (exit 2, message, key).
 
-use assert_cmd::Command;
 use predicates::prelude::*;
 use std::path::PathBuf;
 
-fn solve() -> Command {
-    Command::cargo_bin("solve").expect("the binary is built")
-}
+mod common;
+use common::solve;
 
 fn scratch(name: &str, text: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("timing_cli");
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
+    common::scratch_file("timing_cli", name, text)
 }
 
 const EX2_2023: &str = include_str!("../problems/feb2023_ex2.toml");

@@ -1,0 +1,24 @@
+//! Helpers shared by the CLI test files: the binary under test and scratch files.
+#![allow(dead_code)] // each test file uses the helpers it needs
+
+use assert_cmd::Command;
+use std::path::PathBuf;
+
+/// The `solve` binary of this build.
+pub fn solve() -> Command {
+    Command::cargo_bin("solve").expect("the binary is built")
+}
+
+/// A scratch folder `CARGO_TARGET_TMPDIR/<area>`, created if needed.
+pub fn scratch_dir(area: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(area);
+    std::fs::create_dir_all(&dir).expect("the scratch folder can be created");
+    dir
+}
+
+/// Writes `text` to `<scratch_dir(area)>/<name>` and returns the path.
+pub fn scratch_file(area: &str, name: &str, text: &str) -> PathBuf {
+    let p = scratch_dir(area).join(name);
+    std::fs::write(&p, text).expect("the scratch file can be written");
+    p
+}
