@@ -15,6 +15,10 @@
 //! ```
 //! Names: `pi` (π), declared symbols, and the functions `sqrt sin cos tan asin acos atan
 //! atan2 exp ln abs`.
+//!
+//! Every consumer of an [`Ast`] (evaluation, symbol collection, the symbolic conversion,
+//! even dropping it) recurses over the tree, so the parser rejects trees deeper than
+//! [`MAX_DEPTH`] (a sum of n terms is n deep) instead of overflowing the stack later.
 
 use std::collections::BTreeSet;
 use std::fmt;
@@ -54,6 +58,17 @@ pub const FUNCTIONS: &[(&str, usize)] = &[
     ("abs", 1),
 ];
 
+/// The deepest expression tree the parser builds: parentheses, signs, powers and
+/// calls nest one level each, and a chain `a + b + c` is one level per operator. Course
+/// expressions are a few levels deep, printed sums of the dynamic model under 100 (the
+/// deepest of the shipped files' results). The symbolic conversion of a
+/// tree this deep fits a debug test thread's 2 MiB stack (about 300 levels do).
+pub const MAX_DEPTH: usize = 256;
+
+/// The deepest nesting of parentheses, signs, exponents and calls (the parser recurses
+/// on each, several frames a level).
+pub const MAX_NESTING: usize = 200;
+
 /// A parse error: what went wrong and the byte offset in the expression string.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParseError {
@@ -72,8 +87,12 @@ impl std::error::Error for ParseError {}
 /// Parses an expression string into an [`Ast`].
 pub fn parse(text: &str) -> Result<Ast, ParseError> {
     let tokens = lex(text)?;
-    let mut p = Parser { tokens, pos: 0 };
-    let ast = p.expr()?;
+    let mut p = Parser {
+        tokens,
+        pos: 0,
+        nesting: 0,
+    };
+    let (ast, _) = p.expr()?;
     if p.pos < p.tokens.len() {
         let (tok, off) = &p.tokens[p.pos];
         return Err(ParseError {
@@ -162,7 +181,12 @@ fn lex(text: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
 struct Parser {
     tokens: Vec<(Tok, usize)>,
     pos: usize,
+    /// Current recursion depth of the parser itself.
+    nesting: usize,
 }
+
+/// A subtree and its depth.
+type Node = (Ast, usize);
 
 impl Parser {
     fn peek_op(&self) -> Option<char> {
@@ -180,6 +204,34 @@ impl Parser {
             .unwrap_or(0)
     }
 
+    /// Fails when a tree of `depth` levels goes past [`MAX_DEPTH`], or the parser's own
+    /// recursion past [`MAX_NESTING`].
+    fn deep(&self, depth: usize) -> Result<(), ParseError> {
+        let message = if self.nesting > MAX_NESTING {
+            format!("parentheses, signs, powers and calls nest more than {MAX_NESTING} levels deep")
+        } else if depth > MAX_DEPTH {
+            format!("the expression chains more than {MAX_DEPTH} operations (tree levels deep)")
+        } else {
+            return Ok(());
+        };
+        Err(ParseError {
+            message,
+            offset: self.offset(),
+        })
+    }
+
+    /// Runs `f` one recursion level deeper.
+    fn nested<T>(
+        &mut self,
+        f: impl FnOnce(&mut Self) -> Result<T, ParseError>,
+    ) -> Result<T, ParseError> {
+        self.nesting += 1;
+        self.deep(0)?;
+        let r = f(self);
+        self.nesting -= 1;
+        r
+    }
+
     fn expect_op(&mut self, c: char) -> Result<(), ParseError> {
         if self.peek_op() == Some(c) {
             self.pos += 1;
@@ -192,59 +244,67 @@ impl Parser {
         }
     }
 
-    fn expr(&mut self) -> Result<Ast, ParseError> {
-        let mut lhs = self.term()?;
+    fn expr(&mut self) -> Result<Node, ParseError> {
+        let (mut lhs, mut depth) = self.term()?;
         while let Some(op @ ('+' | '-')) = self.peek_op() {
             self.pos += 1;
-            let rhs = self.term()?;
+            let (rhs, d) = self.term()?;
+            depth = depth.max(d) + 1;
+            self.deep(depth)?;
             lhs = if op == '+' {
                 Ast::Add(Box::new(lhs), Box::new(rhs))
             } else {
                 Ast::Sub(Box::new(lhs), Box::new(rhs))
             };
         }
-        Ok(lhs)
+        Ok((lhs, depth))
     }
 
-    fn term(&mut self) -> Result<Ast, ParseError> {
-        let mut lhs = self.unary()?;
+    fn term(&mut self) -> Result<Node, ParseError> {
+        let (mut lhs, mut depth) = self.unary()?;
         while let Some(op @ ('*' | '/')) = self.peek_op() {
             self.pos += 1;
-            let rhs = self.unary()?;
+            let (rhs, d) = self.unary()?;
+            depth = depth.max(d) + 1;
+            self.deep(depth)?;
             lhs = if op == '*' {
                 Ast::Mul(Box::new(lhs), Box::new(rhs))
             } else {
                 Ast::Div(Box::new(lhs), Box::new(rhs))
             };
         }
-        Ok(lhs)
+        Ok((lhs, depth))
     }
 
-    fn unary(&mut self) -> Result<Ast, ParseError> {
+    fn unary(&mut self) -> Result<Node, ParseError> {
         match self.peek_op() {
             Some('-') => {
                 self.pos += 1;
-                Ok(Ast::Neg(Box::new(self.unary()?)))
+                let (a, d) = self.nested(Self::unary)?;
+                self.deep(d + 1)?;
+                Ok((Ast::Neg(Box::new(a)), d + 1))
             }
             Some('+') => {
                 self.pos += 1;
-                self.unary()
+                self.nested(Self::unary)
             }
             _ => self.power(),
         }
     }
 
-    fn power(&mut self) -> Result<Ast, ParseError> {
-        let base = self.atom()?;
+    fn power(&mut self) -> Result<Node, ParseError> {
+        let (base, db) = self.atom()?;
         if self.peek_op() == Some('^') {
             self.pos += 1;
-            let exp = self.unary()?;
-            return Ok(Ast::Pow(Box::new(base), Box::new(exp)));
+            let (exp, de) = self.nested(Self::unary)?;
+            let depth = db.max(de) + 1;
+            self.deep(depth)?;
+            return Ok((Ast::Pow(Box::new(base), Box::new(exp)), depth));
         }
-        Ok(base)
+        Ok((base, db))
     }
 
-    fn atom(&mut self) -> Result<Ast, ParseError> {
+    fn atom(&mut self) -> Result<Node, ParseError> {
         let off = self.offset();
         let Some((tok, _)) = self.tokens.get(self.pos).cloned() else {
             return Err(ParseError {
@@ -254,9 +314,9 @@ impl Parser {
         };
         self.pos += 1;
         match tok {
-            Tok::Num(v, s) => Ok(Ast::Num(v, s)),
+            Tok::Num(v, s) => Ok((Ast::Num(v, s), 1)),
             Tok::Op('(') => {
-                let e = self.expr()?;
+                let e = self.nested(Self::expr)?;
                 self.expect_op(')')?;
                 Ok(e)
             }
@@ -272,11 +332,16 @@ impl Parser {
                             offset: off,
                         });
                     };
-                    let mut args = vec![self.expr()?];
+                    let (first, mut depth) = self.nested(Self::expr)?;
+                    let mut args = vec![first];
                     while self.peek_op() == Some(',') {
                         self.pos += 1;
-                        args.push(self.expr()?);
+                        let (a, d) = self.nested(Self::expr)?;
+                        depth = depth.max(d);
+                        args.push(a);
                     }
+                    depth += 1;
+                    self.deep(depth)?;
                     self.expect_op(')')?;
                     if args.len() != arity {
                         return Err(ParseError {
@@ -287,11 +352,11 @@ impl Parser {
                             offset: off,
                         });
                     }
-                    Ok(Ast::Call(name, args))
+                    Ok((Ast::Call(name, args), depth))
                 } else if name == "pi" {
-                    Ok(Ast::Pi)
+                    Ok((Ast::Pi, 1))
                 } else {
-                    Ok(Ast::Sym(name))
+                    Ok((Ast::Sym(name), 1))
                 }
             }
             Tok::Op(c) => Err(ParseError {
@@ -418,5 +483,56 @@ mod tests {
             .unwrap_err()
             .message
             .contains("2 argument"));
+    }
+
+    /// Depth of a tree, by an explicit stack (so the test itself cannot overflow).
+    fn depth(a: &Ast) -> usize {
+        let mut stack = vec![(a, 1)];
+        let mut max = 0;
+        while let Some((a, d)) = stack.pop() {
+            max = max.max(d);
+            match a {
+                Ast::Neg(x) => stack.push((x, d + 1)),
+                Ast::Add(x, y)
+                | Ast::Sub(x, y)
+                | Ast::Mul(x, y)
+                | Ast::Div(x, y)
+                | Ast::Pow(x, y) => {
+                    stack.push((x, d + 1));
+                    stack.push((y, d + 1));
+                }
+                Ast::Call(_, args) => args.iter().for_each(|x| stack.push((x, d + 1))),
+                _ => {}
+            }
+        }
+        max
+    }
+
+    #[test]
+    fn deep_nesting_is_an_error_not_a_stack_overflow() {
+        let n = 10_000;
+        let deep = [
+            format!("{}1{}", "(".repeat(n), ")".repeat(n)),
+            format!("{}1", "-".repeat(n)),
+            format!("{}1", "+".repeat(n)),
+            format!("{}1", "2^".repeat(n)),
+            format!("{}1{}", "sin(".repeat(n), ")".repeat(n)),
+            vec!["1"; 10 * n].join(" + "),
+            vec!["x"; 10 * n].join("*"),
+        ];
+        for text in &deep {
+            let e = parse(text).unwrap_err();
+            assert!(e.message.contains("levels deep"), "{}", e.message);
+        }
+        // Right at the limit the tree is built, and evaluation (recursive) copes with it.
+        let chain = vec!["1"; MAX_DEPTH].join(" + ");
+        let ast = parse(&chain).unwrap();
+        assert_eq!(depth(&ast), MAX_DEPTH);
+        assert_eq!(ast.eval(&|_| None).unwrap(), MAX_DEPTH as f64);
+        let k = MAX_NESTING / 2 - 1;
+        assert!(parse(&format!("{}1{}", "(-".repeat(k), ")".repeat(k))).is_ok());
+        let k = MAX_NESTING + 1;
+        assert!(parse(&format!("{}1{}", "(".repeat(k), ")".repeat(k))).is_err());
+        assert!(parse(&vec!["1"; MAX_DEPTH + 1].join(" + ")).is_err());
     }
 }

@@ -375,6 +375,21 @@ mod tests {
     }
 
     #[test]
+    fn the_deepest_parsable_expression_converts() {
+        use crate::problem::expr::{parse, MAX_DEPTH};
+        let chain = vec!["m"; MAX_DEPTH].join(" + ");
+        assert_eq!(
+            ex(&chain),
+            Expr::param("m").scale_rational(&rat(MAX_DEPTH as i64, 1))
+        );
+        let ast = parse(&vec!["m"; MAX_DEPTH].join("*")).unwrap();
+        assert_eq!(
+            to_ratfun(&ast, &Symbols::default()).unwrap().to_text(),
+            format!("m^{MAX_DEPTH}")
+        );
+    }
+
+    #[test]
     fn decimals_are_exact() {
         assert_eq!(ex("0.1"), Expr::ratio(1, 10));
         assert_eq!(ex("1e-3"), Expr::ratio(1, 1000));

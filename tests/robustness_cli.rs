@@ -1,0 +1,59 @@
+//! Hostile input at the command line: every case must end with a message naming the
+//! file and the key, exit 2 (bad input) or 1 (a failed check), never a panic (101), an
+//! abort (stack overflow) or a hang.
+
+use assert_cmd::Command;
+use predicates::prelude::*;
+use std::path::PathBuf;
+use std::time::Duration;
+
+fn solve() -> Command {
+    let mut c = Command::cargo_bin("solve").expect("the binary is built");
+    c.timeout(Duration::from_secs(60));
+    c
+}
+
+/// Writes a file into the test's scratch directory.
+fn scratch(name: &str, text: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("robustness");
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const EX1: &str = include_str!("../problems/feb2023_ex1.toml");
+
+/// Runs a variant of Feb 2023 Ex. 1, expecting exit 2 and every needle in stderr.
+fn bad_input(name: &str, text: &str, needles: &[&str]) {
+    let p = scratch(name, text);
+    let mut a = solve().arg(&p).assert().code(2);
+    for n in needles {
+        a = a.stderr(predicate::str::contains(*n));
+    }
+}
+
+const Q: &str = "q = [\"pi/4\", \"-pi/2\", \"pi/2\"]";
+
+#[test]
+fn deeply_nested_expressions_are_bad_input_not_a_stack_overflow() {
+    let n = 10_000;
+    for (i, deep) in [
+        format!("{}pi{}", "(".repeat(n), ")".repeat(n)),
+        format!("{}pi", "-".repeat(n)),
+        vec!["0"; 20 * n].join(" + "),
+    ]
+    .iter()
+    .enumerate()
+    {
+        bad_input(
+            &format!("deep{i}.toml"),
+            &EX1.replace(Q, &format!("q = [\"{deep}\", \"-pi/2\", \"pi/2\"]")),
+            &[
+                "deep0.toml".replace('0', &i.to_string()).as_str(),
+                "configuration.q[0]",
+                "levels deep",
+            ],
+        );
+    }
+}
