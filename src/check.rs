@@ -56,7 +56,7 @@ pub fn expectations(table: &toml::Table, file: &str) -> Result<Vec<Expectation>,
     };
     let mut tolerance = DEFAULT_TOLERANCE;
     if let Some(t) = table.get("tolerance") {
-        tolerance = as_f64(t).ok_or_else(|| err("expect.tolerance", "must be a number".into()))?;
+        tolerance = as_tolerance(t).map_err(|m| err("expect.tolerance", m))?;
     }
     let mut out = Vec::new();
     flatten(table, "", tolerance, &mut out, &err)?;
@@ -70,6 +70,33 @@ fn as_f64(v: &toml::Value) -> Option<f64> {
         toml::Value::String(s) => expr::parse(s).ok()?.eval(&|_| None).ok(),
         _ => None,
     }
+}
+
+/// A tolerance: a finite number ≥ 0.
+fn as_tolerance(v: &toml::Value) -> Result<f64, String> {
+    match as_f64(v) {
+        Some(t) if t.is_finite() && t >= 0.0 => Ok(t),
+        Some(t) => Err(format!(
+            "must be a finite number ≥ 0 (an absolute difference), not {t}"
+        )),
+        None => Err("must be a number".into()),
+    }
+}
+
+/// The largest |a − b| over the pairs; NaN when either side of a pair is NaN or the two
+/// differ by an infinity (equal infinities agree), so that such a row never passes.
+fn max_difference(expected: &[f64], computed: &[f64]) -> f64 {
+    expected
+        .iter()
+        .zip(computed)
+        .map(|(a, b)| if a == b { 0.0 } else { (a - b).abs() })
+        .fold(0.0, |m: f64, d| {
+            if m.is_nan() || d.is_nan() {
+                f64::NAN
+            } else {
+                m.max(d)
+            }
+        })
 }
 
 type ErrFn<'a> = dyn Fn(&str, String) -> InputError + 'a;
@@ -132,9 +159,8 @@ fn flatten(
                             )
                         }
                         ("tolerance", x) => {
-                            e.tolerance = as_f64(x).ok_or_else(|| {
-                                err(&format!("expect.{path}.tolerance"), "must be a number".into())
-                            })?
+                            e.tolerance = as_tolerance(x)
+                                .map_err(|m| err(&format!("expect.{path}.tolerance"), m))?
                         }
                         ("note", toml::Value::String(s)) => e.note = Some(s.clone()),
                         (other, _) => {
@@ -238,11 +264,10 @@ fn check_one(report: &Report, e: &Expectation, digits: usize) -> CheckRow {
                     ));
                     false
                 } else {
-                    let d = xs
-                        .iter()
-                        .zip(&cs)
-                        .map(|(a, b)| (a - b).abs())
-                        .fold(0.0, f64::max);
+                    let d = max_difference(&xs, &cs);
+                    if d.is_nan() || d.is_infinite() {
+                        notes.push("a value is not a finite number".into());
+                    }
                     row.difference = Some(d);
                     d <= e.tolerance
                 }
@@ -502,6 +527,13 @@ fn expr_equal(expected: &toml::Value, computed_infix: &str, notes: &mut Vec<Stri
             .collect();
         let look = |s: &str| values.get(s).copied();
         match (a.eval(&look), b.eval(&look)) {
+            (Ok(x), Ok(y)) if !x.is_finite() || !y.is_finite() => {
+                notes.push(format!(
+                    "`{exp_text}` = {x} and `{computed_infix}` = {y} at a sample point: \
+                     not finite numbers"
+                ));
+                return false;
+            }
             (Ok(x), Ok(y)) => {
                 if (x - y).abs() > EXPRESSION_TOLERANCE * (1.0 + x.abs().max(y.abs())) {
                     notes.push(format!("`{exp_text}` differs from `{computed_infix}`"));
@@ -562,6 +594,50 @@ mod tests {
         let rows = run("kin.J = [1, 2, 3, 4]\n");
         assert!(!rows[0].pass);
         assert!(rows[0].note.as_ref().unwrap().contains("shape"));
+    }
+
+    #[test]
+    fn non_finite_values_never_pass() {
+        let mut r = report();
+        r.sections[0].push("nan", "nan", Value::Scalar(f64::NAN));
+        r.sections[0].push("v", "v", Value::Vector(vec![1.0, f64::NAN]));
+        r.sections[0].push("inf", "inf", Value::Scalar(f64::INFINITY));
+        r.sections[0].push(
+            "x",
+            "x",
+            Value::Expr(crate::report::Expression {
+                text: String::new(),
+                infix: "sqrt(-1 - q1^2)".into(),
+                latex: String::new(),
+            }),
+        );
+        let t: toml::Table = toml::from_str(
+            "kin.nan = 0\nkin.v = [1, 0]\nkin.inf = 1e300\nkin.x = \"sqrt(-1 - q1^2)\"\n\
+             kin.ok2 = { value = nan }\nkin.inf2 = inf\n",
+        )
+        .unwrap();
+        r.sections[0].push("ok2", "ok2", Value::Scalar(1.0));
+        r.sections[0].push("inf2", "inf2", Value::Scalar(f64::INFINITY));
+        let rows = check(&r, &expectations(&t, "x").unwrap(), 4);
+        for row in &rows[..5] {
+            assert!(!row.pass, "{row:?}");
+        }
+        // Equal infinities agree (a bound reported as unbounded).
+        assert!(rows[5].pass, "{:?}", rows[5]);
+    }
+
+    #[test]
+    fn negative_or_non_finite_tolerances_are_rejected() {
+        for text in [
+            "tolerance = -1e-4\nkin.ok = true\n",
+            "tolerance = nan\nkin.ok = true\n",
+            "kin.J = { value = [[1, 2], [3, 4]], tolerance = -1 }\n",
+        ] {
+            let t: toml::Table = toml::from_str(text).unwrap();
+            let e = expectations(&t, "x").unwrap_err();
+            assert!(e.key.ends_with("tolerance"), "{e}");
+            assert!(e.message.contains("≥ 0"), "{e}");
+        }
     }
 
     #[test]

@@ -57,3 +57,39 @@ fn deeply_nested_expressions_are_bad_input_not_a_stack_overflow() {
         );
     }
 }
+
+#[test]
+fn a_negative_tolerance_is_bad_input() {
+    let text = EX1.replacen(
+        "[expect]\ntolerance = 1e-4",
+        "[expect]\ntolerance = -1e-4",
+        1,
+    );
+    assert!(text.contains("tolerance = -1e-4"));
+    let p = scratch("negative_tolerance.toml", &text);
+    solve()
+        .arg("--check")
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("negative_tolerance.toml"))
+        .stderr(predicate::str::contains("expect.tolerance"))
+        .stderr(predicate::str::contains("≥ 0"));
+}
+
+#[test]
+fn answers_on_unknown_paths_fail_and_list_the_results() {
+    let answers = scratch(
+        "answers_unknown.toml",
+        "[kinematics]\nJJ = 1\n[nosuchsection]\nx = 2\n",
+    );
+    solve()
+        .args(["--check", "--answers"])
+        .arg(&answers)
+        .arg("problems/feb2023_ex1.toml")
+        .assert()
+        .code(1)
+        .stdout(predicate::str::contains("no result `kinematics.JJ`"))
+        .stdout(predicate::str::contains("no result `nosuchsection.x`"))
+        .stdout(predicate::str::contains("kinematics.J"));
+}
