@@ -152,7 +152,15 @@ fn run_file(
     } else {
         None
     };
-    let report = solve::solvers::solve(&problem)?;
+    // Input errors name their file; an unsolvable problem (or any other failure) is
+    // prefixed with it, so that a batch says which file could not be solved.
+    let report = solve::solvers::solve(&problem).map_err(|e| {
+        if e.downcast_ref::<InputError>().is_some() {
+            e
+        } else {
+            e.context(problem.file.clone())
+        }
+    })?;
     let rows = exps.map(|e| check::check(&report, &e, 6));
     Ok((report, rows))
 }

@@ -93,3 +93,20 @@ fn answers_on_unknown_paths_fail_and_list_the_results() {
         .stdout(predicate::str::contains("no result `nosuchsection.x`"))
         .stdout(predicate::str::contains("kinematics.J"));
 }
+
+#[test]
+fn an_unsolvable_problem_names_its_file() {
+    let p = scratch(
+        "zero_links.toml",
+        &EX1.replace("length = \"l\"", "length = 0"),
+    );
+    solve()
+        .arg(&p)
+        .arg("problems/feb2023_ex1.toml")
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains(format!(
+            "error: {}: cannot solve: the task Jacobian is singular",
+            p.display()
+        )));
+}
