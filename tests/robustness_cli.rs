@@ -110,3 +110,17 @@ fn an_unsolvable_problem_names_its_file() {
             p.display()
         )));
 }
+
+#[test]
+fn a_huge_power_of_a_sum_is_refused_not_expanded() {
+    let text = include_str!("../problems/jul2017_ex1.toml")
+        .replace("com = [\"r2 - a2\"", "com = [\"(r2 - a2)^1000\"");
+    let p = scratch("huge_power.toml", &text);
+    solve()
+        .arg(&p)
+        .timeout(Duration::from_secs(20))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("robot.links[1].com[0]"))
+        .stderr(predicate::str::contains("too many terms"));
+}

@@ -109,7 +109,10 @@ pub fn to_expr(ast: &Ast, sy: &Symbols) -> Result<Expr, SymbolicError> {
         Ast::Pow(a, b) => {
             let base = to_expr(a, sy)?;
             match integer_exponent(b, sy)? {
-                n if n >= 0 => base.powi(n as u32),
+                n if n >= 0 => {
+                    expansion_fits(base.len(), n)?;
+                    base.powi(n as u32)
+                }
                 n => match base.as_constant() {
                     Some(c) => Expr::constant(c.inv()?.powi(n.unsigned_abs() as u32)),
                     None => {
@@ -133,7 +136,12 @@ pub fn to_ratfun(ast: &Ast, sy: &Symbols) -> Result<RatFun, SymbolicError> {
         Ast::Sub(a, b) => &to_ratfun(a, sy)? - &to_ratfun(b, sy)?,
         Ast::Mul(a, b) => &to_ratfun(a, sy)? * &to_ratfun(b, sy)?,
         Ast::Div(a, b) => to_ratfun(a, sy)?.div(&to_ratfun(b, sy)?)?,
-        Ast::Pow(a, b) => to_ratfun(a, sy)?.powi(integer_exponent(b, sy)?)?,
+        Ast::Pow(a, b) => {
+            let base = to_ratfun(a, sy)?;
+            let n = integer_exponent(b, sy)?;
+            expansion_fits(base.num.len().max(base.den.len()), n)?;
+            base.powi(n)?
+        }
         _ => RatFun::from(to_expr(ast, sy)?),
     })
 }
@@ -147,6 +155,37 @@ pub fn to_angle(ast: &Ast) -> Result<Angle, SymbolicError> {
         ));
     }
     Ok(lin.offset)
+}
+
+/// The largest exponent of a sum (a monomial takes any exponent up to 1000).
+pub const MAX_SUM_EXPONENT: i64 = 32;
+/// The most terms the expansion of a power of a sum may have (bounded by the number of
+/// monomials of degree n in k terms, C(n + k − 1, k − 1)).
+pub const MAX_EXPANSION_TERMS: u128 = 1000;
+
+/// Refuses powers of sums whose expansion would be huge: `(a + b)^1000` took minutes
+/// (and everything downstream multiplies it further).
+fn expansion_fits(terms: usize, n: i64) -> Result<(), SymbolicError> {
+    if terms <= 1 {
+        return Ok(());
+    }
+    let n = n.unsigned_abs() as u128;
+    let k = terms as u128;
+    // C(n + k − 1, n), saturating as soon as it passes the limit.
+    let mut c: u128 = 1;
+    for i in 1..=n.min(k - 1) {
+        c = c * (n.max(k - 1) + i) / i;
+        if c > MAX_EXPANSION_TERMS {
+            break;
+        }
+    }
+    if n as i64 > MAX_SUM_EXPONENT || c > MAX_EXPANSION_TERMS {
+        return Err(SymbolicError::new(format!(
+            "the power {n} of a sum of {terms} terms expands to too many terms (a sum takes \
+             exponents up to {MAX_SUM_EXPONENT} and expansions up to {MAX_EXPANSION_TERMS} terms)"
+        )));
+    }
+    Ok(())
 }
 
 fn integer_exponent(b: &Ast, sy: &Symbols) -> Result<i64, SymbolicError> {
@@ -372,6 +411,18 @@ mod tests {
 
     fn err(s: &str) -> String {
         parse_expr(s, &Symbols::default()).unwrap_err().message
+    }
+
+    #[test]
+    fn huge_powers_of_sums_are_refused_not_expanded() {
+        assert!(err("(a + b)^1000").contains("too many terms"));
+        assert!(err("(a + b + c + d)^20").contains("too many terms"));
+        let ast = crate::problem::expr::parse("((a + b)/(c + d))^-500").unwrap();
+        assert!(to_ratfun(&ast, &Symbols::default()).is_err());
+        // A monomial takes large exponents; small powers of sums expand.
+        assert_eq!(ex("a^1000").len(), 1);
+        assert_eq!(ex("(a + b)^32").len(), 33);
+        assert_eq!(ex("(a + b + c + d)^12").len(), 455);
     }
 
     #[test]
