@@ -71,6 +71,9 @@ pub struct Options {
     pub stop_at_convergence: bool,
     /// Stop when the law's singularity measure (|det J_r| or σ_min(J)) falls below this.
     pub singular_threshold: f64,
+    /// Most accepted integrator steps ([`MAX_STEPS`] from problem files): a horizon
+    /// that needs more is an error, not an endless run.
+    pub max_steps: usize,
 }
 
 /// Why the simulation ended.
@@ -139,7 +142,18 @@ pub enum SimError {
     /// M(q) of the plant is not positive definite.
     MassMatrix,
     Ode(OdeError),
+    /// The horizon needs more than `Options::max_steps` integrator steps.
+    TooManySteps {
+        t: f64,
+        horizon: f64,
+        steps: usize,
+    },
 }
+
+/// The most accepted integrator steps a problem file's simulation takes (each is stored
+/// as a sample; the shipped 10–20 s runs take under 1000): a horizon that needs more
+/// (say 1e300 s, which ran for ever) is refused.
+pub const MAX_STEPS: usize = 100_000;
 
 impl fmt::Display for SimError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -150,6 +164,11 @@ impl fmt::Display for SimError {
             ),
             SimError::MassMatrix => write!(f, "the plant's M(q) is not positive definite"),
             SimError::Ode(e) => write!(f, "{e}"),
+            SimError::TooManySteps { t, horizon, steps } => write!(
+                f,
+                "the simulation reached only t = {t:.6e} s of the horizon {horizon:e} s in \
+                 {steps} integrator steps"
+            ),
         }
     }
 }
@@ -296,6 +315,13 @@ pub fn simulate(
             .is_some_and(|v| v <= opts.singular_threshold);
         let done = opts.stop_at_convergence && converged(&s, &cl.controller.law, m, opts.tolerance);
         samples.push(s);
+        if samples.len() > opts.max_steps && ode.t < opts.horizon {
+            return Err(SimError::TooManySteps {
+                t: ode.t,
+                horizon: opts.horizon,
+                steps: opts.max_steps,
+            });
+        }
         if singular {
             stop = Stop::Singularity;
             break;

@@ -41,6 +41,7 @@ fn options(horizon: f64, rtol: f64) -> Options {
         tolerance: 1e-6,
         stop_at_convergence: false,
         singular_threshold: 1e-6,
+        max_steps: solve::simulation::MAX_STEPS,
     }
 }
 
@@ -105,6 +106,34 @@ fn free_robot_conserves_energy_without_gravity() {
 fn free_robot_conserves_energy_with_gravity() {
     let d = energy_drift(9.81, 1e-10);
     assert!(d < 1e-8, "relative energy drift {d:e}");
+}
+
+#[test]
+fn a_horizon_beyond_the_step_budget_is_an_error_not_an_endless_run() {
+    // Before the budget, a horizon of 1e300 s integrated for ever.
+    let model = three_r(1.0, 9.81);
+    let law = Law::ComputedTorque {
+        q_d: DVector::from_vec(vec![0.5, -0.3, 1.0]),
+        kp: DMatrix::identity(3, 3) * 16.0,
+        kd: DMatrix::identity(3, 3) * 4.0,
+    };
+    let mut plant = Plant::new(model.clone());
+    let mut ctrl = Controller::new(model, law);
+    let mut opts = options(1e300, 1e-9);
+    opts.max_steps = 300;
+    let e = simulate(&mut plant, &mut ctrl, &[0.0, 0.4, -0.2], &[0.0; 3], &opts).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            solve::simulation::SimError::TooManySteps { steps: 300, .. }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("300 integrator steps"), "{e}");
+    // The same budget suffices for a short horizon.
+    let mut plant = Plant::new(three_r(1.0, 9.81));
+    opts.horizon = 0.5;
+    assert!(simulate(&mut plant, &mut ctrl, &[0.0, 0.4, -0.2], &[0.0; 3], &opts).is_ok());
 }
 
 #[test]

@@ -120,6 +120,10 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
             e.to_string(),
             Some("give every moving body a positive mass and inertia".into()),
         ),
+        SimError::TooManySteps { .. } => unsolvable(
+            e.to_string(),
+            Some("shorten `simulation.horizon` (or raise `simulation.max_step`)".into()),
+        ),
         SimError::Ode(_) => unsolvable(
             e.to_string(),
             Some("loosen `simulation.rtol`, add a `torque_limit`, or shorten the horizon".into()),
@@ -479,6 +483,7 @@ fn build_options(env: &Env, s: &SimulationSection, n: usize) -> anyhow::Result<O
         tolerance,
         stop_at_convergence: s.stop_at_convergence.as_ref().is_some_and(|b| *b.get_ref()),
         singular_threshold,
+        max_steps: crate::simulation::MAX_STEPS,
     })
 }
 
