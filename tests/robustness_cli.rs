@@ -7,19 +7,17 @@ use predicates::prelude::*;
 use std::path::PathBuf;
 use std::time::Duration;
 
+mod common;
+
+/// The binary, with a time limit: a hang fails the test instead of stalling the suite.
 fn solve() -> Command {
-    let mut c = Command::cargo_bin("solve").expect("the binary is built");
+    let mut c = common::solve();
     c.timeout(Duration::from_secs(60));
     c
 }
 
-/// Writes a file into the test's scratch directory.
 fn scratch(name: &str, text: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("robustness");
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
+    common::scratch_file("robustness", name, text)
 }
 
 const EX1: &str = include_str!("../problems/feb2023_ex1.toml");
