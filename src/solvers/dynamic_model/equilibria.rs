@@ -804,48 +804,46 @@ pub fn angle_text(a: &Angle) -> String {
 
 /// Plain infix of an angle (re-parseable).
 pub fn angle_infix(a: &Angle) -> String {
-    if !a.rest.is_zero() || !a.pi.is_integer() && a.pi.denom().to_i64().is_none() {
+    if a.pi.denom().to_i64().is_none() && !a.pi.is_integer() {
         return format!("{}", a.to_f64());
     }
-    let (n, d) = (a.pi.numer().clone(), a.pi.denom().clone());
-    if n.is_zero() {
-        return "0".into();
-    }
-    let sign = if n.is_negative() { "-" } else { "" };
-    let n = n.abs();
-    let num = if n.is_one() {
-        "pi".to_string()
-    } else {
-        format!("{n}*pi")
-    };
-    if d.is_one() {
-        format!("{sign}{num}")
-    } else {
-        format!("{sign}{num}/{d}")
-    }
+    pi_multiple(a, "pi", "*", &|num, d| format!("{num}/{d}"))
+        .unwrap_or_else(|| format!("{}", a.to_f64()))
 }
 
 /// LaTeX of an angle.
 pub fn angle_latex(a: &Angle) -> String {
+    pi_multiple(a, "\\pi", "", &|num, d| format!("\\frac{{{num}}}{{{d}}}"))
+        .unwrap_or_else(|| format!("{:.6}", a.to_f64()))
+}
+
+/// `±(n·π)/d` written with the given π symbol, product sign and fraction; `None` when the
+/// angle is not an exact rational multiple of π.
+fn pi_multiple(
+    a: &Angle,
+    pi: &str,
+    times: &str,
+    frac: &dyn Fn(&str, &num_bigint::BigInt) -> String,
+) -> Option<String> {
     if !a.rest.is_zero() {
-        return format!("{:.6}", a.to_f64());
+        return None;
     }
     let (n, d) = (a.pi.numer().clone(), a.pi.denom().clone());
     if n.is_zero() {
-        return "0".into();
+        return Some("0".into());
     }
     let sign = if n.is_negative() { "-" } else { "" };
     let n = n.abs();
     let num = if n.is_one() {
-        "\\pi".to_string()
+        pi.to_string()
     } else {
-        format!("{n}\\pi")
+        format!("{n}{times}{pi}")
     };
-    if d.is_one() {
+    Some(if d.is_one() {
         format!("{sign}{num}")
     } else {
-        format!("{sign}\\frac{{{num}}}{{{d}}}")
-    }
+        format!("{sign}{}", frac(&num, &d))
+    })
 }
 
 // --- numeric roots ---
