@@ -838,16 +838,7 @@ fn run(ctx: &Ctx, schemes: &toml::Spanned<Vec<SchemeSpec>>) -> anyhow::Result<Re
     // The tasks.
     let mut tsec = Section::new("tasks", "Tasks");
     for (k, t) in ctx.tasks.iter().enumerate() {
-        let s = if several {
-            format!("_{}", k + 1)
-        } else {
-            String::new()
-        };
-        let lab = if several {
-            format!("{}", k + 1)
-        } else {
-            String::new()
-        };
+        let (s, lab) = task_suffix(several, k);
         tsec.notes.push(format!(
             "task{}: {} ({})",
             if several {
@@ -1025,16 +1016,7 @@ fn run(ctx: &Ctx, schemes: &toml::Spanned<Vec<SchemeSpec>>) -> anyhow::Result<Re
         for (k, t) in ctx.tasks.iter().enumerate() {
             let realized = &t.j * &x + &t.drift;
             let e = (&t.b - &t.j * &x).map(clean);
-            let s = if several {
-                format!("_{}", k + 1)
-            } else {
-                String::new()
-            };
-            let lab = if several {
-                format!("{}", k + 1)
-            } else {
-                String::new()
-            };
+            let (s, lab) = task_suffix(several, k);
             sec.push(
                 &format!("realized{s}"),
                 &format!("J{lab} {sym} + drift (realized task)"),
@@ -1663,4 +1645,14 @@ fn decomposition(ctx: &Ctx, j: &DMatrix<f64>, m: usize) -> Result<Vec<usize>, In
         }
     }
     Ok(best.expect("at least one combination").1)
+}
+
+/// The key suffix (`_2`) and label (`2`) of task k when there are several tasks, else
+/// empty strings.
+fn task_suffix(several: bool, k: usize) -> (String, String) {
+    if several {
+        (format!("_{}", k + 1), format!("{}", k + 1))
+    } else {
+        (String::new(), String::new())
+    }
 }
