@@ -48,25 +48,9 @@ fn feb2023_ex1_prints_the_official_numbers_with_factors() {
 
 #[test]
 fn json_output_is_valid_and_complete() {
-    let out = solve()
-        .args(["problems/feb2023_ex1.toml", "--format", "json"])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = common::json_report("problems/feb2023_ex1.toml");
     assert_eq!(v["schema"], "solve-report/1");
-    let items: Vec<&serde_json::Value> = v["sections"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .flat_map(|s| s["items"].as_array().unwrap())
-        .collect();
-    let find = |path: &str| {
-        items
-            .iter()
-            .find(|i| i["path"] == path)
-            .unwrap_or_else(|| panic!("{path} missing"))
-    };
+    let find = |path: &str| common::json_item(&v, path);
     let tau_c = find("inertia_weighted_acceleration.tau");
     assert_eq!(tau_c["factor"]["exponents"]["m"], 1.0);
     assert_eq!(tau_c["factor"]["exponents"]["l"], 1.0);

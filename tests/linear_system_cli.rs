@@ -57,24 +57,8 @@ fn feb2021_ex4_prints_the_routh_table_conditions_and_steady_state() {
 
 #[test]
 fn json_expressions_are_parseable_strings() {
-    let out = solve()
-        .args(["problems/feb2021_ex4.toml", "--format", "json"])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let items: Vec<&serde_json::Value> = v["sections"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .flat_map(|s| s["items"].as_array().unwrap())
-        .collect();
-    let find = |path: &str| {
-        *items
-            .iter()
-            .find(|i| i["path"] == path)
-            .unwrap_or_else(|| panic!("{path} missing"))
-    };
+    let v = common::json_report("problems/feb2021_ex4.toml");
+    let find = |path: &str| common::json_item(&v, path);
     let conds = find("routh.conditions")["value"].as_array().unwrap();
     assert_eq!(conds.len(), 2);
     for c in conds {

@@ -84,25 +84,8 @@ fn csv_and_plots_are_written() {
 
 #[test]
 fn json_carries_the_monitors() {
-    let out = solve()
-        .args(["problems/feb2021_ex3.toml", "--format", "json"])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let items: Vec<&serde_json::Value> = v["sections"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .flat_map(|s| s["items"].as_array().unwrap())
-        .collect();
-    let find = |path: &str| {
-        items
-            .iter()
-            .find(|i| i["path"] == path)
-            .unwrap_or_else(|| panic!("{path} missing"))["value"]
-            .clone()
-    };
+    let v = common::json_report("problems/feb2021_ex3.toml");
+    let find = |path: &str| common::json_item(&v, path)["value"].clone();
     assert!(find("task.max_deviation").as_f64().unwrap() < 1e-6);
     assert!(find("singularity.min_abs_det_J12").as_f64().unwrap() > 1.0);
     assert!(find("integration.steps").as_i64().unwrap() > 100);

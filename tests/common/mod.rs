@@ -22,3 +22,28 @@ pub fn scratch_file(area: &str, name: &str, text: &str) -> PathBuf {
     std::fs::write(&p, text).expect("the scratch file can be written");
     p
 }
+
+/// Runs `solve FILE --format json`, requires success and returns the parsed document.
+pub fn json_report(file: &str) -> serde_json::Value {
+    let out = solve()
+        .args([file, "--format", "json"])
+        .output()
+        .expect("the binary runs");
+    assert!(
+        out.status.success(),
+        "{file}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("the output is JSON")
+}
+
+/// The JSON item at `section.key` of a report document.
+pub fn json_item<'a>(v: &'a serde_json::Value, path: &str) -> &'a serde_json::Value {
+    v["sections"]
+        .as_array()
+        .expect("sections is an array")
+        .iter()
+        .flat_map(|s| s["items"].as_array().expect("items is an array"))
+        .find(|i| i["path"] == path)
+        .unwrap_or_else(|| panic!("{path} missing"))
+}
