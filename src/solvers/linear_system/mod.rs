@@ -227,16 +227,7 @@ fn routh_section(id: &str, title: &str, r: &RouthResult) -> Section {
         "first column (ε → 0⁺)",
         vector(&r.first_column),
     );
-    sec.push(
-        "conditions",
-        "stability conditions (each > 0)",
-        Value::ExprVector(r.conditions.iter().map(inequality_value).collect()),
-    );
-    sec.push(
-        "verdict",
-        "Routh criterion",
-        Value::Text(r.stability.text().into()),
-    );
+    push_conditions(&mut sec, &r);
     for e in &r.table.events {
         sec.notes.push(match e {
             Event::ZeroFirst { power } => format!(
@@ -313,6 +304,20 @@ fn numeric_loop(
         conditions,
         ss,
     })
+}
+
+/// The Routh conditions (each > 0) and the verdict, as report items.
+fn push_conditions(sec: &mut Section, r: &RouthResult) {
+    sec.push(
+        "conditions",
+        "stability conditions (each > 0)",
+        Value::ExprVector(r.conditions.iter().map(inequality_value).collect()),
+    );
+    sec.push(
+        "verdict",
+        "Routh criterion",
+        Value::Text(r.stability.text().into()),
+    );
 }
 
 fn push_numeric(sec: &mut Section, prefix: &str, nl: &NumericLoop) {
@@ -836,16 +841,7 @@ pub fn solve(p: &Problem) -> anyhow::Result<Report> {
                 let mut conds = Vec::new();
                 match analysis::routh_analysis(&c3, asm) {
                     Ok(r) => {
-                        sec.push(
-                            "conditions",
-                            "stability conditions (each > 0)",
-                            Value::ExprVector(r.conditions.iter().map(inequality_value).collect()),
-                        );
-                        sec.push(
-                            "verdict",
-                            "Routh criterion",
-                            Value::Text(r.stability.text().into()),
-                        );
+                        push_conditions(&mut sec, &r);
                         conds = r.conditions.clone();
                         let mut rs =
                             routh_section("integral_routh", "Routh criterion, integral action", &r);
