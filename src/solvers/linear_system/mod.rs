@@ -227,7 +227,7 @@ fn routh_section(id: &str, title: &str, r: &RouthResult) -> Section {
         "first column (ε → 0⁺)",
         vector(&r.first_column),
     );
-    push_conditions(&mut sec, &r);
+    push_conditions(&mut sec, r);
     for e in &r.table.events {
         sec.notes.push(match e {
             Event::ZeroFirst { power } => format!(
