@@ -12,9 +12,12 @@
 //! Tasks are functions r = f(q) evaluated over jets ([`jet`], [`tasks`]), so J, J̇q̇ and
 //! the jerk-level drift 2J̇q̈ + J̈q̇ come from the model exactly.
 
+pub mod bounds;
+pub mod gradient;
 pub mod jet;
 pub mod linalg;
 pub mod objectives;
+pub mod resolve;
 pub mod schemes;
 pub mod sns;
 pub mod tasks;

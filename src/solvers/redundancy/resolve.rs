@@ -1,0 +1,568 @@
+//! One function per scheme of `schemes = [...]`: each solves J x = b (the listed tasks
+//! stacked) for the command x at the level and returns it with the matrices the course
+//! shows on the way.
+
+use super::linalg::{self, pinv, sigma_min};
+use super::schemes::{clean, mat, stacked, vecv, Ctx, Outcome};
+use super::sns;
+use super::{Level, SINGULAR_RATIO};
+use crate::error::{unsolvable, InputError};
+use crate::problem::MatOrDiag;
+use crate::report::{Cell, Table, Value};
+use nalgebra::{DMatrix, DVector};
+
+/// What one scheme works on.
+pub struct Args<'a> {
+    pub ctx: &'a Ctx<'a>,
+    pub name: &'a str,
+    /// The tasks it uses (0-based), in priority order.
+    pub sel: &'a [usize],
+    /// `objective.schemes[i]` and its span, for errors.
+    pub key: &'a str,
+    pub span: std::ops::Range<usize>,
+    /// The stacked J and b of the selection.
+    pub j: DMatrix<f64>,
+    pub b: DVector<f64>,
+}
+
+impl Args<'_> {
+    /// An input error at the scheme's entry.
+    fn error(&self, message: impl Into<String>, hint: Option<&str>) -> anyhow::Error {
+        self.ctx
+            .env
+            .problem
+            .error(
+                self.key,
+                self.span.clone(),
+                message,
+                hint.map(str::to_string),
+            )
+            .into()
+    }
+
+    fn ident(&self) -> DMatrix<f64> {
+        DMatrix::identity(self.ctx.n, self.ctx.n)
+    }
+}
+
+/// x = J# b.
+pub fn pseudoinverse(a: &Args) -> Outcome {
+    let (jp, rank) = pinv(&a.j);
+    let mut out = Outcome::new(&jp * &a.b);
+    out.item("J_pinv", "J#", mat(&jp));
+    out.item(
+        "sigma_min",
+        "σ_min(J)",
+        Value::Scalar(clean(sigma_min(&a.j))),
+    );
+    if rank < a.j.nrows() {
+        out.notes.push(format!(
+            "J has rank {rank} < {}: J# gives the minimum-norm least-squares solution",
+            a.j.nrows()
+        ));
+    }
+    out
+}
+
+/// The weight of a weighted scheme: the user W, M(q), or TᵀT.
+fn weight_matrix(
+    a: &Args,
+    mass: Option<&DMatrix<f64>>,
+    weight: Option<(&MatOrDiag, String)>,
+) -> anyhow::Result<DMatrix<f64>> {
+    let (env, n) = (a.ctx.env, a.ctx.n);
+    match a.name {
+        "weighted" => {
+            let Some((wspec, wkey)) = weight else {
+                return Err(a.error("scheme `weighted` needs a weight matrix", Some("add weight = [[...]] (n×n), a diagonal, or a scalar to [objective] or to the scheme's table")));
+            };
+            let w = env.square(wspec, &wkey, n)?;
+            let w = DMatrix::from_fn(n, n, |i, k| w[i][k]);
+            if !linalg::is_spd(&w) {
+                return Err(env
+                    .problem
+                    .error(
+                        &wkey,
+                        wspec.span(),
+                        "the weight matrix must be symmetric positive definite",
+                        None,
+                    )
+                    .into());
+            }
+            Ok(w)
+        }
+        "inertia_weighted" => match mass {
+            Some(m) => Ok(m.clone()),
+            None => Err(a.error(
+                "scheme `inertia_weighted` needs the robot's masses (W = M(q))",
+                Some("give the links' mass and inertia in [robot]"),
+            )),
+        },
+        _ => {
+            let t = DMatrix::from_fn(n, n, |i, k| if k <= i { 1.0 } else { 0.0 });
+            Ok(t.transpose() * t)
+        }
+    }
+}
+
+/// x = J_W# b, J_W# = W⁻¹Jᵀ(J W⁻¹ Jᵀ)⁻¹.
+pub fn weighted(
+    a: &Args,
+    mass: Option<&DMatrix<f64>>,
+    weight: Option<(&MatOrDiag, String)>,
+) -> anyhow::Result<Outcome> {
+    let w = weight_matrix(a, mass, weight)?;
+    let (jw, _) = linalg::weighted_pinv(&a.j, &w);
+    let mut out = Outcome::new(&jw * &a.b);
+    out.item("W", "W", mat(&w));
+    out.item("J_W_pinv", "J_W# = W⁻¹Jᵀ(J W⁻¹ Jᵀ)⁻¹", mat(&jw));
+    Ok(out)
+}
+
+/// x = Jᵀ(J Jᵀ + μ² I)⁻¹ b, with the error μ²(J Jᵀ + μ² I)⁻¹ b.
+pub fn damped(a: &Args) -> anyhow::Result<Outcome> {
+    let (env, obj) = (a.ctx.env, a.ctx.obj);
+    let Some(mu) = &obj.damping else {
+        return Err(a.error(
+            "scheme `damped` needs the damping μ",
+            Some("add damping = 0.1 (μ, so μ² multiplies I) to [objective]"),
+        ));
+    };
+    let mu_v = env.num(mu, "objective.damping")?;
+    if mu_v < 0.0 {
+        return Err(env
+            .problem
+            .error(
+                "objective.damping",
+                mu.span.clone(),
+                "damping must be ≥ 0",
+                None,
+            )
+            .into());
+    }
+    let singular = || {
+        unsolvable(
+            "J Jᵀ + μ² I is singular (μ = 0 at a singularity)",
+            Some("choose μ > 0".into()),
+        )
+    };
+    let jd = linalg::damped(&a.j, mu_v).ok_or_else(singular)?;
+    let e = linalg::damped_error(&a.j, mu_v, &a.b).ok_or_else(singular)?;
+    let mut out = Outcome::new(&jd * &a.b);
+    out.item("J_DLS", "J_DLS = Jᵀ(J Jᵀ + μ² I)⁻¹", mat(&jd));
+    out.item("error_closed_form", "μ²(J Jᵀ + μ² I)⁻¹ b", vecv(&e));
+    Ok(out)
+}
+
+/// x = J# b + (I − J#J) x₀; `task_scaling` scales J# b by the largest k ≤ 1 that fits.
+pub fn null_space(a: &Args) -> anyhow::Result<Outcome> {
+    let ctx = a.ctx;
+    let Some(x0) = ctx.x0.clone() else {
+        return Err(a.error(
+            format!("scheme `{}` needs a null-space term", a.name),
+            Some(
+                "add [objective.gradient] (function, sense, step), null_space = [...] or \
+                 null_space_damping",
+            ),
+        ));
+    };
+    let (jp, _) = pinv(&a.j);
+    let proj = a.ident() - &jp * &a.j;
+    let xr = &jp * &a.b;
+    let xn = &proj * &x0;
+    let mut out = Outcome::new(&xr + &xn);
+    out.item("J_pinv", "J#", mat(&jp));
+    out.item("P", "P = I − J#J", mat(&proj));
+    out.item("x_task", "J# b", vecv(&xr));
+    out.item("x_null", "(I − J#J) x₀", vecv(&xn));
+    if a.name == "task_scaling" {
+        task_scaling(a, &xr, &xn, &mut out)?;
+    }
+    Ok(out)
+}
+
+/// The largest k ≤ 1 with lower ≤ k x_task + x_null ≤ upper.
+fn task_scaling(
+    a: &Args,
+    xr: &DVector<f64>,
+    xn: &DVector<f64>,
+    out: &mut Outcome,
+) -> anyhow::Result<()> {
+    let bd = need_bounds(a)?;
+    let (k, critical) = sns::scaling_factor(xr, xn, &bd.lower, &bd.upper);
+    let Some(k) = k else {
+        return Err(unsolvable(
+            format!(
+                "the null-space term alone violates the bound of joint {}: no task scaling fits",
+                critical.map_or(0, |c| c + 1)
+            ),
+            Some("reduce the gradient step or use the sns scheme".into()),
+        ));
+    };
+    out.x = xr * k + xn;
+    out.item("scale", "task scaling factor k", Value::Scalar(k));
+    if let (Some(c), true) = (critical, k < 1.0) {
+        out.notes
+            .push(format!("joint {} limits the task scaling", c + 1));
+    }
+    Ok(())
+}
+
+fn need_bounds<'a>(a: &'a Args) -> anyhow::Result<&'a super::bounds::Bounds> {
+    let ctx = a.ctx;
+    ctx.bounds.as_ref().ok_or_else(|| {
+        a.error(
+            format!(
+                "scheme `{}` needs bounds on {} at the {} level",
+                a.name,
+                ctx.level.symbol(),
+                ctx.level.name()
+            ),
+            Some(match ctx.level {
+                Level::Velocity => "add [objective.bounds] qdot = [...]",
+                Level::Acceleration => {
+                    "add [objective.bounds] qddot = [...] (or qdot with sampling_time)"
+                }
+                Level::Jerk => "SNS runs at the velocity and acceleration levels",
+            }),
+        )
+    })
+}
+
+/// Task priority: x_1 = J_1# b_1, then Siciliano–Slotine x_k = x_{k−1} + (J_k P_{A,k−1})#
+/// (b_k − J_k x_{k−1}), or the simplified x_k = x_{k−1} + P_{A,k−1} J_k# b_k.
+pub fn task_priority(a: &Args) -> Outcome {
+    let ctx = a.ctx;
+    let full = a.name == "task_priority";
+    let mut x = DVector::zeros(ctx.n);
+    let mut pa = a.ident();
+    let mut stack: Vec<usize> = Vec::new();
+    let mut out = Outcome::new(DVector::zeros(ctx.n));
+    for (pos, &k) in a.sel.iter().enumerate() {
+        let t = &ctx.tasks[k];
+        if pos > 0 {
+            priority_level(&mut out, &stack, k, &t.j, &pa, full);
+            priority_push(&mut x, &t.j, &t.b, &pa, full);
+        } else {
+            let (jp, _) = pinv(&t.j);
+            x = &jp * &t.b;
+            out.item(
+                &format!("J{}_pinv", k + 1),
+                &format!("J{}#", k + 1),
+                mat(&jp),
+            );
+        }
+        stack.push(k);
+        let (ja, _) = stacked(ctx, &stack);
+        pa = a.ident() - pinv(&ja).0 * &ja;
+    }
+    out.x = x;
+    if !full {
+        out.notes.push("simplified form: x = Σ_k P_{A,k−1} J_k# b_k (no compensation of the higher-priority motion)".into());
+    }
+    out
+}
+
+/// The matrices of task-priority level k after the tasks in `stack`, and the note of an
+/// algorithmic singularity (J_k regular, J_k P_{A,k−1} rank-deficient).
+fn priority_level(
+    out: &mut Outcome,
+    stack: &[usize],
+    k: usize,
+    j: &DMatrix<f64>,
+    pa: &DMatrix<f64>,
+    full: bool,
+) {
+    let lab = k + 1;
+    let jp_ = j * pa;
+    let smin_p = sigma_min(&jp_);
+    let smin = sigma_min(j);
+    let pk: String = stack.iter().map(|s| (s + 1).to_string()).collect();
+    out.item(
+        &format!("P_{pk}"),
+        &format!("P_{pk} = I − J_{pk}#J_{pk}"),
+        mat(pa),
+    );
+    out.item(
+        &format!("J{lab}P_{pk}"),
+        &format!("J{lab} P_{pk}"),
+        mat(&jp_),
+    );
+    if full {
+        out.item(
+            &format!("J{lab}P_{pk}_pinv"),
+            &format!("(J{lab} P_{pk})#"),
+            mat(&pinv(&jp_).0),
+        );
+    }
+    out.item(
+        &format!("sigma_min_J{lab}P_{pk}"),
+        &format!("σ_min(J{lab} P_{pk})"),
+        Value::Scalar(clean(smin_p)),
+    );
+    let scale = 1e-6
+        * linalg::singular_values(j)
+            .first()
+            .copied()
+            .unwrap_or(1.0)
+            .max(1e-300);
+    if smin > scale && smin_p <= 1e-6 * smin.max(1.0) {
+        out.notes.push(format!(
+            "algorithmic singularity: task {lab} is regular (σ_min = {smin:.4}) but J{lab}P_{pk} loses rank (σ_min = {smin_p:.2e}) — the tasks conflict"
+        ));
+    }
+}
+
+/// One task-priority step: Siciliano–Slotine x += (J P)# (b − J x), or the simplified
+/// x += P J# b.
+fn priority_push(
+    x: &mut DVector<f64>,
+    j: &DMatrix<f64>,
+    b: &DVector<f64>,
+    pa: &DMatrix<f64>,
+    full: bool,
+) {
+    if full {
+        let jp = j * pa;
+        *x += pinv(&jp).0 * (b - j * &*x);
+    } else {
+        *x += pa * pinv(j).0 * b;
+    }
+}
+
+/// x = J_E⁻¹ b_E for a square stack J_E; exit 2 at a singularity with det J_E and σ_min.
+pub fn extended_jacobian(a: &Args) -> anyhow::Result<Outcome> {
+    let (n, j) = (a.ctx.n, &a.j);
+    if j.nrows() != n {
+        return Err(a.error(
+            format!(
+                "the extended Jacobian needs {n} task rows in all, the tasks give {}",
+                j.nrows()
+            ),
+            Some("add or remove tasks so that J_E is square, or use `pseudoinverse`"),
+        ));
+    }
+    let sv = linalg::singular_values(j);
+    let (smax, smin) = (sv[0], *sv.last().expect("n ≥ 1"));
+    let det = j.determinant();
+    if smax == 0.0 || smin <= SINGULAR_RATIO * smax {
+        return Err(unsolvable(
+            format!("the extended Jacobian is singular at q = {:?}: det J_E = {det:.3e}, σ_min = {smin:.3e}", a.ctx.q.as_slice()),
+            Some("an (algorithmic) singularity of the augmented task: use `pseudoinverse`, `damped` or `task_priority`".into()),
+        ));
+    }
+    let inv = j.clone().try_inverse().expect("non-singular");
+    let mut out = Outcome::new(&inv * &a.b);
+    out.item("J_E", "J_E", mat(j));
+    out.item("det", "det J_E", Value::Scalar(det));
+    out.item("J_E_inv", "J_E⁻¹", mat(&inv));
+    Ok(out)
+}
+
+/// The reduced gradient (velocity level): q̇_b = step (∇_b H − (J_a⁻¹J_b)ᵀ ∇_a H),
+/// q̇_a = J_a⁻¹(b − J_b q̇_b).
+pub fn reduced_gradient(a: &Args) -> anyhow::Result<Outcome> {
+    let ctx = a.ctx;
+    let n = ctx.n;
+    if ctx.level != Level::Velocity {
+        return Err(a.error(
+            "the reduced gradient is a velocity-level scheme",
+            Some("set level = \"velocity\""),
+        ));
+    }
+    let Some(g) = &ctx.gradient else {
+        return Err(a.error(
+            "scheme `reduced_gradient` needs an objective H",
+            Some("add [objective.gradient] with function, sense and step"),
+        ));
+    };
+    let m = a.j.nrows();
+    if m >= n {
+        return Err(a.error("the robot is not redundant for these tasks", None));
+    }
+    let ja_cols = decomposition(ctx, &a.j, m)?;
+    let jb_cols: Vec<usize> = (0..n).filter(|i| !ja_cols.contains(i)).collect();
+    let ja = DMatrix::from_fn(m, m, |r, c| a.j[(r, ja_cols[c])]);
+    let jb = DMatrix::from_fn(m, n - m, |r, c| a.j[(r, jb_cols[c])]);
+    let Some(ja_inv) = ja
+        .clone()
+        .try_inverse()
+        .filter(|_| sigma_min(&ja) > SINGULAR_RATIO * linalg::singular_values(&ja)[0])
+    else {
+        return Err(unsolvable(
+            format!(
+                "J_a (joints {:?}) is singular at this configuration",
+                ja_cols.iter().map(|i| i + 1).collect::<Vec<_>>()
+            ),
+            Some("choose another `decomposition`".into()),
+        ));
+    };
+    let f = &ja_inv * &jb;
+    let ga = DVector::from_iterator(m, ja_cols.iter().map(|i| g.grad[*i]));
+    let gb = DVector::from_iterator(n - m, jb_cols.iter().map(|i| g.grad[*i]));
+    let rg = &gb - f.transpose() * &ga;
+    let qb = &rg * g.step;
+    let qa = &ja_inv * (&a.b - &jb * &qb);
+    let mut x = DVector::zeros(n);
+    for (c, i) in ja_cols.iter().enumerate() {
+        x[*i] = qa[c];
+    }
+    for (c, i) in jb_cols.iter().enumerate() {
+        x[*i] = qb[c];
+    }
+    let mut out = Outcome::new(x);
+    let names = |v: &[usize]| {
+        v.iter()
+            .map(|i| format!("q{}", i + 1))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    out.item(
+        "decomposition",
+        "q_a | q_b",
+        Value::Text(format!("({}) | ({})", names(&ja_cols), names(&jb_cols))),
+    );
+    out.item("J_a", "J_a", mat(&ja));
+    out.item("J_b", "J_b", mat(&jb));
+    out.item("Ja_inv_Jb", "J_a⁻¹ J_b", mat(&f));
+    out.item(
+        "reduced_gradient",
+        "∇_b H' = ∇_b H − (J_a⁻¹J_b)ᵀ ∇_a H",
+        vecv(&rg),
+    );
+    out.item("qdot_b", "q̇_b = step · ∇_b H'", vecv(&qb));
+    out.item("qdot_a", "q̇_a = J_a⁻¹(b − J_b q̇_b)", vecv(&qa));
+    Ok(out)
+}
+
+/// The joints of J_a (0-based): the given `decomposition`, or the m columns with the
+/// best-conditioned square block.
+fn decomposition(ctx: &Ctx, j: &DMatrix<f64>, m: usize) -> Result<Vec<usize>, InputError> {
+    let p = ctx.env.problem;
+    let n = ctx.n;
+    let Some(d) = &ctx.obj.decomposition else {
+        return Ok(best_block(j, m, n));
+    };
+    let mut out = Vec::new();
+    for x in d.get_ref() {
+        if *x < 1 || *x as usize > n || out.contains(&(*x as usize - 1)) {
+            return Err(p.error(
+                "objective.decomposition",
+                d.span(),
+                format!("joint {x} does not exist or is listed twice"),
+                Some(format!("list {m} distinct joints from 1 to {n}")),
+            ));
+        }
+        out.push(*x as usize - 1);
+    }
+    if out.len() != m {
+        return Err(p.error(
+            "objective.decomposition",
+            d.span(),
+            format!("lists {} joints, the task has {m} rows", out.len()),
+            Some(format!("list the {m} joints of the invertible block J_a")),
+        ));
+    }
+    Ok(out)
+}
+
+/// The m columns of J (0-based) whose square block has the largest σ_min/σ_max.
+fn best_block(j: &DMatrix<f64>, m: usize, n: usize) -> Vec<usize> {
+    let mut best: Option<(f64, Vec<usize>)> = None;
+    let mut comb: Vec<usize> = (0..m).collect();
+    loop {
+        let ja = DMatrix::from_fn(m, m, |r, c| j[(r, comb[c])]);
+        let s = linalg::singular_values(&ja);
+        let cond = s.last().copied().unwrap_or(0.0) / s[0].max(1e-300);
+        if best.as_ref().is_none_or(|b| cond > b.0 + 1e-12) {
+            best = Some((cond, comb.clone()));
+        }
+        // Next combination in lexicographic order.
+        let mut i = m;
+        while i > 0 && comb[i - 1] == n - m + i - 1 {
+            i -= 1;
+        }
+        if i == 0 {
+            break;
+        }
+        comb[i - 1] += 1;
+        for k in i..m {
+            comb[k] = comb[k - 1] + 1;
+        }
+    }
+    best.expect("at least one combination").1
+}
+
+/// Saturation in the null space under the bounds of the level, with its iterations.
+pub fn sns(a: &Args) -> anyhow::Result<Outcome> {
+    let ctx = a.ctx;
+    if ctx.level == Level::Jerk {
+        return Err(a.error("SNS runs at the velocity and acceleration levels", None));
+    }
+    let bd = need_bounds(a)?;
+    let r = sns::sns(&a.j, &a.b, &bd.lower, &bd.upper);
+    let mut out = Outcome::new(r.x.clone());
+    out.item("scale", "task scaling factor s", Value::Scalar(r.scale));
+    out.item(
+        "saturated",
+        "saturated joints",
+        Value::Text(if r.saturated.is_empty() {
+            "none".into()
+        } else {
+            r.saturated
+                .iter()
+                .map(|(i, v)| format!("q{} = {:.4}", i + 1, v))
+                .collect::<Vec<_>>()
+                .join(", ")
+        }),
+    );
+    out.item(
+        "iterations",
+        "SNS iterations",
+        Value::Int(r.steps.len() as i64),
+    );
+    out.tables.push(sns_table(ctx, &r));
+    if r.scale < 1.0 {
+        out.notes.push(format!(
+            "the task is infeasible within the bounds: it is scaled by s = {:.4}",
+            r.scale
+        ));
+    }
+    Ok(out)
+}
+
+/// The table of SNS iterations: the command, the violated and the saturated joints.
+fn sns_table(ctx: &Ctx, r: &sns::Sns) -> Table {
+    let sym = ctx.level.symbol();
+    let mut t = Table {
+        id: "sns_iterations".into(),
+        title: "SNS iterations".into(),
+        columns: vec!["iteration".into()],
+        rows: Vec::new(),
+    };
+    t.columns.extend((1..=ctx.n).map(|i| format!("{sym}{i}")));
+    t.columns
+        .extend(["violated".into(), "saturated".into(), "scale".into()]);
+    for (k, s) in r.steps.iter().enumerate() {
+        let mut row = vec![Cell::Text((k + 1).to_string())];
+        row.extend(s.x.iter().map(|v| Cell::Num(clean(*v))));
+        row.push(Cell::Text(if s.violated.is_empty() {
+            "—".into()
+        } else {
+            s.violated
+                .iter()
+                .map(|i| (i + 1).to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        }));
+        row.push(Cell::Text(match s.saturated {
+            Some((i, v)) => {
+                format!("{sym}{} = {}", i + 1, crate::report::format::num(v, 4))
+            }
+            None => "—".into(),
+        }));
+        row.push(Cell::Num(s.scale));
+        t.rows.push(row);
+    }
+    t
+}
