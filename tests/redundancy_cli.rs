@@ -133,8 +133,13 @@ step = 0.3
         // Damped least squares with a tiny μ is the pseudoinverse.
         let (ps, dls) = (item(&r, "ps.qdot"), item(&r, "dls.qdot"));
         assert!(ps.iter().zip(&dls).all(|(x, y)| (x - y).abs() < 1e-6));
-        // Minimum kinetic energy among the exact solutions.
-        let tk = item(&r, "kin.kinetic_energy")[0];
+        // Minimum kinetic energy among the exact solutions: the task part J_M# b of the
+        // inertia-weighted command (its null-space part is (I − J_M# J) x₀).
+        let (m, xt) = (item(&r, "dynamics.M"), item(&r, "kin.x_task"));
+        let tk: f64 = 0.5
+            * (0..3)
+                .map(|i| (0..3).map(|k| xt[i] * m[i * 3 + k] * xt[k]).sum::<f64>())
+                .sum::<f64>();
         for s in ["ps", "ns", "rg", "tp"] {
             assert!(tk <= item(&r, &format!("{s}.kinetic_energy"))[0] + 1e-12);
         }
@@ -243,7 +248,6 @@ gravity = [0, 0]
 links = [{ joint = "R", length = 1 }, { joint = "R", length = 1 }, { joint = "R", length = 1 }]
 [configuration]
 q = [0.3, 0.8, -0.4]
-qdot = [0.5, 0, 0]
 "#;
 
 fn fails_with(name: &str, text: &str, needles: &[&str]) {
@@ -258,7 +262,7 @@ fn a_bound_already_violated_is_rejected() {
     fails_with(
         "violated.toml",
         &format!(
-            "{BASE}[task]\nkind = \"position\"\nacceleration = [0, 0]\n[objective]\nschemes = [\"sns\"]\n\
+            "{BASE}qdot = [0.5, 0, 0]\n[task]\nkind = \"position\"\nacceleration = [0, 0]\n[objective]\nschemes = [\"sns\"]\n\
              [objective.bounds]\nqdot = [0.2, 1, 1]\nqddot = [5, 5, 5]\nsampling_time = 0.1\n"
         ),
         &["objective.bounds", "joint 1", "already violates", "hint"],
@@ -272,7 +276,7 @@ fn a_task_dimension_mismatch_names_the_key_and_line() {
         &format!(
             "{BASE}[task]\nkind = \"position\"\nvelocity = [1, 0, 0]\n[objective]\nlevel = \"velocity\"\nschemes = [\"pseudoinverse\"]\n"
         ),
-        &["mismatch.toml:11:12", "task.velocity", "has 3 entries, but the task has 2"],
+        &["mismatch.toml:10:12", "task.velocity", "has 3 entries, but the task has 2"],
     );
 }
 
@@ -417,6 +421,6 @@ fn a_weight_on_another_scheme_or_not_positive_definite_is_rejected() {
         &format!(
             "{BASE}{task}[objective]\nlevel = \"velocity\"\nschemes = [{{ scheme = \"weighted\", weight = [1, -1, 1] }}]\n"
         ),
-        &["weight_indefinite.toml:14:", "objective.schemes[0].weight", "symmetric positive definite"],
+        &["weight_indefinite.toml:13:", "objective.schemes[0].weight", "symmetric positive definite"],
     );
 }

@@ -170,8 +170,9 @@ impl<'de> Deserialize<'de> for SchemeSpec {
 pub struct GradientSpec {
     /// `manipulability`, `joint_range`, `obstacle` or `potential_energy`.
     pub function: Name,
-    /// `maximize` (x₀ = +α∇H) or `minimize` (x₀ = −α∇H).
-    pub sense: Name,
+    /// `maximize` (x₀ = +α∇H) or `minimize` (x₀ = −α∇H); optional for
+    /// `potential_energy`, which is minimized.
+    pub sense: Option<Name>,
     /// Step α > 0 (default 1).
     pub step: Option<Num>,
     /// `obstacle`: the link carrying the robot point (1-based, default last).

@@ -140,15 +140,15 @@ fn given(ctx: &Ctx, b: &BoundsSpec) -> Result<Given, InputError> {
 /// The bounds on the command itself at the level, before ranges and velocity limits.
 fn level_box(ctx: &Ctx, g: &Given) -> Option<Pair> {
     let n = ctx.n;
-    match ctx.level {
+    // Bounds that the sampling time turns into bounds at the level start from R^n.
+    let converted = g.tc.is_some()
+        && (g.range.is_some() || (ctx.level == Level::Acceleration && g.vel.is_some()));
+    let own = match ctx.level {
         Level::Velocity => g.vel.clone(),
-        Level::Acceleration => match (&g.acc, &g.vel, g.tc) {
-            (Some(a), _, _) => Some(a.clone()),
-            (None, Some(_), Some(_)) => Some(sides(n, None, None)),
-            _ => None,
-        },
-        Level::Jerk => None,
-    }
+        Level::Acceleration => g.acc.clone(),
+        Level::Jerk => return None,
+    };
+    own.or_else(|| converted.then(|| sides(n, None, None)))
 }
 
 fn violated(ctx: &Ctx, what: &str, i: usize, x: f64, lo: f64, hi: f64) -> InputError {

@@ -39,8 +39,9 @@ pub fn gradient(ctx: &Ctx, g: &GradientSpec) -> anyhow::Result<Gradient> {
                     g.function.span(),
                     format!("unknown objective function `{other}`"),
                     Some(
-                        "use manipulability, joint_range, obstacle or potential_energy \
-                     (or give a vector as [objective] null_space)"
+                        "use manipulability, joint_range, obstacle or potential_energy, or \
+                         give the vector x₀ = α∇H as [objective] null_space (every scheme \
+                         with a null-space term, the reduced gradient too, takes it)"
                             .into(),
                     ),
                 )
@@ -76,9 +77,21 @@ fn step(ctx: &Ctx, g: &GradientSpec) -> anyhow::Result<f64> {
     Ok(v)
 }
 
-/// +1 to maximize H, −1 to minimize it.
+/// +1 to maximize H, −1 to minimize it; the potential energy is minimized unless told.
 fn sign(ctx: &Ctx, g: &GradientSpec) -> anyhow::Result<f64> {
-    match g.sense.get_ref().as_str() {
+    let Some(sense) = &g.sense else {
+        if g.function.get_ref() == "potential_energy" {
+            return Ok(-1.0);
+        }
+        return Err(key_error(
+            ctx.env.problem,
+            "objective.gradient.sense",
+            format!("H = {} needs `sense`", g.function.get_ref()),
+            Some("add sense = \"maximize\" (x₀ = α∇H) or \"minimize\" (x₀ = −α∇H)"),
+        )
+        .into());
+    };
+    match sense.get_ref().as_str() {
         "maximize" => Ok(1.0),
         "minimize" => Ok(-1.0),
         other => Err(ctx
@@ -86,7 +99,7 @@ fn sign(ctx: &Ctx, g: &GradientSpec) -> anyhow::Result<f64> {
             .problem
             .error(
                 "objective.gradient.sense",
-                g.sense.span(),
+                sense.span(),
                 format!("unknown sense `{other}`"),
                 Some("use \"maximize\" (x₀ = α∇H) or \"minimize\" (x₀ = −α∇H)".into()),
             )
@@ -268,12 +281,18 @@ fn obstacle(ctx: &Ctx, g: &GradientSpec) -> anyhow::Result<(f64, DVector<f64>)> 
     let kin = kin(ctx);
     let pm = kin.value(&f, ctx.q.as_slice());
     let jm = kin.jacobian(&f, ctx.q.as_slice());
-    let d = pm - DVector::from_vec(c);
+    let c = DVector::from_vec(c);
+    let d = &pm - &c;
     let dist = d.norm();
-    if dist == 0.0 {
+    let qm: Vec<f64> = model_q(ctx, &ctx.q).iter().copied().collect();
+    let scale = pm.norm() + c.norm() + tasks::chain_size(m, &qm, body, &offset);
+    if tasks::at_centre(dist, scale) {
         return Err(unsolvable(
-            "the robot point is at the obstacle centre",
-            None,
+            format!(
+                "the robot point is at the obstacle centre (distance {dist:.3e} m): the \
+                 gradient of ‖p − c‖ is undefined there"
+            ),
+            Some("choose a configuration away from the obstacle centre".into()),
         ));
     }
     let r = match &g.radius {

@@ -132,6 +132,27 @@ pub fn damped_error(j: &DMatrix<f64>, mu: f64, b: &DVector<f64>) -> Option<DVect
     Some(a.try_inverse()? * b * (mu * mu))
 }
 
+/// The smallest and largest eigenvalues of a symmetric W and the unit eigenvector of
+/// the smallest; `None` for an empty or non-finite W.
+pub fn eigen_range(w: &DMatrix<f64>) -> Option<(f64, f64, DVector<f64>)> {
+    if w.is_empty() || w.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let e = w.clone().symmetric_eigen();
+    let (k, lmin) = e
+        .eigenvalues
+        .iter()
+        .copied()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    let lmax = e
+        .eigenvalues
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
+    Some((lmin, lmax, e.eigenvectors.column(k).clone_owned()))
+}
+
 /// Whether W is symmetric positive definite.
 pub fn is_spd(w: &DMatrix<f64>) -> bool {
     let asym = (w - w.transpose()).abs().max();

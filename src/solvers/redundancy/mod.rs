@@ -15,6 +15,7 @@
 pub mod bounds;
 pub mod gradient;
 pub mod jet;
+pub mod keys;
 pub mod linalg;
 pub mod objectives;
 pub mod resolve;
@@ -22,9 +23,10 @@ pub mod schemes;
 pub mod sns;
 pub mod tasks;
 
-use crate::error::InputError;
+use crate::error::{unsolvable, InputError};
+use crate::model::{JointKind, RobotModel};
 use crate::problem::{Env, NumOrVec};
-use crate::report::Report;
+use crate::report::{Cell, Report};
 
 pub use objectives::{singular_range, task_terms, weighted_pinv, SINGULAR_RATIO};
 
@@ -71,14 +73,39 @@ impl Level {
         }
     }
 
-    /// The unit of a revolute command.
-    pub fn unit(self) -> &'static str {
-        match self {
-            Level::Velocity => "rad/s",
-            Level::Acceleration => "rad/s²",
-            Level::Jerk => "rad/s³",
+    /// The unit of a joint's command: rad/s, rad/s², rad/s³ (revolute) or m/s, m/s²,
+    /// m/s³ (prismatic).
+    pub fn unit(self, kind: JointKind) -> &'static str {
+        match (self, kind) {
+            (Level::Velocity, JointKind::Revolute) => "rad/s",
+            (Level::Acceleration, JointKind::Revolute) => "rad/s²",
+            (Level::Jerk, JointKind::Revolute) => "rad/s³",
+            (Level::Velocity, JointKind::Prismatic) => "m/s",
+            (Level::Acceleration, JointKind::Prismatic) => "m/s²",
+            (Level::Jerk, JointKind::Prismatic) => "m/s³",
         }
     }
+}
+
+/// The unit of a vector over the joints `joints` (0-based): one unit when they share
+/// it, else one per joint ("m/s, m/s, rad/s"); `None` without a robot (the joint types
+/// of a given Jacobian are unknown).
+pub fn joint_units(
+    model: Option<&RobotModel>,
+    joints: impl IntoIterator<Item = usize>,
+    unit: impl Fn(JointKind) -> &'static str,
+) -> Option<String> {
+    let model = model?;
+    let units: Vec<&str> = joints
+        .into_iter()
+        .map(|i| unit(model.joints[i].kind))
+        .collect();
+    let first = *units.first()?;
+    Some(if units.iter().all(|u| *u == first) {
+        first.to_string()
+    } else {
+        units.join(", ")
+    })
 }
 
 /// The solver entry point: dispatches on the form of `[objective]`.
@@ -86,8 +113,17 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
     let p = env.problem;
     p.reject_unused(&["robot", "configuration", "task", "objective"])?;
     let task = p.require(&p.doc.task, "task")?;
+    if task.tasks.is_empty() {
+        return Err(crate::solvers::key_error(
+            p,
+            "task",
+            "no task given (`task` is an empty list)",
+            Some("add a [task] table, or [[task]] tables for several tasks"),
+        )
+        .into());
+    }
     let obj = p.require(&p.doc.objective, "objective")?;
-    match (&obj.minimize, &obj.schemes) {
+    let report = match (&obj.minimize, &obj.schemes) {
         (Some(_), Some(s)) => Err(p
             .error(
                 "objective.schemes",
@@ -108,7 +144,45 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
             Some("add e.g. schemes = [\"pseudoinverse\", \"damped\"]"),
         )
         .into()),
-    }
+    }?;
+    finite(report)
+}
+
+/// The last guard: a number that overflowed or is undefined (NaN) never reaches the
+/// output; the run ends in exit 2 naming the first result that is not finite.
+fn finite(report: Report) -> anyhow::Result<Report> {
+    let bad = |x: &f64| !x.is_finite();
+    let item = report.items().find_map(|(path, i)| {
+        let x = *i.value.numbers().iter().find(|x| bad(x))?;
+        Some((format!("`{path}` ({})", i.label), x))
+    });
+    let cell = || {
+        report.sections.iter().find_map(|s| {
+            s.tables.iter().find_map(|t| {
+                t.rows.iter().flatten().find_map(|c| match c {
+                    Cell::Num(x) if bad(x) => {
+                        Some((format!("a cell of the table `{}.{}`", s.id, t.id), *x))
+                    }
+                    _ => None,
+                })
+            })
+        })
+    };
+    let Some((what, x)) = item.or_else(cell) else {
+        return Ok(report);
+    };
+    Err(unsolvable(
+        format!(
+            "{what} is not a finite number ({}): the numbers of the file are out of the \
+             range of floating point for this computation",
+            if x.is_nan() {
+                "undefined: a 0/0, or overflows that cancel"
+            } else {
+                "it overflows the largest float, 1.8e308"
+            }
+        ),
+        Some("check the magnitudes of the inputs (lengths, configuration, desired values, weights, gains) or rescale them, e.g. other units".into()),
+    ))
 }
 
 /// The `minimize` form takes one task and none of the keys of the `schemes` form.
@@ -154,6 +228,7 @@ fn objectives_only(
             Some("replace `minimize` by `schemes = [...]`, or remove the key"),
         ));
     }
+    weight_is_used(env, obj)?;
     if let Some(l) = &obj.level {
         if l.get_ref() != "acceleration" {
             return Err(p.error(
@@ -165,6 +240,21 @@ fn objectives_only(
         }
     }
     Ok(())
+}
+
+/// `weight` belongs to the weighted objectives of `minimize`.
+fn weight_is_used(env: &Env, obj: &crate::problem::ObjectiveSection) -> Result<(), InputError> {
+    let weighted = |m: &crate::problem::Name| m.get_ref().starts_with("weighted_");
+    match (&obj.weight, &obj.minimize) {
+        (Some(w), Some(m)) if !m.get_ref().iter().any(weighted) => Err(env.problem.error(
+            "objective.weight",
+            w.span(),
+            "`weight` is used by the objectives weighted_acceleration and weighted_torque \
+             only; none is listed",
+            Some("add one of them to `minimize`, or remove the key".into()),
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// Evaluates a scalar-or-list value of exactly `len` entries (a scalar counts as one).

@@ -18,7 +18,7 @@
 use crate::dynamics;
 use crate::error::unsolvable;
 use crate::kinematics;
-use crate::model::{ChainKind, RobotModel};
+use crate::model::{ChainKind, JointKind, RobotModel};
 use crate::problem::task::TaskSpec;
 use crate::problem::{robot, Env, ObjectiveSection};
 use crate::report::{Cell, Report, Section, Table, Value};
@@ -28,6 +28,48 @@ use nalgebra::{DMatrix, DVector};
 /// Below this ratio σ_min/σ_max the Jacobian counts as singular and the solver asks for
 /// damping instead of returning huge accelerations.
 pub const SINGULAR_RATIO: f64 = 1e-6;
+
+/// Below this ratio λ_min/λ_max an inertia or weight matrix counts as singular: far
+/// below any real link (a payload of 1 g at 1 cm on a 10 kg·m² base is 1e−8), far above
+/// rounding.
+pub const SPD_RATIO: f64 = 1e-12;
+
+/// M(q) must be positive definite to weight with or to invert: λ_min(M) > SPD_RATIO
+/// λ_max(M). Otherwise exit 2 with λ_min, λ_max, det M and the joints whose motion (the
+/// eigenvector of λ_min) moves no mass.
+pub fn inertia_invertible(m: &DMatrix<f64>) -> anyhow::Result<()> {
+    let Some((lmin, lmax, v)) = super::linalg::eigen_range(m) else {
+        return Err(unsolvable(
+            "an entry of the inertia matrix M(q) is not a finite number (overflow)",
+            Some("check the magnitudes of the configuration and of the link data".into()),
+        ));
+    };
+    if lmax > 0.0 && lmin > SPD_RATIO * lmax {
+        return Ok(());
+    }
+    let top = v.amax();
+    let joints: Vec<String> = (0..v.len())
+        .filter(|i| v[*i].abs() > 0.1 * top)
+        .map(|i| (i + 1).to_string())
+        .collect();
+    let which = if joints.len() == 1 {
+        format!("joint {}", joints[0])
+    } else {
+        format!("joints {}", joints.join(", "))
+    };
+    Err(unsolvable(
+        format!(
+            "the inertia matrix M(q) is singular: λ_min(M) = {lmin:.3e}, λ_max(M) = {lmax:.3e} \
+             (ratio below {SPD_RATIO:e}), det M = {:.3e}; a motion of {which} \
+             (eigenvector {}) moves no mass",
+            m.determinant(),
+            crate::report::format::vector(v.as_slice(), 4)
+        ),
+        Some(format!(
+            "give the link of {which} a mass off its joint axis or an inertia, or use a weight W of your own (`weighted`)"
+        )),
+    ))
+}
 
 /// The objectives this solver knows, with the letters the course uses.
 const OBJECTIVES: &[(&str, &str)] = &[
@@ -93,6 +135,31 @@ pub fn singular_range(j: &DMatrix<f64>) -> (f64, f64) {
     )
 }
 
+/// The inputs of the `minimize` form, evaluated at the state.
+struct Lq {
+    n: usize,
+    qd: DVector<f64>,
+    kind: String,
+    j: DMatrix<f64>,
+    jdot_qd: DVector<f64>,
+    rows: Vec<&'static str>,
+    /// Damped least squares λ (0: none).
+    lambda: f64,
+    /// The null-space acceleration q̈₀ (given, minus K_v q̇).
+    qdd0: DVector<f64>,
+    user_w: Option<DMatrix<f64>>,
+    mm: DMatrix<f64>,
+    m_inv: DMatrix<f64>,
+    /// n = c(q, q̇) + g(q).
+    nvec: DVector<f64>,
+    /// b = p̈_d − J̇q̇.
+    b: DVector<f64>,
+    s_min: f64,
+    /// Units of torques and of joint accelerations, per joint type.
+    torque_unit: String,
+    acc_unit: String,
+}
+
 /// The `minimize` path: `task` is the single task, `minimize` the objectives.
 pub fn solve(
     env: &Env,
@@ -100,6 +167,57 @@ pub fn solve(
     obj: &ObjectiveSection,
     minimize: &toml::Spanned<Vec<crate::problem::Name>>,
 ) -> anyhow::Result<Report> {
+    let p = env.problem;
+    let lq = inputs(env, task, obj)?;
+    let kin = kinematics_section(&lq)?;
+    if minimize.get_ref().is_empty() {
+        return Err(p
+            .error(
+                "objective.minimize",
+                minimize.span(),
+                "no objective given",
+                Some(hint_objectives()),
+            )
+            .into());
+    }
+    let mut weights = Section::new("weights", "Weighting matrices");
+    let mut sections = Vec::new();
+    let mut summary: Vec<Effort> = Vec::new();
+    for (idx, name) in minimize.get_ref().iter().enumerate() {
+        let (sec, effort) = objective(env, &lq, idx, name, &mut weights)?;
+        sections.push(sec);
+        summary.push(effort);
+    }
+    let mut report = Report::default();
+    report.sections.push(kin);
+    if !weights.items.is_empty() {
+        report.sections.push(weights);
+    }
+    report.sections.push(dynamics_section(&lq));
+    report.sections.extend(sections);
+    report.sections.push(comparison(&lq, &summary));
+    report.notes.push(format!(
+        "task: {} ({}), b = p̈_d − J̇(q,q̇)q̇; torques τ = M(q) q̈ + c(q,q̇) + g(q).",
+        lq.kind,
+        lq.rows.join(", ")
+    ));
+    if lq.lambda > 0.0 {
+        report.notes.push(format!("damped least squares with λ = {}: the task is realized only approximately (see task_error).", lq.lambda));
+    }
+    Ok(report)
+}
+
+/// The robot, the state and the task terms J, J̇q̇.
+#[allow(clippy::type_complexity)]
+fn state_and_task(
+    env: &Env,
+    task: &TaskSpec,
+) -> anyhow::Result<(
+    RobotModel,
+    DVector<f64>,
+    DVector<f64>,
+    (DMatrix<f64>, DVector<f64>, Vec<&'static str>),
+)> {
     let p = env.problem;
     let model = robot::build(env, p.require(&p.doc.robot, "robot")?)?;
     let n = model.dof();
@@ -120,7 +238,7 @@ pub fn solve(
             .into());
     }
     let kind = task.kind.get_ref().as_str();
-    let Some((j, jdot_qd, rows)) = task_terms(&model, kind, &q, &qd) else {
+    let Some(terms) = task_terms(&model, kind, &q, &qd) else {
         let valid = match model.chain {
             ChainKind::Planar => "\"position\" (x, y) or \"pose\" (x, y, φ)",
             ChainKind::Spatial => "\"position\" (x, y, z)",
@@ -134,7 +252,18 @@ pub fn solve(
             )
             .into());
     };
-    let m_task = rows.len();
+    if terms.0.iter().chain(terms.1.iter()).any(|x| !x.is_finite()) {
+        return Err(unsolvable(
+            "the task Jacobian or J̇q̇ is not a finite number (overflow)",
+            Some("check the magnitudes of the configuration and of the link data".into()),
+        ));
+    }
+    Ok((model, q, qd, terms))
+}
+
+/// The desired p̈ of the task.
+fn desired(env: &Env, task: &TaskSpec, m_task: usize) -> anyhow::Result<DVector<f64>> {
+    let p = env.problem;
     if let Some(v) = &task.velocity {
         return Err(p
             .error(
@@ -154,24 +283,41 @@ pub fn solve(
         )
         .into());
     };
-    let pdd = DVector::from_vec(super::numbers(env, acc, "task.acceleration", m_task)?);
-    let lambda = match &obj.damping {
-        Some(d) => {
-            let v = env.num(d, "objective.damping")?;
-            if v < 0.0 {
-                return Err(p
-                    .error(
-                        "objective.damping",
-                        d.span.clone(),
-                        "damping must be ≥ 0",
-                        None,
-                    )
-                    .into());
-            }
-            v
-        }
-        None => 0.0,
+    Ok(DVector::from_vec(super::numbers(
+        env,
+        acc,
+        "task.acceleration",
+        m_task,
+    )?))
+}
+
+/// λ ≥ 0 of `damping` (0 without it).
+fn damping(env: &Env, obj: &ObjectiveSection) -> anyhow::Result<f64> {
+    let Some(d) = &obj.damping else {
+        return Ok(0.0);
     };
+    let v = env.num(d, "objective.damping")?;
+    if v < 0.0 {
+        return Err(env
+            .problem
+            .error(
+                "objective.damping",
+                d.span.clone(),
+                "damping must be ≥ 0",
+                None,
+            )
+            .into());
+    }
+    Ok(v)
+}
+
+/// q̈₀ = `null_space` − K_v q̇, and the user W (symmetric positive definite).
+fn null_and_weight(
+    env: &Env,
+    obj: &ObjectiveSection,
+    qd: &DVector<f64>,
+) -> anyhow::Result<(DVector<f64>, Option<DMatrix<f64>>)> {
+    let n = qd.len();
     let mut qdd0 = DVector::zeros(n);
     if let Some(v) = &obj.null_space {
         qdd0 += DVector::from_vec(env.vec(v, "objective.null_space", Some(n))?);
@@ -179,26 +325,32 @@ pub fn solve(
     if let Some(kv) = &obj.null_space_damping {
         let kv = env.square(kv, "objective.null_space_damping", n)?;
         let kv = DMatrix::from_fn(n, n, |i, k| kv[i][k]);
-        qdd0 -= kv * &qd;
+        qdd0 -= kv * qd;
     }
-    let user_w = match &obj.weight {
-        Some(w) => {
-            let w = env.square(w, "objective.weight", n)?;
-            let w = DMatrix::from_fn(n, n, |i, k| w[i][k]);
-            if !is_spd(&w) {
-                return Err(key_error(
-                    p,
-                    "objective.weight",
-                    "the weight matrix must be symmetric positive definite",
-                    None,
-                )
-                .into());
-            }
-            Some(w)
-        }
-        None => None,
+    let Some(w) = &obj.weight else {
+        return Ok((qdd0, None));
     };
+    let w = env.square(w, "objective.weight", n)?;
+    let w = DMatrix::from_fn(n, n, |i, k| w[i][k]);
+    if !super::linalg::is_spd(&w) {
+        return Err(key_error(
+            env.problem,
+            "objective.weight",
+            "the weight matrix must be symmetric positive definite",
+            None,
+        )
+        .into());
+    }
+    Ok((qdd0, Some(w)))
+}
 
+/// Everything the objectives need, checked: J regular (or damped), M(q) invertible.
+fn inputs(env: &Env, task: &TaskSpec, obj: &ObjectiveSection) -> anyhow::Result<Lq> {
+    let (model, q, qd, (j, jdot_qd, rows)) = state_and_task(env, task)?;
+    let n = model.dof();
+    let pdd = desired(env, task, rows.len())?;
+    let lambda = damping(env, obj)?;
+    let (qdd0, user_w) = null_and_weight(env, obj, &qd)?;
     let (s_min, s_max) = singular_range(&j);
     if lambda == 0.0 && (s_max == 0.0 || s_min <= SINGULAR_RATIO * s_max) {
         return Err(unsolvable(
@@ -213,171 +365,231 @@ pub fn solve(
             ),
         ));
     }
-
     let mm = dynamics::mass_matrix(&model, &q);
+    inertia_invertible(&mm)?;
     let Some(m_inv) = mm.clone().try_inverse() else {
-        return Err(unsolvable(
-            "the inertia matrix M(q) is singular",
-            Some("give every body mass or inertia".into()),
-        ));
+        return Err(unsolvable("the inertia matrix M(q) has no inverse", None));
     };
     let nvec = dynamics::velocity_terms(&model, &q, &qd) + dynamics::gravity(&model, &q);
-    let b = &pdd - &jdot_qd;
+    let torque_unit = super::joint_units(Some(&model), 0..n, |k| match k {
+        JointKind::Revolute => "N·m",
+        JointKind::Prismatic => "N",
+    })
+    .unwrap_or_default();
+    let acc_unit = super::joint_units(Some(&model), 0..n, |k| super::Level::Acceleration.unit(k))
+        .unwrap_or_default();
+    Ok(Lq {
+        n,
+        kind: task.kind.get_ref().clone(),
+        b: &pdd - &jdot_qd,
+        j,
+        jdot_qd,
+        rows,
+        lambda,
+        qdd0,
+        user_w,
+        mm,
+        m_inv,
+        nvec,
+        s_min,
+        torque_unit,
+        acc_unit,
+        qd,
+    })
+}
 
+/// J, J#, σ_min, J̇q̇ and b.
+fn kinematics_section(lq: &Lq) -> anyhow::Result<Section> {
     let mut kin = Section::new("kinematics", "Kinematics");
-    kin.push("J", "J(q)", Value::from(&j));
-    let ident = DMatrix::identity(n, n);
-    let j_pinv =
-        weighted_pinv(&j, &ident, lambda).ok_or_else(|| unsolvable("J Jᵀ is singular", None))?;
+    kin.push("J", "J(q)", Value::from(&lq.j));
+    let ident = DMatrix::identity(lq.n, lq.n);
+    let j_pinv = weighted_pinv(&lq.j, &ident, lq.lambda)
+        .ok_or_else(|| unsolvable("J Jᵀ is singular", None))?;
     kin.push(
         "J_pinv",
-        if lambda > 0.0 { "J#_λ (damped)" } else { "J#" },
+        if lq.lambda > 0.0 {
+            "J#_λ (damped)"
+        } else {
+            "J#"
+        },
         Value::from(&j_pinv),
     );
-    kin.push("sigma_min", "σ_min(J)", Value::Scalar(s_min));
-    if qd.iter().any(|x| *x != 0.0) {
-        kin.push("Jdot_qdot", "J̇(q,q̇) q̇", Value::from(&jdot_qd));
+    kin.push("sigma_min", "σ_min(J)", Value::Scalar(lq.s_min));
+    if lq.qd.iter().any(|x| *x != 0.0) {
+        kin.push("Jdot_qdot", "J̇(q,q̇) q̇", Value::from(&lq.jdot_qd));
     }
-    kin.push("b", "p̈_d − J̇q̇", Value::from(&b)).unit("m/s²");
+    let b_unit = if lq.rows.contains(&"φ") {
+        "m/s², m/s², rad/s²"
+    } else {
+        "m/s²"
+    };
+    kin.push("b", "p̈_d − J̇q̇", Value::from(&lq.b)).unit(b_unit);
+    Ok(kin)
+}
 
-    if minimize.get_ref().is_empty() {
+/// M, M⁻¹ and n = c + g.
+fn dynamics_section(lq: &Lq) -> Section {
+    let mut dynsec = Section::new("dynamics", "Dynamics");
+    dynsec.push("M", "M(q)", Value::from(&lq.mm));
+    dynsec.push("M_inv", "M⁻¹(q)", Value::from(&lq.m_inv));
+    if lq.nvec.iter().any(|x| x.abs() > 0.0) {
+        dynsec
+            .push("n", "n = c(q,q̇) + g(q)", Value::from(&lq.nvec))
+            .unit(&lq.torque_unit);
+    }
+    dynsec
+}
+
+/// One objective's letter, name, torque and joint acceleration.
+type Effort = (String, String, DVector<f64>, DVector<f64>);
+
+/// Objective `idx` of `minimize`: its section and its effort.
+fn objective(
+    env: &Env,
+    lq: &Lq,
+    idx: usize,
+    name_spanned: &crate::problem::Name,
+    weights: &mut Section,
+) -> anyhow::Result<(Section, Effort)> {
+    let p = env.problem;
+    let name = name_spanned.get_ref().as_str();
+    let letter = char::from(b'A' + (idx as u8 % 26)).to_string();
+    let Some((_, title)) = OBJECTIVES.iter().find(|(n, _)| *n == name) else {
         return Err(p
             .error(
-                "objective.minimize",
-                minimize.span(),
-                "no objective given",
+                &format!("objective.minimize[{idx}]"),
+                name_spanned.span(),
+                format!("unknown objective `{name}`"),
                 Some(hint_objectives()),
             )
             .into());
-    }
-    let mut weights = Section::new("weights", "Weighting matrices");
-    let mut dynsec = Section::new("dynamics", "Dynamics");
-    dynsec.push("M", "M(q)", Value::from(&mm));
-    dynsec.push("M_inv", "M⁻¹(q)", Value::from(&m_inv));
-    if nvec.iter().any(|x| x.abs() > 0.0) {
-        dynsec
-            .push("n", "n = c(q,q̇) + g(q)", Value::from(&nvec))
-            .unit("N·m");
-    }
+    };
+    let mut sec = Section::new(name, &format!("{letter}: {title}"));
+    let (tau, qdd) = match name {
+        "torque" | "weighted_torque" => torque_objective(env, lq, name, &mut sec)?,
+        _ => acceleration_objective(env, lq, name, &mut sec, weights)?,
+    };
+    // Relative task error, dimensionless: 0 when the task is realized exactly.
+    let err = (&lq.j * &qdd - &lq.b).norm() / lq.b.norm().max(f64::MIN_POSITIVE);
+    sec.push("tau", &format!("τ_{letter}"), Value::from(&tau))
+        .unit(&lq.torque_unit);
+    sec.push("qddot", &format!("q̈_{letter}"), Value::from(&qdd))
+        .unit(&lq.acc_unit);
+    sec.push(
+        "tau_norm",
+        &format!("‖τ_{letter}‖"),
+        Value::Scalar(tau.norm()),
+    );
+    sec.push(
+        "qddot_norm",
+        &format!("‖q̈_{letter}‖"),
+        Value::Scalar(qdd.norm()),
+    );
+    sec.push(
+        "task_error",
+        "‖J q̈ − b‖ / ‖b‖",
+        Value::Scalar(if err < 1e-12 { 0.0 } else { err }),
+    );
+    Ok((sec, (letter, name.to_string(), tau, qdd)))
+}
 
-    let mut sections = Vec::new();
-    let mut summary: Vec<(String, String, DVector<f64>, DVector<f64>)> = Vec::new();
-    for (idx, name_spanned) in minimize.get_ref().iter().enumerate() {
-        let name = name_spanned.get_ref().as_str();
-        let key = format!("objective.minimize[{idx}]");
-        let letter = char::from(b'A' + (idx as u8 % 26)).to_string();
-        let Some((_, title)) = OBJECTIVES.iter().find(|(n, _)| *n == name) else {
-            return Err(p
-                .error(
-                    &key,
-                    name_spanned.span(),
-                    format!("unknown objective `{name}`"),
-                    Some(hint_objectives()),
-                )
-                .into());
-        };
-        let mut sec = Section::new(name, &format!("{letter}: {title}"));
-        let need_w = |what: &str| -> anyhow::Result<DMatrix<f64>> {
-            user_w.clone().ok_or_else(|| {
-                key_error(
-                    p,
-                    "objective.weight",
-                    format!("objective `{what}` needs a weight matrix"),
-                    Some("add weight = [[...], ...] (n×n), a diagonal, or a scalar"),
-                )
-                .into()
-            })
-        };
-        let (tau, qdd) = match name {
-            "joint_acceleration"
-            | "absolute_joint_acceleration"
-            | "inertia_weighted_acceleration"
-            | "weighted_acceleration" => {
-                let w_inv = match name {
-                    "joint_acceleration" => ident.clone(),
-                    "absolute_joint_acceleration" => {
-                        let t = DMatrix::from_fn(n, n, |i, k| if k <= i { 1.0 } else { 0.0 });
-                        let w = t.transpose() * &t;
-                        let w_inv = w.clone().try_inverse().expect("TᵀT is invertible");
-                        if weights.items.is_empty() {
-                            weights.push("T", "T", Value::from(&t));
-                            weights.push("W", "W = TᵀT", Value::from(&w));
-                            weights.push("W_inv", "W⁻¹", Value::from(&w_inv));
-                        }
-                        w_inv
-                    }
-                    "inertia_weighted_acceleration" => m_inv.clone(),
-                    _ => need_w(name)?
-                        .try_inverse()
-                        .expect("SPD matrices are invertible"),
-                };
-                let jw = weighted_pinv(&j, &w_inv, lambda)
-                    .ok_or_else(|| unsolvable("J W⁻¹ Jᵀ is singular", None))?;
-                match name {
-                    "joint_acceleration" => {}
-                    "inertia_weighted_acceleration" => {
-                        sec.push("J_M_pinv", "J_M# = M⁻¹Jᵀ(J M⁻¹ Jᵀ)⁻¹", Value::from(&jw));
-                    }
-                    _ => {
-                        sec.push("J_W_pinv", "J_W# = W⁻¹Jᵀ(J W⁻¹ Jᵀ)⁻¹", Value::from(&jw));
-                    }
-                }
-                let proj = &ident - &jw * &j;
-                let qdd = &jw * &b + proj * &qdd0;
-                (&mm * &qdd + &nvec, qdd)
-            }
-            "torque" | "weighted_torque" => {
-                let a = &j * &m_inv;
-                let w_inv = if name == "torque" {
-                    ident.clone()
-                } else {
-                    need_w(name)?
-                        .try_inverse()
-                        .expect("SPD matrices are invertible")
-                };
-                let a_pinv = weighted_pinv(&a, &w_inv, lambda)
-                    .ok_or_else(|| unsolvable("J M⁻¹ W⁻¹ M⁻¹ Jᵀ is singular", None))?;
-                sec.push(
-                    "JMinv_pinv",
-                    if name == "torque" {
-                        "(J M⁻¹)#"
-                    } else {
-                        "(J M⁻¹)_W#"
-                    },
-                    Value::from(&a_pinv),
-                );
-                let proj = &ident - &a_pinv * &a;
-                let tau = &a_pinv * (&b + &a * &nvec) + proj * (&mm * &qdd0);
-                let qdd = &m_inv * (&tau - &nvec);
-                (tau, qdd)
-            }
-            _ => unreachable!("checked against OBJECTIVES"),
-        };
-        // Relative task error, dimensionless: 0 when the task is realized exactly.
-        let err = (&j * &qdd - &b).norm() / b.norm().max(f64::MIN_POSITIVE);
-        sec.push("tau", &format!("τ_{letter}"), Value::from(&tau))
-            .unit("N·m");
-        sec.push("qddot", &format!("q̈_{letter}"), Value::from(&qdd))
-            .unit("rad/s²");
-        sec.push(
-            "tau_norm",
-            &format!("‖τ_{letter}‖"),
-            Value::Scalar(tau.norm()),
-        );
-        sec.push(
-            "qddot_norm",
-            &format!("‖q̈_{letter}‖"),
-            Value::Scalar(qdd.norm()),
-        );
-        sec.push(
-            "task_error",
-            "‖J q̈ − b‖ / ‖b‖",
-            Value::Scalar(if err < 1e-12 { 0.0 } else { err }),
-        );
-        summary.push((letter, name.to_string(), tau, qdd));
-        sections.push(sec);
-    }
+/// The user W of a weighted objective.
+fn need_w(env: &Env, lq: &Lq, what: &str) -> anyhow::Result<DMatrix<f64>> {
+    lq.user_w.clone().ok_or_else(|| {
+        key_error(
+            env.problem,
+            "objective.weight",
+            format!("objective `{what}` needs a weight matrix"),
+            Some("add weight = [[...], ...] (n×n), a diagonal, or a scalar"),
+        )
+        .into()
+    })
+}
 
+/// q̈ = J_W# b + (I − J_W# J) q̈₀ for W = I, TᵀT, M or the user W; τ = M q̈ + n.
+fn acceleration_objective(
+    env: &Env,
+    lq: &Lq,
+    name: &str,
+    sec: &mut Section,
+    weights: &mut Section,
+) -> anyhow::Result<(DVector<f64>, DVector<f64>)> {
+    let n = lq.n;
+    let ident = DMatrix::identity(n, n);
+    let w_inv = match name {
+        "joint_acceleration" => ident.clone(),
+        "absolute_joint_acceleration" => {
+            let t = DMatrix::from_fn(n, n, |i, k| if k <= i { 1.0 } else { 0.0 });
+            let w = t.transpose() * &t;
+            let w_inv = w
+                .clone()
+                .try_inverse()
+                .ok_or_else(|| unsolvable("TᵀT has no inverse", None))?;
+            if weights.items.is_empty() {
+                weights.push("T", "T", Value::from(&t));
+                weights.push("W", "W = TᵀT", Value::from(&w));
+                weights.push("W_inv", "W⁻¹", Value::from(&w_inv));
+            }
+            w_inv
+        }
+        "inertia_weighted_acceleration" => lq.m_inv.clone(),
+        _ => need_w(env, lq, name)?
+            .try_inverse()
+            .ok_or_else(|| unsolvable("the weight matrix has no inverse", None))?,
+    };
+    let jw = weighted_pinv(&lq.j, &w_inv, lq.lambda)
+        .ok_or_else(|| unsolvable("J W⁻¹ Jᵀ is singular", None))?;
+    match name {
+        "joint_acceleration" => {}
+        "inertia_weighted_acceleration" => {
+            sec.push("J_M_pinv", "J_M# = M⁻¹Jᵀ(J M⁻¹ Jᵀ)⁻¹", Value::from(&jw));
+        }
+        _ => {
+            sec.push("J_W_pinv", "J_W# = W⁻¹Jᵀ(J W⁻¹ Jᵀ)⁻¹", Value::from(&jw));
+        }
+    }
+    let proj = &ident - &jw * &lq.j;
+    let qdd = &jw * &lq.b + proj * &lq.qdd0;
+    Ok((&lq.mm * &qdd + &lq.nvec, qdd))
+}
+
+/// τ = (J M⁻¹)#_W (b + J M⁻¹ n) + (I − (J M⁻¹)#_W J M⁻¹) M q̈₀, q̈ = M⁻¹(τ − n).
+fn torque_objective(
+    env: &Env,
+    lq: &Lq,
+    name: &str,
+    sec: &mut Section,
+) -> anyhow::Result<(DVector<f64>, DVector<f64>)> {
+    let n = lq.n;
+    let ident = DMatrix::identity(n, n);
+    let a = &lq.j * &lq.m_inv;
+    let w_inv = if name == "torque" {
+        ident.clone()
+    } else {
+        need_w(env, lq, name)?
+            .try_inverse()
+            .ok_or_else(|| unsolvable("the weight matrix has no inverse", None))?
+    };
+    let a_pinv = weighted_pinv(&a, &w_inv, lq.lambda)
+        .ok_or_else(|| unsolvable("J M⁻¹ W⁻¹ M⁻¹ Jᵀ is singular", None))?;
+    sec.push(
+        "JMinv_pinv",
+        if name == "torque" {
+            "(J M⁻¹)#"
+        } else {
+            "(J M⁻¹)_W#"
+        },
+        Value::from(&a_pinv),
+    );
+    let proj = &ident - &a_pinv * &a;
+    let tau = &a_pinv * (&lq.b + &a * &lq.nvec) + proj * (&lq.mm * &lq.qdd0);
+    let qdd = &lq.m_inv * (&tau - &lq.nvec);
+    Ok((tau, qdd))
+}
+
+/// The table of control efforts, the smallest ‖τ‖ and ‖q̈‖, the hardest-working joint.
+fn comparison(lq: &Lq, summary: &[Effort]) -> Section {
+    let n = lq.n;
     let mut cmp = Section::new("comparison", "Control efforts at the joint level");
     let mut table = Table {
         id: "efforts".into(),
@@ -385,15 +597,11 @@ pub fn solve(
         columns: vec!["objective".into()],
         rows: Vec::new(),
     };
-    for i in 1..=n {
-        table.columns.push(format!("τ{i}"));
-    }
+    table.columns.extend((1..=n).map(|i| format!("τ{i}")));
     table.columns.push("‖τ‖".into());
-    for i in 1..=n {
-        table.columns.push(format!("q̈{i}"));
-    }
+    table.columns.extend((1..=n).map(|i| format!("q̈{i}")));
     table.columns.push("‖q̈‖".into());
-    for (letter, name, tau, qdd) in &summary {
+    for (letter, name, tau, qdd) in summary {
         let mut row = vec![Cell::Text(format!("{letter} {name}"))];
         row.extend(tau.iter().map(|x| Cell::Num(*x)));
         row.push(Cell::Num(tau.norm()));
@@ -402,14 +610,14 @@ pub fn solve(
         table.rows.push(row);
     }
     cmp.tables.push(table);
-    let best_tau = summary
-        .iter()
-        .min_by(|a, b| a.2.norm().total_cmp(&b.2.norm()))
-        .expect("at least one objective");
-    let best_qdd = summary
-        .iter()
-        .min_by(|a, b| a.3.norm().total_cmp(&b.3.norm()))
-        .expect("at least one objective");
+    let smallest = |f: fn(&Effort) -> f64| {
+        summary
+            .iter()
+            .min_by(|a, b| f(a).total_cmp(&f(b)))
+            .expect("at least one objective")
+    };
+    let best_tau = smallest(|e| e.2.norm());
+    let best_qdd = smallest(|e| e.3.norm());
     cmp.push(
         "smallest_torque_norm",
         "smallest ‖τ‖",
@@ -420,12 +628,14 @@ pub fn solve(
         "smallest ‖q̈‖",
         Value::Text(best_qdd.1.clone()),
     );
-    for (letter, name, tau, _) in &summary {
-        let (k, v) = tau
+    for (letter, name, tau, _) in summary {
+        let Some((k, v)) = tau
             .iter()
             .enumerate()
             .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
-            .expect("n ≥ 1");
+        else {
+            continue;
+        };
         cmp.notes.push(format!(
             "{letter} ({name}): joint {} works hardest (|τ{}| is the largest entry, sign {})",
             k + 1,
@@ -437,28 +647,13 @@ pub fn solve(
         "smallest torque norm: {} ({}); smallest joint-acceleration norm: {} ({})",
         best_tau.0, best_tau.1, best_qdd.0, best_qdd.1
     ));
+    let m_task = lq.rows.len();
     if m_task >= n {
         cmp.notes.push(format!(
             "the robot is not redundant for this task ({n} joints, {m_task} task coordinates): all objectives coincide"
         ));
     }
-
-    let mut report = Report::default();
-    report.sections.push(kin);
-    if !weights.items.is_empty() {
-        report.sections.push(weights);
-    }
-    report.sections.push(dynsec);
-    report.sections.extend(sections);
-    report.sections.push(cmp);
-    report.notes.push(format!(
-        "task: {kind} ({}), b = p̈_d − J̇(q,q̇)q̇; torques τ = M(q) q̈ + c(q,q̇) + g(q).",
-        rows.join(", ")
-    ));
-    if lambda > 0.0 {
-        report.notes.push(format!("damped least squares with λ = {lambda}: the task is realized only approximately (see task_error)."));
-    }
-    Ok(report)
+    cmp
 }
 
 fn hint_objectives() -> String {
@@ -470,9 +665,4 @@ fn hint_objectives() -> String {
             .collect::<Vec<_>>()
             .join(", ")
     )
-}
-
-fn is_spd(w: &DMatrix<f64>) -> bool {
-    let asym = (w - w.transpose()).abs().max();
-    asym <= 1e-12 * w.abs().max().max(1.0) && w.clone().cholesky().is_some()
 }

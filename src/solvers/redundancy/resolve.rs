@@ -3,6 +3,7 @@
 //! shows on the way.
 
 use super::linalg::{self, pinv, sigma_min};
+use super::objectives::SPD_RATIO;
 use super::schemes::{clean, mat, stacked, vecv, Ctx, Outcome};
 use super::sns;
 use super::{Level, SINGULAR_RATIO};
@@ -78,13 +79,14 @@ fn weight_matrix(
             };
             let w = env.square(wspec, &wkey, n)?;
             let w = DMatrix::from_fn(n, n, |i, k| w[i][k]);
-            if !linalg::is_spd(&w) {
+            let ratio = linalg::eigen_range(&w).map_or(0.0, |(lo, hi, _)| lo / hi);
+            if !linalg::is_spd(&w) || ratio <= SPD_RATIO {
                 return Err(env
                     .problem
                     .error(
                         &wkey,
                         wspec.span(),
-                        "the weight matrix must be symmetric positive definite",
+                        format!("the weight matrix must be symmetric positive definite, with λ_min/λ_max above {SPD_RATIO:e}"),
                         None,
                     )
                     .into());
@@ -92,7 +94,10 @@ fn weight_matrix(
             Ok(w)
         }
         "inertia_weighted" => match mass {
-            Some(m) => Ok(m.clone()),
+            Some(m) => {
+                super::objectives::inertia_invertible(m)?;
+                Ok(m.clone())
+            }
             None => Err(a.error(
                 "scheme `inertia_weighted` needs the robot's masses (W = M(q))",
                 Some("give the links' mass and inertia in [robot]"),
@@ -116,6 +121,19 @@ pub fn weighted(
     let mut out = Outcome::new(&jw * &a.b);
     out.item("W", "W", mat(&w));
     out.item("J_W_pinv", "J_W# = W⁻¹Jᵀ(J W⁻¹ Jᵀ)⁻¹", mat(&jw));
+    if let Some(x0) = &a.ctx.x0 {
+        // See: the course's weighted null-space term, x = J_W# b + (I − J_W# J) x₀.
+        let proj = a.ident() - &jw * &a.j;
+        let xt = &jw * &a.b;
+        let xn = &proj * x0;
+        out.x = &xt + &xn;
+        out.item("P", "P_W = I − J_W# J", mat(&proj));
+        out.joint_item(a.ctx, 0..a.ctx.n, "x_task", "J_W# b", vecv(&xt));
+        out.joint_item(a.ctx, 0..a.ctx.n, "x_null", "(I − J_W# J) x₀", vecv(&xn));
+        out.notes.push(
+            "the null-space term x₀ is projected by the weighted projector I − J_W# J".into(),
+        );
+    }
     Ok(out)
 }
 
@@ -154,10 +172,9 @@ pub fn damped(a: &Args) -> anyhow::Result<Outcome> {
     Ok(out)
 }
 
-/// x = J# b + (I − J#J) x₀; `task_scaling` scales J# b by the largest k ≤ 1 that fits.
+/// x = J# b + (I − J#J) x₀.
 pub fn null_space(a: &Args) -> anyhow::Result<Outcome> {
-    let ctx = a.ctx;
-    let Some(x0) = ctx.x0.clone() else {
+    let Some(x0) = a.ctx.x0.clone() else {
         return Err(a.error(
             format!("scheme `{}` needs a null-space term", a.name),
             Some(
@@ -166,30 +183,36 @@ pub fn null_space(a: &Args) -> anyhow::Result<Outcome> {
             ),
         ));
     };
-    let (jp, _) = pinv(&a.j);
-    let proj = a.ident() - &jp * &a.j;
-    let xr = &jp * &a.b;
-    let xn = &proj * &x0;
-    let mut out = Outcome::new(&xr + &xn);
-    out.item("J_pinv", "J#", mat(&jp));
-    out.item("P", "P = I − J#J", mat(&proj));
-    out.item("x_task", "J# b", vecv(&xr));
-    out.item("x_null", "(I − J#J) x₀", vecv(&xn));
-    if a.name == "task_scaling" {
-        task_scaling(a, &xr, &xn, &mut out)?;
-    }
+    let (out, _, _) = projected(a, Some(&x0));
     Ok(out)
 }
 
-/// The largest k ≤ 1 with lower ≤ k x_task + x_null ≤ upper.
-fn task_scaling(
-    a: &Args,
-    xr: &DVector<f64>,
-    xn: &DVector<f64>,
-    out: &mut Outcome,
-) -> anyhow::Result<()> {
+/// J#, and with x₀ the projector and the two parts: (outcome, J# b, (I − J#J) x₀).
+fn projected(a: &Args, x0: Option<&DVector<f64>>) -> (Outcome, DVector<f64>, DVector<f64>) {
+    let (ctx, n) = (a.ctx, a.ctx.n);
+    let (jp, _) = pinv(&a.j);
+    let xr = &jp * &a.b;
+    let mut out = Outcome::new(xr.clone());
+    out.item("J_pinv", "J#", mat(&jp));
+    let Some(x0) = x0 else {
+        out.joint_item(ctx, 0..n, "x_task", "J# b", vecv(&xr));
+        return (out, xr, DVector::zeros(n));
+    };
+    let proj = a.ident() - &jp * &a.j;
+    let xn = &proj * x0;
+    out.x = &xr + &xn;
+    out.item("P", "P = I − J#J", mat(&proj));
+    out.joint_item(ctx, 0..n, "x_task", "J# b", vecv(&xr));
+    out.joint_item(ctx, 0..n, "x_null", "(I − J#J) x₀", vecv(&xn));
+    (out, xr, xn)
+}
+
+/// x = k J# b + (I − J#J) x₀ (x₀ when given) with the largest k ≤ 1 inside the bounds;
+/// reports k and the course's divisor s = 1/k (the task b/s).
+pub fn task_scaling(a: &Args) -> anyhow::Result<Outcome> {
     let bd = need_bounds(a)?;
-    let (k, critical) = sns::scaling_factor(xr, xn, &bd.lower, &bd.upper);
+    let (mut out, xr, xn) = projected(a, a.ctx.x0.as_ref());
+    let (k, critical) = sns::scaling_factor(&xr, &xn, &bd.lower, &bd.upper);
     let Some(k) = k else {
         return Err(unsolvable(
             format!(
@@ -199,13 +222,23 @@ fn task_scaling(
             Some("reduce the gradient step or use the sns scheme".into()),
         ));
     };
-    out.x = xr * k + xn;
+    out.x = &xr * k + &xn;
     out.item("scale", "task scaling factor k", Value::Scalar(k));
+    if k > 0.0 {
+        out.item(
+            "divisor",
+            "task divisor s = 1/k (the task b/s)",
+            Value::Scalar(1.0 / k),
+        );
+    } else {
+        out.notes
+            .push("k = 0: the task cannot move within the bounds (s = 1/k is unbounded)".into());
+    }
     if let (Some(c), true) = (critical, k < 1.0) {
         out.notes
             .push(format!("joint {} limits the task scaling", c + 1));
     }
-    Ok(())
+    Ok(out)
 }
 
 fn need_bounds<'a>(a: &'a Args) -> anyhow::Result<&'a super::bounds::Bounds> {
@@ -343,15 +376,16 @@ pub fn extended_jacobian(a: &Args) -> anyhow::Result<Outcome> {
         ));
     }
     let sv = linalg::singular_values(j);
-    let (smax, smin) = (sv[0], *sv.last().expect("n ≥ 1"));
+    let smax = sv.first().copied().unwrap_or(0.0);
+    let smin = sv.last().copied().unwrap_or(0.0);
     let det = j.determinant();
-    if smax == 0.0 || smin <= SINGULAR_RATIO * smax {
+    let inv = j.clone().try_inverse();
+    let Some(inv) = inv.filter(|_| smax > 0.0 && smin > SINGULAR_RATIO * smax) else {
         return Err(unsolvable(
             format!("the extended Jacobian is singular at q = {:?}: det J_E = {det:.3e}, σ_min = {smin:.3e}", a.ctx.q.as_slice()),
             Some("an (algorithmic) singularity of the augmented task: use `pseudoinverse`, `damped` or `task_priority`".into()),
         ));
-    }
-    let inv = j.clone().try_inverse().expect("non-singular");
+    };
     let mut out = Outcome::new(&inv * &a.b);
     out.item("J_E", "J_E", mat(j));
     out.item("det", "det J_E", Value::Scalar(det));
@@ -360,7 +394,8 @@ pub fn extended_jacobian(a: &Args) -> anyhow::Result<Outcome> {
 }
 
 /// The reduced gradient (velocity level): q̇_b = step (∇_b H − (J_a⁻¹J_b)ᵀ ∇_a H),
-/// q̇_a = J_a⁻¹(b − J_b q̇_b).
+/// q̇_a = J_a⁻¹(b − J_b q̇_b). With `null_space` the vector x₀ = step ∇H itself is
+/// reduced: q̇_b = x₀_b − (J_a⁻¹J_b)ᵀ x₀_a.
 pub fn reduced_gradient(a: &Args) -> anyhow::Result<Outcome> {
     let ctx = a.ctx;
     let n = ctx.n;
@@ -370,12 +405,17 @@ pub fn reduced_gradient(a: &Args) -> anyhow::Result<Outcome> {
             Some("set level = \"velocity\""),
         ));
     }
-    let Some(g) = &ctx.gradient else {
-        return Err(a.error(
-            "scheme `reduced_gradient` needs an objective H",
-            Some("add [objective.gradient] with function, sense and step"),
-        ));
-    };
+    let (grad, step) =
+        match (&ctx.gradient, &ctx.obj.null_space, &ctx.x0) {
+            (Some(g), None, _) => (g.grad.clone(), g.step),
+            (_, Some(_), Some(x0)) => (x0.clone(), 1.0),
+            _ => return Err(a.error(
+                "scheme `reduced_gradient` needs an objective H, or the vector x₀ = α∇H",
+                Some(
+                    "add [objective.gradient] with function, sense and step, or null_space = [...]",
+                ),
+            )),
+        };
     let m = a.j.nrows();
     if m >= n {
         return Err(a.error("the robot is not redundant for these tasks", None));
@@ -384,24 +424,26 @@ pub fn reduced_gradient(a: &Args) -> anyhow::Result<Outcome> {
     let jb_cols: Vec<usize> = (0..n).filter(|i| !ja_cols.contains(i)).collect();
     let ja = DMatrix::from_fn(m, m, |r, c| a.j[(r, ja_cols[c])]);
     let jb = DMatrix::from_fn(m, n - m, |r, c| a.j[(r, jb_cols[c])]);
+    let smax = linalg::singular_values(&ja).first().copied().unwrap_or(0.0);
     let Some(ja_inv) = ja
         .clone()
         .try_inverse()
-        .filter(|_| sigma_min(&ja) > SINGULAR_RATIO * linalg::singular_values(&ja)[0])
+        .filter(|_| sigma_min(&ja) > SINGULAR_RATIO * smax)
     else {
         return Err(unsolvable(
             format!(
-                "J_a (joints {:?}) is singular at this configuration",
-                ja_cols.iter().map(|i| i + 1).collect::<Vec<_>>()
+                "J_a (joints {:?}) is singular at this configuration: σ_min(J_a) = {:.3e}",
+                ja_cols.iter().map(|i| i + 1).collect::<Vec<_>>(),
+                sigma_min(&ja)
             ),
             Some("choose another `decomposition`".into()),
         ));
     };
     let f = &ja_inv * &jb;
-    let ga = DVector::from_iterator(m, ja_cols.iter().map(|i| g.grad[*i]));
-    let gb = DVector::from_iterator(n - m, jb_cols.iter().map(|i| g.grad[*i]));
+    let ga = DVector::from_iterator(m, ja_cols.iter().map(|i| grad[*i]));
+    let gb = DVector::from_iterator(n - m, jb_cols.iter().map(|i| grad[*i]));
     let rg = &gb - f.transpose() * &ga;
-    let qb = &rg * g.step;
+    let qb = &rg * step;
     let qa = &ja_inv * (&a.b - &jb * &qb);
     let mut x = DVector::zeros(n);
     for (c, i) in ja_cols.iter().enumerate() {
@@ -411,6 +453,27 @@ pub fn reduced_gradient(a: &Args) -> anyhow::Result<Outcome> {
         x[*i] = qb[c];
     }
     let mut out = Outcome::new(x);
+    let reduced = ctx.obj.null_space.is_none();
+    reduced_items(
+        a,
+        &mut out,
+        (&ja_cols, &jb_cols),
+        (&ja, &jb, &f),
+        (&rg, &qb, &qa),
+        reduced,
+    );
+    Ok(out)
+}
+
+/// The items of the reduced gradient; `of_h`: reduced from ∇H (else from x₀).
+fn reduced_items(
+    a: &Args,
+    out: &mut Outcome,
+    (ja_cols, jb_cols): (&[usize], &[usize]),
+    (ja, jb, f): (&DMatrix<f64>, &DMatrix<f64>, &DMatrix<f64>),
+    (rg, qb, qa): (&DVector<f64>, &DVector<f64>, &DVector<f64>),
+    of_h: bool,
+) {
     let names = |v: &[usize]| {
         v.iter()
             .map(|i| format!("q{}", i + 1))
@@ -420,19 +483,47 @@ pub fn reduced_gradient(a: &Args) -> anyhow::Result<Outcome> {
     out.item(
         "decomposition",
         "q_a | q_b",
-        Value::Text(format!("({}) | ({})", names(&ja_cols), names(&jb_cols))),
+        Value::Text(format!("({}) | ({})", names(ja_cols), names(jb_cols))),
     );
-    out.item("J_a", "J_a", mat(&ja));
-    out.item("J_b", "J_b", mat(&jb));
-    out.item("Ja_inv_Jb", "J_a⁻¹ J_b", mat(&f));
-    out.item(
-        "reduced_gradient",
-        "∇_b H' = ∇_b H − (J_a⁻¹J_b)ᵀ ∇_a H",
-        vecv(&rg),
+    out.item("J_a", "J_a", mat(ja));
+    out.item("J_b", "J_b", mat(jb));
+    out.item("Ja_inv_Jb", "J_a⁻¹ J_b", mat(f));
+    if of_h {
+        out.item(
+            "reduced_gradient",
+            "∇_b H' = ∇_b H − (J_a⁻¹J_b)ᵀ ∇_a H",
+            vecv(rg),
+        );
+        out.joint_item(
+            a.ctx,
+            jb_cols.iter().copied(),
+            "qdot_b",
+            "q̇_b = step · ∇_b H'",
+            vecv(qb),
+        );
+    } else {
+        out.joint_item(
+            a.ctx,
+            jb_cols.iter().copied(),
+            "reduced_gradient",
+            "x₀_b − (J_a⁻¹J_b)ᵀ x₀_a (x₀ = step ∇H)",
+            vecv(rg),
+        );
+        out.joint_item(
+            a.ctx,
+            jb_cols.iter().copied(),
+            "qdot_b",
+            "q̇_b = x₀_b − (J_a⁻¹J_b)ᵀ x₀_a",
+            vecv(qb),
+        );
+    }
+    out.joint_item(
+        a.ctx,
+        ja_cols.iter().copied(),
+        "qdot_a",
+        "q̇_a = J_a⁻¹(b − J_b q̇_b)",
+        vecv(qa),
     );
-    out.item("qdot_b", "q̇_b = step · ∇_b H'", vecv(&qb));
-    out.item("qdot_a", "q̇_a = J_a⁻¹(b − J_b q̇_b)", vecv(&qa));
-    Ok(out)
 }
 
 /// The joints of J_a (0-based): the given `decomposition`, or the m columns with the
@@ -473,7 +564,7 @@ fn best_block(j: &DMatrix<f64>, m: usize, n: usize) -> Vec<usize> {
     loop {
         let ja = DMatrix::from_fn(m, m, |r, c| j[(r, comb[c])]);
         let s = linalg::singular_values(&ja);
-        let cond = s.last().copied().unwrap_or(0.0) / s[0].max(1e-300);
+        let cond = s.last().copied().unwrap_or(0.0) / s.first().copied().unwrap_or(0.0).max(1e-300);
         if best.as_ref().is_none_or(|b| cond > b.0 + 1e-12) {
             best = Some((cond, comb.clone()));
         }

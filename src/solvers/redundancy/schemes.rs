@@ -16,6 +16,7 @@
 
 use super::bounds::{self, Bounds};
 use super::gradient::{self, Gradient};
+use super::keys;
 use super::linalg::{pinv, sigma_min, stack_rows, stack_vecs};
 use super::resolve::{self, Args};
 use super::tasks::{self, Kin, Task};
@@ -98,10 +99,13 @@ pub struct Ctx<'a> {
     pub bounds: Option<Bounds>,
 }
 
+/// An item of a scheme: key, label, value and unit.
+pub type OutItem = (String, String, Value, Option<String>);
+
 /// One scheme's outcome.
 pub struct Outcome {
     pub x: DVector<f64>,
-    pub items: Vec<(String, String, Value)>,
+    pub items: Vec<OutItem>,
     pub notes: Vec<String>,
     pub tables: Vec<Table>,
 }
@@ -116,8 +120,30 @@ impl Outcome {
         }
     }
     pub fn item(&mut self, key: &str, label: &str, v: Value) {
-        self.items.push((key.into(), label.into(), v));
+        self.items.push((key.into(), label.into(), v, None));
     }
+    /// An item over the joints `joints`, in the command's unit.
+    pub fn joint_item(
+        &mut self,
+        ctx: &Ctx,
+        joints: impl IntoIterator<Item = usize>,
+        key: &str,
+        label: &str,
+        v: Value,
+    ) {
+        let unit = command_unit(ctx, joints);
+        self.items.push((key.into(), label.into(), v, unit));
+    }
+}
+
+/// The unit of the command over `joints` at the level (per joint type).
+pub fn command_unit(ctx: &Ctx, joints: impl IntoIterator<Item = usize>) -> Option<String> {
+    super::joint_units(ctx.model.as_ref(), joints, |k| ctx.level.unit(k))
+}
+
+/// Sets an item's unit, when there is one.
+fn with_unit(item: &mut crate::report::Item, unit: Option<String>) {
+    item.unit = unit;
 }
 
 /// The entry point of the `schemes` form.
@@ -129,6 +155,7 @@ pub fn solve(
 ) -> anyhow::Result<Report> {
     let p = env.problem;
     let level = level(env, obj)?;
+    keys::check(env, level, obj, schemes.get_ref())?;
     let model = match &p.doc.robot {
         Some(r) => Some(robot::build(env, r)?),
         None => None,
@@ -139,6 +166,20 @@ pub fn solve(
     }
     let n = joint_count(env, task, model.as_ref());
     let (q, qd, qdd) = state(env, level, model.as_ref(), n)?;
+    if n == 0 {
+        let key = if task.tasks.len() > 1 {
+            "task[0].jacobian"
+        } else {
+            "task.jacobian"
+        };
+        return Err(key_error(
+            p,
+            key,
+            "the Jacobian has no column: there is no joint to resolve",
+            Some("give one column per joint, e.g. jacobian = [[1, 2, 3]]"),
+        )
+        .into());
+    }
     let absolute = coordinates(env, obj, model.as_ref())?;
     let kin = Kin {
         model: model.as_ref(),
@@ -460,8 +501,12 @@ fn run(ctx: &Ctx, schemes: &toml::Spanned<Vec<SchemeSpec>>) -> anyhow::Result<Re
     if let Some(b) = &ctx.bounds {
         let sym = ctx.level.symbol();
         let mut s = Section::new("bounds", &format!("Bounds on {sym} at this state"));
-        s.push("lower", &format!("{sym}_min"), vecv(&b.lower));
-        s.push("upper", &format!("{sym}_max"), vecv(&b.upper));
+        let unit = command_unit(ctx, 0..ctx.n);
+        with_unit(
+            s.push("lower", &format!("{sym}_min"), vecv(&b.lower)),
+            unit.clone(),
+        );
+        with_unit(s.push("upper", &format!("{sym}_max"), vecv(&b.upper)), unit);
         report.sections.push(s);
     }
     let mut rows = Vec::new();
@@ -562,6 +607,20 @@ fn push_task(ctx: &Ctx, tsec: &mut Section, k: usize, t: &Task) {
     if let Some(e) = &t.error {
         tsec.push(&format!("e{s}"), &format!("e{lab} = r_d − r"), vecv(e));
     }
+    if let Some(e) = &t.edot {
+        tsec.push(
+            &format!("edot{s}"),
+            &format!("ė{lab} = ṙ_d − J{lab} q̇"),
+            vecv(e),
+        );
+    }
+    if let Some(e) = &t.eddot {
+        tsec.push(
+            &format!("eddot{s}"),
+            &format!("ë{lab} = r̈_d − (J{lab} q̈ + J̇{lab} q̇)"),
+            vecv(e),
+        );
+    }
     tsec.push(
         &format!("b{s}"),
         &format!("b{lab} (J{lab} {sym} = b{lab})"),
@@ -590,7 +649,10 @@ fn null_space_section(ctx: &Ctx) -> Option<Section> {
         );
     }
     if let Some(x0) = &ctx.x0 {
-        s.push("x0", &format!("{}₀", ctx.level.symbol()), vecv(x0));
+        with_unit(
+            s.push("x0", &format!("{}₀", ctx.level.symbol()), vecv(x0)),
+            command_unit(ctx, 0..ctx.n),
+        );
     }
     Some(s)
 }
@@ -647,8 +709,8 @@ fn scheme_section(
             }
         ),
     );
-    for (k, l, v) in out.items {
-        sec.push(&k, &l, v);
+    for (k, l, v, u) in out.items {
+        with_unit(sec.push(&k, &l, v), u);
     }
     let x = out.x.map(clean);
     let (errs, feasible) = command_items(ctx, &mut sec, &x, mass);
@@ -724,8 +786,10 @@ fn command_items(
 ) -> (Vec<f64>, Option<bool>) {
     let several = ctx.tasks.len() > 1;
     let sym = ctx.level.symbol();
-    sec.push(ctx.level.command_key(), sym, vecv(x))
-        .unit(ctx.level.unit());
+    with_unit(
+        sec.push(ctx.level.command_key(), sym, vecv(x)),
+        command_unit(ctx, 0..ctx.n),
+    );
     sec.push("norm", &format!("‖{sym}‖"), Value::Scalar(x.norm()));
     let mut errs = Vec::new();
     let mut stacked_err = Vec::new();
@@ -857,7 +921,8 @@ fn scheme(
         "pseudoinverse" => Ok(resolve::pseudoinverse(a)),
         "weighted" | "inertia_weighted" | "absolute_weighted" => resolve::weighted(a, mass, weight),
         "damped" => resolve::damped(a),
-        "null_space" | "task_scaling" => resolve::null_space(a),
+        "null_space" => resolve::null_space(a),
+        "task_scaling" => resolve::task_scaling(a),
         "task_priority" | "task_priority_simplified" => Ok(resolve::task_priority(a)),
         "extended_jacobian" => resolve::extended_jacobian(a),
         "reduced_gradient" => resolve::reduced_gradient(a),

@@ -46,7 +46,7 @@ pub struct Kin<'a> {
 
 impl Kin<'_> {
     /// Relative (model) joint jets from the user's coordinates.
-    fn model_q(&self, q: &[Jet]) -> Vec<Jet> {
+    pub fn model_q(&self, q: &[Jet]) -> Vec<Jet> {
         if !self.absolute {
             return q.to_vec();
         }
@@ -197,10 +197,102 @@ pub struct Task {
     pub desired: DVector<f64>,
     /// The task error e = r_d − r, when given or computable.
     pub error: Option<DVector<f64>>,
+    /// ė = ṙ_d − J q̇ (acceleration and jerk levels, with `velocity` or `kd`).
+    pub edot: Option<DVector<f64>>,
+    /// ë = r̈_d − (J q̈ + J̇q̇) (jerk level, with `acceleration` or `ka`).
+    pub eddot: Option<DVector<f64>>,
     /// J x = b: the desired derivative plus feedback, minus the drift.
     pub b: DVector<f64>,
     /// The function, for gradients that need it.
     pub f: TaskFn,
+}
+
+/// The keys of one task: `task.x`, or `task[k].x` when there are several.
+struct Keys<'a> {
+    env: &'a Env<'a>,
+    spec: &'a TaskSpec,
+    k: usize,
+    several: bool,
+}
+
+impl Keys<'_> {
+    fn key(&self, s: &str) -> String {
+        if self.several {
+            format!("task[{}].{s}", self.k)
+        } else {
+            format!("task.{s}")
+        }
+    }
+
+    fn kind(&self) -> &str {
+        self.spec.kind.get_ref().as_str()
+    }
+
+    /// Refuses a key that the task kind does not use.
+    fn forbid(&self, present: bool, name: &str, why: &str) -> Result<(), InputError> {
+        if present {
+            return Err(crate::solvers::key_error(
+                self.env.problem,
+                &self.key(name),
+                format!("`{name}` is not used by a `{}` task", self.kind()),
+                Some(why),
+            ));
+        }
+        Ok(())
+    }
+
+    fn model<'m>(&self, kin: &Kin<'m>) -> Result<&'m RobotModel, InputError> {
+        kin.model.ok_or_else(|| {
+            self.env.problem.error(
+                &self.key("kind"),
+                self.spec.kind.span(),
+                format!("a `{}` task needs a [robot] section", self.kind()),
+                Some("add [robot], or give the Jacobian with kind = \"jacobian\"".into()),
+            )
+        })
+    }
+
+    fn planar_only(&self, m: &RobotModel) -> Result<(), InputError> {
+        if m.chain != ChainKind::Planar {
+            return Err(self.env.problem.error(
+                &self.key("kind"),
+                self.spec.kind.span(),
+                format!("a `{}` task is defined for planar chains", self.kind()),
+                Some("use kind = \"position\" for a DH robot".into()),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The body (0-based) of `link`, default the last.
+    fn body(&self, m: &RobotModel) -> Result<usize, InputError> {
+        let Some(l) = &self.spec.link else {
+            return Ok(m.dof() - 1);
+        };
+        let v = *l.get_ref();
+        if v < 1 || v as usize > m.dof() {
+            return Err(self.env.problem.error(
+                &self.key("link"),
+                l.span(),
+                format!("link {v} does not exist"),
+                Some(format!("give a link from 1 to {}", m.dof())),
+            ));
+        }
+        Ok(v as usize - 1)
+    }
+
+    /// A scalar-or-list value of the task's `m` coordinates.
+    fn numbers(&self, v: &NumOrVec, name: &str, m: usize) -> Result<DVector<f64>, InputError> {
+        Ok(DVector::from_vec(numbers(self.env, v, &self.key(name), m)?))
+    }
+}
+
+/// The drift terms at the level.
+struct Drift {
+    drift: DVector<f64>,
+    jdot_qdot: Option<DVector<f64>>,
+    jdot: Option<DMatrix<f64>>,
+    jddot_qdot: Option<DVector<f64>>,
 }
 
 /// Builds task `k` (0-based) of the file at the state (q, q̇, q̈).
@@ -215,81 +307,89 @@ pub fn build(
     q: &[f64],
     qd: &[f64],
     qdd: &[f64],
-) -> Result<Task, InputError> {
-    let p = env.problem;
-    let key = |s: &str| {
-        if several {
-            format!("task[{k}].{s}")
-        } else {
-            format!("task.{s}")
-        }
+) -> anyhow::Result<Task> {
+    let ks = Keys {
+        env,
+        spec,
+        k,
+        several,
     };
-    let kind = spec.kind.get_ref().as_str();
-    let kinds = "position, pose, angle, distance, linear, jacobian";
-    let model = kin.model;
-    let need_model = |what: &str| -> Result<&RobotModel, InputError> {
-        model.ok_or_else(|| {
-            p.error(
-                &key("kind"),
-                spec.kind.span(),
-                format!("a `{what}` task needs a [robot] section"),
-                Some("add [robot], or give the Jacobian with kind = \"jacobian\"".into()),
-            )
+    foreign_keys(&ks)?;
+    let (f, label, rows) = function(&ks, kin)?;
+    let m = rows.len();
+    let j = kin.jacobian(&f, q);
+    let value = match f {
+        TaskFn::Given(..) => None,
+        _ => Some(kin.value(&f, q)),
+    };
+    defined(kin, &f, q)?;
+    let d = drift(kin, &f, level, m, q, qd, qdd);
+    level_keys(&ks, level)?;
+    let desired = desired(&ks, level, m)?;
+    let error = task_error(&ks, m, value.as_ref())?;
+    let (kp, kd, ka) = gains(&ks, level, m)?;
+    let qd_v = DVector::from_column_slice(qd);
+    let edot = (level != Level::Velocity && (spec.velocity.is_some() || kd.is_some()))
+        .then(|| lower_desired(&ks, &spec.velocity, "velocity", m).map(|v| v - &j * &qd_v))
+        .transpose()?;
+    let eddot = (level == Level::Jerk && (spec.acceleration.is_some() || ka.is_some()))
+        .then(|| {
+            let rdd = &j * DVector::from_column_slice(qdd)
+                + d.jdot_qdot.clone().unwrap_or_else(|| DVector::zeros(m));
+            lower_desired(&ks, &spec.acceleration, "acceleration", m).map(|a| a - rdd)
         })
-    };
-    let planar_only = |m: &RobotModel, what: &str| -> Result<(), InputError> {
-        if m.chain != ChainKind::Planar {
-            return Err(p.error(
-                &key("kind"),
-                spec.kind.span(),
-                format!("a `{what}` task is defined for planar chains"),
-                Some("use kind = \"position\" for a DH robot".into()),
-            ));
-        }
-        Ok(())
-    };
-    let body_of = |m: &RobotModel| -> Result<usize, InputError> {
-        match &spec.link {
-            None => Ok(m.dof() - 1),
-            Some(l) => {
-                let v = *l.get_ref();
-                if v < 1 || v as usize > m.dof() {
-                    return Err(p.error(
-                        &key("link"),
-                        l.span(),
-                        format!("link {v} does not exist"),
-                        Some(format!("give a link from 1 to {}", m.dof())),
-                    ));
-                }
-                Ok(v as usize - 1)
-            }
-        }
-    };
-    let offset_of = |m: &RobotModel, body: usize, o: &Option<NumOrVec>, k2: &str| {
-        offset_point(env, m, body, o, &key(k2))
-    };
-    let forbid = |present: bool, name: &str, why: &str| -> Result<(), InputError> {
-        if present {
+        .transpose()?;
+    let mut b = &desired - &d.drift;
+    if let Some(kp) = &kp {
+        let Some(e) = &error else {
             return Err(crate::solvers::key_error(
-                p,
-                &key(name),
-                format!("`{name}` is not used by a `{kind}` task"),
-                Some(why),
-            ));
-        }
-        Ok(())
-    };
-    forbid(
+                env.problem,
+                &ks.key("kp"),
+                "`kp` needs the task error",
+                Some("add `value` (the desired r_d) or `error` (e = r_d − r)"),
+            )
+            .into());
+        };
+        b += kp * e;
+    }
+    if let (Some(kd), Some(e)) = (&kd, &edot) {
+        b += kd * e;
+    }
+    if let (Some(ka), Some(e)) = (&ka, &eddot) {
+        b += ka * e;
+    }
+    Ok(Task {
+        label,
+        rows,
+        value,
+        j,
+        jdot_qdot: d.jdot_qdot,
+        jdot: d.jdot,
+        jddot_qdot: d.jddot_qdot,
+        drift: d.drift,
+        desired,
+        error,
+        edot,
+        eddot,
+        b,
+        f,
+    })
+}
+
+/// The keys that belong to other task kinds.
+fn foreign_keys(ks: &Keys) -> Result<(), InputError> {
+    let (spec, kind) = (ks.spec, ks.kind());
+    ks.forbid(
         spec.center.is_some() && kind != "distance",
         "center",
         "`center` belongs to kind = \"distance\"",
     )?;
-    forbid(
+    ks.forbid(
         spec.coefficients.is_some() && kind != "linear",
         "coefficients",
         "`coefficients` belongs to kind = \"linear\"",
     )?;
-    forbid(
+    ks.forbid(
         (spec.jacobian.is_some() || spec.drift.is_some()) && kind != "jacobian",
         if spec.jacobian.is_some() {
             "jacobian"
@@ -298,212 +398,298 @@ pub fn build(
         },
         "`jacobian` and `drift` belong to kind = \"jacobian\"",
     )?;
-    forbid(
+    ks.forbid(
         spec.components.is_some() && kind != "position",
         "components",
         "`components` selects coordinates of a position task",
-    )?;
-    let (f, label, rows): (TaskFn, String, Vec<String>) = match kind {
-        "position" => {
-            let m = need_model(kind)?;
-            let body = body_of(m)?;
-            let offset = offset_of(m, body, &spec.offset, "offset")?;
-            let names: &[&str] = match m.chain {
-                ChainKind::Planar => &["x", "y"],
-                ChainKind::Spatial => &["x", "y", "z"],
-            };
-            let comps = match &spec.components {
-                None => (0..names.len()).collect(),
-                Some(c) => {
-                    let mut out = Vec::new();
-                    for (i, n) in c.get_ref().iter().enumerate() {
-                        let Some(ix) = names.iter().position(|x| x == n.get_ref()) else {
-                            return Err(p.error(
-                                &format!("{}[{i}]", key("components")),
-                                n.span(),
-                                format!("unknown coordinate `{}`", n.get_ref()),
-                                Some(format!("use some of: {}", names.join(", "))),
-                            ));
-                        };
-                        out.push(ix);
-                    }
-                    out
-                }
-            };
-            let rows = comps.iter().map(|c| names[*c].to_string()).collect();
-            let what = if spec.link.is_none() && spec.offset.is_none() {
-                "end-effector position".to_string()
-            } else {
-                format!("position of a point of link {}", body + 1)
-            };
-            (
-                TaskFn::Point {
-                    body,
-                    offset,
-                    comps,
-                },
-                what,
-                rows,
-            )
-        }
+    )
+}
+
+/// The task function, its label and its coordinate names.
+fn function(ks: &Keys, kin: &Kin) -> Result<(TaskFn, String, Vec<String>), InputError> {
+    let spec = ks.spec;
+    match ks.kind() {
+        "position" => position(ks, ks.model(kin)?),
         "pose" => {
-            let m = need_model(kind)?;
-            planar_only(m, kind)?;
-            forbid(
-                spec.link.is_some(),
-                "link",
-                "a pose task is the end effector's",
-            )?;
-            forbid(
-                spec.offset.is_some(),
-                "offset",
-                "a pose task is the end effector's",
-            )?;
-            (
-                TaskFn::Pose,
-                "end-effector pose".into(),
-                vec!["x".into(), "y".into(), "φ".into()],
-            )
+            let m = ks.model(kin)?;
+            ks.planar_only(m)?;
+            let why = "a pose task is the end effector's";
+            ks.forbid(spec.link.is_some(), "link", why)?;
+            ks.forbid(spec.offset.is_some(), "offset", why)?;
+            let rows = vec!["x".into(), "y".into(), "φ".into()];
+            Ok((TaskFn::Pose, "end-effector pose".into(), rows))
         }
         "angle" => {
-            let m = need_model(kind)?;
-            planar_only(m, kind)?;
-            forbid(
+            let m = ks.model(kin)?;
+            ks.planar_only(m)?;
+            ks.forbid(
                 spec.offset.is_some(),
                 "offset",
                 "an angle task has no point",
             )?;
-            let body = body_of(m)?;
-            (
+            let body = ks.body(m)?;
+            Ok((
                 TaskFn::Angle { body },
                 format!("absolute angle of link {}", body + 1),
                 vec![format!("φ{}", body + 1)],
-            )
-        }
-        "distance" => {
-            let m = need_model(kind)?;
-            let body = body_of(m)?;
-            let offset = offset_of(m, body, &spec.offset, "offset")?;
-            let mut center = [0.0; 3];
-            if let Some(c) = &spec.center {
-                let dim = if m.chain == ChainKind::Planar { 2 } else { 3 };
-                let v = env.vec(c, &key("center"), Some(dim))?;
-                center[..dim].copy_from_slice(&v);
-            }
-            (
-                TaskFn::Distance {
-                    body,
-                    offset,
-                    center,
-                },
-                format!("distance ρ of link {}'s point from the centre", body + 1),
-                vec!["ρ".into()],
-            )
-        }
-        "linear" => {
-            forbid(
-                spec.link.is_some(),
-                "link",
-                "a linear task combines joint variables",
-            )?;
-            forbid(
-                spec.offset.is_some(),
-                "offset",
-                "a linear task combines joint variables",
-            )?;
-            let Some(c) = &spec.coefficients else {
-                return Err(crate::solvers::key_error(
-                    p,
-                    &key("coefficients"),
-                    "a linear task needs its coefficients",
-                    Some("add e.g. coefficients = [1, 1, 0] (r = q1 + q2)"),
-                ));
-            };
-            let c = rows_of(env, c, &key("coefficients"), kin.n)?;
-            let rows = (1..=c.nrows()).map(|i| format!("r{i}")).collect();
-            (
-                TaskFn::Linear(c),
-                "linear combination of joint variables".into(),
-                rows,
-            )
-        }
-        "jacobian" => {
-            forbid(spec.link.is_some(), "link", "a given Jacobian has no link")?;
-            forbid(
-                spec.offset.is_some(),
-                "offset",
-                "a given Jacobian has no point",
-            )?;
-            forbid(
-                spec.value.is_some(),
-                "value",
-                "a given Jacobian has no task function",
-            )?;
-            let Some(jm) = &spec.jacobian else {
-                return Err(crate::solvers::key_error(
-                    p,
-                    &key("jacobian"),
-                    "a `jacobian` task needs the matrix",
-                    Some("add jacobian = [[...], [...]] (m rows of n entries)"),
-                ));
-            };
-            let j = rows_of(env, jm, &key("jacobian"), kin.n)?;
-            let drift = match &spec.drift {
-                Some(d) => DVector::from_vec(numbers(env, d, &key("drift"), j.nrows())?),
-                None => DVector::zeros(j.nrows()),
-            };
-            let rows = (1..=j.nrows()).map(|i| format!("r{i}")).collect();
-            (TaskFn::Given(j, drift), "given Jacobian".into(), rows)
-        }
-        other => {
-            return Err(p.error(
-                &key("kind"),
-                spec.kind.span(),
-                format!("unknown task kind `{other}`"),
-                Some(format!("use one of: {kinds}")),
             ))
         }
+        "distance" => distance(ks, ks.model(kin)?),
+        "linear" => linear(ks, kin.n),
+        "jacobian" => given(ks, kin.n),
+        other => Err(ks.env.problem.error(
+            &ks.key("kind"),
+            spec.kind.span(),
+            format!("unknown task kind `{other}`"),
+            Some("use one of: position, pose, angle, distance, linear, jacobian".into()),
+        )),
+    }
+}
+
+/// A point of a link (default the tip), all or some of its coordinates.
+fn position(ks: &Keys, m: &RobotModel) -> Result<(TaskFn, String, Vec<String>), InputError> {
+    let (spec, p) = (ks.spec, ks.env.problem);
+    let body = ks.body(m)?;
+    let offset = offset_point(ks.env, m, body, &spec.offset, &ks.key("offset"))?;
+    let names: &[&str] = match m.chain {
+        ChainKind::Planar => &["x", "y"],
+        ChainKind::Spatial => &["x", "y", "z"],
     };
-    let m = rows.len();
-    let j = kin.jacobian(&f, q);
-    let value = match f {
-        TaskFn::Given(..) => None,
-        _ => Some(kin.value(&f, q)),
+    let comps = match &spec.components {
+        None => (0..names.len()).collect(),
+        Some(c) => {
+            if c.get_ref().is_empty() {
+                return Err(p.error(
+                    &ks.key("components"),
+                    c.span(),
+                    "no coordinate selected: the task would have no row",
+                    Some(format!(
+                        "list some of: {}, or remove the key",
+                        names.join(", ")
+                    )),
+                ));
+            }
+            let mut out = Vec::new();
+            for (i, n) in c.get_ref().iter().enumerate() {
+                let Some(ix) = names.iter().position(|x| x == n.get_ref()) else {
+                    return Err(p.error(
+                        &format!("{}[{i}]", ks.key("components")),
+                        n.span(),
+                        format!("unknown coordinate `{}`", n.get_ref()),
+                        Some(format!("use some of: {}", names.join(", "))),
+                    ));
+                };
+                out.push(ix);
+            }
+            out
+        }
     };
+    let rows = comps
+        .iter()
+        .map(|c: &usize| names[*c].to_string())
+        .collect();
+    let what = if spec.link.is_none() && spec.offset.is_none() {
+        "end-effector position".to_string()
+    } else {
+        format!("position of a point of link {}", body + 1)
+    };
+    let f = TaskFn::Point {
+        body,
+        offset,
+        comps,
+    };
+    Ok((f, what, rows))
+}
+
+/// ρ = ‖p − c‖ of a point of a link.
+fn distance(ks: &Keys, m: &RobotModel) -> Result<(TaskFn, String, Vec<String>), InputError> {
+    let body = ks.body(m)?;
+    let offset = offset_point(ks.env, m, body, &ks.spec.offset, &ks.key("offset"))?;
+    let mut center = [0.0; 3];
+    if let Some(c) = &ks.spec.center {
+        let dim = if m.chain == ChainKind::Planar { 2 } else { 3 };
+        let v = ks.env.vec(c, &ks.key("center"), Some(dim))?;
+        center[..dim].copy_from_slice(&v);
+    }
+    Ok((
+        TaskFn::Distance {
+            body,
+            offset,
+            center,
+        },
+        format!("distance ρ of link {}'s point from the centre", body + 1),
+        vec!["ρ".into()],
+    ))
+}
+
+/// r = C q.
+fn linear(ks: &Keys, n: usize) -> Result<(TaskFn, String, Vec<String>), InputError> {
+    let why = "a linear task combines joint variables";
+    ks.forbid(ks.spec.link.is_some(), "link", why)?;
+    ks.forbid(ks.spec.offset.is_some(), "offset", why)?;
+    let Some(c) = &ks.spec.coefficients else {
+        return Err(crate::solvers::key_error(
+            ks.env.problem,
+            &ks.key("coefficients"),
+            "a linear task needs its coefficients",
+            Some("add e.g. coefficients = [1, 1, 0] (r = q1 + q2)"),
+        ));
+    };
+    let c = rows_of(ks.env, c, &ks.key("coefficients"), n)?;
+    let rows = (1..=c.nrows()).map(|i| format!("r{i}")).collect();
+    let label = "linear combination of joint variables".into();
+    Ok((TaskFn::Linear(c), label, rows))
+}
+
+/// J given (and its drift).
+fn given(ks: &Keys, n: usize) -> Result<(TaskFn, String, Vec<String>), InputError> {
+    let spec = ks.spec;
+    ks.forbid(spec.link.is_some(), "link", "a given Jacobian has no link")?;
+    ks.forbid(
+        spec.offset.is_some(),
+        "offset",
+        "a given Jacobian has no point",
+    )?;
+    ks.forbid(
+        spec.value.is_some(),
+        "value",
+        "a given Jacobian has no task function",
+    )?;
+    let Some(jm) = &spec.jacobian else {
+        return Err(crate::solvers::key_error(
+            ks.env.problem,
+            &ks.key("jacobian"),
+            "a `jacobian` task needs the matrix",
+            Some("add jacobian = [[...], [...]] (m rows of n entries)"),
+        ));
+    };
+    let j = rows_of(ks.env, jm, &ks.key("jacobian"), n)?;
+    let drift = match &spec.drift {
+        Some(d) => ks.numbers(d, "drift", j.nrows())?,
+        None => DVector::zeros(j.nrows()),
+    };
+    let rows = (1..=j.nrows()).map(|i| format!("r{i}")).collect();
+    Ok((TaskFn::Given(j, drift), "given Jacobian".into(), rows))
+}
+
+/// Whether ρ = ‖p − c‖ is at its centre up to rounding (relative to the sizes involved),
+/// where it is not differentiable.
+pub fn at_centre(rho: f64, scale: f64) -> bool {
+    rho <= 1e-9 * scale || rho == 0.0
+}
+
+/// The size of the chain up to a point of `body` [m]: Σ ‖link offsets‖ + |q| of the
+/// prismatic joints + ‖offset‖, the scale rounding in the point's position is relative to.
+pub fn chain_size(model: &RobotModel, q: &[f64], body: usize, offset: &[f64; 3]) -> f64 {
+    let links: f64 = model
+        .joints
+        .iter()
+        .zip(q)
+        .take(body + 1)
+        .map(|(j, qi)| {
+            let slide = if j.kind == JointKind::Prismatic {
+                qi.abs()
+            } else {
+                0.0
+            };
+            j.pre.p.norm() + j.post.p.norm() + slide
+        })
+        .sum();
+    links + offset.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// A task must be differentiable at q: a distance task is not at its centre (ρ = 0).
+fn defined(kin: &Kin, f: &TaskFn, q: &[f64]) -> anyhow::Result<()> {
+    let TaskFn::Distance {
+        body,
+        offset,
+        center,
+    } = f
+    else {
+        return Ok(());
+    };
+    let Some(model) = kin.model else {
+        return Ok(());
+    };
+    let z = vec![0.0; q.len()];
+    let qm = kin.model_q(&jet::trajectory(q, &z, &z));
+    let p: Vec<f64> = jet::point(model, &qm, *body, offset)
+        .iter()
+        .map(|x| x.value())
+        .collect();
+    let d = (0..3)
+        .map(|i| (p[i] - center[i]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let size = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let scale = size(&p) + size(center) + chain_size(model, &qm_values(&qm), *body, offset);
+    if !at_centre(d, scale) {
+        return Ok(());
+    }
+    Err(crate::error::unsolvable(
+        format!(
+            "the point of the distance task is at its centre (ρ = 0 up to rounding: ‖p − c‖ = \
+             {d:.3e} m at q = {q:?}): ρ is not differentiable there, J = ∂ρ/∂q is undefined"
+        ),
+        Some("choose a configuration away from the centre, or use a position task".into()),
+    ))
+}
+
+fn qm_values(q: &[Jet]) -> Vec<f64> {
+    q.iter().map(|x| x.value()).collect()
+}
+
+/// J̇q̇ at the acceleration level; 2J̇q̈ + J̈q̇ (with J̇ and J̈q̇) at the jerk level; the
+/// given drift of a `jacobian` task.
+fn drift(
+    kin: &Kin,
+    f: &TaskFn,
+    level: Level,
+    m: usize,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+) -> Drift {
     let zero = vec![0.0; q.len()];
-    let given_drift = match &f {
+    let given = match f {
         TaskFn::Given(_, d) => Some(d.clone()),
         _ => None,
     };
-    let (mut jdot_qdot, mut jdot, mut jddot_qdot) = (None, None, None);
-    let drift = match level {
-        Level::Velocity => DVector::zeros(m),
-        Level::Acceleration => {
-            let h = given_drift
-                .clone()
-                .unwrap_or_else(|| kin.derivative(&f, q, qd, &zero, 2));
-            jdot_qdot = Some(h.clone());
-            h
-        }
-        Level::Jerk => match &given_drift {
-            Some(d) => d.clone(),
-            None => {
-                let total = kin.derivative(&f, q, qd, qdd, 3);
-                let mut jd = DMatrix::zeros(m, q.len());
-                for i in 0..q.len() {
-                    let mut e = zero.clone();
-                    e[i] = 1.0;
-                    jd.set_column(i, &kin.jdot_times(&f, q, qd, &e));
-                }
-                let qdd_v = DVector::from_column_slice(qdd);
-                jddot_qdot = Some(&total - 2.0 * (&jd * &qdd_v));
-                jdot_qdot = Some(kin.derivative(&f, q, qd, &zero, 2));
-                jdot = Some(jd);
-                total
-            }
-        },
+    let mut out = Drift {
+        drift: DVector::zeros(m),
+        jdot_qdot: None,
+        jdot: None,
+        jddot_qdot: None,
     };
-    // The level's desired derivative and the feedback terms.
+    match (level, given) {
+        (Level::Velocity, _) => {}
+        (Level::Acceleration, g) => {
+            let h = g.unwrap_or_else(|| kin.derivative(f, q, qd, &zero, 2));
+            out.jdot_qdot = Some(h.clone());
+            out.drift = h;
+        }
+        (Level::Jerk, Some(d)) => out.drift = d,
+        (Level::Jerk, None) => {
+            let total = kin.derivative(f, q, qd, qdd, 3);
+            let mut jd = DMatrix::zeros(m, q.len());
+            for i in 0..q.len() {
+                let mut e = zero.clone();
+                e[i] = 1.0;
+                jd.set_column(i, &kin.jdot_times(f, q, qd, &e));
+            }
+            let qdd_v = DVector::from_column_slice(qdd);
+            out.jddot_qdot = Some(&total - 2.0 * (&jd * &qdd_v));
+            out.jdot_qdot = Some(kin.derivative(f, q, qd, &zero, 2));
+            out.jdot = Some(jd);
+            out.drift = total;
+        }
+    }
+    out
+}
+
+/// `velocity`, `acceleration`, `jerk`: none above the level.
+fn level_keys(ks: &Keys, level: Level) -> Result<(), InputError> {
+    let spec = ks.spec;
     let level_key = level.task_key();
     let others = [
         ("velocity", &spec.velocity),
@@ -517,8 +703,8 @@ pub fn build(
             Level::Jerk => true,
         };
         if let (false, Some(v)) = (allowed, v) {
-            return Err(p.error(
-                &key(name),
+            return Err(ks.env.problem.error(
+                &ks.key(name),
                 v.span(),
                 format!("`{name}` is not used at the {} level", level.name()),
                 Some(format!(
@@ -527,15 +713,21 @@ pub fn build(
             ));
         }
     }
+    Ok(())
+}
+
+/// The desired derivative at the level.
+fn desired(ks: &Keys, level: Level, m: usize) -> Result<DVector<f64>, InputError> {
+    let level_key = level.task_key();
     let level_value = match level {
-        Level::Velocity => &spec.velocity,
-        Level::Acceleration => &spec.acceleration,
-        Level::Jerk => &spec.jerk,
+        Level::Velocity => &ks.spec.velocity,
+        Level::Acceleration => &ks.spec.acceleration,
+        Level::Jerk => &ks.spec.jerk,
     };
     let Some(dv) = level_value else {
         return Err(crate::solvers::key_error(
-            p,
-            &key(level_key),
+            ks.env.problem,
+            &ks.key(level_key),
             format!(
                 "at the {} level the task needs its desired {level_key}",
                 level.name()
@@ -546,25 +738,53 @@ pub fn build(
             )),
         ));
     };
-    let desired = DVector::from_vec(numbers(env, dv, &key(level_key), m)?);
-    let error = match (&spec.error, &spec.value, &value) {
-        (Some(e), Some(_), _) => {
-            return Err(p.error(
-                &key("error"),
-                e.span(),
-                "give either `value` (r_d) or `error` (e = r_d − r), not both",
-                None,
-            ))
-        }
-        (Some(e), None, _) => Some(DVector::from_vec(numbers(env, e, &key("error"), m)?)),
-        (None, Some(v), Some(r)) => Some(DVector::from_vec(numbers(env, v, &key("value"), m)?) - r),
-        _ => None,
-    };
-    let gain = |g: &Option<MatOrDiag>, name: &str| -> Result<Option<DMatrix<f64>>, InputError> {
+    ks.numbers(dv, level_key, m)
+}
+
+/// A lower-level desired value (ṙ_d or r̈_d), zero when not given.
+fn lower_desired(
+    ks: &Keys,
+    v: &Option<NumOrVec>,
+    name: &str,
+    m: usize,
+) -> Result<DVector<f64>, InputError> {
+    match v {
+        Some(v) => ks.numbers(v, name, m),
+        None => Ok(DVector::zeros(m)),
+    }
+}
+
+/// e = r_d − r from `value`, or `error` itself.
+fn task_error(
+    ks: &Keys,
+    m: usize,
+    value: Option<&DVector<f64>>,
+) -> Result<Option<DVector<f64>>, InputError> {
+    let spec = ks.spec;
+    match (&spec.error, &spec.value, value) {
+        (Some(e), Some(_), _) => Err(ks.env.problem.error(
+            &ks.key("error"),
+            e.span(),
+            "give either `value` (r_d) or `error` (e = r_d − r), not both",
+            None,
+        )),
+        (Some(e), None, _) => Ok(Some(ks.numbers(e, "error", m)?)),
+        (None, Some(v), Some(r)) => Ok(Some(ks.numbers(v, "value", m)? - r)),
+        _ => Ok(None),
+    }
+}
+
+/// The square matrices of one gain (scalar, diagonal or full).
+type Gain = Option<DMatrix<f64>>;
+
+/// K_P, K_D, K_A, each only where its level uses it.
+fn gains(ks: &Keys, level: Level, m: usize) -> Result<(Gain, Gain, Gain), InputError> {
+    let spec = ks.spec;
+    let gain = |g: &Option<MatOrDiag>, name: &str| -> Result<Gain, InputError> {
         match g {
             None => Ok(None),
             Some(g) => {
-                let s = env.square(g, &key(name), m)?;
+                let s = ks.env.square(g, &ks.key(name), m)?;
                 Ok(Some(DMatrix::from_fn(m, m, |i, c| s[i][c])))
             }
         }
@@ -574,63 +794,21 @@ pub fn build(
     let ka = gain(&spec.ka, "ka")?;
     if let (Some(_), Level::Velocity) = (&spec.kd, level) {
         return Err(crate::solvers::key_error(
-            p,
-            &key("kd"),
+            ks.env.problem,
+            &ks.key("kd"),
             "`kd` (velocity-error gain) is not used at the velocity level",
             Some("use `kp` for the gain on the task error"),
         ));
     }
     if spec.ka.is_some() && level != Level::Jerk {
         return Err(crate::solvers::key_error(
-            p,
-            &key("ka"),
+            ks.env.problem,
+            &ks.key("ka"),
             "`ka` (acceleration-error gain) is used at the jerk level only",
             None,
         ));
     }
-    let mut b = &desired - &drift;
-    if let Some(kp) = &kp {
-        let Some(e) = &error else {
-            return Err(crate::solvers::key_error(
-                p,
-                &key("kp"),
-                "`kp` needs the task error",
-                Some("add `value` (the desired r_d) or `error` (e = r_d − r)"),
-            ));
-        };
-        b += kp * e;
-    }
-    let qd_v = DVector::from_column_slice(qd);
-    if let Some(kd) = &kd {
-        let vd = match &spec.velocity {
-            Some(v) => DVector::from_vec(numbers(env, v, &key("velocity"), m)?),
-            None => DVector::zeros(m),
-        };
-        b += kd * (vd - &j * &qd_v);
-    }
-    if let Some(ka) = &ka {
-        let ad = match &spec.acceleration {
-            Some(v) => DVector::from_vec(numbers(env, v, &key("acceleration"), m)?),
-            None => DVector::zeros(m),
-        };
-        let qdd_v = DVector::from_column_slice(qdd);
-        let rdd = &j * qdd_v + jdot_qdot.clone().unwrap_or_else(|| DVector::zeros(m));
-        b += ka * (ad - rdd);
-    }
-    Ok(Task {
-        label,
-        rows,
-        value,
-        j,
-        jdot_qdot,
-        jdot,
-        jddot_qdot,
-        drift,
-        desired,
-        error,
-        b,
-        f,
-    })
+    Ok((kp, kd, ka))
 }
 
 /// A point of a link in its body frame: planar `along` or `[along, across]`, spatial
