@@ -7,10 +7,20 @@
 //! match within an absolute tolerance (`tolerance`, default 1e-4, since official
 //! solutions print four decimals); expressions match when they agree at random values of
 //! their symbols (relative 1e-9); text matches ignoring case and surrounding space.
+//!
+//! A regressor `Y` (key `Y…` beside the coefficients `a…` of the same section, as the
+//! `dynamic_model` parametrization reports `τ = Y a`) is only defined with its basis, so
+//! it is checked together with the expected `a…`: Y_exp a_exp = Y a as functions of
+//! every symbol, and span(a_exp) = span(a). A correct Y in the official basis passes
+//! whatever basis the solver chose.
+//!
+//! Nothing vacuous passes: an `[expect]` with nothing to compare, an empty table, a
+//! path that names no result, or a key of an expectation table that is not one, is bad
+//! input.
 
 use crate::error::InputError;
 use crate::problem::expr;
-use crate::report::{format, Factor, Report, Value};
+use crate::report::{format, Expression, Factor, Report, Value};
 use std::collections::{BTreeMap, BTreeSet};
 
 /// Default absolute tolerance for numbers.
@@ -60,6 +70,19 @@ pub fn expectations(table: &toml::Table, file: &str) -> Result<Vec<Expectation>,
     }
     let mut out = Vec::new();
     flatten(table, "", tolerance, &mut out, &err)?;
+    if out.is_empty() {
+        return Err(InputError {
+            hint: Some(
+                "write at least one `section.key = value` (the paths `--format json` lists)".into(),
+            ),
+            ..err(
+                "expect",
+                "there is nothing to check: no expectation (an empty block, or only \
+                 `tolerance`)"
+                    .into(),
+            )
+        });
+    }
     Ok(out)
 }
 
@@ -119,69 +142,13 @@ fn flatten(
         };
         match v {
             toml::Value::Table(inner) if inner.contains_key("value") => {
-                let mut e = Expectation {
-                    path: path.clone(),
-                    value: inner["value"].clone(),
-                    factor: None,
-                    tolerance,
-                    note: None,
-                    span: None,
-                };
-                let mut span = false;
-                let mut known = Vec::new();
-                for (ik, iv) in inner {
-                    match (ik.as_str(), iv) {
-                        ("value", _) => {}
-                        ("compare", toml::Value::String(c)) if c == "span" => span = true,
-                        ("compare", _) => {
-                            return Err(err(
-                                &format!("expect.{path}.compare"),
-                                "`compare` takes \"span\" (a basis with the same span)".into(),
-                            ))
-                        }
-                        ("known", toml::Value::Array(a)) => {
-                            for x in a {
-                                match x {
-                                    toml::Value::String(s) => known.push(s.clone()),
-                                    _ => {
-                                        return Err(err(
-                                            &format!("expect.{path}.known"),
-                                            "`known` lists symbol names as strings".into(),
-                                        ))
-                                    }
-                                }
-                            }
-                        }
-                        ("factor", toml::Value::String(s)) => {
-                            e.factor = Some(
-                                Factor::parse(s)
-                                    .map_err(|m| err(&format!("expect.{path}.factor"), m))?,
-                            )
-                        }
-                        ("tolerance", x) => {
-                            e.tolerance = as_tolerance(x)
-                                .map_err(|m| err(&format!("expect.{path}.tolerance"), m))?
-                        }
-                        ("note", toml::Value::String(s)) => e.note = Some(s.clone()),
-                        (other, _) => {
-                            return Err(err(
-                                &format!("expect.{path}.{other}"),
-                                format!(
-                                    "unknown key `{other}` in an expectation (known: value, factor, tolerance, note, compare, known)"
-                                ),
-                            ))
-                        }
-                    }
-                }
-                if span {
-                    e.span = Some(known);
-                } else if !known.is_empty() {
-                    return Err(err(
-                        &format!("expect.{path}.known"),
-                        "`known` goes with compare = \"span\"".into(),
-                    ));
-                }
-                out.push(e);
+                out.push(expectation_table(inner, &path, tolerance, err)?)
+            }
+            toml::Value::Table(inner) if inner.is_empty() => {
+                return Err(err(
+                    &format!("expect.{path}"),
+                    "an empty table: nothing to compare".into(),
+                ))
             }
             toml::Value::Table(inner) => flatten(inner, &path, tolerance, out, err)?,
             _ => out.push(Expectation {
@@ -197,9 +164,215 @@ fn flatten(
     Ok(())
 }
 
-/// Compares every expectation with the report.
+/// One expectation written as a table: `{ value, factor, tolerance, note, compare,
+/// known }`.
+fn expectation_table(
+    inner: &toml::Table,
+    path: &str,
+    tolerance: f64,
+    err: &ErrFn,
+) -> Result<Expectation, InputError> {
+    let key = |k: &str| format!("expect.{path}.{k}");
+    let mut e = Expectation {
+        path: path.to_string(),
+        value: inner["value"].clone(),
+        factor: None,
+        tolerance,
+        note: None,
+        span: None,
+    };
+    let (mut span, mut known) = (false, None);
+    for (ik, iv) in inner {
+        match (ik.as_str(), iv) {
+            ("value", _) => {}
+            ("compare", toml::Value::String(c)) if c == "span" => span = true,
+            ("compare", _) => {
+                let m = "`compare` takes \"span\" (a basis with the same span)";
+                return Err(err(&key("compare"), m.into()));
+            }
+            ("known", v) => known = Some(symbol_names(v).map_err(|m| err(&key("known"), m))?),
+            ("factor", toml::Value::String(s)) => {
+                e.factor = Some(Factor::parse(s).map_err(|m| err(&key("factor"), m))?)
+            }
+            ("tolerance", x) => {
+                e.tolerance = as_tolerance(x).map_err(|m| err(&key("tolerance"), m))?
+            }
+            ("note", toml::Value::String(s)) => e.note = Some(s.clone()),
+            (other, _) => {
+                return Err(err(
+                    &key(other),
+                    format!(
+                        "unknown key `{other}` in an expectation (known: {})",
+                        EXPECTATION_KEYS.join(", ")
+                    ),
+                ))
+            }
+        }
+    }
+    match (span, known) {
+        (true, known) => e.span = Some(known.unwrap_or_default()),
+        (false, Some(k)) if !k.is_empty() => {
+            return Err(err(
+                &key("known"),
+                "`known` goes with compare = \"span\"".into(),
+            ))
+        }
+        (false, _) => {}
+    }
+    Ok(e)
+}
+
+/// `known = [...]`: symbol names as strings.
+fn symbol_names(v: &toml::Value) -> Result<Vec<String>, String> {
+    let bad = || "`known` lists symbol names as strings".to_string();
+    v.as_array()
+        .ok_or_else(bad)?
+        .iter()
+        .map(|x| x.as_str().map(str::to_string).ok_or_else(bad))
+        .collect()
+}
+
+/// The keys an expectation table may hold.
+const EXPECTATION_KEYS: &[&str] = &["value", "factor", "tolerance", "note", "compare", "known"];
+
+/// Refuses expectations that cannot be compared with this report (bad input): a path
+/// that names no result (the hint lists the nearest paths), a key of an expectation
+/// table that is not one (`valu`), `compare = "span"` on a result that is not a list of
+/// expressions, and a regressor `Y…` without the expected basis `a…` it goes with.
+pub fn validate(report: &Report, exps: &[Expectation], file: &str) -> Result<(), InputError> {
+    let err = |path: &str, message: String, hint: String| InputError {
+        file: file.into(),
+        key: format!("expect.{path}"),
+        position: None,
+        message,
+        hint: Some(hint),
+    };
+    for e in exps {
+        let Some(item) = report.item(&e.path) else {
+            return Err(unknown_path(report, &e.path, &err));
+        };
+        if e.span.is_some() && !matches!(item.value, Value::ExprVector(_)) {
+            return Err(err(
+                &e.path,
+                format!(
+                    "compare = \"span\" compares lists of expressions; `{}` is a {}",
+                    e.path,
+                    item.value.kind().replace('_', " ")
+                ),
+                "remove `compare` (and `known`)".into(),
+            ));
+        }
+        if let Some(a) = basis_path(report, &e.path) {
+            if !exps.iter().any(|x| x.path == a) {
+                return Err(err(
+                    &e.path,
+                    format!(
+                        "a regressor is only defined with its coefficients: `{a}` is not expected"
+                    ),
+                    format!(
+                        "add `{a}` (your basis, with compare = \"span\" if it may differ from \
+                         the solver's): `{}` is checked as {} {a} with it",
+                        e.path, e.path
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The error for an expectation path that names no result.
+fn unknown_path(
+    report: &Report,
+    path: &str,
+    err: &dyn Fn(&str, String, String) -> InputError,
+) -> InputError {
+    if let Some((item, key)) = path.rsplit_once('.') {
+        if report.item(item).is_some() && EXPECTATION_KEYS.contains(&key) {
+            return err(
+                path,
+                format!("the expectation of `{item}` has no `value`"),
+                format!("write `{item} = {{ value = ..., {key} = ... }}` (is `value` misspelt?)"),
+            );
+        }
+        if report.item(item).is_some() {
+            let near = nearest(key, EXPECTATION_KEYS.iter().map(|k| k.to_string()), 1);
+            return err(
+                path,
+                format!("`{key}` is not a key of an expectation (of `{item}`)"),
+                format!(
+                    "an expectation table takes {}; did you mean `{}`?",
+                    EXPECTATION_KEYS.join(", "),
+                    near.join("")
+                ),
+            );
+        }
+    }
+    let near = nearest(path, report.items().map(|(p, _)| p), 3);
+    err(
+        path,
+        format!("no result `{path}` in this report"),
+        if near.is_empty() {
+            "this report has no results to check".into()
+        } else {
+            format!(
+                "the nearest results are {} (`--format json` lists every path)",
+                near.iter()
+                    .map(|p| format!("`{p}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        },
+    )
+}
+
+/// The `k` candidates nearest to `word` by edit distance (ties in candidate order).
+fn nearest(word: &str, candidates: impl Iterator<Item = String>, k: usize) -> Vec<String> {
+    let mut scored: Vec<(usize, String)> =
+        candidates.map(|c| (edit_distance(word, &c), c)).collect();
+    scored.sort_by_key(|(d, _)| *d);
+    scored.into_iter().take(k).map(|(_, c)| c).collect()
+}
+
+/// Levenshtein distance over characters.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut diag = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let next = (diag + usize::from(ca != *cb))
+                .min(row[j] + 1)
+                .min(row[j + 1] + 1);
+            diag = row[j + 1];
+            row[j + 1] = next;
+        }
+    }
+    row[b.len()]
+}
+
+/// For a regressor item `section.Y<suffix>` (an expression matrix beside an expression
+/// vector `section.a<suffix>`), the path of its coefficients.
+fn basis_path(report: &Report, path: &str) -> Option<String> {
+    let (sec, key) = path.split_once('.')?;
+    let suffix = key.strip_prefix('Y')?;
+    let a = format!("{sec}.a{suffix}");
+    match (&report.item(path)?.value, &report.item(&a)?.value) {
+        (Value::ExprMatrix(_), Value::ExprVector(_)) => Some(a),
+        _ => None,
+    }
+}
+
+/// Compares every expectation with the report (after [`validate`]).
 pub fn check(report: &Report, exps: &[Expectation], digits: usize) -> Vec<CheckRow> {
-    exps.iter().map(|e| check_one(report, e, digits)).collect()
+    exps.iter()
+        .map(|e| {
+            let basis = basis_path(report, &e.path)
+                .and_then(|a| exps.iter().find(|x| x.path == a).map(|x| (a, x)));
+            check_one(report, e, basis, digits)
+        })
+        .collect()
 }
 
 fn short(v: &toml::Value) -> String {
@@ -209,7 +382,12 @@ fn short(v: &toml::Value) -> String {
     }
 }
 
-fn check_one(report: &Report, e: &Expectation, digits: usize) -> CheckRow {
+fn check_one(
+    report: &Report,
+    e: &Expectation,
+    basis: Option<(String, &Expectation)>,
+    digits: usize,
+) -> CheckRow {
     let mut row = CheckRow {
         path: e.path.clone(),
         expected: short(&e.value),
@@ -237,46 +415,11 @@ fn check_one(report: &Report, e: &Expectation, digits: usize) -> CheckRow {
         format::value_inline(&item.value, digits.max(6))
     );
     let mut notes = Vec::new();
-    let factor_ok = match &e.factor {
-        Some(f) if *f != item.factor => {
-            notes.push(format!(
-                "factor differs: expected {}, computed {}",
-                f.text(),
-                item.factor.text()
-            ));
-            false
-        }
-        None if item.value.is_numeric() && !item.factor.is_one() => {
-            notes.push("factor not checked".into());
-            true
-        }
-        _ => true,
-    };
+    let factor_ok = factor_matches(e, item, &mut notes);
     let value_ok = match &item.value {
-        v if v.is_numeric() || matches!(v, Value::Int(_)) => match numbers(&e.value) {
-            Some((shape, xs)) => {
-                let cs = v.numbers();
-                if shape != shape_of(v) {
-                    notes.push(format!(
-                        "shape differs: expected {}, computed {}",
-                        shape_text(&shape),
-                        shape_text(&shape_of(v))
-                    ));
-                    false
-                } else {
-                    let d = max_difference(&xs, &cs);
-                    if d.is_nan() || d.is_infinite() {
-                        notes.push("a value is not a finite number".into());
-                    }
-                    row.difference = Some(d);
-                    d <= e.tolerance
-                }
-            }
-            None => {
-                notes.push("expected a number or an array of numbers".into());
-                false
-            }
-        },
+        v if v.is_numeric() || matches!(v, Value::Int(_)) => {
+            numbers_match(e, v, &mut row.difference, &mut notes)
+        }
         Value::Bool(b) => match &e.value {
             toml::Value::Boolean(x) => x == b,
             _ => {
@@ -291,47 +434,7 @@ fn check_one(report: &Report, e: &Expectation, digits: usize) -> CheckRow {
                 false
             }
         },
-        Value::Expr(x) => expr_equal(&e.value, &x.infix, &mut notes),
-        Value::ExprVector(v) if e.span.is_some() => {
-            let known = e.span.as_deref().unwrap_or_default();
-            let computed: Vec<&str> = v.iter().map(|x| x.infix.as_str()).collect();
-            span_equal(&e.value, &computed, known, &mut notes)
-        }
-        Value::ExprVector(v) => match &e.value {
-            toml::Value::Array(a) if a.len() == v.len() => a
-                .iter()
-                .zip(v)
-                .all(|(ev, x)| expr_equal(ev, &x.infix, &mut notes)),
-            _ => {
-                notes.push(format!("expected an array of {} expressions", v.len()));
-                false
-            }
-        },
-        Value::ExprMatrix(m) => {
-            let flat: Vec<&str> = m.iter().flatten().map(|x| x.infix.as_str()).collect();
-            match &e.value {
-                toml::Value::Array(rows)
-                    if rows.len() == m.len()
-                        && rows
-                            .iter()
-                            .zip(m)
-                            .all(|(r, mr)| r.as_array().is_some_and(|r| r.len() == mr.len())) =>
-                {
-                    let exp: Vec<&toml::Value> = rows
-                        .iter()
-                        .flat_map(|r| r.as_array().expect("checked above"))
-                        .collect();
-                    exp.iter()
-                        .zip(flat)
-                        .all(|(ev, x)| expr_equal(ev, x, &mut notes))
-                }
-                _ => {
-                    notes.push("expected a matrix of expressions of the same shape".into());
-                    false
-                }
-            }
-        }
-        _ => false,
+        v => expressions_match(report, e, v, basis, &mut notes),
     };
     row.pass = factor_ok && value_ok;
     if let Some(n) = &e.note {
@@ -341,6 +444,122 @@ fn check_one(report: &Report, e: &Expectation, digits: usize) -> CheckRow {
         row.note = Some(notes.join("; "));
     }
     row
+}
+
+/// The factor: equal when one is expected; a numeric result's factor not expected is
+/// noted (and passes).
+fn factor_matches(e: &Expectation, item: &crate::report::Item, notes: &mut Vec<String>) -> bool {
+    match &e.factor {
+        Some(f) if *f != item.factor => {
+            notes.push(format!(
+                "factor differs: expected {}, computed {}",
+                f.text(),
+                item.factor.text()
+            ));
+            false
+        }
+        None if item.value.is_numeric() && !item.factor.is_one() => {
+            notes.push("factor not checked".into());
+            true
+        }
+        _ => true,
+    }
+}
+
+/// Numbers: the same shape, and max |expected − computed| ≤ the tolerance (a finite
+/// difference is recorded in `difference`).
+fn numbers_match(
+    e: &Expectation,
+    v: &Value,
+    difference: &mut Option<f64>,
+    notes: &mut Vec<String>,
+) -> bool {
+    let Some((shape, xs)) = numbers(&e.value) else {
+        notes.push("expected a number or an array of numbers".into());
+        return false;
+    };
+    if shape != shape_of(v) {
+        notes.push(format!(
+            "shape differs: expected {}, computed {}",
+            shape_text(&shape),
+            shape_text(&shape_of(v))
+        ));
+        return false;
+    }
+    let d = max_difference(&xs, &v.numbers());
+    if d.is_finite() {
+        *difference = Some(d);
+    } else {
+        notes.push("a value is not a finite number".into());
+    }
+    d <= e.tolerance
+}
+
+/// Expressions, lists and matrices of them: equal at random points, a list compared
+/// as a basis with `compare = "span"`, a regressor with its basis.
+fn expressions_match(
+    report: &Report,
+    e: &Expectation,
+    v: &Value,
+    basis: Option<(String, &Expectation)>,
+    notes: &mut Vec<String>,
+) -> bool {
+    match v {
+        Value::Expr(x) => expr_equal(&e.value, &x.infix, notes),
+        Value::ExprVector(v) if e.span.is_some() => {
+            let known = e.span.as_deref().unwrap_or_default();
+            let computed: Vec<&str> = v.iter().map(|x| x.infix.as_str()).collect();
+            span_equal(&e.value, &computed, known, notes)
+        }
+        Value::ExprVector(v) => match &e.value {
+            toml::Value::Array(a) if a.len() == v.len() => a
+                .iter()
+                .zip(v)
+                .all(|(ev, x)| expr_equal(ev, &x.infix, notes)),
+            _ => {
+                notes.push(format!("expected an array of {} expressions", v.len()));
+                false
+            }
+        },
+        Value::ExprMatrix(m) => match basis {
+            Some((a_path, a)) => match report.item(&a_path).map(|i| &i.value) {
+                Some(Value::ExprVector(computed_a)) => {
+                    regressor_equal(&e.value, a, m, computed_a, notes)
+                }
+                _ => false,
+            },
+            None => expr_matrix_equal(&e.value, m, notes),
+        },
+        _ => false,
+    }
+}
+
+/// A matrix of expressions, entry by entry.
+fn expr_matrix_equal(
+    expected: &toml::Value,
+    m: &[Vec<Expression>],
+    notes: &mut Vec<String>,
+) -> bool {
+    let flat: Vec<&str> = m.iter().flatten().map(|x| x.infix.as_str()).collect();
+    match expected {
+        toml::Value::Array(rows)
+            if rows.len() == m.len()
+                && rows
+                    .iter()
+                    .zip(m)
+                    .all(|(r, mr)| r.as_array().is_some_and(|r| r.len() == mr.len())) =>
+        {
+            let exp: Vec<&toml::Value> = rows
+                .iter()
+                .flat_map(|r| r.as_array().expect("checked above"))
+                .collect();
+            exp.iter().zip(flat).all(|(ev, x)| expr_equal(ev, x, notes))
+        }
+        _ => {
+            notes.push("expected a matrix of expressions of the same shape".into());
+            false
+        }
+    }
 }
 
 fn shape_of(v: &Value) -> Vec<usize> {
@@ -385,6 +604,96 @@ fn numbers(v: &toml::Value) -> Option<(Vec<usize>, Vec<f64>)> {
     }
 }
 
+/// Pseudo-random sample values (xorshift64), reproducible from the seed.
+struct Sampler(u64);
+
+impl Sampler {
+    /// A value in [lo, lo + 1).
+    fn next(&mut self, lo: f64, steps: u64) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        lo + (self.0 % steps) as f64 / steps as f64
+    }
+}
+
+/// The expression texts of an expected list (strings or integers), or a note.
+fn expression_texts(v: &toml::Value) -> Result<Vec<String>, String> {
+    let Some(a) = v.as_array() else {
+        return Err("expected an array of expressions".into());
+    };
+    a.iter()
+        .map(|x| match x {
+            toml::Value::String(s) => Ok(s.clone()),
+            toml::Value::Integer(i) => Ok(i.to_string()),
+            _ => Err("expected an array of expression strings".into()),
+        })
+        .collect()
+}
+
+/// Parses expression texts, or says which one cannot be read.
+fn parse_all<'a>(texts: impl Iterator<Item = &'a str>) -> Result<Vec<expr::Ast>, String> {
+    texts
+        .map(|t| expr::parse(t).map_err(|err| format!("cannot read `{t}`: {err}")))
+        .collect()
+}
+
+/// Numerical rank (relative 1e-9) of a matrix of samples, or why it has none: a
+/// non-finite sample, or singular values that do not converge. Columns are scaled to a
+/// largest entry of 1 first (the rank is unchanged and the SVD cannot overflow).
+fn rank(m: &nalgebra::DMatrix<f64>) -> Result<usize, String> {
+    if m.ncols() == 0 || m.nrows() == 0 {
+        return Ok(0);
+    }
+    if m.iter().any(|x| !x.is_finite()) {
+        return Err("a coefficient is not a finite number at a sample point".into());
+    }
+    let mut m = m.clone();
+    for mut c in m.column_iter_mut() {
+        let s = c.amax();
+        if s > 0.0 {
+            c /= s;
+        }
+    }
+    let sv = nalgebra::SVD::try_new_unordered(m, false, false, 5.0 * f64::EPSILON, 10_000)
+        .map(|svd| svd.singular_values)
+        .filter(|sv| sv.iter().all(|x| x.is_finite()))
+        .ok_or("the rank of the sampled coefficients cannot be computed (no convergence)")?;
+    let max = sv.max();
+    Ok(sv.iter().filter(|s| **s > 1e-9 * max.max(1e-300)).count())
+}
+
+/// The expressions' values at `rows` random points (the `known` symbols held at one
+/// random value), one column per expression.
+fn samples(
+    asts: &[expr::Ast],
+    known: &[String],
+    rows: usize,
+    rng: &mut Sampler,
+) -> Result<nalgebra::DMatrix<f64>, String> {
+    let names: BTreeSet<String> = asts.iter().flat_map(|a| a.symbols()).collect();
+    let fixed: BTreeMap<&str, f64> = known
+        .iter()
+        .map(|k| (k.as_str(), rng.next(0.5, 100_000)))
+        .collect();
+    let mut a = nalgebra::DMatrix::<f64>::zeros(rows, asts.len());
+    for r in 0..rows {
+        let values: BTreeMap<&str, f64> = names
+            .iter()
+            .map(|n| {
+                let v = fixed.get(n.as_str()).copied();
+                (n.as_str(), v.unwrap_or_else(|| rng.next(0.5, 100_000)))
+            })
+            .collect();
+        for (c, ast) in asts.iter().enumerate() {
+            a[(r, c)] = ast
+                .eval(&|s| values.get(s).copied())
+                .map_err(|err| format!("cannot evaluate: {err}"))?;
+        }
+    }
+    Ok(a)
+}
+
 /// Two lists of expressions span the same space: at random values of the other
 /// symbols (rows) with the `known` symbols held at a random value, rank(A) = rank(B) =
 /// rank([A B]) (numerical rank, relative 1e-9), for two values of the known symbols.
@@ -394,98 +703,168 @@ fn span_equal(
     known: &[String],
     notes: &mut Vec<String>,
 ) -> bool {
-    let Some(exp) = expected.as_array() else {
-        notes.push("expected an array of expressions".into());
-        return false;
-    };
-    let mut texts: Vec<String> = Vec::new();
-    for x in exp {
-        match x {
-            toml::Value::String(s) => texts.push(s.clone()),
-            toml::Value::Integer(i) => texts.push(i.to_string()),
-            _ => {
-                notes.push("expected an array of expression strings".into());
-                return false;
-            }
+    match span_dimension(expected, computed, known) {
+        Ok((dim, pa, pb)) => {
+            let over = if known.is_empty() {
+                String::new()
+            } else {
+                format!(" over Q({})", known.join(", "))
+            };
+            notes.push(format!(
+                "compared as bases: same span{over} (dimension {dim}; {pa} expected, {pb} \
+                 computed coefficients)"
+            ));
+            true
+        }
+        Err(note) => {
+            notes.push(note);
+            false
         }
     }
-    let mut asts = Vec::new();
-    for t in texts
-        .iter()
-        .map(String::as_str)
-        .chain(computed.iter().copied())
-    {
-        match expr::parse(t) {
-            Ok(a) => asts.push(a),
-            Err(err) => {
-                notes.push(format!("cannot read `{t}`: {err}"));
-                return false;
-            }
-        }
-    }
-    let names: BTreeSet<String> = asts.iter().flat_map(|a| a.symbols()).collect();
+}
+
+/// The common dimension of the two spans and the two list lengths, or why they differ.
+fn span_dimension(
+    expected: &toml::Value,
+    computed: &[&str],
+    known: &[String],
+) -> Result<(usize, usize, usize), String> {
+    let texts = expression_texts(expected)?;
+    let asts = parse_all(
+        texts
+            .iter()
+            .map(String::as_str)
+            .chain(computed.iter().copied()),
+    )?;
     let (pa, pb) = (texts.len(), computed.len());
     let rows = 3 * (pa + pb) + 8;
-    let mut seed = 0x2545_f491_4f6c_dd1du64;
-    let mut next = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        0.5 + (seed % 100_000) as f64 / 100_000.0
-    };
-    let rank = |m: &nalgebra::DMatrix<f64>| {
-        if m.ncols() == 0 {
-            return 0;
-        }
-        let sv = m.clone().svd(false, false).singular_values;
-        let max = sv.max();
-        sv.iter().filter(|s| **s > 1e-9 * max.max(1e-300)).count()
-    };
-    let mut dims = (0, 0);
+    let mut rng = Sampler(0x2545_f491_4f6c_dd1d);
+    let mut dim = 0;
     for _ in 0..2 {
-        let fixed: BTreeMap<&str, f64> = known.iter().map(|k| (k.as_str(), next())).collect();
-        let mut a = nalgebra::DMatrix::<f64>::zeros(rows, pa + pb);
-        for r in 0..rows {
-            let values: BTreeMap<&str, f64> = names
-                .iter()
-                .map(|n| {
-                    (
-                        n.as_str(),
-                        fixed.get(n.as_str()).copied().unwrap_or_else(&mut next),
-                    )
-                })
-                .collect();
-            for (c, ast) in asts.iter().enumerate() {
-                match ast.eval(&|s| values.get(s).copied()) {
-                    Ok(x) => a[(r, c)] = x,
-                    Err(err) => {
-                        notes.push(format!("cannot evaluate: {err}"));
-                        return false;
-                    }
-                }
-            }
-        }
-        let ra = rank(&a.columns(0, pa).into_owned());
-        let rb = rank(&a.columns(pa, pb).into_owned());
-        let rab = rank(&a);
-        dims = (ra, rb);
+        let a = samples(&asts, known, rows, &mut rng)?;
+        let ra = rank(&a.columns(0, pa).into_owned())?;
+        let rb = rank(&a.columns(pa, pb).into_owned())?;
+        let rab = rank(&a)?;
         if !(ra == rab && rb == rab) {
-            notes.push(format!(
+            return Err(format!(
                 "spans differ: expected dimension {ra}, computed {rb}, together {rab}"
             ));
-            return false;
+        }
+        dim = ra;
+    }
+    Ok((dim, pa, pb))
+}
+
+/// A regressor checked with its basis: the expected Y (rows × the expected basis'
+/// length) times the expected a equals the computed Y a entry by entry, at five random
+/// points of every symbol (relative 1e-9 of Σ|Y_ij a_j|), and the two bases have the
+/// same span (over the expected a's `known` symbols).
+fn regressor_equal(
+    expected: &toml::Value,
+    basis: &Expectation,
+    y: &[Vec<Expression>],
+    a: &[Expression],
+    notes: &mut Vec<String>,
+) -> bool {
+    let computed_a: Vec<&str> = a.iter().map(|x| x.infix.as_str()).collect();
+    let known = basis.span.clone().unwrap_or_default();
+    let result = span_dimension(&basis.value, &computed_a, &known).and_then(|_| {
+        let exp_a = expression_texts(&basis.value)?;
+        let exp_y = expected_matrix(expected, y.len(), exp_a.len())?;
+        let left = products(&exp_y, &exp_a)?;
+        let right = products(
+            &y.iter()
+                .map(|r| r.iter().map(|x| x.infix.clone()).collect())
+                .collect::<Vec<_>>(),
+            &computed_a.iter().map(|x| x.to_string()).collect::<Vec<_>>(),
+        )?;
+        same_functions(&left, &right, &basis.path)
+    });
+    match result {
+        Ok(()) => {
+            notes.push(format!(
+                "checked with the expected basis `{}`: Y a equal as functions, same span",
+                basis.path
+            ));
+            true
+        }
+        Err(note) => {
+            notes.push(note);
+            false
         }
     }
-    let over = if known.is_empty() {
-        String::new()
-    } else {
-        format!(" over Q({})", known.join(", "))
-    };
-    notes.push(format!(
-        "compared as bases: same span{over} (dimension {}; {} expected, {} computed coefficients)",
-        dims.0, pa, pb
-    ));
-    true
+}
+
+/// An expected matrix of expression texts with `rows` rows of `cols` entries.
+fn expected_matrix(v: &toml::Value, rows: usize, cols: usize) -> Result<Vec<Vec<String>>, String> {
+    let shape =
+        || format!("expected a {rows}×{cols} matrix of expressions (one column per coefficient)");
+    let m: Vec<Vec<String>> = v
+        .as_array()
+        .ok_or_else(shape)?
+        .iter()
+        .map(|r| expression_texts(r).map_err(|_| shape()))
+        .collect::<Result<_, _>>()?;
+    if m.len() != rows || m.iter().any(|r| r.len() != cols) {
+        return Err(shape());
+    }
+    Ok(m)
+}
+
+/// The entries Σ_j Y_ij a_j of a product, each as the list of its terms (parsed).
+fn products(y: &[Vec<String>], a: &[String]) -> Result<Vec<Vec<(expr::Ast, expr::Ast)>>, String> {
+    let a = parse_all(a.iter().map(String::as_str))?;
+    y.iter()
+        .map(|row| {
+            let row = parse_all(row.iter().map(String::as_str))?;
+            Ok(row.into_iter().zip(a.iter().cloned()).collect())
+        })
+        .collect()
+}
+
+/// Two lists of sums of products agree entry by entry at five random points.
+fn same_functions(
+    left: &[Vec<(expr::Ast, expr::Ast)>],
+    right: &[Vec<(expr::Ast, expr::Ast)>],
+    basis: &str,
+) -> Result<(), String> {
+    let names: BTreeSet<String> = left
+        .iter()
+        .chain(right)
+        .flatten()
+        .flat_map(|(y, a)| y.symbols().into_iter().chain(a.symbols()))
+        .collect();
+    let mut rng = Sampler(0x9e37_79b9_7f4a_7c15);
+    for _ in 0..5 {
+        let values: BTreeMap<&str, f64> = names
+            .iter()
+            .map(|n| (n.as_str(), rng.next(0.6, 10_000)))
+            .collect();
+        let look = |s: &str| values.get(s).copied();
+        let sum = |terms: &[(expr::Ast, expr::Ast)]| -> Result<(f64, f64), String> {
+            terms.iter().try_fold((0.0, 0.0), |(s, m), (y, a)| {
+                let t = y.eval(&look).map_err(|e| format!("cannot evaluate: {e}"))?
+                    * a.eval(&look).map_err(|e| format!("cannot evaluate: {e}"))?;
+                Ok((s + t, m + t.abs()))
+            })
+        };
+        for (i, (l, r)) in left.iter().zip(right).enumerate() {
+            let ((x, sx), (y, sy)) = (sum(l)?, sum(r)?);
+            if !(x.is_finite() && y.is_finite()) {
+                return Err(format!(
+                    "row {} of Y {basis} is not a finite number at a sample point",
+                    i + 1
+                ));
+            }
+            if (x - y).abs() > EXPRESSION_TOLERANCE * (1.0 + sx.max(sy)) {
+                return Err(format!(
+                    "Y {basis} differs from the computed Y a in row {} ({x} vs {y} at a sample point)",
+                    i + 1
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Expression equality at random points: both sides evaluated with the same random
@@ -514,16 +893,11 @@ fn expr_equal(expected: &toml::Value, computed_infix: &str, notes: &mut Vec<Stri
         }
     };
     let names: BTreeSet<String> = a.symbols().union(&b.symbols()).cloned().collect();
-    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+    let mut rng = Sampler(0x9e37_79b9_7f4a_7c15);
     for _ in 0..5 {
         let values: BTreeMap<&str, f64> = names
             .iter()
-            .map(|n| {
-                seed ^= seed << 13;
-                seed ^= seed >> 7;
-                seed ^= seed << 17;
-                (n.as_str(), 0.6 + (seed % 10_000) as f64 / 10_000.0)
-            })
+            .map(|n| (n.as_str(), rng.next(0.6, 10_000)))
             .collect();
         let look = |s: &str| values.get(s).copied();
         match (a.eval(&look), b.eval(&look)) {
@@ -638,6 +1012,49 @@ mod tests {
             assert!(e.key.ends_with("tolerance"), "{e}");
             assert!(e.message.contains("≥ 0"), "{e}");
         }
+    }
+
+    #[test]
+    fn the_rank_never_panics_or_hangs() {
+        use nalgebra::DMatrix;
+        let m = |v: &[f64]| DMatrix::from_row_slice(v.len() / 2, 2, v);
+        assert_eq!(rank(&m(&[1.0, 2.0, 2.0, 4.0, 3.0, 6.0])), Ok(1));
+        assert_eq!(rank(&m(&[1e300, 1.0, 2e300, 3.0])), Ok(2));
+        assert_eq!(rank(&m(&[0.0, 0.0, 0.0, 0.0])), Ok(0));
+        assert_eq!(rank(&DMatrix::<f64>::zeros(3, 0)), Ok(0));
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let e = rank(&m(&[1.0, bad, 2.0, 3.0])).unwrap_err();
+            assert!(e.contains("not a finite number"), "{e}");
+        }
+    }
+
+    #[test]
+    fn nothing_vacuous_is_accepted() {
+        for text in ["", "tolerance = 1e-3\n", "[kin]\nJ = {}\n", "[kin]\n"] {
+            let t: toml::Table = toml::from_str(text).unwrap();
+            let e = expectations(&t, "x").unwrap_err();
+            assert!(e.message.contains("nothing to"), "{text:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn paths_and_keys_are_validated_against_the_report() {
+        let refuse = |text: &str| {
+            let t: toml::Table = toml::from_str(text).unwrap();
+            validate(&report(), &expectations(&t, "x").unwrap(), "x").unwrap_err()
+        };
+        let e = refuse("kin.JJ = 1\n");
+        assert_eq!(e.key, "expect.kin.JJ");
+        assert!(e.hint.unwrap().contains("`kin.J`"));
+        let e = refuse("kin.J = { valu = 1 }\n");
+        assert!(e.message.contains("`valu` is not a key"), "{e}");
+        assert!(e.hint.unwrap().contains("did you mean `value`?"));
+        let e = refuse("kin.J = { factor = \"l\", note = \"n\" }\n");
+        assert!(e.message.contains("has no `value`"), "{e}");
+        let e = refuse("kin.J = { compare = \"span\", value = [1] }\n");
+        assert!(e.message.contains("lists of expressions"), "{e}");
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+        assert_eq!(edit_distance("", "ab"), 2);
     }
 
     #[test]

@@ -7,8 +7,9 @@ use std::path::PathBuf;
 #[derive(Debug, Parser)]
 #[command(name = "solve", version, about, long_about = None)]
 pub struct Cli {
-    /// Problem files (TOML). Each is solved and reported on its own; a bad file is
-    /// reported without stopping the others.
+    /// Problem files (TOML). Each is solved, reported and written on its own, one after
+    /// the other; a bad file (or any failure while solving it) is reported with its name
+    /// without stopping the others.
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
 
@@ -30,12 +31,19 @@ pub struct Cli {
     #[arg(long, requires = "check", value_name = "ANSWERS.toml")]
     pub answers: Option<PathBuf>,
 
+    /// With --check: a file without an [expect] block is solved and reported as not
+    /// checked (exit 0) instead of being an error (exit 2).
+    #[arg(long, requires = "check")]
+    pub allow_no_expect: bool,
+
     /// Also write SVG plots of the time profiles into DIR (created if needed), one file
-    /// per plot, named `<problem>_<plot>.svg`.
+    /// per plot, named `<problem>_<plot>.svg`; a file of that name is replaced.
     #[arg(long, value_name = "DIR")]
     pub plot: Option<PathBuf>,
 
-    /// Also write the time series as CSV to FILE (one problem file only).
+    /// Also write the time series as CSV to FILE (one problem file only): the series on
+    /// the first time axis go to FILE, those on each other axis to
+    /// `<FILE stem>_<plot>.<ext>` beside it; files of those names are replaced.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
 }

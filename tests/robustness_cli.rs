@@ -76,7 +76,7 @@ fn a_negative_tolerance_is_bad_input() {
 }
 
 #[test]
-fn answers_on_unknown_paths_fail_and_list_the_results() {
+fn answers_on_unknown_paths_are_bad_input_with_the_nearest_results() {
     let answers = scratch(
         "answers_unknown.toml",
         "[kinematics]\nJJ = 1\n[nosuchsection]\nx = 2\n",
@@ -86,10 +86,11 @@ fn answers_on_unknown_paths_fail_and_list_the_results() {
         .arg(&answers)
         .arg("problems/feb2023_ex1.toml")
         .assert()
-        .code(1)
-        .stdout(predicate::str::contains("no result `kinematics.JJ`"))
-        .stdout(predicate::str::contains("no result `nosuchsection.x`"))
-        .stdout(predicate::str::contains("kinematics.J"));
+        .code(2)
+        .stderr(predicate::str::contains("answers_unknown.toml"))
+        .stderr(predicate::str::contains("expect.kinematics.JJ"))
+        .stderr(predicate::str::contains("no result `kinematics.JJ`"))
+        .stderr(predicate::str::contains("`kinematics.J`"));
 }
 
 #[test]

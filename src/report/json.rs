@@ -109,3 +109,62 @@ fn cell(c: &Cell) -> J {
         Cell::Text(t) => json!(t),
     }
 }
+
+/// A `solve-batch/1` document `{runs: [...], schema}` written one run at a time, so
+/// that a batch never holds more than one report: the text is byte-identical to
+/// pretty-printing the whole document at once (keys sorted, two-space indent).
+#[derive(Debug, Default)]
+pub struct Batch {
+    runs: usize,
+}
+
+impl Batch {
+    /// The text before the first run.
+    pub fn open(&self) -> &'static str {
+        "{\n  \"runs\": [\n"
+    }
+
+    /// One run's document, indented into the `runs` array.
+    pub fn run(&mut self, doc: &J) -> String {
+        let text = serde_json::to_string_pretty(doc).unwrap_or_else(|e| {
+            serde_json::to_string_pretty(&json!({ "error": format!("internal: {e}") }))
+                .unwrap_or_default()
+        });
+        let mut out = String::from(if self.runs == 0 { "" } else { ",\n" });
+        self.runs += 1;
+        let indented: Vec<String> = text.lines().map(|l| format!("    {l}")).collect();
+        out.push_str(&indented.join("\n"));
+        out
+    }
+
+    /// The text after the last run (a batch has at least one).
+    pub fn close(&self) -> &'static str {
+        "\n  ],\n  \"schema\": \"solve-batch/1\"\n}\n"
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_streamed_batch_equals_the_whole_document() {
+        let runs = vec![
+            json!({"schema": "solve-report/1", "file": "a", "sections": [], "x": [1.5, [2]]}),
+            json!({"file": "b", "error": "line 1\nline 2", "status": 2}),
+        ];
+        let whole = serde_json::to_string_pretty(&json!({
+            "schema": "solve-batch/1",
+            "runs": runs,
+        }))
+        .unwrap()
+            + "\n";
+        let mut b = Batch::default();
+        let mut text = b.open().to_string();
+        for r in &runs {
+            text.push_str(&b.run(r));
+        }
+        text.push_str(b.close());
+        assert_eq!(text, whole);
+    }
+}

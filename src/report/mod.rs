@@ -4,6 +4,8 @@
 //! expected values. Nothing here computes robotics.
 
 pub mod factor;
+pub mod files;
+pub mod finite;
 pub mod format;
 pub mod json;
 pub mod latex;

@@ -171,31 +171,45 @@ fn bounds(v: &[f64]) -> (f64, f64) {
     }
 }
 
-/// The series that share the first series' abscissa, as CSV: `x, <id>.<label>, ...`
-/// with full-precision numbers.
-pub fn csv(series: &[Series]) -> String {
-    let Some(first) = series.first() else {
-        return String::new();
-    };
-    let same: Vec<&Series> = series.iter().filter(|s| s.x == first.x).collect();
-    let mut header = vec![first.x_label.clone()];
-    for s in &same {
-        for l in &s.lines {
-            header.push(format!("{}.{}", s.id, l.label));
+/// The series grouped by abscissa, in order of first appearance: series whose `x` are
+/// equal share a group (and so a CSV table).
+pub fn by_abscissa(series: &[Series]) -> Vec<Vec<&Series>> {
+    let mut groups: Vec<Vec<&Series>> = Vec::new();
+    for s in series {
+        match groups.iter_mut().find(|g| g[0].x == s.x) {
+            Some(g) => g.push(s),
+            None => groups.push(vec![s]),
         }
     }
-    let quote = |h: &String| {
-        if h.contains(',') || h.contains('"') {
-            format!("\"{}\"", h.replace('"', "\"\""))
-        } else {
-            h.clone()
-        }
+    groups
+}
+
+/// A CSV field, quoted when it holds a comma, a quote or a line break (RFC 4180).
+fn csv_field(h: &str) -> String {
+    if h.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", h.replace('"', "\"\""))
+    } else {
+        h.to_string()
+    }
+}
+
+/// One CSV table of series that share an abscissa: `x, <id>.<label>, ...`, one row per
+/// sample, full-precision numbers.
+pub fn csv(group: &[&Series]) -> String {
+    let Some(first) = group.first() else {
+        return String::new();
     };
-    let mut out = header.iter().map(quote).collect::<Vec<_>>().join(",");
+    let mut header = vec![csv_field(&first.x_label)];
+    for s in group {
+        for l in &s.lines {
+            header.push(csv_field(&format!("{}.{}", s.id, l.label)));
+        }
+    }
+    let mut out = header.join(",");
     out.push('\n');
     for (i, x) in first.x.iter().enumerate() {
         let mut row = vec![format!("{x:?}")];
-        for s in &same {
+        for s in group {
             for l in &s.lines {
                 row.push(l.y.get(i).map_or(String::new(), |v| format!("{v:?}")));
             }
@@ -237,11 +251,32 @@ mod tests {
 
     #[test]
     fn csv_has_a_header_and_a_row_per_sample() {
-        let c = csv(&[series()]);
+        let c = csv(&[&series()]);
         let lines: Vec<&str> = c.lines().collect();
         assert_eq!(lines[0], "t [s],tau.u");
         assert_eq!(lines[2], "0.5,-2.0");
         assert_eq!(lines.len(), 4);
+    }
+
+    #[test]
+    fn series_on_other_abscissas_get_their_own_group() {
+        let a = series();
+        let mut b = series();
+        b.id = "tau_T".into();
+        b.x = vec![0.0, 1.0, 2.0];
+        let mut c = series();
+        c.id = "q".into();
+        let all = [a, b, c];
+        let groups = by_abscissa(&all);
+        let ids: Vec<Vec<&str>> = groups
+            .iter()
+            .map(|g| g.iter().map(|s| s.id.as_str()).collect())
+            .collect();
+        assert_eq!(ids, vec![vec!["tau", "q"], vec!["tau_T"]]);
+        assert_eq!(csv(&groups[0]).lines().next(), Some("t [s],tau.u,q.u"));
+        let mut d = series();
+        d.lines[0].label = "a,\"b\"".into();
+        assert_eq!(csv(&[&d]).lines().next(), Some("t [s],\"tau.a,\"\"b\"\"\""));
     }
 
     #[test]

@@ -1,0 +1,150 @@
+//! The last-resort guard before rendering: every number of a report (items, table
+//! cells, plot series and bounds, factor exponents) must be finite. Solvers are meant
+//! never to produce NaN or ±∞; if one slips through, the run refuses to print that
+//! report rather than show `NaN`, `inf` or a JSON `null` where a number belongs.
+
+use super::{Cell, Report, Value};
+
+/// Where a non-finite number sits in a report, and what it is.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NonFinite {
+    /// A report path: `section.key`, `section.table[row, column]`, `plot id, line`.
+    pub place: String,
+    pub value: f64,
+}
+
+impl std::fmt::Display for NonFinite {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let what = if self.value.is_nan() {
+            "an undefined value (not a number)"
+        } else {
+            "an infinite value"
+        };
+        write!(f, "{what} for {}", self.place)
+    }
+}
+
+/// The first non-finite number (displayed in words, so that the message itself holds
+/// no `NaN` or `inf`) of the report, in report order, or `None`.
+pub fn first_non_finite(r: &Report) -> Option<NonFinite> {
+    items(r).or_else(|| tables(r)).or_else(|| series(r))
+}
+
+fn bad(place: String, xs: impl IntoIterator<Item = f64>) -> Option<NonFinite> {
+    xs.into_iter()
+        .find(|x| !x.is_finite())
+        .map(|value| NonFinite { place, value })
+}
+
+/// Item values (numbers of scalars, vectors, matrices) and factor exponents.
+fn items(r: &Report) -> Option<NonFinite> {
+    r.items().find_map(|(path, item)| {
+        let numbers = match &item.value {
+            Value::Scalar(_) | Value::Vector(_) | Value::Matrix(_) => item.value.numbers(),
+            _ => Vec::new(),
+        };
+        let exponents = item.factor.exponents().unwrap_or_default();
+        bad(format!("`{path}`"), numbers)
+            .or_else(|| bad(format!("the factor of `{path}`"), exponents.into_values()))
+    })
+}
+
+fn tables(r: &Report) -> Option<NonFinite> {
+    r.sections.iter().find_map(|s| {
+        s.tables.iter().find_map(|t| {
+            t.rows.iter().enumerate().find_map(|(i, row)| {
+                row.iter().enumerate().find_map(|(j, c)| match c {
+                    Cell::Num(x) => bad(
+                        format!(
+                            "table `{}.{}`, row {}, column `{}`",
+                            s.id,
+                            t.id,
+                            i + 1,
+                            t.columns.get(j).map_or("?", String::as_str)
+                        ),
+                        [*x],
+                    ),
+                    Cell::Text(_) => None,
+                })
+            })
+        })
+    })
+}
+
+fn series(r: &Report) -> Option<NonFinite> {
+    r.series.iter().find_map(|s| {
+        bad(format!("the abscissa of plot `{}`", s.id), s.x.clone())
+            .or_else(|| bad(format!("a bound of plot `{}`", s.id), s.bounds.clone()))
+            .or_else(|| {
+                s.lines.iter().find_map(|l| {
+                    bad(
+                        format!("line `{}` of plot `{}`", l.label, s.id),
+                        l.y.iter().copied(),
+                    )
+                })
+            })
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::{Line, Section, Series, Table};
+
+    fn report() -> Report {
+        let mut s = Section::new("kin", "Kinematics");
+        s.push(
+            "J",
+            "J",
+            Value::Matrix(vec![vec![1.0, 2.0], vec![3.0, 4.0]]),
+        );
+        s.tables.push(Table {
+            id: "steps".into(),
+            title: String::new(),
+            columns: vec!["t".into(), "x".into()],
+            rows: vec![vec![Cell::Num(0.0), Cell::Text("a".into())]],
+        });
+        Report {
+            sections: vec![s],
+            series: vec![Series {
+                id: "q".into(),
+                x: vec![0.0, 1.0],
+                lines: vec![Line {
+                    label: "q1".into(),
+                    y: vec![0.0, 1.0],
+                }],
+                ..Default::default()
+            }],
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_finite_report_passes() {
+        assert_eq!(first_non_finite(&report()), None);
+    }
+
+    #[test]
+    fn every_place_of_a_number_is_scanned() {
+        let mut r = report();
+        r.sections[0].items[0].value = Value::Matrix(vec![vec![1.0, f64::NAN]]);
+        assert_eq!(first_non_finite(&r).unwrap().place, "`kin.J`");
+        let mut r = report();
+        r.sections[0].tables[0].rows[0][0] = Cell::Num(f64::INFINITY);
+        let e = first_non_finite(&r).unwrap();
+        assert_eq!(e.place, "table `kin.steps`, row 1, column `t`");
+        assert_eq!(e.value, f64::INFINITY);
+        let mut r = report();
+        r.series[0].lines[0].y[1] = f64::NEG_INFINITY;
+        assert_eq!(first_non_finite(&r).unwrap().place, "line `q1` of plot `q`");
+        let mut r = report();
+        r.series[0].x[0] = f64::NAN;
+        assert_eq!(
+            first_non_finite(&r).unwrap().place,
+            "the abscissa of plot `q`"
+        );
+        let mut r = report();
+        r.series[0].bounds.push(f64::NAN);
+        assert_eq!(first_non_finite(&r).unwrap().place, "a bound of plot `q`");
+    }
+}
