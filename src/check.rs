@@ -617,6 +617,19 @@ impl Sampler {
     }
 }
 
+/// Five random points (every symbol in [0.6, 1.6)) at which expressions are compared.
+fn random_points(names: &BTreeSet<String>) -> Vec<BTreeMap<&str, f64>> {
+    let mut rng = Sampler(0x9e37_79b9_7f4a_7c15);
+    (0..5)
+        .map(|_| {
+            names
+                .iter()
+                .map(|n| (n.as_str(), rng.next(0.6, 10_000)))
+                .collect()
+        })
+        .collect()
+}
+
 /// The expression texts of an expected list (strings or integers), or a note.
 fn expression_texts(v: &toml::Value) -> Result<Vec<String>, String> {
     let Some(a) = v.as_array() else {
@@ -834,12 +847,7 @@ fn same_functions(
         .flatten()
         .flat_map(|(y, a)| y.symbols().into_iter().chain(a.symbols()))
         .collect();
-    let mut rng = Sampler(0x9e37_79b9_7f4a_7c15);
-    for _ in 0..5 {
-        let values: BTreeMap<&str, f64> = names
-            .iter()
-            .map(|n| (n.as_str(), rng.next(0.6, 10_000)))
-            .collect();
+    for values in random_points(&names) {
         let look = |s: &str| values.get(s).copied();
         let sum = |terms: &[(expr::Ast, expr::Ast)]| -> Result<(f64, f64), String> {
             terms.iter().try_fold((0.0, 0.0), |(s, m), (y, a)| {
@@ -893,12 +901,7 @@ fn expr_equal(expected: &toml::Value, computed_infix: &str, notes: &mut Vec<Stri
         }
     };
     let names: BTreeSet<String> = a.symbols().union(&b.symbols()).cloned().collect();
-    let mut rng = Sampler(0x9e37_79b9_7f4a_7c15);
-    for _ in 0..5 {
-        let values: BTreeMap<&str, f64> = names
-            .iter()
-            .map(|n| (n.as_str(), rng.next(0.6, 10_000)))
-            .collect();
+    for values in random_points(&names) {
         let look = |s: &str| values.get(s).copied();
         match (a.eval(&look), b.eval(&look)) {
             (Ok(x), Ok(y)) if !x.is_finite() || !y.is_finite() => {

@@ -221,7 +221,9 @@ fn replacing_an_existing_output_is_said() {
 fn two_inputs_with_the_same_stem_do_not_overwrite_each_other() {
     let dir = fresh("same_stem");
     let a = write(&dir.join("a/ex.toml"), EX2);
-    let b_text = EX2.replacen("title = \"", "title = \"variant: ", 1);
+    // Another motion (a quarter turn, no [expect]): its plots differ from a's.
+    let b_text = EX2.replacen("goal = [\"pi\"]", "goal = [\"pi/2\"]", 1);
+    assert_ne!(b_text, EX2);
     let b = write(&dir.join("b/ex.toml"), &b_text);
     let plots = dir.join("plots");
     solve()
@@ -325,7 +327,9 @@ fn a_plot_name_is_never_written_through_a_symbolic_link() {
         .arg(&plots)
         .assert()
         .code(2)
-        .stderr(predicate::str::contains("is a symbolic link (not followed)"));
+        .stderr(predicate::str::contains(
+            "is a symbolic link (not followed)",
+        ));
     assert_eq!(std::fs::read_to_string(&outside).unwrap(), "keep");
 }
 
@@ -477,16 +481,21 @@ fn answers(dir: &Path, name: &str, text: &str) -> PathBuf {
     write(&dir.join(name), text)
 }
 
+/// `solve --check --answers ANSWERS PROBLEM`.
+fn grade(answers: &Path, problem: &Path) -> assert_cmd::assert::Assert {
+    solve()
+        .args(["--check", "--answers"])
+        .arg(answers)
+        .arg(problem)
+        .assert()
+}
+
 #[test]
 fn a_regressor_in_another_basis_passes_with_its_basis() {
     let dir = fresh("regressor");
     let pr = write(&dir.join("pr.toml"), PR);
     let good = answers(&dir, "good.toml", Y_OTHER_BASIS);
-    solve()
-        .args(["--check", "--answers"])
-        .arg(&good)
-        .arg(&pr)
-        .assert()
+    grade(&good, &pr)
         .success()
         .stdout(predicate::str::contains("2 checks: 2 passed"))
         .stdout(predicate::str::contains("Y a equal as functions"));
@@ -498,38 +507,23 @@ fn a_regressor_in_another_basis_passes_with_its_basis() {
          Y = [[\"qdd1 - g0\", \"-qd2^2*cos(q2) - qdd2*sin(q2)\", \"0\"], \
          [\"0\", \"(g0 - qdd1)*sin(q2)\", \"qdd2\"]]\n",
     );
-    solve()
-        .args(["--check", "--answers"])
-        .arg(&official)
-        .arg(&pr)
-        .assert()
-        .success();
+    grade(&official, &pr).success();
     // A wrong entry fails (exit 1) and says where.
     let wrong = answers(
         &dir,
         "wrong.toml",
         &Y_OTHER_BASIS.replace("\"-qdd2\"", "\"qdd2\""),
     );
-    solve()
-        .args(["--check", "--answers"])
-        .arg(&wrong)
-        .arg(&pr)
-        .assert()
-        .code(1)
-        .stdout(predicate::str::contains(
-            "differs from the computed Y a in row 2",
-        ));
+    grade(&wrong, &pr).code(1).stdout(predicate::str::contains(
+        "differs from the computed Y a in row 2",
+    ));
     // Y without its basis is bad input.
     let alone = answers(
         &dir,
         "alone.toml",
         &Y_OTHER_BASIS.replace("a = { compare", "a_M = { compare"),
     );
-    solve()
-        .args(["--check", "--answers"])
-        .arg(&alone)
-        .arg(&pr)
-        .assert()
+    grade(&alone, &pr)
         .code(2)
         .stderr(predicate::str::contains("expect.parametrization.Y"))
         .stderr(predicate::str::contains(
@@ -587,13 +581,7 @@ fn a_check_with_nothing_to_compare_is_bad_input() {
     .iter()
     .enumerate()
     {
-        let p = write(&dir.join(format!("v{k}.toml")), &expect_block(block));
-        solve()
-            .arg("--check")
-            .arg(&p)
-            .assert()
-            .code(2)
-            .stderr(predicate::str::contains("nothing to"));
+        refused(&dir, &format!("v{k}.toml"), block, &["nothing to"]);
     }
     let empty = write(&dir.join("empty_answers.toml"), "");
     solve()
@@ -630,50 +618,48 @@ fn check_without_an_expect_block_says_so_unless_allowed() {
         ));
 }
 
+/// `solve --check` on Feb 2023 Ex. 1 with `block` as its expectations: exit 2 with
+/// every needle on stderr.
+fn refused(dir: &Path, name: &str, block: &str, needles: &[&str]) {
+    let p = write(&dir.join(name), &expect_block(block));
+    let mut a = solve().arg("--check").arg(&p).assert().code(2);
+    for n in needles {
+        a = a.stderr(predicate::str::contains(*n));
+    }
+}
+
 #[test]
 fn a_misspelt_expectation_key_is_bad_input_with_the_fix() {
     let dir = fresh("misspelt");
-    let p = write(
-        &dir.join("valu.toml"),
-        &expect_block(
+    let cases: [(&str, &str, &[&str]); 3] = [
+        (
             "[expect.kinematics]\nJ = { factor = \"l\", valu = [[1, 2, 3], [4, 5, 6]] }\n",
+            "valu.toml",
+            &[
+                "expect.kinematics.J.factor",
+                "the expectation of `kinematics.J` has no `value`",
+            ],
         ),
-    );
-    solve()
-        .arg("--check")
-        .arg(&p)
-        .assert()
-        .code(2)
-        .stderr(predicate::str::contains("expect.kinematics.J.factor"))
-        .stderr(predicate::str::contains(
-            "the expectation of `kinematics.J` has no `value`",
-        ));
-    let p = write(
-        &dir.join("valu2.toml"),
-        &expect_block("[expect.kinematics]\nJ = { valu = [[1, 2, 3], [4, 5, 6]] }\n"),
-    );
-    solve()
-        .arg("--check")
-        .arg(&p)
-        .assert()
-        .code(2)
-        .stderr(predicate::str::contains(
-            "`valu` is not a key of an expectation",
-        ))
-        .stderr(predicate::str::contains("did you mean `value`?"));
-    let p = write(
-        &dir.join("path.toml"),
-        &expect_block("[expect.kinematic]\nJ = 1\n"),
-    );
-    solve()
-        .arg("--check")
-        .arg(&p)
-        .assert()
-        .code(2)
-        .stderr(predicate::str::contains("no result `kinematic.J`"))
-        .stderr(predicate::str::contains(
-            "nearest results are `kinematics.J`",
-        ));
+        (
+            "[expect.kinematics]\nJ = { valu = [[1, 2, 3], [4, 5, 6]] }\n",
+            "valu2.toml",
+            &[
+                "`valu` is not a key of an expectation",
+                "did you mean `value`?",
+            ],
+        ),
+        (
+            "[expect.kinematic]\nJ = 1\n",
+            "path.toml",
+            &[
+                "no result `kinematic.J`",
+                "nearest results are `kinematics.J`",
+            ],
+        ),
+    ];
+    for (block, name, needles) in cases {
+        refused(&dir, name, block, needles);
+    }
 }
 
 // ------------------------------------------------------------------ streamed batches
