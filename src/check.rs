@@ -256,7 +256,9 @@ fn check_one(report: &Report, e: &Expectation, digits: usize) -> CheckRow {
         v if v.is_numeric() || matches!(v, Value::Int(_)) => match numbers(&e.value) {
             Some((shape, xs)) => {
                 let cs = v.numbers();
-                if shape != shape_of(v) {
+                // A scalar stands for a vector of one entry (a one-joint robot).
+                let one = shape.is_empty() && shape_of(v) == [1];
+                if shape != shape_of(v) && !one {
                     notes.push(format!(
                         "shape differs: expected {}, computed {}",
                         shape_text(&shape),

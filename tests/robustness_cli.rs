@@ -35,11 +35,12 @@ const Q: &str = "q = [\"pi/4\", \"-pi/2\", \"pi/2\"]";
 
 #[test]
 fn deeply_nested_expressions_are_bad_input_not_a_stack_overflow() {
-    let n = 10_000;
+    // Deep, but shorter than the length limit of an expression (10 000 characters).
+    let n = 1_000;
     for (i, deep) in [
         format!("{}pi{}", "(".repeat(n), ")".repeat(n)),
         format!("{}pi", "-".repeat(n)),
-        vec!["0"; 20 * n].join(" + "),
+        vec!["0"; 2 * n].join(" + "),
     ]
     .iter()
     .enumerate()

@@ -84,8 +84,19 @@ impl fmt::Display for ParseError {
 
 impl std::error::Error for ParseError {}
 
-/// Parses an expression string into an [`Ast`].
+/// Parses an expression string into an [`Ast`]; texts longer than
+/// [`MAX_TEXT_CHARS`](super::limits::MAX_TEXT_CHARS) characters are refused unread.
 pub fn parse(text: &str) -> Result<Ast, ParseError> {
+    let max = super::limits::MAX_TEXT_CHARS;
+    if text.len() > max && text.chars().count() > max {
+        return Err(ParseError {
+            message: format!(
+                "the expression has {} characters, more than the limit of {max}",
+                text.chars().count()
+            ),
+            offset: 0,
+        });
+    }
     let tokens = lex(text)?;
     let mut p = Parser {
         tokens,
@@ -96,7 +107,7 @@ pub fn parse(text: &str) -> Result<Ast, ParseError> {
     if p.pos < p.tokens.len() {
         let (tok, off) = &p.tokens[p.pos];
         return Err(ParseError {
-            message: format!("unexpected `{}`", tok),
+            message: format!("unexpected `{}`", super::value::echo(&tok.to_string())),
             offset: *off,
         });
     }
@@ -128,28 +139,9 @@ fn lex(text: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
         if c.is_whitespace() {
             i += 1;
         } else if c.is_ascii_digit() || c == '.' {
-            let start = i;
-            while i < bytes.len() && (bytes[i].is_ascii_digit() || bytes[i] == '.') {
-                i += 1;
-            }
-            if i < bytes.len() && (bytes[i] == 'e' || bytes[i] == 'E') {
-                let mut j = i + 1;
-                if j < bytes.len() && (bytes[j] == '+' || bytes[j] == '-') {
-                    j += 1;
-                }
-                if j < bytes.len() && bytes[j].is_ascii_digit() {
-                    i = j;
-                    while i < bytes.len() && bytes[i].is_ascii_digit() {
-                        i += 1;
-                    }
-                }
-            }
-            let s: String = bytes[start..i].iter().collect();
-            let v: f64 = s.parse().map_err(|_| ParseError {
-                message: format!("`{s}` is not a number"),
-                offset: start,
-            })?;
-            out.push((Tok::Num(v, s), start));
+            let (tok, end) = lex_number(&bytes, i)?;
+            out.push((tok, i));
+            i = end;
         } else if c.is_alphabetic() || c == '_' {
             let start = i;
             while i < bytes.len() && (bytes[i].is_alphanumeric() || bytes[i] == '_') {
@@ -176,6 +168,42 @@ fn lex(text: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
         }
     }
     Ok(out)
+}
+
+/// The number literal starting at `start` (digits and points, an optional exponent) and
+/// the index after it; a literal beyond ±1.8e308 is refused.
+fn lex_number(bytes: &[char], start: usize) -> Result<(Tok, usize), ParseError> {
+    let mut i = start;
+    while i < bytes.len() && (bytes[i].is_ascii_digit() || bytes[i] == '.') {
+        i += 1;
+    }
+    if i < bytes.len() && (bytes[i] == 'e' || bytes[i] == 'E') {
+        let mut j = i + 1;
+        if j < bytes.len() && (bytes[j] == '+' || bytes[j] == '-') {
+            j += 1;
+        }
+        if j < bytes.len() && bytes[j].is_ascii_digit() {
+            i = j;
+            while i < bytes.len() && bytes[i].is_ascii_digit() {
+                i += 1;
+            }
+        }
+    }
+    let s: String = bytes[start..i].iter().collect();
+    let v: f64 = s.parse().map_err(|_| ParseError {
+        message: format!("`{}` is not a number", super::value::echo(&s)),
+        offset: start,
+    })?;
+    if !v.is_finite() {
+        return Err(ParseError {
+            message: format!(
+                "`{}` is beyond the largest number ±1.8e308",
+                super::value::echo(&s)
+            ),
+            offset: start,
+        });
+    }
+    Ok((Tok::Num(v, s), i))
 }
 
 struct Parser {
@@ -326,7 +354,8 @@ impl Parser {
                     let Some(&(_, arity)) = FUNCTIONS.iter().find(|(f, _)| *f == name) else {
                         return Err(ParseError {
                             message: format!(
-                                "unknown function `{name}` (known: {})",
+                                "unknown function `{}` (known: {})",
+                                super::value::echo(&name),
                                 FUNCTIONS.iter().map(|f| f.0).collect::<Vec<_>>().join(", ")
                             ),
                             offset: off,
@@ -391,8 +420,11 @@ impl Ast {
     }
 
     /// Evaluates in floating point; `lookup` gives each symbol's value (None: unknown).
+    /// Every intermediate result must be a finite real number: a division by zero, the
+    /// square root of a negative number, an overflow (`1e308*10`), ... is an `Err` naming
+    /// the operation, never a NaN or an infinity passed on.
     pub fn eval(&self, lookup: &dyn Fn(&str) -> Option<f64>) -> Result<f64, String> {
-        Ok(match self {
+        let v = match self {
             Ast::Num(v, _) => *v,
             Ast::Pi => std::f64::consts::PI,
             Ast::Sym(s) => lookup(s).ok_or_else(|| format!("symbol `{s}` has no value"))?,
@@ -400,34 +432,98 @@ impl Ast {
             Ast::Add(a, b) => a.eval(lookup)? + b.eval(lookup)?,
             Ast::Sub(a, b) => a.eval(lookup)? - b.eval(lookup)?,
             Ast::Mul(a, b) => a.eval(lookup)? * b.eval(lookup)?,
-            Ast::Div(a, b) => a.eval(lookup)? / b.eval(lookup)?,
-            Ast::Pow(a, b) => {
+            Ast::Div(a, b) => {
                 let (x, y) = (a.eval(lookup)?, b.eval(lookup)?);
-                if y.fract() == 0.0 && y.abs() < 64.0 {
-                    x.powi(y as i32)
-                } else {
-                    x.powf(y)
+                if y == 0.0 {
+                    return Err(format!("division by zero ({} / 0)", short(x)));
                 }
+                x / y
             }
+            Ast::Pow(a, b) => power(a.eval(lookup)?, b.eval(lookup)?)?,
             Ast::Call(f, args) => {
                 let x = args[0].eval(lookup)?;
-                match f.as_str() {
-                    "sqrt" => x.sqrt(),
-                    "sin" => x.sin(),
-                    "cos" => x.cos(),
-                    "tan" => x.tan(),
-                    "asin" => x.asin(),
-                    "acos" => x.acos(),
-                    "atan" => x.atan(),
-                    "atan2" => x.atan2(args[1].eval(lookup)?),
-                    "exp" => x.exp(),
-                    "ln" => x.ln(),
-                    "abs" => x.abs(),
-                    other => return Err(format!("unknown function `{other}`")),
-                }
+                let y = match args.get(1) {
+                    Some(b) => Some(b.eval(lookup)?),
+                    None => None,
+                };
+                call(f, x, y)?
             }
-        })
+        };
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err("a result beyond the largest number ±1.8e308 (an overflow)".into())
+        }
     }
+}
+
+/// A number as a message quotes it: plain with up to 6 decimals between 1e-4 and 1e6,
+/// else in scientific notation (Rust prints 1e308 with 309 digits).
+pub fn short(x: f64) -> String {
+    if x == 0.0 || (1e-4..1e6).contains(&x.abs()) {
+        let s = format!("{x:.6}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
+/// `x^y` over the reals: integer exponents by repeated multiplication, a negative base
+/// only with an integer exponent, 0 only with a positive one.
+fn power(x: f64, y: f64) -> Result<f64, String> {
+    if x == 0.0 && y < 0.0 {
+        return Err(format!("division by zero (0^{})", short(y)));
+    }
+    if x < 0.0 && y.fract() != 0.0 {
+        return Err(format!(
+            "({})^{} is not a real number (a negative base needs an integer exponent)",
+            short(x),
+            short(y)
+        ));
+    }
+    Ok(if y.fract() == 0.0 && y.abs() < 64.0 {
+        x.powi(y as i32)
+    } else {
+        x.powf(y)
+    })
+}
+
+/// A function of the grammar at `x` (and `y`, the second argument of `atan2`), refused
+/// outside its real domain.
+fn call(f: &str, x: f64, y: Option<f64>) -> Result<f64, String> {
+    let domain = |ok: bool, what: &str| {
+        if ok {
+            Ok(())
+        } else {
+            Err(format!("{f}({}) is not defined: {what}", short(x)))
+        }
+    };
+    Ok(match f {
+        "sqrt" => {
+            domain(x >= 0.0, "the square root of a negative number")?;
+            x.sqrt()
+        }
+        "ln" => {
+            domain(x > 0.0, "the logarithm needs a positive argument")?;
+            x.ln()
+        }
+        "asin" | "acos" => {
+            domain(x.abs() <= 1.0, "the argument must lie in [-1, 1]")?;
+            if f == "asin" {
+                x.asin()
+            } else {
+                x.acos()
+            }
+        }
+        "sin" => x.sin(),
+        "cos" => x.cos(),
+        "tan" => x.tan(),
+        "atan" => x.atan(),
+        "atan2" => x.atan2(y.ok_or("`atan2` takes 2 arguments")?),
+        "exp" => x.exp(),
+        "abs" => x.abs(),
+        other => return Err(format!("unknown function `{other}`")),
+    })
 }
 
 #[cfg(test)]
@@ -509,16 +605,49 @@ mod tests {
     }
 
     #[test]
+    fn long_texts_are_refused_unread() {
+        let max = crate::problem::limits::MAX_TEXT_CHARS;
+        assert!(parse(&"x".repeat(max)).is_ok());
+        let e = parse(&vec!["1"; max].join("+")).unwrap_err();
+        assert!(
+            e.message.contains("more than the limit of 10000"),
+            "{}",
+            e.message
+        );
+    }
+
+    #[test]
+    fn non_finite_steps_are_errors_naming_the_operation() {
+        let err = |s: &str| parse(s).unwrap().eval(&|_| None).unwrap_err();
+        assert!(err("1/0").contains("division by zero"));
+        assert!(err("1/(1/0)").contains("division by zero"));
+        assert!(err("sqrt(-1)").contains("square root of a negative"));
+        assert!(err("ln(0)").contains("positive argument"));
+        assert!(err("asin(2)").contains("[-1, 1]"));
+        assert!(err("1e308*10").contains("overflow"));
+        assert!(err("(1e308*10) - (1e308*10)").contains("overflow"));
+        assert!(err("exp(1000)").contains("overflow"));
+        assert!(err("(-8)^(1/3)").contains("not a real number"));
+        assert!(err("0^-1").contains("division by zero"));
+        assert!(parse("1e999")
+            .unwrap_err()
+            .message
+            .contains("largest number"));
+        assert_eq!(parse("2^0.5").unwrap().eval(&|_| None), Ok(2f64.sqrt()));
+    }
+
+    #[test]
     fn deep_nesting_is_an_error_not_a_stack_overflow() {
-        let n = 10_000;
+        // Deep, but within the length limit (MAX_TEXT_CHARS).
+        let n = 1_000;
         let deep = [
             format!("{}1{}", "(".repeat(n), ")".repeat(n)),
             format!("{}1", "-".repeat(n)),
             format!("{}1", "+".repeat(n)),
             format!("{}1", "2^".repeat(n)),
             format!("{}1{}", "sin(".repeat(n), ")".repeat(n)),
-            vec!["1"; 10 * n].join(" + "),
-            vec!["x"; 10 * n].join("*"),
+            vec!["1"; 2 * n].join(" + "),
+            vec!["x"; 2 * n].join("*"),
         ];
         for text in &deep {
             let e = parse(text).unwrap_err();

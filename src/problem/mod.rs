@@ -6,16 +6,19 @@
 //! an [`Env`] that binds every declared symbol to a number (its declared value, or a
 //! probe value when the solver derives parametric factors).
 
+mod env;
 pub mod expr;
+pub mod limits;
 pub mod linear;
 pub mod robot;
+pub mod sign;
 pub mod simulation;
 pub mod task;
 pub mod timing;
 pub mod value;
 
 use crate::error::InputError;
-use expr::Ast;
+pub use env::{Bound, Env};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::ops::Range;
@@ -212,28 +215,61 @@ pub struct Problem {
 /// Names that cannot be declared as symbols.
 const RESERVED: &[&str] = &["pi", "e", "t", "s"];
 
-/// Reads and parses a problem file.
+/// Reads and parses a problem file (at most [`limits::MAX_FILE_BYTES`] of UTF-8 text).
 pub fn load(path: &std::path::Path) -> Result<Problem, InputError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| InputError {
-        file: file.clone(),
+    let text = read_text(path, &file)?;
+    parse_str(&file, &text)
+}
+
+/// Reads a file as UTF-8 text, refusing it beyond [`limits::MAX_FILE_BYTES`] (without
+/// reading more than that) and naming the line of the first byte that is not UTF-8.
+pub fn read_text(path: &std::path::Path, file: &str) -> Result<String, InputError> {
+    use std::io::Read;
+    let cannot = |e: std::io::Error| InputError {
+        file: file.into(),
         key: String::new(),
         position: None,
         message: format!("cannot read the file: {e}"),
-        hint: None,
-    })?;
-    parse_str(&file, &text)
+        hint: (path.as_os_str() == "-")
+            .then(|| "`-` is not read as standard input: give the path of a file".into()),
+    };
+    let f = std::fs::File::open(path).map_err(cannot)?;
+    if let Ok(meta) = f.metadata() {
+        limits::check_size(file, meta.len())?;
+    }
+    // A stream (no size known beforehand) is read up to one byte past the limit.
+    let mut bytes = Vec::new();
+    f.take(limits::MAX_FILE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(cannot)?;
+    limits::check_size(file, bytes.len() as u64)?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        let valid = std::str::from_utf8(&bytes[..at]).unwrap_or_default();
+        InputError {
+            file: file.into(),
+            key: String::new(),
+            position: Some(line_col(valid, at)),
+            message: format!(
+                "the file is not UTF-8 text: byte 0x{:02X} starts no UTF-8 character",
+                bytes[at]
+            ),
+            hint: Some("save the file as UTF-8 (every editor can)".into()),
+        }
+    })
 }
 
 /// Parses the text of a problem file; `file` names it in messages.
 pub fn parse_str(file: &str, text: &str) -> Result<Problem, InputError> {
-    // Syntax first, so that a syntax error says so; then the schema, with spans.
-    if let Err(e) = text.parse::<toml::Table>() {
-        let mut err = toml_error(file, text, &e);
-        err.message = format!("TOML syntax error: {}", err.message);
-        err.hint = Some("check the TOML syntax at that line (quotes, brackets, commas)".into());
-        return Err(err);
-    }
+    limits::check_size(file, text.len() as u64)?;
+    // Syntax first, so that a syntax error says so; then the limits and the schema.
+    let table = text
+        .parse::<toml::Table>()
+        .map_err(|e| syntax_error(file, text, &e))?;
+    limits::check_document(file, &table)?;
+    drop(table);
     let doc: ProblemFile = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
     let mut symbols = Vec::new();
     for (name, decl) in &doc.symbols {
@@ -243,9 +279,9 @@ pub fn parse_str(file: &str, text: &str) -> Result<Problem, InputError> {
         if bad || RESERVED.contains(&name.as_str()) || expr::FUNCTIONS.iter().any(|f| f.0 == name) {
             return Err(InputError {
                 file: file.into(),
-                key: format!("symbols.{name}"),
+                key: format!("symbols.{}", value::echo(name)),
                 position: None,
-                message: format!("`{name}` cannot be a symbol name"),
+                message: format!("`{}` cannot be a symbol name", value::echo(name)),
                 hint: Some(
                     "use a letter followed by letters, digits or `_`, other than pi, e, t, s \
                      and the function names"
@@ -260,12 +296,44 @@ pub fn parse_str(file: &str, text: &str) -> Result<Problem, InputError> {
             positive: decl.positive(),
         });
     }
-    Ok(Problem {
+    let problem = Problem {
         file: file.into(),
         text: text.into(),
         doc,
         symbols,
-    })
+    };
+    limits::check_counts(&problem)?;
+    Ok(problem)
+}
+
+/// A TOML syntax error: the parser's message, or, where the parser has none to give (a
+/// control character, even in a comment), what the character at the position is.
+pub fn syntax_error(file: &str, text: &str, e: &toml::de::Error) -> InputError {
+    let mut err = toml_error(file, text, e);
+    let at = e
+        .span()
+        .and_then(|s| text.get(s.start..))
+        .and_then(|r| r.chars().next());
+    let what = match at {
+        Some(c) if c.is_control() && c != '\n' && c != '\t' => Some(format!(
+            "the control character U+{:04X} is not allowed in TOML, not even in a comment \
+             (inside a string write it as \\u{:04X})",
+            c as u32, c as u32
+        )),
+        Some(c) if err.message.is_empty() => Some(format!("unexpected character `{c}`")),
+        None if err.message.is_empty() => Some("unexpected end of the file".into()),
+        _ => None,
+    };
+    err.message = match what {
+        Some(w) if err.message.is_empty() => format!("TOML syntax error: {w}"),
+        Some(w) => format!(
+            "TOML syntax error: {w} ({})",
+            err.message.replace('\n', "; ")
+        ),
+        None => format!("TOML syntax error: {}", err.message.replace('\n', "; ")),
+    };
+    err.hint = Some("check the TOML syntax at that line (quotes, brackets, commas)".into());
+    err
 }
 
 /// Turns a TOML error into an [`InputError`] with the key it names and its position.
@@ -392,171 +460,6 @@ impl Problem {
     }
 }
 
-/// Binds every symbol to a number and evaluates the file's values.
-#[derive(Debug, Clone)]
-pub struct Env<'p> {
-    pub problem: &'p Problem,
-    /// Value of every symbol (declared values and probe values of free symbols).
-    pub values: BTreeMap<String, f64>,
-}
-
-impl<'p> Env<'p> {
-    /// An environment where every free symbol takes the value `probe(name)`.
-    pub fn new(problem: &'p Problem, probe: &dyn Fn(&str) -> f64) -> Result<Self, InputError> {
-        let mut env = Env {
-            problem,
-            values: BTreeMap::new(),
-        };
-        // Declared values may use earlier declared values; resolve in passes.
-        let mut pending: Vec<&Symbol> = Vec::new();
-        for s in &problem.symbols {
-            match &s.value {
-                None => {
-                    env.values.insert(s.name.clone(), probe(&s.name));
-                }
-                Some(_) => pending.push(s),
-            }
-        }
-        while !pending.is_empty() {
-            let before = pending.len();
-            let mut rest = Vec::new();
-            for s in pending {
-                let num = s.value.as_ref().expect("pending symbols have values");
-                let ast = num.ast().map_err(|m| {
-                    problem.error(&format!("symbols.{}", s.name), num.span.clone(), m, None)
-                })?;
-                if ast.symbols().iter().all(|n| env.values.contains_key(n)) {
-                    let v = env.num(num, &format!("symbols.{}.value", s.name))?;
-                    env.values.insert(s.name.clone(), v);
-                } else {
-                    rest.push(s);
-                }
-            }
-            if rest.len() == before {
-                let s = rest[0];
-                let num = s.value.as_ref().expect("pending symbols have values");
-                return Err(problem.error(
-                    &format!("symbols.{}.value", s.name),
-                    num.span.clone(),
-                    "the value uses an undeclared symbol or depends on itself",
-                    Some("give symbol values as numbers or in terms of other symbols".into()),
-                ));
-            }
-            pending = rest;
-        }
-        for s in &problem.symbols {
-            if let (true, Some(num)) = (s.positive, &s.value) {
-                let v = env.values[&s.name];
-                if v <= 0.0 {
-                    return Err(problem.error(
-                        &format!("symbols.{}.value", s.name),
-                        num.span.clone(),
-                        format!("`{}` is declared positive but its value is {v}", s.name),
-                        Some("give a positive value or remove `positive = true`".into()),
-                    ));
-                }
-            }
-        }
-        Ok(env)
-    }
-
-    /// Evaluates one value; `key` names it in errors. Rejects non-finite results.
-    pub fn num(&self, n: &Num, key: &str) -> Result<f64, InputError> {
-        let ast = n
-            .ast()
-            .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?;
-        self.eval_ast(&ast, n, key)
-    }
-
-    fn eval_ast(&self, ast: &Ast, n: &Num, key: &str) -> Result<f64, InputError> {
-        if let Some(undeclared) = ast
-            .symbols()
-            .into_iter()
-            .find(|s| !self.values.contains_key(s))
-        {
-            return Err(self.problem.error(
-                key,
-                n.span.clone(),
-                format!("`{n}` uses the undeclared symbol `{undeclared}`"),
-                Some(format!(
-                    "declare it in [symbols], e.g. {undeclared} = \"what it is [unit]\""
-                )),
-            ));
-        }
-        let v = ast
-            .eval(&|s| self.values.get(s).copied())
-            .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?;
-        if !v.is_finite() {
-            return Err(self.problem.error(
-                key,
-                n.span.clone(),
-                format!("`{n}` evaluates to {v}, not a finite number"),
-                None,
-            ));
-        }
-        Ok(v)
-    }
-
-    /// Evaluates a list; with `len`, its length must be exactly that.
-    pub fn vec(&self, v: &NumVec, key: &str, len: Option<usize>) -> Result<Vec<f64>, InputError> {
-        if let Some(n) = len {
-            if v.get_ref().len() != n {
-                return Err(self.problem.error(
-                    key,
-                    v.span(),
-                    format!("has {} entries, expected {n}", v.get_ref().len()),
-                    Some(format!("give {n} values, one per entry")),
-                ));
-            }
-        }
-        v.get_ref()
-            .iter()
-            .enumerate()
-            .map(|(i, n)| self.num(n, &format!("{key}[{i}]")))
-            .collect()
-    }
-
-    /// Evaluates an n×n matrix given in full, by its diagonal, or as a scalar times I.
-    pub fn square(&self, m: &MatOrDiag, key: &str, n: usize) -> Result<Vec<Vec<f64>>, InputError> {
-        let mut out = vec![vec![0.0; n]; n];
-        match m {
-            MatOrDiag::Scalar(x) => {
-                let v = self.num(x, key)?;
-                (0..n).for_each(|i| out[i][i] = v);
-            }
-            MatOrDiag::Diagonal(d, span) => {
-                if d.len() != n {
-                    return Err(self.problem.error(
-                        key,
-                        span.clone(),
-                        format!("has {} diagonal entries, expected {n}", d.len()),
-                        Some(format!("give a scalar, {n} diagonal entries or {n} rows")),
-                    ));
-                }
-                for (i, x) in d.iter().enumerate() {
-                    out[i][i] = self.num(x, &format!("{key}[{i}]"))?;
-                }
-            }
-            MatOrDiag::Full(rows, span) => {
-                if rows.len() != n || rows.iter().any(|r| r.len() != n) {
-                    return Err(self.problem.error(
-                        key,
-                        span.clone(),
-                        format!("must be {n}×{n}"),
-                        Some(format!("give {n} rows of {n} values")),
-                    ));
-                }
-                for (i, r) in rows.iter().enumerate() {
-                    for (j, x) in r.iter().enumerate() {
-                        out[i][j] = self.num(x, &format!("{key}[{i}][{j}]"))?;
-                    }
-                }
-            }
-        }
-        Ok(out)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -572,18 +475,5 @@ mod tests {
         let e = parse_str("x.toml", "solver = \"redundancy\"\nsolvr = 1\n").unwrap_err();
         assert_eq!(e.key, "solvr");
         assert_eq!(e.position, Some((2, 1)));
-    }
-
-    #[test]
-    fn symbol_values_resolve_in_order() {
-        let p = parse_str(
-            "x.toml",
-            "solver = \"redundancy\"\n[symbols]\nl = { value = \"2*h\" }\nh = { value = 0.5 }\nm = \"mass\"\n",
-        )
-        .unwrap();
-        let env = Env::new(&p, &|_| 3.0).unwrap();
-        assert_eq!(env.values["l"], 1.0);
-        assert_eq!(env.values["m"], 3.0);
-        assert_eq!(p.free_symbols(), vec!["m"]);
     }
 }

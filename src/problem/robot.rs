@@ -1,8 +1,9 @@
 //! `[robot]`: a planar chain or a DH table, validated and compiled into a
 //! [`RobotModel`](crate::model::RobotModel).
 
+use super::sign::Signs;
 use super::value::{MatOrDiag, Name, Num, NumOrVec, NumVec};
-use super::Env;
+use super::{Bound, Env};
 use crate::error::InputError;
 use crate::model::build::{self, DhConvention, DhLink, PlanarLink};
 use crate::model::{JointKind, RobotModel};
@@ -147,18 +148,11 @@ fn opt(env: &Env, n: &Option<Num>, key: &str) -> Result<f64, InputError> {
     n.as_ref().map_or(Ok(0.0), |n| env.num(n, key))
 }
 
+/// An optional value that must be ≥ 0 (0 when omitted), checked symbolically when it
+/// uses free symbols ([`Env::bounded`]).
 fn non_negative(env: &Env, n: &Option<Num>, key: &str, what: &str) -> Result<f64, InputError> {
-    let v = opt(env, n, key)?;
-    if v < 0.0 {
-        let n = n.as_ref().expect("a negative value was given");
-        return Err(env.problem.error(
-            key,
-            n.span.clone(),
-            format!("{what} must be ≥ 0, got {v}"),
-            Some(format!("give a non-negative {what}")),
-        ));
-    }
-    Ok(v)
+    n.as_ref()
+        .map_or(Ok(0.0), |n| env.bounded(n, key, what, Bound::NonNegative))
 }
 
 fn misplaced(
@@ -214,18 +208,12 @@ fn planar_link(
     };
     let inertia = match &s.inertia {
         None => 0.0,
-        Some(MatOrDiag::Scalar(n)) => {
-            let v = env.num(n, &k("inertia"))?;
-            if v < 0.0 {
-                return Err(env.problem.error(
-                    &k("inertia"),
-                    n.span.clone(),
-                    format!("inertia must be ≥ 0, got {v}"),
-                    Some("give the barycentric moment of inertia about z".into()),
-                ));
-            }
-            v
-        }
+        Some(MatOrDiag::Scalar(n)) => env
+            .bounded(n, &k("inertia"), "inertia", Bound::NonNegative)
+            .map_err(|mut e| {
+                e.hint = Some("give the barycentric moment of inertia about z (≥ 0)".into());
+                e
+            })?,
         Some(m) => {
             return Err(env.problem.error(
                 &k("inertia"),
@@ -275,33 +263,7 @@ fn dh_link(
     };
     let inertia = match &s.inertia {
         None => Matrix3::zeros(),
-        Some(m) => {
-            let rows = env.square(m, &k("inertia"), 3)?;
-            let i3 = Matrix3::from_fn(|r, c| rows[r][c]);
-            let asym = (i3 - i3.transpose()).abs().max();
-            let scale = i3.abs().max().max(1e-300);
-            if asym > 1e-9 * scale {
-                return Err(env.problem.error(
-                    &k("inertia"),
-                    m.span(),
-                    "the inertia matrix is not symmetric",
-                    Some("give I_xy = I_yx, I_xz = I_zx, I_yz = I_zy".into()),
-                ));
-            }
-            let eig = SymmetricEigen::new(i3).eigenvalues;
-            let min = eig.min();
-            if min < -1e-12 * scale {
-                return Err(env.problem.error(
-                    &k("inertia"),
-                    m.span(),
-                    format!(
-                        "the inertia matrix is not positive semi-definite (eigenvalue {min:.6})"
-                    ),
-                    Some("check the signs of the products of inertia".into()),
-                ));
-            }
-            i3
-        }
+        Some(m) => dh_inertia(env, m, &k("inertia"))?,
     };
     Ok(DhLink {
         kind,
@@ -313,4 +275,76 @@ fn dh_link(
         com,
         inertia,
     })
+}
+
+/// A DH link's barycentric inertia: symmetric (a difference at any point, probe or not,
+/// shows that two entries differ) and positive semi-definite, decided by
+/// [`inertia_definite`].
+fn dh_inertia(env: &Env, m: &MatOrDiag, key: &str) -> Result<Matrix3<f64>, InputError> {
+    let rows = env.square(m, key, 3)?;
+    let i3 = Matrix3::from_fn(|r, c| rows[r][c]);
+    let asym = (i3 - i3.transpose()).abs().max();
+    let scale = i3.abs().max().max(1e-300);
+    if asym > 1e-9 * scale {
+        return Err(env.problem.error(
+            key,
+            m.span(),
+            "the inertia matrix is not symmetric",
+            Some("give I_xy = I_yx, I_xz = I_zx, I_yz = I_zy".into()),
+        ));
+    }
+    if !inertia_definite(env, m, key)? {
+        return Ok(i3);
+    }
+    let min = SymmetricEigen::new(i3).eigenvalues.min();
+    if min < -1e-12 * scale {
+        return Err(env.problem.error(
+            key,
+            m.span(),
+            format!("the inertia matrix is not positive semi-definite (eigenvalue {min:.6})"),
+            Some("check the signs of the products of inertia".into()),
+        ));
+    }
+    Ok(i3)
+}
+
+/// Whether the numeric eigenvalue test applies to a DH inertia. Numbers only: yes. With
+/// free symbols, the signs decide what they can: a diagonal entry negative for every
+/// admissible value is refused (a semi-definite matrix has a non-negative diagonal); a
+/// diagonal matrix whose entries are ≥ 0 for all of them passes; anything else is tested
+/// at the probe numbers only in a numeric run.
+fn inertia_definite(env: &Env, m: &MatOrDiag, key: &str) -> Result<bool, InputError> {
+    let entries: Vec<(usize, usize, &Num)> = match m {
+        MatOrDiag::Scalar(x) => (0..3).map(|i| (i, i, x)).collect(),
+        MatOrDiag::Diagonal(d, _) => d.iter().enumerate().map(|(i, x)| (i, i, x)).collect(),
+        MatOrDiag::Full(rows, _) => rows
+            .iter()
+            .enumerate()
+            .flat_map(|(i, r)| r.iter().enumerate().map(move |(j, x)| (i, j, x)))
+            .collect(),
+    };
+    if !entries.iter().any(|(_, _, x)| env.uses_probes(x)) {
+        return Ok(true);
+    }
+    let mut diagonal_proven = true;
+    for (i, j, x) in &entries {
+        let signs = env.signs(x);
+        if i != j {
+            diagonal_proven &= signs == Signs::ZERO;
+        } else if signs.negative() {
+            return Err(env.problem.error(
+                key,
+                x.span.clone(),
+                format!(
+                    "the inertia matrix is not positive semi-definite: its diagonal entry \
+                     [{i}][{j}] `{}` is negative for every value of its symbols",
+                    x.echo()
+                ),
+                Some("correct the entry, or declare the signs of its symbols".into()),
+            ));
+        } else {
+            diagonal_proven &= signs.non_negative();
+        }
+    }
+    Ok(!diagonal_proven && env.is_numeric())
 }

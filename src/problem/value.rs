@@ -29,7 +29,16 @@ impl Num {
     pub fn ast(&self) -> Result<Ast, String> {
         match &self.raw {
             Raw::Number(v) => Ok(Ast::Num(*v, format_literal(*v))),
-            Raw::Text(s) => expr::parse(s).map_err(|e| format!("cannot read `{s}`: {e}")),
+            Raw::Text(s) => expr::parse(s).map_err(|e| format!("cannot read `{}`: {e}", echo(s))),
+        }
+    }
+
+    /// The value as messages quote it inside backticks: the expression text (shortened
+    /// by [`echo`]) or the number.
+    pub fn echo(&self) -> String {
+        match &self.raw {
+            Raw::Number(v) => expr::short(*v),
+            Raw::Text(s) => echo(s),
         }
     }
 
@@ -48,12 +57,40 @@ fn format_literal(v: f64) -> String {
     format!("{v:?}")
 }
 
+/// The longest echo of a written value in a message, in characters.
+pub const MAX_ECHO: usize = 60;
+
+/// A written text as messages quote it: whole when short, else its first
+/// [`MAX_ECHO`] characters, an ellipsis and its length (a 200 kB expression is not
+/// repeated in its own error).
+pub fn echo(text: &str) -> String {
+    let n = text.chars().count();
+    if n <= MAX_ECHO {
+        return text.to_string();
+    }
+    let head: String = text.chars().take(MAX_ECHO).collect();
+    format!("{head}… ({n} characters)")
+}
+
+/// As messages quote the value (long expressions shortened by [`echo`]).
 impl fmt::Display for Num {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match &self.raw {
             Raw::Number(v) => write!(f, "{v}"),
-            Raw::Text(s) => write!(f, "\"{s}\""),
+            Raw::Text(s) => write!(f, "\"{}\"", echo(s)),
         }
+    }
+}
+
+/// A float literal of the file, refused when TOML's `nan` or `inf`: no computation may
+/// start from a non-finite number.
+fn finite<E: de::Error>(v: f64) -> Result<Raw, E> {
+    if v.is_finite() {
+        Ok(Raw::Number(v))
+    } else {
+        Err(E::custom(format!(
+            "`{v}` is not a finite number: give a number (TOML's nan and inf are refused)"
+        )))
     }
 }
 
@@ -72,7 +109,7 @@ impl Visitor<'_> for RawVisitor {
         Ok(Raw::Number(v as f64))
     }
     fn visit_f64<E: de::Error>(self, v: f64) -> Result<Raw, E> {
-        Ok(Raw::Number(v))
+        finite(v)
     }
     fn visit_str<E: de::Error>(self, v: &str) -> Result<Raw, E> {
         Ok(Raw::Text(v.to_string()))
@@ -95,8 +132,52 @@ impl<'de> Deserialize<'de> for Num {
     }
 }
 
-/// A list with its position: `[0, "pi/2", 1]`.
-pub type NumVec = Spanned<Vec<Num>>;
+/// A list with its position: `[0, "pi/2", 1]`. A scalar where a list is expected is a
+/// list of one entry (`peak_torque = 200.0` for a one-joint robot reads as `[200.0]`), so
+/// a one-joint problem is written like any other; a length check then names the key.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NumVec {
+    items: Vec<Num>,
+    span: Range<usize>,
+}
+
+impl NumVec {
+    /// A list at `span` (a list written in code has the span `0..0`).
+    pub fn new(items: Vec<Num>, span: Range<usize>) -> Self {
+        NumVec { items, span }
+    }
+    /// The entries.
+    pub fn get_ref(&self) -> &Vec<Num> {
+        &self.items
+    }
+    /// The entries, mutably.
+    pub fn get_mut(&mut self) -> &mut Vec<Num> {
+        &mut self.items
+    }
+    /// The entries, by value.
+    pub fn into_inner(self) -> Vec<Num> {
+        self.items
+    }
+    /// Byte range of the list (or of the scalar) in the file.
+    pub fn span(&self) -> Range<usize> {
+        self.span.clone()
+    }
+}
+
+impl<'de> Deserialize<'de> for NumVec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = Spanned::<Elem>::deserialize(d)?;
+        let span = s.span();
+        let items = match s.into_inner() {
+            Elem::One(raw) => vec![Num {
+                raw,
+                span: span.clone(),
+            }],
+            Elem::Row(v) => v,
+        };
+        Ok(NumVec { items, span })
+    }
+}
 /// A matrix as a list of rows, with its position.
 pub type NumMat = Spanned<Vec<Vec<Num>>>;
 /// A string with its position (solver names, kinds).
@@ -130,7 +211,7 @@ impl<'de> Visitor<'de> for ElemVisitor {
         Ok(Elem::One(Raw::Number(v as f64)))
     }
     fn visit_f64<E: de::Error>(self, v: f64) -> Result<Elem, E> {
-        Ok(Elem::One(Raw::Number(v)))
+        finite(v).map(Elem::One)
     }
     fn visit_str<E: de::Error>(self, v: &str) -> Result<Elem, E> {
         Ok(Elem::One(Raw::Text(v.to_string())))
@@ -200,7 +281,7 @@ impl<'de> Visitor<'de> for ShapeVisitor {
         Ok(Shape::Scalar(Raw::Number(v as f64)))
     }
     fn visit_f64<E: de::Error>(self, v: f64) -> Result<Shape, E> {
-        Ok(Shape::Scalar(Raw::Number(v)))
+        finite(v).map(Shape::Scalar)
     }
     fn visit_str<E: de::Error>(self, v: &str) -> Result<Shape, E> {
         Ok(Shape::Scalar(Raw::Text(v.to_string())))
@@ -278,6 +359,34 @@ mod tests {
         c: MatOrDiag,
         d: NumOrVec,
         e: NumOrVec,
+    }
+
+    #[derive(Deserialize)]
+    struct L {
+        a: NumVec,
+        b: NumVec,
+        c: NumVec,
+    }
+
+    #[test]
+    fn a_scalar_is_a_list_of_one() {
+        let t: L = toml::from_str("a = 200.0\nb = \"pi\"\nc = [1, \"x\"]\n").unwrap();
+        assert_eq!(t.a.get_ref().len(), 1);
+        assert_eq!(t.a.get_ref()[0].raw, Raw::Number(200.0));
+        assert_eq!(t.a.get_ref()[0].span, t.a.span());
+        assert_eq!(t.b.get_ref()[0].raw, Raw::Text("pi".into()));
+        assert_eq!(t.c.get_ref().len(), 2);
+        assert!(t.c.get_ref()[1].span.start > t.c.span().start);
+        assert!(toml::from_str::<L>("a = nan\nb = 1\nc = 1\n").is_err());
+        assert!(toml::from_str::<L>("a = [1, inf]\nb = 1\nc = 1\n").is_err());
+    }
+
+    #[test]
+    fn long_texts_are_echoed_shortened() {
+        assert_eq!(echo("m*l^2"), "m*l^2");
+        let long = "x+".repeat(100);
+        let e = echo(&long);
+        assert!(e.starts_with(&long[..MAX_ECHO]) && e.ends_with("… (200 characters)"), "{e}");
     }
 
     #[test]

@@ -41,7 +41,7 @@ fn render_item(item: &Item, o: &RenderOptions) -> String {
     let prefix = factor_prefix(&item.factor);
     let unit = unit_suffix(item);
     let not_mono = if item.factor == Factor::NotMonomial {
-        "  (not a monomial in the symbols: numbers at every symbol = 1)"
+        "  (not a monomial in the symbols: numbers at the point the notes give)"
     } else {
         ""
     };
