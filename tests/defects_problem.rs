@@ -233,15 +233,12 @@ fn non_finite_intermediates_are_refused_with_the_key() {
 
 const EX1: &str = include_str!("../problems/feb2023_ex1.toml");
 
-/// A 4 MB array took 492 MB of memory: beyond 1 MiB the file is refused unread.
+/// A 4 MB array took 492 MB of memory: beyond 512 KiB the file is refused unread.
 #[test]
 fn a_file_beyond_the_size_limit_is_refused() {
-    let big = format!("{EX1}\n# {}\n", "x".repeat(1 << 20));
+    let big = format!("{EX1}\n# {}\n", "x".repeat(1 << 19));
     let err = refused(&scratch("big.toml", big));
-    assert!(
-        err.contains("more than the limit of 1048576 bytes"),
-        "{err}"
-    );
+    assert!(err.contains("more than the limit of 524288 bytes"), "{err}");
 }
 
 #[test]

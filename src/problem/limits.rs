@@ -2,17 +2,20 @@
 //! a single run stays within about 200 MB of memory and a few seconds. Beyond a limit the
 //! file is refused (exit 2) with the key and the limit named, before anything is solved.
 //!
-//! The figures, measured with `/usr/bin/time -v` on the release build: parsing costs
-//! about 120 bytes of memory per byte of a TOML file made of short array entries (a 4 MB
-//! array took 492 MB before these limits); a `time_scaling` grid costs about 0.7 kB per
-//! sample for a 3-joint arm and grows linearly with the joints.
+//! Peak memory measured with `/usr/bin/time -v` on the release build: TOML parsing costs
+//! up to about 300 bytes per byte of file (512 KiB of nested inline tables `{a={b=[1]}}`
+//! peaked at 157 MB, of inline tables `{a=1}` at 114 MB, of integer arrays at 52 MB), so
+//! files are limited to 512 KiB; a 4 MB array peaked at 333 MB before these limits (40 MB
+//! at 4.9 GB as filed), and both are now refused in 4 MB. A `time_scaling` grid of 50 000
+//! samples peaks at 33 MB for one joint and 110 MB for 16 joints with `--plot` and JSON
+//! output (1 000 000 samples of one joint peaked at 553 MB before).
 
 use super::Problem;
 use crate::error::InputError;
 
-/// Largest problem (or answers) file [bytes]: 1 MiB, about 300 times the largest shipped
-/// problem file.
-pub const MAX_FILE_BYTES: u64 = 1 << 20;
+/// Largest problem file [bytes]: 512 KiB, about 140 times the largest shipped problem
+/// file.
+pub const MAX_FILE_BYTES: u64 = 1 << 19;
 
 /// Most entries in any one TOML array (a list, a matrix row, the rows of a matrix, the
 /// links of a robot, an `[expect]` array).
@@ -29,7 +32,7 @@ pub const MAX_SYMBOLS: usize = 100;
 pub const MAX_LINKS: usize = 16;
 
 /// Largest `trajectory.samples` (the time grid of `time_scaling`; default 400): with
-/// [`MAX_LINKS`] joints the grid stays under about 200 MB.
+/// [`MAX_LINKS`] joints the run stays near 110 MB.
 pub const MAX_SAMPLES: i64 = 50_000;
 
 /// Refuses a file larger than [`MAX_FILE_BYTES`]; `len` is its size in bytes.
@@ -42,7 +45,7 @@ pub fn check_size(file: &str, len: u64) -> Result<(), InputError> {
         key: String::new(),
         position: None,
         message: format!(
-            "the file has {} bytes, more than the limit of {MAX_FILE_BYTES} bytes (1 MiB)",
+            "the file has {} bytes, more than the limit of {MAX_FILE_BYTES} bytes (512 KiB)",
             if len == MAX_FILE_BYTES + 1 {
                 format!("at least {len}")
             } else {

@@ -386,7 +386,10 @@ mod tests {
         assert_eq!(echo("m*l^2"), "m*l^2");
         let long = "x+".repeat(100);
         let e = echo(&long);
-        assert!(e.starts_with(&long[..MAX_ECHO]) && e.ends_with("… (200 characters)"), "{e}");
+        assert!(
+            e.starts_with(&long[..MAX_ECHO]) && e.ends_with("… (200 characters)"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -30,7 +30,7 @@ pub const MAX_POINTS: usize = 40;
 /// Time after the first run beyond which no further run starts: no further base point
 /// is tried, and the factors of a point whose runs are not all done are not derived (its
 /// results keep their numbers, marked as not monomials, and a note says why).
-pub const SEARCH_BUDGET: Duration = Duration::from_secs(3);
+pub const SEARCH_BUDGET: Duration = Duration::from_secs(5);
 
 /// A value for every free symbol.
 type Point = BTreeMap<String, f64>;
