@@ -197,6 +197,19 @@ fn scalars_stand_for_one_entry_lists() {
     assert_eq!(a["sections"], b["sections"]);
 }
 
+/// A list of names takes a single name too: `known = "g0"` as `known = ["g0"]`.
+#[test]
+fn a_name_stands_for_a_list_of_one() {
+    let file = "problems/apr2022_ex6.toml";
+    let text = std::fs::read_to_string(file).unwrap();
+    let scalar = text.replacen("known = [\"g0\"]", "known = \"g0\"", 1);
+    assert_ne!(scalar, text);
+    let p = scratch("known_scalar.toml", scalar);
+    let a = common::json_report(p.to_str().unwrap());
+    let b = common::json_report(file);
+    assert_eq!(a["sections"], b["sections"]);
+}
+
 // --- Issue 10 item 2: no NaN or infinity from the value layer ------------------------
 
 /// Every intermediate of an expression must be finite: `1/(1/0)` was accepted as 0.

@@ -100,7 +100,7 @@ pub struct ControlDecl {
     /// `PD` only, instead of `kp` and `kd`: the two real closed-loop poles of the body
     /// the law drives, `[p1, p2]`; the gains solve m s² + (d + k_d) s + (k + k_p) =
     /// m (s − p1)(s − p2).
-    pub poles: Option<Spanned<Vec<Num>>>,
+    pub poles: Option<super::NumVec>,
     /// `PD` only, with `damping_ratio`, instead of `kp` and `kd`: the body's loop becomes
     /// m (s² + 2ζω_n s + ω_n²) [rad/s].
     pub natural_frequency: Option<Num>,
@@ -132,7 +132,7 @@ pub struct AnalysisSection {
     /// (default true when the equilibrium misses it).
     pub feedforward: Option<bool>,
     /// The integral alternative: one integral gain per control law, in order.
-    pub integral_gains: Option<Spanned<Vec<Num>>>,
+    pub integral_gains: Option<super::NumVec>,
     /// Build the Routh table of the closed loop: default when the loop has integral
     /// action or the energy argument does not decide.
     pub routh: Option<bool>,

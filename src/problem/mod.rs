@@ -24,7 +24,7 @@ use std::collections::BTreeMap;
 use std::ops::Range;
 pub use task::{ObjectiveSection, TaskSection};
 use toml::Spanned;
-pub use value::{MatOrDiag, Name, Num, NumMat, NumOrVec, NumVec, Raw};
+pub use value::{MatOrDiag, Name, NameList, Num, NumMat, NumOrVec, NumVec, Raw};
 
 /// Every section a problem file may hold. Solvers take the sections they need and
 /// reject the ones they do not use.
@@ -166,7 +166,7 @@ pub struct DynamicModelSection {
     /// Symbols taken as known in the linear parametrization (kinematic data such as
     /// `a1`, and `g0`); every other symbol is a dynamic parameter. Default: the symbols
     /// of the geometric keys (`length`, `a`, `d`, `tool`) and of `gravity`.
-    pub known: Option<Spanned<Vec<Name>>>,
+    pub known: Option<NameList>,
     /// Print the linear parametrizations M q̈ = Y_M a_M, g = Y_g a_g, τ = Y a (default
     /// true).
     pub parametrization: Option<bool>,

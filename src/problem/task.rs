@@ -52,7 +52,7 @@ pub struct TaskSpec {
     /// `[x, y, z]`; default the link's tip.
     pub offset: Option<NumOrVec>,
     /// Keep only these coordinates of a position task, e.g. `["y"]`.
-    pub components: Option<Spanned<Vec<Name>>>,
+    pub components: Option<super::NameList>,
     /// `distance`: the point ρ is measured from (default the base origin) [m].
     pub center: Option<NumVec>,
     /// `linear`: the row (or rows) C of r = C q.

@@ -183,6 +183,69 @@ pub type NumMat = Spanned<Vec<Vec<Num>>>;
 /// A string with its position (solver names, kinds).
 pub type Name = Spanned<String>;
 
+/// A list of names with its position: `["x", "y"]`; a single name is a list of one
+/// (`known = "a1"`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NameList {
+    items: Vec<Name>,
+    span: Range<usize>,
+}
+
+impl NameList {
+    /// The names.
+    pub fn get_ref(&self) -> &Vec<Name> {
+        &self.items
+    }
+    /// Byte range of the list (or of the single name) in the file.
+    pub fn span(&self) -> Range<usize> {
+        self.span.clone()
+    }
+}
+
+/// A name or a list of names, before positions are attached.
+enum Names {
+    One(String),
+    Many(Vec<Name>),
+}
+
+struct NamesVisitor;
+
+impl<'de> Visitor<'de> for NamesVisitor {
+    type Value = Names;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a name or a list of names")
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<Names, E> {
+        Ok(Names::One(v.to_string()))
+    }
+    fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<Names, A::Error> {
+        let mut out = Vec::new();
+        while let Some(n) = seq.next_element::<Name>()? {
+            out.push(n);
+        }
+        Ok(Names::Many(out))
+    }
+}
+
+impl<'de> Deserialize<'de> for Names {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(NamesVisitor)
+    }
+}
+
+impl<'de> Deserialize<'de> for NameList {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = Spanned::<Names>::deserialize(d)?;
+        let span = s.span();
+        let items = match s.into_inner() {
+            Names::One(n) => vec![Spanned::new(span.clone(), n)],
+            Names::Many(v) => v,
+        };
+        Ok(NameList { items, span })
+    }
+}
+
 /// A scalar or a list, for keys that take either (a 2-vector COM or a distance).
 #[derive(Debug, Clone, PartialEq)]
 pub enum NumOrVec {
@@ -379,6 +442,21 @@ mod tests {
         assert!(t.c.get_ref()[1].span.start > t.c.span().start);
         assert!(toml::from_str::<L>("a = nan\nb = 1\nc = 1\n").is_err());
         assert!(toml::from_str::<L>("a = [1, inf]\nb = 1\nc = 1\n").is_err());
+    }
+
+    #[derive(Deserialize)]
+    struct N {
+        a: NameList,
+        b: NameList,
+    }
+
+    #[test]
+    fn a_name_is_a_list_of_one() {
+        let t: N = toml::from_str("a = \"a1\"\nb = [\"x\", \"y\"]\n").unwrap();
+        assert_eq!(t.a.get_ref().len(), 1);
+        assert_eq!(t.a.get_ref()[0].get_ref(), "a1");
+        assert_eq!(t.a.get_ref()[0].span(), t.a.span());
+        assert_eq!(t.b.get_ref()[1].get_ref(), "y");
     }
 
     #[test]
