@@ -306,33 +306,42 @@ pub fn parse_str(file: &str, text: &str) -> Result<Problem, InputError> {
     Ok(problem)
 }
 
-/// A TOML syntax error: the parser's message, or, where the parser has none to give (a
-/// control character, even in a comment), what the character at the position is.
+/// A TOML syntax error: the parser's message, or, at a control character (which the
+/// parser reports with an empty or unrelated message, even in a comment), what the
+/// character is.
 pub fn syntax_error(file: &str, text: &str, e: &toml::de::Error) -> InputError {
     let mut err = toml_error(file, text, e);
     let at = e
         .span()
         .and_then(|s| text.get(s.start..))
         .and_then(|r| r.chars().next());
-    let what = match at {
-        Some(c) if c.is_control() && c != '\n' && c != '\t' => Some(format!(
-            "the control character U+{:04X} is not allowed in TOML, not even in a comment \
-             (inside a string write it as \\u{:04X})",
-            c as u32, c as u32
-        )),
-        Some(c) if err.message.is_empty() => Some(format!("unexpected character `{c}`")),
-        None if err.message.is_empty() => Some("unexpected end of the file".into()),
-        _ => None,
-    };
-    err.message = match what {
-        Some(w) if err.message.is_empty() => format!("TOML syntax error: {w}"),
-        Some(w) => format!(
-            "TOML syntax error: {w} ({})",
-            err.message.replace('\n', "; ")
+    let parser = err.message.replace('\n', "; ");
+    let (message, hint) = match at {
+        Some(c) if c.is_control() && c != '\n' && c != '\t' => (
+            format!(
+                "the control character U+{:04X} is not allowed in TOML, not even in a comment",
+                c as u32
+            ),
+            format!(
+                "remove it (editors may show it as a box{}); inside a string write it as \\u{:04X}",
+                match c as u32 {
+                    // Caret notation of the ASCII controls: ^A for U+0001, ^? for U+007F.
+                    x @ 0..=0x7f => format!(" or ^{}", char::from((x as u8 + 64) % 128)),
+                    _ => String::new(),
+                },
+                c as u32
+            ),
         ),
-        None => format!("TOML syntax error: {}", err.message.replace('\n', "; ")),
+        Some(c) if parser.is_empty() => (format!("unexpected character `{c}`"), String::new()),
+        None if parser.is_empty() => ("unexpected end of the file".into(), String::new()),
+        _ => (parser, String::new()),
     };
-    err.hint = Some("check the TOML syntax at that line (quotes, brackets, commas)".into());
+    err.message = format!("TOML syntax error: {message}");
+    err.hint = Some(if hint.is_empty() {
+        "check the TOML syntax at that line (quotes, brackets, commas)".into()
+    } else {
+        hint
+    });
     err
 }
 
