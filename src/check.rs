@@ -478,7 +478,9 @@ fn numbers_match(
         notes.push("expected a number or an array of numbers".into());
         return false;
     };
-    if shape != shape_of(v) {
+    // A scalar stands for a vector of one entry (a one-joint robot).
+    let one = shape.is_empty() && shape_of(v) == [1];
+    if shape != shape_of(v) && !one {
         notes.push(format!(
             "shape differs: expected {}, computed {}",
             shape_text(&shape),
