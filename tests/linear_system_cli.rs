@@ -97,13 +97,22 @@ fn plot_writes_the_step_response() {
 }
 
 #[test]
-fn singular_stiffness_is_unsolvable() {
+fn a_closed_loop_with_singular_stiffness_is_unsolvable() {
+    // A velocity law adds no stiffness: K̄ = K stays singular under control. (Without
+    // [[control]] the same system is the model-only question: see
+    // defects_linear_system.rs.)
     let p = scratch(
         "singular.toml",
         r#"solver = "linear_system"
 [system]
 bodies = [{ name = "a", mass = 1 }, { name = "b", mass = 2 }]
 springs = [{ between = ["a", "b"], stiffness = 10 }]
+sensors = [{ name = "v", velocity = "a" }]
+[[control]]
+actuator = "a"
+law = "P"
+measurement = "v"
+kp = 3
 "#,
     );
     solve()

@@ -65,7 +65,7 @@ fn build(p: &solve::problem::Problem) -> (model::Plant, Vec<model::Law>, model::
 fn feb2021_routh_conditions_match_the_roots_on_both_sides_of_each_boundary() {
     let (p, _) = load(FEB2021);
     let (_, _, lp, asm) = build(&p);
-    let (_, coeffs) = analysis::characteristic(&lp);
+    let (_, coeffs) = analysis::characteristic(&lp).unwrap();
     let r = analysis::routh_analysis(&coeffs, &asm).unwrap();
     assert_eq!(r.conditions.len(), 2);
     let mut rng = Rng(0x1234_5678_9abc_def1);
@@ -120,7 +120,7 @@ fn feb2021_routh_conditions_match_the_roots_on_both_sides_of_each_boundary() {
 fn two_mass_routh_condition_matches_the_roots() {
     let (p, _) = load(JUL2010);
     let (_, _, lp, asm) = build(&p);
-    let (_, coeffs) = analysis::characteristic(&lp);
+    let (_, coeffs) = analysis::characteristic(&lp).unwrap();
     let r = analysis::routh_analysis(&coeffs, &asm).unwrap();
     let mut rng = Rng(0x0bad_cafe_f00d_1234);
     let mut seen = [false, false];
@@ -271,16 +271,17 @@ kp = "k_p"
     let ly = analysis::lyapunov(&plant, &laws, &lp).unwrap();
     assert!(ly.verified && ly.gradient_ok && ly.physical);
     assert_eq!(
-        analysis::definiteness(&lp.k, &asm),
+        analysis::definiteness(&lp.k, &asm).unwrap(),
         analysis::Definiteness::PositiveDefinite
     );
     let inst: model::Instance = free
         .iter()
         .map(|n| (Var::param(n), num(if n == "q_d" { 0.7 } else { 2.0 })))
         .collect();
-    let ss = numeric::state_space(&lp, &inst).unwrap();
-    let (_, xs) = numeric::simulate(&ss, 60.0, 5e-3);
-    let last = xs.last().unwrap();
+    let ss = numeric::state_space(&lp, &inst).unwrap().unwrap();
+    let r = numeric::simulate(&ss, 60.0, 5e-3, 1e6);
+    assert!(r.diverged.is_none());
+    let last = r.x.last().unwrap();
     for i in 0..3 {
         assert!((last[i] - 0.7).abs() < 1e-6, "q{} = {}", i + 1, last[i]);
     }

@@ -138,6 +138,9 @@ pub struct AnalysisSection {
     pub routh: Option<bool>,
     /// Transfer functions (single-loop systems; default true there).
     pub transfer: Option<bool>,
+    /// Without `[[control]]`: the body a force u acts on, for the transfer functions
+    /// y(s)/u(s) of the free system to each sensor.
+    pub input: Option<Name>,
     /// Step response from rest at the origin, with the numeric instance.
     pub simulate: Option<SimulateDecl>,
 }

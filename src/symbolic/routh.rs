@@ -8,7 +8,7 @@
 //! Row i holds the power s^{n−i}; r_{i+1,j} = (r_{i,0} r_{i−1,j+1} − r_{i−1,0} r_{i,j+1}) / r_{i,0}.
 
 use super::expr::{Expr, Var};
-use super::linalg::coefficients;
+use super::linalg::{coefficients, Budget};
 use super::ratfun::RatFun;
 use super::SymbolicError;
 
@@ -46,8 +46,14 @@ fn zero() -> RatFun {
     RatFun::from(Expr::zero())
 }
 
-/// The Routh table of Σ_k coeffs[k] s^k (coeffs indexed by power).
+/// The Routh table of Σ_k coeffs[k] s^k (coeffs indexed by power), under the default
+/// budget of a stage (and [`TERM_LIMIT`] terms per entry).
 pub fn table(coeffs: &[RatFun]) -> Result<Routh, SymbolicError> {
+    table_within(coeffs, &mut Budget::stage("Routh table"))
+}
+
+/// [`table`] under a budget: every entry's products and division are charged.
+pub fn table_within(coeffs: &[RatFun], budget: &mut Budget) -> Result<Routh, SymbolicError> {
     let n = coeffs
         .iter()
         .rposition(|c| !c.is_zero())
@@ -76,25 +82,11 @@ pub fn table(coeffs: &[RatFun]) -> Result<Routh, SymbolicError> {
     for i in 1..=n {
         let power = n - i;
         if rows[i].iter().all(RatFun::is_zero) {
-            let p = power + 1;
-            let above = rows[i - 1].clone();
-            let derived: Vec<RatFun> = above
-                .iter()
-                .enumerate()
-                .map(|(j, a)| {
-                    let k = p as i64 - 2 * j as i64;
-                    if k > 0 {
-                        a.scale(&crate::symbolic::Number::int(k))
-                    } else {
-                        zero()
-                    }
-                })
-                .collect();
+            rows[i] = auxiliary_derivative(&rows[i - 1], power + 1);
             events.push(Event::ZeroRow {
                 power,
-                auxiliary: above,
+                auxiliary: rows[i - 1].clone(),
             });
-            rows[i] = derived;
         }
         if rows[i][0].is_zero() {
             rows[i][0] = eps.clone();
@@ -103,27 +95,7 @@ pub fn table(coeffs: &[RatFun]) -> Result<Routh, SymbolicError> {
         if i == n {
             break;
         }
-        let (a, b) = (&rows[i - 1], &rows[i]);
-        let mut next = Vec::with_capacity(width);
-        for j in 0..width {
-            let (a1, b1) = (
-                a.get(j + 1).cloned().unwrap_or_else(zero),
-                b.get(j + 1).cloned().unwrap_or_else(zero),
-            );
-            let t = &(&b[0] * &a1) - &(&a[0] * &b1);
-            if t.num.len() + t.den.len() > 4 * TERM_LIMIT {
-                return Err(SymbolicError::new(format!(
-                    "the symbolic Routh table grows beyond {TERM_LIMIT} terms per entry"
-                )));
-            }
-            let e = t.div(&b[0])?;
-            if e.num.len() + e.den.len() > TERM_LIMIT {
-                return Err(SymbolicError::new(format!(
-                    "the symbolic Routh table grows beyond {TERM_LIMIT} terms per entry"
-                )));
-            }
-            next.push(e);
-        }
+        let next = next_row(&rows[i - 1], &rows[i], budget)?;
         rows.push(next);
     }
     Ok(Routh {
@@ -131,6 +103,52 @@ pub fn table(coeffs: &[RatFun]) -> Result<Routh, SymbolicError> {
         rows,
         events,
     })
+}
+
+/// The coefficients of A'(s) for the auxiliary polynomial A(s) = Σ_j a_j s^{p−2j} of
+/// the row above a zero row: a_j (p − 2j).
+fn auxiliary_derivative(above: &[RatFun], p: usize) -> Vec<RatFun> {
+    above
+        .iter()
+        .enumerate()
+        .map(|(j, a)| {
+            let k = p as i64 - 2 * j as i64;
+            if k > 0 {
+                a.scale(&crate::symbolic::Number::int(k))
+            } else {
+                zero()
+            }
+        })
+        .collect()
+}
+
+/// r_{i+1,j} = (r_{i,0} r_{i−1,j+1} − r_{i−1,0} r_{i,j+1}) / r_{i,0}, charged to the
+/// budget, at most [`TERM_LIMIT`] terms per entry.
+fn next_row(a: &[RatFun], b: &[RatFun], budget: &mut Budget) -> Result<Vec<RatFun>, SymbolicError> {
+    let too_big = || {
+        SymbolicError::new(format!(
+            "the symbolic Routh table grows beyond {TERM_LIMIT} terms per entry"
+        ))
+    };
+    let mut next = Vec::with_capacity(a.len());
+    for j in 0..a.len() {
+        let (a1, b1) = (
+            a.get(j + 1).cloned().unwrap_or_else(zero),
+            b.get(j + 1).cloned().unwrap_or_else(zero),
+        );
+        let t = &budget.mul_ratfun(&b[0], &a1)? - &budget.mul_ratfun(&a[0], &b1)?;
+        if t.num.len() + t.den.len() > 4 * TERM_LIMIT {
+            return Err(too_big());
+        }
+        let divisor = b[0].num.len() + b[0].den.len();
+        budget.charge(((t.num.len() + t.den.len()) * divisor) as u64)?;
+        let e = t.div(&b[0])?;
+        if e.num.len() + e.den.len() > TERM_LIMIT {
+            return Err(too_big());
+        }
+        next.push(e);
+    }
+    Ok(next)
 }
 
 impl Routh {

@@ -8,13 +8,17 @@
 //! positive coefficient of the part free of undecided symbols), so that
 //! `k_s ((b_r + b_s)(1 + K_P) − m_r K_I) / (b_r + b_s) > 0` reads
 //! `1 + K_P − m_r K_I/(b_r + b_s) > 0`.
+//!
+//! Conditions required together simplify each other: once `K_D > 0` is required,
+//! `K_D` counts as positive in the next condition, and a polynomial already required
+//! positive is divided out of the later ones ([`Assumptions::assume`]).
 
 use std::collections::{BTreeMap, BTreeSet};
 
 use super::expr::{Expr, Harmonic, Monomial, Var};
 use super::number::Number;
 use super::print::{to_infix, to_latex, to_text};
-use super::ratfun::RatFun;
+use super::ratfun::{exact_div, RatFun};
 
 /// The sign of an expression, when it can be decided.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -54,17 +58,57 @@ pub fn number_sign(n: &Number) -> Sign {
     }
 }
 
-/// Which symbols are known to be positive.
+/// Which symbols (and polynomials) are known to be positive.
 #[derive(Clone, Debug, Default)]
 pub struct Assumptions {
     pub positive: BTreeSet<Var>,
+    /// Polynomials known to be positive (conditions already required): divided out of
+    /// later conditions.
+    pub factors: Vec<Expr>,
 }
 
 impl Assumptions {
     pub fn new(positive: impl IntoIterator<Item = Var>) -> Self {
         Assumptions {
             positive: positive.into_iter().collect(),
+            factors: Vec::new(),
         }
+    }
+
+    /// Takes a required condition `i > 0` as known for the conditions after it: a lone
+    /// symbol of odd power (times a positive constant) becomes a positive symbol, any
+    /// other non-constant numerator a positive factor.
+    pub fn assume(&mut self, i: &Inequality) {
+        let lhs = i.lhs();
+        let p = match self.sign(&lhs.den) {
+            Sign::Positive => lhs.num,
+            Sign::Negative => -&lhs.num,
+            _ => return,
+        };
+        if p.is_constant() {
+            return;
+        }
+        if let [((m, h), c)] = p.terms().collect::<Vec<_>>()[..] {
+            if let ([(v, e)], Harmonic::One) = (m.factors(), h) {
+                if e % 2 == 1 && number_sign(c) == Sign::Positive {
+                    self.positive.insert(*v);
+                    return;
+                }
+            }
+        }
+        if !self.factors.contains(&p) {
+            self.factors.push(p);
+        }
+    }
+
+    /// p with every known positive factor divided out (as often as it divides).
+    fn without_known_factors(&self, mut p: Expr) -> Expr {
+        for f in &self.factors {
+            while let Some(q) = exact_div(&p, f) {
+                p = q;
+            }
+        }
+        p
     }
 
     fn monomial_positive(&self, m: &Monomial) -> bool {
@@ -109,6 +153,12 @@ impl Assumptions {
             Sign::Negative => -&r.num,
             _ => &r.num * &r.den,
         };
+        let p = self.without_known_factors(p);
+        match self.sign(&p) {
+            Sign::Positive => return Verdict::Holds,
+            Sign::Negative | Sign::Zero => return Verdict::Fails,
+            Sign::Unknown => {}
+        }
         // Drop a monomial of positive symbols.
         let (pos, _) = p
             .monomial_content()

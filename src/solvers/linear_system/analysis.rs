@@ -8,7 +8,9 @@
 
 use super::model::{Law, Loop, Plant};
 use crate::symbolic::expr::{Expr, Var};
-use crate::symbolic::linalg::{coefficients, det, solve};
+use crate::symbolic::linalg::{
+    coefficients, det_within, linear_form_within, solve, solve_general, solve_within, Budget,
+};
 use crate::symbolic::routh::{self, Event, Routh};
 use crate::symbolic::sign::{Assumptions, Inequality, Sign, Verdict};
 use crate::symbolic::{RatFun, SymbolicError};
@@ -33,12 +35,85 @@ pub struct Equilibrium {
     pub det: Expr,
 }
 
+/// det P(0) under a budget (zero: no unique equilibrium).
+pub fn equilibrium_det(lp: &Loop) -> Result<Expr, SymbolicError> {
+    det_within(
+        &lp.matrix(&Expr::zero()),
+        &mut Budget::stage("determinant det P(0) of the equilibrium"),
+    )
+}
+
+/// The unique equilibrium; an error when det P(0) = 0 or the budget is exceeded.
 pub fn equilibrium(lp: &Loop) -> Result<Equilibrium, SymbolicError> {
-    let (x, d) = solve(&lp.matrix(&Expr::zero()), &lp.rhs())?;
+    let mut budget = Budget::stage("equilibrium (Cramer's rule)");
+    let (x, d) = solve_within(&lp.matrix(&Expr::zero()), &lp.rhs(), &mut budget)?;
     Ok(Equilibrium {
         q: x[..lp.n].to_vec(),
         z: x[lp.n..].to_vec(),
         det: d,
+    })
+}
+
+/// The rest states of a loop without integrators whose K̄ is singular (det K̄ = 0, a
+/// free body or chain: the model-only question), generic in the symbols.
+pub enum Rest {
+    /// K̄ q = b is consistent: every q̄ = q_p + Σ c_i v_i (v_i spanning ker K̄).
+    Continuum {
+        particular: Vec<RatFun>,
+        directions: Vec<Vec<RatFun>>,
+    },
+    /// No equilibrium; the steady motion q = q₀ + v̄ t with K̄ v̄ = 0, D̄ v̄ + K̄ q₀ = b
+    /// (the springs' deflections are those of q₀).
+    Drift {
+        velocity: Vec<RatFun>,
+        offset: Vec<RatFun>,
+        directions: Vec<Vec<RatFun>>,
+    },
+    /// Neither: b has a part no damping balances (the bodies accelerate).
+    Accelerates { directions: Vec<Vec<RatFun>> },
+}
+
+/// The rest states of K̄ q = b when det K̄ = 0 (see [`Rest`]).
+pub fn rest(lp: &Loop) -> Result<Rest, SymbolicError> {
+    let mut budget = Budget::stage("open-loop equilibria (elimination)");
+    let k: Vec<Vec<RatFun>> = lp.k.iter().map(|r| r.iter().map(rf).collect()).collect();
+    let zeros = vec![zero(); lp.n];
+    let directions = match solve_general(&k, &zeros, &mut budget)? {
+        Some((_, null)) => null,
+        None => unreachable!("a homogeneous system is consistent"),
+    };
+    if let Some((particular, _)) = solve_general(&k, &lp.b, &mut budget)? {
+        return Ok(Rest::Continuum {
+            particular,
+            directions,
+        });
+    }
+    // [K̄  D̄ N] (q₀, c) = b, v̄ = N c.
+    let d: Vec<Vec<RatFun>> = lp.d.iter().map(|r| r.iter().map(rf).collect()).collect();
+    let mut wide = k.clone();
+    for (i, row) in wide.iter_mut().enumerate() {
+        for v in &directions {
+            let mut dn = zero();
+            for j in 0..lp.n {
+                let t = budget.mul_ratfun(&d[i][j], &v[j])?;
+                dn = budget.add_ratfun(&dn, &t)?;
+            }
+            row.push(dn);
+        }
+    }
+    let Some((x, _)) = solve_general(&wide, &lp.b, &mut budget)? else {
+        return Ok(Rest::Accelerates { directions });
+    };
+    let mut velocity = vec![zero(); lp.n];
+    for (c, v) in x[lp.n..].iter().zip(&directions) {
+        for j in 0..lp.n {
+            velocity[j] = &velocity[j] + &(c * &v[j]);
+        }
+    }
+    Ok(Rest::Drift {
+        velocity,
+        offset: x[..lp.n].to_vec(),
+        directions,
     })
 }
 
@@ -100,31 +175,37 @@ fn principal(a: &[Vec<Expr>], idx: &[usize]) -> Vec<Vec<Expr>> {
 }
 
 /// Sylvester's criterion on (A + Aᵀ)/2: positive definite iff every leading principal
-/// minor is > 0; positive semidefinite iff every principal minor is ≥ 0.
-pub fn definiteness(a: &[Vec<Expr>], asm: &Assumptions) -> Definiteness {
+/// minor is > 0; positive semidefinite iff every principal minor is ≥ 0. The 2ⁿ − 1
+/// minors share one budget.
+pub fn definiteness(a: &[Vec<Expr>], asm: &Assumptions) -> Result<Definiteness, SymbolicError> {
     let n = a.len();
     let half = crate::symbolic::Number::ratio(1, 2);
     let sym: Vec<Vec<Expr>> = (0..n)
         .map(|i| (0..n).map(|j| (&a[i][j] + &a[j][i]).scale(&half)).collect())
         .collect();
-    let leading: Vec<Sign> = (1..=n)
-        .map(|k| asm.sign(&det(&principal(&sym, &(0..k).collect::<Vec<_>>()))))
-        .collect();
+    let mut budget = Budget::stage("definiteness (principal minors)");
+    let mut minor = |idx: &[usize]| -> Result<Sign, SymbolicError> {
+        Ok(asm.sign(&det_within(&principal(&sym, idx), &mut budget)?))
+    };
+    let mut leading = Vec::new();
+    for k in 1..=n {
+        leading.push(minor(&(0..k).collect::<Vec<_>>())?);
+    }
     if leading.iter().all(|s| *s == Sign::Positive) {
-        return Definiteness::PositiveDefinite;
+        return Ok(Definiteness::PositiveDefinite);
     }
     let mut all = Vec::new();
-    for mask in 1u32..(1 << n) {
+    for mask in 1u64..(1 << n) {
         let idx: Vec<usize> = (0..n).filter(|i| mask & (1 << i) != 0).collect();
-        all.push(asm.sign(&det(&principal(&sym, &idx))));
+        all.push(minor(&idx)?);
     }
-    if all.contains(&Sign::Negative) {
+    Ok(if all.contains(&Sign::Negative) {
         Definiteness::NotPositiveSemidefinite
     } else if all.iter().all(|s| matches!(s, Sign::Positive | Sign::Zero)) {
         Definiteness::PositiveSemidefinite
     } else {
         Definiteness::Undecided
-    }
+    })
 }
 
 /// The energy Lyapunov function and its verified derivative.
@@ -250,12 +331,14 @@ pub fn lyapunov(plant: &Plant, laws: &[Law], lp: &Loop) -> Option<Lyapunov> {
     })
 }
 
-/// The characteristic polynomial det P(s), as coefficients by power.
-pub fn characteristic(lp: &Loop) -> (Expr, Vec<Expr>) {
+/// The characteristic polynomial det P(s), as coefficients by power; an error when
+/// the symbolic determinant exceeds its budget.
+pub fn characteristic(lp: &Loop) -> Result<(Expr, Vec<Expr>), SymbolicError> {
     let s = s_var();
-    let p = det(&lp.matrix(&Expr::var(s)));
+    let mut budget = Budget::stage("characteristic polynomial det P(s)");
+    let p = det_within(&lp.matrix(&Expr::var(s)), &mut budget)?;
     let c = coefficients(&p, s);
-    (p, c)
+    Ok((p, c))
 }
 
 /// The Routh analysis of a characteristic polynomial.
@@ -268,6 +351,16 @@ pub struct RouthResult {
     /// The distinct conditions.
     pub conditions: Vec<Inequality>,
     pub stability: Stability,
+}
+
+impl RouthResult {
+    /// A row of zeros was met: the conditions are necessary, not sufficient.
+    pub fn zero_row(&self) -> bool {
+        self.table
+            .events
+            .iter()
+            .any(|e| matches!(e, Event::ZeroRow { .. }))
+    }
 }
 
 /// The verdict of the Routh criterion.
@@ -293,28 +386,32 @@ impl Stability {
     }
 }
 
+/// The Routh table of Σ coeffs[k] s^k and its conditions, each simplified under the
+/// declared signs and the conditions before it (a condition `K_D > 0` makes `K_D`
+/// positive in the next ones, so `K_D² K_P − K_D K_I M > 0` reads `K_D K_P − K_I M > 0`).
 pub fn routh_analysis(coeffs: &[Expr], asm: &Assumptions) -> Result<RouthResult, SymbolicError> {
     let c: Vec<RatFun> = coeffs.iter().map(rf).collect();
     let table = routh::table(&c)?;
     let first_column = table.first_column_limit();
     let lead = first_column[0].clone();
     let lead_positive = asm.sign_ratfun(&lead) == Sign::Positive;
+    let mut known = asm.clone();
     let mut verdicts = Vec::new();
+    let mut conditions: Vec<Inequality> = Vec::new();
     for f in &first_column[1..] {
         let r = if lead_positive {
             f.clone()
         } else {
             f.div(&lead)?
         };
-        verdicts.push(asm.positive_condition(&r));
-    }
-    let mut conditions: Vec<Inequality> = Vec::new();
-    for v in &verdicts {
-        if let Verdict::Requires(i) = v {
+        let v = known.positive_condition(&r);
+        if let Verdict::Requires(i) = &v {
             if !conditions.iter().any(|c| c.lhs().equals(&i.lhs())) {
+                known.assume(i);
                 conditions.push(i.clone());
             }
         }
+        verdicts.push(v);
     }
     let zero_row = table
         .events
@@ -376,8 +473,8 @@ pub fn transfer(plant: &Plant, law: &Law, lp: &Loop) -> Result<Transfer, Symboli
         .collect();
     let mut ea = vec![zero(); n];
     ea[law.actuator] = RatFun::from(Expr::one());
-    let (x, _) = solve(&open, &ea)?;
-    let plant_tf = output(&ys, &x);
+    let mut budget = Budget::stage("transfer function P(s)");
+    let plant_tf = linear_form_within(&open, &ea, &ys, &mut budget)?;
     let mut controller = rf(&law.kp);
     if let Some(ki) = &law.ki {
         controller = &controller + &RatFun::new(ki.clone(), s.clone())?;
@@ -391,9 +488,10 @@ pub fn transfer(plant: &Plant, law: &Law, lp: &Loop) -> Result<Transfer, Symboli
     if law.ki.is_some() {
         g[n] = RatFun::from(Expr::one());
     }
-    let (x, _) = solve(&lp.matrix(&s), &g)?;
-    let closed = output(&ys, &x[..n]);
-    let error = &RatFun::from(Expr::one()) - &closed;
+    let mut budget = Budget::stage("transfer function W(s)");
+    let closed = linear_form_within(&lp.matrix(&s), &g, &ys, &mut budget)?;
+    // W_e = 1 − N/d = (d − N)/d, built at once (one normalisation).
+    let error = RatFun::new(&closed.den - &closed.num, closed.den.clone())?;
     let (n0, d0) = (at_zero(&error.num), at_zero(&error.den));
     let step_error = RatFun::new(n0.clone(), d0.clone()).ok();
     let ramp_error = if n0.is_zero() {
@@ -416,8 +514,13 @@ pub fn transfer(plant: &Plant, law: &Law, lp: &Loop) -> Result<Transfer, Symboli
 }
 
 /// The constant feedforward u_ffw (one per law) with C q̄ = r at the equilibrium:
-/// [K̄ −B; C 0] (q̄, u_ffw) = (b, r). None when that system is singular.
-pub fn feedforward(plant: &Plant, laws: &[Law], lp: &Loop) -> Option<(Vec<RatFun>, Vec<RatFun>)> {
+/// [K̄ −B; C 0] (q̄, u_ffw) = (b, r). `Ok(None)` when that system is singular.
+#[allow(clippy::type_complexity)]
+pub fn feedforward(
+    plant: &Plant,
+    laws: &[Law],
+    lp: &Loop,
+) -> Result<Option<(Vec<RatFun>, Vec<RatFun>)>, SymbolicError> {
     let (n, m) = (lp.n, laws.len());
     let mut a = vec![vec![Expr::zero(); n + m]; n + m];
     for i in 0..n {
@@ -429,6 +532,10 @@ pub fn feedforward(plant: &Plant, laws: &[Law], lp: &Loop) -> Option<(Vec<RatFun
     }
     let mut rhs = lp.b.clone();
     rhs.extend(laws.iter().map(|l| l.r.clone()));
-    let (x, _) = solve(&a, &rhs).ok()?;
-    Some((x[..n].to_vec(), x[n..].to_vec()))
+    let mut budget = Budget::stage("feedforward (Cramer's rule)");
+    if det_within(&a, &mut budget)?.is_zero() {
+        return Ok(None);
+    }
+    let (x, _) = solve_within(&a, &rhs, &mut budget)?;
+    Ok(Some((x[..n].to_vec(), x[n..].to_vec())))
 }

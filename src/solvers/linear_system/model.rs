@@ -14,7 +14,8 @@ use crate::error::InputError;
 use crate::problem::linear::{ControlDecl, SystemSection};
 use crate::problem::{Num, Problem};
 use crate::symbolic::expr::{Expr, Var};
-use crate::symbolic::sign::Assumptions;
+use crate::symbolic::linalg::Budget;
+use crate::symbolic::sign::{Assumptions, Sign};
 use crate::symbolic::{to_expr, to_ratfun, RatFun, Symbols};
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -48,27 +49,47 @@ impl<'p> Reader<'p> {
                 r.assumptions.positive.insert(Var::param(&s.name));
             }
         }
-        // Bound symbols may use earlier ones: substitute until none is left.
+        r.bound = r.bound_values()?;
+        Ok(r)
+    }
+
+    /// The declared values, exact, with the bound symbols they use substituted until
+    /// none is left (each substitution under a budget).
+    fn bound_values(&self) -> Result<Vec<(Var, Expr)>, InputError> {
         let mut bound = Vec::new();
-        for s in &problem.symbols {
+        for s in &self.problem.symbols {
             if let Some(v) = &s.value {
                 let key = format!("symbols.{}.value", s.name);
-                let e = r.expr(v, &key)?;
-                bound.push((Var::param(&s.name), e));
+                bound.push((
+                    Var::param(&s.name),
+                    self.expr(v, &key)?,
+                    key,
+                    v.span.clone(),
+                ));
             }
         }
         for _ in 0..=bound.len() {
-            let snapshot = bound.clone();
-            for (_, e) in bound.iter_mut() {
-                for (v, by) in &snapshot {
-                    if e.vars().contains(v) {
-                        *e = e.subst(*v, by).expect("parameters are polynomial");
-                    }
-                }
+            let snapshot: Vec<(Var, Expr)> = bound.iter().map(|b| (b.0, b.1.clone())).collect();
+            for (_, e, key, span) in bound.iter_mut() {
+                *e = substitute_all(e, &snapshot)
+                    .map_err(|m| self.budget_error(key, span.clone(), m))?;
             }
         }
-        r.bound = bound;
-        Ok(r)
+        Ok(bound.into_iter().map(|b| (b.0, b.1)).collect())
+    }
+
+    fn budget_error(
+        &self,
+        key: &str,
+        span: std::ops::Range<usize>,
+        e: crate::symbolic::SymbolicError,
+    ) -> InputError {
+        self.problem.error(
+            key,
+            span,
+            e.message,
+            Some("give the symbols it uses numbers, or write it with fewer terms".into()),
+        )
     }
 
     fn convert(&self, n: &Num, key: &str) -> Result<RatFun, InputError> {
@@ -85,21 +106,18 @@ impl<'p> Reader<'p> {
         })
     }
 
-    fn substitute(&self, e: &Expr) -> Expr {
-        let mut e = e.clone();
-        for (v, by) in &self.bound {
-            if e.vars().contains(v) {
-                e = e.subst(*v, by).expect("parameters are polynomial");
-            }
-        }
-        e
+    fn substitute(&self, e: &Expr, n: &Num, key: &str) -> Result<Expr, InputError> {
+        substitute_all(e, &self.bound).map_err(|m| self.budget_error(key, n.span.clone(), m))
     }
 
     /// A value that may be a rational function of the symbols (references, forces).
     pub fn ratfun(&self, n: &Num, key: &str) -> Result<RatFun, InputError> {
         let r = self.convert(n, key)?;
-        RatFun::new(self.substitute(&r.num), self.substitute(&r.den))
-            .map_err(|e| self.problem.error(key, n.span.clone(), e.message, None))
+        RatFun::new(
+            self.substitute(&r.num, n, key)?,
+            self.substitute(&r.den, n, key)?,
+        )
+        .map_err(|e| self.problem.error(key, n.span.clone(), e.message, None))
     }
 
     /// A value that enters a matrix: a polynomial in the symbols.
@@ -119,8 +137,20 @@ impl<'p> Reader<'p> {
                 ),
             )
         })?;
-        Ok(self.substitute(&e))
+        self.substitute(&e, n, key)
     }
+}
+
+/// e with the declared values substituted, under the budget of one substitution.
+fn substitute_all(e: &Expr, bound: &[(Var, Expr)]) -> Result<Expr, crate::symbolic::SymbolicError> {
+    let mut budget = Budget::stage("substitution of the declared values");
+    let mut e = e.clone();
+    for (v, by) in bound {
+        if e.vars().contains(v) {
+            e = budget.subst(&e, *v, by)?;
+        }
+    }
+    Ok(e)
 }
 
 /// A sensor y = c·q + c_v·q̇.
@@ -268,6 +298,17 @@ pub fn plant(rd: &Reader, sys: &SystemSection) -> Result<Plant, InputError> {
                 value.span.clone(),
                 format!("the {k} of `{name}` is zero"),
                 Some("every body needs a non-zero mass or inertia".into()),
+            ));
+        }
+        if rd.assumptions.sign(&e) == Sign::Negative {
+            return Err(p.error(
+                &format!("{key}.{k}"),
+                value.span.clone(),
+                format!(
+                    "the {k} of `{name}` is negative ({})",
+                    crate::symbolic::to_text(&e)
+                ),
+                Some("a mass or inertia must be > 0".into()),
             ));
         }
         m[i][i] = e;
@@ -789,6 +830,40 @@ pub fn at(e: &Expr, inst: &Instance) -> Option<f64> {
     e.eval_exact(&|v| inst.get(&v).cloned(), &|_| None)
         .ok()
         .map(|x| x.to_f64())
+}
+
+/// Refuses a mass or inertia that is not positive at the instance (its sign was left
+/// open by the symbols), naming its key.
+pub fn check_masses(
+    rd: &Reader,
+    sys: &SystemSection,
+    plant: &Plant,
+    inst: &Instance,
+) -> Result<(), InputError> {
+    for (i, b) in sys.bodies.get_ref().iter().enumerate() {
+        let (Some(v), k) = (
+            b.mass.as_ref().or(b.inertia.as_ref()),
+            if b.mass.is_some() { "mass" } else { "inertia" },
+        ) else {
+            continue;
+        };
+        let Some(x) = subst_all(&plant.m[i][i], inst).as_constant() else {
+            continue;
+        };
+        if crate::symbolic::sign::number_sign(&x) != Sign::Positive {
+            return Err(rd.problem.error(
+                &format!("system.bodies[{i}].{k}"),
+                v.span.clone(),
+                format!(
+                    "the {k} of `{}` is {} at the instance",
+                    plant.names[i],
+                    x.to_f64()
+                ),
+                Some("a mass or inertia must be > 0: change the instance values".into()),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Substitutes the instance exactly.

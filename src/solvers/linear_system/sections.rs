@@ -1,0 +1,573 @@
+//! The symbolic passes of `linear_system`, in the order of the report: equilibrium (or
+//! the open-loop rest states), definiteness and Lyapunov, det P(s) and Routh, transfer
+//! functions, the feedforward correction and the integral alternative.
+
+use super::analysis::{self, Definiteness, Equilibrium, Rest, RouthResult};
+use super::model::{self, Law, Loop};
+use super::report::{
+    expr_value, law_text, push_conditions, ratfun_rows, ratfun_value, routh_section, vector,
+};
+use super::{stage_error, unsolvable_equilibrium, Ctx};
+use crate::problem::Problem;
+use crate::report::{Report, Section, Value};
+use crate::symbolic::expr::Expr;
+use crate::symbolic::linalg::{linear_form_within, Budget};
+use crate::symbolic::sign::{Inequality, Sign};
+use crate::symbolic::RatFun;
+
+/// The equilibrium the rest of the report uses.
+pub(crate) enum RestState {
+    /// det P(0) ≠ 0; `on_target` when every law's output equals its reference.
+    Unique { eq: Equilibrium, on_target: bool },
+    /// No law and det K̄ = 0: the model-only question.
+    Open(Rest),
+}
+
+impl RestState {
+    pub fn unique(&self) -> Option<&Equilibrium> {
+        match self {
+            RestState::Unique { eq, .. } => Some(eq),
+            RestState::Open(_) => None,
+        }
+    }
+}
+
+/// The unique equilibrium of a loop (exit 2 when det P(0) = 0 or a budget runs out).
+pub(crate) fn unique_equilibrium(lp: &Loop) -> anyhow::Result<Equilibrium> {
+    if analysis::equilibrium_det(lp)
+        .map_err(stage_error)?
+        .is_zero()
+    {
+        return Err(unsolvable_equilibrium(lp));
+    }
+    analysis::equilibrium(lp).map_err(stage_error)
+}
+
+/// `equilibrium`: q̄, det, outputs and errors; without a law and with det K̄ = 0, the
+/// continuum of equilibria or the steady drift.
+pub(crate) fn equilibrium(cx: &Ctx, report: &mut Report) -> anyhow::Result<RestState> {
+    let (lp, laws, plant) = (cx.lp, cx.laws, cx.plant);
+    if laws.is_empty()
+        && analysis::equilibrium_det(lp)
+            .map_err(stage_error)?
+            .is_zero()
+    {
+        let rest = analysis::rest(lp).map_err(stage_error)?;
+        report.sections.push(open_rest_section(cx, &rest));
+        return Ok(RestState::Open(rest));
+    }
+    let eq = unique_equilibrium(lp)?;
+    let mut sec = Section::new("equilibrium", "Equilibrium (q̄, 0)");
+    sec.push("q_bar", "q̄", vector(&eq.q));
+    let det_label = if lp.integrators.is_empty() {
+        "det K̄"
+    } else {
+        "det P(0)"
+    };
+    sec.push("det", det_label, Value::Expr(expr_value(&eq.det)));
+    sec.notes.push(match cx.rd.assumptions.sign(&eq.det) {
+        Sign::Positive => "det > 0 under the declared signs: the equilibrium is unique".into(),
+        Sign::Negative => {
+            "det < 0 under the declared signs: unique, but K̄ is not positive definite".into()
+        }
+        _ => "unique wherever det ≠ 0".into(),
+    });
+    if !eq.z.is_empty() {
+        sec.push("z_bar", "z̄ (integrator states)", vector(&eq.z));
+    }
+    let outputs: Vec<RatFun> = laws
+        .iter()
+        .map(|l| analysis::output(&plant.sensors[l.sensor].c, &eq.q))
+        .collect();
+    let errors: Vec<RatFun> = laws.iter().zip(&outputs).map(|(l, y)| &l.r - y).collect();
+    let on_target = errors.iter().all(RatFun::is_zero);
+    if !laws.is_empty() {
+        let forces = analysis::forces(plant, laws, &eq);
+        sec.push("outputs", "measured outputs ȳ", vector(&outputs));
+        sec.push("errors", "steady-state errors r − ȳ", vector(&errors));
+        sec.push("equals_target", "ȳ = r (on target)", Value::Bool(on_target));
+        sec.push("forces", "control forces ū", vector(&forces));
+    }
+    report.sections.push(sec);
+    Ok(RestState::Unique { eq, on_target })
+}
+
+/// The open-loop rest states of a system with det K̄ = 0 (no law).
+fn open_rest_section(cx: &Ctx, rest: &Rest) -> Section {
+    let mut sec = Section::new("equilibrium", "Equilibria of the free system (det K̄ = 0)");
+    sec.push("det", "det K̄", Value::Expr(expr_value(&Expr::zero())));
+    sec.push("unique", "unique equilibrium", Value::Bool(false));
+    match rest {
+        Rest::Continuum {
+            particular,
+            directions,
+        } => {
+            sec.push("q_particular", "q̄_p (one equilibrium)", vector(particular));
+            sec.push("directions", "ker K̄ (rows v_i)", ratfun_rows(directions));
+            sec.push(
+                "conclusion",
+                "conclusion",
+                Value::Text(format!(
+                    "a continuum of equilibria q̄ = q̄_p + Σ c_i v_i ({} free parameter{}): {}",
+                    directions.len(),
+                    if directions.len() == 1 { "" } else { "s" },
+                    continuum_text(particular, directions)
+                )),
+            );
+        }
+        Rest::Drift {
+            velocity, offset, ..
+        } => {
+            sec.push(
+                "velocity",
+                "steady velocity v̄ (q = q₀ + v̄ t)",
+                vector(velocity),
+            );
+            sec.push("offset", "q₀ (one choice)", vector(offset));
+            let names: Vec<&str> = cx.plant.springs.iter().map(|s| s.name.as_str()).collect();
+            sec.push(
+                "deflections",
+                &format!("spring deflections x_a − x_b ({})", names.join(", ")),
+                vector(&deflections(cx, offset)),
+            );
+            sec.push("conclusion", "conclusion", Value::Text(
+                "no equilibrium: the constant forces drive a steady drift at v̄, K̄ v̄ = 0, D̄ v̄ + K̄ q₀ = b, with constant spring deflections".into(),
+            ));
+        }
+        Rest::Accelerates { .. } => {
+            sec.push("conclusion", "conclusion", Value::Text(
+                "no equilibrium and no steady drift: the constant forces accelerate the system along ker K̄ (no damping balances them)".into(),
+            ));
+        }
+    }
+    sec.notes.push(
+        "generic in the symbols: a pivot is any entry not identically zero; no control law, so the stability below is that of the free system".into(),
+    );
+    sec
+}
+
+/// `q1 = q2 = q3` style text of q̄_p + span(v_i) when q̄_p = 0 and one direction is
+/// (1, …, 1); the vectors otherwise.
+fn continuum_text(particular: &[RatFun], directions: &[Vec<RatFun>]) -> String {
+    let one = RatFun::from(Expr::one());
+    if particular.iter().all(RatFun::is_zero)
+        && directions.len() == 1
+        && directions[0].iter().all(|x| x.equals(&one))
+    {
+        let n = particular.len();
+        let names: Vec<String> = (1..=n).map(|i| format!("q{i}")).collect();
+        return format!("{} (any common value)", names.join(" = "));
+    }
+    let vec_text = |v: &[RatFun]| {
+        let t: Vec<String> = v.iter().map(|x| ratfun_value(x).text).collect();
+        format!("({})", t.join(", "))
+    };
+    let mut s = vec_text(particular);
+    for (i, v) in directions.iter().enumerate() {
+        s.push_str(&format!(" + c{} {}", i + 1, vec_text(v)));
+    }
+    s
+}
+
+/// x_a − x_b of every spring at q₀ (x_a for a spring to the ground).
+fn deflections(cx: &Ctx, q0: &[RatFun]) -> Vec<RatFun> {
+    cx.plant
+        .springs
+        .iter()
+        .map(|s| match s.b {
+            Some(b) => &q0[s.a] - &q0[b],
+            None => q0[s.a].clone(),
+        })
+        .collect()
+}
+
+/// What the energy argument decided.
+pub(crate) struct Energy {
+    pub decides: bool,
+    pub verdict: String,
+}
+
+/// `definiteness` and `lyapunov` (loops without integrators).
+pub(crate) fn energy(cx: &Ctx, report: &mut Report) -> Energy {
+    let (lp, asm) = (cx.lp, &cx.rd.assumptions);
+    let mut out = Energy {
+        decides: false,
+        verdict: String::new(),
+    };
+    if !lp.integrators.is_empty() {
+        return out;
+    }
+    let mut sec = Section::new("definiteness", "Definiteness (Sylvester, declared signs)");
+    let mut def = |key: &str, label: &str, a: &[Vec<Expr>]| -> Definiteness {
+        let d = analysis::definiteness(a, asm).unwrap_or_else(|e| {
+            sec.notes.push(format!("{label}: {e}; read as undecided"));
+            Definiteness::Undecided
+        });
+        let note = if analysis::symmetric(a) {
+            ""
+        } else {
+            " (of the symmetric part; the matrix is not symmetric)"
+        };
+        sec.push(key, label, Value::Text(format!("{}{note}", d.text())));
+        d
+    };
+    let (dm, dd, dk) = (
+        def("M_bar", "M̄", &lp.m),
+        def("D_bar", "D̄", &lp.d),
+        def("K_bar", "K̄", &lp.k),
+    );
+    report.sections.push(sec);
+    if let Some(ly) = analysis::lyapunov(cx.plant, cx.laws, lp) {
+        let ok = ly.verified && ly.gradient_ok;
+        let pd = dm == Definiteness::PositiveDefinite && dk == Definiteness::PositiveDefinite;
+        out.decides = ok && pd && dd == Definiteness::PositiveDefinite;
+        let semi = ok && pd && dd == Definiteness::PositiveSemidefinite;
+        report
+            .sections
+            .push(lyapunov_section(&ly, out.decides, semi));
+    }
+    if out.decides {
+        out.verdict = "globally asymptotically stable (Lyapunov/LaSalle)".into();
+    }
+    out
+}
+
+fn lyapunov_section(ly: &analysis::Lyapunov, decides: bool, semi: bool) -> Section {
+    let mut sec = Section::new("lyapunov", "Lyapunov/LaSalle");
+    sec.push("V", "V", Value::Expr(ratfun_value(&ly.v)));
+    sec.push(
+        "V_dot",
+        "V̇ (along the closed loop)",
+        Value::Expr(ratfun_value(&ly.v_dot)),
+    );
+    sec.push(
+        "V_dot_expected",
+        "−q̇ᵀ D̄ q̇",
+        Value::Expr(expr_value(&ly.expected)),
+    );
+    sec.push("verified", "V̇ = −q̇ᵀ D̄ q̇ (exact)", Value::Bool(ly.verified));
+    sec.push(
+        "minimum_at_equilibrium",
+        "∇V = K̄ q − b, ∂²V/∂q̇² = M̄",
+        Value::Bool(ly.gradient_ok),
+    );
+    sec.notes.push(if ly.physical {
+        "V = kinetic energy + elastic energy of the springs + potential of the proportional laws (½ K_P (r − y)²/γ for y = γ q_a) − work potential of the constant forces".into()
+    } else {
+        "V = ½ q̇ᵀ M̄ q̇ + ½ qᵀ K̄ q − qᵀ b (the laws are not potential forces)".into()
+    });
+    let conclusion = if decides {
+        "M̄ > 0, K̄ > 0: V − V(q̄, 0) = ½ q̇ᵀM̄q̇ + ½ (q − q̄)ᵀK̄(q − q̄) is positive definite; V̇ = −q̇ᵀD̄q̇ ≤ 0 with D̄ > 0 vanishes only at q̇ = 0, where M̄ q̈ = K̄ (q̄ − q) ≠ 0 unless q = q̄; by LaSalle the equilibrium (q̄, 0) is globally asymptotically (exponentially, the system being linear) stable"
+    } else if semi {
+        "V > 0 and V̇ ≤ 0: stable; D̄ is only semidefinite, so LaSalle needs the invariant set in {D̄ q̇ = 0}: see the Routh analysis"
+    } else {
+        "the energy argument does not decide under the declared signs: see the Routh analysis"
+    };
+    sec.push("conclusion", "conclusion", Value::Text(conclusion.into()));
+    sec
+}
+
+/// det P(s) and, when asked or needed, its Routh analysis.
+pub(crate) struct RouthPass {
+    pub coeffs: Vec<Expr>,
+    pub result: Option<RouthResult>,
+}
+
+/// `characteristic`, `routh` and `stability`.
+pub(crate) fn routh(cx: &Ctx, report: &mut Report, energy: Energy) -> anyhow::Result<RouthPass> {
+    let (chi, coeffs) = analysis::characteristic(cx.lp).map_err(stage_error)?;
+    let mut sec = Section::new("characteristic", "Characteristic polynomial det P(s)");
+    sec.push("polynomial", "det P(s)", Value::Expr(expr_value(&chi)));
+    sec.push("degree", "degree", Value::Int(coeffs.len() as i64 - 1));
+    report.sections.push(sec);
+    let mut verdict = energy.verdict;
+    let mut result = None;
+    if cx.an.routh.unwrap_or(!energy.decides) {
+        match analysis::routh_analysis(&coeffs, &cx.rd.assumptions) {
+            Ok(r) => {
+                if verdict.is_empty() {
+                    verdict = r.stability.text().to_string();
+                }
+                report
+                    .sections
+                    .push(routh_section("routh", "Routh criterion", &r));
+                result = Some(r);
+            }
+            Err(e) => report
+                .notes
+                .push(format!("symbolic Routh table skipped: {e}")),
+        }
+    }
+    if !verdict.is_empty() {
+        let mut sec = Section::new("stability", "Stability");
+        let label = if cx.laws.is_empty() {
+            "free system (no control law)"
+        } else {
+            "closed loop"
+        };
+        sec.push("verdict", label, Value::Text(verdict));
+        report.sections.push(sec);
+    }
+    Ok(RouthPass { coeffs, result })
+}
+
+/// `transfer`: the single loop's P, C, W, W_e and final-value errors, or without a
+/// law P(s) from a force on `[analysis] input` to each sensor.
+pub(crate) fn transfer(cx: &Ctx, report: &mut Report, p: &Problem) -> anyhow::Result<()> {
+    let laws = cx.laws;
+    if laws.is_empty() {
+        return open_transfer(cx, report, p);
+    }
+    if laws.len() > 1 || !cx.an.transfer.unwrap_or(true) {
+        if laws.len() > 1 && cx.an.transfer == Some(true) {
+            report
+                .notes
+                .push("transfer functions are computed for single-loop systems only".into());
+        }
+        return Ok(());
+    }
+    match analysis::transfer(cx.plant, &laws[0], cx.lp) {
+        Ok(t) => report.sections.push(transfer_section(cx, &laws[0], &t)),
+        Err(e) => report
+            .notes
+            .push(format!("transfer functions skipped: {e}")),
+    }
+    Ok(())
+}
+
+fn transfer_section(cx: &Ctx, law: &Law, t: &analysis::Transfer) -> Section {
+    let mut sec = Section::new("transfer", "Transfer functions");
+    let y = &cx.plant.sensors[law.sensor].name;
+    let e = |r: &RatFun| Value::Expr(ratfun_value(r));
+    sec.push("P", &format!("P(s) = {y}(s)/{}(s)", law.name), e(&t.plant));
+    sec.push("C", "C(s)", e(&t.controller));
+    sec.push("W", &format!("W(s) = {y}(s)/r(s)"), e(&t.closed));
+    sec.push("W_e", "W_e(s) = e(s)/r(s) = 1 − W(s)", e(&t.error));
+    match &t.step_error {
+        Some(x) => sec.push("step_error", "e_∞ for a unit step (W_e(0))", e(x)),
+        None => sec.push(
+            "step_error",
+            "e_∞ for a unit step",
+            Value::Text("undefined (pole at s = 0)".into()),
+        ),
+    };
+    match &t.ramp_error {
+        Some(x) => sec.push("ramp_error", "e_∞ for a unit ramp (lim W_e(s)/s)", e(x)),
+        None => sec.push(
+            "ramp_error",
+            "e_∞ for a unit ramp",
+            Value::Text("unbounded (the error grows without limit)".into()),
+        ),
+    };
+    sec.notes
+        .push("final-value theorem: valid when the closed loop is asymptotically stable".into());
+    sec
+}
+
+/// P(s) = y(s)/u(s) of the free system for a force u on the body `[analysis] input`.
+fn open_transfer(cx: &Ctx, report: &mut Report, p: &Problem) -> anyhow::Result<()> {
+    let plant = cx.plant;
+    let Some(input) = &cx.an.input else {
+        if !plant.sensors.is_empty() && cx.an.transfer != Some(false) {
+            report.notes.push(
+                "no control law: give [analysis] input = \"<body>\" (where a force u acts) for the transfer functions y(s)/u(s)".into(),
+            );
+        }
+        return Ok(());
+    };
+    let Some(a) = plant.names.iter().position(|b| b == input.get_ref()) else {
+        return Err(p
+            .error(
+                "analysis.input",
+                input.span(),
+                format!("unknown body `{}`", input.get_ref()),
+                Some(format!("use one of: {}", plant.names.join(", "))),
+            )
+            .into());
+    };
+    let s = Expr::var(analysis::s_var());
+    let open = model::close(plant, &[]).matrix(&s);
+    let mut ea = vec![RatFun::from(Expr::zero()); plant.names.len()];
+    ea[a] = RatFun::from(Expr::one());
+    let mut sec = Section::new("transfer", "Transfer functions of the free system");
+    let sensors: Vec<_> = plant.sensors.iter().collect();
+    for sn in &sensors {
+        let ys: Vec<Expr> =
+            sn.c.iter()
+                .zip(&sn.cv)
+                .map(|(c, v)| c + &(v * &s))
+                .collect();
+        let mut budget = Budget::stage("transfer function P(s)");
+        let tf = linear_form_within(&open, &ea, &ys, &mut budget).map_err(stage_error)?;
+        let key = if sensors.len() == 1 {
+            "P".to_string()
+        } else {
+            format!("P_{}", sn.name)
+        };
+        let label = format!("P(s) = {}(s)/u(s), u on {}", sn.name, input.get_ref());
+        sec.push(&key, &label, Value::Expr(ratfun_value(&tf)));
+    }
+    if sensors.is_empty() {
+        sec.notes
+            .push("no sensor: declare [system] sensors for the outputs y".into());
+    }
+    report.sections.push(sec);
+    Ok(())
+}
+
+/// `feedforward`: the constant u_ffw that puts every output on its reference, and the
+/// corrected loop (for the numeric instance).
+pub(crate) fn feedforward(
+    cx: &Ctx,
+    report: &mut Report,
+    rest: &RestState,
+) -> anyhow::Result<Option<(Loop, Vec<RatFun>)>> {
+    let (plant, laws, lp) = (cx.plant, cx.laws, cx.lp);
+    let on_target = matches!(
+        rest,
+        RestState::Unique {
+            on_target: true,
+            ..
+        }
+    );
+    let wanted = !on_target && lp.integrators.is_empty() && !laws.is_empty();
+    if !wanted || !cx.an.feedforward.unwrap_or(true) {
+        return Ok(None);
+    }
+    let mut sec = Section::new(
+        "feedforward",
+        "Feedforward correction: equilibrium on the target",
+    );
+    let found = match analysis::feedforward(plant, laws, lp) {
+        Ok(f) => f,
+        Err(e) => {
+            report.notes.push(format!("feedforward skipped: {e}"));
+            return Ok(None);
+        }
+    };
+    let Some((_, u)) = found else {
+        sec.notes.push(
+            "no constant feedforward places every output on its reference (singular conditions)"
+                .into(),
+        );
+        report.sections.push(sec);
+        return Ok(None);
+    };
+    let corrected: Vec<Law> = laws
+        .iter()
+        .zip(&u)
+        .map(|(l, ui)| Law {
+            ff: &l.ff + ui,
+            ..l.clone()
+        })
+        .collect();
+    let lp2 = model::close(plant, &corrected);
+    let eq2 = unique_equilibrium(&lp2)?;
+    let hit = corrected
+        .iter()
+        .all(|l| (&l.r - &analysis::output(&plant.sensors[l.sensor].c, &eq2.q)).is_zero());
+    sec.push("F_ffw", "u_ffw", vector(&u));
+    for l in &corrected {
+        sec.notes.push(law_text(plant, l));
+    }
+    sec.push(
+        "q_bar",
+        "q̄ with the feedforward (recomputed)",
+        vector(&eq2.q),
+    );
+    sec.push("equals_target", "ȳ = r", Value::Bool(hit));
+    if let Some(ly) = analysis::lyapunov(plant, &corrected, &lp2) {
+        sec.push("V", "V′ = V − qᵀ u_ffw", Value::Expr(ratfun_value(&ly.v)));
+        sec.push("V_dot", "V̇′", Value::Expr(ratfun_value(&ly.v_dot)));
+        let ok = ly.verified && ly.gradient_ok;
+        sec.push("verified", "V̇′ = −q̇ᵀ D̄ q̇ (exact)", Value::Bool(ok));
+    }
+    sec.notes.push("the feedforward depends on the model (spring stiffnesses, forces); integral action removes the error without it".into());
+    report.sections.push(sec);
+    Ok(Some((lp2, eq2.q)))
+}
+
+/// The integral alternative, kept for the numeric instance.
+pub(crate) struct IntegralLoop {
+    pub lp: Loop,
+    pub coeffs: Vec<Expr>,
+    pub q_bar: Vec<RatFun>,
+    pub conditions: Vec<Inequality>,
+    /// No zero row in its Routh table (the conditions are sufficient).
+    pub sufficient: bool,
+}
+
+/// `integral` and `integral_routh`: the laws with `[analysis] integral_gains`.
+pub(crate) fn integral(
+    cx: &Ctx,
+    report: &mut Report,
+    p: &Problem,
+) -> anyhow::Result<Option<IntegralLoop>> {
+    let Some(gains) = &cx.an.integral_gains else {
+        return Ok(None);
+    };
+    let (plant, laws) = (cx.plant, cx.laws);
+    let g = gains.get_ref();
+    if g.len() != laws.len() {
+        let msg = format!(
+            "has {} entries, one per control law ({}) expected",
+            g.len(),
+            laws.len()
+        );
+        return Err(p
+            .error("analysis.integral_gains", gains.span(), msg, None)
+            .into());
+    }
+    let mut with_i = Vec::new();
+    for (i, (l, gi)) in laws.iter().zip(g).enumerate() {
+        let ki = cx.rd.expr(gi, &format!("analysis.integral_gains[{i}]"))?;
+        with_i.push(Law {
+            ki: Some(ki),
+            ..l.clone()
+        });
+    }
+    let lp3 = model::close(plant, &with_i);
+    let mut sec = Section::new("integral", "Integral action (alternative)");
+    for l in &with_i {
+        sec.notes.push(law_text(plant, l));
+    }
+    if analysis::equilibrium_det(&lp3)
+        .map_err(stage_error)?
+        .is_zero()
+    {
+        sec.notes
+            .push("the integral loop has no unique equilibrium".into());
+        report.sections.push(sec);
+        return Ok(None);
+    }
+    let eq3 = analysis::equilibrium(&lp3).map_err(stage_error)?;
+    let hit = with_i
+        .iter()
+        .all(|l| (&l.r - &analysis::output(&plant.sensors[l.sensor].c, &eq3.q)).is_zero());
+    sec.push("q_bar", "q̄", vector(&eq3.q));
+    sec.push("equals_target", "ȳ = r", Value::Bool(hit));
+    let (chi3, c3) = analysis::characteristic(&lp3).map_err(stage_error)?;
+    sec.push("polynomial", "det P(s)", Value::Expr(expr_value(&chi3)));
+    let (mut conditions, mut sufficient) = (Vec::new(), true);
+    match analysis::routh_analysis(&c3, &cx.rd.assumptions) {
+        Ok(r) => {
+            push_conditions(&mut sec, &r);
+            (conditions, sufficient) = (r.conditions.clone(), !r.zero_row());
+            let mut rs = routh_section("integral_routh", "Routh criterion, integral action", &r);
+            rs.items.retain(|i| i.key == "first_column");
+            rs.notes
+                .retain(|n| !n.starts_with("a row of zeros: the conditions"));
+            report.sections.push(sec);
+            sec = rs;
+        }
+        Err(e) => sec.notes.push(format!("symbolic Routh table skipped: {e}")),
+    }
+    report.sections.push(sec);
+    Ok(Some(IntegralLoop {
+        lp: lp3,
+        coeffs: c3,
+        q_bar: eq3.q,
+        conditions,
+        sufficient,
+    }))
+}
