@@ -31,7 +31,7 @@ pub struct Budget {
 pub const STAGE_WORK: u64 = 4_000_000;
 
 /// The default largest expression of one stage [terms].
-pub const STAGE_TERMS: usize = 20_000;
+pub const STAGE_TERMS: usize = 200_000;
 
 impl Budget {
     /// A budget of `max_work` term products and `max_terms` terms per expression.
@@ -82,9 +82,13 @@ impl Budget {
         Ok(())
     }
 
-    /// a · b, charged and size-checked.
+    /// a · b, charged and size-checked: a·b term products, each weighted by
+    /// (1 + w_a + w_b)² for coefficients of w 64-bit words beyond the first (big
+    /// multinomial coefficients make every product dearer).
     pub fn mul(&mut self, a: &Expr, b: &Expr) -> Result<Expr, SymbolicError> {
-        self.charge((a.len() as u64).saturating_mul(b.len() as u64))?;
+        let weight = (1 + words(a) + words(b)).pow(2);
+        let products = (a.len() as u64).saturating_mul(b.len() as u64);
+        self.charge(products.saturating_mul(weight))?;
         let p = a * b;
         self.size(&p)?;
         Ok(p)
@@ -130,6 +134,23 @@ impl Budget {
     }
 }
 
+/// The largest coefficient of e in 64-bit words beyond the first (numerator plus
+/// denominator; surds by their rational parts).
+fn words(e: &Expr) -> u64 {
+    e.terms()
+        .map(|(_, c)| match c.as_rational() {
+            Some(q) => q.numer().bits() + q.denom().bits(),
+            None => c
+                .parts()
+                .iter()
+                .map(|(_, q)| q.numer().bits() + q.denom().bits())
+                .sum(),
+        })
+        .max()
+        .unwrap_or(0)
+        / 64
+}
+
 /// det A by expansion along the rows with memoized minors (fraction-free, exact for any
 /// entries, harmonics included): with D_S the determinant of rows 0..|S| and the columns
 /// S, D_S = Σ_{j∈S} (−1)^{#{i∈S: i>j}} a_{|S|−1, j} D_{S∖j}, D_∅ = 1; det A = D_{all}.
@@ -141,15 +162,15 @@ pub fn det(a: &[Vec<Expr>]) -> Expr {
 /// [`det`] under a budget.
 pub fn det_within(a: &[Vec<Expr>], budget: &mut Budget) -> Result<Expr, SymbolicError> {
     let n = a.len();
-    if n > 24 {
+    if n > 64 {
         return Err(SymbolicError::new(format!(
-            "the symbolic {} has a {n}×{n} determinant (at most 24×24)",
+            "the symbolic {} has a {n}×{n} determinant (at most 64×64)",
             budget.stage
         )));
     }
-    let mut minors: BTreeMap<u32, Expr> = BTreeMap::from([(0, Expr::one())]);
+    let mut minors: BTreeMap<u64, Expr> = BTreeMap::from([(0, Expr::one())]);
     for (k, row) in a.iter().enumerate() {
-        let mut next: BTreeMap<u32, Expr> = BTreeMap::new();
+        let mut next: BTreeMap<u64, Expr> = BTreeMap::new();
         for (mask, d) in &minors {
             for (j, x) in row.iter().enumerate() {
                 if mask & (1 << j) != 0 || x.is_zero() {

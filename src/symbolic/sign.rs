@@ -360,4 +360,38 @@ mod tests {
             Verdict::Fails
         );
     }
+
+    #[test]
+    fn a_required_condition_simplifies_the_next() {
+        // K_D > 0 required: (K_D K_P − K_I M)/K_D > 0 reads K_D K_P − K_I M > 0, not
+        // K_D² K_P − K_D K_I M > 0.
+        let mut a = pos(&["M"]);
+        let r = RatFun::new(ex("K_D*K_P - K_I*M"), ex("K_D")).unwrap();
+        let Verdict::Requires(before) = a.positive_condition(&r) else {
+            panic!("a condition")
+        };
+        assert_eq!(before.infix(), "-K_D*K_I*M + K_D^2*K_P");
+        let Verdict::Requires(kd) = a.positive_condition(&RatFun::from(ex("K_D"))) else {
+            panic!("a condition")
+        };
+        a.assume(&kd);
+        let Verdict::Requires(after) = a.positive_condition(&r) else {
+            panic!("a condition")
+        };
+        assert_eq!(after.infix(), "K_D*K_P - K_I*M");
+        // A required polynomial divides out of a later condition, and repeats hold.
+        let mut b = pos(&[]);
+        let Verdict::Requires(p) = b.positive_condition(&RatFun::from(ex("x + y"))) else {
+            panic!("a condition")
+        };
+        b.assume(&p);
+        assert_eq!(
+            b.positive_condition(&RatFun::from(ex("x + y"))),
+            Verdict::Holds
+        );
+        assert_eq!(
+            b.positive_condition(&RatFun::from(ex("-(x + y)*(x + y)"))),
+            Verdict::Fails
+        );
+    }
 }

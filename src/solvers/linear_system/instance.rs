@@ -134,6 +134,18 @@ pub(crate) fn section(
         sec.push("values", "values", Value::Text(values.join(", ")));
     }
     push_numeric(&mut sec, "", &nl);
+    push_variants(&mut sec, inst, ffw, integral)?;
+    report.sections.push(sec);
+    Ok(Some(nl))
+}
+
+/// The feedforward's q̄ and the integral loop's numbers at the instance.
+fn push_variants(
+    sec: &mut Section,
+    inst: &Instance,
+    ffw: Option<&(Loop, Vec<RatFun>)>,
+    integral: Option<&IntegralLoop>,
+) -> anyhow::Result<()> {
     if let Some((lp2, q2)) = ffw {
         if let Ok((_, c2)) = analysis::characteristic(lp2) {
             let sy2 = Symbolic {
@@ -160,11 +172,10 @@ pub(crate) fn section(
             sufficient: il.sufficient,
         };
         if let Some(n3) = numeric_loop(&il.lp, &sy3, inst)? {
-            push_numeric(&mut sec, "integral_", &n3);
+            push_numeric(sec, "integral_", &n3);
         }
     }
-    report.sections.push(sec);
-    Ok(Some(nl))
+    Ok(())
 }
 
 fn push_numeric(sec: &mut Section, prefix: &str, nl: &NumericLoop) {
@@ -189,10 +200,34 @@ fn push_numeric(sec: &mut Section, prefix: &str, nl: &NumericLoop) {
         .map(|e| e.0)
         .fold(f64::NEG_INFINITY, f64::max);
     sec.push(&k("max_real_part"), &l("max Re λ"), Value::Scalar(max_re));
-    let eig = &nl.eig;
+    push_eigen(sec, &l(""), &k("eigenvalue_verdict"), &tag, &nl.eig);
+    let (spectrum, by) = nl.verdict;
+    let stable = spectrum == Spectrum::Asymptotic;
     sec.push(
-        &k("eigenvalue_verdict"),
-        &l("eigenvalues say"),
+        &k("stable"),
+        &l("asymptotically stable"),
+        Value::Bool(stable),
+    );
+    sec.push(
+        &k("stability"),
+        &l("stability at the instance"),
+        Value::Text(format!("{} — decided by the {by}", spectrum.text())),
+    );
+    if spectrum != nl.eig.spectrum {
+        sec.notes.push(format!(
+            "{tag}the eigenvalues alone read \"{}\" (max Re λ = {max_re:.3e}): a pole lies on or next to the imaginary axis, and the exact Routh count decides",
+            nl.eig.spectrum.text()
+        ));
+    }
+    push_routh(sec, &k, &l, nl);
+    push_conditions_at(sec, &k, &l, &tag, nl, stable);
+}
+
+/// The eigenvalue verdict with its tolerance, and which eigenvalues lie on the axis.
+fn push_eigen(sec: &mut Section, label_tag: &str, key: &str, tag: &str, eig: &EigenVerdict) {
+    sec.push(
+        key,
+        &format!("{label_tag}eigenvalues say"),
         Value::Text(format!(
             "{} (|Re λ| ≤ {:.1e} counts as on the imaginary axis)",
             eig.spectrum.text(),
@@ -207,26 +242,6 @@ fn push_numeric(sec: &mut Section, prefix: &str, nl: &NumericLoop) {
             list.join(", ")
         ));
     }
-    let (spectrum, by) = nl.verdict;
-    let stable = spectrum == Spectrum::Asymptotic;
-    sec.push(
-        &k("stable"),
-        &l("asymptotically stable"),
-        Value::Bool(stable),
-    );
-    sec.push(
-        &k("stability"),
-        &l("stability at the instance"),
-        Value::Text(format!("{} — decided by the {by}", spectrum.text())),
-    );
-    if spectrum != eig.spectrum {
-        sec.notes.push(format!(
-            "{tag}the eigenvalues alone read \"{}\" (max Re λ = {max_re:.3e}): a pole lies on or next to the imaginary axis, and the exact Routh count decides",
-            eig.spectrum.text()
-        ));
-    }
-    push_routh(sec, &k, &l, nl);
-    push_conditions_at(sec, &k, &l, &tag, nl, stable);
 }
 
 fn push_routh(
@@ -468,6 +483,22 @@ fn push_response(
     };
     sec.push("converged", target, Value::Bool(converged && !diverged));
     sec.push("diverged", "diverged", Value::Bool(diverged));
+    push_divergence(sec, nl, resp, h, limit);
+    sec.notes.push(format!(
+        "fixed step h = {h:.3e} s, {} samples stored",
+        resp.t.len()
+    ));
+    Ok(())
+}
+
+/// The time and size of a divergence, and whether the integrator caused it.
+fn push_divergence(
+    sec: &mut Section,
+    nl: &NumericLoop,
+    resp: &numeric::Response,
+    h: f64,
+    limit: f64,
+) {
     if let Some((t, norm)) = resp.diverged {
         sec.push("diverged_at", "diverged at t [s]", Value::Scalar(t));
         sec.notes.push(match norm {
@@ -486,11 +517,6 @@ fn push_response(
             ));
         }
     }
-    sec.notes.push(format!(
-        "fixed step h = {h:.3e} s, {} samples stored",
-        resp.t.len()
-    ));
-    Ok(())
 }
 
 /// The free system with no unique equilibrium: q̇ at the end against the steady drift

@@ -63,7 +63,16 @@ pub fn solve(p: &Problem) -> anyhow::Result<Report> {
     let rd = Reader::new(p)?;
     let sys = p.require(&p.doc.system, "system")?;
     let plant = model::plant(&rd, sys)?;
-    let laws = model::laws(&rd, &plant, p.doc.control.as_deref().unwrap_or(&[]))?;
+    let decls = p.doc.control.as_deref().unwrap_or(&[]);
+    if decls.len() > model::MAX_BODIES {
+        let msg = format!(
+            "{} control laws, more than the limit of {}",
+            decls.len(),
+            model::MAX_BODIES
+        );
+        return Err(unsolvable(msg, Some("one law per actuator".into())));
+    }
+    let laws = model::laws(&rd, &plant, decls)?;
     let an = p.doc.analysis.clone().unwrap_or_default();
     let inst = instance(&rd, &an)?;
     model::check_masses(&rd, sys, &plant, &inst)?;

@@ -78,7 +78,7 @@ impl<'p> Reader<'p> {
         Ok(bound.into_iter().map(|b| (b.0, b.1)).collect())
     }
 
-    fn budget_error(
+    pub(crate) fn budget_error(
         &self,
         key: &str,
         span: std::ops::Range<usize>,
@@ -252,113 +252,19 @@ fn couple(m: &mut [Vec<Expr>], a: usize, b: Option<usize>, w: &Expr) {
     }
 }
 
+/// Most bodies a system may have (the symbolic determinants index columns by bits).
+pub const MAX_BODIES: usize = 24;
+
 /// Reads `[system]`.
 pub fn plant(rd: &Reader, sys: &SystemSection) -> Result<Plant, InputError> {
-    let p = rd.problem;
-    let bodies = sys.bodies.get_ref();
-    if bodies.is_empty() {
-        return Err(p.error(
-            "system.bodies",
-            sys.bodies.span(),
-            "the system has no bodies",
-            Some("add e.g. bodies = [{ name = \"q1\", mass = \"m1\" }]".into()),
-        ));
-    }
-    let n = bodies.len();
-    let mut names = Vec::new();
-    let mut rotational = Vec::new();
-    let mut m = zeros(n);
-    for (i, b) in bodies.iter().enumerate() {
-        let key = format!("system.bodies[{i}]");
-        let name = b.name.get_ref().clone();
-        if name == "ground" || names.contains(&name) {
-            return Err(p.error(
-                &format!("{key}.name"),
-                b.name.span(),
-                format!("`{name}` cannot name a body (reserved or repeated)"),
-                Some("give every body its own name other than `ground`".into()),
-            ));
-        }
-        let (value, k, rot) = match (&b.mass, &b.inertia) {
-            (Some(v), None) => (v, "mass", false),
-            (None, Some(v)) => (v, "inertia", true),
-            _ => {
-                return Err(p.error(
-                    &key,
-                    b.name.span(),
-                    "a body needs exactly one of `mass` and `inertia`",
-                    Some("give mass = ... [kg] or inertia = ... [kg·m²]".into()),
-                ))
-            }
-        };
-        let e = rd.expr(value, &format!("{key}.{k}"))?;
-        if e.is_zero() {
-            return Err(p.error(
-                &format!("{key}.{k}"),
-                value.span.clone(),
-                format!("the {k} of `{name}` is zero"),
-                Some("every body needs a non-zero mass or inertia".into()),
-            ));
-        }
-        if rd.assumptions.sign(&e) == Sign::Negative {
-            return Err(p.error(
-                &format!("{key}.{k}"),
-                value.span.clone(),
-                format!(
-                    "the {k} of `{name}` is negative ({})",
-                    crate::symbolic::to_text(&e)
-                ),
-                Some("a mass or inertia must be > 0".into()),
-            ));
-        }
-        m[i][i] = e;
-        names.push(name);
-        rotational.push(rot);
-    }
-    let body = |name: &str, key: &str, span: std::ops::Range<usize>, ground: bool| {
-        if ground && name == "ground" {
-            return Ok(None);
-        }
-        names
-            .iter()
-            .position(|b| b == name)
-            .map(Some)
-            .ok_or_else(|| {
-                p.error(
-                    key,
-                    span,
-                    format!("unknown body `{name}`"),
-                    Some(format!(
-                        "use one of: {}{}",
-                        names.join(", "),
-                        if ground { ", ground" } else { "" }
-                    )),
-                )
-            })
-    };
-    let pair = |between: &toml::Spanned<Vec<String>>, key: &str| {
-        let v = between.get_ref();
-        if v.len() != 2 || v[0] == v[1] {
-            return Err(p.error(
-                key,
-                between.span(),
-                "needs two different names",
-                Some("write between = [\"q1\", \"q2\"] or [\"q1\", \"ground\"]".into()),
-            ));
-        }
-        let a = body(&v[0], key, between.span(), true)?;
-        let b = body(&v[1], key, between.span(), true)?;
-        match (a, b) {
-            (Some(a), b) => Ok((a, b)),
-            (None, Some(b)) => Ok((b, None)),
-            (None, None) => unreachable!("different names"),
-        }
-    };
+    let (names, rotational, m) = bodies(rd, sys)?;
+    let n = names.len();
+    let nm = Names { rd, names: &names };
     let mut k = zeros(n);
     let mut springs = Vec::new();
     for (i, s) in sys.springs.iter().enumerate() {
         let key = format!("system.springs[{i}]");
-        let (a, b) = pair(&s.between, &format!("{key}.between"))?;
+        let (a, b) = nm.pair(&s.between, &format!("{key}.between"))?;
         let st = rd.expr(&s.stiffness, &format!("{key}.stiffness"))?;
         couple(&mut k, a, b, &st);
         let name = s
@@ -370,97 +276,26 @@ pub fn plant(rd: &Reader, sys: &SystemSection) -> Result<Plant, InputError> {
     let mut d = zeros(n);
     for (i, s) in sys.dampers.iter().enumerate() {
         let key = format!("system.dampers[{i}]");
-        let (a, b) = pair(&s.between, &format!("{key}.between"))?;
+        let (a, b) = nm.pair(&s.between, &format!("{key}.between"))?;
         let w = rd.expr(&s.damping, &format!("{key}.damping"))?;
         couple(&mut d, a, b, &w);
     }
     let mut f = vec![RatFun::from(Expr::zero()); n];
     for (i, fd) in sys.forces.iter().enumerate() {
         let key = format!("system.forces[{i}]");
-        let a = body(
-            fd.body.get_ref(),
-            &format!("{key}.body"),
-            fd.body.span(),
-            false,
-        )?
-        .expect("not ground");
+        let a = nm.body(fd.body.get_ref(), &format!("{key}.body"), fd.body.span())?;
         f[a] = &f[a] + &rd.ratfun(&fd.force, &format!("{key}.force"))?;
     }
     let mut sensors: Vec<Sensor> = Vec::new();
     for (i, s) in sys.sensors.iter().enumerate() {
         let key = format!("system.sensors[{i}]");
-        let name = s.name.get_ref().clone();
-        if sensors.iter().any(|x| x.name == name) {
-            return Err(p.error(
-                &format!("{key}.name"),
-                s.name.span(),
-                format!("the sensor `{name}` is defined twice"),
-                None,
-            ));
+        if sensors.iter().any(|x| &x.name == s.name.get_ref()) {
+            let msg = format!("the sensor `{}` is defined twice", s.name.get_ref());
+            return Err(rd
+                .problem
+                .error(&format!("{key}.name"), s.name.span(), msg, None));
         }
-        let gain = match &s.gain {
-            Some(g) => rd.expr(g, &format!("{key}.gain"))?,
-            None => Expr::one(),
-        };
-        let mut c = vec![Expr::zero(); n];
-        let mut cv = vec![Expr::zero(); n];
-        let mut bodies = BTreeSet::new();
-        let what = match (&s.position, &s.velocity, &s.spring_force) {
-            (Some(b), None, None) => {
-                let a = body(b.get_ref(), &format!("{key}.position"), b.span(), false)?
-                    .expect("not ground");
-                c[a] = gain.clone();
-                bodies.insert(a);
-                format!("position of {}", names[a])
-            }
-            (None, Some(b), None) => {
-                let a = body(b.get_ref(), &format!("{key}.velocity"), b.span(), false)?
-                    .expect("not ground");
-                cv[a] = gain.clone();
-                bodies.insert(a);
-                format!("velocity of {}", names[a])
-            }
-            (None, None, Some(sp)) => {
-                let Some(spring) = springs.iter().find(|x| &x.name == sp.get_ref()) else {
-                    return Err(p.error(
-                        &format!("{key}.spring_force"),
-                        sp.span(),
-                        format!("unknown spring `{}`", sp.get_ref()),
-                        Some(format!(
-                            "use one of: {}",
-                            springs
-                                .iter()
-                                .map(|x| x.name.clone())
-                                .collect::<Vec<_>>()
-                                .join(", ")
-                        )),
-                    ));
-                };
-                let w = &gain * &spring.k;
-                c[spring.a] += &w;
-                bodies.insert(spring.a);
-                if let Some(b) = spring.b {
-                    c[b] -= &w;
-                    bodies.insert(b);
-                }
-                format!("force of spring {}", spring.name)
-            }
-            _ => {
-                return Err(p.error(
-                    &format!("{key}.name"),
-                    s.name.span(),
-                    "a sensor needs exactly one of `position`, `velocity`, `spring_force`",
-                    Some("e.g. { name = \"y1\", position = \"q1\" }".into()),
-                ))
-            }
-        };
-        sensors.push(Sensor {
-            name,
-            c,
-            cv,
-            bodies,
-            what,
-        });
+        sensors.push(sensor(&nm, s, &key, &springs)?);
     }
     Ok(Plant {
         names,
@@ -471,6 +306,216 @@ pub fn plant(rd: &Reader, sys: &SystemSection) -> Result<Plant, InputError> {
         f,
         springs,
         sensors,
+    })
+}
+
+/// The bodies: names, which are rotational, and M = diag(masses | inertias).
+#[allow(clippy::type_complexity)]
+fn bodies(
+    rd: &Reader,
+    sys: &SystemSection,
+) -> Result<(Vec<String>, Vec<bool>, Vec<Vec<Expr>>), InputError> {
+    let p = rd.problem;
+    let bodies = sys.bodies.get_ref();
+    if bodies.is_empty() || bodies.len() > MAX_BODIES {
+        let msg = match bodies.len() {
+            0 => "the system has no bodies".to_string(),
+            n => format!("the system has {n} bodies, more than the limit of {MAX_BODIES}"),
+        };
+        let hint = "add e.g. bodies = [{ name = \"q1\", mass = \"m1\" }]";
+        return Err(p.error("system.bodies", sys.bodies.span(), msg, Some(hint.into())));
+    }
+    let (mut names, mut rotational) = (Vec::new(), Vec::new());
+    let mut m = zeros(bodies.len());
+    for (i, b) in bodies.iter().enumerate() {
+        let key = format!("system.bodies[{i}]");
+        let name = b.name.get_ref().clone();
+        if name == "ground" || names.contains(&name) {
+            return Err(p.error(
+                &format!("{key}.name"),
+                b.name.span(),
+                format!("`{name}` cannot name a body (reserved or repeated)"),
+                Some("give every body its own name other than `ground`".into()),
+            ));
+        }
+        let (e, rot) = body_mass(rd, b, &key)?;
+        m[i][i] = e;
+        names.push(name);
+        rotational.push(rot);
+    }
+    Ok((names, rotational, m))
+}
+
+/// A body's mass or inertia (and whether it is rotational): exactly one given, not
+/// zero, not negative under the declared signs.
+fn body_mass(
+    rd: &Reader,
+    b: &crate::problem::linear::BodyDecl,
+    key: &str,
+) -> Result<(Expr, bool), InputError> {
+    let p = rd.problem;
+    let name = b.name.get_ref();
+    let (value, k, rot) = match (&b.mass, &b.inertia) {
+        (Some(v), None) => (v, "mass", false),
+        (None, Some(v)) => (v, "inertia", true),
+        _ => {
+            return Err(p.error(
+                key,
+                b.name.span(),
+                "a body needs exactly one of `mass` and `inertia`",
+                Some("give mass = ... [kg] or inertia = ... [kg·m²]".into()),
+            ))
+        }
+    };
+    let vkey = format!("{key}.{k}");
+    let e = rd.expr(value, &vkey)?;
+    let (what, hint) = match rd.assumptions.sign(&e) {
+        Sign::Zero => (
+            "zero".to_string(),
+            "every body needs a non-zero mass or inertia",
+        ),
+        Sign::Negative => (
+            format!("negative ({})", crate::symbolic::to_text(&e)),
+            "a mass or inertia must be > 0",
+        ),
+        _ => return Ok((e, rot)),
+    };
+    let msg = format!("the {k} of `{name}` is {what}");
+    Err(p.error(&vkey, value.span.clone(), msg, Some(hint.into())))
+}
+
+/// Body names resolved for springs, dampers, forces and sensors.
+struct Names<'a> {
+    rd: &'a Reader<'a>,
+    names: &'a [String],
+}
+
+impl Names<'_> {
+    /// A body (or the ground, as None, when `ground` is allowed).
+    fn find(
+        &self,
+        name: &str,
+        key: &str,
+        span: std::ops::Range<usize>,
+        ground: bool,
+    ) -> Result<Option<usize>, InputError> {
+        if ground && name == "ground" {
+            return Ok(None);
+        }
+        self.names
+            .iter()
+            .position(|b| b == name)
+            .map(Some)
+            .ok_or_else(|| {
+                let also = if ground { ", ground" } else { "" };
+                self.rd.problem.error(
+                    key,
+                    span,
+                    format!("unknown body `{name}`"),
+                    Some(format!("use one of: {}{also}", self.names.join(", "))),
+                )
+            })
+    }
+
+    /// A body, the ground not allowed.
+    fn body(
+        &self,
+        name: &str,
+        key: &str,
+        span: std::ops::Range<usize>,
+    ) -> Result<usize, InputError> {
+        Ok(self
+            .find(name, key, span, false)?
+            .expect("the ground is not allowed"))
+    }
+
+    /// `between = [a, b]`: two different names, at most one of them the ground.
+    fn pair(
+        &self,
+        between: &toml::Spanned<Vec<String>>,
+        key: &str,
+    ) -> Result<(usize, Option<usize>), InputError> {
+        let v = between.get_ref();
+        if v.len() != 2 || v[0] == v[1] {
+            return Err(self.rd.problem.error(
+                key,
+                between.span(),
+                "needs two different names",
+                Some("write between = [\"q1\", \"q2\"] or [\"q1\", \"ground\"]".into()),
+            ));
+        }
+        let a = self.find(&v[0], key, between.span(), true)?;
+        let b = self.find(&v[1], key, between.span(), true)?;
+        match (a, b) {
+            (Some(a), b) => Ok((a, b)),
+            (None, Some(b)) => Ok((b, None)),
+            (None, None) => unreachable!("different names"),
+        }
+    }
+}
+
+/// A sensor y = c·q + c_v·q̇: a position, a velocity or a spring's force, times `gain`.
+fn sensor(
+    nm: &Names,
+    s: &crate::problem::linear::SensorDecl,
+    key: &str,
+    springs: &[Spring],
+) -> Result<Sensor, InputError> {
+    let (rd, n) = (nm.rd, nm.names.len());
+    let gain = match &s.gain {
+        Some(g) => rd.expr(g, &format!("{key}.gain"))?,
+        None => Expr::one(),
+    };
+    let mut c = vec![Expr::zero(); n];
+    let mut cv = vec![Expr::zero(); n];
+    let mut bodies = BTreeSet::new();
+    let what = match (&s.position, &s.velocity, &s.spring_force) {
+        (Some(b), None, None) => {
+            let a = nm.body(b.get_ref(), &format!("{key}.position"), b.span())?;
+            c[a] = gain.clone();
+            bodies.insert(a);
+            format!("position of {}", nm.names[a])
+        }
+        (None, Some(b), None) => {
+            let a = nm.body(b.get_ref(), &format!("{key}.velocity"), b.span())?;
+            cv[a] = gain.clone();
+            bodies.insert(a);
+            format!("velocity of {}", nm.names[a])
+        }
+        (None, None, Some(sp)) => {
+            let Some(spring) = springs.iter().find(|x| &x.name == sp.get_ref()) else {
+                let known: Vec<&str> = springs.iter().map(|x| x.name.as_str()).collect();
+                return Err(rd.problem.error(
+                    &format!("{key}.spring_force"),
+                    sp.span(),
+                    format!("unknown spring `{}`", sp.get_ref()),
+                    Some(format!("use one of: {}", known.join(", "))),
+                ));
+            };
+            let w = &gain * &spring.k;
+            c[spring.a] += &w;
+            bodies.insert(spring.a);
+            if let Some(b) = spring.b {
+                c[b] -= &w;
+                bodies.insert(b);
+            }
+            format!("force of spring {}", spring.name)
+        }
+        _ => {
+            return Err(rd.problem.error(
+                &format!("{key}.name"),
+                s.name.span(),
+                "a sensor needs exactly one of `position`, `velocity`, `spring_force`",
+                Some("e.g. { name = \"y1\", position = \"q1\" }".into()),
+            ))
+        }
+    };
+    Ok(Sensor {
+        name: s.name.get_ref().clone(),
+        c,
+        cv,
+        bodies,
+        what,
     })
 }
 
@@ -654,52 +699,7 @@ fn design(
             ));
         }
     }
-    let (sigma, pi) = match (&c.poles, &c.natural_frequency, &c.damping_ratio) {
-        (Some(poles), None, None) => {
-            let v = poles.get_ref();
-            if v.len() != 2 {
-                return Err(p.error(
-                    &format!("{key}.poles"),
-                    poles.span(),
-                    format!("a PD law places 2 poles, not {}", v.len()),
-                    Some(
-                        "give poles = [p1, p2] (real), or natural_frequency and damping_ratio"
-                            .into(),
-                    ),
-                ));
-            }
-            let p1 = rd.expr(&v[0], &format!("{key}.poles[0]"))?;
-            let p2 = rd.expr(&v[1], &format!("{key}.poles[1]"))?;
-            (&p1 + &p2, &p1 * &p2)
-        }
-        (None, Some(w), Some(z)) => {
-            let w = rd.expr(w, &format!("{key}.natural_frequency"))?;
-            let z = rd.expr(z, &format!("{key}.damping_ratio"))?;
-            (-(&(&Expr::int(2) * &z) * &w), &w * &w)
-        }
-        (None, Some(_), None) => {
-            return Err(fail(
-                "natural_frequency",
-                "natural_frequency needs damping_ratio".into(),
-                "add damping_ratio = ...",
-            ))
-        }
-        (None, None, Some(z)) => {
-            return Err(p.error(
-                &format!("{key}.damping_ratio"),
-                z.span.clone(),
-                "damping_ratio needs natural_frequency",
-                Some("add natural_frequency = ...".into()),
-            ))
-        }
-        _ => {
-            return Err(fail(
-                "poles",
-                "give either poles or natural_frequency with damping_ratio".into(),
-                "keep one of the two",
-            ))
-        }
-    };
+    let (sigma, pi) = pole_sums(rd, c, key)?;
     let sn = &plant.sensors[sensor];
     let own = |cc: &[Expr]| cc.iter().enumerate().all(|(i, e)| i == a || e.is_zero());
     if !((&sn.c[a] - &Expr::one()).is_zero() && own(&sn.c) && sn.cv.iter().all(Expr::is_zero)) {
@@ -740,9 +740,73 @@ fn design(
         gv += &(gain * &plant.sensors[*si].cv[a]);
     }
     let m = &plant.m[a][a];
-    let kp = &(&(m * &pi) - &plant.k[a][a]) + &g;
-    let kd = &(&(-(m * &sigma)) - &plant.d[a][a]) + &gv;
+    let mut budget = Budget::stage("pole placement gains m p1 p2, m (p1 + p2)");
+    let (m_pi, m_sigma) = (budget.mul(m, &pi), budget.mul(m, &sigma));
+    let (m_pi, m_sigma) = match (m_pi, m_sigma) {
+        (Ok(a), Ok(b)) => (a, b),
+        (Err(e), _) | (_, Err(e)) => return Err(rd.budget_error(&format!("{key}.poles"), span, e)),
+    };
+    let kp = &(&m_pi - &plant.k[a][a]) + &g;
+    let kd = &(&(-m_sigma) - &plant.d[a][a]) + &gv;
     Ok((kp, kd))
+}
+
+/// σ = p1 + p2 and π = p1 p2 of the requested poles (or σ = −2ζω_n, π = ω_n²).
+fn pole_sums(rd: &Reader, c: &ControlDecl, key: &str) -> Result<(Expr, Expr), InputError> {
+    let p = rd.problem;
+    let span = design_span(c);
+    let fail = |k: &str, msg: String, hint: &str| {
+        p.error(&format!("{key}.{k}"), span.clone(), msg, Some(hint.into()))
+    };
+    Ok(match (&c.poles, &c.natural_frequency, &c.damping_ratio) {
+        (Some(poles), None, None) => {
+            let v = poles.get_ref();
+            if v.len() != 2 {
+                return Err(p.error(
+                    &format!("{key}.poles"),
+                    poles.span(),
+                    format!("a PD law places 2 poles, not {}", v.len()),
+                    Some(
+                        "give poles = [p1, p2] (real), or natural_frequency and damping_ratio"
+                            .into(),
+                    ),
+                ));
+            }
+            let p1 = rd.expr(&v[0], &format!("{key}.poles[0]"))?;
+            let p2 = rd.expr(&v[1], &format!("{key}.poles[1]"))?;
+            let pi = Budget::stage("pole placement p1 p2")
+                .mul(&p1, &p2)
+                .map_err(|e| rd.budget_error(&format!("{key}.poles"), poles.span(), e))?;
+            (&p1 + &p2, pi)
+        }
+        (None, Some(w), Some(z)) => {
+            let w = rd.expr(w, &format!("{key}.natural_frequency"))?;
+            let z = rd.expr(z, &format!("{key}.damping_ratio"))?;
+            (-(&(&Expr::int(2) * &z) * &w), &w * &w)
+        }
+        (None, Some(_), None) => {
+            return Err(fail(
+                "natural_frequency",
+                "natural_frequency needs damping_ratio".into(),
+                "add damping_ratio = ...",
+            ))
+        }
+        (None, None, Some(z)) => {
+            return Err(p.error(
+                &format!("{key}.damping_ratio"),
+                z.span.clone(),
+                "damping_ratio needs natural_frequency",
+                Some("add natural_frequency = ...".into()),
+            ))
+        }
+        _ => {
+            return Err(fail(
+                "poles",
+                "give either poles or natural_frequency with damping_ratio".into(),
+                "keep one of the two",
+            ))
+        }
+    })
 }
 
 /// The closed loop of the plant under the laws.

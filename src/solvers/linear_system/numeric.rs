@@ -56,22 +56,26 @@ fn numeric_matrix(
     Ok(Some(out))
 }
 
-/// A rational function at the instance as a finite number (`Ok(None)`: a symbol has
-/// no value; an error naming `what` when it is not finite).
+/// A rational function at the instance as a finite number, num/den divided exactly
+/// (`Ok(None)`: a symbol has no value; an error naming `what` when it is not finite).
 pub fn ratio(
     r: &crate::symbolic::RatFun,
     inst: &Instance,
     what: &str,
 ) -> Result<Option<f64>, String> {
-    let (Some(n), Some(d)) = (finite(&r.num, inst, what)?, finite(&r.den, inst, what)?) else {
+    let exact = |e: &Expr| e.eval_exact(&|v| inst.get(&v).cloned(), &|_| None).ok();
+    let (Some(n), Some(d)) = (exact(&r.num), exact(&r.den)) else {
         return Ok(None);
     };
-    let x = n / d;
+    let x = d
+        .inv()
+        .map(|di| (&n * &di).to_f64())
+        .map_err(|_| format!("{what} has a zero denominator at the instance"))?;
     if x.is_finite() {
         Ok(Some(x))
     } else {
         Err(format!(
-            "{what} = {n:e}/{d:e} is not a finite number at the instance"
+            "{what} is beyond the floating-point range (|x| > 1.8e308) at the instance"
         ))
     }
 }

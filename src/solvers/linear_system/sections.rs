@@ -453,9 +453,21 @@ pub(crate) fn feedforward(
         report.sections.push(sec);
         return Ok(None);
     };
+    let corrected = corrected_loop(cx, &mut sec, &u)?;
+    report.sections.push(sec);
+    Ok(Some(corrected))
+}
+
+/// The laws with u_ffw added, their recomputed equilibrium and energy, into `sec`.
+fn corrected_loop(
+    cx: &Ctx,
+    sec: &mut Section,
+    u: &[RatFun],
+) -> anyhow::Result<(Loop, Vec<RatFun>)> {
+    let (plant, laws) = (cx.plant, cx.laws);
     let corrected: Vec<Law> = laws
         .iter()
-        .zip(&u)
+        .zip(u)
         .map(|(l, ui)| Law {
             ff: &l.ff + ui,
             ..l.clone()
@@ -466,7 +478,7 @@ pub(crate) fn feedforward(
     let hit = corrected
         .iter()
         .all(|l| (&l.r - &analysis::output(&plant.sensors[l.sensor].c, &eq2.q)).is_zero());
-    sec.push("F_ffw", "u_ffw", vector(&u));
+    sec.push("F_ffw", "u_ffw", vector(u));
     for l in &corrected {
         sec.notes.push(law_text(plant, l));
     }
@@ -483,8 +495,7 @@ pub(crate) fn feedforward(
         sec.push("verified", "V̇′ = −q̇ᵀ D̄ q̇ (exact)", Value::Bool(ok));
     }
     sec.notes.push("the feedforward depends on the model (spring stiffnesses, forces); integral action removes the error without it".into());
-    report.sections.push(sec);
-    Ok(Some((lp2, eq2.q)))
+    Ok((lp2, eq2.q))
 }
 
 /// The integral alternative, kept for the numeric instance.
@@ -546,7 +557,25 @@ pub(crate) fn integral(
         .all(|l| (&l.r - &analysis::output(&plant.sensors[l.sensor].c, &eq3.q)).is_zero());
     sec.push("q_bar", "q̄", vector(&eq3.q));
     sec.push("equals_target", "ȳ = r", Value::Bool(hit));
-    let (chi3, c3) = analysis::characteristic(&lp3).map_err(stage_error)?;
+    let (c3, conditions, sufficient) = integral_routh(cx, report, sec, &lp3)?;
+    Ok(Some(IntegralLoop {
+        lp: lp3,
+        coeffs: c3,
+        q_bar: eq3.q,
+        conditions,
+        sufficient,
+    }))
+}
+
+/// det P(s) of the integral loop and its Routh conditions (pushed with `sec`):
+/// (coefficients, conditions, no zero row).
+fn integral_routh(
+    cx: &Ctx,
+    report: &mut Report,
+    mut sec: Section,
+    lp3: &Loop,
+) -> anyhow::Result<(Vec<Expr>, Vec<Inequality>, bool)> {
+    let (chi3, c3) = analysis::characteristic(lp3).map_err(stage_error)?;
     sec.push("polynomial", "det P(s)", Value::Expr(expr_value(&chi3)));
     let (mut conditions, mut sufficient) = (Vec::new(), true);
     match analysis::routh_analysis(&c3, &cx.rd.assumptions) {
@@ -563,11 +592,5 @@ pub(crate) fn integral(
         Err(e) => sec.notes.push(format!("symbolic Routh table skipped: {e}")),
     }
     report.sections.push(sec);
-    Ok(Some(IntegralLoop {
-        lp: lp3,
-        coeffs: c3,
-        q_bar: eq3.q,
-        conditions,
-        sufficient,
-    }))
+    Ok((c3, conditions, sufficient))
 }
