@@ -502,7 +502,7 @@ fn push_divergence(
     if let Some((t, norm)) = resp.diverged {
         sec.push("diverged_at", "diverged at t [s]", Value::Scalar(t));
         sec.notes.push(match norm {
-            Some(x) => format!("the state reached |x|∞ = {x:.3e} > {limit:.3e} at t = {t:.4} s: the response diverges"),
+            Some(x) => format!("the state reached max |x_i| = {x:.3e} > {limit:.3e} (10⁶ times the rest state) at t = {t:.4} s: the response diverges"),
             None => format!("the state stopped being a finite number at t = {t:.4} s: the response diverges"),
         });
         if nl.verdict.0 == Spectrum::Asymptotic {
