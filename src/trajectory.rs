@@ -11,6 +11,48 @@
 //! extremum at a switching instant is seen from both sides.
 //! See: Robotics 2 lecture "Trajectory planning"; 13 Feb 2023, Ex. 2 (cubic).
 
+use crate::model::{JointKind, RobotModel};
+
+/// A joint-space quantity whose unit depends on the joint type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Quantity {
+    /// q [rad | m].
+    Position,
+    /// q̇ [rad/s | m/s].
+    Velocity,
+    /// q̈ [rad/s² | m/s²].
+    Acceleration,
+    /// τ [N·m | N].
+    Torque,
+}
+
+impl Quantity {
+    /// The unit of this quantity at a joint of kind `kind`.
+    pub fn unit(self, kind: JointKind) -> &'static str {
+        let revolute = kind == JointKind::Revolute;
+        match (self, revolute) {
+            (Quantity::Position, true) => "rad",
+            (Quantity::Position, false) => "m",
+            (Quantity::Velocity, true) => "rad/s",
+            (Quantity::Velocity, false) => "m/s",
+            (Quantity::Acceleration, true) => "rad/s²",
+            (Quantity::Acceleration, false) => "m/s²",
+            (Quantity::Torque, true) => "N·m",
+            (Quantity::Torque, false) => "N",
+        }
+    }
+}
+
+/// The unit of `of` for a vector over the joints of `model`: one unit when every joint
+/// has the same kind, else one per joint in order (`m, rad`).
+pub fn joint_units(model: &RobotModel, of: Quantity) -> String {
+    let units: Vec<&str> = model.joints.iter().map(|j| of.unit(j.kind)).collect();
+    match units.first() {
+        Some(first) if units.iter().all(|u| u == first) => first.to_string(),
+        _ => units.join(", "),
+    }
+}
+
 /// A rest-to-rest timing law in normalized time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Shape {
@@ -165,20 +207,42 @@ pub struct RestToRest {
 
 impl RestToRest {
     /// The minimum-time motion; `None` unless D ≥ 0, both accelerations > 0 and
-    /// v_max (when given) > 0.
+    /// v_max (when given) > 0, all finite, and every phase duration and the peak speed
+    /// come out finite (no overflow or underflow to a zero rate in f64).
     pub fn new(distance: f64, accel: f64, decel: f64, v_max: Option<f64>) -> Option<Self> {
-        if !(distance >= 0.0 && accel > 0.0 && decel > 0.0) || v_max.is_some_and(|v| v <= 0.0) {
+        let positive = |x: f64| x > 0.0 && x.is_finite();
+        if !(distance >= 0.0 && distance.is_finite() && positive(accel) && positive(decel))
+            || v_max.is_some_and(|v| !positive(v))
+        {
             return None;
         }
-        let t1 = (2.0 * distance * decel / (accel * (accel + decel))).sqrt();
+        let r = Self::phases(distance, accel, decel, v_max);
+        let finite = [r.t_accel, r.t_coast, r.t_decel, r.v_peak, r.total()]
+            .iter()
+            .all(|x| x.is_finite() && *x >= 0.0);
+        // A positive distance in zero time means a rate underflowed.
+        (finite && (distance == 0.0 || r.total() > 0.0)).then_some(r)
+    }
+
+    /// Bang-bang, or bang-coast-bang when the bang-bang peak speed exceeds v_max.
+    fn phases(distance: f64, accel: f64, decel: f64, v_max: Option<f64>) -> Self {
+        // t₁ = √(2D a_dec/(a_acc (a_acc + a_dec))); the factored form when a product
+        // would overflow.
+        let (num, den) = (2.0 * distance * decel, accel * (accel + decel));
+        let t1 = if num.is_finite() && den.is_finite() {
+            (num / den).sqrt()
+        } else {
+            (2.0 * distance / accel).sqrt() * (1.0 / (1.0 + accel / decel)).sqrt()
+        };
         let v = accel * t1;
-        let r = match v_max {
+        match v_max {
             Some(vm) if v > vm => RestToRest {
                 distance,
                 accel,
                 decel,
                 t_accel: vm / accel,
-                t_coast: (distance - vm * vm / (2.0 * accel) - vm * vm / (2.0 * decel)) / vm,
+                t_coast: ((distance - vm * vm / (2.0 * accel) - vm * vm / (2.0 * decel)) / vm)
+                    .max(0.0),
                 t_decel: vm / decel,
                 v_peak: vm,
             },
@@ -191,8 +255,7 @@ impl RestToRest {
                 t_decel: v / decel,
                 v_peak: v,
             },
-        };
-        Some(r)
+        }
     }
 
     /// Total time T = t₁ + t_coast + t₂ [s].
@@ -221,7 +284,8 @@ impl RestToRest {
     pub fn at(&self, t: f64) -> Timing {
         let (t1, _) = self.switches();
         let total = self.total();
-        let t = t.clamp(0.0, total);
+        // max/min, not clamp: clamp panics on a NaN bound.
+        let t = t.max(0.0).min(total);
         match self.phase(t) {
             0 => Timing {
                 s: 0.5 * self.accel * t * t,
@@ -343,5 +407,30 @@ mod tests {
         let mid = r.at(0.6);
         assert_eq!(mid.ds, 1.0);
         assert!(RestToRest::new(1.0, 0.0, 1.0, None).is_none());
+    }
+
+    #[test]
+    fn rates_beyond_f64_are_refused_not_panicked_on() {
+        // Regression (issue 10, item 13): an infinite rate gave a NaN total and
+        // `at` panicked in f64::clamp.
+        let inf = f64::INFINITY;
+        for (d, a, b, v) in [
+            (1.0, inf, 1.0, None),
+            (1.0, 1.0, inf, None),
+            (inf, 1.0, 1.0, None),
+            (f64::NAN, 1.0, 1.0, None),
+            (1.0, f64::NAN, 1.0, None),
+            (1.0, 1.0, 1.0, Some(inf)),
+            (1.0, 1.0, 1.0, Some(f64::NAN)),
+            // Finite data whose phases overflow: t_coast = D/v_max = 1e308/1e-300.
+            (1e308, 1.0, 1.0, Some(1e-300)),
+        ] {
+            assert!(RestToRest::new(d, a, b, v).is_none(), "{d} {a} {b} {v:?}");
+        }
+        // Large but representable rates: the factored formula keeps t₁ exact.
+        let r = RestToRest::new(1.0, 1e200, 1e200, None).unwrap();
+        assert!((r.total() - 2e-100).abs() < 1e-114, "{}", r.total());
+        let end = r.at(r.total());
+        assert!((end.s - 1.0).abs() < 1e-12);
     }
 }

@@ -20,10 +20,12 @@
 //! See: Robotics 2, 4 Feb 2021, Ex. 2, eqs. (1)–(9).
 
 use crate::error::unsolvable;
-use crate::problem::timing::{positive_per_joint, TeamSection};
-use crate::problem::Env;
+use crate::problem::timing::{positive_per_joint, TeamRobot, TeamSection};
+use crate::problem::{Env, Name, Num};
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
+use crate::solvers::ensure_finite;
 use crate::trajectory::RestToRest;
+use toml::Spanned;
 
 /// One joint of the team.
 #[derive(Debug, Clone)]
@@ -43,10 +45,10 @@ struct TeamJoint {
 
 /// min Σ w_k τ_k² subject to Σ σ_k τ_k = b and |τ_k| ≤ U_k: τ_k = σ_k clamp(λ/w_k, ±U_k),
 /// with λ found by saturating, one at a time, the entries that exceed their bound.
-/// `None` when |b| > Σ U_k.
+/// `None` when |b| > Σ U_k or b is not finite.
 pub fn shared_load(b: f64, signs: &[f64], bounds: &[f64], weights: &[f64]) -> Option<Vec<f64>> {
     let n = signs.len();
-    if b.abs() > bounds.iter().sum::<f64>() * (1.0 + 1e-12) {
+    if !b.is_finite() || b.abs() > bounds.iter().sum::<f64>() * (1.0 + 1e-12) {
         return None;
     }
     let mut saturated: Vec<Option<f64>> = vec![None; n];
@@ -91,23 +93,106 @@ fn axis_of(text: &str) -> Option<(usize, f64)> {
 
 const AXES: [&str; 2] = ["x", "y"];
 
+/// The longest robot name: it becomes part of plot file names.
+pub const NAME_MAX: usize = 32;
+
+/// The team as read from `[team]`: gravity, the payload's path and every joint.
+struct Team {
+    g: Vec<f64>,
+    mp: f64,
+    /// ‖p_fin − p_in‖ [m] and the unit direction u of the path.
+    length: f64,
+    u: [f64; 2],
+    v_max: Option<f64>,
+    joints: Vec<TeamJoint>,
+    /// m_p + every link mass [kg].
+    mass_total: f64,
+    names: Vec<String>,
+}
+
+impl Team {
+    fn on(&self, d: usize) -> impl Iterator<Item = &TeamJoint> {
+        self.joints.iter().filter(move |jt| jt.axis == d)
+    }
+
+    /// Indices of the joints along world axis d.
+    fn indices(&self, d: usize) -> Vec<usize> {
+        (0..self.joints.len())
+            .filter(|&k| self.joints[k].axis == d)
+            .collect()
+    }
+}
+
+/// Per world axis d: M_d = m_p + Σ M_jk and U_d = Σ U_jk of the joints along d.
+struct Loads {
+    m_axis: Vec<f64>,
+    u_axis: Vec<f64>,
+}
+
+/// The feasible path accelerations s̈ ∈ [lo, hi], and the axes that set each end.
+struct Rates {
+    hi: f64,
+    lo: f64,
+    hi_axis: usize,
+    lo_axis: usize,
+}
+
 /// The solver entry point.
 pub fn solve(env: &Env) -> anyhow::Result<Report> {
     let p = env.problem;
     p.reject_unused(&["team"])?;
-    let team: &TeamSection = p.require(&p.doc.team, "team")?;
+    let team = read_team(env, p.require(&p.doc.team, "team")?)?;
+    let loads = Loads {
+        m_axis: (0..2)
+            .map(|d| team.mp + team.on(d).map(|jt| jt.mass).sum::<f64>())
+            .collect(),
+        u_axis: (0..2)
+            .map(|d| team.on(d).map(|jt| jt.bound).sum())
+            .collect(),
+    };
+    let rates = path_rates(&team, &loads)?;
+    let line = RestToRest::new(team.length, rates.hi, -rates.lo, team.v_max).ok_or_else(|| {
+        unsolvable(
+            format!(
+                "the minimum-time motion over L = {:e} m with s̈ ∈ [{:e}, {:e}] m/s² is beyond \
+                 the range of f64 numbers",
+                team.length, rates.lo, rates.hi
+            ),
+            Some("give the masses, force bounds, path and speed bound physical magnitudes".into()),
+        )
+    })?;
+    let phases: Vec<(&str, f64)> = if line.t_coast > 0.0 {
+        vec![("accel", rates.hi), ("coast", 0.0), ("decel", rates.lo)]
+    } else {
+        vec![("accel", rates.hi), ("decel", rates.lo)]
+    };
+    let forces = phases
+        .iter()
+        .map(|(_, a)| forces_at(&team, &loads, *a))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let mut report = Report::default();
+    report.sections.push(model_section(&team, &loads));
+    report
+        .sections
+        .push(time_section(&team, &loads, &rates, &line));
+    report
+        .sections
+        .push(forces_section(&team, &phases, &forces));
+    report.series = series(&team, &line, &phases, &forces);
+    report.notes.push(format!(
+        "payload path p(s) = p_in + u s, u = ({:.4}, {:.4}); joint forces are piecewise constant, switching at the \
+         instants of minimum_time.",
+        team.u[0], team.u[1]
+    ));
+    ensure_finite(&report)?;
+    Ok(report)
+}
+
+/// `[team]`: gravity, the payload and its straight path, and each robot's joints.
+fn read_team(env: &Env, team: &TeamSection) -> anyhow::Result<Team> {
+    let p = env.problem;
     let g = env.vec(&team.gravity, "team.gravity", Some(2))?;
-    let mp = env.num(&team.payload_mass, "team.payload_mass")?;
-    if mp < 0.0 {
-        return Err(p
-            .error(
-                "team.payload_mass",
-                team.payload_mass.span.clone(),
-                format!("mass must be ≥ 0, got {mp}"),
-                None,
-            )
-            .into());
-    }
+    let mp = nonnegative_mass(env, &team.payload_mass, "team.payload_mass")?;
     let p0 = env.vec(&team.start, "team.start", Some(2))?;
     let p1 = env.vec(&team.goal, "team.goal", Some(2))?;
     let d = [p1[0] - p0[0], p1[1] - p0[1]];
@@ -122,22 +207,18 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
             )
             .into());
     }
-    let u = [d[0] / length, d[1] / length];
+    if !length.is_finite() {
+        return Err(p
+            .error(
+                "team.goal",
+                team.goal.span(),
+                "the path length ‖goal − start‖ is beyond the range of f64 numbers",
+                Some("give the start and goal in metres, at physical magnitudes".into()),
+            )
+            .into());
+    }
     let v_max = match &team.speed_max {
-        Some(v) => {
-            let x = env.num(v, "team.speed_max")?;
-            if x <= 0.0 {
-                return Err(p
-                    .error(
-                        "team.speed_max",
-                        v.span.clone(),
-                        format!("a speed bound must be > 0, got {x}"),
-                        None,
-                    )
-                    .into());
-            }
-            Some(x)
-        }
+        Some(v) => Some(positive(env, v, "team.speed_max", "a speed bound")?),
         None => None,
     };
     let robots = team.robots.get_ref();
@@ -151,100 +232,208 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
             )
             .into());
     }
-    let mut joints: Vec<TeamJoint> = Vec::new();
-    let mut mass_total = mp;
+    let mut out = Team {
+        g,
+        mp,
+        length,
+        u: [d[0] / length, d[1] / length],
+        v_max,
+        joints: Vec::new(),
+        mass_total: mp,
+        names: Vec::new(),
+    };
     for (j, r) in robots.iter().enumerate() {
-        let r = r.get_ref();
-        let key = |k: &str| format!("team.robots[{j}].{k}");
-        let axes = r.axes.get_ref();
-        let parsed: Vec<Option<(usize, f64)>> = axes.iter().map(|a| axis_of(a.get_ref())).collect();
-        if axes.len() != 2 {
-            return Err(p
-                .error(
-                    &key("axes"),
-                    r.axes.span(),
-                    format!("has {} entries: a Cartesian robot has 2 joints", axes.len()),
-                    Some("write e.g. axes = [\"x\", \"y\"]".into()),
-                )
-                .into());
-        }
-        for (k, a) in parsed.iter().enumerate() {
-            if a.is_none() {
-                return Err(p
-                    .error(
-                        &format!("{}[{k}]", key("axes")),
-                        axes[k].span(),
-                        format!("unknown axis `{}`", axes[k].get_ref()),
-                        Some("use \"x\", \"-x\", \"y\" or \"-y\" (world directions)".into()),
-                    )
-                    .into());
-            }
-        }
-        let (a1, a2) = (parsed[0].expect("checked"), parsed[1].expect("checked"));
-        if a1.0 == a2.0 {
-            return Err(p
-                .error(
-                    &key("axes"),
-                    r.axes.span(),
-                    "both joints move along the same world axis",
-                    Some("a Cartesian robot has one joint along x and one along y".into()),
-                )
-                .into());
-        }
-        let m = env.vec(&r.masses, &key("masses"), Some(2))?;
-        if let Some(k) = (0..2).find(|&k| m[k] < 0.0) {
-            return Err(p
-                .error(
-                    &format!("{}[{k}]", key("masses")),
-                    r.masses.span(),
-                    format!("mass must be ≥ 0, got {}", m[k]),
-                    None,
-                )
-                .into());
-        }
-        let ub = positive_per_joint(env, &r.force_max, &key("force_max"), 2)?;
-        let w = match &r.weight {
-            Some(w) => {
-                let x = env.num(w, &key("weight"))?;
-                if x <= 0.0 {
-                    return Err(p
-                        .error(
-                            &key("weight"),
-                            w.span.clone(),
-                            format!("a weight must be > 0, got {x}"),
-                            None,
-                        )
-                        .into());
-                }
-                x
-            }
-            None => 1.0,
-        };
-        mass_total += m[0] + m[1];
-        let name = r.name.get_ref();
-        for (k, (axis, sign)) in [a1, a2].into_iter().enumerate() {
-            joints.push(TeamJoint {
-                name: format!("{name}{}", k + 1),
-                robot: j,
-                axis,
-                sign,
-                mass: if k == 0 { m[0] + m[1] } else { m[1] },
-                bound: ub[k],
-                weight: w,
-            });
-        }
+        read_robot(env, j, r.get_ref(), &mut out)?;
     }
-    let nj = joints.len();
-    let on = |d: usize| joints.iter().filter(move |jt| jt.axis == d);
-    let m_axis: Vec<f64> = (0..2)
-        .map(|d| mp + on(d).map(|jt| jt.mass).sum::<f64>())
-        .collect();
-    let u_axis: Vec<f64> = (0..2).map(|d| on(d).map(|jt| jt.bound).sum()).collect();
-    // The path acceleration s̈ ∈ [lo, hi] and the load of each axis.
-    let (mut hi, mut lo) = (f64::INFINITY, f64::NEG_INFINITY);
-    let (mut hi_axis, mut lo_axis) = (0, 0);
+    Ok(out)
+}
+
+/// One robot of `team.robots`: its name, axes, masses, bounds and weight.
+fn read_robot(env: &Env, j: usize, r: &TeamRobot, team: &mut Team) -> anyhow::Result<()> {
+    let key = |k: &str| format!("team.robots[{j}].{k}");
+    let name = robot_name(env, &r.name, &key("name"), &team.names)?;
+    let [a1, a2] = robot_axes(env, &r.axes, &key("axes"))?;
+    let m = env.vec(&r.masses, &key("masses"), Some(2))?;
+    if let Some(k) = (0..2).find(|&k| m[k] < 0.0) {
+        return Err(env
+            .problem
+            .error(
+                &format!("{}[{k}]", key("masses")),
+                r.masses.span(),
+                format!("mass must be ≥ 0, got {}", m[k]),
+                None,
+            )
+            .into());
+    }
+    let ub = positive_per_joint(env, &r.force_max, &key("force_max"), 2)?;
+    let w = match &r.weight {
+        Some(w) => positive(env, w, &key("weight"), "a weight")?,
+        None => 1.0,
+    };
+    team.mass_total += m[0] + m[1];
+    for (k, (axis, sign)) in [a1, a2].into_iter().enumerate() {
+        team.joints.push(TeamJoint {
+            name: format!("{name}{}", k + 1),
+            robot: j,
+            axis,
+            sign,
+            mass: if k == 0 { m[0] + m[1] } else { m[1] },
+            bound: ub[k],
+            weight: w,
+        });
+    }
+    team.names.push(name);
+    Ok(())
+}
+
+/// Whether `name` may name a robot: 1 to [`NAME_MAX`] ASCII letters, digits, `_`, `-`
+/// and `.`, not starting with `.`. Such a name cannot leave the plot folder when it
+/// becomes part of a file name (`<problem>_forces_<name>.svg`).
+pub fn valid_robot_name(name: &str) -> bool {
+    (1..=NAME_MAX).contains(&name.len())
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'))
+}
+
+/// A robot's name, checked by [`valid_robot_name`] and unique among `seen` (ignoring
+/// case, as some file systems do).
+fn robot_name(env: &Env, name: &Name, key: &str, seen: &[String]) -> anyhow::Result<String> {
+    let p = env.problem;
+    let text = name.get_ref();
+    if !valid_robot_name(text) {
+        return Err(p
+            .error(
+                key,
+                name.span(),
+                format!(
+                    "{:?} is not a robot name: use 1 to {NAME_MAX} letters, digits, `_`, `-` \
+                     or `.`, not starting with `.`",
+                    truncated(text)
+                ),
+                Some("e.g. name = \"A\" (the name is part of the plot file names)".into()),
+            )
+            .into());
+    }
+    if let Some(other) = seen.iter().find(|s| s.eq_ignore_ascii_case(text)) {
+        return Err(p
+            .error(
+                key,
+                name.span(),
+                format!(
+                    "another robot is already named \"{other}\" (names are compared ignoring case)"
+                ),
+                Some(
+                    "give every robot its own name: the names label the joints and the plot files"
+                        .into(),
+                ),
+            )
+            .into());
+    }
+    Ok(text.clone())
+}
+
+/// At most [`NAME_MAX`] characters of a refused name, for the message.
+fn truncated(text: &str) -> String {
+    let mut t: String = text.chars().take(NAME_MAX).collect();
+    if t.len() < text.len() {
+        t.push('…');
+    }
+    t
+}
+
+/// The two joints' world axes: one along x, one along y.
+fn robot_axes(
+    env: &Env,
+    axes: &Spanned<Vec<Name>>,
+    key: &str,
+) -> anyhow::Result<[(usize, f64); 2]> {
+    let p = env.problem;
+    let list = axes.get_ref();
+    if list.len() != 2 {
+        return Err(p
+            .error(
+                key,
+                axes.span(),
+                format!("has {} entries: a Cartesian robot has 2 joints", list.len()),
+                Some("write e.g. axes = [\"x\", \"y\"]".into()),
+            )
+            .into());
+    }
+    let mut out = [(0, 0.0); 2];
+    for (k, a) in list.iter().enumerate() {
+        out[k] = axis_of(a.get_ref()).ok_or_else(|| {
+            p.error(
+                &format!("{key}[{k}]"),
+                a.span(),
+                format!("unknown axis `{}`", a.get_ref()),
+                Some("use \"x\", \"-x\", \"y\" or \"-y\" (world directions)".into()),
+            )
+        })?;
+    }
+    if out[0].0 == out[1].0 {
+        return Err(p
+            .error(
+                key,
+                axes.span(),
+                "both joints move along the same world axis",
+                Some("a Cartesian robot has one joint along x and one along y".into()),
+            )
+            .into());
+    }
+    Ok(out)
+}
+
+/// A mass [kg], ≥ 0.
+fn nonnegative_mass(env: &Env, v: &Num, key: &str) -> anyhow::Result<f64> {
+    let x = env.num(v, key)?;
+    if x < 0.0 {
+        return Err(env
+            .problem
+            .error(
+                key,
+                v.span.clone(),
+                format!("mass must be ≥ 0, got {x}"),
+                None,
+            )
+            .into());
+    }
+    Ok(x)
+}
+
+/// A value that must be > 0 (`what` names it in the message).
+fn positive(env: &Env, v: &Num, key: &str, what: &str) -> anyhow::Result<f64> {
+    let x = env.num(v, key)?;
+    if x <= 0.0 {
+        return Err(env
+            .problem
+            .error(
+                key,
+                v.span.clone(),
+                format!("{what} must be > 0, got {x}"),
+                None,
+            )
+            .into());
+    }
+    Ok(x)
+}
+
+/// The interval of path accelerations: each axis d with u_d ≠ 0 bounds s̈ through
+/// |M_d (u_d s̈ − g_d)| ≤ U_d; an axis the path does not move must hold its weight.
+fn path_rates(team: &Team, loads: &Loads) -> anyhow::Result<Rates> {
+    let (m_axis, u_axis, g, u) = (&loads.m_axis, &loads.u_axis, &team.g, &team.u);
+    let mut r = Rates {
+        hi: f64::INFINITY,
+        lo: f64::NEG_INFINITY,
+        hi_axis: 0,
+        lo_axis: 0,
+    };
     for dd in 0..2 {
         let hold = m_axis[dd] * g[dd];
+        if !hold.is_finite() || !m_axis[dd].is_finite() || !u_axis[dd].is_finite() {
+            return Err(range_error(dd));
+        }
         if u[dd].abs() < 1e-15 || m_axis[dd] == 0.0 {
             if hold.abs() > u_axis[dd] {
                 return Err(weight_error(dd, hold.abs(), u_axis[dd]));
@@ -254,70 +443,91 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
         let a = (-u_axis[dd] / m_axis[dd] + g[dd]) / u[dd];
         let b = (u_axis[dd] / m_axis[dd] + g[dd]) / u[dd];
         let (l, h) = if u[dd] > 0.0 { (a, b) } else { (b, a) };
-        if h < hi {
-            hi = h;
-            hi_axis = dd;
+        if h < r.hi {
+            r.hi = h;
+            r.hi_axis = dd;
         }
-        if l > lo {
-            lo = l;
-            lo_axis = dd;
+        if l > r.lo {
+            r.lo = l;
+            r.lo_axis = dd;
         }
     }
-    if hi <= 0.0 || lo >= 0.0 {
-        let dd = if hi <= 0.0 { hi_axis } else { lo_axis };
+    if r.hi == f64::INFINITY && r.lo == f64::NEG_INFINITY {
+        return Err(unsolvable(
+            format!(
+                "nothing with mass moves along the path (M_x = {}, M_y = {} kg along u = ({:.4}, {:.4})): \
+                 any duration, however short, is feasible",
+                m_axis[0], m_axis[1], u[0], u[1]
+            ),
+            Some("give the payload or the links a mass".into()),
+        ));
+    }
+    if r.hi <= 0.0 || r.lo >= 0.0 {
+        let dd = if r.hi <= 0.0 { r.hi_axis } else { r.lo_axis };
         return Err(weight_error(dd, (m_axis[dd] * g[dd]).abs(), u_axis[dd]));
     }
-    let line = RestToRest::new(length, hi, -lo, v_max).expect("positive rates");
-    let forces_at = |sdd: f64| -> Vec<f64> {
-        let mut tau = vec![0.0; nj];
-        for dd in 0..2 {
-            let idx: Vec<usize> = (0..nj).filter(|&k| joints[k].axis == dd).collect();
-            let b = m_axis[dd] * (u[dd] * sdd - g[dd]);
-            let signs: Vec<f64> = idx.iter().map(|&k| joints[k].sign).collect();
-            let bounds: Vec<f64> = idx.iter().map(|&k| joints[k].bound).collect();
-            let weights: Vec<f64> = idx.iter().map(|&k| joints[k].weight).collect();
-            let share = shared_load(b, &signs, &bounds, &weights).expect("within the axis bound");
-            for (k, t) in idx.iter().zip(share) {
-                tau[*k] = t;
-            }
-        }
-        tau
-    };
-    let phases: Vec<(&str, f64)> = if line.t_coast > 0.0 {
-        vec![("accel", hi), ("coast", 0.0), ("decel", lo)]
-    } else {
-        vec![("accel", hi), ("decel", lo)]
-    };
-    let forces: Vec<Vec<f64>> = phases.iter().map(|(_, a)| forces_at(*a)).collect();
+    Ok(r)
+}
 
-    // Dynamic model.
+/// The joint forces at path acceleration s̈: each axis' load M_d (u_d s̈ − g_d) shared by
+/// the weighted minimum-norm solution within the bounds.
+fn forces_at(team: &Team, loads: &Loads, sdd: f64) -> anyhow::Result<Vec<f64>> {
+    let joints = &team.joints;
+    let mut tau = vec![0.0; joints.len()];
+    for dd in 0..2 {
+        let idx = team.indices(dd);
+        let b = loads.m_axis[dd] * (team.u[dd] * sdd - team.g[dd]);
+        let signs: Vec<f64> = idx.iter().map(|&k| joints[k].sign).collect();
+        let bounds: Vec<f64> = idx.iter().map(|&k| joints[k].bound).collect();
+        let weights: Vec<f64> = idx.iter().map(|&k| joints[k].weight).collect();
+        let share = shared_load(b, &signs, &bounds, &weights).ok_or_else(|| {
+            unsolvable(
+                format!(
+                    "the load {b:e} N along world {} at s̈ = {sdd:e} m/s² cannot be shared within \
+                     the bounds (Σ τ_max = {:e} N)",
+                    AXES[dd], loads.u_axis[dd]
+                ),
+                Some("give the masses and force bounds physical magnitudes".into()),
+            )
+        })?;
+        for (k, t) in idx.iter().zip(share) {
+            tau[*k] = t;
+        }
+    }
+    Ok(tau)
+}
+
+/// `model`: the masses and bounds per axis, A and the internal forces (null space of A).
+fn model_section(team: &Team, loads: &Loads) -> Section {
+    let joints = &team.joints;
+    let nj = joints.len();
     let mut model = Section::new("model", "Dynamic model of the team and the payload");
     model
         .push(
             "mass_total",
             "m_tot = m_p + Σ link masses",
-            Value::Scalar(mass_total),
+            Value::Scalar(team.mass_total),
         )
         .unit("kg");
     model
         .push(
             "M_axes",
             "(M_x, M_y): masses moved along each world axis",
-            Value::Vector(m_axis.clone()),
+            Value::Vector(loads.m_axis.clone()),
         )
         .unit("kg");
     model
         .push(
             "bound_axes",
             "(U_x, U_y) = Σ τ_max of the joints along each axis",
-            Value::Vector(u_axis.clone()),
+            Value::Vector(loads.u_axis.clone()),
         )
         .unit("N");
     model
         .push(
             "gravity_load",
             "−M g: force the joints along x, y supply at rest",
-            Value::Vector((0..2).map(|dd| -m_axis[dd] * g[dd]).collect()),
+            Value::Vector((0..2).map(|dd| -loads.m_axis[dd] * team.g[dd]).collect()),
         )
         .unit("N");
     let a_rows: Vec<Vec<f64>> = (0..2)
@@ -331,7 +541,7 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
     model.push("A", "A in A τ = M (p̈ − g)", Value::Matrix(a_rows));
     let mut basis: Vec<Vec<f64>> = Vec::new();
     for dd in 0..2 {
-        let idx: Vec<usize> = (0..nj).filter(|&k| joints[k].axis == dd).collect();
+        let idx = team.indices(dd);
         for &k in idx.iter().skip(1) {
             let (f, s) = (idx[0], joints[idx[0]].sign);
             let mut v = vec![0.0; nj];
@@ -347,7 +557,7 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
         model.push(
             "null_space",
             "internal forces: rows Δτ with A Δτ = 0",
-            Value::Matrix(basis.clone()),
+            Value::Matrix(basis),
         );
     }
     let names: Vec<String> = joints.iter().map(|jt| jt.name.clone()).collect();
@@ -355,13 +565,18 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
         "joint order: {}; each row of A sums the joint forces along world x and y with their signs",
         names.join(", ")
     ));
+    model
+}
 
+/// `minimum_time`: the bang-bang (bang-coast-bang) transfer along the path.
+fn time_section(team: &Team, loads: &Loads, rates: &Rates, line: &RestToRest) -> Section {
+    let (m_axis, u_axis, u) = (&loads.m_axis, &loads.u_axis, &team.u);
     let mut mt = Section::new("minimum_time", "Minimum-time transfer along the path");
-    mt.push("L", "L = ‖p_fin − p_in‖", Value::Scalar(length))
+    mt.push("L", "L = ‖p_fin − p_in‖", Value::Scalar(team.length))
         .unit("m");
-    mt.push("accel_max", "s̈_max", Value::Scalar(hi))
+    mt.push("accel_max", "s̈_max", Value::Scalar(rates.hi))
         .unit("m/s²");
-    mt.push("decel_max", "|s̈_min|", Value::Scalar(-lo))
+    mt.push("decel_max", "|s̈_min|", Value::Scalar(-rates.lo))
         .unit("m/s²");
     mt.push("T_star", "T*", Value::Scalar(line.total()))
         .unit("s");
@@ -379,18 +594,19 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
         .unit("m/s");
     let along_one_axis = u[0].abs() < 1e-15 || u[1].abs() < 1e-15;
     let dd = if u[0].abs() >= u[1].abs() { 0 } else { 1 };
-    if along_one_axis && g[dd] == 0.0 && line.t_coast == 0.0 {
+    if along_one_axis && team.g[dd] == 0.0 && line.t_coast == 0.0 {
         mt.push(
             "T_closed_form",
             "2√(L m/τ_max) (path along one axis, no gravity along it)",
-            Value::Scalar(2.0 * (length * m_axis[dd] / u_axis[dd]).sqrt()),
+            Value::Scalar(2.0 * (team.length * m_axis[dd] / u_axis[dd]).sqrt()),
         )
         .unit("s");
+        let m_tot = team.mass_total;
         mt.notes.push(format!(
             "the path runs along world {}: m_path = {:.4} kg (here {}) and τ_max = {:.4} N, so T* = 2√(L m/τ_max)",
             AXES[dd],
             m_axis[dd],
-            if (m_axis[dd] - mass_total).abs() < 1e-12 * mass_total { "= m_tot" } else { "≠ m_tot: the axis carries only part of the links" },
+            if (m_axis[dd] - m_tot).abs() < 1e-12 * m_tot { "= m_tot" } else { "≠ m_tot: the axis carries only part of the links" },
             u_axis[dd]
         ));
     }
@@ -401,15 +617,20 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
         } else {
             "bang-bang"
         },
-        AXES[hi_axis],
-        AXES[lo_axis]
+        AXES[rates.hi_axis],
+        AXES[rates.lo_axis]
     ));
+    mt
+}
 
+/// `forces`: the joint forces of each phase, H, and which joints saturate.
+fn forces_section(team: &Team, phases: &[(&str, f64)], forces: &[Vec<f64>]) -> Section {
+    let joints = &team.joints;
     let mut fs = Section::new(
         "forces",
         "Joint forces of minimum H = Σ w τ² among the minimum-time solutions",
     );
-    for ((phase, sdd), tau) in phases.iter().zip(&forces) {
+    for ((phase, sdd), tau) in phases.iter().zip(forces) {
         fs.push(
             &format!("tau_{phase}"),
             &format!("τ while {} (s̈ = {sdd:.4})", phase_word(phase)),
@@ -434,7 +655,7 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
         ],
         rows: Vec::new(),
     };
-    for (phase, _) in &phases {
+    for (phase, _) in phases {
         table.columns.push(format!("τ ({})", phase_word(phase)));
     }
     for (k, jt) in joints.iter().enumerate() {
@@ -477,8 +698,17 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
          adding any row of model.null_space changes no motion and only raises H (internal forces)"
             .into(),
     );
+    fs
+}
 
-    // Series: the path profile and each robot's forces.
+/// Series: the path profile and each robot's forces (piecewise constant per phase).
+fn series(
+    team: &Team,
+    line: &RestToRest,
+    phases: &[(&str, f64)],
+    forces: &[Vec<f64>],
+) -> Vec<Series> {
+    let joints = &team.joints;
     let total = line.total();
     let mut xs = Vec::new();
     let mut phase_of = Vec::new();
@@ -502,15 +732,14 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
             phase_of.push(pi);
         }
     }
-    let path_at = |t: f64, pi: usize| {
-        let mut s = line.at(t);
-        s.dds = phases[pi].1;
-        s
-    };
     let st: Vec<_> = xs
         .iter()
         .zip(&phase_of)
-        .map(|(t, pi)| path_at(*t, *pi))
+        .map(|(t, pi)| {
+            let mut s = line.at(*t);
+            s.dds = phases[*pi].1;
+            s
+        })
         .collect();
     let mut series = vec![Series {
         id: "path".into(),
@@ -534,9 +763,10 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
         ],
         bounds: Vec::new(),
     }];
-    for (j, r) in robots.iter().enumerate() {
-        let name = r.get_ref().name.get_ref();
-        let ks: Vec<usize> = (0..nj).filter(|&k| joints[k].robot == j).collect();
+    for (j, name) in team.names.iter().enumerate() {
+        let ks: Vec<usize> = (0..joints.len())
+            .filter(|&k| joints[k].robot == j)
+            .collect();
         let mut bounds: Vec<f64> = ks
             .iter()
             .flat_map(|&k| [joints[k].bound, -joints[k].bound])
@@ -559,17 +789,7 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
             bounds,
         });
     }
-    let mut report = Report::default();
-    report.sections.push(model);
-    report.sections.push(mt);
-    report.sections.push(fs);
-    report.series = series;
-    report.notes.push(format!(
-        "payload path p(s) = p_in + u s, u = ({:.4}, {:.4}); joint forces are piecewise constant, switching at the \
-         instants of minimum_time.",
-        u[0], u[1]
-    ));
-    Ok(report)
+    series
 }
 
 fn phase_word(phase: &str) -> &'static str {
@@ -578,6 +798,17 @@ fn phase_word(phase: &str) -> &'static str {
         "coast" => "coasting",
         _ => "decelerating",
     }
+}
+
+/// Sums or products of the inputs along world `axis` overflow f64.
+fn range_error(axis: usize) -> anyhow::Error {
+    unsolvable(
+        format!(
+            "the masses, gravity or force bounds along world {} add up beyond the range of f64              numbers (about 1.8e308)",
+            AXES[axis]
+        ),
+        Some("give the masses, gravity and force bounds physical magnitudes".into()),
+    )
 }
 
 fn weight_error(axis: usize, need: f64, have: f64) -> anyhow::Error {

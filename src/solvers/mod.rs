@@ -243,6 +243,61 @@ fn set_factor(r: &mut Report, path: &str, f: Factor) {
     }
 }
 
+/// Helper for solvers: exit 2 instead of a report that holds a non-finite number (an
+/// item, a table cell, a plotted point or a number written in a text), naming the first
+/// such result. The last guard of a numeric solver whose inputs are finite but whose
+/// arithmetic can still overflow (1e308 masses, 1e-300 durations).
+pub fn ensure_finite(report: &Report) -> anyhow::Result<()> {
+    match first_non_finite(report) {
+        None => Ok(()),
+        Some(what) => Err(crate::error::unsolvable(
+            format!(
+                "{what} is not a finite number: the inputs are beyond the range of f64 arithmetic"
+            ),
+            Some("give lengths, masses, gravity, bounds and durations physical magnitudes".into()),
+        )),
+    }
+}
+
+/// The first result of `report` that is NaN or infinite, described for a message.
+fn first_non_finite(report: &Report) -> Option<String> {
+    let bad_text = |t: &str| {
+        t.contains('∞')
+            || t.split(|c: char| !c.is_alphanumeric())
+                .any(|w| w == "NaN" || w == "inf")
+    };
+    for s in &report.sections {
+        for i in &s.items {
+            if i.value.numbers().iter().any(|x| !x.is_finite()) || bad_text(&i.label) {
+                return Some(format!("the result `{}.{}` ({})", s.id, i.key, i.label));
+            }
+        }
+        for t in &s.tables {
+            let cell_bad = |c: &crate::report::Cell| match c {
+                crate::report::Cell::Num(x) => !x.is_finite(),
+                crate::report::Cell::Text(t) => bad_text(t),
+            };
+            if t.rows.iter().flatten().any(cell_bad) || bad_text(&t.title) {
+                return Some(format!("an entry of the table `{}.{}`", s.id, t.id));
+            }
+        }
+        if s.notes.iter().any(|n| bad_text(n)) {
+            return Some(format!("a number in the notes of `{}`", s.id));
+        }
+    }
+    for se in &report.series {
+        let pts = se.x.iter().chain(se.lines.iter().flat_map(|l| &l.y));
+        if pts.chain(&se.bounds).any(|x| !x.is_finite()) || bad_text(&se.title) {
+            return Some(format!("a point of the plot `{}`", se.id));
+        }
+    }
+    report
+        .notes
+        .iter()
+        .any(|n| bad_text(n))
+        .then(|| "a number in the notes".to_string())
+}
+
 /// Helper for solvers: an input error for a key without a known position.
 pub fn key_error(
     problem: &Problem,

@@ -27,15 +27,16 @@
 use crate::dynamics::{self, Workspace};
 use crate::error::unsolvable;
 use crate::kinematics;
-use crate::model::{ChainKind, JointKind, RobotModel};
+use crate::model::{ChainKind, RobotModel};
 use crate::problem::timing::{
     positive_per_joint, BoundsSection, ScalingSection, TrajectorySection,
 };
 use crate::problem::{robot, Env};
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
+use crate::solvers::ensure_finite;
 use crate::solvers::redundancy::task_terms;
-use crate::trajectory::{RestToRest, Shape};
-use nalgebra::{DVector, Vector3};
+use crate::trajectory::{joint_units, Quantity, RestToRest, Shape};
+use nalgebra::{DMatrix, DVector, Vector3};
 
 /// Default number of grid samples over [0, 1] before refinement.
 pub const DEFAULT_SAMPLES: usize = 400;
@@ -69,6 +70,21 @@ pub struct Sample {
 }
 
 impl Sample {
+    /// The first part of the sample that is not a finite number, by name.
+    fn non_finite_part(&self) -> Option<&'static str> {
+        [
+            ("q", &self.q),
+            ("q′ = dq/dτ", &self.qp),
+            ("q″ = d²q/dτ²", &self.qpp),
+            ("M(q) q″", &self.inertial),
+            ("c(q, q′)", &self.velocity),
+            ("g(q)", &self.gravity),
+        ]
+        .into_iter()
+        .find(|(_, v)| v.iter().any(|x| !x.is_finite()))
+        .map(|(name, _)| name)
+    }
+
     /// a = M q″ + c(q, q′): the part that scales with 1/T².
     pub fn dynamic(&self, i: usize) -> f64 {
         self.inertial[i] + self.velocity[i]
@@ -257,19 +273,20 @@ struct Motion<'m> {
 }
 
 impl Motion<'_> {
-    /// The sample at (piece, τ), seeded from the nearest grid sample.
+    /// The sample at (piece, τ), seeded from the nearest grid sample; `None` where the
+    /// path cannot be followed or the sample is not finite.
     fn at(&mut self, piece: usize, tau: f64) -> Option<Sample> {
-        if let Geometry::Joint { q0, .. } = &self.sampler.geometry {
-            let q0 = q0.clone();
-            return self.sampler.at(piece, tau, &q0);
-        }
-        let guess = self
-            .grid
-            .iter()
-            .min_by(|a, b| (a.tau - tau).abs().total_cmp(&(b.tau - tau).abs()))
-            .map(|s| s.q.clone())
-            .expect("the grid is not empty");
-        self.sampler.at(piece, tau, &guess)
+        let guess = match &self.sampler.geometry {
+            Geometry::Joint { q0, .. } => q0.clone(),
+            Geometry::Cartesian { .. } => self
+                .grid
+                .iter()
+                .min_by(|a, b| (a.tau - tau).abs().total_cmp(&(b.tau - tau).abs()))
+                .map(|s| s.q.clone())?,
+        };
+        self.sampler
+            .at(piece, tau, &guess)
+            .filter(|s| s.non_finite_part().is_none())
     }
 
     /// Refines the minimum of `f` around grid index k (within its piece).
@@ -333,14 +350,22 @@ impl Motion<'_> {
         })
     }
 
+    /// max over the path of |g_i(q)| per joint, with the sample where it is reached.
+    fn gravity_max(&mut self) -> Vec<(f64, Sample)> {
+        let n = self.sampler.model.dof();
+        (0..n)
+            .map(|i| {
+                let (neg, s) = self.minimize(&|s: &Sample| -s.gravity[i].abs());
+                (-neg, s)
+            })
+            .collect()
+    }
+
     /// Fails if gravity alone exceeds a bound somewhere on the path.
     fn check_gravity(&mut self, u: &[f64], key: &str) -> anyhow::Result<Vec<f64>> {
-        let mut g_max = Vec::new();
-        for (i, ui) in u.iter().enumerate() {
-            let (neg, s) = self.minimize(&|s: &Sample| -s.gravity[i].abs());
-            let need = -neg;
-            g_max.push(need);
-            if need >= *ui {
+        let peaks = self.gravity_max();
+        for (i, (ui, (need, s))) in u.iter().zip(&peaks).enumerate() {
+            if need >= ui {
                 return Err(unsolvable(
                     format!(
                         "the bound on joint {} cannot hold gravity: at t/T = {:.4} (q = {}) \
@@ -357,16 +382,26 @@ impl Motion<'_> {
                 ));
             }
         }
-        Ok(g_max)
+        Ok(peaks.into_iter().map(|(g, _)| g).collect())
     }
 
     /// The minimum time under the bounds `u` (gravity already checked).
     fn binding(&mut self, u: &[f64]) -> anyhow::Result<Binding> {
         let (x_max, sample) = self.minimize(&|s: &Sample| h(s, u).0);
-        if !x_max.is_finite() {
+        if x_max == f64::INFINITY {
             return Err(unsolvable(
-                "the trajectory needs no dynamic torque (a zero displacement?): every duration is feasible",
-                Some("give a goal different from the start".into()),
+                "the trajectory needs no dynamic torque (no mass moves along it): every duration is feasible",
+                Some("give the moving links a mass or an inertia".into()),
+            ));
+        }
+        let t_min = 1.0 / x_max.sqrt();
+        if !(x_max > 0.0 && t_min.is_finite() && t_min > 0.0) {
+            return Err(unsolvable(
+                format!(
+                    "the minimum time is beyond the range of f64 numbers: x = 1/T² = {x_max:e} at t/T = {:.4}",
+                    sample.tau
+                ),
+                Some("give the bounds, masses and path physical magnitudes".into()),
             ));
         }
         let joint = h(&sample, u).1;
@@ -388,22 +423,40 @@ impl Motion<'_> {
         })
     }
 
-    /// The largest |τ_i| over the motion at duration T, per joint, with the sample of
-    /// the largest ratio |τ_i|/u_i.
-    fn peaks(&mut self, t_total: f64, u: &[f64]) -> (Vec<f64>, Sample, usize) {
-        let n = u.len();
-        let mut peaks = Vec::with_capacity(n);
-        let mut worst: Option<(f64, Sample, usize)> = None;
-        for (i, ui) in u.iter().enumerate() {
+    /// The largest |τ_i| over the motion at duration T, per joint, with the sample where
+    /// it is reached; exit 2 when a torque at T is beyond the range of f64.
+    fn joint_peaks(&mut self, t_total: f64) -> anyhow::Result<Vec<(f64, Sample)>> {
+        let n = self.sampler.model.dof();
+        let mut out = Vec::with_capacity(n);
+        for i in 0..n {
             let (neg, s) = self.minimize(&|s: &Sample| -s.torque(i, t_total).abs());
-            peaks.push(-neg);
-            let ratio = -neg / ui;
+            if !neg.is_finite() {
+                return Err(unsolvable(
+                    format!(
+                        "at T = {t_total:e} s the torque of joint {} is beyond the range of f64 numbers",
+                        i + 1
+                    ),
+                    Some("give a longer duration (the torques grow as 1/T²)".into()),
+                ));
+            }
+            out.push((-neg, s));
+        }
+        Ok(out)
+    }
+
+    /// [`Motion::joint_peaks`] with the sample and joint of the largest ratio |τ_i|/u_i.
+    fn peaks(&mut self, t_total: f64, u: &[f64]) -> anyhow::Result<(Vec<f64>, Sample, usize)> {
+        let mut worst: Option<(f64, Sample, usize)> = None;
+        let mut peaks = Vec::with_capacity(u.len());
+        for (i, (peak, s)) in self.joint_peaks(t_total)?.into_iter().enumerate() {
+            let ratio = peak / u[i];
             if worst.as_ref().is_none_or(|w| ratio > w.0) {
                 worst = Some((ratio, s, i));
             }
+            peaks.push(peak);
         }
         let (_, s, i) = worst.expect("n ≥ 1");
-        (peaks, s, i)
+        Ok((peaks, s, i))
     }
 }
 
@@ -411,21 +464,16 @@ fn fmt_vec(v: &DVector<f64>) -> String {
     crate::report::format::vector(v.as_slice(), 4)
 }
 
-/// Torque unit: N·m (revolute), N (prismatic), or one per joint for mixed chains.
-fn unit(model: &RobotModel) -> String {
-    let units: Vec<&str> = model
-        .joints
-        .iter()
-        .map(|j| match j.kind {
-            JointKind::Revolute => "N·m",
-            JointKind::Prismatic => "N",
-        })
-        .collect();
-    if units.iter().all(|u| *u == units[0]) {
-        units[0].to_string()
-    } else {
-        units.join(", ")
-    }
+/// The unit of a joint-space quantity of `model` (one per joint for mixed chains).
+fn unit_of(model: &RobotModel, of: Quantity) -> String {
+    joint_units(model, of)
+}
+
+/// What `[trajectory]` asks for: a fixed shape timed by T, or the minimum-time profile.
+#[derive(Debug, Clone, Copy)]
+enum Profile {
+    Shape(Shape),
+    MinimumTime,
 }
 
 /// The solver entry point.
@@ -435,10 +483,41 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
     let model = robot::build(env, p.require(&p.doc.robot, "robot")?)?;
     let n = model.dof();
     let tr: &TrajectorySection = p.require(&p.doc.trajectory, "trajectory")?;
-    let bounds: &BoundsSection = p.require(&p.doc.bounds, "bounds")?;
     let q0 = DVector::from_vec(env.vec(&tr.start, "trajectory.start", Some(n))?);
     let q1 = DVector::from_vec(env.vec(&tr.goal, "trajectory.goal", Some(n))?);
-    let u = positive_per_joint(env, &bounds.torque, "bounds.torque", n)?;
+    let u = match &p.doc.bounds {
+        Some(b) => Some(positive_per_joint(env, &b.torque, "bounds.torque", n)?),
+        None => None,
+    };
+    let profile = read_profile(env, tr)?;
+    let report = if q0 == q1 {
+        rest(env, &model, tr, profile, &q0, u.as_deref())?
+    } else {
+        match (profile, &p.doc.bounds, &u) {
+            (Profile::MinimumTime, Some(bounds), Some(u)) => {
+                minimum_time(env, &model, tr, bounds, &q0, &q1, u)?
+            }
+            (Profile::MinimumTime, _, _) => {
+                return Err(crate::solvers::key_error(
+                    p,
+                    "bounds",
+                    "the minimum-time profile needs the torque bounds",
+                    Some("add [bounds] torque = ... (one value, or one per joint)"),
+                )
+                .into())
+            }
+            (Profile::Shape(shape), _, _) => {
+                shaped(env, &model, tr, shape, &q0, &q1, u.as_deref())?
+            }
+        }
+    };
+    ensure_finite(&report)?;
+    Ok(report)
+}
+
+/// `trajectory.profile` and its `accel_fraction`.
+fn read_profile(env: &Env, tr: &TrajectorySection) -> anyhow::Result<Profile> {
+    let p = env.problem;
     let profile = tr.profile.get_ref().as_str();
     let fraction = match (&tr.accel_fraction, profile) {
         (Some(f), "trapezoidal") => {
@@ -467,7 +546,7 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
         }
         (None, _) => None,
     };
-    let shape = match profile {
+    Ok(Profile::Shape(match profile {
         "cubic" => Shape::Cubic,
         "quintic" => Shape::Quintic,
         "bang_bang" => Shape::BangBang,
@@ -483,7 +562,7 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
                 )
             })?,
         },
-        "minimum_time" => return minimum_time(env, &model, tr, bounds, &q0, &q1, &u),
+        "minimum_time" => return Ok(Profile::MinimumTime),
         other => {
             return Err(p
                 .error(
@@ -497,40 +576,231 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
                 )
                 .into())
         }
-    };
-    if let Some(v) = &bounds.velocity {
-        return Err(p
+    }))
+}
+
+/// The most grid samples: 20 000 keep a Cartesian path (an inverse kinematics per
+/// sample) under two seconds and the grid under 20 MB.
+pub const MAX_SAMPLES: i64 = 20_000;
+
+/// `trajectory.samples`, within [20, [`MAX_SAMPLES`]].
+fn read_samples(env: &Env, tr: &TrajectorySection) -> anyhow::Result<usize> {
+    match &tr.samples {
+        None => Ok(DEFAULT_SAMPLES),
+        Some(s) if (20..=MAX_SAMPLES).contains(s.get_ref()) => Ok(*s.get_ref() as usize),
+        Some(s) => Err(env
+            .problem
             .error(
-                "bounds.velocity",
-                v.span(),
-                "velocity bounds apply to profile = \"minimum_time\" only",
-                Some("remove `velocity`: a fixed shape's velocity scales with 1/T".into()),
+                "trajectory.samples",
+                s.span(),
+                format!("{} samples: give between 20 and {MAX_SAMPLES}", s.get_ref()),
+                None,
             )
-            .into());
+            .into()),
     }
-    let samples = match &tr.samples {
-        None => DEFAULT_SAMPLES,
-        Some(s) if *s.get_ref() >= 20 && *s.get_ref() <= 1_000_000 => *s.get_ref() as usize,
-        Some(s) => {
-            return Err(p
-                .error(
-                    "trajectory.samples",
-                    s.span(),
-                    format!("{} samples: give between 20 and 1000000", s.get_ref()),
-                    None,
-                )
-                .into())
-        }
+}
+
+/// A key that the current case does not use, refused rather than ignored.
+fn unused_key(
+    env: &Env,
+    key: &str,
+    span: std::ops::Range<usize>,
+    why: &str,
+    fix: &str,
+) -> anyhow::Error {
+    env.problem.error(key, span, why, Some(fix.into())).into()
+}
+
+/// Start = goal: the robot rests at q, q̇ = q̈ = 0, so τ = g(q) at every instant and for
+/// any duration; the bounds, when given, must hold it.
+fn rest(
+    env: &Env,
+    model: &RobotModel,
+    tr: &TrajectorySection,
+    profile: Profile,
+    q: &DVector<f64>,
+    u: Option<&[f64]>,
+) -> anyhow::Result<Report> {
+    let p = env.problem;
+    let why = "the goal equals the start: the robot rests, and τ = g(q) for any duration";
+    if let Some(v) = p.doc.bounds.as_ref().and_then(|b| b.velocity.as_ref()) {
+        return Err(unused_key(
+            env,
+            "bounds.velocity",
+            v.span(),
+            why,
+            "remove `velocity`",
+        ));
+    }
+    if let Some(s) = &tr.samples {
+        return Err(unused_key(
+            env,
+            "trajectory.samples",
+            s.span(),
+            why,
+            "remove `samples`",
+        ));
+    }
+    if p.doc.scaling.is_some() {
+        return Err(crate::solvers::key_error(p, "scaling", why, Some("remove [scaling]")).into());
+    }
+    let g = dynamics::gravity(model, q);
+    let tu = &unit_of(model, Quantity::Torque);
+    let mut traj = Section::new("trajectory", "Trajectory");
+    let name = match profile {
+        Profile::Shape(s) => s.name(),
+        Profile::MinimumTime => "minimum_time",
     };
+    traj.push("profile", "profile", Value::Text(name.into()));
+    push_ends(&mut traj, model, q, q);
+    let mut sec = Section::new("rest", "At rest at q = q(0) = q(T)");
+    sec.push("M", "M(q)", Value::from(&dynamics::mass_matrix(model, q)));
+    sec.push("gravity", "g(q)", Value::from(&g)).unit(tu);
+    sec.push("tau", "τ(t) = g(q) at every instant", Value::from(&g))
+        .unit(tu);
+    if let Some(u) = u {
+        if let Some(i) = (0..g.len()).find(|&i| g[i].abs() >= u[i]) {
+            return Err(unsolvable(
+                format!(
+                    "the bound on joint {} cannot hold gravity: at q = {} the joint needs |g{}| = {:.4} \
+                     to stand still, but bounds.torque = {}",
+                    i + 1,
+                    fmt_vec(q),
+                    i + 1,
+                    g[i].abs(),
+                    u[i]
+                ),
+                Some(format!("raise the bound of joint {} above {:.4}", i + 1, g[i].abs())),
+            ));
+        }
+        sec.push("bound", "τ_max", Value::Vector(u.to_vec()))
+            .unit(tu);
+    }
+    sec.notes.push(
+        "start = goal: nothing moves (q̇ = q̈ = 0), so τ = M(q) q̈ + c(q, q̇) + g(q) = g(q) at every instant, \
+         whatever the duration; there is no minimum time to find"
+            .into(),
+    );
+    let mut report = Report::default();
+    report.sections.push(traj);
+    report.sections.push(sec);
+    Ok(report)
+}
+
+/// q(0), q(T) and, for a joint-space line, Δq, in the joints' units.
+fn push_ends(traj: &mut Section, model: &RobotModel, q0: &DVector<f64>, q1: &DVector<f64>) {
+    let qu = &unit_of(model, Quantity::Position);
+    traj.push("q_start", "q(0)", Value::from(q0)).unit(qu);
+    traj.push("q_goal", "q(T)", Value::from(q1)).unit(qu);
+}
+
+/// A fixed shape: the torques along it, its minimum time under `[bounds]`, and
+/// `[scaling]` (a duration to check and scale, or at which to read the torques).
+fn shaped(
+    env: &Env,
+    model: &RobotModel,
+    tr: &TrajectorySection,
+    shape: Shape,
+    q0: &DVector<f64>,
+    q1: &DVector<f64>,
+    u: Option<&[f64]>,
+) -> anyhow::Result<Report> {
+    let p = env.problem;
+    if let Some(v) = p.doc.bounds.as_ref().and_then(|b| b.velocity.as_ref()) {
+        return Err(unused_key(
+            env,
+            "bounds.velocity",
+            v.span(),
+            "velocity bounds apply to profile = \"minimum_time\" only",
+            "remove `velocity`: a fixed shape's velocity scales with 1/T",
+        ));
+    }
+    if u.is_none() && p.doc.scaling.is_none() {
+        return Err(crate::solvers::key_error(
+            p,
+            "scaling",
+            "without [bounds] the torques need a duration: there is no minimum time to find",
+            Some("add [scaling] duration = T (the torques at T), or [bounds] torque = ... (the minimum time)"),
+        )
+        .into());
+    }
+    let samples = read_samples(env, tr)?;
+    let (traj, geometry) = path(env, model, tr, shape, q0, q1)?;
+    let space = if matches!(geometry, Geometry::Joint { .. }) {
+        "joint"
+    } else {
+        "cartesian"
+    };
+    let mut motion = Motion::new(model, shape, geometry, samples, q0, q1)?;
+    let tu = &unit_of(model, Quantity::Torque);
+    let mut report = Report::default();
+    report.sections.push(traj);
+    let mut series = Vec::new();
+    if let Some(u) = u {
+        let g_max = motion.check_gravity(u, "bounds.torque")?;
+        report
+            .sections
+            .push(dynamics_section(model, q0, g_max, Some(u), tu));
+        let b = motion.binding(u)?;
+        report
+            .sections
+            .push(minimum_time_section(&mut motion, &b, u, tu)?);
+        series = profile_series(&motion, b.t_min(), "", "at T_min");
+        series.extend(torque_series(
+            &motion,
+            b.t_min(),
+            Some(u),
+            "tau",
+            "at T_min",
+        ));
+    } else {
+        let g_max = motion.gravity_max().into_iter().map(|(g, _)| g).collect();
+        report
+            .sections
+            .push(dynamics_section(model, q0, g_max, None, tu));
+    }
+    if let Some(sc) = &p.doc.scaling {
+        let (sec, more) = scaling(env, sc, &mut motion, u, tu)?;
+        report.sections.push(sec);
+        series.extend(more);
+    }
+    report.series = series;
+    report.notes.push(format!(
+        "τ(t) = (M(q) q″ + c(q, q′))/T² + g(q) along the {} {} path; {} on {} grid samples and refined by \
+         golden-section search.",
+        shape.name(),
+        space,
+        if u.is_some() || p.doc.scaling.as_ref().is_some_and(|s| s.torque.is_some()) {
+            "T_min = 1/√x_max with x_max = min over t, i of (±τ_max,i − g_i)/(M q″ + c)_i, found"
+        } else {
+            "the peaks of |τ_i| found"
+        },
+        motion.grid.len()
+    ));
+    Ok(report)
+}
+
+/// `trajectory` section and the geometry of the path (`trajectory.space`).
+fn path(
+    env: &Env,
+    model: &RobotModel,
+    tr: &TrajectorySection,
+    shape: Shape,
+    q0: &DVector<f64>,
+    q1: &DVector<f64>,
+) -> anyhow::Result<(Section, Geometry)> {
+    let p = env.problem;
+    let n = model.dof();
     let space = tr.space.as_ref().map_or("joint", |s| s.get_ref().as_str());
+    let span = tr.space.as_ref().map_or(0..0, |s| s.span());
     let mut traj = Section::new("trajectory", "Trajectory");
     traj.push("profile", "profile", Value::Text(shape.name().into()));
-    traj.push("q_start", "q(0)", Value::from(&q0));
-    traj.push("q_goal", "q(T)", Value::from(&q1));
+    push_ends(&mut traj, model, q0, q1);
     let geometry = match space {
         "joint" => {
-            let dq = &q1 - &q0;
-            traj.push("delta", "Δq = q(T) − q(0)", Value::from(&dq));
+            let dq = q1 - q0;
+            traj.push("delta", "Δq = q(T) − q(0)", Value::from(&dq))
+                .unit(&unit_of(model, Quantity::Position));
             Geometry::Joint { q0: q0.clone(), dq }
         }
         "cartesian" => {
@@ -539,7 +809,6 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
                 ChainKind::Spatial => 3,
             };
             if n != dim {
-                let span = tr.space.as_ref().map_or(0..0, |s| s.span());
                 return Err(p
                     .error(
                         "trajectory.space",
@@ -551,8 +820,8 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
                     )
                     .into());
             }
-            let p0 = task_position(&model, &q0);
-            let p1 = task_position(&model, &q1);
+            let p0 = task_position(model, q0);
+            let p1 = task_position(model, q1);
             let dp = &p1 - &p0;
             traj.push("p_start", "p(0)", Value::from(&p0)).unit("m");
             traj.push("p_goal", "p(T)", Value::from(&p1)).unit("m");
@@ -561,7 +830,6 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
             Geometry::Cartesian { p0, dp }
         }
         other => {
-            let span = tr.space.as_ref().map_or(0..0, |s| s.span());
             return Err(p
                 .error(
                     "trajectory.space",
@@ -572,55 +840,84 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
                 .into());
         }
     };
-    let mut sampler = Sampler {
-        model: &model,
-        ws: Workspace::new(&model),
-        shape,
-        geometry,
-    };
-    // The grid: samples per piece in proportion to its length, both ends included.
-    let mut grid = Vec::new();
-    let mut guess = q0.clone();
-    for (k, (a, b)) in shape.pieces().into_iter().enumerate() {
-        let m = ((samples as f64 * (b - a)).ceil() as usize).max(8);
-        for j in 0..=m {
-            let t = a + (b - a) * j as f64 / m as f64;
-            let Some(s) = sampler.at(k, t, &guess) else {
+    Ok((traj, geometry))
+}
+
+impl<'m> Motion<'m> {
+    /// The grid: samples per piece in proportion to its length, both ends included; every
+    /// sample finite, and a Cartesian path ending at the goal configuration.
+    fn new(
+        model: &'m RobotModel,
+        shape: Shape,
+        geometry: Geometry,
+        samples: usize,
+        q0: &DVector<f64>,
+        q1: &DVector<f64>,
+    ) -> anyhow::Result<Self> {
+        let mut sampler = Sampler {
+            model,
+            ws: Workspace::new(model),
+            shape,
+            geometry,
+        };
+        let mut grid = Vec::new();
+        let mut guess = q0.clone();
+        for (k, (a, b)) in shape.pieces().into_iter().enumerate() {
+            let m = ((samples as f64 * (b - a)).ceil() as usize).max(8);
+            for j in 0..=m {
+                let t = a + (b - a) * j as f64 / m as f64;
+                let Some(s) = sampler.at(k, t, &guess) else {
+                    return Err(unsolvable(
+                        format!(
+                            "the Cartesian path cannot be followed at t/T = {t:.4}: the Jacobian is singular \
+                             or the point is out of reach (last q = {})",
+                            fmt_vec(&guess)
+                        ),
+                        Some("choose start and goal so that the straight path avoids singularities".into()),
+                    ));
+                };
+                if let Some(part) = s.non_finite_part() {
+                    return Err(unsolvable(
+                        format!(
+                            "{part} along the path is beyond the range of f64 numbers at t/T = {t:.4} \
+                             (last finite q = {})",
+                            fmt_vec(&guess)
+                        ),
+                        Some("give the robot, the gravity and the path physical magnitudes".into()),
+                    ));
+                }
+                guess = s.q.clone();
+                grid.push(s);
+            }
+        }
+        if matches!(sampler.geometry, Geometry::Cartesian { .. }) {
+            let end = &grid.last().expect("grid").q;
+            if (end - q1).norm() > 1e-6 * (1.0 + q1.norm()) {
                 return Err(unsolvable(
                     format!(
-                        "the Cartesian path cannot be followed at t/T = {t:.4}: the Jacobian is singular \
-                         or the point is out of reach (last q = {})",
-                        fmt_vec(&guess)
+                        "following the straight path from q(0) ends at q = {} (another inverse-kinematics \
+                         solution than the goal {})",
+                        fmt_vec(end),
+                        fmt_vec(q1)
                     ),
-                    Some("choose start and goal so that the straight path avoids singularities".into()),
+                    Some("give the goal configuration reached continuously along the path".into()),
                 ));
-            };
-            guess = s.q.clone();
-            grid.push(s);
+            }
         }
+        Ok(Motion { sampler, grid })
     }
-    if matches!(sampler.geometry, Geometry::Cartesian { .. }) {
-        let end = &grid.last().expect("grid").q;
-        if (end - &q1).norm() > 1e-6 * (1.0 + q1.norm()) {
-            return Err(unsolvable(
-                format!(
-                    "following the straight path from q(0) ends at q = {} (another inverse-kinematics \
-                     solution than the goal {})",
-                    fmt_vec(end),
-                    fmt_vec(&q1)
-                ),
-                Some("give the goal configuration reached continuously along the path".into()),
-            ));
-        }
-    }
-    let mut motion = Motion { sampler, grid };
-    let g_max = motion.check_gravity(&u, "bounds.torque")?;
-    let b = motion.binding(&u)?;
-    let t_min = b.t_min();
-    let tu = &unit(&model);
+}
 
+/// `dynamics`: M(q(0)), the largest |g_i| along the path and the bound.
+fn dynamics_section(
+    model: &RobotModel,
+    q0: &DVector<f64>,
+    g_max: Vec<f64>,
+    u: Option<&[f64]>,
+    tu: &str,
+) -> Section {
     let mut dynsec = Section::new("dynamics", "Dynamics along the path");
-    let m0 = dynamics::mass_matrix(&model, &q0);
+    let m0 = dynamics::mass_matrix(model, q0);
     dynsec.push("M_start", "M(q(0))", Value::from(&m0));
     dynsec
         .push(
@@ -629,10 +926,23 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
             Value::Vector(g_max),
         )
         .unit(tu);
+    if let Some(u) = u {
+        dynsec
+            .push("bound", "τ_max", Value::Vector(u.to_vec()))
+            .unit(tu);
+    }
     dynsec
-        .push("bound", "τ_max", Value::Vector(u.clone()))
-        .unit(tu);
+}
 
+/// `minimum_time`: T_min of the shape, where and by which joint the bound binds, the
+/// textbook value with the bound at t = 0, the peaks and the torque table at T_min.
+fn minimum_time_section(
+    motion: &mut Motion,
+    b: &Binding,
+    u: &[f64],
+    tu: &str,
+) -> anyhow::Result<Section> {
+    let t_min = b.t_min();
     let mut mt = Section::new("minimum_time", "Minimum time of the given shape");
     mt.push("T_min", "T_min", Value::Scalar(t_min)).unit("s");
     mt.push(
@@ -655,7 +965,7 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
     );
     // The textbook assumption: the bound binds at t = 0.
     let s0 = motion.at(0, 0.0).expect("t = 0 is on the path");
-    let h0 = h(&s0, &u).0;
+    let h0 = h(&s0, u).0;
     let at_start = b.sample.tau <= 1e-9 || h0 <= b.x_max * (1.0 + ACTIVE);
     if h0.is_finite() {
         mt.push(
@@ -670,57 +980,18 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
         "the bound binds at t = 0",
         Value::Bool(at_start),
     );
-    let (peaks, _, _) = motion.peaks(t_min, &u);
+    let (peaks, _, _) = motion.peaks(t_min, u)?;
     mt.push("peak_torque", "max |τ_i(t)| at T_min", Value::Vector(peaks))
         .unit(tu);
     mt.tables.push(torque_table(
-        &mut motion,
+        motion,
         t_min,
-        &u,
-        b.sample.tau,
+        Some(u),
+        &[b.sample.tau],
         "torque",
         "torques at T_min",
     ));
-    let joint_name = |i: usize| {
-        if n == 1 {
-            String::new()
-        } else {
-            format!(" of joint {}", i + 1)
-        }
-    };
-    if at_start {
-        mt.notes.push(format!(
-            "the bound{} binds at t = 0, where q′ = 0 and gravity {}: the textbook closed form \
-             T_min = √(|M(q(0)) q″(0)| / (τ_max ∓ g(q(0)))) holds{}",
-            joint_name(b.joint),
-            if s0.gravity[b.joint].abs() < 1e-12 {
-                "vanishes"
-            } else {
-                "is included"
-            },
-            if n == 1 && matches!(shape, Shape::Cubic) {
-                " (for a cubic from rest, T_min = √(6|Δ| I/u_max))"
-            } else {
-                ""
-            }
-        ));
-    } else {
-        let extra = if h0.is_finite() {
-            format!(
-                "; assuming the bound binds at t = 0 would give T = {:.4} s < T_min, an unfeasible time",
-                1.0 / h0.sqrt()
-            )
-        } else {
-            " (q″(0) = 0: the bound cannot bind at t = 0)".to_string()
-        };
-        mt.notes.push(format!(
-            "the bound{} binds at t* = {:.4} s (t*/T = {:.4}, q = {}), not at t = 0{extra}",
-            joint_name(b.joint),
-            b.sample.tau * t_min,
-            b.sample.tau,
-            fmt_vec(&b.sample.q)
-        ));
-    }
+    mt.notes.push(binding_note(motion, b, &s0, h0, at_start));
     let spans: Vec<(f64, f64)> = b.active.iter().copied().filter(|(a, e)| e > a).collect();
     if !spans.is_empty() {
         let list: Vec<String> = spans
@@ -732,40 +1003,63 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
             list.join(", ")
         ));
     }
-
-    let mut report = Report::default();
-    report.sections.push(traj);
-    report.sections.push(dynsec);
-    report.sections.push(mt);
-    let mut series = profile_series(&motion, t_min, "", "at T_min");
-    series.extend(torque_series(&motion, t_min, &u, "tau", "at T_min"));
-
-    if let Some(sc) = &p.doc.scaling {
-        let (sec, more) = scaling(env, sc, &mut motion, &u, tu)?;
-        report.sections.push(sec);
-        series.extend(more);
-    }
-    report.series = series;
-    report.notes.push(format!(
-        "τ(t) = (M(q) q″ + c(q, q′))/T² + g(q) along the {} {} path; T_min = 1/√x_max with x_max = min over t, i of \
-         (±τ_max,i − g_i)/(M q″ + c)_i, found on {} grid samples and refined by golden-section search.",
-        shape.name(),
-        space,
-        motion.grid.len()
-    ));
-    Ok(report)
+    Ok(mt)
 }
 
-/// `[scaling]`: the given duration T, its feasibility, and the uniform scaling factor.
+/// Where the bound binds: at t = 0 (the textbook closed form holds) or elsewhere.
+fn binding_note(motion: &Motion, b: &Binding, s0: &Sample, h0: f64, at_start: bool) -> String {
+    let n = motion.sampler.model.dof();
+    let shape = motion.sampler.shape;
+    let t_min = b.t_min();
+    let joint_name = if n == 1 {
+        String::new()
+    } else {
+        format!(" of joint {}", b.joint + 1)
+    };
+    if at_start {
+        return format!(
+            "the bound{joint_name} binds at t = 0, where q′ = 0 and gravity {}: the textbook closed form \
+             T_min = √(|M(q(0)) q″(0)| / (τ_max ∓ g(q(0)))) holds{}",
+            if s0.gravity[b.joint].abs() < 1e-12 {
+                "vanishes"
+            } else {
+                "is included"
+            },
+            if n == 1 && matches!(shape, Shape::Cubic) {
+                " (for a cubic from rest, T_min = √(6|Δ| I/u_max))"
+            } else {
+                ""
+            }
+        );
+    }
+    let extra = if h0.is_finite() {
+        format!(
+            "; assuming the bound binds at t = 0 would give T = {:.4} s < T_min, an unfeasible time",
+            1.0 / h0.sqrt()
+        )
+    } else {
+        " (q″(0) = 0: the bound cannot bind at t = 0)".to_string()
+    };
+    format!(
+        "the bound{joint_name} binds at t* = {:.4} s (t*/T = {:.4}, q = {}), not at t = 0{extra}",
+        b.sample.tau * t_min,
+        b.sample.tau,
+        fmt_vec(&b.sample.q)
+    )
+}
+
+/// `[scaling]`: the given duration T, its feasibility and the uniform scaling factor
+/// under a bound (`scaling.torque`, else `[bounds].torque`); with no bound at all, the
+/// torques at T (section `torques`).
 fn scaling(
     env: &Env,
     sc: &ScalingSection,
     motion: &mut Motion,
-    u_default: &[f64],
+    u_default: Option<&[f64]>,
     tu: &str,
 ) -> anyhow::Result<(Section, Vec<Series>)> {
     let p = env.problem;
-    let n = u_default.len();
+    let n = motion.sampler.model.dof();
     let t = env.num(&sc.duration, "scaling.duration")?;
     if t <= 0.0 {
         return Err(p
@@ -779,7 +1073,10 @@ fn scaling(
     }
     let u = match &sc.torque {
         Some(v) => positive_per_joint(env, v, "scaling.torque", n)?,
-        None => u_default.to_vec(),
+        None => match u_default {
+            Some(u) => u.to_vec(),
+            None => return torques_at(motion, t, tu),
+        },
     };
     motion.check_gravity(&u, "scaling.torque")?;
     let b = motion.binding(&u)?;
@@ -792,7 +1089,7 @@ fn scaling(
     let tau0: Vec<f64> = (0..n).map(|i| s0.torque(i, t)).collect();
     sec.push("tau_start", "τ(0) at T", Value::Vector(tau0))
         .unit(tu);
-    let (peaks, worst, wj) = motion.peaks(t, &u);
+    let (peaks, worst, wj) = motion.peaks(t, &u)?;
     let peak_time = worst.tau * t;
     sec.push(
         "peak_torque",
@@ -842,60 +1139,126 @@ fn scaling(
         )
     });
     if let Some(ks) = k_start {
-        if (ks - k).abs() <= 1e-9 * k {
-            sec.notes.push(
-                "the largest violating torque occurs where gravity does not limit the scaling (t = 0), \
-                 so k from the bound at t = 0 is exact"
-                    .into(),
-            );
-        } else {
-            sec.notes.push(format!(
-                "k from the bound at t = 0 would be {ks:.4}, which {}: the exact factor is k = {k:.4}",
-                if ks < k { "leaves the motion unfeasible" } else { "is more than needed" }
-            ));
-        }
+        sec.notes.push(k_start_note(ks, k));
     }
     sec.tables.push(torque_table(
         motion,
         t,
-        &u,
-        worst.tau,
+        Some(&u),
+        &[worst.tau],
         "torque_T",
         "torques at T",
     ));
-    let mut series = torque_series(motion, t, &u, "tau_T", "at T");
+    let mut series = torque_series(motion, t, Some(&u), "tau_T", "at T");
     series.extend(torque_series(
         motion,
         k * t,
-        &u,
+        Some(&u),
         "tau_scaled",
         "after scaling, T_s = k T",
     ));
     Ok((sec, series))
 }
 
-/// Rows at t/T = 0, 0.1, …, 1 and at `extra`: q, q̇, q̈ and the torque parts at T.
+/// Whether the textbook factor (bound at t = 0) is the exact one.
+fn k_start_note(ks: f64, k: f64) -> String {
+    if (ks - k).abs() <= 1e-9 * k {
+        "the largest violating torque occurs where gravity does not limit the scaling (t = 0), \
+         so k from the bound at t = 0 is exact"
+            .into()
+    } else {
+        format!(
+            "k from the bound at t = 0 would be {ks:.4}, which {}: the exact factor is k = {k:.4}",
+            if ks < k {
+                "leaves the motion unfeasible"
+            } else {
+                "is more than needed"
+            }
+        )
+    }
+}
+
+/// `torques`: with no bound, the torques along the motion at the given duration T.
+fn torques_at(motion: &mut Motion, t: f64, tu: &str) -> anyhow::Result<(Section, Vec<Series>)> {
+    let n = motion.sampler.model.dof();
+    let mut sec = Section::new("torques", "Torques along the motion at the given duration");
+    sec.push("T", "T", Value::Scalar(t)).unit("s");
+    let s0 = motion.at(0, 0.0).expect("t = 0 is on the path");
+    let last = motion.sampler.shape.pieces().len() - 1;
+    let s1 = motion.at(last, 1.0).expect("t = T is on the path");
+    let tau0: Vec<f64> = (0..n).map(|i| s0.torque(i, t)).collect();
+    let tau1: Vec<f64> = (0..n).map(|i| s1.torque(i, t)).collect();
+    sec.push("tau_start", "τ(0) at T", Value::Vector(tau0))
+        .unit(tu);
+    sec.push("tau_end", "τ(T) at T", Value::Vector(tau1))
+        .unit(tu);
+    let peaks = motion.joint_peaks(t)?;
+    let instants: Vec<f64> = peaks.iter().map(|(_, s)| s.tau).collect();
+    sec.push(
+        "peak_torque",
+        "max |τ_i(t)| at T",
+        Value::Vector(peaks.iter().map(|(x, _)| *x).collect()),
+    )
+    .unit(tu);
+    sec.push(
+        "peak_time",
+        "instant of each joint's largest |τ_i|",
+        Value::Vector(peaks.iter().map(|(_, s)| s.tau * t).collect()),
+    )
+    .unit("s");
+    sec.notes.push(
+        "no [bounds]: the torques at the given duration only (no minimum time, no scaling factor)"
+            .into(),
+    );
+    sec.tables.push(torque_table(
+        motion,
+        t,
+        None,
+        &instants,
+        "torque_T",
+        "torques at T",
+    ));
+    let mut series = profile_series(motion, t, "", "at T");
+    series.extend(torque_series(motion, t, None, "tau_T", "at T"));
+    Ok((sec, series))
+}
+
+/// Rows at t/T = 0, 0.1, …, 1 and at the `extra` instants: q, q̇, q̈ and the torque
+/// parts at T (and |τ|/τ_max under a bound).
 fn torque_table(
     motion: &mut Motion,
     t_total: f64,
-    u: &[f64],
-    extra: f64,
+    u: Option<&[f64]>,
+    extra: &[f64],
     id: &str,
     title: &str,
 ) -> Table {
-    let n = u.len();
+    let model = motion.sampler.model;
+    let n = model.dof();
     let mut taus: Vec<f64> = (0..=10).map(|k| k as f64 / 10.0).collect();
-    if taus.iter().all(|t| (t - extra).abs() > 1e-9) {
-        taus.push(extra);
-        taus.sort_by(f64::total_cmp);
+    for e in extra {
+        if taus.iter().all(|t| (t - e).abs() > 1e-9) {
+            taus.push(*e);
+        }
     }
+    taus.sort_by(f64::total_cmp);
     let pieces = motion.sampler.shape.pieces();
     let mut columns = vec!["t [s]".to_string()];
     if n > 1 {
         columns.push("joint".into());
     }
-    for c in ["q", "q̇", "q̈", "M q̈", "c(q, q̇)", "g(q)", "τ", "|τ|/τ_max"] {
-        columns.push(c.into());
+    let with = |c: &str, q: Quantity| format!("{c} [{}]", unit_of(model, q));
+    columns.extend([
+        with("q", Quantity::Position),
+        with("q̇", Quantity::Velocity),
+        with("q̈", Quantity::Acceleration),
+        "M q̈".into(),
+        "c(q, q̇)".into(),
+        "g(q)".into(),
+        with("τ", Quantity::Torque),
+    ]);
+    if u.is_some() {
+        columns.push("|τ|/τ_max".into());
     }
     let mut rows = Vec::new();
     for tau in taus {
@@ -904,7 +1267,7 @@ fn torque_table(
             continue;
         };
         let t2 = t_total * t_total;
-        for (i, ui) in u.iter().enumerate() {
+        for i in 0..n {
             let mut row = vec![Cell::Num(tau * t_total)];
             if n > 1 {
                 row.push(Cell::Text(format!("{}", i + 1)));
@@ -918,8 +1281,10 @@ fn torque_table(
                 Cell::Num(s.velocity[i] / t2),
                 Cell::Num(s.gravity[i]),
                 Cell::Num(tq),
-                Cell::Num(tq.abs() / ui),
             ]);
+            if let Some(u) = u {
+                row.push(Cell::Num(tq.abs() / u[i]));
+            }
             rows.push(row);
         }
     }
@@ -934,9 +1299,10 @@ fn torque_table(
 /// q, q̇, q̈ over time at duration T (one plot each, a line per joint).
 fn profile_series(motion: &Motion, t_total: f64, suffix: &str, when: &str) -> Vec<Series> {
     let x: Vec<f64> = motion.grid.iter().map(|s| s.tau * t_total).collect();
-    let n = motion.sampler.model.dof();
+    let model = motion.sampler.model;
+    let n = model.dof();
     let make =
-        |id: &str, title: &str, y_label: &str, f: &dyn Fn(&Sample, usize) -> f64, sym: &str| {
+        |id: &str, title: &str, of: Quantity, f: &dyn Fn(&Sample, usize) -> f64, sym: &str| {
             Series {
                 id: format!("{id}{suffix}"),
                 title: format!(
@@ -944,7 +1310,7 @@ fn profile_series(motion: &Motion, t_total: f64, suffix: &str, when: &str) -> Ve
                     crate::report::format::num(t_total, 4)
                 ),
                 x_label: "t [s]".into(),
-                y_label: y_label.into(),
+                y_label: format!("{sym} [{}]", unit_of(model, of)),
                 x: x.clone(),
                 lines: (0..n)
                     .map(|i| Line {
@@ -957,16 +1323,35 @@ fn profile_series(motion: &Motion, t_total: f64, suffix: &str, when: &str) -> Ve
         };
     let t2 = t_total * t_total;
     vec![
-        make("q", "position", "q", &|s, i| s.q[i], "q"),
-        make("qdot", "velocity", "q̇", &|s, i| s.qp[i] / t_total, "q̇"),
-        make("qddot", "acceleration", "q̈", &|s, i| s.qpp[i] / t2, "q̈"),
+        make("q", "position", Quantity::Position, &|s, i| s.q[i], "q"),
+        make(
+            "qdot",
+            "velocity",
+            Quantity::Velocity,
+            &|s, i| s.qp[i] / t_total,
+            "q̇",
+        ),
+        make(
+            "qddot",
+            "acceleration",
+            Quantity::Acceleration,
+            &|s, i| s.qpp[i] / t2,
+            "q̈",
+        ),
     ]
 }
 
 /// One plot per joint: τ with its inertial, velocity and gravity parts, and ±τ_max.
-fn torque_series(motion: &Motion, t_total: f64, u: &[f64], id: &str, when: &str) -> Vec<Series> {
+fn torque_series(
+    motion: &Motion,
+    t_total: f64,
+    u: Option<&[f64]>,
+    id: &str,
+    when: &str,
+) -> Vec<Series> {
     let x: Vec<f64> = motion.grid.iter().map(|s| s.tau * t_total).collect();
-    let n = u.len();
+    let model = motion.sampler.model;
+    let n = model.dof();
     let t2 = t_total * t_total;
     (0..n)
         .map(|i| {
@@ -995,13 +1380,30 @@ fn torque_series(motion: &Motion, t_total: f64, u: &[f64], id: &str, when: &str)
                     }
                 ),
                 x_label: "t [s]".into(),
-                y_label: "τ".into(),
+                y_label: format!("τ [{}]", Quantity::Torque.unit(model.joints[i].kind)),
                 x: x.clone(),
                 lines,
-                bounds: vec![u[i], -u[i]],
+                bounds: u.map_or_else(Vec::new, |u| vec![u[i], -u[i]]),
             }
         })
         .collect()
+}
+
+/// Along q(s) = q₀ + Δ s: m = M(q) Δ, g(q) and M(q(0)), constant (checked), and whether
+/// M is diagonal and constant (the axes then decouple).
+struct LineDynamics {
+    m: DVector<f64>,
+    g: DVector<f64>,
+    m_start: DMatrix<f64>,
+    diagonal: bool,
+}
+
+/// The interval of s̈ the bounds allow, τ_i = m_i s̈ + g_i, and the joints that set it.
+struct LineRates {
+    hi: f64,
+    lo: f64,
+    hi_j: usize,
+    lo_j: usize,
 }
 
 /// `profile = "minimum_time"`: rest-to-rest minimum time when the dynamics along the
@@ -1015,32 +1417,84 @@ fn minimum_time(
     q1: &DVector<f64>,
     u: &[f64],
 ) -> anyhow::Result<Report> {
-    let p = env.problem;
     let n = model.dof();
+    refuse_shape_keys(env, tr)?;
+    let v = match &bounds.velocity {
+        Some(v) => Some(positive_per_joint(env, v, "bounds.velocity", n)?),
+        None => None,
+    };
+    let dq = q1 - q0;
+    let ld = line_dynamics(model, q0, &dq)?;
+    let rates = line_rates(&ld, u)?;
+    let s_vmax = v.as_ref().and_then(|v| {
+        (0..n)
+            .filter(|&i| dq[i] != 0.0)
+            .map(|i| v[i] / dq[i].abs())
+            .min_by(f64::total_cmp)
+    });
+    let line = RestToRest::new(1.0, rates.hi, -rates.lo, s_vmax).ok_or_else(|| {
+        unsolvable(
+            format!(
+                "the bounds leave no finite acceleration or deceleration along the line \
+                 (s̈ ∈ [{:e}, {:e}] 1/s²)",
+                rates.lo, rates.hi
+            ),
+            Some("give the torque bounds, masses and displacement physical magnitudes".into()),
+        )
+    })?;
+    let tu = &unit_of(model, Quantity::Torque);
+    let mut traj = Section::new("trajectory", "Trajectory");
+    traj.push("profile", "profile", Value::Text("minimum_time".into()));
+    push_ends(&mut traj, model, q0, q1);
+    traj.push("delta", "Δq = q(T) − q(0)", Value::from(&dq))
+        .unit(&unit_of(model, Quantity::Position));
+    let mut dynsec = Section::new("dynamics", "Dynamics along the line q = q(0) + Δq s");
+    dynsec.push("M", "M(q)", Value::from(&ld.m_start));
+    dynsec
+        .push("m_line", "m = M(q) Δq", Value::from(&ld.m))
+        .unit(tu);
+    dynsec.push("g", "g(q)", Value::from(&ld.g)).unit(tu);
+    let mut report = Report::default();
+    report.sections.push(traj);
+    report.sections.push(dynsec);
+    report.sections.push(line_section(&ld, &rates, &line, tu));
+    if ld.diagonal {
+        report
+            .sections
+            .push(axes_section(&ld, &dq, u, v.as_deref(), &line)?);
+    }
+    report.series = line_series(model, &ld, &rates, &line, q0, &dq, u);
+    report.notes.push(
+        "along q = q(0) + Δq s the dynamics are τ = (M Δq) s̈ + g with constant coefficients (checked at \
+         several points), so the rest-to-rest minimum time is bang-bang in s (bang-coast-bang under velocity bounds)."
+            .into(),
+    );
+    Ok(report)
+}
+
+/// The keys of a fixed shape that the minimum-time profile refuses (it has no grid,
+/// no shape to scale, and moves on a joint-space line).
+fn refuse_shape_keys(env: &Env, tr: &TrajectorySection) -> anyhow::Result<()> {
+    let p = env.problem;
     if let Some(s) = &tr.space {
         if s.get_ref() != "joint" {
-            return Err(p
-                .error(
-                    "trajectory.space",
-                    s.span(),
-                    "the minimum-time profile moves on a straight joint-space line",
-                    Some(
-                        "remove `space`, or use a fixed profile (cubic, ...) on a Cartesian path"
-                            .into(),
-                    ),
-                )
-                .into());
+            return Err(unused_key(
+                env,
+                "trajectory.space",
+                s.span(),
+                "the minimum-time profile moves on a straight joint-space line",
+                "remove `space`, or use a fixed profile (cubic, ...) on a Cartesian path",
+            ));
         }
     }
     if let Some(s) = &tr.samples {
-        return Err(p
-            .error(
-                "trajectory.samples",
-                s.span(),
-                "the minimum-time profile is computed in closed form, without a grid",
-                Some("remove `samples`".into()),
-            )
-            .into());
+        return Err(unused_key(
+            env,
+            "trajectory.samples",
+            s.span(),
+            "the minimum-time profile is computed in closed form, without a grid",
+            "remove `samples`",
+        ));
     }
     if p.doc.scaling.is_some() {
         return Err(crate::solvers::key_error(
@@ -1051,28 +1505,23 @@ fn minimum_time(
         )
         .into());
     }
-    let v = match &bounds.velocity {
-        Some(v) => Some(positive_per_joint(env, v, "bounds.velocity", n)?),
-        None => None,
-    };
-    let dq = q1 - q0;
-    if dq.norm() == 0.0 {
-        return Err(p
-            .error(
-                "trajectory.goal",
-                tr.goal.span(),
-                "the goal equals the start: there is no motion to time",
-                None,
-            )
-            .into());
-    }
-    // m = M(q) Δ, c(q, Δ) and g(q) along the line must be constant.
+    Ok(())
+}
+
+/// m = M(q) Δ, c(q, Δ) and g(q) along the line, which must be constant (checked at six
+/// points), and whether M(q) is diagonal and constant there.
+fn line_dynamics(
+    model: &RobotModel,
+    q0: &DVector<f64>,
+    dq: &DVector<f64>,
+) -> anyhow::Result<LineDynamics> {
+    let n = model.dof();
     let zero = DVector::zeros(n);
     let zg = Vector3::zeros();
     let at = |s: f64| {
-        let q = q0 + &dq * s;
-        let m = dynamics::rnea_with_gravity(model, &q, &zero, &dq, &zg);
-        let c = dynamics::rnea_with_gravity(model, &q, &dq, &zero, &zg);
+        let q = q0 + dq * s;
+        let m = dynamics::rnea_with_gravity(model, &q, &zero, dq, &zg);
+        let c = dynamics::rnea_with_gravity(model, &q, dq, &zero, &zg);
         let g = dynamics::gravity(model, &q);
         let mm = dynamics::mass_matrix(model, &q);
         (m, c, g, mm)
@@ -1082,6 +1531,19 @@ fn minimum_time(
     let mut diagonal = true;
     for s in [0.0, 0.13, 0.37, 0.5, 0.71, 1.0] {
         let (ms, cs, gs, mm) = at(s);
+        let parts = [&ms, &cs, &gs];
+        if parts.iter().any(|v| v.iter().any(|x| !x.is_finite()))
+            || !mm.iter().all(|x| x.is_finite())
+        {
+            return Err(unsolvable(
+                format!(
+                    "M(q)Δq, c(q, Δq) or g(q) along the line is beyond the range of f64 numbers at s = {s} \
+                     (q = {})",
+                    fmt_vec(&(q0 + dq * s))
+                ),
+                Some("give the robot, the gravity and the displacement physical magnitudes".into()),
+            ));
+        }
         let dev = (&ms - &m).amax().max(cs.amax()).max((&gs - &g).amax());
         if dev > 1e-9 * scale {
             return Err(unsolvable(
@@ -1104,11 +1566,25 @@ fn minimum_time(
             diagonal = false;
         }
     }
-    let tu = &unit(model);
-    // Line: τ_i = m_i s̈ + g_i, |τ_i| ≤ u_i ⇒ s̈ ∈ [lo_i, hi_i].
-    let (mut hi, mut lo) = (f64::INFINITY, f64::NEG_INFINITY);
-    let (mut hi_j, mut lo_j) = (0, 0);
-    for i in 0..n {
+    Ok(LineDynamics {
+        m,
+        g,
+        m_start,
+        diagonal,
+    })
+}
+
+/// τ_i = m_i s̈ + g_i with |τ_i| ≤ u_i ⇒ s̈ ∈ [lo_i, hi_i]; the intersection over the
+/// joints. Gravity alone must be held.
+fn line_rates(ld: &LineDynamics, u: &[f64]) -> anyhow::Result<LineRates> {
+    let (m, g) = (&ld.m, &ld.g);
+    let mut r = LineRates {
+        hi: f64::INFINITY,
+        lo: f64::NEG_INFINITY,
+        hi_j: 0,
+        lo_j: 0,
+    };
+    for i in 0..u.len() {
         if g[i].abs() >= u[i] {
             return Err(unsolvable(
                 format!(
@@ -1125,39 +1601,29 @@ fn minimum_time(
         if m[i] != 0.0 {
             let (a, b) = ((-u[i] - g[i]) / m[i], (u[i] - g[i]) / m[i]);
             let (l, h) = if m[i] > 0.0 { (a, b) } else { (b, a) };
-            if h < hi {
-                hi = h;
-                hi_j = i;
+            if h < r.hi {
+                r.hi = h;
+                r.hi_j = i;
             }
-            if l > lo {
-                lo = l;
-                lo_j = i;
+            if l > r.lo {
+                r.lo = l;
+                r.lo_j = i;
             }
         }
     }
-    let s_vmax = v.as_ref().and_then(|v| {
-        (0..n)
-            .filter(|&i| dq[i] != 0.0)
-            .map(|i| v[i] / dq[i].abs())
-            .min_by(f64::total_cmp)
-    });
-    let line = RestToRest::new(1.0, hi, -lo, s_vmax).ok_or_else(|| {
-        unsolvable(
-            "the bounds leave no acceleration or deceleration along the line",
-            Some("raise the torque bounds".into()),
-        )
-    })?;
-    let mut traj = Section::new("trajectory", "Trajectory");
-    traj.push("profile", "profile", Value::Text("minimum_time".into()));
-    traj.push("q_start", "q(0)", Value::from(q0));
-    traj.push("q_goal", "q(T)", Value::from(q1));
-    traj.push("delta", "Δq = q(T) − q(0)", Value::from(&dq));
-    let mut dynsec = Section::new("dynamics", "Dynamics along the line q = q(0) + Δq s");
-    dynsec.push("M", "M(q)", Value::from(&m_start));
-    dynsec
-        .push("m_line", "m = M(q) Δq", Value::from(&m))
-        .unit(tu);
-    dynsec.push("g", "g(q)", Value::from(&g)).unit(tu);
+    if r.hi == f64::INFINITY {
+        return Err(unsolvable(
+            "no joint needs a torque to accelerate along the line (M(q) Δq = 0): any duration, however \
+             short, is feasible",
+            Some("give the moving links a mass or an inertia".into()),
+        ));
+    }
+    Ok(r)
+}
+
+/// `line`: the bang-bang (bang-coast-bang) motion along the straight line.
+fn line_section(ld: &LineDynamics, r: &LineRates, line: &RestToRest, tu: &str) -> Section {
+    let (hi, lo) = (r.hi, r.lo);
     let mut ls = Section::new("line", "Minimum time along the straight line");
     ls.push("accel_max", "s̈_max (acceleration)", Value::Scalar(hi))
         .unit("1/s²");
@@ -1166,12 +1632,12 @@ fn minimum_time(
     ls.push(
         "accel_joint",
         "joint that limits the acceleration",
-        Value::Int(hi_j as i64 + 1),
+        Value::Int(r.hi_j as i64 + 1),
     );
     ls.push(
         "decel_joint",
         "joint that limits the deceleration",
-        Value::Int(lo_j as i64 + 1),
+        Value::Int(r.lo_j as i64 + 1),
     );
     ls.push("T", "T*", Value::Scalar(line.total())).unit("s");
     ls.push(
@@ -1188,31 +1654,32 @@ fn minimum_time(
         )
         .unit("s");
     }
-    let tau_acc = &m * hi + &g;
-    let tau_dec = &m * lo + &g;
+    let tau_acc = &ld.m * hi + &ld.g;
+    let tau_dec = &ld.m * lo + &ld.g;
     ls.push("tau_accel", "τ while accelerating", Value::from(&tau_acc))
         .unit(tu);
     if line.t_coast > 0.0 {
-        ls.push("tau_coast", "τ while coasting", Value::from(&g))
+        ls.push("tau_coast", "τ while coasting", Value::from(&ld.g))
             .unit(tu);
     }
     ls.push("tau_decel", "τ while decelerating", Value::from(&tau_dec))
         .unit(tu);
-    let peak: Vec<f64> = (0..n)
+    let peak: Vec<f64> = (0..ld.m.len())
         .map(|i| tau_acc[i].abs().max(tau_dec[i].abs()))
         .collect();
     ls.push("peak_torque", "max |τ_i|", Value::Vector(peak))
         .unit(tu);
+    let coast = line.t_coast > 0.0;
     ls.notes.push(format!(
         "{}: accelerate at s̈ = {hi:.4} until t_s = {:.4} s{}, then decelerate at {:.4}; \
          gravity makes the switching asymmetric when the two rates differ",
-        if line.t_coast > 0.0 {
+        if coast {
             "bang-coast-bang"
         } else {
             "bang-bang"
         },
         line.t_accel,
-        if line.t_coast > 0.0 {
+        if coast {
             format!(
                 ", coast at ṡ = {:.4} until {:.4} s",
                 line.v_peak,
@@ -1223,131 +1690,166 @@ fn minimum_time(
         },
         -lo
     ));
-    let mut report = Report::default();
-    report.sections.push(traj);
-    report.sections.push(dynsec);
-    report.sections.push(ls);
+    ls
+}
 
-    // Decoupled axes: each joint alone, m_i q̈_i + g_i = τ_i.
+/// `axes`: with M diagonal and constant, each joint alone, m_i q̈_i + g_i = τ_i, in its
+/// own minimum time.
+fn axes_section(
+    ld: &LineDynamics,
+    dq: &DVector<f64>,
+    u: &[f64],
+    v: Option<&[f64]>,
+    line: &RestToRest,
+) -> anyhow::Result<Section> {
+    let n = dq.len();
+    let mut sec = Section::new("axes", "Decoupled axes: each joint in its own minimum time");
+    let mut table = Table {
+        id: "axes".into(),
+        title: String::new(),
+        columns: [
+            "joint",
+            "Δq",
+            "M_ii",
+            "g_i",
+            "accel",
+            "decel",
+            "t_switch [s]",
+            "T_i [s]",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows: Vec::new(),
+    };
+    let mut times = vec![0.0; n];
+    let mut switches = vec![0.0; n];
     let mut per_axis: Vec<(usize, RestToRest)> = Vec::new();
-    if diagonal {
-        let mut sec = Section::new("axes", "Decoupled axes: each joint in its own minimum time");
-        let mut table = Table {
-            id: "axes".into(),
-            title: String::new(),
-            columns: [
-                "joint",
-                "Δq",
-                "M_ii",
-                "g_i",
-                "accel",
-                "decel",
-                "t_switch [s]",
-                "T_i [s]",
-            ]
-            .map(String::from)
-            .to_vec(),
-            rows: Vec::new(),
-        };
-        let mut times = vec![0.0; n];
-        let mut switches = vec![0.0; n];
-        for i in 0..n {
-            if dq[i] == 0.0 {
-                continue;
-            }
-            let d = dq[i].signum();
-            let mi = m_start[(i, i)];
-            let (acc, dec) = ((u[i] - d * g[i]) / mi, (u[i] + d * g[i]) / mi);
-            let vi = v.as_ref().map(|v| v[i]);
-            let r = RestToRest::new(dq[i].abs(), acc, dec, vi).ok_or_else(|| {
-                unsolvable(
-                    format!("joint {} cannot accelerate under its bound", i + 1),
-                    None,
-                )
-            })?;
-            times[i] = r.total();
-            switches[i] = r.t_accel;
-            table.rows.push(vec![
-                Cell::Text(format!("{}", i + 1)),
-                Cell::Num(dq[i]),
-                Cell::Num(mi),
-                Cell::Num(g[i]),
-                Cell::Num(acc),
-                Cell::Num(dec),
-                Cell::Num(r.t_accel),
-                Cell::Num(r.total()),
-            ]);
-            per_axis.push((i, r));
-        }
-        let (slow, t_star) = per_axis
-            .iter()
-            .map(|(i, r)| (*i, r.total()))
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-            .expect("some joint moves");
-        let first = &per_axis[0].1;
-        let same = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (a.abs() + b.abs()).max(1e-300);
-        let straight = per_axis.iter().all(|(_, r)| {
-            same(r.total(), first.total())
-                && same(r.t_accel, first.t_accel)
-                && same(r.t_coast, first.t_coast)
-        });
-        sec.push("T", "T_i per joint", Value::Vector(times))
-            .unit("s");
-        sec.push("t_switch", "switching instants", Value::Vector(switches))
-            .unit("s");
-        sec.push("T_star", "T* = max_i T_i", Value::Scalar(t_star))
-            .unit("s");
-        sec.push(
-            "slowest_joint",
-            "joint that sets T*",
-            Value::Int(slow as i64 + 1),
-        );
-        sec.push(
-            "straight",
-            "the decoupled path is straight",
-            Value::Bool(straight),
-        );
-        sec.tables.push(table);
-        sec.notes.push(if straight {
-            "every moving joint runs the same normalized profile: the joint-space path is straight".into()
-        } else {
-            format!(
-                "the joints finish at different times or switch at different fractions: the path is not \
-                 straight; keeping it straight takes T = {:.4} s (section `line`)",
-                line.total()
+    for i in (0..n).filter(|&i| dq[i] != 0.0) {
+        let d = dq[i].signum();
+        let mi = ld.m_start[(i, i)];
+        let (acc, dec) = ((u[i] - d * ld.g[i]) / mi, (u[i] + d * ld.g[i]) / mi);
+        let r = RestToRest::new(dq[i].abs(), acc, dec, v.map(|v| v[i])).ok_or_else(|| {
+            unsolvable(
+                format!(
+                    "joint {} has no finite minimum time under its bound (M_ii = {mi:e}, \
+                     accelerations {acc:e} and {dec:e})",
+                    i + 1
+                ),
+                None,
             )
-        });
-        report.sections.push(sec);
+        })?;
+        times[i] = r.total();
+        switches[i] = r.t_accel;
+        table.rows.push(vec![
+            Cell::Text(format!("{}", i + 1)),
+            Cell::Num(dq[i]),
+            Cell::Num(mi),
+            Cell::Num(ld.g[i]),
+            Cell::Num(acc),
+            Cell::Num(dec),
+            Cell::Num(r.t_accel),
+            Cell::Num(r.total()),
+        ]);
+        per_axis.push((i, r));
     }
+    let (slow, t_star) = per_axis
+        .iter()
+        .map(|(i, r)| (*i, r.total()))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .expect("some joint moves");
+    let first = &per_axis[0].1;
+    let same = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (a.abs() + b.abs()).max(1e-300);
+    let straight = per_axis.iter().all(|(_, r)| {
+        same(r.total(), first.total())
+            && same(r.t_accel, first.t_accel)
+            && same(r.t_coast, first.t_coast)
+    });
+    sec.push("T", "T_i per joint", Value::Vector(times))
+        .unit("s");
+    sec.push("t_switch", "switching instants", Value::Vector(switches))
+        .unit("s");
+    sec.push("T_star", "T* = max_i T_i", Value::Scalar(t_star))
+        .unit("s");
+    sec.push(
+        "slowest_joint",
+        "joint that sets T*",
+        Value::Int(slow as i64 + 1),
+    );
+    sec.push(
+        "straight",
+        "the decoupled path is straight",
+        Value::Bool(straight),
+    );
+    sec.tables.push(table);
+    sec.notes.push(if straight {
+        "every moving joint runs the same normalized profile: the joint-space path is straight".into()
+    } else {
+        format!(
+            "the joints finish at different times or switch at different fractions: the path is not \
+             straight; keeping it straight takes T = {:.4} s (section `line`)",
+            line.total()
+        )
+    });
+    Ok(sec)
+}
 
-    // Series along the straight line solution.
+/// Series along the straight-line solution: q, q̇, q̈ and each joint's torque.
+fn line_series(
+    model: &RobotModel,
+    ld: &LineDynamics,
+    r: &LineRates,
+    line: &RestToRest,
+    q0: &DVector<f64>,
+    dq: &DVector<f64>,
+    u: &[f64],
+) -> Vec<Series> {
+    let n = model.dof();
     let total = line.total();
     let mut xs: Vec<f64> = (0..=400).map(|k| total * k as f64 / 400.0).collect();
     let (a, b) = line.switches();
     xs.extend([a, b]);
     xs.sort_by(f64::total_cmp);
     let st: Vec<_> = xs.iter().map(|t| line.at(*t)).collect();
-    let mk = |id: &str, title: &str, f: &dyn Fn(usize, usize) -> f64, sym: &str| Series {
-        id: id.into(),
-        title: format!(
-            "{title}, straight line, T* = {} s",
-            crate::report::format::num(total, 4)
-        ),
-        x_label: "t [s]".into(),
-        y_label: sym.into(),
-        x: xs.clone(),
-        lines: (0..n)
-            .map(|i| Line {
-                label: format!("{sym}{}", i + 1),
-                y: (0..xs.len()).map(|k| f(k, i)).collect(),
-            })
-            .collect(),
-        bounds: Vec::new(),
-    };
+    let mk =
+        |id: &str, title: &str, f: &dyn Fn(usize, usize) -> f64, sym: &str, of: Quantity| Series {
+            id: id.into(),
+            title: format!(
+                "{title}, straight line, T* = {} s",
+                crate::report::format::num(total, 4)
+            ),
+            x_label: "t [s]".into(),
+            y_label: format!("{sym} [{}]", unit_of(model, of)),
+            x: xs.clone(),
+            lines: (0..n)
+                .map(|i| Line {
+                    label: format!("{sym}{}", i + 1),
+                    y: (0..xs.len()).map(|k| f(k, i)).collect(),
+                })
+                .collect(),
+            bounds: Vec::new(),
+        };
     let mut series = vec![
-        mk("q", "position", &|k, i| q0[i] + dq[i] * st[k].s, "q"),
-        mk("qdot", "velocity", &|k, i| dq[i] * st[k].ds, "q̇"),
-        mk("qddot", "acceleration", &|k, i| dq[i] * st[k].dds, "q̈"),
+        mk(
+            "q",
+            "position",
+            &|k, i| q0[i] + dq[i] * st[k].s,
+            "q",
+            Quantity::Position,
+        ),
+        mk(
+            "qdot",
+            "velocity",
+            &|k, i| dq[i] * st[k].ds,
+            "q̇",
+            Quantity::Velocity,
+        ),
+        mk(
+            "qddot",
+            "acceleration",
+            &|k, i| dq[i] * st[k].dds,
+            "q̈",
+            Quantity::Acceleration,
+        ),
     ];
     for i in 0..n {
         // The torque is piecewise constant: evaluate each sample in its phase.
@@ -1355,11 +1857,11 @@ fn minimum_time(
             .iter()
             .map(|t| {
                 let sdd = match line.phase(*t) {
-                    0 => hi,
+                    0 => r.hi,
                     1 => 0.0,
-                    _ => lo,
+                    _ => r.lo,
                 };
-                m[i] * sdd + g[i]
+                ld.m[i] * sdd + ld.g[i]
             })
             .collect();
         series.push(Series {
@@ -1373,7 +1875,7 @@ fn minimum_time(
                 i + 1
             ),
             x_label: "t [s]".into(),
-            y_label: "τ".into(),
+            y_label: format!("τ [{}]", Quantity::Torque.unit(model.joints[i].kind)),
             x: xs.clone(),
             lines: vec![
                 Line {
@@ -1382,19 +1884,13 @@ fn minimum_time(
                 },
                 Line {
                     label: "g (gravity)".into(),
-                    y: vec![g[i]; xs.len()],
+                    y: vec![ld.g[i]; xs.len()],
                 },
             ],
             bounds: vec![u[i], -u[i]],
         });
     }
-    report.series = series;
-    report.notes.push(
-        "along q = q(0) + Δq s the dynamics are τ = (M Δq) s̈ + g with constant coefficients (checked at \
-         several points), so the rest-to-rest minimum time is bang-bang in s (bang-coast-bang under velocity bounds)."
-            .into(),
-    );
-    Ok(report)
+    series
 }
 
 #[cfg(test)]
