@@ -148,6 +148,11 @@ pub enum SimError {
         horizon: f64,
         steps: usize,
     },
+    /// The law is defined at the initial state but its torque on `joint` (0-based) is
+    /// beyond the range of f64.
+    CommandNotFinite {
+        joint: usize,
+    },
 }
 
 /// The most accepted integrator steps a problem file's simulation takes (each is stored
@@ -158,9 +163,14 @@ pub const MAX_STEPS: usize = 100_000;
 impl fmt::Display for SimError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            SimError::SingularAtStart { measure, value } => write!(
+            SimError::SingularAtStart { measure, value } if value.is_finite() => write!(
                 f,
                 "the control law is singular at the initial state: {measure} = {value:.3e}"
+            ),
+            SimError::SingularAtStart { measure, .. } => write!(
+                f,
+                "the control law is undefined at the initial state: {measure} is beyond the \
+                 range of f64 numbers"
             ),
             SimError::MassMatrix => write!(f, "the plant's M(q) is not positive definite"),
             SimError::Ode(e) => write!(f, "{e}"),
@@ -168,6 +178,11 @@ impl fmt::Display for SimError {
                 f,
                 "the simulation reached only t = {t:.6e} s of the horizon {horizon:e} s in \
                  {steps} integrator steps"
+            ),
+            SimError::CommandNotFinite { joint } => write!(
+                f,
+                "the commanded torque of joint {} at the initial state is beyond the range of f64 numbers",
+                joint + 1
             ),
         }
     }
@@ -257,6 +272,34 @@ impl ClosedLoop<'_> {
     }
 }
 
+/// The law must be defined at the initial state, above the singularity threshold, with
+/// a finite torque.
+fn check_start(
+    controller: &mut Controller,
+    first: &Sample,
+    y0: &[f64],
+    opts: &Options,
+) -> Result<(), SimError> {
+    let (q, qd) = y0.split_at(y0.len() / 2);
+    let defined = controller.command(q, qd).is_some();
+    if let Some(v) = first.singularity() {
+        if v <= opts.singular_threshold || !defined {
+            return Err(SimError::SingularAtStart {
+                measure: if first.det.is_some() {
+                    "|det J12|"
+                } else {
+                    "σ_min(J)"
+                },
+                value: v,
+            });
+        }
+    }
+    match first.tau.iter().position(|x| !x.is_finite()) {
+        Some(joint) => Err(SimError::CommandNotFinite { joint }),
+        None => Ok(()),
+    }
+}
+
 /// Runs the closed loop from (q0, q̇0) until the horizon or a stop condition. Every
 /// accepted step is recorded, with the torque and the monitors evaluated at it.
 pub fn simulate(
@@ -272,18 +315,7 @@ pub fn simulate(
     let mut y0 = q0.to_vec();
     y0.extend_from_slice(qd0);
     let first = sample(controller, limit, 0.0, &y0);
-    if let Some(v) = first.singularity() {
-        if v <= opts.singular_threshold || first.tau.iter().any(|x| !x.is_finite()) {
-            return Err(SimError::SingularAtStart {
-                measure: if first.det.is_some() {
-                    "|det J12|"
-                } else {
-                    "σ_min(J)"
-                },
-                value: v,
-            });
-        }
-    }
+    check_start(controller, &first, &y0, opts)?;
     let mut cl = ClosedLoop {
         plant,
         controller,

@@ -9,15 +9,16 @@
 //! margin along the motion, peak torques, and the time series for `--csv`/`--plot`.
 //! See: Robotics 2, 4 Feb 2021, Ex. 3.
 
-use crate::control::{self, position_task, scaled_model, Controller, Law};
+use crate::control::{self, position_task, scaled_model, Controller, Law, Target};
 use crate::error::unsolvable;
-use crate::model::RobotModel;
+use crate::model::{JointKind, RobotModel};
 use crate::ode::Tolerances;
 use crate::problem::simulation::{ControllerSection, SimulationSection};
 use crate::problem::{robot, Env, MatOrDiag, Num, NumOrVec};
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
 use crate::simulation::{simulate, Options, Plant, SimError, Stop, Trajectory};
-use crate::solvers::key_error;
+use crate::solvers::{ensure_finite, key_error};
+use crate::trajectory::{joint_units, Quantity};
 use nalgebra::{DMatrix, DVector};
 
 /// The laws, with the keys each one takes (besides `law` and `model`).
@@ -68,6 +69,48 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
     }
     let model = robot::build(env, p.require(&p.doc.robot, "robot")?)?;
     let n = model.dof();
+    let (q_nom, qd_nom) = read_configuration(env, n)?;
+    let ctrl_sec = p.require(&p.doc.controller, "controller")?;
+    let sim_sec = p.require(&p.doc.simulation, "simulation")?;
+    let (law, law_title) = build_law(env, ctrl_sec, &model, &q_nom)?;
+    let opts = build_options(env, sim_sec, n)?;
+    let add = |base: &[f64], err: &Option<crate::problem::NumVec>, key: &str| match err {
+        Some(v) => env
+            .vec(v, key, Some(n))
+            .map(|e| base.iter().zip(e).map(|(a, b)| a + b).collect::<Vec<_>>()),
+        None => Ok(base.to_vec()),
+    };
+    let q0 = add(&q_nom, &sim_sec.q_error, "simulation.q_error")?;
+    let qd0 = add(&qd_nom, &sim_sec.qdot_error, "simulation.qdot_error")?;
+    let scale = read_mass_scale(env, ctrl_sec, &law, n)?;
+    let ctrl_model = match &scale {
+        Some(s) => scaled_model(&model, s),
+        None => model.clone(),
+    };
+    let mut plant = Plant::new(model.clone());
+    let mut controller = Controller::new(ctrl_model, law.clone());
+    let traj = simulate(&mut plant, &mut controller, &q0, &qd0, &opts).map_err(sim_error)?;
+    let sim_interval = match &sim_sec.output_interval {
+        Some(v) => nonneg(env, v, "simulation.output_interval")?,
+        None => opts.horizon / 500.0,
+    };
+    let report = report(Ctx {
+        model: &model,
+        law: &law,
+        law_title,
+        opts: &opts,
+        traj: &traj,
+        scale: scale.as_deref(),
+        output_interval: sim_interval,
+    });
+    ensure_finite(&report)?;
+    Ok(report)
+}
+
+/// `[configuration]`: the nominal q and q̇ (q̈ is refused: a simulation starts from a
+/// state).
+fn read_configuration(env: &Env, n: usize) -> anyhow::Result<(Vec<f64>, Vec<f64>)> {
+    let p = env.problem;
     let conf = p.require(&p.doc.configuration, "configuration")?;
     let q_nom = env.vec(&conf.q, "configuration.q", Some(n))?;
     let qd_nom = match &conf.qdot {
@@ -84,64 +127,66 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
             )
             .into());
     }
-    let ctrl_sec = p.require(&p.doc.controller, "controller")?;
-    let sim_sec = p.require(&p.doc.simulation, "simulation")?;
-    let (law, law_title) = build_law(env, ctrl_sec, &model, &q_nom)?;
-    let opts = build_options(env, sim_sec, n)?;
-    let add = |base: &[f64], err: &Option<crate::problem::NumVec>, key: &str| match err {
-        Some(v) => env
-            .vec(v, key, Some(n))
-            .map(|e| base.iter().zip(e).map(|(a, b)| a + b).collect::<Vec<_>>()),
-        None => Ok(base.to_vec()),
+    Ok((q_nom, qd_nom))
+}
+
+/// `controller.model.mass_scale`: factors ≥ 0 on the controller's masses and inertias.
+/// 0 is a controller without that link's model (with `pd_gravity`, mass_scale = 0 is a
+/// plain PD, ĝ = 0); every factor 0 under a feedback-linearizing law would command
+/// τ ≡ 0, which is no control law, and is refused.
+fn read_mass_scale(
+    env: &Env,
+    c: &ControllerSection,
+    law: &Law,
+    n: usize,
+) -> anyhow::Result<Option<Vec<f64>>> {
+    let key = "controller.model.mass_scale";
+    let Some(v) = c.model.as_ref().and_then(|m| m.mass_scale.as_ref()) else {
+        return Ok(None);
     };
-    let q0 = add(&q_nom, &sim_sec.q_error, "simulation.q_error")?;
-    let qd0 = add(&qd_nom, &sim_sec.qdot_error, "simulation.qdot_error")?;
-    let scale = match ctrl_sec.model.as_ref().and_then(|m| m.mass_scale.as_ref()) {
-        Some(s) => Some(per_joint(env, s, "controller.model.mass_scale", n, true)?),
-        None => None,
+    let s = per_joint(env, v, key, n, Lower::NonNegative)?;
+    if !matches!(law, Law::PdGravity { .. }) && s.iter().all(|x| *x == 0.0) {
+        return Err(env
+            .problem
+            .error(
+                key,
+                v.span(),
+                format!(
+                    "with every factor 0 the controller's model has no mass: law `{}` would command \
+                     τ = M̂ a + ĉ + ĝ = 0",
+                    c.law.get_ref()
+                ),
+                Some(
+                    "give some link a factor > 0; for a plain PD without a gravity model use \
+                     law = \"pd_gravity\" with mass_scale = 0"
+                        .into(),
+                ),
+            )
+            .into());
+    }
+    Ok(Some(s))
+}
+
+/// A failed run as exit 2, with what to change.
+fn sim_error(e: SimError) -> anyhow::Error {
+    let hint = match e {
+        SimError::SingularAtStart { .. } => {
+            "start from a configuration where the law is defined (for the decomposition, \
+             the end effector not aligned with the first link), or lower \
+             `simulation.singular_threshold`"
+        }
+        SimError::MassMatrix => "give every moving body a positive mass and inertia",
+        SimError::TooManySteps { .. } => {
+            "shorten `simulation.horizon` (or raise `simulation.max_step`)"
+        }
+        SimError::CommandNotFinite { .. } => {
+            "give the gains, set-points and initial errors physical magnitudes"
+        }
+        SimError::Ode(_) => {
+            "loosen `simulation.rtol`, add a `torque_limit`, or shorten the horizon"
+        }
     };
-    let ctrl_model = match &scale {
-        Some(s) => scaled_model(&model, s),
-        None => model.clone(),
-    };
-    let mut plant = Plant::new(model.clone());
-    let mut controller = Controller::new(ctrl_model, law.clone());
-    let traj = simulate(&mut plant, &mut controller, &q0, &qd0, &opts).map_err(|e| match e {
-        SimError::SingularAtStart { .. } => unsolvable(
-            e.to_string(),
-            Some(
-                "start from a configuration where the law is defined (for the decomposition, \
-                 the end effector not aligned with the first link), or lower \
-                 `simulation.singular_threshold`"
-                    .into(),
-            ),
-        ),
-        SimError::MassMatrix => unsolvable(
-            e.to_string(),
-            Some("give every moving body a positive mass and inertia".into()),
-        ),
-        SimError::TooManySteps { .. } => unsolvable(
-            e.to_string(),
-            Some("shorten `simulation.horizon` (or raise `simulation.max_step`)".into()),
-        ),
-        SimError::Ode(_) => unsolvable(
-            e.to_string(),
-            Some("loosen `simulation.rtol`, add a `torque_limit`, or shorten the horizon".into()),
-        ),
-    })?;
-    let sim_interval = match &sim_sec.output_interval {
-        Some(v) => nonneg(env, v, "simulation.output_interval")?,
-        None => opts.horizon / 500.0,
-    };
-    Ok(report(Ctx {
-        model: &model,
-        law: &law,
-        law_title,
-        opts: &opts,
-        traj: &traj,
-        scale: scale.as_deref(),
-        output_interval: sim_interval,
-    }))
+    unsolvable(e.to_string(), Some(hint.into()))
 }
 
 fn num_positive(env: &Env, v: &Num, key: &str) -> anyhow::Result<f64> {
@@ -166,13 +211,22 @@ fn nonneg(env: &Env, v: &Num, key: &str) -> anyhow::Result<f64> {
     Ok(x)
 }
 
-/// A scalar (repeated n times) or one value per joint, each > 0.
+/// The lower bound every entry of a per-joint key must respect.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Lower {
+    /// > 0 (a torque limit).
+    Positive,
+    /// ≥ 0 (a mass factor).
+    NonNegative,
+}
+
+/// A scalar (repeated n times) or one value per joint, each within `lower`.
 fn per_joint(
     env: &Env,
     v: &NumOrVec,
     key: &str,
     n: usize,
-    positive: bool,
+    lower: Lower,
 ) -> anyhow::Result<Vec<f64>> {
     let xs = match v {
         NumOrVec::One(x) => vec![env.num(x, key)?; n],
@@ -194,10 +248,23 @@ fn per_joint(
                 .collect::<Result<_, _>>()?
         }
     };
-    if positive && xs.iter().any(|x| *x <= 0.0) {
+    let (bad, rule) = match lower {
+        Lower::Positive => (xs.iter().position(|x| *x <= 0.0), "> 0"),
+        Lower::NonNegative => (xs.iter().position(|x| *x < 0.0), "≥ 0"),
+    };
+    if let Some(i) = bad {
         return Err(env
             .problem
-            .error(key, v.span(), "every entry must be > 0", None)
+            .error(
+                key,
+                v.span(),
+                format!(
+                    "every entry must be {rule}, got {} (entry {})",
+                    xs[i],
+                    i + 1
+                ),
+                None,
+            )
             .into());
     }
     Ok(xs)
@@ -439,7 +506,7 @@ fn build_law(
 
 fn build_options(env: &Env, s: &SimulationSection, n: usize) -> anyhow::Result<Options> {
     let p = env.problem;
-    let horizon = num_positive(env, &s.horizon, "simulation.horizon")?;
+    let (horizon, max_step) = horizon_and_step(env, s)?;
     let rtol = match &s.rtol {
         Some(v) => num_positive(env, v, "simulation.rtol")?,
         None => 1e-9,
@@ -459,12 +526,14 @@ fn build_options(env: &Env, s: &SimulationSection, n: usize) -> anyhow::Result<O
         Some(v) => num_positive(env, v, "simulation.atol")?,
         None => 1e-12,
     };
-    let max_step = match &s.max_step {
-        Some(v) => num_positive(env, v, "simulation.max_step")?,
-        None => horizon / 500.0,
-    };
     let torque_limit = match &s.torque_limit {
-        Some(v) => Some(per_joint(env, v, "simulation.torque_limit", n, true)?),
+        Some(v) => Some(per_joint(
+            env,
+            v,
+            "simulation.torque_limit",
+            n,
+            Lower::Positive,
+        )?),
         None => None,
     };
     let tolerance = match &s.tolerance {
@@ -485,6 +554,45 @@ fn build_options(env: &Env, s: &SimulationSection, n: usize) -> anyhow::Result<O
         singular_threshold,
         max_steps: crate::simulation::MAX_STEPS,
     })
+}
+
+/// The shortest horizon [s]: the integrator resolves steps down to 1e-14 × max(t, 1 s).
+pub const MIN_HORIZON: f64 = 1e-9;
+
+/// `horizon` (≥ [`MIN_HORIZON`]) and `max_step` (default horizon/500; at least
+/// 1e-12 × max(horizon, 1 s), above the integrator's time resolution).
+fn horizon_and_step(env: &Env, s: &SimulationSection) -> anyhow::Result<(f64, f64)> {
+    let p = env.problem;
+    let horizon = num_positive(env, &s.horizon, "simulation.horizon")?;
+    if horizon < MIN_HORIZON {
+        return Err(p
+            .error(
+                "simulation.horizon",
+                s.horizon.span.clone(),
+                format!("{horizon:e} s is shorter than {MIN_HORIZON:e} s, below the integrator's time resolution"),
+                Some("give the final time in seconds, e.g. horizon = 10".into()),
+            )
+            .into());
+    }
+    let Some(v) = &s.max_step else {
+        return Ok((horizon, horizon / 500.0));
+    };
+    let max_step = num_positive(env, v, "simulation.max_step")?;
+    let least = 1e-12 * horizon.max(1.0);
+    if max_step < least {
+        return Err(p
+            .error(
+                "simulation.max_step",
+                v.span.clone(),
+                format!(
+                    "{max_step:e} s is below the time resolution of a run to t = {horizon:e} s \
+                     (at least {least:e} s)"
+                ),
+                Some("remove `max_step` (default horizon/500), or give a larger one".into()),
+            )
+            .into());
+    }
+    Ok((horizon, max_step))
 }
 
 struct Ctx<'a> {
@@ -512,23 +620,130 @@ fn arg_max(traj: &Trajectory, f: impl Fn(&crate::simulation::Sample) -> f64) -> 
         )
 }
 
-fn report(c: Ctx) -> Report {
-    let n = c.model.dof();
-    let m = control::task_dim(c.model);
-    let samples = &c.traj.samples;
-    let first = &samples[0];
-    let last = samples.last().expect("the initial sample is recorded");
-    let tol = c.opts.tolerance;
-    let mut r = Report::default();
+/// Units of the simulation's quantities for this robot and law.
+struct Units {
+    q: String,
+    qd: String,
+    tau: String,
+    /// |det J_r| (decomposition): m per revolute column of J_r.
+    det: Option<String>,
+    /// σ_min(J): m when every joint is revolute, none when every joint is prismatic,
+    /// no single unit otherwise.
+    sigma: Option<String>,
+    /// ‖q̇‖: a unit only when every joint has the same kind.
+    qd_norm: Option<String>,
+    /// The law's regulated errors, in order (task coordinates in m, then the joint).
+    errors: Vec<&'static str>,
+}
 
+impl Units {
+    fn new(model: &RobotModel, law: &Law) -> Self {
+        let kinds: Vec<JointKind> = model.joints.iter().map(|j| j.kind).collect();
+        let same = kinds.iter().all(|k| *k == kinds[0]);
+        let revolute = |idx: &mut dyn Iterator<Item = usize>| {
+            idx.filter(|&i| kinds[i] == JointKind::Revolute).count()
+        };
+        let power = |r: usize| match r {
+            0 => None,
+            1 => Some("m".to_string()),
+            2 => Some("m²".to_string()),
+            3 => Some("m³".to_string()),
+            r => Some(format!("m^{r}")),
+        };
+        let det = match law {
+            Law::JointDecomposition { joint, .. } => {
+                power(revolute(&mut (0..kinds.len()).filter(|i| i != joint)))
+            }
+            _ => None,
+        };
+        let sigma = match revolute(&mut (0..kinds.len())) {
+            r if r == kinds.len() => Some("m".to_string()),
+            _ => None,
+        };
+        let errors = if law.has_task() {
+            let mut e = vec!["m"; control::task_dim(model)];
+            if let Some((k, _)) = law.joint_target() {
+                e.push(Quantity::Position.unit(kinds[k]));
+            }
+            e
+        } else {
+            kinds.iter().map(|k| Quantity::Position.unit(*k)).collect()
+        };
+        Units {
+            q: joint_units(model, Quantity::Position),
+            qd: joint_units(model, Quantity::Velocity),
+            tau: joint_units(model, Quantity::Torque),
+            det,
+            sigma,
+            qd_norm: same.then(|| Quantity::Velocity.unit(kinds[0]).to_string()),
+            errors,
+        }
+    }
+
+    /// The unit of the error of `target` (its first index).
+    fn error(&self, target: &Target) -> &'static str {
+        self.errors[target.indices[0]]
+    }
+}
+
+/// Pushes `value` with `unit` when there is one.
+fn push_with(sec: &mut Section, key: &str, label: &str, value: Value, unit: Option<&str>) {
+    let item = sec.push(key, label, value);
+    if let Some(u) = unit {
+        item.unit(u);
+    }
+}
+
+fn report(c: Ctx) -> Report {
+    let u = Units::new(c.model, c.law);
+    let mut r = Report::default();
+    r.sections.push(setup_section(&c, &u));
+    r.sections.push(final_section(&c, &u));
+    r.sections.push(convergence_section(&c, &u));
+    if c.law.has_task() {
+        r.sections.extend(task_sections(&c, &u));
+    }
+    r.sections.push(torques_section(&c, &u));
+    r.sections.push(integration_section(&c));
+    r.series = series(&c, &u);
+    let last = c
+        .traj
+        .samples
+        .last()
+        .expect("the initial sample is recorded");
+    let tol = c.opts.tolerance;
+    r.notes.push(format!(
+        "plant: M(q) q̈ + c(q,q̇) + g(q) = τ, integrated from t = 0 to {} s; monitors evaluated at every accepted step.",
+        last.t
+    ));
+    if c.law.has_task() {
+        r.notes.push("end-effector PD term −(K_D J + J̇) q̇ as in eq. (18); eqs. (19)–(20) of the official text print −(K_D J − J̇) q̇, a typo.".into());
+    }
+    match c.traj.stop {
+        Stop::Singularity => r.notes.push(format!(
+            "stopped at t = {} s: the singularity measure fell below {:e}",
+            last.t, c.opts.singular_threshold
+        )),
+        Stop::Convergence => r.notes.push(format!(
+            "stopped at t = {} s: every target within {tol:e}",
+            last.t
+        )),
+        Stop::Horizon => {}
+    }
+    r
+}
+
+/// `setup`: the law, the initial state, the set-point and the controller's model.
+fn setup_section(c: &Ctx, u: &Units) -> Section {
+    let first = &c.traj.samples[0];
     let mut setup = Section::new("setup", "Control law and initial state");
     setup.push("law", "law", Value::Text(c.law_title.into()));
     setup
         .push("q0", "q(0)", Value::Vector(first.q.clone()))
-        .unit("rad");
+        .unit(&u.q);
     setup
         .push("qdot0", "q̇(0)", Value::Vector(first.qd.clone()))
-        .unit("rad/s");
+        .unit(&u.qd);
     if let Law::Cartesian { p_d, .. } | Law::JointDecomposition { p_d, .. } = c.law {
         setup
             .push(
@@ -544,47 +759,91 @@ fn report(c: Ctx) -> Report {
         }
     }
     if let Some((k, t)) = c.law.joint_target() {
+        let unit = Quantity::Position.unit(c.model.joints[k].kind);
         setup
             .push("joint_target", &format!("q{},d", k + 1), Value::Scalar(t))
-            .unit("rad");
+            .unit(unit);
     }
     if let Some(d) = first.det {
-        setup
-            .push("abs_det_J12", "|det J12(q(0))|", Value::Scalar(d))
-            .unit("m²");
+        let label = "|det J12(q(0))|";
+        push_with(
+            &mut setup,
+            "abs_det_J12",
+            label,
+            Value::Scalar(d),
+            u.det.as_deref(),
+        );
     }
     if let Some(s) = first.sigma {
-        setup
-            .push("sigma_min_J", "σ_min(J(q(0)))", Value::Scalar(s))
-            .unit("m");
+        let label = "σ_min(J(q(0)))";
+        push_with(
+            &mut setup,
+            "sigma_min_J",
+            label,
+            Value::Scalar(s),
+            u.sigma.as_deref(),
+        );
     }
     if let Some(s) = c.scale {
-        setup.push(
-            "mass_scale",
-            "controller model: mass and inertia × ",
-            Value::Vector(s.to_vec()),
-        );
-        setup
-            .notes
-            .push("model mismatch: the controller's M̂, ĉ, ĝ use scaled masses and inertias".into());
+        push_mass_scale(&mut setup, s, c.law);
     }
-    r.sections.push(setup);
+    setup
+}
 
+/// The controller model's mass factors: one scalar when uniform (so that 1e-12 prints as
+/// 1.00e-12, not 0.0000), else one per link; the note gives every factor exactly.
+fn push_mass_scale(setup: &mut Section, s: &[f64], law: &Law) {
+    let label = "controller model: mass and inertia ×";
+    let uniform = s.iter().all(|x| *x == s[0]);
+    let value = if uniform {
+        Value::Scalar(s[0])
+    } else {
+        Value::Vector(s.to_vec())
+    };
+    setup.push("mass_scale", label, value);
+    let factors: Vec<String> = s.iter().map(|x| format!("{x}")).collect();
+    setup.notes.push(format!(
+        "model mismatch: the controller's M̂, ĉ, ĝ use the masses and inertias of the links × ({})",
+        factors.join(", ")
+    ));
+    if matches!(law, Law::PdGravity { .. }) && s.iter().all(|x| *x == 0.0) {
+        setup.notes.push(
+            "mass_scale = 0: no gravity model, ĝ = 0: a plain PD, τ = K_P (q_d − q) − K_D q̇".into(),
+        );
+    }
+}
+
+/// `final`: the state and torque where the run stopped.
+fn final_section(c: &Ctx, u: &Units) -> Section {
+    let last = c
+        .traj
+        .samples
+        .last()
+        .expect("the initial sample is recorded");
     let mut fin = Section::new("final", "Final state");
     fin.push("t", "t_final", Value::Scalar(last.t)).unit("s");
     fin.push("stop", "stopped by", Value::Text(c.traj.stop.name().into()));
     fin.push("q", "q(t_final)", Value::Vector(last.q.clone()))
-        .unit("rad");
+        .unit(&u.q);
     fin.push("qdot", "q̇(t_final)", Value::Vector(last.qd.clone()))
-        .unit("rad/s");
+        .unit(&u.qd);
     if let Some(p) = &last.p {
         fin.push("p", "p(t_final)", Value::Vector(p.clone()))
             .unit("m");
     }
     fin.push("tau", "τ(t_final)", Value::Vector(last.tau.clone()))
-        .unit("N·m");
-    r.sections.push(fin);
+        .unit(&u.tau);
+    fin
+}
 
+/// `convergence`: per target, its final error and the time after which it stays
+/// within the tolerance; the table of initial, final and largest errors.
+fn convergence_section(c: &Ctx, u: &Units) -> Section {
+    let n = c.model.dof();
+    let m = control::task_dim(c.model);
+    let samples = &c.traj.samples;
+    let (first, last) = (&samples[0], samples.last().expect("recorded"));
+    let tol = c.opts.tolerance;
     let mut conv = Section::new("convergence", "Convergence of the targets");
     let mut table = Table {
         id: "targets".into(),
@@ -621,17 +880,15 @@ fn report(c: Ctx) -> Report {
             &format!("{}_error", target.key),
             &format!("{label} at t_final"),
             Value::Scalar(e(last)),
-        );
+        )
+        .unit(u.error(&target));
+        let key = format!("{}_time", target.key);
         match within {
             Some(t) => conv
-                .push(
-                    &format!("{}_time", target.key),
-                    &format!("{label} < tol from t"),
-                    Value::Scalar(t),
-                )
+                .push(&key, &format!("{label} < tol from t"), Value::Scalar(t))
                 .unit("s"),
             None => conv.push(
-                &format!("{}_time", target.key),
+                &key,
                 &format!("{label} < tol"),
                 Value::Text("not reached".into()),
             ),
@@ -646,51 +903,73 @@ fn report(c: Ctx) -> Report {
         ]);
     }
     let qd_norm = last.qd.iter().map(|v| v * v).sum::<f64>().sqrt();
-    conv.push("qdot_norm", "‖q̇(t_final)‖", Value::Scalar(qd_norm))
-        .unit("rad/s");
+    let label = "‖q̇(t_final)‖";
+    push_with(
+        &mut conv,
+        "qdot_norm",
+        label,
+        Value::Scalar(qd_norm),
+        u.qd_norm.as_deref(),
+    );
     conv.push(
         "converged",
         &format!("every target within {tol:e}"),
         Value::Bool(all),
     );
     conv.tables.push(table);
-    r.sections.push(conv);
+    conv
+}
 
-    if c.law.has_task() {
-        let mut task = Section::new("task", "End-effector deviation from p_d");
-        let (dev, dev_t) = arg_max(c.traj, |s| norm(&s.error, &(0..m).collect::<Vec<_>>()));
-        task.push("max_deviation", "max ‖p − p_d‖", Value::Scalar(dev))
-            .unit("m");
-        task.push("max_deviation_time", "at t", Value::Scalar(dev_t))
-            .unit("s");
-        r.sections.push(task);
-
-        let mut sing = Section::new("singularity", "Singularity margin along the motion");
-        if first.det.is_some() {
-            let (d, t) = arg_max(c.traj, |s| -s.det.unwrap_or(f64::INFINITY));
-            sing.push("min_abs_det_J12", "min |det J12|", Value::Scalar(-d))
-                .unit("m²");
-            sing.push("min_abs_det_J12_time", "at t", Value::Scalar(t))
-                .unit("s");
-        }
-        let (s_min, t) = arg_max(c.traj, |s| -s.sigma.unwrap_or(f64::INFINITY));
-        sing.push("min_sigma_J", "min σ_min(J)", Value::Scalar(-s_min))
-            .unit("m");
-        sing.push("min_sigma_J_time", "at t", Value::Scalar(t))
-            .unit("s");
-        sing.push(
-            "threshold",
-            "stop threshold",
-            Value::Scalar(c.opts.singular_threshold),
+/// `task` (the largest end-effector deviation) and `singularity` (the margin along the
+/// motion), for the task laws.
+fn task_sections(c: &Ctx, u: &Units) -> [Section; 2] {
+    let m = control::task_dim(c.model);
+    let mut task = Section::new("task", "End-effector deviation from p_d");
+    let (dev, dev_t) = arg_max(c.traj, |s| norm(&s.error, &(0..m).collect::<Vec<_>>()));
+    task.push("max_deviation", "max ‖p − p_d‖", Value::Scalar(dev))
+        .unit("m");
+    task.push("max_deviation_time", "at t", Value::Scalar(dev_t))
+        .unit("s");
+    let mut sing = Section::new("singularity", "Singularity margin along the motion");
+    if c.traj.samples[0].det.is_some() {
+        let (d, t) = arg_max(c.traj, |s| -s.det.unwrap_or(f64::INFINITY));
+        push_with(
+            &mut sing,
+            "min_abs_det_J12",
+            "min |det J12|",
+            Value::Scalar(-d),
+            u.det.as_deref(),
         );
-        sing.push(
-            "met",
-            "singularity met",
-            Value::Bool(c.traj.stop == Stop::Singularity),
-        );
-        r.sections.push(sing);
+        sing.push("min_abs_det_J12_time", "at t", Value::Scalar(t))
+            .unit("s");
     }
+    let (s_min, t) = arg_max(c.traj, |s| -s.sigma.unwrap_or(f64::INFINITY));
+    push_with(
+        &mut sing,
+        "min_sigma_J",
+        "min σ_min(J)",
+        Value::Scalar(-s_min),
+        u.sigma.as_deref(),
+    );
+    sing.push("min_sigma_J_time", "at t", Value::Scalar(t))
+        .unit("s");
+    sing.push(
+        "threshold",
+        "stop threshold",
+        Value::Scalar(c.opts.singular_threshold),
+    );
+    sing.push(
+        "met",
+        "singularity met",
+        Value::Bool(c.traj.stop == Stop::Singularity),
+    );
+    [task, sing]
+}
 
+/// `torques`: the peak |τ_i| and when, the limit and whether it was reached.
+fn torques_section(c: &Ctx, u: &Units) -> Section {
+    let n = c.model.dof();
+    let samples = &c.traj.samples;
     let mut torq = Section::new("torques", "Torques");
     let mut peak = vec![0.0; n];
     let mut peak_t = vec![0.0; n];
@@ -703,20 +982,23 @@ fn report(c: Ctx) -> Report {
         }
     }
     torq.push("peak", "max |τ_i|", Value::Vector(peak))
-        .unit("N·m");
+        .unit(&u.tau);
     torq.push("peak_time", "at t", Value::Vector(peak_t))
         .unit("s");
     if let Some(l) = &c.opts.torque_limit {
         torq.push("limit", "τ_max", Value::Vector(l.clone()))
-            .unit("N·m");
+            .unit(&u.tau);
         torq.push(
             "saturated",
             "saturation reached",
             Value::Bool(samples.iter().any(|s| s.saturated)),
         );
     }
-    r.sections.push(torq);
+    torq
+}
 
+/// `integration`: the integrator's tolerances and counters.
+fn integration_section(c: &Ctx) -> Section {
     let st = c.traj.stats;
     let mut integ = Section::new("integration", "Integration (Dormand–Prince 5(4))");
     integ.push("rtol", "relative tolerance", Value::Scalar(c.opts.tol.rtol));
@@ -728,33 +1010,12 @@ fn report(c: Ctx) -> Report {
         "evaluations of the dynamics",
         Value::Int(st.evaluations as i64),
     );
-    r.sections.push(integ);
-
-    r.series = series(&c);
-    r.notes.push(format!(
-        "plant: M(q) q̈ + c(q,q̇) + g(q) = τ, integrated from t = 0 to {} s; monitors evaluated at every accepted step.",
-        last.t
-    ));
-    if c.law.has_task() {
-        r.notes.push("end-effector PD term −(K_D J + J̇) q̇ as in eq. (18); eqs. (19)–(20) of the official text print −(K_D J − J̇) q̇, a typo.".into());
-    }
-    match c.traj.stop {
-        Stop::Singularity => r.notes.push(format!(
-            "stopped at t = {} s: the singularity measure fell below {:e}",
-            last.t, c.opts.singular_threshold
-        )),
-        Stop::Convergence => r.notes.push(format!(
-            "stopped at t = {} s: every target within {tol:e}",
-            last.t
-        )),
-        Stop::Horizon => {}
-    }
-    r
+    integ
 }
 
 /// The time series for `--plot` and `--csv`, sampled every `output_interval` seconds
 /// (plus the last step).
-fn series(c: &Ctx) -> Vec<Series> {
+fn series(c: &Ctx, u: &Units) -> Vec<Series> {
     let n = c.model.dof();
     let samples = &c.traj.samples;
     let mut keep = Vec::new();
@@ -776,11 +1037,11 @@ fn series(c: &Ctx) -> Vec<Series> {
             })
             .collect::<Vec<_>>()
     };
-    let mk = |id: &str, title: &str, y_label: &str, lines: Vec<Line>, bounds: Vec<f64>| Series {
+    let mk = |id: &str, title: &str, y_label: String, lines: Vec<Line>, bounds: Vec<f64>| Series {
         id: id.into(),
         title: title.into(),
         x_label: "t [s]".into(),
-        y_label: y_label.into(),
+        y_label,
         x: x.clone(),
         lines,
         bounds,
@@ -789,14 +1050,14 @@ fn series(c: &Ctx) -> Vec<Series> {
         mk(
             "q",
             "joint positions",
-            "q [rad]",
+            format!("q [{}]", u.q),
             lines(&|i| format!("q{}", i + 1), n, &|s, i| s.q[i]),
             vec![],
         ),
         mk(
             "qdot",
             "joint velocities",
-            "q̇ [rad/s]",
+            format!("q̇ [{}]", u.qd),
             lines(&|i| format!("qdot{}", i + 1), n, &|s, i| s.qd[i]),
             vec![],
         ),
@@ -808,7 +1069,7 @@ fn series(c: &Ctx) -> Vec<Series> {
     out.push(mk(
         "tau",
         "joint torques",
-        "τ [N·m]",
+        format!("τ [{}]", u.tau),
         lines(&|i| format!("tau{}", i + 1), n, &|s, i| s.tau[i]),
         bounds,
     ));
@@ -826,10 +1087,12 @@ fn series(c: &Ctx) -> Vec<Series> {
         (1..=n).map(|i| format!("e_q{i}")).collect()
     };
     let k = labels.len();
+    let mut error_units = u.errors.clone();
+    error_units.dedup();
     out.push(mk(
         "error",
         "task error (target − actual)",
-        "error [m | rad]",
+        format!("error [{}]", error_units.join(", ")),
         lines(&|i| labels[i].clone(), k, &|s, i| s.error[i]),
         vec![],
     ));
@@ -837,10 +1100,12 @@ fn series(c: &Ctx) -> Vec<Series> {
         out.push(mk(
             "singularity",
             "singularity margin",
-            "[m²]",
+            u.det
+                .as_ref()
+                .map_or("|det J12|".into(), |d| format!("|det J12| [{d}]")),
             vec![Line {
                 label: "|det J12|".into(),
-                y: keep.iter().map(|s| s.det.unwrap_or(f64::NAN)).collect(),
+                y: keep.iter().filter_map(|s| s.det).collect(),
             }],
             vec![],
         ));
