@@ -256,7 +256,9 @@ fn check_one(report: &Report, e: &Expectation, digits: usize) -> CheckRow {
         v if v.is_numeric() || matches!(v, Value::Int(_)) => match numbers(&e.value) {
             Some((shape, xs)) => {
                 let cs = v.numbers();
-                if shape != shape_of(v) {
+                // A scalar stands for a one-entry vector (a one-joint robot's τ_max).
+                let one = |s: &[usize]| if s == [1] { vec![] } else { s.to_vec() };
+                if one(&shape) != one(&shape_of(v)) {
                     notes.push(format!(
                         "shape differs: expected {}, computed {}",
                         shape_text(&shape),

@@ -18,6 +18,9 @@ const COLORS: &[&str] = &[
 /// "Nice" tick positions covering [lo, hi].
 fn ticks(lo: f64, hi: f64) -> Vec<f64> {
     let span = (hi - lo).max(1e-12);
+    if !span.is_finite() {
+        return Vec::new();
+    }
     let raw = span / 5.0;
     let mag = 10f64.powf(raw.log10().floor());
     let step = [1.0, 2.0, 5.0, 10.0]
@@ -27,8 +30,12 @@ fn ticks(lo: f64, hi: f64) -> Vec<f64> {
         .unwrap_or(10.0 * mag);
     let mut t = (lo / step).ceil() * step;
     let mut out = Vec::new();
-    while t <= hi + 1e-9 * span {
+    // At most a few dozen ticks, and none once the step no longer moves t (|t| ≫ span).
+    while t <= hi + 1e-9 * span && out.len() < 50 {
         out.push(if t.abs() < 1e-12 * span { 0.0 } else { t });
+        if t + step <= t {
+            break;
+        }
         t += step;
     }
     out
@@ -63,11 +70,13 @@ pub fn svg(s: &Series) -> String {
     ys.extend(&s.bounds);
     let (x0, x1) = bounds(&xs);
     let (mut y0, mut y1) = bounds(&ys);
-    let pad = 0.05 * (y1 - y0).max(1e-9);
-    y0 -= pad;
-    y1 += pad;
-    let px = |x: f64| LEFT + (x - x0) / (x1 - x0).max(1e-300) * (W - LEFT - RIGHT);
-    let py = |y: f64| H - BOTTOM - (y - y0) / (y1 - y0).max(1e-300) * (H - TOP - BOTTOM);
+    // Halves, so that a range wider than f64::MAX (data near ±1e308) does not overflow.
+    let half = |a: f64, b: f64| (b / 2.0 - a / 2.0).max(1e-300);
+    let pad = 0.1 * half(y0, y1).max(1e-9);
+    y0 = (y0 - pad).max(-f64::MAX);
+    y1 = (y1 + pad).min(f64::MAX);
+    let px = |x: f64| LEFT + (x / 2.0 - x0 / 2.0) / half(x0, x1) * (W - LEFT - RIGHT);
+    let py = |y: f64| H - BOTTOM - (y / 2.0 - y0 / 2.0) / half(y0, y1) * (H - TOP - BOTTOM);
     let mut o = String::new();
     let _ = writeln!(
         o,

@@ -801,7 +801,7 @@ fn push_mass_scale(setup: &mut Section, s: &[f64], law: &Law) {
         Value::Vector(s.to_vec())
     };
     setup.push("mass_scale", label, value);
-    let factors: Vec<String> = s.iter().map(|x| format!("{x}")).collect();
+    let factors: Vec<String> = s.iter().map(|x| format!("{x:?}")).collect();
     setup.notes.push(format!(
         "model mismatch: the controller's M̂, ĉ, ĝ use the masses and inertias of the links × ({})",
         factors.join(", ")
