@@ -157,8 +157,9 @@ pub enum SimError {
 
 /// The most accepted integrator steps a problem file's simulation takes (each is stored
 /// as a sample; the shipped 10–20 s runs take under 1000): a horizon that needs more
-/// (say 1e300 s, which ran for ever) is refused.
-pub const MAX_STEPS: usize = 100_000;
+/// (say 1e300 s, which ran for ever) is refused. 50 000 steps of the 3R arm take about
+/// 2 s and 25 MB.
+pub const MAX_STEPS: usize = 50_000;
 
 impl fmt::Display for SimError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

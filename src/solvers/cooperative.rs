@@ -474,9 +474,12 @@ fn path_rates(team: &Team, loads: &Loads) -> anyhow::Result<Rates> {
 fn forces_at(team: &Team, loads: &Loads, sdd: f64) -> anyhow::Result<Vec<f64>> {
     let joints = &team.joints;
     let mut tau = vec![0.0; joints.len()];
-    for dd in 0..2 {
+    for (dd, axis) in AXES.iter().enumerate() {
         let idx = team.indices(dd);
         let b = loads.m_axis[dd] * (team.u[dd] * sdd - team.g[dd]);
+        if !b.is_finite() {
+            return Err(range_error(dd));
+        }
         let signs: Vec<f64> = idx.iter().map(|&k| joints[k].sign).collect();
         let bounds: Vec<f64> = idx.iter().map(|&k| joints[k].bound).collect();
         let weights: Vec<f64> = idx.iter().map(|&k| joints[k].weight).collect();
@@ -485,7 +488,7 @@ fn forces_at(team: &Team, loads: &Loads, sdd: f64) -> anyhow::Result<Vec<f64>> {
                 format!(
                     "the load {b:e} N along world {} at s̈ = {sdd:e} m/s² cannot be shared within \
                      the bounds (Σ τ_max = {:e} N)",
-                    AXES[dd], loads.u_axis[dd]
+                    axis, loads.u_axis[dd]
                 ),
                 Some("give the masses and force bounds physical magnitudes".into()),
             )
@@ -708,7 +711,6 @@ fn series(
     phases: &[(&str, f64)],
     forces: &[Vec<f64>],
 ) -> Vec<Series> {
-    let joints = &team.joints;
     let total = line.total();
     let mut xs = Vec::new();
     let mut phase_of = Vec::new();
@@ -763,6 +765,14 @@ fn series(
         ],
         bounds: Vec::new(),
     }];
+    series.extend(robot_series(team, &xs, &phase_of, forces));
+    series
+}
+
+/// One plot per robot: its joint forces, piecewise constant per phase, with ±τ_max.
+fn robot_series(team: &Team, xs: &[f64], phase_of: &[usize], forces: &[Vec<f64>]) -> Vec<Series> {
+    let joints = &team.joints;
+    let mut series = Vec::new();
     for (j, name) in team.names.iter().enumerate() {
         let ks: Vec<usize> = (0..joints.len())
             .filter(|&k| joints[k].robot == j)
@@ -778,7 +788,7 @@ fn series(
             title: format!("joint forces of robot {name}"),
             x_label: "t [s]".into(),
             y_label: "τ [N]".into(),
-            x: xs.clone(),
+            x: xs.to_vec(),
             lines: ks
                 .iter()
                 .map(|&k| Line {
@@ -804,7 +814,8 @@ fn phase_word(phase: &str) -> &'static str {
 fn range_error(axis: usize) -> anyhow::Error {
     unsolvable(
         format!(
-            "the masses, gravity or force bounds along world {} add up beyond the range of f64              numbers (about 1.8e308)",
+            "the masses, gravity or force bounds along world {} add up beyond the range of f64 \
+             numbers (about 1.8e308)",
             AXES[axis]
         ),
         Some("give the masses, gravity and force bounds physical magnitudes".into()),

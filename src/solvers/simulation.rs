@@ -841,8 +841,7 @@ fn final_section(c: &Ctx, u: &Units) -> Section {
 fn convergence_section(c: &Ctx, u: &Units) -> Section {
     let n = c.model.dof();
     let m = control::task_dim(c.model);
-    let samples = &c.traj.samples;
-    let (first, last) = (&samples[0], samples.last().expect("recorded"));
+    let last = c.traj.samples.last().expect("recorded");
     let tol = c.opts.tolerance;
     let mut conv = Section::new("convergence", "Convergence of the targets");
     let mut table = Table {
@@ -862,45 +861,7 @@ fn convergence_section(c: &Ctx, u: &Units) -> Section {
     };
     let mut all = true;
     for target in c.law.targets(n, m) {
-        let e = |s: &crate::simulation::Sample| norm(&s.error, &target.indices);
-        let (peak, peak_t) = arg_max(c.traj, e);
-        let last_out = samples.iter().rposition(|s| e(s) >= tol);
-        let within = match last_out {
-            None => Some(0.0),
-            Some(i) if i + 1 < samples.len() => Some(samples[i + 1].t),
-            Some(_) => None,
-        };
-        all &= within.is_some();
-        let label = if target.key == "p" {
-            "‖p_d − p‖".to_string()
-        } else {
-            format!("|{0},d − {0}|", target.key)
-        };
-        conv.push(
-            &format!("{}_error", target.key),
-            &format!("{label} at t_final"),
-            Value::Scalar(e(last)),
-        )
-        .unit(u.error(&target));
-        let key = format!("{}_time", target.key);
-        match within {
-            Some(t) => conv
-                .push(&key, &format!("{label} < tol from t"), Value::Scalar(t))
-                .unit("s"),
-            None => conv.push(
-                &key,
-                &format!("{label} < tol"),
-                Value::Text("not reached".into()),
-            ),
-        };
-        table.rows.push(vec![
-            Cell::Text(label),
-            Cell::Num(e(first)),
-            Cell::Num(e(last)),
-            Cell::Num(peak),
-            Cell::Num(peak_t),
-            within.map_or(Cell::Text("not reached".into()), Cell::Num),
-        ]);
+        all &= push_target(&mut conv, &mut table, c, u, &target);
     }
     let qd_norm = last.qd.iter().map(|v| v * v).sum::<f64>().sqrt();
     let label = "‖q̇(t_final)‖";
@@ -918,6 +879,53 @@ fn convergence_section(c: &Ctx, u: &Units) -> Section {
     );
     conv.tables.push(table);
     conv
+}
+
+/// One target's final error, the time it stays within the tolerance, and its table row;
+/// whether it was reached.
+fn push_target(conv: &mut Section, table: &mut Table, c: &Ctx, u: &Units, target: &Target) -> bool {
+    let samples = &c.traj.samples;
+    let (first, last) = (&samples[0], samples.last().expect("recorded"));
+    let tol = c.opts.tolerance;
+    let e = |s: &crate::simulation::Sample| norm(&s.error, &target.indices);
+    let (peak, peak_t) = arg_max(c.traj, e);
+    let last_out = samples.iter().rposition(|s| e(s) >= tol);
+    let within = match last_out {
+        None => Some(0.0),
+        Some(i) if i + 1 < samples.len() => Some(samples[i + 1].t),
+        Some(_) => None,
+    };
+    let label = if target.key == "p" {
+        "‖p_d − p‖".to_string()
+    } else {
+        format!("|{0},d − {0}|", target.key)
+    };
+    conv.push(
+        &format!("{}_error", target.key),
+        &format!("{label} at t_final"),
+        Value::Scalar(e(last)),
+    )
+    .unit(u.error(target));
+    let key = format!("{}_time", target.key);
+    match within {
+        Some(t) => conv
+            .push(&key, &format!("{label} < tol from t"), Value::Scalar(t))
+            .unit("s"),
+        None => conv.push(
+            &key,
+            &format!("{label} < tol"),
+            Value::Text("not reached".into()),
+        ),
+    };
+    table.rows.push(vec![
+        Cell::Text(label),
+        Cell::Num(e(first)),
+        Cell::Num(e(last)),
+        Cell::Num(peak),
+        Cell::Num(peak_t),
+        within.map_or(Cell::Text("not reached".into()), Cell::Num),
+    ]);
+    within.is_some()
 }
 
 /// `task` (the largest end-effector deviation) and `singularity` (the margin along the
@@ -1073,6 +1081,24 @@ fn series(c: &Ctx, u: &Units) -> Vec<Series> {
         lines(&|i| format!("tau{}", i + 1), n, &|s, i| s.tau[i]),
         bounds,
     ));
+    out.extend(error_series(c, u, &keep));
+    out
+}
+
+/// The regulated errors over time and, for the decomposition, |det J12|.
+fn error_series(c: &Ctx, u: &Units, keep: &[&crate::simulation::Sample]) -> Vec<Series> {
+    let n = c.model.dof();
+    let x: Vec<f64> = keep.iter().map(|s| s.t).collect();
+    let mk = |id: &str, title: &str, y_label: String, lines: Vec<Line>| Series {
+        id: id.into(),
+        title: title.into(),
+        x_label: "t [s]".into(),
+        y_label,
+        x: x.clone(),
+        lines,
+        bounds: Vec::new(),
+    };
+    let mut out = Vec::new();
     let m = control::task_dim(c.model);
     let labels: Vec<String> = if c.law.has_task() {
         let mut l: Vec<String> = ["e_x", "e_y", "e_z"][..m]
@@ -1086,17 +1112,23 @@ fn series(c: &Ctx, u: &Units) -> Vec<Series> {
     } else {
         (1..=n).map(|i| format!("e_q{i}")).collect()
     };
-    let k = labels.len();
     let mut error_units = u.errors.clone();
     error_units.dedup();
+    let lines = labels
+        .iter()
+        .enumerate()
+        .map(|(i, l)| Line {
+            label: l.clone(),
+            y: keep.iter().map(|s| s.error[i]).collect(),
+        })
+        .collect();
     out.push(mk(
         "error",
         "task error (target − actual)",
         format!("error [{}]", error_units.join(", ")),
-        lines(&|i| labels[i].clone(), k, &|s, i| s.error[i]),
-        vec![],
+        lines,
     ));
-    if samples[0].det.is_some() {
+    if c.traj.samples[0].det.is_some() {
         out.push(mk(
             "singularity",
             "singularity margin",
@@ -1107,7 +1139,6 @@ fn series(c: &Ctx, u: &Units) -> Vec<Series> {
                 label: "|det J12|".into(),
                 y: keep.iter().filter_map(|s| s.det).collect(),
             }],
-            vec![],
         ));
     }
     out

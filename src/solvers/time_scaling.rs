@@ -737,22 +737,7 @@ fn shaped(
     report.sections.push(traj);
     let mut series = Vec::new();
     if let Some(u) = u {
-        let g_max = motion.check_gravity(u, "bounds.torque")?;
-        report
-            .sections
-            .push(dynamics_section(model, q0, g_max, Some(u), tu));
-        let b = motion.binding(u)?;
-        report
-            .sections
-            .push(minimum_time_section(&mut motion, &b, u, tu)?);
-        series = profile_series(&motion, b.t_min(), "", "at T_min");
-        series.extend(torque_series(
-            &motion,
-            b.t_min(),
-            Some(u),
-            "tau",
-            "at T_min",
-        ));
+        series = bounded(&mut motion, &mut report, q0, u, tu)?;
     } else {
         let g_max = motion.gravity_max().into_iter().map(|(g, _)| g).collect();
         report
@@ -778,6 +763,29 @@ fn shaped(
         motion.grid.len()
     ));
     Ok(report)
+}
+
+/// Under `[bounds]`: the gravity check, `dynamics`, `minimum_time` and the plots at
+/// T_min.
+fn bounded(
+    motion: &mut Motion,
+    report: &mut Report,
+    q0: &DVector<f64>,
+    u: &[f64],
+    tu: &str,
+) -> anyhow::Result<Vec<Series>> {
+    let g_max = motion.check_gravity(u, "bounds.torque")?;
+    let model = motion.sampler.model;
+    report
+        .sections
+        .push(dynamics_section(model, q0, g_max, Some(u), tu));
+    let b = motion.binding(u)?;
+    report
+        .sections
+        .push(minimum_time_section(motion, &b, u, tu)?);
+    let mut series = profile_series(motion, b.t_min(), "", "at T_min");
+    series.extend(torque_series(motion, b.t_min(), Some(u), "tau", "at T_min"));
+    Ok(series)
 }
 
 /// `trajectory` section and the geometry of the path (`trajectory.space`).
@@ -1078,18 +1086,30 @@ fn scaling(
             None => return torques_at(motion, t, tu),
         },
     };
-    motion.check_gravity(&u, "scaling.torque")?;
-    let b = motion.binding(&u)?;
+    scaling_section(motion, t, &u, tu)
+}
+
+/// `scaling` under the bound `u`: τ(0) and the peaks at T, feasibility, k = T_min/T, the
+/// textbook k, the torque table at T and the plots at T and at k T.
+fn scaling_section(
+    motion: &mut Motion,
+    t: f64,
+    u: &[f64],
+    tu: &str,
+) -> anyhow::Result<(Section, Vec<Series>)> {
+    let n = u.len();
+    motion.check_gravity(u, "scaling.torque")?;
+    let b = motion.binding(u)?;
     let k = b.t_min() / t;
     let mut sec = Section::new("scaling", "Uniform time scaling of a given motion time");
     sec.push("T", "T", Value::Scalar(t)).unit("s");
-    sec.push("bound", "τ_max", Value::Vector(u.clone()))
+    sec.push("bound", "τ_max", Value::Vector(u.to_vec()))
         .unit(tu);
     let s0 = motion.at(0, 0.0).expect("t = 0 is on the path");
     let tau0: Vec<f64> = (0..n).map(|i| s0.torque(i, t)).collect();
     sec.push("tau_start", "τ(0) at T", Value::Vector(tau0))
         .unit(tu);
-    let (peaks, worst, wj) = motion.peaks(t, &u)?;
+    let (peaks, worst, wj) = motion.peaks(t, u)?;
     let peak_time = worst.tau * t;
     sec.push(
         "peak_torque",
@@ -1108,7 +1128,7 @@ fn scaling(
     sec.push("k", "k = T_min/T", Value::Scalar(k));
     sec.push("T_scaled", "T_s = k T", Value::Scalar(k * t))
         .unit("s");
-    let h0 = h(&s0, &u).0;
+    let h0 = h(&s0, u).0;
     let k_start = h0.is_finite().then(|| 1.0 / h0.sqrt() / t);
     if let Some(ks) = k_start {
         sec.push(
@@ -1117,47 +1137,53 @@ fn scaling(
             Value::Scalar(ks),
         );
     }
-    let joint = if n == 1 {
-        String::new()
-    } else {
-        format!(" (joint {})", wj + 1)
-    };
-    sec.notes.push(if feasible {
-        format!(
-            "T = {t} s is feasible: the largest |τ|/τ_max is {:.4}{joint} at t = {peak_time:.4} s; \
-             the motion may be sped up uniformly by k = {k:.4} < 1",
-            peaks[wj] / u[wj]
-        )
-    } else {
-        format!(
-            "T = {t} s is unfeasible: |τ| reaches {:.4} > {}{joint} at t = {peak_time:.4} s; the minimum \
-             uniform scaling is k = {k:.4}, T_s = {:.4} s, where the bound binds at t = {:.4} s",
-            peaks[wj],
-            u[wj],
-            k * t,
-            b.sample.tau * k * t
-        )
-    });
+    let peak = (peaks[wj], u[wj], wj, peak_time);
+    sec.notes
+        .push(feasibility_note(t, k, peak, n, b.sample.tau * k * t));
     if let Some(ks) = k_start {
         sec.notes.push(k_start_note(ks, k));
     }
     sec.tables.push(torque_table(
         motion,
         t,
-        Some(&u),
+        Some(u),
         &[worst.tau],
         "torque_T",
         "torques at T",
     ));
-    let mut series = torque_series(motion, t, Some(&u), "tau_T", "at T");
+    let mut series = torque_series(motion, t, Some(u), "tau_T", "at T");
     series.extend(torque_series(
         motion,
         k * t,
-        Some(&u),
+        Some(u),
         "tau_scaled",
         "after scaling, T_s = k T",
     ));
     Ok((sec, series))
+}
+
+/// Whether T is feasible, from the worst joint's peak (|τ|, τ_max, joint, instant), and
+/// otherwise where the bound binds after scaling.
+fn feasibility_note(t: f64, k: f64, peak: (f64, f64, usize, f64), n: usize, binds: f64) -> String {
+    let (tau, u, wj, peak_time) = peak;
+    let joint = if n == 1 {
+        String::new()
+    } else {
+        format!(" (joint {})", wj + 1)
+    };
+    if k <= 1.0 + 1e-12 {
+        format!(
+            "T = {t} s is feasible: the largest |τ|/τ_max is {:.4}{joint} at t = {peak_time:.4} s; \
+             the motion may be sped up uniformly by k = {k:.4} < 1",
+            tau / u
+        )
+    } else {
+        format!(
+            "T = {t} s is unfeasible: |τ| reaches {tau:.4} > {u}{joint} at t = {peak_time:.4} s; the minimum \
+             uniform scaling is k = {k:.4}, T_s = {:.4} s, where the bound binds at t = {binds:.4} s",
+            k * t,
+        )
+    }
 }
 
 /// Whether the textbook factor (bound at t = 0) is the exact one.
@@ -1723,34 +1749,21 @@ fn axes_section(
     };
     let mut times = vec![0.0; n];
     let mut switches = vec![0.0; n];
-    let mut per_axis: Vec<(usize, RestToRest)> = Vec::new();
-    for i in (0..n).filter(|&i| dq[i] != 0.0) {
-        let d = dq[i].signum();
-        let mi = ld.m_start[(i, i)];
-        let (acc, dec) = ((u[i] - d * ld.g[i]) / mi, (u[i] + d * ld.g[i]) / mi);
-        let r = RestToRest::new(dq[i].abs(), acc, dec, v.map(|v| v[i])).ok_or_else(|| {
-            unsolvable(
-                format!(
-                    "joint {} has no finite minimum time under its bound (M_ii = {mi:e}, \
-                     accelerations {acc:e} and {dec:e})",
-                    i + 1
-                ),
-                None,
-            )
-        })?;
+    let per_axis = axis_motions(ld, dq, u, v)?;
+    for (i, r) in &per_axis {
+        let i = *i;
         times[i] = r.total();
         switches[i] = r.t_accel;
         table.rows.push(vec![
             Cell::Text(format!("{}", i + 1)),
             Cell::Num(dq[i]),
-            Cell::Num(mi),
+            Cell::Num(ld.m_start[(i, i)]),
             Cell::Num(ld.g[i]),
-            Cell::Num(acc),
-            Cell::Num(dec),
+            Cell::Num(r.accel),
+            Cell::Num(r.decel),
             Cell::Num(r.t_accel),
             Cell::Num(r.total()),
         ]);
-        per_axis.push((i, r));
     }
     let (slow, t_star) = per_axis
         .iter()
@@ -1791,6 +1804,34 @@ fn axes_section(
         )
     });
     Ok(sec)
+}
+
+/// Each moving joint alone: M_ii q̈_i + g_i = τ_i, accelerating at (u_i ∓ g_i)/M_ii
+/// towards the goal and braking at (u_i ± g_i)/M_ii.
+fn axis_motions(
+    ld: &LineDynamics,
+    dq: &DVector<f64>,
+    u: &[f64],
+    v: Option<&[f64]>,
+) -> anyhow::Result<Vec<(usize, RestToRest)>> {
+    let mut out = Vec::new();
+    for i in (0..dq.len()).filter(|&i| dq[i] != 0.0) {
+        let d = dq[i].signum();
+        let mi = ld.m_start[(i, i)];
+        let (acc, dec) = ((u[i] - d * ld.g[i]) / mi, (u[i] + d * ld.g[i]) / mi);
+        let r = RestToRest::new(dq[i].abs(), acc, dec, v.map(|v| v[i])).ok_or_else(|| {
+            unsolvable(
+                format!(
+                    "joint {} has no finite minimum time under its bound (M_ii = {mi:e}, \
+                     accelerations {acc:e} and {dec:e})",
+                    i + 1
+                ),
+                None,
+            )
+        })?;
+        out.push((i, r));
+    }
+    Ok(out)
 }
 
 /// Series along the straight-line solution: q, q̇, q̈ and each joint's torque.
@@ -1851,7 +1892,23 @@ fn line_series(
             Quantity::Acceleration,
         ),
     ];
-    for i in 0..n {
+    series.extend(line_torque_series(model, ld, r, line, &xs, u));
+    series
+}
+
+/// One plot per joint: τ = m_i s̈ + g_i, piecewise constant, with g_i and ±τ_max.
+fn line_torque_series(
+    model: &RobotModel,
+    ld: &LineDynamics,
+    r: &LineRates,
+    line: &RestToRest,
+    xs: &[f64],
+    u: &[f64],
+) -> Vec<Series> {
+    let n = model.dof();
+    let total = line.total();
+    let mut series = Vec::new();
+    for (i, ui) in u.iter().enumerate() {
         // The torque is piecewise constant: evaluate each sample in its phase.
         let y: Vec<f64> = xs
             .iter()
@@ -1876,7 +1933,7 @@ fn line_series(
             ),
             x_label: "t [s]".into(),
             y_label: format!("τ [{}]", Quantity::Torque.unit(model.joints[i].kind)),
-            x: xs.clone(),
+            x: xs.to_vec(),
             lines: vec![
                 Line {
                     label: "τ (total)".into(),
@@ -1887,7 +1944,7 @@ fn line_series(
                     y: vec![ld.g[i]; xs.len()],
                 },
             ],
-            bounds: vec![u[i], -u[i]],
+            bounds: vec![*ui, -*ui],
         });
     }
     series
