@@ -182,6 +182,42 @@ fn trapezoid(f: f64, piece: usize, t: f64) -> Timing {
     }
 }
 
+/// The feasible accelerations ẍ ∈ [lo, hi] of a double integrator under several linear
+/// bounds, each written as an interval, with the index of the bound that sets each end.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RateBounds {
+    pub hi: f64,
+    pub lo: f64,
+    /// The bound that sets `hi` (and `lo`).
+    pub hi_by: usize,
+    pub lo_by: usize,
+}
+
+impl RateBounds {
+    /// No bound yet: (−∞, ∞).
+    pub fn unbounded() -> Self {
+        RateBounds {
+            hi: f64::INFINITY,
+            lo: f64::NEG_INFINITY,
+            hi_by: 0,
+            lo_by: 0,
+        }
+    }
+
+    /// Intersects with the interval between `a` and `b` (either order), set by bound `by`.
+    pub fn meet(&mut self, a: f64, b: f64, by: usize) {
+        let (l, h) = if a <= b { (a, b) } else { (b, a) };
+        if h < self.hi {
+            self.hi = h;
+            self.hi_by = by;
+        }
+        if l > self.lo {
+            self.lo = l;
+            self.lo_by = by;
+        }
+    }
+}
+
 /// The minimum-time rest-to-rest motion of ẍ = u over a distance D > 0 with
 /// −a_dec ≤ ẍ ≤ a_acc (a_acc, a_dec > 0) and optionally |ẋ| ≤ v_max: bang-bang, or
 /// bang-coast-bang when the bang-bang peak speed would exceed v_max.
@@ -407,6 +443,17 @@ mod tests {
         let mid = r.at(0.6);
         assert_eq!(mid.ds, 1.0);
         assert!(RestToRest::new(1.0, 0.0, 1.0, None).is_none());
+    }
+
+    #[test]
+    fn rate_bounds_intersect_and_remember_the_binding_bound() {
+        let mut r = RateBounds::unbounded();
+        r.meet(-3.0, 5.0, 0);
+        r.meet(4.0, -1.0, 1); // either order
+        r.meet(-10.0, 10.0, 2);
+        assert_eq!((r.lo, r.hi, r.lo_by, r.hi_by), (-1.0, 4.0, 1, 1));
+        r.meet(-2.0, 3.5, 3);
+        assert_eq!((r.lo, r.hi, r.lo_by, r.hi_by), (-1.0, 3.5, 1, 3));
     }
 
     #[test]

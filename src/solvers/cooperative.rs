@@ -24,7 +24,7 @@ use crate::problem::timing::{positive_per_joint, TeamRobot, TeamSection};
 use crate::problem::{Env, Name, Num};
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
 use crate::solvers::ensure_finite;
-use crate::trajectory::RestToRest;
+use crate::trajectory::{RateBounds, RestToRest};
 use toml::Spanned;
 
 /// One joint of the team.
@@ -127,14 +127,6 @@ impl Team {
 struct Loads {
     m_axis: Vec<f64>,
     u_axis: Vec<f64>,
-}
-
-/// The feasible path accelerations s̈ ∈ [lo, hi], and the axes that set each end.
-struct Rates {
-    hi: f64,
-    lo: f64,
-    hi_axis: usize,
-    lo_axis: usize,
 }
 
 /// The solver entry point.
@@ -421,14 +413,9 @@ fn positive(env: &Env, v: &Num, key: &str, what: &str) -> anyhow::Result<f64> {
 
 /// The interval of path accelerations: each axis d with u_d ≠ 0 bounds s̈ through
 /// |M_d (u_d s̈ − g_d)| ≤ U_d; an axis the path does not move must hold its weight.
-fn path_rates(team: &Team, loads: &Loads) -> anyhow::Result<Rates> {
+fn path_rates(team: &Team, loads: &Loads) -> anyhow::Result<RateBounds> {
     let (m_axis, u_axis, g, u) = (&loads.m_axis, &loads.u_axis, &team.g, &team.u);
-    let mut r = Rates {
-        hi: f64::INFINITY,
-        lo: f64::NEG_INFINITY,
-        hi_axis: 0,
-        lo_axis: 0,
-    };
+    let mut r = RateBounds::unbounded();
     for dd in 0..2 {
         let hold = m_axis[dd] * g[dd];
         if !hold.is_finite() || !m_axis[dd].is_finite() || !u_axis[dd].is_finite() {
@@ -442,15 +429,7 @@ fn path_rates(team: &Team, loads: &Loads) -> anyhow::Result<Rates> {
         }
         let a = (-u_axis[dd] / m_axis[dd] + g[dd]) / u[dd];
         let b = (u_axis[dd] / m_axis[dd] + g[dd]) / u[dd];
-        let (l, h) = if u[dd] > 0.0 { (a, b) } else { (b, a) };
-        if h < r.hi {
-            r.hi = h;
-            r.hi_axis = dd;
-        }
-        if l > r.lo {
-            r.lo = l;
-            r.lo_axis = dd;
-        }
+        r.meet(a, b, dd);
     }
     if r.hi == f64::INFINITY && r.lo == f64::NEG_INFINITY {
         return Err(unsolvable(
@@ -463,7 +442,7 @@ fn path_rates(team: &Team, loads: &Loads) -> anyhow::Result<Rates> {
         ));
     }
     if r.hi <= 0.0 || r.lo >= 0.0 {
-        let dd = if r.hi <= 0.0 { r.hi_axis } else { r.lo_axis };
+        let dd = if r.hi <= 0.0 { r.hi_by } else { r.lo_by };
         return Err(weight_error(dd, (m_axis[dd] * g[dd]).abs(), u_axis[dd]));
     }
     Ok(r)
@@ -572,7 +551,7 @@ fn model_section(team: &Team, loads: &Loads) -> Section {
 }
 
 /// `minimum_time`: the bang-bang (bang-coast-bang) transfer along the path.
-fn time_section(team: &Team, loads: &Loads, rates: &Rates, line: &RestToRest) -> Section {
+fn time_section(team: &Team, loads: &Loads, rates: &RateBounds, line: &RestToRest) -> Section {
     let (m_axis, u_axis, u) = (&loads.m_axis, &loads.u_axis, &team.u);
     let mut mt = Section::new("minimum_time", "Minimum-time transfer along the path");
     mt.push("L", "L = ‖p_fin − p_in‖", Value::Scalar(team.length))
@@ -620,8 +599,8 @@ fn time_section(team: &Team, loads: &Loads, rates: &Rates, line: &RestToRest) ->
         } else {
             "bang-bang"
         },
-        AXES[rates.hi_axis],
-        AXES[rates.lo_axis]
+        AXES[rates.hi_by],
+        AXES[rates.lo_by]
     ));
     mt
 }

@@ -16,7 +16,7 @@ use crate::ode::Tolerances;
 use crate::problem::simulation::{ControllerSection, SimulationSection};
 use crate::problem::{robot, Env, MatOrDiag, Num, NumOrVec};
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
-use crate::simulation::{simulate, Options, Plant, SimError, Stop, Trajectory};
+use crate::simulation::{simulate, Options, Plant, Sample, SimError, Stop, Trajectory};
 use crate::solvers::{ensure_finite, key_error};
 use crate::trajectory::{joint_units, Quantity};
 use nalgebra::{DMatrix, DVector};
@@ -939,28 +939,27 @@ fn task_sections(c: &Ctx, u: &Units) -> [Section; 2] {
     task.push("max_deviation_time", "at t", Value::Scalar(dev_t))
         .unit("s");
     let mut sing = Section::new("singularity", "Singularity margin along the motion");
+    let mut push_min =
+        |key: &str, label: &str, f: &dyn Fn(&Sample) -> Option<f64>, unit: Option<&str>| {
+            let (neg, t) = arg_max(c.traj, |s| -f(s).unwrap_or(f64::INFINITY));
+            push_with(&mut sing, key, label, Value::Scalar(-neg), unit);
+            sing.push(&format!("{key}_time"), "at t", Value::Scalar(t))
+                .unit("s");
+        };
     if c.traj.samples[0].det.is_some() {
-        let (d, t) = arg_max(c.traj, |s| -s.det.unwrap_or(f64::INFINITY));
-        push_with(
-            &mut sing,
+        push_min(
             "min_abs_det_J12",
             "min |det J12|",
-            Value::Scalar(-d),
+            &|s| s.det,
             u.det.as_deref(),
         );
-        sing.push("min_abs_det_J12_time", "at t", Value::Scalar(t))
-            .unit("s");
     }
-    let (s_min, t) = arg_max(c.traj, |s| -s.sigma.unwrap_or(f64::INFINITY));
-    push_with(
-        &mut sing,
+    push_min(
         "min_sigma_J",
         "min σ_min(J)",
-        Value::Scalar(-s_min),
+        &|s| s.sigma,
         u.sigma.as_deref(),
     );
-    sing.push("min_sigma_J_time", "at t", Value::Scalar(t))
-        .unit("s");
     sing.push(
         "threshold",
         "stop threshold",

@@ -35,7 +35,7 @@ use crate::problem::{robot, Env};
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
 use crate::solvers::ensure_finite;
 use crate::solvers::redundancy::task_terms;
-use crate::trajectory::{joint_units, Quantity, RestToRest, Shape};
+use crate::trajectory::{joint_units, Quantity, RateBounds, RestToRest, Shape};
 use nalgebra::{DMatrix, DVector, Vector3};
 
 /// Default number of grid samples over [0, 1] before refinement.
@@ -1325,46 +1325,56 @@ fn torque_table(
 /// q, q̇, q̈ over time at duration T (one plot each, a line per joint).
 fn profile_series(motion: &Motion, t_total: f64, suffix: &str, when: &str) -> Vec<Series> {
     let x: Vec<f64> = motion.grid.iter().map(|s| s.tau * t_total).collect();
-    let model = motion.sampler.model;
-    let n = model.dof();
-    let make =
-        |id: &str, title: &str, of: Quantity, f: &dyn Fn(&Sample, usize) -> f64, sym: &str| {
-            Series {
-                id: format!("{id}{suffix}"),
-                title: format!(
-                    "{title} {when} = {} s",
-                    crate::report::format::num(t_total, 4)
-                ),
-                x_label: "t [s]".into(),
-                y_label: format!("{sym} [{}]", unit_of(model, of)),
-                x: x.clone(),
-                lines: (0..n)
-                    .map(|i| Line {
-                        label: format!("{sym}{}", i + 1),
-                        y: motion.grid.iter().map(|s| f(s, i)).collect(),
-                    })
-                    .collect(),
-                bounds: Vec::new(),
-            }
-        };
     let t2 = t_total * t_total;
-    vec![
-        make("q", "position", Quantity::Position, &|s, i| s.q[i], "q"),
-        make(
-            "qdot",
-            "velocity",
-            Quantity::Velocity,
-            &|s, i| s.qp[i] / t_total,
-            "q̇",
-        ),
-        make(
-            "qddot",
-            "acceleration",
-            Quantity::Acceleration,
-            &|s, i| s.qpp[i] / t2,
-            "q̈",
-        ),
-    ]
+    let grid = &motion.grid;
+    let title = |what: &str| {
+        format!(
+            "{what} {when} = {} s",
+            crate::report::format::num(t_total, 4)
+        )
+    };
+    joint_profiles(motion.sampler.model, x, suffix, &title, &|k, i, order| {
+        let s = &grid[k];
+        match order {
+            0 => s.q[i],
+            1 => s.qp[i] / t_total,
+            _ => s.qpp[i] / t2,
+        }
+    })
+}
+
+/// The plots `q`, `qdot`, `qddot` (+ `suffix`) over `x`, a line per joint, in the joints'
+/// units; `f(k, i, order)` is the order-th derivative of q_i at sample k.
+fn joint_profiles(
+    model: &RobotModel,
+    x: Vec<f64>,
+    suffix: &str,
+    title: &dyn Fn(&str) -> String,
+    f: &dyn Fn(usize, usize, usize) -> f64,
+) -> Vec<Series> {
+    let kinds = [
+        ("q", "position", "q", Quantity::Position),
+        ("qdot", "velocity", "q̇", Quantity::Velocity),
+        ("qddot", "acceleration", "q̈", Quantity::Acceleration),
+    ];
+    kinds
+        .iter()
+        .enumerate()
+        .map(|(order, (id, what, sym, of))| Series {
+            id: format!("{id}{suffix}"),
+            title: title(what),
+            x_label: "t [s]".into(),
+            y_label: format!("{sym} [{}]", unit_of(model, *of)),
+            lines: (0..model.dof())
+                .map(|i| Line {
+                    label: format!("{sym}{}", i + 1),
+                    y: (0..x.len()).map(|k| f(k, i, order)).collect(),
+                })
+                .collect(),
+            x: x.clone(),
+            bounds: Vec::new(),
+        })
+        .collect()
 }
 
 /// One plot per joint: τ with its inertial, velocity and gravity parts, and ±τ_max.
@@ -1422,14 +1432,6 @@ struct LineDynamics {
     g: DVector<f64>,
     m_start: DMatrix<f64>,
     diagonal: bool,
-}
-
-/// The interval of s̈ the bounds allow, τ_i = m_i s̈ + g_i, and the joints that set it.
-struct LineRates {
-    hi: f64,
-    lo: f64,
-    hi_j: usize,
-    lo_j: usize,
 }
 
 /// `profile = "minimum_time"`: rest-to-rest minimum time when the dynamics along the
@@ -1602,14 +1604,9 @@ fn line_dynamics(
 
 /// τ_i = m_i s̈ + g_i with |τ_i| ≤ u_i ⇒ s̈ ∈ [lo_i, hi_i]; the intersection over the
 /// joints. Gravity alone must be held.
-fn line_rates(ld: &LineDynamics, u: &[f64]) -> anyhow::Result<LineRates> {
+fn line_rates(ld: &LineDynamics, u: &[f64]) -> anyhow::Result<RateBounds> {
     let (m, g) = (&ld.m, &ld.g);
-    let mut r = LineRates {
-        hi: f64::INFINITY,
-        lo: f64::NEG_INFINITY,
-        hi_j: 0,
-        lo_j: 0,
-    };
+    let mut r = RateBounds::unbounded();
     for i in 0..u.len() {
         if g[i].abs() >= u[i] {
             return Err(unsolvable(
@@ -1626,15 +1623,7 @@ fn line_rates(ld: &LineDynamics, u: &[f64]) -> anyhow::Result<LineRates> {
         }
         if m[i] != 0.0 {
             let (a, b) = ((-u[i] - g[i]) / m[i], (u[i] - g[i]) / m[i]);
-            let (l, h) = if m[i] > 0.0 { (a, b) } else { (b, a) };
-            if h < r.hi {
-                r.hi = h;
-                r.hi_j = i;
-            }
-            if l > r.lo {
-                r.lo = l;
-                r.lo_j = i;
-            }
+            r.meet(a, b, i);
         }
     }
     if r.hi == f64::INFINITY {
@@ -1648,7 +1637,7 @@ fn line_rates(ld: &LineDynamics, u: &[f64]) -> anyhow::Result<LineRates> {
 }
 
 /// `line`: the bang-bang (bang-coast-bang) motion along the straight line.
-fn line_section(ld: &LineDynamics, r: &LineRates, line: &RestToRest, tu: &str) -> Section {
+fn line_section(ld: &LineDynamics, r: &RateBounds, line: &RestToRest, tu: &str) -> Section {
     let (hi, lo) = (r.hi, r.lo);
     let mut ls = Section::new("line", "Minimum time along the straight line");
     ls.push("accel_max", "s̈_max (acceleration)", Value::Scalar(hi))
@@ -1658,12 +1647,12 @@ fn line_section(ld: &LineDynamics, r: &LineRates, line: &RestToRest, tu: &str) -
     ls.push(
         "accel_joint",
         "joint that limits the acceleration",
-        Value::Int(r.hi_j as i64 + 1),
+        Value::Int(r.hi_by as i64 + 1),
     );
     ls.push(
         "decel_joint",
         "joint that limits the deceleration",
-        Value::Int(r.lo_j as i64 + 1),
+        Value::Int(r.lo_by as i64 + 1),
     );
     ls.push("T", "T*", Value::Scalar(line.total())).unit("s");
     ls.push(
@@ -1838,60 +1827,29 @@ fn axis_motions(
 fn line_series(
     model: &RobotModel,
     ld: &LineDynamics,
-    r: &LineRates,
+    r: &RateBounds,
     line: &RestToRest,
     q0: &DVector<f64>,
     dq: &DVector<f64>,
     u: &[f64],
 ) -> Vec<Series> {
-    let n = model.dof();
     let total = line.total();
     let mut xs: Vec<f64> = (0..=400).map(|k| total * k as f64 / 400.0).collect();
     let (a, b) = line.switches();
     xs.extend([a, b]);
     xs.sort_by(f64::total_cmp);
     let st: Vec<_> = xs.iter().map(|t| line.at(*t)).collect();
-    let mk =
-        |id: &str, title: &str, f: &dyn Fn(usize, usize) -> f64, sym: &str, of: Quantity| Series {
-            id: id.into(),
-            title: format!(
-                "{title}, straight line, T* = {} s",
-                crate::report::format::num(total, 4)
-            ),
-            x_label: "t [s]".into(),
-            y_label: format!("{sym} [{}]", unit_of(model, of)),
-            x: xs.clone(),
-            lines: (0..n)
-                .map(|i| Line {
-                    label: format!("{sym}{}", i + 1),
-                    y: (0..xs.len()).map(|k| f(k, i)).collect(),
-                })
-                .collect(),
-            bounds: Vec::new(),
-        };
-    let mut series = vec![
-        mk(
-            "q",
-            "position",
-            &|k, i| q0[i] + dq[i] * st[k].s,
-            "q",
-            Quantity::Position,
-        ),
-        mk(
-            "qdot",
-            "velocity",
-            &|k, i| dq[i] * st[k].ds,
-            "q̇",
-            Quantity::Velocity,
-        ),
-        mk(
-            "qddot",
-            "acceleration",
-            &|k, i| dq[i] * st[k].dds,
-            "q̈",
-            Quantity::Acceleration,
-        ),
-    ];
+    let title = |what: &str| {
+        format!(
+            "{what}, straight line, T* = {} s",
+            crate::report::format::num(total, 4)
+        )
+    };
+    let mut series = joint_profiles(model, xs.clone(), "", &title, &|k, i, order| match order {
+        0 => q0[i] + dq[i] * st[k].s,
+        1 => dq[i] * st[k].ds,
+        _ => dq[i] * st[k].dds,
+    });
     series.extend(line_torque_series(model, ld, r, line, &xs, u));
     series
 }
@@ -1900,7 +1858,7 @@ fn line_series(
 fn line_torque_series(
     model: &RobotModel,
     ld: &LineDynamics,
-    r: &LineRates,
+    r: &RateBounds,
     line: &RestToRest,
     xs: &[f64],
     u: &[f64],
