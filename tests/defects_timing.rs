@@ -271,7 +271,8 @@ fn numbers_of(text: &str) -> Vec<std::ops::Range<usize>> {
 }
 
 /// Solves `text` in process: never a panic; an error never shows a non-finite number; a
-/// report renders (table, JSON, CSV, SVG) with finite numbers only and no JSON `null`.
+/// report renders (table, JSON, SVG; the series --csv writes) with finite numbers only
+/// and no JSON `null`.
 fn solves_cleanly(label: &str, text: &str) {
     let run = std::panic::catch_unwind(|| {
         let problem = solve::problem::parse_str("mutated.toml", text)?;
@@ -295,8 +296,12 @@ fn solves_cleanly(label: &str, text: &str) {
 fn check_rendered(label: &str, report: &Report) {
     let o = RenderOptions::default();
     let mut text = table::render(report, &o);
-    text.push_str(&plot::csv(&report.series));
     for s in &report.series {
+        // What --csv writes of each series, and its SVG.
+        let points = s.x.iter().chain(s.lines.iter().flat_map(|l| &l.y));
+        if let Some(x) = points.chain(&s.bounds).find(|x| !x.is_finite()) {
+            panic!("{label}: {x} in the series `{}`", s.id);
+        }
         text.push_str(&plot::svg(s));
     }
     if let Some(w) = non_finite_word(&text) {
