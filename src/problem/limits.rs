@@ -32,8 +32,9 @@ pub const MAX_SYMBOLS: usize = 100;
 pub const MAX_LINKS: usize = 16;
 
 /// Largest `trajectory.samples` (the time grid of `time_scaling`; default 400): with
-/// [`MAX_LINKS`] joints the run stays near 110 MB.
-pub const MAX_SAMPLES: i64 = 50_000;
+/// [`MAX_LINKS`] joints the run stays near 50 MB, and a Cartesian path (an inverse
+/// kinematics per sample) under two seconds.
+pub const MAX_SAMPLES: i64 = 20_000;
 
 /// Refuses a file larger than [`MAX_FILE_BYTES`]; `len` is its size in bytes.
 pub fn check_size(file: &str, len: u64) -> Result<(), InputError> {

@@ -27,7 +27,57 @@ impl std::fmt::Display for NonFinite {
 /// The first non-finite number (displayed in words, so that the message itself holds
 /// no `NaN` or `inf`) of the report, in report order, or `None`.
 pub fn first_non_finite(r: &Report) -> Option<NonFinite> {
-    items(r).or_else(|| tables(r)).or_else(|| series(r))
+    items(r)
+        .or_else(|| tables(r))
+        .or_else(|| series(r))
+        .or_else(|| texts(r))
+}
+
+/// Whether a text holds a non-finite number as Rust prints it (`NaN`, `inf`, `-inf`).
+fn prints_non_finite(t: &str) -> bool {
+    t.split(|c: char| !c.is_alphanumeric())
+        .any(|w| w == "NaN" || w == "inf")
+}
+
+/// Numbers that reached a text: labels, notes, text items and text cells. The value
+/// reported is NaN (which of the two it was is lost in the text).
+fn texts(r: &Report) -> Option<NonFinite> {
+    let hit = |place: String, t: &str| {
+        prints_non_finite(t).then_some(NonFinite {
+            place,
+            value: f64::NAN,
+        })
+    };
+    let item_texts = r.items().find_map(|(path, item)| {
+        let text = match &item.value {
+            Value::Text(t) => t.as_str(),
+            _ => "",
+        };
+        hit(
+            format!("the text of `{path}`"),
+            &format!("{} {text}", item.label),
+        )
+    });
+    item_texts
+        .or_else(|| {
+            r.sections.iter().find_map(|s| {
+                let cells = s.tables.iter().flat_map(|t| t.rows.iter().flatten());
+                let mut texts = s
+                    .notes
+                    .iter()
+                    .map(String::as_str)
+                    .chain(cells.filter_map(|c| match c {
+                        Cell::Text(t) => Some(t.as_str()),
+                        Cell::Num(_) => None,
+                    }));
+                texts.find_map(|t| hit(format!("a text of section `{}`", s.id), t))
+            })
+        })
+        .or_else(|| {
+            r.notes
+                .iter()
+                .find_map(|n| hit("a note of the report".into(), n))
+        })
 }
 
 fn bad(place: String, xs: impl IntoIterator<Item = f64>) -> Option<NonFinite> {
@@ -122,6 +172,17 @@ mod tests {
     #[test]
     fn a_finite_report_passes() {
         assert_eq!(first_non_finite(&report()), None);
+        let mut r = report();
+        r.sections[0].notes.push("σ_min = NaN".into());
+        assert_eq!(
+            first_non_finite(&r).unwrap().place,
+            "a text of section `kin`"
+        );
+        let mut r = report();
+        r.sections[0]
+            .notes
+            .push("the infimum is reached (inference)".into());
+        assert_eq!(first_non_finite(&r), None);
     }
 
     #[test]

@@ -93,6 +93,22 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
     Ok(report)
 }
 
+/// Helper for solvers: exit 2 instead of a report that holds a non-finite number (an
+/// item, a table cell, a plotted point or a number written in a text), naming the first
+/// such result. The last guard of a numeric solver whose inputs are finite but whose
+/// arithmetic can still overflow (1e308 masses, 1e-300 durations).
+pub fn ensure_finite(report: &Report) -> anyhow::Result<()> {
+    match crate::report::finite::first_non_finite(report) {
+        None => Ok(()),
+        Some(what) => Err(crate::error::unsolvable(
+            format!(
+                "the solver computed {what}: the inputs are beyond the range of f64 arithmetic"
+            ),
+            Some("give lengths, masses, gravity, bounds and durations physical magnitudes".into()),
+        )),
+    }
+}
+
 /// Helper for solvers: an input error for a key without a known position.
 pub fn key_error(
     problem: &Problem,
