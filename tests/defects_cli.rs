@@ -557,7 +557,11 @@ fn a_span_comparison_with_non_finite_samples_fails_without_hanging() {
         assert_eq!(out.status.code(), Some(1), "{bad}: {out:?}");
         let text = String::from_utf8_lossy(&out.stdout);
         assert!(
-            text.contains("not a finite number") || text.contains("together 4"),
+            // The evaluator refuses sqrt of a negative number itself; the span check
+            // catches what still overflows.
+            text.contains("not a finite number")
+                || text.contains("cannot evaluate")
+                || text.contains("together 4"),
             "{bad}: {text}"
         );
     }

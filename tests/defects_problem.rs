@@ -287,7 +287,7 @@ fn samples_beyond_the_limit_are_refused_in_the_problem_layer() {
     );
     let err = refused(&scratch("samples.toml", text));
     assert!(err.contains("trajectory.samples"), "{err}");
-    assert!(err.contains("more than the limit of 50000"), "{err}");
+    assert!(err.contains("more than the limit of 20000"), "{err}");
     let ok = base.replacen(
         "profile = \"bang_bang\"",
         "profile = \"bang_bang\"\nsamples = 1000",
