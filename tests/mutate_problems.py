@@ -3,7 +3,8 @@
 
 Every shipped problems/*.toml is parsed (tomllib), mutated by type and written back with
 the small TOML writer below: numbers become 0, -0.0, -1, 1e308, 1e-300, huge integers,
-nan/inf or NaN-producing expressions ("1/0", "sqrt(-1)", "0/0", "pi/0", ...); strings
+nan/inf or NaN-producing expressions ("1/0", "sqrt(-1)", "0/0", "pi/0", ...), or stay
+valid but extreme (scaled by 1e±6, zeroed, negated, nudged: these reach the solvers); strings
 become the other values the same key takes in other files, unknown values, hostile
 expressions, path-like robot names ("../../x", "a/b", duplicates) or very long strings;
 arrays become empty, shorter, longer, ragged or nested; keys are deleted, misspelt or
@@ -355,7 +356,8 @@ def mutate_swap(rng, c, doc):
 
 
 def mutate_names(rng, c, doc):
-    robots = doc.get("team", {}).get("robots")
+    team = doc.get("team")
+    robots = team.get("robots") if isinstance(team, dict) else None
     if not isinstance(robots, list) or not robots or not all(isinstance(r, dict) for r in robots):
         return mutate_value(rng, c, doc)
     op = rng.choice(["hostile", "duplicate", "both", "delete"])
@@ -369,8 +371,22 @@ def mutate_names(rng, c, doc):
     return f"robot names {op}: {[r.get('name') for r in robots]}"
 
 
-STRUCT_OPS = [(mutate_value, 55), (mutate_delete, 15), (mutate_add_key, 10),
-              (mutate_section, 10), (mutate_swap, 6), (mutate_names, 4)]
+def mutate_numbers(rng, c, doc):
+    """Valid but extreme data: one to four numbers outside [expect] scaled, zeroed,
+    negated or nudged, so that the variant passes validation and reaches the solver."""
+    pool = [(p, v) for p, v in nodes(doc) if p[0] != "expect" and isinstance(v, (int, float))
+            and not isinstance(v, bool)]
+    done = []
+    for path, v in rng.sample(pool, min(len(pool), rng.choice([1, 1, 2, 4]))):
+        new = rng.choice([0, 0.0, -v, v * 1e3, v * 1e-3, v * 1e6, v * 1e-6, 1e-9, 1e9, v + 1e-9,
+                          round(rng.uniform(-10, 10), 3), v * 2, v / 2 if v else 1])
+        put(doc, path, new)
+        done.append(f"{show_path(path)} = {short(new)}")
+    return "numbers: " + (", ".join(done) or "none")
+
+
+STRUCT_OPS = [(mutate_value, 45), (mutate_numbers, 20), (mutate_delete, 10), (mutate_add_key, 7),
+              (mutate_section, 8), (mutate_swap, 6), (mutate_names, 4)]
 
 
 def mutate_lines(rng, text):
@@ -425,7 +441,7 @@ def make_variant(c, seed, i):
         f = rng.choices([o for o, _ in STRUCT_OPS], [w for _, w in STRUCT_OPS])[0]
         try:
             ops.append(f(rng, c, doc))
-        except (IndexError, KeyError, TypeError, ValueError):
+        except (AttributeError, IndexError, KeyError, TypeError, ValueError):
             ops.append(f"{f.__name__}: nothing to do")
     text = toml_dump(doc).encode("utf-8", "surrogatepass")
     if rng.random() < 0.1:
@@ -532,7 +548,8 @@ def limit_resources():
 
 
 def execute(binary, argv, mode, cwd, wall):
-    """Runs the binary; returns (status, or None past the time limits, stdout, stderr, seconds).
+    """Runs the binary; returns (status, or None past the time limits, stdout, stderr,
+    (seconds on the clock, seconds of CPU)).
     The run gets TIMEOUT seconds of CPU (RLIMIT_CPU, so a loaded machine makes no false
     hangs) and `wall` seconds on the clock (a timer: subprocess's own timeout polls)."""
     stdout, close = subprocess.PIPE, None
@@ -543,7 +560,7 @@ def execute(binary, argv, mode, cwd, wall):
     elif mode == "stdout_dev_full":
         stdout = open("/dev/full", "wb")
         close = stdout.close
-    t0 = time.monotonic()
+    t0, used = time.monotonic(), children_cpu()
     try:
         p = subprocess.Popen([binary] + argv, cwd=cwd, stdout=stdout, stderr=subprocess.PIPE, env=RUN_ENV)
     finally:
@@ -560,7 +577,14 @@ def execute(binary, argv, mode, cwd, wall):
     timer.cancel()
     cpu = p.returncode in (-signal.SIGXCPU, -signal.SIGKILL) and not fired.is_set()
     status = None if fired.is_set() or cpu else p.returncode
-    return status, (out or b"").decode("utf-8", "replace"), err.decode("utf-8", "replace"), time.monotonic() - t0
+    secs = (time.monotonic() - t0, children_cpu() - used)
+    return status, (out or b"").decode("utf-8", "replace"), err.decode("utf-8", "replace"), secs
+
+
+def children_cpu():
+    """CPU seconds of every child waited for so far (the worker runs one at a time)."""
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
 
 
 def json_nulls(v, path="", norm=""):
@@ -665,7 +689,8 @@ def check_exit(v, status, err):
         return [("panic", where, f"panicked at {where} (col {m.group(3)}): {m.group(4)[:200]}")]
     if status is None:
         return [("timeout", f"{v['solver']} {v['origin']}",
-                 f"no answer within {TIMEOUT:.0f} s of CPU ({v['secs']:.1f} s on the clock)")]
+                 f"no answer within {TIMEOUT:.0f} s of CPU (killed; rusage {v['cpu']:.1f} s of CPU, "
+                 f"{v['secs']:.1f} s on the clock)")]
     if status == -signal.SIGPIPE and v["mode"] == "stdout_closed":
         return []  # killed by SIGPIPE, as `cat` is in `cat | head -0`: allowed
     if status not in (0, 1, 2):
@@ -708,14 +733,27 @@ def check_files(v, wrote_files):
              f"{len(bad)} files ({', '.join(names[:8])}); {bad[0][0]}: {bad[0][1]}")]
 
 
+def vacuous(out, json_mode):
+    """A --check that compared nothing: "0 checks" in text, a check with no rows in JSON."""
+    if not json_mode:
+        return re.search(r"(^|\n)0 checks", out) is not None
+    try:
+        doc = json.loads(out)
+    except ValueError:
+        return False
+    runs = doc.get("runs", [doc]) if isinstance(doc, dict) else []
+    return any(isinstance(r, dict) and isinstance(r.get("check"), dict) and r["check"].get("rows") == []
+               for r in runs)
+
+
 def check_run(v, status, out, err, wrote_files, json_mode):
     fails = check_exit(v, status, err)
     if status is None:
         return fails
     fails += check_stdout(v, out, json_mode) + check_files(v, wrote_files)
-    if status == 0 and "--check" in v["argv"] and re.search(r"(^|\n)0 checks|\"rows\": \[\]", out):
+    if status == 0 and "--check" in v["argv"] and vacuous(out, json_mode):
         fails.append(("vacuous_check", v["solver"], "--check passed with 0 checks"))
-    seen = [ln[6:].strip() for ln in err.split("\n") if ln.startswith("wrote ")]
+    seen = [re.sub(r" \(.*\)$", "", ln[6:].strip()) for ln in err.split("\n") if ln.startswith("wrote ")]
     twice = sorted({p for p in seen if seen.count(p) > 1})
     if twice:
         plot = os.path.basename(twice[0]).removeprefix(v["stem"] + "_")
@@ -739,13 +777,18 @@ class Sandbox:
         open(os.path.join(self.w, "in2", stem + ".toml"), "wb").write(second)
 
     def outside(self, before, after, allowed, dirs):
-        """Files created, changed or removed outside the named outputs."""
-        ok_files = {os.path.realpath(os.path.join(self.w, a)) for a in allowed}
+        """Files created, changed or removed, each with whether it is a named output: a
+        --csv FILE or its documented sibling `<FILE stem>_<plot>.<ext>`, or a file inside
+        a --plot folder."""
+        ok_files = [os.path.splitext(os.path.realpath(os.path.join(self.w, a))) for a in allowed]
         ok_dirs = [os.path.realpath(os.path.join(self.w, d)) + os.sep for d in dirs]
 
         def named(p):
             r = os.path.realpath(p)
-            return r in ok_files or any(r.startswith(d) for d in ok_dirs)
+            sibling = [r.startswith(stem + "_") and r.endswith(ext) and os.sep not in r[len(stem):]
+                       for stem, ext in ok_files]
+            return r in {stem + ext for stem, ext in ok_files} or any(sibling) or any(
+                r.startswith(d) for d in ok_dirs)
 
         changed = []
         for p in sorted(set(before) | set(after)):
@@ -799,7 +842,8 @@ def run_one(i):
         return run_variant(i)
     except Exception:  # noqa: BLE001 (a dead task would stall the pool)
         import traceback
-        return dict(i=i, origin="?", mode="?", status=None, secs=0.0, text=b"", ops=[], argv=[],
+        origin = WORKER["corpus"].files[i % len(WORKER["corpus"].files)][0]
+        return dict(i=i, origin=origin, mode="?", status=None, secs=0.0, cpu=0.0, text=b"", ops=[], argv=[],
                     stem="x", stderr=traceback.format_exc(), stdout="",
                     fails=[("harness_error", traceback.format_exc().strip().split("\n")[-1], "see stderr")])
 
@@ -810,13 +854,14 @@ def run_variant(i):
     for wall in (WALL, 4 * WALL):  # a run stopped by the clock, not its CPU, gets a second try
         box.reset(v["stem"], v["text"], v["second"])
         before, top_before = snapshot(box.w), top_level(box.top)
-        status, out, err, v["secs"] = execute(WORKER["binary"], v["argv"], v["mode"], box.w, wall)
+        status, out, err, (v["secs"], v["cpu"]) = execute(WORKER["binary"], v["argv"], v["mode"], box.w, wall)
         if status is not None or v["secs"] < wall:
             break
     fails, wrote = check_sandbox(box, v, before, top_before)
     fails += check_run(v, status, out, err, wrote, "json" in v["argv"])
     fails = list({(cls, group): (cls, group, d) for cls, group, d in reversed(fails)}.values())[::-1]
-    result = dict(i=i, origin=v["origin"], mode=v["mode"], status=status, secs=v["secs"], fails=fails)
+    result = dict(i=i, origin=v["origin"], mode=v["mode"], status=status, secs=v["secs"], cpu=v["cpu"],
+                  fails=fails)
     if fails:
         result.update(text=v["text"], ops=v["ops"], argv=v["argv"], stem=v["stem"],
                       stderr=err[-2000:], stdout=out[:3000])
@@ -879,7 +924,7 @@ def save(out_dir, cls, n, r, group, detail, binary):
         f"class: {cls}\ngroup: {group}\nsymptom: {detail}\norigin: problems/{r['origin']}\n"
         f"variant: {r['i']}\nmode: {r['mode']}\nmutations:\n" + "".join(f"  - {o}\n" for o in r["ops"])
         + f"command (in the sandbox): solve {args}{stdout}\nexit status: {r['status']}\n"
-        f"seconds: {r['secs']:.2f}\n--- stderr (end)\n{r['stderr']}\n--- stdout (start)\n{r['stdout']}\n")
+        f"seconds: {r['secs']:.2f} on the clock, {r['cpu']:.2f} of CPU\n--- stderr (end)\n{r['stderr']}\n--- stdout (start)\n{r['stdout']}\n")
     return base + ".sh"
 
 
@@ -928,6 +973,7 @@ def main():
         print(f"\n# origin {v['origin']}, mode {v['mode']}, argv {v['argv']}\n# {v['ops']}")
         a.min_runs = 0
     shutil.rmtree(a.out, ignore_errors=True)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # so the sandbox is removed
     shm = "/dev/shm" if os.access("/dev/shm", os.W_OK) else None  # rmdir on disk costs ms
     top = tempfile.mkdtemp(prefix="solve-fuzz-", dir=shm)
     t0 = time.monotonic()
@@ -973,18 +1019,28 @@ def report(a, corpus, results, elapsed):
             index.append(f"- **{group}** ({len(hits)} runs; {len(files)} files: {', '.join(files[:6])}"
                          f"{' ...' if len(files) > 6 else ''})\n  {hits[0][1][:300]}\n"
                          + (f"  reproducers: {' '.join(paths)}\n" if paths else ""))
-    if groups:
+    slow = [r for r in sorted(results, key=lambda r: -r["cpu"]) if r["cpu"] > 1 and not r["fails"]]
+    if slow:
+        index.append("\n## slow runs that passed (over 1 s of CPU; rerun with --variant I)\n")
+        index.extend(f"- variant {r['i']}: {r['origin']} {r['mode']}, {r['cpu']:.1f} s of CPU\n" for r in slow[:15])
+    if groups or slow:
         os.makedirs(a.out, exist_ok=True)
         open(os.path.join(a.out, "INDEX.md"), "w").write("".join(index))
     if a.variant is not None:
         for r in results:
             print(f"exit status {r['status']}, {r['secs']:.2f} s; failures: {r['fails'] or 'none'}")
-    slow = sorted(results, key=lambda r: -r["secs"])[:3]
+    slow = sorted(results, key=lambda r: -r["cpu"])[:3]
     per = ", ".join(f"{cls} {sum(len(x) for x in g.values())}" for cls, g in sorted(groups.items()))
     failed = sum(1 for r in results if r["fails"])
     print(f"mutated problem files: {len(results)} runs of {len(corpus.files)} files in {elapsed:.0f} s "
           f"({a.jobs} jobs, seed {a.seed}); {failed} failed" + (f": {per}" if per else ""))
-    print("slowest: " + ", ".join(f"{r['origin']} {r['mode']} {r['secs']:.1f} s" for r in slow))
+    statuses = {}
+    for r in results:
+        statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+    print("exit status: " + ", ".join(f"{'none (timeout)' if k is None else k} ×{n}"
+                                      for k, n in sorted(statuses.items(), key=lambda x: str(x[0]))))
+    print("slowest (CPU): " + ", ".join(f"{r['origin']} {r['mode']} {r['cpu']:.1f} s" for r in slow)
+          + f"; {sum(r['cpu'] > 1 for r in results)} runs over 1 s of CPU")
     if groups:
         print(f"reproducers: {os.path.relpath(a.out, ROOT)}/INDEX.md")
     short_run = len(results) < a.min_runs
