@@ -542,8 +542,10 @@ def snapshot(top):
 
 
 def limit_resources():
-    """Caps inherited by every run: address space and the size of any file written."""
+    """Caps inherited by every run: address space, the size of any file written, and no
+    core file (a run killed at its CPU limit would otherwise leave one in the sandbox)."""
     resource.setrlimit(resource.RLIMIT_AS, (MEMORY, MEMORY))
+    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
     resource.setrlimit(resource.RLIMIT_FSIZE, (FILE_SIZE, FILE_SIZE))
 
 
