@@ -151,6 +151,10 @@ fn flatten(
                 ))
             }
             toml::Value::Table(inner) => flatten(inner, &path, tolerance, out, err)?,
+            _ if undefined_number(v).is_some() => {
+                let what = undefined_number(v).unwrap_or_default();
+                return Err(err(&format!("expect.{path}"), what));
+            }
             _ => out.push(Expectation {
                 path,
                 value: v.clone(),
@@ -173,6 +177,9 @@ fn expectation_table(
     err: &ErrFn,
 ) -> Result<Expectation, InputError> {
     let key = |k: &str| format!("expect.{path}.{k}");
+    if let Some(what) = undefined_number(&inner["value"]) {
+        return Err(err(&key("value"), what));
+    }
     let mut e = Expectation {
         path: path.to_string(),
         value: inner["value"].clone(),
@@ -220,6 +227,30 @@ fn expectation_table(
         (false, _) => {}
     }
     Ok(e)
+}
+
+/// An expected value that is not a finite number where it reads as one: a TOML `nan` or
+/// `inf`, or a constant expression with no value (`"pi/0"`, `"1e999"`). Such a row could
+/// never be graded, so it is bad input rather than a failure.
+fn undefined_number(v: &toml::Value) -> Option<String> {
+    match v {
+        toml::Value::Float(x) if !x.is_finite() => {
+            Some("an expected value must be a finite number".into())
+        }
+        toml::Value::String(s) => {
+            let e = expr::parse(s).ok()?;
+            if !e.symbols().is_empty() {
+                return None;
+            }
+            match e.eval(&|_| None) {
+                Ok(x) if x.is_finite() => None,
+                Ok(_) => Some(format!("`{}` is not a finite number", crate::problem::value::echo(s))),
+                Err(m) => Some(format!("`{}` has no value: {m}", crate::problem::value::echo(s))),
+            }
+        }
+        toml::Value::Array(a) => a.iter().find_map(undefined_number),
+        _ => None,
+    }
 }
 
 /// `known = [...]`: symbol names as strings.
@@ -907,9 +938,10 @@ fn expr_equal(expected: &toml::Value, computed_infix: &str, notes: &mut Vec<Stri
         let look = |s: &str| values.get(s).copied();
         match (a.eval(&look), b.eval(&look)) {
             (Ok(x), Ok(y)) if !x.is_finite() || !y.is_finite() => {
+                let which = if x.is_finite() { computed_infix } else { exp_text.as_str() };
                 notes.push(format!(
-                    "`{exp_text}` = {x} and `{computed_infix}` = {y} at a sample point: \
-                     not finite numbers"
+                    "`{which}` is not a finite number at a sample point (beyond the range of \
+                     f64 arithmetic)"
                 ));
                 return false;
             }
