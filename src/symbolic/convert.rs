@@ -326,7 +326,7 @@ fn linear(ast: &Ast, sy: &Symbols) -> Result<Linear, SymbolicError> {
     };
     // A symbol-free part that is not a plain π-rational (π², asin(0.5), sqrt(2)):
     // the exact rational of its value.
-    match result {
+    let result = match result {
         Err(_) if ast.symbols().is_empty() => {
             let c = to_expr(ast, sy)?
                 .as_constant()
@@ -338,7 +338,14 @@ fn linear(ast: &Ast, sy: &Symbols) -> Result<Linear, SymbolicError> {
             Ok(Linear::constant(Angle::rational(q)))
         }
         r => r,
+    }?;
+    let x = result.offset.to_f64();
+    if !x.is_finite() {
+        return Err(SymbolicError::new(
+            "the constant angle is too large to turn into a rotation (|α| > 1e308 rad)",
+        ));
     }
+    Ok(result)
 }
 
 /// cos(k·θ + α) = cos(k·θ) cos α − sin(k·θ) sin α,
@@ -463,10 +470,11 @@ mod tests {
         assert_eq!(ex("cos(pi/12)"), ex("(sqrt(6) + sqrt(2))/4"));
         assert_eq!(ex("sqrt(8/9)"), ex("2*sqrt(2)/3"));
         assert_eq!(ex("tan(pi/3)"), ex("sqrt(3)"));
-        assert_eq!(
-            ex("cos(0.3)"),
-            Expr::constant(Number::from_f64(0.3f64.cos()).unwrap())
-        );
+        // Other constants: a rational point of the unit circle.
+        assert_eq!(ex("cos(0.3)^2 + sin(0.3)^2"), Expr::one());
+        let c = ex("cos(0.3)").as_constant().unwrap().to_f64();
+        assert!((c - 0.3f64.cos()).abs() < 1e-16);
+        assert!(err("cos(q1 + 10^400)").contains("too large"));
         assert_eq!(
             to_angle(&parse("-pi/2 + 0.1").unwrap()).unwrap(),
             Angle {

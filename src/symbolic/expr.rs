@@ -20,6 +20,7 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::sync::{OnceLock, RwLock};
 
 use super::number::{rat, Number};
+use super::{Budget, SymbolicError};
 
 /// A variable: an interned id (copyable, cheap to compare).
 ///
@@ -609,6 +610,19 @@ impl Expr {
             }
         }
         out
+    }
+
+    /// `self · o`, spending |self|·|o| term products from `budget` first.
+    pub fn mul_within(&self, o: &Expr, budget: &Budget) -> Result<Expr, SymbolicError> {
+        budget.spend(self.len() as u64 * o.len() as u64)?;
+        Ok(self.mul_expr(o))
+    }
+
+    /// `e²`, spending its |e|(|e| + 1)/2 term products from `budget` first.
+    pub fn square_within(&self, budget: &Budget) -> Result<Expr, SymbolicError> {
+        let n = self.len() as u64;
+        budget.spend(n * (n + 1) / 2)?;
+        Ok(self.square())
     }
 
     /// `e²` = Σ t_i² + 2 Σ_{i<j} t_i t_j: the same canonical result as `e · e` (the

@@ -10,10 +10,12 @@
 //! - [`ratfun`]: quotients of expressions;
 //! - [`linalg`]: determinants and Cramer solves of small polynomial matrices;
 //! - [`sign`]: signs under declared positive symbols, simplified inequalities;
-//! - [`routh`]: Routh tables with symbolic entries and their special cases.
+//! - [`routh`]: Routh tables with symbolic entries and their special cases;
+//! - [`Budget`]: the work allowance of a growing stage (expansion, elimination).
 //!
 //! See ARCHITECTURE.md, "The exact symbolic core".
 
+use std::cell::Cell;
 use std::fmt;
 
 pub mod convert;
@@ -58,6 +60,55 @@ impl fmt::Display for SymbolicError {
 }
 
 impl std::error::Error for SymbolicError {}
+
+/// The work allowance of one symbolic stage, in term products (the cost unit of the
+/// ring: one product of two terms, or one operation of an exact elimination). Every
+/// stage that can grow spends from one, so that a hostile input ends in an error that
+/// names the stage instead of running for minutes.
+#[derive(Debug)]
+pub struct Budget {
+    stage: &'static str,
+    limit: u64,
+    left: Cell<u64>,
+}
+
+impl Budget {
+    /// An allowance of `limit` units for the stage named `stage` (e.g. "Lagrangian").
+    pub fn new(stage: &'static str, limit: u64) -> Self {
+        Budget {
+            stage,
+            limit,
+            left: Cell::new(limit),
+        }
+    }
+
+    /// The stage's name.
+    pub fn stage(&self) -> &'static str {
+        self.stage
+    }
+
+    /// Spends `n` units; an error naming the stage once the allowance is used up.
+    pub fn spend(&self, n: u64) -> Result<(), SymbolicError> {
+        match self.left.get().checked_sub(n) {
+            Some(rest) => {
+                self.left.set(rest);
+                Ok(())
+            }
+            None => {
+                self.left.set(0);
+                Err(SymbolicError::new(format!(
+                    "the {} stage needs more than its budget of {} term products",
+                    self.stage, self.limit
+                )))
+            }
+        }
+    }
+
+    /// Units spent so far.
+    pub fn spent(&self) -> u64 {
+        self.limit - self.left.get()
+    }
+}
 
 #[cfg(test)]
 mod proptests;

@@ -175,11 +175,18 @@ impl Number {
         }
     }
 
-    /// `x^n`.
-    pub fn powi(&self, n: u32) -> Number {
+    /// `x^n`, by repeated squaring.
+    pub fn powi(&self, mut n: u32) -> Number {
+        let mut base = self.clone();
         let mut out = Number::one();
-        for _ in 0..n {
-            out = &out * self;
+        while n > 0 {
+            if n & 1 == 1 {
+                out = &out * &base;
+            }
+            n >>= 1;
+            if n > 0 {
+                base = &base * &base;
+            }
         }
         out
     }
@@ -523,11 +530,12 @@ impl Angle {
     }
 
     /// `cos α`: exact for multiples of π/12 (cos(π/12) = (√6 + √2)/4, cos(π/4) = √2/2,
-    /// ...); otherwise the exact rational of the f64 value of cos α.
+    /// ...); otherwise the cosine of the rational point on the unit circle nearest to
+    /// α ([`Angle::circle_point`]), so that cos² + sin² = 1 holds exactly.
     pub fn cos(&self) -> Number {
         match self.twelfths() {
             Some(n) => cos_twelfths(n),
-            None => Number::from_f64(self.to_f64().cos()).unwrap_or_else(|_| Number::zero()),
+            None => self.circle_point().0,
         }
     }
 
@@ -535,8 +543,54 @@ impl Angle {
     pub fn sin(&self) -> Number {
         match self.twelfths() {
             Some(n) => cos_twelfths(6 - n),
-            None => Number::from_f64(self.to_f64().sin()).unwrap_or_else(|_| Number::zero()),
+            None => self.circle_point().1,
         }
+    }
+
+    /// `(cos α, sin α)` of an angle that is not a multiple of π/12: the rational point
+    /// `((1 − t²)/(1 + t²), 2t/(1 + t²))` of the unit circle with t the simplest
+    /// rational within double precision of tan(α/2). Its angle is α to about 1e-16
+    /// (the precision of the f64 value, π being transcendental), and the rotation is
+    /// exactly orthogonal: products of such rotations keep cos² + sin² = 1, so the
+    /// model keeps the structure (and the number of dynamic coefficients) of the exact
+    /// angle. A non-finite value gives (1, 0) (the converter refuses such angles).
+    pub fn circle_point(&self) -> (Number, Number) {
+        let t = (self.to_f64() / 2.0).tan();
+        let Some(t) = simplest_within(t, 2f64.powi(-53)) else {
+            return (Number::one(), Number::zero());
+        };
+        let one = BigRational::one();
+        let t2 = &t * &t;
+        let den = &one + &t2;
+        let c = (&one - &t2) / &den;
+        let s = (&t + &t) / &den;
+        (Number::rational(c), Number::rational(s))
+    }
+}
+
+/// The rational with the smallest denominator within `rel·|x|` of the finite x (a
+/// convergent of its continued fraction); None when x is not finite.
+fn simplest_within(x: f64, rel: f64) -> Option<BigRational> {
+    let exact = BigRational::from_float(x)?;
+    if exact.is_integer() {
+        return Some(exact);
+    }
+    let tol = BigRational::from_float(x.abs() * rel)?;
+    // Convergents h/k of the continued fraction [a0; a1, a2, ...] of x.
+    let (mut h0, mut h1) = (BigInt::zero(), BigInt::one());
+    let (mut k0, mut k1) = (BigInt::one(), BigInt::zero());
+    let mut rest = exact.clone();
+    loop {
+        let a = rest.floor().to_integer();
+        let h = &a * &h1 + &h0;
+        let k = &a * &k1 + &k0;
+        let approx = BigRational::new(h.clone(), k.clone());
+        let frac = &rest - BigRational::from_integer(a);
+        if (&approx - &exact).abs() <= tol || frac.is_zero() {
+            return Some(approx);
+        }
+        (h0, h1, k0, k1) = (h1, h, k1, k);
+        rest = frac.recip();
     }
 }
 
@@ -584,6 +638,27 @@ mod tests {
         let y = x.inv().unwrap();
         assert_eq!(&x * &y, Number::one());
         assert!(Number::zero().inv().is_err());
+    }
+
+    /// Other angles are rational points of the unit circle: cos² + sin² = 1 exactly,
+    /// within 1e-15 of the f64 cosine and sine, with small denominators.
+    #[test]
+    fn other_angles_lie_exactly_on_the_unit_circle() {
+        for a in [
+            Angle::rational(rat(3, 10)),
+            Angle::rational(rat(-17, 10)),
+            Angle::pi_times(1, 5),
+            Angle::rational(rat(1, 1_000_000_000)),
+            Angle::rational(rat(31416, 10000)),
+        ] {
+            let (c, s) = a.circle_point();
+            assert_eq!(&(&c * &c) + &(&s * &s), Number::one(), "{a:?}");
+            let x = a.to_f64();
+            assert!((c.to_f64() - x.cos()).abs() < 1e-15, "{a:?}");
+            assert!((s.to_f64() - x.sin()).abs() < 1e-15, "{a:?}");
+            let bits = c.as_rational().unwrap().denom().bits();
+            assert!(bits <= 128, "{a:?}: {bits} bits");
+        }
     }
 
     #[test]

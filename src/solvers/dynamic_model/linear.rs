@@ -1,24 +1,39 @@
-//! Minimal linear parametrization of dynamic terms: `f(q, q̇, q̈) = Y(q, q̇, q̈) a`, with
-//! `a` a basis of dynamic coefficients (polynomials in the dynamic parameters) and `Y`
-//! free of them.
+//! Minimal linear parametrization of dynamic terms: `f(q, q̇, q̈) = Y(q, q̇, q̈) a + rest`,
+//! with `a` a basis of dynamic coefficients (polynomials in the dynamic parameters), `Y`
+//! free of them and `rest` the part without any dynamic parameter (numeric masses).
 //!
 //! Each entry f_i splits into Σ (function of q, q̇, q̈) × P(params); the P are vectors
 //! over the monomials in the dynamic parameters with entries in Q[known] (known symbols
 //! such as `a1`, `g0` may multiply a coefficient, as in the course's
-//! `a_M1 = I1 + … + (m2 + m3 + m4) a1²`). A basis of their span over the field Q(known)
-//! is chosen greedily among the P themselves (simplest first: one known factor before
-//! mixed ones, fewer terms before more), with independence tested exactly at a rational
-//! point of the known symbols; every P is then written as Σ λ_k a_k with λ_k ∈ Q[known]
-//! (Cramer's rule on the few basis elements it involves), and `Y a = f` is verified
-//! exactly. Independent at a point ⇒ independent over Q(known); spanning ⇒ verified;
-//! so the number of coefficients is minimal. When a λ is not a polynomial, the known
-//! symbols are moved into Y instead (minimal over Q) and the result says so.
+//! `a_M1 = I1 + … + (m2 + m3 + m4) a1²`), and their terms free of dynamic parameters go
+//! to `rest`. A basis of the span of the P over the field K = Q(√2, √3, …)(known) is
+//! chosen greedily among the P themselves (simplest first: one known factor before mixed
+//! ones, fewer terms before more), by exact elimination over the numbers of the core
+//! (rationals and the radicals of constant angles, a field inside the reals) with the
+//! known symbols at a rational point; the elimination remembers how each row combines
+//! the chosen P, so every P is written as Σ λ_k a_k: exactly when no known symbol is
+//! involved, otherwise with the values at the point as a guess and, when the λ depend
+//! on the known symbols, by Cramer's rule over Q[known] (fraction-free determinants).
+//! `Y a + rest = f` is verified exactly. Independent at a point ⇒ independent over K;
+//! spanning ⇒ verified; so the number of coefficients is the rank over the reals of
+//! the stacked regressor, i.e. minimal. When a λ is not a polynomial (or the point was
+//! special three times), the known symbols are moved into Y instead (minimal over the
+//! numbers, where every λ is a number and the elimination always succeeds) and the
+//! result says so.
 
-#![allow(clippy::needless_range_loop)]
-
+use crate::symbolic::linalg::det;
 use crate::symbolic::ratfun::exact_div;
-use crate::symbolic::{Expr, Monomial, Number, Var};
-use std::collections::{BTreeMap, HashMap};
+use crate::symbolic::{Budget, Expr, Harmonic, Monomial, Number, SymbolicError, Var};
+use std::cell::RefCell;
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+
+/// The work allowance of one parametrization (term products and elimination steps):
+/// the shipped exercises use below 1 % of it.
+pub const BUDGET: u64 = 20_000_000;
+
+/// Cramer's rule over Q[known] is used for at most this many coupled coefficients
+/// (beyond, the known symbols go into Y).
+const MAX_CRAMER: usize = 8;
 
 /// The result of [`parametrize`].
 #[derive(Clone, Debug)]
@@ -43,11 +58,18 @@ pub struct Split<'a> {
     pub known: &'a [Var],
 }
 
-fn is_param(v: Var) -> bool {
-    v.is_param()
+impl Split<'_> {
+    fn dynamic(&self, v: Var) -> bool {
+        (self.is_dynamic)(v)
+    }
+
+    fn has_dynamic(&self, m: &Monomial) -> bool {
+        m.factors().iter().any(|f| self.dynamic(f.0))
+    }
 }
 
-/// A candidate: entry i, the q-part `outer`, the parameter polynomial `inner`.
+/// A candidate: entry i, the q-part `outer`, the dynamic part `inner` of its parameter
+/// polynomial.
 struct Cand {
     entry: usize,
     outer: Expr,
@@ -59,29 +81,63 @@ struct Cand {
 /// coefficient; also whether b mixes several known monomials.
 fn normalize(p: &Expr, split: &Split) -> (Expr, bool) {
     let content = p.monomial_content();
-    let (known_part, _) = content.partition(|v| !(split.is_dynamic)(v));
+    let (known_part, _) = content.partition(|v| !split.dynamic(v));
     let b = p.div_monomial(&known_part).expect("content divides");
     // Rational content and sign from the first term in display order.
     let mut terms: Vec<_> = b.terms().collect();
     terms.sort_by_cached_key(|t| crate::symbolic::print::term_key(t.0));
     let lead = terms[0].1.clone();
-    let b = b.scale(&lead.inv().expect("non-zero"));
+    let b = b.scale(&lead.inv().expect("a term's coefficient is non-zero"));
     let groups = b
         .terms()
-        .map(|((m, _), _)| m.partition(|v| !(split.is_dynamic)(v)).0)
-        .collect::<std::collections::BTreeSet<Monomial>>();
+        .map(|((m, _), _)| m.partition(|v| !split.dynamic(v)).0)
+        .collect::<BTreeSet<Monomial>>();
     (b, groups.len() > 1)
 }
 
+/// Exact test values of the known symbols, with their powers computed once.
+struct Point {
+    values: HashMap<Var, Number>,
+    powers: RefCell<HashMap<(Var, u32), Number>>,
+}
+
+impl Point {
+    /// Distinct rationals unlikely to be special.
+    fn new(known: &[Var], seed: i64) -> Self {
+        let values = known
+            .iter()
+            .enumerate()
+            .map(|(i, v)| {
+                let k = i as i64 + seed;
+                (*v, Number::ratio(37 + 17 * k, 11 + 3 * k))
+            })
+            .collect();
+        Point {
+            values,
+            powers: RefCell::new(HashMap::new()),
+        }
+    }
+
+    /// The value of a monomial in known symbols.
+    fn monomial(&self, m: &Monomial) -> Number {
+        let mut x = Number::one();
+        for &(v, e) in m.factors() {
+            let mut powers = self.powers.borrow_mut();
+            let p = powers
+                .entry((v, e))
+                .or_insert_with(|| self.values[&v].powi(e));
+            x = &x * p;
+        }
+        x
+    }
+}
+
 /// The vector of `b` over dynamic monomials, with known symbols at the test point.
-fn vector(b: &Expr, split: &Split, point: &HashMap<Var, Number>) -> BTreeMap<Monomial, Number> {
+fn vector(b: &Expr, split: &Split, point: &Point) -> BTreeMap<Monomial, Number> {
     let mut out: BTreeMap<Monomial, Number> = BTreeMap::new();
     for ((m, _), c) in b.terms() {
-        let (known, dynamic) = m.partition(|v| !(split.is_dynamic)(v));
-        let mut x = c.clone();
-        for &(v, e) in known.factors() {
-            x = &x * &point[&v].powi(e);
-        }
+        let (known, dynamic) = m.partition(|v| !split.dynamic(v));
+        let x = c * &point.monomial(&known);
         let slot = out.entry(dynamic).or_insert_with(Number::zero);
         *slot = &*slot + &x;
     }
@@ -89,19 +145,46 @@ fn vector(b: &Expr, split: &Split, point: &HashMap<Var, Number>) -> BTreeMap<Mon
     out
 }
 
+/// The value of a polynomial in the known symbols at the point.
+fn value(e: &Expr, point: &Point) -> Number {
+    e.terms().fold(Number::zero(), |acc, ((m, _), c)| {
+        &acc + &(c * &point.monomial(m))
+    })
+}
+
 /// Coefficients of `b` over dynamic monomials, as polynomials in the known symbols.
 fn poly_vector(b: &Expr, split: &Split) -> BTreeMap<Monomial, Expr> {
     let mut out: BTreeMap<Monomial, Expr> = BTreeMap::new();
     for ((m, h), c) in b.terms() {
-        let (known, dynamic) = m.partition(|v| !(split.is_dynamic)(v));
+        let (known, dynamic) = m.partition(|v| !split.dynamic(v));
         *out.entry(dynamic).or_default() += Expr::term(c.clone(), known, h.clone());
     }
     out
 }
 
-/// Incremental exact elimination over sparse vectors.
+type Sparse<K> = BTreeMap<K, Number>;
+
+/// One row of an [`Echelon`]: its pivot, its entries, and the combination of inserted
+/// vectors (by id) it equals.
+struct Row<K> {
+    pivot: K,
+    v: Sparse<K>,
+    comb: Sparse<usize>,
+}
+
+/// Incremental exact elimination over sparse vectors that remembers, for each row, the
+/// combination of inserted vectors it equals.
 struct Echelon<K> {
-    rows: Vec<(K, BTreeMap<K, Number>)>,
+    rows: Vec<Row<K>>,
+}
+
+/// `acc -= f · x` over sparse vectors.
+fn sub_scaled<K: Ord + Clone>(acc: &mut Sparse<K>, f: &Number, x: &Sparse<K>) {
+    for (k, r) in x {
+        let slot = acc.entry(k.clone()).or_insert_with(Number::zero);
+        *slot = &*slot - &(f * r);
+    }
+    acc.retain(|_, x| !x.is_zero());
 }
 
 impl<K: Ord + Clone> Echelon<K> {
@@ -109,211 +192,73 @@ impl<K: Ord + Clone> Echelon<K> {
         Echelon { rows: Vec::new() }
     }
 
-    fn reduce(&self, v: &BTreeMap<K, Number>) -> BTreeMap<K, Number> {
+    /// `v = rem + Σ f_i row_i`: returns `rem` and `Σ f_i comb_i`.
+    fn reduce(
+        &self,
+        v: &Sparse<K>,
+        budget: &Budget,
+    ) -> Result<(Sparse<K>, Sparse<usize>), SymbolicError> {
         let mut v = v.clone();
-        for (pivot, row) in &self.rows {
-            if let Some(x) = v.get(pivot).cloned() {
-                let f = &x * &row[pivot].inv().expect("pivot ≠ 0");
-                for (k, r) in row {
-                    let slot = v.entry(k.clone()).or_insert_with(Number::zero);
-                    *slot = &*slot - &(&f * r);
-                }
-                v.retain(|_, x| !x.is_zero());
+        let mut comb = Sparse::new();
+        for row in &self.rows {
+            if let Some(x) = v.get(&row.pivot).cloned() {
+                budget.spend((row.v.len() + row.comb.len()) as u64)?;
+                let f = &x * &row.v[&row.pivot].inv().expect("a pivot is non-zero");
+                sub_scaled(&mut v, &f, &row.v);
+                sub_scaled(&mut comb, &-&f, &row.comb);
             }
         }
-        v
+        Ok((v, comb))
     }
 
-    /// Adds `v` when independent; returns whether it was.
-    fn insert(&mut self, v: &BTreeMap<K, Number>) -> bool {
-        let r = self.reduce(v);
-        match r.keys().next().cloned() {
-            Some(p) => {
-                self.rows.push((p, r));
-                true
-            }
-            None => false,
-        }
+    /// Adds `v` (the inserted vector number `id`) when independent; returns whether it
+    /// was.
+    fn insert(&mut self, id: usize, v: &Sparse<K>, budget: &Budget) -> Result<bool, SymbolicError> {
+        let (rem, comb) = self.reduce(v, budget)?;
+        let Some(pivot) = rem.keys().next().cloned() else {
+            return Ok(false);
+        };
+        // rem = v − Σ f_i row_i, so its combination is {id: 1} − Σ f_i comb_i.
+        let mut own = Sparse::from([(id, Number::one())]);
+        sub_scaled(&mut own, &Number::one(), &comb);
+        self.rows.push(Row {
+            pivot,
+            v: rem,
+            comb: own,
+        });
+        Ok(true)
     }
 }
 
-/// Determinant of a small matrix of polynomials (Laplace expansion along row 0).
-fn det(a: &[Vec<Expr>]) -> Expr {
-    let n = a.len();
-    if n == 1 {
-        return a[0][0].clone();
-    }
-    let mut out = Expr::zero();
-    for j in 0..n {
-        if a[0][j].is_zero() {
-            continue;
-        }
-        let minor: Vec<Vec<Expr>> = a[1..]
-            .iter()
-            .map(|r| {
-                r.iter()
-                    .enumerate()
-                    .filter(|(k, _)| *k != j)
-                    .map(|(_, x)| x.clone())
-                    .collect()
-            })
-            .collect();
-        let t = &a[0][j] * &det(&minor);
-        if j % 2 == 0 {
-            out += t;
-        } else {
-            out -= t;
-        }
-    }
-    out
-}
-
-/// Writes `p = Σ λ_k basis_k` with λ ∈ Q[known], or None.
-fn express(
-    p: &Expr,
-    basis: &[Expr],
-    split: &Split,
-    point: &HashMap<Var, Number>,
-) -> Option<Vec<(usize, Expr)>> {
-    // Shortcut: p is a multiple of one basis element.
-    for (k, b) in basis.iter().enumerate() {
-        if let Some(l) = exact_div(p, b) {
-            if l.vars().iter().all(|v| !(split.is_dynamic)(*v)) && &l * b == *p {
-                return Some(vec![(k, l)]);
-            }
-        }
-    }
-    // Basis elements sharing a dynamic monomial with p (closure under sharing).
-    let pv = poly_vector(p, split);
-    let bvs: Vec<BTreeMap<Monomial, Expr>> = basis.iter().map(|b| poly_vector(b, split)).collect();
-    let mut keys: std::collections::BTreeSet<Monomial> = pv.keys().cloned().collect();
-    let mut involved: Vec<usize> = Vec::new();
-    loop {
-        let before = involved.len();
-        for (k, bv) in bvs.iter().enumerate() {
-            if !involved.contains(&k) && bv.keys().any(|m| keys.contains(m)) {
-                involved.push(k);
-                keys.extend(bv.keys().cloned());
-            }
-        }
-        if involved.len() == before {
-            break;
-        }
-    }
-    if involved.is_empty() || involved.len() > 8 {
-        return None;
-    }
-    // Pick pivot rows (dynamic monomials) where the involved columns are independent
-    // at the test point.
-    let r = involved.len();
-    let all_rows: Vec<Monomial> = keys.iter().cloned().collect();
-    let at = |e: &Expr| -> Number {
-        let mut x = Number::zero();
-        for ((m, _), c) in e.terms() {
-            let mut t = c.clone();
-            for &(v, k) in m.factors() {
-                t = &t * &point[&v].powi(k);
-            }
-            x = &x + &t;
-        }
-        x
-    };
-    // Columns as row-vectors over the involved basis: select rows greedily.
-    let mut ech = Echelon::new();
-    let mut rows = Vec::new();
-    for m in &all_rows {
-        let v: BTreeMap<usize, Number> = involved
-            .iter()
-            .enumerate()
-            .filter_map(|(c, &k)| {
-                let x = bvs[k].get(m).map(&at).unwrap_or_else(Number::zero);
-                (!x.is_zero()).then_some((c, x))
-            })
-            .collect();
-        if ech.insert(&v) {
-            rows.push(m.clone());
-            if rows.len() == r {
-                break;
-            }
-        }
-    }
-    if rows.len() < r {
-        return None;
-    }
-    let a: Vec<Vec<Expr>> = rows
-        .iter()
-        .map(|m| {
-            involved
-                .iter()
-                .map(|&k| bvs[k].get(m).cloned().unwrap_or_default())
-                .collect()
-        })
-        .collect();
-    let rhs: Vec<Expr> = rows
-        .iter()
-        .map(|m| pv.get(m).cloned().unwrap_or_default())
-        .collect();
-    let d = det(&a);
-    if d.is_zero() {
-        return None;
-    }
-    let mut out = Vec::new();
-    for c in 0..r {
-        let mut ac = a.clone();
-        for i in 0..r {
-            ac[i][c] = rhs[i].clone();
-        }
-        let dc = det(&ac);
-        if dc.is_zero() {
-            continue;
-        }
-        let l = exact_div(&dc, &d)?;
-        out.push((involved[c], l));
-    }
-    let total = out
-        .iter()
-        .fold(Expr::zero(), |acc, (k, l)| acc + l * &basis[*k]);
-    (total == *p).then_some(out)
-}
-
-/// Test values of the known symbols: distinct rationals unlikely to be special.
-fn test_point(known: &[Var], seed: i64) -> HashMap<Var, Number> {
-    known
-        .iter()
-        .enumerate()
-        .map(|(i, v)| {
-            let k = i as i64 + seed;
-            (*v, Number::ratio(37 + 17 * k, 11 + 3 * k))
-        })
-        .collect()
-}
-
-/// The minimal linear parametrization of `entries` (see the module header).
-pub fn parametrize(entries: &[Expr], split: &Split) -> Parametrization {
-    for seed in 0..3 {
-        if let Some(p) = attempt(entries, split, seed, true) {
-            return p;
-        }
-    }
-    attempt(entries, split, 0, false).expect("over Q every λ is a rational")
-}
-
-fn attempt(
+/// The minimal linear parametrization of `entries` (see the module header); an error
+/// when the work exceeds `budget`.
+pub fn parametrize(
     entries: &[Expr],
     split: &Split,
-    seed: i64,
-    over_known: bool,
-) -> Option<Parametrization> {
-    let point = test_point(split.known, seed);
-    // Over Q: known symbols go to the outer part.
+    budget: &Budget,
+) -> Result<Parametrization, SymbolicError> {
+    for seed in 0..3 {
+        if let Some(p) = attempt(entries, split, seed, true, budget)? {
+            return Ok(p);
+        }
+    }
+    attempt(entries, split, 0, false, budget)?.ok_or_else(|| {
+        SymbolicError::new("the terms could not be written as Y a (the exact check failed)")
+    })
+}
+
+/// The candidates of every entry and the parts free of dynamic parameters. Over Q
+/// (`over_known` false) the known symbols go to the outer part.
+fn candidates(entries: &[Expr], split: &Split, over_known: bool) -> (Vec<Cand>, Vec<Expr>) {
     let inner_var = |v: Var| {
         if over_known {
-            is_param(v)
+            v.is_param()
         } else {
-            (split.is_dynamic)(v)
+            split.dynamic(v)
         }
     };
     let mut cands = Vec::new();
+    let mut rest = vec![Expr::zero(); entries.len()];
     for (i, e) in entries.iter().enumerate() {
         let mut parts = e.split(inner_var);
         // Constant functions of q first, then by degree, then display order: the
@@ -327,7 +272,7 @@ fn attempt(
                 .filter(|f| f.0.joint_q().is_some())
                 .map(|f| f.1)
                 .sum();
-            (h != crate::symbolic::Harmonic::One, deg)
+            (h != Harmonic::One, deg)
         };
         parts.sort_by(|a, b| {
             rank(&a.0)
@@ -335,75 +280,234 @@ fn attempt(
                 .then_with(|| crate::symbolic::print::term_order(&key(&a.0), &key(&b.0)))
         });
         for (outer, inner) in parts {
-            cands.push(Cand {
-                entry: i,
-                outer,
-                inner,
-            });
+            let (dynamic, free) = dynamic_part(&inner, split);
+            if !free.is_zero() {
+                rest[i] += &outer * &free;
+            }
+            if !dynamic.is_zero() {
+                cands.push(Cand {
+                    entry: i,
+                    outer,
+                    inner: dynamic,
+                });
+            }
         }
     }
-    // Distinct normalized shapes, in order of first appearance.
-    let mut shapes: Vec<(Expr, bool)> = Vec::new();
-    let mut index: HashMap<Expr, usize> = HashMap::new();
-    for c in &cands {
-        if c.inner.vars().iter().all(|v| !(split.is_dynamic)(*v)) {
-            continue; // no dynamic parameter: stays in Y
+    (cands, rest)
+}
+
+/// `p = dynamic + free`: the terms with a dynamic parameter, and the others.
+fn dynamic_part(p: &Expr, split: &Split) -> (Expr, Expr) {
+    let (mut dynamic, mut free) = (Expr::zero(), Expr::zero());
+    for ((m, h), c) in p.terms() {
+        let t = Expr::term(c.clone(), m.clone(), h.clone());
+        if split.has_dynamic(m) {
+            dynamic += t;
+        } else {
+            free += t;
         }
-        let (b, mixed) = normalize(&c.inner, split);
-        if !index.contains_key(&b) {
-            index.insert(b.clone(), shapes.len());
-            shapes.push((b, mixed));
+    }
+    (dynamic, free)
+}
+
+/// The chosen basis: the shapes in order of first appearance and the echelon form of
+/// their vectors at the point (its combinations refer to positions in the basis).
+struct Basis {
+    shapes: Vec<Expr>,
+    echelon: Echelon<Monomial>,
+}
+
+/// Distinct normalized shapes in order of first appearance; the basis is picked
+/// greedily in order of simplicity and then renumbered by first appearance.
+fn choose_basis(
+    cands: &[Cand],
+    split: &Split,
+    point: &Point,
+    budget: &Budget,
+) -> Result<Basis, SymbolicError> {
+    let mut shapes: Vec<(Expr, bool)> = Vec::new();
+    let mut seen: std::collections::HashSet<&Expr> = Default::default();
+    let mut normalized = Vec::new();
+    for c in cands {
+        normalized.push(normalize(&c.inner, split));
+    }
+    for (b, mixed) in &normalized {
+        if seen.insert(b) {
+            shapes.push((b.clone(), *mixed));
         }
     }
     let mut order: Vec<usize> = (0..shapes.len()).collect();
     order.sort_by_key(|&k| (shapes[k].1, shapes[k].0.len(), k));
-    let mut ech = Echelon::new();
+    let mut probe = Echelon::new();
     let mut chosen: Vec<usize> = Vec::new();
     for k in order {
-        if ech.insert(&vector(&shapes[k].0, split, &point)) {
+        if probe.insert(k, &vector(&shapes[k].0, split, point), budget)? {
             chosen.push(k);
         }
     }
     chosen.sort(); // numbered by first appearance
-    let basis: Vec<Expr> = chosen.iter().map(|&k| shapes[k].0.clone()).collect();
+    let mut echelon = Echelon::new();
+    for (pos, &k) in chosen.iter().enumerate() {
+        echelon.insert(pos, &vector(&shapes[k].0, split, point), budget)?;
+    }
+    Ok(Basis {
+        shapes: chosen.iter().map(|&k| shapes[k].0.clone()).collect(),
+        echelon,
+    })
+}
+
+fn attempt(
+    entries: &[Expr],
+    split: &Split,
+    seed: i64,
+    over_known: bool,
+    budget: &Budget,
+) -> Result<Option<Parametrization>, SymbolicError> {
+    let point = Point::new(split.known, seed);
+    let (cands, rest) = candidates(entries, split, over_known);
+    let basis = choose_basis(&cands, split, &point, budget)?;
     let n = entries.len();
-    let p = basis.len();
+    let p = basis.shapes.len();
     let mut y = vec![vec![Expr::zero(); p]; n];
-    let mut rest = vec![Expr::zero(); n];
-    let mut cache: HashMap<Expr, Vec<(usize, Expr)>> = HashMap::new();
+    let mut cache: HashMap<&Expr, Vec<(usize, Expr)>> = HashMap::new();
     for c in &cands {
-        if c.inner.vars().iter().all(|v| !(split.is_dynamic)(*v)) {
-            rest[c.entry] += &c.outer * &c.inner;
-            continue;
+        if !cache.contains_key(&c.inner) {
+            match express(&c.inner, &basis, split, &point, budget)? {
+                Some(l) => cache.insert(&c.inner, l),
+                None => return Ok(None),
+            };
         }
-        let lambdas = match cache.get(&c.inner) {
-            Some(l) => l.clone(),
-            None => {
-                let l = express(&c.inner, &basis, split, &point)?;
-                cache.insert(c.inner.clone(), l.clone());
-                l
-            }
-        };
-        for (k, l) in lambdas {
-            y[c.entry][k] += &c.outer * &l;
+        for (k, l) in &cache[&c.inner] {
+            y[c.entry][*k] += c.outer.mul_within(l, budget)?;
         }
     }
-    let verified = (0..n).all(|i| {
-        let total = (0..p).fold(rest[i].clone(), |acc, k| acc + &y[i][k] * &basis[k]);
-        total == entries[i]
-    });
-    if !verified {
-        return None;
+    for i in 0..n {
+        let mut total = rest[i].clone();
+        for k in 0..p {
+            total += y[i][k].mul_within(&basis.shapes[k], budget)?;
+        }
+        if total != entries[i] {
+            return Ok(None);
+        }
     }
     // Independence is exact at the test point (the echelon form kept only independent
     // vectors); spanning is the verified identity.
-    Some(Parametrization {
-        coefficients: basis,
+    Ok(Some(Parametrization {
+        coefficients: basis.shapes,
         y,
         rest,
-        verified,
+        verified: true,
         over_known,
-    })
+    }))
+}
+
+/// Writes `p = Σ λ_k basis_k` with λ ∈ Q[known], or None (not in the span at the
+/// point, or a λ that is not a polynomial).
+fn express(
+    p: &Expr,
+    basis: &Basis,
+    split: &Split,
+    point: &Point,
+    budget: &Budget,
+) -> Result<Option<Vec<(usize, Expr)>>, SymbolicError> {
+    // Shortcut: p is a multiple of one basis element.
+    for (k, b) in basis.shapes.iter().enumerate() {
+        if let Some(l) = exact_div(p, b) {
+            if l.vars().iter().all(|v| !split.dynamic(*v)) && &l.mul_within(b, budget)? == p {
+                return Ok(Some(vec![(k, l)]));
+            }
+        }
+    }
+    let (rem, comb) = basis.echelon.reduce(&vector(p, split, point), budget)?;
+    if !rem.is_empty() {
+        return Ok(None);
+    }
+    // The values at the point, as constants: exact when no known symbol is involved.
+    let guess: Vec<(usize, Expr)> = comb
+        .iter()
+        .map(|(k, x)| (*k, Expr::constant(x.clone())))
+        .collect();
+    if combine(&guess, basis, budget)? == *p {
+        return Ok(Some(guess));
+    }
+    let involved: Vec<usize> = comb.keys().copied().collect();
+    cramer(p, &involved, basis, split, point, budget)
+}
+
+/// `Σ λ_k basis_k`.
+fn combine(l: &[(usize, Expr)], basis: &Basis, budget: &Budget) -> Result<Expr, SymbolicError> {
+    let mut total = Expr::zero();
+    for (k, x) in l {
+        total += x.mul_within(&basis.shapes[*k], budget)?;
+    }
+    Ok(total)
+}
+
+/// λ over Q[known] for the `involved` basis elements by Cramer's rule on rows (dynamic
+/// monomials) where they are independent at the point: λ_k = det A_k / det A, which
+/// must divide exactly.
+fn cramer(
+    p: &Expr,
+    involved: &[usize],
+    basis: &Basis,
+    split: &Split,
+    point: &Point,
+    budget: &Budget,
+) -> Result<Option<Vec<(usize, Expr)>>, SymbolicError> {
+    let r = involved.len();
+    if r > MAX_CRAMER {
+        return Ok(None);
+    }
+    let pv = poly_vector(p, split);
+    let bvs: Vec<BTreeMap<Monomial, Expr>> = involved
+        .iter()
+        .map(|&k| poly_vector(&basis.shapes[k], split))
+        .collect();
+    let keys: BTreeSet<&Monomial> = bvs.iter().flat_map(|b| b.keys()).collect();
+    let mut ech = Echelon::new();
+    let mut rows = Vec::new();
+    for m in keys {
+        let v: Sparse<usize> = bvs
+            .iter()
+            .enumerate()
+            .filter_map(|(c, b)| {
+                let x = value(b.get(m)?, point);
+                (!x.is_zero()).then_some((c, x))
+            })
+            .collect();
+        if ech.insert(rows.len(), &v, budget)? {
+            rows.push(m.clone());
+            if rows.len() == r {
+                break;
+            }
+        }
+    }
+    if rows.len() < r {
+        return Ok(None);
+    }
+    let entry = |b: &BTreeMap<Monomial, Expr>, m: &Monomial| b.get(m).cloned().unwrap_or_default();
+    let a: Vec<Vec<Expr>> = rows
+        .iter()
+        .map(|m| bvs.iter().map(|b| entry(b, m)).collect())
+        .collect();
+    budget
+        .spend((r * r * r) as u64 * a.iter().flatten().map(Expr::len).max().unwrap_or(1) as u64)?;
+    let d = det(&a);
+    let mut out = Vec::new();
+    for c in 0..r {
+        let mut ac = a.clone();
+        for (i, m) in rows.iter().enumerate() {
+            ac[i][c] = entry(&pv, m);
+        }
+        let dc = det(&ac);
+        if !dc.is_zero() {
+            let Some(l) = exact_div(&dc, &d) else {
+                return Ok(None);
+            };
+            out.push((involved[c], l));
+        }
+    }
+    Ok((combine(&out, basis, budget)? == *p).then_some(out))
 }
 
 #[cfg(test)]
@@ -415,14 +519,18 @@ mod tests {
         parse_expr(s, &Symbols::default()).unwrap()
     }
 
+    fn run(f: &[Expr], known: &[Var]) -> Parametrization {
+        let dynamic = |v: Var| v.is_param() && !known.contains(&v);
+        let split = Split {
+            is_dynamic: &dynamic,
+            known,
+        };
+        parametrize(f, &split, &Budget::new("test", BUDGET)).unwrap()
+    }
+
     #[test]
     fn a_mixed_coefficient_absorbs_known_symbols() {
         let known = [Var::param("a1"), Var::param("g0")];
-        let dynamic = |v: Var| is_param(v) && !known.contains(&v);
-        let split = Split {
-            is_dynamic: &dynamic,
-            known: &known,
-        };
         // g of the RRPR robot (4 Feb 2021, Ex. 1, corrected model).
         let g = [
             ex("(m1*dc1 + (m2 + m3 + m4)*a1)*g0*cos(q1) + ((m3 + m4)*q3 - m3*dc3)*g0*cos(q1 + q2) + m4*dc4*g0*cos(q1 + q2 + q4)"),
@@ -430,7 +538,7 @@ mod tests {
             ex("(m3 + m4)*g0*sin(q1 + q2)"),
             ex("m4*dc4*g0*cos(q1 + q2 + q4)"),
         ];
-        let p = parametrize(&g, &split);
+        let p = run(&g, &known);
         assert!(p.verified && p.over_known);
         assert_eq!(p.coefficients.len(), 4);
         assert!(p.coefficients.contains(&ex("m1*dc1 + (m2 + m3 + m4)*a1")));
@@ -439,16 +547,42 @@ mod tests {
 
     #[test]
     fn combinations_are_solved_with_known_coefficients() {
-        let known = [Var::param("a")];
-        let dynamic = |v: Var| is_param(v) && !known.contains(&v);
-        let split = Split {
-            is_dynamic: &dynamic,
-            known: &known,
-        };
         // x + a y is spanned by x and y: 2 coefficients, λ = a.
         let f = [ex("x*q1 + y*q2"), ex("(x + a*y)*q1^2")];
-        let p = parametrize(&f, &split);
-        assert!(p.verified);
+        let p = run(&f, &[Var::param("a")]);
+        assert!(p.verified && p.over_known);
         assert_eq!(p.coefficients.len(), 2);
+    }
+
+    /// Radicals couple many coefficients (the old Cramer step gave up past 8 and the
+    /// solver panicked with "over Q every λ is a rational"): the elimination writes
+    /// every combination, whatever its size.
+    #[test]
+    fn radical_combinations_of_many_coefficients_are_written_exactly() {
+        let names: Vec<String> = (1..=12).map(|i| format!("x{i}")).collect();
+        let mut f: Vec<Expr> = names
+            .iter()
+            .enumerate()
+            .map(|(i, x)| ex(&format!("{x}*q1^{}", i + 1)))
+            .collect();
+        let all = names
+            .iter()
+            .enumerate()
+            .map(|(i, x)| format!("sqrt({})*{x}", i + 2))
+            .collect::<Vec<_>>()
+            .join(" + ");
+        f.push(ex(&format!("({all})*qd1")));
+        let p = run(&f, &[]);
+        assert!(p.verified);
+        assert_eq!(p.coefficients.len(), 12);
+    }
+
+    /// Parts free of dynamic parameters go to `rest`: (1 + m) q1 + m q2 needs one
+    /// coefficient, not two.
+    #[test]
+    fn numeric_parts_are_not_coefficients() {
+        let p = run(&[ex("(1 + m)*q1 + m*q2")], &[]);
+        assert_eq!(p.coefficients, vec![ex("m")]);
+        assert_eq!(p.rest, vec![ex("q1")]);
     }
 }

@@ -22,7 +22,7 @@ use crate::problem::robot::{self, LinkSpec, RobotSection};
 use crate::problem::{Env, MatOrDiag, Num, NumOrVec, Problem};
 use crate::report::{Cell, Expression, Report, Section, Table, Value};
 use crate::symbolic::{to_angle, to_expr, to_notations, Angle, Expr, RatFun};
-use crate::symbolic::{Symbols, Var};
+use crate::symbolic::{Budget, SymbolicError, Symbols, Var};
 use equilibria::{JointValue, Method, Mode};
 use lagrange::{DhSpec, Model, PlanarSpec, SymChain, M3, V3};
 use num_traits::Zero;
@@ -415,7 +415,7 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
     if opts.and_then(|o| o.parametrization).unwrap_or(true) {
         report
             .sections
-            .push(parametrization_section(&model, &tau, &known));
+            .push(parametrization_section(&model, &tau, &known)?);
     }
     if opts.and_then(|o| o.equilibria).unwrap_or(true) {
         let values = symbol_values(problem)?;
@@ -516,7 +516,7 @@ fn solve_given(problem: &Problem, m: &crate::problem::NumMat) -> anyhow::Result<
         }
         report
             .sections
-            .push(parametrization_section(&model, &tau, &known));
+            .push(parametrization_section(&model, &tau, &known)?);
     }
     report.notes.push(
         "Given M(q): c_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i), S_ij = Σ_k c_ijk q̇_k, \
@@ -760,7 +760,11 @@ fn coriolis_section(model: &Model, christoffel: bool) -> Section {
     s
 }
 
-fn parametrization_section(model: &Model, tau: &[Expr], known: &BTreeSet<String>) -> Section {
+fn parametrization_section(
+    model: &Model,
+    tau: &[Expr],
+    known: &BTreeSet<String>,
+) -> anyhow::Result<Section> {
     let known_vars: Vec<Var> = known.iter().map(|k| Var::param(k)).collect();
     let is_dynamic = |v: Var| v.is_param() && !known_vars.contains(&v);
     let split = linear::Split {
@@ -774,12 +778,14 @@ fn parametrization_section(model: &Model, tau: &[Expr], known: &BTreeSet<String>
         known.iter().cloned().collect::<Vec<_>>().join(", ")
     };
     let mut over_q = false;
+    let budget = Budget::new("linear parametrization", linear::BUDGET);
     for (suffix, label, what, entries) in [
         ("M", "M(q) q̈ = Y_M(q, q̈) a_M", "M q̈", model.m_qdd()),
         ("g", "g(q) = Y_g(q) a_g", "g", model.g.clone()),
         ("", "τ = Y(q, q̇, q̈) a", "τ", tau.to_vec()),
     ] {
-        let p = linear::parametrize(&entries, &split);
+        let p = linear::parametrize(&entries, &split, &budget)
+            .map_err(|e| over_budget(e, PARAMETRIZATION_HINT))?;
         let (a, y, cnt, ver) = if suffix.is_empty() {
             (
                 "a".to_string(),
@@ -835,8 +841,20 @@ fn parametrization_section(model: &Model, tau: &[Expr], known: &BTreeSet<String>
                 .into(),
         );
     }
-    s
+    Ok(s)
 }
+
+/// A stage that ran out of its [`Budget`]: exit 2, naming the stage, with what to change.
+fn over_budget(e: SymbolicError, hint: &str) -> anyhow::Error {
+    crate::error::unsolvable(
+        format!("{e}: the exact expressions grow too large"),
+        Some(hint.to_string()),
+    )
+}
+
+/// What to change when the parametrization is too large.
+const PARAMETRIZATION_HINT: &str = "give some symbols numbers (write the value in [robot]), \
+     or set `parametrization = false` in [dynamic_model]";
 
 fn equilibria_section(
     model: &Model,

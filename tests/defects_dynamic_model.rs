@@ -1,0 +1,294 @@
+//! Regression tests of the `dynamic_model` defects of issues 10 and 11 (hostile input,
+//! constant angles with irrational cosines, lumped payloads, budgets). Each test failed
+//! before its fix.
+//!
+//! The parametrization counts are checked against an independent computation: the
+//! numeric rank of the stacked regressor of the numeric Newton–Euler model
+//! (`solve::dynamics`), τ(x_a; s_b) − τ(x_a; 0) over random states x_a (rows) and random
+//! values s_b of the dynamic parameters (columns, 0 = every dynamic parameter zero):
+//! τ = Σ_j φ_j(x) Σ_k C_jk μ_k(s) + rest(x), so this matrix is Φ C [μ(s_b)] and its rank
+//! is rank C, the minimal number of coefficients.
+
+use nalgebra::{DMatrix, DVector};
+use solve::dynamics::{gravity, mass_matrix, rnea};
+use solve::problem::{parse_str, robot, Env};
+use solve::report::{Report, Value};
+use std::collections::BTreeMap;
+
+mod common;
+
+/// A small deterministic generator (xorshift).
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 % 1_000_000) as f64 / 1e6
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() * n as f64) as usize % n
+    }
+}
+
+/// Singular values below this fraction of the largest count as zero.
+const RANK_TOL: f64 = 1e-9;
+
+/// The report of a problem text (solved by the library, as the binary does).
+fn report(text: &str) -> Report {
+    let problem = parse_str("robot.toml", text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    solve::solvers::solve(&problem).unwrap_or_else(|e| panic!("{e:#}\n{text}"))
+}
+
+fn int_item(r: &Report, path: &str) -> usize {
+    let (sec, key) = path.split_once('.').unwrap();
+    let item = r
+        .sections
+        .iter()
+        .find(|s| s.id == sec)
+        .and_then(|s| s.items.iter().find(|i| i.key == key))
+        .unwrap_or_else(|| panic!("no {path}"));
+    match item.value {
+        Value::Int(n) => n as usize,
+        ref v => panic!("{path} = {v:?}"),
+    }
+}
+
+/// Whether the parametrization kept the known symbols in Y (minimal over Q only).
+fn over_q(r: &Report) -> bool {
+    r.sections
+        .iter()
+        .filter(|s| s.id == "parametrization")
+        .flat_map(|s| &s.notes)
+        .any(|n| n.contains("minimal over the rationals"))
+}
+
+/// A robot: the problem text, its dynamic symbols and its known symbols with values.
+struct Robot {
+    text: String,
+    dynamic: Vec<String>,
+    known: BTreeMap<String, f64>,
+}
+
+/// The numeric ranks of the stacked regressors of M q̈, g and τ.
+fn numeric_ranks(robot: &Robot, rng: &mut Rng, vary_known: bool) -> [usize; 3] {
+    let problem = parse_str("robot.toml", &robot.text).unwrap();
+    let r = problem.doc.robot.as_ref().unwrap();
+    let states = 14;
+    let samples = 24 * robot.dynamic.len().max(1) / 4 + 20;
+    let dynamic: Vec<Vec<f64>> = (0..samples)
+        .map(|_| robot.dynamic.iter().map(|_| rng.range(0.5, 1.5)).collect())
+        .collect();
+    let mut rows: [Vec<Vec<f64>>; 3] = Default::default();
+    for _ in 0..states {
+        let known: BTreeMap<String, f64> = robot
+            .known
+            .iter()
+            .map(|(k, v)| (k.clone(), if vary_known { rng.range(0.5, 1.5) } else { *v }))
+            .collect();
+        let build = |s: Option<&[f64]>| {
+            let value = |name: &str| match robot.dynamic.iter().position(|d| d == name) {
+                Some(i) => s.map_or(0.0, |s| s[i]),
+                None => known[name],
+            };
+            robot::build(&Env::new(&problem, &value).unwrap(), r).unwrap()
+        };
+        let zero = build(None);
+        let n = zero.dof();
+        let q = DVector::from_fn(n, |_, _| rng.range(-3.0, 3.0));
+        let qd = DVector::from_fn(n, |_, _| rng.range(-2.0, 2.0));
+        let qdd = DVector::from_fn(n, |_, _| rng.range(-2.0, 2.0));
+        let terms = |m: &solve::model::RobotModel| {
+            [
+                mass_matrix(m, &q) * &qdd,
+                gravity(m, &q),
+                rnea(m, &q, &qd, &qdd),
+            ]
+        };
+        let base = terms(&zero);
+        let cols: Vec<[DVector<f64>; 3]> = dynamic
+            .iter()
+            .map(|s| {
+                let t = terms(&build(Some(s)));
+                [&t[0] - &base[0], &t[1] - &base[1], &t[2] - &base[2]]
+            })
+            .collect();
+        for (w, rows) in rows.iter_mut().enumerate() {
+            for i in 0..n {
+                rows.push(cols.iter().map(|c| c[w][i]).collect());
+            }
+        }
+    }
+    rows.map(|m| rank(&m))
+}
+
+fn rank(rows: &[Vec<f64>]) -> usize {
+    let a = DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j]);
+    let sv = a.singular_values();
+    let top = sv.max();
+    if top == 0.0 {
+        return 0;
+    }
+    sv.iter().filter(|s| **s > RANK_TOL * top).count()
+}
+
+/// Compares the solver's counts p_M, p_g, p with the numeric ranks.
+fn assert_minimal(robot: &Robot, rng: &mut Rng) {
+    let r = report(&robot.text);
+    let counts = [
+        int_item(&r, "parametrization.p_M"),
+        int_item(&r, "parametrization.p_g"),
+        int_item(&r, "parametrization.p"),
+    ];
+    let ranks = numeric_ranks(robot, rng, over_q(&r));
+    assert_eq!(
+        counts, ranks,
+        "counts (M q̈, g, τ) vs numeric ranks\n{}",
+        robot.text
+    );
+}
+
+/// Constant angles with irrational cosines, decimal angles and exact ones.
+const ANGLES: &[&str] = &[
+    "\"pi/12\"",
+    "\"pi/6\"",
+    "\"pi/4\"",
+    "\"pi/3\"",
+    "\"-5*pi/6\"",
+    "0.3",
+    "-1.7",
+    "\"pi/2\"",
+    "0",
+];
+
+/// A parameter: a fresh dynamic symbol, or a number.
+fn param(rng: &mut Rng, name: String, dynamic: &mut Vec<String>, number: f64) -> String {
+    if rng.next() < 0.75 {
+        dynamic.push(name.clone());
+        format!("\"{name}\"")
+    } else {
+        format!("{number}")
+    }
+}
+
+/// A geometric value: a known symbol (with a value), or a number.
+fn geometric(rng: &mut Rng, name: String, known: &mut BTreeMap<String, f64>) -> String {
+    if rng.next() < 0.5 {
+        known.insert(name.clone(), rng.range(0.5, 1.5));
+        format!("\"{name}\"")
+    } else {
+        format!("{}", (rng.range(0.2, 1.2) * 10.0).round() / 10.0)
+    }
+}
+
+fn random_robot(rng: &mut Rng, dh: bool, n: usize) -> Robot {
+    let (mut dynamic, mut known) = (Vec::new(), BTreeMap::new());
+    let mut links = Vec::new();
+    for i in 1..=n {
+        let joint = if rng.next() < 0.7 { "R" } else { "P" };
+        let mass = param(rng, format!("m{i}"), &mut dynamic, 1.5);
+        let angle = ANGLES[rng.below(ANGLES.len())];
+        if dh {
+            let a = geometric(rng, format!("a{i}"), &mut known);
+            let theta = ANGLES[rng.below(ANGLES.len())];
+            let com: Vec<String> = ["x", "y", "z"]
+                .iter()
+                .map(|c| param(rng, format!("r{c}{i}"), &mut dynamic, 0.2))
+                .collect();
+            let inertia: Vec<String> = ["x", "y", "z"]
+                .iter()
+                .map(|c| param(rng, format!("I{c}{i}"), &mut dynamic, 0.1))
+                .collect();
+            links.push(format!(
+                "  {{ joint = \"{joint}\", a = {a}, alpha = {angle}, theta = {theta}, mass = {mass}, com = [{}], inertia = [{}] }},",
+                com.join(", "),
+                inertia.join(", ")
+            ));
+        } else {
+            let length = geometric(rng, format!("l{i}"), &mut known);
+            let along = param(rng, format!("d{i}"), &mut dynamic, 0.3);
+            let across = param(rng, format!("e{i}"), &mut dynamic, 0.1);
+            let inertia = param(rng, format!("I{i}"), &mut dynamic, 0.1);
+            links.push(format!(
+                "  {{ joint = \"{joint}\", length = {length}, angle = {angle}, mass = {mass}, com = [{along}, {across}], inertia = {inertia} }},"
+            ));
+        }
+    }
+    known.insert("g0".into(), 9.81);
+    let gravity = match (dh, rng.below(2)) {
+        (true, 0) => "[0, \"-g0\", 0]",
+        (true, _) => "[\"g0\", 0, \"-g0\"]",
+        (false, 0) => "[0, \"-g0\"]",
+        (false, _) => "[\"g0\", 0]",
+    };
+    let mut symbols: Vec<&String> = dynamic.iter().chain(known.keys()).collect();
+    symbols.sort();
+    let text = format!(
+        "solver = \"dynamic_model\"\n[symbols]\n{}[robot]\ntype = \"{}\"\ngravity = {gravity}\nlinks = [\n{}\n]\n[dynamic_model]\nknown = [{}]\nequilibria = false\nchristoffel = false\n",
+        symbols
+            .iter()
+            .map(|s| format!("{s} = \"a parameter\"\n"))
+            .collect::<String>(),
+        if dh { "dh" } else { "planar" },
+        links.join("\n"),
+        known
+            .keys()
+            .map(|k| format!("\"{k}\""))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    Robot {
+        text,
+        dynamic,
+        known,
+    }
+}
+
+/// Issue 10, item 13: constant angles with irrational cosines (π/12, π/6, π/4, π/3,
+/// 5π/6) or plain numbers panicked ("over Q every λ is a rational") or gave more
+/// coefficients than needed; the counts of M q̈, g and τ equal the numeric rank of the
+/// stacked regressor.
+#[test]
+fn parametrization_counts_equal_the_numeric_rank_with_irrational_and_decimal_angles() {
+    let mut rng = Rng(0x5851_f42d_4c95_7f2d);
+    for k in 0..16 {
+        let robot = random_robot(&mut rng, k % 2 == 0, 2 + k % 2);
+        assert_minimal(&robot, &mut rng);
+    }
+}
+
+/// Robots on which the parametrization panicked (issue 10, item 13).
+#[test]
+fn robots_that_panicked_are_parametrized_minimally() {
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    for name in [
+        "irrational_angles_dh_rpr",
+        "irrational_angles_dh_rrp",
+        "irrational_angles_planar_rpr",
+        "decimal_angles_dh_rr",
+    ] {
+        let path = format!("tests/fixtures/dynamic_model/{name}.toml");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let problem = parse_str(&path, &text).unwrap();
+        let known: BTreeMap<String, f64> = ["a1", "a2", "a3", "d1", "d2", "d3", "l2", "l3", "g0"]
+            .iter()
+            .filter(|s| problem.symbols.iter().any(|d| d.name == **s))
+            .map(|s| (s.to_string(), rng.range(0.5, 1.5)))
+            .collect();
+        let dynamic = problem
+            .symbols
+            .iter()
+            .map(|s| s.name.clone())
+            .filter(|s| !known.contains_key(s))
+            .collect();
+        let robot = Robot {
+            text,
+            dynamic,
+            known,
+        };
+        assert_minimal(&robot, &mut rng);
+    }
+}
