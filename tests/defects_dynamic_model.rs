@@ -10,10 +10,12 @@
 //! is rank C, the minimal number of coefficients.
 
 use nalgebra::{DMatrix, DVector};
+use predicates::prelude::*;
 use solve::dynamics::{gravity, mass_matrix, rnea};
 use solve::problem::{parse_str, robot, Env};
 use solve::report::{Report, Value};
 use std::collections::BTreeMap;
+use std::time::Duration;
 
 mod common;
 
@@ -291,4 +293,78 @@ fn robots_that_panicked_are_parametrized_minimally() {
         };
         assert_minimal(&robot, &mut rng);
     }
+}
+
+/// Issue 10, item 5: A cos φ + B sin φ with a constant ratio A/B (a prismatic joint at
+/// π/4) is solved exactly instead of "no closed form".
+#[test]
+fn equilibria_of_a_joint_at_pi_over_4_are_exact() {
+    common::solve()
+        .arg("tests/fixtures/dynamic_model/rp_prismatic_at_pi_4.toml")
+        .assert()
+        .success()
+        .stdout(predicate::str::contains(
+            "triangular elimination (complete)",
+        ))
+        .stdout(predicate::str::contains("number of equilibria = 2"))
+        .stdout(predicate::str::contains("-pi/4, 3*pi/4"))
+        .stdout(predicate::str::contains("no closed form").not());
+}
+
+fn chain3(link: &str) -> String {
+    format!(
+        "solver = \"dynamic_model\"\n[symbols]\nL = \"length [m]\"\nm = \"mass [kg]\"\n\
+         a = \"a\"\nb = \"b\"\nc = \"c\"\nd = \"d\"\ng0 = \"gravity [m/s^2]\"\n\
+         [robot]\ntype = \"planar\"\ngravity = [0, \"-g0\"]\nlinks = [\n  {link},\n  {link},\n  {link},\n]\n"
+    )
+}
+
+/// Issue 11, item 12: `L^1000` in a 3-link model took 26.5 s (the known symbols'
+/// test values were raised to the power by repeated multiplication, term by term).
+#[test]
+fn huge_exponents_of_known_symbols_stay_fast() {
+    let text = chain3(
+        "{ joint = \"R\", length = \"L^1000\", mass = \"m\", com = \"L^1000/2\", inertia = \"m*L^1000\" }",
+    );
+    let p = common::scratch_file("defects_dynamic_model", "l1000.toml", &text);
+    common::solve()
+        .arg(&p)
+        .timeout(Duration::from_secs(20))
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("number of coefficients of τ"));
+}
+
+/// Issue 11, item 12: a long product chain of sums was expanded without a cap.
+#[test]
+fn long_product_chains_are_refused_with_exit_2() {
+    let chain = vec!["(a + b + c + d)"; 30].join("*");
+    let text = chain3(&format!(
+        "{{ joint = \"R\", length = \"L\", mass = \"{chain}\", com = \"L/2\" }}"
+    ));
+    let p = common::scratch_file("defects_dynamic_model", "chain.toml", &text);
+    common::solve()
+        .arg(&p)
+        .timeout(Duration::from_secs(20))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("robot.links[0].mass"))
+        .stderr(predicate::str::contains("expands to"));
+}
+
+/// Issue 10, item 14 / issue 11, item 12: link data of hundreds of terms make the
+/// Lagrangian grow past its budget: exit 2 naming the stage, with a hint, quickly.
+#[test]
+fn a_model_past_its_budget_ends_in_exit_2_naming_the_stage() {
+    let text = chain3(
+        "{ joint = \"R\", length = \"(a + b + c + d)^6\", mass = \"(a + b + c + d + m)^6\", com = \"(a + b + c + d + L)^6\", inertia = \"m\" }",
+    );
+    let p = common::scratch_file("defects_dynamic_model", "budget.toml", &text);
+    common::solve()
+        .arg(&p)
+        .timeout(Duration::from_secs(20))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("Lagrangian derivation stage"))
+        .stderr(predicate::str::contains("hint: give some symbols numbers"));
 }

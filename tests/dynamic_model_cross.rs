@@ -13,8 +13,13 @@ use solve::dynamics::{gravity, mass_matrix, velocity_terms};
 use solve::problem::{parse_str, robot, Env};
 use solve::solvers::dynamic_model::equilibria::{self, Joints, Mode};
 use solve::solvers::dynamic_model::{lagrange, sym_chain};
-use solve::symbolic::{compile, parse_expr, Expr, Symbols, Var};
+use solve::symbolic::{compile, parse_expr, Budget, Expr, Symbols, Var};
 use std::collections::BTreeMap;
+
+/// The solver's allowance for the derivation.
+fn budget() -> Budget {
+    Budget::new("Lagrangian derivation", lagrange::BUDGET)
+}
 
 /// Relative tolerance of the symbolic–numeric comparison.
 const TOL: f64 = 1e-12;
@@ -190,7 +195,7 @@ fn cross_check(text: &str, syms: &BTreeMap<String, f64>, rng: &mut Rng) {
     let problem = parse_str("random.toml", text).unwrap_or_else(|e| panic!("{e}\n{text}"));
     let r = problem.doc.robot.as_ref().unwrap();
     let chain = sym_chain(&problem, r).unwrap_or_else(|e| panic!("{e}\n{text}"));
-    let model = lagrange::lagrange(&chain);
+    let model = lagrange::lagrange(&chain, &budget()).unwrap();
     assert!(model.skew_symmetric(), "Ṁ − 2S not skew\n{text}");
     let env = Env::new(&problem, &|s| syms[s]).unwrap();
     let numeric = robot::build(&env, r).unwrap();
@@ -265,7 +270,7 @@ fn numeric_equilibria_make_g_vanish() {
             let (text, syms) = random_planar(&mut rng, n);
             let problem = parse_str("random.toml", &text).unwrap();
             let chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap()).unwrap();
-            let model = lagrange::lagrange(&chain);
+            let model = lagrange::lagrange(&chain, &budget()).unwrap();
             let g: Vec<Expr> = model
                 .g
                 .iter()
@@ -289,7 +294,8 @@ fn numeric_equilibria_make_g_vanish() {
                 revolute: &revolute,
                 limits: &limits,
             };
-            let e = equilibria::solve(&g, &j, Mode::Numeric);
+            let budget = Budget::new("equilibria", equilibria::BUDGET);
+            let e = equilibria::solve(&g, &j, Mode::Numeric, &budget).unwrap();
             let res = e.residual.unwrap();
             assert!(res <= 1e-12, "residual {res} ({:?})\n{text}", e.method);
             // The dense multistart Newton, an independent method, finds the same
@@ -331,7 +337,7 @@ fn rrpr_equals_the_sympy_oracle_exactly() {
     let text = std::fs::read_to_string("problems/feb2021_ex1.toml").unwrap();
     let problem = parse_str("feb2021_ex1.toml", &text).unwrap();
     let chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap()).unwrap();
-    let model = lagrange::lagrange(&chain);
+    let model = lagrange::lagrange(&chain, &budget()).unwrap();
     let oracle = load_oracle();
     let sym = &oracle["symbolic"];
     let ex = |k: &str| {
@@ -441,11 +447,11 @@ fn timing() {
         let t0 = Instant::now();
         for _ in 0..reps {
             let chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap()).unwrap();
-            std::hint::black_box(lagrange::lagrange(&chain));
+            std::hint::black_box(lagrange::lagrange(&chain, &budget()).unwrap());
         }
         let t_model = t0.elapsed().as_secs_f64() / reps as f64;
         let chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap()).unwrap();
-        let model = lagrange::lagrange(&chain);
+        let model = lagrange::lagrange(&chain, &budget()).unwrap();
         let ts = Instant::now();
         assert!(model.skew_symmetric());
         let t_skew = ts.elapsed().as_secs_f64();

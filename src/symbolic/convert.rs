@@ -95,7 +95,7 @@ pub fn to_expr(ast: &Ast, sy: &Symbols) -> Result<Expr, SymbolicError> {
         Ast::Neg(a) => -to_expr(a, sy)?,
         Ast::Add(a, b) => to_expr(a, sy)? + to_expr(b, sy)?,
         Ast::Sub(a, b) => to_expr(a, sy)? - to_expr(b, sy)?,
-        Ast::Mul(a, b) => to_expr(a, sy)? * to_expr(b, sy)?,
+        Ast::Mul(a, b) => product_fits(to_expr(a, sy)?, to_expr(b, sy)?)?,
         Ast::Div(a, b) => {
             let den = to_expr(b, sy)?;
             let Some(c) = den.as_constant() else {
@@ -129,8 +129,10 @@ pub fn to_expr(ast: &Ast, sy: &Symbols) -> Result<Expr, SymbolicError> {
 
 /// Converts an [`Ast`] into a rational function: like [`to_expr`], plus division and
 /// negative powers of non-constants.
+/// Every intermediate result keeps at most [`MAX_EXPANSION_TERMS`] terms in its
+/// numerator and denominator (a sum of fractions multiplies denominators).
 pub fn to_ratfun(ast: &Ast, sy: &Symbols) -> Result<RatFun, SymbolicError> {
-    Ok(match ast {
+    let r = match ast {
         Ast::Neg(a) => -&to_ratfun(a, sy)?,
         Ast::Add(a, b) => &to_ratfun(a, sy)? + &to_ratfun(b, sy)?,
         Ast::Sub(a, b) => &to_ratfun(a, sy)? - &to_ratfun(b, sy)?,
@@ -143,7 +145,12 @@ pub fn to_ratfun(ast: &Ast, sy: &Symbols) -> Result<RatFun, SymbolicError> {
             base.powi(n)?
         }
         _ => RatFun::from(to_expr(ast, sy)?),
-    })
+    };
+    let size = r.num.len().max(r.den.len());
+    if size as u128 > MAX_EXPANSION_TERMS {
+        return Err(too_many_terms(size as u128));
+    }
+    Ok(r)
 }
 
 /// A constant angle (`pi/4`, `-pi/2 + 0.1`): exact multiples of π plus a rational.
@@ -186,6 +193,24 @@ fn expansion_fits(terms: usize, n: i64) -> Result<(), SymbolicError> {
         )));
     }
     Ok(())
+}
+
+/// `a · b`, refused when the expansion would pass [`MAX_EXPANSION_TERMS`] terms: a
+/// long chain `(a + b + c + d)*(a + b + c + d)*…` grows like a power.
+/// Both factors already fit, so the product costs at most the limit squared.
+fn product_fits(a: Expr, b: Expr) -> Result<Expr, SymbolicError> {
+    let p = &a * &b;
+    if p.len() as u128 > MAX_EXPANSION_TERMS {
+        return Err(too_many_terms(p.len() as u128));
+    }
+    Ok(p)
+}
+
+fn too_many_terms(n: u128) -> SymbolicError {
+    SymbolicError::new(format!(
+        "the product expands to {n} terms or more (expressions expand to at most \
+         {MAX_EXPANSION_TERMS} terms)"
+    ))
 }
 
 fn integer_exponent(b: &Ast, sy: &Symbols) -> Result<i64, SymbolicError> {
@@ -430,6 +455,26 @@ mod tests {
         assert_eq!(ex("a^1000").len(), 1);
         assert_eq!(ex("(a + b)^32").len(), 33);
         assert_eq!(ex("(a + b + c + d)^12").len(), 455);
+    }
+
+    /// Issue 11, item 12: a long chain of products of sums expanded without a cap.
+    #[test]
+    fn long_product_chains_are_refused_not_expanded() {
+        let chain = vec!["(a + b + c + d)"; 40].join("*");
+        assert!(err(&chain).contains("expands to"));
+        let ast = crate::problem::expr::parse(&chain).unwrap();
+        assert!(to_ratfun(&ast, &Symbols::default()).is_err());
+        assert_eq!(ex(&vec!["(a + b + c + d)"; 12].join("*")).len(), 455);
+        // Sums of fractions multiply their denominators.
+        let sum = (1..=40)
+            .map(|i| format!("1/(a{i} + b{i})"))
+            .collect::<Vec<_>>()
+            .join(" + ");
+        let ast = crate::problem::expr::parse(&sum).unwrap();
+        assert!(to_ratfun(&ast, &Symbols::default())
+            .unwrap_err()
+            .message
+            .contains("expands to"));
     }
 
     #[test]

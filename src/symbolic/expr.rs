@@ -612,16 +612,24 @@ impl Expr {
         out
     }
 
-    /// `self · o`, spending |self|·|o| term products from `budget` first.
+    /// The cost of this expression in budget units: its terms, weighted by the size
+    /// of its largest coefficient (one unit per 64 bits beyond the first word).
+    pub fn weight(&self) -> u64 {
+        let bits = self.terms.values().map(Number::bits).max().unwrap_or(0);
+        self.len() as u64 * (1 + bits / 64)
+    }
+
+    /// `self · o`, spending its term products (weighted by coefficient size, see
+    /// [`Expr::weight`]) from `budget` first.
     pub fn mul_within(&self, o: &Expr, budget: &Budget) -> Result<Expr, SymbolicError> {
-        budget.spend(self.len() as u64 * o.len() as u64)?;
+        budget.spend(self.weight().saturating_mul(o.weight()))?;
         Ok(self.mul_expr(o))
     }
 
-    /// `e²`, spending its |e|(|e| + 1)/2 term products from `budget` first.
+    /// `e²`, spending about half the products of `e · e` from `budget` first.
     pub fn square_within(&self, budget: &Budget) -> Result<Expr, SymbolicError> {
-        let n = self.len() as u64;
-        budget.spend(n * (n + 1) / 2)?;
+        let w = self.weight();
+        budget.spend(w.saturating_mul(w + 1) / 2)?;
         Ok(self.square())
     }
 

@@ -115,6 +115,18 @@ impl Number {
         }
     }
 
+    /// Size in bits: numerators and denominators of every part (the cost of arithmetic
+    /// grows with it).
+    pub fn bits(&self) -> u64 {
+        match &self.0 {
+            Repr::Rat(q) => q.numer().bits() + q.denom().bits(),
+            Repr::Surd(p) => p
+                .iter()
+                .map(|(r, c)| c.numer().bits() + c.denom().bits() + (64 - r.leading_zeros()) as u64)
+                .sum(),
+        }
+    }
+
     /// The value as a rational, when it is one.
     pub fn as_rational(&self) -> Option<&BigRational> {
         match &self.0 {

@@ -14,7 +14,9 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use crate::symbolic::{compile, Angle, Expr, Harmonic, Number, RatFun, Var};
+use crate::symbolic::{
+    compile, to_notations, Angle, Budget, Expr, Harmonic, Number, RatFun, SymbolicError, Var,
+};
 use nalgebra::{DMatrix, DVector};
 use num_bigint::BigInt;
 use num_integer::Integer;
@@ -39,8 +41,75 @@ pub enum JointValue {
     Length(RatFun),
     /// A value found numerically.
     Float(f64),
+    /// A closed form in the parameters that the ring cannot hold (atan2, acos).
+    Formula(Formula),
     /// Arbitrary: a continuum of equilibria.
     Free,
+}
+
+/// A closed-form angle in the three notations of the report, e.g.
+/// `atan2(-a, b) + pi/2`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Formula {
+    pub text: String,
+    pub infix: String,
+    pub latex: String,
+}
+
+impl Formula {
+    /// `f(x, y)` of two expressions.
+    fn call2(f: &str, x: &Expr, y: &Expr) -> Formula {
+        let (x, y) = (to_notations(x), to_notations(y));
+        Formula {
+            text: format!("{f}({}, {})", x.text, y.text),
+            infix: format!("{f}({}, {})", x.infix, y.infix),
+            latex: format!(
+                "\\operatorname{{{f}}}\\left({}, {}\\right)",
+                x.latex, y.latex
+            ),
+        }
+    }
+
+    /// `acos(x / sqrt(r2))`.
+    fn acos_ratio(x: &Expr, r2: &Expr) -> Formula {
+        let (x, r) = (to_notations(x), to_notations(r2));
+        Formula {
+            text: format!("acos(({}) / sqrt({}))", x.text, r.text),
+            infix: format!("acos(({}) / sqrt({}))", x.infix, r.infix),
+            latex: format!("\\arccos\\frac{{{}}}{{\\sqrt{{{}}}}}", x.latex, r.latex),
+        }
+    }
+
+    /// `self ± o` (`op` is "+" or "-").
+    fn plus(&self, o: &Formula, op: &str) -> Formula {
+        Formula {
+            text: format!("{} {op} {}", self.text, o.text),
+            infix: format!("{} {op} {}", self.infix, o.infix),
+            latex: format!("{} {op} {}", self.latex, o.latex),
+        }
+    }
+
+    /// `−self`.
+    fn neg(&self) -> Formula {
+        Formula {
+            text: format!("-({})", self.text),
+            infix: format!("-({})", self.infix),
+            latex: format!("-\\left({}\\right)", self.latex),
+        }
+    }
+
+    /// `self + a` for a constant angle a.
+    fn plus_angle(&self, a: &Angle) -> Formula {
+        if a.pi.is_zero() && a.rest.is_zero() {
+            return self.clone();
+        }
+        let text = Formula {
+            text: angle_text(a),
+            infix: angle_infix(a),
+            latex: angle_latex(a),
+        };
+        self.plus(&text, "+")
+    }
 }
 
 impl JointValue {
@@ -57,8 +126,13 @@ impl JointValue {
                 }
             }
             JointValue::Float(x) => *x,
-            JointValue::Free => f64::NAN,
+            JointValue::Formula(_) | JointValue::Free => f64::NAN,
         }
+    }
+
+    /// A finite number (not free, not a formula in the parameters).
+    pub fn is_finite(&self) -> bool {
+        self.to_f64().is_finite()
     }
 }
 
@@ -92,6 +166,8 @@ pub struct Equilibria {
     pub steps: Vec<Step>,
     /// Non-constant factors assumed non-zero (text).
     pub assumptions: Vec<String>,
+    /// Conditions on the parameters for closed-form values to exist (text).
+    pub conditions: Vec<String>,
     /// g(q) ≡ 0.
     pub identically_zero: bool,
     /// Some solution has a free joint (or, numerically, a singular Jacobian).
@@ -111,6 +187,8 @@ pub struct Joints<'a> {
 enum Assign {
     /// q_j = offset + Σ a_i q_i.
     Angle(Angle, Vec<(u16, i32)>),
+    /// q_j = formula + Σ a_i q_i.
+    Formula(Formula, Vec<(u16, i32)>),
     Length(RatFun),
 }
 
@@ -122,28 +200,44 @@ struct Branch {
 
 struct Ctx<'a> {
     mode: Mode,
+    budget: &'a Budget,
     joints: &'a Joints<'a>,
     scales: Vec<f64>,
     steps: Vec<Step>,
     assumptions: BTreeSet<String>,
+    conditions: BTreeSet<String>,
     assumed: Vec<Expr>,
     solutions: Vec<Vec<Option<Assign>>>,
 }
 
+/// The work allowance of the elimination (term products of the substitutions, one
+/// unit per term of every equation of every branch).
+pub const BUDGET: u64 = 2_000_000;
+
+/// The work allowance of the multistart Newton, in evaluated terms (starts ×
+/// iterations × terms of g and its Jacobian): the starts are thinned to fit.
+pub const MULTISTART_WORK: u64 = 200_000_000;
+
 /// Solves g(q) = 0 (module header). In [`Mode::Numeric`] `g` must have numeric
-/// coefficients only.
-pub fn solve(g: &[Expr], joints: &Joints, mode: Mode) -> Equilibria {
+/// coefficients only. An error when the elimination exceeds `budget`.
+pub fn solve(
+    g: &[Expr],
+    joints: &Joints,
+    mode: Mode,
+    budget: &Budget,
+) -> Result<Equilibria, SymbolicError> {
     let n = g.len();
     if g.iter().all(Expr::is_zero) {
-        return Equilibria {
+        return Ok(Equilibria {
             method: Method::Triangular,
             solutions: vec![vec![JointValue::Free; n]],
             steps: Vec::new(),
             assumptions: Vec::new(),
+            conditions: Vec::new(),
             identically_zero: true,
             continuum: true,
             residual: Some(0.0),
-        };
+        });
     }
     let scales: Vec<f64> = g
         .iter()
@@ -151,10 +245,12 @@ pub fn solve(g: &[Expr], joints: &Joints, mode: Mode) -> Equilibria {
         .collect();
     let mut ctx = Ctx {
         mode,
+        budget,
         joints,
         scales,
         steps: Vec::new(),
         assumptions: BTreeSet::new(),
+        conditions: BTreeSet::new(),
         assumed: Vec::new(),
         solutions: Vec::new(),
     };
@@ -162,12 +258,13 @@ pub fn solve(g: &[Expr], joints: &Joints, mode: Mode) -> Equilibria {
         eqs: g.iter().cloned().enumerate().collect(),
         assign: vec![None; n],
     };
-    let ok = branch(&mut ctx, start, 0);
+    let ok = branch(&mut ctx, start, 0)?;
     let mut out = Equilibria {
         method: Method::Triangular,
         solutions: Vec::new(),
         steps: ctx.steps.clone(),
         assumptions: ctx.assumptions.iter().cloned().collect(),
+        conditions: ctx.conditions.iter().cloned().collect(),
         identically_zero: false,
         continuum: false,
         residual: None,
@@ -176,12 +273,14 @@ pub fn solve(g: &[Expr], joints: &Joints, mode: Mode) -> Equilibria {
         if mode == Mode::Exact {
             out.method = Method::NoClosedForm;
             out.steps.clear();
-            return out;
+            out.conditions.clear();
+            return Ok(out);
         }
         let (sols, starts, continuum) = multistart(g, joints);
         out.method = Method::Multistart(starts);
         out.steps.clear();
         out.assumptions.clear();
+        out.conditions.clear();
         out.continuum = continuum;
         out.solutions = sols
             .into_iter()
@@ -200,7 +299,7 @@ pub fn solve(g: &[Expr], joints: &Joints, mode: Mode) -> Equilibria {
     if mode == Mode::Numeric {
         out.residual = Some(residual(g, &out.solutions));
     }
-    out
+    Ok(out)
 }
 
 /// max_i |g_i(q)| / scale_i over the solutions without free joints.
@@ -287,24 +386,32 @@ fn resolve(assign: &[Option<Assign>], joints: &Joints, mode: Mode) -> Option<Vec
         let v = match &assign[j] {
             None => JointValue::Free,
             Some(Assign::Length(r)) => JointValue::Length(r.clone()),
-            Some(Assign::Angle(off, rest)) => {
-                let mut a = off.clone();
-                let mut free = false;
-                for &(i, k) in rest {
-                    match angle_of(i as usize - 1, assign, memo) {
-                        JointValue::Angle(b) => a = a.plus(&b.times(k as i64)),
-                        _ => free = true,
-                    }
-                }
-                if free {
-                    JointValue::Free
-                } else {
-                    JointValue::Angle(wrap(&a))
-                }
-            }
+            Some(Assign::Angle(off, rest)) => match sum_angles(rest, assign, memo) {
+                Some(a) => JointValue::Angle(wrap(&a.plus(off))),
+                None => JointValue::Free,
+            },
+            Some(Assign::Formula(f, rest)) => match sum_angles(rest, assign, memo) {
+                Some(a) => JointValue::Formula(f.plus_angle(&wrap(&a))),
+                None => JointValue::Free,
+            },
         };
         memo[j] = Some(v.clone());
         v
+    }
+    /// Σ k_i θ_i over the resolved angles (None: one is free or not a constant).
+    fn sum_angles(
+        rest: &[(u16, i32)],
+        assign: &[Option<Assign>],
+        memo: &mut Vec<Option<JointValue>>,
+    ) -> Option<Angle> {
+        let mut a = Angle::pi_times(0, 1);
+        for &(i, k) in rest {
+            match angle_of(i as usize - 1, assign, memo) {
+                JointValue::Angle(b) => a = a.plus(&b.times(k as i64)),
+                _ => return None,
+            }
+        }
+        Some(a)
     }
     for j in 0..n {
         angle_of(j, assign, &mut out);
@@ -385,10 +492,12 @@ fn clean(e: &Expr, scale: f64) -> Expr {
 }
 
 /// Explores one branch; false when stuck (no equation of a solvable kind).
-fn branch(ctx: &mut Ctx, mut b: Branch, depth: usize) -> bool {
+fn branch(ctx: &mut Ctx, mut b: Branch, depth: usize) -> Result<bool, SymbolicError> {
     if depth > 64 {
-        return false;
+        return Ok(false);
     }
+    ctx.budget
+        .spend(1 + b.eqs.iter().map(|(_, e)| e.weight()).sum::<u64>())?;
     // Constants: drop zeros; a non-zero constant ends the branch.
     let mut eqs = Vec::new();
     for (i, e) in std::mem::take(&mut b.eqs) {
@@ -404,18 +513,24 @@ fn branch(ctx: &mut Ctx, mut b: Branch, depth: usize) -> bool {
             if ctx.mode == Mode::Exact {
                 ctx.assume(&e);
             }
-            return true; // no equilibrium on this branch
+            return Ok(true); // no equilibrium on this branch
         }
         eqs.push((i, e));
     }
     if eqs.is_empty() {
         ctx.solutions.push(b.assign.clone());
-        return true;
+        return Ok(true);
     }
     // Pick the simplest solvable equation.
     let mut best: Option<(usize, Choice)> = None;
     for (pos, (_, e)) in eqs.iter().enumerate() {
-        if let Some(c) = classify(e, ctx) {
+        let others: BTreeSet<u16> = eqs
+            .iter()
+            .enumerate()
+            .filter(|(p, _)| *p != pos)
+            .flat_map(|(_, (_, o))| unknown_joints(o))
+            .collect();
+        if let Some(c) = classify(e, ctx, &others) {
             let better = match &best {
                 None => true,
                 Some((_, o)) => c.rank() < o.rank(),
@@ -426,7 +541,7 @@ fn branch(ctx: &mut Ctx, mut b: Branch, depth: usize) -> bool {
         }
     }
     let Some((pos, choice)) = best else {
-        return false;
+        return Ok(false);
     };
     let (label, _solved) = eqs.remove(pos);
     let label = format!("g{}", label + 1);
@@ -438,7 +553,7 @@ fn branch(ctx: &mut Ctx, mut b: Branch, depth: usize) -> bool {
                     ctx.assume(&a1);
                     match RatFun::new(-a0, a1) {
                         Ok(r) => r,
-                        Err(_) => return false,
+                        Err(_) => return Ok(false),
                     }
                 }
                 Mode::Numeric => {
@@ -453,7 +568,7 @@ fn branch(ctx: &mut Ctx, mut b: Branch, depth: usize) -> bool {
                 values: vec![value.to_text()],
             });
             let mut nb = b.clone();
-            substitute_length(&mut nb, joint, &value);
+            substitute_length(&mut nb, joint, &value, ctx.budget)?;
             nb.assign[joint as usize - 1] = Some(Assign::Length(value));
             branch(ctx, nb, depth + 1)
         }
@@ -467,11 +582,40 @@ fn branch(ctx: &mut Ctx, mut b: Branch, depth: usize) -> bool {
             for x in roots {
                 let value = RatFun::from(Expr::constant(Number::from_f64(x).expect("finite")));
                 let mut nb = b.clone();
-                substitute_length(&mut nb, joint, &value);
+                substitute_length(&mut nb, joint, &value, ctx.budget)?;
                 nb.assign[joint as usize - 1] = Some(Assign::Length(value));
-                ok &= branch(ctx, nb, depth + 1);
+                ok &= branch(ctx, nb, depth + 1)?;
             }
-            ok
+            Ok(ok)
+        }
+        Choice::Formula {
+            k,
+            joint,
+            sign,
+            values,
+            nonzero,
+            condition,
+        } => {
+            ctx.assume(&nonzero);
+            ctx.conditions.extend(condition);
+            ctx.add_step(Step {
+                equation: label,
+                unknown: combination_text(&k),
+                values: values.iter().map(|f| f.text.clone()).collect(),
+            });
+            let rest: Vec<(u16, i32)> = k
+                .iter()
+                .filter(|p| p.0 != joint)
+                .map(|&(i, ki)| (i, -sign * ki))
+                .collect();
+            let mut ok = true;
+            for f in values {
+                let f = if sign < 0 { f.neg() } else { f };
+                let mut nb = b.clone();
+                nb.assign[joint as usize - 1] = Some(Assign::Formula(f, rest.clone()));
+                ok &= branch(ctx, nb, depth + 1)?;
+            }
+            Ok(ok)
         }
         Choice::Harmonic {
             k,
@@ -483,7 +627,7 @@ fn branch(ctx: &mut Ctx, mut b: Branch, depth: usize) -> bool {
             }
             // θ_j = s φ − s Σ_{i≠j} k_i θ_i with |k_j| = 1, j the last such joint.
             let Some(&(j, s)) = k.iter().rev().find(|p| p.1.abs() == 1) else {
-                return false;
+                return Ok(false);
             };
             let rest: Vec<(u16, i32)> = k
                 .iter()
@@ -500,12 +644,12 @@ fn branch(ctx: &mut Ctx, mut b: Branch, depth: usize) -> bool {
                 let off = phi.times(s as i64);
                 let mut nb = b.clone();
                 for (_, e) in nb.eqs.iter_mut() {
-                    *e = subst_affine(e, j, &off, &rest);
+                    *e = subst_affine(e, j, &off, &rest, ctx.budget)?;
                 }
                 nb.assign[j as usize - 1] = Some(Assign::Angle(off, rest.clone()));
-                ok &= branch(ctx, nb, depth + 1);
+                ok &= branch(ctx, nb, depth + 1)?;
             }
-            ok
+            Ok(ok)
         }
     }
 }
@@ -523,8 +667,19 @@ enum Choice {
     Harmonic {
         k: Vec<(u16, i32)>,
         phis: Vec<Angle>,
-        /// The single coefficient A of `A cos rφ = 0` (exact mode).
+        /// The common factor of the coefficients, assumed non-zero (exact mode).
         coefficient: Option<Expr>,
+    },
+    /// φ = k·θ in closed form; solved for `joint` (k_joint = `sign` = ±1).
+    Formula {
+        k: Vec<(u16, i32)>,
+        joint: u16,
+        sign: i32,
+        values: Vec<Formula>,
+        /// A² + B², assumed non-zero.
+        nonzero: Expr,
+        /// C² ≤ A² + B², when C ≠ 0.
+        condition: Option<String>,
     },
 }
 
@@ -571,12 +726,15 @@ impl Choice {
         match self {
             Choice::Linear { .. } => 0,
             Choice::Harmonic { phis, .. } => 1 + phis.len(),
+            Choice::Formula { .. } => 50,
             Choice::Roots { roots, .. } => 100 + roots.len(),
         }
     }
 }
 
-fn classify(e: &Expr, ctx: &Ctx) -> Option<Choice> {
+/// The solvable kind of one equation, if any; `others`: the joints of the other
+/// equations (a value in closed form that cannot be substituted must not meet them).
+fn classify(e: &Expr, ctx: &Ctx, others: &BTreeSet<u16>) -> Option<Choice> {
     let joints = unknown_joints(e);
     let has_harmonic = e.terms().any(|((_, h), _)| *h != Harmonic::One);
     // Polynomial unknowns (prismatic variables).
@@ -613,12 +771,18 @@ fn classify(e: &Expr, ctx: &Ctx) -> Option<Choice> {
     if !poly.is_empty() || !has_harmonic {
         return None;
     }
-    // One harmonic direction: every frequency is r · k.
+    let (k, a, b) = harmonic_coefficients(e)?;
+    harmonic_choice(k, &a, &b, ctx, others)
+}
+
+/// An equation in one harmonic direction φ = k·θ (every frequency r·k, k primitive):
+/// k and the coefficients A_r of cos rφ and B_r of sin rφ (r = 0..K).
+fn harmonic_coefficients(e: &Expr) -> Option<(Vec<(u16, i32)>, Vec<Expr>, Vec<Expr>)> {
     let freqs: Vec<Vec<(u16, i32)>> = e
         .terms()
         .filter_map(|((_, h), _)| h.freq().map(|f| f.pairs().to_vec()))
         .collect();
-    let first = &freqs[0];
+    let first = freqs.first()?;
     let g = first.iter().fold(0i64, |g, p| g.gcd(&(p.1 as i64))).max(1) as i32;
     let k: Vec<(u16, i32)> = first.iter().map(|&(j, c)| (j, c / g)).collect();
     let mut a: Vec<Expr> = Vec::new(); // A_r
@@ -647,26 +811,118 @@ fn classify(e: &Expr, ctx: &Ctx) -> Option<Choice> {
     let kmax = a.len().max(bsin.len()) - 1;
     a.resize(kmax + 1, Expr::zero());
     bsin.resize(kmax + 1, Expr::zero());
-    let mut coefficient = None;
-    let phis = match ctx.mode {
-        Mode::Exact => {
-            let (phis, c) = exact_phis(&a, &bsin)?;
-            coefficient = Some(c);
-            phis
-        }
+    Some((k, a, bsin))
+}
+
+/// The values of φ for Σ A_r cos rφ + B_r sin rφ = 0: numerically (numbers); exactly
+/// for one term, for coefficients proportional to one symbolic factor (its numeric
+/// trig polynomial's roots, exact at multiples of π/12) and in closed form for
+/// C + A cos φ + B sin φ = 0 (R sin(φ + ψ), see [`formula_choice`]).
+fn harmonic_choice(
+    k: Vec<(u16, i32)>,
+    a: &[Expr],
+    b: &[Expr],
+    ctx: &Ctx,
+    others: &BTreeSet<u16>,
+) -> Option<Choice> {
+    let (phis, coefficient) = match ctx.mode {
         Mode::Numeric => {
             let af: Vec<f64> = a.iter().map(const_f64).collect();
-            let bf: Vec<f64> = bsin.iter().map(const_f64).collect();
-            trig_roots(&af, &bf)
+            let bf: Vec<f64> = b.iter().map(const_f64).collect();
+            let phis = trig_roots(&af, &bf)
                 .into_iter()
-                .map(|x| snap(x, &a, &bsin))
-                .collect()
+                .map(|x| snap(x, a, b))
+                .collect();
+            (phis, None)
         }
+        Mode::Exact => match exact_phis(a, b).or_else(|| proportional_phis(a, b)) {
+            Some((phis, c)) => (phis, Some(c)),
+            None => return formula_choice(k, a, b, others),
+        },
     };
     Some(Choice::Harmonic {
         k,
         phis,
         coefficient,
+    })
+}
+
+/// Coefficients F·(a_r, b_r) with one symbolic factor F and numbers a_r, b_r (the
+/// √2/2 m2 g0 (c1 + s1) of a joint turned by π/4): F ≠ 0 is assumed and the numeric
+/// trig polynomial is solved, its roots exact where they are multiples of π/12.
+fn proportional_phis(a: &[Expr], b: &[Expr]) -> Option<(Vec<Angle>, Expr)> {
+    let f = a.iter().chain(b).find(|x| !x.is_zero())?.clone();
+    let ratio = |x: &Expr| -> Option<Expr> {
+        if x.is_zero() {
+            return Some(Expr::zero());
+        }
+        let q = crate::symbolic::ratfun::exact_div(x, &f)?;
+        q.as_constant().map(Expr::constant)
+    };
+    let an: Vec<Expr> = a.iter().map(ratio).collect::<Option<_>>()?;
+    let bn: Vec<Expr> = b.iter().map(ratio).collect::<Option<_>>()?;
+    let af: Vec<f64> = an.iter().map(const_f64).collect();
+    let bf: Vec<f64> = bn.iter().map(const_f64).collect();
+    let phis = trig_roots(&af, &bf)
+        .into_iter()
+        .map(|x| snap(x, &an, &bn))
+        .collect();
+    Some((phis, f))
+}
+
+/// C + A cos φ + B sin φ = 0 with symbolic A, B, C (not proportional):
+/// A cos φ + B sin φ = R cos(φ − atan2(B, A)), R = √(A² + B²), so
+/// φ = atan2(B, A) ± acos(−C/R) where C² ≤ A² + B² (φ = atan2(−A, B), atan2(A, −B)
+/// when C = 0). The values have no form in the ring, so the joint solved for must not
+/// appear in the other equations.
+fn formula_choice(
+    k: Vec<(u16, i32)>,
+    a: &[Expr],
+    b: &[Expr],
+    others: &BTreeSet<u16>,
+) -> Option<Choice> {
+    if a.len() != 2 {
+        return None;
+    }
+    let &(j, s) = k
+        .iter()
+        .rev()
+        .find(|p| p.1.abs() == 1 && !others.contains(&p.0))?;
+    // A common monomial factor λ leaves the set of values unchanged (for λ < 0 both
+    // atan2 values turn by π and acos(x) becomes π − acos(−x)): divide it out.
+    let nonzero = &a[1].square() + &b[1].square();
+    let content = [&a[0], &a[1], &b[1]]
+        .iter()
+        .filter(|x| !x.is_zero())
+        .map(|x| x.monomial_content())
+        .reduce(|g, m| g.gcd(&m))?;
+    let div = |x: &Expr| x.div_monomial(&content).expect("the content divides");
+    let (c, ca, sb) = (&div(&a[0]), &div(&a[1]), &div(&b[1]));
+    let r2 = &ca.square() + &sb.square();
+    let values = if c.is_zero() {
+        vec![
+            Formula::call2("atan2", &-ca, sb),
+            Formula::call2("atan2", ca, &-sb),
+        ]
+    } else {
+        let base = Formula::call2("atan2", sb, ca);
+        let arc = Formula::acos_ratio(&-c, &r2);
+        vec![base.plus(&arc, "+"), base.plus(&arc, "-")]
+    };
+    let condition = (!c.is_zero()).then(|| {
+        format!(
+            "{} ≤ {}",
+            crate::symbolic::to_text(&c.square()),
+            crate::symbolic::to_text(&r2)
+        )
+    });
+    Some(Choice::Formula {
+        k,
+        joint: j,
+        sign: s,
+        values,
+        nonzero,
+        condition,
     })
 }
 
@@ -730,7 +986,13 @@ fn snap(x: f64, a: &[Expr], b: &[Expr]) -> Angle {
 }
 
 /// e[θ_j := off + Σ rest_i θ_i].
-fn subst_affine(e: &Expr, j: u16, off: &Angle, rest: &[(u16, i32)]) -> Expr {
+fn subst_affine(
+    e: &Expr,
+    j: u16,
+    off: &Angle,
+    rest: &[(u16, i32)],
+    budget: &Budget,
+) -> Result<Expr, SymbolicError> {
     let mut out = Expr::zero();
     for ((m, h), c) in e.terms() {
         let kj = h.freq().map_or(0, |f| f.coeff(j));
@@ -755,13 +1017,18 @@ fn subst_affine(e: &Expr, j: u16, off: &Angle, rest: &[(u16, i32)]) -> Expr {
             Harmonic::Sin(_) => &sx * &cb + &cx * &sb,
             Harmonic::One => unreachable!(),
         };
-        out += &hx * &Expr::term(c.clone(), m.clone(), Harmonic::One);
+        out += hx.mul_within(&Expr::term(c.clone(), m.clone(), Harmonic::One), budget)?;
     }
-    out
+    Ok(out)
 }
 
 /// Substitutes q_j = N/D in every equation, clearing the denominator (D ≠ 0).
-fn substitute_length(b: &mut Branch, j: u16, value: &RatFun) {
+fn substitute_length(
+    b: &mut Branch,
+    j: u16,
+    value: &RatFun,
+    budget: &Budget,
+) -> Result<(), SymbolicError> {
     let v = Var::q(j);
     for (_, e) in b.eqs.iter_mut() {
         let d = e.terms().map(|((m, _), _)| m.power(v)).max().unwrap_or(0);
@@ -769,16 +1036,25 @@ fn substitute_length(b: &mut Branch, j: u16, value: &RatFun) {
             continue;
         }
         let mut out = Expr::zero();
-        let nums: Vec<Expr> = (0..=d).map(|p| value.num.powi(p)).collect();
-        let dens: Vec<Expr> = (0..=d).map(|p| value.den.powi(p)).collect();
+        let powers = |x: &Expr| -> Result<Vec<Expr>, SymbolicError> {
+            let mut p = vec![Expr::one()];
+            for _ in 0..d {
+                let next = p[p.len() - 1].mul_within(x, budget)?;
+                p.push(next);
+            }
+            Ok(p)
+        };
+        let (nums, dens) = (powers(&value.num)?, powers(&value.den)?);
         for ((m, h), c) in e.terms() {
             let p = m.power(v);
             let (_, others) = m.partition(|x| x == v);
             let t = Expr::term(c.clone(), others, h.clone());
-            out += &(&t * &nums[p as usize]) * &dens[(d - p) as usize];
+            let t = t.mul_within(&nums[p as usize], budget)?;
+            out += t.mul_within(&dens[(d - p) as usize], budget)?;
         }
         *e = out;
     }
+    Ok(())
 }
 
 fn combination_text(k: &[(u16, i32)]) -> String {
@@ -1031,7 +1307,12 @@ pub fn multistart(g: &[Expr], joints: &Joints) -> (Vec<Vec<f64>>, usize, bool) {
     };
     let grids: Vec<Vec<f64>> = (0..n).map(per).collect();
     let total: usize = grids.iter().map(Vec::len).product();
-    let cap = 20_000usize;
+    // Each start costs up to 60 iterations of g (twice) and its Jacobian.
+    let per_start = 60
+        * (2 * g.iter().map(Expr::len).sum::<usize>()
+            + g.iter().map(|e| e.len() * n).sum::<usize>())
+        .max(1);
+    let cap = 20_000usize.min((MULTISTART_WORK as usize / per_start).max(1));
     let mut starts: Vec<Vec<f64>> = Vec::new();
     if total <= cap {
         for mut idx in 0..total {
@@ -1135,6 +1416,99 @@ mod tests {
         parse_expr(s, &Symbols::default()).unwrap()
     }
 
+    fn budget() -> Budget {
+        Budget::new("test", BUDGET)
+    }
+
+    fn exact(g: &[Expr], revolute: &[bool]) -> Equilibria {
+        let lim = vec![None; revolute.len()];
+        let j = Joints {
+            revolute,
+            limits: &lim,
+        };
+        solve(g, &j, Mode::Exact, &budget()).unwrap()
+    }
+
+    /// Issue 10, item 5: an RP arm whose prismatic joint is at π/4 to link 1 has
+    /// g2 = (√2/2) m2 g0 (c1 + s1): the coefficients are proportional, the angle is
+    /// exact (q1 = −π/4, 3π/4), and q2 follows from g1.
+    #[test]
+    fn proportional_cos_and_sin_give_exact_angles() {
+        let g = [
+            ex("g0*(d1*m1 + l1*m2)*cos(q1) + sqrt(2)/2*g0*m2*q2*(cos(q1) - sin(q1))"),
+            ex("sqrt(2)/2*g0*m2*(cos(q1) + sin(q1))"),
+        ];
+        let e = exact(&g, &[true, false]);
+        assert_eq!(e.method, Method::Triangular);
+        assert_eq!(e.solutions.len(), 2, "{:?}", e.solutions);
+        let want = RatFun::new(ex("-sqrt(2)*(d1*m1 + l1*m2)"), ex("2*m2")).unwrap();
+        for (s, q1) in e.solutions.iter().zip([-PI / 4.0, 3.0 * PI / 4.0]) {
+            assert_eq!(s[0], JointValue::Angle(float_free(q1)), "{s:?}");
+            assert!(
+                matches!(&s[1], JointValue::Length(r) if r.equals(&want)),
+                "{s:?}"
+            );
+        }
+    }
+
+    /// The exact multiple of π/12 nearest to x.
+    fn float_free(x: f64) -> Angle {
+        Angle::pi_times((x * 12.0 / PI).round() as i64, 12)
+    }
+
+    /// C + A cos φ + B sin φ = 0 with unrelated symbolic A, B, C: φ = atan2(B, A) ±
+    /// acos(−C/√(A² + B²)) where C² ≤ A² + B²; with C = 0, atan2(−A, B), atan2(A, −B).
+    #[test]
+    fn a_cos_plus_b_sin_is_solved_in_closed_form() {
+        let e = exact(&[ex("c + a*cos(q1) + b*sin(q1)")], &[true]);
+        assert_eq!(e.method, Method::Triangular);
+        let texts: Vec<String> = e
+            .solutions
+            .iter()
+            .map(|s| match &s[0] {
+                JointValue::Formula(f) => f.infix.clone(),
+                v => panic!("{v:?}"),
+            })
+            .collect();
+        assert_eq!(texts.len(), 2);
+        assert_eq!(e.conditions, vec!["c^2 ≤ a^2 + b^2".to_string()]);
+        // Both values are zeros of the equation at a sample point (a, b, c) = (2, 3, 1).
+        for t in &texts {
+            let value = |name: &str| match name {
+                "a" => Some(2.0),
+                "b" => Some(3.0),
+                "c" => Some(1.0),
+                _ => None,
+            };
+            let phi = crate::problem::expr::parse(t)
+                .unwrap()
+                .eval(&value)
+                .unwrap();
+            let r = 1.0 + 2.0 * phi.cos() + 3.0 * phi.sin();
+            assert!(r.abs() < 1e-12, "{t}: {r}");
+        }
+        let g = [Expr::zero(), ex("a*cos(q1 + q2) + b*sin(q1 + q2)")];
+        let e = exact(&g, &[true, true]);
+        assert_eq!(e.method, Method::Triangular);
+        assert!(e.continuum, "q1 stays free");
+        assert_eq!(e.steps[0].unknown, "q1 + q2");
+        assert_eq!(e.steps[0].values, ["atan2(-a, b)", "atan2(a, -b)"]);
+    }
+
+    /// An elimination past its budget is an error naming the stage.
+    #[test]
+    fn the_budget_ends_the_elimination_with_the_stage_named() {
+        let rev = [true, true, false, true];
+        let lim = [None; 4];
+        let j = Joints {
+            revolute: &rev,
+            limits: &lim,
+        };
+        let small = Budget::new("equilibria elimination", 50);
+        let e = solve(&rrpr_g(), &j, Mode::Exact, &small).unwrap_err();
+        assert!(e.message.contains("equilibria elimination stage"), "{e}");
+    }
+
     fn rrpr_g() -> Vec<Expr> {
         // See: Robotics 2, 4 Feb 2021, Ex. 1 (corrected model, seeds/README.md).
         vec![
@@ -1153,7 +1527,7 @@ mod tests {
             revolute: &rev,
             limits: &lim,
         };
-        let e = solve(&rrpr_g(), &j, Mode::Exact);
+        let e = solve(&rrpr_g(), &j, Mode::Exact, &budget()).unwrap();
         assert_eq!(e.method, Method::Triangular);
         assert_eq!(e.solutions.len(), 8, "{:?}", e.solutions);
         let q3 = RatFun::new(ex("m3*dc3"), ex("m3 + m4")).unwrap();
@@ -1192,7 +1566,7 @@ mod tests {
             revolute: &rev,
             limits: &lim,
         };
-        let e = solve(&[Expr::zero(), Expr::zero()], &j, Mode::Numeric);
+        let e = solve(&[Expr::zero(), Expr::zero()], &j, Mode::Numeric, &budget()).unwrap();
         assert!(e.identically_zero && e.continuum);
     }
 }

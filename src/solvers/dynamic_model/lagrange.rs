@@ -17,7 +17,16 @@
 #![allow(clippy::needless_range_loop)] // index loops read as the textbook sums
 
 use crate::model::JointKind;
-use crate::symbolic::{Angle, Expr, Number, Var};
+use crate::symbolic::{Angle, Budget, Expr, Number, SymbolicError, Var};
+
+/// The work allowance of the kinematic chain and of the Lagrangian derivation, in term
+/// products weighted by coefficient size ([`Expr::weight`]), with the linear passes
+/// after it (∂M/∂q, Christoffel symbols, printing) charged at their size. Measured: the
+/// shipped exercises use at most 10 000, the planar 6R bench 120 000, the Puma 560 with
+/// its data-sheet numbers 90 000, a 6R DH arm with all 54 parameters symbolic 1.7 M
+/// (0.6 s of CPU); a symbolic 7R or link data of hundreds of terms end in an error
+/// naming the stage after about 2 s.
+pub const BUDGET: u64 = 2_000_000;
 
 /// A 3-vector of expressions.
 pub type V3 = [Expr; 3];
@@ -36,54 +45,53 @@ fn eye3() -> M3 {
     m
 }
 
-fn mat_mul(a: &M3, b: &M3) -> M3 {
+/// `x · y`, charged to the budget.
+fn mul(x: &Expr, y: &Expr, budget: &Budget) -> Result<Expr, SymbolicError> {
+    x.mul_within(y, budget)
+}
+
+fn mat_mul(a: &M3, b: &M3, budget: &Budget) -> Result<M3, SymbolicError> {
     let mut out: M3 = Default::default();
     for i in 0..3 {
         for j in 0..3 {
             let mut s = Expr::zero();
             for k in 0..3 {
                 if !a[i][k].is_zero() && !b[k][j].is_zero() {
-                    s += &a[i][k] * &b[k][j];
+                    s += mul(&a[i][k], &b[k][j], budget)?;
                 }
             }
             out[i][j] = s;
         }
     }
-    out
+    Ok(out)
 }
 
-fn mat_vec(a: &M3, x: &V3) -> V3 {
+/// `a x`, or `aᵀ x` when `transposed`.
+fn mat_vec_t(a: &M3, x: &V3, transposed: bool, budget: &Budget) -> Result<V3, SymbolicError> {
     let mut out = zero3();
     for i in 0..3 {
         for k in 0..3 {
-            if !a[i][k].is_zero() && !x[k].is_zero() {
-                out[i] += &a[i][k] * &x[k];
+            let aik = if transposed { &a[k][i] } else { &a[i][k] };
+            if !aik.is_zero() && !x[k].is_zero() {
+                out[i] += mul(aik, &x[k], budget)?;
             }
         }
     }
-    out
+    Ok(out)
 }
 
-fn mat_t_vec(a: &M3, x: &V3) -> V3 {
-    let mut out = zero3();
-    for i in 0..3 {
-        for k in 0..3 {
-            if !a[k][i].is_zero() && !x[k].is_zero() {
-                out[i] += &a[k][i] * &x[k];
-            }
-        }
-    }
-    out
+fn mat_vec(a: &M3, x: &V3, budget: &Budget) -> Result<V3, SymbolicError> {
+    mat_vec_t(a, x, false, budget)
 }
 
-fn dot(a: &V3, b: &V3) -> Expr {
+fn dot(a: &V3, b: &V3, budget: &Budget) -> Result<Expr, SymbolicError> {
     let mut s = Expr::zero();
     for i in 0..3 {
         if !a[i].is_zero() && !b[i].is_zero() {
-            s += &a[i] * &b[i];
+            s += mul(&a[i], &b[i], budget)?;
         }
     }
-    s
+    Ok(s)
 }
 
 /// A rigid transform with symbolic entries: `x ↦ r x + p`.
@@ -147,24 +155,20 @@ impl SymFrame {
     }
 
     /// `self · o` (apply `o` first).
-    pub fn compose(&self, o: &SymFrame) -> SymFrame {
-        let mut p = mat_vec(&self.r, &o.p);
-        for i in 0..3 {
-            p[i] += &self.p[i];
-        }
-        SymFrame {
-            r: mat_mul(&self.r, &o.r),
-            p,
-        }
+    pub fn compose(&self, o: &SymFrame, budget: &Budget) -> Result<SymFrame, SymbolicError> {
+        Ok(SymFrame {
+            r: mat_mul(&self.r, &o.r, budget)?,
+            p: self.apply(&o.p, budget)?,
+        })
     }
 
     /// Maps a point of this frame into the parent frame.
-    pub fn apply(&self, x: &V3) -> V3 {
-        let mut p = mat_vec(&self.r, x);
+    pub fn apply(&self, x: &V3, budget: &Budget) -> Result<V3, SymbolicError> {
+        let mut p = mat_vec(&self.r, x, budget)?;
         for i in 0..3 {
             p[i] += &self.p[i];
         }
-        p
+        Ok(p)
     }
 }
 
@@ -234,12 +238,16 @@ pub struct DhSpec {
 /// The planar chain, placed exactly as [`crate::model::build::planar`] places it:
 /// joint i at distance `length_{i−1}` along the previous body's x axis, turned by
 /// `angle`; revolute about z, prismatic along the turned x axis.
-pub fn planar(links: &[PlanarSpec], gravity: [Expr; 2]) -> SymChain {
+pub fn planar(
+    links: &[PlanarSpec],
+    gravity: [Expr; 2],
+    budget: &Budget,
+) -> Result<SymChain, SymbolicError> {
     let mut joints = Vec::new();
     let mut bodies = Vec::new();
     let mut prev = Expr::zero();
     for l in links {
-        let pre = SymFrame::tx(prev.clone()).compose(&SymFrame::rot_z_const(&l.angle));
+        let pre = SymFrame::tx(prev.clone()).compose(&SymFrame::rot_z_const(&l.angle), budget)?;
         let axis = match l.kind {
             JointKind::Revolute => [Expr::zero(), Expr::zero(), Expr::one()],
             JointKind::Prismatic => [Expr::one(), Expr::zero(), Expr::zero()],
@@ -261,30 +269,36 @@ pub fn planar(links: &[PlanarSpec], gravity: [Expr; 2]) -> SymChain {
         prev = l.length.clone();
     }
     let [gx, gy] = gravity;
-    SymChain {
+    Ok(SymChain {
         joints,
         bodies,
         gravity: [gx, gy, Expr::zero()],
         planar: true,
-    }
+    })
 }
 
 /// The DH chain, as [`crate::model::build::dh`] builds it (standard:
 /// `A_i = Rz(θ) Tz(d) Tx(a) Rx(α)`; modified: `A_i = Rx(α) Tx(a) Rz(θ) Tz(d)`).
-pub fn dh(links: &[DhSpec], modified: bool, gravity: V3) -> SymChain {
+pub fn dh(
+    links: &[DhSpec],
+    modified: bool,
+    gravity: V3,
+    budget: &Budget,
+) -> Result<SymChain, SymbolicError> {
     let mut joints = Vec::new();
     let mut bodies = Vec::new();
+    let b = budget;
     for l in links {
         let rz = SymFrame::rot_z_const(&l.theta);
         let rx = SymFrame::rot_x_const(&l.alpha);
         let tz = SymFrame::tz(l.d.clone());
         let tx = SymFrame::tx(l.a.clone());
         let (pre, post) = match (modified, l.kind) {
-            (false, JointKind::Revolute) => (rz, tz.compose(&tx).compose(&rx)),
-            (false, JointKind::Prismatic) => (rz.compose(&tz), tx.compose(&rx)),
-            (true, JointKind::Revolute) => (rx.compose(&tx).compose(&rz), tz),
+            (false, JointKind::Revolute) => (rz, tz.compose(&tx, b)?.compose(&rx, b)?),
+            (false, JointKind::Prismatic) => (rz.compose(&tz, b)?, tx.compose(&rx, b)?),
+            (true, JointKind::Revolute) => (rx.compose(&tx, b)?.compose(&rz, b)?, tz),
             (true, JointKind::Prismatic) => (
-                rx.compose(&tx).compose(&rz).compose(&tz),
+                rx.compose(&tx, b)?.compose(&rz, b)?.compose(&tz, b)?,
                 SymFrame::identity(),
             ),
         };
@@ -301,12 +315,12 @@ pub fn dh(links: &[DhSpec], modified: bool, gravity: V3) -> SymChain {
             inertia: l.inertia.clone(),
         });
     }
-    SymChain {
+    Ok(SymChain {
         joints,
         bodies,
         gravity,
         planar: false,
-    }
+    })
 }
 
 /// Switches a planar chain to absolute coordinates: the variable of every revolute
@@ -386,13 +400,13 @@ fn q(i: usize) -> Var {
 
 /// Forward kinematics of the centres of mass, their velocities and the angular
 /// velocities.
-pub fn kinematics(chain: &SymChain) -> Vec<LinkKinematics> {
+pub fn kinematics(chain: &SymChain, budget: &Budget) -> Result<Vec<LinkKinematics>, SymbolicError> {
     let mut x = SymFrame::identity();
     let mut omega = zero3();
     let mut out = Vec::new();
     for (i, (j, b)) in chain.joints.iter().zip(&chain.bodies).enumerate() {
-        x = x.compose(&j.pre);
-        let z = mat_vec(&x.r, &j.axis);
+        x = x.compose(&j.pre, budget)?;
+        let z = mat_vec(&x.r, &j.axis, budget)?;
         let motion = match j.kind {
             JointKind::Revolute => {
                 // Relative rate q̇_i, or q̇_i − q̇_p in absolute coordinates.
@@ -404,7 +418,7 @@ pub fn kinematics(chain: &SymChain) -> Vec<LinkKinematics> {
                 }
                 for k in 0..3 {
                     if !z[k].is_zero() {
-                        omega[k] += &z[k] * &rate;
+                        omega[k] += mul(&z[k], &rate, budget)?;
                     }
                 }
                 // Revolute joints of both builders turn about the joint frame's z.
@@ -415,8 +429,8 @@ pub fn kinematics(chain: &SymChain) -> Vec<LinkKinematics> {
                 SymFrame::translation([&j.axis[0] * &qi, &j.axis[1] * &qi, &j.axis[2] * &qi])
             }
         };
-        x = x.compose(&motion).compose(&j.post);
-        let p_c = x.apply(&b.com);
+        x = x.compose(&motion, budget)?.compose(&j.post, budget)?;
+        let p_c = x.apply(&b.com, budget)?;
         let v_c = [p_c[0].dt(), p_c[1].dt(), p_c[2].dt()];
         out.push(LinkKinematics {
             p_c,
@@ -425,45 +439,68 @@ pub fn kinematics(chain: &SymChain) -> Vec<LinkKinematics> {
             r: x.r.clone(),
         });
     }
-    out
+    Ok(out)
 }
 
-/// The Lagrangian model: energies, M, Christoffel symbols, S, c and g.
-pub fn lagrange(chain: &SymChain) -> Model {
-    let links = kinematics(chain);
+/// The Lagrangian model: energies, M, Christoffel symbols, S, c and g; an error when
+/// the expansion exceeds `budget`.
+pub fn lagrange(chain: &SymChain, budget: &Budget) -> Result<Model, SymbolicError> {
+    let links = kinematics(chain, budget)?;
     let n = chain.joints.len();
-    let half = Number::ratio(1, 2);
     let mut kinetic = Vec::with_capacity(n);
     let mut potential = Vec::with_capacity(n);
     for (l, b) in links.iter().zip(&chain.bodies) {
-        let vv = l.v_c.iter().fold(Expr::zero(), |acc, v| acc + v.square());
-        let trans = (&b.mass * &vv).scale(&half);
-        // ω in the body frame: R_iᵀ ω_i (planar: R_i turns about z, ω is along z).
-        let wb = if chain.planar {
-            l.omega.clone()
-        } else {
-            mat_t_vec(&l.r, &l.omega)
-        };
-        let rot = dot(&wb, &mat_vec(&b.inertia, &wb)).scale(&half);
-        kinetic.push(trans + rot);
-        potential.push(-(&b.mass * &dot(&chain.gravity, &l.p_c)));
+        kinetic.push(kinetic_energy(l, b, chain.planar, budget)?);
+        let height = dot(&chain.gravity, &l.p_c, budget)?;
+        potential.push(-mul(&b.mass, &height, budget)?);
     }
     let t = kinetic.iter().fold(Expr::zero(), |acc, x| acc + x);
     let u = potential.iter().fold(Expr::zero(), |acc, x| acc + x);
     let mut m = vec![vec![Expr::zero(); n]; n];
     for i in 0..n {
+        budget.spend(t.weight())?;
         let dti = t.diff(qd(i));
         for j in i..n {
+            budget.spend(dti.weight())?;
             m[i][j] = dti.diff(qd(j));
             m[j][i] = m[i][j].clone();
         }
     }
-    let g = (0..n).map(|i| u.diff(q(i))).collect();
+    budget.spend(n as u64 * u.weight())?;
+    let g: Vec<Expr> = (0..n).map(|i| u.diff(q(i))).collect();
+    // What follows is linear in the size of M (∂M/∂q, Christoffel symbols, S, the
+    // exact skew check, the printing): charged here, once, at about its cost.
+    let size: u64 = m.iter().flatten().chain(&g).map(Expr::weight).sum();
+    budget.spend(4 * (n * n) as u64 * size)?;
     let mut model = from_inertia(m, g);
     model.links = links;
     model.kinetic = kinetic;
     model.potential = potential;
-    model
+    Ok(model)
+}
+
+/// `T_i = ½ m_i v_ciᵀ v_ci + ½ ω_iᵀ R_i I_i R_iᵀ ω_i`.
+fn kinetic_energy(
+    l: &LinkKinematics,
+    b: &SymBody,
+    planar: bool,
+    budget: &Budget,
+) -> Result<Expr, SymbolicError> {
+    let half = Number::ratio(1, 2);
+    let mut vv = Expr::zero();
+    for v in &l.v_c {
+        vv += v.square_within(budget)?;
+    }
+    let trans = mul(&b.mass, &vv, budget)?.scale(&half);
+    // ω in the body frame: R_iᵀ ω_i (planar: R_i turns about z, ω is along z).
+    let wb = if planar {
+        l.omega.clone()
+    } else {
+        mat_vec_t(&l.r, &l.omega, true, budget)?
+    };
+    let iw = mat_vec(&b.inertia, &wb, budget)?;
+    let rot = dot(&wb, &iw, budget)?.scale(&half);
+    Ok(trans + rot)
 }
 
 /// The model terms that follow from a given inertia matrix M(q) (symmetric, n × n) and
@@ -606,7 +643,13 @@ mod tests {
                 link(JointKind::Revolute, Expr::zero(), Angle::pi_times(0, 1), 3),
             ],
             [Expr::zero(), num(-981, 100)],
+            &budget(),
         )
+        .unwrap()
+    }
+
+    fn budget() -> Budget {
+        Budget::new("test", BUDGET)
     }
 
     fn eval(e: &Expr, x: &[f64]) -> f64 {
@@ -650,10 +693,10 @@ mod tests {
     /// which are O(10)).
     #[test]
     fn absolute_coordinates_transform_the_model_congruently() {
-        let rel = lagrange(&chain());
+        let rel = lagrange(&chain(), &budget()).unwrap();
         let mut c = chain();
         use_absolute_coordinates(&mut c);
-        let abs = lagrange(&c);
+        let abs = lagrange(&c, &budget()).unwrap();
         let t: Vec<Vec<f64>> = coordinate_map(&c)
             .iter()
             .map(|r| r.iter().map(|&x| x as f64).collect())

@@ -577,6 +577,19 @@ mod tests {
         assert_eq!(p.coefficients.len(), 12);
     }
 
+    /// A parametrization past its budget is an error naming the stage, not a hang.
+    #[test]
+    fn the_budget_ends_the_elimination_with_the_stage_named() {
+        let f = [ex("(x + y)*q1 + (x - y)*q2 + (x + 2*y)*q1^2")];
+        let dynamic = |v: Var| v.is_param();
+        let split = Split {
+            is_dynamic: &dynamic,
+            known: &[],
+        };
+        let e = parametrize(&f, &split, &Budget::new("linear parametrization", 3)).unwrap_err();
+        assert!(e.message.contains("linear parametrization stage"), "{e}");
+    }
+
     /// Parts free of dynamic parameters go to `rest`: (1 + m) q1 + m q2 needs one
     /// coefficient, not two.
     #[test]

@@ -136,7 +136,7 @@ fn joint_kind(l: &LinkSpec) -> JointKind {
 }
 
 /// The symbolic chain of a `[robot]` section (validated first by the numeric builder).
-pub fn sym_chain(problem: &Problem, r: &RobotSection) -> Result<SymChain, InputError> {
+pub fn sym_chain(problem: &Problem, r: &RobotSection) -> anyhow::Result<SymChain> {
     let env = Env::new(problem, &|_| 1.0)?;
     robot::build(&env, r)?; // every key, sign and shape checked once, there
     let declared: BTreeSet<String> = problem.symbols.iter().map(|s| s.name.clone()).collect();
@@ -175,10 +175,9 @@ pub fn sym_chain(problem: &Problem, r: &RobotSection) -> Result<SymChain, InputE
                 inertia,
             });
         }
-        Ok(lagrange::planar(
-            &specs,
-            [gravity[0].clone(), gravity[1].clone()],
-        ))
+        let budget = Budget::new("kinematic chain", lagrange::BUDGET);
+        lagrange::planar(&specs, [gravity[0].clone(), gravity[1].clone()], &budget)
+            .map_err(|e| over_budget(e, MODEL_HINT))
     } else {
         let modified = r
             .convention
@@ -229,11 +228,9 @@ pub fn sym_chain(problem: &Problem, r: &RobotSection) -> Result<SymChain, InputE
                 inertia,
             });
         }
-        Ok(lagrange::dh(
-            &specs,
-            modified,
-            [gravity[0].clone(), gravity[1].clone(), gravity[2].clone()],
-        ))
+        let budget = Budget::new("kinematic chain", lagrange::BUDGET);
+        let g = [gravity[0].clone(), gravity[1].clone(), gravity[2].clone()];
+        lagrange::dh(&specs, modified, g, &budget).map_err(|e| over_budget(e, MODEL_HINT))
     }
 }
 
@@ -347,7 +344,8 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
         lagrange::use_absolute_coordinates(&mut chain);
     }
     let friction = read_friction(problem, opts, n)?;
-    let model = lagrange::lagrange(&chain);
+    let budget = Budget::new("Lagrangian derivation", lagrange::BUDGET);
+    let model = lagrange::lagrange(&chain, &budget).map_err(|e| over_budget(e, MODEL_HINT))?;
     let revolute: Vec<bool> = chain
         .joints
         .iter()
@@ -421,7 +419,7 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
         let values = symbol_values(problem)?;
         report
             .sections
-            .push(equilibria_section(&model, &revolute, &limits, &values));
+            .push(equilibria_section(&model, &revolute, &limits, &values)?);
     }
     report.notes.push(format!(
         "Exact symbolic derivation (Lagrange): every entry is in canonical form (sums of \
@@ -852,53 +850,57 @@ fn over_budget(e: SymbolicError, hint: &str) -> anyhow::Error {
     )
 }
 
+/// What to change when the model is too large.
+const MODEL_HINT: &str = "give some symbols numbers (write the value in [robot]), or use \
+     fewer joints or shorter expressions for the link data";
+
 /// What to change when the parametrization is too large.
 const PARAMETRIZATION_HINT: &str = "give some symbols numbers (write the value in [robot]), \
      or set `parametrization = false` in [dynamic_model]";
 
-fn equilibria_section(
-    model: &Model,
-    revolute: &[bool],
-    limits: &[Option<(f64, f64)>],
-    values: &HashMap<Var, Expr>,
-) -> Section {
-    let mut s = Section::new("equilibria", "Open-loop equilibria g(q) = 0");
+/// The gravity vector the equilibria are solved on: with every symbol's declared value
+/// substituted when all symbols of g have one (numeric mode), else g itself.
+fn equilibria_input(model: &Model, values: &HashMap<Var, Expr>) -> (Vec<Expr>, bool) {
     let params: BTreeSet<Var> = model
         .g
         .iter()
         .flat_map(|e| e.vars())
         .filter(|v| !v.is_joint())
         .collect();
-    let numeric = params.iter().all(|v| values.contains_key(v));
-    let g: Vec<Expr> = if numeric {
-        model
-            .g
-            .iter()
-            .map(|e| {
-                params.iter().fold(e.clone(), |acc, v| {
-                    acc.subst(*v, &values[v])
-                        .expect("parameters are polynomial")
-                })
+    if !params.iter().all(|v| values.contains_key(v)) {
+        return (model.g.clone(), false);
+    }
+    let g = model
+        .g
+        .iter()
+        .map(|e| {
+            params.iter().fold(e.clone(), |acc, v| {
+                acc.subst(*v, &values[v])
+                    .expect("parameters are polynomial")
             })
-            .collect()
-    } else {
-        model.g.clone()
-    };
+        })
+        .collect();
+    (g, true)
+}
+
+/// What to change when the equilibria are too large to eliminate.
+const EQUILIBRIA_HINT: &str = "give the symbols values in [symbols] for a numeric \
+     solution, or set `equilibria = false` in [dynamic_model]";
+
+fn equilibria_section(
+    model: &Model,
+    revolute: &[bool],
+    limits: &[Option<(f64, f64)>],
+    values: &HashMap<Var, Expr>,
+) -> anyhow::Result<Section> {
+    let mut s = Section::new("equilibria", "Open-loop equilibria g(q) = 0");
+    let (g, numeric) = equilibria_input(model, values);
     let joints = equilibria::Joints { revolute, limits };
     let mode = if numeric { Mode::Numeric } else { Mode::Exact };
-    let e = equilibria::solve(&g, &joints, mode);
-    let method = match &e.method {
-        Method::Triangular => "triangular elimination (complete)".to_string(),
-        Method::Multistart(k) => format!(
-            "multistart Newton from {k} starts (no triangular form; isolated solutions may be missed)"
-        ),
-        Method::NoClosedForm => {
-            "no closed form: the equations do not triangularize with symbolic parameters \
-             (give the symbols values for a numeric solution)"
-                .to_string()
-        }
-    };
-    s.push("method", "method", Value::Text(method));
+    let budget = Budget::new("equilibria elimination", equilibria::BUDGET);
+    let e = equilibria::solve(&g, &joints, mode, &budget)
+        .map_err(|e| over_budget(e, EQUILIBRIA_HINT))?;
+    s.push("method", "method", Value::Text(method_text(&e.method)));
     s.push(
         "identically_zero",
         "g(q) ≡ 0",
@@ -910,73 +912,10 @@ fn equilibria_section(
         Value::Bool(e.continuum),
     );
     if e.method != Method::NoClosedForm && !e.identically_zero {
-        s.push(
-            "count",
-            "number of equilibria",
-            Value::Int(e.solutions.len() as i64),
-        );
-        let has_free = e.solutions.iter().flatten().any(|v| *v == JointValue::Free);
-        if numeric && !has_free {
-            s.push(
-                "q_e",
-                "q_e (one row per equilibrium)",
-                Value::Matrix(
-                    e.solutions
-                        .iter()
-                        .map(|r| r.iter().map(JointValue::to_f64).collect())
-                        .collect(),
-                ),
-            );
-        } else if !numeric && !has_free {
-            s.push(
-                "q_e",
-                "q_e (one row per equilibrium)",
-                Value::ExprMatrix(
-                    e.solutions
-                        .iter()
-                        .map(|r| r.iter().map(joint_expression).collect())
-                        .collect(),
-                ),
-            );
-        }
-        let mut t = Table {
-            id: "solutions".into(),
-            title: "Equilibria".into(),
-            columns: std::iter::once("#".to_string())
-                .chain((1..=model.n).map(|j| format!("q{j}")))
-                .collect(),
-            rows: Vec::new(),
-        };
-        for (k, r) in e.solutions.iter().enumerate() {
-            let mut row = vec![Cell::Text((k + 1).to_string())];
-            for v in r {
-                row.push(match v {
-                    JointValue::Float(x) => Cell::Num(*x),
-                    JointValue::Angle(a) if !a.rest.is_zero() => Cell::Num(a.to_f64()),
-                    JointValue::Length(_) if numeric => Cell::Num(v.to_f64()),
-                    JointValue::Free => Cell::Text("any".into()),
-                    other => Cell::Text(joint_expression(other).text),
-                });
-            }
-            t.rows.push(row);
-        }
-        s.tables.push(t);
+        push_solutions(&mut s, &e, model.n, numeric);
     }
     if !e.steps.is_empty() {
-        let mut t = Table {
-            id: "steps".into(),
-            title: "Triangular elimination (each step after substituting the previous ones)".into(),
-            columns: vec!["equation".into(), "solved for".into(), "values".into()],
-            rows: Vec::new(),
-        };
-        for st in &e.steps {
-            t.rows.push(vec![
-                Cell::Text(st.equation.clone()),
-                Cell::Text(st.unknown.clone()),
-                Cell::Text(st.values.join(", ")),
-            ]);
-        }
-        s.tables.push(t);
+        s.tables.push(steps_table(&e.steps));
     }
     if let Some(r) = e.residual {
         s.push(
@@ -985,6 +924,100 @@ fn equilibria_section(
             Value::Scalar(r),
         );
     }
+    equilibria_notes(&mut s, &e, numeric);
+    Ok(s)
+}
+
+fn method_text(m: &Method) -> String {
+    match m {
+        Method::Triangular => "triangular elimination (complete)".to_string(),
+        Method::Multistart(k) => format!(
+            "multistart Newton from {k} starts (no triangular form; isolated solutions may be missed)"
+        ),
+        Method::NoClosedForm => {
+            "no closed form: the equations do not triangularize with symbolic parameters \
+             (give the symbols values for a numeric solution)"
+                .to_string()
+        }
+    }
+}
+
+/// `count`, `q_e` and the table of the solutions.
+fn push_solutions(s: &mut Section, e: &equilibria::Equilibria, n: usize, numeric: bool) {
+    s.push(
+        "count",
+        "number of equilibria",
+        Value::Int(e.solutions.len() as i64),
+    );
+    let has_free = e.solutions.iter().flatten().any(|v| *v == JointValue::Free);
+    let exact_rows = e.solutions.iter().flatten().all(JointValue::is_finite);
+    if numeric && !has_free && exact_rows {
+        s.push(
+            "q_e",
+            "q_e (one row per equilibrium)",
+            Value::Matrix(
+                e.solutions
+                    .iter()
+                    .map(|r| r.iter().map(JointValue::to_f64).collect())
+                    .collect(),
+            ),
+        );
+    } else if !has_free {
+        s.push(
+            "q_e",
+            "q_e (one row per equilibrium)",
+            Value::ExprMatrix(
+                e.solutions
+                    .iter()
+                    .map(|r| r.iter().map(joint_expression).collect())
+                    .collect(),
+            ),
+        );
+    }
+    let mut t = Table {
+        id: "solutions".into(),
+        title: "Equilibria".into(),
+        columns: std::iter::once("#".to_string())
+            .chain((1..=n).map(|j| format!("q{j}")))
+            .collect(),
+        rows: Vec::new(),
+    };
+    for (k, r) in e.solutions.iter().enumerate() {
+        let mut row = vec![Cell::Text((k + 1).to_string())];
+        row.extend(r.iter().map(|v| joint_cell(v, numeric)));
+        t.rows.push(row);
+    }
+    s.tables.push(t);
+}
+
+fn joint_cell(v: &JointValue, numeric: bool) -> Cell {
+    match v {
+        JointValue::Float(x) => Cell::Num(*x),
+        JointValue::Angle(a) if !a.rest.is_zero() => Cell::Num(a.to_f64()),
+        JointValue::Length(_) if numeric && v.is_finite() => Cell::Num(v.to_f64()),
+        JointValue::Free => Cell::Text("any".into()),
+        other => Cell::Text(joint_expression(other).text),
+    }
+}
+
+fn steps_table(steps: &[equilibria::Step]) -> Table {
+    let mut t = Table {
+        id: "steps".into(),
+        title: "Triangular elimination (each step after substituting the previous ones)".into(),
+        columns: vec!["equation".into(), "solved for".into(), "values".into()],
+        rows: Vec::new(),
+    };
+    for st in steps {
+        t.rows.push(vec![
+            Cell::Text(st.equation.clone()),
+            Cell::Text(st.unknown.clone()),
+            Cell::Text(st.values.join(", ")),
+        ]);
+    }
+    t
+}
+
+fn equilibria_notes(s: &mut Section, e: &equilibria::Equilibria, numeric: bool) {
     if numeric {
         s.notes
             .push("Numeric parameters: the declared symbol values are substituted in g(q).".into());
@@ -993,13 +1026,18 @@ fn equilibria_section(
         s.notes
             .push(format!("Assumed non-zero: {}.", e.assumptions.join("; ")));
     }
+    if !e.conditions.is_empty() {
+        s.notes.push(format!(
+            "These equilibria exist where {}.",
+            e.conditions.join(" and ")
+        ));
+    }
     if e.identically_zero {
         s.notes
             .push("g(q) ≡ 0: every configuration is an equilibrium.".into());
     } else if e.continuum {
         s.notes.push("Some equilibria are not isolated (a joint is free, or the Jacobian of g is singular there).".into());
     }
-    s
 }
 
 fn joint_expression(v: &JointValue) -> Expression {
@@ -1015,9 +1053,14 @@ fn joint_expression(v: &JointValue) -> Expression {
             infix: format!("{x:?}"),
             latex: format!("{x}"),
         },
+        JointValue::Formula(f) => Expression {
+            text: f.text.clone(),
+            infix: f.infix.clone(),
+            latex: f.latex.clone(),
+        },
         JointValue::Free => Expression {
             text: "any".into(),
-            infix: "nan".into(),
+            infix: "any".into(),
             latex: "\\text{any}".into(),
         },
     }
