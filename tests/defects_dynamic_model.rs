@@ -368,3 +368,171 @@ fn a_model_past_its_budget_ends_in_exit_2_naming_the_stage() {
         .stderr(predicate::str::contains("Lagrangian derivation stage"))
         .stderr(predicate::str::contains("hint: give some symbols numbers"));
 }
+
+/// The symbolic M, c, g at random states against the numeric model built from the same
+/// `[robot]` with the symbol values (1e-12 relative).
+fn symbolic_equals_numeric(text: &str, values: &BTreeMap<String, f64>, rng: &mut Rng) {
+    use solve::solvers::dynamic_model::{lagrange, sym_chain};
+    use solve::symbolic::{compile, Budget, Var};
+    let problem = parse_str("payload.toml", text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    let r = problem.doc.robot.as_ref().unwrap();
+    let chain = sym_chain(&problem, r).unwrap_or_else(|e| panic!("{e:#}\n{text}"));
+    let budget = Budget::new("test", lagrange::BUDGET);
+    let model = lagrange::lagrange(&chain, &budget).unwrap();
+    let numeric = robot::build(&Env::new(&problem, &|s| values[s]).unwrap(), r).unwrap();
+    let n = model.n;
+    let mut vars: Vec<Var> = values.keys().map(|s| Var::param(s)).collect();
+    vars.extend((1..=n as u16).map(Var::q));
+    vars.extend((1..=n as u16).map(Var::qd));
+    let eval = |e: &solve::symbolic::Expr, x: &[f64]| compile(e, &vars).unwrap().eval(x);
+    for _ in 0..3 {
+        let q = DVector::from_fn(n, |_, _| rng.range(-3.0, 3.0));
+        let qd = DVector::from_fn(n, |_, _| rng.range(-2.0, 2.0));
+        let x: Vec<f64> = values
+            .values()
+            .chain(q.iter())
+            .chain(qd.iter())
+            .copied()
+            .collect();
+        let m = mass_matrix(&numeric, &q);
+        let c = solve::dynamics::velocity_terms(&numeric, &q, &qd);
+        let g = gravity(&numeric, &q);
+        let scale = m.abs().max().max(g.abs().max()).max(1.0);
+        let close = |what: &str, a: f64, b: f64| {
+            assert!((a - b).abs() <= 1e-12 * scale, "{what}: {a} vs {b}\n{text}");
+        };
+        for i in 0..n {
+            for j in 0..n {
+                close("M", eval(&model.m[i][j], &x), m[(i, j)]);
+            }
+            close("c", eval(&model.c[i], &x), c[i]);
+            close("g", eval(&model.g[i], &x), g[i]);
+        }
+    }
+}
+
+/// Issue 10, item 6: `payload = { mass, at, inertia }` lumps a point or rigid payload
+/// exactly: the symbolic model (first moments and inertias about the frame origins
+/// added) equals the numeric one (masses, COM and Steiner-shifted inertias lumped) on
+/// planar and DH robots with symbolic and numeric payloads.
+#[test]
+fn payloads_are_lumped_exactly_numeric_and_symbolic() {
+    let mut rng = Rng(0x1234_5678_9abc_def1);
+    let values: BTreeMap<String, f64> = [
+        ("l", 0.9),
+        ("m", 2.5),
+        ("mp", 1.3),
+        ("Ip", 0.07),
+        ("px", 0.2),
+        ("py", -0.1),
+        ("pz", 0.15),
+        ("g0", 9.81),
+    ]
+    .iter()
+    .map(|(k, v)| (k.to_string(), *v))
+    .collect();
+    let symbols: String = values
+        .keys()
+        .map(|k| format!("{k} = \"a parameter\"\n"))
+        .collect();
+    let planar = format!(
+        "solver = \"dynamic_model\"\n[symbols]\n{symbols}[robot]\ntype = \"planar\"\ngravity = [0, \"-g0\"]\nlinks = [\n\
+         {{ joint = \"R\", length = \"l\", mass = \"m\", com = \"l/2\", inertia = \"m*l^2/12\", payload = {{ mass = \"mp\", at = \"l\" }} }},\n\
+         {{ joint = \"P\", length = 0.5, angle = \"pi/3\", mass = 1.5, com = [0.1, 0.05], inertia = 0.02, payload = {{ mass = \"mp\", at = [\"px\", \"py\"], inertia = \"Ip\" }} }},\n\
+         {{ joint = \"R\", length = \"l\", mass = \"m\", com = [\"l/2\", 0], payload = {{ mass = 0.4, at = 0.3, inertia = 0.01 }} }},\n]\n"
+    );
+    symbolic_equals_numeric(&planar, &values, &mut rng);
+    let dh = format!(
+        "solver = \"dynamic_model\"\n[symbols]\n{symbols}[robot]\ntype = \"dh\"\ngravity = [0, \"-g0\", 0]\nlinks = [\n\
+         {{ joint = \"R\", a = \"l\", alpha = \"pi/2\", mass = \"m\", com = [\"-l/2\", 0, 0], inertia = [0.1, 0.2, 0.3], payload = {{ mass = \"mp\", at = [\"px\", \"py\", \"pz\"], inertia = [\"Ip\", \"Ip\", 0.05] }} }},\n\
+         {{ joint = \"R\", a = 0.7, alpha = \"-pi/6\", mass = 1.1, com = [0.1, 0.2, 0], inertia = [[0.3, 0.01, 0], [0.01, 0.2, 0], [0, 0, 0.1]], payload = {{ mass = 0.8, at = [0.7, 0, 0.1], inertia = [[0.02, 0.001, 0], [0.001, 0.03, 0], [0, 0, 0.01]] }} }},\n\
+         {{ joint = \"P\", a = 0, alpha = 0, mass = \"m\", com = [0, 0, \"px\"], payload = {{ mass = \"mp\", at = [0, 0, \"l\"] }} }},\n]\n"
+    );
+    symbolic_equals_numeric(&dh, &values, &mut rng);
+}
+
+/// A pendulum with a point payload at its tip, by hand: M = I + m l²/4 + mp l² + Ip,
+/// g = g0 (m l/2 + mp l) c1 (the payload is exactly a second body).
+#[test]
+fn a_pendulum_with_a_tip_payload_has_the_textbook_model() {
+    let text = "solver = \"dynamic_model\"\n[symbols]\nl = \"length\"\nm = \"mass\"\nmp = \"payload\"\nIp = \"payload inertia\"\ng0 = \"g\"\n\
+                [robot]\ntype = \"planar\"\ngravity = [0, \"-g0\"]\nlinks = [\n\
+                { joint = \"R\", length = \"l\", mass = \"m\", com = \"l/2\", inertia = \"m*l^2/12\", payload = { mass = \"mp\", at = \"l\", inertia = \"Ip\" } },\n]\n";
+    let p = common::scratch_file("defects_dynamic_model", "pendulum_payload.toml", text);
+    let doc = common::json_report(p.to_str().unwrap());
+    let m = &common::json_item(&doc, "inertia.M")["value"][0][0]["text"];
+    assert_eq!(m, "Ip + l^2 m/3 + l^2 mp");
+    let g = &common::json_item(&doc, "gravity.g")["value"][0]["text"];
+    assert_eq!(g, "g0 l (m + 2 mp) c1/2");
+}
+
+/// Issue 10, item 6: a rational centre of mass is accepted when mass × com and the
+/// inertia about the frame origin are polynomials (here the first moment h and the
+/// origin inertia J are the parameters); otherwise the message names the quantity and
+/// suggests the payload key (it suggested "write it with + - * / ^").
+#[test]
+fn rational_centres_of_mass_are_accepted_where_the_model_stays_polynomial() {
+    let head = "solver = \"dynamic_model\"\n[symbols]\nl = \"length\"\nm = \"mass\"\nmp = \"payload\"\nh = \"first moment\"\nJ = \"inertia about the joint\"\ng0 = \"g\"\n\
+                [robot]\ntype = \"planar\"\ngravity = [0, \"-g0\"]\n";
+    let ok = format!(
+        "{head}links = [{{ joint = \"R\", length = \"l\", mass = \"m\", com = \"h/m\", inertia = \"J - h^2/m\" }}]\n"
+    );
+    let p = common::scratch_file("defects_dynamic_model", "by_first_moment.toml", &ok);
+    let doc = common::json_report(p.to_str().unwrap());
+    assert_eq!(
+        common::json_item(&doc, "inertia.M")["value"][0][0]["text"],
+        "J"
+    );
+    assert_eq!(
+        common::json_item(&doc, "gravity.g")["value"][0]["text"],
+        "g0 h c1"
+    );
+    let lumped = format!(
+        "{head}links = [{{ joint = \"R\", length = \"l\", mass = \"m + mp\", com = \"(m*l/2 + mp*l)/(m + mp)\" }}]\n"
+    );
+    let p = common::scratch_file("defects_dynamic_model", "lumped_com.toml", &lumped);
+    common::solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("robot.links[0].inertia"))
+        .stderr(predicate::str::contains(
+            "inertia about the link frame's origin",
+        ))
+        .stderr(predicate::str::contains("payload = { mass"));
+    let bad_moment = format!(
+        "{head}links = [{{ joint = \"R\", length = \"l\", mass = \"m\", com = \"l/(m + mp)\" }}]\n"
+    );
+    let p = common::scratch_file("defects_dynamic_model", "bad_moment.toml", &bad_moment);
+    common::solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("robot.links[0].com"))
+        .stderr(predicate::str::contains("first moment"));
+}
+
+/// Bad payloads are refused with the key named.
+#[test]
+fn bad_payloads_are_refused_naming_the_key() {
+    for (payload, key) in [
+        ("{ mass = -1, at = 0.5 }", "robot.links[0].payload.mass"),
+        ("{ mass = 1, at = [1, 2, 3] }", "robot.links[0].payload.at"),
+        (
+            "{ mass = 1, at = 0.5, inertia = [1, 2, 3] }",
+            "robot.links[0].payload.inertia",
+        ),
+        ("{ mass = 1 }", "payload"),
+        ("{ mass = 1, at = 0.5, colour = 2 }", "colour"),
+    ] {
+        let text = format!(
+            "solver = \"dynamic_model\"\n[robot]\ntype = \"planar\"\ngravity = [0, -9.81]\nlinks = [{{ joint = \"R\", length = 1, mass = 1, com = 0.5, payload = {payload} }}]\n"
+        );
+        let p = common::scratch_file("defects_dynamic_model", "bad_payload.toml", &text);
+        common::solve()
+            .arg(&p)
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(key));
+    }
+}

@@ -50,6 +50,31 @@ pub struct DhLink {
     pub inertia: Matrix3<f64>,
 }
 
+/// Two rigid bodies joined in one frame (a link and its payload): the total mass, the
+/// joint COM c = (m_a c_a + m_b c_b)/(m_a + m_b) and the barycentric inertia about it,
+/// I = Σ I_k + m_k (|d_k|² 1 − d_k d_kᵀ) with d_k = c_k − c (Steiner). Massless: the
+/// first body's COM and the sum of the inertias.
+pub fn lump(a: &Body, b: &Body) -> Body {
+    let mass = a.mass + b.mass;
+    if mass <= 0.0 {
+        return Body {
+            mass,
+            com: a.com,
+            inertia: a.inertia + b.inertia,
+        };
+    }
+    let com = (a.com * a.mass + b.com * b.mass) / mass;
+    let steiner = |body: &Body| {
+        let d = body.com - com;
+        (Matrix3::identity() * d.dot(&d) - d * d.transpose()) * body.mass
+    };
+    Body {
+        mass,
+        com,
+        inertia: a.inertia + b.inertia + steiner(a) + steiner(b),
+    }
+}
+
 /// Builds a planar chain; `gravity` is the 2-vector in the base x–y plane [m/s²].
 pub fn planar(links: &[PlanarLink], gravity: Vector2<f64>) -> RobotModel {
     let mut joints = Vec::with_capacity(links.len());

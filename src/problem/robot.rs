@@ -5,7 +5,7 @@ use super::value::{MatOrDiag, Name, Num, NumOrVec, NumVec};
 use super::Env;
 use crate::error::InputError;
 use crate::model::build::{self, DhConvention, DhLink, PlanarLink};
-use crate::model::{JointKind, RobotModel};
+use crate::model::{Body, JointKind, RobotModel};
 use nalgebra::{Matrix3, SymmetricEigen, Vector2, Vector3};
 use serde::Deserialize;
 use toml::Spanned;
@@ -46,6 +46,21 @@ pub struct LinkSpec {
     pub com: Option<NumOrVec>,
     /// Barycentric inertia: planar: the scalar I_zz; DH: 3×3, its diagonal, or a scalar
     /// times I [kg·m²].
+    pub inertia: Option<MatOrDiag>,
+    /// A body rigidly attached to the link (a load, a motor), lumped exactly.
+    pub payload: Option<PayloadSpec>,
+}
+
+/// `payload = { mass, at, inertia }` on a link.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PayloadSpec {
+    /// Mass [kg].
+    pub mass: Num,
+    /// Its centre of mass in the link frame, like the link's `com` [m].
+    pub at: NumOrVec,
+    /// Its barycentric inertia, like the link's `inertia` [kg·m²]; a point mass when
+    /// omitted.
     pub inertia: Option<MatOrDiag>,
 }
 
@@ -235,6 +250,7 @@ fn planar_link(
             ))
         }
     };
+    let (mass, com, inertia) = planar_payload(env, s.payload.as_ref(), i, (mass, com, inertia))?;
     Ok(PlanarLink {
         kind,
         length,
@@ -303,6 +319,7 @@ fn dh_link(
             i3
         }
     };
+    let (mass, com, inertia) = dh_payload(env, s.payload.as_ref(), i, (mass, com, inertia))?;
     Ok(DhLink {
         kind,
         a: opt(env, &s.a, &k("a"))?,
@@ -313,4 +330,108 @@ fn dh_link(
         com,
         inertia,
     })
+}
+
+/// A link's mass, COM and barycentric inertia with its planar payload lumped in.
+fn planar_payload(
+    env: &Env,
+    p: Option<&PayloadSpec>,
+    i: usize,
+    (mass, com, inertia): (f64, Vector2<f64>, f64),
+) -> Result<(f64, Vector2<f64>, f64), InputError> {
+    let Some(p) = p else {
+        return Ok((mass, com, inertia));
+    };
+    let k = |name: &str| format!("robot.links[{i}].payload.{name}");
+    let pm = non_negative(env, &Some(p.mass.clone()), &k("mass"), "mass")?;
+    let at = match &p.at {
+        NumOrVec::One(n) => Vector2::new(env.num(n, &k("at"))?, 0.0),
+        NumOrVec::Many(v, _) if v.len() == 2 => {
+            Vector2::new(env.num(&v[0], &k("at[0]"))?, env.num(&v[1], &k("at[1]"))?)
+        }
+        NumOrVec::Many(v, span) => {
+            return Err(env.problem.error(
+                &k("at"),
+                span.clone(),
+                format!("has {} entries, expected 2", v.len()),
+                Some("give the distance along the link, or [along, across]".into()),
+            ))
+        }
+    };
+    let pi = match &p.inertia {
+        None => 0.0,
+        Some(MatOrDiag::Scalar(n)) => {
+            non_negative(env, &Some(n.clone()), &k("inertia"), "inertia")?
+        }
+        Some(m) => {
+            return Err(env.problem.error(
+                &k("inertia"),
+                m.span(),
+                "a planar payload takes one inertia value (about the z axis)",
+                Some("write e.g. inertia = \"mp*r^2/2\", or omit it for a point mass".into()),
+            ))
+        }
+    };
+    let planar = |m: f64, c: Vector2<f64>, izz: f64| Body {
+        mass: m,
+        com: Vector3::new(c.x, c.y, 0.0),
+        inertia: Matrix3::from_diagonal(&Vector3::new(0.0, 0.0, izz)),
+    };
+    let b = build::lump(&planar(mass, com, inertia), &planar(pm, at, pi));
+    Ok((b.mass, Vector2::new(b.com.x, b.com.y), b.inertia[(2, 2)]))
+}
+
+/// A DH link's mass, COM and barycentric inertia with its payload lumped in.
+fn dh_payload(
+    env: &Env,
+    p: Option<&PayloadSpec>,
+    i: usize,
+    (mass, com, inertia): (f64, Vector3<f64>, Matrix3<f64>),
+) -> Result<(f64, Vector3<f64>, Matrix3<f64>), InputError> {
+    let Some(p) = p else {
+        return Ok((mass, com, inertia));
+    };
+    let k = |name: &str| format!("robot.links[{i}].payload.{name}");
+    let pm = non_negative(env, &Some(p.mass.clone()), &k("mass"), "mass")?;
+    let at = match &p.at {
+        NumOrVec::Many(v, _) if v.len() == 3 => Vector3::new(
+            env.num(&v[0], &k("at[0]"))?,
+            env.num(&v[1], &k("at[1]"))?,
+            env.num(&v[2], &k("at[2]"))?,
+        ),
+        other => {
+            return Err(env.problem.error(
+                &k("at"),
+                other.span(),
+                "a DH payload's centre of mass is a 3-vector in frame i",
+                Some("write e.g. at = [0.1, 0, 0]".into()),
+            ))
+        }
+    };
+    let pi = match &p.inertia {
+        None => Matrix3::zeros(),
+        Some(m) => {
+            let rows = env.square(m, &k("inertia"), 3)?;
+            let pi = Matrix3::from_fn(|r, c| rows[r][c]);
+            let scale = pi.abs().max().max(1e-300);
+            let symmetric = (pi - pi.transpose()).abs().max() <= 1e-9 * scale;
+            if !symmetric || SymmetricEigen::new(pi).eigenvalues.min() < -1e-12 * scale {
+                return Err(env.problem.error(
+                    &k("inertia"),
+                    m.span(),
+                    "the payload's inertia matrix is not symmetric positive semi-definite",
+                    Some("check the products of inertia (I_xy = I_yx, ...) and their signs".into()),
+                ));
+            }
+            pi
+        }
+    };
+    let link = Body { mass, com, inertia };
+    let payload = Body {
+        mass: pm,
+        com: at,
+        inertia: pi,
+    };
+    let b = build::lump(&link, &payload);
+    Ok((b.mass, b.com, b.inertia))
 }

@@ -7,7 +7,12 @@
 //!
 //! - body frames `X_i = X_{i−1} · pre_i · motion_i(q_i) · post_i`, centres of mass
 //!   `p_ci = X_i · com_i`, `v_ci = ṗ_ci`, `ω_i = Σ_{j ≤ i, revolute} z_j q̇_j`;
-//! - `T_i = ½ m_i v_ciᵀ v_ci + ½ ω_iᵀ R_i I_i R_iᵀ ω_i`, `U_i = −m_i gᵀ p_ci`;
+//! - `T_i = ½ m_i v_ciᵀ v_ci + ½ ω_iᵀ R_i I_i R_iᵀ ω_i`, `U_i = −m_i gᵀ p_ci`, computed
+//!   from the polynomial inertial data of [`SymBody`] (mass, first moment h_i = m_i c_i,
+//!   inertia I_Oi about the frame origin) with the velocity v_oi of the frame origin:
+//!   `T_i = ½ m_i v_oiᵀ v_oi + v_oiᵀ (ω_i × R_i h_i) + ½ ω_iᵀ R_i I_Oi R_iᵀ ω_i`,
+//!   `U_i = −gᵀ (m_i p_oi + R_i h_i)`, so that a rational centre of mass or a payload
+//!   keeps the model polynomial;
 //! - `M_jk = ∂²T/∂q̇_j∂q̇_k`, Christoffel symbols
 //!   `c_ijk = ½ (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)`, `S_ij = Σ_k c_ijk q̇_k`,
 //!   `c = S q̇`, `g_i = ∂U/∂q_i`.
@@ -187,16 +192,7 @@ pub struct SymJoint {
     pub relative_to: Option<usize>,
 }
 
-/// The body a joint carries, in its body frame.
-#[derive(Clone, Debug)]
-pub struct SymBody {
-    /// Mass [kg].
-    pub mass: Expr,
-    /// Centre of mass [m].
-    pub com: V3,
-    /// Barycentric inertia, body-frame axes [kg·m²].
-    pub inertia: M3,
-}
+pub use super::body::SymBody;
 
 /// A serial chain with symbolic parameters.
 #[derive(Clone, Debug)]
@@ -215,11 +211,8 @@ pub struct PlanarSpec {
     pub kind: JointKind,
     pub length: Expr,
     pub angle: Angle,
-    pub mass: Expr,
-    /// (along the link, across it) [m].
-    pub com: [Expr; 2],
-    /// Barycentric I_zz [kg·m²].
-    pub inertia: Expr,
+    /// The link's body (with its payload), in the link frame.
+    pub body: SymBody,
 }
 
 /// One DH row (see [`crate::model::build::DhLink`]).
@@ -230,9 +223,8 @@ pub struct DhSpec {
     pub alpha: Angle,
     pub d: Expr,
     pub theta: Angle,
-    pub mass: Expr,
-    pub com: V3,
-    pub inertia: M3,
+    /// The link's body (with its payload), in frame i.
+    pub body: SymBody,
 }
 
 /// The planar chain, placed exactly as [`crate::model::build::planar`] places it:
@@ -259,13 +251,7 @@ pub fn planar(
             post: SymFrame::identity(),
             relative_to: None,
         });
-        let mut inertia: M3 = Default::default();
-        inertia[2][2] = l.inertia.clone();
-        bodies.push(SymBody {
-            mass: l.mass.clone(),
-            com: [l.com[0].clone(), l.com[1].clone(), Expr::zero()],
-            inertia,
-        });
+        bodies.push(l.body.clone());
         prev = l.length.clone();
     }
     let [gx, gy] = gravity;
@@ -309,11 +295,7 @@ pub fn dh(
             post,
             relative_to: None,
         });
-        bodies.push(SymBody {
-            mass: l.mass.clone(),
-            com: l.com.clone(),
-            inertia: l.inertia.clone(),
-        });
+        bodies.push(l.body.clone());
     }
     Ok(SymChain {
         joints,
@@ -360,10 +342,16 @@ pub fn coordinate_map(chain: &SymChain) -> Vec<Vec<i64>> {
 /// Kinematics of one link, in the base frame.
 #[derive(Clone, Debug)]
 pub struct LinkKinematics {
-    /// Position of the centre of mass p_ci(q) [m].
+    /// Position of the centre of mass p_ci(q) = p_c / com_den [m].
     pub p_c: V3,
-    /// Its velocity v_ci = ṗ_ci [m/s].
+    /// Its velocity v_ci = ṗ_ci = v_c / com_den [m/s].
     pub v_c: V3,
+    /// The denominator of the centre of mass (1 unless it is a rational function).
+    pub com_den: Expr,
+    /// Position p_oi(q) of the origin of body frame i [m].
+    pub p_o: V3,
+    /// Its velocity v_oi = ṗ_oi [m/s].
+    pub v_o: V3,
     /// Angular velocity ω_i [rad/s].
     pub omega: V3,
     /// Orientation R_i of body frame i.
@@ -430,11 +418,18 @@ pub fn kinematics(chain: &SymChain, budget: &Budget) -> Result<Vec<LinkKinematic
             }
         };
         x = x.compose(&motion, budget)?.compose(&j.post, budget)?;
-        let p_c = x.apply(&b.com, budget)?;
-        let v_c = [p_c[0].dt(), p_c[1].dt(), p_c[2].dt()];
+        let dt = |p: &V3| [p[0].dt(), p[1].dt(), p[2].dt()];
+        // p_c = p_o + R c with c = com / com_den: its numerator com_den p_o + R com.
+        let mut p_c = mat_vec(&x.r, &b.com, budget)?;
+        for k in 0..3 {
+            p_c[k] += mul(&b.com_den, &x.p[k], budget)?;
+        }
         out.push(LinkKinematics {
+            v_c: dt(&p_c),
             p_c,
-            v_c,
+            com_den: b.com_den.clone(),
+            v_o: dt(&x.p),
+            p_o: x.p.clone(),
             omega: omega.clone(),
             r: x.r.clone(),
         });
@@ -451,8 +446,7 @@ pub fn lagrange(chain: &SymChain, budget: &Budget) -> Result<Model, SymbolicErro
     let mut potential = Vec::with_capacity(n);
     for (l, b) in links.iter().zip(&chain.bodies) {
         kinetic.push(kinetic_energy(l, b, chain.planar, budget)?);
-        let height = dot(&chain.gravity, &l.p_c, budget)?;
-        potential.push(-mul(&b.mass, &height, budget)?);
+        potential.push(potential_energy(l, b, &chain.gravity, budget)?);
     }
     let t = kinetic.iter().fold(Expr::zero(), |acc, x| acc + x);
     let u = potential.iter().fold(Expr::zero(), |acc, x| acc + x);
@@ -479,7 +473,22 @@ pub fn lagrange(chain: &SymChain, budget: &Budget) -> Result<Model, SymbolicErro
     Ok(model)
 }
 
-/// `T_i = ½ m_i v_ciᵀ v_ci + ½ ω_iᵀ R_i I_i R_iᵀ ω_i`.
+/// `U_i = −gᵀ (m_i p_oi + R_i h_i)` (the COM at p_oi + R_i h_i / m_i).
+fn potential_energy(
+    l: &LinkKinematics,
+    b: &SymBody,
+    gravity: &V3,
+    budget: &Budget,
+) -> Result<Expr, SymbolicError> {
+    let mut moment = mat_vec(&l.r, &b.first, budget)?;
+    for k in 0..3 {
+        moment[k] += mul(&b.mass, &l.p_o[k], budget)?;
+    }
+    Ok(-dot(gravity, &moment, budget)?)
+}
+
+/// `T_i = ½ m_i v_oᵀ v_o + v_oᵀ (ω_i × R_i h_i) + ½ ω_bᵀ I_Oi ω_b` with ω_b = R_iᵀ ω_i,
+/// equal to ½ m_i v_ciᵀ v_ci + ½ ω_iᵀ R_i I_ci R_iᵀ ω_i (Steiner).
 fn kinetic_energy(
     l: &LinkKinematics,
     b: &SymBody,
@@ -488,19 +497,27 @@ fn kinetic_energy(
 ) -> Result<Expr, SymbolicError> {
     let half = Number::ratio(1, 2);
     let mut vv = Expr::zero();
-    for v in &l.v_c {
+    for v in &l.v_o {
         vv += v.square_within(budget)?;
     }
     let trans = mul(&b.mass, &vv, budget)?.scale(&half);
+    let rh = mat_vec(&l.r, &b.first, budget)?;
+    let w = &l.omega;
+    let w_rh = [
+        &mul(&w[1], &rh[2], budget)? - &mul(&w[2], &rh[1], budget)?,
+        &mul(&w[2], &rh[0], budget)? - &mul(&w[0], &rh[2], budget)?,
+        &mul(&w[0], &rh[1], budget)? - &mul(&w[1], &rh[0], budget)?,
+    ];
+    let coupling = dot(&l.v_o, &w_rh, budget)?;
     // ω in the body frame: R_iᵀ ω_i (planar: R_i turns about z, ω is along z).
     let wb = if planar {
         l.omega.clone()
     } else {
         mat_vec_t(&l.r, &l.omega, true, budget)?
     };
-    let iw = mat_vec(&b.inertia, &wb, budget)?;
+    let iw = mat_vec(&b.inertia_o, &wb, budget)?;
     let rot = dot(&wb, &iw, budget)?.scale(&half);
-    Ok(trans + rot)
+    Ok(trans + coupling + rot)
 }
 
 /// The model terms that follow from a given inertia matrix M(q) (symmetric, n × n) and
@@ -619,7 +636,7 @@ impl Model {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::symbolic::compile;
+    use crate::symbolic::{compile, RatFun};
 
     fn num(p: i64, q: i64) -> Expr {
         Expr::constant(Number::ratio(p, q))
@@ -627,13 +644,18 @@ mod tests {
 
     /// R, P, R, R planar chain with numeric data (the P joint turned by π/2).
     fn chain() -> SymChain {
-        let link = |kind, length: Expr, angle: Angle, k: i64| PlanarSpec {
-            kind,
-            length,
-            angle,
-            mass: num(k + 1, 1),
-            com: [num(k + 2, 7), num(1, 5 + k)],
-            inertia: num(k + 1, 10),
+        let link = |kind, length: Expr, angle: Angle, k: i64| {
+            let r = |p: i64, q: i64| RatFun::from(num(p, q));
+            let mut inertia: [[RatFun; 3]; 3] =
+                std::array::from_fn(|_| std::array::from_fn(|_| r(0, 1)));
+            inertia[2][2] = r(k + 1, 10);
+            let com = [r(k + 2, 7), r(1, 5 + k), r(0, 1)];
+            PlanarSpec {
+                kind,
+                length,
+                angle,
+                body: SymBody::from_com(&r(k + 1, 1), &com, &inertia, true).unwrap(),
+            }
         };
         planar(
             &[

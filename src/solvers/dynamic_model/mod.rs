@@ -11,20 +11,24 @@
 
 #![allow(clippy::needless_range_loop)] // index loops over 3×3 inertia entries
 
+pub mod body;
+mod chain;
 pub mod equilibria;
 pub mod given;
 pub mod lagrange;
 pub mod linear;
 
+pub use chain::sym_chain;
+
 use crate::error::InputError;
 use crate::model::JointKind;
-use crate::problem::robot::{self, LinkSpec, RobotSection};
-use crate::problem::{Env, MatOrDiag, Num, NumOrVec, Problem};
+use crate::problem::robot::RobotSection;
+use crate::problem::{Env, Num, Problem};
 use crate::report::{Cell, Expression, Report, Section, Table, Value};
-use crate::symbolic::{to_angle, to_expr, to_notations, Angle, Expr, RatFun};
+use crate::symbolic::{to_expr, to_notations, Expr, RatFun};
 use crate::symbolic::{Budget, SymbolicError, Symbols, Var};
 use equilibria::{JointValue, Method, Mode};
-use lagrange::{DhSpec, Model, PlanarSpec, SymChain, M3, V3};
+use lagrange::{Model, SymChain};
 use num_traits::Zero;
 use std::collections::{BTreeSet, HashMap};
 
@@ -67,171 +71,6 @@ fn expr_matrix(m: &[Vec<Expr>]) -> Value {
         rows.push(row);
     }
     Value::ExprMatrix(rows)
-}
-
-/// Reads the problem's values as exact expressions.
-struct Conv<'p> {
-    problem: &'p Problem,
-    sy: Symbols,
-}
-
-impl Conv<'_> {
-    fn expr(&self, n: &Num, key: &str) -> Result<Expr, InputError> {
-        let ast = n
-            .ast()
-            .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?;
-        let e = to_expr(&ast, &self.sy).map_err(|m| {
-            self.problem.error(
-                key,
-                n.span.clone(),
-                format!("`{n}` has no exact symbolic form: {m}"),
-                Some("write it with + - * / ^, sqrt of numbers and cos/sin of constants".into()),
-            )
-        })?;
-        if e.vars().iter().any(|v| v.is_joint()) {
-            return Err(self.problem.error(
-                key,
-                n.span.clone(),
-                format!("`{n}` uses a joint variable"),
-                Some("robot data are constants; q1, qd1, qdd1 are the joint variables".into()),
-            ));
-        }
-        Ok(e)
-    }
-
-    fn opt(&self, n: &Option<Num>, key: &str) -> Result<Expr, InputError> {
-        n.as_ref().map_or(Ok(Expr::zero()), |n| self.expr(n, key))
-    }
-
-    fn angle(&self, n: &Option<Num>, key: &str) -> Result<Angle, InputError> {
-        let Some(n) = n else {
-            return Ok(Angle::pi_times(0, 1));
-        };
-        let ast = n
-            .ast()
-            .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?;
-        to_angle(&ast).map_err(|m| {
-            self.problem.error(
-                key,
-                n.span.clone(),
-                format!("`{n}` must be a constant angle for the symbolic model ({m})"),
-                Some("write a number or a multiple of pi, e.g. \"pi/2\"".into()),
-            )
-        })
-    }
-
-    fn vec(&self, v: &[Num], key: &str) -> Result<Vec<Expr>, InputError> {
-        v.iter()
-            .enumerate()
-            .map(|(i, n)| self.expr(n, &format!("{key}[{i}]")))
-            .collect()
-    }
-}
-
-fn joint_kind(l: &LinkSpec) -> JointKind {
-    match l.joint.get_ref().as_str() {
-        "P" | "p" | "prismatic" => JointKind::Prismatic,
-        _ => JointKind::Revolute,
-    }
-}
-
-/// The symbolic chain of a `[robot]` section (validated first by the numeric builder).
-pub fn sym_chain(problem: &Problem, r: &RobotSection) -> anyhow::Result<SymChain> {
-    let env = Env::new(problem, &|_| 1.0)?;
-    robot::build(&env, r)?; // every key, sign and shape checked once, there
-    let declared: BTreeSet<String> = problem.symbols.iter().map(|s| s.name.clone()).collect();
-    let conv = Conv {
-        problem,
-        sy: Symbols {
-            params: Some(declared),
-            ..Default::default()
-        },
-    };
-    let links = r.links.get_ref();
-    let k = |i: usize, name: &str| format!("robot.links[{i}].{name}");
-    let gravity = conv.vec(r.gravity.get_ref(), "robot.gravity")?;
-    if r.kind.get_ref() == "planar" {
-        let mut specs = Vec::new();
-        for (i, l) in links.iter().enumerate() {
-            let l = l.get_ref();
-            let com = match &l.com {
-                None => [Expr::zero(), Expr::zero()],
-                Some(NumOrVec::One(n)) => [conv.expr(n, &k(i, "com"))?, Expr::zero()],
-                Some(NumOrVec::Many(v, _)) => {
-                    let v = conv.vec(v, &k(i, "com"))?;
-                    [v[0].clone(), v[1].clone()]
-                }
-            };
-            let inertia = match &l.inertia {
-                Some(MatOrDiag::Scalar(n)) => conv.expr(n, &k(i, "inertia"))?,
-                _ => Expr::zero(),
-            };
-            specs.push(PlanarSpec {
-                kind: joint_kind(l),
-                length: conv.opt(&l.length, &k(i, "length"))?,
-                angle: conv.angle(&l.angle, &k(i, "angle"))?,
-                mass: conv.opt(&l.mass, &k(i, "mass"))?,
-                com,
-                inertia,
-            });
-        }
-        let budget = Budget::new("kinematic chain", lagrange::BUDGET);
-        lagrange::planar(&specs, [gravity[0].clone(), gravity[1].clone()], &budget)
-            .map_err(|e| over_budget(e, MODEL_HINT))
-    } else {
-        let modified = r
-            .convention
-            .as_ref()
-            .is_some_and(|c| c.get_ref() == "modified");
-        let mut specs = Vec::new();
-        for (i, l) in links.iter().enumerate() {
-            let l = l.get_ref();
-            let com: V3 = match &l.com {
-                Some(NumOrVec::Many(v, _)) => {
-                    let v = conv.vec(v, &k(i, "com"))?;
-                    [v[0].clone(), v[1].clone(), v[2].clone()]
-                }
-                _ => Default::default(),
-            };
-            let mut inertia: M3 = Default::default();
-            match &l.inertia {
-                None => {}
-                Some(MatOrDiag::Scalar(n)) => {
-                    let x = conv.expr(n, &k(i, "inertia"))?;
-                    for d in 0..3 {
-                        inertia[d][d] = x.clone();
-                    }
-                }
-                Some(MatOrDiag::Diagonal(v, _)) => {
-                    let v = conv.vec(v, &k(i, "inertia"))?;
-                    for d in 0..3 {
-                        inertia[d][d] = v[d].clone();
-                    }
-                }
-                Some(MatOrDiag::Full(rows, _)) => {
-                    for (a, row) in rows.iter().enumerate() {
-                        for (b, x) in row.iter().enumerate() {
-                            inertia[a][b] =
-                                conv.expr(x, &format!("{}[{a}][{b}]", k(i, "inertia")))?;
-                        }
-                    }
-                }
-            }
-            specs.push(DhSpec {
-                kind: joint_kind(l),
-                a: conv.opt(&l.a, &k(i, "a"))?,
-                alpha: conv.angle(&l.alpha, &k(i, "alpha"))?,
-                d: conv.opt(&l.d, &k(i, "d"))?,
-                theta: conv.angle(&l.theta, &k(i, "theta"))?,
-                mass: conv.opt(&l.mass, &k(i, "mass"))?,
-                com,
-                inertia,
-            });
-        }
-        let budget = Budget::new("kinematic chain", lagrange::BUDGET);
-        let g = [gravity[0].clone(), gravity[1].clone(), gravity[2].clone()];
-        lagrange::dh(&specs, modified, g, &budget).map_err(|e| over_budget(e, MODEL_HINT))
-    }
 }
 
 /// Symbols of the geometric keys and gravity: the default known symbols.
@@ -572,15 +411,7 @@ fn read_friction(
             ));
         }
     }
-    let declared: BTreeSet<String> = problem.symbols.iter().map(|s| s.name.clone()).collect();
-    let conv = Conv {
-        problem,
-        sy: Symbols {
-            params: Some(declared),
-            ..Default::default()
-        },
-    };
-    let coeffs = conv.vec(f.get_ref(), "dynamic_model.friction")?;
+    let coeffs = chain::Conv::new(problem).vec(f.get_ref(), "dynamic_model.friction")?;
     Ok(Some(
         coeffs
             .iter()
@@ -679,6 +510,24 @@ fn read_limits(
     Ok(out)
 }
 
+/// The vector `v / den` (a rational centre of mass, or that of a link with a payload).
+fn over(v: &[Expr], den: &Expr) -> Value {
+    if den.as_constant().is_some_and(|c| c.is_one()) {
+        return expr_vector(v);
+    }
+    Value::ExprVector(
+        v.iter()
+            .map(|x| match RatFun::new(x.clone(), den.clone()) {
+                Ok(r) => match r.as_expr() {
+                    Some(e) => expression(e),
+                    None => ratfun_expression(&r),
+                },
+                Err(_) => expression(x),
+            })
+            .collect(),
+    )
+}
+
 fn kinematics_section(chain: &SymChain, model: &Model) -> Section {
     let mut s = Section::new("kinematics", "Kinematics of the centres of mass");
     let dims = if chain.planar { 2 } else { 3 };
@@ -687,12 +536,12 @@ fn kinematics_section(chain: &SymChain, model: &Model) -> Section {
         s.push(
             &format!("p_c{i}"),
             &format!("p_c{i}(q)"),
-            expr_vector(&l.p_c[..dims]),
+            over(&l.p_c[..dims], &l.com_den),
         );
         s.push(
             &format!("v_c{i}"),
             &format!("v_c{i}(q, q̇)"),
-            expr_vector(&l.v_c[..dims]),
+            over(&l.v_c[..dims], &l.com_den),
         );
         if chain.planar {
             s.push(
