@@ -536,3 +536,103 @@ fn bad_payloads_are_refused_naming_the_key() {
             .stderr(predicate::str::contains(key));
     }
 }
+
+/// Every number of a JSON report is finite and no number is `null`.
+fn assert_finite_json(v: &serde_json::Value, path: &str) {
+    match v {
+        serde_json::Value::Null => {
+            assert!(
+                path.ends_with("factor") || path.ends_with("unit"),
+                "null at {path}"
+            )
+        }
+        serde_json::Value::Number(n) => assert!(n.as_f64().is_some_and(f64::is_finite), "{path}"),
+        serde_json::Value::String(s) => {
+            for bad in ["NaN", "inf", "nan"] {
+                let hit = s.split(|c: char| !c.is_alphanumeric()).any(|w| w == bad);
+                assert!(!hit, "{bad} in {path}: {s}");
+            }
+        }
+        serde_json::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .for_each(|(i, x)| assert_finite_json(x, &format!("{path}[{i}]"))),
+        serde_json::Value::Object(o) => o
+            .iter()
+            .for_each(|(k, x)| assert_finite_json(x, &format!("{path}.{k}"))),
+        serde_json::Value::Bool(_) => {}
+    }
+}
+
+/// `problems/<name>.toml` with every symbol given the value `value`, [expect] dropped.
+fn with_values(name: &str, value: &str) -> String {
+    let text = std::fs::read_to_string(format!("problems/{name}.toml")).unwrap();
+    let text = text.split("\n[expect").next().unwrap();
+    let mut section = "";
+    let mut out = String::new();
+    for line in text.lines() {
+        if line.starts_with('[') {
+            section = line;
+        }
+        let name = line.split(" = ").next().unwrap_or("");
+        let symbol = section == "[symbols]"
+            && !name.is_empty()
+            && name.chars().all(|c| c.is_alphanumeric() || c == '_')
+            && line.contains(" = ");
+        if symbol {
+            out.push_str(&format!(
+                "{name} = {{ description = \"d\", value = {value} }}\n"
+            ));
+        } else {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    out
+}
+
+/// Issue 10, item 2: with every parameter at 1e308 the numeric equilibria overflowed,
+/// every coefficient of g was dropped as small against an infinite scale, and the
+/// report said "every configuration is an equilibrium" (exit 0). Now: exit 2 naming the
+/// cause; parameters of uniform but extreme size (1e-300 everywhere in a 4R arm whose
+/// g is homogeneous) still solve, and no output holds a non-finite number or a null.
+#[test]
+fn extreme_parameter_values_never_give_wrong_or_non_finite_equilibria() {
+    let p = common::scratch_file(
+        "defects_dynamic_model",
+        "huge_values.toml",
+        &with_values("feb2021_ex1_numeric", "1e308"),
+    );
+    common::solve()
+        .arg(&p)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains(
+            "cannot be computed in double precision",
+        ))
+        .stderr(predicate::str::contains("rescale the units"));
+    for (name, value) in [
+        ("apr2016_ex2", "1e-300"),
+        ("feb2021_ex1_numeric", "100000"),
+        ("jun2017_ex3", "1e-300"),
+        ("sep2016_ex1", "-1"),
+        ("mar2018_ex1", "0"),
+    ] {
+        let p = common::scratch_file(
+            "defects_dynamic_model",
+            &format!("{name}_{value}.toml"),
+            &with_values(name, value),
+        );
+        let out = common::solve()
+            .args([p.to_str().unwrap(), "--format", "json"])
+            .output()
+            .unwrap();
+        assert!(out.status.code().is_some_and(|c| c <= 2), "{name} {value}");
+        let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_finite_json(&doc, name);
+        if out.status.success() {
+            let text = String::from_utf8_lossy(&out.stdout).to_string();
+            assert!(!text.contains("every configuration is an equilibrium") || value == "0");
+        }
+    }
+}

@@ -97,7 +97,8 @@ impl Budget {
             None => {
                 self.left.set(0);
                 Err(SymbolicError::new(format!(
-                    "the {} stage needs more than its budget of {} term products",
+                    "the {} stage needs more than its budget of {} term products (the \
+                     expressions grow too large)",
                     self.stage, self.limit
                 )))
             }

@@ -156,6 +156,21 @@ impl Number {
         }
     }
 
+    /// About log2 |x| (the largest part's), finite for any non-zero x however large or
+    /// small: for comparing magnitudes beyond the f64 range; −∞ for 0.
+    pub fn log2_abs(&self) -> f64 {
+        let log2 = |n: &BigInt| -> f64 {
+            let bits = n.bits();
+            let shift = bits.saturating_sub(60);
+            let top = (n.abs() >> shift).to_f64().unwrap_or(1.0);
+            top.log2() + shift as f64
+        };
+        self.parts()
+            .iter()
+            .map(|(r, c)| log2(c.numer()) - log2(c.denom()) + 0.5 * (*r as f64).log2())
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
     /// Sign of the leading part (radicand order); for rationals the true sign.
     pub fn leading_sign(&self) -> i32 {
         match &self.0 {
@@ -642,6 +657,15 @@ mod tests {
         assert_eq!(sqrt(1, 4), Number::ratio(1, 2));
         assert_eq!(sqrt(12, 1).to_string(), "2*sqrt(3)");
         assert!(Number::sqrt_rational(&rat(-1, 1)).is_err());
+    }
+
+    #[test]
+    fn magnitudes_beyond_the_f64_range() {
+        let big = Number::rational(BigRational::from_integer(BigInt::from(10).pow(400)));
+        assert!((big.log2_abs() - 400.0 * 10f64.log2()).abs() < 1e-9);
+        assert!((big.inv().unwrap().log2_abs() + 400.0 * 10f64.log2()).abs() < 1e-9);
+        assert!((Number::ratio(3, 4).log2_abs() - 0.75f64.log2()).abs() < 1e-12);
+        assert_eq!(Number::zero().log2_abs(), f64::NEG_INFINITY);
     }
 
     #[test]

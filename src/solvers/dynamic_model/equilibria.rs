@@ -118,10 +118,10 @@ impl JointValue {
         match self {
             JointValue::Angle(a) => a.to_f64(),
             JointValue::Length(r) => {
-                let n = r.num.as_constant().map(|c| c.to_f64());
-                let d = r.den.as_constant().map(|c| c.to_f64());
+                let n = r.num.as_constant();
+                let d = r.den.as_constant().and_then(|d| d.inv().ok());
                 match (n, d) {
-                    (Some(n), Some(d)) => n / d,
+                    (Some(n), Some(d)) => (&n * &d).to_f64(),
                     _ => f64::NAN,
                 }
             }
@@ -239,6 +239,13 @@ pub fn solve(
             residual: Some(0.0),
         });
     }
+    let scaled;
+    let g = if mode == Mode::Numeric {
+        scaled = normalized(g)?;
+        &scaled[..]
+    } else {
+        g
+    };
     let scales: Vec<f64> = g
         .iter()
         .map(|e| e.terms().map(|(_, c)| c.to_f64().abs()).sum::<f64>())
@@ -297,7 +304,11 @@ pub fn solve(
         out.solutions = sols;
     }
     if mode == Mode::Numeric {
-        out.residual = Some(residual(g, &out.solutions));
+        let r = residual(g, &out.solutions);
+        if !r.is_finite() {
+            return Err(out_of_range("the residual of g at an equilibrium"));
+        }
+        out.residual = Some(r);
     }
     Ok(out)
 }
@@ -467,8 +478,10 @@ fn unknown_joints(e: &Expr) -> BTreeSet<u16> {
         .collect::<BTreeSet<_>>()
 }
 
-/// Drops coefficients below `1e-10 · scale` and rounds long ones to f64 (numeric mode).
-fn clean(e: &Expr, scale: f64) -> Expr {
+/// Drops coefficients below `1e-10 · scale` and rounds long ones to f64 (numeric mode);
+/// an error when a coefficient has no finite f64 value (a substituted value so large
+/// that the equations overflow).
+fn clean(e: &Expr, scale: f64) -> Result<Expr, SymbolicError> {
     let small = |c: &Number| {
         c.parts()
             .iter()
@@ -477,6 +490,11 @@ fn clean(e: &Expr, scale: f64) -> Expr {
     let mut out = Expr::zero();
     for ((m, h), c) in e.terms() {
         let x = c.to_f64();
+        if !x.is_finite() {
+            return Err(out_of_range(&format!(
+                "a coefficient {c} after a substitution"
+            )));
+        }
         if x.abs() > 1e-10 * scale {
             // Short exact values stay exact (4/35, √2/2); long ones from inexact roots
             // are rounded so that coefficients do not grow.
@@ -488,7 +506,47 @@ fn clean(e: &Expr, scale: f64) -> Expr {
             out += Expr::term(c, m.clone(), h.clone());
         }
     }
-    out
+    Ok(out)
+}
+
+/// The most orders of magnitude the coefficients of one equation of g may span in
+/// numeric mode (beyond, f64 cannot hold them together).
+const MAX_DECADES: f64 = 150.0;
+
+fn out_of_range(what: &str) -> SymbolicError {
+    let what = if what.len() > 80 {
+        "a coefficient"
+    } else {
+        what
+    };
+    SymbolicError::new(format!(
+        "the numeric equilibria cannot be computed in double precision: {what} is \
+         outside 1e±{MAX_DECADES} (the parameter values span too many orders of magnitude)"
+    ))
+}
+
+/// Each g_i divided exactly by its largest coefficient (the zeros do not change), so
+/// that every coefficient has an f64 value; an error when one equation's coefficients
+/// span more than [`MAX_DECADES`] orders of magnitude.
+fn normalized(g: &[Expr]) -> Result<Vec<Expr>, SymbolicError> {
+    let mut out = Vec::with_capacity(g.len());
+    for (i, e) in g.iter().enumerate() {
+        let Some(big) = e
+            .terms()
+            .map(|(_, c)| c)
+            .max_by(|a, b| a.log2_abs().total_cmp(&b.log2_abs()))
+        else {
+            out.push(Expr::zero());
+            continue;
+        };
+        let top = big.log2_abs();
+        let low = e.terms().map(|(_, c)| c.log2_abs()).fold(top, f64::min);
+        if (top - low) * std::f64::consts::LOG10_2 > MAX_DECADES {
+            return Err(out_of_range(&format!("a coefficient of g{}", i + 1)));
+        }
+        out.push(e.scale(&big.inv().expect("a coefficient is non-zero")));
+    }
+    Ok(out)
 }
 
 /// Explores one branch; false when stuck (no equation of a solvable kind).
@@ -502,7 +560,7 @@ fn branch(ctx: &mut Ctx, mut b: Branch, depth: usize) -> Result<bool, SymbolicEr
     let mut eqs = Vec::new();
     for (i, e) in std::mem::take(&mut b.eqs) {
         let e = if ctx.mode == Mode::Numeric {
-            clean(&e, ctx.scales[i])
+            clean(&e, ctx.scales[i])?
         } else {
             e
         };

@@ -691,12 +691,10 @@ fn parametrization_section(
     Ok(s)
 }
 
-/// A stage that ran out of its [`Budget`]: exit 2, naming the stage, with what to change.
+/// A stage that ran out of its [`Budget`] (or out of the f64 range): exit 2, naming the
+/// stage, with what to change.
 fn over_budget(e: SymbolicError, hint: &str) -> anyhow::Error {
-    crate::error::unsolvable(
-        format!("{e}: the exact expressions grow too large"),
-        Some(hint.to_string()),
-    )
+    crate::error::unsolvable(e.message, Some(hint.to_string()))
 }
 
 /// What to change when the model is too large.
@@ -733,8 +731,8 @@ fn equilibria_input(model: &Model, values: &HashMap<Var, Expr>) -> (Vec<Expr>, b
 }
 
 /// What to change when the equilibria are too large to eliminate.
-const EQUILIBRIA_HINT: &str = "give the symbols values in [symbols] for a numeric \
-     solution, or set `equilibria = false` in [dynamic_model]";
+const EQUILIBRIA_HINT: &str = "give the symbols values of moderate size (rescale the \
+     units), or set `equilibria = false` in [dynamic_model]";
 
 fn equilibria_section(
     model: &Model,
