@@ -311,6 +311,7 @@ fn equilibria_of_a_joint_at_pi_over_4_are_exact() {
         .stdout(predicate::str::contains("no closed form").not());
 }
 
+/// A planar 3-link chain of three copies of `link` (symbols L, m, a, b, c, d, g0).
 fn chain3(link: &str) -> String {
     format!(
         "solver = \"dynamic_model\"\n[symbols]\nL = \"length [m]\"\nm = \"mass [kg]\"\n\
@@ -353,11 +354,13 @@ fn long_product_chains_are_refused_with_exit_2() {
 }
 
 /// Issue 10, item 14 / issue 11, item 12: link data of hundreds of terms make the
-/// Lagrangian grow past its budget: exit 2 naming the stage, with a hint, quickly.
+/// model grow past its budget: exit 2 naming the stage, with a hint, before the large
+/// product is computed (it ran for minutes).
 #[test]
 fn a_model_past_its_budget_ends_in_exit_2_naming_the_stage() {
+    // Long coefficients weigh more: the product m c² is charged before it is computed.
     let text = chain3(
-        "{ joint = \"R\", length = \"(a + b + c + d)^6\", mass = \"(a + b + c + d + m)^6\", com = \"(a + b + c + d + L)^6\", inertia = \"m\" }",
+        "{ joint = \"R\", length = \"L\", mass = \"(a + b + c + d + m)^6\", com = \"(a + b + c + d + L)^6 * 10^300\", inertia = \"m\" }",
     );
     let p = common::scratch_file("defects_dynamic_model", "budget.toml", &text);
     common::solve()
@@ -365,8 +368,16 @@ fn a_model_past_its_budget_ends_in_exit_2_naming_the_stage() {
         .timeout(Duration::from_secs(20))
         .assert()
         .code(2)
-        .stderr(predicate::str::contains("Lagrangian derivation stage"))
+        .stderr(predicate::str::contains("stage needs more than its budget"))
         .stderr(predicate::str::contains("hint: give some symbols numbers"));
+    // The derivation itself spends from its own budget.
+    use solve::solvers::dynamic_model::{lagrange, sym_chain};
+    let text = std::fs::read_to_string("problems/feb2021_ex1.toml").unwrap();
+    let problem = parse_str("feb2021_ex1.toml", &text).unwrap();
+    let chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap()).unwrap();
+    let small = solve::symbolic::Budget::new("Lagrangian derivation", 500);
+    let e = lagrange::lagrange(&chain, &small).unwrap_err();
+    assert!(e.message.contains("Lagrangian derivation stage"), "{e}");
 }
 
 /// The symbolic M, c, g at random states against the numeric model built from the same

@@ -464,7 +464,7 @@ mod tests {
         assert!(err(&chain).contains("expands to"));
         let ast = crate::problem::expr::parse(&chain).unwrap();
         assert!(to_ratfun(&ast, &Symbols::default()).is_err());
-        assert_eq!(ex(&vec!["(a + b + c + d)"; 12].join("*")).len(), 455);
+        assert_eq!(ex(&["(a + b + c + d)"; 12].join("*")).len(), 455);
         // Sums of fractions multiply their denominators.
         let sum = (1..=40)
             .map(|i| format!("1/(a{i} + b{i})"))

@@ -612,24 +612,36 @@ impl Expr {
         out
     }
 
-    /// The cost of this expression in budget units: its terms, weighted by the size
-    /// of its largest coefficient (one unit per 64 bits beyond the first word).
-    pub fn weight(&self) -> u64 {
-        let bits = self.terms.values().map(Number::bits).max().unwrap_or(0);
-        self.len() as u64 * (1 + bits / 64)
+    /// The size of the largest coefficient in bits.
+    pub fn max_bits(&self) -> u64 {
+        self.terms.values().map(Number::bits).max().unwrap_or(0)
     }
 
-    /// `self · o`, spending its term products (weighted by coefficient size, see
-    /// [`Expr::weight`]) from `budget` first.
+    /// The cost of a linear pass over this expression in budget units: its terms,
+    /// weighted by the size of its largest coefficient (one unit per 64 bits).
+    pub fn weight(&self) -> u64 {
+        self.len() as u64 * (1 + self.max_bits() / 64)
+    }
+
+    /// The cost of `self · o` in budget units: the term products, each weighted by
+    /// (1 + (b₁ + b₂)/64)² for coefficients of b₁ and b₂ bits (an exact product of long
+    /// rationals costs about the square of their length, with its gcd).
+    pub fn product_cost(&self, o: &Expr) -> u64 {
+        let f = 1 + (self.max_bits() + o.max_bits()) / 64;
+        (self.len() as u64)
+            .saturating_mul(o.len() as u64)
+            .saturating_mul(f * f)
+    }
+
+    /// `self · o`, spending [`Expr::product_cost`] from `budget` first.
     pub fn mul_within(&self, o: &Expr, budget: &Budget) -> Result<Expr, SymbolicError> {
-        budget.spend(self.weight().saturating_mul(o.weight()))?;
+        budget.spend(self.product_cost(o))?;
         Ok(self.mul_expr(o))
     }
 
-    /// `e²`, spending about half the products of `e · e` from `budget` first.
+    /// `e²`, spending about half the cost of `e · e` from `budget` first.
     pub fn square_within(&self, budget: &Budget) -> Result<Expr, SymbolicError> {
-        let w = self.weight();
-        budget.spend(w.saturating_mul(w + 1) / 2)?;
+        budget.spend(self.product_cost(self) / 2 + self.len() as u64)?;
         Ok(self.square())
     }
 

@@ -12,7 +12,7 @@
 //! linear parametrization.
 
 use super::lagrange::{M3, V3};
-use crate::symbolic::{Expr, RatFun};
+use crate::symbolic::{Budget, Expr, RatFun, SymbolicError};
 
 /// Inertial data of a rigid body in its body frame.
 #[derive(Clone, Debug)]
@@ -38,6 +38,18 @@ pub enum BodyError {
     FirstMoment(RatFun),
     /// An entry of I_c + m (|c|² 1 − c cᵀ).
     Inertia(RatFun),
+    /// The products exceed the budget.
+    Budget(SymbolicError),
+}
+
+/// `a · b`, charged to the budget at the size of numerators and denominators.
+fn mul(a: &RatFun, b: &RatFun, budget: &Budget) -> Result<RatFun, BodyError> {
+    let cost = a.num.product_cost(&b.num)
+        + a.num.product_cost(&b.den)
+        + a.den.product_cost(&b.num)
+        + a.den.product_cost(&b.den);
+    budget.spend(cost).map_err(BodyError::Budget)?;
+    Ok(a * b)
 }
 
 fn polynomial(r: &RatFun) -> Option<Expr> {
@@ -64,32 +76,35 @@ impl SymBody {
 
     /// From the mass, the centre of mass and the barycentric inertia (rational
     /// functions): h = m c, I_O = I_c + m (|c|² 1 − c cᵀ) (Steiner), which must be
-    /// polynomials. `planar`: only I_O,zz is used (and computed).
+    /// polynomials. `planar`: only I_O,zz is used (and computed). The products spend
+    /// from `budget`.
     pub fn from_com(
         mass: &RatFun,
         com: &[RatFun; 3],
         inertia: &[[RatFun; 3]; 3],
         planar: bool,
+        budget: &Budget,
     ) -> Result<SymBody, BodyError> {
         let m = polynomial(mass).ok_or_else(|| BodyError::Mass(mass.clone()))?;
         let mr = RatFun::from(m.clone());
         let mut first: V3 = Default::default();
         for k in 0..3 {
-            let h = &mr * &com[k];
+            let h = mul(&mr, &com[k], budget)?;
             first[k] = polynomial(&h).ok_or(BodyError::FirstMoment(h))?;
         }
-        let c2 = com
-            .iter()
-            .fold(RatFun::from(Expr::zero()), |acc, c| &acc + &(c * c));
+        let mut c2 = RatFun::from(Expr::zero());
+        for c in com {
+            c2 = &c2 + &mul(c, c, budget)?;
+        }
         let mut inertia_o: M3 = Default::default();
         let axes = if planar { 2..3 } else { 0..3 };
         for a in axes.clone() {
             for b in axes.clone() {
-                let mut shift = -&(&com[a] * &com[b]);
+                let mut shift = -&mul(&com[a], &com[b], budget)?;
                 if a == b {
                     shift = &shift + &c2;
                 }
-                let i = &inertia[a][b] + &(&mr * &shift);
+                let i = &inertia[a][b] + &mul(&mr, &shift, budget)?;
                 inertia_o[a][b] = polynomial(&i).ok_or(BodyError::Inertia(i))?;
             }
         }
@@ -164,7 +179,13 @@ mod tests {
     fn planar(mass: &str, com: &str, izz: &str) -> Result<SymBody, BodyError> {
         let mut i = zero3();
         i[2][2] = rf(izz);
-        SymBody::from_com(&rf(mass), &[rf(com), rf("0"), rf("0")], &i, true)
+        SymBody::from_com(
+            &rf(mass),
+            &[rf(com), rf("0"), rf("0")],
+            &i,
+            true,
+            &Budget::new("test", 1_000_000),
+        )
     }
 
     /// A link (m, COM at l/2, I = m l²/12) and a point payload mp at its tip, joined,

@@ -151,6 +151,7 @@ pub fn sym_chain(problem: &Problem, r: &RobotSection) -> anyhow::Result<SymChain
     let k = |i: usize, name: &str| format!("robot.links[{i}].{name}");
     let g = conv.vec(r.gravity.get_ref(), "robot.gravity")?;
     let budget = Budget::new("kinematic chain", lagrange::BUDGET);
+    let data = Budget::new("link inertial data", lagrange::BUDGET);
     let planar = r.kind.get_ref() == "planar";
     let chain = if planar {
         let mut specs = Vec::new();
@@ -160,7 +161,7 @@ pub fn sym_chain(problem: &Problem, r: &RobotSection) -> anyhow::Result<SymChain
                 kind: joint_kind(l),
                 length: conv.opt(&l.length, &k(i, "length"))?,
                 angle: conv.angle(&l.angle, &k(i, "angle"))?,
-                body: link_body(&conv, l, i, span, true)?,
+                body: link_body(&conv, l, i, span, true, &data)?,
             });
         }
         lagrange::planar(&specs, [g[0].clone(), g[1].clone()], &budget)
@@ -178,7 +179,7 @@ pub fn sym_chain(problem: &Problem, r: &RobotSection) -> anyhow::Result<SymChain
                 alpha: conv.angle(&l.alpha, &k(i, "alpha"))?,
                 d: conv.opt(&l.d, &k(i, "d"))?,
                 theta: conv.angle(&l.theta, &k(i, "theta"))?,
-                body: link_body(&conv, l, i, span, false)?,
+                body: link_body(&conv, l, i, span, false, &data)?,
             });
         }
         let g = [g[0].clone(), g[1].clone(), g[2].clone()];
@@ -207,7 +208,8 @@ fn link_body(
     i: usize,
     span: Range<usize>,
     planar: bool,
-) -> Result<SymBody, InputError> {
+    budget: &Budget,
+) -> anyhow::Result<SymBody> {
     let own = BodyKeys {
         mass: l.mass.as_ref(),
         com: l.com.as_ref(),
@@ -216,12 +218,12 @@ fn link_body(
         com_key: "com",
         span: span.clone(),
     };
-    let body = read_body(conv, &own, planar)?;
+    let body = read_body(conv, &own, planar, budget)?;
     let Some(p) = &l.payload else {
         return Ok(body);
     };
     let payload = payload_keys(p, i, span);
-    Ok(body.plus(&read_body(conv, &payload, planar)?))
+    Ok(body.plus(&read_body(conv, &payload, planar, budget)?))
 }
 
 fn payload_keys(p: &PayloadSpec, i: usize, span: Range<usize>) -> BodyKeys<'_> {
@@ -236,7 +238,12 @@ fn payload_keys(p: &PayloadSpec, i: usize, span: Range<usize>) -> BodyKeys<'_> {
 }
 
 /// One body's inertial data (shapes already checked by the numeric builder).
-fn read_body(conv: &Conv, keys: &BodyKeys, planar: bool) -> Result<SymBody, InputError> {
+fn read_body(
+    conv: &Conv,
+    keys: &BodyKeys,
+    planar: bool,
+    budget: &Budget,
+) -> anyhow::Result<SymBody> {
     let key = |name: &str| format!("{}{name}", keys.prefix);
     let zero = || RatFun::from(Expr::zero());
     let mass = match keys.mass {
@@ -254,7 +261,8 @@ fn read_body(conv: &Conv, keys: &BodyKeys, planar: bool) -> Result<SymBody, Inpu
         }
     }
     let inertia = read_inertia(conv, keys.inertia, &key("inertia"), planar)?;
-    SymBody::from_com(&mass, &com, &inertia, planar).map_err(|e| body_error(conv.problem, keys, e))
+    SymBody::from_com(&mass, &com, &inertia, planar, budget)
+        .map_err(|e| body_error(conv.problem, keys, e))
 }
 
 /// The barycentric inertia: planar I_zz; DH a scalar times 1, a diagonal or 3×3.
@@ -292,11 +300,12 @@ fn read_inertia(
 }
 
 /// The message for a body quantity without a polynomial form.
-fn body_error(problem: &Problem, keys: &BodyKeys, e: BodyError) -> InputError {
+fn body_error(problem: &Problem, keys: &BodyKeys, e: BodyError) -> anyhow::Error {
     let key = |name: &str| format!("{}{name}", keys.prefix);
     let lump = "lump the parts exactly instead, each with its own centre of mass: \
                 payload = { mass = \"mp\", at = \"l\" } on the link";
-    match e {
+    let e = match e {
+        BodyError::Budget(e) => return over_budget(e, MODEL_HINT),
         BodyError::Mass(r) => problem.error(
             &key("mass"),
             keys.mass.map_or(keys.span.clone(), |n| n.span.clone()),
@@ -336,5 +345,6 @@ fn body_error(problem: &Problem, keys: &BodyKeys, e: BodyError) -> InputError {
                 "{lump}; or give a barycentric inertia that cancels the denominator"
             )),
         ),
-    }
+    };
+    e.into()
 }

@@ -228,16 +228,10 @@ pub fn solve(
 ) -> Result<Equilibria, SymbolicError> {
     let n = g.len();
     if g.iter().all(Expr::is_zero) {
-        return Ok(Equilibria {
-            method: Method::Triangular,
-            solutions: vec![vec![JointValue::Free; n]],
-            steps: Vec::new(),
-            assumptions: Vec::new(),
-            conditions: Vec::new(),
-            identically_zero: true,
-            continuum: true,
-            residual: Some(0.0),
-        });
+        let mut out = Equilibria::empty(Method::Triangular);
+        out.solutions = vec![vec![JointValue::Free; n]];
+        (out.identically_zero, out.continuum, out.residual) = (true, true, Some(0.0));
+        return Ok(out);
     }
     let scaled;
     let g = if mode == Mode::Numeric {
@@ -265,44 +259,20 @@ pub fn solve(
         eqs: g.iter().cloned().enumerate().collect(),
         assign: vec![None; n],
     };
-    let ok = branch(&mut ctx, start, 0)?;
-    let mut out = Equilibria {
-        method: Method::Triangular,
-        solutions: Vec::new(),
-        steps: ctx.steps.clone(),
-        assumptions: ctx.assumptions.iter().cloned().collect(),
-        conditions: ctx.conditions.iter().cloned().collect(),
-        identically_zero: false,
-        continuum: false,
-        residual: None,
-    };
-    if !ok {
-        if mode == Mode::Exact {
-            out.method = Method::NoClosedForm;
-            out.steps.clear();
-            out.conditions.clear();
-            return Ok(out);
+    let mut out = match (branch(&mut ctx, start, 0)?, mode) {
+        (true, _) => triangular(&ctx, joints, mode),
+        (false, Mode::Exact) => Equilibria::empty(Method::NoClosedForm),
+        (false, Mode::Numeric) => {
+            let (sols, starts, continuum) = multistart(g, joints);
+            let mut out = Equilibria::empty(Method::Multistart(starts));
+            out.continuum = continuum;
+            out.solutions = sols
+                .into_iter()
+                .map(|x| x.into_iter().map(JointValue::Float).collect())
+                .collect();
+            out
         }
-        let (sols, starts, continuum) = multistart(g, joints);
-        out.method = Method::Multistart(starts);
-        out.steps.clear();
-        out.assumptions.clear();
-        out.conditions.clear();
-        out.continuum = continuum;
-        out.solutions = sols
-            .into_iter()
-            .map(|x| x.into_iter().map(JointValue::Float).collect())
-            .collect();
-    } else {
-        let mut sols: Vec<Vec<JointValue>> = ctx
-            .solutions
-            .iter()
-            .filter_map(|a| resolve(a, joints, mode))
-            .collect();
-        dedupe(&mut sols);
-        out.continuum = sols.iter().flatten().any(|v| *v == JointValue::Free);
-        out.solutions = sols;
-    }
+    };
     if mode == Mode::Numeric {
         let r = residual(g, &out.solutions);
         if !r.is_finite() {
@@ -311,6 +281,38 @@ pub fn solve(
         out.residual = Some(r);
     }
     Ok(out)
+}
+
+impl Equilibria {
+    fn empty(method: Method) -> Self {
+        Equilibria {
+            method,
+            solutions: Vec::new(),
+            steps: Vec::new(),
+            assumptions: Vec::new(),
+            conditions: Vec::new(),
+            identically_zero: false,
+            continuum: false,
+            residual: None,
+        }
+    }
+}
+
+/// The solutions of a completed elimination, with its steps and assumptions.
+fn triangular(ctx: &Ctx, joints: &Joints, mode: Mode) -> Equilibria {
+    let mut out = Equilibria::empty(Method::Triangular);
+    out.steps = ctx.steps.clone();
+    out.assumptions = ctx.assumptions.iter().cloned().collect();
+    out.conditions = ctx.conditions.iter().cloned().collect();
+    let mut sols: Vec<Vec<JointValue>> = ctx
+        .solutions
+        .iter()
+        .filter_map(|a| resolve(a, joints, mode))
+        .collect();
+    dedupe(&mut sols);
+    out.continuum = sols.iter().flatten().any(|v| *v == JointValue::Free);
+    out.solutions = sols;
+    out
 }
 
 /// max_i |g_i(q)| / scale_i over the solutions without free joints.
@@ -556,9 +558,58 @@ fn branch(ctx: &mut Ctx, mut b: Branch, depth: usize) -> Result<bool, SymbolicEr
     }
     ctx.budget
         .spend(1 + b.eqs.iter().map(|(_, e)| e.weight()).sum::<u64>())?;
-    // Constants: drop zeros; a non-zero constant ends the branch.
-    let mut eqs = Vec::new();
-    for (i, e) in std::mem::take(&mut b.eqs) {
+    let Some(eqs) = live_equations(ctx, std::mem::take(&mut b.eqs))? else {
+        return Ok(true); // a non-zero constant: no equilibrium on this branch
+    };
+    if eqs.is_empty() {
+        ctx.solutions.push(b.assign.clone());
+        return Ok(true);
+    }
+    let Some((pos, choice)) = simplest(ctx, &eqs) else {
+        return Ok(false);
+    };
+    let mut eqs = eqs;
+    let (label, _solved) = eqs.remove(pos);
+    let label = format!("g{}", label + 1);
+    b.eqs = eqs;
+    match choice {
+        Choice::Linear { joint, a0, a1 } => {
+            let Some(value) = linear_value(ctx, a0, a1) else {
+                return Ok(false);
+            };
+            ctx.add_step(Step {
+                equation: label,
+                unknown: format!("q{joint}"),
+                values: vec![value.to_text()],
+            });
+            with_length(ctx, &b, joint, value, depth)
+        }
+        Choice::Roots { joint, roots } => {
+            ctx.add_step(Step {
+                equation: label,
+                unknown: format!("q{joint}"),
+                values: roots.iter().map(|x| format!("{x:.6}")).collect(),
+            });
+            let mut ok = true;
+            for x in roots {
+                let value = RatFun::from(Expr::constant(Number::from_f64(x).expect("finite")));
+                ok &= with_length(ctx, &b, joint, value, depth)?;
+            }
+            Ok(ok)
+        }
+        Choice::Formula(f) => branch_formula(ctx, &b, f, label, depth),
+        Choice::Harmonic(h) => branch_harmonic(ctx, &b, h, label, depth),
+    }
+}
+
+/// The equations with an unknown (numeric mode: cleaned); None when one is a non-zero
+/// constant (exact mode: assumed non-zero).
+fn live_equations(
+    ctx: &mut Ctx,
+    eqs: Vec<(usize, Expr)>,
+) -> Result<Option<Vec<(usize, Expr)>>, SymbolicError> {
+    let mut out = Vec::new();
+    for (i, e) in eqs {
         let e = if ctx.mode == Mode::Numeric {
             clean(&e, ctx.scales[i])?
         } else {
@@ -571,15 +622,15 @@ fn branch(ctx: &mut Ctx, mut b: Branch, depth: usize) -> Result<bool, SymbolicEr
             if ctx.mode == Mode::Exact {
                 ctx.assume(&e);
             }
-            return Ok(true); // no equilibrium on this branch
+            return Ok(None);
         }
-        eqs.push((i, e));
+        out.push((i, e));
     }
-    if eqs.is_empty() {
-        ctx.solutions.push(b.assign.clone());
-        return Ok(true);
-    }
-    // Pick the simplest solvable equation.
+    Ok(Some(out))
+}
+
+/// The simplest solvable equation (lowest [`Choice::rank`]) and how to solve it.
+fn simplest(ctx: &Ctx, eqs: &[(usize, Expr)]) -> Option<(usize, Choice)> {
     let mut best: Option<(usize, Choice)> = None;
     for (pos, (_, e)) in eqs.iter().enumerate() {
         let others: BTreeSet<u16> = eqs
@@ -589,156 +640,149 @@ fn branch(ctx: &mut Ctx, mut b: Branch, depth: usize) -> Result<bool, SymbolicEr
             .flat_map(|(_, (_, o))| unknown_joints(o))
             .collect();
         if let Some(c) = classify(e, ctx, &others) {
-            let better = match &best {
-                None => true,
-                Some((_, o)) => c.rank() < o.rank(),
-            };
-            if better {
+            if best.as_ref().is_none_or(|(_, o)| c.rank() < o.rank()) {
                 best = Some((pos, c));
             }
         }
     }
-    let Some((pos, choice)) = best else {
-        return Ok(false);
-    };
-    let (label, _solved) = eqs.remove(pos);
-    let label = format!("g{}", label + 1);
-    b.eqs = eqs;
-    match choice {
-        Choice::Linear { joint, a0, a1 } => {
-            let value = match ctx.mode {
-                Mode::Exact => {
-                    ctx.assume(&a1);
-                    match RatFun::new(-a0, a1) {
-                        Ok(r) => r,
-                        Err(_) => return Ok(false),
-                    }
-                }
-                Mode::Numeric => {
-                    let (x0, x1) = (a0.as_constant().unwrap(), a1.as_constant().unwrap());
-                    let v = -&(&x0 * &x1.inv().expect("non-zero"));
-                    RatFun::from(Expr::constant(v))
-                }
-            };
-            ctx.add_step(Step {
-                equation: label,
-                unknown: format!("q{joint}"),
-                values: vec![value.to_text()],
-            });
-            let mut nb = b.clone();
-            substitute_length(&mut nb, joint, &value, ctx.budget)?;
-            nb.assign[joint as usize - 1] = Some(Assign::Length(value));
-            branch(ctx, nb, depth + 1)
+    best
+}
+
+/// q_p = −a0/a1 (exact mode: a1 ≠ 0 assumed).
+fn linear_value(ctx: &mut Ctx, a0: Expr, a1: Expr) -> Option<RatFun> {
+    match ctx.mode {
+        Mode::Exact => {
+            ctx.assume(&a1);
+            RatFun::new(-a0, a1).ok()
         }
-        Choice::Roots { joint, roots } => {
-            ctx.add_step(Step {
-                equation: label,
-                unknown: format!("q{joint}"),
-                values: roots.iter().map(|x| format!("{x:.6}")).collect(),
-            });
-            let mut ok = true;
-            for x in roots {
-                let value = RatFun::from(Expr::constant(Number::from_f64(x).expect("finite")));
-                let mut nb = b.clone();
-                substitute_length(&mut nb, joint, &value, ctx.budget)?;
-                nb.assign[joint as usize - 1] = Some(Assign::Length(value));
-                ok &= branch(ctx, nb, depth + 1)?;
-            }
-            Ok(ok)
-        }
-        Choice::Formula {
-            k,
-            joint,
-            sign,
-            values,
-            nonzero,
-            condition,
-        } => {
-            ctx.assume(&nonzero);
-            ctx.conditions.extend(condition);
-            ctx.add_step(Step {
-                equation: label,
-                unknown: combination_text(&k),
-                values: values.iter().map(|f| f.text.clone()).collect(),
-            });
-            let rest: Vec<(u16, i32)> = k
-                .iter()
-                .filter(|p| p.0 != joint)
-                .map(|&(i, ki)| (i, -sign * ki))
-                .collect();
-            let mut ok = true;
-            for f in values {
-                let f = if sign < 0 { f.neg() } else { f };
-                let mut nb = b.clone();
-                nb.assign[joint as usize - 1] = Some(Assign::Formula(f, rest.clone()));
-                ok &= branch(ctx, nb, depth + 1)?;
-            }
-            Ok(ok)
-        }
-        Choice::Harmonic {
-            k,
-            phis,
-            coefficient,
-        } => {
-            if let Some(c) = &coefficient {
-                ctx.assume(c);
-            }
-            // θ_j = s φ − s Σ_{i≠j} k_i θ_i with |k_j| = 1, j the last such joint.
-            let Some(&(j, s)) = k.iter().rev().find(|p| p.1.abs() == 1) else {
-                return Ok(false);
-            };
-            let rest: Vec<(u16, i32)> = k
-                .iter()
-                .filter(|p| p.0 != j)
-                .map(|&(i, ki)| (i, -s * ki))
-                .collect();
-            ctx.add_step(Step {
-                equation: label,
-                unknown: combination_text(&k),
-                values: phis.iter().map(angle_text).collect(),
-            });
-            let mut ok = true;
-            for phi in phis {
-                let off = phi.times(s as i64);
-                let mut nb = b.clone();
-                for (_, e) in nb.eqs.iter_mut() {
-                    *e = subst_affine(e, j, &off, &rest, ctx.budget)?;
-                }
-                nb.assign[j as usize - 1] = Some(Assign::Angle(off, rest.clone()));
-                ok &= branch(ctx, nb, depth + 1)?;
-            }
-            Ok(ok)
+        Mode::Numeric => {
+            let (x0, x1) = (a0.as_constant()?, a1.as_constant()?);
+            Some(RatFun::from(Expr::constant(-&(&x0 * &x1.inv().ok()?))))
         }
     }
 }
 
+/// Continues the branch with q_joint = value substituted.
+fn with_length(
+    ctx: &mut Ctx,
+    b: &Branch,
+    joint: u16,
+    value: RatFun,
+    depth: usize,
+) -> Result<bool, SymbolicError> {
+    let mut nb = b.clone();
+    substitute_length(&mut nb, joint, &value, ctx.budget)?;
+    nb.assign[joint as usize - 1] = Some(Assign::Length(value));
+    branch(ctx, nb, depth + 1)
+}
+
+/// θ_j = s φ − s Σ_{i≠j} k_i θ_i for each closed-form φ (nothing to substitute: θ_j
+/// appears in no other equation).
+fn branch_formula(
+    ctx: &mut Ctx,
+    b: &Branch,
+    choice: FormulaChoice,
+    label: String,
+    depth: usize,
+) -> Result<bool, SymbolicError> {
+    let FormulaChoice {
+        k,
+        joint,
+        sign,
+        values,
+        nonzero,
+        condition,
+    } = choice;
+    ctx.assume(&nonzero);
+    ctx.conditions.extend(condition);
+    ctx.add_step(Step {
+        equation: label,
+        unknown: combination_text(&k),
+        values: values.iter().map(|f| f.text.clone()).collect(),
+    });
+    let rest = remaining(&k, joint, sign);
+    let mut ok = true;
+    for f in values {
+        let f = if sign < 0 { f.neg() } else { f };
+        let mut nb = b.clone();
+        nb.assign[joint as usize - 1] = Some(Assign::Formula(f, rest.clone()));
+        ok &= branch(ctx, nb, depth + 1)?;
+    }
+    Ok(ok)
+}
+
+/// θ_j = s φ − s Σ_{i≠j} k_i θ_i, as (i, −s k_i).
+fn remaining(k: &[(u16, i32)], j: u16, s: i32) -> Vec<(u16, i32)> {
+    k.iter()
+        .filter(|p| p.0 != j)
+        .map(|&(i, ki)| (i, -s * ki))
+        .collect()
+}
+
+/// θ_j = s φ − s Σ_{i≠j} k_i θ_i with |k_j| = 1 (j the last such joint), substituted
+/// for each value of φ.
+fn branch_harmonic(
+    ctx: &mut Ctx,
+    b: &Branch,
+    choice: HarmonicChoice,
+    label: String,
+    depth: usize,
+) -> Result<bool, SymbolicError> {
+    let HarmonicChoice {
+        k,
+        phis,
+        coefficient,
+    } = choice;
+    if let Some(c) = &coefficient {
+        ctx.assume(c);
+    }
+    let Some(&(j, s)) = k.iter().rev().find(|p| p.1.abs() == 1) else {
+        return Ok(false);
+    };
+    let rest = remaining(&k, j, s);
+    ctx.add_step(Step {
+        equation: label,
+        unknown: combination_text(&k),
+        values: phis.iter().map(angle_text).collect(),
+    });
+    let mut ok = true;
+    for phi in phis {
+        let off = phi.times(s as i64);
+        let mut nb = b.clone();
+        for (_, e) in nb.eqs.iter_mut() {
+            *e = subst_affine(e, j, &off, &rest, ctx.budget)?;
+        }
+        nb.assign[j as usize - 1] = Some(Assign::Angle(off, rest.clone()));
+        ok &= branch(ctx, nb, depth + 1)?;
+    }
+    Ok(ok)
+}
+
 enum Choice {
-    Linear {
-        joint: u16,
-        a0: Expr,
-        a1: Expr,
-    },
-    Roots {
-        joint: u16,
-        roots: Vec<f64>,
-    },
-    Harmonic {
-        k: Vec<(u16, i32)>,
-        phis: Vec<Angle>,
-        /// The common factor of the coefficients, assumed non-zero (exact mode).
-        coefficient: Option<Expr>,
-    },
-    /// φ = k·θ in closed form; solved for `joint` (k_joint = `sign` = ±1).
-    Formula {
-        k: Vec<(u16, i32)>,
-        joint: u16,
-        sign: i32,
-        values: Vec<Formula>,
-        /// A² + B², assumed non-zero.
-        nonzero: Expr,
-        /// C² ≤ A² + B², when C ≠ 0.
-        condition: Option<String>,
-    },
+    Linear { joint: u16, a0: Expr, a1: Expr },
+    Roots { joint: u16, roots: Vec<f64> },
+    Harmonic(HarmonicChoice),
+    Formula(FormulaChoice),
+}
+
+/// The values of φ = k·θ.
+struct HarmonicChoice {
+    k: Vec<(u16, i32)>,
+    phis: Vec<Angle>,
+    /// The common factor of the coefficients, assumed non-zero (exact mode).
+    coefficient: Option<Expr>,
+}
+
+/// φ = k·θ in closed form; solved for `joint` (k_joint = `sign` = ±1).
+struct FormulaChoice {
+    k: Vec<(u16, i32)>,
+    joint: u16,
+    sign: i32,
+    values: Vec<Formula>,
+    /// A² + B², assumed non-zero.
+    nonzero: Expr,
+    /// C² ≤ A² + B², when C ≠ 0.
+    condition: Option<String>,
 }
 
 impl Ctx<'_> {
@@ -783,8 +827,8 @@ impl Choice {
     fn rank(&self) -> usize {
         match self {
             Choice::Linear { .. } => 0,
-            Choice::Harmonic { phis, .. } => 1 + phis.len(),
-            Choice::Formula { .. } => 50,
+            Choice::Harmonic(h) => 1 + h.phis.len(),
+            Choice::Formula(_) => 50,
             Choice::Roots { roots, .. } => 100 + roots.len(),
         }
     }
@@ -833,9 +877,13 @@ fn classify(e: &Expr, ctx: &Ctx, others: &BTreeSet<u16>) -> Option<Choice> {
     harmonic_choice(k, &a, &b, ctx, others)
 }
 
+/// A harmonic direction k (pairs (joint, k_j)) and the coefficients A_r of cos rφ and
+/// B_r of sin rφ.
+type HarmonicForm = (Vec<(u16, i32)>, Vec<Expr>, Vec<Expr>);
+
 /// An equation in one harmonic direction φ = k·θ (every frequency r·k, k primitive):
 /// k and the coefficients A_r of cos rφ and B_r of sin rφ (r = 0..K).
-fn harmonic_coefficients(e: &Expr) -> Option<(Vec<(u16, i32)>, Vec<Expr>, Vec<Expr>)> {
+fn harmonic_coefficients(e: &Expr) -> Option<HarmonicForm> {
     let freqs: Vec<Vec<(u16, i32)>> = e
         .terms()
         .filter_map(|((_, h), _)| h.freq().map(|f| f.pairs().to_vec()))
@@ -898,11 +946,11 @@ fn harmonic_choice(
             None => return formula_choice(k, a, b, others),
         },
     };
-    Some(Choice::Harmonic {
+    Some(Choice::Harmonic(HarmonicChoice {
         k,
         phis,
         coefficient,
-    })
+    }))
 }
 
 /// Coefficients F·(a_r, b_r) with one symbolic factor F and numbers a_r, b_r (the
@@ -974,14 +1022,14 @@ fn formula_choice(
             crate::symbolic::to_text(&r2)
         )
     });
-    Some(Choice::Formula {
+    Some(Choice::Formula(FormulaChoice {
         k,
         joint: j,
         sign: s,
         values,
         nonzero,
         condition,
-    })
+    }))
 }
 
 fn const_f64(x: &Expr) -> f64 {
@@ -1331,6 +1379,53 @@ pub fn trig_roots(a: &[f64], b: &[f64]) -> Vec<f64> {
     out
 }
 
+/// The starts of the multistart: the full grid (8 angles per revolute joint, 6 values
+/// per prismatic one over its limits or [−3, 3]) when it has at most `cap` points,
+/// else `cap` pseudo-random points in the same box.
+fn start_points(joints: &Joints, cap: usize) -> Vec<Vec<f64>> {
+    let n = joints.revolute.len();
+    let per = |j: usize| -> Vec<f64> {
+        if joints.revolute[j] {
+            (0..8).map(|i| -PI + (i as f64 + 0.5) * PI / 4.0).collect()
+        } else {
+            let (lo, hi) = joints.limits[j].unwrap_or((-3.0, 3.0));
+            (0..6)
+                .map(|i| lo + (hi - lo) * (i as f64 + 0.5) / 6.0)
+                .collect()
+        }
+    };
+    let grids: Vec<Vec<f64>> = (0..n).map(per).collect();
+    let total: usize = grids.iter().map(Vec::len).product();
+    let mut starts: Vec<Vec<f64>> = Vec::new();
+    if total <= cap {
+        for mut idx in 0..total {
+            let mut x = vec![0.0; n];
+            for j in 0..n {
+                x[j] = grids[j][idx % grids[j].len()];
+                idx /= grids[j].len();
+            }
+            starts.push(x);
+        }
+        return starts;
+    }
+    let mut s = 0x2545_f491_4f6c_dd1du64;
+    for _ in 0..cap {
+        let x = (0..n)
+            .map(|j| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                let u = (s % 1_000_000) as f64 / 1e6;
+                let gr = &grids[j];
+                let (lo, hi) = (gr[0], gr[gr.len() - 1]);
+                lo + (hi - lo) * u
+            })
+            .collect();
+        starts.push(x);
+    }
+    starts
+}
+
 /// Dense multistart Newton (Levenberg–Marquardt steps) on g(q) = 0, with dedupe.
 /// Returns the solutions, the number of starts, and whether a solution is singular.
 pub fn multistart(g: &[Expr], joints: &Joints) -> (Vec<Vec<f64>>, usize, bool) {
@@ -1353,51 +1448,13 @@ pub fn multistart(g: &[Expr], joints: &Joints) -> (Vec<Vec<f64>>, usize, bool) {
         .flat_map(|e| e.terms().map(|(_, c)| c.to_f64().abs()))
         .sum::<f64>()
         .max(1e-300);
-    let per = |j: usize| -> Vec<f64> {
-        if joints.revolute[j] {
-            (0..8).map(|i| -PI + (i as f64 + 0.5) * PI / 4.0).collect()
-        } else {
-            let (lo, hi) = joints.limits[j].unwrap_or((-3.0, 3.0));
-            (0..6)
-                .map(|i| lo + (hi - lo) * (i as f64 + 0.5) / 6.0)
-                .collect()
-        }
-    };
-    let grids: Vec<Vec<f64>> = (0..n).map(per).collect();
-    let total: usize = grids.iter().map(Vec::len).product();
     // Each start costs up to 60 iterations of g (twice) and its Jacobian.
     let per_start = 60
         * (2 * g.iter().map(Expr::len).sum::<usize>()
             + g.iter().map(|e| e.len() * n).sum::<usize>())
         .max(1);
     let cap = 20_000usize.min((MULTISTART_WORK as usize / per_start).max(1));
-    let mut starts: Vec<Vec<f64>> = Vec::new();
-    if total <= cap {
-        for mut idx in 0..total {
-            let mut x = vec![0.0; n];
-            for j in 0..n {
-                x[j] = grids[j][idx % grids[j].len()];
-                idx /= grids[j].len();
-            }
-            starts.push(x);
-        }
-    } else {
-        let mut s = 0x2545_f491_4f6c_dd1du64;
-        for _ in 0..cap {
-            let x = (0..n)
-                .map(|j| {
-                    s ^= s << 13;
-                    s ^= s >> 7;
-                    s ^= s << 17;
-                    let u = (s % 1_000_000) as f64 / 1e6;
-                    let gr = &grids[j];
-                    let (lo, hi) = (gr[0], gr[gr.len() - 1]);
-                    lo + (hi - lo) * u
-                })
-                .collect();
-            starts.push(x);
-        }
-    }
+    let starts = start_points(joints, cap);
     let mut sols: Vec<Vec<f64>> = Vec::new();
     let mut singular = false;
     for x0 in &starts {

@@ -24,13 +24,14 @@
 use crate::model::JointKind;
 use crate::symbolic::{Angle, Budget, Expr, Number, SymbolicError, Var};
 
-/// The work allowance of the kinematic chain and of the Lagrangian derivation, in term
-/// products weighted by coefficient size ([`Expr::weight`]), with the linear passes
-/// after it (∂M/∂q, Christoffel symbols, printing) charged at their size. Measured: the
-/// shipped exercises use at most 10 000, the planar 6R bench 120 000, the Puma 560 with
-/// its data-sheet numbers 90 000, a 6R DH arm with all 54 parameters symbolic 1.7 M
-/// (0.6 s of CPU); a symbolic 7R or link data of hundreds of terms end in an error
-/// naming the stage after about 2 s.
+/// The work allowance of the kinematic chain, the link data and the Lagrangian
+/// derivation, in term products weighted by coefficient size ([`Expr::product_cost`]),
+/// with the linear passes after it (∂M/∂q, Christoffel symbols, printing) charged at
+/// their size. Measured (one core): the shipped exercises use at most 10 000 units,
+/// the Puma 560 with its data-sheet numbers 0.03 s, a 6R DH arm with all 54 parameters
+/// symbolic 0.4 s; a symbolic 7R ends in an error naming the stage after 1.6 s, the
+/// Puma 560 written with 17-digit decimals (exact fractions of 60 to 360 bits) after
+/// 0.2 s.
 pub const BUDGET: u64 = 2_000_000;
 
 /// A 3-vector of expressions.
@@ -654,7 +655,7 @@ mod tests {
                 kind,
                 length,
                 angle,
-                body: SymBody::from_com(&r(k + 1, 1), &com, &inertia, true).unwrap(),
+                body: SymBody::from_com(&r(k + 1, 1), &com, &inertia, true, &budget()).unwrap(),
             }
         };
         planar(

@@ -443,6 +443,35 @@ fn combine(l: &[(usize, Expr)], basis: &Basis, budget: &Budget) -> Result<Expr, 
     Ok(total)
 }
 
+/// Up to `bvs.len()` dynamic monomials (rows) on which the columns `bvs` are
+/// independent at the point.
+fn pivot_rows(
+    bvs: &[BTreeMap<Monomial, Expr>],
+    point: &Point,
+    budget: &Budget,
+) -> Result<Vec<Monomial>, SymbolicError> {
+    let keys: BTreeSet<&Monomial> = bvs.iter().flat_map(|b| b.keys()).collect();
+    let mut ech = Echelon::new();
+    let mut rows = Vec::new();
+    for m in keys {
+        let v: Sparse<usize> = bvs
+            .iter()
+            .enumerate()
+            .filter_map(|(c, b)| {
+                let x = value(b.get(m)?, point);
+                (!x.is_zero()).then_some((c, x))
+            })
+            .collect();
+        if ech.insert(rows.len(), &v, budget)? {
+            rows.push(m.clone());
+            if rows.len() == bvs.len() {
+                break;
+            }
+        }
+    }
+    Ok(rows)
+}
+
 /// λ over Q[known] for the `involved` basis elements by Cramer's rule on rows (dynamic
 /// monomials) where they are independent at the point: λ_k = det A_k / det A, which
 /// must divide exactly.
@@ -463,25 +492,7 @@ fn cramer(
         .iter()
         .map(|&k| poly_vector(&basis.shapes[k], split))
         .collect();
-    let keys: BTreeSet<&Monomial> = bvs.iter().flat_map(|b| b.keys()).collect();
-    let mut ech = Echelon::new();
-    let mut rows = Vec::new();
-    for m in keys {
-        let v: Sparse<usize> = bvs
-            .iter()
-            .enumerate()
-            .filter_map(|(c, b)| {
-                let x = value(b.get(m)?, point);
-                (!x.is_zero()).then_some((c, x))
-            })
-            .collect();
-        if ech.insert(rows.len(), &v, budget)? {
-            rows.push(m.clone());
-            if rows.len() == r {
-                break;
-            }
-        }
-    }
+    let rows = pivot_rows(&bvs, point, budget)?;
     if rows.len() < r {
         return Ok(None);
     }

@@ -633,47 +633,7 @@ fn parametrization_section(
     ] {
         let p = linear::parametrize(&entries, &split, &budget)
             .map_err(|e| over_budget(e, PARAMETRIZATION_HINT))?;
-        let (a, y, cnt, ver) = if suffix.is_empty() {
-            (
-                "a".to_string(),
-                "Y".to_string(),
-                "p".to_string(),
-                "verified".to_string(),
-            )
-        } else {
-            (
-                format!("a_{suffix}"),
-                format!("Y_{suffix}"),
-                format!("p_{suffix}"),
-                format!("verified_{suffix}"),
-            )
-        };
-        s.push(
-            &cnt,
-            &format!("number of coefficients of {what}"),
-            Value::Int(p.coefficients.len() as i64),
-        );
-        s.push(&a, &a, expr_vector(&p.coefficients));
-        s.push(&y, &format!("{y}  ({label})"), expr_matrix(&p.y));
-        if p.rest.iter().any(|e| !e.is_zero()) {
-            s.push(
-                &format!(
-                    "rest{}",
-                    if suffix.is_empty() {
-                        String::new()
-                    } else {
-                        format!("_{suffix}")
-                    }
-                ),
-                &format!("part of {what} without dynamic parameters"),
-                expr_vector(&p.rest),
-            );
-        }
-        s.push(
-            &ver,
-            &format!("{what} = {y} {a} verified exactly"),
-            Value::Bool(p.verified),
-        );
+        push_parametrization(&mut s, &p, suffix, label, what);
         over_q |= !p.over_known;
     }
     s.notes.push(format!(
@@ -691,6 +651,44 @@ fn parametrization_section(
     Ok(s)
 }
 
+/// The items of one parametrization (`p_M`, `a_M`, `Y_M`, `rest_M`, `verified_M`; no
+/// suffix for τ).
+fn push_parametrization(
+    s: &mut Section,
+    p: &linear::Parametrization,
+    suffix: &str,
+    label: &str,
+    what: &str,
+) {
+    let key = |name: &str| {
+        if suffix.is_empty() {
+            name.to_string()
+        } else {
+            format!("{name}_{suffix}")
+        }
+    };
+    let (a, y) = (key("a"), key("Y"));
+    s.push(
+        &key("p"),
+        &format!("number of coefficients of {what}"),
+        Value::Int(p.coefficients.len() as i64),
+    );
+    s.push(&a, &a, expr_vector(&p.coefficients));
+    s.push(&y, &format!("{y}  ({label})"), expr_matrix(&p.y));
+    if p.rest.iter().any(|e| !e.is_zero()) {
+        s.push(
+            &key("rest"),
+            &format!("part of {what} without dynamic parameters"),
+            expr_vector(&p.rest),
+        );
+    }
+    s.push(
+        &key("verified"),
+        &format!("{what} = {y} {a} verified exactly"),
+        Value::Bool(p.verified),
+    );
+}
+
 /// A stage that ran out of its [`Budget`] (or out of the f64 range): exit 2, naming the
 /// stage, with what to change.
 fn over_budget(e: SymbolicError, hint: &str) -> anyhow::Error {
@@ -698,7 +696,8 @@ fn over_budget(e: SymbolicError, hint: &str) -> anyhow::Error {
 }
 
 /// What to change when the model is too large.
-const MODEL_HINT: &str = "give some symbols numbers (write the value in [robot]), or use \
+const MODEL_HINT: &str = "give some symbols numbers (write the value in [robot]), shorten long \
+     decimals (each becomes an exact fraction), or use \
      fewer joints or shorter expressions for the link data";
 
 /// What to change when the parametrization is too large.
