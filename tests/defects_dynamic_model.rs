@@ -19,22 +19,8 @@ use std::time::Duration;
 
 mod common;
 
-/// A small deterministic generator (xorshift).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 % 1_000_000) as f64 / 1e6
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() * n as f64) as usize % n
-    }
-}
+mod dynamic_model_support;
+use dynamic_model_support::Rng;
 
 /// Singular values below this fraction of the largest count as zero.
 const RANK_TOL: f64 = 1e-9;

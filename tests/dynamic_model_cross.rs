@@ -24,24 +24,8 @@ fn budget() -> Budget {
 /// Relative tolerance of the symbolic–numeric comparison.
 const TOL: f64 = 1e-12;
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 % 1_000_000) as f64 / 1e6
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-    fn coin(&mut self) -> bool {
-        self.next() < 0.5
-    }
-    fn pick<'a>(&mut self, xs: &[&'a str]) -> &'a str {
-        xs[(self.next() * xs.len() as f64) as usize % xs.len()]
-    }
-}
+mod dynamic_model_support;
+use dynamic_model_support::Rng;
 
 /// A value: a fresh symbol (declared, with a random value kept in `values`) or a number.
 fn value(

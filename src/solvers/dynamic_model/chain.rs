@@ -20,6 +20,9 @@ pub(super) struct Conv<'p> {
     pub sy: Symbols,
 }
 
+/// The hint for an expression outside the grammar of the exact core.
+const WRITE_IT: &str = "write it with + - * / ^, sqrt of numbers and cos/sin of constants";
+
 /// A message quotes at most this many characters of an expression.
 const QUOTE: usize = 120;
 
@@ -45,25 +48,14 @@ impl<'p> Conv<'p> {
 
     /// A polynomial value (lengths, offsets, gravity, friction).
     pub fn expr(&self, n: &Num, key: &str) -> Result<Expr, InputError> {
-        let ast = n
-            .ast()
-            .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?;
-        let e = to_expr(&ast, &self.sy).map_err(|m| {
+        let e = to_expr(&self.ast(n, key)?, &self.sy).map_err(|m| {
             let hint = if m.message.contains("division by the non-constant") {
                 "this value must be a polynomial in the symbols (it multiplies positions): \
                  declare a symbol for the quotient"
             } else {
-                "write it with + - * / ^, sqrt of numbers and cos/sin of constants"
+                WRITE_IT
             };
-            self.problem.error(
-                key,
-                n.span.clone(),
-                format!(
-                    "`{}` has no exact symbolic form: {m}",
-                    quote(&n.to_string())
-                ),
-                Some(hint.into()),
-            )
+            self.no_form(n, key, &m.message, hint)
         })?;
         self.constant(&e, n, key)?;
         Ok(e)
@@ -71,23 +63,28 @@ impl<'p> Conv<'p> {
 
     /// A rational value (masses, centres of mass, inertias: see [`SymBody`]).
     fn ratfun(&self, n: &Num, key: &str) -> Result<RatFun, InputError> {
-        let ast = n
-            .ast()
-            .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?;
-        let r = to_ratfun(&ast, &self.sy).map_err(|m| {
-            self.problem.error(
-                key,
-                n.span.clone(),
-                format!(
-                    "`{}` has no exact symbolic form: {m}",
-                    quote(&n.to_string())
-                ),
-                Some("write it with + - * / ^, sqrt of numbers and cos/sin of constants".into()),
-            )
-        })?;
+        let r = to_ratfun(&self.ast(n, key)?, &self.sy)
+            .map_err(|m| self.no_form(n, key, &m.message, WRITE_IT))?;
         self.constant(&r.num, n, key)?;
         self.constant(&r.den, n, key)?;
         Ok(r)
+    }
+
+    fn ast(&self, n: &Num, key: &str) -> Result<crate::problem::expr::Ast, InputError> {
+        n.ast()
+            .map_err(|m| self.problem.error(key, n.span.clone(), m, None))
+    }
+
+    fn no_form(&self, n: &Num, key: &str, why: &str, hint: &str) -> InputError {
+        self.problem.error(
+            key,
+            n.span.clone(),
+            format!(
+                "`{}` has no exact symbolic form: {why}",
+                quote(&n.to_string())
+            ),
+            Some(hint.into()),
+        )
     }
 
     /// Robot data are constants: no joint variable.
@@ -111,10 +108,7 @@ impl<'p> Conv<'p> {
         let Some(n) = n else {
             return Ok(Angle::pi_times(0, 1));
         };
-        let ast = n
-            .ast()
-            .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?;
-        to_angle(&ast).map_err(|m| {
+        to_angle(&self.ast(n, key)?).map_err(|m| {
             self.problem.error(
                 key,
                 n.span.clone(),
