@@ -238,14 +238,29 @@ fn undefined_number(v: &toml::Value) -> Option<String> {
             Some("an expected value must be a finite number".into())
         }
         toml::Value::String(s) => {
-            let e = expr::parse(s).ok()?;
+            let Ok(e) = expr::parse(s) else {
+                // A number literal beyond f64 ("1e999") reads as text otherwise.
+                let beyond = s.trim().parse::<f64>().is_ok_and(|x| !x.is_finite());
+                return beyond.then(|| {
+                    format!(
+                        "`{}` is beyond the largest number",
+                        crate::problem::value::echo(s)
+                    )
+                });
+            };
             if !e.symbols().is_empty() {
                 return None;
             }
             match e.eval(&|_| None) {
                 Ok(x) if x.is_finite() => None,
-                Ok(_) => Some(format!("`{}` is not a finite number", crate::problem::value::echo(s))),
-                Err(m) => Some(format!("`{}` has no value: {m}", crate::problem::value::echo(s))),
+                Ok(_) => Some(format!(
+                    "`{}` is not a finite number",
+                    crate::problem::value::echo(s)
+                )),
+                Err(m) => Some(format!(
+                    "`{}` has no value: {m}",
+                    crate::problem::value::echo(s)
+                )),
             }
         }
         toml::Value::Array(a) => a.iter().find_map(undefined_number),
@@ -938,7 +953,11 @@ fn expr_equal(expected: &toml::Value, computed_infix: &str, notes: &mut Vec<Stri
         let look = |s: &str| values.get(s).copied();
         match (a.eval(&look), b.eval(&look)) {
             (Ok(x), Ok(y)) if !x.is_finite() || !y.is_finite() => {
-                let which = if x.is_finite() { computed_infix } else { exp_text.as_str() };
+                let which = if x.is_finite() {
+                    computed_infix
+                } else {
+                    exp_text.as_str()
+                };
                 notes.push(format!(
                     "`{which}` is not a finite number at a sample point (beyond the range of \
                      f64 arithmetic)"
@@ -1023,18 +1042,25 @@ mod tests {
             }),
         );
         let t: toml::Table = toml::from_str(
-            "kin.nan = 0\nkin.v = [1, 0]\nkin.inf = 1e300\nkin.x = \"sqrt(-1 - q1^2)\"\n\
-             kin.ok2 = { value = nan }\nkin.inf2 = inf\n",
+            "kin.nan = 0\nkin.v = [1, 0]\nkin.inf = 1e300\nkin.x = \"sqrt(-1 - q1^2)\"\n",
         )
         .unwrap();
-        r.sections[0].push("ok2", "ok2", Value::Scalar(1.0));
-        r.sections[0].push("inf2", "inf2", Value::Scalar(f64::INFINITY));
         let rows = check(&r, &expectations(&t, "x").unwrap(), 4);
-        for row in &rows[..5] {
+        for row in &rows {
             assert!(!row.pass, "{row:?}");
         }
-        // Equal infinities agree (a bound reported as unbounded).
-        assert!(rows[5].pass, "{:?}", rows[5]);
+        // An expected value that is not a finite number is bad input, not a failure.
+        for text in [
+            "kin.ok2 = { value = nan }\n",
+            "kin.inf2 = inf\n",
+            "kin.v = [1, -inf]\n",
+            "kin.p = \"pi/0\"\n",
+            "kin.p = \"1e999\"\n",
+        ] {
+            let t: toml::Table = toml::from_str(text).unwrap();
+            let e = expectations(&t, "x").unwrap_err();
+            assert!(e.key.starts_with("expect.kin."), "{text}: {e}");
+        }
     }
 
     #[test]

@@ -13,30 +13,19 @@ use solve::dynamics::{gravity, mass_matrix, velocity_terms};
 use solve::problem::{parse_str, robot, Env};
 use solve::solvers::dynamic_model::equilibria::{self, Joints, Mode};
 use solve::solvers::dynamic_model::{lagrange, sym_chain};
-use solve::symbolic::{compile, parse_expr, Expr, Symbols, Var};
+use solve::symbolic::{compile, parse_expr, Budget, Expr, Symbols, Var};
 use std::collections::BTreeMap;
+
+/// The solver's allowance for the derivation.
+fn budget() -> Budget {
+    Budget::new("Lagrangian derivation", lagrange::BUDGET)
+}
 
 /// Relative tolerance of the symbolic–numeric comparison.
 const TOL: f64 = 1e-12;
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 % 1_000_000) as f64 / 1e6
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-    fn coin(&mut self) -> bool {
-        self.next() < 0.5
-    }
-    fn pick<'a>(&mut self, xs: &[&'a str]) -> &'a str {
-        xs[(self.next() * xs.len() as f64) as usize % xs.len()]
-    }
-}
+mod dynamic_model_support;
+use dynamic_model_support::Rng;
 
 /// A value: a fresh symbol (declared, with a random value kept in `values`) or a number.
 fn value(
@@ -190,7 +179,7 @@ fn cross_check(text: &str, syms: &BTreeMap<String, f64>, rng: &mut Rng) {
     let problem = parse_str("random.toml", text).unwrap_or_else(|e| panic!("{e}\n{text}"));
     let r = problem.doc.robot.as_ref().unwrap();
     let chain = sym_chain(&problem, r).unwrap_or_else(|e| panic!("{e}\n{text}"));
-    let model = lagrange::lagrange(&chain);
+    let model = lagrange::lagrange(&chain, &budget()).unwrap();
     assert!(model.skew_symmetric(), "Ṁ − 2S not skew\n{text}");
     let env = Env::new(&problem, &|s| syms[s]).unwrap();
     let numeric = robot::build(&env, r).unwrap();
@@ -265,7 +254,7 @@ fn numeric_equilibria_make_g_vanish() {
             let (text, syms) = random_planar(&mut rng, n);
             let problem = parse_str("random.toml", &text).unwrap();
             let chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap()).unwrap();
-            let model = lagrange::lagrange(&chain);
+            let model = lagrange::lagrange(&chain, &budget()).unwrap();
             let g: Vec<Expr> = model
                 .g
                 .iter()
@@ -289,7 +278,8 @@ fn numeric_equilibria_make_g_vanish() {
                 revolute: &revolute,
                 limits: &limits,
             };
-            let e = equilibria::solve(&g, &j, Mode::Numeric);
+            let budget = Budget::new("equilibria", equilibria::BUDGET);
+            let e = equilibria::solve(&g, &j, Mode::Numeric, &budget).unwrap();
             let res = e.residual.unwrap();
             assert!(res <= 1e-12, "residual {res} ({:?})\n{text}", e.method);
             // The dense multistart Newton, an independent method, finds the same
@@ -331,7 +321,7 @@ fn rrpr_equals_the_sympy_oracle_exactly() {
     let text = std::fs::read_to_string("problems/feb2021_ex1.toml").unwrap();
     let problem = parse_str("feb2021_ex1.toml", &text).unwrap();
     let chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap()).unwrap();
-    let model = lagrange::lagrange(&chain);
+    let model = lagrange::lagrange(&chain, &budget()).unwrap();
     let oracle = load_oracle();
     let sym = &oracle["symbolic"];
     let ex = |k: &str| {
@@ -441,11 +431,11 @@ fn timing() {
         let t0 = Instant::now();
         for _ in 0..reps {
             let chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap()).unwrap();
-            std::hint::black_box(lagrange::lagrange(&chain));
+            std::hint::black_box(lagrange::lagrange(&chain, &budget()).unwrap());
         }
         let t_model = t0.elapsed().as_secs_f64() / reps as f64;
         let chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap()).unwrap();
-        let model = lagrange::lagrange(&chain);
+        let model = lagrange::lagrange(&chain, &budget()).unwrap();
         let ts = Instant::now();
         assert!(model.skew_symmetric());
         let t_skew = ts.elapsed().as_secs_f64();

@@ -14,7 +14,9 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use crate::symbolic::{compile, Angle, Expr, Harmonic, Number, RatFun, Var};
+use crate::symbolic::{
+    compile, to_notations, Angle, Budget, Expr, Harmonic, Number, RatFun, SymbolicError, Var,
+};
 use nalgebra::{DMatrix, DVector};
 use num_bigint::BigInt;
 use num_integer::Integer;
@@ -39,8 +41,75 @@ pub enum JointValue {
     Length(RatFun),
     /// A value found numerically.
     Float(f64),
+    /// A closed form in the parameters that the ring cannot hold (atan2, acos).
+    Formula(Formula),
     /// Arbitrary: a continuum of equilibria.
     Free,
+}
+
+/// A closed-form angle in the three notations of the report, e.g.
+/// `atan2(-a, b) + pi/2`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Formula {
+    pub text: String,
+    pub infix: String,
+    pub latex: String,
+}
+
+impl Formula {
+    /// `f(x, y)` of two expressions.
+    fn call2(f: &str, x: &Expr, y: &Expr) -> Formula {
+        let (x, y) = (to_notations(x), to_notations(y));
+        Formula {
+            text: format!("{f}({}, {})", x.text, y.text),
+            infix: format!("{f}({}, {})", x.infix, y.infix),
+            latex: format!(
+                "\\operatorname{{{f}}}\\left({}, {}\\right)",
+                x.latex, y.latex
+            ),
+        }
+    }
+
+    /// `acos(x / sqrt(r2))`.
+    fn acos_ratio(x: &Expr, r2: &Expr) -> Formula {
+        let (x, r) = (to_notations(x), to_notations(r2));
+        Formula {
+            text: format!("acos(({}) / sqrt({}))", x.text, r.text),
+            infix: format!("acos(({}) / sqrt({}))", x.infix, r.infix),
+            latex: format!("\\arccos\\frac{{{}}}{{\\sqrt{{{}}}}}", x.latex, r.latex),
+        }
+    }
+
+    /// `self ± o` (`op` is "+" or "-").
+    fn plus(&self, o: &Formula, op: &str) -> Formula {
+        Formula {
+            text: format!("{} {op} {}", self.text, o.text),
+            infix: format!("{} {op} {}", self.infix, o.infix),
+            latex: format!("{} {op} {}", self.latex, o.latex),
+        }
+    }
+
+    /// `−self`.
+    fn neg(&self) -> Formula {
+        Formula {
+            text: format!("-({})", self.text),
+            infix: format!("-({})", self.infix),
+            latex: format!("-\\left({}\\right)", self.latex),
+        }
+    }
+
+    /// `self + a` for a constant angle a.
+    fn plus_angle(&self, a: &Angle) -> Formula {
+        if a.pi.is_zero() && a.rest.is_zero() {
+            return self.clone();
+        }
+        let text = Formula {
+            text: angle_text(a),
+            infix: angle_infix(a),
+            latex: angle_latex(a),
+        };
+        self.plus(&text, "+")
+    }
 }
 
 impl JointValue {
@@ -49,16 +118,21 @@ impl JointValue {
         match self {
             JointValue::Angle(a) => a.to_f64(),
             JointValue::Length(r) => {
-                let n = r.num.as_constant().map(|c| c.to_f64());
-                let d = r.den.as_constant().map(|c| c.to_f64());
+                let n = r.num.as_constant();
+                let d = r.den.as_constant().and_then(|d| d.inv().ok());
                 match (n, d) {
-                    (Some(n), Some(d)) => n / d,
+                    (Some(n), Some(d)) => (&n * &d).to_f64(),
                     _ => f64::NAN,
                 }
             }
             JointValue::Float(x) => *x,
-            JointValue::Free => f64::NAN,
+            JointValue::Formula(_) | JointValue::Free => f64::NAN,
         }
+    }
+
+    /// A finite number (not free, not a formula in the parameters).
+    pub fn is_finite(&self) -> bool {
+        self.to_f64().is_finite()
     }
 }
 
@@ -92,6 +166,8 @@ pub struct Equilibria {
     pub steps: Vec<Step>,
     /// Non-constant factors assumed non-zero (text).
     pub assumptions: Vec<String>,
+    /// Conditions on the parameters for closed-form values to exist (text).
+    pub conditions: Vec<String>,
     /// g(q) ≡ 0.
     pub identically_zero: bool,
     /// Some solution has a free joint (or, numerically, a singular Jacobian).
@@ -111,6 +187,8 @@ pub struct Joints<'a> {
 enum Assign {
     /// q_j = offset + Σ a_i q_i.
     Angle(Angle, Vec<(u16, i32)>),
+    /// q_j = formula + Σ a_i q_i.
+    Formula(Formula, Vec<(u16, i32)>),
     Length(RatFun),
 }
 
@@ -122,39 +200,58 @@ struct Branch {
 
 struct Ctx<'a> {
     mode: Mode,
+    budget: &'a Budget,
     joints: &'a Joints<'a>,
     scales: Vec<f64>,
     steps: Vec<Step>,
     assumptions: BTreeSet<String>,
+    conditions: BTreeSet<String>,
     assumed: Vec<Expr>,
     solutions: Vec<Vec<Option<Assign>>>,
 }
 
+/// The work allowance of the elimination (term products of the substitutions, one
+/// unit per term of every equation of every branch).
+pub const BUDGET: u64 = 2_000_000;
+
+/// The work allowance of the multistart Newton, in evaluated terms (starts ×
+/// iterations × terms of g and its Jacobian): the starts are thinned to fit.
+pub const MULTISTART_WORK: u64 = 200_000_000;
+
 /// Solves g(q) = 0 (module header). In [`Mode::Numeric`] `g` must have numeric
-/// coefficients only.
-pub fn solve(g: &[Expr], joints: &Joints, mode: Mode) -> Equilibria {
+/// coefficients only. An error when the elimination exceeds `budget`.
+pub fn solve(
+    g: &[Expr],
+    joints: &Joints,
+    mode: Mode,
+    budget: &Budget,
+) -> Result<Equilibria, SymbolicError> {
     let n = g.len();
     if g.iter().all(Expr::is_zero) {
-        return Equilibria {
-            method: Method::Triangular,
-            solutions: vec![vec![JointValue::Free; n]],
-            steps: Vec::new(),
-            assumptions: Vec::new(),
-            identically_zero: true,
-            continuum: true,
-            residual: Some(0.0),
-        };
+        let mut out = Equilibria::empty(Method::Triangular);
+        out.solutions = vec![vec![JointValue::Free; n]];
+        (out.identically_zero, out.continuum, out.residual) = (true, true, Some(0.0));
+        return Ok(out);
     }
+    let scaled;
+    let g = if mode == Mode::Numeric {
+        scaled = normalized(g)?;
+        &scaled[..]
+    } else {
+        g
+    };
     let scales: Vec<f64> = g
         .iter()
         .map(|e| e.terms().map(|(_, c)| c.to_f64().abs()).sum::<f64>())
         .collect();
     let mut ctx = Ctx {
         mode,
+        budget,
         joints,
         scales,
         steps: Vec::new(),
         assumptions: BTreeSet::new(),
+        conditions: BTreeSet::new(),
         assumed: Vec::new(),
         solutions: Vec::new(),
     };
@@ -162,44 +259,59 @@ pub fn solve(g: &[Expr], joints: &Joints, mode: Mode) -> Equilibria {
         eqs: g.iter().cloned().enumerate().collect(),
         assign: vec![None; n],
     };
-    let ok = branch(&mut ctx, start, 0);
-    let mut out = Equilibria {
-        method: Method::Triangular,
-        solutions: Vec::new(),
-        steps: ctx.steps.clone(),
-        assumptions: ctx.assumptions.iter().cloned().collect(),
-        identically_zero: false,
-        continuum: false,
-        residual: None,
-    };
-    if !ok {
-        if mode == Mode::Exact {
-            out.method = Method::NoClosedForm;
-            out.steps.clear();
-            return out;
+    let mut out = match (branch(&mut ctx, start, 0)?, mode) {
+        (true, _) => triangular(&ctx, joints, mode),
+        (false, Mode::Exact) => Equilibria::empty(Method::NoClosedForm),
+        (false, Mode::Numeric) => {
+            let (sols, starts, continuum) = multistart(g, joints);
+            let mut out = Equilibria::empty(Method::Multistart(starts));
+            out.continuum = continuum;
+            out.solutions = sols
+                .into_iter()
+                .map(|x| x.into_iter().map(JointValue::Float).collect())
+                .collect();
+            out
         }
-        let (sols, starts, continuum) = multistart(g, joints);
-        out.method = Method::Multistart(starts);
-        out.steps.clear();
-        out.assumptions.clear();
-        out.continuum = continuum;
-        out.solutions = sols
-            .into_iter()
-            .map(|x| x.into_iter().map(JointValue::Float).collect())
-            .collect();
-    } else {
-        let mut sols: Vec<Vec<JointValue>> = ctx
-            .solutions
-            .iter()
-            .filter_map(|a| resolve(a, joints, mode))
-            .collect();
-        dedupe(&mut sols);
-        out.continuum = sols.iter().flatten().any(|v| *v == JointValue::Free);
-        out.solutions = sols;
-    }
+    };
     if mode == Mode::Numeric {
-        out.residual = Some(residual(g, &out.solutions));
+        let r = residual(g, &out.solutions);
+        if !r.is_finite() {
+            return Err(out_of_range("the residual of g at an equilibrium"));
+        }
+        out.residual = Some(r);
     }
+    Ok(out)
+}
+
+impl Equilibria {
+    fn empty(method: Method) -> Self {
+        Equilibria {
+            method,
+            solutions: Vec::new(),
+            steps: Vec::new(),
+            assumptions: Vec::new(),
+            conditions: Vec::new(),
+            identically_zero: false,
+            continuum: false,
+            residual: None,
+        }
+    }
+}
+
+/// The solutions of a completed elimination, with its steps and assumptions.
+fn triangular(ctx: &Ctx, joints: &Joints, mode: Mode) -> Equilibria {
+    let mut out = Equilibria::empty(Method::Triangular);
+    out.steps = ctx.steps.clone();
+    out.assumptions = ctx.assumptions.iter().cloned().collect();
+    out.conditions = ctx.conditions.iter().cloned().collect();
+    let mut sols: Vec<Vec<JointValue>> = ctx
+        .solutions
+        .iter()
+        .filter_map(|a| resolve(a, joints, mode))
+        .collect();
+    dedupe(&mut sols);
+    out.continuum = sols.iter().flatten().any(|v| *v == JointValue::Free);
+    out.solutions = sols;
     out
 }
 
@@ -287,24 +399,32 @@ fn resolve(assign: &[Option<Assign>], joints: &Joints, mode: Mode) -> Option<Vec
         let v = match &assign[j] {
             None => JointValue::Free,
             Some(Assign::Length(r)) => JointValue::Length(r.clone()),
-            Some(Assign::Angle(off, rest)) => {
-                let mut a = off.clone();
-                let mut free = false;
-                for &(i, k) in rest {
-                    match angle_of(i as usize - 1, assign, memo) {
-                        JointValue::Angle(b) => a = a.plus(&b.times(k as i64)),
-                        _ => free = true,
-                    }
-                }
-                if free {
-                    JointValue::Free
-                } else {
-                    JointValue::Angle(wrap(&a))
-                }
-            }
+            Some(Assign::Angle(off, rest)) => match sum_angles(rest, assign, memo) {
+                Some(a) => JointValue::Angle(wrap(&a.plus(off))),
+                None => JointValue::Free,
+            },
+            Some(Assign::Formula(f, rest)) => match sum_angles(rest, assign, memo) {
+                Some(a) => JointValue::Formula(f.plus_angle(&wrap(&a))),
+                None => JointValue::Free,
+            },
         };
         memo[j] = Some(v.clone());
         v
+    }
+    /// Σ k_i θ_i over the resolved angles (None: one is free or not a constant).
+    fn sum_angles(
+        rest: &[(u16, i32)],
+        assign: &[Option<Assign>],
+        memo: &mut Vec<Option<JointValue>>,
+    ) -> Option<Angle> {
+        let mut a = Angle::pi_times(0, 1);
+        for &(i, k) in rest {
+            match angle_of(i as usize - 1, assign, memo) {
+                JointValue::Angle(b) => a = a.plus(&b.times(k as i64)),
+                _ => return None,
+            }
+        }
+        Some(a)
     }
     for j in 0..n {
         angle_of(j, assign, &mut out);
@@ -360,8 +480,10 @@ fn unknown_joints(e: &Expr) -> BTreeSet<u16> {
         .collect::<BTreeSet<_>>()
 }
 
-/// Drops coefficients below `1e-10 · scale` and rounds long ones to f64 (numeric mode).
-fn clean(e: &Expr, scale: f64) -> Expr {
+/// Drops coefficients below `1e-10 · scale` and rounds long ones to f64 (numeric mode);
+/// an error when a coefficient has no finite f64 value (a substituted value so large
+/// that the equations overflow).
+fn clean(e: &Expr, scale: f64) -> Result<Expr, SymbolicError> {
     let small = |c: &Number| {
         c.parts()
             .iter()
@@ -370,6 +492,11 @@ fn clean(e: &Expr, scale: f64) -> Expr {
     let mut out = Expr::zero();
     for ((m, h), c) in e.terms() {
         let x = c.to_f64();
+        if !x.is_finite() {
+            return Err(out_of_range(&format!(
+                "a coefficient {c} after a substitution"
+            )));
+        }
         if x.abs() > 1e-10 * scale {
             // Short exact values stay exact (4/35, √2/2); long ones from inexact roots
             // are rounded so that coefficients do not grow.
@@ -381,81 +508,81 @@ fn clean(e: &Expr, scale: f64) -> Expr {
             out += Expr::term(c, m.clone(), h.clone());
         }
     }
-    out
+    Ok(out)
+}
+
+/// The most orders of magnitude the coefficients of one equation of g may span in
+/// numeric mode (beyond, f64 cannot hold them together).
+const MAX_DECADES: f64 = 150.0;
+
+fn out_of_range(what: &str) -> SymbolicError {
+    let what = if what.len() > 80 {
+        "a coefficient"
+    } else {
+        what
+    };
+    SymbolicError::new(format!(
+        "the numeric equilibria cannot be computed in double precision: {what} is \
+         outside 1e±{MAX_DECADES} (the parameter values span too many orders of magnitude)"
+    ))
+}
+
+/// Each g_i divided exactly by its largest coefficient (the zeros do not change), so
+/// that every coefficient has an f64 value; an error when one equation's coefficients
+/// span more than [`MAX_DECADES`] orders of magnitude.
+fn normalized(g: &[Expr]) -> Result<Vec<Expr>, SymbolicError> {
+    let mut out = Vec::with_capacity(g.len());
+    for (i, e) in g.iter().enumerate() {
+        let Some(big) = e
+            .terms()
+            .map(|(_, c)| c)
+            .max_by(|a, b| a.log2_abs().total_cmp(&b.log2_abs()))
+        else {
+            out.push(Expr::zero());
+            continue;
+        };
+        let top = big.log2_abs();
+        let low = e.terms().map(|(_, c)| c.log2_abs()).fold(top, f64::min);
+        if (top - low) * std::f64::consts::LOG10_2 > MAX_DECADES {
+            return Err(out_of_range(&format!("a coefficient of g{}", i + 1)));
+        }
+        out.push(e.scale(&big.inv().expect("a coefficient is non-zero")));
+    }
+    Ok(out)
 }
 
 /// Explores one branch; false when stuck (no equation of a solvable kind).
-fn branch(ctx: &mut Ctx, mut b: Branch, depth: usize) -> bool {
+fn branch(ctx: &mut Ctx, mut b: Branch, depth: usize) -> Result<bool, SymbolicError> {
     if depth > 64 {
-        return false;
+        return Ok(false);
     }
-    // Constants: drop zeros; a non-zero constant ends the branch.
-    let mut eqs = Vec::new();
-    for (i, e) in std::mem::take(&mut b.eqs) {
-        let e = if ctx.mode == Mode::Numeric {
-            clean(&e, ctx.scales[i])
-        } else {
-            e
-        };
-        if e.is_zero() {
-            continue;
-        }
-        if unknown_joints(&e).is_empty() {
-            if ctx.mode == Mode::Exact {
-                ctx.assume(&e);
-            }
-            return true; // no equilibrium on this branch
-        }
-        eqs.push((i, e));
-    }
+    ctx.budget
+        .spend(1 + b.eqs.iter().map(|(_, e)| e.weight()).sum::<u64>())?;
+    let Some(eqs) = live_equations(ctx, std::mem::take(&mut b.eqs))? else {
+        return Ok(true); // a non-zero constant: no equilibrium on this branch
+    };
     if eqs.is_empty() {
         ctx.solutions.push(b.assign.clone());
-        return true;
+        return Ok(true);
     }
-    // Pick the simplest solvable equation.
-    let mut best: Option<(usize, Choice)> = None;
-    for (pos, (_, e)) in eqs.iter().enumerate() {
-        if let Some(c) = classify(e, ctx) {
-            let better = match &best {
-                None => true,
-                Some((_, o)) => c.rank() < o.rank(),
-            };
-            if better {
-                best = Some((pos, c));
-            }
-        }
-    }
-    let Some((pos, choice)) = best else {
-        return false;
+    let Some((pos, choice)) = simplest(ctx, &eqs) else {
+        return Ok(false);
     };
+    let mut eqs = eqs;
     let (label, _solved) = eqs.remove(pos);
     let label = format!("g{}", label + 1);
     b.eqs = eqs;
     match choice {
         Choice::Linear { joint, a0, a1 } => {
-            let value = match ctx.mode {
-                Mode::Exact => {
-                    ctx.assume(&a1);
-                    match RatFun::new(-a0, a1) {
-                        Ok(r) => r,
-                        Err(_) => return false,
-                    }
-                }
-                Mode::Numeric => {
-                    let (x0, x1) = (a0.as_constant().unwrap(), a1.as_constant().unwrap());
-                    let v = -&(&x0 * &x1.inv().expect("non-zero"));
-                    RatFun::from(Expr::constant(v))
-                }
+            let Some(value) = linear_value(ctx, a0, a1) else {
+                return Ok(false);
             };
             ctx.add_step(Step {
                 equation: label,
                 unknown: format!("q{joint}"),
                 values: vec![value.to_text()],
             });
-            let mut nb = b.clone();
-            substitute_length(&mut nb, joint, &value);
-            nb.assign[joint as usize - 1] = Some(Assign::Length(value));
-            branch(ctx, nb, depth + 1)
+            with_length(ctx, &b, joint, value, depth)
         }
         Choice::Roots { joint, roots } => {
             ctx.add_step(Step {
@@ -466,66 +593,196 @@ fn branch(ctx: &mut Ctx, mut b: Branch, depth: usize) -> bool {
             let mut ok = true;
             for x in roots {
                 let value = RatFun::from(Expr::constant(Number::from_f64(x).expect("finite")));
-                let mut nb = b.clone();
-                substitute_length(&mut nb, joint, &value);
-                nb.assign[joint as usize - 1] = Some(Assign::Length(value));
-                ok &= branch(ctx, nb, depth + 1);
+                ok &= with_length(ctx, &b, joint, value, depth)?;
             }
-            ok
+            Ok(ok)
         }
-        Choice::Harmonic {
-            k,
-            phis,
-            coefficient,
-        } => {
-            if let Some(c) = &coefficient {
-                ctx.assume(c);
+        Choice::Formula(f) => branch_formula(ctx, &b, f, label, depth),
+        Choice::Harmonic(h) => branch_harmonic(ctx, &b, h, label, depth),
+    }
+}
+
+/// The equations with an unknown (numeric mode: cleaned); None when one is a non-zero
+/// constant (exact mode: assumed non-zero).
+fn live_equations(
+    ctx: &mut Ctx,
+    eqs: Vec<(usize, Expr)>,
+) -> Result<Option<Vec<(usize, Expr)>>, SymbolicError> {
+    let mut out = Vec::new();
+    for (i, e) in eqs {
+        let e = if ctx.mode == Mode::Numeric {
+            clean(&e, ctx.scales[i])?
+        } else {
+            e
+        };
+        if e.is_zero() {
+            continue;
+        }
+        if unknown_joints(&e).is_empty() {
+            if ctx.mode == Mode::Exact {
+                ctx.assume(&e);
             }
-            // θ_j = s φ − s Σ_{i≠j} k_i θ_i with |k_j| = 1, j the last such joint.
-            let Some(&(j, s)) = k.iter().rev().find(|p| p.1.abs() == 1) else {
-                return false;
-            };
-            let rest: Vec<(u16, i32)> = k
-                .iter()
-                .filter(|p| p.0 != j)
-                .map(|&(i, ki)| (i, -s * ki))
-                .collect();
-            ctx.add_step(Step {
-                equation: label,
-                unknown: combination_text(&k),
-                values: phis.iter().map(angle_text).collect(),
-            });
-            let mut ok = true;
-            for phi in phis {
-                let off = phi.times(s as i64);
-                let mut nb = b.clone();
-                for (_, e) in nb.eqs.iter_mut() {
-                    *e = subst_affine(e, j, &off, &rest);
-                }
-                nb.assign[j as usize - 1] = Some(Assign::Angle(off, rest.clone()));
-                ok &= branch(ctx, nb, depth + 1);
+            return Ok(None);
+        }
+        out.push((i, e));
+    }
+    Ok(Some(out))
+}
+
+/// The simplest solvable equation (lowest [`Choice::rank`]) and how to solve it.
+fn simplest(ctx: &Ctx, eqs: &[(usize, Expr)]) -> Option<(usize, Choice)> {
+    let mut best: Option<(usize, Choice)> = None;
+    for (pos, (_, e)) in eqs.iter().enumerate() {
+        let others: BTreeSet<u16> = eqs
+            .iter()
+            .enumerate()
+            .filter(|(p, _)| *p != pos)
+            .flat_map(|(_, (_, o))| unknown_joints(o))
+            .collect();
+        if let Some(c) = classify(e, ctx, &others) {
+            if best.as_ref().is_none_or(|(_, o)| c.rank() < o.rank()) {
+                best = Some((pos, c));
             }
-            ok
+        }
+    }
+    best
+}
+
+/// q_p = −a0/a1 (exact mode: a1 ≠ 0 assumed).
+fn linear_value(ctx: &mut Ctx, a0: Expr, a1: Expr) -> Option<RatFun> {
+    match ctx.mode {
+        Mode::Exact => {
+            ctx.assume(&a1);
+            RatFun::new(-a0, a1).ok()
+        }
+        Mode::Numeric => {
+            let (x0, x1) = (a0.as_constant()?, a1.as_constant()?);
+            Some(RatFun::from(Expr::constant(-&(&x0 * &x1.inv().ok()?))))
         }
     }
 }
 
+/// Continues the branch with q_joint = value substituted.
+fn with_length(
+    ctx: &mut Ctx,
+    b: &Branch,
+    joint: u16,
+    value: RatFun,
+    depth: usize,
+) -> Result<bool, SymbolicError> {
+    let mut nb = b.clone();
+    substitute_length(&mut nb, joint, &value, ctx.budget)?;
+    nb.assign[joint as usize - 1] = Some(Assign::Length(value));
+    branch(ctx, nb, depth + 1)
+}
+
+/// θ_j = s φ − s Σ_{i≠j} k_i θ_i for each closed-form φ (nothing to substitute: θ_j
+/// appears in no other equation).
+fn branch_formula(
+    ctx: &mut Ctx,
+    b: &Branch,
+    choice: FormulaChoice,
+    label: String,
+    depth: usize,
+) -> Result<bool, SymbolicError> {
+    let FormulaChoice {
+        k,
+        joint,
+        sign,
+        values,
+        nonzero,
+        condition,
+    } = choice;
+    ctx.assume(&nonzero);
+    ctx.conditions.extend(condition);
+    ctx.add_step(Step {
+        equation: label,
+        unknown: combination_text(&k),
+        values: values.iter().map(|f| f.text.clone()).collect(),
+    });
+    let rest = remaining(&k, joint, sign);
+    let mut ok = true;
+    for f in values {
+        let f = if sign < 0 { f.neg() } else { f };
+        let mut nb = b.clone();
+        nb.assign[joint as usize - 1] = Some(Assign::Formula(f, rest.clone()));
+        ok &= branch(ctx, nb, depth + 1)?;
+    }
+    Ok(ok)
+}
+
+/// θ_j = s φ − s Σ_{i≠j} k_i θ_i, as (i, −s k_i).
+fn remaining(k: &[(u16, i32)], j: u16, s: i32) -> Vec<(u16, i32)> {
+    k.iter()
+        .filter(|p| p.0 != j)
+        .map(|&(i, ki)| (i, -s * ki))
+        .collect()
+}
+
+/// θ_j = s φ − s Σ_{i≠j} k_i θ_i with |k_j| = 1 (j the last such joint), substituted
+/// for each value of φ.
+fn branch_harmonic(
+    ctx: &mut Ctx,
+    b: &Branch,
+    choice: HarmonicChoice,
+    label: String,
+    depth: usize,
+) -> Result<bool, SymbolicError> {
+    let HarmonicChoice {
+        k,
+        phis,
+        coefficient,
+    } = choice;
+    if let Some(c) = &coefficient {
+        ctx.assume(c);
+    }
+    let Some(&(j, s)) = k.iter().rev().find(|p| p.1.abs() == 1) else {
+        return Ok(false);
+    };
+    let rest = remaining(&k, j, s);
+    ctx.add_step(Step {
+        equation: label,
+        unknown: combination_text(&k),
+        values: phis.iter().map(angle_text).collect(),
+    });
+    let mut ok = true;
+    for phi in phis {
+        let off = phi.times(s as i64);
+        let mut nb = b.clone();
+        for (_, e) in nb.eqs.iter_mut() {
+            *e = subst_affine(e, j, &off, &rest, ctx.budget)?;
+        }
+        nb.assign[j as usize - 1] = Some(Assign::Angle(off, rest.clone()));
+        ok &= branch(ctx, nb, depth + 1)?;
+    }
+    Ok(ok)
+}
+
 enum Choice {
-    Linear {
-        joint: u16,
-        a0: Expr,
-        a1: Expr,
-    },
-    Roots {
-        joint: u16,
-        roots: Vec<f64>,
-    },
-    Harmonic {
-        k: Vec<(u16, i32)>,
-        phis: Vec<Angle>,
-        /// The single coefficient A of `A cos rφ = 0` (exact mode).
-        coefficient: Option<Expr>,
-    },
+    Linear { joint: u16, a0: Expr, a1: Expr },
+    Roots { joint: u16, roots: Vec<f64> },
+    Harmonic(HarmonicChoice),
+    Formula(FormulaChoice),
+}
+
+/// The values of φ = k·θ.
+struct HarmonicChoice {
+    k: Vec<(u16, i32)>,
+    phis: Vec<Angle>,
+    /// The common factor of the coefficients, assumed non-zero (exact mode).
+    coefficient: Option<Expr>,
+}
+
+/// φ = k·θ in closed form; solved for `joint` (k_joint = `sign` = ±1).
+struct FormulaChoice {
+    k: Vec<(u16, i32)>,
+    joint: u16,
+    sign: i32,
+    values: Vec<Formula>,
+    /// A² + B², assumed non-zero.
+    nonzero: Expr,
+    /// C² ≤ A² + B², when C ≠ 0.
+    condition: Option<String>,
 }
 
 impl Ctx<'_> {
@@ -570,13 +827,16 @@ impl Choice {
     fn rank(&self) -> usize {
         match self {
             Choice::Linear { .. } => 0,
-            Choice::Harmonic { phis, .. } => 1 + phis.len(),
+            Choice::Harmonic(h) => 1 + h.phis.len(),
+            Choice::Formula(_) => 50,
             Choice::Roots { roots, .. } => 100 + roots.len(),
         }
     }
 }
 
-fn classify(e: &Expr, ctx: &Ctx) -> Option<Choice> {
+/// The solvable kind of one equation, if any; `others`: the joints of the other
+/// equations (a value in closed form that cannot be substituted must not meet them).
+fn classify(e: &Expr, ctx: &Ctx, others: &BTreeSet<u16>) -> Option<Choice> {
     let joints = unknown_joints(e);
     let has_harmonic = e.terms().any(|((_, h), _)| *h != Harmonic::One);
     // Polynomial unknowns (prismatic variables).
@@ -613,12 +873,22 @@ fn classify(e: &Expr, ctx: &Ctx) -> Option<Choice> {
     if !poly.is_empty() || !has_harmonic {
         return None;
     }
-    // One harmonic direction: every frequency is r · k.
+    let (k, a, b) = harmonic_coefficients(e)?;
+    harmonic_choice(k, &a, &b, ctx, others)
+}
+
+/// A harmonic direction k (pairs (joint, k_j)) and the coefficients A_r of cos rφ and
+/// B_r of sin rφ.
+type HarmonicForm = (Vec<(u16, i32)>, Vec<Expr>, Vec<Expr>);
+
+/// An equation in one harmonic direction φ = k·θ (every frequency r·k, k primitive):
+/// k and the coefficients A_r of cos rφ and B_r of sin rφ (r = 0..K).
+fn harmonic_coefficients(e: &Expr) -> Option<HarmonicForm> {
     let freqs: Vec<Vec<(u16, i32)>> = e
         .terms()
         .filter_map(|((_, h), _)| h.freq().map(|f| f.pairs().to_vec()))
         .collect();
-    let first = &freqs[0];
+    let first = freqs.first()?;
     let g = first.iter().fold(0i64, |g, p| g.gcd(&(p.1 as i64))).max(1) as i32;
     let k: Vec<(u16, i32)> = first.iter().map(|&(j, c)| (j, c / g)).collect();
     let mut a: Vec<Expr> = Vec::new(); // A_r
@@ -647,27 +917,119 @@ fn classify(e: &Expr, ctx: &Ctx) -> Option<Choice> {
     let kmax = a.len().max(bsin.len()) - 1;
     a.resize(kmax + 1, Expr::zero());
     bsin.resize(kmax + 1, Expr::zero());
-    let mut coefficient = None;
-    let phis = match ctx.mode {
-        Mode::Exact => {
-            let (phis, c) = exact_phis(&a, &bsin)?;
-            coefficient = Some(c);
-            phis
-        }
+    Some((k, a, bsin))
+}
+
+/// The values of φ for Σ A_r cos rφ + B_r sin rφ = 0: numerically (numbers); exactly
+/// for one term, for coefficients proportional to one symbolic factor (its numeric
+/// trig polynomial's roots, exact at multiples of π/12) and in closed form for
+/// C + A cos φ + B sin φ = 0 (R sin(φ + ψ), see [`formula_choice`]).
+fn harmonic_choice(
+    k: Vec<(u16, i32)>,
+    a: &[Expr],
+    b: &[Expr],
+    ctx: &Ctx,
+    others: &BTreeSet<u16>,
+) -> Option<Choice> {
+    let (phis, coefficient) = match ctx.mode {
         Mode::Numeric => {
             let af: Vec<f64> = a.iter().map(const_f64).collect();
-            let bf: Vec<f64> = bsin.iter().map(const_f64).collect();
-            trig_roots(&af, &bf)
+            let bf: Vec<f64> = b.iter().map(const_f64).collect();
+            let phis = trig_roots(&af, &bf)
                 .into_iter()
-                .map(|x| snap(x, &a, &bsin))
-                .collect()
+                .map(|x| snap(x, a, b))
+                .collect();
+            (phis, None)
         }
+        Mode::Exact => match exact_phis(a, b).or_else(|| proportional_phis(a, b)) {
+            Some((phis, c)) => (phis, Some(c)),
+            None => return formula_choice(k, a, b, others),
+        },
     };
-    Some(Choice::Harmonic {
+    Some(Choice::Harmonic(HarmonicChoice {
         k,
         phis,
         coefficient,
-    })
+    }))
+}
+
+/// Coefficients F·(a_r, b_r) with one symbolic factor F and numbers a_r, b_r (the
+/// √2/2 m2 g0 (c1 + s1) of a joint turned by π/4): F ≠ 0 is assumed and the numeric
+/// trig polynomial is solved, its roots exact where they are multiples of π/12.
+fn proportional_phis(a: &[Expr], b: &[Expr]) -> Option<(Vec<Angle>, Expr)> {
+    let f = a.iter().chain(b).find(|x| !x.is_zero())?.clone();
+    let ratio = |x: &Expr| -> Option<Expr> {
+        if x.is_zero() {
+            return Some(Expr::zero());
+        }
+        let q = crate::symbolic::ratfun::exact_div(x, &f)?;
+        q.as_constant().map(Expr::constant)
+    };
+    let an: Vec<Expr> = a.iter().map(ratio).collect::<Option<_>>()?;
+    let bn: Vec<Expr> = b.iter().map(ratio).collect::<Option<_>>()?;
+    let af: Vec<f64> = an.iter().map(const_f64).collect();
+    let bf: Vec<f64> = bn.iter().map(const_f64).collect();
+    let phis = trig_roots(&af, &bf)
+        .into_iter()
+        .map(|x| snap(x, &an, &bn))
+        .collect();
+    Some((phis, f))
+}
+
+/// C + A cos φ + B sin φ = 0 with symbolic A, B, C (not proportional):
+/// A cos φ + B sin φ = R cos(φ − atan2(B, A)), R = √(A² + B²), so
+/// φ = atan2(B, A) ± acos(−C/R) where C² ≤ A² + B² (φ = atan2(−A, B), atan2(A, −B)
+/// when C = 0). The values have no form in the ring, so the joint solved for must not
+/// appear in the other equations.
+fn formula_choice(
+    k: Vec<(u16, i32)>,
+    a: &[Expr],
+    b: &[Expr],
+    others: &BTreeSet<u16>,
+) -> Option<Choice> {
+    if a.len() != 2 {
+        return None;
+    }
+    let &(j, s) = k
+        .iter()
+        .rev()
+        .find(|p| p.1.abs() == 1 && !others.contains(&p.0))?;
+    // A common monomial factor λ leaves the set of values unchanged (for λ < 0 both
+    // atan2 values turn by π and acos(x) becomes π − acos(−x)): divide it out.
+    let nonzero = &a[1].square() + &b[1].square();
+    let content = [&a[0], &a[1], &b[1]]
+        .iter()
+        .filter(|x| !x.is_zero())
+        .map(|x| x.monomial_content())
+        .reduce(|g, m| g.gcd(&m))?;
+    let div = |x: &Expr| x.div_monomial(&content).expect("the content divides");
+    let (c, ca, sb) = (&div(&a[0]), &div(&a[1]), &div(&b[1]));
+    let r2 = &ca.square() + &sb.square();
+    let values = if c.is_zero() {
+        vec![
+            Formula::call2("atan2", &-ca, sb),
+            Formula::call2("atan2", ca, &-sb),
+        ]
+    } else {
+        let base = Formula::call2("atan2", sb, ca);
+        let arc = Formula::acos_ratio(&-c, &r2);
+        vec![base.plus(&arc, "+"), base.plus(&arc, "-")]
+    };
+    let condition = (!c.is_zero()).then(|| {
+        format!(
+            "{} ≤ {}",
+            crate::symbolic::to_text(&c.square()),
+            crate::symbolic::to_text(&r2)
+        )
+    });
+    Some(Choice::Formula(FormulaChoice {
+        k,
+        joint: j,
+        sign: s,
+        values,
+        nonzero,
+        condition,
+    }))
 }
 
 fn const_f64(x: &Expr) -> f64 {
@@ -730,7 +1092,13 @@ fn snap(x: f64, a: &[Expr], b: &[Expr]) -> Angle {
 }
 
 /// e[θ_j := off + Σ rest_i θ_i].
-fn subst_affine(e: &Expr, j: u16, off: &Angle, rest: &[(u16, i32)]) -> Expr {
+fn subst_affine(
+    e: &Expr,
+    j: u16,
+    off: &Angle,
+    rest: &[(u16, i32)],
+    budget: &Budget,
+) -> Result<Expr, SymbolicError> {
     let mut out = Expr::zero();
     for ((m, h), c) in e.terms() {
         let kj = h.freq().map_or(0, |f| f.coeff(j));
@@ -755,13 +1123,18 @@ fn subst_affine(e: &Expr, j: u16, off: &Angle, rest: &[(u16, i32)]) -> Expr {
             Harmonic::Sin(_) => &sx * &cb + &cx * &sb,
             Harmonic::One => unreachable!(),
         };
-        out += &hx * &Expr::term(c.clone(), m.clone(), Harmonic::One);
+        out += hx.mul_within(&Expr::term(c.clone(), m.clone(), Harmonic::One), budget)?;
     }
-    out
+    Ok(out)
 }
 
 /// Substitutes q_j = N/D in every equation, clearing the denominator (D ≠ 0).
-fn substitute_length(b: &mut Branch, j: u16, value: &RatFun) {
+fn substitute_length(
+    b: &mut Branch,
+    j: u16,
+    value: &RatFun,
+    budget: &Budget,
+) -> Result<(), SymbolicError> {
     let v = Var::q(j);
     for (_, e) in b.eqs.iter_mut() {
         let d = e.terms().map(|((m, _), _)| m.power(v)).max().unwrap_or(0);
@@ -769,16 +1142,25 @@ fn substitute_length(b: &mut Branch, j: u16, value: &RatFun) {
             continue;
         }
         let mut out = Expr::zero();
-        let nums: Vec<Expr> = (0..=d).map(|p| value.num.powi(p)).collect();
-        let dens: Vec<Expr> = (0..=d).map(|p| value.den.powi(p)).collect();
+        let powers = |x: &Expr| -> Result<Vec<Expr>, SymbolicError> {
+            let mut p = vec![Expr::one()];
+            for _ in 0..d {
+                let next = p[p.len() - 1].mul_within(x, budget)?;
+                p.push(next);
+            }
+            Ok(p)
+        };
+        let (nums, dens) = (powers(&value.num)?, powers(&value.den)?);
         for ((m, h), c) in e.terms() {
             let p = m.power(v);
             let (_, others) = m.partition(|x| x == v);
             let t = Expr::term(c.clone(), others, h.clone());
-            out += &(&t * &nums[p as usize]) * &dens[(d - p) as usize];
+            let t = t.mul_within(&nums[p as usize], budget)?;
+            out += t.mul_within(&dens[(d - p) as usize], budget)?;
         }
         *e = out;
     }
+    Ok(())
 }
 
 fn combination_text(k: &[(u16, i32)]) -> String {
@@ -997,6 +1379,53 @@ pub fn trig_roots(a: &[f64], b: &[f64]) -> Vec<f64> {
     out
 }
 
+/// The starts of the multistart: the full grid (8 angles per revolute joint, 6 values
+/// per prismatic one over its limits or [−3, 3]) when it has at most `cap` points,
+/// else `cap` pseudo-random points in the same box.
+fn start_points(joints: &Joints, cap: usize) -> Vec<Vec<f64>> {
+    let n = joints.revolute.len();
+    let per = |j: usize| -> Vec<f64> {
+        if joints.revolute[j] {
+            (0..8).map(|i| -PI + (i as f64 + 0.5) * PI / 4.0).collect()
+        } else {
+            let (lo, hi) = joints.limits[j].unwrap_or((-3.0, 3.0));
+            (0..6)
+                .map(|i| lo + (hi - lo) * (i as f64 + 0.5) / 6.0)
+                .collect()
+        }
+    };
+    let grids: Vec<Vec<f64>> = (0..n).map(per).collect();
+    let total: usize = grids.iter().map(Vec::len).product();
+    let mut starts: Vec<Vec<f64>> = Vec::new();
+    if total <= cap {
+        for mut idx in 0..total {
+            let mut x = vec![0.0; n];
+            for j in 0..n {
+                x[j] = grids[j][idx % grids[j].len()];
+                idx /= grids[j].len();
+            }
+            starts.push(x);
+        }
+        return starts;
+    }
+    let mut s = 0x2545_f491_4f6c_dd1du64;
+    for _ in 0..cap {
+        let x = (0..n)
+            .map(|j| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                let u = (s % 1_000_000) as f64 / 1e6;
+                let gr = &grids[j];
+                let (lo, hi) = (gr[0], gr[gr.len() - 1]);
+                lo + (hi - lo) * u
+            })
+            .collect();
+        starts.push(x);
+    }
+    starts
+}
+
 /// Dense multistart Newton (Levenberg–Marquardt steps) on g(q) = 0, with dedupe.
 /// Returns the solutions, the number of starts, and whether a solution is singular.
 pub fn multistart(g: &[Expr], joints: &Joints) -> (Vec<Vec<f64>>, usize, bool) {
@@ -1019,46 +1448,13 @@ pub fn multistart(g: &[Expr], joints: &Joints) -> (Vec<Vec<f64>>, usize, bool) {
         .flat_map(|e| e.terms().map(|(_, c)| c.to_f64().abs()))
         .sum::<f64>()
         .max(1e-300);
-    let per = |j: usize| -> Vec<f64> {
-        if joints.revolute[j] {
-            (0..8).map(|i| -PI + (i as f64 + 0.5) * PI / 4.0).collect()
-        } else {
-            let (lo, hi) = joints.limits[j].unwrap_or((-3.0, 3.0));
-            (0..6)
-                .map(|i| lo + (hi - lo) * (i as f64 + 0.5) / 6.0)
-                .collect()
-        }
-    };
-    let grids: Vec<Vec<f64>> = (0..n).map(per).collect();
-    let total: usize = grids.iter().map(Vec::len).product();
-    let cap = 20_000usize;
-    let mut starts: Vec<Vec<f64>> = Vec::new();
-    if total <= cap {
-        for mut idx in 0..total {
-            let mut x = vec![0.0; n];
-            for j in 0..n {
-                x[j] = grids[j][idx % grids[j].len()];
-                idx /= grids[j].len();
-            }
-            starts.push(x);
-        }
-    } else {
-        let mut s = 0x2545_f491_4f6c_dd1du64;
-        for _ in 0..cap {
-            let x = (0..n)
-                .map(|j| {
-                    s ^= s << 13;
-                    s ^= s >> 7;
-                    s ^= s << 17;
-                    let u = (s % 1_000_000) as f64 / 1e6;
-                    let gr = &grids[j];
-                    let (lo, hi) = (gr[0], gr[gr.len() - 1]);
-                    lo + (hi - lo) * u
-                })
-                .collect();
-            starts.push(x);
-        }
-    }
+    // Each start costs up to 60 iterations of g (twice) and its Jacobian.
+    let per_start = 60
+        * (2 * g.iter().map(Expr::len).sum::<usize>()
+            + g.iter().map(|e| e.len() * n).sum::<usize>())
+        .max(1);
+    let cap = 20_000usize.min((MULTISTART_WORK as usize / per_start).max(1));
+    let starts = start_points(joints, cap);
     let mut sols: Vec<Vec<f64>> = Vec::new();
     let mut singular = false;
     for x0 in &starts {
@@ -1135,6 +1531,99 @@ mod tests {
         parse_expr(s, &Symbols::default()).unwrap()
     }
 
+    fn budget() -> Budget {
+        Budget::new("test", BUDGET)
+    }
+
+    fn exact(g: &[Expr], revolute: &[bool]) -> Equilibria {
+        let lim = vec![None; revolute.len()];
+        let j = Joints {
+            revolute,
+            limits: &lim,
+        };
+        solve(g, &j, Mode::Exact, &budget()).unwrap()
+    }
+
+    /// Issue 10, item 5: an RP arm whose prismatic joint is at π/4 to link 1 has
+    /// g2 = (√2/2) m2 g0 (c1 + s1): the coefficients are proportional, the angle is
+    /// exact (q1 = −π/4, 3π/4), and q2 follows from g1.
+    #[test]
+    fn proportional_cos_and_sin_give_exact_angles() {
+        let g = [
+            ex("g0*(d1*m1 + l1*m2)*cos(q1) + sqrt(2)/2*g0*m2*q2*(cos(q1) - sin(q1))"),
+            ex("sqrt(2)/2*g0*m2*(cos(q1) + sin(q1))"),
+        ];
+        let e = exact(&g, &[true, false]);
+        assert_eq!(e.method, Method::Triangular);
+        assert_eq!(e.solutions.len(), 2, "{:?}", e.solutions);
+        let want = RatFun::new(ex("-sqrt(2)*(d1*m1 + l1*m2)"), ex("2*m2")).unwrap();
+        for (s, q1) in e.solutions.iter().zip([-PI / 4.0, 3.0 * PI / 4.0]) {
+            assert_eq!(s[0], JointValue::Angle(float_free(q1)), "{s:?}");
+            assert!(
+                matches!(&s[1], JointValue::Length(r) if r.equals(&want)),
+                "{s:?}"
+            );
+        }
+    }
+
+    /// The exact multiple of π/12 nearest to x.
+    fn float_free(x: f64) -> Angle {
+        Angle::pi_times((x * 12.0 / PI).round() as i64, 12)
+    }
+
+    /// C + A cos φ + B sin φ = 0 with unrelated symbolic A, B, C: φ = atan2(B, A) ±
+    /// acos(−C/√(A² + B²)) where C² ≤ A² + B²; with C = 0, atan2(−A, B), atan2(A, −B).
+    #[test]
+    fn a_cos_plus_b_sin_is_solved_in_closed_form() {
+        let e = exact(&[ex("c + a*cos(q1) + b*sin(q1)")], &[true]);
+        assert_eq!(e.method, Method::Triangular);
+        let texts: Vec<String> = e
+            .solutions
+            .iter()
+            .map(|s| match &s[0] {
+                JointValue::Formula(f) => f.infix.clone(),
+                v => panic!("{v:?}"),
+            })
+            .collect();
+        assert_eq!(texts.len(), 2);
+        assert_eq!(e.conditions, vec!["c^2 ≤ a^2 + b^2".to_string()]);
+        // Both values are zeros of the equation at a sample point (a, b, c) = (2, 3, 1).
+        for t in &texts {
+            let value = |name: &str| match name {
+                "a" => Some(2.0),
+                "b" => Some(3.0),
+                "c" => Some(1.0),
+                _ => None,
+            };
+            let phi = crate::problem::expr::parse(t)
+                .unwrap()
+                .eval(&value)
+                .unwrap();
+            let r = 1.0 + 2.0 * phi.cos() + 3.0 * phi.sin();
+            assert!(r.abs() < 1e-12, "{t}: {r}");
+        }
+        let g = [Expr::zero(), ex("a*cos(q1 + q2) + b*sin(q1 + q2)")];
+        let e = exact(&g, &[true, true]);
+        assert_eq!(e.method, Method::Triangular);
+        assert!(e.continuum, "q1 stays free");
+        assert_eq!(e.steps[0].unknown, "q1 + q2");
+        assert_eq!(e.steps[0].values, ["atan2(-a, b)", "atan2(a, -b)"]);
+    }
+
+    /// An elimination past its budget is an error naming the stage.
+    #[test]
+    fn the_budget_ends_the_elimination_with_the_stage_named() {
+        let rev = [true, true, false, true];
+        let lim = [None; 4];
+        let j = Joints {
+            revolute: &rev,
+            limits: &lim,
+        };
+        let small = Budget::new("equilibria elimination", 50);
+        let e = solve(&rrpr_g(), &j, Mode::Exact, &small).unwrap_err();
+        assert!(e.message.contains("equilibria elimination stage"), "{e}");
+    }
+
     fn rrpr_g() -> Vec<Expr> {
         // See: Robotics 2, 4 Feb 2021, Ex. 1 (corrected model, seeds/README.md).
         vec![
@@ -1153,7 +1642,7 @@ mod tests {
             revolute: &rev,
             limits: &lim,
         };
-        let e = solve(&rrpr_g(), &j, Mode::Exact);
+        let e = solve(&rrpr_g(), &j, Mode::Exact, &budget()).unwrap();
         assert_eq!(e.method, Method::Triangular);
         assert_eq!(e.solutions.len(), 8, "{:?}", e.solutions);
         let q3 = RatFun::new(ex("m3*dc3"), ex("m3 + m4")).unwrap();
@@ -1192,7 +1681,7 @@ mod tests {
             revolute: &rev,
             limits: &lim,
         };
-        let e = solve(&[Expr::zero(), Expr::zero()], &j, Mode::Numeric);
+        let e = solve(&[Expr::zero(), Expr::zero()], &j, Mode::Numeric, &budget()).unwrap();
         assert!(e.identically_zero && e.continuum);
     }
 }

@@ -7,7 +7,12 @@
 //!
 //! - body frames `X_i = X_{i−1} · pre_i · motion_i(q_i) · post_i`, centres of mass
 //!   `p_ci = X_i · com_i`, `v_ci = ṗ_ci`, `ω_i = Σ_{j ≤ i, revolute} z_j q̇_j`;
-//! - `T_i = ½ m_i v_ciᵀ v_ci + ½ ω_iᵀ R_i I_i R_iᵀ ω_i`, `U_i = −m_i gᵀ p_ci`;
+//! - `T_i = ½ m_i v_ciᵀ v_ci + ½ ω_iᵀ R_i I_i R_iᵀ ω_i`, `U_i = −m_i gᵀ p_ci`, computed
+//!   from the polynomial inertial data of [`SymBody`] (mass, first moment h_i = m_i c_i,
+//!   inertia I_Oi about the frame origin) with the velocity v_oi of the frame origin:
+//!   `T_i = ½ m_i v_oiᵀ v_oi + v_oiᵀ (ω_i × R_i h_i) + ½ ω_iᵀ R_i I_Oi R_iᵀ ω_i`,
+//!   `U_i = −gᵀ (m_i p_oi + R_i h_i)`, so that a rational centre of mass or a payload
+//!   keeps the model polynomial;
 //! - `M_jk = ∂²T/∂q̇_j∂q̇_k`, Christoffel symbols
 //!   `c_ijk = ½ (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)`, `S_ij = Σ_k c_ijk q̇_k`,
 //!   `c = S q̇`, `g_i = ∂U/∂q_i`.
@@ -17,7 +22,17 @@
 #![allow(clippy::needless_range_loop)] // index loops read as the textbook sums
 
 use crate::model::JointKind;
-use crate::symbolic::{Angle, Expr, Number, Var};
+use crate::symbolic::{Angle, Budget, Expr, Number, SymbolicError, Var};
+
+/// The work allowance of the kinematic chain, the link data and the Lagrangian
+/// derivation, in term products weighted by coefficient size ([`Expr::product_cost`]),
+/// with the linear passes after it (∂M/∂q, Christoffel symbols, printing) charged at
+/// their size. Measured (one core): the shipped exercises use at most 10 000 units,
+/// the Puma 560 with its data-sheet numbers 0.03 s, a 6R DH arm with all 54 parameters
+/// symbolic 0.4 s; a symbolic 7R ends in an error naming the stage after 1.6 s, the
+/// Puma 560 written with 17-digit decimals (exact fractions of 60 to 360 bits) after
+/// 0.2 s.
+pub const BUDGET: u64 = 2_000_000;
 
 /// A 3-vector of expressions.
 pub type V3 = [Expr; 3];
@@ -36,54 +51,53 @@ fn eye3() -> M3 {
     m
 }
 
-fn mat_mul(a: &M3, b: &M3) -> M3 {
+/// `x · y`, charged to the budget.
+fn mul(x: &Expr, y: &Expr, budget: &Budget) -> Result<Expr, SymbolicError> {
+    x.mul_within(y, budget)
+}
+
+fn mat_mul(a: &M3, b: &M3, budget: &Budget) -> Result<M3, SymbolicError> {
     let mut out: M3 = Default::default();
     for i in 0..3 {
         for j in 0..3 {
             let mut s = Expr::zero();
             for k in 0..3 {
                 if !a[i][k].is_zero() && !b[k][j].is_zero() {
-                    s += &a[i][k] * &b[k][j];
+                    s += mul(&a[i][k], &b[k][j], budget)?;
                 }
             }
             out[i][j] = s;
         }
     }
-    out
+    Ok(out)
 }
 
-fn mat_vec(a: &M3, x: &V3) -> V3 {
+/// `a x`, or `aᵀ x` when `transposed`.
+fn mat_vec_t(a: &M3, x: &V3, transposed: bool, budget: &Budget) -> Result<V3, SymbolicError> {
     let mut out = zero3();
     for i in 0..3 {
         for k in 0..3 {
-            if !a[i][k].is_zero() && !x[k].is_zero() {
-                out[i] += &a[i][k] * &x[k];
+            let aik = if transposed { &a[k][i] } else { &a[i][k] };
+            if !aik.is_zero() && !x[k].is_zero() {
+                out[i] += mul(aik, &x[k], budget)?;
             }
         }
     }
-    out
+    Ok(out)
 }
 
-fn mat_t_vec(a: &M3, x: &V3) -> V3 {
-    let mut out = zero3();
-    for i in 0..3 {
-        for k in 0..3 {
-            if !a[k][i].is_zero() && !x[k].is_zero() {
-                out[i] += &a[k][i] * &x[k];
-            }
-        }
-    }
-    out
+fn mat_vec(a: &M3, x: &V3, budget: &Budget) -> Result<V3, SymbolicError> {
+    mat_vec_t(a, x, false, budget)
 }
 
-fn dot(a: &V3, b: &V3) -> Expr {
+fn dot(a: &V3, b: &V3, budget: &Budget) -> Result<Expr, SymbolicError> {
     let mut s = Expr::zero();
     for i in 0..3 {
         if !a[i].is_zero() && !b[i].is_zero() {
-            s += &a[i] * &b[i];
+            s += mul(&a[i], &b[i], budget)?;
         }
     }
-    s
+    Ok(s)
 }
 
 /// A rigid transform with symbolic entries: `x ↦ r x + p`.
@@ -147,24 +161,20 @@ impl SymFrame {
     }
 
     /// `self · o` (apply `o` first).
-    pub fn compose(&self, o: &SymFrame) -> SymFrame {
-        let mut p = mat_vec(&self.r, &o.p);
-        for i in 0..3 {
-            p[i] += &self.p[i];
-        }
-        SymFrame {
-            r: mat_mul(&self.r, &o.r),
-            p,
-        }
+    pub fn compose(&self, o: &SymFrame, budget: &Budget) -> Result<SymFrame, SymbolicError> {
+        Ok(SymFrame {
+            r: mat_mul(&self.r, &o.r, budget)?,
+            p: self.apply(&o.p, budget)?,
+        })
     }
 
     /// Maps a point of this frame into the parent frame.
-    pub fn apply(&self, x: &V3) -> V3 {
-        let mut p = mat_vec(&self.r, x);
+    pub fn apply(&self, x: &V3, budget: &Budget) -> Result<V3, SymbolicError> {
+        let mut p = mat_vec(&self.r, x, budget)?;
         for i in 0..3 {
             p[i] += &self.p[i];
         }
-        p
+        Ok(p)
     }
 }
 
@@ -183,16 +193,7 @@ pub struct SymJoint {
     pub relative_to: Option<usize>,
 }
 
-/// The body a joint carries, in its body frame.
-#[derive(Clone, Debug)]
-pub struct SymBody {
-    /// Mass [kg].
-    pub mass: Expr,
-    /// Centre of mass [m].
-    pub com: V3,
-    /// Barycentric inertia, body-frame axes [kg·m²].
-    pub inertia: M3,
-}
+pub use super::body::SymBody;
 
 /// A serial chain with symbolic parameters.
 #[derive(Clone, Debug)]
@@ -211,11 +212,8 @@ pub struct PlanarSpec {
     pub kind: JointKind,
     pub length: Expr,
     pub angle: Angle,
-    pub mass: Expr,
-    /// (along the link, across it) [m].
-    pub com: [Expr; 2],
-    /// Barycentric I_zz [kg·m²].
-    pub inertia: Expr,
+    /// The link's body (with its payload), in the link frame.
+    pub body: SymBody,
 }
 
 /// One DH row (see [`crate::model::build::DhLink`]).
@@ -226,20 +224,23 @@ pub struct DhSpec {
     pub alpha: Angle,
     pub d: Expr,
     pub theta: Angle,
-    pub mass: Expr,
-    pub com: V3,
-    pub inertia: M3,
+    /// The link's body (with its payload), in frame i.
+    pub body: SymBody,
 }
 
 /// The planar chain, placed exactly as [`crate::model::build::planar`] places it:
 /// joint i at distance `length_{i−1}` along the previous body's x axis, turned by
 /// `angle`; revolute about z, prismatic along the turned x axis.
-pub fn planar(links: &[PlanarSpec], gravity: [Expr; 2]) -> SymChain {
+pub fn planar(
+    links: &[PlanarSpec],
+    gravity: [Expr; 2],
+    budget: &Budget,
+) -> Result<SymChain, SymbolicError> {
     let mut joints = Vec::new();
     let mut bodies = Vec::new();
     let mut prev = Expr::zero();
     for l in links {
-        let pre = SymFrame::tx(prev.clone()).compose(&SymFrame::rot_z_const(&l.angle));
+        let pre = SymFrame::tx(prev.clone()).compose(&SymFrame::rot_z_const(&l.angle), budget)?;
         let axis = match l.kind {
             JointKind::Revolute => [Expr::zero(), Expr::zero(), Expr::one()],
             JointKind::Prismatic => [Expr::one(), Expr::zero(), Expr::zero()],
@@ -251,40 +252,40 @@ pub fn planar(links: &[PlanarSpec], gravity: [Expr; 2]) -> SymChain {
             post: SymFrame::identity(),
             relative_to: None,
         });
-        let mut inertia: M3 = Default::default();
-        inertia[2][2] = l.inertia.clone();
-        bodies.push(SymBody {
-            mass: l.mass.clone(),
-            com: [l.com[0].clone(), l.com[1].clone(), Expr::zero()],
-            inertia,
-        });
+        bodies.push(l.body.clone());
         prev = l.length.clone();
     }
     let [gx, gy] = gravity;
-    SymChain {
+    Ok(SymChain {
         joints,
         bodies,
         gravity: [gx, gy, Expr::zero()],
         planar: true,
-    }
+    })
 }
 
 /// The DH chain, as [`crate::model::build::dh`] builds it (standard:
 /// `A_i = Rz(θ) Tz(d) Tx(a) Rx(α)`; modified: `A_i = Rx(α) Tx(a) Rz(θ) Tz(d)`).
-pub fn dh(links: &[DhSpec], modified: bool, gravity: V3) -> SymChain {
+pub fn dh(
+    links: &[DhSpec],
+    modified: bool,
+    gravity: V3,
+    budget: &Budget,
+) -> Result<SymChain, SymbolicError> {
     let mut joints = Vec::new();
     let mut bodies = Vec::new();
+    let b = budget;
     for l in links {
         let rz = SymFrame::rot_z_const(&l.theta);
         let rx = SymFrame::rot_x_const(&l.alpha);
         let tz = SymFrame::tz(l.d.clone());
         let tx = SymFrame::tx(l.a.clone());
         let (pre, post) = match (modified, l.kind) {
-            (false, JointKind::Revolute) => (rz, tz.compose(&tx).compose(&rx)),
-            (false, JointKind::Prismatic) => (rz.compose(&tz), tx.compose(&rx)),
-            (true, JointKind::Revolute) => (rx.compose(&tx).compose(&rz), tz),
+            (false, JointKind::Revolute) => (rz, tz.compose(&tx, b)?.compose(&rx, b)?),
+            (false, JointKind::Prismatic) => (rz.compose(&tz, b)?, tx.compose(&rx, b)?),
+            (true, JointKind::Revolute) => (rx.compose(&tx, b)?.compose(&rz, b)?, tz),
             (true, JointKind::Prismatic) => (
-                rx.compose(&tx).compose(&rz).compose(&tz),
+                rx.compose(&tx, b)?.compose(&rz, b)?.compose(&tz, b)?,
                 SymFrame::identity(),
             ),
         };
@@ -295,18 +296,14 @@ pub fn dh(links: &[DhSpec], modified: bool, gravity: V3) -> SymChain {
             post,
             relative_to: None,
         });
-        bodies.push(SymBody {
-            mass: l.mass.clone(),
-            com: l.com.clone(),
-            inertia: l.inertia.clone(),
-        });
+        bodies.push(l.body.clone());
     }
-    SymChain {
+    Ok(SymChain {
         joints,
         bodies,
         gravity,
         planar: false,
-    }
+    })
 }
 
 /// Switches a planar chain to absolute coordinates: the variable of every revolute
@@ -346,10 +343,16 @@ pub fn coordinate_map(chain: &SymChain) -> Vec<Vec<i64>> {
 /// Kinematics of one link, in the base frame.
 #[derive(Clone, Debug)]
 pub struct LinkKinematics {
-    /// Position of the centre of mass p_ci(q) [m].
+    /// Position of the centre of mass p_ci(q) = p_c / com_den [m].
     pub p_c: V3,
-    /// Its velocity v_ci = ṗ_ci [m/s].
+    /// Its velocity v_ci = ṗ_ci = v_c / com_den [m/s].
     pub v_c: V3,
+    /// The denominator of the centre of mass (1 unless it is a rational function).
+    pub com_den: Expr,
+    /// Position p_oi(q) of the origin of body frame i [m].
+    pub p_o: V3,
+    /// Its velocity v_oi = ṗ_oi [m/s].
+    pub v_o: V3,
     /// Angular velocity ω_i [rad/s].
     pub omega: V3,
     /// Orientation R_i of body frame i.
@@ -386,13 +389,13 @@ fn q(i: usize) -> Var {
 
 /// Forward kinematics of the centres of mass, their velocities and the angular
 /// velocities.
-pub fn kinematics(chain: &SymChain) -> Vec<LinkKinematics> {
+pub fn kinematics(chain: &SymChain, budget: &Budget) -> Result<Vec<LinkKinematics>, SymbolicError> {
     let mut x = SymFrame::identity();
     let mut omega = zero3();
     let mut out = Vec::new();
     for (i, (j, b)) in chain.joints.iter().zip(&chain.bodies).enumerate() {
-        x = x.compose(&j.pre);
-        let z = mat_vec(&x.r, &j.axis);
+        x = x.compose(&j.pre, budget)?;
+        let z = mat_vec(&x.r, &j.axis, budget)?;
         let motion = match j.kind {
             JointKind::Revolute => {
                 // Relative rate q̇_i, or q̇_i − q̇_p in absolute coordinates.
@@ -404,7 +407,7 @@ pub fn kinematics(chain: &SymChain) -> Vec<LinkKinematics> {
                 }
                 for k in 0..3 {
                     if !z[k].is_zero() {
-                        omega[k] += &z[k] * &rate;
+                        omega[k] += mul(&z[k], &rate, budget)?;
                     }
                 }
                 // Revolute joints of both builders turn about the joint frame's z.
@@ -415,55 +418,107 @@ pub fn kinematics(chain: &SymChain) -> Vec<LinkKinematics> {
                 SymFrame::translation([&j.axis[0] * &qi, &j.axis[1] * &qi, &j.axis[2] * &qi])
             }
         };
-        x = x.compose(&motion).compose(&j.post);
-        let p_c = x.apply(&b.com);
-        let v_c = [p_c[0].dt(), p_c[1].dt(), p_c[2].dt()];
+        x = x.compose(&motion, budget)?.compose(&j.post, budget)?;
+        let dt = |p: &V3| [p[0].dt(), p[1].dt(), p[2].dt()];
+        // p_c = p_o + R c with c = com / com_den: its numerator com_den p_o + R com.
+        let mut p_c = mat_vec(&x.r, &b.com, budget)?;
+        for k in 0..3 {
+            p_c[k] += mul(&b.com_den, &x.p[k], budget)?;
+        }
         out.push(LinkKinematics {
+            v_c: dt(&p_c),
             p_c,
-            v_c,
+            com_den: b.com_den.clone(),
+            v_o: dt(&x.p),
+            p_o: x.p.clone(),
             omega: omega.clone(),
             r: x.r.clone(),
         });
     }
-    out
+    Ok(out)
 }
 
-/// The Lagrangian model: energies, M, Christoffel symbols, S, c and g.
-pub fn lagrange(chain: &SymChain) -> Model {
-    let links = kinematics(chain);
+/// The Lagrangian model: energies, M, Christoffel symbols, S, c and g; an error when
+/// the expansion exceeds `budget`.
+pub fn lagrange(chain: &SymChain, budget: &Budget) -> Result<Model, SymbolicError> {
+    let links = kinematics(chain, budget)?;
     let n = chain.joints.len();
-    let half = Number::ratio(1, 2);
     let mut kinetic = Vec::with_capacity(n);
     let mut potential = Vec::with_capacity(n);
     for (l, b) in links.iter().zip(&chain.bodies) {
-        let vv = l.v_c.iter().fold(Expr::zero(), |acc, v| acc + v.square());
-        let trans = (&b.mass * &vv).scale(&half);
-        // ω in the body frame: R_iᵀ ω_i (planar: R_i turns about z, ω is along z).
-        let wb = if chain.planar {
-            l.omega.clone()
-        } else {
-            mat_t_vec(&l.r, &l.omega)
-        };
-        let rot = dot(&wb, &mat_vec(&b.inertia, &wb)).scale(&half);
-        kinetic.push(trans + rot);
-        potential.push(-(&b.mass * &dot(&chain.gravity, &l.p_c)));
+        kinetic.push(kinetic_energy(l, b, chain.planar, budget)?);
+        potential.push(potential_energy(l, b, &chain.gravity, budget)?);
     }
     let t = kinetic.iter().fold(Expr::zero(), |acc, x| acc + x);
     let u = potential.iter().fold(Expr::zero(), |acc, x| acc + x);
     let mut m = vec![vec![Expr::zero(); n]; n];
     for i in 0..n {
+        budget.spend(t.weight())?;
         let dti = t.diff(qd(i));
         for j in i..n {
+            budget.spend(dti.weight())?;
             m[i][j] = dti.diff(qd(j));
             m[j][i] = m[i][j].clone();
         }
     }
-    let g = (0..n).map(|i| u.diff(q(i))).collect();
+    budget.spend(n as u64 * u.weight())?;
+    let g: Vec<Expr> = (0..n).map(|i| u.diff(q(i))).collect();
+    // What follows is linear in the size of M (∂M/∂q, Christoffel symbols, S, the
+    // exact skew check, the printing): charged here, once, at about its cost.
+    let size: u64 = m.iter().flatten().chain(&g).map(Expr::weight).sum();
+    budget.spend(4 * (n * n) as u64 * size)?;
     let mut model = from_inertia(m, g);
     model.links = links;
     model.kinetic = kinetic;
     model.potential = potential;
-    model
+    Ok(model)
+}
+
+/// `U_i = −gᵀ (m_i p_oi + R_i h_i)` (the COM at p_oi + R_i h_i / m_i).
+fn potential_energy(
+    l: &LinkKinematics,
+    b: &SymBody,
+    gravity: &V3,
+    budget: &Budget,
+) -> Result<Expr, SymbolicError> {
+    let mut moment = mat_vec(&l.r, &b.first, budget)?;
+    for k in 0..3 {
+        moment[k] += mul(&b.mass, &l.p_o[k], budget)?;
+    }
+    Ok(-dot(gravity, &moment, budget)?)
+}
+
+/// `T_i = ½ m_i v_oᵀ v_o + v_oᵀ (ω_i × R_i h_i) + ½ ω_bᵀ I_Oi ω_b` with ω_b = R_iᵀ ω_i,
+/// equal to ½ m_i v_ciᵀ v_ci + ½ ω_iᵀ R_i I_ci R_iᵀ ω_i (Steiner).
+fn kinetic_energy(
+    l: &LinkKinematics,
+    b: &SymBody,
+    planar: bool,
+    budget: &Budget,
+) -> Result<Expr, SymbolicError> {
+    let half = Number::ratio(1, 2);
+    let mut vv = Expr::zero();
+    for v in &l.v_o {
+        vv += v.square_within(budget)?;
+    }
+    let trans = mul(&b.mass, &vv, budget)?.scale(&half);
+    let rh = mat_vec(&l.r, &b.first, budget)?;
+    let w = &l.omega;
+    let w_rh = [
+        &mul(&w[1], &rh[2], budget)? - &mul(&w[2], &rh[1], budget)?,
+        &mul(&w[2], &rh[0], budget)? - &mul(&w[0], &rh[2], budget)?,
+        &mul(&w[0], &rh[1], budget)? - &mul(&w[1], &rh[0], budget)?,
+    ];
+    let coupling = dot(&l.v_o, &w_rh, budget)?;
+    // ω in the body frame: R_iᵀ ω_i (planar: R_i turns about z, ω is along z).
+    let wb = if planar {
+        l.omega.clone()
+    } else {
+        mat_vec_t(&l.r, &l.omega, true, budget)?
+    };
+    let iw = mat_vec(&b.inertia_o, &wb, budget)?;
+    let rot = dot(&wb, &iw, budget)?.scale(&half);
+    Ok(trans + coupling + rot)
 }
 
 /// The model terms that follow from a given inertia matrix M(q) (symmetric, n × n) and
@@ -582,7 +637,7 @@ impl Model {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::symbolic::compile;
+    use crate::symbolic::{compile, RatFun};
 
     fn num(p: i64, q: i64) -> Expr {
         Expr::constant(Number::ratio(p, q))
@@ -590,13 +645,18 @@ mod tests {
 
     /// R, P, R, R planar chain with numeric data (the P joint turned by π/2).
     fn chain() -> SymChain {
-        let link = |kind, length: Expr, angle: Angle, k: i64| PlanarSpec {
-            kind,
-            length,
-            angle,
-            mass: num(k + 1, 1),
-            com: [num(k + 2, 7), num(1, 5 + k)],
-            inertia: num(k + 1, 10),
+        let link = |kind, length: Expr, angle: Angle, k: i64| {
+            let r = |p: i64, q: i64| RatFun::from(num(p, q));
+            let mut inertia: [[RatFun; 3]; 3] =
+                std::array::from_fn(|_| std::array::from_fn(|_| r(0, 1)));
+            inertia[2][2] = r(k + 1, 10);
+            let com = [r(k + 2, 7), r(1, 5 + k), r(0, 1)];
+            PlanarSpec {
+                kind,
+                length,
+                angle,
+                body: SymBody::from_com(&r(k + 1, 1), &com, &inertia, true, &budget()).unwrap(),
+            }
         };
         planar(
             &[
@@ -606,7 +666,13 @@ mod tests {
                 link(JointKind::Revolute, Expr::zero(), Angle::pi_times(0, 1), 3),
             ],
             [Expr::zero(), num(-981, 100)],
+            &budget(),
         )
+        .unwrap()
+    }
+
+    fn budget() -> Budget {
+        Budget::new("test", BUDGET)
     }
 
     fn eval(e: &Expr, x: &[f64]) -> f64 {
@@ -650,10 +716,10 @@ mod tests {
     /// which are O(10)).
     #[test]
     fn absolute_coordinates_transform_the_model_congruently() {
-        let rel = lagrange(&chain());
+        let rel = lagrange(&chain(), &budget()).unwrap();
         let mut c = chain();
         use_absolute_coordinates(&mut c);
-        let abs = lagrange(&c);
+        let abs = lagrange(&c, &budget()).unwrap();
         let t: Vec<Vec<f64>> = coordinate_map(&c)
             .iter()
             .map(|r| r.iter().map(|&x| x as f64).collect())

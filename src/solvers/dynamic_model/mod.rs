@@ -11,20 +11,24 @@
 
 #![allow(clippy::needless_range_loop)] // index loops over 3×3 inertia entries
 
+pub mod body;
+mod chain;
 pub mod equilibria;
 pub mod given;
 pub mod lagrange;
 pub mod linear;
 
+pub use chain::sym_chain;
+
 use crate::error::InputError;
 use crate::model::JointKind;
-use crate::problem::robot::{self, LinkSpec, RobotSection};
-use crate::problem::{Env, MatOrDiag, Num, NumOrVec, Problem};
+use crate::problem::robot::RobotSection;
+use crate::problem::{Env, Num, Problem};
 use crate::report::{Cell, Expression, Report, Section, Table, Value};
-use crate::symbolic::{to_angle, to_expr, to_notations, Angle, Expr, RatFun};
-use crate::symbolic::{Symbols, Var};
+use crate::symbolic::{to_expr, to_notations, Expr, RatFun};
+use crate::symbolic::{Budget, SymbolicError, Symbols, Var};
 use equilibria::{JointValue, Method, Mode};
-use lagrange::{DhSpec, Model, PlanarSpec, SymChain, M3, V3};
+use lagrange::{Model, SymChain};
 use num_traits::Zero;
 use std::collections::{BTreeSet, HashMap};
 
@@ -67,174 +71,6 @@ fn expr_matrix(m: &[Vec<Expr>]) -> Value {
         rows.push(row);
     }
     Value::ExprMatrix(rows)
-}
-
-/// Reads the problem's values as exact expressions.
-struct Conv<'p> {
-    problem: &'p Problem,
-    sy: Symbols,
-}
-
-impl Conv<'_> {
-    fn expr(&self, n: &Num, key: &str) -> Result<Expr, InputError> {
-        let ast = n
-            .ast()
-            .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?;
-        let e = to_expr(&ast, &self.sy).map_err(|m| {
-            self.problem.error(
-                key,
-                n.span.clone(),
-                format!("`{n}` has no exact symbolic form: {m}"),
-                Some("write it with + - * / ^, sqrt of numbers and cos/sin of constants".into()),
-            )
-        })?;
-        if e.vars().iter().any(|v| v.is_joint()) {
-            return Err(self.problem.error(
-                key,
-                n.span.clone(),
-                format!("`{n}` uses a joint variable"),
-                Some("robot data are constants; q1, qd1, qdd1 are the joint variables".into()),
-            ));
-        }
-        Ok(e)
-    }
-
-    fn opt(&self, n: &Option<Num>, key: &str) -> Result<Expr, InputError> {
-        n.as_ref().map_or(Ok(Expr::zero()), |n| self.expr(n, key))
-    }
-
-    fn angle(&self, n: &Option<Num>, key: &str) -> Result<Angle, InputError> {
-        let Some(n) = n else {
-            return Ok(Angle::pi_times(0, 1));
-        };
-        let ast = n
-            .ast()
-            .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?;
-        to_angle(&ast).map_err(|m| {
-            self.problem.error(
-                key,
-                n.span.clone(),
-                format!("`{n}` must be a constant angle for the symbolic model ({m})"),
-                Some("write a number or a multiple of pi, e.g. \"pi/2\"".into()),
-            )
-        })
-    }
-
-    fn vec(&self, v: &[Num], key: &str) -> Result<Vec<Expr>, InputError> {
-        v.iter()
-            .enumerate()
-            .map(|(i, n)| self.expr(n, &format!("{key}[{i}]")))
-            .collect()
-    }
-}
-
-fn joint_kind(l: &LinkSpec) -> JointKind {
-    match l.joint.get_ref().as_str() {
-        "P" | "p" | "prismatic" => JointKind::Prismatic,
-        _ => JointKind::Revolute,
-    }
-}
-
-/// The symbolic chain of a `[robot]` section (validated first by the numeric builder).
-pub fn sym_chain(problem: &Problem, r: &RobotSection) -> Result<SymChain, InputError> {
-    let env = Env::new(problem, &|_| 1.0)?;
-    robot::build(&env, r)?; // every key, sign and shape checked once, there
-    let declared: BTreeSet<String> = problem.symbols.iter().map(|s| s.name.clone()).collect();
-    let conv = Conv {
-        problem,
-        sy: Symbols {
-            params: Some(declared),
-            ..Default::default()
-        },
-    };
-    let links = r.links.get_ref();
-    let k = |i: usize, name: &str| format!("robot.links[{i}].{name}");
-    let gravity = conv.vec(r.gravity.get_ref(), "robot.gravity")?;
-    if r.kind.get_ref() == "planar" {
-        let mut specs = Vec::new();
-        for (i, l) in links.iter().enumerate() {
-            let l = l.get_ref();
-            let com = match &l.com {
-                None => [Expr::zero(), Expr::zero()],
-                Some(NumOrVec::One(n)) => [conv.expr(n, &k(i, "com"))?, Expr::zero()],
-                Some(NumOrVec::Many(v, _)) => {
-                    let v = conv.vec(v, &k(i, "com"))?;
-                    [v[0].clone(), v[1].clone()]
-                }
-            };
-            let inertia = match &l.inertia {
-                Some(MatOrDiag::Scalar(n)) => conv.expr(n, &k(i, "inertia"))?,
-                _ => Expr::zero(),
-            };
-            specs.push(PlanarSpec {
-                kind: joint_kind(l),
-                length: conv.opt(&l.length, &k(i, "length"))?,
-                angle: conv.angle(&l.angle, &k(i, "angle"))?,
-                mass: conv.opt(&l.mass, &k(i, "mass"))?,
-                com,
-                inertia,
-            });
-        }
-        Ok(lagrange::planar(
-            &specs,
-            [gravity[0].clone(), gravity[1].clone()],
-        ))
-    } else {
-        let modified = r
-            .convention
-            .as_ref()
-            .is_some_and(|c| c.get_ref() == "modified");
-        let mut specs = Vec::new();
-        for (i, l) in links.iter().enumerate() {
-            let l = l.get_ref();
-            let com: V3 = match &l.com {
-                Some(NumOrVec::Many(v, _)) => {
-                    let v = conv.vec(v, &k(i, "com"))?;
-                    [v[0].clone(), v[1].clone(), v[2].clone()]
-                }
-                _ => Default::default(),
-            };
-            let mut inertia: M3 = Default::default();
-            match &l.inertia {
-                None => {}
-                Some(MatOrDiag::Scalar(n)) => {
-                    let x = conv.expr(n, &k(i, "inertia"))?;
-                    for d in 0..3 {
-                        inertia[d][d] = x.clone();
-                    }
-                }
-                Some(MatOrDiag::Diagonal(v, _)) => {
-                    let v = conv.vec(v, &k(i, "inertia"))?;
-                    for d in 0..3 {
-                        inertia[d][d] = v[d].clone();
-                    }
-                }
-                Some(MatOrDiag::Full(rows, _)) => {
-                    for (a, row) in rows.iter().enumerate() {
-                        for (b, x) in row.iter().enumerate() {
-                            inertia[a][b] =
-                                conv.expr(x, &format!("{}[{a}][{b}]", k(i, "inertia")))?;
-                        }
-                    }
-                }
-            }
-            specs.push(DhSpec {
-                kind: joint_kind(l),
-                a: conv.opt(&l.a, &k(i, "a"))?,
-                alpha: conv.angle(&l.alpha, &k(i, "alpha"))?,
-                d: conv.opt(&l.d, &k(i, "d"))?,
-                theta: conv.angle(&l.theta, &k(i, "theta"))?,
-                mass: conv.opt(&l.mass, &k(i, "mass"))?,
-                com,
-                inertia,
-            });
-        }
-        Ok(lagrange::dh(
-            &specs,
-            modified,
-            [gravity[0].clone(), gravity[1].clone(), gravity[2].clone()],
-        ))
-    }
 }
 
 /// Symbols of the geometric keys and gravity: the default known symbols.
@@ -347,7 +183,8 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
         lagrange::use_absolute_coordinates(&mut chain);
     }
     let friction = read_friction(problem, opts, n)?;
-    let model = lagrange::lagrange(&chain);
+    let budget = Budget::new("Lagrangian derivation", lagrange::BUDGET);
+    let model = lagrange::lagrange(&chain, &budget).map_err(|e| over_budget(e, MODEL_HINT))?;
     let revolute: Vec<bool> = chain
         .joints
         .iter()
@@ -415,13 +252,13 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
     if opts.and_then(|o| o.parametrization).unwrap_or(true) {
         report
             .sections
-            .push(parametrization_section(&model, &tau, &known));
+            .push(parametrization_section(&model, &tau, &known)?);
     }
     if opts.and_then(|o| o.equilibria).unwrap_or(true) {
         let values = symbol_values(problem)?;
         report
             .sections
-            .push(equilibria_section(&model, &revolute, &limits, &values));
+            .push(equilibria_section(&model, &revolute, &limits, &values)?);
     }
     report.notes.push(format!(
         "Exact symbolic derivation (Lagrange): every entry is in canonical form (sums of \
@@ -516,7 +353,7 @@ fn solve_given(problem: &Problem, m: &crate::problem::NumMat) -> anyhow::Result<
         }
         report
             .sections
-            .push(parametrization_section(&model, &tau, &known));
+            .push(parametrization_section(&model, &tau, &known)?);
     }
     report.notes.push(
         "Given M(q): c_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i), S_ij = Σ_k c_ijk q̇_k, \
@@ -574,15 +411,7 @@ fn read_friction(
             ));
         }
     }
-    let declared: BTreeSet<String> = problem.symbols.iter().map(|s| s.name.clone()).collect();
-    let conv = Conv {
-        problem,
-        sy: Symbols {
-            params: Some(declared),
-            ..Default::default()
-        },
-    };
-    let coeffs = conv.vec(f.get_ref(), "dynamic_model.friction")?;
+    let coeffs = chain::Conv::new(problem).vec(f.get_ref(), "dynamic_model.friction")?;
     Ok(Some(
         coeffs
             .iter()
@@ -681,6 +510,24 @@ fn read_limits(
     Ok(out)
 }
 
+/// The vector `v / den` (a rational centre of mass, or that of a link with a payload).
+fn over(v: &[Expr], den: &Expr) -> Value {
+    if den.as_constant().is_some_and(|c| c.is_one()) {
+        return expr_vector(v);
+    }
+    Value::ExprVector(
+        v.iter()
+            .map(|x| match RatFun::new(x.clone(), den.clone()) {
+                Ok(r) => match r.as_expr() {
+                    Some(e) => expression(e),
+                    None => ratfun_expression(&r),
+                },
+                Err(_) => expression(x),
+            })
+            .collect(),
+    )
+}
+
 fn kinematics_section(chain: &SymChain, model: &Model) -> Section {
     let mut s = Section::new("kinematics", "Kinematics of the centres of mass");
     let dims = if chain.planar { 2 } else { 3 };
@@ -689,12 +536,12 @@ fn kinematics_section(chain: &SymChain, model: &Model) -> Section {
         s.push(
             &format!("p_c{i}"),
             &format!("p_c{i}(q)"),
-            expr_vector(&l.p_c[..dims]),
+            over(&l.p_c[..dims], &l.com_den),
         );
         s.push(
             &format!("v_c{i}"),
             &format!("v_c{i}(q, q̇)"),
-            expr_vector(&l.v_c[..dims]),
+            over(&l.v_c[..dims], &l.com_den),
         );
         if chain.planar {
             s.push(
@@ -760,7 +607,11 @@ fn coriolis_section(model: &Model, christoffel: bool) -> Section {
     s
 }
 
-fn parametrization_section(model: &Model, tau: &[Expr], known: &BTreeSet<String>) -> Section {
+fn parametrization_section(
+    model: &Model,
+    tau: &[Expr],
+    known: &BTreeSet<String>,
+) -> anyhow::Result<Section> {
     let known_vars: Vec<Var> = known.iter().map(|k| Var::param(k)).collect();
     let is_dynamic = |v: Var| v.is_param() && !known_vars.contains(&v);
     let split = linear::Split {
@@ -774,53 +625,15 @@ fn parametrization_section(model: &Model, tau: &[Expr], known: &BTreeSet<String>
         known.iter().cloned().collect::<Vec<_>>().join(", ")
     };
     let mut over_q = false;
+    let budget = Budget::new("linear parametrization", linear::BUDGET);
     for (suffix, label, what, entries) in [
         ("M", "M(q) q̈ = Y_M(q, q̈) a_M", "M q̈", model.m_qdd()),
         ("g", "g(q) = Y_g(q) a_g", "g", model.g.clone()),
         ("", "τ = Y(q, q̇, q̈) a", "τ", tau.to_vec()),
     ] {
-        let p = linear::parametrize(&entries, &split);
-        let (a, y, cnt, ver) = if suffix.is_empty() {
-            (
-                "a".to_string(),
-                "Y".to_string(),
-                "p".to_string(),
-                "verified".to_string(),
-            )
-        } else {
-            (
-                format!("a_{suffix}"),
-                format!("Y_{suffix}"),
-                format!("p_{suffix}"),
-                format!("verified_{suffix}"),
-            )
-        };
-        s.push(
-            &cnt,
-            &format!("number of coefficients of {what}"),
-            Value::Int(p.coefficients.len() as i64),
-        );
-        s.push(&a, &a, expr_vector(&p.coefficients));
-        s.push(&y, &format!("{y}  ({label})"), expr_matrix(&p.y));
-        if p.rest.iter().any(|e| !e.is_zero()) {
-            s.push(
-                &format!(
-                    "rest{}",
-                    if suffix.is_empty() {
-                        String::new()
-                    } else {
-                        format!("_{suffix}")
-                    }
-                ),
-                &format!("part of {what} without dynamic parameters"),
-                expr_vector(&p.rest),
-            );
-        }
-        s.push(
-            &ver,
-            &format!("{what} = {y} {a} verified exactly"),
-            Value::Bool(p.verified),
-        );
+        let p = linear::parametrize(&entries, &split, &budget)
+            .map_err(|e| over_budget(e, PARAMETRIZATION_HINT))?;
+        push_parametrization(&mut s, &p, suffix, label, what);
         over_q |= !p.over_known;
     }
     s.notes.push(format!(
@@ -835,52 +648,105 @@ fn parametrization_section(model: &Model, tau: &[Expr], known: &BTreeSet<String>
                 .into(),
         );
     }
-    s
+    Ok(s)
 }
 
-fn equilibria_section(
-    model: &Model,
-    revolute: &[bool],
-    limits: &[Option<(f64, f64)>],
-    values: &HashMap<Var, Expr>,
-) -> Section {
-    let mut s = Section::new("equilibria", "Open-loop equilibria g(q) = 0");
+/// The items of one parametrization (`p_M`, `a_M`, `Y_M`, `rest_M`, `verified_M`; no
+/// suffix for τ).
+fn push_parametrization(
+    s: &mut Section,
+    p: &linear::Parametrization,
+    suffix: &str,
+    label: &str,
+    what: &str,
+) {
+    let key = |name: &str| {
+        if suffix.is_empty() {
+            name.to_string()
+        } else {
+            format!("{name}_{suffix}")
+        }
+    };
+    let (a, y) = (key("a"), key("Y"));
+    s.push(
+        &key("p"),
+        &format!("number of coefficients of {what}"),
+        Value::Int(p.coefficients.len() as i64),
+    );
+    s.push(&a, &a, expr_vector(&p.coefficients));
+    s.push(&y, &format!("{y}  ({label})"), expr_matrix(&p.y));
+    if p.rest.iter().any(|e| !e.is_zero()) {
+        s.push(
+            &key("rest"),
+            &format!("part of {what} without dynamic parameters"),
+            expr_vector(&p.rest),
+        );
+    }
+    s.push(
+        &key("verified"),
+        &format!("{what} = {y} {a} verified exactly"),
+        Value::Bool(p.verified),
+    );
+}
+
+/// A stage that ran out of its [`Budget`] (or out of the f64 range): exit 2, naming the
+/// stage, with what to change.
+fn over_budget(e: SymbolicError, hint: &str) -> anyhow::Error {
+    crate::error::unsolvable(e.message, Some(hint.to_string()))
+}
+
+/// What to change when the model is too large.
+const MODEL_HINT: &str = "give some symbols numbers (write the value in [robot]), shorten long \
+     decimals (each becomes an exact fraction), or use \
+     fewer joints or shorter expressions for the link data";
+
+/// What to change when the parametrization is too large.
+const PARAMETRIZATION_HINT: &str = "give some symbols numbers (write the value in [robot]), \
+     or set `parametrization = false` in [dynamic_model]";
+
+/// The gravity vector the equilibria are solved on: with every symbol's declared value
+/// substituted when all symbols of g have one (numeric mode), else g itself.
+fn equilibria_input(model: &Model, values: &HashMap<Var, Expr>) -> (Vec<Expr>, bool) {
     let params: BTreeSet<Var> = model
         .g
         .iter()
         .flat_map(|e| e.vars())
         .filter(|v| !v.is_joint())
         .collect();
-    let numeric = params.iter().all(|v| values.contains_key(v));
-    let g: Vec<Expr> = if numeric {
-        model
-            .g
-            .iter()
-            .map(|e| {
-                params.iter().fold(e.clone(), |acc, v| {
-                    acc.subst(*v, &values[v])
-                        .expect("parameters are polynomial")
-                })
+    if !params.iter().all(|v| values.contains_key(v)) {
+        return (model.g.clone(), false);
+    }
+    let g = model
+        .g
+        .iter()
+        .map(|e| {
+            params.iter().fold(e.clone(), |acc, v| {
+                acc.subst(*v, &values[v])
+                    .expect("parameters are polynomial")
             })
-            .collect()
-    } else {
-        model.g.clone()
-    };
+        })
+        .collect();
+    (g, true)
+}
+
+/// What to change when the equilibria are too large to eliminate.
+const EQUILIBRIA_HINT: &str = "give the symbols values of moderate size (rescale the \
+     units), or set `equilibria = false` in [dynamic_model]";
+
+fn equilibria_section(
+    model: &Model,
+    revolute: &[bool],
+    limits: &[Option<(f64, f64)>],
+    values: &HashMap<Var, Expr>,
+) -> anyhow::Result<Section> {
+    let mut s = Section::new("equilibria", "Open-loop equilibria g(q) = 0");
+    let (g, numeric) = equilibria_input(model, values);
     let joints = equilibria::Joints { revolute, limits };
     let mode = if numeric { Mode::Numeric } else { Mode::Exact };
-    let e = equilibria::solve(&g, &joints, mode);
-    let method = match &e.method {
-        Method::Triangular => "triangular elimination (complete)".to_string(),
-        Method::Multistart(k) => format!(
-            "multistart Newton from {k} starts (no triangular form; isolated solutions may be missed)"
-        ),
-        Method::NoClosedForm => {
-            "no closed form: the equations do not triangularize with symbolic parameters \
-             (give the symbols values for a numeric solution)"
-                .to_string()
-        }
-    };
-    s.push("method", "method", Value::Text(method));
+    let budget = Budget::new("equilibria elimination", equilibria::BUDGET);
+    let e = equilibria::solve(&g, &joints, mode, &budget)
+        .map_err(|e| over_budget(e, EQUILIBRIA_HINT))?;
+    s.push("method", "method", Value::Text(method_text(&e.method)));
     s.push(
         "identically_zero",
         "g(q) ≡ 0",
@@ -892,73 +758,10 @@ fn equilibria_section(
         Value::Bool(e.continuum),
     );
     if e.method != Method::NoClosedForm && !e.identically_zero {
-        s.push(
-            "count",
-            "number of equilibria",
-            Value::Int(e.solutions.len() as i64),
-        );
-        let has_free = e.solutions.iter().flatten().any(|v| *v == JointValue::Free);
-        if numeric && !has_free {
-            s.push(
-                "q_e",
-                "q_e (one row per equilibrium)",
-                Value::Matrix(
-                    e.solutions
-                        .iter()
-                        .map(|r| r.iter().map(JointValue::to_f64).collect())
-                        .collect(),
-                ),
-            );
-        } else if !numeric && !has_free {
-            s.push(
-                "q_e",
-                "q_e (one row per equilibrium)",
-                Value::ExprMatrix(
-                    e.solutions
-                        .iter()
-                        .map(|r| r.iter().map(joint_expression).collect())
-                        .collect(),
-                ),
-            );
-        }
-        let mut t = Table {
-            id: "solutions".into(),
-            title: "Equilibria".into(),
-            columns: std::iter::once("#".to_string())
-                .chain((1..=model.n).map(|j| format!("q{j}")))
-                .collect(),
-            rows: Vec::new(),
-        };
-        for (k, r) in e.solutions.iter().enumerate() {
-            let mut row = vec![Cell::Text((k + 1).to_string())];
-            for v in r {
-                row.push(match v {
-                    JointValue::Float(x) => Cell::Num(*x),
-                    JointValue::Angle(a) if !a.rest.is_zero() => Cell::Num(a.to_f64()),
-                    JointValue::Length(_) if numeric => Cell::Num(v.to_f64()),
-                    JointValue::Free => Cell::Text("any".into()),
-                    other => Cell::Text(joint_expression(other).text),
-                });
-            }
-            t.rows.push(row);
-        }
-        s.tables.push(t);
+        push_solutions(&mut s, &e, model.n, numeric);
     }
     if !e.steps.is_empty() {
-        let mut t = Table {
-            id: "steps".into(),
-            title: "Triangular elimination (each step after substituting the previous ones)".into(),
-            columns: vec!["equation".into(), "solved for".into(), "values".into()],
-            rows: Vec::new(),
-        };
-        for st in &e.steps {
-            t.rows.push(vec![
-                Cell::Text(st.equation.clone()),
-                Cell::Text(st.unknown.clone()),
-                Cell::Text(st.values.join(", ")),
-            ]);
-        }
-        s.tables.push(t);
+        s.tables.push(steps_table(&e.steps));
     }
     if let Some(r) = e.residual {
         s.push(
@@ -967,6 +770,100 @@ fn equilibria_section(
             Value::Scalar(r),
         );
     }
+    equilibria_notes(&mut s, &e, numeric);
+    Ok(s)
+}
+
+fn method_text(m: &Method) -> String {
+    match m {
+        Method::Triangular => "triangular elimination (complete)".to_string(),
+        Method::Multistart(k) => format!(
+            "multistart Newton from {k} starts (no triangular form; isolated solutions may be missed)"
+        ),
+        Method::NoClosedForm => {
+            "no closed form: the equations do not triangularize with symbolic parameters \
+             (give the symbols values for a numeric solution)"
+                .to_string()
+        }
+    }
+}
+
+/// `count`, `q_e` and the table of the solutions.
+fn push_solutions(s: &mut Section, e: &equilibria::Equilibria, n: usize, numeric: bool) {
+    s.push(
+        "count",
+        "number of equilibria",
+        Value::Int(e.solutions.len() as i64),
+    );
+    let has_free = e.solutions.iter().flatten().any(|v| *v == JointValue::Free);
+    let exact_rows = e.solutions.iter().flatten().all(JointValue::is_finite);
+    if numeric && !has_free && exact_rows {
+        s.push(
+            "q_e",
+            "q_e (one row per equilibrium)",
+            Value::Matrix(
+                e.solutions
+                    .iter()
+                    .map(|r| r.iter().map(JointValue::to_f64).collect())
+                    .collect(),
+            ),
+        );
+    } else if !has_free {
+        s.push(
+            "q_e",
+            "q_e (one row per equilibrium)",
+            Value::ExprMatrix(
+                e.solutions
+                    .iter()
+                    .map(|r| r.iter().map(joint_expression).collect())
+                    .collect(),
+            ),
+        );
+    }
+    let mut t = Table {
+        id: "solutions".into(),
+        title: "Equilibria".into(),
+        columns: std::iter::once("#".to_string())
+            .chain((1..=n).map(|j| format!("q{j}")))
+            .collect(),
+        rows: Vec::new(),
+    };
+    for (k, r) in e.solutions.iter().enumerate() {
+        let mut row = vec![Cell::Text((k + 1).to_string())];
+        row.extend(r.iter().map(|v| joint_cell(v, numeric)));
+        t.rows.push(row);
+    }
+    s.tables.push(t);
+}
+
+fn joint_cell(v: &JointValue, numeric: bool) -> Cell {
+    match v {
+        JointValue::Float(x) => Cell::Num(*x),
+        JointValue::Angle(a) if !a.rest.is_zero() => Cell::Num(a.to_f64()),
+        JointValue::Length(_) if numeric && v.is_finite() => Cell::Num(v.to_f64()),
+        JointValue::Free => Cell::Text("any".into()),
+        other => Cell::Text(joint_expression(other).text),
+    }
+}
+
+fn steps_table(steps: &[equilibria::Step]) -> Table {
+    let mut t = Table {
+        id: "steps".into(),
+        title: "Triangular elimination (each step after substituting the previous ones)".into(),
+        columns: vec!["equation".into(), "solved for".into(), "values".into()],
+        rows: Vec::new(),
+    };
+    for st in steps {
+        t.rows.push(vec![
+            Cell::Text(st.equation.clone()),
+            Cell::Text(st.unknown.clone()),
+            Cell::Text(st.values.join(", ")),
+        ]);
+    }
+    t
+}
+
+fn equilibria_notes(s: &mut Section, e: &equilibria::Equilibria, numeric: bool) {
     if numeric {
         s.notes
             .push("Numeric parameters: the declared symbol values are substituted in g(q).".into());
@@ -975,13 +872,18 @@ fn equilibria_section(
         s.notes
             .push(format!("Assumed non-zero: {}.", e.assumptions.join("; ")));
     }
+    if !e.conditions.is_empty() {
+        s.notes.push(format!(
+            "These equilibria exist where {}.",
+            e.conditions.join(" and ")
+        ));
+    }
     if e.identically_zero {
         s.notes
             .push("g(q) ≡ 0: every configuration is an equilibrium.".into());
     } else if e.continuum {
         s.notes.push("Some equilibria are not isolated (a joint is free, or the Jacobian of g is singular there).".into());
     }
-    s
 }
 
 fn joint_expression(v: &JointValue) -> Expression {
@@ -997,9 +899,14 @@ fn joint_expression(v: &JointValue) -> Expression {
             infix: format!("{x:?}"),
             latex: format!("{x}"),
         },
+        JointValue::Formula(f) => Expression {
+            text: f.text.clone(),
+            infix: f.infix.clone(),
+            latex: f.latex.clone(),
+        },
         JointValue::Free => Expression {
             text: "any".into(),
-            infix: "nan".into(),
+            infix: "any".into(),
             latex: "\\text{any}".into(),
         },
     }
