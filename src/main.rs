@@ -464,8 +464,8 @@ fn check_table(file: &str, r: &Report, rows: &[CheckRow]) -> String {
     for row in rows {
         t.add_row(vec![
             row.path.clone(),
-            row.expected.clone(),
-            row.computed.clone(),
+            clip(&row.expected),
+            clip(&row.computed),
             row.difference.map_or(String::new(), |d| format!("{d:.1e}")),
             if row.pass { "pass" } else { "FAIL" }.to_string(),
             row.note.clone().unwrap_or_default(),
@@ -479,6 +479,20 @@ fn check_table(file: &str, r: &Report, rows: &[CheckRow]) -> String {
         rows.len() - n_fail
     )
 }
+
+/// A long cell of the check table cut to [`CELL_CHARS`] characters (the JSON rows keep
+/// the whole text): a table of long vectors stays readable and quick to lay out.
+fn clip(text: &str) -> String {
+    let n = text.chars().count();
+    if n <= CELL_CHARS {
+        return text.to_string();
+    }
+    let head: String = text.chars().take(CELL_CHARS - 20).collect();
+    format!("{head} … ({n} characters)")
+}
+
+/// Widest expected or computed cell of the `--check` table.
+const CELL_CHARS: usize = 160;
 
 fn check_json(rows: &[CheckRow]) -> serde_json::Value {
     json!({
