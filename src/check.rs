@@ -151,8 +151,8 @@ fn flatten(
                 ))
             }
             toml::Value::Table(inner) => flatten(inner, &path, tolerance, out, err)?,
-            _ if undefined_number(v).is_some() => {
-                let what = undefined_number(v).unwrap_or_default();
+            _ if ungradable_value(v).is_some() => {
+                let what = ungradable_value(v).unwrap_or_default();
                 return Err(err(&format!("expect.{path}"), what));
             }
             _ => out.push(Expectation {
@@ -177,7 +177,7 @@ fn expectation_table(
     err: &ErrFn,
 ) -> Result<Expectation, InputError> {
     let key = |k: &str| format!("expect.{path}.{k}");
-    if let Some(what) = undefined_number(&inner["value"]) {
+    if let Some(what) = ungradable_value(&inner["value"]) {
         return Err(err(&key("value"), what));
     }
     let mut e = Expectation {
@@ -232,7 +232,7 @@ fn expectation_table(
 /// An expected value that is not a finite number where it reads as one: a TOML `nan` or
 /// `inf`, or a constant expression with no value (`"pi/0"`, `"1e999"`). Such a row could
 /// never be graded, so it is bad input rather than a failure.
-fn undefined_number(v: &toml::Value) -> Option<String> {
+fn ungradable_value(v: &toml::Value) -> Option<String> {
     match v {
         toml::Value::Float(x) if !x.is_finite() => {
             Some("an expected value must be a finite number".into())
@@ -263,7 +263,21 @@ fn undefined_number(v: &toml::Value) -> Option<String> {
                 )),
             }
         }
-        toml::Value::Array(a) => a.iter().find_map(undefined_number),
+        toml::Value::Array(a) => {
+            let lengths: Vec<usize> = a
+                .iter()
+                .filter_map(|r| r.as_array().map(Vec::len))
+                .collect();
+            if !lengths.is_empty()
+                && (lengths.len() != a.len() || lengths.iter().any(|&n| n != lengths[0]))
+            {
+                return Some(
+                    "a matrix needs rows of equal length (a ragged array cannot be compared)"
+                        .into(),
+                );
+            }
+            a.iter().find_map(ungradable_value)
+        }
         _ => None,
     }
 }
@@ -1056,6 +1070,8 @@ mod tests {
             "kin.v = [1, -inf]\n",
             "kin.p = \"pi/0\"\n",
             "kin.p = \"1e999\"\n",
+            "kin.J = [[1, 2], [3]]\n",
+            "kin.J = [[1, 2], 3]\n",
         ] {
             let t: toml::Table = toml::from_str(text).unwrap();
             let e = expectations(&t, "x").unwrap_err();

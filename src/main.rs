@@ -346,20 +346,9 @@ fn write_outputs(
 /// Reads an answers file: its top level (or its `[expect]` table) holds the answers.
 fn read_answers(path: &Path) -> Result<(String, toml::Table), InputError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| InputError {
-        file: file.clone(),
-        key: String::new(),
-        position: None,
-        message: format!("cannot read the answers file: {e}"),
-        hint: None,
-    })?;
-    let mut t: toml::Table = toml::from_str(&text).map_err(|e| InputError {
-        file: file.clone(),
-        key: String::new(),
-        position: e.span().map(|s| solve::problem::line_col(&text, s.start)),
-        message: e.message().trim().to_string(),
-        hint: None,
-    })?;
+    let text = solve::problem::read_text(path, &file)?;
+    let mut t: toml::Table =
+        toml::from_str(&text).map_err(|e| solve::problem::syntax_error(&file, &text, &e))?;
     if t.len() == 1 {
         if let Some(toml::Value::Table(inner)) = t.remove("expect") {
             return Ok((file, inner));
@@ -434,8 +423,10 @@ fn run_file(
     if let Some(bad) = report::finite::first_non_finite(&report) {
         anyhow::bail!(
             "{}: internal error: the solver computed {bad}; nothing \
-             is printed for this file rather than a wrong number\n  hint: this is a bug \
-             in solve, not in the file; please report it with this problem file",
+             is printed for this file rather than a wrong number\n  hint: inputs of extreme \
+             magnitude (near 1e308 or 1e-308) overflow f64 arithmetic: give physical \
+             values; if the values are physical, this is a bug in solve: please report it \
+             with this problem file",
             problem.file
         );
     }

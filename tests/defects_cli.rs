@@ -765,3 +765,19 @@ fn a_non_finite_result_is_an_error_in_every_format_never_printed() {
         }
     }
 }
+
+/// Issue 11 items 11 and 13: an answers file is read like a problem file: its size is
+/// limited and a byte that is not UTF-8 is named by line.
+#[test]
+fn an_answers_file_has_the_limits_and_messages_of_a_problem_file() {
+    let dir = fresh("answers_limits");
+    let big = answers(&dir, "big.toml", &format!("# {}\n", "x".repeat(600 * 1024)));
+    grade(&big, Path::new("problems/feb2023_ex1.toml"))
+        .code(2)
+        .stderr(predicates::str::contains("limit"));
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, b"[kin]\nJ = 1\n# \xff\n").unwrap();
+    grade(&bad, Path::new("problems/feb2023_ex1.toml"))
+        .code(2)
+        .stderr(predicates::str::contains(":3:"));
+}

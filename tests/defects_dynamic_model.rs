@@ -633,3 +633,29 @@ fn extreme_parameter_values_never_give_wrong_or_non_finite_equilibria() {
         }
     }
 }
+
+/// Issue 10 item 4: friction with free symbols is decided under the declared signs, never
+/// at the probe value 1 (`f - 2` was refused as "got -1", a number the user never wrote).
+#[test]
+fn friction_with_symbols_is_checked_under_the_declared_signs() {
+    let file = |friction: &str| {
+        format!(
+            "solver = \"dynamic_model\"\n[symbols]\nm = \"mass\"\nf = \"friction\"\n\
+             [robot]\ntype = \"planar\"\ngravity = [0, -9.81]\n\
+             links = [{{ joint = \"R\", length = 1, mass = \"m\", com = 0.5 }}]\n\
+             [dynamic_model]\nfriction = [\"{friction}\"]\n"
+        )
+    };
+    let dir = common::scratch_dir("defects_dm_friction");
+    let ok = dir.join("ok.toml");
+    std::fs::write(&ok, file("f - 2")).unwrap();
+    common::solve().arg(&ok).assert().code(0);
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, file("-f^2 - 1")).unwrap();
+    common::solve()
+        .arg(&bad)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dynamic_model.friction[0]"))
+        .stderr(predicate::str::contains("for every value of f"));
+}

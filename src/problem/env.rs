@@ -352,7 +352,14 @@ impl<'p> Env<'p> {
             return Err(self.problem.error(
                 key,
                 n.span.clone(),
-                format!("`{n}` evaluates to {v}, not a finite number"),
+                format!(
+                    "`{n}` {}",
+                    if v.is_nan() {
+                        "has no value (not a number)"
+                    } else {
+                        "overflows (beyond ±1.8e308)"
+                    }
+                ),
                 None,
             ));
         }

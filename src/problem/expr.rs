@@ -107,7 +107,7 @@ pub fn parse(text: &str) -> Result<Ast, ParseError> {
     if p.pos < p.tokens.len() {
         let (tok, off) = &p.tokens[p.pos];
         return Err(ParseError {
-            message: format!("unexpected `{}`", super::value::echo(&tok.to_string())),
+            message: format!("unexpected `{}`", echo(&tok.to_string())),
             offset: *off,
         });
     }
@@ -191,15 +191,12 @@ fn lex_number(bytes: &[char], start: usize) -> Result<(Tok, usize), ParseError> 
     }
     let s: String = bytes[start..i].iter().collect();
     let v: f64 = s.parse().map_err(|_| ParseError {
-        message: format!("`{}` is not a number", super::value::echo(&s)),
+        message: format!("`{}` is not a number", echo(&s)),
         offset: start,
     })?;
     if !v.is_finite() {
         return Err(ParseError {
-            message: format!(
-                "`{}` is beyond the largest number ±1.8e308",
-                super::value::echo(&s)
-            ),
+            message: format!("`{}` is beyond the largest number ±1.8e308", echo(&s)),
             offset: start,
         });
     }
@@ -355,7 +352,7 @@ impl Parser {
                         return Err(ParseError {
                             message: format!(
                                 "unknown function `{}` (known: {})",
-                                super::value::echo(&name),
+                                echo(&name),
                                 FUNCTIONS.iter().map(|f| f.0).collect::<Vec<_>>().join(", ")
                             ),
                             offset: off,
@@ -524,6 +521,21 @@ fn call(f: &str, x: f64, y: Option<f64>) -> Result<f64, String> {
         "abs" => x.abs(),
         other => return Err(format!("unknown function `{other}`")),
     })
+}
+
+/// The longest echo of a written value in a message, in characters.
+pub const MAX_ECHO: usize = 60;
+
+/// A written text as messages quote it: whole when short, else its first
+/// [`MAX_ECHO`] characters, an ellipsis and its length (a 200 kB expression is not
+/// repeated in its own error).
+pub fn echo(text: &str) -> String {
+    let n = text.chars().count();
+    if n <= MAX_ECHO {
+        return text.to_string();
+    }
+    let head: String = text.chars().take(MAX_ECHO).collect();
+    format!("{head}… ({n} characters)")
 }
 
 #[cfg(test)]

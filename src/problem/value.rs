@@ -57,20 +57,7 @@ fn format_literal(v: f64) -> String {
     format!("{v:?}")
 }
 
-/// The longest echo of a written value in a message, in characters.
-pub const MAX_ECHO: usize = 60;
-
-/// A written text as messages quote it: whole when short, else its first
-/// [`MAX_ECHO`] characters, an ellipsis and its length (a 200 kB expression is not
-/// repeated in its own error).
-pub fn echo(text: &str) -> String {
-    let n = text.chars().count();
-    if n <= MAX_ECHO {
-        return text.to_string();
-    }
-    let head: String = text.chars().take(MAX_ECHO).collect();
-    format!("{head}… ({n} characters)")
-}
+pub use super::expr::{echo, MAX_ECHO};
 
 /// As messages quote the value (long expressions shortened by [`echo`]).
 impl fmt::Display for Num {

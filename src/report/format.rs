@@ -3,11 +3,16 @@
 
 use super::{Cell, Factor, Item, Value};
 
-/// Fixed-point with `digits` decimals; `-0.0000` prints as `0.0000`; non-finite values
-/// print as `inf`, `-inf`, `NaN`.
+/// Fixed-point with `digits` decimals; `-0.0000` prints as `0.0000`; a magnitude of
+/// [`LARGE`] or more prints in scientific notation (`1.2346e20`, not 21 digits of which
+/// only 16 mean anything); non-finite values print as `inf`, `-inf`, `NaN` (the report
+/// guard keeps them from any output).
 pub fn num(x: f64, digits: usize) -> String {
     if !x.is_finite() {
         return format!("{x}");
+    }
+    if x.abs() >= LARGE {
+        return format!("{:.*e}", digits, x);
     }
     let s = format!("{:.*}", digits, x);
     if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
@@ -16,6 +21,10 @@ pub fn num(x: f64, digits: usize) -> String {
         s
     }
 }
+
+/// From this magnitude on, numbers print in scientific notation (f64 holds about 16
+/// significant digits).
+pub const LARGE: f64 = 1e15;
 
 /// A scalar result: as [`num`], except that a non-zero value too small for `digits`
 /// decimals prints in scientific notation with 3 significant digits (`4.37e-12`), so that
@@ -120,6 +129,13 @@ mod tests {
         assert_eq!(num(-0.0, 2), "0.00");
         assert_eq!(num(-0.12346, 4), "-0.1235");
         assert_eq!(num(f64::INFINITY, 4), "inf");
+    }
+
+    #[test]
+    fn huge_numbers_are_scientific() {
+        assert_eq!(num(1.5e300, 4), "1.5000e300");
+        assert_eq!(num(-2e16, 2), "-2.00e16");
+        assert_eq!(num(123456789.0, 1), "123456789.0");
     }
 
     #[test]

@@ -22,7 +22,7 @@ use super::expr::{Expr, Var};
 use super::number::{Angle, Number};
 use super::ratfun::RatFun;
 use super::SymbolicError;
-use crate::problem::expr::{parse, Ast};
+use crate::problem::expr::{echo, parse, Ast};
 
 /// How names are read.
 #[derive(Clone, Debug, Default)]
@@ -82,7 +82,7 @@ impl Symbols {
 
 /// Parses `text` with the project grammar and converts it ([`to_expr`]).
 pub fn parse_expr(text: &str, symbols: &Symbols) -> Result<Expr, SymbolicError> {
-    let ast = parse(text).map_err(|e| SymbolicError::new(format!("`{text}`: {e}")))?;
+    let ast = parse(text).map_err(|e| SymbolicError::new(format!("`{}`: {e}", echo(text))))?;
     to_expr(&ast, symbols)
 }
 

@@ -23,7 +23,7 @@ pub use chain::sym_chain;
 use crate::error::InputError;
 use crate::model::JointKind;
 use crate::problem::robot::RobotSection;
-use crate::problem::{Env, Num, Problem};
+use crate::problem::{Bound, Env, Num, Problem};
 use crate::report::{Cell, Expression, Report, Section, Table, Value};
 use crate::symbolic::{to_expr, to_notations, Expr, RatFun};
 use crate::symbolic::{Budget, SymbolicError, Symbols, Var};
@@ -400,16 +400,11 @@ fn read_friction(
         return Ok(None);
     };
     let env = Env::new(problem, &|_| 1.0)?;
-    let values = env.vec(f, "dynamic_model.friction", Some(n))?;
-    for (i, v) in values.iter().enumerate() {
-        if *v < 0.0 {
-            return Err(problem.error(
-                &format!("dynamic_model.friction[{i}]"),
-                f.get_ref()[i].span.clone(),
-                format!("a viscous friction coefficient must be ≥ 0, got {v}"),
-                Some("give 0 for a joint without friction".into()),
-            ));
-        }
+    env.vec(f, "dynamic_model.friction", Some(n))?;
+    for (i, v) in f.get_ref().iter().enumerate() {
+        // Decided under the declared signs for symbols, never at a probe number.
+        let key = format!("dynamic_model.friction[{i}]");
+        env.bounded(v, &key, "a viscous friction coefficient", Bound::NonNegative)?;
     }
     let coeffs = chain::Conv::new(problem).vec(f.get_ref(), "dynamic_model.friction")?;
     Ok(Some(
