@@ -404,7 +404,12 @@ fn read_friction(
     for (i, v) in f.get_ref().iter().enumerate() {
         // Decided under the declared signs for symbols, never at a probe number.
         let key = format!("dynamic_model.friction[{i}]");
-        env.bounded(v, &key, "a viscous friction coefficient", Bound::NonNegative)?;
+        env.bounded(
+            v,
+            &key,
+            "a viscous friction coefficient",
+            Bound::NonNegative,
+        )?;
     }
     let coeffs = chain::Conv::new(problem).vec(f.get_ref(), "dynamic_model.friction")?;
     Ok(Some(
