@@ -4,6 +4,7 @@
 //! robot) → [`solvers`] → [`report::Report`] (plain data) → renderers.
 pub mod check;
 pub mod control;
+pub mod define;
 pub mod dynamics;
 pub mod error;
 pub mod kinematics;

@@ -1,0 +1,190 @@
+//! The driver: evaluates a [`Program`] definition by definition (at every state it
+//! applies to), exactly where every operation has an exact rule, numerically otherwise,
+//! and hands back typed [`Outcome`]s.
+
+use std::rc::Rc;
+
+use nalgebra::DMatrix;
+
+use super::builtins::Builtins;
+use super::error::{DefineError, Fail, FailKind};
+use super::exact::ExactMatrix;
+use super::neval::NCtx;
+use super::program::{Entry, Kind, Node, Program};
+use super::store::{Slot, Store};
+use super::xeval::XCtx;
+
+/// The value of one definition at one state.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Quantity {
+    /// An exact matrix (a function of q, q̇, q̈, t and the symbols) and its numbers at
+    /// the state when every variable in it has a value there.
+    Exact {
+        value: ExactMatrix,
+        at_state: Option<DMatrix<f64>>,
+    },
+    /// Numbers at the state.
+    Numeric(DMatrix<f64>),
+}
+
+/// One evaluated definition.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Outcome {
+    /// The key as written (`tau`, `tau@t0`).
+    pub key: String,
+    /// The name without the state suffix.
+    pub name: String,
+    /// The state, when the problem names its states.
+    pub state: Option<String>,
+    pub rows: usize,
+    pub cols: usize,
+    pub value: Quantity,
+    /// Why the value is numeric (the first operation without an exact rule).
+    pub numeric_reason: Option<String>,
+    /// The methods of the certified bounds it uses (`sup_norm`), as text.
+    pub methods: Vec<String>,
+}
+
+impl Outcome {
+    /// Whether the value is exact.
+    pub fn is_exact(&self) -> bool {
+        matches!(self.value, Quantity::Exact { .. })
+    }
+
+    /// The numbers at the state, when there are any.
+    pub fn numbers(&self) -> Option<&DMatrix<f64>> {
+        match &self.value {
+            Quantity::Exact { at_state, .. } => at_state.as_ref(),
+            Quantity::Numeric(m) => Some(m),
+        }
+    }
+
+    /// The exact value, when there is one.
+    pub fn exact(&self) -> Option<&ExactMatrix> {
+        match &self.value {
+            Quantity::Exact { value, .. } => Some(value),
+            Quantity::Numeric(_) => None,
+        }
+    }
+}
+
+impl Program {
+    /// Evaluates every definition. `models[s]` is the robot at state s (one model when
+    /// the problem has no named states).
+    pub fn evaluate(&self, models: &[&dyn Builtins]) -> Result<Vec<Outcome>, DefineError> {
+        let n_states = self.states.len().max(1);
+        assert_eq!(models.len(), n_states, "one model per state");
+        let mut store = Store::new(self.entries.len(), n_states);
+        for (j, e) in self.entries.iter().enumerate() {
+            for s in self.applies(e) {
+                let state = (!self.states.is_empty()).then(|| self.states[s].as_str());
+                let slot = self.entry(j, s, models, &store).map_err(|f| DefineError::from_fail(&e.key, &e.text, state, f))?;
+                store.set(j, s, slot);
+            }
+        }
+        Ok(self.outcomes(&store))
+    }
+
+    fn entry(&self, j: usize, s: usize, models: &[&dyn Builtins], store: &Store) -> Result<Slot, Fail> {
+        let e = &self.entries[j];
+        let mut reason = None;
+        let mut exact = None;
+        if e.may_exact {
+            let mut x = XCtx::new(models[s], store, s, &e.key);
+            match x.eval(&e.node) {
+                Ok(m) => exact = Some(m),
+                Err(f) if f.kind == FailKind::NotExact => reason = Some(f.message),
+                Err(f) => return Err(f),
+            }
+        } else {
+            reason = Some(static_reason(&e.node, &self.entries, models[s], store));
+        }
+        let ctx = NCtx::new(self, models, store, s, &e.key);
+        let numeric = match &exact {
+            Some(x) => at_state(&ctx, x, e)?,
+            None => Ok(ctx.eval(&e.node)?.values()),
+        };
+        let methods = ctx.methods.into_inner();
+        Ok(Slot { exact: exact.map(Rc::new), numeric, reason, methods })
+    }
+
+    fn outcomes(&self, store: &Store) -> Vec<Outcome> {
+        let mut out = Vec::new();
+        for (j, e) in self.entries.iter().enumerate() {
+            for s in self.applies(e) {
+                let Some(slot) = store.try_get(j, s) else { continue };
+                let value = match (&slot.exact, &slot.numeric) {
+                    (Some(x), n) => Quantity::Exact { value: (**x).clone(), at_state: n.as_ref().ok().cloned() },
+                    (None, Ok(n)) => Quantity::Numeric(n.clone()),
+                    (None, Err(_)) => unreachable!("numeric definitions fail instead"),
+                };
+                let (rows, cols) = match &value {
+                    Quantity::Exact { value, .. } => (value.rows, value.cols),
+                    Quantity::Numeric(m) => m.shape(),
+                };
+                out.push(Outcome {
+                    key: e.key.clone(),
+                    name: e.name.clone(),
+                    state: (!self.states.is_empty()).then(|| self.states[s].clone()),
+                    rows,
+                    cols,
+                    numeric_reason: if slot.exact.is_some() { None } else { slot.reason.clone() },
+                    methods: slot.methods.clone(),
+                    value,
+                });
+            }
+        }
+        out
+    }
+}
+
+/// The numbers of an exact value at the state: absent when a symbol has no value, an
+/// error when a denominator vanishes there.
+fn at_state(ctx: &NCtx, x: &ExactMatrix, e: &Entry) -> Result<Result<DMatrix<f64>, Fail>, Fail> {
+    let m = match ctx.exact_jets(x, e.node.pos) {
+        Ok(m) => m,
+        Err(f) if f.kind == FailKind::Missing => return Ok(Err(f)),
+        Err(f) => return Err(f),
+    };
+    for (k, v) in m.data.iter().enumerate() {
+        if !v.v.is_finite() {
+            let r = &x.entries[k];
+            let den = ctx.exact_jets(&ExactMatrix::scalar(r.den.clone().into()), e.node.pos)?.data[0].v;
+            let (i, jj) = (k / x.cols + 1, k % x.cols + 1);
+            return Err(Fail::new(e.node.pos, format!("entry ({i}, {jj}) of the exact value has the denominator {} = {den:.3e} at the state: it is not defined there (singular)", r.den)));
+        }
+    }
+    Ok(Ok(m.values()))
+}
+
+/// Why a definition the static pass sends to numbers has no exact form.
+fn static_reason(n: &Node, entries: &[Entry], model: &dyn Builtins, store: &Store) -> String {
+    let mut stack = vec![n];
+    while let Some(x) = stack.pop() {
+        match &x.kind {
+            Kind::Call(f, args) => {
+                if f.numeric_only() {
+                    return format!("{}() is computed numerically", f.name());
+                }
+                stack.extend(args);
+            }
+            Kind::Builtin(name, args) => {
+                if !model.signature(name).is_some_and(|s| s.exact) {
+                    return format!("`{name}` has no exact form in this model");
+                }
+                stack.extend(args);
+            }
+            Kind::Def { name, targets, .. } => {
+                if let Some(j) = targets.iter().flatten().copied().find(|&j| !entries[j].may_exact) {
+                    let why = store.first(j).map(Slot::why_numeric).unwrap_or_default();
+                    return format!("`{name}` is numeric ({why})");
+                }
+            }
+            Kind::Neg(a) | Kind::Transpose(a) | Kind::Index(a, _) | Kind::Diff(_, a, _) => stack.push(a),
+            Kind::Bin(_, a, b) | Kind::Subs(a, _, b) => stack.extend([&**a, &**b]),
+            Kind::Matrix(rows) => stack.extend(rows.iter().flatten()),
+            _ => {}
+        }
+    }
+    "it uses numeric-only operations".into()
+}

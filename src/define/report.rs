@@ -1,0 +1,87 @@
+//! Outcomes → report values (`define.<name>`, or `define.<state>.<name>` with named
+//! states): exact values through the symbolic core's printers (course text, infix,
+//! LaTeX), numeric values as scalars, vectors and matrices.
+
+use nalgebra::DMatrix;
+
+use super::eval::{Outcome, Quantity};
+use super::exact::ExactMatrix;
+use crate::report::{Expression, Section, Value};
+use crate::symbolic::{to_notations, RatFun};
+
+/// A rational function in the three notations.
+pub fn expression(r: &RatFun) -> Expression {
+    match r.as_expr() {
+        Some(e) => {
+            let n = to_notations(e);
+            Expression { text: n.text, infix: n.infix, latex: n.latex }
+        }
+        None => Expression { text: r.to_text(), infix: r.to_infix(), latex: r.to_latex() },
+    }
+}
+
+fn empty(rows: usize, cols: usize) -> Value {
+    Value::Text(format!("the empty {rows}×{cols} matrix (e.g. a trivial null space {{0}})"))
+}
+
+/// An exact matrix as a report value: an expression, a column of expressions, or rows.
+pub fn exact_value(x: &ExactMatrix) -> Value {
+    if x.rows * x.cols == 0 {
+        return empty(x.rows, x.cols);
+    }
+    if x.rows * x.cols == 1 {
+        return Value::Expr(expression(&x.entries[0]));
+    }
+    if x.cols == 1 {
+        return Value::ExprVector(x.entries.iter().map(expression).collect());
+    }
+    Value::ExprMatrix(x.to_rows().iter().map(|r| r.iter().map(expression).collect()).collect())
+}
+
+/// Numbers as a report value: a scalar, a vector (a column), or a matrix.
+pub fn numeric_value(m: &DMatrix<f64>) -> Value {
+    let (r, c) = m.shape();
+    if r * c == 0 {
+        return empty(r, c);
+    }
+    if r * c == 1 {
+        return Value::Scalar(m[(0, 0)]);
+    }
+    if c == 1 {
+        return Value::Vector(m.iter().copied().collect());
+    }
+    Value::from(m)
+}
+
+/// The report value of an outcome: exact when it is exact, else its numbers.
+pub fn value(o: &Outcome) -> Value {
+    match &o.value {
+        Quantity::Exact { value, .. } => exact_value(value),
+        Quantity::Numeric(m) => numeric_value(m),
+    }
+}
+
+/// The item key: `name`, or `state.name` with named states.
+pub fn item_key(o: &Outcome) -> String {
+    match &o.state {
+        Some(s) => format!("{s}.{}", o.name),
+        None => o.name.clone(),
+    }
+}
+
+/// The `define` section: one item per outcome; notes say which values are numeric and
+/// why, and the methods of certified bounds.
+pub fn section(outcomes: &[Outcome]) -> Section {
+    let mut s = Section::new("define", "Definitions");
+    for o in outcomes {
+        let key = item_key(o);
+        s.push(&key, &key, value(o));
+        if let Some(why) = &o.numeric_reason {
+            s.notes.push(format!("{key}: numeric ({why})"));
+        }
+        for m in &o.methods {
+            s.notes.push(format!("{key}: {m}"));
+        }
+    }
+    s
+}
