@@ -17,18 +17,26 @@ use super::nlinalg::singular_values;
 use crate::symbolic::{Freq, Harmonic, Var, VarKind};
 
 /// The bound and the text of its method.
-pub fn sup_norm(a: &ExactMatrix, value: &dyn Fn(Var) -> Option<f64>, pos: usize) -> Result<(f64, String), Fail> {
+pub fn sup_norm(
+    a: &ExactMatrix,
+    value: &dyn Fn(Var) -> Option<f64>,
+    pos: usize,
+) -> Result<(f64, String), Fail> {
     let mut b = DMatrix::zeros(a.rows, a.cols);
     for i in 0..a.rows {
         for j in 0..a.cols {
             b[(i, j)] = entry_bound(a, i, j, value, pos)?;
         }
     }
-    let s = singular_values(&b).ok_or_else(|| Fail::new(pos, "sup_norm(): the SVD did not converge"))?;
+    let s = singular_values(&b)
+        .ok_or_else(|| Fail::new(pos, "sup_norm(): the SVD did not converge"))?;
     let two = s.first().copied().unwrap_or(0.0);
     let fro = b.norm();
     if !two.is_finite() {
-        return Err(Fail::new(pos, "sup_norm(): the bound is not a finite number"));
+        return Err(Fail::new(
+            pos,
+            "sup_norm(): the bound is not a finite number",
+        ));
     }
     let method = format!(
         "sup_q ‖A(q)‖₂ ≤ ‖B‖₂ = {two:.6} (B_ij = |a₀| + Σ_k √(a_k² + b_k²), the bound of entry \
@@ -38,7 +46,13 @@ pub fn sup_norm(a: &ExactMatrix, value: &dyn Fn(Var) -> Option<f64>, pos: usize)
 }
 
 /// B_ij for one entry.
-fn entry_bound(a: &ExactMatrix, i: usize, j: usize, value: &dyn Fn(Var) -> Option<f64>, pos: usize) -> Result<f64, Fail> {
+fn entry_bound(
+    a: &ExactMatrix,
+    i: usize,
+    j: usize,
+    value: &dyn Fn(Var) -> Option<f64>,
+    pos: usize,
+) -> Result<f64, Fail> {
     let x = a.at(i, j);
     let Some(e) = x.as_expr() else {
         return Err(Fail::new(pos, format!("sup_norm(): entry ({}, {}) has the denominator {} depending on the state: no certified bound by this method", i + 1, j + 1, x.den)));
@@ -59,5 +73,8 @@ fn entry_bound(a: &ExactMatrix, i: usize, j: usize, value: &dyn Fn(Var) -> Optio
             _ => g.0 += t,
         }
     }
-    Ok(groups.iter().map(|(k, (a, b))| if k.is_none() { a.abs() } else { a.hypot(*b) }).sum())
+    Ok(groups
+        .iter()
+        .map(|(k, (a, b))| if k.is_none() { a.abs() } else { a.hypot(*b) })
+        .sum())
 }

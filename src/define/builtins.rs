@@ -93,6 +93,11 @@ pub trait Builtins {
     /// The numbers of a built-in at this state, and for `order` ≥ 1 its derivatives
     /// with respect to `wrt` (order ≤ 2). A model that cannot differentiate a quantity
     /// with respect to some variable returns an error saying so.
-    fn numeric(&self, name: &str, args: &[Arg], wrt: &[Var], order: usize)
-        -> Result<Tangent, String>;
+    fn numeric(
+        &self,
+        name: &str,
+        args: &[Arg],
+        wrt: &[Var],
+        order: usize,
+    ) -> Result<Tangent, String>;
 }

@@ -78,14 +78,22 @@ impl Program {
         for (j, e) in self.entries.iter().enumerate() {
             for s in self.applies(e) {
                 let state = (!self.states.is_empty()).then(|| self.states[s].as_str());
-                let slot = self.entry(j, s, models, &store).map_err(|f| DefineError::from_fail(&e.key, &e.text, state, f))?;
+                let slot = self
+                    .entry(j, s, models, &store)
+                    .map_err(|f| DefineError::from_fail(&e.key, &e.text, state, f))?;
                 store.set(j, s, slot);
             }
         }
         Ok(self.outcomes(&store))
     }
 
-    fn entry(&self, j: usize, s: usize, models: &[&dyn Builtins], store: &Store) -> Result<Slot, Fail> {
+    fn entry(
+        &self,
+        j: usize,
+        s: usize,
+        models: &[&dyn Builtins],
+        store: &Store,
+    ) -> Result<Slot, Fail> {
         let e = &self.entries[j];
         let mut reason = None;
         let mut exact = None;
@@ -105,16 +113,26 @@ impl Program {
             None => Ok(ctx.eval(&e.node)?.values()),
         };
         let methods = ctx.methods.into_inner();
-        Ok(Slot { exact: exact.map(Rc::new), numeric, reason, methods })
+        Ok(Slot {
+            exact: exact.map(Rc::new),
+            numeric,
+            reason,
+            methods,
+        })
     }
 
     fn outcomes(&self, store: &Store) -> Vec<Outcome> {
         let mut out = Vec::new();
         for (j, e) in self.entries.iter().enumerate() {
             for s in self.applies(e) {
-                let Some(slot) = store.try_get(j, s) else { continue };
+                let Some(slot) = store.try_get(j, s) else {
+                    continue;
+                };
                 let value = match (&slot.exact, &slot.numeric) {
-                    (Some(x), n) => Quantity::Exact { value: (**x).clone(), at_state: n.as_ref().ok().cloned() },
+                    (Some(x), n) => Quantity::Exact {
+                        value: (**x).clone(),
+                        at_state: n.as_ref().ok().cloned(),
+                    },
                     (None, Ok(n)) => Quantity::Numeric(n.clone()),
                     (None, Err(_)) => unreachable!("numeric definitions fail instead"),
                 };
@@ -128,7 +146,11 @@ impl Program {
                     state: (!self.states.is_empty()).then(|| self.states[s].clone()),
                     rows,
                     cols,
-                    numeric_reason: if slot.exact.is_some() { None } else { slot.reason.clone() },
+                    numeric_reason: if slot.exact.is_some() {
+                        None
+                    } else {
+                        slot.reason.clone()
+                    },
                     methods: slot.methods.clone(),
                     value,
                 });
@@ -149,7 +171,10 @@ fn at_state(ctx: &NCtx, x: &ExactMatrix, e: &Entry) -> Result<Result<DMatrix<f64
     for (k, v) in m.data.iter().enumerate() {
         if !v.v.is_finite() {
             let r = &x.entries[k];
-            let den = ctx.exact_jets(&ExactMatrix::scalar(r.den.clone().into()), e.node.pos)?.data[0].v;
+            let den = ctx
+                .exact_jets(&ExactMatrix::scalar(r.den.clone().into()), e.node.pos)?
+                .data[0]
+                .v;
             let (i, jj) = (k / x.cols + 1, k % x.cols + 1);
             return Err(Fail::new(e.node.pos, format!("entry ({i}, {jj}) of the exact value has the denominator {} = {den:.3e} at the state: it is not defined there (singular)", r.den)));
         }
@@ -175,12 +200,19 @@ fn static_reason(n: &Node, entries: &[Entry], model: &dyn Builtins, store: &Stor
                 stack.extend(args);
             }
             Kind::Def { name, targets, .. } => {
-                if let Some(j) = targets.iter().flatten().copied().find(|&j| !entries[j].may_exact) {
+                if let Some(j) = targets
+                    .iter()
+                    .flatten()
+                    .copied()
+                    .find(|&j| !entries[j].may_exact)
+                {
                     let why = store.first(j).map(Slot::why_numeric).unwrap_or_default();
                     return format!("`{name}` is numeric ({why})");
                 }
             }
-            Kind::Neg(a) | Kind::Transpose(a) | Kind::Index(a, _) | Kind::Diff(_, a, _) => stack.push(a),
+            Kind::Neg(a) | Kind::Transpose(a) | Kind::Index(a, _) | Kind::Diff(_, a, _) => {
+                stack.push(a)
+            }
             Kind::Bin(_, a, b) | Kind::Subs(a, _, b) => stack.extend([&**a, &**b]),
             Kind::Matrix(rows) => stack.extend(rows.iter().flatten()),
             _ => {}

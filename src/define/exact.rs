@@ -42,11 +42,19 @@ impl ExactMatrix {
                 entries.push(f(i, j));
             }
         }
-        ExactMatrix { rows, cols, entries }
+        ExactMatrix {
+            rows,
+            cols,
+            entries,
+        }
     }
 
     pub fn scalar(x: RatFun) -> Self {
-        ExactMatrix { rows: 1, cols: 1, entries: vec![x] }
+        ExactMatrix {
+            rows: 1,
+            cols: 1,
+            entries: vec![x],
+        }
     }
 
     pub fn dims(&self) -> Dims {
@@ -59,7 +67,9 @@ impl ExactMatrix {
 
     /// Rows of entries.
     pub fn to_rows(&self) -> Vec<Vec<RatFun>> {
-        (0..self.rows).map(|i| self.entries[i * self.cols..(i + 1) * self.cols].to_vec()).collect()
+        (0..self.rows)
+            .map(|i| self.entries[i * self.cols..(i + 1) * self.cols].to_vec())
+            .collect()
     }
 
     /// The entries when every denominator is 1 (rows of expressions).
@@ -76,12 +86,19 @@ impl ExactMatrix {
 
     pub(crate) fn map(&self, f: impl FnMut(&RatFun) -> Result<RatFun, Fail>) -> Result<Self, Fail> {
         let entries = self.entries.iter().map(f).collect::<Result<_, _>>()?;
-        Ok(ExactMatrix { rows: self.rows, cols: self.cols, entries })
+        Ok(ExactMatrix {
+            rows: self.rows,
+            cols: self.cols,
+            entries,
+        })
     }
 
     /// Every variable of every entry.
     pub fn vars(&self) -> std::collections::BTreeSet<Var> {
-        self.entries.iter().flat_map(|r| r.num.vars().into_iter().chain(r.den.vars())).collect()
+        self.entries
+            .iter()
+            .flat_map(|r| r.num.vars().into_iter().chain(r.den.vars()))
+            .collect()
     }
 }
 
@@ -97,10 +114,17 @@ pub(crate) fn decimal(text: &str, pos: usize) -> Result<BigRational, Fail> {
     let n: BigInt = digits.parse().map_err(|_| bad())?;
     let e = exp - frac.len() as i32;
     if e.abs() > 400 {
-        return Err(Fail::not_exact(pos, format!("`{text}` has an exponent too large to keep exact")));
+        return Err(Fail::not_exact(
+            pos,
+            format!("`{text}` has an exponent too large to keep exact"),
+        ));
     }
     let p = num_traits::pow(BigInt::from(10), e.unsigned_abs() as usize);
-    Ok(if e >= 0 { BigRational::from_integer(n * p) } else { BigRational::new(n, p) })
+    Ok(if e >= 0 {
+        BigRational::from_integer(n * p)
+    } else {
+        BigRational::new(n, p)
+    })
 }
 
 /// The rational value of a constant rational function.
@@ -110,7 +134,10 @@ pub(crate) fn rational(x: &RatFun) -> Option<BigRational> {
 
 /// An integer constant (|n| ≤ 1000).
 pub(crate) fn small_integer(x: &RatFun) -> Option<i64> {
-    rational(x).filter(|q| q.is_integer()).and_then(|q| q.to_integer().to_i64()).filter(|n| n.abs() <= 1000)
+    rational(x)
+        .filter(|q| q.is_integer())
+        .and_then(|q| q.to_integer().to_i64())
+        .filter(|n| n.abs() <= 1000)
 }
 
 /// a · b under the budget.
@@ -133,7 +160,12 @@ pub(crate) fn add(b: &mut Budget, x: &RatFun, y: &RatFun, pos: usize) -> Result<
 }
 
 /// The matrix product.
-pub(crate) fn matmul(b: &mut Budget, x: &ExactMatrix, y: &ExactMatrix, pos: usize) -> Result<ExactMatrix, Fail> {
+pub(crate) fn matmul(
+    b: &mut Budget,
+    x: &ExactMatrix,
+    y: &ExactMatrix,
+    pos: usize,
+) -> Result<ExactMatrix, Fail> {
     let mut out = Vec::with_capacity(x.rows * y.cols);
     for i in 0..x.rows {
         for j in 0..y.cols {
@@ -145,7 +177,11 @@ pub(crate) fn matmul(b: &mut Budget, x: &ExactMatrix, y: &ExactMatrix, pos: usiz
             out.push(s);
         }
     }
-    Ok(ExactMatrix { rows: x.rows, cols: y.cols, entries: out })
+    Ok(ExactMatrix {
+        rows: x.rows,
+        cols: y.cols,
+        entries: out,
+    })
 }
 
 /// `x^n` for an integer n ≥ 0, by repeated squaring under the budget.
@@ -174,7 +210,10 @@ pub(crate) struct Linear {
 
 impl Linear {
     pub fn constant(offset: Angle) -> Self {
-        Linear { joints: BTreeMap::new(), offset }
+        Linear {
+            joints: BTreeMap::new(),
+            offset,
+        }
     }
 
     pub fn joint(j: u16) -> Self {
@@ -191,7 +230,10 @@ impl Linear {
     pub fn scale(mut self, q: &BigRational) -> Self {
         self.joints.values_mut().for_each(|c| *c = &*c * q);
         self.joints.retain(|_, c| !c.is_zero());
-        self.offset = Angle { pi: &self.offset.pi * q, rest: &self.offset.rest * q };
+        self.offset = Angle {
+            pi: &self.offset.pi * q,
+            rest: &self.offset.rest * q,
+        };
         self
     }
 
@@ -207,7 +249,12 @@ impl Linear {
     /// The linear form of an exact value: a constant rational plus rational multiples
     /// of joint angles (no harmonics, no other variables).
     pub fn of(x: &RatFun, revolute: &dyn Fn(u16) -> bool, pos: usize) -> Result<Linear, Fail> {
-        let not = || Fail::not_exact(pos, "cos/sin of something other than Σ k_j q_j + constant has no exact form");
+        let not = || {
+            Fail::not_exact(
+                pos,
+                "cos/sin of something other than Σ k_j q_j + constant has no exact form",
+            )
+        };
         let e = x.as_expr().ok_or_else(not)?;
         let mut out = Linear::constant(Angle::rational(BigRational::zero()));
         for ((m, h), c) in e.terms() {
@@ -221,7 +268,12 @@ impl Linear {
                     Some(j) if revolute(j) => {
                         out.joints.insert(j, c);
                     }
-                    Some(j) => return Err(Fail::not_exact(pos, format!("cos/sin of q{j}: joint {j} is prismatic"))),
+                    Some(j) => {
+                        return Err(Fail::not_exact(
+                            pos,
+                            format!("cos/sin of q{j}: joint {j} is prismatic"),
+                        ))
+                    }
                     None => return Err(not()),
                 },
                 _ => return Err(not()),
@@ -241,7 +293,10 @@ impl Linear {
             pairs.push((*j, k));
         }
         if self.offset.to_f64().abs() > 1e15 {
-            return Err(Fail::new(pos, "the constant angle is too large to turn into a rotation"));
+            return Err(Fail::new(
+                pos,
+                "the constant angle is too large to turn into a rotation",
+            ));
         }
         let (c, s) = (Expr::cos(&pairs), Expr::sin(&pairs));
         let a = &self.offset;
@@ -249,14 +304,21 @@ impl Linear {
             return Ok(if is_cos { c } else { s });
         }
         let (ca, sa) = (a.cos(), a.sin());
-        Ok(if is_cos { c.scale(&ca) - s.scale(&sa) } else { s.scale(&ca) + c.scale(&sa) })
+        Ok(if is_cos {
+            c.scale(&ca) - s.scale(&sa)
+        } else {
+            s.scale(&ca) + c.scale(&sa)
+        })
     }
 }
 
 /// sqrt of a non-negative rational constant, exactly.
 pub(crate) fn sqrt(x: &RatFun, pos: usize) -> Result<RatFun, Fail> {
     let Some(q) = rational(x) else {
-        return Err(Fail::not_exact(pos, "sqrt of a non-rational or non-constant value has no exact form"));
+        return Err(Fail::not_exact(
+            pos,
+            "sqrt of a non-rational or non-constant value has no exact form",
+        ));
     };
     if q.is_negative() {
         return Err(Fail::new(pos, format!("sqrt of the negative number {q}")));
@@ -292,20 +354,39 @@ fn subst_expr(b: &mut Budget, e: &Expr, v: Var, r: &RatFun, pos: usize) -> Resul
 
 /// `x[v := value]`: a constant angle for a joint angle inside cos/sin, any rational
 /// function for a polynomial occurrence.
-pub(crate) fn subs(b: &mut Budget, x: &RatFun, v: Var, value: &RatFun, angle: Option<&Angle>, pos: usize) -> Result<RatFun, Fail> {
+pub(crate) fn subs(
+    b: &mut Budget,
+    x: &RatFun,
+    v: Var,
+    value: &RatFun,
+    angle: Option<&Angle>,
+    pos: usize,
+) -> Result<RatFun, Fail> {
     let in_harmonic = |e: &Expr| {
-        v.joint_q().is_some_and(|j| e.terms().any(|((_, h), _)| h.freq().is_some_and(|k| k.coeff(j) != 0)))
+        v.joint_q().is_some_and(|j| {
+            e.terms()
+                .any(|((_, h), _)| h.freq().is_some_and(|k| k.coeff(j) != 0))
+        })
     };
     let (num, den) = if in_harmonic(&x.num) || in_harmonic(&x.den) {
         let (Some(j), Some(a)) = (v.joint_q(), angle) else {
             return Err(Fail::new(pos, format!("subs(f, {}, …) replaces an angle inside cos/sin: the value must be a constant angle (a number or a multiple of pi)", v.name())));
         };
-        (RatFun::from(x.num.subst_angle(j, a)), RatFun::from(x.den.subst_angle(j, a)))
+        (
+            RatFun::from(x.num.subst_angle(j, a)),
+            RatFun::from(x.den.subst_angle(j, a)),
+        )
     } else {
-        (subst_expr(b, &x.num, v, value, pos)?, subst_expr(b, &x.den, v, value, pos)?)
+        (
+            subst_expr(b, &x.num, v, value, pos)?,
+            subst_expr(b, &x.den, v, value, pos)?,
+        )
     };
     if den.is_zero() {
-        return Err(Fail::new(pos, format!("subs(f, {}, …) makes a denominator zero", v.name())));
+        return Err(Fail::new(
+            pos,
+            format!("subs(f, {}, …) makes a denominator zero", v.name()),
+        ));
     }
     num.div(&den).map_err(|e| Fail::new(pos, e.message))
 }

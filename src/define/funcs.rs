@@ -97,10 +97,7 @@ pub fn lookup(name: &str) -> Option<(Func, usize, usize)> {
 impl Func {
     /// The name as written.
     pub fn name(self) -> &'static str {
-        FUNCTIONS
-            .iter()
-            .find(|f| f.1 == self)
-            .map_or("?", |f| f.0)
+        FUNCTIONS.iter().find(|f| f.1 == self).map_or("?", |f| f.0)
     }
 
     /// Elementwise scalar functions (of the scalar grammar).
@@ -140,9 +137,16 @@ pub fn binary(op: BinOp, a: Dims, b: Dims, pos: usize) -> Result<Dims, Fail> {
                     ""
                 };
                 let verb = if op == BinOp::Add { "add" } else { "subtract" };
-                return Err(Fail::shapes(pos, format!("`{c}` cannot {verb} a {a} and a {b} matrix{hint}"), &[a, b]));
+                return Err(Fail::shapes(
+                    pos,
+                    format!("`{c}` cannot {verb} a {a} and a {b} matrix{hint}"),
+                    &[a, b],
+                ));
             }
-            Ok(Dims { rows: or(a.rows, b.rows), cols: or(a.cols, b.cols) })
+            Ok(Dims {
+                rows: or(a.rows, b.rows),
+                cols: or(a.cols, b.cols),
+            })
         }
         BinOp::Mul => {
             if a.is_scalar() {
@@ -152,10 +156,21 @@ pub fn binary(op: BinOp, a: Dims, b: Dims, pos: usize) -> Result<Dims, Fail> {
                 return Ok(a);
             }
             if differ(a.cols, b.rows) {
-                return Err(Fail::shapes(pos, format!("`*` multiplies a {a} by a {b} matrix: the inner sizes {} and {} differ", a.cols.unwrap_or(0), b.rows.unwrap_or(0)), &[a, b]));
+                return Err(Fail::shapes(
+                    pos,
+                    format!(
+                        "`*` multiplies a {a} by a {b} matrix: the inner sizes {} and {} differ",
+                        a.cols.unwrap_or(0),
+                        b.rows.unwrap_or(0)
+                    ),
+                    &[a, b],
+                ));
             }
             match (a.known(), b.known()) {
-                (Some(_), Some(_)) => Ok(Dims { rows: a.rows, cols: b.cols }),
+                (Some(_), Some(_)) => Ok(Dims {
+                    rows: a.rows,
+                    cols: b.cols,
+                }),
                 _ => Ok(Dims::unknown()),
             }
         }
@@ -167,10 +182,18 @@ pub fn binary(op: BinOp, a: Dims, b: Dims, pos: usize) -> Result<Dims, Fail> {
         }
         BinOp::Pow => {
             if b.known().is_some() && !b.is_scalar() {
-                return Err(Fail::shapes(pos, format!("`^` needs a scalar exponent, not a {b} matrix"), &[a, b]));
+                return Err(Fail::shapes(
+                    pos,
+                    format!("`^` needs a scalar exponent, not a {b} matrix"),
+                    &[a, b],
+                ));
             }
             if differ(a.rows, a.cols) {
-                return Err(Fail::shapes(pos, format!("`^` raises a {a} matrix to a power: only square matrices have powers"), &[a]));
+                return Err(Fail::shapes(
+                    pos,
+                    format!("`^` raises a {a} matrix to a power: only square matrices have powers"),
+                    &[a],
+                ));
             }
             Ok(a)
         }
@@ -180,7 +203,11 @@ pub fn binary(op: BinOp, a: Dims, b: Dims, pos: usize) -> Result<Dims, Fail> {
 /// Requires a square matrix.
 fn square(f: Func, a: Dims, pos: usize) -> Result<Option<usize>, Fail> {
     if differ(a.rows, a.cols) {
-        return Err(Fail::shapes(pos, format!("{}() needs a square matrix, not a {a}", f.name()), &[a]));
+        return Err(Fail::shapes(
+            pos,
+            format!("{}() needs a square matrix, not a {a}", f.name()),
+            &[a],
+        ));
     }
     Ok(or(a.rows, a.cols))
 }
@@ -188,7 +215,11 @@ fn square(f: Func, a: Dims, pos: usize) -> Result<Option<usize>, Fail> {
 /// Requires a 1×1 value.
 fn scalar_arg(f: Func, what: &str, a: Dims, pos: usize) -> Result<(), Fail> {
     if a.known().is_some() && !a.is_scalar() {
-        return Err(Fail::shapes(pos, format!("{}(): {what} must be a scalar, not a {a} matrix", f.name()), &[a]));
+        return Err(Fail::shapes(
+            pos,
+            format!("{}(): {what} must be a scalar, not a {a} matrix", f.name()),
+            &[a],
+        ));
     }
     Ok(())
 }
@@ -200,14 +231,27 @@ fn binomial(n: usize, k: usize) -> usize {
 /// The shape of `f(args)`; `ints` holds the integer literal arguments where a function
 /// takes sizes (eye, zeros, ones, minors), `wrt` the number of differentiation
 /// variables (grad, jacobian, hessian).
-pub fn call(f: Func, args: &[Dims], ints: &[Option<usize>], wrt: usize, pos: usize) -> Result<Dims, Fail> {
+pub fn call(
+    f: Func,
+    args: &[Dims],
+    ints: &[Option<usize>],
+    wrt: usize,
+    pos: usize,
+) -> Result<Dims, Fail> {
     use Func::*;
     let a = args[0];
     let d = |r: Option<usize>, c: Option<usize>| Dims { rows: r, cols: c };
     match f {
         _ if f.is_elementwise() => {
             if f == Atan2 && (differ(a.rows, args[1].rows) || differ(a.cols, args[1].cols)) {
-                return Err(Fail::shapes(pos, format!("atan2() needs two arguments of one shape, not {a} and {}", args[1]), &[a, args[1]]));
+                return Err(Fail::shapes(
+                    pos,
+                    format!(
+                        "atan2() needs two arguments of one shape, not {a} and {}",
+                        args[1]
+                    ),
+                    &[a, args[1]],
+                ));
             }
             Ok(a)
         }
@@ -219,7 +263,14 @@ pub fn call(f: Func, args: &[Dims], ints: &[Option<usize>], wrt: usize, pos: usi
             if let Some(w) = args.get(1) {
                 let n = square(f, *w, pos)?;
                 if differ(n, a.cols) {
-                    return Err(Fail::shapes(pos, format!("pinv(A, W): W must be {c}×{c} for a {a} matrix A, not {w}", c = a.cols.unwrap_or(0)), &[a, *w]));
+                    return Err(Fail::shapes(
+                        pos,
+                        format!(
+                            "pinv(A, W): W must be {c}×{c} for a {a} matrix A, not {w}",
+                            c = a.cols.unwrap_or(0)
+                        ),
+                        &[a, *w],
+                    ));
                 }
             }
             Ok(d(a.cols, a.rows))
@@ -235,7 +286,11 @@ pub fn call(f: Func, args: &[Dims], ints: &[Option<usize>], wrt: usize, pos: usi
         Solve => solve(a, args[1], pos),
         Skew => {
             if a.known().is_some() && a.known() != Some((3, 1)) && a.known() != Some((1, 3)) {
-                return Err(Fail::shapes(pos, format!("skew() needs a 3-vector, not a {a} matrix"), &[a]));
+                return Err(Fail::shapes(
+                    pos,
+                    format!("skew() needs a 3-vector, not a {a} matrix"),
+                    &[a],
+                ));
             }
             Ok(Dims::new(3, 3))
         }
@@ -243,11 +298,19 @@ pub fn call(f: Func, args: &[Dims], ints: &[Option<usize>], wrt: usize, pos: usi
             if a.known().is_some() && !a.is_scalar() {
                 return Err(Fail::shapes(pos, format!("{}() needs a scalar function, not a {a} matrix (use jacobian() for vectors)", f.name()), &[a]));
             }
-            Ok(if f == Grad { Dims::new(wrt, 1) } else { Dims::new(wrt, wrt) })
+            Ok(if f == Grad {
+                Dims::new(wrt, 1)
+            } else {
+                Dims::new(wrt, wrt)
+            })
         }
         Jacobian => {
             if a.known().is_some() && !a.is_vector() {
-                return Err(Fail::shapes(pos, format!("jacobian() needs a vector function, not a {a} matrix"), &[a]));
+                return Err(Fail::shapes(
+                    pos,
+                    format!("jacobian() needs a vector function, not a {a} matrix"),
+                    &[a],
+                ));
             }
             let m = if a.rows == Some(1) { a.cols } else { a.rows };
             Ok(d(m, Some(wrt)))
@@ -263,14 +326,28 @@ pub fn call(f: Func, args: &[Dims], ints: &[Option<usize>], wrt: usize, pos: usi
 
 fn minors(a: Dims, k: Option<usize>, pos: usize) -> Result<Dims, Fail> {
     let (Some(k), Some((r, c))) = (k, a.known()) else {
-        return Ok(Dims { rows: None, cols: Some(1) });
+        return Ok(Dims {
+            rows: None,
+            cols: Some(1),
+        });
     };
     if k == 0 || k > r.min(c) {
-        return Err(Fail::shapes(pos, format!("minors(A, {k}): k must be between 1 and {} for a {a} matrix", r.min(c)), &[a]));
+        return Err(Fail::shapes(
+            pos,
+            format!(
+                "minors(A, {k}): k must be between 1 and {} for a {a} matrix",
+                r.min(c)
+            ),
+            &[a],
+        ));
     }
     let count = binomial(r, k).saturating_mul(binomial(c, k));
     if count > 100_000 {
-        return Err(Fail::shapes(pos, format!("minors(A, {k}) of a {a} matrix has {count} minors (at most 100000)"), &[a]));
+        return Err(Fail::shapes(
+            pos,
+            format!("minors(A, {k}) of a {a} matrix has {count} minors (at most 100000)"),
+            &[a],
+        ));
     }
     Ok(Dims::new(count, 1))
 }
@@ -283,15 +360,28 @@ fn diag(a: Dims, pos: usize) -> Result<Dims, Fail> {
     if differ(a.rows, a.cols) {
         return Err(Fail::shapes(pos, format!("diag() needs a vector (to build a diagonal matrix) or a square matrix (to read its diagonal), not a {a}"), &[a]));
     }
-    Ok(Dims { rows: a.rows, cols: Some(1) })
+    Ok(Dims {
+        rows: a.rows,
+        cols: Some(1),
+    })
 }
 
 fn solve(a: Dims, b: Dims, pos: usize) -> Result<Dims, Fail> {
     let n = square(Func::Solve, a, pos)?;
     if differ(n, b.rows) {
-        return Err(Fail::shapes(pos, format!("solve(A, b): A is {a} but b is {b} (b needs {} rows)", n.unwrap_or(0)), &[a, b]));
+        return Err(Fail::shapes(
+            pos,
+            format!(
+                "solve(A, b): A is {a} but b is {b} (b needs {} rows)",
+                n.unwrap_or(0)
+            ),
+            &[a, b],
+        ));
     }
-    Ok(Dims { rows: n, cols: b.cols })
+    Ok(Dims {
+        rows: n,
+        cols: b.cols,
+    })
 }
 
 /// The shape of a matrix literal from the shapes of its blocks, row by row.
@@ -309,29 +399,46 @@ pub fn literal(rows: &[Vec<(Dims, usize)>], pos: usize) -> Result<Dims, Fail> {
             w = w.zip(b.cols).map(|(x, y)| x + y);
         }
         if !first && differ(width, w) {
-            return Err(Fail::shapes(row[0].1, format!("the rows of a matrix literal need equal widths: {} and {}", width.unwrap_or(0), w.unwrap_or(0)), &[Dims { rows: h, cols: width }, Dims { rows: h, cols: w }]));
+            return Err(Fail::shapes(
+                row[0].1,
+                format!(
+                    "the rows of a matrix literal need equal widths: {} and {}",
+                    width.unwrap_or(0),
+                    w.unwrap_or(0)
+                ),
+                &[
+                    Dims {
+                        rows: h,
+                        cols: width,
+                    },
+                    Dims { rows: h, cols: w },
+                ],
+            ));
         }
         width = if first { w } else { width.or(w) };
         first = false;
         total_rows = total_rows.zip(h).map(|(x, y)| x + y);
     }
     let _ = pos;
-    Ok(Dims { rows: total_rows, cols: width })
+    Ok(Dims {
+        rows: total_rows,
+        cols: width,
+    })
 }
 
 /// Checks an index `A(i, j)` / `v(i)` (1-based) against the shape.
 pub fn index(a: Dims, idx: &[usize], pos: usize) -> Result<Dims, Fail> {
     let bad = |msg: String| Err(Fail::shapes(pos, msg, &[a]));
     match (idx, a.known()) {
-        ([i, j], Some((r, c))) if *i == 0 || *j == 0 || *i > r || *j > c => {
-            bad(format!("the index ({i}, {j}) is outside the {a} matrix (indices start at 1)"))
-        }
-        ([i], Some((r, c))) if r != 1 && c != 1 => {
-            bad(format!("a single index ({i}) needs a vector, not a {a} matrix (write A(i, j))"))
-        }
-        ([i], Some((r, c))) if *i == 0 || *i > r * c => {
-            bad(format!("the index {i} is outside the {a} vector (indices start at 1)"))
-        }
+        ([i, j], Some((r, c))) if *i == 0 || *j == 0 || *i > r || *j > c => bad(format!(
+            "the index ({i}, {j}) is outside the {a} matrix (indices start at 1)"
+        )),
+        ([i], Some((r, c))) if r != 1 && c != 1 => bad(format!(
+            "a single index ({i}) needs a vector, not a {a} matrix (write A(i, j))"
+        )),
+        ([i], Some((r, c))) if *i == 0 || *i > r * c => bad(format!(
+            "the index {i} is outside the {a} vector (indices start at 1)"
+        )),
         _ => Ok(Dims::scalar()),
     }
 }

@@ -45,7 +45,11 @@ impl Jet {
     pub fn var(v: f64, i: usize, n: usize, order: usize) -> Self {
         let mut g = vec![0.0; n];
         g[i] = 1.0;
-        let h = if order >= 2 { vec![0.0; n * n] } else { Vec::new() };
+        let h = if order >= 2 {
+            vec![0.0; n * n]
+        } else {
+            Vec::new()
+        };
         Jet { v, g, h }
     }
 
@@ -56,7 +60,9 @@ impl Jet {
 
     /// Every part finite.
     pub fn is_finite(&self) -> bool {
-        self.v.is_finite() && self.g.iter().all(|x| x.is_finite()) && self.h.iter().all(|x| x.is_finite())
+        self.v.is_finite()
+            && self.g.iter().all(|x| x.is_finite())
+            && self.h.iter().all(|x| x.is_finite())
     }
 
     pub fn add(&self, o: &Jet) -> Jet {
@@ -110,7 +116,11 @@ impl Jet {
             }
             h
         };
-        Jet { v: self.v * o.v, g, h }
+        Jet {
+            v: self.v * o.v,
+            g,
+            h,
+        }
     }
 
     /// `f(self)` given f(v), f'(v) and f''(v) (the chain rule).
@@ -172,7 +182,11 @@ impl Jet {
         let f = v.powi(n);
         let d1 = n as f64 * v.powi(n - 1);
         let d2 = (n as f64) * (n as f64 - 1.0) * v.powi(n - 2);
-        self.lift(f, if n == 0 { 0.0 } else { d1 }, if n == 0 || n == 1 { 0.0 } else { d2 })
+        self.lift(
+            f,
+            if n == 0 { 0.0 } else { d1 },
+            if n == 0 || n == 1 { 0.0 } else { d2 },
+        )
     }
 
     pub fn sqrt(&self) -> Jet {
@@ -291,7 +305,16 @@ impl JMat {
     pub fn order(&self) -> (usize, usize) {
         let n = self.data.iter().map(|x| x.g.len()).max().unwrap_or(0);
         let second = self.data.iter().any(|x| !x.h.is_empty());
-        (n, if n == 0 { 0 } else if second { 2 } else { 1 })
+        (
+            n,
+            if n == 0 {
+                0
+            } else if second {
+                2
+            } else {
+                1
+            },
+        )
     }
 
     pub fn map(&self, f: impl Fn(&Jet) -> Jet) -> JMat {
@@ -310,7 +333,12 @@ impl JMat {
         JMat {
             rows: self.rows,
             cols: self.cols,
-            data: self.data.iter().zip(&o.data).map(|(a, b)| f(a, b)).collect(),
+            data: self
+                .data
+                .iter()
+                .zip(&o.data)
+                .map(|(a, b)| f(a, b))
+                .collect(),
         }
     }
 
@@ -336,7 +364,11 @@ impl JMat {
         JMat::from_fn(v.nrows(), v.ncols(), |i, j| Jet {
             v: v[(i, j)],
             g: first.iter().map(|d| d[(i, j)]).collect(),
-            h: if n > 0 { second.iter().map(|d| d[(i, j)]).collect() } else { Vec::new() },
+            h: if n > 0 {
+                second.iter().map(|d| d[(i, j)]).collect()
+            } else {
+                Vec::new()
+            },
         })
     }
 }

@@ -15,6 +15,9 @@
 //! [`Outcome`]s; [`report`] turns them into report values. The language reference is
 //! `docs/define.md`. See ARCHITECTURE.md, "Composition: [define]".
 
+// A DefineError is built once per failed evaluation and carries its text for the message.
+#![allow(clippy::result_large_err)]
+
 pub(crate) mod bound;
 pub mod builtins;
 pub mod error;
@@ -26,6 +29,7 @@ pub(crate) mod neval;
 pub(crate) mod nlinalg;
 pub mod program;
 pub mod report;
+pub mod robot;
 pub(crate) mod spectral;
 mod store;
 pub(crate) mod syntax;
@@ -42,3 +46,6 @@ pub use program::{Definition, Program};
 pub fn evaluate(defs: &[Definition], model: &dyn Builtins) -> Result<Vec<Outcome>, DefineError> {
     Program::compile(defs, model, &[])?.evaluate(&[model])
 }
+
+#[cfg(test)]
+mod tests;

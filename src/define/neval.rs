@@ -41,8 +41,24 @@ pub(crate) struct NCtx<'a> {
 }
 
 impl<'a> NCtx<'a> {
-    pub fn new(prog: &'a Program, models: &'a [&'a dyn Builtins], store: &'a Store, state: usize, key: &'a str) -> Self {
-        NCtx { prog, models, store, state, key, vars: Vec::new(), order: 0, memo: RefCell::default(), methods: RefCell::default() }
+    pub fn new(
+        prog: &'a Program,
+        models: &'a [&'a dyn Builtins],
+        store: &'a Store,
+        state: usize,
+        key: &'a str,
+    ) -> Self {
+        NCtx {
+            prog,
+            models,
+            store,
+            state,
+            key,
+            vars: Vec::new(),
+            order: 0,
+            memo: RefCell::default(),
+            methods: RefCell::default(),
+        }
     }
 
     fn model(&self) -> &'a dyn Builtins {
@@ -50,7 +66,12 @@ impl<'a> NCtx<'a> {
     }
 
     /// A context with more derivatives over `vars` (this one's first).
-    fn deeper(&self, wrt: &[Var], extra: usize, pos: usize) -> Result<(NCtx<'a>, Vec<usize>), Fail> {
+    fn deeper(
+        &self,
+        wrt: &[Var],
+        extra: usize,
+        pos: usize,
+    ) -> Result<(NCtx<'a>, Vec<usize>), Fail> {
         let order = self.order + extra;
         if order > MAX_ORDER {
             return Err(Fail::new(pos, format!("derivatives of order {order} of a numeric-only expression (at most {MAX_ORDER}: write the expression exactly or nest fewer grad/jacobian/hessian)")));
@@ -61,14 +82,32 @@ impl<'a> NCtx<'a> {
                 vars.push(*v);
             }
         }
-        let idx = wrt.iter().map(|v| vars.iter().position(|x| x == v).expect("just added")).collect();
-        let ctx = NCtx { prog: self.prog, models: self.models, store: self.store, state: self.state, key: self.key, vars, order, memo: RefCell::default(), methods: RefCell::default() };
+        let idx = wrt
+            .iter()
+            .map(|v| vars.iter().position(|x| x == v).expect("just added"))
+            .collect();
+        let ctx = NCtx {
+            prog: self.prog,
+            models: self.models,
+            store: self.store,
+            state: self.state,
+            key: self.key,
+            vars,
+            order,
+            memo: RefCell::default(),
+            methods: RefCell::default(),
+        };
         Ok((ctx, idx))
     }
 
     /// The jet of a variable at this state.
     fn var(&self, v: Var, pos: usize) -> Result<Jet, Fail> {
-        let x = self.model().value(v).ok_or_else(|| Fail::missing(pos, format!("`{}` has no numeric value at the state", v.name())))?;
+        let x = self.model().value(v).ok_or_else(|| {
+            Fail::missing(
+                pos,
+                format!("`{}` has no numeric value at the state", v.name()),
+            )
+        })?;
         Ok(match self.vars.iter().position(|w| *w == v) {
             Some(i) => Jet::var(x, i, self.vars.len(), self.order),
             None => Jet::c(x),
@@ -83,8 +122,15 @@ impl<'a> NCtx<'a> {
             Kind::Pi => JMat::scalar(Jet::c(std::f64::consts::PI)),
             Kind::Var(v) => JMat::scalar(self.var(*v, pos)?),
             Kind::Vector(vs) => {
-                let data = vs.iter().map(|v| self.var(*v, pos)).collect::<Result<Vec<_>, _>>()?;
-                JMat { rows: data.len(), cols: 1, data }
+                let data = vs
+                    .iter()
+                    .map(|v| self.var(*v, pos))
+                    .collect::<Result<Vec<_>, _>>()?;
+                JMat {
+                    rows: data.len(),
+                    cols: 1,
+                    data,
+                }
             }
             Kind::Def { at, targets, .. } => self.definition(*at, targets, pos)?,
             Kind::Builtin(name, args) => self.builtin(name, args, n.dims, pos)?,
@@ -95,7 +141,11 @@ impl<'a> NCtx<'a> {
             Kind::Index(x, idx) => {
                 let a = self.eval(x)?;
                 funcs::index(Dims::new(a.rows, a.cols), idx, pos)?;
-                let k = if idx.len() == 2 { (idx[0] - 1) * a.cols + idx[1] - 1 } else { idx[0] - 1 };
+                let k = if idx.len() == 2 {
+                    (idx[0] - 1) * a.cols + idx[1] - 1
+                } else {
+                    idx[0] - 1
+                };
                 JMat::scalar(a.data[k].clone())
             }
             Kind::Call(f, args) => self.call(*f, args, pos)?,
@@ -106,13 +156,22 @@ impl<'a> NCtx<'a> {
             }
         };
         if let Some(bad) = out.data.iter().find(|x| !x.is_finite()) {
-            let what = if bad.v.is_finite() { "a derivative that is not a finite number" } else { "a value that is not a finite number" };
+            let what = if bad.v.is_finite() {
+                "a derivative that is not a finite number"
+            } else {
+                "a value that is not a finite number"
+            };
             return Err(Fail::shapes(pos, format!("the operation here gives {what} (a division by zero or a function outside its domain)"), &[Dims::new(out.rows, out.cols)]));
         }
         Ok(out)
     }
 
-    fn definition(&self, at: Option<usize>, targets: &[Option<usize>], pos: usize) -> Result<JMat, Fail> {
+    fn definition(
+        &self,
+        at: Option<usize>,
+        targets: &[Option<usize>],
+        pos: usize,
+    ) -> Result<JMat, Fail> {
         let j = targets[self.state].expect("resolved for the states the entry applies to");
         let s = at.unwrap_or(self.state);
         let slot = self.store.get(j, s);
@@ -137,7 +196,10 @@ impl<'a> NCtx<'a> {
     fn exact_of(&self, n: &Node, what: &str) -> Result<ExactMatrix, Fail> {
         let mut x = XCtx::new(self.model(), self.store, self.state, self.key);
         x.eval(n).map_err(|f| match f.kind {
-            FailKind::NotExact => Fail::new(n.pos, format!("{what} needs an exact expression, but {}", f.message)),
+            FailKind::NotExact => Fail::new(
+                n.pos,
+                format!("{what} needs an exact expression, but {}", f.message),
+            ),
             _ => f,
         })
     }
@@ -149,19 +211,38 @@ impl<'a> NCtx<'a> {
             vals.insert(v, self.var(v, pos)?);
         }
         let data = x.entries.iter().map(|r| ratfun_jet(r, &vals)).collect();
-        Ok(JMat { rows: x.rows, cols: x.cols, data })
+        Ok(JMat {
+            rows: x.rows,
+            cols: x.cols,
+            data,
+        })
     }
 
     fn builtin(&self, name: &str, args: &[Node], dims: Dims, pos: usize) -> Result<JMat, Fail> {
-        let args = args.iter().map(|a| self.arg(a)).collect::<Result<Vec<_>, _>>()?;
-        let t = self.model().numeric(name, &args, &self.vars, self.order).map_err(|m| Fail::new(pos, format!("{name}: {m}")))?;
+        let args = args
+            .iter()
+            .map(|a| self.arg(a))
+            .collect::<Result<Vec<_>, _>>()?;
+        let t = self
+            .model()
+            .numeric(name, &args, &self.vars, self.order)
+            .map_err(|m| Fail::new(pos, format!("{name}: {m}")))?;
         let k = self.vars.len();
         let shape_ok = |m: &DMatrix<f64>| Some(m.shape()) == dims.known();
-        let counts_ok = self.order == 0 || (t.first.len() == k && (self.order < 2 || t.second.len() == k * k));
+        let counts_ok =
+            self.order == 0 || (t.first.len() == k && (self.order < 2 || t.second.len() == k * k));
         if !shape_ok(&t.value) || !t.first.iter().chain(&t.second).all(shape_ok) || !counts_ok {
             return Err(Fail::new(pos, format!("the model's `{name}` does not match its signature {dims} or the {k} derivatives of order {} asked for", self.order)));
         }
-        Ok(if self.order == 0 { JMat::from_values(&t.value) } else { JMat::from_parts(&t.value, &t.first, if self.order >= 2 { &t.second } else { &[] }) })
+        Ok(if self.order == 0 {
+            JMat::from_values(&t.value)
+        } else {
+            JMat::from_parts(
+                &t.value,
+                &t.first,
+                if self.order >= 2 { &t.second } else { &[] },
+            )
+        })
     }
 
     /// A built-in's argument: exact where it can be, with its numbers.
@@ -199,7 +280,8 @@ impl<'a> NCtx<'a> {
     }
 
     fn power(&self, a: &JMat, e: &Jet, pos: usize) -> Result<JMat, Fail> {
-        let int = (e.is_constant() && e.v.fract() == 0.0 && e.v.abs() <= 1000.0).then_some(e.v as i32);
+        let int =
+            (e.is_constant() && e.v.fract() == 0.0 && e.v.abs() <= 1000.0).then_some(e.v as i32);
         if a.rows * a.cols == 1 {
             let x = &a.data[0];
             return Ok(JMat::scalar(match int {
@@ -215,13 +297,25 @@ impl<'a> NCtx<'a> {
                     let p = l.mul(e);
                     p.lift(p.v.exp(), p.v.exp(), p.v.exp())
                 }
-                None => return Err(Fail::new(pos, format!("a non-integer power of the non-positive number {}", x.v))),
+                None => {
+                    return Err(Fail::new(
+                        pos,
+                        format!("a non-integer power of the non-positive number {}", x.v),
+                    ))
+                }
             }));
         }
         let Some(n) = int else {
-            return Err(Fail::new(pos, "a matrix power needs an integer constant exponent"));
+            return Err(Fail::new(
+                pos,
+                "a matrix power needs an integer constant exponent",
+            ));
         };
-        let base = if n < 0 { nlinalg::inv(a, pos)? } else { a.clone() };
+        let base = if n < 0 {
+            nlinalg::inv(a, pos)?
+        } else {
+            a.clone()
+        };
         let mut out = JMat::eye(a.rows);
         for _ in 0..n.unsigned_abs() {
             out = out.matmul(&base);
@@ -230,8 +324,20 @@ impl<'a> NCtx<'a> {
     }
 
     fn literal(&self, rows: &[Vec<Node>], pos: usize) -> Result<JMat, Fail> {
-        let blocks: Vec<Vec<JMat>> = rows.iter().map(|r| r.iter().map(|x| self.eval(x)).collect()).collect::<Result<_, _>>()?;
-        let shapes: Vec<Vec<(Dims, usize)>> = blocks.iter().zip(rows).map(|(r, n)| r.iter().zip(n).map(|(b, x)| (Dims::new(b.rows, b.cols), x.pos)).collect()).collect();
+        let blocks: Vec<Vec<JMat>> = rows
+            .iter()
+            .map(|r| r.iter().map(|x| self.eval(x)).collect())
+            .collect::<Result<_, _>>()?;
+        let shapes: Vec<Vec<(Dims, usize)>> = blocks
+            .iter()
+            .zip(rows)
+            .map(|(r, n)| {
+                r.iter()
+                    .zip(n)
+                    .map(|(b, x)| (Dims::new(b.rows, b.cols), x.pos))
+                    .collect()
+            })
+            .collect();
         let (nr, nc) = funcs::literal(&shapes, pos)?.known().expect("known blocks");
         let mut out = JMat::zeros(nr, nc);
         let mut r0 = 0;
@@ -269,7 +375,9 @@ fn expr_jet(e: &Expr, vals: &HashMap<Var, Jet>) -> Jet {
             t = t.mul(&vals[&v].powi(p as i32));
         }
         if let Some(k) = h.freq() {
-            let theta = k.pairs().iter().fold(Jet::c(0.0), |a, &(j, kj)| a.add(&vals[&Var::q(j)].scale(kj as f64)));
+            let theta = k.pairs().iter().fold(Jet::c(0.0), |a, &(j, kj)| {
+                a.add(&vals[&Var::q(j)].scale(kj as f64))
+            });
             let (sn, cs) = theta.v.sin_cos();
             let hj = match h {
                 Harmonic::Cos(_) => theta.lift(cs, -sn, -cs),
@@ -289,8 +397,18 @@ impl NCtx<'_> {
             Func::Rank => return self.rank(&args[0], pos),
             _ => {}
         }
-        let vals: Vec<JMat> = args.iter().filter(|a| !matches!(a.kind, Kind::Text(_))).map(|a| self.eval(a)).collect::<Result<_, _>>()?;
-        let ints: Vec<Option<usize>> = args.iter().map(|a| match a.kind { Kind::Num(x, _) => Some(x as usize), _ => None }).collect();
+        let vals: Vec<JMat> = args
+            .iter()
+            .filter(|a| !matches!(a.kind, Kind::Text(_)))
+            .map(|a| self.eval(a))
+            .collect::<Result<_, _>>()?;
+        let ints: Vec<Option<usize>> = args
+            .iter()
+            .map(|a| match a.kind {
+                Kind::Num(x, _) => Some(x as usize),
+                _ => None,
+            })
+            .collect();
         let mut dims: Vec<Dims> = vals.iter().map(|m| Dims::new(m.rows, m.cols)).collect();
         dims.resize(args.len(), Dims::scalar());
         funcs::call(f, &dims, &ints, 0, pos)?;
@@ -316,7 +434,10 @@ impl NCtx<'_> {
             Func::LeadingMinors => nlinalg::leading_minors(a),
             Func::Eye => JMat::eye(ints[0].unwrap_or(1)),
             Func::Zeros | Func::Ones => {
-                let (r, c) = (ints[0].unwrap_or(1), ints.get(1).copied().flatten().or(ints[0]).unwrap_or(1));
+                let (r, c) = (
+                    ints[0].unwrap_or(1),
+                    ints.get(1).copied().flatten().or(ints[0]).unwrap_or(1),
+                );
                 JMat::from_fn(r, c, |_, _| Jet::c(if f == Func::Ones { 1.0 } else { 0.0 }))
             }
             Func::Diag => nlinalg::diag(a),
@@ -375,7 +496,9 @@ fn elementwise(f: Func, vals: &[JMat], pos: usize) -> Result<JMat, Fail> {
         let outside = |what: &str| Err(Fail::new(pos, format!("{}() of {v}: {what}", f.name())));
         let y = match f {
             Func::Sqrt if v < 0.0 => return outside("the argument is negative"),
-            Func::Sqrt if v == 0.0 && !x.is_constant() => return outside("sqrt has no derivative at 0"),
+            Func::Sqrt if v == 0.0 && !x.is_constant() => {
+                return outside("sqrt has no derivative at 0")
+            }
             Func::Sqrt if v == 0.0 => Jet::c(0.0),
             Func::Sqrt => x.sqrt(),
             Func::Sin => x.lift(v.sin(), v.cos(), -v.sin()),
@@ -388,22 +511,44 @@ fn elementwise(f: Func, vals: &[JMat], pos: usize) -> Result<JMat, Fail> {
                 let t = v.tan();
                 x.lift(t, 1.0 + t * t, 2.0 * t * (1.0 + t * t))
             }
-            Func::Asin | Func::Acos if v.abs() > 1.0 => return outside("the argument is outside [-1, 1]"),
-            Func::Asin | Func::Acos if v.abs() == 1.0 && !x.is_constant() => return outside("no derivative at ±1"),
-            Func::Asin => x.lift(v.asin(), 1.0 / (1.0 - v * v).sqrt(), v / (1.0 - v * v).powf(1.5)),
-            Func::Acos => x.lift(v.acos(), -1.0 / (1.0 - v * v).sqrt(), -v / (1.0 - v * v).powf(1.5)),
-            Func::Atan => x.lift(v.atan(), 1.0 / (1.0 + v * v), -2.0 * v / (1.0 + v * v).powi(2)),
+            Func::Asin | Func::Acos if v.abs() > 1.0 => {
+                return outside("the argument is outside [-1, 1]")
+            }
+            Func::Asin | Func::Acos if v.abs() == 1.0 && !x.is_constant() => {
+                return outside("no derivative at ±1")
+            }
+            Func::Asin => x.lift(
+                v.asin(),
+                1.0 / (1.0 - v * v).sqrt(),
+                v / (1.0 - v * v).powf(1.5),
+            ),
+            Func::Acos => x.lift(
+                v.acos(),
+                -1.0 / (1.0 - v * v).sqrt(),
+                -v / (1.0 - v * v).powf(1.5),
+            ),
+            Func::Atan => x.lift(
+                v.atan(),
+                1.0 / (1.0 + v * v),
+                -2.0 * v / (1.0 + v * v).powi(2),
+            ),
             Func::Exp => x.lift(v.exp(), v.exp(), v.exp()),
             Func::Ln if v <= 0.0 => return outside("the argument is not positive"),
             Func::Ln => x.lift(v.ln(), 1.0 / v, -1.0 / (v * v)),
-            Func::Abs if v == 0.0 && !x.is_constant() => return outside("abs has no derivative at 0"),
+            Func::Abs if v == 0.0 && !x.is_constant() => {
+                return outside("abs has no derivative at 0")
+            }
             Func::Abs => x.lift(v.abs(), v.signum(), 0.0),
             Func::Atan2 => atan2(x, &vals[1].data[k], pos)?,
             _ => unreachable!("elementwise functions only"),
         };
         out.push(y);
     }
-    Ok(JMat { rows: a.rows, cols: a.cols, data: out })
+    Ok(JMat {
+        rows: a.rows,
+        cols: a.cols,
+        data: out,
+    })
 }
 
 /// atan2(y, x) with ∂/∂y = x/r², ∂/∂x = −y/r² and their second partials.

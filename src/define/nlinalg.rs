@@ -28,8 +28,12 @@ pub fn singular_values(m: &DMatrix<f64>) -> Option<Vec<f64>> {
 
 /// Fails when the square matrix is singular, naming σ_min and σ_max.
 pub fn check_regular(what: &str, a: &JMat, pos: usize) -> Result<(), Fail> {
-    let s = singular_values(&a.values()).ok_or_else(|| Fail::new(pos, format!("{what}: the SVD did not converge")))?;
-    let (max, min) = (s.first().copied().unwrap_or(0.0), s.last().copied().unwrap_or(0.0));
+    let s = singular_values(&a.values())
+        .ok_or_else(|| Fail::new(pos, format!("{what}: the SVD did not converge")))?;
+    let (max, min) = (
+        s.first().copied().unwrap_or(0.0),
+        s.last().copied().unwrap_or(0.0),
+    );
     if max == 0.0 || min <= singular_tol(a.rows) * max {
         let d = Dims::new(a.rows, a.cols);
         return Err(Fail::shapes(pos, format!("{what} of a singular {d} matrix: smallest singular value σ_min = {min:.3e} (σ_max = {max:.3e})"), &[d]));
@@ -43,10 +47,17 @@ fn eliminate(a: &JMat, b: &JMat) -> JMat {
     let n = a.rows;
     let m = b.cols;
     let mut rows: Vec<Vec<Jet>> = (0..n)
-        .map(|i| (0..n).map(|j| a.at(i, j).clone()).chain((0..m).map(|j| b.at(i, j).clone())).collect())
+        .map(|i| {
+            (0..n)
+                .map(|j| a.at(i, j).clone())
+                .chain((0..m).map(|j| b.at(i, j).clone()))
+                .collect()
+        })
         .collect();
     for col in 0..n {
-        let p = (col..n).max_by(|&x, &y| rows[x][col].v.abs().total_cmp(&rows[y][col].v.abs())).expect("a column");
+        let p = (col..n)
+            .max_by(|&x, &y| rows[x][col].v.abs().total_cmp(&rows[y][col].v.abs()))
+            .expect("a column");
         rows.swap(col, p);
         let inv = rows[col][col].recip();
         rows[col] = rows[col].iter().map(|x| x.mul(&inv)).collect();
@@ -80,10 +91,14 @@ pub fn solve(a: &JMat, b: &JMat, pos: usize) -> Result<JMat, Fail> {
 /// sign.
 pub fn det(a: &JMat) -> Jet {
     let n = a.rows;
-    let mut m: Vec<Vec<Jet>> = (0..n).map(|i| (0..n).map(|j| a.at(i, j).clone()).collect()).collect();
+    let mut m: Vec<Vec<Jet>> = (0..n)
+        .map(|i| (0..n).map(|j| a.at(i, j).clone()).collect())
+        .collect();
     let mut d = Jet::c(1.0);
     for col in 0..n {
-        let p = (col..n).max_by(|&x, &y| m[x][col].v.abs().total_cmp(&m[y][col].v.abs())).expect("a column");
+        let p = (col..n)
+            .max_by(|&x, &y| m[x][col].v.abs().total_cmp(&m[y][col].v.abs()))
+            .expect("a column");
         if m[p][col].v == 0.0 {
             // A zero column of values: det = 0 with the derivative of the remaining
             // expansion, which the cofactor form gives exactly.
@@ -95,11 +110,11 @@ pub fn det(a: &JMat) -> Jet {
         }
         d = d.mul(&m[col][col]);
         let inv = m[col][col].recip();
-        for i in col + 1..n {
-            let f = m[i][col].mul(&inv);
-            for j in col..n {
-                let t = f.mul(&m[col][j]);
-                m[i][j] = m[i][j].sub(&t);
+        let pivot = m[col].clone();
+        for row in m.iter_mut().skip(col + 1) {
+            let f = row[col].mul(&inv);
+            for (x, p) in row.iter_mut().zip(&pivot).skip(col) {
+                *x = x.sub(&f.mul(p));
             }
         }
     }
@@ -115,7 +130,9 @@ fn cofactor_det(a: &JMat) -> Jet {
     }
     let mut s = Jet::c(0.0);
     for j in 0..n {
-        let minor = JMat::from_fn(n - 1, n - 1, |r, c| a.at(r + 1, if c < j { c } else { c + 1 }).clone());
+        let minor = JMat::from_fn(n - 1, n - 1, |r, c| {
+            a.at(r + 1, if c < j { c } else { c + 1 }).clone()
+        });
         let t = a.at(0, j).mul(&cofactor_det(&minor));
         s = if j % 2 == 0 { s.add(&t) } else { s.sub(&t) };
     }
@@ -128,7 +145,9 @@ pub fn trace(a: &JMat) -> Jet {
 }
 
 fn sub(a: &JMat, rows: &[usize], cols: &[usize]) -> JMat {
-    JMat::from_fn(rows.len(), cols.len(), |i, j| a.at(rows[i], cols[j]).clone())
+    JMat::from_fn(rows.len(), cols.len(), |i, j| {
+        a.at(rows[i], cols[j]).clone()
+    })
 }
 
 /// Every k×k minor, in the order of [`super::xlinalg::minors`].
@@ -139,7 +158,11 @@ pub fn minors(a: &JMat, k: usize) -> JMat {
             out.push(det(&sub(a, &r, &c)));
         }
     }
-    JMat { rows: out.len(), cols: 1, data: out }
+    JMat {
+        rows: out.len(),
+        cols: 1,
+        data: out,
+    }
 }
 
 /// The leading principal minors.
@@ -150,7 +173,11 @@ pub fn leading_minors(a: &JMat) -> JMat {
             det(&sub(a, &idx, &idx))
         })
         .collect();
-    JMat { rows: a.rows, cols: 1, data }
+    JMat {
+        rows: a.rows,
+        cols: 1,
+        data,
+    }
 }
 
 /// A W⁻¹ Aᵀ-type products: `a · b`.
@@ -201,7 +228,13 @@ pub fn dls(a: &JMat, lambda: &Jet, pos: usize) -> Result<JMat, Fail> {
 pub fn diag(a: &JMat) -> JMat {
     if a.rows == 1 || a.cols == 1 {
         let n = a.data.len();
-        JMat::from_fn(n, n, |i, j| if i == j { a.data[i].clone() } else { Jet::c(0.0) })
+        JMat::from_fn(n, n, |i, j| {
+            if i == j {
+                a.data[i].clone()
+            } else {
+                Jet::c(0.0)
+            }
+        })
     } else {
         JMat::from_fn(a.rows, 1, |i, _| a.at(i, i).clone())
     }
@@ -211,6 +244,10 @@ pub fn diag(a: &JMat) -> JMat {
 pub fn skew(a: &JMat) -> JMat {
     let v = &a.data;
     let z = || Jet::c(0.0);
-    let rows = [[z(), v[2].neg(), v[1].clone()], [v[2].clone(), z(), v[0].neg()], [v[1].neg(), v[0].clone(), z()]];
+    let rows = [
+        [z(), v[2].neg(), v[1].clone()],
+        [v[2].clone(), z(), v[0].neg()],
+        [v[1].neg(), v[0].clone(), z()],
+    ];
     JMat::from_fn(3, 3, |i, j| rows[i][j].clone())
 }

@@ -88,7 +88,6 @@ pub struct Program {
     pub(crate) entries: Vec<Entry>,
     /// Named states (empty: one unnamed state).
     pub(crate) states: Vec<String>,
-    pub(crate) dof: usize,
 }
 
 /// Names no definition may take besides functions and built-ins.
@@ -103,11 +102,16 @@ struct Head {
 impl Program {
     /// Parses and checks `defs` (in order) against the model's built-ins; `states` are
     /// the named states (`[[state]]`, empty for the single state of `[configuration]`).
-    pub fn compile(defs: &[Definition], model: &dyn Builtins, states: &[String]) -> Result<Program, DefineError> {
+    pub fn compile(
+        defs: &[Definition],
+        model: &dyn Builtins,
+        states: &[String],
+    ) -> Result<Program, DefineError> {
         let mut heads = Vec::with_capacity(defs.len());
         for d in defs {
             let err = |f: Fail| DefineError::from_fail(&d.key, &d.text, None, f);
-            let (name, state) = split_key(&d.key, model, states).map_err(|m| err(Fail::new(0, m)))?;
+            let (name, state) =
+                split_key(&d.key, model, states).map_err(|m| err(Fail::new(0, m)))?;
             let ast = syntax::parse(&d.text).map_err(err)?;
             heads.push(Head { name, state, ast });
         }
@@ -115,13 +119,34 @@ impl Program {
         let refs: Vec<BTreeSet<usize>> = heads.iter().map(|h| references(&h.ast, &heads)).collect();
         let mut entries: Vec<Entry> = Vec::with_capacity(defs.len());
         for (i, (d, h)) in defs.iter().zip(&heads).enumerate() {
-            let r = Resolver { model, heads: &heads, refs: &refs, done: &entries, current: i, states, n: model.dof() };
-            let node = r.resolve(&h.ast).map_err(|f| DefineError::from_fail(&d.key, &d.text, None, f))?;
+            let r = Resolver {
+                model,
+                heads: &heads,
+                refs: &refs,
+                done: &entries,
+                current: i,
+                states,
+                n: model.dof(),
+            };
+            let node = r
+                .resolve(&h.ast)
+                .map_err(|f| DefineError::from_fail(&d.key, &d.text, None, f))?;
             let may_exact = may_exact(&node, &entries);
             let state_dep = state_dependent(&node, &entries);
-            entries.push(Entry { key: d.key.clone(), name: h.name.clone(), state: h.state, text: d.text.clone(), node, may_exact, state_dep });
+            entries.push(Entry {
+                key: d.key.clone(),
+                name: h.name.clone(),
+                state: h.state,
+                text: d.text.clone(),
+                node,
+                may_exact,
+                state_dep,
+            });
         }
-        Ok(Program { entries, states: states.to_vec(), dof: model.dof() })
+        Ok(Program {
+            entries,
+            states: states.to_vec(),
+        })
     }
 
     /// The definitions' keys in order.
@@ -161,7 +186,11 @@ fn reserved(name: &str, model: &dyn Builtins) -> Option<&'static str> {
 }
 
 /// `name` or `name@state`, checked.
-fn split_key(key: &str, model: &dyn Builtins, states: &[String]) -> Result<(String, Option<usize>), String> {
+fn split_key(
+    key: &str,
+    model: &dyn Builtins,
+    states: &[String],
+) -> Result<(String, Option<usize>), String> {
     let (name, state) = match key.split_once('@') {
         Some((n, s)) => (n, Some(s)),
         None => (key, None),
@@ -171,7 +200,9 @@ fn split_key(key: &str, model: &dyn Builtins, states: &[String]) -> Result<(Stri
             && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
     };
     if !ident(name) {
-        return Err(format!("`{key}` is not a definition name (a letter, then letters, digits or `_`)"));
+        return Err(format!(
+            "`{key}` is not a definition name (a letter, then letters, digits or `_`)"
+        ));
     }
     if let Some(what) = reserved(name, model) {
         return Err(format!("the definition `{name}` reuses the name of {what} (choose another name, e.g. `{name}_1`)"));
@@ -196,13 +227,29 @@ fn unknown_state(s: &str, states: &[String]) -> String {
 }
 
 /// A name defined twice for one state.
-fn check_duplicates(defs: &[Definition], heads: &[Head], states: &[String]) -> Result<(), DefineError> {
+fn check_duplicates(
+    defs: &[Definition],
+    heads: &[Head],
+    states: &[String],
+) -> Result<(), DefineError> {
     for (i, h) in heads.iter().enumerate() {
         for (j, o) in heads[..i].iter().enumerate() {
             if o.name == h.name && (o.state.is_none() || h.state.is_none() || o.state == h.state) {
-                let at = h.state.or(o.state).map(|s| format!(" at state `{}`", states[s])).unwrap_or_default();
-                let msg = format!("`{}` is defined twice{at} (also as `{}`)", h.name, defs[j].key);
-                return Err(DefineError::from_fail(&defs[i].key, &defs[i].text, None, Fail::new(0, msg)));
+                let at = h
+                    .state
+                    .or(o.state)
+                    .map(|s| format!(" at state `{}`", states[s]))
+                    .unwrap_or_default();
+                let msg = format!(
+                    "`{}` is defined twice{at} (also as `{}`)",
+                    h.name, defs[j].key
+                );
+                return Err(DefineError::from_fail(
+                    &defs[i].key,
+                    &defs[i].text,
+                    None,
+                    Fail::new(0, msg),
+                ));
             }
         }
     }
@@ -234,7 +281,13 @@ fn references(ast: &Ast, heads: &[Head]) -> BTreeSet<usize> {
     while let Some(a) = stack.pop() {
         match &a.kind {
             AstKind::Name(n, _) | AstKind::Call(n, _, _) => {
-                out.extend(heads.iter().enumerate().filter(|(_, h)| &h.name == n).map(|(i, _)| i));
+                out.extend(
+                    heads
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, h)| &h.name == n)
+                        .map(|(i, _)| i),
+                );
                 if let AstKind::Call(_, _, args) = &a.kind {
                     stack.extend(args);
                 }
@@ -297,7 +350,10 @@ impl Resolver<'_> {
             }
             AstKind::Transpose(x) => {
                 let x = self.resolve(x)?;
-                let d = Dims { rows: x.dims.cols, cols: x.dims.rows };
+                let d = Dims {
+                    rows: x.dims.cols,
+                    cols: x.dims.rows,
+                };
                 Ok(node(pos, d, Kind::Transpose(Box::new(x))))
             }
             AstKind::Bin(op, l, r) => {
@@ -306,8 +362,14 @@ impl Resolver<'_> {
                 Ok(node(pos, d, Kind::Bin(*op, Box::new(l), Box::new(r))))
             }
             AstKind::Matrix(rows) => {
-                let rows: Vec<Vec<Node>> = rows.iter().map(|r| r.iter().map(|x| self.resolve(x)).collect()).collect::<Result<_, _>>()?;
-                let shapes: Vec<Vec<(Dims, usize)>> = rows.iter().map(|r| r.iter().map(|x| (x.dims, x.pos)).collect()).collect();
+                let rows: Vec<Vec<Node>> = rows
+                    .iter()
+                    .map(|r| r.iter().map(|x| self.resolve(x)).collect())
+                    .collect::<Result<_, _>>()?;
+                let shapes: Vec<Vec<(Dims, usize)>> = rows
+                    .iter()
+                    .map(|r| r.iter().map(|x| (x.dims, x.pos)).collect())
+                    .collect();
                 let d = funcs::literal(&shapes, pos)?;
                 Ok(node(pos, d, Kind::Matrix(rows)))
             }
@@ -320,13 +382,26 @@ impl Resolver<'_> {
             return self.definition(n, st, pos);
         }
         if st.is_some() {
-            return Err(Fail::new(pos, format!("`{n}@…`: only definitions can be read at another state")));
+            return Err(Fail::new(
+                pos,
+                format!("`{n}@…`: only definitions can be read at another state"),
+            ));
         }
         if let Some(sig) = self.model.signature(n) {
             if sig.args > 0 {
-                return Err(Fail::new(pos, format!("the built-in `{n}` takes {} arguments: write {n}(…)", sig.args)));
+                return Err(Fail::new(
+                    pos,
+                    format!(
+                        "the built-in `{n}` takes {} arguments: write {n}(…)",
+                        sig.args
+                    ),
+                ));
             }
-            return Ok(node(pos, Dims::new(sig.rows, sig.cols), Kind::Builtin(n.to_string(), Vec::new())));
+            return Ok(node(
+                pos,
+                Dims::new(sig.rows, sig.cols),
+                Kind::Builtin(n.to_string(), Vec::new()),
+            ));
         }
         let vector = |f: fn(u16) -> Var| Kind::Vector((1..=self.n as u16).map(f).collect());
         let n_dims = Dims::new(self.n, 1);
@@ -342,7 +417,10 @@ impl Resolver<'_> {
             return Ok(node(pos, Dims::scalar(), Kind::Var(v)));
         }
         if component(n, usize::MAX).is_some() {
-            return Err(Fail::new(pos, format!("`{n}`: the robot has {} joints", self.n)));
+            return Err(Fail::new(
+                pos,
+                format!("`{n}`: the robot has {} joints", self.n),
+            ));
         }
         if self.model.is_parameter(n) {
             return Ok(node(pos, Dims::scalar(), Kind::Var(Var::param(n))));
@@ -354,7 +432,10 @@ impl Resolver<'_> {
     }
 
     fn unknown(&self, n: &str) -> String {
-        let mut names: Vec<String> = self.heads[..self.current].iter().map(|h| h.name.clone()).collect();
+        let mut names: Vec<String> = self.heads[..self.current]
+            .iter()
+            .map(|h| h.name.clone())
+            .collect();
         names.extend(self.model.names());
         names.extend(["q", "qdot", "qddot", "t"].map(String::from));
         names.dedup();
@@ -364,7 +445,10 @@ impl Resolver<'_> {
     /// A reference to a definition: earlier, for every state it is read at.
     fn definition(&self, n: &str, st: Option<&str>, pos: usize) -> Result<Node, Fail> {
         let at = match st {
-            Some(s) => Some(state_index(s, self.states).ok_or_else(|| Fail::new(pos, unknown_state(s, self.states)))?),
+            Some(s) => Some(
+                state_index(s, self.states)
+                    .ok_or_else(|| Fail::new(pos, unknown_state(s, self.states)))?,
+            ),
             None => None,
         };
         let own = self.heads[self.current].state;
@@ -376,9 +460,22 @@ impl Resolver<'_> {
         let mut dims: Option<Dims> = None;
         for s in evals {
             let t = at.unwrap_or(s);
-            let found = self.heads.iter().enumerate().find(|(_, h)| h.name == n && h.state == Some(t)).or_else(|| self.heads.iter().enumerate().find(|(_, h)| h.name == n && h.state.is_none()));
+            let found = self
+                .heads
+                .iter()
+                .enumerate()
+                .find(|(_, h)| h.name == n && h.state == Some(t))
+                .or_else(|| {
+                    self.heads
+                        .iter()
+                        .enumerate()
+                        .find(|(_, h)| h.name == n && h.state.is_none())
+                });
             let Some((j, _)) = found else {
-                return Err(Fail::new(pos, format!("`{n}` is not defined at state `{}`", self.states[t])));
+                return Err(Fail::new(
+                    pos,
+                    format!("`{n}` is not defined at state `{}`", self.states[t]),
+                ));
             };
             if j >= self.current {
                 return Err(Fail::new(pos, self.order_message(n, j)));
@@ -386,11 +483,22 @@ impl Resolver<'_> {
             let d = self.done[j].node.dims;
             dims = Some(match dims {
                 None => d,
-                Some(o) => Dims { rows: o.rows.filter(|_| o.rows == d.rows), cols: o.cols.filter(|_| o.cols == d.cols) },
+                Some(o) => Dims {
+                    rows: o.rows.filter(|_| o.rows == d.rows),
+                    cols: o.cols.filter(|_| o.cols == d.cols),
+                },
             });
             targets[s] = Some(j);
         }
-        Ok(node(pos, dims.unwrap_or_else(Dims::unknown), Kind::Def { name: n.to_string(), at, targets }))
+        Ok(node(
+            pos,
+            dims.unwrap_or_else(Dims::unknown),
+            Kind::Def {
+                name: n.to_string(),
+                at,
+                targets,
+            },
+        ))
     }
 
     fn order_message(&self, n: &str, j: usize) -> String {
@@ -399,7 +507,10 @@ impl Resolver<'_> {
             return format!("`{me}` uses itself (a cycle)");
         }
         if let Some(p) = path(self.refs, j, self.current) {
-            let names: Vec<&str> = std::iter::once(self.current).chain(p).map(|i| self.heads[i].name.as_str()).collect();
+            let names: Vec<&str> = std::iter::once(self.current)
+                .chain(p)
+                .map(|i| self.heads[i].name.as_str())
+                .collect();
             return format!("a cycle: {}", names.join(" → "));
         }
         format!("`{n}` is defined later in the table (definitions may only use earlier ones: move `{n}` above `{me}`)")
@@ -411,28 +522,61 @@ impl Resolver<'_> {
     fn call(&self, n: &str, st: Option<&str>, args: &[Ast], pos: usize) -> Result<Node, Fail> {
         if let Some((f, lo, hi)) = funcs::lookup(n) {
             if st.is_some() {
-                return Err(Fail::new(pos, format!("`{n}` is a function, not a definition: `@` does not apply")));
+                return Err(Fail::new(
+                    pos,
+                    format!("`{n}` is a function, not a definition: `@` does not apply"),
+                ));
             }
             if args.len() < lo || args.len() > hi {
-                let want = if lo == hi { lo.to_string() } else { format!("{lo} or {hi}") };
-                return Err(Fail::new(pos, format!("{n}() takes {want} arguments, not {}", args.len())));
+                let want = if lo == hi {
+                    lo.to_string()
+                } else {
+                    format!("{lo} or {hi}")
+                };
+                return Err(Fail::new(
+                    pos,
+                    format!("{n}() takes {want} arguments, not {}", args.len()),
+                ));
             }
             return self.function(f, args, pos);
         }
         if let Some(sig) = self.model.signature(n).filter(|s| s.args > 0) {
             if args.len() != sig.args {
-                return Err(Fail::new(pos, format!("the built-in {n}() takes {} arguments, not {}", sig.args, args.len())));
+                return Err(Fail::new(
+                    pos,
+                    format!(
+                        "the built-in {n}() takes {} arguments, not {}",
+                        sig.args,
+                        args.len()
+                    ),
+                ));
             }
-            let args: Vec<Node> = args.iter().map(|a| self.resolve(a)).collect::<Result<_, _>>()?;
+            let args: Vec<Node> = args
+                .iter()
+                .map(|a| self.resolve(a))
+                .collect::<Result<_, _>>()?;
             if let Some(a) = args.iter().find(|a| state_dependent(a, self.done)) {
                 return Err(Fail::new(a.pos, format!("the arguments of {n}() must not depend on the state (q, q̇, q̈, t or a built-in)")));
             }
-            return Ok(node(pos, Dims::new(sig.rows, sig.cols), Kind::Builtin(n.to_string(), args)));
+            return Ok(node(
+                pos,
+                Dims::new(sig.rows, sig.cols),
+                Kind::Builtin(n.to_string(), args),
+            ));
         }
         let target = self.name(n, st, pos)?;
-        let idx: Vec<usize> = args.iter().map(|a| integer(a, "an index")).collect::<Result<_, _>>()?;
+        let idx: Vec<usize> = args
+            .iter()
+            .map(|a| integer(a, "an index"))
+            .collect::<Result<_, _>>()?;
         if idx.is_empty() || idx.len() > 2 {
-            return Err(Fail::new(pos, format!("`{n}(…)` indexes with one or two indices, not {}", idx.len())));
+            return Err(Fail::new(
+                pos,
+                format!(
+                    "`{n}(…)` indexes with one or two indices, not {}",
+                    idx.len()
+                ),
+            ));
         }
         let d = funcs::index(target.dims, &idx, pos)?;
         Ok(node(pos, d, Kind::Index(Box::new(target), idx)))
@@ -442,7 +586,9 @@ impl Resolver<'_> {
         match f {
             Func::Grad | Func::Jacobian | Func::Hessian => return self.diff(f, args, pos),
             Func::Subs => return self.subs(args, pos),
-            Func::InverseDynamics | Func::ForwardDynamics => return self.dynamics(f, &args[0], pos),
+            Func::InverseDynamics | Func::ForwardDynamics => {
+                return self.dynamics(f, &args[0], pos)
+            }
             _ => {}
         }
         let sizes = matches!(f, Func::Eye | Func::Zeros | Func::Ones);
@@ -452,7 +598,11 @@ impl Resolver<'_> {
             if sizes || (f == Func::Minors && k == 1) {
                 let v = integer(a, "a size")?;
                 ints.push(Some(v));
-                nodes.push(node(a.pos, Dims::scalar(), Kind::Num(v as f64, v.to_string())));
+                nodes.push(node(
+                    a.pos,
+                    Dims::scalar(),
+                    Kind::Num(v as f64, v.to_string()),
+                ));
             } else {
                 ints.push(None);
                 nodes.push(self.resolve(a)?);
@@ -461,11 +611,17 @@ impl Resolver<'_> {
         if f == Func::Norm {
             if let Some(n) = nodes.get(1) {
                 if !matches!(&n.kind, Kind::Text(s) if s == "fro") {
-                    return Err(Fail::new(n.pos, "norm(A, …): the second argument can only be 'fro' (the Frobenius norm)"));
+                    return Err(Fail::new(
+                        n.pos,
+                        "norm(A, …): the second argument can only be 'fro' (the Frobenius norm)",
+                    ));
                 }
             }
         } else if let Some(t) = nodes.iter().find(|n| matches!(n.kind, Kind::Text(_))) {
-            return Err(Fail::new(t.pos, format!("{}() takes no string argument", f.name())));
+            return Err(Fail::new(
+                t.pos,
+                format!("{}() takes no string argument", f.name()),
+            ));
         }
         let dims: Vec<Dims> = nodes.iter().map(|n| n.dims).collect();
         let d = funcs::call(f, &dims, &ints, 0, pos)?;
@@ -485,9 +641,13 @@ impl Resolver<'_> {
     /// The differentiation variables named by `a`: q, qdot, qddot, a component, t, a
     /// symbol, or a literal list of these.
     fn variables(&self, a: &Ast) -> Result<Vec<Var>, Fail> {
-        let bad = || Fail::new(a.pos, "the variables to differentiate by are q, qdot, qddot, a component (q2), a declared symbol, or a list such as [q1, q3]");
+        let bad = || {
+            Fail::new(a.pos, "the variables to differentiate by are q, qdot, qddot, a component (q2), a declared symbol, or a list such as [q1, q3]")
+        };
         let one = |x: &Ast| -> Result<Vec<Var>, Fail> {
-            let AstKind::Name(n, None) = &x.kind else { return Err(bad()) };
+            let AstKind::Name(n, None) = &x.kind else {
+                return Err(bad());
+            };
             if self.heads.iter().any(|h| &h.name == n) {
                 return Err(bad());
             }
@@ -498,12 +658,20 @@ impl Resolver<'_> {
             }
         };
         let vars: Vec<Var> = match &a.kind {
-            AstKind::Matrix(rows) => rows.iter().flatten().map(one).collect::<Result<Vec<_>, _>>()?.concat(),
+            AstKind::Matrix(rows) => rows
+                .iter()
+                .flatten()
+                .map(one)
+                .collect::<Result<Vec<_>, _>>()?
+                .concat(),
             _ => one(a)?,
         };
         let distinct: BTreeSet<Var> = vars.iter().copied().collect();
         if distinct.len() != vars.len() {
-            return Err(Fail::new(a.pos, "a variable to differentiate by is listed twice"));
+            return Err(Fail::new(
+                a.pos,
+                "a variable to differentiate by is listed twice",
+            ));
         }
         Ok(vars)
     }
@@ -512,11 +680,26 @@ impl Resolver<'_> {
         let body = self.resolve(&args[0])?;
         let var = match self.variables(&args[1])?.as_slice() {
             [v] => *v,
-            _ => return Err(Fail::new(args[1].pos, "subs(f, x, value): x is one variable (q2, qd1, a symbol)")),
+            _ => {
+                return Err(Fail::new(
+                    args[1].pos,
+                    "subs(f, x, value): x is one variable (q2, qd1, a symbol)",
+                ))
+            }
         };
         let value = self.resolve(&args[2])?;
-        let d = funcs::call(Func::Subs, &[body.dims, Dims::scalar(), value.dims], &[], 0, pos)?;
-        Ok(node(pos, d, Kind::Subs(Box::new(body), var, Box::new(value))))
+        let d = funcs::call(
+            Func::Subs,
+            &[body.dims, Dims::scalar(), value.dims],
+            &[],
+            0,
+            pos,
+        )?;
+        Ok(node(
+            pos,
+            d,
+            Kind::Subs(Box::new(body), var, Box::new(value)),
+        ))
     }
 
     /// `inverse_dynamics(x) = M x + c + g`, `forward_dynamics(τ) = solve(M, τ − c − g)`.
@@ -536,7 +719,11 @@ impl Resolver<'_> {
         };
         let n = Dims::new(self.n, 1);
         if x.dims.known().is_some() && x.dims != n {
-            return Err(Fail::shapes(x.pos, format!("{}() needs an {n} vector, not a {}", f.name(), x.dims), &[x.dims]));
+            return Err(Fail::shapes(
+                x.pos,
+                format!("{}() needs an {n} vector, not a {}", f.name(), x.dims),
+                &[x.dims],
+            ));
         }
         if f == Func::InverseDynamics {
             let mx = bin(BinOp::Mul, m, x)?;
@@ -553,7 +740,10 @@ impl Resolver<'_> {
 fn integer(a: &Ast, what: &str) -> Result<usize, Fail> {
     match &a.kind {
         AstKind::Num(x, _) if x.fract() == 0.0 && *x >= 1.0 && *x <= 10_000.0 => Ok(*x as usize),
-        _ => Err(Fail::new(a.pos, format!("{what} must be a whole number literal between 1 and 10000 (such as 3)"))),
+        _ => Err(Fail::new(
+            a.pos,
+            format!("{what} must be a whole number literal between 1 and 10000 (such as 3)"),
+        )),
     }
 }
 
@@ -581,8 +771,12 @@ pub(crate) fn state_dependent(n: &Node, entries: &[Entry]) -> bool {
         Kind::Var(v) => !v.is_param(),
         Kind::Vector(_) | Kind::Builtin(..) => true,
         Kind::Def { targets, .. } => targets.iter().flatten().any(|&j| entries[j].state_dep),
-        Kind::Neg(x) | Kind::Transpose(x) | Kind::Index(x, _) | Kind::Diff(_, x, _) => state_dependent(x, entries),
-        Kind::Bin(_, l, r) | Kind::Subs(l, _, r) => state_dependent(l, entries) || state_dependent(r, entries),
+        Kind::Neg(x) | Kind::Transpose(x) | Kind::Index(x, _) | Kind::Diff(_, x, _) => {
+            state_dependent(x, entries)
+        }
+        Kind::Bin(_, l, r) | Kind::Subs(l, _, r) => {
+            state_dependent(l, entries) || state_dependent(r, entries)
+        }
         Kind::Matrix(rows) => rows.iter().any(|r| any(r)),
         Kind::Call(_, args) => any(args),
     }

@@ -14,14 +14,24 @@ pub fn expression(r: &RatFun) -> Expression {
     match r.as_expr() {
         Some(e) => {
             let n = to_notations(e);
-            Expression { text: n.text, infix: n.infix, latex: n.latex }
+            Expression {
+                text: n.text,
+                infix: n.infix,
+                latex: n.latex,
+            }
         }
-        None => Expression { text: r.to_text(), infix: r.to_infix(), latex: r.to_latex() },
+        None => Expression {
+            text: r.to_text(),
+            infix: r.to_infix(),
+            latex: r.to_latex(),
+        },
     }
 }
 
 fn empty(rows: usize, cols: usize) -> Value {
-    Value::Text(format!("the empty {rows}×{cols} matrix (e.g. a trivial null space {{0}})"))
+    Value::Text(format!(
+        "the empty {rows}×{cols} matrix (e.g. a trivial null space {{0}})"
+    ))
 }
 
 /// An exact matrix as a report value: an expression, a column of expressions, or rows.
@@ -35,7 +45,12 @@ pub fn exact_value(x: &ExactMatrix) -> Value {
     if x.cols == 1 {
         return Value::ExprVector(x.entries.iter().map(expression).collect());
     }
-    Value::ExprMatrix(x.to_rows().iter().map(|r| r.iter().map(expression).collect()).collect())
+    Value::ExprMatrix(
+        x.to_rows()
+            .iter()
+            .map(|r| r.iter().map(expression).collect())
+            .collect(),
+    )
 }
 
 /// Numbers as a report value: a scalar, a vector (a column), or a matrix.

@@ -25,7 +25,8 @@ pub fn is_symmetric(m: &DMatrix<f64>) -> bool {
 /// The eigen-decomposition of symmetric values, eigenvalues ascending.
 fn sym_eigen(m: &DMatrix<f64>, pos: usize) -> Result<(Vec<f64>, DMatrix<f64>), Fail> {
     let sym = (m + m.transpose()) * 0.5;
-    let e = nalgebra::SymmetricEigen::try_new(sym, f64::EPSILON, ITERATIONS).ok_or_else(|| Fail::new(pos, "eig(): the eigenvalue iteration did not converge"))?;
+    let e = nalgebra::SymmetricEigen::try_new(sym, f64::EPSILON, ITERATIONS)
+        .ok_or_else(|| Fail::new(pos, "eig(): the eigenvalue iteration did not converge"))?;
     let mut idx: Vec<usize> = (0..m.nrows()).collect();
     idx.sort_by(|&a, &b| e.eigenvalues[a].total_cmp(&e.eigenvalues[b]));
     let vals = idx.iter().map(|&i| e.eigenvalues[i]).collect();
@@ -45,12 +46,25 @@ pub fn sym_eigenvalues(a: &JMat, pos: usize) -> Result<Vec<Jet>, Fail> {
     let firsts: Vec<DMatrix<f64>> = (0..n).map(|k| a.partial(k)).collect();
     let mut out = Vec::with_capacity(lam.len());
     for i in 0..lam.len() {
-        if let Some(j) = (0..lam.len()).find(|&j| j != i && (lam[i] - lam[j]).abs() <= 1e-10 * scale) {
-            return Err(Fail::new(pos, format!("the eigenvalue {:.6} is repeated (λ{} = λ{}): it has no derivative here", lam[i], i + 1, j + 1)));
+        if let Some(j) =
+            (0..lam.len()).find(|&j| j != i && (lam[i] - lam[j]).abs() <= 1e-10 * scale)
+        {
+            return Err(Fail::new(
+                pos,
+                format!(
+                    "the eigenvalue {:.6} is repeated (λ{} = λ{}): it has no derivative here",
+                    lam[i],
+                    i + 1,
+                    j + 1
+                ),
+            ));
         }
         let x = vi(i);
         // c[k][j] = v_jᵀ A_k v_i.
-        let c: Vec<Vec<f64>> = firsts.iter().map(|ak| (0..lam.len()).map(|j| vi(j).dot(&(ak * &x))).collect()).collect();
+        let c: Vec<Vec<f64>> = firsts
+            .iter()
+            .map(|ak| (0..lam.len()).map(|j| vi(j).dot(&(ak * &x))).collect())
+            .collect();
         let g: Vec<f64> = (0..n).map(|k| c[k][i]).collect();
         let h = if order < 2 {
             Vec::new()
@@ -79,34 +93,63 @@ pub fn eig(a: &JMat, pos: usize) -> Result<JMat, Fail> {
     let m = a.values();
     if is_symmetric(&m) {
         let l = sym_eigenvalues(a, pos)?;
-        return Ok(JMat { rows: l.len(), cols: 1, data: l });
+        return Ok(JMat {
+            rows: l.len(),
+            cols: 1,
+            data: l,
+        });
     }
     if !a.is_constant() {
         return Err(Fail::shapes(pos, "eig() of a non-symmetric matrix has no derivatives here (only symmetric matrices are differentiated)", &[Dims::new(a.rows, a.cols)]));
     }
-    let schur = nalgebra::Schur::try_new(m, f64::EPSILON, ITERATIONS).ok_or_else(|| Fail::new(pos, "eig(): the Schur iteration did not converge"))?;
-    let mut z: Vec<(f64, f64)> = schur.complex_eigenvalues().iter().map(|c| (c.re, c.im)).collect();
+    let schur = nalgebra::Schur::try_new(m, f64::EPSILON, ITERATIONS)
+        .ok_or_else(|| Fail::new(pos, "eig(): the Schur iteration did not converge"))?;
+    let mut z: Vec<(f64, f64)> = schur
+        .complex_eigenvalues()
+        .iter()
+        .map(|c| (c.re, c.im))
+        .collect();
     z.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)));
-    Ok(JMat::from_fn(z.len(), 2, |i, j| Jet::c(if j == 0 { z[i].0 } else { z[i].1 })))
+    Ok(JMat::from_fn(z.len(), 2, |i, j| {
+        Jet::c(if j == 0 { z[i].0 } else { z[i].1 })
+    }))
 }
 
 /// Singular values, descending, with derivatives through √λ(A Aᵀ).
 pub fn svd(a: &JMat, pos: usize) -> Result<JMat, Fail> {
     let data = if a.is_constant() {
-        let s = singular_values(&a.values()).ok_or_else(|| Fail::new(pos, "svd(): the SVD did not converge"))?;
+        let s = singular_values(&a.values())
+            .ok_or_else(|| Fail::new(pos, "svd(): the SVD did not converge"))?;
         s.into_iter().map(Jet::c).collect()
     } else {
-        let g = if a.rows <= a.cols { a.matmul(&a.transpose()) } else { a.transpose().matmul(a) };
+        let g = if a.rows <= a.cols {
+            a.matmul(&a.transpose())
+        } else {
+            a.transpose().matmul(a)
+        };
         let mut l = sym_eigenvalues(&g, pos)?;
         l.reverse();
         let scale = l.first().map_or(0.0, |x| x.v.abs());
-        if let Some(z) = l.iter().find(|x| x.v <= 1e-14 * scale.max(f64::MIN_POSITIVE)) {
-            return Err(Fail::new(pos, format!("a zero singular value (σ² = {:.3e}) has no derivative here", z.v)));
+        if let Some(z) = l
+            .iter()
+            .find(|x| x.v <= 1e-14 * scale.max(f64::MIN_POSITIVE))
+        {
+            return Err(Fail::new(
+                pos,
+                format!(
+                    "a zero singular value (σ² = {:.3e}) has no derivative here",
+                    z.v
+                ),
+            ));
         }
         l.iter().map(Jet::sqrt).collect()
     };
     let data: Vec<Jet> = data;
-    Ok(JMat { rows: data.len(), cols: 1, data })
+    Ok(JMat {
+        rows: data.len(),
+        cols: 1,
+        data,
+    })
 }
 
 /// ‖A‖₂ (the largest singular value; the Euclidean norm of a vector) or ‖A‖_F.
@@ -129,12 +172,20 @@ pub fn rank(m: &DMatrix<f64>, pos: usize) -> Result<usize, Fail> {
     Ok(s.iter().filter(|&&x| x > tol).count())
 }
 
+/// σ descending, U, V.
+type Svd = (Vec<f64>, DMatrix<f64>, DMatrix<f64>);
+
 /// The full SVD of values: (σ descending, V with all n columns). A wide matrix is
 /// padded with zero rows so that V is complete.
-fn full_svd(m: &DMatrix<f64>, pos: usize) -> Result<(Vec<f64>, DMatrix<f64>, DMatrix<f64>), Fail> {
+fn full_svd(m: &DMatrix<f64>, pos: usize) -> Result<Svd, Fail> {
     let (r, c) = m.shape();
-    let padded = if r < c { m.clone().resize_vertically(c, 0.0) } else { m.clone() };
-    let svd = nalgebra::SVD::try_new(padded, true, true, f64::EPSILON, ITERATIONS).ok_or_else(|| Fail::new(pos, "the SVD did not converge"))?;
+    let padded = if r < c {
+        m.clone().resize_vertically(c, 0.0)
+    } else {
+        m.clone()
+    };
+    let svd = nalgebra::SVD::try_new(padded, true, true, f64::EPSILON, ITERATIONS)
+        .ok_or_else(|| Fail::new(pos, "the SVD did not converge"))?;
     let (u, vt) = (svd.u.expect("asked for U"), svd.v_t.expect("asked for V"));
     let mut idx: Vec<usize> = (0..svd.singular_values.len()).collect();
     idx.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
@@ -148,7 +199,10 @@ fn full_svd(m: &DMatrix<f64>, pos: usize) -> Result<(Vec<f64>, DMatrix<f64>, DMa
 /// positive). Constant matrices only: the basis is not unique, so it has no derivative.
 pub fn null(a: &JMat, pos: usize) -> Result<JMat, Fail> {
     if !a.is_constant() {
-        return Err(Fail::new(pos, "null() has no derivative (its basis is not unique)"));
+        return Err(Fail::new(
+            pos,
+            "null() has no derivative (its basis is not unique)",
+        ));
     }
     let m = a.values();
     let r = rank(&m, pos)?;
@@ -157,7 +211,10 @@ pub fn null(a: &JMat, pos: usize) -> Result<JMat, Fail> {
     let mut out = JMat::zeros(a.cols, k);
     for j in 0..k {
         let col = v.column(r + j);
-        let big = col.iter().copied().fold(0.0f64, |b, x| if x.abs() > b.abs() { x } else { b });
+        let big = col
+            .iter()
+            .copied()
+            .fold(0.0f64, |b, x| if x.abs() > b.abs() { x } else { b });
         let s = if big < 0.0 { -1.0 } else { 1.0 };
         for i in 0..a.cols {
             out.data[i * k + j] = Jet::c(s * col[i]);
@@ -173,7 +230,11 @@ pub fn pinv_svd(a: &JMat, pos: usize) -> Result<JMat, Fail> {
     let (s, u, v) = full_svd(&m, pos)?;
     let tol = m.nrows().max(m.ncols()) as f64 * f64::EPSILON * s.first().copied().unwrap_or(0.0);
     let mut p = DMatrix::zeros(m.ncols(), m.nrows());
-    for (k, &sk) in s.iter().enumerate().filter(|(k, &sk)| sk > tol && *k < u.ncols()) {
+    for (k, &sk) in s
+        .iter()
+        .enumerate()
+        .filter(|(k, &sk)| sk > tol && *k < u.ncols())
+    {
         p += v.column(k) * u.column(k).transpose() / sk;
     }
     Ok(JMat::from_values(&p))

@@ -24,7 +24,9 @@ pub(crate) struct Slot {
 impl Slot {
     /// Why the value is numeric, for messages.
     pub fn why_numeric(&self) -> String {
-        self.reason.clone().unwrap_or_else(|| "it uses numeric-only operations".into())
+        self.reason
+            .clone()
+            .unwrap_or_else(|| "it uses numeric-only operations".into())
     }
 }
 
@@ -36,12 +38,16 @@ pub(crate) struct Store {
 
 impl Store {
     pub fn new(entries: usize, states: usize) -> Self {
-        Store { slots: vec![vec![None; states]; entries] }
+        Store {
+            slots: vec![vec![None; states]; entries],
+        }
     }
 
     /// The slot of entry `j` at state `s`, which the static pass guarantees is filled.
     pub fn get(&self, j: usize, s: usize) -> &Slot {
-        self.slots[j][s].as_ref().expect("definitions are evaluated in order")
+        self.slots[j][s]
+            .as_ref()
+            .expect("definitions are evaluated in order")
     }
 
     pub fn try_get(&self, j: usize, s: usize) -> Option<&Slot> {

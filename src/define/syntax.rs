@@ -21,7 +21,7 @@ use super::error::Fail;
 /// The deepest expression tree (a chain `a + b + c` is one level per operator).
 pub const MAX_DEPTH: usize = 256;
 /// The deepest nesting of parentheses, brackets, signs, exponents and calls.
-pub const MAX_NESTING: usize = 200;
+pub const MAX_NESTING: usize = 64;
 /// The longest definition string [characters].
 pub const MAX_CHARS: usize = 10_000;
 
@@ -99,7 +99,9 @@ fn lex(text: &str) -> Result<Vec<(Tok, usize)>, Fail> {
         let c = bytes[i];
         if c.is_ascii_whitespace() {
             i += 1;
-        } else if c.is_ascii_digit() || (c == b'.' && bytes.get(i + 1).is_some_and(u8::is_ascii_digit)) {
+        } else if c.is_ascii_digit()
+            || (c == b'.' && bytes.get(i + 1).is_some_and(u8::is_ascii_digit))
+        {
             let (tok, next) = number(text, i)?;
             out.push((tok, i));
             i = next;
@@ -220,7 +222,10 @@ impl Parser {
             return Ok(());
         }
         let found = self.peek().map_or("the end".to_string(), describe);
-        Err(Fail::new(self.offset(), format!("expected `{c}` {what}, found {found}")))
+        Err(Fail::new(
+            self.offset(),
+            format!("expected `{c}` {what}, found {found}"),
+        ))
     }
 
     /// Checks the depth of a new node and the parser's own recursion.
@@ -229,7 +234,12 @@ impl Parser {
             return Err(Fail::new(pos, format!("parentheses, brackets, signs, powers and calls nest more than {MAX_NESTING} levels deep")));
         }
         if depth > MAX_DEPTH {
-            return Err(Fail::new(pos, format!("the expression chains more than {MAX_DEPTH} operations (tree levels deep)")));
+            return Err(Fail::new(
+                pos,
+                format!(
+                    "the expression chains more than {MAX_DEPTH} operations (tree levels deep)"
+                ),
+            ));
         }
         Ok((Ast { pos, kind }, depth))
     }
@@ -287,7 +297,11 @@ impl Parser {
         let at = self.offset();
         self.pos += 1;
         let (exp, de) = self.nested(Self::unary)?;
-        self.node(at, AstKind::Bin(BinOp::Pow, Box::new(base), Box::new(exp)), d.max(de) + 1)
+        self.node(
+            at,
+            AstKind::Bin(BinOp::Pow, Box::new(base), Box::new(exp)),
+            d.max(de) + 1,
+        )
     }
 
     fn postfix(&mut self) -> Parsed {
@@ -303,7 +317,10 @@ impl Parser {
     fn atom(&mut self) -> Parsed {
         let at = self.offset();
         let Some(tok) = self.peek().cloned() else {
-            return Err(Fail::new(at, "the expression ends where a value is expected"));
+            return Err(Fail::new(
+                at,
+                "the expression ends where a value is expected",
+            ));
         };
         self.pos += 1;
         match tok {
@@ -380,7 +397,10 @@ impl Parser {
                 self.pos += 1;
                 continue;
             }
-            self.expect(']', "to close the matrix (entries are separated by `,`, rows by `;`)")?;
+            self.expect(
+                ']',
+                "to close the matrix (entries are separated by `,`, rows by `;`)",
+            )?;
             return self.node(at, AstKind::Matrix(rows), depth + 1);
         }
     }
@@ -397,7 +417,10 @@ mod tests {
             AstKind::Name(n, None) => n.clone(),
             AstKind::Name(n, Some(s)) => format!("{n}@{s}"),
             AstKind::Call(n, _, args) => {
-                format!("{n}({})", args.iter().map(show).collect::<Vec<_>>().join(", "))
+                format!(
+                    "{n}({})",
+                    args.iter().map(show).collect::<Vec<_>>().join(", ")
+                )
             }
             AstKind::Neg(x) => format!("(-{})", show(x)),
             AstKind::Transpose(x) => format!("{}'", show(x)),
@@ -440,7 +463,10 @@ mod tests {
         assert!(e.message.contains("expected `)`"), "{}", e.message);
         let e = parse("a + # b").unwrap_err();
         assert_eq!((e.pos, e.message.as_str()), (4, "unexpected character `#`"));
-        assert!(parse("[1, 2; 3").unwrap_err().message.contains("close the matrix"));
+        assert!(parse("[1, 2; 3")
+            .unwrap_err()
+            .message
+            .contains("close the matrix"));
         assert!(parse("'abc").unwrap_err().message.contains("unterminated"));
         assert!(parse("a b").unwrap_err().message.contains("the name `b`"));
         assert!(parse("").is_err());
@@ -453,7 +479,11 @@ mod tests {
         assert!(parse(&chain).is_ok());
         let chain = vec!["1"; MAX_DEPTH + 2].join(" + ");
         assert!(parse(&chain).unwrap_err().message.contains("more than 256"));
-        let nest = format!("{}1{}", "(".repeat(MAX_NESTING + 5), ")".repeat(MAX_NESTING + 5));
+        let nest = format!(
+            "{}1{}",
+            "(".repeat(MAX_NESTING + 5),
+            ")".repeat(MAX_NESTING + 5)
+        );
         assert!(parse(&nest).unwrap_err().message.contains("nest more than"));
         let negs = format!("{}1", "-".repeat(MAX_NESTING + 5));
         assert!(parse(&negs).is_err());

@@ -17,9 +17,6 @@ use num_traits::One;
 
 use crate::symbolic::{Angle, Expr, RatFun, Var};
 
-/// Work allowed to the exact evaluation of one definition [term products].
-pub const EXACT_WORK: u64 = 4_000_000;
-
 pub(crate) struct XCtx<'a> {
     pub model: &'a dyn Builtins,
     pub store: &'a Store,
@@ -29,7 +26,12 @@ pub(crate) struct XCtx<'a> {
 
 impl XCtx<'_> {
     pub fn new<'a>(model: &'a dyn Builtins, store: &'a Store, state: usize, key: &str) -> XCtx<'a> {
-        XCtx { model, store, state, budget: Budget::stage(format!("exact evaluation of `{key}`")) }
+        XCtx {
+            model,
+            store,
+            state,
+            budget: Budget::stage(format!("exact evaluation of `{key}`")),
+        }
     }
 
     pub fn eval(&mut self, n: &Node) -> Result<ExactMatrix, Fail> {
@@ -37,9 +39,14 @@ impl XCtx<'_> {
         match &n.kind {
             Kind::Num(_, text) => Ok(ExactMatrix::scalar(constant(exact::decimal(text, pos)?))),
             Kind::Text(_) => Err(Fail::new(pos, "a string is only an option of norm()")),
-            Kind::Pi => Err(Fail::not_exact(pos, "pi alone has no exact form (inside cos/sin it is exact)")),
+            Kind::Pi => Err(Fail::not_exact(
+                pos,
+                "pi alone has no exact form (inside cos/sin it is exact)",
+            )),
             Kind::Var(v) => Ok(ExactMatrix::scalar(RatFun::from(Expr::var(*v)))),
-            Kind::Vector(vs) => Ok(ExactMatrix::from_fn(vs.len(), 1, |i, _| RatFun::from(Expr::var(vs[i])))),
+            Kind::Vector(vs) => Ok(ExactMatrix::from_fn(vs.len(), 1, |i, _| {
+                RatFun::from(Expr::var(vs[i]))
+            })),
             Kind::Def { name, at, targets } => self.definition(name, *at, targets, pos),
             Kind::Builtin(name, args) => self.builtin(name, args, n.dims, pos),
             Kind::Neg(x) => self.eval(x)?.map(|e| Ok(-e)),
@@ -52,7 +59,11 @@ impl XCtx<'_> {
             Kind::Index(x, idx) => {
                 let a = self.eval(x)?;
                 funcs::index(a.dims(), idx, pos)?;
-                let k = if idx.len() == 2 { (idx[0] - 1) * a.cols + idx[1] - 1 } else { idx[0] - 1 };
+                let k = if idx.len() == 2 {
+                    (idx[0] - 1) * a.cols + idx[1] - 1
+                } else {
+                    idx[0] - 1
+                };
                 Ok(ExactMatrix::scalar(a.entries[k].clone()))
             }
             Kind::Call(f, args) => self.call(*f, args, pos),
@@ -72,28 +83,57 @@ impl XCtx<'_> {
         }
     }
 
-    fn definition(&mut self, name: &str, at: Option<usize>, targets: &[Option<usize>], pos: usize) -> Result<ExactMatrix, Fail> {
+    fn definition(
+        &mut self,
+        name: &str,
+        at: Option<usize>,
+        targets: &[Option<usize>],
+        pos: usize,
+    ) -> Result<ExactMatrix, Fail> {
         let j = targets[self.state].expect("resolved for the states the entry applies to");
         let slot = self.store.get(j, at.unwrap_or(self.state));
         match &slot.exact {
             Some(x) => Ok((**x).clone()),
-            None => Err(Fail::not_exact(pos, format!("`{name}` is numeric ({})", slot.why_numeric()))),
+            None => Err(Fail::not_exact(
+                pos,
+                format!("`{name}` is numeric ({})", slot.why_numeric()),
+            )),
         }
     }
 
-    fn builtin(&mut self, name: &str, args: &[Node], dims: Dims, pos: usize) -> Result<ExactMatrix, Fail> {
+    fn builtin(
+        &mut self,
+        name: &str,
+        args: &[Node],
+        dims: Dims,
+        pos: usize,
+    ) -> Result<ExactMatrix, Fail> {
         let sig = self.model.signature(name).expect("resolved built-in");
         if !sig.exact {
-            return Err(Fail::not_exact(pos, format!("`{name}` has no exact form in this model")));
+            return Err(Fail::not_exact(
+                pos,
+                format!("`{name}` has no exact form in this model"),
+            ));
         }
-        let args = args.iter().map(|a| self.arg(a)).collect::<Result<Vec<_>, _>>()?;
-        let rows = self.model.exact(name, &args).map_err(|m| Fail::new(pos, format!("{name}: {m}")))?;
+        let args = args
+            .iter()
+            .map(|a| self.arg(a))
+            .collect::<Result<Vec<_>, _>>()?;
+        let rows = self
+            .model
+            .exact(name, &args)
+            .map_err(|m| Fail::new(pos, format!("{name}: {m}")))?;
         let r = rows.len();
         let c = rows.first().map_or(0, Vec::len);
         if Some((r, c)) != dims.known() || rows.iter().any(|x| x.len() != c) {
-            return Err(Fail::new(pos, format!("the model's exact `{name}` is {r}×{c}, its signature says {dims}")));
+            return Err(Fail::new(
+                pos,
+                format!("the model's exact `{name}` is {r}×{c}, its signature says {dims}"),
+            ));
         }
-        Ok(ExactMatrix::from_fn(r, c, |i, j| RatFun::from(rows[i][j].clone())))
+        Ok(ExactMatrix::from_fn(r, c, |i, j| {
+            RatFun::from(rows[i][j].clone())
+        }))
     }
 
     /// A built-in's argument, in both domains where it has them.
@@ -104,10 +144,20 @@ impl XCtx<'_> {
             Err(f) => return Err(f),
         };
         let numeric = x.as_ref().and_then(|x| values(x, &|v| self.model.value(v)));
-        Ok(Arg { numeric, exact: x.map(|x| x.to_rows()) })
+        Ok(Arg {
+            numeric,
+            exact: x.map(|x| x.to_rows()),
+        })
     }
 
-    fn binary(&mut self, op: BinOp, a: &ExactMatrix, b: &ExactMatrix, rhs: &Node, pos: usize) -> Result<ExactMatrix, Fail> {
+    fn binary(
+        &mut self,
+        op: BinOp,
+        a: &ExactMatrix,
+        b: &ExactMatrix,
+        rhs: &Node,
+        pos: usize,
+    ) -> Result<ExactMatrix, Fail> {
         funcs::binary(op, a.dims(), b.dims(), pos)?;
         let bud = &mut self.budget;
         match op {
@@ -147,10 +197,24 @@ impl XCtx<'_> {
                 return Err(Fail::new(pos, "a negative power of zero"));
             }
             let p = powi(bud, x, n.unsigned_abs() as u32, pos)?;
-            return Ok(ExactMatrix::scalar(if n < 0 { p.inv().map_err(|e| Fail::new(pos, e.message))? } else { p }));
+            return Ok(ExactMatrix::scalar(if n < 0 {
+                p.inv().map_err(|e| Fail::new(pos, e.message))?
+            } else {
+                p
+            }));
         }
-        let base = if n < 0 { xlinalg::inv(bud, a, pos)? } else { a.clone() };
-        let mut out = ExactMatrix::from_fn(a.rows, a.rows, |i, j| if i == j { RatFun::from(Expr::one()) } else { zero() });
+        let base = if n < 0 {
+            xlinalg::inv(bud, a, pos)?
+        } else {
+            a.clone()
+        };
+        let mut out = ExactMatrix::from_fn(a.rows, a.rows, |i, j| {
+            if i == j {
+                RatFun::from(Expr::one())
+            } else {
+                zero()
+            }
+        });
         for _ in 0..n.unsigned_abs() {
             out = matmul(bud, &out, &base, pos)?;
         }
@@ -158,8 +222,15 @@ impl XCtx<'_> {
     }
 
     fn literal(&mut self, rows: &[Vec<Node>], pos: usize) -> Result<ExactMatrix, Fail> {
-        let blocks: Vec<Vec<ExactMatrix>> = rows.iter().map(|r| r.iter().map(|x| self.eval(x)).collect()).collect::<Result<_, _>>()?;
-        let shapes: Vec<Vec<(Dims, usize)>> = blocks.iter().zip(rows).map(|(r, n)| r.iter().zip(n).map(|(b, x)| (b.dims(), x.pos)).collect()).collect();
+        let blocks: Vec<Vec<ExactMatrix>> = rows
+            .iter()
+            .map(|r| r.iter().map(|x| self.eval(x)).collect())
+            .collect::<Result<_, _>>()?;
+        let shapes: Vec<Vec<(Dims, usize)>> = blocks
+            .iter()
+            .zip(rows)
+            .map(|(r, n)| r.iter().zip(n).map(|(b, x)| (b.dims(), x.pos)).collect())
+            .collect();
         let d = funcs::literal(&shapes, pos)?;
         let (nr, nc) = d.known().expect("blocks have known shapes");
         let mut out = vec![zero(); nr * nc];
@@ -176,20 +247,47 @@ impl XCtx<'_> {
             }
             r0 += row[0].rows;
         }
-        Ok(ExactMatrix { rows: nr, cols: nc, entries: out })
+        Ok(ExactMatrix {
+            rows: nr,
+            cols: nc,
+            entries: out,
+        })
     }
 }
 
 impl XCtx<'_> {
     fn call(&mut self, f: Func, args: &[Node], pos: usize) -> Result<ExactMatrix, Fail> {
-        if f.numeric_only() || matches!(f, Func::Tan | Func::Asin | Func::Acos | Func::Atan | Func::Atan2 | Func::Exp | Func::Ln) {
-            return Err(Fail::not_exact(pos, format!("{}() is computed numerically", f.name())));
+        if f.numeric_only()
+            || matches!(
+                f,
+                Func::Tan
+                    | Func::Asin
+                    | Func::Acos
+                    | Func::Atan
+                    | Func::Atan2
+                    | Func::Exp
+                    | Func::Ln
+            )
+        {
+            return Err(Fail::not_exact(
+                pos,
+                format!("{}() is computed numerically", f.name()),
+            ));
         }
         if matches!(f, Func::Sin | Func::Cos) {
             return self.harmonic(f == Func::Cos, &args[0], pos);
         }
-        let vals: Vec<ExactMatrix> = args.iter().map(|a| self.eval(a)).collect::<Result<_, _>>()?;
-        let ints: Vec<Option<usize>> = args.iter().map(|a| match a.kind { Kind::Num(x, _) => Some(x as usize), _ => None }).collect();
+        let vals: Vec<ExactMatrix> = args
+            .iter()
+            .map(|a| self.eval(a))
+            .collect::<Result<_, _>>()?;
+        let ints: Vec<Option<usize>> = args
+            .iter()
+            .map(|a| match a.kind {
+                Kind::Num(x, _) => Some(x as usize),
+                _ => None,
+            })
+            .collect();
         let dims: Vec<Dims> = vals.iter().map(ExactMatrix::dims).collect();
         funcs::call(f, &dims, &ints, 0, pos)?;
         let b = &mut self.budget;
@@ -205,14 +303,30 @@ impl XCtx<'_> {
             Func::Minors => xlinalg::minors(b, a, ints[1].unwrap_or(1), pos)?,
             Func::LeadingMinors => xlinalg::leading_minors(b, a, pos)?,
             Func::Solve => xlinalg::solve(b, a, &vals[1], pos)?,
-            Func::Eye => ExactMatrix::from_fn(ints[0].unwrap_or(1), ints[0].unwrap_or(1), |i, j| if i == j { one() } else { zero() }),
+            Func::Eye => {
+                ExactMatrix::from_fn(ints[0].unwrap_or(1), ints[0].unwrap_or(1), |i, j| {
+                    if i == j {
+                        one()
+                    } else {
+                        zero()
+                    }
+                })
+            }
             Func::Zeros | Func::Ones => {
-                let (r, c) = (ints[0].unwrap_or(1), ints.get(1).copied().flatten().or(ints[0]).unwrap_or(1));
+                let (r, c) = (
+                    ints[0].unwrap_or(1),
+                    ints.get(1).copied().flatten().or(ints[0]).unwrap_or(1),
+                );
                 ExactMatrix::from_fn(r, c, |_, _| if f == Func::Ones { one() } else { zero() })
             }
             Func::Diag => diag(a),
             Func::Skew => skew(a),
-            _ => return Err(Fail::not_exact(pos, format!("{}() is computed numerically", f.name()))),
+            _ => {
+                return Err(Fail::not_exact(
+                    pos,
+                    format!("{}() is computed numerically", f.name()),
+                ))
+            }
         })
     }
 
@@ -220,7 +334,9 @@ impl XCtx<'_> {
     fn harmonic(&mut self, is_cos: bool, arg: &Node, pos: usize) -> Result<ExactMatrix, Fail> {
         if arg.dims.is_scalar() {
             if let Some(lin) = linear_node(arg, self)? {
-                return Ok(ExactMatrix::scalar(RatFun::from(lin.harmonic(is_cos, pos)?)));
+                return Ok(ExactMatrix::scalar(RatFun::from(
+                    lin.harmonic(is_cos, pos)?,
+                )));
             }
         }
         let a = self.eval(arg)?;
@@ -237,7 +353,9 @@ impl XCtx<'_> {
 fn linear_node(n: &Node, x: &mut XCtx) -> Result<Option<Linear>, Fail> {
     let rat = |l: &Option<Linear>| l.as_ref().and_then(|l| l.as_rational().cloned());
     Ok(match &n.kind {
-        Kind::Num(_, text) => Some(Linear::constant(Angle::rational(exact::decimal(text, n.pos)?))),
+        Kind::Num(_, text) => Some(Linear::constant(Angle::rational(exact::decimal(
+            text, n.pos,
+        )?))),
         Kind::Pi => Some(Linear::constant(Angle::pi_times(1, 1))),
         Kind::Var(v) => match v.joint_q() {
             Some(j) if x.model.is_revolute(j as usize) => Some(Linear::joint(j)),
@@ -247,7 +365,11 @@ fn linear_node(n: &Node, x: &mut XCtx) -> Result<Option<Linear>, Fail> {
         Kind::Bin(op @ (BinOp::Add | BinOp::Sub), l, r) => {
             let (a, b) = (linear_node(l, x)?, linear_node(r, x)?);
             match (a, b) {
-                (Some(a), Some(b)) => Some(if *op == BinOp::Add { a.plus(b) } else { a.plus(b.scale(&-BigRational::one())) }),
+                (Some(a), Some(b)) => Some(if *op == BinOp::Add {
+                    a.plus(b)
+                } else {
+                    a.plus(b.scale(&-BigRational::one()))
+                }),
                 _ => None,
             }
         }
@@ -272,7 +394,9 @@ fn linear_node(n: &Node, x: &mut XCtx) -> Result<Option<Linear>, Fail> {
 
 /// The constant angle of a `subs` value, when it is one.
 fn constant_angle(n: &Node, x: &mut XCtx) -> Result<Option<Angle>, Fail> {
-    Ok(linear_node(n, x)?.filter(|l| l.joints.is_empty()).map(|l| l.offset))
+    Ok(linear_node(n, x)?
+        .filter(|l| l.joints.is_empty())
+        .map(|l| l.offset))
 }
 
 /// ∂/∂wrt: grad (column), jacobian (rows of a vector), hessian.
@@ -291,7 +415,11 @@ fn diff(f: Func, a: &ExactMatrix, wrt: &[Var]) -> ExactMatrix {
 fn diag(a: &ExactMatrix) -> ExactMatrix {
     if a.rows == 1 || a.cols == 1 {
         let n = a.entries.len();
-        ExactMatrix::from_fn(n, n, |i, j| if i == j { a.entries[i].clone() } else { zero() })
+        ExactMatrix::from_fn(
+            n,
+            n,
+            |i, j| if i == j { a.entries[i].clone() } else { zero() },
+        )
     } else {
         ExactMatrix::from_fn(a.rows, 1, |i, _| a.at(i, i).clone())
     }
@@ -301,7 +429,11 @@ fn diag(a: &ExactMatrix) -> ExactMatrix {
 fn skew(a: &ExactMatrix) -> ExactMatrix {
     let v = &a.entries;
     let z = zero;
-    let rows = [[z(), -&v[2], v[1].clone()], [v[2].clone(), z(), -&v[0]], [-&v[1], v[0].clone(), z()]];
+    let rows = [
+        [z(), -&v[2], v[1].clone()],
+        [v[2].clone(), z(), -&v[0]],
+        [-&v[1], v[0].clone(), z()],
+    ];
     ExactMatrix::from_fn(3, 3, |i, j| rows[i][j].clone())
 }
 

@@ -34,7 +34,9 @@ fn fraction_free(a: &ExactMatrix) -> (Vec<Vec<Expr>>, Vec<Expr>) {
         let row = (0..a.cols)
             .map(|j| {
                 let x = a.at(i, j);
-                dens.iter().filter(|&&dk| *dk != x.den).fold(x.num.clone(), |acc, dk| &acc * *dk)
+                dens.iter()
+                    .filter(|&&dk| *dk != x.den)
+                    .fold(x.num.clone(), |acc, dk| &acc * *dk)
             })
             .collect();
         p.push(row);
@@ -65,7 +67,14 @@ pub fn inv(b: &mut Budget, a: &ExactMatrix, pos: usize) -> Result<ExactMatrix, F
     let (p, d) = fraction_free(a);
     let dp = linalg::det_within(&p, b).map_err(sym(pos))?;
     if dp.is_zero() {
-        return Err(Fail::shapes(pos, format!("inv() of a singular {}×{} matrix (its determinant is identically 0)", a.rows, a.cols), &[a.dims()]));
+        return Err(Fail::shapes(
+            pos,
+            format!(
+                "inv() of a singular {}×{} matrix (its determinant is identically 0)",
+                a.rows, a.cols
+            ),
+            &[a.dims()],
+        ));
     }
     let den = RatFun::from(dp);
     let n = a.rows;
@@ -81,11 +90,20 @@ pub fn inv(b: &mut Budget, a: &ExactMatrix, pos: usize) -> Result<ExactMatrix, F
             out[i * n + j] = t.div(&den).map_err(sym(pos))?;
         }
     }
-    Ok(ExactMatrix { rows: n, cols: n, entries: out })
+    Ok(ExactMatrix {
+        rows: n,
+        cols: n,
+        entries: out,
+    })
 }
 
 /// The solution X of A X = B (Cramer's rule per column); an error when det A = 0.
-pub fn solve(b: &mut Budget, a: &ExactMatrix, rhs: &ExactMatrix, pos: usize) -> Result<ExactMatrix, Fail> {
+pub fn solve(
+    b: &mut Budget,
+    a: &ExactMatrix,
+    rhs: &ExactMatrix,
+    pos: usize,
+) -> Result<ExactMatrix, Fail> {
     check_size(a, "solve", pos)?;
     let (p, d) = fraction_free(a);
     let mut out = vec![zero(); a.rows * rhs.cols];
@@ -104,7 +122,11 @@ pub fn solve(b: &mut Budget, a: &ExactMatrix, rhs: &ExactMatrix, pos: usize) -> 
             out[i * rhs.cols + k] = xi;
         }
     }
-    Ok(ExactMatrix { rows: a.rows, cols: rhs.cols, entries: out })
+    Ok(ExactMatrix {
+        rows: a.rows,
+        cols: rhs.cols,
+        entries: out,
+    })
 }
 
 /// The k-subsets of 0..n in lexicographic order.
@@ -116,7 +138,9 @@ pub fn subsets(n: usize, k: usize) -> Vec<Vec<usize>> {
     }
     loop {
         out.push(c.clone());
-        let Some(i) = (0..k).rev().find(|&i| c[i] < n - k + i) else { return out };
+        let Some(i) = (0..k).rev().find(|&i| c[i] < n - k + i) else {
+            return out;
+        };
         c[i] += 1;
         for j in i + 1..k {
             c[j] = c[j - 1] + 1;
@@ -126,7 +150,9 @@ pub fn subsets(n: usize, k: usize) -> Vec<Vec<usize>> {
 
 /// The submatrix on `rows` × `cols`.
 pub fn sub(a: &ExactMatrix, rows: &[usize], cols: &[usize]) -> ExactMatrix {
-    ExactMatrix::from_fn(rows.len(), cols.len(), |i, j| a.at(rows[i], cols[j]).clone())
+    ExactMatrix::from_fn(rows.len(), cols.len(), |i, j| {
+        a.at(rows[i], cols[j]).clone()
+    })
 }
 
 /// Every k×k minor: row subsets in lexicographic order, and for each the column
@@ -138,7 +164,11 @@ pub fn minors(b: &mut Budget, a: &ExactMatrix, k: usize, pos: usize) -> Result<E
             out.push(det(b, &sub(a, &r, &c), pos)?);
         }
     }
-    Ok(ExactMatrix { rows: out.len(), cols: 1, entries: out })
+    Ok(ExactMatrix {
+        rows: out.len(),
+        cols: 1,
+        entries: out,
+    })
 }
 
 /// The leading principal minors det A[1..k, 1..k], k = 1..n.
@@ -149,7 +179,11 @@ pub fn leading_minors(b: &mut Budget, a: &ExactMatrix, pos: usize) -> Result<Exa
             det(b, &sub(a, &idx, &idx), pos)
         })
         .collect::<Result<Vec<_>, _>>()?;
-    Ok(ExactMatrix { rows: a.rows, cols: 1, entries: out })
+    Ok(ExactMatrix {
+        rows: a.rows,
+        cols: 1,
+        entries: out,
+    })
 }
 
 /// A basis of the null space for generic values of the symbols (Gauss–Jordan over
@@ -158,7 +192,10 @@ pub fn leading_minors(b: &mut Budget, a: &ExactMatrix, pos: usize) -> Result<Exa
 /// polynomials where the cancellation is exact.
 pub fn null(b: &mut Budget, a: &ExactMatrix, pos: usize) -> Result<ExactMatrix, Fail> {
     if a.rows > 4 * MAX_EXACT_SIZE || a.cols > 4 * MAX_EXACT_SIZE {
-        return Err(Fail::not_exact(pos, "null of a matrix this large is computed numerically"));
+        return Err(Fail::not_exact(
+            pos,
+            "null of a matrix this large is computed numerically",
+        ));
     }
     let rows = a.to_rows();
     let zeros = vec![zero(); a.rows];
@@ -173,7 +210,11 @@ pub fn null(b: &mut Budget, a: &ExactMatrix, pos: usize) -> Result<ExactMatrix, 
             out[i * basis.len() + k] = x;
         }
     }
-    Ok(ExactMatrix { rows: n, cols: basis.len(), entries: out })
+    Ok(ExactMatrix {
+        rows: n,
+        cols: basis.len(),
+        entries: out,
+    })
 }
 
 /// v · Π (distinct denominators of v).

@@ -1,0 +1,378 @@
+//! The robot as the `[define]` language sees it: the [`Builtins`] of a serial chain at
+//! a state, from the exact chain and Lagrangian model of the symbolic core (the same
+//! derivation as `solver = "dynamic_model"`), so that every built-in has an exact form
+//! and exact derivatives.
+//!
+//! Built-ins (n joints; planar chains move in the x–y plane):
+//! - `M` (n×n), `c`, `g` (n×1), `C` = `S` (n×n, the Christoffel factorization
+//!   c = S q̇ with Ṁ − 2S skew-symmetric), `Mdot` = Ṁ, `T` and `U` (1×1, kinetic and
+//!   potential energy);
+//! - `p` (end-effector position: 2×1 planar, 3×1 spatial), `R` (its orientation: 2×2
+//!   planar, 3×3 spatial), `J` = ∂p/∂q (2×n planar; 6×n geometric [J_v; J_ω] spatial),
+//!   `J_pose` (planar: 3×n, J with the orientation row ∂φ/∂q), `Jdot` = dJ/dt;
+//! - `p_point(link, point)`, `J_point(link, point)`: the position and positional
+//!   Jacobian of a point of body `link` (1-based) given in that body's frame (planar:
+//!   the distance along the link or a 2-vector; spatial: a 3-vector).
+//!
+//! Numbers at the state evaluate the exact forms; derivatives with respect to state
+//! variables or symbols differentiate them exactly (never finite differences).
+
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+
+use nalgebra::DMatrix;
+
+use super::builtins::{Arg, Builtins, Signature, Tangent};
+use crate::model::JointKind;
+use crate::solvers::dynamic_model::lagrange::{self, Model, SymChain, M3, V3};
+use crate::symbolic::{compile, Budget, Expr, Number, SymbolicError, Var};
+
+/// Rows of exact entries.
+pub type Rows = Vec<Vec<Expr>>;
+
+/// The exact quantities of one chain (no state: functions of q, q̇, q̈ and symbols).
+#[derive(Clone, Debug)]
+pub struct Chain {
+    n: usize,
+    planar: bool,
+    revolute: Vec<bool>,
+    /// Body frames: origin and orientation of each link frame.
+    frames: Vec<(V3, M3)>,
+    /// The end-effector point in the last body frame.
+    tool: V3,
+    fixed: BTreeMap<&'static str, Rows>,
+}
+
+fn column(v: &[Expr]) -> Rows {
+    v.iter().map(|x| vec![x.clone()]).collect()
+}
+
+/// ∂v/∂q (rows: entries of v, columns: joints).
+fn jacobian_of(v: &[Expr], n: usize) -> Rows {
+    v.iter()
+        .map(|x| (1..=n).map(|j| x.diff(Var::q(j as u16))).collect())
+        .collect()
+}
+
+fn dt_rows(a: &Rows) -> Rows {
+    a.iter().map(|r| r.iter().map(Expr::dt).collect()).collect()
+}
+
+/// `o + r x`.
+fn place(o: &V3, r: &M3, x: &V3, b: &Budget) -> Result<V3, SymbolicError> {
+    let mut out = o.clone();
+    for i in 0..3 {
+        for k in 0..3 {
+            if !r[i][k].is_zero() && !x[k].is_zero() {
+                out[i] += r[i][k].mul_within(&x[k], b)?;
+            }
+        }
+    }
+    Ok(out)
+}
+
+impl Chain {
+    /// The quantities of `chain` with the end-effector point `tool` in the last body
+    /// frame (planar: (length_n, 0, 0)); an error when the derivation exceeds the
+    /// budget of the Lagrangian.
+    pub fn new(chain: &SymChain, tool: V3) -> Result<Chain, SymbolicError> {
+        let budget = Budget::new("Lagrangian model of [define]", lagrange::BUDGET);
+        let model = lagrange::lagrange(chain, &budget)?;
+        let n = model.n;
+        let frames: Vec<(V3, M3)> = model
+            .links
+            .iter()
+            .map(|l| (l.p_o.clone(), l.r.clone()))
+            .collect();
+        let revolute = chain
+            .joints
+            .iter()
+            .map(|j| j.kind == JointKind::Revolute)
+            .collect();
+        let mut out = Chain {
+            n,
+            planar: chain.planar,
+            revolute,
+            frames,
+            tool,
+            fixed: BTreeMap::new(),
+        };
+        out.dynamics(&model);
+        out.end_effector(&model, &budget)?;
+        Ok(out)
+    }
+
+    /// M, c, g, C = S, Ṁ, T, U.
+    fn dynamics(&mut self, m: &Model) {
+        let sum = |v: &[Expr]| v.iter().fold(Expr::zero(), |a, x| a + x);
+        self.fixed.insert("M", m.m.clone());
+        self.fixed.insert("Mdot", dt_rows(&m.m));
+        self.fixed.insert("c", column(&m.c));
+        self.fixed.insert("g", column(&m.g));
+        self.fixed.insert("C", m.s.clone());
+        self.fixed.insert("S", m.s.clone());
+        self.fixed.insert("T", vec![vec![sum(&m.kinetic)]]);
+        self.fixed.insert("U", vec![vec![sum(&m.potential)]]);
+    }
+
+    /// p, R, J (J_pose), J̇ of the end effector.
+    fn end_effector(&mut self, m: &Model, b: &Budget) -> Result<(), SymbolicError> {
+        let Some((o, r)) = self.frames.last().cloned() else {
+            return Ok(());
+        };
+        let p = place(&o, &r, &self.tool, b)?;
+        let n = self.n;
+        let (p, rot, j) = if self.planar {
+            let jp = jacobian_of(&p[..2], n);
+            let phi: Vec<Expr> = self
+                .revolute
+                .iter()
+                .map(|&rv| if rv { Expr::one() } else { Expr::zero() })
+                .collect();
+            let mut pose = jp.clone();
+            pose.push(phi);
+            self.fixed.insert("J_pose", pose);
+            let rot = vec![
+                vec![r[0][0].clone(), r[0][1].clone()],
+                vec![r[1][0].clone(), r[1][1].clone()],
+            ];
+            (p[..2].to_vec(), rot, jp)
+        } else {
+            let mut j = jacobian_of(&p, n);
+            let omega = &m.links[n - 1].omega;
+            j.extend(omega.iter().map(|w| {
+                (1..=n)
+                    .map(|k| w.diff(Var::qd(k as u16)))
+                    .collect::<Vec<_>>()
+            }));
+            (p.to_vec(), r.iter().map(|x| x.to_vec()).collect(), j)
+        };
+        self.fixed.insert("Jdot", dt_rows(&j));
+        self.fixed.insert("J", j);
+        self.fixed.insert("R", rot);
+        self.fixed.insert("p", column(&p));
+        Ok(())
+    }
+
+    /// The position of a point of body `link` (1-based) given in its frame.
+    fn point(&self, link: usize, point: &V3) -> Result<Vec<Expr>, String> {
+        let (o, r) = self
+            .frames
+            .get(link.wrapping_sub(1))
+            .ok_or_else(|| format!("the link number {link} is not between 1 and {}", self.n))?;
+        let b = Budget::new("point of a link", lagrange::BUDGET);
+        let p = place(o, r, point, &b).map_err(|e| e.message)?;
+        Ok(if self.planar {
+            p[..2].to_vec()
+        } else {
+            p.to_vec()
+        })
+    }
+
+    /// The shape of a built-in.
+    fn dims(&self, name: &str) -> Option<(usize, usize, usize)> {
+        let k = if self.planar { 2 } else { 3 };
+        match name {
+            "J_point" => Some((k, self.n, 2)),
+            "p_point" => Some((k, 1, 2)),
+            _ => self
+                .fixed
+                .get(name)
+                .map(|r| (r.len(), r.first().map_or(0, Vec::len), 0)),
+        }
+    }
+}
+
+/// The link number and the point of `J_point(link, point)`, exactly.
+fn point_args(args: &[Arg], planar: bool) -> Result<(usize, V3), String> {
+    let num = |a: &Arg| {
+        a.numeric
+            .as_ref()
+            .map(|m| m.iter().copied().collect::<Vec<f64>>())
+    };
+    let link = num(&args[0])
+        .filter(|v| v.len() == 1 && v[0].fract() == 0.0 && v[0] >= 1.0)
+        .ok_or("the link is a whole number (1 for the first link)")?[0] as usize;
+    let entries: Vec<Expr> = match &args[1].exact {
+        Some(rows) => rows
+            .iter()
+            .flatten()
+            .map(|x| x.as_expr().cloned().ok_or("the point has a denominator"))
+            .collect::<Result<_, _>>()?,
+        None => num(&args[1])
+            .ok_or("the point has no value")?
+            .into_iter()
+            .map(|x| {
+                Number::from_f64(x)
+                    .map(Expr::constant)
+                    .map_err(|e| e.message)
+            })
+            .collect::<Result<_, _>>()?,
+    };
+    let z = Expr::zero;
+    let p = match (entries.as_slice(), planar) {
+        ([x], true) => [x.clone(), z(), z()],
+        ([x, y], true) => [x.clone(), y.clone(), z()],
+        ([x, y, w], false) => [x.clone(), y.clone(), w.clone()],
+        _ => {
+            let want = if planar {
+                "a distance along the link or a 2-vector"
+            } else {
+                "a 3-vector"
+            };
+            return Err(format!(
+                "the point is {want} in the link frame, not {} numbers",
+                entries.len()
+            ));
+        }
+    };
+    Ok((link, p))
+}
+
+/// The robot (or no robot) at one state.
+#[derive(Clone, Debug)]
+pub struct Robot<'a> {
+    chain: Option<&'a Chain>,
+    params: BTreeSet<String>,
+    values: HashMap<Var, f64>,
+    exact: bool,
+}
+
+impl<'a> Robot<'a> {
+    /// A robot whose built-ins are exact (`exact`) or numeric at the state; `values`
+    /// holds the numbers of the state variables and symbols that have one.
+    pub fn new(
+        chain: Option<&'a Chain>,
+        params: BTreeSet<String>,
+        values: HashMap<Var, f64>,
+        exact: bool,
+    ) -> Self {
+        Robot {
+            chain,
+            params,
+            values,
+            exact,
+        }
+    }
+
+    fn rows(&self, name: &str, args: &[Arg]) -> Result<Rows, String> {
+        let c = self
+            .chain
+            .ok_or_else(|| format!("`{name}` needs a [robot]"))?;
+        match name {
+            "J_point" | "p_point" => {
+                let (link, point) = point_args(args, c.planar)?;
+                let p = c.point(link, &point)?;
+                Ok(if name == "p_point" {
+                    column(&p)
+                } else {
+                    jacobian_of(&p, c.n)
+                })
+            }
+            _ => c
+                .fixed
+                .get(name)
+                .cloned()
+                .ok_or_else(|| format!("no built-in `{name}`")),
+        }
+    }
+
+    /// The number of an exact entry at the state.
+    fn number(&self, e: &Expr) -> Result<f64, String> {
+        let vars: Vec<Var> = e.vars().into_iter().collect();
+        let mut xs = Vec::with_capacity(vars.len());
+        for v in &vars {
+            xs.push(
+                *self
+                    .values
+                    .get(v)
+                    .ok_or_else(|| format!("`{}` has no numeric value at the state", v.name()))?,
+            );
+        }
+        let x = compile(e, &vars).map_err(|e| e.message)?.eval(&xs);
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err("a value that is not a finite number".into())
+        }
+    }
+
+    fn matrix(&self, rows: &Rows, f: &dyn Fn(&Expr) -> Expr) -> Result<DMatrix<f64>, String> {
+        let (r, c) = (rows.len(), rows.first().map_or(0, Vec::len));
+        let mut m = DMatrix::zeros(r, c);
+        for i in 0..r {
+            for j in 0..c {
+                m[(i, j)] = self.number(&f(&rows[i][j]))?;
+            }
+        }
+        Ok(m)
+    }
+}
+
+impl Builtins for Robot<'_> {
+    fn dof(&self) -> usize {
+        self.chain.map_or(0, |c| c.n)
+    }
+
+    fn is_revolute(&self, i: usize) -> bool {
+        self.chain
+            .and_then(|c| c.revolute.get(i.wrapping_sub(1)).copied())
+            .unwrap_or(false)
+    }
+
+    fn signature(&self, name: &str) -> Option<Signature> {
+        let (rows, cols, args) = self.chain?.dims(name)?;
+        Some(Signature {
+            rows,
+            cols,
+            args,
+            exact: self.exact,
+        })
+    }
+
+    fn names(&self) -> Vec<String> {
+        let Some(c) = self.chain else {
+            return Vec::new();
+        };
+        c.fixed
+            .keys()
+            .map(|k| k.to_string())
+            .chain(["J_point".into(), "p_point".into()])
+            .collect()
+    }
+
+    fn is_parameter(&self, name: &str) -> bool {
+        self.params.contains(name)
+    }
+
+    fn value(&self, var: Var) -> Option<f64> {
+        self.values.get(&var).copied()
+    }
+
+    fn exact(&self, name: &str, args: &[Arg]) -> Result<Vec<Vec<Expr>>, String> {
+        self.rows(name, args)
+    }
+
+    fn numeric(
+        &self,
+        name: &str,
+        args: &[Arg],
+        wrt: &[Var],
+        order: usize,
+    ) -> Result<Tangent, String> {
+        let rows = self.rows(name, args)?;
+        let mut t = Tangent::value(self.matrix(&rows, &|e| e.clone())?);
+        if order >= 1 {
+            for &a in wrt {
+                t.first.push(self.matrix(&rows, &|e| e.diff(a))?);
+            }
+        }
+        if order >= 2 {
+            for &a in wrt {
+                for &b in wrt {
+                    t.second.push(self.matrix(&rows, &|e| e.diff(a).diff(b))?);
+                }
+            }
+        }
+        Ok(t)
+    }
+}
