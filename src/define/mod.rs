@@ -24,6 +24,7 @@ pub mod error;
 pub mod eval;
 pub mod exact;
 pub(crate) mod funcs;
+pub mod input;
 pub(crate) mod jet;
 pub(crate) mod neval;
 pub(crate) mod nlinalg;

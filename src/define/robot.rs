@@ -101,6 +101,11 @@ impl Chain {
         Ok(out)
     }
 
+    /// The number of joints.
+    pub fn dof(&self) -> usize {
+        self.n
+    }
+
     /// M, c, g, C = S, Ṁ, T, U.
     fn dynamics(&mut self, m: &Model) {
         let sum = |v: &[Expr]| v.iter().fold(Expr::zero(), |a, x| a + x);

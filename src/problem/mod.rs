@@ -62,6 +62,11 @@ pub struct ProblemFile {
     pub control: Option<Vec<linear::ControlDecl>>,
     /// `[analysis]`: numeric instance, alternatives and simulation (`linear_system`).
     pub analysis: Option<linear::AnalysisSection>,
+    /// `[define]`: named expressions over the robot's quantities, reported as
+    /// `define.<name>` (any solver; see docs/define.md).
+    pub define: Option<Spanned<crate::define::input::DefineTable>>,
+    /// `[[state]]`: named states at which `[define]` is evaluated.
+    pub state: Option<Vec<crate::define::input::StateDecl>>,
     /// Expected results, checked by `--check` (free-form: keys are report paths).
     pub expect: Option<toml::Table>,
 }

@@ -67,6 +67,11 @@ pub const SOLVERS: &[Solver] = &[
         summary: "linear mechanical systems under feedback: equilibria, Lyapunov, Routh, transfer functions",
         mode: Mode::Symbolic(linear_system::solve),
     },
+    Solver {
+        name: "evaluate",
+        summary: "only the [define] table: quantities of the robot at a state, exact or numeric",
+        mode: Mode::Symbolic(crate::define::input::solve),
+    },
 ];
 
 /// Runs the solver the problem names.
@@ -83,10 +88,15 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
             )
             .into());
     };
+    crate::define::input::check_sections(problem)?;
     let mut report = match solver.mode {
         Mode::Symbolic(f) => f(problem)?,
         Mode::Numeric(f) => parametric::numeric(problem, f)?,
     };
+    if problem.doc.define.is_some() && name != "evaluate" {
+        let d = crate::define::input::report(problem)?;
+        report.sections.extend(d.sections);
+    }
     report.title = problem.title();
     report.solver = name.to_string();
     report.file = problem.file.clone();
