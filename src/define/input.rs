@@ -11,10 +11,11 @@ use std::collections::{BTreeSet, HashMap};
 use std::ops::Range;
 
 use serde::{Deserialize, Deserializer};
+use nalgebra::DVector;
 use toml::Spanned;
 
 use super::error::echo;
-use super::robot::{Chain, Robot};
+use super::robot::{Chain, Fast, LazyChain, Robot, Shape};
 use super::{report, Builtins, DefineError, Definition, Outcome, Program};
 use crate::error::InputError;
 use crate::problem::{line_col, Env, Name, Num, NumVec, Problem};
@@ -174,6 +175,17 @@ fn chain(problem: &Problem) -> anyhow::Result<Option<Chain>> {
     Ok(Some(c))
 }
 
+/// The joints of the `[robot]`.
+fn shape(problem: &Problem) -> Option<Shape> {
+    let r = problem.doc.robot.as_ref()?;
+    let links = r.links.get_ref();
+    Some(Shape {
+        n: links.len(),
+        planar: r.kind.get_ref() == "planar",
+        revolute: links.iter().map(|l| l.get_ref().joint.get_ref() == "R").collect(),
+    })
+}
+
 fn params(problem: &Problem) -> BTreeSet<String> {
     problem.symbols.iter().map(|s| s.name.clone()).collect()
 }
@@ -206,20 +218,34 @@ fn state_values(env: &Env, n: usize, q: &NumVec, qd: Option<&NumVec>, qdd: Optio
 pub fn numeric(env: &Env) -> anyhow::Result<Report> {
     let problem = env.problem;
     let table = read_table(problem)?;
-    let chain = chain(problem)?;
-    let n = chain.as_ref().map_or(0, |c| c.dof());
+    let model = match &problem.doc.robot {
+        Some(r) => Some(crate::problem::robot::build(env, r)?),
+        None => None,
+    };
+    let lazy = shape(problem).map(|s| {
+        LazyChain::new(s, move || match chain(problem) {
+            Ok(c) => c.ok_or_else(|| "no [robot]".to_string()),
+            Err(e) => Err(e.to_string()),
+        })
+    });
+    let n = lazy.as_ref().map_or(0, |c| c.shape.n);
+    let fast = |v: &HashMap<Var, f64>| {
+        let m = model.as_ref()?;
+        let get = |f: fn(u16) -> Var| DVector::from_fn(n, |i, _| v[&f(i as u16 + 1)]);
+        Some(Fast { model: m, q: get(Var::q), qd: get(Var::qd), qdd: get(Var::qdd) })
+    };
     let mut robots = Vec::new();
     match &problem.doc.state {
         Some(states) => {
             for (i, s) in states.iter().enumerate() {
                 let v = state_values(env, n, &s.q, s.qdot.as_ref(), s.qddot.as_ref(), s.t.as_ref(), &format!("state[{i}]"))?;
-                robots.push(Robot::new(chain.as_ref(), params(problem), v, false));
+                robots.push(Robot::new(lazy.as_ref(), fast(&v), params(problem), v, false));
             }
         }
         None => {
             let c = problem.doc.configuration.as_ref().expect("a state");
             let v = state_values(env, n, &c.q, c.qdot.as_ref(), c.qddot.as_ref(), None, "configuration")?;
-            robots.push(Robot::new(chain.as_ref(), params(problem), v, false));
+            robots.push(Robot::new(lazy.as_ref(), fast(&v), params(problem), v, false));
         }
     }
     let out = run(problem, &table, &robots)?;
@@ -250,7 +276,11 @@ fn exact(problem: &Problem) -> anyhow::Result<Report> {
         .filter(|s| s.value.as_ref().is_some_and(|n| !env.uses_probes(n)))
         .filter_map(|s| env.values.get(&s.name).map(|v| (Var::param(&s.name), *v)))
         .collect();
-    let robot = Robot::new(chain.as_ref(), params(problem), values, true);
+    let lazy = match (shape(problem), chain) {
+        (Some(s), Some(c)) => Some(LazyChain::ready(s, c)),
+        _ => None,
+    };
+    let robot = Robot::new(lazy.as_ref(), None, params(problem), values, true);
     let out = run(problem, &table, &[robot])?;
     let mut s = report::section(&out);
     s.notes.push("Exact where every operation has an exact rule (no state is given: the robot's built-ins are functions of q, q̇, q̈ and the symbols).".into());
@@ -279,5 +309,84 @@ fn input_error(problem: &Problem, table: &Table, e: DefineError) -> InputError {
         position: (span.end > 0).then(|| line_col(&problem.text, at)),
         message: format!("{state}{} (at character {} of `{}`)", e.message, e.column(), echo(&e.text)),
         hint: None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::define::Arg;
+    use nalgebra::DMatrix;
+
+    const PLANAR: &str = r#"
+solver = "evaluate"
+[robot]
+type = "planar"
+gravity = [0, -9.81]
+links = [
+  { joint = "R", length = 1.0, mass = 2.0, com = 0.5, inertia = 0.2 },
+  { joint = "P", length = 0.3, mass = 1.5, com = [0.1, 0.05], inertia = 0.1, angle = "pi/3" },
+  { joint = "R", length = 0.5, mass = 1.0, com = 0.25, inertia = 0.05 },
+]
+[configuration]
+q = [0.3, 0.6, -0.4]
+qdot = [0.5, -0.2, 0.1]
+[define]
+x = "1"
+"#;
+
+    const SPATIAL: &str = r#"
+solver = "evaluate"
+[robot]
+type = "dh"
+gravity = [0, 0, -9.81]
+tool = [0.1, 0, 0.05]
+links = [
+  { joint = "R", a = 0, alpha = "pi/2", d = 0.4, mass = 3, com = [0, -0.1, 0], inertia = [0.1, 0.2, 0.3] },
+  { joint = "R", a = 0.7, alpha = 0, mass = 2, com = [-0.35, 0, 0], inertia = [0.05, 0.1, 0.1] },
+  { joint = "P", a = 0, alpha = 0, mass = 1, com = [0, 0, -0.1] },
+]
+[configuration]
+q = [0.4, -0.7, 0.2]
+qdot = [0.3, 0.5, -0.2]
+[define]
+x = "1"
+"#;
+
+    /// Every built-in from the numeric model (Newton–Euler, CRBA, kinematics) against
+    /// the exact model evaluated at the same state.
+    fn numeric_model_matches_exact(text: &str) {
+        let problem = crate::problem::parse_str("t.toml", text).unwrap();
+        let env = Env::new(&problem, &|_| 1.0).unwrap();
+        let model = crate::problem::robot::build(&env, problem.doc.robot.as_ref().unwrap()).unwrap();
+        let chain = chain(&problem).unwrap().unwrap();
+        let s = shape(&problem).unwrap();
+        let lazy = LazyChain::ready(s.clone(), chain);
+        let c = problem.doc.configuration.as_ref().unwrap();
+        let v = state_values(&env, s.n, &c.q, c.qdot.as_ref(), None, None, "configuration").unwrap();
+        let get = |f: fn(u16) -> Var| DVector::from_fn(s.n, |i, _| v[&f(i as u16 + 1)]);
+        let fast = Fast { model: &model, q: get(Var::q), qd: get(Var::qd), qdd: get(Var::qdd) };
+        let with = Robot::new(Some(&lazy), Some(fast), BTreeSet::new(), v.clone(), false);
+        let without = Robot::new(Some(&lazy), None, BTreeSet::new(), v, false);
+        let arg = |x: &[f64]| Arg { numeric: Some(DMatrix::from_column_slice(x.len(), 1, x)), exact: None };
+        let point = if s.planar { vec![0.2, -0.1] } else { vec![0.1, 0.2, -0.3] };
+        for name in s.names() {
+            let args = if name.ends_with("_point") { vec![arg(&[2.0]), arg(&point)] } else { Vec::new() };
+            let a = with.numeric(&name, &args, &[], 0).unwrap().value;
+            let b = without.numeric(&name, &args, &[], 0).unwrap().value;
+            assert_eq!(a.shape(), b.shape(), "{name}");
+            let d = (&a - &b).abs().max();
+            assert!(d < 1e-12, "{name}: numeric {a} vs exact {b}");
+        }
+    }
+
+    #[test]
+    fn numeric_model_matches_exact_planar() {
+        numeric_model_matches_exact(PLANAR);
+    }
+
+    #[test]
+    fn numeric_model_matches_exact_spatial() {
+        numeric_model_matches_exact(SPATIAL);
     }
 }

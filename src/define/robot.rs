@@ -14,15 +14,18 @@
 //!   Jacobian of a point of body `link` (1-based) given in that body's frame (planar:
 //!   the distance along the link or a 2-vector; spatial: a 3-vector).
 //!
-//! Numbers at the state evaluate the exact forms; derivatives with respect to state
-//! variables or symbols differentiate them exactly (never finite differences).
+//! Numbers at the state come from the numeric model (Newton–Euler, CRBA, forward
+//! kinematics); J̇ and the derivatives with respect to state variables or symbols
+//! (for grad, jacobian, hessian) differentiate the exact forms, never by finite
+//! differences. The exact chain is derived on first use only.
 
+use std::cell::OnceCell;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::builtins::{Arg, Builtins, Signature, Tangent};
-use crate::model::JointKind;
+use crate::model::{JointKind, RobotModel};
 use crate::solvers::dynamic_model::lagrange::{self, Model, SymChain, M3, V3};
 use crate::symbolic::{compile, Budget, Expr, Number, SymbolicError, Var};
 
@@ -172,19 +175,6 @@ impl Chain {
             p.to_vec()
         })
     }
-
-    /// The shape of a built-in.
-    fn dims(&self, name: &str) -> Option<(usize, usize, usize)> {
-        let k = if self.planar { 2 } else { 3 };
-        match name {
-            "J_point" => Some((k, self.n, 2)),
-            "p_point" => Some((k, 1, 2)),
-            _ => self
-                .fixed
-                .get(name)
-                .map(|r| (r.len(), r.first().map_or(0, Vec::len), 0)),
-        }
-    }
 }
 
 /// The link number and the point of `J_point(link, point)`, exactly.
@@ -233,10 +223,133 @@ fn point_args(args: &[Arg], planar: bool) -> Result<(usize, V3), String> {
     Ok((link, p))
 }
 
-/// The robot (or no robot) at one state.
+/// The joints of a chain, known before any derivation: what the static pass needs.
 #[derive(Clone, Debug)]
+pub struct Shape {
+    pub n: usize,
+    pub planar: bool,
+    pub revolute: Vec<bool>,
+}
+
+impl Shape {
+    /// `(rows, cols, arguments)` of a built-in.
+    fn dims(&self, name: &str) -> Option<(usize, usize, usize)> {
+        let (n, k) = (self.n, if self.planar { 2 } else { 3 });
+        Some(match name {
+            "M" | "Mdot" | "C" | "S" => (n, n, 0),
+            "c" | "g" => (n, 1, 0),
+            "T" | "U" => (1, 1, 0),
+            "p" => (k, 1, 0),
+            "R" => (k, k, 0),
+            "J" | "Jdot" if self.planar => (2, n, 0),
+            "J" | "Jdot" => (6, n, 0),
+            "J_pose" if self.planar => (3, n, 0),
+            "J_point" => (k, n, 2),
+            "p_point" => (k, 1, 2),
+            _ => return None,
+        })
+    }
+
+    /// Every built-in name.
+    pub fn names(&self) -> Vec<String> {
+        let mut v = vec!["M", "Mdot", "C", "S", "c", "g", "T", "U", "p", "R", "J", "Jdot", "J_point", "p_point"];
+        if self.planar {
+            v.push("J_pose");
+        }
+        v.into_iter().map(String::from).collect()
+    }
+}
+
+/// The exact chain, derived on first use (a numeric evaluation that asks for no
+/// derivative and no J̇ never derives it).
+pub struct LazyChain<'a> {
+    pub shape: Shape,
+    build: Box<dyn Fn() -> Result<Chain, String> + 'a>,
+    cell: OnceCell<Result<Chain, String>>,
+}
+
+impl<'a> LazyChain<'a> {
+    pub fn new(shape: Shape, build: impl Fn() -> Result<Chain, String> + 'a) -> Self {
+        LazyChain { shape, build: Box::new(build), cell: OnceCell::new() }
+    }
+
+    /// An already derived chain.
+    pub fn ready(shape: Shape, chain: Chain) -> Self {
+        let cell = OnceCell::new();
+        let _ = cell.set(Ok(chain));
+        LazyChain { shape, build: Box::new(|| Err("unreachable".into())), cell }
+    }
+
+    fn get(&self) -> Result<&Chain, String> {
+        self.cell.get_or_init(|| (self.build)()).as_ref().map_err(Clone::clone)
+    }
+}
+
+/// The numeric model at one state, for values without derivatives (Newton–Euler, CRBA,
+/// forward kinematics).
+pub struct Fast<'a> {
+    pub model: &'a RobotModel,
+    pub q: DVector<f64>,
+    pub qd: DVector<f64>,
+    pub qdd: DVector<f64>,
+}
+
+impl Fast<'_> {
+    /// The built-in's numbers, or `None` when it has no numeric routine (J̇).
+    fn value(&self, name: &str, args: &[Arg], planar: bool) -> Result<Option<DMatrix<f64>>, String> {
+        use crate::{dynamics as dy, kinematics as ki};
+        let (m, q, qd) = (self.model, &self.q, &self.qd);
+        let k = if planar { 2 } else { 3 };
+        let col = |v: DVector<f64>| DMatrix::from_column_slice(v.len(), 1, v.as_slice());
+        let scalar = |x: f64| DMatrix::from_element(1, 1, x);
+        Ok(Some(match name {
+            "M" => dy::mass_matrix(m, q),
+            "Mdot" => dy::mass_matrix_dot(m, q, qd),
+            "C" | "S" => dy::coriolis_matrix(m, q, qd),
+            "c" => col(dy::velocity_terms(m, q, qd)),
+            "g" => col(dy::gravity(m, q)),
+            "T" => scalar(dy::kinetic_energy(m, q, qd)),
+            "U" => scalar(dy::potential_energy(m, q)),
+            "p" => DMatrix::from_fn(k, 1, |i, _| ki::end_effector(m, q).p[i]),
+            "R" => {
+                let r = ki::end_effector(m, q).r;
+                DMatrix::from_fn(k, k, |i, j| r[(i, j)])
+            }
+            "J" | "J_pose" => {
+                let j = ki::jacobian(m, q);
+                match (planar, name) {
+                    (true, "J") => j.linear.rows(0, 2).into_owned(),
+                    (true, _) => DMatrix::from_fn(3, m.dof(), |i, c| if i < 2 { j.linear[(i, c)] } else { j.angular[(2, c)] }),
+                    _ => j.stacked(),
+                }
+            }
+            "J_point" | "p_point" => {
+                let (link, p) = point_args(args, planar)?;
+                let x = Vector3::from_fn(|i, _| number_of(&p[i]));
+                if link == 0 || link > m.dof() {
+                    return Err(format!("the link number {link} is not between 1 and {}", m.dof()));
+                }
+                if name == "p_point" {
+                    let y = ki::forward(m, q)[link - 1].apply(&x);
+                    DMatrix::from_fn(k, 1, |i, _| y[i])
+                } else {
+                    ki::jacobian_point(m, q, link - 1, &x).linear.rows(0, k).into_owned()
+                }
+            }
+            _ => return Ok(None),
+        }))
+    }
+}
+
+/// The number of a constant exact entry.
+fn number_of(e: &Expr) -> f64 {
+    compile(e, &[]).map_or(f64::NAN, |c| c.eval(&[]))
+}
+
+/// The robot (or no robot) at one state.
 pub struct Robot<'a> {
-    chain: Option<&'a Chain>,
+    chain: Option<&'a LazyChain<'a>>,
+    fast: Option<Fast<'a>>,
     params: BTreeSet<String>,
     values: HashMap<Var, f64>,
     exact: bool,
@@ -244,40 +357,21 @@ pub struct Robot<'a> {
 
 impl<'a> Robot<'a> {
     /// A robot whose built-ins are exact (`exact`) or numeric at the state; `values`
-    /// holds the numbers of the state variables and symbols that have one.
-    pub fn new(
-        chain: Option<&'a Chain>,
-        params: BTreeSet<String>,
-        values: HashMap<Var, f64>,
-        exact: bool,
-    ) -> Self {
-        Robot {
-            chain,
-            params,
-            values,
-            exact,
-        }
+    /// holds the numbers of the state variables and symbols that have one; `fast`, the
+    /// numeric model at the state for values without derivatives.
+    pub fn new(chain: Option<&'a LazyChain<'a>>, fast: Option<Fast<'a>>, params: BTreeSet<String>, values: HashMap<Var, f64>, exact: bool) -> Self {
+        Robot { chain, fast, params, values, exact }
     }
 
     fn rows(&self, name: &str, args: &[Arg]) -> Result<Rows, String> {
-        let c = self
-            .chain
-            .ok_or_else(|| format!("`{name}` needs a [robot]"))?;
+        let c = self.chain.ok_or_else(|| format!("`{name}` needs a [robot]"))?.get()?;
         match name {
             "J_point" | "p_point" => {
                 let (link, point) = point_args(args, c.planar)?;
                 let p = c.point(link, &point)?;
-                Ok(if name == "p_point" {
-                    column(&p)
-                } else {
-                    jacobian_of(&p, c.n)
-                })
+                Ok(if name == "p_point" { column(&p) } else { jacobian_of(&p, c.n) })
             }
-            _ => c
-                .fixed
-                .get(name)
-                .cloned()
-                .ok_or_else(|| format!("no built-in `{name}`")),
+            _ => c.fixed.get(name).cloned().ok_or_else(|| format!("no built-in `{name}`")),
         }
     }
 
@@ -286,12 +380,7 @@ impl<'a> Robot<'a> {
         let vars: Vec<Var> = e.vars().into_iter().collect();
         let mut xs = Vec::with_capacity(vars.len());
         for v in &vars {
-            xs.push(
-                *self
-                    .values
-                    .get(v)
-                    .ok_or_else(|| format!("`{}` has no numeric value at the state", v.name()))?,
-            );
+            xs.push(*self.values.get(v).ok_or_else(|| format!("`{}` has no numeric value at the state", v.name()))?);
         }
         let x = compile(e, &vars).map_err(|e| e.message)?.eval(&xs);
         if x.is_finite() {
@@ -311,38 +400,28 @@ impl<'a> Robot<'a> {
         }
         Ok(m)
     }
+
+    fn shape(&self) -> Option<&Shape> {
+        self.chain.map(|c| &c.shape)
+    }
 }
 
 impl Builtins for Robot<'_> {
     fn dof(&self) -> usize {
-        self.chain.map_or(0, |c| c.n)
+        self.shape().map_or(0, |s| s.n)
     }
 
     fn is_revolute(&self, i: usize) -> bool {
-        self.chain
-            .and_then(|c| c.revolute.get(i.wrapping_sub(1)).copied())
-            .unwrap_or(false)
+        self.shape().and_then(|s| s.revolute.get(i.wrapping_sub(1)).copied()).unwrap_or(false)
     }
 
     fn signature(&self, name: &str) -> Option<Signature> {
-        let (rows, cols, args) = self.chain?.dims(name)?;
-        Some(Signature {
-            rows,
-            cols,
-            args,
-            exact: self.exact,
-        })
+        let (rows, cols, args) = self.shape()?.dims(name)?;
+        Some(Signature { rows, cols, args, exact: self.exact })
     }
 
     fn names(&self) -> Vec<String> {
-        let Some(c) = self.chain else {
-            return Vec::new();
-        };
-        c.fixed
-            .keys()
-            .map(|k| k.to_string())
-            .chain(["J_point".into(), "p_point".into()])
-            .collect()
+        self.shape().map(Shape::names).unwrap_or_default()
     }
 
     fn is_parameter(&self, name: &str) -> bool {
@@ -357,13 +436,15 @@ impl Builtins for Robot<'_> {
         self.rows(name, args)
     }
 
-    fn numeric(
-        &self,
-        name: &str,
-        args: &[Arg],
-        wrt: &[Var],
-        order: usize,
-    ) -> Result<Tangent, String> {
+    fn numeric(&self, name: &str, args: &[Arg], wrt: &[Var], order: usize) -> Result<Tangent, String> {
+        if let (0, Some(f), Some(s)) = (order, &self.fast, self.shape()) {
+            if let Some(m) = f.value(name, args, s.planar)? {
+                if m.iter().all(|x| x.is_finite()) {
+                    return Ok(Tangent::value(m));
+                }
+                return Err("a value that is not a finite number".into());
+            }
+        }
         let rows = self.rows(name, args)?;
         let mut t = Tangent::value(self.matrix(&rows, &|e| e.clone())?);
         if order >= 1 {
