@@ -258,7 +258,7 @@ pub fn numeric(env: &Env) -> anyhow::Result<Report> {
         s.push(&report::item_key(o), &report::item_key(o), value);
         s.notes.extend(o.methods.iter().map(|m| format!("{}: {m}", report::item_key(o))));
     }
-    s.notes.push("Evaluated numerically at the given state (built-ins of the robot from its exact model).".into());
+    s.notes.push("Evaluated numerically at the given state: the robot's built-ins from its numeric model, derivatives and J̇ from its exact model.".into());
     Ok(Report { sections: vec![s], ..Default::default() })
 }
 

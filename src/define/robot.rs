@@ -26,7 +26,7 @@ use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::builtins::{Arg, Builtins, Signature, Tangent};
 use crate::model::{JointKind, RobotModel};
-use crate::solvers::dynamic_model::lagrange::{self, Model, SymChain, M3, V3};
+use crate::solvers::dynamic_model::lagrange::{self, LinkKinematics, Model, SymChain, M3, V3};
 use crate::symbolic::{compile, Budget, Expr, Number, SymbolicError, Var};
 
 /// Rows of exact entries.
@@ -42,7 +42,11 @@ pub struct Chain {
     frames: Vec<(V3, M3)>,
     /// The end-effector point in the last body frame.
     tool: V3,
+    /// p, R, J, J̇ (kinematics only).
     fixed: BTreeMap<&'static str, Rows>,
+    /// The chain, for the Lagrangian derived on first use of M, c, g, C, S, Ṁ, T, U.
+    sym: SymChain,
+    dynamics: OnceCell<Result<BTreeMap<&'static str, Rows>, String>>,
 }
 
 fn column(v: &[Expr]) -> Rows {
@@ -73,16 +77,30 @@ fn place(o: &V3, r: &M3, x: &V3, b: &Budget) -> Result<V3, SymbolicError> {
     Ok(out)
 }
 
+/// M, c, g, C = S, Ṁ, T, U of the Lagrangian model.
+fn dynamics(m: &Model) -> BTreeMap<&'static str, Rows> {
+    let sum = |v: &[Expr]| v.iter().fold(Expr::zero(), |a, x| a + x);
+    let mut d = BTreeMap::new();
+    d.insert("M", m.m.clone());
+    d.insert("Mdot", dt_rows(&m.m));
+    d.insert("c", column(&m.c));
+    d.insert("g", column(&m.g));
+    d.insert("C", m.s.clone());
+    d.insert("S", m.s.clone());
+    d.insert("T", vec![vec![sum(&m.kinetic)]]);
+    d.insert("U", vec![vec![sum(&m.potential)]]);
+    d
+}
+
 impl Chain {
     /// The quantities of `chain` with the end-effector point `tool` in the last body
     /// frame (planar: (length_n, 0, 0)); an error when the derivation exceeds the
     /// budget of the Lagrangian.
     pub fn new(chain: &SymChain, tool: V3) -> Result<Chain, SymbolicError> {
-        let budget = Budget::new("Lagrangian model of [define]", lagrange::BUDGET);
-        let model = lagrange::lagrange(chain, &budget)?;
-        let n = model.n;
-        let frames: Vec<(V3, M3)> = model
-            .links
+        let budget = Budget::new("kinematics of [define]", lagrange::BUDGET);
+        let links = lagrange::kinematics(chain, &budget)?;
+        let n = links.len();
+        let frames: Vec<(V3, M3)> = links
             .iter()
             .map(|l| (l.p_o.clone(), l.r.clone()))
             .collect();
@@ -98,10 +116,24 @@ impl Chain {
             frames,
             tool,
             fixed: BTreeMap::new(),
+            sym: chain.clone(),
+            dynamics: OnceCell::new(),
         };
-        out.dynamics(&model);
-        out.end_effector(&model, &budget)?;
+        out.end_effector(&links, &budget)?;
         Ok(out)
+    }
+
+    /// The exact rows of a built-in without arguments.
+    fn get(&self, name: &str) -> Result<Rows, String> {
+        if let Some(r) = self.fixed.get(name) {
+            return Ok(r.clone());
+        }
+        let d = self.dynamics.get_or_init(|| {
+            let budget = Budget::new("Lagrangian model of [define]", lagrange::BUDGET);
+            lagrange::lagrange(&self.sym, &budget).map(|m| dynamics(&m)).map_err(|e| e.message)
+        });
+        let d = d.as_ref().map_err(Clone::clone)?;
+        d.get(name).cloned().ok_or_else(|| format!("no built-in `{name}`"))
     }
 
     /// The number of joints.
@@ -109,21 +141,9 @@ impl Chain {
         self.n
     }
 
-    /// M, c, g, C = S, Ṁ, T, U.
-    fn dynamics(&mut self, m: &Model) {
-        let sum = |v: &[Expr]| v.iter().fold(Expr::zero(), |a, x| a + x);
-        self.fixed.insert("M", m.m.clone());
-        self.fixed.insert("Mdot", dt_rows(&m.m));
-        self.fixed.insert("c", column(&m.c));
-        self.fixed.insert("g", column(&m.g));
-        self.fixed.insert("C", m.s.clone());
-        self.fixed.insert("S", m.s.clone());
-        self.fixed.insert("T", vec![vec![sum(&m.kinetic)]]);
-        self.fixed.insert("U", vec![vec![sum(&m.potential)]]);
-    }
 
     /// p, R, J (J_pose), J̇ of the end effector.
-    fn end_effector(&mut self, m: &Model, b: &Budget) -> Result<(), SymbolicError> {
+    fn end_effector(&mut self, links: &[LinkKinematics], b: &Budget) -> Result<(), SymbolicError> {
         let Some((o, r)) = self.frames.last().cloned() else {
             return Ok(());
         };
@@ -146,7 +166,7 @@ impl Chain {
             (p[..2].to_vec(), rot, jp)
         } else {
             let mut j = jacobian_of(&p, n);
-            let omega = &m.links[n - 1].omega;
+            let omega = &links[n - 1].omega;
             j.extend(omega.iter().map(|w| {
                 (1..=n)
                     .map(|k| w.diff(Var::qd(k as u16)))
@@ -371,7 +391,7 @@ impl<'a> Robot<'a> {
                 let p = c.point(link, &point)?;
                 Ok(if name == "p_point" { column(&p) } else { jacobian_of(&p, c.n) })
             }
-            _ => c.fixed.get(name).cloned().ok_or_else(|| format!("no built-in `{name}`")),
+            _ => c.get(name),
         }
     }
 
