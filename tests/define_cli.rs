@@ -67,9 +67,7 @@ fn values_match_newton_euler_and_the_jacobian() {
 fn symbolic_definitions_agree_with_the_dynamic_model() {
     let doc = common::json_report("tests/fixtures/define/rrpr.toml");
     // Identities of the exact model: T = q̇ᵀ M q̇ / 2 and g = ∂U/∂q.
-    for k in ["define.K"] {
-        assert_eq!(common::json_item(&doc, k)["value"]["infix"], "0", "{k}");
-    }
+    assert_eq!(common::json_item(&doc, "define.K")["value"]["infix"], "0");
     let du = &common::json_item(&doc, "define.dU")["value"];
     assert!(du.as_array().unwrap().iter().all(|x| x["infix"] == "0"), "{du}");
     assert_eq!(common::json_item(&doc, "define.m33")["value"]["infix"], "m3 + m4");

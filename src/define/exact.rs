@@ -352,31 +352,41 @@ fn subst_expr(b: &mut Budget, e: &Expr, v: Var, r: &RatFun, pos: usize) -> Resul
     Ok(out)
 }
 
+/// Whether `v` is a joint angle inside a cos/sin of `e`.
+fn in_harmonic_of(e: &Expr, v: Var) -> bool {
+    v.joint_q().is_some_and(|j| e.terms().any(|((_, h), _)| h.freq().is_some_and(|k| k.coeff(j) != 0)))
+}
+
 /// `x[v := value]`: a constant angle for a joint angle inside cos/sin, any rational
 /// function for a polynomial occurrence.
 pub(crate) fn subs(
     b: &mut Budget,
     x: &RatFun,
     v: Var,
-    value: &RatFun,
+    value: Option<&RatFun>,
     angle: Option<&Angle>,
     pos: usize,
 ) -> Result<RatFun, Fail> {
-    let in_harmonic = |e: &Expr| {
-        v.joint_q().is_some_and(|j| {
-            e.terms()
-                .any(|((_, h), _)| h.freq().is_some_and(|k| k.coeff(j) != 0))
-        })
-    };
+    let uses = |e: &Expr| e.vars().contains(&v) || in_harmonic_of(e, v);
+    if !uses(&x.num) && !uses(&x.den) {
+        return Ok(x.clone());
+    }
+    let no_value = || Fail::not_exact(pos, format!("subs(f, {}, …): the value has no exact form outside cos/sin", v.name()));
+    let in_harmonic = |e: &Expr| in_harmonic_of(e, v);
     let (num, den) = if in_harmonic(&x.num) || in_harmonic(&x.den) {
         let (Some(j), Some(a)) = (v.joint_q(), angle) else {
             return Err(Fail::new(pos, format!("subs(f, {}, …) replaces an angle inside cos/sin: the value must be a constant angle (a number or a multiple of pi)", v.name())));
         };
-        (
-            RatFun::from(x.num.subst_angle(j, a)),
-            RatFun::from(x.den.subst_angle(j, a)),
-        )
+        let (num, den) = (x.num.subst_angle(j, a), x.den.subst_angle(j, a));
+        if !num.vars().contains(&v) && !den.vars().contains(&v) {
+            (RatFun::from(num), RatFun::from(den))
+        } else {
+            // q_j also outside cos/sin (q_j sin q_j): replaced by its exact value.
+            let value = value.ok_or_else(no_value)?;
+            (subst_expr(b, &num, v, value, pos)?, subst_expr(b, &den, v, value, pos)?)
+        }
     } else {
+        let value = value.ok_or_else(no_value)?;
         (
             subst_expr(b, &x.num, v, value, pos)?,
             subst_expr(b, &x.den, v, value, pos)?,

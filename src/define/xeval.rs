@@ -74,11 +74,15 @@ impl XCtx<'_> {
             }
             Kind::Subs(body, v, value) => {
                 let a = self.eval(body)?;
-                let val = self.eval(value)?;
                 let angle = constant_angle(value, self)?;
-                let x = val.entries[0].clone();
+                // An angle such as pi has no exact value of its own, only inside cos/sin.
+                let x = match self.eval(value) {
+                    Ok(val) => Some(val.entries[0].clone()),
+                    Err(f) if f.kind == FailKind::NotExact && angle.is_some() => None,
+                    Err(f) => return Err(f),
+                };
                 let b = &mut self.budget;
-                a.map(|e| exact::subs(b, e, *v, &x, angle.as_ref(), pos))
+                a.map(|e| exact::subs(b, e, *v, x.as_ref(), angle.as_ref(), pos))
             }
         }
     }
