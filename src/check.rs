@@ -42,11 +42,16 @@ pub struct Expectation {
     pub span: Option<Vec<String>>,
 }
 
-/// The outcome of one expectation.
-#[derive(Debug, Clone, PartialEq)]
+/// The outcome of one expectation: the row `--check` prints (table, Markdown, LaTeX,
+/// HTML, and `check.rows` of the JSON document, see `report::checks`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
+#[schemars(deny_unknown_fields)]
 pub struct CheckRow {
+    /// The report path `section.key` of the result.
     pub path: String,
+    /// The expected value, as text.
     pub expected: String,
+    /// The computed value, as text (with its factor).
     pub computed: String,
     /// Largest absolute difference, for numbers.
     pub difference: Option<f64>,
