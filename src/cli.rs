@@ -1,28 +1,48 @@
-//! The command line: clap structs and nothing else.
+//! The command line: clap structs, and the one rule that keeps `solve FILE...` the main
+//! form beside the subcommands ([`protect_files`]).
 
-use clap::{Parser, ValueEnum};
-use std::path::PathBuf;
+use clap::{Parser, Subcommand, ValueEnum};
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
 
 /// Solves Robotics 2 exercises from TOML problem files.
 #[derive(Debug, Parser)]
-#[command(name = "solve", version, about, long_about = None)]
+#[command(
+    name = "solve",
+    version,
+    about,
+    long_about = None,
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true,
+    after_help = "Exit status: 0 solved (and every check passed), 1 a check failed, 2 bad input \
+                  or an unsolvable problem.\nA first argument that names both a subcommand and \
+                  an existing file is the file."
+)]
 pub struct Cli {
-    /// Problem files (TOML). Each is solved, reported and written on its own, one after
-    /// the other; a bad file (or any failure while solving it) is reported with its name
-    /// without stopping the others.
-    #[arg(required = true)]
+    #[command(subcommand)]
+    pub command: Option<Command>,
+
+    /// Problem files (TOML); `-` reads one from standard input. Each is solved, reported
+    /// and written on its own, one after the other; a bad file (or any failure while
+    /// solving it) is reported with its name without stopping the others.
+    #[arg(required = true, value_name = "FILE")]
     pub files: Vec<PathBuf>,
 
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
 
+    /// With --format latex: print the document's body only (it needs the packages
+    /// amsmath, amssymb and longtable), to be included in a document of your own.
+    #[arg(long)]
+    pub latex_fragment: bool,
+
     /// Digits after the decimal point in text output.
     #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u8).range(0..=15))]
     pub digits: u8,
 
     /// Compare the results with each file's [expect] block (or with --answers); exit 1
-    /// when any expectation fails.
+    /// when any expectation fails. Honours --format.
     #[arg(long)]
     pub check: bool,
 
@@ -46,6 +66,11 @@ pub struct Cli {
     /// `<FILE stem>_<plot>.<ext>` beside it; files of those names are replaced.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+
+    /// Print nothing but errors: the exit status tells the outcome (files given to
+    /// --plot and --csv are still written).
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// How results are printed.
@@ -53,10 +78,89 @@ pub struct Cli {
 pub enum Format {
     /// Readable tables (default).
     Table,
-    /// One JSON document (schema `solve-report/1`).
+    /// One JSON document (schema `solve-report/1`; `solve schema` prints it).
     Json,
     /// Markdown.
     Markdown,
-    /// LaTeX display equations.
+    /// A LaTeX document that pdflatex compiles (see --latex-fragment).
     Latex,
+    /// One self-contained HTML page: MathML, tables, inline SVG plots.
+    Html,
+}
+
+/// What `solve` can do besides solving files.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Print a commented template problem file for SOLVER (every key, its unit and
+    /// default) that solves as printed: `solve new redundancy > mine.toml`.
+    New {
+        #[arg(value_enum)]
+        solver: SolverName,
+    },
+    /// List the report paths that [expect] and --answers may use: those of a solver's
+    /// template (`solve keys redundancy`), or of a problem file (`solve keys FILE`).
+    Keys {
+        /// A solver name, or a problem file.
+        #[arg(value_name = "SOLVER|FILE")]
+        target: PathBuf,
+    },
+    /// Print a completion script for a shell: `solve completions bash >
+    /// /etc/bash_completion.d/solve`.
+    Completions {
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
+    },
+    /// Print the man page (roff): `solve man | man -l -`.
+    Man,
+    /// Print the JSON Schema of `--format json` (solve-report/1, solve-batch/1).
+    Schema,
+}
+
+/// The solvers, by the name a problem file's `solver` key gives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SolverName {
+    Redundancy,
+    #[value(name = "dynamic_model")]
+    DynamicModel,
+    #[value(name = "time_scaling")]
+    TimeScaling,
+    Cooperative,
+    #[value(name = "linear_system")]
+    LinearSystem,
+    Simulation,
+}
+
+impl SolverName {
+    /// The name as problem files spell it.
+    pub fn name(self) -> String {
+        self.to_possible_value()
+            .map_or_else(String::new, |v| v.get_name().to_string())
+    }
+
+    /// The solver of that name.
+    pub fn from_name(name: &str) -> Option<SolverName> {
+        SolverName::from_str(name, false).ok()
+    }
+}
+
+/// Names that clap reads as subcommands when they come first.
+const SUBCOMMANDS: &[&str] = &["new", "keys", "completions", "man", "schema", "help"];
+
+/// `solve FILE...` stays the main form: an argument that is the name of a subcommand
+/// and of an existing file is the file (written `./NAME`, which clap cannot take for a
+/// subcommand). Other arguments are left as they are.
+pub fn protect_files(args: Vec<OsString>) -> Vec<OsString> {
+    args.into_iter()
+        .enumerate()
+        .map(|(i, a)| {
+            let clash = i > 0
+                && a.to_str().is_some_and(|s| SUBCOMMANDS.contains(&s))
+                && Path::new(&a).is_file();
+            if clash {
+                Path::new(".").join(&a).into_os_string()
+            } else {
+                a
+            }
+        })
+        .collect()
 }

@@ -8,14 +8,16 @@
 //! name and the others go on; the exit status is the worst one.
 
 mod cli;
+mod commands;
 mod streams;
+mod templates;
 
 use clap::Parser;
 use cli::{Cli, Format};
 use serde_json::json;
 use solve::check::{self, CheckRow};
 use solve::error::InputError;
-use solve::report::{self, files, json::Batch, RenderOptions, Report};
+use solve::report::{self, checks, files, json::Batch, RenderOptions, Report};
 use std::cell::Cell;
 use std::panic::{self, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
@@ -59,6 +61,12 @@ enum Checked {
 enum Body {
     Text(String),
     Json(serde_json::Value),
+    /// A part of a LaTeX or HTML document; `title` names the document when it is the
+    /// first part.
+    Document {
+        title: String,
+        text: String,
+    },
 }
 
 /// Everything one file produced, ready to be written to the two streams.
@@ -77,13 +85,21 @@ struct Context<'a> {
     answers: Option<(String, toml::Table)>,
     guard: files::Guard,
     batch: Option<Batch>,
+    /// A LaTeX or HTML document whose head has been written (its end is due).
+    document_open: bool,
+    /// How the `--check` table is laid out on this output.
+    style: checks::Style,
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = Cli::parse_from(cli::protect_files(std::env::args_os().collect()));
     install_panic_hook();
     let mut streams = Streams::default();
-    let status = match start(&cli, &mut streams) {
+    let run = match &cli.command {
+        Some(command) => commands::run(command, &mut streams),
+        None => start(&cli, &mut streams),
+    };
+    let status = match run {
         Ok(status) => status,
         Err(Stop::Closed) => 0,
         Err(Stop::Failed) => 2,
@@ -104,11 +120,17 @@ fn start(cli: &Cli, streams: &mut Streams) -> Result<u8, Stop> {
             return Ok(2);
         }
     };
-    if cli.csv.is_some() && cli.files.len() > 1 {
-        streams.err("error: --csv writes one file: give a single problem file\n")?;
+    if let Some(e) = option_error(cli) {
+        streams.err(&format!("error: {e}\n"))?;
         return Ok(2);
     }
-    let inputs: Vec<PathBuf> = cli.files.iter().chain(&cli.answers).cloned().collect();
+    let inputs: Vec<PathBuf> = cli
+        .files
+        .iter()
+        .chain(&cli.answers)
+        .filter(|p| !is_stdin(p))
+        .cloned()
+        .collect();
     let mut ctx = Context {
         cli,
         opts: RenderOptions {
@@ -117,9 +139,36 @@ fn start(cli: &Cli, streams: &mut Streams) -> Result<u8, Stop> {
         answers,
         guard: files::Guard::new(&inputs),
         batch: (cli.format == Format::Json && cli.files.len() > 1).then(Batch::default),
+        document_open: false,
+        style: checks::Style {
+            width: streams::width(),
+            colour: streams::colour(),
+        },
     };
     run_all(&mut ctx, streams)
 }
+
+/// Options that cannot go together, or with these files.
+fn option_error(cli: &Cli) -> Option<&'static str> {
+    if cli.csv.is_some() && cli.files.len() > 1 {
+        return Some("--csv writes one file: give a single problem file");
+    }
+    if cli.files.iter().filter(|p| is_stdin(p)).count() > 1 {
+        return Some("standard input (`-`) holds one problem file: give `-` once");
+    }
+    if cli.latex_fragment && cli.format != Format::Latex {
+        return Some("--latex-fragment goes with --format latex");
+    }
+    None
+}
+
+/// `-`: the problem file is read from standard input.
+fn is_stdin(p: &Path) -> bool {
+    p.as_os_str() == "-"
+}
+
+/// The name standard input goes by in messages and reports.
+const STDIN_NAME: &str = "<stdin>";
 
 /// Handles the files in order; returns the worst status. A closed output ends the run
 /// with the worst status of the files handled so far.
@@ -136,8 +185,12 @@ fn run_all(ctx: &mut Context, streams: &mut Streams) -> Result<u8, Stop> {
         }
     }
     let end = match &ctx.batch {
+        _ if ctx.cli.quiet => String::new(),
         Some(b) => b.close().to_string(),
-        None if ctx.cli.check && ctx.cli.files.len() > 1 => summary(&counts),
+        None if ctx.document_open => document_end(ctx.cli.format, ctx.cli.latex_fragment),
+        None if ctx.cli.check && ctx.cli.files.len() > 1 && is_text(ctx.cli.format) => {
+            summary(&counts)
+        }
         None => String::new(),
     };
     match streams.out(&end) {
@@ -161,18 +214,60 @@ fn summary(counts: &[usize; 5]) -> String {
     )
 }
 
-/// Writes one file's output to the two streams.
+/// Whether a format is text for the terminal (not a JSON, LaTeX or HTML document).
+fn is_text(f: Format) -> bool {
+    matches!(f, Format::Table | Format::Markdown)
+}
+
+/// The head of a LaTeX or HTML document (none for a LaTeX fragment).
+fn document_head(ctx: &Context, first: &str) -> String {
+    let n = ctx.cli.files.len();
+    let title = if n > 1 {
+        format!("solve: {n} problem files")
+    } else {
+        first.to_string()
+    };
+    match ctx.cli.format {
+        Format::Latex if !ctx.cli.latex_fragment => report::latex::preamble(&title),
+        Format::Html => report::html::head(&title),
+        _ => String::new(),
+    }
+}
+
+fn document_end(format: Format, fragment: bool) -> String {
+    match format {
+        Format::Latex if !fragment => report::latex::END.into(),
+        Format::Html => report::html::END.into(),
+        _ => String::new(),
+    }
+}
+
+/// Writes one file's output to the two streams (nothing but errors under `--quiet`).
 fn emit(ctx: &mut Context, streams: &mut Streams, i: usize, out: FileOutput) -> Result<(), Stop> {
-    if ctx.batch.is_none() && ctx.cli.files.len() > 1 && i > 0 {
+    let quiet = ctx.cli.quiet;
+    if !quiet && is_text(ctx.cli.format) && ctx.cli.files.len() > 1 && i > 0 {
         streams.out("\n")?;
     }
-    for m in &out.messages {
+    for m in out.messages.iter().filter(|_| !quiet) {
         streams.err(&format!("{m}\n"))?;
     }
     if let (Some(e), false) = (&out.error, ctx.batch.is_some()) {
         streams.err(&format!("error: {e}\n"))?;
     }
+    if quiet {
+        return Ok(());
+    }
     match (out.body, &mut ctx.batch) {
+        (Body::Text(t), _) if t.is_empty() => Ok(()),
+        (Body::Document { title, text }, _) => {
+            let head = if ctx.document_open {
+                String::new()
+            } else {
+                document_head(ctx, &title)
+            };
+            ctx.document_open = true;
+            streams.out(&format!("{head}{text}"))
+        }
         (Body::Text(t), _) => streams.out(&t),
         (Body::Json(mut doc), Some(batch)) => {
             doc["status"] = json!(out.kind.status());
@@ -242,10 +337,20 @@ fn process(ctx: &mut Context, file: &Path) -> FileOutput {
             )
         }
     };
+    let shown = if is_stdin(file) { STDIN_NAME } else { &name };
+    let batch = ctx.cli.files.len() > 1;
     let body = match ctx.cli.format {
-        Format::Json => {
-            Body::Json(json!({"schema": "solve-report/1", "file": name, "error": error}))
-        }
+        Format::Json => Body::Json(report::json::to_value(&report::json::ErrorDoc::new(
+            shown, &error,
+        ))),
+        Format::Html if batch => Body::Document {
+            title: shown.to_string(),
+            text: report::html::error(shown, &error),
+        },
+        Format::Latex if batch => Body::Document {
+            title: shown.to_string(),
+            text: report::latex::error(shown, &error),
+        },
         _ => Body::Text(String::new()),
     };
     FileOutput {
@@ -288,24 +393,43 @@ fn injected_panic(file: &Path) {
 
 /// The report (or its check) in the run's format.
 fn render(ctx: &Context, file: &Path, r: &Report, checked: Option<&Checked>) -> Body {
-    let file = file.display().to_string();
+    let file = if is_stdin(file) {
+        STDIN_NAME.to_string()
+    } else {
+        file.display().to_string()
+    };
+    let document = |r: &Report| Body::Document {
+        title: r.title.clone(),
+        text: match ctx.cli.format {
+            Format::Html => report::html::render(r, &ctx.opts),
+            _ => report::latex::render(r, &ctx.opts),
+        },
+    };
+    let rows = match checked {
+        Some(Checked::Rows(rows)) => Some(rows.as_slice()),
+        _ => None,
+    };
     match (ctx.cli.format, checked) {
         (Format::Json, _) => {
-            let mut v = report::json::to_json(r);
-            match checked {
-                Some(Checked::Rows(rows)) => v["check"] = check_json(rows),
-                Some(Checked::NoExpect) => v["check"] = json!({"checked": false, "rows": []}),
-                None => {}
-            }
-            Body::Json(v)
+            let mut doc = report::json::ReportDoc::new(r);
+            doc.check = checked.map(|_| report::json::CheckDoc::new(rows));
+            Body::Json(report::json::to_value(&doc))
         }
-        (_, Some(Checked::Rows(rows))) => Body::Text(check_table(&file, r, rows)),
+        (Format::Latex | Format::Html, Some(_)) => {
+            document(&checks::as_report(r, rows))
+        }
+        (Format::Latex | Format::Html, None) => document(r),
+        (Format::Markdown, Some(Checked::Rows(rows))) => {
+            Body::Text(checks::markdown(&file, &r.title, rows))
+        }
+        (_, Some(Checked::Rows(rows))) => {
+            Body::Text(checks::table(&file, &r.title, rows, ctx.style))
+        }
         (_, Some(Checked::NoExpect)) => Body::Text(format!(
             "{file}: {}\nnot checked: the file has no [expect] block\n",
             r.title
         )),
         (Format::Markdown, None) => Body::Text(report::markdown::render(r, &ctx.opts)),
-        (Format::Latex, None) => Body::Text(report::latex::render(r, &ctx.opts)),
         (_, None) => Body::Text(report::table::render(r, &ctx.opts)),
     }
 }
@@ -328,9 +452,11 @@ fn write_outputs(
             r.solver
         );
     }
-    let stem = file
-        .file_stem()
-        .map_or("problem".into(), |s| s.to_string_lossy());
+    let stem = match file.file_stem() {
+        _ if is_stdin(file) => "stdin".into(),
+        Some(s) => s.to_string_lossy(),
+        None => "problem".into(),
+    };
     let mut planned = Vec::new();
     if let Some(dir) = &ctx.cli.plot {
         planned.extend(files::plot_files(dir, &stem, &r.series));
@@ -357,18 +483,14 @@ fn read_answers(path: &Path) -> Result<(String, toml::Table), InputError> {
     Ok((file, t))
 }
 
-/// Reads the problem file, refusing `-` with a hint (standard input is not read yet).
+/// Reads the problem file; `-` reads it from standard input (with the limits and
+/// messages of a file, named `<stdin>`).
 fn load(path: &Path) -> Result<solve::problem::Problem, InputError> {
-    if path.as_os_str() == "-" {
-        return Err(InputError {
-            file: "-".into(),
-            key: String::new(),
-            position: None,
-            message: "reading a problem from standard input (`-`) is not supported yet".into(),
-            hint: Some("give the problem file's path (a file named `-` is `./-`)".into()),
-        });
+    if !is_stdin(path) {
+        return solve::problem::load(path);
     }
-    solve::problem::load(path)
+    let text = streams::read_stdin(STDIN_NAME)?;
+    solve::problem::parse_str(STDIN_NAME, &text)
 }
 
 /// The expectations `--check` compares with, read before solving so that a malformed
@@ -439,60 +561,6 @@ fn run_file(
         }
     };
     Ok((report, checked))
-}
-
-fn check_table(file: &str, r: &Report, rows: &[CheckRow]) -> String {
-    use comfy_table::{presets, Table};
-    let mut t = Table::new();
-    t.load_preset(presets::UTF8_FULL_CONDENSED).set_header(vec![
-        "result",
-        "expected",
-        "computed",
-        "difference",
-        "",
-        "note",
-    ]);
-    for row in rows {
-        t.add_row(vec![
-            row.path.clone(),
-            clip(&row.expected),
-            clip(&row.computed),
-            row.difference.map_or(String::new(), |d| format!("{d:.1e}")),
-            if row.pass { "pass" } else { "FAIL" }.to_string(),
-            row.note.clone().unwrap_or_default(),
-        ]);
-    }
-    let n_fail = rows.iter().filter(|r| !r.pass).count();
-    format!(
-        "{file}: {}\n{t}\n{} checks: {} passed, {n_fail} failed\n",
-        r.title,
-        rows.len(),
-        rows.len() - n_fail
-    )
-}
-
-/// A long cell of the check table cut to [`CELL_CHARS`] characters (the JSON rows keep
-/// the whole text): a table of long vectors stays readable and quick to lay out.
-fn clip(text: &str) -> String {
-    let n = text.chars().count();
-    if n <= CELL_CHARS {
-        return text.to_string();
-    }
-    let head: String = text.chars().take(CELL_CHARS - 20).collect();
-    format!("{head} … ({n} characters)")
-}
-
-/// Widest expected or computed cell of the `--check` table.
-const CELL_CHARS: usize = 160;
-
-fn check_json(rows: &[CheckRow]) -> serde_json::Value {
-    json!({
-        "passed": rows.iter().all(|r| r.pass),
-        "rows": rows.iter().map(|r| json!({
-            "path": r.path, "expected": r.expected, "computed": r.computed,
-            "difference": r.difference, "pass": r.pass, "note": r.note,
-        })).collect::<Vec<_>>(),
-    })
 }
 
 #[cfg(test)]

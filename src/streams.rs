@@ -9,7 +9,7 @@
 //! - A failure of standard error (`2> /dev/full`) cannot be reported anywhere: the run
 //!   goes on writing its results, and exits with status 2 at the end.
 
-use std::io::{self, Write};
+use std::io::{self, IsTerminal, Write};
 
 /// Why the run must stop writing.
 #[derive(Debug)]
@@ -55,5 +55,60 @@ impl Streams {
                 Ok(())
             }
         }
+    }
+}
+
+/// The width the `--check` table fits into: `COLUMNS` when set (a number ≥ 20), else the
+/// terminal's when standard output is one, else none (a pipe or a file gets whole lines).
+pub fn width() -> Option<u16> {
+    let columns = std::env::var("COLUMNS").ok();
+    if let Some(n) = columns.and_then(|c| c.trim().parse::<u16>().ok()) {
+        return Some(n.max(20));
+    }
+    if io::stdout().is_terminal() {
+        // comfy-table asks the terminal (crossterm) when the table has no width set.
+        return comfy_table::Table::new().width();
+    }
+    None
+}
+
+/// Whether to colour the output: never with `NO_COLOR` (set and not empty), always with
+/// `CLICOLOR_FORCE` (set, not empty and not `0`), else only on a terminal that is not
+/// `TERM=dumb`.
+pub fn colour() -> bool {
+    let set = |name: &str| std::env::var_os(name).is_some_and(|v| !v.is_empty());
+    if set("NO_COLOR") {
+        return false;
+    }
+    if set("CLICOLOR_FORCE") && std::env::var_os("CLICOLOR_FORCE").is_some_and(|v| v != "0") {
+        return true;
+    }
+    io::stdout().is_terminal() && std::env::var_os("TERM").is_none_or(|t| t != "dumb")
+}
+
+/// Reads a problem file from standard input, with the size limit and the UTF-8 messages
+/// of a file; `name` names it in messages.
+pub fn read_stdin(name: &str) -> Result<String, solve::error::InputError> {
+    // `/dev/stdin` is standard input as a file (a pipe, a file or a terminal), so the
+    // reading, its limit and its messages are those of any problem file.
+    #[cfg(unix)]
+    {
+        solve::problem::read_text(std::path::Path::new("/dev/stdin"), name)
+    }
+    #[cfg(not(unix))]
+    {
+        use std::io::Read;
+        let mut text = String::new();
+        io::stdin()
+            .take(solve::problem::limits::MAX_FILE_BYTES + 1)
+            .read_to_string(&mut text)
+            .map_err(|e| solve::error::InputError {
+                file: name.into(),
+                key: String::new(),
+                position: None,
+                message: format!("cannot read standard input: {e}"),
+                hint: None,
+            })?;
+        Ok(text)
     }
 }

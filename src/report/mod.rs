@@ -7,13 +7,19 @@ pub mod factor;
 pub mod files;
 pub mod finite;
 pub mod format;
+pub mod checks;
+pub mod html;
 pub mod json;
 pub mod latex;
 pub mod markdown;
+pub mod mathml;
+pub mod notation;
 pub mod plot;
 pub mod table;
 
 pub use factor::Factor;
+use schemars::JsonSchema;
+use serde::Serialize;
 
 /// A solver's whole answer for one problem file.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -78,7 +84,8 @@ pub struct Item {
 }
 
 /// An exact expression, printed three ways by the symbolic core.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
+#[schemars(deny_unknown_fields)]
 pub struct Expression {
     /// Course notation: `a1 + 2 m4 dc4 c24`.
     pub text: String,
@@ -174,8 +181,9 @@ pub struct Table {
     pub rows: Vec<Vec<Cell>>,
 }
 
-/// A table cell.
-#[derive(Debug, Clone, PartialEq)]
+/// A table cell: a number (JSON number) or a text (JSON string).
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
+#[serde(untagged)]
 pub enum Cell {
     Num(f64),
     Text(String),

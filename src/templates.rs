@@ -1,0 +1,18 @@
+//! `solve new <solver>`: one commented template problem file per solver
+//! (`templates/<solver>.toml`): every key of the solver with its unit and default, the
+//! optional ones commented out, and values that solve as printed (tested: every
+//! template solves, and names every key its sections accept).
+
+use crate::cli::SolverName;
+
+/// The template of a solver.
+pub fn text(solver: SolverName) -> &'static str {
+    match solver {
+        SolverName::Redundancy => include_str!("../templates/redundancy.toml"),
+        SolverName::DynamicModel => include_str!("../templates/dynamic_model.toml"),
+        SolverName::TimeScaling => include_str!("../templates/time_scaling.toml"),
+        SolverName::Cooperative => include_str!("../templates/cooperative.toml"),
+        SolverName::LinearSystem => include_str!("../templates/linear_system.toml"),
+        SolverName::Simulation => include_str!("../templates/simulation.toml"),
+    }
+}
