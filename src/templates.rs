@@ -1,7 +1,7 @@
 //! `solve new <solver>`: one commented template problem file per solver
-//! (`templates/<solver>.toml`): every key of the solver with its unit and default, the
-//! optional ones commented out, and values that solve as printed (tested: every
-//! template solves, and names every key its sections accept).
+//! (`templates/<solver>.toml`): the keys of the solver with their units and defaults,
+//! the optional ones commented out, and values that solve as printed (tested in
+//! `tests/outputs_cli.rs`: every template solves, through `solve -` too).
 
 use crate::cli::SolverName;
 

@@ -34,9 +34,10 @@ h1 { font-size: 1.5rem; margin-bottom: 0.2rem; }
 h2 { font-size: 1.15rem; border-bottom: 1px solid #e4e4e0; padding-bottom: 0.2rem; \
 margin-top: 1.6rem; }
 .meta { color: #666; margin-top: 0; }
-.item { margin: 0.45rem 0; overflow-x: auto; }
+.item { margin: 0.45rem 0; padding: 0.1rem 0; overflow-x: auto; overflow-y: hidden; }
 .item math { font-size: 1.1rem; }
-.unit, .entry { color: #555; }
+.unit { color: #555; margin-left: 0.4rem; }
+.entry { margin-left: 1.5rem; }
 .text-value { margin-left: 0.3rem; }
 table { border-collapse: collapse; margin: 0.6rem 0; font-variant-numeric: tabular-nums; }
 th, td { border: 1px solid #d6d6d0; padding: 0.2rem 0.55rem; }
@@ -129,8 +130,9 @@ fn notes(notes: &[String]) -> String {
 const LONG_LIST: usize = 12;
 const LONG_ENTRY: usize = 80;
 
+/// A formula in display style, set inline so that its unit follows it on the line.
 fn math(body: &str) -> String {
-    format!("<math display=\"block\">{body}</math>")
+    format!("<math displaystyle=\"true\">{body}</math>")
 }
 
 /// One result; `data-path` holds its report path (`section.key`).
@@ -171,7 +173,7 @@ fn item(section: &str, i: &Item, o: &RenderOptions) -> String {
         ),
         Value::Text(t) => format!(
             "<div class=\"item\"{title}>{}<span class=\"text-value\">{}</span>{unit}</div>\n",
-            math(&format!("{lhs}<mo>=</mo>")).replace(" display=\"block\"", ""),
+            math(&format!("{lhs}<mo>=</mo>")),
             escape(t)
         ),
         v => format!(
