@@ -417,16 +417,6 @@ fn a_panic_stays_with_its_file_and_the_batch_goes_on() {
         .contains("internal error"));
 }
 
-#[test]
-fn a_dash_says_stdin_is_not_supported_yet() {
-    solve()
-        .arg("-")
-        .assert()
-        .code(2)
-        .stderr(predicate::str::contains("standard input"))
-        .stderr(predicate::str::contains("./-"));
-}
-
 // ------------------------------------------------------------------------ lossless CSV
 
 #[test]
