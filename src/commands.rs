@@ -26,8 +26,8 @@ pub fn run(command: &Command, streams: &mut Streams) -> Result<u8, Stop> {
             }
         }
         Command::Schema => {
-            let text = serde_json::to_string_pretty(&solve::report::json::schema())
-                .unwrap_or_default();
+            let text =
+                serde_json::to_string_pretty(&solve::report::json::schema()).unwrap_or_default();
             print(streams, &format!("{text}\n"))
         }
     }
@@ -52,9 +52,10 @@ fn keys(target: &Path, streams: &mut Streams) -> Result<u8, Stop> {
         Some(s) => solve::problem::parse_str(&format!("template {}", s.name()), templates::text(s)),
         None => solve::problem::load(target),
     };
-    let report = match problem.map_err(anyhow::Error::from).and_then(|p| {
-        solve::solvers::solve(&p).map_err(|e| e.context(p.file.clone()))
-    }) {
+    let report = match problem
+        .map_err(anyhow::Error::from)
+        .and_then(|p| solve::solvers::solve(&p).map_err(|e| e.context(p.file.clone())))
+    {
         Ok(r) => r,
         Err(e) => return fail(streams, &format!("{e:#}")),
     };

@@ -415,9 +415,7 @@ fn render(ctx: &Context, file: &Path, r: &Report, checked: Option<&Checked>) -> 
             doc.check = checked.map(|_| report::json::CheckDoc::new(rows));
             Body::Json(report::json::to_value(&doc))
         }
-        (Format::Latex | Format::Html, Some(_)) => {
-            document(&checks::as_report(r, rows))
-        }
+        (Format::Latex | Format::Html, Some(_)) => document(&checks::as_report(r, rows)),
         (Format::Latex | Format::Html, None) => document(r),
         (Format::Markdown, Some(Checked::Rows(rows))) => {
             Body::Text(checks::markdown(&file, &r.title, rows))

@@ -143,7 +143,10 @@ fn item(section: &str, i: &Item, o: &RenderOptions) -> String {
     });
     let title = format!(" data-path=\"{}.{}\"", escape(section), escape(&i.key));
     let entries = |list: Vec<(String, String)>| {
-        let mut out = format!("<div class=\"item\"{title}>{}\n", math(&format!("{lhs}<mo>=</mo>")));
+        let mut out = format!(
+            "<div class=\"item\"{title}>{}\n",
+            math(&format!("{lhs}<mo>=</mo>"))
+        );
         for (index, e) in list {
             out.push_str(&format!(
                 "<div class=\"entry\">{}</div>\n",

@@ -60,7 +60,10 @@ impl JsonSchema for BatchTag {
 
 /// One file's report (`solve-report/1`).
 #[derive(Debug, Serialize, JsonSchema)]
-#[schemars(deny_unknown_fields, title = "solve-report/1: one problem file's report")]
+#[schemars(
+    deny_unknown_fields,
+    title = "solve-report/1: one problem file's report"
+)]
 pub struct ReportDoc<'a> {
     /// With `--check`: the comparison with the expected values.
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -37,7 +37,13 @@ pub const END: &str = "\\end{document}\n";
 /// A line of text made safe inside a LaTeX comment (ASCII, no line break).
 fn comment(t: &str) -> String {
     t.chars()
-        .map(|c| if c.is_ascii() && !c.is_control() { c } else { '?' })
+        .map(|c| {
+            if c.is_ascii() && !c.is_control() {
+                c
+            } else {
+                '?'
+            }
+        })
         .collect()
 }
 
@@ -117,7 +123,10 @@ fn item(i: &Item, o: &RenderOptions) -> String {
         }
         Value::ExprVector(v) if v.len() > 12 || v.iter().any(|e| e.latex.len() > LONG_ENTRY) => {
             let list = v.iter().enumerate();
-            entries(&lhs, list.map(|(k, e)| (format!("[{}]", k + 1), e.latex.as_str())))
+            entries(
+                &lhs,
+                list.map(|(k, e)| (format!("[{}]", k + 1), e.latex.as_str())),
+            )
         }
         Value::ExprMatrix(m) if m.iter().any(|r| r.len() > 10 || r.iter().any(long)) => {
             let list = m.iter().enumerate().flat_map(|(a, r)| {
@@ -175,7 +184,10 @@ fn value(v: &Value, o: &RenderOptions) -> String {
                 body.join(" \\\\ ")
             )
         } else {
-            format!("\\begin{{pmatrix}} {} \\end{{pmatrix}}", body.join(" \\\\ "))
+            format!(
+                "\\begin{{pmatrix}} {} \\end{{pmatrix}}",
+                body.join(" \\\\ ")
+            )
         }
     };
     let n = |x: &f64| number(num(*x, o.digits));
@@ -209,7 +221,10 @@ pub fn number(s: String) -> String {
 }
 
 fn table(t: &Table, o: &RenderOptions) -> String {
-    let cols = t.columns.len().max(t.rows.iter().map(Vec::len).max().unwrap_or(0));
+    let cols = t
+        .columns
+        .len()
+        .max(t.rows.iter().map(Vec::len).max().unwrap_or(0));
     if cols == 0 {
         return String::new();
     }

@@ -60,7 +60,11 @@ fn atoms(list: &[Atom]) -> String {
             Atom::Op(c) => mo(&c.to_string()),
             Atom::Space => "<mspace width=\"0.25em\"/>".into(),
             Atom::Sub(s) | Atom::Sup(s) => {
-                let tag = if matches!(a, Atom::Sub(_)) { "msub" } else { "msup" };
+                let tag = if matches!(a, Atom::Sub(_)) {
+                    "msub"
+                } else {
+                    "msup"
+                };
                 let base = match out.pop() {
                     Some(b) if !b.starts_with("<mspace") => b,
                     other => {
@@ -464,11 +468,15 @@ fn attach(base: String, mark: char, script: String) -> String {
 /// Greek letters and symbols by their LaTeX names.
 fn named_symbol(name: &str) -> Option<String> {
     let greek = [
-        "alpha", "beta", "gamma", "delta", "zeta", "eta", "theta", "kappa", "lambda", "mu",
-        "nu", "xi", "rho", "sigma", "tau", "phi", "chi", "psi", "omega", "Delta", "Gamma",
-        "Theta", "Lambda", "Sigma", "Phi", "Psi", "Omega",
+        "alpha", "beta", "gamma", "delta", "zeta", "eta", "theta", "kappa", "lambda", "mu", "nu",
+        "xi", "rho", "sigma", "tau", "phi", "chi", "psi", "omega", "Delta", "Gamma", "Theta",
+        "Lambda", "Sigma", "Phi", "Psi", "Omega",
     ];
-    if let Some(g) = greek.iter().find(|g| **g == name).and_then(|g| self::greek(g)) {
+    if let Some(g) = greek
+        .iter()
+        .find(|g| **g == name)
+        .and_then(|g| self::greek(g))
+    {
         return Some(mi(g));
     }
     let op = match name {
@@ -517,7 +525,10 @@ mod tests {
         );
         assert!(symbol("qd2").contains("<mover"));
         assert_eq!(symbol("theta"), "<mi>θ</mi>");
-        assert_eq!(number("-1.5e-3"), "<mo>−</mo><mn>1.5</mn><mo>×</mo><msup><mn>10</mn><mn>−3</mn></msup>");
+        assert_eq!(
+            number("-1.5e-3"),
+            "<mo>−</mo><mn>1.5</mn><mo>×</mo><msup><mn>10</mn><mn>−3</mn></msup>"
+        );
         assert!(infix("sqrt(2)*cos(q1 + q2)^2").unwrap().contains("<msqrt>"));
     }
 }

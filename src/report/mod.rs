@@ -3,11 +3,11 @@
 //! build it; the renderers in this module's children print it; `check` compares it with
 //! expected values. Nothing here computes robotics.
 
+pub mod checks;
 pub mod factor;
 pub mod files;
 pub mod finite;
 pub mod format;
-pub mod checks;
 pub mod html;
 pub mod json;
 pub mod latex;

@@ -171,7 +171,9 @@ fn letters(chars: &[char], i: usize, out: &mut Vec<Atom>) -> usize {
         while d < chars.len() && chars[d].is_ascii_digit() {
             d += 1;
         }
-        out.push(Atom::Sub(vec![Atom::Number(chars[end..d].iter().collect())]));
+        out.push(Atom::Sub(vec![Atom::Number(
+            chars[end..d].iter().collect(),
+        )]));
         return d;
     }
     end
@@ -256,8 +258,7 @@ fn merge_words(atoms: Vec<Atom>) -> Vec<Atom> {
             (Atom::Words(w), Some(Atom::Words(prev))) => prev.push_str(&w),
             (Atom::Space, Some(Atom::Words(prev))) if joins(' ') => prev.push(' '),
             (Atom::Op(c), Some(Atom::Words(prev))) if joins(c) => prev.push(c),
-            (Atom::Op('\''), Some(Atom::Words(prev)))
-                if matches!(next, Some(Atom::Ident { name, .. }) if name == "s") =>
+            (Atom::Op('\''), Some(Atom::Words(prev))) if matches!(next, Some(Atom::Ident { name, .. }) if name == "s") =>
             {
                 prev.push_str("'s");
                 it.next();
@@ -319,7 +320,10 @@ pub fn precomposed(c: char) -> Option<(char, Accent)> {
         ('ê', 'e', Accent::Hat),
         ('ô', 'o', Accent::Hat),
     ];
-    TABLE.iter().find(|(p, _, _)| *p == c).map(|(_, b, a)| (*b, *a))
+    TABLE
+        .iter()
+        .find(|(p, _, _)| *p == c)
+        .map(|(_, b, a)| (*b, *a))
 }
 
 /// A superscript character as the ASCII it stands for: `⁻` is `-`, `ᵀ` is `T`.
@@ -373,7 +377,10 @@ mod tests {
                 Atom::Sub(vec![ident("D")])
             ]
         );
-        assert_eq!(parse("J#"), vec![ident("J"), Atom::Sup(vec![Atom::Op('#')])]);
+        assert_eq!(
+            parse("J#"),
+            vec![ident("J"), Atom::Sup(vec![Atom::Op('#')])]
+        );
         assert_eq!(
             parse("M⁻¹"),
             vec![
