@@ -57,6 +57,11 @@ fn atoms(list: &[Atom]) -> String {
             Atom::Ident { name, accents } => ident(name, accents),
             Atom::Number(n) => mn(n),
             Atom::Function(f) => format!("<mi mathvariant=\"normal\">{}</mi>", escape(f)),
+            // A label's brackets keep their size: a bracket of a flat row may be
+            // stretched by a script inside it, its partner not.
+            Atom::Op(c) if "()[]|‖".contains(*c) => {
+                format!("<mo stretchy=\"false\">{}</mo>", escape(&c.to_string()))
+            }
             Atom::Op(c) => mo(&c.to_string()),
             Atom::Space => "<mspace width=\"0.25em\"/>".into(),
             Atom::Sub(s) | Atom::Sup(s) => {
