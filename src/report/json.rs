@@ -105,7 +105,7 @@ pub enum RunDoc<'a> {
     Error(ErrorDoc<'a>),
 }
 
-/// Several files in one call (`solve-batch/1`), written one run at a time ([`Batch`]).
+/// Several files in one call (`solve-batch/1`), written one run at a time.
 #[derive(Debug, Serialize, JsonSchema)]
 #[schemars(deny_unknown_fields, title = "solve-batch/1: several problem files")]
 pub struct BatchDoc<'a> {

@@ -390,6 +390,17 @@ impl Tex {
         Ok(name)
     }
 
+    /// `\,` and the other one-character commands: a space or the character itself.
+    fn escaped(&mut self) -> Result<String, String> {
+        let c = self.peek().ok_or("a lone backslash")?;
+        self.at += 1;
+        match c {
+            ',' | ';' | ' ' | '!' => Ok("<mspace width=\"0.2em\"/>".into()),
+            '{' | '}' | '|' | '#' | '%' | '&' => Ok(mo(&c.to_string())),
+            other => Err(format!("`\\{other}` is outside the subset")),
+        }
+    }
+
     fn command(&mut self) -> Result<String, String> {
         let start = self.at;
         while self.peek().is_some_and(|c| c.is_ascii_alphabetic()) {
@@ -397,13 +408,7 @@ impl Tex {
         }
         let name: String = self.chars[start..self.at].iter().collect();
         if name.is_empty() {
-            let c = self.peek().ok_or("a lone backslash")?;
-            self.at += 1;
-            return match c {
-                ',' | ';' | ' ' | '!' => Ok("<mspace width=\"0.2em\"/>".into()),
-                '{' | '}' | '|' | '#' | '%' | '&' => Ok(mo(&c.to_string())),
-                other => Err(format!("`\\{other}` is outside the subset")),
-            };
+            return self.escaped();
         }
         let accent = match name.as_str() {
             "dot" => Some(Accent::Dot),
