@@ -165,4 +165,11 @@ fn bad_input_exits_2_naming_definition_position_and_shapes() {
     assert!(e.contains("no [define]"), "{e}");
     let e = fails("atstate", "[define]\n\"x@s9\" = \"1\"\n");
     assert!(e.contains("no named states"), "{e}");
+    // A symbol named like a built-in would be read as the built-in: refused.
+    let text = ROBOT.replacen("solver = \"evaluate\"\n", "solver = \"evaluate\"\n[symbols]\nM = \"a payload mass\"\n", 1);
+    let f = common::scratch_file("define", "symbol_m.toml", &format!("{text}[define]\nx = \"M\"\n"));
+    let out = solve().arg(&f).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("`symbols.M`") && err.contains("name of a built-in"), "{err}");
 }

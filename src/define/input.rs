@@ -95,6 +95,13 @@ fn read_table(problem: &Problem) -> Result<Table, InputError> {
     if defs.is_empty() {
         return Err(err(problem, "define", t.span(), "[define] holds no definitions", Some("add name = \"expression\" lines or remove [define]")));
     }
+    if let Some(shape) = shape(problem) {
+        let names = shape.names();
+        if let Some(s) = problem.symbols.iter().find(|s| names.contains(&s.name)) {
+            let msg = format!("the symbol `{}` has the name of a built-in of [define] (the robot's `{}`)", s.name, s.name);
+            return Err(err(problem, &format!("symbols.{}", s.name), 0..0, msg, Some("rename the symbol (e.g. `mp` for a payload mass)")));
+        }
+    }
     let mut states: Vec<String> = Vec::new();
     for (i, s) in problem.doc.state.iter().flatten().enumerate() {
         let name = s.name.get_ref();

@@ -195,6 +195,7 @@ impl<'a> NCtx<'a> {
     /// The exact value of a node (for subs, sup_norm), or why it has none.
     fn exact_of(&self, n: &Node, what: &str) -> Result<ExactMatrix, Fail> {
         let mut x = XCtx::new(self.model(), self.store, self.state, self.key);
+        x.force = true;
         x.eval(n).map_err(|f| match f.kind {
             FailKind::NotExact => Fail::new(
                 n.pos,

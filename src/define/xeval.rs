@@ -22,6 +22,9 @@ pub(crate) struct XCtx<'a> {
     pub store: &'a Store,
     pub state: usize,
     pub budget: Budget,
+    /// Read the robot's built-ins exactly even where the domain is numeric (the argument
+    /// of sup_norm and subs, which only exist exactly).
+    pub force: bool,
 }
 
 impl XCtx<'_> {
@@ -31,6 +34,7 @@ impl XCtx<'_> {
             store,
             state,
             budget: Budget::stage(format!("exact evaluation of `{key}`")),
+            force: false,
         }
     }
 
@@ -113,7 +117,7 @@ impl XCtx<'_> {
         pos: usize,
     ) -> Result<ExactMatrix, Fail> {
         let sig = self.model.signature(name).expect("resolved built-in");
-        if !sig.exact {
+        if !sig.exact && !self.force {
             return Err(Fail::not_exact(
                 pos,
                 format!("`{name}` has no exact form in this model"),
