@@ -18,7 +18,10 @@ fn solve() -> Command {
 
 fn numbers(v: &serde_json::Value) -> Vec<f64> {
     let flat: Vec<serde_json::Value> = match v {
-        serde_json::Value::Array(a) if a.iter().all(|x| x.is_array()) => a.iter().flat_map(|r| r.as_array().unwrap().clone()).collect(),
+        serde_json::Value::Array(a) if a.iter().all(|x| x.is_array()) => a
+            .iter()
+            .flat_map(|r| r.as_array().unwrap().clone())
+            .collect(),
         serde_json::Value::Array(a) => a.clone(),
         x => vec![x.clone()],
     };
@@ -48,18 +51,39 @@ fn values_match_newton_euler_and_the_jacobian() {
     let qd = DVector::from_vec(vec![0.5, -0.2, 0.1]);
     let qdd = DVector::from_vec(vec![1.0, 0.5, -0.5]);
     let tau = solve::dynamics::rnea(&model, &q, &qd, &qdd);
-    close(&item(&doc, "define.tau"), tau.as_slice(), 1e-10, "tau = RNEA");
-    let j = solve::kinematics::jacobian(&model, &q).linear.rows(0, 2).into_owned();
-    close(&item(&doc, "define.v"), (&j * &qd).as_slice(), 1e-12, "v = J q̇");
+    close(
+        &item(&doc, "define.tau"),
+        tau.as_slice(),
+        1e-10,
+        "tau = RNEA",
+    );
+    let j = solve::kinematics::jacobian(&model, &q)
+        .linear
+        .rows(0, 2)
+        .into_owned();
+    close(
+        &item(&doc, "define.v"),
+        (&j * &qd).as_slice(),
+        1e-12,
+        "v = J q̇",
+    );
     // a = J q̈ + J̇ q̇ against the kinematics' J̇ q̇.
     let (jdqd, _) = solve::kinematics::jdot_qdot(&model, &q, &qd);
     let a: Vec<f64> = (0..2).map(|i| (&j * &qdd)[i] + jdqd[i]).collect();
     close(&item(&doc, "define.a"), &a, 1e-10, "a = J q̈ + J̇ q̇");
     // Mp = (J M⁻¹ Jᵀ)⁻¹.
     let m = solve::dynamics::mass_matrix(&model, &q);
-    let mp = (&j * m.try_inverse().unwrap() * j.transpose()).try_inverse().unwrap();
-    close(&item(&doc, "define.Mp"), mp.transpose().as_slice(), 1e-10, "Mp");
-    let e = solve::dynamics::kinetic_energy(&model, &q, &qd) + solve::dynamics::potential_energy(&model, &q);
+    let mp = (&j * m.try_inverse().unwrap() * j.transpose())
+        .try_inverse()
+        .unwrap();
+    close(
+        &item(&doc, "define.Mp"),
+        mp.transpose().as_slice(),
+        1e-10,
+        "Mp",
+    );
+    let e = solve::dynamics::kinetic_energy(&model, &q, &qd)
+        + solve::dynamics::potential_energy(&model, &q);
     close(&item(&doc, "define.E"), &[e], 1e-10, "E = T + U");
 }
 
@@ -69,8 +93,14 @@ fn symbolic_definitions_agree_with_the_dynamic_model() {
     // Identities of the exact model: T = q̇ᵀ M q̇ / 2 and g = ∂U/∂q.
     assert_eq!(common::json_item(&doc, "define.K")["value"]["infix"], "0");
     let du = &common::json_item(&doc, "define.dU")["value"];
-    assert!(du.as_array().unwrap().iter().all(|x| x["infix"] == "0"), "{du}");
-    assert_eq!(common::json_item(&doc, "define.m33")["value"]["infix"], "m3 + m4");
+    assert!(
+        du.as_array().unwrap().iter().all(|x| x["infix"] == "0"),
+        "{du}"
+    );
+    assert_eq!(
+        common::json_item(&doc, "define.m33")["value"]["infix"],
+        "m3 + m4"
+    );
     // M as the dynamic_model solver prints it for the same robot.
     let dm = common::json_report("problems/feb2021_ex1.toml");
     let a = &common::json_item(&doc, "define.Mx")["value"];
@@ -85,10 +115,18 @@ fn symbolic_definitions_agree_with_the_dynamic_model() {
 #[test]
 fn define_beside_another_solver_and_under_check() {
     let doc = common::json_report("bench/define3r.toml");
-    close(&item(&doc, "define.Jx"), &item(&doc, "tasks.J"), 1e-12, "J of [define] = J of the task");
+    close(
+        &item(&doc, "define.Jx"),
+        &item(&doc, "tasks.J"),
+        1e-12,
+        "J of [define] = J of the task",
+    );
     let text = std::fs::read_to_string("bench/define3r.toml").unwrap();
     let tau = item(&doc, "define.tau");
-    let good = format!("{text}\n[expect.define]\ntau = [{}, {}, {}]\n", tau[0], tau[1], tau[2]);
+    let good = format!(
+        "{text}\n[expect.define]\ntau = [{}, {}, {}]\n",
+        tau[0], tau[1], tau[2]
+    );
     let f = common::scratch_file("define", "check_ok.toml", &good);
     solve().args(["--check"]).arg(&f).assert().success();
     let bad = format!("{text}\n[expect.define]\ntau = [{}, 0, 0]\n", tau[0]);
@@ -101,17 +139,34 @@ fn named_states_and_at_references() {
     let doc = common::json_report("tests/fixtures/define/states.toml");
     let (t1, t2) = (item(&doc, "define.s1.tau"), item(&doc, "define.s2.tau"));
     let d: Vec<f64> = t2.iter().zip(&t1).map(|(a, b)| a - b).collect();
-    close(&item(&doc, "define.s2.d"), &d, 1e-12, "d@s2 = tau@s2 - tau@s1");
+    close(
+        &item(&doc, "define.s2.d"),
+        &d,
+        1e-12,
+        "d@s2 = tau@s2 - tau@s1",
+    );
     close(&item(&doc, "define.s2.tt"), &[4.0], 0.0, "t at s2");
     let v = &doc["sections"][0]["items"];
-    assert!(!v.as_array().unwrap().iter().any(|i| i["path"] == "define.s1.d"), "d is only at s2");
+    assert!(
+        !v.as_array()
+            .unwrap()
+            .iter()
+            .any(|i| i["path"] == "define.s1.d"),
+        "d is only at s2"
+    );
 }
 
 #[test]
 fn free_symbols_give_parametric_factors() {
     let doc = common::json_report("tests/fixtures/define/parametric.toml");
-    assert_eq!(common::json_item(&doc, "define.G")["factor"]["infix"], "m*l");
-    assert_eq!(common::json_item(&doc, "define.Mq")["factor"]["infix"], "m*l^2");
+    assert_eq!(
+        common::json_item(&doc, "define.G")["factor"]["infix"],
+        "m*l"
+    );
+    assert_eq!(
+        common::json_item(&doc, "define.Mq")["factor"]["infix"],
+        "m*l^2"
+    );
 }
 
 const ROBOT: &str = r#"solver = "evaluate"
@@ -128,11 +183,18 @@ q = [0, 0]
 
 /// Runs the robot above with `define` appended; requires exit 2 and returns stderr.
 fn fails(name: &str, define: &str) -> String {
-    let f = common::scratch_file("define", &format!("{name}.toml"), &format!("{ROBOT}{define}"));
+    let f = common::scratch_file(
+        "define",
+        &format!("{name}.toml"),
+        &format!("{ROBOT}{define}"),
+    );
     let out = solve().arg(&f).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr).to_string();
     assert_eq!(out.status.code(), Some(2), "{name}: {err}");
-    assert!(!err.contains("NaN") && !err.contains("inf ") && !err.contains("panick"), "{name}: {err}");
+    assert!(
+        !err.contains("NaN") && !err.contains("inf ") && !err.contains("panick"),
+        "{name}: {err}"
+    );
     err
 }
 
@@ -140,15 +202,33 @@ fn fails(name: &str, define: &str) -> String {
 fn bad_input_exits_2_naming_definition_position_and_shapes() {
     // Line 12 is the first definition (the robot above and `[define]` take 11 lines).
     let e = fails("unknown", "[define]\nx = \"M*qq\"\n");
-    assert!(e.contains(":12:8:") && e.contains("`define.x`") && e.contains("unknown name `qq`") && e.contains("character 3"), "{e}");
-    let e = fails("inv23", "[define]\nA = \"[1, 2, 3; 4, 5, 6]\"\nB = \"inv(A)\"\n");
-    assert!(e.contains("`define.B`") && e.contains("square") && e.contains("2×3"), "{e}");
+    assert!(
+        e.contains(":12:8:")
+            && e.contains("`define.x`")
+            && e.contains("unknown name `qq`")
+            && e.contains("character 3"),
+        "{e}"
+    );
+    let e = fails(
+        "inv23",
+        "[define]\nA = \"[1, 2, 3; 4, 5, 6]\"\nB = \"inv(A)\"\n",
+    );
+    assert!(
+        e.contains("`define.B`") && e.contains("square") && e.contains("2×3"),
+        "{e}"
+    );
     let e = fails("mismatch", "[define]\ny = \"J*M*[1; 2; 3]\"\n");
-    assert!(e.contains("`define.y`") && e.contains("2×2") && e.contains("3×1") && e.contains(":12:9:"), "{e}");
+    assert!(
+        e.contains("`define.y`") && e.contains("2×2") && e.contains("3×1") && e.contains(":12:9:"),
+        "{e}"
+    );
     let e = fails("singular", "[define]\nz = \"inv(J)\"\n");
     assert!(e.contains("singular") && e.contains("σ_min"), "{e}");
     let e = fails("later", "[define]\na = \"b + 1\"\nb = \"2\"\n");
-    assert!(e.contains("`define.a`") && e.contains("defined later"), "{e}");
+    assert!(
+        e.contains("`define.a`") && e.contains("defined later"),
+        "{e}"
+    );
     let e = fails("cycle", "[define]\na = \"b\"\nb = \"a\"\n");
     assert!(e.contains("cycle"), "{e}");
     let e = fails("gradvec", "[define]\nd = \"grad(g)\"\n");
@@ -160,16 +240,30 @@ fn bad_input_exits_2_naming_definition_position_and_shapes() {
     let e = fails("nan", "[define]\nx = \"sqrt(q1 - 1)\"\n");
     assert!(e.contains("negative"), "{e}");
     let e = fails("zero", "[define]\nx = \"1/(q1 - q2)\"\n");
-    assert!(e.contains("not defined there") && e.contains("q1 - q2"), "{e}");
+    assert!(
+        e.contains("not defined there") && e.contains("q1 - q2"),
+        "{e}"
+    );
     let e = fails("state", "[[state]]\nname = \"s\"\nq = [0, 0]\n");
     assert!(e.contains("no [define]"), "{e}");
     let e = fails("atstate", "[define]\n\"x@s9\" = \"1\"\n");
     assert!(e.contains("no named states"), "{e}");
     // A symbol named like a built-in would be read as the built-in: refused.
-    let text = ROBOT.replacen("solver = \"evaluate\"\n", "solver = \"evaluate\"\n[symbols]\nM = \"a payload mass\"\n", 1);
-    let f = common::scratch_file("define", "symbol_m.toml", &format!("{text}[define]\nx = \"M\"\n"));
+    let text = ROBOT.replacen(
+        "solver = \"evaluate\"\n",
+        "solver = \"evaluate\"\n[symbols]\nM = \"a payload mass\"\n",
+        1,
+    );
+    let f = common::scratch_file(
+        "define",
+        "symbol_m.toml",
+        &format!("{text}[define]\nx = \"M\"\n"),
+    );
     let out = solve().arg(&f).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("`symbols.M`") && err.contains("name of a built-in"), "{err}");
+    assert!(
+        err.contains("`symbols.M`") && err.contains("name of a built-in"),
+        "{err}"
+    );
 }

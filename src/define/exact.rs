@@ -354,7 +354,10 @@ fn subst_expr(b: &mut Budget, e: &Expr, v: Var, r: &RatFun, pos: usize) -> Resul
 
 /// Whether `v` is a joint angle inside a cos/sin of `e`.
 fn in_harmonic_of(e: &Expr, v: Var) -> bool {
-    v.joint_q().is_some_and(|j| e.terms().any(|((_, h), _)| h.freq().is_some_and(|k| k.coeff(j) != 0)))
+    v.joint_q().is_some_and(|j| {
+        e.terms()
+            .any(|((_, h), _)| h.freq().is_some_and(|k| k.coeff(j) != 0))
+    })
 }
 
 /// `x[v := value]`: a constant angle for a joint angle inside cos/sin, any rational
@@ -371,7 +374,15 @@ pub(crate) fn subs(
     if !uses(&x.num) && !uses(&x.den) {
         return Ok(x.clone());
     }
-    let no_value = || Fail::not_exact(pos, format!("subs(f, {}, …): the value has no exact form outside cos/sin", v.name()));
+    let no_value = || {
+        Fail::not_exact(
+            pos,
+            format!(
+                "subs(f, {}, …): the value has no exact form outside cos/sin",
+                v.name()
+            ),
+        )
+    };
     let in_harmonic = |e: &Expr| in_harmonic_of(e, v);
     let (num, den) = if in_harmonic(&x.num) || in_harmonic(&x.den) {
         let (Some(j), Some(a)) = (v.joint_q(), angle) else {
@@ -383,7 +394,10 @@ pub(crate) fn subs(
         } else {
             // q_j also outside cos/sin (q_j sin q_j): replaced by its exact value.
             let value = value.ok_or_else(no_value)?;
-            (subst_expr(b, &num, v, value, pos)?, subst_expr(b, &den, v, value, pos)?)
+            (
+                subst_expr(b, &num, v, value, pos)?,
+                subst_expr(b, &den, v, value, pos)?,
+            )
         }
     } else {
         let value = value.ok_or_else(no_value)?;

@@ -10,8 +10,8 @@
 use std::collections::{BTreeSet, HashMap};
 use std::ops::Range;
 
-use serde::{Deserialize, Deserializer};
 use nalgebra::DVector;
+use serde::{Deserialize, Deserializer};
 use toml::Spanned;
 
 use super::error::echo;
@@ -38,7 +38,10 @@ impl<'de> Deserialize<'de> for DefineTable {
             fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
                 f.write_str("a table of definitions: name = \"expression\"")
             }
-            fn visit_map<A: serde::de::MapAccess<'de>>(self, mut m: A) -> Result<DefineTable, A::Error> {
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut m: A,
+            ) -> Result<DefineTable, A::Error> {
                 let mut entries = Vec::new();
                 while let Some(k) = m.next_key::<Spanned<String>>()? {
                     entries.push((k, m.next_value::<Spanned<toml::Value>>()?));
@@ -69,7 +72,13 @@ pub struct StateDecl {
 /// The largest number of named states.
 pub const MAX_STATES: usize = 64;
 
-fn err(problem: &Problem, key: &str, span: Range<usize>, msg: impl Into<String>, hint: Option<&str>) -> InputError {
+fn err(
+    problem: &Problem,
+    key: &str,
+    span: Range<usize>,
+    msg: impl Into<String>,
+    hint: Option<&str>,
+) -> InputError {
     problem.error(key, span, msg, hint.map(str::to_string))
 }
 
@@ -86,37 +95,82 @@ fn read_table(problem: &Problem) -> Result<Table, InputError> {
     for (k, v) in &t.get_ref().entries {
         let key = format!("define.{}", echo(k.get_ref()));
         let Some(text) = v.get_ref().as_str() else {
-            let hint = format!("write the expression as a string: {} = \"M*qddot + c + g\"", echo(k.get_ref()));
-            return Err(err(problem, &key, v.span(), "a definition is an expression in a string", Some(&hint)));
+            let hint = format!(
+                "write the expression as a string: {} = \"M*qddot + c + g\"",
+                echo(k.get_ref())
+            );
+            return Err(err(
+                problem,
+                &key,
+                v.span(),
+                "a definition is an expression in a string",
+                Some(&hint),
+            ));
         };
         defs.push(Definition::new(k.get_ref(), text));
         spans.push(v.span());
     }
     if defs.is_empty() {
-        return Err(err(problem, "define", t.span(), "[define] holds no definitions", Some("add name = \"expression\" lines or remove [define]")));
+        return Err(err(
+            problem,
+            "define",
+            t.span(),
+            "[define] holds no definitions",
+            Some("add name = \"expression\" lines or remove [define]"),
+        ));
     }
     if let Some(shape) = shape(problem) {
         let names = shape.names();
         if let Some(s) = problem.symbols.iter().find(|s| names.contains(&s.name)) {
-            let msg = format!("the symbol `{}` has the name of a built-in of [define] (the robot's `{}`)", s.name, s.name);
-            return Err(err(problem, &format!("symbols.{}", s.name), 0..0, msg, Some("rename the symbol (e.g. `mp` for a payload mass)")));
+            let msg = format!(
+                "the symbol `{}` has the name of a built-in of [define] (the robot's `{}`)",
+                s.name, s.name
+            );
+            return Err(err(
+                problem,
+                &format!("symbols.{}", s.name),
+                0..0,
+                msg,
+                Some("rename the symbol (e.g. `mp` for a payload mass)"),
+            ));
         }
     }
     let mut states: Vec<String> = Vec::new();
     for (i, s) in problem.doc.state.iter().flatten().enumerate() {
         let name = s.name.get_ref();
         let key = format!("state[{i}].name");
-        let ident = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic()) && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+        let ident = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
+            && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
         if !ident || states.contains(name) {
-            let why = if ident { "is the name of two states" } else { "is not a state name (a letter, then letters, digits or `_`)" };
-            return Err(err(problem, &key, s.name.span(), format!("`{}` {why}", echo(name)), None));
+            let why = if ident {
+                "is the name of two states"
+            } else {
+                "is not a state name (a letter, then letters, digits or `_`)"
+            };
+            return Err(err(
+                problem,
+                &key,
+                s.name.span(),
+                format!("`{}` {why}", echo(name)),
+                None,
+            ));
         }
         if i >= MAX_STATES {
-            return Err(err(problem, "state", s.name.span(), format!("more than {MAX_STATES} states"), None));
+            return Err(err(
+                problem,
+                "state",
+                s.name.span(),
+                format!("more than {MAX_STATES} states"),
+                None,
+            ));
         }
         states.push(name.clone());
     }
-    Ok(Table { defs, spans, states })
+    Ok(Table {
+        defs,
+        spans,
+        states,
+    })
 }
 
 /// Whether the problem gives a numeric state for the definitions.
@@ -127,7 +181,13 @@ fn has_state(problem: &Problem) -> bool {
 /// `[[state]]` only serves `[define]`.
 pub fn check_sections(problem: &Problem) -> Result<(), InputError> {
     if problem.doc.state.is_some() && problem.doc.define.is_none() {
-        return Err(err(problem, "state", 0..0, "[[state]] names states for [define], but the file has no [define]", Some("add a [define] table or remove [[state]]")));
+        return Err(err(
+            problem,
+            "state",
+            0..0,
+            "[[state]] names states for [define], but the file has no [define]",
+            Some("add a [define] table or remove [[state]]"),
+        ));
     }
     Ok(())
 }
@@ -151,12 +211,19 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
 
 /// The exact chain of the `[robot]`, with its end-effector point.
 fn chain(problem: &Problem) -> anyhow::Result<Option<Chain>> {
-    let Some(r) = &problem.doc.robot else { return Ok(None) };
+    let Some(r) = &problem.doc.robot else {
+        return Ok(None);
+    };
     let sym = sym_chain(problem, r)?;
     let declared: BTreeSet<String> = problem.symbols.iter().map(|s| s.name.clone()).collect();
-    let sy = Symbols { params: Some(declared), ..Default::default() };
+    let sy = Symbols {
+        params: Some(declared),
+        ..Default::default()
+    };
     let conv = |n: &Num, key: &str| -> Result<Expr, InputError> {
-        let ast = n.ast().map_err(|m| err(problem, key, n.span.clone(), m, None))?;
+        let ast = n
+            .ast()
+            .map_err(|m| err(problem, key, n.span.clone(), m, None))?;
         to_expr(&ast, &sy).map_err(|e| err(problem, key, n.span.clone(), e.message, None))
     };
     let links = r.links.get_ref();
@@ -170,14 +237,21 @@ fn chain(problem: &Problem) -> anyhow::Result<Option<Chain>> {
     } else {
         match &r.tool {
             Some(t) if t.get_ref().len() == 3 => {
-                let v: Vec<Expr> = t.get_ref().iter().map(|n| conv(n, "robot.tool")).collect::<Result<_, _>>()?;
+                let v: Vec<Expr> = t
+                    .get_ref()
+                    .iter()
+                    .map(|n| conv(n, "robot.tool"))
+                    .collect::<Result<_, _>>()?;
                 [v[0].clone(), v[1].clone(), v[2].clone()]
             }
             _ => [Expr::zero(), Expr::zero(), Expr::zero()],
         }
     };
     let c = Chain::new(&sym, tool).map_err(|e| {
-        crate::error::unsolvable(format!("the robot's model for [define]: {}", e.message), Some("use fewer symbols or a smaller robot".into()))
+        crate::error::unsolvable(
+            format!("the robot's model for [define]: {}", e.message),
+            Some("use fewer symbols or a smaller robot".into()),
+        )
     })?;
     Ok(Some(c))
 }
@@ -189,7 +263,10 @@ fn shape(problem: &Problem) -> Option<Shape> {
     Some(Shape {
         n: links.len(),
         planar: r.kind.get_ref() == "planar",
-        revolute: links.iter().map(|l| l.get_ref().joint.get_ref() == "R").collect(),
+        revolute: links
+            .iter()
+            .map(|l| l.get_ref().joint.get_ref() == "R")
+            .collect(),
     })
 }
 
@@ -198,8 +275,20 @@ fn params(problem: &Problem) -> BTreeSet<String> {
 }
 
 /// The numbers of one state: q, q̇, q̈ (zero when omitted) and t.
-fn state_values(env: &Env, n: usize, q: &NumVec, qd: Option<&NumVec>, qdd: Option<&NumVec>, t: Option<&Num>, key: &str) -> Result<HashMap<Var, f64>, InputError> {
-    let mut out: HashMap<Var, f64> = env.values.iter().map(|(k, v)| (Var::param(k), *v)).collect();
+fn state_values(
+    env: &Env,
+    n: usize,
+    q: &NumVec,
+    qd: Option<&NumVec>,
+    qdd: Option<&NumVec>,
+    t: Option<&Num>,
+    key: &str,
+) -> Result<HashMap<Var, f64>, InputError> {
+    let mut out: HashMap<Var, f64> = env
+        .values
+        .iter()
+        .map(|(k, v)| (Var::param(k), *v))
+        .collect();
     let read = |v: Option<&NumVec>, name: &str| -> Result<Vec<f64>, InputError> {
         match v {
             Some(v) => env.vec(v, &format!("{key}.{name}"), Some(n)),
@@ -239,20 +328,53 @@ pub fn numeric(env: &Env) -> anyhow::Result<Report> {
     let fast = |v: &HashMap<Var, f64>| {
         let m = model.as_ref()?;
         let get = |f: fn(u16) -> Var| DVector::from_fn(n, |i, _| v[&f(i as u16 + 1)]);
-        Some(Fast { model: m, q: get(Var::q), qd: get(Var::qd), qdd: get(Var::qdd) })
+        Some(Fast {
+            model: m,
+            q: get(Var::q),
+            qd: get(Var::qd),
+            qdd: get(Var::qdd),
+        })
     };
     let mut robots = Vec::new();
     match &problem.doc.state {
         Some(states) => {
             for (i, s) in states.iter().enumerate() {
-                let v = state_values(env, n, &s.q, s.qdot.as_ref(), s.qddot.as_ref(), s.t.as_ref(), &format!("state[{i}]"))?;
-                robots.push(Robot::new(lazy.as_ref(), fast(&v), params(problem), v, false));
+                let v = state_values(
+                    env,
+                    n,
+                    &s.q,
+                    s.qdot.as_ref(),
+                    s.qddot.as_ref(),
+                    s.t.as_ref(),
+                    &format!("state[{i}]"),
+                )?;
+                robots.push(Robot::new(
+                    lazy.as_ref(),
+                    fast(&v),
+                    params(problem),
+                    v,
+                    false,
+                ));
             }
         }
         None => {
             let c = problem.doc.configuration.as_ref().expect("a state");
-            let v = state_values(env, n, &c.q, c.qdot.as_ref(), c.qddot.as_ref(), None, "configuration")?;
-            robots.push(Robot::new(lazy.as_ref(), fast(&v), params(problem), v, false));
+            let v = state_values(
+                env,
+                n,
+                &c.q,
+                c.qdot.as_ref(),
+                c.qddot.as_ref(),
+                None,
+                "configuration",
+            )?;
+            robots.push(Robot::new(
+                lazy.as_ref(),
+                fast(&v),
+                params(problem),
+                v,
+                false,
+            ));
         }
     }
     let out = run(problem, &table, &robots)?;
@@ -263,10 +385,17 @@ pub fn numeric(env: &Env) -> anyhow::Result<Report> {
             None => report::value(o),
         };
         s.push(&report::item_key(o), &report::item_key(o), value);
-        s.notes.extend(o.methods.iter().map(|m| format!("{}: {m}", report::item_key(o))));
+        s.notes.extend(
+            o.methods
+                .iter()
+                .map(|m| format!("{}: {m}", report::item_key(o))),
+        );
     }
     s.notes.push("Evaluated numerically at the given state: the robot's built-ins from its numeric model, derivatives and J̇ from its exact model.".into());
-    Ok(Report { sections: vec![s], ..Default::default() })
+    Ok(Report {
+        sections: vec![s],
+        ..Default::default()
+    })
 }
 
 /// The definitions without a state: exact where they have an exact form.
@@ -291,7 +420,10 @@ fn exact(problem: &Problem) -> anyhow::Result<Report> {
     let out = run(problem, &table, &[robot])?;
     let mut s = report::section(&out);
     s.notes.push("Exact where every operation has an exact rule (no state is given: the robot's built-ins are functions of q, q̇, q̈ and the symbols).".into());
-    Ok(Report { sections: vec![s], ..Default::default() })
+    Ok(Report {
+        sections: vec![s],
+        ..Default::default()
+    })
 }
 
 fn run(problem: &Problem, table: &Table, robots: &[Robot]) -> Result<Vec<Outcome>, InputError> {
@@ -304,17 +436,34 @@ fn run(problem: &Problem, table: &Table, robots: &[Robot]) -> Result<Vec<Outcome
 /// A definition's error at its place in the file: the character of the string when
 /// the string is written without escapes, else the string's start.
 fn input_error(problem: &Problem, table: &Table, e: DefineError) -> InputError {
-    let i = table.defs.iter().position(|d| d.key == e.definition).unwrap_or(0);
+    let i = table
+        .defs
+        .iter()
+        .position(|d| d.key == e.definition)
+        .unwrap_or(0);
     let span = table.spans.get(i).cloned().unwrap_or(0..0);
     let body = span.start + 1;
     let literal = problem.text.get(body..body + e.text.len()) == Some(e.text.as_str());
-    let at = if literal { body + e.position } else { span.start };
-    let state = e.state.as_ref().map(|s| format!("at state `{s}`: ")).unwrap_or_default();
+    let at = if literal {
+        body + e.position
+    } else {
+        span.start
+    };
+    let state = e
+        .state
+        .as_ref()
+        .map(|s| format!("at state `{s}`: "))
+        .unwrap_or_default();
     InputError {
         file: problem.file.clone(),
         key: format!("define.{}", echo(&e.definition)),
         position: (span.end > 0).then(|| line_col(&problem.text, at)),
-        message: format!("{state}{} (at character {} of `{}`)", e.message, e.column(), echo(&e.text)),
+        message: format!(
+            "{state}{} (at character {} of `{}`)",
+            e.message,
+            e.column(),
+            echo(&e.text)
+        ),
         hint: None,
     }
 }
@@ -365,20 +514,46 @@ x = "1"
     fn numeric_model_matches_exact(text: &str) {
         let problem = crate::problem::parse_str("t.toml", text).unwrap();
         let env = Env::new(&problem, &|_| 1.0).unwrap();
-        let model = crate::problem::robot::build(&env, problem.doc.robot.as_ref().unwrap()).unwrap();
+        let model =
+            crate::problem::robot::build(&env, problem.doc.robot.as_ref().unwrap()).unwrap();
         let chain = chain(&problem).unwrap().unwrap();
         let s = shape(&problem).unwrap();
         let lazy = LazyChain::ready(s.clone(), chain);
         let c = problem.doc.configuration.as_ref().unwrap();
-        let v = state_values(&env, s.n, &c.q, c.qdot.as_ref(), None, None, "configuration").unwrap();
+        let v = state_values(
+            &env,
+            s.n,
+            &c.q,
+            c.qdot.as_ref(),
+            None,
+            None,
+            "configuration",
+        )
+        .unwrap();
         let get = |f: fn(u16) -> Var| DVector::from_fn(s.n, |i, _| v[&f(i as u16 + 1)]);
-        let fast = Fast { model: &model, q: get(Var::q), qd: get(Var::qd), qdd: get(Var::qdd) };
+        let fast = Fast {
+            model: &model,
+            q: get(Var::q),
+            qd: get(Var::qd),
+            qdd: get(Var::qdd),
+        };
         let with = Robot::new(Some(&lazy), Some(fast), BTreeSet::new(), v.clone(), false);
         let without = Robot::new(Some(&lazy), None, BTreeSet::new(), v, false);
-        let arg = |x: &[f64]| Arg { numeric: Some(DMatrix::from_column_slice(x.len(), 1, x)), exact: None };
-        let point = if s.planar { vec![0.2, -0.1] } else { vec![0.1, 0.2, -0.3] };
+        let arg = |x: &[f64]| Arg {
+            numeric: Some(DMatrix::from_column_slice(x.len(), 1, x)),
+            exact: None,
+        };
+        let point = if s.planar {
+            vec![0.2, -0.1]
+        } else {
+            vec![0.1, 0.2, -0.3]
+        };
         for name in s.names() {
-            let args = if name.ends_with("_point") { vec![arg(&[2.0]), arg(&point)] } else { Vec::new() };
+            let args = if name.ends_with("_point") {
+                vec![arg(&[2.0]), arg(&point)]
+            } else {
+                Vec::new()
+            };
             let a = with.numeric(&name, &args, &[], 0).unwrap().value;
             let b = without.numeric(&name, &args, &[], 0).unwrap().value;
             assert_eq!(a.shape(), b.shape(), "{name}");

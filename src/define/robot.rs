@@ -100,10 +100,7 @@ impl Chain {
         let budget = Budget::new("kinematics of [define]", lagrange::BUDGET);
         let links = lagrange::kinematics(chain, &budget)?;
         let n = links.len();
-        let frames: Vec<(V3, M3)> = links
-            .iter()
-            .map(|l| (l.p_o.clone(), l.r.clone()))
-            .collect();
+        let frames: Vec<(V3, M3)> = links.iter().map(|l| (l.p_o.clone(), l.r.clone())).collect();
         let revolute = chain
             .joints
             .iter()
@@ -130,17 +127,20 @@ impl Chain {
         }
         let d = self.dynamics.get_or_init(|| {
             let budget = Budget::new("Lagrangian model of [define]", lagrange::BUDGET);
-            lagrange::lagrange(&self.sym, &budget).map(|m| dynamics(&m)).map_err(|e| e.message)
+            lagrange::lagrange(&self.sym, &budget)
+                .map(|m| dynamics(&m))
+                .map_err(|e| e.message)
         });
         let d = d.as_ref().map_err(Clone::clone)?;
-        d.get(name).cloned().ok_or_else(|| format!("no built-in `{name}`"))
+        d.get(name)
+            .cloned()
+            .ok_or_else(|| format!("no built-in `{name}`"))
     }
 
     /// The number of joints.
     pub fn dof(&self) -> usize {
         self.n
     }
-
 
     /// p, R, J (J_pose), J̇ of the end effector.
     fn end_effector(&mut self, links: &[LinkKinematics], b: &Budget) -> Result<(), SymbolicError> {
@@ -272,7 +272,9 @@ impl Shape {
 
     /// Every built-in name.
     pub fn names(&self) -> Vec<String> {
-        let mut v = vec!["M", "Mdot", "C", "S", "c", "g", "T", "U", "p", "R", "J", "Jdot", "J_point", "p_point"];
+        let mut v = vec![
+            "M", "Mdot", "C", "S", "c", "g", "T", "U", "p", "R", "J", "Jdot", "J_point", "p_point",
+        ];
         if self.planar {
             v.push("J_pose");
         }
@@ -290,18 +292,29 @@ pub struct LazyChain<'a> {
 
 impl<'a> LazyChain<'a> {
     pub fn new(shape: Shape, build: impl Fn() -> Result<Chain, String> + 'a) -> Self {
-        LazyChain { shape, build: Box::new(build), cell: OnceCell::new() }
+        LazyChain {
+            shape,
+            build: Box::new(build),
+            cell: OnceCell::new(),
+        }
     }
 
     /// An already derived chain.
     pub fn ready(shape: Shape, chain: Chain) -> Self {
         let cell = OnceCell::new();
         let _ = cell.set(Ok(chain));
-        LazyChain { shape, build: Box::new(|| Err("unreachable".into())), cell }
+        LazyChain {
+            shape,
+            build: Box::new(|| Err("unreachable".into())),
+            cell,
+        }
     }
 
     fn get(&self) -> Result<&Chain, String> {
-        self.cell.get_or_init(|| (self.build)()).as_ref().map_err(Clone::clone)
+        self.cell
+            .get_or_init(|| (self.build)())
+            .as_ref()
+            .map_err(Clone::clone)
     }
 }
 
@@ -316,7 +329,12 @@ pub struct Fast<'a> {
 
 impl Fast<'_> {
     /// The built-in's numbers, or `None` when it has no numeric routine (J̇).
-    fn value(&self, name: &str, args: &[Arg], planar: bool) -> Result<Option<DMatrix<f64>>, String> {
+    fn value(
+        &self,
+        name: &str,
+        args: &[Arg],
+        planar: bool,
+    ) -> Result<Option<DMatrix<f64>>, String> {
         use crate::{dynamics as dy, kinematics as ki};
         let (m, q, qd) = (self.model, &self.q, &self.qd);
         let k = if planar { 2 } else { 3 };
@@ -339,7 +357,13 @@ impl Fast<'_> {
                 let j = ki::jacobian(m, q);
                 match (planar, name) {
                     (true, "J") => j.linear.rows(0, 2).into_owned(),
-                    (true, _) => DMatrix::from_fn(3, m.dof(), |i, c| if i < 2 { j.linear[(i, c)] } else { j.angular[(2, c)] }),
+                    (true, _) => DMatrix::from_fn(3, m.dof(), |i, c| {
+                        if i < 2 {
+                            j.linear[(i, c)]
+                        } else {
+                            j.angular[(2, c)]
+                        }
+                    }),
                     _ => j.stacked(),
                 }
             }
@@ -347,13 +371,19 @@ impl Fast<'_> {
                 let (link, p) = point_args(args, planar)?;
                 let x = Vector3::from_fn(|i, _| number_of(&p[i]));
                 if link == 0 || link > m.dof() {
-                    return Err(format!("the link number {link} is not between 1 and {}", m.dof()));
+                    return Err(format!(
+                        "the link number {link} is not between 1 and {}",
+                        m.dof()
+                    ));
                 }
                 if name == "p_point" {
                     let y = ki::forward(m, q)[link - 1].apply(&x);
                     DMatrix::from_fn(k, 1, |i, _| y[i])
                 } else {
-                    ki::jacobian_point(m, q, link - 1, &x).linear.rows(0, k).into_owned()
+                    ki::jacobian_point(m, q, link - 1, &x)
+                        .linear
+                        .rows(0, k)
+                        .into_owned()
                 }
             }
             _ => return Ok(None),
@@ -379,17 +409,36 @@ impl<'a> Robot<'a> {
     /// A robot whose built-ins are exact (`exact`) or numeric at the state; `values`
     /// holds the numbers of the state variables and symbols that have one; `fast`, the
     /// numeric model at the state for values without derivatives.
-    pub fn new(chain: Option<&'a LazyChain<'a>>, fast: Option<Fast<'a>>, params: BTreeSet<String>, values: HashMap<Var, f64>, exact: bool) -> Self {
-        Robot { chain, fast, params, values, exact }
+    pub fn new(
+        chain: Option<&'a LazyChain<'a>>,
+        fast: Option<Fast<'a>>,
+        params: BTreeSet<String>,
+        values: HashMap<Var, f64>,
+        exact: bool,
+    ) -> Self {
+        Robot {
+            chain,
+            fast,
+            params,
+            values,
+            exact,
+        }
     }
 
     fn rows(&self, name: &str, args: &[Arg]) -> Result<Rows, String> {
-        let c = self.chain.ok_or_else(|| format!("`{name}` needs a [robot]"))?.get()?;
+        let c = self
+            .chain
+            .ok_or_else(|| format!("`{name}` needs a [robot]"))?
+            .get()?;
         match name {
             "J_point" | "p_point" => {
                 let (link, point) = point_args(args, c.planar)?;
                 let p = c.point(link, &point)?;
-                Ok(if name == "p_point" { column(&p) } else { jacobian_of(&p, c.n) })
+                Ok(if name == "p_point" {
+                    column(&p)
+                } else {
+                    jacobian_of(&p, c.n)
+                })
             }
             _ => c.get(name),
         }
@@ -400,7 +449,12 @@ impl<'a> Robot<'a> {
         let vars: Vec<Var> = e.vars().into_iter().collect();
         let mut xs = Vec::with_capacity(vars.len());
         for v in &vars {
-            xs.push(*self.values.get(v).ok_or_else(|| format!("`{}` has no numeric value at the state", v.name()))?);
+            xs.push(
+                *self
+                    .values
+                    .get(v)
+                    .ok_or_else(|| format!("`{}` has no numeric value at the state", v.name()))?,
+            );
         }
         let x = compile(e, &vars).map_err(|e| e.message)?.eval(&xs);
         if x.is_finite() {
@@ -432,12 +486,19 @@ impl Builtins for Robot<'_> {
     }
 
     fn is_revolute(&self, i: usize) -> bool {
-        self.shape().and_then(|s| s.revolute.get(i.wrapping_sub(1)).copied()).unwrap_or(false)
+        self.shape()
+            .and_then(|s| s.revolute.get(i.wrapping_sub(1)).copied())
+            .unwrap_or(false)
     }
 
     fn signature(&self, name: &str) -> Option<Signature> {
         let (rows, cols, args) = self.shape()?.dims(name)?;
-        Some(Signature { rows, cols, args, exact: self.exact })
+        Some(Signature {
+            rows,
+            cols,
+            args,
+            exact: self.exact,
+        })
     }
 
     fn names(&self) -> Vec<String> {
@@ -456,7 +517,13 @@ impl Builtins for Robot<'_> {
         self.rows(name, args)
     }
 
-    fn numeric(&self, name: &str, args: &[Arg], wrt: &[Var], order: usize) -> Result<Tangent, String> {
+    fn numeric(
+        &self,
+        name: &str,
+        args: &[Arg],
+        wrt: &[Var],
+        order: usize,
+    ) -> Result<Tangent, String> {
         if let (0, Some(f), Some(s)) = (order, &self.fast, self.shape()) {
             if let Some(m) = f.value(name, args, s.planar)? {
                 if m.iter().all(|x| x.is_finite()) {

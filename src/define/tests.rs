@@ -494,11 +494,17 @@ fn named_states_and_at_references() {
 #[test]
 fn subs_of_an_angle_by_pi_stays_exact() {
     // pi has an exact form inside cos/sin only: g2 = 5 cos(q1 + q2) at q2 = pi/2.
-    let out = run(&[("sp", "subs(subs(g, q2, pi/2), k, 3)")], &mock(Q, QD, QDD, true));
+    let out = run(
+        &[("sp", "subs(subs(g, q2, pi/2), k, 3)")],
+        &mock(Q, QD, QDD, true),
+    );
     let sp = out[0].exact().expect("exact");
     let g2 = super::report::expression(&sp.entries[1]).infix;
     assert_eq!(g2, "-5*sin(q1)");
     // q2 outside cos/sin as well: q2 cos q2 at q2 = pi is -pi.
-    let out = run(&[("e", "subs(q2*cos(q2), q2, pi)")], &mock(Q, QD, QDD, true));
+    let out = run(
+        &[("e", "subs(q2*cos(q2), q2, pi)")],
+        &mock(Q, QD, QDD, true),
+    );
     assert!((num(&out, "e")[(0, 0)] + std::f64::consts::PI).abs() < 1e-15);
 }
