@@ -16,7 +16,7 @@ use super::exact::ExactMatrix;
 use super::funcs::{self, Func};
 use super::jet::{JMat, Jet};
 use super::nlinalg;
-use super::program::{Kind, Node, Program};
+use super::program::{integer_args, Kind, Node, Program};
 use super::spectral;
 use super::store::Store;
 use super::syntax::BinOp;
@@ -403,13 +403,7 @@ impl NCtx<'_> {
             .filter(|a| !matches!(a.kind, Kind::Text(_)))
             .map(|a| self.eval(a))
             .collect::<Result<_, _>>()?;
-        let ints: Vec<Option<usize>> = args
-            .iter()
-            .map(|a| match a.kind {
-                Kind::Num(x, _) => Some(x as usize),
-                _ => None,
-            })
-            .collect();
+        let ints = integer_args(args);
         let mut dims: Vec<Dims> = vals.iter().map(|m| Dims::new(m.rows, m.cols)).collect();
         dims.resize(args.len(), Dims::scalar());
         funcs::call(f, &dims, &ints, 0, pos)?;

@@ -736,6 +736,17 @@ impl Resolver<'_> {
     }
 }
 
+/// The integer literal arguments of a call (sizes of eye, zeros, ones, minors), `None`
+/// for the others.
+pub(crate) fn integer_args(args: &[Node]) -> Vec<Option<usize>> {
+    args.iter()
+        .map(|a| match a.kind {
+            Kind::Num(x, _) => Some(x as usize),
+            _ => None,
+        })
+        .collect()
+}
+
 /// A positive integer literal.
 fn integer(a: &Ast, what: &str) -> Result<usize, Fail> {
     match &a.kind {

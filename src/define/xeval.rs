@@ -7,7 +7,7 @@ use super::builtins::{Arg, Builtins};
 use super::error::{Dims, Fail, FailKind};
 use super::exact::{self, constant, matmul, mul, powi, small_integer, zero, ExactMatrix, Linear};
 use super::funcs::{self, Func};
-use super::program::{Kind, Node};
+use super::program::{integer_args, Kind, Node};
 use super::store::Store;
 use super::syntax::BinOp;
 use super::xlinalg;
@@ -289,13 +289,7 @@ impl XCtx<'_> {
             .iter()
             .map(|a| self.eval(a))
             .collect::<Result<_, _>>()?;
-        let ints: Vec<Option<usize>> = args
-            .iter()
-            .map(|a| match a.kind {
-                Kind::Num(x, _) => Some(x as usize),
-                _ => None,
-            })
-            .collect();
+        let ints = integer_args(args);
         let dims: Vec<Dims> = vals.iter().map(ExactMatrix::dims).collect();
         funcs::call(f, &dims, &ints, 0, pos)?;
         let b = &mut self.budget;
