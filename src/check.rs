@@ -19,8 +19,8 @@
 //! input.
 
 use crate::error::InputError;
-use crate::problem::expr;
 use crate::report::{format, Expression, Factor, Report, Value};
+use crate::symbolic::grammar as expr;
 use std::collections::{BTreeMap, BTreeSet};
 
 /// Default absolute tolerance for numbers.

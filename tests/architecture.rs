@@ -55,12 +55,7 @@ const CYCLES: &[&[&str]] = &[
 ];
 
 /// Imports against the layer table today: (importing module, imported module).
-const LAYER_EXCEPTIONS: &[(&str, &str)] = &[
-    // report
-    ("report::factor", "problem::expr"),
-    // symbolic
-    ("symbolic::convert", "problem::expr"),
-];
+const LAYER_EXCEPTIONS: &[(&str, &str)] = &[];
 
 /// Solvers that import the driver or another solver today: (module, imported module).
 const SOLVER_IMPORTS: &[(&str, &str)] = &[

@@ -46,7 +46,7 @@ fn same_ratfun(v: &Json, path: &str, index: usize, expected: &str) {
     let value = &json_item(v, path)["value"];
     let infix = value[index]["infix"].as_str().expect("an expression");
     let read = |s: &str| {
-        let ast = solve::problem::expr::parse(s).unwrap_or_else(|e| panic!("{s}: {e:?}"));
+        let ast = solve::symbolic::grammar::parse(s).unwrap_or_else(|e| panic!("{s}: {e:?}"));
         solve::symbolic::to_ratfun(&ast, &solve::symbolic::Symbols::default()).unwrap()
     };
     assert!(

@@ -388,7 +388,7 @@ fn rrpr_json_expressions_match_pinocchio() {
         }
         let eval = |v: &serde_json::Value| -> f64 {
             let s = v["infix"].as_str().unwrap();
-            solve::problem::expr::parse(s)
+            solve::symbolic::grammar::parse(s)
                 .unwrap()
                 .eval(&|n| values.get(n).copied())
                 .unwrap()

@@ -1,9 +1,9 @@
 //! Every shipped problem file, solved in-process: its JSON report is valid JSON that
 //! reads back, and every expression's `infix` parses with the project's grammar
-//! (src/problem/expr.rs) — what `--check` and SymPy consumers rely on.
+//! (src/symbolic/grammar.rs) — what `--check` and SymPy consumers rely on.
 
-use solve::problem::expr;
 use solve::report::{json, Value};
+use solve::symbolic::grammar;
 use solve::symbolic::{to_ratfun, Symbols};
 
 #[test]
@@ -32,7 +32,7 @@ fn json_is_valid_and_every_infix_parses_back() {
                 serde_json::Value::Object(m) => {
                     if let Some(serde_json::Value::String(infix)) = m.get("infix") {
                         json_infixes += 1;
-                        if let Err(e) = expr::parse(infix) {
+                        if let Err(e) = grammar::parse(infix) {
                             failures.push(format!("{name}: JSON `{infix}`: {e}"));
                         }
                     }
@@ -51,7 +51,7 @@ fn json_is_valid_and_every_infix_parses_back() {
             };
             for infix in infixes {
                 expressions += 1;
-                match expr::parse(infix) {
+                match grammar::parse(infix) {
                     Err(e) => failures.push(format!("{name}: {item_path}: `{infix}`: {e}")),
                     // …and converts back into the exact symbolic core.
                     Ok(ast) => {

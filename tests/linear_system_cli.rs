@@ -63,13 +63,13 @@ fn json_expressions_are_parseable_strings() {
     assert_eq!(conds.len(), 2);
     for c in conds {
         let infix = c["infix"].as_str().unwrap();
-        solve::problem::expr::parse(infix).unwrap_or_else(|e| panic!("{infix}: {e:?}"));
+        solve::symbolic::grammar::parse(infix).unwrap_or_else(|e| panic!("{infix}: {e:?}"));
     }
     assert_eq!(conds[1]["infix"], "K_I");
     let q = &find("equilibrium.q_bar")["value"][0]["infix"];
     assert_eq!(q, "(F_d)/(k_s)");
     let w = find("transfer.W")["value"]["infix"].as_str().unwrap();
-    solve::problem::expr::parse(w).unwrap();
+    solve::symbolic::grammar::parse(w).unwrap();
 }
 
 #[test]

@@ -10,10 +10,10 @@
 //! ([`Env::probing`], the numeric driver, which then looks for another point), and not at
 //! all when the symbols are carried exactly ([`Env::new`]).
 
-use super::expr::{short, Ast};
 use super::sign::Signs;
 use super::{MatOrDiag, Num, NumVec, Problem, Symbol};
 use crate::error::InputError;
+use crate::symbolic::grammar::{short, Ast};
 use std::cell::Cell;
 use std::collections::{BTreeMap, BTreeSet};
 

@@ -21,8 +21,9 @@ pub const MAX_FILE_BYTES: u64 = 1 << 19;
 /// links of a robot, an `[expect]` array).
 pub const MAX_ARRAY_LEN: usize = 1000;
 
-/// Longest string [characters]: an expression, a name, a title or a description.
-pub const MAX_TEXT_CHARS: usize = 10_000;
+/// Longest string [characters]: an expression, a name, a title or a description (the
+/// grammar's limit on an expression, shared by every string).
+pub use crate::symbolic::grammar::MAX_TEXT_CHARS;
 
 /// Most symbols in `[symbols]`: a numeric solver runs once per free symbol to find the
 /// parametric factors.

@@ -7,7 +7,6 @@
 //! probe value when the solver derives parametric factors).
 
 mod env;
-pub mod expr;
 pub mod limits;
 pub mod linear;
 pub mod robot;
@@ -18,6 +17,7 @@ pub mod timing;
 pub mod value;
 
 use crate::error::InputError;
+use crate::symbolic::grammar;
 pub use env::{Bound, Env};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -276,7 +276,10 @@ pub fn parse_str(file: &str, text: &str) -> Result<Problem, InputError> {
         let bad = name.is_empty()
             || !name.chars().next().is_some_and(|c| c.is_alphabetic())
             || !name.chars().all(|c| c.is_alphanumeric() || c == '_');
-        if bad || RESERVED.contains(&name.as_str()) || expr::FUNCTIONS.iter().any(|f| f.0 == name) {
+        if bad
+            || RESERVED.contains(&name.as_str())
+            || grammar::FUNCTIONS.iter().any(|f| f.0 == name)
+        {
             return Err(InputError {
                 file: file.into(),
                 key: format!("symbols.{}", value::echo(name)),

@@ -6,7 +6,7 @@
 //! The rules are sound and conservative: the set always contains every sign the
 //! expression takes, and may contain more (`I - 10` with `I > 0` is "any sign").
 
-use super::expr::Ast;
+use crate::symbolic::grammar::Ast;
 
 /// A set of possible signs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -161,7 +161,7 @@ impl Ast {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::problem::expr::parse;
+    use crate::symbolic::grammar::parse;
 
     fn signs(text: &str) -> Signs {
         parse(text).unwrap().signs(&|s| match s {

@@ -1,7 +1,7 @@
 //! Values as written in a problem file: a number or an expression string, with its
 //! position in the file so that every later error can point at it.
 
-use super::expr::{self, Ast};
+use crate::symbolic::grammar::{self, Ast};
 use serde::de::{self, Deserializer, Visitor};
 use serde::Deserialize;
 use std::fmt;
@@ -29,7 +29,9 @@ impl Num {
     pub fn ast(&self) -> Result<Ast, String> {
         match &self.raw {
             Raw::Number(v) => Ok(Ast::Num(*v, format_literal(*v))),
-            Raw::Text(s) => expr::parse(s).map_err(|e| format!("cannot read `{}`: {e}", echo(s))),
+            Raw::Text(s) => {
+                grammar::parse(s).map_err(|e| format!("cannot read `{}`: {e}", echo(s)))
+            }
         }
     }
 
@@ -37,7 +39,7 @@ impl Num {
     /// by [`echo`]) or the number.
     pub fn echo(&self) -> String {
         match &self.raw {
-            Raw::Number(v) => expr::short(*v),
+            Raw::Number(v) => grammar::short(*v),
             Raw::Text(s) => echo(s),
         }
     }
@@ -57,7 +59,7 @@ fn format_literal(v: f64) -> String {
     format!("{v:?}")
 }
 
-pub use super::expr::{echo, MAX_ECHO};
+pub use crate::symbolic::grammar::{echo, MAX_ECHO};
 
 /// As messages quote the value (long expressions shortened by [`echo`]).
 impl fmt::Display for Num {

@@ -1,7 +1,7 @@
 //! Parametric factors: a monomial in the free symbols (`m·l²`, `1/l`, `√(g0/l)`) that
 //! multiplies a result's numbers, as the official solutions print `τ = m l · (…)`.
 
-use crate::problem::expr::{self, Ast};
+use crate::symbolic::grammar::{self as expr, Ast};
 use std::collections::BTreeMap;
 
 /// A monomial Π sᵢ^(pᵢ/2) in the free symbols (exponents in halves), or the statement

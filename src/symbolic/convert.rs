@@ -1,4 +1,4 @@
-//! From the project's one expression grammar ([`crate::problem::expr::Ast`]) into the
+//! From the project's one expression grammar ([`super::grammar::Ast`]) into the
 //! canonical [`Expr`] (and [`RatFun`]).
 //!
 //! Owns the naming convention and the exactness rules:
@@ -19,10 +19,10 @@ use num_traits::{One, ToPrimitive, Zero};
 use std::collections::{BTreeMap, BTreeSet};
 
 use super::expr::{Expr, Var};
+use super::grammar::{echo, parse, Ast};
 use super::number::{Angle, Number};
 use super::ratfun::RatFun;
 use super::SymbolicError;
-use crate::problem::expr::{echo, parse, Ast};
 
 /// How names are read.
 #[derive(Clone, Debug, Default)]
@@ -449,7 +449,7 @@ mod tests {
     fn huge_powers_of_sums_are_refused_not_expanded() {
         assert!(err("(a + b)^1000").contains("too many terms"));
         assert!(err("(a + b + c + d)^20").contains("too many terms"));
-        let ast = crate::problem::expr::parse("((a + b)/(c + d))^-500").unwrap();
+        let ast = super::super::grammar::parse("((a + b)/(c + d))^-500").unwrap();
         assert!(to_ratfun(&ast, &Symbols::default()).is_err());
         // A monomial takes large exponents; small powers of sums expand.
         assert_eq!(ex("a^1000").len(), 1);
@@ -462,7 +462,7 @@ mod tests {
     fn long_product_chains_are_refused_not_expanded() {
         let chain = vec!["(a + b + c + d)"; 40].join("*");
         assert!(err(&chain).contains("expands to"));
-        let ast = crate::problem::expr::parse(&chain).unwrap();
+        let ast = super::super::grammar::parse(&chain).unwrap();
         assert!(to_ratfun(&ast, &Symbols::default()).is_err());
         assert_eq!(ex(&["(a + b + c + d)"; 12].join("*")).len(), 455);
         // Sums of fractions multiply their denominators.
@@ -470,7 +470,7 @@ mod tests {
             .map(|i| format!("1/(a{i} + b{i})"))
             .collect::<Vec<_>>()
             .join(" + ");
-        let ast = crate::problem::expr::parse(&sum).unwrap();
+        let ast = super::super::grammar::parse(&sum).unwrap();
         assert!(to_ratfun(&ast, &Symbols::default())
             .unwrap_err()
             .message
@@ -479,7 +479,7 @@ mod tests {
 
     #[test]
     fn the_deepest_parsable_expression_converts() {
-        use crate::problem::expr::{parse, MAX_DEPTH};
+        use crate::symbolic::grammar::{parse, MAX_DEPTH};
         let chain = vec!["m"; MAX_DEPTH].join(" + ");
         assert_eq!(
             ex(&chain),

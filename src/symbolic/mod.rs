@@ -4,7 +4,9 @@
 //!
 //! - [`number`]: the coefficient field and exact constant angles;
 //! - [`expr`]: variables and the canonical ring (arithmetic, ∂/∂x, d/dt, split);
-//! - [`convert`]: from the project's one expression grammar ([`crate::problem::expr`]);
+//! - [`grammar`]: the one expression grammar of the problem files (`"m*l^2/12"`), its
+//!   parser into an [`grammar::Ast`] and its floating-point evaluation;
+//! - [`convert`]: from that grammar's [`grammar::Ast`] into the canonical ring;
 //! - [`print`](mod@print): course text notation, LaTeX and re-parseable infix;
 //! - [`eval`]: exact substitution/evaluation and compiled fast f64 evaluation;
 //! - [`ratfun`]: quotients of expressions;
@@ -21,6 +23,7 @@ use std::fmt;
 pub mod convert;
 pub mod eval;
 pub mod expr;
+pub mod grammar;
 pub mod linalg;
 pub mod number;
 pub mod print;

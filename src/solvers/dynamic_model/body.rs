@@ -165,7 +165,7 @@ fn common_denominator(c: &[RatFun; 3]) -> (V3, Expr) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::problem::expr::parse;
+    use crate::symbolic::grammar::parse;
     use crate::symbolic::{to_ratfun, Symbols};
 
     fn rf(s: &str) -> RatFun {

@@ -70,7 +70,7 @@ impl<'p> Conv<'p> {
         Ok(r)
     }
 
-    fn ast(&self, n: &Num, key: &str) -> Result<crate::problem::expr::Ast, InputError> {
+    fn ast(&self, n: &Num, key: &str) -> Result<crate::symbolic::grammar::Ast, InputError> {
         n.ast()
             .map_err(|m| self.problem.error(key, n.span.clone(), m, None))
     }

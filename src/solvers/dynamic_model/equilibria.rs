@@ -1595,7 +1595,7 @@ mod tests {
                 "c" => Some(1.0),
                 _ => None,
             };
-            let phi = crate::problem::expr::parse(t)
+            let phi = crate::symbolic::grammar::parse(t)
                 .unwrap()
                 .eval(&value)
                 .unwrap();

@@ -84,10 +84,14 @@ impl fmt::Display for ParseError {
 
 impl std::error::Error for ParseError {}
 
-/// Parses an expression string into an [`Ast`]; texts longer than
-/// [`MAX_TEXT_CHARS`](super::limits::MAX_TEXT_CHARS) characters are refused unread.
+/// Longest expression text [characters]; the problem files' limit on every string
+/// (`problem::limits`).
+pub const MAX_TEXT_CHARS: usize = 10_000;
+
+/// Parses an expression string into an [`Ast`]; texts longer than [`MAX_TEXT_CHARS`]
+/// characters are refused unread.
 pub fn parse(text: &str) -> Result<Ast, ParseError> {
-    let max = super::limits::MAX_TEXT_CHARS;
+    let max = MAX_TEXT_CHARS;
     if text.len() > max && text.chars().count() > max {
         return Err(ParseError {
             message: format!(
@@ -618,7 +622,7 @@ mod tests {
 
     #[test]
     fn long_texts_are_refused_unread() {
-        let max = crate::problem::limits::MAX_TEXT_CHARS;
+        let max = MAX_TEXT_CHARS;
         assert!(parse(&"x".repeat(max)).is_ok());
         let e = parse(&vec!["1"; max].join("+")).unwrap_err();
         assert!(
