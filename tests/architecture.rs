@@ -50,8 +50,6 @@ const CYCLES: &[&[&str]] = &[
         "solvers::redundancy::resolve",
         "solvers::redundancy::schemes",
     ],
-    // symbolic
-    &["symbolic::print", "symbolic::ratfun"],
 ];
 
 /// Imports against the layer table today: (importing module, imported module).

@@ -7,6 +7,7 @@
 //! - [`grammar`]: the one expression grammar of the problem files (`"m*l^2/12"`), its
 //!   parser into an [`grammar::Ast`] and its floating-point evaluation;
 //! - [`convert`]: from that grammar's [`grammar::Ast`] into the canonical ring;
+//! - [`order`]: the display order of terms, shared by the printers and the quotients;
 //! - [`print`](mod@print): course text notation, LaTeX and re-parseable infix;
 //! - [`eval`]: exact substitution/evaluation and compiled fast f64 evaluation;
 //! - [`ratfun`]: quotients of expressions;
@@ -26,6 +27,7 @@ pub mod expr;
 pub mod grammar;
 pub mod linalg;
 pub mod number;
+pub mod order;
 pub mod print;
 pub mod ratfun;
 pub mod routh;

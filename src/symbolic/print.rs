@@ -18,10 +18,10 @@ use num_bigint::BigInt;
 use num_integer::Integer;
 use num_rational::BigRational;
 use num_traits::{One, Signed, ToPrimitive, Zero};
-use std::cmp::Ordering;
 
-use super::expr::{Expr, Freq, Harmonic, Key, Monomial, Var, VarKind};
+use super::expr::{Expr, Freq, Harmonic, Var, VarKind};
 use super::number::Number;
+use super::order::harmonic_key;
 use super::ratfun::RatFun;
 
 /// Options of the course text notation.
@@ -120,43 +120,6 @@ impl std::fmt::Display for RatFun {
     }
 }
 
-// --- ordering ---
-
-fn display_key(m: &Monomial) -> Vec<(VarKind, u32)> {
-    let mut f: Vec<_> = m.factors().iter().map(|&(v, e)| (v.kind(), e)).collect();
-    f.sort();
-    f
-}
-
-/// The sort key of a term's display order (see [`term_order`]); sorting by cached
-/// keys avoids rebuilding them (and looking up variable names) at every comparison.
-pub(crate) type TermKey = (bool, Option<Freq>, u8, Vec<(VarKind, u32)>);
-
-/// The display sort key of a term.
-pub(crate) fn term_key(k: &Key) -> TermKey {
-    let (rank, freq) = match &k.1 {
-        Harmonic::One => (0, None),
-        Harmonic::Cos(f) => (1, Some(f.clone())),
-        Harmonic::Sin(f) => (2, Some(f.clone())),
-    };
-    (rank > 0, freq, rank, display_key(&k.0))
-}
-
-/// Display order of terms: constant harmonic first, then by frequency (cos before
-/// sin), then by monomial (variables compared by kind and name).
-pub(crate) fn term_order(a: &Key, b: &Key) -> Ordering {
-    term_key(a).cmp(&term_key(b))
-}
-
-/// The harmonic part of [`term_key`], borrowed.
-fn harmonic_key(h: &Harmonic) -> (bool, Option<&Freq>, u8) {
-    match h {
-        Harmonic::One => (false, None, 0),
-        Harmonic::Cos(f) => (true, Some(f), 1),
-        Harmonic::Sin(f) => (true, Some(f), 2),
-    }
-}
-
 // --- the display view of one expression ---
 
 #[derive(Clone, Copy)]
@@ -167,7 +130,7 @@ enum Notation {
 }
 
 /// The variables of one expression ranked in display order (by kind, then name), so
-/// monomials compare as `(rank, power)` lists exactly as [`display_key`] orders them,
+/// monomials compare as `(rank, power)` lists exactly as [`super::order`] orders them,
 /// without touching the interner again.
 struct Vars {
     /// Sorted by id, for lookup.

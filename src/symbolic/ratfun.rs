@@ -198,7 +198,7 @@ fn normalise(num: Expr, den: Expr) -> RatFun {
 }
 
 fn display_cmp(a: &(Monomial, Harmonic), b: &(Monomial, Harmonic)) -> Ordering {
-    super::print::term_order(a, b)
+    super::order::term_order(a, b)
 }
 
 /// Lexicographic monomial order on exponent vectors (variables by id): a monomial

@@ -814,7 +814,7 @@ impl Ctx<'_> {
         }
         if rest.as_constant().is_none() {
             let mut terms: Vec<_> = rest.terms().collect();
-            terms.sort_by_cached_key(|t| crate::symbolic::print::term_key(t.0));
+            terms.sort_by_cached_key(|t| crate::symbolic::order::term_key(t.0));
             let lead = terms[0].1.clone();
             let rest = rest.scale(&lead.inv().expect("non-zero"));
             self.assumed.push(rest);

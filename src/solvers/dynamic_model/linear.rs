@@ -85,7 +85,7 @@ fn normalize(p: &Expr, split: &Split) -> (Expr, bool) {
     let b = p.div_monomial(&known_part).expect("content divides");
     // Rational content and sign from the first term in display order.
     let mut terms: Vec<_> = b.terms().collect();
-    terms.sort_by_cached_key(|t| crate::symbolic::print::term_key(t.0));
+    terms.sort_by_cached_key(|t| crate::symbolic::order::term_key(t.0));
     let lead = terms[0].1.clone();
     let b = b.scale(&lead.inv().expect("a term's coefficient is non-zero"));
     let groups = b
@@ -277,7 +277,7 @@ fn candidates(entries: &[Expr], split: &Split, over_known: bool) -> (Vec<Cand>, 
         parts.sort_by(|a, b| {
             rank(&a.0)
                 .cmp(&rank(&b.0))
-                .then_with(|| crate::symbolic::print::term_order(&key(&a.0), &key(&b.0)))
+                .then_with(|| crate::symbolic::order::term_order(&key(&a.0), &key(&b.0)))
         });
         for (outer, inner) in parts {
             let (dynamic, free) = dynamic_part(&inner, split);
