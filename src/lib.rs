@@ -8,6 +8,7 @@ pub mod dynamics;
 pub mod error;
 pub mod kinematics;
 pub mod model;
+pub mod numerics;
 pub mod ode;
 pub mod problem;
 pub mod report;

@@ -16,7 +16,6 @@ pub mod bounds;
 pub mod gradient;
 pub mod jet;
 pub mod keys;
-pub mod linalg;
 pub mod objectives;
 pub mod resolve;
 pub mod schemes;
@@ -28,7 +27,7 @@ use crate::model::{JointKind, RobotModel};
 use crate::problem::{Env, NumOrVec};
 use crate::report::{Cell, Report};
 
-pub use objectives::{singular_range, task_terms, weighted_pinv, SINGULAR_RATIO};
+pub use objectives::{task_terms, SINGULAR_RATIO};
 
 /// The differential level of the command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

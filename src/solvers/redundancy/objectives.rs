@@ -19,6 +19,7 @@ use crate::dynamics;
 use crate::error::unsolvable;
 use crate::kinematics;
 use crate::model::{ChainKind, JointKind, RobotModel};
+use crate::numerics::{pinv, spd, svd};
 use crate::problem::task::TaskSpec;
 use crate::problem::{robot, Env, ObjectiveSection};
 use crate::report::{Cell, Report, Section, Table, Value};
@@ -38,7 +39,7 @@ pub const SPD_RATIO: f64 = 1e-12;
 /// λ_max(M). Otherwise exit 2 with λ_min, λ_max, det M and the joints whose motion (the
 /// eigenvector of λ_min) moves no mass.
 pub fn inertia_invertible(m: &DMatrix<f64>) -> anyhow::Result<()> {
-    let Some((lmin, lmax, v)) = super::linalg::eigen_range(m) else {
+    let Some((lmin, lmax, v)) = spd::eigen_range(m) else {
         return Err(unsolvable(
             "an entry of the inertia matrix M(q) is not a finite number (overflow)",
             Some("check the magnitudes of the configuration and of the link data".into()),
@@ -114,25 +115,6 @@ pub fn task_terms(
         )),
         _ => None,
     }
-}
-
-/// Weighted (and damped) pseudoinverse J_W# = W⁻¹Jᵀ(J W⁻¹ Jᵀ + λ² I)⁻¹.
-pub fn weighted_pinv(j: &DMatrix<f64>, w_inv: &DMatrix<f64>, lambda: f64) -> Option<DMatrix<f64>> {
-    let m = j.nrows();
-    let a = j * w_inv * j.transpose() + DMatrix::identity(m, m) * (lambda * lambda);
-    let inv = a.try_inverse()?;
-    Some(w_inv * j.transpose() * inv)
-}
-
-/// Smallest and largest singular values.
-pub fn singular_range(j: &DMatrix<f64>) -> (f64, f64) {
-    let s = j.clone().svd(false, false).singular_values;
-    let k = j.nrows().min(j.ncols());
-    let s: Vec<f64> = s.iter().take(k).copied().collect();
-    (
-        s.iter().copied().fold(f64::INFINITY, f64::min),
-        s.iter().copied().fold(0.0, f64::max),
-    )
 }
 
 /// The inputs of the `minimize` form, evaluated at the state.
@@ -332,7 +314,7 @@ fn null_and_weight(
     };
     let w = env.square(w, "objective.weight", n)?;
     let w = DMatrix::from_fn(n, n, |i, k| w[i][k]);
-    if !super::linalg::is_spd(&w) {
+    if !spd::is_spd(&w) {
         return Err(key_error(
             env.problem,
             "objective.weight",
@@ -351,7 +333,7 @@ fn inputs(env: &Env, task: &TaskSpec, obj: &ObjectiveSection) -> anyhow::Result<
     let pdd = desired(env, task, rows.len())?;
     let lambda = damping(env, obj)?;
     let (qdd0, user_w) = null_and_weight(env, obj, &qd)?;
-    let (s_min, s_max) = singular_range(&j);
+    let (s_min, s_max) = svd::singular_range(&j);
     if lambda == 0.0 && (s_max == 0.0 || s_min <= SINGULAR_RATIO * s_max) {
         return Err(unsolvable(
             format!(
@@ -403,7 +385,7 @@ fn kinematics_section(lq: &Lq) -> anyhow::Result<Section> {
     let mut kin = Section::new("kinematics", "Kinematics");
     kin.push("J", "J(q)", Value::from(&lq.j));
     let ident = DMatrix::identity(lq.n, lq.n);
-    let j_pinv = weighted_pinv(&lq.j, &ident, lq.lambda)
+    let j_pinv = pinv::weighted_damped_closed_form(&lq.j, &ident, lq.lambda)
         .ok_or_else(|| unsolvable("J Jᵀ is singular", None))?;
     kin.push(
         "J_pinv",
@@ -537,7 +519,7 @@ fn acceleration_objective(
             .try_inverse()
             .ok_or_else(|| unsolvable("the weight matrix has no inverse", None))?,
     };
-    let jw = weighted_pinv(&lq.j, &w_inv, lq.lambda)
+    let jw = pinv::weighted_damped_closed_form(&lq.j, &w_inv, lq.lambda)
         .ok_or_else(|| unsolvable("J W⁻¹ Jᵀ is singular", None))?;
     match name {
         "joint_acceleration" => {}
@@ -570,7 +552,7 @@ fn torque_objective(
             .try_inverse()
             .ok_or_else(|| unsolvable("the weight matrix has no inverse", None))?
     };
-    let a_pinv = weighted_pinv(&a, &w_inv, lq.lambda)
+    let a_pinv = pinv::weighted_damped_closed_form(&a, &w_inv, lq.lambda)
         .ok_or_else(|| unsolvable("J M⁻¹ W⁻¹ M⁻¹ Jᵀ is singular", None))?;
     sec.push(
         "JMinv_pinv",

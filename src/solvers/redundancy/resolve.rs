@@ -2,12 +2,14 @@
 //! stacked) for the command x at the level and returns it with the matrices the course
 //! shows on the way.
 
-use super::linalg::{self, pinv, sigma_min};
 use super::objectives::SPD_RATIO;
 use super::schemes::{clean, mat, stacked, vecv, Ctx, Outcome};
 use super::sns;
 use super::{Level, SINGULAR_RATIO};
 use crate::error::{unsolvable, InputError};
+use crate::numerics::pinv::{self, pinv};
+use crate::numerics::spd;
+use crate::numerics::svd::{self, sigma_min};
 use crate::problem::MatOrDiag;
 use crate::report::{Cell, Table, Value};
 use nalgebra::{DMatrix, DVector};
@@ -79,8 +81,8 @@ fn weight_matrix(
             };
             let w = env.square(wspec, &wkey, n)?;
             let w = DMatrix::from_fn(n, n, |i, k| w[i][k]);
-            let ratio = linalg::eigen_range(&w).map_or(0.0, |(lo, hi, _)| lo / hi);
-            if !linalg::is_spd(&w) || ratio <= SPD_RATIO {
+            let ratio = spd::eigen_range(&w).map_or(0.0, |(lo, hi, _)| lo / hi);
+            if !spd::is_spd(&w) || ratio <= SPD_RATIO {
                 return Err(env
                     .problem
                     .error(
@@ -117,7 +119,7 @@ pub fn weighted(
     weight: Option<(&MatOrDiag, String)>,
 ) -> anyhow::Result<Outcome> {
     let w = weight_matrix(a, mass, weight)?;
-    let (jw, _) = linalg::weighted_pinv(&a.j, &w);
+    let (jw, _) = pinv::weighted(&a.j, &w);
     let mut out = Outcome::new(&jw * &a.b);
     out.item("W", "W", mat(&w));
     out.item("J_W_pinv", "J_W# = W⁻¹Jᵀ(J W⁻¹ Jᵀ)⁻¹", mat(&jw));
@@ -164,8 +166,8 @@ pub fn damped(a: &Args) -> anyhow::Result<Outcome> {
             Some("choose μ > 0".into()),
         )
     };
-    let jd = linalg::damped(&a.j, mu_v).ok_or_else(singular)?;
-    let e = linalg::damped_error(&a.j, mu_v, &a.b).ok_or_else(singular)?;
+    let jd = pinv::damped(&a.j, mu_v).ok_or_else(singular)?;
+    let e = pinv::damped_error(&a.j, mu_v, &a.b).ok_or_else(singular)?;
     let mut out = Outcome::new(&jd * &a.b);
     out.item("J_DLS", "J_DLS = Jᵀ(J Jᵀ + μ² I)⁻¹", mat(&jd));
     out.item("error_closed_form", "μ²(J Jᵀ + μ² I)⁻¹ b", vecv(&e));
@@ -334,7 +336,7 @@ fn priority_level(
         Value::Scalar(clean(smin_p)),
     );
     let scale = 1e-6
-        * linalg::singular_values(j)
+        * svd::singular_values(j)
             .first()
             .copied()
             .unwrap_or(1.0)
@@ -375,7 +377,7 @@ pub fn extended_jacobian(a: &Args) -> anyhow::Result<Outcome> {
             Some("add or remove tasks so that J_E is square, or use `pseudoinverse`"),
         ));
     }
-    let sv = linalg::singular_values(j);
+    let sv = svd::singular_values(j);
     let smax = sv.first().copied().unwrap_or(0.0);
     let smin = sv.last().copied().unwrap_or(0.0);
     let det = j.determinant();
@@ -424,7 +426,7 @@ pub fn reduced_gradient(a: &Args) -> anyhow::Result<Outcome> {
     let jb_cols: Vec<usize> = (0..n).filter(|i| !ja_cols.contains(i)).collect();
     let ja = DMatrix::from_fn(m, m, |r, c| a.j[(r, ja_cols[c])]);
     let jb = DMatrix::from_fn(m, n - m, |r, c| a.j[(r, jb_cols[c])]);
-    let smax = linalg::singular_values(&ja).first().copied().unwrap_or(0.0);
+    let smax = svd::singular_values(&ja).first().copied().unwrap_or(0.0);
     let Some(ja_inv) = ja
         .clone()
         .try_inverse()
@@ -563,7 +565,7 @@ fn best_block(j: &DMatrix<f64>, m: usize, n: usize) -> Vec<usize> {
     let mut comb: Vec<usize> = (0..m).collect();
     loop {
         let ja = DMatrix::from_fn(m, m, |r, c| j[(r, comb[c])]);
-        let s = linalg::singular_values(&ja);
+        let s = svd::singular_values(&ja);
         let cond = s.last().copied().unwrap_or(0.0) / s.first().copied().unwrap_or(0.0).max(1e-300);
         if best.as_ref().is_none_or(|b| cond > b.0 + 1e-12) {
             best = Some((cond, comb.clone()));

@@ -17,13 +17,15 @@
 use super::bounds::{self, Bounds};
 use super::gradient::{self, Gradient};
 use super::keys;
-use super::linalg::{pinv, sigma_min, stack_rows, stack_vecs};
 use super::resolve::{self, Args};
 use super::tasks::{self, Kin, Task};
 use super::Level;
 use crate::dynamics;
 use crate::error::InputError;
 use crate::model::{ChainKind, JointKind, RobotModel};
+use crate::numerics::blocks::{stack_rows, stack_vecs};
+use crate::numerics::pinv::pinv;
+use crate::numerics::svd::sigma_min;
 use crate::problem::task::SchemeSpec;
 use crate::problem::{robot, Env, MatOrDiag, NumVec, ObjectiveSection, TaskSection};
 use crate::report::{Cell, Report, Section, Table, Value};

@@ -8,7 +8,7 @@
 //! saturated values. See: Robotics 2, 29 Mar 2017, Ex. 3 (velocity level) and
 //! 19 Apr 2023, Ex. 1 (acceleration level).
 
-use super::linalg::pinv;
+use crate::numerics::pinv::pinv;
 use nalgebra::{DMatrix, DVector};
 
 /// Slack on the bounds for rounding.

@@ -1,0 +1,12 @@
+//! Numerical methods that know nothing about robots or problem files (nalgebra only);
+//! every solver and algorithm may use them.
+//!
+//! - [`svd`]: the one-sided Jacobi SVD, singular values, σ_min;
+//! - [`pinv`]: pseudoinverses (rank-aware, weighted, damped);
+//! - [`spd`]: symmetric positive definite tests, eigenvalue range, W^{-1/2};
+//! - [`blocks`]: matrices and vectors stacked from blocks.
+
+pub mod blocks;
+pub mod pinv;
+pub mod spd;
+pub mod svd;
