@@ -9,7 +9,6 @@ pub mod error;
 pub mod kinematics;
 pub mod model;
 pub mod numerics;
-pub mod ode;
 pub mod problem;
 pub mod report;
 pub mod simulation;

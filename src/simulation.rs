@@ -6,7 +6,7 @@
 use crate::control::{decomposition_det, sigma_min, Controller, Law};
 use crate::dynamics::{self, Workspace};
 use crate::model::RobotModel;
-use crate::ode::{Dopri5, OdeError, Stats, Tolerances};
+use crate::numerics::ode::{Dopri5, OdeError, Stats, Tolerances};
 use nalgebra::{DMatrix, DVector};
 use std::fmt;
 

@@ -145,7 +145,6 @@ const LAYERS: &[(&str, &[&str])] = &[
 const LAYER_OF: &[(&str, &str)] = &[
     ("error", "error"),
     ("numerics", "numerics"),
-    ("ode", "numerics"),
     ("symbolic", "symbolic"),
     ("model", "model"),
     ("algorithms", "algorithms"),

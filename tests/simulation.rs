@@ -8,7 +8,7 @@ use solve::control::{position_task, scaled_model, Controller, Law};
 use solve::dynamics;
 use solve::model::build::{planar, PlanarLink};
 use solve::model::{JointKind, RobotModel};
-use solve::ode::{Dopri5, Tolerances};
+use solve::numerics::ode::{Dopri5, Tolerances};
 use solve::simulation::{simulate, Options, Plant, Stop};
 use std::f64::consts::PI;
 

@@ -4,9 +4,11 @@
 //! - [`svd`]: the one-sided Jacobi SVD, singular values, σ_min;
 //! - [`pinv`]: pseudoinverses (rank-aware, weighted, damped);
 //! - [`spd`]: symmetric positive definite tests, eigenvalue range, W^{-1/2};
-//! - [`blocks`]: matrices and vectors stacked from blocks.
+//! - [`blocks`]: matrices and vectors stacked from blocks;
+//! - [`ode`]: the Dormand–Prince 5(4) integrator with error control.
 
 pub mod blocks;
+pub mod ode;
 pub mod pinv;
 pub mod spd;
 pub mod svd;

@@ -12,7 +12,7 @@
 use crate::control::{self, position_task, scaled_model, Controller, Law, Target};
 use crate::error::unsolvable;
 use crate::model::{JointKind, RobotModel};
-use crate::ode::Tolerances;
+use crate::numerics::ode::Tolerances;
 use crate::problem::simulation::{ControllerSection, SimulationSection};
 use crate::problem::{robot, Env, MatOrDiag, Num, NumOrVec};
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
