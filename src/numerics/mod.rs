@@ -5,9 +5,11 @@
 //! - [`pinv`]: pseudoinverses (rank-aware, weighted, damped);
 //! - [`spd`]: symmetric positive definite tests, eigenvalue range, W^{-1/2};
 //! - [`blocks`]: matrices and vectors stacked from blocks;
-//! - [`ode`]: the Dormand–Prince 5(4) integrator with error control.
+//! - [`ode`]: the Dormand–Prince 5(4) integrator with error control;
+//! - [`jet`]: order-3 Taylor arithmetic (value and three time derivatives).
 
 pub mod blocks;
+pub mod jet;
 pub mod ode;
 pub mod pinv;
 pub mod spd;

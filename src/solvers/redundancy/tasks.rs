@@ -3,10 +3,11 @@
 //! 2J̇q̈ + J̈q̇ at the jerk level) exactly from the robot model; and the right-hand side
 //! b of J x = b at the chosen level, with the feedback of closed-loop control.
 
-use super::jet::{self, Jet};
+use super::jet;
 use super::{numbers, Level};
 use crate::error::InputError;
 use crate::model::{ChainKind, JointKind, RobotModel};
+use crate::numerics::jet::Jet;
 use crate::problem::task::TaskSpec;
 use crate::problem::{Env, MatOrDiag, NumOrVec};
 use nalgebra::{DMatrix, DVector};
