@@ -7,7 +7,7 @@
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector2, Vector3};
 use serde_json::Value;
-use solve::dynamics::{mass_matrix, mass_matrix_in, rnea, rnea_in, Workspace};
+use solve::algorithms::dynamics::{mass_matrix, mass_matrix_in, rnea, rnea_in, Workspace};
 use solve::model::build::{dh, planar, DhConvention, DhLink, PlanarLink};
 use solve::model::{JointKind, RobotModel};
 

@@ -2,16 +2,12 @@
 //!
 //! Data flows one way: TOML text → [`problem`] (typed, validated) → [`model`] (immutable
 //! robot) → [`solvers`] → [`report::Report`] (plain data) → renderers.
+pub mod algorithms;
 pub mod check;
-pub mod control;
-pub mod dynamics;
 pub mod error;
-pub mod kinematics;
 pub mod model;
 pub mod numerics;
 pub mod problem;
 pub mod report;
-pub mod simulation;
 pub mod solvers;
 pub mod symbolic;
-pub mod trajectory;

@@ -38,11 +38,6 @@ const LONG: &[(&str, &str, usize)] = &[
 
 /// The import cycles today, each as the modules of one strongly connected component.
 const CYCLES: &[&[&str]] = &[
-    // dynamic_model
-    &[
-        "solvers::dynamic_model::body",
-        "solvers::dynamic_model::lagrange",
-    ],
     // redundancy
     &[
         "solvers::redundancy::bounds",
@@ -71,7 +66,6 @@ const SOLVER_IMPORTS: &[(&str, &str)] = &[
     ("solvers::simulation", "solvers"),
     // time_scaling
     ("solvers::time_scaling", "solvers"),
-    ("solvers::time_scaling", "solvers::redundancy"),
 ];
 
 /// Input errors built outside the input layer today, per area (a path prefix under
@@ -148,11 +142,6 @@ const LAYER_OF: &[(&str, &str)] = &[
     ("symbolic", "symbolic"),
     ("model", "model"),
     ("algorithms", "algorithms"),
-    ("control", "algorithms"),
-    ("dynamics", "algorithms"),
-    ("kinematics", "algorithms"),
-    ("simulation", "algorithms"),
-    ("trajectory", "algorithms"),
     ("report", "report"),
     ("problem", "problem"),
     ("define", "define"),

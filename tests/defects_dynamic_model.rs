@@ -4,14 +4,14 @@
 //!
 //! The parametrization counts are checked against an independent computation: the
 //! numeric rank of the stacked regressor of the numeric Newton–Euler model
-//! (`solve::dynamics`), τ(x_a; s_b) − τ(x_a; 0) over random states x_a (rows) and random
+//! (`solve::algorithms::dynamics`), τ(x_a; s_b) − τ(x_a; 0) over random states x_a (rows) and random
 //! values s_b of the dynamic parameters (columns, 0 = every dynamic parameter zero):
 //! τ = Σ_j φ_j(x) Σ_k C_jk μ_k(s) + rest(x), so this matrix is Φ C [μ(s_b)] and its rank
 //! is rank C, the minimal number of coefficients.
 
 use nalgebra::{DMatrix, DVector};
 use predicates::prelude::*;
-use solve::dynamics::{gravity, mass_matrix, rnea};
+use solve::algorithms::dynamics::{gravity, mass_matrix, rnea};
 use solve::problem::{parse_str, robot, Env};
 use solve::report::{Report, Value};
 use std::collections::BTreeMap;
@@ -357,7 +357,8 @@ fn a_model_past_its_budget_ends_in_exit_2_naming_the_stage() {
         .stderr(predicate::str::contains("stage needs more than its budget"))
         .stderr(predicate::str::contains("hint: give some symbols numbers"));
     // The derivation itself spends from its own budget.
-    use solve::solvers::dynamic_model::{lagrange, sym_chain};
+    use solve::algorithms::lagrange;
+    use solve::solvers::dynamic_model::sym_chain;
     let text = std::fs::read_to_string("problems/feb2021_ex1.toml").unwrap();
     let problem = parse_str("feb2021_ex1.toml", &text).unwrap();
     let chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap()).unwrap();
@@ -369,7 +370,8 @@ fn a_model_past_its_budget_ends_in_exit_2_naming_the_stage() {
 /// The symbolic M, c, g at random states against the numeric model built from the same
 /// `[robot]` with the symbol values (1e-12 relative).
 fn symbolic_equals_numeric(text: &str, values: &BTreeMap<String, f64>, rng: &mut Rng) {
-    use solve::solvers::dynamic_model::{lagrange, sym_chain};
+    use solve::algorithms::lagrange;
+    use solve::solvers::dynamic_model::sym_chain;
     use solve::symbolic::{compile, Budget, Var};
     let problem = parse_str("payload.toml", text).unwrap_or_else(|e| panic!("{e}\n{text}"));
     let r = problem.doc.robot.as_ref().unwrap();
@@ -392,7 +394,7 @@ fn symbolic_equals_numeric(text: &str, values: &BTreeMap<String, f64>, rng: &mut
             .copied()
             .collect();
         let m = mass_matrix(&numeric, &q);
-        let c = solve::dynamics::velocity_terms(&numeric, &q, &qd);
+        let c = solve::algorithms::dynamics::velocity_terms(&numeric, &q, &qd);
         let g = gravity(&numeric, &q);
         let scale = m.abs().max().max(g.abs().max()).max(1.0);
         let close = |what: &str, a: f64, b: f64| {

@@ -1,7 +1,7 @@
 //! The symbolic dynamic model against independent computations:
 //! - random planar and DH robots (1 to 6 joints, R and P, symbols and numbers mixed):
 //!   the symbolic M, c, g, evaluated at random points, equal the numeric Newton–Euler
-//!   and composite-rigid-body results of `solve::dynamics` (same `[robot]` section,
+//!   and composite-rigid-body results of `solve::algorithms::dynamics` (same `[robot]` section,
 //!   built with `problem::robot::build` at the same symbol values) to 1e-12 relative;
 //!   Ṁ − 2S is skew-symmetric exactly; the numeric equilibria make g vanish to 1e-12;
 //! - the RRPR robot of 4 Feb 2021, Ex. 1: the symbolic entries equal the SymPy oracle
@@ -9,10 +9,11 @@
 //!   (`tests/fixtures/rrpr_cases.json`, copied from /work/shared/oracles).
 
 use nalgebra::DVector;
-use solve::dynamics::{gravity, mass_matrix, velocity_terms};
+use solve::algorithms::dynamics::{gravity, mass_matrix, velocity_terms};
+use solve::algorithms::lagrange;
 use solve::problem::{parse_str, robot, Env};
 use solve::solvers::dynamic_model::equilibria::{self, Joints, Mode};
-use solve::solvers::dynamic_model::{lagrange, sym_chain};
+use solve::solvers::dynamic_model::sym_chain;
 use solve::symbolic::{compile, parse_expr, Budget, Expr, Symbols, Var};
 use std::collections::BTreeMap;
 

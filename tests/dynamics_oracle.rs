@@ -11,8 +11,8 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector2, Vector3};
 use serde_json::Value;
-use solve::dynamics::{gravity, mass_matrix, rnea, velocity_terms};
-use solve::kinematics::{end_effector, jacobian, jdot_qdot};
+use solve::algorithms::dynamics::{gravity, mass_matrix, rnea, velocity_terms};
+use solve::algorithms::kinematics::{end_effector, jacobian, jdot_qdot};
 use solve::model::build::{dh, planar, DhConvention, DhLink, PlanarLink};
 use solve::model::{JointKind, RobotModel};
 

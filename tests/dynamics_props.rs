@@ -8,8 +8,8 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector2, Vector3};
 use proptest::prelude::*;
-use solve::dynamics::*;
-use solve::kinematics::{end_effector, jacobian, jdot_qdot, planar_pose, ChainState};
+use solve::algorithms::dynamics::*;
+use solve::algorithms::kinematics::{end_effector, jacobian, jdot_qdot, planar_pose, ChainState};
 use solve::model::build::{dh, planar, DhConvention, DhLink, PlanarLink};
 use solve::model::{ChainKind, JointKind, RobotModel};
 use std::f64::consts::PI;
@@ -267,6 +267,6 @@ proptest! {
     #[test]
     fn chain_state_agrees_with_forward(c in case()) {
         let s = ChainState::new(&c.model, &c.q);
-        prop_assert_eq!(s.frames, solve::kinematics::forward(&c.model, &c.q));
+        prop_assert_eq!(s.frames, solve::algorithms::kinematics::forward(&c.model, &c.q));
     }
 }

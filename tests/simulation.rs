@@ -4,12 +4,12 @@
 //! mismatch and initial errors, torque saturation.
 
 use nalgebra::{DMatrix, DVector, Vector2};
-use solve::control::{position_task, scaled_model, Controller, Law};
-use solve::dynamics;
+use solve::algorithms::closed_loop::{simulate, Options, Plant, Stop};
+use solve::algorithms::control::{position_task, scaled_model, Controller, Law};
+use solve::algorithms::dynamics;
 use solve::model::build::{planar, PlanarLink};
 use solve::model::{JointKind, RobotModel};
 use solve::numerics::ode::{Dopri5, Tolerances};
-use solve::simulation::{simulate, Options, Plant, Stop};
 use std::f64::consts::PI;
 
 /// Planar 3R with unit links, uniform rods of mass `m` (I = m l²/12), gravity g0 along −y.
@@ -41,7 +41,7 @@ fn options(horizon: f64, rtol: f64) -> Options {
         tolerance: 1e-6,
         stop_at_convergence: false,
         singular_threshold: 1e-6,
-        max_steps: solve::simulation::MAX_STEPS,
+        max_steps: solve::algorithms::closed_loop::MAX_STEPS,
     }
 }
 
@@ -125,7 +125,7 @@ fn a_horizon_beyond_the_step_budget_is_an_error_not_an_endless_run() {
     assert!(
         matches!(
             e,
-            solve::simulation::SimError::TooManySteps { steps: 300, .. }
+            solve::algorithms::closed_loop::SimError::TooManySteps { steps: 300, .. }
         ),
         "{e}"
     );

@@ -2,10 +2,10 @@
 //! evaluation of the torque (full Newton–Euler with gravity) on a dense time grid.
 
 use nalgebra::DVector;
-use solve::dynamics::rnea;
+use solve::algorithms::dynamics::rnea;
+use solve::algorithms::trajectory::Shape;
 use solve::problem::{parse_str, robot, Env};
 use solve::report::Report;
-use solve::trajectory::Shape;
 
 fn run(text: &str) -> Report {
     let p = parse_str("test.toml", text).expect("valid problem file");

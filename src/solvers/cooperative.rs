@@ -19,12 +19,12 @@
 //! minimum-time solutions; the null space of A holds the internal forces.
 //! See: Robotics 2, 4 Feb 2021, Ex. 2, eqs. (1)–(9).
 
+use crate::algorithms::trajectory::{RateBounds, RestToRest};
 use crate::error::unsolvable;
 use crate::problem::timing::{positive_per_joint, TeamRobot, TeamSection};
 use crate::problem::{Env, Name, Num};
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
 use crate::solvers::ensure_finite;
-use crate::trajectory::{RateBounds, RestToRest};
 use toml::Spanned;
 
 /// One joint of the team.

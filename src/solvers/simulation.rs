@@ -9,16 +9,18 @@
 //! margin along the motion, peak torques, and the time series for `--csv`/`--plot`.
 //! See: Robotics 2, 4 Feb 2021, Ex. 3.
 
-use crate::control::{self, position_task, scaled_model, Controller, Law, Target};
+use crate::algorithms::closed_loop::{
+    simulate, Options, Plant, Sample, SimError, Stop, Trajectory,
+};
+use crate::algorithms::control::{self, position_task, scaled_model, Controller, Law, Target};
+use crate::algorithms::trajectory::{joint_units, Quantity};
 use crate::error::unsolvable;
 use crate::model::{JointKind, RobotModel};
 use crate::numerics::ode::Tolerances;
 use crate::problem::simulation::{ControllerSection, SimulationSection};
 use crate::problem::{robot, Env, MatOrDiag, Num, NumOrVec};
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
-use crate::simulation::{simulate, Options, Plant, Sample, SimError, Stop, Trajectory};
 use crate::solvers::{ensure_finite, key_error};
-use crate::trajectory::{joint_units, Quantity};
 use nalgebra::{DMatrix, DVector};
 
 /// The laws, with the keys each one takes (besides `law` and `model`).
@@ -552,7 +554,7 @@ fn build_options(env: &Env, s: &SimulationSection, n: usize) -> anyhow::Result<O
         tolerance,
         stop_at_convergence: s.stop_at_convergence.as_ref().is_some_and(|b| *b.get_ref()),
         singular_threshold,
-        max_steps: crate::simulation::MAX_STEPS,
+        max_steps: crate::algorithms::closed_loop::MAX_STEPS,
     })
 }
 
@@ -610,7 +612,10 @@ fn norm(e: &[f64], idx: &[usize]) -> f64 {
 }
 
 /// The largest value of `f` over the samples, and when.
-fn arg_max(traj: &Trajectory, f: impl Fn(&crate::simulation::Sample) -> f64) -> (f64, f64) {
+fn arg_max(
+    traj: &Trajectory,
+    f: impl Fn(&crate::algorithms::closed_loop::Sample) -> f64,
+) -> (f64, f64) {
     traj.samples
         .iter()
         .map(|s| (f(s), s.t))
@@ -887,7 +892,7 @@ fn push_target(conv: &mut Section, table: &mut Table, c: &Ctx, u: &Units, target
     let samples = &c.traj.samples;
     let (first, last) = (&samples[0], samples.last().expect("recorded"));
     let tol = c.opts.tolerance;
-    let e = |s: &crate::simulation::Sample| norm(&s.error, &target.indices);
+    let e = |s: &crate::algorithms::closed_loop::Sample| norm(&s.error, &target.indices);
     let (peak, peak_t) = arg_max(c.traj, e);
     let last_out = samples.iter().rposition(|s| e(s) >= tol);
     let within = match last_out {
@@ -1034,16 +1039,17 @@ fn series(c: &Ctx, u: &Units) -> Vec<Series> {
         }
     }
     let x: Vec<f64> = keep.iter().map(|s| s.t).collect();
-    let lines = |label: &dyn Fn(usize) -> String,
-                 k: usize,
-                 f: &dyn Fn(&crate::simulation::Sample, usize) -> f64| {
-        (0..k)
-            .map(|i| Line {
-                label: label(i),
-                y: keep.iter().map(|s| f(s, i)).collect(),
-            })
-            .collect::<Vec<_>>()
-    };
+    let lines =
+        |label: &dyn Fn(usize) -> String,
+         k: usize,
+         f: &dyn Fn(&crate::algorithms::closed_loop::Sample, usize) -> f64| {
+            (0..k)
+                .map(|i| Line {
+                    label: label(i),
+                    y: keep.iter().map(|s| f(s, i)).collect(),
+                })
+                .collect::<Vec<_>>()
+        };
     let mk = |id: &str, title: &str, y_label: String, lines: Vec<Line>, bounds: Vec<f64>| Series {
         id: id.into(),
         title: title.into(),
@@ -1085,7 +1091,11 @@ fn series(c: &Ctx, u: &Units) -> Vec<Series> {
 }
 
 /// The regulated errors over time and, for the decomposition, |det J12|.
-fn error_series(c: &Ctx, u: &Units, keep: &[&crate::simulation::Sample]) -> Vec<Series> {
+fn error_series(
+    c: &Ctx,
+    u: &Units,
+    keep: &[&crate::algorithms::closed_loop::Sample],
+) -> Vec<Series> {
     let n = c.model.dof();
     let x: Vec<f64> = keep.iter().map(|s| s.t).collect();
     let mk = |id: &str, title: &str, y_label: String, lines: Vec<Line>| Series {

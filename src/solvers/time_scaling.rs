@@ -1,7 +1,7 @@
 //! `solver = "time_scaling"`: torques along a rest-to-rest trajectory, its minimum time
 //! under per-joint bounds |τ_i| ≤ τ_max,i, and uniform time scaling.
 //!
-//! A shape σ(τ), τ = t/T, fixes the motion up to its duration (see [`crate::trajectory`]):
+//! A shape σ(τ), τ = t/T, fixes the motion up to its duration (see [`crate::algorithms::trajectory`]):
 //! with q′ = dq/dτ, q″ = d²q/dτ², the torque at duration T is
 //!
 //!   τ(t) = (M(q) q″ + c(q, q′)) / T² + g(q),
@@ -24,9 +24,10 @@
 //! also decouple and each may run its own minimum-time profile.
 //! See: Robotics 2, 13 Feb 2023, Ex. 2, eqs. (10)–(14).
 
-use crate::dynamics::{self, Workspace};
+use crate::algorithms::dynamics::{self, Workspace};
+use crate::algorithms::kinematics::{self, task_terms};
+use crate::algorithms::trajectory::{joint_units, Quantity, RateBounds, RestToRest, Shape};
 use crate::error::unsolvable;
-use crate::kinematics;
 use crate::model::{ChainKind, RobotModel};
 use crate::problem::timing::{
     positive_per_joint, BoundsSection, ScalingSection, TrajectorySection,
@@ -34,8 +35,6 @@ use crate::problem::timing::{
 use crate::problem::{robot, Env};
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
 use crate::solvers::ensure_finite;
-use crate::solvers::redundancy::task_terms;
-use crate::trajectory::{joint_units, Quantity, RateBounds, RestToRest, Shape};
 use nalgebra::{DMatrix, DVector, Vector3};
 
 /// Default number of grid samples over [0, 1] before refinement.

@@ -3,9 +3,9 @@
 //! inertial data of [`SymBody`], with a message that names the key and says what to
 //! write when a quantity has no polynomial form.
 
-use super::body::{BodyError, SymBody};
-use super::lagrange::{self, DhSpec, PlanarSpec, SymChain};
 use super::{over_budget, MODEL_HINT};
+use crate::algorithms::lagrange::body::{BodyError, SymBody};
+use crate::algorithms::lagrange::{self, DhSpec, PlanarSpec, SymChain};
 use crate::error::InputError;
 use crate::model::JointKind;
 use crate::problem::robot::{self, LinkSpec, PayloadSpec, RobotSection};

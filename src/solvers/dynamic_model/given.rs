@@ -14,8 +14,8 @@
 //!
 //! See: Robotics 2, Midterm 2018-19, Ex. 1 and 4; 17 Jun 2019, Ex. 2.
 
-use super::lagrange::Model;
 use super::{expr_matrix, expr_vector};
+use crate::algorithms::lagrange::Model;
 use crate::error::InputError;
 use crate::problem::{Num, NumMat, Problem};
 use crate::report::{Section, Value};
@@ -408,7 +408,7 @@ mod tests {
     #[test]
     fn factorizations_are_told_apart() {
         let m = mat(&[&["a1", "a2*sin(q2)"], &["a2*sin(q2)", "a3"]]);
-        let model = super::super::lagrange::from_inertia(m, vec![Expr::zero(), Expr::zero()]);
+        let model = crate::algorithms::lagrange::from_inertia(m, vec![Expr::zero(), Expr::zero()]);
         assert_eq!(model.c[0], ex("a2*cos(q2)*qd2^2"));
         assert!(model.c[1].is_zero());
         let s1 = mat(&[&["0", "a2*cos(q2)*qd2"], &["0", "0"]]);

@@ -11,15 +11,14 @@
 
 #![allow(clippy::needless_range_loop)] // index loops over 3×3 inertia entries
 
-pub mod body;
 mod chain;
 pub mod equilibria;
 pub mod given;
-pub mod lagrange;
 pub mod linear;
 
 pub use chain::sym_chain;
 
+use crate::algorithms::lagrange::{self, Model, SymChain};
 use crate::error::InputError;
 use crate::model::JointKind;
 use crate::problem::robot::RobotSection;
@@ -28,7 +27,6 @@ use crate::report::{Cell, Expression, Report, Section, Table, Value};
 use crate::symbolic::{to_expr, to_notations, Expr, RatFun};
 use crate::symbolic::{Budget, SymbolicError, Symbols, Var};
 use equilibria::{JointValue, Method, Mode};
-use lagrange::{Model, SymChain};
 use num_traits::Zero;
 use std::collections::{BTreeSet, HashMap};
 

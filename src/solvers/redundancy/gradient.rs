@@ -5,7 +5,7 @@
 
 use super::schemes::{model_q, t_inv, Ctx};
 use super::tasks::{self, Kin, TaskFn};
-use crate::dynamics;
+use crate::algorithms::dynamics;
 use crate::error::{unsolvable, InputError};
 use crate::model::{ChainKind, RobotModel};
 use crate::problem::task::GradientSpec;

@@ -27,7 +27,7 @@ use crate::model::{JointKind, RobotModel};
 use crate::problem::{Env, NumOrVec};
 use crate::report::{Cell, Report};
 
-pub use objectives::{task_terms, SINGULAR_RATIO};
+pub use objectives::SINGULAR_RATIO;
 
 /// The differential level of the command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -15,9 +15,9 @@
 //! acceleration q̈₀ added through (I − J_W# J).
 //! See: Robotics 2, 13 Feb 2023, Ex. 1, eqs. (5)–(7).
 
-use crate::dynamics;
+use crate::algorithms::dynamics;
+use crate::algorithms::kinematics::task_terms;
 use crate::error::unsolvable;
-use crate::kinematics;
 use crate::model::{ChainKind, JointKind, RobotModel};
 use crate::numerics::{pinv, spd, svd};
 use crate::problem::task::TaskSpec;
@@ -84,38 +84,6 @@ const OBJECTIVES: &[(&str, &str)] = &[
     ("weighted_acceleration", "min ½ q̈ᵀ W q̈ (user W)"),
     ("weighted_torque", "min ½ τᵀ W τ (user W)"),
 ];
-
-/// The task Jacobian and drift J̇q̇ for the task kind: `position` (x, y for planar
-/// chains; x, y, z otherwise) or `pose` (planar x, y and the orientation angle φ).
-pub fn task_terms(
-    model: &RobotModel,
-    kind: &str,
-    q: &DVector<f64>,
-    qd: &DVector<f64>,
-) -> Option<(DMatrix<f64>, DVector<f64>, Vec<&'static str>)> {
-    let jac = kinematics::jacobian(model, q);
-    let (jv, jw) = (&jac.linear, &jac.angular);
-    let (av, aw) = kinematics::jdot_qdot(model, q, qd);
-    let n = model.dof();
-    match (model.chain, kind) {
-        (ChainKind::Planar, "position") => Some((
-            DMatrix::from_fn(2, n, |i, j| jv[(i, j)]),
-            DVector::from_vec(vec![av[0], av[1]]),
-            vec!["x", "y"],
-        )),
-        (ChainKind::Planar, "pose") => Some((
-            DMatrix::from_fn(3, n, |i, j| if i < 2 { jv[(i, j)] } else { jw[(2, j)] }),
-            DVector::from_vec(vec![av[0], av[1], aw[2]]),
-            vec!["x", "y", "φ"],
-        )),
-        (ChainKind::Spatial, "position") => Some((
-            DMatrix::from_fn(3, n, |i, j| jv[(i, j)]),
-            DVector::from_vec(vec![av[0], av[1], av[2]]),
-            vec!["x", "y", "z"],
-        )),
-        _ => None,
-    }
-}
 
 /// The inputs of the `minimize` form, evaluated at the state.
 struct Lq {

@@ -20,7 +20,7 @@ use super::keys;
 use super::resolve::{self, Args};
 use super::tasks::{self, Kin, Task};
 use super::Level;
-use crate::dynamics;
+use crate::algorithms::dynamics;
 use crate::error::InputError;
 use crate::model::{ChainKind, JointKind, RobotModel};
 use crate::numerics::blocks::{stack_rows, stack_vecs};

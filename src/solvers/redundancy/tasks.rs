@@ -889,7 +889,7 @@ fn rows_of(env: &Env, m: &MatOrDiag, key: &str, n: usize) -> Result<DMatrix<f64>
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics;
+    use crate::algorithms::kinematics;
     use crate::model::build::{dh, DhConvention, DhLink};
     use nalgebra::{Matrix3, Vector3};
 

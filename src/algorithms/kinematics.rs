@@ -5,7 +5,7 @@
 //! link (the lecture's link 1). Lengths in m, angles in rad, linear velocities in m/s,
 //! angular velocities in rad/s, accelerations in m/s² and rad/s².
 
-use crate::model::{Frame, JointKind, RobotModel};
+use crate::model::{ChainKind, Frame, JointKind, RobotModel};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 /// Everything forward kinematics gives at one configuration q, in base coordinates,
@@ -292,6 +292,38 @@ pub fn jdot_qdot(
 ) -> (Vector3<f64>, Vector3<f64>) {
     let n = model.dof();
     jdot_qdot_point(model, q, qd, n - 1, &model.tool.p)
+}
+
+/// The task Jacobian and drift J̇q̇ for the task kind: `position` (x, y for planar
+/// chains; x, y, z otherwise) or `pose` (planar x, y and the orientation angle φ).
+pub fn task_terms(
+    model: &RobotModel,
+    kind: &str,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+) -> Option<(DMatrix<f64>, DVector<f64>, Vec<&'static str>)> {
+    let jac = jacobian(model, q);
+    let (jv, jw) = (&jac.linear, &jac.angular);
+    let (av, aw) = jdot_qdot(model, q, qd);
+    let n = model.dof();
+    match (model.chain, kind) {
+        (ChainKind::Planar, "position") => Some((
+            DMatrix::from_fn(2, n, |i, j| jv[(i, j)]),
+            DVector::from_vec(vec![av[0], av[1]]),
+            vec!["x", "y"],
+        )),
+        (ChainKind::Planar, "pose") => Some((
+            DMatrix::from_fn(3, n, |i, j| if i < 2 { jv[(i, j)] } else { jw[(2, j)] }),
+            DVector::from_vec(vec![av[0], av[1], aw[2]]),
+            vec!["x", "y", "φ"],
+        )),
+        (ChainKind::Spatial, "position") => Some((
+            DMatrix::from_fn(3, n, |i, j| jv[(i, j)]),
+            DVector::from_vec(vec![av[0], av[1], av[2]]),
+            vec!["x", "y", "z"],
+        )),
+        _ => None,
+    }
 }
 
 #[cfg(test)]

@@ -11,7 +11,7 @@
 //! (Steiner's theorem); the same quantities are the standard dynamic parameters of the
 //! linear parametrization.
 
-use super::lagrange::{M3, V3};
+use super::{M3, V3};
 use crate::symbolic::{Budget, Expr, RatFun, SymbolicError};
 
 /// Inertial data of a rigid body in its body frame.

@@ -10,7 +10,7 @@
 //! preallocated [`Workspace`]; the Jacobian-based routines work in base coordinates from a
 //! [`ChainState`] and serve as independent cross-checks.
 
-use crate::kinematics::{body_motions, jacobian_at, ChainState};
+use crate::algorithms::kinematics::{body_motions, jacobian_at, ChainState};
 use crate::model::{skew, JointKind, RobotModel};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use std::fmt;

@@ -16,8 +16,8 @@
 //!
 //! Tasks are end-effector positions: (x, y) for planar chains, (x, y, z) otherwise.
 
-use crate::dynamics::{self, Workspace};
-use crate::kinematics::{body_motions, jacobian_at, ChainState};
+use crate::algorithms::dynamics::{self, Workspace};
+use crate::algorithms::kinematics::{body_motions, jacobian_at, ChainState};
 use crate::model::{ChainKind, RobotModel};
 use nalgebra::{DMatrix, DVector};
 

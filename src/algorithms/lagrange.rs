@@ -21,6 +21,8 @@
 
 #![allow(clippy::needless_range_loop)] // index loops read as the textbook sums
 
+pub mod body;
+
 use crate::model::JointKind;
 use crate::symbolic::{Angle, Budget, Expr, Number, SymbolicError, Var};
 
@@ -193,7 +195,7 @@ pub struct SymJoint {
     pub relative_to: Option<usize>,
 }
 
-pub use super::body::SymBody;
+pub use body::SymBody;
 
 /// A serial chain with symbolic parameters.
 #[derive(Clone, Debug)]

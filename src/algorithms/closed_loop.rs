@@ -3,8 +3,8 @@
 //! loop: the horizon, torque saturation, the stop conditions (time, convergence,
 //! singularity of the law) and the history of accepted steps.
 
-use crate::control::{decomposition_det, sigma_min, Controller, Law};
-use crate::dynamics::{self, Workspace};
+use crate::algorithms::control::{decomposition_det, sigma_min, Controller, Law};
+use crate::algorithms::dynamics::{self, Workspace};
 use crate::model::RobotModel;
 use crate::numerics::ode::{Dopri5, OdeError, Stats, Tolerances};
 use nalgebra::{DMatrix, DVector};
@@ -311,7 +311,7 @@ pub fn simulate(
     opts: &Options,
 ) -> Result<Trajectory, SimError> {
     let n = q0.len();
-    let m = crate::control::task_dim(&controller.model);
+    let m = crate::algorithms::control::task_dim(&controller.model);
     let limit = opts.torque_limit.as_deref();
     let mut y0 = q0.to_vec();
     y0.extend_from_slice(qd0);
