@@ -65,3 +65,20 @@ pub fn unsolvable(message: impl Into<String>, hint: Option<String>) -> anyhow::E
     }
     .into()
 }
+
+/// Exit 2 instead of a report that holds a non-finite number: `first` is the first such
+/// result of the report (an item, a table cell, a plotted point or a number written in a
+/// text; `report::finite::first_non_finite`), `None` when there is none. The last guard
+/// of a numeric solver whose inputs are finite but whose arithmetic can still overflow
+/// (1e308 masses, 1e-300 durations).
+pub fn ensure_finite(first: Option<impl fmt::Display>) -> anyhow::Result<()> {
+    match first {
+        None => Ok(()),
+        Some(what) => Err(unsolvable(
+            format!(
+                "the solver computed {what}: the inputs are beyond the range of f64 arithmetic"
+            ),
+            Some("give lengths, masses, gravity, bounds and durations physical magnitudes".into()),
+        )),
+    }
+}

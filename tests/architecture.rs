@@ -29,9 +29,9 @@ const LONG: &[(&str, &str, usize)] = &[
     // redundancy
     ("solvers/redundancy/sns.rs", "sns", 87),
     // simulation
-    ("solvers/simulation.rs", "build_law", 194),
+    ("solvers/simulation/mod.rs", "build_law", 194),
     // time_scaling
-    ("solvers/time_scaling.rs", "axes_section", 84),
+    ("solvers/time_scaling/mod.rs", "axes_section", 84),
     // report
     ("report/plot.rs", "svg", 108),
 ];
@@ -50,24 +50,6 @@ const CYCLES: &[&[&str]] = &[
 /// Imports against the layer table today: (importing module, imported module).
 const LAYER_EXCEPTIONS: &[(&str, &str)] = &[];
 
-/// Solvers that import the driver or another solver today: (module, imported module).
-const SOLVER_IMPORTS: &[(&str, &str)] = &[
-    // cooperative
-    ("solvers::cooperative", "solvers"),
-    // redundancy
-    ("solvers::redundancy", "solvers"),
-    ("solvers::redundancy::bounds", "solvers"),
-    ("solvers::redundancy::gradient", "solvers"),
-    ("solvers::redundancy::keys", "solvers"),
-    ("solvers::redundancy::objectives", "solvers"),
-    ("solvers::redundancy::schemes", "solvers"),
-    ("solvers::redundancy::tasks", "solvers"),
-    // simulation
-    ("solvers::simulation", "solvers"),
-    // time_scaling
-    ("solvers::time_scaling", "solvers"),
-];
-
 /// Input errors built outside the input layer today, per area (a path prefix under
 /// `src/`): `InputError { … }`, `.error(`, `key_error(`, `.require(`.
 const INPUT_ERRORS: &[(&str, usize)] = &[
@@ -84,7 +66,7 @@ const INPUT_ERRORS: &[(&str, usize)] = &[
     // time_scaling
     ("solvers/time_scaling", 15),
     // the driver
-    ("solvers/mod.rs", 2),
+    ("solvers/mod.rs", 1),
 ];
 
 /// Public types that share a name today.
@@ -291,7 +273,6 @@ fn layers_point_down() {
 fn no_solver_imports_a_sibling() {
     let src = Source::read();
     let mut bad = Vec::new();
-    let mut used = BTreeSet::new();
     for (from, tos) in src.graph() {
         let Some(kind) = solver_kind(&from) else {
             continue;
@@ -300,26 +281,11 @@ fn no_solver_imports_a_sibling() {
             if to.first().map(String::as_str) != Some("solvers") || solver_kind(&to) == Some(kind) {
                 continue;
             }
-            let pair = (from.join("::"), to.join("::"));
-            if SOLVER_IMPORTS
-                .iter()
-                .any(|e| e.0 == pair.0 && e.1 == pair.1)
-            {
-                used.insert(pair);
-                continue;
-            }
             bad.push(format!(
                 "{} (src/{}:{line}) imports {}",
-                pair.0,
+                from.join("::"),
                 src.file_of(&from),
-                pair.1
-            ));
-        }
-    }
-    for e in SOLVER_IMPORTS {
-        if !used.contains(&(e.0.to_string(), e.1.to_string())) {
-            bad.push(format!(
-                "SOLVER_IMPORTS holds {e:?}, which is gone: remove it"
+                to.join("::")
             ));
         }
     }
@@ -370,6 +336,11 @@ fn compute_never_sees_input_or_report() {
             bad.push(format!(
                 "src/{area} builds {n} input errors outside the input layer (allowed {allowed}): \
                  move the checks into the input pass"
+            ));
+        } else if *n < allowed {
+            bad.push(format!(
+                "src/{area} builds {n} input errors outside the input layer: lower its \
+                 allowance in INPUT_ERRORS from {allowed} to {n}"
             ));
         }
     }

@@ -420,6 +420,22 @@ impl Problem {
         }
     }
 
+    /// An input error for a key without a known position.
+    pub fn key_error(
+        &self,
+        key: &str,
+        message: impl Into<String>,
+        hint: Option<&str>,
+    ) -> InputError {
+        InputError {
+            file: self.file.clone(),
+            key: key.into(),
+            position: None,
+            message: message.into(),
+            hint: hint.map(str::to_string),
+        }
+    }
+
     /// Requires an optional section, or fails with a message naming it.
     pub fn require<'a, T>(&self, section: &'a Option<T>, name: &str) -> Result<&'a T, InputError> {
         section.as_ref().ok_or_else(|| InputError {

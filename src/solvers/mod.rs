@@ -14,7 +14,6 @@ pub mod redundancy;
 pub mod simulation;
 pub mod time_scaling;
 
-use crate::error::InputError;
 use crate::problem::Problem;
 use crate::report::Report;
 
@@ -91,36 +90,4 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
     report.solver = name.to_string();
     report.file = problem.file.clone();
     Ok(report)
-}
-
-/// Helper for solvers: exit 2 instead of a report that holds a non-finite number (an
-/// item, a table cell, a plotted point or a number written in a text), naming the first
-/// such result. The last guard of a numeric solver whose inputs are finite but whose
-/// arithmetic can still overflow (1e308 masses, 1e-300 durations).
-pub fn ensure_finite(report: &Report) -> anyhow::Result<()> {
-    match crate::report::finite::first_non_finite(report) {
-        None => Ok(()),
-        Some(what) => Err(crate::error::unsolvable(
-            format!(
-                "the solver computed {what}: the inputs are beyond the range of f64 arithmetic"
-            ),
-            Some("give lengths, masses, gravity, bounds and durations physical magnitudes".into()),
-        )),
-    }
-}
-
-/// Helper for solvers: an input error for a key without a known position.
-pub fn key_error(
-    problem: &Problem,
-    key: &str,
-    message: impl Into<String>,
-    hint: Option<&str>,
-) -> InputError {
-    InputError {
-        file: problem.file.clone(),
-        key: key.into(),
-        position: None,
-        message: message.into(),
-        hint: hint.map(str::to_string),
-    }
 }

@@ -8,7 +8,6 @@ use super::Level;
 use crate::error::InputError;
 use crate::problem::task::BoundsSpec;
 use crate::problem::NumVec;
-use crate::solvers::key_error;
 use nalgebra::DVector;
 
 /// A lower and an upper bound per joint.
@@ -81,16 +80,14 @@ fn pair(
     let h = vector(ctx, hi, &format!("{name}_max"))?;
     if let Some(s) = &s {
         if l.is_some() || h.is_some() {
-            return Err(key_error(
-                p,
+            return Err(p.key_error(
                 &format!("objective.bounds.{name}"),
                 format!("give `{name}` (symmetric) or `{name}_min`/`{name}_max`, not both"),
                 None,
             ));
         }
         if s.iter().any(|x| *x < 0.0) {
-            return Err(key_error(
-                p,
+            return Err(p.key_error(
                 &format!("objective.bounds.{name}"),
                 "a symmetric bound must be ≥ 0",
                 None,
@@ -152,8 +149,7 @@ fn level_box(ctx: &Ctx, g: &Given) -> Option<Pair> {
 }
 
 fn violated(ctx: &Ctx, what: &str, i: usize, x: f64, lo: f64, hi: f64) -> InputError {
-    key_error(
-        ctx.env.problem,
+    ctx.env.problem.key_error(
         "objective.bounds",
         format!(
             "joint {}: the current {what} {x:.6} already violates its bound [{lo}, {hi}]",
@@ -214,8 +210,7 @@ fn apply_velocity_limits(
 fn zero_inside(ctx: &Ctx, lo: &DVector<f64>, hi: &DVector<f64>) -> Result<(), InputError> {
     for i in 0..ctx.n {
         if lo[i] > 0.0 || hi[i] < 0.0 {
-            return Err(key_error(
-                ctx.env.problem,
+            return Err(ctx.env.problem.key_error(
                 "objective.bounds",
                 format!(
                     "joint {}: the bounds on {} at this state, [{:.6}, {:.6}], exclude zero: \

@@ -9,7 +9,6 @@ use crate::algorithms::dynamics;
 use crate::error::{unsolvable, InputError};
 use crate::model::{ChainKind, RobotModel};
 use crate::problem::task::GradientSpec;
-use crate::solvers::key_error;
 use nalgebra::{DMatrix, DVector};
 
 /// H(q), ∇H and the signed step (x₀ = step ∇H).
@@ -83,13 +82,15 @@ fn sign(ctx: &Ctx, g: &GradientSpec) -> anyhow::Result<f64> {
         if g.function.get_ref() == "potential_energy" {
             return Ok(-1.0);
         }
-        return Err(key_error(
-            ctx.env.problem,
-            "objective.gradient.sense",
-            format!("H = {} needs `sense`", g.function.get_ref()),
-            Some("add sense = \"maximize\" (x₀ = α∇H) or \"minimize\" (x₀ = −α∇H)"),
-        )
-        .into());
+        return Err(ctx
+            .env
+            .problem
+            .key_error(
+                "objective.gradient.sense",
+                format!("H = {} needs `sense`", g.function.get_ref()),
+                Some("add sense = \"maximize\" (x₀ = α∇H) or \"minimize\" (x₀ = −α∇H)"),
+            )
+            .into());
     };
     match sense.get_ref().as_str() {
         "maximize" => Ok(1.0),
@@ -111,8 +112,7 @@ fn sign(ctx: &Ctx, g: &GradientSpec) -> anyhow::Result<f64> {
 fn reject_unused(ctx: &Ctx, g: &GradientSpec, name: &str) -> Result<(), InputError> {
     let unused = |present: bool, key: &str| -> Result<(), InputError> {
         if present {
-            return Err(key_error(
-                ctx.env.problem,
+            return Err(ctx.env.problem.key_error(
                 &format!("objective.gradient.{key}"),
                 format!("`{key}` is not used by H = {name}"),
                 None,
@@ -159,13 +159,13 @@ fn joint_range(ctx: &Ctx) -> anyhow::Result<(f64, DVector<f64>)> {
         b.and_then(|b| b.q_min.as_ref()),
         b.and_then(|b| b.q_max.as_ref()),
     ) else {
-        return Err(key_error(
-            p,
-            "objective.bounds.q_min",
-            "H = joint_range needs the joint ranges",
-            Some("add q_min = [...] and q_max = [...] to [objective.bounds]"),
-        )
-        .into());
+        return Err(p
+            .key_error(
+                "objective.bounds.q_min",
+                "H = joint_range needs the joint ranges",
+                Some("add q_min = [...] and q_max = [...] to [objective.bounds]"),
+            )
+            .into());
     };
     let lo = env.vec(lo, "objective.bounds.q_min", Some(n))?;
     let hi = env.vec(hi, "objective.bounds.q_max", Some(n))?;
@@ -174,13 +174,13 @@ fn joint_range(ctx: &Ctx) -> anyhow::Result<(f64, DVector<f64>)> {
     for i in 0..n {
         let range = hi[i] - lo[i];
         if range <= 0.0 {
-            return Err(key_error(
-                p,
-                "objective.bounds.q_max",
-                format!("joint {}: q_max must exceed q_min", i + 1),
-                None,
-            )
-            .into());
+            return Err(p
+                .key_error(
+                    "objective.bounds.q_max",
+                    format!("joint {}: q_max must exceed q_min", i + 1),
+                    None,
+                )
+                .into());
         }
         let mid = 0.5 * (lo[i] + hi[i]);
         let r = (ctx.q[i] - mid) / range;
@@ -261,13 +261,14 @@ fn obstacle(ctx: &Ctx, g: &GradientSpec) -> anyhow::Result<(f64, DVector<f64>)> 
     let env = ctx.env;
     let m = need_model(ctx, g)?;
     let Some(c) = &g.obstacle else {
-        return Err(key_error(
-            env.problem,
-            "objective.gradient.obstacle",
-            "H = obstacle needs the obstacle centre",
-            Some("add obstacle = [x, y] (planar) or [x, y, z]"),
-        )
-        .into());
+        return Err(env
+            .problem
+            .key_error(
+                "objective.gradient.obstacle",
+                "H = obstacle needs the obstacle centre",
+                Some("add obstacle = [x, y] (planar) or [x, y, z]"),
+            )
+            .into());
     };
     let dim = if m.chain == ChainKind::Planar { 2 } else { 3 };
     let c = env.vec(c, "objective.gradient.obstacle", Some(dim))?;

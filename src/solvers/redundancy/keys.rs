@@ -6,7 +6,6 @@ use super::Level;
 use crate::error::InputError;
 use crate::problem::task::{BoundsSpec, SchemeSpec};
 use crate::problem::{Env, NumVec, ObjectiveSection};
-use crate::solvers::key_error;
 
 /// The schemes that add the null-space term x₀: projected by I − J#J, by the weighted
 /// projector I − J_W# J, or reduced on the decomposition (reduced gradient).
@@ -82,7 +81,7 @@ fn null_space_terms(env: &Env, obj: &ObjectiveSection) -> Result<(), InputError>
         return Err(p.error("objective.null_space_damping", k.span(), what, hint));
     }
     if obj.gradient.is_some() {
-        return Err(key_error(p, "objective.gradient", what, hint.as_deref()));
+        return Err(p.key_error("objective.gradient", what, hint.as_deref()));
     }
     Ok(())
 }

@@ -113,13 +113,13 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
     p.reject_unused(&["robot", "configuration", "task", "objective"])?;
     let task = p.require(&p.doc.task, "task")?;
     if task.tasks.is_empty() {
-        return Err(crate::solvers::key_error(
-            p,
-            "task",
-            "no task given (`task` is an empty list)",
-            Some("add a [task] table, or [[task]] tables for several tasks"),
-        )
-        .into());
+        return Err(p
+            .key_error(
+                "task",
+                "no task given (`task` is an empty list)",
+                Some("add a [task] table, or [[task]] tables for several tasks"),
+            )
+            .into());
     }
     let obj = p.require(&p.doc.objective, "objective")?;
     let report = match (&obj.minimize, &obj.schemes) {
@@ -136,13 +136,13 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
             objectives::solve(env, &task.tasks[0], obj, m)
         }
         (None, Some(s)) => schemes::solve(env, task, obj, s),
-        (None, None) => Err(crate::solvers::key_error(
-            p,
-            "objective.schemes",
-            "[objective] needs `schemes` (or `minimize` for the torque objectives)",
-            Some("add e.g. schemes = [\"pseudoinverse\", \"damped\"]"),
-        )
-        .into()),
+        (None, None) => Err(p
+            .key_error(
+                "objective.schemes",
+                "[objective] needs `schemes` (or `minimize` for the torque objectives)",
+                Some("add e.g. schemes = [\"pseudoinverse\", \"damped\"]"),
+            )
+            .into()),
     }?;
     finite(report)
 }
@@ -192,8 +192,7 @@ fn objectives_only(
 ) -> Result<(), InputError> {
     let p = env.problem;
     if task.tasks.len() != 1 {
-        return Err(crate::solvers::key_error(
-            p,
+        return Err(p.key_error(
             "task",
             "`minimize` resolves one task",
             Some("give one [task], or use `schemes` for several tasks"),
@@ -220,8 +219,7 @@ fn objectives_only(
         ("task.ka", t.ka.is_some()),
     ];
     if let Some((k, _)) = extra.iter().find(|(_, here)| *here) {
-        return Err(crate::solvers::key_error(
-            p,
+        return Err(p.key_error(
             k,
             "this key belongs to the `schemes` form of [objective]",
             Some("replace `minimize` by `schemes = [...]`, or remove the key"),

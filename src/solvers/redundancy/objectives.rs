@@ -23,7 +23,6 @@ use crate::numerics::{pinv, spd, svd};
 use crate::problem::task::TaskSpec;
 use crate::problem::{robot, Env, ObjectiveSection};
 use crate::report::{Cell, Report, Section, Table, Value};
-use crate::solvers::key_error;
 use nalgebra::{DMatrix, DVector};
 
 /// Below this ratio σ_min/σ_max the Jacobian counts as singular and the solver asks for
@@ -225,13 +224,13 @@ fn desired(env: &Env, task: &TaskSpec, m_task: usize) -> anyhow::Result<DVector<
             .into());
     }
     let Some(acc) = &task.acceleration else {
-        return Err(key_error(
-            p,
-            "task.acceleration",
-            "the task needs the desired acceleration",
-            Some("add e.g. acceleration = [1, 0] (one entry per task coordinate)"),
-        )
-        .into());
+        return Err(p
+            .key_error(
+                "task.acceleration",
+                "the task needs the desired acceleration",
+                Some("add e.g. acceleration = [1, 0] (one entry per task coordinate)"),
+            )
+            .into());
     };
     Ok(DVector::from_vec(super::numbers(
         env,
@@ -283,13 +282,14 @@ fn null_and_weight(
     let w = env.square(w, "objective.weight", n)?;
     let w = DMatrix::from_fn(n, n, |i, k| w[i][k]);
     if !spd::is_spd(&w) {
-        return Err(key_error(
-            env.problem,
-            "objective.weight",
-            "the weight matrix must be symmetric positive definite",
-            None,
-        )
-        .into());
+        return Err(env
+            .problem
+            .key_error(
+                "objective.weight",
+                "the weight matrix must be symmetric positive definite",
+                None,
+            )
+            .into());
     }
     Ok((qdd0, Some(w)))
 }
@@ -446,13 +446,13 @@ fn objective(
 /// The user W of a weighted objective.
 fn need_w(env: &Env, lq: &Lq, what: &str) -> anyhow::Result<DMatrix<f64>> {
     lq.user_w.clone().ok_or_else(|| {
-        key_error(
-            env.problem,
-            "objective.weight",
-            format!("objective `{what}` needs a weight matrix"),
-            Some("add weight = [[...], ...] (n×n), a diagonal, or a scalar"),
-        )
-        .into()
+        env.problem
+            .key_error(
+                "objective.weight",
+                format!("objective `{what}` needs a weight matrix"),
+                Some("add weight = [[...], ...] (n×n), a diagonal, or a scalar"),
+            )
+            .into()
     })
 }
 

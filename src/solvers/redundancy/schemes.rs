@@ -29,7 +29,6 @@ use crate::numerics::svd::sigma_min;
 use crate::problem::task::SchemeSpec;
 use crate::problem::{robot, Env, MatOrDiag, NumVec, ObjectiveSection, TaskSection};
 use crate::report::{Cell, Report, Section, Table, Value};
-use crate::solvers::key_error;
 use nalgebra::{DMatrix, DVector};
 
 /// Every scheme, with the title the report gives it.
@@ -174,13 +173,13 @@ pub fn solve(
         } else {
             "task.jacobian"
         };
-        return Err(key_error(
-            p,
-            key,
-            "the Jacobian has no column: there is no joint to resolve",
-            Some("give one column per joint, e.g. jacobian = [[1, 2, 3]]"),
-        )
-        .into());
+        return Err(p
+            .key_error(
+                key,
+                "the Jacobian has no column: there is no joint to resolve",
+                Some("give one column per joint, e.g. jacobian = [[1, 2, 3]]"),
+            )
+            .into());
     }
     let absolute = coordinates(env, obj, model.as_ref())?;
     let kin = Kin {
@@ -298,13 +297,13 @@ fn state(
             .into());
     }
     if level == Level::Jerk && c.qddot.is_none() {
-        return Err(key_error(
-            p,
-            "configuration.qddot",
-            "the jerk level needs the current q̈",
-            Some("add qddot = [...] to [configuration]"),
-        )
-        .into());
+        return Err(p
+            .key_error(
+                "configuration.qddot",
+                "the jerk level needs the current q̈",
+                Some("add qddot = [...] to [configuration]"),
+            )
+            .into());
     }
     Ok((
         DVector::from_vec(env.vec(&c.q, "configuration.q", Some(n))?),

@@ -232,8 +232,7 @@ impl Keys<'_> {
     /// Refuses a key that the task kind does not use.
     fn forbid(&self, present: bool, name: &str, why: &str) -> Result<(), InputError> {
         if present {
-            return Err(crate::solvers::key_error(
-                self.env.problem,
+            return Err(self.env.problem.key_error(
                 &self.key(name),
                 format!("`{name}` is not used by a `{}` task", self.kind()),
                 Some(why),
@@ -343,13 +342,14 @@ pub fn build(
     let mut b = &desired - &d.drift;
     if let Some(kp) = &kp {
         let Some(e) = &error else {
-            return Err(crate::solvers::key_error(
-                env.problem,
-                &ks.key("kp"),
-                "`kp` needs the task error",
-                Some("add `value` (the desired r_d) or `error` (e = r_d − r)"),
-            )
-            .into());
+            return Err(env
+                .problem
+                .key_error(
+                    &ks.key("kp"),
+                    "`kp` needs the task error",
+                    Some("add `value` (the desired r_d) or `error` (e = r_d − r)"),
+                )
+                .into());
         };
         b += kp * e;
     }
@@ -529,8 +529,7 @@ fn linear(ks: &Keys, n: usize) -> Result<(TaskFn, String, Vec<String>), InputErr
     ks.forbid(ks.spec.link.is_some(), "link", why)?;
     ks.forbid(ks.spec.offset.is_some(), "offset", why)?;
     let Some(c) = &ks.spec.coefficients else {
-        return Err(crate::solvers::key_error(
-            ks.env.problem,
+        return Err(ks.env.problem.key_error(
             &ks.key("coefficients"),
             "a linear task needs its coefficients",
             Some("add e.g. coefficients = [1, 1, 0] (r = q1 + q2)"),
@@ -557,8 +556,7 @@ fn given(ks: &Keys, n: usize) -> Result<(TaskFn, String, Vec<String>), InputErro
         "a given Jacobian has no task function",
     )?;
     let Some(jm) = &spec.jacobian else {
-        return Err(crate::solvers::key_error(
-            ks.env.problem,
+        return Err(ks.env.problem.key_error(
             &ks.key("jacobian"),
             "a `jacobian` task needs the matrix",
             Some("add jacobian = [[...], [...]] (m rows of n entries)"),
@@ -726,8 +724,7 @@ fn desired(ks: &Keys, level: Level, m: usize) -> Result<DVector<f64>, InputError
         Level::Jerk => &ks.spec.jerk,
     };
     let Some(dv) = level_value else {
-        return Err(crate::solvers::key_error(
-            ks.env.problem,
+        return Err(ks.env.problem.key_error(
             &ks.key(level_key),
             format!(
                 "at the {} level the task needs its desired {level_key}",
@@ -794,16 +791,14 @@ fn gains(ks: &Keys, level: Level, m: usize) -> Result<(Gain, Gain, Gain), InputE
     let kd = gain(&spec.kd, "kd")?;
     let ka = gain(&spec.ka, "ka")?;
     if let (Some(_), Level::Velocity) = (&spec.kd, level) {
-        return Err(crate::solvers::key_error(
-            ks.env.problem,
+        return Err(ks.env.problem.key_error(
             &ks.key("kd"),
             "`kd` (velocity-error gain) is not used at the velocity level",
             Some("use `kp` for the gain on the task error"),
         ));
     }
     if spec.ka.is_some() && level != Level::Jerk {
-        return Err(crate::solvers::key_error(
-            ks.env.problem,
+        return Err(ks.env.problem.key_error(
             &ks.key("ka"),
             "`ka` (acceleration-error gain) is used at the jerk level only",
             None,

@@ -20,11 +20,12 @@
 //! See: Robotics 2, 4 Feb 2021, Ex. 2, eqs. (1)–(9).
 
 use crate::algorithms::trajectory::{RateBounds, RestToRest};
+use crate::error::ensure_finite;
 use crate::error::unsolvable;
 use crate::problem::timing::{positive_per_joint, TeamRobot, TeamSection};
 use crate::problem::{Env, Name, Num};
+use crate::report::finite::first_non_finite;
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
-use crate::solvers::ensure_finite;
 use toml::Spanned;
 
 /// One joint of the team.
@@ -176,7 +177,7 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
          instants of minimum_time.",
         team.u[0], team.u[1]
     ));
-    ensure_finite(&report)?;
+    ensure_finite(first_non_finite(&report))?;
     Ok(report)
 }
 

@@ -14,13 +14,14 @@ use crate::algorithms::closed_loop::{
 };
 use crate::algorithms::control::{self, position_task, scaled_model, Controller, Law, Target};
 use crate::algorithms::trajectory::{joint_units, Quantity};
+use crate::error::ensure_finite;
 use crate::error::unsolvable;
 use crate::model::{JointKind, RobotModel};
 use crate::numerics::ode::Tolerances;
 use crate::problem::simulation::{ControllerSection, SimulationSection};
 use crate::problem::{robot, Env, MatOrDiag, Num, NumOrVec};
+use crate::report::finite::first_non_finite;
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
-use crate::solvers::{ensure_finite, key_error};
 use nalgebra::{DMatrix, DVector};
 
 /// The laws, with the keys each one takes (besides `law` and `model`).
@@ -61,13 +62,13 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
     let p = env.problem;
     p.reject_unused(&["robot", "configuration", "controller", "simulation"])?;
     if let Some(s) = p.free_symbols().first() {
-        return Err(key_error(
-            p,
-            &format!("symbols.{s}"),
-            format!("a simulation needs numbers, but `{s}` has no value"),
-            Some("give it one: name = { description = \"...\", value = 1 }"),
-        )
-        .into());
+        return Err(p
+            .key_error(
+                &format!("symbols.{s}"),
+                format!("a simulation needs numbers, but `{s}` has no value"),
+                Some("give it one: name = { description = \"...\", value = 1 }"),
+            )
+            .into());
     }
     let model = robot::build(env, p.require(&p.doc.robot, "robot")?)?;
     let n = model.dof();
@@ -105,7 +106,7 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
         scale: scale.as_deref(),
         output_interval: sim_interval,
     });
-    ensure_finite(&report)?;
+    ensure_finite(first_non_finite(&report))?;
     Ok(report)
 }
 
@@ -358,8 +359,7 @@ fn build_law(
     let n = model.dof();
     let m = control::task_dim(model);
     let missing = |k: &str, what: &str| -> anyhow::Error {
-        key_error(
-            p,
+        p.key_error(
             &format!("controller.{k}"),
             format!("law `{name}` needs `{k}` ({what})"),
             Some(&format!(
@@ -444,13 +444,13 @@ fn build_law(
                 None => DMatrix::zeros(n, n),
             };
             if m > n {
-                return Err(key_error(
-                    p,
-                    "controller.law",
-                    format!("the robot has {n} joints for {m} task coordinates"),
-                    Some("a position task needs at least as many joints as coordinates"),
-                )
-                .into());
+                return Err(p
+                    .key_error(
+                        "controller.law",
+                        format!("the robot has {n} joints for {m} task coordinates"),
+                        Some("a position task needs at least as many joints as coordinates"),
+                    )
+                    .into());
             }
             let joint = if name == "null_space" {
                 let (k, t) = joint()?;
@@ -472,16 +472,16 @@ fn build_law(
         }
         _ => {
             if n != m + 1 {
-                return Err(key_error(
-                    p,
-                    "controller.law",
-                    format!(
+                return Err(p
+                    .key_error(
+                        "controller.law",
+                        format!(
                         "the joint-space decomposition needs n = m + 1 joints (one driven joint, \
                          a square J_r), here n = {n} and m = {m}"
                     ),
-                    Some("use `null_space` or `cartesian_computed_torque` instead"),
-                )
-                .into());
+                        Some("use `null_space` or `cartesian_computed_torque` instead"),
+                    )
+                    .into());
             }
             let (k, target) = joint()?;
             let kpj = c

@@ -27,14 +27,15 @@
 use crate::algorithms::dynamics::{self, Workspace};
 use crate::algorithms::kinematics::{self, task_terms};
 use crate::algorithms::trajectory::{joint_units, Quantity, RateBounds, RestToRest, Shape};
+use crate::error::ensure_finite;
 use crate::error::unsolvable;
 use crate::model::{ChainKind, RobotModel};
 use crate::problem::timing::{
     positive_per_joint, BoundsSection, ScalingSection, TrajectorySection,
 };
 use crate::problem::{robot, Env};
+use crate::report::finite::first_non_finite;
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
-use crate::solvers::ensure_finite;
 use nalgebra::{DMatrix, DVector, Vector3};
 
 /// Default number of grid samples over [0, 1] before refinement.
@@ -497,20 +498,20 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
                 minimum_time(env, &model, tr, bounds, &q0, &q1, u)?
             }
             (Profile::MinimumTime, _, _) => {
-                return Err(crate::solvers::key_error(
-                    p,
-                    "bounds",
-                    "the minimum-time profile needs the torque bounds",
-                    Some("add [bounds] torque = ... (one value, or one per joint)"),
-                )
-                .into())
+                return Err(p
+                    .key_error(
+                        "bounds",
+                        "the minimum-time profile needs the torque bounds",
+                        Some("add [bounds] torque = ... (one value, or one per joint)"),
+                    )
+                    .into())
             }
             (Profile::Shape(shape), _, _) => {
                 shaped(env, &model, tr, shape, &q0, &q1, u.as_deref())?
             }
         }
     };
-    ensure_finite(&report)?;
+    ensure_finite(first_non_finite(&report))?;
     Ok(report)
 }
 
@@ -641,7 +642,7 @@ fn rest(
         ));
     }
     if p.doc.scaling.is_some() {
-        return Err(crate::solvers::key_error(p, "scaling", why, Some("remove [scaling]")).into());
+        return Err(p.key_error("scaling", why, Some("remove [scaling]")).into());
     }
     let g = dynamics::gravity(model, q);
     let tu = &unit_of(model, Quantity::Torque);
@@ -715,9 +716,7 @@ fn shaped(
         ));
     }
     if u.is_none() && p.doc.scaling.is_none() {
-        return Err(crate::solvers::key_error(
-            p,
-            "scaling",
+        return Err(p.key_error("scaling",
             "without [bounds] the torques need a duration: there is no minimum time to find",
             Some("add [scaling] duration = T (the torques at T), or [bounds] torque = ... (the minimum time)"),
         )
@@ -1524,13 +1523,13 @@ fn refuse_shape_keys(env: &Env, tr: &TrajectorySection) -> anyhow::Result<()> {
         ));
     }
     if p.doc.scaling.is_some() {
-        return Err(crate::solvers::key_error(
-            p,
-            "scaling",
-            "the minimum-time profile has no fixed shape to scale",
-            Some("remove [scaling], or use a fixed profile (cubic, bang_bang, ...)"),
-        )
-        .into());
+        return Err(p
+            .key_error(
+                "scaling",
+                "the minimum-time profile has no fixed shape to scale",
+                Some("remove [scaling], or use a fixed profile (cubic, bang_bang, ...)"),
+            )
+            .into());
     }
     Ok(())
 }
