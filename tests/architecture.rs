@@ -23,7 +23,7 @@ const LONG: &[(&str, &str, usize)] = &[
     ("solvers/dynamic_model/equilibria.rs", "multistart", 93),
     ("solvers/dynamic_model/equilibria.rs", "trig_roots", 83),
     // linear_system
-    ("solvers/linear_system/model.rs", "laws", 132),
+    ("solvers/linear_system/model.rs", "laws", 136), // 132 + the signature wrapped by A.6's longer type names
     ("solvers/linear_system/model.rs", "design", 82),
     ("solvers/linear_system/analysis.rs", "lyapunov", 99),
     // redundancy
@@ -70,15 +70,7 @@ const INPUT_ERRORS: &[(&str, usize)] = &[
 ];
 
 /// Public types that share a name today.
-const TWINS: &[&str] = &[
-    "Budget",
-    "Ctx",
-    "Definiteness",
-    "Law",
-    "Mode",
-    "Plant",
-    "Sample",
-];
+const TWINS: &[&str] = &["Budget", "Ctx", "Definiteness", "Mode", "Sample"];
 
 // --- the rules --------------------------------------------------------------------------
 

@@ -51,7 +51,14 @@ fn load(text: &str) -> (solve::problem::Problem, Vec<String>) {
 const FEB2021: &str = include_str!("../problems/feb2021_ex4.toml");
 const JUL2010: &str = include_str!("../problems/jul2010_ex1.toml");
 
-fn build(p: &solve::problem::Problem) -> (model::Plant, Vec<model::Law>, model::Loop, Assumptions) {
+fn build(
+    p: &solve::problem::Problem,
+) -> (
+    model::MechanicalSystem,
+    Vec<model::ActuatorLaw>,
+    model::Loop,
+    Assumptions,
+) {
     let rd = model::Reader::new(p).unwrap();
     let plant = model::plant(&rd, p.doc.system.as_ref().unwrap()).unwrap();
     let laws = model::laws(&rd, &plant, p.doc.control.as_deref().unwrap()).unwrap();

@@ -4,8 +4,8 @@
 //! mismatch and initial errors, torque saturation.
 
 use nalgebra::{DMatrix, DVector, Vector2};
-use solve::algorithms::closed_loop::{simulate, Options, Plant, Stop};
-use solve::algorithms::control::{position_task, scaled_model, Controller, Law};
+use solve::algorithms::closed_loop::{simulate, Options, RobotPlant, Stop};
+use solve::algorithms::control::{position_task, scaled_model, Controller, TorqueLaw};
 use solve::algorithms::dynamics;
 use solve::model::build::{planar, PlanarLink};
 use solve::model::{JointKind, RobotModel};
@@ -49,8 +49,8 @@ fn diag(v: &[f64]) -> DMatrix<f64> {
     DMatrix::from_diagonal(&DVector::from_column_slice(v))
 }
 
-fn decomposition(p_d: DVector<f64>) -> Law {
-    Law::JointDecomposition {
+fn decomposition(p_d: DVector<f64>) -> TorqueLaw {
+    TorqueLaw::JointDecomposition {
         p_d,
         kp: diag(&[100.0, 100.0]),
         kd: diag(&[20.0, 20.0]),
@@ -64,7 +64,7 @@ fn decomposition(p_d: DVector<f64>) -> Law {
 /// Total energy T + U of the free robot along 10 s, relative to its scale.
 fn energy_drift(g0: f64, rtol: f64) -> f64 {
     let model = three_r(1.0, g0);
-    let mut plant = Plant::new(model.clone());
+    let mut plant = RobotPlant::new(model.clone());
     let tol = Tolerances {
         rtol,
         atol: rtol * 1e-3,
@@ -112,12 +112,12 @@ fn free_robot_conserves_energy_with_gravity() {
 fn a_horizon_beyond_the_step_budget_is_an_error_not_an_endless_run() {
     // Before the budget, a horizon of 1e300 s integrated for ever.
     let model = three_r(1.0, 9.81);
-    let law = Law::ComputedTorque {
+    let law = TorqueLaw::ComputedTorque {
         q_d: DVector::from_vec(vec![0.5, -0.3, 1.0]),
         kp: DMatrix::identity(3, 3) * 16.0,
         kd: DMatrix::identity(3, 3) * 4.0,
     };
-    let mut plant = Plant::new(model.clone());
+    let mut plant = RobotPlant::new(model.clone());
     let mut ctrl = Controller::new(model, law);
     let mut opts = options(1e300, 1e-9);
     opts.max_steps = 300;
@@ -131,7 +131,7 @@ fn a_horizon_beyond_the_step_budget_is_an_error_not_an_endless_run() {
     );
     assert!(e.to_string().contains("300 integrator steps"), "{e}");
     // The same budget suffices for a short horizon.
-    let mut plant = Plant::new(three_r(1.0, 9.81));
+    let mut plant = RobotPlant::new(three_r(1.0, 9.81));
     opts.horizon = 0.5;
     assert!(simulate(&mut plant, &mut ctrl, &[0.0, 0.4, -0.2], &[0.0; 3], &opts).is_ok());
 }
@@ -144,12 +144,12 @@ fn exact_feedback_linearization_gives_the_linear_error_dynamics() {
     let model = three_r(1.0, 9.81);
     let (w, z) = (4.0, 0.5);
     let q_d = DVector::from_vec(vec![0.5, -0.3, 1.0]);
-    let law = Law::ComputedTorque {
+    let law = TorqueLaw::ComputedTorque {
         q_d: q_d.clone(),
         kp: DMatrix::identity(3, 3) * (w * w),
         kd: DMatrix::identity(3, 3) * (2.0 * z * w),
     };
-    let mut plant = Plant::new(model.clone());
+    let mut plant = RobotPlant::new(model.clone());
     let mut ctrl = Controller::new(model, law);
     let q0 = [0.0, 0.4, -0.2];
     let traj = simulate(&mut plant, &mut ctrl, &q0, &[0.0; 3], &options(5.0, 1e-10)).unwrap();
@@ -174,7 +174,7 @@ fn self_motion_reaches_q3_and_keeps_the_end_effector() {
     // See: Robotics 2, 4 Feb 2021, Ex. 3: q3 → −π/2, p = P_in throughout, J12 regular.
     let model = three_r(1.0, 9.81);
     let p_in = position_task(&model, &q_in(), &[0.0; 3]).p;
-    let mut plant = Plant::new(model.clone());
+    let mut plant = RobotPlant::new(model.clone());
     let mut ctrl = Controller::new(model, decomposition(p_in.clone()));
     let traj = simulate(
         &mut plant,
@@ -216,7 +216,7 @@ fn initial_end_effector_error_is_rejected() {
         .zip([0.03, -0.02, 0.0])
         .map(|(a, b)| a + b)
         .collect();
-    let mut plant = Plant::new(model.clone());
+    let mut plant = RobotPlant::new(model.clone());
     let mut ctrl = Controller::new(model, decomposition(p_in));
     let traj = simulate(
         &mut plant,
@@ -239,7 +239,7 @@ fn model_mismatch_leaves_a_bounded_offset_and_saturation_is_applied() {
     // (ĝ ≠ g), so the errors settle near, not at, zero; with a limit, |τ| never exceeds it.
     let model = three_r(1.0, 9.81);
     let p_in = position_task(&model, &q_in(), &[0.0; 3]).p;
-    let mut plant = Plant::new(model.clone());
+    let mut plant = RobotPlant::new(model.clone());
     let mut ctrl = Controller::new(scaled_model(&model, &[1.2; 3]), decomposition(p_in));
     let mut opts = options(10.0, 1e-8);
     opts.torque_limit = Some(vec![40.0, 25.0, 10.0]);
@@ -260,7 +260,7 @@ fn singular_start_is_an_error() {
     let model = three_r(1.0, 0.0);
     let q = [0.3, 0.0, 0.0];
     let p = position_task(&model, &q, &[0.0; 3]).p;
-    let mut plant = Plant::new(model.clone());
+    let mut plant = RobotPlant::new(model.clone());
     let mut ctrl = Controller::new(model, decomposition(p));
     let e = simulate(&mut plant, &mut ctrl, &q, &[0.0; 3], &options(1.0, 1e-8)).unwrap_err();
     assert!(e.to_string().contains("det J12"), "{e}");
@@ -274,14 +274,14 @@ fn exact_cartesian_feedback_linearization_gives_the_linear_task_dynamics() {
     let model = three_r(1.0, 9.81);
     let w = 5.0;
     let p_d = DVector::from_vec(vec![1.5, 1.2]);
-    let law = Law::Cartesian {
+    let law = TorqueLaw::Cartesian {
         p_d: p_d.clone(),
         kp: DMatrix::identity(2, 2) * (w * w),
         kd: DMatrix::identity(2, 2) * (2.0 * w),
         kv: DMatrix::identity(3, 3) * 3.0,
         joint: None,
     };
-    let mut plant = Plant::new(model.clone());
+    let mut plant = RobotPlant::new(model.clone());
     let mut ctrl = Controller::new(model.clone(), law);
     let q0 = q_in();
     let e0 = &p_d - position_task(&model, &q0, &[0.0; 3]).p;
@@ -306,7 +306,7 @@ fn a_singularity_met_during_the_motion_stops_the_run() {
     // run stops when the margin first reaches it.
     let model = three_r(1.0, 9.81);
     let p_in = position_task(&model, &q_in(), &[0.0; 3]).p;
-    let mut plant = Plant::new(model.clone());
+    let mut plant = RobotPlant::new(model.clone());
     let mut ctrl = Controller::new(model, decomposition(p_in));
     let mut opts = options(10.0, 1e-9);
     opts.singular_threshold = 1.5;

@@ -3,7 +3,7 @@
 //! loop: the horizon, torque saturation, the stop conditions (time, convergence,
 //! singularity of the law) and the history of accepted steps.
 
-use crate::algorithms::control::{decomposition_det, sigma_min, Controller, Law};
+use crate::algorithms::control::{decomposition_det, sigma_min, Controller, TorqueLaw};
 use crate::algorithms::dynamics::{self, Workspace};
 use crate::model::RobotModel;
 use crate::numerics::ode::{Dopri5, OdeError, Stats, Tolerances};
@@ -12,7 +12,7 @@ use std::fmt;
 
 /// The robot being controlled: forward dynamics `q̈ = M(q)⁻¹ (τ − c(q, q̇) − g(q))`.
 #[derive(Debug, Clone)]
-pub struct Plant {
+pub struct RobotPlant {
     pub model: RobotModel,
     ws: Workspace,
     mass: DMatrix<f64>,
@@ -20,10 +20,10 @@ pub struct Plant {
     zero: Vec<f64>,
 }
 
-impl Plant {
+impl RobotPlant {
     pub fn new(model: RobotModel) -> Self {
         let n = model.dof();
-        Plant {
+        RobotPlant {
             ws: Workspace::new(&model),
             mass: DMatrix::zeros(n, n),
             bias: vec![0.0; n],
@@ -104,7 +104,7 @@ pub struct Sample {
     pub tau: Vec<f64>,
     /// Whether some joint was saturated.
     pub saturated: bool,
-    /// [`Law::errors`] at this state.
+    /// [`TorqueLaw::errors`] at this state.
     pub error: Vec<f64>,
     /// End-effector position (task laws).
     pub p: Option<Vec<f64>>,
@@ -217,7 +217,7 @@ fn sample(controller: &mut Controller, limit: Option<&[f64]>, t: f64, y: &[f64])
     let saturated = saturate(&mut tau, limit);
     let error = controller.law.errors(q, task.as_ref());
     let det = match &controller.law {
-        Law::JointDecomposition { joint, .. } => {
+        TorqueLaw::JointDecomposition { joint, .. } => {
             task.as_ref().map(|t| decomposition_det(&t.j, *joint).abs())
         }
         _ => None,
@@ -235,7 +235,7 @@ fn sample(controller: &mut Controller, limit: Option<&[f64]>, t: f64, y: &[f64])
     }
 }
 
-fn converged(s: &Sample, law: &Law, m: usize, tol: f64) -> bool {
+fn converged(s: &Sample, law: &TorqueLaw, m: usize, tol: f64) -> bool {
     let n = s.q.len();
     law.targets(n, m).iter().all(|t| {
         t.indices
@@ -249,7 +249,7 @@ fn converged(s: &Sample, law: &Law, m: usize, tol: f64) -> bool {
 
 /// The right-hand side ẏ = (q̇, q̈) of the closed loop, with its scratch.
 struct ClosedLoop<'a> {
-    plant: &'a mut Plant,
+    plant: &'a mut RobotPlant,
     controller: &'a mut Controller,
     limit: Option<&'a [f64]>,
     tau: Vec<f64>,
@@ -304,7 +304,7 @@ fn check_start(
 /// Runs the closed loop from (q0, q̇0) until the horizon or a stop condition. Every
 /// accepted step is recorded, with the torque and the monitors evaluated at it.
 pub fn simulate(
-    plant: &mut Plant,
+    plant: &mut RobotPlant,
     controller: &mut Controller,
     q0: &[f64],
     qd0: &[f64],

@@ -57,7 +57,7 @@ pub fn position_task(model: &RobotModel, q: &[f64], qd: &[f64]) -> TaskState {
 
 /// A control law with its gains and set-points. Joint indices are 0-based here.
 #[derive(Debug, Clone, PartialEq)]
-pub enum Law {
+pub enum TorqueLaw {
     /// `τ = K_P (q_d − q) − K_D q̇ + ĝ(q)`.
     PdGravity {
         q_d: DVector<f64>,
@@ -91,20 +91,23 @@ pub enum Law {
     },
 }
 
-impl Law {
+impl TorqueLaw {
     /// Whether the law regulates the end-effector position.
     pub fn has_task(&self) -> bool {
-        matches!(self, Law::Cartesian { .. } | Law::JointDecomposition { .. })
+        matches!(
+            self,
+            TorqueLaw::Cartesian { .. } | TorqueLaw::JointDecomposition { .. }
+        )
     }
 
     /// The driven joint and its target, for the laws that have one.
     pub fn joint_target(&self) -> Option<(usize, f64)> {
         match self {
-            Law::Cartesian {
+            TorqueLaw::Cartesian {
                 joint: Some((k, t, _)),
                 ..
             } => Some((*k, *t)),
-            Law::JointDecomposition { joint, target, .. } => Some((*joint, *target)),
+            TorqueLaw::JointDecomposition { joint, target, .. } => Some((*joint, *target)),
             _ => None,
         }
     }
@@ -113,10 +116,10 @@ impl Law {
     /// `p_d − f(q)` followed by `q_k,d − q_k` (if any) for the task laws.
     pub fn errors(&self, q: &[f64], task: Option<&TaskState>) -> Vec<f64> {
         match self {
-            Law::PdGravity { q_d, .. } | Law::ComputedTorque { q_d, .. } => {
+            TorqueLaw::PdGravity { q_d, .. } | TorqueLaw::ComputedTorque { q_d, .. } => {
                 q_d.iter().zip(q).map(|(d, x)| d - x).collect()
             }
-            Law::Cartesian { p_d, .. } | Law::JointDecomposition { p_d, .. } => {
+            TorqueLaw::Cartesian { p_d, .. } | TorqueLaw::JointDecomposition { p_d, .. } => {
                 let task = task.expect("task laws evaluate the task");
                 let mut e: Vec<f64> = (p_d - &task.p).iter().copied().collect();
                 if let Some((k, t)) = self.joint_target() {
@@ -128,7 +131,7 @@ impl Law {
     }
 }
 
-/// A regulated quantity: its key (`q3`, `p`), and the indices of [`Law::errors`] whose
+/// A regulated quantity: its key (`q3`, `p`), and the indices of [`TorqueLaw::errors`] whose
 /// Euclidean norm measures it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Target {
@@ -136,7 +139,7 @@ pub struct Target {
     pub indices: Vec<usize>,
 }
 
-impl Law {
+impl TorqueLaw {
     /// The regulated quantities of the law (for a model with n joints and m task
     /// coordinates): each joint `q1 … qn` for the joint laws; the end-effector position
     /// `p` and the driven joint `qk` for the task laws.
@@ -263,13 +266,13 @@ pub struct Command {
 pub struct Controller {
     /// The model the controller believes in (M̂, ĉ, ĝ).
     pub model: RobotModel,
-    pub law: Law,
+    pub law: TorqueLaw,
     ws: Workspace,
     bias: Vec<f64>,
 }
 
 impl Controller {
-    pub fn new(model: RobotModel, law: Law) -> Self {
+    pub fn new(model: RobotModel, law: TorqueLaw) -> Self {
         let n = model.dof();
         Controller {
             ws: Workspace::new(&model),
@@ -294,7 +297,7 @@ impl Controller {
         let qd_v = DVector::from_column_slice(qd);
         let q_v = DVector::from_column_slice(q);
         let a = match &self.law {
-            Law::PdGravity { q_d, kp, kd } => {
+            TorqueLaw::PdGravity { q_d, kp, kd } => {
                 let zero = vec![0.0; n];
                 dynamics::rnea_in(
                     &self.model,
@@ -309,8 +312,8 @@ impl Controller {
                 let tau = kp * (q_d - &q_v) - kd * &qd_v + g;
                 return Some(Command { tau, task });
             }
-            Law::ComputedTorque { q_d, kp, kd } => kp * (q_d - &q_v) - kd * &qd_v,
-            Law::Cartesian {
+            TorqueLaw::ComputedTorque { q_d, kp, kd } => kp * (q_d - &q_v) - kd * &qd_v,
+            TorqueLaw::Cartesian {
                 p_d,
                 kp,
                 kd,
@@ -324,7 +327,7 @@ impl Controller {
                 (kp, kd, kv),
                 *joint,
             )?,
-            Law::JointDecomposition {
+            TorqueLaw::JointDecomposition {
                 p_d,
                 kp,
                 kd,

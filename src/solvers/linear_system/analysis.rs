@@ -6,7 +6,7 @@
 // Index loops mirror the matrix formulas (Σ_j a_ij x_j).
 #![allow(clippy::needless_range_loop)]
 
-use super::model::{Law, Loop, Plant};
+use super::model::{ActuatorLaw, Loop, MechanicalSystem};
 use crate::symbolic::expr::{Expr, Var};
 use crate::symbolic::linalg::{
     coefficients, det_within, linear_form_within, solve, solve_general, solve_within, Budget,
@@ -125,7 +125,7 @@ pub fn output(c: &[Expr], q: &[RatFun]) -> RatFun {
 }
 
 /// The control forces at the equilibrium: ū = K_P (r − ȳ) + K_I z̄ + Σ g ȳ_k + u_ffw.
-pub fn forces(plant: &Plant, laws: &[Law], eq: &Equilibrium) -> Vec<RatFun> {
+pub fn forces(plant: &MechanicalSystem, laws: &[ActuatorLaw], eq: &Equilibrium) -> Vec<RatFun> {
     let mut zi = 0;
     laws.iter()
         .map(|l| {
@@ -231,7 +231,7 @@ fn half(r: &RatFun) -> RatFun {
 
 /// V, V̇ for a loop without integrators whose M̄ and K̄ are symmetric; `extra` are
 /// constant forces added to b (a feedforward), whose potential −qᵀ u enters V.
-pub fn lyapunov(plant: &Plant, laws: &[Law], lp: &Loop) -> Option<Lyapunov> {
+pub fn lyapunov(plant: &MechanicalSystem, laws: &[ActuatorLaw], lp: &Loop) -> Option<Lyapunov> {
     if !lp.integrators.is_empty() || !symmetric(&lp.m) || !symmetric(&lp.k) {
         return None;
     }
@@ -455,7 +455,11 @@ fn at_zero(e: &Expr) -> Expr {
 }
 
 /// P(s), C(s), W(s), W_e(s) and the final-value errors of the one law.
-pub fn transfer(plant: &Plant, law: &Law, lp: &Loop) -> Result<Transfer, SymbolicError> {
+pub fn transfer(
+    plant: &MechanicalSystem,
+    law: &ActuatorLaw,
+    lp: &Loop,
+) -> Result<Transfer, SymbolicError> {
     let s = Expr::var(s_var());
     let n = plant.names.len();
     let sensor = &plant.sensors[law.sensor];
@@ -517,8 +521,8 @@ pub fn transfer(plant: &Plant, law: &Law, lp: &Loop) -> Result<Transfer, Symboli
 /// [K̄ −B; C 0] (q̄, u_ffw) = (b, r). `Ok(None)` when that system is singular.
 #[allow(clippy::type_complexity)]
 pub fn feedforward(
-    plant: &Plant,
-    laws: &[Law],
+    plant: &MechanicalSystem,
+    laws: &[ActuatorLaw],
     lp: &Loop,
 ) -> Result<Option<(Vec<RatFun>, Vec<RatFun>)>, SymbolicError> {
     let (n, m) = (lp.n, laws.len());

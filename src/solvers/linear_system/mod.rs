@@ -41,15 +41,15 @@ use crate::report::{Report, Value};
 use crate::symbolic::expr::Var;
 use crate::symbolic::sign::{number_sign, Sign};
 use crate::symbolic::{to_expr, Number, SymbolicError, Symbols};
-use model::{Instance, Law, Loop, Plant, Reader};
+use model::{ActuatorLaw, Instance, Loop, MechanicalSystem, Reader};
 
 pub use report::{expr_value, ratfun_value};
 
 /// What every pass reads: the file, the model, the laws and the closed loop.
 pub(crate) struct Ctx<'a> {
     pub rd: &'a Reader<'a>,
-    pub plant: &'a Plant,
-    pub laws: &'a [Law],
+    pub plant: &'a MechanicalSystem,
+    pub laws: &'a [ActuatorLaw],
     pub an: &'a AnalysisSection,
     pub inst: &'a Instance,
     pub lp: &'a Loop,

@@ -176,7 +176,7 @@ pub struct Spring {
 
 /// The plant: M q̈ + D q̇ + K q = f + B u.
 #[derive(Clone, Debug)]
-pub struct Plant {
+pub struct MechanicalSystem {
     pub names: Vec<String>,
     pub rotational: Vec<bool>,
     pub m: Vec<Vec<Expr>>,
@@ -189,7 +189,7 @@ pub struct Plant {
 
 /// One control law, read.
 #[derive(Clone, Debug)]
-pub struct Law {
+pub struct ActuatorLaw {
     pub name: String,
     pub actuator: usize,
     pub sensor: usize,
@@ -203,7 +203,7 @@ pub struct Law {
     pub designed: bool,
 }
 
-impl Law {
+impl ActuatorLaw {
     /// `PD`, `PID`, ...
     pub fn letters(&self) -> String {
         let mut s = String::from("P");
@@ -256,7 +256,7 @@ fn couple(m: &mut [Vec<Expr>], a: usize, b: Option<usize>, w: &Expr) {
 pub const MAX_BODIES: usize = 24;
 
 /// Reads `[system]`.
-pub fn plant(rd: &Reader, sys: &SystemSection) -> Result<Plant, InputError> {
+pub fn plant(rd: &Reader, sys: &SystemSection) -> Result<MechanicalSystem, InputError> {
     let (names, rotational, m) = bodies(rd, sys)?;
     let n = names.len();
     let nm = Names { rd, names: &names };
@@ -297,7 +297,7 @@ pub fn plant(rd: &Reader, sys: &SystemSection) -> Result<Plant, InputError> {
         }
         sensors.push(sensor(&nm, s, &key, &springs)?);
     }
-    Ok(Plant {
+    Ok(MechanicalSystem {
         names,
         rotational,
         m,
@@ -520,7 +520,11 @@ fn sensor(
 }
 
 /// Reads `[[control]]`.
-pub fn laws(rd: &Reader, plant: &Plant, decls: &[ControlDecl]) -> Result<Vec<Law>, InputError> {
+pub fn laws(
+    rd: &Reader,
+    plant: &MechanicalSystem,
+    decls: &[ControlDecl],
+) -> Result<Vec<ActuatorLaw>, InputError> {
     let p = rd.problem;
     let sensor = |n: &crate::problem::Name, key: &str| {
         plant
@@ -616,7 +620,7 @@ pub fn laws(rd: &Reader, plant: &Plant, decls: &[ControlDecl]) -> Result<Vec<Law
             .name
             .as_ref()
             .map_or(format!("u{}", j + 1), |n| n.get_ref().clone());
-        out.push(Law {
+        out.push(ActuatorLaw {
             name,
             actuator,
             sensor: s,
@@ -670,7 +674,7 @@ fn design_span(c: &ControlDecl) -> std::ops::Range<usize> {
 #[allow(clippy::too_many_arguments)]
 fn design(
     rd: &Reader,
-    plant: &Plant,
+    plant: &MechanicalSystem,
     c: &ControlDecl,
     key: &str,
     law: &str,
@@ -810,7 +814,7 @@ fn pole_sums(rd: &Reader, c: &ControlDecl, key: &str) -> Result<(Expr, Expr), In
 }
 
 /// The closed loop of the plant under the laws.
-pub fn close(plant: &Plant, laws: &[Law]) -> Loop {
+pub fn close(plant: &MechanicalSystem, laws: &[ActuatorLaw]) -> Loop {
     let n = plant.names.len();
     let (mut m, mut d, mut k) = (plant.m.clone(), plant.d.clone(), plant.k.clone());
     let mut b = plant.f.clone();
@@ -901,7 +905,7 @@ pub fn at(e: &Expr, inst: &Instance) -> Option<f64> {
 pub fn check_masses(
     rd: &Reader,
     sys: &SystemSection,
-    plant: &Plant,
+    plant: &MechanicalSystem,
     inst: &Instance,
 ) -> Result<(), InputError> {
     for (i, b) in sys.bodies.get_ref().iter().enumerate() {

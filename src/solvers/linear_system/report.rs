@@ -3,7 +3,7 @@
 //! and a Routh table.
 
 use super::analysis::RouthResult;
-use super::model::{Law, Loop, Plant};
+use super::model::{ActuatorLaw, Loop, MechanicalSystem};
 use crate::report::{Cell, Expression, Section, Table, Value};
 use crate::symbolic::expr::Expr;
 use crate::symbolic::routh::Event;
@@ -94,7 +94,7 @@ fn equations(m: &[Vec<Expr>], d: &[Vec<Expr>], k: &[Vec<Expr>]) -> Vec<RatFun> {
         .collect()
 }
 
-pub fn law_text(plant: &Plant, l: &Law) -> String {
+pub fn law_text(plant: &MechanicalSystem, l: &ActuatorLaw) -> String {
     let y = &plant.sensors[l.sensor].name;
     let mut s = format!(
         "{} = {} ({} − {y})",
@@ -131,7 +131,7 @@ fn text_r(r: &RatFun) -> String {
 }
 
 /// Which bodies a law reads: local when only its actuator's.
-fn law_bodies(plant: &Plant, l: &Law) -> std::collections::BTreeSet<usize> {
+fn law_bodies(plant: &MechanicalSystem, l: &ActuatorLaw) -> std::collections::BTreeSet<usize> {
     let mut b = plant.sensors[l.sensor].bodies.clone();
     for (si, _) in &l.feedback {
         b.extend(plant.sensors[*si].bodies.iter().copied());
@@ -140,7 +140,7 @@ fn law_bodies(plant: &Plant, l: &Law) -> std::collections::BTreeSet<usize> {
 }
 
 /// `[system]` as M, D, K, f, the equations and the sensors.
-pub fn model_section(plant: &Plant) -> Section {
+pub fn model_section(plant: &MechanicalSystem) -> Section {
     let n = plant.names.len();
     let mut sec = Section::new("model", "Dynamic model M q̈ + D q̇ + K q = f + B u");
     let coordinates: Vec<String> = plant
@@ -179,7 +179,7 @@ pub fn model_section(plant: &Plant) -> Section {
 }
 
 /// `[[control]]`: each law, the bodies it reads, designed gains, `decentralized`.
-pub fn control_section(plant: &Plant, laws: &[Law]) -> Section {
+pub fn control_section(plant: &MechanicalSystem, laws: &[ActuatorLaw]) -> Section {
     let mut sec = Section::new("control", "Control laws");
     let mut decentralized = true;
     for l in laws {
@@ -224,7 +224,7 @@ pub fn control_section(plant: &Plant, laws: &[Law]) -> Section {
 }
 
 /// The closed loop M̄, D̄, K̄, b and its integrators.
-pub fn closed_loop_section(plant: &Plant, lp: &Loop) -> Section {
+pub fn closed_loop_section(plant: &MechanicalSystem, lp: &Loop) -> Section {
     let mut sec = Section::new("closed_loop", "Closed loop M̄ q̈ + D̄ q̇ + K̄ q = b");
     sec.push("M_bar", "M̄", matrix(&lp.m));
     sec.push("D_bar", "D̄", matrix(&lp.d));

@@ -3,7 +3,7 @@
 //! functions, the feedforward correction and the integral alternative.
 
 use super::analysis::{self, Definiteness, Equilibrium, Rest, RouthResult};
-use super::model::{self, Law, Loop};
+use super::model::{self, ActuatorLaw, Loop};
 use super::report::{
     expr_value, law_text, push_conditions, ratfun_rows, ratfun_value, routh_section, vector,
 };
@@ -335,7 +335,7 @@ pub(crate) fn transfer(cx: &Ctx, report: &mut Report, p: &Problem) -> anyhow::Re
     Ok(())
 }
 
-fn transfer_section(cx: &Ctx, law: &Law, t: &analysis::Transfer) -> Section {
+fn transfer_section(cx: &Ctx, law: &ActuatorLaw, t: &analysis::Transfer) -> Section {
     let mut sec = Section::new("transfer", "Transfer functions");
     let y = &cx.plant.sensors[law.sensor].name;
     let e = |r: &RatFun| Value::Expr(ratfun_value(r));
@@ -465,10 +465,10 @@ fn corrected_loop(
     u: &[RatFun],
 ) -> anyhow::Result<(Loop, Vec<RatFun>)> {
     let (plant, laws) = (cx.plant, cx.laws);
-    let corrected: Vec<Law> = laws
+    let corrected: Vec<ActuatorLaw> = laws
         .iter()
         .zip(u)
-        .map(|(l, ui)| Law {
+        .map(|(l, ui)| ActuatorLaw {
             ff: &l.ff + ui,
             ..l.clone()
         })
@@ -532,7 +532,7 @@ pub(crate) fn integral(
     let mut with_i = Vec::new();
     for (i, (l, gi)) in laws.iter().zip(g).enumerate() {
         let ki = cx.rd.expr(gi, &format!("analysis.integral_gains[{i}]"))?;
-        with_i.push(Law {
+        with_i.push(ActuatorLaw {
             ki: Some(ki),
             ..l.clone()
         });

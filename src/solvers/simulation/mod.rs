@@ -10,9 +10,11 @@
 //! See: Robotics 2, 4 Feb 2021, Ex. 3.
 
 use crate::algorithms::closed_loop::{
-    simulate, Options, Plant, Sample, SimError, Stop, Trajectory,
+    simulate, Options, RobotPlant, Sample, SimError, Stop, Trajectory,
 };
-use crate::algorithms::control::{self, position_task, scaled_model, Controller, Law, Target};
+use crate::algorithms::control::{
+    self, position_task, scaled_model, Controller, Target, TorqueLaw,
+};
 use crate::algorithms::trajectory::{joint_units, Quantity};
 use crate::error::ensure_finite;
 use crate::error::unsolvable;
@@ -90,7 +92,7 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
         Some(s) => scaled_model(&model, s),
         None => model.clone(),
     };
-    let mut plant = Plant::new(model.clone());
+    let mut plant = RobotPlant::new(model.clone());
     let mut controller = Controller::new(ctrl_model, law.clone());
     let traj = simulate(&mut plant, &mut controller, &q0, &qd0, &opts).map_err(sim_error)?;
     let sim_interval = match &sim_sec.output_interval {
@@ -140,7 +142,7 @@ fn read_configuration(env: &Env, n: usize) -> anyhow::Result<(Vec<f64>, Vec<f64>
 fn read_mass_scale(
     env: &Env,
     c: &ControllerSection,
-    law: &Law,
+    law: &TorqueLaw,
     n: usize,
 ) -> anyhow::Result<Option<Vec<f64>>> {
     let key = "controller.model.mass_scale";
@@ -148,7 +150,7 @@ fn read_mass_scale(
         return Ok(None);
     };
     let s = per_joint(env, v, key, n, Lower::NonNegative)?;
-    if !matches!(law, Law::PdGravity { .. }) && s.iter().all(|x| *x == 0.0) {
+    if !matches!(law, TorqueLaw::PdGravity { .. }) && s.iter().all(|x| *x == 0.0) {
         return Err(env
             .problem
             .error(
@@ -317,7 +319,7 @@ fn build_law(
     c: &ControllerSection,
     model: &RobotModel,
     q_nom: &[f64],
-) -> anyhow::Result<(Law, &'static str)> {
+) -> anyhow::Result<(TorqueLaw, &'static str)> {
     let p = env.problem;
     let name = c.law.get_ref().as_str();
     let Some(&(_, title, keys)) = LAWS.iter().find(|l| l.0 == name) else {
@@ -402,9 +404,9 @@ fn build_law(
         )?;
         let q_d = DVector::from_vec(q_d);
         let law = if name == "pd_gravity" {
-            Law::PdGravity { q_d, kp, kd }
+            TorqueLaw::PdGravity { q_d, kp, kd }
         } else {
-            Law::ComputedTorque { q_d, kp, kd }
+            TorqueLaw::ComputedTorque { q_d, kp, kd }
         };
         return Ok((law, title));
     }
@@ -462,7 +464,7 @@ fn build_law(
             } else {
                 None
             };
-            Law::Cartesian {
+            TorqueLaw::Cartesian {
                 p_d,
                 kp,
                 kd,
@@ -492,7 +494,7 @@ fn build_law(
                 .kd_joint
                 .as_ref()
                 .ok_or_else(|| missing("kd_joint", "k_d of the joint PD, eq. (14)"))?;
-            Law::JointDecomposition {
+            TorqueLaw::JointDecomposition {
                 p_d,
                 kp,
                 kd,
@@ -599,7 +601,7 @@ fn horizon_and_step(env: &Env, s: &SimulationSection) -> anyhow::Result<(f64, f6
 
 struct Ctx<'a> {
     model: &'a RobotModel,
-    law: &'a Law,
+    law: &'a TorqueLaw,
     law_title: &'static str,
     opts: &'a Options,
     traj: &'a Trajectory,
@@ -642,7 +644,7 @@ struct Units {
 }
 
 impl Units {
-    fn new(model: &RobotModel, law: &Law) -> Self {
+    fn new(model: &RobotModel, law: &TorqueLaw) -> Self {
         let kinds: Vec<JointKind> = model.joints.iter().map(|j| j.kind).collect();
         let same = kinds.iter().all(|k| *k == kinds[0]);
         let revolute = |idx: &mut dyn Iterator<Item = usize>| {
@@ -656,7 +658,7 @@ impl Units {
             r => Some(format!("m^{r}")),
         };
         let det = match law {
-            Law::JointDecomposition { joint, .. } => {
+            TorqueLaw::JointDecomposition { joint, .. } => {
                 power(revolute(&mut (0..kinds.len()).filter(|i| i != joint)))
             }
             _ => None,
@@ -749,7 +751,7 @@ fn setup_section(c: &Ctx, u: &Units) -> Section {
     setup
         .push("qdot0", "q̇(0)", Value::Vector(first.qd.clone()))
         .unit(&u.qd);
-    if let Law::Cartesian { p_d, .. } | Law::JointDecomposition { p_d, .. } = c.law {
+    if let TorqueLaw::Cartesian { p_d, .. } | TorqueLaw::JointDecomposition { p_d, .. } = c.law {
         setup
             .push(
                 "p_d",
@@ -797,7 +799,7 @@ fn setup_section(c: &Ctx, u: &Units) -> Section {
 
 /// The controller model's mass factors: one scalar when uniform (so that 1e-12 prints as
 /// 1.00e-12, not 0.0000), else one per link; the note gives every factor exactly.
-fn push_mass_scale(setup: &mut Section, s: &[f64], law: &Law) {
+fn push_mass_scale(setup: &mut Section, s: &[f64], law: &TorqueLaw) {
     let label = "controller model: mass and inertia ×";
     let uniform = s.iter().all(|x| *x == s[0]);
     let value = if uniform {
@@ -811,7 +813,7 @@ fn push_mass_scale(setup: &mut Section, s: &[f64], law: &Law) {
         "model mismatch: the controller's M̂, ĉ, ĝ use the masses and inertias of the links × ({})",
         factors.join(", ")
     ));
-    if matches!(law, Law::PdGravity { .. }) && s.iter().all(|x| *x == 0.0) {
+    if matches!(law, TorqueLaw::PdGravity { .. }) && s.iter().all(|x| *x == 0.0) {
         setup.notes.push(
             "mass_scale = 0: no gravity model, ĝ = 0: a plain PD, τ = K_P (q_d − q) − K_D q̇".into(),
         );
