@@ -6,24 +6,29 @@
 //! an [`Env`] that binds every declared symbol to a number (its declared value, or a
 //! probe value when the solver derives parametric factors).
 
+pub mod controller;
+pub mod dynamic_model;
 mod env;
 pub mod limits;
-pub mod linear;
+pub mod read;
 pub mod robot;
 pub mod sign;
-pub mod simulation;
+pub mod state;
+pub mod system;
 pub mod task;
+pub mod team;
 pub mod timing;
 pub mod value;
 
 use crate::error::InputError;
 use crate::symbolic::grammar;
+pub use dynamic_model::DynamicModelSection;
 pub use env::{Bound, Env};
 use serde::Deserialize;
+pub use state::ConfigurationSection;
 use std::collections::BTreeMap;
 use std::ops::Range;
 pub use task::{ObjectiveSection, TaskSection};
-use toml::Spanned;
 pub use value::{MatOrDiag, Name, NameList, Num, NumMat, NumOrVec, NumVec, Raw};
 
 /// Every section a problem file may hold. Solvers take the sections they need and
@@ -46,22 +51,22 @@ pub struct ProblemFile {
     pub task: Option<TaskSection>,
     pub objective: Option<ObjectiveSection>,
     /// `[controller]`: a control law (solver `simulation`).
-    pub controller: Option<simulation::ControllerSection>,
+    pub controller: Option<controller::ControllerSection>,
     /// `[simulation]`: horizon, tolerances, stop conditions (solver `simulation`).
-    pub simulation: Option<simulation::SimulationSection>,
+    pub simulation: Option<controller::SimulationSection>,
     pub trajectory: Option<timing::TrajectorySection>,
     pub bounds: Option<timing::BoundsSection>,
     pub scaling: Option<timing::ScalingSection>,
-    pub team: Option<timing::TeamSection>,
+    pub team: Option<team::TeamSection>,
     /// `[dynamic_model]`: options of the symbolic dynamic-model solver.
     pub dynamic_model: Option<DynamicModelSection>,
     /// `[system]`: bodies, springs, dampers, forces and sensors of a linear mechanical
     /// system (`linear_system` solver).
-    pub system: Option<linear::SystemSection>,
+    pub system: Option<system::SystemSection>,
     /// `[[control]]`: one control law per actuator (`linear_system` solver).
-    pub control: Option<Vec<linear::ControlDecl>>,
+    pub control: Option<Vec<system::ControlDecl>>,
     /// `[analysis]`: numeric instance, alternatives and simulation (`linear_system`).
-    pub analysis: Option<linear::AnalysisSection>,
+    pub analysis: Option<system::AnalysisSection>,
     /// Expected results, checked by `--check` (free-form: keys are report paths).
     pub expect: Option<toml::Table>,
 }
@@ -145,49 +150,6 @@ impl SymbolDecl {
             }
         )
     }
-}
-
-/// `[configuration]`: the robot state.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ConfigurationSection {
-    /// Joint positions q [rad | m], one per joint.
-    pub q: NumVec,
-    /// Joint velocities q̇ [rad/s | m/s]; zero when omitted.
-    pub qdot: Option<NumVec>,
-    /// Joint accelerations q̈ (for solvers that take them).
-    pub qddot: Option<NumVec>,
-}
-
-/// `[dynamic_model]`: what the symbolic dynamic model reports and how.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DynamicModelSection {
-    /// Symbols taken as known in the linear parametrization (kinematic data such as
-    /// `a1`, and `g0`); every other symbol is a dynamic parameter. Default: the symbols
-    /// of the geometric keys (`length`, `a`, `d`, `tool`) and of `gravity`.
-    pub known: Option<NameList>,
-    /// Print the linear parametrizations M q̈ = Y_M a_M, g = Y_g a_g, τ = Y a (default
-    /// true).
-    pub parametrization: Option<bool>,
-    /// Solve g(q) = 0 for the open-loop equilibria (default true).
-    pub equilibria: Option<bool>,
-    /// Limits of prismatic joint variables for the equilibria, e.g. `{ q3 = [0, 1.5] }`
-    /// [m]; revolute angles are reported in (−π, π].
-    pub limits: Option<Spanned<BTreeMap<String, NumVec>>>,
-    /// Print the Christoffel matrices C_i(q) with c_i = q̇ᵀ C_i q̇ (default true).
-    pub christoffel: Option<bool>,
-    /// `relative` (default: DH-like joint variables) or `absolute` (planar chains: the
-    /// variable of each revolute joint is the angle of its link from the base x axis).
-    pub coordinates: Option<Name>,
-    /// Viscous friction coefficient of each joint [N·m·s/rad | N·s/m]: τ gains the term
-    /// F_v q̇, F_v = diag(friction), and the coefficients enter the parametrization of τ.
-    pub friction: Option<NumVec>,
-    /// A given inertia matrix M(q) (rows of expressions in q1..qn and the symbols),
-    /// instead of a `[robot]`: c, S, the skew-symmetry and the definiteness tests.
-    pub inertia: Option<NumMat>,
-    /// Factorizations S(q, q̇) to test, by name: S q̇ = c and Ṁ − 2S skew-symmetric.
-    pub factorizations: Option<Spanned<BTreeMap<String, NumMat>>>,
 }
 
 /// A declared symbol after validation.

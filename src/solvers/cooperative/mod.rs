@@ -20,9 +20,9 @@
 //! See: Robotics 2, 4 Feb 2021, Ex. 2, eqs. (1)–(9).
 
 use crate::algorithms::trajectory::{RateBounds, RestToRest};
-use crate::error::ensure_finite;
-use crate::error::unsolvable;
-use crate::problem::timing::{positive_per_joint, TeamRobot, TeamSection};
+use crate::error::{ensure_finite, unsolvable};
+use crate::problem::read::positive_per_joint;
+use crate::problem::team::{TeamRobot, TeamSection};
 use crate::problem::{Env, Name, Num};
 use crate::report::finite::first_non_finite;
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};

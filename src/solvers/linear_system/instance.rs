@@ -389,7 +389,7 @@ pub(crate) fn simulation(
 fn step(
     p: &Problem,
     env: &Env,
-    simd: &crate::problem::linear::SimulateDecl,
+    simd: &crate::problem::system::SimulateDecl,
     duration: f64,
     nl: &NumericLoop,
 ) -> anyhow::Result<f64> {

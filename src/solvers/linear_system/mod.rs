@@ -35,7 +35,7 @@ mod report;
 mod sections;
 
 use crate::error::{unsolvable, InputError};
-use crate::problem::linear::AnalysisSection;
+use crate::problem::system::AnalysisSection;
 use crate::problem::{Env, Problem};
 use crate::report::{Report, Value};
 use crate::symbolic::expr::Var;

@@ -11,7 +11,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::error::InputError;
-use crate::problem::linear::{ControlDecl, SystemSection};
+use crate::problem::system::{ControlDecl, SystemSection};
 use crate::problem::{Num, Problem};
 use crate::symbolic::expr::{Expr, Var};
 use crate::symbolic::linalg::Budget;
@@ -350,7 +350,7 @@ fn bodies(
 /// zero, not negative under the declared signs.
 fn body_mass(
     rd: &Reader,
-    b: &crate::problem::linear::BodyDecl,
+    b: &crate::problem::system::BodyDecl,
     key: &str,
 ) -> Result<(Expr, bool), InputError> {
     let p = rd.problem;
@@ -457,7 +457,7 @@ impl Names<'_> {
 /// A sensor y = c·q + c_v·q̇: a position, a velocity or a spring's force, times `gain`.
 fn sensor(
     nm: &Names,
-    s: &crate::problem::linear::SensorDecl,
+    s: &crate::problem::system::SensorDecl,
     key: &str,
     springs: &[Spring],
 ) -> Result<Sensor, InputError> {

@@ -16,11 +16,10 @@ use crate::algorithms::control::{
     self, position_task, scaled_model, Controller, Target, TorqueLaw,
 };
 use crate::algorithms::trajectory::{joint_units, Quantity};
-use crate::error::ensure_finite;
-use crate::error::unsolvable;
+use crate::error::{ensure_finite, unsolvable};
 use crate::model::{JointKind, RobotModel};
 use crate::numerics::ode::Tolerances;
-use crate::problem::simulation::{ControllerSection, SimulationSection};
+use crate::problem::controller::{ControllerSection, SimulationSection};
 use crate::problem::{robot, Env, MatOrDiag, Num, NumOrVec};
 use crate::report::finite::first_non_finite;
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};

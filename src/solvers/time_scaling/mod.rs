@@ -27,12 +27,10 @@
 use crate::algorithms::dynamics::{self, Workspace};
 use crate::algorithms::kinematics::{self, task_terms};
 use crate::algorithms::trajectory::{joint_units, Quantity, RateBounds, RestToRest, Shape};
-use crate::error::ensure_finite;
-use crate::error::unsolvable;
+use crate::error::{ensure_finite, unsolvable};
 use crate::model::{ChainKind, RobotModel};
-use crate::problem::timing::{
-    positive_per_joint, BoundsSection, ScalingSection, TrajectorySection,
-};
+use crate::problem::read::positive_per_joint;
+use crate::problem::timing::{BoundsSection, ScalingSection, TrajectorySection};
 use crate::problem::{robot, Env};
 use crate::report::finite::first_non_finite;
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
