@@ -21,7 +21,6 @@ const LONG: &[(&str, &str, usize)] = &[
     ("solvers/dynamic_model/mod.rs", "solve", 137),
     ("solvers/dynamic_model/mod.rs", "solve_given", 88),
     ("solvers/dynamic_model/equilibria.rs", "multistart", 93),
-    ("solvers/dynamic_model/equilibria.rs", "trig_roots", 83),
     // linear_system
     ("solvers/linear_system/model.rs", "laws", 136), // 132 + the signature wrapped by A.6's longer type names
     ("solvers/linear_system/model.rs", "design", 82),
@@ -32,6 +31,8 @@ const LONG: &[(&str, &str, usize)] = &[
     ("solvers/simulation/mod.rs", "build_law", 194),
     // time_scaling
     ("solvers/time_scaling/mod.rs", "axes_section", 84),
+    // numerics
+    ("numerics/roots.rs", "trig_roots", 83),
     // report
     ("report/plot.rs", "svg", 108),
 ];

@@ -6,11 +6,17 @@
 //! - [`spd`]: symmetric positive definite tests, eigenvalue range, W^{-1/2};
 //! - [`blocks`]: matrices and vectors stacked from blocks;
 //! - [`ode`]: the Dormand–Prince 5(4) integrator with error control;
-//! - [`jet`]: order-3 Taylor arithmetic (value and three time derivatives).
+//! - [`jet`]: order-3 Taylor arithmetic (value and three time derivatives);
+//! - [`roots`]: real roots of polynomials and of trigonometric polynomials;
+//! - [`optimize`]: golden-section search;
+//! - [`boxqp`]: the weighted minimum-norm split of a load under box bounds.
 
 pub mod blocks;
+pub mod boxqp;
 pub mod jet;
 pub mod ode;
+pub mod optimize;
 pub mod pinv;
+pub mod roots;
 pub mod spd;
 pub mod svd;

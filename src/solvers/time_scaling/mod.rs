@@ -29,6 +29,7 @@ use crate::algorithms::kinematics::{self, task_terms};
 use crate::algorithms::trajectory::{joint_units, Quantity, RateBounds, RestToRest, Shape};
 use crate::error::{ensure_finite, unsolvable};
 use crate::model::{ChainKind, RobotModel};
+use crate::numerics::optimize::golden;
 use crate::problem::read::positive_per_joint;
 use crate::problem::timing::{BoundsSection, ScalingSection, TrajectorySection};
 use crate::problem::{robot, Env};
@@ -40,8 +41,6 @@ use nalgebra::{DMatrix, DVector, Vector3};
 pub const DEFAULT_SAMPLES: usize = 400;
 /// Relative slack under which a bound counts as active (ties, constant-torque phases).
 const ACTIVE: f64 = 1e-9;
-/// Golden-section iterations: brackets of width 1/samples shrink below 1e-13.
-const GOLDEN_ITERATIONS: usize = 64;
 /// Grid local minima refined at most, best first.
 const MAX_CANDIDATES: usize = 6;
 
@@ -211,41 +210,6 @@ fn h(s: &Sample, u: &[f64]) -> (f64, usize) {
     (0..u.len())
         .map(|i| (x_bound(s.dynamic(i), s.gravity[i], u[i]), i))
         .fold((f64::INFINITY, 0), |m, c| if c.0 < m.0 { c } else { m })
-}
-
-/// Golden-section search for the minimum of `f` on [a, b] (ends included).
-fn golden(a: f64, b: f64, f: &mut dyn FnMut(f64) -> f64) -> (f64, f64) {
-    let r = (5f64.sqrt() - 1.0) / 2.0;
-    let (mut lo, mut hi) = (a, b);
-    let mut x1 = hi - r * (hi - lo);
-    let mut x2 = lo + r * (hi - lo);
-    let (mut f1, mut f2) = (f(x1), f(x2));
-    for _ in 0..GOLDEN_ITERATIONS {
-        if hi - lo <= 1e-13 {
-            break;
-        }
-        if f1 <= f2 {
-            hi = x2;
-            x2 = x1;
-            f2 = f1;
-            x1 = hi - r * (hi - lo);
-            f1 = f(x1);
-        } else {
-            lo = x1;
-            x1 = x2;
-            f1 = f2;
-            x2 = lo + r * (hi - lo);
-            f2 = f(x2);
-        }
-    }
-    let mut best = if f1 <= f2 { (x1, f1) } else { (x2, f2) };
-    for e in [a, b] {
-        let fe = f(e);
-        if fe < best.1 {
-            best = (e, fe);
-        }
-    }
-    best
 }
 
 /// Where the bound binds: x_max = 1/T_min², the instant, the joint, the sample there.
@@ -1913,13 +1877,5 @@ mod tests {
         assert_eq!(x_bound(2.0, 1.0, 5.0), 2.0);
         assert_eq!(x_bound(-2.0, 1.0, 5.0), 3.0);
         assert_eq!(x_bound(0.0, 1.0, 5.0), f64::INFINITY);
-    }
-
-    #[test]
-    fn golden_finds_an_interior_minimum_and_an_end() {
-        let (x, v) = golden(0.0, 1.0, &mut |x| (x - 0.3) * (x - 0.3));
-        assert!((x - 0.3).abs() < 1e-7 && v < 1e-14);
-        let (x, _) = golden(0.0, 1.0, &mut |x| x);
-        assert_eq!(x, 0.0);
     }
 }
