@@ -3,10 +3,11 @@
 //! loop: the horizon, torque saturation, the stop conditions (time, convergence,
 //! singularity of the law) and the history of accepted steps.
 
-use crate::algorithms::control::{decomposition_det, sigma_min, Controller, TorqueLaw};
+use crate::algorithms::control::{decomposition_det, Controller, TorqueLaw};
 use crate::algorithms::dynamics::{self, Workspace};
 use crate::model::RobotModel;
 use crate::numerics::ode::{Dopri5, OdeError, Stats, Tolerances};
+use crate::numerics::svd::sigma_min;
 use nalgebra::{DMatrix, DVector};
 use std::fmt;
 

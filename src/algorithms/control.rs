@@ -178,17 +178,6 @@ pub fn decomposition_det(j: &DMatrix<f64>, k: usize) -> f64 {
     split_columns(j, k).0.determinant()
 }
 
-/// Smallest singular value of J (m×n, m ≤ n): `√λ_min(J Jᵀ)`.
-pub fn sigma_min(j: &DMatrix<f64>) -> f64 {
-    let jjt = j * j.transpose();
-    let ev = jjt.symmetric_eigenvalues();
-    ev.iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min)
-        .max(0.0)
-        .sqrt()
-}
-
 /// The joint-space decomposition acceleration, eq. (19) with the velocity term of
 /// eq. (18): `a_k = k_p,k (q_k,d − q_k) − k_d,k q̇_k`,
 /// `a_r = J_r⁻¹ (K_P (p_d − f) − K_D J q̇ − J̇ q̇ − J_k a_k)`. `None` when J_r is singular.
@@ -468,6 +457,7 @@ mod tests {
 
     #[test]
     fn sigma_min_of_a_stretched_arm_is_zero() {
+        use crate::numerics::svd::sigma_min;
         let m = three_r();
         let t = position_task(&m, &[0.4, 0.0, 0.0], &[0.0; 3]);
         assert!(sigma_min(&t.j) < 1e-7);

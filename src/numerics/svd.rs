@@ -70,11 +70,10 @@ pub fn sigma_min(j: &DMatrix<f64>) -> f64 {
     singular_values(j).last().copied().unwrap_or(0.0)
 }
 
-/// Smallest and largest singular values.
+/// Smallest and largest singular values (∞ and 0 for an empty matrix), from the same
+/// Jacobi SVD as [`sigma_min`].
 pub fn singular_range(j: &DMatrix<f64>) -> (f64, f64) {
-    let s = j.clone().svd(false, false).singular_values;
-    let k = j.nrows().min(j.ncols());
-    let s: Vec<f64> = s.iter().take(k).copied().collect();
+    let s = singular_values(j);
     (
         s.iter().copied().fold(f64::INFINITY, f64::min),
         s.iter().copied().fold(0.0, f64::max),
