@@ -71,7 +71,7 @@ const INPUT_ERRORS: &[(&str, usize)] = &[
 ];
 
 /// Public types that share a name today.
-const TWINS: &[&str] = &["Budget", "Ctx", "Definiteness", "Mode", "Sample"];
+const TWINS: &[&str] = &["Budget", "Ctx", "Definiteness"];
 
 // --- the rules --------------------------------------------------------------------------
 

@@ -18,7 +18,7 @@ use crate::problem::Problem;
 use crate::report::Report;
 
 /// How a solver treats free symbols.
-pub enum Mode {
+pub enum SolverMode {
     /// Evaluated numerically; factors derived by probing ([`parametric::numeric`]).
     Numeric(parametric::NumericSolver),
     /// Carries the symbols exactly.
@@ -29,7 +29,7 @@ pub enum Mode {
 pub struct Solver {
     pub name: &'static str,
     pub summary: &'static str,
-    pub mode: Mode,
+    pub mode: SolverMode,
 }
 
 /// Every solver, by name.
@@ -37,34 +37,34 @@ pub const SOLVERS: &[Solver] = &[
     Solver {
         name: "redundancy",
         summary: "redundancy resolution for a task of a redundant robot",
-        mode: Mode::Numeric(redundancy::solve),
+        mode: SolverMode::Numeric(redundancy::solve),
     },
     Solver {
         name: "simulation",
         summary: "closed-loop simulation of a torque control law",
-        mode: Mode::Numeric(simulation::solve),
+        mode: SolverMode::Numeric(simulation::solve),
     },
     Solver {
         name: "time_scaling",
         summary:
             "torques along a trajectory, minimum time and uniform time scaling under torque bounds",
-        mode: Mode::Numeric(time_scaling::solve),
+        mode: SolverMode::Numeric(time_scaling::solve),
     },
     Solver {
         name: "cooperative",
         summary:
             "minimum-time transport of a payload by Cartesian robots with minimum internal forces",
-        mode: Mode::Numeric(cooperative::solve),
+        mode: SolverMode::Numeric(cooperative::solve),
     },
     Solver {
         name: "dynamic_model",
         summary: "exact symbolic M(q), c(q, q̇), g(q), linear parametrization, equilibria",
-        mode: Mode::Symbolic(dynamic_model::solve),
+        mode: SolverMode::Symbolic(dynamic_model::solve),
     },
     Solver {
         name: "linear_system",
         summary: "linear mechanical systems under feedback: equilibria, Lyapunov, Routh, transfer functions",
-        mode: Mode::Symbolic(linear_system::solve),
+        mode: SolverMode::Symbolic(linear_system::solve),
     },
 ];
 
@@ -83,8 +83,8 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
             .into());
     };
     let mut report = match solver.mode {
-        Mode::Symbolic(f) => f(problem)?,
-        Mode::Numeric(f) => parametric::numeric(problem, f)?,
+        SolverMode::Symbolic(f) => f(problem)?,
+        SolverMode::Numeric(f) => parametric::numeric(problem, f)?,
     };
     report.title = problem.title();
     report.solver = name.to_string();

@@ -52,7 +52,7 @@ enum Geometry {
 
 /// One instant of the normalized motion (T = 1): q, q′, q″ and the torque parts.
 #[derive(Debug, Clone)]
-pub struct Sample {
+pub struct GridSample {
     pub piece: usize,
     pub tau: f64,
     pub q: DVector<f64>,
@@ -66,7 +66,7 @@ pub struct Sample {
     pub gravity: DVector<f64>,
 }
 
-impl Sample {
+impl GridSample {
     /// The first part of the sample that is not a finite number, by name.
     fn non_finite_part(&self) -> Option<&'static str> {
         [
@@ -103,7 +103,7 @@ struct Sampler<'m> {
 
 impl Sampler<'_> {
     /// The sample at τ in `piece`; `guess` seeds the inverse kinematics of a Cartesian path.
-    fn at(&mut self, piece: usize, tau: f64, guess: &DVector<f64>) -> Option<Sample> {
+    fn at(&mut self, piece: usize, tau: f64, guess: &DVector<f64>) -> Option<GridSample> {
         let n = self.model.dof();
         let tm = self.shape.eval_piece(piece, tau);
         let (q, qp, qpp) = match &self.geometry {
@@ -151,7 +151,7 @@ impl Sampler<'_> {
             &self.model.gravity,
             gravity.as_mut_slice(),
         );
-        Some(Sample {
+        Some(GridSample {
             piece,
             tau,
             q,
@@ -206,7 +206,7 @@ fn x_bound(a: f64, g: f64, u: f64) -> f64 {
 }
 
 /// min over joints of the x bound at a sample, with the joint that attains it.
-fn h(s: &Sample, u: &[f64]) -> (f64, usize) {
+fn h(s: &GridSample, u: &[f64]) -> (f64, usize) {
     (0..u.len())
         .map(|i| (x_bound(s.dynamic(i), s.gravity[i], u[i]), i))
         .fold((f64::INFINITY, 0), |m, c| if c.0 < m.0 { c } else { m })
@@ -216,7 +216,7 @@ fn h(s: &Sample, u: &[f64]) -> (f64, usize) {
 #[derive(Debug, Clone)]
 pub struct Binding {
     pub x_max: f64,
-    pub sample: Sample,
+    pub sample: GridSample,
     pub joint: usize,
     /// Grid intervals [τ_a, τ_b] where the bound is active within [`ACTIVE`].
     pub active: Vec<(f64, f64)>,
@@ -231,13 +231,13 @@ impl Binding {
 /// The grid, the sampler, and the answers computed from them.
 struct Motion<'m> {
     sampler: Sampler<'m>,
-    grid: Vec<Sample>,
+    grid: Vec<GridSample>,
 }
 
 impl Motion<'_> {
     /// The sample at (piece, τ), seeded from the nearest grid sample; `None` where the
     /// path cannot be followed or the sample is not finite.
-    fn at(&mut self, piece: usize, tau: f64) -> Option<Sample> {
+    fn at(&mut self, piece: usize, tau: f64) -> Option<GridSample> {
         let guess = match &self.sampler.geometry {
             Geometry::Joint { q0, .. } => q0.clone(),
             Geometry::Cartesian { .. } => self
@@ -252,7 +252,7 @@ impl Motion<'_> {
     }
 
     /// Refines the minimum of `f` around grid index k (within its piece).
-    fn refine(&mut self, k: usize, f: &dyn Fn(&Sample) -> f64) -> (f64, Sample) {
+    fn refine(&mut self, k: usize, f: &dyn Fn(&GridSample) -> f64) -> (f64, GridSample) {
         let piece = self.grid[k].piece;
         let lo = if k > 0 && self.grid[k - 1].piece == piece {
             self.grid[k - 1].tau
@@ -278,7 +278,7 @@ impl Motion<'_> {
     /// The minimum of `f` over the motion: the grid's local minima (a plateau counts
     /// once, by its first point) within 5 % of the best grid value, at most
     /// [`MAX_CANDIDATES`] of them, each refined.
-    fn minimize(&mut self, f: &dyn Fn(&Sample) -> f64) -> (f64, Sample) {
+    fn minimize(&mut self, f: &dyn Fn(&GridSample) -> f64) -> (f64, GridSample) {
         let vals: Vec<f64> = self.grid.iter().map(f).collect();
         let best = vals.iter().copied().fold(f64::INFINITY, f64::min);
         if !best.is_finite() {
@@ -298,7 +298,7 @@ impl Motion<'_> {
         candidates.sort_by(|a, b| vals[*a].total_cmp(&vals[*b]).then(a.cmp(b)));
         candidates.truncate(MAX_CANDIDATES);
         candidates.sort_unstable();
-        let mut out: Option<(f64, Sample)> = None;
+        let mut out: Option<(f64, GridSample)> = None;
         for k in candidates {
             let r = self.refine(k, f);
             // Ties (a bound active over an interval) keep the earliest instant.
@@ -313,11 +313,11 @@ impl Motion<'_> {
     }
 
     /// max over the path of |g_i(q)| per joint, with the sample where it is reached.
-    fn gravity_max(&mut self) -> Vec<(f64, Sample)> {
+    fn gravity_max(&mut self) -> Vec<(f64, GridSample)> {
         let n = self.sampler.model.dof();
         (0..n)
             .map(|i| {
-                let (neg, s) = self.minimize(&|s: &Sample| -s.gravity[i].abs());
+                let (neg, s) = self.minimize(&|s: &GridSample| -s.gravity[i].abs());
                 (-neg, s)
             })
             .collect()
@@ -349,7 +349,7 @@ impl Motion<'_> {
 
     /// The minimum time under the bounds `u` (gravity already checked).
     fn binding(&mut self, u: &[f64]) -> anyhow::Result<Binding> {
-        let (x_max, sample) = self.minimize(&|s: &Sample| h(s, u).0);
+        let (x_max, sample) = self.minimize(&|s: &GridSample| h(s, u).0);
         if x_max == f64::INFINITY {
             return Err(unsolvable(
                 "the trajectory needs no dynamic torque (no mass moves along it): every duration is feasible",
@@ -387,11 +387,11 @@ impl Motion<'_> {
 
     /// The largest |τ_i| over the motion at duration T, per joint, with the sample where
     /// it is reached; exit 2 when a torque at T is beyond the range of f64.
-    fn joint_peaks(&mut self, t_total: f64) -> anyhow::Result<Vec<(f64, Sample)>> {
+    fn joint_peaks(&mut self, t_total: f64) -> anyhow::Result<Vec<(f64, GridSample)>> {
         let n = self.sampler.model.dof();
         let mut out = Vec::with_capacity(n);
         for i in 0..n {
-            let (neg, s) = self.minimize(&|s: &Sample| -s.torque(i, t_total).abs());
+            let (neg, s) = self.minimize(&|s: &GridSample| -s.torque(i, t_total).abs());
             if !neg.is_finite() {
                 return Err(unsolvable(
                     format!(
@@ -407,8 +407,8 @@ impl Motion<'_> {
     }
 
     /// [`Motion::joint_peaks`] with the sample and joint of the largest ratio |τ_i|/u_i.
-    fn peaks(&mut self, t_total: f64, u: &[f64]) -> anyhow::Result<(Vec<f64>, Sample, usize)> {
-        let mut worst: Option<(f64, Sample, usize)> = None;
+    fn peaks(&mut self, t_total: f64, u: &[f64]) -> anyhow::Result<(Vec<f64>, GridSample, usize)> {
+        let mut worst: Option<(f64, GridSample, usize)> = None;
         let mut peaks = Vec::with_capacity(u.len());
         for (i, (peak, s)) in self.joint_peaks(t_total)?.into_iter().enumerate() {
             let ratio = peak / u[i];
@@ -975,7 +975,7 @@ fn minimum_time_section(
 }
 
 /// Where the bound binds: at t = 0 (the textbook closed form holds) or elsewhere.
-fn binding_note(motion: &Motion, b: &Binding, s0: &Sample, h0: f64, at_start: bool) -> String {
+fn binding_note(motion: &Motion, b: &Binding, s0: &GridSample, h0: f64, at_start: bool) -> String {
     let n = motion.sampler.model.dof();
     let shape = motion.sampler.shape;
     let t_min = b.t_min();
@@ -1351,7 +1351,7 @@ fn torque_series(
     let t2 = t_total * t_total;
     (0..n)
         .map(|i| {
-            let line = |label: &str, f: &dyn Fn(&Sample) -> f64| Line {
+            let line = |label: &str, f: &dyn Fn(&GridSample) -> f64| Line {
                 label: label.into(),
                 y: motion.grid.iter().map(f).collect(),
             };
