@@ -1,7 +1,12 @@
 //! `solve`: the Robotics 2 exercise solver, as a library.
 //!
 //! Data flows one way: TOML text → [`problem`] (typed, validated) → [`model`] (immutable
-//! robot) → [`solvers`] → [`report::Report`] (plain data) → renderers.
+//! robot) and [`algorithms`] (the course's formulas over it) → [`solvers`] →
+//! [`report::Report`] (plain data) → renderers.
+//!
+//! The layers, lowest first: [`error`], [`numerics`] and [`symbolic`] (the exact core);
+//! [`model`]; [`algorithms`]; [`problem`] and [`report`]; [`solvers`]; [`check`]. An import
+//! only points down this list (`tests/architecture.rs` checks it).
 pub mod algorithms;
 pub mod check;
 pub mod error;

@@ -9,11 +9,13 @@
 //! - [`jet`]: order-3 Taylor arithmetic (value and three time derivatives);
 //! - [`roots`]: real roots of polynomials and of trigonometric polynomials;
 //! - [`optimize`]: golden-section search;
+//! - [`newton`]: Newton's method for square systems;
 //! - [`boxqp`]: the weighted minimum-norm split of a load under box bounds.
 
 pub mod blocks;
 pub mod boxqp;
 pub mod jet;
+pub mod newton;
 pub mod ode;
 pub mod optimize;
 pub mod pinv;

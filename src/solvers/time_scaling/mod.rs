@@ -29,6 +29,7 @@ use crate::algorithms::kinematics::{self, task_terms};
 use crate::algorithms::trajectory::{joint_units, Quantity, RateBounds, RestToRest, Shape};
 use crate::error::{ensure_finite, unsolvable};
 use crate::model::{ChainKind, RobotModel};
+use crate::numerics::newton;
 use crate::numerics::optimize::golden;
 use crate::problem::read::positive_per_joint;
 use crate::problem::timing::{BoundsSection, ScalingSection, TrajectorySection};
@@ -180,18 +181,14 @@ fn inverse_position(
     guess: &DVector<f64>,
 ) -> Option<DVector<f64>> {
     let n = model.dof();
-    let mut q = guess.clone();
     let scale = 1.0 + target.norm();
-    for _ in 0..50 {
-        let e = target - task_position(model, &q);
-        if e.norm() <= 1e-14 * scale {
-            return Some(q);
-        }
-        let (j, _, _) = task_terms(model, "position", &q, &DVector::zeros(n))?;
-        q += j.lu().solve(&e)?;
-    }
-    let e = target - task_position(model, &q);
-    (e.norm() <= 1e-10 * scale).then_some(q)
+    newton::square(
+        |q| target - task_position(model, q),
+        |q| task_terms(model, "position", q, &DVector::zeros(n)).map(|t| t.0),
+        guess,
+        (1e-14 * scale, 1e-10 * scale),
+        50,
+    )
 }
 
 /// The largest x = 1/T² that keeps |a x + g| ≤ u (u > |g|); ∞ when a = 0.
