@@ -11,7 +11,7 @@
 //! (Steiner's theorem); the same quantities are the standard dynamic parameters of the
 //! linear parametrization.
 
-use super::lagrange::{M3, V3};
+use super::{M3, V3};
 use crate::symbolic::{Budget, Expr, RatFun, SymbolicError};
 
 /// Inertial data of a rigid body in its body frame.
@@ -165,7 +165,7 @@ fn common_denominator(c: &[RatFun; 3]) -> (V3, Expr) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::problem::expr::parse;
+    use crate::symbolic::grammar::parse;
     use crate::symbolic::{to_ratfun, Symbols};
 
     fn rf(s: &str) -> RatFun {

@@ -1,7 +1,7 @@
 //! `solver = "time_scaling"`: torques along a rest-to-rest trajectory, its minimum time
 //! under per-joint bounds |τ_i| ≤ τ_max,i, and uniform time scaling.
 //!
-//! A shape σ(τ), τ = t/T, fixes the motion up to its duration (see [`crate::trajectory`]):
+//! A shape σ(τ), τ = t/T, fixes the motion up to its duration (see [`crate::algorithms::trajectory`]):
 //! with q′ = dq/dτ, q″ = d²q/dτ², the torque at duration T is
 //!
 //!   τ(t) = (M(q) q″ + c(q, q′)) / T² + g(q),
@@ -24,26 +24,24 @@
 //! also decouple and each may run its own minimum-time profile.
 //! See: Robotics 2, 13 Feb 2023, Ex. 2, eqs. (10)–(14).
 
-use crate::dynamics::{self, Workspace};
-use crate::error::unsolvable;
-use crate::kinematics;
+use crate::algorithms::dynamics::{self, Workspace};
+use crate::algorithms::kinematics::{self, task_terms};
+use crate::algorithms::trajectory::{joint_units, Quantity, RateBounds, RestToRest, Shape};
+use crate::error::{ensure_finite, unsolvable};
 use crate::model::{ChainKind, RobotModel};
-use crate::problem::timing::{
-    positive_per_joint, BoundsSection, ScalingSection, TrajectorySection,
-};
+use crate::numerics::newton;
+use crate::numerics::optimize::golden;
+use crate::problem::read::positive_per_joint;
+use crate::problem::timing::{BoundsSection, ScalingSection, TrajectorySection};
 use crate::problem::{robot, Env};
+use crate::report::finite::first_non_finite;
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
-use crate::solvers::ensure_finite;
-use crate::solvers::redundancy::task_terms;
-use crate::trajectory::{joint_units, Quantity, RateBounds, RestToRest, Shape};
 use nalgebra::{DMatrix, DVector, Vector3};
 
 /// Default number of grid samples over [0, 1] before refinement.
 pub const DEFAULT_SAMPLES: usize = 400;
 /// Relative slack under which a bound counts as active (ties, constant-torque phases).
 const ACTIVE: f64 = 1e-9;
-/// Golden-section iterations: brackets of width 1/samples shrink below 1e-13.
-const GOLDEN_ITERATIONS: usize = 64;
 /// Grid local minima refined at most, best first.
 const MAX_CANDIDATES: usize = 6;
 
@@ -55,7 +53,7 @@ enum Geometry {
 
 /// One instant of the normalized motion (T = 1): q, q′, q″ and the torque parts.
 #[derive(Debug, Clone)]
-pub struct Sample {
+pub struct GridSample {
     pub piece: usize,
     pub tau: f64,
     pub q: DVector<f64>,
@@ -69,7 +67,7 @@ pub struct Sample {
     pub gravity: DVector<f64>,
 }
 
-impl Sample {
+impl GridSample {
     /// The first part of the sample that is not a finite number, by name.
     fn non_finite_part(&self) -> Option<&'static str> {
         [
@@ -106,7 +104,7 @@ struct Sampler<'m> {
 
 impl Sampler<'_> {
     /// The sample at τ in `piece`; `guess` seeds the inverse kinematics of a Cartesian path.
-    fn at(&mut self, piece: usize, tau: f64, guess: &DVector<f64>) -> Option<Sample> {
+    fn at(&mut self, piece: usize, tau: f64, guess: &DVector<f64>) -> Option<GridSample> {
         let n = self.model.dof();
         let tm = self.shape.eval_piece(piece, tau);
         let (q, qp, qpp) = match &self.geometry {
@@ -154,7 +152,7 @@ impl Sampler<'_> {
             &self.model.gravity,
             gravity.as_mut_slice(),
         );
-        Some(Sample {
+        Some(GridSample {
             piece,
             tau,
             q,
@@ -183,18 +181,14 @@ fn inverse_position(
     guess: &DVector<f64>,
 ) -> Option<DVector<f64>> {
     let n = model.dof();
-    let mut q = guess.clone();
     let scale = 1.0 + target.norm();
-    for _ in 0..50 {
-        let e = target - task_position(model, &q);
-        if e.norm() <= 1e-14 * scale {
-            return Some(q);
-        }
-        let (j, _, _) = task_terms(model, "position", &q, &DVector::zeros(n))?;
-        q += j.lu().solve(&e)?;
-    }
-    let e = target - task_position(model, &q);
-    (e.norm() <= 1e-10 * scale).then_some(q)
+    newton::square(
+        |q| target - task_position(model, q),
+        |q| task_terms(model, "position", q, &DVector::zeros(n)).map(|t| t.0),
+        guess,
+        (1e-14 * scale, 1e-10 * scale),
+        50,
+    )
 }
 
 /// The largest x = 1/T² that keeps |a x + g| ≤ u (u > |g|); ∞ when a = 0.
@@ -209,52 +203,17 @@ fn x_bound(a: f64, g: f64, u: f64) -> f64 {
 }
 
 /// min over joints of the x bound at a sample, with the joint that attains it.
-fn h(s: &Sample, u: &[f64]) -> (f64, usize) {
+fn h(s: &GridSample, u: &[f64]) -> (f64, usize) {
     (0..u.len())
         .map(|i| (x_bound(s.dynamic(i), s.gravity[i], u[i]), i))
         .fold((f64::INFINITY, 0), |m, c| if c.0 < m.0 { c } else { m })
-}
-
-/// Golden-section search for the minimum of `f` on [a, b] (ends included).
-fn golden(a: f64, b: f64, f: &mut dyn FnMut(f64) -> f64) -> (f64, f64) {
-    let r = (5f64.sqrt() - 1.0) / 2.0;
-    let (mut lo, mut hi) = (a, b);
-    let mut x1 = hi - r * (hi - lo);
-    let mut x2 = lo + r * (hi - lo);
-    let (mut f1, mut f2) = (f(x1), f(x2));
-    for _ in 0..GOLDEN_ITERATIONS {
-        if hi - lo <= 1e-13 {
-            break;
-        }
-        if f1 <= f2 {
-            hi = x2;
-            x2 = x1;
-            f2 = f1;
-            x1 = hi - r * (hi - lo);
-            f1 = f(x1);
-        } else {
-            lo = x1;
-            x1 = x2;
-            f1 = f2;
-            x2 = lo + r * (hi - lo);
-            f2 = f(x2);
-        }
-    }
-    let mut best = if f1 <= f2 { (x1, f1) } else { (x2, f2) };
-    for e in [a, b] {
-        let fe = f(e);
-        if fe < best.1 {
-            best = (e, fe);
-        }
-    }
-    best
 }
 
 /// Where the bound binds: x_max = 1/T_min², the instant, the joint, the sample there.
 #[derive(Debug, Clone)]
 pub struct Binding {
     pub x_max: f64,
-    pub sample: Sample,
+    pub sample: GridSample,
     pub joint: usize,
     /// Grid intervals [τ_a, τ_b] where the bound is active within [`ACTIVE`].
     pub active: Vec<(f64, f64)>,
@@ -269,13 +228,13 @@ impl Binding {
 /// The grid, the sampler, and the answers computed from them.
 struct Motion<'m> {
     sampler: Sampler<'m>,
-    grid: Vec<Sample>,
+    grid: Vec<GridSample>,
 }
 
 impl Motion<'_> {
     /// The sample at (piece, τ), seeded from the nearest grid sample; `None` where the
     /// path cannot be followed or the sample is not finite.
-    fn at(&mut self, piece: usize, tau: f64) -> Option<Sample> {
+    fn at(&mut self, piece: usize, tau: f64) -> Option<GridSample> {
         let guess = match &self.sampler.geometry {
             Geometry::Joint { q0, .. } => q0.clone(),
             Geometry::Cartesian { .. } => self
@@ -290,7 +249,7 @@ impl Motion<'_> {
     }
 
     /// Refines the minimum of `f` around grid index k (within its piece).
-    fn refine(&mut self, k: usize, f: &dyn Fn(&Sample) -> f64) -> (f64, Sample) {
+    fn refine(&mut self, k: usize, f: &dyn Fn(&GridSample) -> f64) -> (f64, GridSample) {
         let piece = self.grid[k].piece;
         let lo = if k > 0 && self.grid[k - 1].piece == piece {
             self.grid[k - 1].tau
@@ -316,7 +275,7 @@ impl Motion<'_> {
     /// The minimum of `f` over the motion: the grid's local minima (a plateau counts
     /// once, by its first point) within 5 % of the best grid value, at most
     /// [`MAX_CANDIDATES`] of them, each refined.
-    fn minimize(&mut self, f: &dyn Fn(&Sample) -> f64) -> (f64, Sample) {
+    fn minimize(&mut self, f: &dyn Fn(&GridSample) -> f64) -> (f64, GridSample) {
         let vals: Vec<f64> = self.grid.iter().map(f).collect();
         let best = vals.iter().copied().fold(f64::INFINITY, f64::min);
         if !best.is_finite() {
@@ -336,7 +295,7 @@ impl Motion<'_> {
         candidates.sort_by(|a, b| vals[*a].total_cmp(&vals[*b]).then(a.cmp(b)));
         candidates.truncate(MAX_CANDIDATES);
         candidates.sort_unstable();
-        let mut out: Option<(f64, Sample)> = None;
+        let mut out: Option<(f64, GridSample)> = None;
         for k in candidates {
             let r = self.refine(k, f);
             // Ties (a bound active over an interval) keep the earliest instant.
@@ -351,11 +310,11 @@ impl Motion<'_> {
     }
 
     /// max over the path of |g_i(q)| per joint, with the sample where it is reached.
-    fn gravity_max(&mut self) -> Vec<(f64, Sample)> {
+    fn gravity_max(&mut self) -> Vec<(f64, GridSample)> {
         let n = self.sampler.model.dof();
         (0..n)
             .map(|i| {
-                let (neg, s) = self.minimize(&|s: &Sample| -s.gravity[i].abs());
+                let (neg, s) = self.minimize(&|s: &GridSample| -s.gravity[i].abs());
                 (-neg, s)
             })
             .collect()
@@ -387,7 +346,7 @@ impl Motion<'_> {
 
     /// The minimum time under the bounds `u` (gravity already checked).
     fn binding(&mut self, u: &[f64]) -> anyhow::Result<Binding> {
-        let (x_max, sample) = self.minimize(&|s: &Sample| h(s, u).0);
+        let (x_max, sample) = self.minimize(&|s: &GridSample| h(s, u).0);
         if x_max == f64::INFINITY {
             return Err(unsolvable(
                 "the trajectory needs no dynamic torque (no mass moves along it): every duration is feasible",
@@ -425,11 +384,11 @@ impl Motion<'_> {
 
     /// The largest |τ_i| over the motion at duration T, per joint, with the sample where
     /// it is reached; exit 2 when a torque at T is beyond the range of f64.
-    fn joint_peaks(&mut self, t_total: f64) -> anyhow::Result<Vec<(f64, Sample)>> {
+    fn joint_peaks(&mut self, t_total: f64) -> anyhow::Result<Vec<(f64, GridSample)>> {
         let n = self.sampler.model.dof();
         let mut out = Vec::with_capacity(n);
         for i in 0..n {
-            let (neg, s) = self.minimize(&|s: &Sample| -s.torque(i, t_total).abs());
+            let (neg, s) = self.minimize(&|s: &GridSample| -s.torque(i, t_total).abs());
             if !neg.is_finite() {
                 return Err(unsolvable(
                     format!(
@@ -445,8 +404,8 @@ impl Motion<'_> {
     }
 
     /// [`Motion::joint_peaks`] with the sample and joint of the largest ratio |τ_i|/u_i.
-    fn peaks(&mut self, t_total: f64, u: &[f64]) -> anyhow::Result<(Vec<f64>, Sample, usize)> {
-        let mut worst: Option<(f64, Sample, usize)> = None;
+    fn peaks(&mut self, t_total: f64, u: &[f64]) -> anyhow::Result<(Vec<f64>, GridSample, usize)> {
+        let mut worst: Option<(f64, GridSample, usize)> = None;
         let mut peaks = Vec::with_capacity(u.len());
         for (i, (peak, s)) in self.joint_peaks(t_total)?.into_iter().enumerate() {
             let ratio = peak / u[i];
@@ -498,20 +457,20 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
                 minimum_time(env, &model, tr, bounds, &q0, &q1, u)?
             }
             (Profile::MinimumTime, _, _) => {
-                return Err(crate::solvers::key_error(
-                    p,
-                    "bounds",
-                    "the minimum-time profile needs the torque bounds",
-                    Some("add [bounds] torque = ... (one value, or one per joint)"),
-                )
-                .into())
+                return Err(p
+                    .key_error(
+                        "bounds",
+                        "the minimum-time profile needs the torque bounds",
+                        Some("add [bounds] torque = ... (one value, or one per joint)"),
+                    )
+                    .into())
             }
             (Profile::Shape(shape), _, _) => {
                 shaped(env, &model, tr, shape, &q0, &q1, u.as_deref())?
             }
         }
     };
-    ensure_finite(&report)?;
+    ensure_finite(first_non_finite(&report))?;
     Ok(report)
 }
 
@@ -642,7 +601,7 @@ fn rest(
         ));
     }
     if p.doc.scaling.is_some() {
-        return Err(crate::solvers::key_error(p, "scaling", why, Some("remove [scaling]")).into());
+        return Err(p.key_error("scaling", why, Some("remove [scaling]")).into());
     }
     let g = dynamics::gravity(model, q);
     let tu = &unit_of(model, Quantity::Torque);
@@ -716,9 +675,7 @@ fn shaped(
         ));
     }
     if u.is_none() && p.doc.scaling.is_none() {
-        return Err(crate::solvers::key_error(
-            p,
-            "scaling",
+        return Err(p.key_error("scaling",
             "without [bounds] the torques need a duration: there is no minimum time to find",
             Some("add [scaling] duration = T (the torques at T), or [bounds] torque = ... (the minimum time)"),
         )
@@ -1015,7 +972,7 @@ fn minimum_time_section(
 }
 
 /// Where the bound binds: at t = 0 (the textbook closed form holds) or elsewhere.
-fn binding_note(motion: &Motion, b: &Binding, s0: &Sample, h0: f64, at_start: bool) -> String {
+fn binding_note(motion: &Motion, b: &Binding, s0: &GridSample, h0: f64, at_start: bool) -> String {
     let n = motion.sampler.model.dof();
     let shape = motion.sampler.shape;
     let t_min = b.t_min();
@@ -1391,7 +1348,7 @@ fn torque_series(
     let t2 = t_total * t_total;
     (0..n)
         .map(|i| {
-            let line = |label: &str, f: &dyn Fn(&Sample) -> f64| Line {
+            let line = |label: &str, f: &dyn Fn(&GridSample) -> f64| Line {
                 label: label.into(),
                 y: motion.grid.iter().map(f).collect(),
             };
@@ -1525,13 +1482,13 @@ fn refuse_shape_keys(env: &Env, tr: &TrajectorySection) -> anyhow::Result<()> {
         ));
     }
     if p.doc.scaling.is_some() {
-        return Err(crate::solvers::key_error(
-            p,
-            "scaling",
-            "the minimum-time profile has no fixed shape to scale",
-            Some("remove [scaling], or use a fixed profile (cubic, bang_bang, ...)"),
-        )
-        .into());
+        return Err(p
+            .key_error(
+                "scaling",
+                "the minimum-time profile has no fixed shape to scale",
+                Some("remove [scaling], or use a fixed profile (cubic, bang_bang, ...)"),
+            )
+            .into());
     }
     Ok(())
 }
@@ -1917,13 +1874,5 @@ mod tests {
         assert_eq!(x_bound(2.0, 1.0, 5.0), 2.0);
         assert_eq!(x_bound(-2.0, 1.0, 5.0), 3.0);
         assert_eq!(x_bound(0.0, 1.0, 5.0), f64::INFINITY);
-    }
-
-    #[test]
-    fn golden_finds_an_interior_minimum_and_an_end() {
-        let (x, v) = golden(0.0, 1.0, &mut |x| (x - 0.3) * (x - 0.3));
-        assert!((x - 0.3).abs() < 1e-7 && v < 1e-14);
-        let (x, _) = golden(0.0, 1.0, &mut |x| x);
-        assert_eq!(x, 0.0);
     }
 }

@@ -9,16 +9,20 @@
 //! margin along the motion, peak torques, and the time series for `--csv`/`--plot`.
 //! See: Robotics 2, 4 Feb 2021, Ex. 3.
 
-use crate::control::{self, position_task, scaled_model, Controller, Law, Target};
-use crate::error::unsolvable;
+use crate::algorithms::closed_loop::{
+    simulate, Options, RobotPlant, Sample, SimError, Stop, Trajectory,
+};
+use crate::algorithms::control::{
+    self, position_task, scaled_model, Controller, Target, TorqueLaw,
+};
+use crate::algorithms::trajectory::{joint_units, Quantity};
+use crate::error::{ensure_finite, unsolvable};
 use crate::model::{JointKind, RobotModel};
-use crate::ode::Tolerances;
-use crate::problem::simulation::{ControllerSection, SimulationSection};
+use crate::numerics::ode::Tolerances;
+use crate::problem::controller::{ControllerSection, SimulationSection};
 use crate::problem::{robot, Env, MatOrDiag, Num, NumOrVec};
+use crate::report::finite::first_non_finite;
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
-use crate::simulation::{simulate, Options, Plant, Sample, SimError, Stop, Trajectory};
-use crate::solvers::{ensure_finite, key_error};
-use crate::trajectory::{joint_units, Quantity};
 use nalgebra::{DMatrix, DVector};
 
 /// The laws, with the keys each one takes (besides `law` and `model`).
@@ -59,13 +63,13 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
     let p = env.problem;
     p.reject_unused(&["robot", "configuration", "controller", "simulation"])?;
     if let Some(s) = p.free_symbols().first() {
-        return Err(key_error(
-            p,
-            &format!("symbols.{s}"),
-            format!("a simulation needs numbers, but `{s}` has no value"),
-            Some("give it one: name = { description = \"...\", value = 1 }"),
-        )
-        .into());
+        return Err(p
+            .key_error(
+                &format!("symbols.{s}"),
+                format!("a simulation needs numbers, but `{s}` has no value"),
+                Some("give it one: name = { description = \"...\", value = 1 }"),
+            )
+            .into());
     }
     let model = robot::build(env, p.require(&p.doc.robot, "robot")?)?;
     let n = model.dof();
@@ -87,7 +91,7 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
         Some(s) => scaled_model(&model, s),
         None => model.clone(),
     };
-    let mut plant = Plant::new(model.clone());
+    let mut plant = RobotPlant::new(model.clone());
     let mut controller = Controller::new(ctrl_model, law.clone());
     let traj = simulate(&mut plant, &mut controller, &q0, &qd0, &opts).map_err(sim_error)?;
     let sim_interval = match &sim_sec.output_interval {
@@ -103,7 +107,7 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
         scale: scale.as_deref(),
         output_interval: sim_interval,
     });
-    ensure_finite(&report)?;
+    ensure_finite(first_non_finite(&report))?;
     Ok(report)
 }
 
@@ -137,7 +141,7 @@ fn read_configuration(env: &Env, n: usize) -> anyhow::Result<(Vec<f64>, Vec<f64>
 fn read_mass_scale(
     env: &Env,
     c: &ControllerSection,
-    law: &Law,
+    law: &TorqueLaw,
     n: usize,
 ) -> anyhow::Result<Option<Vec<f64>>> {
     let key = "controller.model.mass_scale";
@@ -145,7 +149,7 @@ fn read_mass_scale(
         return Ok(None);
     };
     let s = per_joint(env, v, key, n, Lower::NonNegative)?;
-    if !matches!(law, Law::PdGravity { .. }) && s.iter().all(|x| *x == 0.0) {
+    if !matches!(law, TorqueLaw::PdGravity { .. }) && s.iter().all(|x| *x == 0.0) {
         return Err(env
             .problem
             .error(
@@ -314,7 +318,7 @@ fn build_law(
     c: &ControllerSection,
     model: &RobotModel,
     q_nom: &[f64],
-) -> anyhow::Result<(Law, &'static str)> {
+) -> anyhow::Result<(TorqueLaw, &'static str)> {
     let p = env.problem;
     let name = c.law.get_ref().as_str();
     let Some(&(_, title, keys)) = LAWS.iter().find(|l| l.0 == name) else {
@@ -356,8 +360,7 @@ fn build_law(
     let n = model.dof();
     let m = control::task_dim(model);
     let missing = |k: &str, what: &str| -> anyhow::Error {
-        key_error(
-            p,
+        p.key_error(
             &format!("controller.{k}"),
             format!("law `{name}` needs `{k}` ({what})"),
             Some(&format!(
@@ -400,9 +403,9 @@ fn build_law(
         )?;
         let q_d = DVector::from_vec(q_d);
         let law = if name == "pd_gravity" {
-            Law::PdGravity { q_d, kp, kd }
+            TorqueLaw::PdGravity { q_d, kp, kd }
         } else {
-            Law::ComputedTorque { q_d, kp, kd }
+            TorqueLaw::ComputedTorque { q_d, kp, kd }
         };
         return Ok((law, title));
     }
@@ -442,13 +445,13 @@ fn build_law(
                 None => DMatrix::zeros(n, n),
             };
             if m > n {
-                return Err(key_error(
-                    p,
-                    "controller.law",
-                    format!("the robot has {n} joints for {m} task coordinates"),
-                    Some("a position task needs at least as many joints as coordinates"),
-                )
-                .into());
+                return Err(p
+                    .key_error(
+                        "controller.law",
+                        format!("the robot has {n} joints for {m} task coordinates"),
+                        Some("a position task needs at least as many joints as coordinates"),
+                    )
+                    .into());
             }
             let joint = if name == "null_space" {
                 let (k, t) = joint()?;
@@ -460,7 +463,7 @@ fn build_law(
             } else {
                 None
             };
-            Law::Cartesian {
+            TorqueLaw::Cartesian {
                 p_d,
                 kp,
                 kd,
@@ -470,16 +473,16 @@ fn build_law(
         }
         _ => {
             if n != m + 1 {
-                return Err(key_error(
-                    p,
-                    "controller.law",
-                    format!(
+                return Err(p
+                    .key_error(
+                        "controller.law",
+                        format!(
                         "the joint-space decomposition needs n = m + 1 joints (one driven joint, \
                          a square J_r), here n = {n} and m = {m}"
                     ),
-                    Some("use `null_space` or `cartesian_computed_torque` instead"),
-                )
-                .into());
+                        Some("use `null_space` or `cartesian_computed_torque` instead"),
+                    )
+                    .into());
             }
             let (k, target) = joint()?;
             let kpj = c
@@ -490,7 +493,7 @@ fn build_law(
                 .kd_joint
                 .as_ref()
                 .ok_or_else(|| missing("kd_joint", "k_d of the joint PD, eq. (14)"))?;
-            Law::JointDecomposition {
+            TorqueLaw::JointDecomposition {
                 p_d,
                 kp,
                 kd,
@@ -552,7 +555,7 @@ fn build_options(env: &Env, s: &SimulationSection, n: usize) -> anyhow::Result<O
         tolerance,
         stop_at_convergence: s.stop_at_convergence.as_ref().is_some_and(|b| *b.get_ref()),
         singular_threshold,
-        max_steps: crate::simulation::MAX_STEPS,
+        max_steps: crate::algorithms::closed_loop::MAX_STEPS,
     })
 }
 
@@ -597,7 +600,7 @@ fn horizon_and_step(env: &Env, s: &SimulationSection) -> anyhow::Result<(f64, f6
 
 struct Ctx<'a> {
     model: &'a RobotModel,
-    law: &'a Law,
+    law: &'a TorqueLaw,
     law_title: &'static str,
     opts: &'a Options,
     traj: &'a Trajectory,
@@ -610,7 +613,10 @@ fn norm(e: &[f64], idx: &[usize]) -> f64 {
 }
 
 /// The largest value of `f` over the samples, and when.
-fn arg_max(traj: &Trajectory, f: impl Fn(&crate::simulation::Sample) -> f64) -> (f64, f64) {
+fn arg_max(
+    traj: &Trajectory,
+    f: impl Fn(&crate::algorithms::closed_loop::Sample) -> f64,
+) -> (f64, f64) {
     traj.samples
         .iter()
         .map(|s| (f(s), s.t))
@@ -637,7 +643,7 @@ struct Units {
 }
 
 impl Units {
-    fn new(model: &RobotModel, law: &Law) -> Self {
+    fn new(model: &RobotModel, law: &TorqueLaw) -> Self {
         let kinds: Vec<JointKind> = model.joints.iter().map(|j| j.kind).collect();
         let same = kinds.iter().all(|k| *k == kinds[0]);
         let revolute = |idx: &mut dyn Iterator<Item = usize>| {
@@ -651,7 +657,7 @@ impl Units {
             r => Some(format!("m^{r}")),
         };
         let det = match law {
-            Law::JointDecomposition { joint, .. } => {
+            TorqueLaw::JointDecomposition { joint, .. } => {
                 power(revolute(&mut (0..kinds.len()).filter(|i| i != joint)))
             }
             _ => None,
@@ -744,7 +750,7 @@ fn setup_section(c: &Ctx, u: &Units) -> Section {
     setup
         .push("qdot0", "q̇(0)", Value::Vector(first.qd.clone()))
         .unit(&u.qd);
-    if let Law::Cartesian { p_d, .. } | Law::JointDecomposition { p_d, .. } = c.law {
+    if let TorqueLaw::Cartesian { p_d, .. } | TorqueLaw::JointDecomposition { p_d, .. } = c.law {
         setup
             .push(
                 "p_d",
@@ -792,7 +798,7 @@ fn setup_section(c: &Ctx, u: &Units) -> Section {
 
 /// The controller model's mass factors: one scalar when uniform (so that 1e-12 prints as
 /// 1.00e-12, not 0.0000), else one per link; the note gives every factor exactly.
-fn push_mass_scale(setup: &mut Section, s: &[f64], law: &Law) {
+fn push_mass_scale(setup: &mut Section, s: &[f64], law: &TorqueLaw) {
     let label = "controller model: mass and inertia ×";
     let uniform = s.iter().all(|x| *x == s[0]);
     let value = if uniform {
@@ -806,7 +812,7 @@ fn push_mass_scale(setup: &mut Section, s: &[f64], law: &Law) {
         "model mismatch: the controller's M̂, ĉ, ĝ use the masses and inertias of the links × ({})",
         factors.join(", ")
     ));
-    if matches!(law, Law::PdGravity { .. }) && s.iter().all(|x| *x == 0.0) {
+    if matches!(law, TorqueLaw::PdGravity { .. }) && s.iter().all(|x| *x == 0.0) {
         setup.notes.push(
             "mass_scale = 0: no gravity model, ĝ = 0: a plain PD, τ = K_P (q_d − q) − K_D q̇".into(),
         );
@@ -887,7 +893,7 @@ fn push_target(conv: &mut Section, table: &mut Table, c: &Ctx, u: &Units, target
     let samples = &c.traj.samples;
     let (first, last) = (&samples[0], samples.last().expect("recorded"));
     let tol = c.opts.tolerance;
-    let e = |s: &crate::simulation::Sample| norm(&s.error, &target.indices);
+    let e = |s: &crate::algorithms::closed_loop::Sample| norm(&s.error, &target.indices);
     let (peak, peak_t) = arg_max(c.traj, e);
     let last_out = samples.iter().rposition(|s| e(s) >= tol);
     let within = match last_out {
@@ -1034,16 +1040,17 @@ fn series(c: &Ctx, u: &Units) -> Vec<Series> {
         }
     }
     let x: Vec<f64> = keep.iter().map(|s| s.t).collect();
-    let lines = |label: &dyn Fn(usize) -> String,
-                 k: usize,
-                 f: &dyn Fn(&crate::simulation::Sample, usize) -> f64| {
-        (0..k)
-            .map(|i| Line {
-                label: label(i),
-                y: keep.iter().map(|s| f(s, i)).collect(),
-            })
-            .collect::<Vec<_>>()
-    };
+    let lines =
+        |label: &dyn Fn(usize) -> String,
+         k: usize,
+         f: &dyn Fn(&crate::algorithms::closed_loop::Sample, usize) -> f64| {
+            (0..k)
+                .map(|i| Line {
+                    label: label(i),
+                    y: keep.iter().map(|s| f(s, i)).collect(),
+                })
+                .collect::<Vec<_>>()
+        };
     let mk = |id: &str, title: &str, y_label: String, lines: Vec<Line>, bounds: Vec<f64>| Series {
         id: id.into(),
         title: title.into(),
@@ -1085,7 +1092,11 @@ fn series(c: &Ctx, u: &Units) -> Vec<Series> {
 }
 
 /// The regulated errors over time and, for the decomposition, |det J12|.
-fn error_series(c: &Ctx, u: &Units, keep: &[&crate::simulation::Sample]) -> Vec<Series> {
+fn error_series(
+    c: &Ctx,
+    u: &Units,
+    keep: &[&crate::algorithms::closed_loop::Sample],
+) -> Vec<Series> {
     let n = c.model.dof();
     let x: Vec<f64> = keep.iter().map(|s| s.t).collect();
     let mk = |id: &str, title: &str, y_label: String, lines: Vec<Line>| Series {
