@@ -42,23 +42,7 @@ pub struct Expectation {
     pub span: Option<Vec<String>>,
 }
 
-/// The outcome of one expectation: the row `--check` prints (table, Markdown, LaTeX,
-/// HTML, and `check.rows` of the JSON document, see `report::checks`).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
-#[schemars(deny_unknown_fields)]
-pub struct CheckRow {
-    /// The report path `section.key` of the result.
-    pub path: String,
-    /// The expected value, as text.
-    pub expected: String,
-    /// The computed value, as text (with its factor).
-    pub computed: String,
-    /// Largest absolute difference, for numbers.
-    pub difference: Option<f64>,
-    pub pass: bool,
-    /// Why it failed, or what was not compared.
-    pub note: Option<String>,
-}
+pub use crate::report::checks::CheckRow;
 
 /// Reads an `[expect]` table (or an answers file's top level) into expectations.
 pub fn expectations(table: &toml::Table, file: &str) -> Result<Vec<Expectation>, InputError> {

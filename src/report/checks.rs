@@ -5,8 +5,25 @@
 //! everywhere: result, expected, computed, difference, pass, note.
 
 use super::{Cell, Report, Section, Table};
-use crate::check::CheckRow;
 use comfy_table::{presets, Cell as GridCell, Color, ContentArrangement, Table as Grid};
+
+/// The outcome of one expectation: the row `--check` prints (table, Markdown, LaTeX,
+/// HTML, and `check.rows` of the JSON document, see `report::checks`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
+#[schemars(deny_unknown_fields)]
+pub struct CheckRow {
+    /// The report path `section.key` of the result.
+    pub path: String,
+    /// The expected value, as text.
+    pub expected: String,
+    /// The computed value, as text (with its factor).
+    pub computed: String,
+    /// Largest absolute difference, for numbers.
+    pub difference: Option<f64>,
+    pub pass: bool,
+    /// Why it failed, or what was not compared.
+    pub note: Option<String>,
+}
 
 /// The column titles, in order.
 pub const COLUMNS: [&str; 6] = ["result", "expected", "computed", "difference", "", "note"];

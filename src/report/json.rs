@@ -9,8 +9,8 @@
 //! plain `+ - * / ^` syntax that SymPy's `parse_expr` reads back. A breaking change of
 //! these types bumps the schema version.
 
+use super::checks::CheckRow;
 use super::{Cell, Expression, Factor, Item, Report, Section, Table, Value};
-use crate::check::CheckRow;
 use schemars::{json_schema, JsonSchema, Schema, SchemaGenerator};
 use serde::{Serialize, Serializer};
 use serde_json::{json, Value as J};

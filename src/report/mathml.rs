@@ -10,7 +10,7 @@
 
 use super::notation::{self, Accent, Atom};
 use super::{Expression, Factor};
-use crate::problem::expr::{self, Ast};
+use crate::symbolic::grammar::{self as expr, Ast};
 
 /// Text made safe inside XML (elements and attribute values).
 pub fn escape(t: &str) -> String {

@@ -8,7 +8,7 @@
 //! - LaTeX (`to_latex`): the same grouping with `c_{12}`, `\dot q_{1}`, `\frac{1}{2}`,
 //!   `\sqrt{2}`, `K_{P1}`, `d_{c3}`;
 //! - infix (`to_infix`): `2*a1*m3*q3*cos(q2) - sqrt(2)/2*qd1`, explicit `*` and `^`,
-//!   one term at a time; it parses back through [`crate::problem::expr::parse`] and
+//!   one term at a time; it parses back through [`crate::symbolic::grammar::parse`] and
 //!   [`super::convert`] to the identical expression (SymPy's `parse_expr` reads it with
 //!   the `convert_xor` transformation).
 //!
@@ -52,7 +52,7 @@ pub fn to_latex(e: &Expr) -> String {
     out
 }
 
-/// Plain infix that [`crate::problem::expr::parse`] and SymPy read back.
+/// Plain infix that [`crate::symbolic::grammar::parse`] and SymPy read back.
 pub fn to_infix(e: &Expr) -> String {
     let mut out = String::new();
     View::new(e, false).infix(&mut out);
