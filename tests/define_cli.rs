@@ -50,14 +50,14 @@ fn values_match_newton_euler_and_the_jacobian() {
     let q = DVector::from_vec(vec![0.3, 0.6, -0.4]);
     let qd = DVector::from_vec(vec![0.5, -0.2, 0.1]);
     let qdd = DVector::from_vec(vec![1.0, 0.5, -0.5]);
-    let tau = solve::dynamics::rnea(&model, &q, &qd, &qdd);
+    let tau = solve::algorithms::dynamics::rnea(&model, &q, &qd, &qdd);
     close(
         &item(&doc, "define.tau"),
         tau.as_slice(),
         1e-10,
         "tau = RNEA",
     );
-    let j = solve::kinematics::jacobian(&model, &q)
+    let j = solve::algorithms::kinematics::jacobian(&model, &q)
         .linear
         .rows(0, 2)
         .into_owned();
@@ -68,11 +68,11 @@ fn values_match_newton_euler_and_the_jacobian() {
         "v = J q̇",
     );
     // a = J q̈ + J̇ q̇ against the kinematics' J̇ q̇.
-    let (jdqd, _) = solve::kinematics::jdot_qdot(&model, &q, &qd);
+    let (jdqd, _) = solve::algorithms::kinematics::jdot_qdot(&model, &q, &qd);
     let a: Vec<f64> = (0..2).map(|i| (&j * &qdd)[i] + jdqd[i]).collect();
     close(&item(&doc, "define.a"), &a, 1e-10, "a = J q̈ + J̇ q̇");
     // Mp = (J M⁻¹ Jᵀ)⁻¹.
-    let m = solve::dynamics::mass_matrix(&model, &q);
+    let m = solve::algorithms::dynamics::mass_matrix(&model, &q);
     let mp = (&j * m.try_inverse().unwrap() * j.transpose())
         .try_inverse()
         .unwrap();
@@ -82,8 +82,8 @@ fn values_match_newton_euler_and_the_jacobian() {
         1e-10,
         "Mp",
     );
-    let e = solve::dynamics::kinetic_energy(&model, &q, &qd)
-        + solve::dynamics::potential_energy(&model, &q);
+    let e = solve::algorithms::dynamics::kinetic_energy(&model, &q, &qd)
+        + solve::algorithms::dynamics::potential_energy(&model, &q);
     close(&item(&doc, "define.E"), &[e], 1e-10, "E = T + U");
 }
 
@@ -266,4 +266,111 @@ fn bad_input_exits_2_naming_definition_position_and_shapes() {
         err.contains("`symbols.M`") && err.contains("name of a built-in"),
         "{err}"
     );
+}
+
+// --- the robot's built-ins: numeric model against exact model ------------------------
+
+use nalgebra::DMatrix;
+use solve::define::robot::{Fast, LazyChain, Robot};
+use solve::define::{Arg, Builtins};
+use solve::solvers::dynamic_model::sym_chain;
+use solve::solvers::evaluate::input;
+use solve::symbolic::Var;
+use std::collections::BTreeSet;
+
+const PLANAR: &str = r#"
+solver = "evaluate"
+[robot]
+type = "planar"
+gravity = [0, -9.81]
+links = [
+  { joint = "R", length = 1.0, mass = 2.0, com = 0.5, inertia = 0.2 },
+  { joint = "P", length = 0.3, mass = 1.5, com = [0.1, 0.05], inertia = 0.1, angle = "pi/3" },
+  { joint = "R", length = 0.5, mass = 1.0, com = 0.25, inertia = 0.05 },
+]
+[configuration]
+q = [0.3, 0.6, -0.4]
+qdot = [0.5, -0.2, 0.1]
+[define]
+x = "1"
+"#;
+
+const SPATIAL: &str = r#"
+solver = "evaluate"
+[robot]
+type = "dh"
+gravity = [0, 0, -9.81]
+tool = [0.1, 0, 0.05]
+links = [
+  { joint = "R", a = 0, alpha = "pi/2", d = 0.4, mass = 3, com = [0, -0.1, 0], inertia = [0.1, 0.2, 0.3] },
+  { joint = "R", a = 0.7, alpha = 0, mass = 2, com = [-0.35, 0, 0], inertia = [0.05, 0.1, 0.1] },
+  { joint = "P", a = 0, alpha = 0, mass = 1, com = [0, 0, -0.1] },
+]
+[configuration]
+q = [0.4, -0.7, 0.2]
+qdot = [0.3, 0.5, -0.2]
+[define]
+x = "1"
+"#;
+
+/// Every built-in from the numeric model (Newton–Euler, CRBA, kinematics) against
+/// the exact model evaluated at the same state.
+fn numeric_model_matches_exact(text: &str) {
+    let problem = problem::parse_str("t.toml", text).unwrap();
+    let env = Env::new(&problem, &|_| 1.0).unwrap();
+    let model = crate::problem::robot::build(&env, problem.doc.robot.as_ref().unwrap()).unwrap();
+    let chain = input::chain(&problem, sym_chain).unwrap().unwrap();
+    let s = input::shape(&problem).unwrap();
+    let lazy = LazyChain::ready(s.clone(), chain);
+    let c = problem.doc.configuration.as_ref().unwrap();
+    let v = input::state_values(
+        &env,
+        s.n,
+        &c.q,
+        c.qdot.as_ref(),
+        None,
+        None,
+        "configuration",
+    )
+    .unwrap();
+    let get = |f: fn(u16) -> Var| DVector::from_fn(s.n, |i, _| v[&f(i as u16 + 1)]);
+    let fast = Fast {
+        model: &model,
+        q: get(Var::q),
+        qd: get(Var::qd),
+        qdd: get(Var::qdd),
+    };
+    let with = Robot::new(Some(&lazy), Some(fast), BTreeSet::new(), v.clone(), false);
+    let without = Robot::new(Some(&lazy), None, BTreeSet::new(), v, false);
+    let arg = |x: &[f64]| Arg {
+        numeric: Some(DMatrix::from_column_slice(x.len(), 1, x)),
+        exact: None,
+    };
+    let point = if s.planar {
+        vec![0.2, -0.1]
+    } else {
+        vec![0.1, 0.2, -0.3]
+    };
+    for name in s.names() {
+        let args = if name.ends_with("_point") {
+            vec![arg(&[2.0]), arg(&point)]
+        } else {
+            Vec::new()
+        };
+        let a = with.numeric(&name, &args, &[], 0).unwrap().value;
+        let b = without.numeric(&name, &args, &[], 0).unwrap().value;
+        assert_eq!(a.shape(), b.shape(), "{name}");
+        let d = (&a - &b).abs().max();
+        assert!(d < 1e-12, "{name}: numeric {a} vs exact {b}");
+    }
+}
+
+#[test]
+fn numeric_built_ins_match_the_exact_model_planar() {
+    numeric_model_matches_exact(PLANAR);
+}
+
+#[test]
+fn numeric_built_ins_match_the_exact_model_spatial() {
+    numeric_model_matches_exact(SPATIAL);
 }

@@ -1,6 +1,6 @@
 //! The driver: evaluates a [`Program`] definition by definition (at every state it
 //! applies to), exactly where every operation has an exact rule, numerically otherwise,
-//! and hands back typed [`Outcome`]s.
+//! and hands back typed [`Evaluation`]s.
 
 use std::rc::Rc;
 
@@ -10,13 +10,13 @@ use super::builtins::Builtins;
 use super::error::{DefineError, Fail, FailKind};
 use super::exact::ExactMatrix;
 use super::neval::NCtx;
-use super::program::{Entry, Kind, Node, Program};
+use super::program::{Entry, Node, NodeKind, Program};
 use super::store::{Slot, Store};
 use super::xeval::XCtx;
 
 /// The value of one definition at one state.
 #[derive(Clone, Debug, PartialEq)]
-pub enum Quantity {
+pub enum DefValue {
     /// An exact matrix (a function of q, q̇, q̈, t and the symbols) and its numbers at
     /// the state when every variable in it has a value there.
     Exact {
@@ -29,7 +29,7 @@ pub enum Quantity {
 
 /// One evaluated definition.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Outcome {
+pub struct Evaluation {
     /// The key as written (`tau`, `tau@t0`).
     pub key: String,
     /// The name without the state suffix.
@@ -38,32 +38,32 @@ pub struct Outcome {
     pub state: Option<String>,
     pub rows: usize,
     pub cols: usize,
-    pub value: Quantity,
+    pub value: DefValue,
     /// Why the value is numeric (the first operation without an exact rule).
     pub numeric_reason: Option<String>,
     /// The methods of the certified bounds it uses (`sup_norm`), as text.
     pub methods: Vec<String>,
 }
 
-impl Outcome {
+impl Evaluation {
     /// Whether the value is exact.
     pub fn is_exact(&self) -> bool {
-        matches!(self.value, Quantity::Exact { .. })
+        matches!(self.value, DefValue::Exact { .. })
     }
 
     /// The numbers at the state, when there are any.
     pub fn numbers(&self) -> Option<&DMatrix<f64>> {
         match &self.value {
-            Quantity::Exact { at_state, .. } => at_state.as_ref(),
-            Quantity::Numeric(m) => Some(m),
+            DefValue::Exact { at_state, .. } => at_state.as_ref(),
+            DefValue::Numeric(m) => Some(m),
         }
     }
 
     /// The exact value, when there is one.
     pub fn exact(&self) -> Option<&ExactMatrix> {
         match &self.value {
-            Quantity::Exact { value, .. } => Some(value),
-            Quantity::Numeric(_) => None,
+            DefValue::Exact { value, .. } => Some(value),
+            DefValue::Numeric(_) => None,
         }
     }
 }
@@ -71,7 +71,7 @@ impl Outcome {
 impl Program {
     /// Evaluates every definition. `models[s]` is the robot at state s (one model when
     /// the problem has no named states).
-    pub fn evaluate(&self, models: &[&dyn Builtins]) -> Result<Vec<Outcome>, DefineError> {
+    pub fn evaluate(&self, models: &[&dyn Builtins]) -> Result<Vec<Evaluation>, DefineError> {
         let n_states = self.states.len().max(1);
         assert_eq!(models.len(), n_states, "one model per state");
         let mut store = Store::new(self.entries.len(), n_states);
@@ -121,7 +121,7 @@ impl Program {
         })
     }
 
-    fn outcomes(&self, store: &Store) -> Vec<Outcome> {
+    fn outcomes(&self, store: &Store) -> Vec<Evaluation> {
         let mut out = Vec::new();
         for (j, e) in self.entries.iter().enumerate() {
             for s in self.applies(e) {
@@ -129,18 +129,18 @@ impl Program {
                     continue;
                 };
                 let value = match (&slot.exact, &slot.numeric) {
-                    (Some(x), n) => Quantity::Exact {
+                    (Some(x), n) => DefValue::Exact {
                         value: (**x).clone(),
                         at_state: n.as_ref().ok().cloned(),
                     },
-                    (None, Ok(n)) => Quantity::Numeric(n.clone()),
+                    (None, Ok(n)) => DefValue::Numeric(n.clone()),
                     (None, Err(_)) => unreachable!("numeric definitions fail instead"),
                 };
                 let (rows, cols) = match &value {
-                    Quantity::Exact { value, .. } => (value.rows, value.cols),
-                    Quantity::Numeric(m) => m.shape(),
+                    DefValue::Exact { value, .. } => (value.rows, value.cols),
+                    DefValue::Numeric(m) => m.shape(),
                 };
-                out.push(Outcome {
+                out.push(Evaluation {
                     key: e.key.clone(),
                     name: e.name.clone(),
                     state: (!self.states.is_empty()).then(|| self.states[s].clone()),
@@ -187,19 +187,19 @@ fn static_reason(n: &Node, entries: &[Entry], model: &dyn Builtins, store: &Stor
     let mut stack = vec![n];
     while let Some(x) = stack.pop() {
         match &x.kind {
-            Kind::Call(f, args) => {
+            NodeKind::Call(f, args) => {
                 if f.numeric_only() {
                     return format!("{}() is computed numerically", f.name());
                 }
                 stack.extend(args);
             }
-            Kind::Builtin(name, args) => {
+            NodeKind::Builtin(name, args) => {
                 if !model.signature(name).is_some_and(|s| s.exact) {
                     return format!("`{name}` has no exact form in this model");
                 }
                 stack.extend(args);
             }
-            Kind::Def { name, targets, .. } => {
+            NodeKind::Def { name, targets, .. } => {
                 if let Some(j) = targets
                     .iter()
                     .flatten()
@@ -210,11 +210,12 @@ fn static_reason(n: &Node, entries: &[Entry], model: &dyn Builtins, store: &Stor
                     return format!("`{name}` is numeric ({why})");
                 }
             }
-            Kind::Neg(a) | Kind::Transpose(a) | Kind::Index(a, _) | Kind::Diff(_, a, _) => {
-                stack.push(a)
-            }
-            Kind::Bin(_, a, b) | Kind::Subs(a, _, b) => stack.extend([&**a, &**b]),
-            Kind::Matrix(rows) => stack.extend(rows.iter().flatten()),
+            NodeKind::Neg(a)
+            | NodeKind::Transpose(a)
+            | NodeKind::Index(a, _)
+            | NodeKind::Diff(_, a, _) => stack.push(a),
+            NodeKind::Bin(_, a, b) | NodeKind::Subs(a, _, b) => stack.extend([&**a, &**b]),
+            NodeKind::Matrix(rows) => stack.extend(rows.iter().flatten()),
             _ => {}
         }
     }

@@ -284,6 +284,18 @@ pub fn call(
         Zeros | Ones => Ok(d(ints[0], ints.get(1).copied().flatten().or(ints[0]))),
         Diag => diag(a, pos),
         Solve => solve(a, args[1], pos),
+        Skew | Grad | Hessian | Jacobian | Subs => calculus(f, args, wrt, pos),
+        InverseDynamics | ForwardDynamics => Ok(a),
+        _ => Ok(a),
+    }
+}
+
+/// The shapes of skew, grad, hessian, jacobian and subs.
+fn calculus(f: Func, args: &[Dims], wrt: usize, pos: usize) -> Result<Dims, Fail> {
+    use Func::*;
+    let a = args[0];
+    let d = |r: Option<usize>, c: Option<usize>| Dims { rows: r, cols: c };
+    match f {
         Skew => {
             if a.known().is_some() && a.known() != Some((3, 1)) && a.known() != Some((1, 3)) {
                 return Err(Fail::shapes(
@@ -319,7 +331,6 @@ pub fn call(
             scalar_arg(f, "the value", args[2], pos)?;
             Ok(a)
         }
-        InverseDynamics | ForwardDynamics => Ok(a),
         _ => Ok(a),
     }
 }

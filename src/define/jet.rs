@@ -13,7 +13,7 @@ use nalgebra::DMatrix;
 /// empty vectors mean zero derivatives of that order (a constant has both empty; a
 /// first-order jet has an empty `h`).
 #[derive(Clone, Debug, PartialEq, Default)]
-pub struct Jet {
+pub struct Jet2 {
     pub v: f64,
     pub g: Vec<f64>,
     pub h: Vec<f64>,
@@ -31,10 +31,10 @@ fn scaled(a: &[f64], s: f64) -> Vec<f64> {
     a.iter().map(|x| s * x).collect()
 }
 
-impl Jet {
+impl Jet2 {
     /// A constant.
     pub fn c(v: f64) -> Self {
-        Jet {
+        Jet2 {
             v,
             g: Vec::new(),
             h: Vec::new(),
@@ -50,7 +50,7 @@ impl Jet {
         } else {
             Vec::new()
         };
-        Jet { v, g, h }
+        Jet2 { v, g, h }
     }
 
     /// No derivatives.
@@ -65,35 +65,35 @@ impl Jet {
             && self.h.iter().all(|x| x.is_finite())
     }
 
-    pub fn add(&self, o: &Jet) -> Jet {
-        Jet {
+    pub fn add(&self, o: &Jet2) -> Jet2 {
+        Jet2 {
             v: self.v + o.v,
             g: plus(&self.g, &o.g, 1.0),
             h: plus(&self.h, &o.h, 1.0),
         }
     }
 
-    pub fn sub(&self, o: &Jet) -> Jet {
-        Jet {
+    pub fn sub(&self, o: &Jet2) -> Jet2 {
+        Jet2 {
             v: self.v - o.v,
             g: plus(&self.g, &o.g, -1.0),
             h: plus(&self.h, &o.h, -1.0),
         }
     }
 
-    pub fn neg(&self) -> Jet {
+    pub fn neg(&self) -> Jet2 {
         self.scale(-1.0)
     }
 
-    pub fn scale(&self, s: f64) -> Jet {
-        Jet {
+    pub fn scale(&self, s: f64) -> Jet2 {
+        Jet2 {
             v: s * self.v,
             g: scaled(&self.g, s),
             h: scaled(&self.h, s),
         }
     }
 
-    pub fn mul(&self, o: &Jet) -> Jet {
+    pub fn mul(&self, o: &Jet2) -> Jet2 {
         if self.g.is_empty() {
             return o.scale(self.v);
         }
@@ -116,7 +116,7 @@ impl Jet {
             }
             h
         };
-        Jet {
+        Jet2 {
             v: self.v * o.v,
             g,
             h,
@@ -124,7 +124,7 @@ impl Jet {
     }
 
     /// `f(self)` given f(v), f'(v) and f''(v) (the chain rule).
-    pub fn lift(&self, f: f64, d1: f64, d2: f64) -> Jet {
+    pub fn lift(&self, f: f64, d1: f64, d2: f64) -> Jet2 {
         let g = scaled(&self.g, d1);
         let h = if self.h.is_empty() {
             Vec::new()
@@ -138,12 +138,12 @@ impl Jet {
             }
             h
         };
-        Jet { v: f, g, h }
+        Jet2 { v: f, g, h }
     }
 
     /// `f(self, o)` given f, its first partials (fx, fy) and second partials (fxx, fxy,
     /// fyy) at the values.
-    pub fn lift2(&self, o: &Jet, f: f64, d1: [f64; 2], d2: [f64; 3]) -> Jet {
+    pub fn lift2(&self, o: &Jet2, f: f64, d1: [f64; 2], d2: [f64; 3]) -> Jet2 {
         let a = self.lift(0.0, d1[0], d2[0]);
         let b = o.lift(0.0, d1[1], d2[2]);
         let mut out = a.add(&b);
@@ -164,12 +164,12 @@ impl Jet {
         out
     }
 
-    pub fn recip(&self) -> Jet {
+    pub fn recip(&self) -> Jet2 {
         let v = self.v;
         self.lift(1.0 / v, -1.0 / (v * v), 2.0 / (v * v * v))
     }
 
-    pub fn div(&self, o: &Jet) -> Jet {
+    pub fn div(&self, o: &Jet2) -> Jet2 {
         if o.g.is_empty() {
             return self.scale(1.0 / o.v);
         }
@@ -177,7 +177,7 @@ impl Jet {
     }
 
     /// `self^n` for an integer n (repeated products keep it exact for negative bases).
-    pub fn powi(&self, n: i32) -> Jet {
+    pub fn powi(&self, n: i32) -> Jet2 {
         let v = self.v;
         let f = v.powi(n);
         let d1 = n as f64 * v.powi(n - 1);
@@ -189,23 +189,23 @@ impl Jet {
         )
     }
 
-    pub fn sqrt(&self) -> Jet {
+    pub fn sqrt(&self) -> Jet2 {
         let s = self.v.sqrt();
         self.lift(s, 0.5 / s, -0.25 / (s * self.v))
     }
 
     /// The derivative with respect to variable `i`, one order lower.
-    pub fn derivative(&self, i: usize) -> Jet {
+    pub fn derivative(&self, i: usize) -> Jet2 {
         let n = self.g.len();
         if n == 0 {
-            return Jet::c(0.0);
+            return Jet2::c(0.0);
         }
         let g = if self.h.is_empty() {
             Vec::new()
         } else {
             self.h[i * n..(i + 1) * n].to_vec()
         };
-        Jet {
+        Jet2 {
             v: self.g[i],
             g,
             h: Vec::new(),
@@ -213,7 +213,7 @@ impl Jet {
     }
 
     /// Keeps the derivatives of the first `m` variables.
-    pub fn project(&self, m: usize) -> Jet {
+    pub fn project(&self, m: usize) -> Jet2 {
         let n = self.g.len();
         if n <= m {
             return self.clone();
@@ -225,7 +225,7 @@ impl Jet {
                 .flat_map(|i| self.h[i * n..i * n + m].to_vec())
                 .collect()
         };
-        Jet {
+        Jet2 {
             v: self.v,
             g: self.g[..m].to_vec(),
             h,
@@ -238,11 +238,11 @@ impl Jet {
 pub struct JMat {
     pub rows: usize,
     pub cols: usize,
-    pub data: Vec<Jet>,
+    pub data: Vec<Jet2>,
 }
 
 impl JMat {
-    pub fn from_fn(rows: usize, cols: usize, f: impl Fn(usize, usize) -> Jet) -> Self {
+    pub fn from_fn(rows: usize, cols: usize, f: impl Fn(usize, usize) -> Jet2) -> Self {
         let mut data = Vec::with_capacity(rows * cols);
         for i in 0..rows {
             for j in 0..cols {
@@ -253,14 +253,14 @@ impl JMat {
     }
 
     pub fn zeros(rows: usize, cols: usize) -> Self {
-        JMat::from_fn(rows, cols, |_, _| Jet::c(0.0))
+        JMat::from_fn(rows, cols, |_, _| Jet2::c(0.0))
     }
 
     pub fn eye(n: usize) -> Self {
-        JMat::from_fn(n, n, |i, j| Jet::c(if i == j { 1.0 } else { 0.0 }))
+        JMat::from_fn(n, n, |i, j| Jet2::c(if i == j { 1.0 } else { 0.0 }))
     }
 
-    pub fn scalar(x: Jet) -> Self {
+    pub fn scalar(x: Jet2) -> Self {
         JMat {
             rows: 1,
             cols: 1,
@@ -270,10 +270,10 @@ impl JMat {
 
     /// Constants from a matrix of numbers.
     pub fn from_values(m: &DMatrix<f64>) -> Self {
-        JMat::from_fn(m.nrows(), m.ncols(), |i, j| Jet::c(m[(i, j)]))
+        JMat::from_fn(m.nrows(), m.ncols(), |i, j| Jet2::c(m[(i, j)]))
     }
 
-    pub fn at(&self, i: usize, j: usize) -> &Jet {
+    pub fn at(&self, i: usize, j: usize) -> &Jet2 {
         &self.data[i * self.cols + j]
     }
 
@@ -298,7 +298,7 @@ impl JMat {
 
     /// No entry has derivatives.
     pub fn is_constant(&self) -> bool {
-        self.data.iter().all(Jet::is_constant)
+        self.data.iter().all(Jet2::is_constant)
     }
 
     /// The number of variables and the order of the jets (0 for constants).
@@ -317,7 +317,7 @@ impl JMat {
         )
     }
 
-    pub fn map(&self, f: impl Fn(&Jet) -> Jet) -> JMat {
+    pub fn map(&self, f: impl Fn(&Jet2) -> Jet2) -> JMat {
         JMat {
             rows: self.rows,
             cols: self.cols,
@@ -329,7 +329,7 @@ impl JMat {
         JMat::from_fn(self.cols, self.rows, |i, j| self.at(j, i).clone())
     }
 
-    pub fn zip(&self, o: &JMat, f: impl Fn(&Jet, &Jet) -> Jet) -> JMat {
+    pub fn zip(&self, o: &JMat, f: impl Fn(&Jet2, &Jet2) -> Jet2) -> JMat {
         JMat {
             rows: self.rows,
             cols: self.cols,
@@ -345,7 +345,7 @@ impl JMat {
     /// The matrix product (sizes checked by the caller).
     pub fn matmul(&self, o: &JMat) -> JMat {
         JMat::from_fn(self.rows, o.cols, |i, j| {
-            let mut s = Jet::c(0.0);
+            let mut s = Jet2::c(0.0);
             for k in 0..self.cols {
                 let (a, b) = (self.at(i, k), o.at(k, j));
                 if (a.v == 0.0 && a.g.is_empty()) || (b.v == 0.0 && b.g.is_empty()) {
@@ -361,7 +361,7 @@ impl JMat {
     /// second, in the layout of [`crate::define::Tangent`]).
     pub fn from_parts(v: &DMatrix<f64>, first: &[DMatrix<f64>], second: &[DMatrix<f64>]) -> JMat {
         let n = first.len();
-        JMat::from_fn(v.nrows(), v.ncols(), |i, j| Jet {
+        JMat::from_fn(v.nrows(), v.ncols(), |i, j| Jet2 {
             v: v[(i, j)],
             g: first.iter().map(|d| d[(i, j)]).collect(),
             h: if n > 0 {
@@ -380,7 +380,7 @@ mod tests {
     #[test]
     fn products_and_chain_rule_to_second_order() {
         // f(x, y) = sin(x y) at (0.3, 0.7): f_x = y cos, f_xy = cos − x y sin.
-        let (x, y) = (Jet::var(0.3, 0, 2, 2), Jet::var(0.7, 1, 2, 2));
+        let (x, y) = (Jet2::var(0.3, 0, 2, 2), Jet2::var(0.7, 1, 2, 2));
         let p = x.mul(&y);
         let f = p.lift(p.v.sin(), p.v.cos(), -p.v.sin());
         let (c, s) = (0.21f64.cos(), 0.21f64.sin());

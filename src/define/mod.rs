@@ -12,7 +12,7 @@
 //!   expressions are forward-mode automatic derivatives.
 //!
 //! The robot enters only through the [`Builtins`] trait. Results are typed
-//! [`Outcome`]s; [`report`] turns them into report values. The language reference is
+//! [`Evaluation`]s; [`report`] turns them into report values. The language reference is
 //! `docs/define.md`. See ARCHITECTURE.md, "Composition: [define]".
 
 // A DefineError is built once per failed evaluation and carries its text for the message.
@@ -24,12 +24,10 @@ pub mod error;
 pub mod eval;
 pub mod exact;
 pub(crate) mod funcs;
-pub mod input;
 pub(crate) mod jet;
 pub(crate) mod neval;
 pub(crate) mod nlinalg;
 pub mod program;
-pub mod report;
 pub mod robot;
 pub(crate) mod spectral;
 mod store;
@@ -39,12 +37,12 @@ pub(crate) mod xlinalg;
 
 pub use builtins::{Arg, Builtins, Signature, Tangent};
 pub use error::{DefineError, Dims};
-pub use eval::{Outcome, Quantity};
+pub use eval::{DefValue, Evaluation};
 pub use exact::ExactMatrix;
 pub use program::{Definition, Program};
 
 /// Parses, checks and evaluates `defs` at one state (no named states).
-pub fn evaluate(defs: &[Definition], model: &dyn Builtins) -> Result<Vec<Outcome>, DefineError> {
+pub fn evaluate(defs: &[Definition], model: &dyn Builtins) -> Result<Vec<Evaluation>, DefineError> {
     Program::compile(defs, model, &[])?.evaluate(&[model])
 }
 

@@ -14,9 +14,9 @@ use super::builtins::{Arg, Builtins};
 use super::error::{Dims, Fail, FailKind};
 use super::exact::ExactMatrix;
 use super::funcs::{self, Func};
-use super::jet::{JMat, Jet};
+use super::jet::{JMat, Jet2};
 use super::nlinalg;
-use super::program::{integer_args, Kind, Node, Program};
+use super::program::{integer_args, Node, NodeKind, Program};
 use super::spectral;
 use super::store::Store;
 use super::syntax::BinOp;
@@ -101,7 +101,7 @@ impl<'a> NCtx<'a> {
     }
 
     /// The jet of a variable at this state.
-    fn var(&self, v: Var, pos: usize) -> Result<Jet, Fail> {
+    fn var(&self, v: Var, pos: usize) -> Result<Jet2, Fail> {
         let x = self.model().value(v).ok_or_else(|| {
             Fail::missing(
                 pos,
@@ -109,19 +109,21 @@ impl<'a> NCtx<'a> {
             )
         })?;
         Ok(match self.vars.iter().position(|w| *w == v) {
-            Some(i) => Jet::var(x, i, self.vars.len(), self.order),
-            None => Jet::c(x),
+            Some(i) => Jet2::var(x, i, self.vars.len(), self.order),
+            None => Jet2::c(x),
         })
     }
 
     pub fn eval(&self, n: &Node) -> Result<JMat, Fail> {
         let pos = n.pos;
         let out = match &n.kind {
-            Kind::Num(x, _) => JMat::scalar(Jet::c(*x)),
-            Kind::Text(_) => return Err(Fail::new(pos, "a string is only an option of norm()")),
-            Kind::Pi => JMat::scalar(Jet::c(std::f64::consts::PI)),
-            Kind::Var(v) => JMat::scalar(self.var(*v, pos)?),
-            Kind::Vector(vs) => {
+            NodeKind::Num(x, _) => JMat::scalar(Jet2::c(*x)),
+            NodeKind::Text(_) => {
+                return Err(Fail::new(pos, "a string is only an option of norm()"))
+            }
+            NodeKind::Pi => JMat::scalar(Jet2::c(std::f64::consts::PI)),
+            NodeKind::Var(v) => JMat::scalar(self.var(*v, pos)?),
+            NodeKind::Vector(vs) => {
                 let data = vs
                     .iter()
                     .map(|v| self.var(*v, pos))
@@ -132,13 +134,13 @@ impl<'a> NCtx<'a> {
                     data,
                 }
             }
-            Kind::Def { at, targets, .. } => self.definition(*at, targets, pos)?,
-            Kind::Builtin(name, args) => self.builtin(name, args, n.dims, pos)?,
-            Kind::Neg(x) => self.eval(x)?.map(Jet::neg),
-            Kind::Transpose(x) => self.eval(x)?.transpose(),
-            Kind::Bin(op, l, r) => self.binary(*op, &self.eval(l)?, &self.eval(r)?, pos)?,
-            Kind::Matrix(rows) => self.literal(rows, pos)?,
-            Kind::Index(x, idx) => {
+            NodeKind::Def { at, targets, .. } => self.definition(*at, targets, pos)?,
+            NodeKind::Builtin(name, args) => self.builtin(name, args, n.dims, pos)?,
+            NodeKind::Neg(x) => self.eval(x)?.map(Jet2::neg),
+            NodeKind::Transpose(x) => self.eval(x)?.transpose(),
+            NodeKind::Bin(op, l, r) => self.binary(*op, &self.eval(l)?, &self.eval(r)?, pos)?,
+            NodeKind::Matrix(rows) => self.literal(rows, pos)?,
+            NodeKind::Index(x, idx) => {
                 let a = self.eval(x)?;
                 funcs::index(Dims::new(a.rows, a.cols), idx, pos)?;
                 let k = if idx.len() == 2 {
@@ -148,9 +150,9 @@ impl<'a> NCtx<'a> {
                 };
                 JMat::scalar(a.data[k].clone())
             }
-            Kind::Call(f, args) => self.call(*f, args, pos)?,
-            Kind::Diff(f, body, wrt) => self.diff(*f, body, wrt, pos)?,
-            Kind::Subs(..) => {
+            NodeKind::Call(f, args) => self.call(*f, args, pos)?,
+            NodeKind::Diff(f, body, wrt) => self.diff(*f, body, wrt, pos)?,
+            NodeKind::Subs(..) => {
                 let x = self.exact_of(n, "subs()")?;
                 self.exact_jets(&x, pos)?
             }
@@ -207,7 +209,7 @@ impl<'a> NCtx<'a> {
 
     /// An exact matrix evaluated with jets at this state.
     pub fn exact_jets(&self, x: &ExactMatrix, pos: usize) -> Result<JMat, Fail> {
-        let mut vals: HashMap<Var, Jet> = HashMap::new();
+        let mut vals: HashMap<Var, Jet2> = HashMap::new();
         for v in x.vars() {
             vals.insert(v, self.var(v, pos)?);
         }
@@ -265,8 +267,8 @@ impl<'a> NCtx<'a> {
         let (da, db) = (Dims::new(a.rows, a.cols), Dims::new(b.rows, b.cols));
         funcs::binary(op, da, db, pos)?;
         Ok(match op {
-            BinOp::Add => a.zip(b, Jet::add),
-            BinOp::Sub => a.zip(b, Jet::sub),
+            BinOp::Add => a.zip(b, Jet2::add),
+            BinOp::Sub => a.zip(b, Jet2::sub),
             BinOp::Mul if da.is_scalar() => b.map(|y| a.data[0].mul(y)),
             BinOp::Mul if db.is_scalar() => a.map(|x| x.mul(&b.data[0])),
             BinOp::Mul => a.matmul(b),
@@ -280,7 +282,7 @@ impl<'a> NCtx<'a> {
         })
     }
 
-    fn power(&self, a: &JMat, e: &Jet, pos: usize) -> Result<JMat, Fail> {
+    fn power(&self, a: &JMat, e: &Jet2, pos: usize) -> Result<JMat, Fail> {
         let int =
             (e.is_constant() && e.v.fract() == 0.0 && e.v.abs() <= 1000.0).then_some(e.v as i32);
         if a.rows * a.cols == 1 {
@@ -359,7 +361,7 @@ impl<'a> NCtx<'a> {
 }
 
 /// A rational function of the symbolic core evaluated with jets.
-fn ratfun_jet(r: &RatFun, vals: &HashMap<Var, Jet>) -> Jet {
+fn ratfun_jet(r: &RatFun, vals: &HashMap<Var, Jet2>) -> Jet2 {
     let n = expr_jet(&r.num, vals);
     if r.den == Expr::one() {
         return n;
@@ -368,15 +370,15 @@ fn ratfun_jet(r: &RatFun, vals: &HashMap<Var, Jet>) -> Jet {
 }
 
 /// Σ c · Π x^e · (1 | cos k·θ | sin k·θ) with jets.
-fn expr_jet(e: &Expr, vals: &HashMap<Var, Jet>) -> Jet {
-    let mut s = Jet::c(0.0);
+fn expr_jet(e: &Expr, vals: &HashMap<Var, Jet2>) -> Jet2 {
+    let mut s = Jet2::c(0.0);
     for ((m, h), c) in e.terms() {
-        let mut t = Jet::c(c.to_f64());
+        let mut t = Jet2::c(c.to_f64());
         for &(v, p) in m.factors() {
             t = t.mul(&vals[&v].powi(p as i32));
         }
         if let Some(k) = h.freq() {
-            let theta = k.pairs().iter().fold(Jet::c(0.0), |a, &(j, kj)| {
+            let theta = k.pairs().iter().fold(Jet2::c(0.0), |a, &(j, kj)| {
                 a.add(&vals[&Var::q(j)].scale(kj as f64))
             });
             let (sn, cs) = theta.v.sin_cos();
@@ -400,7 +402,7 @@ impl NCtx<'_> {
         }
         let vals: Vec<JMat> = args
             .iter()
-            .filter(|a| !matches!(a.kind, Kind::Text(_)))
+            .filter(|a| !matches!(a.kind, NodeKind::Text(_)))
             .map(|a| self.eval(a))
             .collect::<Result<_, _>>()?;
         let ints = integer_args(args);
@@ -411,7 +413,7 @@ impl NCtx<'_> {
         if f.is_elementwise() {
             return elementwise(f, &vals, pos);
         }
-        let s = |x: Jet| JMat::scalar(x);
+        let s = |x: Jet2| JMat::scalar(x);
         Ok(match f {
             Func::Inv => nlinalg::inv(a, pos)?,
             Func::Solve => nlinalg::solve(a, &vals[1], pos)?,
@@ -433,7 +435,9 @@ impl NCtx<'_> {
                     ints[0].unwrap_or(1),
                     ints.get(1).copied().flatten().or(ints[0]).unwrap_or(1),
                 );
-                JMat::from_fn(r, c, |_, _| Jet::c(if f == Func::Ones { 1.0 } else { 0.0 }))
+                JMat::from_fn(r, c, |_, _| {
+                    Jet2::c(if f == Func::Ones { 1.0 } else { 0.0 })
+                })
             }
             Func::Diag => nlinalg::diag(a),
             Func::Skew => nlinalg::skew(a),
@@ -446,7 +450,7 @@ impl NCtx<'_> {
         let model = self.model();
         let (b, method) = bound::sup_norm(&x, &|v| model.value(v), pos)?;
         self.methods.borrow_mut().push(method);
-        Ok(JMat::scalar(Jet::c(b)))
+        Ok(JMat::scalar(Jet2::c(b)))
     }
 
     /// The numerical rank at the state; the generic rank of an exact matrix whose
@@ -461,7 +465,7 @@ impl NCtx<'_> {
             }
             Err(f) => return Err(f),
         };
-        Ok(JMat::scalar(Jet::c(r as f64)))
+        Ok(JMat::scalar(Jet2::c(r as f64)))
     }
 
     /// grad / jacobian / hessian by one or two more orders of jets.
@@ -472,7 +476,7 @@ impl NCtx<'_> {
         self.methods.borrow_mut().extend(ctx.methods.into_inner());
         funcs::call(f, &[Dims::new(a.rows, a.cols)], &[], wrt.len(), pos)?;
         let m = self.vars.len();
-        let d = |x: &Jet, i: usize| x.derivative(i).project(m);
+        let d = |x: &Jet2, i: usize| x.derivative(i).project(m);
         let k = idx.len();
         Ok(match f {
             Func::Grad => JMat::from_fn(k, 1, |i, _| d(&a.data[0], idx[i])),
@@ -494,7 +498,7 @@ fn elementwise(f: Func, vals: &[JMat], pos: usize) -> Result<JMat, Fail> {
             Func::Sqrt if v == 0.0 && !x.is_constant() => {
                 return outside("sqrt has no derivative at 0")
             }
-            Func::Sqrt if v == 0.0 => Jet::c(0.0),
+            Func::Sqrt if v == 0.0 => Jet2::c(0.0),
             Func::Sqrt => x.sqrt(),
             Func::Sin => x.lift(v.sin(), v.cos(), -v.sin()),
             Func::Cos => x.lift(v.cos(), -v.sin(), -v.cos()),
@@ -547,7 +551,7 @@ fn elementwise(f: Func, vals: &[JMat], pos: usize) -> Result<JMat, Fail> {
 }
 
 /// atan2(y, x) with ∂/∂y = x/r², ∂/∂x = −y/r² and their second partials.
-fn atan2(y: &Jet, x: &Jet, pos: usize) -> Result<Jet, Fail> {
+fn atan2(y: &Jet2, x: &Jet2, pos: usize) -> Result<Jet2, Fail> {
     let r2 = x.v * x.v + y.v * y.v;
     if r2 == 0.0 {
         return Err(Fail::new(pos, "atan2(0, 0) is undefined"));

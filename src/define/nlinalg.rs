@@ -6,7 +6,7 @@
 use nalgebra::DMatrix;
 
 use super::error::{Dims, Fail};
-use super::jet::{JMat, Jet};
+use super::jet::{JMat, Jet2};
 use super::xlinalg::subsets;
 
 /// Relative threshold below which a matrix counts as singular: σ_min ≤ n·ε·σ_max.
@@ -46,7 +46,7 @@ pub fn check_regular(what: &str, a: &JMat, pos: usize) -> Result<(), Fail> {
 fn eliminate(a: &JMat, b: &JMat) -> JMat {
     let n = a.rows;
     let m = b.cols;
-    let mut rows: Vec<Vec<Jet>> = (0..n)
+    let mut rows: Vec<Vec<Jet2>> = (0..n)
         .map(|i| {
             (0..n)
                 .map(|j| a.at(i, j).clone())
@@ -89,12 +89,12 @@ pub fn solve(a: &JMat, b: &JMat, pos: usize) -> Result<JMat, Fail> {
 
 /// det A by LU with partial pivoting: the product of the pivots and the permutation's
 /// sign.
-pub fn det(a: &JMat) -> Jet {
+pub fn det(a: &JMat) -> Jet2 {
     let n = a.rows;
-    let mut m: Vec<Vec<Jet>> = (0..n)
+    let mut m: Vec<Vec<Jet2>> = (0..n)
         .map(|i| (0..n).map(|j| a.at(i, j).clone()).collect())
         .collect();
-    let mut d = Jet::c(1.0);
+    let mut d = Jet2::c(1.0);
     for col in 0..n {
         let p = (col..n)
             .max_by(|&x, &y| m[x][col].v.abs().total_cmp(&m[y][col].v.abs()))
@@ -123,12 +123,12 @@ pub fn det(a: &JMat) -> Jet {
 
 /// det A by cofactor expansion (exact derivatives where the values are singular; n! terms,
 /// used only when LU meets a zero pivot).
-fn cofactor_det(a: &JMat) -> Jet {
+fn cofactor_det(a: &JMat) -> Jet2 {
     let n = a.rows;
     if n == 1 {
         return a.at(0, 0).clone();
     }
-    let mut s = Jet::c(0.0);
+    let mut s = Jet2::c(0.0);
     for j in 0..n {
         let minor = JMat::from_fn(n - 1, n - 1, |r, c| {
             a.at(r + 1, if c < j { c } else { c + 1 }).clone()
@@ -140,8 +140,8 @@ fn cofactor_det(a: &JMat) -> Jet {
 }
 
 /// trace A.
-pub fn trace(a: &JMat) -> Jet {
-    (0..a.rows).fold(Jet::c(0.0), |s, i| s.add(a.at(i, i)))
+pub fn trace(a: &JMat) -> Jet2 {
+    (0..a.rows).fold(Jet2::c(0.0), |s, i| s.add(a.at(i, i)))
 }
 
 fn sub(a: &JMat, rows: &[usize], cols: &[usize]) -> JMat {
@@ -212,7 +212,7 @@ pub fn pinv_weighted(a: &JMat, w: &JMat, pos: usize) -> Result<JMat, Fail> {
 }
 
 /// Damped least squares Aᵀ (A Aᵀ + λ² I)⁻¹.
-pub fn dls(a: &JMat, lambda: &Jet, pos: usize) -> Result<JMat, Fail> {
+pub fn dls(a: &JMat, lambda: &Jet2, pos: usize) -> Result<JMat, Fail> {
     let l2 = lambda.mul(lambda);
     let mut g = mm(a, &a.transpose());
     for i in 0..g.rows {
@@ -232,7 +232,7 @@ pub fn diag(a: &JMat) -> JMat {
             if i == j {
                 a.data[i].clone()
             } else {
-                Jet::c(0.0)
+                Jet2::c(0.0)
             }
         })
     } else {
@@ -243,7 +243,7 @@ pub fn diag(a: &JMat) -> JMat {
 /// [v]×.
 pub fn skew(a: &JMat) -> JMat {
     let v = &a.data;
-    let z = || Jet::c(0.0);
+    let z = || Jet2::c(0.0);
     let rows = [
         [z(), v[2].neg(), v[1].clone()],
         [v[2].clone(), z(), v[0].neg()],

@@ -10,7 +10,7 @@ use std::collections::BTreeSet;
 use super::builtins::Builtins;
 use super::error::{DefineError, Dims, Fail};
 use super::funcs::{self, Func};
-use super::syntax::{self, Ast, AstKind, BinOp};
+use super::syntax::{self, AstKind, BinOp, SyntaxTree};
 use crate::symbolic::Var;
 
 /// One `[define]` entry: its key (`tau`, or `tau@t0` for one named state) and its
@@ -35,11 +35,11 @@ impl Definition {
 pub(crate) struct Node {
     pub pos: usize,
     pub dims: Dims,
-    pub kind: Kind,
+    pub kind: NodeKind,
 }
 
 #[derive(Clone, Debug, PartialEq)]
-pub(crate) enum Kind {
+pub(crate) enum NodeKind {
     Num(f64, String),
     Text(String),
     Pi,
@@ -96,7 +96,7 @@ const RESERVED: &[&str] = &["q", "qdot", "qddot", "t", "pi"];
 struct Head {
     name: String,
     state: Option<usize>,
-    ast: Ast,
+    ast: SyntaxTree,
 }
 
 impl Program {
@@ -275,7 +275,7 @@ pub(crate) fn component(name: &str, n: usize) -> Option<Var> {
 }
 
 /// Entries whose names the AST mentions (any state): the edges of the cycle check.
-fn references(ast: &Ast, heads: &[Head]) -> BTreeSet<usize> {
+fn references(ast: &SyntaxTree, heads: &[Head]) -> BTreeSet<usize> {
     let mut out = BTreeSet::new();
     let mut stack = vec![ast];
     while let Some(a) = stack.pop() {
@@ -332,21 +332,21 @@ struct Resolver<'a> {
     n: usize,
 }
 
-fn node(pos: usize, dims: Dims, kind: Kind) -> Node {
+fn node(pos: usize, dims: Dims, kind: NodeKind) -> Node {
     Node { pos, dims, kind }
 }
 
 impl Resolver<'_> {
-    fn resolve(&self, a: &Ast) -> Result<Node, Fail> {
+    fn resolve(&self, a: &SyntaxTree) -> Result<Node, Fail> {
         let pos = a.pos;
         match &a.kind {
-            AstKind::Num(x, s) => Ok(node(pos, Dims::scalar(), Kind::Num(*x, s.clone()))),
-            AstKind::Str(s) => Ok(node(pos, Dims::scalar(), Kind::Text(s.clone()))),
+            AstKind::Num(x, s) => Ok(node(pos, Dims::scalar(), NodeKind::Num(*x, s.clone()))),
+            AstKind::Str(s) => Ok(node(pos, Dims::scalar(), NodeKind::Text(s.clone()))),
             AstKind::Name(n, st) => self.name(n, st.as_deref(), pos),
             AstKind::Call(n, st, args) => self.call(n, st.as_deref(), args, pos),
             AstKind::Neg(x) => {
                 let x = self.resolve(x)?;
-                Ok(node(pos, x.dims, Kind::Neg(Box::new(x))))
+                Ok(node(pos, x.dims, NodeKind::Neg(Box::new(x))))
             }
             AstKind::Transpose(x) => {
                 let x = self.resolve(x)?;
@@ -354,12 +354,12 @@ impl Resolver<'_> {
                     rows: x.dims.cols,
                     cols: x.dims.rows,
                 };
-                Ok(node(pos, d, Kind::Transpose(Box::new(x))))
+                Ok(node(pos, d, NodeKind::Transpose(Box::new(x))))
             }
             AstKind::Bin(op, l, r) => {
                 let (l, r) = (self.resolve(l)?, self.resolve(r)?);
                 let d = funcs::binary(*op, l.dims, r.dims, pos)?;
-                Ok(node(pos, d, Kind::Bin(*op, Box::new(l), Box::new(r))))
+                Ok(node(pos, d, NodeKind::Bin(*op, Box::new(l), Box::new(r))))
             }
             AstKind::Matrix(rows) => {
                 let rows: Vec<Vec<Node>> = rows
@@ -371,7 +371,7 @@ impl Resolver<'_> {
                     .map(|r| r.iter().map(|x| (x.dims, x.pos)).collect())
                     .collect();
                 let d = funcs::literal(&shapes, pos)?;
-                Ok(node(pos, d, Kind::Matrix(rows)))
+                Ok(node(pos, d, NodeKind::Matrix(rows)))
             }
         }
     }
@@ -400,21 +400,21 @@ impl Resolver<'_> {
             return Ok(node(
                 pos,
                 Dims::new(sig.rows, sig.cols),
-                Kind::Builtin(n.to_string(), Vec::new()),
+                NodeKind::Builtin(n.to_string(), Vec::new()),
             ));
         }
-        let vector = |f: fn(u16) -> Var| Kind::Vector((1..=self.n as u16).map(f).collect());
+        let vector = |f: fn(u16) -> Var| NodeKind::Vector((1..=self.n as u16).map(f).collect());
         let n_dims = Dims::new(self.n, 1);
         match n {
             "q" => return Ok(node(pos, n_dims, vector(Var::q))),
             "qdot" => return Ok(node(pos, n_dims, vector(Var::qd))),
             "qddot" => return Ok(node(pos, n_dims, vector(Var::qdd))),
-            "t" => return Ok(node(pos, Dims::scalar(), Kind::Var(Var::free("t")))),
-            "pi" => return Ok(node(pos, Dims::scalar(), Kind::Pi)),
+            "t" => return Ok(node(pos, Dims::scalar(), NodeKind::Var(Var::free("t")))),
+            "pi" => return Ok(node(pos, Dims::scalar(), NodeKind::Pi)),
             _ => {}
         }
         if let Some(v) = component(n, self.n) {
-            return Ok(node(pos, Dims::scalar(), Kind::Var(v)));
+            return Ok(node(pos, Dims::scalar(), NodeKind::Var(v)));
         }
         if component(n, usize::MAX).is_some() {
             return Err(Fail::new(
@@ -423,7 +423,7 @@ impl Resolver<'_> {
             ));
         }
         if self.model.is_parameter(n) {
-            return Ok(node(pos, Dims::scalar(), Kind::Var(Var::param(n))));
+            return Ok(node(pos, Dims::scalar(), NodeKind::Var(Var::param(n))));
         }
         if funcs::lookup(n).is_some() {
             return Err(Fail::new(pos, format!("`{n}` is a function: write {n}(…)")));
@@ -493,7 +493,7 @@ impl Resolver<'_> {
         Ok(node(
             pos,
             dims.unwrap_or_else(Dims::unknown),
-            Kind::Def {
+            NodeKind::Def {
                 name: n.to_string(),
                 at,
                 targets,
@@ -519,7 +519,13 @@ impl Resolver<'_> {
 
 impl Resolver<'_> {
     /// `name(args)`: a function, a built-in with arguments, or an index.
-    fn call(&self, n: &str, st: Option<&str>, args: &[Ast], pos: usize) -> Result<Node, Fail> {
+    fn call(
+        &self,
+        n: &str,
+        st: Option<&str>,
+        args: &[SyntaxTree],
+        pos: usize,
+    ) -> Result<Node, Fail> {
         if let Some((f, lo, hi)) = funcs::lookup(n) {
             if st.is_some() {
                 return Err(Fail::new(
@@ -561,7 +567,7 @@ impl Resolver<'_> {
             return Ok(node(
                 pos,
                 Dims::new(sig.rows, sig.cols),
-                Kind::Builtin(n.to_string(), args),
+                NodeKind::Builtin(n.to_string(), args),
             ));
         }
         let target = self.name(n, st, pos)?;
@@ -579,10 +585,10 @@ impl Resolver<'_> {
             ));
         }
         let d = funcs::index(target.dims, &idx, pos)?;
-        Ok(node(pos, d, Kind::Index(Box::new(target), idx)))
+        Ok(node(pos, d, NodeKind::Index(Box::new(target), idx)))
     }
 
-    fn function(&self, f: Func, args: &[Ast], pos: usize) -> Result<Node, Fail> {
+    fn function(&self, f: Func, args: &[SyntaxTree], pos: usize) -> Result<Node, Fail> {
         match f {
             Func::Grad | Func::Jacobian | Func::Hessian => return self.diff(f, args, pos),
             Func::Subs => return self.subs(args, pos),
@@ -601,7 +607,7 @@ impl Resolver<'_> {
                 nodes.push(node(
                     a.pos,
                     Dims::scalar(),
-                    Kind::Num(v as f64, v.to_string()),
+                    NodeKind::Num(v as f64, v.to_string()),
                 ));
             } else {
                 ints.push(None);
@@ -610,14 +616,14 @@ impl Resolver<'_> {
         }
         if f == Func::Norm {
             if let Some(n) = nodes.get(1) {
-                if !matches!(&n.kind, Kind::Text(s) if s == "fro") {
+                if !matches!(&n.kind, NodeKind::Text(s) if s == "fro") {
                     return Err(Fail::new(
                         n.pos,
                         "norm(A, …): the second argument can only be 'fro' (the Frobenius norm)",
                     ));
                 }
             }
-        } else if let Some(t) = nodes.iter().find(|n| matches!(n.kind, Kind::Text(_))) {
+        } else if let Some(t) = nodes.iter().find(|n| matches!(n.kind, NodeKind::Text(_))) {
             return Err(Fail::new(
                 t.pos,
                 format!("{}() takes no string argument", f.name()),
@@ -625,26 +631,26 @@ impl Resolver<'_> {
         }
         let dims: Vec<Dims> = nodes.iter().map(|n| n.dims).collect();
         let d = funcs::call(f, &dims, &ints, 0, pos)?;
-        Ok(node(pos, d, Kind::Call(f, nodes)))
+        Ok(node(pos, d, NodeKind::Call(f, nodes)))
     }
 
-    fn diff(&self, f: Func, args: &[Ast], pos: usize) -> Result<Node, Fail> {
+    fn diff(&self, f: Func, args: &[SyntaxTree], pos: usize) -> Result<Node, Fail> {
         let body = self.resolve(&args[0])?;
         let wrt = match args.get(1) {
             None => (1..=self.n as u16).map(Var::q).collect(),
             Some(a) => self.variables(a)?,
         };
         let d = funcs::call(f, &[body.dims], &[], wrt.len(), pos)?;
-        Ok(node(pos, d, Kind::Diff(f, Box::new(body), wrt)))
+        Ok(node(pos, d, NodeKind::Diff(f, Box::new(body), wrt)))
     }
 
     /// The differentiation variables named by `a`: q, qdot, qddot, a component, t, a
     /// symbol, or a literal list of these.
-    fn variables(&self, a: &Ast) -> Result<Vec<Var>, Fail> {
+    fn variables(&self, a: &SyntaxTree) -> Result<Vec<Var>, Fail> {
         let bad = || {
             Fail::new(a.pos, "the variables to differentiate by are q, qdot, qddot, a component (q2), a declared symbol, or a list such as [q1, q3]")
         };
-        let one = |x: &Ast| -> Result<Vec<Var>, Fail> {
+        let one = |x: &SyntaxTree| -> Result<Vec<Var>, Fail> {
             let AstKind::Name(n, None) = &x.kind else {
                 return Err(bad());
             };
@@ -652,8 +658,8 @@ impl Resolver<'_> {
                 return Err(bad());
             }
             match self.name(n, None, x.pos)?.kind {
-                Kind::Var(v) if n != "t" => Ok(vec![v]),
-                Kind::Vector(v) => Ok(v),
+                NodeKind::Var(v) if n != "t" => Ok(vec![v]),
+                NodeKind::Vector(v) => Ok(v),
                 _ => Err(bad()),
             }
         };
@@ -676,7 +682,7 @@ impl Resolver<'_> {
         Ok(vars)
     }
 
-    fn subs(&self, args: &[Ast], pos: usize) -> Result<Node, Fail> {
+    fn subs(&self, args: &[SyntaxTree], pos: usize) -> Result<Node, Fail> {
         let body = self.resolve(&args[0])?;
         let var = match self.variables(&args[1])?.as_slice() {
             [v] => *v,
@@ -698,16 +704,16 @@ impl Resolver<'_> {
         Ok(node(
             pos,
             d,
-            Kind::Subs(Box::new(body), var, Box::new(value)),
+            NodeKind::Subs(Box::new(body), var, Box::new(value)),
         ))
     }
 
     /// `inverse_dynamics(x) = M x + c + g`, `forward_dynamics(τ) = solve(M, τ − c − g)`.
-    fn dynamics(&self, f: Func, arg: &Ast, pos: usize) -> Result<Node, Fail> {
+    fn dynamics(&self, f: Func, arg: &SyntaxTree, pos: usize) -> Result<Node, Fail> {
         let x = self.resolve(arg)?;
         let get = |n: &str| -> Result<Node, Fail> {
             match self.model.signature(n) {
-                Some(s) if s.args == 0 => Ok(node(pos, Dims::new(s.rows, s.cols), Kind::Builtin(n.to_string(), Vec::new()))),
+                Some(s) if s.args == 0 => Ok(node(pos, Dims::new(s.rows, s.cols), NodeKind::Builtin(n.to_string(), Vec::new()))),
                 _ => Err(Fail::new(pos, format!("{}() needs the built-in `{n}` of the robot, which this model does not have", f.name()))),
             }
         };
@@ -715,7 +721,7 @@ impl Resolver<'_> {
         let xpos = x.pos;
         let bin = |op, l: Node, r: Node| -> Result<Node, Fail> {
             let d = funcs::binary(op, l.dims, r.dims, xpos)?;
-            Ok(node(xpos, d, Kind::Bin(op, Box::new(l), Box::new(r))))
+            Ok(node(xpos, d, NodeKind::Bin(op, Box::new(l), Box::new(r))))
         };
         let n = Dims::new(self.n, 1);
         if x.dims.known().is_some() && x.dims != n {
@@ -731,7 +737,7 @@ impl Resolver<'_> {
         } else {
             let rhs = bin(BinOp::Sub, bin(BinOp::Sub, x, c)?, g)?;
             let d = funcs::call(Func::Solve, &[m.dims, rhs.dims], &[], 0, pos)?;
-            Ok(node(pos, d, Kind::Call(Func::Solve, vec![m, rhs])))
+            Ok(node(pos, d, NodeKind::Call(Func::Solve, vec![m, rhs])))
         }
     }
 }
@@ -741,14 +747,14 @@ impl Resolver<'_> {
 pub(crate) fn integer_args(args: &[Node]) -> Vec<Option<usize>> {
     args.iter()
         .map(|a| match a.kind {
-            Kind::Num(x, _) => Some(x as usize),
+            NodeKind::Num(x, _) => Some(x as usize),
             _ => None,
         })
         .collect()
 }
 
 /// A positive integer literal.
-fn integer(a: &Ast, what: &str) -> Result<usize, Fail> {
+fn integer(a: &SyntaxTree, what: &str) -> Result<usize, Fail> {
     match &a.kind {
         AstKind::Num(x, _) if x.fract() == 0.0 && *x >= 1.0 && *x <= 10_000.0 => Ok(*x as usize),
         _ => Err(Fail::new(
@@ -762,15 +768,19 @@ fn integer(a: &Ast, what: &str) -> Result<usize, Fail> {
 pub(crate) fn may_exact(n: &Node, entries: &[Entry]) -> bool {
     let all = |v: &[Node]| v.iter().all(|x| may_exact(x, entries));
     match &n.kind {
-        Kind::Num(..) | Kind::Text(_) | Kind::Pi | Kind::Var(_) | Kind::Vector(_) => true,
-        Kind::Def { targets, .. } => targets.iter().flatten().all(|&j| entries[j].may_exact),
-        Kind::Builtin(_, args) => all(args),
-        Kind::Neg(x) | Kind::Transpose(x) | Kind::Index(x, _) => may_exact(x, entries),
-        Kind::Bin(_, l, r) => may_exact(l, entries) && may_exact(r, entries),
-        Kind::Matrix(rows) => rows.iter().all(|r| all(r)),
-        Kind::Call(f, args) => !f.numeric_only() && all(args),
-        Kind::Diff(_, f, _) => may_exact(f, entries),
-        Kind::Subs(f, _, v) => may_exact(f, entries) && may_exact(v, entries),
+        NodeKind::Num(..)
+        | NodeKind::Text(_)
+        | NodeKind::Pi
+        | NodeKind::Var(_)
+        | NodeKind::Vector(_) => true,
+        NodeKind::Def { targets, .. } => targets.iter().flatten().all(|&j| entries[j].may_exact),
+        NodeKind::Builtin(_, args) => all(args),
+        NodeKind::Neg(x) | NodeKind::Transpose(x) | NodeKind::Index(x, _) => may_exact(x, entries),
+        NodeKind::Bin(_, l, r) => may_exact(l, entries) && may_exact(r, entries),
+        NodeKind::Matrix(rows) => rows.iter().all(|r| all(r)),
+        NodeKind::Call(f, args) => !f.numeric_only() && all(args),
+        NodeKind::Diff(_, f, _) => may_exact(f, entries),
+        NodeKind::Subs(f, _, v) => may_exact(f, entries) && may_exact(v, entries),
     }
 }
 
@@ -778,17 +788,18 @@ pub(crate) fn may_exact(n: &Node, entries: &[Entry]) -> bool {
 pub(crate) fn state_dependent(n: &Node, entries: &[Entry]) -> bool {
     let any = |v: &[Node]| v.iter().any(|x| state_dependent(x, entries));
     match &n.kind {
-        Kind::Num(..) | Kind::Text(_) | Kind::Pi => false,
-        Kind::Var(v) => !v.is_param(),
-        Kind::Vector(_) | Kind::Builtin(..) => true,
-        Kind::Def { targets, .. } => targets.iter().flatten().any(|&j| entries[j].state_dep),
-        Kind::Neg(x) | Kind::Transpose(x) | Kind::Index(x, _) | Kind::Diff(_, x, _) => {
-            state_dependent(x, entries)
-        }
-        Kind::Bin(_, l, r) | Kind::Subs(l, _, r) => {
+        NodeKind::Num(..) | NodeKind::Text(_) | NodeKind::Pi => false,
+        NodeKind::Var(v) => !v.is_param(),
+        NodeKind::Vector(_) | NodeKind::Builtin(..) => true,
+        NodeKind::Def { targets, .. } => targets.iter().flatten().any(|&j| entries[j].state_dep),
+        NodeKind::Neg(x)
+        | NodeKind::Transpose(x)
+        | NodeKind::Index(x, _)
+        | NodeKind::Diff(_, x, _) => state_dependent(x, entries),
+        NodeKind::Bin(_, l, r) | NodeKind::Subs(l, _, r) => {
             state_dependent(l, entries) || state_dependent(r, entries)
         }
-        Kind::Matrix(rows) => rows.iter().any(|r| any(r)),
-        Kind::Call(_, args) => any(args),
+        NodeKind::Matrix(rows) => rows.iter().any(|r| any(r)),
+        NodeKind::Call(_, args) => any(args),
     }
 }

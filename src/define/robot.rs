@@ -25,8 +25,8 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::builtins::{Arg, Builtins, Signature, Tangent};
+use crate::algorithms::lagrange::{self, LinkKinematics, Model, SymChain, M3, V3};
 use crate::model::{JointKind, RobotModel};
-use crate::solvers::dynamic_model::lagrange::{self, LinkKinematics, Model, SymChain, M3, V3};
 use crate::symbolic::{compile, Budget, Expr, Number, SymbolicError, Var};
 
 /// Rows of exact entries.
@@ -245,13 +245,13 @@ fn point_args(args: &[Arg], planar: bool) -> Result<(usize, V3), String> {
 
 /// The joints of a chain, known before any derivation: what the static pass needs.
 #[derive(Clone, Debug)]
-pub struct Shape {
+pub struct ChainShape {
     pub n: usize,
     pub planar: bool,
     pub revolute: Vec<bool>,
 }
 
-impl Shape {
+impl ChainShape {
     /// `(rows, cols, arguments)` of a built-in.
     fn dims(&self, name: &str) -> Option<(usize, usize, usize)> {
         let (n, k) = (self.n, if self.planar { 2 } else { 3 });
@@ -285,13 +285,13 @@ impl Shape {
 /// The exact chain, derived on first use (a numeric evaluation that asks for no
 /// derivative and no J̇ never derives it).
 pub struct LazyChain<'a> {
-    pub shape: Shape,
+    pub shape: ChainShape,
     build: Box<dyn Fn() -> Result<Chain, String> + 'a>,
     cell: OnceCell<Result<Chain, String>>,
 }
 
 impl<'a> LazyChain<'a> {
-    pub fn new(shape: Shape, build: impl Fn() -> Result<Chain, String> + 'a) -> Self {
+    pub fn new(shape: ChainShape, build: impl Fn() -> Result<Chain, String> + 'a) -> Self {
         LazyChain {
             shape,
             build: Box::new(build),
@@ -300,7 +300,7 @@ impl<'a> LazyChain<'a> {
     }
 
     /// An already derived chain.
-    pub fn ready(shape: Shape, chain: Chain) -> Self {
+    pub fn ready(shape: ChainShape, chain: Chain) -> Self {
         let cell = OnceCell::new();
         let _ = cell.set(Ok(chain));
         LazyChain {
@@ -335,7 +335,7 @@ impl Fast<'_> {
         args: &[Arg],
         planar: bool,
     ) -> Result<Option<DMatrix<f64>>, String> {
-        use crate::{dynamics as dy, kinematics as ki};
+        use crate::algorithms::{dynamics as dy, kinematics as ki};
         let (m, q, qd) = (self.model, &self.q, &self.qd);
         let k = if planar { 2 } else { 3 };
         let col = |v: DVector<f64>| DMatrix::from_column_slice(v.len(), 1, v.as_slice());
@@ -475,7 +475,7 @@ impl<'a> Robot<'a> {
         Ok(m)
     }
 
-    fn shape(&self) -> Option<&Shape> {
+    fn shape(&self) -> Option<&ChainShape> {
         self.chain.map(|c| &c.shape)
     }
 }
@@ -502,7 +502,7 @@ impl Builtins for Robot<'_> {
     }
 
     fn names(&self) -> Vec<String> {
-        self.shape().map(Shape::names).unwrap_or_default()
+        self.shape().map(ChainShape::names).unwrap_or_default()
     }
 
     fn is_parameter(&self, name: &str) -> bool {

@@ -11,7 +11,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::error::{Dims, Fail};
-use super::jet::{JMat, Jet};
+use super::jet::{JMat, Jet2};
 use super::nlinalg::singular_values;
 
 const ITERATIONS: usize = 10_000;
@@ -35,10 +35,10 @@ fn sym_eigen(m: &DMatrix<f64>, pos: usize) -> Result<(Vec<f64>, DMatrix<f64>), F
 }
 
 /// The eigenvalues of a symmetric matrix of jets, ascending, with derivatives.
-pub fn sym_eigenvalues(a: &JMat, pos: usize) -> Result<Vec<Jet>, Fail> {
+pub fn sym_eigenvalues(a: &JMat, pos: usize) -> Result<Vec<Jet2>, Fail> {
     let (lam, v) = sym_eigen(&a.values(), pos)?;
     if a.is_constant() {
-        return Ok(lam.into_iter().map(Jet::c).collect());
+        return Ok(lam.into_iter().map(Jet2::c).collect());
     }
     let (n, order) = a.order();
     let scale = lam.iter().fold(1.0f64, |s, x| s.max(x.abs()));
@@ -82,7 +82,7 @@ pub fn sym_eigenvalues(a: &JMat, pos: usize) -> Result<Vec<Jet>, Fail> {
             }
             h
         };
-        out.push(Jet { v: lam[i], g, h });
+        out.push(Jet2 { v: lam[i], g, h });
     }
     Ok(out)
 }
@@ -111,7 +111,7 @@ pub fn eig(a: &JMat, pos: usize) -> Result<JMat, Fail> {
         .collect();
     z.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)));
     Ok(JMat::from_fn(z.len(), 2, |i, j| {
-        Jet::c(if j == 0 { z[i].0 } else { z[i].1 })
+        Jet2::c(if j == 0 { z[i].0 } else { z[i].1 })
     }))
 }
 
@@ -120,7 +120,7 @@ pub fn svd(a: &JMat, pos: usize) -> Result<JMat, Fail> {
     let data = if a.is_constant() {
         let s = singular_values(&a.values())
             .ok_or_else(|| Fail::new(pos, "svd(): the SVD did not converge"))?;
-        s.into_iter().map(Jet::c).collect()
+        s.into_iter().map(Jet2::c).collect()
     } else {
         let g = if a.rows <= a.cols {
             a.matmul(&a.transpose())
@@ -142,9 +142,9 @@ pub fn svd(a: &JMat, pos: usize) -> Result<JMat, Fail> {
                 ),
             ));
         }
-        l.iter().map(Jet::sqrt).collect()
+        l.iter().map(Jet2::sqrt).collect()
     };
-    let data: Vec<Jet> = data;
+    let data: Vec<Jet2> = data;
     Ok(JMat {
         rows: data.len(),
         cols: 1,
@@ -153,16 +153,16 @@ pub fn svd(a: &JMat, pos: usize) -> Result<JMat, Fail> {
 }
 
 /// ‖A‖₂ (the largest singular value; the Euclidean norm of a vector) or ‖A‖_F.
-pub fn norm(a: &JMat, fro: bool, pos: usize) -> Result<Jet, Fail> {
+pub fn norm(a: &JMat, fro: bool, pos: usize) -> Result<Jet2, Fail> {
     if fro || a.rows == 1 || a.cols == 1 {
-        let s = a.data.iter().fold(Jet::c(0.0), |s, x| s.add(&x.mul(x)));
+        let s = a.data.iter().fold(Jet2::c(0.0), |s, x| s.add(&x.mul(x)));
         if s.v == 0.0 && !s.is_constant() {
             return Err(Fail::new(pos, "norm() of a zero vector has no derivative"));
         }
-        return Ok(if s.v == 0.0 { Jet::c(0.0) } else { s.sqrt() });
+        return Ok(if s.v == 0.0 { Jet2::c(0.0) } else { s.sqrt() });
     }
     let s = svd(a, pos)?;
-    Ok(s.data.into_iter().next().unwrap_or_else(|| Jet::c(0.0)))
+    Ok(s.data.into_iter().next().unwrap_or_else(|| Jet2::c(0.0)))
 }
 
 /// The numerical rank: singular values above max(m, n)·ε·σ_max.
@@ -217,7 +217,7 @@ pub fn null(a: &JMat, pos: usize) -> Result<JMat, Fail> {
             .fold(0.0f64, |b, x| if x.abs() > b.abs() { x } else { b });
         let s = if big < 0.0 { -1.0 } else { 1.0 };
         for i in 0..a.cols {
-            out.data[i * k + j] = Jet::c(s * col[i]);
+            out.data[i * k + j] = Jet2::c(s * col[i]);
         }
     }
     Ok(out)

@@ -49,7 +49,7 @@ impl BinOp {
 
 /// A parsed expression node with the byte offset of its operator or first character.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Ast {
+pub struct SyntaxTree {
     pub pos: usize,
     pub kind: AstKind,
 }
@@ -65,12 +65,12 @@ pub enum AstKind {
     Name(String, Option<String>),
     /// `name(args)` (a function, a built-in with arguments, or an index), with the
     /// `@state` suffix of the name.
-    Call(String, Option<String>, Vec<Ast>),
-    Neg(Box<Ast>),
-    Transpose(Box<Ast>),
-    Bin(BinOp, Box<Ast>, Box<Ast>),
+    Call(String, Option<String>, Vec<SyntaxTree>),
+    Neg(Box<SyntaxTree>),
+    Transpose(Box<SyntaxTree>),
+    Bin(BinOp, Box<SyntaxTree>, Box<SyntaxTree>),
     /// `[a, b; c, d]`: rows of blocks.
-    Matrix(Vec<Vec<Ast>>),
+    Matrix(Vec<Vec<SyntaxTree>>),
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -169,7 +169,7 @@ fn number(text: &str, start: usize) -> Result<(Tok, usize), Fail> {
 }
 
 /// Parses one definition string.
-pub fn parse(text: &str) -> Result<Ast, Fail> {
+pub fn parse(text: &str) -> Result<SyntaxTree, Fail> {
     let n = text.chars().count();
     if n > MAX_CHARS {
         return Err(Fail::new(
@@ -201,7 +201,7 @@ struct Parser {
     end: usize,
 }
 
-type Parsed = Result<(Ast, usize), Fail>;
+type Parsed = Result<(SyntaxTree, usize), Fail>;
 
 impl Parser {
     fn peek(&self) -> Option<&Tok> {
@@ -241,7 +241,7 @@ impl Parser {
                 ),
             ));
         }
-        Ok((Ast { pos, kind }, depth))
+        Ok((SyntaxTree { pos, kind }, depth))
     }
 
     fn nested<T>(&mut self, f: impl FnOnce(&mut Self) -> Result<T, Fail>) -> Result<T, Fail> {
@@ -359,7 +359,7 @@ impl Parser {
     }
 
     /// `expr (',' expr)*` up to the closing `close`, which it consumes.
-    fn list(&mut self, close: char, what: &str) -> Result<(Vec<Ast>, usize), Fail> {
+    fn list(&mut self, close: char, what: &str) -> Result<(Vec<SyntaxTree>, usize), Fail> {
         let mut out = Vec::new();
         let mut depth = 0;
         loop {
@@ -410,7 +410,7 @@ impl Parser {
 mod tests {
     use super::*;
 
-    fn show(a: &Ast) -> String {
+    fn show(a: &SyntaxTree) -> String {
         match &a.kind {
             AstKind::Num(_, s) => s.clone(),
             AstKind::Str(s) => format!("'{s}'"),

@@ -9,7 +9,7 @@ use std::collections::{BTreeMap, HashMap};
 use nalgebra::{DMatrix, DVector};
 
 use super::builtins::{Arg, Builtins, Signature, Tangent};
-use super::{evaluate, DefineError, Definition, Outcome, Program};
+use super::{evaluate, DefineError, Definition, Evaluation, Program};
 use crate::symbolic::{compile, parse_expr, Expr, Symbols, Var};
 
 /// A planar 2R with dynamic coefficients a1 = 3, a2 = 1, a3 = 1.5, l1 = 1, l2 = 0.5.
@@ -136,11 +136,17 @@ impl Builtins for Mock {
     }
 }
 
+/// The infix print of an exact entry (as the report prints it).
+fn infix(r: &crate::symbolic::RatFun) -> String {
+    r.as_expr()
+        .map_or_else(|| r.to_infix(), |e| crate::symbolic::to_notations(e).infix)
+}
+
 fn defs(list: &[(&str, &str)]) -> Vec<Definition> {
     list.iter().map(|(k, t)| Definition::new(k, t)).collect()
 }
 
-fn run(list: &[(&str, &str)], m: &Mock) -> Vec<Outcome> {
+fn run(list: &[(&str, &str)], m: &Mock) -> Vec<Evaluation> {
     evaluate(&defs(list), m).unwrap_or_else(|e| panic!("{e}"))
 }
 
@@ -149,7 +155,7 @@ fn err(list: &[(&str, &str)]) -> DefineError {
 }
 
 /// The numbers of the definition `key`.
-fn num(out: &[Outcome], key: &str) -> DMatrix<f64> {
+fn num(out: &[Evaluation], key: &str) -> DMatrix<f64> {
     out.iter()
         .find(|o| o.key == key)
         .and_then(|o| o.numbers().cloned())
@@ -246,7 +252,7 @@ fn grad_jacobian_hessian_match_finite_differences() {
     }
 }
 
-fn mat(out: &[Outcome], key: &str) -> DMatrix<f64> {
+fn mat(out: &[Evaluation], key: &str) -> DMatrix<f64> {
     num(out, key)
 }
 
@@ -404,14 +410,14 @@ fn exact_values_print_and_agree_with_numbers() {
         ("d", "det(M)"),
     ];
     let out = run(&list, &mock(Q, QD, QDD, true));
-    assert!(out.iter().all(Outcome::is_exact));
+    assert!(out.iter().all(Evaluation::is_exact));
     let dh = out[1].exact().unwrap();
-    assert_eq!(super::report::expression(&dh.entries[0]).infix, "k");
+    assert_eq!(infix(&dh.entries[0]), "k");
     // The exact inverse at the state equals the numeric inverse.
     close(&num(&out, "Mi"), &hand_m(Q).try_inverse().unwrap(), 1e-12);
     let d = &out[3].exact().unwrap().entries[0];
     assert!(d.as_expr().is_some(), "det M is a polynomial");
-    let text = super::report::expression(d).infix;
+    let text = infix(d);
     assert!(text.contains("cos") || text.contains("c2"), "{text}");
 }
 
@@ -486,7 +492,10 @@ fn named_states_and_at_references() {
     let t1 = out[0].numbers().unwrap().clone();
     let t2 = out[1].numbers().unwrap().clone();
     close(out[2].numbers().unwrap(), &(&t2 - &t1), 1e-12);
-    assert_eq!(super::report::item_key(&out[2]), "s2.d");
+    assert_eq!(
+        (out[2].state.as_deref(), out[2].name.as_str()),
+        (Some("s2"), "d")
+    );
     let bad = Program::compile(&defs(&[("x@s3", "1")]), &m1, &states).unwrap_err();
     assert!(bad.message.contains("no state is named `s3`"), "{bad}");
 }
@@ -499,7 +508,7 @@ fn subs_of_an_angle_by_pi_stays_exact() {
         &mock(Q, QD, QDD, true),
     );
     let sp = out[0].exact().expect("exact");
-    let g2 = super::report::expression(&sp.entries[1]).infix;
+    let g2 = infix(&sp.entries[1]);
     assert_eq!(g2, "-5*sin(q1)");
     // q2 outside cos/sin as well: q2 cos q2 at q2 = pi is -pi.
     let out = run(

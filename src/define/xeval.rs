@@ -7,7 +7,7 @@ use super::builtins::{Arg, Builtins};
 use super::error::{Dims, Fail, FailKind};
 use super::exact::{self, constant, matmul, mul, powi, small_integer, zero, ExactMatrix, Linear};
 use super::funcs::{self, Func};
-use super::program::{integer_args, Kind, Node};
+use super::program::{integer_args, Node, NodeKind};
 use super::store::Store;
 use super::syntax::BinOp;
 use super::xlinalg;
@@ -41,26 +41,26 @@ impl XCtx<'_> {
     pub fn eval(&mut self, n: &Node) -> Result<ExactMatrix, Fail> {
         let pos = n.pos;
         match &n.kind {
-            Kind::Num(_, text) => Ok(ExactMatrix::scalar(constant(exact::decimal(text, pos)?))),
-            Kind::Text(_) => Err(Fail::new(pos, "a string is only an option of norm()")),
-            Kind::Pi => Err(Fail::not_exact(
+            NodeKind::Num(_, text) => Ok(ExactMatrix::scalar(constant(exact::decimal(text, pos)?))),
+            NodeKind::Text(_) => Err(Fail::new(pos, "a string is only an option of norm()")),
+            NodeKind::Pi => Err(Fail::not_exact(
                 pos,
                 "pi alone has no exact form (inside cos/sin it is exact)",
             )),
-            Kind::Var(v) => Ok(ExactMatrix::scalar(RatFun::from(Expr::var(*v)))),
-            Kind::Vector(vs) => Ok(ExactMatrix::from_fn(vs.len(), 1, |i, _| {
+            NodeKind::Var(v) => Ok(ExactMatrix::scalar(RatFun::from(Expr::var(*v)))),
+            NodeKind::Vector(vs) => Ok(ExactMatrix::from_fn(vs.len(), 1, |i, _| {
                 RatFun::from(Expr::var(vs[i]))
             })),
-            Kind::Def { name, at, targets } => self.definition(name, *at, targets, pos),
-            Kind::Builtin(name, args) => self.builtin(name, args, n.dims, pos),
-            Kind::Neg(x) => self.eval(x)?.map(|e| Ok(-e)),
-            Kind::Transpose(x) => Ok(self.eval(x)?.transpose()),
-            Kind::Bin(op, l, r) => {
+            NodeKind::Def { name, at, targets } => self.definition(name, *at, targets, pos),
+            NodeKind::Builtin(name, args) => self.builtin(name, args, n.dims, pos),
+            NodeKind::Neg(x) => self.eval(x)?.map(|e| Ok(-e)),
+            NodeKind::Transpose(x) => Ok(self.eval(x)?.transpose()),
+            NodeKind::Bin(op, l, r) => {
                 let (a, b) = (self.eval(l)?, self.eval(r)?);
                 self.binary(*op, &a, &b, r, pos)
             }
-            Kind::Matrix(rows) => self.literal(rows, pos),
-            Kind::Index(x, idx) => {
+            NodeKind::Matrix(rows) => self.literal(rows, pos),
+            NodeKind::Index(x, idx) => {
                 let a = self.eval(x)?;
                 funcs::index(a.dims(), idx, pos)?;
                 let k = if idx.len() == 2 {
@@ -70,13 +70,13 @@ impl XCtx<'_> {
                 };
                 Ok(ExactMatrix::scalar(a.entries[k].clone()))
             }
-            Kind::Call(f, args) => self.call(*f, args, pos),
-            Kind::Diff(f, body, wrt) => {
+            NodeKind::Call(f, args) => self.call(*f, args, pos),
+            NodeKind::Diff(f, body, wrt) => {
                 let a = self.eval(body)?;
                 funcs::call(*f, &[a.dims()], &[], wrt.len(), pos)?;
                 Ok(diff(*f, &a, wrt))
             }
-            Kind::Subs(body, v, value) => {
+            NodeKind::Subs(body, v, value) => {
                 let a = self.eval(body)?;
                 let angle = constant_angle(value, self)?;
                 // An angle such as pi has no exact value of its own, only inside cos/sin.
@@ -355,16 +355,16 @@ impl XCtx<'_> {
 fn linear_node(n: &Node, x: &mut XCtx) -> Result<Option<Linear>, Fail> {
     let rat = |l: &Option<Linear>| l.as_ref().and_then(|l| l.as_rational().cloned());
     Ok(match &n.kind {
-        Kind::Num(_, text) => Some(Linear::constant(Angle::rational(exact::decimal(
+        NodeKind::Num(_, text) => Some(Linear::constant(Angle::rational(exact::decimal(
             text, n.pos,
         )?))),
-        Kind::Pi => Some(Linear::constant(Angle::pi_times(1, 1))),
-        Kind::Var(v) => match v.joint_q() {
+        NodeKind::Pi => Some(Linear::constant(Angle::pi_times(1, 1))),
+        NodeKind::Var(v) => match v.joint_q() {
             Some(j) if x.model.is_revolute(j as usize) => Some(Linear::joint(j)),
             _ => None,
         },
-        Kind::Neg(a) => linear_node(a, x)?.map(|l| l.scale(&-BigRational::one())),
-        Kind::Bin(op @ (BinOp::Add | BinOp::Sub), l, r) => {
+        NodeKind::Neg(a) => linear_node(a, x)?.map(|l| l.scale(&-BigRational::one())),
+        NodeKind::Bin(op @ (BinOp::Add | BinOp::Sub), l, r) => {
             let (a, b) = (linear_node(l, x)?, linear_node(r, x)?);
             match (a, b) {
                 (Some(a), Some(b)) => Some(if *op == BinOp::Add {
@@ -375,7 +375,7 @@ fn linear_node(n: &Node, x: &mut XCtx) -> Result<Option<Linear>, Fail> {
                 _ => None,
             }
         }
-        Kind::Bin(BinOp::Mul, l, r) => {
+        NodeKind::Bin(BinOp::Mul, l, r) => {
             let (a, b) = (linear_node(l, x)?, linear_node(r, x)?);
             match (rat(&a), rat(&b)) {
                 (Some(q), _) => b.map(|b| b.scale(&q)),
@@ -383,7 +383,7 @@ fn linear_node(n: &Node, x: &mut XCtx) -> Result<Option<Linear>, Fail> {
                 _ => None,
             }
         }
-        Kind::Bin(BinOp::Div, l, r) => {
+        NodeKind::Bin(BinOp::Div, l, r) => {
             let q = rat(&linear_node(r, x)?).filter(|q| !num_traits::Zero::is_zero(q));
             match q {
                 Some(q) => linear_node(l, x)?.map(|a| a.scale(&q.recip())),

@@ -4,8 +4,7 @@
 
 use nalgebra::DMatrix;
 
-use super::eval::{Outcome, Quantity};
-use super::exact::ExactMatrix;
+use crate::define::{DefValue, Evaluation, ExactMatrix};
 use crate::report::{Expression, Section, Value};
 use crate::symbolic::{to_notations, RatFun};
 
@@ -69,15 +68,15 @@ pub fn numeric_value(m: &DMatrix<f64>) -> Value {
 }
 
 /// The report value of an outcome: exact when it is exact, else its numbers.
-pub fn value(o: &Outcome) -> Value {
+pub fn value(o: &Evaluation) -> Value {
     match &o.value {
-        Quantity::Exact { value, .. } => exact_value(value),
-        Quantity::Numeric(m) => numeric_value(m),
+        DefValue::Exact { value, .. } => exact_value(value),
+        DefValue::Numeric(m) => numeric_value(m),
     }
 }
 
 /// The item key: `name`, or `state.name` with named states.
-pub fn item_key(o: &Outcome) -> String {
+pub fn item_key(o: &Evaluation) -> String {
     match &o.state {
         Some(s) => format!("{s}.{}", o.name),
         None => o.name.clone(),
@@ -86,7 +85,7 @@ pub fn item_key(o: &Outcome) -> String {
 
 /// The `define` section: one item per outcome; notes say which values are numeric and
 /// why, and the methods of certified bounds.
-pub fn section(outcomes: &[Outcome]) -> Section {
+pub fn section(outcomes: &[Evaluation]) -> Section {
     let mut s = Section::new("define", "Definitions");
     for o in outcomes {
         let key = item_key(o);
