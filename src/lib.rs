@@ -9,6 +9,7 @@
 //! only points down this list (`tests/architecture.rs` checks it).
 pub mod algorithms;
 pub mod check;
+pub mod define;
 pub mod error;
 pub mod model;
 pub mod numerics;

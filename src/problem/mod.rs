@@ -7,6 +7,7 @@
 //! probe value when the solver derives parametric factors).
 
 pub mod controller;
+pub mod define;
 pub mod dynamic_model;
 mod env;
 pub mod limits;
@@ -67,6 +68,11 @@ pub struct ProblemFile {
     pub control: Option<Vec<system::ControlDecl>>,
     /// `[analysis]`: numeric instance, alternatives and simulation (`linear_system`).
     pub analysis: Option<system::AnalysisSection>,
+    /// `[define]`: named expressions over the robot's quantities, reported as
+    /// `define.<name>` (any solver; see docs/define.md).
+    pub define: Option<toml::Spanned<define::DefineTable>>,
+    /// `[[state]]`: named states at which `[define]` is evaluated.
+    pub state: Option<Vec<define::StateDecl>>,
     /// Expected results, checked by `--check` (free-form: keys are report paths).
     pub expect: Option<toml::Table>,
 }

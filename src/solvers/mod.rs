@@ -8,6 +8,7 @@
 
 pub mod cooperative;
 pub mod dynamic_model;
+pub mod evaluate;
 pub mod linear_system;
 pub mod parametric;
 pub mod redundancy;
@@ -66,6 +67,11 @@ pub const SOLVERS: &[Solver] = &[
         summary: "linear mechanical systems under feedback: equilibria, Lyapunov, Routh, transfer functions",
         mode: SolverMode::Symbolic(linear_system::solve),
     },
+    Solver {
+        name: "evaluate",
+        summary: "only the [define] table: quantities of the robot at a state, exact or numeric",
+        mode: SolverMode::Symbolic(evaluate_only),
+    },
 ];
 
 /// Runs the solver the problem names.
@@ -82,12 +88,37 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
             )
             .into());
     };
+    evaluate::check_sections(problem)?;
     let mut report = match solver.mode {
         SolverMode::Symbolic(f) => f(problem)?,
         SolverMode::Numeric(f) => parametric::numeric(problem, f)?,
     };
+    if problem.doc.define.is_some() && name != "evaluate" {
+        let d = define_report(problem)?;
+        report.sections.extend(d.sections);
+    }
     report.title = problem.title();
     report.solver = name.to_string();
     report.file = problem.file.clone();
     Ok(report)
+}
+
+/// The `define` section of any problem: numeric at its state(s) (through the parametric
+/// probes), exact without one; the exact chain comes from the dynamic model's builder.
+fn define_report(problem: &Problem) -> anyhow::Result<Report> {
+    if evaluate::has_state(problem) {
+        parametric::numeric(problem, define_numeric)
+    } else {
+        evaluate::exact(problem, dynamic_model::sym_chain)
+    }
+}
+
+fn define_numeric(env: &crate::problem::Env) -> anyhow::Result<Report> {
+    evaluate::numeric(env, dynamic_model::sym_chain)
+}
+
+/// `solver = "evaluate"`: only the definitions.
+fn evaluate_only(problem: &Problem) -> anyhow::Result<Report> {
+    evaluate::check_solver(problem)?;
+    define_report(problem)
 }
