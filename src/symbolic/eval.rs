@@ -243,6 +243,146 @@ impl Compiled {
     }
 }
 
+/// Several expressions compiled together for fast f64 evaluation: every distinct
+/// frequency k·θ of all of them gets one `sin_cos` per evaluation (g(q) and its
+/// Jacobian share most of theirs), then each output sums its terms.
+#[derive(Clone, Debug)]
+pub struct CompiledSet {
+    n_inputs: usize,
+    /// θ_f = Σ k x[i] over `angles[freqs[f]]`.
+    freqs: Vec<Range<usize>>,
+    angles: Vec<(u32, f64)>,
+    /// Per output: (frequency index, or None for the constant harmonic; its terms).
+    outputs: Vec<Vec<(Option<usize>, Range<usize>)>>,
+    terms: Vec<Term>,
+    factors: Vec<(u32, i32)>,
+}
+
+/// Compiles every expression of `es` with inputs ordered as `vars` (see [`compile`]).
+pub fn compile_set(es: &[Expr], vars: &[Var]) -> Result<CompiledSet, SymbolicError> {
+    let index: HashMap<Var, u32> = vars
+        .iter()
+        .enumerate()
+        .map(|(i, v)| (*v, i as u32))
+        .collect();
+    let idx = |v: Var| {
+        index.get(&v).copied().ok_or_else(|| {
+            SymbolicError::new(format!("compile: `{}` is not among the inputs", v.name()))
+        })
+    };
+    let mut out = CompiledSet {
+        n_inputs: vars.len(),
+        freqs: Vec::new(),
+        angles: Vec::new(),
+        outputs: Vec::new(),
+        terms: Vec::new(),
+        factors: Vec::new(),
+    };
+    let mut slots: HashMap<&Freq, usize> = HashMap::new();
+    for e in es {
+        let mut by_freq: BTreeMap<Option<&Freq>, Vec<(&Monomial, u8, &Number)>> = BTreeMap::new();
+        for ((m, h), c) in e.terms() {
+            let kind = match h {
+                Harmonic::One => 0,
+                Harmonic::Cos(_) => 1,
+                Harmonic::Sin(_) => 2,
+            };
+            by_freq.entry(h.freq()).or_default().push((m, kind, c));
+        }
+        let mut groups = Vec::new();
+        for (k, terms) in by_freq {
+            let slot = match k {
+                None => None,
+                Some(k) => Some(match slots.get(k) {
+                    Some(&f) => f,
+                    None => {
+                        let a0 = out.angles.len();
+                        for &(j, kj) in k.pairs() {
+                            out.angles.push((idx(Var::q(j))?, kj as f64));
+                        }
+                        out.freqs.push(a0..out.angles.len());
+                        slots.insert(k, out.freqs.len() - 1);
+                        out.freqs.len() - 1
+                    }
+                }),
+            };
+            let t0 = out.terms.len();
+            for (m, kind, c) in terms {
+                let f0 = out.factors.len();
+                for &(v, p) in m.factors() {
+                    out.factors.push((idx(v)?, p as i32));
+                }
+                let factors = f0..out.factors.len();
+                out.terms.push(Term {
+                    coef: c.to_f64(),
+                    kind,
+                    factors,
+                });
+            }
+            groups.push((slot, t0..out.terms.len()));
+        }
+        out.outputs.push(groups);
+    }
+    Ok(out)
+}
+
+impl CompiledSet {
+    /// The number of outputs.
+    pub fn len(&self) -> usize {
+        self.outputs.len()
+    }
+
+    /// No outputs.
+    pub fn is_empty(&self) -> bool {
+        self.outputs.is_empty()
+    }
+
+    /// Every output at `x`, in the order compiled.
+    ///
+    /// # Panics
+    /// When `x` is shorter than the input list.
+    pub fn eval(&self, x: &[f64]) -> Vec<f64> {
+        assert!(
+            x.len() >= self.n_inputs,
+            "CompiledSet::eval: too few inputs"
+        );
+        let sc: Vec<(f64, f64)> = self
+            .freqs
+            .iter()
+            .map(|r| {
+                let theta: f64 = self.angles[r.clone()]
+                    .iter()
+                    .map(|&(i, k)| k * x[i as usize])
+                    .sum();
+                theta.sin_cos()
+            })
+            .collect();
+        let term = |t: &Term, (s, c): (f64, f64)| {
+            let mut p = t.coef;
+            for &(i, e) in &self.factors[t.factors.clone()] {
+                p *= x[i as usize].powi(e);
+            }
+            match t.kind {
+                0 => p,
+                1 => p * c,
+                _ => p * s,
+            }
+        };
+        let output = |groups: &Vec<(Option<usize>, Range<usize>)>| -> f64 {
+            let mut total = 0.0;
+            // Term by term in the order of `Compiled::eval`: the same sums, bit for bit.
+            for (slot, ts) in groups {
+                let h = slot.map_or((0.0, 1.0), |f| sc[f]);
+                for t in &self.terms[ts.clone()] {
+                    total += term(t, h);
+                }
+            }
+            total
+        };
+        self.outputs.iter().map(output).collect()
+    }
+}
+
 /// A rational function compiled for fast f64 evaluation.
 #[derive(Clone, Debug)]
 pub struct CompiledRatFun {

@@ -34,7 +34,7 @@ pub mod routh;
 pub mod sign;
 
 pub use convert::{parse_expr, to_angle, to_expr, to_ratfun, Symbols};
-pub use eval::{compile, Compiled, CompiledRatFun};
+pub use eval::{compile, compile_set, Compiled, CompiledRatFun, CompiledSet};
 pub use expr::{Expr, Freq, Harmonic, Monomial, Var, VarKind};
 pub use number::{Angle, Number};
 pub use print::{

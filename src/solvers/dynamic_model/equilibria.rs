@@ -15,7 +15,8 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::symbolic::{
-    compile, to_notations, Angle, Budget, Expr, Harmonic, Number, RatFun, SymbolicError, Var,
+    compile, compile_set, to_notations, Angle, Budget, CompiledSet, Expr, Harmonic, Number, RatFun,
+    SymbolicError, Var,
 };
 use nalgebra::{DMatrix, DVector};
 use num_bigint::BigInt;
@@ -262,16 +263,7 @@ pub fn solve(
     let mut out = match (branch(&mut ctx, start, 0)?, mode) {
         (true, _) => triangular(&ctx, joints, mode),
         (false, Mode::Exact) => Equilibria::empty(Method::NoClosedForm),
-        (false, Mode::Numeric) => {
-            let (sols, starts, continuum) = multistart(g, joints);
-            let mut out = Equilibria::empty(Method::Multistart(starts));
-            out.continuum = continuum;
-            out.solutions = sols
-                .into_iter()
-                .map(|x| x.into_iter().map(JointValue::Float).collect())
-                .collect();
-            out
-        }
+        (false, Mode::Numeric) => multistart_over_present_joints(g, joints),
     };
     if mode == Mode::Numeric {
         let r = residual(g, &out.solutions);
@@ -315,7 +307,8 @@ fn triangular(ctx: &Ctx, joints: &Joints, mode: Mode) -> Equilibria {
     out
 }
 
-/// max_i |g_i(q)| / scale_i over the solutions without free joints.
+/// max_i |g_i(q)| / scale_i over the solutions (those with a free joint that g
+/// depends on are skipped).
 fn residual(g: &[Expr], sols: &[Vec<JointValue>]) -> f64 {
     let n = g.len();
     let vars: Vec<Var> = (1..=n as u16).map(Var::q).collect();
@@ -332,9 +325,15 @@ fn residual(g: &[Expr], sols: &[Vec<JointValue>]) -> f64 {
                 .max(1e-300)
         })
         .collect();
+    // A joint absent from g may take any value (0 here); other free joints skip the row.
+    let used: BTreeSet<Var> = g.iter().flat_map(Expr::vars).collect();
+    let value = |(j, v): (usize, &JointValue)| match v {
+        JointValue::Free if !used.contains(&vars[j]) => 0.0,
+        v => v.to_f64(),
+    };
     let mut worst = 0.0f64;
     for s in sols {
-        let x: Vec<f64> = s.iter().map(JointValue::to_f64).collect();
+        let x: Vec<f64> = s.iter().enumerate().map(value).collect();
         if x.iter().any(|v| v.is_nan()) {
             continue;
         }
@@ -1426,28 +1425,70 @@ fn start_points(joints: &Joints, cap: usize) -> Vec<Vec<f64>> {
     starts
 }
 
+/// The multistart over the joints that appear in g only: a joint absent from every
+/// g_i (the base axis and the flange of an arm with vertical gravity) is free in every
+/// equilibrium, a continuum reported once instead of sampled by thousands of starts.
+fn multistart_over_present_joints(g: &[Expr], joints: &Joints) -> Equilibria {
+    let n = g.len();
+    let used: BTreeSet<Var> = g.iter().flat_map(Expr::vars).collect();
+    let present: Vec<u16> = (1..=n as u16)
+        .filter(|j| used.contains(&Var::q(*j)))
+        .collect();
+    let revolute: Vec<bool> = present
+        .iter()
+        .map(|&j| joints.revolute[j as usize - 1])
+        .collect();
+    let limits: Vec<_> = present
+        .iter()
+        .map(|&j| joints.limits[j as usize - 1])
+        .collect();
+    let sub = Joints {
+        revolute: &revolute,
+        limits: &limits,
+    };
+    let (sols, starts, singular) = multistart_in(g, &sub, &present);
+    let mut out = Equilibria::empty(Method::Multistart(starts));
+    out.continuum = singular || present.len() < n;
+    out.solutions = sols
+        .into_iter()
+        .map(|x| {
+            let mut row = vec![JointValue::Free; n];
+            for (k, &j) in present.iter().enumerate() {
+                row[j as usize - 1] = JointValue::Float(x[k]);
+            }
+            row
+        })
+        .collect();
+    out
+}
+
 /// Dense multistart Newton (Levenberg–Marquardt steps) on g(q) = 0, with dedupe.
 /// Returns the solutions, the number of starts, and whether a solution is singular.
 pub fn multistart(g: &[Expr], joints: &Joints) -> (Vec<Vec<f64>>, usize, bool) {
-    let n = g.len();
-    let vars: Vec<Var> = (1..=n as u16).map(Var::q).collect();
-    let f: Vec<_> = g
-        .iter()
-        .map(|e| compile(e, &vars).expect("q only"))
-        .collect();
-    let jac: Vec<Vec<_>> = g
-        .iter()
-        .map(|e| {
-            vars.iter()
-                .map(|v| compile(&e.diff(*v), &vars).expect("q only"))
-                .collect()
-        })
-        .collect();
-    let scale: f64 = g
-        .iter()
-        .flat_map(|e| e.terms().map(|(_, c)| c.to_f64().abs()))
-        .sum::<f64>()
-        .max(1e-300);
+    let all: Vec<u16> = (1..=g.len() as u16).collect();
+    multistart_in(g, joints, &all)
+}
+
+/// [`multistart`] over the joints `present` (1-based; `joints` describes them in that
+/// order, and g depends on no other joint): the solutions list their values only.
+fn multistart_in(g: &[Expr], joints: &Joints, present: &[u16]) -> (Vec<Vec<f64>>, usize, bool) {
+    let n = present.len();
+    let vars: Vec<Var> = present.iter().map(|&j| Var::q(j)).collect();
+    let mut with_jacobian = g.to_vec();
+    for e in g {
+        with_jacobian.extend(vars.iter().map(|v| e.diff(*v)));
+    }
+    let sys = Newton {
+        f: compile_set(g, &vars).expect("q only"),
+        fj: compile_set(&with_jacobian, &vars).expect("q only"),
+        m: g.len(),
+        n,
+        scale: g
+            .iter()
+            .flat_map(|e| e.terms().map(|(_, c)| c.to_f64().abs()))
+            .sum::<f64>()
+            .max(1e-300),
+    };
     // Each start costs up to 60 iterations of g (twice) and its Jacobian.
     let per_start = 60
         * (2 * g.iter().map(Expr::len).sum::<usize>()
@@ -1458,47 +1499,9 @@ pub fn multistart(g: &[Expr], joints: &Joints) -> (Vec<Vec<f64>>, usize, bool) {
     let mut sols: Vec<Vec<f64>> = Vec::new();
     let mut singular = false;
     for x0 in &starts {
-        let mut x = DVector::from_vec(x0.clone());
-        let mut mu = 1e-6;
-        for _ in 0..60 {
-            let fx = DVector::from_iterator(n, f.iter().map(|c| c.eval(x.as_slice())));
-            if fx.norm() <= 1e-14 * scale {
-                break;
-            }
-            let jx = DMatrix::from_fn(n, n, |i, k| jac[i][k].eval(x.as_slice()));
-            let a = jx.transpose() * &jx + DMatrix::identity(n, n) * mu;
-            let Some(dx) = a.lu().solve(&(jx.transpose() * &fx)) else {
-                break;
-            };
-            let xn = &x - dx;
-            let fnew = DVector::from_iterator(n, f.iter().map(|c| c.eval(xn.as_slice())));
-            if fnew.norm() < fx.norm() {
-                x = xn;
-                mu = (mu * 0.3).max(1e-15);
-            } else {
-                mu *= 10.0;
-            }
-        }
-        let fx = DVector::from_iterator(n, f.iter().map(|c| c.eval(x.as_slice())));
-        if fx.norm() > 1e-12 * scale {
+        let Some(y) = sys.solve(x0).and_then(|x| wrapped_inside(x, joints)) else {
             continue;
-        }
-        let mut y: Vec<f64> = x.iter().copied().collect();
-        let mut inside = true;
-        for j in 0..n {
-            if joints.revolute[j] {
-                let mut a = y[j].rem_euclid(2.0 * PI);
-                if a > PI {
-                    a -= 2.0 * PI;
-                }
-                y[j] = a;
-            } else if let Some((lo, hi)) = joints.limits[j] {
-                inside &= y[j] >= lo - 1e-12 && y[j] <= hi + 1e-12;
-            }
-        }
-        if !inside {
-            continue;
-        }
+        };
         let close = |o: &Vec<f64>| {
             o.iter().zip(&y).enumerate().all(|(j, (a, b))| {
                 let d = (a - b).abs();
@@ -1510,8 +1513,7 @@ pub fn multistart(g: &[Expr], joints: &Joints) -> (Vec<Vec<f64>>, usize, bool) {
             })
         };
         if !sols.iter().any(close) {
-            let jx = DMatrix::from_fn(n, n, |i, k| jac[i][k].eval(&y));
-            let sv = jx.singular_values();
+            let sv = sys.eval(&y).1.singular_values();
             if sv.min() <= 1e-9 * sv.max().max(1e-300) {
                 singular = true;
             }
@@ -1520,6 +1522,75 @@ pub fn multistart(g: &[Expr], joints: &Joints) -> (Vec<Vec<f64>>, usize, bool) {
     }
     sols.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
     (sols, starts.len(), singular)
+}
+
+/// g(q) = 0 as m equations in n unknowns, compiled once: g alone (line search) and g
+/// with its Jacobian (one `sin_cos` per distinct harmonic for both).
+struct Newton {
+    f: CompiledSet,
+    fj: CompiledSet,
+    m: usize,
+    n: usize,
+    scale: f64,
+}
+
+impl Newton {
+    fn residual(&self, x: &[f64]) -> DVector<f64> {
+        DVector::from_vec(self.f.eval(x))
+    }
+
+    /// g(x) and its Jacobian.
+    fn eval(&self, x: &[f64]) -> (DVector<f64>, DMatrix<f64>) {
+        let all = self.fj.eval(x);
+        let (m, n) = (self.m, self.n);
+        let jx = DMatrix::from_fn(m, n, |i, k| all[m + i * n + k]);
+        (DVector::from_column_slice(&all[..m]), jx)
+    }
+
+    /// Levenberg–Marquardt from `x0` (60 steps at most): the root, if it converged.
+    fn solve(&self, x0: &[f64]) -> Option<DVector<f64>> {
+        let n = self.n;
+        let mut x = DVector::from_column_slice(x0);
+        let mut mu = 1e-6;
+        for _ in 0..60 {
+            let (fx, jx) = self.eval(x.as_slice());
+            if fx.norm() <= 1e-14 * self.scale {
+                break;
+            }
+            let a = jx.transpose() * &jx + DMatrix::identity(n, n) * mu;
+            let Some(dx) = a.lu().solve(&(jx.transpose() * &fx)) else {
+                break;
+            };
+            let xn = &x - dx;
+            if self.residual(xn.as_slice()).norm() < fx.norm() {
+                x = xn;
+                mu = (mu * 0.3).max(1e-15);
+            } else {
+                mu *= 10.0;
+            }
+        }
+        (self.residual(x.as_slice()).norm() <= 1e-12 * self.scale).then_some(x)
+    }
+}
+
+/// Revolute angles wrapped into (−π, π]; None when a prismatic value is outside its
+/// limits.
+fn wrapped_inside(x: DVector<f64>, joints: &Joints) -> Option<Vec<f64>> {
+    let mut y: Vec<f64> = x.iter().copied().collect();
+    for j in 0..y.len() {
+        if joints.revolute[j] {
+            let mut a = y[j].rem_euclid(2.0 * PI);
+            if a > PI {
+                a -= 2.0 * PI;
+            }
+            y[j] = a;
+        } else if let Some((lo, hi)) = joints.limits[j] {
+            if y[j] < lo - 1e-12 || y[j] > hi + 1e-12 {
+                return None;
+            }
+        }
+    }
+    Some(y)
 }
 
 #[cfg(test)]
