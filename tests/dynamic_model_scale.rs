@@ -1,8 +1,16 @@
 //! The dynamic model at spatial scale (issue 14): 6R and 7R arms with data-sheet
 //! parameters, their equilibria, and the messages of models too large to derive.
 
-use solve::problem::parse_str;
+use nalgebra::DVector;
+use solve::dynamics::{gravity, mass_matrix, velocity_terms};
+use solve::problem::{parse_str, robot, Env};
 use solve::report::{Cell, Report, Value};
+use solve::solvers::dynamic_model::{derive, sym_chain};
+use solve::symbolic::{compile_set, Expr, Var};
+use std::collections::BTreeMap;
+
+mod dynamic_model_support;
+use dynamic_model_support::Rng;
 
 /// The report of a problem file (solved by the library, as the binary does).
 fn report_of(path: &str) -> Report {
@@ -48,4 +56,83 @@ fn joints_absent_from_g_are_free_not_sampled() {
         panic!("no residual");
     };
     assert!(res < 1e-12, "residual {res}");
+}
+
+/// Relative tolerance of the symbolic–numeric comparison.
+const TOL: f64 = 1e-12;
+
+/// M, c and g of `path` (derived as the solver does) against the numeric Newton–Euler
+/// and composite-rigid-body model of the same `[robot]` at 5 random states, with the
+/// symbols at `values`; returns whether the derivation went floating.
+fn agrees_with_the_numeric_model(path: &str, values: &BTreeMap<String, f64>) -> bool {
+    let text = std::fs::read_to_string(path).unwrap();
+    let problem = parse_str(path, &text).unwrap();
+    let r = problem.doc.robot.as_ref().unwrap();
+    let mut chain = sym_chain(&problem, r).unwrap();
+    let (model, floating) = derive(&mut chain).unwrap();
+    let env = Env::new(&problem, &|s| values[s]).unwrap();
+    let numeric = robot::build(&env, r).unwrap();
+    let n = model.n;
+    let mut vars: Vec<Var> = values.keys().map(|s| Var::param(s)).collect();
+    vars.extend((1..=n as u16).map(Var::q));
+    vars.extend((1..=n as u16).map(Var::qd));
+    let set = |es: &[Expr]| compile_set(es, &vars).unwrap();
+    let (m, c, g) = (set(&model.m.concat()), set(&model.c), set(&model.g));
+    let mut rng = Rng(0x5eed_0014_0000_0001);
+    for _ in 0..5 {
+        let q: Vec<f64> = (0..n).map(|_| rng.range(-3.0, 3.0)).collect();
+        let qd: Vec<f64> = (0..n).map(|_| rng.range(-2.0, 2.0)).collect();
+        let x: Vec<f64> = values.values().chain(&q).chain(&qd).copied().collect();
+        let (qv, qdv) = (DVector::from_vec(q), DVector::from_vec(qd));
+        let mn = mass_matrix(&numeric, &qv);
+        let mn: Vec<f64> = (0..n * n).map(|k| mn[(k / n, k % n)]).collect();
+        close("M", &m.eval(&x), &mn);
+        close(
+            "c",
+            &c.eval(&x),
+            velocity_terms(&numeric, &qv, &qdv).as_slice(),
+        );
+        close("g", &g.eval(&x), gravity(&numeric, &qv).as_slice());
+    }
+    floating
+}
+
+fn close(what: &str, sym: &[f64], num: &[f64]) {
+    let scale = num.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+    for (k, (a, b)) in sym.iter().zip(num).enumerate() {
+        assert!((a - b).abs() <= TOL * scale, "{what}[{k}]: {a} vs {b}");
+    }
+}
+
+/// The benchmark arms of issue 14 agree with the numeric model to 1e-12: the Puma 560
+/// with its data sheet (exact), with 17-digit decimals (floating point) and with its 60
+/// inertial parameters symbolic (at random values).
+#[test]
+fn the_benchmark_arms_agree_with_the_numeric_model() {
+    let none = BTreeMap::new();
+    assert!(!agrees_with_the_numeric_model(
+        "bench/puma560_model.toml",
+        &none
+    ));
+    assert!(agrees_with_the_numeric_model(
+        "bench/puma560_17digits.toml",
+        &none
+    ));
+    let text = std::fs::read_to_string("bench/puma560_symbolic.toml").unwrap();
+    let problem = parse_str("puma", &text).unwrap();
+    let mut rng = Rng(0x0bad_5eed_0014_0002);
+    let values: BTreeMap<String, f64> = problem
+        .symbols
+        .iter()
+        .map(|s| {
+            let x = match s.name.as_bytes()[0] {
+                b'm' => rng.range(0.5, 20.0),
+                b'c' => rng.range(-0.3, 0.3),
+                _ if s.name.as_bytes()[1] == s.name.as_bytes()[2] => rng.range(0.3, 0.5), // Ixx
+                _ => rng.range(-0.01, 0.01),
+            };
+            (s.name.clone(), x)
+        })
+        .collect();
+    agrees_with_the_numeric_model("bench/puma560_symbolic.toml", &values);
 }

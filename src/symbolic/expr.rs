@@ -612,6 +612,22 @@ impl Expr {
         out
     }
 
+    /// The same expression with floating-point coefficients ([`Number::to_float`]).
+    pub fn to_float(&self) -> Expr {
+        Expr {
+            terms: self
+                .terms
+                .iter()
+                .map(|(k, c)| (k.clone(), c.to_float()))
+                .collect(),
+        }
+    }
+
+    /// Whether some coefficient is a floating-point value.
+    pub fn has_float(&self) -> bool {
+        self.terms.values().any(Number::is_float)
+    }
+
     /// The size of the largest coefficient in bits.
     pub fn max_bits(&self) -> u64 {
         self.terms.values().map(Number::bits).max().unwrap_or(0)

@@ -18,8 +18,9 @@
 //!
 //! See ARCHITECTURE.md, "The exact symbolic core".
 
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
 use std::fmt;
+use std::time::{Duration, Instant};
 
 pub mod convert;
 pub mod eval;
@@ -75,7 +76,15 @@ pub struct Budget {
     stage: &'static str,
     limit: u64,
     left: Cell<u64>,
+    /// How far the stage got ([`Budget::at`]), for the message when it runs out.
+    place: RefCell<String>,
+    start: Instant,
+    /// Progress goes to stderr once the stage has run this long (None: never).
+    progress_after: Option<Duration>,
 }
+
+/// Long stages report their progress on stderr after this time.
+pub const PROGRESS_AFTER: Duration = Duration::from_secs(1);
 
 impl Budget {
     /// An allowance of `limit` units for the stage named `stage` (e.g. "Lagrangian").
@@ -84,7 +93,36 @@ impl Budget {
             stage,
             limit,
             left: Cell::new(limit),
+            place: RefCell::new(String::new()),
+            start: Instant::now(),
+            progress_after: None,
         }
+    }
+
+    /// The same allowance, with progress lines on stderr (`solve: <stage>: <place>`)
+    /// once the stage has run for [`PROGRESS_AFTER`] (the command-line solvers; tests
+    /// and library callers stay silent).
+    pub fn with_progress(mut self) -> Self {
+        self.progress_after = Some(PROGRESS_AFTER);
+        self
+    }
+
+    /// Records how far the stage got (`"kinetic energy of link 5 of 7"`): named by the
+    /// message when the allowance runs out, and printed on stderr in a long stage.
+    pub fn at(&self, place: impl Into<String>) {
+        let place = place.into();
+        if let Some(after) = self.progress_after {
+            let t = self.start.elapsed();
+            if t >= after {
+                eprintln!(
+                    "solve: {}: {place} ({:.1} s, {:.0} % of the budget)",
+                    self.stage,
+                    t.as_secs_f64(),
+                    100.0 * self.spent() as f64 / self.limit.max(1) as f64
+                );
+            }
+        }
+        *self.place.borrow_mut() = place;
     }
 
     /// The stage's name.
@@ -101,9 +139,15 @@ impl Budget {
             }
             None => {
                 self.left.set(0);
+                let place = self.place.borrow();
+                let got = if place.is_empty() {
+                    String::new()
+                } else {
+                    format!("; it got to {place}")
+                };
                 Err(SymbolicError::new(format!(
                     "the {} stage needs more than its budget of {} term products (the \
-                     expressions grow too large)",
+                     expressions grow too large){got}",
                     self.stage, self.limit
                 )))
             }

@@ -4,6 +4,11 @@
 //! Owns [`Number`] (one canonical form per value: `Σ c_r √r` over distinct square-free
 //! radicands r with non-zero rational c_r; (√2)² = 2, √2·√3 = √6), [`Angle`] and the
 //! exact cosine table of multiples of π/12.
+//!
+//! A [`Number`] may also be a floating-point value ([`Number::float`]), for models whose
+//! data are decimals or generic angles and whose exact fractions grow too long: any
+//! operation with a float gives a float, and a sum whose magnitude is at most
+//! [`FLOAT_ZERO`] times its largest operand is zero (the stated zero test).
 
 use num_bigint::BigInt;
 use num_integer::Integer;
@@ -26,6 +31,32 @@ enum Repr {
     Rat(BigRational),
     /// At least one radicand ≠ 1; sorted by radicand, no zero coefficient.
     Surd(Vec<(u64, BigRational)>),
+    /// A finite non-zero floating-point value.
+    Float(Bits),
+}
+
+/// An f64 compared and hashed by its bits (finite and non-zero by construction).
+#[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]
+struct Bits(u64);
+
+impl Bits {
+    fn get(self) -> f64 {
+        f64::from_bits(self.0)
+    }
+}
+
+/// The zero test of floating-point sums: `a + b` is zero when
+/// `|a + b| ≤ FLOAT_ZERO · max(|a|, |b|)` (cancellation to within rounding).
+pub const FLOAT_ZERO: f64 = 1e-12;
+
+/// `a + b` in floating point with the zero test of [`FLOAT_ZERO`].
+fn float_sum(a: f64, b: f64) -> Number {
+    let s = a + b;
+    if s.abs() <= FLOAT_ZERO * a.abs().max(b.abs()) {
+        Number::zero()
+    } else {
+        Number::float(s)
+    }
 }
 
 /// Builds a rational `n/d` (d ≠ 0).
@@ -63,6 +94,29 @@ impl Number {
     /// The rational `q`.
     pub fn rational(q: BigRational) -> Self {
         Number(Repr::Rat(q))
+    }
+
+    /// The floating-point value `x` (0 for 0; a non-finite x gives 0 too, never NaN in
+    /// a model: callers check finiteness where data enter).
+    pub fn float(x: f64) -> Self {
+        if x == 0.0 || !x.is_finite() {
+            Number::zero()
+        } else {
+            Number(Repr::Float(Bits(x.to_bits())))
+        }
+    }
+
+    /// The same value in floating point (floats unchanged).
+    pub fn to_float(&self) -> Self {
+        match &self.0 {
+            Repr::Float(_) => self.clone(),
+            _ => Number::float(self.to_f64()),
+        }
+    }
+
+    /// `true` for a floating-point value.
+    pub fn is_float(&self) -> bool {
+        matches!(self.0, Repr::Float(_))
     }
 
     /// The exact binary value of a finite f64 (`0.1_f64` is 3602879701896397/2^55).
@@ -107,11 +161,13 @@ impl Number {
     }
 
     /// The parts `(radicand, coefficient)`, sorted by radicand (rational: `[(1, q)]`).
+    /// A float gives its exact binary value.
     pub fn parts(&self) -> Vec<(u64, BigRational)> {
         match &self.0 {
             Repr::Rat(q) if q.is_zero() => vec![],
             Repr::Rat(q) => vec![(1, q.clone())],
             Repr::Surd(p) => p.clone(),
+            Repr::Float(x) => vec![(1, BigRational::from_float(x.get()).expect("finite"))],
         }
     }
 
@@ -124,14 +180,15 @@ impl Number {
                 .iter()
                 .map(|(r, c)| c.numer().bits() + c.denom().bits() + (64 - r.leading_zeros()) as u64)
                 .sum(),
+            Repr::Float(_) => 1,
         }
     }
 
-    /// The value as a rational, when it is one.
+    /// The value as a rational, when it is one (never for a float).
     pub fn as_rational(&self) -> Option<&BigRational> {
         match &self.0 {
             Repr::Rat(q) => Some(q),
-            Repr::Surd(_) => None,
+            Repr::Surd(_) | Repr::Float(_) => None,
         }
     }
 
@@ -153,12 +210,16 @@ impl Number {
                 .iter()
                 .map(|(r, c)| c.to_f64().unwrap_or(f64::NAN) * (*r as f64).sqrt())
                 .sum(),
+            Repr::Float(x) => x.get(),
         }
     }
 
     /// About log2 |x| (the largest part's), finite for any non-zero x however large or
     /// small: for comparing magnitudes beyond the f64 range; −∞ for 0.
     pub fn log2_abs(&self) -> f64 {
+        if let Repr::Float(x) = &self.0 {
+            return x.get().abs().log2();
+        }
         let log2 = |n: &BigInt| -> f64 {
             let bits = n.bits();
             let shift = bits.saturating_sub(60);
@@ -189,6 +250,13 @@ impl Number {
                     1
                 }
             }
+            Repr::Float(x) => {
+                if x.get() < 0.0 {
+                    -1
+                } else {
+                    1
+                }
+            }
         }
     }
 
@@ -199,6 +267,7 @@ impl Number {
             Repr::Surd(p) => {
                 Number::from_parts(p.iter().map(|(r, c)| (*r, rat_mul(c, q))).collect())
             }
+            Repr::Float(x) => Number::float(x.get() * q.to_f64().unwrap_or(f64::NAN)),
         }
     }
 
@@ -224,6 +293,7 @@ impl Number {
         match &self.0 {
             Repr::Rat(q) if q.is_zero() => Err(SymbolicError::new("division by zero")),
             Repr::Rat(q) => Ok(Number(Repr::Rat(q.recip()))),
+            Repr::Float(x) => Ok(Number::float(1.0 / x.get())),
             Repr::Surd(parts) => {
                 let p = parts
                     .iter()
@@ -379,8 +449,12 @@ fn rat_add(a: &BigRational, b: &BigRational) -> BigRational {
 impl std::ops::Add for &Number {
     type Output = Number;
     fn add(self, o: &Number) -> Number {
-        if let (Repr::Rat(a), Repr::Rat(b)) = (&self.0, &o.0) {
-            return Number(Repr::Rat(rat_add(a, b)));
+        match (&self.0, &o.0) {
+            (Repr::Rat(a), Repr::Rat(b)) => return Number(Repr::Rat(rat_add(a, b))),
+            (Repr::Float(_), _) | (_, Repr::Float(_)) => {
+                return float_sum(self.to_f64(), o.to_f64())
+            }
+            _ => {}
         }
         let mut map: BTreeMap<u64, BigRational> = self.parts().into_iter().collect();
         for (r, c) in o.parts() {
@@ -403,6 +477,7 @@ impl std::ops::Neg for &Number {
         match &self.0 {
             Repr::Rat(a) => Number(Repr::Rat(-a)),
             Repr::Surd(p) => Number(Repr::Surd(p.iter().map(|(r, c)| (*r, -c)).collect())),
+            Repr::Float(x) => Number::float(-x.get()),
         }
     }
 }
@@ -413,6 +488,7 @@ impl std::ops::Mul for &Number {
     fn mul(self, o: &Number) -> Number {
         match (&self.0, &o.0) {
             (Repr::Rat(a), Repr::Rat(b)) => Number(Repr::Rat(rat_mul(a, b))),
+            (Repr::Float(_), _) | (_, Repr::Float(_)) => Number::float(self.to_f64() * o.to_f64()),
             (Repr::Rat(a), _) => o.scale(a),
             (_, Repr::Rat(b)) => self.scale(b),
             (Repr::Surd(x), Repr::Surd(y)) => {
@@ -451,8 +527,11 @@ impl std::ops::Neg for Number {
 }
 
 impl fmt::Display for Number {
-    /// Plain infix: `3/4`, `sqrt(2)/2`, `(sqrt(6)/4 + sqrt(2)/4)`.
+    /// Plain infix: `3/4`, `sqrt(2)/2`, `(sqrt(6)/4 + sqrt(2)/4)`, `0.4318`, `1.5e-7`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Repr::Float(x) = &self.0 {
+            return f.write_str(&float_text(x.get()));
+        }
         let parts = self.parts();
         if parts.is_empty() {
             return write!(f, "0");
@@ -482,6 +561,17 @@ impl fmt::Display for Number {
             write!(f, ")")?;
         }
         Ok(())
+    }
+}
+
+/// The shortest text that reads back as `x`: plain between 1e-4 and 1e15, else with an
+/// exponent (`1.5e-7`).
+pub fn float_text(x: f64) -> String {
+    let a = x.abs();
+    if a != 0.0 && !(1e-4..1e15).contains(&a) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
     }
 }
 

@@ -20,7 +20,7 @@ use num_rational::BigRational;
 use num_traits::{One, Signed, ToPrimitive, Zero};
 
 use super::expr::{Expr, Freq, Harmonic, Var, VarKind};
-use super::number::Number;
+use super::number::{float_text, Number};
 use super::order::harmonic_key;
 use super::ratfun::RatFun;
 
@@ -591,6 +591,17 @@ fn push_coef_lead<'c>(
     c: &'c Number,
     has_factors: bool,
 ) -> (bool, Trail<'c>) {
+    if c.is_float() {
+        let x = c.to_f64().abs();
+        let written = !(x == 1.0 && has_factors);
+        if written {
+            match nt {
+                Notation::Latex => out.push_str(&float_latex(x)),
+                Notation::Text(_) => out.push_str(&float_short(x)),
+            }
+        }
+        return (written, Trail::None);
+    }
     if let Some(q) = c.as_rational() {
         let (n, d) = (q.numer(), q.denom());
         let unit = n.magnitude().is_one();
@@ -704,6 +715,22 @@ fn push_angle(out: &mut String, k: &Freq, sep: &str, pre: &str, post: &str) {
         out.push_str(pre);
         push_u(out, ' ', j as u32);
         out.push_str(post);
+    }
+}
+
+/// A float for a reader: 12 significant digits (`0.05797333375`, not the
+/// `0.057973333749999995` of its last rounding); the infix keeps every digit.
+fn float_short(x: f64) -> String {
+    let rounded: f64 = format!("{x:.11e}").parse().unwrap_or(x);
+    float_text(rounded)
+}
+
+/// A float in LaTeX: `0.4318`, `1.5 \\cdot 10^{-7}` (12 significant digits).
+fn float_latex(x: f64) -> String {
+    let t = float_short(x);
+    match t.split_once('e') {
+        Some((m, e)) => format!("{m} \\cdot 10^{{{e}}}"),
+        None => t,
     }
 }
 

@@ -118,6 +118,27 @@ impl SymBody {
         })
     }
 
+    /// The same body with floating-point coefficients.
+    pub fn to_float(&self) -> SymBody {
+        SymBody {
+            mass: self.mass.to_float(),
+            first: self.first.each_ref().map(Expr::to_float),
+            inertia_o: self
+                .inertia_o
+                .each_ref()
+                .map(|r| r.each_ref().map(Expr::to_float)),
+            com: self.com.each_ref().map(Expr::to_float),
+            com_den: self.com_den.to_float(),
+        }
+    }
+
+    /// The expressions of the body (mass, first moment, inertia).
+    pub fn exprs(&self) -> impl Iterator<Item = &Expr> {
+        std::iter::once(&self.mass)
+            .chain(&self.first)
+            .chain(self.inertia_o.iter().flatten())
+    }
+
     /// Two bodies rigidly joined in the same frame (a link and its payload): m, h and
     /// I_O add; the COM shown is h/m (the first body's COM when the sum has no mass).
     pub fn plus(&self, o: &SymBody) -> SymBody {

@@ -206,6 +206,73 @@ pub struct SymChain {
     pub planar: bool,
 }
 
+impl SymFrame {
+    /// The same frame with floating-point coefficients.
+    pub fn to_float(&self) -> SymFrame {
+        SymFrame {
+            r: self
+                .r
+                .each_ref()
+                .map(|row| row.each_ref().map(Expr::to_float)),
+            p: self.p.each_ref().map(Expr::to_float),
+        }
+    }
+
+    fn exprs(&self) -> impl Iterator<Item = &Expr> {
+        self.r.iter().flatten().chain(&self.p)
+    }
+}
+
+impl SymChain {
+    /// The same chain with floating-point coefficients (see [`crate::symbolic::Number`]).
+    pub fn to_float(&self) -> SymChain {
+        SymChain {
+            joints: self
+                .joints
+                .iter()
+                .map(|j| SymJoint {
+                    pre: j.pre.to_float(),
+                    axis: j.axis.each_ref().map(Expr::to_float),
+                    post: j.post.to_float(),
+                    ..j.clone()
+                })
+                .collect(),
+            bodies: self.bodies.iter().map(SymBody::to_float).collect(),
+            gravity: self.gravity.each_ref().map(Expr::to_float),
+            planar: self.planar,
+        }
+    }
+
+    /// Whether some datum holds a symbol (a parameter).
+    pub fn has_symbols(&self) -> bool {
+        let frames = self
+            .joints
+            .iter()
+            .flat_map(|j| j.pre.exprs().chain(j.post.exprs()));
+        let bodies = self.bodies.iter().flat_map(SymBody::exprs);
+        frames
+            .chain(bodies)
+            .chain(&self.gravity)
+            .any(|e| e.vars().iter().any(|v| v.is_param()))
+    }
+
+    /// The size in bits of the longest coefficient of the chain's data (a decimal such
+    /// as 0.4318 = 2159/5000 has 25, the rational cosine of a generic angle about 54).
+    pub fn max_bits(&self) -> u64 {
+        let frames = self
+            .joints
+            .iter()
+            .flat_map(|j| j.pre.exprs().chain(j.post.exprs()));
+        let bodies = self.bodies.iter().flat_map(SymBody::exprs);
+        frames
+            .chain(bodies)
+            .chain(&self.gravity)
+            .map(Expr::max_bits)
+            .max()
+            .unwrap_or(0)
+    }
+}
+
 /// One link of a planar chain (see [`crate::model::build::PlanarLink`]).
 #[derive(Clone, Debug)]
 pub struct PlanarSpec {
@@ -441,18 +508,23 @@ pub fn kinematics(chain: &SymChain, budget: &Budget) -> Result<Vec<LinkKinematic
 /// The Lagrangian model: energies, M, Christoffel symbols, S, c and g; an error when
 /// the expansion exceeds `budget`.
 pub fn lagrange(chain: &SymChain, budget: &Budget) -> Result<Model, SymbolicError> {
-    let links = kinematics(chain, budget)?;
     let n = chain.joints.len();
+    budget.at(format!("the kinematics of the {n} links"));
+    let links = kinematics(chain, budget)?;
+    budget.at(format!("the body-frame velocities of the {n} links"));
+    let velocities = body_velocities(chain, budget)?;
     let mut kinetic = Vec::with_capacity(n);
     let mut potential = Vec::with_capacity(n);
-    for (l, b) in links.iter().zip(&chain.bodies) {
-        kinetic.push(kinetic_energy(l, b, chain.planar, budget)?);
+    for (i, ((l, b), (w, v))) in links.iter().zip(&chain.bodies).zip(&velocities).enumerate() {
+        budget.at(format!("the energies of link {} of {n}", i + 1));
+        kinetic.push(kinetic_energy(w, v, b, budget)?);
         potential.push(potential_energy(l, b, &chain.gravity, budget)?);
     }
     let t = kinetic.iter().fold(Expr::zero(), |acc, x| acc + x);
     let u = potential.iter().fold(Expr::zero(), |acc, x| acc + x);
     let mut m = vec![vec![Expr::zero(); n]; n];
     for i in 0..n {
+        budget.at(format!("row {} of {n} of M(q) = ∂²T/∂q̇²", i + 1));
         budget.spend(t.weight())?;
         let dti = t.diff(qd(i));
         for j in i..n {
@@ -466,6 +538,10 @@ pub fn lagrange(chain: &SymChain, budget: &Budget) -> Result<Model, SymbolicErro
     // What follows is linear in the size of M (∂M/∂q, Christoffel symbols, S, the
     // exact skew check, the printing): charged here, once, at about its cost.
     let size: u64 = m.iter().flatten().chain(&g).map(Expr::weight).sum();
+    budget.at(format!(
+        "the Christoffel symbols of M(q) ({} terms in M and g)",
+        m.iter().flatten().chain(&g).map(Expr::len).sum::<usize>()
+    ));
     budget.spend(4 * (n * n) as u64 * size)?;
     let mut model = from_inertia(m, g);
     model.links = links;
@@ -488,36 +564,92 @@ fn potential_energy(
     Ok(-dot(gravity, &moment, budget)?)
 }
 
-/// `T_i = ½ m_i v_oᵀ v_o + v_oᵀ (ω_i × R_i h_i) + ½ ω_bᵀ I_Oi ω_b` with ω_b = R_iᵀ ω_i,
+/// `a × b`.
+fn cross(a: &V3, b: &V3, budget: &Budget) -> Result<V3, SymbolicError> {
+    let term = |i: usize, j: usize| -> Result<Expr, SymbolicError> {
+        if a[i].is_zero() || b[j].is_zero() {
+            return Ok(Expr::zero());
+        }
+        mul(&a[i], &b[j], budget)
+    };
+    Ok([
+        term(1, 2)? - term(2, 1)?,
+        term(2, 0)? - term(0, 2)?,
+        term(0, 1)? - term(1, 0)?,
+    ])
+}
+
+fn add3(a: &V3, b: &V3) -> V3 {
+    std::array::from_fn(|k| &a[k] + &b[k])
+}
+
+/// The velocities in the axes of a frame `f = (R, p)` fixed in the current one:
+/// `ω' = Rᵀ ω`, `v' = Rᵀ (v + ω × p)`.
+fn through(f: &SymFrame, w: &V3, v: &V3, budget: &Budget) -> Result<(V3, V3), SymbolicError> {
+    if *f == SymFrame::identity() {
+        return Ok((w.clone(), v.clone()));
+    }
+    let v = add3(v, &cross(w, &f.p, budget)?);
+    Ok((
+        mat_vec_t(&f.r, w, true, budget)?,
+        mat_vec_t(&f.r, &v, true, budget)?,
+    ))
+}
+
+/// The angular velocity ω_i and the velocity v_oi of the origin of every body frame,
+/// in that body's own axes (ω_i = R_iᵀ ω, v_oi = R_iᵀ ṗ_oi), by the outward recursion
+/// over the frames of each joint: `pre` and `post` are fixed, a revolute joint turns
+/// by Rz(q_i) with ω += z q̇_i, a prismatic one slides along its axis a by q_i with
+/// v += ω × a q_i + a q̇_i. Only the relative angles appear, so the products stay far
+/// smaller than R_iᵀ times the base-frame velocities (the same functions, hence the
+/// same canonical forms).
+fn body_velocities(chain: &SymChain, budget: &Budget) -> Result<Vec<(V3, V3)>, SymbolicError> {
+    let (mut w, mut v) = (zero3(), zero3());
+    let mut out = Vec::with_capacity(chain.joints.len());
+    for (i, j) in chain.joints.iter().enumerate() {
+        (w, v) = through(&j.pre, &w, &v, budget)?;
+        match j.kind {
+            JointKind::Revolute => {
+                let mut rate = Expr::var(qd(i));
+                let mut angle = vec![(i as u16 + 1, 1)];
+                if let Some(p) = j.relative_to {
+                    rate -= Expr::var(qd(p));
+                    angle.push((p as u16 + 1, -1));
+                }
+                for k in 0..3 {
+                    if !j.axis[k].is_zero() {
+                        w[k] += mul(&j.axis[k], &rate, budget)?;
+                    }
+                }
+                let rz = SymFrame::rot_z(Expr::cos(&angle), Expr::sin(&angle));
+                (w, v) = through(&rz, &w, &v, budget)?;
+            }
+            JointKind::Prismatic => {
+                let (qi, qdi) = (Expr::var(q(i)), Expr::var(qd(i)));
+                let p: V3 = std::array::from_fn(|k| &j.axis[k] * &qi);
+                let slide: V3 = std::array::from_fn(|k| &j.axis[k] * &qdi);
+                v = add3(&add3(&v, &cross(&w, &p, budget)?), &slide);
+            }
+        }
+        (w, v) = through(&j.post, &w, &v, budget)?;
+        out.push((w.clone(), v.clone()));
+    }
+    Ok(out)
+}
+
+/// `T_i = ½ m_i vᵀ v + vᵀ (ω × h_i) + ½ ωᵀ I_Oi ω` with ω, v the body-frame angular
+/// velocity and origin velocity ([`body_velocities`]), h_i and I_Oi constant there;
 /// equal to ½ m_i v_ciᵀ v_ci + ½ ω_iᵀ R_i I_ci R_iᵀ ω_i (Steiner).
-fn kinetic_energy(
-    l: &LinkKinematics,
-    b: &SymBody,
-    planar: bool,
-    budget: &Budget,
-) -> Result<Expr, SymbolicError> {
+fn kinetic_energy(w: &V3, v: &V3, b: &SymBody, budget: &Budget) -> Result<Expr, SymbolicError> {
     let half = Number::ratio(1, 2);
     let mut vv = Expr::zero();
-    for v in &l.v_o {
-        vv += v.square_within(budget)?;
+    for x in v {
+        vv += x.square_within(budget)?;
     }
     let trans = mul(&b.mass, &vv, budget)?.scale(&half);
-    let rh = mat_vec(&l.r, &b.first, budget)?;
-    let w = &l.omega;
-    let w_rh = [
-        &mul(&w[1], &rh[2], budget)? - &mul(&w[2], &rh[1], budget)?,
-        &mul(&w[2], &rh[0], budget)? - &mul(&w[0], &rh[2], budget)?,
-        &mul(&w[0], &rh[1], budget)? - &mul(&w[1], &rh[0], budget)?,
-    ];
-    let coupling = dot(&l.v_o, &w_rh, budget)?;
-    // ω in the body frame: R_iᵀ ω_i (planar: R_i turns about z, ω is along z).
-    let wb = if planar {
-        l.omega.clone()
-    } else {
-        mat_vec_t(&l.r, &l.omega, true, budget)?
-    };
-    let iw = mat_vec(&b.inertia_o, &wb, budget)?;
-    let rot = dot(&wb, &iw, budget)?.scale(&half);
+    let coupling = dot(v, &cross(w, &b.first, budget)?, budget)?;
+    let iw = mat_vec(&b.inertia_o, w, budget)?;
+    let rot = dot(w, &iw, budget)?.scale(&half);
     Ok(trans + coupling + rot)
 }
 

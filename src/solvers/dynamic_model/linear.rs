@@ -199,6 +199,7 @@ impl<K: Ord + Clone> Echelon<K> {
         budget: &Budget,
     ) -> Result<(Sparse<K>, Sparse<usize>), SymbolicError> {
         let mut v = v.clone();
+        let scale = magnitude(v.values());
         let mut comb = Sparse::new();
         for row in &self.rows {
             if let Some(x) = v.get(&row.pivot).cloned() {
@@ -206,6 +207,7 @@ impl<K: Ord + Clone> Echelon<K> {
                 let f = &x * &row.v[&row.pivot].inv().expect("a pivot is non-zero");
                 sub_scaled(&mut v, &f, &row.v);
                 sub_scaled(&mut comb, &-&f, &row.comb);
+                v.retain(|_, x| !negligible(x, scale));
             }
         }
         Ok((v, comb))
@@ -386,7 +388,7 @@ fn attempt(
         for k in 0..p {
             total += y[i][k].mul_within(&basis.shapes[k], budget)?;
         }
-        if total != entries[i] {
+        if !same(&total, &entries[i]) {
             return Ok(None);
         }
     }
@@ -413,7 +415,7 @@ fn express(
     // Shortcut: p is a multiple of one basis element.
     for (k, b) in basis.shapes.iter().enumerate() {
         if let Some(l) = exact_div(p, b) {
-            if l.vars().iter().all(|v| !split.dynamic(*v)) && &l.mul_within(b, budget)? == p {
+            if l.vars().iter().all(|v| !split.dynamic(*v)) && same(&l.mul_within(b, budget)?, p) {
                 return Ok(Some(vec![(k, l)]));
             }
         }
@@ -427,11 +429,32 @@ fn express(
         .iter()
         .map(|(k, x)| (*k, Expr::constant(x.clone())))
         .collect();
-    if combine(&guess, basis, budget)? == *p {
+    if same(&combine(&guess, basis, budget)?, p) {
         return Ok(Some(guess));
     }
     let involved: Vec<usize> = comb.keys().copied().collect();
     cramer(p, &involved, basis, split, point, budget)
+}
+
+/// `a = b`: exactly for exact coefficients; for floating ones, every coefficient of
+/// a − b [negligible](negligible) against the largest of a and b.
+fn same(a: &Expr, b: &Expr) -> bool {
+    let scale = magnitude(a.terms().chain(b.terms()).map(|(_, c)| c));
+    (a - b).terms().all(|(_, c)| negligible(c, scale))
+}
+
+/// Relative zero test of the elimination over floating-point coefficients: rounding
+/// accumulates along a chain of eliminations, well above the 1e-12 of one sum.
+const FLOAT_TOL: f64 = 1e-9;
+
+/// The largest |x| (f64).
+fn magnitude<'a>(xs: impl Iterator<Item = &'a Number>) -> f64 {
+    xs.map(|x| x.to_f64().abs()).fold(0.0, f64::max)
+}
+
+/// A floating-point value at most [`FLOAT_TOL`] × `scale` (exact values never are).
+fn negligible(x: &Number, scale: f64) -> bool {
+    x.is_zero() || (x.is_float() && x.to_f64().abs() <= FLOAT_TOL * scale)
 }
 
 /// `Σ λ_k basis_k`.
@@ -518,7 +541,7 @@ fn cramer(
             out.push((involved[c], l));
         }
     }
-    Ok((combine(&out, basis, budget)? == *p).then_some(out))
+    Ok(same(&combine(&out, basis, budget)?, p).then_some(out))
 }
 
 #[cfg(test)]

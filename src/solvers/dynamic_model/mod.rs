@@ -183,8 +183,7 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
         lagrange::use_absolute_coordinates(&mut chain);
     }
     let friction = read_friction(problem, opts, n)?;
-    let budget = Budget::new("Lagrangian derivation", lagrange::BUDGET);
-    let model = lagrange::lagrange(&chain, &budget).map_err(|e| over_budget(e, MODEL_HINT))?;
+    let (model, floating) = derive(&mut chain).map_err(|e| over_budget(e, MODEL_HINT))?;
     let revolute: Vec<bool> = chain
         .joints
         .iter()
@@ -260,10 +259,15 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
             .sections
             .push(equilibria_section(&model, &revolute, &limits, &values)?);
     }
+    if floating {
+        report.notes.push(FLOATING_NOTE.into());
+    }
     report.notes.push(format!(
-        "Exact symbolic derivation (Lagrange): every entry is in canonical form (sums of \
-         rational × monomial × cos/sin of joint-angle combinations); c124 = cos(q1 + q2 + q4), \
+        "{} symbolic derivation (Lagrange): every entry is in canonical form (sums of \
+         {} × monomial × cos/sin of joint-angle combinations); c124 = cos(q1 + q2 + q4), \
          s12 = sin(q1 + q2); qd_i = q̇_i, qdd_i = q̈_i. Joints: {}.",
+        if floating { "Floating-point" } else { "Exact" },
+        if floating { "number" } else { "rational" },
         revolute
             .iter()
             .map(|r| if *r { 'R' } else { 'P' })
@@ -694,6 +698,41 @@ fn push_parametrization(
 fn over_budget(e: SymbolicError, hint: &str) -> anyhow::Error {
     crate::error::unsolvable(e.message, Some(hint.to_string()))
 }
+
+/// Numeric data with coefficients of at most this many bits (integers, π/12 multiples,
+/// fractions such as 3/4 or 0.25) are derived exactly with the whole allowance.
+const SHORT_BITS: u64 = 20;
+
+/// Longer data (decimals, generic angles) get this fraction of the allowance exactly,
+/// then the derivation is redone in floating point.
+const EXACT_FIRST: u64 = 8;
+
+/// The model as the solver derives it: exact where the data are exact or symbolic;
+/// where every datum is a number, some of them decimals or generic angles whose exact
+/// fractions grow past 1/[`EXACT_FIRST`] of the allowance, in floating point (the chain
+/// is replaced by its floating version). Symbolic models stay exact: their linear
+/// parametrization decides independence by exact elimination. Returns whether floats
+/// were used; an error naming the stage and how far it got when the model exceeds
+/// [`lagrange::BUDGET`].
+pub fn derive(chain: &mut SymChain) -> Result<(Model, bool), SymbolicError> {
+    let budget = Budget::new("Lagrangian derivation", lagrange::BUDGET).with_progress();
+    if chain.max_bits() <= SHORT_BITS || chain.has_symbols() {
+        return Ok((lagrange::lagrange(chain, &budget)?, false));
+    }
+    let first = Budget::new("Lagrangian derivation", lagrange::BUDGET / EXACT_FIRST);
+    if let Ok(model) = lagrange::lagrange(chain, &first) {
+        return Ok((model, false));
+    }
+    budget.at("floating point: the exact fractions of the data grew too long");
+    *chain = chain.to_float();
+    Ok((lagrange::lagrange(chain, &budget)?, true))
+}
+
+/// The note of a model derived in floating point.
+const FLOATING_NOTE: &str = "Coefficients in floating point (f64): the exact fractions of \
+     the decimal data or generic angles grew too long, so every coefficient is a double and \
+     a sum whose magnitude is at most 1e-12 of its largest operand counts as zero. Data \
+     given as integers, fractions or multiples of pi/12 are derived exactly.";
 
 /// What to change when the model is too large.
 const MODEL_HINT: &str = "give some symbols numbers (write the value in [robot]), shorten long \
