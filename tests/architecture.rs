@@ -20,7 +20,6 @@ const LONG: &[(&str, &str, usize)] = &[
     // dynamic_model
     ("solvers/dynamic_model/mod.rs", "solve", 137),
     ("solvers/dynamic_model/mod.rs", "solve_given", 88),
-    ("solvers/dynamic_model/equilibria.rs", "multistart", 93),
     ("solvers/dynamic_model/equilibria.rs", "trig_roots", 83),
     // linear_system
     ("solvers/linear_system/model.rs", "laws", 132),

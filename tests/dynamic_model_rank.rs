@@ -7,8 +7,8 @@
 //! the number of coefficients of `parametrize` must equal the rank of the numeric
 //! regressor W stacked over 50 random states. W has one column per monomial of the
 //! dynamic parameters (masses, centres of mass, inertias) and is built directly from
-//! the model, independently of the parametrization: e_i = Σ_μ W_iμ(q, q̇, q̈, known) μ
-//! + rest_i, with the known symbols (lengths, offsets, gravity) at a random point. The
+//! the model, independently of the parametrization:
+//! e_i = Σ_μ W_iμ(q, q̇, q̈, known) μ + rest_i, with the known symbols (lengths, offsets, gravity) at a random point. The
 //! rank is the minimal number of coefficients over the reals (the entries of W are
 //! distinct functions of the state), so equality is minimality and spanning. Y a + rest
 //! must also equal the entries at the states (1e-9 relative).

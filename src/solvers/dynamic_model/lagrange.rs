@@ -27,11 +27,11 @@ use crate::symbolic::{Angle, Budget, Expr, Number, SymbolicError, Var};
 /// The work allowance of the kinematic chain, the link data and the Lagrangian
 /// derivation, in term products weighted by coefficient size ([`Expr::product_cost`]),
 /// with the linear passes after it (∂M/∂q, Christoffel symbols, printing) charged at
-/// their size. Measured (one core): the shipped exercises use at most 10 000 units,
-/// the Puma 560 with its data-sheet numbers 0.03 s, a 6R DH arm with all 54 parameters
-/// symbolic 0.4 s; a symbolic 7R ends in an error naming the stage after 1.6 s, the
-/// Puma 560 written with 17-digit decimals (exact fractions of 60 to 360 bits) after
-/// 0.2 s.
+/// their size. Measured (CPU of the whole process, issue 14): the shipped exercises use
+/// at most 10 000 units; the Puma 560 with its data-sheet numbers 0.1 s, with 17-digit
+/// decimals (floating point) 0.18 s, with its 60 inertial parameters symbolic 0.77 s; a
+/// 7R arm with full numeric inertia tensors (35 000 terms in M and g) ends in an error
+/// naming the stage and how far it got after 0.76 s.
 pub const BUDGET: u64 = 2_000_000;
 
 /// A 3-vector of expressions.

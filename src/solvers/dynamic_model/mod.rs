@@ -259,10 +259,17 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
             .sections
             .push(equilibria_section(&model, &revolute, &limits, &values)?);
     }
+    report.notes.extend(derivation_notes(floating, &revolute));
+    Ok(report)
+}
+
+/// The notes on the derivation: the coefficient domain and the notation.
+fn derivation_notes(floating: bool, revolute: &[bool]) -> Vec<String> {
+    let mut notes = Vec::new();
     if floating {
-        report.notes.push(FLOATING_NOTE.into());
+        notes.push(FLOATING_NOTE.into());
     }
-    report.notes.push(format!(
+    notes.push(format!(
         "{} symbolic derivation (Lagrange): every entry is in canonical form (sums of \
          {} × monomial × cos/sin of joint-angle combinations); c124 = cos(q1 + q2 + q4), \
          s12 = sin(q1 + q2); qd_i = q̇_i, qdd_i = q̈_i. Joints: {}.",
@@ -273,7 +280,7 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
             .map(|r| if *r { 'R' } else { 'P' })
             .collect::<String>()
     ));
-    Ok(report)
+    notes
 }
 
 /// The solver on a given inertia matrix: c, S, skew-symmetry, definiteness, given
