@@ -153,20 +153,27 @@ struct Term {
     factors: Range<usize>,
 }
 
-/// Compiles `e` for evaluation with inputs ordered as `vars`; every variable of `e`
-/// (joint angles inside harmonics as `Var::q(j)`) must be listed.
-pub fn compile(e: &Expr, vars: &[Var]) -> Result<Compiled, SymbolicError> {
-    let index: HashMap<Var, u32> = vars
-        .iter()
+/// The position of each input variable.
+fn input_index(vars: &[Var]) -> HashMap<Var, u32> {
+    vars.iter()
         .enumerate()
         .map(|(i, v)| (*v, i as u32))
-        .collect();
-    let idx = |v: Var| {
-        index.get(&v).copied().ok_or_else(|| {
-            SymbolicError::new(format!("compile: `{}` is not among the inputs", v.name()))
-        })
-    };
-    let mut by_freq: BTreeMap<Option<&Freq>, Vec<(&Monomial, u8, &Number)>> = BTreeMap::new();
+        .collect()
+}
+
+/// The position of `v` among the inputs, or an error naming it.
+fn input(index: &HashMap<Var, u32>, v: Var) -> Result<u32, SymbolicError> {
+    index.get(&v).copied().ok_or_else(|| {
+        SymbolicError::new(format!("compile: `{}` is not among the inputs", v.name()))
+    })
+}
+
+/// The terms `(monomial, 0: 1 | 1: cos | 2: sin, coefficient)` of `e` grouped by
+/// frequency, in frequency order.
+type ByFreq<'e> = BTreeMap<Option<&'e Freq>, Vec<(&'e Monomial, u8, &'e Number)>>;
+
+fn by_frequency(e: &Expr) -> ByFreq<'_> {
+    let mut by_freq: ByFreq = BTreeMap::new();
     for ((m, h), c) in e.terms() {
         let kind = match h {
             Harmonic::One => 0,
@@ -175,6 +182,15 @@ pub fn compile(e: &Expr, vars: &[Var]) -> Result<Compiled, SymbolicError> {
         };
         by_freq.entry(h.freq()).or_default().push((m, kind, c));
     }
+    by_freq
+}
+
+/// Compiles `e` for evaluation with inputs ordered as `vars`; every variable of `e`
+/// (joint angles inside harmonics as `Var::q(j)`) must be listed.
+pub fn compile(e: &Expr, vars: &[Var]) -> Result<Compiled, SymbolicError> {
+    let index = input_index(vars);
+    let idx = |v: Var| input(&index, v);
+    let by_freq = by_frequency(e);
     let mut out = Compiled {
         n_inputs: vars.len(),
         groups: Vec::new(),
@@ -260,16 +276,8 @@ pub struct CompiledSet {
 
 /// Compiles every expression of `es` with inputs ordered as `vars` (see [`compile`]).
 pub fn compile_set(es: &[Expr], vars: &[Var]) -> Result<CompiledSet, SymbolicError> {
-    let index: HashMap<Var, u32> = vars
-        .iter()
-        .enumerate()
-        .map(|(i, v)| (*v, i as u32))
-        .collect();
-    let idx = |v: Var| {
-        index.get(&v).copied().ok_or_else(|| {
-            SymbolicError::new(format!("compile: `{}` is not among the inputs", v.name()))
-        })
-    };
+    let index = input_index(vars);
+    let idx = |v: Var| input(&index, v);
     let mut out = CompiledSet {
         n_inputs: vars.len(),
         freqs: Vec::new(),
@@ -280,15 +288,7 @@ pub fn compile_set(es: &[Expr], vars: &[Var]) -> Result<CompiledSet, SymbolicErr
     };
     let mut slots: HashMap<&Freq, usize> = HashMap::new();
     for e in es {
-        let mut by_freq: BTreeMap<Option<&Freq>, Vec<(&Monomial, u8, &Number)>> = BTreeMap::new();
-        for ((m, h), c) in e.terms() {
-            let kind = match h {
-                Harmonic::One => 0,
-                Harmonic::Cos(_) => 1,
-                Harmonic::Sin(_) => 2,
-            };
-            by_freq.entry(h.freq()).or_default().push((m, kind, c));
-        }
+        let by_freq = by_frequency(e);
         let mut groups = Vec::new();
         for (k, terms) in by_freq {
             let slot = match k {

@@ -243,33 +243,25 @@ impl SymChain {
         }
     }
 
-    /// Whether some datum holds a symbol (a parameter).
-    pub fn has_symbols(&self) -> bool {
+    /// Every expression of the chain's data: frames, bodies, gravity.
+    fn data(&self) -> impl Iterator<Item = &Expr> {
         let frames = self
             .joints
             .iter()
             .flat_map(|j| j.pre.exprs().chain(j.post.exprs()));
         let bodies = self.bodies.iter().flat_map(SymBody::exprs);
-        frames
-            .chain(bodies)
-            .chain(&self.gravity)
-            .any(|e| e.vars().iter().any(|v| v.is_param()))
+        frames.chain(bodies).chain(&self.gravity)
+    }
+
+    /// Whether some datum holds a symbol (a parameter).
+    pub fn has_symbols(&self) -> bool {
+        self.data().any(|e| e.vars().iter().any(|v| v.is_param()))
     }
 
     /// The size in bits of the longest coefficient of the chain's data (a decimal such
     /// as 0.4318 = 2159/5000 has 25, the rational cosine of a generic angle about 54).
     pub fn max_bits(&self) -> u64 {
-        let frames = self
-            .joints
-            .iter()
-            .flat_map(|j| j.pre.exprs().chain(j.post.exprs()));
-        let bodies = self.bodies.iter().flat_map(SymBody::exprs);
-        frames
-            .chain(bodies)
-            .chain(&self.gravity)
-            .map(Expr::max_bits)
-            .max()
-            .unwrap_or(0)
+        self.data().map(Expr::max_bits).max().unwrap_or(0)
     }
 }
 
@@ -454,6 +446,18 @@ fn q(i: usize) -> Var {
     Var::q(i as u16 + 1)
 }
 
+/// The rate and the angle of revolute joint i: q̇_i and q_i, or q̇_i − q̇_p and
+/// q_i − q_p in absolute coordinates (`(joint, k)` pairs of the angle).
+fn joint_rate(i: usize, j: &SymJoint) -> (Expr, Vec<(u16, i32)>) {
+    let mut rate = Expr::var(qd(i));
+    let mut angle = vec![(i as u16 + 1, 1)];
+    if let Some(p) = j.relative_to {
+        rate -= Expr::var(qd(p));
+        angle.push((p as u16 + 1, -1));
+    }
+    (rate, angle)
+}
+
 /// Forward kinematics of the centres of mass, their velocities and the angular
 /// velocities.
 pub fn kinematics(chain: &SymChain, budget: &Budget) -> Result<Vec<LinkKinematics>, SymbolicError> {
@@ -465,13 +469,7 @@ pub fn kinematics(chain: &SymChain, budget: &Budget) -> Result<Vec<LinkKinematic
         let z = mat_vec(&x.r, &j.axis, budget)?;
         let motion = match j.kind {
             JointKind::Revolute => {
-                // Relative rate q̇_i, or q̇_i − q̇_p in absolute coordinates.
-                let mut rate = Expr::var(qd(i));
-                let mut angle = vec![(i as u16 + 1, 1)];
-                if let Some(p) = j.relative_to {
-                    rate -= Expr::var(qd(p));
-                    angle.push((p as u16 + 1, -1));
-                }
+                let (rate, angle) = joint_rate(i, j);
                 for k in 0..3 {
                     if !z[k].is_zero() {
                         omega[k] += mul(&z[k], &rate, budget)?;
@@ -610,12 +608,7 @@ fn body_velocities(chain: &SymChain, budget: &Budget) -> Result<Vec<(V3, V3)>, S
         (w, v) = through(&j.pre, &w, &v, budget)?;
         match j.kind {
             JointKind::Revolute => {
-                let mut rate = Expr::var(qd(i));
-                let mut angle = vec![(i as u16 + 1, 1)];
-                if let Some(p) = j.relative_to {
-                    rate -= Expr::var(qd(p));
-                    angle.push((p as u16 + 1, -1));
-                }
+                let (rate, angle) = joint_rate(i, j);
                 for k in 0..3 {
                     if !j.axis[k].is_zero() {
                         w[k] += mul(&j.axis[k], &rate, budget)?;
