@@ -5,8 +5,8 @@ use nalgebra::DVector;
 use solve::dynamics::{gravity, mass_matrix, velocity_terms};
 use solve::problem::{parse_str, robot, Env};
 use solve::report::{Cell, Report, Value};
-use solve::solvers::dynamic_model::{derive, sym_chain};
-use solve::symbolic::{compile_set, Expr, Var};
+use solve::solvers::dynamic_model::{derive, lagrange, sym_chain};
+use solve::symbolic::{compile_set, Budget, Expr, Var};
 use std::collections::BTreeMap;
 
 mod dynamic_model_support;
@@ -135,4 +135,21 @@ fn the_benchmark_arms_agree_with_the_numeric_model() {
         })
         .collect();
     agrees_with_the_numeric_model("bench/puma560_symbolic.toml", &values);
+}
+
+/// Regression (issue 14, bad input): a derivation past its budget said only which stage
+/// ran out; the message now also says how far it got.
+#[test]
+fn the_budget_message_says_how_far_the_derivation_got() {
+    let text = std::fs::read_to_string("bench/planar6r.toml").unwrap();
+    let problem = parse_str("planar6r.toml", &text).unwrap();
+    let chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap()).unwrap();
+    let budget = Budget::new("Lagrangian derivation", 20_000);
+    let e = lagrange::lagrange(&chain, &budget).unwrap_err();
+    assert!(e.message.contains("Lagrangian derivation stage"), "{e}");
+    assert!(e.message.contains("; it got to "), "{e}");
+    assert!(
+        e.message.contains("the Christoffel symbols of M(q) ("),
+        "{e}"
+    );
 }
