@@ -54,8 +54,6 @@ const LAYER_EXCEPTIONS: &[(&str, &str)] = &[];
 /// Input errors built outside the input layer today, per area (a path prefix under
 /// `src/`): `InputError { … }`, `.error(`, `key_error(`, `.require(`.
 const INPUT_ERRORS: &[(&str, usize)] = &[
-    // cooperative
-    ("solvers/cooperative", 12),
     // dynamic_model
     ("solvers/dynamic_model", 29),
     // linear_system

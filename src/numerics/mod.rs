@@ -10,10 +10,12 @@
 //! - [`roots`]: real roots of polynomials and of trigonometric polynomials;
 //! - [`optimize`]: golden-section search;
 //! - [`newton`]: Newton's method for square systems;
-//! - [`boxqp`]: the weighted minimum-norm split of a load under box bounds.
+//! - [`boxqp`]: the weighted minimum-norm split of a load under box bounds;
+//! - [`interval`]: the interval of x allowed by lower ≤ a x + c ≤ upper.
 
 pub mod blocks;
 pub mod boxqp;
+pub mod interval;
 pub mod jet;
 pub mod newton;
 pub mod ode;
