@@ -29,8 +29,6 @@ const LONG: &[(&str, &str, usize)] = &[
     ("solvers/redundancy/sns.rs", "sns", 87),
     // simulation
     ("solvers/simulation/mod.rs", "build_law", 194),
-    // time_scaling
-    ("solvers/time_scaling/mod.rs", "axes_section", 84),
     // numerics
     ("numerics/roots.rs", "trig_roots", 83),
     // report
@@ -62,8 +60,6 @@ const INPUT_ERRORS: &[(&str, usize)] = &[
     ("solvers/redundancy", 93),
     // simulation
     ("solvers/simulation", 22),
-    // time_scaling
-    ("solvers/time_scaling", 15),
     // the driver
     ("solvers/mod.rs", 1),
 ];

@@ -1,0 +1,465 @@
+//! The motion of a fixed shape timed by T: the grid of normalized samples (q, q′, q″ and
+//! the torque parts), its refinement by golden-section search, where the bound binds
+//! (x_max = 1/T_min²), the torque peaks at a duration and the gravity check.
+
+use super::super::error::TimingError;
+use crate::algorithms::dynamics::{self, Workspace};
+use crate::algorithms::kinematics::{self, task_terms};
+use crate::algorithms::trajectory::Shape;
+use crate::model::{ChainKind, RobotModel};
+use crate::numerics::interval;
+use crate::numerics::newton;
+use crate::numerics::optimize::golden;
+use nalgebra::{DVector, Vector3};
+
+/// Relative slack under which a bound counts as active (ties, constant-torque phases).
+pub const ACTIVE: f64 = 1e-9;
+/// Grid local minima refined at most, best first.
+const MAX_CANDIDATES: usize = 6;
+
+/// The motion's geometry: a straight line in joint space or of the end-effector position
+/// (p(T) = p1 is the goal's position; dp = p1 − p0).
+pub enum Geometry {
+    Joint {
+        q0: DVector<f64>,
+        dq: DVector<f64>,
+    },
+    Cartesian {
+        p0: DVector<f64>,
+        p1: DVector<f64>,
+        dp: DVector<f64>,
+    },
+}
+
+/// One instant of the normalized motion (T = 1): q, q′, q″ and the torque parts.
+#[derive(Debug, Clone)]
+pub struct GridSample {
+    pub piece: usize,
+    pub tau: f64,
+    pub q: DVector<f64>,
+    pub qp: DVector<f64>,
+    pub qpp: DVector<f64>,
+    /// M(q) q″.
+    pub inertial: DVector<f64>,
+    /// c(q, q′).
+    pub velocity: DVector<f64>,
+    /// g(q).
+    pub gravity: DVector<f64>,
+}
+
+impl GridSample {
+    /// The first part of the sample that is not a finite number, by name.
+    fn non_finite_part(&self) -> Option<&'static str> {
+        [
+            ("q", &self.q),
+            ("q′ = dq/dτ", &self.qp),
+            ("q″ = d²q/dτ²", &self.qpp),
+            ("M(q) q″", &self.inertial),
+            ("c(q, q′)", &self.velocity),
+            ("g(q)", &self.gravity),
+        ]
+        .into_iter()
+        .find(|(_, v)| v.iter().any(|x| !x.is_finite()))
+        .map(|(name, _)| name)
+    }
+
+    /// a = M q″ + c(q, q′): the part that scales with 1/T².
+    pub fn dynamic(&self, i: usize) -> f64 {
+        self.inertial[i] + self.velocity[i]
+    }
+
+    /// The torque of joint i at duration T.
+    pub fn torque(&self, i: usize, t_total: f64) -> f64 {
+        self.dynamic(i) / (t_total * t_total) + self.gravity[i]
+    }
+}
+
+/// Evaluates the motion at any normalized instant.
+pub struct Sampler<'m> {
+    pub model: &'m RobotModel,
+    ws: Workspace,
+    pub shape: Shape,
+    pub geometry: Geometry,
+}
+
+impl Sampler<'_> {
+    /// The sample at τ in `piece`; `guess` seeds the inverse kinematics of a Cartesian path.
+    fn at(&mut self, piece: usize, tau: f64, guess: &DVector<f64>) -> Option<GridSample> {
+        let n = self.model.dof();
+        let tm = self.shape.eval_piece(piece, tau);
+        let (q, qp, qpp) = match &self.geometry {
+            Geometry::Joint { q0, dq } => (q0 + dq * tm.s, dq * tm.ds, dq * tm.dds),
+            Geometry::Cartesian { p0, dp, .. } => {
+                let target = p0 + dp * tm.s;
+                let q = inverse_position(self.model, &target, guess)?;
+                let (j, _, _) = task_terms(self.model, "position", &q, &DVector::zeros(n))?;
+                let lu = j.lu();
+                let qp = lu.solve(&(dp * tm.ds))?;
+                let (_, jdqd, _) = task_terms(self.model, "position", &q, &qp)?;
+                let qpp = lu.solve(&(dp * tm.dds - jdqd))?;
+                (q, qp, qpp)
+            }
+        };
+        let z = vec![0.0; n];
+        let zero_g = Vector3::zeros();
+        let mut inertial = DVector::zeros(n);
+        let mut velocity = DVector::zeros(n);
+        let mut gravity = DVector::zeros(n);
+        dynamics::rnea_in(
+            self.model,
+            &mut self.ws,
+            q.as_slice(),
+            &z,
+            qpp.as_slice(),
+            &zero_g,
+            inertial.as_mut_slice(),
+        );
+        dynamics::rnea_in(
+            self.model,
+            &mut self.ws,
+            q.as_slice(),
+            qp.as_slice(),
+            &z,
+            &zero_g,
+            velocity.as_mut_slice(),
+        );
+        dynamics::rnea_in(
+            self.model,
+            &mut self.ws,
+            q.as_slice(),
+            &z,
+            &z,
+            &self.model.gravity,
+            gravity.as_mut_slice(),
+        );
+        Some(GridSample {
+            piece,
+            tau,
+            q,
+            qp,
+            qpp,
+            inertial,
+            velocity,
+            gravity,
+        })
+    }
+}
+
+/// The task position (x, y) of a planar chain or (x, y, z) of a spatial one.
+pub fn task_position(model: &RobotModel, q: &DVector<f64>) -> DVector<f64> {
+    let p = kinematics::end_effector(model, q).p;
+    match model.chain {
+        ChainKind::Planar => DVector::from_vec(vec![p.x, p.y]),
+        ChainKind::Spatial => DVector::from_vec(vec![p.x, p.y, p.z]),
+    }
+}
+
+/// Newton's method for f(q) = p from `guess` (square position Jacobian).
+fn inverse_position(
+    model: &RobotModel,
+    target: &DVector<f64>,
+    guess: &DVector<f64>,
+) -> Option<DVector<f64>> {
+    let n = model.dof();
+    let scale = 1.0 + target.norm();
+    newton::square(
+        |q| target - task_position(model, q),
+        |q| task_terms(model, "position", q, &DVector::zeros(n)).map(|t| t.0),
+        guess,
+        (1e-14 * scale, 1e-10 * scale),
+        50,
+    )
+}
+
+/// The largest x = 1/T² that keeps |a x + g| ≤ u (u > |g|); ∞ when a = 0.
+fn x_bound(a: f64, g: f64, u: f64) -> f64 {
+    if a == 0.0 || a.is_nan() {
+        f64::INFINITY
+    } else {
+        interval::affine(a, g, -u, u).1
+    }
+}
+
+/// min over joints of the x bound at a sample, with the joint that attains it.
+pub fn h(s: &GridSample, u: &[f64]) -> (f64, usize) {
+    (0..u.len())
+        .map(|i| (x_bound(s.dynamic(i), s.gravity[i], u[i]), i))
+        .fold((f64::INFINITY, 0), |m, c| if c.0 < m.0 { c } else { m })
+}
+
+/// Where the bound binds: x_max = 1/T_min², the instant, the joint, the sample there.
+#[derive(Debug, Clone)]
+pub struct Binding {
+    pub x_max: f64,
+    pub sample: GridSample,
+    pub joint: usize,
+    /// Grid intervals [τ_a, τ_b] where the bound is active within [`ACTIVE`].
+    pub active: Vec<(f64, f64)>,
+}
+
+impl Binding {
+    pub fn t_min(&self) -> f64 {
+        1.0 / self.x_max.sqrt()
+    }
+}
+
+/// The grid, the sampler, and the answers computed from them.
+pub struct Motion<'m> {
+    pub sampler: Sampler<'m>,
+    pub grid: Vec<GridSample>,
+}
+
+impl Motion<'_> {
+    /// The sample at (piece, τ), seeded from the nearest grid sample; `None` where the
+    /// path cannot be followed or the sample is not finite.
+    pub fn at(&mut self, piece: usize, tau: f64) -> Option<GridSample> {
+        let guess = match &self.sampler.geometry {
+            Geometry::Joint { q0, .. } => q0.clone(),
+            Geometry::Cartesian { .. } => self
+                .grid
+                .iter()
+                .min_by(|a, b| (a.tau - tau).abs().total_cmp(&(b.tau - tau).abs()))
+                .map(|s| s.q.clone())?,
+        };
+        self.sampler
+            .at(piece, tau, &guess)
+            .filter(|s| s.non_finite_part().is_none())
+    }
+
+    /// Refines the minimum of `f` around grid index k (within its piece).
+    fn refine(&mut self, k: usize, f: &dyn Fn(&GridSample) -> f64) -> (f64, GridSample) {
+        let piece = self.grid[k].piece;
+        let lo = if k > 0 && self.grid[k - 1].piece == piece {
+            self.grid[k - 1].tau
+        } else {
+            self.grid[k].tau
+        };
+        let hi = if k + 1 < self.grid.len() && self.grid[k + 1].piece == piece {
+            self.grid[k + 1].tau
+        } else {
+            self.grid[k].tau
+        };
+        let mut eval = |t: f64| self.at(piece, t).map_or(f64::INFINITY, |s| f(&s));
+        let (t, v) = golden(lo, hi, &mut eval);
+        let s = self.at(piece, t).unwrap_or_else(|| self.grid[k].clone());
+        let grid_v = f(&self.grid[k]);
+        if grid_v <= v {
+            (grid_v, self.grid[k].clone())
+        } else {
+            (v, s)
+        }
+    }
+
+    /// The minimum of `f` over the motion: the grid's local minima (a plateau counts
+    /// once, by its first point) within 5 % of the best grid value, at most
+    /// [`MAX_CANDIDATES`] of them, each refined.
+    fn minimize(&mut self, f: &dyn Fn(&GridSample) -> f64) -> (f64, GridSample) {
+        let vals: Vec<f64> = self.grid.iter().map(f).collect();
+        let best = vals.iter().copied().fold(f64::INFINITY, f64::min);
+        if !best.is_finite() {
+            return (best, self.grid[0].clone());
+        }
+        let margin = 0.05 * best.abs() + 1e-12;
+        let same_piece = |a: usize, b: usize| self.grid[a].piece == self.grid[b].piece;
+        let mut candidates: Vec<usize> = Vec::new();
+        for k in 0..vals.len() {
+            let plateau = k > 0 && same_piece(k - 1, k) && vals[k - 1] == vals[k];
+            let left = k == 0 || !same_piece(k - 1, k) || vals[k - 1] > vals[k];
+            let right = k + 1 == vals.len() || !same_piece(k + 1, k) || vals[k + 1] >= vals[k];
+            if !plateau && left && right && vals[k] <= best + margin {
+                candidates.push(k);
+            }
+        }
+        candidates.sort_by(|a, b| vals[*a].total_cmp(&vals[*b]).then(a.cmp(b)));
+        candidates.truncate(MAX_CANDIDATES);
+        candidates.sort_unstable();
+        let mut out: Option<(f64, GridSample)> = None;
+        for k in candidates {
+            let r = self.refine(k, f);
+            // Ties (a bound active over an interval) keep the earliest instant.
+            if out.as_ref().is_none_or(|o| r.0 < o.0 - 1e-12 * o.0.abs()) {
+                out = Some(r);
+            }
+        }
+        out.unwrap_or_else(|| {
+            let k = vals.iter().position(|v| *v == best).unwrap_or(0);
+            (best, self.grid[k].clone())
+        })
+    }
+
+    /// max over the path of |g_i(q)| per joint, with the sample where it is reached.
+    pub fn gravity_max(&mut self) -> Vec<(f64, GridSample)> {
+        let n = self.sampler.model.dof();
+        (0..n)
+            .map(|i| {
+                let (neg, s) = self.minimize(&|s: &GridSample| -s.gravity[i].abs());
+                (-neg, s)
+            })
+            .collect()
+    }
+
+    /// Fails if gravity alone exceeds a bound (named `key`) somewhere on the path.
+    pub fn check_gravity(&mut self, u: &[f64], key: &'static str) -> Result<Vec<f64>, TimingError> {
+        let peaks = self.gravity_max();
+        for (i, (ui, (need, s))) in u.iter().zip(&peaks).enumerate() {
+            if need >= ui {
+                return Err(TimingError::GravityOnPath {
+                    joint: i,
+                    at: s.tau,
+                    q: s.q.clone(),
+                    need: *need,
+                    key,
+                    bound: *ui,
+                });
+            }
+        }
+        Ok(peaks.into_iter().map(|(g, _)| g).collect())
+    }
+
+    /// The minimum time under the bounds `u` (gravity already checked).
+    pub fn binding(&mut self, u: &[f64]) -> Result<Binding, TimingError> {
+        let (x_max, sample) = self.minimize(&|s: &GridSample| h(s, u).0);
+        if x_max == f64::INFINITY {
+            return Err(TimingError::NoDynamicTorque);
+        }
+        let t_min = 1.0 / x_max.sqrt();
+        if !(x_max > 0.0 && t_min.is_finite() && t_min > 0.0) {
+            return Err(TimingError::MinimumTimeRange {
+                x_max,
+                at: sample.tau,
+            });
+        }
+        let joint = h(&sample, u).1;
+        let mut active = Vec::new();
+        let mut open: Option<(f64, f64)> = None;
+        for s in &self.grid {
+            if h(s, u).0 <= x_max * (1.0 + ACTIVE) {
+                open = Some(open.map_or((s.tau, s.tau), |(a, _)| (a, s.tau)));
+            } else if let Some(iv) = open.take() {
+                active.push(iv);
+            }
+        }
+        active.extend(open);
+        Ok(Binding {
+            x_max,
+            sample,
+            joint,
+            active,
+        })
+    }
+
+    /// The largest |τ_i| over the motion at duration T, per joint, with the sample where
+    /// it is reached; exit 2 when a torque at T is beyond the range of f64.
+    pub fn joint_peaks(&mut self, t_total: f64) -> Result<Vec<(f64, GridSample)>, TimingError> {
+        let n = self.sampler.model.dof();
+        let mut out = Vec::with_capacity(n);
+        for i in 0..n {
+            let (neg, s) = self.minimize(&|s: &GridSample| -s.torque(i, t_total).abs());
+            if !neg.is_finite() {
+                return Err(TimingError::TorqueRange { t_total, joint: i });
+            }
+            out.push((-neg, s));
+        }
+        Ok(out)
+    }
+
+    /// [`Motion::joint_peaks`] with the sample and joint of the largest ratio |τ_i|/u_i.
+    pub fn peaks(
+        &mut self,
+        t_total: f64,
+        u: &[f64],
+    ) -> Result<(Vec<f64>, GridSample, usize), TimingError> {
+        let mut worst: Option<(f64, GridSample, usize)> = None;
+        let mut peaks = Vec::with_capacity(u.len());
+        for (i, (peak, s)) in self.joint_peaks(t_total)?.into_iter().enumerate() {
+            let ratio = peak / u[i];
+            if worst.as_ref().is_none_or(|w| ratio > w.0) {
+                worst = Some((ratio, s, i));
+            }
+            peaks.push(peak);
+        }
+        let (_, s, i) = worst.expect("n ≥ 1");
+        Ok((peaks, s, i))
+    }
+}
+
+impl<'m> Motion<'m> {
+    /// The grid: samples per piece in proportion to its length, both ends included; every
+    /// sample finite, and a Cartesian path ending at the goal configuration.
+    pub fn new(
+        model: &'m RobotModel,
+        shape: Shape,
+        geometry: Geometry,
+        samples: usize,
+        q0: &DVector<f64>,
+        q1: &DVector<f64>,
+    ) -> Result<Self, TimingError> {
+        let mut sampler = Sampler {
+            model,
+            ws: Workspace::new(model),
+            shape,
+            geometry,
+        };
+        let mut grid = Vec::new();
+        let mut guess = q0.clone();
+        for (k, (a, b)) in shape.pieces().into_iter().enumerate() {
+            let m = ((samples as f64 * (b - a)).ceil() as usize).max(8);
+            for j in 0..=m {
+                let t = a + (b - a) * j as f64 / m as f64;
+                let Some(s) = sampler.at(k, t, &guess) else {
+                    return Err(TimingError::PathSingular { at: t, last: guess });
+                };
+                if let Some(part) = s.non_finite_part() {
+                    return Err(TimingError::PathNonFinite {
+                        part,
+                        at: t,
+                        last: guess,
+                    });
+                }
+                guess = s.q.clone();
+                grid.push(s);
+            }
+        }
+        if matches!(sampler.geometry, Geometry::Cartesian { .. }) {
+            let end = &grid.last().expect("grid").q;
+            if (end - q1).norm() > 1e-6 * (1.0 + q1.norm()) {
+                return Err(TimingError::OtherBranch {
+                    end: end.clone(),
+                    goal: q1.clone(),
+                });
+            }
+        }
+        Ok(Motion { sampler, grid })
+    }
+
+    /// The samples at t/T = 0, 0.1, …, 1 and at the `extra` instants, in order (an
+    /// instant where the path cannot be followed is left out).
+    pub fn table_samples(&mut self, extra: &[f64]) -> Vec<GridSample> {
+        let mut taus: Vec<f64> = (0..=10).map(|k| k as f64 / 10.0).collect();
+        for e in extra {
+            if taus.iter().all(|t| (t - e).abs() > 1e-9) {
+                taus.push(*e);
+            }
+        }
+        taus.sort_by(f64::total_cmp);
+        let pieces = self.sampler.shape.pieces();
+        taus.into_iter()
+            .filter_map(|tau| {
+                let piece = pieces.iter().rposition(|(a, _)| tau >= *a).unwrap_or(0);
+                self.at(piece, tau)
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn x_bound_picks_the_side_of_the_bound() {
+        assert_eq!(x_bound(2.0, 1.0, 5.0), 2.0);
+        assert_eq!(x_bound(-2.0, 1.0, 5.0), 3.0);
+        assert_eq!(x_bound(0.0, 1.0, 5.0), f64::INFINITY);
+    }
+}
