@@ -18,6 +18,10 @@
 //! (τ_jk = σ_jk clamp(λ/w_j, ±U_jk), λ by water-filling), which minimizes H among all
 //! minimum-time solutions; the null space of A holds the internal forces.
 //! See: Robotics 2, 4 Feb 2021, Ex. 2, eqs. (1)–(9).
+//!
+//! The passes, in order: `input.rs` reads and checks `[team]` once (the only place that
+//! builds input errors), `compute.rs` finds the transfer and its forces and returns typed
+//! failures, `report.rs` lays the results out, one function per section.
 
 mod compute;
 mod input;

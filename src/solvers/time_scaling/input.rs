@@ -42,6 +42,10 @@ impl Space {
     /// The keywords of `trajectory.space`.
     pub const ALL: &'static [(&'static str, Space)] =
         &[("joint", Space::Joint), ("cartesian", Space::Cartesian)];
+
+    fn parse(text: &str) -> Option<Self> {
+        Self::ALL.iter().find(|(k, _)| *k == text).map(|(_, v)| *v)
+    }
 }
 
 /// `[scaling]`: the duration T [s] (> 0) and its own bound, if any.
@@ -125,68 +129,109 @@ pub fn read(env: &Env) -> anyhow::Result<Input> {
     })
 }
 
+/// The keywords of `trajectory.profile` (`trapezoidal` takes its phase from
+/// `accel_fraction`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ProfileKind {
+    Cubic,
+    Quintic,
+    BangBang,
+    Harmonic,
+    Cycloidal,
+    Trapezoidal,
+    MinimumTime,
+}
+
+impl ProfileKind {
+    const ALL: &'static [(&'static str, ProfileKind)] = &[
+        ("cubic", ProfileKind::Cubic),
+        ("quintic", ProfileKind::Quintic),
+        ("bang_bang", ProfileKind::BangBang),
+        ("harmonic", ProfileKind::Harmonic),
+        ("cycloidal", ProfileKind::Cycloidal),
+        ("trapezoidal", ProfileKind::Trapezoidal),
+        ("minimum_time", ProfileKind::MinimumTime),
+    ];
+
+    fn parse(text: &str) -> Option<Self> {
+        Self::ALL.iter().find(|(k, _)| *k == text).map(|(_, v)| *v)
+    }
+}
+
 /// `trajectory.profile` and its `accel_fraction`.
 fn read_profile(env: &Env, tr: &TrajectorySection) -> anyhow::Result<Profile> {
     let p = env.problem;
-    let profile = tr.profile.get_ref().as_str();
-    let fraction = match (&tr.accel_fraction, profile) {
-        (Some(f), "trapezoidal") => {
-            let v = env.num(f, "trajectory.accel_fraction")?;
-            if !(v > 0.0 && v <= 0.5) {
-                return Err(p
-                    .error(
-                        "trajectory.accel_fraction",
-                        f.span.clone(),
-                        format!("the acceleration fraction must be in (0, 0.5], got {v}"),
-                        Some("0.5 gives bang-bang; e.g. 0.25 accelerates for T/4".into()),
-                    )
-                    .into());
-            }
-            Some(v)
-        }
-        (Some(f), _) => {
-            return Err(p
-                .error(
-                    "trajectory.accel_fraction",
-                    f.span.clone(),
-                    format!("profile `{profile}` takes no acceleration fraction"),
-                    Some("remove `accel_fraction`, or use profile = \"trapezoidal\"".into()),
-                )
-                .into())
-        }
-        (None, _) => None,
+    let text = tr.profile.get_ref().as_str();
+    let kind = ProfileKind::parse(text);
+    let fraction = read_fraction(env, tr, kind)?;
+    let profile_error = |why: String, fix: &str| -> anyhow::Error {
+        p.error(
+            "trajectory.profile",
+            tr.profile.span(),
+            why,
+            Some(fix.into()),
+        )
+        .into()
     };
-    Ok(Profile::Shape(match profile {
-        "cubic" => Shape::Cubic,
-        "quintic" => Shape::Quintic,
-        "bang_bang" => Shape::BangBang,
-        "harmonic" => Shape::Harmonic,
-        "cycloidal" => Shape::Cycloidal,
-        "trapezoidal" => Shape::Trapezoidal {
+    let Some(kind) = kind else {
+        return Err(profile_error(
+            format!("unknown profile `{text}`"),
+            "use cubic, quintic, harmonic, cycloidal, bang_bang, trapezoidal (with accel_fraction) or minimum_time",
+        ));
+    };
+    Ok(Profile::Shape(match kind {
+        ProfileKind::Cubic => Shape::Cubic,
+        ProfileKind::Quintic => Shape::Quintic,
+        ProfileKind::BangBang => Shape::BangBang,
+        ProfileKind::Harmonic => Shape::Harmonic,
+        ProfileKind::Cycloidal => Shape::Cycloidal,
+        ProfileKind::Trapezoidal => Shape::Trapezoidal {
             fraction: fraction.ok_or_else(|| {
-                p.error(
-                    "trajectory.profile",
-                    tr.profile.span(),
-                    "a trapezoidal profile needs its acceleration phase",
-                    Some("add accel_fraction = 0.25 (a fraction of T in (0, 0.5])".into()),
+                profile_error(
+                    "a trapezoidal profile needs its acceleration phase".into(),
+                    "add accel_fraction = 0.25 (a fraction of T in (0, 0.5])",
                 )
             })?,
         },
-        "minimum_time" => return Ok(Profile::MinimumTime),
-        other => {
-            return Err(p
-                .error(
-                    "trajectory.profile",
-                    tr.profile.span(),
-                    format!("unknown profile `{other}`"),
-                    Some(
-                        "use cubic, quintic, harmonic, cycloidal, bang_bang, trapezoidal (with accel_fraction) or minimum_time"
-                            .into(),
-                    ),
-                )
-                .into())
-        }
+        ProfileKind::MinimumTime => return Ok(Profile::MinimumTime),
     }))
+}
+
+/// `trajectory.accel_fraction`: in (0, ½], and only with `trapezoidal`.
+fn read_fraction(
+    env: &Env,
+    tr: &TrajectorySection,
+    kind: Option<ProfileKind>,
+) -> anyhow::Result<Option<f64>> {
+    let p = env.problem;
+    let Some(f) = &tr.accel_fraction else {
+        return Ok(None);
+    };
+    if kind != Some(ProfileKind::Trapezoidal) {
+        return Err(p
+            .error(
+                "trajectory.accel_fraction",
+                f.span.clone(),
+                format!(
+                    "profile `{}` takes no acceleration fraction",
+                    tr.profile.get_ref()
+                ),
+                Some("remove `accel_fraction`, or use profile = \"trapezoidal\"".into()),
+            )
+            .into());
+    }
+    let v = env.num(f, "trajectory.accel_fraction")?;
+    if !(v > 0.0 && v <= 0.5) {
+        return Err(p
+            .error(
+                "trajectory.accel_fraction",
+                f.span.clone(),
+                format!("the acceleration fraction must be in (0, 0.5], got {v}"),
+                Some("0.5 gives bang-bang; e.g. 0.25 accelerates for T/4".into()),
+            )
+            .into());
+    }
+    Ok(Some(v))
 }
 
 /// `trajectory.samples`, within [20, [`MAX_SAMPLES`]].
@@ -312,7 +357,7 @@ fn read_space(env: &Env, tr: &TrajectorySection, model: &RobotModel) -> anyhow::
     let n = model.dof();
     let text = tr.space.as_ref().map_or("joint", |s| s.get_ref().as_str());
     let span = tr.space.as_ref().map_or(0..0, |s| s.span());
-    let Some(&(_, space)) = Space::ALL.iter().find(|(k, _)| *k == text) else {
+    let Some(space) = Space::parse(text) else {
         return Err(p
             .error(
                 "trajectory.space",
@@ -371,7 +416,7 @@ fn read_scaling(env: &Env, n: usize) -> anyhow::Result<ScalingInput> {
 fn refuse_shape_keys(env: &Env, tr: &TrajectorySection) -> anyhow::Result<()> {
     let p = env.problem;
     if let Some(s) = &tr.space {
-        if s.get_ref() != "joint" {
+        if Space::parse(s.get_ref()) != Some(Space::Joint) {
             return Err(unused_key(
                 env,
                 "trajectory.space",

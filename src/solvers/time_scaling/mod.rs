@@ -23,6 +23,11 @@
 //! velocity bounds) with asymmetric switching under gravity; when M is diagonal the axes
 //! also decouple and each may run its own minimum-time profile.
 //! See: Robotics 2, 13 Feb 2023, Ex. 2, eqs. (10)–(14).
+//!
+//! The passes, in order: `input.rs` reads and checks the file once (the only place that
+//! builds input errors), `compute/` times the motion (`motion.rs` the fixed shapes,
+//! `line.rs` the minimum-time line) and returns typed failures (`error.rs` words them),
+//! `report.rs` lays the results out, one function per section.
 
 mod compute;
 mod error;

@@ -708,8 +708,14 @@ fn line_section(ld: &LineDynamics, r: &RateBounds, line: &RestToRest, tu: &str) 
         .collect();
     ls.push("peak_torque", "max |τ_i|", Value::Vector(peak))
         .unit(tu);
+    ls.notes.push(line_note(line, hi, lo));
+    ls
+}
+
+/// How the line runs: bang-bang or bang-coast-bang, with the switching instants.
+fn line_note(line: &RestToRest, hi: f64, lo: f64) -> String {
     let coast = line.t_coast > 0.0;
-    ls.notes.push(format!(
+    format!(
         "{}: accelerate at s̈ = {hi:.4} until t_s = {:.4} s{}, then decelerate at {:.4}; \
          gravity makes the switching asymmetric when the two rates differ",
         if coast {
@@ -728,49 +734,20 @@ fn line_section(ld: &LineDynamics, r: &RateBounds, line: &RestToRest, tu: &str) 
             String::new()
         },
         -lo
-    ));
-    ls
+    )
 }
 
 /// `axes`: with M diagonal and constant, each joint alone, m_i q̈_i + g_i = τ_i, in its
 /// own minimum time.
 fn axes_section(lt: &LineTime, per_axis: &[(usize, RestToRest)]) -> Section {
-    let (ld, dq, line) = (&lt.ld, &lt.dq, &lt.line);
+    let (dq, line) = (&lt.dq, &lt.line);
     let n = dq.len();
     let mut sec = Section::new("axes", "Decoupled axes: each joint in its own minimum time");
-    let mut table = Table {
-        id: "axes".into(),
-        title: String::new(),
-        columns: [
-            "joint",
-            "Δq",
-            "M_ii",
-            "g_i",
-            "accel",
-            "decel",
-            "t_switch [s]",
-            "T_i [s]",
-        ]
-        .map(String::from)
-        .to_vec(),
-        rows: Vec::new(),
-    };
     let mut times = vec![0.0; n];
     let mut switches = vec![0.0; n];
     for (i, r) in per_axis {
-        let i = *i;
-        times[i] = r.total();
-        switches[i] = r.t_accel;
-        table.rows.push(vec![
-            Cell::Text(format!("{}", i + 1)),
-            Cell::Num(dq[i]),
-            Cell::Num(ld.m_start[(i, i)]),
-            Cell::Num(ld.g[i]),
-            Cell::Num(r.accel),
-            Cell::Num(r.decel),
-            Cell::Num(r.t_accel),
-            Cell::Num(r.total()),
-        ]);
+        times[*i] = r.total();
+        switches[*i] = r.t_accel;
     }
     let (slow, t_star) = per_axis
         .iter()
@@ -800,7 +777,7 @@ fn axes_section(lt: &LineTime, per_axis: &[(usize, RestToRest)]) -> Section {
         "the decoupled path is straight",
         Value::Bool(straight),
     );
-    sec.tables.push(table);
+    sec.tables.push(axes_table(lt, per_axis));
     sec.notes.push(if straight {
         "every moving joint runs the same normalized profile: the joint-space path is straight".into()
     } else {
@@ -811,6 +788,42 @@ fn axes_section(lt: &LineTime, per_axis: &[(usize, RestToRest)]) -> Section {
         )
     });
     sec
+}
+
+/// The table of `axes`: per moving joint Δq, M_ii, g_i, its rates and times.
+fn axes_table(lt: &LineTime, per_axis: &[(usize, RestToRest)]) -> Table {
+    let (ld, dq) = (&lt.ld, &lt.dq);
+    let mut table = Table {
+        id: "axes".into(),
+        title: String::new(),
+        columns: [
+            "joint",
+            "Δq",
+            "M_ii",
+            "g_i",
+            "accel",
+            "decel",
+            "t_switch [s]",
+            "T_i [s]",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows: Vec::new(),
+    };
+    for (i, r) in per_axis {
+        let i = *i;
+        table.rows.push(vec![
+            Cell::Text(format!("{}", i + 1)),
+            Cell::Num(dq[i]),
+            Cell::Num(ld.m_start[(i, i)]),
+            Cell::Num(ld.g[i]),
+            Cell::Num(r.accel),
+            Cell::Num(r.decel),
+            Cell::Num(r.t_accel),
+            Cell::Num(r.total()),
+        ]);
+    }
+    table
 }
 
 /// Series along the straight-line solution: q, q̇, q̈ and each joint's torque.
