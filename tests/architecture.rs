@@ -28,8 +28,6 @@ const LONG: &[(&str, &str, usize)] = &[
     ("solvers/redundancy/sns.rs", "sns", 87),
     // simulation
     ("solvers/simulation/mod.rs", "build_law", 194),
-    // time_scaling
-    ("solvers/time_scaling/mod.rs", "axes_section", 84),
     // numerics
     ("numerics/roots.rs", "trig_roots", 83),
     // report
@@ -53,8 +51,6 @@ const LAYER_EXCEPTIONS: &[(&str, &str)] = &[];
 /// Input errors built outside the input layer today, per area (a path prefix under
 /// `src/`): `InputError { … }`, `.error(`, `key_error(`, `.require(`.
 const INPUT_ERRORS: &[(&str, usize)] = &[
-    // cooperative
-    ("solvers/cooperative", 12),
     // dynamic_model
     ("solvers/dynamic_model", 29),
     // linear_system
@@ -63,8 +59,6 @@ const INPUT_ERRORS: &[(&str, usize)] = &[
     ("solvers/redundancy", 93),
     // simulation
     ("solvers/simulation", 22),
-    // time_scaling
-    ("solvers/time_scaling", 15),
     // the driver
     ("solvers/mod.rs", 1),
 ];
