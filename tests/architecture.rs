@@ -27,8 +27,6 @@ const LONG: &[(&str, &str, usize)] = &[
     ("solvers/linear_system/analysis.rs", "lyapunov", 99),
     // redundancy
     ("solvers/redundancy/sns.rs", "sns", 87),
-    // simulation
-    ("solvers/simulation/mod.rs", "build_law", 194),
     // time_scaling
     ("solvers/time_scaling/mod.rs", "axes_section", 84),
     // numerics
@@ -62,8 +60,6 @@ const INPUT_ERRORS: &[(&str, usize)] = &[
     ("solvers/linear_system", 37),
     // redundancy
     ("solvers/redundancy", 93),
-    // simulation
-    ("solvers/simulation", 22),
     // time_scaling
     ("solvers/time_scaling", 15),
     // the driver

@@ -1,0 +1,570 @@
+//! The report pass of `solver = "simulation"`: the trajectory as sections (setup, final
+//! state, convergence, task deviation and singularity margin, torques, integration) and
+//! the time series for `--csv` and `--plot`.
+
+use super::input::Input;
+use crate::algorithms::closed_loop::Options;
+use crate::algorithms::closed_loop::{Sample, Stop, Trajectory};
+use crate::algorithms::control::{self, Target, TorqueLaw};
+use crate::algorithms::trajectory::{joint_units, Quantity};
+use crate::model::{JointKind, RobotModel};
+use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
+
+/// The report of a finished run.
+pub fn build(input: &Input, traj: &Trajectory) -> Report {
+    report(Ctx {
+        model: &input.model,
+        law: &input.law,
+        law_title: input.law_title,
+        opts: &input.opts,
+        traj,
+        scale: input.scale.as_deref(),
+        output_interval: input.output_interval,
+    })
+}
+
+struct Ctx<'a> {
+    model: &'a RobotModel,
+    law: &'a TorqueLaw,
+    law_title: &'static str,
+    opts: &'a Options,
+    traj: &'a Trajectory,
+    scale: Option<&'a [f64]>,
+    output_interval: f64,
+}
+
+fn norm(e: &[f64], idx: &[usize]) -> f64 {
+    idx.iter().map(|&i| e[i] * e[i]).sum::<f64>().sqrt()
+}
+
+/// The largest value of `f` over the samples, and when.
+fn arg_max(traj: &Trajectory, f: impl Fn(&Sample) -> f64) -> (f64, f64) {
+    traj.samples
+        .iter()
+        .map(|s| (f(s), s.t))
+        .fold(
+            (f64::NEG_INFINITY, 0.0),
+            |a, b| if b.0 > a.0 { b } else { a },
+        )
+}
+
+/// Units of the simulation's quantities for this robot and law.
+struct Units {
+    q: String,
+    qd: String,
+    tau: String,
+    /// |det J_r| (decomposition): m per revolute column of J_r.
+    det: Option<String>,
+    /// σ_min(J): m when every joint is revolute, none when every joint is prismatic,
+    /// no single unit otherwise.
+    sigma: Option<String>,
+    /// ‖q̇‖: a unit only when every joint has the same kind.
+    qd_norm: Option<String>,
+    /// The law's regulated errors, in order (task coordinates in m, then the joint).
+    errors: Vec<&'static str>,
+}
+
+impl Units {
+    fn new(model: &RobotModel, law: &TorqueLaw) -> Self {
+        let kinds: Vec<JointKind> = model.joints.iter().map(|j| j.kind).collect();
+        let same = kinds.iter().all(|k| *k == kinds[0]);
+        let revolute = |idx: &mut dyn Iterator<Item = usize>| {
+            idx.filter(|&i| kinds[i] == JointKind::Revolute).count()
+        };
+        let power = |r: usize| match r {
+            0 => None,
+            1 => Some("m".to_string()),
+            2 => Some("m²".to_string()),
+            3 => Some("m³".to_string()),
+            r => Some(format!("m^{r}")),
+        };
+        let det = match law {
+            TorqueLaw::JointDecomposition { joint, .. } => {
+                power(revolute(&mut (0..kinds.len()).filter(|i| i != joint)))
+            }
+            _ => None,
+        };
+        let sigma = match revolute(&mut (0..kinds.len())) {
+            r if r == kinds.len() => Some("m".to_string()),
+            _ => None,
+        };
+        let errors = if law.has_task() {
+            let mut e = vec!["m"; control::task_dim(model)];
+            if let Some((k, _)) = law.joint_target() {
+                e.push(Quantity::Position.unit(kinds[k]));
+            }
+            e
+        } else {
+            kinds.iter().map(|k| Quantity::Position.unit(*k)).collect()
+        };
+        Units {
+            q: joint_units(model, Quantity::Position),
+            qd: joint_units(model, Quantity::Velocity),
+            tau: joint_units(model, Quantity::Torque),
+            det,
+            sigma,
+            qd_norm: same.then(|| Quantity::Velocity.unit(kinds[0]).to_string()),
+            errors,
+        }
+    }
+
+    /// The unit of the error of `target` (its first index).
+    fn error_unit(&self, target: &Target) -> &'static str {
+        self.errors[target.indices[0]]
+    }
+}
+
+/// Pushes `value` with `unit` when there is one.
+fn push_with(sec: &mut Section, key: &str, label: &str, value: Value, unit: Option<&str>) {
+    let item = sec.push(key, label, value);
+    if let Some(u) = unit {
+        item.unit(u);
+    }
+}
+
+fn report(c: Ctx) -> Report {
+    let u = Units::new(c.model, c.law);
+    let mut r = Report::default();
+    r.sections.push(setup_section(&c, &u));
+    r.sections.push(final_section(&c, &u));
+    r.sections.push(convergence_section(&c, &u));
+    if c.law.has_task() {
+        r.sections.extend(task_sections(&c, &u));
+    }
+    r.sections.push(torques_section(&c, &u));
+    r.sections.push(integration_section(&c));
+    r.series = series(&c, &u);
+    let last = c
+        .traj
+        .samples
+        .last()
+        .expect("the initial sample is recorded");
+    let tol = c.opts.tolerance;
+    r.notes.push(format!(
+        "plant: M(q) q̈ + c(q,q̇) + g(q) = τ, integrated from t = 0 to {} s; monitors evaluated at every accepted step.",
+        last.t
+    ));
+    if c.law.has_task() {
+        r.notes.push("end-effector PD term −(K_D J + J̇) q̇ as in eq. (18); eqs. (19)–(20) of the official text print −(K_D J − J̇) q̇, a typo.".into());
+    }
+    match c.traj.stop {
+        Stop::Singularity => r.notes.push(format!(
+            "stopped at t = {} s: the singularity measure fell below {:e}",
+            last.t, c.opts.singular_threshold
+        )),
+        Stop::Convergence => r.notes.push(format!(
+            "stopped at t = {} s: every target within {tol:e}",
+            last.t
+        )),
+        Stop::Horizon => {}
+    }
+    r
+}
+
+/// `setup`: the law, the initial state, the set-point and the controller's model.
+fn setup_section(c: &Ctx, u: &Units) -> Section {
+    let first = &c.traj.samples[0];
+    let mut setup = Section::new("setup", "Control law and initial state");
+    setup.push("law", "law", Value::Text(c.law_title.into()));
+    setup
+        .push("q0", "q(0)", Value::Vector(first.q.clone()))
+        .unit(&u.q);
+    setup
+        .push("qdot0", "q̇(0)", Value::Vector(first.qd.clone()))
+        .unit(&u.qd);
+    if let TorqueLaw::Cartesian { p_d, .. } | TorqueLaw::JointDecomposition { p_d, .. } = c.law {
+        setup
+            .push(
+                "p_d",
+                "p_d (P_in)",
+                Value::Vector(p_d.iter().copied().collect()),
+            )
+            .unit("m");
+        if let Some(p0) = &first.p {
+            setup
+                .push("p0", "p(0) = f(q(0))", Value::Vector(p0.clone()))
+                .unit("m");
+        }
+    }
+    if let Some((k, t)) = c.law.joint_target() {
+        let unit = Quantity::Position.unit(c.model.joints[k].kind);
+        setup
+            .push("joint_target", &format!("q{},d", k + 1), Value::Scalar(t))
+            .unit(unit);
+    }
+    if let Some(d) = first.det {
+        let label = "|det J12(q(0))|";
+        push_with(
+            &mut setup,
+            "abs_det_J12",
+            label,
+            Value::Scalar(d),
+            u.det.as_deref(),
+        );
+    }
+    if let Some(s) = first.sigma {
+        let label = "σ_min(J(q(0)))";
+        push_with(
+            &mut setup,
+            "sigma_min_J",
+            label,
+            Value::Scalar(s),
+            u.sigma.as_deref(),
+        );
+    }
+    if let Some(s) = c.scale {
+        push_mass_scale(&mut setup, s, c.law);
+    }
+    setup
+}
+
+/// The controller model's mass factors: one scalar when uniform (so that 1e-12 prints as
+/// 1.00e-12, not 0.0000), else one per link; the note gives every factor exactly.
+fn push_mass_scale(setup: &mut Section, s: &[f64], law: &TorqueLaw) {
+    let label = "controller model: mass and inertia ×";
+    let uniform = s.iter().all(|x| *x == s[0]);
+    let value = if uniform {
+        Value::Scalar(s[0])
+    } else {
+        Value::Vector(s.to_vec())
+    };
+    setup.push("mass_scale", label, value);
+    let factors: Vec<String> = s.iter().map(|x| format!("{x:?}")).collect();
+    setup.notes.push(format!(
+        "model mismatch: the controller's M̂, ĉ, ĝ use the masses and inertias of the links × ({})",
+        factors.join(", ")
+    ));
+    if matches!(law, TorqueLaw::PdGravity { .. }) && s.iter().all(|x| *x == 0.0) {
+        setup.notes.push(
+            "mass_scale = 0: no gravity model, ĝ = 0: a plain PD, τ = K_P (q_d − q) − K_D q̇".into(),
+        );
+    }
+}
+
+/// `final`: the state and torque where the run stopped.
+fn final_section(c: &Ctx, u: &Units) -> Section {
+    let last = c
+        .traj
+        .samples
+        .last()
+        .expect("the initial sample is recorded");
+    let mut fin = Section::new("final", "Final state");
+    fin.push("t", "t_final", Value::Scalar(last.t)).unit("s");
+    fin.push("stop", "stopped by", Value::Text(c.traj.stop.name().into()));
+    fin.push("q", "q(t_final)", Value::Vector(last.q.clone()))
+        .unit(&u.q);
+    fin.push("qdot", "q̇(t_final)", Value::Vector(last.qd.clone()))
+        .unit(&u.qd);
+    if let Some(p) = &last.p {
+        fin.push("p", "p(t_final)", Value::Vector(p.clone()))
+            .unit("m");
+    }
+    fin.push("tau", "τ(t_final)", Value::Vector(last.tau.clone()))
+        .unit(&u.tau);
+    fin
+}
+
+/// `convergence`: per target, its final error and the time after which it stays
+/// within the tolerance; the table of initial, final and largest errors.
+fn convergence_section(c: &Ctx, u: &Units) -> Section {
+    let n = c.model.dof();
+    let m = control::task_dim(c.model);
+    let last = c.traj.samples.last().expect("recorded");
+    let tol = c.opts.tolerance;
+    let mut conv = Section::new("convergence", "Convergence of the targets");
+    let mut table = Table {
+        id: "targets".into(),
+        title: format!("time to within {tol:e} (after which the error stays below it)"),
+        columns: [
+            "quantity",
+            "initial error",
+            "final error",
+            "largest error",
+            "at t [s]",
+            "within tol at t [s]",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows: Vec::new(),
+    };
+    let mut all = true;
+    for target in c.law.targets(n, m) {
+        all &= push_target(&mut conv, &mut table, c, u, &target);
+    }
+    let qd_norm = last.qd.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let label = "‖q̇(t_final)‖";
+    push_with(
+        &mut conv,
+        "qdot_norm",
+        label,
+        Value::Scalar(qd_norm),
+        u.qd_norm.as_deref(),
+    );
+    conv.push(
+        "converged",
+        &format!("every target within {tol:e}"),
+        Value::Bool(all),
+    );
+    conv.tables.push(table);
+    conv
+}
+
+/// One target's final error, the time it stays within the tolerance, and its table row;
+/// whether it was reached.
+fn push_target(conv: &mut Section, table: &mut Table, c: &Ctx, u: &Units, target: &Target) -> bool {
+    let samples = &c.traj.samples;
+    let (first, last) = (&samples[0], samples.last().expect("recorded"));
+    let tol = c.opts.tolerance;
+    let e = |s: &Sample| norm(&s.error, &target.indices);
+    let (peak, peak_t) = arg_max(c.traj, e);
+    let last_out = samples.iter().rposition(|s| e(s) >= tol);
+    let within = match last_out {
+        None => Some(0.0),
+        Some(i) if i + 1 < samples.len() => Some(samples[i + 1].t),
+        Some(_) => None,
+    };
+    let label = if target.key == "p" {
+        "‖p_d − p‖".to_string()
+    } else {
+        format!("|{0},d − {0}|", target.key)
+    };
+    conv.push(
+        &format!("{}_error", target.key),
+        &format!("{label} at t_final"),
+        Value::Scalar(e(last)),
+    )
+    .unit(u.error_unit(target));
+    let key = format!("{}_time", target.key);
+    match within {
+        Some(t) => conv
+            .push(&key, &format!("{label} < tol from t"), Value::Scalar(t))
+            .unit("s"),
+        None => conv.push(
+            &key,
+            &format!("{label} < tol"),
+            Value::Text("not reached".into()),
+        ),
+    };
+    table.rows.push(vec![
+        Cell::Text(label),
+        Cell::Num(e(first)),
+        Cell::Num(e(last)),
+        Cell::Num(peak),
+        Cell::Num(peak_t),
+        within.map_or(Cell::Text("not reached".into()), Cell::Num),
+    ]);
+    within.is_some()
+}
+
+/// `task` (the largest end-effector deviation) and `singularity` (the margin along the
+/// motion), for the task laws.
+fn task_sections(c: &Ctx, u: &Units) -> [Section; 2] {
+    let m = control::task_dim(c.model);
+    let mut task = Section::new("task", "End-effector deviation from p_d");
+    let (dev, dev_t) = arg_max(c.traj, |s| norm(&s.error, &(0..m).collect::<Vec<_>>()));
+    task.push("max_deviation", "max ‖p − p_d‖", Value::Scalar(dev))
+        .unit("m");
+    task.push("max_deviation_time", "at t", Value::Scalar(dev_t))
+        .unit("s");
+    let mut sing = Section::new("singularity", "Singularity margin along the motion");
+    let mut push_min =
+        |key: &str, label: &str, f: &dyn Fn(&Sample) -> Option<f64>, unit: Option<&str>| {
+            let (neg, t) = arg_max(c.traj, |s| -f(s).unwrap_or(f64::INFINITY));
+            push_with(&mut sing, key, label, Value::Scalar(-neg), unit);
+            sing.push(&format!("{key}_time"), "at t", Value::Scalar(t))
+                .unit("s");
+        };
+    if c.traj.samples[0].det.is_some() {
+        push_min(
+            "min_abs_det_J12",
+            "min |det J12|",
+            &|s| s.det,
+            u.det.as_deref(),
+        );
+    }
+    push_min(
+        "min_sigma_J",
+        "min σ_min(J)",
+        &|s| s.sigma,
+        u.sigma.as_deref(),
+    );
+    sing.push(
+        "threshold",
+        "stop threshold",
+        Value::Scalar(c.opts.singular_threshold),
+    );
+    sing.push(
+        "met",
+        "singularity met",
+        Value::Bool(c.traj.stop == Stop::Singularity),
+    );
+    [task, sing]
+}
+
+/// `torques`: the peak |τ_i| and when, the limit and whether it was reached.
+fn torques_section(c: &Ctx, u: &Units) -> Section {
+    let n = c.model.dof();
+    let samples = &c.traj.samples;
+    let mut torq = Section::new("torques", "Torques");
+    let mut peak = vec![0.0; n];
+    let mut peak_t = vec![0.0; n];
+    for s in samples {
+        for i in 0..n {
+            if s.tau[i].abs() > peak[i] {
+                peak[i] = s.tau[i].abs();
+                peak_t[i] = s.t;
+            }
+        }
+    }
+    torq.push("peak", "max |τ_i|", Value::Vector(peak))
+        .unit(&u.tau);
+    torq.push("peak_time", "at t", Value::Vector(peak_t))
+        .unit("s");
+    if let Some(l) = &c.opts.torque_limit {
+        torq.push("limit", "τ_max", Value::Vector(l.clone()))
+            .unit(&u.tau);
+        torq.push(
+            "saturated",
+            "saturation reached",
+            Value::Bool(samples.iter().any(|s| s.saturated)),
+        );
+    }
+    torq
+}
+
+/// `integration`: the integrator's tolerances and counters.
+fn integration_section(c: &Ctx) -> Section {
+    let st = c.traj.stats;
+    let mut integ = Section::new("integration", "Integration (Dormand–Prince 5(4))");
+    integ.push("rtol", "relative tolerance", Value::Scalar(c.opts.tol.rtol));
+    integ.push("atol", "absolute tolerance", Value::Scalar(c.opts.tol.atol));
+    integ.push("steps", "accepted steps", Value::Int(st.accepted as i64));
+    integ.push("rejected", "rejected steps", Value::Int(st.rejected as i64));
+    integ.push(
+        "evaluations",
+        "evaluations of the dynamics",
+        Value::Int(st.evaluations as i64),
+    );
+    integ
+}
+
+/// The time series for `--plot` and `--csv`, sampled every `output_interval` seconds
+/// (plus the last step).
+fn series(c: &Ctx, u: &Units) -> Vec<Series> {
+    let n = c.model.dof();
+    let samples = &c.traj.samples;
+    let mut keep = Vec::new();
+    let mut next = 0.0;
+    for (i, s) in samples.iter().enumerate() {
+        if s.t >= next || i + 1 == samples.len() {
+            keep.push(s);
+            next = s.t + c.output_interval * (1.0 - 1e-9);
+        }
+    }
+    let x: Vec<f64> = keep.iter().map(|s| s.t).collect();
+    let lines = |label: &dyn Fn(usize) -> String, k: usize, f: &dyn Fn(&Sample, usize) -> f64| {
+        (0..k)
+            .map(|i| Line {
+                label: label(i),
+                y: keep.iter().map(|s| f(s, i)).collect(),
+            })
+            .collect::<Vec<_>>()
+    };
+    let mk = |id: &str, title: &str, y_label: String, lines: Vec<Line>, bounds: Vec<f64>| Series {
+        id: id.into(),
+        title: title.into(),
+        x_label: "t [s]".into(),
+        y_label,
+        x: x.clone(),
+        lines,
+        bounds,
+    };
+    let mut out = vec![
+        mk(
+            "q",
+            "joint positions",
+            format!("q [{}]", u.q),
+            lines(&|i| format!("q{}", i + 1), n, &|s, i| s.q[i]),
+            vec![],
+        ),
+        mk(
+            "qdot",
+            "joint velocities",
+            format!("q̇ [{}]", u.qd),
+            lines(&|i| format!("qdot{}", i + 1), n, &|s, i| s.qd[i]),
+            vec![],
+        ),
+    ];
+    let bounds = match &c.opts.torque_limit {
+        Some(l) if l.iter().all(|x| *x == l[0]) => vec![l[0], -l[0]],
+        _ => vec![],
+    };
+    out.push(mk(
+        "tau",
+        "joint torques",
+        format!("τ [{}]", u.tau),
+        lines(&|i| format!("tau{}", i + 1), n, &|s, i| s.tau[i]),
+        bounds,
+    ));
+    out.extend(error_series(c, u, &keep));
+    out
+}
+
+/// The regulated errors over time and, for the decomposition, |det J12|.
+fn error_series(c: &Ctx, u: &Units, keep: &[&Sample]) -> Vec<Series> {
+    let n = c.model.dof();
+    let x: Vec<f64> = keep.iter().map(|s| s.t).collect();
+    let mk = |id: &str, title: &str, y_label: String, lines: Vec<Line>| Series {
+        id: id.into(),
+        title: title.into(),
+        x_label: "t [s]".into(),
+        y_label,
+        x: x.clone(),
+        lines,
+        bounds: Vec::new(),
+    };
+    let mut out = Vec::new();
+    let m = control::task_dim(c.model);
+    let labels: Vec<String> = if c.law.has_task() {
+        let mut l: Vec<String> = ["e_x", "e_y", "e_z"][..m]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        if let Some((k, _)) = c.law.joint_target() {
+            l.push(format!("e_q{}", k + 1));
+        }
+        l
+    } else {
+        (1..=n).map(|i| format!("e_q{i}")).collect()
+    };
+    let mut error_units = u.errors.clone();
+    error_units.dedup();
+    let lines = labels
+        .iter()
+        .enumerate()
+        .map(|(i, l)| Line {
+            label: l.clone(),
+            y: keep.iter().map(|s| s.error[i]).collect(),
+        })
+        .collect();
+    out.push(mk(
+        "error",
+        "task error (target − actual)",
+        format!("error [{}]", error_units.join(", ")),
+        lines,
+    ));
+    if c.traj.samples[0].det.is_some() {
+        out.push(mk(
+            "singularity",
+            "singularity margin",
+            u.det
+                .as_ref()
+                .map_or("|det J12|".into(), |d| format!("|det J12| [{d}]")),
+            vec![Line {
+                label: "|det J12|".into(),
+                y: keep.iter().filter_map(|s| s.det).collect(),
+            }],
+        ));
+    }
+    out
+}
