@@ -21,10 +21,6 @@ const LONG: &[(&str, &str, usize)] = &[
     ("solvers/dynamic_model/mod.rs", "solve", 137),
     ("solvers/dynamic_model/mod.rs", "solve_given", 88),
     ("solvers/dynamic_model/equilibria.rs", "multistart", 93),
-    // linear_system
-    ("solvers/linear_system/model.rs", "laws", 136), // 132 + the signature wrapped by A.6's longer type names
-    ("solvers/linear_system/model.rs", "design", 82),
-    ("solvers/linear_system/analysis.rs", "lyapunov", 99),
     // redundancy
     ("solvers/redundancy/sns.rs", "sns", 87),
     // time_scaling
@@ -56,8 +52,6 @@ const INPUT_ERRORS: &[(&str, usize)] = &[
     ("solvers/cooperative", 12),
     // dynamic_model
     ("solvers/dynamic_model", 29),
-    // linear_system
-    ("solvers/linear_system", 37),
     // redundancy
     ("solvers/redundancy", 93),
     // time_scaling

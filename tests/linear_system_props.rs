@@ -5,7 +5,8 @@
 
 use nalgebra::{DMatrix, DVector};
 use solve::problem::parse_str;
-use solve::solvers::linear_system::{analysis, model, numeric};
+use solve::solvers::linear_system::compute::{analysis, closed_loop as model, numeric};
+use solve::solvers::linear_system::input;
 use solve::symbolic::expr::{Expr, Var};
 use solve::symbolic::sign::Assumptions;
 use solve::symbolic::Number;
@@ -59,9 +60,9 @@ fn build(
     model::Loop,
     Assumptions,
 ) {
-    let rd = model::Reader::new(p).unwrap();
-    let plant = model::plant(&rd, p.doc.system.as_ref().unwrap()).unwrap();
-    let laws = model::laws(&rd, &plant, p.doc.control.as_deref().unwrap()).unwrap();
+    let rd = input::Reader::new(p).unwrap();
+    let plant = input::plant(&rd, p.doc.system.as_ref().unwrap()).unwrap();
+    let laws = input::laws(&rd, &plant, p.doc.control.as_deref().unwrap()).unwrap();
     let lp = model::close(&plant, &laws);
     (plant, laws, lp, rd.assumptions.clone())
 }

@@ -2,12 +2,13 @@
 //! verdict with a tolerance, the exact Routh count, the values of the symbolic
 //! conditions) and the `simulation` section (RK4 step response, converged or diverged).
 
-use super::analysis::{self, Rest};
-use super::model::{subst_ratfun, Instance, Loop};
-use super::numeric::{self, EigenVerdict, ExactRouth, Spectrum, StateSpace};
+use super::compute::analysis::{self, Rest};
+use super::compute::closed_loop::{subst_ratfun, Instance, Loop};
+use super::compute::numeric::{self, EigenVerdict, ExactRouth, Spectrum, StateSpace};
+use super::input::{self, Simulate};
 use super::sections::{IntegralLoop, RestState, RouthPass};
 use super::{instance_error, Ctx};
-use crate::problem::{Env, Problem};
+use crate::problem::Problem;
 use crate::report::{Line, Report, Section, Series, Value};
 use crate::symbolic::expr::Expr;
 use crate::symbolic::sign::{number_sign, Inequality, Sign};
@@ -115,12 +116,12 @@ pub(crate) fn section(
         conditions: r.map_or(&no_conditions, |r| &r.conditions),
         sufficient: r.is_none_or(|r| !r.zero_row()),
     };
-    let free_used = !cx.rd.free.is_empty();
+    let free_used = !cx.free.is_empty();
     let Some(nl) = numeric_loop(cx.lp, &sy, inst)? else {
         if free_used {
             report.notes.push(format!(
                 "no numeric instance: give [analysis] instance = {{ {} }} for eigenvalues, Routh signs and simulation",
-                cx.rd.free.iter().map(|s| format!("{s} = ...")).collect::<Vec<_>>().join(", ")
+                cx.free.iter().map(|s| format!("{s} = ...")).collect::<Vec<_>>().join(", ")
             ));
         }
         return Ok(None);
@@ -339,25 +340,11 @@ pub(crate) fn simulation(
     let Some(simd) = &cx.an.simulate else {
         return Ok(());
     };
-    let env = Env::new(p, &|_| 1.0)?;
-    let duration = env.num(&simd.duration, "analysis.simulate.duration")?;
-    if duration <= 0.0 {
-        let span = simd.duration.span.clone();
-        return Err(p
-            .error("analysis.simulate.duration", span, "must be > 0", None)
-            .into());
-    }
+    let duration = simd.duration;
     let Some(nl) = nl else {
-        return Err(p
-            .error(
-                "analysis.simulate",
-                simd.duration.span.clone(),
-                "the simulation needs numbers for every free symbol",
-                Some("give [analysis] instance = { ... } for every free symbol".into()),
-            )
-            .into());
+        return Err(input::simulate_needs_numbers(p, simd));
     };
-    let h = step(p, &env, simd, duration, nl)?;
+    let h = step(simd, nl).map_err(|m| input::simulate_too_long(p, simd, m))?;
     let limit = match numeric::rest_state(&nl.ss) {
         Some(x) if rest.unique().is_some() => DIVERGED * x.amax().max(f64::MIN_POSITIVE),
         _ => 1e150,
@@ -385,32 +372,18 @@ pub(crate) fn simulation(
     Ok(())
 }
 
-/// The RK4 step: given, or min(T/2000, 0.05/|λ|max); refused beyond the work limits.
-fn step(
-    p: &Problem,
-    env: &Env,
-    simd: &crate::problem::system::SimulateDecl,
-    duration: f64,
-    nl: &NumericLoop,
-) -> anyhow::Result<f64> {
+/// The RK4 step: given, or min(T/2000, 0.05/|λ|max); refused beyond the work limits
+/// (the message).
+fn step(simd: &Simulate, nl: &NumericLoop) -> Result<f64, String> {
+    let duration = simd.duration;
     let fastest = nl
         .eigenvalues
         .iter()
         .map(|e| e.0.hypot(e.1))
         .fold(1e-9, f64::max);
-    let h = match &simd.step {
-        Some(s) => {
-            let h = env.num(s, "analysis.simulate.step")?;
-            if h <= 0.0 {
-                let span = s.span.clone();
-                return Err(p
-                    .error("analysis.simulate.step", span, "must be > 0", None)
-                    .into());
-            }
-            h
-        }
-        None => (duration / 2000.0).min(0.05 / fastest),
-    };
+    let h = simd
+        .step
+        .unwrap_or_else(|| (duration / 2000.0).min(0.05 / fastest));
     let steps = duration / h;
     let size = nl.ss.a.nrows() as f64;
     if !steps.is_finite()
@@ -418,16 +391,9 @@ fn step(
         || steps * size * size > MAX_SIMULATION_WORK
     {
         let limit = MAX_SIMULATION_STEPS.min(MAX_SIMULATION_WORK / (size * size));
-        return Err(p
-            .error(
-                "analysis.simulate.duration",
-                simd.duration.span.clone(),
-                format!(
-                    "{duration:.3e} s at a step of {h:.3e} s is more than the limit of {limit:.3e} RK4 steps for a state of dimension {size} (the fastest mode has |λ| = {fastest:.3e} 1/s)"
-                ),
-                Some("shorten the duration, or give gains of a realistic size".into()),
-            )
-            .into());
+        return Err(format!(
+            "{duration:.3e} s at a step of {h:.3e} s is more than the limit of {limit:.3e} RK4 steps for a state of dimension {size} (the fastest mode has |λ| = {fastest:.3e} 1/s)"
+        ));
     }
     Ok(h)
 }

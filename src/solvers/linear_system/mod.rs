@@ -27,76 +27,58 @@
 //!
 //! See: Robotics 2, 13 Feb 2023, Ex. 3; 4 Feb 2021, Ex. 4; 28 Oct 2016, Ex. 2.
 
-pub mod analysis;
+pub mod compute;
+pub mod input;
 mod instance;
-pub mod model;
-pub mod numeric;
 mod report;
 mod sections;
 
-use crate::error::{unsolvable, InputError};
-use crate::problem::system::AnalysisSection;
-use crate::problem::{Env, Problem};
+use crate::error::unsolvable;
+use crate::problem::Problem;
 use crate::report::{Report, Value};
-use crate::symbolic::expr::Var;
-use crate::symbolic::sign::{number_sign, Sign};
-use crate::symbolic::{to_expr, Number, SymbolicError, Symbols};
-use model::{ActuatorLaw, Instance, Loop, MechanicalSystem, Reader};
+use crate::symbolic::sign::{number_sign, Assumptions, Sign};
+use crate::symbolic::{Number, SymbolicError};
+use compute::closed_loop::{ActuatorLaw, Instance, Loop, MechanicalSystem};
+use input::Analysis;
 
-pub use report::{expr_value, ratfun_value};
-
-/// What every pass reads: the file, the model, the laws and the closed loop.
+/// What every pass reads: the model, the laws, the analysis options and the closed loop.
 pub(crate) struct Ctx<'a> {
-    pub rd: &'a Reader<'a>,
+    pub asm: &'a Assumptions,
+    pub free: &'a [String],
     pub plant: &'a MechanicalSystem,
     pub laws: &'a [ActuatorLaw],
-    pub an: &'a AnalysisSection,
+    pub an: &'a Analysis,
     pub inst: &'a Instance,
     pub lp: &'a Loop,
 }
 
 /// The solver entry point.
 pub fn solve(p: &Problem) -> anyhow::Result<Report> {
-    p.reject_unused(&["system", "control", "analysis"])?;
-    // The declared values against the declared signs.
-    Env::new(p, &|_| 1.0)?;
-    let rd = Reader::new(p)?;
-    let sys = p.require(&p.doc.system, "system")?;
-    let plant = model::plant(&rd, sys)?;
-    let decls = p.doc.control.as_deref().unwrap_or(&[]);
-    if decls.len() > model::MAX_BODIES {
-        let msg = format!(
-            "{} control laws, more than the limit of {}",
-            decls.len(),
-            model::MAX_BODIES
-        );
-        return Err(unsolvable(msg, Some("one law per actuator".into())));
-    }
-    let laws = model::laws(&rd, &plant, decls)?;
-    let an = p.doc.analysis.clone().unwrap_or_default();
-    let inst = instance(&rd, &an)?;
-    model::check_masses(&rd, sys, &plant, &inst)?;
-    let lp = model::close(&plant, &laws);
+    let inp = input::read(p)?;
+    let lp = compute::closed_loop::close(&inp.plant, &inp.laws);
     let cx = Ctx {
-        rd: &rd,
-        plant: &plant,
-        laws: &laws,
-        an: &an,
-        inst: &inst,
+        asm: &inp.assumptions,
+        free: &inp.free,
+        plant: &inp.plant,
+        laws: &inp.laws,
+        an: &inp.analysis,
+        inst: &inp.inst,
         lp: &lp,
     };
     let mut report = Report::default();
-    report.sections.push(report::model_section(&plant));
-    report.sections.push(report::control_section(&plant, &laws));
+    report.sections.push(report::model_section(cx.plant));
     report
         .sections
-        .push(report::closed_loop_section(&plant, &lp));
+        .push(report::control_section(cx.plant, cx.laws));
+    report
+        .sections
+        .push(report::closed_loop_section(cx.plant, &lp));
     let rest = sections::equilibrium(&cx, &mut report)?;
     let energy = sections::energy(&cx, &mut report);
     let routh = sections::routh(&cx, &mut report, energy)?;
-    sections::transfer(&cx, &mut report, p)?;
+    sections::transfer(&cx, &mut report)?;
     let ffw = sections::feedforward(&cx, &mut report, &rest)?;
-    let integral = sections::integral(&cx, &mut report, p)?;
+    let integral = sections::integral(&cx, &mut report)?;
     let nl = instance::section(
         &cx,
         &mut report,
@@ -106,7 +88,7 @@ pub fn solve(p: &Problem) -> anyhow::Result<Report> {
         integral.as_ref(),
     )?;
     instance::simulation(&cx, &mut report, p, nl.as_ref(), &rest)?;
-    report.symbols = rd.free.clone();
+    report.symbols = inp.free.clone();
     report.notes.push(
         "exact symbolic results: q_i, q̇_i are the coordinates in the order of [system] bodies; symbols declared positive = true decide signs".into(),
     );
@@ -174,62 +156,6 @@ fn all_finite(report: &Report) -> anyhow::Result<()> {
         }
     }
     Ok(())
-}
-
-/// Reads `[analysis] instance`: numbers for free symbols, checked against the declared
-/// signs.
-fn instance(rd: &Reader, a: &AnalysisSection) -> Result<Instance, InputError> {
-    let p = rd.problem;
-    let mut out = Instance::new();
-    let Some(map) = &a.instance else {
-        return Ok(out);
-    };
-    let consts = Symbols {
-        params: Some(Default::default()),
-        ..Default::default()
-    };
-    for (name, num) in map.get_ref() {
-        let key = format!("analysis.instance.{name}");
-        if !rd.free.contains(name) {
-            return Err(p.error(
-                &key,
-                num.span.clone(),
-                format!("`{name}` is not a free symbol"),
-                Some(format!(
-                    "the instance gives values to free symbols: {}",
-                    rd.free.join(", ")
-                )),
-            ));
-        }
-        let ast = num
-            .ast()
-            .map_err(|m| p.error(&key, num.span.clone(), m, None))?;
-        let value = to_expr(&ast, &consts)
-            .ok()
-            .and_then(|e| e.as_constant())
-            .ok_or_else(|| {
-                p.error(
-                    &key,
-                    num.span.clone(),
-                    "an instance value must be a number",
-                    None,
-                )
-            })?;
-        let var = Var::param(name);
-        if rd.assumptions.positive.contains(&var) && number_sign(&value) != Sign::Positive {
-            return Err(p.error(
-                &key,
-                num.span.clone(),
-                format!(
-                    "`{name}` is declared positive but the instance gives it {}",
-                    number_text(&value)
-                ),
-                Some("the sign assumption contradicts the value: change one of them".into()),
-            ));
-        }
-        out.insert(var, value);
-    }
-    Ok(out)
 }
 
 fn unsolvable_equilibrium(lp: &Loop) -> anyhow::Error {

@@ -2,8 +2,8 @@
 //! inequalities, control laws, and the sections of the model, the laws, the closed loop
 //! and a Routh table.
 
-use super::analysis::RouthResult;
-use super::model::{ActuatorLaw, Loop, MechanicalSystem};
+use super::compute::analysis::RouthResult;
+use super::compute::closed_loop::{ActuatorLaw, Loop, MechanicalSystem};
 use crate::report::{Cell, Expression, Section, Table, Value};
 use crate::symbolic::expr::Expr;
 use crate::symbolic::routh::Event;

@@ -2,13 +2,12 @@
 //! the open-loop rest states), definiteness and Lyapunov, det P(s) and Routh, transfer
 //! functions, the feedforward correction and the integral alternative.
 
-use super::analysis::{self, Definiteness, Equilibrium, Rest, RouthResult};
-use super::model::{self, ActuatorLaw, Loop};
+use super::compute::analysis::{self, Definiteness, Equilibrium, Rest, RouthResult};
+use super::compute::closed_loop::{self, ActuatorLaw, Loop};
 use super::report::{
     expr_value, law_text, push_conditions, ratfun_rows, ratfun_value, routh_section, vector,
 };
 use super::{stage_error, unsolvable_equilibrium, Ctx};
-use crate::problem::Problem;
 use crate::report::{Report, Section, Value};
 use crate::symbolic::expr::Expr;
 use crate::symbolic::linalg::{linear_form_within, Budget};
@@ -65,7 +64,7 @@ pub(crate) fn equilibrium(cx: &Ctx, report: &mut Report) -> anyhow::Result<RestS
         "det P(0)"
     };
     sec.push("det", det_label, Value::Expr(expr_value(&eq.det)));
-    sec.notes.push(match cx.rd.assumptions.sign(&eq.det) {
+    sec.notes.push(match cx.asm.sign(&eq.det) {
         Sign::Positive => "det > 0 under the declared signs: the equilibrium is unique".into(),
         Sign::Negative => {
             "det < 0 under the declared signs: unique, but K̄ is not positive definite".into()
@@ -189,7 +188,7 @@ pub(crate) struct Energy {
 
 /// `definiteness` and `lyapunov` (loops without integrators).
 pub(crate) fn energy(cx: &Ctx, report: &mut Report) -> Energy {
-    let (lp, asm) = (cx.lp, &cx.rd.assumptions);
+    let (lp, asm) = (cx.lp, cx.asm);
     let mut out = Energy {
         decides: false,
         verdict: String::new(),
@@ -283,7 +282,7 @@ pub(crate) fn routh(cx: &Ctx, report: &mut Report, energy: Energy) -> anyhow::Re
     let mut verdict = energy.verdict;
     let mut result = None;
     if cx.an.routh.unwrap_or(!energy.decides) {
-        match analysis::routh_analysis(&coeffs, &cx.rd.assumptions) {
+        match analysis::routh_analysis(&coeffs, cx.asm) {
             Ok(r) => {
                 if verdict.is_empty() {
                     verdict = r.stability.text().to_string();
@@ -313,10 +312,10 @@ pub(crate) fn routh(cx: &Ctx, report: &mut Report, energy: Energy) -> anyhow::Re
 
 /// `transfer`: the single loop's P, C, W, W_e and final-value errors, or without a
 /// law P(s) from a force on `[analysis] input` to each sensor.
-pub(crate) fn transfer(cx: &Ctx, report: &mut Report, p: &Problem) -> anyhow::Result<()> {
+pub(crate) fn transfer(cx: &Ctx, report: &mut Report) -> anyhow::Result<()> {
     let laws = cx.laws;
     if laws.is_empty() {
-        return open_transfer(cx, report, p);
+        return open_transfer(cx, report);
     }
     if laws.len() > 1 || !cx.an.transfer.unwrap_or(true) {
         if laws.len() > 1 && cx.an.transfer == Some(true) {
@@ -365,9 +364,9 @@ fn transfer_section(cx: &Ctx, law: &ActuatorLaw, t: &analysis::Transfer) -> Sect
 }
 
 /// P(s) = y(s)/u(s) of the free system for a force u on the body `[analysis] input`.
-fn open_transfer(cx: &Ctx, report: &mut Report, p: &Problem) -> anyhow::Result<()> {
+fn open_transfer(cx: &Ctx, report: &mut Report) -> anyhow::Result<()> {
     let plant = cx.plant;
-    let Some(input) = &cx.an.input else {
+    let Some(a) = cx.an.input else {
         if !plant.sensors.is_empty() && cx.an.transfer != Some(false) {
             report.notes.push(
                 "no control law: give [analysis] input = \"<body>\" (where a force u acts) for the transfer functions y(s)/u(s)".into(),
@@ -375,18 +374,8 @@ fn open_transfer(cx: &Ctx, report: &mut Report, p: &Problem) -> anyhow::Result<(
         }
         return Ok(());
     };
-    let Some(a) = plant.names.iter().position(|b| b == input.get_ref()) else {
-        return Err(p
-            .error(
-                "analysis.input",
-                input.span(),
-                format!("unknown body `{}`", input.get_ref()),
-                Some(format!("use one of: {}", plant.names.join(", "))),
-            )
-            .into());
-    };
     let s = Expr::var(analysis::s_var());
-    let open = model::close(plant, &[]).matrix(&s);
+    let open = closed_loop::close(plant, &[]).matrix(&s);
     let mut ea = vec![RatFun::from(Expr::zero()); plant.names.len()];
     ea[a] = RatFun::from(Expr::one());
     let mut sec = Section::new("transfer", "Transfer functions of the free system");
@@ -404,7 +393,7 @@ fn open_transfer(cx: &Ctx, report: &mut Report, p: &Problem) -> anyhow::Result<(
         } else {
             format!("P_{}", sn.name)
         };
-        let label = format!("P(s) = {}(s)/u(s), u on {}", sn.name, input.get_ref());
+        let label = format!("P(s) = {}(s)/u(s), u on {}", sn.name, plant.names[a]);
         sec.push(&key, &label, Value::Expr(ratfun_value(&tf)));
     }
     if sensors.is_empty() {
@@ -473,7 +462,7 @@ fn corrected_loop(
             ..l.clone()
         })
         .collect();
-    let lp2 = model::close(plant, &corrected);
+    let lp2 = closed_loop::close(plant, &corrected);
     let eq2 = unique_equilibrium(&lp2)?;
     let hit = corrected
         .iter()
@@ -509,35 +498,20 @@ pub(crate) struct IntegralLoop {
 }
 
 /// `integral` and `integral_routh`: the laws with `[analysis] integral_gains`.
-pub(crate) fn integral(
-    cx: &Ctx,
-    report: &mut Report,
-    p: &Problem,
-) -> anyhow::Result<Option<IntegralLoop>> {
+pub(crate) fn integral(cx: &Ctx, report: &mut Report) -> anyhow::Result<Option<IntegralLoop>> {
     let Some(gains) = &cx.an.integral_gains else {
         return Ok(None);
     };
     let (plant, laws) = (cx.plant, cx.laws);
-    let g = gains.get_ref();
-    if g.len() != laws.len() {
-        let msg = format!(
-            "has {} entries, one per control law ({}) expected",
-            g.len(),
-            laws.len()
-        );
-        return Err(p
-            .error("analysis.integral_gains", gains.span(), msg, None)
-            .into());
-    }
-    let mut with_i = Vec::new();
-    for (i, (l, gi)) in laws.iter().zip(g).enumerate() {
-        let ki = cx.rd.expr(gi, &format!("analysis.integral_gains[{i}]"))?;
-        with_i.push(ActuatorLaw {
-            ki: Some(ki),
+    let with_i: Vec<ActuatorLaw> = laws
+        .iter()
+        .zip(gains)
+        .map(|(l, ki)| ActuatorLaw {
+            ki: Some(ki.clone()),
             ..l.clone()
-        });
-    }
-    let lp3 = model::close(plant, &with_i);
+        })
+        .collect();
+    let lp3 = closed_loop::close(plant, &with_i);
     let mut sec = Section::new("integral", "Integral action (alternative)");
     for l in &with_i {
         sec.notes.push(law_text(plant, l));
@@ -578,7 +552,7 @@ fn integral_routh(
     let (chi3, c3) = analysis::characteristic(lp3).map_err(stage_error)?;
     sec.push("polynomial", "det P(s)", Value::Expr(expr_value(&chi3)));
     let (mut conditions, mut sufficient) = (Vec::new(), true);
-    match analysis::routh_analysis(&c3, &cx.rd.assumptions) {
+    match analysis::routh_analysis(&c3, cx.asm) {
         Ok(r) => {
             push_conditions(&mut sec, &r);
             (conditions, sufficient) = (r.conditions.clone(), !r.zero_row());

@@ -1,13 +1,13 @@
 //! The compute pass of `solver = "simulation"`: the closed loop of the plant and the
 //! controller (with its model mismatch) integrated from the initial state.
 
-use super::input::Input;
+use super::input::SimulationInput;
 use crate::algorithms::closed_loop::{simulate, RobotPlant, SimError, Trajectory};
 use crate::algorithms::control::{scaled_model, Controller};
 
 /// Runs the simulation: the plant is `input.model`, the controller's model the same
 /// with its masses and inertias × `input.scale`.
-pub fn run(input: &Input) -> Result<Trajectory, SimError> {
+pub fn run(input: &SimulationInput) -> Result<Trajectory, SimError> {
     let model = &input.model;
     let ctrl_model = match &input.scale {
         Some(s) => scaled_model(model, s),

@@ -1,7 +1,7 @@
 //! The input pass of `solver = "simulation"`: `[robot]`, `[configuration]`,
-//! `[controller]` and `[simulation]` read once into an [`Input`] (the plant's model, the
-//! typed law, the initial state, the integration options and the controller's model
-//! mismatch). Every check of the file lives here, with its key, span and hint.
+//! `[controller]` and `[simulation]` read once into a [`SimulationInput`] (the plant's
+//! model, the typed law, the initial state, the integration options and the
+//! controller's model mismatch). Every check of the file lives here, with its key, span and hint.
 
 use crate::algorithms::closed_loop::{Options, MAX_STEPS};
 use crate::algorithms::control::{self, position_task, TorqueLaw};
@@ -14,7 +14,7 @@ use nalgebra::{DMatrix, DVector};
 
 /// The control laws of `controller.law`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum LawKind {
+pub enum TorqueLawKind {
     PdGravity,
     ComputedTorque,
     CartesianComputedTorque,
@@ -26,7 +26,7 @@ pub enum LawKind {
 /// and `model`).
 struct LawSpec {
     name: &'static str,
-    kind: LawKind,
+    kind: TorqueLawKind,
     title: &'static str,
     keys: &'static [&'static str],
 }
@@ -35,31 +35,31 @@ struct LawSpec {
 const LAWS: &[LawSpec] = &[
     LawSpec {
         name: "pd_gravity",
-        kind: LawKind::PdGravity,
+        kind: TorqueLawKind::PdGravity,
         title: "PD with gravity compensation: τ = K_P (q_d − q) − K_D q̇ + ĝ(q)",
         keys: &["q_d", "kp", "kd"],
     },
     LawSpec {
         name: "computed_torque",
-        kind: LawKind::ComputedTorque,
+        kind: TorqueLawKind::ComputedTorque,
         title: "feedback linearization, joint PD: τ = M̂ (K_P (q_d − q) − K_D q̇) + ĉ + ĝ",
         keys: &["q_d", "kp", "kd"],
     },
     LawSpec {
         name: "cartesian_computed_torque",
-        kind: LawKind::CartesianComputedTorque,
+        kind: TorqueLawKind::CartesianComputedTorque,
         title: "feedback linearization, Cartesian PD: a = J# (K_P e_p − K_D J q̇ − J̇q̇) − (I − J#J) K_v q̇",
         keys: &["p_d", "kp", "kd", "kv"],
     },
     LawSpec {
         name: "null_space",
-        kind: LawKind::NullSpace,
+        kind: TorqueLawKind::NullSpace,
         title: "feedback linearization, eq. (12): a = J# (K_P e_p − K_D J q̇ − J̇q̇) + (I − J#J)(α e_k − K_v q̇)",
         keys: &["p_d", "kp", "kd", "kv", "joint", "target", "alpha"],
     },
     LawSpec {
         name: "joint_decomposition",
-        kind: LawKind::JointDecomposition,
+        kind: TorqueLawKind::JointDecomposition,
         title: "feedback linearization, joint-space decomposition, eqs. (14)–(19)",
         keys: &["p_d", "kp", "kd", "joint", "target", "kp_joint", "kd_joint"],
     },
@@ -70,7 +70,7 @@ pub const MIN_HORIZON: f64 = 1e-9;
 
 /// A simulation, read and checked.
 #[derive(Debug, Clone)]
-pub struct Input {
+pub struct SimulationInput {
     /// The plant.
     pub model: RobotModel,
     /// The law with its gains and set-points (joints 0-based).
@@ -88,7 +88,7 @@ pub struct Input {
 }
 
 /// Reads the file.
-pub fn read(env: &Env) -> Result<Input, InputError> {
+pub fn read(env: &Env) -> Result<SimulationInput, InputError> {
     let p = env.problem;
     p.reject_unused(&["robot", "configuration", "controller", "simulation"])?;
     if let Some(s) = p.free_symbols().first() {
@@ -113,7 +113,7 @@ pub fn read(env: &Env) -> Result<Input, InputError> {
         Some(v) => nonneg(env, v, "simulation.output_interval")?,
         None => opts.horizon / 500.0,
     };
-    Ok(Input {
+    Ok(SimulationInput {
         model,
         law,
         law_title: spec.title,
@@ -424,7 +424,7 @@ fn build_law(law: &Law, model: &RobotModel, q_nom: &[f64]) -> Result<TorqueLaw, 
         let q_d = q_d.ok_or_else(|| law.missing("q_d", "the joint set-point"))?;
         let q_d = DVector::from_vec(law.env.vec(q_d, "controller.q_d", Some(n))?);
         return Ok(match law.spec.kind {
-            LawKind::PdGravity => TorqueLaw::PdGravity { q_d, kp, kd },
+            TorqueLawKind::PdGravity => TorqueLaw::PdGravity { q_d, kp, kd },
             _ => TorqueLaw::ComputedTorque { q_d, kp, kd },
         });
     }
@@ -433,7 +433,7 @@ fn build_law(law: &Law, model: &RobotModel, q_nom: &[f64]) -> Result<TorqueLaw, 
         None => position_task(model, q_nom, &vec![0.0; n]).p,
     };
     match law.spec.kind {
-        LawKind::JointDecomposition => decomposition(law, (n, m), p_d, kp, kd),
+        TorqueLawKind::JointDecomposition => decomposition(law, (n, m), p_d, kp, kd),
         _ => cartesian(law, (n, m), p_d, kp, kd),
     }
 }
@@ -446,7 +446,7 @@ fn cartesian(
     kp: DMatrix<f64>,
     kd: DMatrix<f64>,
 ) -> Result<TorqueLaw, InputError> {
-    let null_space = law.spec.kind == LawKind::NullSpace;
+    let null_space = law.spec.kind == TorqueLawKind::NullSpace;
     let kv = match &law.c.kv {
         Some(k) => matrix(law.env, k, "controller.kv", n, false)?,
         None if null_space => {

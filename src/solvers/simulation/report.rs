@@ -2,7 +2,7 @@
 //! state, convergence, task deviation and singularity margin, torques, integration) and
 //! the time series for `--csv` and `--plot`.
 
-use super::input::Input;
+use super::input::SimulationInput;
 use crate::algorithms::closed_loop::Options;
 use crate::algorithms::closed_loop::{Sample, Stop, Trajectory};
 use crate::algorithms::control::{self, Target, TorqueLaw};
@@ -11,7 +11,7 @@ use crate::model::{JointKind, RobotModel};
 use crate::report::{Cell, Line, Report, Section, Series, Table, Value};
 
 /// The report of a finished run.
-pub fn build(input: &Input, traj: &Trajectory) -> Report {
+pub fn build(input: &SimulationInput, traj: &Trajectory) -> Report {
     report(Ctx {
         model: &input.model,
         law: &input.law,

@@ -6,7 +6,7 @@
 // Index loops mirror the matrix formulas (Σ_j a_ij x_j).
 #![allow(clippy::needless_range_loop)]
 
-use super::model::{ActuatorLaw, Loop, MechanicalSystem};
+use super::closed_loop::{ActuatorLaw, Loop, MechanicalSystem};
 use crate::symbolic::expr::{Expr, Var};
 use crate::symbolic::linalg::{
     coefficients, det_within, linear_form_within, solve, solve_general, solve_within, Budget,
@@ -229,6 +229,17 @@ fn half(r: &RatFun) -> RatFun {
     r.scale(&crate::symbolic::Number::ratio(1, 2))
 }
 
+/// xᵀ A x.
+fn quad(a: &[Vec<Expr>], x: &[Expr]) -> Expr {
+    let mut s = Expr::zero();
+    for i in 0..x.len() {
+        for j in 0..x.len() {
+            s += &(&(&a[i][j] * &x[i]) * &x[j]);
+        }
+    }
+    s
+}
+
 /// V, V̇ for a loop without integrators whose M̄ and K̄ are symmetric; `extra` are
 /// constant forces added to b (a feedforward), whose potential −qᵀ u enters V.
 pub fn lyapunov(plant: &MechanicalSystem, laws: &[ActuatorLaw], lp: &Loop) -> Option<Lyapunov> {
@@ -238,15 +249,6 @@ pub fn lyapunov(plant: &MechanicalSystem, laws: &[ActuatorLaw], lp: &Loop) -> Op
     let n = lp.n;
     let q: Vec<Expr> = (1..=n as u16).map(Expr::q).collect();
     let qd: Vec<Expr> = (1..=n as u16).map(Expr::qd).collect();
-    let quad = |a: &[Vec<Expr>], x: &[Expr]| -> Expr {
-        let mut s = Expr::zero();
-        for i in 0..n {
-            for j in 0..n {
-                s += &(&(&a[i][j] * &x[i]) * &x[j]);
-            }
-        }
-        s
-    };
     let kinetic = half(&rf(&quad(&lp.m, &qd)));
     // A law is a potential force when its sensor is collocated, y = γ q_a: then
     // U = K_P (r − y)² / (2γ) has ∂U/∂q_a = −K_P (r − y).
@@ -258,30 +260,7 @@ pub fn lyapunov(plant: &MechanicalSystem, laws: &[ActuatorLaw], lp: &Loop) -> Op
             && (0..n).all(|j| j == l.actuator || s.c[j].is_zero())
     });
     let potential = if physical {
-        let mut v = zero();
-        for sp in &plant.springs {
-            let dx = match sp.b {
-                Some(b) => &q[sp.a] - &q[b],
-                None => q[sp.a].clone(),
-            };
-            v = &v + &half(&rf(&(&sp.k * &(&dx * &dx))));
-        }
-        let mut consts: Vec<RatFun> = plant.f.clone();
-        for l in laws {
-            let y = output(
-                &plant.sensors[l.sensor].c,
-                &q.iter().map(rf).collect::<Vec<_>>(),
-            );
-            let e = &l.r - &y;
-            let gamma = rf(&plant.sensors[l.sensor].c[l.actuator]);
-            let u = (&rf(&l.kp) * &(&e * &e)).div(&gamma).ok()?;
-            v = &v + &half(&u);
-            consts[l.actuator] = &consts[l.actuator] + &l.ff;
-        }
-        for (i, f) in consts.iter().enumerate() {
-            v = &v - &(f * &rf(&q[i]));
-        }
-        v
+        physical_potential(plant, laws, &q)?
     } else {
         let mut v = half(&rf(&quad(&lp.k, &q)));
         for (i, b) in lp.b.iter().enumerate() {
@@ -290,7 +269,56 @@ pub fn lyapunov(plant: &MechanicalSystem, laws: &[ActuatorLaw], lp: &Loop) -> Op
         v
     };
     let v = &kinetic + &potential;
-    // q̈ = M̄⁻¹ (b − D̄ q̇ − K̄ q).
+    let v_dot = v_dot(lp, &v, &q, &qd)?;
+    let expected = -quad(&lp.d, &qd);
+    let verified = v_dot.equals(&rf(&expected));
+    let gradient_ok = gradient_ok(lp, &v, &q);
+    Some(Lyapunov {
+        v,
+        v_dot,
+        expected,
+        verified,
+        gradient_ok,
+        physical,
+    })
+}
+
+/// The potential as physical energies: ½ Σ k (Δx)² + ½ Σ K_P (r − y)²/γ − qᵀ f_c (None
+/// when a sensor gain γ does not divide).
+fn physical_potential(
+    plant: &MechanicalSystem,
+    laws: &[ActuatorLaw],
+    q: &[Expr],
+) -> Option<RatFun> {
+    let mut v = zero();
+    for sp in &plant.springs {
+        let dx = match sp.b {
+            Some(b) => &q[sp.a] - &q[b],
+            None => q[sp.a].clone(),
+        };
+        v = &v + &half(&rf(&(&sp.k * &(&dx * &dx))));
+    }
+    let mut consts: Vec<RatFun> = plant.f.clone();
+    for l in laws {
+        let y = output(
+            &plant.sensors[l.sensor].c,
+            &q.iter().map(rf).collect::<Vec<_>>(),
+        );
+        let e = &l.r - &y;
+        let gamma = rf(&plant.sensors[l.sensor].c[l.actuator]);
+        let u = (&rf(&l.kp) * &(&e * &e)).div(&gamma).ok()?;
+        v = &v + &half(&u);
+        consts[l.actuator] = &consts[l.actuator] + &l.ff;
+    }
+    for (i, f) in consts.iter().enumerate() {
+        v = &v - &(f * &rf(&q[i]));
+    }
+    Some(v)
+}
+
+/// V̇ = ∇_q V · q̇ + ∇_q̇ V · q̈ along q̈ = M̄⁻¹ (b − D̄ q̇ − K̄ q).
+fn v_dot(lp: &Loop, v: &RatFun, q: &[Expr], qd: &[Expr]) -> Option<RatFun> {
+    let n = lp.n;
     let rhs: Vec<RatFun> = (0..n)
         .map(|i| {
             let mut e = Expr::zero();
@@ -307,9 +335,13 @@ pub fn lyapunov(plant: &MechanicalSystem, laws: &[ActuatorLaw], lp: &Loop) -> Op
         v_dot = &v_dot + &(&v.diff(Var::q(i as u16 + 1)) * &rf(&qd[i]));
         v_dot = &v_dot + &(&v.diff(Var::qd(i as u16 + 1)) * &qdd[i]);
     }
-    let expected = -quad(&lp.d, &qd);
-    let verified = v_dot.equals(&rf(&expected));
-    let gradient_ok = (0..n).all(|i| {
+    Some(v_dot)
+}
+
+/// ∇_q V = K̄ q − b and ∂²V/∂q̇² = M̄.
+fn gradient_ok(lp: &Loop, v: &RatFun, q: &[Expr]) -> bool {
+    let n = lp.n;
+    (0..n).all(|i| {
         let mut g = -&lp.b[i];
         for j in 0..n {
             g = &g + &rf(&(&lp.k[i][j] * &q[j]));
@@ -320,14 +352,6 @@ pub fn lyapunov(plant: &MechanicalSystem, laws: &[ActuatorLaw], lp: &Loop) -> Op
                 .equals(&rf(&lp.m[i][j]))
         });
         hess_ok && v.diff(Var::q(i as u16 + 1)).equals(&g)
-    });
-    Some(Lyapunov {
-        v,
-        v_dot,
-        expected,
-        verified,
-        gradient_ok,
-        physical,
     })
 }
 

@@ -13,7 +13,7 @@
 //! Routh count decides wherever it is exact (no ε row).
 
 use super::analysis;
-use super::model::{at, subst_all, Instance, Loop};
+use super::closed_loop::{at, subst_all, Instance, Loop};
 use crate::symbolic::routh::{sign_changes, Event};
 use crate::symbolic::sign::{number_sign, Assumptions, Sign};
 use crate::symbolic::Expr;
