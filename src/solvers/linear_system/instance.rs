@@ -5,8 +5,9 @@
 use super::compute::analysis::{self, Rest};
 use super::compute::closed_loop::{subst_ratfun, Instance, Loop};
 use super::compute::numeric::{self, EigenVerdict, ExactRouth, Spectrum, StateSpace};
+use super::compute::stages::RestState;
 use super::input::{self, Simulate};
-use super::sections::{IntegralLoop, RestState, RouthPass};
+use super::sections::{IntegralLoop, RouthPass};
 use super::{instance_error, Ctx};
 use crate::problem::Problem;
 use crate::report::{Line, Report, Section, Series, Value};

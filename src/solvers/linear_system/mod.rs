@@ -39,6 +39,7 @@ use crate::report::{Report, Value};
 use crate::symbolic::sign::{number_sign, Assumptions, Sign};
 use crate::symbolic::{Number, SymbolicError};
 use compute::closed_loop::{ActuatorLaw, Instance, Loop, MechanicalSystem};
+use compute::stages::LinearSystemError;
 use input::Analysis;
 
 /// What every pass reads: the model, the laws, the analysis options and the closed loop.
@@ -158,11 +159,19 @@ fn all_finite(report: &Report) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn unsolvable_equilibrium(lp: &Loop) -> anyhow::Error {
-    let what = if lp.integrators.is_empty() {
-        "K̄"
-    } else {
+/// A failed analysis as exit 2, with what to change.
+pub(crate) fn analysis_error(e: LinearSystemError) -> anyhow::Error {
+    match e {
+        LinearSystemError::Stage(e) => stage_error(e),
+        LinearSystemError::SingularEquilibrium { integral } => singular_equilibrium(integral),
+    }
+}
+
+fn singular_equilibrium(integral: bool) -> anyhow::Error {
+    let what = if integral {
         "P(0) = [K̄ −B K_I; C 0]"
+    } else {
+        "K̄"
     };
     unsolvable(
         format!("det {what} = 0: the closed loop has no unique equilibrium"),

@@ -2,69 +2,44 @@
 //! the open-loop rest states), definiteness and Lyapunov, det P(s) and Routh, transfer
 //! functions, the feedforward correction and the integral alternative.
 
-use super::compute::analysis::{self, Definiteness, Equilibrium, Rest, RouthResult};
+use super::compute::analysis::{self, Equilibrium, Rest, RouthResult};
 use super::compute::closed_loop::{self, ActuatorLaw, Loop};
+use super::compute::stages::{self, RestState, Steady};
 use super::report::{
     expr_value, law_text, push_conditions, ratfun_rows, ratfun_value, routh_section, vector,
 };
-use super::{stage_error, unsolvable_equilibrium, Ctx};
+use super::{analysis_error, stage_error, Ctx};
 use crate::report::{Report, Section, Value};
 use crate::symbolic::expr::Expr;
-use crate::symbolic::linalg::{linear_form_within, Budget};
 use crate::symbolic::sign::{Inequality, Sign};
 use crate::symbolic::RatFun;
-
-/// The equilibrium the rest of the report uses.
-pub(crate) enum RestState {
-    /// det P(0) ≠ 0; `on_target` when every law's output equals its reference.
-    Unique { eq: Equilibrium, on_target: bool },
-    /// No law and det K̄ = 0: the model-only question.
-    Open(Rest),
-}
-
-impl RestState {
-    pub fn unique(&self) -> Option<&Equilibrium> {
-        match self {
-            RestState::Unique { eq, .. } => Some(eq),
-            RestState::Open(_) => None,
-        }
-    }
-}
-
-/// The unique equilibrium of a loop (exit 2 when det P(0) = 0 or a budget runs out).
-pub(crate) fn unique_equilibrium(lp: &Loop) -> anyhow::Result<Equilibrium> {
-    if analysis::equilibrium_det(lp)
-        .map_err(stage_error)?
-        .is_zero()
-    {
-        return Err(unsolvable_equilibrium(lp));
-    }
-    analysis::equilibrium(lp).map_err(stage_error)
-}
 
 /// `equilibrium`: q̄, det, outputs and errors; without a law and with det K̄ = 0, the
 /// continuum of equilibria or the steady drift.
 pub(crate) fn equilibrium(cx: &Ctx, report: &mut Report) -> anyhow::Result<RestState> {
-    let (lp, laws, plant) = (cx.lp, cx.laws, cx.plant);
-    if laws.is_empty()
-        && analysis::equilibrium_det(lp)
-            .map_err(stage_error)?
-            .is_zero()
-    {
-        let rest = analysis::rest(lp).map_err(stage_error)?;
-        report.sections.push(open_rest_section(cx, &rest));
-        return Ok(RestState::Open(rest));
-    }
-    let eq = unique_equilibrium(lp)?;
+    let rest = stages::rest_state(cx.plant, cx.laws, cx.lp, cx.asm).map_err(analysis_error)?;
+    report.sections.push(match &rest {
+        RestState::Open(r) => open_rest_section(cx, r),
+        RestState::Unique {
+            eq,
+            on_target,
+            steady,
+        } => equilibrium_section(cx, eq, *on_target, steady),
+    });
+    Ok(rest)
+}
+
+/// The unique equilibrium (q̄, 0).
+fn equilibrium_section(cx: &Ctx, eq: &Equilibrium, on_target: bool, st: &Steady) -> Section {
     let mut sec = Section::new("equilibrium", "Equilibrium (q̄, 0)");
     sec.push("q_bar", "q̄", vector(&eq.q));
-    let det_label = if lp.integrators.is_empty() {
+    let det_label = if cx.lp.integrators.is_empty() {
         "det K̄"
     } else {
         "det P(0)"
     };
     sec.push("det", det_label, Value::Expr(expr_value(&eq.det)));
-    sec.notes.push(match cx.asm.sign(&eq.det) {
+    sec.notes.push(match st.det_sign {
         Sign::Positive => "det > 0 under the declared signs: the equilibrium is unique".into(),
         Sign::Negative => {
             "det < 0 under the declared signs: unique, but K̄ is not positive definite".into()
@@ -74,21 +49,13 @@ pub(crate) fn equilibrium(cx: &Ctx, report: &mut Report) -> anyhow::Result<RestS
     if !eq.z.is_empty() {
         sec.push("z_bar", "z̄ (integrator states)", vector(&eq.z));
     }
-    let outputs: Vec<RatFun> = laws
-        .iter()
-        .map(|l| analysis::output(&plant.sensors[l.sensor].c, &eq.q))
-        .collect();
-    let errors: Vec<RatFun> = laws.iter().zip(&outputs).map(|(l, y)| &l.r - y).collect();
-    let on_target = errors.iter().all(RatFun::is_zero);
-    if !laws.is_empty() {
-        let forces = analysis::forces(plant, laws, &eq);
-        sec.push("outputs", "measured outputs ȳ", vector(&outputs));
-        sec.push("errors", "steady-state errors r − ȳ", vector(&errors));
+    if !cx.laws.is_empty() {
+        sec.push("outputs", "measured outputs ȳ", vector(&st.outputs));
+        sec.push("errors", "steady-state errors r − ȳ", vector(&st.errors));
         sec.push("equals_target", "ȳ = r (on target)", Value::Bool(on_target));
-        sec.push("forces", "control forces ū", vector(&forces));
+        sec.push("forces", "control forces ū", vector(&st.forces));
     }
-    report.sections.push(sec);
-    Ok(RestState::Unique { eq, on_target })
+    sec
 }
 
 /// The open-loop rest states of a system with det K̄ = 0 (no law).
@@ -181,49 +148,40 @@ fn deflections(cx: &Ctx, q0: &[RatFun]) -> Vec<RatFun> {
 }
 
 /// What the energy argument decided.
-pub(crate) struct Energy {
+pub(crate) struct EnergyVerdict {
     pub decides: bool,
     pub verdict: String,
 }
 
 /// `definiteness` and `lyapunov` (loops without integrators).
-pub(crate) fn energy(cx: &Ctx, report: &mut Report) -> Energy {
-    let (lp, asm) = (cx.lp, cx.asm);
-    let mut out = Energy {
+pub(crate) fn energy(cx: &Ctx, report: &mut Report) -> EnergyVerdict {
+    let mut out = EnergyVerdict {
         decides: false,
         verdict: String::new(),
     };
-    if !lp.integrators.is_empty() {
+    let Some(en) = stages::energy(cx.plant, cx.laws, cx.lp, cx.asm) else {
         return out;
-    }
+    };
     let mut sec = Section::new("definiteness", "Definiteness (Sylvester, declared signs)");
-    let mut def = |key: &str, label: &str, a: &[Vec<Expr>]| -> Definiteness {
-        let d = analysis::definiteness(a, asm).unwrap_or_else(|e| {
+    let labels = [("M_bar", "M̄"), ("D_bar", "D̄"), ("K_bar", "K̄")];
+    for ((key, label), m) in labels.iter().zip(&en.matrices) {
+        if let Some(e) = &m.skipped {
             sec.notes.push(format!("{label}: {e}; read as undecided"));
-            Definiteness::Undecided
-        });
-        let note = if analysis::symmetric(a) {
+        }
+        let note = if m.symmetric {
             ""
         } else {
             " (of the symmetric part; the matrix is not symmetric)"
         };
-        sec.push(key, label, Value::Text(format!("{}{note}", d.text())));
-        d
-    };
-    let (dm, dd, dk) = (
-        def("M_bar", "M̄", &lp.m),
-        def("D_bar", "D̄", &lp.d),
-        def("K_bar", "K̄", &lp.k),
-    );
+        let text = format!("{}{note}", m.definiteness.text());
+        sec.push(key, label, Value::Text(text));
+    }
     report.sections.push(sec);
-    if let Some(ly) = analysis::lyapunov(cx.plant, cx.laws, lp) {
-        let ok = ly.verified && ly.gradient_ok;
-        let pd = dm == Definiteness::PositiveDefinite && dk == Definiteness::PositiveDefinite;
-        out.decides = ok && pd && dd == Definiteness::PositiveDefinite;
-        let semi = ok && pd && dd == Definiteness::PositiveSemidefinite;
+    if let Some(ly) = &en.lyapunov {
+        out.decides = en.decides;
         report
             .sections
-            .push(lyapunov_section(&ly, out.decides, semi));
+            .push(lyapunov_section(ly, en.decides, en.semi));
     }
     if out.decides {
         out.verdict = "globally asymptotically stable (Lyapunov/LaSalle)".into();
@@ -273,29 +231,37 @@ pub(crate) struct RouthPass {
 }
 
 /// `characteristic`, `routh` and `stability`.
-pub(crate) fn routh(cx: &Ctx, report: &mut Report, energy: Energy) -> anyhow::Result<RouthPass> {
-    let (chi, coeffs) = analysis::characteristic(cx.lp).map_err(stage_error)?;
+pub(crate) fn routh(
+    cx: &Ctx,
+    report: &mut Report,
+    energy: EnergyVerdict,
+) -> anyhow::Result<RouthPass> {
+    let wanted = cx.an.routh.unwrap_or(!energy.decides);
+    let ch = stages::characteristic(cx.lp, cx.asm, wanted).map_err(analysis_error)?;
     let mut sec = Section::new("characteristic", "Characteristic polynomial det P(s)");
-    sec.push("polynomial", "det P(s)", Value::Expr(expr_value(&chi)));
-    sec.push("degree", "degree", Value::Int(coeffs.len() as i64 - 1));
+    sec.push(
+        "polynomial",
+        "det P(s)",
+        Value::Expr(expr_value(&ch.polynomial)),
+    );
+    sec.push("degree", "degree", Value::Int(ch.coeffs.len() as i64 - 1));
     report.sections.push(sec);
     let mut verdict = energy.verdict;
     let mut result = None;
-    if cx.an.routh.unwrap_or(!energy.decides) {
-        match analysis::routh_analysis(&coeffs, cx.asm) {
-            Ok(r) => {
-                if verdict.is_empty() {
-                    verdict = r.stability.text().to_string();
-                }
-                report
-                    .sections
-                    .push(routh_section("routh", "Routh criterion", &r));
-                result = Some(r);
+    match ch.routh {
+        Some(Ok(r)) => {
+            if verdict.is_empty() {
+                verdict = r.stability.text().to_string();
             }
-            Err(e) => report
-                .notes
-                .push(format!("symbolic Routh table skipped: {e}")),
+            report
+                .sections
+                .push(routh_section("routh", "Routh criterion", &r));
+            result = Some(r);
         }
+        Some(Err(e)) => report
+            .notes
+            .push(format!("symbolic Routh table skipped: {e}")),
+        None => {}
     }
     if !verdict.is_empty() {
         let mut sec = Section::new("stability", "Stability");
@@ -307,7 +273,10 @@ pub(crate) fn routh(cx: &Ctx, report: &mut Report, energy: Energy) -> anyhow::Re
         sec.push("verdict", label, Value::Text(verdict));
         report.sections.push(sec);
     }
-    Ok(RouthPass { coeffs, result })
+    Ok(RouthPass {
+        coeffs: ch.coeffs,
+        result,
+    })
 }
 
 /// `transfer`: the single loop's P, C, W, W_e and final-value errors, or without a
@@ -325,7 +294,7 @@ pub(crate) fn transfer(cx: &Ctx, report: &mut Report) -> anyhow::Result<()> {
         }
         return Ok(());
     }
-    match analysis::transfer(cx.plant, &laws[0], cx.lp) {
+    match stages::single_loop(cx.plant, &laws[0], cx.lp) {
         Ok(t) => report.sections.push(transfer_section(cx, &laws[0], &t)),
         Err(e) => report
             .notes
@@ -374,27 +343,17 @@ fn open_transfer(cx: &Ctx, report: &mut Report) -> anyhow::Result<()> {
         }
         return Ok(());
     };
-    let s = Expr::var(analysis::s_var());
-    let open = closed_loop::close(plant, &[]).matrix(&s);
-    let mut ea = vec![RatFun::from(Expr::zero()); plant.names.len()];
-    ea[a] = RatFun::from(Expr::one());
+    let tfs = stages::open_transfer(plant, a).map_err(analysis_error)?;
     let mut sec = Section::new("transfer", "Transfer functions of the free system");
-    let sensors: Vec<_> = plant.sensors.iter().collect();
-    for sn in &sensors {
-        let ys: Vec<Expr> =
-            sn.c.iter()
-                .zip(&sn.cv)
-                .map(|(c, v)| c + &(v * &s))
-                .collect();
-        let mut budget = Budget::stage("transfer function P(s)");
-        let tf = linear_form_within(&open, &ea, &ys, &mut budget).map_err(stage_error)?;
+    let sensors = &plant.sensors;
+    for (sn, tf) in sensors.iter().zip(&tfs) {
         let key = if sensors.len() == 1 {
             "P".to_string()
         } else {
             format!("P_{}", sn.name)
         };
         let label = format!("P(s) = {}(s)/u(s), u on {}", sn.name, plant.names[a]);
-        sec.push(&key, &label, Value::Expr(ratfun_value(&tf)));
+        sec.push(&key, &label, Value::Expr(ratfun_value(tf)));
     }
     if sensors.is_empty() {
         sec.notes
@@ -463,7 +422,7 @@ fn corrected_loop(
         })
         .collect();
     let lp2 = closed_loop::close(plant, &corrected);
-    let eq2 = unique_equilibrium(&lp2)?;
+    let eq2 = stages::unique_equilibrium(&lp2).map_err(analysis_error)?;
     let hit = corrected
         .iter()
         .all(|l| (&l.r - &analysis::output(&plant.sensors[l.sensor].c, &eq2.q)).is_zero());

@@ -6,3 +6,4 @@
 pub mod analysis;
 pub mod closed_loop;
 pub mod numeric;
+pub mod stages;
