@@ -5,9 +5,9 @@
 use super::compute::analysis::{self, Rest};
 use super::compute::closed_loop::{subst_ratfun, Instance, Loop};
 use super::compute::numeric::{self, EigenVerdict, ExactRouth, Spectrum, StateSpace};
-use super::compute::stages::RestState;
+use super::compute::stages::{Corrected, IntegralLoop, RestState};
 use super::input::{self, Simulate};
-use super::sections::{IntegralLoop, RouthPass};
+use super::sections::RouthPass;
 use super::{instance_error, Ctx};
 use crate::problem::Problem;
 use crate::report::{Line, Report, Section, Series, Value};
@@ -105,7 +105,7 @@ pub(crate) fn section(
     report: &mut Report,
     rest: &RestState,
     routh: &RouthPass,
-    ffw: Option<&(Loop, Vec<RatFun>)>,
+    ffw: Option<&Corrected>,
     integral: Option<&IntegralLoop>,
 ) -> anyhow::Result<Option<NumericLoop>> {
     let inst = cx.inst;
@@ -145,10 +145,11 @@ pub(crate) fn section(
 fn push_variants(
     sec: &mut Section,
     inst: &Instance,
-    ffw: Option<&(Loop, Vec<RatFun>)>,
+    ffw: Option<&Corrected>,
     integral: Option<&IntegralLoop>,
 ) -> anyhow::Result<()> {
-    if let Some((lp2, q2)) = ffw {
+    if let Some(c) = ffw {
+        let (lp2, q2) = (&c.lp, &c.q_bar);
         if let Ok((_, c2)) = analysis::characteristic(lp2) {
             let sy2 = Symbolic {
                 coeffs: &c2,

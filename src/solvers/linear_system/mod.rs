@@ -85,7 +85,7 @@ pub fn solve(p: &Problem) -> anyhow::Result<Report> {
         &mut report,
         &rest,
         &routh,
-        ffw.as_ref(),
+        ffw.as_deref(),
         integral.as_ref(),
     )?;
     instance::simulation(&cx, &mut report, p, nl.as_ref(), &rest)?;

@@ -3,15 +3,15 @@
 //! functions, the feedforward correction and the integral alternative.
 
 use super::compute::analysis::{self, Equilibrium, Rest, RouthResult};
-use super::compute::closed_loop::{self, ActuatorLaw, Loop};
-use super::compute::stages::{self, RestState, Steady};
+use super::compute::closed_loop::ActuatorLaw;
+use super::compute::stages::{self, Corrected, Feedforward, IntegralLoop, RestState, Steady};
 use super::report::{
     expr_value, law_text, push_conditions, ratfun_rows, ratfun_value, routh_section, vector,
 };
-use super::{analysis_error, stage_error, Ctx};
+use super::{analysis_error, Ctx};
 use crate::report::{Report, Section, Value};
 use crate::symbolic::expr::Expr;
-use crate::symbolic::sign::{Inequality, Sign};
+use crate::symbolic::sign::Sign;
 use crate::symbolic::RatFun;
 
 /// `equilibrium`: q̄, det, outputs and errors; without a law and with det K̄ = 0, the
@@ -369,7 +369,7 @@ pub(crate) fn feedforward(
     cx: &Ctx,
     report: &mut Report,
     rest: &RestState,
-) -> anyhow::Result<Option<(Loop, Vec<RatFun>)>> {
+) -> anyhow::Result<Option<Box<Corrected>>> {
     let (plant, laws, lp) = (cx.plant, cx.laws, cx.lp);
     let on_target = matches!(
         rest,
@@ -386,74 +386,46 @@ pub(crate) fn feedforward(
         "feedforward",
         "Feedforward correction: equilibrium on the target",
     );
-    let found = match analysis::feedforward(plant, laws, lp) {
-        Ok(f) => f,
-        Err(e) => {
+    match stages::feedforward(plant, laws, lp).map_err(analysis_error)? {
+        Feedforward::Skipped(e) => {
             report.notes.push(format!("feedforward skipped: {e}"));
-            return Ok(None);
+            Ok(None)
         }
-    };
-    let Some((_, u)) = found else {
-        sec.notes.push(
-            "no constant feedforward places every output on its reference (singular conditions)"
-                .into(),
-        );
-        report.sections.push(sec);
-        return Ok(None);
-    };
-    let corrected = corrected_loop(cx, &mut sec, &u)?;
-    report.sections.push(sec);
-    Ok(Some(corrected))
+        Feedforward::Singular => {
+            sec.notes.push(
+                "no constant feedforward places every output on its reference (singular conditions)"
+                    .into(),
+            );
+            report.sections.push(sec);
+            Ok(None)
+        }
+        Feedforward::Found(c) => {
+            push_corrected(cx, &mut sec, &c);
+            report.sections.push(sec);
+            Ok(Some(c))
+        }
+    }
 }
 
 /// The laws with u_ffw added, their recomputed equilibrium and energy, into `sec`.
-fn corrected_loop(
-    cx: &Ctx,
-    sec: &mut Section,
-    u: &[RatFun],
-) -> anyhow::Result<(Loop, Vec<RatFun>)> {
-    let (plant, laws) = (cx.plant, cx.laws);
-    let corrected: Vec<ActuatorLaw> = laws
-        .iter()
-        .zip(u)
-        .map(|(l, ui)| ActuatorLaw {
-            ff: &l.ff + ui,
-            ..l.clone()
-        })
-        .collect();
-    let lp2 = closed_loop::close(plant, &corrected);
-    let eq2 = stages::unique_equilibrium(&lp2).map_err(analysis_error)?;
-    let hit = corrected
-        .iter()
-        .all(|l| (&l.r - &analysis::output(&plant.sensors[l.sensor].c, &eq2.q)).is_zero());
-    sec.push("F_ffw", "u_ffw", vector(u));
-    for l in &corrected {
-        sec.notes.push(law_text(plant, l));
+fn push_corrected(cx: &Ctx, sec: &mut Section, c: &Corrected) {
+    sec.push("F_ffw", "u_ffw", vector(&c.u));
+    for l in &c.laws {
+        sec.notes.push(law_text(cx.plant, l));
     }
     sec.push(
         "q_bar",
         "q̄ with the feedforward (recomputed)",
-        vector(&eq2.q),
+        vector(&c.q_bar),
     );
-    sec.push("equals_target", "ȳ = r", Value::Bool(hit));
-    if let Some(ly) = analysis::lyapunov(plant, &corrected, &lp2) {
+    sec.push("equals_target", "ȳ = r", Value::Bool(c.hit));
+    if let Some(ly) = &c.lyapunov {
         sec.push("V", "V′ = V − qᵀ u_ffw", Value::Expr(ratfun_value(&ly.v)));
         sec.push("V_dot", "V̇′", Value::Expr(ratfun_value(&ly.v_dot)));
         let ok = ly.verified && ly.gradient_ok;
         sec.push("verified", "V̇′ = −q̇ᵀ D̄ q̇ (exact)", Value::Bool(ok));
     }
     sec.notes.push("the feedforward depends on the model (spring stiffnesses, forces); integral action removes the error without it".into());
-    Ok((lp2, eq2.q))
-}
-
-/// The integral alternative, kept for the numeric instance.
-pub(crate) struct IntegralLoop {
-    pub lp: Loop,
-    pub coeffs: Vec<Expr>,
-    pub q_bar: Vec<RatFun>,
-    pub conditions: Vec<Inequality>,
-    /// No zero row in its Routh table (the conditions are sufficient).
-    pub sufficient: bool,
 }
 
 /// `integral` and `integral_routh`: the laws with `[analysis] integral_gains`.
@@ -461,61 +433,26 @@ pub(crate) fn integral(cx: &Ctx, report: &mut Report) -> anyhow::Result<Option<I
     let Some(gains) = &cx.an.integral_gains else {
         return Ok(None);
     };
-    let (plant, laws) = (cx.plant, cx.laws);
-    let with_i: Vec<ActuatorLaw> = laws
-        .iter()
-        .zip(gains)
-        .map(|(l, ki)| ActuatorLaw {
-            ki: Some(ki.clone()),
-            ..l.clone()
-        })
-        .collect();
-    let lp3 = closed_loop::close(plant, &with_i);
+    let plant = cx.plant;
+    let it = stages::integral(plant, cx.laws, gains, cx.asm).map_err(analysis_error)?;
     let mut sec = Section::new("integral", "Integral action (alternative)");
-    for l in &with_i {
+    for l in &it.laws {
         sec.notes.push(law_text(plant, l));
     }
-    if analysis::equilibrium_det(&lp3)
-        .map_err(stage_error)?
-        .is_zero()
-    {
+    let Some(il) = it.found else {
         sec.notes
             .push("the integral loop has no unique equilibrium".into());
         report.sections.push(sec);
         return Ok(None);
-    }
-    let eq3 = analysis::equilibrium(&lp3).map_err(stage_error)?;
-    let hit = with_i
-        .iter()
-        .all(|l| (&l.r - &analysis::output(&plant.sensors[l.sensor].c, &eq3.q)).is_zero());
-    sec.push("q_bar", "q̄", vector(&eq3.q));
-    sec.push("equals_target", "ȳ = r", Value::Bool(hit));
-    let (c3, conditions, sufficient) = integral_routh(cx, report, sec, &lp3)?;
-    Ok(Some(IntegralLoop {
-        lp: lp3,
-        coeffs: c3,
-        q_bar: eq3.q,
-        conditions,
-        sufficient,
-    }))
-}
-
-/// det P(s) of the integral loop and its Routh conditions (pushed with `sec`):
-/// (coefficients, conditions, no zero row).
-fn integral_routh(
-    cx: &Ctx,
-    report: &mut Report,
-    mut sec: Section,
-    lp3: &Loop,
-) -> anyhow::Result<(Vec<Expr>, Vec<Inequality>, bool)> {
-    let (chi3, c3) = analysis::characteristic(lp3).map_err(stage_error)?;
-    sec.push("polynomial", "det P(s)", Value::Expr(expr_value(&chi3)));
-    let (mut conditions, mut sufficient) = (Vec::new(), true);
-    match analysis::routh_analysis(&c3, cx.asm) {
+    };
+    sec.push("q_bar", "q̄", vector(&il.q_bar));
+    sec.push("equals_target", "ȳ = r", Value::Bool(il.hit));
+    let poly = Value::Expr(expr_value(&il.polynomial));
+    sec.push("polynomial", "det P(s)", poly);
+    match &il.routh {
         Ok(r) => {
-            push_conditions(&mut sec, &r);
-            (conditions, sufficient) = (r.conditions.clone(), !r.zero_row());
-            let mut rs = routh_section("integral_routh", "Routh criterion, integral action", &r);
+            push_conditions(&mut sec, r);
+            let mut rs = routh_section("integral_routh", "Routh criterion, integral action", r);
             rs.items.retain(|i| i.key == "first_column");
             rs.notes
                 .retain(|n| !n.starts_with("a row of zeros: the conditions"));
@@ -525,5 +462,5 @@ fn integral_routh(
         Err(e) => sec.notes.push(format!("symbolic Routh table skipped: {e}")),
     }
     report.sections.push(sec);
-    Ok((c3, conditions, sufficient))
+    Ok(Some(il))
 }

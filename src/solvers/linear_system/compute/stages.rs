@@ -7,7 +7,7 @@ use super::analysis::{self, Definiteness, Equilibrium, Lyapunov, Rest, RouthResu
 use super::closed_loop::{close, ActuatorLaw, Loop, MechanicalSystem};
 use crate::symbolic::expr::Expr;
 use crate::symbolic::linalg::{linear_form_within, Budget};
-use crate::symbolic::sign::{Assumptions, Sign};
+use crate::symbolic::sign::{Assumptions, Inequality, Sign};
 use crate::symbolic::{RatFun, SymbolicError};
 
 /// What stops the analysis.
@@ -209,4 +209,129 @@ pub fn open_transfer(plant: &MechanicalSystem, a: usize) -> Result<Vec<RatFun>, 
         out.push(linear_form_within(&open, &ea, &ys, &mut budget)?);
     }
     Ok(out)
+}
+
+/// The constant feedforward that puts every output on its reference.
+pub enum Feedforward {
+    /// The symbolic solve exceeded its budget.
+    Skipped(SymbolicError),
+    /// No constant u_ffw does it (singular conditions).
+    Singular,
+    Found(Box<Corrected>),
+}
+
+/// The laws with u_ffw added, their loop, its recomputed equilibrium and energy.
+pub struct Corrected {
+    pub u: Vec<RatFun>,
+    pub laws: Vec<ActuatorLaw>,
+    pub lp: Loop,
+    pub q_bar: Vec<RatFun>,
+    /// ȳ = r at the new equilibrium.
+    pub hit: bool,
+    pub lyapunov: Option<Lyapunov>,
+}
+
+/// Whether every law's output equals its reference at q̄.
+fn on_target(plant: &MechanicalSystem, laws: &[ActuatorLaw], q: &[RatFun]) -> bool {
+    laws.iter()
+        .all(|l| (&l.r - &analysis::output(&plant.sensors[l.sensor].c, q)).is_zero())
+}
+
+/// The feedforward and the corrected loop.
+pub fn feedforward(
+    plant: &MechanicalSystem,
+    laws: &[ActuatorLaw],
+    lp: &Loop,
+) -> Result<Feedforward, LinearSystemError> {
+    let u = match analysis::feedforward(plant, laws, lp) {
+        Err(e) => return Ok(Feedforward::Skipped(e)),
+        Ok(None) => return Ok(Feedforward::Singular),
+        Ok(Some((_, u))) => u,
+    };
+    let corrected: Vec<ActuatorLaw> = laws
+        .iter()
+        .zip(&u)
+        .map(|(l, ui)| ActuatorLaw {
+            ff: &l.ff + ui,
+            ..l.clone()
+        })
+        .collect();
+    let lp2 = close(plant, &corrected);
+    let eq2 = unique_equilibrium(&lp2)?;
+    Ok(Feedforward::Found(Box::new(Corrected {
+        hit: on_target(plant, &corrected, &eq2.q),
+        lyapunov: analysis::lyapunov(plant, &corrected, &lp2),
+        u,
+        laws: corrected,
+        lp: lp2,
+        q_bar: eq2.q,
+    })))
+}
+
+/// The integral alternative: the laws with `[analysis] integral_gains`.
+pub struct Integral {
+    pub laws: Vec<ActuatorLaw>,
+    /// `None` when the integral loop has no unique equilibrium.
+    pub found: Option<IntegralLoop>,
+}
+
+/// The integral loop, kept for the numeric instance.
+pub struct IntegralLoop {
+    pub lp: Loop,
+    pub polynomial: Expr,
+    pub coeffs: Vec<Expr>,
+    pub q_bar: Vec<RatFun>,
+    /// ȳ = r at q̄.
+    pub hit: bool,
+    /// Its Routh analysis (or why it was skipped).
+    pub routh: Result<RouthResult, SymbolicError>,
+    pub conditions: Vec<Inequality>,
+    /// No zero row in its Routh table (the conditions are sufficient).
+    pub sufficient: bool,
+}
+
+/// The laws with integral gains `gains`, their equilibrium, det P(s) and Routh analysis.
+pub fn integral(
+    plant: &MechanicalSystem,
+    laws: &[ActuatorLaw],
+    gains: &[Expr],
+    asm: &Assumptions,
+) -> Result<Integral, LinearSystemError> {
+    let with_i: Vec<ActuatorLaw> = laws
+        .iter()
+        .zip(gains)
+        .map(|(l, ki)| ActuatorLaw {
+            ki: Some(ki.clone()),
+            ..l.clone()
+        })
+        .collect();
+    let lp3 = close(plant, &with_i);
+    if analysis::equilibrium_det(&lp3)?.is_zero() {
+        return Ok(Integral {
+            laws: with_i,
+            found: None,
+        });
+    }
+    let eq3 = analysis::equilibrium(&lp3)?;
+    let hit = on_target(plant, &with_i, &eq3.q);
+    let (polynomial, coeffs) = analysis::characteristic(&lp3)?;
+    let routh = analysis::routh_analysis(&coeffs, asm);
+    let (conditions, sufficient) = match &routh {
+        Ok(r) => (r.conditions.clone(), !r.zero_row()),
+        Err(_) => (Vec::new(), true),
+    };
+    let found = IntegralLoop {
+        lp: lp3,
+        polynomial,
+        coeffs,
+        q_bar: eq3.q,
+        hit,
+        routh,
+        conditions,
+        sufficient,
+    };
+    Ok(Integral {
+        laws: with_i,
+        found: Some(found),
+    })
 }
