@@ -164,6 +164,7 @@ pub(crate) fn analysis_error(e: LinearSystemError) -> anyhow::Error {
     match e {
         LinearSystemError::Stage(e) => stage_error(e),
         LinearSystemError::SingularEquilibrium { integral } => singular_equilibrium(integral),
+        LinearSystemError::Instance(m) => instance_error(m),
     }
 }
 

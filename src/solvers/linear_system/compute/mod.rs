@@ -5,5 +5,6 @@
 
 pub mod analysis;
 pub mod closed_loop;
+pub mod instance;
 pub mod numeric;
 pub mod stages;

@@ -18,6 +18,9 @@ pub enum LinearSystemError {
     /// det P(0) = 0 under laws: no unique equilibrium; `integral` when the loop has
     /// integrators (P(0) = [K̄ −B K_I; C 0], else K̄).
     SingularEquilibrium { integral: bool },
+    /// A number of the loop at the instance leaves the floating-point range (the
+    /// message names it).
+    Instance(String),
 }
 
 impl From<SymbolicError> for LinearSystemError {
