@@ -20,14 +20,8 @@ const LONG: &[(&str, &str, usize)] = &[
     // dynamic_model
     ("solvers/dynamic_model/mod.rs", "solve", 137),
     ("solvers/dynamic_model/mod.rs", "solve_given", 88),
-    // linear_system
-    ("solvers/linear_system/model.rs", "laws", 136), // 132 + the signature wrapped by A.6's longer type names
-    ("solvers/linear_system/model.rs", "design", 82),
-    ("solvers/linear_system/analysis.rs", "lyapunov", 99),
     // redundancy
     ("solvers/redundancy/sns.rs", "sns", 87),
-    // simulation
-    ("solvers/simulation/mod.rs", "build_law", 194),
     // numerics
     ("numerics/roots.rs", "trig_roots", 83),
     // report
@@ -53,12 +47,8 @@ const LAYER_EXCEPTIONS: &[(&str, &str)] = &[];
 const INPUT_ERRORS: &[(&str, usize)] = &[
     // dynamic_model
     ("solvers/dynamic_model", 29),
-    // linear_system
-    ("solvers/linear_system", 37),
     // redundancy
     ("solvers/redundancy", 93),
-    // simulation
-    ("solvers/simulation", 22),
     // the driver
     ("solvers/mod.rs", 1),
 ];

@@ -2,70 +2,44 @@
 //! the open-loop rest states), definiteness and Lyapunov, det P(s) and Routh, transfer
 //! functions, the feedforward correction and the integral alternative.
 
-use super::analysis::{self, Definiteness, Equilibrium, Rest, RouthResult};
-use super::model::{self, ActuatorLaw, Loop};
+use super::compute::analysis::{self, Equilibrium, Rest, RouthResult};
+use super::compute::closed_loop::ActuatorLaw;
+use super::compute::stages::{self, Corrected, Feedforward, IntegralLoop, RestState, Steady};
 use super::report::{
     expr_value, law_text, push_conditions, ratfun_rows, ratfun_value, routh_section, vector,
 };
-use super::{stage_error, unsolvable_equilibrium, Ctx};
-use crate::problem::Problem;
+use super::{analysis_error, Ctx};
 use crate::report::{Report, Section, Value};
 use crate::symbolic::expr::Expr;
-use crate::symbolic::linalg::{linear_form_within, Budget};
-use crate::symbolic::sign::{Inequality, Sign};
+use crate::symbolic::sign::Sign;
 use crate::symbolic::RatFun;
-
-/// The equilibrium the rest of the report uses.
-pub(crate) enum RestState {
-    /// det P(0) ≠ 0; `on_target` when every law's output equals its reference.
-    Unique { eq: Equilibrium, on_target: bool },
-    /// No law and det K̄ = 0: the model-only question.
-    Open(Rest),
-}
-
-impl RestState {
-    pub fn unique(&self) -> Option<&Equilibrium> {
-        match self {
-            RestState::Unique { eq, .. } => Some(eq),
-            RestState::Open(_) => None,
-        }
-    }
-}
-
-/// The unique equilibrium of a loop (exit 2 when det P(0) = 0 or a budget runs out).
-pub(crate) fn unique_equilibrium(lp: &Loop) -> anyhow::Result<Equilibrium> {
-    if analysis::equilibrium_det(lp)
-        .map_err(stage_error)?
-        .is_zero()
-    {
-        return Err(unsolvable_equilibrium(lp));
-    }
-    analysis::equilibrium(lp).map_err(stage_error)
-}
 
 /// `equilibrium`: q̄, det, outputs and errors; without a law and with det K̄ = 0, the
 /// continuum of equilibria or the steady drift.
 pub(crate) fn equilibrium(cx: &Ctx, report: &mut Report) -> anyhow::Result<RestState> {
-    let (lp, laws, plant) = (cx.lp, cx.laws, cx.plant);
-    if laws.is_empty()
-        && analysis::equilibrium_det(lp)
-            .map_err(stage_error)?
-            .is_zero()
-    {
-        let rest = analysis::rest(lp).map_err(stage_error)?;
-        report.sections.push(open_rest_section(cx, &rest));
-        return Ok(RestState::Open(rest));
-    }
-    let eq = unique_equilibrium(lp)?;
+    let rest = stages::rest_state(cx.plant, cx.laws, cx.lp, cx.asm).map_err(analysis_error)?;
+    report.sections.push(match &rest {
+        RestState::Open(r) => open_rest_section(cx, r),
+        RestState::Unique {
+            eq,
+            on_target,
+            steady,
+        } => equilibrium_section(cx, eq, *on_target, steady),
+    });
+    Ok(rest)
+}
+
+/// The unique equilibrium (q̄, 0).
+fn equilibrium_section(cx: &Ctx, eq: &Equilibrium, on_target: bool, st: &Steady) -> Section {
     let mut sec = Section::new("equilibrium", "Equilibrium (q̄, 0)");
     sec.push("q_bar", "q̄", vector(&eq.q));
-    let det_label = if lp.integrators.is_empty() {
+    let det_label = if cx.lp.integrators.is_empty() {
         "det K̄"
     } else {
         "det P(0)"
     };
     sec.push("det", det_label, Value::Expr(expr_value(&eq.det)));
-    sec.notes.push(match cx.rd.assumptions.sign(&eq.det) {
+    sec.notes.push(match st.det_sign {
         Sign::Positive => "det > 0 under the declared signs: the equilibrium is unique".into(),
         Sign::Negative => {
             "det < 0 under the declared signs: unique, but K̄ is not positive definite".into()
@@ -75,21 +49,13 @@ pub(crate) fn equilibrium(cx: &Ctx, report: &mut Report) -> anyhow::Result<RestS
     if !eq.z.is_empty() {
         sec.push("z_bar", "z̄ (integrator states)", vector(&eq.z));
     }
-    let outputs: Vec<RatFun> = laws
-        .iter()
-        .map(|l| analysis::output(&plant.sensors[l.sensor].c, &eq.q))
-        .collect();
-    let errors: Vec<RatFun> = laws.iter().zip(&outputs).map(|(l, y)| &l.r - y).collect();
-    let on_target = errors.iter().all(RatFun::is_zero);
-    if !laws.is_empty() {
-        let forces = analysis::forces(plant, laws, &eq);
-        sec.push("outputs", "measured outputs ȳ", vector(&outputs));
-        sec.push("errors", "steady-state errors r − ȳ", vector(&errors));
+    if !cx.laws.is_empty() {
+        sec.push("outputs", "measured outputs ȳ", vector(&st.outputs));
+        sec.push("errors", "steady-state errors r − ȳ", vector(&st.errors));
         sec.push("equals_target", "ȳ = r (on target)", Value::Bool(on_target));
-        sec.push("forces", "control forces ū", vector(&forces));
+        sec.push("forces", "control forces ū", vector(&st.forces));
     }
-    report.sections.push(sec);
-    Ok(RestState::Unique { eq, on_target })
+    sec
 }
 
 /// The open-loop rest states of a system with det K̄ = 0 (no law).
@@ -182,49 +148,40 @@ fn deflections(cx: &Ctx, q0: &[RatFun]) -> Vec<RatFun> {
 }
 
 /// What the energy argument decided.
-pub(crate) struct Energy {
+pub(crate) struct EnergyVerdict {
     pub decides: bool,
     pub verdict: String,
 }
 
 /// `definiteness` and `lyapunov` (loops without integrators).
-pub(crate) fn energy(cx: &Ctx, report: &mut Report) -> Energy {
-    let (lp, asm) = (cx.lp, &cx.rd.assumptions);
-    let mut out = Energy {
+pub(crate) fn energy(cx: &Ctx, report: &mut Report) -> EnergyVerdict {
+    let mut out = EnergyVerdict {
         decides: false,
         verdict: String::new(),
     };
-    if !lp.integrators.is_empty() {
+    let Some(en) = stages::energy(cx.plant, cx.laws, cx.lp, cx.asm) else {
         return out;
-    }
+    };
     let mut sec = Section::new("definiteness", "Definiteness (Sylvester, declared signs)");
-    let mut def = |key: &str, label: &str, a: &[Vec<Expr>]| -> Definiteness {
-        let d = analysis::definiteness(a, asm).unwrap_or_else(|e| {
+    let labels = [("M_bar", "M̄"), ("D_bar", "D̄"), ("K_bar", "K̄")];
+    for ((key, label), m) in labels.iter().zip(&en.matrices) {
+        if let Some(e) = &m.skipped {
             sec.notes.push(format!("{label}: {e}; read as undecided"));
-            Definiteness::Undecided
-        });
-        let note = if analysis::symmetric(a) {
+        }
+        let note = if m.symmetric {
             ""
         } else {
             " (of the symmetric part; the matrix is not symmetric)"
         };
-        sec.push(key, label, Value::Text(format!("{}{note}", d.text())));
-        d
-    };
-    let (dm, dd, dk) = (
-        def("M_bar", "M̄", &lp.m),
-        def("D_bar", "D̄", &lp.d),
-        def("K_bar", "K̄", &lp.k),
-    );
+        let text = format!("{}{note}", m.definiteness.text());
+        sec.push(key, label, Value::Text(text));
+    }
     report.sections.push(sec);
-    if let Some(ly) = analysis::lyapunov(cx.plant, cx.laws, lp) {
-        let ok = ly.verified && ly.gradient_ok;
-        let pd = dm == Definiteness::PositiveDefinite && dk == Definiteness::PositiveDefinite;
-        out.decides = ok && pd && dd == Definiteness::PositiveDefinite;
-        let semi = ok && pd && dd == Definiteness::PositiveSemidefinite;
+    if let Some(ly) = &en.lyapunov {
+        out.decides = en.decides;
         report
             .sections
-            .push(lyapunov_section(&ly, out.decides, semi));
+            .push(lyapunov_section(ly, en.decides, en.semi));
     }
     if out.decides {
         out.verdict = "globally asymptotically stable (Lyapunov/LaSalle)".into();
@@ -274,29 +231,37 @@ pub(crate) struct RouthPass {
 }
 
 /// `characteristic`, `routh` and `stability`.
-pub(crate) fn routh(cx: &Ctx, report: &mut Report, energy: Energy) -> anyhow::Result<RouthPass> {
-    let (chi, coeffs) = analysis::characteristic(cx.lp).map_err(stage_error)?;
+pub(crate) fn routh(
+    cx: &Ctx,
+    report: &mut Report,
+    energy: EnergyVerdict,
+) -> anyhow::Result<RouthPass> {
+    let wanted = cx.an.routh.unwrap_or(!energy.decides);
+    let ch = stages::characteristic(cx.lp, cx.asm, wanted).map_err(analysis_error)?;
     let mut sec = Section::new("characteristic", "Characteristic polynomial det P(s)");
-    sec.push("polynomial", "det P(s)", Value::Expr(expr_value(&chi)));
-    sec.push("degree", "degree", Value::Int(coeffs.len() as i64 - 1));
+    sec.push(
+        "polynomial",
+        "det P(s)",
+        Value::Expr(expr_value(&ch.polynomial)),
+    );
+    sec.push("degree", "degree", Value::Int(ch.coeffs.len() as i64 - 1));
     report.sections.push(sec);
     let mut verdict = energy.verdict;
     let mut result = None;
-    if cx.an.routh.unwrap_or(!energy.decides) {
-        match analysis::routh_analysis(&coeffs, &cx.rd.assumptions) {
-            Ok(r) => {
-                if verdict.is_empty() {
-                    verdict = r.stability.text().to_string();
-                }
-                report
-                    .sections
-                    .push(routh_section("routh", "Routh criterion", &r));
-                result = Some(r);
+    match ch.routh {
+        Some(Ok(r)) => {
+            if verdict.is_empty() {
+                verdict = r.stability.text().to_string();
             }
-            Err(e) => report
-                .notes
-                .push(format!("symbolic Routh table skipped: {e}")),
+            report
+                .sections
+                .push(routh_section("routh", "Routh criterion", &r));
+            result = Some(r);
         }
+        Some(Err(e)) => report
+            .notes
+            .push(format!("symbolic Routh table skipped: {e}")),
+        None => {}
     }
     if !verdict.is_empty() {
         let mut sec = Section::new("stability", "Stability");
@@ -308,15 +273,18 @@ pub(crate) fn routh(cx: &Ctx, report: &mut Report, energy: Energy) -> anyhow::Re
         sec.push("verdict", label, Value::Text(verdict));
         report.sections.push(sec);
     }
-    Ok(RouthPass { coeffs, result })
+    Ok(RouthPass {
+        coeffs: ch.coeffs,
+        result,
+    })
 }
 
 /// `transfer`: the single loop's P, C, W, W_e and final-value errors, or without a
 /// law P(s) from a force on `[analysis] input` to each sensor.
-pub(crate) fn transfer(cx: &Ctx, report: &mut Report, p: &Problem) -> anyhow::Result<()> {
+pub(crate) fn transfer(cx: &Ctx, report: &mut Report) -> anyhow::Result<()> {
     let laws = cx.laws;
     if laws.is_empty() {
-        return open_transfer(cx, report, p);
+        return open_transfer(cx, report);
     }
     if laws.len() > 1 || !cx.an.transfer.unwrap_or(true) {
         if laws.len() > 1 && cx.an.transfer == Some(true) {
@@ -326,7 +294,7 @@ pub(crate) fn transfer(cx: &Ctx, report: &mut Report, p: &Problem) -> anyhow::Re
         }
         return Ok(());
     }
-    match analysis::transfer(cx.plant, &laws[0], cx.lp) {
+    match stages::single_loop(cx.plant, &laws[0], cx.lp) {
         Ok(t) => report.sections.push(transfer_section(cx, &laws[0], &t)),
         Err(e) => report
             .notes
@@ -365,9 +333,9 @@ fn transfer_section(cx: &Ctx, law: &ActuatorLaw, t: &analysis::Transfer) -> Sect
 }
 
 /// P(s) = y(s)/u(s) of the free system for a force u on the body `[analysis] input`.
-fn open_transfer(cx: &Ctx, report: &mut Report, p: &Problem) -> anyhow::Result<()> {
+fn open_transfer(cx: &Ctx, report: &mut Report) -> anyhow::Result<()> {
     let plant = cx.plant;
-    let Some(input) = &cx.an.input else {
+    let Some(a) = cx.an.input else {
         if !plant.sensors.is_empty() && cx.an.transfer != Some(false) {
             report.notes.push(
                 "no control law: give [analysis] input = \"<body>\" (where a force u acts) for the transfer functions y(s)/u(s)".into(),
@@ -375,37 +343,17 @@ fn open_transfer(cx: &Ctx, report: &mut Report, p: &Problem) -> anyhow::Result<(
         }
         return Ok(());
     };
-    let Some(a) = plant.names.iter().position(|b| b == input.get_ref()) else {
-        return Err(p
-            .error(
-                "analysis.input",
-                input.span(),
-                format!("unknown body `{}`", input.get_ref()),
-                Some(format!("use one of: {}", plant.names.join(", "))),
-            )
-            .into());
-    };
-    let s = Expr::var(analysis::s_var());
-    let open = model::close(plant, &[]).matrix(&s);
-    let mut ea = vec![RatFun::from(Expr::zero()); plant.names.len()];
-    ea[a] = RatFun::from(Expr::one());
+    let tfs = stages::open_transfer(plant, a).map_err(analysis_error)?;
     let mut sec = Section::new("transfer", "Transfer functions of the free system");
-    let sensors: Vec<_> = plant.sensors.iter().collect();
-    for sn in &sensors {
-        let ys: Vec<Expr> =
-            sn.c.iter()
-                .zip(&sn.cv)
-                .map(|(c, v)| c + &(v * &s))
-                .collect();
-        let mut budget = Budget::stage("transfer function P(s)");
-        let tf = linear_form_within(&open, &ea, &ys, &mut budget).map_err(stage_error)?;
+    let sensors = &plant.sensors;
+    for (sn, tf) in sensors.iter().zip(&tfs) {
         let key = if sensors.len() == 1 {
             "P".to_string()
         } else {
             format!("P_{}", sn.name)
         };
-        let label = format!("P(s) = {}(s)/u(s), u on {}", sn.name, input.get_ref());
-        sec.push(&key, &label, Value::Expr(ratfun_value(&tf)));
+        let label = format!("P(s) = {}(s)/u(s), u on {}", sn.name, plant.names[a]);
+        sec.push(&key, &label, Value::Expr(ratfun_value(tf)));
     }
     if sensors.is_empty() {
         sec.notes
@@ -421,7 +369,7 @@ pub(crate) fn feedforward(
     cx: &Ctx,
     report: &mut Report,
     rest: &RestState,
-) -> anyhow::Result<Option<(Loop, Vec<RatFun>)>> {
+) -> anyhow::Result<Option<Box<Corrected>>> {
     let (plant, laws, lp) = (cx.plant, cx.laws, cx.lp);
     let on_target = matches!(
         rest,
@@ -438,151 +386,73 @@ pub(crate) fn feedforward(
         "feedforward",
         "Feedforward correction: equilibrium on the target",
     );
-    let found = match analysis::feedforward(plant, laws, lp) {
-        Ok(f) => f,
-        Err(e) => {
+    match stages::feedforward(plant, laws, lp).map_err(analysis_error)? {
+        Feedforward::Skipped(e) => {
             report.notes.push(format!("feedforward skipped: {e}"));
-            return Ok(None);
+            Ok(None)
         }
-    };
-    let Some((_, u)) = found else {
-        sec.notes.push(
-            "no constant feedforward places every output on its reference (singular conditions)"
-                .into(),
-        );
-        report.sections.push(sec);
-        return Ok(None);
-    };
-    let corrected = corrected_loop(cx, &mut sec, &u)?;
-    report.sections.push(sec);
-    Ok(Some(corrected))
+        Feedforward::Singular => {
+            sec.notes.push(
+                "no constant feedforward places every output on its reference (singular conditions)"
+                    .into(),
+            );
+            report.sections.push(sec);
+            Ok(None)
+        }
+        Feedforward::Found(c) => {
+            push_corrected(cx, &mut sec, &c);
+            report.sections.push(sec);
+            Ok(Some(c))
+        }
+    }
 }
 
 /// The laws with u_ffw added, their recomputed equilibrium and energy, into `sec`.
-fn corrected_loop(
-    cx: &Ctx,
-    sec: &mut Section,
-    u: &[RatFun],
-) -> anyhow::Result<(Loop, Vec<RatFun>)> {
-    let (plant, laws) = (cx.plant, cx.laws);
-    let corrected: Vec<ActuatorLaw> = laws
-        .iter()
-        .zip(u)
-        .map(|(l, ui)| ActuatorLaw {
-            ff: &l.ff + ui,
-            ..l.clone()
-        })
-        .collect();
-    let lp2 = model::close(plant, &corrected);
-    let eq2 = unique_equilibrium(&lp2)?;
-    let hit = corrected
-        .iter()
-        .all(|l| (&l.r - &analysis::output(&plant.sensors[l.sensor].c, &eq2.q)).is_zero());
-    sec.push("F_ffw", "u_ffw", vector(u));
-    for l in &corrected {
-        sec.notes.push(law_text(plant, l));
+fn push_corrected(cx: &Ctx, sec: &mut Section, c: &Corrected) {
+    sec.push("F_ffw", "u_ffw", vector(&c.u));
+    for l in &c.laws {
+        sec.notes.push(law_text(cx.plant, l));
     }
     sec.push(
         "q_bar",
         "q̄ with the feedforward (recomputed)",
-        vector(&eq2.q),
+        vector(&c.q_bar),
     );
-    sec.push("equals_target", "ȳ = r", Value::Bool(hit));
-    if let Some(ly) = analysis::lyapunov(plant, &corrected, &lp2) {
+    sec.push("equals_target", "ȳ = r", Value::Bool(c.hit));
+    if let Some(ly) = &c.lyapunov {
         sec.push("V", "V′ = V − qᵀ u_ffw", Value::Expr(ratfun_value(&ly.v)));
         sec.push("V_dot", "V̇′", Value::Expr(ratfun_value(&ly.v_dot)));
         let ok = ly.verified && ly.gradient_ok;
         sec.push("verified", "V̇′ = −q̇ᵀ D̄ q̇ (exact)", Value::Bool(ok));
     }
     sec.notes.push("the feedforward depends on the model (spring stiffnesses, forces); integral action removes the error without it".into());
-    Ok((lp2, eq2.q))
-}
-
-/// The integral alternative, kept for the numeric instance.
-pub(crate) struct IntegralLoop {
-    pub lp: Loop,
-    pub coeffs: Vec<Expr>,
-    pub q_bar: Vec<RatFun>,
-    pub conditions: Vec<Inequality>,
-    /// No zero row in its Routh table (the conditions are sufficient).
-    pub sufficient: bool,
 }
 
 /// `integral` and `integral_routh`: the laws with `[analysis] integral_gains`.
-pub(crate) fn integral(
-    cx: &Ctx,
-    report: &mut Report,
-    p: &Problem,
-) -> anyhow::Result<Option<IntegralLoop>> {
+pub(crate) fn integral(cx: &Ctx, report: &mut Report) -> anyhow::Result<Option<IntegralLoop>> {
     let Some(gains) = &cx.an.integral_gains else {
         return Ok(None);
     };
-    let (plant, laws) = (cx.plant, cx.laws);
-    let g = gains.get_ref();
-    if g.len() != laws.len() {
-        let msg = format!(
-            "has {} entries, one per control law ({}) expected",
-            g.len(),
-            laws.len()
-        );
-        return Err(p
-            .error("analysis.integral_gains", gains.span(), msg, None)
-            .into());
-    }
-    let mut with_i = Vec::new();
-    for (i, (l, gi)) in laws.iter().zip(g).enumerate() {
-        let ki = cx.rd.expr(gi, &format!("analysis.integral_gains[{i}]"))?;
-        with_i.push(ActuatorLaw {
-            ki: Some(ki),
-            ..l.clone()
-        });
-    }
-    let lp3 = model::close(plant, &with_i);
+    let plant = cx.plant;
+    let it = stages::integral(plant, cx.laws, gains, cx.asm).map_err(analysis_error)?;
     let mut sec = Section::new("integral", "Integral action (alternative)");
-    for l in &with_i {
+    for l in &it.laws {
         sec.notes.push(law_text(plant, l));
     }
-    if analysis::equilibrium_det(&lp3)
-        .map_err(stage_error)?
-        .is_zero()
-    {
+    let Some(il) = it.found else {
         sec.notes
             .push("the integral loop has no unique equilibrium".into());
         report.sections.push(sec);
         return Ok(None);
-    }
-    let eq3 = analysis::equilibrium(&lp3).map_err(stage_error)?;
-    let hit = with_i
-        .iter()
-        .all(|l| (&l.r - &analysis::output(&plant.sensors[l.sensor].c, &eq3.q)).is_zero());
-    sec.push("q_bar", "q̄", vector(&eq3.q));
-    sec.push("equals_target", "ȳ = r", Value::Bool(hit));
-    let (c3, conditions, sufficient) = integral_routh(cx, report, sec, &lp3)?;
-    Ok(Some(IntegralLoop {
-        lp: lp3,
-        coeffs: c3,
-        q_bar: eq3.q,
-        conditions,
-        sufficient,
-    }))
-}
-
-/// det P(s) of the integral loop and its Routh conditions (pushed with `sec`):
-/// (coefficients, conditions, no zero row).
-fn integral_routh(
-    cx: &Ctx,
-    report: &mut Report,
-    mut sec: Section,
-    lp3: &Loop,
-) -> anyhow::Result<(Vec<Expr>, Vec<Inequality>, bool)> {
-    let (chi3, c3) = analysis::characteristic(lp3).map_err(stage_error)?;
-    sec.push("polynomial", "det P(s)", Value::Expr(expr_value(&chi3)));
-    let (mut conditions, mut sufficient) = (Vec::new(), true);
-    match analysis::routh_analysis(&c3, &cx.rd.assumptions) {
+    };
+    sec.push("q_bar", "q̄", vector(&il.q_bar));
+    sec.push("equals_target", "ȳ = r", Value::Bool(il.hit));
+    let poly = Value::Expr(expr_value(&il.polynomial));
+    sec.push("polynomial", "det P(s)", poly);
+    match &il.routh {
         Ok(r) => {
-            push_conditions(&mut sec, &r);
-            (conditions, sufficient) = (r.conditions.clone(), !r.zero_row());
-            let mut rs = routh_section("integral_routh", "Routh criterion, integral action", &r);
+            push_conditions(&mut sec, r);
+            let mut rs = routh_section("integral_routh", "Routh criterion, integral action", r);
             rs.items.retain(|i| i.key == "first_column");
             rs.notes
                 .retain(|n| !n.starts_with("a row of zeros: the conditions"));
@@ -592,5 +462,5 @@ fn integral_routh(
         Err(e) => sec.notes.push(format!("symbolic Routh table skipped: {e}")),
     }
     report.sections.push(sec);
-    Ok((c3, conditions, sufficient))
+    Ok(Some(il))
 }
