@@ -25,8 +25,6 @@ const LONG: &[(&str, &str, usize)] = &[
     ("solvers/linear_system/model.rs", "laws", 136), // 132 + the signature wrapped by A.6's longer type names
     ("solvers/linear_system/model.rs", "design", 82),
     ("solvers/linear_system/analysis.rs", "lyapunov", 99),
-    // redundancy
-    ("solvers/redundancy/sns.rs", "sns", 87),
     // simulation
     ("solvers/simulation/mod.rs", "build_law", 194),
     // time_scaling
@@ -38,15 +36,7 @@ const LONG: &[(&str, &str, usize)] = &[
 ];
 
 /// The import cycles today, each as the modules of one strongly connected component.
-const CYCLES: &[&[&str]] = &[
-    // redundancy
-    &[
-        "solvers::redundancy::bounds",
-        "solvers::redundancy::gradient",
-        "solvers::redundancy::resolve",
-        "solvers::redundancy::schemes",
-    ],
-];
+const CYCLES: &[&[&str]] = &[];
 
 /// Imports against the layer table today: (importing module, imported module).
 const LAYER_EXCEPTIONS: &[(&str, &str)] = &[];

@@ -3,7 +3,7 @@
 //! acceleration level the velocity limits give (q̇_max − q̇)/Tc and the ranges
 //! 2(q_max − q − q̇ Tc)/Tc² (Tc the sampling time).
 
-use super::schemes::Ctx;
+use super::context::{Bounds, Ctx};
 use super::Level;
 use crate::error::InputError;
 use crate::problem::task::BoundsSpec;
@@ -12,12 +12,6 @@ use nalgebra::DVector;
 
 /// A lower and an upper bound per joint.
 type Pair = (DVector<f64>, DVector<f64>);
-
-/// The joint bounds at the level.
-pub struct Bounds {
-    pub lower: DVector<f64>,
-    pub upper: DVector<f64>,
-}
 
 /// The bounds the file gives, evaluated.
 struct Given {

@@ -3,21 +3,13 @@
 //! middle of the ranges, the manipulability √det(J Jᵀ), the distance of a robot point
 //! from an obstacle, and the potential energy U(q) (∇U = g(q)).
 
-use super::schemes::{model_q, t_inv, Ctx};
+use super::context::{model_q, t_inv, Ctx, Gradient};
 use super::tasks::{self, Kin, TaskFn};
 use crate::algorithms::dynamics;
 use crate::error::{unsolvable, InputError};
 use crate::model::{ChainKind, RobotModel};
 use crate::problem::task::GradientSpec;
 use nalgebra::{DMatrix, DVector};
-
-/// H(q), ∇H and the signed step (x₀ = step ∇H).
-pub struct Gradient {
-    pub name: String,
-    pub h: f64,
-    pub grad: DVector<f64>,
-    pub step: f64,
-}
 
 /// The objective H of `[objective.gradient]` and its gradient (user coordinates).
 pub fn gradient(ctx: &Ctx, g: &GradientSpec) -> anyhow::Result<Gradient> {

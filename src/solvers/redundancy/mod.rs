@@ -13,10 +13,12 @@
 //! the jerk-level drift 2J̇q̈ + J̈q̇ come from the model exactly.
 
 pub mod bounds;
+pub mod context;
 pub mod gradient;
 pub mod jet;
 pub mod keys;
 pub mod objectives;
+pub mod report;
 pub mod resolve;
 pub mod schemes;
 pub mod sns;

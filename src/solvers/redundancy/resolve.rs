@@ -2,8 +2,9 @@
 //! stacked) for the command x at the level and returns it with the matrices the course
 //! shows on the way.
 
+use super::context::{stacked, Bounds, Ctx};
 use super::objectives::SPD_RATIO;
-use super::schemes::{clean, mat, stacked, vecv, Ctx, Outcome};
+use super::report::{clean, mat, vecv, Outcome};
 use super::sns;
 use super::{Level, SINGULAR_RATIO};
 use crate::error::{unsolvable, InputError};
@@ -243,7 +244,7 @@ pub fn task_scaling(a: &Args) -> anyhow::Result<Outcome> {
     Ok(out)
 }
 
-fn need_bounds<'a>(a: &'a Args) -> anyhow::Result<&'a super::bounds::Bounds> {
+fn need_bounds<'a>(a: &'a Args) -> anyhow::Result<&'a Bounds> {
     let ctx = a.ctx;
     ctx.bounds.as_ref().ok_or_else(|| {
         a.error(

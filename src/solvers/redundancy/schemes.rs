@@ -14,16 +14,16 @@
 //! | `reduced_gradient` | q̇_b = ±α (∇_b H − (J_a⁻¹J_b)ᵀ ∇_a H), q̇_a = J_a⁻¹(b − J_b q̇_b) |
 //! | `sns` | saturation in the null space under the joint bounds of the level |
 
-use super::bounds::{self, Bounds};
-use super::gradient::{self, Gradient};
+use super::bounds;
+use super::context::{command_unit, mass_matrix, stacked, Ctx};
+use super::gradient;
 use super::keys;
+use super::report::{clean, mat, vecv, with_unit, Outcome};
 use super::resolve::{self, Args};
 use super::tasks::{self, Kin, Task};
 use super::Level;
-use crate::algorithms::dynamics;
 use crate::error::InputError;
 use crate::model::{ChainKind, JointKind, RobotModel};
-use crate::numerics::blocks::{stack_rows, stack_vecs};
 use crate::numerics::pinv::pinv;
 use crate::numerics::svd::sigma_min;
 use crate::problem::task::SchemeSpec;
@@ -58,93 +58,6 @@ fn hint_schemes() -> String {
         "use one or more of: {}",
         SCHEMES.iter().map(|s| s.0).collect::<Vec<_>>().join(", ")
     )
-}
-
-/// A matrix value, rounding dust printed as zero.
-pub fn mat(m: &DMatrix<f64>) -> Value {
-    Value::Matrix(
-        (0..m.nrows())
-            .map(|i| (0..m.ncols()).map(|j| clean(m[(i, j)])).collect())
-            .collect(),
-    )
-}
-
-/// A vector value, rounding dust printed as zero.
-pub fn vecv(v: &DVector<f64>) -> Value {
-    Value::Vector(v.iter().map(|x| clean(*x)).collect())
-}
-
-/// Rounding dust (|x| < 1e−13) printed as zero.
-pub fn clean(x: f64) -> f64 {
-    if x.abs() < 1e-13 {
-        0.0
-    } else {
-        x
-    }
-}
-
-/// Everything the schemes share.
-pub struct Ctx<'a> {
-    pub env: &'a Env<'a>,
-    pub obj: &'a ObjectiveSection,
-    pub level: Level,
-    pub n: usize,
-    pub q: DVector<f64>,
-    pub qd: DVector<f64>,
-    pub model: Option<RobotModel>,
-    pub absolute: bool,
-    pub tasks: Vec<Task>,
-    /// The null-space command x₀ and the objective gradient, when given.
-    pub x0: Option<DVector<f64>>,
-    pub gradient: Option<Gradient>,
-    pub bounds: Option<Bounds>,
-}
-
-/// An item of a scheme: key, label, value and unit.
-pub type OutItem = (String, String, Value, Option<String>);
-
-/// One scheme's outcome.
-pub struct Outcome {
-    pub x: DVector<f64>,
-    pub items: Vec<OutItem>,
-    pub notes: Vec<String>,
-    pub tables: Vec<Table>,
-}
-
-impl Outcome {
-    pub fn new(x: DVector<f64>) -> Self {
-        Outcome {
-            x,
-            items: Vec::new(),
-            notes: Vec::new(),
-            tables: Vec::new(),
-        }
-    }
-    pub fn item(&mut self, key: &str, label: &str, v: Value) {
-        self.items.push((key.into(), label.into(), v, None));
-    }
-    /// An item over the joints `joints`, in the command's unit.
-    pub fn joint_item(
-        &mut self,
-        ctx: &Ctx,
-        joints: impl IntoIterator<Item = usize>,
-        key: &str,
-        label: &str,
-        v: Value,
-    ) {
-        let unit = command_unit(ctx, joints);
-        self.items.push((key.into(), label.into(), v, unit));
-    }
-}
-
-/// The unit of the command over `joints` at the level (per joint type).
-pub fn command_unit(ctx: &Ctx, joints: impl IntoIterator<Item = usize>) -> Option<String> {
-    super::joint_units(ctx.model.as_ref(), joints, |k| ctx.level.unit(k))
-}
-
-/// Sets an item's unit, when there is one.
-fn with_unit(item: &mut crate::report::Item, unit: Option<String>) {
-    item.unit = unit;
 }
 
 /// The entry point of the `schemes` form.
@@ -371,42 +284,6 @@ fn decomposition_is_used(
     ))
 }
 
-/// Mass matrix in the user's coordinates: M_abs = T⁻ᵀ M T⁻¹ for absolute angles.
-pub fn mass_matrix(ctx: &Ctx) -> Option<DMatrix<f64>> {
-    let m = ctx.model.as_ref()?;
-    if m.bodies.iter().all(|b| b.mass == 0.0) {
-        return None;
-    }
-    let qm = model_q(ctx, &ctx.q);
-    let mm = dynamics::mass_matrix(m, &qm);
-    Some(match t_inv(ctx) {
-        Some(ti) => ti.transpose() * mm * &ti,
-        None => mm,
-    })
-}
-
-/// T⁻¹ (q_rel = T⁻¹ q_abs) for absolute coordinates.
-pub fn t_inv(ctx: &Ctx) -> Option<DMatrix<f64>> {
-    ctx.absolute.then(|| {
-        DMatrix::from_fn(ctx.n, ctx.n, |i, k| {
-            if i == k {
-                1.0
-            } else if k + 1 == i {
-                -1.0
-            } else {
-                0.0
-            }
-        })
-    })
-}
-
-pub fn model_q(ctx: &Ctx, q: &DVector<f64>) -> DVector<f64> {
-    match t_inv(ctx) {
-        Some(ti) => ti * q,
-        None => q.clone(),
-    }
-}
-
 /// x₀ = step ∇H + null_space − K_v q̇ (acceleration level), when any is given.
 fn null_vector(ctx: &Ctx) -> Result<Option<DVector<f64>>, InputError> {
     let env = ctx.env;
@@ -467,12 +344,6 @@ fn selection(
             Ok(out)
         }
     }
-}
-
-pub fn stacked(ctx: &Ctx, sel: &[usize]) -> (DMatrix<f64>, DVector<f64>) {
-    let js: Vec<&DMatrix<f64>> = sel.iter().map(|k| &ctx.tasks[*k].j).collect();
-    let bs: Vec<&DVector<f64>> = sel.iter().map(|k| &ctx.tasks[*k].b).collect();
-    (stack_rows(&js, ctx.n), stack_vecs(&bs))
 }
 
 fn run(ctx: &Ctx, schemes: &toml::Spanned<Vec<SchemeSpec>>) -> anyhow::Result<Report> {

@@ -74,92 +74,130 @@ fn outside(x: &DVector<f64>, lower: &DVector<f64>, upper: &DVector<f64>) -> Vec<
         .collect()
 }
 
-/// SNS for J x = b under lower ≤ x ≤ upper (lower ≤ 0 ≤ upper assumed by the caller).
-pub fn sns(j: &DMatrix<f64>, b: &DVector<f64>, lower: &DVector<f64>, upper: &DVector<f64>) -> Sns {
-    let n = j.ncols();
-    let full_rank = pinv(j).1;
-    let mut enabled = vec![true; n];
-    let mut x_n = DVector::zeros(n);
-    let mut s = 1.0;
-    let mut best: (f64, Vec<bool>, DVector<f64>) = (0.0, enabled.clone(), x_n.clone());
-    let mut steps = Vec::new();
-    let mut saturated = Vec::new();
-    let command = |enabled: &[bool], x_n: &DVector<f64>, s: f64| {
+/// The SNS iteration state: the enabled joints, the saturated values x_N and the task
+/// scaling s, with the best scaled set seen so far (its factor, joints and x_N).
+struct State {
+    enabled: Vec<bool>,
+    x_n: DVector<f64>,
+    s: f64,
+    best: (f64, Vec<bool>, DVector<f64>),
+    saturated: Vec<(usize, f64)>,
+    steps: Vec<SnsStep>,
+}
+
+/// The problem SNS solves: J x = s b within lower ≤ x ≤ upper.
+struct Setup<'a> {
+    j: &'a DMatrix<f64>,
+    b: &'a DVector<f64>,
+    lower: &'a DVector<f64>,
+    upper: &'a DVector<f64>,
+}
+
+impl Setup<'_> {
+    /// x = x_N + (J W)# (s b − J x_N), W = diag(enabled), with (J W)# and its rank.
+    fn command(
+        &self,
+        enabled: &[bool],
+        x_n: &DVector<f64>,
+        s: f64,
+    ) -> (DVector<f64>, DMatrix<f64>, usize) {
+        let n = self.j.ncols();
         let w = DMatrix::from_diagonal(&DVector::from_iterator(
             n,
             enabled.iter().map(|e| if *e { 1.0 } else { 0.0 }),
         ));
-        let jw = j * w;
-        let (p, rank) = pinv(&jw);
-        let x = x_n + &p * (b * s - j * x_n);
+        let (p, rank) = pinv(&(self.j * w));
+        let x = x_n + &p * (self.b * s - self.j * x_n);
         (x, p, rank)
+    }
+}
+
+/// SNS for J x = b under lower ≤ x ≤ upper (lower ≤ 0 ≤ upper assumed by the caller).
+pub fn sns(j: &DMatrix<f64>, b: &DVector<f64>, lower: &DVector<f64>, upper: &DVector<f64>) -> Sns {
+    let n = j.ncols();
+    let pb = Setup { j, b, lower, upper };
+    let full_rank = pinv(j).1;
+    let mut st = State {
+        enabled: vec![true; n],
+        x_n: DVector::zeros(n),
+        s: 1.0,
+        best: (0.0, vec![true; n], DVector::zeros(n)),
+        saturated: Vec::new(),
+        steps: Vec::new(),
     };
     loop {
-        let (x, p, _) = command(&enabled, &x_n, s);
-        let violated = outside(&x, lower, upper);
-        if violated.is_empty() {
-            steps.push(SnsStep {
-                x: x.clone(),
-                violated,
-                saturated: None,
-                scale: s,
-            });
-            return Sns {
-                x,
-                scale: s,
-                saturated,
-                steps,
-            };
+        if let Some(x) = sns_step(&pb, &mut st) {
+            return finish(st, x);
         }
-        let a = &p * b;
-        let c = &x - &a * s;
-        let (factor, critical) = scaling_factor(&a, &c, lower, upper);
-        let factor = factor.unwrap_or(0.0);
-        if factor > best.0 {
-            best = (factor, enabled.clone(), x_n.clone());
-        }
-        // Saturate the most critical joint at the bound it crosses.
-        let jc = critical
-            .filter(|i| violated.contains(i))
-            .unwrap_or(violated[0]);
-        let value = if x[jc] > upper[jc] {
-            upper[jc]
-        } else {
-            lower[jc]
-        };
-        enabled[jc] = false;
-        x_n[jc] = value;
-        saturated.push((jc, value));
-        steps.push(SnsStep {
-            x,
-            violated,
-            saturated: Some((jc, value)),
-            scale: factor,
-        });
-        let (_, _, rank) = command(&enabled, &x_n, s);
+        let (_, _, rank) = pb.command(&st.enabled, &st.x_n, st.s);
         if rank < full_rank {
             // The task cannot be realized: go back to the best scaled solution.
-            s = best.0;
-            enabled = best.1.clone();
-            x_n = best.2.clone();
-            saturated = (0..n)
-                .filter(|i| !enabled[*i])
-                .map(|i| (i, x_n[i]))
+            st.s = st.best.0;
+            st.enabled = st.best.1.clone();
+            st.x_n = st.best.2.clone();
+            st.saturated = (0..n)
+                .filter(|i| !st.enabled[*i])
+                .map(|i| (i, st.x_n[i]))
                 .collect();
-            let (x, _, _) = command(&enabled, &x_n, s);
-            steps.push(SnsStep {
+            let (x, _, _) = pb.command(&st.enabled, &st.x_n, st.s);
+            st.steps.push(SnsStep {
                 x: x.clone(),
                 violated: outside(&x, lower, upper),
                 saturated: None,
-                scale: s,
+                scale: st.s,
             });
-            return Sns {
-                x,
-                scale: s,
-                saturated,
-                steps,
-            };
+            return finish(st, x);
         }
+    }
+}
+
+/// One SNS iteration: the command with the current set; `Some(x)` when it is within the
+/// bounds, else the most critical joint is saturated at the bound it crosses (`None`).
+fn sns_step(pb: &Setup, st: &mut State) -> Option<DVector<f64>> {
+    let (x, p, _) = pb.command(&st.enabled, &st.x_n, st.s);
+    let violated = outside(&x, pb.lower, pb.upper);
+    if violated.is_empty() {
+        st.steps.push(SnsStep {
+            x: x.clone(),
+            violated,
+            saturated: None,
+            scale: st.s,
+        });
+        return Some(x);
+    }
+    let a = &p * pb.b;
+    let c = &x - &a * st.s;
+    let (factor, critical) = scaling_factor(&a, &c, pb.lower, pb.upper);
+    let factor = factor.unwrap_or(0.0);
+    if factor > st.best.0 {
+        st.best = (factor, st.enabled.clone(), st.x_n.clone());
+    }
+    let jc = critical
+        .filter(|i| violated.contains(i))
+        .unwrap_or(violated[0]);
+    let value = if x[jc] > pb.upper[jc] {
+        pb.upper[jc]
+    } else {
+        pb.lower[jc]
+    };
+    st.enabled[jc] = false;
+    st.x_n[jc] = value;
+    st.saturated.push((jc, value));
+    st.steps.push(SnsStep {
+        x,
+        violated,
+        saturated: Some((jc, value)),
+        scale: factor,
+    });
+    None
+}
+
+fn finish(st: State, x: DVector<f64>) -> Sns {
+    Sns {
+        x,
+        scale: st.s,
+        saturated: st.saturated,
+        steps: st.steps,
     }
 }
 
