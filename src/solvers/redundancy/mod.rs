@@ -15,8 +15,8 @@
 pub mod bounds;
 pub mod context;
 pub mod gradient;
+pub mod input;
 pub mod jet;
-pub mod keys;
 pub mod objectives;
 pub mod report;
 pub mod resolve;
@@ -24,11 +24,12 @@ pub mod schemes;
 pub mod sns;
 pub mod tasks;
 
-use crate::error::{unsolvable, InputError};
+use crate::error::unsolvable;
 use crate::model::{JointKind, RobotModel};
-use crate::problem::{Env, NumOrVec};
+use crate::problem::Env;
 use crate::report::{Cell, Report};
 
+pub use input::numbers;
 pub use objectives::SINGULAR_RATIO;
 
 /// The differential level of the command.
@@ -111,40 +112,9 @@ pub fn joint_units(
 
 /// The solver entry point: dispatches on the form of `[objective]`.
 pub fn solve(env: &Env) -> anyhow::Result<Report> {
-    let p = env.problem;
-    p.reject_unused(&["robot", "configuration", "task", "objective"])?;
-    let task = p.require(&p.doc.task, "task")?;
-    if task.tasks.is_empty() {
-        return Err(p
-            .key_error(
-                "task",
-                "no task given (`task` is an empty list)",
-                Some("add a [task] table, or [[task]] tables for several tasks"),
-            )
-            .into());
-    }
-    let obj = p.require(&p.doc.objective, "objective")?;
-    let report = match (&obj.minimize, &obj.schemes) {
-        (Some(_), Some(s)) => Err(p
-            .error(
-                "objective.schemes",
-                s.span(),
-                "give either `minimize` (torque objectives) or `schemes`, not both",
-                Some("split the file in two".into()),
-            )
-            .into()),
-        (Some(m), None) => {
-            objectives_only(env, task, obj)?;
-            objectives::solve(env, &task.tasks[0], obj, m)
-        }
-        (None, Some(s)) => schemes::solve(env, task, obj, s),
-        (None, None) => Err(p
-            .key_error(
-                "objective.schemes",
-                "[objective] needs `schemes` (or `minimize` for the torque objectives)",
-                Some("add e.g. schemes = [\"pseudoinverse\", \"damped\"]"),
-            )
-            .into()),
+    let report = match input::form(env)? {
+        input::Form::Minimize(task, obj, minimize) => objectives::solve(env, task, obj, minimize),
+        input::Form::Schemes(task, obj, schemes) => schemes::solve(env, task, obj, schemes),
     }?;
     finite(report)
 }
@@ -184,103 +154,4 @@ fn finite(report: Report) -> anyhow::Result<Report> {
         ),
         Some("check the magnitudes of the inputs (lengths, configuration, desired values, weights, gains) or rescale them, e.g. other units".into()),
     ))
-}
-
-/// The `minimize` form takes one task and none of the keys of the `schemes` form.
-fn objectives_only(
-    env: &Env,
-    task: &crate::problem::TaskSection,
-    obj: &crate::problem::ObjectiveSection,
-) -> Result<(), InputError> {
-    let p = env.problem;
-    if task.tasks.len() != 1 {
-        return Err(p.key_error(
-            "task",
-            "`minimize` resolves one task",
-            Some("give one [task], or use `schemes` for several tasks"),
-        ));
-    }
-    let t = &task.tasks[0];
-    let extra = [
-        ("objective.coordinates", obj.coordinates.is_some()),
-        ("objective.gradient", obj.gradient.is_some()),
-        ("objective.decomposition", obj.decomposition.is_some()),
-        ("objective.bounds", obj.bounds.is_some()),
-        ("task.link", t.link.is_some()),
-        ("task.offset", t.offset.is_some()),
-        ("task.components", t.components.is_some()),
-        ("task.center", t.center.is_some()),
-        ("task.coefficients", t.coefficients.is_some()),
-        ("task.jacobian", t.jacobian.is_some()),
-        ("task.drift", t.drift.is_some()),
-        ("task.value", t.value.is_some()),
-        ("task.error", t.error.is_some()),
-        ("task.jerk", t.jerk.is_some()),
-        ("task.kp", t.kp.is_some()),
-        ("task.kd", t.kd.is_some()),
-        ("task.ka", t.ka.is_some()),
-    ];
-    if let Some((k, _)) = extra.iter().find(|(_, here)| *here) {
-        return Err(p.key_error(
-            k,
-            "this key belongs to the `schemes` form of [objective]",
-            Some("replace `minimize` by `schemes = [...]`, or remove the key"),
-        ));
-    }
-    weight_is_used(env, obj)?;
-    if let Some(l) = &obj.level {
-        if l.get_ref() != "acceleration" {
-            return Err(p.error(
-                "objective.level",
-                l.span(),
-                "`minimize` works at the acceleration level",
-                Some("remove `level`, or use `schemes` at another level".into()),
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// `weight` belongs to the weighted objectives of `minimize`.
-fn weight_is_used(env: &Env, obj: &crate::problem::ObjectiveSection) -> Result<(), InputError> {
-    let weighted = |m: &crate::problem::Name| m.get_ref().starts_with("weighted_");
-    match (&obj.weight, &obj.minimize) {
-        (Some(w), Some(m)) if !m.get_ref().iter().any(weighted) => Err(env.problem.error(
-            "objective.weight",
-            w.span(),
-            "`weight` is used by the objectives weighted_acceleration and weighted_torque \
-             only; none is listed",
-            Some("add one of them to `minimize`, or remove the key".into()),
-        )),
-        _ => Ok(()),
-    }
-}
-
-/// Evaluates a scalar-or-list value of exactly `len` entries (a scalar counts as one).
-pub fn numbers(env: &Env, v: &NumOrVec, key: &str, len: usize) -> Result<Vec<f64>, InputError> {
-    let xs: Vec<f64> = match v {
-        NumOrVec::One(x) => vec![env.num(x, key)?],
-        NumOrVec::Many(xs, _) => xs
-            .iter()
-            .enumerate()
-            .map(|(i, x)| env.num(x, &format!("{key}[{i}]")))
-            .collect::<Result<_, _>>()?,
-    };
-    if xs.len() != len {
-        return Err(env.problem.error(
-            key,
-            v.span(),
-            format!(
-                "has {} entr{}, but the task has {len} coordinate{}",
-                xs.len(),
-                if xs.len() == 1 { "y" } else { "ies" },
-                if len == 1 { "" } else { "s" }
-            ),
-            Some(format!(
-                "give {len} value{}",
-                if len == 1 { "" } else { "s" }
-            )),
-        ));
-    }
-    Ok(xs)
 }

@@ -17,48 +17,17 @@
 use super::bounds;
 use super::context::{command_unit, mass_matrix, stacked, Ctx};
 use super::gradient;
-use super::keys;
+use super::input;
 use super::report::{clean, mat, vecv, with_unit, Outcome};
 use super::resolve::{self, Args};
 use super::tasks::{self, Kin, Task};
 use super::Level;
-use crate::error::InputError;
-use crate::model::{ChainKind, JointKind, RobotModel};
 use crate::numerics::pinv::pinv;
 use crate::numerics::svd::sigma_min;
 use crate::problem::task::SchemeSpec;
-use crate::problem::{robot, Env, MatOrDiag, NumVec, ObjectiveSection, TaskSection};
+use crate::problem::{Env, MatOrDiag, ObjectiveSection, TaskSection};
 use crate::report::{Cell, Report, Section, Table, Value};
 use nalgebra::{DMatrix, DVector};
-
-/// Every scheme, with the title the report gives it.
-pub const SCHEMES: &[(&str, &str)] = &[
-    ("pseudoinverse", "pseudoinverse J#"),
-    ("weighted", "weighted pseudoinverse J_W# (user W)"),
-    ("inertia_weighted", "weighted pseudoinverse J_M# (W = M)"),
-    (
-        "absolute_weighted",
-        "weighted pseudoinverse, W = TᵀT (absolute coordinates)",
-    ),
-    ("damped", "damped least squares"),
-    ("null_space", "pseudoinverse with a null-space term"),
-    (
-        "task_scaling",
-        "null-space term with the task scaled into the bounds",
-    ),
-    ("task_priority", "task priority (Siciliano–Slotine)"),
-    ("task_priority_simplified", "task priority, simplified"),
-    ("extended_jacobian", "extended Jacobian (task augmentation)"),
-    ("reduced_gradient", "reduced gradient"),
-    ("sns", "saturation in the null space (SNS)"),
-];
-
-fn hint_schemes() -> String {
-    format!(
-        "use one or more of: {}",
-        SCHEMES.iter().map(|s| s.0).collect::<Vec<_>>().join(", ")
-    )
-}
 
 /// The entry point of the `schemes` form.
 pub fn solve(
@@ -67,34 +36,13 @@ pub fn solve(
     obj: &ObjectiveSection,
     schemes: &toml::Spanned<Vec<SchemeSpec>>,
 ) -> anyhow::Result<Report> {
-    let p = env.problem;
-    let level = level(env, obj)?;
-    keys::check(env, level, obj, schemes.get_ref())?;
-    let model = match &p.doc.robot {
-        Some(r) => Some(robot::build(env, r)?),
-        None => None,
-    };
-    let all_given = task.tasks.iter().all(|t| t.kind.get_ref() == "jacobian");
-    if model.is_none() && !all_given {
-        return Err(p.require(&p.doc.robot, "robot").unwrap_err().into());
-    }
-    let n = joint_count(env, task, model.as_ref());
-    let (q, qd, qdd) = state(env, level, model.as_ref(), n)?;
-    if n == 0 {
-        let key = if task.tasks.len() > 1 {
-            "task[0].jacobian"
-        } else {
-            "task.jacobian"
-        };
-        return Err(p
-            .key_error(
-                key,
-                "the Jacobian has no column: there is no joint to resolve",
-                Some("give one column per joint, e.g. jacobian = [[1, 2, 3]]"),
-            )
-            .into());
-    }
-    let absolute = coordinates(env, obj, model.as_ref())?;
+    let level = input::level(env, obj)?;
+    input::check(env, level, obj, schemes.get_ref())?;
+    let model = input::model(env, task)?;
+    let n = input::joint_count(env, task, model.as_ref());
+    let (q, qd, qdd) = input::state(env, level, model.as_ref(), n)?;
+    input::has_joints(env, task, n)?;
+    let absolute = input::coordinates(env, obj, model.as_ref())?;
     let kin = Kin {
         model: model.as_ref(),
         absolute,
@@ -133,232 +81,19 @@ pub fn solve(
         Some(g) => Some(gradient::gradient(&ctx, g)?),
         None => None,
     };
-    ctx.x0 = null_vector(&ctx)?;
+    let (v, kv) = input::null_space(env, obj, level, ctx.n)?;
+    ctx.x0 = null_vector(&ctx, v, kv);
     ctx.bounds = match &obj.bounds {
         Some(b) => bounds::bounds(&ctx, b)?,
         None => None,
     };
-    decomposition_is_used(&ctx, schemes)?;
+    input::decomposition_is_used(env, obj, schemes)?;
     run(&ctx, schemes)
 }
 
-/// `[objective] level`, default acceleration.
-fn level(env: &Env, obj: &ObjectiveSection) -> Result<Level, InputError> {
-    let Some(l) = &obj.level else {
-        return Ok(Level::Acceleration);
-    };
-    match l.get_ref().as_str() {
-        "velocity" => Ok(Level::Velocity),
-        "acceleration" => Ok(Level::Acceleration),
-        "jerk" => Ok(Level::Jerk),
-        other => Err(env.problem.error(
-            "objective.level",
-            l.span(),
-            format!("unknown level `{other}`"),
-            Some("use \"velocity\", \"acceleration\" or \"jerk\"".into()),
-        )),
-    }
-}
-
-/// The number of joints: the robot's, else the configuration's, else the given J's.
-fn joint_count(env: &Env, task: &TaskSection, model: Option<&RobotModel>) -> usize {
-    let conf = &env.problem.doc.configuration;
-    match (model, conf, task.tasks[0].jacobian.as_ref()) {
-        (Some(m), _, _) => m.dof(),
-        (None, Some(c), _) => c.q.get_ref().len(),
-        (None, None, Some(j)) => match j {
-            MatOrDiag::Full(rows, _) => rows.first().map_or(0, Vec::len),
-            MatOrDiag::Diagonal(r, _) => r.len(),
-            MatOrDiag::Scalar(_) => 1,
-        },
-        (None, None, None) => 0,
-    }
-}
-
-/// The state (q, q̇, q̈) of `[configuration]` (zero without a robot and without it).
-fn state(
-    env: &Env,
-    level: Level,
-    model: Option<&RobotModel>,
-    n: usize,
-) -> anyhow::Result<(DVector<f64>, DVector<f64>, DVector<f64>)> {
-    let p = env.problem;
-    let conf = &p.doc.configuration;
-    let vec_or_zero = |v: &Option<NumVec>, key: &str| -> Result<DVector<f64>, InputError> {
-        Ok(match v {
-            Some(v) => DVector::from_vec(env.vec(v, key, Some(n))?),
-            None => DVector::zeros(n),
-        })
-    };
-    let Some(c) = conf else {
-        if model.is_some() {
-            return Err(p.require(conf, "configuration").unwrap_err().into());
-        }
-        return Ok((DVector::zeros(n), DVector::zeros(n), DVector::zeros(n)));
-    };
-    if let (Some(v), false) = (&c.qddot, level == Level::Jerk) {
-        return Err(p
-            .error(
-                "configuration.qddot",
-                v.span(),
-                format!(
-                    "q̈ is the command or unused at the {} level; it cannot be given",
-                    level.name()
-                ),
-                Some("remove `qddot` (it is a state only at the jerk level)".into()),
-            )
-            .into());
-    }
-    if level == Level::Jerk && c.qddot.is_none() {
-        return Err(p
-            .key_error(
-                "configuration.qddot",
-                "the jerk level needs the current q̈",
-                Some("add qddot = [...] to [configuration]"),
-            )
-            .into());
-    }
-    Ok((
-        DVector::from_vec(env.vec(&c.q, "configuration.q", Some(n))?),
-        vec_or_zero(&c.qdot, "configuration.qdot")?,
-        vec_or_zero(&c.qddot, "configuration.qddot")?,
-    ))
-}
-
-/// `[objective] coordinates`: whether q are absolute link angles.
-fn coordinates(
-    env: &Env,
-    obj: &ObjectiveSection,
-    model: Option<&RobotModel>,
-) -> Result<bool, InputError> {
-    let p = env.problem;
-    let Some(c) = &obj.coordinates else {
-        return Ok(false);
-    };
-    match c.get_ref().as_str() {
-        "relative" => Ok(false),
-        "absolute" => {
-            let ok = model.is_some_and(|m| {
-                m.chain == ChainKind::Planar
-                    && m.joints.iter().all(|j| j.kind == JointKind::Revolute)
-            });
-            if !ok {
-                return Err(p.error(
-                    "objective.coordinates",
-                    c.span(),
-                    "absolute link angles need a planar chain of revolute joints",
-                    Some("remove `coordinates`".into()),
-                ));
-            }
-            Ok(true)
-        }
-        other => Err(p.error(
-            "objective.coordinates",
-            c.span(),
-            format!("unknown coordinates `{other}`"),
-            Some("use \"relative\" (DH/joint angles) or \"absolute\"".into()),
-        )),
-    }
-}
-
-/// `decomposition` belongs to the reduced gradient.
-fn decomposition_is_used(
-    ctx: &Ctx,
-    schemes: &toml::Spanned<Vec<SchemeSpec>>,
-) -> Result<(), InputError> {
-    let Some(d) = &ctx.obj.decomposition else {
-        return Ok(());
-    };
-    if schemes
-        .get_ref()
-        .iter()
-        .any(|s| s.scheme == "reduced_gradient")
-    {
-        return Ok(());
-    }
-    Err(ctx.env.problem.error(
-        "objective.decomposition",
-        d.span(),
-        "`decomposition` is used by the reduced_gradient scheme only",
-        Some("add \"reduced_gradient\" to `schemes` or remove the key".into()),
-    ))
-}
-
-/// x₀ = step ∇H + null_space − K_v q̇ (acceleration level), when any is given.
-fn null_vector(ctx: &Ctx) -> Result<Option<DVector<f64>>, InputError> {
-    let env = ctx.env;
-    let n = ctx.n;
-    let mut x0: Option<DVector<f64>> = ctx.gradient.as_ref().map(|g| &g.grad * g.step);
-    if let Some(v) = &ctx.obj.null_space {
-        let v = DVector::from_vec(env.vec(v, "objective.null_space", Some(n))?);
-        x0 = Some(x0.map_or(v.clone(), |x| x + v));
-    }
-    if let Some(kv) = &ctx.obj.null_space_damping {
-        if ctx.level != Level::Acceleration {
-            return Err(env.problem.error(
-                "objective.null_space_damping",
-                kv.span(),
-                "null-space damping −K_v q̇ is an acceleration-level term",
-                Some("remove it or set level = \"acceleration\"".into()),
-            ));
-        }
-        let k = env.square(kv, "objective.null_space_damping", n)?;
-        let k = DMatrix::from_fn(n, n, |i, c| k[i][c]);
-        let v = -(k * &ctx.qd);
-        x0 = Some(x0.map_or(v.clone(), |x| x + v));
-    }
-    Ok(x0)
-}
-
-/// The tasks a scheme uses (0-based), validated.
-fn selection(
-    ctx: &Ctx,
-    spec: &SchemeSpec,
-    key: &str,
-    span: std::ops::Range<usize>,
-) -> Result<Vec<usize>, InputError> {
-    let nt = ctx.tasks.len();
-    match &spec.tasks {
-        None => Ok((0..nt).collect()),
-        Some(list) => {
-            let mut out = Vec::new();
-            for t in list {
-                if *t < 1 || *t as usize > nt || out.contains(&(*t as usize - 1)) {
-                    return Err(ctx.env.problem.error(
-                        &format!("{key}.tasks"),
-                        span,
-                        format!("task {t} does not exist or is listed twice"),
-                        Some(format!("list distinct tasks from 1 to {nt}")),
-                    ));
-                }
-                out.push(*t as usize - 1);
-            }
-            if out.is_empty() {
-                return Err(ctx.env.problem.error(
-                    &format!("{key}.tasks"),
-                    span,
-                    "no task listed",
-                    None,
-                ));
-            }
-            Ok(out)
-        }
-    }
-}
-
 fn run(ctx: &Ctx, schemes: &toml::Spanned<Vec<SchemeSpec>>) -> anyhow::Result<Report> {
-    let p = ctx.env.problem;
     let list = schemes.get_ref();
-    if list.is_empty() {
-        return Err(p
-            .error(
-                "objective.schemes",
-                schemes.span(),
-                "no scheme given",
-                Some(hint_schemes()),
-            )
-            .into());
-    }
+    input::schemes_listed(ctx.env, schemes)?;
     let mut report = Report::default();
     report.sections.push(task_section(ctx));
     let mass = mass_matrix(ctx);
@@ -541,21 +276,12 @@ fn scheme_section(
     ids: &mut Vec<String>,
     mass: Option<&DMatrix<f64>>,
 ) -> anyhow::Result<(Section, Row)> {
-    let p = ctx.env.problem;
+    let env = ctx.env;
     let key = format!("objective.schemes[{idx}]");
-    let Some((name, title)) = SCHEMES.iter().find(|s| s.0 == spec.scheme) else {
-        return Err(p
-            .error(
-                &key,
-                schemes.span(),
-                format!("unknown scheme `{}`", spec.scheme),
-                Some(hint_schemes()),
-            )
-            .into());
-    };
-    let sel = selection(ctx, spec, &key, schemes.span())?;
-    let id = scheme_id(ctx, spec, name, &key, schemes.span(), ids)?;
-    let weight = scheme_weight(ctx, spec, name, &key, schemes.span())?;
+    let (name, title) = input::scheme_name(env, spec, &key, schemes.span())?;
+    let sel = input::selection(env, ctx.tasks.len(), spec, &key, schemes.span())?;
+    let id = input::scheme_id(env, spec, name, &key, schemes.span(), ids)?;
+    let weight = input::scheme_weight(env, ctx.obj, spec, name, &key, schemes.span())?;
     let (j, b) = stacked(ctx, &sel);
     let args = Args {
         ctx,
@@ -589,63 +315,6 @@ fn scheme_section(
     sec.notes.extend(out.notes);
     sec.tables.extend(out.tables);
     Ok((sec, (id, x, errs, feasible)))
-}
-
-/// The section id: the given one, or the scheme name (numbered when repeated).
-fn scheme_id(
-    ctx: &Ctx,
-    spec: &SchemeSpec,
-    name: &str,
-    key: &str,
-    span: std::ops::Range<usize>,
-    ids: &mut Vec<String>,
-) -> Result<String, InputError> {
-    let mut id = spec.id.clone().unwrap_or_else(|| name.to_string());
-    if ids.contains(&id) {
-        if spec.id.is_some() {
-            return Err(ctx.env.problem.error(
-                &format!("{key}.id"),
-                span,
-                format!("id `{id}` is used twice"),
-                None,
-            ));
-        }
-        let mut k = 2;
-        while ids.contains(&format!("{name}_{k}")) {
-            k += 1;
-        }
-        id = format!("{name}_{k}");
-    }
-    ids.push(id.clone());
-    Ok(id)
-}
-
-/// The W of a `weighted` scheme: its own, else `[objective] weight`.
-fn scheme_weight<'a>(
-    ctx: &'a Ctx,
-    spec: &'a SchemeSpec,
-    name: &str,
-    key: &str,
-    span: std::ops::Range<usize>,
-) -> Result<Option<(&'a MatOrDiag, String)>, InputError> {
-    if spec.weight.is_some() && name != "weighted" {
-        return Err(ctx.env.problem.error(
-            &format!("{key}.weight"),
-            span,
-            format!("`weight` belongs to scheme `weighted`, not `{name}`"),
-            Some("remove it, or use scheme = \"weighted\"".into()),
-        ));
-    }
-    Ok(spec
-        .weight
-        .as_ref()
-        .map(|w| (w, format!("{key}.weight")))
-        .or_else(|| {
-            ctx.obj
-                .weight
-                .as_ref()
-                .map(|w| (w, "objective.weight".into()))
-        }))
 }
 
 /// The command, its norm, the realized tasks and their errors, T and ½‖x‖², and the
@@ -781,6 +450,23 @@ fn comparison(ctx: &Ctx, rows: &[Row]) -> Section {
         }
     ));
     cmp
+}
+
+/// x₀ = step ∇H + null_space − K_v q̇, when any is given.
+fn null_vector(
+    ctx: &Ctx,
+    v: Option<DVector<f64>>,
+    kv: Option<DMatrix<f64>>,
+) -> Option<DVector<f64>> {
+    let mut x0: Option<DVector<f64>> = ctx.gradient.as_ref().map(|g| &g.grad * g.step);
+    if let Some(v) = v {
+        x0 = Some(x0.map_or(v.clone(), |x| x + v));
+    }
+    if let Some(k) = kv {
+        let v = -(k * &ctx.qd);
+        x0 = Some(x0.map_or(v.clone(), |x| x + v));
+    }
+    x0
 }
 
 /// Computes one scheme.

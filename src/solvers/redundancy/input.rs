@@ -1,0 +1,704 @@
+//! The input of `solver = "redundancy"`: the sections of the file read and checked
+//! before anything is computed: the form of `[objective]`, the level, the coordinates,
+//! the state, the schemes with their tasks, ids and weights, and the rule that every key
+//! of the `schemes` form has an effect (a key that no listed scheme and no quantity of
+//! the chosen level uses is refused, exit 2, naming the key and what would use it,
+//! instead of being read, printed and ignored).
+
+use super::Level;
+use crate::error::InputError;
+use crate::model::{ChainKind, JointKind, RobotModel};
+use crate::problem::task::{BoundsSpec, SchemeSpec, TaskSpec};
+use crate::problem::{
+    robot, Env, MatOrDiag, Name, NumOrVec, NumVec, ObjectiveSection, TaskSection,
+};
+use nalgebra::{DMatrix, DVector};
+use toml::Spanned;
+
+/// The state (q, q̇, q̈).
+pub type State = (DVector<f64>, DVector<f64>, DVector<f64>);
+
+/// The given null-space vector and null-space damping K_v.
+pub type NullTerms = (Option<DVector<f64>>, Option<DMatrix<f64>>);
+
+/// The two forms of `[objective]`, with the sections they read.
+pub enum Form<'a> {
+    /// `minimize = [...]`: the single task and the objectives.
+    Minimize(&'a TaskSpec, &'a ObjectiveSection, &'a Spanned<Vec<Name>>),
+    /// `schemes = [...]`: the tasks and the schemes.
+    Schemes(
+        &'a TaskSection,
+        &'a ObjectiveSection,
+        &'a Spanned<Vec<SchemeSpec>>,
+    ),
+}
+
+/// The sections of the file and the form of `[objective]`, checked.
+pub fn form<'a>(env: &Env<'a>) -> Result<Form<'a>, InputError> {
+    let p = env.problem;
+    p.reject_unused(&["robot", "configuration", "task", "objective"])?;
+    let task = p.require(&p.doc.task, "task")?;
+    if task.tasks.is_empty() {
+        return Err(p.key_error(
+            "task",
+            "no task given (`task` is an empty list)",
+            Some("add a [task] table, or [[task]] tables for several tasks"),
+        ));
+    }
+    let obj = p.require(&p.doc.objective, "objective")?;
+    match (&obj.minimize, &obj.schemes) {
+        (Some(_), Some(s)) => Err(p.error(
+            "objective.schemes",
+            s.span(),
+            "give either `minimize` (torque objectives) or `schemes`, not both",
+            Some("split the file in two".into()),
+        )),
+        (Some(m), None) => {
+            objectives_only(env, task, obj)?;
+            Ok(Form::Minimize(&task.tasks[0], obj, m))
+        }
+        (None, Some(s)) => Ok(Form::Schemes(task, obj, s)),
+        (None, None) => Err(p.key_error(
+            "objective.schemes",
+            "[objective] needs `schemes` (or `minimize` for the torque objectives)",
+            Some("add e.g. schemes = [\"pseudoinverse\", \"damped\"]"),
+        )),
+    }
+}
+
+/// The `minimize` form takes one task and none of the keys of the `schemes` form.
+fn objectives_only(
+    env: &Env,
+    task: &TaskSection,
+    obj: &ObjectiveSection,
+) -> Result<(), InputError> {
+    let p = env.problem;
+    if task.tasks.len() != 1 {
+        return Err(p.key_error(
+            "task",
+            "`minimize` resolves one task",
+            Some("give one [task], or use `schemes` for several tasks"),
+        ));
+    }
+    let t = &task.tasks[0];
+    let extra = [
+        ("objective.coordinates", obj.coordinates.is_some()),
+        ("objective.gradient", obj.gradient.is_some()),
+        ("objective.decomposition", obj.decomposition.is_some()),
+        ("objective.bounds", obj.bounds.is_some()),
+        ("task.link", t.link.is_some()),
+        ("task.offset", t.offset.is_some()),
+        ("task.components", t.components.is_some()),
+        ("task.center", t.center.is_some()),
+        ("task.coefficients", t.coefficients.is_some()),
+        ("task.jacobian", t.jacobian.is_some()),
+        ("task.drift", t.drift.is_some()),
+        ("task.value", t.value.is_some()),
+        ("task.error", t.error.is_some()),
+        ("task.jerk", t.jerk.is_some()),
+        ("task.kp", t.kp.is_some()),
+        ("task.kd", t.kd.is_some()),
+        ("task.ka", t.ka.is_some()),
+    ];
+    if let Some((k, _)) = extra.iter().find(|(_, here)| *here) {
+        return Err(p.key_error(
+            k,
+            "this key belongs to the `schemes` form of [objective]",
+            Some("replace `minimize` by `schemes = [...]`, or remove the key"),
+        ));
+    }
+    weight_is_used(env, obj)?;
+    if let Some(l) = &obj.level {
+        if l.get_ref() != "acceleration" {
+            return Err(p.error(
+                "objective.level",
+                l.span(),
+                "`minimize` works at the acceleration level",
+                Some("remove `level`, or use `schemes` at another level".into()),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// `weight` belongs to the weighted objectives of `minimize`.
+fn weight_is_used(env: &Env, obj: &ObjectiveSection) -> Result<(), InputError> {
+    let weighted = |m: &Name| m.get_ref().starts_with("weighted_");
+    match (&obj.weight, &obj.minimize) {
+        (Some(w), Some(m)) if !m.get_ref().iter().any(weighted) => Err(env.problem.error(
+            "objective.weight",
+            w.span(),
+            "`weight` is used by the objectives weighted_acceleration and weighted_torque \
+             only; none is listed",
+            Some("add one of them to `minimize`, or remove the key".into()),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// Evaluates a scalar-or-list value of exactly `len` entries (a scalar counts as one).
+pub fn numbers(env: &Env, v: &NumOrVec, key: &str, len: usize) -> Result<Vec<f64>, InputError> {
+    let xs: Vec<f64> = match v {
+        NumOrVec::One(x) => vec![env.num(x, key)?],
+        NumOrVec::Many(xs, _) => xs
+            .iter()
+            .enumerate()
+            .map(|(i, x)| env.num(x, &format!("{key}[{i}]")))
+            .collect::<Result<_, _>>()?,
+    };
+    if xs.len() != len {
+        return Err(env.problem.error(
+            key,
+            v.span(),
+            format!(
+                "has {} entr{}, but the task has {len} coordinate{}",
+                xs.len(),
+                if xs.len() == 1 { "y" } else { "ies" },
+                if len == 1 { "" } else { "s" }
+            ),
+            Some(format!(
+                "give {len} value{}",
+                if len == 1 { "" } else { "s" }
+            )),
+        ));
+    }
+    Ok(xs)
+}
+/// Every scheme, with the title the report gives it.
+pub const SCHEMES: &[(&str, &str)] = &[
+    ("pseudoinverse", "pseudoinverse J#"),
+    ("weighted", "weighted pseudoinverse J_W# (user W)"),
+    ("inertia_weighted", "weighted pseudoinverse J_M# (W = M)"),
+    (
+        "absolute_weighted",
+        "weighted pseudoinverse, W = TᵀT (absolute coordinates)",
+    ),
+    ("damped", "damped least squares"),
+    ("null_space", "pseudoinverse with a null-space term"),
+    (
+        "task_scaling",
+        "null-space term with the task scaled into the bounds",
+    ),
+    ("task_priority", "task priority (Siciliano–Slotine)"),
+    ("task_priority_simplified", "task priority, simplified"),
+    ("extended_jacobian", "extended Jacobian (task augmentation)"),
+    ("reduced_gradient", "reduced gradient"),
+    ("sns", "saturation in the null space (SNS)"),
+];
+
+pub fn hint_schemes() -> String {
+    format!(
+        "use one or more of: {}",
+        SCHEMES.iter().map(|s| s.0).collect::<Vec<_>>().join(", ")
+    )
+}
+
+/// `[objective] level`, default acceleration.
+pub fn level(env: &Env, obj: &ObjectiveSection) -> Result<Level, InputError> {
+    let Some(l) = &obj.level else {
+        return Ok(Level::Acceleration);
+    };
+    match l.get_ref().as_str() {
+        "velocity" => Ok(Level::Velocity),
+        "acceleration" => Ok(Level::Acceleration),
+        "jerk" => Ok(Level::Jerk),
+        other => Err(env.problem.error(
+            "objective.level",
+            l.span(),
+            format!("unknown level `{other}`"),
+            Some("use \"velocity\", \"acceleration\" or \"jerk\"".into()),
+        )),
+    }
+}
+
+/// The number of joints: the robot's, else the configuration's, else the given J's.
+pub fn joint_count(env: &Env, task: &TaskSection, model: Option<&RobotModel>) -> usize {
+    let conf = &env.problem.doc.configuration;
+    match (model, conf, task.tasks[0].jacobian.as_ref()) {
+        (Some(m), _, _) => m.dof(),
+        (None, Some(c), _) => c.q.get_ref().len(),
+        (None, None, Some(j)) => match j {
+            MatOrDiag::Full(rows, _) => rows.first().map_or(0, Vec::len),
+            MatOrDiag::Diagonal(r, _) => r.len(),
+            MatOrDiag::Scalar(_) => 1,
+        },
+        (None, None, None) => 0,
+    }
+}
+
+/// The state (q, q̇, q̈) of `[configuration]` (zero without a robot and without it).
+pub fn state(
+    env: &Env,
+    level: Level,
+    model: Option<&RobotModel>,
+    n: usize,
+) -> Result<State, InputError> {
+    let p = env.problem;
+    let conf = &p.doc.configuration;
+    let vec_or_zero = |v: &Option<NumVec>, key: &str| -> Result<DVector<f64>, InputError> {
+        Ok(match v {
+            Some(v) => DVector::from_vec(env.vec(v, key, Some(n))?),
+            None => DVector::zeros(n),
+        })
+    };
+    let Some(c) = conf else {
+        if model.is_some() {
+            return Err(p.require(conf, "configuration").unwrap_err());
+        }
+        return Ok((DVector::zeros(n), DVector::zeros(n), DVector::zeros(n)));
+    };
+    if let (Some(v), false) = (&c.qddot, level == Level::Jerk) {
+        return Err(p.error(
+            "configuration.qddot",
+            v.span(),
+            format!(
+                "q̈ is the command or unused at the {} level; it cannot be given",
+                level.name()
+            ),
+            Some("remove `qddot` (it is a state only at the jerk level)".into()),
+        ));
+    }
+    if level == Level::Jerk && c.qddot.is_none() {
+        return Err(p.key_error(
+            "configuration.qddot",
+            "the jerk level needs the current q̈",
+            Some("add qddot = [...] to [configuration]"),
+        ));
+    }
+    Ok((
+        DVector::from_vec(env.vec(&c.q, "configuration.q", Some(n))?),
+        vec_or_zero(&c.qdot, "configuration.qdot")?,
+        vec_or_zero(&c.qddot, "configuration.qddot")?,
+    ))
+}
+
+/// `[objective] coordinates`: whether q are absolute link angles.
+pub fn coordinates(
+    env: &Env,
+    obj: &ObjectiveSection,
+    model: Option<&RobotModel>,
+) -> Result<bool, InputError> {
+    let p = env.problem;
+    let Some(c) = &obj.coordinates else {
+        return Ok(false);
+    };
+    match c.get_ref().as_str() {
+        "relative" => Ok(false),
+        "absolute" => {
+            let ok = model.is_some_and(|m| {
+                m.chain == ChainKind::Planar
+                    && m.joints.iter().all(|j| j.kind == JointKind::Revolute)
+            });
+            if !ok {
+                return Err(p.error(
+                    "objective.coordinates",
+                    c.span(),
+                    "absolute link angles need a planar chain of revolute joints",
+                    Some("remove `coordinates`".into()),
+                ));
+            }
+            Ok(true)
+        }
+        other => Err(p.error(
+            "objective.coordinates",
+            c.span(),
+            format!("unknown coordinates `{other}`"),
+            Some("use \"relative\" (DH/joint angles) or \"absolute\"".into()),
+        )),
+    }
+}
+
+/// `decomposition` belongs to the reduced gradient.
+pub fn decomposition_is_used(
+    env: &Env,
+    obj: &ObjectiveSection,
+    schemes: &Spanned<Vec<SchemeSpec>>,
+) -> Result<(), InputError> {
+    let Some(d) = &obj.decomposition else {
+        return Ok(());
+    };
+    if schemes
+        .get_ref()
+        .iter()
+        .any(|s| s.scheme == "reduced_gradient")
+    {
+        return Ok(());
+    }
+    Err(env.problem.error(
+        "objective.decomposition",
+        d.span(),
+        "`decomposition` is used by the reduced_gradient scheme only",
+        Some("add \"reduced_gradient\" to `schemes` or remove the key".into()),
+    ))
+}
+
+/// The given null-space terms: the vector `null_space` and the damping K_v of −K_v q̇
+/// (acceleration level).
+pub fn null_space(
+    env: &Env,
+    obj: &ObjectiveSection,
+    level: Level,
+    n: usize,
+) -> Result<NullTerms, InputError> {
+    let v = match &obj.null_space {
+        Some(v) => Some(DVector::from_vec(env.vec(
+            v,
+            "objective.null_space",
+            Some(n),
+        )?)),
+        None => None,
+    };
+    let Some(kv) = &obj.null_space_damping else {
+        return Ok((v, None));
+    };
+    if level != Level::Acceleration {
+        return Err(env.problem.error(
+            "objective.null_space_damping",
+            kv.span(),
+            "null-space damping −K_v q̇ is an acceleration-level term",
+            Some("remove it or set level = \"acceleration\"".into()),
+        ));
+    }
+    let k = env.square(kv, "objective.null_space_damping", n)?;
+    Ok((v, Some(DMatrix::from_fn(n, n, |i, c| k[i][c]))))
+}
+
+/// The tasks a scheme uses (0-based), validated.
+pub fn selection(
+    env: &Env,
+    nt: usize,
+    spec: &SchemeSpec,
+    key: &str,
+    span: std::ops::Range<usize>,
+) -> Result<Vec<usize>, InputError> {
+    match &spec.tasks {
+        None => Ok((0..nt).collect()),
+        Some(list) => {
+            let mut out = Vec::new();
+            for t in list {
+                if *t < 1 || *t as usize > nt || out.contains(&(*t as usize - 1)) {
+                    return Err(env.problem.error(
+                        &format!("{key}.tasks"),
+                        span,
+                        format!("task {t} does not exist or is listed twice"),
+                        Some(format!("list distinct tasks from 1 to {nt}")),
+                    ));
+                }
+                out.push(*t as usize - 1);
+            }
+            if out.is_empty() {
+                return Err(env.problem.error(
+                    &format!("{key}.tasks"),
+                    span,
+                    "no task listed",
+                    None,
+                ));
+            }
+            Ok(out)
+        }
+    }
+}
+
+/// The section id: the given one, or the scheme name (numbered when repeated).
+pub fn scheme_id(
+    env: &Env,
+    spec: &SchemeSpec,
+    name: &str,
+    key: &str,
+    span: std::ops::Range<usize>,
+    ids: &mut Vec<String>,
+) -> Result<String, InputError> {
+    let mut id = spec.id.clone().unwrap_or_else(|| name.to_string());
+    if ids.contains(&id) {
+        if spec.id.is_some() {
+            return Err(env.problem.error(
+                &format!("{key}.id"),
+                span,
+                format!("id `{id}` is used twice"),
+                None,
+            ));
+        }
+        let mut k = 2;
+        while ids.contains(&format!("{name}_{k}")) {
+            k += 1;
+        }
+        id = format!("{name}_{k}");
+    }
+    ids.push(id.clone());
+    Ok(id)
+}
+
+/// The W of a `weighted` scheme: its own, else `[objective] weight`.
+pub fn scheme_weight<'a>(
+    env: &Env,
+    obj: &'a ObjectiveSection,
+    spec: &'a SchemeSpec,
+    name: &str,
+    key: &str,
+    span: std::ops::Range<usize>,
+) -> Result<Option<(&'a MatOrDiag, String)>, InputError> {
+    if spec.weight.is_some() && name != "weighted" {
+        return Err(env.problem.error(
+            &format!("{key}.weight"),
+            span,
+            format!("`weight` belongs to scheme `weighted`, not `{name}`"),
+            Some("remove it, or use scheme = \"weighted\"".into()),
+        ));
+    }
+    Ok(spec
+        .weight
+        .as_ref()
+        .map(|w| (w, format!("{key}.weight")))
+        .or_else(|| obj.weight.as_ref().map(|w| (w, "objective.weight".into()))))
+}
+
+/// The list of schemes is not empty.
+pub fn schemes_listed(env: &Env, schemes: &Spanned<Vec<SchemeSpec>>) -> Result<(), InputError> {
+    if schemes.get_ref().is_empty() {
+        return Err(env.problem.error(
+            "objective.schemes",
+            schemes.span(),
+            "no scheme given",
+            Some(hint_schemes()),
+        ));
+    }
+    Ok(())
+}
+
+/// The name and title of a listed scheme.
+pub fn scheme_name(
+    env: &Env,
+    spec: &SchemeSpec,
+    key: &str,
+    span: std::ops::Range<usize>,
+) -> Result<(&'static str, &'static str), InputError> {
+    match SCHEMES.iter().find(|s| s.0 == spec.scheme) {
+        Some(s) => Ok(*s),
+        None => Err(env.problem.error(
+            key,
+            span,
+            format!("unknown scheme `{}`", spec.scheme),
+            Some(hint_schemes()),
+        )),
+    }
+}
+
+/// The robot of the `schemes` form: needed unless every task gives its Jacobian.
+pub fn model(env: &Env, task: &TaskSection) -> Result<Option<RobotModel>, InputError> {
+    let p = env.problem;
+    let model = match &p.doc.robot {
+        Some(r) => Some(robot::build(env, r)?),
+        None => None,
+    };
+    let all_given = task.tasks.iter().all(|t| t.kind.get_ref() == "jacobian");
+    if model.is_none() && !all_given {
+        return Err(p.require(&p.doc.robot, "robot").unwrap_err());
+    }
+    Ok(model)
+}
+
+/// At least one joint to resolve.
+pub fn has_joints(env: &Env, task: &TaskSection, n: usize) -> Result<(), InputError> {
+    if n > 0 {
+        return Ok(());
+    }
+    let key = if task.tasks.len() > 1 {
+        "task[0].jacobian"
+    } else {
+        "task.jacobian"
+    };
+    Err(env.problem.key_error(
+        key,
+        "the Jacobian has no column: there is no joint to resolve",
+        Some("give one column per joint, e.g. jacobian = [[1, 2, 3]]"),
+    ))
+}
+/// The schemes that add the null-space term x₀: projected by I − J#J, by the weighted
+/// projector I − J_W# J, or reduced on the decomposition (reduced gradient).
+pub const X0_SCHEMES: &[&str] = &[
+    "null_space",
+    "task_scaling",
+    "weighted",
+    "inertia_weighted",
+    "absolute_weighted",
+    "reduced_gradient",
+];
+
+/// Refuses the keys of `[objective]`, `[objective.bounds]` and `[configuration]` that
+/// the listed schemes at this level would not use.
+pub fn check(
+    env: &Env,
+    level: Level,
+    obj: &ObjectiveSection,
+    schemes: &[SchemeSpec],
+) -> Result<(), InputError> {
+    let p = env.problem;
+    let listed = |names: &[&str]| schemes.iter().any(|s| names.contains(&s.scheme.as_str()));
+    if let (Some(mu), false) = (&obj.damping, listed(&["damped"])) {
+        return Err(p.error(
+            "objective.damping",
+            mu.span.clone(),
+            "`damping` (μ) is used by the `damped` scheme only, and none is listed",
+            Some("add \"damped\" to `schemes`, or remove the key".into()),
+        ));
+    }
+    let shared_weight = schemes
+        .iter()
+        .any(|s| s.scheme == "weighted" && s.weight.is_none());
+    if let (Some(w), false) = (&obj.weight, shared_weight) {
+        return Err(p.error(
+            "objective.weight",
+            w.span(),
+            "`weight` is used by `weighted` schemes without a weight of their own, and none is listed",
+            Some("add \"weighted\" to `schemes`, or remove the key".into()),
+        ));
+    }
+    if !listed(X0_SCHEMES) {
+        null_space_terms(env, obj)?;
+    }
+    if let (Level::Velocity, Some(c)) = (level, &p.doc.configuration) {
+        if let Some(v) = &c.qdot {
+            return Err(p.error(
+                "configuration.qdot",
+                v.span(),
+                "at the velocity level q̇ is the command: the current q̇ has no effect",
+                Some("remove `qdot`, or set level = \"acceleration\"".into()),
+            ));
+        }
+    }
+    match &obj.bounds {
+        Some(b) => bounds_used(env, level, obj, b),
+        None => Ok(()),
+    }
+}
+
+/// A null-space term given while no listed scheme adds one.
+fn null_space_terms(env: &Env, obj: &ObjectiveSection) -> Result<(), InputError> {
+    let p = env.problem;
+    let what = format!(
+        "a null-space term is added by the schemes {} only, and none is listed",
+        X0_SCHEMES.join(", ")
+    );
+    let hint = Some("add e.g. \"null_space\" to `schemes`, or remove the key".to_string());
+    if let Some(v) = &obj.null_space {
+        return Err(p.error("objective.null_space", v.span(), what, hint));
+    }
+    if let Some(k) = &obj.null_space_damping {
+        return Err(p.error("objective.null_space_damping", k.span(), what, hint));
+    }
+    if obj.gradient.is_some() {
+        return Err(p.key_error("objective.gradient", what, hint.as_deref()));
+    }
+    Ok(())
+}
+
+/// The first of the keys that is given, with its span.
+fn first<'a>(keys: &[(&'a str, &Option<NumVec>)]) -> Option<(&'a str, std::ops::Range<usize>)> {
+    keys.iter()
+        .find_map(|(k, v)| v.as_ref().map(|v| (*k, v.span())))
+}
+
+/// The bounds used at the level: the command's own bound; ranges and, at the
+/// acceleration level, velocity limits through the sampling time; ranges for H =
+/// joint_range. Every bound is two-sided.
+fn bounds_used(
+    env: &Env,
+    level: Level,
+    obj: &ObjectiveSection,
+    b: &BoundsSpec,
+) -> Result<(), InputError> {
+    let p = env.problem;
+    let refuse = |(key, span): (&str, std::ops::Range<usize>), msg: &str, hint: &str| {
+        Err(p.error(
+            &format!("objective.bounds.{key}"),
+            span,
+            msg,
+            Some(hint.to_string()),
+        ))
+    };
+    two_sided(env, b)?;
+    let vel = first(&[
+        ("qdot", &b.qdot),
+        ("qdot_min", &b.qdot_min),
+        ("qdot_max", &b.qdot_max),
+    ]);
+    let acc = first(&[
+        ("qddot", &b.qddot),
+        ("qddot_min", &b.qddot_min),
+        ("qddot_max", &b.qddot_max),
+    ]);
+    let range = first(&[("q_min", &b.q_min), ("q_max", &b.q_max)]);
+    let tc = b
+        .sampling_time
+        .as_ref()
+        .map(|t| ("sampling_time", t.span.clone()));
+    let joint_range = obj
+        .gradient
+        .as_ref()
+        .is_some_and(|g| g.function.get_ref() == "joint_range");
+    let sym = level.symbol();
+    let unused_here = match level {
+        Level::Velocity => acc.clone(),
+        Level::Acceleration => None,
+        Level::Jerk => vel.clone().or(acc.clone()).or(tc.clone()),
+    };
+    if let Some(k) = unused_here {
+        return refuse(
+            k,
+            &format!("this bound is not used at the {} level (SNS and task scaling bound q̇ at the velocity level, q̈ at the acceleration level)", level.name()),
+            "remove it, or set [objective] level to the level it bounds",
+        );
+    }
+    if let (Some(k), None, false) = (range.clone(), &tc, joint_range) {
+        return refuse(
+            k,
+            &format!(
+                "the ranges bound {sym} only through `sampling_time` Tc (or feed H = joint_range)"
+            ),
+            "add sampling_time = Tc, or remove the ranges",
+        );
+    }
+    if let (Level::Acceleration, Some(k), None) = (level, vel.clone(), &tc) {
+        return refuse(
+            k,
+            "velocity limits bound q̈ only through `sampling_time` Tc: (q̇_max − q̇)/Tc",
+            "add sampling_time = Tc, or remove the velocity limits",
+        );
+    }
+    let converts = range.is_some() || (level == Level::Acceleration && vel.is_some());
+    if let (Some(k), false) = (tc, converts) {
+        return refuse(
+            k,
+            "`sampling_time` turns ranges (and, at the acceleration level, velocity limits) into bounds at the level, and none is given",
+            "add q_min and q_max, or remove it",
+        );
+    }
+    Ok(())
+}
+
+/// `x_min` without `x_max` (or the reverse) is refused: every bound is two-sided.
+fn two_sided(env: &Env, b: &BoundsSpec) -> Result<(), InputError> {
+    let pairs = [
+        ("q_min", &b.q_min, "q_max", &b.q_max),
+        ("qdot_min", &b.qdot_min, "qdot_max", &b.qdot_max),
+        ("qddot_min", &b.qddot_min, "qddot_max", &b.qddot_max),
+    ];
+    for (lo, l, hi, h) in pairs {
+        let missing = match (l, h) {
+            (Some(v), None) => Some((lo, hi, v.span())),
+            (None, Some(v)) => Some((hi, lo, v.span())),
+            _ => None,
+        };
+        if let Some((given, other, span)) = missing {
+            return Err(env.problem.error(
+                &format!("objective.bounds.{given}"),
+                span,
+                format!("`{given}` needs `{other}`: a bound is two-sided"),
+                Some(format!(
+                    "add {other} = [...] (a large value leaves a side free)"
+                )),
+            ));
+        }
+    }
+    Ok(())
+}
