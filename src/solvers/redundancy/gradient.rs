@@ -4,7 +4,8 @@
 //! from an obstacle, and the potential energy U(q) (∇U = g(q)).
 
 use super::context::{model_q, t_inv, Ctx, Gradient};
-use super::tasks::{self, Kin, TaskFn};
+use super::input::{self, TaskFn};
+use super::tasks::{self, Kin};
 use crate::algorithms::dynamics;
 use crate::error::{unsolvable, InputError};
 use crate::model::{ChainKind, RobotModel};
@@ -265,7 +266,7 @@ fn obstacle(ctx: &Ctx, g: &GradientSpec) -> anyhow::Result<(f64, DVector<f64>)> 
     let dim = if m.chain == ChainKind::Planar { 2 } else { 3 };
     let c = env.vec(c, "objective.gradient.obstacle", Some(dim))?;
     let body = obstacle_body(ctx, g, m)?;
-    let offset = tasks::offset_point(env, m, body, &g.offset, "objective.gradient.offset")?;
+    let offset = input::offset_point(env, m, body, &g.offset, "objective.gradient.offset")?;
     let f = TaskFn::Point {
         body,
         offset,

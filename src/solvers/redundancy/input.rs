@@ -5,6 +5,7 @@
 //! the chosen level uses is refused, exit 2, naming the key and what would use it,
 //! instead of being read, printed and ignored).
 
+use super::jet;
 use super::Level;
 use crate::error::InputError;
 use crate::model::{ChainKind, JointKind, RobotModel};
@@ -701,4 +702,564 @@ fn two_sided(env: &Env, b: &BoundsSpec) -> Result<(), InputError> {
         }
     }
     Ok(())
+}
+
+/// A task function of the joint variables.
+#[derive(Debug, Clone)]
+pub enum TaskFn {
+    /// Coordinates `comps` of the base-frame position of a point of body `body`.
+    Point {
+        body: usize,
+        offset: [f64; 3],
+        comps: Vec<usize>,
+    },
+    /// Planar absolute angle of body `body`: Σ_{j ≤ body} (offset_j + q_j [revolute]).
+    Angle { body: usize },
+    /// Planar pose (x, y, φ) of the end effector.
+    Pose,
+    /// ρ = ‖p − c‖ of a point of body `body`.
+    Distance {
+        body: usize,
+        offset: [f64; 3],
+        center: [f64; 3],
+    },
+    /// r = C q.
+    Linear(DMatrix<f64>),
+    /// J given; its drift at the level given (or zero).
+    Given(DMatrix<f64>, DVector<f64>),
+}
+
+/// The keys of one task: `task.x`, or `task[k].x` when there are several.
+struct Keys<'a> {
+    env: &'a Env<'a>,
+    spec: &'a TaskSpec,
+    k: usize,
+    several: bool,
+}
+
+impl Keys<'_> {
+    fn key(&self, s: &str) -> String {
+        if self.several {
+            format!("task[{}].{s}", self.k)
+        } else {
+            format!("task.{s}")
+        }
+    }
+
+    fn kind(&self) -> &str {
+        self.spec.kind.get_ref().as_str()
+    }
+
+    /// Refuses a key that the task kind does not use.
+    fn forbid(&self, present: bool, name: &str, why: &str) -> Result<(), InputError> {
+        if present {
+            return Err(self.env.problem.key_error(
+                &self.key(name),
+                format!("`{name}` is not used by a `{}` task", self.kind()),
+                Some(why),
+            ));
+        }
+        Ok(())
+    }
+
+    fn model<'m>(&self, model: Option<&'m RobotModel>) -> Result<&'m RobotModel, InputError> {
+        model.ok_or_else(|| {
+            self.env.problem.error(
+                &self.key("kind"),
+                self.spec.kind.span(),
+                format!("a `{}` task needs a [robot] section", self.kind()),
+                Some("add [robot], or give the Jacobian with kind = \"jacobian\"".into()),
+            )
+        })
+    }
+
+    fn planar_only(&self, m: &RobotModel) -> Result<(), InputError> {
+        if m.chain != ChainKind::Planar {
+            return Err(self.env.problem.error(
+                &self.key("kind"),
+                self.spec.kind.span(),
+                format!("a `{}` task is defined for planar chains", self.kind()),
+                Some("use kind = \"position\" for a DH robot".into()),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The body (0-based) of `link`, default the last.
+    fn body(&self, m: &RobotModel) -> Result<usize, InputError> {
+        let Some(l) = &self.spec.link else {
+            return Ok(m.dof() - 1);
+        };
+        let v = *l.get_ref();
+        if v < 1 || v as usize > m.dof() {
+            return Err(self.env.problem.error(
+                &self.key("link"),
+                l.span(),
+                format!("link {v} does not exist"),
+                Some(format!("give a link from 1 to {}", m.dof())),
+            ));
+        }
+        Ok(v as usize - 1)
+    }
+
+    /// A scalar-or-list value of the task's `m` coordinates.
+    fn numbers(&self, v: &NumOrVec, name: &str, m: usize) -> Result<DVector<f64>, InputError> {
+        Ok(DVector::from_vec(numbers(self.env, v, &self.key(name), m)?))
+    }
+}
+
+/// What task `k` of the file asks: its function r = f(q) with its label and coordinate
+/// names, the desired derivatives and the feedback gains at the level.
+#[derive(Debug, Clone)]
+pub struct TaskInput {
+    pub f: TaskFn,
+    /// How the report names it, e.g. `position of link 2`.
+    pub label: String,
+    /// Coordinate names, e.g. `x`, `y`.
+    pub rows: Vec<String>,
+    /// The desired derivative at the level (ṙ_d, r̈_d or r⃛_d).
+    pub desired: DVector<f64>,
+    /// ṙ_d below the level (acceleration and jerk levels), when given.
+    pub velocity: Option<DVector<f64>>,
+    /// r̈_d below the level (jerk level), when given.
+    pub acceleration: Option<DVector<f64>>,
+    pub target: TaskTarget,
+    pub kp: Gain,
+    pub kd: Gain,
+    pub ka: Gain,
+}
+
+/// The task error as given: from the desired value r_d, or e itself.
+#[derive(Debug, Clone)]
+pub enum TaskTarget {
+    None,
+    /// r_d: e = r_d − r(q).
+    Value(DVector<f64>),
+    /// e = r_d − r itself.
+    Error(DVector<f64>),
+}
+
+/// Reads and checks task `k` (0-based) of the file.
+pub fn task(
+    env: &Env,
+    model: Option<&RobotModel>,
+    n: usize,
+    spec: &TaskSpec,
+    (k, several): (usize, bool),
+    level: Level,
+) -> Result<TaskInput, InputError> {
+    let ks = Keys {
+        env,
+        spec,
+        k,
+        several,
+    };
+    foreign_keys(&ks)?;
+    let (f, label, rows) = function(&ks, model, n)?;
+    let m = rows.len();
+    level_keys(&ks, level)?;
+    let desired = desired(&ks, level, m)?;
+    let target = target(&ks, m)?;
+    let (kp, kd, ka) = gains(&ks, level, m)?;
+    let below = |v: &Option<NumOrVec>, name: &str, used: bool| match (v, used) {
+        (Some(v), true) => ks.numbers(v, name, m).map(Some),
+        _ => Ok(None),
+    };
+    let velocity = below(&spec.velocity, "velocity", level != Level::Velocity)?;
+    let acceleration = below(&spec.acceleration, "acceleration", level == Level::Jerk)?;
+    if kp.is_some() && matches!(target, TaskTarget::None) {
+        return Err(env.problem.key_error(
+            &ks.key("kp"),
+            "`kp` needs the task error",
+            Some("add `value` (the desired r_d) or `error` (e = r_d − r)"),
+        ));
+    }
+    Ok(TaskInput {
+        f,
+        label,
+        rows,
+        desired,
+        velocity,
+        acceleration,
+        target,
+        kp,
+        kd,
+        ka,
+    })
+}
+
+/// The keys that belong to other task kinds.
+fn foreign_keys(ks: &Keys) -> Result<(), InputError> {
+    let (spec, kind) = (ks.spec, ks.kind());
+    ks.forbid(
+        spec.center.is_some() && kind != "distance",
+        "center",
+        "`center` belongs to kind = \"distance\"",
+    )?;
+    ks.forbid(
+        spec.coefficients.is_some() && kind != "linear",
+        "coefficients",
+        "`coefficients` belongs to kind = \"linear\"",
+    )?;
+    ks.forbid(
+        (spec.jacobian.is_some() || spec.drift.is_some()) && kind != "jacobian",
+        if spec.jacobian.is_some() {
+            "jacobian"
+        } else {
+            "drift"
+        },
+        "`jacobian` and `drift` belong to kind = \"jacobian\"",
+    )?;
+    ks.forbid(
+        spec.components.is_some() && kind != "position",
+        "components",
+        "`components` selects coordinates of a position task",
+    )
+}
+
+/// The task function, its label and its coordinate names.
+fn function(
+    ks: &Keys,
+    model: Option<&RobotModel>,
+    n: usize,
+) -> Result<(TaskFn, String, Vec<String>), InputError> {
+    let spec = ks.spec;
+    match ks.kind() {
+        "position" => position(ks, ks.model(model)?),
+        "pose" => {
+            let m = ks.model(model)?;
+            ks.planar_only(m)?;
+            let why = "a pose task is the end effector's";
+            ks.forbid(spec.link.is_some(), "link", why)?;
+            ks.forbid(spec.offset.is_some(), "offset", why)?;
+            let rows = vec!["x".into(), "y".into(), "φ".into()];
+            Ok((TaskFn::Pose, "end-effector pose".into(), rows))
+        }
+        "angle" => {
+            let m = ks.model(model)?;
+            ks.planar_only(m)?;
+            ks.forbid(
+                spec.offset.is_some(),
+                "offset",
+                "an angle task has no point",
+            )?;
+            let body = ks.body(m)?;
+            Ok((
+                TaskFn::Angle { body },
+                format!("absolute angle of link {}", body + 1),
+                vec![format!("φ{}", body + 1)],
+            ))
+        }
+        "distance" => distance(ks, ks.model(model)?),
+        "linear" => linear(ks, n),
+        "jacobian" => given(ks, n),
+        other => Err(ks.env.problem.error(
+            &ks.key("kind"),
+            spec.kind.span(),
+            format!("unknown task kind `{other}`"),
+            Some("use one of: position, pose, angle, distance, linear, jacobian".into()),
+        )),
+    }
+}
+
+/// A point of a link (default the tip), all or some of its coordinates.
+fn position(ks: &Keys, m: &RobotModel) -> Result<(TaskFn, String, Vec<String>), InputError> {
+    let (spec, p) = (ks.spec, ks.env.problem);
+    let body = ks.body(m)?;
+    let offset = offset_point(ks.env, m, body, &spec.offset, &ks.key("offset"))?;
+    let names: &[&str] = match m.chain {
+        ChainKind::Planar => &["x", "y"],
+        ChainKind::Spatial => &["x", "y", "z"],
+    };
+    let comps = match &spec.components {
+        None => (0..names.len()).collect(),
+        Some(c) => {
+            if c.get_ref().is_empty() {
+                return Err(p.error(
+                    &ks.key("components"),
+                    c.span(),
+                    "no coordinate selected: the task would have no row",
+                    Some(format!(
+                        "list some of: {}, or remove the key",
+                        names.join(", ")
+                    )),
+                ));
+            }
+            let mut out = Vec::new();
+            for (i, n) in c.get_ref().iter().enumerate() {
+                let Some(ix) = names.iter().position(|x| x == n.get_ref()) else {
+                    return Err(p.error(
+                        &format!("{}[{i}]", ks.key("components")),
+                        n.span(),
+                        format!("unknown coordinate `{}`", n.get_ref()),
+                        Some(format!("use some of: {}", names.join(", "))),
+                    ));
+                };
+                out.push(ix);
+            }
+            out
+        }
+    };
+    let rows = comps
+        .iter()
+        .map(|c: &usize| names[*c].to_string())
+        .collect();
+    let what = if spec.link.is_none() && spec.offset.is_none() {
+        "end-effector position".to_string()
+    } else {
+        format!("position of a point of link {}", body + 1)
+    };
+    let f = TaskFn::Point {
+        body,
+        offset,
+        comps,
+    };
+    Ok((f, what, rows))
+}
+
+/// ρ = ‖p − c‖ of a point of a link.
+fn distance(ks: &Keys, m: &RobotModel) -> Result<(TaskFn, String, Vec<String>), InputError> {
+    let body = ks.body(m)?;
+    let offset = offset_point(ks.env, m, body, &ks.spec.offset, &ks.key("offset"))?;
+    let mut center = [0.0; 3];
+    if let Some(c) = &ks.spec.center {
+        let dim = if m.chain == ChainKind::Planar { 2 } else { 3 };
+        let v = ks.env.vec(c, &ks.key("center"), Some(dim))?;
+        center[..dim].copy_from_slice(&v);
+    }
+    Ok((
+        TaskFn::Distance {
+            body,
+            offset,
+            center,
+        },
+        format!("distance ρ of link {}'s point from the centre", body + 1),
+        vec!["ρ".into()],
+    ))
+}
+
+/// r = C q.
+fn linear(ks: &Keys, n: usize) -> Result<(TaskFn, String, Vec<String>), InputError> {
+    let why = "a linear task combines joint variables";
+    ks.forbid(ks.spec.link.is_some(), "link", why)?;
+    ks.forbid(ks.spec.offset.is_some(), "offset", why)?;
+    let Some(c) = &ks.spec.coefficients else {
+        return Err(ks.env.problem.key_error(
+            &ks.key("coefficients"),
+            "a linear task needs its coefficients",
+            Some("add e.g. coefficients = [1, 1, 0] (r = q1 + q2)"),
+        ));
+    };
+    let c = rows_of(ks.env, c, &ks.key("coefficients"), n)?;
+    let rows = (1..=c.nrows()).map(|i| format!("r{i}")).collect();
+    let label = "linear combination of joint variables".into();
+    Ok((TaskFn::Linear(c), label, rows))
+}
+
+/// J given (and its drift).
+fn given(ks: &Keys, n: usize) -> Result<(TaskFn, String, Vec<String>), InputError> {
+    let spec = ks.spec;
+    ks.forbid(spec.link.is_some(), "link", "a given Jacobian has no link")?;
+    ks.forbid(
+        spec.offset.is_some(),
+        "offset",
+        "a given Jacobian has no point",
+    )?;
+    ks.forbid(
+        spec.value.is_some(),
+        "value",
+        "a given Jacobian has no task function",
+    )?;
+    let Some(jm) = &spec.jacobian else {
+        return Err(ks.env.problem.key_error(
+            &ks.key("jacobian"),
+            "a `jacobian` task needs the matrix",
+            Some("add jacobian = [[...], [...]] (m rows of n entries)"),
+        ));
+    };
+    let j = rows_of(ks.env, jm, &ks.key("jacobian"), n)?;
+    let drift = match &spec.drift {
+        Some(d) => ks.numbers(d, "drift", j.nrows())?,
+        None => DVector::zeros(j.nrows()),
+    };
+    let rows = (1..=j.nrows()).map(|i| format!("r{i}")).collect();
+    Ok((TaskFn::Given(j, drift), "given Jacobian".into(), rows))
+}
+
+/// `velocity`, `acceleration`, `jerk`: none above the level.
+fn level_keys(ks: &Keys, level: Level) -> Result<(), InputError> {
+    let spec = ks.spec;
+    let level_key = level.task_key();
+    let others = [
+        ("velocity", &spec.velocity),
+        ("acceleration", &spec.acceleration),
+        ("jerk", &spec.jerk),
+    ];
+    for (name, v) in others {
+        let allowed = match level {
+            Level::Velocity => name == "velocity",
+            Level::Acceleration => name != "jerk",
+            Level::Jerk => true,
+        };
+        if let (false, Some(v)) = (allowed, v) {
+            return Err(ks.env.problem.error(
+                &ks.key(name),
+                v.span(),
+                format!("`{name}` is not used at the {} level", level.name()),
+                Some(format!(
+                    "give `{level_key}` (the desired task {level_key}), or set [objective] level"
+                )),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The desired derivative at the level.
+fn desired(ks: &Keys, level: Level, m: usize) -> Result<DVector<f64>, InputError> {
+    let level_key = level.task_key();
+    let level_value = match level {
+        Level::Velocity => &ks.spec.velocity,
+        Level::Acceleration => &ks.spec.acceleration,
+        Level::Jerk => &ks.spec.jerk,
+    };
+    let Some(dv) = level_value else {
+        return Err(ks.env.problem.key_error(
+            &ks.key(level_key),
+            format!(
+                "at the {} level the task needs its desired {level_key}",
+                level.name()
+            ),
+            Some(&format!(
+                "add {level_key} = [...] ({m} entr{}), zero for a task held still",
+                if m == 1 { "y" } else { "ies" }
+            )),
+        ));
+    };
+    ks.numbers(dv, level_key, m)
+}
+
+/// `value` (r_d, e = r_d − r) or `error` (e itself), not both.
+fn target(ks: &Keys, m: usize) -> Result<TaskTarget, InputError> {
+    let spec = ks.spec;
+    match (&spec.error, &spec.value) {
+        (Some(e), Some(_)) => Err(ks.env.problem.error(
+            &ks.key("error"),
+            e.span(),
+            "give either `value` (r_d) or `error` (e = r_d − r), not both",
+            None,
+        )),
+        (Some(e), None) => Ok(TaskTarget::Error(ks.numbers(e, "error", m)?)),
+        (None, Some(v)) => Ok(TaskTarget::Value(ks.numbers(v, "value", m)?)),
+        (None, None) => Ok(TaskTarget::None),
+    }
+}
+
+/// The square matrices of one gain (scalar, diagonal or full).
+pub type Gain = Option<DMatrix<f64>>;
+
+/// K_P, K_D, K_A, each only where its level uses it.
+fn gains(ks: &Keys, level: Level, m: usize) -> Result<(Gain, Gain, Gain), InputError> {
+    let spec = ks.spec;
+    let gain = |g: &Option<MatOrDiag>, name: &str| -> Result<Gain, InputError> {
+        match g {
+            None => Ok(None),
+            Some(g) => {
+                let s = ks.env.square(g, &ks.key(name), m)?;
+                Ok(Some(DMatrix::from_fn(m, m, |i, c| s[i][c])))
+            }
+        }
+    };
+    let kp = gain(&spec.kp, "kp")?;
+    let kd = gain(&spec.kd, "kd")?;
+    let ka = gain(&spec.ka, "ka")?;
+    if let (Some(_), Level::Velocity) = (&spec.kd, level) {
+        return Err(ks.env.problem.key_error(
+            &ks.key("kd"),
+            "`kd` (velocity-error gain) is not used at the velocity level",
+            Some("use `kp` for the gain on the task error"),
+        ));
+    }
+    if spec.ka.is_some() && level != Level::Jerk {
+        return Err(ks.env.problem.key_error(
+            &ks.key("ka"),
+            "`ka` (acceleration-error gain) is used at the jerk level only",
+            None,
+        ));
+    }
+    Ok((kp, kd, ka))
+}
+
+/// A point of a link in its body frame: planar `along` or `[along, across]`, spatial
+/// `[x, y, z]`; default the link's tip.
+pub fn offset_point(
+    env: &Env,
+    m: &RobotModel,
+    body: usize,
+    o: &Option<NumOrVec>,
+    key: &str,
+) -> Result<[f64; 3], InputError> {
+    let p = env.problem;
+    match o {
+        None => Ok(jet::link_tip(m, body)),
+        Some(NumOrVec::One(x)) if m.chain == ChainKind::Planar => Ok([env.num(x, key)?, 0.0, 0.0]),
+        Some(v) => {
+            let dim = if m.chain == ChainKind::Planar { 2 } else { 3 };
+            let xs = numbers(env, v, key, dim).map_err(|_| {
+                p.error(
+                    key,
+                    v.span(),
+                    format!("the point needs {dim} coordinates in the link frame"),
+                    Some(if dim == 2 {
+                        "give `along` or [along, across] [m]".into()
+                    } else {
+                        "give [x, y, z] [m] in the link's DH frame".into()
+                    }),
+                )
+            })?;
+            let mut out = [0.0; 3];
+            out[..dim].copy_from_slice(&xs);
+            Ok(out)
+        }
+    }
+}
+
+/// A matrix of rows with n columns: one row (a list), several rows, or (n = 1) a scalar.
+fn rows_of(env: &Env, m: &MatOrDiag, key: &str, n: usize) -> Result<DMatrix<f64>, InputError> {
+    let p = env.problem;
+    let bad = |got: String| {
+        p.error(
+            key,
+            m.span(),
+            format!("{got}, but the robot has {n} joints"),
+            Some(format!("give rows of {n} entries, one per joint")),
+        )
+    };
+    match m {
+        MatOrDiag::Scalar(x) if n == 1 => Ok(DMatrix::from_element(1, 1, env.num(x, key)?)),
+        MatOrDiag::Scalar(_) => Err(bad("a single number".into())),
+        MatOrDiag::Diagonal(row, _) => {
+            if row.len() != n {
+                return Err(bad(format!("the row has {} entries", row.len())));
+            }
+            let v: Result<Vec<f64>, _> = row
+                .iter()
+                .enumerate()
+                .map(|(i, x)| env.num(x, &format!("{key}[{i}]")))
+                .collect();
+            Ok(DMatrix::from_row_slice(1, n, &v?))
+        }
+        MatOrDiag::Full(rows, _) => {
+            if rows.is_empty() || rows.iter().any(|r| r.len() != n) {
+                return Err(bad("a row does not have one entry per joint".into()));
+            }
+            let mut out = DMatrix::zeros(rows.len(), n);
+            for (i, r) in rows.iter().enumerate() {
+                for (c, x) in r.iter().enumerate() {
+                    out[(i, c)] = env.num(x, &format!("{key}[{i}][{c}]"))?;
+                }
+            }
+            Ok(out)
+        }
+    }
 }

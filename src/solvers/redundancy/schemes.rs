@@ -51,17 +51,9 @@ pub fn solve(
     let several = task.tasks.len() > 1;
     let mut built = Vec::new();
     for (k, spec) in task.tasks.iter().enumerate() {
-        built.push(tasks::build(
-            env,
-            &kin,
-            spec,
-            k,
-            several,
-            level,
-            q.as_slice(),
-            qd.as_slice(),
-            qdd.as_slice(),
-        )?);
+        let inp = input::task(env, model.as_ref(), n, spec, (k, several), level)?;
+        let state = (q.as_slice(), qd.as_slice(), qdd.as_slice());
+        built.push(tasks::build(&kin, inp, level, state)?);
     }
     let mut ctx = Ctx {
         env,
