@@ -5,11 +5,12 @@
 //! the chosen level uses is refused, exit 2, naming the key and what would use it,
 //! instead of being read, printed and ignored).
 
+use super::failure::RedundancyError;
 use super::jet;
 use super::Level;
 use crate::error::InputError;
 use crate::model::{ChainKind, JointKind, RobotModel};
-use crate::problem::task::{BoundsSpec, SchemeSpec, TaskSpec};
+use crate::problem::task::{BoundsSpec, GradientSpec, SchemeSpec, TaskSpec};
 use crate::problem::{
     robot, Env, MatOrDiag, Name, NumOrVec, NumVec, ObjectiveSection, TaskSection,
 };
@@ -1261,5 +1262,423 @@ fn rows_of(env: &Env, m: &MatOrDiag, key: &str, n: usize) -> Result<DMatrix<f64>
             }
             Ok(out)
         }
+    }
+}
+
+/// The objective H of `[objective.gradient]`, read and checked.
+#[derive(Debug, Clone)]
+pub enum GradientFn {
+    /// The joint ranges [q_min, q_max] of `[objective.bounds]`.
+    JointRange {
+        lower: Vec<f64>,
+        upper: Vec<f64>,
+    },
+    /// √det(J Jᵀ) of the task `task` (0-based).
+    Manipulability {
+        task: usize,
+    },
+    /// ‖p − c‖ − r of a point of body `body` (0-based).
+    Obstacle {
+        body: usize,
+        offset: [f64; 3],
+        center: Vec<f64>,
+        radius: f64,
+    },
+    PotentialEnergy,
+}
+
+impl GradientFn {
+    pub fn name(&self) -> &'static str {
+        match self {
+            GradientFn::JointRange { .. } => "joint_range",
+            GradientFn::Manipulability { .. } => "manipulability",
+            GradientFn::Obstacle { .. } => "obstacle",
+            GradientFn::PotentialEnergy => "potential_energy",
+        }
+    }
+}
+
+/// H and the signed step (x₀ = step ∇H).
+#[derive(Debug, Clone)]
+pub struct GradientInput {
+    pub function: GradientFn,
+    pub step: f64,
+}
+
+/// `[objective.gradient]`: the function H with its data, and the signed step.
+pub fn gradient(
+    env: &Env,
+    obj: &ObjectiveSection,
+    g: &GradientSpec,
+    model: Option<&RobotModel>,
+    (ntasks, n): (usize, usize),
+) -> Result<GradientInput, InputError> {
+    let name = g.function.get_ref().as_str();
+    let step = gradient_step(env, g)?;
+    let sign = gradient_sign(env, g)?;
+    gradient_unused(env, g, name)?;
+    let function = match name {
+        "joint_range" => joint_ranges(env, obj, n)?,
+        "manipulability" => {
+            need_model(env, g, model)?;
+            GradientFn::Manipulability {
+                task: manipulability_task(env, g, ntasks)?,
+            }
+        }
+        "obstacle" => obstacle(env, g, need_model(env, g, model)?)?,
+        "potential_energy" => {
+            need_model(env, g, model)?;
+            GradientFn::PotentialEnergy
+        }
+        other => {
+            return Err(env.problem.error(
+                "objective.gradient.function",
+                g.function.span(),
+                format!("unknown objective function `{other}`"),
+                Some(
+                    "use manipulability, joint_range, obstacle or potential_energy, or \
+                     give the vector x₀ = α∇H as [objective] null_space (every scheme \
+                     with a null-space term, the reduced gradient too, takes it)"
+                        .into(),
+                ),
+            ))
+        }
+    };
+    Ok(GradientInput {
+        function,
+        step: sign * step,
+    })
+}
+
+/// The step α > 0 (default 1).
+fn gradient_step(env: &Env, g: &GradientSpec) -> Result<f64, InputError> {
+    let Some(s) = &g.step else {
+        return Ok(1.0);
+    };
+    let v = env.num(s, "objective.gradient.step")?;
+    if v <= 0.0 {
+        return Err(env.problem.error(
+            "objective.gradient.step",
+            s.span.clone(),
+            "the step α must be > 0",
+            Some("choose the direction with `sense`".into()),
+        ));
+    }
+    Ok(v)
+}
+
+/// +1 to maximize H, −1 to minimize it; the potential energy is minimized unless told.
+fn gradient_sign(env: &Env, g: &GradientSpec) -> Result<f64, InputError> {
+    let Some(sense) = &g.sense else {
+        if g.function.get_ref() == "potential_energy" {
+            return Ok(-1.0);
+        }
+        return Err(env.problem.key_error(
+            "objective.gradient.sense",
+            format!("H = {} needs `sense`", g.function.get_ref()),
+            Some("add sense = \"maximize\" (x₀ = α∇H) or \"minimize\" (x₀ = −α∇H)"),
+        ));
+    };
+    match sense.get_ref().as_str() {
+        "maximize" => Ok(1.0),
+        "minimize" => Ok(-1.0),
+        other => Err(env.problem.error(
+            "objective.gradient.sense",
+            sense.span(),
+            format!("unknown sense `{other}`"),
+            Some("use \"maximize\" (x₀ = α∇H) or \"minimize\" (x₀ = −α∇H)".into()),
+        )),
+    }
+}
+
+/// The keys of one objective given with another.
+fn gradient_unused(env: &Env, g: &GradientSpec, name: &str) -> Result<(), InputError> {
+    let unused = |present: bool, key: &str| -> Result<(), InputError> {
+        if present {
+            return Err(env.problem.key_error(
+                &format!("objective.gradient.{key}"),
+                format!("`{key}` is not used by H = {name}"),
+                None,
+            ));
+        }
+        Ok(())
+    };
+    if name != "obstacle" {
+        unused(g.obstacle.is_some(), "obstacle")?;
+        unused(g.radius.is_some(), "radius")?;
+        unused(g.link.is_some(), "link")?;
+        unused(g.offset.is_some(), "offset")?;
+    }
+    if name != "manipulability" {
+        unused(g.task.is_some(), "task")?;
+    }
+    Ok(())
+}
+
+fn need_model<'a>(
+    env: &Env,
+    g: &GradientSpec,
+    model: Option<&'a RobotModel>,
+) -> Result<&'a RobotModel, InputError> {
+    model.ok_or_else(|| {
+        env.problem.error(
+            "objective.gradient.function",
+            g.function.span(),
+            format!("H = {} needs a [robot] section", g.function.get_ref()),
+            None,
+        )
+    })
+}
+
+/// The joint ranges of H = joint_range, each q_max > q_min.
+fn joint_ranges(env: &Env, obj: &ObjectiveSection, n: usize) -> Result<GradientFn, InputError> {
+    let p = env.problem;
+    let b = obj.bounds.as_ref();
+    let (Some(lo), Some(hi)) = (
+        b.and_then(|b| b.q_min.as_ref()),
+        b.and_then(|b| b.q_max.as_ref()),
+    ) else {
+        return Err(p.key_error(
+            "objective.bounds.q_min",
+            "H = joint_range needs the joint ranges",
+            Some("add q_min = [...] and q_max = [...] to [objective.bounds]"),
+        ));
+    };
+    let lower = env.vec(lo, "objective.bounds.q_min", Some(n))?;
+    let upper = env.vec(hi, "objective.bounds.q_max", Some(n))?;
+    if let Some(i) = (0..n).find(|i| upper[*i] - lower[*i] <= 0.0) {
+        return Err(p.key_error(
+            "objective.bounds.q_max",
+            format!("joint {}: q_max must exceed q_min", i + 1),
+            None,
+        ));
+    }
+    Ok(GradientFn::JointRange { lower, upper })
+}
+
+/// The task (0-based) whose manipulability is H.
+fn manipulability_task(env: &Env, g: &GradientSpec, ntasks: usize) -> Result<usize, InputError> {
+    let Some(t) = &g.task else {
+        return Ok(0);
+    };
+    let v = *t.get_ref();
+    if v < 1 || v as usize > ntasks {
+        return Err(env.problem.error(
+            "objective.gradient.task",
+            t.span(),
+            format!("task {v} does not exist"),
+            Some(format!("give a task from 1 to {ntasks}")),
+        ));
+    }
+    Ok(v as usize - 1)
+}
+
+/// H = obstacle: the robot point (link, offset), the centre and the radius.
+fn obstacle(env: &Env, g: &GradientSpec, m: &RobotModel) -> Result<GradientFn, InputError> {
+    let Some(c) = &g.obstacle else {
+        return Err(env.problem.key_error(
+            "objective.gradient.obstacle",
+            "H = obstacle needs the obstacle centre",
+            Some("add obstacle = [x, y] (planar) or [x, y, z]"),
+        ));
+    };
+    let dim = if m.chain == ChainKind::Planar { 2 } else { 3 };
+    let center = env.vec(c, "objective.gradient.obstacle", Some(dim))?;
+    let body = match &g.link {
+        None => m.dof() - 1,
+        Some(l) => {
+            let v = *l.get_ref();
+            if v < 1 || v as usize > m.dof() {
+                return Err(env.problem.error(
+                    "objective.gradient.link",
+                    l.span(),
+                    format!("link {v} does not exist"),
+                    Some(format!("give a link from 1 to {}", m.dof())),
+                ));
+            }
+            v as usize - 1
+        }
+    };
+    let offset = offset_point(env, m, body, &g.offset, "objective.gradient.offset")?;
+    let radius = match &g.radius {
+        Some(r) => env.num(r, "objective.gradient.radius")?,
+        None => 0.0,
+    };
+    Ok(GradientFn::Obstacle {
+        body,
+        offset,
+        center,
+        radius,
+    })
+}
+
+/// A lower and an upper bound per joint.
+pub type BoundPair = (DVector<f64>, DVector<f64>);
+
+/// The bounds of `[objective.bounds]` that apply at the level, evaluated: the command's
+/// own box (R^n when only converted bounds are given), the ranges, the velocity limits
+/// and the sampling time Tc.
+#[derive(Debug, Clone)]
+pub struct BoundsInput {
+    pub own: BoundPair,
+    pub range: Option<BoundPair>,
+    pub vel: Option<BoundPair>,
+    pub tc: Option<f64>,
+}
+
+/// `[objective.bounds]` at the level (`None`: no bound applies), with the state (q, q̇)
+/// inside the ranges and velocity limits that are used.
+pub fn bounds(
+    env: &Env,
+    b: &BoundsSpec,
+    level: Level,
+    (q, qd): (&DVector<f64>, &DVector<f64>),
+) -> Result<Option<BoundsInput>, InputError> {
+    let n = q.len();
+    let range = match (
+        bound_vector(env, &b.q_min, "q_min", n)?,
+        bound_vector(env, &b.q_max, "q_max", n)?,
+    ) {
+        (None, None) => None,
+        (l, h) => Some(sides(n, l, h)),
+    };
+    let vel = bound_pair(env, (&b.qdot, &b.qdot_min, &b.qdot_max), "qdot", n)?;
+    let acc = bound_pair(env, (&b.qddot, &b.qddot_min, &b.qddot_max), "qddot", n)?;
+    let tc = sampling_time(env, b)?;
+    // Bounds that the sampling time turns into bounds at the level start from R^n.
+    let converted =
+        tc.is_some() && (range.is_some() || (level == Level::Acceleration && vel.is_some()));
+    let own = match level {
+        Level::Velocity => vel.clone(),
+        Level::Acceleration => acc,
+        Level::Jerk => return Ok(None),
+    };
+    let Some(own) = own.or_else(|| converted.then(|| sides(n, None, None))) else {
+        return Ok(None);
+    };
+    if let (Some(_), Some(r)) = (tc, &range) {
+        inside(env, "position", q, r)?;
+    }
+    if let (Level::Acceleration, Some(v), Some(_)) = (level, &vel, tc) {
+        inside(env, "velocity", qd, v)?;
+    }
+    Ok(Some(BoundsInput {
+        own,
+        range,
+        vel,
+        tc,
+    }))
+}
+
+fn bound_vector(
+    env: &Env,
+    x: &Option<NumVec>,
+    key: &str,
+    n: usize,
+) -> Result<Option<DVector<f64>>, InputError> {
+    x.as_ref()
+        .map(|x| {
+            env.vec(x, &format!("objective.bounds.{key}"), Some(n))
+                .map(DVector::from_vec)
+        })
+        .transpose()
+}
+
+/// Missing sides of a pair are unbounded.
+fn sides(n: usize, l: Option<DVector<f64>>, h: Option<DVector<f64>>) -> BoundPair {
+    (
+        l.unwrap_or_else(|| DVector::from_element(n, f64::NEG_INFINITY)),
+        h.unwrap_or_else(|| DVector::from_element(n, f64::INFINITY)),
+    )
+}
+
+/// A symmetric bound `name` or the pair `name_min`/`name_max`.
+fn bound_pair(
+    env: &Env,
+    (sym, lo, hi): (&Option<NumVec>, &Option<NumVec>, &Option<NumVec>),
+    name: &str,
+    n: usize,
+) -> Result<Option<BoundPair>, InputError> {
+    let p = env.problem;
+    let s = bound_vector(env, sym, name, n)?;
+    let l = bound_vector(env, lo, &format!("{name}_min"), n)?;
+    let h = bound_vector(env, hi, &format!("{name}_max"), n)?;
+    if let Some(s) = &s {
+        if l.is_some() || h.is_some() {
+            return Err(p.key_error(
+                &format!("objective.bounds.{name}"),
+                format!("give `{name}` (symmetric) or `{name}_min`/`{name}_max`, not both"),
+                None,
+            ));
+        }
+        if s.iter().any(|x| *x < 0.0) {
+            return Err(p.key_error(
+                &format!("objective.bounds.{name}"),
+                "a symmetric bound must be ≥ 0",
+                None,
+            ));
+        }
+        return Ok(Some((-s.clone(), s.clone())));
+    }
+    match (l, h) {
+        (None, None) => Ok(None),
+        (l, h) => Ok(Some(sides(n, l, h))),
+    }
+}
+
+/// The sampling time Tc > 0, when given.
+fn sampling_time(env: &Env, b: &BoundsSpec) -> Result<Option<f64>, InputError> {
+    let Some(t) = &b.sampling_time else {
+        return Ok(None);
+    };
+    let x = env.num(t, "objective.bounds.sampling_time")?;
+    if x <= 0.0 {
+        return Err(env.problem.error(
+            "objective.bounds.sampling_time",
+            t.span.clone(),
+            "the sampling time must be > 0",
+            None,
+        ));
+    }
+    Ok(Some(x))
+}
+
+const STATE_HINT: &str = "the state must satisfy the bounds; check [configuration] and the bounds";
+
+/// The current position or velocity x lies within the bounds it is converted from.
+fn inside(env: &Env, what: &str, x: &DVector<f64>, (lo, hi): &BoundPair) -> Result<(), InputError> {
+    let Some(i) = (0..x.len()).find(|i| x[*i] < lo[*i] - 1e-12 || x[*i] > hi[*i] + 1e-12) else {
+        return Ok(());
+    };
+    Err(env.problem.key_error(
+        "objective.bounds",
+        format!(
+            "joint {}: the current {what} {:.6} already violates its bound [{}, {}]",
+            i + 1,
+            x[i],
+            lo[i],
+            hi[i]
+        ),
+        Some(STATE_HINT),
+    ))
+}
+
+/// The input error of a failure that the file decides: its key, message and hint.
+pub fn failure(env: &Env, level: Level, e: &RedundancyError) -> InputError {
+    match e {
+        RedundancyError::BoundsExcludeZero {
+            joint,
+            lower,
+            upper,
+        } => env.problem.key_error(
+            "objective.bounds",
+            format!(
+                "joint {}: the bounds on {} at this state, [{lower:.6}, {upper:.6}], exclude \
+                 zero: the state already violates a bound",
+                joint + 1,
+                level.symbol(),
+            ),
+            Some(STATE_HINT),
+        ),
     }
 }

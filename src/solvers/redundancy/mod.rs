@@ -14,6 +14,7 @@
 
 pub mod bounds;
 pub mod context;
+pub mod failure;
 pub mod gradient;
 pub mod input;
 pub mod jet;

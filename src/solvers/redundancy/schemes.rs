@@ -70,13 +70,23 @@ pub fn solve(
         bounds: None,
     };
     ctx.gradient = match &obj.gradient {
-        Some(g) => Some(gradient::gradient(&ctx, g)?),
+        Some(g) => {
+            let sizes = (ctx.tasks.len(), n);
+            let g = input::gradient(env, obj, g, ctx.model.as_ref(), sizes)?;
+            Some(gradient::gradient(&ctx, &g)?)
+        }
         None => None,
     };
     let (v, kv) = input::null_space(env, obj, level, ctx.n)?;
     ctx.x0 = null_vector(&ctx, v, kv);
     ctx.bounds = match &obj.bounds {
-        Some(b) => bounds::bounds(&ctx, b)?,
+        Some(b) => match input::bounds(env, b, level, (&ctx.q, &ctx.qd))? {
+            Some(b) => Some(
+                bounds::level_bounds(&b, level, &ctx.q, &ctx.qd)
+                    .map_err(|e| input::failure(env, level, &e))?,
+            ),
+            None => None,
+        },
         None => None,
     };
     input::decomposition_is_used(env, obj, schemes)?;
