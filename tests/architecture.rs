@@ -51,7 +51,7 @@ const INPUT_ERRORS: &[(&str, usize)] = &[
     // linear_system
     ("solvers/linear_system", 37),
     // redundancy
-    ("solvers/redundancy", 26),
+    ("solvers/redundancy", 11),
     // simulation
     ("solvers/simulation", 22),
     // time_scaling

@@ -7,9 +7,11 @@
 
 use super::failure::RedundancyError;
 use super::jet;
+use super::objectives::SPD_RATIO;
 use super::Level;
 use crate::error::InputError;
 use crate::model::{ChainKind, JointKind, RobotModel};
+use crate::numerics::spd;
 use crate::problem::task::{BoundsSpec, GradientSpec, SchemeSpec, TaskSpec};
 use crate::problem::{
     robot, Env, MatOrDiag, Name, NumOrVec, NumVec, ObjectiveSection, TaskSection,
@@ -1681,4 +1683,202 @@ pub fn failure(env: &Env, level: Level, e: &RedundancyError) -> InputError {
             Some(STATE_HINT),
         ),
     }
+}
+
+/// What the state and the file tell about one scheme before it runs: its name and
+/// entry, the level, the rows m of its stacked tasks and the joints n, and whether
+/// the robot has masses, a null-space term x₀ is given and bounds apply.
+pub struct SchemeShape<'a> {
+    pub name: &'a str,
+    pub key: &'a str,
+    pub span: std::ops::Range<usize>,
+    pub level: Level,
+    pub m: usize,
+    pub n: usize,
+    pub has_mass: bool,
+    pub has_x0: bool,
+    pub has_bounds: bool,
+}
+
+/// The numbers of the file a scheme uses: W (`weighted`), μ (`damped`) and the joints
+/// of J_a (`reduced_gradient`, when listed).
+#[derive(Debug, Clone, Default)]
+pub struct SchemeData {
+    pub weight: Option<DMatrix<f64>>,
+    pub damping: f64,
+    pub decomposition: Option<Vec<usize>>,
+}
+
+/// Checks that a scheme has what it needs and reads its numbers.
+pub fn scheme_data(
+    env: &Env,
+    obj: &ObjectiveSection,
+    s: &SchemeShape,
+    weight: Option<(&MatOrDiag, String)>,
+) -> Result<SchemeData, InputError> {
+    let refuse = |message: String, hint: Option<&str>| {
+        Err(env
+            .problem
+            .error(s.key, s.span.clone(), message, hint.map(str::to_string)))
+    };
+    let mut data = SchemeData::default();
+    match s.name {
+        "weighted" => data.weight = Some(user_weight(env, s, weight)?),
+        "inertia_weighted" if !s.has_mass => {
+            return refuse(
+                "scheme `inertia_weighted` needs the robot's masses (W = M(q))".into(),
+                Some("give the links' mass and inertia in [robot]"),
+            )
+        }
+        "damped" => data.damping = scheme_damping(env, obj, s)?,
+        "null_space" if !s.has_x0 => {
+            return refuse(
+                format!("scheme `{}` needs a null-space term", s.name),
+                Some(
+                    "add [objective.gradient] (function, sense, step), null_space = [...] or \
+                     null_space_damping",
+                ),
+            )
+        }
+        "extended_jacobian" if s.m != s.n => {
+            return refuse(
+                format!(
+                    "the extended Jacobian needs {} task rows in all, the tasks give {}",
+                    s.n, s.m
+                ),
+                Some("add or remove tasks so that J_E is square, or use `pseudoinverse`"),
+            )
+        }
+        "reduced_gradient" => data.decomposition = reduced_gradient(env, obj, s)?,
+        "sns" if s.level == Level::Jerk => {
+            return refuse(
+                "SNS runs at the velocity and acceleration levels".into(),
+                None,
+            )
+        }
+        _ => {}
+    }
+    if matches!(s.name, "task_scaling" | "sns") && !s.has_bounds {
+        return refuse(
+            format!(
+                "scheme `{}` needs bounds on {} at the {} level",
+                s.name,
+                s.level.symbol(),
+                s.level.name()
+            ),
+            Some(match s.level {
+                Level::Velocity => "add [objective.bounds] qdot = [...]",
+                Level::Acceleration => {
+                    "add [objective.bounds] qddot = [...] (or qdot with sampling_time)"
+                }
+                Level::Jerk => "SNS runs at the velocity and acceleration levels",
+            }),
+        );
+    }
+    Ok(data)
+}
+
+/// The user W of a `weighted` scheme: n×n, symmetric positive definite.
+fn user_weight(
+    env: &Env,
+    s: &SchemeShape,
+    weight: Option<(&MatOrDiag, String)>,
+) -> Result<DMatrix<f64>, InputError> {
+    let n = s.n;
+    let Some((wspec, wkey)) = weight else {
+        return Err(env.problem.error(
+            s.key,
+            s.span.clone(),
+            "scheme `weighted` needs a weight matrix",
+            Some("add weight = [[...]] (n×n), a diagonal, or a scalar to [objective] or to the scheme's table".into()),
+        ));
+    };
+    let w = env.square(wspec, &wkey, n)?;
+    let w = DMatrix::from_fn(n, n, |i, k| w[i][k]);
+    let ratio = spd::eigen_range(&w).map_or(0.0, |(lo, hi, _)| lo / hi);
+    if !spd::is_spd(&w) || ratio <= SPD_RATIO {
+        return Err(env.problem.error(
+            &wkey,
+            wspec.span(),
+            format!("the weight matrix must be symmetric positive definite, with λ_min/λ_max above {SPD_RATIO:e}"),
+            None,
+        ));
+    }
+    Ok(w)
+}
+
+/// μ ≥ 0 of a `damped` scheme.
+fn scheme_damping(env: &Env, obj: &ObjectiveSection, s: &SchemeShape) -> Result<f64, InputError> {
+    let Some(mu) = &obj.damping else {
+        return Err(env.problem.error(
+            s.key,
+            s.span.clone(),
+            "scheme `damped` needs the damping μ",
+            Some("add damping = 0.1 (μ, so μ² multiplies I) to [objective]".into()),
+        ));
+    };
+    let v = env.num(mu, "objective.damping")?;
+    if v < 0.0 {
+        return Err(env.problem.error(
+            "objective.damping",
+            mu.span.clone(),
+            "damping must be ≥ 0",
+            None,
+        ));
+    }
+    Ok(v)
+}
+
+/// The reduced gradient: the velocity level, an objective H or x₀, m < n, and the
+/// listed joints of J_a (0-based), when `decomposition` is given.
+fn reduced_gradient(
+    env: &Env,
+    obj: &ObjectiveSection,
+    s: &SchemeShape,
+) -> Result<Option<Vec<usize>>, InputError> {
+    let refuse = |message: &str, hint: Option<&str>| {
+        Err(env
+            .problem
+            .error(s.key, s.span.clone(), message, hint.map(str::to_string)))
+    };
+    if s.level != Level::Velocity {
+        return refuse(
+            "the reduced gradient is a velocity-level scheme",
+            Some("set level = \"velocity\""),
+        );
+    }
+    if obj.gradient.is_none() && obj.null_space.is_none() {
+        return refuse(
+            "scheme `reduced_gradient` needs an objective H, or the vector x₀ = α∇H",
+            Some("add [objective.gradient] with function, sense and step, or null_space = [...]"),
+        );
+    }
+    if s.m >= s.n {
+        return refuse("the robot is not redundant for these tasks", None);
+    }
+    let Some(d) = &obj.decomposition else {
+        return Ok(None);
+    };
+    let (m, n) = (s.m, s.n);
+    let mut out = Vec::new();
+    for x in d.get_ref() {
+        if *x < 1 || *x as usize > n || out.contains(&(*x as usize - 1)) {
+            return Err(env.problem.error(
+                "objective.decomposition",
+                d.span(),
+                format!("joint {x} does not exist or is listed twice"),
+                Some(format!("list {m} distinct joints from 1 to {n}")),
+            ));
+        }
+        out.push(*x as usize - 1);
+    }
+    if out.len() != m {
+        return Err(env.problem.error(
+            "objective.decomposition",
+            d.span(),
+            format!("lists {} joints, the task has {m} rows", out.len()),
+            Some(format!("list the {m} joints of the invertible block J_a")),
+        ));
+    }
+    Ok(Some(out))
 }

@@ -3,15 +3,13 @@
 //! shows on the way.
 
 use super::context::{stacked, Bounds, Ctx};
-use super::objectives::SPD_RATIO;
+use super::input::SchemeData;
 use super::report::{clean, mat, vecv, Outcome};
 use super::sns;
-use super::{Level, SINGULAR_RATIO};
-use crate::error::{unsolvable, InputError};
+use super::SINGULAR_RATIO;
+use crate::error::unsolvable;
 use crate::numerics::pinv::{self, pinv};
-use crate::numerics::spd;
 use crate::numerics::svd::{self, sigma_min};
-use crate::problem::MatOrDiag;
 use crate::report::{Cell, Table, Value};
 use nalgebra::{DMatrix, DVector};
 
@@ -21,29 +19,14 @@ pub struct Args<'a> {
     pub name: &'a str,
     /// The tasks it uses (0-based), in priority order.
     pub sel: &'a [usize],
-    /// `objective.schemes[i]` and its span, for errors.
-    pub key: &'a str,
-    pub span: std::ops::Range<usize>,
+    /// The numbers of the file it uses (checked by [`input::scheme_data`]).
+    pub data: SchemeData,
     /// The stacked J and b of the selection.
     pub j: DMatrix<f64>,
     pub b: DVector<f64>,
 }
 
 impl Args<'_> {
-    /// An input error at the scheme's entry.
-    fn error(&self, message: impl Into<String>, hint: Option<&str>) -> anyhow::Error {
-        self.ctx
-            .env
-            .problem
-            .error(
-                self.key,
-                self.span.clone(),
-                message,
-                hint.map(str::to_string),
-            )
-            .into()
-    }
-
     fn ident(&self) -> DMatrix<f64> {
         DMatrix::identity(self.ctx.n, self.ctx.n)
     }
@@ -69,43 +52,15 @@ pub fn pseudoinverse(a: &Args) -> Outcome {
 }
 
 /// The weight of a weighted scheme: the user W, M(q), or TᵀT.
-fn weight_matrix(
-    a: &Args,
-    mass: Option<&DMatrix<f64>>,
-    weight: Option<(&MatOrDiag, String)>,
-) -> anyhow::Result<DMatrix<f64>> {
-    let (env, n) = (a.ctx.env, a.ctx.n);
+fn weight_matrix(a: &Args, mass: Option<&DMatrix<f64>>) -> anyhow::Result<DMatrix<f64>> {
+    let n = a.ctx.n;
     match a.name {
-        "weighted" => {
-            let Some((wspec, wkey)) = weight else {
-                return Err(a.error("scheme `weighted` needs a weight matrix", Some("add weight = [[...]] (n×n), a diagonal, or a scalar to [objective] or to the scheme's table")));
-            };
-            let w = env.square(wspec, &wkey, n)?;
-            let w = DMatrix::from_fn(n, n, |i, k| w[i][k]);
-            let ratio = spd::eigen_range(&w).map_or(0.0, |(lo, hi, _)| lo / hi);
-            if !spd::is_spd(&w) || ratio <= SPD_RATIO {
-                return Err(env
-                    .problem
-                    .error(
-                        &wkey,
-                        wspec.span(),
-                        format!("the weight matrix must be symmetric positive definite, with λ_min/λ_max above {SPD_RATIO:e}"),
-                        None,
-                    )
-                    .into());
-            }
-            Ok(w)
+        "weighted" => Ok(a.data.weight.clone().expect("read by input::scheme_data")),
+        "inertia_weighted" => {
+            let m = mass.expect("checked by input::scheme_data");
+            super::objectives::inertia_invertible(m)?;
+            Ok(m.clone())
         }
-        "inertia_weighted" => match mass {
-            Some(m) => {
-                super::objectives::inertia_invertible(m)?;
-                Ok(m.clone())
-            }
-            None => Err(a.error(
-                "scheme `inertia_weighted` needs the robot's masses (W = M(q))",
-                Some("give the links' mass and inertia in [robot]"),
-            )),
-        },
         _ => {
             let t = DMatrix::from_fn(n, n, |i, k| if k <= i { 1.0 } else { 0.0 });
             Ok(t.transpose() * t)
@@ -114,12 +69,8 @@ fn weight_matrix(
 }
 
 /// x = J_W# b, J_W# = W⁻¹Jᵀ(J W⁻¹ Jᵀ)⁻¹.
-pub fn weighted(
-    a: &Args,
-    mass: Option<&DMatrix<f64>>,
-    weight: Option<(&MatOrDiag, String)>,
-) -> anyhow::Result<Outcome> {
-    let w = weight_matrix(a, mass, weight)?;
+pub fn weighted(a: &Args, mass: Option<&DMatrix<f64>>) -> anyhow::Result<Outcome> {
+    let w = weight_matrix(a, mass)?;
     let (jw, _) = pinv::weighted(&a.j, &w);
     let mut out = Outcome::new(&jw * &a.b);
     out.item("W", "W", mat(&w));
@@ -142,25 +93,7 @@ pub fn weighted(
 
 /// x = Jᵀ(J Jᵀ + μ² I)⁻¹ b, with the error μ²(J Jᵀ + μ² I)⁻¹ b.
 pub fn damped(a: &Args) -> anyhow::Result<Outcome> {
-    let (env, obj) = (a.ctx.env, a.ctx.obj);
-    let Some(mu) = &obj.damping else {
-        return Err(a.error(
-            "scheme `damped` needs the damping μ",
-            Some("add damping = 0.1 (μ, so μ² multiplies I) to [objective]"),
-        ));
-    };
-    let mu_v = env.num(mu, "objective.damping")?;
-    if mu_v < 0.0 {
-        return Err(env
-            .problem
-            .error(
-                "objective.damping",
-                mu.span.clone(),
-                "damping must be ≥ 0",
-                None,
-            )
-            .into());
-    }
+    let mu_v = a.data.damping;
     let singular = || {
         unsolvable(
             "J Jᵀ + μ² I is singular (μ = 0 at a singularity)",
@@ -176,18 +109,10 @@ pub fn damped(a: &Args) -> anyhow::Result<Outcome> {
 }
 
 /// x = J# b + (I − J#J) x₀.
-pub fn null_space(a: &Args) -> anyhow::Result<Outcome> {
-    let Some(x0) = a.ctx.x0.clone() else {
-        return Err(a.error(
-            format!("scheme `{}` needs a null-space term", a.name),
-            Some(
-                "add [objective.gradient] (function, sense, step), null_space = [...] or \
-                 null_space_damping",
-            ),
-        ));
-    };
+pub fn null_space(a: &Args) -> Outcome {
+    let x0 = a.ctx.x0.clone().expect("checked by input::scheme_data");
     let (out, _, _) = projected(a, Some(&x0));
-    Ok(out)
+    out
 }
 
 /// J#, and with x₀ the projector and the two parts: (outcome, J# b, (I − J#J) x₀).
@@ -213,7 +138,7 @@ fn projected(a: &Args, x0: Option<&DVector<f64>>) -> (Outcome, DVector<f64>, DVe
 /// x = k J# b + (I − J#J) x₀ (x₀ when given) with the largest k ≤ 1 inside the bounds;
 /// reports k and the course's divisor s = 1/k (the task b/s).
 pub fn task_scaling(a: &Args) -> anyhow::Result<Outcome> {
-    let bd = need_bounds(a)?;
+    let bd = need_bounds(a);
     let (mut out, xr, xn) = projected(a, a.ctx.x0.as_ref());
     let (k, critical) = sns::scaling_factor(&xr, &xn, &bd.lower, &bd.upper);
     let Some(k) = k else {
@@ -244,25 +169,12 @@ pub fn task_scaling(a: &Args) -> anyhow::Result<Outcome> {
     Ok(out)
 }
 
-fn need_bounds<'a>(a: &'a Args) -> anyhow::Result<&'a Bounds> {
-    let ctx = a.ctx;
-    ctx.bounds.as_ref().ok_or_else(|| {
-        a.error(
-            format!(
-                "scheme `{}` needs bounds on {} at the {} level",
-                a.name,
-                ctx.level.symbol(),
-                ctx.level.name()
-            ),
-            Some(match ctx.level {
-                Level::Velocity => "add [objective.bounds] qdot = [...]",
-                Level::Acceleration => {
-                    "add [objective.bounds] qddot = [...] (or qdot with sampling_time)"
-                }
-                Level::Jerk => "SNS runs at the velocity and acceleration levels",
-            }),
-        )
-    })
+/// The bounds of a bounded scheme (checked by [`input::scheme_data`]).
+fn need_bounds<'a>(a: &'a Args) -> &'a Bounds {
+    a.ctx
+        .bounds
+        .as_ref()
+        .expect("checked by input::scheme_data")
 }
 
 /// Task priority: x_1 = J_1# b_1, then Siciliano–Slotine x_k = x_{k−1} + (J_k P_{A,k−1})#
@@ -368,16 +280,7 @@ fn priority_push(
 
 /// x = J_E⁻¹ b_E for a square stack J_E; exit 2 at a singularity with det J_E and σ_min.
 pub fn extended_jacobian(a: &Args) -> anyhow::Result<Outcome> {
-    let (n, j) = (a.ctx.n, &a.j);
-    if j.nrows() != n {
-        return Err(a.error(
-            format!(
-                "the extended Jacobian needs {n} task rows in all, the tasks give {}",
-                j.nrows()
-            ),
-            Some("add or remove tasks so that J_E is square, or use `pseudoinverse`"),
-        ));
-    }
+    let j = &a.j;
     let sv = svd::singular_values(j);
     let smax = sv.first().copied().unwrap_or(0.0);
     let smin = sv.last().copied().unwrap_or(0.0);
@@ -402,28 +305,17 @@ pub fn extended_jacobian(a: &Args) -> anyhow::Result<Outcome> {
 pub fn reduced_gradient(a: &Args) -> anyhow::Result<Outcome> {
     let ctx = a.ctx;
     let n = ctx.n;
-    if ctx.level != Level::Velocity {
-        return Err(a.error(
-            "the reduced gradient is a velocity-level scheme",
-            Some("set level = \"velocity\""),
-        ));
-    }
-    let (grad, step) =
-        match (&ctx.gradient, &ctx.obj.null_space, &ctx.x0) {
-            (Some(g), None, _) => (g.grad.clone(), g.step),
-            (_, Some(_), Some(x0)) => (x0.clone(), 1.0),
-            _ => return Err(a.error(
-                "scheme `reduced_gradient` needs an objective H, or the vector x₀ = α∇H",
-                Some(
-                    "add [objective.gradient] with function, sense and step, or null_space = [...]",
-                ),
-            )),
-        };
+    let (grad, step) = match (&ctx.gradient, &ctx.obj.null_space, &ctx.x0) {
+        (Some(g), None, _) => (g.grad.clone(), g.step),
+        (_, Some(_), Some(x0)) => (x0.clone(), 1.0),
+        _ => unreachable!("checked by input::scheme_data"),
+    };
     let m = a.j.nrows();
-    if m >= n {
-        return Err(a.error("the robot is not redundant for these tasks", None));
-    }
-    let ja_cols = decomposition(ctx, &a.j, m)?;
+    let ja_cols = a
+        .data
+        .decomposition
+        .clone()
+        .unwrap_or_else(|| best_block(&a.j, m, n));
     let jb_cols: Vec<usize> = (0..n).filter(|i| !ja_cols.contains(i)).collect();
     let ja = DMatrix::from_fn(m, m, |r, c| a.j[(r, ja_cols[c])]);
     let jb = DMatrix::from_fn(m, n - m, |r, c| a.j[(r, jb_cols[c])]);
@@ -529,37 +421,6 @@ fn reduced_items(
     );
 }
 
-/// The joints of J_a (0-based): the given `decomposition`, or the m columns with the
-/// best-conditioned square block.
-fn decomposition(ctx: &Ctx, j: &DMatrix<f64>, m: usize) -> Result<Vec<usize>, InputError> {
-    let p = ctx.env.problem;
-    let n = ctx.n;
-    let Some(d) = &ctx.obj.decomposition else {
-        return Ok(best_block(j, m, n));
-    };
-    let mut out = Vec::new();
-    for x in d.get_ref() {
-        if *x < 1 || *x as usize > n || out.contains(&(*x as usize - 1)) {
-            return Err(p.error(
-                "objective.decomposition",
-                d.span(),
-                format!("joint {x} does not exist or is listed twice"),
-                Some(format!("list {m} distinct joints from 1 to {n}")),
-            ));
-        }
-        out.push(*x as usize - 1);
-    }
-    if out.len() != m {
-        return Err(p.error(
-            "objective.decomposition",
-            d.span(),
-            format!("lists {} joints, the task has {m} rows", out.len()),
-            Some(format!("list the {m} joints of the invertible block J_a")),
-        ));
-    }
-    Ok(out)
-}
-
 /// The m columns of J (0-based) whose square block has the largest σ_min/σ_max.
 fn best_block(j: &DMatrix<f64>, m: usize, n: usize) -> Vec<usize> {
     let mut best: Option<(f64, Vec<usize>)> = None;
@@ -588,12 +449,9 @@ fn best_block(j: &DMatrix<f64>, m: usize, n: usize) -> Vec<usize> {
 }
 
 /// Saturation in the null space under the bounds of the level, with its iterations.
-pub fn sns(a: &Args) -> anyhow::Result<Outcome> {
+pub fn sns(a: &Args) -> Outcome {
     let ctx = a.ctx;
-    if ctx.level == Level::Jerk {
-        return Err(a.error("SNS runs at the velocity and acceleration levels", None));
-    }
-    let bd = need_bounds(a)?;
+    let bd = need_bounds(a);
     let r = sns::sns(&a.j, &a.b, &bd.lower, &bd.upper);
     let mut out = Outcome::new(r.x.clone());
     out.item("scale", "task scaling factor s", Value::Scalar(r.scale));
@@ -622,7 +480,7 @@ pub fn sns(a: &Args) -> anyhow::Result<Outcome> {
             r.scale
         ));
     }
-    Ok(out)
+    out
 }
 
 /// The table of SNS iterations: the command, the violated and the saturated joints.

@@ -25,7 +25,7 @@ use super::Level;
 use crate::numerics::pinv::pinv;
 use crate::numerics::svd::sigma_min;
 use crate::problem::task::SchemeSpec;
-use crate::problem::{Env, MatOrDiag, ObjectiveSection, TaskSection};
+use crate::problem::{Env, ObjectiveSection, TaskSection};
 use crate::report::{Cell, Report, Section, Table, Value};
 use nalgebra::{DMatrix, DVector};
 
@@ -285,16 +285,27 @@ fn scheme_section(
     let id = input::scheme_id(env, spec, name, &key, schemes.span(), ids)?;
     let weight = input::scheme_weight(env, ctx.obj, spec, name, &key, schemes.span())?;
     let (j, b) = stacked(ctx, &sel);
+    let shape = input::SchemeShape {
+        name,
+        key: &key,
+        span: schemes.span(),
+        level: ctx.level,
+        m: j.nrows(),
+        n: ctx.n,
+        has_mass: mass.is_some(),
+        has_x0: ctx.x0.is_some(),
+        has_bounds: ctx.bounds.is_some(),
+    };
+    let data = input::scheme_data(env, ctx.obj, &shape, weight)?;
     let args = Args {
         ctx,
         name,
         sel: &sel,
-        key: &key,
-        span: schemes.span(),
+        data,
         j,
         b,
     };
-    let out = scheme(&args, mass, weight)?;
+    let out = scheme(&args, mass)?;
     let several = ctx.tasks.len() > 1;
     let used: Vec<String> = sel.iter().map(|k| (k + 1).to_string()).collect();
     let mut sec = Section::new(
@@ -472,21 +483,17 @@ fn null_vector(
 }
 
 /// Computes one scheme.
-fn scheme(
-    a: &Args,
-    mass: Option<&DMatrix<f64>>,
-    weight: Option<(&MatOrDiag, String)>,
-) -> anyhow::Result<Outcome> {
+fn scheme(a: &Args, mass: Option<&DMatrix<f64>>) -> anyhow::Result<Outcome> {
     match a.name {
         "pseudoinverse" => Ok(resolve::pseudoinverse(a)),
-        "weighted" | "inertia_weighted" | "absolute_weighted" => resolve::weighted(a, mass, weight),
+        "weighted" | "inertia_weighted" | "absolute_weighted" => resolve::weighted(a, mass),
         "damped" => resolve::damped(a),
-        "null_space" => resolve::null_space(a),
+        "null_space" => Ok(resolve::null_space(a)),
         "task_scaling" => resolve::task_scaling(a),
         "task_priority" | "task_priority_simplified" => Ok(resolve::task_priority(a)),
         "extended_jacobian" => resolve::extended_jacobian(a),
         "reduced_gradient" => resolve::reduced_gradient(a),
-        "sns" => resolve::sns(a),
+        "sns" => Ok(resolve::sns(a)),
         _ => unreachable!("checked against SCHEMES"),
     }
 }
