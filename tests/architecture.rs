@@ -50,8 +50,6 @@ const INPUT_ERRORS: &[(&str, usize)] = &[
     ("solvers/dynamic_model", 29),
     // linear_system
     ("solvers/linear_system", 37),
-    // redundancy
-    ("solvers/redundancy", 11),
     // simulation
     ("solvers/simulation", 22),
     // time_scaling

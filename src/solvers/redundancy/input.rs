@@ -7,8 +7,7 @@
 
 use super::failure::RedundancyError;
 use super::jet;
-use super::objectives::SPD_RATIO;
-use super::Level;
+use super::{Level, SPD_RATIO};
 use crate::error::InputError;
 use crate::model::{ChainKind, JointKind, RobotModel};
 use crate::numerics::spd;
@@ -1881,4 +1880,233 @@ fn reduced_gradient(
         ));
     }
     Ok(Some(out))
+}
+
+/// The objectives of `minimize`, with the letters the course uses.
+pub const OBJECTIVES: &[(&str, &str)] = &[
+    ("joint_acceleration", "min ½‖q̈‖²"),
+    (
+        "absolute_joint_acceleration",
+        "min ½‖T q̈‖² (absolute joint accelerations)",
+    ),
+    ("inertia_weighted_acceleration", "min ½ q̈ᵀ M q̈"),
+    ("torque", "min ½‖τ‖²"),
+    ("weighted_acceleration", "min ½ q̈ᵀ W q̈ (user W)"),
+    ("weighted_torque", "min ½ τᵀ W τ (user W)"),
+];
+
+fn hint_objectives() -> String {
+    format!(
+        "use one or more of: {}",
+        OBJECTIVES
+            .iter()
+            .map(|o| o.0)
+            .collect::<Vec<_>>()
+            .join(", ")
+    )
+}
+
+/// The `minimize` form, read and checked: the robot, the state (q, q̇), the task kind
+/// and its desired p̈, the damping λ ≥ 0, the null-space terms, the user W and the
+/// objectives (name, title).
+pub struct LqInput {
+    pub model: RobotModel,
+    pub q: DVector<f64>,
+    pub qd: DVector<f64>,
+    /// `position` or `pose`.
+    pub kind: String,
+    pub pdd: DVector<f64>,
+    pub lambda: f64,
+    pub null_space: Option<DVector<f64>>,
+    pub null_space_damping: Option<DMatrix<f64>>,
+    pub user_w: Option<DMatrix<f64>>,
+    pub objectives: Vec<(&'static str, &'static str)>,
+}
+
+/// Reads the `minimize` form.
+pub fn minimize(
+    env: &Env,
+    task: &TaskSpec,
+    obj: &ObjectiveSection,
+    minimize: &Spanned<Vec<Name>>,
+) -> Result<LqInput, InputError> {
+    let p = env.problem;
+    let model = robot::build(env, p.require(&p.doc.robot, "robot")?)?;
+    let n = model.dof();
+    let (q, qd) = lq_state(env, n)?;
+    let rows = lq_rows(env, task, &model)?;
+    let pdd = lq_desired(env, task, rows)?;
+    let lambda = lq_damping(env, obj)?;
+    let null_space = match &obj.null_space {
+        Some(v) => Some(DVector::from_vec(env.vec(
+            v,
+            "objective.null_space",
+            Some(n),
+        )?)),
+        None => None,
+    };
+    let null_space_damping = match &obj.null_space_damping {
+        Some(kv) => {
+            let kv = env.square(kv, "objective.null_space_damping", n)?;
+            Some(DMatrix::from_fn(n, n, |i, k| kv[i][k]))
+        }
+        None => None,
+    };
+    let user_w = lq_weight(env, obj, n)?;
+    let objectives = lq_objectives(env, minimize, user_w.is_some())?;
+    Ok(LqInput {
+        model,
+        q,
+        qd,
+        kind: task.kind.get_ref().clone(),
+        pdd,
+        lambda,
+        null_space,
+        null_space_damping,
+        user_w,
+        objectives,
+    })
+}
+
+/// q and q̇ of `[configuration]`; q̈ is computed, not given.
+fn lq_state(env: &Env, n: usize) -> Result<(DVector<f64>, DVector<f64>), InputError> {
+    let p = env.problem;
+    let conf = p.require(&p.doc.configuration, "configuration")?;
+    let q = DVector::from_vec(env.vec(&conf.q, "configuration.q", Some(n))?);
+    let qd = match &conf.qdot {
+        Some(v) => DVector::from_vec(env.vec(v, "configuration.qdot", Some(n))?),
+        None => DVector::zeros(n),
+    };
+    if let Some(v) = &conf.qddot {
+        return Err(p.error(
+            "configuration.qddot",
+            v.span(),
+            "the redundancy solver computes q̈; it cannot be given",
+            Some("remove `qddot`".into()),
+        ));
+    }
+    Ok((q, qd))
+}
+
+/// The rows of the task: planar `position` (x, y) or `pose` (x, y, φ), spatial
+/// `position` (x, y, z).
+fn lq_rows(env: &Env, task: &TaskSpec, model: &RobotModel) -> Result<usize, InputError> {
+    let kind = task.kind.get_ref().as_str();
+    match (model.chain, kind) {
+        (ChainKind::Planar, "position") => Ok(2),
+        (ChainKind::Planar, "pose") | (ChainKind::Spatial, "position") => Ok(3),
+        _ => {
+            let valid = match model.chain {
+                ChainKind::Planar => "\"position\" (x, y) or \"pose\" (x, y, φ)",
+                ChainKind::Spatial => "\"position\" (x, y, z)",
+            };
+            Err(env.problem.error(
+                "task.kind",
+                task.kind.span(),
+                format!("unknown task kind `{kind}` for this robot"),
+                Some(format!("use {valid}")),
+            ))
+        }
+    }
+}
+
+/// The desired p̈ of the task.
+fn lq_desired(env: &Env, task: &TaskSpec, m_task: usize) -> Result<DVector<f64>, InputError> {
+    let p = env.problem;
+    if let Some(v) = &task.velocity {
+        return Err(p.error(
+            "task.velocity",
+            v.span(),
+            "this solver works at the acceleration level",
+            Some("give `acceleration` (the desired p̈)".into()),
+        ));
+    }
+    let Some(acc) = &task.acceleration else {
+        return Err(p.key_error(
+            "task.acceleration",
+            "the task needs the desired acceleration",
+            Some("add e.g. acceleration = [1, 0] (one entry per task coordinate)"),
+        ));
+    };
+    Ok(DVector::from_vec(numbers(
+        env,
+        acc,
+        "task.acceleration",
+        m_task,
+    )?))
+}
+
+/// λ ≥ 0 of `damping` (0 without it).
+fn lq_damping(env: &Env, obj: &ObjectiveSection) -> Result<f64, InputError> {
+    let Some(d) = &obj.damping else {
+        return Ok(0.0);
+    };
+    let v = env.num(d, "objective.damping")?;
+    if v < 0.0 {
+        return Err(env.problem.error(
+            "objective.damping",
+            d.span.clone(),
+            "damping must be ≥ 0",
+            None,
+        ));
+    }
+    Ok(v)
+}
+
+/// The user W (symmetric positive definite), when given.
+fn lq_weight(
+    env: &Env,
+    obj: &ObjectiveSection,
+    n: usize,
+) -> Result<Option<DMatrix<f64>>, InputError> {
+    let Some(w) = &obj.weight else {
+        return Ok(None);
+    };
+    let w = env.square(w, "objective.weight", n)?;
+    let w = DMatrix::from_fn(n, n, |i, k| w[i][k]);
+    if !spd::is_spd(&w) {
+        return Err(env.problem.key_error(
+            "objective.weight",
+            "the weight matrix must be symmetric positive definite",
+            None,
+        ));
+    }
+    Ok(Some(w))
+}
+
+/// The listed objectives (name, title); the weighted ones need W.
+fn lq_objectives(
+    env: &Env,
+    minimize: &Spanned<Vec<Name>>,
+    has_w: bool,
+) -> Result<Vec<(&'static str, &'static str)>, InputError> {
+    let p = env.problem;
+    if minimize.get_ref().is_empty() {
+        return Err(p.error(
+            "objective.minimize",
+            minimize.span(),
+            "no objective given",
+            Some(hint_objectives()),
+        ));
+    }
+    let mut out = Vec::new();
+    for (idx, name) in minimize.get_ref().iter().enumerate() {
+        let Some(o) = OBJECTIVES.iter().find(|(n, _)| n == name.get_ref()) else {
+            return Err(p.error(
+                &format!("objective.minimize[{idx}]"),
+                name.span(),
+                format!("unknown objective `{}`", name.get_ref()),
+                Some(hint_objectives()),
+            ));
+        };
+        if o.0.starts_with("weighted_") && !has_w {
+            return Err(p.key_error(
+                "objective.weight",
+                format!("objective `{}` needs a weight matrix", o.0),
+                Some("add weight = [[...], ...] (n×n), a diagonal, or a scalar"),
+            ));
+        }
+        out.push(*o);
+    }
+    Ok(out)
 }

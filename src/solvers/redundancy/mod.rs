@@ -33,6 +33,11 @@ use crate::report::{Cell, Report};
 pub use input::numbers;
 pub use objectives::SINGULAR_RATIO;
 
+/// Below this ratio λ_min/λ_max an inertia or weight matrix counts as singular: far
+/// below any real link (a payload of 1 g at 1 cm on a 10 kg·m² base is 1e−8), far above
+/// rounding.
+pub const SPD_RATIO: f64 = 1e-12;
+
 /// The differential level of the command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Level {
@@ -114,7 +119,9 @@ pub fn joint_units(
 /// The solver entry point: dispatches on the form of `[objective]`.
 pub fn solve(env: &Env) -> anyhow::Result<Report> {
     let report = match input::form(env)? {
-        input::Form::Minimize(task, obj, minimize) => objectives::solve(env, task, obj, minimize),
+        input::Form::Minimize(task, obj, minimize) => {
+            objectives::solve(&input::minimize(env, task, obj, minimize)?)
+        }
         input::Form::Schemes(task, obj, schemes) => schemes::solve(env, task, obj, schemes),
     }?;
     finite(report)

@@ -15,24 +15,19 @@
 //! acceleration q̈₀ added through (I − J_W# J).
 //! See: Robotics 2, 13 Feb 2023, Ex. 1, eqs. (5)–(7).
 
+use super::input::LqInput;
+use super::SPD_RATIO;
 use crate::algorithms::dynamics;
 use crate::algorithms::kinematics::task_terms;
 use crate::error::unsolvable;
-use crate::model::{ChainKind, JointKind, RobotModel};
+use crate::model::JointKind;
 use crate::numerics::{pinv, spd, svd};
-use crate::problem::task::TaskSpec;
-use crate::problem::{robot, Env, ObjectiveSection};
 use crate::report::{Cell, Report, Section, Table, Value};
 use nalgebra::{DMatrix, DVector};
 
 /// Below this ratio σ_min/σ_max the Jacobian counts as singular and the solver asks for
 /// damping instead of returning huge accelerations.
 pub const SINGULAR_RATIO: f64 = 1e-6;
-
-/// Below this ratio λ_min/λ_max an inertia or weight matrix counts as singular: far
-/// below any real link (a payload of 1 g at 1 cm on a 10 kg·m² base is 1e−8), far above
-/// rounding.
-pub const SPD_RATIO: f64 = 1e-12;
 
 /// M(q) must be positive definite to weight with or to invert: λ_min(M) > SPD_RATIO
 /// λ_max(M). Otherwise exit 2 with λ_min, λ_max, det M and the joints whose motion (the
@@ -71,19 +66,6 @@ pub fn inertia_invertible(m: &DMatrix<f64>) -> anyhow::Result<()> {
     ))
 }
 
-/// The objectives this solver knows, with the letters the course uses.
-const OBJECTIVES: &[(&str, &str)] = &[
-    ("joint_acceleration", "min ½‖q̈‖²"),
-    (
-        "absolute_joint_acceleration",
-        "min ½‖T q̈‖² (absolute joint accelerations)",
-    ),
-    ("inertia_weighted_acceleration", "min ½ q̈ᵀ M q̈"),
-    ("torque", "min ½‖τ‖²"),
-    ("weighted_acceleration", "min ½ q̈ᵀ W q̈ (user W)"),
-    ("weighted_torque", "min ½ τᵀ W τ (user W)"),
-];
-
 /// The inputs of the `minimize` form, evaluated at the state.
 struct Lq {
     n: usize,
@@ -109,31 +91,15 @@ struct Lq {
     acc_unit: String,
 }
 
-/// The `minimize` path: `task` is the single task, `minimize` the objectives.
-pub fn solve(
-    env: &Env,
-    task: &TaskSpec,
-    obj: &ObjectiveSection,
-    minimize: &toml::Spanned<Vec<crate::problem::Name>>,
-) -> anyhow::Result<Report> {
-    let p = env.problem;
-    let lq = inputs(env, task, obj)?;
+/// The `minimize` path, from its input read by [`input::minimize`](super::input::minimize).
+pub fn solve(inp: &LqInput) -> anyhow::Result<Report> {
+    let lq = inputs(inp)?;
     let kin = kinematics_section(&lq)?;
-    if minimize.get_ref().is_empty() {
-        return Err(p
-            .error(
-                "objective.minimize",
-                minimize.span(),
-                "no objective given",
-                Some(hint_objectives()),
-            )
-            .into());
-    }
     let mut weights = Section::new("weights", "Weighting matrices");
     let mut sections = Vec::new();
     let mut summary: Vec<Effort> = Vec::new();
-    for (idx, name) in minimize.get_ref().iter().enumerate() {
-        let (sec, effort) = objective(env, &lq, idx, name, &mut weights)?;
+    for (idx, o) in inp.objectives.iter().enumerate() {
+        let (sec, effort) = objective(&lq, idx, *o, &mut weights)?;
         sections.push(sec);
         summary.push(effort);
     }
@@ -156,151 +122,26 @@ pub fn solve(
     Ok(report)
 }
 
-/// The robot, the state and the task terms J, J̇q̇.
-#[allow(clippy::type_complexity)]
-fn state_and_task(
-    env: &Env,
-    task: &TaskSpec,
-) -> anyhow::Result<(
-    RobotModel,
-    DVector<f64>,
-    DVector<f64>,
-    (DMatrix<f64>, DVector<f64>, Vec<&'static str>),
-)> {
-    let p = env.problem;
-    let model = robot::build(env, p.require(&p.doc.robot, "robot")?)?;
+/// Everything the objectives need, checked: J regular (or damped), M(q) invertible.
+fn inputs(inp: &LqInput) -> anyhow::Result<Lq> {
+    let (model, q, qd) = (&inp.model, &inp.q, &inp.qd);
     let n = model.dof();
-    let conf = p.require(&p.doc.configuration, "configuration")?;
-    let q = DVector::from_vec(env.vec(&conf.q, "configuration.q", Some(n))?);
-    let qd = match &conf.qdot {
-        Some(v) => DVector::from_vec(env.vec(v, "configuration.qdot", Some(n))?),
-        None => DVector::zeros(n),
-    };
-    if let Some(v) = &conf.qddot {
-        return Err(p
-            .error(
-                "configuration.qddot",
-                v.span(),
-                "the redundancy solver computes q̈; it cannot be given",
-                Some("remove `qddot`".into()),
-            )
-            .into());
-    }
-    let kind = task.kind.get_ref().as_str();
-    let Some(terms) = task_terms(&model, kind, &q, &qd) else {
-        let valid = match model.chain {
-            ChainKind::Planar => "\"position\" (x, y) or \"pose\" (x, y, φ)",
-            ChainKind::Spatial => "\"position\" (x, y, z)",
-        };
-        return Err(p
-            .error(
-                "task.kind",
-                task.kind.span(),
-                format!("unknown task kind `{kind}` for this robot"),
-                Some(format!("use {valid}")),
-            )
-            .into());
-    };
-    if terms.0.iter().chain(terms.1.iter()).any(|x| !x.is_finite()) {
+    let (j, jdot_qd, rows) =
+        task_terms(model, &inp.kind, q, qd).expect("the kind is checked by input::minimize");
+    if j.iter().chain(jdot_qd.iter()).any(|x| !x.is_finite()) {
         return Err(unsolvable(
             "the task Jacobian or J̇q̇ is not a finite number (overflow)",
             Some("check the magnitudes of the configuration and of the link data".into()),
         ));
     }
-    Ok((model, q, qd, terms))
-}
-
-/// The desired p̈ of the task.
-fn desired(env: &Env, task: &TaskSpec, m_task: usize) -> anyhow::Result<DVector<f64>> {
-    let p = env.problem;
-    if let Some(v) = &task.velocity {
-        return Err(p
-            .error(
-                "task.velocity",
-                v.span(),
-                "this solver works at the acceleration level",
-                Some("give `acceleration` (the desired p̈)".into()),
-            )
-            .into());
-    }
-    let Some(acc) = &task.acceleration else {
-        return Err(p
-            .key_error(
-                "task.acceleration",
-                "the task needs the desired acceleration",
-                Some("add e.g. acceleration = [1, 0] (one entry per task coordinate)"),
-            )
-            .into());
-    };
-    Ok(DVector::from_vec(super::numbers(
-        env,
-        acc,
-        "task.acceleration",
-        m_task,
-    )?))
-}
-
-/// λ ≥ 0 of `damping` (0 without it).
-fn damping(env: &Env, obj: &ObjectiveSection) -> anyhow::Result<f64> {
-    let Some(d) = &obj.damping else {
-        return Ok(0.0);
-    };
-    let v = env.num(d, "objective.damping")?;
-    if v < 0.0 {
-        return Err(env
-            .problem
-            .error(
-                "objective.damping",
-                d.span.clone(),
-                "damping must be ≥ 0",
-                None,
-            )
-            .into());
-    }
-    Ok(v)
-}
-
-/// q̈₀ = `null_space` − K_v q̇, and the user W (symmetric positive definite).
-fn null_and_weight(
-    env: &Env,
-    obj: &ObjectiveSection,
-    qd: &DVector<f64>,
-) -> anyhow::Result<(DVector<f64>, Option<DMatrix<f64>>)> {
-    let n = qd.len();
     let mut qdd0 = DVector::zeros(n);
-    if let Some(v) = &obj.null_space {
-        qdd0 += DVector::from_vec(env.vec(v, "objective.null_space", Some(n))?);
+    if let Some(v) = &inp.null_space {
+        qdd0 += v;
     }
-    if let Some(kv) = &obj.null_space_damping {
-        let kv = env.square(kv, "objective.null_space_damping", n)?;
-        let kv = DMatrix::from_fn(n, n, |i, k| kv[i][k]);
+    if let Some(kv) = &inp.null_space_damping {
         qdd0 -= kv * qd;
     }
-    let Some(w) = &obj.weight else {
-        return Ok((qdd0, None));
-    };
-    let w = env.square(w, "objective.weight", n)?;
-    let w = DMatrix::from_fn(n, n, |i, k| w[i][k]);
-    if !spd::is_spd(&w) {
-        return Err(env
-            .problem
-            .key_error(
-                "objective.weight",
-                "the weight matrix must be symmetric positive definite",
-                None,
-            )
-            .into());
-    }
-    Ok((qdd0, Some(w)))
-}
-
-/// Everything the objectives need, checked: J regular (or damped), M(q) invertible.
-fn inputs(env: &Env, task: &TaskSpec, obj: &ObjectiveSection) -> anyhow::Result<Lq> {
-    let (model, q, qd, (j, jdot_qd, rows)) = state_and_task(env, task)?;
-    let n = model.dof();
-    let pdd = desired(env, task, rows.len())?;
-    let lambda = damping(env, obj)?;
-    let (qdd0, user_w) = null_and_weight(env, obj, &qd)?;
+    let lambda = inp.lambda;
     let (s_min, s_max) = svd::singular_range(&j);
     if lambda == 0.0 && (s_max == 0.0 || s_min <= SINGULAR_RATIO * s_max) {
         return Err(unsolvable(
@@ -315,36 +156,36 @@ fn inputs(env: &Env, task: &TaskSpec, obj: &ObjectiveSection) -> anyhow::Result<
             ),
         ));
     }
-    let mm = dynamics::mass_matrix(&model, &q);
+    let mm = dynamics::mass_matrix(model, q);
     inertia_invertible(&mm)?;
     let Some(m_inv) = mm.clone().try_inverse() else {
         return Err(unsolvable("the inertia matrix M(q) has no inverse", None));
     };
-    let nvec = dynamics::velocity_terms(&model, &q, &qd) + dynamics::gravity(&model, &q);
-    let torque_unit = super::joint_units(Some(&model), 0..n, |k| match k {
+    let nvec = dynamics::velocity_terms(model, q, qd) + dynamics::gravity(model, q);
+    let torque_unit = super::joint_units(Some(model), 0..n, |k| match k {
         JointKind::Revolute => "N·m",
         JointKind::Prismatic => "N",
     })
     .unwrap_or_default();
-    let acc_unit = super::joint_units(Some(&model), 0..n, |k| super::Level::Acceleration.unit(k))
+    let acc_unit = super::joint_units(Some(model), 0..n, |k| super::Level::Acceleration.unit(k))
         .unwrap_or_default();
     Ok(Lq {
         n,
-        kind: task.kind.get_ref().clone(),
-        b: &pdd - &jdot_qd,
+        kind: inp.kind.clone(),
+        b: &inp.pdd - &jdot_qd,
         j,
         jdot_qd,
         rows,
         lambda,
         qdd0,
-        user_w,
+        user_w: inp.user_w.clone(),
         mm,
         m_inv,
         nvec,
         s_min,
         torque_unit,
         acc_unit,
-        qd,
+        qd: qd.clone(),
     })
 }
 
@@ -395,29 +236,16 @@ type Effort = (String, String, DVector<f64>, DVector<f64>);
 
 /// Objective `idx` of `minimize`: its section and its effort.
 fn objective(
-    env: &Env,
     lq: &Lq,
     idx: usize,
-    name_spanned: &crate::problem::Name,
+    (name, title): (&str, &str),
     weights: &mut Section,
 ) -> anyhow::Result<(Section, Effort)> {
-    let p = env.problem;
-    let name = name_spanned.get_ref().as_str();
     let letter = char::from(b'A' + (idx as u8 % 26)).to_string();
-    let Some((_, title)) = OBJECTIVES.iter().find(|(n, _)| *n == name) else {
-        return Err(p
-            .error(
-                &format!("objective.minimize[{idx}]"),
-                name_spanned.span(),
-                format!("unknown objective `{name}`"),
-                Some(hint_objectives()),
-            )
-            .into());
-    };
     let mut sec = Section::new(name, &format!("{letter}: {title}"));
     let (tau, qdd) = match name {
-        "torque" | "weighted_torque" => torque_objective(env, lq, name, &mut sec)?,
-        _ => acceleration_objective(env, lq, name, &mut sec, weights)?,
+        "torque" | "weighted_torque" => torque_objective(lq, name, &mut sec)?,
+        _ => acceleration_objective(lq, name, &mut sec, weights)?,
     };
     // Relative task error, dimensionless: 0 when the task is realized exactly.
     let err = (&lq.j * &qdd - &lq.b).norm() / lq.b.norm().max(f64::MIN_POSITIVE);
@@ -443,22 +271,13 @@ fn objective(
     Ok((sec, (letter, name.to_string(), tau, qdd)))
 }
 
-/// The user W of a weighted objective.
-fn need_w(env: &Env, lq: &Lq, what: &str) -> anyhow::Result<DMatrix<f64>> {
-    lq.user_w.clone().ok_or_else(|| {
-        env.problem
-            .key_error(
-                "objective.weight",
-                format!("objective `{what}` needs a weight matrix"),
-                Some("add weight = [[...], ...] (n×n), a diagonal, or a scalar"),
-            )
-            .into()
-    })
+/// The user W of a weighted objective (checked by the input pass).
+fn need_w(lq: &Lq) -> DMatrix<f64> {
+    lq.user_w.clone().expect("checked by input::minimize")
 }
 
 /// q̈ = J_W# b + (I − J_W# J) q̈₀ for W = I, TᵀT, M or the user W; τ = M q̈ + n.
 fn acceleration_objective(
-    env: &Env,
     lq: &Lq,
     name: &str,
     sec: &mut Section,
@@ -483,7 +302,7 @@ fn acceleration_objective(
             w_inv
         }
         "inertia_weighted_acceleration" => lq.m_inv.clone(),
-        _ => need_w(env, lq, name)?
+        _ => need_w(lq)
             .try_inverse()
             .ok_or_else(|| unsolvable("the weight matrix has no inverse", None))?,
     };
@@ -505,7 +324,6 @@ fn acceleration_objective(
 
 /// τ = (J M⁻¹)#_W (b + J M⁻¹ n) + (I − (J M⁻¹)#_W J M⁻¹) M q̈₀, q̈ = M⁻¹(τ − n).
 fn torque_objective(
-    env: &Env,
     lq: &Lq,
     name: &str,
     sec: &mut Section,
@@ -516,7 +334,7 @@ fn torque_objective(
     let w_inv = if name == "torque" {
         ident.clone()
     } else {
-        need_w(env, lq, name)?
+        need_w(lq)
             .try_inverse()
             .ok_or_else(|| unsolvable("the weight matrix has no inverse", None))?
     };
@@ -604,15 +422,4 @@ fn comparison(lq: &Lq, summary: &[Effort]) -> Section {
         ));
     }
     cmp
-}
-
-fn hint_objectives() -> String {
-    format!(
-        "use one or more of: {}",
-        OBJECTIVES
-            .iter()
-            .map(|o| o.0)
-            .collect::<Vec<_>>()
-            .join(", ")
-    )
 }
