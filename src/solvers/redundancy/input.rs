@@ -1808,24 +1808,31 @@ fn user_weight(
 
 /// μ ≥ 0 of a `damped` scheme.
 fn scheme_damping(env: &Env, obj: &ObjectiveSection, s: &SchemeShape) -> Result<f64, InputError> {
-    let Some(mu) = &obj.damping else {
-        return Err(env.problem.error(
+    damping(env, obj)?.ok_or_else(|| {
+        env.problem.error(
             s.key,
             s.span.clone(),
             "scheme `damped` needs the damping μ",
             Some("add damping = 0.1 (μ, so μ² multiplies I) to [objective]".into()),
-        ));
+        )
+    })
+}
+
+/// `[objective] damping` (μ or λ ≥ 0), when given.
+fn damping(env: &Env, obj: &ObjectiveSection) -> Result<Option<f64>, InputError> {
+    let Some(d) = &obj.damping else {
+        return Ok(None);
     };
-    let v = env.num(mu, "objective.damping")?;
+    let v = env.num(d, "objective.damping")?;
     if v < 0.0 {
         return Err(env.problem.error(
             "objective.damping",
-            mu.span.clone(),
+            d.span.clone(),
             "damping must be ≥ 0",
             None,
         ));
     }
-    Ok(v)
+    Ok(Some(v))
 }
 
 /// The reduced gradient: the velocity level, an objective H or x₀, m < n, and the
@@ -1936,7 +1943,7 @@ pub fn minimize(
     let (q, qd) = lq_state(env, n)?;
     let rows = lq_rows(env, task, &model)?;
     let pdd = lq_desired(env, task, rows)?;
-    let lambda = lq_damping(env, obj)?;
+    let lambda = damping(env, obj)?.unwrap_or(0.0);
     let null_space = match &obj.null_space {
         Some(v) => Some(DVector::from_vec(env.vec(
             v,
@@ -2034,23 +2041,6 @@ fn lq_desired(env: &Env, task: &TaskSpec, m_task: usize) -> Result<DVector<f64>,
         "task.acceleration",
         m_task,
     )?))
-}
-
-/// λ ≥ 0 of `damping` (0 without it).
-fn lq_damping(env: &Env, obj: &ObjectiveSection) -> Result<f64, InputError> {
-    let Some(d) = &obj.damping else {
-        return Ok(0.0);
-    };
-    let v = env.num(d, "objective.damping")?;
-    if v < 0.0 {
-        return Err(env.problem.error(
-            "objective.damping",
-            d.span.clone(),
-            "damping must be ≥ 0",
-            None,
-        ));
-    }
-    Ok(v)
 }
 
 /// The user W (symmetric positive definite), when given.
