@@ -1757,24 +1757,31 @@ pub fn scheme_data(
         }
         _ => {}
     }
-    if matches!(s.name, "task_scaling" | "sns") && !s.has_bounds {
-        return refuse(
-            format!(
-                "scheme `{}` needs bounds on {} at the {} level",
-                s.name,
-                s.level.symbol(),
-                s.level.name()
-            ),
-            Some(match s.level {
-                Level::Velocity => "add [objective.bounds] qdot = [...]",
-                Level::Acceleration => {
-                    "add [objective.bounds] qddot = [...] (or qdot with sampling_time)"
-                }
-                Level::Jerk => "SNS runs at the velocity and acceleration levels",
-            }),
-        );
-    }
+    needs_bounds(env, s)?;
     Ok(data)
+}
+
+/// `task_scaling` and `sns` need bounds at the level.
+fn needs_bounds(env: &Env, s: &SchemeShape) -> Result<(), InputError> {
+    if !matches!(s.name, "task_scaling" | "sns") || s.has_bounds {
+        return Ok(());
+    }
+    let hint = match s.level {
+        Level::Velocity => "add [objective.bounds] qdot = [...]",
+        Level::Acceleration => "add [objective.bounds] qddot = [...] (or qdot with sampling_time)",
+        Level::Jerk => "SNS runs at the velocity and acceleration levels",
+    };
+    Err(env.problem.error(
+        s.key,
+        s.span.clone(),
+        format!(
+            "scheme `{}` needs bounds on {} at the {} level",
+            s.name,
+            s.level.symbol(),
+            s.level.name()
+        ),
+        Some(hint.into()),
+    ))
 }
 
 /// The user W of a `weighted` scheme: n×n, symmetric positive definite.

@@ -20,7 +20,7 @@ use super::SPD_RATIO;
 use crate::algorithms::dynamics;
 use crate::algorithms::kinematics::task_terms;
 use crate::error::unsolvable;
-use crate::model::JointKind;
+use crate::model::{JointKind, RobotModel};
 use crate::numerics::{pinv, spd, svd};
 use crate::report::{Cell, Report, Section, Table, Value};
 use nalgebra::{DMatrix, DVector};
@@ -162,13 +162,7 @@ fn inputs(inp: &LqInput) -> anyhow::Result<Lq> {
         return Err(unsolvable("the inertia matrix M(q) has no inverse", None));
     };
     let nvec = dynamics::velocity_terms(model, q, qd) + dynamics::gravity(model, q);
-    let torque_unit = super::joint_units(Some(model), 0..n, |k| match k {
-        JointKind::Revolute => "N·m",
-        JointKind::Prismatic => "N",
-    })
-    .unwrap_or_default();
-    let acc_unit = super::joint_units(Some(model), 0..n, |k| super::Level::Acceleration.unit(k))
-        .unwrap_or_default();
+    let (torque_unit, acc_unit) = units(model);
     Ok(Lq {
         n,
         kind: inp.kind.clone(),
@@ -187,6 +181,17 @@ fn inputs(inp: &LqInput) -> anyhow::Result<Lq> {
         acc_unit,
         qd: qd.clone(),
     })
+}
+
+/// The units of torques and of joint accelerations, per joint type.
+fn units(model: &RobotModel) -> (String, String) {
+    let n = model.dof();
+    let torque = super::joint_units(Some(model), 0..n, |k| match k {
+        JointKind::Revolute => "N·m",
+        JointKind::Prismatic => "N",
+    });
+    let acc = super::joint_units(Some(model), 0..n, |k| super::Level::Acceleration.unit(k));
+    (torque.unwrap_or_default(), acc.unwrap_or_default())
 }
 
 /// J, J#, σ_min, J̇q̇ and b.
