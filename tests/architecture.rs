@@ -20,8 +20,6 @@ const LONG: &[(&str, &str, usize)] = &[
     // dynamic_model
     ("solvers/dynamic_model/mod.rs", "solve", 137),
     ("solvers/dynamic_model/mod.rs", "solve_given", 88),
-    // redundancy
-    ("solvers/redundancy/sns.rs", "sns", 87),
     // numerics
     ("numerics/roots.rs", "trig_roots", 83),
     // report
@@ -29,15 +27,7 @@ const LONG: &[(&str, &str, usize)] = &[
 ];
 
 /// The import cycles today, each as the modules of one strongly connected component.
-const CYCLES: &[&[&str]] = &[
-    // redundancy
-    &[
-        "solvers::redundancy::bounds",
-        "solvers::redundancy::gradient",
-        "solvers::redundancy::resolve",
-        "solvers::redundancy::schemes",
-    ],
-];
+const CYCLES: &[&[&str]] = &[];
 
 /// Imports against the layer table today: (importing module, imported module).
 const LAYER_EXCEPTIONS: &[(&str, &str)] = &[];
@@ -47,8 +37,6 @@ const LAYER_EXCEPTIONS: &[(&str, &str)] = &[];
 const INPUT_ERRORS: &[(&str, usize)] = &[
     // dynamic_model
     ("solvers/dynamic_model", 29),
-    // redundancy
-    ("solvers/redundancy", 93),
     // the driver
     ("solvers/mod.rs", 1),
 ];

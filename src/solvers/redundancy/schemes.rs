@@ -14,138 +14,21 @@
 //! | `reduced_gradient` | q̇_b = ±α (∇_b H − (J_a⁻¹J_b)ᵀ ∇_a H), q̇_a = J_a⁻¹(b − J_b q̇_b) |
 //! | `sns` | saturation in the null space under the joint bounds of the level |
 
-use super::bounds::{self, Bounds};
-use super::gradient::{self, Gradient};
-use super::keys;
+use super::bounds;
+use super::context::{command_unit, mass_matrix, stacked, Ctx};
+use super::gradient;
+use super::input;
+use super::report::{
+    clean, command_items, comparison, mat, null_space_section, task_section, vecv, with_unit,
+    Outcome, Row,
+};
 use super::resolve::{self, Args};
-use super::tasks::{self, Kin, Task};
+use super::tasks::{self, Kin};
 use super::Level;
-use crate::algorithms::dynamics;
-use crate::error::InputError;
-use crate::model::{ChainKind, JointKind, RobotModel};
-use crate::numerics::blocks::{stack_rows, stack_vecs};
-use crate::numerics::pinv::pinv;
-use crate::numerics::svd::sigma_min;
 use crate::problem::task::SchemeSpec;
-use crate::problem::{robot, Env, MatOrDiag, NumVec, ObjectiveSection, TaskSection};
-use crate::report::{Cell, Report, Section, Table, Value};
+use crate::problem::{Env, ObjectiveSection, TaskSection};
+use crate::report::{Report, Section};
 use nalgebra::{DMatrix, DVector};
-
-/// Every scheme, with the title the report gives it.
-pub const SCHEMES: &[(&str, &str)] = &[
-    ("pseudoinverse", "pseudoinverse J#"),
-    ("weighted", "weighted pseudoinverse J_W# (user W)"),
-    ("inertia_weighted", "weighted pseudoinverse J_M# (W = M)"),
-    (
-        "absolute_weighted",
-        "weighted pseudoinverse, W = TᵀT (absolute coordinates)",
-    ),
-    ("damped", "damped least squares"),
-    ("null_space", "pseudoinverse with a null-space term"),
-    (
-        "task_scaling",
-        "null-space term with the task scaled into the bounds",
-    ),
-    ("task_priority", "task priority (Siciliano–Slotine)"),
-    ("task_priority_simplified", "task priority, simplified"),
-    ("extended_jacobian", "extended Jacobian (task augmentation)"),
-    ("reduced_gradient", "reduced gradient"),
-    ("sns", "saturation in the null space (SNS)"),
-];
-
-fn hint_schemes() -> String {
-    format!(
-        "use one or more of: {}",
-        SCHEMES.iter().map(|s| s.0).collect::<Vec<_>>().join(", ")
-    )
-}
-
-/// A matrix value, rounding dust printed as zero.
-pub fn mat(m: &DMatrix<f64>) -> Value {
-    Value::Matrix(
-        (0..m.nrows())
-            .map(|i| (0..m.ncols()).map(|j| clean(m[(i, j)])).collect())
-            .collect(),
-    )
-}
-
-/// A vector value, rounding dust printed as zero.
-pub fn vecv(v: &DVector<f64>) -> Value {
-    Value::Vector(v.iter().map(|x| clean(*x)).collect())
-}
-
-/// Rounding dust (|x| < 1e−13) printed as zero.
-pub fn clean(x: f64) -> f64 {
-    if x.abs() < 1e-13 {
-        0.0
-    } else {
-        x
-    }
-}
-
-/// Everything the schemes share.
-pub struct Ctx<'a> {
-    pub env: &'a Env<'a>,
-    pub obj: &'a ObjectiveSection,
-    pub level: Level,
-    pub n: usize,
-    pub q: DVector<f64>,
-    pub qd: DVector<f64>,
-    pub model: Option<RobotModel>,
-    pub absolute: bool,
-    pub tasks: Vec<Task>,
-    /// The null-space command x₀ and the objective gradient, when given.
-    pub x0: Option<DVector<f64>>,
-    pub gradient: Option<Gradient>,
-    pub bounds: Option<Bounds>,
-}
-
-/// An item of a scheme: key, label, value and unit.
-pub type OutItem = (String, String, Value, Option<String>);
-
-/// One scheme's outcome.
-pub struct Outcome {
-    pub x: DVector<f64>,
-    pub items: Vec<OutItem>,
-    pub notes: Vec<String>,
-    pub tables: Vec<Table>,
-}
-
-impl Outcome {
-    pub fn new(x: DVector<f64>) -> Self {
-        Outcome {
-            x,
-            items: Vec::new(),
-            notes: Vec::new(),
-            tables: Vec::new(),
-        }
-    }
-    pub fn item(&mut self, key: &str, label: &str, v: Value) {
-        self.items.push((key.into(), label.into(), v, None));
-    }
-    /// An item over the joints `joints`, in the command's unit.
-    pub fn joint_item(
-        &mut self,
-        ctx: &Ctx,
-        joints: impl IntoIterator<Item = usize>,
-        key: &str,
-        label: &str,
-        v: Value,
-    ) {
-        let unit = command_unit(ctx, joints);
-        self.items.push((key.into(), label.into(), v, unit));
-    }
-}
-
-/// The unit of the command over `joints` at the level (per joint type).
-pub fn command_unit(ctx: &Ctx, joints: impl IntoIterator<Item = usize>) -> Option<String> {
-    super::joint_units(ctx.model.as_ref(), joints, |k| ctx.level.unit(k))
-}
-
-/// Sets an item's unit, when there is one.
-fn with_unit(item: &mut crate::report::Item, unit: Option<String>) {
-    item.unit = unit;
-}
 
 /// The entry point of the `schemes` form.
 pub fn solve(
@@ -154,34 +37,13 @@ pub fn solve(
     obj: &ObjectiveSection,
     schemes: &toml::Spanned<Vec<SchemeSpec>>,
 ) -> anyhow::Result<Report> {
-    let p = env.problem;
-    let level = level(env, obj)?;
-    keys::check(env, level, obj, schemes.get_ref())?;
-    let model = match &p.doc.robot {
-        Some(r) => Some(robot::build(env, r)?),
-        None => None,
-    };
-    let all_given = task.tasks.iter().all(|t| t.kind.get_ref() == "jacobian");
-    if model.is_none() && !all_given {
-        return Err(p.require(&p.doc.robot, "robot").unwrap_err().into());
-    }
-    let n = joint_count(env, task, model.as_ref());
-    let (q, qd, qdd) = state(env, level, model.as_ref(), n)?;
-    if n == 0 {
-        let key = if task.tasks.len() > 1 {
-            "task[0].jacobian"
-        } else {
-            "task.jacobian"
-        };
-        return Err(p
-            .key_error(
-                key,
-                "the Jacobian has no column: there is no joint to resolve",
-                Some("give one column per joint, e.g. jacobian = [[1, 2, 3]]"),
-            )
-            .into());
-    }
-    let absolute = coordinates(env, obj, model.as_ref())?;
+    let level = input::level(env, obj)?;
+    input::check(env, level, obj, schemes.get_ref())?;
+    let model = input::model(env, task)?;
+    let n = input::joint_count(env, task, model.as_ref());
+    let (q, qd, qdd) = input::state(env, level, model.as_ref(), n)?;
+    input::has_joints(env, task, n)?;
+    let absolute = input::coordinates(env, obj, model.as_ref())?;
     let kin = Kin {
         model: model.as_ref(),
         absolute,
@@ -190,17 +52,9 @@ pub fn solve(
     let several = task.tasks.len() > 1;
     let mut built = Vec::new();
     for (k, spec) in task.tasks.iter().enumerate() {
-        built.push(tasks::build(
-            env,
-            &kin,
-            spec,
-            k,
-            several,
-            level,
-            q.as_slice(),
-            qd.as_slice(),
-            qdd.as_slice(),
-        )?);
+        let inp = input::task(env, model.as_ref(), n, spec, (k, several), level)?;
+        let state = (q.as_slice(), qd.as_slice(), qdd.as_slice());
+        built.push(tasks::build(&kin, inp, level, state)?);
     }
     let mut ctx = Ctx {
         env,
@@ -217,277 +71,32 @@ pub fn solve(
         bounds: None,
     };
     ctx.gradient = match &obj.gradient {
-        Some(g) => Some(gradient::gradient(&ctx, g)?),
+        Some(g) => {
+            let sizes = (ctx.tasks.len(), n);
+            let g = input::gradient(env, obj, g, ctx.model.as_ref(), sizes)?;
+            Some(gradient::gradient(&ctx, &g)?)
+        }
         None => None,
     };
-    ctx.x0 = null_vector(&ctx)?;
+    let (v, kv) = input::null_space(env, obj, level, ctx.n)?;
+    ctx.x0 = null_vector(&ctx, v, kv);
     ctx.bounds = match &obj.bounds {
-        Some(b) => bounds::bounds(&ctx, b)?,
+        Some(b) => match input::bounds(env, b, level, (&ctx.q, &ctx.qd))? {
+            Some(b) => Some(
+                bounds::level_bounds(&b, level, &ctx.q, &ctx.qd)
+                    .map_err(|e| input::failure(env, level, &e))?,
+            ),
+            None => None,
+        },
         None => None,
     };
-    decomposition_is_used(&ctx, schemes)?;
+    input::decomposition_is_used(env, obj, schemes)?;
     run(&ctx, schemes)
 }
 
-/// `[objective] level`, default acceleration.
-fn level(env: &Env, obj: &ObjectiveSection) -> Result<Level, InputError> {
-    let Some(l) = &obj.level else {
-        return Ok(Level::Acceleration);
-    };
-    match l.get_ref().as_str() {
-        "velocity" => Ok(Level::Velocity),
-        "acceleration" => Ok(Level::Acceleration),
-        "jerk" => Ok(Level::Jerk),
-        other => Err(env.problem.error(
-            "objective.level",
-            l.span(),
-            format!("unknown level `{other}`"),
-            Some("use \"velocity\", \"acceleration\" or \"jerk\"".into()),
-        )),
-    }
-}
-
-/// The number of joints: the robot's, else the configuration's, else the given J's.
-fn joint_count(env: &Env, task: &TaskSection, model: Option<&RobotModel>) -> usize {
-    let conf = &env.problem.doc.configuration;
-    match (model, conf, task.tasks[0].jacobian.as_ref()) {
-        (Some(m), _, _) => m.dof(),
-        (None, Some(c), _) => c.q.get_ref().len(),
-        (None, None, Some(j)) => match j {
-            MatOrDiag::Full(rows, _) => rows.first().map_or(0, Vec::len),
-            MatOrDiag::Diagonal(r, _) => r.len(),
-            MatOrDiag::Scalar(_) => 1,
-        },
-        (None, None, None) => 0,
-    }
-}
-
-/// The state (q, q̇, q̈) of `[configuration]` (zero without a robot and without it).
-fn state(
-    env: &Env,
-    level: Level,
-    model: Option<&RobotModel>,
-    n: usize,
-) -> anyhow::Result<(DVector<f64>, DVector<f64>, DVector<f64>)> {
-    let p = env.problem;
-    let conf = &p.doc.configuration;
-    let vec_or_zero = |v: &Option<NumVec>, key: &str| -> Result<DVector<f64>, InputError> {
-        Ok(match v {
-            Some(v) => DVector::from_vec(env.vec(v, key, Some(n))?),
-            None => DVector::zeros(n),
-        })
-    };
-    let Some(c) = conf else {
-        if model.is_some() {
-            return Err(p.require(conf, "configuration").unwrap_err().into());
-        }
-        return Ok((DVector::zeros(n), DVector::zeros(n), DVector::zeros(n)));
-    };
-    if let (Some(v), false) = (&c.qddot, level == Level::Jerk) {
-        return Err(p
-            .error(
-                "configuration.qddot",
-                v.span(),
-                format!(
-                    "q̈ is the command or unused at the {} level; it cannot be given",
-                    level.name()
-                ),
-                Some("remove `qddot` (it is a state only at the jerk level)".into()),
-            )
-            .into());
-    }
-    if level == Level::Jerk && c.qddot.is_none() {
-        return Err(p
-            .key_error(
-                "configuration.qddot",
-                "the jerk level needs the current q̈",
-                Some("add qddot = [...] to [configuration]"),
-            )
-            .into());
-    }
-    Ok((
-        DVector::from_vec(env.vec(&c.q, "configuration.q", Some(n))?),
-        vec_or_zero(&c.qdot, "configuration.qdot")?,
-        vec_or_zero(&c.qddot, "configuration.qddot")?,
-    ))
-}
-
-/// `[objective] coordinates`: whether q are absolute link angles.
-fn coordinates(
-    env: &Env,
-    obj: &ObjectiveSection,
-    model: Option<&RobotModel>,
-) -> Result<bool, InputError> {
-    let p = env.problem;
-    let Some(c) = &obj.coordinates else {
-        return Ok(false);
-    };
-    match c.get_ref().as_str() {
-        "relative" => Ok(false),
-        "absolute" => {
-            let ok = model.is_some_and(|m| {
-                m.chain == ChainKind::Planar
-                    && m.joints.iter().all(|j| j.kind == JointKind::Revolute)
-            });
-            if !ok {
-                return Err(p.error(
-                    "objective.coordinates",
-                    c.span(),
-                    "absolute link angles need a planar chain of revolute joints",
-                    Some("remove `coordinates`".into()),
-                ));
-            }
-            Ok(true)
-        }
-        other => Err(p.error(
-            "objective.coordinates",
-            c.span(),
-            format!("unknown coordinates `{other}`"),
-            Some("use \"relative\" (DH/joint angles) or \"absolute\"".into()),
-        )),
-    }
-}
-
-/// `decomposition` belongs to the reduced gradient.
-fn decomposition_is_used(
-    ctx: &Ctx,
-    schemes: &toml::Spanned<Vec<SchemeSpec>>,
-) -> Result<(), InputError> {
-    let Some(d) = &ctx.obj.decomposition else {
-        return Ok(());
-    };
-    if schemes
-        .get_ref()
-        .iter()
-        .any(|s| s.scheme == "reduced_gradient")
-    {
-        return Ok(());
-    }
-    Err(ctx.env.problem.error(
-        "objective.decomposition",
-        d.span(),
-        "`decomposition` is used by the reduced_gradient scheme only",
-        Some("add \"reduced_gradient\" to `schemes` or remove the key".into()),
-    ))
-}
-
-/// Mass matrix in the user's coordinates: M_abs = T⁻ᵀ M T⁻¹ for absolute angles.
-pub fn mass_matrix(ctx: &Ctx) -> Option<DMatrix<f64>> {
-    let m = ctx.model.as_ref()?;
-    if m.bodies.iter().all(|b| b.mass == 0.0) {
-        return None;
-    }
-    let qm = model_q(ctx, &ctx.q);
-    let mm = dynamics::mass_matrix(m, &qm);
-    Some(match t_inv(ctx) {
-        Some(ti) => ti.transpose() * mm * &ti,
-        None => mm,
-    })
-}
-
-/// T⁻¹ (q_rel = T⁻¹ q_abs) for absolute coordinates.
-pub fn t_inv(ctx: &Ctx) -> Option<DMatrix<f64>> {
-    ctx.absolute.then(|| {
-        DMatrix::from_fn(ctx.n, ctx.n, |i, k| {
-            if i == k {
-                1.0
-            } else if k + 1 == i {
-                -1.0
-            } else {
-                0.0
-            }
-        })
-    })
-}
-
-pub fn model_q(ctx: &Ctx, q: &DVector<f64>) -> DVector<f64> {
-    match t_inv(ctx) {
-        Some(ti) => ti * q,
-        None => q.clone(),
-    }
-}
-
-/// x₀ = step ∇H + null_space − K_v q̇ (acceleration level), when any is given.
-fn null_vector(ctx: &Ctx) -> Result<Option<DVector<f64>>, InputError> {
-    let env = ctx.env;
-    let n = ctx.n;
-    let mut x0: Option<DVector<f64>> = ctx.gradient.as_ref().map(|g| &g.grad * g.step);
-    if let Some(v) = &ctx.obj.null_space {
-        let v = DVector::from_vec(env.vec(v, "objective.null_space", Some(n))?);
-        x0 = Some(x0.map_or(v.clone(), |x| x + v));
-    }
-    if let Some(kv) = &ctx.obj.null_space_damping {
-        if ctx.level != Level::Acceleration {
-            return Err(env.problem.error(
-                "objective.null_space_damping",
-                kv.span(),
-                "null-space damping −K_v q̇ is an acceleration-level term",
-                Some("remove it or set level = \"acceleration\"".into()),
-            ));
-        }
-        let k = env.square(kv, "objective.null_space_damping", n)?;
-        let k = DMatrix::from_fn(n, n, |i, c| k[i][c]);
-        let v = -(k * &ctx.qd);
-        x0 = Some(x0.map_or(v.clone(), |x| x + v));
-    }
-    Ok(x0)
-}
-
-/// The tasks a scheme uses (0-based), validated.
-fn selection(
-    ctx: &Ctx,
-    spec: &SchemeSpec,
-    key: &str,
-    span: std::ops::Range<usize>,
-) -> Result<Vec<usize>, InputError> {
-    let nt = ctx.tasks.len();
-    match &spec.tasks {
-        None => Ok((0..nt).collect()),
-        Some(list) => {
-            let mut out = Vec::new();
-            for t in list {
-                if *t < 1 || *t as usize > nt || out.contains(&(*t as usize - 1)) {
-                    return Err(ctx.env.problem.error(
-                        &format!("{key}.tasks"),
-                        span,
-                        format!("task {t} does not exist or is listed twice"),
-                        Some(format!("list distinct tasks from 1 to {nt}")),
-                    ));
-                }
-                out.push(*t as usize - 1);
-            }
-            if out.is_empty() {
-                return Err(ctx.env.problem.error(
-                    &format!("{key}.tasks"),
-                    span,
-                    "no task listed",
-                    None,
-                ));
-            }
-            Ok(out)
-        }
-    }
-}
-
-pub fn stacked(ctx: &Ctx, sel: &[usize]) -> (DMatrix<f64>, DVector<f64>) {
-    let js: Vec<&DMatrix<f64>> = sel.iter().map(|k| &ctx.tasks[*k].j).collect();
-    let bs: Vec<&DVector<f64>> = sel.iter().map(|k| &ctx.tasks[*k].b).collect();
-    (stack_rows(&js, ctx.n), stack_vecs(&bs))
-}
-
 fn run(ctx: &Ctx, schemes: &toml::Spanned<Vec<SchemeSpec>>) -> anyhow::Result<Report> {
-    let p = ctx.env.problem;
     let list = schemes.get_ref();
-    if list.is_empty() {
-        return Err(p
-            .error(
-                "objective.schemes",
-                schemes.span(),
-                "no scheme given",
-                Some(hint_schemes()),
-            )
-            .into());
-    }
+    input::schemes_listed(ctx.env, schemes)?;
     let mut report = Report::default();
     report.sections.push(task_section(ctx));
     let mass = mass_matrix(ctx);
@@ -537,130 +146,6 @@ fn run(ctx: &Ctx, schemes: &toml::Spanned<Vec<SchemeSpec>>) -> anyhow::Result<Re
     Ok(report)
 }
 
-/// The section of the tasks: r, J, the drift terms, e, b and σ_min of each, then the
-/// stack and its rank.
-fn task_section(ctx: &Ctx) -> Section {
-    let several = ctx.tasks.len() > 1;
-    let mut tsec = Section::new("tasks", "Tasks");
-    for (k, t) in ctx.tasks.iter().enumerate() {
-        push_task(ctx, &mut tsec, k, t);
-    }
-    let all: Vec<usize> = (0..ctx.tasks.len()).collect();
-    let (j_all, _) = stacked(ctx, &all);
-    let rank_all = pinv(&j_all).1;
-    if several {
-        tsec.push("J", "J_E = [J1; J2; …]", mat(&j_all));
-        tsec.push(
-            "sigma_min",
-            "σ_min(J_E)",
-            Value::Scalar(clean(sigma_min(&j_all))),
-        );
-    }
-    tsec.push(
-        "rank",
-        if several { "rank J_E" } else { "rank J" },
-        Value::Int(rank_all as i64),
-    );
-    if rank_all < j_all.nrows() {
-        tsec.notes.push(format!(
-            "the (stacked) task Jacobian is singular: rank {rank_all} < {} rows",
-            j_all.nrows()
-        ));
-    }
-    tsec
-}
-
-/// The items of task k.
-fn push_task(ctx: &Ctx, tsec: &mut Section, k: usize, t: &Task) {
-    let several = ctx.tasks.len() > 1;
-    let sym = ctx.level.symbol();
-    let (s, lab) = task_suffix(several, k);
-    tsec.notes.push(format!(
-        "task{}: {} ({})",
-        if several {
-            format!(" {}", k + 1)
-        } else {
-            String::new()
-        },
-        t.label,
-        t.rows.join(", ")
-    ));
-    if let Some(r) = &t.value {
-        tsec.push(&format!("r{s}"), &format!("r{lab}(q)"), vecv(r));
-    }
-    tsec.push(&format!("J{s}"), &format!("J{lab}(q)"), mat(&t.j));
-    if let Some(h) = &t.jdot_qdot {
-        tsec.push(&format!("Jdot_qdot{s}"), &format!("J̇{lab} q̇"), vecv(h));
-    }
-    if let Some(jd) = &t.jdot {
-        tsec.push(&format!("Jdot{s}"), &format!("J̇{lab}(q, q̇)"), mat(jd));
-    }
-    if let Some(h) = &t.jddot_qdot {
-        tsec.push(&format!("Jddot_qdot{s}"), &format!("J̈{lab} q̇"), vecv(h));
-    }
-    if ctx.level == Level::Jerk {
-        tsec.push(
-            &format!("drift{s}"),
-            &format!("2J̇{lab}q̈ + J̈{lab}q̇"),
-            vecv(&t.drift),
-        );
-    }
-    if let Some(e) = &t.error {
-        tsec.push(&format!("e{s}"), &format!("e{lab} = r_d − r"), vecv(e));
-    }
-    if let Some(e) = &t.edot {
-        tsec.push(
-            &format!("edot{s}"),
-            &format!("ė{lab} = ṙ_d − J{lab} q̇"),
-            vecv(e),
-        );
-    }
-    if let Some(e) = &t.eddot {
-        tsec.push(
-            &format!("eddot{s}"),
-            &format!("ë{lab} = r̈_d − (J{lab} q̈ + J̇{lab} q̇)"),
-            vecv(e),
-        );
-    }
-    tsec.push(
-        &format!("b{s}"),
-        &format!("b{lab} (J{lab} {sym} = b{lab})"),
-        vecv(&t.b),
-    );
-    tsec.push(
-        &format!("sigma_min{s}"),
-        &format!("σ_min(J{lab})"),
-        Value::Scalar(clean(sigma_min(&t.j))),
-    );
-}
-
-/// H, ∇H, the step and x₀, when a null-space term is given.
-fn null_space_section(ctx: &Ctx) -> Option<Section> {
-    if ctx.x0.is_none() && ctx.gradient.is_none() {
-        return None;
-    }
-    let mut s = Section::new("null_space_term", "Null-space term");
-    if let Some(g) = &ctx.gradient {
-        s.push("H", &format!("H(q) ({})", g.name), Value::Scalar(g.h));
-        s.push("grad_H", "∇H(q)", vecv(&g.grad));
-        s.push(
-            "step",
-            "signed step (x₀ = step · ∇H)",
-            Value::Scalar(g.step),
-        );
-    }
-    if let Some(x0) = &ctx.x0 {
-        with_unit(
-            s.push("x0", &format!("{}₀", ctx.level.symbol()), vecv(x0)),
-            command_unit(ctx, 0..ctx.n),
-        );
-    }
-    Some(s)
-}
-
-/// One row of the comparison: id, command, task errors, feasibility.
-type Row = (String, DVector<f64>, Vec<f64>, Option<bool>);
-
 /// Scheme `idx`: its id, weight and tasks resolved, computed, and its section.
 fn scheme_section(
     ctx: &Ctx,
@@ -670,32 +155,34 @@ fn scheme_section(
     ids: &mut Vec<String>,
     mass: Option<&DMatrix<f64>>,
 ) -> anyhow::Result<(Section, Row)> {
-    let p = ctx.env.problem;
+    let env = ctx.env;
     let key = format!("objective.schemes[{idx}]");
-    let Some((name, title)) = SCHEMES.iter().find(|s| s.0 == spec.scheme) else {
-        return Err(p
-            .error(
-                &key,
-                schemes.span(),
-                format!("unknown scheme `{}`", spec.scheme),
-                Some(hint_schemes()),
-            )
-            .into());
-    };
-    let sel = selection(ctx, spec, &key, schemes.span())?;
-    let id = scheme_id(ctx, spec, name, &key, schemes.span(), ids)?;
-    let weight = scheme_weight(ctx, spec, name, &key, schemes.span())?;
+    let (name, title) = input::scheme_name(env, spec, &key, schemes.span())?;
+    let sel = input::selection(env, ctx.tasks.len(), spec, &key, schemes.span())?;
+    let id = input::scheme_id(env, spec, name, &key, schemes.span(), ids)?;
+    let weight = input::scheme_weight(env, ctx.obj, spec, name, &key, schemes.span())?;
     let (j, b) = stacked(ctx, &sel);
+    let shape = input::SchemeShape {
+        name,
+        key: &key,
+        span: schemes.span(),
+        level: ctx.level,
+        m: j.nrows(),
+        n: ctx.n,
+        has_mass: mass.is_some(),
+        has_x0: ctx.x0.is_some(),
+        has_bounds: ctx.bounds.is_some(),
+    };
+    let data = input::scheme_data(env, ctx.obj, &shape, weight)?;
     let args = Args {
         ctx,
         name,
         sel: &sel,
-        key: &key,
-        span: schemes.span(),
+        data,
         j,
         b,
     };
-    let out = scheme(&args, mass, weight)?;
+    let out = scheme(&args, mass)?;
     let several = ctx.tasks.len() > 1;
     let used: Vec<String> = sel.iter().map(|k| (k + 1).to_string()).collect();
     let mut sec = Section::new(
@@ -720,224 +207,35 @@ fn scheme_section(
     Ok((sec, (id, x, errs, feasible)))
 }
 
-/// The section id: the given one, or the scheme name (numbered when repeated).
-fn scheme_id(
+/// x₀ = step ∇H + null_space − K_v q̇, when any is given.
+fn null_vector(
     ctx: &Ctx,
-    spec: &SchemeSpec,
-    name: &str,
-    key: &str,
-    span: std::ops::Range<usize>,
-    ids: &mut Vec<String>,
-) -> Result<String, InputError> {
-    let mut id = spec.id.clone().unwrap_or_else(|| name.to_string());
-    if ids.contains(&id) {
-        if spec.id.is_some() {
-            return Err(ctx.env.problem.error(
-                &format!("{key}.id"),
-                span,
-                format!("id `{id}` is used twice"),
-                None,
-            ));
-        }
-        let mut k = 2;
-        while ids.contains(&format!("{name}_{k}")) {
-            k += 1;
-        }
-        id = format!("{name}_{k}");
+    v: Option<DVector<f64>>,
+    kv: Option<DMatrix<f64>>,
+) -> Option<DVector<f64>> {
+    let mut x0: Option<DVector<f64>> = ctx.gradient.as_ref().map(|g| &g.grad * g.step);
+    if let Some(v) = v {
+        x0 = Some(x0.map_or(v.clone(), |x| x + v));
     }
-    ids.push(id.clone());
-    Ok(id)
-}
-
-/// The W of a `weighted` scheme: its own, else `[objective] weight`.
-fn scheme_weight<'a>(
-    ctx: &'a Ctx,
-    spec: &'a SchemeSpec,
-    name: &str,
-    key: &str,
-    span: std::ops::Range<usize>,
-) -> Result<Option<(&'a MatOrDiag, String)>, InputError> {
-    if spec.weight.is_some() && name != "weighted" {
-        return Err(ctx.env.problem.error(
-            &format!("{key}.weight"),
-            span,
-            format!("`weight` belongs to scheme `weighted`, not `{name}`"),
-            Some("remove it, or use scheme = \"weighted\"".into()),
-        ));
+    if let Some(k) = kv {
+        let v = -(k * &ctx.qd);
+        x0 = Some(x0.map_or(v.clone(), |x| x + v));
     }
-    Ok(spec
-        .weight
-        .as_ref()
-        .map(|w| (w, format!("{key}.weight")))
-        .or_else(|| {
-            ctx.obj
-                .weight
-                .as_ref()
-                .map(|w| (w, "objective.weight".into()))
-        }))
-}
-
-/// The command, its norm, the realized tasks and their errors, T and ½‖x‖², and the
-/// feasibility; returns the task errors and the feasibility for the comparison.
-fn command_items(
-    ctx: &Ctx,
-    sec: &mut Section,
-    x: &DVector<f64>,
-    mass: Option<&DMatrix<f64>>,
-) -> (Vec<f64>, Option<bool>) {
-    let several = ctx.tasks.len() > 1;
-    let sym = ctx.level.symbol();
-    with_unit(
-        sec.push(ctx.level.command_key(), sym, vecv(x)),
-        command_unit(ctx, 0..ctx.n),
-    );
-    sec.push("norm", &format!("‖{sym}‖"), Value::Scalar(x.norm()));
-    let mut errs = Vec::new();
-    let mut stacked_err = Vec::new();
-    for (k, t) in ctx.tasks.iter().enumerate() {
-        let realized = &t.j * x + &t.drift;
-        let e = (&t.b - &t.j * x).map(clean);
-        let (s, lab) = task_suffix(several, k);
-        sec.push(
-            &format!("realized{s}"),
-            &format!("J{lab} {sym} + drift (realized task)"),
-            vecv(&realized),
-        );
-        sec.push(
-            &format!("error{s}"),
-            &format!("task error b{lab} − J{lab} {sym}"),
-            vecv(&e),
-        );
-        if several {
-            sec.push(
-                &format!("error_norm{s}"),
-                &format!("‖e{lab}‖"),
-                Value::Scalar(e.norm()),
-            );
-        }
-        errs.push(e.norm());
-        stacked_err.extend(e.iter().copied());
-    }
-    let total = DVector::from_vec(stacked_err).norm();
-    sec.push(
-        "error_norm",
-        if several {
-            "‖e‖ (all tasks)"
-        } else {
-            "‖e‖"
-        },
-        Value::Scalar(total),
-    );
-    if let (Level::Velocity, Some(m)) = (ctx.level, mass) {
-        sec.push(
-            "kinetic_energy",
-            "T = ½ q̇ᵀ M q̇",
-            Value::Scalar(0.5 * x.dot(&(m * x))),
-        )
-        .unit("J");
-    }
-    sec.push(
-        "half_norm_squared",
-        &format!("½‖{sym}‖²"),
-        Value::Scalar(0.5 * x.norm_squared()),
-    );
-    let feasible = ctx
-        .bounds
-        .as_ref()
-        .map(|b| (0..ctx.n).all(|i| x[i] >= b.lower[i] - 1e-9 && x[i] <= b.upper[i] + 1e-9));
-    if let Some(f) = feasible {
-        sec.push("feasible", "within the bounds", Value::Bool(f));
-    }
-    (errs, feasible)
-}
-
-/// The comparison table of the schemes and the smallest command.
-fn comparison(ctx: &Ctx, rows: &[Row]) -> Section {
-    let several = ctx.tasks.len() > 1;
-    let sym = ctx.level.symbol();
-    let mut cmp = Section::new("comparison", "Comparison of the schemes");
-    let mut table = Table {
-        id: "schemes".into(),
-        title: String::new(),
-        columns: vec!["scheme".into()],
-        rows: Vec::new(),
-    };
-    table
-        .columns
-        .extend((1..=ctx.n).map(|i| format!("{sym}{i}")));
-    table.columns.push(format!("‖{sym}‖"));
-    for k in 1..=ctx.tasks.len() {
-        table.columns.push(if several {
-            format!("‖e{k}‖")
-        } else {
-            "‖e‖".into()
-        });
-    }
-    if ctx.bounds.is_some() {
-        table.columns.push("feasible".into());
-    }
-    for (id, x, errs, feasible) in rows {
-        let mut row = vec![Cell::Text(id.clone())];
-        row.extend(x.iter().map(|v| Cell::Num(*v)));
-        row.push(Cell::Num(x.norm()));
-        row.extend(errs.iter().map(|e| Cell::Num(*e)));
-        if let Some(f) = feasible {
-            row.push(Cell::Text(if *f { "yes" } else { "no" }.into()));
-        }
-        table.rows.push(row);
-    }
-    cmp.tables.push(table);
-    let best = rows
-        .iter()
-        .min_by(|a, b| a.1.norm().total_cmp(&b.1.norm()))
-        .expect("at least one scheme");
-    cmp.push(
-        "smallest_norm",
-        &format!("smallest ‖{sym}‖"),
-        Value::Text(best.0.clone()),
-    );
-    let exact: Vec<&str> = rows
-        .iter()
-        .filter(|r| r.2.iter().all(|e| *e < 1e-9))
-        .map(|r| r.0.as_str())
-        .collect();
-    cmp.notes.push(format!(
-        "schemes that realize every task exactly: {}",
-        if exact.is_empty() {
-            "none".to_string()
-        } else {
-            exact.join(", ")
-        }
-    ));
-    cmp
+    x0
 }
 
 /// Computes one scheme.
-fn scheme(
-    a: &Args,
-    mass: Option<&DMatrix<f64>>,
-    weight: Option<(&MatOrDiag, String)>,
-) -> anyhow::Result<Outcome> {
+fn scheme(a: &Args, mass: Option<&DMatrix<f64>>) -> anyhow::Result<Outcome> {
     match a.name {
         "pseudoinverse" => Ok(resolve::pseudoinverse(a)),
-        "weighted" | "inertia_weighted" | "absolute_weighted" => resolve::weighted(a, mass, weight),
+        "weighted" | "inertia_weighted" | "absolute_weighted" => resolve::weighted(a, mass),
         "damped" => resolve::damped(a),
-        "null_space" => resolve::null_space(a),
+        "null_space" => Ok(resolve::null_space(a)),
         "task_scaling" => resolve::task_scaling(a),
         "task_priority" | "task_priority_simplified" => Ok(resolve::task_priority(a)),
         "extended_jacobian" => resolve::extended_jacobian(a),
         "reduced_gradient" => resolve::reduced_gradient(a),
-        "sns" => resolve::sns(a),
+        "sns" => Ok(resolve::sns(a)),
         _ => unreachable!("checked against SCHEMES"),
-    }
-}
-
-/// The key suffix (`_2`) and label (`2`) of task k when there are several tasks, else
-/// empty strings.
-fn task_suffix(several: bool, k: usize) -> (String, String) {
-    if several {
-        (format!("_{}", k + 1), format!("{}", k + 1))
-    } else {
-        (String::new(), String::new())
     }
 }
