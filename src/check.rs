@@ -14,6 +14,12 @@
 //! every symbol, and span(a_exp) = span(a). A correct Y in the official basis passes
 //! whatever basis the solver chose.
 //!
+//! For `solve grade`, an expectation table may also give the item's `points` (default
+//! 1) and bands of partial credit, `partial = { tolerance = 1e-2, points = 1 }` or a
+//! list of such tables: a numeric answer off by more than `tolerance` but within a
+//! band's tolerance earns that band's points (the best band it falls in). `--check`
+//! ignores both.
+//!
 //! Nothing vacuous passes: an `[expect]` with nothing to compare, an empty table, a
 //! path that names no result, or a key of an expectation table that is not one, is bad
 //! input.
@@ -40,6 +46,25 @@ pub struct Expectation {
     /// same linear span (a basis of dynamic coefficients), over the field of the
     /// `known` symbols (held fixed while the others vary).
     pub span: Option<Vec<String>>,
+    /// `points`: what the item is worth in `solve grade` (default 1).
+    pub points: Option<f64>,
+    /// `partial`: bands of partial credit, by increasing tolerance.
+    pub partial: Vec<Band>,
+}
+
+/// A band of partial credit: an answer within `tolerance` (absolute, like the item's)
+/// earns `points` (fewer than the item's).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Band {
+    pub tolerance: f64,
+    pub points: f64,
+}
+
+impl Expectation {
+    /// The points of a full answer.
+    pub fn max_points(&self) -> f64 {
+        self.points.unwrap_or(1.0)
+    }
 }
 
 /// The outcome of one expectation: the row `--check` prints (table, Markdown, LaTeX,
@@ -167,6 +192,8 @@ fn flatten(
                 tolerance,
                 note: None,
                 span: None,
+                points: None,
+                partial: Vec::new(),
             }),
         }
     }
@@ -192,6 +219,8 @@ fn expectation_table(
         tolerance,
         note: None,
         span: None,
+        points: None,
+        partial: Vec::new(),
     };
     let (mut span, mut known) = (false, None);
     for (ik, iv) in inner {
@@ -210,6 +239,8 @@ fn expectation_table(
                 e.tolerance = as_tolerance(x).map_err(|m| err(&key("tolerance"), m))?
             }
             ("note", toml::Value::String(s)) => e.note = Some(s.clone()),
+            ("points", x) => e.points = Some(as_points(x).map_err(|m| err(&key("points"), m))?),
+            ("partial", x) => e.partial = bands(x).map_err(|m| err(&key("partial"), m))?,
             (other, _) => {
                 return Err(err(
                     &key(other),
@@ -231,7 +262,58 @@ fn expectation_table(
         }
         (false, _) => {}
     }
+    check_bands(&e).map_err(|m| err(&key("partial"), m))?;
     Ok(e)
+}
+
+/// Points: a finite number ≥ 0.
+fn as_points(v: &toml::Value) -> Result<f64, String> {
+    match v {
+        toml::Value::Integer(_) | toml::Value::Float(_) => match as_f64(v) {
+            Some(p) if p.is_finite() && p >= 0.0 => Ok(p),
+            _ => Err("points must be a finite number ≥ 0".into()),
+        },
+        _ => Err("points must be a number".into()),
+    }
+}
+
+/// `partial`: one band `{ tolerance, points }` or a list of them, sorted by tolerance.
+fn bands(v: &toml::Value) -> Result<Vec<Band>, String> {
+    let one = |b: &toml::Value| -> Result<Band, String> {
+        let shape = || "a band is { tolerance = ..., points = ... }".to_string();
+        let t = b.as_table().ok_or_else(shape)?;
+        if t.len() != 2 {
+            return Err(shape());
+        }
+        Ok(Band {
+            tolerance: as_tolerance(t.get("tolerance").ok_or_else(shape)?)?,
+            points: as_points(t.get("points").ok_or_else(shape)?)?,
+        })
+    };
+    let mut out = match v {
+        toml::Value::Array(a) if !a.is_empty() => a.iter().map(one).collect::<Result<_, _>>()?,
+        toml::Value::Array(_) => return Err("an empty list of bands".into()),
+        other => vec![one(other)?],
+    };
+    out.sort_by(|a: &Band, b: &Band| a.tolerance.total_cmp(&b.tolerance));
+    Ok(out)
+}
+
+/// Each band is wider than the item's tolerance and worth less than the item, and a
+/// wider band is worth less than a narrower one.
+fn check_bands(e: &Expectation) -> Result<(), String> {
+    let max = e.max_points();
+    let mut last = (e.tolerance, max);
+    for b in &e.partial {
+        if b.tolerance <= last.0 || b.points >= last.1 {
+            return Err(format!(
+                "each band needs a tolerance above {} and fewer points than {} (bands                  widen as their points fall)",
+                last.0, last.1
+            ));
+        }
+        last = (b.tolerance, b.points);
+    }
+    Ok(())
 }
 
 /// An expected value that is not a finite number where it reads as one: a TOML `nan` or
@@ -298,7 +380,16 @@ fn symbol_names(v: &toml::Value) -> Result<Vec<String>, String> {
 }
 
 /// The keys an expectation table may hold.
-const EXPECTATION_KEYS: &[&str] = &["value", "factor", "tolerance", "note", "compare", "known"];
+const EXPECTATION_KEYS: &[&str] = &[
+    "value",
+    "factor",
+    "tolerance",
+    "note",
+    "compare",
+    "known",
+    "points",
+    "partial",
+];
 
 /// Refuses expectations that cannot be compared with this report (bad input): a path
 /// that names no result (the hint lists the nearest paths), a key of an expectation

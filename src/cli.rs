@@ -22,9 +22,10 @@ pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
 
-    /// Problem files (TOML); `-` reads one from standard input. Each is solved, reported
-    /// and written on its own, one after the other; a bad file (or any failure while
-    /// solving it) is reported with its name without stopping the others.
+    /// Problem files (TOML); `-` reads one from standard input. Each is solved and
+    /// reported on its own (several at once, see --jobs), in the order given; a bad file
+    /// (or any failure while solving it) is reported with its name without stopping the
+    /// others.
     #[arg(required = true, value_name = "FILE")]
     pub files: Vec<PathBuf>,
 
@@ -71,6 +72,24 @@ pub struct Cli {
     /// --plot and --csv are still written).
     #[arg(long, short)]
     pub quiet: bool,
+
+    /// Files solved at once (threads); the output keeps the order of the arguments.
+    /// Default: the number of cores.
+    #[arg(long, short, value_name = "N", value_parser = jobs_value())]
+    pub jobs: Option<usize>,
+}
+
+/// `--jobs N`: 1 to 1024 threads.
+fn jobs_value() -> impl clap::builder::TypedValueParser<Value = usize> {
+    use clap::builder::TypedValueParser;
+    clap::value_parser!(u16)
+        .range(1..=1024)
+        .map(usize::from)
+}
+
+/// The threads of a batch: `--jobs N`, else the number of cores (1 when unknown).
+pub fn jobs(given: Option<usize>) -> usize {
+    given.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 
 /// How results are printed.
@@ -112,8 +131,62 @@ pub enum Command {
     },
     /// Print the man page (roff): `solve man | man -l -`.
     Man,
-    /// Print the JSON Schema of `--format json` (solve-report/1, solve-batch/1).
-    Schema,
+    /// Print the JSON Schema of `--format json` (solve-report/1, solve-batch/1), or of
+    /// `solve grade --format json` (solve-gradebook/1).
+    Schema {
+        #[arg(value_enum, default_value_t = SchemaName::Report)]
+        which: SchemaName,
+    },
+    /// Grade students' answers against problem files: a gradebook (CSV, JSON or
+    /// Markdown) with a row per student and item and a total per student. Answers are
+    /// `DIR/<student>/<problem>.toml` or `DIR/<student>.toml` with a table
+    /// `[<problem>]`, where `<problem>` is the problem file's name without `.toml`;
+    /// the items, points and tolerances are the problem's [expect] block.
+    Grade(GradeArgs),
+}
+
+/// The schemas `solve schema` prints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SchemaName {
+    /// `--format json` of problem files (solve-report/1, solve-batch/1).
+    Report,
+    /// `solve grade --format json` (solve-gradebook/1).
+    Gradebook,
+}
+
+/// `solve grade`.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Exit status: 0 every answers file was read, 1 some answers file is \
+                  malformed (reported on its row), 2 a problem file cannot be graded or bad \
+                  options. See docs/grading.md.")]
+pub struct GradeArgs {
+    /// Problem files (TOML) whose [expect] blocks are the rubric.
+    #[arg(required = true, value_name = "PROBLEM")]
+    pub problems: Vec<PathBuf>,
+
+    /// The folder of the students' answers.
+    #[arg(long, value_name = "DIR")]
+    pub answers: PathBuf,
+
+    /// Output format of the gradebook.
+    #[arg(long, value_enum, default_value_t = GradeFormat::Csv)]
+    pub format: GradeFormat,
+
+    /// Students graded at once (threads); the gradebook keeps the students' order.
+    /// Default: the number of cores.
+    #[arg(long, short, value_name = "N", value_parser = jobs_value())]
+    pub jobs: Option<usize>,
+}
+
+/// How a gradebook is printed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum GradeFormat {
+    /// Comma-separated values, a header line then one row per line (default).
+    Csv,
+    /// One JSON document (schema `solve-gradebook/1`; `solve schema gradebook`).
+    Json,
+    /// A Markdown report: a table per student.
+    Markdown,
 }
 
 /// The solvers, by the name a problem file's `solver` key gives.
@@ -144,7 +217,15 @@ impl SolverName {
 }
 
 /// Names that clap reads as subcommands when they come first.
-const SUBCOMMANDS: &[&str] = &["new", "keys", "completions", "man", "schema", "help"];
+const SUBCOMMANDS: &[&str] = &[
+    "new",
+    "keys",
+    "completions",
+    "man",
+    "schema",
+    "grade",
+    "help",
+];
 
 /// `solve FILE...` stays the main form: an argument that is the name of a subcommand
 /// and of an existing file is the file (written `./NAME`, which clap cannot take for a

@@ -1,8 +1,9 @@
-//! The subcommands: `new`, `keys`, `completions`, `man` and `schema`. Each prints to
+//! The subcommands: `new`, `keys`, `completions`, `man`, `schema` and `grade` (in
+//! [`crate::grade`]). Each prints to
 //! standard output through [`Streams`] (a closed pipe ends it quietly) and returns the
 //! exit status.
 
-use crate::cli::{Cli, Command, SolverName};
+use crate::cli::{Cli, Command, SchemaName, SolverName};
 use crate::streams::{Stop, Streams};
 use crate::templates;
 use clap::CommandFactory;
@@ -25,11 +26,15 @@ pub fn run(command: &Command, streams: &mut Streams) -> Result<u8, Stop> {
                 Err(e) => fail(streams, &format!("cannot render the man page: {e}")),
             }
         }
-        Command::Schema => {
-            let text =
-                serde_json::to_string_pretty(&solve::report::json::schema()).unwrap_or_default();
+        Command::Schema { which } => {
+            let schema = match which {
+                SchemaName::Report => solve::report::json::schema(),
+                SchemaName::Gradebook => crate::grade::schema(),
+            };
+            let text = serde_json::to_string_pretty(&schema).unwrap_or_default();
             print(streams, &format!("{text}\n"))
         }
+        Command::Grade(args) => crate::grade::run(args, streams),
     }
 }
 

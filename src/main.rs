@@ -1,14 +1,19 @@
 //! `solve`: wires the command line to the library and maps outcomes to exit codes
 //! (0 solved and every check passed, 1 a check failed, 2 bad input or unsolvable).
 //!
-//! Files are handled one at a time: solved, checked, written (`--plot`, `--csv`),
-//! rendered and printed before the next one is read, so that a batch never holds more
-//! than one report. Whatever goes wrong with one file (bad input, an unsolvable
-//! problem, a write error, a non-finite number, a panic) is reported with that file's
-//! name and the others go on; the exit status is the worst one.
+//! Files are solved, checked and rendered in parallel (`--jobs N` threads, see
+//! [`ordered`]) and written (`--plot`, `--csv`, the two streams) one at a time in the
+//! order of the arguments, each file's output dropped once written, so that a batch
+//! holds a few reports at most whatever its length. Whatever goes wrong with one file
+//! (bad input, an unsolvable problem, a write error, a non-finite number, a panic) is
+//! reported with that file's name and the others go on; the exit status is the worst
+//! one.
 
 mod cli;
 mod commands;
+mod grade;
+mod ordered;
+mod progress;
 mod streams;
 mod templates;
 
@@ -18,11 +23,10 @@ use serde_json::json;
 use solve::check::{self, CheckRow};
 use solve::error::InputError;
 use solve::report::{self, checks, files, json::Batch, RenderOptions, Report};
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
 use std::panic::{self, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::Mutex;
 use streams::{Stop, Streams};
 
 /// How one file ended.
@@ -76,19 +80,29 @@ struct FileOutput {
     messages: Vec<String>,
     error: Option<String>,
     body: Body,
+    /// The files `--plot` and `--csv` write, rendered by the worker and written in the
+    /// order of the arguments (so that which file wins a clash does not depend on
+    /// timing).
+    planned: Vec<files::OutputFile>,
 }
 
-/// The run's options and the state shared by its files.
+/// The run's options, shared by the workers.
 struct Context<'a> {
     cli: &'a Cli,
     opts: RenderOptions,
     answers: Option<(String, toml::Table)>,
+    /// How the `--check` table is laid out on this output.
+    style: checks::Style,
+}
+
+/// What the writing of the outputs (in argument order, on one thread) keeps.
+struct Emitter {
     guard: files::Guard,
     batch: Option<Batch>,
     /// A LaTeX or HTML document whose head has been written (its end is due).
     document_open: bool,
-    /// How the `--check` table is laid out on this output.
-    style: checks::Style,
+    worst: u8,
+    counts: [usize; 5],
 }
 
 fn main() -> ExitCode {
@@ -131,21 +145,25 @@ fn start(cli: &Cli, streams: &mut Streams) -> Result<u8, Stop> {
         .filter(|p| !is_stdin(p))
         .cloned()
         .collect();
-    let mut ctx = Context {
+    let ctx = Context {
         cli,
         opts: RenderOptions {
             digits: cli.digits as usize,
         },
         answers,
-        guard: files::Guard::new(&inputs),
-        batch: (cli.format == Format::Json && cli.files.len() > 1).then(Batch::default),
-        document_open: false,
         style: checks::Style {
             width: streams::width(),
             colour: streams::colour(),
         },
     };
-    run_all(&mut ctx, streams)
+    let mut emitter = Emitter {
+        guard: files::Guard::new(&inputs),
+        batch: (cli.format == Format::Json && cli.files.len() > 1).then(Batch::default),
+        document_open: false,
+        worst: 0,
+        counts: [0; 5],
+    };
+    run_all(&ctx, &mut emitter, streams)
 }
 
 /// Options that cannot go together, or with these files.
@@ -170,32 +188,55 @@ fn is_stdin(p: &Path) -> bool {
 /// The name standard input goes by in messages and reports.
 const STDIN_NAME: &str = "<stdin>";
 
-/// Handles the files in order; returns the worst status. A closed output ends the run
-/// with the worst status of the files handled so far.
-fn run_all(ctx: &mut Context, streams: &mut Streams) -> Result<u8, Stop> {
-    let mut worst = 0;
-    let mut counts = [0usize; 5];
-    for (i, file) in ctx.cli.files.iter().enumerate() {
-        let out = process(ctx, file);
-        worst = worst.max(out.kind.status());
-        counts[out.kind as usize] += 1;
-        match emit(ctx, streams, i, out) {
-            Err(Stop::Closed) => return Ok(worst),
-            other => other?,
-        }
+/// Handles the files (in parallel, written in order); returns the worst status. A
+/// closed output ends the run with the worst status of the files written so far.
+fn run_all(ctx: &Context, em: &mut Emitter, streams: &mut Streams) -> Result<u8, Stop> {
+    let files = &ctx.cli.files;
+    let bar = ctx.cli.format != Format::Json && !ctx.cli.quiet && files.len() > 1;
+    streams.progress = bar.then(|| progress::Bar::new(files.len() as u64, "files"));
+    let run = ordered::run(
+        files.len(),
+        cli::jobs(ctx.cli.jobs),
+        |i| process(ctx, &files[i]),
+        |i, out| {
+            let out = write_planned(ctx, em, &files[i], out);
+            em.worst = em.worst.max(out.kind.status());
+            em.counts[out.kind as usize] += 1;
+            emit(ctx, em, streams, i, out)?;
+            streams.tick();
+            Ok(())
+        },
+    );
+    streams.finish_progress();
+    match run {
+        Err(Stop::Closed) => return Ok(em.worst),
+        other => other?,
     }
-    let end = match &ctx.batch {
+    let end = match &em.batch {
         _ if ctx.cli.quiet => String::new(),
         Some(b) => b.close().to_string(),
-        None if ctx.document_open => document_end(ctx.cli.format, ctx.cli.latex_fragment),
-        None if ctx.cli.check && ctx.cli.files.len() > 1 && is_text(ctx.cli.format) => {
-            summary(&counts)
+        None if em.document_open => document_end(ctx.cli.format, ctx.cli.latex_fragment),
+        None if ctx.cli.check && files.len() > 1 && is_text(ctx.cli.format) => {
+            summary(&em.counts)
         }
         None => String::new(),
     };
     match streams.out(&end) {
-        Err(Stop::Closed) => Ok(worst),
-        other => other.map(|()| worst),
+        Err(Stop::Closed) => Ok(em.worst),
+        other => other.map(|()| em.worst),
+    }
+}
+
+/// Writes the files `--plot` and `--csv` planned for one problem file (in argument
+/// order); a refused or failed write makes that file an error.
+fn write_planned(ctx: &Context, em: &mut Emitter, file: &Path, mut out: FileOutput) -> FileOutput {
+    if out.planned.is_empty() {
+        return out;
+    }
+    let name = file.display().to_string();
+    match em.guard.write(&out.planned, &name, &mut out.messages) {
+        Ok(()) => out,
+        Err(e) => failed(ctx, file, out.messages, e),
     }
 }
 
@@ -243,7 +284,13 @@ fn document_end(format: Format, fragment: bool) -> String {
 }
 
 /// Writes one file's output to the two streams (nothing but errors under `--quiet`).
-fn emit(ctx: &mut Context, streams: &mut Streams, i: usize, out: FileOutput) -> Result<(), Stop> {
+fn emit(
+    ctx: &Context,
+    em: &mut Emitter,
+    streams: &mut Streams,
+    i: usize,
+    out: FileOutput,
+) -> Result<(), Stop> {
     let quiet = ctx.cli.quiet;
     if !quiet && is_text(ctx.cli.format) && ctx.cli.files.len() > 1 && i > 0 {
         streams.out("\n")?;
@@ -251,21 +298,21 @@ fn emit(ctx: &mut Context, streams: &mut Streams, i: usize, out: FileOutput) -> 
     for m in out.messages.iter().filter(|_| !quiet) {
         streams.err(&format!("{m}\n"))?;
     }
-    if let (Some(e), false) = (&out.error, ctx.batch.is_some()) {
+    if let (Some(e), false) = (&out.error, em.batch.is_some()) {
         streams.err(&format!("error: {e}\n"))?;
     }
     if quiet {
         return Ok(());
     }
-    match (out.body, &mut ctx.batch) {
+    match (out.body, &mut em.batch) {
         (Body::Text(t), _) if t.is_empty() => Ok(()),
         (Body::Document { title, text }, _) => {
-            let head = if ctx.document_open {
+            let head = if em.document_open {
                 String::new()
             } else {
                 document_head(ctx, &title)
             };
-            ctx.document_open = true;
+            em.document_open = true;
             streams.out(&format!("{head}{text}"))
         }
         (Body::Text(t), _) => streams.out(&t),
@@ -284,10 +331,10 @@ fn emit(ctx: &mut Context, streams: &mut Streams, i: usize, out: FileOutput) -> 
 thread_local! {
     /// Whether a panic now is caught by [`process`] (its message is then kept, not printed).
     static GUARDED: Cell<bool> = const { Cell::new(false) };
+    /// The message and place of the last caught panic on this thread (each worker
+    /// keeps its own, so that two panics at once do not swap messages).
+    static PANIC: RefCell<Option<String>> = const { RefCell::new(None) };
 }
-
-/// The message and place of the last caught panic.
-static PANIC: Mutex<Option<String>> = Mutex::new(None);
 
 /// Keeps the message of a panic inside [`process`] for its file's error; any other
 /// panic is printed as usual.
@@ -306,37 +353,41 @@ fn install_panic_hook() {
         let place = info
             .location()
             .map_or(String::new(), |l| format!(" at {}:{}", l.file(), l.line()));
-        *PANIC.lock().unwrap_or_else(|e| e.into_inner()) = Some(format!("{message}{place}"));
+        PANIC.with(|p| *p.borrow_mut() = Some(format!("{message}{place}")));
     }));
 }
 
 /// Solves, checks, writes and renders one file; any failure, a panic included, becomes
 /// that file's error.
-fn process(ctx: &mut Context, file: &Path) -> FileOutput {
-    let name = file.display().to_string();
-    let mut messages = Vec::new();
-    GUARDED.with(|g| g.set(true));
-    let result = panic::catch_unwind(AssertUnwindSafe(|| solve_one(ctx, file, &mut messages)));
-    GUARDED.with(|g| g.set(false));
-    let error = match result {
-        Ok(Ok((kind, body))) => {
-            return FileOutput {
-                kind,
-                messages,
-                error: None,
-                body,
-            }
-        }
+fn process(ctx: &Context, file: &Path) -> FileOutput {
+    let error = match guarded(|| solve_one(ctx, file)) {
+        Ok(Ok(out)) => return out,
         Ok(Err(e)) => format!("{e:#}"),
-        Err(_) => {
-            let what = PANIC.lock().unwrap_or_else(|e| e.into_inner()).take();
-            format!(
-                "{name}: internal error: solve panicked: {}\n  hint: this is a bug in \
-                 solve, not in the file; please report it with this problem file",
-                what.unwrap_or_default()
-            )
-        }
+        Err(what) => panicked(&file.display().to_string(), &what, "this problem file"),
     };
+    failed(ctx, file, Vec::new(), error)
+}
+
+/// Runs `f`, a panic inside it caught: `Err` holds the panic's message and place.
+fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    GUARDED.with(|g| g.set(true));
+    let result = panic::catch_unwind(AssertUnwindSafe(f));
+    GUARDED.with(|g| g.set(false));
+    result.map_err(|_| PANIC.with(|p| p.borrow_mut().take()).unwrap_or_default())
+}
+
+/// The error of a panic while handling `name` (`with` says what to report it with).
+fn panicked(name: &str, what: &str, with: &str) -> String {
+    format!(
+        "{name}: internal error: solve panicked: {what}\n  hint: this is a bug in solve, not \
+         in the file; please report it with {with}"
+    )
+}
+
+/// The output of a file that failed with `error` (its body is the error's document in
+/// a JSON, LaTeX or HTML batch, nothing otherwise).
+fn failed(ctx: &Context, file: &Path, messages: Vec<String>, error: String) -> FileOutput {
+    let name = file.display().to_string();
     let shown = if is_stdin(file) { STDIN_NAME } else { &name };
     let batch = ctx.cli.files.len() > 1;
     let body = match ctx.cli.format {
@@ -358,26 +409,29 @@ fn process(ctx: &mut Context, file: &Path) -> FileOutput {
         messages,
         error: Some(error),
         body,
+        planned: Vec::new(),
     }
 }
 
 /// The work of [`process`], with errors as values.
-fn solve_one(
-    ctx: &mut Context,
-    file: &Path,
-    messages: &mut Vec<String>,
-) -> anyhow::Result<(Kind, Body)> {
+fn solve_one(ctx: &Context, file: &Path) -> anyhow::Result<FileOutput> {
     #[cfg(debug_assertions)]
     injected_panic(file);
     let (report, checked) = run_file(file, ctx.cli, ctx.answers.as_ref())?;
-    write_outputs(ctx, file, &report, messages)?;
+    let planned = plan_outputs(ctx, file, &report)?;
     let kind = match &checked {
         None => Kind::Solved,
         Some(Checked::NoExpect) => Kind::Unchecked,
         Some(Checked::Rows(rows)) if rows.iter().all(|r| r.pass) => Kind::Passed,
         Some(Checked::Rows(_)) => Kind::Failed,
     };
-    Ok((kind, render(ctx, file, &report, checked.as_ref())))
+    Ok(FileOutput {
+        kind,
+        messages: Vec::new(),
+        error: None,
+        body: render(ctx, file, &report, checked.as_ref()),
+        planned,
+    })
 }
 
 /// Fault injection for the tests of panic containment, in debug builds only (release
@@ -432,16 +486,11 @@ fn render(ctx: &Context, file: &Path, r: &Report, checked: Option<&Checked>) -> 
     }
 }
 
-/// Writes the files `--plot` and `--csv` ask for, and nothing else; `messages`
-/// receives a `wrote …` line per file written.
-fn write_outputs(
-    ctx: &mut Context,
-    file: &Path,
-    r: &Report,
-    messages: &mut Vec<String>,
-) -> anyhow::Result<()> {
+/// The files `--plot` and `--csv` ask for, and nothing else (written by
+/// [`write_planned`]).
+fn plan_outputs(ctx: &Context, file: &Path, r: &Report) -> anyhow::Result<Vec<files::OutputFile>> {
     if ctx.cli.plot.is_none() && ctx.cli.csv.is_none() {
-        return Ok(());
+        return Ok(Vec::new());
     }
     if r.series.is_empty() {
         anyhow::bail!(
@@ -462,9 +511,7 @@ fn write_outputs(
     if let Some(path) = &ctx.cli.csv {
         planned.extend(files::csv_files(path, &r.series));
     }
-    ctx.guard
-        .write(&planned, &file.display().to_string(), messages)
-        .map_err(anyhow::Error::msg)
+    Ok(planned)
 }
 
 /// Reads an answers file: its top level (or its `[expect]` table) holds the answers.
@@ -531,9 +578,23 @@ fn run_file(
     } else {
         None
     };
+    let report = solve_checked(&problem)?;
+    let checked = match exps {
+        None => None,
+        Some(None) => Some(Checked::NoExpect),
+        Some(Some((file, exps))) => {
+            check::validate(&report, &exps, &file)?;
+            Some(Checked::Rows(check::check(&report, &exps, 6)))
+        }
+    };
+    Ok((report, checked))
+}
+
+/// Solves a problem; refuses a report with a number that is not finite.
+fn solve_checked(problem: &solve::problem::Problem) -> anyhow::Result<Report> {
     // Input errors name their file; an unsolvable problem (or any other failure) is
     // prefixed with it, so that a batch says which file could not be solved.
-    let report = solve::solvers::solve(&problem).map_err(|e| {
+    let report = solve::solvers::solve(problem).map_err(|e| {
         if e.downcast_ref::<InputError>().is_some() {
             e
         } else {
@@ -550,15 +611,7 @@ fn run_file(
             problem.file
         );
     }
-    let checked = match exps {
-        None => None,
-        Some(None) => Some(Checked::NoExpect),
-        Some(Some((file, exps))) => {
-            check::validate(&report, &exps, &file)?;
-            Some(Checked::Rows(check::check(&report, &exps, 6)))
-        }
-    };
-    Ok((report, checked))
+    Ok(report)
 }
 
 #[cfg(test)]
@@ -572,7 +625,7 @@ mod tests {
         let r = panic::catch_unwind(|| panic!("boom {}", 42));
         GUARDED.with(|g| g.set(false));
         assert!(r.is_err());
-        let what = PANIC.lock().unwrap().take().unwrap();
+        let what = PANIC.with(|p| p.borrow_mut().take()).unwrap();
         assert!(what.starts_with("boom 42 at src/main.rs:"), "{what}");
     }
 }

@@ -8,6 +8,8 @@
 //!   with exit 2 and the reason on standard error.
 //! - A failure of standard error (`2> /dev/full`) cannot be reported anywhere: the run
 //!   goes on writing its results, and exits with status 2 at the end.
+//!
+//! A batch's progress bar (see [`crate::progress`]) is cleared before each write.
 
 use std::io::{self, IsTerminal, Write};
 
@@ -25,13 +27,40 @@ pub enum Stop {
 pub struct Streams {
     /// Standard error failed once: exit 2 at the end, write nothing more to it.
     pub stderr_failed: bool,
+    /// The bar of a batch (drawn on a terminal after a second).
+    pub progress: Option<crate::progress::Bar>,
 }
 
 impl Streams {
+    /// One more item of the batch written.
+    pub fn tick(&mut self) {
+        if let Some(bar) = &mut self.progress {
+            bar.tick();
+        }
+    }
+
+    /// Removes the bar (at the end of the batch).
+    pub fn finish_progress(&mut self) {
+        if let Some(bar) = self.progress.take() {
+            bar.finish();
+        }
+    }
+
+    /// Runs a write with the bar cleared.
+    fn suspended<R>(&self, f: impl FnOnce() -> R) -> R {
+        match &self.progress {
+            Some(bar) => bar.suspend(f),
+            None => f(),
+        }
+    }
+
     /// Writes `text` to standard output and flushes it.
     pub fn out(&mut self, text: &str) -> Result<(), Stop> {
-        let mut o = io::stdout().lock();
-        match o.write_all(text.as_bytes()).and_then(|()| o.flush()) {
+        let written = self.suspended(|| {
+            let mut o = io::stdout().lock();
+            o.write_all(text.as_bytes()).and_then(|()| o.flush())
+        });
+        match written {
             Ok(()) => Ok(()),
             Err(e) if e.kind() == io::ErrorKind::BrokenPipe => Err(Stop::Closed),
             Err(e) => {
@@ -47,7 +76,7 @@ impl Streams {
         if self.stderr_failed {
             return Ok(());
         }
-        match io::stderr().lock().write_all(text.as_bytes()) {
+        match self.suspended(|| io::stderr().lock().write_all(text.as_bytes())) {
             Ok(()) => Ok(()),
             Err(e) if e.kind() == io::ErrorKind::BrokenPipe => Err(Stop::Closed),
             Err(_) => {

@@ -1,0 +1,178 @@
+//! Parallel batches with output in the order of the arguments, in bounded memory.
+//!
+//! `jobs` workers (a rayon pool) take items in order from a shared counter; the
+//! calling thread receives the results and hands them to `emit` in item order, each
+//! dropped once emitted. A worker waits before taking item `i` while
+//! `i ≥ emitted + window`, so at most `window` results are ever held (done but not yet
+//! emitted, or in progress): memory does not grow with the number of items. The item
+//! due next is always in progress or done (items are taken in order), so the wait
+//! cannot deadlock. When `emit` stops the run (a closed pipe), no further item is
+//! started and the items in progress are finished and dropped.
+
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{mpsc, Condvar, Mutex};
+
+/// Results held at most per worker (done and waiting for an earlier one, or running).
+const WINDOW_PER_JOB: usize = 4;
+
+/// How far the emission has gone, shared by the workers.
+struct Progress {
+    emitted: Mutex<usize>,
+    moved: Condvar,
+    stop: AtomicBool,
+}
+
+impl Progress {
+    /// Waits until item `i` is inside the window; false when the run stopped.
+    fn wait_for(&self, i: usize, window: usize) -> bool {
+        let mut emitted = self.emitted.lock().unwrap_or_else(|e| e.into_inner());
+        while i >= *emitted + window && !self.stop.load(Ordering::Acquire) {
+            emitted = self.moved.wait(emitted).unwrap_or_else(|e| e.into_inner());
+        }
+        !self.stop.load(Ordering::Acquire)
+    }
+
+    fn advance(&self, to: usize) {
+        *self.emitted.lock().unwrap_or_else(|e| e.into_inner()) = to;
+        self.moved.notify_all();
+    }
+
+    fn halt(&self) {
+        self.stop.store(true, Ordering::Release);
+        let _guard = self.emitted.lock().unwrap_or_else(|e| e.into_inner());
+        self.moved.notify_all();
+    }
+}
+
+/// Runs `work(i)` for `i` in `0..n` on `jobs` threads and calls `emit(i, result)` on
+/// the calling thread in the order of `i`; the first error of `emit` stops the run and
+/// is returned. One job runs everything on the calling thread.
+pub fn run<T, E>(
+    n: usize,
+    jobs: usize,
+    work: impl Fn(usize) -> T + Sync,
+    mut emit: impl FnMut(usize, T) -> Result<(), E>,
+) -> Result<(), E>
+where
+    T: Send,
+{
+    let pool = match rayon::ThreadPoolBuilder::new().num_threads(jobs).build() {
+        Ok(pool) if jobs > 1 && n > 1 => pool,
+        // One job, one item, or no thread to be had: in order on this thread.
+        _ => return (0..n).try_for_each(|i| emit(i, work(i))),
+    };
+    let window = jobs * WINDOW_PER_JOB;
+    let next = AtomicUsize::new(0);
+    let progress = Progress {
+        emitted: Mutex::new(0),
+        moved: Condvar::new(),
+        stop: AtomicBool::new(false),
+    };
+    let (tx, rx) = mpsc::channel::<(usize, T)>();
+    pool.in_place_scope(|scope| {
+        for _ in 0..jobs {
+            let tx = tx.clone();
+            let (next, progress, work) = (&next, &progress, &work);
+            scope.spawn(move |_| loop {
+                let i = next.fetch_add(1, Ordering::AcqRel);
+                if i >= n || !progress.wait_for(i, window) || tx.send((i, work(i))).is_err() {
+                    break;
+                }
+            });
+        }
+        drop(tx);
+        let result = emit_in_order(rx, &mut emit, &progress);
+        progress.halt();
+        result
+    })
+}
+
+/// Receives the results and emits them in order (a reorder buffer of at most `window`).
+fn emit_in_order<T, E>(
+    rx: mpsc::Receiver<(usize, T)>,
+    emit: &mut impl FnMut(usize, T) -> Result<(), E>,
+    progress: &Progress,
+) -> Result<(), E> {
+    let mut pending = BTreeMap::new();
+    let mut due = 0;
+    for (i, t) in rx {
+        pending.insert(i, t);
+        while let Some(t) = pending.remove(&due) {
+            emit(due, t)?;
+            due += 1;
+            progress.advance(due);
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::AtomicUsize;
+
+    #[test]
+    fn results_come_in_order_whatever_the_finishing_order() {
+        for jobs in [1, 2, 3, 8] {
+            let mut seen = Vec::new();
+            let r: Result<(), ()> = run(
+                200,
+                jobs,
+                |i| {
+                    // Early items take longest, so later ones finish first.
+                    std::thread::sleep(std::time::Duration::from_micros(((200 - i) % 7) as u64 * 50));
+                    i * 2
+                },
+                |i, t| {
+                    assert_eq!(t, i * 2);
+                    seen.push(i);
+                    Ok(())
+                },
+            );
+            assert!(r.is_ok());
+            assert_eq!(seen, (0..200).collect::<Vec<_>>(), "jobs {jobs}");
+        }
+    }
+
+    #[test]
+    fn no_more_than_the_window_is_ever_held() {
+        let held = AtomicUsize::new(0);
+        let most = AtomicUsize::new(0);
+        let r: Result<(), ()> = run(
+            500,
+            2,
+            |i| {
+                let now = held.fetch_add(1, Ordering::SeqCst) + 1;
+                most.fetch_max(now, Ordering::SeqCst);
+                // Item 0 is slow: everything else waits for it.
+                if i == 0 {
+                    std::thread::sleep(std::time::Duration::from_millis(50));
+                }
+                i
+            },
+            |_, _| {
+                held.fetch_sub(1, Ordering::SeqCst);
+                Ok(())
+            },
+        );
+        assert!(r.is_ok());
+        assert!(most.load(Ordering::SeqCst) <= 2 * WINDOW_PER_JOB, "{most:?}");
+    }
+
+    #[test]
+    fn an_emit_error_stops_the_run_early() {
+        let started = AtomicUsize::new(0);
+        let r = run(
+            10_000,
+            2,
+            |i| {
+                started.fetch_add(1, Ordering::SeqCst);
+                i
+            },
+            |i, _| if i == 3 { Err(i) } else { Ok(()) },
+        );
+        assert_eq!(r, Err(3));
+        assert!(started.load(Ordering::SeqCst) <= 4 + 2 * WINDOW_PER_JOB + 2);
+    }
+}
