@@ -1204,6 +1204,41 @@ mod tests {
     }
 
     #[test]
+    fn points_and_bands_of_partial_credit_are_read_and_checked() {
+        let read = |text: &str| {
+            let t: toml::Table = toml::from_str(text).unwrap();
+            expectations(&t, "x")
+        };
+        let e = read(
+            "kin.J = { value = 1, points = 3, partial = [{ tolerance = 0.1, points = 1 }, \
+             { tolerance = 1e-2, points = 2 }] }\n",
+        )
+        .unwrap();
+        assert_eq!(e[0].max_points(), 3.0);
+        // Sorted from the narrowest band.
+        let tolerances: Vec<f64> = e[0].partial.iter().map(|b| b.tolerance).collect();
+        assert_eq!(tolerances, [1e-2, 0.1]);
+        assert_eq!(read("kin.ok = true\n").unwrap()[0].max_points(), 1.0);
+        for (text, needle) in [
+            ("kin.J = { value = 1, points = -1 }\n", "≥ 0"),
+            ("kin.J = { value = 1, points = \"2\" }\n", "must be a number"),
+            ("kin.J = { value = 1, partial = { tolerance = 1e-5, points = 0.5 } }\n", "above"),
+            ("kin.J = { value = 1, partial = { tolerance = 1, points = 1 } }\n", "fewer points"),
+            ("kin.J = { value = 1, partial = { tolerance = 1 } }\n", "a band is"),
+            ("kin.J = { value = 1, partial = [] }\n", "empty list"),
+            (
+                "kin.J = { value = 1, points = 3, partial = [{ tolerance = 0.1, points = 2 }, \
+                 { tolerance = 1e-2, points = 1 }] }\n",
+                "fewer points",
+            ),
+        ] {
+            let e = read(text).unwrap_err();
+            assert!(e.key.starts_with("expect.kin.J."), "{text}: {e}");
+            assert!(e.message.contains(needle), "{text}: {e}");
+        }
+    }
+
+    #[test]
     fn nothing_vacuous_is_accepted() {
         for text in ["", "tolerance = 1e-3\n", "[kin]\nJ = {}\n", "[kin]\n"] {
             let t: toml::Table = toml::from_str(text).unwrap();

@@ -138,11 +138,13 @@ fn start(cli: &Cli, streams: &mut Streams) -> Result<u8, Stop> {
         streams.err(&format!("error: {e}\n"))?;
         return Ok(2);
     }
+    // Only a run that writes files needs its inputs resolved (a stat of every file).
+    let writes = cli.plot.is_some() || cli.csv.is_some();
     let inputs: Vec<PathBuf> = cli
         .files
         .iter()
         .chain(&cli.answers)
-        .filter(|p| !is_stdin(p))
+        .filter(|p| writes && !is_stdin(p))
         .cloned()
         .collect();
     let ctx = Context {
