@@ -14,9 +14,9 @@
 //! every symbol, and span(a_exp) = span(a). A correct Y in the official basis passes
 //! whatever basis the solver chose.
 //!
-//! For `solve grade`, an expectation table may also give the item's `points` (default
-//! 1) and bands of partial credit, `partial = { tolerance = 1e-2, points = 1 }` or a
-//! list of such tables: a numeric answer off by more than `tolerance` but within a
+//! For `solve grade`, an expectation table may also give the item's `points` (1 when
+//! not given) and bands of partial credit, `partial = { tolerance = 1e-2, points = 1 }`
+//! or a list of such tables: a numeric answer off by more than `tolerance` but within a
 //! band's tolerance earns that band's points (the best band it falls in). `--check`
 //! ignores both.
 //!
@@ -1221,10 +1221,22 @@ mod tests {
         assert_eq!(read("kin.ok = true\n").unwrap()[0].max_points(), 1.0);
         for (text, needle) in [
             ("kin.J = { value = 1, points = -1 }\n", "≥ 0"),
-            ("kin.J = { value = 1, points = \"2\" }\n", "must be a number"),
-            ("kin.J = { value = 1, partial = { tolerance = 1e-5, points = 0.5 } }\n", "above"),
-            ("kin.J = { value = 1, partial = { tolerance = 1, points = 1 } }\n", "fewer points"),
-            ("kin.J = { value = 1, partial = { tolerance = 1 } }\n", "a band is"),
+            (
+                "kin.J = { value = 1, points = \"2\" }\n",
+                "must be a number",
+            ),
+            (
+                "kin.J = { value = 1, partial = { tolerance = 1e-5, points = 0.5 } }\n",
+                "above",
+            ),
+            (
+                "kin.J = { value = 1, partial = { tolerance = 1, points = 1 } }\n",
+                "fewer points",
+            ),
+            (
+                "kin.J = { value = 1, partial = { tolerance = 1 } }\n",
+                "a band is",
+            ),
             ("kin.J = { value = 1, partial = [] }\n", "empty list"),
             (
                 "kin.J = { value = 1, points = 3, partial = [{ tolerance = 0.1, points = 2 }, \

@@ -82,9 +82,7 @@ pub struct Cli {
 /// `--jobs N`: 1 to 1024 threads.
 fn jobs_value() -> impl clap::builder::TypedValueParser<Value = usize> {
     use clap::builder::TypedValueParser;
-    clap::value_parser!(u16)
-        .range(1..=1024)
-        .map(usize::from)
+    clap::value_parser!(u16).range(1..=1024).map(usize::from)
 }
 
 /// The threads of a batch: `--jobs N`, else the number of cores (1 when unknown).
@@ -156,9 +154,11 @@ pub enum SchemaName {
 
 /// `solve grade`.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Exit status: 0 every answers file was read, 1 some answers file is \
+#[command(
+    after_help = "Exit status: 0 every answers file was read, 1 some answers file is \
                   malformed (reported on its row), 2 a problem file cannot be graded or bad \
-                  options. See docs/grading.md.")]
+                  options. See docs/grading.md."
+)]
 pub struct GradeArgs {
     /// Problem files (TOML) whose [expect] blocks are the rubric.
     #[arg(required = true, value_name = "PROBLEM")]

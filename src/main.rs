@@ -218,9 +218,7 @@ fn run_all(ctx: &Context, em: &mut Emitter, streams: &mut Streams) -> Result<u8,
         _ if ctx.cli.quiet => String::new(),
         Some(b) => b.close().to_string(),
         None if em.document_open => document_end(ctx.cli.format, ctx.cli.latex_fragment),
-        None if ctx.cli.check && files.len() > 1 && is_text(ctx.cli.format) => {
-            summary(&em.counts)
-        }
+        None if ctx.cli.check && files.len() > 1 && is_text(ctx.cli.format) => summary(&em.counts),
         None => String::new(),
     };
     match streams.out(&end) {

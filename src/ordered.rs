@@ -121,7 +121,9 @@ mod tests {
                 jobs,
                 |i| {
                     // Early items take longest, so later ones finish first.
-                    std::thread::sleep(std::time::Duration::from_micros(((200 - i) % 7) as u64 * 50));
+                    std::thread::sleep(std::time::Duration::from_micros(
+                        ((200 - i) % 7) as u64 * 50,
+                    ));
                     i * 2
                 },
                 |i, t| {
@@ -157,7 +159,10 @@ mod tests {
             },
         );
         assert!(r.is_ok());
-        assert!(most.load(Ordering::SeqCst) <= 2 * WINDOW_PER_JOB, "{most:?}");
+        assert!(
+            most.load(Ordering::SeqCst) <= 2 * WINDOW_PER_JOB,
+            "{most:?}"
+        );
     }
 
     #[test]

@@ -40,10 +40,7 @@ fn write(path: &Path, text: &[u8]) {
 
 /// The CSV rows as field lists (no field of these tests holds a quoted comma).
 fn rows(csv: &str) -> Vec<Vec<String>> {
-    csv.lines()
-        .skip(1)
-        .map(|l| split_csv(l))
-        .collect::<Vec<_>>()
+    csv.lines().skip(1).map(split_csv).collect::<Vec<_>>()
 }
 
 /// Splits a CSV line (RFC 4180 quoting).
@@ -97,13 +94,22 @@ fn the_example_marks_each_student_as_described() {
     // a wrong sign in J_W# is off by 8.3e-2, outside every band.
     let q = row(&r, "bruno", "null_space.qddot");
     assert_eq!(q[3..7], ["partial", "false", "1", "2"]);
-    assert_eq!(row(&r, "bruno", "weighted.J_W_pinv")[3..7], ["fail", "false", "0", "3"]);
+    assert_eq!(
+        row(&r, "bruno", "weighted.J_W_pinv")[3..7],
+        ["fail", "false", "0", "3"]
+    );
     assert_eq!(row(&r, "bruno", "total")[5..7], ["2", "6"]);
     // Carla: a malformed file is one row worth none of the exercise's 3 points, and the
     // missing file is counted item by item.
-    let bad = r.iter().find(|x| x[0] == "carla" && x[3] == "malformed").unwrap();
+    let bad = r
+        .iter()
+        .find(|x| x[0] == "carla" && x[3] == "malformed")
+        .unwrap();
     assert_eq!(bad[1], "jul2024_ex2");
-    assert!(bad[10].contains("carla/jul2024_ex2.toml:4:1: TOML syntax error"), "{bad:?}");
+    assert!(
+        bad[10].contains("carla/jul2024_ex2.toml:4:1: TOML syntax error"),
+        "{bad:?}"
+    );
     assert_eq!(row(&r, "carla", "weighted.J_W_pinv")[3], "missing");
     assert_eq!(row(&r, "carla", "total")[10], "1 missing, 1 malformed");
 }
@@ -130,7 +136,10 @@ fn the_json_gradebook_validates_against_the_committed_schema() {
     let errors: Vec<String> = v.iter_errors(&doc).map(|e| e.to_string()).collect();
     assert!(errors.is_empty(), "{errors:#?}");
     // Streamed, yet the bytes of the whole document pretty-printed (sorted keys).
-    assert_eq!(out, format!("{}\n", serde_json::to_string_pretty(&doc).unwrap()));
+    assert_eq!(
+        out,
+        format!("{}\n", serde_json::to_string_pretty(&doc).unwrap())
+    );
     assert_eq!(doc["students"][1]["points"], 2.0);
     assert_eq!(doc["students"][1]["max_points"], 6.0);
 }
@@ -153,23 +162,52 @@ fn grade_with(name: &str, files: &[(&str, &[u8])]) -> (i32, Vec<Vec<String>>, St
     (code, rows(&out), err)
 }
 
+/// Files to write: (path under the answers folder, contents).
+type Files<'a> = Vec<(&'a str, &'a [u8])>;
+
 #[test]
 fn each_kind_of_malformed_answers_file_is_reported_on_its_row() {
     let big = vec![b'#'; 600 * 1024];
-    let cases: Vec<(&str, Vec<(&str, &[u8])>, &str)> = vec![
-        ("syntax", vec![("bad/jul2024_ex2.toml", b"qddot = [1,\n")], "TOML syntax error"),
-        ("utf8", vec![("bad/jul2024_ex2.toml", b"x = \"\xff\xfe\"\n")], "UTF-8"),
-        ("too_big", vec![("bad/jul2024_ex2.toml", &big)], "more than the limit"),
-        ("empty", vec![("bad/jul2024_ex2.toml", b"")], "nothing to check"),
-        ("nan", vec![("bad/jul2024_ex2.toml", b"null_space.qddot = [nan, 1]\n")], "finite"),
+    let cases: Vec<(&str, Files, &str)> = vec![
+        (
+            "syntax",
+            vec![("bad/jul2024_ex2.toml", b"qddot = [1,\n")],
+            "TOML syntax error",
+        ),
+        (
+            "utf8",
+            vec![("bad/jul2024_ex2.toml", b"x = \"\xff\xfe\"\n")],
+            "UTF-8",
+        ),
+        (
+            "too_big",
+            vec![("bad/jul2024_ex2.toml", &big)],
+            "more than the limit",
+        ),
+        (
+            "empty",
+            vec![("bad/jul2024_ex2.toml", b"")],
+            "nothing to check",
+        ),
+        (
+            "nan",
+            vec![("bad/jul2024_ex2.toml", b"null_space.qddot = [nan, 1]\n")],
+            "finite",
+        ),
         (
             "ragged",
-            vec![("bad/jul2024_ex2.toml", b"null_space.qddot = [[1, 2], [3]]\n")],
+            vec![(
+                "bad/jul2024_ex2.toml",
+                b"null_space.qddot = [[1, 2], [3]]\n",
+            )],
             "rows of equal length",
         ),
         (
             "bad_key",
-            vec![("bad/jul2024_ex2.toml", b"null_space.qddot = { value = [1, 2], fact = 1 }\n")],
+            vec![(
+                "bad/jul2024_ex2.toml",
+                b"null_space.qddot = { value = [1, 2], fact = 1 }\n",
+            )],
             "unknown key `fact`",
         ),
         (
@@ -180,7 +218,10 @@ fn each_kind_of_malformed_answers_file_is_reported_on_its_row() {
         (
             "both_layouts",
             vec![
-                ("bad.toml", b"[jul2024_ex2]\n\"null_space.realized\" = [1]\n"),
+                (
+                    "bad.toml",
+                    b"[jul2024_ex2]\n\"null_space.realized\" = [1]\n",
+                ),
                 ("bad/jul2024_ex2.toml", b"null_space.realized = [1]\n"),
             ],
             "keep one of the two layouts",
@@ -195,7 +236,11 @@ fn each_kind_of_malformed_answers_file_is_reported_on_its_row() {
         let (code, rows, err) = grade_with(name, &files);
         assert_eq!(code, 1, "{name}: {err}");
         let bad: Vec<&Vec<String>> = rows.iter().filter(|r| r[0] == "bad").collect();
-        assert_eq!(bad.len(), 2, "{name}: a malformed row and the total: {rows:?}");
+        assert_eq!(
+            bad.len(),
+            2,
+            "{name}: a malformed row and the total: {rows:?}"
+        );
         assert_eq!(bad[0][3], "malformed", "{name}");
         assert_eq!(bad[0][5..7], ["0", "3"], "{name}");
         assert!(bad[0][10].contains(needle), "{name}: {:?}", bad[0][10]);
@@ -208,7 +253,10 @@ fn each_kind_of_malformed_answers_file_is_reported_on_its_row() {
 #[test]
 fn an_unreadable_answers_file_is_reported_on_its_row() {
     let dir = fresh("unreadable");
-    write(&dir.join("ada/jul2024_ex2.toml"), b"null_space.realized = [1]\n");
+    write(
+        &dir.join("ada/jul2024_ex2.toml"),
+        b"null_space.realized = [1]\n",
+    );
     // A folder where the answers file should be cannot be read as one.
     std::fs::create_dir_all(dir.join("bad/jul2024_ex2.toml")).unwrap();
     let answers = dir.display().to_string();
@@ -234,7 +282,10 @@ fn wrong_missing_and_extra_answers_are_marked_not_malformed() {
     let q = row(&rows, "eve", "null_space.qddot");
     assert_eq!(q[3..6], ["fail", "false", "0"]);
     assert!(q[10].contains("expected a number"), "{q:?}");
-    assert_eq!(row(&rows, "eve", "null_space.realized")[3..7], ["missing", "false", "0", "1"]);
+    assert_eq!(
+        row(&rows, "eve", "null_space.realized")[3..7],
+        ["missing", "false", "0", "1"]
+    );
     let extra = row(&rows, "eve", "null_space.realised");
     assert_eq!(extra[3..7], ["extra", "false", "0", "0"]);
     assert!(extra[10].contains("no result"), "{extra:?}");
@@ -256,11 +307,19 @@ fn partial_credit_follows_the_bands_and_a_wrong_factor_earns_none() {
         ("wide", "[-2, 2.714]", "partial", "1"),
         ("off", "[-2, 3]", "fail", "0"),
         ("shape", "[-2, 2.4142, 0]", "fail", "0"),
-        ("factor", "{ value = [-2, 2.464], factor = \"m\" }", "fail", "0"),
+        (
+            "factor",
+            "{ value = [-2, 2.464], factor = \"m\" }",
+            "fail",
+            "0",
+        ),
     ];
     for (who, value, _, _) in answers {
         let path = format!("answers/{who}/p.toml");
-        write(&dir.join(path), format!("null_space.qddot = {value}\n").as_bytes());
+        write(
+            &dir.join(path),
+            format!("null_space.qddot = {value}\n").as_bytes(),
+        );
     }
     let (code, out, err) = run(&[
         "grade",
@@ -301,13 +360,22 @@ fn a_problem_that_cannot_be_graded_is_left_out_with_exit_2() {
          points = 2 } }\n",
     );
     let good = p("good.toml", "[expect.null_space]\nrealized = [1]\n");
-    write(&dir.join("answers/ada/good.toml"), b"null_space.realized = [1]\n");
+    write(
+        &dir.join("answers/ada/good.toml"),
+        b"null_space.realized = [1]\n",
+    );
     let answers = dir.join("answers").display().to_string();
     let (code, out, err) = run(&["grade", &none, &wide, &rich, &good, "--answers", &answers]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("none.toml: no [expect] block"), "{err}");
-    assert!(err.contains("band.toml") && err.contains("tolerance above 0.0001"), "{err}");
-    assert!(err.contains("rich.toml") && err.contains("fewer points than 1"), "{err}");
+    assert!(
+        err.contains("band.toml") && err.contains("tolerance above 0.0001"),
+        "{err}"
+    );
+    assert!(
+        err.contains("rich.toml") && err.contains("fewer points than 1"),
+        "{err}"
+    );
     // The problem that can be graded still is.
     let r = rows(&out);
     assert_eq!(row(&r, "ada", "null_space.realized")[3], "pass");
@@ -330,11 +398,73 @@ fn bad_options_and_folders_are_exit_2() {
     write(&twin, include_bytes!("../problems/jul2024_ex2.toml"));
     let twin = twin.display().to_string();
     write(&dir.join("ada.toml"), b"");
-    let (code, _, err) = run(&["grade", "problems/jul2024_ex2.toml", &twin, "--answers", &here]);
+    let (code, _, err) = run(&[
+        "grade",
+        "problems/jul2024_ex2.toml",
+        &twin,
+        "--answers",
+        &here,
+    ]);
     assert_eq!(code, 2);
     assert!(err.contains("has the name `jul2024_ex2`"), "{err}");
-    let (code, _, err) = run(&["grade", "problems/jul2024_ex2.toml", "--answers", &here, "-j", "0"]);
+    let (code, _, err) = run(&[
+        "grade",
+        "problems/jul2024_ex2.toml",
+        "--answers",
+        &here,
+        "-j",
+        "0",
+    ]);
     assert_eq!(code, 2, "{err}");
+}
+
+/// Debug builds panic on a file named by SOLVE_TEST_PANIC, as a solver bug would.
+#[cfg(debug_assertions)]
+#[test]
+fn a_panic_stays_with_its_problem_or_its_student() {
+    let dir = fresh("panic");
+    let boom = dir.join("boom.toml");
+    write(&boom, include_bytes!("../problems/jun2021_ex1.toml"));
+    write(
+        &dir.join("answers/ada/jul2024_ex2.toml"),
+        b"null_space.realized = [1]\n",
+    );
+    write(
+        &dir.join("answers/zoe.toml"),
+        b"[jul2024_ex2]\n\"null_space.realized\" = [1]\n",
+    );
+    let grade = |target: &str| {
+        let out = common::solve()
+            .args(["grade", "problems/jul2024_ex2.toml"])
+            .arg(&boom)
+            .arg("--answers")
+            .arg(dir.join("answers"))
+            .env("SOLVE_TEST_PANIC", target)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout).into_owned();
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        (out.status.code(), rows(&text), err)
+    };
+    // A problem file that panics is left out; the other is graded.
+    let (code, r, err) = grade("boom.toml");
+    assert_eq!(code, Some(2));
+    assert!(
+        err.contains("boom.toml: internal error: solve panicked"),
+        "{err}"
+    );
+    assert_eq!(row(&r, "ada", "null_space.realized")[3], "pass");
+    assert_eq!(row(&r, "zoe", "null_space.realized")[3], "pass");
+    // A student whose answers panic gets a malformed row; the others are graded.
+    let (code, r, _) = grade("zoe.toml");
+    assert_eq!(code, Some(1));
+    let zoe = r.iter().find(|x| x[0] == "zoe").unwrap();
+    assert_eq!(zoe[3], "malformed");
+    assert!(
+        zoe[10].contains("student zoe: internal error: solve panicked"),
+        "{zoe:?}"
+    );
+    assert_eq!(row(&r, "ada", "null_space.realized")[3], "pass");
 }
 
 // ---------------------------------------------------------- parallel and streamed runs
@@ -349,14 +479,21 @@ fn many_students_in_parallel_give_the_gradebook_of_one_job() {
     }
     let answers = dir.display().to_string();
     let args = |jobs: &'static str| {
-        let mut a = vec!["grade", "problems/jul2024_ex2.toml", "problems/jun2021_ex1.toml"];
+        let mut a = vec![
+            "grade",
+            "problems/jul2024_ex2.toml",
+            "problems/jun2021_ex1.toml",
+        ];
         a.extend(["--answers", answers.as_str(), "--jobs", jobs]);
         a.into_iter().map(String::from).collect::<Vec<_>>()
     };
     let one = common::solve().args(args("1")).output().unwrap();
     let four = common::solve().args(args("4")).output().unwrap();
     assert_eq!(one.status.code(), Some(0));
-    assert_eq!(String::from_utf8_lossy(&one.stdout), String::from_utf8_lossy(&four.stdout));
+    assert_eq!(
+        String::from_utf8_lossy(&one.stdout),
+        String::from_utf8_lossy(&four.stdout)
+    );
     assert!(four.stderr.is_empty(), "no progress bar off a terminal");
     let students: Vec<String> = rows(&String::from_utf8_lossy(&four.stdout))
         .into_iter()
@@ -386,7 +523,11 @@ fn check_batches_print_the_same_with_any_number_of_jobs() {
                 .output()
                 .unwrap();
             assert_eq!(out.status.code(), Some(0));
-            assert!(out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
+            assert!(
+                out.stderr.is_empty(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
             outs.push((format, out.stdout));
         }
     }
@@ -400,7 +541,10 @@ fn check_batches_print_the_same_with_any_number_of_jobs() {
 fn a_closed_pipe_ends_grading_quietly() {
     let dir = fresh("pipe");
     for k in 0..400 {
-        write(&dir.join(format!("s{k:03}.toml")), b"[jul2024_ex2]\n\"null_space.realized\" = [1]\n");
+        write(
+            &dir.join(format!("s{k:03}.toml")),
+            b"[jul2024_ex2]\n\"null_space.realized\" = [1]\n",
+        );
     }
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_solve"))
         .args(["grade", "problems/jul2024_ex2.toml", "--answers"])
@@ -415,7 +559,12 @@ fn a_closed_pipe_ends_grading_quietly() {
         .unwrap();
     assert!(first.starts_with("student,problem,item"), "{first}");
     let mut err = String::new();
-    child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(0), "{err}");
     assert!(err.is_empty(), "{err}");
@@ -454,7 +603,10 @@ fn the_progress_bar_is_for_terminals_only() {
         String::from_utf8_lossy(&out.stdout).into_owned()
     };
     let table = on_tty("table");
-    assert!(table.contains(" files ("), "a bar on the terminal: {table:?}");
+    assert!(
+        table.contains(" files ("),
+        "a bar on the terminal: {table:?}"
+    );
     let json = on_tty("json");
     assert!(!json.contains(" files ("), "never with JSON: {json:?}");
 }

@@ -94,7 +94,11 @@ impl Student {
                 f.display()
             )),
             (Some(d), None) => Source::Folder(d),
-            (None, Some(f)) => Source::File(crate::read_answers(f).map_err(|e| e.to_string())),
+            (None, Some(f)) => {
+                #[cfg(debug_assertions)]
+                crate::injected_panic(f);
+                Source::File(crate::read_answers(f).map_err(|e| e.to_string()))
+            }
             (None, None) => Source::Both("no answers".into()),
         }
     }

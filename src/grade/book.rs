@@ -89,7 +89,12 @@ impl Row {
         }
     }
 
-    pub fn values(mut self, expected: Option<String>, given: Option<String>, d: Option<f64>) -> Row {
+    pub fn values(
+        mut self,
+        expected: Option<String>,
+        given: Option<String>,
+        d: Option<f64>,
+    ) -> Row {
         (self.expected, self.given, self.difference) = (expected, given, d);
         self
     }

@@ -92,10 +92,12 @@ fn graded(ex: &Exercise, file: &str, given: Vec<Expectation>) -> Vec<Row> {
     let mut rows: Vec<Row> = ex
         .items
         .iter()
-        .map(|item| match asked.iter().position(|g| g.path == item.path) {
-            Some(k) => scored(ex, item, &asked[k], &checked[k]),
-            None => missing(ex, item).note("no answer".into()),
-        })
+        .map(
+            |item| match asked.iter().position(|g| g.path == item.path) {
+                Some(k) => scored(ex, item, &asked[k], &checked[k]),
+                None => missing(ex, item).note("no answer".into()),
+            },
+        )
         .collect();
     rows.extend(extra.iter().map(|g| {
         let what = match ex.report.item(&g.path) {

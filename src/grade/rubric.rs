@@ -63,6 +63,8 @@ pub fn load_all(problems: &[PathBuf], jobs: usize) -> (Vec<Exercise>, Vec<String
 
 /// Loads, reads the rubric of, and solves one problem file.
 fn load(path: &Path) -> Result<Exercise, String> {
+    #[cfg(debug_assertions)]
+    crate::injected_panic(path);
     let problem = solve::problem::load(path).map_err(|e| e.to_string())?;
     let Some(table) = &problem.doc.expect else {
         return Err(format!(
@@ -85,9 +87,10 @@ fn load(path: &Path) -> Result<Exercise, String> {
             )
         })
         .collect();
-    let id = path
-        .file_stem()
-        .map_or_else(|| problem.file.clone(), |s| s.to_string_lossy().into_owned());
+    let id = path.file_stem().map_or_else(
+        || problem.file.clone(),
+        |s| s.to_string_lossy().into_owned(),
+    );
     Ok(Exercise {
         id,
         file: problem.file.clone(),
