@@ -135,8 +135,9 @@ pub enum Command {
         #[arg(value_enum, default_value_t = SchemaName::Report)]
         which: SchemaName,
     },
-    /// Grade students' answers against problem files: a gradebook (CSV, JSON or
-    /// Markdown) with a row per student and item and a total per student. Answers are
+    /// Grade a folder of students' answers: a gradebook (CSV, JSON or Markdown).
+    ///
+    /// A row per student and item, and a total per student. Answers are
     /// `DIR/<student>/<problem>.toml` or `DIR/<student>.toml` with a table
     /// `[<problem>]`, where `<problem>` is the problem file's name without `.toml`;
     /// the items, points and tolerances are the problem's [expect] block.
