@@ -505,35 +505,49 @@ fn many_students_in_parallel_give_the_gradebook_of_one_job() {
 }
 
 #[test]
-fn check_batches_print_the_same_with_any_number_of_jobs() {
+fn batches_print_the_same_with_any_number_of_jobs() {
     let mut files: Vec<String> = std::fs::read_dir("problems")
         .unwrap()
         .map(|e| e.unwrap().path().display().to_string())
         .filter(|p| p.ends_with(".toml"))
         .collect();
     files.sort();
-    files.truncate(40);
+    files.truncate(24);
+    // A file that fails and one whose check fails keep their places too.
+    let dir = fresh("jobs");
+    let bad = dir.join("bad.toml");
+    write(&bad, b"solver = \"redundancy\"\n");
+    files.insert(7, bad.display().to_string());
+    let shipped = include_str!("../problems/jul2024_ex2.toml");
+    let wrong = dir.join("wrong.toml");
+    write(
+        &wrong,
+        shipped
+            .replace("realized = [1]", "realized = [2]")
+            .as_bytes(),
+    );
+    files.insert(20, wrong.display().to_string());
     let mut outs = Vec::new();
     for jobs in ["1", "3"] {
-        for format in ["table", "json"] {
+        for (mode, format) in [
+            ("--check", "table"),
+            ("--check", "json"),
+            ("--digits=4", "json"),
+        ] {
             let out = common::solve()
-                .arg("--check")
+                .arg(mode)
                 .args(&files)
                 .args(["--format", format, "--jobs", jobs])
                 .output()
                 .unwrap();
-            assert_eq!(out.status.code(), Some(0));
-            assert!(
-                out.stderr.is_empty(),
-                "{}",
-                String::from_utf8_lossy(&out.stderr)
-            );
-            outs.push((format, out.stdout));
+            assert_eq!(out.status.code(), Some(2), "{mode} {format}");
+            outs.push(((mode, format), out.stdout, out.stderr));
         }
     }
-    for (format, out) in &outs[2..] {
-        let first = &outs.iter().find(|(f, _)| f == format).unwrap().1;
-        assert!(out == first, "--jobs changes the {format} output");
+    for (key, out, err) in &outs[3..] {
+        let first = outs.iter().find(|(k, _, _)| k == key).unwrap();
+        assert!(*out == first.1, "--jobs changes the output of {key:?}");
+        assert!(*err == first.2, "--jobs changes the errors of {key:?}");
     }
 }
 
