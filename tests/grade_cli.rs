@@ -598,7 +598,7 @@ fn the_progress_bar_is_for_terminals_only() {
     }
     // Enough files for more than a second in a debug build on one job.
     let mut files: Vec<String> = Vec::new();
-    while files.len() < 150 {
+    while files.len() < 300 {
         files.extend(
             std::fs::read_dir("problems")
                 .unwrap()
