@@ -297,12 +297,21 @@ const CSV_COLUMNS: [&str; 11] = [
     "note",
 ];
 
-/// A CSV field, quoted when it holds a comma, a quote or a line break (RFC 4180).
+/// A CSV field, quoted when it holds a comma, a quote or a line break (RFC 4180). A
+/// field that a spreadsheet would run as a formula (it starts with `=`, `+`, `-`, `@`,
+/// a tab or a carriage return and is not a number: a student's text answer
+/// `=HYPERLINK(…)`) gets a leading `'`, as OWASP advises against CSV injection.
 fn csv_field(s: &str) -> String {
+    let formula = s.starts_with(['=', '+', '-', '@', '\t', '\r']) && s.parse::<f64>().is_err();
+    let s = if formula {
+        format!("'{s}")
+    } else {
+        s.to_string()
+    };
     if s.contains([',', '"', '\n', '\r']) {
         format!("\"{}\"", s.replace('"', "\"\""))
     } else {
-        s.to_string()
+        s
     }
 }
 
@@ -396,4 +405,33 @@ fn markdown_student(g: &Graded, points: f64, max: f64) -> String {
         ));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_fields_are_quoted_and_never_run_as_formulas() {
+        assert_eq!(csv_field("plain"), "plain");
+        assert_eq!(csv_field("[1, 2]"), "\"[1, 2]\"");
+        assert_eq!(csv_field("say \"hi\""), "\"say \"\"hi\"\"\"");
+        assert_eq!(csv_field("-2.5"), "-2.5");
+        assert_eq!(csv_field("=1+1"), "'=1+1");
+        assert_eq!(csv_field("@SUM(A1)"), "'@SUM(A1)");
+        assert_eq!(csv_field("-cmd|x"), "'-cmd|x");
+        assert_eq!(
+            csv_field("=HYPERLINK(\"x\", 1)"),
+            "\"'=HYPERLINK(\"\"x\"\", 1)\""
+        );
+    }
+
+    #[test]
+    fn numbers_print_short() {
+        assert_eq!(num(2.0), "2");
+        assert_eq!(num(0.1 + 0.2), "0.3");
+        assert_eq!(num(1.25), "1.25");
+        assert_eq!(num(-0.0), "0");
+        assert_eq!(difference(Some(4.2134e-3)), "4.21e-3");
+    }
 }
