@@ -2,10 +2,11 @@
 //! parameters, their equilibria, and the messages of models too large to derive.
 
 use nalgebra::DVector;
-use solve::dynamics::{gravity, mass_matrix, velocity_terms};
+use solve::algorithms::dynamics::{gravity, mass_matrix, velocity_terms};
+use solve::algorithms::lagrange;
 use solve::problem::{parse_str, robot, Env};
 use solve::report::{Cell, Report, Value};
-use solve::solvers::dynamic_model::{derive, lagrange, sym_chain};
+use solve::solvers::dynamic_model::{derive, sym_chain};
 use solve::symbolic::{compile_set, Budget, Expr, Var};
 use std::collections::BTreeMap;
 
