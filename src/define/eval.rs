@@ -9,6 +9,7 @@ use nalgebra::DMatrix;
 use super::builtins::Builtins;
 use super::error::{DefineError, Fail, FailKind};
 use super::exact::ExactMatrix;
+use super::funcs::Func;
 use super::neval::NCtx;
 use super::program::{Entry, Node, NodeKind, Program};
 use super::store::{Slot, Store};
@@ -43,6 +44,8 @@ pub struct Evaluation {
     pub numeric_reason: Option<String>,
     /// The methods of the certified bounds it uses (`sup_norm`), as text.
     pub methods: Vec<String>,
+    /// The value is a count (`rank(A)`): a whole number, reported as an integer.
+    pub count: bool,
 }
 
 impl Evaluation {
@@ -152,12 +155,18 @@ impl Program {
                         slot.reason.clone()
                     },
                     methods: slot.methods.clone(),
+                    count: is_count(&e.node),
                     value,
                 });
             }
         }
         out
     }
+}
+
+/// Whether a definition is a count: its outermost operation is `rank`.
+fn is_count(node: &Node) -> bool {
+    matches!(node.kind, NodeKind::Call(Func::Rank, _))
 }
 
 /// The numbers of an exact value at the state: absent when a symbol has no value, an

@@ -517,3 +517,25 @@ fn subs_of_an_angle_by_pi_stays_exact() {
     );
     assert!((num(&out, "e")[(0, 0)] + std::f64::consts::PI).abs() < 1e-15);
 }
+
+#[test]
+fn a_rank_is_a_count_reported_as_an_integer() {
+    use crate::report::Value;
+    use crate::solvers::evaluate::report::{numbers, value};
+    let list = [
+        ("A", "[1, 2, 3; 2, 4, 6.5]"),
+        ("r", "rank(A)"),
+        ("twice", "2*rank(A)"),
+        ("n", "norm(A)"),
+    ];
+    let out = run(&list, &mock([0.3, 0.4], [0.0; 2], [0.0; 2], false));
+    let get = |k: &str| out.iter().find(|o| o.key == k).unwrap();
+    assert!(get("r").count && !get("twice").count && !get("n").count);
+    // The SVD says 2: printed as the integer 2, not 2.0000.
+    assert_eq!(value(get("r")), Value::Int(2));
+    assert!(matches!(value(get("twice")), Value::Scalar(x) if x == 4.0));
+    assert!(matches!(value(get("n")), Value::Scalar(_)));
+    // At a state too (the numbers of the outcome).
+    let at_state = numbers(get("r"), get("r").numbers().unwrap());
+    assert_eq!(at_state, Value::Int(2));
+}

@@ -104,7 +104,7 @@ fn numeric_section(out: &[Evaluation]) -> Section {
     let mut s = Section::new("define", "Definitions");
     for o in out {
         let value = match o.numbers() {
-            Some(m) => report::numeric_value(m),
+            Some(m) => report::numbers(o, m),
             None => report::value(o),
         };
         let key = report::item_key(o);

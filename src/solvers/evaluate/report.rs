@@ -67,11 +67,19 @@ pub fn numeric_value(m: &DMatrix<f64>) -> Value {
     Value::from(m)
 }
 
+/// The numbers of an outcome as a report value: a count (`rank`) as an integer.
+pub fn numbers(o: &Evaluation, m: &DMatrix<f64>) -> Value {
+    match m.as_slice() {
+        [x] if o.count && x.fract() == 0.0 => Value::Int(*x as i64),
+        _ => numeric_value(m),
+    }
+}
+
 /// The report value of an outcome: exact when it is exact, else its numbers.
 pub fn value(o: &Evaluation) -> Value {
     match &o.value {
         DefValue::Exact { value, .. } => exact_value(value),
-        DefValue::Numeric(m) => numeric_value(m),
+        DefValue::Numeric(m) => numbers(o, m),
     }
 }
 
