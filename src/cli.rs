@@ -128,6 +128,7 @@ pub enum SolverName {
     #[value(name = "linear_system")]
     LinearSystem,
     Simulation,
+    Evaluate,
 }
 
 impl SolverName {

@@ -14,5 +14,6 @@ pub fn text(solver: SolverName) -> &'static str {
         SolverName::Cooperative => include_str!("../templates/cooperative.toml"),
         SolverName::LinearSystem => include_str!("../templates/linear_system.toml"),
         SolverName::Simulation => include_str!("../templates/simulation.toml"),
+        SolverName::Evaluate => include_str!("../templates/evaluate.toml"),
     }
 }

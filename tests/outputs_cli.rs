@@ -389,13 +389,14 @@ fn completions_for_three_shells_and_a_man_page() {
     assert!(out.contains("completions") && out.contains("\\-\\-quiet"));
 }
 
-const SOLVERS: [&str; 6] = [
+const SOLVERS: [&str; 7] = [
     "redundancy",
     "dynamic_model",
     "time_scaling",
     "cooperative",
     "linear_system",
     "simulation",
+    "evaluate",
 ];
 
 #[test]
