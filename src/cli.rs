@@ -202,6 +202,7 @@ pub enum SolverName {
     #[value(name = "linear_system")]
     LinearSystem,
     Simulation,
+    Evaluate,
 }
 
 impl SolverName {
