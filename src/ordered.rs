@@ -57,9 +57,12 @@ pub fn run<T, E>(
 where
     T: Send,
 {
-    let pool = match rayon::ThreadPoolBuilder::new().num_threads(jobs).build() {
-        Ok(pool) if jobs > 1 && n > 1 => pool,
-        // One job, one item, or no thread to be had: in order on this thread.
+    // One job or one item: in order on this thread, without starting a pool (its
+    // threads cost about 1.5 ms of a 4 ms run); no thread to be had: the same.
+    let pool = match (jobs > 1 && n > 1)
+        .then(|| rayon::ThreadPoolBuilder::new().num_threads(jobs).build())
+    {
+        Some(Ok(pool)) => pool,
         _ => return (0..n).try_for_each(|i| emit(i, work(i))),
     };
     let window = jobs * WINDOW_PER_JOB;
