@@ -199,6 +199,24 @@ fn fails(name: &str, define: &str) -> String {
 }
 
 #[test]
+fn a_joint_variable_without_a_robot_says_a_robot_is_missing() {
+    // A symbol named like a joint variable in a file without [robot] (issue 13).
+    let f = common::scratch_file(
+        "define",
+        "no_robot.toml",
+        "solver = \"evaluate\"\n[symbols]\nq1 = \"an angle\"\n[define]\nx = \"sin(q1)^2\"\n",
+    );
+    let out = solve().arg(&f).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("`define.x`")
+            && err.contains("`q1` is a joint variable and this file has no robot"),
+        "{err}"
+    );
+}
+
+#[test]
 fn bad_input_exits_2_naming_definition_position_and_shapes() {
     // Line 12 is the first definition (the robot above and `[define]` take 11 lines).
     let e = fails("unknown", "[define]\nx = \"M*qq\"\n");

@@ -417,10 +417,15 @@ impl Resolver<'_> {
             return Ok(node(pos, Dims::scalar(), NodeKind::Var(v)));
         }
         if component(n, usize::MAX).is_some() {
-            return Err(Fail::new(
-                pos,
-                format!("`{n}`: the robot has {} joints", self.n),
-            ));
+            let message = if self.n == 0 {
+                format!(
+                    "`{n}` is a joint variable and this file has no robot (q1…, qd1…, \
+                     qdd1… come from the joints of a [robot] section: declare one)"
+                )
+            } else {
+                format!("`{n}`: the robot has {} joints", self.n)
+            };
+            return Err(Fail::new(pos, message));
         }
         if self.model.is_parameter(n) {
             return Ok(node(pos, Dims::scalar(), NodeKind::Var(Var::param(n))));
