@@ -22,8 +22,6 @@ const LONG: &[(&str, &str, usize)] = &[
     ("solvers/dynamic_model/mod.rs", "solve_given", 88),
     // numerics
     ("numerics/roots.rs", "trig_roots", 83),
-    // report
-    ("report/plot.rs", "svg", 108),
 ];
 
 /// The import cycles today, each as the modules of one strongly connected component.

@@ -183,10 +183,10 @@ impl<'a> Writer<'a> {
             GradeFormat::Csv => format!("{}\n", CSV_COLUMNS.join(",")),
             GradeFormat::Json => {
                 let problems = pretty(&self.problems()).replace('\n', "\n  ");
-                format!(
-                    "{{\n  \"problems\": {problems},\n  \"schema\": \"{GRADEBOOK_SCHEMA}\",\n  \
-                     \"students\": ["
-                )
+                // Concatenated, not formatted: the braces of the JSON stay plain text.
+                ["{\n  \"problems\": ", &problems, ",\n  \"schema\": \""].concat()
+                    + GRADEBOOK_SCHEMA
+                    + "\",\n  \"students\": ["
             }
             GradeFormat::Markdown => markdown_head(&self.problems()),
         }

@@ -2,7 +2,7 @@
 //! [`Series`]. Plain SVG written by hand (axes, ticks, polylines, legend): a few dozen
 //! lines that need no plotting crate and give byte-stable files.
 
-use super::Series;
+use super::{Line, Series};
 use std::fmt::Write as _;
 
 const W: f64 = 720.0;
@@ -59,24 +59,7 @@ fn escape(t: &str) -> String {
 
 /// Renders one series as an SVG document.
 pub fn svg(s: &Series) -> String {
-    let finite = |v: &f64| v.is_finite();
-    let xs: Vec<f64> = s.x.iter().copied().filter(finite).collect();
-    let mut ys: Vec<f64> = s
-        .lines
-        .iter()
-        .flat_map(|l| l.y.iter().copied())
-        .filter(finite)
-        .collect();
-    ys.extend(&s.bounds);
-    let (x0, x1) = bounds(&xs);
-    let (mut y0, mut y1) = bounds(&ys);
-    // Halves, so that a range wider than f64::MAX (data near ±1e308) does not overflow.
-    let half = |a: f64, b: f64| (b / 2.0 - a / 2.0).max(1e-300);
-    let pad = 0.1 * half(y0, y1).max(1e-9);
-    y0 = (y0 - pad).max(-f64::MAX);
-    y1 = (y1 + pad).min(f64::MAX);
-    let px = |x: f64| LEFT + (x / 2.0 - x0 / 2.0) / half(x0, x1) * (W - LEFT - RIGHT);
-    let py = |y: f64| H - BOTTOM - (y / 2.0 - y0 / 2.0) / half(y0, y1) * (H - TOP - BOTTOM);
+    let f = Frame::of(s);
     let mut o = String::new();
     let _ = writeln!(
         o,
@@ -89,8 +72,71 @@ pub fn svg(s: &Series) -> String {
         (LEFT + W - RIGHT) / 2.0,
         escape(&s.title)
     );
-    for t in ticks(x0, x1) {
-        let x = px(t);
+    grid(&mut o, &f);
+    axes(&mut o, s);
+    for b in &s.bounds {
+        let y = f.py(*b);
+        let _ = writeln!(
+            o,
+            r#"<line x1="{LEFT}" y1="{y:.2}" x2="{}" y2="{y:.2}" stroke="black" stroke-dasharray="6 4"/>"#,
+            W - RIGHT
+        );
+    }
+    for (k, l) in s.lines.iter().enumerate() {
+        polyline(&mut o, &f, &s.x, l, k);
+    }
+    o.push_str("</svg>\n");
+    o
+}
+
+/// The data ranges of a plot (y padded by 10 %) and the map from data to pixels.
+struct Frame {
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+}
+
+/// Half of b − a, so that a range wider than f64::MAX (data near ±1e308) does not overflow.
+fn half(a: f64, b: f64) -> f64 {
+    (b / 2.0 - a / 2.0).max(1e-300)
+}
+
+impl Frame {
+    fn of(s: &Series) -> Frame {
+        let finite = |v: &f64| v.is_finite();
+        let xs: Vec<f64> = s.x.iter().copied().filter(finite).collect();
+        let mut ys: Vec<f64> = s
+            .lines
+            .iter()
+            .flat_map(|l| l.y.iter().copied())
+            .filter(finite)
+            .collect();
+        ys.extend(&s.bounds);
+        let (x0, x1) = bounds(&xs);
+        let (y0, y1) = bounds(&ys);
+        let pad = 0.1 * half(y0, y1).max(1e-9);
+        Frame {
+            x0,
+            x1,
+            y0: (y0 - pad).max(-f64::MAX),
+            y1: (y1 + pad).min(f64::MAX),
+        }
+    }
+
+    fn px(&self, x: f64) -> f64 {
+        LEFT + (x / 2.0 - self.x0 / 2.0) / half(self.x0, self.x1) * (W - LEFT - RIGHT)
+    }
+
+    fn py(&self, y: f64) -> f64 {
+        H - BOTTOM - (y / 2.0 - self.y0 / 2.0) / half(self.y0, self.y1) * (H - TOP - BOTTOM)
+    }
+}
+
+/// The tick lines and labels of both axes.
+fn grid(o: &mut String, f: &Frame) {
+    for t in ticks(f.x0, f.x1) {
+        let x = f.px(t);
         let _ = writeln!(
             o,
             r##"<line x1="{x:.2}" y1="{}" x2="{x:.2}" y2="{}" stroke="#ddd"/><text x="{x:.2}" y="{}" text-anchor="middle">{}</text>"##,
@@ -100,8 +146,8 @@ pub fn svg(s: &Series) -> String {
             tick_label(t)
         );
     }
-    for t in ticks(y0, y1) {
-        let y = py(t);
+    for t in ticks(f.y0, f.y1) {
+        let y = f.py(t);
         let _ = writeln!(
             o,
             r##"<line x1="{LEFT}" y1="{y:.2}" x2="{}" y2="{y:.2}" stroke="#ddd"/><text x="{}" y="{:.2}" text-anchor="end">{}</text>"##,
@@ -111,6 +157,10 @@ pub fn svg(s: &Series) -> String {
             tick_label(t)
         );
     }
+}
+
+/// The plot's box and the two axis labels.
+fn axes(o: &mut String, s: &Series) {
     let _ = writeln!(
         o,
         r#"<rect x="{LEFT}" y="{TOP}" width="{}" height="{}" fill="none" stroke="black"/>"#,
@@ -131,40 +181,32 @@ pub fn svg(s: &Series) -> String {
         (TOP + H - BOTTOM) / 2.0,
         escape(&s.y_label)
     );
-    for b in &s.bounds {
-        let y = py(*b);
-        let _ = writeln!(
-            o,
-            r#"<line x1="{LEFT}" y1="{y:.2}" x2="{}" y2="{y:.2}" stroke="black" stroke-dasharray="6 4"/>"#,
-            W - RIGHT
-        );
-    }
-    for (k, l) in s.lines.iter().enumerate() {
-        let c = COLORS[k % COLORS.len()];
-        let pts: Vec<String> =
-            s.x.iter()
-                .zip(&l.y)
-                .filter(|(x, y)| x.is_finite() && y.is_finite())
-                .map(|(x, y)| format!("{:.2},{:.2}", px(*x), py(*y)))
-                .collect();
-        let _ = writeln!(
-            o,
-            r#"<polyline fill="none" stroke="{c}" stroke-width="1.8" points="{}"/>"#,
-            pts.join(" ")
-        );
-        let ly = TOP + 14.0 + 18.0 * k as f64;
-        let _ = writeln!(
-            o,
-            r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="2"/><text x="{}" y="{}">{}</text>"#,
-            W - RIGHT + 10.0,
-            W - RIGHT + 30.0,
-            W - RIGHT + 36.0,
-            ly + 4.0,
-            escape(&l.label)
-        );
-    }
-    o.push_str("</svg>\n");
-    o
+}
+
+/// Line `k` of the plot (its finite points) and its legend entry.
+fn polyline(o: &mut String, f: &Frame, xs: &[f64], l: &Line, k: usize) {
+    let c = COLORS[k % COLORS.len()];
+    let pts: Vec<String> = xs
+        .iter()
+        .zip(&l.y)
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .map(|(x, y)| format!("{:.2},{:.2}", f.px(*x), f.py(*y)))
+        .collect();
+    let _ = writeln!(
+        o,
+        r#"<polyline fill="none" stroke="{c}" stroke-width="1.8" points="{}"/>"#,
+        pts.join(" ")
+    );
+    let ly = TOP + 14.0 + 18.0 * k as f64;
+    let _ = writeln!(
+        o,
+        r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="2"/><text x="{}" y="{}">{}</text>"#,
+        W - RIGHT + 10.0,
+        W - RIGHT + 30.0,
+        W - RIGHT + 36.0,
+        ly + 4.0,
+        escape(&l.label)
+    );
 }
 
 fn bounds(v: &[f64]) -> (f64, f64) {
