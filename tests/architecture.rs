@@ -20,8 +20,6 @@ const LONG: &[(&str, &str, usize)] = &[
     // dynamic_model
     ("solvers/dynamic_model/mod.rs", "solve", 137),
     ("solvers/dynamic_model/mod.rs", "solve_given", 88),
-    // numerics
-    ("numerics/roots.rs", "trig_roots", 83),
 ];
 
 /// The import cycles today, each as the modules of one strongly connected component.

@@ -71,6 +71,32 @@ pub fn real_poly_roots(c: &[f64]) -> Vec<f64> {
 /// e^{iφ} = (1 + it)² / (1 + t²), so (1 + t²)^K p(φ) is a real polynomial in t of
 /// degree ≤ 2K; φ = π (t = ∞) is tested directly.
 pub fn trig_roots(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let scale: f64 = a.iter().chain(b).map(|x| x.abs()).sum();
+    let mut out: Vec<f64> = Vec::new();
+    let mut push = |x: f64| {
+        let y = wrap(polish(a, b, x));
+        let dist = |u: f64, v: f64| {
+            let d = (u - v).rem_euclid(2.0 * PI);
+            d.min(2.0 * PI - d)
+        };
+        if trig_value(a, b, y).abs() <= 1e-9 * scale && !out.iter().any(|z| dist(*z, y) < 1e-7) {
+            out.push(y);
+        }
+    };
+    for t in real_poly_roots(&half_angle_poly(a, b)) {
+        push(2.0 * t.atan());
+    }
+    if trig_value(a, b, PI).abs() <= 1e-9 * scale {
+        push(PI);
+    }
+    out.sort_by(|x, y| x.total_cmp(y));
+    out
+}
+
+/// The polynomial in t = tan(φ/2) whose real roots are the zeros of
+/// Σ a_r cos rφ + b_r sin rφ other than φ = π: (1 + t²)^k times the sum, with
+/// cos rφ + i sin rφ = (1 + i t)^{2r} / (1 + t²)^r.
+fn half_angle_poly(a: &[f64], b: &[f64]) -> Vec<f64> {
     let k = a.len() - 1;
     // Complex polynomials as (re, im) coefficient vectors.
     let mul = |p: &[(f64, f64)], q: &[(f64, f64)]| {
@@ -98,60 +124,55 @@ pub fn trig_roots(a: &[f64], b: &[f64]) -> Vec<f64> {
             poly[i] += a[r] * z.0 + b[r] * z.1;
         }
     }
-    let p = |phi: f64| -> f64 {
-        (0..=k)
-            .map(|r| a[r] * (r as f64 * phi).cos() + b[r] * (r as f64 * phi).sin())
-            .sum()
-    };
-    let dp = |phi: f64| -> f64 {
-        (0..=k)
-            .map(|r| {
-                let rf = r as f64;
-                -a[r] * rf * (rf * phi).sin() + b[r] * rf * (rf * phi).cos()
-            })
-            .sum()
-    };
-    let scale: f64 = a.iter().chain(b).map(|x| x.abs()).sum();
-    let mut out: Vec<f64> = Vec::new();
-    let push = |x: f64, out: &mut Vec<f64>| {
-        let mut x = x;
-        for _ in 0..30 {
-            let d = dp(x);
-            if d == 0.0 {
-                break;
-            }
-            let step = p(x) / d;
-            if !step.is_finite() || step.abs() > 0.5 {
-                break;
-            }
-            x -= step;
-            if step.abs() < 1e-16 {
-                break;
-            }
+    poly
+}
+
+/// Σ a_r cos rφ + b_r sin rφ.
+fn trig_value(a: &[f64], b: &[f64], phi: f64) -> f64 {
+    (0..a.len())
+        .map(|r| a[r] * (r as f64 * phi).cos() + b[r] * (r as f64 * phi).sin())
+        .sum()
+}
+
+/// d/dφ of [`trig_value`].
+fn trig_slope(a: &[f64], b: &[f64], phi: f64) -> f64 {
+    (0..a.len())
+        .map(|r| {
+            let rf = r as f64;
+            -a[r] * rf * (rf * phi).sin() + b[r] * rf * (rf * phi).cos()
+        })
+        .sum()
+}
+
+/// Newton steps on the trigonometric sum from `x` (at most 30, none longer than 0.5 rad).
+fn polish(a: &[f64], b: &[f64], mut x: f64) -> f64 {
+    for _ in 0..30 {
+        let d = trig_slope(a, b, x);
+        if d == 0.0 {
+            break;
         }
-        let mut y = x.rem_euclid(2.0 * PI);
-        if y > PI {
-            y -= 2.0 * PI;
+        let step = trig_value(a, b, x) / d;
+        if !step.is_finite() || step.abs() > 0.5 {
+            break;
         }
-        if y <= -PI + 1e-15 {
-            y = PI;
+        x -= step;
+        if step.abs() < 1e-16 {
+            break;
         }
-        let dist = |u: f64, v: f64| {
-            let d = (u - v).rem_euclid(2.0 * PI);
-            d.min(2.0 * PI - d)
-        };
-        if p(y).abs() <= 1e-9 * scale && !out.iter().any(|z| dist(*z, y) < 1e-7) {
-            out.push(y);
-        }
-    };
-    for t in real_poly_roots(&poly) {
-        push(2.0 * t.atan(), &mut out);
     }
-    if p(PI).abs() <= 1e-9 * scale {
-        push(PI, &mut out);
+    x
+}
+
+/// The angle in (−π, π].
+fn wrap(x: f64) -> f64 {
+    let mut y = x.rem_euclid(2.0 * PI);
+    if y > PI {
+        y -= 2.0 * PI;
     }
-    out.sort_by(|x, y| x.total_cmp(y));
-    out
+    if y <= -PI + 1e-15 {
+        y = PI;
+    }
+    y
 }
 
 #[cfg(test)]
