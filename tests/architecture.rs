@@ -32,7 +32,7 @@ const LAYER_EXCEPTIONS: &[(&str, &str)] = &[];
 /// `src/`): `InputError { … }`, `.error(`, `key_error(`, `.require(`.
 const INPUT_ERRORS: &[(&str, usize)] = &[
     // dynamic_model
-    ("solvers/dynamic_model", 29),
+    ("solvers/dynamic_model", 22),
     // the driver
     ("solvers/mod.rs", 1),
 ];

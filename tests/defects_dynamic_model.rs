@@ -358,7 +358,7 @@ fn a_model_past_its_budget_ends_in_exit_2_naming_the_stage() {
         .stderr(predicate::str::contains("hint: give some symbols numbers"));
     // The derivation itself spends from its own budget.
     use solve::algorithms::lagrange;
-    use solve::solvers::dynamic_model::sym_chain;
+    use solve::problem::robot::exact::sym_chain;
     let text = std::fs::read_to_string("problems/feb2021_ex1.toml").unwrap();
     let problem = parse_str("feb2021_ex1.toml", &text).unwrap();
     let chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap()).unwrap();
@@ -371,7 +371,7 @@ fn a_model_past_its_budget_ends_in_exit_2_naming_the_stage() {
 /// `[robot]` with the symbol values (1e-12 relative).
 fn symbolic_equals_numeric(text: &str, values: &BTreeMap<String, f64>, rng: &mut Rng) {
     use solve::algorithms::lagrange;
-    use solve::solvers::dynamic_model::sym_chain;
+    use solve::problem::robot::exact::sym_chain;
     use solve::symbolic::{compile, Budget, Var};
     let problem = parse_str("payload.toml", text).unwrap_or_else(|e| panic!("{e}\n{text}"));
     let r = problem.doc.robot.as_ref().unwrap();

@@ -291,7 +291,6 @@ fn bad_input_exits_2_naming_definition_position_and_shapes() {
 use nalgebra::DMatrix;
 use solve::define::robot::{Fast, LazyChain, Robot};
 use solve::define::{Arg, Builtins};
-use solve::solvers::dynamic_model::sym_chain;
 use solve::solvers::evaluate::input;
 use solve::symbolic::Var;
 use std::collections::BTreeSet;
@@ -337,7 +336,7 @@ fn numeric_model_matches_exact(text: &str) {
     let problem = problem::parse_str("t.toml", text).unwrap();
     let env = Env::new(&problem, &|_| 1.0).unwrap();
     let model = crate::problem::robot::build(&env, problem.doc.robot.as_ref().unwrap()).unwrap();
-    let chain = input::chain(&problem, sym_chain).unwrap().unwrap();
+    let chain = input::chain(&problem).unwrap().unwrap();
     let s = input::shape(&problem).unwrap();
     let lazy = LazyChain::ready(s.clone(), chain);
     let c = problem.doc.configuration.as_ref().unwrap();

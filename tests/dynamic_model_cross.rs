@@ -11,9 +11,9 @@
 use nalgebra::DVector;
 use solve::algorithms::dynamics::{gravity, mass_matrix, velocity_terms};
 use solve::algorithms::lagrange;
+use solve::problem::robot::exact::sym_chain;
 use solve::problem::{parse_str, robot, Env};
 use solve::solvers::dynamic_model::equilibria::{self, Joints, Mode};
-use solve::solvers::dynamic_model::sym_chain;
 use solve::symbolic::{compile, parse_expr, Budget, Expr, Symbols, Var};
 use std::collections::BTreeMap;
 

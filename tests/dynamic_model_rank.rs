@@ -23,9 +23,10 @@
 //! (`the_fallback_is_not_minimal_over_the_reals`, ignored: the remaining gap).
 
 use nalgebra::DMatrix;
+use solve::algorithms::lagrange::derive;
+use solve::algorithms::parametrization::{self as linear, Parametrization, Split};
 use solve::problem::parse_str;
-use solve::solvers::dynamic_model::linear::{self, Parametrization, Split};
-use solve::solvers::dynamic_model::{derive, sym_chain};
+use solve::problem::robot::exact::sym_chain;
 use solve::symbolic::{compile, Budget, Expr, Harmonic, Monomial, Var};
 use std::collections::BTreeMap;
 

@@ -4,9 +4,10 @@
 use nalgebra::DVector;
 use solve::algorithms::dynamics::{gravity, mass_matrix, velocity_terms};
 use solve::algorithms::lagrange;
+use solve::algorithms::lagrange::derive;
+use solve::problem::robot::exact::sym_chain;
 use solve::problem::{parse_str, robot, Env};
 use solve::report::{Cell, Report, Value};
-use solve::solvers::dynamic_model::{derive, sym_chain};
 use solve::symbolic::{compile_set, Budget, Expr, Var};
 use std::collections::BTreeMap;
 

@@ -25,7 +25,8 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::builtins::{Arg, Builtins, Signature, Tangent};
-use crate::algorithms::lagrange::{self, LinkKinematics, Model, SymChain, M3, V3};
+use crate::algorithms::lagrange::{self, LinkKinematics, Model};
+use crate::model::exact::{SymChain, M3, V3};
 use crate::model::{JointKind, RobotModel};
 use crate::symbolic::{compile, Budget, Expr, Number, SymbolicError, Var};
 

@@ -14,6 +14,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 pub mod build;
+pub mod exact;
 
 /// A rigid transform: rotation `r` and translation `p` (a point x maps to `r x + p`).
 #[derive(Debug, Clone, Copy, PartialEq)]

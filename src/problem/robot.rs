@@ -1,5 +1,8 @@
 //! `[robot]`: a planar chain or a DH table, validated and compiled into a
-//! [`RobotModel`](crate::model::RobotModel).
+//! [`RobotModel`](crate::model::RobotModel); [`exact`] reads the same section into the
+//! exact chain of [`crate::model::exact`].
+
+pub mod exact;
 
 use super::sign::Signs;
 use super::value::{MatOrDiag, Name, Num, NumOrVec, NumVec};

@@ -104,17 +104,13 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
 }
 
 /// The `define` section of any problem: numeric at its state(s) (through the parametric
-/// probes), exact without one; the exact chain comes from the dynamic model's builder.
+/// probes), exact without one.
 fn define_report(problem: &Problem) -> anyhow::Result<Report> {
     if evaluate::has_state(problem) {
-        parametric::numeric(problem, define_numeric)
+        parametric::numeric(problem, evaluate::numeric)
     } else {
-        evaluate::exact(problem, dynamic_model::sym_chain)
+        evaluate::exact(problem)
     }
-}
-
-fn define_numeric(env: &crate::problem::Env) -> anyhow::Result<Report> {
-    evaluate::numeric(env, dynamic_model::sym_chain)
 }
 
 /// `solver = "evaluate"`: only the definitions.

@@ -11,21 +11,20 @@
 
 #![allow(clippy::needless_range_loop)] // index loops over 3×3 inertia entries
 
-mod chain;
 pub mod equilibria;
 pub mod given;
-pub mod linear;
 
-pub use chain::sym_chain;
-
-use crate::algorithms::lagrange::{self, Model, SymChain};
+use crate::algorithms::lagrange::{self, derive, Model};
+use crate::algorithms::parametrization::{self, Parametrization};
 use crate::error::InputError;
+use crate::model::exact::{self, SymChain};
 use crate::model::JointKind;
+use crate::problem::robot::exact::{over_budget, sym_chain, Conv, MODEL_HINT};
 use crate::problem::robot::RobotSection;
 use crate::problem::{Bound, Env, Num, Problem};
 use crate::report::{Cell, Expression, Report, Section, Table, Value};
 use crate::symbolic::{to_expr, to_notations, Expr, RatFun};
-use crate::symbolic::{Budget, SymbolicError, Symbols, Var};
+use crate::symbolic::{Budget, Symbols, Var};
 use equilibria::{JointValue, Method, Mode};
 use num_traits::Zero;
 use std::collections::{BTreeSet, HashMap};
@@ -178,7 +177,7 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
     let mut chain = sym_chain(problem, r)?;
     let absolute = read_coordinates(problem, opts, chain.planar)?;
     if absolute {
-        lagrange::use_absolute_coordinates(&mut chain);
+        exact::use_absolute_coordinates(&mut chain);
     }
     let friction = read_friction(problem, opts, n)?;
     let (model, floating) = derive(&mut chain).map_err(|e| over_budget(e, MODEL_HINT))?;
@@ -420,7 +419,7 @@ fn read_friction(
             Bound::NonNegative,
         )?;
     }
-    let coeffs = chain::Conv::new(problem).vec(f.get_ref(), "dynamic_model.friction")?;
+    let coeffs = Conv::new(problem).vec(f.get_ref(), "dynamic_model.friction")?;
     Ok(Some(
         coeffs
             .iter()
@@ -432,7 +431,7 @@ fn read_friction(
 
 /// q = T θ and the generalized forces u = T⁻ᵀ u_θ of the absolute coordinates.
 fn coordinates_section(chain: &SymChain) -> Section {
-    let t = lagrange::coordinate_map(chain);
+    let t = exact::coordinate_map(chain);
     let n = t.len();
     // T is unit lower-triangular: its inverse by forward substitution, exactly.
     let mut inv = vec![vec![0i64; n]; n];
@@ -622,11 +621,6 @@ fn parametrization_section(
     known: &BTreeSet<String>,
 ) -> anyhow::Result<Section> {
     let known_vars: Vec<Var> = known.iter().map(|k| Var::param(k)).collect();
-    let is_dynamic = |v: Var| v.is_param() && !known_vars.contains(&v);
-    let split = linear::Split {
-        is_dynamic: &is_dynamic,
-        known: &known_vars,
-    };
     let mut s = Section::new("parametrization", "Linear parametrization");
     let known_text = if known.is_empty() {
         "none".to_string()
@@ -634,13 +628,13 @@ fn parametrization_section(
         known.iter().cloned().collect::<Vec<_>>().join(", ")
     };
     let mut over_q = false;
-    let budget = Budget::new("linear parametrization", linear::BUDGET);
+    let budget = Budget::new("linear parametrization", parametrization::BUDGET);
     for (suffix, label, what, entries) in [
         ("M", "M(q) q̈ = Y_M(q, q̈) a_M", "M q̈", model.m_qdd()),
         ("g", "g(q) = Y_g(q) a_g", "g", model.g.clone()),
         ("", "τ = Y(q, q̇, q̈) a", "τ", tau.to_vec()),
     ] {
-        let p = linear::parametrize(&entries, &split, &budget)
+        let p = parametrization::parametrize_with_known(&entries, &known_vars, &budget)
             .map_err(|e| over_budget(e, PARAMETRIZATION_HINT))?;
         push_parametrization(&mut s, &p, suffix, label, what);
         over_q |= !p.over_known;
@@ -664,7 +658,7 @@ fn parametrization_section(
 /// suffix for τ).
 fn push_parametrization(
     s: &mut Section,
-    p: &linear::Parametrization,
+    p: &Parametrization,
     suffix: &str,
     label: &str,
     what: &str,
@@ -698,51 +692,11 @@ fn push_parametrization(
     );
 }
 
-/// A stage that ran out of its [`Budget`] (or out of the f64 range): exit 2, naming the
-/// stage, with what to change.
-fn over_budget(e: SymbolicError, hint: &str) -> anyhow::Error {
-    crate::error::unsolvable(e.message, Some(hint.to_string()))
-}
-
-/// Numeric data with coefficients of at most this many bits (integers, π/12 multiples,
-/// fractions such as 3/4 or 0.25) are derived exactly with the whole allowance.
-const SHORT_BITS: u64 = 20;
-
-/// Longer data (decimals, generic angles) get this fraction of the allowance exactly,
-/// then the derivation is redone in floating point.
-const EXACT_FIRST: u64 = 8;
-
-/// The model as the solver derives it: exact where the data are exact or symbolic;
-/// where every datum is a number, some of them decimals or generic angles whose exact
-/// fractions grow past 1/[`EXACT_FIRST`] of the allowance, in floating point (the chain
-/// is replaced by its floating version). Symbolic models stay exact: their linear
-/// parametrization decides independence by exact elimination. Returns whether floats
-/// were used; an error naming the stage and how far it got when the model exceeds
-/// [`lagrange::BUDGET`].
-pub fn derive(chain: &mut SymChain) -> Result<(Model, bool), SymbolicError> {
-    let budget = Budget::new("Lagrangian derivation", lagrange::BUDGET).with_progress();
-    if chain.max_bits() <= SHORT_BITS || chain.has_symbols() {
-        return Ok((lagrange::lagrange(chain, &budget)?, false));
-    }
-    let first = Budget::new("Lagrangian derivation", lagrange::BUDGET / EXACT_FIRST);
-    if let Ok(model) = lagrange::lagrange(chain, &first) {
-        return Ok((model, false));
-    }
-    budget.at("floating point: the exact fractions of the data grew too long");
-    *chain = chain.to_float();
-    Ok((lagrange::lagrange(chain, &budget)?, true))
-}
-
 /// The note of a model derived in floating point.
 const FLOATING_NOTE: &str = "Coefficients in floating point (f64): the exact fractions of \
      the decimal data or generic angles grew too long, so every coefficient is a double and \
      a sum whose magnitude is at most 1e-12 of its largest operand counts as zero. Data \
      given as integers, fractions or multiples of pi/12 are derived exactly.";
-
-/// What to change when the model is too large.
-const MODEL_HINT: &str = "give some symbols numbers (write the value in [robot]), shorten long \
-     decimals (each becomes an exact fraction), or use \
-     fewer joints or shorter expressions for the link data";
 
 /// What to change when the parametrization is too large.
 const PARAMETRIZATION_HINT: &str = "give some symbols numbers (write the value in [robot]), \

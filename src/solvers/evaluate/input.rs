@@ -5,11 +5,11 @@ use std::collections::{BTreeSet, HashMap};
 
 use std::ops::Range;
 
-use super::ChainFn;
 use crate::define::error::echo;
 use crate::define::robot::{Chain, ChainShape};
 use crate::define::{DefineError, Definition};
 use crate::error::InputError;
+use crate::problem::robot::exact::sym_chain;
 use crate::problem::{line_col, Env, Num, NumVec, Problem};
 use crate::symbolic::{to_expr, Expr, Symbols, Var};
 
@@ -157,7 +157,7 @@ pub fn check_solver(problem: &Problem) -> Result<(), InputError> {
 }
 
 /// The exact chain of the `[robot]`, with its end-effector point.
-pub fn chain(problem: &Problem, sym_chain: ChainFn) -> anyhow::Result<Option<Chain>> {
+pub fn chain(problem: &Problem) -> anyhow::Result<Option<Chain>> {
     let Some(r) = &problem.doc.robot else {
         return Ok(None);
     };

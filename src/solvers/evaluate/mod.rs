@@ -8,8 +8,8 @@
 //! - Without a state, the robot's built-ins are exact (functions of q, q̇, q̈ and the
 //!   symbols) and each definition is reported exactly where it has an exact form.
 //!
-//! The driver passes the builder of the exact chain (`dynamic_model::sym_chain`), so
-//! that no solver imports another.
+//! The exact chain comes from [`crate::problem::robot::exact`], like the dynamic
+//! model's.
 
 pub mod input;
 pub mod report;
@@ -18,22 +18,17 @@ use std::collections::HashMap;
 
 use nalgebra::DVector;
 
-use crate::algorithms::lagrange::SymChain;
 use crate::define::robot::{Fast, LazyChain, Robot};
 use crate::define::{Builtins, DefineError, Evaluation, Program};
 use crate::error::InputError;
-use crate::problem::robot::RobotSection;
 use crate::problem::{Env, Problem};
 use crate::report::{Report, Section};
 use crate::symbolic::Var;
 use input::{chain, input_error, params, read_table, shape, state_values, DefineInput};
 pub use input::{check_sections, check_solver, has_state};
 
-/// The builder of a `[robot]`'s exact chain.
-pub type ChainFn = fn(&Problem, &RobotSection) -> anyhow::Result<SymChain>;
-
 /// The definitions at the problem's state(s), as numbers (run by the parametric driver).
-pub fn numeric(env: &Env, sym_chain: ChainFn) -> anyhow::Result<Report> {
+pub fn numeric(env: &Env) -> anyhow::Result<Report> {
     let problem = env.problem;
     let table = read_table(problem)?;
     let model = match &problem.doc.robot {
@@ -41,7 +36,7 @@ pub fn numeric(env: &Env, sym_chain: ChainFn) -> anyhow::Result<Report> {
         None => None,
     };
     let lazy = shape(problem).map(|s| {
-        LazyChain::new(s, move || match chain(problem, sym_chain) {
+        LazyChain::new(s, move || match chain(problem) {
             Ok(c) => c.ok_or_else(|| "no [robot]".to_string()),
             Err(e) => Err(e.to_string()),
         })
@@ -117,12 +112,12 @@ fn numeric_section(out: &[Evaluation]) -> Section {
 }
 
 /// The definitions without a state: exact where they have an exact form.
-pub fn exact(problem: &Problem, sym_chain: ChainFn) -> anyhow::Result<Report> {
+pub fn exact(problem: &Problem) -> anyhow::Result<Report> {
     let table = read_table(problem)?;
     if !table.states.is_empty() {
         unreachable!("[[state]] makes the evaluation numeric");
     }
-    let chain = chain(problem, sym_chain)?;
+    let chain = chain(problem)?;
     let env = Env::new(problem, &|_| 1.0)?;
     let values: HashMap<Var, f64> = problem
         .symbols

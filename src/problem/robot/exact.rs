@@ -1,21 +1,37 @@
-//! `[robot]` → the symbolic chain: every value read exactly ([`Conv`]), each link's body
-//! (mass, centre of mass, inertia, and its `payload`) turned into the polynomial
-//! inertial data of [`SymBody`], with a message that names the key and says what to
-//! write when a quantity has no polynomial form.
+//! `[robot]` → the exact chain of [`crate::model::exact`]: every value read exactly
+//! ([`Conv`]), each link's body (mass, centre of mass, inertia, and its `payload`)
+//! turned into the polynomial inertial data of [`SymBody`], with a message that names
+//! the key and says what to write when a quantity has no polynomial form.
+//!
+//! Every solver that needs the exact chain (the dynamic model, `[define]`'s built-ins)
+//! reads it here, after the numeric builder [`super::build`] has checked every key,
+//! sign and shape.
 
-use super::{over_budget, MODEL_HINT};
-use crate::algorithms::lagrange::body::{BodyError, SymBody};
-use crate::algorithms::lagrange::{self, DhSpec, PlanarSpec, SymChain};
+use super::{LinkSpec, PayloadSpec, RobotSection};
 use crate::error::InputError;
+use crate::model::exact::body::{BodyError, SymBody};
+use crate::model::exact::{self, DhSpec, PlanarSpec, SymChain};
 use crate::model::JointKind;
-use crate::problem::robot::{self, LinkSpec, PayloadSpec, RobotSection};
 use crate::problem::{Env, MatOrDiag, Num, NumOrVec, Problem};
+use crate::symbolic::SymbolicError;
 use crate::symbolic::{to_angle, to_expr, to_ratfun, Angle, Budget, Expr, RatFun, Symbols};
 use std::collections::BTreeSet;
 use std::ops::Range;
 
+/// What to change when the exact model is too large.
+pub const MODEL_HINT: &str =
+    "give some symbols numbers (write the value in [robot]), shorten long \
+     decimals (each becomes an exact fraction), or use \
+     fewer joints or shorter expressions for the link data";
+
+/// A stage that ran out of its [`Budget`] (or out of the f64 range): exit 2, naming the
+/// stage, with what to change.
+pub fn over_budget(e: SymbolicError, hint: &str) -> anyhow::Error {
+    crate::error::unsolvable(e.message, Some(hint.to_string()))
+}
+
 /// Reads the problem's values as exact expressions.
-pub(super) struct Conv<'p> {
+pub struct Conv<'p> {
     pub problem: &'p Problem,
     pub sy: Symbols,
 }
@@ -136,16 +152,16 @@ fn joint_kind(l: &LinkSpec) -> JointKind {
     }
 }
 
-/// The symbolic chain of a `[robot]` section (validated first by the numeric builder).
+/// The exact chain of a `[robot]` section (validated first by the numeric builder).
 pub fn sym_chain(problem: &Problem, r: &RobotSection) -> anyhow::Result<SymChain> {
     let env = Env::new(problem, &|_| 1.0)?;
-    robot::build(&env, r)?; // every key, sign and shape checked once, there
+    super::build(&env, r)?; // every key, sign and shape checked once, there
     let conv = Conv::new(problem);
     let links = r.links.get_ref();
     let k = |i: usize, name: &str| format!("robot.links[{i}].{name}");
     let g = conv.vec(r.gravity.get_ref(), "robot.gravity")?;
-    let budget = Budget::new("kinematic chain", lagrange::BUDGET);
-    let data = Budget::new("link inertial data", lagrange::BUDGET);
+    let budget = Budget::new("kinematic chain", exact::BUDGET);
+    let data = Budget::new("link inertial data", exact::BUDGET);
     let planar = r.kind.get_ref() == "planar";
     let chain = if planar {
         let mut specs = Vec::new();
@@ -158,7 +174,7 @@ pub fn sym_chain(problem: &Problem, r: &RobotSection) -> anyhow::Result<SymChain
                 body: link_body(&conv, l, i, span, true, &data)?,
             });
         }
-        lagrange::planar(&specs, [g[0].clone(), g[1].clone()], &budget)
+        exact::planar(&specs, [g[0].clone(), g[1].clone()], &budget)
     } else {
         let modified = r
             .convention
@@ -177,7 +193,7 @@ pub fn sym_chain(problem: &Problem, r: &RobotSection) -> anyhow::Result<SymChain
             });
         }
         let g = [g[0].clone(), g[1].clone(), g[2].clone()];
-        lagrange::dh(&specs, modified, g, &budget)
+        exact::dh(&specs, modified, g, &budget)
     };
     chain.map_err(|e| over_budget(e, MODEL_HINT))
 }

@@ -21,6 +21,8 @@
 //! numbers, where every λ is a number and the elimination always succeeds) and the
 //! result says so.
 
+#![allow(clippy::needless_range_loop)] // index loops over Y's rows and columns
+
 use crate::symbolic::linalg::det;
 use crate::symbolic::ratfun::exact_div;
 use crate::symbolic::{Budget, Expr, Harmonic, Monomial, Number, SymbolicError, Var};
@@ -247,6 +249,22 @@ pub fn parametrize(
     attempt(entries, split, 0, false, budget)?.ok_or_else(|| {
         SymbolicError::new("the terms could not be written as Y a (the exact check failed)")
     })
+}
+
+/// [`parametrize`] with the symbols `known` in Y and every other symbol a dynamic
+/// parameter: the regressor Y(q, q̇, q̈) and the coefficients a of τ = Y a (the dynamic
+/// model's parametrization, the adaptive laws' regressor).
+pub fn parametrize_with_known(
+    entries: &[Expr],
+    known: &[Var],
+    budget: &Budget,
+) -> Result<Parametrization, SymbolicError> {
+    let is_dynamic = |v: Var| v.is_param() && !known.contains(&v);
+    let split = Split {
+        is_dynamic: &is_dynamic,
+        known,
+    };
+    parametrize(entries, &split, budget)
 }
 
 /// The candidates of every entry and the parts free of dynamic parameters. Over Q
