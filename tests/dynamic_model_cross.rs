@@ -4,12 +4,15 @@
 //!   and composite-rigid-body results of `solve::algorithms::dynamics` (same `[robot]` section,
 //!   built with `problem::robot::build` at the same symbol values) to 1e-12 relative;
 //!   Ṁ − 2S is skew-symmetric exactly; the numeric equilibria make g vanish to 1e-12;
+//! - the same random robots: the exact chain's frames and centres of mass at random q
+//!   equal the numeric forward kinematics to 1e-12 relative (one chain, two scalars);
 //! - the RRPR robot of 4 Feb 2021, Ex. 1: the symbolic entries equal the SymPy oracle
 //!   exactly and, as printed in the JSON output, Pinocchio's values to 1e-9
 //!   (`tests/fixtures/rrpr_cases.json`, copied from /work/shared/oracles).
 
 use nalgebra::DVector;
 use solve::algorithms::dynamics::{gravity, mass_matrix, velocity_terms};
+use solve::algorithms::kinematics::ChainState;
 use solve::algorithms::lagrange;
 use solve::problem::robot::exact::sym_chain;
 use solve::problem::{parse_str, robot, Env};
@@ -242,6 +245,53 @@ fn random_dh_robots_match_the_numeric_dynamics() {
         for _ in 0..3 {
             let (text, syms) = random_dh(&mut rng, n);
             cross_check(&text, &syms, &mut rng);
+        }
+    }
+}
+
+/// The exact chain's kinematics (body-frame origins p_oi, orientations R_i, centres of
+/// mass p_ci, from `lagrange::kinematics`) at random q equal the numeric forward
+/// kinematics (`ChainState` of the numeric model), both placed and walked by
+/// `model::chain`: 1e-12 relative to the largest entry (O(1) lengths).
+fn frames_cross_check(text: &str, syms: &BTreeMap<String, f64>, rng: &mut Rng) {
+    let problem = parse_str("random.toml", text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    let r = problem.doc.robot.as_ref().unwrap();
+    let chain = sym_chain(&problem, r).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    let links = lagrange::kinematics(&chain, &budget()).unwrap();
+    let env = Env::new(&problem, &|s| syms[s]).unwrap();
+    let numeric = robot::build(&env, r).unwrap();
+    let n = links.len();
+    let mut vars: Vec<Var> = syms.keys().map(|s| Var::param(s)).collect();
+    vars.extend((1..=n as u16).map(Var::q));
+    let comp = |e: &Expr| compile(e, &vars).expect("all variables listed");
+    for _ in 0..3 {
+        let mut x: Vec<f64> = syms.values().copied().collect();
+        let q: Vec<f64> = (0..n).map(|_| rng.range(-3.0, 3.0)).collect();
+        x.extend(&q);
+        let state = ChainState::new(&numeric, &DVector::from_vec(q));
+        for (i, l) in links.iter().enumerate() {
+            let f = &state.frames[i];
+            let p: Vec<f64> = l.p_o.iter().map(|e| comp(e).eval(&x)).collect();
+            close(&format!("p_o{i}\n{text}"), &p, f.p.as_slice());
+            let rs: Vec<f64> = (0..9).map(|k| comp(&l.r[k / 3][k % 3]).eval(&x)).collect();
+            let rn: Vec<f64> = (0..9).map(|k| f.r[(k / 3, k % 3)]).collect();
+            close(&format!("R{i}\n{text}"), &rs, &rn);
+            let den = comp(&l.com_den).eval(&x);
+            let pc: Vec<f64> = l.p_c.iter().map(|e| comp(e).eval(&x) / den).collect();
+            close(&format!("p_c{i}\n{text}"), &pc, state.coms[i].as_slice());
+        }
+    }
+}
+
+#[test]
+fn random_planar_and_dh_chains_place_every_frame_like_the_numeric_chain() {
+    let mut rng = Rng(0x51f1_5eed_c0ff_ee01);
+    for n in 1..=6 {
+        for _ in 0..3 {
+            let (text, syms) = random_planar(&mut rng, n);
+            frames_cross_check(&text, &syms, &mut rng);
+            let (text, syms) = random_dh(&mut rng, n);
+            frames_cross_check(&text, &syms, &mut rng);
         }
     }
 }

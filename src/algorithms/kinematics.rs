@@ -5,6 +5,7 @@
 //! link (the lecture's link 1). Lengths in m, angles in rad, linear velocities in m/s,
 //! angular velocities in rad/s, accelerations in m/s² and rad/s².
 
+use crate::model::chain;
 use crate::model::{ChainKind, Frame, JointKind, RobotModel};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
@@ -57,10 +58,11 @@ impl ChainState {
         self.coms.resize(n, Vector3::zeros());
         let mut x = Frame::identity();
         for (i, (joint, body)) in model.joints.iter().zip(&model.bodies).enumerate() {
-            let j = x.compose(&joint.pre);
+            let motion = joint.motion(q[i]);
+            let Ok((j, next)) = chain::step(&x, &joint.pre, &motion, &joint.post, &());
             self.axes[i] = j.r * joint.axis;
             self.origins[i] = j.p;
-            x = j.compose(&joint.motion(q[i])).compose(&joint.post);
+            x = next;
             self.frames[i] = x;
             self.coms[i] = x.apply(&body.com);
         }

@@ -19,6 +19,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops read as the textbook sums
 
+use crate::model::chain::{self, JointVariable};
 use crate::model::exact::{dot, mat_vec, mat_vec_t, mul, zero3, SymBody, SymChain, SymFrame};
 use crate::model::exact::{SymJoint, M3, V3};
 use crate::model::JointKind;
@@ -85,6 +86,22 @@ fn joint_rate(i: usize, j: &SymJoint) -> (Expr, Vec<(u16, i32)>) {
     (rate, angle)
 }
 
+/// The motion of joint i ([`chain::motion`]): the rotation by its angle (q_i, or
+/// q_i − q_p in absolute coordinates) about its axis, or the slide q_i along it.
+fn joint_motion(i: usize, j: &SymJoint) -> SymFrame {
+    let value = match j.kind {
+        JointKind::Revolute => {
+            let (_, angle) = joint_rate(i, j);
+            JointVariable::Turn {
+                cos: Expr::cos(&angle),
+                sin: Expr::sin(&angle),
+            }
+        }
+        JointKind::Prismatic => JointVariable::Slide(Expr::var(q(i))),
+    };
+    chain::motion(&j.axis, value)
+}
+
 /// Forward kinematics of the centres of mass, their velocities and the angular
 /// velocities.
 pub fn kinematics(chain: &SymChain, budget: &Budget) -> Result<Vec<LinkKinematics>, SymbolicError> {
@@ -92,25 +109,17 @@ pub fn kinematics(chain: &SymChain, budget: &Budget) -> Result<Vec<LinkKinematic
     let mut omega = zero3();
     let mut out = Vec::new();
     for (i, (j, b)) in chain.joints.iter().zip(&chain.bodies).enumerate() {
-        x = x.compose(&j.pre, budget)?;
-        let z = mat_vec(&x.r, &j.axis, budget)?;
-        let motion = match j.kind {
-            JointKind::Revolute => {
-                let (rate, angle) = joint_rate(i, j);
-                for k in 0..3 {
-                    if !z[k].is_zero() {
-                        omega[k] += mul(&z[k], &rate, budget)?;
-                    }
+        let (at_joint, next) = chain::step(&x, &j.pre, &joint_motion(i, j), &j.post, budget)?;
+        let z = mat_vec(&at_joint.r, &j.axis, budget)?;
+        if j.kind == JointKind::Revolute {
+            let (rate, _) = joint_rate(i, j);
+            for k in 0..3 {
+                if !z[k].is_zero() {
+                    omega[k] += mul(&z[k], &rate, budget)?;
                 }
-                // Revolute joints of both builders turn about the joint frame's z.
-                SymFrame::rot_z(Expr::cos(&angle), Expr::sin(&angle))
             }
-            JointKind::Prismatic => {
-                let qi = Expr::var(q(i));
-                SymFrame::translation([&j.axis[0] * &qi, &j.axis[1] * &qi, &j.axis[2] * &qi])
-            }
-        };
-        x = x.compose(&motion, budget)?.compose(&j.post, budget)?;
+        }
+        x = next;
         let dt = |p: &V3| [p[0].dt(), p[1].dt(), p[2].dt()];
         // p_c = p_o + R c with c = com / com_den: its numerator com_den p_o + R com.
         let mut p_c = mat_vec(&x.r, &b.com, budget)?;
@@ -264,14 +273,13 @@ fn body_velocities(chain: &SymChain, budget: &Budget) -> Result<Vec<(V3, V3)>, S
         (w, v) = through(&j.pre, &w, &v, budget)?;
         match j.kind {
             JointKind::Revolute => {
-                let (rate, angle) = joint_rate(i, j);
+                let (rate, _) = joint_rate(i, j);
                 for k in 0..3 {
                     if !j.axis[k].is_zero() {
                         w[k] += mul(&j.axis[k], &rate, budget)?;
                     }
                 }
-                let rz = SymFrame::rot_z(Expr::cos(&angle), Expr::sin(&angle));
-                (w, v) = through(&rz, &w, &v, budget)?;
+                (w, v) = through(&joint_motion(i, j), &w, &v, budget)?;
             }
             JointKind::Prismatic => {
                 let (qi, qdi) = (Expr::var(q(i)), Expr::var(qd(i)));

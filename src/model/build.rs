@@ -1,7 +1,11 @@
 //! Compiling robot descriptions (planar chains, DH tables) into a [`RobotModel`].
 //!
-//! The descriptions here are plain numbers, already validated by the problem layer.
+//! The descriptions here are plain numbers, already validated by the problem layer; the
+//! joints are placed by [`super::chain`], as the exact chain's are.
 
+pub use super::chain::DhConvention;
+
+use super::chain::{self, Placement};
 use super::{Body, ChainKind, Frame, Joint, JointKind, RobotModel};
 use nalgebra::{Matrix3, Vector2, Vector3};
 
@@ -23,15 +27,6 @@ pub struct PlanarLink {
     pub com: Vector2<f64>,
     /// Barycentric inertia about the z axis [kg·m²].
     pub inertia: f64,
-}
-
-/// DH convention of a table.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DhConvention {
-    /// `A_i = Rz(θ_i) Tz(d_i) Tx(a_i) Rx(α_i)`; joint i about/along z_{i−1}.
-    Standard,
-    /// `A_i = Rx(α_{i−1}) Tx(a_{i−1}) Rz(θ_i) Tz(d_i)`; joint i about/along z_i.
-    Modified,
 }
 
 /// One row of a DH table. For a revolute joint θ_i = q_i + `theta`; for a prismatic one
@@ -75,24 +70,24 @@ pub fn lump(a: &Body, b: &Body) -> Body {
     }
 }
 
+/// The numeric joint of a placement.
+fn joint(kind: JointKind, p: Placement<Frame>) -> Joint {
+    Joint {
+        kind,
+        pre: p.pre,
+        axis: p.axis,
+        post: p.post,
+    }
+}
+
 /// Builds a planar chain; `gravity` is the 2-vector in the base x–y plane [m/s²].
 pub fn planar(links: &[PlanarLink], gravity: Vector2<f64>) -> RobotModel {
     let mut joints = Vec::with_capacity(links.len());
     let mut bodies = Vec::with_capacity(links.len());
     let mut prev_length = 0.0;
     for link in links {
-        let pre = Frame::translation(Vector3::new(prev_length, 0.0, 0.0))
-            .compose(&Frame::rotation(&Vector3::z(), link.angle));
-        let axis = match link.kind {
-            JointKind::Revolute => Vector3::z(),
-            JointKind::Prismatic => Vector3::x(),
-        };
-        joints.push(Joint {
-            kind: link.kind,
-            pre,
-            axis,
-            post: Frame::identity(),
-        });
+        let Ok(p) = chain::planar_placement::<Frame>(link.kind, prev_length, &link.angle, &());
+        joints.push(joint(link.kind, p));
         bodies.push(Body {
             mass: link.mass,
             com: Vector3::new(link.com.x, link.com.y, 0.0),
@@ -117,37 +112,12 @@ pub fn dh(
     gravity: Vector3<f64>,
     tool: Vector3<f64>,
 ) -> RobotModel {
-    let rz = |t: f64| Frame::rotation(&Vector3::z(), t);
-    let rx = |t: f64| Frame::rotation(&Vector3::x(), t);
-    let tz = |d: f64| Frame::translation(Vector3::new(0.0, 0.0, d));
-    let tx = |a: f64| Frame::translation(Vector3::new(a, 0.0, 0.0));
     let mut joints = Vec::with_capacity(links.len());
     let mut bodies = Vec::with_capacity(links.len());
     for l in links {
-        let (pre, post) = match (convention, l.kind) {
-            (DhConvention::Standard, JointKind::Revolute) => {
-                (rz(l.theta), tz(l.d).compose(&tx(l.a)).compose(&rx(l.alpha)))
-            }
-            (DhConvention::Standard, JointKind::Prismatic) => {
-                (rz(l.theta).compose(&tz(l.d)), tx(l.a).compose(&rx(l.alpha)))
-            }
-            (DhConvention::Modified, JointKind::Revolute) => {
-                (rx(l.alpha).compose(&tx(l.a)).compose(&rz(l.theta)), tz(l.d))
-            }
-            (DhConvention::Modified, JointKind::Prismatic) => (
-                rx(l.alpha)
-                    .compose(&tx(l.a))
-                    .compose(&rz(l.theta))
-                    .compose(&tz(l.d)),
-                Frame::identity(),
-            ),
-        };
-        joints.push(Joint {
-            kind: l.kind,
-            pre,
-            axis: Vector3::z(),
-            post,
-        });
+        let Ok(p) =
+            chain::dh_placement::<Frame>(convention, l.kind, (l.a, &l.alpha), (l.d, &l.theta), &());
+        joints.push(joint(l.kind, p));
         bodies.push(Body {
             mass: l.mass,
             com: l.com,

@@ -10,11 +10,17 @@
 //! `X_i = X_{i-1} · pre_i · motion_i(q_i) · post_i`, with `X_0` the base frame, and the
 //! end effector at `X_n · tool`. The joint axis of joint i is `axis_i` expressed in the
 //! frame `X_{i-1} · pre_i`.
+//!
+//! [`chain`] places and walks the joints once for numbers and exact expressions;
+//! [`exact`] is the same chain with exact entries.
 
 use nalgebra::{Matrix3, Vector3};
 
 pub mod build;
+pub mod chain;
 pub mod exact;
+
+use chain::{ChainFrame, JointVariable};
 
 /// A rigid transform: rotation `r` and translation `p` (a point x maps to `r x + p`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -63,9 +69,8 @@ impl Frame {
 
 /// `R = I + sin θ [a]× + (1 − cos θ) [a]×²` for a unit axis a.
 pub fn rotation_matrix(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
-    let k = skew(axis);
-    let (s, c) = angle.sin_cos();
-    Matrix3::identity() + k * s + k * k * (1.0 - c)
+    let (c, s) = <Frame as ChainFrame>::cos_sin(&angle);
+    <Frame as ChainFrame>::rotation(axis, c, s).r
 }
 
 /// The skew-symmetric matrix `[v]×` with `[v]× w = v × w`.
@@ -103,12 +108,16 @@ pub struct Joint {
 }
 
 impl Joint {
-    /// The joint's motion transform for the joint variable `q`.
+    /// The joint's motion transform for the joint variable `q` ([`chain::motion`]).
     pub fn motion(&self, q: f64) -> Frame {
-        match self.kind {
-            JointKind::Revolute => Frame::rotation(&self.axis, q),
-            JointKind::Prismatic => Frame::translation(self.axis * q),
-        }
+        let value = match self.kind {
+            JointKind::Revolute => {
+                let (cos, sin) = <Frame as ChainFrame>::cos_sin(&q);
+                JointVariable::Turn { cos, sin }
+            }
+            JointKind::Prismatic => JointVariable::Slide(q),
+        };
+        chain::motion(&self.axis, value)
     }
 
     /// `pre · motion(q) · post`: the body frame in the parent body frame.

@@ -2,11 +2,11 @@
 //! every length, mass, centre of mass and inertia an [`Expr`] (polynomials in the
 //! problem's symbols) and every constant angle exact ([`Angle`]).
 //!
-//! Placement as in [`crate::model::build`]: body frame i is
-//! `X_i = X_{i−1} · pre_i · motion_i(q_i) · post_i`; revolute joints turn about the
-//! joint frame's z axis, prismatic joints slide along `axis`. The builders
-//! ([`planar`], [`dh`]) and the products they use charge their work to a [`Budget`],
-//! so a chain too large for the exact core ends in an error naming the stage.
+//! Placement as in [`crate::model::build`], by the same code ([`super::chain`]): body
+//! frame i is `X_i = X_{i−1} · pre_i · motion_i(q_i) · post_i`, the motion about or
+//! along the unit `axis`. The builders ([`planar`], [`dh`]) and the products they use
+//! charge their work to a [`Budget`], so a chain too large for the exact core ends in an
+//! error naming the stage.
 //!
 //! The Lagrangian derivation over this chain is [`crate::algorithms::lagrange`]; the
 //! reader of a `[robot]` section into it is `problem::robot::exact`.
@@ -17,6 +17,7 @@ pub mod body;
 
 pub use body::SymBody;
 
+use super::chain::{self, ChainFrame, DhConvention, Placement};
 use crate::model::JointKind;
 use crate::symbolic::{Angle, Budget, Expr, SymbolicError};
 
@@ -126,46 +127,6 @@ impl SymFrame {
         SymFrame { r: eye3(), p }
     }
 
-    /// Rotation about z with `cos`, `sin` given: `Rz = [[c, −s, 0], [s, c, 0], [0, 0, 1]]`.
-    pub fn rot_z(c: Expr, s: Expr) -> Self {
-        let mut r = eye3();
-        r[0][0] = c.clone();
-        r[0][1] = -s.clone();
-        r[1][0] = s;
-        r[1][1] = c;
-        SymFrame { r, p: zero3() }
-    }
-
-    /// Rotation about x: `Rx = [[1, 0, 0], [0, c, −s], [0, s, c]]`.
-    pub fn rot_x(c: Expr, s: Expr) -> Self {
-        let mut r = eye3();
-        r[1][1] = c.clone();
-        r[1][2] = -s.clone();
-        r[2][1] = s;
-        r[2][2] = c;
-        SymFrame { r, p: zero3() }
-    }
-
-    /// Rotation about z by a constant angle (exact for multiples of π/12).
-    pub fn rot_z_const(a: &Angle) -> Self {
-        SymFrame::rot_z(Expr::constant(a.cos()), Expr::constant(a.sin()))
-    }
-
-    /// Rotation about x by a constant angle.
-    pub fn rot_x_const(a: &Angle) -> Self {
-        SymFrame::rot_x(Expr::constant(a.cos()), Expr::constant(a.sin()))
-    }
-
-    /// Translation along x by `a`.
-    pub fn tx(a: Expr) -> Self {
-        SymFrame::translation([a, Expr::zero(), Expr::zero()])
-    }
-
-    /// Translation along z by `d`.
-    pub fn tz(d: Expr) -> Self {
-        SymFrame::translation([Expr::zero(), Expr::zero(), d])
-    }
-
     /// `self · o` (apply `o` first).
     pub fn compose(&self, o: &SymFrame, budget: &Budget) -> Result<SymFrame, SymbolicError> {
         Ok(SymFrame {
@@ -181,6 +142,68 @@ impl SymFrame {
             p[i] += &self.p[i];
         }
         Ok(p)
+    }
+}
+
+impl ChainFrame for SymFrame {
+    type Scalar = Expr;
+    type Vector = V3;
+    type Angle = Angle;
+    type Work = Budget;
+    type Error = SymbolicError;
+
+    fn identity() -> Self {
+        SymFrame::identity()
+    }
+    fn zero() -> Expr {
+        Expr::zero()
+    }
+    fn one() -> Expr {
+        Expr::one()
+    }
+    fn vector(x: Expr, y: Expr, z: Expr) -> V3 {
+        [x, y, z]
+    }
+    fn translation(p: V3) -> Self {
+        SymFrame::translation(p)
+    }
+    fn scaled(axis: &V3, d: &Expr) -> V3 {
+        std::array::from_fn(|k| &axis[k] * d)
+    }
+    fn rotation(axis: &V3, c: Expr, s: Expr) -> Self {
+        // K = [a]×; R = I + K s + K² (1 − c), entry by entry, skipping zeros.
+        let z = Expr::zero;
+        let k = [
+            [z(), -axis[2].clone(), axis[1].clone()],
+            [axis[2].clone(), z(), -axis[0].clone()],
+            [-axis[1].clone(), axis[0].clone(), z()],
+        ];
+        let one_minus_c = &Expr::one() - &c;
+        let r = std::array::from_fn(|i| {
+            std::array::from_fn(|j| {
+                let mut e = if i == j { Expr::one() } else { z() };
+                if !k[i][j].is_zero() {
+                    e += &k[i][j] * &s;
+                }
+                let kk = (0..3)
+                    .filter(|&m| !k[i][m].is_zero() && !k[m][j].is_zero())
+                    .fold(z(), |acc, m| acc + &k[i][m] * &k[m][j]);
+                if !kk.is_zero() {
+                    e += &kk * &one_minus_c;
+                }
+                e
+            })
+        });
+        SymFrame {
+            r,
+            p: std::array::from_fn(|_| z()),
+        }
+    }
+    fn cos_sin(a: &Angle) -> (Expr, Expr) {
+        (Expr::constant(a.cos()), Expr::constant(a.sin()))
+    }
+    fn compose(&self, o: &Self, budget: &Budget) -> Result<Self, SymbolicError> {
+        SymFrame::compose(self, o, budget)
     }
 }
 
@@ -303,18 +326,8 @@ pub fn planar(
     let mut bodies = Vec::new();
     let mut prev = Expr::zero();
     for l in links {
-        let pre = SymFrame::tx(prev.clone()).compose(&SymFrame::rot_z_const(&l.angle), budget)?;
-        let axis = match l.kind {
-            JointKind::Revolute => [Expr::zero(), Expr::zero(), Expr::one()],
-            JointKind::Prismatic => [Expr::one(), Expr::zero(), Expr::zero()],
-        };
-        joints.push(SymJoint {
-            kind: l.kind,
-            pre,
-            axis,
-            post: SymFrame::identity(),
-            relative_to: None,
-        });
+        let p = chain::planar_placement::<SymFrame>(l.kind, prev, &l.angle, budget)?;
+        joints.push(joint(l.kind, p));
         bodies.push(l.body.clone());
         prev = l.length.clone();
     }
@@ -331,34 +344,16 @@ pub fn planar(
 /// `A_i = Rz(θ) Tz(d) Tx(a) Rx(α)`; modified: `A_i = Rx(α) Tx(a) Rz(θ) Tz(d)`).
 pub fn dh(
     links: &[DhSpec],
-    modified: bool,
+    convention: DhConvention,
     gravity: V3,
     budget: &Budget,
 ) -> Result<SymChain, SymbolicError> {
     let mut joints = Vec::new();
     let mut bodies = Vec::new();
-    let b = budget;
     for l in links {
-        let rz = SymFrame::rot_z_const(&l.theta);
-        let rx = SymFrame::rot_x_const(&l.alpha);
-        let tz = SymFrame::tz(l.d.clone());
-        let tx = SymFrame::tx(l.a.clone());
-        let (pre, post) = match (modified, l.kind) {
-            (false, JointKind::Revolute) => (rz, tz.compose(&tx, b)?.compose(&rx, b)?),
-            (false, JointKind::Prismatic) => (rz.compose(&tz, b)?, tx.compose(&rx, b)?),
-            (true, JointKind::Revolute) => (rx.compose(&tx, b)?.compose(&rz, b)?, tz),
-            (true, JointKind::Prismatic) => (
-                rx.compose(&tx, b)?.compose(&rz, b)?.compose(&tz, b)?,
-                SymFrame::identity(),
-            ),
-        };
-        joints.push(SymJoint {
-            kind: l.kind,
-            pre,
-            axis: [Expr::zero(), Expr::zero(), Expr::one()],
-            post,
-            relative_to: None,
-        });
+        let (a, d) = ((l.a.clone(), &l.alpha), (l.d.clone(), &l.theta));
+        let p = chain::dh_placement::<SymFrame>(convention, l.kind, a, d, budget)?;
+        joints.push(joint(l.kind, p));
         bodies.push(l.body.clone());
     }
     Ok(SymChain {
@@ -367,6 +362,17 @@ pub fn dh(
         gravity,
         planar: false,
     })
+}
+
+/// The exact joint of a placement (relative coordinates).
+fn joint(kind: JointKind, p: Placement<SymFrame>) -> SymJoint {
+    SymJoint {
+        kind,
+        pre: p.pre,
+        axis: p.axis,
+        post: p.post,
+        relative_to: None,
+    }
 }
 
 /// Switches a planar chain to absolute coordinates: the variable of every revolute

@@ -9,6 +9,7 @@
 
 use super::{LinkSpec, PayloadSpec, RobotSection};
 use crate::error::InputError;
+use crate::model::chain::DhConvention;
 use crate::model::exact::body::{BodyError, SymBody};
 use crate::model::exact::{self, DhSpec, PlanarSpec, SymChain};
 use crate::model::JointKind;
@@ -180,6 +181,11 @@ pub fn sym_chain(problem: &Problem, r: &RobotSection) -> anyhow::Result<SymChain
             .convention
             .as_ref()
             .is_some_and(|c| c.get_ref() == "modified");
+        let convention = if modified {
+            DhConvention::Modified
+        } else {
+            DhConvention::Standard
+        };
         let mut specs = Vec::new();
         for (i, l) in links.iter().enumerate() {
             let (span, l) = (l.span(), l.get_ref());
@@ -193,7 +199,7 @@ pub fn sym_chain(problem: &Problem, r: &RobotSection) -> anyhow::Result<SymChain
             });
         }
         let g = [g[0].clone(), g[1].clone(), g[2].clone()];
-        exact::dh(&specs, modified, g, &budget)
+        exact::dh(&specs, convention, g, &budget)
     };
     chain.map_err(|e| over_budget(e, MODEL_HINT))
 }
