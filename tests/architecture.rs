@@ -16,11 +16,7 @@ use std::path::{Path, PathBuf};
 // --- the ratchets ----------------------------------------------------------------------
 
 /// The functions longer than [`MAX_FN_LINES`] today: (file under `src/`, name, length).
-const LONG: &[(&str, &str, usize)] = &[
-    // dynamic_model
-    ("solvers/dynamic_model/mod.rs", "solve", 137),
-    ("solvers/dynamic_model/mod.rs", "solve_given", 88),
-];
+const LONG: &[(&str, &str, usize)] = &[];
 
 /// The import cycles today, each as the modules of one strongly connected component.
 const CYCLES: &[&[&str]] = &[];
@@ -31,8 +27,6 @@ const LAYER_EXCEPTIONS: &[(&str, &str)] = &[];
 /// Input errors built outside the input layer today, per area (a path prefix under
 /// `src/`): `InputError { … }`, `.error(`, `key_error(`, `.require(`.
 const INPUT_ERRORS: &[(&str, usize)] = &[
-    // dynamic_model
-    ("solvers/dynamic_model", 22),
     // the driver
     ("solvers/mod.rs", 1),
 ];

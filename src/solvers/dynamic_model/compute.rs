@@ -1,0 +1,222 @@
+//! The computation of `solver = "dynamic_model"`, one pass per equation, from the typed
+//! input to typed results:
+//!
+//! - the Lagrangian model M(q), c(q, q̇) = S q̇, g(q) of the exact chain
+//!   ([`lagrange::derive`]), or the terms a given M(q) implies ([`lagrange::from_inertia`]);
+//! - the generalized forces τ = M(q) q̈ + c(q, q̇) + g(q) (+ F_v q̇);
+//! - the minimal linear parametrizations M q̈ = Y_M a_M, g = Y_g a_g, τ = Y a;
+//! - the open-loop equilibria g(q) = 0 (exact, or numeric with the symbols' values).
+//!
+//! A stage that exceeds its allowance returns [`Failure`], naming the stage.
+
+use super::equilibria::{self, Equilibria, Joints, Mode};
+use super::given::{leading_minors, positive_definite, Definiteness};
+use super::input::{Factorization, GivenInput, RobotInput};
+use crate::algorithms::lagrange::{self, Model};
+use crate::algorithms::parametrization::{self, Parametrization};
+use crate::symbolic::sign::Assumptions;
+use crate::symbolic::{Budget, Expr, SymbolicError, Var};
+use std::collections::{BTreeSet, HashMap};
+
+/// What ran out of its allowance.
+#[derive(Debug)]
+pub enum Failure {
+    /// The Lagrangian derivation.
+    Model(SymbolicError),
+    /// A linear parametrization.
+    Parametrization(SymbolicError),
+    /// The elimination of g(q) = 0.
+    Equilibria(SymbolicError),
+}
+
+/// The three parametrizations: M q̈ = Y_M a_M, g = Y_g a_g, τ = Y a.
+pub struct Parametrizations {
+    pub m: Parametrization,
+    pub g: Parametrization,
+    pub tau: Parametrization,
+}
+
+/// The equilibria and whether the symbols' values were substituted in g.
+pub struct OpenLoopEquilibria {
+    pub solutions: Equilibria,
+    pub numeric: bool,
+}
+
+/// The results of one run.
+pub struct Output {
+    pub model: Model,
+    /// The model's coefficients are floating point (long decimal data).
+    pub floating: bool,
+    /// τ = M q̈ + c + g (+ F_v q̇).
+    pub tau: Vec<Expr>,
+    /// The given factorizations, checked.
+    pub factorizations: Option<Vec<Checked>>,
+    /// A given M(q): can it be an inertia matrix?
+    pub definiteness: Option<Inertia>,
+    pub parametrizations: Option<Parametrizations>,
+    pub equilibria: Option<OpenLoopEquilibria>,
+}
+
+/// A given factorization S(q, q̇), checked: S q̇ = c and Ṁ − 2S skew-symmetric.
+pub struct Checked {
+    pub name: String,
+    pub s: Vec<Vec<Expr>>,
+    pub factorizes: bool,
+    pub skew: bool,
+}
+
+/// Sylvester's test of a given M(q).
+pub struct Inertia {
+    /// M depends on q1 (never so in relative coordinates).
+    pub depends_on_q1: bool,
+    /// The leading principal minors Δ_k = det M[1..k, 1..k].
+    pub minors: Vec<Expr>,
+    /// M(q) ≻ 0 for all q, when the minors decide it.
+    pub verdict: Option<Definiteness>,
+}
+
+/// The model of a robot, its parametrizations and its equilibria.
+pub fn robot(input: &RobotInput) -> Result<Output, Failure> {
+    let mut chain = input.chain.clone();
+    let (model, floating) = lagrange::derive(&mut chain).map_err(Failure::Model)?;
+    let tau = generalized_forces(&model, input.friction.as_deref());
+    let parametrizations = if input.options.parametrization {
+        Some(parametrize(&model, &tau, &input.known)?)
+    } else {
+        None
+    };
+    let equilibria = if input.options.equilibria {
+        let joints = Joints {
+            revolute: &input.revolute,
+            limits: &input.limits,
+        };
+        Some(equilibria(&model, &joints, &input.values)?)
+    } else {
+        None
+    };
+    Ok(Output {
+        factorizations: check_factorizations(&model, input.factorizations.as_deref()),
+        model,
+        floating,
+        tau,
+        definiteness: None,
+        parametrizations,
+        equilibria,
+    })
+}
+
+/// The terms of a given M(q) (g = 0) and their parametrizations.
+pub fn given(input: &GivenInput) -> Result<Output, Failure> {
+    let n = input.m.len();
+    let model = lagrange::from_inertia(input.m.clone(), vec![Expr::zero(); n]);
+    let tau = generalized_forces(&model, input.friction.as_deref());
+    let parametrizations = if input.options.parametrization {
+        Some(parametrize(&model, &tau, &input.known)?)
+    } else {
+        None
+    };
+    Ok(Output {
+        factorizations: check_factorizations(&model, input.factorizations.as_deref()),
+        definiteness: Some(sylvester(&model.m, &input.positive)),
+        model,
+        floating: false,
+        tau,
+        parametrizations,
+        equilibria: None,
+    })
+}
+
+/// S q̇ = c(q, q̇) and Ṁ − 2S skew-symmetric, for each given S.
+fn check_factorizations(model: &Model, given: Option<&[Factorization]>) -> Option<Vec<Checked>> {
+    let checked = given?
+        .iter()
+        .map(|(name, s)| Checked {
+            name: name.clone(),
+            factorizes: model.factorizes(s),
+            skew: model.skew_with(s),
+            s: s.clone(),
+        })
+        .collect();
+    Some(checked)
+}
+
+/// M(q) ≻ 0 for all q iff every Δ_k(q) > 0 (Sylvester), decided where the declared
+/// signs or a sampled configuration decide it.
+fn sylvester(m: &[Vec<Expr>], positive: &Assumptions) -> Inertia {
+    let q1 = Var::q(1);
+    let minors = leading_minors(m);
+    Inertia {
+        depends_on_q1: m.iter().flatten().any(|e| e.vars().contains(&q1)),
+        verdict: positive_definite(&minors, positive),
+        minors,
+    }
+}
+
+/// τ = M(q) q̈ + c(q, q̇) + g(q), plus the viscous friction F_v q̇ when given.
+fn generalized_forces(model: &Model, friction: Option<&[Expr]>) -> Vec<Expr> {
+    let mut tau = model.tau();
+    if let Some(f) = friction {
+        for (t, f) in tau.iter_mut().zip(f) {
+            *t += f;
+        }
+    }
+    tau
+}
+
+/// M q̈ = Y_M a_M, g = Y_g a_g and τ = Y a, with the `known` symbols in Y (one
+/// allowance for the three).
+fn parametrize(
+    model: &Model,
+    tau: &[Expr],
+    known: &BTreeSet<String>,
+) -> Result<Parametrizations, Failure> {
+    let known: Vec<Var> = known.iter().map(|k| Var::param(k)).collect();
+    let budget = Budget::new("linear parametrization", parametrization::BUDGET);
+    let one = |entries: &[Expr]| {
+        parametrization::parametrize_with_known(entries, &known, &budget)
+            .map_err(Failure::Parametrization)
+    };
+    Ok(Parametrizations {
+        m: one(&model.m_qdd())?,
+        g: one(&model.g)?,
+        tau: one(tau)?,
+    })
+}
+
+/// g(q) = 0: exactly, or numerically when every symbol of g has a value.
+fn equilibria(
+    model: &Model,
+    joints: &Joints,
+    values: &HashMap<Var, Expr>,
+) -> Result<OpenLoopEquilibria, Failure> {
+    let (g, numeric) = gravity_at_values(model, values);
+    let mode = if numeric { Mode::Numeric } else { Mode::Exact };
+    let budget = Budget::new("equilibria elimination", equilibria::BUDGET);
+    let solutions = equilibria::solve(&g, joints, mode, &budget).map_err(Failure::Equilibria)?;
+    Ok(OpenLoopEquilibria { solutions, numeric })
+}
+
+/// The gravity vector the equilibria are solved on: with every symbol's declared value
+/// substituted when all symbols of g have one (numeric mode), else g itself.
+fn gravity_at_values(model: &Model, values: &HashMap<Var, Expr>) -> (Vec<Expr>, bool) {
+    let params: BTreeSet<Var> = model
+        .g
+        .iter()
+        .flat_map(|e| e.vars())
+        .filter(|v| !v.is_joint())
+        .collect();
+    if !params.iter().all(|v| values.contains_key(v)) {
+        return (model.g.clone(), false);
+    }
+    let g = model
+        .g
+        .iter()
+        .map(|e| {
+            params.iter().fold(e.clone(), |acc, v| {
+                acc.subst(*v, &values[v])
+                    .expect("parameters are polynomial")
+            })
+        })
+        .collect();
+    (g, true)
+}
