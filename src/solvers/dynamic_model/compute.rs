@@ -10,7 +10,7 @@
 //! A stage that exceeds its allowance returns [`Failure`], naming the stage.
 
 use super::equilibria::{self, Equilibria, Joints, Mode};
-use super::given::{leading_minors, positive_definite, Definiteness};
+use super::given::{leading_minors, positive_definite, InertiaVerdict};
 use super::input::{Factorization, GivenInput, RobotInput};
 use crate::algorithms::lagrange::{self, Model};
 use crate::algorithms::parametrization::{self, Parametrization};
@@ -72,7 +72,7 @@ pub struct Inertia {
     /// The leading principal minors Δ_k = det M[1..k, 1..k].
     pub minors: Vec<Expr>,
     /// M(q) ≻ 0 for all q, when the minors decide it.
-    pub verdict: Option<Definiteness>,
+    pub verdict: Option<InertiaVerdict>,
 }
 
 /// The model of a robot, its parametrizations and its equilibria.

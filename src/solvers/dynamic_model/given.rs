@@ -34,7 +34,7 @@ pub fn leading_minors(m: &[Vec<Expr>]) -> Vec<Expr> {
 
 /// The verdict on M(q) ≻ 0 for every q, when the minors decide it.
 #[derive(Clone, Debug, PartialEq)]
-pub enum Definiteness {
+pub enum InertiaVerdict {
     /// Every Δ_k is positive under the declared signs.
     Always,
     /// Δ_k ≤ 0 (identically, or under the declared signs) at the configuration given
@@ -60,15 +60,15 @@ fn sampled_angles(e: &Expr) -> Vec<u16> {
 /// `FailsAt` when some Δ_k is ≤ 0 identically, or at some configuration with the
 /// angles in {0, π/2, π, −π/2} (a counterexample: M(q) is not positive definite
 /// there); `None` when neither is shown.
-pub fn positive_definite(minors: &[Expr], positive: &Assumptions) -> Option<Definiteness> {
+pub fn positive_definite(minors: &[Expr], positive: &Assumptions) -> Option<InertiaVerdict> {
     let non_positive = |e: &Expr| matches!(positive.sign(e), Sign::Negative | Sign::Zero);
     for (k, d) in minors.iter().enumerate() {
         if non_positive(d) {
-            return Some(Definiteness::FailsAt(format!("Δ{}", k + 1)));
+            return Some(InertiaVerdict::FailsAt(format!("Δ{}", k + 1)));
         }
     }
     if minors.iter().all(|d| positive.sign(d) == Sign::Positive) {
-        return Some(Definiteness::Always);
+        return Some(InertiaVerdict::Always);
     }
     const SAMPLES: [(i64, i64, &str); 4] =
         [(0, 1, "0"), (1, 2, "π/2"), (1, 1, "π"), (-1, 2, "−π/2")];
@@ -92,7 +92,7 @@ pub fn positive_definite(minors: &[Expr], positive: &Assumptions) -> Option<Defi
                 continue;
             }
             if non_positive(&e) {
-                return Some(Definiteness::FailsAt(format!(
+                return Some(InertiaVerdict::FailsAt(format!(
                     "Δ{} at {}",
                     k + 1,
                     at.join(", ")
@@ -139,7 +139,7 @@ mod tests {
         let pos = Assumptions::new([Var::param("m1"), Var::param("m2")]);
         assert_eq!(
             positive_definite(&leading_minors(&m), &pos),
-            Some(Definiteness::Always)
+            Some(InertiaVerdict::Always)
         );
         // Without declared signs nothing is decided.
         assert_eq!(
@@ -150,7 +150,7 @@ mod tests {
         let singular = mat(&[&["m1", "m1"], &["m1", "m1"]]);
         assert_eq!(
             positive_definite(&leading_minors(&singular), &pos),
-            Some(Definiteness::FailsAt("Δ2".into()))
+            Some(InertiaVerdict::FailsAt("Δ2".into()))
         );
     }
 
@@ -162,7 +162,7 @@ mod tests {
             &["a1 + a2*cos(q2)", "a1"],
         ]);
         let v = positive_definite(&leading_minors(&m), &Assumptions::default());
-        assert_eq!(v, Some(Definiteness::FailsAt("Δ2 at q2 = π/2".into())));
+        assert_eq!(v, Some(InertiaVerdict::FailsAt("Δ2 at q2 = π/2".into())));
         // det = a1 a2 − a3² cos²(q2 − q1) can be positive: nothing is shown.
         let mb = mat(&[&["a1", "a3*cos(q2 - q1)"], &["a3*cos(q2 - q1)", "a2"]]);
         assert_eq!(

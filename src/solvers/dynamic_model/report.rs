@@ -7,7 +7,7 @@
 
 use super::compute::{Checked, Inertia, OpenLoopEquilibria, Output, Parametrizations};
 use super::equilibria::{self, JointValue, Method};
-use super::given::Definiteness;
+use super::given::InertiaVerdict;
 use super::input::{GivenInput, RobotInput};
 use crate::algorithms::lagrange::Model;
 use crate::algorithms::parametrization::Parametrization;
@@ -202,14 +202,14 @@ fn definiteness_section(d: &Inertia) -> Section {
         expr_vector(&d.minors),
     );
     match d.verdict.clone() {
-        Some(Definiteness::Always) => {
+        Some(InertiaVerdict::Always) => {
             s.push(
                 "positive_definite",
                 "M(q) ≻ 0 for every q (every Δ_k > 0 under the declared signs)",
                 Value::Bool(true),
             );
         }
-        Some(Definiteness::FailsAt(at)) => {
+        Some(InertiaVerdict::FailsAt(at)) => {
             s.push(
                 "positive_definite",
                 "M(q) ≻ 0 for every q",
