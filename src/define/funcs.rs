@@ -44,6 +44,9 @@ pub enum Func {
     Subs,
     InverseDynamics,
     ForwardDynamics,
+    Cond,
+    Dt,
+    Interaction,
 }
 
 /// Names, functions and accepted numbers of arguments (min, max).
@@ -84,6 +87,9 @@ pub const FUNCTIONS: &[(&str, Func, usize, usize)] = &[
     ("subs", Func::Subs, 3, 3),
     ("inverse_dynamics", Func::InverseDynamics, 1, 1),
     ("forward_dynamics", Func::ForwardDynamics, 1, 1),
+    ("cond", Func::Cond, 1, 1),
+    ("dt", Func::Dt, 1, 1),
+    ("interaction", Func::Interaction, 3, 4),
 ];
 
 /// The function called `name`.
@@ -112,7 +118,7 @@ impl Func {
     /// Functions that only exist numerically (their exact attempt stops at once).
     pub fn numeric_only(self) -> bool {
         use Func::*;
-        matches!(self, Pinv | Dls | Rank | Norm | Eig | Svd | SupNorm)
+        matches!(self, Pinv | Dls | Rank | Norm | Eig | Svd | SupNorm | Cond)
     }
 }
 
@@ -276,7 +282,7 @@ pub fn call(
             Ok(d(a.cols, a.rows))
         }
         Dls => scalar_arg(f, "the damping λ", args[1], pos).map(|_| d(a.cols, a.rows)),
-        Rank | Norm | SupNorm => Ok(Dims::scalar()),
+        Rank | Norm | SupNorm | Cond => Ok(Dims::scalar()),
         Svd => Ok(d(a.rows.zip(a.cols).map(|(r, c)| r.min(c)), Some(1))),
         Null => Ok(d(a.cols, None)),
         Minors => minors(a, ints[1], pos),

@@ -18,6 +18,7 @@
 // A DefineError is built once per failed evaluation and carries its text for the message.
 #![allow(clippy::result_large_err)]
 
+pub(crate) mod beyond;
 pub(crate) mod bound;
 pub mod builtins;
 pub mod error;

@@ -441,6 +441,7 @@ impl NCtx<'_> {
             }
             Func::Diag => nlinalg::diag(a),
             Func::Skew => nlinalg::skew(a),
+            Func::Cond => super::beyond::cond(a, pos)?,
             _ => unreachable!("handled by the resolver or above: {f:?}"),
         })
     }

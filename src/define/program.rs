@@ -7,6 +7,7 @@
 
 use std::collections::BTreeSet;
 
+use super::beyond;
 use super::builtins::Builtins;
 use super::error::{DefineError, Dims, Fail};
 use super::funcs::{self, Func};
@@ -600,6 +601,11 @@ impl Resolver<'_> {
             Func::InverseDynamics | Func::ForwardDynamics => {
                 return self.dynamics(f, &args[0], pos)
             }
+            Func::Dt => {
+                let dims = self.resolve(&args[0])?.dims;
+                return self.resolve(&beyond::dt_tree(&args[0], dims, pos)?);
+            }
+            Func::Interaction => return self.resolve(&beyond::interaction_tree(args, pos)),
             _ => {}
         }
         let sizes = matches!(f, Func::Eye | Func::Zeros | Func::Ones);
