@@ -58,7 +58,13 @@ fn dt_column(x: &SyntaxTree, pos: usize) -> SyntaxTree {
 
 /// The rewrite of `dt(X)` for an X of shape `dims`: a column directly, a row through its
 /// transpose, a matrix column by column (X e_k side by side).
-pub fn dt_tree(x: &SyntaxTree, dims: Dims, pos: usize) -> Result<SyntaxTree, Fail> {
+pub fn dt_tree(x: &SyntaxTree, dims: Dims, n: usize, pos: usize) -> Result<SyntaxTree, Fail> {
+    if n == 0 {
+        return Err(Fail::new(
+            pos,
+            "dt(): the time derivative along the state needs a [robot] (its q, q̇, q̈)",
+        ));
+    }
     let Some((r, c)) = dims.known() else {
         return Err(Fail::new(
             pos,
@@ -131,11 +137,14 @@ pub fn cond(a: &JMat, pos: usize) -> Result<JMat, Fail> {
         let (smax, smin) = (s[0], s[full - 1]);
         let fix = if a.rows >= a.cols {
             format!(
-                "only {rank} of its {} columns (parameters) are identifiable from it: add samples or configurations that excite the missing directions (null(A) names them), or regroup the parameters into identifiable combinations",
+                "only {rank} of its {} columns are independent (null(A) names the dependent combinations): for a regressor, those parameters are not identifiable; add samples or configurations that excite them, or regroup the parameters",
                 a.cols
             )
         } else {
-            format!("only {rank} of its {} rows are independent", a.rows)
+            format!(
+                "only {rank} of its {} rows are independent (null(A') names the dependent combinations): for a constraint matrix, drop the redundant constraints; for a stacked interaction matrix, choose features that are not redundant or degenerate",
+                a.rows
+            )
         };
         return Err(Fail::new(
             pos,

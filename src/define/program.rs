@@ -603,7 +603,7 @@ impl Resolver<'_> {
             }
             Func::Dt => {
                 let dims = self.resolve(&args[0])?.dims;
-                return self.resolve(&beyond::dt_tree(&args[0], dims, pos)?);
+                return self.resolve(&beyond::dt_tree(&args[0], dims, self.n, pos)?);
             }
             Func::Interaction => return self.resolve(&beyond::interaction_tree(args, pos)),
             _ => {}
