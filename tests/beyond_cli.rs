@@ -1,5 +1,5 @@
 //! Issue 18 through the command line: the `[define]` pieces for constrained motion
-//! (`dt`), visual servoing (`interaction`) and identification (`cond`), each against an
+//! (`ddt`), visual servoing (`interaction`) and identification (`cond`), each against an
 //! independent computation, and their bad-input messages (exit 2, the number, the fix).
 
 use assert_cmd::Command;
@@ -69,14 +69,14 @@ qdot = [0.5, -0.2, 0.1]
 "#;
 
 /// λ and q̈ of M q̈ + n = τ + Aᵀλ with A q̈ + Ȧ q̇ = 0 (the tip on x = const), as [define]
-/// lines with Ȧ = dt(A), against a penalty computation (M + AᵀA/ε) q̈ = τ − n − Aᵀ(Ȧq̇)/ε
+/// lines with Ȧ = ddt(A), against a penalty computation (M + AᵀA/ε) q̈ = τ − n − Aᵀ(Ȧq̇)/ε
 /// on the numeric model (its error is O(ε)).
 #[test]
 fn constrained_accelerations_match_a_penalty_computation() {
     let text = format!(
         "{ROBOT3R}[define]
 A = \"jacobian([1, 0]*p)\"
-Adot = \"dt(A)\"
+Adot = \"ddt(A)\"
 tau = \"[1; -2; 0.5]\"
 n = \"c + g\"
 lambda = \"-inv(A*inv(M)*A')*(A*inv(M)*(tau - n) + Adot*qdot)\"
@@ -120,13 +120,13 @@ residual = \"A*qdd_c + Adot*qdot\"
     let qdd = penalty(0.5e-6) * 2.0 - penalty(1e-6);
     close(&item(&doc, "define.qdd_c"), qdd.as_slice(), 1e-6, "q̈ vs penalty");
     close(&item(&doc, "define.residual"), &[0.0], 1e-10, "A q̈ + Ȧ q̇");
-    // Ȧ q̇ from dt(A) equals the first entry of the kinematics' J̇ q̇.
+    // Ȧ q̇ from ddt(A) equals the first entry of the kinematics' J̇ q̇.
     let adot = item(&doc, "define.Adot");
     let adot_qd: f64 = adot.iter().zip(qd.iter()).map(|(x, y)| x * y).sum();
     close(&[adot_qd], &[jdqd[0]], 1e-10, "Ȧ q̇ = (J̇ q̇)_x");
 }
 
-/// dt() exactly: dt(M) = Ṁ and dt(J) = J̇ as functions of q, q̇; dt(c) carries q̈.
+/// ddt() exactly: dt(M) = Ṁ and dt(J) = J̇ as functions of q, q̇; dt(c) carries q̈.
 #[test]
 fn dt_is_the_total_time_derivative_exactly() {
     let text = r#"solver = "evaluate"
@@ -141,9 +141,9 @@ links = [
   { joint = "R", length = "l", mass = "m", com = "l/2", inertia = "m*l^2/12" },
 ]
 [define]
-dM = "dt(M) - Mdot"
-dJ = "dt(J) - Jdot"
-dT = "dt(T) - qdot'*M*qddot - qdot'*Mdot*qdot/2"
+dM = "ddt(M) - Mdot"
+dJ = "ddt(J) - Jdot"
+dT = "ddt(T) - qdot'*M*qddot - qdot'*Mdot*qdot/2"
 [expect.define]
 dM = [["0", "0"], ["0", "0"]]
 dJ = [["0", "0"], ["0", "0"]]
@@ -277,10 +277,10 @@ fn rank_deficient_constraint_interaction_and_regressor_exit_2_with_the_number_an
         e.contains("rank 1 < 2") && e.contains("σ_min = 0.000e0") && e.contains("not identifiable") && e.contains("add samples"),
         "{e}"
     );
-    // dt() needs the robot's state variables.
+    // ddt() needs the robot's state variables.
     let e = fails(
         "dt_norobot.toml",
-        "solver = \"evaluate\"\n[symbols]\nx = \"a symbol\"\n[define]\nd = \"dt([x; 2*x])\"\n",
+        "solver = \"evaluate\"\n[symbols]\nx = \"a symbol\"\n[define]\nd = \"ddt([x; 2*x])\"\n",
     );
     assert!(e.contains("`define.d`") && e.contains("needs a [robot]"), "{e}");
 }

@@ -1,9 +1,9 @@
 //! Pieces of the `[define]` language for the course's structures beyond free rigid arms
-//! (issue 18): the total time derivative `dt(A)` along the state, the point-feature
+//! (issue 18): the total time derivative `ddt(A)` along the state, the point-feature
 //! interaction matrix `interaction(u, v, Z[, f])` of visual servoing, and the condition
 //! number `cond(A)` of a stacked regressor for identification and calibration.
 //!
-//! `dt` and `interaction` are rewrites into the language itself (jacobians and a matrix
+//! `ddt` and `interaction` are rewrites into the language itself (jacobians and a matrix
 //! literal), so they are exact where their arguments are and numeric otherwise, with
 //! every shape rule and error of the operations they expand to. `cond` is numeric.
 
@@ -43,7 +43,7 @@ fn call(pos: usize, f: &str, args: Vec<SyntaxTree>) -> SyntaxTree {
     tree(pos, AstKind::Call(f.to_string(), None, args))
 }
 
-/// `dt(X)` for a column X: ∂X/∂q q̇ + ∂X/∂q̇ q̈ (the total time derivative along the
+/// `ddt(X)` for a column X: ∂X/∂q q̇ + ∂X/∂q̇ q̈ (the total time derivative along the
 /// state, q̈ entering only where X depends on q̇).
 fn dt_column(x: &SyntaxTree, pos: usize) -> SyntaxTree {
     let part = |wrt: &str, rate: &str| {
@@ -56,19 +56,19 @@ fn dt_column(x: &SyntaxTree, pos: usize) -> SyntaxTree {
     bin(BinOp::Add, part("q", "qdot"), part("qdot", "qddot"))
 }
 
-/// The rewrite of `dt(X)` for an X of shape `dims`: a column directly, a row through its
+/// The rewrite of `ddt(X)` for an X of shape `dims`: a column directly, a row through its
 /// transpose, a matrix column by column (X e_k side by side).
 pub fn dt_tree(x: &SyntaxTree, dims: Dims, n: usize, pos: usize) -> Result<SyntaxTree, Fail> {
     if n == 0 {
         return Err(Fail::new(
             pos,
-            "dt(): the time derivative along the state needs a [robot] (its q, q̇, q̈)",
+            "ddt(): the time derivative along the state needs a [robot] (its q, q̇, q̈)",
         ));
     }
     let Some((r, c)) = dims.known() else {
         return Err(Fail::new(
             pos,
-            "dt(): the shape of the argument is not known before evaluation (write it as a matrix of known size)",
+            "ddt(): the shape of the argument is not known before evaluation (write it as a matrix of known size)",
         ));
     };
     if c == 1 {

@@ -88,7 +88,7 @@ pub const FUNCTIONS: &[(&str, Func, usize, usize)] = &[
     ("inverse_dynamics", Func::InverseDynamics, 1, 1),
     ("forward_dynamics", Func::ForwardDynamics, 1, 1),
     ("cond", Func::Cond, 1, 1),
-    ("dt", Func::Dt, 1, 1),
+    ("ddt", Func::Dt, 1, 1),
     ("interaction", Func::Interaction, 3, 4),
 ];
 
