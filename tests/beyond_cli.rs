@@ -44,7 +44,10 @@ fn number(x: &serde_json::Value) -> f64 {
 fn close(a: &[f64], b: &[f64], tol: f64, what: &str) {
     assert_eq!(a.len(), b.len(), "{what}: {a:?} vs {b:?}");
     for (x, y) in a.iter().zip(b) {
-        assert!((x - y).abs() <= tol, "{what}: {a:?} vs {b:?} (tolerance {tol})");
+        assert!(
+            (x - y).abs() <= tol,
+            "{what}: {a:?} vs {b:?} (tolerance {tol})"
+        );
     }
 }
 
@@ -108,7 +111,12 @@ residual = \"A*qdd_c + Adot*qdot\"
     rhs.rows_mut(0, 3).copy_from(&(&tau - &n));
     rhs[3] = -jdqd[0];
     let x = kkt.lu().solve(&rhs).expect("regular");
-    close(&item(&doc, "define.qdd_c"), &x.as_slice()[..3], 1e-9, "q̈ vs KKT");
+    close(
+        &item(&doc, "define.qdd_c"),
+        &x.as_slice()[..3],
+        1e-9,
+        "q̈ vs KKT",
+    );
     close(&item(&doc, "define.lambda"), &[x[3]], 1e-9, "λ vs KKT");
     // The penalty model (M + AᵀA/ε) q̈ = τ − n − Aᵀ(Ȧq̇)/ε, error O(ε): Richardson's
     // 2 q̈(ε/2) − q̈(ε) at ε = 1e-6 leaves O(ε²) plus rounding ~1e-16/ε.
@@ -118,7 +126,12 @@ residual = \"A*qdd_c + Adot*qdot\"
         lhs.lu().solve(&rhs).expect("regular")
     };
     let qdd = penalty(0.5e-6) * 2.0 - penalty(1e-6);
-    close(&item(&doc, "define.qdd_c"), qdd.as_slice(), 1e-6, "q̈ vs penalty");
+    close(
+        &item(&doc, "define.qdd_c"),
+        qdd.as_slice(),
+        1e-6,
+        "q̈ vs penalty",
+    );
     close(&item(&doc, "define.residual"), &[0.0], 1e-10, "A q̈ + Ȧ q̇");
     // Ȧ q̇ from ddt(A) equals the first entry of the kinematics' J̇ q̇.
     let adot = item(&doc, "define.Adot");
@@ -187,22 +200,36 @@ fn interaction_matrix_matches_finite_differences_of_the_projection() {
 /// covariance σ²(ΦᵀΦ)⁻¹ from noisy data.
 #[test]
 fn calibration_recovers_the_lengths_exactly_and_within_the_covariance() {
-    let qs: [[f64; 2]; 5] = [[0.2, 0.9], [1.1, -0.6], [-0.4, 1.8], [2.0, 0.3], [0.7, -1.4]];
+    let qs: [[f64; 2]; 5] = [
+        [0.2, 0.9],
+        [1.1, -0.6],
+        [-0.4, 1.8],
+        [2.0, 0.3],
+        [0.7, -1.4],
+    ];
     let l = [1.05, 0.95];
     let sigma = 1e-3;
     let mut seed: u64 = 12345;
     let mut noise = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * 3f64.sqrt() * sigma
     };
     for noisy in [false, true] {
         let mut text = String::from(
             "solver = \"evaluate\"\n[robot]\ntype = \"planar\"\ngravity = [0, 0]\nlinks = [{ joint = \"R\", length = 1 }, { joint = \"R\", length = 1 }]\n",
         );
-        let mut defs = String::from("[define]\nPhi = \"[cos(q1), cos(q1 + q2); sin(q1), sin(q1 + q2)]\"\n");
+        let mut defs =
+            String::from("[define]\nPhi = \"[cos(q1), cos(q1 + q2); sin(q1), sin(q1 + q2)]\"\n");
         let (mut rows, mut errs) = (Vec::new(), Vec::new());
         for (i, q) in qs.iter().enumerate() {
-            let (c1, s1, c12, s12) = (q[0].cos(), q[0].sin(), (q[0] + q[1]).cos(), (q[0] + q[1]).sin());
+            let (c1, s1, c12, s12) = (
+                q[0].cos(),
+                q[0].sin(),
+                (q[0] + q[1]).cos(),
+                (q[0] + q[1]).sin(),
+            );
             let (mut x, mut y) = (l[0] * c1 + l[1] * c12, l[0] * s1 + l[1] * s12);
             if noisy {
                 x += noise();
@@ -228,7 +255,12 @@ fn calibration_recovers_the_lengths_exactly_and_within_the_covariance() {
             let cov = item(&doc, "define.s0.cov");
             for k in 0..2 {
                 let bound = 4.0 * cov[3 * k].sqrt();
-                assert!((dl[k] - truth[k]).abs() <= bound, "Δl{k} = {} vs {} ± {bound}", dl[k], truth[k]);
+                assert!(
+                    (dl[k] - truth[k]).abs() <= bound,
+                    "Δl{k} = {} vs {} ± {bound}",
+                    dl[k],
+                    truth[k]
+                );
             }
         }
         let kappa = item(&doc, "define.s0.kappa")[0];
@@ -256,7 +288,10 @@ fn rank_deficient_constraint_interaction_and_regressor_exit_2_with_the_number_an
         &format!("{ROBOT3R}[define]\nA = \"[jacobian([1, 0]*p); 2*jacobian([1, 0]*p)]\"\nk = \"cond(A)\"\n"),
     );
     assert!(
-        e.contains("`define.k`") && e.contains("rank 1 < 2") && e.contains("σ_min") && e.contains("drop the redundant constraints"),
+        e.contains("`define.k`")
+            && e.contains("rank 1 < 2")
+            && e.contains("σ_min")
+            && e.contains("drop the redundant constraints"),
         "{e}"
     );
     // Two identical features: the stacked 4×6 interaction matrix has rank 2.
@@ -274,7 +309,10 @@ fn rank_deficient_constraint_interaction_and_regressor_exit_2_with_the_number_an
         "solver = \"evaluate\"\n[define]\nPhi = \"[cos(0), cos(0); sin(0), sin(0)]\"\nk = \"cond([Phi; 2*Phi])\"\n",
     );
     assert!(
-        e.contains("rank 1 < 2") && e.contains("σ_min = 0.000e0") && e.contains("not identifiable") && e.contains("add samples"),
+        e.contains("rank 1 < 2")
+            && e.contains("σ_min = 0.000e0")
+            && e.contains("not identifiable")
+            && e.contains("add samples"),
         "{e}"
     );
     // ddt() needs the robot's state variables.
@@ -282,5 +320,8 @@ fn rank_deficient_constraint_interaction_and_regressor_exit_2_with_the_number_an
         "dt_norobot.toml",
         "solver = \"evaluate\"\n[symbols]\nx = \"a symbol\"\n[define]\nd = \"ddt([x; 2*x])\"\n",
     );
-    assert!(e.contains("`define.d`") && e.contains("needs a [robot]"), "{e}");
+    assert!(
+        e.contains("`define.d`") && e.contains("needs a [robot]"),
+        "{e}"
+    );
 }

@@ -9,8 +9,8 @@
 
 use super::error::{Dims, Fail};
 use super::jet::JMat;
-use super::{nlinalg, spectral};
 use super::syntax::{AstKind, BinOp, SyntaxTree};
+use super::{nlinalg, spectral};
 
 fn tree(pos: usize, kind: AstKind) -> SyntaxTree {
     SyntaxTree { pos, kind }
@@ -82,7 +82,10 @@ pub fn dt_tree(x: &SyntaxTree, dims: Dims, n: usize, pos: usize) -> Result<Synta
             let e: Vec<Vec<SyntaxTree>> = (0..c)
                 .map(|i| vec![num(pos, usize::from(i == k))])
                 .collect();
-            dt_column(&bin(BinOp::Mul, x.clone(), tree(pos, AstKind::Matrix(e))), pos)
+            dt_column(
+                &bin(BinOp::Mul, x.clone(), tree(pos, AstKind::Matrix(e))),
+                pos,
+            )
         })
         .collect();
     Ok(tree(pos, AstKind::Matrix(vec![columns])))
