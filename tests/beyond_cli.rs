@@ -282,46 +282,37 @@ fn fails(name: &str, text: &str) -> String {
 
 #[test]
 fn rank_deficient_constraint_interaction_and_regressor_exit_2_with_the_number_and_the_fix() {
-    // Two copies of one constraint (the tip on x = const, twice).
-    let e = fails(
-        "constraint.toml",
-        &format!("{ROBOT3R}[define]\nA = \"[jacobian([1, 0]*p); 2*jacobian([1, 0]*p)]\"\nk = \"cond(A)\"\n"),
+    let constraint = format!(
+        "{ROBOT3R}[define]\nA = \"[jacobian([1, 0]*p); 2*jacobian([1, 0]*p)]\"\nk = \"cond(A)\"\n"
     );
-    assert!(
-        e.contains("`define.k`")
-            && e.contains("rank 1 < 2")
-            && e.contains("σ_min")
-            && e.contains("drop the redundant constraints"),
-        "{e}"
-    );
-    // Two identical features: the stacked 4×6 interaction matrix has rank 2.
-    let e = fails(
-        "features.toml",
-        "solver = \"evaluate\"\n[define]\nL1 = \"interaction(0.1, 0.2, 1.5, 0.8)\"\nL = \"[L1; L1]\"\nk = \"cond(L)\"\n",
-    );
-    assert!(
-        e.contains("rank 2 < 4") && e.contains("σ_min") && e.contains("choose features"),
-        "{e}"
-    );
-    // One configuration of a 2R cannot separate l1 from l2 at q2 = 0: Φ = [1, 1; 0, 0].
-    let e = fails(
-        "regressor.toml",
-        "solver = \"evaluate\"\n[define]\nPhi = \"[cos(0), cos(0); sin(0), sin(0)]\"\nk = \"cond([Phi; 2*Phi])\"\n",
-    );
-    assert!(
-        e.contains("rank 1 < 2")
-            && e.contains("σ_min = 0.000e0")
-            && e.contains("not identifiable")
-            && e.contains("add samples"),
-        "{e}"
-    );
-    // ddt() needs the robot's state variables.
-    let e = fails(
-        "dt_norobot.toml",
-        "solver = \"evaluate\"\n[symbols]\nx = \"a symbol\"\n[define]\nd = \"ddt([x; 2*x])\"\n",
-    );
-    assert!(
-        e.contains("`define.d`") && e.contains("needs a [robot]"),
-        "{e}"
-    );
+    let cases: [(&str, &str, &[&str]); 4] = [
+        // Two copies of one constraint (the tip on x = const, twice).
+        (
+            "constraint.toml",
+            &constraint,
+            &["`define.k`", "rank 1 < 2", "σ_min", "drop the redundant constraints"],
+        ),
+        // Two identical features: the stacked 4×6 interaction matrix has rank 2.
+        (
+            "features.toml",
+            "solver = \"evaluate\"\n[define]\nL1 = \"interaction(0.1, 0.2, 1.5, 0.8)\"\nL = \"[L1; L1]\"\nk = \"cond(L)\"\n",
+            &["rank 2 < 4", "σ_min", "choose features"],
+        ),
+        // One configuration of a 2R cannot separate l1 from l2 at q2 = 0: Φ = [1, 1; 0, 0].
+        (
+            "regressor.toml",
+            "solver = \"evaluate\"\n[define]\nPhi = \"[cos(0), cos(0); sin(0), sin(0)]\"\nk = \"cond([Phi; 2*Phi])\"\n",
+            &["rank 1 < 2", "σ_min = 0.000e0", "not identifiable", "add samples"],
+        ),
+        // ddt() needs the robot's state variables.
+        (
+            "dt_norobot.toml",
+            "solver = \"evaluate\"\n[symbols]\nx = \"a symbol\"\n[define]\nd = \"ddt([x; 2*x])\"\n",
+            &["`define.d`", "needs a [robot]"],
+        ),
+    ];
+    for (name, text, needles) in cases {
+        let e = fails(name, text);
+        assert!(needles.iter().all(|n| e.contains(n)), "{name}: {e}");
+    }
 }
