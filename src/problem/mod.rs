@@ -12,6 +12,7 @@ pub mod dynamic_model;
 mod env;
 pub mod limits;
 pub mod read;
+pub mod residual;
 pub mod robot;
 pub mod sign;
 pub mod state;
@@ -68,6 +69,8 @@ pub struct ProblemFile {
     pub control: Option<Vec<system::ControlDecl>>,
     /// `[analysis]`: numeric instance, alternatives and simulation (`linear_system`).
     pub analysis: Option<system::AnalysisSection>,
+    /// `[residual]`: momentum/energy residuals, contacts and faults (solver `residual`).
+    pub residual: Option<residual::ResidualSection>,
     /// `[define]`: named expressions over the robot's quantities, reported as
     /// `define.<name>` (any solver; see docs/define.md).
     pub define: Option<toml::Spanned<define::DefineTable>>,
@@ -437,6 +440,7 @@ impl Problem {
             ("system", d.system.is_some()),
             ("control", d.control.is_some()),
             ("analysis", d.analysis.is_some()),
+            ("residual", d.residual.is_some()),
         ];
         for (name, here) in present {
             if here && !used.contains(&name) {

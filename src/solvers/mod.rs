@@ -12,6 +12,7 @@ pub mod evaluate;
 pub mod linear_system;
 pub mod parametric;
 pub mod redundancy;
+pub mod residual;
 pub mod simulation;
 pub mod time_scaling;
 
@@ -68,6 +69,11 @@ pub const SOLVERS: &[Solver] = &[
         mode: SolverMode::Symbolic(linear_system::solve),
     },
     Solver {
+        name: "residual",
+        summary: "collision detection and isolation by momentum and energy residuals, and their step response",
+        mode: SolverMode::Symbolic(residual_solve),
+    },
+    Solver {
         name: "evaluate",
         summary: "only the [define] table: quantities of the robot at a state, exact or numeric",
         mode: SolverMode::Symbolic(evaluate_only),
@@ -115,6 +121,11 @@ fn define_report(problem: &Problem) -> anyhow::Result<Report> {
 
 fn define_numeric(env: &crate::problem::Env) -> anyhow::Result<Report> {
     evaluate::numeric(env, dynamic_model::sym_chain)
+}
+
+/// `solver = "residual"`, with the exact chain of [define] injected.
+fn residual_solve(problem: &Problem) -> anyhow::Result<Report> {
+    residual::solve(problem, |p| evaluate::input::chain(p, dynamic_model::sym_chain))
 }
 
 /// `solver = "evaluate"`: only the definitions.

@@ -1,0 +1,311 @@
+//! The momentum and energy residuals of a robot hit by a step contact force or an
+//! actuator fault, simulated: the robot's dynamics M q̈ + c + g = τ + τ_ext integrated
+//! with the residuals' own integrals, as a monitor would compute them from τ, q, q̇ only,
+//! beside the first-order filters they should realize.
+//!
+//! - Momentum: r = K_I (M(q) q̇ − p(0) − z), ż = τ + Sᵀ(q, q̇) q̇ − g(q) + r, with S the
+//!   Christoffel factorization: ṙ = K_I (τ_ext − r).
+//! - Energy: r_E = k_E (T + U − E(0) − z_E), ż_E = q̇ᵀτ + r_E: ṙ_E = k_E (q̇ᵀτ_ext − r_E).
+//! - The references w, w_E integrate those filters from the actual τ_ext(t, q) along the
+//!   motion; `filter_error` is max |r − w| (integration error only).
+//!
+//! The torque is τ = c + g − τ_ext (compensated: q̈ = 0, the state keeps its velocity)
+//! or τ = g(q). A step at t_c: the integration restarts there (no stage straddles it).
+
+use nalgebra::{DVector, Vector3};
+
+use super::dynamics as dy;
+use super::kinematics as ki;
+use crate::model::RobotModel;
+use crate::numerics::ode::{Dopri5, OdeError, Tolerances};
+
+/// What acts on the robot from t_c on.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SimSource {
+    /// A force on body `body` (0-based) at `point` (body frame); `force` has 2 (planar)
+    /// or 3 entries, in the base frame or (`in_link`) in the body frame.
+    Contact {
+        body: usize,
+        point: [f64; 3],
+        force: Vec<f64>,
+        in_link: bool,
+    },
+    /// An extra generalized force on joint `joint` (0-based).
+    Fault { joint: usize, torque: f64 },
+}
+
+/// The run's settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimOptions {
+    /// The diagonal of K_I [1/s].
+    pub gains: Vec<f64>,
+    /// k_E [1/s].
+    pub energy_gain: f64,
+    /// The instant of the step [s].
+    pub t_contact: f64,
+    pub horizon: f64,
+    /// τ = c + g − τ_ext (else τ = g).
+    pub compensated: bool,
+    pub rtol: f64,
+}
+
+/// The simulated response.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Simulated {
+    /// Samples: t, r (n per sample), r_E.
+    pub t: Vec<f64>,
+    pub r: Vec<Vec<f64>>,
+    pub r_energy: Vec<f64>,
+    /// τ_ext at t_c (the state then).
+    pub tau_at_contact: Vec<f64>,
+    /// r_i at t_c + 1/k_i (each component at its own time constant; `None` beyond
+    /// the horizon).
+    pub r_at_time_constant: Vec<Option<f64>>,
+    /// r and r_E at the horizon.
+    pub r_final: Vec<f64>,
+    pub r_energy_final: f64,
+    /// max over the run of |r − w| and |r_E − w_E|.
+    pub filter_error: f64,
+    pub energy_filter_error: f64,
+    pub horizon: f64,
+    pub steps: usize,
+}
+
+/// Why the simulation stopped.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SimError {
+    Ode(OdeError),
+    /// M(q) lost positive definiteness.
+    MassMatrix,
+    /// More than [`MAX_STEPS`] accepted steps.
+    TooManySteps { t: f64 },
+}
+
+impl std::fmt::Display for SimError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SimError::Ode(e) => write!(f, "{e}"),
+            SimError::MassMatrix => write!(f, "the mass matrix M(q) is not positive definite along the motion"),
+            SimError::TooManySteps { t } => {
+                write!(f, "the simulation took more than {MAX_STEPS} steps (stopped at t = {t:.6} s)")
+            }
+        }
+    }
+}
+
+/// The step budget of one simulation.
+pub const MAX_STEPS: usize = 200_000;
+/// The most samples kept for plots and CSV (besides the instants of interest).
+const MAX_SAMPLES: usize = 500;
+
+/// The robot, the source and the residuals: the right-hand side.
+struct Plant<'a> {
+    model: &'a RobotModel,
+    source: &'a SimSource,
+    opts: &'a SimOptions,
+    p0: DVector<f64>,
+    e0: f64,
+    on: bool,
+    mass_ok: bool,
+}
+
+/// τ_ext(q) of the source (active or not).
+pub fn external(model: &RobotModel, source: &SimSource, q: &DVector<f64>) -> DVector<f64> {
+    let n = model.dof();
+    match source {
+        SimSource::Contact {
+            body,
+            point,
+            force,
+            in_link,
+        } => {
+            let x = Vector3::new(point[0], point[1], point[2]);
+            let mut f = Vector3::zeros();
+            for (i, v) in force.iter().enumerate().take(3) {
+                f[i] = *v;
+            }
+            if *in_link {
+                f = ki::forward(model, q)[*body].r * f;
+            }
+            ki::jacobian_point(model, q, *body, &x).linear.transpose() * f
+        }
+        SimSource::Fault { joint, torque } => {
+            DVector::from_fn(n, |i, _| if i == *joint { *torque } else { 0.0 })
+        }
+    }
+}
+
+impl Plant<'_> {
+    /// y = [q, q̇, z, w, z_E, w_E].
+    fn rhs(&mut self, y: &[f64], dy_out: &mut [f64]) {
+        let n = self.model.dof();
+        let q = DVector::from_column_slice(&y[..n]);
+        let qd = DVector::from_column_slice(&y[n..2 * n]);
+        let ext = if self.on { external(self.model, self.source, &q) } else { DVector::zeros(n) };
+        let g = dy::gravity(self.model, &q);
+        let tau = if self.opts.compensated { dy::velocity_terms(self.model, &q, &qd) + &g - &ext } else { g.clone() };
+        let qdd = match dy::forward_dynamics(self.model, &q, &qd, &(&tau + &ext)) {
+            Ok(a) => a,
+            Err(_) => {
+                self.mass_ok = false;
+                DVector::from_element(n, f64::NAN)
+            }
+        };
+        let (r, re) = self.residuals(y, &q, &qd);
+        let st_qd = dy::coriolis_matrix(self.model, &q, &qd).transpose() * &qd;
+        let k = &self.opts.gains;
+        for i in 0..n {
+            dy_out[i] = qd[i];
+            dy_out[n + i] = qdd[i];
+            dy_out[2 * n + i] = tau[i] + st_qd[i] - g[i] + r[i];
+            dy_out[3 * n + i] = k[i] * (ext[i] - y[3 * n + i]);
+        }
+        dy_out[4 * n] = qd.dot(&tau) + re;
+        dy_out[4 * n + 1] = self.opts.energy_gain * (qd.dot(&ext) - y[4 * n + 1]);
+    }
+
+    /// r = K_I (M q̇ − p(0) − z), r_E = k_E (T + U − E(0) − z_E).
+    fn residuals(&self, y: &[f64], q: &DVector<f64>, qd: &DVector<f64>) -> (Vec<f64>, f64) {
+        let n = self.model.dof();
+        let p = dy::mass_matrix(self.model, q) * qd;
+        let r = (0..n)
+            .map(|i| self.opts.gains[i] * (p[i] - self.p0[i] - y[2 * n + i]))
+            .collect();
+        let e = dy::kinetic_energy(self.model, q, qd) + dy::potential_energy(self.model, q);
+        (r, self.opts.energy_gain * (e - self.e0 - y[4 * n]))
+    }
+}
+
+/// The samples and the running maxima.
+#[derive(Default)]
+struct Record {
+    t: Vec<f64>,
+    r: Vec<Vec<f64>>,
+    re: Vec<f64>,
+    filter_error: f64,
+    energy_error: f64,
+}
+
+impl Record {
+    fn push(&mut self, plant: &Plant, y: &[f64], t: f64, keep: bool) {
+        let n = plant.model.dof();
+        let q = DVector::from_column_slice(&y[..n]);
+        let qd = DVector::from_column_slice(&y[n..2 * n]);
+        let (r, re) = plant.residuals(y, &q, &qd);
+        for i in 0..n {
+            self.filter_error = self.filter_error.max((r[i] - y[3 * n + i]).abs());
+        }
+        self.energy_error = self.energy_error.max((re - y[4 * n + 1]).abs());
+        if keep {
+            self.t.push(t);
+            self.r.push(r);
+            self.re.push(re);
+        }
+    }
+}
+
+/// Simulates the residuals from (q0, q̇0) at t = 0 with the step at `opts.t_contact`.
+pub fn simulate(
+    model: &RobotModel,
+    q0: &[f64],
+    qd0: &[f64],
+    source: &SimSource,
+    opts: &SimOptions,
+) -> Result<Simulated, SimError> {
+    let n = model.dof();
+    let (q, qd) = (DVector::from_column_slice(q0), DVector::from_column_slice(qd0));
+    let mut plant = Plant {
+        model,
+        source,
+        opts,
+        p0: dy::mass_matrix(model, &q) * &qd,
+        e0: dy::kinetic_energy(model, &q, &qd) + dy::potential_energy(model, &q),
+        on: false,
+        mass_ok: true,
+    };
+    let mut y = vec![0.0; 4 * n + 2];
+    y[..n].copy_from_slice(q0);
+    y[n..2 * n].copy_from_slice(qd0);
+    let mut rec = Record::default();
+    rec.push(&plant, &y, 0.0, true);
+    let mut steps = 0;
+    let tc = opts.t_contact.min(opts.horizon);
+    if tc > 0.0 {
+        y = segment(&mut plant, &mut rec, y, (0.0, tc), &[], &mut steps)?.0;
+    }
+    let tau_at_contact = external(model, source, &DVector::from_column_slice(&y[..n]));
+    plant.on = true;
+    let marks: Vec<f64> = opts.gains.iter().map(|k| tc + 1.0 / k).collect();
+    let (y, at_marks) = segment(&mut plant, &mut rec, y, (tc, opts.horizon), &marks, &mut steps)?;
+    let (qf, qdf) = (DVector::from_column_slice(&y[..n]), DVector::from_column_slice(&y[n..2 * n]));
+    let (r_final, re_final) = plant.residuals(&y, &qf, &qdf);
+    let r_at_time_constant = (0..n)
+        .map(|i| (marks[i] <= opts.horizon).then(|| at_marks[i][i]))
+        .collect();
+    Ok(Simulated {
+        t: rec.t,
+        r: rec.r,
+        r_energy: rec.re,
+        tau_at_contact: tau_at_contact.iter().copied().collect(),
+        r_at_time_constant,
+        r_final,
+        r_energy_final: re_final,
+        filter_error: rec.filter_error,
+        energy_filter_error: rec.energy_error,
+        horizon: opts.horizon,
+        steps,
+    })
+}
+
+/// Integrates over `span`, landing exactly on every mark inside it; returns the state
+/// at the end and r at each mark (the marks beyond the span: not reached).
+fn segment(
+    plant: &mut Plant,
+    rec: &mut Record,
+    mut y: Vec<f64>,
+    span: (f64, f64),
+    marks: &[f64],
+    steps: &mut usize,
+) -> Result<(Vec<f64>, Vec<Vec<f64>>), SimError> {
+    let tol = Tolerances {
+        rtol: plant.opts.rtol,
+        atol: plant.opts.rtol * 1e-2,
+    };
+    let mut stops: Vec<f64> = marks.iter().map(|m| m.min(span.1)).collect();
+    stops.push(span.1);
+    let mut order: Vec<usize> = (0..stops.len()).collect();
+    order.sort_by(|a, b| stops[*a].total_cmp(&stops[*b]));
+    let mut at = vec![Vec::new(); stops.len()];
+    let max_step = (span.1 - span.0) / 50.0;
+    let mut ode = Dopri5::new(&mut |_, y, d| plant.rhs(y, d), span.0, &y, tol, max_step).map_err(|e| fail(plant, e))?;
+    let interval = (plant.opts.horizon / MAX_SAMPLES as f64).max(f64::MIN_POSITIVE);
+    let mut last_kept = span.0;
+    for &i in &order {
+        while ode.t < stops[i] {
+            ode.step(&mut |_, y, d| plant.rhs(y, d), stops[i]).map_err(|e| fail(plant, e))?;
+            *steps += 1;
+            if *steps > MAX_STEPS {
+                return Err(SimError::TooManySteps { t: ode.t });
+            }
+            let keep = ode.t - last_kept >= interval || ode.t >= span.1;
+            if keep {
+                last_kept = ode.t;
+            }
+            rec.push(plant, &ode.y, ode.t, keep);
+        }
+        let n = plant.model.dof();
+        let (q, qd) = (DVector::from_column_slice(&ode.y[..n]), DVector::from_column_slice(&ode.y[n..2 * n]));
+        at[i] = plant.residuals(&ode.y, &q, &qd).0;
+    }
+    y.copy_from_slice(&ode.y);
+    at.pop();
+    Ok((y, at))
+}
+
+fn fail(plant: &Plant, e: OdeError) -> SimError {
+    if plant.mass_ok {
+        SimError::Ode(e)
+    } else {
+        SimError::MassMatrix
+    }
+}

@@ -1,0 +1,470 @@
+//! The input pass of `solver = "residual"`: `[residual]` read into a typed [`Input`]
+//! (the residual kinds, the gains K_I and k_E, the contacts and faults, the simulation
+//! options), every keyword, range and length checked here with the file, the key and a
+//! hint. The only file of the solver that builds an [`InputError`].
+
+use std::collections::HashMap;
+
+use crate::error::InputError;
+use crate::model::RobotModel;
+use crate::problem::residual::{ContactDecl, FaultDecl, ResidualSection, ResidualSimulation};
+use crate::problem::{Bound, Env, Name, Num, NumOrVec, Problem, Raw};
+use crate::symbolic::Var;
+
+/// A residual of the course.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// r = K_I (p(t) − ∫(τ + Sᵀq̇ − g + r) dt − p(0)), p = M q̇: ṙ = K_I (τ_ext − r).
+    Momentum,
+    /// r_E = k_E (E(t) − ∫(q̇ᵀτ + r_E) dt − E(0)), E = T + U: ṙ_E = k_E (q̇ᵀτ_ext − r_E).
+    Energy,
+}
+
+impl Kind {
+    pub const ALL: &'static [(&'static str, Kind)] =
+        &[("momentum", Kind::Momentum), ("energy", Kind::Energy)];
+}
+
+/// The frame a contact force is written in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Frame {
+    Base,
+    /// The frame of the link hit (planar: x along the link).
+    Link,
+}
+
+impl Frame {
+    pub const ALL: &'static [(&'static str, Frame)] = &[("base", Frame::Base), ("link", Frame::Link)];
+}
+
+/// The torque applied in the simulation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Law {
+    /// τ = c + g − τ_ext: the contact is compensated, q̈ = 0.
+    Compensated,
+    /// τ = g(q): the robot moves under the contact force.
+    Gravity,
+}
+
+impl Law {
+    pub const ALL: &'static [(&'static str, Law)] =
+        &[("compensated", Law::Compensated), ("gravity", Law::Gravity)];
+}
+
+/// A value as the [define] language reads it (its text) and its number in this run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Quantity {
+    pub text: String,
+    pub value: f64,
+}
+
+/// What hits the robot.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Source {
+    /// A force on link `link` (1-based) at `point` (link frame), in `frame`.
+    Contact {
+        link: usize,
+        point: Vec<Quantity>,
+        force: Vec<Quantity>,
+        frame: Frame,
+    },
+    /// An extra generalized force on joint `joint` (1-based).
+    Fault { joint: usize, torque: Quantity },
+}
+
+/// One contact or fault to assess.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Case {
+    /// The report section (`contact1`, `fault1`, or the file's `name`).
+    pub name: String,
+    pub source: Source,
+    /// The instant of the step [s].
+    pub time: f64,
+}
+
+/// The numeric state and model (a run with `[configuration]`).
+#[derive(Clone, Debug)]
+pub struct State {
+    pub model: RobotModel,
+    pub q: Vec<f64>,
+    pub qd: Vec<f64>,
+    /// The numbers of q, q̇, q̈, t and the symbols, for the [define] robot.
+    pub values: HashMap<Var, f64>,
+}
+
+/// `[residual.simulation]`, checked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimInput {
+    pub horizon: Option<f64>,
+    pub law: Law,
+    pub from_rest: bool,
+    pub rtol: f64,
+}
+
+/// The typed input.
+#[derive(Clone, Debug)]
+pub struct Input {
+    pub n: usize,
+    pub planar: bool,
+    pub kinds: Vec<Kind>,
+    /// The diagonal of K_I.
+    pub gain: Vec<Quantity>,
+    pub energy_gain: Quantity,
+    pub tolerance: f64,
+    pub cases: Vec<Case>,
+    /// `None`: no state, the residual terms are exact.
+    pub state: Option<State>,
+    pub sim: Option<SimInput>,
+}
+
+fn err(p: &Problem, key: &str, span: std::ops::Range<usize>, msg: String, hint: &str) -> InputError {
+    p.error(key, span, msg, Some(hint.to_string()))
+}
+
+/// A keyword of `ALL`, or an error that lists them.
+pub fn keyword<K: Copy>(
+    p: &Problem,
+    all: &[(&str, K)],
+    name: &Name,
+    key: &str,
+    what: &str,
+) -> Result<K, InputError> {
+    let s = name.get_ref();
+    if let Some((_, k)) = all.iter().find(|(n, _)| n == s) {
+        return Ok(*k);
+    }
+    let names: Vec<&str> = all.iter().map(|(n, _)| *n).collect();
+    let msg = format!("unknown {what} `{}`", crate::problem::value::echo(s));
+    Err(err(p, key, name.span(), msg, &format!("use one of: {}", names.join(", "))))
+}
+
+/// The text [define] reads for a value (parenthesized) and its number.
+fn quantity(env: &Env, n: &Num, key: &str) -> Result<Quantity, InputError> {
+    let value = env.num(n, key)?;
+    let text = match &n.raw {
+        Raw::Number(v) => format!("{v:?}"),
+        Raw::Text(s) => format!("({s})"),
+    };
+    Ok(Quantity { text, value })
+}
+
+fn positive(env: &Env, n: &Num, key: &str, what: &str) -> Result<Quantity, InputError> {
+    env.bounded(n, key, what, Bound::Positive)?;
+    quantity(env, n, key)
+}
+
+/// Reads and checks the file; `env` binds every symbol (its value or a probe); the
+/// state is read when the file has a `[configuration]`.
+pub fn read(env: &Env) -> Result<Input, InputError> {
+    let p = env.problem;
+    p.reject_unused(&["robot", "configuration", "residual"])?;
+    let robot = p.require(&p.doc.robot, "robot")?;
+    let sec = p.require(&p.doc.residual, "residual")?;
+    let n = robot.links.get_ref().len();
+    let planar = robot.kind.get_ref() == "planar";
+    let kinds = kinds(p, sec)?;
+    let gain = gains(env, sec, n)?;
+    let energy_gain = match &sec.energy_gain {
+        Some(k) => positive(env, k, "residual.energy_gain", "the energy residual gain k_E")?,
+        None => gain[0].clone(),
+    };
+    let tolerance = match &sec.tolerance {
+        Some(t) => env.bounded(t, "residual.tolerance", "the detection tolerance", Bound::Positive)?,
+        None => 1e-9,
+    };
+    let state = match &p.doc.configuration {
+        Some(_) => Some(state(env, robot, n)?),
+        None => None,
+    };
+    let cases = cases(env, sec, n, planar, state.as_ref().map(|s| &s.model))?;
+    let sim = match &sec.simulation {
+        Some(s) => Some(simulation(env, s, state.is_some())?),
+        None => None,
+    };
+    Ok(Input {
+        n,
+        planar,
+        kinds,
+        gain,
+        energy_gain,
+        tolerance,
+        cases,
+        state,
+        sim,
+    })
+}
+
+fn kinds(p: &Problem, sec: &ResidualSection) -> Result<Vec<Kind>, InputError> {
+    let Some(list) = &sec.kind else {
+        return Ok(vec![Kind::Momentum]);
+    };
+    let mut out = Vec::new();
+    for (i, name) in list.get_ref().iter().enumerate() {
+        let k = keyword(p, Kind::ALL, name, &format!("residual.kind[{i}]"), "residual kind")?;
+        if !out.contains(&k) {
+            out.push(k);
+        }
+    }
+    if out.is_empty() {
+        let hint = "give momentum, energy or both";
+        return Err(err(p, "residual.kind", list.span(), "names no residual".into(), hint));
+    }
+    Ok(out)
+}
+
+/// The diagonal of K_I: one value for all joints, or one per joint; every entry > 0.
+fn gains(env: &Env, sec: &ResidualSection, n: usize) -> Result<Vec<Quantity>, InputError> {
+    let p = env.problem;
+    let what = "the residual gain K_I";
+    match &sec.gain {
+        None => Err(p.key_error(
+            "residual.gain",
+            "the residual needs its gain K_I",
+            Some("add gain = 10 (K_I = 10 I) or one value per joint, each > 0"),
+        )),
+        Some(NumOrVec::One(k)) => Ok(vec![positive(env, k, "residual.gain", what)?; n]),
+        Some(NumOrVec::Many(ks, span)) => {
+            if ks.len() != n {
+                let msg = format!("has {} entries, expected {n} (one per joint)", ks.len());
+                let hint = "give one value for K_I = k I, or the diagonal of K_I";
+                return Err(err(p, "residual.gain", span.clone(), msg, hint));
+            }
+            ks.iter()
+                .enumerate()
+                .map(|(i, k)| positive(env, k, &format!("residual.gain[{i}]"), what))
+                .collect()
+        }
+    }
+}
+
+/// The numeric model and the numbers of the state.
+fn state(
+    env: &Env,
+    robot: &crate::problem::robot::RobotSection,
+    n: usize,
+) -> Result<State, InputError> {
+    let c = env.problem.doc.configuration.as_ref().expect("checked");
+    let model = crate::problem::robot::build(env, robot)?;
+    let q = env.vec(&c.q, "configuration.q", Some(n))?;
+    let qd = match &c.qdot {
+        Some(v) => env.vec(v, "configuration.qdot", Some(n))?,
+        None => vec![0.0; n],
+    };
+    let mut values: HashMap<Var, f64> = env.values.iter().map(|(k, v)| (Var::param(k), *v)).collect();
+    for i in 0..n {
+        let j = i as u16 + 1;
+        values.insert(Var::q(j), q[i]);
+        values.insert(Var::qd(j), qd[i]);
+        values.insert(Var::qdd(j), 0.0);
+    }
+    values.insert(Var::free("t"), 0.0);
+    Ok(State {
+        model,
+        q,
+        qd,
+        values,
+    })
+}
+
+/// Every contact and fault, in the file's order (contacts first).
+fn cases(
+    env: &Env,
+    sec: &ResidualSection,
+    n: usize,
+    planar: bool,
+    model: Option<&RobotModel>,
+) -> Result<Vec<Case>, InputError> {
+    let mut out = Vec::new();
+    for (i, c) in sec.contacts.iter().enumerate() {
+        out.push(contact(env, c, i, n, planar, model)?);
+    }
+    for (i, f) in sec.faults.iter().enumerate() {
+        out.push(fault(env, f, i, n)?);
+    }
+    if out.is_empty() {
+        return Err(env.problem.key_error(
+            "residual.contacts",
+            "[residual] names no contact and no fault to assess",
+            Some("add contacts = [{ link = 2, point = 0.5, force = [0, 1] }] or faults = [{ joint = 1, torque = 2 }]"),
+        ));
+    }
+    let mut names: Vec<&str> = Vec::new();
+    for c in &out {
+        if names.contains(&c.name.as_str()) {
+            let msg = format!("two cases are named `{}`", c.name);
+            return Err(env.problem.key_error("residual.contacts", msg, Some("give each case its own name")));
+        }
+        names.push(&c.name);
+    }
+    Ok(out)
+}
+
+/// A 1-based index in 1..=n.
+fn index(env: &Env, v: &Num, key: &str, n: usize, what: &str) -> Result<usize, InputError> {
+    let x = env.num(v, key)?;
+    if x.fract() != 0.0 || x < 1.0 || x > n as f64 {
+        let msg = format!("{what} {} does not exist: the robot has {n} joints", v.echo());
+        let hint = format!("give a whole number from 1 to {n}");
+        return Err(err(env.problem, key, v.span.clone(), msg, &hint));
+    }
+    Ok(x as usize)
+}
+
+fn name_of(name: &Option<Name>, default: String, env: &Env, key: &str) -> Result<String, InputError> {
+    let Some(n) = name else { return Ok(default) };
+    let s = n.get_ref();
+    let ident = s.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
+        && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+    if !ident {
+        let msg = format!("`{}` is not a section name", crate::problem::value::echo(s));
+        return Err(err(env.problem, key, n.span(), msg, "use a letter, then letters, digits or `_`"));
+    }
+    Ok(s.clone())
+}
+
+fn time(env: &Env, t: &Option<Num>, key: &str) -> Result<f64, InputError> {
+    match t {
+        Some(t) => env.bounded(t, key, "the instant of the step", Bound::NonNegative),
+        None => Ok(0.0),
+    }
+}
+
+fn contact(
+    env: &Env,
+    c: &ContactDecl,
+    i: usize,
+    n: usize,
+    planar: bool,
+    model: Option<&RobotModel>,
+) -> Result<Case, InputError> {
+    let key = format!("residual.contacts[{i}]");
+    let p = env.problem;
+    let link = index(env, &c.link, &format!("{key}.link"), n, "the link")?;
+    let dim = if planar { 2 } else { 3 };
+    let point = point(env, c, &key, planar, link)?;
+    let force_key = format!("{key}.force");
+    let xs = c.force.get_ref();
+    if xs.len() != dim {
+        let msg = format!("has {} entries, expected {dim} (a force in the plane of motion)", xs.len());
+        return Err(err(p, &force_key, c.force.span(), msg, "give the force's components [N]"));
+    }
+    let force = xs
+        .iter()
+        .enumerate()
+        .map(|(j, x)| quantity(env, x, &format!("{force_key}[{j}]")))
+        .collect::<Result<Vec<_>, _>>()?;
+    let frame = match &c.frame {
+        Some(f) => keyword(p, Frame::ALL, f, &format!("{key}.frame"), "frame")?,
+        None => Frame::Base,
+    };
+    let _ = model;
+    Ok(Case {
+        name: name_of(&c.name, format!("contact{}", i + 1), env, &format!("{key}.name"))?,
+        source: Source::Contact {
+            link,
+            point,
+            force,
+            frame,
+        },
+        time: time(env, &c.time, &format!("{key}.time"))?,
+    })
+}
+
+/// The contact point in the link frame, 3 entries; planar: on the link, 0 ≤ x ≤ length
+/// when the link has a positive length.
+fn point(
+    env: &Env,
+    c: &ContactDecl,
+    key: &str,
+    planar: bool,
+    link: usize,
+) -> Result<Vec<Quantity>, InputError> {
+    let p = env.problem;
+    let key = format!("{key}.point");
+    let xs: Vec<&Num> = match &c.point {
+        NumOrVec::One(x) if planar => vec![x],
+        NumOrVec::Many(v, _) if v.len() == 2 && planar => v.iter().collect(),
+        NumOrVec::Many(v, _) if v.len() == 3 && !planar => v.iter().collect(),
+        other => {
+            let want = if planar { "a distance along the link or a 2-vector" } else { "a 3-vector" };
+            let msg = format!("the contact point is {want} in the link frame");
+            return Err(err(p, &key, other.span(), msg, "give the point's coordinates [m]"));
+        }
+    };
+    let mut out = xs
+        .iter()
+        .enumerate()
+        .map(|(j, x)| quantity(env, x, &format!("{key}[{j}]")))
+        .collect::<Result<Vec<_>, _>>()?;
+    while out.len() < 3 {
+        out.push(Quantity { text: "0".into(), value: 0.0 });
+    }
+    if planar {
+        on_link(env, c, &key, link, out[0].value)?;
+    }
+    Ok(out)
+}
+
+/// A planar link of length L > 0 is the segment 0 ≤ x ≤ L of its frame.
+fn on_link(env: &Env, c: &ContactDecl, key: &str, link: usize, x: f64) -> Result<(), InputError> {
+    let robot = env.problem.doc.robot.as_ref().expect("checked");
+    let spec = robot.links.get_ref()[link - 1].get_ref();
+    let Some(len) = &spec.length else { return Ok(()) };
+    let l = env.num(len, &format!("robot.links[{}].length", link - 1))?;
+    let eps = 1e-12 * l.abs().max(1.0);
+    if l > 0.0 && (x < -eps || x > l + eps) {
+        let msg = format!(
+            "the contact point x = {} is outside link {link}, which spans 0 ≤ x ≤ {}",
+            crate::symbolic::grammar::short(x),
+            crate::symbolic::grammar::short(l)
+        );
+        return Err(err(env.problem, key, c.point.span(), msg, "give a point on the link (its distance from the joint)"));
+    }
+    Ok(())
+}
+
+fn fault(env: &Env, f: &FaultDecl, i: usize, n: usize) -> Result<Case, InputError> {
+    let key = format!("residual.faults[{i}]");
+    let joint = index(env, &f.joint, &format!("{key}.joint"), n, "the joint")?;
+    Ok(Case {
+        name: name_of(&f.name, format!("fault{}", i + 1), env, &format!("{key}.name"))?,
+        source: Source::Fault {
+            joint,
+            torque: quantity(env, &f.torque, &format!("{key}.torque"))?,
+        },
+        time: time(env, &f.time, &format!("{key}.time"))?,
+    })
+}
+
+fn simulation(env: &Env, s: &ResidualSimulation, numeric: bool) -> Result<SimInput, InputError> {
+    let p = env.problem;
+    if !numeric {
+        return Err(p.key_error(
+            "residual.simulation",
+            "the simulation needs a numeric state",
+            Some("add [configuration] with q (and qdot), or remove [residual.simulation]"),
+        ));
+    }
+    let horizon = match &s.horizon {
+        Some(h) => Some(env.bounded(h, "residual.simulation.horizon", "the horizon", Bound::Positive)?),
+        None => None,
+    };
+    let law = match &s.law {
+        Some(l) => keyword(p, Law::ALL, l, "residual.simulation.law", "law")?,
+        None => Law::Compensated,
+    };
+    let rtol = match &s.rtol {
+        Some(r) => env.bounded(r, "residual.simulation.rtol", "the tolerance", Bound::Positive)?,
+        None => 1e-10,
+    };
+    if !(1e-14..=1e-2).contains(&rtol) {
+        let msg = format!("rtol = {rtol} is outside 1e-14 … 1e-2");
+        return Err(p.key_error("residual.simulation.rtol", msg, Some("use e.g. 1e-10")));
+    }
+    Ok(SimInput {
+        horizon,
+        law,
+        from_rest: s.from_rest.unwrap_or(false),
+        rtol,
+    })
+}
