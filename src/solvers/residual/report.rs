@@ -103,7 +103,7 @@ fn residual_section(input: &Input, out: &Output) -> Section {
     if out.p.is_exact() {
         for i in 0..input.n {
             let key = format!("law{}", i + 1);
-            s.push(&key, &format!("r{}", i + 1), Value::Text(component_law(input, out, i)));
+            s.push(&key, &format!("component {}", i + 1), Value::Text(component_law(input, out, i)));
         }
     }
     if let Some(e) = &out.energy {
@@ -213,8 +213,8 @@ fn response_items(s: &mut Section, input: &Input, case: &Case, c: &CaseOut) {
     if let Some(m) = c.tau.numbers() {
         let tau: Vec<f64> = m.iter().copied().collect();
         s.push("r_time_constant", "r(t_c + 1/k_i) = (1 − e⁻¹) τ_ext", Value::Vector(tau.iter().map(|x| E_STEP * x).collect()));
-        s.push("r_final", "r(∞) = τ_ext", Value::Vector(tau));
     }
+    s.push("r_final", "r(∞) = τ_ext", value(&c.tau));
 }
 
 fn sim_items(s: &mut Section, input: &Input, c: &CaseOut, sim: &Simulated) {
