@@ -309,3 +309,59 @@ fn fail(plant: &Plant, e: OdeError) -> SimError {
         SimError::MassMatrix
     }
 }
+
+/// A contact force (and point) estimated from residual values r = J_kᵀ F.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Estimate {
+    /// F̂ = (J_kᵀ)# r, base frame (the minimum-norm force: no component in N(J_kᵀ)).
+    pub force: Vec<f64>,
+    /// F̂ in the frame of the link hit.
+    pub force_link: Vec<f64>,
+    /// The point used (estimated or given), link frame.
+    pub point: [f64; 3],
+    /// ‖J_kᵀ F̂ − r‖: zero when a force at that point explains r.
+    pub misfit: f64,
+    /// rank of J_k: force directions beyond it are not observable.
+    pub rank: usize,
+}
+
+/// F̂ at a known point of body `body` (0-based): F̂ = (J_kᵀ)# r.
+pub fn estimate_at(model: &RobotModel, q: &DVector<f64>, body: usize, point: [f64; 3], r: &DVector<f64>, dim: usize) -> Estimate {
+    let x = Vector3::new(point[0], point[1], point[2]);
+    let jt = ki::jacobian_point(model, q, body, &x).linear.rows(0, dim).transpose();
+    let (pinv, rank) = crate::numerics::pinv::pinv(&jt);
+    let f = &pinv * r;
+    let misfit = (&jt * &f - r).norm();
+    let rt = ki::forward(model, q)[body].r;
+    let mut f3 = Vector3::zeros();
+    for i in 0..dim {
+        f3[i] = f[i];
+    }
+    let fl = rt.transpose() * f3;
+    Estimate {
+        force: f.iter().copied().collect(),
+        force_link: fl.iter().take(dim).copied().collect(),
+        point,
+        misfit,
+        rank,
+    }
+}
+
+/// Samples of the scan before the golden-section polish of the point.
+const SCAN: usize = 400;
+
+/// F̂ and the point (x, 0, 0) of body `body` with 0 ≤ x ≤ `length` that explains r best
+/// (least misfit): a scan of the segment, then a golden-section polish around the best
+/// sample.
+pub fn estimate_point(model: &RobotModel, q: &DVector<f64>, body: usize, length: f64, r: &DVector<f64>, dim: usize) -> Estimate {
+    let misfit = |x: f64| estimate_at(model, q, body, [x, 0.0, 0.0], r, dim).misfit;
+    let h = length / SCAN as f64;
+    let best = (0..=SCAN)
+        .map(|i| (i as f64 * h, misfit(i as f64 * h)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or(0.0, |(x, _)| x);
+    let (lo, hi) = ((best - h).max(0.0), (best + h).min(length));
+    let (x, _) = crate::numerics::optimize::golden(lo, hi, &mut |x| misfit(x));
+    let x = if misfit(best) < misfit(x) { best } else { x };
+    estimate_at(model, q, body, [x, 0.0, 0.0], r, dim)
+}

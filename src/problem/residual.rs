@@ -23,6 +23,9 @@ pub struct ResidualSection {
     /// Actuator faults: an extra generalized force on a joint.
     #[serde(default)]
     pub faults: Vec<FaultDecl>,
+    /// Contact forces (and points) to estimate from given residual values.
+    #[serde(default)]
+    pub estimates: Vec<EstimateDecl>,
     /// `[residual.simulation]`: simulate the time response of each case.
     pub simulation: Option<ResidualSimulation>,
 }
@@ -71,4 +74,18 @@ pub struct ResidualSimulation {
     pub from_rest: Option<bool>,
     /// Relative tolerance of the integrator (default 1e-10).
     pub rtol: Option<Num>,
+}
+
+/// `{ link, residual, point, name }`: the steady residual r = J_kᵀ F of a contact on a
+/// link, from which F (and, without `point`, the point along the link) is estimated.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EstimateDecl {
+    pub name: Option<Name>,
+    /// The link in contact (1-based).
+    pub link: Num,
+    /// The residual values [N·m | N], one per joint.
+    pub residual: NumVec,
+    /// The contact point in the link frame; omitted: estimated on the link (planar).
+    pub point: Option<NumOrVec>,
 }

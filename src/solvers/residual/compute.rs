@@ -68,6 +68,8 @@ pub struct Output {
     /// E = T + U (with the energy residual).
     pub energy: Option<Evaluation>,
     pub cases: Vec<CaseOut>,
+    /// One per `estimates` entry.
+    pub estimates: Vec<sim::Estimate>,
 }
 
 /// Why the run failed.
@@ -180,6 +182,10 @@ pub fn run(input: &Input, robot: &dyn Builtins) -> Result<Output, ResidualError>
     for (i, case) in input.cases.iter().enumerate() {
         cases.push(one_case(input, case, i, robot)?);
     }
+    let estimates = match &input.state {
+        Some(state) => input.estimates.iter().map(|e| estimate(input, e, state)).collect(),
+        None => Vec::new(),
+    };
     Ok(Output {
         p,
         st_qdot,
@@ -187,7 +193,19 @@ pub fn run(input: &Input, robot: &dyn Builtins) -> Result<Output, ResidualError>
         beta,
         energy,
         cases,
+        estimates,
     })
+}
+
+/// F̂ = (J_kᵀ)# r at the given point, or with the point along the link that explains r best.
+fn estimate(input: &Input, e: &super::input::EstimateInput, state: &super::input::State) -> sim::Estimate {
+    let q = nalgebra::DVector::from_column_slice(&state.q);
+    let r = nalgebra::DVector::from_column_slice(&e.residual);
+    let dim = if input.planar { 2 } else { 3 };
+    match e.point {
+        Some(p) => sim::estimate_at(&state.model, &q, e.link - 1, p, &r, dim),
+        None => sim::estimate_point(&state.model, &q, e.link - 1, e.length, &r, dim),
+    }
 }
 
 fn one_case(input: &Input, case: &Case, i: usize, robot: &dyn Builtins) -> Result<CaseOut, ResidualError> {

@@ -7,7 +7,7 @@ use std::collections::HashMap;
 
 use crate::error::InputError;
 use crate::model::RobotModel;
-use crate::problem::residual::{ContactDecl, FaultDecl, ResidualSection, ResidualSimulation};
+use crate::problem::residual::{ContactDecl, EstimateDecl, FaultDecl, ResidualSection, ResidualSimulation};
 use crate::problem::{Bound, Env, Name, Num, NumOrVec, Problem, Raw};
 use crate::symbolic::Var;
 
@@ -82,6 +82,18 @@ pub struct Case {
     pub time: f64,
 }
 
+/// A force (and point) to estimate from residual values (numeric state only).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EstimateInput {
+    pub name: String,
+    /// 1-based.
+    pub link: usize,
+    /// The point in the link frame; `None`: estimated on 0 ≤ x ≤ `length`.
+    pub point: Option<[f64; 3]>,
+    pub length: f64,
+    pub residual: Vec<f64>,
+}
+
 /// The numeric state and model (a run with `[configuration]`).
 #[derive(Clone, Debug)]
 pub struct State {
@@ -112,6 +124,7 @@ pub struct Input {
     pub energy_gain: Quantity,
     pub tolerance: f64,
     pub cases: Vec<Case>,
+    pub estimates: Vec<EstimateInput>,
     /// `None`: no state, the residual terms are exact.
     pub state: Option<State>,
     pub sim: Option<SimInput>,
@@ -176,7 +189,16 @@ pub fn read(env: &Env) -> Result<Input, InputError> {
         Some(_) => Some(state(env, robot, n)?),
         None => None,
     };
-    let cases = cases(env, sec, n, planar, state.as_ref().map(|s| &s.model))?;
+    let cases = cases(env, sec, n, planar)?;
+    let estimates = estimates(env, sec, n, planar, state.is_some())?;
+    unique(p, cases.iter().map(|c| &c.name).chain(estimates.iter().map(|e| &e.name)))?;
+    if cases.is_empty() && estimates.is_empty() {
+        return Err(p.key_error(
+            "residual.contacts",
+            "[residual] names no contact, fault or estimate",
+            Some("add contacts = [{ link = 2, point = 0.5, force = [0, 1] }] or faults = [{ joint = 1, torque = 2 }]"),
+        ));
+    }
     let sim = match &sec.simulation {
         Some(s) => Some(simulation(env, s, state.is_some())?),
         None => None,
@@ -189,6 +211,7 @@ pub fn read(env: &Env) -> Result<Input, InputError> {
         energy_gain,
         tolerance,
         cases,
+        estimates,
         state,
         sim,
     })
@@ -272,31 +295,28 @@ fn cases(
     sec: &ResidualSection,
     n: usize,
     planar: bool,
-    model: Option<&RobotModel>,
 ) -> Result<Vec<Case>, InputError> {
     let mut out = Vec::new();
     for (i, c) in sec.contacts.iter().enumerate() {
-        out.push(contact(env, c, i, n, planar, model)?);
+        out.push(contact(env, c, i, n, planar)?);
     }
     for (i, f) in sec.faults.iter().enumerate() {
         out.push(fault(env, f, i, n)?);
     }
-    if out.is_empty() {
-        return Err(env.problem.key_error(
-            "residual.contacts",
-            "[residual] names no contact and no fault to assess",
-            Some("add contacts = [{ link = 2, point = 0.5, force = [0, 1] }] or faults = [{ joint = 1, torque = 2 }]"),
-        ));
-    }
-    let mut names: Vec<&str> = Vec::new();
-    for c in &out {
-        if names.contains(&c.name.as_str()) {
-            let msg = format!("two cases are named `{}`", c.name);
-            return Err(env.problem.key_error("residual.contacts", msg, Some("give each case its own name")));
-        }
-        names.push(&c.name);
-    }
     Ok(out)
+}
+
+/// Every case and estimate names its own report section.
+fn unique<'a>(p: &Problem, names: impl Iterator<Item = &'a String>) -> Result<(), InputError> {
+    let mut seen: Vec<&str> = Vec::new();
+    for n in names {
+        if seen.contains(&n.as_str()) {
+            let msg = format!("two cases are named `{n}`");
+            return Err(p.key_error("residual.contacts", msg, Some("give each case its own name")));
+        }
+        seen.push(n);
+    }
+    Ok(())
 }
 
 /// A 1-based index in 1..=n.
@@ -310,13 +330,16 @@ fn index(env: &Env, v: &Num, key: &str, n: usize, what: &str) -> Result<usize, I
     Ok(x as usize)
 }
 
+/// Sections of the report a case may not take the name of.
+const RESERVED: &[&str] = &["residual", "define", "expect"];
+
 fn name_of(name: &Option<Name>, default: String, env: &Env, key: &str) -> Result<String, InputError> {
     let Some(n) = name else { return Ok(default) };
     let s = n.get_ref();
     let ident = s.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
         && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
-    if !ident {
-        let msg = format!("`{}` is not a section name", crate::problem::value::echo(s));
+    if !ident || RESERVED.contains(&s.as_str()) {
+        let msg = format!("`{}` is not a free section name", crate::problem::value::echo(s));
         return Err(err(env.problem, key, n.span(), msg, "use a letter, then letters, digits or `_`"));
     }
     Ok(s.clone())
@@ -335,13 +358,12 @@ fn contact(
     i: usize,
     n: usize,
     planar: bool,
-    model: Option<&RobotModel>,
 ) -> Result<Case, InputError> {
     let key = format!("residual.contacts[{i}]");
     let p = env.problem;
     let link = index(env, &c.link, &format!("{key}.link"), n, "the link")?;
     let dim = if planar { 2 } else { 3 };
-    let point = point(env, c, &key, planar, link)?;
+    let point = point(env, &c.point, &format!("{key}.point"), planar, link)?;
     let force_key = format!("{key}.force");
     let xs = c.force.get_ref();
     if xs.len() != dim {
@@ -357,7 +379,6 @@ fn contact(
         Some(f) => keyword(p, Frame::ALL, f, &format!("{key}.frame"), "frame")?,
         None => Frame::Base,
     };
-    let _ = model;
     Ok(Case {
         name: name_of(&c.name, format!("contact{}", i + 1), env, &format!("{key}.name"))?,
         source: Source::Contact {
@@ -374,21 +395,20 @@ fn contact(
 /// when the link has a positive length.
 fn point(
     env: &Env,
-    c: &ContactDecl,
+    pv: &NumOrVec,
     key: &str,
     planar: bool,
     link: usize,
 ) -> Result<Vec<Quantity>, InputError> {
     let p = env.problem;
-    let key = format!("{key}.point");
-    let xs: Vec<&Num> = match &c.point {
+    let xs: Vec<&Num> = match pv {
         NumOrVec::One(x) if planar => vec![x],
         NumOrVec::Many(v, _) if v.len() == 2 && planar => v.iter().collect(),
         NumOrVec::Many(v, _) if v.len() == 3 && !planar => v.iter().collect(),
         other => {
             let want = if planar { "a distance along the link or a 2-vector" } else { "a 3-vector" };
             let msg = format!("the contact point is {want} in the link frame");
-            return Err(err(p, &key, other.span(), msg, "give the point's coordinates [m]"));
+            return Err(err(p, key, other.span(), msg, "give the point's coordinates [m]"));
         }
     };
     let mut out = xs
@@ -400,17 +420,24 @@ fn point(
         out.push(Quantity { text: "0".into(), value: 0.0 });
     }
     if planar {
-        on_link(env, c, &key, link, out[0].value)?;
+        let l = link_length(env, link)?;
+        on_link(env, pv, key, link, l, out[0].value)?;
     }
     Ok(out)
 }
 
-/// A planar link of length L > 0 is the segment 0 ≤ x ≤ L of its frame.
-fn on_link(env: &Env, c: &ContactDecl, key: &str, link: usize, x: f64) -> Result<(), InputError> {
+/// The length of a planar link (0 when not given).
+fn link_length(env: &Env, link: usize) -> Result<f64, InputError> {
     let robot = env.problem.doc.robot.as_ref().expect("checked");
     let spec = robot.links.get_ref()[link - 1].get_ref();
-    let Some(len) = &spec.length else { return Ok(()) };
-    let l = env.num(len, &format!("robot.links[{}].length", link - 1))?;
+    match &spec.length {
+        Some(len) => env.num(len, &format!("robot.links[{}].length", link - 1)),
+        None => Ok(0.0),
+    }
+}
+
+/// A planar link of length L > 0 is the segment 0 ≤ x ≤ L of its frame.
+fn on_link(env: &Env, pv: &NumOrVec, key: &str, link: usize, l: f64, x: f64) -> Result<(), InputError> {
     let eps = 1e-12 * l.abs().max(1.0);
     if l > 0.0 && (x < -eps || x > l + eps) {
         let msg = format!(
@@ -418,7 +445,7 @@ fn on_link(env: &Env, c: &ContactDecl, key: &str, link: usize, x: f64) -> Result
             crate::symbolic::grammar::short(x),
             crate::symbolic::grammar::short(l)
         );
-        return Err(err(env.problem, key, c.point.span(), msg, "give a point on the link (its distance from the joint)"));
+        return Err(err(env.problem, key, pv.span(), msg, "give a point on the link (its distance from the joint)"));
     }
     Ok(())
 }
@@ -466,5 +493,45 @@ fn simulation(env: &Env, s: &ResidualSimulation, numeric: bool) -> Result<SimInp
         law,
         from_rest: s.from_rest.unwrap_or(false),
         rtol,
+    })
+}
+
+fn estimates(env: &Env, sec: &ResidualSection, n: usize, planar: bool, numeric: bool) -> Result<Vec<EstimateInput>, InputError> {
+    if !sec.estimates.is_empty() && !numeric {
+        return Err(env.problem.key_error(
+            "residual.estimates",
+            "estimating a contact force needs a numeric state",
+            Some("add [configuration] with q, or remove residual.estimates"),
+        ));
+    }
+    sec.estimates
+        .iter()
+        .enumerate()
+        .map(|(i, e)| estimate(env, e, i, n, planar))
+        .collect()
+}
+
+fn estimate(env: &Env, e: &EstimateDecl, i: usize, n: usize, planar: bool) -> Result<EstimateInput, InputError> {
+    let key = format!("residual.estimates[{i}]");
+    let link = index(env, &e.link, &format!("{key}.link"), n, "the link")?;
+    let residual = env.vec(&e.residual, &format!("{key}.residual"), Some(n))?;
+    let length = if planar { link_length(env, link)? } else { 0.0 };
+    let point = match &e.point {
+        Some(pv) => {
+            let q = point(env, pv, &format!("{key}.point"), planar, link)?;
+            Some([q[0].value, q[1].value, q[2].value])
+        }
+        None if planar && length > 0.0 => None,
+        None => {
+            let msg = "the contact point can be estimated only along a planar link of positive length".to_string();
+            return Err(err(env.problem, &format!("{key}.point"), e.link.span.clone(), msg, "give the point"));
+        }
+    };
+    Ok(EstimateInput {
+        name: name_of(&e.name, format!("estimate{}", i + 1), env, &format!("{key}.name"))?,
+        link,
+        point,
+        length,
+        residual,
     })
 }

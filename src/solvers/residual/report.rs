@@ -77,6 +77,9 @@ pub fn build(input: &Input, out: &Output) -> Report {
             series.push(response_series(input, case, c, s));
         }
     }
+    for (e, est) in input.estimates.iter().zip(&out.estimates) {
+        sections.push(estimate_section(input, e, est));
+    }
     Report {
         sections,
         series,
@@ -277,4 +280,26 @@ fn response_series(input: &Input, case: &Case, c: &CaseOut, sim: &Simulated) -> 
         lines,
         bounds: Vec::new(),
     }
+}
+
+fn estimate_section(input: &Input, e: &super::input::EstimateInput, est: &crate::algorithms::residual::Estimate) -> Section {
+    let title = format!("{}: the contact force on link {} from the residual", e.name, e.link);
+    let mut s = Section::new(&e.name, &title);
+    s.push("residual", "r (given)", Value::Vector(e.residual.clone()));
+    if e.point.is_none() {
+        s.push("point", "contact point along the link", Value::Scalar(est.point[0])).unit("m");
+    }
+    s.push("F", "F̂ = (J_kᵀ)# r (base frame)", Value::Vector(est.force.clone())).unit("N");
+    s.push("F_link", "F̂ in the frame of the link", Value::Vector(est.force_link.clone())).unit("N");
+    s.push("norm_F", "‖F̂‖", Value::Scalar(est.force.iter().map(|x| x * x).sum::<f64>().sqrt())).unit("N");
+    s.push("misfit", "‖J_kᵀ F̂ − r‖", Value::Scalar(est.misfit));
+    s.push("rank", "rank J_k", Value::Int(est.rank as i64));
+    let dim = if input.planar { 2 } else { 3 };
+    if est.rank < dim {
+        s.notes.push(format!("J_k has rank {} < {dim}: force components in N(J_kᵀ) are not observable; F̂ is the minimum-norm force that explains r.", est.rank));
+    }
+    if e.point.is_none() {
+        s.notes.push("The point: the least misfit over a scan of the link (400 samples) polished by golden-section search.".into());
+    }
+    s
 }
