@@ -73,7 +73,7 @@ pub struct Simulated {
 
 /// Why the simulation stopped.
 #[derive(Clone, Debug, PartialEq)]
-pub enum SimError {
+pub enum ResidualSimError {
     Ode(OdeError),
     /// M(q) lost positive definiteness.
     MassMatrix,
@@ -81,12 +81,12 @@ pub enum SimError {
     TooManySteps { t: f64 },
 }
 
-impl std::fmt::Display for SimError {
+impl std::fmt::Display for ResidualSimError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            SimError::Ode(e) => write!(f, "{e}"),
-            SimError::MassMatrix => write!(f, "the mass matrix M(q) is not positive definite along the motion"),
-            SimError::TooManySteps { t } => {
+            ResidualSimError::Ode(e) => write!(f, "{e}"),
+            ResidualSimError::MassMatrix => write!(f, "the mass matrix M(q) is not positive definite along the motion"),
+            ResidualSimError::TooManySteps { t } => {
                 write!(f, "the simulation took more than {MAX_STEPS} steps (stopped at t = {t:.6} s)")
             }
         }
@@ -211,7 +211,7 @@ pub fn simulate(
     qd0: &[f64],
     source: &SimSource,
     opts: &SimOptions,
-) -> Result<Simulated, SimError> {
+) -> Result<Simulated, ResidualSimError> {
     let n = model.dof();
     let (q, qd) = (DVector::from_column_slice(q0), DVector::from_column_slice(qd0));
     let mut plant = Plant {
@@ -266,7 +266,7 @@ fn segment(
     span: (f64, f64),
     marks: &[f64],
     steps: &mut usize,
-) -> Result<(Vec<f64>, Vec<Vec<f64>>), SimError> {
+) -> Result<(Vec<f64>, Vec<Vec<f64>>), ResidualSimError> {
     let tol = Tolerances {
         rtol: plant.opts.rtol,
         atol: plant.opts.rtol * 1e-2,
@@ -285,7 +285,7 @@ fn segment(
             ode.step(&mut |_, y, d| plant.rhs(y, d), stops[i]).map_err(|e| fail(plant, e))?;
             *steps += 1;
             if *steps > MAX_STEPS {
-                return Err(SimError::TooManySteps { t: ode.t });
+                return Err(ResidualSimError::TooManySteps { t: ode.t });
             }
             let keep = ode.t - last_kept >= interval || ode.t >= span.1;
             if keep {
@@ -302,11 +302,11 @@ fn segment(
     Ok((y, at))
 }
 
-fn fail(plant: &Plant, e: OdeError) -> SimError {
+fn fail(plant: &Plant, e: OdeError) -> ResidualSimError {
     if plant.mass_ok {
-        SimError::Ode(e)
+        ResidualSimError::Ode(e)
     } else {
-        SimError::MassMatrix
+        ResidualSimError::MassMatrix
     }
 }
 

@@ -123,9 +123,14 @@ fn define_numeric(env: &crate::problem::Env) -> anyhow::Result<Report> {
     evaluate::numeric(env, dynamic_model::sym_chain)
 }
 
-/// `solver = "residual"`, with the exact chain of [define] injected.
+/// `solver = "residual"`: numeric at a state (with factors by probing), else exact with
+/// the exact chain of [define] injected.
 fn residual_solve(problem: &Problem) -> anyhow::Result<Report> {
-    residual::solve(problem, |p| evaluate::input::chain(p, dynamic_model::sym_chain))
+    if residual::has_state(problem) {
+        parametric::numeric(problem, residual::numeric)
+    } else {
+        residual::exact(problem, |p| evaluate::input::chain(p, dynamic_model::sym_chain))
+    }
 }
 
 /// `solver = "evaluate"`: only the definitions.

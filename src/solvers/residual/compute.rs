@@ -14,7 +14,7 @@
 //!   places the contact on a link ≥ j (isolated correctly when j = k).
 //! - A step at t_c: r_i(t) = (1 − e^{−k_i (t − t_c)}) τ_ext,i, 63.2 % at t_c + 1/k_i.
 
-use super::input::{Case, Frame, Input, Kind, Source};
+use super::input::{ForceFrame, ResidualCase, ResidualInput, ResidualKind, Source};
 use crate::algorithms::residual::{self as sim, SimOptions, SimSource, Simulated};
 use crate::define::{Builtins, DefValue, DefineError, Definition, Evaluation};
 
@@ -29,7 +29,7 @@ pub enum Component {
 
 /// The verdicts on one case.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Verdict {
+pub struct Isolation {
     /// One per joint: the momentum residual's components at steady state (τ_ext).
     pub components: Vec<Component>,
     /// The last non-zero component (1-based), `None` when nothing is detected.
@@ -53,7 +53,7 @@ pub struct CaseOut {
     pub rdot: Evaluation,
     /// q̇ᵀτ_ext (with the energy residual).
     pub power: Option<Evaluation>,
-    pub verdict: Verdict,
+    pub verdict: Isolation,
     pub sim: Option<Simulated>,
 }
 
@@ -77,7 +77,7 @@ pub struct Output {
 pub enum ResidualError {
     /// A generated definition failed (the message names the quantity).
     Define { case: Option<String>, error: DefineError },
-    Simulation { case: String, error: sim::SimError },
+    Simulation { case: String, error: sim::ResidualSimError },
 }
 
 impl std::fmt::Display for ResidualError {
@@ -106,13 +106,13 @@ fn column(xs: &[String]) -> String {
 }
 
 /// `diag(K_I)` as the language reads it.
-fn gain_matrix(input: &Input) -> String {
+fn gain_matrix(input: &ResidualInput) -> String {
     let ks: Vec<String> = input.gain.iter().map(|k| k.text.clone()).collect();
     format!("diag({})", column(&ks))
 }
 
 /// The definitions of one case (names `rs_<what>_<i>`).
-fn case_defs(input: &Input, case: &Case, i: usize) -> Vec<Definition> {
+fn case_defs(input: &ResidualInput, case: &ResidualCase, i: usize) -> Vec<Definition> {
     let name = |what: &str| format!("rs_{what}_{i}");
     let mut d = Vec::new();
     match &case.source {
@@ -126,8 +126,8 @@ fn case_defs(input: &Input, case: &Case, i: usize) -> Vec<Definition> {
             let pt: Vec<String> = point[..dim].iter().map(|x| x.text.clone()).collect();
             let f: Vec<String> = force.iter().map(|x| x.text.clone()).collect();
             let f = match frame {
-                Frame::Base => column(&f),
-                Frame::Link => format!("{}*{}", rotation(*link, dim), column(&f)),
+                ForceFrame::Base => column(&f),
+                ForceFrame::Link => format!("{}*{}", rotation(*link, dim), column(&f)),
             };
             d.push(Definition::new(&name("F"), &f));
             d.push(Definition::new(&name("J"), &format!("J_point({link}, {})", column(&pt))));
@@ -141,7 +141,7 @@ fn case_defs(input: &Input, case: &Case, i: usize) -> Vec<Definition> {
         }
     }
     d.push(Definition::new(&name("rdot"), &format!("{}*{}", gain_matrix(input), name("tau"))));
-    if input.kinds.contains(&Kind::Energy) {
+    if input.kinds.contains(&ResidualKind::Energy) {
         d.push(Definition::new(&name("power"), &format!("qdot'*{}", name("tau"))));
     }
     d
@@ -169,15 +169,15 @@ fn evaluate(defs: &[Definition], robot: &dyn Builtins, case: Option<&str>) -> Re
 }
 
 /// Runs every pass at the robot `robot` (exact, or numeric at the input's state).
-pub fn run(input: &Input, robot: &dyn Builtins) -> Result<Output, ResidualError> {
+pub fn run(input: &ResidualInput, robot: &dyn Builtins) -> Result<Output, ResidualError> {
     let mut defs: Vec<Definition> = TERMS.iter().map(|(k, v)| Definition::new(k, v)).collect();
-    if input.kinds.contains(&Kind::Energy) {
+    if input.kinds.contains(&ResidualKind::Energy) {
         defs.push(Definition::new("rs_E", "T + U"));
     }
     let mut terms = evaluate(&defs, robot, None)?.into_iter();
     let mut next = || terms.next().expect("one evaluation per definition");
     let (p, st_qdot, g, beta) = (next(), next(), next(), next());
-    let energy = input.kinds.contains(&Kind::Energy).then(&mut next);
+    let energy = input.kinds.contains(&ResidualKind::Energy).then(&mut next);
     let mut cases = Vec::with_capacity(input.cases.len());
     for (i, case) in input.cases.iter().enumerate() {
         cases.push(one_case(input, case, i, robot)?);
@@ -198,7 +198,7 @@ pub fn run(input: &Input, robot: &dyn Builtins) -> Result<Output, ResidualError>
 }
 
 /// F̂ = (J_kᵀ)# r at the given point, or with the point along the link that explains r best.
-fn estimate(input: &Input, e: &super::input::EstimateInput, state: &super::input::State) -> sim::Estimate {
+fn estimate(input: &ResidualInput, e: &super::input::EstimateInput, state: &super::input::ResidualState) -> sim::Estimate {
     let q = nalgebra::DVector::from_column_slice(&state.q);
     let r = nalgebra::DVector::from_column_slice(&e.residual);
     let dim = if input.planar { 2 } else { 3 };
@@ -208,7 +208,7 @@ fn estimate(input: &Input, e: &super::input::EstimateInput, state: &super::input
     }
 }
 
-fn one_case(input: &Input, case: &Case, i: usize, robot: &dyn Builtins) -> Result<CaseOut, ResidualError> {
+fn one_case(input: &ResidualInput, case: &ResidualCase, i: usize, robot: &dyn Builtins) -> Result<CaseOut, ResidualError> {
     let out = evaluate(&case_defs(input, case, i), robot, Some(&case.name))?;
     let get = |what: &str| {
         let key = format!("rs_{what}_{i}");
@@ -257,7 +257,7 @@ fn numeric_component(x: f64, tol: f64) -> Component {
 
 /// Detection (any non-zero component) and isolation (the last non-zero component j:
 /// a contact on link k is placed right when j = k; a fault on joint k when only k shows).
-fn verdict(input: &Input, case: &Case, tau: &Evaluation, power: Option<&Evaluation>) -> Verdict {
+fn verdict(input: &ResidualInput, case: &ResidualCase, tau: &Evaluation, power: Option<&Evaluation>) -> Isolation {
     let components = components(tau, input.tolerance);
     let nonzero = |c: &Component| *c != Component::Zero;
     let last = components.iter().rposition(nonzero).map(|j| j + 1);
@@ -268,7 +268,7 @@ fn verdict(input: &Input, case: &Case, tau: &Evaluation, power: Option<&Evaluati
         }
     });
     let energy = power.map(|p| components_of_scalar(p, input.tolerance));
-    Verdict {
+    Isolation {
         components,
         last,
         correct,
@@ -282,10 +282,10 @@ fn components_of_scalar(e: &Evaluation, tol: f64) -> Component {
 
 /// The simulated response of one case (numeric state only).
 fn simulate(
-    input: &Input,
-    case: &Case,
+    input: &ResidualInput,
+    case: &ResidualCase,
     opts: &super::input::SimInput,
-    state: &super::input::State,
+    state: &super::input::ResidualState,
 ) -> Result<Simulated, ResidualError> {
     let source = match &case.source {
         Source::Contact {
@@ -297,7 +297,7 @@ fn simulate(
             body: link - 1,
             point: [point[0].value, point[1].value, point[2].value],
             force: force.iter().map(|f| f.value).collect(),
-            in_link: *frame == Frame::Link,
+            in_link: *frame == ForceFrame::Link,
         },
         Source::Fault { joint, torque } => SimSource::Fault {
             joint: joint - 1,

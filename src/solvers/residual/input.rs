@@ -1,4 +1,4 @@
-//! The input pass of `solver = "residual"`: `[residual]` read into a typed [`Input`]
+//! The input pass of `solver = "residual"`: `[residual]` read into a typed [`ResidualInput`]
 //! (the residual kinds, the gains K_I and k_E, the contacts and faults, the simulation
 //! options), every keyword, range and length checked here with the file, the key and a
 //! hint. The only file of the solver that builds an [`InputError`].
@@ -13,28 +13,28 @@ use crate::symbolic::Var;
 
 /// A residual of the course.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Kind {
+pub enum ResidualKind {
     /// r = K_I (p(t) − ∫(τ + Sᵀq̇ − g + r) dt − p(0)), p = M q̇: ṙ = K_I (τ_ext − r).
     Momentum,
     /// r_E = k_E (E(t) − ∫(q̇ᵀτ + r_E) dt − E(0)), E = T + U: ṙ_E = k_E (q̇ᵀτ_ext − r_E).
     Energy,
 }
 
-impl Kind {
-    pub const ALL: &'static [(&'static str, Kind)] =
-        &[("momentum", Kind::Momentum), ("energy", Kind::Energy)];
+impl ResidualKind {
+    pub const ALL: &'static [(&'static str, ResidualKind)] =
+        &[("momentum", ResidualKind::Momentum), ("energy", ResidualKind::Energy)];
 }
 
 /// The frame a contact force is written in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Frame {
+pub enum ForceFrame {
     Base,
     /// The frame of the link hit (planar: x along the link).
     Link,
 }
 
-impl Frame {
-    pub const ALL: &'static [(&'static str, Frame)] = &[("base", Frame::Base), ("link", Frame::Link)];
+impl ForceFrame {
+    pub const ALL: &'static [(&'static str, ForceFrame)] = &[("base", ForceFrame::Base), ("link", ForceFrame::Link)];
 }
 
 /// The torque applied in the simulation.
@@ -53,7 +53,7 @@ impl Law {
 
 /// A value as the [define] language reads it (its text) and its number in this run.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Quantity {
+pub struct Given {
     pub text: String,
     pub value: f64,
 }
@@ -64,17 +64,17 @@ pub enum Source {
     /// A force on link `link` (1-based) at `point` (link frame), in `frame`.
     Contact {
         link: usize,
-        point: Vec<Quantity>,
-        force: Vec<Quantity>,
-        frame: Frame,
+        point: Vec<Given>,
+        force: Vec<Given>,
+        frame: ForceFrame,
     },
     /// An extra generalized force on joint `joint` (1-based).
-    Fault { joint: usize, torque: Quantity },
+    Fault { joint: usize, torque: Given },
 }
 
 /// One contact or fault to assess.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Case {
+pub struct ResidualCase {
     /// The report section (`contact1`, `fault1`, or the file's `name`).
     pub name: String,
     pub source: Source,
@@ -96,7 +96,7 @@ pub struct EstimateInput {
 
 /// The numeric state and model (a run with `[configuration]`).
 #[derive(Clone, Debug)]
-pub struct State {
+pub struct ResidualState {
     pub model: RobotModel,
     pub q: Vec<f64>,
     pub qd: Vec<f64>,
@@ -115,18 +115,18 @@ pub struct SimInput {
 
 /// The typed input.
 #[derive(Clone, Debug)]
-pub struct Input {
+pub struct ResidualInput {
     pub n: usize,
     pub planar: bool,
-    pub kinds: Vec<Kind>,
+    pub kinds: Vec<ResidualKind>,
     /// The diagonal of K_I.
-    pub gain: Vec<Quantity>,
-    pub energy_gain: Quantity,
+    pub gain: Vec<Given>,
+    pub energy_gain: Given,
     pub tolerance: f64,
-    pub cases: Vec<Case>,
+    pub cases: Vec<ResidualCase>,
     pub estimates: Vec<EstimateInput>,
     /// `None`: no state, the residual terms are exact.
-    pub state: Option<State>,
+    pub state: Option<ResidualState>,
     pub sim: Option<SimInput>,
 }
 
@@ -152,23 +152,23 @@ pub fn keyword<K: Copy>(
 }
 
 /// The text [define] reads for a value (parenthesized) and its number.
-fn quantity(env: &Env, n: &Num, key: &str) -> Result<Quantity, InputError> {
+fn quantity(env: &Env, n: &Num, key: &str) -> Result<Given, InputError> {
     let value = env.num(n, key)?;
     let text = match &n.raw {
         Raw::Number(v) => format!("{v:?}"),
         Raw::Text(s) => format!("({s})"),
     };
-    Ok(Quantity { text, value })
+    Ok(Given { text, value })
 }
 
-fn positive(env: &Env, n: &Num, key: &str, what: &str) -> Result<Quantity, InputError> {
+fn positive(env: &Env, n: &Num, key: &str, what: &str) -> Result<Given, InputError> {
     env.bounded(n, key, what, Bound::Positive)?;
     quantity(env, n, key)
 }
 
 /// Reads and checks the file; `env` binds every symbol (its value or a probe); the
 /// state is read when the file has a `[configuration]`.
-pub fn read(env: &Env) -> Result<Input, InputError> {
+pub fn read(env: &Env) -> Result<ResidualInput, InputError> {
     let p = env.problem;
     p.reject_unused(&["robot", "configuration", "residual"])?;
     let robot = p.require(&p.doc.robot, "robot")?;
@@ -203,7 +203,7 @@ pub fn read(env: &Env) -> Result<Input, InputError> {
         Some(s) => Some(simulation(env, s, state.is_some())?),
         None => None,
     };
-    Ok(Input {
+    Ok(ResidualInput {
         n,
         planar,
         kinds,
@@ -217,13 +217,13 @@ pub fn read(env: &Env) -> Result<Input, InputError> {
     })
 }
 
-fn kinds(p: &Problem, sec: &ResidualSection) -> Result<Vec<Kind>, InputError> {
+fn kinds(p: &Problem, sec: &ResidualSection) -> Result<Vec<ResidualKind>, InputError> {
     let Some(list) = &sec.kind else {
-        return Ok(vec![Kind::Momentum]);
+        return Ok(vec![ResidualKind::Momentum]);
     };
     let mut out = Vec::new();
     for (i, name) in list.get_ref().iter().enumerate() {
-        let k = keyword(p, Kind::ALL, name, &format!("residual.kind[{i}]"), "residual kind")?;
+        let k = keyword(p, ResidualKind::ALL, name, &format!("residual.kind[{i}]"), "residual kind")?;
         if !out.contains(&k) {
             out.push(k);
         }
@@ -236,7 +236,7 @@ fn kinds(p: &Problem, sec: &ResidualSection) -> Result<Vec<Kind>, InputError> {
 }
 
 /// The diagonal of K_I: one value for all joints, or one per joint; every entry > 0.
-fn gains(env: &Env, sec: &ResidualSection, n: usize) -> Result<Vec<Quantity>, InputError> {
+fn gains(env: &Env, sec: &ResidualSection, n: usize) -> Result<Vec<Given>, InputError> {
     let p = env.problem;
     let what = "the residual gain K_I";
     match &sec.gain {
@@ -265,7 +265,7 @@ fn state(
     env: &Env,
     robot: &crate::problem::robot::RobotSection,
     n: usize,
-) -> Result<State, InputError> {
+) -> Result<ResidualState, InputError> {
     let c = env.problem.doc.configuration.as_ref().expect("checked");
     let model = crate::problem::robot::build(env, robot)?;
     let q = env.vec(&c.q, "configuration.q", Some(n))?;
@@ -281,7 +281,7 @@ fn state(
         values.insert(Var::qdd(j), 0.0);
     }
     values.insert(Var::free("t"), 0.0);
-    Ok(State {
+    Ok(ResidualState {
         model,
         q,
         qd,
@@ -295,7 +295,7 @@ fn cases(
     sec: &ResidualSection,
     n: usize,
     planar: bool,
-) -> Result<Vec<Case>, InputError> {
+) -> Result<Vec<ResidualCase>, InputError> {
     let mut out = Vec::new();
     for (i, c) in sec.contacts.iter().enumerate() {
         out.push(contact(env, c, i, n, planar)?);
@@ -358,7 +358,7 @@ fn contact(
     i: usize,
     n: usize,
     planar: bool,
-) -> Result<Case, InputError> {
+) -> Result<ResidualCase, InputError> {
     let key = format!("residual.contacts[{i}]");
     let p = env.problem;
     let link = index(env, &c.link, &format!("{key}.link"), n, "the link")?;
@@ -376,10 +376,10 @@ fn contact(
         .map(|(j, x)| quantity(env, x, &format!("{force_key}[{j}]")))
         .collect::<Result<Vec<_>, _>>()?;
     let frame = match &c.frame {
-        Some(f) => keyword(p, Frame::ALL, f, &format!("{key}.frame"), "frame")?,
-        None => Frame::Base,
+        Some(f) => keyword(p, ForceFrame::ALL, f, &format!("{key}.frame"), "frame")?,
+        None => ForceFrame::Base,
     };
-    Ok(Case {
+    Ok(ResidualCase {
         name: name_of(&c.name, format!("contact{}", i + 1), env, &format!("{key}.name"))?,
         source: Source::Contact {
             link,
@@ -399,7 +399,7 @@ fn point(
     key: &str,
     planar: bool,
     link: usize,
-) -> Result<Vec<Quantity>, InputError> {
+) -> Result<Vec<Given>, InputError> {
     let p = env.problem;
     let xs: Vec<&Num> = match pv {
         NumOrVec::One(x) if planar => vec![x],
@@ -417,7 +417,7 @@ fn point(
         .map(|(j, x)| quantity(env, x, &format!("{key}[{j}]")))
         .collect::<Result<Vec<_>, _>>()?;
     while out.len() < 3 {
-        out.push(Quantity { text: "0".into(), value: 0.0 });
+        out.push(Given { text: "0".into(), value: 0.0 });
     }
     if planar {
         let l = link_length(env, link)?;
@@ -450,10 +450,10 @@ fn on_link(env: &Env, pv: &NumOrVec, key: &str, link: usize, l: f64, x: f64) -> 
     Ok(())
 }
 
-fn fault(env: &Env, f: &FaultDecl, i: usize, n: usize) -> Result<Case, InputError> {
+fn fault(env: &Env, f: &FaultDecl, i: usize, n: usize) -> Result<ResidualCase, InputError> {
     let key = format!("residual.faults[{i}]");
     let joint = index(env, &f.joint, &format!("{key}.joint"), n, "the joint")?;
-    Ok(Case {
+    Ok(ResidualCase {
         name: name_of(&f.name, format!("fault{}", i + 1), env, &format!("{key}.name"))?,
         source: Source::Fault {
             joint,

@@ -9,8 +9,9 @@
 //! Ex. 6; 12 June 2024, Ex. 4; docs/residual.md.
 //!
 //! Three passes: [`input`] reads and checks the file, [`compute`] evaluates the terms
-//! and the verdicts, [`report`] lays them out. The exact chain is injected by
-//! `solvers/mod.rs` (no solver imports another).
+//! and the verdicts, [`report`] lays them out. The driver (`solvers/mod.rs`) runs
+//! [`numeric`] through the parametric probes, or [`exact`] with the exact chain it injects
+//! (no solver imports another or the driver).
 
 pub mod compute;
 pub mod input;
@@ -30,16 +31,13 @@ use crate::symbolic::Var;
 /// The builder of the `[robot]`'s exact chain for `[define]` (with its end-effector point).
 pub type ExactChainFn = fn(&Problem) -> anyhow::Result<Option<Chain>>;
 
-/// The solver: numeric (through the parametric driver) with a `[configuration]`, else exact.
-pub fn solve(problem: &Problem, chain: ExactChainFn) -> anyhow::Result<Report> {
-    if problem.doc.configuration.is_some() {
-        super::parametric::numeric(problem, numeric)
-    } else {
-        exact(problem, chain)
-    }
+/// Whether the file gives a state: then [`numeric`] runs (through the parametric
+/// driver), else [`exact`].
+pub fn has_state(problem: &Problem) -> bool {
+    problem.doc.configuration.is_some()
 }
 
-fn shape(input: &input::Input, problem: &Problem) -> ChainShape {
+fn shape(input: &input::ResidualInput, problem: &Problem) -> ChainShape {
     let links = problem.doc.robot.as_ref().map(|r| r.links.get_ref().clone()).unwrap_or_default();
     ChainShape {
         n: input.n,
@@ -53,7 +51,7 @@ fn params(problem: &Problem) -> BTreeSet<String> {
 }
 
 /// At the state: the numeric model's built-ins (no exact derivation).
-fn numeric(env: &Env) -> anyhow::Result<Report> {
+pub fn numeric(env: &Env) -> anyhow::Result<Report> {
     let problem = env.problem;
     let input = input::read(env)?;
     let state = input.state.as_ref().expect("a [configuration]");
@@ -71,7 +69,7 @@ fn numeric(env: &Env) -> anyhow::Result<Report> {
 }
 
 /// Without a state: the exact chain, the symbols with values kept as numbers.
-fn exact(problem: &Problem, chain: ExactChainFn) -> anyhow::Result<Report> {
+pub fn exact(problem: &Problem, chain: ExactChainFn) -> anyhow::Result<Report> {
     let env = Env::new(problem, &|_| 1.0)?;
     let input = input::read(&env)?;
     let chain = chain(problem)?.ok_or_else(|| unsolvable("no [robot]", None))?;
@@ -86,7 +84,7 @@ fn exact(problem: &Problem, chain: ExactChainFn) -> anyhow::Result<Report> {
     finish(&input, &robot)
 }
 
-fn finish(input: &input::Input, robot: &Robot) -> anyhow::Result<Report> {
+fn finish(input: &input::ResidualInput, robot: &Robot) -> anyhow::Result<Report> {
     let out = compute::run(input, robot).map_err(|e| {
         let hint = match e {
             compute::ResidualError::Simulation { .. } => "shorten `residual.simulation.horizon` or loosen its `rtol`",

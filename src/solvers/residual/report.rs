@@ -5,7 +5,7 @@
 use nalgebra::DMatrix;
 
 use super::compute::{CaseOut, Component, Output};
-use super::input::{Case, Input, Kind, Source};
+use super::input::{ResidualCase, ResidualInput, ResidualKind, Source};
 use crate::algorithms::residual::Simulated;
 use crate::define::{DefValue, Evaluation};
 use crate::report::{Expression, Line, Report, Section, Series, Value};
@@ -68,7 +68,7 @@ fn plain(text: &str) -> String {
 }
 
 /// The report.
-pub fn build(input: &Input, out: &Output) -> Report {
+pub fn build(input: &ResidualInput, out: &Output) -> Report {
     let mut sections = vec![residual_section(input, out)];
     let mut series = Vec::new();
     for (case, c) in input.cases.iter().zip(&out.cases) {
@@ -87,14 +87,14 @@ pub fn build(input: &Input, out: &Output) -> Report {
     }
 }
 
-fn gains_text(input: &Input) -> String {
+fn gains_text(input: &ResidualInput) -> String {
     let ks: Vec<String> = input.gain.iter().map(|k| plain(&k.text)).collect();
     format!("K_I = diag({})", ks.join(", "))
 }
 
-fn residual_section(input: &Input, out: &Output) -> Section {
+fn residual_section(input: &ResidualInput, out: &Output) -> Section {
     let mut s = Section::new("residual", "Residual design");
-    let kinds: Vec<&str> = input.kinds.iter().map(|k| Kind::ALL.iter().find(|(_, x)| x == k).map_or("", |(n, _)| *n)).collect();
+    let kinds: Vec<&str> = input.kinds.iter().map(|k| ResidualKind::ALL.iter().find(|(_, x)| x == k).map_or("", |(n, _)| *n)).collect();
     s.push("kind", "residual", Value::Text(kinds.join(", ")));
     s.push("gain", "gain", Value::Text(gains_text(input)));
     s.push("p", "p = M(q) q̇", value(&out.p));
@@ -121,7 +121,7 @@ fn residual_section(input: &Input, out: &Output) -> Section {
 }
 
 /// `r_i = k_i [p_i − ∫(τ_i − β_i + r_i) ds]` with the exact p_i and β_i (robot at rest at t = 0: p(0) = 0 is not written).
-fn component_law(input: &Input, out: &Output, i: usize) -> String {
+fn component_law(input: &ResidualInput, out: &Output, i: usize) -> String {
     let j = i + 1;
     let k = plain(&input.gain[i].text);
     let p = entry_text(&out.p, i).unwrap_or_else(|| "0".into());
@@ -132,14 +132,14 @@ fn component_law(input: &Input, out: &Output, i: usize) -> String {
     format!("r{j} = {k} [{p} − ∫₀ᵗ ({integrand}) ds − p{j}(0)]")
 }
 
-fn case_title(case: &Case) -> String {
+fn case_title(case: &ResidualCase) -> String {
     match &case.source {
         Source::Contact { link, .. } => format!("{}: a contact force on link {link}", case.name),
         Source::Fault { joint, .. } => format!("{}: an actuator fault on joint {joint}", case.name),
     }
 }
 
-fn case_section(input: &Input, case: &Case, c: &CaseOut) -> Section {
+fn case_section(input: &ResidualInput, case: &ResidualCase, c: &CaseOut) -> Section {
     let mut s = Section::new(&case.name, &case_title(case));
     if let Some(f) = &c.force {
         s.push("F", "F (base frame)", value(f)).unit("N");
@@ -162,7 +162,7 @@ fn case_section(input: &Input, case: &Case, c: &CaseOut) -> Section {
     s
 }
 
-fn verdict_items(s: &mut Section, case: &Case, c: &CaseOut) {
+fn verdict_items(s: &mut Section, case: &ResidualCase, c: &CaseOut) {
     let v = &c.verdict;
     let nz: Vec<String> = v
         .components
@@ -181,7 +181,7 @@ fn verdict_items(s: &mut Section, case: &Case, c: &CaseOut) {
     }
 }
 
-fn verdict_text(case: &Case, c: &CaseOut) -> String {
+fn verdict_text(case: &ResidualCase, c: &CaseOut) -> String {
     let v = &c.verdict;
     let (Some(j), Some(ok)) = (v.last, v.correct) else {
         return "not detected".into();
@@ -196,7 +196,7 @@ fn verdict_text(case: &Case, c: &CaseOut) -> String {
 
 /// r_i(t) = (1 − e^{−k_i (t − t_c)}) τ_ext,i: the text, and at a numeric state the
 /// values at t_c + 1/k_i and at steady state.
-fn response_items(s: &mut Section, input: &Input, case: &Case, c: &CaseOut) {
+fn response_items(s: &mut Section, input: &ResidualInput, case: &ResidualCase, c: &CaseOut) {
     let tc = crate::symbolic::grammar::short(case.time);
     let shift = if case.time == 0.0 { "t".to_string() } else { format!("(t − {tc})") };
     let parts: Vec<String> = (0..input.n)
@@ -220,7 +220,7 @@ fn response_items(s: &mut Section, input: &Input, case: &Case, c: &CaseOut) {
     s.push("r_final", "r(∞) = τ_ext", value(&c.tau));
 }
 
-fn sim_items(s: &mut Section, input: &Input, c: &CaseOut, sim: &Simulated) {
+fn sim_items(s: &mut Section, input: &ResidualInput, c: &CaseOut, sim: &Simulated) {
     let reached: Vec<f64> = sim.r_at_time_constant.iter().map(|x| x.unwrap_or(0.0)).collect();
     if sim.r_at_time_constant.iter().all(Option::is_some) {
         s.push("sim_r_time_constant", "simulated r(t_c + 1/k_i)", Value::Vector(reached.clone()));
@@ -245,7 +245,7 @@ fn sim_items(s: &mut Section, input: &Input, c: &CaseOut, sim: &Simulated) {
     ));
 }
 
-fn response_series(input: &Input, case: &Case, c: &CaseOut, sim: &Simulated) -> Series {
+fn response_series(input: &ResidualInput, case: &ResidualCase, c: &CaseOut, sim: &Simulated) -> Series {
     let mut lines: Vec<Line> = (0..input.n)
         .map(|i| Line {
             label: format!("r{} (simulated)", i + 1),
@@ -282,7 +282,7 @@ fn response_series(input: &Input, case: &Case, c: &CaseOut, sim: &Simulated) -> 
     }
 }
 
-fn estimate_section(input: &Input, e: &super::input::EstimateInput, est: &crate::algorithms::residual::Estimate) -> Section {
+fn estimate_section(input: &ResidualInput, e: &super::input::EstimateInput, est: &crate::algorithms::residual::Estimate) -> Section {
     let title = format!("{}: the contact force on link {} from the residual", e.name, e.link);
     let mut s = Section::new(&e.name, &title);
     s.push("residual", "r (given)", Value::Vector(e.residual.clone()));
