@@ -323,6 +323,9 @@ pub struct Estimate {
     pub misfit: f64,
     /// rank of J_k: force directions beyond it are not observable.
     pub rank: usize,
+    /// The point explains r better than every point farther than 1 % of the link away
+    /// (else several points explain r: the point is not identifiable from r).
+    pub unique: bool,
 }
 
 /// F̂ at a known point of body `body` (0-based): F̂ = (J_kᵀ)# r.
@@ -344,6 +347,7 @@ pub fn estimate_at(model: &RobotModel, q: &DVector<f64>, body: usize, point: [f6
         point,
         misfit,
         rank,
+        unique: true,
     }
 }
 
@@ -356,12 +360,160 @@ const SCAN: usize = 400;
 pub fn estimate_point(model: &RobotModel, q: &DVector<f64>, body: usize, length: f64, r: &DVector<f64>, dim: usize) -> Estimate {
     let misfit = |x: f64| estimate_at(model, q, body, [x, 0.0, 0.0], r, dim).misfit;
     let h = length / SCAN as f64;
-    let best = (0..=SCAN)
-        .map(|i| (i as f64 * h, misfit(i as f64 * h)))
+    let scan: Vec<(f64, f64)> = (0..=SCAN).map(|i| (i as f64 * h, misfit(i as f64 * h))).collect();
+    let best = scan
+        .iter()
         .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map_or(0.0, |(x, _)| x);
+        .map_or(0.0, |(x, _)| *x);
     let (lo, hi) = ((best - h).max(0.0), (best + h).min(length));
     let (x, _) = crate::numerics::optimize::golden(lo, hi, &mut |x| misfit(x));
     let x = if misfit(best) < misfit(x) { best } else { x };
-    estimate_at(model, q, body, [x, 0.0, 0.0], r, dim)
+    let mut e = estimate_at(model, q, body, [x, 0.0, 0.0], r, dim);
+    let tie = IDENTIFIABLE * r.norm().max(1.0);
+    e.unique = scan
+        .iter()
+        .all(|(y, m)| (y - x).abs() <= 0.01 * length || *m > e.misfit + tie);
+    e
+}
+
+/// A misfit within this (relative to ‖r‖) of the least one makes another point as good.
+const IDENTIFIABLE: f64 = 1e-6;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::build::{planar, PlanarLink};
+    use crate::model::JointKind;
+    use nalgebra::Vector2;
+
+    /// A 3R arm (uniform links of 0.4 m, 2.5 kg) in a vertical plane.
+    fn arm() -> RobotModel {
+        let link = PlanarLink {
+            kind: JointKind::Revolute,
+            length: 0.4,
+            angle: 0.0,
+            mass: 2.5,
+            com: Vector2::new(0.2, 0.0),
+            inertia: 2.5 * 0.16 / 12.0,
+        };
+        planar(&[link.clone(), link.clone(), link], Vector2::new(0.0, -9.81))
+    }
+
+    fn contact() -> SimSource {
+        SimSource::Contact {
+            body: 1,
+            point: [0.3, 0.0, 0.0],
+            force: vec![-4.0, 7.0],
+            in_link: false,
+        }
+    }
+
+    fn options(compensated: bool) -> SimOptions {
+        SimOptions {
+            gains: vec![5.0, 10.0, 20.0],
+            energy_gain: 8.0,
+            t_contact: 0.1,
+            horizon: 1.2,
+            compensated,
+            rtol: 1e-10,
+        }
+    }
+
+    /// At rest under τ = c + g − τ_ext the arm stays still, τ_ext is constant, and each
+    /// residual component is (1 − e^{−k_i (t − t_c)}) τ_ext,i: at t_c + 1/k_i it is
+    /// (1 − e⁻¹) τ_ext,i to 1e-7 (integration tolerance 1e-10), and τ_ext,3 = 0 (contact
+    /// on link 2) keeps r3 at zero.
+    #[test]
+    fn residual_at_rest_reaches_one_minus_one_over_e_at_the_time_constant() {
+        let m = arm();
+        let q = [0.4, -0.7, 0.9];
+        let s = simulate(&m, &q, &[0.0; 3], &contact(), &options(true)).unwrap();
+        let tau = external(&m, &contact(), &DVector::from_column_slice(&q));
+        assert!(tau[0].abs() > 0.5 && tau[1].abs() > 0.5 && tau[2] == 0.0, "{tau}");
+        for i in 0..3 {
+            let r = s.r_at_time_constant[i].unwrap();
+            assert!((r - (1.0 - (-1f64).exp()) * tau[i]).abs() < 1e-7, "{i}: {r} vs {}", tau[i]);
+            let k = options(true).gains[i];
+            let closed = (1.0 - (-k * (1.2 - 0.1)).exp()) * tau[i];
+            assert!((s.r_final[i] - closed).abs() < 1e-7, "{i}");
+        }
+        assert!(s.filter_error < 1e-8, "{}", s.filter_error);
+        // At rest the contact does no work: the energy residual stays at zero.
+        assert!(s.r_energy_final.abs() < 1e-8, "{}", s.r_energy_final);
+    }
+
+    /// Under τ = g the arm moves: τ_ext(t) changes, and the residuals still realize the
+    /// filters ṙ = K_I (τ_ext − r), ṙ_E = k_E (q̇ᵀτ_ext − r_E) along the motion to 1e-7.
+    #[test]
+    fn moving_residuals_realize_their_filters() {
+        let m = arm();
+        let s = simulate(&m, &[0.4, -0.7, 0.9], &[0.3, 0.5, -0.2], &contact(), &options(false)).unwrap();
+        assert!(s.filter_error < 1e-7, "{}", s.filter_error);
+        assert!(s.energy_filter_error < 1e-7, "{}", s.energy_filter_error);
+        assert!(s.r_energy.iter().any(|x| x.abs() > 1e-2), "the contact works on the arm");
+        // Before the step the residual stays at zero.
+        let before = s.t.iter().zip(&s.r).filter(|(t, _)| **t <= 0.1);
+        for (_, r) in before {
+            assert!(r.iter().all(|x| x.abs() < 1e-8), "{r:?}");
+        }
+    }
+
+    /// A fault on joint 2 shows on r2 only, converging to its torque.
+    #[test]
+    fn a_fault_shows_on_its_joint_only() {
+        let m = arm();
+        let fault = SimSource::Fault { joint: 1, torque: 2.0 };
+        let mut o = options(true);
+        o.horizon = 3.0;
+        let s = simulate(&m, &[0.1, 0.2, 0.3], &[0.0; 3], &fault, &o).unwrap();
+        assert!(s.r_final[0].abs() < 1e-8 && s.r_final[2].abs() < 1e-8);
+        assert!((s.r_final[1] - 2.0 * (1.0 - (-10.0f64 * 2.9).exp())).abs() < 1e-7);
+    }
+
+    /// τ_ext = J_kᵀ F against the central-difference Jacobian of the contact point's
+    /// position (h = 1e-6: agreement to 1e-7), also with the force in the link frame.
+    #[test]
+    fn contact_torque_is_the_transposed_jacobian_of_the_point_by_finite_differences() {
+        let m = arm();
+        let q = DVector::from_column_slice(&[0.3, 1.1, -0.4]);
+        let x = Vector3::new(0.25, 0.05, 0.0);
+        let pos = |q: &DVector<f64>| ki::forward(&m, q)[2].apply(&x);
+        let h = 1e-6;
+        let mut j = nalgebra::DMatrix::zeros(3, 3);
+        for c in 0..3 {
+            let mut a = q.clone();
+            let mut b = q.clone();
+            a[c] += h;
+            b[c] -= h;
+            j.set_column(c, &((pos(&a) - pos(&b)) / (2.0 * h)));
+        }
+        for in_link in [false, true] {
+            let src = SimSource::Contact { body: 2, point: [0.25, 0.05, 0.0], force: vec![1.5, -2.0], in_link };
+            let mut f = Vector3::new(1.5, -2.0, 0.0);
+            if in_link {
+                f = ki::forward(&m, &q)[2].r * f;
+            }
+            let fd = j.transpose() * f;
+            let tau = external(&m, &src, &q);
+            assert!((tau - fd).norm() < 1e-7, "{in_link}");
+        }
+    }
+
+    /// The force and the point along link 2 are recovered from r = J_kᵀ F.
+    #[test]
+    fn force_and_point_are_recovered_from_the_residual() {
+        let m = arm();
+        let q = DVector::from_column_slice(&[0.3, 1.1, -0.4]);
+        let src = SimSource::Contact { body: 2, point: [0.137, 0.0, 0.0], force: vec![3.0, -1.0], in_link: false };
+        let r = external(&m, &src, &q);
+        let e = estimate_point(&m, &q, 2, 0.4, &r, 2);
+        assert!((e.point[0] - 0.137).abs() < 1e-7, "{:?}", e.point);
+        assert!((e.force[0] - 3.0).abs() < 1e-6 && (e.force[1] + 1.0).abs() < 1e-6, "{:?}", e.force);
+        assert!(e.misfit < 1e-9 && e.rank == 2 && e.unique);
+        // On link 2 of the 3R, J_2ᵀ is square: every point explains r (two equations for
+        // a force and a point), so the point is not identifiable.
+        let src = SimSource::Contact { body: 1, point: [0.137, 0.0, 0.0], force: vec![3.0, -1.0], in_link: false };
+        let r = external(&m, &src, &q);
+        assert!(!estimate_point(&m, &q, 1, 0.4, &r, 2).unique);
+    }
 }

@@ -288,6 +288,10 @@ fn estimate_section(input: &ResidualInput, e: &super::input::EstimateInput, est:
     s.push("residual", "r (given)", Value::Vector(e.residual.clone()));
     if e.point.is_none() {
         s.push("point", "contact point along the link", Value::Scalar(est.point[0])).unit("m");
+        s.push("point_unique", "the point is identifiable from r", Value::Bool(est.unique));
+        if !est.unique {
+            s.notes.push("Other points of the link explain r as well (fewer equations than unknowns, or a force along the link): the point printed is one of them.".into());
+        }
     }
     s.push("F", "F̂ = (J_kᵀ)# r (base frame)", Value::Vector(est.force.clone())).unit("N");
     s.push("F_link", "F̂ in the frame of the link", Value::Vector(est.force_link.clone())).unit("N");
