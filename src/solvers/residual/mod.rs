@@ -96,3 +96,80 @@ fn finish(input: &input::ResidualInput, robot: &Robot) -> anyhow::Result<Report>
     ensure_finite(first_non_finite(&report))?;
     Ok(report)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::algorithms::dynamics as dy;
+    use crate::symbolic::compile;
+
+    /// A planar RPR arm in a vertical plane with numbers, no state: the terms are exact.
+    const RPR: &str = r#"
+solver = "residual"
+[robot]
+type = "planar"
+gravity = [0, -9.81]
+links = [
+  { joint = "R", length = 0.5, mass = 2, com = 0.2, inertia = 0.05 },
+  { joint = "P", angle = 0.3, length = 0, mass = 1.5, com = -0.1, inertia = 0.02 },
+  { joint = "R", length = 0.4, mass = 1, com = [0.15, 0.02], inertia = 0.01 },
+]
+[residual]
+gain = [2, 3, 4]
+contacts = [{ link = 3, point = 0.3, force = [1.2, -0.7] }]
+"#;
+
+    fn chain(p: &Problem) -> anyhow::Result<Option<Chain>> {
+        crate::solvers::evaluate::input::chain(p, crate::solvers::dynamic_model::sym_chain)
+    }
+
+    fn eval_entry(e: &crate::define::Evaluation, i: usize, vars: &[Var], xs: &[f64]) -> f64 {
+        let x = e.exact().expect("exact without a state");
+        let expr = x.entries[i].as_expr().expect("a polynomial entry");
+        compile(expr, vars).unwrap().eval(xs)
+    }
+
+    /// The exact p = M q̇, Sᵀq̇, g and τ_ext = J_kᵀF at 20 pseudo-random states equal the
+    /// numeric model (CRBA, Christoffel matrix, Newton–Euler, point Jacobian) to 1e-10.
+    #[test]
+    fn exact_terms_equal_the_numeric_dynamics_at_random_states() {
+        let problem = crate::problem::parse_str("rpr.toml", RPR).unwrap();
+        let env = Env::new(&problem, &|_| 1.0).unwrap();
+        let input = input::read(&env).unwrap();
+        let lazy = LazyChain::ready(shape(&input, &problem), chain(&problem).unwrap().unwrap());
+        let robot = Robot::new(Some(&lazy), None, params(&problem), HashMap::new(), true);
+        let out = compute::run(&input, &robot).unwrap();
+        let model = crate::problem::robot::build(&env, problem.doc.robot.as_ref().unwrap()).unwrap();
+        let vars: Vec<Var> = (1..=3).map(Var::q).chain((1..=3).map(Var::qd)).collect();
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed % 20_000) as f64 / 10_000.0 - 1.0
+        };
+        for _ in 0..20 {
+            let xs: Vec<f64> = (0..6).map(|_| 2.0 * next()).collect();
+            let q = DVector::from_column_slice(&xs[..3]);
+            let qd = DVector::from_column_slice(&xs[3..]);
+            let p = dy::mass_matrix(&model, &q) * &qd;
+            let st = dy::coriolis_matrix(&model, &q, &qd).transpose() * &qd;
+            let g = dy::gravity(&model, &q);
+            let src = crate::algorithms::residual::SimSource::Contact {
+                body: 2,
+                point: [0.3, 0.0, 0.0],
+                force: vec![1.2, -0.7],
+                in_link: false,
+            };
+            let tau = crate::algorithms::residual::external(&model, &src, &q);
+            for i in 0..3 {
+                assert!((eval_entry(&out.p, i, &vars, &xs) - p[i]).abs() < 1e-10, "p{i}");
+                assert!((eval_entry(&out.st_qdot, i, &vars, &xs) - st[i]).abs() < 1e-10, "STq{i}");
+                assert!((eval_entry(&out.g, i, &vars, &xs) - g[i]).abs() < 1e-10, "g{i}");
+                assert!((eval_entry(&out.beta, i, &vars, &xs) - (g[i] - st[i])).abs() < 1e-10, "beta{i}");
+                let t = eval_entry(&out.cases[0].tau, i, &vars, &xs);
+                assert!((t - tau[i]).abs() < 1e-10, "tau{i}");
+            }
+        }
+    }
+}
