@@ -78,16 +78,24 @@ pub enum ResidualSimError {
     /// M(q) lost positive definiteness.
     MassMatrix,
     /// More than [`MAX_STEPS`] accepted steps.
-    TooManySteps { t: f64 },
+    TooManySteps {
+        t: f64,
+    },
 }
 
 impl std::fmt::Display for ResidualSimError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             ResidualSimError::Ode(e) => write!(f, "{e}"),
-            ResidualSimError::MassMatrix => write!(f, "the mass matrix M(q) is not positive definite along the motion"),
+            ResidualSimError::MassMatrix => write!(
+                f,
+                "the mass matrix M(q) is not positive definite along the motion"
+            ),
             ResidualSimError::TooManySteps { t } => {
-                write!(f, "the simulation took more than {MAX_STEPS} steps (stopped at t = {t:.6} s)")
+                write!(
+                    f,
+                    "the simulation took more than {MAX_STEPS} steps (stopped at t = {t:.6} s)"
+                )
             }
         }
     }
@@ -135,15 +143,46 @@ pub fn external(model: &RobotModel, source: &SimSource, q: &DVector<f64>) -> DVe
     }
 }
 
-impl Plant<'_> {
+impl<'a> Plant<'a> {
+    /// The plant at (q0, q̇0), the source off; p(0) and E(0) for the residuals.
+    fn new(
+        model: &'a RobotModel,
+        source: &'a SimSource,
+        opts: &'a SimOptions,
+        q0: &[f64],
+        qd0: &[f64],
+    ) -> Self {
+        let (q, qd) = (
+            DVector::from_column_slice(q0),
+            DVector::from_column_slice(qd0),
+        );
+        Plant {
+            model,
+            source,
+            opts,
+            p0: dy::mass_matrix(model, &q) * &qd,
+            e0: dy::kinetic_energy(model, &q, &qd) + dy::potential_energy(model, &q),
+            on: false,
+            mass_ok: true,
+        }
+    }
+
     /// y = [q, q̇, z, w, z_E, w_E].
     fn rhs(&mut self, y: &[f64], dy_out: &mut [f64]) {
         let n = self.model.dof();
         let q = DVector::from_column_slice(&y[..n]);
         let qd = DVector::from_column_slice(&y[n..2 * n]);
-        let ext = if self.on { external(self.model, self.source, &q) } else { DVector::zeros(n) };
+        let ext = if self.on {
+            external(self.model, self.source, &q)
+        } else {
+            DVector::zeros(n)
+        };
         let g = dy::gravity(self.model, &q);
-        let tau = if self.opts.compensated { dy::velocity_terms(self.model, &q, &qd) + &g - &ext } else { g.clone() };
+        let tau = if self.opts.compensated {
+            dy::velocity_terms(self.model, &q, &qd) + &g - &ext
+        } else {
+            g.clone()
+        };
         let qdd = match dy::forward_dynamics(self.model, &q, &qd, &(&tau + &ext)) {
             Ok(a) => a,
             Err(_) => {
@@ -213,16 +252,7 @@ pub fn simulate(
     opts: &SimOptions,
 ) -> Result<Simulated, ResidualSimError> {
     let n = model.dof();
-    let (q, qd) = (DVector::from_column_slice(q0), DVector::from_column_slice(qd0));
-    let mut plant = Plant {
-        model,
-        source,
-        opts,
-        p0: dy::mass_matrix(model, &q) * &qd,
-        e0: dy::kinetic_energy(model, &q, &qd) + dy::potential_energy(model, &q),
-        on: false,
-        mass_ok: true,
-    };
+    let mut plant = Plant::new(model, source, opts, q0, qd0);
     let mut y = vec![0.0; 4 * n + 2];
     y[..n].copy_from_slice(q0);
     y[n..2 * n].copy_from_slice(qd0);
@@ -236,8 +266,18 @@ pub fn simulate(
     let tau_at_contact = external(model, source, &DVector::from_column_slice(&y[..n]));
     plant.on = true;
     let marks: Vec<f64> = opts.gains.iter().map(|k| tc + 1.0 / k).collect();
-    let (y, at_marks) = segment(&mut plant, &mut rec, y, (tc, opts.horizon), &marks, &mut steps)?;
-    let (qf, qdf) = (DVector::from_column_slice(&y[..n]), DVector::from_column_slice(&y[n..2 * n]));
+    let (y, at_marks) = segment(
+        &mut plant,
+        &mut rec,
+        y,
+        (tc, opts.horizon),
+        &marks,
+        &mut steps,
+    )?;
+    let (qf, qdf) = (
+        DVector::from_column_slice(&y[..n]),
+        DVector::from_column_slice(&y[n..2 * n]),
+    );
     let (r_final, re_final) = plant.residuals(&y, &qf, &qdf);
     let r_at_time_constant = (0..n)
         .map(|i| (marks[i] <= opts.horizon).then(|| at_marks[i][i]))
@@ -277,12 +317,14 @@ fn segment(
     order.sort_by(|a, b| stops[*a].total_cmp(&stops[*b]));
     let mut at = vec![Vec::new(); stops.len()];
     let max_step = (span.1 - span.0) / 50.0;
-    let mut ode = Dopri5::new(&mut |_, y, d| plant.rhs(y, d), span.0, &y, tol, max_step).map_err(|e| fail(plant, e))?;
+    let mut ode = Dopri5::new(&mut |_, y, d| plant.rhs(y, d), span.0, &y, tol, max_step)
+        .map_err(|e| fail(plant, e))?;
     let interval = (plant.opts.horizon / MAX_SAMPLES as f64).max(f64::MIN_POSITIVE);
     let mut last_kept = span.0;
     for &i in &order {
         while ode.t < stops[i] {
-            ode.step(&mut |_, y, d| plant.rhs(y, d), stops[i]).map_err(|e| fail(plant, e))?;
+            ode.step(&mut |_, y, d| plant.rhs(y, d), stops[i])
+                .map_err(|e| fail(plant, e))?;
             *steps += 1;
             if *steps > MAX_STEPS {
                 return Err(ResidualSimError::TooManySteps { t: ode.t });
@@ -294,7 +336,10 @@ fn segment(
             rec.push(plant, &ode.y, ode.t, keep);
         }
         let n = plant.model.dof();
-        let (q, qd) = (DVector::from_column_slice(&ode.y[..n]), DVector::from_column_slice(&ode.y[n..2 * n]));
+        let (q, qd) = (
+            DVector::from_column_slice(&ode.y[..n]),
+            DVector::from_column_slice(&ode.y[n..2 * n]),
+        );
         at[i] = plant.residuals(&ode.y, &q, &qd).0;
     }
     y.copy_from_slice(&ode.y);
@@ -329,9 +374,19 @@ pub struct Estimate {
 }
 
 /// F̂ at a known point of body `body` (0-based): F̂ = (J_kᵀ)# r.
-pub fn estimate_at(model: &RobotModel, q: &DVector<f64>, body: usize, point: [f64; 3], r: &DVector<f64>, dim: usize) -> Estimate {
+pub fn estimate_at(
+    model: &RobotModel,
+    q: &DVector<f64>,
+    body: usize,
+    point: [f64; 3],
+    r: &DVector<f64>,
+    dim: usize,
+) -> Estimate {
     let x = Vector3::new(point[0], point[1], point[2]);
-    let jt = ki::jacobian_point(model, q, body, &x).linear.rows(0, dim).transpose();
+    let jt = ki::jacobian_point(model, q, body, &x)
+        .linear
+        .rows(0, dim)
+        .transpose();
     let (pinv, rank) = crate::numerics::pinv::pinv(&jt);
     let f = &pinv * r;
     let misfit = (&jt * &f - r).norm();
@@ -357,10 +412,19 @@ const SCAN: usize = 400;
 /// F̂ and the point (x, 0, 0) of body `body` with 0 ≤ x ≤ `length` that explains r best
 /// (least misfit): a scan of the segment, then a golden-section polish around the best
 /// sample.
-pub fn estimate_point(model: &RobotModel, q: &DVector<f64>, body: usize, length: f64, r: &DVector<f64>, dim: usize) -> Estimate {
+pub fn estimate_point(
+    model: &RobotModel,
+    q: &DVector<f64>,
+    body: usize,
+    length: f64,
+    r: &DVector<f64>,
+    dim: usize,
+) -> Estimate {
     let misfit = |x: f64| estimate_at(model, q, body, [x, 0.0, 0.0], r, dim).misfit;
     let h = length / SCAN as f64;
-    let scan: Vec<(f64, f64)> = (0..=SCAN).map(|i| (i as f64 * h, misfit(i as f64 * h))).collect();
+    let scan: Vec<(f64, f64)> = (0..=SCAN)
+        .map(|i| (i as f64 * h, misfit(i as f64 * h)))
+        .collect();
     let best = scan
         .iter()
         .min_by(|a, b| a.1.total_cmp(&b.1))
@@ -396,7 +460,10 @@ mod tests {
             com: Vector2::new(0.2, 0.0),
             inertia: 2.5 * 0.16 / 12.0,
         };
-        planar(&[link.clone(), link.clone(), link], Vector2::new(0.0, -9.81))
+        planar(
+            &[link.clone(), link.clone(), link],
+            Vector2::new(0.0, -9.81),
+        )
     }
 
     fn contact() -> SimSource {
@@ -429,10 +496,17 @@ mod tests {
         let q = [0.4, -0.7, 0.9];
         let s = simulate(&m, &q, &[0.0; 3], &contact(), &options(true)).unwrap();
         let tau = external(&m, &contact(), &DVector::from_column_slice(&q));
-        assert!(tau[0].abs() > 0.5 && tau[1].abs() > 0.5 && tau[2] == 0.0, "{tau}");
+        assert!(
+            tau[0].abs() > 0.5 && tau[1].abs() > 0.5 && tau[2] == 0.0,
+            "{tau}"
+        );
         for i in 0..3 {
             let r = s.r_at_time_constant[i].unwrap();
-            assert!((r - (1.0 - (-1f64).exp()) * tau[i]).abs() < 1e-7, "{i}: {r} vs {}", tau[i]);
+            assert!(
+                (r - (1.0 - (-1f64).exp()) * tau[i]).abs() < 1e-7,
+                "{i}: {r} vs {}",
+                tau[i]
+            );
             let k = options(true).gains[i];
             let closed = (1.0 - (-k * (1.2 - 0.1)).exp()) * tau[i];
             assert!((s.r_final[i] - closed).abs() < 1e-7, "{i}");
@@ -447,10 +521,20 @@ mod tests {
     #[test]
     fn moving_residuals_realize_their_filters() {
         let m = arm();
-        let s = simulate(&m, &[0.4, -0.7, 0.9], &[0.3, 0.5, -0.2], &contact(), &options(false)).unwrap();
+        let s = simulate(
+            &m,
+            &[0.4, -0.7, 0.9],
+            &[0.3, 0.5, -0.2],
+            &contact(),
+            &options(false),
+        )
+        .unwrap();
         assert!(s.filter_error < 1e-7, "{}", s.filter_error);
         assert!(s.energy_filter_error < 1e-7, "{}", s.energy_filter_error);
-        assert!(s.r_energy.iter().any(|x| x.abs() > 1e-2), "the contact works on the arm");
+        assert!(
+            s.r_energy.iter().any(|x| x.abs() > 1e-2),
+            "the contact works on the arm"
+        );
         // Before the step the residual stays at zero.
         let before = s.t.iter().zip(&s.r).filter(|(t, _)| **t <= 0.1);
         for (_, r) in before {
@@ -462,7 +546,10 @@ mod tests {
     #[test]
     fn a_fault_shows_on_its_joint_only() {
         let m = arm();
-        let fault = SimSource::Fault { joint: 1, torque: 2.0 };
+        let fault = SimSource::Fault {
+            joint: 1,
+            torque: 2.0,
+        };
         let mut o = options(true);
         o.horizon = 3.0;
         let s = simulate(&m, &[0.1, 0.2, 0.3], &[0.0; 3], &fault, &o).unwrap();
@@ -488,7 +575,12 @@ mod tests {
             j.set_column(c, &((pos(&a) - pos(&b)) / (2.0 * h)));
         }
         for in_link in [false, true] {
-            let src = SimSource::Contact { body: 2, point: [0.25, 0.05, 0.0], force: vec![1.5, -2.0], in_link };
+            let src = SimSource::Contact {
+                body: 2,
+                point: [0.25, 0.05, 0.0],
+                force: vec![1.5, -2.0],
+                in_link,
+            };
             let mut f = Vector3::new(1.5, -2.0, 0.0);
             if in_link {
                 f = ki::forward(&m, &q)[2].r * f;
@@ -504,15 +596,29 @@ mod tests {
     fn force_and_point_are_recovered_from_the_residual() {
         let m = arm();
         let q = DVector::from_column_slice(&[0.3, 1.1, -0.4]);
-        let src = SimSource::Contact { body: 2, point: [0.137, 0.0, 0.0], force: vec![3.0, -1.0], in_link: false };
+        let src = SimSource::Contact {
+            body: 2,
+            point: [0.137, 0.0, 0.0],
+            force: vec![3.0, -1.0],
+            in_link: false,
+        };
         let r = external(&m, &src, &q);
         let e = estimate_point(&m, &q, 2, 0.4, &r, 2);
         assert!((e.point[0] - 0.137).abs() < 1e-7, "{:?}", e.point);
-        assert!((e.force[0] - 3.0).abs() < 1e-6 && (e.force[1] + 1.0).abs() < 1e-6, "{:?}", e.force);
+        assert!(
+            (e.force[0] - 3.0).abs() < 1e-6 && (e.force[1] + 1.0).abs() < 1e-6,
+            "{:?}",
+            e.force
+        );
         assert!(e.misfit < 1e-9 && e.rank == 2 && e.unique);
         // On link 2 of the 3R, J_2ᵀ is square: every point explains r (two equations for
         // a force and a point), so the point is not identifiable.
-        let src = SimSource::Contact { body: 1, point: [0.137, 0.0, 0.0], force: vec![3.0, -1.0], in_link: false };
+        let src = SimSource::Contact {
+            body: 1,
+            point: [0.137, 0.0, 0.0],
+            force: vec![3.0, -1.0],
+            in_link: false,
+        };
         let r = external(&m, &src, &q);
         assert!(!estimate_point(&m, &q, 1, 0.4, &r, 2).unique);
     }

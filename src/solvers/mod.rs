@@ -129,7 +129,9 @@ fn residual_solve(problem: &Problem) -> anyhow::Result<Report> {
     if residual::has_state(problem) {
         parametric::numeric(problem, residual::numeric)
     } else {
-        residual::exact(problem, |p| evaluate::input::chain(p, dynamic_model::sym_chain))
+        residual::exact(problem, |p| {
+            evaluate::input::chain(p, dynamic_model::sym_chain)
+        })
     }
 }
 

@@ -76,18 +76,31 @@ pub struct Output {
 #[derive(Debug)]
 pub enum ResidualError {
     /// A generated definition failed (the message names the quantity).
-    Define { case: Option<String>, error: DefineError },
-    Simulation { case: String, error: sim::ResidualSimError },
+    Define {
+        case: Option<String>,
+        error: DefineError,
+    },
+    Simulation {
+        case: String,
+        error: sim::ResidualSimError,
+    },
 }
 
 impl std::fmt::Display for ResidualError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            ResidualError::Define { case: Some(c), error } => {
+            ResidualError::Define {
+                case: Some(c),
+                error,
+            } => {
                 write!(f, "case `{c}`: {} (in `{}`)", error.message, error.text)
             }
             ResidualError::Define { case: None, error } => {
-                write!(f, "the residual terms: {} (in `{}`)", error.message, error.text)
+                write!(
+                    f,
+                    "the residual terms: {} (in `{}`)",
+                    error.message, error.text
+                )
             }
             ResidualError::Simulation { case, error } => write!(f, "case `{case}`: {error}"),
         }
@@ -130,19 +143,37 @@ fn case_defs(input: &ResidualInput, case: &ResidualCase, i: usize) -> Vec<Defini
                 ForceFrame::Link => format!("{}*{}", rotation(*link, dim), column(&f)),
             };
             d.push(Definition::new(&name("F"), &f));
-            d.push(Definition::new(&name("J"), &format!("J_point({link}, {})", column(&pt))));
-            d.push(Definition::new(&name("tau"), &format!("{}'*{}", name("J"), name("F"))));
+            d.push(Definition::new(
+                &name("J"),
+                &format!("J_point({link}, {})", column(&pt)),
+            ));
+            d.push(Definition::new(
+                &name("tau"),
+                &format!("{}'*{}", name("J"), name("F")),
+            ));
         }
         Source::Fault { joint, torque } => {
             let v: Vec<String> = (1..=input.n)
-                .map(|j| if j == *joint { torque.text.clone() } else { "0".into() })
+                .map(|j| {
+                    if j == *joint {
+                        torque.text.clone()
+                    } else {
+                        "0".into()
+                    }
+                })
                 .collect();
             d.push(Definition::new(&name("tau"), &column(&v)));
         }
     }
-    d.push(Definition::new(&name("rdot"), &format!("{}*{}", gain_matrix(input), name("tau"))));
+    d.push(Definition::new(
+        &name("rdot"),
+        &format!("{}*{}", gain_matrix(input), name("tau")),
+    ));
     if input.kinds.contains(&ResidualKind::Energy) {
-        d.push(Definition::new(&name("power"), &format!("qdot'*{}", name("tau"))));
+        d.push(Definition::new(
+            &name("power"),
+            &format!("qdot'*{}", name("tau")),
+        ));
     }
     d
 }
@@ -151,7 +182,9 @@ fn case_defs(input: &ResidualInput, case: &ResidualCase, i: usize) -> Vec<Defini
 /// column j = p_point(link, e_j) − p_point(link, 0).
 fn rotation(link: usize, dim: usize) -> String {
     let unit = |j: usize| {
-        let v: Vec<String> = (0..dim).map(|i| if i == j { "1".into() } else { "0".into() }).collect();
+        let v: Vec<String> = (0..dim)
+            .map(|i| if i == j { "1".into() } else { "0".into() })
+            .collect();
         column(&v)
     };
     let zero = unit(dim);
@@ -161,7 +194,11 @@ fn rotation(link: usize, dim: usize) -> String {
     format!("[{}]", cols.join(", "))
 }
 
-fn evaluate(defs: &[Definition], robot: &dyn Builtins, case: Option<&str>) -> Result<Vec<Evaluation>, ResidualError> {
+fn evaluate(
+    defs: &[Definition],
+    robot: &dyn Builtins,
+    case: Option<&str>,
+) -> Result<Vec<Evaluation>, ResidualError> {
     crate::define::evaluate(defs, robot).map_err(|error| ResidualError::Define {
         case: case.map(str::to_string),
         error,
@@ -183,7 +220,11 @@ pub fn run(input: &ResidualInput, robot: &dyn Builtins) -> Result<Output, Residu
         cases.push(one_case(input, case, i, robot)?);
     }
     let estimates = match &input.state {
-        Some(state) => input.estimates.iter().map(|e| estimate(input, e, state)).collect(),
+        Some(state) => input
+            .estimates
+            .iter()
+            .map(|e| estimate(input, e, state))
+            .collect(),
         None => Vec::new(),
     };
     Ok(Output {
@@ -198,7 +239,11 @@ pub fn run(input: &ResidualInput, robot: &dyn Builtins) -> Result<Output, Residu
 }
 
 /// F̂ = (J_kᵀ)# r at the given point, or with the point along the link that explains r best.
-fn estimate(input: &ResidualInput, e: &super::input::EstimateInput, state: &super::input::ResidualState) -> sim::Estimate {
+fn estimate(
+    input: &ResidualInput,
+    e: &super::input::EstimateInput,
+    state: &super::input::ResidualState,
+) -> sim::Estimate {
     let q = nalgebra::DVector::from_column_slice(&state.q);
     let r = nalgebra::DVector::from_column_slice(&e.residual);
     let dim = if input.planar { 2 } else { 3 };
@@ -208,7 +253,12 @@ fn estimate(input: &ResidualInput, e: &super::input::EstimateInput, state: &supe
     }
 }
 
-fn one_case(input: &ResidualInput, case: &ResidualCase, i: usize, robot: &dyn Builtins) -> Result<CaseOut, ResidualError> {
+fn one_case(
+    input: &ResidualInput,
+    case: &ResidualCase,
+    i: usize,
+    robot: &dyn Builtins,
+) -> Result<CaseOut, ResidualError> {
     let out = evaluate(&case_defs(input, case, i), robot, Some(&case.name))?;
     let get = |what: &str| {
         let key = format!("rs_{what}_{i}");
@@ -240,7 +290,13 @@ pub fn components(e: &Evaluation, tol: f64) -> Vec<Component> {
             None => value
                 .entries
                 .iter()
-                .map(|x| if x.is_zero() { Component::Zero } else { Component::Expression })
+                .map(|x| {
+                    if x.is_zero() {
+                        Component::Zero
+                    } else {
+                        Component::Expression
+                    }
+                })
                 .collect(),
         },
         DefValue::Numeric(m) => m.iter().map(|x| numeric_component(*x, tol)).collect(),
@@ -257,7 +313,12 @@ fn numeric_component(x: f64, tol: f64) -> Component {
 
 /// Detection (any non-zero component) and isolation (the last non-zero component j:
 /// a contact on link k is placed right when j = k; a fault on joint k when only k shows).
-fn verdict(input: &ResidualInput, case: &ResidualCase, tau: &Evaluation, power: Option<&Evaluation>) -> Isolation {
+fn verdict(
+    input: &ResidualInput,
+    case: &ResidualCase,
+    tau: &Evaluation,
+    power: Option<&Evaluation>,
+) -> Isolation {
     let components = components(tau, input.tolerance);
     let nonzero = |c: &Component| *c != Component::Zero;
     let last = components.iter().rposition(nonzero).map(|j| j + 1);
@@ -277,7 +338,10 @@ fn verdict(input: &ResidualInput, case: &ResidualCase, tau: &Evaluation, power: 
 }
 
 fn components_of_scalar(e: &Evaluation, tol: f64) -> Component {
-    components(e, tol).first().copied().unwrap_or(Component::Zero)
+    components(e, tol)
+        .first()
+        .copied()
+        .unwrap_or(Component::Zero)
 }
 
 /// The simulated response of one case (numeric state only).
@@ -306,7 +370,11 @@ fn simulate(
     };
     let gains: Vec<f64> = input.gain.iter().map(|k| k.value).collect();
     let k_min = gains.iter().copied().fold(f64::INFINITY, f64::min);
-    let qd = if opts.from_rest { vec![0.0; input.n] } else { state.qd.clone() };
+    let qd = if opts.from_rest {
+        vec![0.0; input.n]
+    } else {
+        state.qd.clone()
+    };
     let sim_opts = SimOptions {
         gains,
         energy_gain: input.energy_gain.value,
@@ -315,8 +383,10 @@ fn simulate(
         compensated: opts.law == super::input::Law::Compensated,
         rtol: opts.rtol,
     };
-    sim::simulate(&state.model, &state.q, &qd, &source, &sim_opts).map_err(|error| ResidualError::Simulation {
-        case: case.name.clone(),
-        error,
+    sim::simulate(&state.model, &state.q, &qd, &source, &sim_opts).map_err(|error| {
+        ResidualError::Simulation {
+            case: case.name.clone(),
+            error,
+        }
     })
 }

@@ -7,7 +7,9 @@ use std::collections::HashMap;
 
 use crate::error::InputError;
 use crate::model::RobotModel;
-use crate::problem::residual::{ContactDecl, EstimateDecl, FaultDecl, ResidualSection, ResidualSimulation};
+use crate::problem::residual::{
+    ContactDecl, EstimateDecl, FaultDecl, ResidualSection, ResidualSimulation,
+};
 use crate::problem::{Bound, Env, Name, Num, NumOrVec, Problem, Raw};
 use crate::symbolic::Var;
 
@@ -21,8 +23,10 @@ pub enum ResidualKind {
 }
 
 impl ResidualKind {
-    pub const ALL: &'static [(&'static str, ResidualKind)] =
-        &[("momentum", ResidualKind::Momentum), ("energy", ResidualKind::Energy)];
+    pub const ALL: &'static [(&'static str, ResidualKind)] = &[
+        ("momentum", ResidualKind::Momentum),
+        ("energy", ResidualKind::Energy),
+    ];
 }
 
 /// The frame a contact force is written in.
@@ -34,7 +38,8 @@ pub enum ForceFrame {
 }
 
 impl ForceFrame {
-    pub const ALL: &'static [(&'static str, ForceFrame)] = &[("base", ForceFrame::Base), ("link", ForceFrame::Link)];
+    pub const ALL: &'static [(&'static str, ForceFrame)] =
+        &[("base", ForceFrame::Base), ("link", ForceFrame::Link)];
 }
 
 /// The torque applied in the simulation.
@@ -130,7 +135,13 @@ pub struct ResidualInput {
     pub sim: Option<SimInput>,
 }
 
-fn err(p: &Problem, key: &str, span: std::ops::Range<usize>, msg: String, hint: &str) -> InputError {
+fn err(
+    p: &Problem,
+    key: &str,
+    span: std::ops::Range<usize>,
+    msg: String,
+    hint: &str,
+) -> InputError {
     p.error(key, span, msg, Some(hint.to_string()))
 }
 
@@ -148,7 +159,13 @@ pub fn keyword<K: Copy>(
     }
     let names: Vec<&str> = all.iter().map(|(n, _)| *n).collect();
     let msg = format!("unknown {what} `{}`", crate::problem::value::echo(s));
-    Err(err(p, key, name.span(), msg, &format!("use one of: {}", names.join(", "))))
+    Err(err(
+        p,
+        key,
+        name.span(),
+        msg,
+        &format!("use one of: {}", names.join(", ")),
+    ))
 }
 
 /// The text [define] reads for a value (parenthesized) and its number.
@@ -177,28 +194,14 @@ pub fn read(env: &Env) -> Result<ResidualInput, InputError> {
     let planar = robot.kind.get_ref() == "planar";
     let kinds = kinds(p, sec)?;
     let gain = gains(env, sec, n)?;
-    let energy_gain = match &sec.energy_gain {
-        Some(k) => positive(env, k, "residual.energy_gain", "the energy residual gain k_E")?,
-        None => gain[0].clone(),
-    };
-    let tolerance = match &sec.tolerance {
-        Some(t) => env.bounded(t, "residual.tolerance", "the detection tolerance", Bound::Positive)?,
-        None => 1e-9,
-    };
+    let (energy_gain, tolerance) = energy_and_tolerance(env, sec, &gain)?;
     let state = match &p.doc.configuration {
         Some(_) => Some(state(env, robot, n)?),
         None => None,
     };
     let cases = cases(env, sec, n, planar)?;
     let estimates = estimates(env, sec, n, planar, state.is_some())?;
-    unique(p, cases.iter().map(|c| &c.name).chain(estimates.iter().map(|e| &e.name)))?;
-    if cases.is_empty() && estimates.is_empty() {
-        return Err(p.key_error(
-            "residual.contacts",
-            "[residual] names no contact, fault or estimate",
-            Some("add contacts = [{ link = 2, point = 0.5, force = [0, 1] }] or faults = [{ joint = 1, torque = 2 }]"),
-        ));
-    }
+    check_cases(p, &cases, &estimates)?;
     let sim = match &sec.simulation {
         Some(s) => Some(simulation(env, s, state.is_some())?),
         None => None,
@@ -217,20 +220,71 @@ pub fn read(env: &Env) -> Result<ResidualInput, InputError> {
     })
 }
 
+/// k_E (default: the first entry of K_I) and the detection tolerance (default 1e-9).
+fn energy_and_tolerance(
+    env: &Env,
+    sec: &ResidualSection,
+    gain: &[Given],
+) -> Result<(Given, f64), InputError> {
+    let what = "the energy residual gain k_E";
+    let energy_gain = match &sec.energy_gain {
+        Some(k) => positive(env, k, "residual.energy_gain", what)?,
+        None => gain[0].clone(),
+    };
+    let tolerance = match &sec.tolerance {
+        Some(t) => {
+            let what = "the detection tolerance";
+            env.bounded(t, "residual.tolerance", what, Bound::Positive)?
+        }
+        None => 1e-9,
+    };
+    Ok((energy_gain, tolerance))
+}
+
+/// Names unique, and something to assess.
+fn check_cases(
+    p: &Problem,
+    cases: &[ResidualCase],
+    estimates: &[EstimateInput],
+) -> Result<(), InputError> {
+    let names = cases.iter().map(|c| &c.name);
+    unique(p, names.chain(estimates.iter().map(|e| &e.name)))?;
+    if cases.is_empty() && estimates.is_empty() {
+        return Err(p.key_error(
+            "residual.contacts",
+            "[residual] names no contact, fault or estimate",
+            Some("add contacts = [{ link = 2, point = 0.5, force = [0, 1] }] or faults = [{ joint = 1, torque = 2 }]"),
+        ));
+    }
+    Ok(())
+}
+
 fn kinds(p: &Problem, sec: &ResidualSection) -> Result<Vec<ResidualKind>, InputError> {
     let Some(list) = &sec.kind else {
         return Ok(vec![ResidualKind::Momentum]);
     };
     let mut out = Vec::new();
     for (i, name) in list.get_ref().iter().enumerate() {
-        let k = keyword(p, ResidualKind::ALL, name, &format!("residual.kind[{i}]"), "residual kind")?;
+        let k = keyword(
+            p,
+            ResidualKind::ALL,
+            name,
+            &format!("residual.kind[{i}]"),
+            "residual kind",
+        )?;
         if !out.contains(&k) {
             out.push(k);
         }
     }
     if out.is_empty() {
         let hint = "give momentum, energy or both";
-        return Err(err(p, "residual.kind", list.span(), "names no residual".into(), hint));
+        return Err(err(
+            p,
+            "residual.kind",
+            list.span(),
+            "names no residual".into(),
+            hint,
+        ));
     }
     Ok(out)
 }
@@ -273,7 +327,11 @@ fn state(
         Some(v) => env.vec(v, "configuration.qdot", Some(n))?,
         None => vec![0.0; n],
     };
-    let mut values: HashMap<Var, f64> = env.values.iter().map(|(k, v)| (Var::param(k), *v)).collect();
+    let mut values: HashMap<Var, f64> = env
+        .values
+        .iter()
+        .map(|(k, v)| (Var::param(k), *v))
+        .collect();
     for i in 0..n {
         let j = i as u16 + 1;
         values.insert(Var::q(j), q[i]);
@@ -312,7 +370,11 @@ fn unique<'a>(p: &Problem, names: impl Iterator<Item = &'a String>) -> Result<()
     for n in names {
         if seen.contains(&n.as_str()) {
             let msg = format!("two cases are named `{n}`");
-            return Err(p.key_error("residual.contacts", msg, Some("give each case its own name")));
+            return Err(p.key_error(
+                "residual.contacts",
+                msg,
+                Some("give each case its own name"),
+            ));
         }
         seen.push(n);
     }
@@ -323,7 +385,10 @@ fn unique<'a>(p: &Problem, names: impl Iterator<Item = &'a String>) -> Result<()
 fn index(env: &Env, v: &Num, key: &str, n: usize, what: &str) -> Result<usize, InputError> {
     let x = env.num(v, key)?;
     if x.fract() != 0.0 || x < 1.0 || x > n as f64 {
-        let msg = format!("{what} {} does not exist: the robot has {n} joints", v.echo());
+        let msg = format!(
+            "{what} {} does not exist: the robot has {n} joints",
+            v.echo()
+        );
         let hint = format!("give a whole number from 1 to {n}");
         return Err(err(env.problem, key, v.span.clone(), msg, &hint));
     }
@@ -333,14 +398,28 @@ fn index(env: &Env, v: &Num, key: &str, n: usize, what: &str) -> Result<usize, I
 /// Sections of the report a case may not take the name of.
 const RESERVED: &[&str] = &["residual", "define", "expect"];
 
-fn name_of(name: &Option<Name>, default: String, env: &Env, key: &str) -> Result<String, InputError> {
+fn name_of(
+    name: &Option<Name>,
+    default: String,
+    env: &Env,
+    key: &str,
+) -> Result<String, InputError> {
     let Some(n) = name else { return Ok(default) };
     let s = n.get_ref();
     let ident = s.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
         && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
     if !ident || RESERVED.contains(&s.as_str()) {
-        let msg = format!("`{}` is not a free section name", crate::problem::value::echo(s));
-        return Err(err(env.problem, key, n.span(), msg, "use a letter, then letters, digits or `_`"));
+        let msg = format!(
+            "`{}` is not a free section name",
+            crate::problem::value::echo(s)
+        );
+        return Err(err(
+            env.problem,
+            key,
+            n.span(),
+            msg,
+            "use a letter, then letters, digits or `_`",
+        ));
     }
     Ok(s.clone())
 }
@@ -367,8 +446,17 @@ fn contact(
     let force_key = format!("{key}.force");
     let xs = c.force.get_ref();
     if xs.len() != dim {
-        let msg = format!("has {} entries, expected {dim} (a force in the plane of motion)", xs.len());
-        return Err(err(p, &force_key, c.force.span(), msg, "give the force's components [N]"));
+        let msg = format!(
+            "has {} entries, expected {dim} (a force in the plane of motion)",
+            xs.len()
+        );
+        return Err(err(
+            p,
+            &force_key,
+            c.force.span(),
+            msg,
+            "give the force's components [N]",
+        ));
     }
     let force = xs
         .iter()
@@ -380,7 +468,12 @@ fn contact(
         None => ForceFrame::Base,
     };
     Ok(ResidualCase {
-        name: name_of(&c.name, format!("contact{}", i + 1), env, &format!("{key}.name"))?,
+        name: name_of(
+            &c.name,
+            format!("contact{}", i + 1),
+            env,
+            &format!("{key}.name"),
+        )?,
         source: Source::Contact {
             link,
             point,
@@ -406,9 +499,19 @@ fn point(
         NumOrVec::Many(v, _) if v.len() == 2 && planar => v.iter().collect(),
         NumOrVec::Many(v, _) if v.len() == 3 && !planar => v.iter().collect(),
         other => {
-            let want = if planar { "a distance along the link or a 2-vector" } else { "a 3-vector" };
+            let want = if planar {
+                "a distance along the link or a 2-vector"
+            } else {
+                "a 3-vector"
+            };
             let msg = format!("the contact point is {want} in the link frame");
-            return Err(err(p, key, other.span(), msg, "give the point's coordinates [m]"));
+            return Err(err(
+                p,
+                key,
+                other.span(),
+                msg,
+                "give the point's coordinates [m]",
+            ));
         }
     };
     let mut out = xs
@@ -417,7 +520,10 @@ fn point(
         .map(|(j, x)| quantity(env, x, &format!("{key}[{j}]")))
         .collect::<Result<Vec<_>, _>>()?;
     while out.len() < 3 {
-        out.push(Given { text: "0".into(), value: 0.0 });
+        out.push(Given {
+            text: "0".into(),
+            value: 0.0,
+        });
     }
     if planar {
         let l = link_length(env, link)?;
@@ -437,7 +543,14 @@ fn link_length(env: &Env, link: usize) -> Result<f64, InputError> {
 }
 
 /// A planar link of length L > 0 is the segment 0 ≤ x ≤ L of its frame.
-fn on_link(env: &Env, pv: &NumOrVec, key: &str, link: usize, l: f64, x: f64) -> Result<(), InputError> {
+fn on_link(
+    env: &Env,
+    pv: &NumOrVec,
+    key: &str,
+    link: usize,
+    l: f64,
+    x: f64,
+) -> Result<(), InputError> {
     let eps = 1e-12 * l.abs().max(1.0);
     if l > 0.0 && (x < -eps || x > l + eps) {
         let msg = format!(
@@ -445,7 +558,13 @@ fn on_link(env: &Env, pv: &NumOrVec, key: &str, link: usize, l: f64, x: f64) -> 
             crate::symbolic::grammar::short(x),
             crate::symbolic::grammar::short(l)
         );
-        return Err(err(env.problem, key, pv.span(), msg, "give a point on the link (its distance from the joint)"));
+        return Err(err(
+            env.problem,
+            key,
+            pv.span(),
+            msg,
+            "give a point on the link (its distance from the joint)",
+        ));
     }
     Ok(())
 }
@@ -454,7 +573,12 @@ fn fault(env: &Env, f: &FaultDecl, i: usize, n: usize) -> Result<ResidualCase, I
     let key = format!("residual.faults[{i}]");
     let joint = index(env, &f.joint, &format!("{key}.joint"), n, "the joint")?;
     Ok(ResidualCase {
-        name: name_of(&f.name, format!("fault{}", i + 1), env, &format!("{key}.name"))?,
+        name: name_of(
+            &f.name,
+            format!("fault{}", i + 1),
+            env,
+            &format!("{key}.name"),
+        )?,
         source: Source::Fault {
             joint,
             torque: quantity(env, &f.torque, &format!("{key}.torque"))?,
@@ -473,7 +597,12 @@ fn simulation(env: &Env, s: &ResidualSimulation, numeric: bool) -> Result<SimInp
         ));
     }
     let horizon = match &s.horizon {
-        Some(h) => Some(env.bounded(h, "residual.simulation.horizon", "the horizon", Bound::Positive)?),
+        Some(h) => Some(env.bounded(
+            h,
+            "residual.simulation.horizon",
+            "the horizon",
+            Bound::Positive,
+        )?),
         None => None,
     };
     let law = match &s.law {
@@ -481,7 +610,12 @@ fn simulation(env: &Env, s: &ResidualSimulation, numeric: bool) -> Result<SimInp
         None => Law::Compensated,
     };
     let rtol = match &s.rtol {
-        Some(r) => env.bounded(r, "residual.simulation.rtol", "the tolerance", Bound::Positive)?,
+        Some(r) => env.bounded(
+            r,
+            "residual.simulation.rtol",
+            "the tolerance",
+            Bound::Positive,
+        )?,
         None => 1e-10,
     };
     if !(1e-14..=1e-2).contains(&rtol) {
@@ -496,7 +630,13 @@ fn simulation(env: &Env, s: &ResidualSimulation, numeric: bool) -> Result<SimInp
     })
 }
 
-fn estimates(env: &Env, sec: &ResidualSection, n: usize, planar: bool, numeric: bool) -> Result<Vec<EstimateInput>, InputError> {
+fn estimates(
+    env: &Env,
+    sec: &ResidualSection,
+    n: usize,
+    planar: bool,
+    numeric: bool,
+) -> Result<Vec<EstimateInput>, InputError> {
     if !sec.estimates.is_empty() && !numeric {
         return Err(env.problem.key_error(
             "residual.estimates",
@@ -511,7 +651,13 @@ fn estimates(env: &Env, sec: &ResidualSection, n: usize, planar: bool, numeric: 
         .collect()
 }
 
-fn estimate(env: &Env, e: &EstimateDecl, i: usize, n: usize, planar: bool) -> Result<EstimateInput, InputError> {
+fn estimate(
+    env: &Env,
+    e: &EstimateDecl,
+    i: usize,
+    n: usize,
+    planar: bool,
+) -> Result<EstimateInput, InputError> {
     let key = format!("residual.estimates[{i}]");
     let link = index(env, &e.link, &format!("{key}.link"), n, "the link")?;
     let residual = env.vec(&e.residual, &format!("{key}.residual"), Some(n))?;
@@ -523,12 +669,25 @@ fn estimate(env: &Env, e: &EstimateDecl, i: usize, n: usize, planar: bool) -> Re
         }
         None if planar && length > 0.0 => None,
         None => {
-            let msg = "the contact point can be estimated only along a planar link of positive length".to_string();
-            return Err(err(env.problem, &format!("{key}.point"), e.link.span.clone(), msg, "give the point"));
+            let msg =
+                "the contact point can be estimated only along a planar link of positive length"
+                    .to_string();
+            return Err(err(
+                env.problem,
+                &format!("{key}.point"),
+                e.link.span.clone(),
+                msg,
+                "give the point",
+            ));
         }
     };
     Ok(EstimateInput {
-        name: name_of(&e.name, format!("estimate{}", i + 1), env, &format!("{key}.name"))?,
+        name: name_of(
+            &e.name,
+            format!("estimate{}", i + 1),
+            env,
+            &format!("{key}.name"),
+        )?,
         link,
         point,
         length,

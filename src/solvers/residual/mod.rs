@@ -38,11 +38,19 @@ pub fn has_state(problem: &Problem) -> bool {
 }
 
 fn shape(input: &input::ResidualInput, problem: &Problem) -> ChainShape {
-    let links = problem.doc.robot.as_ref().map(|r| r.links.get_ref().clone()).unwrap_or_default();
+    let links = problem
+        .doc
+        .robot
+        .as_ref()
+        .map(|r| r.links.get_ref().clone())
+        .unwrap_or_default();
     ChainShape {
         n: input.n,
         planar: input.planar,
-        revolute: links.iter().map(|l| l.get_ref().joint.get_ref() == "R").collect(),
+        revolute: links
+            .iter()
+            .map(|l| l.get_ref().joint.get_ref() == "R")
+            .collect(),
     }
 }
 
@@ -64,7 +72,13 @@ pub fn numeric(env: &Env) -> anyhow::Result<Report> {
         qd: DVector::from_column_slice(&state.qd),
         qdd: DVector::zeros(input.n),
     };
-    let robot = Robot::new(Some(&lazy), Some(fast), params(problem), state.values.clone(), false);
+    let robot = Robot::new(
+        Some(&lazy),
+        Some(fast),
+        params(problem),
+        state.values.clone(),
+        false,
+    );
     finish(&input, &robot)
 }
 
@@ -87,8 +101,12 @@ pub fn exact(problem: &Problem, chain: ExactChainFn) -> anyhow::Result<Report> {
 fn finish(input: &input::ResidualInput, robot: &Robot) -> anyhow::Result<Report> {
     let out = compute::run(input, robot).map_err(|e| {
         let hint = match e {
-            compute::ResidualError::Simulation { .. } => "shorten `residual.simulation.horizon` or loosen its `rtol`",
-            compute::ResidualError::Define { .. } => "check the contact's point and force expressions",
+            compute::ResidualError::Simulation { .. } => {
+                "shorten `residual.simulation.horizon` or loosen its `rtol`"
+            }
+            compute::ResidualError::Define { .. } => {
+                "check the contact's point and force expressions"
+            }
         };
         unsolvable(e.to_string(), Some(hint.into()))
     })?;
@@ -139,7 +157,8 @@ contacts = [{ link = 3, point = 0.3, force = [1.2, -0.7] }]
         let lazy = LazyChain::ready(shape(&input, &problem), chain(&problem).unwrap().unwrap());
         let robot = Robot::new(Some(&lazy), None, params(&problem), HashMap::new(), true);
         let out = compute::run(&input, &robot).unwrap();
-        let model = crate::problem::robot::build(&env, problem.doc.robot.as_ref().unwrap()).unwrap();
+        let model =
+            crate::problem::robot::build(&env, problem.doc.robot.as_ref().unwrap()).unwrap();
         let vars: Vec<Var> = (1..=3).map(Var::q).chain((1..=3).map(Var::qd)).collect();
         let mut seed = 0x2545_f491_4f6c_dd1d_u64;
         let mut next = || {
@@ -163,10 +182,22 @@ contacts = [{ link = 3, point = 0.3, force = [1.2, -0.7] }]
             };
             let tau = crate::algorithms::residual::external(&model, &src, &q);
             for i in 0..3 {
-                assert!((eval_entry(&out.p, i, &vars, &xs) - p[i]).abs() < 1e-10, "p{i}");
-                assert!((eval_entry(&out.st_qdot, i, &vars, &xs) - st[i]).abs() < 1e-10, "STq{i}");
-                assert!((eval_entry(&out.g, i, &vars, &xs) - g[i]).abs() < 1e-10, "g{i}");
-                assert!((eval_entry(&out.beta, i, &vars, &xs) - (g[i] - st[i])).abs() < 1e-10, "beta{i}");
+                assert!(
+                    (eval_entry(&out.p, i, &vars, &xs) - p[i]).abs() < 1e-10,
+                    "p{i}"
+                );
+                assert!(
+                    (eval_entry(&out.st_qdot, i, &vars, &xs) - st[i]).abs() < 1e-10,
+                    "STq{i}"
+                );
+                assert!(
+                    (eval_entry(&out.g, i, &vars, &xs) - g[i]).abs() < 1e-10,
+                    "g{i}"
+                );
+                assert!(
+                    (eval_entry(&out.beta, i, &vars, &xs) - (g[i] - st[i])).abs() < 1e-10,
+                    "beta{i}"
+                );
                 let t = eval_entry(&out.cases[0].tau, i, &vars, &xs);
                 assert!((t - tau[i]).abs() < 1e-10, "tau{i}");
             }
