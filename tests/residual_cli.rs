@@ -35,9 +35,13 @@ fn report_shows_verdicts_and_the_simulated_response() {
         .arg("problems/jun2020_ex6_residual.toml")
         .assert()
         .success()
-        .stdout(predicate::str::contains("verdict = detected, wrongly isolated on link 1"))
+        .stdout(predicate::str::contains(
+            "verdict = detected, wrongly isolated on link 1",
+        ))
         .stdout(predicate::str::contains("verdict = not detected"))
-        .stdout(predicate::str::contains("verdict = detected, isolated correctly on link 2"))
+        .stdout(predicate::str::contains(
+            "verdict = detected, isolated correctly on link 2",
+        ))
         .stdout(predicate::str::contains("simulated r(t_c + 1/k_i)"));
 }
 
@@ -52,7 +56,11 @@ fn csv_of_the_response_is_written() {
         .assert()
         .success();
     let text = std::fs::read_to_string(&csv).unwrap();
-    assert!(text.contains("r1 (simulated)"), "{}", &text[..text.len().min(400)]);
+    assert!(
+        text.contains("r1 (simulated)"),
+        "{}",
+        &text[..text.len().min(400)]
+    );
 }
 
 #[test]
@@ -71,44 +79,93 @@ fn a_missing_gain_is_named() {
 
 #[test]
 fn an_unknown_kind_is_refused_with_the_kinds() {
-    let t = variant(r#"kind = ["energy", "momentum"]"#, r#"kind = ["energy", "velocity"]"#);
-    fails_with(&t, "kind.toml", &["residual.kind[1]", "unknown residual kind `velocity`", "momentum, energy"]);
+    let t = variant(
+        r#"kind = ["energy", "momentum"]"#,
+        r#"kind = ["energy", "velocity"]"#,
+    );
+    fails_with(
+        &t,
+        "kind.toml",
+        &[
+            "residual.kind[1]",
+            "unknown residual kind `velocity`",
+            "momentum, energy",
+        ],
+    );
 }
 
 #[test]
 fn a_contact_on_a_link_that_does_not_exist_is_refused() {
     let t = variant(r#"name = "Fc2", link = 1"#, r#"name = "Fc2", link = 3"#);
-    fails_with(&t, "link.toml", &["residual.contacts[1].link", "does not exist", "from 1 to 2"]);
+    fails_with(
+        &t,
+        "link.toml",
+        &["residual.contacts[1].link", "does not exist", "from 1 to 2"],
+    );
 }
 
 #[test]
 fn a_point_outside_the_link_is_refused() {
     let t = variant("link = 2, point = 0.5,", "link = 2, point = 1.5,");
-    fails_with(&t, "point.toml", &["residual.contacts[2].point", "outside link 2", "0 ≤ x ≤ 1"]);
+    fails_with(
+        &t,
+        "point.toml",
+        &["residual.contacts[2].point", "outside link 2", "0 ≤ x ≤ 1"],
+    );
 }
 
 #[test]
 fn a_force_of_the_wrong_size_and_an_unknown_frame_are_refused() {
     let t = variant("force = [-1, 0] }", "force = [-1, 0, 0] }");
-    fails_with(&t, "force.toml", &["residual.contacts[0].force", "expected 2"]);
+    fails_with(
+        &t,
+        "force.toml",
+        &["residual.contacts[0].force", "expected 2"],
+    );
     let t = variant("force = [-1, 0] }", r#"force = [-1, 0], frame = "tool" }"#);
-    fails_with(&t, "frame.toml", &["residual.contacts[0].frame", "unknown frame `tool`", "base, link"]);
+    fails_with(
+        &t,
+        "frame.toml",
+        &[
+            "residual.contacts[0].frame",
+            "unknown frame `tool`",
+            "base, link",
+        ],
+    );
 }
 
 #[test]
 fn a_fault_on_a_joint_that_does_not_exist_is_refused() {
-    let t = variant("contacts = [", "faults = [{ joint = 0, torque = 1 }]\ncontacts = [");
-    fails_with(&t, "fault.toml", &["residual.faults[0].joint", "does not exist"]);
+    let t = variant(
+        "contacts = [",
+        "faults = [{ joint = 0, torque = 1 }]\ncontacts = [",
+    );
+    fails_with(
+        &t,
+        "fault.toml",
+        &["residual.faults[0].joint", "does not exist"],
+    );
 }
 
 #[test]
 fn a_simulation_without_a_state_and_names_that_clash_are_refused() {
-    let t = variant("[configuration]\nq = [\"pi/2\", \"-pi/2\"]\nqdot = [0, \"pi/4\"]\n", "");
-    fails_with(&t, "nostate.toml", &["residual.simulation", "numeric state"]);
+    let t = variant(
+        "[configuration]\nq = [\"pi/2\", \"-pi/2\"]\nqdot = [0, \"pi/4\"]\n",
+        "",
+    );
+    fails_with(
+        &t,
+        "nostate.toml",
+        &["residual.simulation", "numeric state"],
+    );
     let t = variant(r#"name = "Fc2""#, r#"name = "Fc1""#);
     fails_with(&t, "twice.toml", &["two cases are named `Fc1`"]);
     let t = variant(r#"name = "Fc2""#, r#"name = "residual""#);
-    fails_with(&t, "reserved.toml", &["residual.contacts[1].name", "`residual`"]);
+    fails_with(
+        &t,
+        "reserved.toml",
+        &["residual.contacts[1].name", "`residual`"],
+    );
 }
 
 #[test]
