@@ -78,7 +78,7 @@ pub enum ResidualError {
     /// A generated definition failed (the message names the quantity).
     Define {
         case: Option<String>,
-        error: DefineError,
+        error: Box<DefineError>,
     },
     Simulation {
         case: String,
@@ -201,7 +201,7 @@ fn evaluate(
 ) -> Result<Vec<Evaluation>, ResidualError> {
     crate::define::evaluate(defs, robot).map_err(|error| ResidualError::Define {
         case: case.map(str::to_string),
-        error,
+        error: Box::new(error),
     })
 }
 
