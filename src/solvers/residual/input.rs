@@ -525,11 +525,18 @@ fn point(
             value: 0.0,
         });
     }
-    if planar {
+    // A point or a length written with free symbols has no number to check here.
+    if planar && !env.uses_probes(xs[0]) && !length_uses_probes(env, link) {
         let l = link_length(env, link)?;
         on_link(env, pv, key, link, l, out[0].value)?;
     }
     Ok(out)
+}
+
+fn length_uses_probes(env: &Env, link: usize) -> bool {
+    let robot = env.problem.doc.robot.as_ref().expect("checked");
+    let spec = robot.links.get_ref()[link - 1].get_ref();
+    spec.length.as_ref().is_some_and(|l| env.uses_probes(l))
 }
 
 /// The length of a planar link (0 when not given).

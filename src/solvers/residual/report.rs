@@ -272,10 +272,10 @@ fn response_items(s: &mut Section, input: &ResidualInput, case: &ResidualCase, c
             if c.verdict.components[i] == Component::Zero {
                 return format!("r{}(t) = 0", i + 1);
             }
-            let tau = match (c.tau.numbers(), c.tau.exact()) {
-                (Some(m), _) => crate::symbolic::grammar::short(m[i]),
+            // At a state the numbers are the items' (with their factors), not the text's.
+            let tau = match (&input.state, c.tau.exact()) {
                 (None, Some(x)) => expression(&x.entries[i]).text,
-                (None, None) => "τ_ext".into(),
+                _ => format!("τ_ext,{}", i + 1),
             };
             format!(
                 "r{}(t) = (1 − e^(−{} {shift})) ({tau})",
