@@ -10,8 +10,8 @@
 //!
 //! Three passes: [`input`] reads and checks the file, [`compute`] evaluates the terms
 //! and the verdicts, [`report`] lays them out. The driver (`solvers/mod.rs`) runs
-//! [`numeric`] through the parametric probes, or [`exact`] with the exact chain it injects
-//! (no solver imports another or the driver).
+//! [`numeric`] through the parametric probes, or [`exact`] (no solver imports another or
+//! the driver).
 
 pub mod compute;
 pub mod input;
@@ -27,9 +27,6 @@ use crate::problem::{Env, Problem};
 use crate::report::finite::first_non_finite;
 use crate::report::Report;
 use crate::symbolic::Var;
-
-/// The builder of the `[robot]`'s exact chain for `[define]` (with its end-effector point).
-pub type ExactChainFn = fn(&Problem) -> anyhow::Result<Option<Chain>>;
 
 /// Whether the file gives a state: then [`numeric`] runs (through the parametric
 /// driver), else [`exact`].
@@ -82,11 +79,29 @@ pub fn numeric(env: &Env) -> anyhow::Result<Report> {
     finish(&input, &robot)
 }
 
+/// The `[robot]`'s exact chain for the [define] built-ins. The end-effector point is not
+/// used (the residual reads points of links through `J_point` and `p_point`).
+fn chain(problem: &Problem) -> anyhow::Result<Chain> {
+    let robot = problem
+        .doc
+        .robot
+        .as_ref()
+        .expect("checked by the input pass");
+    let sym = crate::problem::robot::exact::sym_chain(problem, robot)?;
+    let zero = crate::symbolic::Expr::zero;
+    Chain::new(&sym, [zero(), zero(), zero()]).map_err(|e| {
+        unsolvable(
+            format!("the robot's exact model: {}", e.message),
+            Some("use fewer symbols or a smaller robot".into()),
+        )
+    })
+}
+
 /// Without a state: the exact chain, the symbols with values kept as numbers.
-pub fn exact(problem: &Problem, chain: ExactChainFn) -> anyhow::Result<Report> {
+pub fn exact(problem: &Problem) -> anyhow::Result<Report> {
     let env = Env::new(problem, &|_| 1.0)?;
     let input = input::read(&env)?;
-    let chain = chain(problem)?.ok_or_else(|| unsolvable("no [robot]", None))?;
+    let chain = chain(problem)?;
     let lazy = LazyChain::ready(shape(&input, problem), chain);
     let values: HashMap<Var, f64> = problem
         .symbols
@@ -137,10 +152,6 @@ gain = [2, 3, 4]
 contacts = [{ link = 3, point = 0.3, force = [1.2, -0.7] }]
 "#;
 
-    fn chain(p: &Problem) -> anyhow::Result<Option<Chain>> {
-        crate::solvers::evaluate::input::chain(p, crate::solvers::dynamic_model::sym_chain)
-    }
-
     fn eval_entry(e: &crate::define::Evaluation, i: usize, vars: &[Var], xs: &[f64]) -> f64 {
         let x = e.exact().expect("exact without a state");
         let expr = x.entries[i].as_expr().expect("a polynomial entry");
@@ -154,7 +165,7 @@ contacts = [{ link = 3, point = 0.3, force = [1.2, -0.7] }]
         let problem = crate::problem::parse_str("rpr.toml", RPR).unwrap();
         let env = Env::new(&problem, &|_| 1.0).unwrap();
         let input = input::read(&env).unwrap();
-        let lazy = LazyChain::ready(shape(&input, &problem), chain(&problem).unwrap().unwrap());
+        let lazy = LazyChain::ready(shape(&input, &problem), chain(&problem).unwrap());
         let robot = Robot::new(Some(&lazy), None, params(&problem), HashMap::new(), true);
         let out = compute::run(&input, &robot).unwrap();
         let model =
