@@ -8,7 +8,8 @@
 //! - [`parametrization`]: the minimal linear parametrization τ = Y a of its terms;
 //! - [`trajectory`]: rest-to-rest timing laws and the minimum-time double integrator;
 //! - [`control`]: torque control laws (PD, feedback linearization, Cartesian, decomposition);
-//! - [`closed_loop`]: the closed-loop simulation of a control law on the robot.
+//! - [`closed_loop`]: the closed-loop simulation of a control law on the robot;
+//! - [`residual`]: the momentum and energy residuals of a simulated contact or fault.
 
 pub mod closed_loop;
 pub mod control;
@@ -16,4 +17,5 @@ pub mod dynamics;
 pub mod kinematics;
 pub mod lagrange;
 pub mod parametrization;
+pub mod residual;
 pub mod trajectory;

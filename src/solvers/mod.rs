@@ -12,6 +12,7 @@ pub mod evaluate;
 pub mod linear_system;
 pub mod parametric;
 pub mod redundancy;
+pub mod residual;
 pub mod simulation;
 pub mod time_scaling;
 
@@ -68,6 +69,11 @@ pub const SOLVERS: &[Solver] = &[
         mode: SolverMode::Symbolic(linear_system::solve),
     },
     Solver {
+        name: "residual",
+        summary: "collision detection and isolation by momentum and energy residuals, and their step response",
+        mode: SolverMode::Symbolic(residual_solve),
+    },
+    Solver {
         name: "evaluate",
         summary: "only the [define] table: quantities of the robot at a state, exact or numeric",
         mode: SolverMode::Symbolic(evaluate_only),
@@ -110,6 +116,15 @@ fn define_report(problem: &Problem) -> anyhow::Result<Report> {
         parametric::numeric(problem, evaluate::numeric)
     } else {
         evaluate::exact(problem)
+    }
+}
+
+/// `solver = "residual"`: numeric at a state (with factors by probing), else exact.
+fn residual_solve(problem: &Problem) -> anyhow::Result<Report> {
+    if residual::has_state(problem) {
+        parametric::numeric(problem, residual::numeric)
+    } else {
+        residual::exact(problem)
     }
 }
 
