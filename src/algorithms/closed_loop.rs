@@ -5,32 +5,102 @@
 
 use crate::algorithms::control::{decomposition_det, Controller, TorqueLaw};
 use crate::algorithms::dynamics::{self, Workspace};
+use crate::algorithms::kinematics::jacobian_point;
 use crate::model::RobotModel;
 use crate::numerics::ode::{Dopri5, OdeError, Stats, Tolerances};
 use crate::numerics::svd::sigma_min;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Vector3};
 use std::fmt;
 
-/// The robot being controlled: forward dynamics `q̈ = M(q)⁻¹ (τ − c(q, q̇) − g(q))`.
+/// The robot being controlled: forward dynamics `q̈ = M(q)⁻¹ (τ + τ_ext − c(q, q̇) − g(q))`.
 #[derive(Debug, Clone)]
 pub struct RobotPlant {
     pub model: RobotModel,
+    /// External torques acting from given times (a contact force, an actuator fault).
+    pub disturbances: Vec<Disturbance>,
+    /// How many of the disturbances' switching times the run has passed (set by the
+    /// loop at each event, so that a step never straddles a switch).
+    phase: usize,
     ws: Workspace,
     mass: DMatrix<f64>,
     bias: Vec<f64>,
     zero: Vec<f64>,
+    ext: Vec<f64>,
+}
+
+/// What acts on the plant besides the commanded torque.
+#[derive(Debug, Clone, PartialEq)]
+pub enum External {
+    /// A force F [N] (base frame, m = 2 planar or 3 entries) at a point of body `link`
+    /// (0-based) given in that body's frame [m]: τ_ext = J_k(q)ᵀ F.
+    Force {
+        link: usize,
+        point: Vector3<f64>,
+        force: Vec<f64>,
+    },
+    /// A torque added to the command on every joint [N·m | N] (an actuator fault).
+    Torque(Vec<f64>),
+}
+
+/// One external action, on while `from ≤ t < until` [s].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Disturbance {
+    pub what: External,
+    pub from: f64,
+    pub until: f64,
 }
 
 impl RobotPlant {
     pub fn new(model: RobotModel) -> Self {
         let n = model.dof();
         RobotPlant {
+            disturbances: Vec::new(),
+            phase: 0,
             ws: Workspace::new(&model),
             mass: DMatrix::zeros(n, n),
             bias: vec![0.0; n],
             zero: vec![0.0; n],
+            ext: vec![0.0; n],
             model,
         }
+    }
+
+    /// The times at which a disturbance switches on or off, ascending, each once.
+    pub fn events(&self) -> Vec<f64> {
+        let mut t: Vec<f64> = self
+            .disturbances
+            .iter()
+            .flat_map(|d| [d.from, d.until])
+            .filter(|t| t.is_finite() && *t > 0.0)
+            .collect();
+        t.sort_by(f64::total_cmp);
+        t.dedup();
+        t
+    }
+
+    /// τ_ext at q in the current phase (`t_switch` = the events, ascending).
+    pub fn external(&mut self, q: &[f64], t_switch: &[f64]) -> &[f64] {
+        self.ext.iter_mut().for_each(|x| *x = 0.0);
+        // The phase's representative time: after the last switch passed.
+        let t = match self.phase {
+            0 => 0.0,
+            k => t_switch[k - 1],
+        };
+        for d in &self.disturbances {
+            if !(d.from <= t && t < d.until) {
+                continue;
+            }
+            match &d.what {
+                External::Torque(v) => self.ext.iter_mut().zip(v).for_each(|(e, x)| *e += x),
+                External::Force { link, point, force } => {
+                    let j = jacobian_point(&self.model, &DVector::from_column_slice(q), *link, point);
+                    for (i, e) in self.ext.iter_mut().enumerate() {
+                        *e += (0..force.len()).map(|r| j.linear[(r, i)] * force[r]).sum::<f64>();
+                    }
+                }
+            }
+        }
+        &self.ext
     }
 
     /// q̈ into `qdd` (CRBA for M, Newton–Euler with q̈ = 0 for c + g, Cholesky solve).
@@ -105,8 +175,12 @@ pub struct Sample {
     pub tau: Vec<f64>,
     /// Whether some joint was saturated.
     pub saturated: bool,
-    /// [`TorqueLaw::errors`] at this state.
+    /// The law's regulated errors at this state ([`TorqueLaw::errors`]).
     pub error: Vec<f64>,
+    /// Their rates, where the law tracks a trajectory (q̇_d − q̇); empty otherwise.
+    pub error_rate: Vec<f64>,
+    /// τ_ext acting on the plant (contact, fault); empty without disturbances.
+    pub tau_ext: Vec<f64>,
     /// End-effector position (task laws).
     pub p: Option<Vec<f64>>,
     /// `|det J_r|` (joint-space decomposition).
@@ -206,84 +280,124 @@ fn saturate(tau: &mut [f64], limit: Option<&[f64]>) -> bool {
     hit
 }
 
-/// Evaluates the controller at y = (q, q̇) for the record.
-fn sample(controller: &mut Controller, limit: Option<&[f64]>, t: f64, y: &[f64]) -> Sample {
-    let n = y.len() / 2;
-    let (q, qd) = y.split_at(n);
-    let cmd = controller.command(q, qd);
-    let (mut tau, task) = match cmd {
-        Some(c) => (c.tau.iter().copied().collect::<Vec<_>>(), c.task),
-        None => (vec![f64::NAN; n], controller.task(q, qd)),
-    };
-    let saturated = saturate(&mut tau, limit);
-    let error = controller.law.errors(q, task.as_ref());
-    let det = match &controller.law {
-        TorqueLaw::JointDecomposition { joint, .. } => {
-            task.as_ref().map(|t| decomposition_det(&t.j, *joint).abs())
+/// A control law as the closed loop sees it: the torque at a state, and what is
+/// recorded at each accepted step.
+pub trait FeedbackLaw {
+    /// τ(t, q, q̇) into `tau` (before saturation); false where the law is undefined.
+    fn torque(&mut self, t: f64, q: &[f64], qd: &[f64], tau: &mut [f64]) -> bool;
+    /// The record of the state (its `tau` before saturation, NaN where undefined;
+    /// `t_ext` left empty: the loop fills it).
+    fn observe(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Sample;
+    /// Whether every target is within `tol` at the sample (for `stop_at_convergence`).
+    fn converged(&self, s: &Sample, tol: f64) -> bool;
+}
+
+impl FeedbackLaw for Controller {
+    fn torque(&mut self, _t: f64, q: &[f64], qd: &[f64], tau: &mut [f64]) -> bool {
+        match self.command(q, qd) {
+            Some(c) => {
+                tau.copy_from_slice(c.tau.as_slice());
+                true
+            }
+            None => false,
         }
-        _ => None,
-    };
-    Sample {
-        t,
-        q: q.to_vec(),
-        qd: qd.to_vec(),
-        tau,
-        saturated,
-        error,
-        p: task.as_ref().map(|t| t.p.iter().copied().collect()),
-        det,
-        sigma: task.as_ref().map(|t| sigma_min(&t.j)),
+    }
+
+    fn observe(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Sample {
+        let n = q.len();
+        let (tau, task) = match self.command(q, qd) {
+            Some(c) => (c.tau.iter().copied().collect::<Vec<_>>(), c.task),
+            None => (vec![f64::NAN; n], self.task(q, qd)),
+        };
+        let error = self.law.errors(q, task.as_ref());
+        let det = match &self.law {
+            TorqueLaw::JointDecomposition { joint, .. } => {
+                task.as_ref().map(|t| decomposition_det(&t.j, *joint).abs())
+            }
+            _ => None,
+        };
+        Sample {
+            t,
+            q: q.to_vec(),
+            qd: qd.to_vec(),
+            tau,
+            saturated: false,
+            error,
+            error_rate: Vec::new(),
+            tau_ext: Vec::new(),
+            p: task.as_ref().map(|t| t.p.iter().copied().collect()),
+            det,
+            sigma: task.as_ref().map(|t| sigma_min(&t.j)),
+        }
+    }
+
+    fn converged(&self, s: &Sample, tol: f64) -> bool {
+        let m = crate::algorithms::control::task_dim(&self.model);
+        let n = s.q.len();
+        self.law.targets(n, m).iter().all(|t| {
+            t.indices
+                .iter()
+                .map(|&i| s.error[i] * s.error[i])
+                .sum::<f64>()
+                .sqrt()
+                < tol
+        }) && s.qd.iter().map(|v| v * v).sum::<f64>().sqrt() < tol
     }
 }
 
-fn converged(s: &Sample, law: &TorqueLaw, m: usize, tol: f64) -> bool {
-    let n = s.q.len();
-    law.targets(n, m).iter().all(|t| {
-        t.indices
-            .iter()
-            .map(|&i| s.error[i] * s.error[i])
-            .sum::<f64>()
-            .sqrt()
-            < tol
-    }) && s.qd.iter().map(|v| v * v).sum::<f64>().sqrt() < tol
-}
-
 /// The right-hand side ẏ = (q̇, q̈) of the closed loop, with its scratch.
-struct ClosedLoop<'a> {
+struct ClosedLoop<'a, L> {
     plant: &'a mut RobotPlant,
-    controller: &'a mut Controller,
+    controller: &'a mut L,
     limit: Option<&'a [f64]>,
+    /// The plant's switching times.
+    events: Vec<f64>,
     tau: Vec<f64>,
     mass_ok: bool,
 }
 
-impl ClosedLoop<'_> {
-    fn rhs(&mut self, y: &[f64], dy: &mut [f64]) {
+impl<L: FeedbackLaw> ClosedLoop<'_, L> {
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
         let n = y.len() / 2;
         let (q, qd) = y.split_at(n);
-        match self.controller.command(q, qd) {
-            Some(c) => self.tau.copy_from_slice(c.tau.as_slice()),
-            None => self.tau.iter_mut().for_each(|x| *x = f64::NAN),
+        if !self.controller.torque(t, q, qd, &mut self.tau) {
+            self.tau.iter_mut().for_each(|x| *x = f64::NAN);
         }
         saturate(&mut self.tau, self.limit);
+        if !self.plant.disturbances.is_empty() {
+            let ext = self.plant.external(q, &self.events);
+            self.tau.iter_mut().zip(ext).for_each(|(a, e)| *a += e);
+        }
         dy[..n].copy_from_slice(qd);
         if !self.plant.acceleration(q, qd, &self.tau, &mut dy[n..]) {
             self.mass_ok = false;
             dy.iter_mut().for_each(|x| *x = f64::NAN);
         }
     }
+
+    /// The record of an accepted step: the law's, with the saturation and τ_ext.
+    fn sample(&mut self, t: f64, y: &[f64]) -> Sample {
+        let (q, qd) = y.split_at(y.len() / 2);
+        let mut s = self.controller.observe(t, q, qd);
+        s.saturated = saturate(&mut s.tau, self.limit);
+        if !self.plant.disturbances.is_empty() {
+            s.tau_ext = self.plant.external(q, &self.events).to_vec();
+        }
+        s
+    }
 }
 
 /// The law must be defined at the initial state, above the singularity threshold, with
 /// a finite torque.
-fn check_start(
-    controller: &mut Controller,
+fn check_start<L: FeedbackLaw>(
+    controller: &mut L,
     first: &Sample,
     y0: &[f64],
     opts: &Options,
 ) -> Result<(), SimError> {
     let (q, qd) = y0.split_at(y0.len() / 2);
-    let defined = controller.command(q, qd).is_some();
+    let mut tau = vec![0.0; q.len()];
+    let defined = controller.torque(0.0, q, qd, &mut tau);
     if let Some(v) = first.singularity() {
         if v <= opts.singular_threshold || !defined {
             return Err(SimError::SingularAtStart {
@@ -303,30 +417,33 @@ fn check_start(
 }
 
 /// Runs the closed loop from (q0, q̇0) until the horizon or a stop condition. Every
-/// accepted step is recorded, with the torque and the monitors evaluated at it.
-pub fn simulate(
+/// accepted step is recorded, with the torque and the monitors evaluated at it. The
+/// integrator lands on every switching time of the plant's disturbances and restarts
+/// its derivative there, so that no step straddles a jump of τ_ext.
+pub fn simulate<L: FeedbackLaw>(
     plant: &mut RobotPlant,
-    controller: &mut Controller,
+    controller: &mut L,
     q0: &[f64],
     qd0: &[f64],
     opts: &Options,
 ) -> Result<Trajectory, SimError> {
     let n = q0.len();
-    let m = crate::algorithms::control::task_dim(&controller.model);
-    let limit = opts.torque_limit.as_deref();
     let mut y0 = q0.to_vec();
     y0.extend_from_slice(qd0);
-    let first = sample(controller, limit, 0.0, &y0);
-    check_start(controller, &first, &y0, opts)?;
+    plant.phase = 0;
+    let events = plant.events();
     let mut cl = ClosedLoop {
         plant,
         controller,
-        limit,
+        limit: opts.torque_limit.as_deref(),
+        events,
         tau: vec![0.0; n],
         mass_ok: true,
     };
+    let first = cl.sample(0.0, &y0);
+    check_start(cl.controller, &first, &y0, opts)?;
     let mut ode = Dopri5::new(
-        &mut |_, y, dy| cl.rhs(y, dy),
+        &mut |t, y, dy| cl.rhs(t, y, dy),
         0.0,
         &y0,
         opts.tol,
@@ -334,20 +451,44 @@ pub fn simulate(
     )
     .map_err(SimError::Ode)?;
     let mut samples = vec![first];
-    let mut stop = Stop::Horizon;
+    let stop = run_steps(&mut cl, &mut ode, &mut samples, opts)?;
+    Ok(Trajectory {
+        samples,
+        stop,
+        stats: ode.stats,
+    })
+}
+
+/// The step loop of [`simulate`]: one accepted step per sample, to the horizon, the
+/// step budget or a stop condition.
+fn run_steps<L: FeedbackLaw>(
+    cl: &mut ClosedLoop<'_, L>,
+    ode: &mut Dopri5,
+    samples: &mut Vec<Sample>,
+    opts: &Options,
+) -> Result<Stop, SimError> {
     while ode.t < opts.horizon {
-        if let Err(e) = ode.step(&mut |_, y, dy| cl.rhs(y, dy), opts.horizon) {
+        let phase = cl.plant.phase;
+        let t_end = cl.events.get(phase).map_or(opts.horizon, |e| e.min(opts.horizon));
+        if let Err(e) = ode.step(&mut |t, y, dy| cl.rhs(t, y, dy), t_end) {
             return Err(if cl.mass_ok {
                 SimError::Ode(e)
             } else {
                 SimError::MassMatrix
             });
         }
-        let s = sample(cl.controller, limit, ode.t, &ode.y);
+        if ode.t == t_end && phase < cl.events.len() && t_end < opts.horizon {
+            // A switch: the derivative after it (FSAL holds the one before).
+            cl.plant.phase += 1;
+            let (t, y) = (ode.t, ode.y.clone());
+            cl.rhs(t, &y, &mut ode.dy);
+            ode.stats.evaluations += 1;
+        }
+        let s = cl.sample(ode.t, &ode.y);
         let singular = s
             .singularity()
             .is_some_and(|v| v <= opts.singular_threshold);
-        let done = opts.stop_at_convergence && converged(&s, &cl.controller.law, m, opts.tolerance);
+        let done = opts.stop_at_convergence && cl.controller.converged(&s, opts.tolerance);
         samples.push(s);
         if samples.len() > opts.max_steps && ode.t < opts.horizon {
             return Err(SimError::TooManySteps {
@@ -357,17 +498,11 @@ pub fn simulate(
             });
         }
         if singular {
-            stop = Stop::Singularity;
-            break;
+            return Ok(Stop::Singularity);
         }
         if done {
-            stop = Stop::Convergence;
-            break;
+            return Ok(Stop::Convergence);
         }
     }
-    Ok(Trajectory {
-        samples,
-        stop,
-        stats: ode.stats,
-    })
+    Ok(Stop::Horizon)
 }
