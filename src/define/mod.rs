@@ -30,6 +30,8 @@ pub(crate) mod nlinalg;
 pub mod program;
 pub mod robot;
 pub(crate) mod spectral;
+pub mod step_model;
+pub mod stepwise;
 mod store;
 pub(crate) mod syntax;
 pub(crate) mod xeval;

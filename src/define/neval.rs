@@ -487,7 +487,7 @@ impl NCtx<'_> {
 }
 
 /// The scalar functions, entry by entry, with their domains checked.
-fn elementwise(f: Func, vals: &[JMat], pos: usize) -> Result<JMat, Fail> {
+pub(crate) fn elementwise(f: Func, vals: &[JMat], pos: usize) -> Result<JMat, Fail> {
     let a = &vals[0];
     let mut out = Vec::with_capacity(a.data.len());
     for (k, x) in a.data.iter().enumerate() {

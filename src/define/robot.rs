@@ -329,7 +329,7 @@ pub struct Fast<'a> {
 
 impl Fast<'_> {
     /// The built-in's numbers, or `None` when it has no numeric routine (J̇).
-    fn value(
+    pub(crate) fn value(
         &self,
         name: &str,
         args: &[Arg],

@@ -1,0 +1,227 @@
+//! The robot's built-ins at one state for [`super::stepwise`]: each slot (`M`, `c`,
+//! `g`, `J`, `Jdot`, `J_point(k, x)`, …) computed at most once per state, in f64, by
+//! the numeric model (CRBA for M, Newton–Euler for c and g, forward kinematics for the
+//! rest; J̇ from the body velocities, never by differences).
+
+use nalgebra::{DMatrix, DVector, Vector3};
+
+use super::robot::Fast;
+use crate::algorithms::dynamics::{self, Workspace};
+use crate::algorithms::kinematics::{body_motions, jacobian_at, ChainState};
+use crate::model::{ChainKind, JointKind, RobotModel};
+
+/// A built-in with its constant arguments.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Slot {
+    /// A built-in without arguments (`M`, `c`, `g`, `J`, `Jdot`, `p`, …).
+    Named(String),
+    /// `J_point(link, point)` (`jacobian`) or `p_point`: body `link` (0-based), the
+    /// point in that body's frame [m].
+    Point {
+        jacobian: bool,
+        link: usize,
+        point: Vector3<f64>,
+    },
+}
+
+impl Slot {
+    pub fn named(name: &str) -> Slot {
+        Slot::Named(name.to_string())
+    }
+
+    /// `J_point`/`p_point` with the link (1-based, a whole number) and the point
+    /// (planar: a distance along the link or a 2-vector; spatial: a 3-vector).
+    pub fn point(name: &str, link: &DMatrix<f64>, p: &DMatrix<f64>, n: usize) -> Result<Slot, String> {
+        let k = link[0];
+        if link.len() != 1 || k.fract() != 0.0 || k < 1.0 || k > n as f64 {
+            return Err(format!("the link is a whole number from 1 to {n}"));
+        }
+        let v: Vec<f64> = p.iter().copied().collect();
+        let point = match v.as_slice() {
+            [x] => Vector3::new(*x, 0.0, 0.0),
+            [x, y] => Vector3::new(*x, *y, 0.0),
+            [x, y, z] => Vector3::new(*x, *y, *z),
+            _ => return Err(format!("the point has 1 to 3 coordinates, not {}", v.len())),
+        };
+        Ok(Slot::Point {
+            jacobian: name == "J_point",
+            link: k as usize - 1,
+            point,
+        })
+    }
+}
+
+/// The model and the slots' values at the current state.
+pub struct StepModel<'a> {
+    model: Option<&'a RobotModel>,
+    slots: &'a [Slot],
+    values: Vec<Option<DMatrix<f64>>>,
+    ws: Option<Workspace>,
+}
+
+impl<'a> StepModel<'a> {
+    pub fn new(model: &'a RobotModel, slots: &'a [Slot]) -> Self {
+        StepModel {
+            model: Some(model),
+            slots,
+            values: vec![None; slots.len()],
+            ws: Some(Workspace::new(model)),
+        }
+    }
+
+    /// No model (for constants, which read no built-in).
+    pub fn none() -> StepModel<'static> {
+        StepModel {
+            model: None,
+            slots: &[],
+            values: Vec::new(),
+            ws: None,
+        }
+    }
+
+    /// Forgets the values of the previous state.
+    pub fn clear(&mut self) {
+        self.values.iter_mut().for_each(|v| *v = None);
+    }
+
+    /// Slot `i` at (q, q̇), computed on first use at this state.
+    pub fn value(&mut self, i: usize, q: &[f64], qd: &[f64]) -> Result<&DMatrix<f64>, String> {
+        if self.values[i].is_none() {
+            let m = self.compute(&self.slots[i].clone(), q, qd)?;
+            if m.iter().any(|x| !x.is_finite()) {
+                return Err("a value that is not a finite number".into());
+            }
+            self.values[i] = Some(m);
+        }
+        Ok(self.values[i].as_ref().expect("just set"))
+    }
+
+    fn compute(&mut self, s: &Slot, q: &[f64], qd: &[f64]) -> Result<DMatrix<f64>, String> {
+        let model = self.model.expect("a model for state-dependent slots");
+        let planar = model.chain == ChainKind::Planar;
+        let k = if planar { 2 } else { 3 };
+        let name = match s {
+            Slot::Named(name) => name.as_str(),
+            Slot::Point { jacobian, link, point } => {
+                let st = ChainState::new(model, &DVector::from_column_slice(q));
+                let x = st.frames[*link].apply(point);
+                return Ok(if *jacobian {
+                    jacobian_at(&st, model, *link, &x).linear.rows(0, k).into_owned()
+                } else {
+                    DMatrix::from_fn(k, 1, |i, _| x[i])
+                });
+            }
+        };
+        let n = model.dof();
+        let ws = self.ws.as_mut().expect("a workspace with the model");
+        let zero = vec![0.0; n];
+        let mut v = vec![0.0; n];
+        match name {
+            "M" => {
+                let mut m = DMatrix::zeros(n, n);
+                dynamics::mass_matrix_in(model, ws, q, &mut m);
+                return Ok(m);
+            }
+            "c" => dynamics::rnea_in(model, ws, q, qd, &zero, &Vector3::zeros(), &mut v),
+            "g" => dynamics::rnea_in(model, ws, q, &zero, &zero, &model.gravity, &mut v),
+            "Jdot" => return Ok(jacobian_dot(model, q, qd, planar)),
+            _ => {
+                let fast = Fast {
+                    model,
+                    q: DVector::from_column_slice(q),
+                    qd: DVector::from_column_slice(qd),
+                    qdd: DVector::zeros(n),
+                };
+                return fast
+                    .value(name, &[], planar)?
+                    .ok_or_else(|| format!("`{name}` has no numeric routine"));
+            }
+        }
+        Ok(DMatrix::from_column_slice(n, 1, &v))
+    }
+}
+
+/// J̇(q, q̇) of the end effector, the shape of the built-in `J` (planar: the 2 position
+/// rows; spatial: [J̇_v; J̇_ω], 6×n). Column i, with axis z_i at o_i carried by body
+/// i − 1 (angular velocity ω_{i−1}, ż_i = ω_{i−1} × z_i): revolute
+/// `d/dt (z_i × (p − o_i)) = ż_i × (p − o_i) + z_i × (ṗ − ȯ_i)`, `d/dt z_i = ż_i`;
+/// prismatic `d/dt z_i = ż_i`, no angular part.
+pub fn jacobian_dot(model: &RobotModel, q: &[f64], qd: &[f64], planar: bool) -> DMatrix<f64> {
+    let n = model.dof();
+    let st = ChainState::new(model, &DVector::from_column_slice(q));
+    let motion = body_motions(model, &st, qd, &vec![0.0; n]);
+    let p = st.tool.p;
+    let (v_p, _) = motion[n - 1].point(&st.frames[n - 1].p, &p);
+    let mut out = DMatrix::zeros(6, n);
+    for i in 0..n {
+        let (omega, v_o) = match i {
+            0 => (Vector3::zeros(), Vector3::zeros()),
+            _ => {
+                let m = &motion[i - 1];
+                (m.omega, m.point(&st.frames[i - 1].p, &st.origins[i]).0)
+            }
+        };
+        let z = st.axes[i];
+        let z_dot = omega.cross(&z);
+        let (lin, ang) = match model.joints[i].kind {
+            JointKind::Revolute => (
+                z_dot.cross(&(p - st.origins[i])) + z.cross(&(v_p - v_o)),
+                z_dot,
+            ),
+            JointKind::Prismatic => (z_dot, Vector3::zeros()),
+        };
+        out.fixed_view_mut::<3, 1>(0, i).copy_from(&lin);
+        out.fixed_view_mut::<3, 1>(3, i).copy_from(&ang);
+    }
+    if planar {
+        out.rows(0, 2).into_owned()
+    } else {
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::algorithms::kinematics::{jacobian, jdot_qdot};
+    use crate::model::build::{planar, PlanarLink};
+    use nalgebra::Vector2;
+
+    fn arm() -> RobotModel {
+        let link = |kind, length| PlanarLink {
+            kind,
+            length,
+            angle: 0.0,
+            mass: 1.0,
+            com: Vector2::new(0.5, 0.0),
+            inertia: 0.1,
+        };
+        planar(
+            &[
+                link(JointKind::Revolute, 1.0),
+                link(JointKind::Prismatic, 0.5),
+                link(JointKind::Revolute, 0.8),
+            ],
+            Vector2::new(0.0, -9.81),
+        )
+    }
+
+    #[test]
+    fn jdot_times_qdot_is_the_drift_and_matches_central_differences() {
+        // Independent checks: J̇ q̇ = the acceleration of the tip at q̈ = 0 (Newton–Euler
+        // kinematics), and J̇ ≈ (J(q + h q̇) − J(q − h q̇)) / 2h, error O(h²) ≈ 1e-8.
+        let m = arm();
+        let (q, qd) = ([0.3, 0.4, -1.1], [0.7, -0.5, 1.3]);
+        let jd = jacobian_dot(&m, &q, &qd, true);
+        let drift = jdot_qdot(&m, &DVector::from_row_slice(&q), &DVector::from_row_slice(&qd)).0;
+        let jq = &jd * DVector::from_row_slice(&qd);
+        assert!((jq[0] - drift[0]).abs() < 1e-12 && (jq[1] - drift[1]).abs() < 1e-12);
+        let h = 1e-5;
+        let at = |s: f64| {
+            let x: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a + s * h * b).collect();
+            jacobian(&m, &DVector::from_vec(x)).linear.rows(0, 2).into_owned()
+        };
+        let fd = (at(1.0) - at(-1.0)) / (2.0 * h);
+        assert!((&fd - &jd).abs().max() < 1e-8, "{fd} vs {jd}");
+    }
+}
