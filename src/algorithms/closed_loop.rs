@@ -93,9 +93,12 @@ impl RobotPlant {
             match &d.what {
                 External::Torque(v) => self.ext.iter_mut().zip(v).for_each(|(e, x)| *e += x),
                 External::Force { link, point, force } => {
-                    let j = jacobian_point(&self.model, &DVector::from_column_slice(q), *link, point);
+                    let j =
+                        jacobian_point(&self.model, &DVector::from_column_slice(q), *link, point);
                     for (i, e) in self.ext.iter_mut().enumerate() {
-                        *e += (0..force.len()).map(|r| j.linear[(r, i)] * force[r]).sum::<f64>();
+                        *e += (0..force.len())
+                            .map(|r| j.linear[(r, i)] * force[r])
+                            .sum::<f64>();
                     }
                 }
             }
@@ -469,7 +472,10 @@ fn run_steps<L: FeedbackLaw>(
 ) -> Result<Stop, SimError> {
     while ode.t < opts.horizon {
         let phase = cl.plant.phase;
-        let t_end = cl.events.get(phase).map_or(opts.horizon, |e| e.min(opts.horizon));
+        let t_end = cl
+            .events
+            .get(phase)
+            .map_or(opts.horizon, |e| e.min(opts.horizon));
         if let Err(e) = ode.step(&mut |t, y, dy| cl.rhs(t, y, dy), t_end) {
             return Err(if cl.mass_ok {
                 SimError::Ode(e)

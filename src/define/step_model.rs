@@ -31,7 +31,12 @@ impl Slot {
 
     /// `J_point`/`p_point` with the link (1-based, a whole number) and the point
     /// (planar: a distance along the link or a 2-vector; spatial: a 3-vector).
-    pub fn point(name: &str, link: &DMatrix<f64>, p: &DMatrix<f64>, n: usize) -> Result<Slot, String> {
+    pub fn point(
+        name: &str,
+        link: &DMatrix<f64>,
+        p: &DMatrix<f64>,
+        n: usize,
+    ) -> Result<Slot, String> {
         let k = link[0];
         if link.len() != 1 || k.fract() != 0.0 || k < 1.0 || k > n as f64 {
             return Err(format!("the link is a whole number from 1 to {n}"));
@@ -102,11 +107,18 @@ impl<'a> StepModel<'a> {
         let k = if planar { 2 } else { 3 };
         let name = match s {
             Slot::Named(name) => name.as_str(),
-            Slot::Point { jacobian, link, point } => {
+            Slot::Point {
+                jacobian,
+                link,
+                point,
+            } => {
                 let st = ChainState::new(model, &DVector::from_column_slice(q));
                 let x = st.frames[*link].apply(point);
                 return Ok(if *jacobian {
-                    jacobian_at(&st, model, *link, &x).linear.rows(0, k).into_owned()
+                    jacobian_at(&st, model, *link, &x)
+                        .linear
+                        .rows(0, k)
+                        .into_owned()
                 } else {
                     DMatrix::from_fn(k, 1, |i, _| x[i])
                 });
@@ -213,13 +225,21 @@ mod tests {
         let m = arm();
         let (q, qd) = ([0.3, 0.4, -1.1], [0.7, -0.5, 1.3]);
         let jd = jacobian_dot(&m, &q, &qd, true);
-        let drift = jdot_qdot(&m, &DVector::from_row_slice(&q), &DVector::from_row_slice(&qd)).0;
+        let drift = jdot_qdot(
+            &m,
+            &DVector::from_row_slice(&q),
+            &DVector::from_row_slice(&qd),
+        )
+        .0;
         let jq = &jd * DVector::from_row_slice(&qd);
         assert!((jq[0] - drift[0]).abs() < 1e-12 && (jq[1] - drift[1]).abs() < 1e-12);
         let h = 1e-5;
         let at = |s: f64| {
             let x: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a + s * h * b).collect();
-            jacobian(&m, &DVector::from_vec(x)).linear.rows(0, 2).into_owned()
+            jacobian(&m, &DVector::from_vec(x))
+                .linear
+                .rows(0, 2)
+                .into_owned()
         };
         let fd = (at(1.0) - at(-1.0)) / (2.0 * h);
         assert!((&fd - &jd).abs().max() < 1e-8, "{fd} vs {jd}");

@@ -18,7 +18,7 @@ use nalgebra::DMatrix;
 use super::error::{DefineError, Fail};
 use super::funcs::Func;
 use super::jet::JMat;
-use super::program::{integer_args, state_dependent, Definition, Node, NodeKind, Program};
+use super::program::{integer_args, Definition, Node, NodeKind, Program};
 use super::robot::{ChainShape, LazyChain, Robot};
 use super::step_model::{Slot, StepModel};
 use super::syntax::BinOp;
@@ -41,6 +41,8 @@ enum Op {
     Slot(usize, usize),
     /// An earlier definition.
     Entry(usize),
+    /// A value the caller sets at each state.
+    Input,
     Neg(Box<Op>),
     Transpose(Box<Op>),
     Bin(BinOp, Box<Op>, Box<Op>, usize),
@@ -78,12 +80,21 @@ pub struct StepError {
 
 impl StepProgram {
     /// Checks and lowers `defs` (in order) for a chain of `shape`; `params` are the
-    /// declared symbols with their values.
+    /// declared symbols with their values; `inputs` (name, rows, cols) are values the
+    /// caller sets at each state ([`StepEval::set_input`]), entries `0..inputs.len()`,
+    /// readable by every definition.
     pub fn compile(
         defs: &[Definition],
+        inputs: &[(&str, usize, usize)],
         shape: &ChainShape,
         params: &BTreeMap<String, f64>,
     ) -> Result<StepProgram, DefineError> {
+        let mut all: Vec<Definition> = inputs
+            .iter()
+            .map(|(name, r, c)| Definition::new(name, &format!("zeros({r}, {c})")))
+            .collect();
+        all.extend_from_slice(defs);
+        let defs = all.as_slice();
         let lazy = LazyChain::new(shape.clone(), || {
             Err("a simulation law is evaluated numerically".into())
         });
@@ -98,13 +109,17 @@ impl StepProgram {
         };
         for (i, e) in prog.entries.iter().enumerate() {
             let fail = |f: Fail| DefineError::from_fail(&e.key, &e.text, None, f);
-            let dims = e.node.dims.known().expect("per-step nodes have known shapes");
-            let lower = Lower {
-                prog: &prog,
-                upto: i,
-                params,
+            let dims = e
+                .node
+                .dims
+                .known()
+                .expect("per-step nodes have known shapes");
+            let lower = Lower { params };
+            let op = if i < inputs.len() {
+                Op::Input
+            } else {
+                lower.node(&e.node, &mut out).map_err(fail)?
             };
-            let op = lower.node(&e.node, &mut out).map_err(fail)?;
             out.entries.push(Compiled {
                 key: e.key.clone(),
                 text: e.text.clone(),
@@ -175,17 +190,30 @@ impl StepProgram {
 
 /// The lowering of one definition.
 struct Lower<'a> {
-    prog: &'a Program,
-    /// Definitions before this one are already lowered.
-    upto: usize,
     params: &'a BTreeMap<String, f64>,
+}
+
+/// Whether an op reads the state (q, q̇, t, a built-in, an input or a definition that
+/// does).
+fn varies(op: &Op) -> bool {
+    match op {
+        Op::Const(_) => false,
+        Op::Time | Op::Q(_) | Op::Qd(_) | Op::QVec | Op::QdVec | Op::Slot(..) | Op::Entry(_) => {
+            true
+        }
+        Op::Input => true,
+        Op::Neg(x) | Op::Transpose(x) | Op::Index(x, ..) => varies(x),
+        Op::Bin(_, l, r, _) => varies(l) || varies(r),
+        Op::Matrix(rows) => rows.iter().flatten().any(varies),
+        Op::Call(_, args, ..) => args.iter().any(varies),
+    }
 }
 
 impl Lower<'_> {
     /// The node lowered; a state-independent node evaluated once.
     fn node(&self, n: &Node, out: &mut StepProgram) -> Result<Op, Fail> {
         let op = self.lower(n, out)?;
-        if matches!(op, Op::Const(_)) || state_dependent(n, &self.prog.entries[..self.upto]) {
+        if matches!(op, Op::Const(_)) || varies(&op) {
             return Ok(op);
         }
         Ok(Op::Const(State::constant(&op, out)?))
@@ -197,7 +225,9 @@ impl Lower<'_> {
         Ok(match &n.kind {
             NodeKind::Num(x, _) => Op::Const(DMatrix::from_element(1, 1, *x)),
             NodeKind::Pi => Op::Const(DMatrix::from_element(1, 1, std::f64::consts::PI)),
-            NodeKind::Text(_) => return Err(Fail::new(pos, "a string is only an option of norm()")),
+            NodeKind::Text(_) => {
+                return Err(Fail::new(pos, "a string is only an option of norm()"))
+            }
             NodeKind::Var(v) => self.var(*v, pos)?,
             NodeKind::Vector(vs) => match vs.first().map(|v| v.kind()) {
                 Some(VarKind::Q(_)) => Op::QVec,
@@ -214,7 +244,9 @@ impl Lower<'_> {
             NodeKind::Builtin(name, args) => self.builtin(name, args, pos, out)?,
             NodeKind::Neg(x) => Op::Neg(bx(self.node(x, out)?)),
             NodeKind::Transpose(x) => Op::Transpose(bx(self.node(x, out)?)),
-            NodeKind::Bin(op, l, r) => Op::Bin(*op, bx(self.node(l, out)?), bx(self.node(r, out)?), pos),
+            NodeKind::Bin(op, l, r) => {
+                Op::Bin(*op, bx(self.node(l, out)?), bx(self.node(r, out)?), pos)
+            }
             NodeKind::Matrix(rows) => Op::Matrix(
                 rows.iter()
                     .map(|r| r.iter().map(|x| self.node(x, out)).collect())
@@ -276,7 +308,13 @@ impl Lower<'_> {
     }
 
     /// A built-in: its slot; the arguments of `J_point`/`p_point` are constants.
-    fn builtin(&self, name: &str, args: &[Node], pos: usize, out: &mut StepProgram) -> Result<Op, Fail> {
+    fn builtin(
+        &self,
+        name: &str,
+        args: &[Node],
+        pos: usize,
+        out: &mut StepProgram,
+    ) -> Result<Op, Fail> {
         let slot = match args {
             [] => Slot::named(name),
             [link, point] => {
@@ -285,7 +323,8 @@ impl Lower<'_> {
                     _ => Err(Fail::new(a.pos, "must not depend on the state")),
                 };
                 let (l, p) = (num(link, out)?, num(point, out)?);
-                Slot::point(name, &l, &p, out.n).map_err(|m| Fail::new(pos, format!("{name}: {m}")))?
+                Slot::point(name, &l, &p, out.n)
+                    .map_err(|m| Fail::new(pos, format!("{name}: {m}")))?
             }
             _ => unreachable!("built-ins take 0 or 2 arguments"),
         };
@@ -349,6 +388,12 @@ impl StepEval<'_> {
         st.model.clear();
     }
 
+    /// Sets input `i` (entry `i`, in the order given to [`StepProgram::compile`]) at the
+    /// current state.
+    pub fn set_input(&mut self, i: usize, value: DMatrix<f64>) {
+        self.st.memo[i] = Some(value);
+    }
+
     /// Definition `i` at the current state.
     pub fn get(&mut self, i: usize) -> Result<&DMatrix<f64>, StepError> {
         if self.st.memo[i].is_none() {
@@ -381,6 +426,7 @@ impl State<'_> {
         let one = |x: f64| DMatrix::from_element(1, 1, x);
         Ok(match op {
             Op::Const(m) => m.clone(),
+            Op::Input => return Err(Fail::new(0, "an input without a value at this state")),
             Op::Time => one(self.t),
             Op::Q(i) => one(self.q[*i]),
             Op::Qd(i) => one(self.qd[*i]),
@@ -473,7 +519,10 @@ fn power(a: DMatrix<f64>, e: f64, pos: usize) -> Result<DMatrix<f64>, Fail> {
         return Ok(DMatrix::from_element(1, 1, y));
     }
     let Some(k) = int else {
-        return Err(Fail::new(pos, "a matrix power needs an integer constant exponent"));
+        return Err(Fail::new(
+            pos,
+            "a matrix power needs an integer constant exponent",
+        ));
     };
     let base = if k < 0 {
         nlinalg::inv(&JMat::from_values(&a), pos)?.values()

@@ -2,6 +2,7 @@
 //! how the closed loop is integrated (horizon, tolerances, saturation, initial errors,
 //! stop conditions). Read by `solver = "simulation"`.
 
+use super::define::DefineTable;
 use super::value::{MatOrDiag, Name, Num, NumOrVec, NumVec};
 use serde::Deserialize;
 use toml::Spanned;
@@ -12,8 +13,16 @@ use toml::Spanned;
 #[serde(deny_unknown_fields)]
 pub struct ControllerSection {
     /// `pd_gravity`, `computed_torque`, `cartesian_computed_torque`, `null_space`,
-    /// `joint_decomposition`.
-    pub law: Name,
+    /// `joint_decomposition` (or `tau` instead).
+    pub law: Option<Name>,
+    /// A law written in the `[define]` language, evaluated at every integration step:
+    /// `tau = "M*(qddot_d + KD*(qdot_d - qdot) + KP*(q_d - q)) + c + g"` [N·m | N].
+    pub tau: Option<Spanned<String>>,
+    /// Named constants of `tau` (gains, set-points), in order: numbers, arrays, rows of
+    /// numbers, or constant expressions (`KP = "diag([100, 100, 100])"`).
+    pub constants: Option<Spanned<DefineTable>>,
+    /// The reference trajectory of `tau`: `q_d`, `qdot_d`, `qddot_d` of t.
+    pub reference: Option<ReferenceSection>,
     /// Joint set-point q_d [rad | m] (joint laws).
     pub q_d: Option<NumVec>,
     /// End-effector set-point p_d [m] (task laws); default f(q) at `[configuration]`.
@@ -36,6 +45,22 @@ pub struct ControllerSection {
     pub alpha: Option<Num>,
     /// The controller's model, when it differs from the plant's.
     pub model: Option<ControllerModel>,
+}
+
+/// `[controller.reference]`: a trajectory q_d(t), q̇_d(t), q̈_d(t) for `tau`, as
+/// `[define]`-language expressions of t, or a rest-to-rest `profile` from
+/// `[configuration]` q to `q_final` in `duration` seconds (held after it).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceSection {
+    pub q_d: Option<Spanned<String>>,
+    pub qdot_d: Option<Spanned<String>>,
+    pub qddot_d: Option<Spanned<String>>,
+    /// `cubic` or `quintic` (any rest-to-rest timing law of `time_scaling`).
+    pub profile: Option<Name>,
+    pub q_final: Option<NumVec>,
+    /// [s].
+    pub duration: Option<Num>,
 }
 
 /// `[controller.model]`: model mismatch.
@@ -74,4 +99,60 @@ pub struct SimulationSection {
     pub stop_at_convergence: Option<Spanned<bool>>,
     /// Stop when |det J12| (decomposition) or σ_min(J) falls to this (default 1e-6).
     pub singular_threshold: Option<Num>,
+    /// The plant's own parameters where they differ from `[robot]` (the controller's
+    /// nominal model): a model mismatch.
+    pub plant: Option<PlantSection>,
+    /// A contact force on a link point, τ_ext = J_kᵀ F.
+    pub contact: Option<ContactSection>,
+    /// An actuator fault: a torque added to the command.
+    pub fault: Option<FaultSection>,
+}
+
+/// `[simulation.plant]`: overrides of `[robot]` for the plant.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSection {
+    /// Gravity [m/s²] as in `[robot]`.
+    pub gravity: Option<NumVec>,
+    /// One table per link of `[robot]`, in order, with the keys that differ (`{}` for
+    /// none): `length`, `angle`, `a`, `alpha`, `d`, `theta`, `mass`, `com`, `inertia`.
+    pub links: Option<toml::Spanned<Vec<toml::Spanned<PlantLink>>>>,
+}
+
+/// The keys of one link that the plant overrides.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantLink {
+    pub length: Option<Num>,
+    pub angle: Option<Num>,
+    pub a: Option<Num>,
+    pub alpha: Option<Num>,
+    pub d: Option<Num>,
+    pub theta: Option<Num>,
+    pub mass: Option<Num>,
+    pub com: Option<NumOrVec>,
+    pub inertia: Option<MatOrDiag>,
+}
+
+/// `[simulation.contact]`: a force F [N] (base frame: 2 entries planar, 3 spatial) at a
+/// point of link `link` (1-based; planar: distance along the link or a 2-vector in its
+/// frame; DH: a 3-vector in frame i) [m], on while `from ≤ t < until` [s].
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSection {
+    pub link: Num,
+    pub point: NumOrVec,
+    pub force: NumVec,
+    pub from: Option<Num>,
+    pub until: Option<Num>,
+}
+
+/// `[simulation.fault]`: a torque [N·m | N] per joint added to the command while
+/// `from ≤ t < until` [s].
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultSection {
+    pub tau: NumVec,
+    pub from: Option<Num>,
+    pub until: Option<Num>,
 }

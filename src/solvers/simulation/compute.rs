@@ -1,25 +1,164 @@
-//! The compute pass of `solver = "simulation"`: the closed loop of the plant and the
-//! controller (with its model mismatch) integrated from the initial state.
+//! The compute pass of `solver = "simulation"`: the closed loop of the plant (with its
+//! parameters, contact forces and faults) and the controller (a built-in scheme on the
+//! nominal model with its mass mismatch, or a law written in the `[define]` language,
+//! evaluated from its compiled form at every stage) integrated from the initial state.
 
-use super::input::SimulationInput;
-use crate::algorithms::closed_loop::{simulate, RobotPlant, SimError, Trajectory};
+use super::input::{LawInput, Profile, SimulationInput, UserLaw};
+use crate::algorithms::closed_loop::{
+    simulate, FeedbackLaw, RobotPlant, Sample, SimError, Trajectory,
+};
 use crate::algorithms::control::{scaled_model, Controller};
+use crate::define::stepwise::{StepError, StepEval};
+use nalgebra::DMatrix;
 
-/// Runs the simulation: the plant is `input.model`, the controller's model the same
-/// with its masses and inertias × `input.scale`.
-pub fn run(input: &SimulationInput) -> Result<Trajectory, SimError> {
+/// Why a run failed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RunError {
+    Sim(SimError),
+    /// A written law (or its reference) failed at a state the run could not avoid.
+    Law(StepError),
+}
+
+/// Runs the simulation: the plant is `input.plant` (else `input.model`) with the
+/// disturbances; the controller's model is `input.model` with its masses and inertias
+/// × `input.scale`.
+pub fn run(input: &SimulationInput) -> Result<Trajectory, RunError> {
     let model = &input.model;
     let ctrl_model = match &input.scale {
         Some(s) => scaled_model(model, s),
         None => model.clone(),
     };
-    let mut plant = RobotPlant::new(model.clone());
-    let mut controller = Controller::new(ctrl_model, input.law.clone());
-    simulate(
-        &mut plant,
-        &mut controller,
-        &input.q0,
-        &input.qd0,
-        &input.opts,
-    )
+    let mut plant = RobotPlant::new(input.plant.clone().unwrap_or_else(|| model.clone()));
+    plant.disturbances = input.disturbances.clone();
+    let (q0, qd0, opts) = (&input.q0, &input.qd0, &input.opts);
+    match &input.law {
+        LawInput::Builtin(law) => {
+            let mut c = Controller::new(ctrl_model, law.clone());
+            simulate(&mut plant, &mut c, q0, qd0, opts).map_err(RunError::Sim)
+        }
+        LawInput::User(law) => {
+            let mut c = UserController::new(law, &ctrl_model);
+            let out = simulate(&mut plant, &mut c, q0, qd0, opts);
+            match (out, c.failure) {
+                (Err(_), Some(f)) => Err(RunError::Law(f)),
+                (out, _) => out.map_err(RunError::Sim),
+            }
+        }
+    }
+}
+
+/// q_d, q̇_d, q̈_d of a rest-to-rest profile at t: q0 + Δ σ(t/T), Δ σ'/T, Δ σ''/T²;
+/// q1 at rest after T.
+pub fn profile_at(p: &Profile, t: f64) -> [Vec<f64>; 3] {
+    let tau = (t / p.duration).clamp(0.0, 1.0);
+    let s = p.shape.eval(tau);
+    let moving = t < p.duration;
+    let (ds, dds) = if moving {
+        (s.ds / p.duration, s.dds / (p.duration * p.duration))
+    } else {
+        (0.0, 0.0)
+    };
+    let delta = p.q0.iter().zip(&p.q1).map(|(a, b)| b - a);
+    let q =
+        p.q0.iter()
+            .zip(delta.clone())
+            .map(|(a, d)| a + d * s.s)
+            .collect();
+    [
+        q,
+        delta.clone().map(|d| d * ds).collect(),
+        delta.map(|d| d * dds).collect(),
+    ]
+}
+
+/// A written law over the controller's model: its compiled program evaluated once per
+/// state (built-ins and definitions memoized at that state).
+pub struct UserController<'a> {
+    law: &'a UserLaw,
+    eval: StepEval<'a>,
+    /// The first failure of the law, kept to explain a run that stops.
+    pub failure: Option<StepError>,
+}
+
+impl<'a> UserController<'a> {
+    pub fn new(law: &'a UserLaw, model: &'a crate::model::RobotModel) -> Self {
+        UserController {
+            eval: law.program.evaluator(model),
+            law,
+            failure: None,
+        }
+    }
+
+    /// Moves the program to (t, q, q̇), with the profile's values when it has one.
+    fn at(&mut self, t: f64, q: &[f64], qd: &[f64]) {
+        self.eval.set_state(t, q, qd);
+        if let Some(p) = &self.law.profile {
+            for (i, v) in profile_at(p, t).into_iter().enumerate() {
+                self.eval.set_input(i, DMatrix::from_vec(v.len(), 1, v));
+            }
+        }
+    }
+
+    /// Entry `i` at the current state as numbers, recording the first failure.
+    fn value(&mut self, i: usize) -> Option<Vec<f64>> {
+        match self.eval.get(i) {
+            Ok(m) => Some(m.iter().copied().collect()),
+            Err(e) => {
+                self.failure.get_or_insert(e);
+                None
+            }
+        }
+    }
+
+    /// `reference − actual` for the entry `i` (q_d or qdot_d), empty without it.
+    fn error(&mut self, i: Option<usize>, x: &[f64]) -> Vec<f64> {
+        let Some(v) = i.and_then(|i| self.value(i)) else {
+            return Vec::new();
+        };
+        v.iter().zip(x).map(|(d, a)| d - a).collect()
+    }
+}
+
+impl FeedbackLaw for UserController<'_> {
+    fn torque(&mut self, t: f64, q: &[f64], qd: &[f64], tau: &mut [f64]) -> bool {
+        self.at(t, q, qd);
+        match self.value(self.law.tau) {
+            Some(v) => {
+                tau.copy_from_slice(&v);
+                true
+            }
+            None => false,
+        }
+    }
+
+    fn observe(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Sample {
+        self.at(t, q, qd);
+        let tau = self
+            .value(self.law.tau)
+            .unwrap_or_else(|| vec![f64::NAN; q.len()]);
+        Sample {
+            t,
+            q: q.to_vec(),
+            qd: qd.to_vec(),
+            tau,
+            saturated: false,
+            error: self.error(self.law.q_d, q),
+            error_rate: self.error(self.law.qdot_d, qd),
+            tau_ext: Vec::new(),
+            p: None,
+            det: None,
+            sigma: None,
+        }
+    }
+
+    /// ‖e‖ and ‖ė‖ (‖q̇‖ without a reference velocity) within `tol`.
+    fn converged(&self, s: &Sample, tol: f64) -> bool {
+        let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let rate = if s.error_rate.is_empty() {
+            &s.qd
+        } else {
+            &s.error_rate
+        };
+        norm(&s.error) < tol && norm(rate) < tol
+    }
 }

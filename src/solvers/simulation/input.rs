@@ -3,14 +3,24 @@
 //! model, the typed law, the initial state, the integration options and the
 //! controller's model mismatch). Every check of the file lives here, with its key, span and hint.
 
-use crate::algorithms::closed_loop::{Options, MAX_STEPS};
-use crate::algorithms::control::{self, position_task, TorqueLaw};
+use crate::algorithms::closed_loop::{Disturbance, External, Options, MAX_STEPS};
+use crate::algorithms::control::{self, position_task, Target, TorqueLaw};
+use crate::algorithms::trajectory::Shape;
+use crate::define::robot::ChainShape;
+use crate::define::stepwise::StepProgram;
+use crate::define::{DefineError, Definition};
 use crate::error::InputError;
-use crate::model::RobotModel;
+use crate::model::{ChainKind, JointKind, RobotModel};
 use crate::numerics::ode::Tolerances;
-use crate::problem::controller::{ControllerSection, SimulationSection};
-use crate::problem::{robot, Env, MatOrDiag, Num, NumOrVec, NumVec, Problem};
-use nalgebra::{DMatrix, DVector};
+use crate::problem::controller::{
+    ContactSection, ControllerSection, FaultSection, PlantSection, ReferenceSection,
+    SimulationSection,
+};
+use crate::problem::robot::RobotSection;
+use crate::problem::{line_col, robot, Env, MatOrDiag, Num, NumOrVec, NumVec, Problem};
+use nalgebra::{DMatrix, DVector, Vector3};
+use std::ops::Range;
+use toml::Spanned;
 
 /// The control laws of `controller.law`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -68,15 +78,91 @@ const LAWS: &[LawSpec] = &[
 /// The shortest horizon [s]: the integrator resolves steps down to 1e-14 × max(t, 1 s).
 pub const MIN_HORIZON: f64 = 1e-9;
 
+/// The law of a run: a built-in scheme, or one written in the `[define]` language.
+#[derive(Debug, Clone)]
+pub enum LawInput {
+    Builtin(TorqueLaw),
+    User(UserLaw),
+}
+
+/// `controller.tau`, compiled, with what the report and the monitors need.
+#[derive(Debug, Clone)]
+pub struct UserLaw {
+    pub program: StepProgram,
+    /// The entry of τ (n×1).
+    pub tau: usize,
+    /// The entries named `q_d` and `qdot_d` (n×1) when the program has them: the
+    /// tracked errors e = q_d − q and ė = q̇_d − q̇.
+    pub q_d: Option<usize>,
+    pub qdot_d: Option<usize>,
+    /// A rest-to-rest profile that feeds the inputs q_d, qdot_d, qddot_d (entries 0–2).
+    pub profile: Option<Profile>,
+    /// `tau` as written.
+    pub text: String,
+    /// How the reference is given (for the report).
+    pub reference: Option<String>,
+}
+
+/// q_d(t) = q0 + (q1 − q0) σ(t/T), held at q1 after T.
+#[derive(Debug, Clone)]
+pub struct Profile {
+    pub shape: Shape,
+    pub q0: Vec<f64>,
+    pub q1: Vec<f64>,
+    pub duration: f64,
+}
+
+/// The entries of the profile's inputs.
+pub const PROFILE_INPUTS: [&str; 3] = ["q_d", "qdot_d", "qddot_d"];
+
+impl LawInput {
+    /// The built-in law, if it is one.
+    pub fn builtin(&self) -> Option<&TorqueLaw> {
+        match self {
+            LawInput::Builtin(l) => Some(l),
+            LawInput::User(_) => None,
+        }
+    }
+
+    /// Whether the law regulates the end-effector position.
+    pub fn has_task(&self) -> bool {
+        self.builtin().is_some_and(TorqueLaw::has_task)
+    }
+
+    /// The driven joint and its target (built-in task laws).
+    pub fn joint_target(&self) -> Option<(usize, f64)> {
+        self.builtin().and_then(TorqueLaw::joint_target)
+    }
+
+    /// The regulated quantities (a user law: each joint when it has `q_d`).
+    pub fn targets(&self, n: usize, m: usize) -> Vec<Target> {
+        match self {
+            LawInput::Builtin(l) => l.targets(n, m),
+            LawInput::User(u) if u.q_d.is_some() => (0..n)
+                .map(|i| Target {
+                    key: format!("q{}", i + 1),
+                    indices: vec![i],
+                })
+                .collect(),
+            LawInput::User(_) => Vec::new(),
+        }
+    }
+}
+
 /// A simulation, read and checked.
 #[derive(Debug, Clone)]
 pub struct SimulationInput {
-    /// The plant.
+    /// The nominal model (`[robot]`): the controller's, and the plant's unless
+    /// `plant` is given.
     pub model: RobotModel,
+    /// The plant, when `[simulation.plant]` makes it differ from `[robot]`.
+    pub plant: Option<RobotModel>,
+    /// Contact forces and faults acting on the plant.
+    pub disturbances: Vec<Disturbance>,
     /// The law with its gains and set-points (joints 0-based).
-    pub law: TorqueLaw,
+    pub law: LawInput,
     /// The law's title in the report.
-    pub law_title: &'static str,
+    pub law_title: String,
     /// The initial state: `[configuration]` plus `simulation.q_error`, `qdot_error`.
     pub q0: Vec<f64>,
     pub qd0: Vec<f64>,
@@ -103,8 +189,7 @@ pub fn read(env: &Env) -> Result<SimulationInput, InputError> {
     let (q_nom, qd_nom) = read_configuration(env, n)?;
     let ctrl = p.require(&p.doc.controller, "controller")?;
     let sim = p.require(&p.doc.simulation, "simulation")?;
-    let spec = law_spec(p, ctrl)?;
-    let law = build_law(&Law { env, c: ctrl, spec }, &model, &q_nom)?;
+    let (law, law_title) = read_law(env, ctrl, &model, (&q_nom, &qd_nom))?;
     let opts = build_options(env, sim, n)?;
     let q0 = offset(env, &q_nom, &sim.q_error, "simulation.q_error")?;
     let qd0 = offset(env, &qd_nom, &sim.qdot_error, "simulation.qdot_error")?;
@@ -113,10 +198,18 @@ pub fn read(env: &Env) -> Result<SimulationInput, InputError> {
         Some(v) => nonneg(env, v, "simulation.output_interval")?,
         None => opts.horizon / 500.0,
     };
+    let robot = p.doc.robot.as_ref().expect("required above");
+    let plant = match &sim.plant {
+        Some(ps) => Some(read_plant(env, robot, ps)?),
+        None => None,
+    };
+    let disturbances = read_disturbances(env, sim, &model)?;
     Ok(SimulationInput {
         model,
+        plant,
+        disturbances,
         law,
-        law_title: spec.title,
+        law_title,
         q0,
         qd0,
         opts,
@@ -168,7 +261,7 @@ fn read_configuration(env: &Env, n: usize) -> Result<(Vec<f64>, Vec<f64>), Input
 fn read_mass_scale(
     env: &Env,
     c: &ControllerSection,
-    law: &TorqueLaw,
+    law: &LawInput,
     n: usize,
 ) -> Result<Option<Vec<f64>>, InputError> {
     let key = "controller.model.mass_scale";
@@ -176,14 +269,18 @@ fn read_mass_scale(
         return Ok(None);
     };
     let s = per_joint(env, v, key, n, Lower::NonNegative)?;
-    if !matches!(law, TorqueLaw::PdGravity { .. }) && s.iter().all(|x| *x == 0.0) {
+    let builtin = law.builtin();
+    let name = c.law.as_ref().map_or("tau", |l| l.get_ref().as_str());
+    if !matches!(builtin, Some(TorqueLaw::PdGravity { .. }))
+        && builtin.is_some()
+        && s.iter().all(|x| *x == 0.0)
+    {
         return Err(env.problem.error(
             key,
             v.span(),
             format!(
-                "with every factor 0 the controller's model has no mass: law `{}` would command \
-                 τ = M̂ a + ĉ + ĝ = 0",
-                c.law.get_ref()
+                "with every factor 0 the controller's model has no mass: law `{name}` would command \
+                 τ = M̂ a + ĉ + ĝ = 0"
             ),
             Some(
                 "give some link a factor > 0; for a plain PD without a gravity model use \
@@ -306,17 +403,72 @@ fn matrix(
 }
 
 /// `controller.law` resolved to its entry of [`LAWS`].
-fn law_spec(p: &Problem, c: &ControllerSection) -> Result<&'static LawSpec, InputError> {
-    let name = c.law.get_ref().as_str();
+fn law_spec(p: &Problem, law: &Spanned<String>) -> Result<&'static LawSpec, InputError> {
+    let name = law.get_ref().as_str();
     LAWS.iter().find(|l| l.name == name).ok_or_else(|| {
         let names: Vec<&str> = LAWS.iter().map(|l| l.name).collect();
         p.error(
             "controller.law",
-            c.law.span(),
+            law.span(),
             format!("unknown control law `{name}`"),
-            Some(format!("use one of: {}", names.join(", "))),
+            Some(format!(
+                "use one of: {}, or write the law as tau = \"...\"",
+                names.join(", ")
+            )),
         )
     })
+}
+
+/// `controller.law` (a built-in scheme) or `controller.tau` (a written law): exactly
+/// one of them.
+fn read_law(
+    env: &Env,
+    c: &ControllerSection,
+    model: &RobotModel,
+    nominal: (&[f64], &[f64]),
+) -> Result<(LawInput, String), InputError> {
+    let p = env.problem;
+    match (&c.law, &c.tau) {
+        (Some(law), None) => {
+            if let Some(k) = user_keys(c) {
+                return Err(p.key_error(
+                    &format!("controller.{k}"),
+                    format!("`{k}` belongs to a written law `tau`, not to law = \"{}\"", law.get_ref()),
+                    Some("remove it, or replace `law` by tau = \"...\""),
+                ));
+            }
+            let spec = law_spec(p, law)?;
+            let l = build_law(&Law { env, c, spec }, model, nominal.0)?;
+            Ok((LawInput::Builtin(l), spec.title.to_string()))
+        }
+        (None, Some(tau)) => {
+            let u = user_law(env, c, tau, model, nominal)?;
+            let title = format!("written law: τ = {}", tau.get_ref());
+            Ok((LawInput::User(u), title))
+        }
+        (Some(law), Some(_)) => Err(p.error(
+            "controller.tau",
+            law.span(),
+            "[controller] has both `law` and `tau`",
+            Some("keep one: a built-in scheme (`law`) or a written law (`tau`)".into()),
+        )),
+        (None, None) => Err(p.key_error(
+            "controller.law",
+            "[controller] needs a law",
+            Some("give law = \"pd_gravity\" (or another scheme), or write it: tau = \"KP*(q_d - q) - KD*qdot + g\""),
+        )),
+    }
+}
+
+/// The first key of a written law present in `[controller]`.
+fn user_keys(c: &ControllerSection) -> Option<&'static str> {
+    if c.constants.is_some() {
+        Some("constants")
+    } else if c.reference.is_some() {
+        Some("reference")
+    } else {
+        None
+    }
 }
 
 /// The `[controller]` section with its law: what the builders below read.
@@ -591,4 +743,509 @@ fn horizon_and_step(env: &Env, s: &SimulationSection) -> Result<(f64, f64), Inpu
         ));
     }
     Ok((horizon, max_step))
+}
+
+/// Where each definition of a written law comes from: its key in the file and the
+/// span of its value.
+struct Origins {
+    keys: Vec<(String, String, Range<usize>)>,
+}
+
+impl Origins {
+    /// The definition `name`'s key and span.
+    fn of(&self, name: &str) -> (&str, Range<usize>) {
+        self.keys
+            .iter()
+            .find(|(n, ..)| n == name)
+            .map_or(("controller.tau", 0..0), |(_, k, s)| {
+                (k.as_str(), s.clone())
+            })
+    }
+
+    /// A definition's error at its place in the file (the character of the string when
+    /// it is written without escapes).
+    fn error(&self, p: &Problem, e: &DefineError, hint: Option<String>) -> InputError {
+        let (key, span) = self.of(&e.definition);
+        let body = span.start + 1;
+        let literal = p.text.get(body..body + e.text.len()) == Some(e.text.as_str());
+        let at = if literal {
+            body + e.position
+        } else {
+            span.start
+        };
+        InputError {
+            file: p.file.clone(),
+            key: key.to_string(),
+            position: (span.end > 0).then(|| line_col(&p.text, at)),
+            message: format!(
+                "{} (at character {} of `{}`)",
+                e.message,
+                e.column(),
+                e.text
+            ),
+            hint,
+        }
+    }
+}
+
+/// The keys of the built-in laws, refused beside `tau`.
+fn reject_builtin_keys(env: &Env, c: &ControllerSection) -> Result<(), InputError> {
+    let given = [
+        ("q_d", c.q_d.is_some()),
+        ("p_d", c.p_d.is_some()),
+        ("kp", c.kp.is_some()),
+        ("kd", c.kd.is_some()),
+        ("kv", c.kv.is_some()),
+        ("joint", c.joint.is_some()),
+        ("target", c.target.is_some()),
+        ("kp_joint", c.kp_joint.is_some()),
+        ("kd_joint", c.kd_joint.is_some()),
+        ("alpha", c.alpha.is_some()),
+    ];
+    match given.iter().find(|(_, g)| *g) {
+        Some((k, _)) => Err(env.problem.key_error(
+            &format!("controller.{k}"),
+            format!("a written law `tau` does not read `{k}`"),
+            Some(&format!(
+                "name it in [controller.constants] (e.g. KP = \"diag([100, 100])\") and use the name in `tau`"
+            )),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// `controller.tau` with its constants and reference, checked and compiled once.
+fn user_law(
+    env: &Env,
+    c: &ControllerSection,
+    tau: &Spanned<String>,
+    model: &RobotModel,
+    nominal: (&[f64], &[f64]),
+) -> Result<UserLaw, InputError> {
+    reject_builtin_keys(env, c)?;
+    let p = env.problem;
+    let n = model.dof();
+    let mut origins = Origins { keys: Vec::new() };
+    let mut defs = Vec::new();
+    read_constants(p, c, &mut defs, &mut origins)?;
+    let profile = match &c.reference {
+        Some(r) => read_reference(env, r, nominal.0, &mut defs, &mut origins)?,
+        None => None,
+    };
+    defs.push(Definition::new("tau", tau.get_ref()));
+    origins
+        .keys
+        .push(("tau".into(), "controller.tau".into(), tau.span()));
+    let inputs: Vec<(&str, usize, usize)> = match profile {
+        Some(_) => PROFILE_INPUTS.iter().map(|k| (*k, n, 1)).collect(),
+        None => Vec::new(),
+    };
+    let program = StepProgram::compile(&defs, &inputs, &chain_shape(model), &env.values)
+        .map_err(|e| origins.error(p, &e, None))?;
+    let sized = |name: &str| program.index(name).filter(|&i| program.dims(i) == (n, 1));
+    let tau_i = program.index("tau").expect("compiled");
+    if program.dims(tau_i) != (n, 1) {
+        let (r, k) = program.dims(tau_i);
+        return Err(p.error(
+            "controller.tau",
+            tau.span(),
+            format!("the law gives a {r}×{k} value, but the robot has {n} joints: τ is {n}×1"),
+            Some("write τ as a column of n torques, e.g. M*a + c + g with a an n×1 vector".into()),
+        ));
+    }
+    for name in ["q_d", "qdot_d", "qddot_d"] {
+        if let Some(i) = program.index(name).filter(|_| sized(name).is_none()) {
+            let (key, span) = origins.of(name);
+            let (r, k) = program.dims(i);
+            return Err(p.error(
+                key,
+                span,
+                format!("`{name}` is {r}×{k}, the robot has {n} joints: it is {n}×1"),
+                Some(format!(
+                    "give {n} entries, one per joint, as a column [a; b; …]"
+                )),
+            ));
+        }
+    }
+    let law = UserLaw {
+        tau: tau_i,
+        q_d: sized("q_d"),
+        qdot_d: sized("qdot_d"),
+        profile,
+        text: tau.get_ref().clone(),
+        reference: c.reference.as_ref().map(reference_text),
+        program,
+    };
+    check_reference_start(env, &law, model, nominal, &origins)?;
+    Ok(law)
+}
+
+/// The chain as the language's static pass sees it.
+fn chain_shape(model: &RobotModel) -> ChainShape {
+    ChainShape {
+        n: model.dof(),
+        planar: model.chain == ChainKind::Planar,
+        revolute: model
+            .joints
+            .iter()
+            .map(|j| j.kind == JointKind::Revolute)
+            .collect(),
+    }
+}
+
+/// `[controller.constants]`: each a number, an array (a column), rows of numbers, or a
+/// constant expression, as a definition.
+fn read_constants(
+    p: &Problem,
+    c: &ControllerSection,
+    defs: &mut Vec<Definition>,
+    origins: &mut Origins,
+) -> Result<(), InputError> {
+    let Some(t) = &c.constants else {
+        return Ok(());
+    };
+    for (k, v) in &t.get_ref().entries {
+        let key = format!("controller.constants.{}", k.get_ref());
+        let text = constant_text(v.get_ref()).ok_or_else(|| {
+            p.error(
+                &key,
+                v.span(),
+                "a constant is a number, an array of numbers, rows of numbers or an expression string",
+                Some(format!("e.g. {} = [100, 100, 100] or {} = \"diag([100, 100, 100])\"", k.get_ref(), k.get_ref())),
+            )
+        })?;
+        defs.push(Definition::new(k.get_ref(), &text));
+        origins.keys.push((k.get_ref().clone(), key, v.span()));
+    }
+    Ok(())
+}
+
+/// A TOML constant as an expression of the language: `[a; b]` for an array, `[a, b;
+/// c, d]` for rows.
+fn constant_text(v: &toml::Value) -> Option<String> {
+    let num = |v: &toml::Value| match v {
+        toml::Value::Integer(i) => Some(i.to_string()),
+        toml::Value::Float(x) if x.is_finite() => Some(format!("{x:?}")),
+        toml::Value::String(s) => Some(format!("({s})")),
+        _ => None,
+    };
+    match v {
+        toml::Value::String(s) => Some(s.clone()),
+        toml::Value::Array(rows) if rows.iter().all(|r| r.is_array()) && !rows.is_empty() => {
+            let rows: Option<Vec<String>> = rows
+                .iter()
+                .map(|r| {
+                    let r = r.as_array()?;
+                    let xs: Option<Vec<String>> = r.iter().map(num).collect();
+                    xs.filter(|x| !x.is_empty()).map(|x| x.join(", "))
+                })
+                .collect();
+            rows.map(|r| format!("[{}]", r.join("; ")))
+        }
+        toml::Value::Array(xs) if !xs.is_empty() => {
+            let xs: Option<Vec<String>> = xs.iter().map(num).collect();
+            xs.map(|x| format!("[{}]", x.join("; ")))
+        }
+        other => num(other),
+    }
+}
+
+/// `[controller.reference]`: the expressions q_d, qdot_d, qddot_d as definitions, or a
+/// rest-to-rest profile from the nominal q (its values are inputs).
+fn read_reference(
+    env: &Env,
+    r: &ReferenceSection,
+    q_nom: &[f64],
+    defs: &mut Vec<Definition>,
+    origins: &mut Origins,
+) -> Result<Option<Profile>, InputError> {
+    let p = env.problem;
+    let exprs = [
+        ("q_d", &r.q_d),
+        ("qdot_d", &r.qdot_d),
+        ("qddot_d", &r.qddot_d),
+    ];
+    if let Some(profile) = &r.profile {
+        if let Some((k, _)) = exprs.iter().find(|(_, v)| v.is_some()) {
+            return Err(p.key_error(
+                &format!("controller.reference.{k}"),
+                "a reference is either a `profile` or the expressions q_d, qdot_d, qddot_d",
+                Some("remove one of them"),
+            ));
+        }
+        return read_profile(env, r, profile, q_nom).map(Some);
+    }
+    if r.q_d.is_none() {
+        return Err(p.key_error(
+            "controller.reference.q_d",
+            "[controller.reference] needs q_d (an expression of t) or a `profile`",
+            Some("e.g. q_d = \"[0.5*sin(t); 0; 0]\", qdot_d = \"[0.5*cos(t); 0; 0]\""),
+        ));
+    }
+    for (name, v) in exprs {
+        if let Some(v) = v {
+            defs.push(Definition::new(name, v.get_ref()));
+            let key = format!("controller.reference.{name}");
+            origins.keys.push((name.to_string(), key, v.span()));
+        }
+    }
+    Ok(None)
+}
+
+/// `profile`, `q_final`, `duration`: a rest-to-rest motion from `[configuration]` q.
+fn read_profile(
+    env: &Env,
+    r: &ReferenceSection,
+    profile: &Spanned<String>,
+    q_nom: &[f64],
+) -> Result<Profile, InputError> {
+    let p = env.problem;
+    let shape = match profile.get_ref().as_str() {
+        "cubic" => Shape::Cubic,
+        "quintic" => Shape::Quintic,
+        "harmonic" => Shape::Harmonic,
+        "cycloidal" => Shape::Cycloidal,
+        other => {
+            return Err(p.error(
+                "controller.reference.profile",
+                profile.span(),
+                format!("unknown profile `{other}`"),
+                Some("use one of: cubic, quintic, harmonic, cycloidal".into()),
+            ))
+        }
+    };
+    let key = "controller.reference.q_final";
+    let q1 = r.q_final.as_ref().ok_or_else(|| {
+        p.key_error(
+            key,
+            "a profile needs its final configuration",
+            Some("add q_final = [..], one entry per joint"),
+        )
+    })?;
+    let q1 = env.vec(q1, key, Some(q_nom.len()))?;
+    let d = r.duration.as_ref().ok_or_else(|| {
+        p.key_error(
+            "controller.reference.duration",
+            "a profile needs its duration [s]",
+            Some("add duration = 2"),
+        )
+    })?;
+    let duration = num_positive(env, d, "controller.reference.duration")?;
+    Ok(Profile {
+        shape,
+        q0: q_nom.to_vec(),
+        q1,
+        duration,
+    })
+}
+
+/// How the reference is given, for the report.
+fn reference_text(r: &ReferenceSection) -> String {
+    match (&r.profile, &r.q_d) {
+        (Some(s), _) => format!("{} rest-to-rest profile from q(0) to q_final", s.get_ref()),
+        (None, Some(q)) => format!("q_d(t) = {}", q.get_ref()),
+        _ => String::new(),
+    }
+}
+
+/// A trajectory given as expressions must start at `[configuration]` (q_d(0) = q,
+/// q̇_d(0) = q̇): the initial error of a run is `simulation.q_error`, not a reference
+/// that starts elsewhere.
+fn check_reference_start(
+    env: &Env,
+    law: &UserLaw,
+    model: &RobotModel,
+    (q_nom, qd_nom): (&[f64], &[f64]),
+    origins: &Origins,
+) -> Result<(), InputError> {
+    if law.profile.is_some() || law.reference.is_none() {
+        return Ok(());
+    }
+    let p = env.problem;
+    let mut ev = law.program.evaluator(model);
+    ev.set_state(0.0, q_nom, qd_nom);
+    for (entry, name, want, conf) in [
+        (law.q_d, "q_d", q_nom, "q"),
+        (law.qdot_d, "qdot_d", qd_nom, "qdot"),
+    ] {
+        let Some(i) = entry else { continue };
+        let v = ev.get(i).map_err(|e| origins.error(p, &e.error, None))?;
+        let off = v
+            .iter()
+            .zip(want)
+            .position(|(a, b)| (a - b).abs() > 1e-9 * (1.0 + b.abs()));
+        if let Some(j) = off {
+            let (key, span) = origins.of(name);
+            let got: Vec<String> = v.iter().map(|x| format!("{x}")).collect();
+            return Err(p.error(
+                key,
+                span,
+                format!(
+                    "the reference does not start at the initial state: {name}(0) = [{}], [configuration] {conf} = {:?} (joint {} differs)",
+                    got.join(", "),
+                    want,
+                    j + 1
+                ),
+                Some(format!("start the trajectory at [configuration] {conf}; an initial error goes in simulation.{conf}_error")),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// `[simulation.plant]`: `[robot]` with the overridden keys, built as the plant.
+fn read_plant(
+    env: &Env,
+    robot: &RobotSection,
+    ps: &PlantSection,
+) -> Result<RobotModel, InputError> {
+    let mut r = robot.clone();
+    if let Some(g) = &ps.gravity {
+        r.gravity = g.clone();
+    }
+    if let Some(links) = &ps.links {
+        let (have, want) = (links.get_ref().len(), r.links.get_ref().len());
+        if have != want {
+            return Err(env.problem.error(
+                "simulation.plant.links",
+                links.span(),
+                format!("has {have} tables, [robot] has {want} links"),
+                Some("give one table per link, {} for a link the plant shares with [robot]".into()),
+            ));
+        }
+        for (spec, o) in r.links.get_mut().iter_mut().zip(links.get_ref()) {
+            let (s, o) = (spec.get_mut(), o.get_ref());
+            let set = |d: &mut Option<Num>, v: &Option<Num>| {
+                if v.is_some() {
+                    d.clone_from(v);
+                }
+            };
+            set(&mut s.length, &o.length);
+            set(&mut s.angle, &o.angle);
+            set(&mut s.a, &o.a);
+            set(&mut s.alpha, &o.alpha);
+            set(&mut s.d, &o.d);
+            set(&mut s.theta, &o.theta);
+            set(&mut s.mass, &o.mass);
+            if o.com.is_some() {
+                s.com.clone_from(&o.com);
+            }
+            if o.inertia.is_some() {
+                s.inertia.clone_from(&o.inertia);
+            }
+        }
+    }
+    robot::build(env, &r)
+}
+
+/// `[simulation.contact]` and `[simulation.fault]`.
+fn read_disturbances(
+    env: &Env,
+    s: &SimulationSection,
+    model: &RobotModel,
+) -> Result<Vec<Disturbance>, InputError> {
+    let mut out = Vec::new();
+    if let Some(c) = &s.contact {
+        out.push(read_contact(env, c, model)?);
+    }
+    if let Some(f) = &s.fault {
+        out.push(read_fault(env, f, model.dof())?);
+    }
+    Ok(out)
+}
+
+/// `from` (≥ 0, default 0) and `until` (> from, default ∞) of a disturbance.
+fn window(
+    env: &Env,
+    from: &Option<Num>,
+    until: &Option<Num>,
+    key: &str,
+) -> Result<(f64, f64), InputError> {
+    let t0 = match from {
+        Some(v) => nonneg(env, v, &format!("{key}.from"))?,
+        None => 0.0,
+    };
+    let t1 = match until {
+        Some(v) => {
+            let t1 = env.num(v, &format!("{key}.until"))?;
+            if t1 <= t0 {
+                return Err(env.problem.error(
+                    &format!("{key}.until"),
+                    v.span.clone(),
+                    format!("must be after `from` = {t0} s, got {t1}"),
+                    Some("remove `until` for a disturbance that stays on".into()),
+                ));
+            }
+            t1
+        }
+        None => f64::INFINITY,
+    };
+    Ok((t0, t1))
+}
+
+fn read_contact(
+    env: &Env,
+    c: &ContactSection,
+    model: &RobotModel,
+) -> Result<Disturbance, InputError> {
+    let p = env.problem;
+    let (n, planar) = (model.dof(), model.chain == ChainKind::Planar);
+    let k = env.num(&c.link, "simulation.contact.link")?;
+    if k.fract() != 0.0 || !(1.0..=n as f64).contains(&k) {
+        return Err(p.error(
+            "simulation.contact.link",
+            c.link.span.clone(),
+            format!("must be a link number from 1 to {n}, got {k}"),
+            None,
+        ));
+    }
+    let key = "simulation.contact.point";
+    let xs = match &c.point {
+        NumOrVec::One(x) => vec![env.num(x, key)?],
+        NumOrVec::Many(xs, _) => xs
+            .iter()
+            .enumerate()
+            .map(|(i, x)| env.num(x, &format!("{key}[{i}]")))
+            .collect::<Result<_, _>>()?,
+    };
+    let point = match (xs.as_slice(), planar) {
+        ([x], true) => Vector3::new(*x, 0.0, 0.0),
+        ([x, y], true) => Vector3::new(*x, *y, 0.0),
+        ([x, y, z], false) => Vector3::new(*x, *y, *z),
+        _ => {
+            let want = if planar {
+                "a distance along the link or a 2-vector in its frame"
+            } else {
+                "a 3-vector in the link's DH frame"
+            };
+            return Err(p.error(
+                key,
+                c.point.span(),
+                format!("the point is {want}, not {} numbers", xs.len()),
+                None,
+            ));
+        }
+    };
+    let m = if planar { 2 } else { 3 };
+    let force = env.vec(&c.force, "simulation.contact.force", Some(m))?;
+    let (from, until) = window(env, &c.from, &c.until, "simulation.contact")?;
+    Ok(Disturbance {
+        what: External::Force {
+            link: k as usize - 1,
+            point,
+            force,
+        },
+        from,
+        until,
+    })
+}
+
+fn read_fault(env: &Env, f: &FaultSection, n: usize) -> Result<Disturbance, InputError> {
+    let tau = env.vec(&f.tau, "simulation.fault.tau", Some(n))?;
+    let (from, until) = window(env, &f.from, &f.until, "simulation.fault")?;
+    Ok(Disturbance {
+        what: External::Torque(tau),
+        from,
+        until,
+    })
 }

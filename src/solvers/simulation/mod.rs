@@ -21,6 +21,7 @@ use crate::error::{ensure_finite, unsolvable};
 use crate::problem::Env;
 use crate::report::finite::first_non_finite;
 use crate::report::Report;
+use compute::RunError;
 
 /// The solver entry point.
 pub fn solve(env: &Env) -> anyhow::Result<Report> {
@@ -32,7 +33,33 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
 }
 
 /// A failed run as exit 2, with what to change.
-fn sim_error(e: SimError) -> anyhow::Error {
+fn sim_error(e: RunError) -> anyhow::Error {
+    let e = match e {
+        RunError::Sim(e) => e,
+        RunError::Law(f) => {
+            let key = match f.error.definition.as_str() {
+                "tau" => "controller.tau".to_string(),
+                "q_d" | "qdot_d" | "qddot_d" => {
+                    format!("controller.reference.{}", f.error.definition)
+                }
+                other => format!("controller.constants.{other}"),
+            };
+            return unsolvable(
+                format!(
+                    "{key} at t = {:.6e} s: {} (at character {} of `{}`)",
+                    f.t,
+                    f.error.message,
+                    f.error.column(),
+                    f.error.text
+                ),
+                Some(
+                    "the written law must be defined along the motion: change the gains or the \
+                     reference, or guard the operation (e.g. dls instead of pinv near a singularity)"
+                        .into(),
+                ),
+            );
+        }
+    };
     let hint = match e {
         SimError::SingularAtStart { .. } => {
             "start from a configuration where the law is defined (for the decomposition, \

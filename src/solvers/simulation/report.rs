@@ -2,7 +2,7 @@
 //! state, convergence, task deviation and singularity margin, torques, integration) and
 //! the time series for `--csv` and `--plot`.
 
-use super::input::SimulationInput;
+use super::input::{LawInput, SimulationInput};
 use crate::algorithms::closed_loop::Options;
 use crate::algorithms::closed_loop::{Sample, Stop, Trajectory};
 use crate::algorithms::control::{self, Target, TorqueLaw};
@@ -15,7 +15,8 @@ pub fn build(input: &SimulationInput, traj: &Trajectory) -> Report {
     report(Ctx {
         model: &input.model,
         law: &input.law,
-        law_title: input.law_title,
+        law_title: &input.law_title,
+        input,
         opts: &input.opts,
         traj,
         scale: input.scale.as_deref(),
@@ -25,8 +26,9 @@ pub fn build(input: &SimulationInput, traj: &Trajectory) -> Report {
 
 struct Ctx<'a> {
     model: &'a RobotModel,
-    law: &'a TorqueLaw,
-    law_title: &'static str,
+    law: &'a LawInput,
+    law_title: &'a str,
+    input: &'a SimulationInput,
     opts: &'a Options,
     traj: &'a Trajectory,
     scale: Option<&'a [f64]>,
@@ -65,7 +67,7 @@ struct Units {
 }
 
 impl Units {
-    fn new(model: &RobotModel, law: &TorqueLaw) -> Self {
+    fn new(model: &RobotModel, law: &LawInput) -> Self {
         let kinds: Vec<JointKind> = model.joints.iter().map(|j| j.kind).collect();
         let same = kinds.iter().all(|k| *k == kinds[0]);
         let revolute = |idx: &mut dyn Iterator<Item = usize>| {
@@ -78,8 +80,8 @@ impl Units {
             3 => Some("m³".to_string()),
             r => Some(format!("m^{r}")),
         };
-        let det = match law {
-            TorqueLaw::JointDecomposition { joint, .. } => {
+        let det = match law.builtin() {
+            Some(TorqueLaw::JointDecomposition { joint, .. }) => {
                 power(revolute(&mut (0..kinds.len()).filter(|i| i != joint)))
             }
             _ => None,
@@ -172,7 +174,9 @@ fn setup_section(c: &Ctx, u: &Units) -> Section {
     setup
         .push("qdot0", "q̇(0)", Value::Vector(first.qd.clone()))
         .unit(&u.qd);
-    if let TorqueLaw::Cartesian { p_d, .. } | TorqueLaw::JointDecomposition { p_d, .. } = c.law {
+    if let Some(TorqueLaw::Cartesian { p_d, .. } | TorqueLaw::JointDecomposition { p_d, .. }) =
+        c.law.builtin()
+    {
         setup
             .push(
                 "p_d",
@@ -215,12 +219,83 @@ fn setup_section(c: &Ctx, u: &Units) -> Section {
     if let Some(s) = c.scale {
         push_mass_scale(&mut setup, s, c.law);
     }
+    push_written_law(&mut setup, c);
+    push_plant(&mut setup, c);
+    push_disturbances(&mut setup, c, u);
     setup
+}
+
+/// A written law: how its reference is given.
+fn push_written_law(setup: &mut Section, c: &Ctx) {
+    let LawInput::User(law) = c.law else {
+        return;
+    };
+    if let Some(r) = &law.reference {
+        setup.push("reference", "reference", Value::Text(r.clone()));
+    }
+    setup.notes.push(
+        "written law: compiled once from [controller], evaluated at every integrator stage with the controller's model at the current (t, q, q̇)".into(),
+    );
+}
+
+/// `[simulation.plant]`: the plant's masses beside the model's, and a note.
+fn push_plant(setup: &mut Section, c: &Ctx) {
+    let Some(plant) = &c.input.plant else {
+        return;
+    };
+    let masses = |m: &RobotModel| m.bodies.iter().map(|b| b.mass).collect::<Vec<f64>>();
+    setup
+        .push(
+            "plant_masses",
+            "plant: link masses",
+            Value::Vector(masses(plant)),
+        )
+        .unit("kg");
+    setup
+        .push(
+            "model_masses",
+            "controller model: link masses",
+            Value::Vector(masses(c.model)),
+        )
+        .unit("kg");
+    setup.notes.push(
+        "model mismatch: the plant is [robot] with the keys of [simulation.plant]; the controller uses [robot]".into(),
+    );
+}
+
+/// Contact forces and faults: what acts, and when.
+fn push_disturbances(setup: &mut Section, c: &Ctx, u: &Units) {
+    use crate::algorithms::closed_loop::External;
+    for d in &c.input.disturbances {
+        let (key, label, v, unit) = match &d.what {
+            External::Force { link, force, .. } => (
+                "contact_force",
+                format!("contact force F on link {}", link + 1),
+                force.clone(),
+                "N",
+            ),
+            External::Torque(t) => (
+                "fault_torque",
+                "actuator fault torque".into(),
+                t.clone(),
+                u.tau.as_str(),
+            ),
+        };
+        setup.push(key, &label, Value::Vector(v)).unit(unit);
+        setup
+            .push(&format!("{key}_from"), "from t", Value::Scalar(d.from))
+            .unit("s");
+        if d.until.is_finite() {
+            setup
+                .push(&format!("{key}_until"), "until t", Value::Scalar(d.until))
+                .unit("s");
+        }
+    }
 }
 
 /// The controller model's mass factors: one scalar when uniform (so that 1e-12 prints as
 /// 1.00e-12, not 0.0000), else one per link; the note gives every factor exactly.
-fn push_mass_scale(setup: &mut Section, s: &[f64], law: &TorqueLaw) {
+fn push_mass_scale(setup: &mut Section, s: &[f64], law: &LawInput) {
     let label = "controller model: mass and inertia ×";
     let uniform = s.iter().all(|x| *x == s[0]);
     let value = if uniform {
@@ -234,7 +309,7 @@ fn push_mass_scale(setup: &mut Section, s: &[f64], law: &TorqueLaw) {
         "model mismatch: the controller's M̂, ĉ, ĝ use the masses and inertias of the links × ({})",
         factors.join(", ")
     ));
-    if matches!(law, TorqueLaw::PdGravity { .. }) && s.iter().all(|x| *x == 0.0) {
+    if matches!(law.builtin(), Some(TorqueLaw::PdGravity { .. })) && s.iter().all(|x| *x == 0.0) {
         setup.notes.push(
             "mass_scale = 0: no gravity model, ĝ = 0: a plain PD, τ = K_P (q_d − q) − K_D q̇".into(),
         );
@@ -261,6 +336,14 @@ fn final_section(c: &Ctx, u: &Units) -> Section {
     }
     fin.push("tau", "τ(t_final)", Value::Vector(last.tau.clone()))
         .unit(&u.tau);
+    if !last.tau_ext.is_empty() {
+        fin.push(
+            "tau_ext",
+            "τ_ext(t_final)",
+            Value::Vector(last.tau_ext.clone()),
+        )
+        .unit(&u.tau);
+    }
     fin
 }
 
@@ -300,6 +383,17 @@ fn convergence_section(c: &Ctx, u: &Units) -> Section {
         Value::Scalar(qd_norm),
         u.qd_norm.as_deref(),
     );
+    if !last.error_rate.is_empty() {
+        let e = last.error_rate.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let label = "‖q̇_d − q̇‖ at t_final";
+        push_with(
+            &mut conv,
+            "qdot_error",
+            label,
+            Value::Scalar(e),
+            u.qd_norm.as_deref(),
+        );
+    }
     conv.push(
         "converged",
         &format!("every target within {tol:e}"),
@@ -507,6 +601,15 @@ fn series(c: &Ctx, u: &Units) -> Vec<Series> {
         bounds,
     ));
     out.extend(error_series(c, u, &keep));
+    if !keep[0].tau_ext.is_empty() {
+        out.push(mk(
+            "tau_ext",
+            "external joint torques (contact J_kᵀF, fault)",
+            format!("τ_ext [{}]", u.tau),
+            lines(&|i| format!("tau_ext{}", i + 1), n, &|s, i| s.tau_ext[i]),
+            vec![],
+        ));
+    }
     out
 }
 
@@ -537,6 +640,9 @@ fn error_series(c: &Ctx, u: &Units, keep: &[&Sample]) -> Vec<Series> {
     } else {
         (1..=n).map(|i| format!("e_q{i}")).collect()
     };
+    if keep[0].error.is_empty() {
+        return out;
+    }
     let mut error_units = u.errors.clone();
     error_units.dedup();
     let lines = labels
