@@ -101,6 +101,15 @@ impl<'a> StepModel<'a> {
         Ok(self.values[i].as_ref().expect("just set"))
     }
 
+    /// `M(q) x + c(q, q̇) + g(q)` by one Newton–Euler pass with q̈ = x.
+    pub fn inverse_dynamics(&mut self, q: &[f64], qd: &[f64], x: &[f64]) -> DMatrix<f64> {
+        let model = self.model.expect("a model for the state");
+        let ws = self.ws.as_mut().expect("a workspace with the model");
+        let mut tau = DMatrix::zeros(q.len(), 1);
+        dynamics::rnea_in(model, ws, q, qd, x, &model.gravity, tau.as_mut_slice());
+        tau
+    }
+
     fn compute(&mut self, s: &Slot, q: &[f64], qd: &[f64]) -> Result<DMatrix<f64>, String> {
         let model = self.model.expect("a model for state-dependent slots");
         let planar = model.chain == ChainKind::Planar;

@@ -13,6 +13,8 @@
 
 use std::collections::BTreeMap;
 
+use std::borrow::Cow;
+
 use nalgebra::DMatrix;
 
 use super::error::{DefineError, Fail};
@@ -43,6 +45,8 @@ enum Op {
     Entry(usize),
     /// A value the caller sets at each state.
     Input,
+    /// `M x + c + g` in one Newton–Euler pass (x n×1), as written in a sum.
+    InverseDynamics(Box<Op>),
     Neg(Box<Op>),
     Transpose(Box<Op>),
     Bin(BinOp, Box<Op>, Box<Op>, usize),
@@ -109,17 +113,16 @@ impl StepProgram {
         };
         for (i, e) in prog.entries.iter().enumerate() {
             let fail = |f: Fail| DefineError::from_fail(&e.key, &e.text, None, f);
-            let dims = e
-                .node
-                .dims
-                .known()
-                .expect("per-step nodes have known shapes");
+
             let lower = Lower { params };
             let op = if i < inputs.len() {
                 Op::Input
             } else {
                 lower.node(&e.node, &mut out).map_err(fail)?
             };
+            let dims = e.node.dims.known().ok_or_else(|| {
+                fail(Fail::new(0, "the shape of this value is only known at evaluation: a simulation law needs fixed shapes"))
+            })?;
             out.entries.push(Compiled {
                 key: e.key.clone(),
                 text: e.text.clone(),
@@ -156,6 +159,7 @@ impl StepProgram {
                 Op::Bin(_, l, r, _) => stack.extend([&**l, &**r]),
                 Op::Matrix(rows) => stack.extend(rows.iter().flatten()),
                 Op::Call(_, args, ..) => stack.extend(args),
+                Op::InverseDynamics(x) => stack.push(x),
                 _ => {}
             }
         }
@@ -201,7 +205,7 @@ fn varies(op: &Op) -> bool {
         Op::Time | Op::Q(_) | Op::Qd(_) | Op::QVec | Op::QdVec | Op::Slot(..) | Op::Entry(_) => {
             true
         }
-        Op::Input => true,
+        Op::Input | Op::InverseDynamics(_) => true,
         Op::Neg(x) | Op::Transpose(x) | Op::Index(x, ..) => varies(x),
         Op::Bin(_, l, r, _) => varies(l) || varies(r),
         Op::Matrix(rows) => rows.iter().flatten().any(varies),
@@ -244,9 +248,10 @@ impl Lower<'_> {
             NodeKind::Builtin(name, args) => self.builtin(name, args, pos, out)?,
             NodeKind::Neg(x) => Op::Neg(bx(self.node(x, out)?)),
             NodeKind::Transpose(x) => Op::Transpose(bx(self.node(x, out)?)),
-            NodeKind::Bin(op, l, r) => {
-                Op::Bin(*op, bx(self.node(l, out)?), bx(self.node(r, out)?), pos)
-            }
+            NodeKind::Bin(op, l, r) => match self.fused(n, out)? {
+                Some(f) => f,
+                None => Op::Bin(*op, bx(self.node(l, out)?), bx(self.node(r, out)?), pos),
+            },
             NodeKind::Matrix(rows) => Op::Matrix(
                 rows.iter()
                     .map(|r| r.iter().map(|x| self.node(x, out)).collect())
@@ -267,6 +272,44 @@ impl Lower<'_> {
             NodeKind::Diff(f, ..) => return Err(per_step(f.name(), pos)),
             NodeKind::Subs(..) => return Err(per_step("subs", pos)),
         })
+    }
+
+    /// A sum with the terms `M*x`, `c` and `g` (x n×1, in any order, once each): those
+    /// three as one inverse-dynamics pass, plus the other terms.
+    fn fused(&self, n: &Node, out: &mut StepProgram) -> Result<Option<Op>, Fail> {
+        if !matches!(n.kind, NodeKind::Bin(BinOp::Add, ..)) {
+            return Ok(None);
+        }
+        let mut terms = Vec::new();
+        flatten_sum(n, &mut terms);
+        let named = |t: &Node, name: &str| matches!(&t.kind, NodeKind::Builtin(b, a) if b == name && a.is_empty());
+        let is_mx = |t: &Node| match &t.kind {
+            NodeKind::Bin(BinOp::Mul, m, x) => named(m, "M") && x.dims.known() == Some((out.n, 1)),
+            _ => false,
+        };
+        let find = |f: &dyn Fn(&Node) -> bool| terms.iter().position(|t| f(t));
+        let (Some(i), Some(j), Some(k)) = (
+            find(&is_mx),
+            find(&|t| named(t, "c")),
+            find(&|t| named(t, "g")),
+        ) else {
+            return Ok(None);
+        };
+        let NodeKind::Bin(_, _, x) = &terms[i].kind else {
+            unreachable!("matched M*x")
+        };
+        let mut op = Op::InverseDynamics(Box::new(self.node(x, out)?));
+        for (p, t) in terms.iter().enumerate() {
+            if p != i && p != j && p != k {
+                op = Op::Bin(
+                    BinOp::Add,
+                    Box::new(op),
+                    Box::new(self.node(t, out)?),
+                    t.pos,
+                );
+            }
+        }
+        Ok(Some(op))
     }
 
     fn var(&self, v: Var, pos: usize) -> Result<Op, Fail> {
@@ -329,6 +372,17 @@ impl Lower<'_> {
             _ => unreachable!("built-ins take 0 or 2 arguments"),
         };
         Ok(Op::Slot(out.slot(slot), pos))
+    }
+}
+
+/// The terms of a sum `a + b + …` (through `+` only).
+fn flatten_sum<'n>(n: &'n Node, out: &mut Vec<&'n Node>) {
+    match &n.kind {
+        NodeKind::Bin(BinOp::Add, l, r) => {
+            flatten_sum(l, out);
+            flatten_sum(r, out);
+        }
+        _ => out.push(n),
     }
 }
 
@@ -402,9 +456,66 @@ impl StepEval<'_> {
                 error: DefineError::from_fail(&e.key, &e.text, None, f),
                 t: self.st.t,
             })?;
+            let v = v.matrix();
+            if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
+                return Err(StepError {
+                    error: DefineError::from_fail(
+                        &e.key,
+                        &e.text,
+                        None,
+                        Fail::new(0, format!("the value is not a finite number ({bad})")),
+                    ),
+                    t: self.st.t,
+                });
+            }
             self.st.memo[i] = Some(v);
         }
         Ok(self.st.memo[i].as_ref().expect("just set"))
+    }
+}
+
+/// A value during evaluation: a number (no allocation), a matrix, or a constant of the
+/// program borrowed.
+enum V<'p> {
+    S(f64),
+    M(DMatrix<f64>),
+    R(&'p DMatrix<f64>),
+}
+
+impl V<'_> {
+    /// The number of a 1×1 value.
+    fn scalar(&self) -> Option<f64> {
+        match self {
+            V::S(x) => Some(*x),
+            V::M(m) if m.len() == 1 => Some(m[0]),
+            V::R(m) if m.len() == 1 => Some(m[0]),
+            _ => None,
+        }
+    }
+
+    fn matrix(self) -> DMatrix<f64> {
+        match self {
+            V::S(x) => DMatrix::from_element(1, 1, x),
+            V::M(m) => m,
+            V::R(m) => m.clone(),
+        }
+    }
+
+    /// A matrix operand (a 1×1 for a number).
+    fn view(&self) -> Cow<'_, DMatrix<f64>> {
+        match self {
+            V::S(x) => Cow::Owned(DMatrix::from_element(1, 1, *x)),
+            V::M(m) => Cow::Borrowed(m),
+            V::R(m) => Cow::Borrowed(*m),
+        }
+    }
+
+    fn shape(&self) -> (usize, usize) {
+        match self {
+            V::S(_) => (1, 1),
+            V::M(m) => m.shape(),
+            V::R(m) => m.shape(),
+        }
     }
 }
 
@@ -418,85 +529,115 @@ impl State<'_> {
             qd: Vec::new(),
             memo: Vec::new(),
         };
-        st.op(op, prog)
+        Ok(st.op(op, prog)?.matrix())
     }
 
-    fn op(&mut self, op: &Op, prog: &StepProgram) -> Result<DMatrix<f64>, Fail> {
-        let col = |v: &[f64]| DMatrix::from_column_slice(v.len(), 1, v);
-        let one = |x: f64| DMatrix::from_element(1, 1, x);
+    fn op<'p>(&mut self, op: &'p Op, prog: &'p StepProgram) -> Result<V<'p>, Fail> {
+        let col = |v: &[f64]| V::M(DMatrix::from_column_slice(v.len(), 1, v));
         Ok(match op {
-            Op::Const(m) => m.clone(),
+            Op::Const(m) if m.len() == 1 => V::S(m[0]),
+            Op::Const(m) => V::R(m),
             Op::Input => return Err(Fail::new(0, "an input without a value at this state")),
-            Op::Time => one(self.t),
-            Op::Q(i) => one(self.q[*i]),
-            Op::Qd(i) => one(self.qd[*i]),
+            Op::InverseDynamics(x) => {
+                let a = self.op(x, prog)?;
+                V::M(
+                    self.model
+                        .inverse_dynamics(&self.q, &self.qd, a.view().as_slice()),
+                )
+            }
+            Op::Time => V::S(self.t),
+            Op::Q(i) => V::S(self.q[*i]),
+            Op::Qd(i) => V::S(self.qd[*i]),
             Op::QVec => col(&self.q),
             Op::QdVec => col(&self.qd),
-            Op::Slot(s, pos) => self
-                .model
-                .value(*s, &self.q, &self.qd)
-                .map_err(|m| Fail::new(*pos, m))?
-                .clone(),
+            Op::Slot(s, pos) => V::M(
+                self.model
+                    .value(*s, &self.q, &self.qd)
+                    .map_err(|m| Fail::new(*pos, m))?
+                    .clone(),
+            ),
             Op::Entry(j) => match &self.memo[*j] {
-                Some(m) => m.clone(),
+                Some(m) => V::M(m.clone()),
                 None => {
-                    let v = self.op(&prog.entries[*j].op, prog)?;
+                    let v = self.op(&prog.entries[*j].op, prog)?.matrix();
                     self.memo[*j] = Some(v.clone());
-                    v
+                    V::M(v)
                 }
             },
-            Op::Neg(x) => -self.op(x, prog)?,
-            Op::Transpose(x) => self.op(x, prog)?.transpose(),
+            Op::Neg(x) => match self.op(x, prog)? {
+                V::S(a) => V::S(-a),
+                v => V::M(-v.matrix()),
+            },
+            Op::Transpose(x) => match self.op(x, prog)? {
+                V::S(a) => V::S(a),
+                v => V::M(v.view().transpose()),
+            },
             Op::Bin(b, l, r, pos) => {
                 let (l, r) = (self.op(l, prog)?, self.op(r, prog)?);
                 binary(*b, l, r, *pos)?
             }
-            Op::Matrix(rows) => self.literal(rows, prog)?,
-            Op::Index(x, i, j) => one(self.op(x, prog)?[(*i, *j)]),
+            Op::Matrix(rows) => V::M(self.literal(rows, prog)?),
+            Op::Index(x, i, j) => V::S(self.op(x, prog)?.view()[(*i, *j)]),
             Op::Call(f, args, fro, pos) => {
                 let vals = args
                     .iter()
                     .map(|a| self.op(a, prog))
                     .collect::<Result<Vec<_>, _>>()?;
-                call(*f, &vals, *fro, *pos)?
+                call(*f, vals, *fro, *pos)?
             }
         })
     }
 
     fn literal(&mut self, rows: &[Vec<Op>], prog: &StepProgram) -> Result<DMatrix<f64>, Fail> {
-        let blocks: Vec<Vec<DMatrix<f64>>> = rows
+        let blocks: Vec<Vec<V>> = rows
             .iter()
             .map(|r| r.iter().map(|x| self.op(x, prog)).collect())
             .collect::<Result<_, _>>()?;
-        let nr: usize = blocks.iter().map(|r| r[0].nrows()).sum();
-        let nc: usize = blocks[0].iter().map(|b| b.ncols()).sum();
+        let nr: usize = blocks.iter().map(|r| r[0].shape().0).sum();
+        let nc: usize = blocks[0].iter().map(|b| b.shape().1).sum();
         let mut out = DMatrix::zeros(nr, nc);
         let mut r0 = 0;
         for row in &blocks {
             let mut c0 = 0;
             for b in row {
-                out.view_mut((r0, c0), b.shape()).copy_from(b);
-                c0 += b.ncols();
+                match b {
+                    V::S(x) => out[(r0, c0)] = *x,
+                    _ => out.view_mut((r0, c0), b.shape()).copy_from(&*b.view()),
+                }
+                c0 += b.shape().1;
             }
-            r0 += row[0].nrows();
+            r0 += row[0].shape().0;
         }
         Ok(out)
     }
 }
 
 /// `l op r` on numbers (shapes checked by the static pass).
-fn binary(op: BinOp, l: DMatrix<f64>, r: DMatrix<f64>, pos: usize) -> Result<DMatrix<f64>, Fail> {
-    let scalar = |m: &DMatrix<f64>| m.len() == 1;
-    Ok(match op {
-        BinOp::Add => l + r,
-        BinOp::Sub => l - r,
-        BinOp::Mul if scalar(&l) => r * l[0],
-        BinOp::Mul if scalar(&r) => l * r[0],
-        BinOp::Mul => l * r,
-        BinOp::Div if r[0] == 0.0 => return Err(Fail::new(pos, "division by zero")),
-        BinOp::Div => l / r[0],
-        BinOp::Pow => power(l, r[0], pos)?,
-    })
+fn binary<'p>(op: BinOp, l: V<'p>, r: V<'p>, pos: usize) -> Result<V<'p>, Fail> {
+    if let (V::S(a), V::S(b)) = (&l, &r) {
+        let (a, b) = (*a, *b);
+        return Ok(V::S(match op {
+            BinOp::Add => a + b,
+            BinOp::Sub => a - b,
+            BinOp::Mul => a * b,
+            BinOp::Div if b == 0.0 => return Err(Fail::new(pos, "division by zero")),
+            BinOp::Div => a / b,
+            BinOp::Pow => power(DMatrix::from_element(1, 1, a), b, pos)?[0],
+        }));
+    }
+    let (ls, rs) = (l.scalar(), r.scalar());
+    Ok(V::M(match op {
+        BinOp::Add => &*l.view() + &*r.view(),
+        BinOp::Sub => &*l.view() - &*r.view(),
+        BinOp::Mul => match (ls, rs) {
+            (Some(a), _) => &*r.view() * a,
+            (_, Some(b)) => &*l.view() * b,
+            _ => &*l.view() * &*r.view(),
+        },
+        BinOp::Div if rs == Some(0.0) => return Err(Fail::new(pos, "division by zero")),
+        BinOp::Div => &*l.view() / rs.expect("a scalar divisor"),
+        BinOp::Pow => power(l.matrix(), rs.expect("a scalar exponent"), pos)?,
+    }))
 }
 
 /// `a^e`: a scalar to any power (a non-integer one of a positive base), a square
@@ -537,17 +678,20 @@ fn power(a: DMatrix<f64>, e: f64, pos: usize) -> Result<DMatrix<f64>, Fail> {
 }
 
 /// A function on numbers, through the language's own rules (domains, singularity).
-fn call(f: Func, vals: &[DMatrix<f64>], fro: bool, pos: usize) -> Result<DMatrix<f64>, Fail> {
-    let j: Vec<JMat> = vals.iter().map(JMat::from_values).collect();
+fn call<'p>(f: Func, vals: Vec<V<'p>>, fro: bool, pos: usize) -> Result<V<'p>, Fail> {
+    if let Some(y) = scalar_function(f, &vals) {
+        return Ok(V::S(y));
+    }
+    let j: Vec<JMat> = vals.iter().map(|v| JMat::from_values(&v.view())).collect();
     let scalar = |x: f64| DMatrix::from_element(1, 1, x);
     if f.is_elementwise() {
-        return Ok(neval::elementwise(f, &j, pos)?.values());
+        return Ok(V::M(neval::elementwise(f, &j, pos)?.values()));
     }
-    Ok(match f {
+    Ok(V::M(match f {
         Func::Inv => nlinalg::inv(&j[0], pos)?.values(),
         Func::Solve => nlinalg::solve(&j[0], &j[1], pos)?.values(),
         Func::Det => scalar(nlinalg::det(&j[0]).v),
-        Func::Trace => scalar(vals[0].trace()),
+        Func::Trace => scalar(vals[0].view().trace()),
         Func::Pinv if j.len() == 2 => nlinalg::pinv_weighted(&j[0], &j[1], pos)?.values(),
         Func::Pinv => nlinalg::pinv_full_rank(&j[0], pos)?.values(),
         Func::Dls => nlinalg::dls(&j[0], &j[1].data[0], pos)?.values(),
@@ -555,5 +699,122 @@ fn call(f: Func, vals: &[DMatrix<f64>], fro: bool, pos: usize) -> Result<DMatrix
         Func::Diag => nlinalg::diag(&j[0]).values(),
         Func::Skew => nlinalg::skew(&j[0]).values(),
         _ => unreachable!("constant sizes (eye, zeros, ones) are folded at compilation"),
+    }))
+}
+
+/// The common scalar functions of numbers inside their domains, without allocating;
+/// `None` (the general path, with the language's messages) otherwise.
+fn scalar_function(f: Func, vals: &[V]) -> Option<f64> {
+    let x = match vals {
+        [V::S(x)] => *x,
+        [V::S(y), V::S(x)] if f == Func::Atan2 && (*x != 0.0 || *y != 0.0) => {
+            return Some(y.atan2(*x))
+        }
+        _ => return None,
+    };
+    Some(match f {
+        Func::Sin => x.sin(),
+        Func::Cos => x.cos(),
+        Func::Exp => x.exp(),
+        Func::Atan => x.atan(),
+        Func::Sqrt if x > 0.0 => x.sqrt(),
+        Func::Ln if x > 0.0 => x.ln(),
+        Func::Abs => x.abs(),
+        _ => return None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::algorithms::dynamics;
+    use crate::model::build::{planar, PlanarLink};
+    use crate::model::JointKind;
+    use nalgebra::{DVector, Vector2};
+
+    fn arm() -> RobotModel {
+        let link = PlanarLink {
+            kind: JointKind::Revolute,
+            length: 1.0,
+            angle: 0.0,
+            mass: 1.3,
+            com: Vector2::new(0.4, 0.0),
+            inertia: 0.1,
+        };
+        planar(
+            &[link.clone(), link.clone(), link],
+            Vector2::new(0.0, -9.81),
+        )
+    }
+
+    fn shape() -> ChainShape {
+        ChainShape {
+            n: 3,
+            planar: true,
+            revolute: vec![true; 3],
+        }
+    }
+
+    fn compile(defs: &[(&str, &str)]) -> StepProgram {
+        let defs: Vec<Definition> = defs.iter().map(|(k, v)| Definition::new(k, v)).collect();
+        StepProgram::compile(&defs, &[], &shape(), &BTreeMap::new()).expect("compiles")
+    }
+
+    #[test]
+    fn a_sum_with_m_x_c_and_g_is_one_inverse_dynamics_pass_with_the_same_value() {
+        // `a*1` keeps the second law from matching the fused pattern (M*x needs x
+        // unchanged): both must equal M x + c + g from the numeric model.
+        let p = compile(&[
+            ("a", "[1; -2; 0.5]*(1 + 0*t)"),
+            ("fused", "c + M*a + 2*q + g"),
+            ("plain", "M*(a*1) + (c + g) + 2*q"),
+        ]);
+        assert!(
+            matches!(p.entries[1].op, Op::Bin(BinOp::Add, ref l, _, _) if matches!(**l, Op::InverseDynamics(_)))
+        );
+        let m = arm();
+        let (q, qd) = ([0.3, -0.7, 1.1], [0.5, 0.2, -0.9]);
+        let mut ev = p.evaluator(&m);
+        ev.set_state(0.4, &q, &qd);
+        let (qv, qdv) = (DVector::from_row_slice(&q), DVector::from_row_slice(&qd));
+        let x = DVector::from_vec(vec![1.0, -2.0, 0.5]);
+        let want = dynamics::mass_matrix(&m, &qv) * &x
+            + dynamics::velocity_terms(&m, &qv, &qdv)
+            + dynamics::gravity(&m, &qv)
+            + &qv * 2.0;
+        for k in ["fused", "plain"] {
+            let got = ev.get(p.index(k).unwrap()).unwrap();
+            assert!((got - &want).norm() < 1e-12, "{k}: {got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn constants_are_folded_and_the_state_is_not() {
+        let p = compile(&[
+            ("KP", "diag([1, 2, 3])*2"),
+            ("e", "KP*(q - [1; 2; 3])"),
+            ("s", "sin(2*t)^2"),
+        ]);
+        assert!(!p.varies(0) && p.varies(1) && p.varies(2));
+        assert!(matches!(&p.entries[0].op, Op::Const(m) if m[(2, 2)] == 6.0));
+        let m = arm();
+        let mut ev = p.evaluator(&m);
+        ev.set_state(0.3, &[0.0; 3], &[0.0; 3]);
+        assert_eq!(ev.get(1).unwrap().as_slice(), &[-2.0, -8.0, -18.0]);
+        assert!((ev.get(2).unwrap()[0] - (0.6f64).sin().powi(2)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn what_has_no_per_step_rule_is_refused_at_compilation() {
+        for (text, what) in [
+            ("grad(T)", "grad"),
+            ("eig(M)", "eig"),
+            ("M*qddot", "q̈"),
+            ("qdd1", "q̈"),
+        ] {
+            let defs = [Definition::new("tau", text)];
+            let e = StepProgram::compile(&defs, &[], &shape(), &BTreeMap::new()).unwrap_err();
+            assert!(e.message.contains(what), "{text}: {}", e.message);
+        }
+    }
 }
