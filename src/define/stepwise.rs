@@ -14,10 +14,11 @@
 use std::collections::BTreeMap;
 
 use std::borrow::Cow;
+use std::rc::Rc;
 
 use nalgebra::DMatrix;
 
-use super::error::{DefineError, Fail};
+use super::error::{DefineError, Dims, Fail};
 use super::funcs::Func;
 use super::jet::JMat;
 use super::program::{integer_args, Definition, Node, NodeKind, Program};
@@ -50,7 +51,8 @@ enum Op {
     Neg(Box<Op>),
     Transpose(Box<Op>),
     Bin(BinOp, Box<Op>, Box<Op>, usize),
-    Matrix(Vec<Vec<Op>>),
+    /// A literal: each block with its row and column offset, and the full shape.
+    Matrix(Vec<(Op, usize, usize)>, usize, usize),
     /// The entry (row, col), 0-based.
     Index(Box<Op>, usize, usize),
     /// A function, with `norm(A, 'fro')` flagged, at its position.
@@ -157,7 +159,7 @@ impl StepProgram {
                 Op::Entry(j) => stack.push(&self.entries[*j].op),
                 Op::Neg(x) | Op::Transpose(x) | Op::Index(x, ..) => stack.push(x),
                 Op::Bin(_, l, r, _) => stack.extend([&**l, &**r]),
-                Op::Matrix(rows) => stack.extend(rows.iter().flatten()),
+                Op::Matrix(blocks, ..) => stack.extend(blocks.iter().map(|b| &b.0)),
                 Op::Call(_, args, ..) => stack.extend(args),
                 Op::InverseDynamics(x) => stack.push(x),
                 _ => {}
@@ -208,7 +210,7 @@ fn varies(op: &Op) -> bool {
         Op::Input | Op::InverseDynamics(_) => true,
         Op::Neg(x) | Op::Transpose(x) | Op::Index(x, ..) => varies(x),
         Op::Bin(_, l, r, _) => varies(l) || varies(r),
-        Op::Matrix(rows) => rows.iter().flatten().any(varies),
+        Op::Matrix(blocks, ..) => blocks.iter().any(|b| varies(&b.0)),
         Op::Call(_, args, ..) => args.iter().any(varies),
     }
 }
@@ -252,11 +254,7 @@ impl Lower<'_> {
                 Some(f) => f,
                 None => Op::Bin(*op, bx(self.node(l, out)?), bx(self.node(r, out)?), pos),
             },
-            NodeKind::Matrix(rows) => Op::Matrix(
-                rows.iter()
-                    .map(|r| r.iter().map(|x| self.node(x, out)).collect())
-                    .collect::<Result<_, _>>()?,
-            ),
+            NodeKind::Matrix(rows) => self.literal(rows, n.dims, out)?,
             NodeKind::Index(x, idx) => {
                 let (r, c) = x.dims.known().expect("known shape");
                 let (i, j) = match idx.as_slice() {
@@ -272,6 +270,22 @@ impl Lower<'_> {
             NodeKind::Diff(f, ..) => return Err(per_step(f.name(), pos)),
             NodeKind::Subs(..) => return Err(per_step("subs", pos)),
         })
+    }
+
+    /// A literal `[a, b; c, d]`: its blocks at their offsets (shapes known statically).
+    fn literal(&self, rows: &[Vec<Node>], dims: Dims, out: &mut StepProgram) -> Result<Op, Fail> {
+        let mut blocks = Vec::new();
+        let mut r0 = 0;
+        for row in rows {
+            let mut c0 = 0;
+            for b in row {
+                blocks.push((self.node(b, out)?, r0, c0));
+                c0 += b.dims.cols.expect("known shape");
+            }
+            r0 += row[0].dims.rows.expect("known shape");
+        }
+        let (nr, nc) = dims.known().expect("known shape");
+        Ok(Op::Matrix(blocks, nr, nc))
     }
 
     /// A sum with the terms `M*x`, `c` and `g` (x n×1, in any order, once each): those
@@ -422,7 +436,7 @@ struct State<'a> {
     t: f64,
     q: Vec<f64>,
     qd: Vec<f64>,
-    memo: Vec<Option<DMatrix<f64>>>,
+    memo: Vec<Option<Rc<DMatrix<f64>>>>,
 }
 
 /// A [`StepProgram`] bound to a model, at one state at a time.
@@ -445,7 +459,7 @@ impl StepEval<'_> {
     /// Sets input `i` (entry `i`, in the order given to [`StepProgram::compile`]) at the
     /// current state.
     pub fn set_input(&mut self, i: usize, value: DMatrix<f64>) {
-        self.st.memo[i] = Some(value);
+        self.st.memo[i] = Some(Rc::new(value));
     }
 
     /// Definition `i` at the current state.
@@ -468,9 +482,9 @@ impl StepEval<'_> {
                     t: self.st.t,
                 });
             }
-            self.st.memo[i] = Some(v);
+            self.st.memo[i] = Some(Rc::new(v));
         }
-        Ok(self.st.memo[i].as_ref().expect("just set"))
+        Ok(self.st.memo[i].as_deref().expect("just set"))
     }
 }
 
@@ -480,6 +494,8 @@ enum V<'p> {
     S(f64),
     M(DMatrix<f64>),
     R(&'p DMatrix<f64>),
+    /// A definition's value at this state.
+    Shared(Rc<DMatrix<f64>>),
 }
 
 impl V<'_> {
@@ -489,6 +505,7 @@ impl V<'_> {
             V::S(x) => Some(*x),
             V::M(m) if m.len() == 1 => Some(m[0]),
             V::R(m) if m.len() == 1 => Some(m[0]),
+            V::Shared(m) if m.len() == 1 => Some(m[0]),
             _ => None,
         }
     }
@@ -498,6 +515,7 @@ impl V<'_> {
             V::S(x) => DMatrix::from_element(1, 1, x),
             V::M(m) => m,
             V::R(m) => m.clone(),
+            V::Shared(m) => Rc::try_unwrap(m).unwrap_or_else(|m| (*m).clone()),
         }
     }
 
@@ -507,6 +525,7 @@ impl V<'_> {
             V::S(x) => Cow::Owned(DMatrix::from_element(1, 1, *x)),
             V::M(m) => Cow::Borrowed(m),
             V::R(m) => Cow::Borrowed(*m),
+            V::Shared(m) => Cow::Borrowed(&**m),
         }
     }
 
@@ -515,6 +534,7 @@ impl V<'_> {
             V::S(_) => (1, 1),
             V::M(m) => m.shape(),
             V::R(m) => m.shape(),
+            V::Shared(m) => m.shape(),
         }
     }
 }
@@ -557,11 +577,11 @@ impl State<'_> {
                     .clone(),
             ),
             Op::Entry(j) => match &self.memo[*j] {
-                Some(m) => V::M(m.clone()),
+                Some(m) => V::Shared(m.clone()),
                 None => {
-                    let v = self.op(&prog.entries[*j].op, prog)?.matrix();
+                    let v = Rc::new(self.op(&prog.entries[*j].op, prog)?.matrix());
                     self.memo[*j] = Some(v.clone());
-                    V::M(v)
+                    V::Shared(v)
                 }
             },
             Op::Neg(x) => match self.op(x, prog)? {
@@ -576,8 +596,18 @@ impl State<'_> {
                 let (l, r) = (self.op(l, prog)?, self.op(r, prog)?);
                 binary(*b, l, r, *pos)?
             }
-            Op::Matrix(rows) => V::M(self.literal(rows, prog)?),
+            Op::Matrix(blocks, nr, nc) => V::M(self.literal(blocks, (*nr, *nc), prog)?),
             Op::Index(x, i, j) => V::S(self.op(x, prog)?.view()[(*i, *j)]),
+            Op::Call(f, args, fro, pos) if args.len() == 1 => {
+                let a = self.op(&args[0], prog)?;
+                match a {
+                    V::S(x) => match scalar_function(*f, &[V::S(x)]) {
+                        Some(y) => V::S(y),
+                        None => call(*f, vec![V::S(x)], *fro, *pos)?,
+                    },
+                    a => call(*f, vec![a], *fro, *pos)?,
+                }
+            }
             Op::Call(f, args, fro, pos) => {
                 let vals = args
                     .iter()
@@ -588,25 +618,18 @@ impl State<'_> {
         })
     }
 
-    fn literal(&mut self, rows: &[Vec<Op>], prog: &StepProgram) -> Result<DMatrix<f64>, Fail> {
-        let blocks: Vec<Vec<V>> = rows
-            .iter()
-            .map(|r| r.iter().map(|x| self.op(x, prog)).collect())
-            .collect::<Result<_, _>>()?;
-        let nr: usize = blocks.iter().map(|r| r[0].shape().0).sum();
-        let nc: usize = blocks[0].iter().map(|b| b.shape().1).sum();
+    fn literal(
+        &mut self,
+        blocks: &[(Op, usize, usize)],
+        (nr, nc): (usize, usize),
+        prog: &StepProgram,
+    ) -> Result<DMatrix<f64>, Fail> {
         let mut out = DMatrix::zeros(nr, nc);
-        let mut r0 = 0;
-        for row in &blocks {
-            let mut c0 = 0;
-            for b in row {
-                match b {
-                    V::S(x) => out[(r0, c0)] = *x,
-                    _ => out.view_mut((r0, c0), b.shape()).copy_from(&*b.view()),
-                }
-                c0 += b.shape().1;
+        for (op, r0, c0) in blocks {
+            match self.op(op, prog)? {
+                V::S(x) => out[(*r0, *c0)] = x,
+                b => out.view_mut((*r0, *c0), b.shape()).copy_from(&*b.view()),
             }
-            r0 += row[0].shape().0;
         }
         Ok(out)
     }
