@@ -16,7 +16,7 @@ use nalgebra::DMatrix;
 pub enum RunError {
     Sim(SimError),
     /// A written law (or its reference) failed at a state the run could not avoid.
-    Law(StepError),
+    Law(Box<StepError>),
 }
 
 /// Runs the simulation: the plant is `input.plant` (else `input.model`) with the
@@ -40,7 +40,7 @@ pub fn run(input: &SimulationInput) -> Result<Trajectory, RunError> {
             let mut c = UserController::new(law, &ctrl_model);
             let out = simulate(&mut plant, &mut c, q0, qd0, opts);
             match (out, c.failure) {
-                (Err(_), Some(f)) => Err(RunError::Law(f)),
+                (Err(_), Some(f)) => Err(RunError::Law(Box::new(f))),
                 (out, _) => out.map_err(RunError::Sim),
             }
         }

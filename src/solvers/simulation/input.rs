@@ -806,9 +806,9 @@ fn reject_builtin_keys(env: &Env, c: &ControllerSection) -> Result<(), InputErro
         Some((k, _)) => Err(env.problem.key_error(
             &format!("controller.{k}"),
             format!("a written law `tau` does not read `{k}`"),
-            Some(&format!(
-                "name it in [controller.constants] (e.g. KP = \"diag([100, 100])\") and use the name in `tau`"
-            )),
+            Some(
+                "name it in [controller.constants] (e.g. KP = \"diag([100, 100])\") and use the name in `tau`",
+            ),
         )),
         None => Ok(()),
     }
