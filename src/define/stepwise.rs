@@ -598,24 +598,33 @@ impl State<'_> {
             }
             Op::Matrix(blocks, nr, nc) => V::M(self.literal(blocks, (*nr, *nc), prog)?),
             Op::Index(x, i, j) => V::S(self.op(x, prog)?.view()[(*i, *j)]),
-            Op::Call(f, args, fro, pos) if args.len() == 1 => {
-                let a = self.op(&args[0], prog)?;
-                match a {
-                    V::S(x) => match scalar_function(*f, &[V::S(x)]) {
-                        Some(y) => V::S(y),
-                        None => call(*f, vec![V::S(x)], *fro, *pos)?,
-                    },
-                    a => call(*f, vec![a], *fro, *pos)?,
-                }
-            }
-            Op::Call(f, args, fro, pos) => {
-                let vals = args
-                    .iter()
-                    .map(|a| self.op(a, prog))
-                    .collect::<Result<Vec<_>, _>>()?;
-                call(*f, vals, *fro, *pos)?
-            }
+            Op::Call(f, args, fro, pos) => self.call(*f, args, *fro, *pos, prog)?,
         })
+    }
+
+    /// A function call; one numeric argument without collecting a Vec.
+    fn call<'p>(
+        &mut self,
+        f: Func,
+        args: &'p [Op],
+        fro: bool,
+        pos: usize,
+        prog: &'p StepProgram,
+    ) -> Result<V<'p>, Fail> {
+        if let [a] = args {
+            return match self.op(a, prog)? {
+                V::S(x) => match scalar_function(f, &[V::S(x)]) {
+                    Some(y) => Ok(V::S(y)),
+                    None => call(f, vec![V::S(x)], fro, pos),
+                },
+                a => call(f, vec![a], fro, pos),
+            };
+        }
+        let vals = args
+            .iter()
+            .map(|a| self.op(a, prog))
+            .collect::<Result<Vec<_>, _>>()?;
+        call(f, vals, fro, pos)
     }
 
     fn literal(

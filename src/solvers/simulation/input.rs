@@ -842,13 +842,36 @@ fn user_law(
     };
     let program = StepProgram::compile(&defs, &inputs, &chain_shape(model), &env.values)
         .map_err(|e| origins.error(p, &e, None))?;
+    check_sizes(p, &program, n, &origins)?;
+    let sized = |name: &str| program.index(name).filter(|&i| program.dims(i) == (n, 1));
+    let tau_i = program.index("tau").expect("compiled");
+    let law = UserLaw {
+        tau: tau_i,
+        q_d: sized("q_d"),
+        qdot_d: sized("qdot_d"),
+        profile,
+        text: tau.get_ref().clone(),
+        reference: c.reference.as_ref().map(reference_text),
+        program,
+    };
+    check_reference_start(env, &law, model, nominal, &origins)?;
+    Ok(law)
+}
+
+/// τ is n×1, and so are q_d, qdot_d, qddot_d where the law defines them.
+fn check_sizes(
+    p: &Problem,
+    program: &StepProgram,
+    n: usize,
+    origins: &Origins,
+) -> Result<(), InputError> {
     let sized = |name: &str| program.index(name).filter(|&i| program.dims(i) == (n, 1));
     let tau_i = program.index("tau").expect("compiled");
     if program.dims(tau_i) != (n, 1) {
         let (r, k) = program.dims(tau_i);
         return Err(p.error(
             "controller.tau",
-            tau.span(),
+            origins.of("tau").1,
             format!("the law gives a {r}×{k} value, but the robot has {n} joints: τ is {n}×1"),
             Some("write τ as a column of n torques, e.g. M*a + c + g with a an n×1 vector".into()),
         ));
@@ -867,17 +890,7 @@ fn user_law(
             ));
         }
     }
-    let law = UserLaw {
-        tau: tau_i,
-        q_d: sized("q_d"),
-        qdot_d: sized("qdot_d"),
-        profile,
-        text: tau.get_ref().clone(),
-        reference: c.reference.as_ref().map(reference_text),
-        program,
-    };
-    check_reference_start(env, &law, model, nominal, &origins)?;
-    Ok(law)
+    Ok(())
 }
 
 /// The chain as the language's static pass sees it.

@@ -601,16 +601,27 @@ fn series(c: &Ctx, u: &Units) -> Vec<Series> {
         bounds,
     ));
     out.extend(error_series(c, u, &keep));
-    if !keep[0].tau_ext.is_empty() {
-        out.push(mk(
-            "tau_ext",
-            "external joint torques (contact J_kᵀF, fault)",
-            format!("τ_ext [{}]", u.tau),
-            lines(&|i| format!("tau_ext{}", i + 1), n, &|s, i| s.tau_ext[i]),
-            vec![],
-        ));
-    }
+    out.extend(tau_ext_series(u, &keep));
     out
+}
+
+/// τ_ext over time, when something acts on the plant.
+fn tau_ext_series(u: &Units, keep: &[&Sample]) -> Option<Series> {
+    let n = keep[0].tau_ext.len();
+    (n > 0).then(|| Series {
+        id: "tau_ext".into(),
+        title: "external joint torques (contact J_kᵀF, fault)".into(),
+        x_label: "t [s]".into(),
+        y_label: format!("τ_ext [{}]", u.tau),
+        x: keep.iter().map(|s| s.t).collect(),
+        lines: (0..n)
+            .map(|i| Line {
+                label: format!("tau_ext{}", i + 1),
+                y: keep.iter().map(|s| s.tau_ext[i]).collect(),
+            })
+            .collect(),
+        bounds: Vec::new(),
+    })
 }
 
 /// The regulated errors over time and, for the decomposition, |det J12|.
