@@ -374,23 +374,17 @@ fn convergence_section(c: &Ctx, u: &Units) -> Section {
     for target in c.law.targets(n, m) {
         all &= push_target(&mut conv, &mut table, c, u, &target);
     }
-    let qd_norm = last.qd.iter().map(|v| v * v).sum::<f64>().sqrt();
-    let label = "‖q̇(t_final)‖";
-    push_with(
-        &mut conv,
-        "qdot_norm",
-        label,
-        Value::Scalar(qd_norm),
-        u.qd_norm.as_deref(),
-    );
+    let l2 = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let mut rates = vec![("qdot_norm", "‖q̇(t_final)‖", l2(&last.qd))];
     if !last.error_rate.is_empty() {
-        let e = last.error_rate.iter().map(|v| v * v).sum::<f64>().sqrt();
-        let label = "‖q̇_d − q̇‖ at t_final";
+        rates.push(("qdot_error", "‖q̇_d − q̇‖ at t_final", l2(&last.error_rate)));
+    }
+    for (key, label, x) in rates {
         push_with(
             &mut conv,
-            "qdot_error",
+            key,
             label,
-            Value::Scalar(e),
+            Value::Scalar(x),
             u.qd_norm.as_deref(),
         );
     }
