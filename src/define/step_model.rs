@@ -12,7 +12,7 @@ use crate::model::{ChainKind, JointKind, RobotModel};
 
 /// A built-in with its constant arguments.
 #[derive(Clone, Debug, PartialEq)]
-pub enum Slot {
+pub enum BuiltinSlot {
     /// A built-in without arguments (`M`, `c`, `g`, `J`, `Jdot`, `p`, …).
     Named(String),
     /// `J_point(link, point)` (`jacobian`) or `p_point`: body `link` (0-based), the
@@ -24,9 +24,9 @@ pub enum Slot {
     },
 }
 
-impl Slot {
-    pub fn named(name: &str) -> Slot {
-        Slot::Named(name.to_string())
+impl BuiltinSlot {
+    pub fn named(name: &str) -> BuiltinSlot {
+        BuiltinSlot::Named(name.to_string())
     }
 
     /// `J_point`/`p_point` with the link (1-based, a whole number) and the point
@@ -36,7 +36,7 @@ impl Slot {
         link: &DMatrix<f64>,
         p: &DMatrix<f64>,
         n: usize,
-    ) -> Result<Slot, String> {
+    ) -> Result<BuiltinSlot, String> {
         let k = link[0];
         if link.len() != 1 || k.fract() != 0.0 || k < 1.0 || k > n as f64 {
             return Err(format!("the link is a whole number from 1 to {n}"));
@@ -48,7 +48,7 @@ impl Slot {
             [x, y, z] => Vector3::new(*x, *y, *z),
             _ => return Err(format!("the point has 1 to 3 coordinates, not {}", v.len())),
         };
-        Ok(Slot::Point {
+        Ok(BuiltinSlot::Point {
             jacobian: name == "J_point",
             link: k as usize - 1,
             point,
@@ -59,13 +59,13 @@ impl Slot {
 /// The model and the slots' values at the current state.
 pub struct StepModel<'a> {
     model: Option<&'a RobotModel>,
-    slots: &'a [Slot],
+    slots: &'a [BuiltinSlot],
     values: Vec<Option<DMatrix<f64>>>,
     ws: Option<Workspace>,
 }
 
 impl<'a> StepModel<'a> {
-    pub fn new(model: &'a RobotModel, slots: &'a [Slot]) -> Self {
+    pub fn new(model: &'a RobotModel, slots: &'a [BuiltinSlot]) -> Self {
         StepModel {
             model: Some(model),
             slots,
@@ -89,7 +89,7 @@ impl<'a> StepModel<'a> {
         self.values.iter_mut().for_each(|v| *v = None);
     }
 
-    /// Slot `i` at (q, q̇), computed on first use at this state.
+    /// BuiltinSlot `i` at (q, q̇), computed on first use at this state.
     pub fn value(&mut self, i: usize, q: &[f64], qd: &[f64]) -> Result<&DMatrix<f64>, String> {
         if self.values[i].is_none() {
             let m = self.compute(&self.slots[i].clone(), q, qd)?;
@@ -110,13 +110,13 @@ impl<'a> StepModel<'a> {
         tau
     }
 
-    fn compute(&mut self, s: &Slot, q: &[f64], qd: &[f64]) -> Result<DMatrix<f64>, String> {
+    fn compute(&mut self, s: &BuiltinSlot, q: &[f64], qd: &[f64]) -> Result<DMatrix<f64>, String> {
         let model = self.model.expect("a model for state-dependent slots");
         let planar = model.chain == ChainKind::Planar;
         let k = if planar { 2 } else { 3 };
         let name = match s {
-            Slot::Named(name) => name.as_str(),
-            Slot::Point {
+            BuiltinSlot::Named(name) => name.as_str(),
+            BuiltinSlot::Point {
                 jacobian,
                 link,
                 point,

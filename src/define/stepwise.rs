@@ -23,7 +23,7 @@ use super::funcs::Func;
 use super::jet::JMat;
 use super::program::{integer_args, Definition, Node, NodeKind, Program};
 use super::robot::{ChainShape, LazyChain, Robot};
-use super::step_model::{Slot, StepModel};
+use super::step_model::{BuiltinSlot, StepModel};
 use super::syntax::BinOp;
 use super::{neval, nlinalg, spectral};
 
@@ -41,7 +41,7 @@ enum Op {
     QVec,
     QdVec,
     /// A built-in's value at the state (its slot, the position of its name).
-    Slot(usize, usize),
+    BuiltinSlot(usize, usize),
     /// An earlier definition.
     Entry(usize),
     /// A value the caller sets at each state.
@@ -72,7 +72,7 @@ struct Compiled {
 #[derive(Clone, Debug)]
 pub struct StepProgram {
     entries: Vec<Compiled>,
-    slots: Vec<Slot>,
+    slots: Vec<BuiltinSlot>,
     n: usize,
 }
 
@@ -183,7 +183,7 @@ impl StepProgram {
     }
 
     /// The slot of a built-in (one per distinct name and arguments).
-    fn slot(&mut self, s: Slot) -> usize {
+    fn slot(&mut self, s: BuiltinSlot) -> usize {
         match self.slots.iter().position(|x| *x == s) {
             Some(i) => i,
             None => {
@@ -204,9 +204,13 @@ struct Lower<'a> {
 fn varies(op: &Op) -> bool {
     match op {
         Op::Const(_) => false,
-        Op::Time | Op::Q(_) | Op::Qd(_) | Op::QVec | Op::QdVec | Op::Slot(..) | Op::Entry(_) => {
-            true
-        }
+        Op::Time
+        | Op::Q(_)
+        | Op::Qd(_)
+        | Op::QVec
+        | Op::QdVec
+        | Op::BuiltinSlot(..)
+        | Op::Entry(_) => true,
         Op::Input | Op::InverseDynamics(_) => true,
         Op::Neg(x) | Op::Transpose(x) | Op::Index(x, ..) => varies(x),
         Op::Bin(_, l, r, _) => varies(l) || varies(r),
@@ -373,19 +377,19 @@ impl Lower<'_> {
         out: &mut StepProgram,
     ) -> Result<Op, Fail> {
         let slot = match args {
-            [] => Slot::named(name),
+            [] => BuiltinSlot::named(name),
             [link, point] => {
                 let num = |a: &Node, out: &mut StepProgram| match self.node(a, out)? {
                     Op::Const(m) => Ok(m),
                     _ => Err(Fail::new(a.pos, "must not depend on the state")),
                 };
                 let (l, p) = (num(link, out)?, num(point, out)?);
-                Slot::point(name, &l, &p, out.n)
+                BuiltinSlot::point(name, &l, &p, out.n)
                     .map_err(|m| Fail::new(pos, format!("{name}: {m}")))?
             }
             _ => unreachable!("built-ins take 0 or 2 arguments"),
         };
-        Ok(Op::Slot(out.slot(slot), pos))
+        Ok(Op::BuiltinSlot(out.slot(slot), pos))
     }
 }
 
@@ -570,7 +574,7 @@ impl State<'_> {
             Op::Qd(i) => V::S(self.qd[*i]),
             Op::QVec => col(&self.q),
             Op::QdVec => col(&self.qd),
-            Op::Slot(s, pos) => V::M(
+            Op::BuiltinSlot(s, pos) => V::M(
                 self.model
                     .value(*s, &self.q, &self.qd)
                     .map_err(|m| Fail::new(*pos, m))?

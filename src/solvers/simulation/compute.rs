@@ -3,7 +3,7 @@
 //! nominal model with its mass mismatch, or a law written in the `[define]` language,
 //! evaluated from its compiled form at every stage) integrated from the initial state.
 
-use super::input::{LawInput, Profile, SimulationInput, UserLaw};
+use super::input::{LawInput, ReferenceProfile, SimulationInput, UserLaw};
 use crate::algorithms::closed_loop::{
     simulate, FeedbackLaw, RobotPlant, Sample, SimError, Trajectory,
 };
@@ -49,7 +49,7 @@ pub fn run(input: &SimulationInput) -> Result<Trajectory, RunError> {
 
 /// q_d, q̇_d, q̈_d of a rest-to-rest profile at t: q0 + Δ σ(t/T), Δ σ'/T, Δ σ''/T²;
 /// q1 at rest after T.
-pub fn profile_at(p: &Profile, t: f64) -> [Vec<f64>; 3] {
+pub fn profile_at(p: &ReferenceProfile, t: f64) -> [Vec<f64>; 3] {
     let tau = (t / p.duration).clamp(0.0, 1.0);
     let s = p.shape.eval(tau);
     let moving = t < p.duration;
@@ -111,7 +111,7 @@ impl<'a> UserController<'a> {
     }
 
     /// `reference − actual` for the entry `i` (q_d or qdot_d), empty without it.
-    fn error(&mut self, i: Option<usize>, x: &[f64]) -> Vec<f64> {
+    fn tracking_error(&mut self, i: Option<usize>, x: &[f64]) -> Vec<f64> {
         let Some(v) = i.and_then(|i| self.value(i)) else {
             return Vec::new();
         };
@@ -142,8 +142,8 @@ impl FeedbackLaw for UserController<'_> {
             qd: qd.to_vec(),
             tau,
             saturated: false,
-            error: self.error(self.law.q_d, q),
-            error_rate: self.error(self.law.qdot_d, qd),
+            error: self.tracking_error(self.law.q_d, q),
+            error_rate: self.tracking_error(self.law.qdot_d, qd),
             tau_ext: Vec::new(),
             p: None,
             det: None,

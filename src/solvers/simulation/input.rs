@@ -96,7 +96,7 @@ pub struct UserLaw {
     pub q_d: Option<usize>,
     pub qdot_d: Option<usize>,
     /// A rest-to-rest profile that feeds the inputs q_d, qdot_d, qddot_d (entries 0–2).
-    pub profile: Option<Profile>,
+    pub profile: Option<ReferenceProfile>,
     /// `tau` as written.
     pub text: String,
     /// How the reference is given (for the report).
@@ -105,7 +105,7 @@ pub struct UserLaw {
 
 /// q_d(t) = q0 + (q1 − q0) σ(t/T), held at q1 after T.
 #[derive(Debug, Clone)]
-pub struct Profile {
+pub struct ReferenceProfile {
     pub shape: Shape,
     pub q0: Vec<f64>,
     pub q1: Vec<f64>,
@@ -971,7 +971,7 @@ fn read_reference(
     q_nom: &[f64],
     defs: &mut Vec<Definition>,
     origins: &mut Origins,
-) -> Result<Option<Profile>, InputError> {
+) -> Result<Option<ReferenceProfile>, InputError> {
     let p = env.problem;
     let exprs = [
         ("q_d", &r.q_d),
@@ -1011,7 +1011,7 @@ fn read_profile(
     r: &ReferenceSection,
     profile: &Spanned<String>,
     q_nom: &[f64],
-) -> Result<Profile, InputError> {
+) -> Result<ReferenceProfile, InputError> {
     let p = env.problem;
     let shape = match profile.get_ref().as_str() {
         "cubic" => Shape::Cubic,
@@ -1044,7 +1044,7 @@ fn read_profile(
         )
     })?;
     let duration = num_positive(env, d, "controller.reference.duration")?;
-    Ok(Profile {
+    Ok(ReferenceProfile {
         shape,
         q0: q_nom.to_vec(),
         q1,
