@@ -1,0 +1,856 @@
+//! `[define]` definitions compiled once for evaluation at many states, in plain f64:
+//! what a simulation's control law `tau = "M*(qddot_d + KD*(qdot_d - qdot) + KP*(q_d - q)) + c + g"`
+//! and its references `q_d = "[sin(t); …]"` need at every integrator stage.
+//!
+//! [`StepProgram::compile`] runs the language's static pass ([`Program::compile`]:
+//! names, order, cycles, shapes), then lowers every definition to an [`Op`] tree:
+//! state-independent subtrees (gains, set-points, constant matrices) are evaluated once
+//! and kept as numbers; each built-in the program uses (`M`, `c`, `g`, `J`, `Jdot`,
+//! `J_point(2, 0.5)`, …) becomes a slot computed at most once per state
+//! ([`super::step_model`]); definitions are memoized per state. No string is parsed
+//! after compilation. What has no per-step rule (q̈, which the law determines;
+//! `grad`, `eig`, `sup_norm`, …) is refused at compilation, naming the definition.
+
+use std::collections::BTreeMap;
+
+use std::borrow::Cow;
+use std::rc::Rc;
+
+use nalgebra::DMatrix;
+
+use super::error::{DefineError, Dims, Fail};
+use super::funcs::Func;
+use super::jet::JMat;
+use super::program::{integer_args, Definition, Node, NodeKind, Program};
+use super::robot::{ChainShape, LazyChain, Robot};
+use super::step_model::{BuiltinSlot, StepModel};
+use super::syntax::BinOp;
+use super::{neval, nlinalg, spectral};
+
+use crate::model::RobotModel;
+use crate::symbolic::{Var, VarKind};
+
+/// A lowered node.
+#[derive(Clone, Debug)]
+enum Op {
+    Const(DMatrix<f64>),
+    Time,
+    /// q_i, q̇_i (0-based).
+    Q(usize),
+    Qd(usize),
+    QVec,
+    QdVec,
+    /// A built-in's value at the state (its slot, the position of its name).
+    BuiltinSlot(usize, usize),
+    /// An earlier definition.
+    Entry(usize),
+    /// A value the caller sets at each state.
+    Input,
+    /// `M x + c + g` in one Newton–Euler pass (x n×1), as written in a sum.
+    InverseDynamics(Box<Op>),
+    Neg(Box<Op>),
+    Transpose(Box<Op>),
+    Bin(BinOp, Box<Op>, Box<Op>, usize),
+    /// A literal: each block with its row and column offset, and the full shape.
+    Matrix(Vec<(Op, usize, usize)>, usize, usize),
+    /// The entry (row, col), 0-based.
+    Index(Box<Op>, usize, usize),
+    /// A function, with `norm(A, 'fro')` flagged, at its position.
+    Call(Func, Vec<Op>, bool, usize),
+}
+
+/// One compiled definition.
+#[derive(Clone, Debug)]
+struct Compiled {
+    key: String,
+    text: String,
+    dims: (usize, usize),
+    op: Op,
+}
+
+/// A checked, lowered table of definitions over a robot model.
+#[derive(Clone, Debug)]
+pub struct StepProgram {
+    entries: Vec<Compiled>,
+    slots: Vec<BuiltinSlot>,
+    n: usize,
+}
+
+/// A definition that failed at a state: which, when, why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepError {
+    pub error: DefineError,
+    /// The time of the state [s].
+    pub t: f64,
+}
+
+impl StepProgram {
+    /// Checks and lowers `defs` (in order) for a chain of `shape`; `params` are the
+    /// declared symbols with their values; `inputs` (name, rows, cols) are values the
+    /// caller sets at each state ([`StepEval::set_input`]), entries `0..inputs.len()`,
+    /// readable by every definition.
+    pub fn compile(
+        defs: &[Definition],
+        inputs: &[(&str, usize, usize)],
+        shape: &ChainShape,
+        params: &BTreeMap<String, f64>,
+    ) -> Result<StepProgram, DefineError> {
+        let mut all: Vec<Definition> = inputs
+            .iter()
+            .map(|(name, r, c)| Definition::new(name, &format!("zeros({r}, {c})")))
+            .collect();
+        all.extend_from_slice(defs);
+        let defs = all.as_slice();
+        let lazy = LazyChain::new(shape.clone(), || {
+            Err("a simulation law is evaluated numerically".into())
+        });
+        let values = params.iter().map(|(k, v)| (Var::param(k), *v)).collect();
+        let names = params.keys().cloned().collect();
+        let robot = Robot::new(Some(&lazy), None, names, values, false);
+        let prog = Program::compile(defs, &robot, &[])?;
+        let mut out = StepProgram {
+            entries: Vec::new(),
+            slots: Vec::new(),
+            n: shape.n,
+        };
+        for (i, e) in prog.entries.iter().enumerate() {
+            let fail = |f: Fail| DefineError::from_fail(&e.key, &e.text, None, f);
+
+            let lower = Lower { params };
+            let op = if i < inputs.len() {
+                Op::Input
+            } else {
+                lower.node(&e.node, &mut out).map_err(fail)?
+            };
+            let dims = e.node.dims.known().ok_or_else(|| {
+                fail(Fail::new(0, "the shape of this value is only known at evaluation: a simulation law needs fixed shapes"))
+            })?;
+            out.entries.push(Compiled {
+                key: e.key.clone(),
+                text: e.text.clone(),
+                dims,
+                op,
+            });
+        }
+        Ok(out)
+    }
+
+    /// The index of the definition named `key`.
+    pub fn index(&self, key: &str) -> Option<usize> {
+        self.entries.iter().position(|e| e.key == key)
+    }
+
+    /// The static shape of definition `i`.
+    pub fn dims(&self, i: usize) -> (usize, usize) {
+        self.entries[i].dims
+    }
+
+    /// Whether definition `i` depends on the state (q, q̇, t or a built-in).
+    pub fn varies(&self, i: usize) -> bool {
+        !matches!(self.entries[i].op, Op::Const(_))
+    }
+
+    /// Whether definition `user` reads definition `used` (directly or through others).
+    pub fn reads(&self, user: usize, used: usize) -> bool {
+        let mut stack = vec![&self.entries[user].op];
+        while let Some(op) = stack.pop() {
+            match op {
+                Op::Entry(j) if *j == used => return true,
+                Op::Entry(j) => stack.push(&self.entries[*j].op),
+                Op::Neg(x) | Op::Transpose(x) | Op::Index(x, ..) => stack.push(x),
+                Op::Bin(_, l, r, _) => stack.extend([&**l, &**r]),
+                Op::Matrix(blocks, ..) => stack.extend(blocks.iter().map(|b| &b.0)),
+                Op::Call(_, args, ..) => stack.extend(args),
+                Op::InverseDynamics(x) => stack.push(x),
+                _ => {}
+            }
+        }
+        false
+    }
+
+    /// An evaluator over `model` (the controller's model).
+    pub fn evaluator<'a>(&'a self, model: &'a RobotModel) -> StepEval<'a> {
+        StepEval {
+            prog: self,
+            st: State {
+                model: StepModel::new(model, &self.slots),
+                t: 0.0,
+                q: vec![0.0; self.n],
+                qd: vec![0.0; self.n],
+                memo: vec![None; self.entries.len()],
+            },
+        }
+    }
+
+    /// The slot of a built-in (one per distinct name and arguments).
+    fn slot(&mut self, s: BuiltinSlot) -> usize {
+        match self.slots.iter().position(|x| *x == s) {
+            Some(i) => i,
+            None => {
+                self.slots.push(s);
+                self.slots.len() - 1
+            }
+        }
+    }
+}
+
+/// The lowering of one definition.
+struct Lower<'a> {
+    params: &'a BTreeMap<String, f64>,
+}
+
+/// Whether an op reads the state (q, q̇, t, a built-in, an input or a definition that
+/// does).
+fn varies(op: &Op) -> bool {
+    match op {
+        Op::Const(_) => false,
+        Op::Time
+        | Op::Q(_)
+        | Op::Qd(_)
+        | Op::QVec
+        | Op::QdVec
+        | Op::BuiltinSlot(..)
+        | Op::Entry(_) => true,
+        Op::Input | Op::InverseDynamics(_) => true,
+        Op::Neg(x) | Op::Transpose(x) | Op::Index(x, ..) => varies(x),
+        Op::Bin(_, l, r, _) => varies(l) || varies(r),
+        Op::Matrix(blocks, ..) => blocks.iter().any(|b| varies(&b.0)),
+        Op::Call(_, args, ..) => args.iter().any(varies),
+    }
+}
+
+impl Lower<'_> {
+    /// The node lowered; a state-independent node evaluated once.
+    fn node(&self, n: &Node, out: &mut StepProgram) -> Result<Op, Fail> {
+        let op = self.lower(n, out)?;
+        if matches!(op, Op::Const(_)) || varies(&op) {
+            return Ok(op);
+        }
+        Ok(Op::Const(State::constant(&op, out)?))
+    }
+
+    fn lower(&self, n: &Node, out: &mut StepProgram) -> Result<Op, Fail> {
+        let pos = n.pos;
+        let bx = |o: Op| Box::new(o);
+        Ok(match &n.kind {
+            NodeKind::Num(x, _) => Op::Const(DMatrix::from_element(1, 1, *x)),
+            NodeKind::Pi => Op::Const(DMatrix::from_element(1, 1, std::f64::consts::PI)),
+            NodeKind::Text(_) => {
+                return Err(Fail::new(pos, "a string is only an option of norm()"))
+            }
+            NodeKind::Var(v) => self.var(*v, pos)?,
+            NodeKind::Vector(vs) => match vs.first().map(|v| v.kind()) {
+                Some(VarKind::Q(_)) => Op::QVec,
+                Some(VarKind::Qd(_)) => Op::QdVec,
+                _ => return Err(no_qddot(pos)),
+            },
+            NodeKind::Def { targets, .. } => {
+                let j = targets[0].expect("one state");
+                match &out.entries[j].op {
+                    Op::Const(m) => Op::Const(m.clone()),
+                    _ => Op::Entry(j),
+                }
+            }
+            NodeKind::Builtin(name, args) => self.builtin(name, args, pos, out)?,
+            NodeKind::Neg(x) => Op::Neg(bx(self.node(x, out)?)),
+            NodeKind::Transpose(x) => Op::Transpose(bx(self.node(x, out)?)),
+            NodeKind::Bin(op, l, r) => match self.fused(n, out)? {
+                Some(f) => f,
+                None => Op::Bin(*op, bx(self.node(l, out)?), bx(self.node(r, out)?), pos),
+            },
+            NodeKind::Matrix(rows) => self.literal(rows, n.dims, out)?,
+            NodeKind::Index(x, idx) => {
+                let (r, c) = x.dims.known().expect("known shape");
+                let (i, j) = match idx.as_slice() {
+                    [i, j] => (i - 1, j - 1),
+                    [k] if r == 1 => (0, k - 1),
+                    [k] => (k - 1, 0),
+                    _ => unreachable!("checked by the static pass"),
+                };
+                debug_assert!(i < r && j < c);
+                Op::Index(bx(self.node(x, out)?), i, j)
+            }
+            NodeKind::Call(f, args) => self.call(*f, args, pos, out)?,
+            NodeKind::Diff(f, ..) => return Err(per_step(f.name(), pos)),
+            NodeKind::Subs(..) => return Err(per_step("subs", pos)),
+        })
+    }
+
+    /// A literal `[a, b; c, d]`: its blocks at their offsets (shapes known statically).
+    fn literal(&self, rows: &[Vec<Node>], dims: Dims, out: &mut StepProgram) -> Result<Op, Fail> {
+        let mut blocks = Vec::new();
+        let mut r0 = 0;
+        for row in rows {
+            let mut c0 = 0;
+            for b in row {
+                blocks.push((self.node(b, out)?, r0, c0));
+                c0 += b.dims.cols.expect("known shape");
+            }
+            r0 += row[0].dims.rows.expect("known shape");
+        }
+        let (nr, nc) = dims.known().expect("known shape");
+        Ok(Op::Matrix(blocks, nr, nc))
+    }
+
+    /// A sum with the terms `M*x`, `c` and `g` (x n×1, in any order, once each): those
+    /// three as one inverse-dynamics pass, plus the other terms.
+    fn fused(&self, n: &Node, out: &mut StepProgram) -> Result<Option<Op>, Fail> {
+        if !matches!(n.kind, NodeKind::Bin(BinOp::Add, ..)) {
+            return Ok(None);
+        }
+        let mut terms = Vec::new();
+        flatten_sum(n, &mut terms);
+        let named = |t: &Node, name: &str| matches!(&t.kind, NodeKind::Builtin(b, a) if b == name && a.is_empty());
+        let is_mx = |t: &Node| match &t.kind {
+            NodeKind::Bin(BinOp::Mul, m, x) => named(m, "M") && x.dims.known() == Some((out.n, 1)),
+            _ => false,
+        };
+        let find = |f: &dyn Fn(&Node) -> bool| terms.iter().position(|t| f(t));
+        let (Some(i), Some(j), Some(k)) = (
+            find(&is_mx),
+            find(&|t| named(t, "c")),
+            find(&|t| named(t, "g")),
+        ) else {
+            return Ok(None);
+        };
+        let NodeKind::Bin(_, _, x) = &terms[i].kind else {
+            unreachable!("matched M*x")
+        };
+        let mut op = Op::InverseDynamics(Box::new(self.node(x, out)?));
+        for (p, t) in terms.iter().enumerate() {
+            if p != i && p != j && p != k {
+                op = Op::Bin(
+                    BinOp::Add,
+                    Box::new(op),
+                    Box::new(self.node(t, out)?),
+                    t.pos,
+                );
+            }
+        }
+        Ok(Some(op))
+    }
+
+    fn var(&self, v: Var, pos: usize) -> Result<Op, Fail> {
+        Ok(match v.kind() {
+            VarKind::Q(i) => Op::Q(i as usize - 1),
+            VarKind::Qd(i) => Op::Qd(i as usize - 1),
+            VarKind::Qdd(_) => return Err(no_qddot(pos)),
+            VarKind::Free(_) => Op::Time,
+            VarKind::Param(name) => match self.params.get(name) {
+                Some(x) => Op::Const(DMatrix::from_element(1, 1, *x)),
+                None => return Err(Fail::new(pos, format!("`{name}` has no value"))),
+            },
+        })
+    }
+
+    fn call(&self, f: Func, args: &[Node], pos: usize, out: &mut StepProgram) -> Result<Op, Fail> {
+        use Func::*;
+        let supported = f.is_elementwise()
+            || matches!(
+                f,
+                Inv | Pinv | Dls | Det | Trace | Norm | Eye | Zeros | Ones | Diag | Solve | Skew
+            );
+        if !supported {
+            return Err(per_step(f.name(), pos));
+        }
+        if matches!(f, Eye | Zeros | Ones) {
+            let (r, c) = n_dims(args, pos)?;
+            let x = if f == Ones { 1.0 } else { 0.0 };
+            let m = DMatrix::from_fn(r, c, |i, j| if f == Eye && i == j { 1.0 } else { x });
+            return Ok(Op::Const(m));
+        }
+        let fro = matches!(args.get(1).map(|a| &a.kind), Some(NodeKind::Text(_)));
+        let ops = args
+            .iter()
+            .filter(|a| !matches!(a.kind, NodeKind::Text(_)))
+            .map(|a| self.node(a, out))
+            .collect::<Result<_, _>>()?;
+        Ok(Op::Call(f, ops, fro, pos))
+    }
+
+    /// A built-in: its slot; the arguments of `J_point`/`p_point` are constants.
+    fn builtin(
+        &self,
+        name: &str,
+        args: &[Node],
+        pos: usize,
+        out: &mut StepProgram,
+    ) -> Result<Op, Fail> {
+        let slot = match args {
+            [] => BuiltinSlot::named(name),
+            [link, point] => {
+                let num = |a: &Node, out: &mut StepProgram| match self.node(a, out)? {
+                    Op::Const(m) => Ok(m),
+                    _ => Err(Fail::new(a.pos, "must not depend on the state")),
+                };
+                let (l, p) = (num(link, out)?, num(point, out)?);
+                BuiltinSlot::point(name, &l, &p, out.n)
+                    .map_err(|m| Fail::new(pos, format!("{name}: {m}")))?
+            }
+            _ => unreachable!("built-ins take 0 or 2 arguments"),
+        };
+        Ok(Op::BuiltinSlot(out.slot(slot), pos))
+    }
+}
+
+/// The terms of a sum `a + b + …` (through `+` only).
+fn flatten_sum<'n>(n: &'n Node, out: &mut Vec<&'n Node>) {
+    match &n.kind {
+        NodeKind::Bin(BinOp::Add, l, r) => {
+            flatten_sum(l, out);
+            flatten_sum(r, out);
+        }
+        _ => out.push(n),
+    }
+}
+
+/// The size of eye(n), zeros(n), zeros(r, c), ones(…): integer literals.
+fn n_dims(args: &[Node], pos: usize) -> Result<(usize, usize), Fail> {
+    let ints = integer_args(args);
+    let r = ints.first().copied().flatten();
+    let c = ints.get(1).copied().flatten().or(r);
+    match (r, c) {
+        (Some(r), Some(c)) => Ok((r, c)),
+        _ => Err(Fail::new(pos, "the size is a whole number literal")),
+    }
+}
+
+fn no_qddot(pos: usize) -> Fail {
+    Fail::new(
+        pos,
+        "a control law cannot read q̈ (the acceleration is what the torque determines): use \
+         the reference qddot_d or the model terms",
+    )
+}
+
+fn per_step(name: &str, pos: usize) -> Fail {
+    Fail::new(
+        pos,
+        format!(
+            "`{name}` has no per-step numeric rule in a simulation law (available: + - * / ^ ', \
+             [..], indexing, the scalar functions, inv, solve, det, trace, pinv, dls, norm, eye, \
+             zeros, ones, diag, skew, inverse_dynamics, forward_dynamics)"
+        ),
+    )
+}
+
+/// The state being evaluated, its built-ins and memoized definitions.
+struct State<'a> {
+    model: StepModel<'a>,
+    t: f64,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    memo: Vec<Option<Rc<DMatrix<f64>>>>,
+}
+
+/// A [`StepProgram`] bound to a model, at one state at a time.
+pub struct StepEval<'a> {
+    prog: &'a StepProgram,
+    st: State<'a>,
+}
+
+impl StepEval<'_> {
+    /// Moves to the state (t, q, q̇): forgets every value of the previous one.
+    pub fn set_state(&mut self, t: f64, q: &[f64], qd: &[f64]) {
+        let st = &mut self.st;
+        st.t = t;
+        st.q.copy_from_slice(q);
+        st.qd.copy_from_slice(qd);
+        st.memo.iter_mut().for_each(|m| *m = None);
+        st.model.clear();
+    }
+
+    /// Sets input `i` (entry `i`, in the order given to [`StepProgram::compile`]) at the
+    /// current state.
+    pub fn set_input(&mut self, i: usize, value: DMatrix<f64>) {
+        self.st.memo[i] = Some(Rc::new(value));
+    }
+
+    /// Definition `i` at the current state.
+    pub fn get(&mut self, i: usize) -> Result<&DMatrix<f64>, StepError> {
+        if self.st.memo[i].is_none() {
+            let e = &self.prog.entries[i];
+            let v = self.st.op(&e.op, self.prog).map_err(|f| StepError {
+                error: DefineError::from_fail(&e.key, &e.text, None, f),
+                t: self.st.t,
+            })?;
+            let v = v.matrix();
+            if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
+                return Err(StepError {
+                    error: DefineError::from_fail(
+                        &e.key,
+                        &e.text,
+                        None,
+                        Fail::new(0, format!("the value is not a finite number ({bad})")),
+                    ),
+                    t: self.st.t,
+                });
+            }
+            self.st.memo[i] = Some(Rc::new(v));
+        }
+        Ok(self.st.memo[i].as_deref().expect("just set"))
+    }
+}
+
+/// A value during evaluation: a number (no allocation), a matrix, or a constant of the
+/// program borrowed.
+enum V<'p> {
+    S(f64),
+    M(DMatrix<f64>),
+    R(&'p DMatrix<f64>),
+    /// A definition's value at this state.
+    Shared(Rc<DMatrix<f64>>),
+}
+
+impl V<'_> {
+    /// The number of a 1×1 value.
+    fn scalar(&self) -> Option<f64> {
+        match self {
+            V::S(x) => Some(*x),
+            V::M(m) if m.len() == 1 => Some(m[0]),
+            V::R(m) if m.len() == 1 => Some(m[0]),
+            V::Shared(m) if m.len() == 1 => Some(m[0]),
+            _ => None,
+        }
+    }
+
+    fn matrix(self) -> DMatrix<f64> {
+        match self {
+            V::S(x) => DMatrix::from_element(1, 1, x),
+            V::M(m) => m,
+            V::R(m) => m.clone(),
+            V::Shared(m) => Rc::try_unwrap(m).unwrap_or_else(|m| (*m).clone()),
+        }
+    }
+
+    /// A matrix operand (a 1×1 for a number).
+    fn view(&self) -> Cow<'_, DMatrix<f64>> {
+        match self {
+            V::S(x) => Cow::Owned(DMatrix::from_element(1, 1, *x)),
+            V::M(m) => Cow::Borrowed(m),
+            V::R(m) => Cow::Borrowed(*m),
+            V::Shared(m) => Cow::Borrowed(&**m),
+        }
+    }
+
+    fn shape(&self) -> (usize, usize) {
+        match self {
+            V::S(_) => (1, 1),
+            V::M(m) => m.shape(),
+            V::R(m) => m.shape(),
+            V::Shared(m) => m.shape(),
+        }
+    }
+}
+
+impl State<'_> {
+    /// The value of a state-independent op.
+    fn constant(op: &Op, prog: &StepProgram) -> Result<DMatrix<f64>, Fail> {
+        let mut st = State {
+            model: StepModel::none(),
+            t: 0.0,
+            q: Vec::new(),
+            qd: Vec::new(),
+            memo: Vec::new(),
+        };
+        Ok(st.op(op, prog)?.matrix())
+    }
+
+    fn op<'p>(&mut self, op: &'p Op, prog: &'p StepProgram) -> Result<V<'p>, Fail> {
+        let col = |v: &[f64]| V::M(DMatrix::from_column_slice(v.len(), 1, v));
+        Ok(match op {
+            Op::Const(m) if m.len() == 1 => V::S(m[0]),
+            Op::Const(m) => V::R(m),
+            Op::Input => return Err(Fail::new(0, "an input without a value at this state")),
+            Op::InverseDynamics(x) => {
+                let a = self.op(x, prog)?;
+                V::M(
+                    self.model
+                        .inverse_dynamics(&self.q, &self.qd, a.view().as_slice()),
+                )
+            }
+            Op::Time => V::S(self.t),
+            Op::Q(i) => V::S(self.q[*i]),
+            Op::Qd(i) => V::S(self.qd[*i]),
+            Op::QVec => col(&self.q),
+            Op::QdVec => col(&self.qd),
+            Op::BuiltinSlot(s, pos) => V::M(
+                self.model
+                    .value(*s, &self.q, &self.qd)
+                    .map_err(|m| Fail::new(*pos, m))?
+                    .clone(),
+            ),
+            Op::Entry(j) => match &self.memo[*j] {
+                Some(m) => V::Shared(m.clone()),
+                None => {
+                    let v = Rc::new(self.op(&prog.entries[*j].op, prog)?.matrix());
+                    self.memo[*j] = Some(v.clone());
+                    V::Shared(v)
+                }
+            },
+            Op::Neg(x) => match self.op(x, prog)? {
+                V::S(a) => V::S(-a),
+                v => V::M(-v.matrix()),
+            },
+            Op::Transpose(x) => match self.op(x, prog)? {
+                V::S(a) => V::S(a),
+                v => V::M(v.view().transpose()),
+            },
+            Op::Bin(b, l, r, pos) => {
+                let (l, r) = (self.op(l, prog)?, self.op(r, prog)?);
+                binary(*b, l, r, *pos)?
+            }
+            Op::Matrix(blocks, nr, nc) => V::M(self.literal(blocks, (*nr, *nc), prog)?),
+            Op::Index(x, i, j) => V::S(self.op(x, prog)?.view()[(*i, *j)]),
+            Op::Call(f, args, fro, pos) => self.call(*f, args, *fro, *pos, prog)?,
+        })
+    }
+
+    /// A function call; one numeric argument without collecting a Vec.
+    fn call<'p>(
+        &mut self,
+        f: Func,
+        args: &'p [Op],
+        fro: bool,
+        pos: usize,
+        prog: &'p StepProgram,
+    ) -> Result<V<'p>, Fail> {
+        if let [a] = args {
+            return match self.op(a, prog)? {
+                V::S(x) => match scalar_function(f, &[V::S(x)]) {
+                    Some(y) => Ok(V::S(y)),
+                    None => call(f, vec![V::S(x)], fro, pos),
+                },
+                a => call(f, vec![a], fro, pos),
+            };
+        }
+        let vals = args
+            .iter()
+            .map(|a| self.op(a, prog))
+            .collect::<Result<Vec<_>, _>>()?;
+        call(f, vals, fro, pos)
+    }
+
+    fn literal(
+        &mut self,
+        blocks: &[(Op, usize, usize)],
+        (nr, nc): (usize, usize),
+        prog: &StepProgram,
+    ) -> Result<DMatrix<f64>, Fail> {
+        let mut out = DMatrix::zeros(nr, nc);
+        for (op, r0, c0) in blocks {
+            match self.op(op, prog)? {
+                V::S(x) => out[(*r0, *c0)] = x,
+                b => out.view_mut((*r0, *c0), b.shape()).copy_from(&*b.view()),
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// `l op r` on numbers (shapes checked by the static pass).
+fn binary<'p>(op: BinOp, l: V<'p>, r: V<'p>, pos: usize) -> Result<V<'p>, Fail> {
+    if let (V::S(a), V::S(b)) = (&l, &r) {
+        let (a, b) = (*a, *b);
+        return Ok(V::S(match op {
+            BinOp::Add => a + b,
+            BinOp::Sub => a - b,
+            BinOp::Mul => a * b,
+            BinOp::Div if b == 0.0 => return Err(Fail::new(pos, "division by zero")),
+            BinOp::Div => a / b,
+            BinOp::Pow => power(DMatrix::from_element(1, 1, a), b, pos)?[0],
+        }));
+    }
+    let (ls, rs) = (l.scalar(), r.scalar());
+    Ok(V::M(match op {
+        BinOp::Add => &*l.view() + &*r.view(),
+        BinOp::Sub => &*l.view() - &*r.view(),
+        BinOp::Mul => match (ls, rs) {
+            (Some(a), _) => &*r.view() * a,
+            (_, Some(b)) => &*l.view() * b,
+            _ => &*l.view() * &*r.view(),
+        },
+        BinOp::Div if rs == Some(0.0) => return Err(Fail::new(pos, "division by zero")),
+        BinOp::Div => &*l.view() / rs.expect("a scalar divisor"),
+        BinOp::Pow => power(l.matrix(), rs.expect("a scalar exponent"), pos)?,
+    }))
+}
+
+/// `a^e`: a scalar to any power (a non-integer one of a positive base), a square
+/// matrix to an integer power (negative: of its inverse), as the language defines it.
+fn power(a: DMatrix<f64>, e: f64, pos: usize) -> Result<DMatrix<f64>, Fail> {
+    let int = (e.fract() == 0.0 && e.abs() <= 1000.0).then_some(e as i32);
+    if a.len() == 1 {
+        let x = a[0];
+        let y = match int {
+            Some(k) if k < 0 && x == 0.0 => return Err(Fail::new(pos, "a negative power of zero")),
+            Some(k) => x.powi(k),
+            None if x > 0.0 => x.powf(e),
+            None => {
+                return Err(Fail::new(
+                    pos,
+                    format!("a non-integer power of the non-positive number {x}"),
+                ))
+            }
+        };
+        return Ok(DMatrix::from_element(1, 1, y));
+    }
+    let Some(k) = int else {
+        return Err(Fail::new(
+            pos,
+            "a matrix power needs an integer constant exponent",
+        ));
+    };
+    let base = if k < 0 {
+        nlinalg::inv(&JMat::from_values(&a), pos)?.values()
+    } else {
+        a.clone()
+    };
+    let mut out = DMatrix::identity(a.nrows(), a.nrows());
+    for _ in 0..k.unsigned_abs() {
+        out = &out * &base;
+    }
+    Ok(out)
+}
+
+/// A function on numbers, through the language's own rules (domains, singularity).
+fn call<'p>(f: Func, vals: Vec<V<'p>>, fro: bool, pos: usize) -> Result<V<'p>, Fail> {
+    if let Some(y) = scalar_function(f, &vals) {
+        return Ok(V::S(y));
+    }
+    let j: Vec<JMat> = vals.iter().map(|v| JMat::from_values(&v.view())).collect();
+    let scalar = |x: f64| DMatrix::from_element(1, 1, x);
+    if f.is_elementwise() {
+        return Ok(V::M(neval::elementwise(f, &j, pos)?.values()));
+    }
+    Ok(V::M(match f {
+        Func::Inv => nlinalg::inv(&j[0], pos)?.values(),
+        Func::Solve => nlinalg::solve(&j[0], &j[1], pos)?.values(),
+        Func::Det => scalar(nlinalg::det(&j[0]).v),
+        Func::Trace => scalar(vals[0].view().trace()),
+        Func::Pinv if j.len() == 2 => nlinalg::pinv_weighted(&j[0], &j[1], pos)?.values(),
+        Func::Pinv => nlinalg::pinv_full_rank(&j[0], pos)?.values(),
+        Func::Dls => nlinalg::dls(&j[0], &j[1].data[0], pos)?.values(),
+        Func::Norm => scalar(spectral::norm(&j[0], fro, pos)?.v),
+        Func::Diag => nlinalg::diag(&j[0]).values(),
+        Func::Skew => nlinalg::skew(&j[0]).values(),
+        _ => unreachable!("constant sizes (eye, zeros, ones) are folded at compilation"),
+    }))
+}
+
+/// The common scalar functions of numbers inside their domains, without allocating;
+/// `None` (the general path, with the language's messages) otherwise.
+fn scalar_function(f: Func, vals: &[V]) -> Option<f64> {
+    let x = match vals {
+        [V::S(x)] => *x,
+        [V::S(y), V::S(x)] if f == Func::Atan2 && (*x != 0.0 || *y != 0.0) => {
+            return Some(y.atan2(*x))
+        }
+        _ => return None,
+    };
+    Some(match f {
+        Func::Sin => x.sin(),
+        Func::Cos => x.cos(),
+        Func::Exp => x.exp(),
+        Func::Atan => x.atan(),
+        Func::Sqrt if x > 0.0 => x.sqrt(),
+        Func::Ln if x > 0.0 => x.ln(),
+        Func::Abs => x.abs(),
+        _ => return None,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::algorithms::dynamics;
+    use crate::model::build::{planar, PlanarLink};
+    use crate::model::JointKind;
+    use nalgebra::{DVector, Vector2};
+
+    fn arm() -> RobotModel {
+        let link = PlanarLink {
+            kind: JointKind::Revolute,
+            length: 1.0,
+            angle: 0.0,
+            mass: 1.3,
+            com: Vector2::new(0.4, 0.0),
+            inertia: 0.1,
+        };
+        planar(
+            &[link.clone(), link.clone(), link],
+            Vector2::new(0.0, -9.81),
+        )
+    }
+
+    fn shape() -> ChainShape {
+        ChainShape {
+            n: 3,
+            planar: true,
+            revolute: vec![true; 3],
+        }
+    }
+
+    fn compile(defs: &[(&str, &str)]) -> StepProgram {
+        let defs: Vec<Definition> = defs.iter().map(|(k, v)| Definition::new(k, v)).collect();
+        StepProgram::compile(&defs, &[], &shape(), &BTreeMap::new()).expect("compiles")
+    }
+
+    #[test]
+    fn a_sum_with_m_x_c_and_g_is_one_inverse_dynamics_pass_with_the_same_value() {
+        // `a*1` keeps the second law from matching the fused pattern (M*x needs x
+        // unchanged): both must equal M x + c + g from the numeric model.
+        let p = compile(&[
+            ("a", "[1; -2; 0.5]*(1 + 0*t)"),
+            ("fused", "c + M*a + 2*q + g"),
+            ("plain", "M*(a*1) + (c + g) + 2*q"),
+        ]);
+        assert!(
+            matches!(p.entries[1].op, Op::Bin(BinOp::Add, ref l, _, _) if matches!(**l, Op::InverseDynamics(_)))
+        );
+        let m = arm();
+        let (q, qd) = ([0.3, -0.7, 1.1], [0.5, 0.2, -0.9]);
+        let mut ev = p.evaluator(&m);
+        ev.set_state(0.4, &q, &qd);
+        let (qv, qdv) = (DVector::from_row_slice(&q), DVector::from_row_slice(&qd));
+        let x = DVector::from_vec(vec![1.0, -2.0, 0.5]);
+        let want = dynamics::mass_matrix(&m, &qv) * &x
+            + dynamics::velocity_terms(&m, &qv, &qdv)
+            + dynamics::gravity(&m, &qv)
+            + &qv * 2.0;
+        for k in ["fused", "plain"] {
+            let got = ev.get(p.index(k).unwrap()).unwrap();
+            assert!((got - &want).norm() < 1e-12, "{k}: {got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn constants_are_folded_and_the_state_is_not() {
+        let p = compile(&[
+            ("KP", "diag([1, 2, 3])*2"),
+            ("e", "KP*(q - [1; 2; 3])"),
+            ("s", "sin(2*t)^2"),
+        ]);
+        assert!(!p.varies(0) && p.varies(1) && p.varies(2));
+        assert!(matches!(&p.entries[0].op, Op::Const(m) if m[(2, 2)] == 6.0));
+        let m = arm();
+        let mut ev = p.evaluator(&m);
+        ev.set_state(0.3, &[0.0; 3], &[0.0; 3]);
+        assert_eq!(ev.get(1).unwrap().as_slice(), &[-2.0, -8.0, -18.0]);
+        assert!((ev.get(2).unwrap()[0] - (0.6f64).sin().powi(2)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn what_has_no_per_step_rule_is_refused_at_compilation() {
+        for (text, what) in [
+            ("grad(T)", "grad"),
+            ("eig(M)", "eig"),
+            ("M*qddot", "q̈"),
+            ("qdd1", "q̈"),
+        ] {
+            let defs = [Definition::new("tau", text)];
+            let e = StepProgram::compile(&defs, &[], &shape(), &BTreeMap::new()).unwrap_err();
+            assert!(e.message.contains(what), "{text}: {}", e.message);
+        }
+    }
+}
