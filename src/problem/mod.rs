@@ -10,6 +10,7 @@ pub mod controller;
 pub mod define;
 pub mod dynamic_model;
 mod env;
+pub mod law;
 pub mod limits;
 pub mod read;
 pub mod robot;
@@ -73,6 +74,8 @@ pub struct ProblemFile {
     pub define: Option<toml::Spanned<define::DefineTable>>,
     /// `[[state]]`: named states at which `[define]` is evaluated.
     pub state: Option<Vec<define::StateDecl>>,
+    /// `[law]`: a control law and its gain conditions (`control` solver).
+    pub law: Option<law::LawSection>,
     /// Expected results, checked by `--check` (free-form: keys are report paths).
     pub expect: Option<toml::Table>,
 }
@@ -437,6 +440,7 @@ impl Problem {
             ("system", d.system.is_some()),
             ("control", d.control.is_some()),
             ("analysis", d.analysis.is_some()),
+            ("law", d.law.is_some()),
         ];
         for (name, here) in present {
             if here && !used.contains(&name) {

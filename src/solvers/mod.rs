@@ -6,6 +6,7 @@
 //! at an independent point ([`parametric`]). Symbolic solvers carry the symbols exactly
 //! themselves.
 
+pub mod control;
 pub mod cooperative;
 pub mod dynamic_model;
 pub mod evaluate;
@@ -68,6 +69,11 @@ pub const SOLVERS: &[Solver] = &[
         mode: SolverMode::Symbolic(linear_system::solve),
     },
     Solver {
+        name: "control",
+        summary: "control laws in closed form (PD + gravity, feedback linearization, Slotine–Li, adaptive, Cartesian, iterative learning) and their gain conditions",
+        mode: SolverMode::Symbolic(control_law),
+    },
+    Solver {
         name: "evaluate",
         summary: "only the [define] table: quantities of the robot at a state, exact or numeric",
         mode: SolverMode::Symbolic(evaluate_only),
@@ -121,4 +127,31 @@ fn define_numeric(env: &crate::problem::Env) -> anyhow::Result<Report> {
 fn evaluate_only(problem: &Problem) -> anyhow::Result<Report> {
     evaluate::check_solver(problem)?;
     define_report(problem)
+}
+
+/// `solver = "control"`, with the exact chain and the linear parametrization of the
+/// dynamic model injected.
+fn control_law(problem: &Problem) -> anyhow::Result<Report> {
+    control::solve(problem, dynamic_model::sym_chain, regressor)
+}
+
+/// The minimal `f = Y a + rest` of the dynamic model, the `known` symbols in Y and every
+/// other declared symbol a dynamic parameter.
+fn regressor(
+    entries: &[crate::symbolic::Expr],
+    known: &[crate::symbolic::Var],
+) -> Result<control::compute::Regressor, crate::symbolic::SymbolicError> {
+    use dynamic_model::linear;
+    let is_dynamic = |v: crate::symbolic::Var| v.is_param() && !known.contains(&v);
+    let split = linear::Split {
+        is_dynamic: &is_dynamic,
+        known,
+    };
+    let budget = crate::symbolic::Budget::new("regressor of the control law", linear::BUDGET);
+    let p = linear::parametrize(entries, &split, &budget)?;
+    Ok(control::compute::Regressor {
+        y: p.y,
+        a: p.coefficients,
+        rest: p.rest,
+    })
 }
