@@ -167,7 +167,7 @@ fn learning(l: &LearningRun) -> Section {
         s.push("converged", "tolerance reached", Value::Bool(c));
     }
     let rows = l.steps.iter().enumerate().map(|(k, st)| {
-        let mut row = vec![Cell::Num(k as f64)];
+        let mut row = vec![Cell::Text(k.to_string())];
         row.extend(st.q.iter().map(|x| Cell::Num(*x)));
         row.push(Cell::Num(st.error));
         row.push(st.bound.map_or(Cell::Text("–".into()), Cell::Num));

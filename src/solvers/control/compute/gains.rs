@@ -171,6 +171,12 @@ pub fn conditions(input: &Input, alpha: Option<&Alpha>) -> Vec<Condition> {
         out.push(kp_alpha(input, a, kp.as_ref()));
     }
     out.extend(scheme_conditions(input));
+    if let (Some(c), Some(a)) = (out.iter_mut().find(|c| c.key == "contraction"), alpha) {
+        let beta = input.learning.as_ref().map_or(1.0, |l| l.beta);
+        let kmin = kp.as_ref().map(|k| beta * k.diagonal().iter().copied().fold(f64::INFINITY, f64::min));
+        c.value = kmin;
+        c.holds = kmin.zip(a.number).map(|(k, x)| k > 2.0 * x);
+    }
     out
 }
 

@@ -221,7 +221,7 @@ fn slotine_li(input: &Input, t: &Terms) -> Result<Law, ControlError> {
     }
     let fb_text = if input.lambda.is_some() { "K_D (ė + Λ e)" } else { "K_P e + K_D ė" };
     let lam_text = if input.lambda.is_some() { "Λ" } else { "Λ = K_D⁻¹ K_P" };
-    let closed = format!("M(q) ṡ + (S(q, q̇) + K_D) s = {}, s = q̇_r − q̇ = ė + Λ e", if input.scheme == Scheme::Passivity { "0".to_string() } else { "Y ã, ã = â − a".to_string() });
+    let closed = format!("M(q) ṡ + (S(q, q̇) + K_D) s = {}, s = q̇_r − q̇ = ė + Λ e", if input.scheme == Scheme::Passivity { "0".to_string() } else { "−Y ã, ã = â − a".to_string() });
     let mut law = Law {
         closed_loop: closed,
         needs_measurements: "q, q̇; q_d, q̇_d, q̈_d".into(),

@@ -63,8 +63,10 @@ pub fn run(input: &Input, t: &Terms, l: &Learning, alpha: Option<&Alpha>) -> Res
     let mut q = qd.clone();
     let mut steps: Vec<Step> = Vec::new();
     for k in 0..=l.iterations {
+        // The residual r(x) = β K_P (q_d − x) + u − g(x) is Newton's error of f = −r, whose
+        // Jacobian is β K_P + ∂g/∂q.
         let f = |x: &DVector<f64>| &kp * (&qd - x) + &u - g(x);
-        let jac = |x: &DVector<f64>| Some(-&kp - dg(x));
+        let jac = |x: &DVector<f64>| Some(&kp + dg(x));
         q = newton::square(f, jac, &q, (1e-13, 1e-9), 100).ok_or_else(|| ControlError::NoEquilibrium { iteration: k, residual: f(&q).norm() })?;
         u = &kp * (&qd - &q) + &u;
         let error = (&q - &qd).norm();
