@@ -39,34 +39,74 @@ fn bad(name: &str, law: &str, want: &[&str]) {
 
 #[test]
 fn an_unknown_scheme_names_the_key_and_the_schemes() {
-    bad("unknown.toml", "[law]\nscheme = \"magic\"\nkp = 1\nkd = 1\n", &["law.scheme", "unknown scheme `magic`", "pd_gravity_desired"]);
+    bad(
+        "unknown.toml",
+        "[law]\nscheme = \"magic\"\nkp = 1\nkd = 1\n",
+        &["law.scheme", "unknown scheme `magic`", "pd_gravity_desired"],
+    );
 }
 
 #[test]
 fn a_missing_gain_names_it() {
-    bad("no_kp.toml", "[law]\nscheme = \"pd_gravity\"\nkd = 1\n", &["law.kp", "needs the gain"]);
-    bad("no_kd.toml", "[law]\nscheme = \"pd_gravity\"\nkp = 1\n", &["law.kd", "needs the gain"]);
+    bad(
+        "no_kp.toml",
+        "[law]\nscheme = \"pd_gravity\"\nkd = 1\n",
+        &["law.kp", "needs the gain"],
+    );
+    bad(
+        "no_kd.toml",
+        "[law]\nscheme = \"pd_gravity\"\nkp = 1\n",
+        &["law.kd", "needs the gain"],
+    );
 }
 
 #[test]
 fn a_gain_of_the_wrong_size_or_sign_names_it() {
-    bad("size.toml", "[law]\nscheme = \"pd_gravity\"\nkp = [1, 2, 3]\nkd = 1\n", &["law.kp", "3 entries"]);
-    bad("sign.toml", "[law]\nscheme = \"pd_gravity\"\nkp = [10, -2]\nkd = 1\n", &["law.kp[1]", "negative"]);
-    bad("zero.toml", "[law]\nscheme = \"feedback_linearization\"\nkp = 4\nkd = 0\n", &["law.kd", "zero"]);
+    bad(
+        "size.toml",
+        "[law]\nscheme = \"pd_gravity\"\nkp = [1, 2, 3]\nkd = 1\n",
+        &["law.kp", "3 entries"],
+    );
+    bad(
+        "sign.toml",
+        "[law]\nscheme = \"pd_gravity\"\nkp = [10, -2]\nkd = 1\n",
+        &["law.kp[1]", "negative"],
+    );
+    bad(
+        "zero.toml",
+        "[law]\nscheme = \"feedback_linearization\"\nkp = 4\nkd = 0\n",
+        &["law.kd", "zero"],
+    );
     bad("cart.toml", "[law]\nscheme = \"cartesian_pd_gravity\"\nkp = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\nkd = 1\n", &["law.kp", "expected a scalar, 2"]);
 }
 
 #[test]
 fn a_key_the_scheme_does_not_use_is_an_error() {
-    bad("unused.toml", "[law]\nscheme = \"feedback_linearization\"\nkp = 1\nkd = 1\nbeta = 2\n", &["law.beta", "does not use"]);
+    bad(
+        "unused.toml",
+        "[law]\nscheme = \"feedback_linearization\"\nkp = 1\nkd = 1\nbeta = 2\n",
+        &["law.beta", "does not use"],
+    );
 }
 
 #[test]
 fn learning_and_bounds_check_their_numbers() {
     let law = "[law]\nscheme = \"iterative_learning\"\nq_d = [0, 0]\nkp = 100\nkd = 10\n";
-    bad("beta.toml", &format!("{law}beta = -1\n"), &["law.beta", "> 0"]);
-    bad("iter.toml", &format!("{law}iterations = 0.5\n"), &["law.iterations", "whole number"]);
-    bad("qd.toml", "[law]\nscheme = \"pd_gravity_desired\"\nq_d = [\"q1\", 0]\nkp = 100\nkd = 10\n", &["law.q_d[0]", "constant"]);
+    bad(
+        "beta.toml",
+        &format!("{law}beta = -1\n"),
+        &["law.beta", "> 0"],
+    );
+    bad(
+        "iter.toml",
+        &format!("{law}iterations = 0.5\n"),
+        &["law.iterations", "whole number"],
+    );
+    bad(
+        "qd.toml",
+        "[law]\nscheme = \"pd_gravity_desired\"\nq_d = [\"q1\", 0]\nkp = 100\nkd = 10\n",
+        &["law.q_d[0]", "constant"],
+    );
     let tb = "[law]\nscheme = \"pd_gravity_desired\"\nq_d = [1, 0]\nkp = 100\nkd = 10\ntorque_bound = [10, 0]\n";
     bad("tb.toml", tb, &["law.torque_bound[1]", "not > 0"]);
 }
@@ -84,8 +124,14 @@ fn the_largest_gains_meet_the_torque_bounds() {
     let law = "[configuration]\nq = [0.2, 0.1]\n\n[law]\nscheme = \"pd_gravity_desired\"\nq_d = [1, 0.5]\nkp = 100\nkd = 10\ntorque_bound = [80, 40]\n";
     let f = common::scratch_file("control", "tb_ok.toml", &format!("{ROBOT}\n{law}"));
     let doc = common::json_report(f.to_str().unwrap());
-    let k1 = common::json_item(&doc, "torque_bounds.kp_max_1")["value"].as_f64().unwrap();
-    let e1 = common::json_item(&doc, "torque_bounds.error")["value"][0].as_f64().unwrap();
-    let r1 = common::json_item(&doc, "torque_bounds.rest")["value"][0].as_f64().unwrap();
+    let k1 = common::json_item(&doc, "torque_bounds.kp_max_1")["value"]
+        .as_f64()
+        .unwrap();
+    let e1 = common::json_item(&doc, "torque_bounds.error")["value"][0]
+        .as_f64()
+        .unwrap();
+    let r1 = common::json_item(&doc, "torque_bounds.rest")["value"][0]
+        .as_f64()
+        .unwrap();
     assert!((k1 * e1 + r1 - 80.0).abs() < 1e-9, "{k1} {e1} {r1}");
 }

@@ -64,7 +64,13 @@ pub struct Input {
     pub linear: LinearFn,
 }
 
-pub(super) fn err(p: &Problem, key: &str, span: Range<usize>, msg: String, hint: &str) -> InputError {
+pub(super) fn err(
+    p: &Problem,
+    key: &str,
+    span: Range<usize>,
+    msg: String,
+    hint: &str,
+) -> InputError {
     p.error(key, span, msg, (!hint.is_empty()).then(|| hint.to_string()))
 }
 
@@ -79,12 +85,20 @@ pub fn read(p: &Problem, build: ChainBuilder, linear: LinearFn) -> anyhow::Resul
     let n = chain.joints.len();
     let conv = Conv::new(p);
     let task = if chain.planar { 2 } else { 3 };
-    let kdim = if scheme == Scheme::CartesianPdGravity { task } else { n };
-    let kp = conv.gain(law.kp.as_ref(), "law.kp", kdim, false)?.expect("required");
+    let kdim = if scheme == Scheme::CartesianPdGravity {
+        task
+    } else {
+        n
+    };
+    let kp = conv
+        .gain(law.kp.as_ref(), "law.kp", kdim, false)?
+        .expect("required");
     let friction = law.friction.is_some();
     let kd = match &law.kd {
         None if friction => vec![vec![Expr::zero(); n]; n],
-        kd => conv.gain(kd.as_ref(), "law.kd", n, friction)?.expect("required"),
+        kd => conv
+            .gain(kd.as_ref(), "law.kd", n, friction)?
+            .expect("required"),
     };
     let opt = |m: &Option<MatOrDiag>, key: &str| match m {
         Some(_) => conv.gain(m.as_ref(), key, n, false),
@@ -210,7 +224,12 @@ fn geometric(r: &RobotSection) -> BTreeSet<String> {
     out
 }
 
-fn learning(c: &Conv, law: &LawSection, s: Scheme, n: usize) -> Result<Option<Learning>, InputError> {
+fn learning(
+    c: &Conv,
+    law: &LawSection,
+    s: Scheme,
+    n: usize,
+) -> Result<Option<Learning>, InputError> {
     if s != Scheme::IterativeLearning {
         return Ok(None);
     }
@@ -247,10 +266,22 @@ fn torque_bound(c: &Conv, law: &LawSection, n: usize) -> Result<Bounds, InputErr
     let bound = c.env.vec(t, "law.torque_bound", Some(n))?;
     if let Some(i) = bound.iter().position(|x| *x <= 0.0) {
         let s = t.get_ref().get(i).map_or(t.span(), |x| x.span.clone());
-        return Err(err(c.p, &format!("law.torque_bound[{i}]"), s, format!("the bound {} is not > 0", bound[i]), "a torque bound is a positive number"));
+        return Err(err(
+            c.p,
+            &format!("law.torque_bound[{i}]"),
+            s,
+            format!("the bound {} is not > 0", bound[i]),
+            "a torque bound is a positive number",
+        ));
     }
     let Some(conf) = &c.p.doc.configuration else {
-        return Err(err(c.p, "configuration", 0..0, "`law.torque_bound` needs the state of [configuration]".into(), "add [configuration] with q (and qdot)"));
+        return Err(err(
+            c.p,
+            "configuration",
+            0..0,
+            "`law.torque_bound` needs the state of [configuration]".into(),
+            "add [configuration] with q (and qdot)",
+        ));
     };
     let q = c.env.vec(&conf.q, "configuration.q", Some(n))?;
     let qd = match &conf.qdot {
@@ -281,9 +312,17 @@ impl<'p> Conv<'p> {
     }
 
     fn expr(&self, n: &Num, key: &str) -> Result<Expr, InputError> {
-        let ast = n.ast().map_err(|m| err(self.p, key, n.span.clone(), m, ""))?;
+        let ast = n
+            .ast()
+            .map_err(|m| err(self.p, key, n.span.clone(), m, ""))?;
         to_expr(&ast, &self.sy).map_err(|e| {
-            err(self.p, key, n.span.clone(), e.message, "use numbers and the symbols declared in [symbols]")
+            err(
+                self.p,
+                key,
+                n.span.clone(),
+                e.message,
+                "use numbers and the symbols declared in [symbols]",
+            )
         })
     }
 
@@ -292,7 +331,13 @@ impl<'p> Conv<'p> {
         if x > 0.0 {
             return Ok(x);
         }
-        Err(err(self.p, key, n.span.clone(), format!("must be > 0, not {x}"), "give a positive number"))
+        Err(err(
+            self.p,
+            key,
+            n.span.clone(),
+            format!("must be > 0, not {x}"),
+            "give a positive number",
+        ))
     }
 
     fn count(&self, n: &Num, key: &str) -> Result<usize, InputError> {
@@ -300,7 +345,13 @@ impl<'p> Conv<'p> {
         if x >= 1.0 && x <= 10_000.0 && x.fract() == 0.0 {
             return Ok(x as usize);
         }
-        Err(err(self.p, key, n.span.clone(), format!("must be a whole number from 1 to 10000, not {x}"), ""))
+        Err(err(
+            self.p,
+            key,
+            n.span.clone(),
+            format!("must be a whole number from 1 to 10000, not {x}"),
+            "",
+        ))
     }
 
     /// The declared values that need no probe.
@@ -309,28 +360,54 @@ impl<'p> Conv<'p> {
             .symbols
             .iter()
             .filter(|s| s.value.as_ref().is_some_and(|n| !self.env.uses_probes(n)))
-            .filter_map(|s| self.env.values.get(&s.name).map(|v| (Var::param(&s.name), *v)))
+            .filter_map(|s| {
+                self.env
+                    .values
+                    .get(&s.name)
+                    .map(|v| (Var::param(&s.name), *v))
+            })
             .collect()
     }
 
     /// An n×n gain: a scalar (times I), a diagonal or full rows; its diagonal entries
     /// must not be negative or zero where their sign is known.
     /// `zero_ok`: zero diagonal entries allowed (K_D with viscous friction).
-    fn gain(&self, m: Option<&MatOrDiag>, key: &str, n: usize, zero_ok: bool) -> Result<Option<Vec<Vec<Expr>>>, InputError> {
+    fn gain(
+        &self,
+        m: Option<&MatOrDiag>,
+        key: &str,
+        n: usize,
+        zero_ok: bool,
+    ) -> Result<Option<Vec<Vec<Expr>>>, InputError> {
         let Some(m) = m else {
             let hint = "add it (a number, a symbol, a diagonal [k1, k2, ...] or full rows)";
-            return Err(err(self.p, key, 0..0, format!("the scheme needs the gain `{key}`"), hint));
+            return Err(err(
+                self.p,
+                key,
+                0..0,
+                format!("the scheme needs the gain `{key}`"),
+                hint,
+            ));
         };
         let z = || vec![vec![Expr::zero(); n]; n];
         let mut out = z();
         let size = |len: usize| {
-            err(self.p, key, m.span(), format!("has {len} entries, expected a scalar, {n} or {n}×{n}"), &format!("give a scalar, {n} diagonal entries or {n} rows of {n}"))
+            err(
+                self.p,
+                key,
+                m.span(),
+                format!("has {len} entries, expected a scalar, {n} or {n}×{n}"),
+                &format!("give a scalar, {n} diagonal entries or {n} rows of {n}"),
+            )
         };
         let mut diag: Vec<(&Num, String)> = Vec::new();
         match m {
             MatOrDiag::Scalar(x) => (0..n).for_each(|_| diag.push((x, key.to_string()))),
             MatOrDiag::Diagonal(v, _) if v.len() != n => return Err(size(v.len())),
-            MatOrDiag::Diagonal(v, _) => v.iter().enumerate().for_each(|(i, x)| diag.push((x, format!("{key}[{i}]")))),
+            MatOrDiag::Diagonal(v, _) => v
+                .iter()
+                .enumerate()
+                .for_each(|(i, x)| diag.push((x, format!("{key}[{i}]")))),
             MatOrDiag::Full(rows, _) => {
                 if rows.len() != n || rows.iter().any(|r| r.len() != n) {
                     return Err(size(rows.iter().map(Vec::len).sum()));
@@ -356,16 +433,36 @@ impl<'p> Conv<'p> {
             return Ok(());
         }
         let what = if s.zero && !s.neg { "zero" } else { "negative" };
-        Err(err(self.p, key, x.span.clone(), format!("a gain's diagonal entry is {what} (`{x}`)"), "a gain matrix is positive definite: its diagonal entries are > 0"))
+        Err(err(
+            self.p,
+            key,
+            x.span.clone(),
+            format!("a gain's diagonal entry is {what} (`{x}`)"),
+            "a gain matrix is positive definite: its diagonal entries are > 0",
+        ))
     }
 
-    fn opt_vec(&self, v: Option<&NumVec>, key: &str, len: usize) -> Result<Option<Vec<Expr>>, InputError> {
+    fn opt_vec(
+        &self,
+        v: Option<&NumVec>,
+        key: &str,
+        len: usize,
+    ) -> Result<Option<Vec<Expr>>, InputError> {
         let Some(v) = v else { return Ok(None) };
         let v = v.get_ref();
         if v.len() != len {
-            return Err(err(self.p, key, 0..0, format!("has {} entries, expected {len}", v.len()), ""));
+            return Err(err(
+                self.p,
+                key,
+                0..0,
+                format!("has {} entries, expected {len}", v.len()),
+                "",
+            ));
         }
-        let out = v.iter().enumerate().map(|(i, x)| self.expr(x, &format!("{key}[{i}]")));
+        let out = v
+            .iter()
+            .enumerate()
+            .map(|(i, x)| self.expr(x, &format!("{key}[{i}]")));
         out.collect::<Result<_, _>>().map(Some)
     }
 
@@ -373,7 +470,13 @@ impl<'p> Conv<'p> {
         if let Some(v) = v {
             for (i, x) in v.get_ref().iter().enumerate() {
                 if self.env.signs(x).neg && !self.env.signs(x).pos {
-                    return Err(err(self.p, &format!("law.friction[{i}]"), x.span.clone(), format!("a viscous friction coefficient is negative (`{x}`)"), "friction dissipates: F_v ≥ 0"));
+                    return Err(err(
+                        self.p,
+                        &format!("law.friction[{i}]"),
+                        x.span.clone(),
+                        format!("a viscous friction coefficient is negative (`{x}`)"),
+                        "friction dissipates: F_v ≥ 0",
+                    ));
                 }
             }
         }
@@ -382,18 +485,34 @@ impl<'p> Conv<'p> {
 
     /// q_d: exact constant angles of the revolute joints, expressions of the prismatic.
     fn setpoint(&self, v: Option<&NumVec>, chain: &SymChain) -> Result<Setpoint, InputError> {
-        let Some(v) = v else { return Ok(Setpoint::Symbolic) };
+        let Some(v) = v else {
+            return Ok(Setpoint::Symbolic);
+        };
         let n = chain.joints.len();
         let (span, v) = (v.span(), v.get_ref());
         if v.len() != n {
-            return Err(err(self.p, "law.q_d", span, format!("has {} entries, the robot has {n} joints", v.len()), ""));
+            return Err(err(
+                self.p,
+                "law.q_d",
+                span,
+                format!("has {} entries, the robot has {n} joints", v.len()),
+                "",
+            ));
         }
         let mut out = Vec::new();
         for (i, x) in v.iter().enumerate() {
             let key = format!("law.q_d[{i}]");
-            let ast = x.ast().map_err(|m| err(self.p, &key, x.span.clone(), m, ""))?;
+            let ast = x
+                .ast()
+                .map_err(|m| err(self.p, &key, x.span.clone(), m, ""))?;
             let angle: Angle = to_angle(&ast).map_err(|e| {
-                err(self.p, &key, x.span.clone(), format!("`{x}` must be a constant ({})", e.message), "write a number or a multiple of pi, e.g. \"pi/2\"")
+                err(
+                    self.p,
+                    &key,
+                    x.span.clone(),
+                    format!("`{x}` must be a constant ({})", e.message),
+                    "write a number or a multiple of pi, e.g. \"pi/2\"",
+                )
             })?;
             out.push(angle);
         }
@@ -406,12 +525,19 @@ impl<'p> Conv<'p> {
         if r.kind.get_ref() == "planar" {
             let last = links.last().and_then(|l| l.get_ref().length.as_ref());
             let key = format!("robot.links[{}].length", links.len().saturating_sub(1));
-            let x = last.map(|n| self.expr(n, &key)).transpose()?.unwrap_or_else(z);
+            let x = last
+                .map(|n| self.expr(n, &key))
+                .transpose()?
+                .unwrap_or_else(z);
             return Ok([x, z(), z()]);
         }
         match &r.tool {
             Some(t) if t.get_ref().len() == 3 => {
-                let v: Vec<Expr> = t.get_ref().iter().map(|n| self.expr(n, "robot.tool")).collect::<Result<_, _>>()?;
+                let v: Vec<Expr> = t
+                    .get_ref()
+                    .iter()
+                    .map(|n| self.expr(n, "robot.tool"))
+                    .collect::<Result<_, _>>()?;
                 Ok([v[0].clone(), v[1].clone(), v[2].clone()])
             }
             _ => Ok([z(), z(), z()]),

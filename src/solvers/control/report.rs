@@ -7,8 +7,8 @@ use crate::symbolic::print::TextOptions;
 use crate::symbolic::{to_notations_with, Expr};
 
 use super::compute::gains::{Alpha, Condition, GainBounds};
-use super::compute::{LearningRun, Outcome, Terms};
 use super::compute::laws::Law;
+use super::compute::{LearningRun, Outcome, Terms};
 
 /// The signal names of compute: (plain name, text, LaTeX of `\\mathit{base}_{sub`, its course form).
 const NAMES: &[(&str, &str, &str, &str)] = &[
@@ -27,7 +27,10 @@ fn replace_names(s: &str, from: &str, to: &str) -> String {
     while let Some(i) = rest.find(from) {
         let before = rest[..i].chars().last().or_else(|| out.chars().last());
         let starts = !before.is_some_and(|c| c.is_alphanumeric() || c == '_');
-        let digit = rest[i + from.len()..].chars().next().is_some_and(|c| c.is_ascii_digit());
+        let digit = rest[i + from.len()..]
+            .chars()
+            .next()
+            .is_some_and(|c| c.is_ascii_digit());
         out.push_str(&rest[..i]);
         out.push_str(if starts && digit { to } else { from });
         rest = &rest[i + from.len()..];
@@ -59,7 +62,11 @@ fn vector(v: &[Expr]) -> Value {
 }
 
 fn matrix(m: &[Vec<Expr>]) -> Value {
-    Value::ExprMatrix(m.iter().map(|r| r.iter().map(expression).collect()).collect())
+    Value::ExprMatrix(
+        m.iter()
+            .map(|r| r.iter().map(expression).collect())
+            .collect(),
+    )
 }
 
 /// Every section.
@@ -78,7 +85,11 @@ pub fn build(out: &Outcome) -> Vec<Section> {
 fn model(t: &Terms) -> Section {
     let mut s = Section::new("model", "Model terms");
     s.push("M", "M(q)", matrix(&t.m));
-    s.push("S", "S(q, q̇) (c = S q̇, Ṁ − 2S skew-symmetric)", matrix(&t.s));
+    s.push(
+        "S",
+        "S(q, q̇) (c = S q̇, Ṁ − 2S skew-symmetric)",
+        matrix(&t.s),
+    );
     s.push("c", "c(q, q̇)", vector(&t.c));
     s.push("g", "g(q)", vector(&t.g));
     s.push("dg", "∂g/∂q", matrix(&t.dg));
@@ -103,19 +114,39 @@ fn law(l: &Law) -> Section {
         s.push("Y", "Y(q, q̇, q̇_r, q̈_r)", matrix(&r.y));
         s.push("a", "a (dynamic coefficients)", vector(&r.a));
         if r.rest.iter().any(|x| !x.is_zero()) {
-            s.push("rest", "known part (M q̈_r + S q̇_r + g − Y a)", vector(&r.rest));
+            s.push(
+                "rest",
+                "known part (M q̈_r + S q̇_r + g − Y a)",
+                vector(&r.rest),
+            );
         }
     }
     if let Some(u) = &l.update {
         s.push("update", "dâ/dt = Γ Yᵀ (q̇_r − q̇)", vector(u));
     }
-    s.push("closed_loop", "closed loop", Value::Text(l.closed_loop.clone()));
+    s.push(
+        "closed_loop",
+        "closed loop",
+        Value::Text(l.closed_loop.clone()),
+    );
     if let Some(c) = &l.characteristic {
-        s.push("characteristic", "per joint s² + k_D,i s + k_P,i", vector(c));
+        s.push(
+            "characteristic",
+            "per joint s² + k_D,i s + k_P,i",
+            vector(c),
+        );
     }
     s.push("lyapunov", "stability", Value::Text(l.lyapunov.clone()));
-    s.push("needs_model", "model terms used", Value::Text(l.needs_model.clone()));
-    s.push("needs_measurements", "measurements", Value::Text(l.needs_measurements.clone()));
+    s.push(
+        "needs_model",
+        "model terms used",
+        Value::Text(l.needs_model.clone()),
+    );
+    s.push(
+        "needs_measurements",
+        "measurements",
+        Value::Text(l.needs_measurements.clone()),
+    );
     s
 }
 
@@ -131,7 +162,11 @@ fn gains(alpha: Option<&Alpha>, conditions: &[Condition]) -> Section {
             s.push("alpha_value", "α", Value::Scalar(x));
         }
         if let Some(u) = &a.upper {
-            s.push("alpha_upper", "α ≤ Σ B_ij (conservative)", Value::Expr(expression(u)));
+            s.push(
+                "alpha_upper",
+                "α ≤ Σ B_ij (conservative)",
+                Value::Expr(expression(u)),
+            );
         }
         let j: Vec<String> = a.joints.iter().map(|j| j.to_string()).collect();
         s.push("alpha_joints", "joints in ∂g/∂q", Value::Text(j.join(", ")));
@@ -140,10 +175,18 @@ fn gains(alpha: Option<&Alpha>, conditions: &[Condition]) -> Section {
     for c in conditions {
         s.push(c.key, c.label, Value::Text(c.text.clone()));
         if let Some(v) = c.value {
-            s.push(&format!("{}_value", c.key), &format!("{} (deciding number)", c.label), Value::Scalar(v));
+            s.push(
+                &format!("{}_value", c.key),
+                &format!("{} (deciding number)", c.label),
+                Value::Scalar(v),
+            );
         }
         if let Some(h) = c.holds {
-            s.push(&format!("{}_holds", c.key), &format!("{} holds", c.label), Value::Bool(h));
+            s.push(
+                &format!("{}_holds", c.key),
+                &format!("{} holds", c.label),
+                Value::Bool(h),
+            );
         }
     }
     s
@@ -155,13 +198,29 @@ fn learning(l: &LearningRun) -> Section {
         s.push("rho", "ρ = α/(β K_P,min − α)", Value::Scalar(r));
     }
     if let Some(n) = l.guaranteed {
-        s.push("guaranteed", "iterations guaranteed by ρ", Value::Int(n as i64));
+        s.push(
+            "guaranteed",
+            "iterations guaranteed by ρ",
+            Value::Int(n as i64),
+        );
     }
-    s.push("iterations", "iterations computed", Value::Int(l.steps.len() as i64 - 1));
+    s.push(
+        "iterations",
+        "iterations computed",
+        Value::Int(l.steps.len() as i64 - 1),
+    );
     if let Some(last) = l.steps.last() {
         s.push("q_final", "q_k (last)", Value::Vector(last.q.clone()));
-        s.push("u_final", "u_k (last) = g(q_k)", Value::Vector(last.u.clone()));
-        s.push("error_final", "‖q_k − q_d‖ (last)", Value::Scalar(last.error));
+        s.push(
+            "u_final",
+            "u_k (last) = g(q_k)",
+            Value::Vector(last.u.clone()),
+        );
+        s.push(
+            "error_final",
+            "‖q_k − q_d‖ (last)",
+            Value::Scalar(last.error),
+        );
     }
     if let Some(c) = l.converged {
         s.push("converged", "tolerance reached", Value::Bool(c));
@@ -177,7 +236,12 @@ fn learning(l: &LearningRun) -> Section {
     let mut columns = vec!["k".to_string()];
     columns.extend((1..=n).map(|i| format!("q{i}")));
     columns.extend(["‖q_k − q_d‖".to_string(), "ρ ‖q_{k−1} − q_d‖".to_string()]);
-    s.tables.push(Table { id: "iterations".into(), title: "Equilibria of the iterations".into(), columns, rows: rows.collect() });
+    s.tables.push(Table {
+        id: "iterations".into(),
+        title: "Equilibria of the iterations".into(),
+        columns,
+        rows: rows.collect(),
+    });
     s
 }
 
@@ -187,7 +251,11 @@ fn bounds(b: &GainBounds) -> Section {
     s.push("rest", "τ without K_P e", Value::Vector(b.rest.clone()));
     for (i, k) in b.kp_max.iter().enumerate() {
         let v = k.map_or(Value::Text("unbounded (e_i = 0)".into()), Value::Scalar);
-        s.push(&format!("kp_max_{}", i + 1), &format!("largest k_P,{}", i + 1), v);
+        s.push(
+            &format!("kp_max_{}", i + 1),
+            &format!("largest k_P,{}", i + 1),
+            v,
+        );
     }
     s.notes.push("For a diagonal K_P: the largest k_P,i ≥ 0 with |k_P,i e_i + r_i| ≤ T_i, r = −K_D q̇ + g at the state of [configuration] (0 when the bound fails even without K_P).".into());
     s

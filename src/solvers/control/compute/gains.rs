@@ -97,15 +97,21 @@ pub fn alpha(dg: &[Vec<Expr>], values: &HashMap<Var, f64>) -> Result<Alpha, Cont
     let mut joints: Vec<usize> = nonzero.iter().flat_map(|&(i, j)| [i + 1, j + 1]).collect();
     joints.sort_unstable();
     joints.dedup();
-    let bounds: Option<Vec<Expr>> = nonzero.iter().map(|&(i, j)| entry_bound(&dg[i][j])).collect();
+    let bounds: Option<Vec<Expr>> = nonzero
+        .iter()
+        .map(|&(i, j)| entry_bound(&dg[i][j]))
+        .collect();
     let exact = match (&bounds, nonzero.len()) {
         (_, 0) => Some(Expr::zero()),
         (Some(b), 1) => Some(b[0].clone()),
         _ => None,
     };
-    let upper = bounds.filter(|b| b.len() > 1).map(|b| b.iter().fold(Expr::zero(), |a, x| &a + x));
+    let upper = bounds
+        .filter(|b| b.len() > 1)
+        .map(|b| b.iter().fold(Expr::zero(), |a, x| &a + x));
     let m = ExactMatrix::from_fn(n, n, |i, j| RatFun::from(dg[i][j].clone()));
-    let (number, method) = match crate::define::bound::sup_norm(&m, &|v| values.get(&v).copied(), 0) {
+    let (number, method) = match crate::define::bound::sup_norm(&m, &|v| values.get(&v).copied(), 0)
+    {
         Ok((x, method)) => (Some(x), method),
         Err(f) => (None, f.message),
     };
@@ -132,14 +138,25 @@ fn exact_number(e: &Option<Expr>, values: &HashMap<Var, f64>) -> Option<f64> {
 /// The numeric matrix of exact entries, when every symbol has a value.
 pub fn numbers(a: &[Vec<Expr>], values: &HashMap<Var, f64>) -> Option<DMatrix<f64>> {
     let n = a.len();
-    let flat: Vec<f64> = a.iter().flatten().map(|x| number(x, values)).collect::<Option<_>>()?;
-    Some(DMatrix::from_row_slice(n, a.first().map_or(0, Vec::len), &flat))
+    let flat: Vec<f64> = a
+        .iter()
+        .flatten()
+        .map(|x| number(x, values))
+        .collect::<Option<_>>()?;
+    Some(DMatrix::from_row_slice(
+        n,
+        a.first().map_or(0, Vec::len),
+        &flat,
+    ))
 }
 
 /// The smallest eigenvalue of the symmetric part of a numeric gain.
 fn min_eig(a: &DMatrix<f64>) -> f64 {
     let s = (a + a.transpose()) * 0.5;
-    s.symmetric_eigenvalues().iter().copied().fold(f64::INFINITY, f64::min)
+    s.symmetric_eigenvalues()
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// The conditions of the scheme on its gains.
@@ -159,7 +176,13 @@ pub fn conditions(input: &Input, alpha: Option<&Alpha>) -> Vec<Condition> {
     } else {
         "K_D symmetric positive definite (the damping of the closed loop)"
     };
-    let kd_ok = |k: &DMatrix<f64>| if friction { min_eig(k) >= 0.0 } else { min_eig(k) > 0.0 };
+    let kd_ok = |k: &DMatrix<f64>| {
+        if friction {
+            min_eig(k) >= 0.0
+        } else {
+            min_eig(k) > 0.0
+        }
+    };
     out.push(Condition {
         key: "kd_positive",
         label: if friction { "K_D ⪰ 0" } else { "K_D ≻ 0" },
@@ -173,7 +196,9 @@ pub fn conditions(input: &Input, alpha: Option<&Alpha>) -> Vec<Condition> {
     out.extend(scheme_conditions(input));
     if let (Some(c), Some(a)) = (out.iter_mut().find(|c| c.key == "contraction"), alpha) {
         let beta = input.learning.as_ref().map_or(1.0, |l| l.beta);
-        let kmin = kp.as_ref().map(|k| beta * k.diagonal().iter().copied().fold(f64::INFINITY, f64::min));
+        let kmin = kp
+            .as_ref()
+            .map(|k| beta * k.diagonal().iter().copied().fold(f64::INFINITY, f64::min));
         c.value = kmin;
         c.holds = kmin.zip(a.number).map(|(k, x)| k > 2.0 * x);
     }
@@ -185,10 +210,16 @@ fn kp_alpha(input: &Input, a: &Alpha, kp: Option<&DMatrix<f64>>) -> Condition {
     let beta = input.learning.as_ref().map_or(1.0, |l| l.beta);
     let diag = super::matrix::is_diagonal(&input.kp);
     let n = input.kp.len();
-    let sub: Vec<usize> = if diag { a.joints.clone() } else { (1..=n).collect() };
+    let sub: Vec<usize> = if diag {
+        a.joints.clone()
+    } else {
+        (1..=n).collect()
+    };
     let kmin = kp.map(|k| {
         if diag {
-            sub.iter().map(|&j| k[(j - 1, j - 1)]).fold(f64::INFINITY, f64::min)
+            sub.iter()
+                .map(|&j| k[(j - 1, j - 1)])
+                .fold(f64::INFINITY, f64::min)
         } else {
             min_eig(k)
         }
@@ -200,11 +231,18 @@ fn kp_alpha(input: &Input, a: &Alpha, kp: Option<&DMatrix<f64>>) -> Condition {
     };
     let which = if diag && sub.len() < n {
         let j: Vec<String> = sub.iter().map(|j| j.to_string()).collect();
-        format!(" over the joints {} that ∂g/∂q involves (the others need only k_P,i > 0)", j.join(", "))
+        format!(
+            " over the joints {} that ∂g/∂q involves (the others need only k_P,i > 0)",
+            j.join(", ")
+        )
     } else {
         String::new()
     };
-    let lhs = if input.scheme == Scheme::IterativeLearning { "β K_P,min" } else { "K_P,min" };
+    let lhs = if input.scheme == Scheme::IterativeLearning {
+        "β K_P,min"
+    } else {
+        "K_P,min"
+    };
     Condition {
         key: "kp_alpha",
         label: "K_P,min > α",
@@ -232,10 +270,17 @@ fn scheme_conditions(input: &Input) -> Vec<Condition> {
 }
 
 /// The largest k_P,i with |k_P,i e_i + r_i| ≤ T_i (r = −K_D q̇ + g(·)) at the state.
-pub fn largest(input: &Input, t: &Terms, (bound, q, qd): &(Vec<f64>, Vec<f64>, Vec<f64>)) -> Result<GainBounds, ControlError> {
+pub fn largest(
+    input: &Input,
+    t: &Terms,
+    (bound, q, qd): &(Vec<f64>, Vec<f64>, Vec<f64>),
+) -> Result<GainBounds, ControlError> {
     let n = q.len();
     let Setpoint::Given(target) = &input.setpoint else {
-        return Err(ControlError::NotNumeric { what: "the largest gains under torque bounds".into(), symbol: "q_d".into() });
+        return Err(ControlError::NotNumeric {
+            what: "the largest gains under torque bounds".into(),
+            symbol: "q_d".into(),
+        });
     };
     let mut values = input.values.clone();
     for j in 0..n {
@@ -249,14 +294,35 @@ pub fn largest(input: &Input, t: &Terms, (bound, q, qd): &(Vec<f64>, Vec<f64>, V
     let kd = numbers(&input.kd, &values);
     let mut rest = Vec::with_capacity(n);
     for (i, gi) in g.iter().enumerate() {
-        let missing = || ControlError::NotNumeric { what: "the largest gains under torque bounds".into(), symbol: gi.vars().into_iter().map(|v| v.name()).find(|s| !values.contains_key(&Var::param(s))).unwrap_or_else(|| "kd".into()) };
+        let missing = || ControlError::NotNumeric {
+            what: "the largest gains under torque bounds".into(),
+            symbol: gi
+                .vars()
+                .into_iter()
+                .map(|v| v.name())
+                .find(|s| !values.contains_key(&Var::param(s)))
+                .unwrap_or_else(|| "kd".into()),
+        };
         let g = number(gi, &values).ok_or_else(missing)?;
-        let d: f64 = kd.as_ref().ok_or_else(missing)?.row(i).iter().zip(qd).map(|(a, b)| a * b).sum();
+        let d: f64 = kd
+            .as_ref()
+            .ok_or_else(missing)?
+            .row(i)
+            .iter()
+            .zip(qd)
+            .map(|(a, b)| a * b)
+            .sum();
         rest.push(g - d);
     }
     let error: Vec<f64> = (0..n).map(|i| target[i].to_f64() - q[i]).collect();
-    let kp_max = (0..n).map(|i| per_joint(error[i], rest[i], bound[i])).collect();
-    Ok(GainBounds { error, rest, kp_max })
+    let kp_max = (0..n)
+        .map(|i| per_joint(error[i], rest[i], bound[i]))
+        .collect();
+    Ok(GainBounds {
+        error,
+        rest,
+        kp_max,
+    })
 }
 
 /// The largest k ≥ 0 with |k e + r| ≤ T (`None`: unbounded; 0 when even k = 0 violates).

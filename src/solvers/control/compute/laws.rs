@@ -97,7 +97,8 @@ fn regulation(input: &Input, t: &Terms) -> Result<Law, ControlError> {
             formula: "τ = K_P (q_d − q) − K_D q̇ + g(q)".into(),
             tau: add(&pd, &t.g),
             closed_loop: "M(q) q̈ + c(q, q̇) + K_D q̇ = K_P (q_d − q)".into(),
-            lyapunov: "V = ½ q̇ᵀ M(q) q̇ + ½ eᵀ K_P e, V̇ = −q̇ᵀ (K_D + F_v) q̇ ≤ 0 (LaSalle: q → q_d)".into(),
+            lyapunov: "V = ½ q̇ᵀ M(q) q̇ + ½ eᵀ K_P e, V̇ = −q̇ᵀ (K_D + F_v) q̇ ≤ 0 (LaSalle: q → q_d)"
+                .into(),
             needs_model: "g(q)".into(),
             ..base(pd.clone(), sig)
         },
@@ -123,10 +124,15 @@ fn regulation(input: &Input, t: &Terms) -> Result<Law, ControlError> {
 fn learning_law(input: &Input, pd: Vec<Expr>, sig: Vec<Signal>) -> Law {
     let n = pd.len();
     let beta = input.learning.as_ref().map_or(1.0, |l| l.beta);
-    let b = crate::symbolic::Number::from_f64(beta).map(Expr::constant).unwrap_or_else(|_| Expr::one());
+    let b = crate::symbolic::Number::from_f64(beta)
+        .map(Expr::constant)
+        .unwrap_or_else(|_| Expr::one());
     let e = sub(&signals("q_d", n), &q(n));
     let kp_e: Vec<Expr> = mul_vec(&input.kp, &e).iter().map(|x| x * &b).collect();
-    let tau = add(&sub(&kp_e, &mul_vec(&input.kd, &qdot(n))), &signals("u_prev", n));
+    let tau = add(
+        &sub(&kp_e, &mul_vec(&input.kd, &qdot(n))),
+        &signals("u_prev", n),
+    );
     Law {
         formula: "u = β K_P (q_d − q) − K_D q̇ + u_{k−1}; at the end of iteration k: u_k = β K_P (q_d − q_k) + u_{k−1} (= g(q_k))".into(),
         tau,
@@ -209,19 +215,45 @@ fn slotine_li(input: &Input, t: &Terms) -> Result<Law, ControlError> {
         Some(f) => (0..n).map(|i| &f[i] * &dqr[i]).collect(),
         None => vec![Expr::zero(); n],
     };
-    let model = add(&add(&mul_vec(&t.m, &ddqr), &mul_vec(&t.s, &dqr)), &add(&t.g, &fv));
+    let model = add(
+        &add(&mul_vec(&t.m, &ddqr), &mul_vec(&t.s, &dqr)),
+        &add(&t.g, &fv),
+    );
     let feedback = match &input.lambda {
         Some(l) => mul_vec(&input.kd, &add(&de, &mul_vec(l, &e))),
         None => add(&mul_vec(&input.kp, &e), &mul_vec(&input.kd, &de)),
     };
     let mut sig = Vec::new();
     if let Some(l) = lambda(input) {
-        sig.push(signal("dq_r", "q̇_r = q̇_d + Λ e", add(&signals("dq_d", n), &mul_vec(&l, &e))));
-        sig.push(signal("ddq_r", "q̈_r = q̈_d + Λ ė", add(&signals("ddq_d", n), &mul_vec(&l, &de))));
+        sig.push(signal(
+            "dq_r",
+            "q̇_r = q̇_d + Λ e",
+            add(&signals("dq_d", n), &mul_vec(&l, &e)),
+        ));
+        sig.push(signal(
+            "ddq_r",
+            "q̈_r = q̈_d + Λ ė",
+            add(&signals("ddq_d", n), &mul_vec(&l, &de)),
+        ));
     }
-    let fb_text = if input.lambda.is_some() { "K_D (ė + Λ e)" } else { "K_P e + K_D ė" };
-    let lam_text = if input.lambda.is_some() { "Λ" } else { "Λ = K_D⁻¹ K_P" };
-    let closed = format!("M(q) ṡ + (S(q, q̇) + K_D) s = {}, s = q̇_r − q̇ = ė + Λ e", if input.scheme == Scheme::Passivity { "0".to_string() } else { "−Y ã, ã = â − a".to_string() });
+    let fb_text = if input.lambda.is_some() {
+        "K_D (ė + Λ e)"
+    } else {
+        "K_P e + K_D ė"
+    };
+    let lam_text = if input.lambda.is_some() {
+        "Λ"
+    } else {
+        "Λ = K_D⁻¹ K_P"
+    };
+    let closed = format!(
+        "M(q) ṡ + (S(q, q̇) + K_D) s = {}, s = q̇_r − q̇ = ė + Λ e",
+        if input.scheme == Scheme::Passivity {
+            "0".to_string()
+        } else {
+            "−Y ã, ã = â − a".to_string()
+        }
+    );
     let mut law = Law {
         closed_loop: closed,
         needs_measurements: "q, q̇; q_d, q̇_d, q̈_d".into(),
@@ -236,7 +268,14 @@ fn slotine_li(input: &Input, t: &Terms) -> Result<Law, ControlError> {
     adaptive(input, law, &model, &feedback, fb_text, lam_text)
 }
 
-fn adaptive(input: &Input, mut law: Law, model: &[Expr], feedback: &[Expr], fb: &str, lam: &str) -> Result<Law, ControlError> {
+fn adaptive(
+    input: &Input,
+    mut law: Law,
+    model: &[Expr],
+    feedback: &[Expr],
+    fb: &str,
+    lam: &str,
+) -> Result<Law, ControlError> {
     let n = model.len();
     let r = (input.linear)(model, &input.known)?;
     let ah = signals("ah", r.a.len());
@@ -249,7 +288,9 @@ fn adaptive(input: &Input, mut law: Law, model: &[Expr], feedback: &[Expr], fb: 
     });
     law.formula = format!("τ = Y(q, q̇, q̇_r, q̈_r) â + {fb}, dâ/dt = Γ Yᵀ(q, q̇, q̇_r, q̈_r) (q̇_r − q̇), q̇_r = q̇_d + Λ e, {lam}, Γ ≻ 0");
     law.lyapunov = "V = ½ sᵀ M(q) s + eᵀ K_P e + ½ ãᵀ Γ⁻¹ ã, V̇ = −ėᵀ K_D ė − eᵀ Λᵀ K_D Λ e ≤ 0 (s = q̇_r − q̇; Barbalat: e → 0, â bounded)".into();
-    law.needs_model = "the structure Y(q, q̇, q̇_r, q̈_r) of M q̈_r + S q̇_r + g (+ F_v q̇_r); not the parameters a".into();
+    law.needs_model =
+        "the structure Y(q, q̇, q̇_r, q̈_r) of M q̈_r + S q̇_r + g (+ F_v q̇_r); not the parameters a"
+            .into();
     law.regressor = Some(r);
     Ok(law)
 }
@@ -259,7 +300,9 @@ pub fn kinematics(input: &Input) -> Result<(Vec<Expr>, Vec<Vec<Expr>>), Symbolic
     let budget = Budget::new("kinematics of the control law", BUDGET);
     let links = lagrange::kinematics(&input.chain, &budget)?;
     let n = links.len();
-    let last = links.last().ok_or_else(|| SymbolicError::new("the robot has no joint"))?;
+    let last = links
+        .last()
+        .ok_or_else(|| SymbolicError::new("the robot has no joint"))?;
     let mut p = last.p_o.to_vec();
     for (i, pi) in p.iter_mut().enumerate() {
         for k in 0..3 {
@@ -280,13 +323,27 @@ fn cartesian(input: &Input, t: &Terms) -> Result<Law, ControlError> {
     let pd = input.p_d.clone().unwrap_or_else(|| signals("p_d", p.len()));
     let ep = sub(&pd, &p);
     let jt = transpose(&j);
-    let tau = add(&sub(&mul_vec(&jt, &mul_vec(&input.kp, &ep)), &mul_vec(&input.kd, &qdot(n))), &t.g);
+    let tau = add(
+        &sub(
+            &mul_vec(&jt, &mul_vec(&input.kp, &ep)),
+            &mul_vec(&input.kd, &qdot(n)),
+        ),
+        &t.g,
+    );
     let det = singular(&j);
     let sig = vec![
-        signal("det_jjt", "det(J Jᵀ) (the unwanted equilibria lie where it vanishes)", vec![det]),
+        signal(
+            "det_jjt",
+            "det(J Jᵀ) (the unwanted equilibria lie where it vanishes)",
+            vec![det],
+        ),
         signal("p", "p = f(q)", p),
         signal("e_p", "e_p = p_d − f(q)", ep),
-        signal("J", "J(q) = ∂f/∂q (rows)", j.into_iter().flatten().collect()),
+        signal(
+            "J",
+            "J(q) = ∂f/∂q (rows)",
+            j.into_iter().flatten().collect(),
+        ),
     ];
     Ok(Law {
         formula: "τ = Jᵀ(q) K_P (p_d − f(q)) − K_D q̇ + g(q)".into(),

@@ -50,15 +50,28 @@ pub struct Step {
 }
 
 /// The sequence of equilibria, numerically (every symbol needs a value).
-pub fn run(input: &Input, t: &Terms, l: &Learning, alpha: Option<&Alpha>) -> Result<LearningRun, ControlError> {
+pub fn run(
+    input: &Input,
+    t: &Terms,
+    l: &Learning,
+    alpha: Option<&Alpha>,
+) -> Result<LearningRun, ControlError> {
     let n = t.g.len();
-    let not_numeric = |s: &str| ControlError::NotNumeric { what: "the learning sequence".into(), symbol: s.into() };
-    let Setpoint::Given(qd) = &input.setpoint else { return Err(not_numeric("q_d")) };
+    let not_numeric = |s: &str| ControlError::NotNumeric {
+        what: "the learning sequence".into(),
+        symbol: s.into(),
+    };
+    let Setpoint::Given(qd) = &input.setpoint else {
+        return Err(not_numeric("q_d"));
+    };
     let qd = DVector::from_iterator(n, qd.iter().map(|a| a.to_f64()));
     let kp = numbers(&input.kp, &input.values).ok_or_else(|| not_numeric("kp"))? * l.beta;
     let (g, dg) = gravity(t, input, n)?;
     let kmin = kp.diagonal().iter().copied().fold(f64::INFINITY, f64::min);
-    let rho = alpha.and_then(|a| a.number).filter(|a| kmin > *a).map(|a| a / (kmin - a));
+    let rho = alpha
+        .and_then(|a| a.number)
+        .filter(|a| kmin > *a)
+        .map(|a| a / (kmin - a));
     let mut u = DVector::from_vec(l.u0.clone());
     let mut q = qd.clone();
     let mut steps: Vec<Step> = Vec::new();
@@ -67,21 +80,45 @@ pub fn run(input: &Input, t: &Terms, l: &Learning, alpha: Option<&Alpha>) -> Res
         // Jacobian is β K_P + ∂g/∂q.
         let f = |x: &DVector<f64>| &kp * (&qd - x) + &u - g(x);
         let jac = |x: &DVector<f64>| Some(&kp + dg(x));
-        q = newton::square(f, jac, &q, (1e-13, 1e-9), 100).ok_or_else(|| ControlError::NoEquilibrium { iteration: k, residual: f(&q).norm() })?;
+        q = newton::square(f, jac, &q, (1e-13, 1e-9), 100).ok_or_else(|| {
+            ControlError::NoEquilibrium {
+                iteration: k,
+                residual: f(&q).norm(),
+            }
+        })?;
         u = &kp * (&qd - &q) + &u;
         let error = (&q - &qd).norm();
         let bound = rho.zip(steps.last()).map(|(r, s)| r * s.error);
-        steps.push(Step { q: q.iter().copied().collect(), u: u.iter().copied().collect(), error, bound });
+        steps.push(Step {
+            q: q.iter().copied().collect(),
+            u: u.iter().copied().collect(),
+            error,
+            bound,
+        });
         if l.tolerance.is_some_and(|tol| error <= tol) || error == 0.0 {
             break;
         }
     }
     let e0 = steps[0].error;
-    let guaranteed = rho.filter(|r| *r < 1.0 && *r > 0.0).zip(l.tolerance).map(|(r, tol)| {
-        if e0 <= tol { 0 } else { ((tol / e0).ln() / r.ln()).ceil() as usize }
-    });
-    let converged = l.tolerance.map(|tol| steps.last().is_some_and(|s| s.error <= tol));
-    Ok(LearningRun { rho, guaranteed, steps, converged })
+    let guaranteed = rho
+        .filter(|r| *r < 1.0 && *r > 0.0)
+        .zip(l.tolerance)
+        .map(|(r, tol)| {
+            if e0 <= tol {
+                0
+            } else {
+                ((tol / e0).ln() / r.ln()).ceil() as usize
+            }
+        });
+    let converged = l
+        .tolerance
+        .map(|tol| steps.last().is_some_and(|s| s.error <= tol));
+    Ok(LearningRun {
+        rho,
+        guaranteed,
+        steps,
+        converged,
+    })
 }
 
 type Vf = Box<dyn Fn(&DVector<f64>) -> DVector<f64>>;
@@ -95,7 +132,13 @@ fn gravity(t: &Terms, input: &Input, n: usize) -> Result<(Vf, Mf), ControlError>
     for e in t.g.iter().chain(t.dg.iter().flatten()) {
         for v in e.vars() {
             if v.joint_q().is_none() && !vars.contains(&v) {
-                let x = input.values.get(&v).ok_or_else(|| ControlError::NotNumeric { what: "the learning sequence".into(), symbol: v.name() })?;
+                let x = input
+                    .values
+                    .get(&v)
+                    .ok_or_else(|| ControlError::NotNumeric {
+                        what: "the learning sequence".into(),
+                        symbol: v.name(),
+                    })?;
                 vars.push(v);
                 fixed.push(*x);
             }
@@ -104,7 +147,12 @@ fn gravity(t: &Terms, input: &Input, n: usize) -> Result<(Vf, Mf), ControlError>
     let g = compile_set(&t.g, &vars)?;
     let flat: Vec<Expr> = t.dg.iter().flatten().cloned().collect();
     let dg = compile_set(&flat, &vars)?;
-    let args = move |x: &DVector<f64>, fixed: &[f64]| x.iter().copied().chain(fixed.iter().copied()).collect::<Vec<f64>>();
+    let args = move |x: &DVector<f64>, fixed: &[f64]| {
+        x.iter()
+            .copied()
+            .chain(fixed.iter().copied())
+            .collect::<Vec<f64>>()
+    };
     let f2 = fixed.clone();
     Ok((
         Box::new(move |x| DVector::from_vec(g.eval(&args(x, &fixed)))),

@@ -105,7 +105,10 @@ impl fmt::Display for ControlError {
     fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
         match self {
             ControlError::Symbolic(e) => write!(f, "{}", e.message),
-            ControlError::NoEquilibrium { iteration, residual } => write!(
+            ControlError::NoEquilibrium {
+                iteration,
+                residual,
+            } => write!(
                 f,
                 "iteration {iteration} of the learning scheme: Newton's method found no \
                  equilibrium (residual {residual:.3e})"
