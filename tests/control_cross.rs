@@ -216,3 +216,79 @@ fn the_feedback_linearized_loop_follows_the_linear_error_dynamics() {
         "the error leaves the linear dynamics by {worst}"
     );
 }
+
+#[test]
+fn the_adaptive_law_keeps_v_non_increasing() {
+    let text = r#"
+solver = "control"
+[symbols]
+m1 = { description = "mass 1", value = 2 }
+m2 = { description = "mass 2", value = 1.5 }
+I1 = { description = "inertia 1", value = 0.2 }
+I2 = { description = "inertia 2", value = 0.1 }
+[robot]
+type = "planar"
+gravity = [0, -9.81]
+links = [
+  { joint = "R", length = 1, mass = "m1", com = 0.5, inertia = "I1" },
+  { joint = "R", length = 0.8, mass = "m2", com = 0.4, inertia = "I2" },
+]
+[law]
+scheme = "adaptive_slotine_li"
+kp = 20
+kd = 10
+"#;
+    let p = problem::parse_str("adaptive.toml", text).unwrap();
+    let input = input::read(&p, sym_chain, regressor).unwrap();
+    let out = compute::run(&input).unwrap();
+    let model = problem::robot::build(&Env::new(&p, &|_| 1.0).unwrap(), p.doc.robot.as_ref().unwrap()).unwrap();
+    let r = out.law.regressor.as_ref().unwrap();
+    let na = r.a.len();
+    let params: Vec<Var> = ["m1", "m2", "I1", "I2"].iter().map(|s| Var::param(s)).collect();
+    let a_true = compile_set(&r.a, &params).unwrap().eval(&[2.0, 1.5, 0.2, 0.1]);
+    let mut vs = vars(&["e", "de", "dq_r", "ddq_r"], 2);
+    vs.extend((1..=na).map(|i| Var::free(&format!("ah{i}"))));
+    let law = compile_set(&out.law.tau, &vs).unwrap();
+    let update = compile_set(out.law.update.as_ref().unwrap(), &vs).unwrap();
+    let (kp, kd, gamma) = (20.0, 10.0, 2.0);
+    let lam = kp / kd;
+    let qd = |t: f64| [(t.sin(), t.cos(), -t.sin()), ((2.0 * t).cos(), -2.0 * (2.0 * t).sin(), -4.0 * (2.0 * t).cos())];
+    // y = (q, q̇, â): the signals at (t, y), then τ and dâ/dt.
+    let point = |t: f64, y: &[f64]| {
+        let r = qd(t);
+        let mut x = Vec::new();
+        (0..2).for_each(|i| x.extend([y[i], y[2 + i]]));
+        let e: Vec<f64> = (0..2).map(|i| r[i].0 - y[i]).collect();
+        let de: Vec<f64> = (0..2).map(|i| r[i].1 - y[2 + i]).collect();
+        x.extend(&e);
+        x.extend(&de);
+        x.extend((0..2).map(|i| r[i].1 + lam * e[i]));
+        x.extend((0..2).map(|i| r[i].2 + lam * de[i]));
+        x.extend(&y[4..]);
+        (x, e, de)
+    };
+    let tau = |t: f64, y: &[f64]| {
+        let (x, _, _) = point(t, y);
+        let mut v = law.eval(&x);
+        v.extend(update.eval(&x).iter().map(|u| gamma * u));
+        DVector::from_vec(v)
+    };
+    let lyapunov = |t: f64, y: &[f64]| {
+        let (_, e, de) = point(t, y);
+        let s = DVector::from_fn(2, |i, _| de[i] + lam * e[i]);
+        let m = dynamics::mass_matrix(&model, &DVector::from_column_slice(&y[..2]));
+        let at: f64 = (0..na).map(|k| (y[4 + k] - a_true[k]).powi(2)).sum();
+        0.5 * (s.transpose() * m * &s)[0] + kp * (e[0] * e[0] + e[1] * e[1]) + 0.5 * at / gamma
+    };
+    let mut y0 = vec![0.0; 4];
+    y0.extend(a_true.iter().map(|a| 0.5 * a));
+    let (mut last, first) = (lyapunov(0.0, &y0), lyapunov(0.0, &y0));
+    let mut worst: f64 = 0.0;
+    integrate(&model, &y0, 5.0, &tau, |t, y| {
+        let v = lyapunov(t, y);
+        worst = worst.max(v - last);
+        last = v;
+    });
+    assert!(worst <= 1e-8 * first, "V grew by {worst} (V(0) = {first})");
+    assert!(last < 0.5 * first, "V decreased from {first} only to {last}");
+}
