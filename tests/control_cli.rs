@@ -135,3 +135,18 @@ fn the_largest_gains_meet_the_torque_bounds() {
         .unwrap();
     assert!((k1 * e1 + r1 - 80.0).abs() < 1e-9, "{k1} {e1} {r1}");
 }
+
+#[test]
+fn every_example_of_docs_control_solves() {
+    let text = include_str!("../docs/control.md");
+    let mut count = 0;
+    for (i, block) in text.split("```toml\n").skip(1).enumerate() {
+        let body = block.split("```").next().expect("a closed code block");
+        let name = format!("docs/control.md block {i}");
+        let p = solve::problem::parse_str(&name, body).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let r = solve::solvers::solve(&p).unwrap_or_else(|e| panic!("{name}: {e:#}"));
+        assert!(r.item("law.tau").is_some(), "{name}: no law.tau");
+        count += 1;
+    }
+    assert!(count >= 7, "only {count} examples");
+}
