@@ -108,7 +108,11 @@ fn law(l: &Law) -> Section {
     s.push("formula", "law", Value::Text(l.formula.clone()));
     s.push("tau", "τ", vector(&l.tau));
     for sig in &l.signals {
-        s.push(sig.key, &sig.label, vector(&sig.value));
+        let v = match sig.cols {
+            Some(c) => matrix(&sig.value.chunks(c).map(<[Expr]>::to_vec).collect::<Vec<_>>()),
+            None => vector(&sig.value),
+        };
+        s.push(sig.key, &sig.label, v);
     }
     if let Some(r) = &l.regressor {
         s.push("Y", "Y(q, q̇, q̇_r, q̈_r)", matrix(&r.y));

@@ -17,7 +17,10 @@ use crate::solvers::control::input::Input;
 pub struct Signal {
     pub key: &'static str,
     pub label: String,
+    /// The entries, row-major.
     pub value: Vec<Expr>,
+    /// The number of columns of a matrix (`None`: a vector).
+    pub cols: Option<usize>,
 }
 
 /// A law in closed form.
@@ -148,6 +151,7 @@ fn signal(key: &'static str, label: &str, value: Vec<Expr>) -> Signal {
         key,
         label: label.into(),
         value,
+        cols: None,
     }
 }
 
@@ -339,11 +343,10 @@ fn cartesian(input: &Input, t: &Terms) -> Result<Law, ControlError> {
         ),
         signal("p", "p = f(q)", p),
         signal("e_p", "e_p = p_d − f(q)", ep),
-        signal(
-            "J",
-            "J(q) = ∂f/∂q (rows)",
-            j.into_iter().flatten().collect(),
-        ),
+        Signal {
+            cols: Some(n),
+            ..signal("J", "J(q) = ∂f/∂q", j.into_iter().flatten().collect())
+        },
     ];
     Ok(Law {
         formula: "τ = Jᵀ(q) K_P (p_d − f(q)) − K_D q̇ + g(q)".into(),
