@@ -150,3 +150,36 @@ fn every_example_of_docs_control_solves() {
     }
     assert!(count >= 7, "only {count} examples");
 }
+
+#[test]
+fn the_learning_sequence_respects_its_contraction_bound() {
+    let doc = common::json_report("bench/control_3r.toml");
+    let holds = common::json_item(&doc, "gains.contraction_holds")["value"].as_bool();
+    assert_eq!(holds, Some(true));
+    let sec = doc["sections"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["id"] == "learning")
+        .unwrap();
+    let rows = sec["tables"][0]["rows"].as_array().unwrap();
+    assert!(rows.len() >= 3, "{rows:?}");
+    for r in &rows[1..] {
+        let r = r.as_array().unwrap();
+        let (err, bound) = (
+            r[r.len() - 2].as_f64().unwrap(),
+            r[r.len() - 1].as_f64().unwrap(),
+        );
+        assert!(
+            err <= bound * (1.0 + 1e-9) + 1e-15,
+            "‖q_k − q_d‖ = {err} above ρ‖q_(k−1) − q_d‖ = {bound}"
+        );
+    }
+    let g = common::json_item(&doc, "learning.guaranteed")["value"]
+        .as_i64()
+        .unwrap();
+    let done = common::json_item(&doc, "learning.iterations")["value"]
+        .as_i64()
+        .unwrap();
+    assert!(done <= g, "{done} iterations, {g} guaranteed");
+}

@@ -9,8 +9,9 @@ use nalgebra::{DMatrix, DVector};
 use solve::algorithms::dynamics;
 use solve::numerics::ode::{Dopri5, Tolerances};
 use solve::problem::{self, Env};
-use solve::solvers::control::compute::{self, Outcome, Regressor};
-use solve::solvers::control::input::{self, Input};
+use solve::solvers::control::compute::{self, ControlOutcome as Outcome};
+use solve::solvers::control::input::{self, ControlInput as Input};
+use solve::solvers::control::Regressor;
 use solve::solvers::dynamic_model::{linear, sym_chain};
 use solve::symbolic::{compile_set, Budget, Expr, SymbolicError, Var};
 
@@ -241,18 +242,36 @@ kd = 10
     let p = problem::parse_str("adaptive.toml", text).unwrap();
     let input = input::read(&p, sym_chain, regressor).unwrap();
     let out = compute::run(&input).unwrap();
-    let model = problem::robot::build(&Env::new(&p, &|_| 1.0).unwrap(), p.doc.robot.as_ref().unwrap()).unwrap();
+    let model = problem::robot::build(
+        &Env::new(&p, &|_| 1.0).unwrap(),
+        p.doc.robot.as_ref().unwrap(),
+    )
+    .unwrap();
     let r = out.law.regressor.as_ref().unwrap();
     let na = r.a.len();
-    let params: Vec<Var> = ["m1", "m2", "I1", "I2"].iter().map(|s| Var::param(s)).collect();
-    let a_true = compile_set(&r.a, &params).unwrap().eval(&[2.0, 1.5, 0.2, 0.1]);
+    let params: Vec<Var> = ["m1", "m2", "I1", "I2"]
+        .iter()
+        .map(|s| Var::param(s))
+        .collect();
+    let a_true = compile_set(&r.a, &params)
+        .unwrap()
+        .eval(&[2.0, 1.5, 0.2, 0.1]);
     let mut vs = vars(&["e", "de", "dq_r", "ddq_r"], 2);
     vs.extend((1..=na).map(|i| Var::free(&format!("ah{i}"))));
     let law = compile_set(&out.law.tau, &vs).unwrap();
     let update = compile_set(out.law.update.as_ref().unwrap(), &vs).unwrap();
     let (kp, kd, gamma) = (20.0, 10.0, 2.0);
     let lam = kp / kd;
-    let qd = |t: f64| [(t.sin(), t.cos(), -t.sin()), ((2.0 * t).cos(), -2.0 * (2.0 * t).sin(), -4.0 * (2.0 * t).cos())];
+    let qd = |t: f64| {
+        [
+            (t.sin(), t.cos(), -t.sin()),
+            (
+                (2.0 * t).cos(),
+                -2.0 * (2.0 * t).sin(),
+                -4.0 * (2.0 * t).cos(),
+            ),
+        ]
+    };
     // y = (q, q̇, â): the signals at (t, y), then τ and dâ/dt.
     let point = |t: f64, y: &[f64]| {
         let r = qd(t);
@@ -290,5 +309,8 @@ kd = 10
         last = v;
     });
     assert!(worst <= 1e-8 * first, "V grew by {worst} (V(0) = {first})");
-    assert!(last < 0.5 * first, "V decreased from {first} only to {last}");
+    assert!(
+        last < 0.5 * first,
+        "V decreased from {first} only to {last}"
+    );
 }

@@ -138,18 +138,18 @@ fn control_law(problem: &Problem) -> anyhow::Result<Report> {
 /// The minimal `f = Y a + rest` of the dynamic model, the `known` symbols in Y and every
 /// other declared symbol a dynamic parameter.
 fn regressor(
-    entries: &[crate::symbolic::Expr],
-    known: &[crate::symbolic::Var],
-) -> Result<control::compute::Regressor, crate::symbolic::SymbolicError> {
+    entries: &[control::Expr],
+    known: &[control::Var],
+) -> Result<control::Regressor, control::SymbolicError> {
     use dynamic_model::linear;
-    let is_dynamic = |v: crate::symbolic::Var| v.is_param() && !known.contains(&v);
+    let is_dynamic = |v: control::Var| v.is_param() && !known.contains(&v);
     let split = linear::Split {
         is_dynamic: &is_dynamic,
         known,
     };
-    let budget = crate::symbolic::Budget::new("regressor of the control law", linear::BUDGET);
+    let budget = control::Budget::new("regressor of the control law", linear::BUDGET);
     let p = linear::parametrize(entries, &split, &budget)?;
-    Ok(control::compute::Regressor {
+    Ok(control::Regressor {
         y: p.y,
         a: p.coefficients,
         rest: p.rest,

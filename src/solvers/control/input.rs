@@ -13,10 +13,64 @@ use crate::problem::robot::RobotSection;
 use crate::problem::{Env, MatOrDiag, Num, NumVec, Problem};
 use crate::symbolic::{to_angle, to_expr, Angle, Expr, Symbols, Var};
 
-use super::compute::{Learning, LinearFn, Scheme, Setpoint};
+use crate::symbolic::SymbolicError;
 
 /// The builder of a `[robot]`'s exact chain (injected by the driver).
 pub type ChainBuilder = fn(&Problem, &RobotSection) -> anyhow::Result<SymChain>;
+
+/// The control schemes of the course.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Scheme {
+    /// τ = K_P (q_d − q) − K_D q̇ + g(q).
+    PdGravity,
+    /// τ = K_P (q_d − q) − K_D q̇ + g(q_d), K_P,min > α.
+    PdGravityDesired,
+    /// τ = M (q̈_d + K_D ė + K_P e) + c + g.
+    FeedbackLinearization,
+    /// τ = M q̈_r + S q̇_r + g + K_P e + K_D ė (Slotine–Li, known model).
+    Passivity,
+    /// τ = Y(q, q̇, q̇_r, q̈_r) â + K_P e + K_D ė, dâ/dt = Γ Yᵀ (q̇_r − q̇).
+    AdaptiveSlotineLi,
+    /// τ = Jᵀ K_P (p_d − f(q)) − K_D q̇ + g(q).
+    CartesianPdGravity,
+    /// u = β K_P (q_d − q) − K_D q̇ + u_{k−1}, u_k = β K_P (q_d − q_k) + u_{k−1}.
+    IterativeLearning,
+}
+
+/// The set-point of a regulation law.
+#[derive(Clone, Debug)]
+pub enum Setpoint {
+    /// q_d stays a symbol (q_d1, q_d2, …).
+    Symbolic,
+    /// Constant values, exact.
+    Given(Vec<Angle>),
+}
+
+/// The data of the scheme.
+#[derive(Clone, Debug)]
+pub struct Learning {
+    /// β > 0.
+    pub beta: f64,
+    /// ‖q_k − q_d‖ to reach.
+    pub tolerance: Option<f64>,
+    /// u_0.
+    pub u0: Vec<f64>,
+    /// The iteration budget.
+    pub iterations: usize,
+}
+
+/// `f = Y a + rest`.
+#[derive(Clone, Debug)]
+pub struct Regressor {
+    pub y: Vec<Vec<Expr>>,
+    pub a: Vec<Expr>,
+    /// The part without dynamic parameters (zero when every mass is a symbol).
+    pub rest: Vec<Expr>,
+}
+
+/// The linear parametrization `f = Y a + rest` of exact entries, the known symbols in Y
+/// (injected by the driver; today the dynamic model's minimal parametrization).
+pub type LinearFn = fn(&[Expr], &[Var]) -> Result<Regressor, SymbolicError>;
 
 /// Every scheme name with its variant.
 pub const SCHEMES: &[(&str, Scheme)] = &[
@@ -42,7 +96,7 @@ fn extra_keys(s: Scheme) -> &'static [&'static str] {
 }
 
 /// Everything compute needs.
-pub struct Input {
+pub struct ControlInput {
     pub scheme: Scheme,
     pub chain: SymChain,
     /// The end-effector point in the last body frame.
@@ -75,7 +129,7 @@ pub(super) fn err(
 }
 
 /// Reads and checks the file.
-pub fn read(p: &Problem, build: ChainBuilder, linear: LinearFn) -> anyhow::Result<Input> {
+pub fn read(p: &Problem, build: ChainBuilder, linear: LinearFn) -> anyhow::Result<ControlInput> {
     p.reject_unused(&["robot", "law", "configuration"])?;
     let robot = p.require(&p.doc.robot, "robot")?;
     let law = p.require(&p.doc.law, "law")?;
@@ -104,7 +158,7 @@ pub fn read(p: &Problem, build: ChainBuilder, linear: LinearFn) -> anyhow::Resul
         Some(_) => conv.gain(m.as_ref(), key, n, false),
         None => Ok(None),
     };
-    Ok(Input {
+    Ok(ControlInput {
         scheme,
         tool: conv.tool(robot)?,
         kp,

@@ -16,8 +16,9 @@ pub mod report;
 
 use crate::problem::Problem;
 use crate::report::Report;
-pub use compute::LinearFn;
+pub use crate::symbolic::{Budget, Expr, SymbolicError, Var};
 pub use input::ChainBuilder;
+pub use input::{LinearFn, Regressor};
 
 /// Reads the file, computes the law and its conditions, and reports them.
 pub fn solve(problem: &Problem, chain: ChainBuilder, linear: LinearFn) -> anyhow::Result<Report> {

@@ -8,7 +8,7 @@ use crate::symbolic::{to_notations_with, Expr};
 
 use super::compute::gains::{Alpha, Condition, GainBounds};
 use super::compute::laws::Law;
-use super::compute::{LearningRun, Outcome, Terms};
+use super::compute::{ControlOutcome, LearningRun, Terms};
 
 /// The signal names of compute: (plain name, text, LaTeX of `\\mathit{base}_{sub`, its course form).
 const NAMES: &[(&str, &str, &str, &str)] = &[
@@ -70,7 +70,7 @@ fn matrix(m: &[Vec<Expr>]) -> Value {
 }
 
 /// Every section.
-pub fn build(out: &Outcome) -> Vec<Section> {
+pub fn build(out: &ControlOutcome) -> Vec<Section> {
     let mut s = vec![model(&out.terms), law(&out.law)];
     s.push(gains(out.alpha.as_ref(), &out.conditions));
     if let Some(l) = &out.learning {
@@ -109,7 +109,12 @@ fn law(l: &Law) -> Section {
     s.push("tau", "τ", vector(&l.tau));
     for sig in &l.signals {
         let v = match sig.cols {
-            Some(c) => matrix(&sig.value.chunks(c).map(<[Expr]>::to_vec).collect::<Vec<_>>()),
+            Some(c) => matrix(
+                &sig.value
+                    .chunks(c)
+                    .map(<[Expr]>::to_vec)
+                    .collect::<Vec<_>>(),
+            ),
             None => vector(&sig.value),
         };
         s.push(sig.key, &sig.label, v);

@@ -11,7 +11,7 @@ use crate::define::ExactMatrix;
 use crate::symbolic::{compile, Expr, Harmonic, RatFun, Var};
 
 use super::{ControlError, Scheme, Setpoint, Terms};
-use crate::solvers::control::input::Input;
+use crate::solvers::control::input::ControlInput as Input;
 
 /// The bound α of ‖∂g/∂q‖ over all q.
 pub struct Alpha {

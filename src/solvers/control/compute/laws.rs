@@ -11,7 +11,7 @@ use crate::symbolic::{Budget, Expr, SymbolicError, Var};
 
 use super::matrix::{add, diag_solve, is_diagonal, mul_vec, sub, transpose};
 use super::{signals, ControlError, Regressor, Scheme, Setpoint, Terms, BUDGET};
-use crate::solvers::control::input::Input;
+use crate::solvers::control::input::ControlInput as Input;
 
 /// A named signal or term of the law: `key`, its label and its entries.
 pub struct Signal {

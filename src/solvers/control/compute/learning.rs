@@ -14,21 +14,8 @@ use crate::numerics::newton;
 use crate::symbolic::{compile_set, Expr, Var};
 
 use super::gains::{numbers, Alpha};
-use super::{ControlError, Setpoint, Terms};
-use crate::solvers::control::input::Input;
-
-/// The data of the scheme.
-#[derive(Clone, Debug)]
-pub struct Learning {
-    /// β > 0.
-    pub beta: f64,
-    /// ‖q_k − q_d‖ to reach.
-    pub tolerance: Option<f64>,
-    /// u_0.
-    pub u0: Vec<f64>,
-    /// The iteration budget.
-    pub iterations: usize,
-}
+use super::{ControlError, Learning, Setpoint, Terms};
+use crate::solvers::control::input::ControlInput as Input;
 
 /// The computed sequence.
 pub struct LearningRun {
@@ -37,12 +24,12 @@ pub struct LearningRun {
     /// The guaranteed iteration count for the tolerance (when ρ < 1).
     pub guaranteed: Option<usize>,
     /// q_k, u_k, ‖q_k − q_d‖ and the bound ρ‖q_{k−1} − q_d‖ for k = 0, 1, ….
-    pub steps: Vec<Step>,
+    pub steps: Vec<LearningStep>,
     /// The tolerance was reached within the budget.
     pub converged: Option<bool>,
 }
 
-pub struct Step {
+pub struct LearningStep {
     pub q: Vec<f64>,
     pub u: Vec<f64>,
     pub error: f64,
@@ -66,39 +53,12 @@ pub fn run(
     };
     let qd = DVector::from_iterator(n, qd.iter().map(|a| a.to_f64()));
     let kp = numbers(&input.kp, &input.values).ok_or_else(|| not_numeric("kp"))? * l.beta;
-    let (g, dg) = gravity(t, input, n)?;
     let kmin = kp.diagonal().iter().copied().fold(f64::INFINITY, f64::min);
     let rho = alpha
         .and_then(|a| a.number)
         .filter(|a| kmin > *a)
         .map(|a| a / (kmin - a));
-    let mut u = DVector::from_vec(l.u0.clone());
-    let mut q = qd.clone();
-    let mut steps: Vec<Step> = Vec::new();
-    for k in 0..=l.iterations {
-        // The residual r(x) = β K_P (q_d − x) + u − g(x) is Newton's error of f = −r, whose
-        // Jacobian is β K_P + ∂g/∂q.
-        let f = |x: &DVector<f64>| &kp * (&qd - x) + &u - g(x);
-        let jac = |x: &DVector<f64>| Some(&kp + dg(x));
-        q = newton::square(f, jac, &q, (1e-13, 1e-9), 100).ok_or_else(|| {
-            ControlError::NoEquilibrium {
-                iteration: k,
-                residual: f(&q).norm(),
-            }
-        })?;
-        u = &kp * (&qd - &q) + &u;
-        let error = (&q - &qd).norm();
-        let bound = rho.zip(steps.last()).map(|(r, s)| r * s.error);
-        steps.push(Step {
-            q: q.iter().copied().collect(),
-            u: u.iter().copied().collect(),
-            error,
-            bound,
-        });
-        if l.tolerance.is_some_and(|tol| error <= tol) || error == 0.0 {
-            break;
-        }
-    }
+    let steps = iterate(input, t, l, &kp, &qd, rho)?;
     let e0 = steps[0].error;
     let guaranteed = rho
         .filter(|r| *r < 1.0 && *r > 0.0)
@@ -119,6 +79,47 @@ pub fn run(
         steps,
         converged,
     })
+}
+
+/// The equilibria q_0, q_1, … of the iterations (β K_P in `kp`), until the tolerance or
+/// the budget.
+fn iterate(
+    input: &Input,
+    t: &Terms,
+    l: &Learning,
+    kp: &DMatrix<f64>,
+    qd: &DVector<f64>,
+    rho: Option<f64>,
+) -> Result<Vec<LearningStep>, ControlError> {
+    let (g, dg) = gravity(t, input, qd.len())?;
+    let mut u = DVector::from_vec(l.u0.clone());
+    let mut q = qd.clone();
+    let mut steps: Vec<LearningStep> = Vec::new();
+    for k in 0..=l.iterations {
+        // The residual r(x) = β K_P (q_d − x) + u − g(x) is Newton's error of f = −r, whose
+        // Jacobian is β K_P + ∂g/∂q.
+        let f = |x: &DVector<f64>| kp * (qd - x) + &u - g(x);
+        let jac = |x: &DVector<f64>| Some(kp + dg(x));
+        q = newton::square(f, jac, &q, (1e-13, 1e-9), 100).ok_or_else(|| {
+            ControlError::NoEquilibrium {
+                iteration: k,
+                residual: f(&q).norm(),
+            }
+        })?;
+        u = kp * (qd - &q) + &u;
+        let error = (&q - qd).norm();
+        let bound = rho.zip(steps.last()).map(|(r, s)| r * s.error);
+        steps.push(LearningStep {
+            q: q.iter().copied().collect(),
+            u: u.iter().copied().collect(),
+            error,
+            bound,
+        });
+        if l.tolerance.is_some_and(|tol| error <= tol) || error == 0.0 {
+            break;
+        }
+    }
+    Ok(steps)
 }
 
 type Vf = Box<dyn Fn(&DVector<f64>) -> DVector<f64>>;

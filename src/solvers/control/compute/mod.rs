@@ -18,53 +18,13 @@ pub mod matrix;
 use std::fmt;
 
 use crate::algorithms::lagrange;
-use crate::symbolic::{Angle, Budget, Expr, SymbolicError, Var};
+use crate::symbolic::{Budget, Expr, SymbolicError, Var};
 
-use super::input::Input;
+use super::input::ControlInput as Input;
+pub use crate::solvers::control::input::{Learning, LinearFn, Regressor, Scheme, Setpoint};
 pub use gains::{Alpha, Condition, GainBounds};
 pub use laws::Law;
-pub use learning::{Learning, LearningRun};
-
-/// The linear parametrization `f = Y a + rest` of exact entries, the known symbols in Y
-/// (injected by the driver; today the dynamic model's minimal parametrization).
-pub type LinearFn = fn(&[Expr], &[Var]) -> Result<Regressor, SymbolicError>;
-
-/// `f = Y a + rest`.
-#[derive(Clone, Debug)]
-pub struct Regressor {
-    pub y: Vec<Vec<Expr>>,
-    pub a: Vec<Expr>,
-    /// The part without dynamic parameters (zero when every mass is a symbol).
-    pub rest: Vec<Expr>,
-}
-
-/// The control schemes of the course.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Scheme {
-    /// τ = K_P (q_d − q) − K_D q̇ + g(q).
-    PdGravity,
-    /// τ = K_P (q_d − q) − K_D q̇ + g(q_d), K_P,min > α.
-    PdGravityDesired,
-    /// τ = M (q̈_d + K_D ė + K_P e) + c + g.
-    FeedbackLinearization,
-    /// τ = M q̈_r + S q̇_r + g + K_P e + K_D ė (Slotine–Li, known model).
-    Passivity,
-    /// τ = Y(q, q̇, q̇_r, q̈_r) â + K_P e + K_D ė, dâ/dt = Γ Yᵀ (q̇_r − q̇).
-    AdaptiveSlotineLi,
-    /// τ = Jᵀ K_P (p_d − f(q)) − K_D q̇ + g(q).
-    CartesianPdGravity,
-    /// u = β K_P (q_d − q) − K_D q̇ + u_{k−1}, u_k = β K_P (q_d − q_k) + u_{k−1}.
-    IterativeLearning,
-}
-
-/// The set-point of a regulation law.
-#[derive(Clone, Debug)]
-pub enum Setpoint {
-    /// q_d stays a symbol (q_d1, q_d2, …).
-    Symbolic,
-    /// Constant values, exact.
-    Given(Vec<Angle>),
-}
+pub use learning::LearningRun;
 
 /// The model terms a law is written with.
 pub struct Terms {
@@ -81,7 +41,7 @@ pub struct Terms {
 }
 
 /// Everything the solver reports.
-pub struct Outcome {
+pub struct ControlOutcome {
     pub terms: Terms,
     pub law: Law,
     pub alpha: Option<Alpha>,
@@ -143,7 +103,7 @@ impl From<SymbolicError> for ControlError {
 pub const BUDGET: u64 = 2_000_000;
 
 /// The law, its conditions and, where asked, the learning sequence and gain limits.
-pub fn run(input: &Input) -> Result<Outcome, ControlError> {
+pub fn run(input: &Input) -> Result<ControlOutcome, ControlError> {
     let terms = terms(input)?;
     let law = laws::law(input, &terms)?;
     let alpha = gains::needs_alpha(input.scheme)
@@ -158,7 +118,7 @@ pub fn run(input: &Input) -> Result<Outcome, ControlError> {
         Some(b) => Some(gains::largest(input, &terms, b)?),
         None => None,
     };
-    Ok(Outcome {
+    Ok(ControlOutcome {
         terms,
         law,
         alpha,
