@@ -152,7 +152,7 @@ fn integrate(
         let q = DVector::from_column_slice(&y[..n]);
         let qd = DVector::from_column_slice(&y[n..2 * n]);
         let tau = law(t, y);
-        let rhs = &tau.rows(0, n)
+        let rhs = tau.rows(0, n)
             - dynamics::velocity_terms(model, &q, &qd)
             - dynamics::gravity(model, &q);
         let qdd = dynamics::mass_matrix(model, &q).lu().solve(&rhs).unwrap();

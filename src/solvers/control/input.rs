@@ -396,7 +396,7 @@ impl<'p> Conv<'p> {
 
     fn count(&self, n: &Num, key: &str) -> Result<usize, InputError> {
         let x = self.env.num(n, key)?;
-        if x >= 1.0 && x <= 10_000.0 && x.fract() == 0.0 {
+        if (1.0..=10_000.0).contains(&x) && x.fract() == 0.0 {
             return Ok(x as usize);
         }
         Err(err(
