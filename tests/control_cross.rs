@@ -41,6 +41,12 @@ links = [
 ]
 "#;
 
+/// The numeric model of the file's robot (dynamics.rs takes it).
+fn numeric_model(p: &problem::Problem) -> solve::model::RobotModel {
+    let env = Env::new(p, &|_| 1.0).unwrap();
+    problem::robot::build(&env, p.doc.robot.as_ref().unwrap()).unwrap()
+}
+
 fn setup(law: &str) -> (problem::Problem, Input, Outcome) {
     let p = problem::parse_str("cross.toml", &format!("{ROBOT}\n[law]\n{law}")).unwrap();
     let input = input::read(&p, sym_chain, regressor).unwrap();
@@ -70,11 +76,7 @@ fn vars(names: &[&str], n: usize) -> Vec<Var> {
 fn the_exact_feedback_linearization_equals_the_numeric_law() {
     let (p, _, out) =
         setup("scheme = \"feedback_linearization\"\nkp = [25, 16, 9]\nkd = [10, 8, 6]\n");
-    let model = problem::robot::build(
-        &Env::new(&p, &|_| 1.0).unwrap(),
-        p.doc.robot.as_ref().unwrap(),
-    )
-    .unwrap();
+    let model = numeric_model(&p);
     let vs = vars(&["e", "de", "ddq_d"], 3);
     let law = compile_set(&out.law.tau, &vs).unwrap();
     let mut seed = 7;
@@ -106,11 +108,7 @@ fn alpha_is_never_below_a_dense_grid_maximum() {
     let (p, _, out) =
         setup("scheme = \"pd_gravity_desired\"\nq_d = [0, 0, 0]\nkp = 300\nkd = 30\n");
     let alpha = out.alpha.unwrap().number.unwrap();
-    let model = problem::robot::build(
-        &Env::new(&p, &|_| 1.0).unwrap(),
-        p.doc.robot.as_ref().unwrap(),
-    )
-    .unwrap();
+    let model = numeric_model(&p);
     let (k, h) = (20, 1e-6);
     let mut max: f64 = 0.0;
     for idx in 0..k * k * k {
@@ -174,11 +172,7 @@ fn integrate(
 #[test]
 fn the_feedback_linearized_loop_follows_the_linear_error_dynamics() {
     let (p, _, out) = setup("scheme = \"feedback_linearization\"\nkp = 4\nkd = 4\n");
-    let model = problem::robot::build(
-        &Env::new(&p, &|_| 1.0).unwrap(),
-        p.doc.robot.as_ref().unwrap(),
-    )
-    .unwrap();
+    let model = numeric_model(&p);
     let vs = vars(&["e", "de", "ddq_d"], 3);
     let law = compile_set(&out.law.tau, &vs).unwrap();
     // q_d(t) = (sin t, cos t, 0.5 sin 2t); start at rest at 0: e(0) = (0, 1, 0), ė(0) = (1, 0, 1).
@@ -242,11 +236,7 @@ kd = 10
     let p = problem::parse_str("adaptive.toml", text).unwrap();
     let input = input::read(&p, sym_chain, regressor).unwrap();
     let out = compute::run(&input).unwrap();
-    let model = problem::robot::build(
-        &Env::new(&p, &|_| 1.0).unwrap(),
-        p.doc.robot.as_ref().unwrap(),
-    )
-    .unwrap();
+    let model = numeric_model(&p);
     let r = out.law.regressor.as_ref().unwrap();
     let na = r.a.len();
     let params: Vec<Var> = ["m1", "m2", "I1", "I2"]
