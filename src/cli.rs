@@ -203,6 +203,7 @@ pub enum SolverName {
     LinearSystem,
     Simulation,
     Evaluate,
+    Control,
 }
 
 impl SolverName {

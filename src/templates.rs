@@ -15,5 +15,6 @@ pub fn text(solver: SolverName) -> &'static str {
         SolverName::LinearSystem => include_str!("../templates/linear_system.toml"),
         SolverName::Simulation => include_str!("../templates/simulation.toml"),
         SolverName::Evaluate => include_str!("../templates/evaluate.toml"),
+        SolverName::Control => include_str!("../templates/control.toml"),
     }
 }
