@@ -183,3 +183,24 @@ fn the_learning_sequence_respects_its_contraction_bound() {
         .unwrap();
     assert!(done <= g, "{done} iterations, {g} guaranteed");
 }
+
+#[test]
+fn an_unmet_gain_condition_is_reported_with_its_numbers() {
+    // K_P = 10 < α (2R of ROBOT: α ≈ 2.5·9.81 ≈ 24.5): the condition fails, with both numbers.
+    let law = "[law]\nscheme = \"pd_gravity_desired\"\nq_d = [\"pi/2\", 0]\nkp = 10\nkd = 5\n";
+    let f = common::scratch_file("control", "weak.toml", &format!("{ROBOT}\n{law}"));
+    let doc = common::json_report(f.to_str().unwrap());
+    let holds = common::json_item(&doc, "gains.kp_alpha_holds")["value"].as_bool();
+    let kmin = common::json_item(&doc, "gains.kp_alpha_value")["value"]
+        .as_f64()
+        .unwrap();
+    let alpha = common::json_item(&doc, "gains.alpha")["value"]
+        .as_f64()
+        .unwrap();
+    assert_eq!(holds, Some(false));
+    assert_eq!(kmin, 10.0);
+    assert!(alpha > kmin && alpha.is_finite(), "α = {alpha}");
+    // g(q_d) at q_d = (π/2, 0) is exactly zero (cos π/2 = 0 in the exact core).
+    let gd = &common::json_item(&doc, "law.g_d")["value"];
+    assert!(gd.to_string().contains("\"0\""), "{gd}");
+}
