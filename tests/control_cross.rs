@@ -11,23 +11,7 @@ use solve::numerics::ode::{Dopri5, Tolerances};
 use solve::problem::{self, Env};
 use solve::solvers::control::compute::{self, ControlOutcome as Outcome};
 use solve::solvers::control::input::{self, ControlInput as Input};
-use solve::solvers::control::Regressor;
-use solve::solvers::dynamic_model::{linear, sym_chain};
-use solve::symbolic::{compile_set, Budget, Expr, SymbolicError, Var};
-
-fn regressor(entries: &[Expr], known: &[Var]) -> Result<Regressor, SymbolicError> {
-    let is_dynamic = |v: Var| v.is_param() && !known.contains(&v);
-    let split = linear::Split {
-        is_dynamic: &is_dynamic,
-        known,
-    };
-    let p = linear::parametrize(entries, &split, &Budget::new("test", linear::BUDGET))?;
-    Ok(Regressor {
-        y: p.y,
-        a: p.coefficients,
-        rest: p.rest,
-    })
-}
+use solve::symbolic::{compile_set, Var};
 
 const ROBOT: &str = r#"
 solver = "control"
@@ -49,7 +33,7 @@ fn numeric_model(p: &problem::Problem) -> solve::model::RobotModel {
 
 fn setup(law: &str) -> (problem::Problem, Input, Outcome) {
     let p = problem::parse_str("cross.toml", &format!("{ROBOT}\n[law]\n{law}")).unwrap();
-    let input = input::read(&p, sym_chain, regressor).unwrap();
+    let input = input::read(&p).unwrap();
     let out = compute::run(&input).unwrap();
     (p, input, out)
 }
@@ -234,7 +218,7 @@ kp = 20
 kd = 10
 "#;
     let p = problem::parse_str("adaptive.toml", text).unwrap();
-    let input = input::read(&p, sym_chain, regressor).unwrap();
+    let input = input::read(&p).unwrap();
     let out = compute::run(&input).unwrap();
     let model = numeric_model(&p);
     let r = out.law.regressor.as_ref().unwrap();

@@ -71,7 +71,7 @@ pub const SOLVERS: &[Solver] = &[
     Solver {
         name: "control",
         summary: "control laws in closed form (PD + gravity, feedback linearization, Slotine–Li, adaptive, Cartesian, iterative learning) and their gain conditions",
-        mode: SolverMode::Symbolic(control_law),
+        mode: SolverMode::Symbolic(control::solve),
     },
     Solver {
         name: "evaluate",
@@ -123,31 +123,4 @@ fn define_report(problem: &Problem) -> anyhow::Result<Report> {
 fn evaluate_only(problem: &Problem) -> anyhow::Result<Report> {
     evaluate::check_solver(problem)?;
     define_report(problem)
-}
-
-/// `solver = "control"`, with the exact chain and the linear parametrization of the
-/// dynamic model injected.
-fn control_law(problem: &Problem) -> anyhow::Result<Report> {
-    control::solve(problem, dynamic_model::sym_chain, regressor)
-}
-
-/// The minimal `f = Y a + rest` of the dynamic model, the `known` symbols in Y and every
-/// other declared symbol a dynamic parameter.
-fn regressor(
-    entries: &[control::Expr],
-    known: &[control::Var],
-) -> Result<control::Regressor, control::SymbolicError> {
-    use dynamic_model::linear;
-    let is_dynamic = |v: control::Var| v.is_param() && !known.contains(&v);
-    let split = linear::Split {
-        is_dynamic: &is_dynamic,
-        known,
-    };
-    let budget = control::Budget::new("regressor of the control law", linear::BUDGET);
-    let p = linear::parametrize(entries, &split, &budget)?;
-    Ok(control::Regressor {
-        y: p.y,
-        a: p.coefficients,
-        rest: p.rest,
-    })
 }

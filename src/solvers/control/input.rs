@@ -6,17 +6,12 @@
 use std::collections::{BTreeSet, HashMap};
 use std::ops::Range;
 
-use crate::algorithms::lagrange::SymChain;
 use crate::error::InputError;
+use crate::model::exact::SymChain;
 use crate::problem::law::LawSection;
 use crate::problem::robot::RobotSection;
 use crate::problem::{Env, MatOrDiag, Num, NumVec, Problem};
 use crate::symbolic::{to_angle, to_expr, Angle, Expr, Symbols, Var};
-
-use crate::symbolic::SymbolicError;
-
-/// The builder of a `[robot]`'s exact chain (injected by the driver).
-pub type ChainBuilder = fn(&Problem, &RobotSection) -> anyhow::Result<SymChain>;
 
 /// The control schemes of the course.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -58,19 +53,6 @@ pub struct Learning {
     /// The iteration budget.
     pub iterations: usize,
 }
-
-/// `f = Y a + rest`.
-#[derive(Clone, Debug)]
-pub struct Regressor {
-    pub y: Vec<Vec<Expr>>,
-    pub a: Vec<Expr>,
-    /// The part without dynamic parameters (zero when every mass is a symbol).
-    pub rest: Vec<Expr>,
-}
-
-/// The linear parametrization `f = Y a + rest` of exact entries, the known symbols in Y
-/// (injected by the driver; today the dynamic model's minimal parametrization).
-pub type LinearFn = fn(&[Expr], &[Var]) -> Result<Regressor, SymbolicError>;
 
 /// Every scheme name with its variant.
 pub const SCHEMES: &[(&str, Scheme)] = &[
@@ -115,7 +97,6 @@ pub struct ControlInput {
     pub learning: Option<Learning>,
     /// (bounds T, q, q̇) of the largest gains under torque bounds.
     pub torque_bound: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
-    pub linear: LinearFn,
 }
 
 pub(super) fn err(
@@ -129,13 +110,13 @@ pub(super) fn err(
 }
 
 /// Reads and checks the file.
-pub fn read(p: &Problem, build: ChainBuilder, linear: LinearFn) -> anyhow::Result<ControlInput> {
+pub fn read(p: &Problem) -> anyhow::Result<ControlInput> {
     p.reject_unused(&["robot", "law", "configuration"])?;
     let robot = p.require(&p.doc.robot, "robot")?;
     let law = p.require(&p.doc.law, "law")?;
     let scheme = scheme(p, law)?;
     check_keys(p, law, scheme)?;
-    let chain = build(p, robot)?;
+    let chain = crate::problem::robot::exact::sym_chain(p, robot)?;
     let n = chain.joints.len();
     let conv = Conv::new(p);
     let task = if chain.planar { 2 } else { 3 };
@@ -173,7 +154,6 @@ pub fn read(p: &Problem, build: ChainBuilder, linear: LinearFn) -> anyhow::Resul
         learning: learning(&conv, law, scheme, n)?,
         torque_bound: torque_bound(&conv, law, n)?,
         chain,
-        linear,
     })
 }
 

@@ -7,8 +7,8 @@
 //! (contraction, bound, iteration count and the actual sequence of equilibria).
 //! See docs/control.md.
 //!
-//! input.rs → compute/ → report.rs; the exact chain builder and the linear
-//! parametrization are injected by the driver, so that no solver imports another.
+//! input.rs → compute/ → report.rs; the exact chain is `problem::robot::exact`, the
+//! regressor `algorithms::parametrization`.
 
 pub mod compute;
 pub mod input;
@@ -16,13 +16,11 @@ pub mod report;
 
 use crate::problem::Problem;
 use crate::report::Report;
-pub use crate::symbolic::{Budget, Expr, SymbolicError, Var};
-pub use input::ChainBuilder;
-pub use input::{LinearFn, Regressor};
+pub use compute::Regressor;
 
 /// Reads the file, computes the law and its conditions, and reports them.
-pub fn solve(problem: &Problem, chain: ChainBuilder, linear: LinearFn) -> anyhow::Result<Report> {
-    let input = input::read(problem, chain, linear)?;
+pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
+    let input = input::read(problem)?;
     let out = compute::run(&input).map_err(|e| {
         crate::error::unsolvable(format!("control law: {e}"), Some(e.hint().into()))
     })?;

@@ -281,7 +281,7 @@ fn adaptive(
     lam: &str,
 ) -> Result<Law, ControlError> {
     let n = model.len();
-    let r = (input.linear)(model, &input.known)?;
+    let r = super::regressor(model, &input.known)?;
     let ah = signals("ah", r.a.len());
     law.tau = add(&add(&mul_vec(&r.y, &ah), &r.rest), feedback);
     let s = sub(&signals("dq_r", n), &qdot(n));

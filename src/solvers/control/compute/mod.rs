@@ -17,14 +17,35 @@ pub mod matrix;
 
 use std::fmt;
 
-use crate::algorithms::lagrange;
+use crate::algorithms::{lagrange, parametrization};
 use crate::symbolic::{Budget, Expr, SymbolicError, Var};
 
 use super::input::ControlInput as Input;
-pub use crate::solvers::control::input::{Learning, LinearFn, Regressor, Scheme, Setpoint};
+pub use crate::solvers::control::input::{Learning, Scheme, Setpoint};
 pub use gains::{Alpha, Condition, GainBounds};
 pub use laws::Law;
 pub use learning::LearningRun;
+
+/// `f = Y a + rest`.
+#[derive(Clone, Debug)]
+pub struct Regressor {
+    pub y: Vec<Vec<Expr>>,
+    pub a: Vec<Expr>,
+    /// The part without dynamic parameters (zero when every mass is a symbol).
+    pub rest: Vec<Expr>,
+}
+
+/// The minimal `f = Y a + rest` of exact entries, the `known` symbols in Y and every
+/// other declared symbol a dynamic parameter (`algorithms::parametrization`).
+pub fn regressor(entries: &[Expr], known: &[Var]) -> Result<Regressor, SymbolicError> {
+    let budget = Budget::new("regressor of the control law", parametrization::BUDGET);
+    let p = parametrization::parametrize_with_known(entries, known, &budget)?;
+    Ok(Regressor {
+        y: p.y,
+        a: p.coefficients,
+        rest: p.rest,
+    })
+}
 
 /// The model terms a law is written with.
 pub struct Terms {
@@ -143,7 +164,7 @@ pub fn terms(input: &Input) -> Result<Terms, ControlError> {
     let g_regressor = if model.g.iter().all(Expr::is_zero) {
         None
     } else {
-        Some((input.linear)(&model.g, &input.known)?)
+        Some(regressor(&model.g, &input.known)?)
     };
     Ok(Terms {
         m: model.m,
