@@ -6,6 +6,7 @@
 //! at an independent point ([`parametric`]). Symbolic solvers carry the symbols exactly
 //! themselves.
 
+pub mod control;
 pub mod cooperative;
 pub mod dynamic_model;
 pub mod evaluate;
@@ -72,6 +73,11 @@ pub const SOLVERS: &[Solver] = &[
         name: "residual",
         summary: "collision detection and isolation by momentum and energy residuals, and their step response",
         mode: SolverMode::Symbolic(residual_solve),
+    },
+    Solver {
+        name: "control",
+        summary: "control laws in closed form (PD + gravity, feedback linearization, Slotine–Li, adaptive, Cartesian, iterative learning) and their gain conditions",
+        mode: SolverMode::Symbolic(control::solve),
     },
     Solver {
         name: "evaluate",
