@@ -59,7 +59,7 @@ pub struct CaseOut {
 
 /// The residual terms and every case.
 #[derive(Clone, Debug)]
-pub struct Output {
+pub struct ResidualOutcome {
     /// M q̇, Sᵀq̇, g, β = g − Sᵀq̇.
     pub p: Evaluation,
     pub st_qdot: Evaluation,
@@ -206,7 +206,7 @@ fn evaluate(
 }
 
 /// Runs every pass at the robot `robot` (exact, or numeric at the input's state).
-pub fn run(input: &ResidualInput, robot: &dyn Builtins) -> Result<Output, ResidualError> {
+pub fn run(input: &ResidualInput, robot: &dyn Builtins) -> Result<ResidualOutcome, ResidualError> {
     let mut defs: Vec<Definition> = TERMS.iter().map(|(k, v)| Definition::new(k, v)).collect();
     if input.kinds.contains(&ResidualKind::Energy) {
         defs.push(Definition::new("rs_E", "T + U"));
@@ -227,7 +227,7 @@ pub fn run(input: &ResidualInput, robot: &dyn Builtins) -> Result<Output, Residu
             .collect(),
         None => Vec::new(),
     };
-    Ok(Output {
+    Ok(ResidualOutcome {
         p,
         st_qdot,
         g,
@@ -380,7 +380,7 @@ fn simulate(
         energy_gain: input.energy_gain.value,
         t_contact: case.time,
         horizon: opts.horizon.unwrap_or(case.time + 5.0 / k_min),
-        compensated: opts.law == super::input::Law::Compensated,
+        compensated: opts.law == super::input::SimulatedLaw::Compensated,
         rtol: opts.rtol,
     };
     sim::simulate(&state.model, &state.q, &qd, &source, &sim_opts).map_err(|error| {

@@ -44,16 +44,16 @@ impl ForceFrame {
 
 /// The torque applied in the simulation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Law {
+pub enum SimulatedLaw {
     /// τ = c + g − τ_ext: the contact is compensated, q̈ = 0.
     Compensated,
     /// τ = g(q): the robot moves under the contact force.
     Gravity,
 }
 
-impl Law {
-    pub const ALL: &'static [(&'static str, Law)] =
-        &[("compensated", Law::Compensated), ("gravity", Law::Gravity)];
+impl SimulatedLaw {
+    pub const ALL: &'static [(&'static str, SimulatedLaw)] =
+        &[("compensated", SimulatedLaw::Compensated), ("gravity", SimulatedLaw::Gravity)];
 }
 
 /// A value as the [define] language reads it (its text) and its number in this run.
@@ -113,7 +113,7 @@ pub struct ResidualState {
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimInput {
     pub horizon: Option<f64>,
-    pub law: Law,
+    pub law: SimulatedLaw,
     pub from_rest: bool,
     pub rtol: f64,
 }
@@ -613,8 +613,8 @@ fn simulation(env: &Env, s: &ResidualSimulation, numeric: bool) -> Result<SimInp
         None => None,
     };
     let law = match &s.law {
-        Some(l) => keyword(p, Law::ALL, l, "residual.simulation.law", "law")?,
-        None => Law::Compensated,
+        Some(l) => keyword(p, SimulatedLaw::ALL, l, "residual.simulation.law", "law")?,
+        None => SimulatedLaw::Compensated,
     };
     let rtol = match &s.rtol {
         Some(r) => env.bounded(

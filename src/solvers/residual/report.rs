@@ -4,7 +4,7 @@
 
 use nalgebra::DMatrix;
 
-use super::compute::{CaseOut, Component, Output};
+use super::compute::{CaseOut, Component, ResidualOutcome};
 use super::input::{ResidualCase, ResidualInput, ResidualKind, Source};
 use crate::algorithms::residual::Simulated;
 use crate::define::{DefValue, Evaluation};
@@ -80,7 +80,7 @@ fn plain(text: &str) -> String {
 }
 
 /// The report.
-pub fn build(input: &ResidualInput, out: &Output) -> Report {
+pub fn build(input: &ResidualInput, out: &ResidualOutcome) -> Report {
     let mut sections = vec![residual_section(input, out)];
     let mut series = Vec::new();
     for (case, c) in input.cases.iter().zip(&out.cases) {
@@ -104,7 +104,7 @@ fn gains_text(input: &ResidualInput) -> String {
     format!("K_I = diag({})", ks.join(", "))
 }
 
-fn residual_section(input: &ResidualInput, out: &Output) -> Section {
+fn residual_section(input: &ResidualInput, out: &ResidualOutcome) -> Section {
     let mut s = Section::new("residual", "Residual design");
     let kinds: Vec<&str> = input
         .kinds
@@ -163,7 +163,7 @@ fn residual_section(input: &ResidualInput, out: &Output) -> Section {
 }
 
 /// `r_i = k_i [p_i − ∫(τ_i − β_i + r_i) ds − p_i(0)]` with the exact p_i and β_i.
-fn component_law(input: &ResidualInput, out: &Output, i: usize) -> String {
+fn component_law(input: &ResidualInput, out: &ResidualOutcome, i: usize) -> String {
     let j = i + 1;
     let k = plain(&input.gain[i].text);
     let p = entry_text(&out.p, i).unwrap_or_else(|| "0".into());
