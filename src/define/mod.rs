@@ -32,6 +32,7 @@ pub mod robot;
 pub(crate) mod spectral;
 mod store;
 pub(crate) mod syntax;
+pub mod user;
 pub(crate) mod xeval;
 pub(crate) mod xlinalg;
 
