@@ -41,7 +41,8 @@ impl<'de> Deserialize<'de> for TaskSection {
 ///
 /// Kinds: `position` (planar x, y or spatial x, y, z of the end effector, or of a point
 /// of `link`), `pose` (planar x, y, φ), `angle` (planar absolute angle of `link`),
-/// `distance` (ρ = ‖p − center‖), `linear` (r = C q), `jacobian` (J given, no robot).
+/// `distance` (ρ = ‖p − center‖), `linear` (r = C q), `jacobian` (J given, no robot),
+/// `implicit` (r = h(q) written by the user, J = ∂h/∂q derived).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TaskSpec {
@@ -61,6 +62,9 @@ pub struct TaskSpec {
     pub jacobian: Option<MatOrDiag>,
     /// `jacobian`: the drift term at the level (J̇q̇ or 2J̇q̈ + J̈q̇); zero when omitted.
     pub drift: Option<NumOrVec>,
+    /// `implicit`: the task function h(q) (a column, `[define]` language); the task is
+    /// h(q) = 0 unless `value` says otherwise.
+    pub h: Option<Spanned<String>>,
     /// Desired value r_d (feedback on e = r_d − r with `kp`).
     pub value: Option<NumOrVec>,
     /// The task error e itself, instead of `value`.
@@ -168,8 +172,12 @@ impl<'de> Deserialize<'de> for SchemeSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GradientSpec {
-    /// `manipulability`, `joint_range`, `obstacle` or `potential_energy`.
-    pub function: Name,
+    /// `manipulability`, `joint_range`, `obstacle` or `potential_energy` (or `H`).
+    pub function: Option<Name>,
+    /// A user-written H(q) in the `[define]` language (instead of `function`), e.g.
+    /// `"sin(q2)^2 + sin(q3)^2"`.
+    #[serde(rename = "H")]
+    pub h: Option<Spanned<String>>,
     /// `maximize` (x₀ = +α∇H) or `minimize` (x₀ = −α∇H); optional for
     /// `potential_energy`, which is minimized.
     pub sense: Option<Name>,

@@ -33,6 +33,8 @@ pub struct Gradient {
     pub h: f64,
     pub grad: DVector<f64>,
     pub step: f64,
+    /// How ∇H was derived, for a user-written H.
+    pub method: Option<&'static str>,
 }
 
 /// The joint bounds at the level.

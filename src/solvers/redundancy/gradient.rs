@@ -14,7 +14,17 @@ use nalgebra::{DMatrix, DVector};
 
 /// H(q), ∇H (user coordinates) and the signed step of the objective.
 pub fn gradient(ctx: &Ctx, g: &GradientInput) -> anyhow::Result<Gradient> {
+    let mut method = None;
     let (h, grad) = match &g.function {
+        GradientFn::User(u) => {
+            let t = u.at(ctx.q.as_slice())?;
+            method = Some(if t.exact {
+                "∇H of the user-written H: exact (symbolic derivative, then its value at q)"
+            } else {
+                "∇H of the user-written H: forward-mode automatic differentiation at q"
+            });
+            (t.value[0], t.jacobian.row(0).transpose())
+        }
         GradientFn::JointRange { lower, upper } => joint_range(ctx, lower, upper),
         GradientFn::Manipulability { task } => manipulability(ctx, *task)?,
         GradientFn::Obstacle {
@@ -30,6 +40,7 @@ pub fn gradient(ctx: &Ctx, g: &GradientInput) -> anyhow::Result<Gradient> {
         h,
         grad,
         step: g.step,
+        method,
     })
 }
 

@@ -6,6 +6,7 @@
 //! instead of being read, printed and ignored).
 
 use super::failure::RedundancyError;
+use super::user::{self, UserTerm};
 use super::jet;
 use super::{Level, SPD_RATIO};
 use crate::error::InputError;
@@ -96,6 +97,7 @@ fn objectives_only(
         ("task.coefficients", t.coefficients.is_some()),
         ("task.jacobian", t.jacobian.is_some()),
         ("task.drift", t.drift.is_some()),
+        ("task.h", t.h.is_some()),
         ("task.value", t.value.is_some()),
         ("task.error", t.error.is_some()),
         ("task.jerk", t.jerk.is_some()),
@@ -638,7 +640,8 @@ fn bounds_used(
     let joint_range = obj
         .gradient
         .as_ref()
-        .is_some_and(|g| g.function.get_ref() == "joint_range");
+        .and_then(|g| g.function.as_ref())
+        .is_some_and(|f| f.get_ref() == "joint_range");
     let sym = level.symbol();
     let unused_here = match level {
         Level::Velocity => acc.clone(),
@@ -729,6 +732,16 @@ pub enum TaskFn {
     Linear(DMatrix<f64>),
     /// J given; its drift at the level given (or zero).
     Given(DMatrix<f64>, DVector<f64>),
+    /// r = h(q) written by the user; `local` is its Taylor model at the state, set by
+    /// [`super::tasks::build`].
+    Implicit(Box<Implicit>),
+}
+
+/// A user-written task function and its second-order model at the state.
+#[derive(Debug, Clone)]
+pub struct Implicit {
+    pub term: UserTerm,
+    pub local: Option<crate::define::user::Taylor2>,
 }
 
 /// The keys of one task: `task.x`, or `task[k].x` when there are several.
@@ -857,7 +870,7 @@ pub fn task(
         several,
     };
     foreign_keys(&ks)?;
-    let (f, label, rows) = function(&ks, model, n)?;
+    let (f, label, rows) = function(&ks, model, n, level)?;
     let m = rows.len();
     level_keys(&ks, level)?;
     let desired = desired(&ks, level, m)?;
@@ -913,6 +926,11 @@ fn foreign_keys(ks: &Keys) -> Result<(), InputError> {
         "`jacobian` and `drift` belong to kind = \"jacobian\"",
     )?;
     ks.forbid(
+        spec.h.is_some() && kind != "implicit",
+        "h",
+        "`h` belongs to kind = \"implicit\"",
+    )?;
+    ks.forbid(
         spec.components.is_some() && kind != "position",
         "components",
         "`components` selects coordinates of a position task",
@@ -924,6 +942,7 @@ fn function(
     ks: &Keys,
     model: Option<&RobotModel>,
     n: usize,
+    level: Level,
 ) -> Result<(TaskFn, String, Vec<String>), InputError> {
     let spec = ks.spec;
     match ks.kind() {
@@ -955,11 +974,14 @@ fn function(
         "distance" => distance(ks, ks.model(model)?),
         "linear" => linear(ks, n),
         "jacobian" => given(ks, n),
+        "implicit" => implicit(ks, model, n, level),
         other => Err(ks.env.problem.error(
             &ks.key("kind"),
             spec.kind.span(),
             format!("unknown task kind `{other}`"),
-            Some("use one of: position, pose, angle, distance, linear, jacobian".into()),
+            Some(
+                "use one of: position, pose, angle, distance, linear, jacobian, implicit".into(),
+            ),
         )),
     }
 }
@@ -1086,6 +1108,39 @@ fn given(ks: &Keys, n: usize) -> Result<(TaskFn, String, Vec<String>), InputErro
     };
     let rows = (1..=j.nrows()).map(|i| format!("r{i}")).collect();
     Ok((TaskFn::Given(j, drift), "given Jacobian".into(), rows))
+}
+
+/// r = h(q) written by the user (velocity and acceleration levels: J̇q̇ from the
+/// Hessians of h).
+fn implicit(
+    ks: &Keys,
+    model: Option<&RobotModel>,
+    n: usize,
+    level: Level,
+) -> Result<(TaskFn, String, Vec<String>), InputError> {
+    let why = "an implicit task is a function h(q) of the joint variables";
+    ks.forbid(ks.spec.link.is_some(), "link", why)?;
+    ks.forbid(ks.spec.offset.is_some(), "offset", why)?;
+    let Some(h) = &ks.spec.h else {
+        return Err(ks.env.problem.key_error(
+            &ks.key("h"),
+            "an `implicit` task needs its function h(q)",
+            Some("add e.g. h = \"[q1 + q2 + q3 - 1]\" (the task is h(q) = 0)"),
+        ));
+    };
+    if level == Level::Jerk {
+        return Err(ks.env.problem.error(
+            &ks.key("kind"),
+            ks.spec.kind.span(),
+            "an implicit task is available at the velocity and acceleration levels",
+            Some("the jerk-level drift needs third derivatives of h: use level = \"acceleration\"".into()),
+        ));
+    }
+    let term = user::read(ks.env, &ks.key("h"), h, model, n, Some(0))?;
+    let rows = (1..=term.fun.rows).map(|i| format!("h{i}")).collect();
+    let label = format!("implicit task h(q) = {}", term.label);
+    let f = TaskFn::Implicit(Box::new(Implicit { term, local: None }));
+    Ok((f, label, rows))
 }
 
 /// `velocity`, `acceleration`, `jerk`: none above the level.
@@ -1286,15 +1341,18 @@ pub enum GradientFn {
         radius: f64,
     },
     PotentialEnergy,
+    /// H(q) written by the user (`H = "..."`).
+    User(Box<UserTerm>),
 }
 
 impl GradientFn {
-    pub fn name(&self) -> &'static str {
+    pub fn name(&self) -> &str {
         match self {
             GradientFn::JointRange { .. } => "joint_range",
             GradientFn::Manipulability { .. } => "manipulability",
             GradientFn::Obstacle { .. } => "obstacle",
             GradientFn::PotentialEnergy => "potential_energy",
+            GradientFn::User(u) => &u.label,
         }
     }
 }
@@ -1314,32 +1372,37 @@ pub fn gradient(
     model: Option<&RobotModel>,
     (ntasks, n): (usize, usize),
 ) -> Result<GradientInput, InputError> {
-    let name = g.function.get_ref().as_str();
+    let (name, span) = objective_name(env, g)?;
     let step = gradient_step(env, g)?;
-    let sign = gradient_sign(env, g)?;
+    let sign = gradient_sign(env, g, name)?;
     gradient_unused(env, g, name)?;
-    let function = match name {
-        "joint_range" => joint_ranges(env, obj, n)?,
-        "manipulability" => {
+    let function = match (name, &g.h) {
+        (_, Some(h)) => {
+            let u = user::read(env, "objective.gradient.H", h, model, n, None)?;
+            GradientFn::User(Box::new(u))
+        }
+        ("joint_range", _) => joint_ranges(env, obj, n)?,
+        ("manipulability", _) => {
             need_model(env, g, model)?;
             GradientFn::Manipulability {
                 task: manipulability_task(env, g, ntasks)?,
             }
         }
-        "obstacle" => obstacle(env, g, need_model(env, g, model)?)?,
-        "potential_energy" => {
+        ("obstacle", _) => obstacle(env, g, need_model(env, g, model)?)?,
+        ("potential_energy", _) => {
             need_model(env, g, model)?;
             GradientFn::PotentialEnergy
         }
-        other => {
+        (other, _) => {
             return Err(env.problem.error(
                 "objective.gradient.function",
-                g.function.span(),
+                span,
                 format!("unknown objective function `{other}`"),
                 Some(
                     "use manipulability, joint_range, obstacle or potential_energy, or \
-                     give the vector x₀ = α∇H as [objective] null_space (every scheme \
-                     with a null-space term, the reduced gradient too, takes it)"
+                     write H = \"...\" (a function of q1…qn), or give the vector \
+                     x₀ = α∇H as [objective] null_space (every scheme with a null-space \
+                     term, the reduced gradient too, takes it)"
                         .into(),
                 ),
             ))
@@ -1349,6 +1412,32 @@ pub fn gradient(
         function,
         step: sign * step,
     })
+}
+
+/// The built-in objective's name (or `H` for a user-written one) and its span: exactly
+/// one of `function` and `H`.
+fn objective_name<'g>(
+    env: &Env,
+    g: &'g GradientSpec,
+) -> Result<(&'g str, std::ops::Range<usize>), InputError> {
+    match (&g.function, &g.h) {
+        (Some(f), None) => Ok((f.get_ref().as_str(), f.span())),
+        (None, Some(h)) => Ok(("H", h.span())),
+        (Some(f), Some(_)) => Err(env.problem.error(
+            "objective.gradient.function",
+            f.span(),
+            "`function` and `H` both name the objective",
+            Some("keep one: a built-in `function`, or your own H = \"...\"".into()),
+        )),
+        (None, None) => Err(env.problem.key_error(
+            "objective.gradient.function",
+            "[objective.gradient] needs the objective H",
+            Some(
+                "add function = \"manipulability\" (or joint_range, obstacle, \
+                 potential_energy), or write H = \"sin(q2)^2 + sin(q3)^2\"",
+            ),
+        )),
+    }
 }
 
 /// The step α > 0 (default 1).
@@ -1369,20 +1458,21 @@ fn gradient_step(env: &Env, g: &GradientSpec) -> Result<f64, InputError> {
 }
 
 /// +1 to maximize H, −1 to minimize it; the potential energy is minimized unless told.
-fn gradient_sign(env: &Env, g: &GradientSpec) -> Result<f64, InputError> {
+fn gradient_sign(env: &Env, g: &GradientSpec, name: &str) -> Result<f64, InputError> {
     let Some(sense) = &g.sense else {
-        if g.function.get_ref() == "potential_energy" {
+        if name == "potential_energy" {
             return Ok(-1.0);
         }
+        let what = if name == "H" { "the user-written H" } else { name };
         return Err(env.problem.key_error(
             "objective.gradient.sense",
-            format!("H = {} needs `sense`", g.function.get_ref()),
+            format!("H = {what} needs `sense`"),
             Some("add sense = \"maximize\" (x₀ = α∇H) or \"minimize\" (x₀ = −α∇H)"),
         ));
     };
     match sense.get_ref().as_str() {
-        "maximize" => Ok(1.0),
-        "minimize" => Ok(-1.0),
+        "maximize" | "max" => Ok(1.0),
+        "minimize" | "min" => Ok(-1.0),
         other => Err(env.problem.error(
             "objective.gradient.sense",
             sense.span(),
@@ -1394,11 +1484,12 @@ fn gradient_sign(env: &Env, g: &GradientSpec) -> Result<f64, InputError> {
 
 /// The keys of one objective given with another.
 fn gradient_unused(env: &Env, g: &GradientSpec, name: &str) -> Result<(), InputError> {
+    let shown = if name == "H" { "the user-written H" } else { name };
     let unused = |present: bool, key: &str| -> Result<(), InputError> {
         if present {
             return Err(env.problem.key_error(
                 &format!("objective.gradient.{key}"),
-                format!("`{key}` is not used by H = {name}"),
+                format!("`{key}` is not used by H = {shown}"),
                 None,
             ));
         }
@@ -1424,8 +1515,11 @@ fn need_model<'a>(
     model.ok_or_else(|| {
         env.problem.error(
             "objective.gradient.function",
-            g.function.span(),
-            format!("H = {} needs a [robot] section", g.function.get_ref()),
+            g.function.as_ref().map_or(0..0, |f| f.span()),
+            format!(
+                "H = {} needs a [robot] section",
+                g.function.as_ref().map_or("", |f| f.get_ref())
+            ),
             None,
         )
     })

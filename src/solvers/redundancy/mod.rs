@@ -24,6 +24,7 @@ pub mod resolve;
 pub mod schemes;
 pub mod sns;
 pub mod tasks;
+pub mod user;
 
 use crate::error::unsolvable;
 use crate::model::{JointKind, RobotModel};

@@ -187,6 +187,7 @@ pub fn null_space_section(ctx: &Ctx) -> Option<Section> {
             "signed step (x₀ = step · ∇H)",
             Value::Scalar(g.step),
         );
+        s.notes.extend(g.method.map(String::from));
     }
     if let Some(x0) = &ctx.x0 {
         with_unit(

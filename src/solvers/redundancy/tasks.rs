@@ -4,9 +4,10 @@
 //! b of J x = b at the chosen level, with the feedback of closed-loop control.
 
 pub use super::input::TaskFn;
-use super::input::{TaskInput, TaskTarget};
+use super::input::{Implicit, TaskInput, TaskTarget};
 use super::jet;
 use super::Level;
+use crate::define::user::Taylor2;
 use crate::model::{JointKind, RobotModel};
 use crate::numerics::jet::Jet;
 use nalgebra::{DMatrix, DVector};
@@ -77,6 +78,9 @@ impl Kin<'_> {
 
     /// r(q).
     pub fn value(&self, f: &TaskFn, q: &[f64]) -> DVector<f64> {
+        if let TaskFn::Implicit(u) = f {
+            return local(u).value.clone();
+        }
         let z = vec![0.0; q.len()];
         DVector::from_iterator(
             self.out_dim(f),
@@ -93,6 +97,7 @@ impl Kin<'_> {
             TaskFn::Pose => 3,
             TaskFn::Linear(c) => c.nrows(),
             TaskFn::Given(j, _) => j.nrows(),
+            TaskFn::Implicit(u) => u.term.fun.rows,
         }
     }
 
@@ -105,6 +110,9 @@ impl Kin<'_> {
         w: &[f64],
         k: usize,
     ) -> DVector<f64> {
+        if let TaskFn::Implicit(user) = f {
+            return local(user).along(u, w, k);
+        }
         DVector::from_iterator(
             self.out_dim(f),
             self.eval(f, &jet::trajectory(q, u, w))
@@ -136,6 +144,22 @@ impl Kin<'_> {
         let plus: Vec<f64> = u.iter().zip(v).map(|(a, b)| a + b).collect();
         let minus: Vec<f64> = u.iter().zip(v).map(|(a, b)| a - b).collect();
         (self.derivative(f, q, &plus, &z, 2) - self.derivative(f, q, &minus, &z, 2)) / 4.0
+    }
+}
+
+/// The model of a user-written task at the state (set by [`build`] before any use).
+fn local(u: &Implicit) -> &Taylor2 {
+    u.local.as_ref().expect("evaluated at the state by tasks::build")
+}
+
+/// A user-written task evaluated at q (its Taylor model); the other kinds unchanged.
+fn at_state(f: TaskFn, q: &[f64]) -> anyhow::Result<TaskFn> {
+    match f {
+        TaskFn::Implicit(mut u) => {
+            u.local = Some(u.term.at(q)?);
+            Ok(TaskFn::Implicit(u))
+        }
+        other => Ok(other),
     }
 }
 
@@ -198,7 +222,7 @@ pub fn build(
     level: Level,
     (q, qd, qdd): (&[f64], &[f64], &[f64]),
 ) -> anyhow::Result<Task> {
-    let f = inp.f;
+    let f = at_state(inp.f, q)?;
     let m = inp.rows.len();
     let j = kin.jacobian(&f, q);
     let value = match f {
