@@ -63,7 +63,10 @@ impl Builtins for JointSpace<'_> {
     }
 
     fn is_revolute(&self, i: usize) -> bool {
-        self.revolute.get(i.wrapping_sub(1)).copied().unwrap_or(false)
+        self.revolute
+            .get(i.wrapping_sub(1))
+            .copied()
+            .unwrap_or(false)
     }
 
     fn signature(&self, _name: &str) -> Option<Signature> {
@@ -140,9 +143,8 @@ impl Taylor2 {
             0 => self.value.clone(),
             1 => &self.jacobian * u,
             2 => {
-                let quad = DVector::from_fn(self.value.len(), |i, _| {
-                    u.dot(&(&self.hessians[i] * &u))
-                });
+                let quad =
+                    DVector::from_fn(self.value.len(), |i, _| u.dot(&(&self.hessians[i] * &u)));
                 &self.jacobian * w + quad
             }
             _ => unreachable!("second-order model"),
@@ -173,10 +175,17 @@ impl UserFn {
         let prog = Program::compile(&head, space, &[]).map_err(UserFnError::Define)?;
         let got = prog.shapes()[0];
         let m = shape(got, rows)?;
-        let mut defs = vec![head[0].clone(), Definition::new(JAC, &format!("jacobian({USER})"))];
+        let mut defs = vec![
+            head[0].clone(),
+            Definition::new(JAC, &format!("jacobian({USER})")),
+        ];
         if hessians {
             for i in 1..=m {
-                let idx = if m == 1 { String::new() } else { format!("({i})") };
+                let idx = if m == 1 {
+                    String::new()
+                } else {
+                    format!("({i})")
+                };
                 defs.push(Definition::new(
                     &format!("{USER}_hessian_{i}"),
                     &format!("hessian({USER}{idx})"),
@@ -274,7 +283,11 @@ mod tests {
         let f = UserFn::compile("k*sin(q2)^2 + sin(q3)^2 + q1*q3", &s, None, true).unwrap();
         let t = f.at(&s).unwrap();
         let num = fd(&f, &rev, &p, &q, 1e-5);
-        assert!((&t.jacobian - &num).amax() < 1e-8, "{} vs {num}", t.jacobian);
+        assert!(
+            (&t.jacobian - &num).amax() < 1e-8,
+            "{} vs {num}",
+            t.jacobian
+        );
         let want = 2.0 * (-0.8f64).sin().powi(2) + 1.2f64.sin().powi(2) + 0.3 * 1.2;
         assert!((t.value[0] - want).abs() < 1e-14);
         // the Hessian: ∂²H/∂q1∂q3 = 1, ∂²H/∂q2² = 2k cos(2 q2).
@@ -295,7 +308,11 @@ mod tests {
         assert_eq!(f.rows, 2);
         let t = f.at(&s).unwrap();
         let num = fd(&f, &rev, &p, &q, 1e-5);
-        assert!((&t.jacobian - &num).amax() < 1e-8, "{} vs {num}", t.jacobian);
+        assert!(
+            (&t.jacobian - &num).amax() < 1e-8,
+            "{} vs {num}",
+            t.jacobian
+        );
         // J̇ u along u: d/dt (J u) = (uᵀ ∇²h_i u)_i against differences of J u.
         let u = [0.3, -0.2, 0.5];
         let ju = |q: &[f64]| f.at(&space(&rev, &p, q)).unwrap().along(&u, &[0.0; 3], 1);

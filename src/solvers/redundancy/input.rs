@@ -6,8 +6,8 @@
 //! instead of being read, printed and ignored).
 
 use super::failure::RedundancyError;
-use super::user::{self, UserTerm};
 use super::jet;
+use super::user::{self, UserTerm};
 use super::{Level, SPD_RATIO};
 use crate::error::InputError;
 use crate::model::{ChainKind, JointKind, RobotModel};
@@ -979,9 +979,7 @@ fn function(
             &ks.key("kind"),
             spec.kind.span(),
             format!("unknown task kind `{other}`"),
-            Some(
-                "use one of: position, pose, angle, distance, linear, jacobian, implicit".into(),
-            ),
+            Some("use one of: position, pose, angle, distance, linear, jacobian, implicit".into()),
         )),
     }
 }
@@ -1133,7 +1131,10 @@ fn implicit(
             &ks.key("kind"),
             ks.spec.kind.span(),
             "an implicit task is available at the velocity and acceleration levels",
-            Some("the jerk-level drift needs third derivatives of h: use level = \"acceleration\"".into()),
+            Some(
+                "the jerk-level drift needs third derivatives of h: use level = \"acceleration\""
+                    .into(),
+            ),
         ));
     }
     let term = user::read(ks.env, &ks.key("h"), h, model, n, Some(0))?;
@@ -1463,7 +1464,11 @@ fn gradient_sign(env: &Env, g: &GradientSpec, name: &str) -> Result<f64, InputEr
         if name == "potential_energy" {
             return Ok(-1.0);
         }
-        let what = if name == "H" { "the user-written H" } else { name };
+        let what = if name == "H" {
+            "the user-written H"
+        } else {
+            name
+        };
         return Err(env.problem.key_error(
             "objective.gradient.sense",
             format!("H = {what} needs `sense`"),
@@ -1484,7 +1489,11 @@ fn gradient_sign(env: &Env, g: &GradientSpec, name: &str) -> Result<f64, InputEr
 
 /// The keys of one objective given with another.
 fn gradient_unused(env: &Env, g: &GradientSpec, name: &str) -> Result<(), InputError> {
-    let shown = if name == "H" { "the user-written H" } else { name };
+    let shown = if name == "H" {
+        "the user-written H"
+    } else {
+        name
+    };
     let unused = |present: bool, key: &str| -> Result<(), InputError> {
         if present {
             return Err(env.problem.key_error(

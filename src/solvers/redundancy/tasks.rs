@@ -149,7 +149,9 @@ impl Kin<'_> {
 
 /// The model of a user-written task at the state (set by [`build`] before any use).
 fn local(u: &Implicit) -> &Taylor2 {
-    u.local.as_ref().expect("evaluated at the state by tasks::build")
+    u.local
+        .as_ref()
+        .expect("evaluated at the state by tasks::build")
 }
 
 /// A user-written task evaluated at q (its Taylor model); the other kinds unchanged.
