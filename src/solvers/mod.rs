@@ -49,7 +49,7 @@ pub const SOLVERS: &[Solver] = &[
         name: "time_scaling",
         summary:
             "torques along a trajectory, minimum time and uniform time scaling under torque bounds",
-        mode: SolverMode::Numeric(time_scaling::solve),
+        mode: SolverMode::Symbolic(time_scaling_all),
     },
     Solver {
         name: "cooperative",
@@ -115,6 +115,12 @@ fn define_report(problem: &Problem) -> anyhow::Result<Report> {
 
 fn define_numeric(env: &crate::problem::Env) -> anyhow::Result<Report> {
     evaluate::numeric(env, dynamic_model::sym_chain)
+}
+
+/// `solver = "time_scaling"`: numeric through the parametric driver, with the exact
+/// chain for the closed forms of symbolic data.
+fn time_scaling_all(problem: &Problem) -> anyhow::Result<Report> {
+    time_scaling::solve_parametric(problem, dynamic_model::sym_chain)
 }
 
 /// `solver = "evaluate"`: only the definitions.

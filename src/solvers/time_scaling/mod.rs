@@ -29,13 +29,14 @@
 //! `line.rs` the minimum-time line) and returns typed failures (`error.rs` words them),
 //! `report.rs` lays the results out, one function per section.
 
+pub mod closed;
 mod compute;
 mod error;
 mod input;
 mod report;
 
 use crate::error::{ensure_finite, unsolvable};
-use crate::problem::Env;
+use crate::problem::{Env, Problem};
 use crate::report::finite::first_non_finite;
 use crate::report::Report;
 
@@ -48,5 +49,15 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
     let solution = compute::run(&input).map_err(|e| unsolvable(e.to_string(), e.hint()))?;
     let report = report::build(&input, &solution);
     ensure_finite(first_non_finite(&report))?;
+    Ok(report)
+}
+
+/// The solver with its parametric driver and, when the data are symbolic, the
+/// closed-form section ([`closed`]): `chain` builds the robot's exact chain.
+pub fn solve_parametric(problem: &Problem, chain: closed::ChainFn) -> anyhow::Result<Report> {
+    let mut report = crate::solvers::parametric::numeric(problem, solve)?;
+    if !problem.free_symbols().is_empty() {
+        report.sections.extend(closed::section(problem, chain)?);
+    }
     Ok(report)
 }
