@@ -56,7 +56,9 @@ pub fn section(problem: &Problem, chain: ChainFn) -> anyhow::Result<Option<Secti
             return Ok(Some(s));
         }
     };
-    let second = Env::new(problem, &|n| env.values[n] * crate::solvers::parametric::PROBE);
+    let second = Env::new(problem, &|n| {
+        env.values[n] * crate::solvers::parametric::PROBE
+    });
     let points = [Some((env, numeric)), second.ok().and_then(|e| at(e))];
     for (env, t_num) in points.into_iter().flatten() {
         let t_formula = formula_value(&ratios, &env.values).unwrap_or(f64::NAN);
@@ -70,6 +72,13 @@ pub fn section(problem: &Problem, chain: ChainFn) -> anyhow::Result<Option<Secti
         }
     }
     push_items(&mut s, &ratios);
+    if let Some(k) = scaling_factor(problem, &s)? {
+        s.push(
+            "k",
+            "k = T_min / T (uniform scaling of [scaling] duration)",
+            Value::Expr(k),
+        );
+    }
     Ok(Some(s))
 }
 
@@ -155,8 +164,15 @@ enum Start {
 
 /// q₀ and Δq exactly: an angle and π·k + r for revolute joints, expressions for
 /// prismatic ones.
-fn start_and_span(problem: &Problem, robot: &RobotSection) -> anyhow::Result<(Vec<Start>, Vec<Expr>)> {
-    let tr = problem.doc.trajectory.as_ref().expect("read by the input pass");
+fn start_and_span(
+    problem: &Problem,
+    robot: &RobotSection,
+) -> anyhow::Result<(Vec<Start>, Vec<Expr>)> {
+    let tr = problem
+        .doc
+        .trajectory
+        .as_ref()
+        .expect("read by the input pass");
     let (a, b) = (tr.start.get_ref(), tr.goal.get_ref());
     let mut start = Vec::new();
     let mut span = Vec::new();
@@ -208,7 +224,11 @@ fn joint_ratios(
             NumOrVec::One(x) => exact(problem, x)?,
             NumOrVec::Many(xs, _) => exact(problem, &xs[i])?,
         };
-        let (a, g) = if value(&a, &env.values)? < 0.0 { (-a, -g) } else { (a, g) };
+        let (a, g) = if value(&a, &env.values)? < 0.0 {
+            (-a, -g)
+        } else {
+            (a, g)
+        };
         out.push(Ratio {
             joint: i,
             r: RatFun::new(a, &tau - &g)?,
@@ -250,7 +270,10 @@ fn formula_value(
 
 fn point_text(problem: &Problem, env: &Env) -> String {
     let free: BTreeSet<String> = problem.free_symbols().into_iter().collect();
-    let parts: Vec<String> = free.iter().map(|s| format!("{s} = {}", env.values[s])).collect();
+    let parts: Vec<String> = free
+        .iter()
+        .map(|s| format!("{s} = {}", env.values[s]))
+        .collect();
     parts.join(", ")
 }
 
@@ -266,6 +289,19 @@ fn push_items(s: &mut Section, ratios: &[Ratio]) {
         .collect();
     let joints: Vec<String> = ratios.iter().map(|r| (r.joint + 1).to_string()).collect();
     let t_min = maximum(&roots);
+    let squares = ratios
+        .iter()
+        .map(|r| Expression {
+            text: r.r.to_text(),
+            infix: r.r.to_infix(),
+            latex: r.r.to_latex(),
+        })
+        .collect();
+    s.push(
+        "T_joint_squared",
+        &format!("T_i² at t = 0, joints {}", joints.join(", ")),
+        Value::ExprVector(squares),
+    );
     s.push(
         "T_joint",
         &format!("T_i at t = 0, joints {}", joints.join(", ")),
@@ -279,18 +315,46 @@ fn push_items(s: &mut Section, ratios: &[Ratio]) {
     ));
 }
 
+/// k = T_min/T for `[scaling] duration` T under the same bounds (no own `torque`).
+fn scaling_factor(problem: &Problem, s: &Section) -> anyhow::Result<Option<Expression>> {
+    let Some(sc) = problem
+        .doc
+        .scaling
+        .as_ref()
+        .filter(|sc| sc.torque.is_none())
+    else {
+        return Ok(None);
+    };
+    let Some(Value::Expr(t)) = s.items.iter().find(|i| i.key == "T_min").map(|i| &i.value) else {
+        return Ok(None);
+    };
+    let d = exact(problem, &sc.duration)?;
+    let (text, infix, latex) = (
+        crate::symbolic::to_text(&d),
+        crate::symbolic::to_infix(&d),
+        crate::symbolic::to_latex(&d),
+    );
+    Ok(Some(Expression {
+        text: format!("{} / ({text})", t.text),
+        infix: format!("({}) / ({infix})", t.infix),
+        latex: format!("\\frac{{{}}}{{{latex}}}", t.latex),
+    }))
+}
+
 /// max(a, b, …) in text and LaTeX; in infix (SymPy-readable and for `--check`) as
 /// nested (a + b + abs(a − b))/2.
 fn maximum(xs: &[Expression]) -> Expression {
     if xs.len() == 1 {
         return xs[0].clone();
     }
-    let join = |f: fn(&Expression) -> &str, sep: &str| {
-        xs.iter().map(f).collect::<Vec<_>>().join(sep)
-    };
+    let join =
+        |f: fn(&Expression) -> &str, sep: &str| xs.iter().map(f).collect::<Vec<_>>().join(sep);
     let mut infix = xs[0].infix.clone();
     for x in &xs[1..] {
-        infix = format!("(({infix}) + ({b}) + abs(({infix}) - ({b})))/2", b = x.infix);
+        infix = format!(
+            "(({infix}) + ({b}) + abs(({infix}) - ({b})))/2",
+            b = x.infix
+        );
     }
     Expression {
         text: format!("max({})", join(|e| &e.text, ", ")),

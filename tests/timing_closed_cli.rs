@@ -1,0 +1,149 @@
+//! `time_scaling` with symbolic data: the closed-form section `closed_form` (T_i per
+//! joint from the exact model at t = 0, T_min = max_i T_i), checked against the numeric
+//! solver, and its absence where no closed form of that kind holds.
+
+use serde_json::Value;
+use solve::symbolic::grammar;
+
+mod common;
+
+fn section<'a>(r: &'a Value, id: &str) -> Option<&'a Value> {
+    r["sections"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["id"] == id)
+}
+
+fn item<'a>(s: &'a Value, key: &str) -> Option<&'a Value> {
+    s["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|i| i["key"] == key)
+}
+
+/// The closed form of 23.04.19-ex6 (every datum a symbol but Δq2), evaluated at the
+/// numbers of `problems/apr2023_ex6.toml`, equals that file's numeric T_min to 1e−9
+/// (relative): two independent computations (exact model and formula against the grid
+/// and golden-section search of the numeric solver).
+#[test]
+fn the_closed_form_at_the_numbers_equals_the_numeric_minimum_time() {
+    let sym = common::json_report("problems/apr2023_ex6_symbolic.toml");
+    let s = section(&sym, "closed_form").expect("a closed form");
+    let t = item(s, "T_min").expect("T_min");
+    let infix = t["value"]["infix"].as_str().unwrap();
+    let values = [
+        ("m1", 10.0),
+        ("m2", 5.0),
+        ("dc2", 0.5),
+        ("Ic2", 0.5),
+        ("g0", 9.81),
+        ("D1", 0.5),
+        ("U1", 300.0),
+        ("U2", 60.0),
+    ];
+    let look = |n: &str| values.iter().find(|(k, _)| *k == n).map(|(_, v)| *v);
+    let closed = grammar::parse(infix).unwrap().eval(&look).unwrap();
+    let num = common::json_report("problems/apr2023_ex6.toml");
+    let t_num = common::json_item(&num, "minimum_time.T_min")["value"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (closed - t_num).abs() <= 1e-9 * t_num,
+        "closed form {closed} vs numeric {t_num}"
+    );
+    assert!(
+        section(&num, "closed_form").is_none(),
+        "numbers only: no closed form"
+    );
+}
+
+const PENDULUM: &str = r#"solver = "time_scaling"
+[symbols]
+U = { description = "torque bound [N·m]", positive = true }
+[robot]
+type = "planar"
+gravity = [0, -9.81]
+links = [{ joint = "R", length = 1, mass = 1, com = 1, inertia = 0 }]
+[trajectory]
+start = ["-pi/2"]
+goal = ["pi/2"]
+profile = "PROFILE"
+[bounds]
+torque = "U"
+"#;
+
+/// A pendulum swung up from hanging: where U barely holds gravity (U = 10 > 9.81) the
+/// bound binds mid-motion, so T_min exceeds the t = 0 formula and no closed form is
+/// stated (a note gives both numbers).
+#[test]
+fn no_closed_form_where_the_bound_binds_after_the_start() {
+    let p = common::scratch_file(
+        "timing_closed",
+        "pendulum.toml",
+        &PENDULUM.replace("PROFILE", "cubic"),
+    );
+    let r = common::json_report(p.to_str().unwrap());
+    let s = section(&r, "closed_form").expect("the section with its note");
+    assert!(item(s, "T_min").is_none());
+    let notes = s["notes"].to_string();
+    assert!(notes.contains("binds after t = 0"), "{notes}");
+}
+
+/// A quintic starts with q″(0) = 0: the t = 0 row gives no bound, so no section.
+#[test]
+fn no_closed_form_for_a_shape_at_rest_in_acceleration() {
+    let p = common::scratch_file(
+        "timing_closed",
+        "quintic.toml",
+        &PENDULUM.replace("PROFILE", "quintic"),
+    );
+    let r = common::json_report(p.to_str().unwrap());
+    assert!(section(&r, "closed_form").is_none());
+}
+
+/// With `[scaling] duration = "T"`, k = T_min/T in closed form: at the numbers of
+/// 23.04.19-ex6 and T = 0.4 s it equals the numeric scaling factor of the same file
+/// with T = 0.4 (relative 1e−9).
+#[test]
+fn the_closed_form_scaling_factor_equals_the_numeric_one() {
+    let text = std::fs::read_to_string("problems/apr2023_ex6_symbolic.toml").unwrap();
+    let text = text
+        .replace("[expect]", "[scaling]\nduration = \"T\"\n[expect]")
+        .replace(
+            "[symbols]",
+            "[symbols]\nT = { description = \"motion time [s]\", positive = true }",
+        );
+    let p = common::scratch_file("timing_closed", "scaled.toml", &text);
+    let r = common::json_report(p.to_str().unwrap());
+    let k = item(section(&r, "closed_form").unwrap(), "k").expect("k");
+    let values = [
+        ("m1", 10.0),
+        ("m2", 5.0),
+        ("dc2", 0.5),
+        ("Ic2", 0.5),
+        ("g0", 9.81),
+        ("D1", 0.5),
+        ("U1", 300.0),
+        ("U2", 60.0),
+        ("T", 0.4),
+    ];
+    let look = |n: &str| values.iter().find(|(k, _)| *k == n).map(|(_, v)| *v);
+    let closed = grammar::parse(k["value"]["infix"].as_str().unwrap())
+        .unwrap()
+        .eval(&look)
+        .unwrap();
+    let num_text = std::fs::read_to_string("problems/apr2023_ex6.toml")
+        .unwrap()
+        .replace("[expect]", "[scaling]\nduration = 0.4\n[expect]");
+    let p = common::scratch_file("timing_closed", "scaled_num.toml", &num_text);
+    let num = common::json_report(p.to_str().unwrap());
+    let k_num = common::json_item(&num, "scaling.k")["value"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (closed - k_num).abs() <= 1e-9 * k_num,
+        "closed {closed} vs numeric {k_num}"
+    );
+}
