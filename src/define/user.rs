@@ -171,13 +171,30 @@ impl UserFn {
         rows: Option<usize>,
         hessians: bool,
     ) -> Result<UserFn, UserFnError> {
+        UserFn::build(text, space, rows, hessians, None)
+    }
+
+    /// A scalar function of one declared variable `x` of `space` (a spring's
+    /// deformation `delta`), with its first and second derivatives.
+    pub fn of_variable(text: &str, space: &JointSpace, x: &str) -> Result<UserFn, UserFnError> {
+        UserFn::build(text, space, None, true, Some(x))
+    }
+
+    fn build(
+        text: &str,
+        space: &JointSpace,
+        rows: Option<usize>,
+        hessians: bool,
+        wrt: Option<&str>,
+    ) -> Result<UserFn, UserFnError> {
         let head = [Definition::new(USER, text)];
         let prog = Program::compile(&head, space, &[]).map_err(UserFnError::Define)?;
         let got = prog.shapes()[0];
         let m = shape(got, rows)?;
+        let by = wrt.map(|x| format!(", {x}")).unwrap_or_default();
         let mut defs = vec![
             head[0].clone(),
-            Definition::new(JAC, &format!("jacobian({USER})")),
+            Definition::new(JAC, &format!("jacobian({USER}{by})")),
         ];
         if hessians {
             for i in 1..=m {
@@ -188,7 +205,7 @@ impl UserFn {
                 };
                 defs.push(Definition::new(
                     &format!("{USER}_hessian_{i}"),
-                    &format!("hessian({USER}{idx})"),
+                    &format!("hessian({USER}{idx}{by})"),
                 ));
             }
         }
@@ -200,10 +217,30 @@ impl UserFn {
         })
     }
 
+    /// The exact `order`-th derivative (1 or 2) of a scalar function of `x` at x = 0, as
+    /// an expression in the symbols of `space` (which gives them no values): `None` when
+    /// it has no exact polynomial form.
+    pub fn exact_derivative_at_zero(
+        &self,
+        space: &JointSpace,
+        x: &str,
+        order: usize,
+    ) -> Result<Option<Expr>, DefineError> {
+        let d = if order == 1 { "jacobian" } else { "hessian" };
+        let defs = [
+            Definition::new(USER, &self.program.entries[0].text),
+            Definition::new(JAC, &format!("subs({d}({USER}, {x}), {x}, 0)")),
+        ];
+        let out = Program::compile(&defs, space, &[])?.evaluate(&[space as &dyn Builtins])?;
+        Ok(out[1]
+            .exact()
+            .and_then(|x| x.polynomial_rows())
+            .map(|rows| rows[0][0].clone()))
+    }
+
     /// The Taylor model at the point of `space`.
     pub fn at(&self, space: &JointSpace) -> Result<Taylor2, DefineError> {
         let out = self.program.evaluate(&[space as &dyn Builtins])?;
-        let n = space.dof();
         let numbers = |e: &Evaluation| -> Result<DMatrix<f64>, DefineError> {
             e.numbers().cloned().ok_or_else(|| DefineError {
                 definition: e.key.clone(),
@@ -222,7 +259,6 @@ impl UserFn {
                 hessians.push(numbers(e)?);
             }
         }
-        debug_assert_eq!(jacobian.ncols(), n);
         Ok(Taylor2 {
             value: DVector::from_column_slice(value.as_slice()),
             jacobian,
@@ -335,5 +371,28 @@ mod tests {
         assert!(e.to_string().contains("3×1"), "{e}");
         let e = UserFn::compile("sin(q7)", &s, None, false).unwrap_err();
         assert!(matches!(e, UserFnError::Define(_)), "{e}");
+    }
+
+    /// A function of a declared variable: U(δ) = k δ²/2 + c δ⁴/4 has U′ = k δ + c δ³,
+    /// U″ = k + 3 c δ² (to 1e−12 at δ = 0.7), and U″(0) = k exactly.
+    #[test]
+    fn a_function_of_a_declared_variable() {
+        let p = BTreeSet::from(["k".to_string(), "c".to_string(), "delta".to_string()]);
+        let sym = HashMap::from([
+            ("k".to_string(), 3.0),
+            ("c".to_string(), 2.0),
+            ("delta".to_string(), 0.7),
+        ]);
+        let s = JointSpace::at(&[], &p, &sym, &[]);
+        let f = UserFn::of_variable("k*delta^2/2 + c*delta^4/4", &s, "delta").unwrap();
+        let t = f.at(&s).unwrap();
+        assert!((t.jacobian[(0, 0)] - (3.0 * 0.7 + 2.0 * 0.343)).abs() < 1e-12);
+        assert!((t.hessians[0][(0, 0)] - (3.0 + 6.0 * 0.49)).abs() < 1e-12);
+        let bare = JointSpace::at(&[], &p, &HashMap::new(), &[]);
+        let k0 = f
+            .exact_derivative_at_zero(&bare, "delta", 2)
+            .unwrap()
+            .unwrap();
+        assert_eq!(k0, Expr::param("k"));
     }
 }

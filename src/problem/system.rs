@@ -46,8 +46,14 @@ pub struct SpringDecl {
     /// Name for sensors (`spring_force = "..."`); defaults to `spring1`, `spring2`, ...
     pub name: Option<Name>,
     pub between: Spanned<Vec<String>>,
-    /// Stiffness [N/m | N·m/rad].
-    pub stiffness: Num,
+    /// Stiffness [N/m | N·m/rad] of a linear spring.
+    pub stiffness: Option<Num>,
+    /// A nonlinear conservative spring: its potential U(δ) [J] of the deformation
+    /// δ = x₁ − x₂, written in the `[define]` language (`"k1*delta^2/2 + k3*delta^4/4"`).
+    pub potential: Option<Spanned<String>>,
+    /// A nonlinear spring given by its force on the first body F(δ) [N | N·m]
+    /// (`"-k1*delta - k3*delta^3"`), instead of `potential`.
+    pub force: Option<Spanned<String>>,
 }
 
 /// A viscous damper `{ between = ["xr", "ground"], damping = "b_r" }` [N·s/m].
@@ -143,6 +149,18 @@ pub struct AnalysisSection {
     pub input: Option<Name>,
     /// Step response from rest at the origin, with the numeric instance.
     pub simulate: Option<SimulateDecl>,
+    /// With nonlinear springs: where to look for the equilibria, at the instance.
+    pub equilibria: Option<EquilibriaDecl>,
+}
+
+/// `equilibria = { interval = [-3, 3], samples = 200 }`: every equilibrium with each
+/// coordinate in the interval (default [−10, 10]), searched from `samples` starts per
+/// coordinate (default 200 for one body; at most 4096 starts in all).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EquilibriaDecl {
+    pub interval: Option<super::NumVec>,
+    pub samples: Option<Spanned<i64>>,
 }
 
 /// `simulate = { duration = 10, step = 0.001 }` [s].

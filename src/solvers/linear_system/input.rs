@@ -8,6 +8,7 @@
 use super::compute::closed_loop::{
     couple, subst_all, zeros, ActuatorLaw, Instance, MechanicalSystem, Sensor, Spring, MAX_BODIES,
 };
+use super::nonlinear::{NlSpring, Search};
 use super::number_text;
 use crate::error::{unsolvable, InputError};
 use crate::problem::system::{AnalysisSection, ControlDecl, SimulateDecl, SystemSection};
@@ -162,7 +163,14 @@ pub fn plant(rd: &Reader, sys: &SystemSection) -> Result<MechanicalSystem, Input
     for (i, s) in sys.springs.iter().enumerate() {
         let key = format!("system.springs[{i}]");
         let (a, b) = nm.pair(&s.between, &format!("{key}.between"))?;
-        let st = rd.expr(&s.stiffness, &format!("{key}.stiffness"))?;
+        let st = match (&s.stiffness, super::nonlinear::law(rd.problem, s, &key)?) {
+            (Some(k), None) => rd.expr(k, &format!("{key}.stiffness"))?,
+            (_, Some((law, is_force))) => {
+                let k = super::nonlinear::stiffness(rd.problem, &law, is_force, &key)?;
+                substitute_all(&k, &rd.bound).map_err(|m| rd.budget_error(&key, 0..0, m))?
+            }
+            (None, None) => unreachable!("checked by nonlinear::law"),
+        };
         couple(&mut k, a, b, &st);
         let name = s
             .name
@@ -859,6 +867,10 @@ pub struct SystemInput {
     /// `[analysis] instance`.
     pub inst: Instance,
     pub analysis: Analysis,
+    /// The springs given by a potential or a force law, and where their equilibria are
+    /// searched.
+    pub nonlinear: Vec<NlSpring>,
+    pub search: Search,
 }
 
 /// `[analysis]`, read.
@@ -906,6 +918,8 @@ pub fn read(p: &Problem) -> anyhow::Result<SystemInput> {
     let inst = instance(&rd, &an)?;
     check_masses(&rd, sys, &plant, &inst)?;
     let analysis = analysis(&rd, &env, &an, &plant, &laws)?;
+    let nonlinear = nonlinear_springs(p, sys, &plant, &laws)?;
+    let search = search(&env, &an, &nonlinear)?;
     Ok(SystemInput {
         assumptions: rd.assumptions,
         free: rd.free,
@@ -913,7 +927,83 @@ pub fn read(p: &Problem) -> anyhow::Result<SystemInput> {
         laws,
         inst,
         analysis,
+        nonlinear,
+        search,
     })
+}
+
+/// The springs with `potential` or `force` (their bodies from the plant's springs, in
+/// the same order); refused with integral action, whose equilibrium also fixes z.
+fn nonlinear_springs(
+    p: &Problem,
+    sys: &SystemSection,
+    plant: &MechanicalSystem,
+    laws: &[ActuatorLaw],
+) -> Result<Vec<NlSpring>, InputError> {
+    let mut out = Vec::new();
+    for (i, (s, ps)) in sys.springs.iter().zip(&plant.springs).enumerate() {
+        let key = format!("system.springs[{i}]");
+        let Some((law, is_force)) = super::nonlinear::law(p, s, &key)? else {
+            continue;
+        };
+        if laws.iter().any(|l| l.ki.is_some()) {
+            return Err(p.key_error(
+                &key,
+                "a nonlinear spring is analysed with P and PD laws only (integral action also fixes the integrator's state at the equilibrium)",
+                Some("use `stiffness` for this spring, or a law without `ki`"),
+            ));
+        }
+        out.push(NlSpring {
+            name: ps.name.clone(),
+            a: ps.a,
+            b: ps.b,
+            law,
+            is_force,
+        });
+    }
+    Ok(out)
+}
+
+/// `[analysis] equilibria`: the interval (default [−10, 10]) and the starts per
+/// coordinate (default 200), only with nonlinear springs.
+fn search(env: &Env, an: &AnalysisSection, nl: &[NlSpring]) -> Result<Search, InputError> {
+    let p = env.problem;
+    let mut out = Search {
+        lower: -10.0,
+        upper: 10.0,
+        samples: 200,
+    };
+    let Some(e) = &an.equilibria else {
+        return Ok(out);
+    };
+    if nl.is_empty() {
+        return Err(p.key_error(
+            "analysis.equilibria",
+            "`equilibria` searches the equilibria of nonlinear springs, and the system has none",
+            Some("remove it, or give a spring a `potential` or `force`"),
+        ));
+    }
+    if let Some(iv) = &e.interval {
+        let v = env.vec(iv, "analysis.equilibria.interval", Some(2))?;
+        if !(v[0] < v[1]) {
+            return Err(p.error(
+                "analysis.equilibria.interval",
+                iv.span(),
+                "needs lower < upper",
+                None,
+            ));
+        }
+        (out.lower, out.upper) = (v[0], v[1]);
+    }
+    if let Some(n) = &e.samples {
+        let k = *n.get_ref();
+        if !(2..=super::nonlinear::MAX_STARTS as i64).contains(&k) {
+            let msg = format!("must be between 2 and {}", super::nonlinear::MAX_STARTS);
+            return Err(p.error("analysis.equilibria.samples", n.span(), msg, None));
+        }
+        out.samples = k as usize;
+    }
+    Ok(out)
 }
 
 /// `[analysis]` besides the instance: the flags, the body of `input`, the integral

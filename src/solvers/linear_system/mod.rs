@@ -30,6 +30,7 @@
 pub mod compute;
 pub mod input;
 mod instance;
+pub mod nonlinear;
 mod report;
 mod sections;
 
@@ -89,6 +90,19 @@ pub fn solve(p: &Problem) -> anyhow::Result<Report> {
         integral.as_ref(),
     )?;
     instance::simulation(&cx, &mut report, p, nl.as_ref(), &rest)?;
+    if !inp.nonlinear.is_empty() {
+        let found = nonlinear::equilibria(
+            p,
+            (&inp.plant, &inp.laws),
+            &inp.nonlinear,
+            &inp.inst,
+            &inp.search,
+        )
+        .map_err(|e| unsolvable(format!("the nonlinear equilibria: {e}"), None))?;
+        report
+            .sections
+            .push(nonlinear::section(found.as_deref(), &inp.search));
+    }
     report.symbols = inp.free.clone();
     report.notes.push(
         "exact symbolic results: q_i, q̇_i are the coordinates in the order of [system] bodies; symbols declared positive = true decide signs".into(),
