@@ -495,7 +495,10 @@ pub fn model(env: &Env, task: &TaskSection) -> Result<Option<RobotModel>, InputE
         Some(r) => Some(robot::build(env, r)?),
         None => None,
     };
-    let all_given = task.tasks.iter().all(|t| t.kind.get_ref() == "jacobian");
+    let all_given = task
+        .tasks
+        .iter()
+        .all(|t| TaskKind::of(t) == Some(TaskKind::Jacobian));
     if model.is_none() && !all_given {
         return Err(p.require(&p.doc.robot, "robot").unwrap_err());
     }
@@ -641,7 +644,9 @@ fn bounds_used(
         .gradient
         .as_ref()
         .and_then(|g| g.function.as_ref())
-        .is_some_and(|f| f.get_ref() == "joint_range");
+        .is_some_and(|f| {
+            keyword(ObjectiveKind::ALL, f.get_ref()) == Some(ObjectiveKind::JointRange)
+        });
     let sym = level.symbol();
     let unused_here = match level {
         Level::Velocity => acc.clone(),
@@ -707,6 +712,36 @@ fn two_sided(env: &Env, b: &BoundsSpec) -> Result<(), InputError> {
         }
     }
     Ok(())
+}
+
+/// `task.kind`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TaskKind {
+    Position,
+    Pose,
+    Angle,
+    Distance,
+    Linear,
+    Jacobian,
+    Implicit,
+}
+
+impl TaskKind {
+    /// The keywords of `task.kind`.
+    pub const ALL: &'static [(&'static str, TaskKind)] = &[
+        ("position", TaskKind::Position),
+        ("pose", TaskKind::Pose),
+        ("angle", TaskKind::Angle),
+        ("distance", TaskKind::Distance),
+        ("linear", TaskKind::Linear),
+        ("jacobian", TaskKind::Jacobian),
+        ("implicit", TaskKind::Implicit),
+    ];
+
+    /// The kind a `task.kind` names (`None`: unknown).
+    pub fn of(spec: &TaskSpec) -> Option<TaskKind> {
+        keyword(Self::ALL, spec.kind.get_ref())
+    }
 }
 
 /// A task function of the joint variables.
@@ -905,19 +940,20 @@ pub fn task(
 
 /// The keys that belong to other task kinds.
 fn foreign_keys(ks: &Keys) -> Result<(), InputError> {
-    let (spec, kind) = (ks.spec, ks.kind());
+    let (spec, kind) = (ks.spec, TaskKind::of(ks.spec));
+    let not = |k: TaskKind| kind != Some(k);
     ks.forbid(
-        spec.center.is_some() && kind != "distance",
+        spec.center.is_some() && not(TaskKind::Distance),
         "center",
         "`center` belongs to kind = \"distance\"",
     )?;
     ks.forbid(
-        spec.coefficients.is_some() && kind != "linear",
+        spec.coefficients.is_some() && not(TaskKind::Linear),
         "coefficients",
         "`coefficients` belongs to kind = \"linear\"",
     )?;
     ks.forbid(
-        (spec.jacobian.is_some() || spec.drift.is_some()) && kind != "jacobian",
+        (spec.jacobian.is_some() || spec.drift.is_some()) && not(TaskKind::Jacobian),
         if spec.jacobian.is_some() {
             "jacobian"
         } else {
@@ -926,12 +962,12 @@ fn foreign_keys(ks: &Keys) -> Result<(), InputError> {
         "`jacobian` and `drift` belong to kind = \"jacobian\"",
     )?;
     ks.forbid(
-        spec.h.is_some() && kind != "implicit",
+        spec.h.is_some() && not(TaskKind::Implicit),
         "h",
         "`h` belongs to kind = \"implicit\"",
     )?;
     ks.forbid(
-        spec.components.is_some() && kind != "position",
+        spec.components.is_some() && not(TaskKind::Position),
         "components",
         "`components` selects coordinates of a position task",
     )
@@ -945,9 +981,9 @@ fn function(
     level: Level,
 ) -> Result<(TaskFn, String, Vec<String>), InputError> {
     let spec = ks.spec;
-    match ks.kind() {
-        "position" => position(ks, ks.model(model)?),
-        "pose" => {
+    match TaskKind::of(spec) {
+        Some(TaskKind::Position) => position(ks, ks.model(model)?),
+        Some(TaskKind::Pose) => {
             let m = ks.model(model)?;
             ks.planar_only(m)?;
             let why = "a pose task is the end effector's";
@@ -956,7 +992,7 @@ fn function(
             let rows = vec!["x".into(), "y".into(), "φ".into()];
             Ok((TaskFn::Pose, "end-effector pose".into(), rows))
         }
-        "angle" => {
+        Some(TaskKind::Angle) => {
             let m = ks.model(model)?;
             ks.planar_only(m)?;
             ks.forbid(
@@ -971,14 +1007,14 @@ fn function(
                 vec![format!("φ{}", body + 1)],
             ))
         }
-        "distance" => distance(ks, ks.model(model)?),
-        "linear" => linear(ks, n),
-        "jacobian" => given(ks, n),
-        "implicit" => implicit(ks, model, n, level),
-        other => Err(ks.env.problem.error(
+        Some(TaskKind::Distance) => distance(ks, ks.model(model)?),
+        Some(TaskKind::Linear) => linear(ks, n),
+        Some(TaskKind::Jacobian) => given(ks, n),
+        Some(TaskKind::Implicit) => implicit(ks, model, n, level),
+        None => Err(ks.env.problem.error(
             &ks.key("kind"),
             spec.kind.span(),
-            format!("unknown task kind `{other}`"),
+            format!("unknown task kind `{}`", ks.kind()),
             Some("use one of: position, pose, angle, distance, linear, jacobian, implicit".into()),
         )),
     }
@@ -1348,13 +1384,14 @@ pub enum GradientFn {
 
 impl GradientFn {
     pub fn name(&self) -> &str {
-        match self {
-            GradientFn::JointRange { .. } => "joint_range",
-            GradientFn::Manipulability { .. } => "manipulability",
-            GradientFn::Obstacle { .. } => "obstacle",
-            GradientFn::PotentialEnergy => "potential_energy",
-            GradientFn::User(u) => &u.label,
-        }
+        let kind = match self {
+            GradientFn::JointRange { .. } => ObjectiveKind::JointRange,
+            GradientFn::Manipulability { .. } => ObjectiveKind::Manipulability,
+            GradientFn::Obstacle { .. } => ObjectiveKind::Obstacle,
+            GradientFn::PotentialEnergy => ObjectiveKind::PotentialEnergy,
+            GradientFn::User(u) => return &u.label,
+        };
+        kind.name()
     }
 }
 
@@ -1365,6 +1402,63 @@ pub struct GradientInput {
     pub step: f64,
 }
 
+/// The built-in objectives H of `[objective.gradient] function`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObjectiveKind {
+    JointRange,
+    Manipulability,
+    Obstacle,
+    PotentialEnergy,
+}
+
+impl ObjectiveKind {
+    /// The keywords of `objective.gradient.function`.
+    pub const ALL: &'static [(&'static str, ObjectiveKind)] = &[
+        ("manipulability", ObjectiveKind::Manipulability),
+        ("joint_range", ObjectiveKind::JointRange),
+        ("obstacle", ObjectiveKind::Obstacle),
+        ("potential_energy", ObjectiveKind::PotentialEnergy),
+    ];
+
+    pub fn name(self) -> &'static str {
+        keyword_name(Self::ALL, self)
+    }
+}
+
+/// `objective.gradient.sense`: x₀ = +α∇H or −α∇H.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sense {
+    Maximize,
+    Minimize,
+}
+
+impl Sense {
+    /// The keywords of `objective.gradient.sense` (with the short forms).
+    pub const ALL: &'static [(&'static str, Sense)] = &[
+        ("maximize", Sense::Maximize),
+        ("minimize", Sense::Minimize),
+        ("max", Sense::Maximize),
+        ("min", Sense::Minimize),
+    ];
+
+    fn sign(self) -> f64 {
+        match self {
+            Sense::Maximize => 1.0,
+            Sense::Minimize => -1.0,
+        }
+    }
+}
+
+/// The value of a keyword of the file.
+fn keyword<K: Copy>(all: &[(&str, K)], text: &str) -> Option<K> {
+    all.iter().find(|(k, _)| *k == text).map(|(_, v)| *v)
+}
+
+/// The (first) keyword of a value.
+fn keyword_name<K: Copy + PartialEq>(all: &[(&'static str, K)], v: K) -> &'static str {
+    all.iter().find(|(_, x)| *x == v).map_or("", |(k, _)| k)
+}
+
 /// `[objective.gradient]`: the function H with its data, and the signed step.
 pub fn gradient(
     env: &Env,
@@ -1373,41 +1467,29 @@ pub fn gradient(
     model: Option<&RobotModel>,
     (ntasks, n): (usize, usize),
 ) -> Result<GradientInput, InputError> {
-    let (name, span) = objective_name(env, g)?;
+    let kind = objective_kind(env, g)?;
+    let name = kind.map_or("H", ObjectiveKind::name);
     let step = gradient_step(env, g)?;
-    let sign = gradient_sign(env, g, name)?;
+    let sign = gradient_sign(env, g, kind)?;
     gradient_unused(env, g, name)?;
-    let function = match (name, &g.h) {
-        (_, Some(h)) => {
+    let function = match (kind, &g.h) {
+        (None, Some(h)) => {
             let u = user::read(env, "objective.gradient.H", h, model, n, None)?;
             GradientFn::User(Box::new(u))
         }
-        ("joint_range", _) => joint_ranges(env, obj, n)?,
-        ("manipulability", _) => {
+        (Some(ObjectiveKind::JointRange), _) => joint_ranges(env, obj, n)?,
+        (Some(ObjectiveKind::Manipulability), _) => {
             need_model(env, g, model)?;
             GradientFn::Manipulability {
                 task: manipulability_task(env, g, ntasks)?,
             }
         }
-        ("obstacle", _) => obstacle(env, g, need_model(env, g, model)?)?,
-        ("potential_energy", _) => {
+        (Some(ObjectiveKind::Obstacle), _) => obstacle(env, g, need_model(env, g, model)?)?,
+        (Some(ObjectiveKind::PotentialEnergy), _) => {
             need_model(env, g, model)?;
             GradientFn::PotentialEnergy
         }
-        (other, _) => {
-            return Err(env.problem.error(
-                "objective.gradient.function",
-                span,
-                format!("unknown objective function `{other}`"),
-                Some(
-                    "use manipulability, joint_range, obstacle or potential_energy, or \
-                     write H = \"...\" (a function of q1…qn), or give the vector \
-                     x₀ = α∇H as [objective] null_space (every scheme with a null-space \
-                     term, the reduced gradient too, takes it)"
-                        .into(),
-                ),
-            ))
-        }
+        (None, None) => unreachable!("objective_kind needs function or H"),
     };
     Ok(GradientInput {
         function,
@@ -1415,15 +1497,26 @@ pub fn gradient(
     })
 }
 
-/// The built-in objective's name (or `H` for a user-written one) and its span: exactly
-/// one of `function` and `H`.
-fn objective_name<'g>(
-    env: &Env,
-    g: &'g GradientSpec,
-) -> Result<(&'g str, std::ops::Range<usize>), InputError> {
+/// The built-in objective (`None`: the user-written `H`): exactly one of `function`
+/// and `H`, and `function` a known name.
+fn objective_kind(env: &Env, g: &GradientSpec) -> Result<Option<ObjectiveKind>, InputError> {
     match (&g.function, &g.h) {
-        (Some(f), None) => Ok((f.get_ref().as_str(), f.span())),
-        (None, Some(h)) => Ok(("H", h.span())),
+        (Some(f), None) => match keyword(ObjectiveKind::ALL, f.get_ref()) {
+            Some(k) => Ok(Some(k)),
+            None => Err(env.problem.error(
+                "objective.gradient.function",
+                f.span(),
+                format!("unknown objective function `{}`", f.get_ref()),
+                Some(
+                    "use manipulability, joint_range, obstacle or potential_energy, or \
+                     write H = \"...\" (a function of q1…qn), or give the vector \
+                     x₀ = α∇H as [objective] null_space (every scheme with a null-space \
+                     term, the reduced gradient too, takes it)"
+                        .into(),
+                ),
+            )),
+        },
+        (None, Some(_)) => Ok(None),
         (Some(f), Some(_)) => Err(env.problem.error(
             "objective.gradient.function",
             f.span(),
@@ -1459,29 +1552,28 @@ fn gradient_step(env: &Env, g: &GradientSpec) -> Result<f64, InputError> {
 }
 
 /// +1 to maximize H, −1 to minimize it; the potential energy is minimized unless told.
-fn gradient_sign(env: &Env, g: &GradientSpec, name: &str) -> Result<f64, InputError> {
+fn gradient_sign(
+    env: &Env,
+    g: &GradientSpec,
+    kind: Option<ObjectiveKind>,
+) -> Result<f64, InputError> {
     let Some(sense) = &g.sense else {
-        if name == "potential_energy" {
+        if kind == Some(ObjectiveKind::PotentialEnergy) {
             return Ok(-1.0);
         }
-        let what = if name == "H" {
-            "the user-written H"
-        } else {
-            name
-        };
+        let what = kind.map_or("the user-written H", ObjectiveKind::name);
         return Err(env.problem.key_error(
             "objective.gradient.sense",
             format!("H = {what} needs `sense`"),
             Some("add sense = \"maximize\" (x₀ = α∇H) or \"minimize\" (x₀ = −α∇H)"),
         ));
     };
-    match sense.get_ref().as_str() {
-        "maximize" | "max" => Ok(1.0),
-        "minimize" | "min" => Ok(-1.0),
-        other => Err(env.problem.error(
+    match keyword(Sense::ALL, sense.get_ref()) {
+        Some(s) => Ok(s.sign()),
+        None => Err(env.problem.error(
             "objective.gradient.sense",
             sense.span(),
-            format!("unknown sense `{other}`"),
+            format!("unknown sense `{}`", sense.get_ref()),
             Some("use \"maximize\" (x₀ = α∇H) or \"minimize\" (x₀ = −α∇H)".into()),
         )),
     }
@@ -2109,9 +2201,10 @@ fn lq_state(env: &Env, n: usize) -> Result<(DVector<f64>, DVector<f64>), InputEr
 /// `position` (x, y, z).
 fn lq_rows(env: &Env, task: &TaskSpec, model: &RobotModel) -> Result<usize, InputError> {
     let kind = task.kind.get_ref().as_str();
-    match (model.chain, kind) {
-        (ChainKind::Planar, "position") => Ok(2),
-        (ChainKind::Planar, "pose") | (ChainKind::Spatial, "position") => Ok(3),
+    match (model.chain, TaskKind::of(task)) {
+        (ChainKind::Planar, Some(TaskKind::Position)) => Ok(2),
+        (ChainKind::Planar, Some(TaskKind::Pose))
+        | (ChainKind::Spatial, Some(TaskKind::Position)) => Ok(3),
         _ => {
             let valid = match model.chain {
                 ChainKind::Planar => "\"position\" (x, y) or \"pose\" (x, y, φ)",
