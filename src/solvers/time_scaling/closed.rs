@@ -309,9 +309,10 @@ fn push_items(s: &mut Section, ratios: &[Ratio]) {
     );
     s.push("T_min", "T_min = max_i T_i", Value::Expr(t_min));
     s.notes.push(format!(
-        "T_i² = s_i σ″(0) (M(q₀) Δq)_i / (τ_max,i − s_i g_i(q₀)), exact from the symbolic model; \
-         the bound binds at t = 0, checked against the numeric T_min at two points of the \
-         symbols (relative {AGREEMENT:e})"
+        "T_i² = s_i σ″(0) (M(q₀) Δq)_i / (τ_max,i − s_i g_i(q₀)), exact from the symbolic model: \
+         max_i T_i is always a lower bound of T_min, and equals it where the bound binds at \
+         t = 0, as it does at the two points of the symbols where it was checked against the \
+         numeric T_min (relative {AGREEMENT:e})"
     ));
 }
 
