@@ -985,7 +985,7 @@ fn search(env: &Env, an: &AnalysisSection, nl: &[NlSpring]) -> Result<Search, In
     }
     if let Some(iv) = &e.interval {
         let v = env.vec(iv, "analysis.equilibria.interval", Some(2))?;
-        if !(v[0] < v[1]) {
+        if v[0] >= v[1] || v.iter().any(|x| !x.is_finite()) {
             return Err(p.error(
                 "analysis.equilibria.interval",
                 iv.span(),

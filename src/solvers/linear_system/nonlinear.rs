@@ -326,12 +326,11 @@ pub fn equilibria(
     Ok(Some(out))
 }
 
+/// Eigenvalues (re, im) and the verdict of the spectrum.
+type Spectrum = (Vec<(f64, f64)>, &'static str);
+
 /// The eigenvalues of ẋ = A x for M̄ δq̈ + D̄ δq̇ + K̄ δq = 0, and their verdict.
-fn linearized(
-    m: &DMatrix<f64>,
-    d: &DMatrix<f64>,
-    k: &DMatrix<f64>,
-) -> Result<(Vec<(f64, f64)>, &'static str), String> {
+fn linearized(m: &DMatrix<f64>, d: &DMatrix<f64>, k: &DMatrix<f64>) -> Result<Spectrum, String> {
     let n = m.nrows();
     let mi = m
         .clone()

@@ -61,8 +61,16 @@ pub fn section(problem: &Problem, chain: ChainFn) -> anyhow::Result<Option<Secti
     });
     let points = [Some((env, numeric)), second.ok().and_then(|e| at(e))];
     for (env, t_num) in points.into_iter().flatten() {
-        let t_formula = formula_value(&ratios, &env.values).unwrap_or(f64::NAN);
-        if !((t_formula - t_num).abs() <= AGREEMENT * t_num) {
+        let t_formula = match formula_value(&ratios, &env.values) {
+            Ok(t) => t,
+            Err(e) => {
+                let at = point_text(problem, &env);
+                s.notes
+                    .push(format!("no closed form of the t = 0 kind: at {at}, {e}"));
+                return Ok(Some(s));
+            }
+        };
+        if (t_formula - t_num).abs() > AGREEMENT * t_num {
             s.notes.push(format!(
                 "no closed form of the t = 0 kind: at {} the numeric T_min = {t_num:.6} s \
                  exceeds max_i T_i = {t_formula:.6} s, so the bound binds after t = 0",
