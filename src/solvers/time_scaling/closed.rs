@@ -268,8 +268,11 @@ fn formula_value(
     let mut t: f64 = 0.0;
     for r in ratios {
         let t2 = value(&r.r.num, values)? / value(&r.r.den, values)?;
-        if !(t2.is_finite() && t2 > 0.0) {
-            anyhow::bail!("T_{}² = {t2} is not a positive number", r.joint + 1);
+        if !t2.is_finite() {
+            anyhow::bail!("T_{}² is not a finite number", r.joint + 1);
+        }
+        if t2 <= 0.0 {
+            anyhow::bail!("T_{}² = {t2:.6} is not positive", r.joint + 1);
         }
         t = t.max(t2.sqrt());
     }
