@@ -33,17 +33,7 @@ fn the_closed_form_at_the_numbers_equals_the_numeric_minimum_time() {
     let s = section(&sym, "closed_form").expect("a closed form");
     let t = item(s, "T_min").expect("T_min");
     let infix = t["value"]["infix"].as_str().unwrap();
-    let values = [
-        ("m1", 10.0),
-        ("m2", 5.0),
-        ("dc2", 0.5),
-        ("Ic2", 0.5),
-        ("g0", 9.81),
-        ("D1", 0.5),
-        ("U1", 300.0),
-        ("U2", 60.0),
-    ];
-    let look = |n: &str| values.iter().find(|(k, _)| *k == n).map(|(_, v)| *v);
+    let look = |n: &str| number_of(n, None);
     let closed = grammar::parse(infix).unwrap().eval(&look).unwrap();
     let num = common::json_report("problems/apr2023_ex6.toml");
     let t_num = common::json_item(&num, "minimum_time.T_min")["value"]
@@ -57,6 +47,25 @@ fn the_closed_form_at_the_numbers_equals_the_numeric_minimum_time() {
         section(&num, "closed_form").is_none(),
         "numbers only: no closed form"
     );
+}
+
+/// The numbers of `problems/apr2023_ex6.toml` for the symbols of its symbolic twin
+/// (and T, when given).
+fn number_of(name: &str, t: Option<f64>) -> Option<f64> {
+    let values = [
+        ("m1", 10.0),
+        ("m2", 5.0),
+        ("dc2", 0.5),
+        ("Ic2", 0.5),
+        ("g0", 9.81),
+        ("D1", 0.5),
+        ("U1", 300.0),
+        ("U2", 60.0),
+    ];
+    match name {
+        "T" => t,
+        _ => values.iter().find(|(k, _)| *k == name).map(|(_, v)| *v),
+    }
 }
 
 const PENDULUM: &str = r#"solver = "time_scaling"
@@ -118,18 +127,7 @@ fn the_closed_form_scaling_factor_equals_the_numeric_one() {
     let p = common::scratch_file("timing_closed", "scaled.toml", &text);
     let r = common::json_report(p.to_str().unwrap());
     let k = item(section(&r, "closed_form").unwrap(), "k").expect("k");
-    let values = [
-        ("m1", 10.0),
-        ("m2", 5.0),
-        ("dc2", 0.5),
-        ("Ic2", 0.5),
-        ("g0", 9.81),
-        ("D1", 0.5),
-        ("U1", 300.0),
-        ("U2", 60.0),
-        ("T", 0.4),
-    ];
-    let look = |n: &str| values.iter().find(|(k, _)| *k == n).map(|(_, v)| *v);
+    let look = |n: &str| number_of(n, Some(0.4));
     let closed = grammar::parse(k["value"]["infix"].as_str().unwrap())
         .unwrap()
         .eval(&look)

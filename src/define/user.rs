@@ -121,6 +121,20 @@ impl std::fmt::Display for UserFnError {
     }
 }
 
+impl UserFnError {
+    /// Where the error is in a file whose TOML string at `span` holds `text`: the
+    /// character of the expression when the string is written as is (no escapes), else
+    /// the string's start (a byte offset into the file).
+    pub fn offset_in(&self, file: &str, span: std::ops::Range<usize>, text: &str) -> usize {
+        let body = span.start + 1;
+        let literal = file.get(body..body + text.len()) == Some(text);
+        match self {
+            UserFnError::Define(d) if literal => body + d.position,
+            _ => span.start,
+        }
+    }
+}
+
 /// The second-order Taylor model of f at a point.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Taylor2 {

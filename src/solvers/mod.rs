@@ -120,7 +120,10 @@ fn define_numeric(env: &crate::problem::Env) -> anyhow::Result<Report> {
 /// `solver = "time_scaling"`: numeric through the parametric driver, with the exact
 /// chain for the closed forms of symbolic data.
 fn time_scaling_all(problem: &Problem) -> anyhow::Result<Report> {
-    time_scaling::solve_parametric(problem, dynamic_model::sym_chain)
+    let mut report = parametric::numeric(problem, time_scaling::solve)?;
+    let closed = time_scaling::closed_form(problem, dynamic_model::sym_chain)?;
+    report.sections.extend(closed);
+    Ok(report)
 }
 
 /// `solver = "evaluate"`: only the definitions.

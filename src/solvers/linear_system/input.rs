@@ -10,7 +10,9 @@ use super::compute::closed_loop::{
 };
 use super::nonlinear::{NlSpring, Search};
 use super::number_text;
+use crate::define::user::{JointSpace, UserFn, UserFnError};
 use crate::error::{unsolvable, InputError};
+use crate::problem::system::SpringDecl;
 use crate::problem::system::{AnalysisSection, ControlDecl, SimulateDecl, SystemSection};
 use crate::problem::{Env, Num, Problem};
 use crate::symbolic::expr::{Expr, Var};
@@ -18,6 +20,7 @@ use crate::symbolic::linalg::Budget;
 use crate::symbolic::sign::{number_sign, Assumptions, Sign};
 use crate::symbolic::{to_expr, to_ratfun, Number, RatFun, Symbols};
 use std::collections::BTreeSet;
+use std::collections::HashMap;
 
 /// Reads the file's values exactly: declared values substituted, free symbols kept.
 pub struct Reader<'p> {
@@ -163,10 +166,10 @@ pub fn plant(rd: &Reader, sys: &SystemSection) -> Result<MechanicalSystem, Input
     for (i, s) in sys.springs.iter().enumerate() {
         let key = format!("system.springs[{i}]");
         let (a, b) = nm.pair(&s.between, &format!("{key}.between"))?;
-        let st = match (&s.stiffness, super::nonlinear::law(rd.problem, s, &key)?) {
+        let st = match (&s.stiffness, spring_law(rd.problem, s, &key)?) {
             (Some(k), None) => rd.expr(k, &format!("{key}.stiffness"))?,
             (_, Some((law, is_force))) => {
-                let k = super::nonlinear::stiffness(rd.problem, &law, is_force, &key)?;
+                let k = spring_stiffness(rd.problem, &law, is_force, &key)?;
                 substitute_all(&k, &rd.bound).map_err(|m| rd.budget_error(&key, 0..0, m))?
             }
             (None, None) => unreachable!("checked by nonlinear::law"),
@@ -932,6 +935,78 @@ pub fn read(p: &Problem) -> anyhow::Result<SystemInput> {
     })
 }
 
+/// The law of a spring with `potential` or `force`, checked: `Ok(None)` for a linear
+/// spring. Exactly one of `stiffness`, `potential` and `force`.
+pub fn spring_law(
+    p: &Problem,
+    s: &SpringDecl,
+    key: &str,
+) -> Result<Option<(UserFn, bool)>, InputError> {
+    let given = [
+        s.stiffness.is_some(),
+        s.potential.is_some(),
+        s.force.is_some(),
+    ];
+    if given.iter().filter(|x| **x).count() != 1 {
+        return Err(p.key_error(
+            key,
+            "a spring needs exactly one of `stiffness`, `potential` and `force`",
+            Some("stiffness = \"k\" (linear), potential = \"k1*delta^2/2 + k3*delta^4/4\" or force = \"-k1*delta - k3*delta^3\""),
+        ));
+    }
+    let (text, is_force, name) = match (&s.potential, &s.force) {
+        (Some(t), _) => (t, false, "potential"),
+        (_, Some(t)) => (t, true, "force"),
+        _ => return Ok(None),
+    };
+    let params = super::nonlinear::params(p);
+    let space = JointSpace::at(&[], &params, &HashMap::new(), &[]);
+    let law = UserFn::of_variable(text.get_ref(), &space, super::nonlinear::DELTA)
+        .map_err(|e| law_refusal(p, &format!("{key}.{name}"), text, &e))?;
+    Ok(Some((law, is_force)))
+}
+
+/// U″(0) (or −F′(0)), exact in the symbols: the stiffness of the linearized spring.
+pub fn spring_stiffness(
+    p: &Problem,
+    law: &UserFn,
+    is_force: bool,
+    key: &str,
+) -> Result<Expr, InputError> {
+    let params = super::nonlinear::params(p);
+    let space = JointSpace::at(&[], &params, &HashMap::new(), &[]);
+    let order = if is_force { 1 } else { 2 };
+    let k = law
+        .exact_derivative_at_zero(&space, super::nonlinear::DELTA, order)
+        .map_err(|e| p.key_error(key, e.message, None))?;
+    let Some(k) = k else {
+        return Err(p.key_error(
+            key,
+            "the spring's stiffness at δ = 0 (U″(0) = −F′(0)) has no exact polynomial form in the symbols",
+            Some("write the law with polynomial coefficients (e.g. k1*delta + k3*delta^3)"),
+        ));
+    };
+    Ok(if is_force { -k } else { k })
+}
+
+/// A law's compile error at its character in the file.
+fn law_refusal(
+    p: &Problem,
+    key: &str,
+    text: &toml::Spanned<String>,
+    e: &UserFnError,
+) -> InputError {
+    let at = e.offset_in(&p.text, text.span(), text.get_ref());
+    let hint = match e {
+        UserFnError::Shape { .. } => "the law is one number: a function of the deformation `delta`",
+        UserFnError::Define(_) => {
+            "write it in the [define] language over `delta` (the deformation x₁ − x₂) and \
+             the declared symbols"
+        }
+    };
+    p.error(key, at..at + 1, e.to_string(), Some(hint.into()))
+}
+
 /// The springs with `potential` or `force` (their bodies from the plant's springs, in
 /// the same order); refused with integral action, whose equilibrium also fixes z.
 fn nonlinear_springs(
@@ -943,7 +1018,7 @@ fn nonlinear_springs(
     let mut out = Vec::new();
     for (i, (s, ps)) in sys.springs.iter().zip(&plant.springs).enumerate() {
         let key = format!("system.springs[{i}]");
-        let Some((law, is_force)) = super::nonlinear::law(p, s, &key)? else {
+        let Some((law, is_force)) = spring_law(p, s, &key)? else {
             continue;
         };
         if laws.iter().any(|l| l.ki.is_some()) {

@@ -3,7 +3,8 @@
 //! ([`crate::define::user`]).
 //!
 //! - The symbolic analysis (equilibrium, Lyapunov, Routh, transfer functions) uses the
-//!   spring linearized at δ = 0, stiffness U″(0) = −F′(0), exact in the symbols.
+//!   spring linearized at δ = 0, stiffness U″(0) = −F′(0), exact in the symbols (read by
+//!   the input pass, [`super::input`]).
 //! - At the numeric instance, [`equilibria`] finds every equilibrium of the closed loop
 //!   K̄₀ q + Σ_s e_s U′_s(e_sᵀ q) = b (K̄₀: the closed loop without the nonlinear springs;
 //!   e_s = e_a − e_b) with each coordinate in the stated interval: Newton from a grid of
@@ -18,10 +19,8 @@ use nalgebra::{DMatrix, DVector};
 
 use super::compute::closed_loop::{at, close, ActuatorLaw, Instance, MechanicalSystem};
 use super::compute::numeric::{self, StateSpace};
-use crate::define::user::{JointSpace, UserFn, UserFnError};
-use crate::error::InputError;
-use crate::problem::system::SpringDecl;
-use crate::problem::{line_col, Problem};
+use crate::define::user::{JointSpace, UserFn};
+use crate::problem::Problem;
 use crate::report::{Section, Value};
 use crate::symbolic::{Expr, Var};
 
@@ -60,81 +59,11 @@ impl NlSpring {
     }
 }
 
-/// The law of a spring with `potential` or `force`, checked: `Ok(None)` for a linear
-/// spring. Exactly one of `stiffness`, `potential` and `force`.
-pub fn law(p: &Problem, s: &SpringDecl, key: &str) -> Result<Option<(UserFn, bool)>, InputError> {
-    let given = [
-        s.stiffness.is_some(),
-        s.potential.is_some(),
-        s.force.is_some(),
-    ];
-    if given.iter().filter(|x| **x).count() != 1 {
-        return Err(p.key_error(
-            key,
-            "a spring needs exactly one of `stiffness`, `potential` and `force`",
-            Some("stiffness = \"k\" (linear), potential = \"k1*delta^2/2 + k3*delta^4/4\" or force = \"-k1*delta - k3*delta^3\""),
-        ));
-    }
-    let (text, is_force, name) = match (&s.potential, &s.force) {
-        (Some(t), _) => (t, false, "potential"),
-        (_, Some(t)) => (t, true, "force"),
-        _ => return Ok(None),
-    };
-    let params = params(p);
-    let space = JointSpace::at(&[], &params, &HashMap::new(), &[]);
-    let law = UserFn::of_variable(text.get_ref(), &space, DELTA)
-        .map_err(|e| refusal(p, &format!("{key}.{name}"), text, &e))?;
-    Ok(Some((law, is_force)))
-}
-
 /// The declared symbols and δ.
-fn params(p: &Problem) -> BTreeSet<String> {
+pub(super) fn params(p: &Problem) -> BTreeSet<String> {
     let mut out: BTreeSet<String> = p.symbols.iter().map(|s| s.name.clone()).collect();
     out.insert(DELTA.to_string());
     out
-}
-
-/// U″(0) (or −F′(0)), exact in the symbols: the stiffness of the linearized spring.
-pub fn stiffness(p: &Problem, law: &UserFn, is_force: bool, key: &str) -> Result<Expr, InputError> {
-    let params = params(p);
-    let space = JointSpace::at(&[], &params, &HashMap::new(), &[]);
-    let order = if is_force { 1 } else { 2 };
-    let k = law
-        .exact_derivative_at_zero(&space, DELTA, order)
-        .map_err(|e| p.key_error(key, e.message, None))?;
-    let Some(k) = k else {
-        return Err(p.key_error(
-            key,
-            "the spring's stiffness at δ = 0 (U″(0) = −F′(0)) has no exact polynomial form in the symbols",
-            Some("write the law with polynomial coefficients (e.g. k1*delta + k3*delta^3)"),
-        ));
-    };
-    Ok(if is_force { -k } else { k })
-}
-
-/// A law's compile error at its character in the file.
-fn refusal(p: &Problem, key: &str, text: &toml::Spanned<String>, e: &UserFnError) -> InputError {
-    let span = text.span();
-    let body = span.start + 1;
-    let literal = p.text.get(body..body + text.get_ref().len()) == Some(text.get_ref().as_str());
-    let at = match e {
-        UserFnError::Define(d) if literal => body + d.position,
-        _ => span.start,
-    };
-    let hint = match e {
-        UserFnError::Shape { .. } => "the law is one number: a function of the deformation `delta`",
-        UserFnError::Define(_) => {
-            "write it in the [define] language over `delta` (the deformation x₁ − x₂) and \
-             the declared symbols"
-        }
-    };
-    InputError {
-        file: p.file.clone(),
-        key: key.to_string(),
-        position: (span.end > 0).then(|| line_col(&p.text, at)),
-        message: e.to_string(),
-        hint: Some(hint.into()),
-    }
 }
 
 /// Where to search, read from `[analysis] equilibria`.
@@ -147,7 +76,7 @@ pub struct Search {
 }
 
 /// One equilibrium at the instance, with its linearization.
-pub struct Equilibrium {
+pub struct ForcedEquilibrium {
     pub q: DVector<f64>,
     pub residual: f64,
     /// K̄ = K̄₀ + Σ U″ e eᵀ at q̄.
@@ -272,7 +201,7 @@ pub fn equilibria(
     springs: &[NlSpring],
     inst: &Instance,
     search: &Search,
-) -> Result<Option<Vec<Equilibrium>>, String> {
+) -> Result<Option<Vec<ForcedEquilibrium>>, String> {
     let (Some(values), Some((m, d, k0, b))) =
         (numbers(p, inst), loop_without(plant, laws, springs, inst))
     else {
@@ -315,7 +244,7 @@ pub fn equilibria(
     for q in roots {
         let (r, k) = bal.at(&q)?;
         let (eigenvalues, verdict) = linearized(&m, &d, &k)?;
-        out.push(Equilibrium {
+        out.push(ForcedEquilibrium {
             residual: r.amax(),
             q,
             k,
@@ -356,7 +285,7 @@ fn linearized(m: &DMatrix<f64>, d: &DMatrix<f64>, k: &DMatrix<f64>) -> Result<Sp
 }
 
 /// The section `nonlinear_equilibria`.
-pub fn section(found: Option<&[Equilibrium]>, search: &Search) -> Section {
+pub fn section(found: Option<&[ForcedEquilibrium]>, search: &Search) -> Section {
     let mut s = Section::new(
         "nonlinear_equilibria",
         "Equilibria with the nonlinear springs",

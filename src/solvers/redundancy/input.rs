@@ -7,8 +7,10 @@
 
 use super::failure::RedundancyError;
 use super::jet;
-use super::user::{self, UserTerm};
+use super::user::UserTerm;
 use super::{Level, SPD_RATIO};
+use crate::define::error::echo;
+use crate::define::user::{JointSpace, UserFn, UserFnError};
 use crate::error::InputError;
 use crate::model::{ChainKind, JointKind, RobotModel};
 use crate::numerics::spd;
@@ -17,6 +19,7 @@ use crate::problem::{
     robot, Env, MatOrDiag, Name, NumOrVec, NumVec, ObjectiveSection, TaskSection,
 };
 use nalgebra::{DMatrix, DVector};
+use std::collections::{BTreeSet, HashMap};
 use toml::Spanned;
 
 /// The state (q, q̇, q̈).
@@ -1173,7 +1176,7 @@ fn implicit(
             ),
         ));
     }
-    let term = user::read(ks.env, &ks.key("h"), h, model, n, Some(0))?;
+    let term = user_term(ks.env, &ks.key("h"), h, model, n, Some(0))?;
     let rows = (1..=term.fun.rows).map(|i| format!("h{i}")).collect();
     let label = format!("implicit task h(q) = {}", term.label);
     let f = TaskFn::Implicit(Box::new(Implicit { term, local: None }));
@@ -1474,7 +1477,7 @@ pub fn gradient(
     gradient_unused(env, g, name)?;
     let function = match (kind, &g.h) {
         (None, Some(h)) => {
-            let u = user::read(env, "objective.gradient.H", h, model, n, None)?;
+            let u = user_term(env, "objective.gradient.H", h, model, n, None)?;
             GradientFn::User(Box::new(u))
         }
         (Some(ObjectiveKind::JointRange), _) => joint_ranges(env, obj, n)?,
@@ -2302,4 +2305,63 @@ fn lq_objectives(
         out.push(*o);
     }
     Ok(out)
+}
+
+/// Reads `text` at `key` (its span in the file) as a function of the n joint
+/// variables: a scalar (`rows = None`) or a column of any length (`Some(0)`).
+pub fn user_term(
+    env: &Env,
+    key: &str,
+    text: &Spanned<String>,
+    model: Option<&RobotModel>,
+    n: usize,
+    rows: Option<usize>,
+) -> Result<UserTerm, InputError> {
+    let revolute: Vec<bool> = match model {
+        Some(m) => m
+            .joints
+            .iter()
+            .map(|j| j.kind == JointKind::Revolute)
+            .collect(),
+        None => vec![true; n],
+    };
+    let params: BTreeSet<String> = env.problem.symbols.iter().map(|s| s.name.clone()).collect();
+    let symbols: HashMap<String, f64> = env.values.iter().map(|(k, v)| (k.clone(), *v)).collect();
+    let space = JointSpace::at(&revolute, &params, &symbols, &vec![0.0; n]);
+    let fun = UserFn::compile(text.get_ref(), &space, rows, rows.is_some())
+        .map_err(|e| user_refusal(env, key, text, rows, &e))?;
+    Ok(UserTerm {
+        fun,
+        text: text.get_ref().clone(),
+        label: echo(text.get_ref()),
+        key: key.to_string(),
+        revolute,
+        params,
+        symbols,
+    })
+}
+
+/// The compile error at its character in the file, with a hint on what is expected.
+fn user_refusal(
+    env: &Env,
+    key: &str,
+    text: &Spanned<String>,
+    rows: Option<usize>,
+    e: &UserFnError,
+) -> InputError {
+    let p = env.problem;
+    let at = e.offset_in(&p.text, text.span(), text.get_ref());
+    let hint = match (e, rows) {
+        (UserFnError::Shape { .. }, None) => {
+            "H is one number: e.g. \"sin(q2)^2 + sin(q3)^2\" (a vector's squared norm is x'*x)"
+        }
+        (UserFnError::Shape { .. }, Some(_)) => {
+            "h is a column: e.g. \"[q1 + q2 - 1; cos(q3)]\" (rows separated by `;`)"
+        }
+        (UserFnError::Define(_), _) => {
+            "write it in the [define] language over q1…qn and the declared symbols \
+             (the robot's built-ins are not available here)"
+        }
+    };
+    p.error(key, at..at + 1, e.to_string(), Some(hint.into()))
 }

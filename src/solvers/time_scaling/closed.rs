@@ -25,7 +25,7 @@ use crate::report::{Expression, Section, Value};
 use crate::symbolic::{compile, to_angle, to_expr, Budget, Expr, Number, RatFun, Symbols, Var};
 
 /// The builder of a `[robot]`'s exact chain (injected by the solver driver).
-pub type ChainFn = fn(&Problem, &RobotSection) -> anyhow::Result<SymChain>;
+pub type SymChainBuilder = fn(&Problem, &RobotSection) -> anyhow::Result<SymChain>;
 
 /// Relative agreement required between the formula and the numeric T_min.
 pub const AGREEMENT: f64 = 1e-9;
@@ -33,12 +33,15 @@ pub const AGREEMENT: f64 = 1e-9;
 /// The name under which π enters the exact Δq of a revolute joint.
 const PI: &str = "pi";
 
+/// The second check point: every symbol of the first times this factor.
+const SECOND_POINT: f64 = 1.29;
+
 /// Scales of the symbols tried for a point where the problem's checks pass.
 const SCALES: [f64; 5] = [1.0, 10.0, 100.0, 0.1, 0.01];
 
 /// The section `closed_form`, when the problem has free symbols and a fixed shape with
 /// σ″(0) ≠ 0 along a joint-space line; `None` otherwise.
-pub fn section(problem: &Problem, chain: ChainFn) -> anyhow::Result<Option<Section>> {
+pub fn section(problem: &Problem, chain: SymChainBuilder) -> anyhow::Result<Option<Section>> {
     let Some(robot) = &problem.doc.robot else {
         return Ok(None);
     };
@@ -56,9 +59,7 @@ pub fn section(problem: &Problem, chain: ChainFn) -> anyhow::Result<Option<Secti
             return Ok(Some(s));
         }
     };
-    let second = Env::new(problem, &|n| {
-        env.values[n] * crate::solvers::parametric::PROBE
-    });
+    let second = Env::new(problem, &|n| env.values[n] * SECOND_POINT);
     let points = [Some((env, numeric)), second.ok().and_then(|e| at(e))];
     for (env, t_num) in points.into_iter().flatten() {
         let t_formula = match formula_value(&ratios, &env.values) {
@@ -209,7 +210,7 @@ fn angle(n: &Num) -> anyhow::Result<crate::symbolic::Angle> {
 fn joint_ratios(
     problem: &Problem,
     robot: &RobotSection,
-    chain: ChainFn,
+    chain: SymChainBuilder,
     env: &Env,
     accel: &Expr,
 ) -> anyhow::Result<Vec<Ratio>> {

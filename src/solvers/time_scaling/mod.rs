@@ -52,12 +52,14 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
     Ok(report)
 }
 
-/// The solver with its parametric driver and, when the data are symbolic, the
-/// closed-form section ([`closed`]): `chain` builds the robot's exact chain.
-pub fn solve_parametric(problem: &Problem, chain: closed::ChainFn) -> anyhow::Result<Report> {
-    let mut report = crate::solvers::parametric::numeric(problem, solve)?;
-    if !problem.free_symbols().is_empty() {
-        report.sections.extend(closed::section(problem, chain)?);
+/// The closed-form section of symbolic data ([`closed`]), run once after the
+/// parametric driver; `chain` builds the robot's exact chain.
+pub fn closed_form(
+    problem: &Problem,
+    chain: closed::SymChainBuilder,
+) -> anyhow::Result<Option<crate::report::Section>> {
+    if problem.free_symbols().is_empty() {
+        return Ok(None);
     }
-    Ok(report)
+    closed::section(problem, chain)
 }
