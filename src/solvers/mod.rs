@@ -104,25 +104,20 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
 }
 
 /// The `define` section of any problem: numeric at its state(s) (through the parametric
-/// probes), exact without one; the exact chain comes from the dynamic model's builder.
+/// probes), exact without one.
 fn define_report(problem: &Problem) -> anyhow::Result<Report> {
     if evaluate::has_state(problem) {
-        parametric::numeric(problem, define_numeric)
+        parametric::numeric(problem, evaluate::numeric)
     } else {
-        evaluate::exact(problem, dynamic_model::sym_chain)
+        evaluate::exact(problem)
     }
 }
 
-fn define_numeric(env: &crate::problem::Env) -> anyhow::Result<Report> {
-    evaluate::numeric(env, dynamic_model::sym_chain)
-}
-
-/// `solver = "time_scaling"`: numeric through the parametric driver, with the exact
-/// chain for the closed forms of symbolic data.
+/// `solver = "time_scaling"`: numeric through the parametric driver, then the closed
+/// forms of symbolic data.
 fn time_scaling_all(problem: &Problem) -> anyhow::Result<Report> {
     let mut report = parametric::numeric(problem, time_scaling::solve)?;
-    let closed = time_scaling::closed_form(problem, dynamic_model::sym_chain)?;
-    report.sections.extend(closed);
+    report.sections.extend(time_scaling::closed_form(problem)?);
     Ok(report)
 }
 

@@ -17,15 +17,13 @@ use std::collections::{BTreeSet, HashMap};
 
 use super::compute::{self, Solution};
 use super::input::{self, Case, Profile, Space};
-use crate::algorithms::lagrange::{self, SymChain};
+use crate::algorithms::lagrange;
 use crate::algorithms::trajectory::Shape;
+use crate::problem::robot::exact::sym_chain;
 use crate::problem::robot::RobotSection;
 use crate::problem::{Env, Num, NumOrVec, Problem};
 use crate::report::{Expression, Section, Value};
 use crate::symbolic::{compile, to_angle, to_expr, Budget, Expr, Number, RatFun, Symbols, Var};
-
-/// The builder of a `[robot]`'s exact chain (injected by the solver driver).
-pub type SymChainBuilder = fn(&Problem, &RobotSection) -> anyhow::Result<SymChain>;
 
 /// Relative agreement required between the formula and the numeric T_min.
 pub const AGREEMENT: f64 = 1e-9;
@@ -41,7 +39,7 @@ const SCALES: [f64; 5] = [1.0, 10.0, 100.0, 0.1, 0.01];
 
 /// The section `closed_form`, when the problem has free symbols and a fixed shape with
 /// σ″(0) ≠ 0 along a joint-space line; `None` otherwise.
-pub fn section(problem: &Problem, chain: SymChainBuilder) -> anyhow::Result<Option<Section>> {
+pub fn section(problem: &Problem) -> anyhow::Result<Option<Section>> {
     let Some(robot) = &problem.doc.robot else {
         return Ok(None);
     };
@@ -52,7 +50,7 @@ pub fn section(problem: &Problem, chain: SymChainBuilder) -> anyhow::Result<Opti
         return Ok(None);
     };
     let mut s = Section::new("closed_form", "Closed-form minimum time (symbolic data)");
-    let ratios = match joint_ratios(problem, robot, chain, &env, &accel) {
+    let ratios = match joint_ratios(problem, robot, &env, &accel) {
         Ok(r) => r,
         Err(e) => {
             s.notes.push(format!("no closed form: {e}"));
@@ -210,11 +208,10 @@ fn angle(n: &Num) -> anyhow::Result<crate::symbolic::Angle> {
 fn joint_ratios(
     problem: &Problem,
     robot: &RobotSection,
-    chain: SymChainBuilder,
     env: &Env,
     accel: &Expr,
 ) -> anyhow::Result<Vec<Ratio>> {
-    let sym = chain(problem, robot)?;
+    let sym = sym_chain(problem, robot)?;
     let model = lagrange::lagrange(&sym, &Budget::new("Lagrangian", lagrange::BUDGET))?;
     let (start, span) = start_and_span(problem, robot)?;
     let bounds = problem.doc.bounds.as_ref().expect("a bounded shape");

@@ -53,13 +53,10 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
 }
 
 /// The closed-form section of symbolic data ([`closed`]), run once after the
-/// parametric driver; `chain` builds the robot's exact chain.
-pub fn closed_form(
-    problem: &Problem,
-    chain: closed::SymChainBuilder,
-) -> anyhow::Result<Option<crate::report::Section>> {
+/// parametric driver.
+pub fn closed_form(problem: &Problem) -> anyhow::Result<Option<crate::report::Section>> {
     if problem.free_symbols().is_empty() {
         return Ok(None);
     }
-    closed::section(problem, chain)
+    closed::section(problem)
 }
