@@ -31,10 +31,8 @@ fn item<'a>(s: &'a Value, key: &str) -> Option<&'a Value> {
 fn the_closed_form_at_the_numbers_equals_the_numeric_minimum_time() {
     let sym = common::json_report("problems/apr2023_ex6_symbolic.toml");
     let s = section(&sym, "closed_form").expect("a closed form");
-    let t = item(s, "T_min").expect("T_min");
-    let infix = t["value"]["infix"].as_str().unwrap();
-    let look = |n: &str| number_of(n, None);
-    let closed = grammar::parse(infix).unwrap().eval(&look).unwrap();
+    let closed = max_root(item(s, "T_joint_squared").expect("T_i²"), None);
+    assert!(item(s, "T_min").is_some());
     let num = common::json_report("problems/apr2023_ex6.toml");
     let t_num = common::json_item(&num, "minimum_time.T_min")["value"]
         .as_f64()
@@ -66,6 +64,20 @@ fn number_of(name: &str, t: Option<f64>) -> Option<f64> {
         "T" => t,
         _ => values.iter().find(|(k, _)| *k == name).map(|(_, v)| *v),
     }
+}
+
+/// max_i √(x_i) of an expression vector at the numbers of [`number_of`].
+fn max_root(v: &Value, t: Option<f64>) -> f64 {
+    let look = |n: &str| number_of(n, t);
+    v["value"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| {
+            let ast = grammar::parse(x["infix"].as_str().unwrap()).unwrap();
+            ast.eval(&look).unwrap().sqrt()
+        })
+        .fold(0.0, f64::max)
 }
 
 const PENDULUM: &str = r#"solver = "time_scaling"
@@ -112,7 +124,7 @@ fn no_closed_form_for_a_shape_at_rest_in_acceleration() {
     assert!(section(&r, "closed_form").is_none());
 }
 
-/// With `[scaling] duration = "T"`, k = T_min/T in closed form: at the numbers of
+/// With `[scaling] duration = "T"`, k = max_i √(k_i²), k_i² = T_i²/T², in closed form: at the numbers of
 /// 23.04.19-ex6 and T = 0.4 s it equals the numeric scaling factor of the same file
 /// with T = 0.4 (relative 1e−9).
 #[test]
@@ -126,12 +138,8 @@ fn the_closed_form_scaling_factor_equals_the_numeric_one() {
         );
     let p = common::scratch_file("timing_closed", "scaled.toml", &text);
     let r = common::json_report(p.to_str().unwrap());
-    let k = item(section(&r, "closed_form").unwrap(), "k").expect("k");
-    let look = |n: &str| number_of(n, Some(0.4));
-    let closed = grammar::parse(k["value"]["infix"].as_str().unwrap())
-        .unwrap()
-        .eval(&look)
-        .unwrap();
+    let k = item(section(&r, "closed_form").unwrap(), "k_joint_squared").expect("k_i²");
+    let closed = max_root(k, Some(0.4));
     let num_text = std::fs::read_to_string("problems/apr2023_ex6.toml")
         .unwrap()
         .replace("[expect]", "[scaling]\nduration = 0.4\n[expect]");

@@ -79,12 +79,9 @@ pub fn section(problem: &Problem) -> anyhow::Result<Option<Section>> {
         }
     }
     push_items(&mut s, &ratios);
-    if let Some(k) = scaling_factor(problem, &s)? {
-        s.push(
-            "k",
-            "k = T_min / T (uniform scaling of [scaling] duration)",
-            Value::Expr(k),
-        );
+    if let Some(k2) = scaling_factor(problem, &ratios)? {
+        let label = "k_i² = T_i²/T² ([scaling] duration T; k = max_i k_i)";
+        s.push("k_joint_squared", label, Value::ExprVector(k2));
     }
     Ok(Some(s))
 }
@@ -311,12 +308,7 @@ fn push_items(s: &mut Section, ratios: &[Ratio]) {
         &format!("T_i² at t = 0, joints {}", joints.join(", ")),
         Value::ExprVector(squares),
     );
-    s.push(
-        "T_joint",
-        &format!("T_i at t = 0, joints {}", joints.join(", ")),
-        Value::ExprVector(roots),
-    );
-    s.push("T_min", "T_min = max_i T_i", Value::Expr(t_min));
+    s.push("T_min", "T_min = max_i T_i", Value::Text(t_min.text));
     s.notes.push(format!(
         "T_i² = s_i σ″(0) (M(q₀) Δq)_i / (τ_max,i − s_i g_i(q₀)), exact from the symbolic model: \
          max_i T_i is always a lower bound of T_min, and equals it where the bound binds at \
@@ -326,7 +318,7 @@ fn push_items(s: &mut Section, ratios: &[Ratio]) {
 }
 
 /// k = T_min/T for `[scaling] duration` T under the same bounds (no own `torque`).
-fn scaling_factor(problem: &Problem, s: &Section) -> anyhow::Result<Option<Expression>> {
+fn scaling_factor(problem: &Problem, ratios: &[Ratio]) -> anyhow::Result<Option<Vec<Expression>>> {
     let Some(sc) = problem
         .doc
         .scaling
@@ -335,20 +327,18 @@ fn scaling_factor(problem: &Problem, s: &Section) -> anyhow::Result<Option<Expre
     else {
         return Ok(None);
     };
-    let Some(Value::Expr(t)) = s.items.iter().find(|i| i.key == "T_min").map(|i| &i.value) else {
-        return Ok(None);
-    };
     let d = exact(problem, &sc.duration)?;
-    let (text, infix, latex) = (
-        crate::symbolic::to_text(&d),
-        crate::symbolic::to_infix(&d),
-        crate::symbolic::to_latex(&d),
-    );
-    Ok(Some(Expression {
-        text: format!("{} / ({text})", t.text),
-        infix: format!("({}) / ({infix})", t.infix),
-        latex: format!("\\frac{{{}}}{{{latex}}}", t.latex),
-    }))
+    let d2 = RatFun::from(&d * &d);
+    let mut out = Vec::new();
+    for r in ratios {
+        let k2 = r.r.div(&d2)?;
+        out.push(Expression {
+            text: k2.to_text(),
+            infix: k2.to_infix(),
+            latex: k2.to_latex(),
+        });
+    }
+    Ok(Some(out))
 }
 
 /// max(a, b, …) in text and LaTeX; in infix (SymPy-readable and for `--check`) as
