@@ -35,6 +35,7 @@ pub mod step_model;
 pub mod stepwise;
 mod store;
 pub(crate) mod syntax;
+pub mod user;
 pub(crate) mod xeval;
 pub(crate) mod xlinalg;
 

@@ -51,7 +51,7 @@ pub const SOLVERS: &[Solver] = &[
         name: "time_scaling",
         summary:
             "torques along a trajectory, minimum time and uniform time scaling under torque bounds",
-        mode: SolverMode::Numeric(time_scaling::solve),
+        mode: SolverMode::Symbolic(time_scaling_all),
     },
     Solver {
         name: "cooperative",
@@ -132,6 +132,14 @@ fn residual_solve(problem: &Problem) -> anyhow::Result<Report> {
     } else {
         residual::exact(problem)
     }
+}
+
+/// `solver = "time_scaling"`: numeric through the parametric driver, then the closed
+/// forms of symbolic data.
+fn time_scaling_all(problem: &Problem) -> anyhow::Result<Report> {
+    let mut report = parametric::numeric(problem, time_scaling::solve)?;
+    report.sections.extend(time_scaling::closed_form(problem)?);
+    Ok(report)
 }
 
 /// `solver = "evaluate"`: only the definitions.

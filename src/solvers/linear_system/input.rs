@@ -8,8 +8,11 @@
 use super::compute::closed_loop::{
     couple, subst_all, zeros, ActuatorLaw, Instance, MechanicalSystem, Sensor, Spring, MAX_BODIES,
 };
+use super::nonlinear::{NlSpring, Search};
 use super::number_text;
+use crate::define::user::{JointSpace, UserFn, UserFnError};
 use crate::error::{unsolvable, InputError};
+use crate::problem::system::SpringDecl;
 use crate::problem::system::{AnalysisSection, ControlDecl, SimulateDecl, SystemSection};
 use crate::problem::{Env, Num, Problem};
 use crate::symbolic::expr::{Expr, Var};
@@ -17,6 +20,7 @@ use crate::symbolic::linalg::Budget;
 use crate::symbolic::sign::{number_sign, Assumptions, Sign};
 use crate::symbolic::{to_expr, to_ratfun, Number, RatFun, Symbols};
 use std::collections::BTreeSet;
+use std::collections::HashMap;
 
 /// Reads the file's values exactly: declared values substituted, free symbols kept.
 pub struct Reader<'p> {
@@ -162,7 +166,14 @@ pub fn plant(rd: &Reader, sys: &SystemSection) -> Result<MechanicalSystem, Input
     for (i, s) in sys.springs.iter().enumerate() {
         let key = format!("system.springs[{i}]");
         let (a, b) = nm.pair(&s.between, &format!("{key}.between"))?;
-        let st = rd.expr(&s.stiffness, &format!("{key}.stiffness"))?;
+        let st = match (&s.stiffness, spring_law(rd.problem, s, &key)?) {
+            (Some(k), None) => rd.expr(k, &format!("{key}.stiffness"))?,
+            (_, Some((law, is_force))) => {
+                let k = spring_stiffness(rd.problem, &law, is_force, &key)?;
+                substitute_all(&k, &rd.bound).map_err(|m| rd.budget_error(&key, 0..0, m))?
+            }
+            (None, None) => unreachable!("checked by nonlinear::law"),
+        };
         couple(&mut k, a, b, &st);
         let name = s
             .name
@@ -859,6 +870,10 @@ pub struct SystemInput {
     /// `[analysis] instance`.
     pub inst: Instance,
     pub analysis: Analysis,
+    /// The springs given by a potential or a force law, and where their equilibria are
+    /// searched.
+    pub nonlinear: Vec<NlSpring>,
+    pub search: Search,
 }
 
 /// `[analysis]`, read.
@@ -906,6 +921,8 @@ pub fn read(p: &Problem) -> anyhow::Result<SystemInput> {
     let inst = instance(&rd, &an)?;
     check_masses(&rd, sys, &plant, &inst)?;
     let analysis = analysis(&rd, &env, &an, &plant, &laws)?;
+    let nonlinear = nonlinear_springs(p, sys, &plant, &laws)?;
+    let search = search(&env, &an, &nonlinear)?;
     Ok(SystemInput {
         assumptions: rd.assumptions,
         free: rd.free,
@@ -913,7 +930,155 @@ pub fn read(p: &Problem) -> anyhow::Result<SystemInput> {
         laws,
         inst,
         analysis,
+        nonlinear,
+        search,
     })
+}
+
+/// The law of a spring with `potential` or `force`, checked: `Ok(None)` for a linear
+/// spring. Exactly one of `stiffness`, `potential` and `force`.
+pub fn spring_law(
+    p: &Problem,
+    s: &SpringDecl,
+    key: &str,
+) -> Result<Option<(UserFn, bool)>, InputError> {
+    let given = [
+        s.stiffness.is_some(),
+        s.potential.is_some(),
+        s.force.is_some(),
+    ];
+    if given.iter().filter(|x| **x).count() != 1 {
+        return Err(p.key_error(
+            key,
+            "a spring needs exactly one of `stiffness`, `potential` and `force`",
+            Some("stiffness = \"k\" (linear), potential = \"k1*delta^2/2 + k3*delta^4/4\" or force = \"-k1*delta - k3*delta^3\""),
+        ));
+    }
+    let (text, is_force, name) = match (&s.potential, &s.force) {
+        (Some(t), _) => (t, false, "potential"),
+        (_, Some(t)) => (t, true, "force"),
+        _ => return Ok(None),
+    };
+    let params = super::nonlinear::params(p);
+    let space = JointSpace::at(&[], &params, &HashMap::new(), &[]);
+    let law = UserFn::of_variable(text.get_ref(), &space, super::nonlinear::DELTA)
+        .map_err(|e| law_refusal(p, &format!("{key}.{name}"), text, &e))?;
+    Ok(Some((law, is_force)))
+}
+
+/// U″(0) (or −F′(0)), exact in the symbols: the stiffness of the linearized spring.
+pub fn spring_stiffness(
+    p: &Problem,
+    law: &UserFn,
+    is_force: bool,
+    key: &str,
+) -> Result<Expr, InputError> {
+    let params = super::nonlinear::params(p);
+    let space = JointSpace::at(&[], &params, &HashMap::new(), &[]);
+    let order = if is_force { 1 } else { 2 };
+    let k = law
+        .exact_derivative_at_zero(&space, super::nonlinear::DELTA, order)
+        .map_err(|e| p.key_error(key, e.message, None))?;
+    let Some(k) = k else {
+        return Err(p.key_error(
+            key,
+            "the spring's stiffness at δ = 0 (U″(0) = −F′(0)) has no exact polynomial form in the symbols",
+            Some("write the law with polynomial coefficients (e.g. k1*delta + k3*delta^3)"),
+        ));
+    };
+    Ok(if is_force { -k } else { k })
+}
+
+/// A law's compile error at its character in the file.
+fn law_refusal(
+    p: &Problem,
+    key: &str,
+    text: &toml::Spanned<String>,
+    e: &UserFnError,
+) -> InputError {
+    let at = e.offset_in(&p.text, text.span(), text.get_ref());
+    let hint = match e {
+        UserFnError::Shape { .. } => "the law is one number: a function of the deformation `delta`",
+        UserFnError::Define(_) => {
+            "write it in the [define] language over `delta` (the deformation x₁ − x₂) and \
+             the declared symbols"
+        }
+    };
+    p.error(key, at..at + 1, e.to_string(), Some(hint.into()))
+}
+
+/// The springs with `potential` or `force` (their bodies from the plant's springs, in
+/// the same order); refused with integral action, whose equilibrium also fixes z.
+fn nonlinear_springs(
+    p: &Problem,
+    sys: &SystemSection,
+    plant: &MechanicalSystem,
+    laws: &[ActuatorLaw],
+) -> Result<Vec<NlSpring>, InputError> {
+    let mut out = Vec::new();
+    for (i, (s, ps)) in sys.springs.iter().zip(&plant.springs).enumerate() {
+        let key = format!("system.springs[{i}]");
+        let Some((law, is_force)) = spring_law(p, s, &key)? else {
+            continue;
+        };
+        if laws.iter().any(|l| l.ki.is_some()) {
+            return Err(p.key_error(
+                &key,
+                "a nonlinear spring is analysed with P and PD laws only (integral action also fixes the integrator's state at the equilibrium)",
+                Some("use `stiffness` for this spring, or a law without `ki`"),
+            ));
+        }
+        out.push(NlSpring {
+            name: ps.name.clone(),
+            a: ps.a,
+            b: ps.b,
+            law,
+            is_force,
+        });
+    }
+    Ok(out)
+}
+
+/// `[analysis] equilibria`: the interval (default [−10, 10]) and the starts per
+/// coordinate (default 200), only with nonlinear springs.
+fn search(env: &Env, an: &AnalysisSection, nl: &[NlSpring]) -> Result<Search, InputError> {
+    let p = env.problem;
+    let mut out = Search {
+        lower: -10.0,
+        upper: 10.0,
+        samples: 200,
+    };
+    let Some(e) = &an.equilibria else {
+        return Ok(out);
+    };
+    if nl.is_empty() {
+        return Err(p.key_error(
+            "analysis.equilibria",
+            "`equilibria` searches the equilibria of nonlinear springs, and the system has none",
+            Some("remove it, or give a spring a `potential` or `force`"),
+        ));
+    }
+    if let Some(iv) = &e.interval {
+        let v = env.vec(iv, "analysis.equilibria.interval", Some(2))?;
+        if v[0] >= v[1] || v.iter().any(|x| !x.is_finite()) {
+            return Err(p.error(
+                "analysis.equilibria.interval",
+                iv.span(),
+                "needs lower < upper",
+                None,
+            ));
+        }
+        (out.lower, out.upper) = (v[0], v[1]);
+    }
+    if let Some(n) = &e.samples {
+        let k = *n.get_ref();
+        if !(2..=super::nonlinear::MAX_STARTS as i64).contains(&k) {
+            let msg = format!("must be between 2 and {}", super::nonlinear::MAX_STARTS);
+            return Err(p.error("analysis.equilibria.samples", n.span(), msg, None));
+        }
+        out.samples = k as usize;
+    }
+    Ok(out)
 }
 
 /// `[analysis]` besides the instance: the flags, the body of `input`, the integral

@@ -7,7 +7,10 @@
 
 use super::failure::RedundancyError;
 use super::jet;
+use super::user::UserTerm;
 use super::{Level, SPD_RATIO};
+use crate::define::error::echo;
+use crate::define::user::{JointSpace, UserFn, UserFnError};
 use crate::error::InputError;
 use crate::model::{ChainKind, JointKind, RobotModel};
 use crate::numerics::spd;
@@ -16,6 +19,7 @@ use crate::problem::{
     robot, Env, MatOrDiag, Name, NumOrVec, NumVec, ObjectiveSection, TaskSection,
 };
 use nalgebra::{DMatrix, DVector};
+use std::collections::{BTreeSet, HashMap};
 use toml::Spanned;
 
 /// The state (q, q̇, q̈).
@@ -96,6 +100,7 @@ fn objectives_only(
         ("task.coefficients", t.coefficients.is_some()),
         ("task.jacobian", t.jacobian.is_some()),
         ("task.drift", t.drift.is_some()),
+        ("task.h", t.h.is_some()),
         ("task.value", t.value.is_some()),
         ("task.error", t.error.is_some()),
         ("task.jerk", t.jerk.is_some()),
@@ -493,7 +498,10 @@ pub fn model(env: &Env, task: &TaskSection) -> Result<Option<RobotModel>, InputE
         Some(r) => Some(robot::build(env, r)?),
         None => None,
     };
-    let all_given = task.tasks.iter().all(|t| t.kind.get_ref() == "jacobian");
+    let all_given = task
+        .tasks
+        .iter()
+        .all(|t| TaskKind::of(t) == Some(TaskKind::Jacobian));
     if model.is_none() && !all_given {
         return Err(p.require(&p.doc.robot, "robot").unwrap_err());
     }
@@ -638,7 +646,10 @@ fn bounds_used(
     let joint_range = obj
         .gradient
         .as_ref()
-        .is_some_and(|g| g.function.get_ref() == "joint_range");
+        .and_then(|g| g.function.as_ref())
+        .is_some_and(|f| {
+            keyword(ObjectiveKind::ALL, f.get_ref()) == Some(ObjectiveKind::JointRange)
+        });
     let sym = level.symbol();
     let unused_here = match level {
         Level::Velocity => acc.clone(),
@@ -706,6 +717,36 @@ fn two_sided(env: &Env, b: &BoundsSpec) -> Result<(), InputError> {
     Ok(())
 }
 
+/// `task.kind`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TaskKind {
+    Position,
+    Pose,
+    Angle,
+    Distance,
+    Linear,
+    Jacobian,
+    Implicit,
+}
+
+impl TaskKind {
+    /// The keywords of `task.kind`.
+    pub const ALL: &'static [(&'static str, TaskKind)] = &[
+        ("position", TaskKind::Position),
+        ("pose", TaskKind::Pose),
+        ("angle", TaskKind::Angle),
+        ("distance", TaskKind::Distance),
+        ("linear", TaskKind::Linear),
+        ("jacobian", TaskKind::Jacobian),
+        ("implicit", TaskKind::Implicit),
+    ];
+
+    /// The kind a `task.kind` names (`None`: unknown).
+    pub fn of(spec: &TaskSpec) -> Option<TaskKind> {
+        keyword(Self::ALL, spec.kind.get_ref())
+    }
+}
+
 /// A task function of the joint variables.
 #[derive(Debug, Clone)]
 pub enum TaskFn {
@@ -729,6 +770,16 @@ pub enum TaskFn {
     Linear(DMatrix<f64>),
     /// J given; its drift at the level given (or zero).
     Given(DMatrix<f64>, DVector<f64>),
+    /// r = h(q) written by the user; `local` is its Taylor model at the state, set by
+    /// [`super::tasks::build`].
+    Implicit(Box<Implicit>),
+}
+
+/// A user-written task function and its second-order model at the state.
+#[derive(Debug, Clone)]
+pub struct Implicit {
+    pub term: UserTerm,
+    pub local: Option<crate::define::user::Taylor2>,
 }
 
 /// The keys of one task: `task.x`, or `task[k].x` when there are several.
@@ -857,7 +908,7 @@ pub fn task(
         several,
     };
     foreign_keys(&ks)?;
-    let (f, label, rows) = function(&ks, model, n)?;
+    let (f, label, rows) = function(&ks, model, n, level)?;
     let m = rows.len();
     level_keys(&ks, level)?;
     let desired = desired(&ks, level, m)?;
@@ -892,19 +943,20 @@ pub fn task(
 
 /// The keys that belong to other task kinds.
 fn foreign_keys(ks: &Keys) -> Result<(), InputError> {
-    let (spec, kind) = (ks.spec, ks.kind());
+    let (spec, kind) = (ks.spec, TaskKind::of(ks.spec));
+    let not = |k: TaskKind| kind != Some(k);
     ks.forbid(
-        spec.center.is_some() && kind != "distance",
+        spec.center.is_some() && not(TaskKind::Distance),
         "center",
         "`center` belongs to kind = \"distance\"",
     )?;
     ks.forbid(
-        spec.coefficients.is_some() && kind != "linear",
+        spec.coefficients.is_some() && not(TaskKind::Linear),
         "coefficients",
         "`coefficients` belongs to kind = \"linear\"",
     )?;
     ks.forbid(
-        (spec.jacobian.is_some() || spec.drift.is_some()) && kind != "jacobian",
+        (spec.jacobian.is_some() || spec.drift.is_some()) && not(TaskKind::Jacobian),
         if spec.jacobian.is_some() {
             "jacobian"
         } else {
@@ -913,7 +965,12 @@ fn foreign_keys(ks: &Keys) -> Result<(), InputError> {
         "`jacobian` and `drift` belong to kind = \"jacobian\"",
     )?;
     ks.forbid(
-        spec.components.is_some() && kind != "position",
+        spec.h.is_some() && not(TaskKind::Implicit),
+        "h",
+        "`h` belongs to kind = \"implicit\"",
+    )?;
+    ks.forbid(
+        spec.components.is_some() && not(TaskKind::Position),
         "components",
         "`components` selects coordinates of a position task",
     )
@@ -924,11 +981,12 @@ fn function(
     ks: &Keys,
     model: Option<&RobotModel>,
     n: usize,
+    level: Level,
 ) -> Result<(TaskFn, String, Vec<String>), InputError> {
     let spec = ks.spec;
-    match ks.kind() {
-        "position" => position(ks, ks.model(model)?),
-        "pose" => {
+    match TaskKind::of(spec) {
+        Some(TaskKind::Position) => position(ks, ks.model(model)?),
+        Some(TaskKind::Pose) => {
             let m = ks.model(model)?;
             ks.planar_only(m)?;
             let why = "a pose task is the end effector's";
@@ -937,7 +995,7 @@ fn function(
             let rows = vec!["x".into(), "y".into(), "φ".into()];
             Ok((TaskFn::Pose, "end-effector pose".into(), rows))
         }
-        "angle" => {
+        Some(TaskKind::Angle) => {
             let m = ks.model(model)?;
             ks.planar_only(m)?;
             ks.forbid(
@@ -952,14 +1010,15 @@ fn function(
                 vec![format!("φ{}", body + 1)],
             ))
         }
-        "distance" => distance(ks, ks.model(model)?),
-        "linear" => linear(ks, n),
-        "jacobian" => given(ks, n),
-        other => Err(ks.env.problem.error(
+        Some(TaskKind::Distance) => distance(ks, ks.model(model)?),
+        Some(TaskKind::Linear) => linear(ks, n),
+        Some(TaskKind::Jacobian) => given(ks, n),
+        Some(TaskKind::Implicit) => implicit(ks, model, n, level),
+        None => Err(ks.env.problem.error(
             &ks.key("kind"),
             spec.kind.span(),
-            format!("unknown task kind `{other}`"),
-            Some("use one of: position, pose, angle, distance, linear, jacobian".into()),
+            format!("unknown task kind `{}`", ks.kind()),
+            Some("use one of: position, pose, angle, distance, linear, jacobian, implicit".into()),
         )),
     }
 }
@@ -1086,6 +1145,42 @@ fn given(ks: &Keys, n: usize) -> Result<(TaskFn, String, Vec<String>), InputErro
     };
     let rows = (1..=j.nrows()).map(|i| format!("r{i}")).collect();
     Ok((TaskFn::Given(j, drift), "given Jacobian".into(), rows))
+}
+
+/// r = h(q) written by the user (velocity and acceleration levels: J̇q̇ from the
+/// Hessians of h).
+fn implicit(
+    ks: &Keys,
+    model: Option<&RobotModel>,
+    n: usize,
+    level: Level,
+) -> Result<(TaskFn, String, Vec<String>), InputError> {
+    let why = "an implicit task is a function h(q) of the joint variables";
+    ks.forbid(ks.spec.link.is_some(), "link", why)?;
+    ks.forbid(ks.spec.offset.is_some(), "offset", why)?;
+    let Some(h) = &ks.spec.h else {
+        return Err(ks.env.problem.key_error(
+            &ks.key("h"),
+            "an `implicit` task needs its function h(q)",
+            Some("add e.g. h = \"[q1 + q2 + q3 - 1]\" (the task is h(q) = 0)"),
+        ));
+    };
+    if level == Level::Jerk {
+        return Err(ks.env.problem.error(
+            &ks.key("kind"),
+            ks.spec.kind.span(),
+            "an implicit task is available at the velocity and acceleration levels",
+            Some(
+                "the jerk-level drift needs third derivatives of h: use level = \"acceleration\""
+                    .into(),
+            ),
+        ));
+    }
+    let term = user_term(ks.env, &ks.key("h"), h, model, n, Some(0))?;
+    let rows = (1..=term.fun.rows).map(|i| format!("h{i}")).collect();
+    let label = format!("implicit task h(q) = {}", term.label);
+    let f = TaskFn::Implicit(Box::new(Implicit { term, local: None }));
+    Ok((f, label, rows))
 }
 
 /// `velocity`, `acceleration`, `jerk`: none above the level.
@@ -1286,16 +1381,20 @@ pub enum GradientFn {
         radius: f64,
     },
     PotentialEnergy,
+    /// H(q) written by the user (`H = "..."`).
+    User(Box<UserTerm>),
 }
 
 impl GradientFn {
-    pub fn name(&self) -> &'static str {
-        match self {
-            GradientFn::JointRange { .. } => "joint_range",
-            GradientFn::Manipulability { .. } => "manipulability",
-            GradientFn::Obstacle { .. } => "obstacle",
-            GradientFn::PotentialEnergy => "potential_energy",
-        }
+    pub fn name(&self) -> &str {
+        let kind = match self {
+            GradientFn::JointRange { .. } => ObjectiveKind::JointRange,
+            GradientFn::Manipulability { .. } => ObjectiveKind::Manipulability,
+            GradientFn::Obstacle { .. } => ObjectiveKind::Obstacle,
+            GradientFn::PotentialEnergy => ObjectiveKind::PotentialEnergy,
+            GradientFn::User(u) => return &u.label,
+        };
+        kind.name()
     }
 }
 
@@ -1306,6 +1405,63 @@ pub struct GradientInput {
     pub step: f64,
 }
 
+/// The built-in objectives H of `[objective.gradient] function`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObjectiveKind {
+    JointRange,
+    Manipulability,
+    Obstacle,
+    PotentialEnergy,
+}
+
+impl ObjectiveKind {
+    /// The keywords of `objective.gradient.function`.
+    pub const ALL: &'static [(&'static str, ObjectiveKind)] = &[
+        ("manipulability", ObjectiveKind::Manipulability),
+        ("joint_range", ObjectiveKind::JointRange),
+        ("obstacle", ObjectiveKind::Obstacle),
+        ("potential_energy", ObjectiveKind::PotentialEnergy),
+    ];
+
+    pub fn name(self) -> &'static str {
+        keyword_name(Self::ALL, self)
+    }
+}
+
+/// `objective.gradient.sense`: x₀ = +α∇H or −α∇H.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sense {
+    Maximize,
+    Minimize,
+}
+
+impl Sense {
+    /// The keywords of `objective.gradient.sense` (with the short forms).
+    pub const ALL: &'static [(&'static str, Sense)] = &[
+        ("maximize", Sense::Maximize),
+        ("minimize", Sense::Minimize),
+        ("max", Sense::Maximize),
+        ("min", Sense::Minimize),
+    ];
+
+    fn sign(self) -> f64 {
+        match self {
+            Sense::Maximize => 1.0,
+            Sense::Minimize => -1.0,
+        }
+    }
+}
+
+/// The value of a keyword of the file.
+fn keyword<K: Copy>(all: &[(&str, K)], text: &str) -> Option<K> {
+    all.iter().find(|(k, _)| *k == text).map(|(_, v)| *v)
+}
+
+/// The (first) keyword of a value.
+fn keyword_name<K: Copy + PartialEq>(all: &[(&'static str, K)], v: K) -> &'static str {
+    all.iter().find(|(_, x)| *x == v).map_or("", |(k, _)| k)
+}
+
 /// `[objective.gradient]`: the function H with its data, and the signed step.
 pub fn gradient(
     env: &Env,
@@ -1314,41 +1470,71 @@ pub fn gradient(
     model: Option<&RobotModel>,
     (ntasks, n): (usize, usize),
 ) -> Result<GradientInput, InputError> {
-    let name = g.function.get_ref().as_str();
+    let kind = objective_kind(env, g)?;
+    let name = kind.map_or("H", ObjectiveKind::name);
     let step = gradient_step(env, g)?;
-    let sign = gradient_sign(env, g)?;
+    let sign = gradient_sign(env, g, kind)?;
     gradient_unused(env, g, name)?;
-    let function = match name {
-        "joint_range" => joint_ranges(env, obj, n)?,
-        "manipulability" => {
+    let function = match (kind, &g.h) {
+        (None, Some(h)) => {
+            let u = user_term(env, "objective.gradient.H", h, model, n, None)?;
+            GradientFn::User(Box::new(u))
+        }
+        (Some(ObjectiveKind::JointRange), _) => joint_ranges(env, obj, n)?,
+        (Some(ObjectiveKind::Manipulability), _) => {
             need_model(env, g, model)?;
             GradientFn::Manipulability {
                 task: manipulability_task(env, g, ntasks)?,
             }
         }
-        "obstacle" => obstacle(env, g, need_model(env, g, model)?)?,
-        "potential_energy" => {
+        (Some(ObjectiveKind::Obstacle), _) => obstacle(env, g, need_model(env, g, model)?)?,
+        (Some(ObjectiveKind::PotentialEnergy), _) => {
             need_model(env, g, model)?;
             GradientFn::PotentialEnergy
         }
-        other => {
-            return Err(env.problem.error(
-                "objective.gradient.function",
-                g.function.span(),
-                format!("unknown objective function `{other}`"),
-                Some(
-                    "use manipulability, joint_range, obstacle or potential_energy, or \
-                     give the vector x₀ = α∇H as [objective] null_space (every scheme \
-                     with a null-space term, the reduced gradient too, takes it)"
-                        .into(),
-                ),
-            ))
-        }
+        (None, None) => unreachable!("objective_kind needs function or H"),
     };
     Ok(GradientInput {
         function,
         step: sign * step,
     })
+}
+
+/// The built-in objective (`None`: the user-written `H`): exactly one of `function`
+/// and `H`, and `function` a known name.
+fn objective_kind(env: &Env, g: &GradientSpec) -> Result<Option<ObjectiveKind>, InputError> {
+    match (&g.function, &g.h) {
+        (Some(f), None) => match keyword(ObjectiveKind::ALL, f.get_ref()) {
+            Some(k) => Ok(Some(k)),
+            None => Err(env.problem.error(
+                "objective.gradient.function",
+                f.span(),
+                format!("unknown objective function `{}`", f.get_ref()),
+                Some(
+                    "use manipulability, joint_range, obstacle or potential_energy, or \
+                     write H = \"...\" (a function of q1…qn), or give the vector \
+                     x₀ = α∇H as [objective] null_space (every scheme with a null-space \
+                     term, the reduced gradient too, takes it)"
+                        .into(),
+                ),
+            )),
+        },
+        (None, Some(_)) => Ok(None),
+        (Some(f), Some(_)) => Err(env.problem.error(
+            "objective.gradient.function",
+            f.span(),
+            "`function` and `H` both name the objective",
+            Some("keep one: a built-in `function`, or your own H = \"...\"".into()),
+        )),
+        (None, None) => Err(env.problem.key_error(
+            "objective.gradient.function",
+            "[objective.gradient] needs the objective H",
+            Some(
+                "add function = \"manipulability\" (or joint_range, obstacle, \
+                 potential_energy), or write H = \"sin(q2)^2 + sin(q3)^2\"",
+            ),
+        )),
+    }
 }
 
 /// The step α > 0 (default 1).
@@ -1369,24 +1555,28 @@ fn gradient_step(env: &Env, g: &GradientSpec) -> Result<f64, InputError> {
 }
 
 /// +1 to maximize H, −1 to minimize it; the potential energy is minimized unless told.
-fn gradient_sign(env: &Env, g: &GradientSpec) -> Result<f64, InputError> {
+fn gradient_sign(
+    env: &Env,
+    g: &GradientSpec,
+    kind: Option<ObjectiveKind>,
+) -> Result<f64, InputError> {
     let Some(sense) = &g.sense else {
-        if g.function.get_ref() == "potential_energy" {
+        if kind == Some(ObjectiveKind::PotentialEnergy) {
             return Ok(-1.0);
         }
+        let what = kind.map_or("the user-written H", ObjectiveKind::name);
         return Err(env.problem.key_error(
             "objective.gradient.sense",
-            format!("H = {} needs `sense`", g.function.get_ref()),
+            format!("H = {what} needs `sense`"),
             Some("add sense = \"maximize\" (x₀ = α∇H) or \"minimize\" (x₀ = −α∇H)"),
         ));
     };
-    match sense.get_ref().as_str() {
-        "maximize" => Ok(1.0),
-        "minimize" => Ok(-1.0),
-        other => Err(env.problem.error(
+    match keyword(Sense::ALL, sense.get_ref()) {
+        Some(s) => Ok(s.sign()),
+        None => Err(env.problem.error(
             "objective.gradient.sense",
             sense.span(),
-            format!("unknown sense `{other}`"),
+            format!("unknown sense `{}`", sense.get_ref()),
             Some("use \"maximize\" (x₀ = α∇H) or \"minimize\" (x₀ = −α∇H)".into()),
         )),
     }
@@ -1394,11 +1584,16 @@ fn gradient_sign(env: &Env, g: &GradientSpec) -> Result<f64, InputError> {
 
 /// The keys of one objective given with another.
 fn gradient_unused(env: &Env, g: &GradientSpec, name: &str) -> Result<(), InputError> {
+    let shown = if name == "H" {
+        "the user-written H"
+    } else {
+        name
+    };
     let unused = |present: bool, key: &str| -> Result<(), InputError> {
         if present {
             return Err(env.problem.key_error(
                 &format!("objective.gradient.{key}"),
-                format!("`{key}` is not used by H = {name}"),
+                format!("`{key}` is not used by H = {shown}"),
                 None,
             ));
         }
@@ -1424,8 +1619,11 @@ fn need_model<'a>(
     model.ok_or_else(|| {
         env.problem.error(
             "objective.gradient.function",
-            g.function.span(),
-            format!("H = {} needs a [robot] section", g.function.get_ref()),
+            g.function.as_ref().map_or(0..0, |f| f.span()),
+            format!(
+                "H = {} needs a [robot] section",
+                g.function.as_ref().map_or("", |f| f.get_ref())
+            ),
             None,
         )
     })
@@ -2006,9 +2204,10 @@ fn lq_state(env: &Env, n: usize) -> Result<(DVector<f64>, DVector<f64>), InputEr
 /// `position` (x, y, z).
 fn lq_rows(env: &Env, task: &TaskSpec, model: &RobotModel) -> Result<usize, InputError> {
     let kind = task.kind.get_ref().as_str();
-    match (model.chain, kind) {
-        (ChainKind::Planar, "position") => Ok(2),
-        (ChainKind::Planar, "pose") | (ChainKind::Spatial, "position") => Ok(3),
+    match (model.chain, TaskKind::of(task)) {
+        (ChainKind::Planar, Some(TaskKind::Position)) => Ok(2),
+        (ChainKind::Planar, Some(TaskKind::Pose))
+        | (ChainKind::Spatial, Some(TaskKind::Position)) => Ok(3),
         _ => {
             let valid = match model.chain {
                 ChainKind::Planar => "\"position\" (x, y) or \"pose\" (x, y, φ)",
@@ -2106,4 +2305,63 @@ fn lq_objectives(
         out.push(*o);
     }
     Ok(out)
+}
+
+/// Reads `text` at `key` (its span in the file) as a function of the n joint
+/// variables: a scalar (`rows = None`) or a column of any length (`Some(0)`).
+pub fn user_term(
+    env: &Env,
+    key: &str,
+    text: &Spanned<String>,
+    model: Option<&RobotModel>,
+    n: usize,
+    rows: Option<usize>,
+) -> Result<UserTerm, InputError> {
+    let revolute: Vec<bool> = match model {
+        Some(m) => m
+            .joints
+            .iter()
+            .map(|j| j.kind == JointKind::Revolute)
+            .collect(),
+        None => vec![true; n],
+    };
+    let params: BTreeSet<String> = env.problem.symbols.iter().map(|s| s.name.clone()).collect();
+    let symbols: HashMap<String, f64> = env.values.iter().map(|(k, v)| (k.clone(), *v)).collect();
+    let space = JointSpace::at(&revolute, &params, &symbols, &vec![0.0; n]);
+    let fun = UserFn::compile(text.get_ref(), &space, rows, rows.is_some())
+        .map_err(|e| user_refusal(env, key, text, rows, &e))?;
+    Ok(UserTerm {
+        fun,
+        text: text.get_ref().clone(),
+        label: echo(text.get_ref()),
+        key: key.to_string(),
+        revolute,
+        params,
+        symbols,
+    })
+}
+
+/// The compile error at its character in the file, with a hint on what is expected.
+fn user_refusal(
+    env: &Env,
+    key: &str,
+    text: &Spanned<String>,
+    rows: Option<usize>,
+    e: &UserFnError,
+) -> InputError {
+    let p = env.problem;
+    let at = e.offset_in(&p.text, text.span(), text.get_ref());
+    let hint = match (e, rows) {
+        (UserFnError::Shape { .. }, None) => {
+            "H is one number: e.g. \"sin(q2)^2 + sin(q3)^2\" (a vector's squared norm is x'*x)"
+        }
+        (UserFnError::Shape { .. }, Some(_)) => {
+            "h is a column: e.g. \"[q1 + q2 - 1; cos(q3)]\" (rows separated by `;`)"
+        }
+        (UserFnError::Define(_), _) => {
+            "write it in the [define] language over q1…qn and the declared symbols \
+             (the robot's built-ins are not available here)"
+        }
+    };
+    p.error(key, at..at + 1, e.to_string(), Some(hint.into()))
 }

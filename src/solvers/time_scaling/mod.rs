@@ -29,13 +29,14 @@
 //! `line.rs` the minimum-time line) and returns typed failures (`error.rs` words them),
 //! `report.rs` lays the results out, one function per section.
 
+pub mod closed;
 mod compute;
 mod error;
 mod input;
 mod report;
 
 use crate::error::{ensure_finite, unsolvable};
-use crate::problem::Env;
+use crate::problem::{Env, Problem};
 use crate::report::finite::first_non_finite;
 use crate::report::Report;
 
@@ -49,4 +50,13 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
     let report = report::build(&input, &solution);
     ensure_finite(first_non_finite(&report))?;
     Ok(report)
+}
+
+/// The closed-form section of symbolic data ([`closed`]), run once after the
+/// parametric driver.
+pub fn closed_form(problem: &Problem) -> anyhow::Result<Option<crate::report::Section>> {
+    if problem.free_symbols().is_empty() {
+        return Ok(None);
+    }
+    closed::section(problem)
 }
