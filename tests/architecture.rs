@@ -32,7 +32,7 @@ const INPUT_ERRORS: &[(&str, usize)] = &[
 ];
 
 /// Public types that share a name today.
-const TWINS: &[&str] = &["Budget", "Ctx"];
+const TWINS: &[&str] = &[];
 
 // --- the rules --------------------------------------------------------------------------
 

@@ -15,7 +15,7 @@ use num_traits::{Signed, ToPrimitive, Zero};
 use std::collections::BTreeMap;
 
 use super::error::{Dims, Fail};
-use crate::symbolic::linalg::Budget;
+use crate::symbolic::linalg::StageBudget;
 use crate::symbolic::{Angle, Expr, Number, RatFun, Var};
 
 /// A matrix of rational functions, row-major.
@@ -141,7 +141,7 @@ pub(crate) fn small_integer(x: &RatFun) -> Option<i64> {
 }
 
 /// a · b under the budget.
-pub(crate) fn mul(b: &mut Budget, x: &RatFun, y: &RatFun, pos: usize) -> Result<RatFun, Fail> {
+pub(crate) fn mul(b: &mut StageBudget, x: &RatFun, y: &RatFun, pos: usize) -> Result<RatFun, Fail> {
     if x.is_zero() || y.is_zero() {
         return Ok(zero());
     }
@@ -149,7 +149,7 @@ pub(crate) fn mul(b: &mut Budget, x: &RatFun, y: &RatFun, pos: usize) -> Result<
 }
 
 /// a + b under the budget.
-pub(crate) fn add(b: &mut Budget, x: &RatFun, y: &RatFun, pos: usize) -> Result<RatFun, Fail> {
+pub(crate) fn add(b: &mut StageBudget, x: &RatFun, y: &RatFun, pos: usize) -> Result<RatFun, Fail> {
     if x.is_zero() {
         return Ok(y.clone());
     }
@@ -161,7 +161,7 @@ pub(crate) fn add(b: &mut Budget, x: &RatFun, y: &RatFun, pos: usize) -> Result<
 
 /// The matrix product.
 pub(crate) fn matmul(
-    b: &mut Budget,
+    b: &mut StageBudget,
     x: &ExactMatrix,
     y: &ExactMatrix,
     pos: usize,
@@ -185,7 +185,7 @@ pub(crate) fn matmul(
 }
 
 /// `x^n` for an integer n ≥ 0, by repeated squaring under the budget.
-pub(crate) fn powi(b: &mut Budget, x: &RatFun, n: u32, pos: usize) -> Result<RatFun, Fail> {
+pub(crate) fn powi(b: &mut StageBudget, x: &RatFun, n: u32, pos: usize) -> Result<RatFun, Fail> {
     let mut out = RatFun::from(Expr::one());
     let mut base = x.clone();
     let mut k = n;
@@ -336,7 +336,13 @@ pub(crate) fn abs(x: &RatFun, pos: usize) -> Result<RatFun, Fail> {
 }
 
 /// `e[v := r]` for a rational function r: Σ_k c_k r^k with c_k the coefficients of v^k.
-fn subst_expr(b: &mut Budget, e: &Expr, v: Var, r: &RatFun, pos: usize) -> Result<RatFun, Fail> {
+fn subst_expr(
+    b: &mut StageBudget,
+    e: &Expr,
+    v: Var,
+    r: &RatFun,
+    pos: usize,
+) -> Result<RatFun, Fail> {
     let cs = crate::symbolic::linalg::coefficients(e, v);
     let mut out = zero();
     let mut power = RatFun::from(Expr::one());
@@ -363,7 +369,7 @@ fn in_harmonic_of(e: &Expr, v: Var) -> bool {
 /// `x[v := value]`: a constant angle for a joint angle inside cos/sin, any rational
 /// function for a polynomial occurrence.
 pub(crate) fn subs(
-    b: &mut Budget,
+    b: &mut StageBudget,
     x: &RatFun,
     v: Var,
     value: Option<&RatFun>,

@@ -11,7 +11,7 @@ use super::program::{integer_args, Node, NodeKind};
 use super::store::Store;
 use super::syntax::BinOp;
 use super::xlinalg;
-use crate::symbolic::linalg::Budget;
+use crate::symbolic::linalg::StageBudget;
 use num_rational::BigRational;
 use num_traits::One;
 
@@ -21,7 +21,7 @@ pub(crate) struct XCtx<'a> {
     pub model: &'a dyn Builtins,
     pub store: &'a Store,
     pub state: usize,
-    pub budget: Budget,
+    pub budget: StageBudget,
     /// Read the robot's built-ins exactly even where the domain is numeric (the argument
     /// of sup_norm and subs, which only exist exactly).
     pub force: bool,
@@ -33,7 +33,7 @@ impl XCtx<'_> {
             model,
             store,
             state,
-            budget: Budget::stage(format!("exact evaluation of `{key}`")),
+            budget: StageBudget::stage(format!("exact evaluation of `{key}`")),
             force: false,
         }
     }

@@ -9,7 +9,7 @@
 
 use super::error::Fail;
 use super::exact::{add, mul, zero, ExactMatrix};
-use crate::symbolic::linalg::{self, Budget};
+use crate::symbolic::linalg::{self, StageBudget};
 use crate::symbolic::{Expr, RatFun};
 
 /// The largest matrix inverted, solved or factored exactly.
@@ -53,7 +53,7 @@ fn check_size(a: &ExactMatrix, what: &str, pos: usize) -> Result<(), Fail> {
 }
 
 /// det A.
-pub fn det(b: &mut Budget, a: &ExactMatrix, pos: usize) -> Result<RatFun, Fail> {
+pub fn det(b: &mut StageBudget, a: &ExactMatrix, pos: usize) -> Result<RatFun, Fail> {
     check_size(a, "det", pos)?;
     let (p, d) = fraction_free(a);
     let dp = linalg::det_within(&p, b).map_err(sym(pos))?;
@@ -62,7 +62,7 @@ pub fn det(b: &mut Budget, a: &ExactMatrix, pos: usize) -> Result<RatFun, Fail> 
 }
 
 /// A⁻¹ = adj(P) diag(D) / det P; an error when det A = 0 identically.
-pub fn inv(b: &mut Budget, a: &ExactMatrix, pos: usize) -> Result<ExactMatrix, Fail> {
+pub fn inv(b: &mut StageBudget, a: &ExactMatrix, pos: usize) -> Result<ExactMatrix, Fail> {
     check_size(a, "inv", pos)?;
     let (p, d) = fraction_free(a);
     let dp = linalg::det_within(&p, b).map_err(sym(pos))?;
@@ -99,7 +99,7 @@ pub fn inv(b: &mut Budget, a: &ExactMatrix, pos: usize) -> Result<ExactMatrix, F
 
 /// The solution X of A X = B (Cramer's rule per column); an error when det A = 0.
 pub fn solve(
-    b: &mut Budget,
+    b: &mut StageBudget,
     a: &ExactMatrix,
     rhs: &ExactMatrix,
     pos: usize,
@@ -157,7 +157,12 @@ pub fn sub(a: &ExactMatrix, rows: &[usize], cols: &[usize]) -> ExactMatrix {
 
 /// Every k×k minor: row subsets in lexicographic order, and for each the column
 /// subsets in lexicographic order.
-pub fn minors(b: &mut Budget, a: &ExactMatrix, k: usize, pos: usize) -> Result<ExactMatrix, Fail> {
+pub fn minors(
+    b: &mut StageBudget,
+    a: &ExactMatrix,
+    k: usize,
+    pos: usize,
+) -> Result<ExactMatrix, Fail> {
     let mut out = Vec::new();
     for r in subsets(a.rows, k) {
         for c in subsets(a.cols, k) {
@@ -172,7 +177,11 @@ pub fn minors(b: &mut Budget, a: &ExactMatrix, k: usize, pos: usize) -> Result<E
 }
 
 /// The leading principal minors det A[1..k, 1..k], k = 1..n.
-pub fn leading_minors(b: &mut Budget, a: &ExactMatrix, pos: usize) -> Result<ExactMatrix, Fail> {
+pub fn leading_minors(
+    b: &mut StageBudget,
+    a: &ExactMatrix,
+    pos: usize,
+) -> Result<ExactMatrix, Fail> {
     let out = (1..=a.rows)
         .map(|k| {
             let idx: Vec<usize> = (0..k).collect();
@@ -190,7 +199,7 @@ pub fn leading_minors(b: &mut Budget, a: &ExactMatrix, pos: usize) -> Result<Exa
 /// rational functions, a pivot being any entry not identically zero), one column per
 /// free unknown, each column scaled by its denominators so that its entries are
 /// polynomials where the cancellation is exact.
-pub fn null(b: &mut Budget, a: &ExactMatrix, pos: usize) -> Result<ExactMatrix, Fail> {
+pub fn null(b: &mut StageBudget, a: &ExactMatrix, pos: usize) -> Result<ExactMatrix, Fail> {
     if a.rows > 4 * MAX_EXACT_SIZE || a.cols > 4 * MAX_EXACT_SIZE {
         return Err(Fail::not_exact(
             pos,
@@ -218,7 +227,7 @@ pub fn null(b: &mut Budget, a: &ExactMatrix, pos: usize) -> Result<ExactMatrix, 
 }
 
 /// v · Π (distinct denominators of v).
-fn clear_denominators(b: &mut Budget, v: &[RatFun], pos: usize) -> Result<Vec<RatFun>, Fail> {
+fn clear_denominators(b: &mut StageBudget, v: &[RatFun], pos: usize) -> Result<Vec<RatFun>, Fail> {
     let mut dens: Vec<&Expr> = Vec::new();
     for x in v {
         if x.den != Expr::one() && !dens.contains(&&x.den) {
@@ -231,11 +240,11 @@ fn clear_denominators(b: &mut Budget, v: &[RatFun], pos: usize) -> Result<Vec<Ra
 }
 
 /// The generic rank: columns minus the dimension of the null space.
-pub fn rank(b: &mut Budget, a: &ExactMatrix, pos: usize) -> Result<usize, Fail> {
+pub fn rank(b: &mut StageBudget, a: &ExactMatrix, pos: usize) -> Result<usize, Fail> {
     Ok(a.cols - null(b, a, pos)?.cols)
 }
 
 /// trace A.
-pub fn trace(b: &mut Budget, a: &ExactMatrix, pos: usize) -> Result<RatFun, Fail> {
+pub fn trace(b: &mut StageBudget, a: &ExactMatrix, pos: usize) -> Result<RatFun, Fail> {
     (0..a.rows).try_fold(zero(), |s, i| add(b, &s, a.at(i, i), pos))
 }

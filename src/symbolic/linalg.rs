@@ -4,7 +4,7 @@
 //! functions, and the coefficients of a polynomial in one variable (the Laplace `s` of a
 //! characteristic polynomial).
 //!
-//! Every growing operation can run under a [`Budget`] (term products and terms per
+//! Every growing operation can run under a [`StageBudget`] (term products and terms per
 //! expression) that ends in an error naming its stage instead of running for minutes.
 //!
 //! Matrices are `&[Vec<Expr>]`, square, row-major; sizes are those of exercises (≤ 8).
@@ -19,7 +19,7 @@ use super::SymbolicError;
 /// multiplying expressions of a and b terms is a·b), `terms` bounds every intermediate
 /// expression. Exceeding either is an error that names the stage.
 #[derive(Clone, Debug)]
-pub struct Budget {
+pub struct StageBudget {
     /// What is being computed (`characteristic polynomial det P(s)`), for the message.
     pub stage: String,
     work: u64,
@@ -33,10 +33,10 @@ pub const STAGE_WORK: u64 = 4_000_000;
 /// The default largest expression of one stage [terms].
 pub const STAGE_TERMS: usize = 200_000;
 
-impl Budget {
+impl StageBudget {
     /// A budget of `max_work` term products and `max_terms` terms per expression.
     pub fn new(stage: impl Into<String>, max_work: u64, max_terms: usize) -> Self {
-        Budget {
+        StageBudget {
             stage: stage.into(),
             work: 0,
             max_work,
@@ -46,12 +46,12 @@ impl Budget {
 
     /// The default budget of one stage ([`STAGE_WORK`], [`STAGE_TERMS`]).
     pub fn stage(stage: impl Into<String>) -> Self {
-        Budget::new(stage, STAGE_WORK, STAGE_TERMS)
+        StageBudget::new(stage, STAGE_WORK, STAGE_TERMS)
     }
 
     /// No limit (for callers whose sizes are bounded by construction).
     pub fn unlimited() -> Self {
-        Budget::new("unbounded", u64::MAX, usize::MAX)
+        StageBudget::new("unbounded", u64::MAX, usize::MAX)
     }
 
     /// Term products spent so far.
@@ -156,11 +156,11 @@ fn words(e: &Expr) -> u64 {
 /// S, D_S = Σ_{j∈S} (−1)^{#{i∈S: i>j}} a_{|S|−1, j} D_{S∖j}, D_∅ = 1; det A = D_{all}.
 /// Σ_k C(n,k)(n−k) = n 2^{n−1} products at most, fewer for sparse (banded) matrices.
 pub fn det(a: &[Vec<Expr>]) -> Expr {
-    det_within(a, &mut Budget::unlimited()).expect("an unlimited budget")
+    det_within(a, &mut StageBudget::unlimited()).expect("an unlimited budget")
 }
 
 /// [`det`] under a budget.
-pub fn det_within(a: &[Vec<Expr>], budget: &mut Budget) -> Result<Expr, SymbolicError> {
+pub fn det_within(a: &[Vec<Expr>], budget: &mut StageBudget) -> Result<Expr, SymbolicError> {
     let n = a.len();
     if n > 64 {
         return Err(SymbolicError::new(format!(
@@ -238,14 +238,14 @@ pub fn minor(a: &[Vec<Expr>], i: usize, j: usize) -> Vec<Vec<Expr>> {
 /// The solution of A x = b by Cramer's rule, x_i = Σ_k b_k C_ki / det A (C the
 /// cofactors), with det A; an error when det A = 0.
 pub fn solve(a: &[Vec<Expr>], b: &[RatFun]) -> Result<(Vec<RatFun>, Expr), SymbolicError> {
-    solve_within(a, b, &mut Budget::unlimited())
+    solve_within(a, b, &mut StageBudget::unlimited())
 }
 
 /// [`solve`] under a budget.
 pub fn solve_within(
     a: &[Vec<Expr>],
     b: &[RatFun],
-    budget: &mut Budget,
+    budget: &mut StageBudget,
 ) -> Result<(Vec<RatFun>, Expr), SymbolicError> {
     let n = a.len();
     let d = det_within(a, budget)?;
@@ -280,7 +280,7 @@ pub fn linear_form_within(
     a: &[Vec<Expr>],
     b: &[RatFun],
     c: &[Expr],
-    budget: &mut Budget,
+    budget: &mut StageBudget,
 ) -> Result<RatFun, SymbolicError> {
     let d = det_within(a, budget)?;
     if d.is_zero() {
@@ -313,7 +313,7 @@ pub fn linear_form_within(
 pub fn solve_general(
     a: &[Vec<RatFun>],
     b: &[RatFun],
-    budget: &mut Budget,
+    budget: &mut StageBudget,
 ) -> Result<Option<(Vec<RatFun>, Vec<Vec<RatFun>>)>, SymbolicError> {
     let (m, n) = (a.len(), a.first().map_or(0, Vec::len));
     let mut rows: Vec<Vec<RatFun>> = a
@@ -361,7 +361,7 @@ fn eliminate(
     rows: &mut [Vec<RatFun>],
     r: usize,
     col: usize,
-    budget: &mut Budget,
+    budget: &mut StageBudget,
 ) -> Result<(), SymbolicError> {
     let inv = rows[r][col].inv()?;
     for j in col..rows[r].len() {
@@ -483,11 +483,11 @@ mod tests {
             .map(|r| r.iter().map(|s| Expr::param(s)).collect())
             .collect();
         assert_eq!(det(&a).len(), 720);
-        let mut b = Budget::new("test determinant", u64::MAX, 100);
+        let mut b = StageBudget::new("test determinant", u64::MAX, 100);
         let e = det_within(&a, &mut b).unwrap_err();
         assert!(e.message.contains("test determinant"), "{e}");
         assert!(e.message.contains("100 terms"), "{e}");
-        let mut b = Budget::new("test determinant", 50, usize::MAX);
+        let mut b = StageBudget::new("test determinant", 50, usize::MAX);
         assert!(det_within(&a, &mut b)
             .unwrap_err()
             .message
@@ -502,7 +502,7 @@ mod tests {
             .map(|r| r.into_iter().map(RatFun::from).collect())
             .collect();
         let zero = RatFun::from(Expr::zero());
-        let mut b = Budget::unlimited();
+        let mut b = StageBudget::unlimited();
         let (x, null) = solve_general(&k, &[zero.clone(), zero.clone()], &mut b)
             .unwrap()
             .unwrap();
@@ -528,7 +528,7 @@ mod tests {
         let b = vec![RatFun::from(ex("K_P1*q1d")), RatFun::from(ex("K_P2*q2d"))];
         let (x, _) = solve(&k, &b).unwrap();
         let c = [ex("2"), ex("-1")];
-        let y = linear_form_within(&k, &b, &c, &mut Budget::unlimited()).unwrap();
+        let y = linear_form_within(&k, &b, &c, &mut StageBudget::unlimited()).unwrap();
         let direct = &x[0].scale(&crate::symbolic::Number::int(2)) - &x[1];
         assert!(y.equals(&direct));
     }

@@ -8,7 +8,7 @@
 //! Row i holds the power s^{n−i}; r_{i+1,j} = (r_{i,0} r_{i−1,j+1} − r_{i−1,0} r_{i,j+1}) / r_{i,0}.
 
 use super::expr::{Expr, Var};
-use super::linalg::{coefficients, Budget};
+use super::linalg::{coefficients, StageBudget};
 use super::ratfun::RatFun;
 use super::SymbolicError;
 
@@ -49,11 +49,11 @@ fn zero() -> RatFun {
 /// The Routh table of Σ_k coeffs[k] s^k (coeffs indexed by power), under the default
 /// budget of a stage (and [`TERM_LIMIT`] terms per entry).
 pub fn table(coeffs: &[RatFun]) -> Result<Routh, SymbolicError> {
-    table_within(coeffs, &mut Budget::stage("Routh table"))
+    table_within(coeffs, &mut StageBudget::stage("Routh table"))
 }
 
 /// [`table`] under a budget: every entry's products and division are charged.
-pub fn table_within(coeffs: &[RatFun], budget: &mut Budget) -> Result<Routh, SymbolicError> {
+pub fn table_within(coeffs: &[RatFun], budget: &mut StageBudget) -> Result<Routh, SymbolicError> {
     let n = coeffs
         .iter()
         .rposition(|c| !c.is_zero())
@@ -124,7 +124,11 @@ fn auxiliary_derivative(above: &[RatFun], p: usize) -> Vec<RatFun> {
 
 /// r_{i+1,j} = (r_{i,0} r_{i−1,j+1} − r_{i−1,0} r_{i,j+1}) / r_{i,0}, charged to the
 /// budget, at most [`TERM_LIMIT`] terms per entry.
-fn next_row(a: &[RatFun], b: &[RatFun], budget: &mut Budget) -> Result<Vec<RatFun>, SymbolicError> {
+fn next_row(
+    a: &[RatFun],
+    b: &[RatFun],
+    budget: &mut StageBudget,
+) -> Result<Vec<RatFun>, SymbolicError> {
     let too_big = || {
         SymbolicError::new(format!(
             "the symbolic Routh table grows beyond {TERM_LIMIT} terms per entry"

@@ -16,7 +16,7 @@ use crate::problem::system::SpringDecl;
 use crate::problem::system::{AnalysisSection, ControlDecl, SimulateDecl, SystemSection};
 use crate::problem::{Env, Num, Problem};
 use crate::symbolic::expr::{Expr, Var};
-use crate::symbolic::linalg::Budget;
+use crate::symbolic::linalg::StageBudget;
 use crate::symbolic::sign::{number_sign, Assumptions, Sign};
 use crate::symbolic::{to_expr, to_ratfun, Number, RatFun, Symbols};
 use std::collections::BTreeSet;
@@ -146,7 +146,7 @@ impl<'p> Reader<'p> {
 
 /// e with the declared values substituted, under the budget of one substitution.
 fn substitute_all(e: &Expr, bound: &[(Var, Expr)]) -> Result<Expr, crate::symbolic::SymbolicError> {
-    let mut budget = Budget::stage("substitution of the declared values");
+    let mut budget = StageBudget::stage("substitution of the declared values");
     let mut e = e.clone();
     for (v, by) in bound {
         if e.vars().contains(v) {
@@ -690,7 +690,7 @@ impl Design<'_> {
             gv += &(gain * &plant.sensors[*si].cv[a]);
         }
         let m = &plant.m[a][a];
-        let mut budget = Budget::stage("pole placement gains m p1 p2, m (p1 + p2)");
+        let mut budget = StageBudget::stage("pole placement gains m p1 p2, m (p1 + p2)");
         let (m_pi, m_sigma) = match (budget.mul(m, &pi), budget.mul(m, &sigma)) {
             (Ok(a), Ok(b)) => (a, b),
             (Err(e), _) | (_, Err(e)) => {
@@ -790,7 +790,7 @@ fn pole_sums(rd: &Reader, c: &ControlDecl, key: &str) -> Result<(Expr, Expr), In
             }
             let p1 = rd.expr(&v[0], &format!("{key}.poles[0]"))?;
             let p2 = rd.expr(&v[1], &format!("{key}.poles[1]"))?;
-            let pi = Budget::stage("pole placement p1 p2")
+            let pi = StageBudget::stage("pole placement p1 p2")
                 .mul(&p1, &p2)
                 .map_err(|e| rd.budget_error(&format!("{key}.poles"), poles.span(), e))?;
             (&p1 + &p2, pi)

@@ -10,13 +10,13 @@ use super::compute::numeric::{self, EigenVerdict, Spectrum};
 use super::compute::stages::{Corrected, IntegralLoop, RestState};
 use super::input;
 use super::sections::RouthPass;
-use super::{analysis_error, Ctx};
+use super::{analysis_error, SystemCtx};
 use crate::problem::Problem;
 use crate::report::{Line, Report, Section, Series, Value};
 
 /// `instance`: the numeric loop, the feedforward and integral variants.
 pub(crate) fn section(
-    cx: &Ctx,
+    cx: &SystemCtx,
     report: &mut Report,
     rest: &RestState,
     routh: &RouthPass,
@@ -218,7 +218,7 @@ fn push_conditions_at(
 
 /// `simulation`: the RK4 response from rest, converged to q̄ or diverged.
 pub(crate) fn simulation(
-    cx: &Ctx,
+    cx: &SystemCtx,
     report: &mut Report,
     p: &Problem,
     nl: Option<&NumericLoop>,

@@ -20,7 +20,7 @@
 //!   or ends as diverged.
 //!
 //! Every symbolic stage that can grow runs under a budget
-//! ([`crate::symbolic::linalg::Budget`]): the essential ones (declared values,
+//! ([`crate::symbolic::linalg::StageBudget`]): the essential ones (declared values,
 //! equilibrium, det P(s)) end in exit 2 naming the stage, the optional ones (Routh,
 //! definiteness, transfer functions, feedforward) are skipped with a note. Nothing
 //! non-finite reaches the report: an instance beyond the floating-point range is exit 2.
@@ -44,7 +44,7 @@ use compute::stages::LinearSystemError;
 use input::Analysis;
 
 /// What every pass reads: the model, the laws, the analysis options and the closed loop.
-pub(crate) struct Ctx<'a> {
+pub(crate) struct SystemCtx<'a> {
     pub asm: &'a Assumptions,
     pub free: &'a [String],
     pub plant: &'a MechanicalSystem,
@@ -58,7 +58,7 @@ pub(crate) struct Ctx<'a> {
 pub fn solve(p: &Problem) -> anyhow::Result<Report> {
     let inp = input::read(p)?;
     let lp = compute::closed_loop::close(&inp.plant, &inp.laws);
-    let cx = Ctx {
+    let cx = SystemCtx {
         asm: &inp.assumptions,
         free: &inp.free,
         plant: &inp.plant,

@@ -8,7 +8,7 @@ use super::compute::stages::{self, Corrected, Feedforward, IntegralLoop, RestSta
 use super::report::{
     expr_value, law_text, push_conditions, ratfun_rows, ratfun_value, routh_section, vector,
 };
-use super::{analysis_error, Ctx};
+use super::{analysis_error, SystemCtx};
 use crate::report::{Report, Section, Value};
 use crate::symbolic::expr::Expr;
 use crate::symbolic::sign::Sign;
@@ -16,7 +16,7 @@ use crate::symbolic::RatFun;
 
 /// `equilibrium`: q̄, det, outputs and errors; without a law and with det K̄ = 0, the
 /// continuum of equilibria or the steady drift.
-pub(crate) fn equilibrium(cx: &Ctx, report: &mut Report) -> anyhow::Result<RestState> {
+pub(crate) fn equilibrium(cx: &SystemCtx, report: &mut Report) -> anyhow::Result<RestState> {
     let rest = stages::rest_state(cx.plant, cx.laws, cx.lp, cx.asm).map_err(analysis_error)?;
     report.sections.push(match &rest {
         RestState::Open(r) => open_rest_section(cx, r),
@@ -30,7 +30,7 @@ pub(crate) fn equilibrium(cx: &Ctx, report: &mut Report) -> anyhow::Result<RestS
 }
 
 /// The unique equilibrium (q̄, 0).
-fn equilibrium_section(cx: &Ctx, eq: &Equilibrium, on_target: bool, st: &Steady) -> Section {
+fn equilibrium_section(cx: &SystemCtx, eq: &Equilibrium, on_target: bool, st: &Steady) -> Section {
     let mut sec = Section::new("equilibrium", "Equilibrium (q̄, 0)");
     sec.push("q_bar", "q̄", vector(&eq.q));
     let det_label = if cx.lp.integrators.is_empty() {
@@ -59,7 +59,7 @@ fn equilibrium_section(cx: &Ctx, eq: &Equilibrium, on_target: bool, st: &Steady)
 }
 
 /// The open-loop rest states of a system with det K̄ = 0 (no law).
-fn open_rest_section(cx: &Ctx, rest: &Rest) -> Section {
+fn open_rest_section(cx: &SystemCtx, rest: &Rest) -> Section {
     let mut sec = Section::new("equilibrium", "Equilibria of the free system (det K̄ = 0)");
     sec.push("det", "det K̄", Value::Expr(expr_value(&Expr::zero())));
     sec.push("unique", "unique equilibrium", Value::Bool(false));
@@ -136,7 +136,7 @@ fn continuum_text(particular: &[RatFun], directions: &[Vec<RatFun>]) -> String {
 }
 
 /// x_a − x_b of every spring at q₀ (x_a for a spring to the ground).
-fn deflections(cx: &Ctx, q0: &[RatFun]) -> Vec<RatFun> {
+fn deflections(cx: &SystemCtx, q0: &[RatFun]) -> Vec<RatFun> {
     cx.plant
         .springs
         .iter()
@@ -154,7 +154,7 @@ pub(crate) struct EnergyVerdict {
 }
 
 /// `definiteness` and `lyapunov` (loops without integrators).
-pub(crate) fn energy(cx: &Ctx, report: &mut Report) -> EnergyVerdict {
+pub(crate) fn energy(cx: &SystemCtx, report: &mut Report) -> EnergyVerdict {
     let mut out = EnergyVerdict {
         decides: false,
         verdict: String::new(),
@@ -232,7 +232,7 @@ pub(crate) struct RouthPass {
 
 /// `characteristic`, `routh` and `stability`.
 pub(crate) fn routh(
-    cx: &Ctx,
+    cx: &SystemCtx,
     report: &mut Report,
     energy: EnergyVerdict,
 ) -> anyhow::Result<RouthPass> {
@@ -281,7 +281,7 @@ pub(crate) fn routh(
 
 /// `transfer`: the single loop's P, C, W, W_e and final-value errors, or without a
 /// law P(s) from a force on `[analysis] input` to each sensor.
-pub(crate) fn transfer(cx: &Ctx, report: &mut Report) -> anyhow::Result<()> {
+pub(crate) fn transfer(cx: &SystemCtx, report: &mut Report) -> anyhow::Result<()> {
     let laws = cx.laws;
     if laws.is_empty() {
         return open_transfer(cx, report);
@@ -303,7 +303,7 @@ pub(crate) fn transfer(cx: &Ctx, report: &mut Report) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn transfer_section(cx: &Ctx, law: &ActuatorLaw, t: &analysis::Transfer) -> Section {
+fn transfer_section(cx: &SystemCtx, law: &ActuatorLaw, t: &analysis::Transfer) -> Section {
     let mut sec = Section::new("transfer", "Transfer functions");
     let y = &cx.plant.sensors[law.sensor].name;
     let e = |r: &RatFun| Value::Expr(ratfun_value(r));
@@ -333,7 +333,7 @@ fn transfer_section(cx: &Ctx, law: &ActuatorLaw, t: &analysis::Transfer) -> Sect
 }
 
 /// P(s) = y(s)/u(s) of the free system for a force u on the body `[analysis] input`.
-fn open_transfer(cx: &Ctx, report: &mut Report) -> anyhow::Result<()> {
+fn open_transfer(cx: &SystemCtx, report: &mut Report) -> anyhow::Result<()> {
     let plant = cx.plant;
     let Some(a) = cx.an.input else {
         if !plant.sensors.is_empty() && cx.an.transfer != Some(false) {
@@ -366,7 +366,7 @@ fn open_transfer(cx: &Ctx, report: &mut Report) -> anyhow::Result<()> {
 /// `feedforward`: the constant u_ffw that puts every output on its reference, and the
 /// corrected loop (for the numeric instance).
 pub(crate) fn feedforward(
-    cx: &Ctx,
+    cx: &SystemCtx,
     report: &mut Report,
     rest: &RestState,
 ) -> anyhow::Result<Option<Box<Corrected>>> {
@@ -408,7 +408,7 @@ pub(crate) fn feedforward(
 }
 
 /// The laws with u_ffw added, their recomputed equilibrium and energy, into `sec`.
-fn push_corrected(cx: &Ctx, sec: &mut Section, c: &Corrected) {
+fn push_corrected(cx: &SystemCtx, sec: &mut Section, c: &Corrected) {
     sec.push("F_ffw", "u_ffw", vector(&c.u));
     for l in &c.laws {
         sec.notes.push(law_text(cx.plant, l));
@@ -429,7 +429,10 @@ fn push_corrected(cx: &Ctx, sec: &mut Section, c: &Corrected) {
 }
 
 /// `integral` and `integral_routh`: the laws with `[analysis] integral_gains`.
-pub(crate) fn integral(cx: &Ctx, report: &mut Report) -> anyhow::Result<Option<IntegralLoop>> {
+pub(crate) fn integral(
+    cx: &SystemCtx,
+    report: &mut Report,
+) -> anyhow::Result<Option<IntegralLoop>> {
     let Some(gains) = &cx.an.integral_gains else {
         return Ok(None);
     };

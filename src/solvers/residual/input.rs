@@ -52,8 +52,10 @@ pub enum SimulatedLaw {
 }
 
 impl SimulatedLaw {
-    pub const ALL: &'static [(&'static str, SimulatedLaw)] =
-        &[("compensated", SimulatedLaw::Compensated), ("gravity", SimulatedLaw::Gravity)];
+    pub const ALL: &'static [(&'static str, SimulatedLaw)] = &[
+        ("compensated", SimulatedLaw::Compensated),
+        ("gravity", SimulatedLaw::Gravity),
+    ];
 }
 
 /// A value as the [define] language reads it (its text) and its number in this run.

@@ -9,7 +9,7 @@
 use super::closed_loop::{ActuatorLaw, Loop, MechanicalSystem};
 use crate::symbolic::expr::{Expr, Var};
 use crate::symbolic::linalg::{
-    coefficients, det_within, linear_form_within, solve, solve_general, solve_within, Budget,
+    coefficients, det_within, linear_form_within, solve, solve_general, solve_within, StageBudget,
 };
 use crate::symbolic::routh::{self, Event, Routh};
 use crate::symbolic::sign::{Assumptions, Inequality, Sign, Verdict};
@@ -39,13 +39,13 @@ pub struct Equilibrium {
 pub fn equilibrium_det(lp: &Loop) -> Result<Expr, SymbolicError> {
     det_within(
         &lp.matrix(&Expr::zero()),
-        &mut Budget::stage("determinant det P(0) of the equilibrium"),
+        &mut StageBudget::stage("determinant det P(0) of the equilibrium"),
     )
 }
 
 /// The unique equilibrium; an error when det P(0) = 0 or the budget is exceeded.
 pub fn equilibrium(lp: &Loop) -> Result<Equilibrium, SymbolicError> {
-    let mut budget = Budget::stage("equilibrium (Cramer's rule)");
+    let mut budget = StageBudget::stage("equilibrium (Cramer's rule)");
     let (x, d) = solve_within(&lp.matrix(&Expr::zero()), &lp.rhs(), &mut budget)?;
     Ok(Equilibrium {
         q: x[..lp.n].to_vec(),
@@ -75,7 +75,7 @@ pub enum Rest {
 
 /// The rest states of K̄ q = b when det K̄ = 0 (see [`Rest`]).
 pub fn rest(lp: &Loop) -> Result<Rest, SymbolicError> {
-    let mut budget = Budget::stage("open-loop equilibria (elimination)");
+    let mut budget = StageBudget::stage("open-loop equilibria (elimination)");
     let k: Vec<Vec<RatFun>> = lp.k.iter().map(|r| r.iter().map(rf).collect()).collect();
     let zeros = vec![zero(); lp.n];
     let directions = match solve_general(&k, &zeros, &mut budget)? {
@@ -183,7 +183,7 @@ pub fn definiteness(a: &[Vec<Expr>], asm: &Assumptions) -> Result<Definiteness, 
     let sym: Vec<Vec<Expr>> = (0..n)
         .map(|i| (0..n).map(|j| (&a[i][j] + &a[j][i]).scale(&half)).collect())
         .collect();
-    let mut budget = Budget::stage("definiteness (principal minors)");
+    let mut budget = StageBudget::stage("definiteness (principal minors)");
     let mut minor = |idx: &[usize]| -> Result<Sign, SymbolicError> {
         Ok(asm.sign(&det_within(&principal(&sym, idx), &mut budget)?))
     };
@@ -359,7 +359,7 @@ fn gradient_ok(lp: &Loop, v: &RatFun, q: &[Expr]) -> bool {
 /// the symbolic determinant exceeds its budget.
 pub fn characteristic(lp: &Loop) -> Result<(Expr, Vec<Expr>), SymbolicError> {
     let s = s_var();
-    let mut budget = Budget::stage("characteristic polynomial det P(s)");
+    let mut budget = StageBudget::stage("characteristic polynomial det P(s)");
     let p = det_within(&lp.matrix(&Expr::var(s)), &mut budget)?;
     let c = coefficients(&p, s);
     Ok((p, c))
@@ -501,7 +501,7 @@ pub fn transfer(
         .collect();
     let mut ea = vec![zero(); n];
     ea[law.actuator] = RatFun::from(Expr::one());
-    let mut budget = Budget::stage("transfer function P(s)");
+    let mut budget = StageBudget::stage("transfer function P(s)");
     let plant_tf = linear_form_within(&open, &ea, &ys, &mut budget)?;
     let mut controller = rf(&law.kp);
     if let Some(ki) = &law.ki {
@@ -516,7 +516,7 @@ pub fn transfer(
     if law.ki.is_some() {
         g[n] = RatFun::from(Expr::one());
     }
-    let mut budget = Budget::stage("transfer function W(s)");
+    let mut budget = StageBudget::stage("transfer function W(s)");
     let closed = linear_form_within(&lp.matrix(&s), &g, &ys, &mut budget)?;
     // W_e = 1 − N/d = (d − N)/d, built at once (one normalisation).
     let error = RatFun::new(&closed.den - &closed.num, closed.den.clone())?;
@@ -560,7 +560,7 @@ pub fn feedforward(
     }
     let mut rhs = lp.b.clone();
     rhs.extend(laws.iter().map(|l| l.r.clone()));
-    let mut budget = Budget::stage("feedforward (Cramer's rule)");
+    let mut budget = StageBudget::stage("feedforward (Cramer's rule)");
     if det_within(&a, &mut budget)?.is_zero() {
         return Ok(None);
     }

@@ -6,7 +6,7 @@
 use super::analysis::{self, Definiteness, Equilibrium, Lyapunov, Rest, RouthResult, Transfer};
 use super::closed_loop::{close, ActuatorLaw, Loop, MechanicalSystem};
 use crate::symbolic::expr::Expr;
-use crate::symbolic::linalg::{linear_form_within, Budget};
+use crate::symbolic::linalg::{linear_form_within, StageBudget};
 use crate::symbolic::sign::{Assumptions, Inequality, Sign};
 use crate::symbolic::{RatFun, SymbolicError};
 
@@ -208,7 +208,7 @@ pub fn open_transfer(plant: &MechanicalSystem, a: usize) -> Result<Vec<RatFun>, 
                 .zip(&sn.cv)
                 .map(|(c, v)| c + &(v * &s))
                 .collect();
-        let mut budget = Budget::stage("transfer function P(s)");
+        let mut budget = StageBudget::stage("transfer function P(s)");
         out.push(linear_form_within(&open, &ea, &ys, &mut budget)?);
     }
     Ok(out)
