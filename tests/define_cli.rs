@@ -391,3 +391,20 @@ fn numeric_built_ins_match_the_exact_model_planar() {
 fn numeric_built_ins_match_the_exact_model_spatial() {
     numeric_model_matches_exact(SPATIAL);
 }
+
+/// Fuzz reproducer (seed 1): a link of length 1e-300 makes every exact coefficient
+/// thousands of bits long; the rational-function stages of the exact evaluation ran for
+/// minutes because their budget counted terms, not coefficient length. Now the budget
+/// weighs each product by the coefficients' words and stops the stage (exit 2).
+#[test]
+fn long_exact_coefficients_exhaust_the_budget_instead_of_hanging() {
+    let out = solve()
+        .arg("tests/fixtures/define/long_coefficients.toml")
+        .timeout(Duration::from_secs(60))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("exceeds its budget"), "{err}");
+    assert!(err.contains("define.reduced_inertia"), "{err}");
+}

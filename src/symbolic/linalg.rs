@@ -94,20 +94,24 @@ impl StageBudget {
         Ok(p)
     }
 
-    /// a · b of rational functions, charged by the products of their parts.
+    /// a · b of rational functions, charged by the products of their parts (weighted by
+    /// coefficient length as in [`StageBudget::mul`]).
     pub fn mul_ratfun(&mut self, a: &RatFun, b: &RatFun) -> Result<RatFun, SymbolicError> {
         let (an, ad, bn, bd) = (a.num.len(), a.den.len(), b.num.len(), b.den.len());
-        self.charge(((an * bd + ad * bn) as u64 + (an * bn + ad * bd) as u64) * 2)?;
+        let products = ((an * bd + ad * bn) as u64 + (an * bn + ad * bd) as u64) * 2;
+        self.charge(products.saturating_mul(ratfun_weight(a, b)))?;
         let p = a * b;
         self.size(&p.num)?;
         self.size(&p.den)?;
         Ok(p)
     }
 
-    /// a + b of rational functions, charged by the cross products.
+    /// a + b of rational functions, charged by the cross products (weighted by coefficient
+    /// length as in [`StageBudget::mul`]).
     pub fn add_ratfun(&mut self, a: &RatFun, b: &RatFun) -> Result<RatFun, SymbolicError> {
         let (an, ad, bn, bd) = (a.num.len(), a.den.len(), b.num.len(), b.den.len());
-        self.charge(((an * bd + ad * bn + ad * bd) as u64) * 2)?;
+        let products = ((an * bd + ad * bn + ad * bd) as u64) * 2;
+        self.charge(products.saturating_mul(ratfun_weight(a, b)))?;
         let p = a + b;
         self.size(&p.num)?;
         self.size(&p.den)?;
@@ -149,6 +153,14 @@ fn words(e: &Expr) -> u64 {
         .max()
         .unwrap_or(0)
         / 64
+}
+
+/// (1 + w_a + w_b)² for the longest coefficients of two rational functions, w in 64-bit
+/// words beyond the first: the cost factor of one product of their terms.
+fn ratfun_weight(a: &RatFun, b: &RatFun) -> u64 {
+    let wa = words(&a.num).max(words(&a.den));
+    let wb = words(&b.num).max(words(&b.den));
+    (1 + wa + wb).saturating_pow(2)
 }
 
 /// det A by expansion along the rows with memoized minors (fraction-free, exact for any
