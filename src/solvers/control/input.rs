@@ -28,6 +28,8 @@ pub enum Scheme {
     AdaptiveSlotineLi,
     /// τ = Jᵀ K_P (p_d − f(q)) − K_D q̇ + g(q).
     CartesianPdGravity,
+    /// τ = M J⁻¹ (ẍ_d + K_D (ẋ_d − ẋ) + K_P (x_d − x) − J̇ q̇) + c + g (square J).
+    CartesianFeedbackLinearization,
     /// u = β K_P (q_d − q) − K_D q̇ + u_{k−1}, u_k = β K_P (q_d − q_k) + u_{k−1}.
     IterativeLearning,
 }
@@ -63,6 +65,10 @@ pub const SCHEMES: &[(&str, Scheme)] = &[
     ("adaptive_slotine_li", Scheme::AdaptiveSlotineLi),
     ("cartesian_pd_gravity", Scheme::CartesianPdGravity),
     ("iterative_learning", Scheme::IterativeLearning),
+    (
+        "cartesian_feedback_linearization",
+        Scheme::CartesianFeedbackLinearization,
+    ),
 ];
 
 /// The keys of `[law]` each scheme takes besides `scheme`, `kp`, `kd`, `friction`.
@@ -72,7 +78,7 @@ fn extra_keys(s: Scheme) -> &'static [&'static str] {
         Scheme::FeedbackLinearization => &[],
         Scheme::Passivity => &["lambda"],
         Scheme::AdaptiveSlotineLi => &["lambda", "gamma", "known"],
-        Scheme::CartesianPdGravity => &["p_d"],
+        Scheme::CartesianPdGravity | Scheme::CartesianFeedbackLinearization => &["p_d"],
         Scheme::IterativeLearning => &["q_d", "beta", "tolerance", "u0", "iterations"],
     }
 }
@@ -120,7 +126,11 @@ pub fn read(p: &Problem) -> anyhow::Result<ControlInput> {
     let n = chain.joints.len();
     let conv = Conv::new(p);
     let task = if chain.planar { 2 } else { 3 };
-    let kdim = if scheme == Scheme::CartesianPdGravity {
+    let cart_fbl = scheme == Scheme::CartesianFeedbackLinearization;
+    if cart_fbl && task != n {
+        return Err(square(p, law, n, task).into());
+    }
+    let kdim = if scheme == Scheme::CartesianPdGravity || cart_fbl {
         task
     } else {
         n
@@ -132,7 +142,12 @@ pub fn read(p: &Problem) -> anyhow::Result<ControlInput> {
     let kd = match &law.kd {
         None if friction => vec![vec![Expr::zero(); n]; n],
         kd => conv
-            .gain(kd.as_ref(), "law.kd", n, friction)?
+            .gain(
+                kd.as_ref(),
+                "law.kd",
+                if cart_fbl { task } else { n },
+                friction,
+            )?
             .expect("required"),
     };
     let opt = |m: &Option<MatOrDiag>, key: &str| match m {
@@ -155,6 +170,21 @@ pub fn read(p: &Problem) -> anyhow::Result<ControlInput> {
         torque_bound: torque_bound(&conv, law, n)?,
         chain,
     })
+}
+
+/// Cartesian feedback linearization needs J⁻¹: as many joints as task coordinates.
+fn square(p: &Problem, law: &LawSection, n: usize, task: usize) -> InputError {
+    err(
+        p,
+        "law.scheme",
+        law.scheme.span(),
+        format!(
+            "scheme `cartesian_feedback_linearization` needs a square Jacobian: the robot has \
+             {n} joints and the task {task} coordinates"
+        ),
+        "use a robot with as many joints as task coordinates (2 planar, 3 spatial), or a \
+         joint-space scheme",
+    )
 }
 
 fn scheme(p: &Problem, law: &LawSection) -> Result<Scheme, InputError> {

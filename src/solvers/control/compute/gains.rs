@@ -262,6 +262,7 @@ fn scheme_conditions(input: &Input) -> Vec<Condition> {
     };
     match input.scheme {
         Scheme::FeedbackLinearization => vec![text("hurwitz", "s² + K_D s + K_P Hurwitz", "every joint's s² + k_D,i s + k_P,i has its roots in the left half-plane (k_P,i, k_D,i > 0); critically damped for k_D,i = 2 √k_P,i")],
+        Scheme::CartesianFeedbackLinearization => vec![text("hurwitz", "s² + K_D s + K_P Hurwitz", "every task direction's s² + k_D,i s + k_P,i has its roots in the left half-plane (k_P,i, k_D,i > 0)"), text("nonsingular", "det J(q) ≠ 0", "J(q) invertible along the motion: the law is undefined where det J(q) = 0 (signal det_J)")],
         Scheme::AdaptiveSlotineLi => vec![text("gamma_positive", "Γ ≻ 0", "the adaptation gain Γ symmetric positive definite"), text("lambda_positive", "Λ ≻ 0", "Λ = K_D⁻¹ K_P (or the given Λ) positive definite")],
         Scheme::Passivity => vec![text("lambda_positive", "Λ ≻ 0", "Λ = K_D⁻¹ K_P (or the given Λ) positive definite")],
         Scheme::IterativeLearning => vec![text("contraction", "β K_P,min > 2α", "the learning map is a contraction: ‖q_k − q_d‖ ≤ ρ ‖q_{k−1} − q_d‖ with ρ = α/(β K_P,min − α) < 1")],

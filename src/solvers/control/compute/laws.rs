@@ -56,6 +56,7 @@ pub fn law(input: &Input, t: &Terms) -> Result<Law, ControlError> {
         Scheme::FeedbackLinearization => feedback_linearization(input, t),
         Scheme::Passivity | Scheme::AdaptiveSlotineLi => slotine_li(input, t),
         Scheme::CartesianPdGravity => cartesian(input, t),
+        Scheme::CartesianFeedbackLinearization => cartesian_linearization(input, t),
     }
 }
 
@@ -361,4 +362,87 @@ fn cartesian(input: &Input, t: &Terms) -> Result<Law, ControlError> {
 pub fn singular(j: &[Vec<Expr>]) -> Expr {
     let jjt = super::matrix::mul(j, &transpose(j));
     crate::symbolic::linalg::det(&jjt)
+}
+
+/// ẋ = J q̇ and J̇ q̇ = Σ_k ∂(J q̇)/∂q_k q̇_k (exact).
+fn task_velocity(j: &[Vec<Expr>]) -> (Vec<Expr>, Vec<Expr>) {
+    let n = j.first().map_or(0, Vec::len);
+    let dx = mul_vec(j, &qdot(n));
+    let jdot_qd = dx
+        .iter()
+        .map(|x| {
+            (1..=n).fold(Expr::zero(), |acc, k| {
+                &acc + &(&x.diff(Var::q(k as u16)) * &Expr::qd(k as u16))
+            })
+        })
+        .collect();
+    (dx, jdot_qd)
+}
+
+/// adj(J), the transposed cofactors (J⁻¹ = adj(J) / det J for a square J).
+fn adjugate(j: &[Vec<Expr>]) -> Vec<Vec<Expr>> {
+    let n = j.len();
+    if n == 1 {
+        return vec![vec![Expr::one()]];
+    }
+    (0..n)
+        .map(|r| {
+            (0..n)
+                .map(|c| {
+                    let d = crate::symbolic::linalg::det(&crate::symbolic::linalg::minor(j, c, r));
+                    if (r + c) % 2 == 0 {
+                        d
+                    } else {
+                        -&d
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// τ = M(q) a + c(q, q̇) + g(q), a = J⁻¹ (ẍ_d + K_D (ẋ_d − J q̇) + K_P (x_d − f(q)) − J̇ q̇)
+/// = adj(J) (…) / det J; x_d given: regulation (ẋ_d = ẍ_d = 0).
+fn cartesian_linearization(input: &Input, t: &Terms) -> Result<Law, ControlError> {
+    let n = t.g.len();
+    let (p, j) = kinematics(input)?;
+    let m = p.len();
+    let (dx, jdot_qd) = task_velocity(&j);
+    let (pd, dpd, ddpd) = match &input.p_d {
+        Some(v) => (v.clone(), vec![Expr::zero(); m], vec![Expr::zero(); m]),
+        None => (signals("p_d", m), signals("dp_d", m), signals("ddp_d", m)),
+    };
+    let v = add(
+        &ddpd,
+        &add(
+            &mul_vec(&input.kd, &sub(&dpd, &dx)),
+            &mul_vec(&input.kp, &sub(&pd, &p)),
+        ),
+    );
+    let w = sub(&v, &jdot_qd);
+    let det = crate::symbolic::linalg::det(&j);
+    let adj_w = mul_vec(&adjugate(&j), &w);
+    let tau = add(
+        &add(&mul_vec(&t.m, &signals("a", n)), &t.c),
+        &add(&t.g, &t.friction),
+    );
+    let sig = vec![
+        signal("adj_J_w", "adj(J) (ẍ_d + K_D (ẋ_d − J q̇) + K_P (x_d − f(q)) − J̇ q̇), the numerators of a = J⁻¹ (…) = adj(J) (…) / det J in τ", adj_w),
+        signal("det_J", "det J(q) (the law is singular where it vanishes)", vec![det]),
+        signal("p", "x = f(q)", p),
+        signal("dJ_dq", "J̇(q, q̇) q̇", jdot_qd),
+        Signal {
+            cols: Some(n),
+            ..signal("J", "J(q) = ∂f/∂q", j.into_iter().flatten().collect())
+        },
+    ];
+    Ok(Law {
+        formula: "τ = M(q) J⁻¹(q) (ẍ_d + K_D (ẋ_d − ẋ) + K_P (x_d − x) − J̇(q) q̇) + c(q, q̇) + g(q) (+ F_v q̇), x = f(q), ẋ = J(q) q̇".into(),
+        closed_loop: "ë + K_D ė + K_P e = 0, e = x_d − x (Cartesian space; linear and decoupled for diagonal gains), where det J(q) ≠ 0".into(),
+        characteristic: characteristic(&input.kp, &input.kd),
+        lyapunov: "exponential convergence of e when K_P, K_D ≻ 0 (each task direction: s² + k_D,i s + k_P,i Hurwitz), as long as q stays away from det J(q) = 0".into(),
+        needs_model: "M(q), c(q, q̇), g(q) (and F_v); f(q), J(q), J̇(q, q̇): the whole model and a square J".into(),
+        needs_measurements: "q, q̇; x_d, ẋ_d, ẍ_d".into(),
+        ..base(tau, sig)
+    })
 }
