@@ -204,3 +204,39 @@ fn an_unmet_gain_condition_is_reported_with_its_numbers() {
     let gd = &common::json_item(&doc, "law.g_d")["value"];
     assert!(gd.to_string().contains("\"0\""), "{gd}");
 }
+
+#[test]
+fn cartesian_feedback_linearization_checks_its_gains_and_a_square_jacobian() {
+    let s = "[law]\nscheme = \"cartesian_feedback_linearization\"\n";
+    bad(
+        "cfl_size.toml",
+        &format!("{s}kp = [1, 2, 3]\nkd = 1\n"),
+        &["law.kp", "3 entries", "expected a scalar, 2"],
+    );
+    bad(
+        "cfl_kd_size.toml",
+        &format!("{s}kp = 1\nkd = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\n"),
+        &["law.kd", "expected a scalar, 2"],
+    );
+    bad(
+        "cfl_neg.toml",
+        &format!("{s}kp = [4, -1]\nkd = 1\n"),
+        &["law.kp[1]", "negative"],
+    );
+    bad(
+        "cfl_zero.toml",
+        &format!("{s}kp = 1\nkd = [0, 2]\n"),
+        &["law.kd[0]", "zero"],
+    );
+    let redundant = format!(
+        "{}\n  {{ joint = \"R\", length = 1, mass = 1, com = 0.5 }},\n]\n{s}kp = 1\nkd = 1\n",
+        ROBOT.trim_end().trim_end_matches(']')
+    );
+    let f = common::scratch_file("control", "cfl_redundant.toml", &redundant);
+    let out = solve().arg(&f).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    for w in ["law.scheme", "square Jacobian", "3 joints and the task 2"] {
+        assert!(err.contains(w), "`{w}` not in {err}");
+    }
+}
