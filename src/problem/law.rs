@@ -10,7 +10,8 @@ use serde::Deserialize;
 #[serde(deny_unknown_fields)]
 pub struct LawSection {
     /// `pd_gravity`, `pd_gravity_desired`, `feedback_linearization`, `passivity`,
-    /// `adaptive_slotine_li`, `cartesian_pd_gravity`, `iterative_learning`.
+    /// `adaptive_slotine_li`, `cartesian_pd_gravity`, `cartesian_feedback_linearization`,
+    /// `iterative_learning`.
     pub scheme: Name,
     /// Proportional gain K_P (n×n; a scalar, a diagonal or full rows) [N m/rad | N/m].
     pub kp: Option<MatOrDiag>,
@@ -22,7 +23,8 @@ pub struct LawSection {
     pub gamma: Option<MatOrDiag>,
     /// The set-point q_d [rad | m] (regulation; constant angles for an exact g(q_d)).
     pub q_d: Option<NumVec>,
-    /// The Cartesian set-point p_d [m] (cartesian_pd_gravity).
+    /// The Cartesian set-point p_d [m] (cartesian_pd_gravity,
+    /// cartesian_feedback_linearization).
     pub p_d: Option<NumVec>,
     /// Viscous friction coefficients F_v, one per joint (τ_f = F_v q̇).
     pub friction: Option<NumVec>,

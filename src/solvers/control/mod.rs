@@ -3,7 +3,8 @@
 //! conditions: PD with gravity compensation at q or at q_d (α ≥ sup ‖∂g/∂q‖,
 //! K_P,min > α), joint-space feedback linearization, the Slotine–Li passivity-based law
 //! and its adaptive version (regressor Y(q, q̇, q̇_r, q̈_r), parameter vector a, update
-//! law), Cartesian PD with gravity compensation, and the iterative learning of gravity
+//! law), Cartesian PD with gravity compensation, Cartesian feedback linearization
+//! (square J, J⁻¹ = adj(J)/det J), and the iterative learning of gravity
 //! (contraction, bound, iteration count and the actual sequence of equilibria).
 //! See docs/control.md.
 //!
