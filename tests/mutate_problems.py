@@ -700,11 +700,37 @@ def check_exit(v, status, err):
     return []
 
 
+def input_strings(text):
+    """The string values of the mutated input (titles, descriptions), which `solve` echoes
+    verbatim: a word `inf` that the user wrote inside one is not a computed value."""
+    try:
+        doc = tomllib.loads(text.decode("utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return []
+    found, stack = [], [doc]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, dict):
+            stack.extend(x.values())
+        elif isinstance(x, list):
+            stack.extend(x)
+        elif isinstance(x, str) and NONFINITE.search(x):
+            found.append(x)
+    return found
+
+
+def nonfinite_line(line, echoed):
+    for s in echoed:
+        line = line.replace(s, "")
+    return NONFINITE.search(line)
+
+
 def check_stdout(v, out, json_mode):
     if json_mode and out.strip():
         return check_json(out, v["solver"])
     lines = out.split("\n")
-    hits = [k for k, ln in enumerate(lines) if NONFINITE.search(ln)]
+    echoed = input_strings(v.get("text", b""))
+    hits = [k for k, ln in enumerate(lines) if nonfinite_line(ln, echoed)]
     if not hits:
         return []
     check = "--check" in v["argv"]
