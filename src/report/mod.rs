@@ -94,6 +94,30 @@ pub struct Expression {
     pub latex: String,
 }
 
+impl Expression {
+    /// A polynomial expression of the symbolic core in the three notations.
+    pub fn of_expr(e: &crate::symbolic::Expr) -> Self {
+        let n = crate::symbolic::to_notations(e);
+        Expression {
+            text: n.text,
+            infix: n.infix,
+            latex: n.latex,
+        }
+    }
+
+    /// A rational function in the three notations (a polynomial prints as one).
+    pub fn of_ratfun(r: &crate::symbolic::RatFun) -> Self {
+        match r.as_expr() {
+            Some(e) => Expression::of_expr(e),
+            None => Expression {
+                text: r.to_text(),
+                infix: r.to_infix(),
+                latex: r.to_latex(),
+            },
+        }
+    }
+}
+
 /// The value of an item.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Value {

@@ -13,7 +13,7 @@ use crate::algorithms::lagrange::Model;
 use crate::algorithms::parametrization::Parametrization;
 use crate::model::exact::{self, SymChain};
 use crate::report::{Cell, Expression, Report, Section, Table, Value};
-use crate::symbolic::{to_notations, Expr, RatFun};
+use crate::symbolic::{Expr, RatFun};
 use num_traits::Zero;
 use std::collections::BTreeSet;
 
@@ -239,12 +239,7 @@ fn definiteness_section(d: &Inertia) -> Section {
 
 /// An expression in the report's three notations.
 pub fn expression(e: &Expr) -> Expression {
-    let n = to_notations(e);
-    Expression {
-        text: n.text,
-        infix: n.infix,
-        latex: n.latex,
-    }
+    Expression::of_expr(e)
 }
 
 fn ratfun_expression(r: &RatFun) -> Expression {

@@ -6,26 +6,6 @@ use nalgebra::DMatrix;
 
 use crate::define::{DefValue, Evaluation, ExactMatrix};
 use crate::report::{Expression, Section, Value};
-use crate::symbolic::{to_notations, RatFun};
-
-/// A rational function in the three notations.
-pub fn expression(r: &RatFun) -> Expression {
-    match r.as_expr() {
-        Some(e) => {
-            let n = to_notations(e);
-            Expression {
-                text: n.text,
-                infix: n.infix,
-                latex: n.latex,
-            }
-        }
-        None => Expression {
-            text: r.to_text(),
-            infix: r.to_infix(),
-            latex: r.to_latex(),
-        },
-    }
-}
 
 fn empty(rows: usize, cols: usize) -> Value {
     Value::Text(format!(
@@ -39,15 +19,15 @@ pub fn exact_value(x: &ExactMatrix) -> Value {
         return empty(x.rows, x.cols);
     }
     if x.rows * x.cols == 1 {
-        return Value::Expr(expression(&x.entries[0]));
+        return Value::Expr(Expression::of_ratfun(&x.entries[0]));
     }
     if x.cols == 1 {
-        return Value::ExprVector(x.entries.iter().map(expression).collect());
+        return Value::ExprVector(x.entries.iter().map(Expression::of_ratfun).collect());
     }
     Value::ExprMatrix(
         x.to_rows()
             .iter()
-            .map(|r| r.iter().map(expression).collect())
+            .map(|r| r.iter().map(Expression::of_ratfun).collect())
             .collect(),
     )
 }

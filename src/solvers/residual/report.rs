@@ -9,27 +9,8 @@ use super::input::{ResidualCase, ResidualInput, ResidualKind, Source};
 use crate::algorithms::residual::Simulated;
 use crate::define::{DefValue, Evaluation};
 use crate::report::{Expression, Line, Report, Section, Series, Value};
-use crate::symbolic::{to_notations, RatFun};
 
 const E_STEP: f64 = 0.632_120_558_828_557_7; // 1 − e^{−1}
-
-fn expression(r: &RatFun) -> Expression {
-    match r.as_expr() {
-        Some(e) => {
-            let n = to_notations(e);
-            Expression {
-                text: n.text,
-                infix: n.infix,
-                latex: n.latex,
-            }
-        }
-        None => Expression {
-            text: r.to_text(),
-            infix: r.to_infix(),
-            latex: r.to_latex(),
-        },
-    }
-}
 
 fn numbers(m: &DMatrix<f64>) -> Value {
     match m.shape() {
@@ -49,12 +30,12 @@ fn value(e: &Evaluation) -> Value {
         DefValue::Exact { value, .. } => value,
     };
     match (x.rows, x.cols) {
-        (1, 1) => Value::Expr(expression(&x.entries[0])),
-        (_, 1) => Value::ExprVector(x.entries.iter().map(expression).collect()),
+        (1, 1) => Value::Expr(Expression::of_ratfun(&x.entries[0])),
+        (_, 1) => Value::ExprVector(x.entries.iter().map(Expression::of_ratfun).collect()),
         _ => Value::ExprMatrix(
             x.to_rows()
                 .iter()
-                .map(|r| r.iter().map(expression).collect())
+                .map(|r| r.iter().map(Expression::of_ratfun).collect())
                 .collect(),
         ),
     }
@@ -64,7 +45,7 @@ fn value(e: &Evaluation) -> Value {
 fn entry_text(e: &Evaluation, i: usize) -> Option<String> {
     let x = e.exact()?;
     let r = &x.entries[i];
-    (!r.is_zero()).then(|| expression(r).text)
+    (!r.is_zero()).then(|| Expression::of_ratfun(r).text)
 }
 
 /// A value's text without the parentheses added for [define]; numbers shortest.
@@ -274,7 +255,7 @@ fn response_items(s: &mut Section, input: &ResidualInput, case: &ResidualCase, c
             }
             // At a state the numbers are the items' (with their factors), not the text's.
             let tau = match (&input.state, c.tau.exact()) {
-                (None, Some(x)) => expression(&x.entries[i]).text,
+                (None, Some(x)) => Expression::of_ratfun(&x.entries[i]).text,
                 _ => format!("τ_ext,{}", i + 1),
             };
             format!(
