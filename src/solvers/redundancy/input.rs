@@ -609,6 +609,49 @@ fn first<'a>(keys: &[(&'a str, &Option<NumVec>)]) -> Option<(&'a str, std::ops::
         .find_map(|(k, v)| v.as_ref().map(|v| (*k, v.span())))
 }
 
+/// The first given key of each family of bounds: velocity, acceleration, joint ranges
+/// and the sampling time Tc, with their spans.
+struct GivenBounds<'a> {
+    vel: Option<(&'a str, std::ops::Range<usize>)>,
+    acc: Option<(&'a str, std::ops::Range<usize>)>,
+    range: Option<(&'a str, std::ops::Range<usize>)>,
+    tc: Option<(&'a str, std::ops::Range<usize>)>,
+}
+
+fn given_bounds(b: &BoundsSpec) -> GivenBounds<'static> {
+    let vel = first(&[
+        ("qdot", &b.qdot),
+        ("qdot_min", &b.qdot_min),
+        ("qdot_max", &b.qdot_max),
+    ]);
+    let acc = first(&[
+        ("qddot", &b.qddot),
+        ("qddot_min", &b.qddot_min),
+        ("qddot_max", &b.qddot_max),
+    ]);
+    let range = first(&[("q_min", &b.q_min), ("q_max", &b.q_max)]);
+    let tc = b
+        .sampling_time
+        .as_ref()
+        .map(|t| ("sampling_time", t.span.clone()));
+    GivenBounds {
+        vel,
+        acc,
+        range,
+        tc,
+    }
+}
+
+/// Whether the objective's gradient is the built-in joint range (which feeds ranges).
+fn feeds_joint_range(obj: &ObjectiveSection) -> bool {
+    obj.gradient
+        .as_ref()
+        .and_then(|g| g.function.as_ref())
+        .is_some_and(|f| {
+            keyword(ObjectiveKind::ALL, f.get_ref()) == Some(ObjectiveKind::JointRange)
+        })
+}
+
 /// The bounds used at the level: the command's own bound; ranges and, at the
 /// acceleration level, velocity limits through the sampling time; ranges for H =
 /// joint_range. Every bound is two-sided.
@@ -628,28 +671,13 @@ fn bounds_used(
         ))
     };
     two_sided(env, b)?;
-    let vel = first(&[
-        ("qdot", &b.qdot),
-        ("qdot_min", &b.qdot_min),
-        ("qdot_max", &b.qdot_max),
-    ]);
-    let acc = first(&[
-        ("qddot", &b.qddot),
-        ("qddot_min", &b.qddot_min),
-        ("qddot_max", &b.qddot_max),
-    ]);
-    let range = first(&[("q_min", &b.q_min), ("q_max", &b.q_max)]);
-    let tc = b
-        .sampling_time
-        .as_ref()
-        .map(|t| ("sampling_time", t.span.clone()));
-    let joint_range = obj
-        .gradient
-        .as_ref()
-        .and_then(|g| g.function.as_ref())
-        .is_some_and(|f| {
-            keyword(ObjectiveKind::ALL, f.get_ref()) == Some(ObjectiveKind::JointRange)
-        });
+    let GivenBounds {
+        vel,
+        acc,
+        range,
+        tc,
+    } = given_bounds(b);
+    let joint_range = feeds_joint_range(obj);
     let sym = level.symbol();
     let unused_here = match level {
         Level::Velocity => acc.clone(),
