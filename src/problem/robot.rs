@@ -86,60 +86,8 @@ pub fn build(env: &Env, r: &RobotSection) -> Result<RobotModel, InputError> {
         .map(|(i, l)| joint_kind(env, &l.get_ref().joint, i))
         .collect::<Result<Vec<_>, _>>()?;
     match r.kind.get_ref().as_str() {
-        "planar" => {
-            let g = env.vec(&r.gravity, "robot.gravity", Some(2))?;
-            if let Some(c) = &r.convention {
-                return Err(p.error(
-                    "robot.convention",
-                    c.span(),
-                    "a planar chain has no DH convention",
-                    Some("remove `convention`, or use type = \"dh\"".into()),
-                ));
-            }
-            if let Some(t) = &r.tool {
-                return Err(p.error(
-                    "robot.tool",
-                    t.span(),
-                    "a planar chain ends at the tip of its last link",
-                    Some("set the last link's `length` instead".into()),
-                ));
-            }
-            let mut out = Vec::new();
-            for (i, (l, kind)) in links.iter().zip(&kinds).enumerate() {
-                out.push(planar_link(env, l, *kind, i)?);
-            }
-            Ok(build::planar(&out, Vector2::new(g[0], g[1])))
-        }
-        "dh" => {
-            let g = env.vec(&r.gravity, "robot.gravity", Some(3))?;
-            let convention = match r.convention.as_ref().map(|c| c.get_ref().as_str()) {
-                None | Some("standard") => DhConvention::Standard,
-                Some("modified") => DhConvention::Modified,
-                Some(other) => {
-                    let c = r.convention.as_ref().expect("matched Some");
-                    return Err(p.error(
-                        "robot.convention",
-                        c.span(),
-                        format!("unknown DH convention `{other}`"),
-                        Some("use \"standard\" or \"modified\"".into()),
-                    ));
-                }
-            };
-            let tool = match &r.tool {
-                Some(t) => env.vec(t, "robot.tool", Some(3))?,
-                None => vec![0.0; 3],
-            };
-            let mut out = Vec::new();
-            for (i, (l, kind)) in links.iter().zip(&kinds).enumerate() {
-                out.push(dh_link(env, l, *kind, i)?);
-            }
-            Ok(build::dh(
-                &out,
-                convention,
-                Vector3::new(g[0], g[1], g[2]),
-                Vector3::new(tool[0], tool[1], tool[2]),
-            ))
-        }
+        "planar" => build_planar(env, r, &kinds),
+        "dh" => build_dh(env, r, &kinds),
         other => Err(p.error(
             "robot.type",
             r.kind.span(),
@@ -147,6 +95,70 @@ pub fn build(env: &Env, r: &RobotSection) -> Result<RobotModel, InputError> {
             Some("use \"planar\" (a chain in the x–y plane) or \"dh\" (a DH table)".into()),
         )),
     }
+}
+
+/// A planar chain: gravity in the plane, no DH convention and no tool.
+fn build_planar(
+    env: &Env,
+    r: &RobotSection,
+    kinds: &[JointKind],
+) -> Result<RobotModel, InputError> {
+    let p = env.problem;
+    let g = env.vec(&r.gravity, "robot.gravity", Some(2))?;
+    if let Some(c) = &r.convention {
+        return Err(p.error(
+            "robot.convention",
+            c.span(),
+            "a planar chain has no DH convention",
+            Some("remove `convention`, or use type = \"dh\"".into()),
+        ));
+    }
+    if let Some(t) = &r.tool {
+        return Err(p.error(
+            "robot.tool",
+            t.span(),
+            "a planar chain ends at the tip of its last link",
+            Some("set the last link's `length` instead".into()),
+        ));
+    }
+    let mut out = Vec::new();
+    for (i, (l, kind)) in r.links.get_ref().iter().zip(kinds).enumerate() {
+        out.push(planar_link(env, l, *kind, i)?);
+    }
+    Ok(build::planar(&out, Vector2::new(g[0], g[1])))
+}
+
+/// A DH table: gravity in space, the convention (standard by default) and a tool offset.
+fn build_dh(env: &Env, r: &RobotSection, kinds: &[JointKind]) -> Result<RobotModel, InputError> {
+    let p = env.problem;
+    let g = env.vec(&r.gravity, "robot.gravity", Some(3))?;
+    let convention = match r.convention.as_ref().map(|c| c.get_ref().as_str()) {
+        None | Some("standard") => DhConvention::Standard,
+        Some("modified") => DhConvention::Modified,
+        Some(other) => {
+            let c = r.convention.as_ref().expect("matched Some");
+            return Err(p.error(
+                "robot.convention",
+                c.span(),
+                format!("unknown DH convention `{other}`"),
+                Some("use \"standard\" or \"modified\"".into()),
+            ));
+        }
+    };
+    let tool = match &r.tool {
+        Some(t) => env.vec(t, "robot.tool", Some(3))?,
+        None => vec![0.0; 3],
+    };
+    let mut out = Vec::new();
+    for (i, (l, kind)) in r.links.get_ref().iter().zip(kinds).enumerate() {
+        out.push(dh_link(env, l, *kind, i)?);
+    }
+    Ok(build::dh(
+        &out,
+        convention,
+        Vector3::new(g[0], g[1], g[2]),
+        Vector3::new(tool[0], tool[1], tool[2]),
+    ))
 }
 
 fn joint_kind(env: &Env, j: &Name, i: usize) -> Result<JointKind, InputError> {
