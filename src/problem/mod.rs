@@ -12,6 +12,7 @@ pub mod dynamic_model;
 mod env;
 pub mod law;
 pub mod limits;
+pub mod newton_euler;
 pub mod read;
 pub mod residual;
 pub mod robot;
@@ -72,6 +73,8 @@ pub struct ProblemFile {
     pub analysis: Option<system::AnalysisSection>,
     /// `[residual]`: momentum/energy residuals, contacts and faults (solver `residual`).
     pub residual: Option<residual::ResidualSection>,
+    /// `[newton_euler]`: calls, gravity and end-effector wrench (solver `newton_euler`).
+    pub newton_euler: Option<newton_euler::NewtonEulerSection>,
     /// `[define]`: named expressions over the robot's quantities, reported as
     /// `define.<name>` (any solver; see docs/define.md).
     pub define: Option<toml::Spanned<define::DefineTable>>,
@@ -445,6 +448,7 @@ impl Problem {
             ("analysis", d.analysis.is_some()),
             ("residual", d.residual.is_some()),
             ("law", d.law.is_some()),
+            ("newton_euler", d.newton_euler.is_some()),
         ];
         for (name, here) in present {
             if here && !used.contains(&name) {

@@ -11,6 +11,7 @@ pub mod cooperative;
 pub mod dynamic_model;
 pub mod evaluate;
 pub mod linear_system;
+pub mod newton_euler;
 pub mod parametric;
 pub mod redundancy;
 pub mod residual;
@@ -83,6 +84,11 @@ pub const SOLVERS: &[Solver] = &[
         name: "evaluate",
         summary: "only the [define] table: quantities of the robot at a state, exact or numeric",
         mode: SolverMode::Symbolic(evaluate_only),
+    },
+    Solver {
+        name: "newton_euler",
+        summary: "the Newton–Euler recursion step by step (ω, ω̇, a, a_c forward; f, μ, τ backward) and the calls that give M, c, g, T",
+        mode: SolverMode::Numeric(newton_euler::solve),
     },
 ];
 
