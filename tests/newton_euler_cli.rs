@@ -415,6 +415,49 @@ fn gravity_off_is_ne0() {
     }
 }
 
+/// trace = "c", "g", "T" prints the course's calls: τ = c(q, q̇), g(q), ½ M q̇ (and
+/// T = q̇ᵀ τ = ½ q̇ᵀ M q̇).
+#[test]
+fn traced_calls_are_c_g_and_half_m_qdot() {
+    let mut rng = Rng(0x5151_7272_9393_abab);
+    for (round, kind) in KINDS.iter().cycle().take(9).enumerate() {
+        let n = 1 + round % 4;
+        let text = random_problem(&mut rng, *kind, n, "trace = \"TRACE\"");
+        let base = solved(&text.replace("TRACE", "state"));
+        let (m, q, qd) = (&base.model, &base.q, &base.qd);
+        let what = |x: &str| format!("{kind:?} n = {n} round {round}: {x}");
+        let c = solved(&text.replace("TRACE", "c")).report;
+        close(
+            &what("c"),
+            &numbers(&c, "newton_euler.tau"),
+            dynamics::velocity_terms(m, q, qd).as_slice(),
+        );
+        let g = solved(&text.replace("TRACE", "g")).report;
+        close(
+            &what("g"),
+            &numbers(&g, "newton_euler.tau"),
+            dynamics::gravity(m, q).as_slice(),
+        );
+        let t = solved(&text.replace("TRACE", "T")).report;
+        let half_m_qd = dynamics::mass_matrix(m, q) * qd * 0.5;
+        close(
+            &what("½ M q̇"),
+            &numbers(&t, "newton_euler.tau"),
+            half_m_qd.as_slice(),
+        );
+        close(
+            &what("T"),
+            &numbers(&t, "newton_euler.T"),
+            &[qd.dot(&half_m_qd)],
+        );
+        assert!(
+            c.item("data.g1").is_none() && g.item("data.g1").is_some(),
+            "{}",
+            what("g_i items")
+        );
+    }
+}
+
 // --- the command line ----------------------------------------------------------------
 
 const RR: &str = r#"solver = "newton_euler"

@@ -16,8 +16,12 @@ pub struct NewtonEulerSection {
     /// The calls of the course, any of `"M"` (column k = NE₀(q, 0, e_k)), `"c"`
     /// (NE₀(q, q̇, 0)), `"g"` (NE(q, 0, 0)) and `"T"` (½ q̇ᵀ NE₀(q, 0, q̇)).
     pub calls: Option<NameList>,
-    /// Print the per-link quantities of the recursion at the state (default true).
+    /// Print the per-link quantities of the traced call (default true).
     pub steps: Option<bool>,
+    /// The call whose steps are printed: `state` (default: NE(q, q̇, q̈) of
+    /// `[configuration]`), `c` (NE₀(q, q̇, 0)), `g` (NE(q, 0, 0)) or `T` (NE₀(q, 0, q̇/2),
+    /// with T = q̇ᵀ τ).
+    pub trace: Option<Name>,
     /// f_{n+1}: the force the end effector exerts on the environment [N], 2 entries
     /// (planar) or 3 (DH), in `wrench_frame` (default zero).
     pub force: Option<NumVec>,

@@ -26,7 +26,7 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
-use super::input::{GivenWrench, NeCall, NewtonEulerInput, WrenchFrame};
+use super::input::{GivenWrench, NeCall, NewtonEulerInput, Traced, WrenchFrame};
 use crate::algorithms::kinematics;
 use crate::model::{JointKind, RobotModel};
 
@@ -404,8 +404,11 @@ pub fn jacobian_transpose_wrench(
 #[derive(Clone, Debug, PartialEq)]
 pub struct NewtonEulerOutcome {
     pub links: Vec<LinkData>,
-    /// The call at the state, NE(q, q̇, q̈) (NE₀ with gravity off).
+    /// The traced call: NE(q, q̇, q̈) at the state (NE₀ with gravity off), or a call of
+    /// the course.
     pub main: Recursion,
+    /// T = q̇ᵀ NE₀(q, 0, q̇/2) when that call is traced [J].
+    pub traced_kinetic: Option<f64>,
     /// The end-effector wrench in frame n, when one is given.
     pub wrench: Option<EndWrench>,
     /// Jᵀ F_e of that wrench.
@@ -429,23 +432,38 @@ fn wrench_in_last(links: &[LinkData], w: &GivenWrench, point: Vector3<f64>) -> E
     }
 }
 
-/// The recursion at the state and the calls the input lists.
+/// The arguments (q̇, q̈, g0) of the traced call.
+fn traced_arguments(input: &NewtonEulerInput) -> (Vec<f64>, Vec<f64>, Vector3<f64>) {
+    let zero = vec![0.0; input.q.len()];
+    let g = input.model.gravity;
+    match input.traced {
+        Traced::State if input.gravity => (input.qd.clone(), input.qdd.clone(), g),
+        Traced::State => (input.qd.clone(), input.qdd.clone(), Vector3::zeros()),
+        Traced::Velocity => (input.qd.clone(), zero, Vector3::zeros()),
+        Traced::Gravity => (zero.clone(), zero, g),
+        Traced::Kinetic => (
+            zero,
+            input.qd.iter().map(|v| v / 2.0).collect(),
+            Vector3::zeros(),
+        ),
+    }
+}
+
+/// The traced call and the calls the input lists.
 pub fn run(input: &NewtonEulerInput) -> NewtonEulerOutcome {
     let links = link_data(&input.model, input.point, &input.q);
     let point = input.model.tool.p;
-    let g0 = if input.gravity {
-        input.model.gravity
-    } else {
-        Vector3::zeros()
-    };
+    let (qd, qdd, g0) = traced_arguments(input);
     let wrench = input.wrench.map(|w| wrench_in_last(&links, &w, point));
     let main = recursion(
         &links,
-        &input.qd,
-        &input.qdd,
+        &qd,
+        &qdd,
         &g0,
         &wrench.unwrap_or(EndWrench::none(point)),
     );
+    let traced_kinetic = (input.traced == Traced::Kinetic)
+        .then(|| DVector::from_column_slice(&input.qd).dot(&main.tau));
     let jt_wrench = wrench.map(|w| jacobian_transpose_wrench(&input.model, &input.q, &links, &w));
     let has = |c: NeCall| input.calls.contains(&c);
     NewtonEulerOutcome {
@@ -455,6 +473,7 @@ pub fn run(input: &NewtonEulerInput) -> NewtonEulerOutcome {
         kinetic: has(NeCall::Kinetic).then(|| kinetic_energy_by_call(&links, &input.qd, point)),
         links,
         main,
+        traced_kinetic,
         wrench,
         jt_wrench,
     }

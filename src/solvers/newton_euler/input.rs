@@ -35,6 +35,28 @@ impl NeCall {
     ];
 }
 
+/// The call whose steps the report prints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Traced {
+    /// NE(q, q̇, q̈) of `[configuration]` (NE₀ with `gravity = false`), from the wrench.
+    State,
+    /// NE₀(q, q̇, 0) = c(q, q̇).
+    Velocity,
+    /// NE(q, 0, 0) = g(q).
+    Gravity,
+    /// NE₀(q, 0, q̇/2) = ½ M(q) q̇, and T = q̇ᵀ τ.
+    Kinetic,
+}
+
+impl Traced {
+    pub const ALL: &'static [(&'static str, Traced)] = &[
+        ("state", Traced::State),
+        ("c", Traced::Velocity),
+        ("g", Traced::Gravity),
+        ("T", Traced::Kinetic),
+    ];
+}
+
 /// The frame the end-effector wrench is written in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum WrenchFrame {
@@ -67,6 +89,8 @@ pub struct NewtonEulerInput {
     pub q: Vec<f64>,
     pub qd: Vec<f64>,
     pub qdd: Vec<f64>,
+    /// The call whose steps are printed.
+    pub traced: Traced,
     /// Gravity in the recursion at the state (false: NE₀).
     pub gravity: bool,
     /// Print the per-link quantities.
@@ -122,6 +146,7 @@ pub fn read(env: &Env) -> Result<NewtonEulerInput, InputError> {
         gravity: None,
         calls: None,
         steps: None,
+        trace: None,
         force: None,
         moment: None,
         wrench_frame: None,
@@ -133,6 +158,7 @@ pub fn read(env: &Env) -> Result<NewtonEulerInput, InputError> {
         q,
         qd,
         qdd,
+        traced: traced(p, sec)?,
         gravity: sec.gravity.unwrap_or(true),
         steps: sec.steps.unwrap_or(true),
         calls: calls(p, sec)?,
@@ -172,6 +198,40 @@ fn state(env: &Env, n: usize) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), InputErr
     let qd = opt(&c.qdot, "configuration.qdot")?;
     let qdd = opt(&c.qddot, "configuration.qddot")?;
     Ok((q, qd, qdd))
+}
+
+/// The traced call; `gravity` and the wrench belong to the call at the state only.
+fn traced(p: &Problem, sec: &NewtonEulerSection) -> Result<Traced, InputError> {
+    let Some(name) = &sec.trace else {
+        return Ok(Traced::State);
+    };
+    let t = keyword(p, Traced::ALL, name, "newton_euler.trace", "traced call")?;
+    let fixed = [
+        ("gravity", sec.gravity.is_some()),
+        ("force", sec.force.is_some()),
+        ("moment", sec.moment.is_some()),
+        ("wrench_frame", sec.wrench_frame.is_some()),
+    ];
+    if let Some((key, _)) = fixed
+        .iter()
+        .find(|(_, here)| *here)
+        .filter(|_| t != Traced::State)
+    {
+        let msg = format!(
+            "`{key}` sets the call at the state, but trace = \"{}\" prints a call of the course \
+             whose gravity and wrench are fixed",
+            name.get_ref()
+        );
+        let hint = format!("remove `{key}`, or remove trace (the call at the state)");
+        return Err(err(
+            p,
+            &format!("newton_euler.{key}"),
+            name.span(),
+            msg,
+            &hint,
+        ));
+    }
+    Ok(t)
 }
 
 /// The calls, each once.

@@ -6,7 +6,7 @@
 use nalgebra::{DVector, Matrix3, Vector3};
 
 use super::compute::{MomentPoint, NewtonEulerOutcome};
-use super::input::NewtonEulerInput;
+use super::input::{NewtonEulerInput, Traced};
 use crate::model::JointKind;
 use crate::report::{Report, Section, Value};
 
@@ -59,31 +59,52 @@ pub fn build(input: &NewtonEulerInput, out: &NewtonEulerOutcome) -> Report {
     }
 }
 
-fn call_text(input: &NewtonEulerInput, out: &NewtonEulerOutcome) -> String {
-    let ne = if input.gravity {
-        "NE"
-    } else {
-        "NE₀ (gravity off)"
-    };
+/// Whether the traced call has gravity on.
+fn traced_gravity(input: &NewtonEulerInput) -> bool {
+    match input.traced {
+        Traced::State => input.gravity,
+        Traced::Gravity => true,
+        Traced::Velocity | Traced::Kinetic => false,
+    }
+}
+
+/// The traced call: (what it is, the label of its τ).
+fn call_text(input: &NewtonEulerInput, out: &NewtonEulerOutcome) -> (String, &'static str) {
     let wrench = if out.wrench.is_some() {
-        ", backward recursion from the end-effector wrench (f_{n+1}, μ_{n+1})"
+        "backward recursion from the end-effector wrench (f_{n+1}, μ_{n+1})"
     } else {
-        ", backward recursion from f_{n+1} = μ_{n+1} = 0"
+        "backward recursion from f_{n+1} = μ_{n+1} = 0"
     };
-    format!("{ne} at q, q̇, q̈ of [configuration]{wrench}")
+    let (what, label) = match input.traced {
+        Traced::State if input.gravity => ("NE at q, q̇, q̈ of [configuration]", "τ = NE(q, q̇, q̈)"),
+        Traced::State => (
+            "NE₀ (gravity off) at q, q̇, q̈ of [configuration]",
+            "τ = NE₀(q, q̇, q̈)",
+        ),
+        Traced::Velocity => (
+            "NE₀(q, q̇, 0): gravity off, q̈ = 0",
+            "τ = NE₀(q, q̇, 0) = c(q, q̇)",
+        ),
+        Traced::Gravity => ("NE(q, 0, 0): q̇ = q̈ = 0", "τ = NE(q, 0, 0) = g(q)"),
+        Traced::Kinetic => (
+            "NE₀(q, 0, q̇/2): gravity off, velocity 0, acceleration q̇/2 of [configuration]",
+            "τ = NE₀(q, 0, q̇/2) = ½ M(q) q̇",
+        ),
+    };
+    (format!("{what}; {wrench}"), label)
 }
 
 fn main_section(input: &NewtonEulerInput, out: &NewtonEulerOutcome) -> Section {
-    let mut s = Section::new("newton_euler", "Newton–Euler recursion at the state");
-    s.push("call", "call", Value::Text(call_text(input, out)));
-    let label = if input.gravity {
-        "τ = NE(q, q̇, q̈)"
-    } else {
-        "τ = NE₀(q, q̇, q̈)"
-    };
+    let mut s = Section::new("newton_euler", "Newton–Euler recursion");
+    let (what, label) = call_text(input, out);
+    s.push("call", "call", Value::Text(what));
     let unit = uniform_unit(input, ("N·m", "N"));
     let item = s.push("tau", label, Value::from(&out.main.tau));
     item.unit = unit.clone();
+    if let Some(t) = out.traced_kinetic {
+        s.push("T", "T = q̇ᵀ NE₀(q, 0, q̇/2)", Value::Scalar(t))
+            .unit("J");
+    }
     if let (Some(w), Some(jt)) = (&out.wrench, &out.jt_wrench) {
         s.push("f_end", "f_{n+1} (frame n)", vector(&w.force))
             .unit("N");
@@ -130,7 +151,7 @@ fn data_section(input: &NewtonEulerInput, out: &NewtonEulerOutcome) -> Section {
         s.push(&format!("rc{i}"), &format!("r_c{i}"), vector(&l.rc))
             .unit("m");
         s.push(&format!("z{i}"), &format!("z_{i}"), vector(&l.axis));
-        if input.gravity {
+        if traced_gravity(input) {
             s.push(
                 &format!("g{i}"),
                 &format!("g_{i}"),
