@@ -204,6 +204,8 @@ pub enum SolverName {
     Simulation,
     Evaluate,
     Control,
+    #[value(name = "newton_euler")]
+    NewtonEuler,
 }
 
 impl SolverName {

@@ -240,7 +240,7 @@ fn the_html_page_of_every_solver_kind_loads_in_chromium_without_console_messages
     assert!(seen.iter().any(|l| l.contains("boom")), "{seen:?}");
 
     let kinds = one_file_per_solver();
-    assert_eq!(kinds.len(), 9, "{kinds:?}");
+    assert_eq!(kinds.len(), 10, "{kinds:?}");
     for (solver, stem) in kinds {
         let html = solve(&[&format!("problems/{stem}.toml"), "--format", "html"]).stdout;
         let html = String::from_utf8(html).unwrap();

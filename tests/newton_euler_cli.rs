@@ -605,3 +605,27 @@ fn bad_input_exits_2_naming_the_key() {
         &["configuration", "needs a [configuration]"],
     );
 }
+
+#[test]
+fn the_template_solves_as_printed_and_lists_its_keys() {
+    let new = solve().args(["new", "newton_euler"]).assert().success();
+    let template = String::from_utf8(new.get_output().stdout.clone()).unwrap();
+    assert!(template.contains("solver = \"newton_euler\""));
+    let commented = template
+        .lines()
+        .filter(|l| l.trim_start().starts_with('#'))
+        .count();
+    assert!(commented >= 10, "{commented} comment lines");
+    solve()
+        .arg("-")
+        .write_stdin(template)
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("calls"));
+    let keys = solve().args(["keys", "newton_euler"]).assert().success();
+    let out = String::from_utf8(keys.get_output().stdout.clone()).unwrap();
+    assert!(
+        out.contains("calls.T") && out.contains("backward.tau2"),
+        "{out}"
+    );
+}
