@@ -598,12 +598,6 @@ fn bad_input_exits_2_naming_the_key() {
         assert!(RR.contains(from), "{from}");
         fails_with(&RR.replace(from, to), &format!("bad{k}.toml"), needles);
     }
-    let no_state = &RR[..RR.find("[configuration]").unwrap()];
-    fails_with(
-        no_state,
-        "no_state.toml",
-        &["configuration", "needs a [configuration]"],
-    );
 }
 
 #[test]
@@ -627,5 +621,174 @@ fn the_template_solves_as_printed_and_lists_its_keys() {
     assert!(
         out.contains("calls.T") && out.contains("backward.tau2"),
         "{out}"
+    );
+}
+
+// --- exact without a state ------------------------------------------------------------
+
+/// A robot with short decimals and right angles, which the exact core keeps small.
+fn exact_friendly_link(rng: &mut Rng, kind: Kind) -> String {
+    let joint = rng.joint();
+    let d2 = |rng: &mut Rng, lo: f64, hi: f64| format!("{:.2}", rng.in_range(lo, hi));
+    let angles = ["0", "\"pi/2\"", "\"-pi/2\"", "\"pi\""];
+    let angle = |rng: &mut Rng| angles[(rng.next() * 4.0) as usize % 4];
+    match kind {
+        Kind::Planar => format!(
+            "{{ joint = \"{joint}\", length = {}, angle = {}, mass = {}, com = [{}, {}], inertia = {} }}",
+            d2(rng, 0.2, 1.5), angle(rng), d2(rng, 0.5, 5.0), d2(rng, -0.5, 0.5), d2(rng, -0.5, 0.5), d2(rng, 0.01, 0.5)
+        ),
+        Kind::Standard | Kind::Modified => format!(
+            "{{ joint = \"{joint}\", a = {}, alpha = {}, d = {}, theta = {}, mass = {}, com = [{}, {}, {}], inertia = [{}, {}, {}] }}",
+            d2(rng, -1.0, 1.0), angle(rng), d2(rng, -1.0, 1.0), angle(rng), d2(rng, 0.5, 5.0),
+            d2(rng, -0.4, 0.4), d2(rng, -0.4, 0.4), d2(rng, -0.4, 0.4),
+            d2(rng, 0.2, 0.3), d2(rng, 0.2, 0.3), d2(rng, 0.2, 0.3)
+        ),
+    }
+}
+
+/// Without `[configuration]` every printed quantity is exact; evaluated at random
+/// states it equals the numeric run there (1e-9 relative: the exact polynomials are
+/// evaluated in floating point).
+#[test]
+fn exact_steps_equal_the_numeric_steps_at_random_states() {
+    use solve::symbolic::{compile, Var};
+    let mut rng = Rng(0x7777_1234_abcd_0001);
+    for round in 0..6 {
+        let kind = KINDS[round % 3];
+        let n = 1 + round % 3;
+        let links: Vec<String> = (0..n)
+            .map(|_| exact_friendly_link(&mut rng, kind))
+            .collect();
+        let head = match kind {
+            Kind::Planar => "type = \"planar\"\ngravity = [0, -9.81]".to_string(),
+            Kind::Standard => "type = \"dh\"\ngravity = [0, 0, -9.81]".to_string(),
+            Kind::Modified => {
+                "type = \"dh\"\nconvention = \"modified\"\ngravity = [0, 0, -9.81]".to_string()
+            }
+        };
+        let text = format!(
+            "solver = \"newton_euler\"\n[robot]\n{head}\nlinks = [\n  {}\n]\n[newton_euler]\ncalls = [\"M\", \"c\", \"g\", \"T\"]\n",
+            links.join(",\n  ")
+        );
+        let p = parse_str("exact.toml", &text).unwrap();
+        let input = solve::solvers::newton_euler::input::read_exact(&p).unwrap();
+        let o = &input.options;
+        let out = solve::solvers::newton_euler::exact::run_exact(
+            &input.chain,
+            input.point,
+            o.traced,
+            o.gravity,
+            (true, true, true, true),
+        )
+        .unwrap_or_else(|e| panic!("{e}\n{text}"));
+        let vars: Vec<Var> = (1..=n as u16)
+            .flat_map(|i| [Var::q(i), Var::qd(i), Var::qdd(i)])
+            .collect();
+        for _ in 0..4 {
+            let xs: Vec<f64> = (0..3 * n).map(|_| rng.in_range(-2.0, 2.0)).collect();
+            let pick = |k: usize| -> Vec<String> {
+                (0..n).map(|i| format!("{:?}", xs[3 * i + k])).collect()
+            };
+            let state = format!(
+                "[configuration]\nq = [{}]\nqdot = [{}]\nqddot = [{}]\n",
+                pick(0).join(", "),
+                pick(1).join(", "),
+                pick(2).join(", ")
+            );
+            let numeric =
+                solved(&text.replace("[newton_euler]", &format!("{state}[newton_euler]"))).report;
+            let ev = |e: &solve::symbolic::Expr| compile(e, &vars).unwrap().eval(&xs);
+            let evs = |v: &[solve::symbolic::Expr]| v.iter().map(ev).collect::<Vec<f64>>();
+            let what = |x: &str| format!("{kind:?} n = {n} round {round}: {x}\n{text}");
+            let m = &out.main;
+            close_to(
+                &what("tau"),
+                &evs(&m.tau),
+                &numbers(&numeric, "newton_euler.tau"),
+            );
+            for i in 0..n {
+                let k = i + 1;
+                close_to(
+                    &what("omega"),
+                    &evs(&m.omega[i]),
+                    &numbers(&numeric, &format!("forward.omega{k}")),
+                );
+                close_to(
+                    &what("omega_dot"),
+                    &evs(&m.omega_dot[i]),
+                    &numbers(&numeric, &format!("forward.omega_dot{k}")),
+                );
+                close_to(
+                    &what("a"),
+                    &evs(&m.a[i]),
+                    &numbers(&numeric, &format!("forward.a{k}")),
+                );
+                close_to(
+                    &what("a_c"),
+                    &evs(m.a_c[i].as_ref().unwrap()),
+                    &numbers(&numeric, &format!("forward.a_c{k}")),
+                );
+                close_to(
+                    &what("f"),
+                    &evs(&m.f[i]),
+                    &numbers(&numeric, &format!("backward.f{k}")),
+                );
+                close_to(
+                    &what("mu"),
+                    &evs(&m.mu[i]),
+                    &numbers(&numeric, &format!("backward.mu{k}")),
+                );
+            }
+            let mm: Vec<f64> = out
+                .inertia
+                .as_ref()
+                .unwrap()
+                .iter()
+                .flatten()
+                .map(ev)
+                .collect();
+            close_to(&what("M"), &mm, &numbers(&numeric, "calls.M"));
+            close_to(
+                &what("c"),
+                &evs(out.velocity.as_ref().unwrap()),
+                &numbers(&numeric, "calls.c"),
+            );
+            close_to(
+                &what("g"),
+                &evs(out.gravity.as_ref().unwrap()),
+                &numbers(&numeric, "calls.g"),
+            );
+            close_to(
+                &what("T"),
+                &[ev(out.kinetic.as_ref().unwrap())],
+                &numbers(&numeric, "calls.T"),
+            );
+        }
+    }
+}
+
+fn close_to(what: &str, ours: &[f64], reference: &[f64]) {
+    assert_eq!(ours.len(), reference.len(), "{what}: lengths");
+    let scale = reference.iter().fold(1.0_f64, |m, x| m.max(x.abs()));
+    for (k, (a, b)) in ours.iter().zip(reference).enumerate() {
+        assert!((a - b).abs() <= 1e-9 * scale, "{what}[{k}]: {a} vs {b}");
+    }
+}
+
+#[test]
+fn an_exact_run_prints_expressions_and_refuses_a_wrench() {
+    let body = &RR[..RR.find("[configuration]").unwrap()];
+    let text = format!("{body}[newton_euler]\ncalls = [\"M\"]\n");
+    let s = parse_str("rr.toml", &text).unwrap();
+    let r = solve::solvers::solve(&s).unwrap();
+    assert_eq!(
+        r.item("forward.omega2").unwrap().value.kind(),
+        "expression_vector"
+    );
+    assert_eq!(r.item("calls.M").unwrap().value.kind(), "expression_matrix");
+    fails_with(
+        &format!("{body}[newton_euler]\nforce = [1, 0]\n"),
+        "exact_wrench.toml",
+        &["newton_euler.force", "numeric state only"],
     );
 }

@@ -88,7 +88,7 @@ pub const SOLVERS: &[Solver] = &[
     Solver {
         name: "newton_euler",
         summary: "the Newton–Euler recursion step by step (ω, ω̇, a, a_c forward; f, μ, τ backward) and the calls that give M, c, g, T",
-        mode: SolverMode::Numeric(newton_euler::solve),
+        mode: SolverMode::Symbolic(newton_euler_solve),
     },
 ];
 
@@ -152,4 +152,13 @@ fn time_scaling_all(problem: &Problem) -> anyhow::Result<Report> {
 fn evaluate_only(problem: &Problem) -> anyhow::Result<Report> {
     evaluate::check_solver(problem)?;
     define_report(problem)
+}
+
+/// `solver = "newton_euler"`: numeric at a state (with factors by probing), else exact.
+fn newton_euler_solve(problem: &Problem) -> anyhow::Result<Report> {
+    if newton_euler::has_state(problem) {
+        parametric::numeric(problem, newton_euler::numeric)
+    } else {
+        newton_euler::exact(problem)
+    }
 }

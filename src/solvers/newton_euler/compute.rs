@@ -436,8 +436,8 @@ fn wrench_in_last(links: &[LinkData], w: &GivenWrench, point: Vector3<f64>) -> E
 fn traced_arguments(input: &NewtonEulerInput) -> (Vec<f64>, Vec<f64>, Vector3<f64>) {
     let zero = vec![0.0; input.q.len()];
     let g = input.model.gravity;
-    match input.traced {
-        Traced::State if input.gravity => (input.qd.clone(), input.qdd.clone(), g),
+    match input.options.traced {
+        Traced::State if input.options.gravity => (input.qd.clone(), input.qdd.clone(), g),
         Traced::State => (input.qd.clone(), input.qdd.clone(), Vector3::zeros()),
         Traced::Velocity => (input.qd.clone(), zero, Vector3::zeros()),
         Traced::Gravity => (zero.clone(), zero, g),
@@ -462,10 +462,10 @@ pub fn run(input: &NewtonEulerInput) -> NewtonEulerOutcome {
         &g0,
         &wrench.unwrap_or(EndWrench::none(point)),
     );
-    let traced_kinetic = (input.traced == Traced::Kinetic)
+    let traced_kinetic = (input.options.traced == Traced::Kinetic)
         .then(|| DVector::from_column_slice(&input.qd).dot(&main.tau));
     let jt_wrench = wrench.map(|w| jacobian_transpose_wrench(&input.model, &input.q, &links, &w));
-    let has = |c: NeCall| input.calls.contains(&c);
+    let has = |c: NeCall| input.options.calls.contains(&c);
     NewtonEulerOutcome {
         inertia: has(NeCall::Inertia).then(|| inertia_by_calls(&links, point)),
         velocity: has(NeCall::Velocity).then(|| velocity_terms_by_call(&links, &input.qd, point)),

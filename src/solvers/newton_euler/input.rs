@@ -8,6 +8,7 @@ use nalgebra::Vector3;
 
 use super::compute::MomentPoint;
 use crate::error::InputError;
+use crate::model::exact::SymChain;
 use crate::model::RobotModel;
 use crate::problem::newton_euler::NewtonEulerSection;
 use crate::problem::robot::RobotSection;
@@ -79,7 +80,19 @@ pub struct GivenWrench {
     pub frame: WrenchFrame,
 }
 
-/// Everything compute needs.
+/// The options of `[newton_euler]` that a numeric and an exact run share.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NeOptions {
+    /// The call whose steps are printed.
+    pub traced: Traced,
+    /// Gravity in the recursion at the state (false: NE₀).
+    pub gravity: bool,
+    /// Print the per-link quantities.
+    pub steps: bool,
+    pub calls: Vec<NeCall>,
+}
+
+/// Everything compute needs (a run at a state).
 #[derive(Clone, Debug)]
 pub struct NewtonEulerInput {
     pub model: RobotModel,
@@ -89,14 +102,18 @@ pub struct NewtonEulerInput {
     pub q: Vec<f64>,
     pub qd: Vec<f64>,
     pub qdd: Vec<f64>,
-    /// The call whose steps are printed.
-    pub traced: Traced,
-    /// Gravity in the recursion at the state (false: NE₀).
-    pub gravity: bool,
-    /// Print the per-link quantities.
-    pub steps: bool,
-    pub calls: Vec<NeCall>,
+    pub options: NeOptions,
     pub wrench: Option<GivenWrench>,
+}
+
+/// An exact run (no `[configuration]`): the robot's exact chain.
+#[derive(Clone, Debug)]
+pub struct ExactNeInput {
+    pub chain: SymChain,
+    pub kinds: Vec<crate::model::JointKind>,
+    pub point: MomentPoint,
+    pub planar: bool,
+    pub options: NeOptions,
 }
 
 fn err(
@@ -134,36 +151,73 @@ fn keyword<K: Copy>(
     ))
 }
 
-/// Reads and checks the file; `env` binds every symbol (its value or a probe).
-pub fn read(env: &Env) -> Result<NewtonEulerInput, InputError> {
-    let p = env.problem;
+const DEFAULT: NewtonEulerSection = NewtonEulerSection {
+    gravity: None,
+    calls: None,
+    steps: None,
+    trace: None,
+    force: None,
+    moment: None,
+    wrench_frame: None,
+};
+
+/// The section (or its defaults) and the robot, the other sections refused.
+fn sections(p: &Problem) -> Result<(&NewtonEulerSection, &RobotSection), InputError> {
     p.reject_unused(&["robot", "configuration", "newton_euler"])?;
     let robot = p.require(&p.doc.robot, "robot")?;
+    Ok((p.doc.newton_euler.as_ref().unwrap_or(&DEFAULT), robot))
+}
+
+fn options(p: &Problem, sec: &NewtonEulerSection) -> Result<NeOptions, InputError> {
+    Ok(NeOptions {
+        traced: traced(p, sec)?,
+        gravity: sec.gravity.unwrap_or(true),
+        steps: sec.steps.unwrap_or(true),
+        calls: calls(p, sec)?,
+    })
+}
+
+/// Reads and checks a file with a `[configuration]`; `env` binds every symbol (its
+/// value or a probe).
+pub fn read(env: &Env) -> Result<NewtonEulerInput, InputError> {
+    let p = env.problem;
+    let (sec, robot) = sections(p)?;
     let model = crate::problem::robot::build(env, robot)?;
     let planar = robot.kind.get_ref() == "planar";
     let (q, qd, qdd) = state(env, model.dof())?;
-    let default = NewtonEulerSection {
-        gravity: None,
-        calls: None,
-        steps: None,
-        trace: None,
-        force: None,
-        moment: None,
-        wrench_frame: None,
-    };
-    let sec = p.doc.newton_euler.as_ref().unwrap_or(&default);
     Ok(NewtonEulerInput {
         point: moment_point(robot),
         planar,
         q,
         qd,
         qdd,
-        traced: traced(p, sec)?,
-        gravity: sec.gravity.unwrap_or(true),
-        steps: sec.steps.unwrap_or(true),
-        calls: calls(p, sec)?,
+        options: options(p, sec)?,
         wrench: wrench(env, sec, planar)?,
         model,
+    })
+}
+
+/// Reads and checks a file without a `[configuration]`: the exact chain; an
+/// end-effector wrench needs a state.
+pub fn read_exact(p: &Problem) -> anyhow::Result<ExactNeInput> {
+    let (sec, robot) = sections(p)?;
+    if let Some((key, span)) = [("force", &sec.force), ("moment", &sec.moment)]
+        .iter()
+        .find_map(|(k, v)| v.as_ref().map(|v| (*k, v.span())))
+    {
+        let msg = "an end-effector wrench is applied at a numeric state only".to_string();
+        let hint = "add [configuration] with q (and qdot, qddot), or remove the wrench";
+        return Err(err(p, &format!("newton_euler.{key}"), span, msg, hint).into());
+    }
+    let options = options(p, sec)?;
+    let chain = crate::problem::robot::exact::sym_chain(p, robot)?;
+    let kinds = chain.joints.iter().map(|j| j.kind).collect();
+    Ok(ExactNeInput {
+        chain,
+        kinds,
+        point: moment_point(robot),
+        planar: robot.kind.get_ref() == "planar",
+        options,
     })
 }
 

@@ -1,14 +1,56 @@
-//! The report pass of `solver = "newton_euler"`: the section `newton_euler` (the call at
-//! the state, τ, the end-effector wrench and Jᵀ F_e), the link data `data`, the steps
+//! The report pass of `solver = "newton_euler"`: the section `newton_euler` (the traced
+//! call, τ, the end-effector wrench and Jᵀ F_e), the link data `data`, the steps
 //! `forward` (ω_i, ω̇_i, a_i, a_ci for i = 1 … n) and `backward` (f_i, μ_i, τ_i for
-//! i = n … 1), in frame i, and the calls `calls` (M, c, g, T).
+//! i = n … 1), in frame i, and the calls `calls` (M, c, g, T); numbers at a state
+//! ([`build`]) or exact expressions ([`build_exact`]), laid out by one set of functions.
 
-use nalgebra::{DVector, Matrix3, Vector3};
+use nalgebra::{Matrix3, Vector3};
 
 use super::compute::{MomentPoint, NewtonEulerOutcome};
-use super::input::{NewtonEulerInput, Traced};
+use super::exact::ExactOutcome;
+use super::input::{NeOptions, Traced};
 use crate::model::JointKind;
-use crate::report::{Report, Section, Value};
+use crate::report::{Expression, Report, Section, Value};
+use crate::symbolic::Expr;
+
+/// What the layout depends on besides the values.
+pub struct Layout<'a> {
+    pub kinds: Vec<JointKind>,
+    pub options: &'a NeOptions,
+    pub planar: bool,
+    pub point: MomentPoint,
+    /// Whether a wrench started the backward recursion.
+    pub wrench: bool,
+}
+
+/// The values of one link, as shown.
+struct LinkShown {
+    rot: Value,
+    r: Value,
+    rc: Option<Value>,
+    z: Value,
+    g: Value,
+    omega: Value,
+    omega_dot: Value,
+    a: Value,
+    a_c: Option<Value>,
+    f: Value,
+    mu: Value,
+    tau: Value,
+}
+
+/// Every value the report shows, numbers or expressions.
+struct Shown {
+    tau: Value,
+    traced_t: Option<Value>,
+    /// f_{n+1}, μ_{n+1} (frame n) and Jᵀ F_e.
+    wrench: Option<(Value, Value, Value)>,
+    links: Vec<LinkShown>,
+    m: Option<Value>,
+    c: Option<Value>,
+    g: Option<Value>,
+    t: Option<Value>,
+}
 
 fn vector(v: &Vector3<f64>) -> Value {
     Value::Vector(v.iter().copied().collect())
@@ -22,6 +64,102 @@ fn matrix(m: &Matrix3<f64>) -> Value {
     )
 }
 
+fn expr(e: &Expr) -> Value {
+    Value::Expr(Expression::of_expr(e))
+}
+
+fn exprs(v: &[Expr]) -> Value {
+    Value::ExprVector(v.iter().map(Expression::of_expr).collect())
+}
+
+fn expr_rows<R: AsRef<[Expr]>>(rows: &[R]) -> Value {
+    Value::ExprMatrix(
+        rows.iter()
+            .map(|r| r.as_ref().iter().map(Expression::of_expr).collect())
+            .collect(),
+    )
+}
+
+/// The report of a numeric run.
+pub fn build(layout: &Layout, out: &NewtonEulerOutcome) -> Report {
+    let m = &out.main;
+    let links = out
+        .links
+        .iter()
+        .enumerate()
+        .map(|(k, l)| LinkShown {
+            rot: matrix(&l.rot),
+            r: vector(&l.r),
+            rc: Some(vector(&l.rc)),
+            z: vector(&l.axis),
+            g: vector(&m.gravity[k]),
+            omega: vector(&m.forward[k].omega),
+            omega_dot: vector(&m.forward[k].omega_dot),
+            a: vector(&m.forward[k].a),
+            a_c: Some(vector(&m.forward[k].a_c)),
+            f: vector(&m.backward[k].f),
+            mu: vector(&m.backward[k].mu),
+            tau: Value::Scalar(m.backward[k].tau),
+        })
+        .collect();
+    let wrench = match (&out.wrench, &out.jt_wrench) {
+        (Some(w), Some(jt)) => Some((vector(&w.force), vector(&w.moment), Value::from(jt))),
+        _ => None,
+    };
+    let shown = Shown {
+        tau: Value::from(&m.tau),
+        traced_t: out.traced_kinetic.map(Value::Scalar),
+        wrench,
+        links,
+        m: out.inertia.as_ref().map(Value::from),
+        c: out.velocity.as_ref().map(Value::from),
+        g: out.gravity.as_ref().map(Value::from),
+        t: out.kinetic.map(Value::Scalar),
+    };
+    lay_out(layout, &shown)
+}
+
+/// The report of an exact run (no state).
+pub fn build_exact(layout: &Layout, out: &ExactOutcome) -> Report {
+    let m = &out.main;
+    let links = out
+        .links
+        .iter()
+        .enumerate()
+        .map(|(k, l)| LinkShown {
+            rot: expr_rows(&l.rot),
+            r: exprs(&l.r),
+            rc: l.rc.as_ref().map(|v| exprs(v)),
+            z: exprs(&l.axis),
+            g: exprs(&m.gravity[k]),
+            omega: exprs(&m.omega[k]),
+            omega_dot: exprs(&m.omega_dot[k]),
+            a: exprs(&m.a[k]),
+            a_c: m.a_c[k].as_ref().map(|v| exprs(v)),
+            f: exprs(&m.f[k]),
+            mu: exprs(&m.mu[k]),
+            tau: expr(&m.tau[k]),
+        })
+        .collect();
+    let shown = Shown {
+        tau: exprs(&m.tau),
+        traced_t: out.traced_kinetic.as_ref().map(expr),
+        wrench: None,
+        links,
+        m: out.inertia.as_ref().map(|rows| expr_rows(rows)),
+        c: out.velocity.as_ref().map(|v| exprs(v)),
+        g: out.gravity.as_ref().map(|v| exprs(v)),
+        t: out.kinetic.as_ref().map(expr),
+    };
+    let mut r = lay_out(layout, &shown);
+    r.sections[0].notes.push(
+        "Exact: no [configuration], every quantity a function of q, q̇, q̈ and the symbols \
+         (c_i = cos q_i, s_i = sin q_i)."
+            .into(),
+    );
+    r
+}
+
 /// The unit of a joint's generalized force.
 fn force_unit(kind: JointKind) -> &'static str {
     match kind {
@@ -31,8 +169,8 @@ fn force_unit(kind: JointKind) -> &'static str {
 }
 
 /// The unit of a model term when every joint is of one kind: (revolute, prismatic).
-fn uniform_unit(input: &NewtonEulerInput, units: (&str, &str)) -> Option<String> {
-    let kinds: Vec<JointKind> = input.model.joints.iter().map(|j| j.kind).collect();
+fn uniform_unit(layout: &Layout, units: (&str, &str)) -> Option<String> {
+    let kinds = &layout.kinds;
     if kinds.iter().all(|k| *k == JointKind::Revolute) {
         Some(units.0.into())
     } else if kinds.iter().all(|k| *k == JointKind::Prismatic) {
@@ -42,15 +180,14 @@ fn uniform_unit(input: &NewtonEulerInput, units: (&str, &str)) -> Option<String>
     }
 }
 
-/// The report.
-pub fn build(input: &NewtonEulerInput, out: &NewtonEulerOutcome) -> Report {
-    let mut sections = vec![main_section(input, out)];
-    if input.steps {
-        sections.push(data_section(input, out));
-        sections.push(forward_section(out));
-        sections.push(backward_section(input, out));
+fn lay_out(layout: &Layout, shown: &Shown) -> Report {
+    let mut sections = vec![main_section(layout, shown)];
+    if layout.options.steps {
+        sections.push(data_section(layout, shown));
+        sections.push(forward_section(shown));
+        sections.push(backward_section(layout, shown));
     }
-    if let Some(s) = calls_section(input, out) {
+    if let Some(s) = calls_section(layout, shown) {
         sections.push(s);
     }
     Report {
@@ -60,58 +197,51 @@ pub fn build(input: &NewtonEulerInput, out: &NewtonEulerOutcome) -> Report {
 }
 
 /// Whether the traced call has gravity on.
-fn traced_gravity(input: &NewtonEulerInput) -> bool {
-    match input.traced {
-        Traced::State => input.gravity,
+fn traced_gravity(o: &NeOptions) -> bool {
+    match o.traced {
+        Traced::State => o.gravity,
         Traced::Gravity => true,
         Traced::Velocity | Traced::Kinetic => false,
     }
 }
 
 /// The traced call: (what it is, the label of its τ).
-fn call_text(input: &NewtonEulerInput, out: &NewtonEulerOutcome) -> (String, &'static str) {
-    let wrench = if out.wrench.is_some() {
+fn call_text(layout: &Layout) -> (String, &'static str) {
+    let o = layout.options;
+    let wrench = if layout.wrench {
         "backward recursion from the end-effector wrench (f_{n+1}, μ_{n+1})"
     } else {
         "backward recursion from f_{n+1} = μ_{n+1} = 0"
     };
-    let (what, label) = match input.traced {
-        Traced::State if input.gravity => ("NE at q, q̇, q̈ of [configuration]", "τ = NE(q, q̇, q̈)"),
-        Traced::State => (
-            "NE₀ (gravity off) at q, q̇, q̈ of [configuration]",
-            "τ = NE₀(q, q̇, q̈)",
-        ),
+    let (what, label) = match o.traced {
+        Traced::State if o.gravity => ("NE(q, q̇, q̈)", "τ = NE(q, q̇, q̈)"),
+        Traced::State => ("NE₀(q, q̇, q̈): gravity off", "τ = NE₀(q, q̇, q̈)"),
         Traced::Velocity => (
             "NE₀(q, q̇, 0): gravity off, q̈ = 0",
             "τ = NE₀(q, q̇, 0) = c(q, q̇)",
         ),
         Traced::Gravity => ("NE(q, 0, 0): q̇ = q̈ = 0", "τ = NE(q, 0, 0) = g(q)"),
         Traced::Kinetic => (
-            "NE₀(q, 0, q̇/2): gravity off, velocity 0, acceleration q̇/2 of [configuration]",
+            "NE₀(q, 0, q̇/2): gravity off, velocity 0, acceleration q̇/2",
             "τ = NE₀(q, 0, q̇/2) = ½ M(q) q̇",
         ),
     };
     (format!("{what}; {wrench}"), label)
 }
 
-fn main_section(input: &NewtonEulerInput, out: &NewtonEulerOutcome) -> Section {
+fn main_section(layout: &Layout, shown: &Shown) -> Section {
     let mut s = Section::new("newton_euler", "Newton–Euler recursion");
-    let (what, label) = call_text(input, out);
+    let (what, label) = call_text(layout);
     s.push("call", "call", Value::Text(what));
-    let unit = uniform_unit(input, ("N·m", "N"));
-    let item = s.push("tau", label, Value::from(&out.main.tau));
-    item.unit = unit.clone();
-    if let Some(t) = out.traced_kinetic {
-        s.push("T", "T = q̇ᵀ NE₀(q, 0, q̇/2)", Value::Scalar(t))
-            .unit("J");
+    let unit = uniform_unit(layout, ("N·m", "N"));
+    s.push("tau", label, shown.tau.clone()).unit = unit.clone();
+    if let Some(t) = &shown.traced_t {
+        s.push("T", "T = q̇ᵀ NE₀(q, 0, q̇/2)", t.clone()).unit("J");
     }
-    if let (Some(w), Some(jt)) = (&out.wrench, &out.jt_wrench) {
-        s.push("f_end", "f_{n+1} (frame n)", vector(&w.force))
-            .unit("N");
-        s.push("mu_end", "μ_{n+1} (frame n)", vector(&w.moment))
-            .unit("N·m");
-        let item = s.push("JtF", "Jᵀ F_e", Value::from(jt));
-        item.unit = unit;
+    if let Some((f, mu, jt)) = &shown.wrench {
+        s.push("f_end", "f_end (frame n)", f.clone()).unit("N");
+        s.push("mu_end", "μ_end (frame n)", mu.clone()).unit("N·m");
+        s.push("JtF", "Jᵀ F_e", jt.clone()).unit = unit;
         s.notes.push(
             "Jᵀ F_e is computed apart, from the geometric Jacobian at the end-effector point and \
              F_e = (f_{n+1}, μ_{n+1}) in the base frame: a backward recursion started from the \
@@ -119,16 +249,16 @@ fn main_section(input: &NewtonEulerInput, out: &NewtonEulerOutcome) -> Section {
                 .into(),
         );
     }
-    s.notes.push(frames_note(input));
+    s.notes.push(frames_note(layout));
     s
 }
 
-fn frames_note(input: &NewtonEulerInput) -> String {
-    let point = match input.point {
+fn frames_note(layout: &Layout) -> String {
+    let point = match layout.point {
         MomentPoint::PreviousOrigin => {
             "standard DH frames: joint i moves about/along z_{i−1}, μ_i is the moment about O_{i−1}"
         }
-        MomentPoint::OwnOrigin if input.planar => {
+        MomentPoint::OwnOrigin if layout.planar => {
             "planar frames: frame i at joint i with x along link i, μ_i is the moment about O_i"
         }
         MomentPoint::OwnOrigin => {
@@ -141,23 +271,21 @@ fn frames_note(input: &NewtonEulerInput) -> String {
     )
 }
 
-fn data_section(input: &NewtonEulerInput, out: &NewtonEulerOutcome) -> Section {
+fn data_section(layout: &Layout, shown: &Shown) -> Section {
     let mut s = Section::new("data", "Link data at q (frame i)");
-    for (k, l) in out.links.iter().enumerate() {
+    for (k, l) in shown.links.iter().enumerate() {
         let i = k + 1;
-        s.push(&format!("R{i}"), &format!("R_{i}"), matrix(&l.rot));
-        s.push(&format!("r{i}"), &format!("r_{i}"), vector(&l.r))
+        s.push(&format!("R{i}"), &format!("R_{i}"), l.rot.clone());
+        s.push(&format!("r{i}"), &format!("r_{i}"), l.r.clone())
             .unit("m");
-        s.push(&format!("rc{i}"), &format!("r_c{i}"), vector(&l.rc))
-            .unit("m");
-        s.push(&format!("z{i}"), &format!("z_{i}"), vector(&l.axis));
-        if traced_gravity(input) {
-            s.push(
-                &format!("g{i}"),
-                &format!("g_{i}"),
-                vector(&out.main.gravity[k]),
-            )
-            .unit("m/s²");
+        if let Some(rc) = &l.rc {
+            s.push(&format!("rc{i}"), &format!("r_c{i}"), rc.clone())
+                .unit("m");
+        }
+        s.push(&format!("z{i}"), &format!("z_{i}"), l.z.clone());
+        if traced_gravity(layout.options) {
+            s.push(&format!("g{i}"), &format!("g_{i}"), l.g.clone())
+                .unit("m/s²");
         }
     }
     s.notes.push(
@@ -169,22 +297,24 @@ fn data_section(input: &NewtonEulerInput, out: &NewtonEulerOutcome) -> Section {
     s
 }
 
-fn forward_section(out: &NewtonEulerOutcome) -> Section {
+fn forward_section(shown: &Shown) -> Section {
     let mut s = Section::new("forward", "Forward recursion (i = 1 … n)");
-    for (k, f) in out.main.forward.iter().enumerate() {
+    for (k, l) in shown.links.iter().enumerate() {
         let i = k + 1;
-        s.push(&format!("omega{i}"), &format!("ω_{i}"), vector(&f.omega))
+        s.push(&format!("omega{i}"), &format!("ω_{i}"), l.omega.clone())
             .unit("rad/s");
         s.push(
             &format!("omega_dot{i}"),
             &format!("ω̇_{i}"),
-            vector(&f.omega_dot),
+            l.omega_dot.clone(),
         )
         .unit("rad/s²");
-        s.push(&format!("a{i}"), &format!("a_{i}"), vector(&f.a))
+        s.push(&format!("a{i}"), &format!("a_{i}"), l.a.clone())
             .unit("m/s²");
-        s.push(&format!("a_c{i}"), &format!("a_c{i}"), vector(&f.a_c))
-            .unit("m/s²");
+        if let Some(a_c) = &l.a_c {
+            s.push(&format!("a_c{i}"), &format!("a_c{i}"), a_c.clone())
+                .unit("m/s²");
+        }
     }
     s.notes.push(
         "ω_i = R_iᵀ(ω_{i−1} + q̇_i z_{i−1}) and ω̇_i = R_iᵀ(ω̇_{i−1} + q̈_i z_{i−1} + q̇_i ω_{i−1} × \
@@ -196,20 +326,20 @@ fn forward_section(out: &NewtonEulerOutcome) -> Section {
     s
 }
 
-fn backward_section(input: &NewtonEulerInput, out: &NewtonEulerOutcome) -> Section {
+fn backward_section(layout: &Layout, shown: &Shown) -> Section {
     let mut s = Section::new("backward", "Backward recursion (i = n … 1)");
-    for (k, b) in out.main.backward.iter().enumerate().rev() {
+    for (k, l) in shown.links.iter().enumerate().rev() {
         let i = k + 1;
-        let kind = input.model.joints[k].kind;
-        s.push(&format!("f{i}"), &format!("f_{i}"), vector(&b.f))
+        let kind = layout.kinds[k];
+        s.push(&format!("f{i}"), &format!("f_{i}"), l.f.clone())
             .unit("N");
-        s.push(&format!("mu{i}"), &format!("μ_{i}"), vector(&b.mu))
+        s.push(&format!("mu{i}"), &format!("μ_{i}"), l.mu.clone())
             .unit("N·m");
         let label = match kind {
             JointKind::Revolute => format!("τ_{i} = μ_{i}ᵀ z_{i}"),
             JointKind::Prismatic => format!("τ_{i} = f_{i}ᵀ z_{i}"),
         };
-        s.push(&format!("tau{i}"), &label, Value::Scalar(b.tau))
+        s.push(&format!("tau{i}"), &label, l.tau.clone())
             .unit(force_unit(kind));
     }
     s.notes.push(
@@ -221,34 +351,26 @@ fn backward_section(input: &NewtonEulerInput, out: &NewtonEulerOutcome) -> Secti
     s
 }
 
-fn calls_section(input: &NewtonEulerInput, out: &NewtonEulerOutcome) -> Option<Section> {
-    if input.calls.is_empty() {
+fn calls_section(layout: &Layout, shown: &Shown) -> Option<Section> {
+    if layout.options.calls.is_empty() {
         return None;
     }
     let mut s = Section::new("calls", "The model from Newton–Euler calls");
-    if let Some(m) = &out.inertia {
-        let item = s.push(
-            "M",
-            "M(q) = [NE₀(q, 0, e_1) … NE₀(q, 0, e_n)]",
-            Value::from(m),
-        );
-        item.unit = uniform_unit(input, ("kg·m²", "kg"));
+    if let Some(m) = &shown.m {
+        let item = s.push("M", "M(q) = [NE₀(q, 0, e_1) … NE₀(q, 0, e_n)]", m.clone());
+        item.unit = uniform_unit(layout, ("kg·m²", "kg"));
     }
-    let mut push_vec = |key: &str, label: &str, v: &Option<DVector<f64>>| {
+    for (key, label, v) in [
+        ("c", "c(q, q̇) = NE₀(q, q̇, 0)", &shown.c),
+        ("g", "g(q) = NE(q, 0, 0)", &shown.g),
+    ] {
         if let Some(v) = v {
-            let item = s.push(key, label, Value::from(v));
-            item.unit = uniform_unit(input, ("N·m", "N"));
+            s.push(key, label, v.clone()).unit = uniform_unit(layout, ("N·m", "N"));
         }
-    };
-    push_vec("c", "c(q, q̇) = NE₀(q, q̇, 0)", &out.velocity);
-    push_vec("g", "g(q) = NE(q, 0, 0)", &out.gravity);
-    if let Some(t) = out.kinetic {
-        s.push(
-            "T",
-            "T = ½ q̇ᵀ NE₀(q, 0, q̇) = q̇ᵀ NE₀(q, 0, q̇/2)",
-            Value::Scalar(t),
-        )
-        .unit("J");
+    }
+    if let Some(t) = &shown.t {
+        s.push("T", "T = ½ q̇ᵀ NE₀(q, 0, q̇) = q̇ᵀ NE₀(q, 0, q̇/2)", t.clone())
+            .unit("J");
     }
     s.notes.push(
         "NE₀ is the recursion with gravity off; no end-effector wrench in these calls. One call \
