@@ -17,7 +17,7 @@ use super::input::Traced;
 use crate::model::chain::{self, JointVariable};
 use crate::model::exact::{dot, mat_vec, mat_vec_t, mul, zero3, SymChain, SymFrame, M3, V3};
 use crate::model::JointKind;
-use crate::symbolic::{Budget, Expr, SymbolicError, Var};
+use crate::symbolic::{Budget, Expr, Number, SymbolicError, Var};
 
 /// The work allowance of the exact recursion and its calls.
 pub const BUDGET: u64 = 2_000_000;
@@ -278,77 +278,107 @@ pub fn exact_recursion(
     Ok(st)
 }
 
-fn vars(n: usize, v: fn(u16) -> Var) -> Vec<Expr> {
-    (1..=n as u16).map(|i| Expr::var(v(i))).collect()
+/// q̇ᵀ τ.
+fn velocity_dot(qd: &[Expr], tau: &[Expr], w: &Budget) -> Result<Expr, SymbolicError> {
+    let mut t = Expr::zero();
+    for (v, x) in qd.iter().zip(tau) {
+        if !x.is_zero() {
+            t += mul(v, x, w)?;
+        }
+    }
+    Ok(t)
 }
 
-/// The exact traced call and the listed calls ("M", "c", "g", "T" as in the numeric pass).
+/// The arguments every exact call takes: the link data, q̇ and q̇/2 as variables, the
+/// base gravity.
+struct CallArgs<'a> {
+    links: &'a [ExactLink],
+    qd: Vec<Expr>,
+    half: Vec<Expr>,
+    g0: &'a V3,
+}
+
+/// M(q), column k = NE₀(q, 0, e_k).
+fn exact_inertia(a: &CallArgs, w: &Budget) -> Result<Vec<Vec<Expr>>, SymbolicError> {
+    let n = a.links.len();
+    let zero = vec![Expr::zero(); n];
+    let mut cols = Vec::with_capacity(n);
+    for k in 0..n {
+        let mut e = zero.clone();
+        e[k] = Expr::one();
+        cols.push(exact_recursion(a.links, &zero, &e, &zero3(), w)?.tau);
+    }
+    Ok((0..n)
+        .map(|i| (0..n).map(|k| cols[k][i].clone()).collect())
+        .collect())
+}
+
+/// The traced call.
+fn exact_traced(
+    a: &CallArgs,
+    traced: Traced,
+    gravity: bool,
+    w: &Budget,
+) -> Result<ExactSteps, SymbolicError> {
+    let n = a.links.len();
+    let zero = vec![Expr::zero(); n];
+    let qdd: Vec<Expr> = (1..=n as u16).map(|i| Expr::var(Var::qdd(i))).collect();
+    let none = zero3();
+    match traced {
+        Traced::State if gravity => exact_recursion(a.links, &a.qd, &qdd, a.g0, w),
+        Traced::State => exact_recursion(a.links, &a.qd, &qdd, &none, w),
+        Traced::Velocity => exact_recursion(a.links, &a.qd, &zero, &none, w),
+        Traced::Gravity => exact_recursion(a.links, &zero, &zero, a.g0, w),
+        Traced::Kinetic => exact_recursion(a.links, &zero, &a.half, &none, w),
+    }
+}
+
+/// The exact traced call and the listed calls `(M, c, g, T)`, as in the numeric pass.
 pub fn run_exact(
     chain: &SymChain,
     point: MomentPoint,
     traced: Traced,
     gravity: bool,
-    calls: (bool, bool, bool, bool),
+    (want_m, want_c, want_g, want_t): (bool, bool, bool, bool),
 ) -> Result<ExactOutcome, SymbolicError> {
     let w = Budget::new("Newton–Euler recursion", BUDGET);
     let n = chain.joints.len();
     let links = exact_links(chain, point, &w)?;
-    let zero = vec![Expr::zero(); n];
-    let (qd, qdd) = (vars(n, Var::qd), vars(n, Var::qdd));
-    let half: Vec<Expr> = qd
-        .iter()
-        .map(|v| v.scale(&crate::symbolic::Number::from_f64(0.5).expect("finite")))
-        .collect();
-    let g0 = &chain.gravity;
-    let none = zero3();
-    let main = match traced {
-        Traced::State if gravity => exact_recursion(&links, &qd, &qdd, g0, &w)?,
-        Traced::State => exact_recursion(&links, &qd, &qdd, &none, &w)?,
-        Traced::Velocity => exact_recursion(&links, &qd, &zero, &none, &w)?,
-        Traced::Gravity => exact_recursion(&links, &zero, &zero, g0, &w)?,
-        Traced::Kinetic => exact_recursion(&links, &zero, &half, &none, &w)?,
+    let qd: Vec<Expr> = (1..=n as u16).map(|i| Expr::var(Var::qd(i))).collect();
+    let half_factor = Number::from_f64(0.5).expect("finite");
+    let half = qd.iter().map(|v| v.scale(&half_factor)).collect();
+    let a = CallArgs {
+        links: &links,
+        qd,
+        half,
+        g0: &chain.gravity,
     };
+    let zero = vec![Expr::zero(); n];
+    let main = exact_traced(&a, traced, gravity, &w)?;
     let traced_kinetic = match traced {
-        Traced::Kinetic => Some(
-            qd.iter()
-                .zip(&main.tau)
-                .try_fold(Expr::zero(), |acc, (v, t)| {
-                    Ok::<_, SymbolicError>(acc + mul(v, t, &w)?)
-                })?,
-        ),
+        Traced::Kinetic => Some(velocity_dot(&a.qd, &main.tau, &w)?),
         _ => None,
     };
-    let (want_m, want_c, want_g, want_t) = calls;
+    let none = zero3();
+    let run = |want: bool,
+               qd: &[Expr],
+               qdd: &[Expr],
+               g: &V3|
+     -> Result<Option<Vec<Expr>>, SymbolicError> {
+        Ok(if want {
+            Some(exact_recursion(&links, qd, qdd, g, &w)?.tau)
+        } else {
+            None
+        })
+    };
+    let velocity = run(want_c, &a.qd, &zero, &none)?;
+    let gravity_call = run(want_g, &zero, &zero, a.g0)?;
+    let kinetic = match run(want_t, &zero, &a.half, &none)? {
+        Some(t) => Some(velocity_dot(&a.qd, &t, &w)?),
+        None => None,
+    };
     let inertia = if want_m {
-        let mut cols = Vec::with_capacity(n);
-        for k in 0..n {
-            let mut e = zero.clone();
-            e[k] = Expr::one();
-            cols.push(exact_recursion(&links, &zero, &e, &none, &w)?.tau);
-        }
-        Some(
-            (0..n)
-                .map(|i| (0..n).map(|k| cols[k][i].clone()).collect())
-                .collect(),
-        )
-    } else {
-        None
-    };
-    let velocity = if want_c {
-        Some(exact_recursion(&links, &qd, &zero, &none, &w)?.tau)
-    } else {
-        None
-    };
-    let gravity_call = if want_g {
-        Some(exact_recursion(&links, &zero, &zero, g0, &w)?.tau)
-    } else {
-        None
-    };
-    let kinetic = if want_t {
-        let t = exact_recursion(&links, &zero, &half, &none, &w)?.tau;
-        Some(qd.iter().zip(&t).try_fold(Expr::zero(), |acc, (v, x)| {
-            Ok::<_, SymbolicError>(acc + mul(v, x, &w)?)
-        })?)
+        Some(exact_inertia(&a, &w)?)
     } else {
         None
     };

@@ -234,8 +234,11 @@ fn moment_point(robot: &RobotSection) -> MomentPoint {
     }
 }
 
+/// (q, q̇, q̈) [rad | m, /s, /s²].
+type JointState = (Vec<f64>, Vec<f64>, Vec<f64>);
+
 /// q, q̇ (zero when omitted) and q̈ (zero when omitted) of `[configuration]`.
-fn state(env: &Env, n: usize) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), InputError> {
+fn state(env: &Env, n: usize) -> Result<JointState, InputError> {
     let p = env.problem;
     let c = p.doc.configuration.as_ref().ok_or_else(|| {
         p.key_error(
