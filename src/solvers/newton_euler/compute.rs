@@ -26,18 +26,9 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
-use super::input::{GivenWrench, NeCall, NewtonEulerInput, Traced, WrenchFrame};
+use super::input::{GivenWrench, MomentPoint, NeCall, NewtonEulerInput, Traced, WrenchFrame};
 use crate::algorithms::kinematics;
 use crate::model::{JointKind, RobotModel};
-
-/// Where the moment μ_i of the wrench link i−1 exerts on link i is taken.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum MomentPoint {
-    /// O_{i−1}, on the joint axis z_{i−1} (standard DH: the course's form).
-    PreviousOrigin,
-    /// O_i, on the joint axis (modified DH, planar chains).
-    OwnOrigin,
-}
 
 /// The kinematic and inertial data of link i at q, in the course's symbols (frame i
 /// coordinates unless said otherwise).

@@ -12,8 +12,7 @@
 //! pass's μ_i rearranged (d_{i+1}, s_i as there). a_ci is printed where the centre of
 //! mass is a polynomial (c = com / com_den with a constant com_den).
 
-use super::compute::MomentPoint;
-use super::input::Traced;
+use super::input::{MomentPoint, Traced};
 use crate::model::chain::{self, JointVariable};
 use crate::model::exact::{dot, mat_vec, mat_vec_t, mul, zero3, SymChain, SymFrame, M3, V3};
 use crate::model::JointKind;

@@ -6,13 +6,21 @@
 
 use nalgebra::Vector3;
 
-use super::compute::MomentPoint;
 use crate::error::InputError;
 use crate::model::exact::SymChain;
 use crate::model::RobotModel;
 use crate::problem::newton_euler::NewtonEulerSection;
 use crate::problem::robot::RobotSection;
 use crate::problem::{Env, Name, NumVec, Problem};
+
+/// Where the moment μ_i of the wrench link i−1 exerts on link i is taken.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MomentPoint {
+    /// O_{i−1}, on the joint axis z_{i−1} (standard DH: the course's form).
+    PreviousOrigin,
+    /// O_i, on the joint axis (modified DH, planar chains).
+    OwnOrigin,
+}
 
 /// A call NE(q, q̇, q̈) of the course that gives one term of the model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

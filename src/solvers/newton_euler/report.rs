@@ -6,9 +6,9 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::compute::{MomentPoint, NewtonEulerOutcome};
+use super::compute::NewtonEulerOutcome;
 use super::exact::ExactOutcome;
-use super::input::{NeOptions, Traced};
+use super::input::{MomentPoint, NeOptions, Traced};
 use crate::model::JointKind;
 use crate::report::{Expression, Report, Section, Value};
 use crate::symbolic::Expr;
