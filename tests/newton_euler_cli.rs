@@ -155,11 +155,16 @@ fn numbers(r: &Report, path: &str) -> Vec<f64> {
 }
 
 fn close(what: &str, ours: &[f64], reference: &[f64]) {
+    close_within(what, ours, reference, TOL);
+}
+
+/// |ours − ref| ≤ tol · max(1, ‖ref‖∞) entry by entry.
+fn close_within(what: &str, ours: &[f64], reference: &[f64], tol: f64) {
     assert_eq!(ours.len(), reference.len(), "{what}: lengths");
     let scale = reference.iter().fold(1.0_f64, |m, x| m.max(x.abs()));
     for (k, (a, b)) in ours.iter().zip(reference).enumerate() {
         assert!(
-            (a - b).abs() <= TOL * scale,
+            (a - b).abs() <= tol * scale,
             "{what}[{k}]: {a} vs {b} (difference {:e}, scale {scale})",
             (a - b).abs()
         );
@@ -768,11 +773,7 @@ fn exact_steps_equal_the_numeric_steps_at_random_states() {
 }
 
 fn close_to(what: &str, ours: &[f64], reference: &[f64]) {
-    assert_eq!(ours.len(), reference.len(), "{what}: lengths");
-    let scale = reference.iter().fold(1.0_f64, |m, x| m.max(x.abs()));
-    for (k, (a, b)) in ours.iter().zip(reference).enumerate() {
-        assert!((a - b).abs() <= 1e-9 * scale, "{what}[{k}]: {a} vs {b}");
-    }
+    close_within(what, ours, reference, 1e-9);
 }
 
 #[test]
