@@ -11,6 +11,7 @@ pub mod cooperative;
 pub mod dynamic_model;
 pub mod evaluate;
 pub mod linear_system;
+pub mod newton_euler;
 pub mod parametric;
 pub mod redundancy;
 pub mod residual;
@@ -84,6 +85,11 @@ pub const SOLVERS: &[Solver] = &[
         summary: "only the [define] table: quantities of the robot at a state, exact or numeric",
         mode: SolverMode::Symbolic(evaluate_only),
     },
+    Solver {
+        name: "newton_euler",
+        summary: "the Newton–Euler recursion step by step (ω, ω̇, a, a_c forward; f, μ, τ backward) and the calls that give M, c, g, T",
+        mode: SolverMode::Symbolic(newton_euler_solve),
+    },
 ];
 
 /// Runs the solver the problem names.
@@ -146,4 +152,13 @@ fn time_scaling_all(problem: &Problem) -> anyhow::Result<Report> {
 fn evaluate_only(problem: &Problem) -> anyhow::Result<Report> {
     evaluate::check_solver(problem)?;
     define_report(problem)
+}
+
+/// `solver = "newton_euler"`: numeric at a state (with factors by probing), else exact.
+fn newton_euler_solve(problem: &Problem) -> anyhow::Result<Report> {
+    if newton_euler::has_state(problem) {
+        parametric::numeric(problem, newton_euler::numeric)
+    } else {
+        newton_euler::exact(problem)
+    }
 }
