@@ -6,7 +6,9 @@
 //!   T_i² = s_i a_i / (τ_max,i − s_i g_i(q₀)),  a_i = σ″(0) (M(q₀) Δq)_i,  s_i = sign a_i,
 //!
 //! so T_min ≥ max_i T_i, with equality exactly when the bound binds at t = 0 (the course's
-//! formula: 6|Δq| M/(U − g) for a cubic, 4 for bang-bang, π²/2 for the harmonic shape).
+//! formula: 6|Δq| M/(U − g) for a cubic, 4 for bang-bang, π²/2 for the harmonic shape,
+//! 1/(φ(1 − φ)) for bang-coast-bang with acceleration phase φT, so there
+//! T_i² = |(M Δq)_i| / (φ(1 − φ)(τ_max,i − s_i g_i(q₀)))).
 //! [`section`] derives M(q₀), g(q₀) and the T_i exactly from the robot's symbolic chain,
 //! and states the formula only after checking it against the numeric T_min at two
 //! points of the symbols (relative 1e−9): where the bound binds elsewhere there is no
@@ -46,7 +48,7 @@ pub fn section(problem: &Problem) -> anyhow::Result<Option<Section>> {
     let Some((env, numeric)) = first_point(problem) else {
         return Ok(None);
     };
-    let Some(accel) = start_acceleration(&env)? else {
+    let Some(accel) = start_acceleration(problem, &env)? else {
         return Ok(None);
     };
     let mut s = Section::new("closed_form", "Closed-form minimum time (symbolic data)");
@@ -120,8 +122,9 @@ fn at(env: Env<'_>) -> Option<(Env<'_>, f64)> {
     t.is_finite().then_some((env, t))
 }
 
-/// σ″(0) of the shape, exactly, for a fixed shape along a joint-space line.
-fn start_acceleration(env: &Env) -> anyhow::Result<Option<Expr>> {
+/// σ″(0) of the shape, exactly, as numerator and denominator, for a fixed shape along
+/// a joint-space line; bang-coast-bang with phase φ: σ″(0) = 1/(φ(1 − φ)).
+fn start_acceleration(problem: &Problem, env: &Env) -> anyhow::Result<Option<(Expr, Expr)>> {
     let input = input::read(env)?;
     let (Profile::Shape(shape), Case::Shaped { space, .. }) = (input.profile, &input.case) else {
         return Ok(None);
@@ -129,11 +132,22 @@ fn start_acceleration(env: &Env) -> anyhow::Result<Option<Expr>> {
     if *space != Space::Joint {
         return Ok(None);
     }
+    let one = Expr::int(1);
     Ok(match shape {
-        Shape::Cubic => Some(Expr::int(6)),
-        Shape::BangBang => Some(Expr::int(4)),
-        Shape::Harmonic => Some(&Expr::param(PI) * &Expr::param(PI) * &Expr::ratio(1, 2)),
-        Shape::Trapezoidal { .. } | Shape::Quintic | Shape::Cycloidal => None,
+        Shape::Cubic => Some((Expr::int(6), one)),
+        Shape::BangBang => Some((Expr::int(4), one)),
+        Shape::Harmonic => Some((
+            &Expr::param(PI) * &Expr::param(PI) * &Expr::ratio(1, 2),
+            one,
+        )),
+        Shape::Trapezoidal { .. } => {
+            let tr = problem.doc.trajectory.as_ref();
+            let f = tr.and_then(|t| t.accel_fraction.as_ref());
+            let f = exact(problem, f.expect("read by the input pass"))?;
+            let den = &f * &(&one - &f);
+            Some((one, den))
+        }
+        Shape::Quintic | Shape::Cycloidal => None,
     })
 }
 
@@ -201,12 +215,13 @@ fn angle(n: &Num) -> anyhow::Result<crate::symbolic::Angle> {
     to_angle(&ast).map_err(|e| anyhow::anyhow!("a start or goal angle: {}", e.message))
 }
 
-/// R_i = s_i a_i / (τ_max,i − s_i g_i(q₀)) per joint with a_i ≢ 0.
+/// R_i = s_i a_i / (τ_max,i − s_i g_i(q₀)) per joint with a_i ≢ 0, σ″(0) = `accel.0 /
+/// accel.1`.
 fn joint_ratios(
     problem: &Problem,
     robot: &RobotSection,
     env: &Env,
-    accel: &Expr,
+    accel: &(Expr, Expr),
 ) -> anyhow::Result<Vec<Ratio>> {
     let sym = sym_chain(problem, robot)?;
     let model = lagrange::lagrange(&sym, &Budget::new("Lagrangian", lagrange::BUDGET))?;
@@ -218,7 +233,7 @@ fn joint_ratios(
         for (mij, dq) in model.m[i].iter().zip(&span) {
             a += &(&at_start(mij, &start)? * dq);
         }
-        let a = &a * accel;
+        let a = &a * &accel.0;
         if a.is_zero() {
             continue;
         }
@@ -234,7 +249,7 @@ fn joint_ratios(
         };
         out.push(Ratio {
             joint: i,
-            r: RatFun::new(a, &tau - &g)?,
+            r: RatFun::new(a, &accel.1 * &(&tau - &g))?,
         });
     }
     Ok(out)
