@@ -129,21 +129,31 @@ fn no_closed_form_for_a_shape_at_rest_in_acceleration() {
 /// with T = 0.4 (relative 1e−9).
 #[test]
 fn the_closed_form_scaling_factor_equals_the_numeric_one() {
-    let text = std::fs::read_to_string("problems/apr2023_ex6_symbolic.toml").unwrap();
+    assert_scaling_agrees(
+        "problems/apr2023_ex6_symbolic.toml",
+        "problems/apr2023_ex6.toml",
+        "scaled",
+    );
+}
+
+/// The closed-form k of `sym` at T = 0.4 s equals the numeric k of `num` with
+/// duration 0.4 (relative 1e−9).
+fn assert_scaling_agrees(sym: &str, num: &str, tag: &str) {
+    let text = std::fs::read_to_string(sym).unwrap();
     let text = text
         .replace("[expect]", "[scaling]\nduration = \"T\"\n[expect]")
         .replace(
             "[symbols]",
             "[symbols]\nT = { description = \"motion time [s]\", positive = true }",
         );
-    let p = common::scratch_file("timing_closed", "scaled.toml", &text);
+    let p = common::scratch_file("timing_closed", &format!("{tag}.toml"), &text);
     let r = common::json_report(p.to_str().unwrap());
     let k = item(section(&r, "closed_form").unwrap(), "k_joint_squared").expect("k_i²");
     let closed = max_root(k, Some(0.4));
-    let num_text = std::fs::read_to_string("problems/apr2023_ex6.toml")
+    let num_text = std::fs::read_to_string(num)
         .unwrap()
         .replace("[expect]", "[scaling]\nduration = 0.4\n[expect]");
-    let p = common::scratch_file("timing_closed", "scaled_num.toml", &num_text);
+    let p = common::scratch_file("timing_closed", &format!("{tag}_num.toml"), &num_text);
     let num = common::json_report(p.to_str().unwrap());
     let k_num = common::json_item(&num, "scaling.k")["value"]
         .as_f64()
@@ -152,4 +162,60 @@ fn the_closed_form_scaling_factor_equals_the_numeric_one() {
         (closed - k_num).abs() <= 1e-9 * k_num,
         "closed {closed} vs numeric {k_num}"
     );
+}
+
+const TRAPEZOID_SYM: &str = "tests/fixtures/timing/trapezoid_pr_symbolic.toml";
+const TRAPEZOID_NUM: &str = "tests/fixtures/timing/trapezoid_pr.toml";
+
+/// Bang-coast-bang with phase φ = 1/4 (σ″(0) = 1/(φ(1 − φ)) = 16/3): the closed form of
+/// the symbolic fixture at the numbers of its numeric twin equals the numeric T_min
+/// (grid and golden-section search) to 1e−9 relative, and its joint-1 T² is
+/// |Δq1| M1/(φ(1 − φ)(U1 − g1)) evaluated independently here.
+#[test]
+fn the_bang_coast_bang_closed_form_equals_the_numeric_minimum_time() {
+    let sym = common::json_report(TRAPEZOID_SYM);
+    let s = section(&sym, "closed_form").expect("a closed form");
+    let squares = item(s, "T_joint_squared").expect("T_i²");
+    let closed = max_root(squares, None);
+    let num = common::json_report(TRAPEZOID_NUM);
+    let t_num = common::json_item(&num, "minimum_time.T_min")["value"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (closed - t_num).abs() <= 1e-9 * t_num,
+        "closed form {closed} vs numeric {t_num}"
+    );
+    let phi: f64 = 0.25;
+    let by_hand = 0.5 * 15.0 / (phi * (1.0 - phi) * (300.0 - 15.0 * 9.81));
+    let first = grammar::parse(squares["value"][0]["infix"].as_str().unwrap()).unwrap();
+    let first = first.eval(&|n| number_of(n, None)).unwrap();
+    assert!(
+        (first - by_hand).abs() <= 1e-12 * by_hand,
+        "{first} vs {by_hand}"
+    );
+}
+
+/// The uniform scaling factor k of the bang-coast-bang fixture, closed form against
+/// numeric at T = 0.4 s (relative 1e−9).
+#[test]
+fn the_bang_coast_bang_scaling_factor_equals_the_numeric_one() {
+    assert_scaling_agrees(TRAPEZOID_SYM, TRAPEZOID_NUM, "trapezoid_scaled");
+}
+
+/// The pendulum swung up on a bang-coast-bang profile with U = 10: gravity grows along
+/// the acceleration phase, the bound binds after t = 0, so the section holds the note
+/// and no formula.
+#[test]
+fn no_bang_coast_bang_closed_form_where_the_bound_binds_after_the_start() {
+    let text = PENDULUM.replace(
+        "profile = \"PROFILE\"",
+        "profile = \"trapezoidal\"\naccel_fraction = 0.25",
+    );
+    let p = common::scratch_file("timing_closed", "pendulum_trapezoid.toml", &text);
+    let r = common::json_report(p.to_str().unwrap());
+    let s = section(&r, "closed_form").expect("the section with its note");
+    assert!(item(s, "T_min").is_none());
+    assert!(item(s, "T_joint_squared").is_none());
+    let notes = s["notes"].to_string();
+    assert!(notes.contains("binds after t = 0"), "{notes}");
 }
