@@ -29,11 +29,24 @@ fn item<'a>(s: &'a Value, key: &str) -> Option<&'a Value> {
 /// and golden-section search of the numeric solver).
 #[test]
 fn the_closed_form_at_the_numbers_equals_the_numeric_minimum_time() {
-    let sym = common::json_report("problems/apr2023_ex6_symbolic.toml");
-    let s = section(&sym, "closed_form").expect("a closed form");
-    let closed = max_root(item(s, "T_joint_squared").expect("T_i²"), None);
-    assert!(item(s, "T_min").is_some());
-    let num = common::json_report("problems/apr2023_ex6.toml");
+    let (s, num) = assert_closed_equals_numeric(
+        "problems/apr2023_ex6_symbolic.toml",
+        "problems/apr2023_ex6.toml",
+    );
+    assert!(item(&s, "T_min").is_some());
+    assert!(
+        section(&num, "closed_form").is_none(),
+        "numbers only: no closed form"
+    );
+}
+
+/// The closed form of `sym` at the numbers of [`number_of`] equals the numeric T_min
+/// of `num` to 1e−9 (relative); returns the closed-form section and the numeric report.
+fn assert_closed_equals_numeric(sym: &str, num: &str) -> (Value, Value) {
+    let sym = common::json_report(sym);
+    let s = section(&sym, "closed_form").expect("a closed form").clone();
+    let closed = max_root(item(&s, "T_joint_squared").expect("T_i²"), None);
+    let num = common::json_report(num);
     let t_num = common::json_item(&num, "minimum_time.T_min")["value"]
         .as_f64()
         .unwrap();
@@ -41,10 +54,7 @@ fn the_closed_form_at_the_numbers_equals_the_numeric_minimum_time() {
         (closed - t_num).abs() <= 1e-9 * t_num,
         "closed form {closed} vs numeric {t_num}"
     );
-    assert!(
-        section(&num, "closed_form").is_none(),
-        "numbers only: no closed form"
-    );
+    (s, num)
 }
 
 /// The numbers of `problems/apr2023_ex6.toml` for the symbols of its symbolic twin
@@ -173,18 +183,8 @@ const TRAPEZOID_NUM: &str = "tests/fixtures/timing/trapezoid_pr.toml";
 /// |Δq1| M1/(φ(1 − φ)(U1 − g1)) evaluated independently here.
 #[test]
 fn the_bang_coast_bang_closed_form_equals_the_numeric_minimum_time() {
-    let sym = common::json_report(TRAPEZOID_SYM);
-    let s = section(&sym, "closed_form").expect("a closed form");
-    let squares = item(s, "T_joint_squared").expect("T_i²");
-    let closed = max_root(squares, None);
-    let num = common::json_report(TRAPEZOID_NUM);
-    let t_num = common::json_item(&num, "minimum_time.T_min")["value"]
-        .as_f64()
-        .unwrap();
-    assert!(
-        (closed - t_num).abs() <= 1e-9 * t_num,
-        "closed form {closed} vs numeric {t_num}"
-    );
+    let (s, _) = assert_closed_equals_numeric(TRAPEZOID_SYM, TRAPEZOID_NUM);
+    let squares = item(&s, "T_joint_squared").expect("T_i²");
     let phi: f64 = 0.25;
     let by_hand = 0.5 * 15.0 / (phi * (1.0 - phi) * (300.0 - 15.0 * 9.81));
     let first = grammar::parse(squares["value"][0]["infix"].as_str().unwrap()).unwrap();
