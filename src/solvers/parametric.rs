@@ -1,19 +1,30 @@
 //! The parametric-factor driver of the numeric solvers: a result parametric in free
 //! symbols is computed at a base point and factored as Π sᵢ^(eᵢ/2) × numbers, each
-//! exponent read from a run with one symbol scaled by [`PROBE`] and the monomial verified
-//! at an independent point.
+//! exponent read from a run with one symbol scaled by [`PROBE`], and the monomial
+//! verified at an independent point and far along each symbol's own scale ([`FAR`]).
+//!
+//! A result can be a monomial near one point only: a pendulum's T_min is √(6Iπ/U) while
+//! its torque bound binds at t = 0, and larger where it binds mid-motion. So each factor
+//! is checked, beside the nearby check point, at each symbol scaled by 10 and by 0.1 (or,
+//! where the problem's checks fail there, at the farthest scale toward it that passes,
+//! found by bisection in log scale, [`FAR_STEPS`] steps); where a run disagrees the result
+//! is "not a monomial" and a note gives the predicted and the computed numbers.
 //!
 //! The base point is every free symbol at 1 when the problem's own checks pass there.
 //! When they fail (`inertia = "I - 10"`, a force bound `U` that cannot hold a weight `m g`
 //! at U = m = 1), the driver looks for a point where they pass ([`candidates`]: each
 //! symbol alone, then all together, scaled by 10, 100, 0.1, 0.01), within [`MAX_POINTS`]
-//! points and [`SEARCH_BUDGET`]; a factored result's numbers are then the coefficients of
-//! its factor, and the notes say at which point the other numbers are. When no point
-//! passes, the error of the first point says that it arose at probe values and shows them.
+//! points and [`MAX_RUNS`] solver runs. The budget counts runs, not time, so the point
+//! chosen and every verdict are the same on a fast and a loaded machine; [`HANG_GUARD`]
+//! only stops a search whose runs are all slow, and says so. A factored result's
+//! numbers are the coefficients of its factor, and the notes say at which point the other
+//! numbers are. When no point passes, the error of the first point says that it arose at
+//! probe values and shows them.
 
 use crate::error::{InputError, Unsolvable};
 use crate::problem::{Env, Problem};
 use crate::report::{Factor, Report};
+use std::cell::Cell;
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
@@ -27,10 +38,26 @@ const SCALES: [f64; 4] = [10.0, 100.0, 0.1, 0.01];
 /// Most base points tried.
 pub const MAX_POINTS: usize = 40;
 
-/// Time after the first run beyond which no further run starts: no further base point
-/// is tried, and the factors of a point whose runs are not all done are not derived (its
-/// results keep their numbers, marked as not monomials, and a note says why).
-pub const SEARCH_BUDGET: Duration = Duration::from_secs(5);
+/// Most solver runs in all (base points, probes, check and far runs): the deterministic
+/// budget of the search. Past it no run starts; the factors of a point whose runs are not
+/// all done are not derived (its results keep their numbers, marked as not monomials,
+/// and a note says why).
+pub const MAX_RUNS: usize = 400;
+
+/// Wall-clock guard after the first run, only against a solver whose every run is slow
+/// (ordinary files end far below it, so it never decides a verdict of theirs); past it
+/// no run starts, as past [`MAX_RUNS`].
+pub const HANG_GUARD: Duration = Duration::from_secs(60);
+
+/// The scales of the far verification runs, each symbol alone, relative to the base.
+pub const FAR: [f64; 2] = [10.0, 0.1];
+
+/// Bisection steps (in log scale, toward the base) when a far run fails the problem's
+/// checks.
+pub const FAR_STEPS: usize = 5;
+
+/// Relative agreement of a monomial's prediction with a run (of the largest entry).
+const AGREEMENT: f64 = 1e-8;
 
 /// A value for every free symbol.
 type Point = BTreeMap<String, f64>;
@@ -48,7 +75,7 @@ pub fn numeric(problem: &Problem, f: NumericSolver) -> anyhow::Result<Report> {
     if free.is_empty() {
         return f(&Env::probing(problem, &|_| 1.0)?);
     }
-    let mut deadline: Option<Instant> = None;
+    let runner = Runner::new(problem, f);
     let mut first_error: Option<anyhow::Error> = None;
     let mut fallback: Option<Runs> = None;
     let mut tried = 0;
@@ -56,15 +83,16 @@ pub fn numeric(problem: &Problem, f: NumericSolver) -> anyhow::Result<Report> {
     // depend on the point is the file's, and is reported as it is).
     let mut same = true;
     for point in candidates(&free) {
-        if tried >= MAX_POINTS || deadline.is_some_and(|d| Instant::now() > d) {
+        if tried >= MAX_POINTS {
             break;
         }
+        let Some(result) = runner.run(&point) else {
+            break;
+        };
         tried += 1;
-        let result = run_at(problem, f, &point);
-        let deadline = *deadline.get_or_insert_with(|| Instant::now() + SEARCH_BUDGET);
         match result {
             Ok(base) => {
-                let runs = Runs::at(problem, f, &free, point, base, deadline);
+                let runs = Runs::at(&runner, &free, point, base);
                 if runs.complete() {
                     return Ok(runs.report(&free, first_error.as_ref()));
                 }
@@ -85,6 +113,44 @@ pub fn numeric(problem: &Problem, f: NumericSolver) -> anyhow::Result<Report> {
         return Err(e);
     }
     Err(at_probe_values(e, &free, tried))
+}
+
+/// The solver and the budget of its runs ([`MAX_RUNS`], [`HANG_GUARD`]).
+struct Runner<'a> {
+    problem: &'a Problem,
+    f: NumericSolver,
+    runs: Cell<usize>,
+    deadline: Cell<Option<Instant>>,
+}
+
+impl<'a> Runner<'a> {
+    fn new(problem: &'a Problem, f: NumericSolver) -> Self {
+        Runner {
+            problem,
+            f,
+            runs: Cell::new(0),
+            deadline: Cell::new(None),
+        }
+    }
+
+    /// One run at `point`; `None` when the budget is spent (no run started).
+    fn run(&self, point: &Point) -> Option<Result<Report, Failure>> {
+        let late = self.deadline.get().is_some_and(|d| Instant::now() > d);
+        if self.runs.get() >= MAX_RUNS || late {
+            return None;
+        }
+        self.runs.set(self.runs.get() + 1);
+        let out = run_at(self.problem, self.f, point);
+        if self.deadline.get().is_none() {
+            self.deadline.set(Some(Instant::now() + HANG_GUARD));
+        }
+        Some(out)
+    }
+
+    /// A successful run at `point`, if one was started and succeeded.
+    fn ok(&self, point: &Point) -> Option<Report> {
+        self.run(point).and_then(Result::ok)
+    }
 }
 
 /// One run at `point`.
@@ -180,8 +246,9 @@ fn brief(e: &anyhow::Error) -> String {
     }
 }
 
-/// The runs at one base point: the base, one per free symbol scaled by [`PROBE`], and
-/// the check point (each symbol scaled by 0.73 + 0.41 i, i its index).
+/// The runs at one base point: the base, one per free symbol scaled by [`PROBE`], the
+/// check point (each symbol scaled by 0.73 + 0.41 i, i its index) and, once those all
+/// ran, the far runs along each symbol's scale ([`Far`]).
 struct Runs {
     point: Point,
     base: Report,
@@ -189,31 +256,26 @@ struct Runs {
     /// The check point's scales (relative to the base) and the run there.
     ratios: Point,
     check: Option<Report>,
+    far: Vec<Far>,
+}
+
+/// A far verification run: `symbol` alone scaled by `scale` relative to the base.
+struct Far {
+    symbol: String,
+    scale: f64,
+    report: Report,
 }
 
 impl Runs {
-    /// The runs at `point` (none starts after `deadline`).
-    fn at(
-        problem: &Problem,
-        f: NumericSolver,
-        free: &[String],
-        point: Point,
-        base: Report,
-        deadline: Instant,
-    ) -> Self {
-        let run = |p: &Point| {
-            (Instant::now() <= deadline)
-                .then(|| run_at(problem, f, p).ok())
-                .flatten()
+    /// The runs at `point` (none once the runner's budget is spent).
+    fn at(runner: &Runner, free: &[String], point: Point, base: Report) -> Self {
+        let scaled = |s: &str, k: f64| {
+            let mut p = point.clone();
+            *p.get_mut(s).expect("a free symbol") *= k;
+            p
         };
-        let probes = free
-            .iter()
-            .map(|s| {
-                let mut p = point.clone();
-                *p.get_mut(s).expect("a free symbol") *= PROBE;
-                run(&p)
-            })
-            .collect();
+        let probes: Vec<Option<Report>> =
+            free.iter().map(|s| runner.ok(&scaled(s, PROBE))).collect();
         let ratios: Point = free
             .iter()
             .enumerate()
@@ -223,13 +285,22 @@ impl Runs {
             .iter()
             .map(|(s, v)| (s.clone(), v * ratios[s]))
             .collect();
-        let check = run(&at_check);
+        let check = probes
+            .iter()
+            .all(Option::is_some)
+            .then(|| runner.ok(&at_check))
+            .flatten();
+        let far = match check {
+            Some(_) => far_runs(runner, free, &scaled),
+            None => Vec::new(),
+        };
         Runs {
             point,
             base,
             probes,
             ratios,
             check,
+            far,
         }
     }
 
@@ -240,35 +311,32 @@ impl Runs {
     /// The base report with each numeric item's factor, the titles and notes that say
     /// where the numbers are; `failed_at_ones` is the error at every symbol = 1 when the
     /// base point is another.
-    fn report(self, free: &[String], failed_at_ones: Option<&anyhow::Error>) -> Report {
-        let Runs {
-            point,
-            mut base,
-            probes,
-            ratios,
-            check,
-        } = self;
-        base.symbols = free.to_vec();
-        let paths: Vec<String> = base.items().map(|(p, _)| p).collect();
+    fn report(mut self, free: &[String], failed_at_ones: Option<&anyhow::Error>) -> Report {
+        self.base.symbols = free.to_vec();
+        let paths: Vec<String> = self.base.items().map(|(p, _)| p).collect();
         for path in paths {
-            factor_item(
-                &mut base,
-                &path,
-                free,
-                &probes,
-                check.as_ref(),
-                &ratios,
-                &point,
-            );
+            let factor = self.factor(&path, free);
+            let (f, numbers) = match factor {
+                Verdict::Monomial(f, numbers) => (f, numbers),
+                Verdict::Not(note) => {
+                    self.base.notes.extend(note);
+                    (Factor::NotMonomial, None)
+                }
+                Verdict::Skip => continue,
+            };
+            set_factor(&mut self.base, &path, f, numbers);
         }
-        let complete = check.is_some() && probes.iter().all(Option::is_some);
+        let complete = self.complete();
+        let Runs {
+            point, mut base, ..
+        } = self;
         annotate(&mut base, free, &point, failed_at_ones);
         if !complete {
             base.notes.push(format!(
                 "Parametric factors: some of the runs with one symbol scaled by {PROBE} (or at \
-                 the check point) failed or were not started within the time budget of {} s, \
-                 so the results marked as not monomials hold the numbers at {}.",
-                SEARCH_BUDGET.as_secs(),
+                 the check point) failed or were not started within the budget of {MAX_RUNS} \
+                 runs ({} s), so the results marked as not monomials hold the numbers at {}.",
+                HANG_GUARD.as_secs(),
                 point_text(free, &point)
             ));
         }
@@ -276,56 +344,184 @@ impl Runs {
     }
 }
 
-/// Sets one item's factor from the probe runs and, at a base point other than every
-/// symbol at 1, turns its numbers into the coefficients of the factor.
-fn factor_item(
-    base: &mut Report,
-    path: &str,
-    free: &[String],
-    probes: &[Option<Report>],
-    check: Option<&Report>,
-    ratios: &Point,
-    point: &Point,
-) {
-    let item = base.item(path).expect("path from the report");
-    if !item.value.is_numeric() {
-        return;
+/// The far runs: each symbol alone at each of [`FAR`] (or the farthest scale toward it
+/// where the problem's checks pass).
+fn far_runs(runner: &Runner, free: &[String], scaled: &dyn Fn(&str, f64) -> Point) -> Vec<Far> {
+    let mut out = Vec::new();
+    for s in free {
+        for k in FAR {
+            if let Some((scale, report)) = farthest(runner, &|x| scaled(s, x), k) {
+                out.push(Far {
+                    symbol: s.clone(),
+                    scale,
+                    report,
+                });
+            }
+        }
     }
-    let xb = item.value.numbers();
-    let mut halves = BTreeMap::new();
-    for (s, probe) in free.iter().zip(probes) {
-        let xs = probe
-            .as_ref()
-            .and_then(|p| p.item(path))
-            .map(|i| i.value.numbers());
-        match xs.and_then(|xs| exponent(&xb, &xs)) {
-            Some(e) => halves.insert(s.clone(), e),
-            None => return set_factor(base, path, Factor::NotMonomial, None),
+    out
+}
+
+/// The run at scale `k` of one symbol or, when the problem's checks fail there, at the
+/// farthest scale toward `k` that passes, bisected in log scale between the base (which
+/// passes) and the failing scale in [`FAR_STEPS`] steps; `None` when none passes.
+fn farthest(runner: &Runner, at: &dyn Fn(f64) -> Point, k: f64) -> Option<(f64, Report)> {
+    let (mut pass, mut fail) = (0.0f64, k.ln());
+    let mut x = fail;
+    let mut best = None;
+    for _ in 0..=FAR_STEPS {
+        let Some(result) = runner.run(&at(x.exp())) else {
+            break;
         };
+        match result {
+            Ok(r) if x == fail => return Some((x.exp(), r)),
+            Ok(r) => {
+                best = Some((x.exp(), r));
+                pass = x;
+            }
+            Err(_) => fail = x,
+        }
+        x = (pass + fail) / 2.0;
     }
-    let power = |at: &Point| -> f64 {
-        halves
-            .iter()
-            .map(|(s, e)| at[s].powf(*e as f64 / 2.0))
-            .product()
-    };
-    let scale = power(ratios);
-    let xc = check.and_then(|c| c.item(path)).map(|i| i.value.numbers());
-    let max = xb.iter().fold(0.0f64, |m, x| m.max(x.abs())) * scale;
-    let verified = xc.is_some_and(|xc| {
-        xc.len() == xb.len()
-            && xb
+    best
+}
+
+/// What the runs say of one item.
+enum Verdict {
+    /// Its factor and, at a base point other than every symbol at 1, its coefficients.
+    Monomial(Factor, Option<Vec<f64>>),
+    /// Not a monomial; the note says where a far run disagrees, when one does.
+    Not(Option<String>),
+    /// Not numeric: no factor.
+    Skip,
+}
+
+impl Runs {
+    /// One item's verdict: exponents from the probe runs, verified at the check point
+    /// and at every far run; at a base point other than every symbol at 1 its numbers
+    /// become the coefficients of the factor.
+    fn factor(&self, path: &str, free: &[String]) -> Verdict {
+        let item = self.base.item(path).expect("path from the report");
+        if !item.value.is_numeric() {
+            return Verdict::Skip;
+        }
+        let xb = item.value.numbers();
+        let numbers = |r: Option<&Report>| r.and_then(|r| r.item(path)).map(|i| i.value.numbers());
+        let mut halves = BTreeMap::new();
+        for (s, probe) in free.iter().zip(&self.probes) {
+            match numbers(probe.as_ref()).and_then(|xs| exponent(&xb, &xs)) {
+                Some(e) => halves.insert(s.clone(), e),
+                None => return Verdict::Not(None),
+            };
+        }
+        let power = |at: &Point| -> f64 {
+            halves
                 .iter()
-                .zip(&xc)
-                .all(|(b, c)| (b * scale - c).abs() <= 1e-8 * max.max(1e-300))
-    });
-    if !verified {
-        return set_factor(base, path, Factor::NotMonomial, None);
+                .map(|(s, e)| at.get(s).map_or(1.0, |x| x.powf(*e as f64 / 2.0)))
+                .product()
+        };
+        let agrees = |scale: f64, xc: Option<Vec<f64>>| {
+            xc.and_then(|xc| worst(&xb, scale, &xc))
+                .is_some_and(|w| w.agrees)
+        };
+        if !agrees(power(&self.ratios), numbers(self.check.as_ref())) {
+            return Verdict::Not(None);
+        }
+        let factor = Factor::from_halves(halves.clone());
+        for far in &self.far {
+            let at: Point = [(far.symbol.clone(), far.scale)].into();
+            let Some(w) = numbers(Some(&far.report)).and_then(|xc| worst(&xb, power(&at), &xc))
+            else {
+                return Verdict::Not(None);
+            };
+            if !w.agrees {
+                return Verdict::Not(Some(self.disagreement(path, free, &factor, far, &w)));
+            }
+        }
+        let at_base = power(&self.point);
+        let coefficients = (!is_ones(&self.point) && at_base.is_finite() && at_base > 0.0)
+            .then(|| xb.iter().map(|x| x / at_base).collect::<Vec<f64>>());
+        Verdict::Monomial(factor, coefficients)
     }
-    let at_base = power(point);
-    let coefficients = (!is_ones(point) && at_base.is_finite() && at_base > 0.0)
-        .then(|| xb.iter().map(|x| x / at_base).collect::<Vec<f64>>());
-    set_factor(base, path, Factor::from_halves(halves), coefficients);
+
+    /// The note of an item whose factor, read near the base, a far run contradicts.
+    fn disagreement(
+        &self,
+        path: &str,
+        free: &[String],
+        f: &Factor,
+        far: &Far,
+        w: &Worst,
+    ) -> String {
+        let value = self.point[&far.symbol] * far.scale;
+        let entry = match w.len {
+            1 => String::new(),
+            _ => format!(" (entry {})", w.index + 1),
+        };
+        let others = if free.len() > 1 {
+            ", the other symbols as there"
+        } else {
+            ""
+        };
+        format!(
+            "`{path}` is not a monomial: the factor {} read around {} predicts {:.6}{entry} at \
+             {} = {}{others}, where the run gives {:.6}",
+            f.text(),
+            point_text(free, &self.point),
+            w.predicted,
+            far.symbol,
+            short(value),
+            w.computed
+        )
+    }
+}
+
+/// A probe value with at most six significant digits.
+fn short(v: f64) -> String {
+    let digits = (5.0 - v.abs().log10().floor()).clamp(0.0, 12.0) as usize;
+    let s = format!("{v:.digits$}");
+    match s.contains('.') {
+        true => s.trim_end_matches('0').trim_end_matches('.').to_string(),
+        false => s,
+    }
+}
+
+/// The entry of a prediction `xb · scale` farthest from a run's numbers `xc`.
+struct Worst {
+    index: usize,
+    len: usize,
+    predicted: f64,
+    computed: f64,
+    /// Every entry within [`AGREEMENT`] of the largest predicted magnitude.
+    agrees: bool,
+}
+
+/// [`Worst`] of `xb · scale` against `xc`; `None` when the lengths differ.
+fn worst(xb: &[f64], scale: f64, xc: &[f64]) -> Option<Worst> {
+    if xb.len() != xc.len() {
+        return None;
+    }
+    let max = xb.iter().fold(0.0f64, |m, x| m.max(x.abs())) * scale;
+    let (index, gap) = xb
+        .iter()
+        .zip(xc)
+        .map(|(b, c)| (b * scale - c).abs())
+        .enumerate()
+        .fold((0, -1.0f64), |(i, g), (j, d)| {
+            if d.is_nan() || d > g {
+                (j, d)
+            } else {
+                (i, g)
+            }
+        });
+    let agrees = gap.is_finite() && gap <= AGREEMENT * max.max(1e-300);
+    Some(Worst {
+        index,
+        len: xb.len(),
+        predicted: xb.get(index).map_or(0.0, |b| b * scale),
+        computed: xc.get(index).copied().unwrap_or(0.0),
+        agrees,
+    })
 }
 
 /// The tables' titles and the notes: where the numbers were computed.
@@ -354,7 +550,8 @@ fn annotate(
         base.notes.push(format!(
             "Parametric factors derived by the program: results computed at {here}, each \
              factor's exponents read from runs with one symbol at {PROBE} and verified at an \
-             independent point."
+             independent point and along each symbol's scale (× 10 and × 0.1, or as far \
+             toward them as the problem's checks pass)."
         ));
         return;
     }
@@ -370,7 +567,8 @@ fn annotate(
     base.notes.push(format!(
         "Parametric factors derived by the program: {why}, so the results were computed at \
          the probe point {here}; each factor's exponents read from runs with one symbol \
-         scaled by {PROBE} there and verified at an independent point. The \
+         scaled by {PROBE} there and verified at an independent point and along each \
+         symbol's scale (× 10 and × 0.1, or as far toward them as the problem's checks pass). The \
          numbers of a result with a factor are the coefficients of that factor; tables and \
          results that are not monomials hold the numbers at {here}."
     ));
@@ -453,6 +651,28 @@ mod tests {
         assert_eq!(exponent(&[f64::INFINITY], &[f64::INFINITY]), None);
         assert_eq!(exponent(&[1.0, f64::NAN], &[PROBE, 1.0]), None);
         assert_eq!(exponent(&[1e-300], &[1e-300 * PROBE.powi(40)]), None);
+    }
+
+    #[test]
+    fn the_worst_entry_of_a_prediction_decides_agreement() {
+        let w = worst(&[1.0, -2.0, 0.0], 10.0, &[10.0, -20.0, 0.0]).unwrap();
+        assert!(w.agrees);
+        let w = worst(&[1.0, -2.0], 10.0, &[10.0, -21.0]).unwrap();
+        assert!(!w.agrees);
+        assert_eq!((w.index, w.len, w.predicted, w.computed), (1, 2, -20.0, -21.0));
+        // 1e-8 of the largest entry: 2e-7 off on 20 agrees, 4e-7 does not
+        assert!(worst(&[1.0, 2.0], 10.0, &[10.0, 20.0 + 1e-7]).unwrap().agrees);
+        assert!(!worst(&[1.0, 2.0], 10.0, &[10.0, 20.0 + 4e-7]).unwrap().agrees);
+        assert!(worst(&[1.0], 1.0, &[1.0, 2.0]).is_none());
+    }
+
+    #[test]
+    fn probe_values_print_with_six_significant_digits() {
+        assert_eq!(short(15.399263), "15.3993");
+        assert_eq!(short(1000.0), "1000");
+        assert_eq!(short(0.1), "0.1");
+        assert_eq!(short(0.0123456789), "0.0123457");
+        assert_eq!(short(0.0), "0");
     }
 
     #[test]
