@@ -659,10 +659,21 @@ mod tests {
         assert!(w.agrees);
         let w = worst(&[1.0, -2.0], 10.0, &[10.0, -21.0]).unwrap();
         assert!(!w.agrees);
-        assert_eq!((w.index, w.len, w.predicted, w.computed), (1, 2, -20.0, -21.0));
+        assert_eq!(
+            (w.index, w.len, w.predicted, w.computed),
+            (1, 2, -20.0, -21.0)
+        );
         // 1e-8 of the largest entry: 2e-7 off on 20 agrees, 4e-7 does not
-        assert!(worst(&[1.0, 2.0], 10.0, &[10.0, 20.0 + 1e-7]).unwrap().agrees);
-        assert!(!worst(&[1.0, 2.0], 10.0, &[10.0, 20.0 + 4e-7]).unwrap().agrees);
+        assert!(
+            worst(&[1.0, 2.0], 10.0, &[10.0, 20.0 + 1e-7])
+                .unwrap()
+                .agrees
+        );
+        assert!(
+            !worst(&[1.0, 2.0], 10.0, &[10.0, 20.0 + 4e-7])
+                .unwrap()
+                .agrees
+        );
         assert!(worst(&[1.0], 1.0, &[1.0, 2.0]).is_none());
     }
 

@@ -34,7 +34,7 @@ pub const AGREEMENT: f64 = 1e-9;
 const PI: &str = "pi";
 
 /// The second check point: every symbol of the first times this factor.
-const SECOND_POINT: f64 = 1.29;
+pub(super) const SECOND_POINT: f64 = 1.29;
 
 /// Scales of the symbols tried for a point where the problem's checks pass.
 const SCALES: [f64; 5] = [1.0, 10.0, 100.0, 0.1, 0.01];
@@ -97,6 +97,14 @@ struct Ratio {
 /// The first point of the symbols (each symbol alone, then all together, at
 /// [`SCALES`]) where the numeric solution exists and binds somewhere: its env and T_min.
 fn first_point(problem: &Problem) -> Option<(Env<'_>, f64)> {
+    first_point_with(problem, &at)
+}
+
+/// The first point of the symbols, as [`first_point`], where `run` gives a time.
+pub(super) fn first_point_with<'p>(
+    problem: &'p Problem,
+    run: &dyn Fn(Env<'p>) -> Option<(Env<'p>, f64)>,
+) -> Option<(Env<'p>, f64)> {
     let free = problem.free_symbols();
     let mut points: Vec<HashMap<String, f64>> = Vec::new();
     for k in SCALES {
@@ -109,7 +117,7 @@ fn first_point(problem: &Problem) -> Option<(Env<'_>, f64)> {
     }
     points
         .into_iter()
-        .find_map(|p| at(Env::new(problem, &|n| p.get(n).copied().unwrap_or(1.0)).ok()?))
+        .find_map(|p| run(Env::new(problem, &|n| p.get(n).copied().unwrap_or(1.0)).ok()?))
 }
 
 /// The env and the numeric T_min there, when the shape is bounded and feasible.
@@ -152,7 +160,7 @@ fn start_acceleration(problem: &Problem, env: &Env) -> anyhow::Result<Option<(Ex
 }
 
 /// A number of the file, exactly, in the declared symbols.
-fn exact(problem: &Problem, n: &Num) -> anyhow::Result<Expr> {
+pub(super) fn exact(problem: &Problem, n: &Num) -> anyhow::Result<Expr> {
     let sy = Symbols {
         params: Some(problem.symbols.iter().map(|s| s.name.clone()).collect()),
         ..Default::default()
@@ -163,7 +171,7 @@ fn exact(problem: &Problem, n: &Num) -> anyhow::Result<Expr> {
 
 /// q₀ substituted into an expression of the chain: revolute joints by their exact
 /// angle, prismatic ones by their exact value.
-fn at_start(e: &Expr, start: &[Start]) -> anyhow::Result<Expr> {
+pub(super) fn at_start(e: &Expr, start: &[Start]) -> anyhow::Result<Expr> {
     let mut out = e.clone();
     for (i, s) in start.iter().enumerate() {
         let j = i as u16 + 1;
@@ -175,14 +183,14 @@ fn at_start(e: &Expr, start: &[Start]) -> anyhow::Result<Expr> {
     Ok(out)
 }
 
-enum Start {
+pub(super) enum Start {
     Angle(crate::symbolic::Angle),
     Value(Expr),
 }
 
 /// q₀ and Δq exactly: an angle and π·k + r for revolute joints, expressions for
 /// prismatic ones.
-fn start_and_span(
+pub(super) fn start_and_span(
     problem: &Problem,
     robot: &RobotSection,
 ) -> anyhow::Result<(Vec<Start>, Vec<Expr>)> {
@@ -196,10 +204,15 @@ fn start_and_span(
     let mut span = Vec::new();
     for (i, l) in robot.links.get_ref().iter().enumerate() {
         if l.get_ref().joint.get_ref() == "R" {
-            let (x, y) = (angle(&a[i])?, angle(&b[i])?);
-            let pi = Expr::constant(Number::rational(&y.pi - &x.pi));
-            let rest = Expr::constant(Number::rational(&y.rest - &x.rest));
-            span.push(&(&pi * &Expr::param(PI)) + &rest);
+            let x = angle(&a[i])?;
+            span.push(match angle(&b[i]) {
+                Ok(y) => angle_expr(&y.pi - &x.pi, &y.rest - &x.rest),
+                // a goal angle written with symbols (`alpha`): Δq = goal − q₀ exactly
+                Err(e) => match exact(problem, &b[i]) {
+                    Ok(y) => &y - &angle_expr(x.pi.clone(), x.rest.clone()),
+                    Err(_) => return Err(e),
+                },
+            });
             start.push(Start::Angle(x));
         } else {
             let (x, y) = (exact(problem, &a[i])?, exact(problem, &b[i])?);
@@ -208,6 +221,13 @@ fn start_and_span(
         }
     }
     Ok((start, span))
+}
+
+/// An exact angle π·k + r, π the parameter [`PI`].
+fn angle_expr(k: num_rational::BigRational, r: num_rational::BigRational) -> Expr {
+    let pi = Expr::constant(Number::rational(k));
+    let rest = Expr::constant(Number::rational(r));
+    &(&pi * &Expr::param(PI)) + &rest
 }
 
 fn angle(n: &Num) -> anyhow::Result<crate::symbolic::Angle> {
@@ -256,7 +276,10 @@ fn joint_ratios(
 }
 
 /// The number of an exact expression at the symbols' values (π for [`PI`]).
-fn value(e: &Expr, values: &std::collections::BTreeMap<String, f64>) -> anyhow::Result<f64> {
+pub(super) fn value(
+    e: &Expr,
+    values: &std::collections::BTreeMap<String, f64>,
+) -> anyhow::Result<f64> {
     let vars: Vec<Var> = e.vars().into_iter().collect();
     let mut xs = Vec::with_capacity(vars.len());
     for v in &vars {
@@ -289,7 +312,7 @@ fn formula_value(
     Ok(t)
 }
 
-fn point_text(problem: &Problem, env: &Env) -> String {
+pub(super) fn point_text(problem: &Problem, env: &Env) -> String {
     let free: BTreeSet<String> = problem.free_symbols().into_iter().collect();
     let parts: Vec<String> = free
         .iter()
@@ -359,6 +382,12 @@ fn scaling_factor(problem: &Problem, ratios: &[Ratio]) -> anyhow::Result<Option<
 /// max(a, b, …) in text and LaTeX; in infix (SymPy-readable and for `--check`) as
 /// nested (a + b + abs(a − b))/2.
 fn maximum(xs: &[Expression]) -> Expression {
+    maximum_of(xs, "max")
+}
+
+/// `name` = "max" or "min" of the entries (infix (a + b ± abs(a − b))/2).
+pub(super) fn maximum_of(xs: &[Expression], name: &str) -> Expression {
+    let sign = if name == "min" { "-" } else { "+" };
     if xs.len() == 1 {
         return xs[0].clone();
     }
@@ -367,14 +396,14 @@ fn maximum(xs: &[Expression]) -> Expression {
     let mut infix = xs[0].infix.clone();
     for x in &xs[1..] {
         infix = format!(
-            "(({infix}) + ({b}) + abs(({infix}) - ({b})))/2",
+            "(({infix}) + ({b}) {sign} abs(({infix}) - ({b})))/2",
             b = x.infix
         );
     }
     Expression {
-        text: format!("max({})", join(|e| &e.text, ", ")),
+        text: format!("{name}({})", join(|e| &e.text, ", ")),
         infix,
-        latex: format!("\\max\\left({}\\right)", join(|e| &e.latex, ", ")),
+        latex: format!("\\{name}\\left({}\\right)", join(|e| &e.latex, ", ")),
     }
 }
 

@@ -58,6 +58,8 @@ pub enum LineError {
     LineNonFinite { s: f64, q: DVector<f64> },
     /// The dynamics along the line differ by `dev` at `s`.
     NotConstant { s: f64, dev: f64 },
+    /// Joint `joint` has both m = (M Δq)_i and c = c(q, Δq)_i nonzero along the line.
+    CoupledVelocity { joint: usize, m: f64, c: f64 },
     /// The rest-to-rest line with s̈ ∈ [lo, hi] has no finite time.
     LineRange { lo: f64, hi: f64 },
     /// Joint `joint` alone has no finite minimum time (M_ii, accelerations).
@@ -162,6 +164,15 @@ impl fmt::Display for LineError {
                 "the dynamics along the joint-space line are not constant (at s = {s}: M(q)Δ, \
                  c(q, Δ) or g(q) differ by {dev:.3e}): bang-bang in s is not the minimum time here"
             ),
+            CoupledVelocity { joint, m, c } => write!(
+                f,
+                "along the line joint {} needs both m s̈ and c ṡ² (m = (M Δq)_{} = {m:.4}, c = \
+                 c(q, Δq)_{} = {c:.4}): its bound couples s̈ and ṡ², a phase-plane problem this \
+                 solver does not solve",
+                joint + 1,
+                joint + 1,
+                joint + 1
+            ),
             LineRange { lo, hi } => write!(
                 f,
                 "the bounds leave no finite acceleration or deceleration along the line \
@@ -222,6 +233,10 @@ impl LineError {
             }
             NotConstant { .. } => {
                 "use a fixed shape (profile = \"cubic\", \"bang_bang\", ...) whose minimum time this solver finds exactly"
+                    .into()
+            }
+            CoupledVelocity { .. } => {
+                "use a fixed shape (profile = \"cubic\", \"trapezoidal\", ...) whose minimum time this solver finds exactly"
                     .into()
             }
             LineRange { .. } => {

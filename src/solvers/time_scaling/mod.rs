@@ -30,6 +30,7 @@
 //! `report.rs` lays the results out, one function per section.
 
 pub mod closed;
+mod closed_line;
 mod compute;
 mod error;
 mod input;
@@ -52,11 +53,14 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
     Ok(report)
 }
 
-/// The closed-form section of symbolic data ([`closed`]), run once after the
-/// parametric driver.
+/// The closed-form section of symbolic data ([`closed`] for fixed shapes,
+/// [`closed_line`] for `minimum_time`), run once after the parametric driver.
 pub fn closed_form(problem: &Problem) -> anyhow::Result<Option<crate::report::Section>> {
     if problem.free_symbols().is_empty() {
         return Ok(None);
     }
-    closed::section(problem)
+    match closed::section(problem)? {
+        Some(s) => Ok(Some(s)),
+        None => closed_line::section(problem),
+    }
 }

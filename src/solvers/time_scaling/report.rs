@@ -359,23 +359,92 @@ fn minimum_time(input: &Input, lt: &LineTime) -> Report {
     dynsec
         .push("m_line", "m = M(q) Δq", Value::from(&ld.m))
         .unit(tu);
+    if lt.speed.is_some() {
+        dynsec
+            .push(
+                "c_line",
+                "c = c(q, Δq) (the coefficient of ṡ²)",
+                Value::from(&ld.c),
+            )
+            .unit(tu);
+    }
     dynsec.push("g", "g(q)", Value::from(&ld.g)).unit(tu);
     let mut report = Report::default();
     report.sections.push(traj);
     report.sections.push(dynsec);
-    report
-        .sections
-        .push(line_section(ld, &lt.rates, &lt.line, tu));
+    let mut ls = line_section(ld, &lt.rates, &lt.line, tu);
+    if let Some(speed) = lt.speed {
+        speed_items(&mut ls, ld, &lt.line, speed, tu);
+    }
+    report.sections.push(ls);
     if let Some(per_axis) = &lt.axes {
         report.sections.push(axes_section(lt, per_axis));
     }
     report.series = line_series(model, ld, &lt.rates, &lt.line, q0, dq, &lt.torque);
-    report.notes.push(
-        "along q = q(0) + Δq s the dynamics are τ = (M Δq) s̈ + g with constant coefficients (checked at \
+    report.notes.push(match lt.speed {
+        None => "along q = q(0) + Δq s the dynamics are τ = (M Δq) s̈ + g with constant coefficients (checked at \
          several points), so the rest-to-rest minimum time is bang-bang in s (bang-coast-bang under velocity bounds)."
             .into(),
-    );
+        Some(_) => "along q = q(0) + Δq s the dynamics are τ = (M Δq) s̈ + c(q, Δq) ṡ² + g with constant \
+         coefficients (checked at several points); the joints with M Δq = 0 and c ≠ 0 bound the path speed, \
+         so the rest-to-rest minimum time is bang-bang in s, bang-coast-bang where the bang-bang peak \
+         speed would exceed that bound."
+            .into(),
+    });
     report
+}
+
+/// The path-speed bound of a velocity-dependent term: ṡ_max, its joint and the peak
+/// torques with c ṡ² at the peak speed (|c_i ṡ² + g_i| is largest at ṡ = 0 or at the
+/// peak, m_i s̈ + g_i where c_i = 0).
+fn speed_items(
+    ls: &mut Section,
+    ld: &LineDynamics,
+    line: &RestToRest,
+    speed: (f64, usize),
+    tu: &str,
+) {
+    let (v, joint) = speed;
+    ls.push(
+        "speed_max",
+        "ṡ_max = min_i √((τ_max,i − sign(c_i) g_i)/|c_i|) (velocity-dependent term)",
+        Value::Scalar(v),
+    )
+    .unit("1/s");
+    ls.push(
+        "speed_joint",
+        "joint whose c_i ṡ² sets ṡ_max",
+        Value::Int(joint as i64 + 1),
+    );
+    let w = line.v_peak * line.v_peak;
+    let tiny = 1e-12 * ld.m.amax().max(ld.c.amax());
+    let peak: Vec<f64> = (0..ld.m.len())
+        .map(|i| match ld.c[i].abs() <= tiny {
+            true => (ld.m[i] * line.accel + ld.g[i])
+                .abs()
+                .max((ld.g[i] - ld.m[i] * line.decel).abs()),
+            false => (ld.c[i] * w + ld.g[i]).abs().max(ld.g[i].abs()),
+        })
+        .collect();
+    ls.items.retain(|i| i.key != "peak_torque");
+    let coast: Vec<f64> = (0..ld.m.len()).map(|i| ld.c[i] * w + ld.g[i]).collect();
+    for item in ls.items.iter_mut() {
+        match item.key.as_str() {
+            "tau_accel" => item.label = "τ at the start (ṡ = 0, accelerating)".into(),
+            "tau_decel" => item.label = "τ at the stop (ṡ = 0, decelerating)".into(),
+            "tau_coast" => {
+                item.label = "τ while coasting (c ṡ² + g at the peak speed)".into();
+                item.value = Value::Vector(coast.clone());
+            }
+            _ => {}
+        }
+    }
+    ls.push(
+        "peak_torque",
+        "max |τ_i| (with c ṡ² at the peak speed)",
+        Value::Vector(peak),
+    )
+    .unit(tu);
 }
 
 /// q(0), q(T) and, for a joint-space line, Δq, in the joints' units.
@@ -857,7 +926,8 @@ fn line_series(
     series
 }
 
-/// One plot per joint: τ = m_i s̈ + g_i, piecewise constant, with g_i and ±τ_max.
+/// One plot per joint: τ = m_i s̈ + c_i ṡ² + g_i (piecewise constant where c_i = 0),
+/// with g_i and ±τ_max.
 fn line_torque_series(
     model: &RobotModel,
     ld: &LineDynamics,
@@ -879,7 +949,8 @@ fn line_torque_series(
                     1 => 0.0,
                     _ => r.lo,
                 };
-                ld.m[i] * sdd + ld.g[i]
+                let ds = line.at(*t).ds;
+                ld.m[i] * sdd + ld.c[i] * ds * ds + ld.g[i]
             })
             .collect();
         series.push(Series {
