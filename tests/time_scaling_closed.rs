@@ -176,23 +176,31 @@ fn the_symbolic_circle_closed_form_equals_the_numeric_minimum_time() {
         };
         grammar::parse(&infix).unwrap().eval(&look).unwrap()
     };
-    let mut branches = [0, 0];
-    for (k, x) in random_circles(8).into_iter().enumerate() {
+    check_circles(8, 100, &|x| {
         let (l, a, v2) = (
             eval("closed_form.L", x),
             eval("closed_form.accel_max", x),
             eval("closed_form.speed_squared", x),
         );
-        let coast = l >= v2 / a;
-        let t = match coast {
-            true => l / v2.sqrt() + v2.sqrt() / a,
-            false => 2.0 * (l / a).sqrt(),
-        };
+        match l >= v2 / a {
+            true => (l / v2.sqrt() + v2.sqrt() / a, true),
+            false => (2.0 * (l / a).sqrt(), false),
+        }
+    });
+}
+
+/// At `count` random data sets (scratch files numbered from `first`): `expected(x)`
+/// (T*, whether it coasts) equals the numeric T* to 1e-9 (relative) and its branch;
+/// both branches occur.
+fn check_circles(count: usize, first: usize, expected: &dyn Fn([f64; 8]) -> (f64, bool)) {
+    let mut branches = [0, 0];
+    for (k, x) in random_circles(count).into_iter().enumerate() {
+        let (t, coast) = expected(x);
         branches[coast as usize] += 1;
-        let (t_num, coasts) = numeric_circle(100 + k, x);
+        let (t_num, coasts) = numeric_circle(first + k, x);
         assert!(
             (t_num - t).abs() <= 1e-9 * t,
-            "{x:?}: closed {t} vs numeric {t_num}"
+            "{x:?}: expected {t} vs numeric {t_num}"
         );
         assert_eq!(coasts, coast, "{x:?}: branch");
     }
@@ -207,21 +215,7 @@ fn the_symbolic_circle_closed_form_equals_the_numeric_minimum_time() {
 /// both branches represented: relative 1e-9.
 #[test]
 fn the_velocity_bounded_circle_matches_the_official_closed_form() {
-    let mut branches = [0, 0];
-    for (k, x) in random_circles(12).into_iter().enumerate() {
-        let (t, coast) = official(x);
-        branches[coast as usize] += 1;
-        let (t_num, coasts) = numeric_circle(k, x);
-        assert!(
-            (t_num - t).abs() <= 1e-9 * t,
-            "{x:?}: numeric {t_num} vs official {t}"
-        );
-        assert_eq!(coasts, coast, "{x:?}: branch");
-    }
-    assert!(
-        branches[0] > 0 && branches[1] > 0,
-        "both branches: {branches:?}"
-    );
+    check_circles(12, 0, &official);
 }
 
 /// A joint whose torque along the line has both m s̈ and c ṡ² is refused (exit 2) with

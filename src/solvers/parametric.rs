@@ -663,7 +663,7 @@ mod tests {
             (w.index, w.len, w.predicted, w.computed),
             (1, 2, -20.0, -21.0)
         );
-        // 1e-8 of the largest entry: 2e-7 off on 20 agrees, 4e-7 does not
+        // within 1e-8 of the largest entry (2e-7 here): 1e-7 off agrees, 4e-7 does not
         assert!(
             worst(&[1.0, 2.0], 10.0, &[10.0, 20.0 + 1e-7])
                 .unwrap()

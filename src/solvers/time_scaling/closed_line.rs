@@ -65,8 +65,14 @@ pub fn section(problem: &Problem) -> anyhow::Result<Option<Section>> {
     let points = [Some((env, numeric)), second.ok().and_then(line_time)];
     let mut branches = Vec::new();
     for (env, t_num) in points.into_iter().flatten() {
-        let (t, coast) = formula_value(&lb, &env.values)?;
         let at = point_text(problem, &env);
+        let (t, coast) = match formula_value(&lb, &env.values) {
+            Ok(x) => x,
+            Err(e) => {
+                s.notes.push(format!("no closed form: at {at}, {e}"));
+                return Ok(Some(s));
+            }
+        };
         if (t - t_num).abs() > AGREEMENT * t_num {
             s.notes.push(format!(
                 "no closed form: at {at} the formula gives {t:.6} s, the numeric T* = {t_num:.6} s"
@@ -251,7 +257,7 @@ fn formula_value(lb: &LineBounds, values: &BTreeMap<String, f64>) -> anyhow::Res
         .collect::<anyhow::Result<_>>()?);
     let l = value(&lb.length, values)?;
     if !(a > 0.0 && d > 0.0 && v2 > 0.0 && l > 0.0) || !a.is_finite() || !d.is_finite() {
-        anyhow::bail!("A = {a}, D = {d}, V² = {v2}, L = {l}: no finite minimum time");
+        anyhow::bail!("A, D, V² or L is not a finite positive number (no finite minimum time)");
     }
     let v = v2.sqrt();
     let coast = v.is_finite() && l >= v2 / (2.0 * a) + v2 / (2.0 * d);

@@ -239,9 +239,11 @@ mod tests {
         let ld = dynamics([1.7, 0.0], [0.0, -2.5], [0.0, 1.0]);
         let (v, _) = speed_bound(&ld, &[10.0, 8.0]).unwrap().unwrap();
         assert!((v - (9.0f64 / 2.5).sqrt()).abs() < 1e-15);
-        assert!(speed_bound(&dynamics([1.0, 2.0], [0.0, 0.0], [0.0, 0.0]), &[1.0, 1.0])
-            .unwrap()
-            .is_none());
+        assert!(
+            speed_bound(&dynamics([1.0, 2.0], [0.0, 0.0], [0.0, 0.0]), &[1.0, 1.0])
+                .unwrap()
+                .is_none()
+        );
     }
 
     #[test]
