@@ -256,7 +256,9 @@ fn formula_value(lb: &LineBounds, values: &BTreeMap<String, f64>) -> anyhow::Res
         .map(|x| at(&x.1))
         .collect::<anyhow::Result<_>>()?);
     let l = value(&lb.length, values)?;
-    if !(a > 0.0 && d > 0.0 && v2 > 0.0 && l > 0.0) || !a.is_finite() || !d.is_finite() {
+    // V² is +∞ without a speed bound
+    let finite = [a, d, l].iter().all(|x| x.is_finite() && *x > 0.0);
+    if !finite || v2.is_nan() || v2 <= 0.0 {
         anyhow::bail!("A, D, V² or L is not a finite positive number (no finite minimum time)");
     }
     let v = v2.sqrt();

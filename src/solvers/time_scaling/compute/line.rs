@@ -82,7 +82,7 @@ pub fn minimum_time(
 fn speed_bound(ld: &LineDynamics, u: &[f64]) -> Result<Option<(f64, usize)>, LineError> {
     let scale = ld.m.amax().max(ld.c.amax());
     let mut best: Option<(f64, usize)> = None;
-    for i in 0..u.len() {
+    for (i, ui) in u.iter().enumerate() {
         let (m, c, g) = (ld.m[i], ld.c[i], ld.g[i]);
         if c.abs() <= 1e-12 * scale {
             continue;
@@ -90,7 +90,7 @@ fn speed_bound(ld: &LineDynamics, u: &[f64]) -> Result<Option<(f64, usize)>, Lin
         if m.abs() > 1e-12 * scale {
             return Err(LineError::CoupledVelocity { joint: i, m, c });
         }
-        let w = ((u[i] - c.signum() * g) / c.abs()).sqrt();
+        let w = ((ui - c.signum() * g) / c.abs()).sqrt();
         if best.is_none_or(|(b, _)| w < b) {
             best = Some((w, i));
         }
