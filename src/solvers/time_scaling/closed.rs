@@ -6,7 +6,9 @@
 //!   T_i² = s_i a_i / (τ_max,i − s_i g_i(q₀)),  a_i = σ″(0) (M(q₀) Δq)_i,  s_i = sign a_i,
 //!
 //! so T_min ≥ max_i T_i, with equality exactly when the bound binds at t = 0 (the course's
-//! formula: 6|Δq| M/(U − g) for a cubic, 4 for bang-bang, π²/2 for the harmonic shape).
+//! formula: 6|Δq| M/(U − g) for a cubic, 4 for bang-bang, π²/2 for the harmonic shape,
+//! 1/(φ(1 − φ)) for bang-coast-bang with acceleration phase φT, so there
+//! T_i² = |(M Δq)_i| / (φ(1 − φ)(τ_max,i − s_i g_i(q₀)))).
 //! [`section`] derives M(q₀), g(q₀) and the T_i exactly from the robot's symbolic chain,
 //! and states the formula only after checking it against the numeric T_min at two
 //! points of the symbols (relative 1e−9): where the bound binds elsewhere there is no
@@ -32,7 +34,7 @@ pub const AGREEMENT: f64 = 1e-9;
 const PI: &str = "pi";
 
 /// The second check point: every symbol of the first times this factor.
-const SECOND_POINT: f64 = 1.29;
+pub(super) const SECOND_POINT: f64 = 1.29;
 
 /// Scales of the symbols tried for a point where the problem's checks pass.
 const SCALES: [f64; 5] = [1.0, 10.0, 100.0, 0.1, 0.01];
@@ -46,7 +48,7 @@ pub fn section(problem: &Problem) -> anyhow::Result<Option<Section>> {
     let Some((env, numeric)) = first_point(problem) else {
         return Ok(None);
     };
-    let Some(accel) = start_acceleration(&env)? else {
+    let Some(accel) = start_acceleration(problem, &env)? else {
         return Ok(None);
     };
     let mut s = Section::new("closed_form", "Closed-form minimum time (symbolic data)");
@@ -95,6 +97,14 @@ struct Ratio {
 /// The first point of the symbols (each symbol alone, then all together, at
 /// [`SCALES`]) where the numeric solution exists and binds somewhere: its env and T_min.
 fn first_point(problem: &Problem) -> Option<(Env<'_>, f64)> {
+    first_point_with(problem, &at)
+}
+
+/// The first point of the symbols, as [`first_point`], where `run` gives a time.
+pub(super) fn first_point_with<'p>(
+    problem: &'p Problem,
+    run: &dyn Fn(Env<'p>) -> Option<(Env<'p>, f64)>,
+) -> Option<(Env<'p>, f64)> {
     let free = problem.free_symbols();
     let mut points: Vec<HashMap<String, f64>> = Vec::new();
     for k in SCALES {
@@ -107,7 +117,7 @@ fn first_point(problem: &Problem) -> Option<(Env<'_>, f64)> {
     }
     points
         .into_iter()
-        .find_map(|p| at(Env::new(problem, &|n| p.get(n).copied().unwrap_or(1.0)).ok()?))
+        .find_map(|p| run(Env::new(problem, &|n| p.get(n).copied().unwrap_or(1.0)).ok()?))
 }
 
 /// The env and the numeric T_min there, when the shape is bounded and feasible.
@@ -120,8 +130,9 @@ fn at(env: Env<'_>) -> Option<(Env<'_>, f64)> {
     t.is_finite().then_some((env, t))
 }
 
-/// σ″(0) of the shape, exactly, for a fixed shape along a joint-space line.
-fn start_acceleration(env: &Env) -> anyhow::Result<Option<Expr>> {
+/// σ″(0) of the shape, exactly, as numerator and denominator, for a fixed shape along
+/// a joint-space line; bang-coast-bang with phase φ: σ″(0) = 1/(φ(1 − φ)).
+fn start_acceleration(problem: &Problem, env: &Env) -> anyhow::Result<Option<(Expr, Expr)>> {
     let input = input::read(env)?;
     let (Profile::Shape(shape), Case::Shaped { space, .. }) = (input.profile, &input.case) else {
         return Ok(None);
@@ -129,16 +140,27 @@ fn start_acceleration(env: &Env) -> anyhow::Result<Option<Expr>> {
     if *space != Space::Joint {
         return Ok(None);
     }
+    let one = Expr::int(1);
     Ok(match shape {
-        Shape::Cubic => Some(Expr::int(6)),
-        Shape::BangBang => Some(Expr::int(4)),
-        Shape::Harmonic => Some(&Expr::param(PI) * &Expr::param(PI) * &Expr::ratio(1, 2)),
-        Shape::Trapezoidal { .. } | Shape::Quintic | Shape::Cycloidal => None,
+        Shape::Cubic => Some((Expr::int(6), one)),
+        Shape::BangBang => Some((Expr::int(4), one)),
+        Shape::Harmonic => Some((
+            &Expr::param(PI) * &Expr::param(PI) * &Expr::ratio(1, 2),
+            one,
+        )),
+        Shape::Trapezoidal { .. } => {
+            let tr = problem.doc.trajectory.as_ref();
+            let f = tr.and_then(|t| t.accel_fraction.as_ref());
+            let f = exact(problem, f.expect("read by the input pass"))?;
+            let den = &f * &(&one - &f);
+            Some((one, den))
+        }
+        Shape::Quintic | Shape::Cycloidal => None,
     })
 }
 
 /// A number of the file, exactly, in the declared symbols.
-fn exact(problem: &Problem, n: &Num) -> anyhow::Result<Expr> {
+pub(super) fn exact(problem: &Problem, n: &Num) -> anyhow::Result<Expr> {
     let sy = Symbols {
         params: Some(problem.symbols.iter().map(|s| s.name.clone()).collect()),
         ..Default::default()
@@ -149,7 +171,7 @@ fn exact(problem: &Problem, n: &Num) -> anyhow::Result<Expr> {
 
 /// q₀ substituted into an expression of the chain: revolute joints by their exact
 /// angle, prismatic ones by their exact value.
-fn at_start(e: &Expr, start: &[Start]) -> anyhow::Result<Expr> {
+pub(super) fn at_start(e: &Expr, start: &[Start]) -> anyhow::Result<Expr> {
     let mut out = e.clone();
     for (i, s) in start.iter().enumerate() {
         let j = i as u16 + 1;
@@ -161,14 +183,14 @@ fn at_start(e: &Expr, start: &[Start]) -> anyhow::Result<Expr> {
     Ok(out)
 }
 
-enum Start {
+pub(super) enum Start {
     Angle(crate::symbolic::Angle),
     Value(Expr),
 }
 
 /// q₀ and Δq exactly: an angle and π·k + r for revolute joints, expressions for
 /// prismatic ones.
-fn start_and_span(
+pub(super) fn start_and_span(
     problem: &Problem,
     robot: &RobotSection,
 ) -> anyhow::Result<(Vec<Start>, Vec<Expr>)> {
@@ -182,10 +204,15 @@ fn start_and_span(
     let mut span = Vec::new();
     for (i, l) in robot.links.get_ref().iter().enumerate() {
         if l.get_ref().joint.get_ref() == "R" {
-            let (x, y) = (angle(&a[i])?, angle(&b[i])?);
-            let pi = Expr::constant(Number::rational(&y.pi - &x.pi));
-            let rest = Expr::constant(Number::rational(&y.rest - &x.rest));
-            span.push(&(&pi * &Expr::param(PI)) + &rest);
+            let x = angle(&a[i])?;
+            span.push(match angle(&b[i]) {
+                Ok(y) => angle_expr(&y.pi - &x.pi, &y.rest - &x.rest),
+                // a goal angle written with symbols (`alpha`): Δq = goal − q₀ exactly
+                Err(e) => match exact(problem, &b[i]) {
+                    Ok(y) => &y - &angle_expr(x.pi.clone(), x.rest.clone()),
+                    Err(_) => return Err(e),
+                },
+            });
             start.push(Start::Angle(x));
         } else {
             let (x, y) = (exact(problem, &a[i])?, exact(problem, &b[i])?);
@@ -196,17 +223,25 @@ fn start_and_span(
     Ok((start, span))
 }
 
+/// An exact angle π·k + r, π the parameter [`PI`].
+fn angle_expr(k: num_rational::BigRational, r: num_rational::BigRational) -> Expr {
+    let pi = Expr::constant(Number::rational(k));
+    let rest = Expr::constant(Number::rational(r));
+    &(&pi * &Expr::param(PI)) + &rest
+}
+
 fn angle(n: &Num) -> anyhow::Result<crate::symbolic::Angle> {
     let ast = n.ast().map_err(anyhow::Error::msg)?;
     to_angle(&ast).map_err(|e| anyhow::anyhow!("a start or goal angle: {}", e.message))
 }
 
-/// R_i = s_i a_i / (τ_max,i − s_i g_i(q₀)) per joint with a_i ≢ 0.
+/// R_i = s_i a_i / (τ_max,i − s_i g_i(q₀)) per joint with a_i ≢ 0, σ″(0) = `accel.0 /
+/// accel.1`.
 fn joint_ratios(
     problem: &Problem,
     robot: &RobotSection,
     env: &Env,
-    accel: &Expr,
+    accel: &(Expr, Expr),
 ) -> anyhow::Result<Vec<Ratio>> {
     let sym = sym_chain(problem, robot)?;
     let model = lagrange::lagrange(&sym, &Budget::new("Lagrangian", lagrange::BUDGET))?;
@@ -218,7 +253,7 @@ fn joint_ratios(
         for (mij, dq) in model.m[i].iter().zip(&span) {
             a += &(&at_start(mij, &start)? * dq);
         }
-        let a = &a * accel;
+        let a = &a * &accel.0;
         if a.is_zero() {
             continue;
         }
@@ -234,14 +269,17 @@ fn joint_ratios(
         };
         out.push(Ratio {
             joint: i,
-            r: RatFun::new(a, &tau - &g)?,
+            r: RatFun::new(a, &accel.1 * &(&tau - &g))?,
         });
     }
     Ok(out)
 }
 
 /// The number of an exact expression at the symbols' values (π for [`PI`]).
-fn value(e: &Expr, values: &std::collections::BTreeMap<String, f64>) -> anyhow::Result<f64> {
+pub(super) fn value(
+    e: &Expr,
+    values: &std::collections::BTreeMap<String, f64>,
+) -> anyhow::Result<f64> {
     let vars: Vec<Var> = e.vars().into_iter().collect();
     let mut xs = Vec::with_capacity(vars.len());
     for v in &vars {
@@ -274,7 +312,7 @@ fn formula_value(
     Ok(t)
 }
 
-fn point_text(problem: &Problem, env: &Env) -> String {
+pub(super) fn point_text(problem: &Problem, env: &Env) -> String {
     let free: BTreeSet<String> = problem.free_symbols().into_iter().collect();
     let parts: Vec<String> = free
         .iter()
@@ -344,6 +382,12 @@ fn scaling_factor(problem: &Problem, ratios: &[Ratio]) -> anyhow::Result<Option<
 /// max(a, b, …) in text and LaTeX; in infix (SymPy-readable and for `--check`) as
 /// nested (a + b + abs(a − b))/2.
 fn maximum(xs: &[Expression]) -> Expression {
+    maximum_of(xs, "max")
+}
+
+/// `name` = "max" or "min" of the entries (infix (a + b ± abs(a − b))/2).
+pub(super) fn maximum_of(xs: &[Expression], name: &str) -> Expression {
+    let sign = if name == "min" { "-" } else { "+" };
     if xs.len() == 1 {
         return xs[0].clone();
     }
@@ -352,14 +396,14 @@ fn maximum(xs: &[Expression]) -> Expression {
     let mut infix = xs[0].infix.clone();
     for x in &xs[1..] {
         infix = format!(
-            "(({infix}) + ({b}) + abs(({infix}) - ({b})))/2",
+            "(({infix}) + ({b}) {sign} abs(({infix}) - ({b})))/2",
             b = x.infix
         );
     }
     Expression {
-        text: format!("max({})", join(|e| &e.text, ", ")),
+        text: format!("{name}({})", join(|e| &e.text, ", ")),
         infix,
-        latex: format!("\\max\\left({}\\right)", join(|e| &e.latex, ", ")),
+        latex: format!("\\{name}\\left({}\\right)", join(|e| &e.latex, ", ")),
     }
 }
 
