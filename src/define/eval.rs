@@ -98,22 +98,28 @@ impl Program {
         store: &Store,
     ) -> Result<Slot, Fail> {
         let e = &self.entries[j];
-        let mut reason = None;
+        let mut not_exact = None;
         let mut exact = None;
         if e.may_exact {
             let mut x = XCtx::new(models[s], store, s, &e.key);
             match x.eval(&e.node) {
                 Ok(m) => exact = Some(m),
-                Err(f) if f.kind == FailKind::NotExact => reason = Some(f.message),
+                Err(f) if f.kind == FailKind::NotExact => not_exact = Some(f),
                 Err(f) => return Err(f),
             }
-        } else {
-            reason = Some(static_reason(&e.node, &self.entries, models[s], store));
         }
+        let reason = match &not_exact {
+            Some(f) => Some(f.message.clone()),
+            None if exact.is_none() => Some(static_reason(&e.node, &self.entries, models[s], store)),
+            None => None,
+        };
         let ctx = NCtx::new(self, models, store, s, &e.key);
         let numeric = match &exact {
             Some(x) => at_state(&ctx, x, e)?,
-            None => Ok(ctx.eval(&e.node)?.values()),
+            None => Ok(ctx
+                .eval(&e.node)
+                .map_err(|f| neither(f, not_exact))?
+                .values()),
         };
         let methods = ctx.methods.into_inner();
         Ok(Slot {
@@ -161,6 +167,22 @@ impl Program {
             }
         }
         out
+    }
+}
+
+/// A definition with neither form: the exact attempt failed on an operation without an
+/// exact rule and the numbers lack a value. The error names the operation that is not
+/// exact (that is what to change), then the missing value.
+fn neither(numeric: Fail, not_exact: Option<Fail>) -> Fail {
+    match not_exact {
+        Some(x) if numeric.kind == FailKind::Missing => Fail::new(
+            x.pos,
+            format!(
+                "no exact form: {}; numerically, {} (give it a value)",
+                x.message, numeric.message
+            ),
+        ),
+        _ => numeric,
     }
 }
 

@@ -201,7 +201,8 @@ pub(crate) fn powi(b: &mut StageBudget, x: &RatFun, n: u32, pos: usize) -> Resul
     Ok(out)
 }
 
-/// A linear angle `Σ c_j q_j + α`.
+/// A linear angle `Σ c_j θ_j + α` over joint angles and angle symbols (keys are angle
+/// indices, [`Var::angle_index`]).
 #[derive(Clone, Debug)]
 pub(crate) struct Linear {
     pub joints: BTreeMap<u16, BigRational>,
@@ -247,7 +248,7 @@ impl Linear {
     }
 
     /// The linear form of an exact value: a constant rational plus rational multiples
-    /// of joint angles (no harmonics, no other variables).
+    /// of joint angles and declared symbols (no harmonics, no other variables).
     pub fn of(x: &RatFun, revolute: &dyn Fn(u16) -> bool, pos: usize) -> Result<Linear, Fail> {
         let not = || {
             Fail::not_exact(
@@ -264,17 +265,20 @@ impl Linear {
             }
             match m.factors() {
                 [] => out.offset.rest += c,
-                [(v, 1)] => match v.joint_q() {
-                    Some(j) if revolute(j) => {
+                [(v, 1)] => match (v.joint_q(), v.angle_index()) {
+                    (Some(j), _) if revolute(j) => {
                         out.joints.insert(j, c);
                     }
-                    Some(j) => {
+                    (Some(j), _) => {
                         return Err(Fail::not_exact(
                             pos,
                             format!("cos/sin of q{j}: joint {j} is prismatic"),
                         ))
                     }
-                    None => return Err(not()),
+                    (None, Some(j)) => {
+                        out.joints.insert(j, c);
+                    }
+                    (None, None) => return Err(not()),
                 },
                 _ => return Err(not()),
             }
@@ -288,7 +292,7 @@ impl Linear {
         let mut pairs = Vec::new();
         for (j, c) in &self.joints {
             let k = c.is_integer().then(|| c.to_integer().to_i32()).flatten().ok_or_else(|| {
-                Fail::not_exact(pos, format!("cos/sin of {c}·q{j}: joint angles need integer coefficients to stay exact"))
+                Fail::not_exact(pos, format!("cos/sin of {c}·{}: angles need integer coefficients to stay exact", Var::of_angle(*j).name()))
             })?;
             pairs.push((*j, k));
         }
@@ -358,9 +362,9 @@ fn subst_expr(
     Ok(out)
 }
 
-/// Whether `v` is a joint angle inside a cos/sin of `e`.
+/// Whether `v` is an angle (a joint or an angle symbol) inside a cos/sin of `e`.
 fn in_harmonic_of(e: &Expr, v: Var) -> bool {
-    v.joint_q().is_some_and(|j| {
+    v.angle_index().is_some_and(|j| {
         e.terms()
             .any(|((_, h), _)| h.freq().is_some_and(|k| k.coeff(j) != 0))
     })
@@ -391,7 +395,7 @@ pub(crate) fn subs(
     };
     let in_harmonic = |e: &Expr| in_harmonic_of(e, v);
     let (num, den) = if in_harmonic(&x.num) || in_harmonic(&x.den) {
-        let (Some(j), Some(a)) = (v.joint_q(), angle) else {
+        let (Some(j), Some(a)) = (v.angle_index(), angle) else {
             return Err(Fail::new(pos, format!("subs(f, {}, …) replaces an angle inside cos/sin: the value must be a constant angle (a number or a multiple of pi)", v.name())));
         };
         let (num, den) = (x.num.subst_angle(j, a), x.den.subst_angle(j, a));

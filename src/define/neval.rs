@@ -379,7 +379,7 @@ fn expr_jet(e: &Expr, vals: &HashMap<Var, Jet2>) -> Jet2 {
         }
         if let Some(k) = h.freq() {
             let theta = k.pairs().iter().fold(Jet2::c(0.0), |a, &(j, kj)| {
-                a.add(&vals[&Var::q(j)].scale(kj as f64))
+                a.add(&vals[&Var::of_angle(j)].scale(kj as f64))
             });
             let (sn, cs) = theta.v.sin_cos();
             let hj = match h {

@@ -359,8 +359,9 @@ fn linear_node(n: &Node, x: &mut XCtx) -> Result<Option<Linear>, Fail> {
             text, n.pos,
         )?))),
         NodeKind::Pi => Some(Linear::constant(Angle::pi_times(1, 1))),
-        NodeKind::Var(v) => match v.joint_q() {
-            Some(j) if x.model.is_revolute(j as usize) => Some(Linear::joint(j)),
+        NodeKind::Var(v) => match (v.joint_q(), v.angle_index()) {
+            (Some(j), _) if x.model.is_revolute(j as usize) => Some(Linear::joint(j)),
+            (None, Some(j)) => Some(Linear::joint(j)),
             _ => None,
         },
         NodeKind::Neg(a) => linear_node(a, x)?.map(|l| l.scale(&-BigRational::one())),

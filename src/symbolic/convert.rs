@@ -10,8 +10,9 @@
 //!   constant; offsets that are multiples of π/12 are exact (cos(q1 + π/2) = −sin q1);
 //!   any other constant (cos(0.3), asin(0.5), a bare π outside cos/sin) becomes the
 //!   exact rational of its f64 value;
-//! - division by a non-constant, sqrt of a symbol, cos of a parameter: an error
-//!   ([`to_ratfun`] accepts division).
+//! - division by a non-constant, sqrt of a symbol: an error ([`to_ratfun`] accepts
+//!   division); cos of a parameter is an error unless [`Symbols::angle_symbols`] makes
+//!   parameters angles.
 
 use num_bigint::BigInt;
 use num_rational::BigRational;
@@ -34,6 +35,10 @@ pub struct Symbols {
     /// When set, `revolute[i - 1]` tells whether joint i is revolute: joint indices
     /// beyond its length and cos/sin of a prismatic joint variable are errors.
     pub revolute: Option<Vec<bool>>,
+    /// When true, a parameter may be an angle inside cos/sin (`cos(q2 + alpha)`, an
+    /// angle symbol of the ring, see [`Var::angle_index`]); otherwise only joint angles
+    /// may (the solvers' inputs, whose analyses sample joint angles).
+    pub angle_symbols: bool,
 }
 
 impl Symbols {
@@ -313,6 +318,14 @@ fn linear(ast: &Ast, sy: &Symbols) -> Result<Linear, SymbolicError> {
         Ast::Num(_, text) => Ok(Linear::constant(Angle::rational(decimal(text)?))),
         Ast::Pi => Ok(Linear::constant(Angle::pi_times(1, 1))),
         Ast::Sym(name) => match sy.var(name)?.joint_q() {
+            None if sy.angle_symbols => {
+                let j = sy.var(name)?.angle_index().ok_or_else(|| {
+                    SymbolicError::new(format!("cos/sin of `{name}`: not an angle"))
+                })?;
+                let mut l = Linear::constant(Angle::rational(BigRational::zero()));
+                l.joints.insert(j, BigRational::one());
+                Ok(l)
+            }
             Some(j) => {
                 if let Some(false) = sy.revolute.as_ref().map(|r| r[j as usize - 1]) {
                     return Err(SymbolicError::new(format!(
@@ -384,7 +397,8 @@ fn harmonic(is_cos: bool, lin: &Linear) -> Result<Expr, SymbolicError> {
             .flatten()
             .ok_or_else(|| {
                 SymbolicError::new(format!(
-                    "cos/sin of {c}·q{j}: joint angles need integer coefficients"
+                    "cos/sin of {c}·{}: angles need integer coefficients",
+                    Var::of_angle(*j).name()
                 ))
             })?;
         pairs.push((*j, k));
@@ -550,6 +564,7 @@ mod tests {
             free: ["s".to_string()].into(),
             params: Some(["m".to_string()].into()),
             revolute: Some(vec![true, false]),
+            angle_symbols: false,
         };
         assert_eq!(
             parse_expr("m*s", &sy).unwrap(),

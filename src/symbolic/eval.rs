@@ -14,15 +14,17 @@ use super::SymbolicError;
 
 impl Expr {
     /// `e[v := by]` for a polynomial occurrence of v: Σ c · m/v^p · by^p.
-    /// An error when v = q_j also appears inside a harmonic (use [`Expr::subst_angle`]).
+    /// An error when v is an angle (q_j or an angle symbol) that also appears inside a
+    /// harmonic (use [`Expr::subst_angle`]).
     pub fn subst(&self, v: Var, by: &Expr) -> Result<Expr, SymbolicError> {
-        if let Some(j) = v.joint_q() {
+        if let Some(j) = v.angle_index() {
             if self
                 .terms()
                 .any(|((_, h), _)| h.freq().is_some_and(|k| k.coeff(j) != 0))
             {
                 return Err(SymbolicError::new(format!(
-                    "q{j} appears inside cos/sin: substitute a constant angle instead"
+                    "{} appears inside cos/sin: substitute a constant angle instead",
+                    v.name()
                 )));
             }
         }
@@ -45,14 +47,15 @@ impl Expr {
         Ok(out)
     }
 
-    /// `e[q_j := α]` for a constant angle α, everywhere q_j appears. Inside harmonics
+    /// `e[θ_j := α]` for a constant angle α, everywhere the angle of index j (q_j or an
+    /// angle symbol, [`Var::of_angle`]) appears. Inside harmonics
     /// with k·θ = k'·θ' + k_j q_j:
     /// cos(k·θ) = cos(k'·θ') cos(k_j α) − sin(k'·θ') sin(k_j α),
     /// sin(k·θ) = sin(k'·θ') cos(k_j α) + cos(k'·θ') sin(k_j α),
     /// exact when k_j α is a multiple of π/12. A polynomial occurrence of q_j takes
     /// [`Angle::value`] (exact when α has no π part).
     pub fn subst_angle(&self, j: u16, alpha: &Angle) -> Expr {
-        let v = Var::q(j);
+        let v = Var::of_angle(j);
         let mut out = Expr::zero();
         let value = alpha.value();
         for ((m, h), c) in self.terms() {
@@ -84,7 +87,7 @@ impl Expr {
 
     /// The exact value with every variable given: `poly(x)` for polynomial variables
     /// (for q_j, falling back to `angle(j)`), `angle(j)` for the joint angles inside
-    /// harmonics. Exact as long as each harmonic's combined angle is a multiple of π/12
+    /// harmonics (for an angle symbol, falling back to its rational `poly` value). Exact as long as each harmonic's combined angle is a multiple of π/12
     /// (otherwise its cos/sin is the rational of the f64 value, see [`Angle::cos`]).
     pub fn eval_exact(
         &self,
@@ -112,7 +115,9 @@ impl Expr {
             if let Some(k) = h.freq() {
                 let mut a = Angle::pi_times(0, 1);
                 for &(j, kj) in k.pairs() {
-                    let aj = angle(j).ok_or_else(|| missing(Var::q(j)))?;
+                    let aj = angle(j)
+                        .or_else(|| symbol_angle(poly, j))
+                        .ok_or_else(|| missing(Var::of_angle(j)))?;
                     a = a.plus(&aj.times(kj as i64));
                 }
                 let hv = if matches!(h, Harmonic::Cos(_)) {
@@ -126,6 +131,20 @@ impl Expr {
         }
         Ok(total)
     }
+}
+
+/// The value of the angle symbol of index j as an [`Angle`] (rational when exact, the
+/// rational of its f64 value otherwise); None for a joint or a symbol without value.
+fn symbol_angle(poly: &dyn Fn(Var) -> Option<Number>, j: u16) -> Option<Angle> {
+    if !super::expr::is_symbol_angle(j) {
+        return None;
+    }
+    let x = poly(Var::of_angle(j))?;
+    let q = match x.as_rational() {
+        Some(q) => q.clone(),
+        None => num_rational::BigRational::from_float(x.to_f64())?,
+    };
+    Some(Angle::rational(q))
 }
 
 /// An expression compiled for fast f64 evaluation at `x[i]` = value of `vars[i]`.
@@ -186,7 +205,7 @@ fn by_frequency(e: &Expr) -> ByFreq<'_> {
 }
 
 /// Compiles `e` for evaluation with inputs ordered as `vars`; every variable of `e`
-/// (joint angles inside harmonics as `Var::q(j)`) must be listed.
+/// (angles inside harmonics as [`Var::of_angle`]: q_j or the angle symbol) must be listed.
 pub fn compile(e: &Expr, vars: &[Var]) -> Result<Compiled, SymbolicError> {
     let index = input_index(vars);
     let idx = |v: Var| input(&index, v);
@@ -202,7 +221,7 @@ pub fn compile(e: &Expr, vars: &[Var]) -> Result<Compiled, SymbolicError> {
         let a0 = out.angles.len();
         if let Some(k) = k {
             for &(j, kj) in k.pairs() {
-                out.angles.push((idx(Var::q(j))?, kj as f64));
+                out.angles.push((idx(Var::of_angle(j))?, kj as f64));
             }
         }
         let t0 = out.terms.len();
@@ -298,7 +317,7 @@ pub fn compile_set(es: &[Expr], vars: &[Var]) -> Result<CompiledSet, SymbolicErr
                     None => {
                         let a0 = out.angles.len();
                         for &(j, kj) in k.pairs() {
-                            out.angles.push((idx(Var::q(j))?, kj as f64));
+                            out.angles.push((idx(Var::of_angle(j))?, kj as f64));
                         }
                         out.freqs.push(a0..out.angles.len());
                         slots.insert(k, out.freqs.len() - 1);

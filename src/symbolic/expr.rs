@@ -11,8 +11,11 @@
 //! sin(−x) = −sin x). A joint variable qj is a polynomial variable where it appears
 //! polynomially and an angle where it appears inside cos/sin: qj, cos(qj) and sin(qj)
 //! are algebraically independent apart from cos² + sin² = 1, which product-to-sum
-//! already applies, so the form stays unique. Terms live in a `BTreeMap`, so equality is
-//! structural.
+//! already applies, so the form stays unique. A declared symbol may be an angle too
+//! (`cos(q2 + alpha)`, a gravity direction `g0*sin(alpha)`): the angles θ are the joint
+//! angles followed by the angle symbols ([`Var::angle_index`], from
+//! [`SYMBOL_ANGLE_BASE`] on), constant in time, with the same rules. Terms live in a
+//! `BTreeMap`, so equality is structural.
 
 use num_rational::BigRational;
 use num_traits::One;
@@ -53,6 +56,16 @@ const TAG_Q: u32 = 0;
 const TAG_QD: u32 = 1;
 const TAG_QDD: u32 = 2;
 const TAG_NAMED: u32 = 3;
+
+/// The first angle index of a declared symbol used as an angle: indices below it are
+/// joints (θ_j = q_j), index `SYMBOL_ANGLE_BASE + i` is the declared symbol with
+/// interned id i (constant in time).
+pub const SYMBOL_ANGLE_BASE: u16 = 0x8000;
+
+/// `true` when the angle index `j` of a frequency is a declared symbol, not a joint.
+pub fn is_symbol_angle(j: u16) -> bool {
+    j >= SYMBOL_ANGLE_BASE
+}
 
 /// Named variables: `names[id]` and its inverse. Each distinct name is leaked once
 /// (a handful of symbols per process), which makes [`Var::kind`] a copy.
@@ -124,6 +137,28 @@ impl Var {
     /// The joint index when this is q_i (the angle θ_i inside harmonics).
     pub fn joint_q(self) -> Option<u16> {
         (self.0 >> TAG_SHIFT == TAG_Q).then_some(self.0 as u16)
+    }
+
+    /// The angle index of this variable inside cos/sin: `j` for q_j, and
+    /// [`SYMBOL_ANGLE_BASE`] + its id for a declared symbol (None for q̇, q̈, free
+    /// variables and the rare symbol interned past the index range).
+    pub fn angle_index(self) -> Option<u16> {
+        if let Some(j) = self.joint_q() {
+            return Some(j);
+        }
+        let id = self.0 & ((1 << TAG_SHIFT) - 1);
+        (self.is_param() && id < (u16::MAX - SYMBOL_ANGLE_BASE) as u32)
+            .then(|| SYMBOL_ANGLE_BASE + id as u16)
+    }
+
+    /// The variable of the angle index `j` ([`Var::angle_index`]'s inverse): q_j for a
+    /// joint, the declared symbol otherwise.
+    pub fn of_angle(j: u16) -> Var {
+        if is_symbol_angle(j) {
+            Var((TAG_NAMED << TAG_SHIFT) | (j - SYMBOL_ANGLE_BASE) as u32)
+        } else {
+            Var::q(j)
+        }
     }
 
     /// The joint index when this is q̇_i.
@@ -296,8 +331,9 @@ impl Monomial {
     }
 }
 
-/// An integer frequency vector k over the joint angles: sorted `(joint, k_j)` pairs,
-/// k_j ≠ 0, first entry positive.
+/// An integer frequency vector k over the angles: sorted `(angle index, k_j)` pairs,
+/// k_j ≠ 0, first entry positive. An angle index is a joint (q_j) below
+/// [`SYMBOL_ANGLE_BASE`], a declared symbol from it on ([`Var::of_angle`]).
 #[derive(Clone, PartialEq, Eq, PartialOrd, Ord, Hash, Debug)]
 pub struct Freq(pub(crate) Vec<(u16, i32)>);
 
@@ -546,7 +582,7 @@ impl Expr {
         for (m, h) in self.terms.keys() {
             out.extend(m.0.iter().map(|f| f.0));
             if let Some(k) = h.freq() {
-                out.extend(k.0.iter().map(|p| Var::q(p.0)));
+                out.extend(k.0.iter().map(|p| Var::of_angle(p.0)));
             }
         }
         out
@@ -717,11 +753,11 @@ impl Expr {
         out
     }
 
-    /// ∂e/∂v. For v = q_j also through the harmonics:
-    /// ∂cos(k·θ)/∂q_j = −k_j sin(k·θ), ∂sin(k·θ)/∂q_j = k_j cos(k·θ).
+    /// ∂e/∂v. For an angle v = θ_j (a joint q_j or an angle symbol) also through the
+    /// harmonics: ∂cos(k·θ)/∂θ_j = −k_j sin(k·θ), ∂sin(k·θ)/∂θ_j = k_j cos(k·θ).
     pub fn diff(&self, v: Var) -> Expr {
         let mut out = Expr::zero();
-        let joint = v.joint_q();
+        let joint = v.angle_index();
         for ((m, h), c) in &self.terms {
             if let Some((e, dm)) = m.diff(v) {
                 out.add_term((dm, h.clone()), c.scale(&rat(e as i64, 1)));
@@ -742,8 +778,8 @@ impl Expr {
     }
 
     /// Time derivative along a joint trajectory:
-    /// de/dt = Σ_j (∂e/∂q_j) q̇_j + (∂e/∂q̇_j) q̈_j; parameters and free variables are
-    /// constant.
+    /// de/dt = Σ_j (∂e/∂q_j) q̇_j + (∂e/∂q̇_j) q̈_j; parameters (angle symbols too) and
+    /// free variables are constant.
     ///
     /// # Panics
     /// When `e` contains a joint acceleration (its derivative, the jerk, is not a
@@ -776,7 +812,7 @@ impl Expr {
                 out.add_term((dm.mul(&Monomial::var(w)), h.clone()), times(c, e as i64));
             }
             if let Some(k) = h.freq() {
-                for &(j, kj) in k.pairs() {
+                for &(j, kj) in k.pairs().iter().filter(|p| !is_symbol_angle(p.0)) {
                     let (dh, s) = match h {
                         Harmonic::Cos(k) => (Harmonic::Sin(k.clone()), -(kj as i64)),
                         Harmonic::Sin(k) => (Harmonic::Cos(k.clone()), kj as i64),
@@ -1099,3 +1135,7 @@ mod tests {
             .any(|(o, i)| *o == q3.powi(2) && *i == &m3 + &m4));
     }
 }
+
+#[cfg(test)]
+#[path = "angle_tests.rs"]
+mod angle_tests;

@@ -712,9 +712,24 @@ fn push_angle(out: &mut String, k: &Freq, sep: &str, pre: &str, post: &str) {
             push_u(out, ' ', c.unsigned_abs());
             out.push_str(sep);
         }
+        push_angle_name(out, j, pre, post);
+    }
+}
+
+/// The angle of index j: `{pre}{j}{post}` for the joint q_j, the symbol's name for an
+/// angle symbol (its LaTeX name when `post` closes a LaTeX group).
+fn push_angle_name(out: &mut String, j: u16, pre: &str, post: &str) {
+    if !super::expr::is_symbol_angle(j) {
         out.push_str(pre);
         push_u(out, ' ', j as u32);
         out.push_str(post);
+        return;
+    }
+    let name = Var::of_angle(j).name();
+    if post == "}" {
+        out.push_str(&latex_name(&name));
+    } else {
+        out.push_str(&name);
     }
 }
 
