@@ -209,9 +209,11 @@ fn a_joint_variable_without_a_robot_says_a_robot_is_missing() {
     let out = solve().arg(&f).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
+    // Refused on the [symbols] key, with the fix (issue 13).
     assert!(
-        err.contains("`define.x`")
-            && err.contains("`q1` is a joint variable and this file has no robot"),
+        err.contains("symbols.q1")
+            && err.contains("named like a joint variable and this file has no robot")
+            && err.contains("rename the symbol"),
         "{err}"
     );
 }

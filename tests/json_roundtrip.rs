@@ -55,7 +55,12 @@ fn json_is_valid_and_every_infix_parses_back() {
                     Err(e) => failures.push(format!("{name}: {item_path}: `{infix}`: {e}")),
                     // …and converts back into the exact symbolic core.
                     Ok(ast) => {
-                        if let Err(e) = to_ratfun(&ast, &Symbols::default()) {
+                        // Declared symbols may be angles (`cos(alpha)`) in [define] results.
+                        let sy = Symbols {
+                            angle_symbols: true,
+                            ..Default::default()
+                        };
+                        if let Err(e) = to_ratfun(&ast, &sy) {
                             failures.push(format!(
                                 "{name}: {item_path}: `{infix}` is not exact: {}",
                                 e.message

@@ -101,3 +101,12 @@ pub trait Builtins {
         order: usize,
     ) -> Result<Tangent, String>;
 }
+
+/// The number of a variable at the model's state: π for the reserved `pi` of the exact
+/// domain, else [`Builtins::value`].
+pub(crate) fn number(model: &dyn Builtins, v: Var) -> Option<f64> {
+    if v == super::exact::pi_var() {
+        return Some(std::f64::consts::PI);
+    }
+    model.value(v)
+}

@@ -26,6 +26,13 @@ pub struct ExactMatrix {
     pub entries: Vec<RatFun>,
 }
 
+/// π in the exact domain: the reserved symbol `pi` of the ring (printed `pi`, `\pi`;
+/// its number is π wherever the definition is evaluated at the state, see
+/// [`super::builtins::number`]), folded into the exact angle inside cos/sin.
+pub(crate) fn pi_var() -> Var {
+    Var::param("pi")
+}
+
 pub(crate) fn zero() -> RatFun {
     RatFun::from(Expr::zero())
 }
@@ -265,6 +272,7 @@ impl Linear {
             }
             match m.factors() {
                 [] => out.offset.rest += c,
+                [(v, 1)] if *v == pi_var() => out.offset.pi += c,
                 [(v, 1)] => match (v.joint_q(), v.angle_index()) {
                     (Some(j), _) if revolute(j) => {
                         out.joints.insert(j, c);
@@ -398,17 +406,19 @@ pub(crate) fn subs(
         let (Some(j), Some(a)) = (v.angle_index(), angle) else {
             return Err(Fail::new(pos, format!("subs(f, {}, …) replaces an angle inside cos/sin: the value must be a constant angle (a number or a multiple of pi)", v.name())));
         };
-        let (num, den) = (x.num.subst_angle(j, a), x.den.subst_angle(j, a));
-        if !num.vars().contains(&v) && !den.vars().contains(&v) {
-            (RatFun::from(num), RatFun::from(den))
-        } else {
-            // q_j also outside cos/sin (q_j sin q_j): replaced by its exact value.
+        // θ_j also outside cos/sin (q_j sin q_j): replaced by its exact value first
+        // (π stays the exact `pi`), then the harmonics take the constant angle.
+        let poly = |e: &Expr| e.terms().any(|((m, _), _)| m.power(v) > 0);
+        let x = if poly(&x.num) || poly(&x.den) {
             let value = value.ok_or_else(no_value)?;
-            (
-                subst_expr(b, &num, v, value, pos)?,
-                subst_expr(b, &den, v, value, pos)?,
-            )
-        }
+            let n = subst_expr(b, &x.num, v, value, pos)?;
+            let d = subst_expr(b, &x.den, v, value, pos)?;
+            n.div(&d).map_err(|e| Fail::new(pos, e.message))?
+        } else {
+            x.clone()
+        };
+        let (num, den) = (x.num.subst_angle(j, a), x.den.subst_angle(j, a));
+        (RatFun::from(num), RatFun::from(den))
     } else {
         let value = value.ok_or_else(no_value)?;
         (

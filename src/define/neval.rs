@@ -102,7 +102,7 @@ impl<'a> NCtx<'a> {
 
     /// The jet of a variable at this state.
     fn var(&self, v: Var, pos: usize) -> Result<Jet2, Fail> {
-        let x = self.model().value(v).ok_or_else(|| {
+        let x = super::builtins::number(self.model(), v).ok_or_else(|| {
             Fail::missing(
                 pos,
                 format!("`{}` has no numeric value at the state", v.name()),
@@ -449,7 +449,7 @@ impl NCtx<'_> {
     fn sup_norm(&self, arg: &Node, pos: usize) -> Result<JMat, Fail> {
         let x = self.exact_of(arg, "sup_norm()")?;
         let model = self.model();
-        let (b, method) = bound::sup_norm(&x, &|v| model.value(v), pos)?;
+        let (b, method) = bound::sup_norm(&x, &|v| super::builtins::number(model, v), pos)?;
         self.methods.borrow_mut().push(method);
         Ok(JMat::scalar(Jet2::c(b)))
     }

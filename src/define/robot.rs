@@ -370,7 +370,7 @@ impl Fast<'_> {
             }
             "J_point" | "p_point" => {
                 let (link, p) = point_args(args, planar)?;
-                let x = Vector3::from_fn(|i, _| number_of(&p[i]));
+                let x = point_numbers(&args[1], &p)?;
                 if link == 0 || link > m.dof() {
                     return Err(format!(
                         "the link number {link} is not between 1 and {}",
@@ -395,6 +395,23 @@ impl Fast<'_> {
 /// The number of a constant exact entry.
 fn number_of(e: &Expr) -> f64 {
     compile(e, &[]).map_or(f64::NAN, |c| c.eval(&[]))
+}
+
+/// The numbers of the point of `J_point`/`p_point` in the link frame: the argument's
+/// numbers at the state (zero-padded like [`point_args`]), else its constant exact
+/// entries; an error naming a symbol of the point that has no number.
+fn point_numbers(arg: &Arg, p: &V3) -> Result<Vector3<f64>, String> {
+    if let Some(m) = &arg.numeric {
+        let v: Vec<f64> = m.iter().copied().collect();
+        return Ok(Vector3::from_fn(|i, _| v.get(i).copied().unwrap_or(0.0)));
+    }
+    if let Some(v) = p.iter().flat_map(|e| e.vars()).next() {
+        return Err(format!(
+            "the point uses `{}`, which has no numeric value at the state",
+            v.name()
+        ));
+    }
+    Ok(Vector3::from_fn(|i, _| number_of(&p[i])))
 }
 
 /// The robot (or no robot) at one state.
@@ -451,9 +468,7 @@ impl<'a> Robot<'a> {
         let mut xs = Vec::with_capacity(vars.len());
         for v in &vars {
             xs.push(
-                *self
-                    .values
-                    .get(v)
+                super::builtins::number(self, *v)
                     .ok_or_else(|| format!("`{}` has no numeric value at the state", v.name()))?,
             );
         }

@@ -43,10 +43,7 @@ impl XCtx<'_> {
         match &n.kind {
             NodeKind::Num(_, text) => Ok(ExactMatrix::scalar(constant(exact::decimal(text, pos)?))),
             NodeKind::Text(_) => Err(Fail::new(pos, "a string is only an option of norm()")),
-            NodeKind::Pi => Err(Fail::not_exact(
-                pos,
-                "pi alone has no exact form (inside cos/sin it is exact)",
-            )),
+            NodeKind::Pi => Ok(ExactMatrix::scalar(RatFun::from(Expr::var(exact::pi_var())))),
             NodeKind::Var(v) => Ok(ExactMatrix::scalar(RatFun::from(Expr::var(*v)))),
             NodeKind::Vector(vs) => Ok(ExactMatrix::from_fn(vs.len(), 1, |i, _| {
                 RatFun::from(Expr::var(vs[i]))
@@ -151,7 +148,9 @@ impl XCtx<'_> {
             Err(f) if f.kind == FailKind::NotExact => None,
             Err(f) => return Err(f),
         };
-        let numeric = x.as_ref().and_then(|x| values(x, &|v| self.model.value(v)));
+        let numeric = x
+            .as_ref()
+            .and_then(|x| values(x, &|v| super::builtins::number(self.model, v)));
         Ok(Arg {
             numeric,
             exact: x.map(|x| x.to_rows()),

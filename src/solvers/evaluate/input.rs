@@ -90,7 +90,39 @@ fn check_symbols(problem: &Problem) -> Result<(), InputError> {
             ));
         }
     }
-    Ok(())
+    joint_named_symbols(problem)
+}
+
+/// A declared symbol named like a joint variable (`q1`, `qd2`, `qdot2`) is read as the
+/// joint's variable by [define], never as the symbol: refused on its key.
+fn joint_named_symbols(problem: &Problem) -> Result<(), InputError> {
+    let has_robot = problem.doc.robot.is_some();
+    let joint_like = |n: &str| {
+        let d = ["qddot", "qdot", "qdd", "qd", "q"]
+            .iter()
+            .find_map(|p| n.strip_prefix(p))
+            .unwrap_or("");
+        !d.is_empty() && !d.starts_with('0') && d.bytes().all(|b| b.is_ascii_digit())
+    };
+    let bad = problem.symbols.iter().find(|s| {
+        joint_like(&s.name)
+            && (!has_robot || crate::define::program::component(&s.name, usize::MAX).is_some())
+    });
+    let Some(s) = bad else {
+        return Ok(());
+    };
+    let (msg, hint) = if has_robot {
+        (
+            format!("the symbol `{}` has the name of a joint variable of the robot", s.name),
+            "rename the symbol: q1…, qd1…, qdd1… are the joints' position, velocity and acceleration",
+        )
+    } else {
+        (
+            format!("the symbol `{}` is named like a joint variable and this file has no robot", s.name),
+            "rename the symbol (e.g. `theta1`), or add a [robot] section whose joints give q1…, qd1…, qdd1…",
+        )
+    };
+    Err(err(problem, &format!("symbols.{}", s.name), 0..0, msg, Some(hint)))
 }
 
 /// The names of the `[[state]]` entries, checked.
