@@ -394,9 +394,20 @@ fn linear_node(n: &Node, x: &mut XCtx) -> Result<Option<Linear>, Fail> {
     })
 }
 
-/// The constant angle of a `subs` value, when it is one.
+/// The constant angle of a `subs` value, when it is one: read from its syntax, else
+/// from its exact value (a definition or an entry holding r + r'·π).
 fn constant_angle(n: &Node, x: &mut XCtx) -> Result<Option<Angle>, Fail> {
-    Ok(linear_node(n, x)?
+    if let Some(l) = linear_node(n, x)? {
+        return Ok(l.joints.is_empty().then_some(l.offset));
+    }
+    let Ok(v) = x.eval(n) else {
+        return Ok(None);
+    };
+    if v.entries.len() != 1 {
+        return Ok(None);
+    }
+    Ok(Linear::of(&v.entries[0], &|_| false, n.pos)
+        .ok()
         .filter(|l| l.joints.is_empty())
         .map(|l| l.offset))
 }
