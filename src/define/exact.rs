@@ -347,6 +347,46 @@ pub(crate) fn abs(x: &RatFun, pos: usize) -> Result<RatFun, Fail> {
         .ok_or_else(|| Fail::not_exact(pos, "abs of a non-constant value has no exact form"))
 }
 
+/// sign(x) (−1, 0, 1) or step(x) (1 for x ≥ 0, else 0) of a rational constant; of
+/// anything else, no exact form (the numbers at the state take over).
+pub(crate) fn jump(is_sign: bool, x: &RatFun, pos: usize) -> Result<RatFun, Fail> {
+    let name = if is_sign { "sign" } else { "step" };
+    let q = rational(x).ok_or_else(|| {
+        Fail::not_exact(
+            pos,
+            format!("{name}() of a non-constant value is piecewise: it has no exact form"),
+        )
+    })?;
+    let y = match (is_sign, q.is_negative(), q.is_zero()) {
+        (true, _, true) => 0,
+        (true, true, _) => -1,
+        (_, false, _) => 1,
+        (false, true, _) => 0,
+    };
+    Ok(constant(BigRational::from_integer(y.into())))
+}
+
+/// min(a, b) or max(a, b) entry by entry, for rational constants.
+pub(crate) fn min_max(
+    is_min: bool,
+    a: &ExactMatrix,
+    b: &ExactMatrix,
+    pos: usize,
+) -> Result<ExactMatrix, Fail> {
+    let name = if is_min { "min" } else { "max" };
+    let mut out = a.clone();
+    for (k, e) in out.entries.iter_mut().enumerate() {
+        let (Some(x), Some(y)) = (rational(e), rational(&b.entries[k])) else {
+            return Err(Fail::not_exact(
+                pos,
+                format!("{name}() of non-constant values is piecewise: it has no exact form"),
+            ));
+        };
+        *e = constant(if (x <= y) == is_min { x } else { y });
+    }
+    Ok(out)
+}
+
 /// `e[v := r]` for a rational function r: Σ_k c_k r^k with c_k the coefficients of v^k.
 fn subst_expr(
     b: &mut StageBudget,

@@ -47,6 +47,10 @@ pub enum Func {
     Cond,
     Dt,
     Interaction,
+    Min,
+    Max,
+    Sign,
+    Step,
 }
 
 /// Names, functions and accepted numbers of arguments (min, max).
@@ -90,6 +94,10 @@ pub const FUNCTIONS: &[(&str, Func, usize, usize)] = &[
     ("cond", Func::Cond, 1, 1),
     ("ddt", Func::Dt, 1, 1),
     ("interaction", Func::Interaction, 3, 4),
+    ("min", Func::Min, 2, 2),
+    ("max", Func::Max, 2, 2),
+    ("sign", Func::Sign, 1, 1),
+    ("step", Func::Step, 1, 1),
 ];
 
 /// The function called `name`.
@@ -111,7 +119,9 @@ impl Func {
         use Func::*;
         matches!(
             self,
-            Sqrt | Sin | Cos | Tan | Asin | Acos | Atan | Atan2 | Exp | Ln | Abs
+            Sqrt | Sin | Cos | Tan | Asin | Acos | Atan | Atan2 | Exp | Ln | Abs | Min | Max
+                | Sign
+                | Step
         )
     }
 
@@ -249,11 +259,13 @@ pub fn call(
     let d = |r: Option<usize>, c: Option<usize>| Dims { rows: r, cols: c };
     match f {
         _ if f.is_elementwise() => {
-            if f == Atan2 && (differ(a.rows, args[1].rows) || differ(a.cols, args[1].cols)) {
+            let two = matches!(f, Atan2 | Min | Max);
+            if two && (differ(a.rows, args[1].rows) || differ(a.cols, args[1].cols)) {
                 return Err(Fail::shapes(
                     pos,
                     format!(
-                        "atan2() needs two arguments of one shape, not {a} and {}",
+                        "{}() needs two arguments of one shape, not {a} and {}",
+                        f.name(),
                         args[1]
                     ),
                     &[a, args[1]],

@@ -488,6 +488,17 @@ impl NCtx<'_> {
 }
 
 /// The scalar functions, entry by entry, with their domains checked.
+/// sign(x): −1, 0 or 1.
+fn sign(v: f64) -> f64 {
+    if v == 0.0 {
+        0.0
+    } else {
+        v.signum()
+    }
+}
+
+/// The elementwise functions on jets (min, max, sign and step piecewise: the branch
+/// taken at the value, refused where the branches meet with different derivatives).
 pub(crate) fn elementwise(f: Func, vals: &[JMat], pos: usize) -> Result<JMat, Fail> {
     let a = &vals[0];
     let mut out = Vec::with_capacity(a.data.len());
@@ -539,6 +550,23 @@ pub(crate) fn elementwise(f: Func, vals: &[JMat], pos: usize) -> Result<JMat, Fa
                 return outside("abs has no derivative at 0")
             }
             Func::Abs => x.lift(v.abs(), v.signum(), 0.0),
+            Func::Sign | Func::Step if v == 0.0 && !x.is_constant() => {
+                return outside("the jump at 0 has no derivative")
+            }
+            Func::Sign => x.lift(sign(v), 0.0, 0.0),
+            Func::Step => x.lift(if v >= 0.0 { 1.0 } else { 0.0 }, 0.0, 0.0),
+            Func::Min | Func::Max => {
+                let y = &vals[1].data[k];
+                let first = (v <= y.v) == (f == Func::Min);
+                if v == y.v && !x.is_constant() && x != y {
+                    return outside("the two branches meet there with different derivatives");
+                }
+                if first {
+                    x.clone()
+                } else {
+                    y.clone()
+                }
+            }
             Func::Atan2 => atan2(x, &vals[1].data[k], pos)?,
             _ => unreachable!("elementwise functions only"),
         };

@@ -296,7 +296,8 @@ fn references(ast: &SyntaxTree, heads: &[Head]) -> BTreeSet<usize> {
             AstKind::Neg(x) | AstKind::Transpose(x) => stack.push(x),
             AstKind::Bin(_, l, r) => stack.extend([&**l, &**r]),
             AstKind::Matrix(rows) => stack.extend(rows.iter().flatten()),
-            AstKind::Num(..) | AstKind::Str(_) => {}
+            AstKind::Slice(Some((a, b))) => stack.extend([&**a, &**b]),
+            AstKind::Num(..) | AstKind::Str(_) | AstKind::Slice(None) => {}
         }
     }
     out
@@ -374,6 +375,10 @@ impl Resolver<'_> {
                 let d = funcs::literal(&shapes, pos)?;
                 Ok(node(pos, d, NodeKind::Matrix(rows)))
             }
+            AstKind::Slice(_) => Err(Fail::new(
+                pos,
+                "`:` is only an index range: A(:, j), A(i, :), A(i1:i2, j)",
+            )),
         }
     }
 
@@ -577,19 +582,22 @@ impl Resolver<'_> {
             ));
         }
         let target = self.name(n, st, pos)?;
-        let idx: Vec<usize> = args
-            .iter()
-            .map(|a| integer(a, "an index"))
-            .collect::<Result<_, _>>()?;
-        if idx.is_empty() || idx.len() > 2 {
+        if args.is_empty() || args.len() > 2 {
             return Err(Fail::new(
                 pos,
                 format!(
                     "`{n}(…)` indexes with one or two indices, not {}",
-                    idx.len()
+                    args.len()
                 ),
             ));
         }
+        if args.iter().any(|a| matches!(a.kind, AstKind::Slice(_))) {
+            return slice(target, args, pos);
+        }
+        let idx: Vec<usize> = args
+            .iter()
+            .map(|a| integer(a, "an index"))
+            .collect::<Result<_, _>>()?;
         let d = funcs::index(target.dims, &idx, pos)?;
         Ok(node(pos, d, NodeKind::Index(Box::new(target), idx)))
     }
@@ -762,6 +770,64 @@ pub(crate) fn integer_args(args: &[Node]) -> Vec<Option<usize>> {
             _ => None,
         })
         .collect()
+}
+
+/// `A(rows, cols)` or `v(range)` with `:` or `i1:i2` among the indices (1-based,
+/// inclusive): the literal of the selected entries, `[A(i, j) …]`, so both domains read
+/// them like single indices. The target's size must be known before evaluation.
+fn slice(target: Node, args: &[SyntaxTree], pos: usize) -> Result<Node, Fail> {
+    let a = target.dims;
+    let Some((r, c)) = a.known() else {
+        return Err(Fail::new(pos, "an index range needs a matrix whose size is known before evaluation (not the result of null() or eig())"));
+    };
+    let vector = args.len() == 1;
+    if vector && r != 1 && c != 1 {
+        return Err(Fail::shapes(pos, format!("a single index range needs a vector, not a {a} matrix (write A(i, :) or A(:, j))"), &[a]));
+    }
+    let sizes: Vec<usize> = if vector { vec![r * c] } else { vec![r, c] };
+    let mut sets = Vec::new();
+    for (k, (arg, &n)) in args.iter().zip(&sizes).enumerate() {
+        sets.push(index_set(arg, n, k, a)?);
+    }
+    let entry = |i: usize, j: usize| -> Node {
+        let idx = if vector { vec![i] } else { vec![i, j] };
+        node(pos, Dims::scalar(), NodeKind::Index(Box::new(target.clone()), idx))
+    };
+    let rows: Vec<Vec<Node>> = if vector && r == 1 {
+        vec![sets[0].iter().map(|&j| entry(j, 0)).collect()]
+    } else if vector {
+        sets[0].iter().map(|&i| vec![entry(i, 0)]).collect()
+    } else {
+        sets[0]
+            .iter()
+            .map(|&i| sets[1].iter().map(|&j| entry(i, j)).collect())
+            .collect()
+    };
+    let d = Dims::new(rows.len(), rows[0].len());
+    Ok(node(pos, d, NodeKind::Matrix(rows)))
+}
+
+/// The indices of one position of an index: `:` (1..=n), `i1:i2` or a single index,
+/// checked against the size n of that position (the `k`-th, 0-based).
+fn index_set(arg: &SyntaxTree, n: usize, k: usize, a: Dims) -> Result<Vec<usize>, Fail> {
+    let place = ["first", "second"][k];
+    let (lo, hi) = match &arg.kind {
+        AstKind::Slice(None) => (1, n),
+        AstKind::Slice(Some((x, y))) => (integer(x, "an index")?, integer(y, "an index")?),
+        _ => {
+            let i = integer(arg, "an index")?;
+            (i, i)
+        }
+    };
+    if lo == 0 || lo > hi || hi > n {
+        let at = if lo == hi { lo.to_string() } else { format!("{lo}:{hi}") };
+        return Err(Fail::shapes(
+            arg.pos,
+            format!("the {place} index {at} is outside 1:{n} of the {a} matrix (indices start at 1, i1 ≤ i2)"),
+            &[a],
+        ));
+    }
+    Ok((lo..=hi).collect())
 }
 
 /// A positive integer literal.

@@ -198,6 +198,30 @@ impl Chain {
     }
 }
 
+/// `christoffel(k)`: the Christoffel matrix of joint k,
+/// (C_k)_ij = ½(∂M_ki/∂q_j + ∂M_kj/∂q_i − ∂M_ij/∂q_k), so that c_k = q̇ᵀ C_k q̇.
+fn christoffel(m: &Rows, args: &[Arg], n: usize) -> Result<Rows, String> {
+    let k = args[0]
+        .numeric
+        .as_ref()
+        .filter(|v| v.len() == 1 && v[0].fract() == 0.0 && v[0] >= 1.0 && v[0] <= n as f64)
+        .ok_or_else(|| format!("the joint k is a whole number between 1 and {n}"))?[0]
+        as usize
+        - 1;
+    let q = |i: usize| Var::q(i as u16 + 1);
+    let half = Expr::ratio(1, 2);
+    Ok((0..n)
+        .map(|i| {
+            (0..n)
+                .map(|j| {
+                    let d = m[k][i].diff(q(j)) + m[k][j].diff(q(i)) - m[i][j].diff(q(k));
+                    &d * &half
+                })
+                .collect()
+        })
+        .collect())
+}
+
 /// The link number and the point of `J_point(link, point)`, exactly.
 fn point_args(args: &[Arg], planar: bool) -> Result<(usize, V3), String> {
     let num = |a: &Arg| {
@@ -267,6 +291,7 @@ impl ChainShape {
             "J_pose" if self.planar => (3, n, 0),
             "J_point" => (k, n, 2),
             "p_point" => (k, 1, 2),
+            "christoffel" => (n, n, 1),
             _ => return None,
         })
     }
@@ -275,6 +300,7 @@ impl ChainShape {
     pub fn names(&self) -> Vec<String> {
         let mut v = vec![
             "M", "Mdot", "C", "S", "c", "g", "T", "U", "p", "R", "J", "Jdot", "J_point", "p_point",
+            "christoffel",
         ];
         if self.planar {
             v.push("J_pose");
@@ -458,6 +484,7 @@ impl<'a> Robot<'a> {
                     jacobian_of(&p, c.n)
                 })
             }
+            "christoffel" => christoffel(&c.get("M")?, args, c.n),
             _ => c.get(name),
         }
     }

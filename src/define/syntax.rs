@@ -71,6 +71,8 @@ pub enum AstKind {
     Bin(BinOp, Box<SyntaxTree>, Box<SyntaxTree>),
     /// `[a, b; c, d]`: rows of blocks.
     Matrix(Vec<Vec<SyntaxTree>>),
+    /// An index range of `A(…)`: `:` (every index, `None`) or `i1:i2`.
+    Slice(Option<(Box<SyntaxTree>, Box<SyntaxTree>)>),
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -117,7 +119,7 @@ fn lex(text: &str) -> Result<Vec<(Tok, usize)>, Fail> {
                 .ok_or_else(|| Fail::new(i, "unterminated string (a ' without its closing ')"))?;
             out.push((Tok::Str(text[i + 1..i + 1 + end].to_string()), i));
             i += end + 2;
-        } else if b"+-*/^'()[],;@".contains(&c) {
+        } else if b"+-*/^'()[],;@:".contains(&c) {
             out.push((Tok::Sym(c as char), i));
             i += 1;
         } else {
@@ -358,12 +360,33 @@ impl Parser {
         self.node(at, AstKind::Call(name, state, args), d + 1)
     }
 
+    /// One argument of `name(…)`: an expression, `:` or `i1:i2` (index ranges).
+    fn argument(&mut self) -> Parsed {
+        let at = self.offset();
+        if self.is_sym(':') {
+            self.pos += 1;
+            return self.node(at, AstKind::Slice(None), 1);
+        }
+        let (a, d) = self.expr()?;
+        if !self.is_sym(':') {
+            return Ok((a, d));
+        }
+        self.pos += 1;
+        let (b, db) = self.expr()?;
+        let range = Some((Box::new(a), Box::new(b)));
+        self.node(at, AstKind::Slice(range), d.max(db) + 1)
+    }
+
     /// `expr (',' expr)*` up to the closing `close`, which it consumes.
     fn list(&mut self, close: char, what: &str) -> Result<(Vec<SyntaxTree>, usize), Fail> {
         let mut out = Vec::new();
         let mut depth = 0;
         loop {
-            let (a, d) = self.expr()?;
+            let (a, d) = if close == ')' {
+                self.argument()?
+            } else {
+                self.expr()?
+            };
             depth = depth.max(d);
             out.push(a);
             if self.is_sym(',') {
@@ -432,7 +455,18 @@ mod tests {
                     .collect::<Vec<_>>()
                     .join("; ")
             ),
+            AstKind::Slice(None) => ":".into(),
+            AstKind::Slice(Some((a, b))) => format!("{}:{}", show(a), show(b)),
         }
+    }
+
+    #[test]
+    fn index_ranges_parse_only_as_arguments() {
+        assert_eq!(p("A(:, 2)"), "A(:, 2)");
+        assert_eq!(p("A(1:2, j)"), "A(1:2, j)");
+        assert_eq!(p("v(2:n + 1)'"), "v(2:(n + 1))'");
+        assert!(parse("[1:2]").is_err());
+        assert!(parse("1:2").is_err());
     }
 
     fn p(s: &str) -> String {

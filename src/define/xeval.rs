@@ -297,6 +297,8 @@ impl XCtx<'_> {
         Ok(match f {
             Func::Sqrt => a.map(|x| exact::sqrt(x, pos))?,
             Func::Abs => a.map(|x| exact::abs(x, pos))?,
+            Func::Sign | Func::Step => a.map(|x| exact::jump(f == Func::Sign, x, pos))?,
+            Func::Min | Func::Max => exact::min_max(f == Func::Min, a, &vals[1], pos)?,
             Func::Inv => xlinalg::inv(b, a, pos)?,
             Func::Det => ExactMatrix::scalar(xlinalg::det(b, a, pos)?),
             Func::Trace => ExactMatrix::scalar(xlinalg::trace(b, a, pos)?),
