@@ -539,3 +539,60 @@ fn a_rank_is_a_count_reported_as_an_integer() {
     let at_state = numbers(get("r"), get("r").numbers().unwrap());
     assert_eq!(at_state, Value::Int(2));
 }
+
+/// Issue 13, language gaps: an angle symbol (the parameter k, value 2) inside cos/sin
+/// stays exact, with numbers and derivatives against the hand formulas; π outside
+/// cos/sin is exact and folds into exact angles.
+#[test]
+fn angle_symbols_and_pi_are_exact() {
+    let list = [
+        ("h", "k*cos(q1 + k)"),
+        ("dk", "grad(h, k)"),
+        ("x", "pi*k"),
+        ("y", "cos(x/k)"),
+        ("z", "subs(q1*sin(q1), q1, pi/2)"),
+    ];
+    let out = run(&list, &mock(Q, QD, QDD, true));
+    assert!(out.iter().all(Evaluation::is_exact));
+    let (k, q1) = (2.0f64, Q[0]);
+    let one = |x: f64| DMatrix::from_element(1, 1, x);
+    close(&num(&out, "h"), &one(k * (q1 + k).cos()), 1e-12);
+    let dk = (q1 + k).cos() - k * (q1 + k).sin();
+    close(&num(&out, "dk"), &one(dk), 1e-12);
+    close(&num(&out, "x"), &one(2.0 * std::f64::consts::PI), 1e-12);
+    let exact = |key: &str| match &out.iter().find(|o| o.key == key).unwrap().value {
+        super::DefValue::Exact { value, .. } => infix(&value.entries[0]),
+        _ => panic!("{key} is exact"),
+    };
+    assert_eq!(exact("y"), "-1");
+    assert_eq!(exact("z"), "1/2*pi");
+    assert_eq!(exact("h"), "k*cos(q1 + k)");
+}
+
+/// Index ranges read the same entries as single indices; min, max, sign and step take
+/// the branch at the value, with derivatives against central differences.
+#[test]
+fn index_ranges_and_piecewise_functions() {
+    let list = [
+        ("Mc", "M(:, 2)"),
+        ("Mb", "M(1:2, 1:1)"),
+        ("mx", "max(q1, q2)^2 + min(q1, 2*q2)"),
+        ("dmx", "grad(mx)"),
+        ("st", "step(q1 - 1)*q2 + sign(q2) + step(q1)*q1"),
+        ("dst", "grad(st)"),
+    ];
+    let out = run(&list, &mock(Q, QD, QDD, false));
+    let m = hand_m(Q);
+    close(&num(&out, "Mc"), &m.columns(1, 1).into_owned(), 1e-12);
+    close(&num(&out, "Mb"), &m.columns(0, 1).into_owned(), 1e-12);
+    // q1 = 0.4 < q2 = 1.1: max = q2, min = q1.
+    let want = Q[1] * Q[1] + Q[0];
+    close(&num(&out, "mx"), &DMatrix::from_element(1, 1, want), 1e-12);
+    close(&num(&out, "st"), &DMatrix::from_element(1, 1, 1.0 + Q[0]), 1e-12);
+    for (f, d) in [("mx", "dmx"), ("st", "dst")] {
+        let fds = DMatrix::from_fn(2, 1, |i, _| fd(&list, f, i)[(0, 0)]);
+        close(&num(&out, d), &fds, 1e-7);
+    }
+    let e = err(&[("x", "grad(max(q1, 0.4))")]);
+    assert!(e.to_string().contains("meet"), "{e}");
+}
