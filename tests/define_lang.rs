@@ -58,7 +58,10 @@ fn h(q1: f64, q2: f64, al: f64) -> f64 {
 #[test]
 fn angle_symbols_stay_exact_and_agree_with_the_numbers() {
     let doc = common::json_report(EXACT);
-    assert_eq!(infix(&doc, "define.h"), "a*cos(q1 + q2 + alpha) + a*cos(q1 + alpha)");
+    assert_eq!(
+        infix(&doc, "define.h"),
+        "a*cos(q1 + q2 + alpha) + a*cos(q1 + alpha)"
+    );
     assert_eq!(
         infix(&doc, "define.da"),
         "-a*sin(q1 + q2 + alpha) - a*sin(q1 + alpha)"
@@ -79,9 +82,19 @@ fn angle_symbols_stay_exact_and_agree_with_the_numbers() {
         fd(&|d| h(Q[0] + d, Q[1], AL)),
         fd(&|d| h(Q[0], Q[1] + d, AL)),
     ];
-    close(&numbers(&num, "define.dh"), &want, 1e-8, "grad(h) vs differences");
+    close(
+        &numbers(&num, "define.dh"),
+        &want,
+        1e-8,
+        "grad(h) vs differences",
+    );
     let want = fd(&|d| h(Q[0], Q[1], AL + d));
-    close(&numbers(&num, "define.da"), &[want], 1e-8, "∂h/∂α vs differences");
+    close(
+        &numbers(&num, "define.da"),
+        &[want],
+        1e-8,
+        "∂h/∂α vs differences",
+    );
     let want = h(Q[0], Q[1], std::f64::consts::FRAC_PI_6);
     close(&numbers(&num, "define.h6"), &[want], 1e-12, "h at α = π/6");
 }
@@ -123,12 +136,32 @@ fn christoffel_matrices_give_the_velocity_terms() {
 #[test]
 fn index_ranges_and_piecewise_helpers() {
     let num = common::json_report(STATE);
-    close(&numbers(&num, "define.sel"), &[2.0, 3.0, 5.0, 6.0], 0.0, "A(1:2, 2:3)");
-    close(&numbers(&num, "define.row"), &[4.0, 5.0, 6.0], 0.0, "A(2, :)");
+    close(
+        &numbers(&num, "define.sel"),
+        &[2.0, 3.0, 5.0, 6.0],
+        0.0,
+        "A(1:2, 2:3)",
+    );
+    close(
+        &numbers(&num, "define.row"),
+        &[4.0, 5.0, 6.0],
+        0.0,
+        "A(2, :)",
+    );
     let mc = numbers(&num, "define.Mc");
     let mr = numbers(&num, "define.Mr");
-    close(&[mc[1]], &[mr[1]], 0.0, "M(:, 2)(2) = M(2, 1:2)(2) (symmetry)");
-    close(&numbers(&num, "define.lo"), &[-1.0], 0.0, "min/max/sign/step");
+    close(
+        &[mc[1]],
+        &[mr[1]],
+        0.0,
+        "M(:, 2)(2) = M(2, 1:2)(2) (symmetry)",
+    );
+    close(
+        &numbers(&num, "define.lo"),
+        &[-1.0],
+        0.0,
+        "min/max/sign/step",
+    );
     let doc = common::json_report(EXACT);
     assert_eq!(infix(&doc, "define.lo"), "-1");
 }
@@ -148,11 +181,18 @@ links = [
 
 /// Runs the robot above with `tail` appended; requires exit 2 and returns stderr.
 fn fails(name: &str, tail: &str) -> String {
-    let f = common::scratch_file("define_lang", &format!("{name}.toml"), &format!("{ROBOT}{tail}"));
+    let f = common::scratch_file(
+        "define_lang",
+        &format!("{name}.toml"),
+        &format!("{ROBOT}{tail}"),
+    );
     let out = solve().arg(&f).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr).to_string();
     assert_eq!(out.status.code(), Some(2), "{name}: {err}");
-    assert!(!err.contains("NaN") && !err.contains("panick"), "{name}: {err}");
+    assert!(
+        !err.contains("NaN") && !err.contains("panick"),
+        "{name}: {err}"
+    );
     err
 }
 
@@ -160,15 +200,27 @@ fn fails(name: &str, tail: &str) -> String {
 fn bad_input_names_the_definition_position_and_shapes() {
     let def = |body: &str| format!("[define]\nA = \"[1, 2, 3; 4, 5, 6]\"\n{body}\n");
     let e = fails("row_out", &def("x = \"A(3, :)\""));
-    assert!(e.contains("`define.x`") && e.contains("first index 3 is outside 1:2") && e.contains("2×3"), "{e}");
+    assert!(
+        e.contains("`define.x`") && e.contains("first index 3 is outside 1:2") && e.contains("2×3"),
+        "{e}"
+    );
     let e = fails("col_range", &def("x = \"A(1, 2:4)\""));
-    assert!(e.contains("second index 2:4 is outside 1:3") && e.contains("character 6"), "{e}");
+    assert!(
+        e.contains("second index 2:4 is outside 1:3") && e.contains("character 6"),
+        "{e}"
+    );
     let e = fails("vector_range", &def("x = \"A(1:2)\""));
     assert!(e.contains("needs a vector, not a 2×3"), "{e}");
     let e = fails("colon", &def("x = \"inv(1:2)\""));
-    assert!(e.contains("`:` is only an index range") && e.contains("character 5"), "{e}");
+    assert!(
+        e.contains("`:` is only an index range") && e.contains("character 5"),
+        "{e}"
+    );
     let e = fails("minmax_shape", &def("x = \"min(A, [1, 2])\""));
-    assert!(e.contains("min() needs two arguments of one shape") && e.contains("1×2"), "{e}");
+    assert!(
+        e.contains("min() needs two arguments of one shape") && e.contains("1×2"),
+        "{e}"
+    );
     // Piecewise of a symbol without a number: the reason, then the missing value.
     let e = fails("piecewise", &def("x = \"max(d, 1)\""));
     assert!(
@@ -177,7 +229,10 @@ fn bad_input_names_the_definition_position_and_shapes() {
         "{e}"
     );
     let e = fails("half_angle", &def("x = \"cos(beta/2)\""));
-    assert!(e.contains("1/2·beta: angles need integer coefficients") && e.contains("`define.x`"), "{e}");
+    assert!(
+        e.contains("1/2·beta: angles need integer coefficients") && e.contains("`define.x`"),
+        "{e}"
+    );
     let e = fails("christoffel", &def("x = \"christoffel(3)\""));
     assert!(e.contains("whole number between 1 and 2"), "{e}");
 }
@@ -189,8 +244,15 @@ fn a_symbolic_point_evaluates() {
         "point.toml",
         &format!("{ROBOT}[define]\ny = \"p_point(2, d)\"\n"),
     );
-    let out = solve().args([f.to_str().unwrap(), "--format", "json"]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = solve()
+        .args([f.to_str().unwrap(), "--format", "json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let y = &common::json_item(&doc, "define.y")["value"];
     assert_eq!(y[0]["infix"], "cos(q1) + d*cos(q1 + q2)", "{y}");
@@ -213,12 +275,22 @@ fn a_symbol_named_like_a_joint_variable_is_refused_on_its_key() {
     let out = solve().arg(&f).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("symbols.qdot2") && err.contains("rename the symbol"), "{err}");
+    assert!(
+        err.contains("symbols.qdot2") && err.contains("rename the symbol"),
+        "{err}"
+    );
     // With a robot the name would be read as the joint's variable: refused too.
     let text = ROBOT.replace("d = \"a distance [m]\"", "qd1 = \"a rate\"");
-    let f = common::scratch_file("define_lang", "qd_symbol.toml", &format!("{text}[define]\nx = \"M\"\n"));
+    let f = common::scratch_file(
+        "define_lang",
+        "qd_symbol.toml",
+        &format!("{text}[define]\nx = \"M\"\n"),
+    );
     let out = solve().arg(&f).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("symbols.qd1") && err.contains("joint variable of the robot"), "{err}");
+    assert!(
+        err.contains("symbols.qd1") && err.contains("joint variable of the robot"),
+        "{err}"
+    );
 }

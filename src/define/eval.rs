@@ -110,7 +110,9 @@ impl Program {
         }
         let reason = match &not_exact {
             Some(f) => Some(f.message.clone()),
-            None if exact.is_none() => Some(static_reason(&e.node, &self.entries, models[s], store)),
+            None if exact.is_none() => {
+                Some(static_reason(&e.node, &self.entries, models[s], store))
+            }
             None => None,
         };
         let ctx = NCtx::new(self, models, store, s, &e.key);

@@ -299,9 +299,19 @@ impl Linear {
     pub fn harmonic(&self, is_cos: bool, pos: usize) -> Result<Expr, Fail> {
         let mut pairs = Vec::new();
         for (j, c) in &self.joints {
-            let k = c.is_integer().then(|| c.to_integer().to_i32()).flatten().ok_or_else(|| {
-                Fail::not_exact(pos, format!("cos/sin of {c}·{}: angles need integer coefficients to stay exact", Var::of_angle(*j).name()))
-            })?;
+            let k = c
+                .is_integer()
+                .then(|| c.to_integer().to_i32())
+                .flatten()
+                .ok_or_else(|| {
+                    Fail::not_exact(
+                        pos,
+                        format!(
+                            "cos/sin of {c}·{}: angles need integer coefficients to stay exact",
+                            Var::of_angle(*j).name()
+                        ),
+                    )
+                })?;
             pairs.push((*j, k));
         }
         if self.offset.to_f64().abs() > 1e15 {

@@ -119,7 +119,18 @@ impl Func {
         use Func::*;
         matches!(
             self,
-            Sqrt | Sin | Cos | Tan | Asin | Acos | Atan | Atan2 | Exp | Ln | Abs | Min | Max
+            Sqrt | Sin
+                | Cos
+                | Tan
+                | Asin
+                | Acos
+                | Atan
+                | Atan2
+                | Exp
+                | Ln
+                | Abs
+                | Min
+                | Max
                 | Sign
                 | Step
         )

@@ -782,7 +782,13 @@ fn slice(target: Node, args: &[SyntaxTree], pos: usize) -> Result<Node, Fail> {
     };
     let vector = args.len() == 1;
     if vector && r != 1 && c != 1 {
-        return Err(Fail::shapes(pos, format!("a single index range needs a vector, not a {a} matrix (write A(i, :) or A(:, j))"), &[a]));
+        return Err(Fail::shapes(
+            pos,
+            format!(
+                "a single index range needs a vector, not a {a} matrix (write A(i, :) or A(:, j))"
+            ),
+            &[a],
+        ));
     }
     let sizes: Vec<usize> = if vector { vec![r * c] } else { vec![r, c] };
     let mut sets = Vec::new();
@@ -791,7 +797,11 @@ fn slice(target: Node, args: &[SyntaxTree], pos: usize) -> Result<Node, Fail> {
     }
     let entry = |i: usize, j: usize| -> Node {
         let idx = if vector { vec![i] } else { vec![i, j] };
-        node(pos, Dims::scalar(), NodeKind::Index(Box::new(target.clone()), idx))
+        node(
+            pos,
+            Dims::scalar(),
+            NodeKind::Index(Box::new(target.clone()), idx),
+        )
     };
     let rows: Vec<Vec<Node>> = if vector && r == 1 {
         vec![sets[0].iter().map(|&j| entry(j, 0)).collect()]
@@ -820,7 +830,11 @@ fn index_set(arg: &SyntaxTree, n: usize, k: usize, a: Dims) -> Result<Vec<usize>
         }
     };
     if lo == 0 || lo > hi || hi > n {
-        let at = if lo == hi { lo.to_string() } else { format!("{lo}:{hi}") };
+        let at = if lo == hi {
+            lo.to_string()
+        } else {
+            format!("{lo}:{hi}")
+        };
         return Err(Fail::shapes(
             arg.pos,
             format!("the {place} index {at} is outside 1:{n} of the {a} matrix (indices start at 1, i1 ≤ i2)"),

@@ -299,7 +299,20 @@ impl ChainShape {
     /// Every built-in name.
     pub fn names(&self) -> Vec<String> {
         let mut v = vec![
-            "M", "Mdot", "C", "S", "c", "g", "T", "U", "p", "R", "J", "Jdot", "J_point", "p_point",
+            "M",
+            "Mdot",
+            "C",
+            "S",
+            "c",
+            "g",
+            "T",
+            "U",
+            "p",
+            "R",
+            "J",
+            "Jdot",
+            "J_point",
+            "p_point",
             "christoffel",
         ];
         if self.planar {

@@ -588,7 +588,11 @@ fn index_ranges_and_piecewise_functions() {
     // q1 = 0.4 < q2 = 1.1: max = q2, min = q1.
     let want = Q[1] * Q[1] + Q[0];
     close(&num(&out, "mx"), &DMatrix::from_element(1, 1, want), 1e-12);
-    close(&num(&out, "st"), &DMatrix::from_element(1, 1, 1.0 + Q[0]), 1e-12);
+    close(
+        &num(&out, "st"),
+        &DMatrix::from_element(1, 1, 1.0 + Q[0]),
+        1e-12,
+    );
     for (f, d) in [("mx", "dmx"), ("st", "dst")] {
         let fds = DMatrix::from_fn(2, 1, |i, _| fd(&list, f, i)[(0, 0)]);
         close(&num(&out, d), &fds, 1e-7);

@@ -43,7 +43,9 @@ impl XCtx<'_> {
         match &n.kind {
             NodeKind::Num(_, text) => Ok(ExactMatrix::scalar(constant(exact::decimal(text, pos)?))),
             NodeKind::Text(_) => Err(Fail::new(pos, "a string is only an option of norm()")),
-            NodeKind::Pi => Ok(ExactMatrix::scalar(RatFun::from(Expr::var(exact::pi_var())))),
+            NodeKind::Pi => Ok(ExactMatrix::scalar(RatFun::from(
+                Expr::var(exact::pi_var()),
+            ))),
             NodeKind::Var(v) => Ok(ExactMatrix::scalar(RatFun::from(Expr::var(*v)))),
             NodeKind::Vector(vs) => Ok(ExactMatrix::from_fn(vs.len(), 1, |i, _| {
                 RatFun::from(Expr::var(vs[i]))

@@ -55,7 +55,10 @@ fn exact_form_agrees_with_f64_at_random_points() {
         let v = [x[0], 1.5, x[1], x[2], x[3], x[4]];
         let want = by_hand(v[0], v[1], v[2], v[3], v[4], v[5]);
         let got = c.eval(&v);
-        assert!((got - want).abs() <= 1e-12 * (1.0 + want.abs()), "{got} vs {want}");
+        assert!(
+            (got - want).abs() <= 1e-12 * (1.0 + want.abs()),
+            "{got} vs {want}"
+        );
     }
 }
 
@@ -86,7 +89,11 @@ fn derivatives_agree_with_finite_differences() {
             up[i] += h;
             dn[i] -= h;
             let fd = (f.eval(&up) - f.eval(&dn)) / (2.0 * h);
-            assert!((d - fd).abs() <= 1e-6 * (1.0 + fd.abs()), "∂/∂{}: {d} vs {fd}", w.name());
+            assert!(
+                (d - fd).abs() <= 1e-6 * (1.0 + fd.abs()),
+                "∂/∂{}: {d} vs {fd}",
+                w.name()
+            );
         }
     }
 }
@@ -94,7 +101,10 @@ fn derivatives_agree_with_finite_differences() {
 #[test]
 fn angle_symbols_are_constant_in_time() {
     // d/dt cos(q1 + α) = −sin(q1 + α) q̇1.
-    assert_eq!(ex("cos(q1 + alpha)").dt(), -(&ex("sin(q1 + alpha)") * &Expr::qd(1)));
+    assert_eq!(
+        ex("cos(q1 + alpha)").dt(),
+        -(&ex("sin(q1 + alpha)") * &Expr::qd(1))
+    );
     assert_eq!(ex("g0*sin(alpha)").dt(), Expr::zero());
 }
 
@@ -102,7 +112,11 @@ fn angle_symbols_are_constant_in_time() {
 fn printing_names_the_symbol_and_reads_back() {
     let e = ex("g0*cos(q2 + alpha) - sin(2*alpha)");
     assert_eq!(to_text(&e), "g0 cos(q2 + alpha) - sin(2 alpha)");
-    assert!(to_latex(&e).contains("\\cos(q_{2} + \\alpha)"), "{}", to_latex(&e));
+    assert!(
+        to_latex(&e).contains("\\cos(q_{2} + \\alpha)"),
+        "{}",
+        to_latex(&e)
+    );
     assert_eq!(ex(&to_infix(&e)), e);
     // The joint-only compact form is unchanged.
     assert_eq!(to_text(&ex("cos(q1 + q2)")), "c12");
@@ -132,5 +146,12 @@ fn substitution_and_exact_evaluation_of_an_angle_symbol() {
 fn without_the_option_parameters_stay_out_of_cos_sin() {
     let e = parse_expr("cos(alpha)", &Symbols::default()).unwrap_err();
     assert!(e.message.contains("only joint angles"), "{}", e.message);
-    assert!(parse_expr("cos(s)", &Symbols { free: ["s".to_string()].into(), ..angles() }).is_err());
+    assert!(parse_expr(
+        "cos(s)",
+        &Symbols {
+            free: ["s".to_string()].into(),
+            ..angles()
+        }
+    )
+    .is_err());
 }

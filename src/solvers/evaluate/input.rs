@@ -122,7 +122,13 @@ fn joint_named_symbols(problem: &Problem) -> Result<(), InputError> {
             "rename the symbol (e.g. `theta1`), or add a [robot] section whose joints give q1…, qd1…, qdd1…",
         )
     };
-    Err(err(problem, &format!("symbols.{}", s.name), 0..0, msg, Some(hint)))
+    Err(err(
+        problem,
+        &format!("symbols.{}", s.name),
+        0..0,
+        msg,
+        Some(hint),
+    ))
 }
 
 /// The names of the `[[state]]` entries, checked.
