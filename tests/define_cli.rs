@@ -373,6 +373,8 @@ fn numeric_model_matches_exact(text: &str) {
     for name in s.names() {
         let args = if name.ends_with("_point") {
             vec![arg(&[2.0]), arg(&point)]
+        } else if name == "christoffel" {
+            vec![arg(&[2.0])]
         } else {
             Vec::new()
         };

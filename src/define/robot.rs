@@ -201,9 +201,9 @@ impl Chain {
 /// `christoffel(k)`: the Christoffel matrix of joint k,
 /// (C_k)_ij = ½(∂M_ki/∂q_j + ∂M_kj/∂q_i − ∂M_ij/∂q_k), so that c_k = q̇ᵀ C_k q̇.
 fn christoffel(m: &Rows, args: &[Arg], n: usize) -> Result<Rows, String> {
-    let k = args[0]
-        .numeric
-        .as_ref()
+    let k = args
+        .first()
+        .and_then(|a| a.numeric.as_ref())
         .filter(|v| v.len() == 1 && v[0].fract() == 0.0 && v[0] >= 1.0 && v[0] <= n as f64)
         .ok_or_else(|| format!("the joint k is a whole number between 1 and {n}"))?[0]
         as usize
