@@ -560,43 +560,54 @@ fn fails_lang(name: &str, tail: &str) -> String {
 
 #[test]
 fn bad_input_names_the_definition_position_and_shapes() {
-    let def = |body: &str| format!("[define]\nA = \"[1, 2, 3; 4, 5, 6]\"\n{body}\n");
-    let e = fails_lang("row_out", &def("x = \"A(3, :)\""));
-    assert!(
-        e.contains("`define.x`") && e.contains("first index 3 is outside 1:2") && e.contains("2×3"),
-        "{e}"
-    );
-    let e = fails_lang("col_range", &def("x = \"A(1, 2:4)\""));
-    assert!(
-        e.contains("second index 2:4 is outside 1:3") && e.contains("character 6"),
-        "{e}"
-    );
-    let e = fails_lang("vector_range", &def("x = \"A(1:2)\""));
-    assert!(e.contains("needs a vector, not a 2×3"), "{e}");
-    let e = fails_lang("colon", &def("x = \"inv(1:2)\""));
-    assert!(
-        e.contains("`:` is only an index range") && e.contains("character 5"),
-        "{e}"
-    );
-    let e = fails_lang("minmax_shape", &def("x = \"min(A, [1, 2])\""));
-    assert!(
-        e.contains("min() needs two arguments of one shape") && e.contains("1×2"),
-        "{e}"
-    );
-    // Piecewise of a symbol without a number: the reason, then the missing value.
-    let e = fails_lang("piecewise", &def("x = \"max(d, 1)\""));
-    assert!(
-        e.contains("max() of non-constant values is piecewise")
-            && e.contains("`d` has no numeric value"),
-        "{e}"
-    );
-    let e = fails_lang("half_angle", &def("x = \"cos(beta/2)\""));
-    assert!(
-        e.contains("1/2·beta: angles need integer coefficients") && e.contains("`define.x`"),
-        "{e}"
-    );
-    let e = fails_lang("christoffel", &def("x = \"christoffel(3)\""));
-    assert!(e.contains("whole number between 1 and 2"), "{e}");
+    // (case, definition, what the message must say)
+    let cases: &[(&str, &str, &[&str])] = &[
+        (
+            "row_out",
+            "A(3, :)",
+            &["`define.x`", "first index 3 is outside 1:2", "2×3"],
+        ),
+        (
+            "col_range",
+            "A(1, 2:4)",
+            &["second index 2:4 is outside 1:3", "character 6"],
+        ),
+        ("vector_range", "A(1:2)", &["needs a vector, not a 2×3"]),
+        (
+            "colon",
+            "inv(1:2)",
+            &["`:` is only an index range", "character 5"],
+        ),
+        (
+            "minmax_shape",
+            "min(A, [1, 2])",
+            &["min() needs two arguments of one shape", "1×2"],
+        ),
+        // Piecewise of a symbol without a number: the reason, then the missing value.
+        (
+            "piecewise",
+            "max(d, 1)",
+            &[
+                "max() of non-constant values is piecewise",
+                "`d` has no numeric value",
+            ],
+        ),
+        (
+            "half_angle",
+            "cos(beta/2)",
+            &["1/2·beta: angles need integer coefficients", "`define.x`"],
+        ),
+        (
+            "christoffel",
+            "christoffel(3)",
+            &["whole number between 1 and 2"],
+        ),
+    ];
+    for (name, text, needles) in cases {
+        let tail = format!("[define]\nA = \"[1, 2, 3; 4, 5, 6]\"\nx = \"{text}\"\n");
+        let e = fails_lang(name, &tail);
+        assert!(needles.iter().all(|n| e.contains(n)), "{name}: {e}");
+    }
 }
 
 #[test]
@@ -606,16 +617,7 @@ fn a_symbolic_point_evaluates() {
         "point.toml",
         &format!("{LANG_ROBOT}[define]\ny = \"p_point(2, d)\"\n"),
     );
-    let out = solve()
-        .args([f.to_str().unwrap(), "--format", "json"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let doc = common::json_report(f.to_str().unwrap());
     let y = &common::json_item(&doc, "define.y")["value"];
     assert_eq!(y[0]["infix"], "cos(q1) + d*cos(q1 + q2)", "{y}");
     // At a state the point's symbol takes its probe value d = 1 (parametric numbers),
