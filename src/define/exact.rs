@@ -26,6 +26,13 @@ pub struct ExactMatrix {
     pub entries: Vec<RatFun>,
 }
 
+/// π in the exact domain: the reserved symbol `pi` of the ring (printed `pi`, `\pi`;
+/// its number is π wherever the definition is evaluated at the state, see
+/// [`super::builtins::number`]), folded into the exact angle inside cos/sin.
+pub(crate) fn pi_var() -> Var {
+    Var::param("pi")
+}
+
 pub(crate) fn zero() -> RatFun {
     RatFun::from(Expr::zero())
 }
@@ -201,7 +208,8 @@ pub(crate) fn powi(b: &mut StageBudget, x: &RatFun, n: u32, pos: usize) -> Resul
     Ok(out)
 }
 
-/// A linear angle `Σ c_j q_j + α`.
+/// A linear angle `Σ c_j θ_j + α` over joint angles and angle symbols (keys are angle
+/// indices, [`Var::angle_index`]).
 #[derive(Clone, Debug)]
 pub(crate) struct Linear {
     pub joints: BTreeMap<u16, BigRational>,
@@ -247,7 +255,7 @@ impl Linear {
     }
 
     /// The linear form of an exact value: a constant rational plus rational multiples
-    /// of joint angles (no harmonics, no other variables).
+    /// of joint angles and declared symbols (no harmonics, no other variables).
     pub fn of(x: &RatFun, revolute: &dyn Fn(u16) -> bool, pos: usize) -> Result<Linear, Fail> {
         let not = || {
             Fail::not_exact(
@@ -264,17 +272,21 @@ impl Linear {
             }
             match m.factors() {
                 [] => out.offset.rest += c,
-                [(v, 1)] => match v.joint_q() {
-                    Some(j) if revolute(j) => {
+                [(v, 1)] if *v == pi_var() => out.offset.pi += c,
+                [(v, 1)] => match (v.joint_q(), v.angle_index()) {
+                    (Some(j), _) if revolute(j) => {
                         out.joints.insert(j, c);
                     }
-                    Some(j) => {
+                    (Some(j), _) => {
                         return Err(Fail::not_exact(
                             pos,
                             format!("cos/sin of q{j}: joint {j} is prismatic"),
                         ))
                     }
-                    None => return Err(not()),
+                    (None, Some(j)) => {
+                        out.joints.insert(j, c);
+                    }
+                    (None, None) => return Err(not()),
                 },
                 _ => return Err(not()),
             }
@@ -287,9 +299,19 @@ impl Linear {
     pub fn harmonic(&self, is_cos: bool, pos: usize) -> Result<Expr, Fail> {
         let mut pairs = Vec::new();
         for (j, c) in &self.joints {
-            let k = c.is_integer().then(|| c.to_integer().to_i32()).flatten().ok_or_else(|| {
-                Fail::not_exact(pos, format!("cos/sin of {c}·q{j}: joint angles need integer coefficients to stay exact"))
-            })?;
+            let k = c
+                .is_integer()
+                .then(|| c.to_integer().to_i32())
+                .flatten()
+                .ok_or_else(|| {
+                    Fail::not_exact(
+                        pos,
+                        format!(
+                            "cos/sin of {c}·{}: angles need integer coefficients to stay exact",
+                            Var::of_angle(*j).name()
+                        ),
+                    )
+                })?;
             pairs.push((*j, k));
         }
         if self.offset.to_f64().abs() > 1e15 {
@@ -335,6 +357,46 @@ pub(crate) fn abs(x: &RatFun, pos: usize) -> Result<RatFun, Fail> {
         .ok_or_else(|| Fail::not_exact(pos, "abs of a non-constant value has no exact form"))
 }
 
+/// sign(x) (−1, 0, 1) or step(x) (1 for x ≥ 0, else 0) of a rational constant; of
+/// anything else, no exact form (the numbers at the state take over).
+pub(crate) fn jump(is_sign: bool, x: &RatFun, pos: usize) -> Result<RatFun, Fail> {
+    let name = if is_sign { "sign" } else { "step" };
+    let q = rational(x).ok_or_else(|| {
+        Fail::not_exact(
+            pos,
+            format!("{name}() of a non-constant value is piecewise: it has no exact form"),
+        )
+    })?;
+    let y = match (is_sign, q.is_negative(), q.is_zero()) {
+        (true, _, true) => 0,
+        (true, true, _) => -1,
+        (_, false, _) => 1,
+        (false, true, _) => 0,
+    };
+    Ok(constant(BigRational::from_integer(y.into())))
+}
+
+/// min(a, b) or max(a, b) entry by entry, for rational constants.
+pub(crate) fn min_max(
+    is_min: bool,
+    a: &ExactMatrix,
+    b: &ExactMatrix,
+    pos: usize,
+) -> Result<ExactMatrix, Fail> {
+    let name = if is_min { "min" } else { "max" };
+    let mut out = a.clone();
+    for (k, e) in out.entries.iter_mut().enumerate() {
+        let (Some(x), Some(y)) = (rational(e), rational(&b.entries[k])) else {
+            return Err(Fail::not_exact(
+                pos,
+                format!("{name}() of non-constant values is piecewise: it has no exact form"),
+            ));
+        };
+        *e = constant(if (x <= y) == is_min { x } else { y });
+    }
+    Ok(out)
+}
+
 /// `e[v := r]` for a rational function r: Σ_k c_k r^k with c_k the coefficients of v^k.
 fn subst_expr(
     b: &mut StageBudget,
@@ -358,9 +420,9 @@ fn subst_expr(
     Ok(out)
 }
 
-/// Whether `v` is a joint angle inside a cos/sin of `e`.
+/// Whether `v` is an angle (a joint or an angle symbol) inside a cos/sin of `e`.
 fn in_harmonic_of(e: &Expr, v: Var) -> bool {
-    v.joint_q().is_some_and(|j| {
+    v.angle_index().is_some_and(|j| {
         e.terms()
             .any(|((_, h), _)| h.freq().is_some_and(|k| k.coeff(j) != 0))
     })
@@ -391,20 +453,22 @@ pub(crate) fn subs(
     };
     let in_harmonic = |e: &Expr| in_harmonic_of(e, v);
     let (num, den) = if in_harmonic(&x.num) || in_harmonic(&x.den) {
-        let (Some(j), Some(a)) = (v.joint_q(), angle) else {
+        let (Some(j), Some(a)) = (v.angle_index(), angle) else {
             return Err(Fail::new(pos, format!("subs(f, {}, …) replaces an angle inside cos/sin: the value must be a constant angle (a number or a multiple of pi)", v.name())));
         };
-        let (num, den) = (x.num.subst_angle(j, a), x.den.subst_angle(j, a));
-        if !num.vars().contains(&v) && !den.vars().contains(&v) {
-            (RatFun::from(num), RatFun::from(den))
-        } else {
-            // q_j also outside cos/sin (q_j sin q_j): replaced by its exact value.
+        // θ_j also outside cos/sin (q_j sin q_j): replaced by its exact value first
+        // (π stays the exact `pi`), then the harmonics take the constant angle.
+        let poly = |e: &Expr| e.terms().any(|((m, _), _)| m.power(v) > 0);
+        let x = if poly(&x.num) || poly(&x.den) {
             let value = value.ok_or_else(no_value)?;
-            (
-                subst_expr(b, &num, v, value, pos)?,
-                subst_expr(b, &den, v, value, pos)?,
-            )
-        }
+            let n = subst_expr(b, &x.num, v, value, pos)?;
+            let d = subst_expr(b, &x.den, v, value, pos)?;
+            n.div(&d).map_err(|e| Fail::new(pos, e.message))?
+        } else {
+            x.clone()
+        };
+        let (num, den) = (x.num.subst_angle(j, a), x.den.subst_angle(j, a));
+        (RatFun::from(num), RatFun::from(den))
     } else {
         let value = value.ok_or_else(no_value)?;
         (

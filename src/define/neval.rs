@@ -102,7 +102,7 @@ impl<'a> NCtx<'a> {
 
     /// The jet of a variable at this state.
     fn var(&self, v: Var, pos: usize) -> Result<Jet2, Fail> {
-        let x = self.model().value(v).ok_or_else(|| {
+        let x = super::builtins::number(self.model(), v).ok_or_else(|| {
             Fail::missing(
                 pos,
                 format!("`{}` has no numeric value at the state", v.name()),
@@ -379,7 +379,7 @@ fn expr_jet(e: &Expr, vals: &HashMap<Var, Jet2>) -> Jet2 {
         }
         if let Some(k) = h.freq() {
             let theta = k.pairs().iter().fold(Jet2::c(0.0), |a, &(j, kj)| {
-                a.add(&vals[&Var::q(j)].scale(kj as f64))
+                a.add(&vals[&Var::of_angle(j)].scale(kj as f64))
             });
             let (sn, cs) = theta.v.sin_cos();
             let hj = match h {
@@ -449,7 +449,7 @@ impl NCtx<'_> {
     fn sup_norm(&self, arg: &Node, pos: usize) -> Result<JMat, Fail> {
         let x = self.exact_of(arg, "sup_norm()")?;
         let model = self.model();
-        let (b, method) = bound::sup_norm(&x, &|v| model.value(v), pos)?;
+        let (b, method) = bound::sup_norm(&x, &|v| super::builtins::number(model, v), pos)?;
         self.methods.borrow_mut().push(method);
         Ok(JMat::scalar(Jet2::c(b)))
     }
@@ -488,6 +488,17 @@ impl NCtx<'_> {
 }
 
 /// The scalar functions, entry by entry, with their domains checked.
+/// sign(x): −1, 0 or 1.
+fn sign(v: f64) -> f64 {
+    if v == 0.0 {
+        0.0
+    } else {
+        v.signum()
+    }
+}
+
+/// The elementwise functions on jets (min, max, sign and step piecewise: the branch
+/// taken at the value, refused where the branches meet with different derivatives).
 pub(crate) fn elementwise(f: Func, vals: &[JMat], pos: usize) -> Result<JMat, Fail> {
     let a = &vals[0];
     let mut out = Vec::with_capacity(a.data.len());
@@ -539,6 +550,23 @@ pub(crate) fn elementwise(f: Func, vals: &[JMat], pos: usize) -> Result<JMat, Fa
                 return outside("abs has no derivative at 0")
             }
             Func::Abs => x.lift(v.abs(), v.signum(), 0.0),
+            Func::Sign | Func::Step if v == 0.0 && !x.is_constant() => {
+                return outside("the jump at 0 has no derivative")
+            }
+            Func::Sign => x.lift(sign(v), 0.0, 0.0),
+            Func::Step => x.lift(if v >= 0.0 { 1.0 } else { 0.0 }, 0.0, 0.0),
+            Func::Min | Func::Max => {
+                let y = &vals[1].data[k];
+                let first = (v <= y.v) == (f == Func::Min);
+                if v == y.v && !x.is_constant() && x != y {
+                    return outside("the two branches meet there with different derivatives");
+                }
+                if first {
+                    x.clone()
+                } else {
+                    y.clone()
+                }
+            }
             Func::Atan2 => atan2(x, &vals[1].data[k], pos)?,
             _ => unreachable!("elementwise functions only"),
         };

@@ -198,6 +198,30 @@ impl Chain {
     }
 }
 
+/// `christoffel(k)`: the Christoffel matrix of joint k,
+/// (C_k)_ij = ½(∂M_ki/∂q_j + ∂M_kj/∂q_i − ∂M_ij/∂q_k), so that c_k = q̇ᵀ C_k q̇.
+fn christoffel(m: &Rows, args: &[Arg], n: usize) -> Result<Rows, String> {
+    let k = args
+        .first()
+        .and_then(|a| a.numeric.as_ref())
+        .filter(|v| v.len() == 1 && v[0].fract() == 0.0 && v[0] >= 1.0 && v[0] <= n as f64)
+        .ok_or_else(|| format!("the joint k is a whole number between 1 and {n}"))?[0]
+        as usize
+        - 1;
+    let q = |i: usize| Var::q(i as u16 + 1);
+    let half = Expr::ratio(1, 2);
+    Ok((0..n)
+        .map(|i| {
+            (0..n)
+                .map(|j| {
+                    let d = m[k][i].diff(q(j)) + m[k][j].diff(q(i)) - m[i][j].diff(q(k));
+                    &d * &half
+                })
+                .collect()
+        })
+        .collect())
+}
+
 /// The link number and the point of `J_point(link, point)`, exactly.
 fn point_args(args: &[Arg], planar: bool) -> Result<(usize, V3), String> {
     let num = |a: &Arg| {
@@ -267,6 +291,7 @@ impl ChainShape {
             "J_pose" if self.planar => (3, n, 0),
             "J_point" => (k, n, 2),
             "p_point" => (k, 1, 2),
+            "christoffel" => (n, n, 1),
             _ => return None,
         })
     }
@@ -274,7 +299,21 @@ impl ChainShape {
     /// Every built-in name.
     pub fn names(&self) -> Vec<String> {
         let mut v = vec![
-            "M", "Mdot", "C", "S", "c", "g", "T", "U", "p", "R", "J", "Jdot", "J_point", "p_point",
+            "M",
+            "Mdot",
+            "C",
+            "S",
+            "c",
+            "g",
+            "T",
+            "U",
+            "p",
+            "R",
+            "J",
+            "Jdot",
+            "J_point",
+            "p_point",
+            "christoffel",
         ];
         if self.planar {
             v.push("J_pose");
@@ -370,7 +409,7 @@ impl Fast<'_> {
             }
             "J_point" | "p_point" => {
                 let (link, p) = point_args(args, planar)?;
-                let x = Vector3::from_fn(|i, _| number_of(&p[i]));
+                let x = point_numbers(&args[1], &p)?;
                 if link == 0 || link > m.dof() {
                     return Err(format!(
                         "the link number {link} is not between 1 and {}",
@@ -395,6 +434,23 @@ impl Fast<'_> {
 /// The number of a constant exact entry.
 fn number_of(e: &Expr) -> f64 {
     compile(e, &[]).map_or(f64::NAN, |c| c.eval(&[]))
+}
+
+/// The numbers of the point of `J_point`/`p_point` in the link frame: the argument's
+/// numbers at the state (zero-padded like [`point_args`]), else its constant exact
+/// entries; an error naming a symbol of the point that has no number.
+fn point_numbers(arg: &Arg, p: &V3) -> Result<Vector3<f64>, String> {
+    if let Some(m) = &arg.numeric {
+        let v: Vec<f64> = m.iter().copied().collect();
+        return Ok(Vector3::from_fn(|i, _| v.get(i).copied().unwrap_or(0.0)));
+    }
+    if let Some(v) = p.iter().flat_map(|e| e.vars()).next() {
+        return Err(format!(
+            "the point uses `{}`, which has no numeric value at the state",
+            v.name()
+        ));
+    }
+    Ok(Vector3::from_fn(|i, _| number_of(&p[i])))
 }
 
 /// The robot (or no robot) at one state.
@@ -441,6 +497,7 @@ impl<'a> Robot<'a> {
                     jacobian_of(&p, c.n)
                 })
             }
+            "christoffel" => christoffel(&c.get("M")?, args, c.n),
             _ => c.get(name),
         }
     }
@@ -451,9 +508,7 @@ impl<'a> Robot<'a> {
         let mut xs = Vec::with_capacity(vars.len());
         for v in &vars {
             xs.push(
-                *self
-                    .values
-                    .get(v)
+                super::builtins::number(self, *v)
                     .ok_or_else(|| format!("`{}` has no numeric value at the state", v.name()))?,
             );
         }

@@ -43,10 +43,9 @@ impl XCtx<'_> {
         match &n.kind {
             NodeKind::Num(_, text) => Ok(ExactMatrix::scalar(constant(exact::decimal(text, pos)?))),
             NodeKind::Text(_) => Err(Fail::new(pos, "a string is only an option of norm()")),
-            NodeKind::Pi => Err(Fail::not_exact(
-                pos,
-                "pi alone has no exact form (inside cos/sin it is exact)",
-            )),
+            NodeKind::Pi => Ok(ExactMatrix::scalar(RatFun::from(
+                Expr::var(exact::pi_var()),
+            ))),
             NodeKind::Var(v) => Ok(ExactMatrix::scalar(RatFun::from(Expr::var(*v)))),
             NodeKind::Vector(vs) => Ok(ExactMatrix::from_fn(vs.len(), 1, |i, _| {
                 RatFun::from(Expr::var(vs[i]))
@@ -151,7 +150,9 @@ impl XCtx<'_> {
             Err(f) if f.kind == FailKind::NotExact => None,
             Err(f) => return Err(f),
         };
-        let numeric = x.as_ref().and_then(|x| values(x, &|v| self.model.value(v)));
+        let numeric = x
+            .as_ref()
+            .and_then(|x| values(x, &|v| super::builtins::number(self.model, v)));
         Ok(Arg {
             numeric,
             exact: x.map(|x| x.to_rows()),
@@ -298,6 +299,8 @@ impl XCtx<'_> {
         Ok(match f {
             Func::Sqrt => a.map(|x| exact::sqrt(x, pos))?,
             Func::Abs => a.map(|x| exact::abs(x, pos))?,
+            Func::Sign | Func::Step => a.map(|x| exact::jump(f == Func::Sign, x, pos))?,
+            Func::Min | Func::Max => exact::min_max(f == Func::Min, a, &vals[1], pos)?,
             Func::Inv => xlinalg::inv(b, a, pos)?,
             Func::Det => ExactMatrix::scalar(xlinalg::det(b, a, pos)?),
             Func::Trace => ExactMatrix::scalar(xlinalg::trace(b, a, pos)?),
@@ -359,8 +362,9 @@ fn linear_node(n: &Node, x: &mut XCtx) -> Result<Option<Linear>, Fail> {
             text, n.pos,
         )?))),
         NodeKind::Pi => Some(Linear::constant(Angle::pi_times(1, 1))),
-        NodeKind::Var(v) => match v.joint_q() {
-            Some(j) if x.model.is_revolute(j as usize) => Some(Linear::joint(j)),
+        NodeKind::Var(v) => match (v.joint_q(), v.angle_index()) {
+            (Some(j), _) if x.model.is_revolute(j as usize) => Some(Linear::joint(j)),
+            (None, Some(j)) => Some(Linear::joint(j)),
             _ => None,
         },
         NodeKind::Neg(a) => linear_node(a, x)?.map(|l| l.scale(&-BigRational::one())),
@@ -394,9 +398,20 @@ fn linear_node(n: &Node, x: &mut XCtx) -> Result<Option<Linear>, Fail> {
     })
 }
 
-/// The constant angle of a `subs` value, when it is one.
+/// The constant angle of a `subs` value, when it is one: read from its syntax, else
+/// from its exact value (a definition or an entry holding r + r'·π).
 fn constant_angle(n: &Node, x: &mut XCtx) -> Result<Option<Angle>, Fail> {
-    Ok(linear_node(n, x)?
+    if let Some(l) = linear_node(n, x)? {
+        return Ok(l.joints.is_empty().then_some(l.offset));
+    }
+    let Ok(v) = x.eval(n) else {
+        return Ok(None);
+    };
+    if v.entries.len() != 1 {
+        return Ok(None);
+    }
+    Ok(Linear::of(&v.entries[0], &|_| false, n.pos)
+        .ok()
         .filter(|l| l.joints.is_empty())
         .map(|l| l.offset))
 }
