@@ -204,6 +204,7 @@ pub enum SolverName {
     Simulation,
     Evaluate,
     Control,
+    Residual,
 }
 
 impl SolverName {

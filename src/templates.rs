@@ -16,5 +16,6 @@ pub fn text(solver: SolverName) -> &'static str {
         SolverName::Simulation => include_str!("../templates/simulation.toml"),
         SolverName::Evaluate => include_str!("../templates/evaluate.toml"),
         SolverName::Control => include_str!("../templates/control.toml"),
+        SolverName::Residual => include_str!("../templates/residual.toml"),
     }
 }
