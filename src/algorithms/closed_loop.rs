@@ -1,7 +1,9 @@
 //! Closed-loop simulation: the plant `M(q) q̈ + c(q, q̇) + g(q) = τ` under a
-//! [`Controller`], integrated by [`Dopri5`] on the state y = (q, q̇). This module owns the
-//! loop: the horizon, torque saturation, the stop conditions (time, convergence,
-//! singularity of the law) and the history of accepted steps.
+//! [`Controller`] (or any [`FeedbackLaw`]), integrated by [`Dopri5`] on the state
+//! y = (q, q̇, z), z the law's own states (an adaptive law's parameter estimate â with
+//! its update ż; empty for a static law). This module owns the loop: the horizon,
+//! torque saturation, the stop conditions (time, convergence, singularity of the law)
+//! and the history of accepted steps.
 
 use crate::algorithms::control::{decomposition_det, Controller, TorqueLaw};
 use crate::algorithms::dynamics::{self, Workspace};
@@ -190,6 +192,9 @@ pub struct Sample {
     pub det: Option<f64>,
     /// σ_min(J) (task laws).
     pub sigma: Option<f64>,
+    /// The law's own states z and their rates ż at this step (empty without states).
+    pub states: Vec<f64>,
+    pub state_rates: Vec<f64>,
 }
 
 impl Sample {
@@ -231,6 +236,11 @@ pub enum SimError {
     CommandNotFinite {
         joint: usize,
     },
+    /// The rate of the law's state entry `index` (0-based) is not finite at the initial
+    /// state.
+    StateRateNotFinite {
+        index: usize,
+    },
 }
 
 /// The most accepted integrator steps a problem file's simulation takes (each is stored
@@ -263,6 +273,11 @@ impl fmt::Display for SimError {
                 "the commanded torque of joint {} at the initial state is beyond the range of f64 numbers",
                 joint + 1
             ),
+            SimError::StateRateNotFinite { index } => write!(
+                f,
+                "the rate of the controller state's entry {} at the initial state is not a finite number",
+                index + 1
+            ),
         }
     }
 }
@@ -293,6 +308,20 @@ pub trait FeedbackLaw {
     fn observe(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Sample;
     /// Whether every target is within `tol` at the sample (for `stop_at_convergence`).
     fn converged(&self, s: &Sample, tol: f64) -> bool;
+    /// z(0), the law's own states (none by default).
+    fn initial_states(&self) -> Vec<f64> {
+        Vec::new()
+    }
+    /// Sets z before the next [`FeedbackLaw::torque`] or [`FeedbackLaw::observe`].
+    fn set_states(&mut self, z: &[f64]) {
+        let _ = z;
+    }
+    /// ż at the state of the last `torque` or `observe` into `dz`; false where
+    /// undefined.
+    fn state_rates(&mut self, dz: &mut [f64]) -> bool {
+        let _ = dz;
+        true
+    }
 }
 
 impl FeedbackLaw for Controller {
@@ -331,6 +360,8 @@ impl FeedbackLaw for Controller {
             p: task.as_ref().map(|t| t.p.iter().copied().collect()),
             det,
             sigma: task.as_ref().map(|t| sigma_min(&t.j)),
+            states: Vec::new(),
+            state_rates: Vec::new(),
         }
     }
 
@@ -348,8 +379,10 @@ impl FeedbackLaw for Controller {
     }
 }
 
-/// The right-hand side ẏ = (q̇, q̈) of the closed loop, with its scratch.
+/// The right-hand side ẏ = (q̇, q̈, ż) of the closed loop, with its scratch.
 struct ClosedLoop<'a, L> {
+    /// Joints n: y = (q, q̇, z) with q and q̇ of length n.
+    n: usize,
     plant: &'a mut RobotPlant,
     controller: &'a mut L,
     limit: Option<&'a [f64]>,
@@ -361,10 +394,14 @@ struct ClosedLoop<'a, L> {
 
 impl<L: FeedbackLaw> ClosedLoop<'_, L> {
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
-        let n = y.len() / 2;
-        let (q, qd) = y.split_at(n);
+        let n = self.n;
+        let (q, qd, z) = (&y[..n], &y[n..2 * n], &y[2 * n..]);
+        self.controller.set_states(z);
         if !self.controller.torque(t, q, qd, &mut self.tau) {
             self.tau.iter_mut().for_each(|x| *x = f64::NAN);
+        }
+        if !z.is_empty() && !self.controller.state_rates(&mut dy[2 * n..]) {
+            dy[2 * n..].iter_mut().for_each(|x| *x = f64::NAN);
         }
         saturate(&mut self.tau, self.limit);
         if !self.plant.disturbances.is_empty() {
@@ -372,16 +409,26 @@ impl<L: FeedbackLaw> ClosedLoop<'_, L> {
             self.tau.iter_mut().zip(ext).for_each(|(a, e)| *a += e);
         }
         dy[..n].copy_from_slice(qd);
-        if !self.plant.acceleration(q, qd, &self.tau, &mut dy[n..]) {
+        if !self.plant.acceleration(q, qd, &self.tau, &mut dy[n..2 * n]) {
             self.mass_ok = false;
             dy.iter_mut().for_each(|x| *x = f64::NAN);
         }
     }
 
-    /// The record of an accepted step: the law's, with the saturation and τ_ext.
+    /// The record of an accepted step: the law's, with the saturation, τ_ext and the
+    /// law's states with their rates.
     fn sample(&mut self, t: f64, y: &[f64]) -> Sample {
-        let (q, qd) = y.split_at(y.len() / 2);
+        let n = self.n;
+        let (q, qd, z) = (&y[..n], &y[n..2 * n], &y[2 * n..]);
+        self.controller.set_states(z);
         let mut s = self.controller.observe(t, q, qd);
+        if !z.is_empty() {
+            s.states = z.to_vec();
+            s.state_rates = vec![0.0; z.len()];
+            if !self.controller.state_rates(&mut s.state_rates) {
+                s.state_rates.iter_mut().for_each(|x| *x = f64::NAN);
+            }
+        }
         s.saturated = saturate(&mut s.tau, self.limit);
         if !self.plant.disturbances.is_empty() {
             s.tau_ext = self.plant.external(q, &self.events).to_vec();
@@ -398,8 +445,10 @@ fn check_start<L: FeedbackLaw>(
     y0: &[f64],
     opts: &Options,
 ) -> Result<(), SimError> {
-    let (q, qd) = y0.split_at(y0.len() / 2);
-    let mut tau = vec![0.0; q.len()];
+    let n = first.q.len();
+    let (q, qd) = (&y0[..n], &y0[n..2 * n]);
+    let mut tau = vec![0.0; n];
+    controller.set_states(&y0[2 * n..]);
     let defined = controller.torque(0.0, q, qd, &mut tau);
     if let Some(v) = first.singularity() {
         if v <= opts.singular_threshold || !defined {
@@ -413,14 +462,18 @@ fn check_start<L: FeedbackLaw>(
             });
         }
     }
-    match first.tau.iter().position(|x| !x.is_finite()) {
-        Some(joint) => Err(SimError::CommandNotFinite { joint }),
+    if let Some(joint) = first.tau.iter().position(|x| !x.is_finite()) {
+        return Err(SimError::CommandNotFinite { joint });
+    }
+    match first.state_rates.iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(SimError::StateRateNotFinite { index }),
         None => Ok(()),
     }
 }
 
-/// Runs the closed loop from (q0, q̇0) until the horizon or a stop condition. Every
-/// accepted step is recorded, with the torque and the monitors evaluated at it. The
+/// Runs the closed loop from (q0, q̇0) and the law's z(0) until the horizon or a stop
+/// condition. Every accepted step is recorded, with the torque and the monitors
+/// evaluated at it. The
 /// integrator lands on every switching time of the plant's disturbances and restarts
 /// its derivative there, so that no step straddles a jump of τ_ext.
 pub fn simulate<L: FeedbackLaw>(
@@ -433,9 +486,11 @@ pub fn simulate<L: FeedbackLaw>(
     let n = q0.len();
     let mut y0 = q0.to_vec();
     y0.extend_from_slice(qd0);
+    y0.extend(controller.initial_states());
     plant.phase = 0;
     let events = plant.events();
     let mut cl = ClosedLoop {
+        n,
         plant,
         controller,
         limit: opts.torque_limit.as_deref(),

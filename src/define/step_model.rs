@@ -9,6 +9,7 @@ use super::robot::Fast;
 use crate::algorithms::dynamics::{self, Workspace};
 use crate::algorithms::kinematics::{body_motions, jacobian_at, ChainState};
 use crate::model::{ChainKind, JointKind, RobotModel};
+use crate::symbolic::CompiledSet;
 
 /// A built-in with its constant arguments.
 #[derive(Clone, Debug, PartialEq)]
@@ -53,6 +54,42 @@ impl BuiltinSlot {
             link: k as usize - 1,
             point,
         })
+    }
+}
+
+/// The Slotine–Li regressor Y(q, q̇, q̇_r, q̈_r) of a chain, compiled once, with the
+/// parameter vector a of the controller's model: `Y a = M(q) q̈_r + S(q, q̇) q̇_r + g(q)`
+/// (S the Christoffel factorization). Built from the minimal linear parametrization
+/// (`algorithms::parametrization`) by `solvers::simulation::regressor`; the language
+/// reads it as the built-ins `Y` (n×p, at the definitions `qdot_r`, `qddot_r`) and
+/// `a_Y` (p×1).
+#[derive(Clone, Debug)]
+pub struct StepRegressor {
+    /// Joints n and coefficients p.
+    pub n: usize,
+    pub p: usize,
+    /// The n·p entries of Y, row-major, over the inputs (q, q̇, q̇_r, q̈_r, known
+    /// symbols).
+    y: CompiledSet,
+    /// The values of the known symbols (the inputs after the 4n state entries).
+    known: Vec<f64>,
+    /// a of the controller's model [the units of each coefficient].
+    pub a: Vec<f64>,
+}
+
+impl StepRegressor {
+    /// Y compiled over (q, q̇, q̇_r, q̈_r, then the known symbols with values `known`).
+    pub fn new(n: usize, p: usize, y: CompiledSet, known: Vec<f64>, a: Vec<f64>) -> Self {
+        StepRegressor { n, p, y, known, a }
+    }
+
+    /// Y(q, q̇, v, w) (n×p).
+    pub fn at(&self, q: &[f64], qd: &[f64], v: &[f64], w: &[f64]) -> DMatrix<f64> {
+        let mut x = Vec::with_capacity(4 * self.n + self.known.len());
+        for part in [q, qd, v, w, &self.known] {
+            x.extend_from_slice(part);
+        }
+        DMatrix::from_row_slice(self.n, self.p, &self.y.eval(&x))
     }
 }
 

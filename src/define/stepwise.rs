@@ -23,12 +23,13 @@ use super::funcs::Func;
 use super::jet::JMat;
 use super::program::{integer_args, Definition, Node, NodeKind, Program};
 use super::robot::{ChainShape, LazyChain, Robot};
-use super::step_model::{BuiltinSlot, StepModel};
+use super::builtins::{Arg, Builtins, Signature, Tangent};
+use super::step_model::{BuiltinSlot, StepModel, StepRegressor};
 use super::syntax::BinOp;
 use super::{neval, nlinalg, spectral};
 
 use crate::model::RobotModel;
-use crate::symbolic::{Var, VarKind};
+use crate::symbolic::{Expr, Var, VarKind};
 
 /// A lowered node.
 #[derive(Clone, Debug)]
@@ -48,6 +49,9 @@ enum Op {
     Input,
     /// `M x + c + g` in one Newton–Euler pass (x n×1), as written in a sum.
     InverseDynamics(Box<Op>),
+    /// The regressor Y(q, q̇, q̇_r, q̈_r) at the values of q̇_r and q̈_r, at its
+    /// position.
+    Regressor(Box<Op>, Box<Op>, usize),
     Neg(Box<Op>),
     Transpose(Box<Op>),
     Bin(BinOp, Box<Op>, Box<Op>, usize),
@@ -74,6 +78,8 @@ pub struct StepProgram {
     entries: Vec<Compiled>,
     slots: Vec<BuiltinSlot>,
     n: usize,
+    /// The regressor behind `Y` and `a_Y`, when the program was given one.
+    regressor: Option<StepRegressor>,
 }
 
 /// A definition that failed at a state: which, when, why.
@@ -95,6 +101,18 @@ impl StepProgram {
         shape: &ChainShape,
         params: &BTreeMap<String, f64>,
     ) -> Result<StepProgram, DefineError> {
+        Self::compile_with(defs, inputs, shape, params, None)
+    }
+
+    /// [`StepProgram::compile`] with the built-ins `Y` (the regressor at the
+    /// definitions `qdot_r`, `qddot_r`) and `a_Y` of `regressor`.
+    pub fn compile_with(
+        defs: &[Definition],
+        inputs: &[(&str, usize, usize)],
+        shape: &ChainShape,
+        params: &BTreeMap<String, f64>,
+        regressor: Option<StepRegressor>,
+    ) -> Result<StepProgram, DefineError> {
         let mut all: Vec<Definition> = inputs
             .iter()
             .map(|(name, r, c)| Definition::new(name, &format!("zeros({r}, {c})")))
@@ -107,16 +125,26 @@ impl StepProgram {
         let values = params.iter().map(|(k, v)| (Var::param(k), *v)).collect();
         let names = params.keys().cloned().collect();
         let robot = Robot::new(Some(&lazy), None, names, values, false);
-        let prog = Program::compile(defs, &robot, &[])?;
+        let model = WithRegressor {
+            robot,
+            dims: regressor.as_ref().map(|r| (r.n, r.p)),
+        };
+        let prog = Program::compile(defs, &model, &[])?;
+        let keys: Vec<&str> = prog.entries.iter().map(|e| e.key.as_str()).collect();
         let mut out = StepProgram {
             entries: Vec::new(),
             slots: Vec::new(),
             n: shape.n,
+            regressor,
         };
         for (i, e) in prog.entries.iter().enumerate() {
             let fail = |f: Fail| DefineError::from_fail(&e.key, &e.text, None, f);
 
-            let lower = Lower { params };
+            let lower = Lower {
+                params,
+                keys: &keys,
+                prog: &prog,
+            };
             let op = if i < inputs.len() {
                 Op::Input
             } else {
@@ -132,7 +160,43 @@ impl StepProgram {
                 op,
             });
         }
+        out.check_regressor_order()?;
         Ok(out)
+    }
+
+    /// `qdot_r` and `qddot_r` must not read `Y` (which reads them).
+    fn check_regressor_order(&self) -> Result<(), DefineError> {
+        for name in REFERENCE_RATES {
+            let Some(i) = self.index(name) else { continue };
+            if self.reaches_regressor(i) {
+                let e = &self.entries[i];
+                let f = Fail::new(0, format!("`{name}` reads the regressor Y, which is evaluated at `{name}`: define it without Y"));
+                return Err(DefineError::from_fail(&e.key, &e.text, None, f));
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether definition `i` reads `Y` (directly or through others).
+    fn reaches_regressor(&self, i: usize) -> bool {
+        let mut seen = vec![false; self.entries.len()];
+        let mut stack = vec![&self.entries[i].op];
+        while let Some(op) = stack.pop() {
+            match op {
+                Op::Regressor(..) => return true,
+                Op::Entry(j) if !seen[*j] => {
+                    seen[*j] = true;
+                    stack.push(&self.entries[*j].op);
+                }
+                other => stack.extend(children(other)),
+            }
+        }
+        false
+    }
+
+    /// The regressor of `Y` and `a_Y`, when the program has one.
+    pub fn regressor(&self) -> Option<&StepRegressor> {
+        self.regressor.as_ref()
     }
 
     /// The index of the definition named `key`.
@@ -157,12 +221,7 @@ impl StepProgram {
             match op {
                 Op::Entry(j) if *j == used => return true,
                 Op::Entry(j) => stack.push(&self.entries[*j].op),
-                Op::Neg(x) | Op::Transpose(x) | Op::Index(x, ..) => stack.push(x),
-                Op::Bin(_, l, r, _) => stack.extend([&**l, &**r]),
-                Op::Matrix(blocks, ..) => stack.extend(blocks.iter().map(|b| &b.0)),
-                Op::Call(_, args, ..) => stack.extend(args),
-                Op::InverseDynamics(x) => stack.push(x),
-                _ => {}
+                other => stack.extend(children(other)),
             }
         }
         false
@@ -178,6 +237,7 @@ impl StepProgram {
                 q: vec![0.0; self.n],
                 qd: vec![0.0; self.n],
                 memo: vec![None; self.entries.len()],
+                y: None,
             },
         }
     }
@@ -197,6 +257,83 @@ impl StepProgram {
 /// The lowering of one definition.
 struct Lower<'a> {
     params: &'a BTreeMap<String, f64>,
+    /// The key of every definition of the program, in order.
+    keys: &'a [&'a str],
+    prog: &'a Program,
+}
+
+/// The definitions the regressor `Y` is evaluated at: q̇_r, q̈_r.
+const REFERENCE_RATES: [&str; 2] = ["qdot_r", "qddot_r"];
+
+/// The operands of an op (not through definitions).
+fn children(op: &Op) -> Vec<&Op> {
+    match op {
+        Op::Neg(x) | Op::Transpose(x) | Op::Index(x, ..) | Op::InverseDynamics(x) => vec![x],
+        Op::Bin(_, l, r, _) | Op::Regressor(l, r, _) => vec![l, r],
+        Op::Matrix(blocks, ..) => blocks.iter().map(|b| &b.0).collect(),
+        Op::Call(_, args, ..) => args.iter().collect(),
+        _ => Vec::new(),
+    }
+}
+
+/// The robot's built-ins and, with a regressor, `Y` (n×p) and `a_Y` (p×1).
+struct WithRegressor<'a> {
+    robot: Robot<'a>,
+    dims: Option<(usize, usize)>,
+}
+
+impl WithRegressor<'_> {
+    fn own(&self, name: &str) -> Option<Signature> {
+        let (n, p) = self.dims?;
+        let (rows, cols) = match name {
+            "Y" => (n, p),
+            "a_Y" => (p, 1),
+            _ => return None,
+        };
+        Some(Signature {
+            rows,
+            cols,
+            args: 0,
+            exact: false,
+        })
+    }
+}
+
+impl Builtins for WithRegressor<'_> {
+    fn dof(&self) -> usize {
+        self.robot.dof()
+    }
+    fn is_revolute(&self, i: usize) -> bool {
+        self.robot.is_revolute(i)
+    }
+    fn signature(&self, name: &str) -> Option<Signature> {
+        self.own(name).or_else(|| self.robot.signature(name))
+    }
+    fn names(&self) -> Vec<String> {
+        let mut v = self.robot.names();
+        if self.dims.is_some() {
+            v.extend(["Y".to_string(), "a_Y".to_string()]);
+        }
+        v
+    }
+    fn is_parameter(&self, name: &str) -> bool {
+        self.robot.is_parameter(name)
+    }
+    fn value(&self, var: Var) -> Option<f64> {
+        self.robot.value(var)
+    }
+    fn exact(&self, name: &str, args: &[Arg]) -> Result<Vec<Vec<Expr>>, String> {
+        match self.own(name) {
+            Some(_) => Err(format!("`{name}` is evaluated per step only")),
+            None => self.robot.exact(name, args),
+        }
+    }
+    fn numeric(&self, name: &str, args: &[Arg], wrt: &[Var], order: usize) -> Result<Tangent, String> {
+        match self.own(name) {
+            Some(_) => Err(format!("`{name}` is evaluated per step only")),
+            None => self.robot.numeric(name, args, wrt, order),
+        }
+    }
 }
 
 /// Whether an op reads the state (q, q̇, t, a built-in, an input or a definition that
@@ -211,7 +348,7 @@ fn varies(op: &Op) -> bool {
         | Op::QdVec
         | Op::BuiltinSlot(..)
         | Op::Entry(_) => true,
-        Op::Input | Op::InverseDynamics(_) => true,
+        Op::Input | Op::InverseDynamics(_) | Op::Regressor(..) => true,
         Op::Neg(x) | Op::Transpose(x) | Op::Index(x, ..) => varies(x),
         Op::Bin(_, l, r, _) => varies(l) || varies(r),
         Op::Matrix(blocks, ..) => blocks.iter().any(|b| varies(&b.0)),
@@ -376,6 +513,13 @@ impl Lower<'_> {
         pos: usize,
         out: &mut StepProgram,
     ) -> Result<Op, Fail> {
+        if let Some(r) = &out.regressor {
+            match name {
+                "a_Y" => return Ok(Op::Const(DMatrix::from_column_slice(r.p, 1, &r.a))),
+                "Y" => return self.regressor_at(pos, r.n),
+                _ => {}
+            }
+        }
         let slot = match args {
             [] => BuiltinSlot::named(name),
             [link, point] => {
@@ -390,6 +534,26 @@ impl Lower<'_> {
             _ => unreachable!("built-ins take 0 or 2 arguments"),
         };
         Ok(Op::BuiltinSlot(out.slot(slot), pos))
+    }
+}
+
+impl Lower<'_> {
+    /// `Y` at the definitions `qdot_r` and `qddot_r` (n×1 each).
+    fn regressor_at(&self, pos: usize, n: usize) -> Result<Op, Fail> {
+        let mut at = Vec::new();
+        for name in REFERENCE_RATES {
+            let j = self.keys.iter().position(|k| *k == name).ok_or_else(|| {
+                Fail::new(pos, format!("the regressor Y(q, q̇, q̇_r, q̈_r) is evaluated at the definitions qdot_r and qddot_r: define `{name}` (n×1), e.g. qdot_r = \"qdot_d + Lambda*(q_d - q)\""))
+            })?;
+            let dims = self.prog.entries[j].node.dims.known();
+            if dims != Some((n, 1)) {
+                return Err(Fail::new(pos, format!("the regressor Y is evaluated at `{name}`, which must be {n}×1")));
+            }
+            at.push(Box::new(Op::Entry(j)));
+        }
+        let w = at.pop().expect("two");
+        let v = at.pop().expect("two");
+        Ok(Op::Regressor(v, w, pos))
     }
 }
 
@@ -441,6 +605,8 @@ struct State<'a> {
     q: Vec<f64>,
     qd: Vec<f64>,
     memo: Vec<Option<Rc<DMatrix<f64>>>>,
+    /// Y at this state, once computed.
+    y: Option<Rc<DMatrix<f64>>>,
 }
 
 /// A [`StepProgram`] bound to a model, at one state at a time.
@@ -457,6 +623,7 @@ impl StepEval<'_> {
         st.q.copy_from_slice(q);
         st.qd.copy_from_slice(qd);
         st.memo.iter_mut().for_each(|m| *m = None);
+        st.y = None;
         st.model.clear();
     }
 
@@ -552,6 +719,7 @@ impl State<'_> {
             q: Vec::new(),
             qd: Vec::new(),
             memo: Vec::new(),
+            y: None,
         };
         Ok(st.op(op, prog)?.matrix())
     }
@@ -569,6 +737,7 @@ impl State<'_> {
                         .inverse_dynamics(&self.q, &self.qd, a.view().as_slice()),
                 )
             }
+            Op::Regressor(v, w, pos) => V::Shared(self.regressor(v, w, *pos, prog)?),
             Op::Time => V::S(self.t),
             Op::Q(i) => V::S(self.q[*i]),
             Op::Qd(i) => V::S(self.qd[*i]),
@@ -604,6 +773,28 @@ impl State<'_> {
             Op::Index(x, i, j) => V::S(self.op(x, prog)?.view()[(*i, *j)]),
             Op::Call(f, args, fro, pos) => self.call(*f, args, *fro, *pos, prog)?,
         })
+    }
+
+    /// Y(q, q̇, v, w), computed once per state.
+    fn regressor(
+        &mut self,
+        v: &Op,
+        w: &Op,
+        pos: usize,
+        prog: &StepProgram,
+    ) -> Result<Rc<DMatrix<f64>>, Fail> {
+        if let Some(y) = &self.y {
+            return Ok(y.clone());
+        }
+        let r = prog.regressor.as_ref().expect("lowered with a regressor");
+        let (v, w) = (self.op(v, prog)?.matrix(), self.op(w, prog)?.matrix());
+        let y = r.at(&self.q, &self.qd, v.as_slice(), w.as_slice());
+        if y.iter().any(|x| !x.is_finite()) {
+            return Err(Fail::new(pos, "the regressor Y is not a finite number here"));
+        }
+        let y = Rc::new(y);
+        self.y = Some(y.clone());
+        Ok(y)
     }
 
     /// A function call; one numeric argument without collecting a Vec.

@@ -23,6 +23,11 @@ pub struct ControllerSection {
     pub constants: Option<Spanned<DefineTable>>,
     /// The reference trajectory of `tau`: `q_d`, `qdot_d`, `qddot_d` of t.
     pub reference: Option<ReferenceSection>,
+    /// The law's own states, integrated with the plant, in order: each
+    /// `name = { initial = "...", rate = "..." }` (an expression of the language for
+    /// z(0), evaluated at t = 0 at the initial state, and for ż; every state's name is
+    /// readable in `tau`, the constants and every rate).
+    pub states: Option<Spanned<DefineTable>>,
     /// Joint set-point q_d [rad | m] (joint laws).
     pub q_d: Option<NumVec>,
     /// End-effector set-point p_d [m] (task laws); default f(q) at `[configuration]`.

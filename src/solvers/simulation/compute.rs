@@ -76,6 +76,8 @@ pub fn profile_at(p: &ReferenceProfile, t: f64) -> [Vec<f64>; 3] {
 pub struct UserController<'a> {
     law: &'a UserLaw,
     eval: StepEval<'a>,
+    /// The law's states z at the current state (the layout of `law.states`).
+    z: Vec<f64>,
     /// The first failure of the law, kept to explain a run that stops.
     pub failure: Option<StepError>,
 }
@@ -84,18 +86,26 @@ impl<'a> UserController<'a> {
     pub fn new(law: &'a UserLaw, model: &'a crate::model::RobotModel) -> Self {
         UserController {
             eval: law.program.evaluator(model),
+            z: law.states.iter().flat_map(|s| s.initial.clone()).collect(),
             law,
             failure: None,
         }
     }
 
-    /// Moves the program to (t, q, q̇), with the profile's values when it has one.
+    /// Moves the program to (t, q, q̇, z), with the profile's values when it has one.
     fn at(&mut self, t: f64, q: &[f64], qd: &[f64]) {
         self.eval.set_state(t, q, qd);
         if let Some(p) = &self.law.profile {
             for (i, v) in profile_at(p, t).into_iter().enumerate() {
                 self.eval.set_input(i, DMatrix::from_vec(v.len(), 1, v));
             }
+        }
+        let mut at = 0;
+        for s in &self.law.states {
+            let k = s.initial.len();
+            let z = DMatrix::from_column_slice(s.dims.0, s.dims.1, &self.z[at..at + k]);
+            self.eval.set_input(s.input, z);
+            at += k;
         }
     }
 
@@ -148,7 +158,30 @@ impl FeedbackLaw for UserController<'_> {
             p: None,
             det: None,
             sigma: None,
+            states: Vec::new(),
+            state_rates: Vec::new(),
         }
+    }
+
+    fn initial_states(&self) -> Vec<f64> {
+        self.law.states.iter().flat_map(|s| s.initial.clone()).collect()
+    }
+
+    fn set_states(&mut self, z: &[f64]) {
+        self.z.copy_from_slice(z);
+    }
+
+    /// Each state's rate at the current state, in the layout of z.
+    fn state_rates(&mut self, dz: &mut [f64]) -> bool {
+        let mut at = 0;
+        for s in &self.law.states {
+            let Some(r) = self.value(s.rate) else {
+                return false;
+            };
+            dz[at..at + r.len()].copy_from_slice(&r);
+            at += r.len();
+        }
+        true
     }
 
     /// ‖e‖ and ‖ė‖ (‖q̇‖ without a reference velocity) within `tol`.

@@ -7,6 +7,7 @@ use crate::algorithms::closed_loop::{Disturbance, External, Options, MAX_STEPS};
 use crate::algorithms::control::{self, position_task, Target, TorqueLaw};
 use crate::algorithms::trajectory::Shape;
 use crate::define::robot::ChainShape;
+use crate::define::step_model::StepRegressor;
 use crate::define::stepwise::StepProgram;
 use crate::define::{DefineError, Definition};
 use crate::error::InputError;
@@ -101,6 +102,31 @@ pub struct UserLaw {
     pub text: String,
     /// How the reference is given (for the report).
     pub reference: Option<String>,
+    /// `[controller.states]`, in order: the law's own states.
+    pub states: Vec<ControllerState>,
+    /// The regressor's coefficients a_k (in the standard parameters) with their values
+    /// at the controller's model, when the law reads `Y` or `a_Y`.
+    pub regressor: Option<Vec<(String, f64)>>,
+    /// Each definition with its key in the file (for a failure during the run).
+    pub keys: Vec<(String, String)>,
+}
+
+/// One entry of `[controller.states]`: its input (entry of the program), the entry of
+/// its rate `<name>_dot`, its shape and z(0) (column-major).
+#[derive(Debug, Clone)]
+pub struct ControllerState {
+    pub name: String,
+    pub input: usize,
+    pub rate: usize,
+    pub dims: (usize, usize),
+    pub initial: Vec<f64>,
+}
+
+impl UserLaw {
+    /// The number of state entries (the length of z).
+    pub fn state_len(&self) -> usize {
+        self.states.iter().map(|s| s.initial.len()).sum()
+    }
 }
 
 /// q_d(t) = q0 + (q1 − q0) σ(t/T), held at q1 after T.
@@ -189,10 +215,14 @@ pub fn read(env: &Env) -> Result<SimulationInput, InputError> {
     let (q_nom, qd_nom) = read_configuration(env, n)?;
     let ctrl = p.require(&p.doc.controller, "controller")?;
     let sim = p.require(&p.doc.simulation, "simulation")?;
-    let (law, law_title) = read_law(env, ctrl, &model, (&q_nom, &qd_nom))?;
-    let opts = build_options(env, sim, n)?;
     let q0 = offset(env, &q_nom, &sim.q_error, "simulation.q_error")?;
     let qd0 = offset(env, &qd_nom, &sim.qdot_error, "simulation.qdot_error")?;
+    let start = Start {
+        nominal: (&q_nom, &qd_nom),
+        actual: (&q0, &qd0),
+    };
+    let (law, law_title) = read_law(env, ctrl, &model, &start)?;
+    let opts = build_options(env, sim, n)?;
     let scale = read_mass_scale(env, ctrl, &law, n)?;
     let output_interval = match &sim.output_interval {
         Some(v) => nonneg(env, v, "simulation.output_interval")?,
@@ -419,14 +449,22 @@ fn law_spec(p: &Problem, law: &Spanned<String>) -> Result<&'static LawSpec, Inpu
     })
 }
 
+/// The initial state: `[configuration]` (the reference starts there) and with the
+/// initial errors (where z(0) is evaluated).
+pub struct Start<'a> {
+    nominal: (&'a [f64], &'a [f64]),
+    actual: (&'a [f64], &'a [f64]),
+}
+
 /// `controller.law` (a built-in scheme) or `controller.tau` (a written law): exactly
 /// one of them.
 fn read_law(
     env: &Env,
     c: &ControllerSection,
     model: &RobotModel,
-    nominal: (&[f64], &[f64]),
+    start: &Start,
 ) -> Result<(LawInput, String), InputError> {
+    let nominal = start.nominal;
     let p = env.problem;
     match (&c.law, &c.tau) {
         (Some(law), None) => {
@@ -442,7 +480,7 @@ fn read_law(
             Ok((LawInput::Builtin(l), spec.title.to_string()))
         }
         (None, Some(tau)) => {
-            let u = user_law(env, c, tau, model, nominal)?;
+            let u = user_law(env, c, tau, model, start)?;
             let title = format!("written law: τ = {}", tau.get_ref());
             Ok((LawInput::User(u), title))
         }
@@ -466,6 +504,8 @@ fn user_keys(c: &ControllerSection) -> Option<&'static str> {
         Some("constants")
     } else if c.reference.is_some() {
         Some("reference")
+    } else if c.states.is_some() {
+        Some("states")
     } else {
         None
     }
@@ -814,13 +854,14 @@ fn reject_builtin_keys(env: &Env, c: &ControllerSection) -> Result<(), InputErro
     }
 }
 
-/// `controller.tau` with its constants and reference, checked and compiled once.
+/// `controller.tau` with its constants, reference and states, checked and compiled
+/// once (twice with states: first for z(0), whose shapes the second needs).
 fn user_law(
     env: &Env,
     c: &ControllerSection,
     tau: &Spanned<String>,
     model: &RobotModel,
-    nominal: (&[f64], &[f64]),
+    start: &Start,
 ) -> Result<UserLaw, InputError> {
     reject_builtin_keys(env, c)?;
     let p = env.problem;
@@ -828,21 +869,40 @@ fn user_law(
     let mut origins = Origins { keys: Vec::new() };
     let mut defs = Vec::new();
     read_constants(p, c, &mut defs, &mut origins)?;
+    let n_constants = defs.len();
     let profile = match &c.reference {
-        Some(r) => read_reference(env, r, nominal.0, &mut defs, &mut origins)?,
+        Some(r) => read_reference(env, r, start.nominal.0, &mut defs, &mut origins)?,
         None => None,
     };
+    let mut defs = reference_before_signals(defs, n_constants);
     defs.push(Definition::new("tau", tau.get_ref()));
     origins
         .keys
         .push(("tau".into(), "controller.tau".into(), tau.span()));
-    let inputs: Vec<(&str, usize, usize)> = match profile {
+    let specs = read_states(p, c)?;
+    let mut inputs: Vec<(&str, usize, usize)> = match profile {
         Some(_) => PROFILE_INPUTS.iter().map(|k| (*k, n, 1)).collect(),
         None => Vec::new(),
     };
-    let program = StepProgram::compile(&defs, &inputs, &chain_shape(model), &env.values)
-        .map_err(|e| origins.error(p, &e, None))?;
+    let regressor = law_regressor(env, c, model, &defs, &specs)?;
+    let ctx = Compile {
+        env,
+        model,
+        regressor: regressor.as_ref().map(|r| r.step.clone()),
+    };
+    let initial = state_initials(&ctx, &defs, &specs, &inputs, &origins, &profile, start)?;
+    for (s, z0) in specs.iter().zip(&initial) {
+        inputs.push((s.name.as_str(), z0.nrows(), z0.ncols()));
+        defs.push(Definition::new(&format!("{}_dot", s.name), &s.rate.0));
+        origins.keys.push((
+            format!("{}_dot", s.name),
+            format!("controller.states.{}.rate", s.name),
+            s.rate.1.clone(),
+        ));
+    }
+    let program = ctx.compile(&defs, &inputs, &origins)?;
     check_sizes(p, &program, n, &origins)?;
+    let states = check_states(p, &program, &specs, &initial, &origins)?;
     let sized = |name: &str| program.index(name).filter(|&i| program.dims(i) == (n, 1));
     let tau_i = program.index("tau").expect("compiled");
     let law = UserLaw {
@@ -852,10 +912,237 @@ fn user_law(
         profile,
         text: tau.get_ref().clone(),
         reference: c.reference.as_ref().map(reference_text),
+        states,
+        regressor: regressor.map(|r| {
+            r.coefficients
+                .iter()
+                .map(|e| e.to_string())
+                .zip(r.step.a.iter().copied())
+                .collect()
+        }),
+        keys: origins.keys.iter().map(|(d, k, _)| (d.clone(), k.clone())).collect(),
         program,
     };
-    check_reference_start(env, &law, model, nominal, &origins)?;
+    check_reference_start(env, &law, model, start.nominal, &origins)?;
     Ok(law)
+}
+
+/// The constants that read the reference (signals such as q̇_r = q̇_d + Λ e), and those
+/// that read them, moved after the reference's definitions; the others stay before it
+/// (a reference may read them).
+fn reference_before_signals(defs: Vec<Definition>, n_constants: usize) -> Vec<Definition> {
+    let (constants, reference) = defs.split_at(n_constants);
+    let mut late: Vec<&str> = Vec::new();
+    let mut early = Vec::new();
+    let mut after = Vec::new();
+    for d in constants {
+        let late_now = reference
+            .iter()
+            .map(|r| r.key.as_str())
+            .chain(late.iter().copied())
+            .any(|w| mentions(&d.text, w));
+        if late_now {
+            late.push(&d.key);
+            after.push(d.clone());
+        } else {
+            early.push(d.clone());
+        }
+    }
+    early.extend_from_slice(reference);
+    early.extend(after);
+    early
+}
+
+/// What every compilation of a written law shares.
+struct Compile<'a> {
+    env: &'a Env<'a>,
+    model: &'a RobotModel,
+    regressor: Option<StepRegressor>,
+}
+
+impl Compile<'_> {
+    fn compile(
+        &self,
+        defs: &[Definition],
+        inputs: &[(&str, usize, usize)],
+        origins: &Origins,
+    ) -> Result<StepProgram, InputError> {
+        let shape = chain_shape(self.model);
+        StepProgram::compile_with(defs, inputs, &shape, &self.env.values, self.regressor.clone())
+            .map_err(|e| origins.error(self.env.problem, &e, None))
+    }
+}
+
+/// One entry of `[controller.states]` as written: the expressions with their spans.
+struct StateSpec {
+    name: String,
+    initial: (String, Range<usize>),
+    rate: (String, Range<usize>),
+}
+
+/// Names of the report's items and series that a state (reported under its name) may
+/// not take.
+const REPORTED: &[&str] = &[
+    "t", "stop", "q", "qdot", "p", "tau", "tau_ext", "error", "singularity", "converged",
+    "qdot_norm", "qdot_error",
+];
+
+/// `[controller.states]`: `name = { initial = ..., rate = "..." }` each.
+fn read_states(p: &Problem, c: &ControllerSection) -> Result<Vec<StateSpec>, InputError> {
+    let Some(t) = &c.states else {
+        return Ok(Vec::new());
+    };
+    let mut out = Vec::new();
+    for (k, v) in &t.get_ref().entries {
+        let name = k.get_ref().clone();
+        let key = format!("controller.states.{name}");
+        let example = Some(format!("e.g. {name} = {{ initial = \"zeros(2, 1)\", rate = \"-{name} + q\" }}"));
+        if REPORTED.contains(&name.as_str()) {
+            return Err(p.error(&key, k.span(), format!("`{name}` is a name of the report (a state is reported as final.{name})"), Some(format!("rename the state, e.g. `{name}_hat`"))));
+        }
+        let Some(table) = v.get_ref().as_table() else {
+            return Err(p.error(&key, v.span(), "a state is a table { initial = ..., rate = \"...\" }", example));
+        };
+        if let Some(other) = table.keys().find(|k| *k != "initial" && *k != "rate") {
+            return Err(p.error(&format!("{key}.{other}"), v.span(), format!("a state has the keys `initial` and `rate`, not `{other}`"), example));
+        }
+        let text = |field: &str, want: &str| {
+            let fkey = format!("{key}.{field}");
+            let value = table.get(field).ok_or_else(|| {
+                p.error(&fkey, v.span(), format!("the state `{name}` needs its `{field}` ({want})"), example.clone())
+            })?;
+            let text = match field {
+                "rate" => value.as_str().map(String::from),
+                _ => constant_text(value),
+            };
+            text.map(|t| (t, v.span())).ok_or_else(|| {
+                p.error(&fkey, v.span(), format!("`{field}` is {want}"), example.clone())
+            })
+        };
+        out.push(StateSpec {
+            initial: text("initial", "a number, an array or an expression string")?,
+            rate: text("rate", "an expression string")?,
+            name,
+        });
+    }
+    Ok(out)
+}
+
+/// z(0) of each state: its `initial` as a definition named after the state (so that
+/// later initials, the constants and the law may read it), evaluated at t = 0 at the
+/// initial state (with the initial errors).
+fn state_initials(
+    ctx: &Compile,
+    defs: &[Definition],
+    specs: &[StateSpec],
+    inputs: &[(&str, usize, usize)],
+    origins: &Origins,
+    profile: &Option<ReferenceProfile>,
+    start: &Start,
+) -> Result<Vec<DMatrix<f64>>, InputError> {
+    if specs.is_empty() {
+        return Ok(Vec::new());
+    }
+    let mut origins = Origins {
+        keys: origins.keys.clone(),
+    };
+    let mut all: Vec<Definition> = Vec::new();
+    for s in specs {
+        all.push(Definition::new(&s.name, &s.initial.0));
+        let key = format!("controller.states.{}.initial", s.name);
+        origins.keys.push((s.name.clone(), key, s.initial.1.clone()));
+    }
+    all.extend_from_slice(defs);
+    let program = ctx.compile(&all, inputs, &origins)?;
+    let mut ev = program.evaluator(ctx.model);
+    let (q0, qd0) = start.actual;
+    ev.set_state(0.0, q0, qd0);
+    if let Some(p) = profile {
+        for (i, v) in super::compute::profile_at(p, 0.0).into_iter().enumerate() {
+            ev.set_input(i, DMatrix::from_vec(v.len(), 1, v));
+        }
+    }
+    specs
+        .iter()
+        .map(|s| {
+            let i = program.index(&s.name).expect("compiled");
+            ev.get(i)
+                .cloned()
+                .map_err(|e| origins.error(ctx.env.problem, &e.error, None))
+        })
+        .collect()
+}
+
+/// Each rate has its state's shape; the states with their entries.
+fn check_states(
+    p: &Problem,
+    program: &StepProgram,
+    specs: &[StateSpec],
+    initial: &[DMatrix<f64>],
+    origins: &Origins,
+) -> Result<Vec<ControllerState>, InputError> {
+    let mut out = Vec::new();
+    for (s, z0) in specs.iter().zip(initial) {
+        let rate = program.index(&format!("{}_dot", s.name)).expect("compiled");
+        let dims = z0.shape();
+        if program.dims(rate) != dims {
+            let (r, c) = program.dims(rate);
+            let (key, span) = origins.of(&format!("{}_dot", s.name));
+            return Err(p.error(
+                key,
+                span,
+                format!("the rate is {r}×{c}, but the state `{}` is {}×{} (its initial value)", s.name, dims.0, dims.1),
+                Some("give the rate the shape of the state".into()),
+            ));
+        }
+        out.push(ControllerState {
+            name: s.name.clone(),
+            input: program.index(&s.name).expect("an input"),
+            rate,
+            dims,
+            initial: z0.iter().copied().collect(),
+        });
+    }
+    Ok(out)
+}
+
+/// Whether an expression names `word` (as a whole identifier).
+fn mentions(text: &str, word: &str) -> bool {
+    text.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+        .any(|w| w == word)
+}
+
+/// The regressor, when some definition reads `Y` or `a_Y`: over the exact `[robot]`,
+/// with a at the controller's model (`controller.model.mass_scale` applied).
+fn law_regressor(
+    env: &Env,
+    c: &ControllerSection,
+    model: &RobotModel,
+    defs: &[Definition],
+    specs: &[StateSpec],
+) -> Result<Option<super::regressor::Built>, InputError> {
+    let texts = defs
+        .iter()
+        .map(|d| d.text.as_str())
+        .chain(specs.iter().flat_map(|s| [s.initial.0.as_str(), s.rate.0.as_str()]));
+    if !texts.into_iter().any(|t| mentions(t, "Y") || mentions(t, "a_Y")) {
+        return Ok(None);
+    }
+    let p = env.problem;
+    let robot = p.doc.robot.as_ref().expect("read before the law");
+    let chain = crate::problem::robot::exact::sym_chain(p, robot).map_err(|e| {
+        p.key_error("robot", format!("the regressor Y needs the exact model: {e:#}"), None)
+    })?;
+    let scaled = match c.model.as_ref().and_then(|m| m.mass_scale.as_ref()) {
+        Some(v) => {
+            let s = per_joint(env, v, "controller.model.mass_scale", model.dof(), Lower::NonNegative)?;
+            control::scaled_model(model, &s)
+        }
+        None => model.clone(),
+    };
+    super::regressor::build(&chain, &scaled, &env.values)
+        .map(Some)
+        .map_err(|m| p.key_error("controller.tau", format!("the regressor Y: {m}"), Some("use M, S (or C), g instead of Y on this robot")))
 }
 
 /// τ is n×1, and so are q_d, qdot_d, qddot_d where the law defines them.

@@ -14,6 +14,7 @@
 
 pub mod compute;
 pub mod input;
+pub mod regressor;
 pub mod report;
 
 use crate::algorithms::closed_loop::SimError;
@@ -26,24 +27,29 @@ use compute::RunError;
 /// The solver entry point.
 pub fn solve(env: &Env) -> anyhow::Result<Report> {
     let input = input::read(env)?;
-    let traj = compute::run(&input).map_err(sim_error)?;
+    let keys = match &input.law {
+        input::LawInput::User(u) => u.keys.clone(),
+        input::LawInput::Builtin(_) => Vec::new(),
+    };
+    let traj = compute::run(&input).map_err(|e| sim_error(e, &keys))?;
     let report = report::build(&input, &traj);
     ensure_finite(first_non_finite(&report))?;
     Ok(report)
 }
 
-/// A failed run as exit 2, with what to change.
-fn sim_error(e: RunError) -> anyhow::Error {
+/// A failed run as exit 2, with what to change (`keys`: each definition of a written
+/// law with its key in the file).
+fn sim_error(e: RunError, keys: &[(String, String)]) -> anyhow::Error {
     let e = match e {
         RunError::Sim(e) => e,
         RunError::Law(f) => {
-            let key = match f.error.definition.as_str() {
-                "tau" => "controller.tau".to_string(),
-                "q_d" | "qdot_d" | "qddot_d" => {
-                    format!("controller.reference.{}", f.error.definition)
-                }
-                other => format!("controller.constants.{other}"),
-            };
+            let key = keys
+                .iter()
+                .find(|(d, _)| *d == f.error.definition)
+                .map_or_else(
+                    || format!("controller.constants.{}", f.error.definition),
+                    |(_, k)| k.clone(),
+                );
             return unsolvable(
                 format!(
                     "{key} at t = {:.6e} s: {} (at character {} of `{}`)",
@@ -69,6 +75,9 @@ fn sim_error(e: RunError) -> anyhow::Error {
         SimError::MassMatrix => "give every moving body a positive mass and inertia",
         SimError::TooManySteps { .. } => {
             "shorten `simulation.horizon` (or raise `simulation.max_step`)"
+        }
+        SimError::StateRateNotFinite { .. } => {
+            "give the rates of [controller.states] finite values at the initial state"
         }
         SimError::CommandNotFinite { .. } => {
             "give the gains, set-points and initial errors physical magnitudes"

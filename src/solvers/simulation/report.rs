@@ -225,13 +225,41 @@ fn setup_section(c: &Ctx, u: &Units) -> Section {
     setup
 }
 
-/// A written law: how its reference is given.
+/// A written law: how its reference is given, its states' z(0) and its regressor.
 fn push_written_law(setup: &mut Section, c: &Ctx) {
     let LawInput::User(law) = c.law else {
         return;
     };
     if let Some(r) = &law.reference {
         setup.push("reference", "reference", Value::Text(r.clone()));
+    }
+    for s in &law.states {
+        setup.push(
+            &format!("{}_0", s.name),
+            &format!("{}(0)", s.name),
+            Value::Vector(s.initial.clone()),
+        );
+    }
+    if let Some(a) = &law.regressor {
+        let terms: Vec<String> = a
+            .iter()
+            .enumerate()
+            .map(|(k, (e, _))| format!("a{} = {e}", k + 1))
+            .collect();
+        setup.push(
+            "regressor",
+            "Y(q, q̇, q̇_r, q̈_r) a = M q̈_r + S q̇_r + g",
+            Value::Text(format!("Y is {}×{}; {}", c.model.dof(), a.len(), terms.join(", "))),
+        );
+        setup.push(
+            "a_Y",
+            "a_Y (the controller's model)",
+            Value::Vector(a.iter().map(|x| x.1).collect()),
+        );
+        setup.notes.push("regressor: the minimal parametrization of M q̈_r + S q̇_r + g in the standard parameters of each link (m_i, h_i = m_i c_i, I_i about the link frame's origin); a_Y at the controller's model".into());
+    }
+    if !law.states.is_empty() {
+        setup.notes.push("controller states: integrated with the plant, y = (q, q̇, z), at the same tolerances".into());
     }
     setup.notes.push(
         "written law: compiled once from [controller], evaluated at every integrator stage with the controller's model at the current (t, q, q̇)".into(),
@@ -336,6 +364,13 @@ fn final_section(c: &Ctx, u: &Units) -> Section {
     }
     fin.push("tau", "τ(t_final)", Value::Vector(last.tau.clone()))
         .unit(&u.tau);
+    for (name, at, k) in state_layout(c.law) {
+        fin.push(
+            name,
+            &format!("{name}(t_final)"),
+            Value::Vector(last.states[at..at + k].to_vec()),
+        );
+    }
     if !last.tau_ext.is_empty() {
         fin.push(
             "tau_ext",
@@ -373,6 +408,9 @@ fn convergence_section(c: &Ctx, u: &Units) -> Section {
     let mut all = true;
     for target in c.law.targets(n, m) {
         all &= push_target(&mut conv, &mut table, c, u, &target);
+    }
+    for (name, at, k) in state_layout(c.law) {
+        push_state_rate(&mut conv, &mut table, c, name, at..at + k);
     }
     let l2 = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
     let mut rates = vec![("qdot_norm", "‖q̇(t_final)‖", l2(&last.qd))];
@@ -442,6 +480,64 @@ fn push_target(conv: &mut Section, table: &mut Table, c: &Ctx, u: &Units, target
         within.map_or(Cell::Text("not reached".into()), Cell::Num),
     ]);
     within.is_some()
+}
+
+/// The law's states: (name, offset in z, length).
+fn state_layout(law: &LawInput) -> Vec<(&str, usize, usize)> {
+    let LawInput::User(u) = law else {
+        return Vec::new();
+    };
+    let mut at = 0;
+    u.states
+        .iter()
+        .map(|s| {
+            let k = s.initial.len();
+            at += k;
+            (s.name.as_str(), at - k, k)
+        })
+        .collect()
+}
+
+/// One state's rate ‖ż‖: at t_final, and the time after which it stays within the
+/// tolerance (the state settles), with its table row.
+fn push_state_rate(
+    conv: &mut Section,
+    table: &mut Table,
+    c: &Ctx,
+    name: &str,
+    idx: std::ops::Range<usize>,
+) {
+    let samples = &c.traj.samples;
+    let tol = c.opts.tolerance;
+    let r = |s: &Sample| s.state_rates[idx.clone()].iter().map(|x| x * x).sum::<f64>().sqrt();
+    let (peak, peak_t) = arg_max(c.traj, r);
+    let within = match samples.iter().rposition(|s| r(s) >= tol) {
+        None => Some(0.0),
+        Some(i) if i + 1 < samples.len() => Some(samples[i + 1].t),
+        Some(_) => None,
+    };
+    let label = format!("‖d{name}/dt‖");
+    let last = samples.last().expect("recorded");
+    conv.push(
+        &format!("{name}_rate"),
+        &format!("{label} at t_final"),
+        Value::Scalar(r(last)),
+    );
+    let key = format!("{name}_time");
+    match within {
+        Some(t) => conv
+            .push(&key, &format!("{label} < tol from t"), Value::Scalar(t))
+            .unit("s"),
+        None => conv.push(&key, &format!("{label} < tol"), Value::Text("not reached".into())),
+    };
+    table.rows.push(vec![
+        Cell::Text(label),
+        Cell::Num(r(&samples[0])),
+        Cell::Num(r(last)),
+        Cell::Num(peak),
+        Cell::Num(peak_t),
+        within.map_or(Cell::Text("not reached".into()), Cell::Num),
+    ]);
 }
 
 /// `task` (the largest end-effector deviation) and `singularity` (the margin along the
@@ -596,6 +692,15 @@ fn series(c: &Ctx, u: &Units) -> Vec<Series> {
     ));
     out.extend(error_series(c, u, &keep));
     out.extend(tau_ext_series(u, &keep));
+    for (name, at, k) in state_layout(c.law) {
+        out.push(mk(
+            name,
+            &format!("controller state {name}"),
+            name.to_string(),
+            lines(&|i| format!("{name}{}", i + 1), k, &|s, i| s.states[at + i]),
+            vec![],
+        ));
+    }
     out
 }
 
