@@ -43,7 +43,12 @@ fn new_residual_prints_a_commented_template_that_solves() {
 fn keys_residual_lists_the_paths_of_the_template() {
     let (code, out, err) = run(&["keys", "residual"], None);
     assert_eq!(code, 0, "{err}");
-    for path in ["hit.tau_ext", "hit.verdict", "residual.energy_law", "residual.p"] {
+    for path in [
+        "hit.tau_ext",
+        "hit.verdict",
+        "residual.energy_law",
+        "residual.p",
+    ] {
         assert!(
             out.lines().any(|l| l.starts_with(path)),
             "{path} missing:\n{out}"

@@ -18,12 +18,12 @@ use std::rc::Rc;
 
 use nalgebra::DMatrix;
 
+use super::builtins::{Arg, Builtins, Signature, Tangent};
 use super::error::{DefineError, Dims, Fail};
 use super::funcs::Func;
 use super::jet::JMat;
 use super::program::{integer_args, Definition, Node, NodeKind, Program};
 use super::robot::{ChainShape, LazyChain, Robot};
-use super::builtins::{Arg, Builtins, Signature, Tangent};
 use super::step_model::{BuiltinSlot, StepModel, StepRegressor};
 use super::syntax::BinOp;
 use super::{neval, nlinalg, spectral};
@@ -328,7 +328,13 @@ impl Builtins for WithRegressor<'_> {
             None => self.robot.exact(name, args),
         }
     }
-    fn numeric(&self, name: &str, args: &[Arg], wrt: &[Var], order: usize) -> Result<Tangent, String> {
+    fn numeric(
+        &self,
+        name: &str,
+        args: &[Arg],
+        wrt: &[Var],
+        order: usize,
+    ) -> Result<Tangent, String> {
         match self.own(name) {
             Some(_) => Err(format!("`{name}` is evaluated per step only")),
             None => self.robot.numeric(name, args, wrt, order),
@@ -547,7 +553,10 @@ impl Lower<'_> {
             })?;
             let dims = self.prog.entries[j].node.dims.known();
             if dims != Some((n, 1)) {
-                return Err(Fail::new(pos, format!("the regressor Y is evaluated at `{name}`, which must be {n}×1")));
+                return Err(Fail::new(
+                    pos,
+                    format!("the regressor Y is evaluated at `{name}`, which must be {n}×1"),
+                ));
             }
             at.push(Box::new(Op::Entry(j)));
         }
@@ -790,7 +799,10 @@ impl State<'_> {
         let (v, w) = (self.op(v, prog)?.matrix(), self.op(w, prog)?.matrix());
         let y = r.at(&self.q, &self.qd, v.as_slice(), w.as_slice());
         if y.iter().any(|x| !x.is_finite()) {
-            return Err(Fail::new(pos, "the regressor Y is not a finite number here"));
+            return Err(Fail::new(
+                pos,
+                "the regressor Y is not a finite number here",
+            ));
         }
         let y = Rc::new(y);
         self.y = Some(y.clone());

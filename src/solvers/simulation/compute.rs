@@ -164,7 +164,11 @@ impl FeedbackLaw for UserController<'_> {
     }
 
     fn initial_states(&self) -> Vec<f64> {
-        self.law.states.iter().flat_map(|s| s.initial.clone()).collect()
+        self.law
+            .states
+            .iter()
+            .flat_map(|s| s.initial.clone())
+            .collect()
     }
 
     fn set_states(&mut self, z: &[f64]) {

@@ -920,7 +920,11 @@ fn user_law(
                 .zip(r.step.a.iter().copied())
                 .collect()
         }),
-        keys: origins.keys.iter().map(|(d, k, _)| (d.clone(), k.clone())).collect(),
+        keys: origins
+            .keys
+            .iter()
+            .map(|(d, k, _)| (d.clone(), k.clone()))
+            .collect(),
         program,
     };
     check_reference_start(env, &law, model, start.nominal, &origins)?;
@@ -968,8 +972,14 @@ impl Compile<'_> {
         origins: &Origins,
     ) -> Result<StepProgram, InputError> {
         let shape = chain_shape(self.model);
-        StepProgram::compile_with(defs, inputs, &shape, &self.env.values, self.regressor.clone())
-            .map_err(|e| origins.error(self.env.problem, &e, None))
+        StepProgram::compile_with(
+            defs,
+            inputs,
+            &shape,
+            &self.env.values,
+            self.regressor.clone(),
+        )
+        .map_err(|e| origins.error(self.env.problem, &e, None))
     }
 }
 
@@ -983,8 +993,18 @@ struct StateSpec {
 /// Names of the report's items and series that a state (reported under its name) may
 /// not take.
 const REPORTED: &[&str] = &[
-    "t", "stop", "q", "qdot", "p", "tau", "tau_ext", "error", "singularity", "converged",
-    "qdot_norm", "qdot_error",
+    "t",
+    "stop",
+    "q",
+    "qdot",
+    "p",
+    "tau",
+    "tau_ext",
+    "error",
+    "singularity",
+    "converged",
+    "qdot_norm",
+    "qdot_error",
 ];
 
 /// `[controller.states]`: `name = { initial = ..., rate = "..." }` each.
@@ -996,27 +1016,54 @@ fn read_states(p: &Problem, c: &ControllerSection) -> Result<Vec<StateSpec>, Inp
     for (k, v) in &t.get_ref().entries {
         let name = k.get_ref().clone();
         let key = format!("controller.states.{name}");
-        let example = Some(format!("e.g. {name} = {{ initial = \"zeros(2, 1)\", rate = \"-{name} + q\" }}"));
+        let example = Some(format!(
+            "e.g. {name} = {{ initial = \"zeros(2, 1)\", rate = \"-{name} + q\" }}"
+        ));
         if REPORTED.contains(&name.as_str()) {
-            return Err(p.error(&key, k.span(), format!("`{name}` is a name of the report (a state is reported as final.{name})"), Some(format!("rename the state, e.g. `{name}_hat`"))));
+            return Err(p.error(
+                &key,
+                k.span(),
+                format!("`{name}` is a name of the report (a state is reported as final.{name})"),
+                Some(format!("rename the state, e.g. `{name}_hat`")),
+            ));
         }
         let Some(table) = v.get_ref().as_table() else {
-            return Err(p.error(&key, v.span(), "a state is a table { initial = ..., rate = \"...\" }", example));
+            return Err(p.error(
+                &key,
+                v.span(),
+                "a state is a table { initial = ..., rate = \"...\" }",
+                example,
+            ));
         };
         if let Some(other) = table.keys().find(|k| *k != "initial" && *k != "rate") {
-            return Err(p.error(&format!("{key}.{other}"), v.span(), format!("a state has the keys `initial` and `rate`, not `{other}`"), example));
+            return Err(p.error(
+                &format!("{key}.{other}"),
+                v.span(),
+                format!("a state has the keys `initial` and `rate`, not `{other}`"),
+                example,
+            ));
         }
         let text = |field: &str, want: &str| {
             let fkey = format!("{key}.{field}");
             let value = table.get(field).ok_or_else(|| {
-                p.error(&fkey, v.span(), format!("the state `{name}` needs its `{field}` ({want})"), example.clone())
+                p.error(
+                    &fkey,
+                    v.span(),
+                    format!("the state `{name}` needs its `{field}` ({want})"),
+                    example.clone(),
+                )
             })?;
             let text = match field {
                 "rate" => value.as_str().map(String::from),
                 _ => constant_text(value),
             };
             text.map(|t| (t, v.span())).ok_or_else(|| {
-                p.error(&fkey, v.span(), format!("`{field}` is {want}"), example.clone())
+                p.error(
+                    &fkey,
+                    v.span(),
+                    format!("`{field}` is {want}"),
+                    example.clone(),
+                )
             })
         };
         out.push(StateSpec {
@@ -1050,7 +1097,9 @@ fn state_initials(
     for s in specs {
         all.push(Definition::new(&s.name, &s.initial.0));
         let key = format!("controller.states.{}.initial", s.name);
-        origins.keys.push((s.name.clone(), key, s.initial.1.clone()));
+        origins
+            .keys
+            .push((s.name.clone(), key, s.initial.1.clone()));
     }
     all.extend_from_slice(defs);
     let program = ctx.compile(&all, inputs, &origins)?;
@@ -1091,7 +1140,10 @@ fn check_states(
             return Err(p.error(
                 key,
                 span,
-                format!("the rate is {r}×{c}, but the state `{}` is {}×{} (its initial value)", s.name, dims.0, dims.1),
+                format!(
+                    "the rate is {r}×{c}, but the state `{}` is {}×{} (its initial value)",
+                    s.name, dims.0, dims.1
+                ),
                 Some("give the rate the shape of the state".into()),
             ));
         }
@@ -1121,28 +1173,48 @@ fn law_regressor(
     defs: &[Definition],
     specs: &[StateSpec],
 ) -> Result<Option<super::regressor::Built>, InputError> {
-    let texts = defs
-        .iter()
-        .map(|d| d.text.as_str())
-        .chain(specs.iter().flat_map(|s| [s.initial.0.as_str(), s.rate.0.as_str()]));
-    if !texts.into_iter().any(|t| mentions(t, "Y") || mentions(t, "a_Y")) {
+    let texts = defs.iter().map(|d| d.text.as_str()).chain(
+        specs
+            .iter()
+            .flat_map(|s| [s.initial.0.as_str(), s.rate.0.as_str()]),
+    );
+    if !texts
+        .into_iter()
+        .any(|t| mentions(t, "Y") || mentions(t, "a_Y"))
+    {
         return Ok(None);
     }
     let p = env.problem;
     let robot = p.doc.robot.as_ref().expect("read before the law");
     let chain = crate::problem::robot::exact::sym_chain(p, robot).map_err(|e| {
-        p.key_error("robot", format!("the regressor Y needs the exact model: {e:#}"), None)
+        p.key_error(
+            "robot",
+            format!("the regressor Y needs the exact model: {e:#}"),
+            None,
+        )
     })?;
     let scaled = match c.model.as_ref().and_then(|m| m.mass_scale.as_ref()) {
         Some(v) => {
-            let s = per_joint(env, v, "controller.model.mass_scale", model.dof(), Lower::NonNegative)?;
+            let s = per_joint(
+                env,
+                v,
+                "controller.model.mass_scale",
+                model.dof(),
+                Lower::NonNegative,
+            )?;
             control::scaled_model(model, &s)
         }
         None => model.clone(),
     };
     super::regressor::build(&chain, &scaled, &env.values)
         .map(Some)
-        .map_err(|m| p.key_error("controller.tau", format!("the regressor Y: {m}"), Some("use M, S (or C), g instead of Y on this robot")))
+        .map_err(|m| {
+            p.key_error(
+                "controller.tau",
+                format!("the regressor Y: {m}"),
+                Some("use M, S (or C), g instead of Y on this robot"),
+            )
+        })
 }
 
 /// τ is n×1, and so are q_d, qdot_d, qddot_d where the law defines them.

@@ -64,7 +64,11 @@ fn symbolic_body(
             if planar && (a, k) != (2, 2) {
                 continue;
             }
-            let e = var(format!("I{i}{}{}", axes[a], axes[k]), &exact.inertia_o[a][k], io[(a, k)]);
+            let e = var(
+                format!("I{i}{}{}", axes[a], axes[k]),
+                &exact.inertia_o[a][k],
+                io[(a, k)],
+            );
             inertia_o[k][a] = e.clone();
             inertia_o[a][k] = e;
         }
@@ -115,7 +119,11 @@ pub fn build(
     for kind in [Var::q as fn(u16) -> Var, Var::qd] {
         inputs.extend((1..=n as u16).map(kind));
     }
-    inputs.extend(v.iter().chain(&w).map(|e| e.vars().into_iter().next().expect("a signal")));
+    inputs.extend(
+        v.iter()
+            .chain(&w)
+            .map(|e| e.vars().into_iter().next().expect("a signal")),
+    );
     inputs.extend(&known);
     let entries: Vec<Expr> = p.y.iter().flatten().cloned().collect();
     let y = compile_set(&entries, &inputs).map_err(|e| e.message)?;

@@ -249,7 +249,12 @@ fn push_written_law(setup: &mut Section, c: &Ctx) {
         setup.push(
             "regressor",
             "Y(q, q̇, q̇_r, q̈_r) a = M q̈_r + S q̇_r + g",
-            Value::Text(format!("Y is {}×{}; {}", c.model.dof(), a.len(), terms.join(", "))),
+            Value::Text(format!(
+                "Y is {}×{}; {}",
+                c.model.dof(),
+                a.len(),
+                terms.join(", ")
+            )),
         );
         setup.push(
             "a_Y",
@@ -259,7 +264,10 @@ fn push_written_law(setup: &mut Section, c: &Ctx) {
         setup.notes.push("regressor: the minimal parametrization of M q̈_r + S q̇_r + g in the standard parameters of each link (m_i, h_i = m_i c_i, I_i about the link frame's origin); a_Y at the controller's model".into());
     }
     if !law.states.is_empty() {
-        setup.notes.push("controller states: integrated with the plant, y = (q, q̇, z), at the same tolerances".into());
+        setup.notes.push(
+            "controller states: integrated with the plant, y = (q, q̇, z), at the same tolerances"
+                .into(),
+        );
     }
     setup.notes.push(
         "written law: compiled once from [controller], evaluated at every integrator stage with the controller's model at the current (t, q, q̇)".into(),
@@ -509,7 +517,13 @@ fn push_state_rate(
 ) {
     let samples = &c.traj.samples;
     let tol = c.opts.tolerance;
-    let r = |s: &Sample| s.state_rates[idx.clone()].iter().map(|x| x * x).sum::<f64>().sqrt();
+    let r = |s: &Sample| {
+        s.state_rates[idx.clone()]
+            .iter()
+            .map(|x| x * x)
+            .sum::<f64>()
+            .sqrt()
+    };
     let (peak, peak_t) = arg_max(c.traj, r);
     let within = match samples.iter().rposition(|s| r(s) >= tol) {
         None => Some(0.0),
@@ -528,7 +542,11 @@ fn push_state_rate(
         Some(t) => conv
             .push(&key, &format!("{label} < tol from t"), Value::Scalar(t))
             .unit("s"),
-        None => conv.push(&key, &format!("{label} < tol"), Value::Text("not reached".into())),
+        None => conv.push(
+            &key,
+            &format!("{label} < tol"),
+            Value::Text("not reached".into()),
+        ),
     };
     table.rows.push(vec![
         Cell::Text(label),
