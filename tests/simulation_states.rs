@@ -394,3 +394,45 @@ fn states_are_in_the_report_the_plot_and_the_csv() {
         &csv[..200.min(csv.len())]
     );
 }
+
+const CIRCLE: &str = include_str!("../problems/jun2021_ex5.toml");
+
+#[test]
+fn the_path_frame_errors_follow_the_designed_critically_damped_transients() {
+    // 21.06.11-ex5: ε = Rᵀ(p_d − p) in the rotating tangent/normal frame obeys
+    // ε̈ + 2ζω_i ε̇ + ω_i² ε = 0 exactly (ω_t = 2, ω_n = 10, ζ = 1), so
+    // ε_i(t) = (ε_i(0) + (ε̇_i(0) + ω_i ε_i(0)) t) e^{−ω_i t} at every step, to
+    // integration tolerance (rtol 1e-10).
+    let (_, traj) = run(CIRCLE);
+    let first = &traj.samples[0];
+    assert_eq!(first.error.len(), 2);
+    assert_eq!(first.error_rate.len(), 2);
+    let w = [2.0, 10.0];
+    let mut worst = 0.0f64;
+    for s in &traj.samples {
+        for i in 0..2 {
+            let (e0, de0) = (first.error[i], first.error_rate[i]);
+            let want = (e0 + (de0 + w[i] * e0) * s.t) * (-w[i] * s.t).exp();
+            worst = worst.max((s.error[i] - want).abs());
+        }
+    }
+    assert!(worst < 1e-8, "largest deviation {worst:e}");
+    // Not vacuous: both channels start off (7 cm off the circle, at rest).
+    assert!(first.error[0].abs() > 0.01 && first.error[1].abs() > 0.01);
+}
+
+#[test]
+fn a_tracked_error_of_the_wrong_shape_names_its_key() {
+    bad(
+        &CIRCLE.replace("error = \"eps\"", "error = \"Rp\""),
+        &["controller.error", "2×2", "column"],
+    );
+    bad(
+        &CIRCLE.replace("error_rate = \"epsdot\"", "error_rate = \"[epsdot; 0]\""),
+        &["controller.error_rate", "3×1"],
+    );
+    bad(
+        &CIRCLE.replace("error = \"eps\"", ""),
+        &["controller.error_rate", "not given"],
+    );
+}

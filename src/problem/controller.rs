@@ -28,6 +28,12 @@ pub struct ControllerSection {
     /// z(0), evaluated at t = 0 at the initial state, and for ż; every state's name is
     /// readable in `tau`, the constants and every rate).
     pub states: Option<Spanned<DefineTable>>,
+    /// The tracked error of `tau` (a k×1 expression, e.g. the Cartesian error in a path
+    /// frame `R'*(p_d - p)`): the targets of the convergence table, instead of
+    /// q_d − q.
+    pub error: Option<Spanned<String>>,
+    /// Its rate (k×1), for `stop_at_convergence` and the report.
+    pub error_rate: Option<Spanned<String>>,
     /// Joint set-point q_d [rad | m] (joint laws).
     pub q_d: Option<NumVec>,
     /// End-effector set-point p_d [m] (task laws); default f(q) at `[configuration]`.

@@ -152,8 +152,15 @@ impl FeedbackLaw for UserController<'_> {
             qd: qd.to_vec(),
             tau,
             saturated: false,
-            error: self.tracking_error(self.law.q_d, q),
-            error_rate: self.tracking_error(self.law.qdot_d, qd),
+            error: match self.law.error {
+                Some(i) => self.value(i).unwrap_or_default(),
+                None => self.tracking_error(self.law.q_d, q),
+            },
+            error_rate: match (self.law.error, self.law.error_rate) {
+                (_, Some(i)) => self.value(i).unwrap_or_default(),
+                (Some(_), None) => Vec::new(),
+                (None, None) => self.tracking_error(self.law.qdot_d, qd),
+            },
             tau_ext: Vec::new(),
             p: None,
             det: None,

@@ -95,6 +95,10 @@ pub struct UserLaw {
     /// The entries named `q_d` and `qdot_d` (n×1) when the program has them: the
     /// tracked errors e = q_d − q and ė = q̇_d − q̇.
     pub q_d: Option<usize>,
+    /// `controller.error` and `error_rate` (k×1), when given: the tracked errors
+    /// instead of q_d − q, q̇_d − q̇.
+    pub error: Option<usize>,
+    pub error_rate: Option<usize>,
     pub qdot_d: Option<usize>,
     /// A rest-to-rest profile that feeds the inputs q_d, qdot_d, qddot_d (entries 0–2).
     pub profile: Option<ReferenceProfile>,
@@ -160,10 +164,28 @@ impl LawInput {
         self.builtin().and_then(TorqueLaw::joint_target)
     }
 
-    /// The regulated quantities (a user law: each joint when it has `q_d`).
+    /// The length of `controller.error`, when a written law gives it.
+    pub fn error_len(&self) -> Option<usize> {
+        match self {
+            LawInput::User(u) => u.error.map(|i| u.program.dims(i).0),
+            LawInput::Builtin(_) => None,
+        }
+    }
+
+    /// The regulated quantities (a user law: each joint when it has `q_d`; the entries
+    /// of `controller.error` when given).
     pub fn targets(&self, n: usize, m: usize) -> Vec<Target> {
         match self {
             LawInput::Builtin(l) => l.targets(n, m),
+            LawInput::User(u) if u.error.is_some() => {
+                let k = u.program.dims(u.error.expect("given")).0;
+                (0..k)
+                    .map(|i| Target {
+                        key: format!("e{}", i + 1),
+                        indices: vec![i],
+                    })
+                    .collect()
+            }
             LawInput::User(u) if u.q_d.is_some() => (0..n)
                 .map(|i| Target {
                     key: format!("q{}", i + 1),
@@ -506,6 +528,8 @@ fn user_keys(c: &ControllerSection) -> Option<&'static str> {
         Some("reference")
     } else if c.states.is_some() {
         Some("states")
+    } else if c.error.is_some() {
+        Some("error")
     } else {
         None
     }
@@ -879,6 +903,13 @@ fn user_law(
     origins
         .keys
         .push(("tau".into(), "controller.tau".into(), tau.span()));
+    for (name, v) in [("error", &c.error), ("error_rate", &c.error_rate)] {
+        if let Some(v) = v {
+            defs.push(Definition::new(name, v.get_ref()));
+            let key = format!("controller.{name}");
+            origins.keys.push((name.into(), key, v.span()));
+        }
+    }
     let specs = read_states(p, c)?;
     let mut inputs: Vec<(&str, usize, usize)> = match profile {
         Some(_) => PROFILE_INPUTS.iter().map(|k| (*k, n, 1)).collect(),
@@ -903,12 +934,15 @@ fn user_law(
     let program = ctx.compile(&defs, &inputs, &origins)?;
     check_sizes(p, &program, n, &origins)?;
     let states = check_states(p, &program, &specs, &initial, &origins)?;
+    let (error, error_rate) = check_error(p, c, &program, &origins)?;
     let sized = |name: &str| program.index(name).filter(|&i| program.dims(i) == (n, 1));
     let tau_i = program.index("tau").expect("compiled");
     let law = UserLaw {
         tau: tau_i,
         q_d: sized("q_d"),
         qdot_d: sized("qdot_d"),
+        error,
+        error_rate,
         profile,
         text: tau.get_ref().clone(),
         reference: c.reference.as_ref().map(reference_text),
@@ -1156,6 +1190,50 @@ fn check_states(
         });
     }
     Ok(out)
+}
+
+/// `controller.error` is a column, and `error_rate` has its shape; their entries.
+fn check_error(
+    p: &Problem,
+    c: &ControllerSection,
+    program: &StepProgram,
+    origins: &Origins,
+) -> Result<(Option<usize>, Option<usize>), InputError> {
+    let error = program.index("error").filter(|_| c.error.is_some());
+    let rate = program
+        .index("error_rate")
+        .filter(|_| c.error_rate.is_some());
+    if rate.is_some() && error.is_none() {
+        return Err(p.key_error(
+            "controller.error_rate",
+            "`error_rate` is the rate of `error`, which is not given",
+            Some("add error = \"...\" (k×1), or remove error_rate"),
+        ));
+    }
+    let Some(e) = error else {
+        return Ok((None, None));
+    };
+    let (k, cols) = program.dims(e);
+    if cols != 1 {
+        let (key, span) = origins.of("error");
+        return Err(p.error(
+            key,
+            span,
+            format!("the tracked error is {k}×{cols}: it is a column"),
+            None,
+        ));
+    }
+    if let Some(r) = rate.filter(|&r| program.dims(r) != (k, 1)) {
+        let (key, span) = origins.of("error_rate");
+        let (a, b) = program.dims(r);
+        return Err(p.error(
+            key,
+            span,
+            format!("the error rate is {a}×{b}, the error {k}×1"),
+            None,
+        ));
+    }
+    Ok((error, rate))
 }
 
 /// Whether an expression names `word` (as a whole identifier).

@@ -96,6 +96,8 @@ impl Units {
                 e.push(Quantity::Position.unit(kinds[k]));
             }
             e
+        } else if let Some(k) = law.error_len() {
+            vec![""; k]
         } else {
             kinds.iter().map(|k| Quantity::Position.unit(*k)).collect()
         };
@@ -457,17 +459,18 @@ fn push_target(conv: &mut Section, table: &mut Table, c: &Ctx, u: &Units, target
         Some(i) if i + 1 < samples.len() => Some(samples[i + 1].t),
         Some(_) => None,
     };
-    let label = if target.key == "p" {
-        "‖p_d − p‖".to_string()
-    } else {
-        format!("|{0},d − {0}|", target.key)
+    let label = match target.key.as_str() {
+        "p" => "‖p_d − p‖".to_string(),
+        k if k.starts_with('e') => format!("|{k}|"),
+        k => format!("|{k},d − {k}|"),
     };
-    conv.push(
+    push_with(
+        conv,
         &format!("{}_error", target.key),
         &format!("{label} at t_final"),
         Value::Scalar(e(last)),
-    )
-    .unit(u.error_unit(target));
+        Some(u.error_unit(target)).filter(|x| !x.is_empty()),
+    );
     let key = format!("{}_time", target.key);
     match within {
         Some(t) => conv
@@ -765,6 +768,8 @@ fn error_series(c: &Ctx, u: &Units, keep: &[&Sample]) -> Vec<Series> {
             l.push(format!("e_q{}", k + 1));
         }
         l
+    } else if let Some(k) = c.law.error_len() {
+        (1..=k).map(|i| format!("e{i}")).collect()
     } else {
         (1..=n).map(|i| format!("e_q{i}")).collect()
     };
