@@ -410,9 +410,9 @@ fn the_path_frame_errors_follow_the_designed_critically_damped_transients() {
     let w = [2.0, 10.0];
     let mut worst = 0.0f64;
     for s in &traj.samples {
-        for i in 0..2 {
+        for (i, wi) in w.iter().enumerate() {
             let (e0, de0) = (first.error[i], first.error_rate[i]);
-            let want = (e0 + (de0 + w[i] * e0) * s.t) * (-w[i] * s.t).exp();
+            let want = (e0 + (de0 + wi * e0) * s.t) * (-wi * s.t).exp();
             worst = worst.max((s.error[i] - want).abs());
         }
     }

@@ -83,7 +83,7 @@ pub const MIN_HORIZON: f64 = 1e-9;
 #[derive(Debug, Clone)]
 pub enum LawInput {
     Builtin(TorqueLaw),
-    User(UserLaw),
+    User(Box<UserLaw>),
 }
 
 /// `controller.tau`, compiled, with what the report and the monitors need.
@@ -504,7 +504,7 @@ fn read_law(
         (None, Some(tau)) => {
             let u = user_law(env, c, tau, model, start)?;
             let title = format!("written law: τ = {}", tau.get_ref());
-            Ok((LawInput::User(u), title))
+            Ok((LawInput::User(Box::new(u)), title))
         }
         (Some(law), Some(_)) => Err(p.error(
             "controller.tau",
