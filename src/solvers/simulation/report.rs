@@ -445,33 +445,32 @@ fn convergence_section(c: &Ctx, u: &Units) -> Section {
     conv
 }
 
-/// One target's final error, the time it stays within the tolerance, and its table row;
-/// whether it was reached.
-fn push_target(conv: &mut Section, table: &mut Table, c: &Ctx, u: &Units, target: &Target) -> bool {
+/// One monitored quantity of the convergence table: its key and label, its value per
+/// sample and its unit.
+struct Monitored<'a> {
+    key: String,
+    value_key: String,
+    label: String,
+    unit: Option<&'a str>,
+    f: &'a dyn Fn(&Sample) -> f64,
+}
+
+/// The quantity at t_final, the time after which it stays within the tolerance, and its
+/// table row (initial, final, largest and when, that time); whether it settled.
+fn push_monitored(conv: &mut Section, table: &mut Table, c: &Ctx, m: Monitored) -> bool {
     let samples = &c.traj.samples;
     let (first, last) = (&samples[0], samples.last().expect("recorded"));
-    let tol = c.opts.tolerance;
-    let e = |s: &Sample| norm(&s.error, &target.indices);
-    let (peak, peak_t) = arg_max(c.traj, e);
-    let last_out = samples.iter().rposition(|s| e(s) >= tol);
-    let within = match last_out {
+    let f = m.f;
+    let (peak, peak_t) = arg_max(c.traj, f);
+    let within = match samples.iter().rposition(|s| f(s) >= c.opts.tolerance) {
         None => Some(0.0),
         Some(i) if i + 1 < samples.len() => Some(samples[i + 1].t),
         Some(_) => None,
     };
-    let label = match target.key.as_str() {
-        "p" => "‖p_d − p‖".to_string(),
-        k if k.starts_with('e') => format!("|{k}|"),
-        k => format!("|{k},d − {k}|"),
-    };
-    push_with(
-        conv,
-        &format!("{}_error", target.key),
-        &format!("{label} at t_final"),
-        Value::Scalar(e(last)),
-        Some(u.error_unit(target)).filter(|x| !x.is_empty()),
-    );
-    let key = format!("{}_time", target.key);
+    let label = m.label;
+    let at_end = format!("{label} at t_final");
+    push_with(conv, &m.value_key, &at_end, Value::Scalar(f(last)), m.unit);
+    let key = format!("{}_time", m.key);
     match within {
         Some(t) => conv
             .push(&key, &format!("{label} < tol from t"), Value::Scalar(t))
@@ -484,13 +483,32 @@ fn push_target(conv: &mut Section, table: &mut Table, c: &Ctx, u: &Units, target
     };
     table.rows.push(vec![
         Cell::Text(label),
-        Cell::Num(e(first)),
-        Cell::Num(e(last)),
+        Cell::Num(f(first)),
+        Cell::Num(f(last)),
         Cell::Num(peak),
         Cell::Num(peak_t),
         within.map_or(Cell::Text("not reached".into()), Cell::Num),
     ]);
     within.is_some()
+}
+
+/// One target's final error, the time it stays within the tolerance, and its table row;
+/// whether it was reached.
+fn push_target(conv: &mut Section, table: &mut Table, c: &Ctx, u: &Units, target: &Target) -> bool {
+    let e = |s: &Sample| norm(&s.error, &target.indices);
+    let label = match target.key.as_str() {
+        "p" => "‖p_d − p‖".to_string(),
+        k if k.starts_with('e') => format!("|{k}|"),
+        k => format!("|{k},d − {k}|"),
+    };
+    let m = Monitored {
+        key: target.key.clone(),
+        value_key: format!("{}_error", target.key),
+        label,
+        unit: Some(u.error_unit(target)).filter(|x| !x.is_empty()),
+        f: &e,
+    };
+    push_monitored(conv, table, c, m)
 }
 
 /// The law's states: (name, offset in z, length).
@@ -518,47 +536,15 @@ fn push_state_rate(
     name: &str,
     idx: std::ops::Range<usize>,
 ) {
-    let samples = &c.traj.samples;
-    let tol = c.opts.tolerance;
-    let r = |s: &Sample| {
-        s.state_rates[idx.clone()]
-            .iter()
-            .map(|x| x * x)
-            .sum::<f64>()
-            .sqrt()
+    let r = |s: &Sample| norm(&s.state_rates, &idx.clone().collect::<Vec<_>>());
+    let m = Monitored {
+        key: name.to_string(),
+        value_key: format!("{name}_rate"),
+        label: format!("‖d{name}/dt‖"),
+        unit: None,
+        f: &r,
     };
-    let (peak, peak_t) = arg_max(c.traj, r);
-    let within = match samples.iter().rposition(|s| r(s) >= tol) {
-        None => Some(0.0),
-        Some(i) if i + 1 < samples.len() => Some(samples[i + 1].t),
-        Some(_) => None,
-    };
-    let label = format!("‖d{name}/dt‖");
-    let last = samples.last().expect("recorded");
-    conv.push(
-        &format!("{name}_rate"),
-        &format!("{label} at t_final"),
-        Value::Scalar(r(last)),
-    );
-    let key = format!("{name}_time");
-    match within {
-        Some(t) => conv
-            .push(&key, &format!("{label} < tol from t"), Value::Scalar(t))
-            .unit("s"),
-        None => conv.push(
-            &key,
-            &format!("{label} < tol"),
-            Value::Text("not reached".into()),
-        ),
-    };
-    table.rows.push(vec![
-        Cell::Text(label),
-        Cell::Num(r(&samples[0])),
-        Cell::Num(r(last)),
-        Cell::Num(peak),
-        Cell::Num(peak_t),
-        within.map_or(Cell::Text("not reached".into()), Cell::Num),
-    ]);
+    push_monitored(conv, table, c, m);
 }
 
 /// `task` (the largest end-effector deviation) and `singularity` (the margin along the
