@@ -3,7 +3,8 @@
 //! nominal model with its mass mismatch, or a law written in the `[define]` language,
 //! evaluated from its compiled form at every stage) integrated from the initial state.
 
-use super::input::{LawInput, ReferenceProfile, SimulationInput, UserLaw};
+pub use super::input::profile_at;
+use super::input::{LawInput, SimulationInput, UserLaw};
 use crate::algorithms::closed_loop::{
     simulate, FeedbackLaw, RobotPlant, Sample, SimError, Trajectory,
 };
@@ -45,30 +46,6 @@ pub fn run(input: &SimulationInput) -> Result<Trajectory, RunError> {
             }
         }
     }
-}
-
-/// q_d, q̇_d, q̈_d of a rest-to-rest profile at t: q0 + Δ σ(t/T), Δ σ'/T, Δ σ''/T²;
-/// q1 at rest after T.
-pub fn profile_at(p: &ReferenceProfile, t: f64) -> [Vec<f64>; 3] {
-    let tau = (t / p.duration).clamp(0.0, 1.0);
-    let s = p.shape.eval(tau);
-    let moving = t < p.duration;
-    let (ds, dds) = if moving {
-        (s.ds / p.duration, s.dds / (p.duration * p.duration))
-    } else {
-        (0.0, 0.0)
-    };
-    let delta = p.q0.iter().zip(&p.q1).map(|(a, b)| b - a);
-    let q =
-        p.q0.iter()
-            .zip(delta.clone())
-            .map(|(a, d)| a + d * s.s)
-            .collect();
-    [
-        q,
-        delta.clone().map(|d| d * ds).collect(),
-        delta.map(|d| d * dds).collect(),
-    ]
 }
 
 /// A written law over the controller's model: its compiled program evaluated once per

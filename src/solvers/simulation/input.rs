@@ -142,6 +142,30 @@ pub struct ReferenceProfile {
     pub duration: f64,
 }
 
+/// q_d, q̇_d, q̈_d of a rest-to-rest profile at t: q0 + Δ σ(t/T), Δ σ'/T, Δ σ''/T²;
+/// q1 at rest after T.
+pub fn profile_at(p: &ReferenceProfile, t: f64) -> [Vec<f64>; 3] {
+    let tau = (t / p.duration).clamp(0.0, 1.0);
+    let s = p.shape.eval(tau);
+    let moving = t < p.duration;
+    let (ds, dds) = if moving {
+        (s.ds / p.duration, s.dds / (p.duration * p.duration))
+    } else {
+        (0.0, 0.0)
+    };
+    let delta = p.q0.iter().zip(&p.q1).map(|(a, b)| b - a);
+    let q =
+        p.q0.iter()
+            .zip(delta.clone())
+            .map(|(a, d)| a + d * s.s)
+            .collect();
+    [
+        q,
+        delta.clone().map(|d| d * ds).collect(),
+        delta.map(|d| d * dds).collect(),
+    ]
+}
+
 /// The entries of the profile's inputs.
 pub const PROFILE_INPUTS: [&str; 3] = ["q_d", "qdot_d", "qddot_d"];
 
@@ -890,26 +914,7 @@ fn user_law(
     reject_builtin_keys(env, c)?;
     let p = env.problem;
     let n = model.dof();
-    let mut origins = Origins { keys: Vec::new() };
-    let mut defs = Vec::new();
-    read_constants(p, c, &mut defs, &mut origins)?;
-    let n_constants = defs.len();
-    let profile = match &c.reference {
-        Some(r) => read_reference(env, r, start.nominal.0, &mut defs, &mut origins)?,
-        None => None,
-    };
-    let mut defs = reference_before_signals(defs, n_constants);
-    defs.push(Definition::new("tau", tau.get_ref()));
-    origins
-        .keys
-        .push(("tau".into(), "controller.tau".into(), tau.span()));
-    for (name, v) in [("error", &c.error), ("error_rate", &c.error_rate)] {
-        if let Some(v) = v {
-            defs.push(Definition::new(name, v.get_ref()));
-            let key = format!("controller.{name}");
-            origins.keys.push((name.into(), key, v.span()));
-        }
-    }
+    let (mut defs, mut origins, profile) = law_definitions(env, c, tau, start)?;
     let specs = read_states(p, c)?;
     let mut inputs: Vec<(&str, usize, usize)> = match profile {
         Some(_) => PROFILE_INPUTS.iter().map(|k| (*k, n, 1)).collect(),
@@ -924,12 +929,10 @@ fn user_law(
     let initial = state_initials(&ctx, &defs, &specs, &inputs, &origins, &profile, start)?;
     for (s, z0) in specs.iter().zip(&initial) {
         inputs.push((s.name.as_str(), z0.nrows(), z0.ncols()));
-        defs.push(Definition::new(&format!("{}_dot", s.name), &s.rate.0));
-        origins.keys.push((
-            format!("{}_dot", s.name),
-            format!("controller.states.{}.rate", s.name),
-            s.rate.1.clone(),
-        ));
+        let rate = format!("{}_dot", s.name);
+        defs.push(Definition::new(&rate, &s.rate.0));
+        let key = format!("controller.states.{}.rate", s.name);
+        origins.keys.push((rate, key, s.rate.1.clone()));
     }
     let program = ctx.compile(&defs, &inputs, &origins)?;
     check_sizes(p, &program, n, &origins)?;
@@ -963,6 +966,39 @@ fn user_law(
     };
     check_reference_start(env, &law, model, start.nominal, &origins)?;
     Ok(law)
+}
+
+/// The definitions of a written law in evaluation order (constants, the reference, the
+/// constants that read it, `tau`, `error`, `error_rate`) with their keys, and the
+/// reference's profile.
+fn law_definitions(
+    env: &Env,
+    c: &ControllerSection,
+    tau: &Spanned<String>,
+    start: &Start,
+) -> Result<(Vec<Definition>, Origins, Option<ReferenceProfile>), InputError> {
+    let mut origins = Origins { keys: Vec::new() };
+    let mut defs = Vec::new();
+    read_constants(env.problem, c, &mut defs, &mut origins)?;
+    let n_constants = defs.len();
+    let profile = match &c.reference {
+        Some(r) => read_reference(env, r, start.nominal.0, &mut defs, &mut origins)?,
+        None => None,
+    };
+    let mut defs = reference_before_signals(defs, n_constants);
+    let written = [
+        ("tau", Some(tau)),
+        ("error", c.error.as_ref()),
+        ("error_rate", c.error_rate.as_ref()),
+    ];
+    for (name, v) in written {
+        if let Some(v) = v {
+            defs.push(Definition::new(name, v.get_ref()));
+            let key = format!("controller.{name}");
+            origins.keys.push((name.into(), key, v.span()));
+        }
+    }
+    Ok((defs, origins, profile))
 }
 
 /// The constants that read the reference (signals such as q̇_r = q̇_d + Λ e), and those
@@ -1046,67 +1082,63 @@ fn read_states(p: &Problem, c: &ControllerSection) -> Result<Vec<StateSpec>, Inp
     let Some(t) = &c.states else {
         return Ok(Vec::new());
     };
-    let mut out = Vec::new();
-    for (k, v) in &t.get_ref().entries {
-        let name = k.get_ref().clone();
-        let key = format!("controller.states.{name}");
-        let example = Some(format!(
-            "e.g. {name} = {{ initial = \"zeros(2, 1)\", rate = \"-{name} + q\" }}"
+    t.get_ref()
+        .entries
+        .iter()
+        .map(|(k, v)| read_state(p, k, v))
+        .collect()
+}
+
+/// One entry of `[controller.states]`: a table with `initial` and `rate`.
+fn read_state(
+    p: &Problem,
+    k: &Spanned<String>,
+    v: &Spanned<toml::Value>,
+) -> Result<StateSpec, InputError> {
+    let name = k.get_ref().clone();
+    let key = format!("controller.states.{name}");
+    let example = Some(format!(
+        "e.g. {name} = {{ initial = \"zeros(2, 1)\", rate = \"-{name} + q\" }}"
+    ));
+    let fail = |key: &str, m: String| p.error(key, v.span(), m, example.clone());
+    if REPORTED.contains(&name.as_str()) {
+        return Err(p.error(
+            &key,
+            k.span(),
+            format!("`{name}` is a name of the report (a state is reported as final.{name})"),
+            Some(format!("rename the state, e.g. `{name}_hat`")),
         ));
-        if REPORTED.contains(&name.as_str()) {
-            return Err(p.error(
-                &key,
-                k.span(),
-                format!("`{name}` is a name of the report (a state is reported as final.{name})"),
-                Some(format!("rename the state, e.g. `{name}_hat`")),
-            ));
-        }
-        let Some(table) = v.get_ref().as_table() else {
-            return Err(p.error(
-                &key,
-                v.span(),
-                "a state is a table { initial = ..., rate = \"...\" }",
-                example,
-            ));
-        };
-        if let Some(other) = table.keys().find(|k| *k != "initial" && *k != "rate") {
-            return Err(p.error(
-                &format!("{key}.{other}"),
-                v.span(),
-                format!("a state has the keys `initial` and `rate`, not `{other}`"),
-                example,
-            ));
-        }
-        let text = |field: &str, want: &str| {
-            let fkey = format!("{key}.{field}");
-            let value = table.get(field).ok_or_else(|| {
-                p.error(
-                    &fkey,
-                    v.span(),
-                    format!("the state `{name}` needs its `{field}` ({want})"),
-                    example.clone(),
-                )
-            })?;
-            let text = match field {
-                "rate" => value.as_str().map(String::from),
-                _ => constant_text(value),
-            };
-            text.map(|t| (t, v.span())).ok_or_else(|| {
-                p.error(
-                    &fkey,
-                    v.span(),
-                    format!("`{field}` is {want}"),
-                    example.clone(),
-                )
-            })
-        };
-        out.push(StateSpec {
-            initial: text("initial", "a number, an array or an expression string")?,
-            rate: text("rate", "an expression string")?,
-            name,
-        });
     }
-    Ok(out)
+    let Some(table) = v.get_ref().as_table() else {
+        return Err(fail(
+            &key,
+            "a state is a table { initial = ..., rate = \"...\" }".into(),
+        ));
+    };
+    if let Some(other) = table.keys().find(|k| *k != "initial" && *k != "rate") {
+        let m = format!("a state has the keys `initial` and `rate`, not `{other}`");
+        return Err(fail(&format!("{key}.{other}"), m));
+    }
+    let text = |field: &str, want: &str| {
+        let fkey = format!("{key}.{field}");
+        let value = table.get(field).ok_or_else(|| {
+            fail(
+                &fkey,
+                format!("the state `{name}` needs its `{field}` ({want})"),
+            )
+        })?;
+        let text = match field {
+            "rate" => value.as_str().map(String::from),
+            _ => constant_text(value),
+        };
+        text.map(|t| (t, v.span()))
+            .ok_or_else(|| fail(&fkey, format!("`{field}` is {want}")))
+    };
+    Ok(StateSpec {
+        initial: text("initial", "a number, an array or an expression string")?,
+        rate: text("rate", "an expression string")?,
+        name,
+    })
 }
 
 /// z(0) of each state: its `initial` as a definition named after the state (so that
@@ -1141,7 +1173,7 @@ fn state_initials(
     let (q0, qd0) = start.actual;
     ev.set_state(0.0, q0, qd0);
     if let Some(p) = profile {
-        for (i, v) in super::compute::profile_at(p, 0.0).into_iter().enumerate() {
+        for (i, v) in profile_at(p, 0.0).into_iter().enumerate() {
             ev.set_input(i, DMatrix::from_vec(v.len(), 1, v));
         }
     }
