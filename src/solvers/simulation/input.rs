@@ -920,10 +920,12 @@ fn user_law(
         Some(_) => PROFILE_INPUTS.iter().map(|k| (*k, n, 1)).collect(),
         None => Vec::new(),
     };
-    let regressor = law_regressor(env, c, model, &defs, &specs)?;
+    let controller = controller_model(env, c, model)?;
+    let regressor = law_regressor(env, &controller, &defs, &specs)?;
     let ctx = Compile {
         env,
         model,
+        controller,
         regressor: regressor.as_ref().map(|r| r.step.clone()),
     };
     let initial = state_initials(&ctx, &defs, &specs, &inputs, &origins, &profile, start)?;
@@ -1031,6 +1033,8 @@ fn reference_before_signals(defs: Vec<Definition>, n_constants: usize) -> Vec<De
 struct Compile<'a> {
     env: &'a Env<'a>,
     model: &'a RobotModel,
+    /// The controller's model: `model` × `controller.model.mass_scale`.
+    controller: RobotModel,
     regressor: Option<StepRegressor>,
 }
 
@@ -1169,7 +1173,7 @@ fn state_initials(
     }
     all.extend_from_slice(defs);
     let program = ctx.compile(&all, inputs, &origins)?;
-    let mut ev = program.evaluator(ctx.model);
+    let mut ev = program.evaluator(&ctx.controller);
     let (q0, qd0) = start.actual;
     ev.set_state(0.0, q0, qd0);
     if let Some(p) = profile {
@@ -1278,8 +1282,7 @@ fn mentions(text: &str, word: &str) -> bool {
 /// with a at the controller's model (`controller.model.mass_scale` applied).
 fn law_regressor(
     env: &Env,
-    c: &ControllerSection,
-    model: &RobotModel,
+    controller: &RobotModel,
     defs: &[Definition],
     specs: &[StateSpec],
 ) -> Result<Option<super::regressor::Built>, InputError> {
@@ -1303,20 +1306,7 @@ fn law_regressor(
             None,
         )
     })?;
-    let scaled = match c.model.as_ref().and_then(|m| m.mass_scale.as_ref()) {
-        Some(v) => {
-            let s = per_joint(
-                env,
-                v,
-                "controller.model.mass_scale",
-                model.dof(),
-                Lower::NonNegative,
-            )?;
-            control::scaled_model(model, &s)
-        }
-        None => model.clone(),
-    };
-    super::regressor::build(&chain, &scaled, &env.values)
+    super::regressor::build(&chain, controller, &env.values)
         .map(Some)
         .map_err(|m| {
             p.key_error(
@@ -1325,6 +1315,22 @@ fn law_regressor(
                 Some("use M, S (or C), g instead of Y on this robot"),
             )
         })
+}
+
+/// The controller's model: `[robot]` with `controller.model.mass_scale` applied.
+fn controller_model(
+    env: &Env,
+    c: &ControllerSection,
+    model: &RobotModel,
+) -> Result<RobotModel, InputError> {
+    Ok(match c.model.as_ref().and_then(|m| m.mass_scale.as_ref()) {
+        Some(v) => {
+            let key = "controller.model.mass_scale";
+            let s = per_joint(env, v, key, model.dof(), Lower::NonNegative)?;
+            control::scaled_model(model, &s)
+        }
+        None => model.clone(),
+    })
 }
 
 /// τ is n×1, and so are q_d, qdot_d, qddot_d where the law defines them.
