@@ -206,6 +206,7 @@ pub enum SolverName {
     Control,
     #[value(name = "newton_euler")]
     NewtonEuler,
+    Residual,
 }
 
 impl SolverName {

@@ -17,5 +17,6 @@ pub fn text(solver: SolverName) -> &'static str {
         SolverName::Evaluate => include_str!("../templates/evaluate.toml"),
         SolverName::Control => include_str!("../templates/control.toml"),
         SolverName::NewtonEuler => include_str!("../templates/newton_euler.toml"),
+        SolverName::Residual => include_str!("../templates/residual.toml"),
     }
 }

@@ -3,7 +3,8 @@
 //! nominal model with its mass mismatch, or a law written in the `[define]` language,
 //! evaluated from its compiled form at every stage) integrated from the initial state.
 
-use super::input::{LawInput, ReferenceProfile, SimulationInput, UserLaw};
+pub use super::input::profile_at;
+use super::input::{LawInput, SimulationInput, UserLaw};
 use crate::algorithms::closed_loop::{
     simulate, FeedbackLaw, RobotPlant, Sample, SimError, Trajectory,
 };
@@ -47,35 +48,13 @@ pub fn run(input: &SimulationInput) -> Result<Trajectory, RunError> {
     }
 }
 
-/// q_d, q̇_d, q̈_d of a rest-to-rest profile at t: q0 + Δ σ(t/T), Δ σ'/T, Δ σ''/T²;
-/// q1 at rest after T.
-pub fn profile_at(p: &ReferenceProfile, t: f64) -> [Vec<f64>; 3] {
-    let tau = (t / p.duration).clamp(0.0, 1.0);
-    let s = p.shape.eval(tau);
-    let moving = t < p.duration;
-    let (ds, dds) = if moving {
-        (s.ds / p.duration, s.dds / (p.duration * p.duration))
-    } else {
-        (0.0, 0.0)
-    };
-    let delta = p.q0.iter().zip(&p.q1).map(|(a, b)| b - a);
-    let q =
-        p.q0.iter()
-            .zip(delta.clone())
-            .map(|(a, d)| a + d * s.s)
-            .collect();
-    [
-        q,
-        delta.clone().map(|d| d * ds).collect(),
-        delta.map(|d| d * dds).collect(),
-    ]
-}
-
 /// A written law over the controller's model: its compiled program evaluated once per
 /// state (built-ins and definitions memoized at that state).
 pub struct UserController<'a> {
     law: &'a UserLaw,
     eval: StepEval<'a>,
+    /// The law's states z at the current state (the layout of `law.states`).
+    z: Vec<f64>,
     /// The first failure of the law, kept to explain a run that stops.
     pub failure: Option<StepError>,
 }
@@ -84,18 +63,26 @@ impl<'a> UserController<'a> {
     pub fn new(law: &'a UserLaw, model: &'a crate::model::RobotModel) -> Self {
         UserController {
             eval: law.program.evaluator(model),
+            z: law.states.iter().flat_map(|s| s.initial.clone()).collect(),
             law,
             failure: None,
         }
     }
 
-    /// Moves the program to (t, q, q̇), with the profile's values when it has one.
+    /// Moves the program to (t, q, q̇, z), with the profile's values when it has one.
     fn at(&mut self, t: f64, q: &[f64], qd: &[f64]) {
         self.eval.set_state(t, q, qd);
         if let Some(p) = &self.law.profile {
             for (i, v) in profile_at(p, t).into_iter().enumerate() {
                 self.eval.set_input(i, DMatrix::from_vec(v.len(), 1, v));
             }
+        }
+        let mut at = 0;
+        for s in &self.law.states {
+            let k = s.initial.len();
+            let z = DMatrix::from_column_slice(s.dims.0, s.dims.1, &self.z[at..at + k]);
+            self.eval.set_input(s.input, z);
+            at += k;
         }
     }
 
@@ -142,13 +129,47 @@ impl FeedbackLaw for UserController<'_> {
             qd: qd.to_vec(),
             tau,
             saturated: false,
-            error: self.tracking_error(self.law.q_d, q),
-            error_rate: self.tracking_error(self.law.qdot_d, qd),
+            error: match self.law.error {
+                Some(i) => self.value(i).unwrap_or_default(),
+                None => self.tracking_error(self.law.q_d, q),
+            },
+            error_rate: match (self.law.error, self.law.error_rate) {
+                (_, Some(i)) => self.value(i).unwrap_or_default(),
+                (Some(_), None) => Vec::new(),
+                (None, None) => self.tracking_error(self.law.qdot_d, qd),
+            },
             tau_ext: Vec::new(),
             p: None,
             det: None,
             sigma: None,
+            states: Vec::new(),
+            state_rates: Vec::new(),
         }
+    }
+
+    fn initial_states(&self) -> Vec<f64> {
+        self.law
+            .states
+            .iter()
+            .flat_map(|s| s.initial.clone())
+            .collect()
+    }
+
+    fn set_states(&mut self, z: &[f64]) {
+        self.z.copy_from_slice(z);
+    }
+
+    /// Each state's rate at the current state, in the layout of z.
+    fn state_rates(&mut self, dz: &mut [f64]) -> bool {
+        let mut at = 0;
+        for s in &self.law.states {
+            let Some(r) = self.value(s.rate) else {
+                return false;
+            };
+            dz[at..at + r.len()].copy_from_slice(&r);
+            at += r.len();
+        }
+        true
     }
 
     /// ‖e‖ and ‖ė‖ (‖q̇‖ without a reference velocity) within `tol`.

@@ -7,6 +7,7 @@ use crate::algorithms::closed_loop::{Disturbance, External, Options, MAX_STEPS};
 use crate::algorithms::control::{self, position_task, Target, TorqueLaw};
 use crate::algorithms::trajectory::Shape;
 use crate::define::robot::ChainShape;
+use crate::define::step_model::StepRegressor;
 use crate::define::stepwise::StepProgram;
 use crate::define::{DefineError, Definition};
 use crate::error::InputError;
@@ -82,7 +83,7 @@ pub const MIN_HORIZON: f64 = 1e-9;
 #[derive(Debug, Clone)]
 pub enum LawInput {
     Builtin(TorqueLaw),
-    User(UserLaw),
+    User(Box<UserLaw>),
 }
 
 /// `controller.tau`, compiled, with what the report and the monitors need.
@@ -94,6 +95,10 @@ pub struct UserLaw {
     /// The entries named `q_d` and `qdot_d` (n×1) when the program has them: the
     /// tracked errors e = q_d − q and ė = q̇_d − q̇.
     pub q_d: Option<usize>,
+    /// `controller.error` and `error_rate` (k×1), when given: the tracked errors
+    /// instead of q_d − q, q̇_d − q̇.
+    pub error: Option<usize>,
+    pub error_rate: Option<usize>,
     pub qdot_d: Option<usize>,
     /// A rest-to-rest profile that feeds the inputs q_d, qdot_d, qddot_d (entries 0–2).
     pub profile: Option<ReferenceProfile>,
@@ -101,6 +106,31 @@ pub struct UserLaw {
     pub text: String,
     /// How the reference is given (for the report).
     pub reference: Option<String>,
+    /// `[controller.states]`, in order: the law's own states.
+    pub states: Vec<ControllerState>,
+    /// The regressor's coefficients a_k (in the standard parameters) with their values
+    /// at the controller's model, when the law reads `Y` or `a_Y`.
+    pub regressor: Option<Vec<(String, f64)>>,
+    /// Each definition with its key in the file (for a failure during the run).
+    pub keys: Vec<(String, String)>,
+}
+
+/// One entry of `[controller.states]`: its input (entry of the program), the entry of
+/// its rate `<name>_dot`, its shape and z(0) (column-major).
+#[derive(Debug, Clone)]
+pub struct ControllerState {
+    pub name: String,
+    pub input: usize,
+    pub rate: usize,
+    pub dims: (usize, usize),
+    pub initial: Vec<f64>,
+}
+
+impl UserLaw {
+    /// The number of state entries (the length of z).
+    pub fn state_len(&self) -> usize {
+        self.states.iter().map(|s| s.initial.len()).sum()
+    }
 }
 
 /// q_d(t) = q0 + (q1 − q0) σ(t/T), held at q1 after T.
@@ -110,6 +140,30 @@ pub struct ReferenceProfile {
     pub q0: Vec<f64>,
     pub q1: Vec<f64>,
     pub duration: f64,
+}
+
+/// q_d, q̇_d, q̈_d of a rest-to-rest profile at t: q0 + Δ σ(t/T), Δ σ'/T, Δ σ''/T²;
+/// q1 at rest after T.
+pub fn profile_at(p: &ReferenceProfile, t: f64) -> [Vec<f64>; 3] {
+    let tau = (t / p.duration).clamp(0.0, 1.0);
+    let s = p.shape.eval(tau);
+    let moving = t < p.duration;
+    let (ds, dds) = if moving {
+        (s.ds / p.duration, s.dds / (p.duration * p.duration))
+    } else {
+        (0.0, 0.0)
+    };
+    let delta = p.q0.iter().zip(&p.q1).map(|(a, b)| b - a);
+    let q =
+        p.q0.iter()
+            .zip(delta.clone())
+            .map(|(a, d)| a + d * s.s)
+            .collect();
+    [
+        q,
+        delta.clone().map(|d| d * ds).collect(),
+        delta.map(|d| d * dds).collect(),
+    ]
 }
 
 /// The entries of the profile's inputs.
@@ -134,10 +188,28 @@ impl LawInput {
         self.builtin().and_then(TorqueLaw::joint_target)
     }
 
-    /// The regulated quantities (a user law: each joint when it has `q_d`).
+    /// The length of `controller.error`, when a written law gives it.
+    pub fn error_len(&self) -> Option<usize> {
+        match self {
+            LawInput::User(u) => u.error.map(|i| u.program.dims(i).0),
+            LawInput::Builtin(_) => None,
+        }
+    }
+
+    /// The regulated quantities (a user law: each joint when it has `q_d`; the entries
+    /// of `controller.error` when given).
     pub fn targets(&self, n: usize, m: usize) -> Vec<Target> {
         match self {
             LawInput::Builtin(l) => l.targets(n, m),
+            LawInput::User(u) if u.error.is_some() => {
+                let k = u.program.dims(u.error.expect("given")).0;
+                (0..k)
+                    .map(|i| Target {
+                        key: format!("e{}", i + 1),
+                        indices: vec![i],
+                    })
+                    .collect()
+            }
             LawInput::User(u) if u.q_d.is_some() => (0..n)
                 .map(|i| Target {
                     key: format!("q{}", i + 1),
@@ -189,10 +261,14 @@ pub fn read(env: &Env) -> Result<SimulationInput, InputError> {
     let (q_nom, qd_nom) = read_configuration(env, n)?;
     let ctrl = p.require(&p.doc.controller, "controller")?;
     let sim = p.require(&p.doc.simulation, "simulation")?;
-    let (law, law_title) = read_law(env, ctrl, &model, (&q_nom, &qd_nom))?;
-    let opts = build_options(env, sim, n)?;
     let q0 = offset(env, &q_nom, &sim.q_error, "simulation.q_error")?;
     let qd0 = offset(env, &qd_nom, &sim.qdot_error, "simulation.qdot_error")?;
+    let start = Start {
+        nominal: (&q_nom, &qd_nom),
+        actual: (&q0, &qd0),
+    };
+    let (law, law_title) = read_law(env, ctrl, &model, &start)?;
+    let opts = build_options(env, sim, n)?;
     let scale = read_mass_scale(env, ctrl, &law, n)?;
     let output_interval = match &sim.output_interval {
         Some(v) => nonneg(env, v, "simulation.output_interval")?,
@@ -419,14 +495,22 @@ fn law_spec(p: &Problem, law: &Spanned<String>) -> Result<&'static LawSpec, Inpu
     })
 }
 
+/// The initial state: `[configuration]` (the reference starts there) and with the
+/// initial errors (where z(0) is evaluated).
+pub struct Start<'a> {
+    nominal: (&'a [f64], &'a [f64]),
+    actual: (&'a [f64], &'a [f64]),
+}
+
 /// `controller.law` (a built-in scheme) or `controller.tau` (a written law): exactly
 /// one of them.
 fn read_law(
     env: &Env,
     c: &ControllerSection,
     model: &RobotModel,
-    nominal: (&[f64], &[f64]),
+    start: &Start,
 ) -> Result<(LawInput, String), InputError> {
+    let nominal = start.nominal;
     let p = env.problem;
     match (&c.law, &c.tau) {
         (Some(law), None) => {
@@ -442,9 +526,9 @@ fn read_law(
             Ok((LawInput::Builtin(l), spec.title.to_string()))
         }
         (None, Some(tau)) => {
-            let u = user_law(env, c, tau, model, nominal)?;
+            let u = user_law(env, c, tau, model, start)?;
             let title = format!("written law: τ = {}", tau.get_ref());
-            Ok((LawInput::User(u), title))
+            Ok((LawInput::User(Box::new(u)), title))
         }
         (Some(law), Some(_)) => Err(p.error(
             "controller.tau",
@@ -466,6 +550,10 @@ fn user_keys(c: &ControllerSection) -> Option<&'static str> {
         Some("constants")
     } else if c.reference.is_some() {
         Some("reference")
+    } else if c.states.is_some() {
+        Some("states")
+    } else if c.error.is_some() {
+        Some("error")
     } else {
         None
     }
@@ -814,48 +902,435 @@ fn reject_builtin_keys(env: &Env, c: &ControllerSection) -> Result<(), InputErro
     }
 }
 
-/// `controller.tau` with its constants and reference, checked and compiled once.
+/// `controller.tau` with its constants, reference and states, checked and compiled
+/// once (twice with states: first for z(0), whose shapes the second needs).
 fn user_law(
     env: &Env,
     c: &ControllerSection,
     tau: &Spanned<String>,
     model: &RobotModel,
-    nominal: (&[f64], &[f64]),
+    start: &Start,
 ) -> Result<UserLaw, InputError> {
     reject_builtin_keys(env, c)?;
     let p = env.problem;
     let n = model.dof();
-    let mut origins = Origins { keys: Vec::new() };
-    let mut defs = Vec::new();
-    read_constants(p, c, &mut defs, &mut origins)?;
-    let profile = match &c.reference {
-        Some(r) => read_reference(env, r, nominal.0, &mut defs, &mut origins)?,
-        None => None,
-    };
-    defs.push(Definition::new("tau", tau.get_ref()));
-    origins
-        .keys
-        .push(("tau".into(), "controller.tau".into(), tau.span()));
-    let inputs: Vec<(&str, usize, usize)> = match profile {
+    let (mut defs, mut origins, profile) = law_definitions(env, c, tau, start)?;
+    let specs = read_states(p, c)?;
+    let mut inputs: Vec<(&str, usize, usize)> = match profile {
         Some(_) => PROFILE_INPUTS.iter().map(|k| (*k, n, 1)).collect(),
         None => Vec::new(),
     };
-    let program = StepProgram::compile(&defs, &inputs, &chain_shape(model), &env.values)
-        .map_err(|e| origins.error(p, &e, None))?;
+    let controller = controller_model(env, c, model)?;
+    let regressor = law_regressor(env, &controller, &defs, &specs)?;
+    let ctx = Compile {
+        env,
+        model,
+        controller,
+        regressor: regressor.as_ref().map(|r| r.step.clone()),
+    };
+    let initial = state_initials(&ctx, &defs, &specs, &inputs, &origins, &profile, start)?;
+    for (s, z0) in specs.iter().zip(&initial) {
+        inputs.push((s.name.as_str(), z0.nrows(), z0.ncols()));
+        let rate = format!("{}_dot", s.name);
+        defs.push(Definition::new(&rate, &s.rate.0));
+        let key = format!("controller.states.{}.rate", s.name);
+        origins.keys.push((rate, key, s.rate.1.clone()));
+    }
+    let program = ctx.compile(&defs, &inputs, &origins)?;
     check_sizes(p, &program, n, &origins)?;
+    let states = check_states(p, &program, &specs, &initial, &origins)?;
+    let (error, error_rate) = check_error(p, c, &program, &origins)?;
     let sized = |name: &str| program.index(name).filter(|&i| program.dims(i) == (n, 1));
     let tau_i = program.index("tau").expect("compiled");
     let law = UserLaw {
         tau: tau_i,
         q_d: sized("q_d"),
         qdot_d: sized("qdot_d"),
+        error,
+        error_rate,
         profile,
         text: tau.get_ref().clone(),
         reference: c.reference.as_ref().map(reference_text),
+        states,
+        regressor: regressor.map(|r| {
+            r.coefficients
+                .iter()
+                .map(|e| e.to_string())
+                .zip(r.step.a.iter().copied())
+                .collect()
+        }),
+        keys: origins
+            .keys
+            .iter()
+            .map(|(d, k, _)| (d.clone(), k.clone()))
+            .collect(),
         program,
     };
-    check_reference_start(env, &law, model, nominal, &origins)?;
+    check_reference_start(env, &law, model, start.nominal, &origins)?;
     Ok(law)
+}
+
+/// The definitions of a written law in evaluation order (constants, the reference, the
+/// constants that read it, `tau`, `error`, `error_rate`) with their keys, and the
+/// reference's profile.
+fn law_definitions(
+    env: &Env,
+    c: &ControllerSection,
+    tau: &Spanned<String>,
+    start: &Start,
+) -> Result<(Vec<Definition>, Origins, Option<ReferenceProfile>), InputError> {
+    let mut origins = Origins { keys: Vec::new() };
+    let mut defs = Vec::new();
+    read_constants(env.problem, c, &mut defs, &mut origins)?;
+    let n_constants = defs.len();
+    let profile = match &c.reference {
+        Some(r) => read_reference(env, r, start.nominal.0, &mut defs, &mut origins)?,
+        None => None,
+    };
+    let mut defs = reference_before_signals(defs, n_constants);
+    let written = [
+        ("tau", Some(tau)),
+        ("error", c.error.as_ref()),
+        ("error_rate", c.error_rate.as_ref()),
+    ];
+    for (name, v) in written {
+        if let Some(v) = v {
+            defs.push(Definition::new(name, v.get_ref()));
+            let key = format!("controller.{name}");
+            origins.keys.push((name.into(), key, v.span()));
+        }
+    }
+    Ok((defs, origins, profile))
+}
+
+/// The constants that read the reference (signals such as q̇_r = q̇_d + Λ e), and those
+/// that read them, moved after the reference's definitions; the others stay before it
+/// (a reference may read them).
+fn reference_before_signals(defs: Vec<Definition>, n_constants: usize) -> Vec<Definition> {
+    let (constants, reference) = defs.split_at(n_constants);
+    let mut late: Vec<&str> = Vec::new();
+    let mut early = Vec::new();
+    let mut after = Vec::new();
+    for d in constants {
+        let late_now = reference
+            .iter()
+            .map(|r| r.key.as_str())
+            .chain(late.iter().copied())
+            .any(|w| mentions(&d.text, w));
+        if late_now {
+            late.push(&d.key);
+            after.push(d.clone());
+        } else {
+            early.push(d.clone());
+        }
+    }
+    early.extend_from_slice(reference);
+    early.extend(after);
+    early
+}
+
+/// What every compilation of a written law shares.
+struct Compile<'a> {
+    env: &'a Env<'a>,
+    model: &'a RobotModel,
+    /// The controller's model: `model` × `controller.model.mass_scale`.
+    controller: RobotModel,
+    regressor: Option<StepRegressor>,
+}
+
+impl Compile<'_> {
+    fn compile(
+        &self,
+        defs: &[Definition],
+        inputs: &[(&str, usize, usize)],
+        origins: &Origins,
+    ) -> Result<StepProgram, InputError> {
+        let shape = chain_shape(self.model);
+        StepProgram::compile_with(
+            defs,
+            inputs,
+            &shape,
+            &self.env.values,
+            self.regressor.clone(),
+        )
+        .map_err(|e| origins.error(self.env.problem, &e, None))
+    }
+}
+
+/// One entry of `[controller.states]` as written: the expressions with their spans.
+struct StateSpec {
+    name: String,
+    initial: (String, Range<usize>),
+    rate: (String, Range<usize>),
+}
+
+/// Names of the report's items and series that a state (reported under its name) may
+/// not take.
+const REPORTED: &[&str] = &[
+    "t",
+    "stop",
+    "q",
+    "qdot",
+    "p",
+    "tau",
+    "tau_ext",
+    "error",
+    "singularity",
+    "converged",
+    "qdot_norm",
+    "qdot_error",
+];
+
+/// `[controller.states]`: `name = { initial = ..., rate = "..." }` each.
+fn read_states(p: &Problem, c: &ControllerSection) -> Result<Vec<StateSpec>, InputError> {
+    let Some(t) = &c.states else {
+        return Ok(Vec::new());
+    };
+    t.get_ref()
+        .entries
+        .iter()
+        .map(|(k, v)| read_state(p, k, v))
+        .collect()
+}
+
+/// One entry of `[controller.states]`: a table with `initial` and `rate`.
+fn read_state(
+    p: &Problem,
+    k: &Spanned<String>,
+    v: &Spanned<toml::Value>,
+) -> Result<StateSpec, InputError> {
+    let name = k.get_ref().clone();
+    let key = format!("controller.states.{name}");
+    let example = Some(format!(
+        "e.g. {name} = {{ initial = \"zeros(2, 1)\", rate = \"-{name} + q\" }}"
+    ));
+    let fail = |key: &str, m: String| p.error(key, v.span(), m, example.clone());
+    if REPORTED.contains(&name.as_str()) {
+        return Err(p.error(
+            &key,
+            k.span(),
+            format!("`{name}` is a name of the report (a state is reported as final.{name})"),
+            Some(format!("rename the state, e.g. `{name}_hat`")),
+        ));
+    }
+    let Some(table) = v.get_ref().as_table() else {
+        return Err(fail(
+            &key,
+            "a state is a table { initial = ..., rate = \"...\" }".into(),
+        ));
+    };
+    if let Some(other) = table.keys().find(|k| *k != "initial" && *k != "rate") {
+        let m = format!("a state has the keys `initial` and `rate`, not `{other}`");
+        return Err(fail(&format!("{key}.{other}"), m));
+    }
+    let text = |field: &str, want: &str| {
+        let fkey = format!("{key}.{field}");
+        let value = table.get(field).ok_or_else(|| {
+            fail(
+                &fkey,
+                format!("the state `{name}` needs its `{field}` ({want})"),
+            )
+        })?;
+        let text = match field {
+            "rate" => value.as_str().map(String::from),
+            _ => constant_text(value),
+        };
+        text.map(|t| (t, v.span()))
+            .ok_or_else(|| fail(&fkey, format!("`{field}` is {want}")))
+    };
+    Ok(StateSpec {
+        initial: text("initial", "a number, an array or an expression string")?,
+        rate: text("rate", "an expression string")?,
+        name,
+    })
+}
+
+/// z(0) of each state: its `initial` as a definition named after the state (so that
+/// later initials, the constants and the law may read it), evaluated at t = 0 at the
+/// initial state (with the initial errors).
+fn state_initials(
+    ctx: &Compile,
+    defs: &[Definition],
+    specs: &[StateSpec],
+    inputs: &[(&str, usize, usize)],
+    origins: &Origins,
+    profile: &Option<ReferenceProfile>,
+    start: &Start,
+) -> Result<Vec<DMatrix<f64>>, InputError> {
+    if specs.is_empty() {
+        return Ok(Vec::new());
+    }
+    let mut origins = Origins {
+        keys: origins.keys.clone(),
+    };
+    let mut all: Vec<Definition> = Vec::new();
+    for s in specs {
+        all.push(Definition::new(&s.name, &s.initial.0));
+        let key = format!("controller.states.{}.initial", s.name);
+        origins
+            .keys
+            .push((s.name.clone(), key, s.initial.1.clone()));
+    }
+    all.extend_from_slice(defs);
+    let program = ctx.compile(&all, inputs, &origins)?;
+    let mut ev = program.evaluator(&ctx.controller);
+    let (q0, qd0) = start.actual;
+    ev.set_state(0.0, q0, qd0);
+    if let Some(p) = profile {
+        for (i, v) in profile_at(p, 0.0).into_iter().enumerate() {
+            ev.set_input(i, DMatrix::from_vec(v.len(), 1, v));
+        }
+    }
+    specs
+        .iter()
+        .map(|s| {
+            let i = program.index(&s.name).expect("compiled");
+            ev.get(i)
+                .cloned()
+                .map_err(|e| origins.error(ctx.env.problem, &e.error, None))
+        })
+        .collect()
+}
+
+/// Each rate has its state's shape; the states with their entries.
+fn check_states(
+    p: &Problem,
+    program: &StepProgram,
+    specs: &[StateSpec],
+    initial: &[DMatrix<f64>],
+    origins: &Origins,
+) -> Result<Vec<ControllerState>, InputError> {
+    let mut out = Vec::new();
+    for (s, z0) in specs.iter().zip(initial) {
+        let rate = program.index(&format!("{}_dot", s.name)).expect("compiled");
+        let dims = z0.shape();
+        if program.dims(rate) != dims {
+            let (r, c) = program.dims(rate);
+            let (key, span) = origins.of(&format!("{}_dot", s.name));
+            return Err(p.error(
+                key,
+                span,
+                format!(
+                    "the rate is {r}×{c}, but the state `{}` is {}×{} (its initial value)",
+                    s.name, dims.0, dims.1
+                ),
+                Some("give the rate the shape of the state".into()),
+            ));
+        }
+        out.push(ControllerState {
+            name: s.name.clone(),
+            input: program.index(&s.name).expect("an input"),
+            rate,
+            dims,
+            initial: z0.iter().copied().collect(),
+        });
+    }
+    Ok(out)
+}
+
+/// `controller.error` is a column, and `error_rate` has its shape; their entries.
+fn check_error(
+    p: &Problem,
+    c: &ControllerSection,
+    program: &StepProgram,
+    origins: &Origins,
+) -> Result<(Option<usize>, Option<usize>), InputError> {
+    let error = program.index("error").filter(|_| c.error.is_some());
+    let rate = program
+        .index("error_rate")
+        .filter(|_| c.error_rate.is_some());
+    if rate.is_some() && error.is_none() {
+        return Err(p.key_error(
+            "controller.error_rate",
+            "`error_rate` is the rate of `error`, which is not given",
+            Some("add error = \"...\" (k×1), or remove error_rate"),
+        ));
+    }
+    let Some(e) = error else {
+        return Ok((None, None));
+    };
+    let (k, cols) = program.dims(e);
+    if cols != 1 {
+        let (key, span) = origins.of("error");
+        return Err(p.error(
+            key,
+            span,
+            format!("the tracked error is {k}×{cols}: it is a column"),
+            None,
+        ));
+    }
+    if let Some(r) = rate.filter(|&r| program.dims(r) != (k, 1)) {
+        let (key, span) = origins.of("error_rate");
+        let (a, b) = program.dims(r);
+        return Err(p.error(
+            key,
+            span,
+            format!("the error rate is {a}×{b}, the error {k}×1"),
+            None,
+        ));
+    }
+    Ok((error, rate))
+}
+
+/// Whether an expression names `word` (as a whole identifier).
+fn mentions(text: &str, word: &str) -> bool {
+    text.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+        .any(|w| w == word)
+}
+
+/// The regressor, when some definition reads `Y` or `a_Y`: over the exact `[robot]`,
+/// with a at the controller's model (`controller.model.mass_scale` applied).
+fn law_regressor(
+    env: &Env,
+    controller: &RobotModel,
+    defs: &[Definition],
+    specs: &[StateSpec],
+) -> Result<Option<super::regressor::Built>, InputError> {
+    let texts = defs.iter().map(|d| d.text.as_str()).chain(
+        specs
+            .iter()
+            .flat_map(|s| [s.initial.0.as_str(), s.rate.0.as_str()]),
+    );
+    if !texts
+        .into_iter()
+        .any(|t| mentions(t, "Y") || mentions(t, "a_Y"))
+    {
+        return Ok(None);
+    }
+    let p = env.problem;
+    let robot = p.doc.robot.as_ref().expect("read before the law");
+    let chain = crate::problem::robot::exact::sym_chain(p, robot).map_err(|e| {
+        p.key_error(
+            "robot",
+            format!("the regressor Y needs the exact model: {e:#}"),
+            None,
+        )
+    })?;
+    super::regressor::build(&chain, controller, &env.values)
+        .map(Some)
+        .map_err(|m| {
+            p.key_error(
+                "controller.tau",
+                format!("the regressor Y: {m}"),
+                Some("use M, S (or C), g instead of Y on this robot"),
+            )
+        })
+}
+
+/// The controller's model: `[robot]` with `controller.model.mass_scale` applied.
+fn controller_model(
+    env: &Env,
+    c: &ControllerSection,
+    model: &RobotModel,
+) -> Result<RobotModel, InputError> {
+    Ok(match c.model.as_ref().and_then(|m| m.mass_scale.as_ref()) {
+        Some(v) => {
+            let key = "controller.model.mass_scale";
+            let s = per_joint(env, v, key, model.dof(), Lower::NonNegative)?;
+            control::scaled_model(model, &s)
+        }
+        None => model.clone(),
+    })
 }
 
 /// τ is n×1, and so are q_d, qdot_d, qddot_d where the law defines them.

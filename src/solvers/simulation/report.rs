@@ -96,6 +96,8 @@ impl Units {
                 e.push(Quantity::Position.unit(kinds[k]));
             }
             e
+        } else if let Some(k) = law.error_len() {
+            vec![""; k]
         } else {
             kinds.iter().map(|k| Quantity::Position.unit(*k)).collect()
         };
@@ -225,13 +227,49 @@ fn setup_section(c: &Ctx, u: &Units) -> Section {
     setup
 }
 
-/// A written law: how its reference is given.
+/// A written law: how its reference is given, its states' z(0) and its regressor.
 fn push_written_law(setup: &mut Section, c: &Ctx) {
     let LawInput::User(law) = c.law else {
         return;
     };
     if let Some(r) = &law.reference {
         setup.push("reference", "reference", Value::Text(r.clone()));
+    }
+    for s in &law.states {
+        setup.push(
+            &format!("{}_0", s.name),
+            &format!("{}(0)", s.name),
+            Value::Vector(s.initial.clone()),
+        );
+    }
+    if let Some(a) = &law.regressor {
+        let terms: Vec<String> = a
+            .iter()
+            .enumerate()
+            .map(|(k, (e, _))| format!("a{} = {e}", k + 1))
+            .collect();
+        setup.push(
+            "regressor",
+            "Y(q, q̇, q̇_r, q̈_r) a = M q̈_r + S q̇_r + g",
+            Value::Text(format!(
+                "Y is {}×{}; {}",
+                c.model.dof(),
+                a.len(),
+                terms.join(", ")
+            )),
+        );
+        setup.push(
+            "a_Y",
+            "a_Y (the controller's model)",
+            Value::Vector(a.iter().map(|x| x.1).collect()),
+        );
+        setup.notes.push("regressor: the minimal parametrization of M q̈_r + S q̇_r + g in the standard parameters of each link (m_i, h_i = m_i c_i, I_i about the link frame's origin); a_Y at the controller's model".into());
+    }
+    if !law.states.is_empty() {
+        setup.notes.push(
+            "controller states: integrated with the plant, y = (q, q̇, z), at the same tolerances"
+                .into(),
+        );
     }
     setup.notes.push(
         "written law: compiled once from [controller], evaluated at every integrator stage with the controller's model at the current (t, q, q̇)".into(),
@@ -336,6 +374,13 @@ fn final_section(c: &Ctx, u: &Units) -> Section {
     }
     fin.push("tau", "τ(t_final)", Value::Vector(last.tau.clone()))
         .unit(&u.tau);
+    for (name, at, k) in state_layout(c.law) {
+        fin.push(
+            name,
+            &format!("{name}(t_final)"),
+            Value::Vector(last.states[at..at + k].to_vec()),
+        );
+    }
     if !last.tau_ext.is_empty() {
         fin.push(
             "tau_ext",
@@ -374,6 +419,9 @@ fn convergence_section(c: &Ctx, u: &Units) -> Section {
     for target in c.law.targets(n, m) {
         all &= push_target(&mut conv, &mut table, c, u, &target);
     }
+    for (name, at, k) in state_layout(c.law) {
+        push_state_rate(&mut conv, &mut table, c, name, at..at + k);
+    }
     let l2 = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
     let mut rates = vec![("qdot_norm", "‖q̇(t_final)‖", l2(&last.qd))];
     if !last.error_rate.is_empty() {
@@ -397,32 +445,32 @@ fn convergence_section(c: &Ctx, u: &Units) -> Section {
     conv
 }
 
-/// One target's final error, the time it stays within the tolerance, and its table row;
-/// whether it was reached.
-fn push_target(conv: &mut Section, table: &mut Table, c: &Ctx, u: &Units, target: &Target) -> bool {
+/// One monitored quantity of the convergence table: its key and label, its value per
+/// sample and its unit.
+struct Monitored<'a> {
+    key: String,
+    value_key: String,
+    label: String,
+    unit: Option<&'a str>,
+    f: &'a dyn Fn(&Sample) -> f64,
+}
+
+/// The quantity at t_final, the time after which it stays within the tolerance, and its
+/// table row (initial, final, largest and when, that time); whether it settled.
+fn push_monitored(conv: &mut Section, table: &mut Table, c: &Ctx, m: Monitored) -> bool {
     let samples = &c.traj.samples;
     let (first, last) = (&samples[0], samples.last().expect("recorded"));
-    let tol = c.opts.tolerance;
-    let e = |s: &Sample| norm(&s.error, &target.indices);
-    let (peak, peak_t) = arg_max(c.traj, e);
-    let last_out = samples.iter().rposition(|s| e(s) >= tol);
-    let within = match last_out {
+    let f = m.f;
+    let (peak, peak_t) = arg_max(c.traj, f);
+    let within = match samples.iter().rposition(|s| f(s) >= c.opts.tolerance) {
         None => Some(0.0),
         Some(i) if i + 1 < samples.len() => Some(samples[i + 1].t),
         Some(_) => None,
     };
-    let label = if target.key == "p" {
-        "‖p_d − p‖".to_string()
-    } else {
-        format!("|{0},d − {0}|", target.key)
-    };
-    conv.push(
-        &format!("{}_error", target.key),
-        &format!("{label} at t_final"),
-        Value::Scalar(e(last)),
-    )
-    .unit(u.error_unit(target));
-    let key = format!("{}_time", target.key);
+    let label = m.label;
+    let at_end = format!("{label} at t_final");
+    push_with(conv, &m.value_key, &at_end, Value::Scalar(f(last)), m.unit);
+    let key = format!("{}_time", m.key);
     match within {
         Some(t) => conv
             .push(&key, &format!("{label} < tol from t"), Value::Scalar(t))
@@ -435,13 +483,68 @@ fn push_target(conv: &mut Section, table: &mut Table, c: &Ctx, u: &Units, target
     };
     table.rows.push(vec![
         Cell::Text(label),
-        Cell::Num(e(first)),
-        Cell::Num(e(last)),
+        Cell::Num(f(first)),
+        Cell::Num(f(last)),
         Cell::Num(peak),
         Cell::Num(peak_t),
         within.map_or(Cell::Text("not reached".into()), Cell::Num),
     ]);
     within.is_some()
+}
+
+/// One target's final error, the time it stays within the tolerance, and its table row;
+/// whether it was reached.
+fn push_target(conv: &mut Section, table: &mut Table, c: &Ctx, u: &Units, target: &Target) -> bool {
+    let e = |s: &Sample| norm(&s.error, &target.indices);
+    let label = match target.key.as_str() {
+        "p" => "‖p_d − p‖".to_string(),
+        k if k.starts_with('e') => format!("|{k}|"),
+        k => format!("|{k},d − {k}|"),
+    };
+    let m = Monitored {
+        key: target.key.clone(),
+        value_key: format!("{}_error", target.key),
+        label,
+        unit: Some(u.error_unit(target)).filter(|x| !x.is_empty()),
+        f: &e,
+    };
+    push_monitored(conv, table, c, m)
+}
+
+/// The law's states: (name, offset in z, length).
+fn state_layout(law: &LawInput) -> Vec<(&str, usize, usize)> {
+    let LawInput::User(u) = law else {
+        return Vec::new();
+    };
+    let mut at = 0;
+    u.states
+        .iter()
+        .map(|s| {
+            let k = s.initial.len();
+            at += k;
+            (s.name.as_str(), at - k, k)
+        })
+        .collect()
+}
+
+/// One state's rate ‖ż‖: at t_final, and the time after which it stays within the
+/// tolerance (the state settles), with its table row.
+fn push_state_rate(
+    conv: &mut Section,
+    table: &mut Table,
+    c: &Ctx,
+    name: &str,
+    idx: std::ops::Range<usize>,
+) {
+    let r = |s: &Sample| norm(&s.state_rates, &idx.clone().collect::<Vec<_>>());
+    let m = Monitored {
+        key: name.to_string(),
+        value_key: format!("{name}_rate"),
+        label: format!("‖d{name}/dt‖"),
+        unit: None,
+        f: &r,
+    };
+    push_monitored(conv, table, c, m);
 }
 
 /// `task` (the largest end-effector deviation) and `singularity` (the margin along the
@@ -596,6 +699,15 @@ fn series(c: &Ctx, u: &Units) -> Vec<Series> {
     ));
     out.extend(error_series(c, u, &keep));
     out.extend(tau_ext_series(u, &keep));
+    for (name, at, k) in state_layout(c.law) {
+        out.push(mk(
+            name,
+            &format!("controller state {name}"),
+            name.to_string(),
+            lines(&|i| format!("{name}{}", i + 1), k, &|s, i| s.states[at + i]),
+            vec![],
+        ));
+    }
     out
 }
 
@@ -642,6 +754,8 @@ fn error_series(c: &Ctx, u: &Units, keep: &[&Sample]) -> Vec<Series> {
             l.push(format!("e_q{}", k + 1));
         }
         l
+    } else if let Some(k) = c.law.error_len() {
+        (1..=k).map(|i| format!("e{i}")).collect()
     } else {
         (1..=n).map(|i| format!("e_q{i}")).collect()
     };
