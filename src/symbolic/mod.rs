@@ -9,6 +9,7 @@
 //! - [`convert`]: from that grammar's [`grammar::Ast`] into the canonical ring;
 //! - [`order`]: the display order of terms, shared by the printers and the quotients;
 //! - [`print`](mod@print): course text notation, LaTeX and re-parseable infix;
+//! - [`product`]: the product form of the harmonics (`c2 s23`), for printing;
 //! - [`eval`]: exact substitution/evaluation and compiled fast f64 evaluation;
 //! - [`ratfun`]: quotients of expressions;
 //! - [`linalg`]: determinants and Cramer solves of small polynomial matrices;
@@ -30,6 +31,7 @@ pub mod linalg;
 pub mod number;
 pub mod order;
 pub mod print;
+pub mod product;
 pub mod ratfun;
 pub mod routh;
 pub mod sign;

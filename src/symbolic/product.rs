@@ -1,0 +1,380 @@
+//! The product form of an expression: the harmonics `cos(k·θ)`, `sin(k·θ)` of the
+//! canonical ring ([`super::expr`]) rewritten as products of the course's trig factors
+//! `c2`, `s2`, `c23 = cos(q2 + q3)`, `s23`, with like terms collected. The canonical
+//! (harmonic) form stays the one the ring computes with; this is a second, exact and
+//! deterministic way to print it (`M11` of a Puma is 64 harmonics such as
+//! `sin(2 q2 + q3 - q4 - q5)`, a few products of `c2`, `s23`, `c4`, ... here).
+//!
+//! # The angle basis (chosen from the frequencies present)
+//! Let J = (j_1 < … < j_r) be the joints that appear inside a harmonic of the expression.
+//! J is cut into blocks of consecutive members of J (a joint absent from every
+//! frequency, such as a prismatic one, does not separate its neighbours: `c124`). In a
+//! block (j_a, …, j_b) the basis angles are the sums from the block's first joint,
+//! φ_i = q_{j_a} + … + q_{j_i} (the angles a chain of parallel axes produces: q2, q2 + q3).
+//! A frequency restricted to the block has the coordinates n_i = k_{j_i} − k_{j_{i+1}}
+//! (n_b = k_{j_b}), so k·θ = Σ n_i φ_i over the blocks, exactly and uniquely.
+//!
+//! The blocks are chosen by the weight W = Σ_terms Σ_i |n_i| (the degree of the products
+//! each term expands into): start from singletons; for each boundary between neighbours
+//! of J, from the first to the last, join the two blocks it separates when that makes W
+//! strictly smaller. (A planar 3R's M, in c2, c3 and c23, keeps singletons; the Puma's
+//! joints 2 and 3 join into q2, q2 + q3.) The basis angles are independent (a unimodular
+//! change of the joint angles), so the form below is a normal form of the expression.
+//!
+//! # The normal form
+//! cos(n φ) = T_n(c_φ) and sin(n φ) = s_φ U_{n−1}(c_φ) (Chebyshev polynomials; sin is
+//! odd in n), products over the basis angles by the addition formulas, then like terms
+//! collected. Every s² is written 1 − c², so each sine factor has power 0 or 1: the
+//! expression is a unique sum of `coefficient · monomial · Π c_i^{p_i} s_i^{e_i}`,
+//! e_i ∈ {0, 1}. The map back ([`ProductForm::to_expr`]) multiplies the factors out in
+//! the ring and gives the identical canonical expression (a property test checks it).
+
+use num_bigint::BigInt;
+use num_rational::BigRational;
+use num_traits::{One, Zero};
+use std::collections::{BTreeMap, HashMap};
+
+use super::expr::{Expr, Freq, Harmonic, Monomial, Var};
+use super::number::Number;
+
+/// A product of trig factors of the basis angles: sorted `(angle index, cos power, sin
+/// power)` with sin power 0 or 1 and at least one power positive; empty for 1.
+#[derive(Clone, PartialEq, Eq, PartialOrd, Ord, Hash, Debug, Default)]
+pub struct TrigMono(Vec<(u16, u32, u32)>);
+
+impl TrigMono {
+    /// The factors `(angle index, cos power, sin power)`.
+    pub fn factors(&self) -> &[(u16, u32, u32)] {
+        &self.0
+    }
+
+    /// `true` for the empty product 1.
+    pub fn is_one(&self) -> bool {
+        self.0.is_empty()
+    }
+
+    /// Product of factors of disjoint angles, `self`'s all before `o`'s.
+    fn append(&self, o: &TrigMono) -> TrigMono {
+        let mut v = self.0.clone();
+        v.extend_from_slice(&o.0);
+        TrigMono(v)
+    }
+}
+
+/// A polynomial in the trig factors with integer coefficients.
+type TrigPoly = Vec<(TrigMono, BigInt)>;
+
+/// An expression in product form: `Σ c · monomial · Π c_i^p s_i^e` over the basis
+/// angles [`ProductForm::angles`].
+#[derive(Clone, PartialEq, Debug)]
+pub struct ProductForm {
+    angles: Vec<Freq>,
+    terms: BTreeMap<(Monomial, TrigMono), Number>,
+}
+
+impl ProductForm {
+    /// The product form of `e` in the basis chosen from its frequencies (module docs).
+    pub fn of(e: &Expr) -> ProductForm {
+        let blocks = choose_blocks(e);
+        let mut out = ProductForm {
+            angles: block_angles(&blocks),
+            terms: BTreeMap::new(),
+        };
+        let mut cache: HashMap<Freq, (TrigPoly, TrigPoly)> = HashMap::new();
+        for ((m, h), c) in e.terms() {
+            let (k, sin) = match h {
+                Harmonic::One => {
+                    out.add((m.clone(), TrigMono::default()), c.clone());
+                    continue;
+                }
+                Harmonic::Cos(k) => (k, false),
+                Harmonic::Sin(k) => (k, true),
+            };
+            let pair = cache
+                .entry(k.clone())
+                .or_insert_with(|| expand(&coordinates(&blocks, k)));
+            for (t, n) in if sin { &pair.1 } else { &pair.0 } {
+                out.add((m.clone(), t.clone()), c.scale(&BigRational::from(n.clone())));
+            }
+        }
+        out
+    }
+
+    fn add(&mut self, key: (Monomial, TrigMono), c: Number) {
+        use std::collections::btree_map::Entry;
+        match self.terms.entry(key) {
+            Entry::Vacant(v) => {
+                if !c.is_zero() {
+                    v.insert(c);
+                }
+            }
+            Entry::Occupied(mut o) => {
+                let s = o.get() + &c;
+                if s.is_zero() {
+                    o.remove();
+                } else {
+                    *o.get_mut() = s;
+                }
+            }
+        }
+    }
+
+    /// The basis angles φ_i (each a sum of joint angles with unit coefficients).
+    pub fn angles(&self) -> &[Freq] {
+        &self.angles
+    }
+
+    /// The terms `(monomial, trig factors, coefficient)`, in storage order.
+    pub fn terms(&self) -> impl Iterator<Item = (&Monomial, &TrigMono, &Number)> {
+        self.terms.iter().map(|((m, t), c)| (m, t, c))
+    }
+
+    /// Number of terms.
+    pub fn len(&self) -> usize {
+        self.terms.len()
+    }
+
+    /// No terms (the expression 0).
+    pub fn is_empty(&self) -> bool {
+        self.terms.is_empty()
+    }
+
+    /// The expression back in the canonical ring: every factor `c_i = cos(φ_i)`,
+    /// `s_i = sin(φ_i)` multiplied out (product-to-sum).
+    pub fn to_expr(&self) -> Expr {
+        let mut out = Expr::zero();
+        for ((m, t), c) in &self.terms {
+            let mut e = Expr::term(c.clone(), m.clone(), Harmonic::One);
+            for &(i, p, s) in t.factors() {
+                let pairs = self.angles[i as usize].pairs();
+                e = &e * &Expr::cos(pairs).powi(p);
+                e = &e * &Expr::sin(pairs).powi(s);
+            }
+            out += e;
+        }
+        out
+    }
+
+    /// The value at a point (`value(x)` of every variable; joint angles as q_j), in f64.
+    pub fn eval_f64(&self, value: impl Fn(Var) -> f64) -> f64 {
+        let phi: Vec<f64> = self
+            .angles
+            .iter()
+            .map(|k| k.pairs().iter().map(|&(j, c)| c as f64 * value(Var::q(j))).sum())
+            .collect();
+        let mut sum = 0.0;
+        for ((m, t), c) in &self.terms {
+            let mut x = c.to_f64();
+            for &(v, e) in m.factors() {
+                x *= value(v).powi(e as i32);
+            }
+            for &(i, p, s) in t.factors() {
+                let a = phi[i as usize];
+                x *= a.cos().powi(p as i32) * a.sin().powi(s as i32);
+            }
+            sum += x;
+        }
+        sum
+    }
+}
+
+/// The joints inside the harmonics of `e`, with the number of terms of each frequency.
+fn frequencies(e: &Expr) -> (Vec<u16>, BTreeMap<&Freq, u64>) {
+    let mut joints: Vec<u16> = Vec::new();
+    let mut freqs: BTreeMap<&Freq, u64> = BTreeMap::new();
+    for ((_, h), _) in e.terms() {
+        if let Some(k) = h.freq() {
+            *freqs.entry(k).or_default() += 1;
+            for &(j, _) in k.pairs() {
+                if let Err(i) = joints.binary_search(&j) {
+                    joints.insert(i, j);
+                }
+            }
+        }
+    }
+    (joints, freqs)
+}
+
+/// The blocks of the basis (module docs): consecutive runs of the joints present,
+/// joined greedily at each boundary while the weight W strictly decreases.
+fn choose_blocks(e: &Expr) -> Vec<Vec<u16>> {
+    let (joints, freqs) = frequencies(e);
+    let weight = |blocks: &[Vec<u16>]| -> u64 {
+        freqs
+            .iter()
+            .map(|(k, n)| n * coordinates(blocks, k).iter().map(|x| x.1.unsigned_abs() as u64).sum::<u64>())
+            .sum()
+    };
+    let mut blocks: Vec<Vec<u16>> = joints.iter().map(|&j| vec![j]).collect();
+    let mut w = weight(&blocks);
+    let mut i = 0;
+    while i + 1 < blocks.len() {
+        let mut joined = blocks.clone();
+        let next = joined.remove(i + 1);
+        joined[i].extend(next);
+        let wj = weight(&joined);
+        if wj < w {
+            blocks = joined;
+            w = wj;
+        } else {
+            i += 1;
+        }
+    }
+    blocks
+}
+
+/// φ_i of every block, in block order.
+fn block_angles(blocks: &[Vec<u16>]) -> Vec<Freq> {
+    let mut out = Vec::new();
+    for b in blocks {
+        for i in 0..b.len() {
+            let (k, _) = Freq::new(b[..=i].iter().map(|&j| (j, 1))).expect("a non-empty run");
+            out.push(k);
+        }
+    }
+    out
+}
+
+/// The non-zero coordinates `(angle index, n_i)` of k·θ = Σ n_i φ_i.
+fn coordinates(blocks: &[Vec<u16>], k: &Freq) -> Vec<(u16, i64)> {
+    let mut out = Vec::new();
+    let mut index = 0u16;
+    for b in blocks {
+        for (i, &j) in b.iter().enumerate() {
+            let next = b.get(i + 1).map_or(0, |&j2| k.coeff(j2));
+            let n = k.coeff(j) as i64 - next as i64;
+            if n != 0 {
+                out.push((index, n));
+            }
+            index += 1;
+        }
+    }
+    out
+}
+
+/// `(cos, sin)` of Σ n_i φ_i as polynomials in the trig factors (normal form).
+fn expand(coords: &[(u16, i64)]) -> (TrigPoly, TrigPoly) {
+    let mut cos: TrigPoly = vec![(TrigMono::default(), BigInt::one())];
+    let mut sin: TrigPoly = Vec::new();
+    for &(i, n) in coords {
+        let (ca, sa) = multiple_angle(i, n);
+        // cos(A + B) = cos A cos B − sin A sin B, sin(A + B) = sin A cos B + cos A sin B.
+        let c = sub(&times(&cos, &ca), &times(&sin, &sa));
+        let s = add(&times(&sin, &ca), &times(&cos, &sa));
+        (cos, sin) = (c, s);
+    }
+    (cos, sin)
+}
+
+/// cos(n φ_i) = T_|n|(c_i), sin(n φ_i) = sign(n) s_i U_{|n|−1}(c_i).
+fn multiple_angle(i: u16, n: i64) -> (TrigPoly, TrigPoly) {
+    let m = n.unsigned_abs() as usize;
+    if m == 0 {
+        return (vec![(TrigMono::default(), BigInt::one())], Vec::new());
+    }
+    // Chebyshev recurrences: P_{k+1} = 2x P_k − P_{k−1}; T_0 = 1, T_1 = x; U_0 = 1, U_1 = 2x.
+    let step = |a: &[BigInt], b: &[BigInt]| -> Vec<BigInt> {
+        let mut out = vec![BigInt::zero(); a.len() + 1];
+        for (p, x) in a.iter().enumerate() {
+            out[p + 1] += x * 2;
+        }
+        for (p, x) in b.iter().enumerate() {
+            out[p] -= x;
+        }
+        out
+    };
+    let (mut t0, mut t1) = (vec![BigInt::one()], vec![BigInt::zero(), BigInt::one()]);
+    let (mut u0, mut u1) = (vec![BigInt::one()], vec![BigInt::zero(), BigInt::from(2)]);
+    for _ in 1..m {
+        (t0, t1) = (t1.clone(), step(&t1, &t0));
+        (u0, u1) = (u1.clone(), step(&u1, &u0));
+    }
+    let t = if m == 0 { t0 } else { t1 };
+    let sign = if n < 0 { -BigInt::one() } else { BigInt::one() };
+    let poly = |coefs: &[BigInt], s: u32, sign: &BigInt| -> TrigPoly {
+        coefs
+            .iter()
+            .enumerate()
+            .filter(|(_, x)| !x.is_zero())
+            .map(|(p, x)| {
+                let mono = if p == 0 && s == 0 {
+                    TrigMono::default()
+                } else {
+                    TrigMono(vec![(i, p as u32, s)])
+                };
+                (mono, x * sign)
+            })
+            .collect()
+    };
+    (poly(&t, 0, &BigInt::one()), poly(&u0, 1, &sign))
+}
+
+/// Product of polynomials in disjoint angles (`a`'s angles all before `b`'s).
+fn times(a: &TrigPoly, b: &TrigPoly) -> TrigPoly {
+    let mut out = Vec::with_capacity(a.len() * b.len());
+    for (ma, ca) in a {
+        for (mb, cb) in b {
+            out.push((ma.append(mb), ca * cb));
+        }
+    }
+    out
+}
+
+fn combine(a: &TrigPoly, b: &TrigPoly, sign: i32) -> TrigPoly {
+    let mut map: BTreeMap<TrigMono, BigInt> = a.iter().cloned().collect();
+    for (m, c) in b {
+        let e = map.entry(m.clone()).or_default();
+        if sign > 0 {
+            *e += c;
+        } else {
+            *e -= c;
+        }
+    }
+    map.into_iter().filter(|(_, c)| !c.is_zero()).collect()
+}
+
+fn add(a: &TrigPoly, b: &TrigPoly) -> TrigPoly {
+    combine(a, b, 1)
+}
+
+fn sub(a: &TrigPoly, b: &TrigPoly) -> TrigPoly {
+    combine(a, b, -1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::symbolic::convert::{parse_expr, Symbols};
+
+    fn ex(s: &str) -> Expr {
+        parse_expr(s, &Symbols::default()).unwrap()
+    }
+
+    #[test]
+    fn multiple_angles_are_chebyshev() {
+        // cos 3φ = 4c³ − 3c, sin 3φ = s (4c² − 1), sin(−2φ) = −2 s c.
+        let (c, s) = multiple_angle(0, 3);
+        assert_eq!(c.len(), 2);
+        assert!(c.contains(&(TrigMono(vec![(0, 3, 0)]), BigInt::from(4))));
+        assert!(s.contains(&(TrigMono(vec![(0, 0, 1)]), BigInt::from(-1))));
+        let (_, s) = multiple_angle(0, -2);
+        assert_eq!(s, vec![(TrigMono(vec![(0, 1, 1)]), BigInt::from(-2))]);
+    }
+
+    #[test]
+    fn parallel_joints_join_into_one_block() {
+        // Products of c2, c23 give 2 q2 + q3, q3, 2 q2 + 2 q3: the basis q2, q2 + q3.
+        let e = ex("a*cos(q2)*cos(q2 + q3) + b*cos(q2 + q3)^2 + cos(q2)^2");
+        let p = ProductForm::of(&e);
+        let names: Vec<_> = p.angles().iter().map(|k| k.pairs().to_vec()).collect();
+        assert_eq!(names, vec![vec![(2, 1)], vec![(2, 1), (3, 1)]]);
+        assert_eq!(p.len(), 3);
+        assert_eq!(p.to_expr(), e);
+        // A planar 3R's M: c2, c3, c23 keep the singletons q2, q3.
+        let m = ex("a + b*cos(q2) + c*cos(q3) + d*cos(q2 + q3)");
+        let p = ProductForm::of(&m);
+        assert_eq!(p.angles().len(), 2);
+        assert_eq!(p.len(), 5);
+        assert_eq!(p.to_expr(), m);
+    }
+}
