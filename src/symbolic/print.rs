@@ -12,6 +12,12 @@
 //!   [`super::convert`] to the identical expression (SymPy's `parse_expr` reads it with
 //!   the `convert_xor` transformation).
 //!
+//! [`to_notations`] prints the three notations together, in the process's [`TrigForm`]:
+//! the harmonic form above, or the product form of [`super::product`] (`c2 s23`,
+//! `cos(q2)^2*sin(q2 + q3)` in infix, which parses back to the same expression), by
+//! default the product form where it has fewer terms. [`to_text`], [`to_latex`] and
+//! [`to_infix`] always print the harmonic form.
+//!
 //! Order is by variable names, never by interning order, so output is deterministic.
 
 use num_bigint::BigInt;
@@ -19,9 +25,12 @@ use num_integer::Integer;
 use num_rational::BigRational;
 use num_traits::{One, Signed, ToPrimitive, Zero};
 
-use super::expr::{Expr, Freq, Harmonic, Var, VarKind};
+use std::sync::atomic::{AtomicU8, Ordering};
+
+use super::expr::{Expr, Freq, Harmonic, Monomial, Var, VarKind};
 use super::number::{float_text, Number};
 use super::order::harmonic_key;
+use super::product::{ProductForm, TrigMono};
 use super::ratfun::RatFun;
 
 /// Options of the course text notation.
@@ -66,24 +75,67 @@ pub struct Notations {
     pub text: String,
     pub infix: String,
     pub latex: String,
+    /// The number of terms printed (of the product form when that is the one printed).
+    pub terms: usize,
 }
 
-/// [`to_text`], [`to_infix`] and [`to_latex`] of one expression, computed together.
+/// How [`to_notations`] prints the harmonics of an expression (`--trig`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum TrigForm {
+    /// The product form where it has fewer terms than the harmonic form, else the
+    /// harmonic form (which is the course's `c2`, `c23`, `c123` for planar chains).
+    #[default]
+    Auto = 0,
+    /// Always the product form of [`super::product`] (`c2 s23`).
+    Product = 1,
+    /// Always the canonical harmonics (`cos(2 q2 + q3)`).
+    Harmonic = 2,
+}
+
+/// The form [`to_notations`] uses, for the whole process.
+static TRIG_FORM: AtomicU8 = AtomicU8::new(TrigForm::Auto as u8);
+
+/// Sets the form of [`to_notations`] and [`to_notations_with`] for the whole process:
+/// the command line's `--trig`, set once before any solving.
+pub fn set_trig_form(form: TrigForm) {
+    TRIG_FORM.store(form as u8, Ordering::Relaxed);
+}
+
+/// The form [`to_notations`] uses ([`set_trig_form`]; [`TrigForm::Auto`] unless set).
+pub fn trig_form() -> TrigForm {
+    match TRIG_FORM.load(Ordering::Relaxed) {
+        1 => TrigForm::Product,
+        2 => TrigForm::Harmonic,
+        _ => TrigForm::Auto,
+    }
+}
+
+/// [`to_text`], [`to_infix`] and [`to_latex`] of one expression, computed together, in
+/// the process's [`trig_form`].
 pub fn to_notations(e: &Expr) -> Notations {
     to_notations_with(e, &TextOptions::default())
 }
 
-/// [`to_text_with`], [`to_infix`] and [`to_latex`] of one expression, computed together.
+/// [`to_text_with`], [`to_infix`] and [`to_latex`] of one expression, computed together,
+/// in the process's [`trig_form`].
 pub fn to_notations_with(e: &Expr, opts: &TextOptions) -> Notations {
-    let view = View::new(e, true);
-    let mut text = String::new();
-    let mut latex = String::new();
-    let mut infix = String::new();
-    let groups = view.groups();
-    view.render_groups(&groups, &mut text, Notation::Text(opts.unicode_dots));
-    view.render_groups(&groups, &mut latex, Notation::Latex);
-    view.infix(&mut infix);
-    Notations { text, infix, latex }
+    to_notations_in(e, opts, trig_form())
+}
+
+/// The three notations of `e` in the trig form `form`: the harmonic form is the one of
+/// [`to_text_with`], [`to_infix`] and [`to_latex`]; the product form prints the
+/// [`ProductForm`] of `e` (its infix parses back to `e` itself).
+pub fn to_notations_in(e: &Expr, opts: &TextOptions, form: TrigForm) -> Notations {
+    let product = match form {
+        _ if e.is_polynomial() => None,
+        TrigForm::Harmonic => None,
+        TrigForm::Product => Some(ProductForm::of(e)),
+        TrigForm::Auto => Some(ProductForm::of(e)).filter(|p| p.len() < e.len()),
+    };
+    match &product {
+        Some(p) => View::of_product(p, true).notations(opts),
+        None => View::new(e, true).notations(opts),
+    }
 }
 
 impl RatFun {
@@ -146,9 +198,9 @@ struct Vars {
 }
 
 impl Vars {
-    fn new(e: &Expr, latex: bool) -> Vars {
+    fn new<'m>(monomials: impl Iterator<Item = &'m Monomial>, latex: bool) -> Vars {
         let mut ids: Vec<Var> = Vec::new();
-        for ((m, _), _) in e.terms() {
+        for m in monomials {
             for &(v, _) in m.factors() {
                 if let Err(i) = ids.binary_search(&v) {
                     ids.insert(i, v);
@@ -193,22 +245,60 @@ impl Vars {
             .binary_search(&v)
             .expect("a variable of the expression")]
     }
+
+    /// A monomial as `(rank, power)` pairs in display order.
+    fn disp(&self, m: &Monomial) -> Disp {
+        let mut disp: Disp = m
+            .factors()
+            .iter()
+            .map(|&(v, p)| (self.rank(v), p))
+            .collect();
+        disp.sort_unstable();
+        disp
+    }
 }
 
 /// A monomial as `(display rank, power)` pairs in display order.
 type Disp = Vec<(u32, u32)>;
 
+/// The trigonometric part of a printed term: a harmonic (harmonic form) or a product of
+/// the basis angles' factors (product form); one view holds one kind.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Trig<'a> {
+    H(&'a Harmonic),
+    P(&'a TrigMono),
+}
+
+impl Trig<'_> {
+    fn is_one(self) -> bool {
+        match self {
+            Trig::H(h) => *h == Harmonic::One,
+            Trig::P(t) => t.is_one(),
+        }
+    }
+
+    /// Display order: 1 first, then by frequency (cos before sin) or by factors.
+    fn cmp(self, o: Trig) -> std::cmp::Ordering {
+        match (self, o) {
+            (Trig::H(a), Trig::H(b)) => harmonic_key(a).cmp(&harmonic_key(b)),
+            (Trig::P(a), Trig::P(b)) => a.cmp(b),
+            (Trig::H(_), Trig::P(_)) => std::cmp::Ordering::Less,
+            (Trig::P(_), Trig::H(_)) => std::cmp::Ordering::Greater,
+        }
+    }
+}
+
 struct Term<'a> {
     disp: Disp,
-    h: &'a Harmonic,
+    h: Trig<'a>,
     c: &'a Number,
 }
 
-/// Terms with a common function of q (harmonic × joint/free-variable monomial) and
+/// Terms with a common function of q (trig part × joint/free-variable monomial) and
 /// their parameter monomials, in display order.
 struct Group<'t> {
     outer: &'t [(u32, u32)],
-    h: &'t Harmonic,
+    h: Trig<'t>,
     inner: Vec<(&'t [(u32, u32)], &'t Number)>,
 }
 
@@ -217,39 +307,70 @@ struct Group<'t> {
 struct View<'a> {
     vars: Vars,
     terms: Vec<Term<'a>>,
+    /// The basis angles of a product form (empty for the harmonic form).
+    angles: &'a [Freq],
 }
 
 impl<'a> View<'a> {
     fn new(e: &'a Expr, latex: bool) -> View<'a> {
-        let vars = Vars::new(e, latex);
+        let vars = Vars::new(e.terms().map(|((m, _), _)| m), latex);
         let terms = e
             .terms()
-            .map(|((m, h), c)| {
-                let mut disp: Disp = m
-                    .factors()
-                    .iter()
-                    .map(|&(v, p)| (vars.rank(v), p))
-                    .collect();
-                disp.sort_unstable();
-                Term { disp, h, c }
+            .map(|((m, h), c)| Term {
+                disp: vars.disp(m),
+                h: Trig::H(h),
+                c,
             })
             .collect();
-        View { vars, terms }
+        View {
+            vars,
+            terms,
+            angles: &[],
+        }
+    }
+
+    fn of_product(p: &'a ProductForm, latex: bool) -> View<'a> {
+        let vars = Vars::new(p.terms().map(|(m, _, _)| m), latex);
+        let terms = p
+            .terms()
+            .map(|(m, t, c)| Term {
+                disp: vars.disp(m),
+                h: Trig::P(t),
+                c,
+            })
+            .collect();
+        View {
+            vars,
+            terms,
+            angles: p.angles(),
+        }
+    }
+
+    /// The three notations, sharing one grouping.
+    fn notations(&self, opts: &TextOptions) -> Notations {
+        let mut text = String::new();
+        let mut latex = String::new();
+        let mut infix = String::new();
+        let groups = self.groups();
+        self.render_groups(&groups, &mut text, Notation::Text(opts.unicode_dots));
+        self.render_groups(&groups, &mut latex, Notation::Latex);
+        self.infix(&mut infix);
+        Notations {
+            text,
+            infix,
+            latex,
+            terms: self.terms.len(),
+        }
     }
 
     /// Plain infix, one term at a time in display order.
     fn infix(&self, out: &mut String) {
         let mut order: Vec<&Term> = self.terms.iter().collect();
-        order.sort_by(|a, b| {
-            harmonic_key(a.h)
-                .cmp(&harmonic_key(b.h))
-                .then_with(|| a.disp.cmp(&b.disp))
-        });
+        order.sort_by(|a, b| a.h.cmp(b.h).then_with(|| a.disp.cmp(&b.disp)));
         for (i, t) in order.iter().enumerate() {
             push_sign(out, i, t.c.leading_sign() < 0);
-            let has_factors = !t.disp.is_empty() || *t.h != Harmonic::One;
             let mut first = true;
-            if !is_plus_minus_one(t.c) || !has_factors {
+            if !is_plus_minus_one(t.c) || (t.disp.is_empty() && t.h.is_one()) {
                 push_abs_infix(out, t.c);
                 first = false;
             }
@@ -263,20 +384,42 @@ impl<'a> View<'a> {
                     push_u(out, '^', p);
                 }
             }
-            let (f, k) = match t.h {
-                Harmonic::One => continue,
-                Harmonic::Cos(k) => ("cos(", k),
-                Harmonic::Sin(k) => ("sin(", k),
-            };
-            if !first {
-                out.push('*');
-            }
-            out.push_str(f);
-            push_angle(out, k, "*", "q", "");
-            out.push(')');
+            self.infix_trig(out, t.h, first);
         }
         if self.terms.is_empty() {
             out.push('0');
+        }
+    }
+
+    /// `cos(q2 + q3)` or `cos(q2)^2*sin(q2 + q3)` after a term's other factors.
+    fn infix_trig(&self, out: &mut String, h: Trig, mut first: bool) {
+        let mut factor = |f: &str, k: &Freq, p: u32| {
+            if !first {
+                out.push('*');
+            }
+            first = false;
+            out.push_str(f);
+            push_angle(out, k, "*", "q", "");
+            out.push(')');
+            if p != 1 {
+                push_u(out, '^', p);
+            }
+        };
+        match h {
+            Trig::H(Harmonic::One) => {}
+            Trig::H(Harmonic::Cos(k)) => factor("cos(", k, 1),
+            Trig::H(Harmonic::Sin(k)) => factor("sin(", k, 1),
+            Trig::P(t) => {
+                for &(i, s, p) in t.factors() {
+                    let k = &self.angles[i as usize];
+                    if p > 0 {
+                        factor("cos(", k, p);
+                    }
+                    if s > 0 {
+                        factor("sin(", k, s);
+                    }
+                }
+            }
         }
     }
 
@@ -285,8 +428,7 @@ impl<'a> View<'a> {
         let split = |t: &Term| t.disp.partition_point(|&(r, _)| r < self.vars.params);
         let mut order: Vec<(&Term, usize)> = self.terms.iter().map(|t| (t, split(t))).collect();
         order.sort_by(|(a, sa), (b, sb)| {
-            harmonic_key(a.h)
-                .cmp(&harmonic_key(b.h))
+            a.h.cmp(b.h)
                 .then_with(|| a.disp[*sa..].cmp(&b.disp[*sb..]))
                 .then_with(|| a.disp[..*sa].cmp(&b.disp[..*sb]))
         });
@@ -310,12 +452,13 @@ impl<'a> View<'a> {
         self.render_groups(&groups, out, nt);
     }
 
+    /// The groups in turn: a group of one term (or the constant part) term by term, the
+    /// others factored ([`View::render_factored`]).
     fn render_groups(&self, groups: &[Group], out: &mut String, nt: Notation) {
         let mut i = 0;
         for g in groups {
-            let outer_empty = g.outer.is_empty() && *g.h == Harmonic::One;
+            let outer_empty = g.outer.is_empty() && g.h.is_one();
             if g.inner.len() == 1 || outer_empty {
-                // One term, or the constant part term by term.
                 for &(im, c) in &g.inner {
                     push_sign(out, i, c.leading_sign() < 0);
                     i += 1;
@@ -323,65 +466,72 @@ impl<'a> View<'a> {
                     self.product(out, nt, c, has_factors, |f| {
                         f.mono(im);
                         f.mono(g.outer);
-                        f.harmonic(g.h);
+                        f.trig(g.h, self.angles);
                     });
                 }
-                continue;
+            } else {
+                self.render_factored(g, out, i, nt);
+                i += 1;
             }
-            // c · g · (rest) · outer, with rest's display-first coefficient positive.
-            let mut gcd: Disp = g.inner[0].0.to_vec();
-            for (m, _) in &g.inner[1..] {
-                if gcd.is_empty() {
-                    break;
-                }
-                gcd.retain_mut(|(r, p)| match m.binary_search_by_key(r, |x| x.0) {
-                    Ok(j) => {
-                        *p = (*p).min(m[j].1);
-                        true
-                    }
-                    Err(_) => false,
-                });
-            }
-            let content = rational_content(g.inner.iter().map(|x| x.1));
-            let mut rest: Vec<(Disp, &Number)> = g
-                .inner
-                .iter()
-                .map(|&(m, c)| (div_disp(m, &gcd), c))
-                .collect();
-            rest.sort_by(|a, b| a.0.cmp(&b.0));
-            let neg = rest[0].1.leading_sign() < 0;
-            let inv = (!content.is_one()).then(|| content.recip());
-            push_sign(out, i, neg);
-            i += 1;
-            self.product(out, nt, &Number::rational(content), true, |f| {
-                f.mono(&gcd);
-                f.sep();
-                f.out.push_str(match nt {
-                    Notation::Text(_) => "(",
-                    Notation::Latex => "\\left(",
-                });
-                for (j, (m, c)) in rest.iter().enumerate() {
-                    push_sign(f.out, j, (c.leading_sign() < 0) != neg);
-                    let scaled;
-                    let c = match &inv {
-                        Some(q) => {
-                            scaled = c.scale(q);
-                            &scaled
-                        }
-                        None => *c,
-                    };
-                    self.product(f.out, nt, c, !m.is_empty(), |f| f.mono(m));
-                }
-                f.out.push_str(match nt {
-                    Notation::Text(_) => ")",
-                    Notation::Latex => "\\right)",
-                });
-                f.mono(g.outer);
-                f.harmonic(g.h);
-            });
         }
         if i == 0 {
             out.push('0');
+        }
+    }
+
+    /// `c · g · (rest) · outer` for the i-th printed term: the rational content c and the
+    /// monomial gcd g of the parameter polynomial out, rest's display-first coefficient
+    /// positive.
+    fn render_factored(&self, g: &Group, out: &mut String, i: usize, nt: Notation) {
+        let gcd = disp_gcd(&g.inner);
+        let content = rational_content(g.inner.iter().map(|x| x.1));
+        let mut rest: Vec<(Disp, &Number)> = g
+            .inner
+            .iter()
+            .map(|&(m, c)| (div_disp(m, &gcd), c))
+            .collect();
+        rest.sort_by(|a, b| a.0.cmp(&b.0));
+        let neg = rest[0].1.leading_sign() < 0;
+        let inv = (!content.is_one()).then(|| content.recip());
+        push_sign(out, i, neg);
+        self.product(out, nt, &Number::rational(content), true, |f| {
+            f.mono(&gcd);
+            f.sep();
+            f.out.push_str(match nt {
+                Notation::Text(_) => "(",
+                Notation::Latex => "\\left(",
+            });
+            self.render_rest(f.out, nt, &rest, neg, inv.as_ref());
+            f.out.push_str(match nt {
+                Notation::Text(_) => ")",
+                Notation::Latex => "\\right)",
+            });
+            f.mono(g.outer);
+            f.trig(g.h, self.angles);
+        });
+    }
+
+    /// The parameter polynomial inside the parentheses, each coefficient times `inv`
+    /// (the inverse content) and its sign relative to the group's sign `neg`.
+    fn render_rest(
+        &self,
+        out: &mut String,
+        nt: Notation,
+        rest: &[(Disp, &Number)],
+        neg: bool,
+        inv: Option<&BigRational>,
+    ) {
+        for (j, (m, c)) in rest.iter().enumerate() {
+            push_sign(out, j, (c.leading_sign() < 0) != neg);
+            let scaled;
+            let c = match inv {
+                Some(q) => {
+                    scaled = c.scale(q);
+                    &scaled
+                }
+                None => *c,
+            };
+            self.product(out, nt, c, !m.is_empty(), |f| f.mono(m));
         }
     }
 
@@ -412,6 +562,24 @@ impl<'a> View<'a> {
             Trail::Text(t) => out.push_str(&t),
         }
     }
+}
+
+/// The greatest common monomial (minimum powers) of the parameter monomials of a group.
+fn disp_gcd(inner: &[(&[(u32, u32)], &Number)]) -> Disp {
+    let mut gcd: Disp = inner[0].0.to_vec();
+    for (m, _) in &inner[1..] {
+        if gcd.is_empty() {
+            break;
+        }
+        gcd.retain_mut(|(r, p)| match m.binary_search_by_key(r, |x| x.0) {
+            Ok(j) => {
+                *p = (*p).min(m[j].1);
+                true
+            }
+            Err(_) => false,
+        });
+    }
+    gcd
 }
 
 /// Writes the factors of one product, space-separated.
@@ -448,22 +616,50 @@ impl Factors<'_> {
                         }
                         _ => push_latex_var(self.out, kind),
                     }
-                    if p != 1 {
-                        self.out.push_str("^{");
-                        push_u(self.out, ' ', p);
-                        self.out.push('}');
+                    self.power(p);
+                }
+            }
+        }
+    }
+
+    /// `^2` (text) or `^{2}` (LaTeX) for p ≠ 1.
+    fn power(&mut self, p: u32) {
+        if p == 1 {
+            return;
+        }
+        match self.nt {
+            Notation::Text(_) => push_u(self.out, '^', p),
+            Notation::Latex => {
+                self.out.push_str("^{");
+                push_u(self.out, ' ', p);
+                self.out.push('}');
+            }
+        }
+    }
+
+    /// A harmonic, or the factors `c2^2 s23` of a product (`angles`: its basis).
+    fn trig(&mut self, h: Trig, angles: &[Freq]) {
+        match h {
+            Trig::H(Harmonic::One) => {}
+            Trig::H(Harmonic::Cos(k)) => self.trig_factor('c', k, 1),
+            Trig::H(Harmonic::Sin(k)) => self.trig_factor('s', k, 1),
+            Trig::P(t) => {
+                for &(i, s, p) in t.factors() {
+                    let k = &angles[i as usize];
+                    if p > 0 {
+                        self.trig_factor('c', k, p);
+                    }
+                    if s > 0 {
+                        self.trig_factor('s', k, s);
                     }
                 }
             }
         }
     }
 
-    fn harmonic(&mut self, h: &Harmonic) {
-        let (f, k) = match h {
-            Harmonic::One => return,
-            Harmonic::Cos(k) => ('c', k),
-            Harmonic::Sin(k) => ('s', k),
-        };
+    /// `c124` / `c_{124}` for unit coefficients on joints below 10, else `cos(q2 - q4)`
+    /// (`f`: 'c' or 's'), to the power p.
+    fn trig_factor(&mut self, f: char, k: &Freq, p: u32) {
         self.sep();
         let out = &mut *self.out;
         let unit = k.pairs().iter().all(|&(j, c)| c == 1 && j < 10);
@@ -489,6 +685,7 @@ impl Factors<'_> {
                 out.push(')');
             }
         }
+        self.power(p);
     }
 }
 
@@ -592,51 +789,74 @@ fn push_coef_lead<'c>(
     has_factors: bool,
 ) -> (bool, Trail<'c>) {
     if c.is_float() {
-        let x = c.to_f64().abs();
-        let written = !(x == 1.0 && has_factors);
-        if written {
-            match nt {
-                Notation::Latex => out.push_str(&float_latex(x)),
-                Notation::Text(_) => out.push_str(&float_short(x)),
-            }
-        }
-        return (written, Trail::None);
+        return (
+            push_float_lead(out, nt, c.to_f64().abs(), has_factors),
+            Trail::None,
+        );
     }
     if let Some(q) = c.as_rational() {
-        let (n, d) = (q.numer(), q.denom());
-        let unit = n.magnitude().is_one();
-        return match nt {
-            Notation::Latex if !d.is_one() => {
-                out.push_str("\\frac{");
-                push_abs_int(out, n);
-                out.push_str("}{");
-                push_int(out, d);
-                out.push('}');
-                (true, Trail::None)
-            }
-            _ => {
-                let written = !(unit && has_factors);
-                if written {
-                    push_abs_int(out, n);
-                }
-                let trail = if d.is_one() {
-                    Trail::None
-                } else {
-                    Trail::Den(d)
-                };
-                (written, trail)
-            }
-        };
+        return push_rational_lead(out, nt, q, has_factors);
     }
+    let (lead, trail) = radical_lead(nt, c, has_factors);
+    out.push_str(&lead);
+    (!lead.is_empty(), Trail::Text(trail))
+}
+
+/// A float |c| = x (omitted for 1 with factors): 12 significant digits.
+fn push_float_lead(out: &mut String, nt: Notation, x: f64, has_factors: bool) -> bool {
+    let written = !(x == 1.0 && has_factors);
+    if written {
+        match nt {
+            Notation::Latex => out.push_str(&float_latex(x)),
+            Notation::Text(_) => out.push_str(&float_short(x)),
+        }
+    }
+    written
+}
+
+/// A rational |q|: `\frac{n}{d}` in LaTeX, else the numerator now and `/d` after the
+/// factors.
+fn push_rational_lead<'c>(
+    out: &mut String,
+    nt: Notation,
+    q: &'c BigRational,
+    has_factors: bool,
+) -> (bool, Trail<'c>) {
+    let (n, d) = (q.numer(), q.denom());
+    if matches!(nt, Notation::Latex) && !d.is_one() {
+        out.push_str("\\frac{");
+        push_abs_int(out, n);
+        out.push_str("}{");
+        push_int(out, d);
+        out.push('}');
+        return (true, Trail::None);
+    }
+    let written = !(n.magnitude().is_one() && has_factors);
+    if written {
+        push_abs_int(out, n);
+    }
+    let trail = if d.is_one() {
+        Trail::None
+    } else {
+        Trail::Den(d)
+    };
+    (written, trail)
+}
+
+/// An irrational |c| over its common denominator: `(lead, trail)`, `sqrt(2)` and `/4`
+/// in text, `\frac{\sqrt{2}}{4}` in LaTeX (a lead of 1 with factors is omitted).
+fn radical_lead(nt: Notation, c: &Number, has_factors: bool) -> (String, String) {
     let (num, den) = common_denominator(&split_sign(c).1);
-    let (lead, trail) = match nt {
+    let drop_one = |lead: String| {
+        if lead == "1" && has_factors {
+            String::new()
+        } else {
+            lead
+        }
+    };
+    match nt {
         Notation::Text(_) => {
-            let lead = numerator_text(&num, "sqrt(", ")", "(", ")");
-            let lead = if lead == "1" && has_factors {
-                String::new()
-            } else {
-                lead
-            };
+            let lead = drop_one(numerator_text(&num, "sqrt(", ")", "(", ")"));
             let trail = if den.is_one() {
                 String::new()
             } else {
@@ -647,19 +867,12 @@ fn push_coef_lead<'c>(
         Notation::Latex => {
             let lead = numerator_text(&num, "\\sqrt{", "}", "\\left(", "\\right)");
             if den.is_one() {
-                let lead = if lead == "1" && has_factors {
-                    String::new()
-                } else {
-                    lead
-                };
-                (lead, String::new())
+                (drop_one(lead), String::new())
             } else {
                 (format!("\\frac{{{lead}}}{{{den}}}"), String::new())
             }
         }
-    };
-    out.push_str(&lead);
-    (!lead.is_empty(), Trail::Text(trail))
+    }
 }
 
 /// `q1`, `qd1`, `qdd1` or the symbol's name.
@@ -909,6 +1122,32 @@ mod tests {
             assert_eq!(n.infix, to_infix(&e));
             assert_eq!(n.latex, to_latex(&e));
         }
+    }
+
+    #[test]
+    fn product_form_in_three_notations() {
+        let e = ex("a*cos(q2)*cos(q2 + q3) + b*sin(q2 + q3)^2 - 2*cos(q2)^2*qd1");
+        let h = to_notations_in(&e, &TextOptions::default(), TrigForm::Harmonic);
+        assert_eq!(h.text, to_text(&e));
+        assert_eq!(h.terms, e.len());
+        let p = to_notations_in(&e, &TextOptions::default(), TrigForm::Product);
+        assert_eq!(p.text, "b + a c2 c23 - 2 qd1 c2^2 - b c23^2");
+        assert_eq!(
+            p.infix,
+            "b + a*cos(q2)*cos(q2 + q3) - 2*qd1*cos(q2)^2 - b*cos(q2 + q3)^2"
+        );
+        assert_eq!(
+            p.latex,
+            "b + a c_{2} c_{23} - 2 \\dot q_{1} c_{2}^{2} - b c_{23}^{2}"
+        );
+        assert_eq!(p.terms, 4);
+        assert_eq!(parse_expr(&p.infix, &Symbols::default()).unwrap(), e);
+        let auto = to_notations_in(&e, &TextOptions::default(), TrigForm::Auto);
+        assert_eq!(auto, if p.terms < h.terms { p } else { h });
+        // A planar chain's harmonics are the course's form already: auto keeps them.
+        let m = ex("a + b*cos(q2) + c*cos(q3) + d*cos(q2 + q3)");
+        let auto = to_notations_in(&m, &TextOptions::default(), TrigForm::Auto);
+        assert_eq!(auto.text, to_text(&m));
     }
 
     #[test]

@@ -37,13 +37,14 @@ use std::collections::{BTreeMap, HashMap};
 use super::expr::{Expr, Freq, Harmonic, Monomial, Var};
 use super::number::Number;
 
-/// A product of trig factors of the basis angles: sorted `(angle index, cos power, sin
-/// power)` with sin power 0 or 1 and at least one power positive; empty for 1.
+/// A product of trig factors of the basis angles: sorted `(angle index, sin power, cos
+/// power)` with sin power 0 or 1 and at least one power positive; empty for 1 (so that
+/// `c_i` sorts before `c_i²` before `s_i`).
 #[derive(Clone, PartialEq, Eq, PartialOrd, Ord, Hash, Debug, Default)]
 pub struct TrigMono(Vec<(u16, u32, u32)>);
 
 impl TrigMono {
-    /// The factors `(angle index, cos power, sin power)`.
+    /// The factors `(angle index, sin power, cos power)`.
     pub fn factors(&self) -> &[(u16, u32, u32)] {
         &self.0
     }
@@ -94,7 +95,10 @@ impl ProductForm {
                 .entry(k.clone())
                 .or_insert_with(|| expand(&coordinates(&blocks, k)));
             for (t, n) in if sin { &pair.1 } else { &pair.0 } {
-                out.add((m.clone(), t.clone()), c.scale(&BigRational::from(n.clone())));
+                out.add(
+                    (m.clone(), t.clone()),
+                    c.scale(&BigRational::from(n.clone())),
+                );
             }
         }
         out
@@ -145,7 +149,7 @@ impl ProductForm {
         let mut out = Expr::zero();
         for ((m, t), c) in &self.terms {
             let mut e = Expr::term(c.clone(), m.clone(), Harmonic::One);
-            for &(i, p, s) in t.factors() {
+            for &(i, s, p) in t.factors() {
                 let pairs = self.angles[i as usize].pairs();
                 e = &e * &Expr::cos(pairs).powi(p);
                 e = &e * &Expr::sin(pairs).powi(s);
@@ -160,7 +164,12 @@ impl ProductForm {
         let phi: Vec<f64> = self
             .angles
             .iter()
-            .map(|k| k.pairs().iter().map(|&(j, c)| c as f64 * value(Var::q(j))).sum())
+            .map(|k| {
+                k.pairs()
+                    .iter()
+                    .map(|&(j, c)| c as f64 * value(Var::q(j)))
+                    .sum()
+            })
             .collect();
         let mut sum = 0.0;
         for ((m, t), c) in &self.terms {
@@ -168,7 +177,7 @@ impl ProductForm {
             for &(v, e) in m.factors() {
                 x *= value(v).powi(e as i32);
             }
-            for &(i, p, s) in t.factors() {
+            for &(i, s, p) in t.factors() {
                 let a = phi[i as usize];
                 x *= a.cos().powi(p as i32) * a.sin().powi(s as i32);
             }
@@ -202,7 +211,12 @@ fn choose_blocks(e: &Expr) -> Vec<Vec<u16>> {
     let weight = |blocks: &[Vec<u16>]| -> u64 {
         freqs
             .iter()
-            .map(|(k, n)| n * coordinates(blocks, k).iter().map(|x| x.1.unsigned_abs() as u64).sum::<u64>())
+            .map(|(k, n)| {
+                n * coordinates(blocks, k)
+                    .iter()
+                    .map(|x| x.1.unsigned_abs() as u64)
+                    .sum::<u64>()
+            })
             .sum()
     };
     let mut blocks: Vec<Vec<u16>> = joints.iter().map(|&j| vec![j]).collect();
@@ -300,7 +314,7 @@ fn multiple_angle(i: u16, n: i64) -> (TrigPoly, TrigPoly) {
                 let mono = if p == 0 && s == 0 {
                     TrigMono::default()
                 } else {
-                    TrigMono(vec![(i, p as u32, s)])
+                    TrigMono(vec![(i, s, p as u32)])
                 };
                 (mono, x * sign)
             })
@@ -345,6 +359,9 @@ fn sub(a: &TrigPoly, b: &TrigPoly) -> TrigPoly {
 mod tests {
     use super::*;
     use crate::symbolic::convert::{parse_expr, Symbols};
+    use crate::symbolic::eval::compile;
+    use crate::symbolic::print::{to_notations_in, TextOptions, TrigForm};
+    use proptest::prelude::*;
 
     fn ex(s: &str) -> Expr {
         parse_expr(s, &Symbols::default()).unwrap()
@@ -355,10 +372,70 @@ mod tests {
         // cos 3φ = 4c³ − 3c, sin 3φ = s (4c² − 1), sin(−2φ) = −2 s c.
         let (c, s) = multiple_angle(0, 3);
         assert_eq!(c.len(), 2);
-        assert!(c.contains(&(TrigMono(vec![(0, 3, 0)]), BigInt::from(4))));
-        assert!(s.contains(&(TrigMono(vec![(0, 0, 1)]), BigInt::from(-1))));
+        assert!(c.contains(&(TrigMono(vec![(0, 0, 3)]), BigInt::from(4))));
+        assert!(s.contains(&(TrigMono(vec![(0, 1, 0)]), BigInt::from(-1))));
         let (_, s) = multiple_angle(0, -2);
         assert_eq!(s, vec![(TrigMono(vec![(0, 1, 1)]), BigInt::from(-2))]);
+    }
+
+    /// A random expression over parameters a, b, the velocity qd1, joints 1–4 as
+    /// angles (frequencies −2..2) and q3 also polynomially, with rational and √2
+    /// coefficients.
+    fn random_expr() -> impl Strategy<Value = Expr> {
+        let vars = [Var::param("a"), Var::param("b"), Var::qd(1), Var::q(3)];
+        let term = (
+            (-5i64..=5, 1i64..=4, any::<bool>()),
+            prop::collection::vec((0usize..4, 1u32..=2), 0..3),
+            0u8..3,
+            prop::collection::vec((1u16..=4, -2i32..=2), 1..4),
+        )
+            .prop_map(move |((n, d, root), fs, kind, ks)| {
+                let mut c = Number::ratio(n, d);
+                if root {
+                    c = &c * &Number::sqrt_rational(&BigRational::from_integer(2.into())).unwrap();
+                }
+                let m = Monomial::from_factors(fs.into_iter().map(|(i, e)| (vars[i], e)));
+                let h = match (kind, Freq::new(ks)) {
+                    (0, _) | (_, None) => Harmonic::One,
+                    (1, Some((k, _))) => Harmonic::Cos(k),
+                    (_, Some((k, _))) => Harmonic::Sin(k),
+                };
+                Expr::term(c, m, h)
+            });
+        prop::collection::vec(term, 0..12)
+            .prop_map(|ts| ts.into_iter().fold(Expr::zero(), |a, t| a + t))
+    }
+
+    fn values(v: Var) -> f64 {
+        // A fixed irrational-looking point per variable (joint angles spread on the circle).
+        let h = format!("{v:?}")
+            .bytes()
+            .fold(7u64, |h, b| h.wrapping_mul(31).wrapping_add(b as u64));
+        ((h % 10_007) as f64 / 10_007.0) * 5.0 - 2.5
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+
+        /// The product form maps back to the identical canonical expression, is in normal
+        /// form (sine powers ≤ 1), agrees with the compiled harmonic form to 1e-12
+        /// relative to Σ|terms|, and its infix parses back to the expression.
+        #[test]
+        fn product_form_round_trips(e in random_expr()) {
+            let p = ProductForm::of(&e);
+            prop_assert_eq!(p.to_expr(), e.clone());
+            prop_assert!(p.terms().all(|(_, t, _)| t.factors().iter().all(|f| f.1 <= 1)));
+            let vars: Vec<Var> = e.vars().into_iter().collect();
+            let x: Vec<f64> = vars.iter().map(|&v| values(v)).collect();
+            let h = compile(&e, &vars).unwrap().eval(&x);
+            let bound: f64 = 1.0 + e.terms().map(|((m, _), c)| {
+                m.factors().iter().fold(c.to_f64().abs(), |a, &(v, k)| a * values(v).abs().powi(k as i32))
+            }).sum::<f64>();
+            prop_assert!((p.eval_f64(values) - h).abs() <= 1e-12 * bound);
+            let n = to_notations_in(&e, &TextOptions::default(), TrigForm::Product);
+            prop_assert_eq!(parse_expr(&n.infix, &Symbols::default()).unwrap(), e.clone());
+            prop_assert_eq!(n.terms, p.len());
+        }
     }
 
     #[test]
