@@ -38,6 +38,12 @@ pub struct Cli {
     #[arg(long)]
     pub latex_fragment: bool,
 
+    /// How exact results print their trigonometric terms: `auto` the products of c2,
+    /// s23 = sin(q2 + q3), ... where they have fewer terms than the harmonics
+    /// (cos(2 q2 + q3)), `product` always the products, `harmonic` always the harmonics.
+    #[arg(long, value_enum, default_value_t = Trig::Auto)]
+    pub trig: Trig,
+
     /// Digits after the decimal point in text output.
     #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u8).range(0..=15))]
     pub digits: u8,
@@ -103,6 +109,27 @@ pub enum Format {
     Latex,
     /// One self-contained HTML page: MathML, tables, inline SVG plots.
     Html,
+}
+
+/// `--trig`: the printed form of trigonometric terms (`solve::symbolic::TrigForm`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Trig {
+    /// The product form where it has fewer terms (default).
+    Auto,
+    /// Products of c2, s23, ... (cosines and sines of sums of joint angles).
+    Product,
+    /// Harmonics cos(k·q), sin(k·q) (the canonical form).
+    Harmonic,
+}
+
+impl From<Trig> for solve::symbolic::TrigForm {
+    fn from(t: Trig) -> Self {
+        match t {
+            Trig::Auto => Self::Auto,
+            Trig::Product => Self::Product,
+            Trig::Harmonic => Self::Harmonic,
+        }
+    }
 }
 
 /// What `solve` can do besides solving files.

@@ -138,6 +138,7 @@ fn start(cli: &Cli, streams: &mut Streams) -> Result<u8, Stop> {
         streams.err(&format!("error: {e}\n"))?;
         return Ok(2);
     }
+    solve::symbolic::set_trig_form(cli.trig.into());
     // Only a run that writes files needs its inputs resolved (a stat of every file).
     let writes = cli.plot.is_some() || cli.csv.is_some();
     let inputs: Vec<PathBuf> = cli

@@ -10,7 +10,7 @@
 //! these types bumps the schema version.
 
 use super::checks::CheckRow;
-use super::{Cell, Expression, Factor, Item, Report, Section, Table, Value};
+use super::{Cell, Expression, Factor, Item, Report, Section, Table, Terms, Value};
 use schemars::{json_schema, JsonSchema, Schema, SchemaGenerator};
 use serde::{Serialize, Serializer};
 use serde_json::{json, Value as J};
@@ -138,6 +138,10 @@ pub struct ItemDoc<'a> {
     pub label: &'a str,
     /// `section.key`: the path `[expect]` and `--answers` use.
     pub path: String,
+    /// The number of terms of each printed entry of an expression vector or matrix (in
+    /// the value's shape), where the solver reports it (M, c, g of `dynamic_model`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub terms: Option<&'a Terms>,
     /// Unit of the numbers after the factor is applied, e.g. `N·m`.
     pub unit: Option<&'a str>,
     pub value: ValueDoc<'a>,
@@ -263,6 +267,7 @@ impl<'a> ItemDoc<'a> {
             kind: Kind::of(&i.value),
             label: &i.label,
             path: format!("{section}.{}", i.key),
+            terms: i.terms.as_ref(),
             unit: i.unit.as_deref(),
             value: ValueDoc::new(&i.value),
         }

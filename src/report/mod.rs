@@ -81,6 +81,17 @@ pub struct Item {
     pub factor: Factor,
     /// Unit of the numbers after the factor is applied, e.g. `N·m`.
     pub unit: Option<String>,
+    /// The number of terms of each entry of an expression vector or matrix as printed
+    /// (the size of a dynamic model), where the solver reports it.
+    pub terms: Option<Terms>,
+}
+
+/// The number of terms of each printed entry, in the shape of the item's value.
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
+#[serde(untagged)]
+pub enum Terms {
+    Vector(Vec<usize>),
+    Matrix(Vec<Vec<usize>>),
 }
 
 /// An exact expression, printed three ways by the symbolic core.
@@ -95,14 +106,24 @@ pub struct Expression {
 }
 
 impl Expression {
-    /// A polynomial expression of the symbolic core in the three notations.
+    /// A polynomial expression of the symbolic core in the three notations (in the
+    /// process's trig form, [`crate::symbolic::trig_form`]).
     pub fn of_expr(e: &crate::symbolic::Expr) -> Self {
+        Expression::of_expr_counted(e).0
+    }
+
+    /// [`Expression::of_expr`] and the number of terms printed.
+    pub fn of_expr_counted(e: &crate::symbolic::Expr) -> (Self, usize) {
         let n = crate::symbolic::to_notations(e);
-        Expression {
-            text: n.text,
-            infix: n.infix,
-            latex: n.latex,
-        }
+        let terms = n.terms;
+        (
+            Expression {
+                text: n.text,
+                infix: n.infix,
+                latex: n.latex,
+            },
+            terms,
+        )
     }
 
     /// A rational function in the three notations (a polynomial prints as one).
@@ -252,6 +273,7 @@ impl Section {
             value,
             factor: Factor::one(),
             unit: None,
+            terms: None,
         });
         self.items.last_mut().expect("just pushed")
     }
@@ -260,6 +282,12 @@ impl Section {
 impl Item {
     pub fn unit(&mut self, u: &str) -> &mut Self {
         self.unit = Some(u.into());
+        self
+    }
+
+    /// Records the number of terms of each printed entry.
+    pub fn terms(&mut self, t: Terms) -> &mut Self {
+        self.terms = Some(t);
         self
     }
 }

@@ -12,8 +12,8 @@ use super::input::{GivenInput, RobotInput};
 use crate::algorithms::lagrange::Model;
 use crate::algorithms::parametrization::Parametrization;
 use crate::model::exact::{self, SymChain};
-use crate::report::{Cell, Expression, Report, Section, Table, Value};
-use crate::symbolic::{Expr, RatFun};
+use crate::report::{Cell, Expression, Report, Section, Table, Terms, Value};
+use crate::symbolic::{Expr, RatFun, TrigForm};
 use num_traits::Zero;
 use std::collections::BTreeSet;
 
@@ -32,7 +32,7 @@ pub fn robot(input: &RobotInput, out: &Output) -> Report {
         .sections
         .push(coriolis_section(model, input.options.christoffel));
     let mut grav = Section::new("gravity", "Gravity vector g(q) = (∂U/∂q)ᵀ");
-    grav.push("g", "g(q)", expr_vector(&model.g));
+    push_counted_vector(&mut grav, "g", "g(q)", &model.g);
     report.sections.push(grav);
     if let Some(f) = &input.friction {
         report.sections.push(friction_section(f));
@@ -91,7 +91,7 @@ pub fn given(input: &GivenInput, out: &Output) -> Report {
 
 fn inertia_section(model: &Model, title: &str) -> Section {
     let mut inertia = Section::new("inertia", title);
-    inertia.push("M", "M(q)", expr_matrix(&model.m));
+    push_counted_matrix(&mut inertia, "M", "M(q)", &model.m);
     inertia
 }
 
@@ -257,17 +257,74 @@ fn expr_vector(v: &[Expr]) -> Value {
 /// A matrix of expressions; an entry equal to its transposed one (M, the Christoffel
 /// matrices) reuses that entry's print.
 fn expr_matrix(m: &[Vec<Expr>]) -> Value {
-    let mut rows: Vec<Vec<Expression>> = Vec::with_capacity(m.len());
+    counted_matrix(m).0
+}
+
+/// [`expr_matrix`] and the number of printed terms of each entry.
+fn counted_matrix(m: &[Vec<Expr>]) -> (Value, Vec<Vec<usize>>) {
+    let mut rows: Vec<Vec<(Expression, usize)>> = Vec::with_capacity(m.len());
     for (i, r) in m.iter().enumerate() {
         let mut row = Vec::with_capacity(r.len());
         for (j, e) in r.iter().enumerate() {
             let mirror = (j < i && j < rows.len() && i < m[j].len() && m[j][i] == *e)
                 .then(|| rows[j][i].clone());
-            row.push(mirror.unwrap_or_else(|| expression(e)));
+            row.push(mirror.unwrap_or_else(|| Expression::of_expr_counted(e)));
         }
         rows.push(row);
     }
-    Value::ExprMatrix(rows)
+    let counts = rows
+        .iter()
+        .map(|r| r.iter().map(|x| x.1).collect())
+        .collect();
+    let value = rows
+        .into_iter()
+        .map(|r| r.into_iter().map(|x| x.0).collect())
+        .collect();
+    (Value::ExprMatrix(value), counts)
+}
+
+/// Pushes the matrix `m` with its printed terms per entry (JSON `terms`) and a note on
+/// its size.
+fn push_counted_matrix(s: &mut Section, key: &str, label: &str, m: &[Vec<Expr>]) {
+    let (value, counts) = counted_matrix(m);
+    let harmonic: Vec<Vec<usize>> = m.iter().map(|r| r.iter().map(Expr::len).collect()).collect();
+    s.notes.push(size_note(label, &counts, &harmonic, "; "));
+    s.push(key, label, value).terms(Terms::Matrix(counts));
+}
+
+/// Pushes the vector `v` with its printed terms per entry (JSON `terms`) and a note on
+/// its size.
+fn push_counted_vector(s: &mut Section, key: &str, label: &str, v: &[Expr]) {
+    let (value, counts): (Vec<Expression>, Vec<usize>) =
+        v.iter().map(Expression::of_expr_counted).unzip();
+    let harmonic: Vec<usize> = v.iter().map(Expr::len).collect();
+    s.notes
+        .push(size_note(label, &[counts.clone()], &[harmonic], ", "));
+    s.push(key, label, Value::ExprVector(value))
+        .terms(Terms::Vector(counts));
+}
+
+/// `Terms per entry of M(q) as printed: 3 2; 2 1 (harmonic form: 5 3; 3 1).` (rows
+/// joined by `rows`; the harmonic form's counts only where they differ).
+fn size_note(label: &str, printed: &[Vec<usize>], harmonic: &[Vec<usize>], rows: &str) -> String {
+    let join = |m: &[Vec<usize>]| {
+        m.iter()
+            .map(|r| r.iter().map(usize::to_string).collect::<Vec<_>>().join(" "))
+            .collect::<Vec<_>>()
+            .join(rows)
+    };
+    let (p, h) = (join(printed), join(harmonic));
+    let sum = |m: &[Vec<usize>]| m.iter().flatten().sum::<usize>();
+    if p == h {
+        format!("Terms per entry of {label}: {p} ({} in all).", sum(printed))
+    } else {
+        format!(
+            "Terms per entry of {label} as printed: {p} ({} in all); in the harmonic form \
+             (--trig harmonic): {h} ({} in all).",
+            sum(printed),
+            sum(harmonic)
+        )
+    }
 }
 
 /// The notes on the derivation: the coefficient domain and the notation.
@@ -276,10 +333,16 @@ fn derivation_notes(floating: bool, revolute: &[bool]) -> Vec<String> {
     if floating {
         notes.push(FLOATING_NOTE.into());
     }
+    let form = match crate::symbolic::trig_form() {
+        TrigForm::Harmonic => "sums of harmonics",
+        TrigForm::Auto => "sums of harmonics, or of products of their factors where that has fewer terms",
+        TrigForm::Product => "sums of products",
+    };
     notes.push(format!(
-        "{} symbolic derivation (Lagrange): every entry is in canonical form (sums of \
-         {} × monomial × cos/sin of joint-angle combinations); c124 = cos(q1 + q2 + q4), \
-         s12 = sin(q1 + q2); qd_i = q̇_i, qdd_i = q̈_i. Joints: {}.",
+        "{} symbolic derivation (Lagrange): every entry prints as {form} (--trig): {} × \
+         monomial × cos/sin of sums of joint angles (c124 = cos(q1 + q2 + q4), \
+         s12 = sin(q1 + q2)), products with every s² written 1 − c²; qd_i = q̇_i, \
+         qdd_i = q̈_i. Joints: {}.",
         if floating { "Floating-point" } else { "Exact" },
         if floating { "number" } else { "rational" },
         revolute
@@ -418,7 +481,7 @@ fn coriolis_section(model: &Model, christoffel: bool) -> Section {
             );
         }
     }
-    s.push("c", "c(q, q̇)", expr_vector(&model.c));
+    push_counted_vector(&mut s, "c", "c(q, q̇)", &model.c);
     s.push("S", "S(q, q̇)", expr_matrix(&model.s));
     s.push(
         "skew",
