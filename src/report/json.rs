@@ -10,7 +10,7 @@
 //! these types bumps the schema version.
 
 use super::checks::CheckRow;
-use super::{Cell, Expression, Factor, Item, Report, Section, Table, Terms, Value};
+use super::{Cell, Expression, Factor, Item, Report, Section, Table, TermCounts, Value};
 use schemars::{json_schema, JsonSchema, Schema, SchemaGenerator};
 use serde::{Serialize, Serializer};
 use serde_json::{json, Value as J};
@@ -141,7 +141,7 @@ pub struct ItemDoc<'a> {
     /// The number of terms of each printed entry of an expression vector or matrix (in
     /// the value's shape), where the solver reports it (M, c, g of `dynamic_model`).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub terms: Option<&'a Terms>,
+    pub terms: Option<&'a TermCounts>,
     /// Unit of the numbers after the factor is applied, e.g. `N·m`.
     pub unit: Option<&'a str>,
     pub value: ValueDoc<'a>,

@@ -83,13 +83,13 @@ pub struct Item {
     pub unit: Option<String>,
     /// The number of terms of each entry of an expression vector or matrix as printed
     /// (the size of a dynamic model), where the solver reports it.
-    pub terms: Option<Terms>,
+    pub terms: Option<TermCounts>,
 }
 
 /// The number of terms of each printed entry, in the shape of the item's value.
 #[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 #[serde(untagged)]
-pub enum Terms {
+pub enum TermCounts {
     Vector(Vec<usize>),
     Matrix(Vec<Vec<usize>>),
 }
@@ -286,7 +286,7 @@ impl Item {
     }
 
     /// Records the number of terms of each printed entry.
-    pub fn terms(&mut self, t: Terms) -> &mut Self {
+    pub fn terms(&mut self, t: TermCounts) -> &mut Self {
         self.terms = Some(t);
         self
     }

@@ -12,7 +12,7 @@ use super::input::{GivenInput, RobotInput};
 use crate::algorithms::lagrange::Model;
 use crate::algorithms::parametrization::Parametrization;
 use crate::model::exact::{self, SymChain};
-use crate::report::{Cell, Expression, Report, Section, Table, Terms, Value};
+use crate::report::{Cell, Expression, Report, Section, Table, TermCounts, Value};
 use crate::symbolic::{Expr, RatFun, TrigForm};
 use num_traits::Zero;
 use std::collections::BTreeSet;
@@ -289,7 +289,7 @@ fn push_counted_matrix(s: &mut Section, key: &str, label: &str, m: &[Vec<Expr>])
     let (value, counts) = counted_matrix(m);
     let harmonic: Vec<Vec<usize>> = m.iter().map(|r| r.iter().map(Expr::len).collect()).collect();
     s.notes.push(size_note(label, &counts, &harmonic, "; "));
-    s.push(key, label, value).terms(Terms::Matrix(counts));
+    s.push(key, label, value).terms(TermCounts::Matrix(counts));
 }
 
 /// Pushes the vector `v` with its printed terms per entry (JSON `terms`) and a note on
@@ -301,7 +301,7 @@ fn push_counted_vector(s: &mut Section, key: &str, label: &str, v: &[Expr]) {
     s.notes
         .push(size_note(label, &[counts.clone()], &[harmonic], ", "));
     s.push(key, label, Value::ExprVector(value))
-        .terms(Terms::Vector(counts));
+        .terms(TermCounts::Vector(counts));
 }
 
 /// `Terms per entry of M(q) as printed: 3 2; 2 1 (harmonic form: 5 3; 3 1).` (rows
