@@ -9,8 +9,7 @@ use solve::algorithms::lagrange::derive;
 use solve::problem::parse_str;
 use solve::problem::robot::exact::sym_chain;
 use solve::symbolic::{
-    compile, parse_expr, to_notations_in, Expr, ProductForm, Symbols, TextOptions, TrigForm,
-    Var,
+    compile, parse_expr, to_notations_in, Expr, ProductForm, Symbols, TextOptions, TrigForm, Var,
 };
 
 mod common;
@@ -112,7 +111,10 @@ fn the_trig_switch_selects_the_form() {
     let product = m11(&stdout(&[file, "--trig", "product"]));
     let auto = m11(&stdout(&[file]));
     assert!(harmonic.contains("cos(2 q2 + q3)"), "{harmonic}");
-    assert!(product.contains(" c2 c23") && product.contains("c23^2"), "{product}");
+    assert!(
+        product.contains(" c2 c23") && product.contains("c23^2"),
+        "{product}"
+    );
     assert!(!product.contains("cos("), "{product}");
     assert_eq!(auto, product, "M11 is shorter in product form");
     for form in ["auto", "product", "harmonic"] {

@@ -41,8 +41,8 @@ pub use eval::{compile, compile_set, Compiled, CompiledRatFun, CompiledSet};
 pub use expr::{Expr, Freq, Harmonic, Monomial, Var, VarKind};
 pub use number::{Angle, Number};
 pub use print::{
-    set_trig_form, to_infix, to_latex, to_notations, to_notations_in, to_notations_with,
-    to_text, to_text_with, trig_form, Notations, TextOptions, TrigForm,
+    set_trig_form, to_infix, to_latex, to_notations, to_notations_in, to_notations_with, to_text,
+    to_text_with, trig_form, Notations, TextOptions, TrigForm,
 };
 pub use product::ProductForm;
 pub use ratfun::RatFun;

@@ -27,7 +27,8 @@
 //! collected. Every s² is written 1 − c², so each sine factor has power 0 or 1: the
 //! expression is a unique sum of `coefficient · monomial · Π c_i^{p_i} s_i^{e_i}`,
 //! e_i ∈ {0, 1}. The map back ([`ProductForm::to_expr`]) multiplies the factors out in
-//! the ring and gives the identical canonical expression (a property test checks it).
+//! the ring and gives the identical canonical expression (a property test checks it;
+//! floating-point coefficients come back up to their rounding).
 
 use num_bigint::BigInt;
 use num_rational::BigRational;
@@ -82,10 +83,20 @@ impl ProductForm {
             terms: BTreeMap::new(),
         };
         let mut cache: HashMap<Freq, (TrigPoly, TrigPoly)> = HashMap::new();
+        // The terms of one monomial are consecutive (sorted by monomial first): their
+        // trig parts are collected together, then stored once.
+        let mut run: Option<&Monomial> = None;
+        let mut acc: HashMap<TrigMono, Number> = HashMap::new();
         for ((m, h), c) in e.terms() {
+            if run != Some(m) {
+                if let Some(prev) = run {
+                    out.store(prev, &mut acc);
+                }
+                run = Some(m);
+            }
             let (k, sin) = match h {
                 Harmonic::One => {
-                    out.add((m.clone(), TrigMono::default()), c.clone());
+                    accumulate(&mut acc, TrigMono::default(), c.clone());
                     continue;
                 }
                 Harmonic::Cos(k) => (k, false),
@@ -95,30 +106,20 @@ impl ProductForm {
                 .entry(k.clone())
                 .or_insert_with(|| expand(&coordinates(&blocks, k)));
             for (t, n) in if sin { &pair.1 } else { &pair.0 } {
-                out.add(
-                    (m.clone(), t.clone()),
-                    c.scale(&BigRational::from(n.clone())),
-                );
+                accumulate(&mut acc, t.clone(), times_integer(c, n));
             }
+        }
+        if let Some(prev) = run {
+            out.store(prev, &mut acc);
         }
         out
     }
 
-    fn add(&mut self, key: (Monomial, TrigMono), c: Number) {
-        use std::collections::btree_map::Entry;
-        match self.terms.entry(key) {
-            Entry::Vacant(v) => {
-                if !c.is_zero() {
-                    v.insert(c);
-                }
-            }
-            Entry::Occupied(mut o) => {
-                let s = o.get() + &c;
-                if s.is_zero() {
-                    o.remove();
-                } else {
-                    *o.get_mut() = s;
-                }
+    /// Stores the collected trig parts of the monomial `m` (dropping zero sums).
+    fn store(&mut self, m: &Monomial, acc: &mut HashMap<TrigMono, Number>) {
+        for (t, c) in acc.drain() {
+            if !c.is_zero() {
+                self.terms.insert((m.clone(), t), c);
             }
         }
     }
@@ -187,6 +188,27 @@ impl ProductForm {
     }
 }
 
+/// `acc[t] += c`.
+fn accumulate(acc: &mut HashMap<TrigMono, Number>, t: TrigMono, c: Number) {
+    match acc.get_mut(&t) {
+        Some(old) => *old = &*old + &c,
+        None => {
+            acc.insert(t, c);
+        }
+    }
+}
+
+/// `c · n` for an integer n (±1 without a multiplication).
+fn times_integer(c: &Number, n: &BigInt) -> Number {
+    if n.is_one() {
+        c.clone()
+    } else if (-n).is_one() {
+        -c
+    } else {
+        c.scale(&BigRational::from_integer(n.clone()))
+    }
+}
+
 /// The joints inside the harmonics of `e`, with the number of terms of each frequency.
 fn frequencies(e: &Expr) -> (Vec<u16>, BTreeMap<&Freq, u64>) {
     let mut joints: Vec<u16> = Vec::new();
@@ -214,7 +236,7 @@ fn choose_blocks(e: &Expr) -> Vec<Vec<u16>> {
             .map(|(k, n)| {
                 n * coordinates(blocks, k)
                     .iter()
-                    .map(|x| x.1.unsigned_abs() as u64)
+                    .map(|x| x.1.unsigned_abs())
                     .sum::<u64>()
             })
             .sum()
@@ -387,7 +409,7 @@ mod tests {
             (-5i64..=5, 1i64..=4, any::<bool>()),
             prop::collection::vec((0usize..4, 1u32..=2), 0..3),
             0u8..3,
-            prop::collection::vec((1u16..=4, -2i32..=2), 1..4),
+            prop::collection::vec(-2i32..=2, 4),
         )
             .prop_map(move |((n, d, root), fs, kind, ks)| {
                 let mut c = Number::ratio(n, d);
@@ -395,12 +417,14 @@ mod tests {
                     c = &c * &Number::sqrt_rational(&BigRational::from_integer(2.into())).unwrap();
                 }
                 let m = Monomial::from_factors(fs.into_iter().map(|(i, e)| (vars[i], e)));
-                let h = match (kind, Freq::new(ks)) {
-                    (0, _) | (_, None) => Harmonic::One,
-                    (1, Some((k, _))) => Harmonic::Cos(k),
-                    (_, Some((k, _))) => Harmonic::Sin(k),
-                };
-                Expr::term(c, m, h)
+                let t = Expr::term(c, m, Harmonic::One);
+                // k_j on joints 1–4 (zeros dropped by the ring).
+                let k: Vec<(u16, i32)> = (1..=4).zip(ks).collect();
+                match kind {
+                    0 => t,
+                    1 => &t * &Expr::cos(&k),
+                    _ => &t * &Expr::sin(&k),
+                }
             });
         prop::collection::vec(term, 0..12)
             .prop_map(|ts| ts.into_iter().fold(Expr::zero(), |a, t| a + t))

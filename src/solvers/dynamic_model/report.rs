@@ -287,7 +287,10 @@ fn counted_matrix(m: &[Vec<Expr>]) -> (Value, Vec<Vec<usize>>) {
 /// its size.
 fn push_counted_matrix(s: &mut Section, key: &str, label: &str, m: &[Vec<Expr>]) {
     let (value, counts) = counted_matrix(m);
-    let harmonic: Vec<Vec<usize>> = m.iter().map(|r| r.iter().map(Expr::len).collect()).collect();
+    let harmonic: Vec<Vec<usize>> = m
+        .iter()
+        .map(|r| r.iter().map(Expr::len).collect())
+        .collect();
     s.notes.push(size_note(label, &counts, &harmonic, "; "));
     s.push(key, label, value).terms(TermCounts::Matrix(counts));
 }
@@ -298,8 +301,12 @@ fn push_counted_vector(s: &mut Section, key: &str, label: &str, v: &[Expr]) {
     let (value, counts): (Vec<Expression>, Vec<usize>) =
         v.iter().map(Expression::of_expr_counted).unzip();
     let harmonic: Vec<usize> = v.iter().map(Expr::len).collect();
-    s.notes
-        .push(size_note(label, &[counts.clone()], &[harmonic], ", "));
+    s.notes.push(size_note(
+        label,
+        std::slice::from_ref(&counts),
+        &[harmonic],
+        ", ",
+    ));
     s.push(key, label, Value::ExprVector(value))
         .terms(TermCounts::Vector(counts));
 }
@@ -335,7 +342,9 @@ fn derivation_notes(floating: bool, revolute: &[bool]) -> Vec<String> {
     }
     let form = match crate::symbolic::trig_form() {
         TrigForm::Harmonic => "sums of harmonics",
-        TrigForm::Auto => "sums of harmonics, or of products of their factors where that has fewer terms",
+        TrigForm::Auto => {
+            "sums of harmonics, or of products of their factors where that has fewer terms"
+        }
         TrigForm::Product => "sums of products",
     };
     notes.push(format!(
