@@ -9,6 +9,7 @@
 //! - [`convert`]: from that grammar's [`grammar::Ast`] into the canonical ring;
 //! - [`order`]: the display order of terms, shared by the printers and the quotients;
 //! - [`print`](mod@print): course text notation, LaTeX and re-parseable infix;
+//! - [`product`]: the product form of the harmonics (`c2 s23`), for printing;
 //! - [`eval`]: exact substitution/evaluation and compiled fast f64 evaluation;
 //! - [`ratfun`]: quotients of expressions;
 //! - [`linalg`]: determinants and Cramer solves of small polynomial matrices;
@@ -30,6 +31,7 @@ pub mod linalg;
 pub mod number;
 pub mod order;
 pub mod print;
+pub mod product;
 pub mod ratfun;
 pub mod routh;
 pub mod sign;
@@ -39,9 +41,10 @@ pub use eval::{compile, compile_set, Compiled, CompiledRatFun, CompiledSet};
 pub use expr::{Expr, Freq, Harmonic, Monomial, Var, VarKind};
 pub use number::{Angle, Number};
 pub use print::{
-    to_infix, to_latex, to_notations, to_notations_with, to_text, to_text_with, Notations,
-    TextOptions,
+    set_trig_form, to_infix, to_latex, to_notations, to_notations_in, to_notations_with, to_text,
+    to_text_with, trig_form, Notations, TextOptions, TrigForm,
 };
+pub use product::ProductForm;
 pub use ratfun::RatFun;
 
 /// A symbolic operation that has no exact result in this ring (division by a
