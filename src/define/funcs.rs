@@ -47,6 +47,7 @@ pub enum Func {
     Cond,
     Dt,
     Interaction,
+    NSolve,
 }
 
 /// Names, functions and accepted numbers of arguments (min, max).
@@ -90,6 +91,7 @@ pub const FUNCTIONS: &[(&str, Func, usize, usize)] = &[
     ("cond", Func::Cond, 1, 1),
     ("ddt", Func::Dt, 1, 1),
     ("interaction", Func::Interaction, 3, 4),
+    ("nsolve", Func::NSolve, 3, 4),
 ];
 
 /// The function called `name`.
@@ -119,6 +121,7 @@ impl Func {
     pub fn numeric_only(self) -> bool {
         use Func::*;
         matches!(self, Pinv | Dls | Rank | Norm | Eig | Svd | SupNorm | Cond)
+            || matches!(self, NSolve)
     }
 }
 

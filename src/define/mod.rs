@@ -28,6 +28,7 @@ pub(crate) mod funcs;
 pub(crate) mod jet;
 pub(crate) mod neval;
 pub(crate) mod nlinalg;
+pub(crate) mod nsolve;
 pub mod program;
 pub mod robot;
 pub(crate) mod spectral;

@@ -398,6 +398,7 @@ impl NCtx<'_> {
         match f {
             Func::SupNorm => return self.sup_norm(&args[0], pos),
             Func::Rank => return self.rank(&args[0], pos),
+            Func::NSolve => return super::nsolve::eval(self, args, pos),
             _ => {}
         }
         let vals: Vec<JMat> = args

@@ -11,6 +11,7 @@ use super::beyond;
 use super::builtins::Builtins;
 use super::error::{DefineError, Dims, Fail};
 use super::funcs::{self, Func};
+use super::nsolve;
 use super::syntax::{self, AstKind, BinOp, SyntaxTree};
 use crate::symbolic::Var;
 
@@ -128,6 +129,7 @@ impl Program {
                 current: i,
                 states,
                 n: model.dof(),
+                locals: Default::default(),
             };
             let node = r
                 .resolve(&h.ast)
@@ -331,6 +333,8 @@ struct Resolver<'a> {
     current: usize,
     states: &'a [String],
     n: usize,
+    /// Names bound inside an `nsolve` call (its new unknowns), innermost last.
+    locals: std::cell::RefCell<Vec<(String, Var)>>,
 }
 
 fn node(pos: usize, dims: Dims, kind: NodeKind) -> Node {
@@ -379,6 +383,9 @@ impl Resolver<'_> {
 
     /// A bare name.
     fn name(&self, n: &str, st: Option<&str>, pos: usize) -> Result<Node, Fail> {
+        if let Some((_, v)) = self.locals.borrow().iter().rev().find(|(l, _)| l == n) {
+            return Ok(node(pos, Dims::scalar(), NodeKind::Var(*v)));
+        }
         if self.heads.iter().any(|h| h.name == n) {
             return self.definition(n, st, pos);
         }
@@ -606,6 +613,7 @@ impl Resolver<'_> {
                 return self.resolve(&beyond::dt_tree(&args[0], dims, self.n, pos)?);
             }
             Func::Interaction => return self.resolve(&beyond::interaction_tree(args, pos)),
+            Func::NSolve => return self.nsolve(args, pos),
             _ => {}
         }
         let sizes = matches!(f, Func::Eye | Func::Zeros | Func::Ones);
@@ -750,6 +758,58 @@ impl Resolver<'_> {
             let d = funcs::call(Func::Solve, &[m.dims, rhs.dims], &[], 0, pos)?;
             Ok(node(pos, d, NodeKind::Call(Func::Solve, vec![m, rhs])))
         }
+    }
+}
+
+impl Resolver<'_> {
+    /// `nsolve(f, x, x0)` / `nsolve(f, x, lo, hi)`: the unknowns x as a list of
+    /// variables (q, components, symbols, or new names bound while f is resolved); the
+    /// starts or bounds are resolved without them.
+    fn nsolve(&self, args: &[SyntaxTree], pos: usize) -> Result<Node, Fail> {
+        let items: Vec<&SyntaxTree> = match &args[1].kind {
+            AstKind::Matrix(rows) => rows.iter().flatten().collect(),
+            _ => vec![&args[1]],
+        };
+        let mut vars = Vec::new();
+        let mut bound = Vec::new();
+        for a in items {
+            match &a.kind {
+                AstKind::Name(n, None)
+                    if !self.heads.iter().any(|h| &h.name == n)
+                        && reserved(n, self.model).is_none() =>
+                {
+                    let v = Var::free(n);
+                    bound.push((n.clone(), v));
+                    vars.push(v);
+                }
+                _ => vars.extend(self.variables(a)?),
+            }
+        }
+        if vars.iter().collect::<BTreeSet<_>>().len() != vars.len() {
+            return Err(Fail::new(
+                args[1].pos,
+                "nsolve(f, x, …): an unknown is listed twice",
+            ));
+        }
+        let depth = self.locals.borrow().len();
+        self.locals.borrow_mut().extend(bound);
+        let f = self.resolve(&args[0]);
+        self.locals.borrow_mut().truncate(depth);
+        let f = f?;
+        let rest: Vec<Node> = args[2..]
+            .iter()
+            .map(|a| self.resolve(a))
+            .collect::<Result<_, _>>()?;
+        let dims: Vec<Dims> = rest.iter().map(|r| r.dims).collect();
+        let d = nsolve::shape(f.dims, vars.len(), &dims, pos)?;
+        let x = node(
+            args[1].pos,
+            Dims::new(vars.len(), 1),
+            NodeKind::Vector(vars),
+        );
+        let mut all = vec![f, x];
+        all.extend(rest);
+        Ok(node(pos, d, NodeKind::Call(Func::NSolve, all)))
     }
 }
 

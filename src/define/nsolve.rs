@@ -1,0 +1,655 @@
+//! `nsolve`: a nonlinear solve inside the `[define]` language (issue 18).
+//!
+//! - `nsolve(f, x, x0)`: a root of the square system f(x) = 0 by Newton's method from
+//!   x0, damped by backtracking on ‖f‖ (x ← x + t Δx with J Δx = −f, t = 1, ½, ¼, …
+//!   until ‖f‖ decreases by the factor 1 − 10⁻⁴ t);
+//! - `nsolve(f, x, lo, hi)`: every root in the box lo ≤ x ≤ hi, from a grid of starts
+//!   (the cell centres of p points per unknown, p^k ≤ [`MAX_STARTS`]), deduplicated, as
+//!   the columns of a k × r matrix in lexicographic order, each root's ‖f‖ in the notes.
+//!
+//! f is a vector expression of the unknowns x: `q`, joint components (`[q1, q2]`),
+//! declared symbols, or new names bound inside the call (`nsolve([x^2 + y^2 - 1; x - y],
+//! [x, y], [1; 1])`). The Jacobian ∂f/∂x comes from the language's forward-mode jets
+//! ([`super::jet`]), with the robot's built-ins evaluated from their exact forms at each
+//! trial point ([`Trial`]). Numeric only: every other symbol needs a number. A root
+//! differentiated by an outer `jacobian` follows the implicit function theorem,
+//! ∂x/∂p = −(∂f/∂x)⁻¹ ∂f/∂p (first order).
+
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::rc::Rc;
+
+use nalgebra::{DMatrix, DVector};
+
+use super::builtins::{Arg, Builtins, Signature, Tangent};
+use super::error::{Dims, Fail, FailKind};
+use super::jet::{JMat, Jet2};
+use super::neval::NCtx;
+use super::program::{Node, NodeKind};
+use crate::symbolic::{compile_set, CompiledSet, Expr, Var, VarKind};
+
+/// Newton steps from one start.
+pub const MAX_ITER: usize = 60;
+/// Halvings of a damped step before the start counts as stalled.
+const MAX_HALVINGS: usize = 30;
+/// Starts of the box search (p^k ≤ this, p ≤ [`MAX_POINTS`] per unknown).
+pub const MAX_STARTS: usize = 256;
+/// Grid points per unknown at most.
+const MAX_POINTS: usize = 50;
+/// Evaluations of f (with its Jacobian) in one box search.
+pub const MAX_EVALS: usize = 20_000;
+/// A root: ‖f‖ ≤ `FTOL` · max(1, ‖f(x0)‖).
+pub const FTOL: f64 = 1e-10;
+/// Singular Jacobian: σ_min ≤ `SING` · σ_max.
+const SING: f64 = 1e-13;
+
+/// The shape of `nsolve(f, x, x0)` (a k×1 root) or `nsolve(f, x, lo, hi)` (k × r, the
+/// number r of roots known only after the search), checking f against the k unknowns
+/// and the starts or bounds against k.
+pub fn shape(f: Dims, k: usize, rest: &[Dims], pos: usize) -> Result<Dims, Fail> {
+    let entries = |d: Dims| {
+        d.known()
+            .filter(|(r, c)| *r == 1 || *c == 1)
+            .map(|(r, c)| r * c)
+    };
+    if f.known().is_some() && entries(f) != Some(k) {
+        return Err(Fail::shapes(
+            pos,
+            format!("nsolve(f, x, …): f is a {f} matrix but x names {k} unknown(s): f needs {k} equations (a {k}×1 column; the system must be square)"),
+            &[f],
+        ));
+    }
+    let names = ["the start x0", "the lower bound lo", "the upper bound hi"];
+    for (i, d) in rest.iter().enumerate() {
+        let what = if rest.len() == 1 {
+            names[0]
+        } else {
+            names[i + 1]
+        };
+        if d.known().is_some() && entries(*d) != Some(k) {
+            return Err(Fail::shapes(
+                pos,
+                format!("nsolve(): {what} is a {d} matrix but x names {k} unknown(s) (give a {k}×1 column)"),
+                &[*d],
+            ));
+        }
+    }
+    Ok(Dims {
+        rows: Some(k),
+        cols: (rest.len() == 1).then_some(1),
+    })
+}
+
+/// Exact forms of a built-in compiled for one list of derivative variables: the value
+/// then ∂/∂wrt[a], each rows × cols, row-major.
+struct Compiled {
+    set: CompiledSet,
+    inputs: Vec<Var>,
+    rows: usize,
+    cols: usize,
+}
+
+/// The model at a trial point of the unknowns: their numbers replace the state's, and a
+/// built-in that may depend on them (the unknowns include a joint variable or a
+/// symbol) is evaluated from its exact form at the trial point.
+pub(crate) struct Trial<'a> {
+    inner: &'a dyn Builtins,
+    unknowns: &'a [Var],
+    x: RefCell<Vec<f64>>,
+    moves_builtins: bool,
+    cache: RefCell<HashMap<String, Rc<Compiled>>>,
+}
+
+impl<'a> Trial<'a> {
+    fn new(inner: &'a dyn Builtins, unknowns: &'a [Var]) -> Self {
+        let moves_builtins = unknowns
+            .iter()
+            .any(|v| !matches!(v.kind(), VarKind::Free(_)));
+        Trial {
+            inner,
+            unknowns,
+            x: RefCell::new(vec![0.0; unknowns.len()]),
+            moves_builtins,
+            cache: RefCell::default(),
+        }
+    }
+
+    fn compiled(
+        &self,
+        name: &str,
+        args: &[Arg],
+        wrt: &[Var],
+        order: usize,
+    ) -> Result<Rc<Compiled>, String> {
+        let key = format!("{name}|{args:?}|{wrt:?}|{order}");
+        if let Some(c) = self.cache.borrow().get(&key) {
+            return Ok(c.clone());
+        }
+        let rows = self
+            .inner
+            .exact(name, args)
+            .map_err(|m| format!("no exact form to evaluate away from the state ({m})"))?;
+        let (r, c) = (rows.len(), rows.first().map_or(0, Vec::len));
+        let flat: Vec<&Expr> = rows.iter().flatten().collect();
+        let mut exprs: Vec<Expr> = flat.iter().map(|e| (*e).clone()).collect();
+        if order >= 1 {
+            for &a in wrt {
+                exprs.extend(flat.iter().map(|e| e.diff(a)));
+            }
+        }
+        let mut inputs: Vec<Var> = exprs.iter().flat_map(|e| e.vars()).collect();
+        inputs.sort();
+        inputs.dedup();
+        let set = compile_set(&exprs, &inputs).map_err(|e| e.message)?;
+        let out = Rc::new(Compiled {
+            set,
+            inputs,
+            rows: r,
+            cols: c,
+        });
+        self.cache.borrow_mut().insert(key, out.clone());
+        Ok(out)
+    }
+}
+
+impl Builtins for Trial<'_> {
+    fn dof(&self) -> usize {
+        self.inner.dof()
+    }
+    fn is_revolute(&self, i: usize) -> bool {
+        self.inner.is_revolute(i)
+    }
+    fn signature(&self, name: &str) -> Option<Signature> {
+        self.inner.signature(name)
+    }
+    fn names(&self) -> Vec<String> {
+        self.inner.names()
+    }
+    fn is_parameter(&self, name: &str) -> bool {
+        self.inner.is_parameter(name)
+    }
+    fn value(&self, var: Var) -> Option<f64> {
+        match self.unknowns.iter().position(|u| *u == var) {
+            Some(i) => Some(self.x.borrow()[i]),
+            None => self.inner.value(var),
+        }
+    }
+    fn exact(&self, name: &str, args: &[Arg]) -> Result<Vec<Vec<Expr>>, String> {
+        self.inner.exact(name, args)
+    }
+    fn numeric(
+        &self,
+        name: &str,
+        args: &[Arg],
+        wrt: &[Var],
+        order: usize,
+    ) -> Result<Tangent, String> {
+        if !self.moves_builtins {
+            return self.inner.numeric(name, args, wrt, order);
+        }
+        if order >= 2 {
+            return Err("second derivatives away from the state are not computed (nsolve)".into());
+        }
+        let c = self.compiled(name, args, wrt, order)?;
+        let mut xs = Vec::with_capacity(c.inputs.len());
+        for v in &c.inputs {
+            xs.push(
+                self.value(*v)
+                    .ok_or_else(|| format!("`{}` has no numeric value", v.name()))?,
+            );
+        }
+        let out = c.set.eval(&xs);
+        if out.iter().any(|x| !x.is_finite()) {
+            return Err("a value that is not a finite number at the trial point".into());
+        }
+        let n = c.rows * c.cols;
+        let block = |k: usize| DMatrix::from_row_slice(c.rows, c.cols, &out[k * n..(k + 1) * n]);
+        let mut t = Tangent::value(block(0));
+        if order >= 1 {
+            t.first = (1..=wrt.len()).map(block).collect();
+        }
+        Ok(t)
+    }
+}
+
+/// f and ∂f/∂x at one point.
+struct Sample {
+    f: DVector<f64>,
+    jac: DMatrix<f64>,
+}
+
+/// Why a start gave no root.
+enum Stop {
+    /// A failure evaluating f (bad input, a domain error): always reported.
+    Eval(Fail),
+    Singular {
+        x: DVector<f64>,
+        iter: usize,
+        smin: f64,
+        smax: f64,
+    },
+    Stalled {
+        x: DVector<f64>,
+        iter: usize,
+        residual: f64,
+    },
+    NoConvergence {
+        x: DVector<f64>,
+        residual: f64,
+    },
+    Budget,
+}
+
+/// A converged start.
+#[derive(Clone, Debug)]
+struct Root {
+    x: DVector<f64>,
+    residual: f64,
+    iterations: usize,
+}
+
+/// One nsolve call: f, its unknowns, the context and the count of evaluations.
+struct Problem<'c, 'a> {
+    ctx: &'c NCtx<'a>,
+    f: &'c Node,
+    unknowns: &'c [Var],
+    trial: Trial<'c>,
+    evals: RefCell<usize>,
+    budget: usize,
+    pos: usize,
+}
+
+fn fmt_point(x: &DVector<f64>) -> String {
+    let v: Vec<String> = x
+        .iter()
+        .map(|y| {
+            let s = format!("{y:.6}");
+            if s == "-0.000000" {
+                "0.000000".to_string()
+            } else {
+                s
+            }
+        })
+        .collect();
+    format!("({})", v.join(", "))
+}
+
+impl<'c, 'a> Problem<'c, 'a> {
+    /// f and its Jacobian at x (jets over the unknowns), or the failure there.
+    fn sample(&self, x: &DVector<f64>) -> Result<Sample, Stop> {
+        {
+            let mut e = self.evals.borrow_mut();
+            if *e >= self.budget {
+                return Err(Stop::Budget);
+            }
+            *e += 1;
+        }
+        self.trial.x.borrow_mut().copy_from_slice(x.as_slice());
+        let models: Vec<&dyn Builtins> = (0..self.ctx.models.len())
+            .map(|s| {
+                if s == self.ctx.state {
+                    &self.trial as &dyn Builtins
+                } else {
+                    self.ctx.models[s]
+                }
+            })
+            .collect();
+        let mut inner = NCtx::new(
+            self.ctx.prog,
+            &models,
+            self.ctx.store,
+            self.ctx.state,
+            self.ctx.key,
+        );
+        inner.vars = self.unknowns.to_vec();
+        inner.order = 1;
+        let v = inner
+            .eval(self.f)
+            .map_err(|f| Stop::Eval(self.at_point(f, x)))?;
+        let k = self.unknowns.len();
+        shape(Dims::new(v.rows, v.cols), k, &[], self.pos).map_err(Stop::Eval)?;
+        let f = DVector::from_iterator(v.data.len(), v.data.iter().map(|j| j.v));
+        let jac = DMatrix::from_fn(v.data.len(), k, |i, a| {
+            v.data[i].g.get(a).copied().unwrap_or(0.0)
+        });
+        Ok(Sample { f, jac })
+    }
+
+    fn at_point(&self, f: Fail, x: &DVector<f64>) -> Fail {
+        let message = match f.kind {
+            FailKind::Missing => format!(
+                "nsolve() is numeric: {} (give it a value, `value = …` in [symbols], or make it an unknown)",
+                f.message
+            ),
+            _ => format!("nsolve(): at the trial point x = {}: {}", fmt_point(x), f.message),
+        };
+        Fail { message, ..f }
+    }
+
+    /// Damped Newton from x0.
+    fn newton(&self, x0: &DVector<f64>) -> Result<Root, Stop> {
+        let mut x = x0.clone();
+        let mut s = self.sample(&x)?;
+        let tol = FTOL * s.f.norm().max(1.0);
+        for iter in 0..MAX_ITER {
+            let r = s.f.norm();
+            let step = match newton_step(&s) {
+                Ok(dx) => dx,
+                Err(_) if r <= tol => {
+                    return Ok(Root {
+                        x,
+                        residual: r,
+                        iterations: iter,
+                    })
+                }
+                Err((smin, smax)) => {
+                    return Err(Stop::Singular {
+                        x,
+                        iter,
+                        smin,
+                        smax,
+                    })
+                }
+            };
+            let Some((xn, sn)) = self.damped(&x, &step, r)? else {
+                if r <= tol {
+                    return Ok(Root {
+                        x,
+                        residual: r,
+                        iterations: iter,
+                    });
+                }
+                return Err(Stop::Stalled {
+                    x,
+                    iter,
+                    residual: r,
+                });
+            };
+            let small = (&xn - &x).norm() <= 1e-12 * (1.0 + x.norm());
+            (x, s) = (xn, sn);
+            if s.f.norm() <= tol && (small || r <= tol) {
+                return Ok(Root {
+                    residual: s.f.norm(),
+                    x,
+                    iterations: iter + 1,
+                });
+            }
+        }
+        let residual = s.f.norm();
+        if residual <= tol {
+            return Ok(Root {
+                x,
+                residual,
+                iterations: MAX_ITER,
+            });
+        }
+        Err(Stop::NoConvergence { x, residual })
+    }
+
+    /// x + t Δx for the first t = 1, ½, … that decreases ‖f‖ enough; `None` when none
+    /// does (a failed evaluation counts as no decrease).
+    fn damped(
+        &self,
+        x: &DVector<f64>,
+        dx: &DVector<f64>,
+        r: f64,
+    ) -> Result<Option<(DVector<f64>, Sample)>, Stop> {
+        let mut t = 1.0;
+        for _ in 0..MAX_HALVINGS {
+            let xt = x + dx * t;
+            match self.sample(&xt) {
+                Ok(s) if s.f.norm() <= (1.0 - 1e-4 * t) * r => return Ok(Some((xt, s))),
+                Ok(_) | Err(Stop::Eval(_)) => {}
+                Err(stop) => return Err(stop),
+            }
+            t *= 0.5;
+        }
+        Ok(None)
+    }
+}
+
+/// Δx with J Δx = −f, or (σ_min, σ_max) when J is singular.
+fn newton_step(s: &Sample) -> Result<DVector<f64>, (f64, f64)> {
+    let sv = s.jac.clone().svd(false, false).singular_values;
+    let (smax, smin) = (sv.max(), sv.min());
+    if !(smax > 0.0) || smin <= SING * smax {
+        return Err((smin, smax));
+    }
+    s.jac.clone().lu().solve(&(-&s.f)).ok_or((smin, smax))
+}
+
+/// A matrix's entries as a vector of k numbers.
+fn point(m: &JMat) -> DVector<f64> {
+    DVector::from_iterator(m.data.len(), m.data.iter().map(|j| j.v))
+}
+
+/// `nsolve(f, x, x0)` and `nsolve(f, x, lo, hi)` at the context's state.
+pub(crate) fn eval(ctx: &NCtx, args: &[Node], pos: usize) -> Result<JMat, Fail> {
+    let NodeKind::Vector(unknowns) = &args[1].kind else {
+        return Err(Fail::new(pos, "nsolve(f, x, …): x lists the unknowns"));
+    };
+    let k = unknowns.len();
+    let rest: Vec<JMat> = args[2..]
+        .iter()
+        .map(|a| ctx.eval(a))
+        .collect::<Result<_, _>>()?;
+    let dims: Vec<Dims> = rest.iter().map(|m| Dims::new(m.rows, m.cols)).collect();
+    shape(Dims::unknown(), k, &dims, pos)?;
+    let budget = if rest.len() == 1 {
+        MAX_ITER * (MAX_HALVINGS + 1) + 1
+    } else {
+        MAX_EVALS
+    };
+    let p = Problem {
+        ctx,
+        f: &args[0],
+        unknowns,
+        trial: Trial::new(ctx.models[ctx.state], unknowns),
+        evals: RefCell::new(0),
+        budget,
+        pos,
+    };
+    let roots = if rest.len() == 1 {
+        vec![p.single(&point(&rest[0]), pos)?]
+    } else {
+        p.search(&point(&rest[0]), &point(&rest[1]), pos)?
+    };
+    p.result(&roots, pos)
+}
+
+impl Problem<'_, '_> {
+    /// The root from one start, or the error that says why there is none.
+    fn single(&self, x0: &DVector<f64>, pos: usize) -> Result<Root, Fail> {
+        let r = self.newton(x0).map_err(|s| self.stop_message(s, x0, pos))?;
+        self.ctx.methods.borrow_mut().push(format!(
+            "nsolve: damped Newton from x0 = {} converged in {} iterations ({} evaluations of f), ‖f‖ = {:.3e}",
+            fmt_point(x0),
+            r.iterations,
+            self.evals.borrow(),
+            r.residual
+        ));
+        Ok(r)
+    }
+
+    fn stop_message(&self, s: Stop, x0: &DVector<f64>, pos: usize) -> Fail {
+        let msg = match s {
+            Stop::Eval(f) => return f,
+            Stop::Singular { x, iter, smin, smax } => format!(
+                "nsolve(): the Jacobian ∂f/∂x is singular at x = {} (iteration {iter} from x0 = {}; σ_min = {smin:.3e}, σ_max = {smax:.3e}): start elsewhere, or check that the equations are independent",
+                fmt_point(&x), fmt_point(x0)
+            ),
+            Stop::Stalled { x, iter, residual } => format!(
+                "nsolve(): no convergence from x0 = {}: at iteration {iter}, x = {}, no damped step decreases ‖f‖ = {residual:.3e} (a local minimum of ‖f‖ that is not a root): start elsewhere, or search a box with nsolve(f, x, lo, hi)",
+                fmt_point(x0), fmt_point(&x)
+            ),
+            Stop::NoConvergence { x, residual } => format!(
+                "nsolve(): no convergence from x0 = {} in {MAX_ITER} iterations (x = {}, ‖f‖ = {residual:.3e}): start closer to the root",
+                fmt_point(x0), fmt_point(&x)
+            ),
+            Stop::Budget => format!(
+                "nsolve(): the budget of {} evaluations of f was exceeded from x0 = {}",
+                self.budget, fmt_point(x0)
+            ),
+        };
+        Fail::new(pos, msg)
+    }
+}
+
+impl Problem<'_, '_> {
+    /// Every root in the box from the grid of starts.
+    fn search(&self, lo: &DVector<f64>, hi: &DVector<f64>, pos: usize) -> Result<Vec<Root>, Fail> {
+        let k = lo.len();
+        if let Some(i) = (0..k).find(|&i| !(lo[i] < hi[i])) {
+            return Err(Fail::new(pos, format!("nsolve(f, x, lo, hi): the box needs lo < hi in every unknown, but lo({}) = {} and hi({}) = {}", i + 1, lo[i], i + 1, hi[i])));
+        }
+        let p = points_per_unknown(k).ok_or_else(|| {
+            Fail::new(pos, format!("nsolve(f, x, lo, hi): a grid of 2 points per unknown has 2^{k} starts, over the budget of {MAX_STARTS} (stage: the grid of starts): give a start x0 instead, or fewer unknowns"))
+        })?;
+        let starts = p.pow(k as u32);
+        let width = (hi - lo).amax();
+        let (mut roots, mut failed): (Vec<Root>, usize) = (Vec::new(), 0);
+        let mut first_error: Option<Fail> = None;
+        for n in 0..starts {
+            let x0 = grid_point(lo, hi, p, n);
+            match self.newton(&x0) {
+                Ok(r) if inside(&r.x, lo, hi, width) => add_root(&mut roots, r, width),
+                Ok(_) => {}
+                Err(Stop::Eval(f)) if f.kind != FailKind::Error => return Err(f),
+                Err(Stop::Budget) => return Err(Fail::new(pos, format!(
+                    "nsolve(f, x, lo, hi): the budget of {MAX_EVALS} evaluations of f was exceeded at start {} of {starts} (stage: Newton from the grid, {} roots so far): narrow the box, or give a start x0", n + 1, roots.len()))),
+                Err(Stop::Eval(f)) => {
+                    failed += 1;
+                    first_error.get_or_insert(f);
+                }
+                Err(_) => failed += 1,
+            }
+        }
+        if let (true, Some(f)) = (roots.is_empty() && failed == starts, first_error) {
+            return Err(f);
+        }
+        if roots.is_empty() {
+            return Err(Fail::new(pos, format!(
+                "nsolve(f, x, lo, hi): no root in the box lo = {}, hi = {} from {starts} starts ({p} per unknown; {failed} stopped on a singular Jacobian, a stall or a domain error): widen the box or check f", fmt_point(lo), fmt_point(hi))));
+        }
+        roots.sort_by(|a, b| {
+            a.x.iter()
+                .zip(b.x.iter())
+                .map(|(u, v)| u.total_cmp(v))
+                .find(|o| o.is_ne())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        let list: Vec<String> = roots
+            .iter()
+            .map(|r| format!("{} (‖f‖ = {:.3e})", fmt_point(&r.x), r.residual))
+            .collect();
+        self.ctx.methods.borrow_mut().push(format!(
+            "nsolve: {} root(s) in the box from {starts} starts ({p} per unknown, {} evaluations of f, {failed} starts without a root): {}",
+            roots.len(), self.evals.borrow(), list.join("; ")
+        ));
+        Ok(roots)
+    }
+}
+
+/// p with p^k ≤ [`MAX_STARTS`], p ≤ [`MAX_POINTS`]; `None` when even p = 2 is over.
+fn points_per_unknown(k: usize) -> Option<usize> {
+    let mut p = 1usize;
+    while p < MAX_POINTS
+        && (p + 1)
+            .checked_pow(k as u32)
+            .is_some_and(|s| s <= MAX_STARTS)
+    {
+        p += 1;
+    }
+    (p >= 2).then_some(p)
+}
+
+/// The centre of cell `n` of the grid of p^k cells (the first unknown varies fastest).
+fn grid_point(lo: &DVector<f64>, hi: &DVector<f64>, p: usize, n: usize) -> DVector<f64> {
+    let mut rem = n;
+    DVector::from_fn(lo.len(), |i, _| {
+        let j = rem % p;
+        rem /= p;
+        lo[i] + (j as f64 + 0.5) / p as f64 * (hi[i] - lo[i])
+    })
+}
+
+fn inside(x: &DVector<f64>, lo: &DVector<f64>, hi: &DVector<f64>, width: f64) -> bool {
+    let slack = 1e-9 * width.max(1.0);
+    (0..x.len()).all(|i| x[i] >= lo[i] - slack && x[i] <= hi[i] + slack)
+}
+
+/// Adds r unless a root within 10⁻⁷ · max(1, box width) is known (keeping the one with
+/// the smaller ‖f‖).
+fn add_root(roots: &mut Vec<Root>, r: Root, width: f64) {
+    let same = 1e-7 * width.max(1.0);
+    match roots.iter_mut().find(|o| (&o.x - &r.x).amax() <= same) {
+        Some(o) if r.residual < o.residual => *o = r,
+        Some(_) => {}
+        None => roots.push(r),
+    }
+}
+
+impl Problem<'_, '_> {
+    /// The roots as the columns of a k × r matrix; with derivatives asked by an outer
+    /// jacobian, ∂x/∂p = −(∂f/∂x)⁻¹ ∂f/∂p at each root.
+    fn result(&self, roots: &[Root], pos: usize) -> Result<JMat, Fail> {
+        let k = self.unknowns.len();
+        let mut out = JMat::from_fn(k, roots.len(), |i, j| Jet2::c(roots[j].x[i]));
+        if self.ctx.vars.is_empty() {
+            return Ok(out);
+        }
+        if self.ctx.order >= 2 {
+            return Err(Fail::new(pos, "nsolve(): second derivatives of a root (a hessian through nsolve) are not computed; differentiate f instead"));
+        }
+        for (j, r) in roots.iter().enumerate() {
+            let d = self.implicit(&r.x, pos)?;
+            for i in 0..k {
+                out.data[i * roots.len() + j].g = d.row(i).iter().copied().collect();
+            }
+        }
+        Ok(out)
+    }
+
+    /// ∂x/∂p (k × the outer variables; zero for an outer variable that is an unknown).
+    fn implicit(&self, x: &DVector<f64>, pos: usize) -> Result<DMatrix<f64>, Fail> {
+        let outer = &self.ctx.vars;
+        let params: Vec<Var> = outer
+            .iter()
+            .copied()
+            .filter(|v| !self.unknowns.contains(v))
+            .collect();
+        let mut vars = self.unknowns.to_vec();
+        vars.extend(&params);
+        let models: Vec<&dyn Builtins> = (0..self.ctx.models.len())
+            .map(|s| {
+                if s == self.ctx.state {
+                    &self.trial as &dyn Builtins
+                } else {
+                    self.ctx.models[s]
+                }
+            })
+            .collect();
+        self.trial.x.borrow_mut().copy_from_slice(x.as_slice());
+        let mut inner = NCtx::new(
+            self.ctx.prog,
+            &models,
+            self.ctx.store,
+            self.ctx.state,
+            self.ctx.key,
+        );
+        inner.vars = vars;
+        inner.order = 1;
+        let v = inner.eval(self.f)?;
+        let k = self.unknowns.len();
+        let g = |i: usize, a: usize| v.data[i].g.get(a).copied().unwrap_or(0.0);
+        let jx = DMatrix::from_fn(k, k, |i, a| g(i, a));
+        let jp = DMatrix::from_fn(k, params.len(), |i, a| g(i, k + a));
+        let dxdp = jx.lu().solve(&(-jp)).ok_or_else(|| Fail::new(pos, "nsolve(): the Jacobian ∂f/∂x is singular at the root, so the root has no derivative"))?;
+        Ok(DMatrix::from_fn(k, outer.len(), |i, a| {
+            params
+                .iter()
+                .position(|p| *p == outer[a])
+                .map_or(0.0, |b| dxdp[(i, b)])
+        }))
+    }
+}
