@@ -653,3 +653,176 @@ impl Problem<'_, '_> {
         }))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! Against closed forms and an independent root finder: the roots satisfy f within
+    //! 1e-10, the cubic's roots are the companion-matrix roots of
+    //! [`crate::numerics::roots::real_poly_roots`], a polynomial system's four roots are
+    //! all found, and the implicit derivative is 1/(2√p) for x² = p.
+    use std::collections::HashMap;
+
+    use super::super::builtins::{Arg, Builtins, Signature, Tangent};
+    use super::super::{evaluate, DefineError, Definition, Evaluation};
+    use crate::numerics::roots::real_poly_roots;
+    use crate::symbolic::{Expr, Var};
+
+    /// No robot; the symbols p = 2 and w (no value).
+    struct Bare(HashMap<Var, f64>);
+
+    impl Builtins for Bare {
+        fn dof(&self) -> usize {
+            0
+        }
+        fn signature(&self, _: &str) -> Option<Signature> {
+            None
+        }
+        fn names(&self) -> Vec<String> {
+            Vec::new()
+        }
+        fn is_parameter(&self, name: &str) -> bool {
+            name == "p" || name == "w"
+        }
+        fn value(&self, var: Var) -> Option<f64> {
+            self.0.get(&var).copied()
+        }
+        fn exact(&self, _: &str, _: &[Arg]) -> Result<Vec<Vec<Expr>>, String> {
+            Err("no built-ins".into())
+        }
+        fn numeric(&self, _: &str, _: &[Arg], _: &[Var], _: usize) -> Result<Tangent, String> {
+            Err("no built-ins".into())
+        }
+    }
+
+    fn run(defs: &[(&str, &str)]) -> Result<Vec<Evaluation>, DefineError> {
+        let model = Bare(HashMap::from([(Var::param("p"), 2.0)]));
+        let defs: Vec<Definition> = defs.iter().map(|(k, t)| Definition::new(k, t)).collect();
+        evaluate(&defs, &model)
+    }
+
+    fn numbers(e: &Evaluation) -> Vec<f64> {
+        let m = e.numbers().expect("numbers");
+        // Column by column (a root per column).
+        m.iter().copied().collect()
+    }
+
+    fn circle_line(x: f64, y: f64) -> [f64; 2] {
+        [x * x + y * y - 2.0, x - y]
+    }
+
+    #[test]
+    fn newton_from_a_start_finds_the_root_of_a_circle_and_a_line() {
+        let out = run(&[("r", "nsolve([x^2 + y^2 - 2; x - y], [x, y], [2; 0.5])")]).unwrap();
+        let r = numbers(&out[0]);
+        let f = circle_line(r[0], r[1]);
+        assert!(f[0].abs() <= 1e-10 && f[1].abs() <= 1e-10, "{r:?}");
+        assert!(
+            (r[0] - 1.0).abs() <= 1e-12 && (r[1] - 1.0).abs() <= 1e-12,
+            "{r:?}"
+        );
+        assert!(
+            out[0].methods[0].contains("damped Newton"),
+            "{:?}",
+            out[0].methods
+        );
+    }
+
+    #[test]
+    fn the_box_search_finds_every_root_of_a_cubic_as_the_companion_matrix_does() {
+        let out = run(&[("r", "nsolve(z^3 - 2*z^2 - 5*z + 6 + 0.5*z, z, -4, 5)")]).unwrap();
+        let got = numbers(&out[0]);
+        let mut want = real_poly_roots(&[6.0, -4.5, -2.0, 1.0]);
+        want.sort_by(f64::total_cmp);
+        assert_eq!(got.len(), want.len(), "{got:?} vs {want:?}");
+        for (g, w) in got.iter().zip(&want) {
+            assert!((g - w).abs() <= 1e-10, "{got:?} vs {want:?}");
+        }
+    }
+
+    #[test]
+    fn the_box_search_finds_all_four_roots_of_a_polynomial_system() {
+        // x² = 1, y² = x + 3: (−1, ±√2), (1, ±2).
+        let out = run(&[(
+            "r",
+            "nsolve([x^2 - 1; y^2 - x - 3], [x, y], [-3; -3], [3; 3])",
+        )])
+        .unwrap();
+        let e = &out[0];
+        assert_eq!((e.rows, e.cols), (2, 4), "{:?}", e.numbers());
+        let m = e.numbers().unwrap();
+        let s2 = 2f64.sqrt();
+        let want = [(-1.0, -s2), (-1.0, s2), (1.0, -2.0), (1.0, 2.0)];
+        for (j, (x, y)) in want.iter().enumerate() {
+            assert!(
+                (m[(0, j)] - x).abs() <= 1e-10 && (m[(1, j)] - y).abs() <= 1e-10,
+                "{m}"
+            );
+            let f = [m[(0, j)].powi(2) - 1.0, m[(1, j)].powi(2) - m[(0, j)] - 3.0];
+            assert!(f.iter().all(|r| r.abs() <= 1e-10), "{f:?}");
+        }
+        assert!(e.methods[0].contains("4 root(s)"), "{:?}", e.methods);
+    }
+
+    #[test]
+    fn a_root_differentiated_by_an_outer_jacobian_follows_the_implicit_function() {
+        let out = run(&[
+            ("r", "nsolve(x^2 - p, x, 1)"),
+            ("dr", "jacobian(nsolve(x^2 - p, x, 1), p)"),
+        ])
+        .unwrap();
+        assert!((numbers(&out[0])[0] - 2f64.sqrt()).abs() <= 1e-12);
+        let want = 1.0 / (2.0 * 2f64.sqrt());
+        assert!(
+            (numbers(&out[1])[0] - want).abs() <= 1e-12,
+            "{:?}",
+            numbers(&out[1])
+        );
+    }
+
+    fn message(defs: &[(&str, &str)]) -> String {
+        run(defs).expect_err("an error").to_string()
+    }
+
+    #[test]
+    fn bad_input_names_the_definition_and_the_reason() {
+        let m = message(&[("r", "nsolve([x; y; x], [x, y], [1; 1])")]);
+        assert!(
+            m.contains("define.r") && m.contains("3×1") && m.contains("2 unknown"),
+            "{m}"
+        );
+        let m = message(&[("r", "nsolve([x; y], [x, y], [1; 1; 1])")]);
+        assert!(m.contains("start x0 is a 3×1"), "{m}");
+        let m = message(&[("s", "nsolve([x - y; 2*x - 2*y], [x, y], [1; 0])")]);
+        assert!(
+            m.contains("define.s") && m.contains("singular") && m.contains("σ_min"),
+            "{m}"
+        );
+        let m = message(&[("r", "nsolve(x^2 + 1, x, 0.5)")]);
+        assert!(m.contains("no convergence") && m.contains("1.000e0"), "{m}");
+        let m = message(&[("r", "nsolve(x^2 + 1, x, -2, 2)")]);
+        assert!(
+            m.contains("no root in the box") && m.contains("50 starts"),
+            "{m}"
+        );
+        let m = message(&[("r", "nsolve(x - w, x, 0)")]);
+        assert!(
+            m.contains("numeric") && m.contains("`w` has no numeric value"),
+            "{m}"
+        );
+        let m = message(&[("r", "nsolve(x - 1, [x, x], 0)")]);
+        assert!(m.contains("listed twice"), "{m}");
+        let nine = "[a; b; c; d; e1; f; g1; h; i], [a, b, c, d, e1, f, g1, h, i]";
+        let m = message(&[("r", &format!("nsolve({nine}, zeros(9, 1), ones(9, 1))"))]);
+        assert!(m.contains("2^9 starts") && m.contains("256"), "{m}");
+    }
+
+    #[test]
+    fn the_grid_has_at_most_the_stated_starts() {
+        for k in 1..=8 {
+            let p = super::points_per_unknown(k).unwrap();
+            assert!(p.pow(k as u32) <= super::MAX_STARTS, "{k}: {p}");
+            assert!(p == super::MAX_POINTS || (p + 1).pow(k as u32) > super::MAX_STARTS);
+        }
+        assert!(super::points_per_unknown(9).is_none());
+    }
+}
