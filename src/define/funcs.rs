@@ -48,6 +48,7 @@ pub enum Func {
     Dt,
     Interaction,
     NSolve,
+    At,
 }
 
 /// Names, functions and accepted numbers of arguments (min, max).
@@ -92,6 +93,7 @@ pub const FUNCTIONS: &[(&str, Func, usize, usize)] = &[
     ("ddt", Func::Dt, 1, 1),
     ("interaction", Func::Interaction, 3, 4),
     ("nsolve", Func::NSolve, 3, 4),
+    ("at", Func::At, 3, 3),
 ];
 
 /// The function called `name`.
@@ -121,7 +123,7 @@ impl Func {
     pub fn numeric_only(self) -> bool {
         use Func::*;
         matches!(self, Pinv | Dls | Rank | Norm | Eig | Svd | SupNorm | Cond)
-            || matches!(self, NSolve)
+            || matches!(self, NSolve | At)
     }
 }
 

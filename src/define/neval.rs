@@ -399,6 +399,7 @@ impl NCtx<'_> {
             Func::SupNorm => return self.sup_norm(&args[0], pos),
             Func::Rank => return self.rank(&args[0], pos),
             Func::NSolve => return super::nsolve::eval(self, args, pos),
+            Func::At => return super::nsolve::at(self, args, pos),
             _ => {}
         }
         let vals: Vec<JMat> = args

@@ -284,27 +284,7 @@ impl<'c, 'a> Problem<'c, 'a> {
             }
             *e += 1;
         }
-        self.trial.x.borrow_mut().copy_from_slice(x.as_slice());
-        let models: Vec<&dyn Builtins> = (0..self.ctx.models.len())
-            .map(|s| {
-                if s == self.ctx.state {
-                    &self.trial as &dyn Builtins
-                } else {
-                    self.ctx.models[s]
-                }
-            })
-            .collect();
-        let mut inner = NCtx::new(
-            self.ctx.prog,
-            &models,
-            self.ctx.store,
-            self.ctx.state,
-            self.ctx.key,
-        );
-        inner.vars = self.unknowns.to_vec();
-        inner.order = 1;
-        let v = inner
-            .eval(self.f)
+        let v = jets_at(self.ctx, &self.trial, self.f, x, self.unknowns.to_vec())
             .map_err(|f| Stop::Eval(self.at_point(f, x)))?;
         let k = self.unknowns.len();
         shape(Dims::new(v.rows, v.cols), k, &[], self.pos).map_err(Stop::Eval)?;
@@ -406,6 +386,31 @@ impl<'c, 'a> Problem<'c, 'a> {
         }
         Ok(None)
     }
+}
+
+/// The jets of `f` over `vars` (order 1) with the unknowns of `trial` at x: every
+/// definition f reads is evaluated again there.
+fn jets_at(
+    ctx: &NCtx,
+    trial: &Trial,
+    f: &Node,
+    x: &DVector<f64>,
+    vars: Vec<Var>,
+) -> Result<JMat, Fail> {
+    trial.x.borrow_mut().copy_from_slice(x.as_slice());
+    let models: Vec<&dyn Builtins> = (0..ctx.models.len())
+        .map(|s| {
+            if s == ctx.state {
+                trial as &dyn Builtins
+            } else {
+                ctx.models[s]
+            }
+        })
+        .collect();
+    let mut inner = NCtx::new(ctx.prog, &models, ctx.store, ctx.state, ctx.key);
+    inner.vars = vars;
+    inner.order = 1;
+    inner.eval(f)
 }
 
 /// Δx with J Δx = −f, or (σ_min, σ_max) when J is singular.
@@ -620,26 +625,7 @@ impl Problem<'_, '_> {
             .collect();
         let mut vars = self.unknowns.to_vec();
         vars.extend(&params);
-        let models: Vec<&dyn Builtins> = (0..self.ctx.models.len())
-            .map(|s| {
-                if s == self.ctx.state {
-                    &self.trial as &dyn Builtins
-                } else {
-                    self.ctx.models[s]
-                }
-            })
-            .collect();
-        self.trial.x.borrow_mut().copy_from_slice(x.as_slice());
-        let mut inner = NCtx::new(
-            self.ctx.prog,
-            &models,
-            self.ctx.store,
-            self.ctx.state,
-            self.ctx.key,
-        );
-        inner.vars = vars;
-        inner.order = 1;
-        let v = inner.eval(self.f)?;
+        let v = jets_at(self.ctx, &self.trial, self.f, x, vars)?;
         let k = self.unknowns.len();
         let g = |i: usize, a: usize| v.data[i].g.get(a).copied().unwrap_or(0.0);
         let jx = DMatrix::from_fn(k, k, |i, a| g(i, a));
@@ -652,6 +638,75 @@ impl Problem<'_, '_> {
                 .map_or(0.0, |b| dxdp[(i, b)])
         }))
     }
+}
+
+/// `at(f, x, v)`: f with the variables x at the numbers v (every definition f reads
+/// evaluated again there), e.g. `at(p, q, qE)` the tip at a root. Under an outer
+/// jacobian, the chain rule d f(v(p), p)/dp = ∂f/∂x ∂v/∂p + ∂f/∂p (first order).
+pub(crate) fn at(ctx: &NCtx, args: &[Node], pos: usize) -> Result<JMat, Fail> {
+    let NodeKind::Vector(xs) = &args[1].kind else {
+        return Err(Fail::new(pos, "at(f, x, v): x lists the variables"));
+    };
+    let v = ctx.eval(&args[2])?;
+    let k = xs.len();
+    if v.data.len() != k || (v.rows != 1 && v.cols != 1) {
+        let d = Dims::new(v.rows, v.cols);
+        return Err(Fail::shapes(
+            pos,
+            format!(
+                "at(f, x, v): v is a {d} matrix but x names {k} variable(s) (give a {k}×1 column)"
+            ),
+            &[d],
+        ));
+    }
+    if ctx.order >= 2 {
+        return Err(Fail::new(
+            pos,
+            "at(): second derivatives through at() are not computed",
+        ));
+    }
+    let outer = &ctx.vars;
+    let params: Vec<Var> = outer.iter().copied().filter(|w| !xs.contains(w)).collect();
+    let mut vars = xs.to_vec();
+    vars.extend(&params);
+    let trial = Trial::new(ctx.models[ctx.state], xs);
+    let e = jets_at(ctx, &trial, &args[0], &point(&v), vars).map_err(|f| {
+        let message = format!(
+            "at(): with {} = {}: {}",
+            names(xs),
+            fmt_point(&point(&v)),
+            f.message
+        );
+        Fail { message, ..f }
+    })?;
+    if outer.is_empty() {
+        return Ok(e.map(|j| Jet2::c(j.v)));
+    }
+    Ok(e.map(|j| {
+        let d = |a: usize| j.g.get(a).copied().unwrap_or(0.0);
+        let g = (0..outer.len())
+            .map(|a| {
+                let through: f64 = (0..k)
+                    .map(|i| d(i) * v.data[i].g.get(a).copied().unwrap_or(0.0))
+                    .sum();
+                let direct = params
+                    .iter()
+                    .position(|p| *p == outer[a])
+                    .map_or(0.0, |b| d(k + b));
+                through + direct
+            })
+            .collect();
+        Jet2 {
+            v: j.v,
+            g,
+            h: Vec::new(),
+        }
+    }))
+}
+
+fn names(xs: &[Var]) -> String {
+    let n: Vec<String> = xs.iter().map(|v| v.name()).collect();
+    format!("({})", n.join(", "))
 }
 
 #[cfg(test)]

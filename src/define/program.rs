@@ -613,7 +613,7 @@ impl Resolver<'_> {
                 return self.resolve(&beyond::dt_tree(&args[0], dims, self.n, pos)?);
             }
             Func::Interaction => return self.resolve(&beyond::interaction_tree(args, pos)),
-            Func::NSolve => return self.nsolve(args, pos),
+            Func::NSolve | Func::At => return self.nsolve(f, args, pos),
             _ => {}
         }
         let sizes = matches!(f, Func::Eye | Func::Zeros | Func::Ones);
@@ -765,10 +765,41 @@ impl Resolver<'_> {
     /// `nsolve(f, x, x0)` / `nsolve(f, x, lo, hi)`: the unknowns x as a list of
     /// variables (q, components, symbols, or new names bound while f is resolved); the
     /// starts or bounds are resolved without them.
-    fn nsolve(&self, args: &[SyntaxTree], pos: usize) -> Result<Node, Fail> {
-        let items: Vec<&SyntaxTree> = match &args[1].kind {
+    fn nsolve(&self, func: Func, args: &[SyntaxTree], pos: usize) -> Result<Node, Fail> {
+        let (vars, bound) = self.unknowns(&args[1])?;
+        let depth = self.locals.borrow().len();
+        self.locals.borrow_mut().extend(bound);
+        let f = self.resolve(&args[0]);
+        self.locals.borrow_mut().truncate(depth);
+        let f = f?;
+        let rest: Vec<Node> = args[2..]
+            .iter()
+            .map(|a| self.resolve(a))
+            .collect::<Result<_, _>>()?;
+        let dims: Vec<Dims> = rest.iter().map(|r| r.dims).collect();
+        let d = if func == Func::At {
+            nsolve::shape(Dims::new(vars.len(), 1), vars.len(), &dims, pos)?;
+            f.dims
+        } else {
+            nsolve::shape(f.dims, vars.len(), &dims, pos)?
+        };
+        let x = node(
+            args[1].pos,
+            Dims::new(vars.len(), 1),
+            NodeKind::Vector(vars),
+        );
+        let mut all = vec![f, x];
+        all.extend(rest);
+        Ok(node(pos, d, NodeKind::Call(func, all)))
+    }
+
+    /// The variables of an `nsolve`/`at` list: q, components and symbols as they are,
+    /// other new names bound as unknowns (returned to bind while f is resolved).
+    #[allow(clippy::type_complexity)]
+    fn unknowns(&self, list: &SyntaxTree) -> Result<(Vec<Var>, Vec<(String, Var)>), Fail> {
+        let items: Vec<&SyntaxTree> = match &list.kind {
             AstKind::Matrix(rows) => rows.iter().flatten().collect(),
-            _ => vec![&args[1]],
+            _ => vec![list],
         };
         let mut vars = Vec::new();
         let mut bound = Vec::new();
@@ -787,29 +818,11 @@ impl Resolver<'_> {
         }
         if vars.iter().collect::<BTreeSet<_>>().len() != vars.len() {
             return Err(Fail::new(
-                args[1].pos,
+                list.pos,
                 "nsolve(f, x, …): an unknown is listed twice",
             ));
         }
-        let depth = self.locals.borrow().len();
-        self.locals.borrow_mut().extend(bound);
-        let f = self.resolve(&args[0]);
-        self.locals.borrow_mut().truncate(depth);
-        let f = f?;
-        let rest: Vec<Node> = args[2..]
-            .iter()
-            .map(|a| self.resolve(a))
-            .collect::<Result<_, _>>()?;
-        let dims: Vec<Dims> = rest.iter().map(|r| r.dims).collect();
-        let d = nsolve::shape(f.dims, vars.len(), &dims, pos)?;
-        let x = node(
-            args[1].pos,
-            Dims::new(vars.len(), 1),
-            NodeKind::Vector(vars),
-        );
-        let mut all = vec![f, x];
-        all.extend(rest);
-        Ok(node(pos, d, NodeKind::Call(Func::NSolve, all)))
+        Ok((vars, bound))
     }
 }
 
