@@ -316,3 +316,108 @@ fn rank_deficient_constraint_interaction_and_regressor_exit_2_with_the_number_an
         assert!(needles.iter().all(|n| e.contains(n)), "{name}: {e}");
     }
 }
+
+/// nsolve on the robot: the elastic-joint equilibrium g(q) + K (q − θ) = 0 of the 3R for
+/// a given θ satisfies the equation with g from the numeric model (Newton–Euler at the
+/// root, not the language) within 1e-9; the box search over [−π, π]³ finds that root
+/// and no other (K ≫ ‖∂g/∂q‖); `at(g, q, root)` equals the numeric model's g there.
+#[test]
+fn elastic_joint_equilibrium_by_nsolve_satisfies_the_numeric_model() {
+    let text = format!(
+        "{ROBOT3R}[define]
+theta = \"[0.4; -0.2; 0.3]\"
+K = \"diag([400; 300; 200])\"
+q_eq = \"nsolve(g + K*(q - theta), q, theta)\"
+q_all = \"nsolve(g + K*(q - theta), q, -pi*ones(3, 1), pi*ones(3, 1))\"
+g_eq = \"at(g, q, q_eq)\"
+"
+    );
+    let doc = report("elastic.toml", &text);
+    let f = common::scratch_file("beyond", "elastic_model.toml", &text);
+    let p = problem::load(&f).unwrap();
+    let env = Env::new(&p, &|_| 1.0).unwrap();
+    let model = problem::robot::build(&env, p.doc.robot.as_ref().unwrap()).unwrap();
+    let root = DVector::from_vec(item(&doc, "define.q_eq"));
+    let g = solve::algorithms::dynamics::gravity(&model, &root);
+    let theta = DVector::from_vec(vec![0.4, -0.2, 0.3]);
+    let k = DVector::from_vec(vec![400.0, 300.0, 200.0]);
+    let residual = &g + k.component_mul(&(&root - &theta));
+    assert!(residual.amax() <= 1e-9, "{residual}");
+    close(
+        &item(&doc, "define.q_all"),
+        root.as_slice(),
+        1e-9,
+        "the only root in the box",
+    );
+    close(
+        &item(&doc, "define.g_eq"),
+        g.as_slice(),
+        1e-9,
+        "at(g, q, root)",
+    );
+}
+
+/// 24.07.08-ex3 with numbers: the regulation equilibrium of the two masses by nsolve (the
+/// unknowns bound inside the call) equals the linear solve of the statics (1e-12), and
+/// q̄ = qd as the official solution says.
+#[test]
+fn two_mass_equilibrium_by_nsolve_matches_the_linear_statics() {
+    let text = "solver = \"evaluate\"
+[symbols]
+M = { description = \"load mass\", value = 2 }
+K = { description = \"stiffness\", value = 150 }
+KP = { description = \"gain\", value = 40 }
+g0 = { description = \"gravity\", value = 9.81 }
+qd = { description = \"desired position\", value = 0.3 }
+[define]
+theta_d = \"qd - M*g0/K\"
+linear = \"solve([K, -K; -K, K + KP], [M*g0; KP*theta_d - M*g0])\"
+nonlinear = \"nsolve([K*(x - th) - M*g0; K*(th - x) + M*g0 - KP*(theta_d - th)], [x, th], [0; 0])\"
+difference = \"nonlinear - linear\"
+";
+    let doc = report("two_mass.toml", text);
+    close(
+        &item(&doc, "define.difference"),
+        &[0.0, 0.0],
+        1e-12,
+        "nsolve − solve",
+    );
+    close(
+        &item(&doc, "define.nonlinear")[..1],
+        &[0.3],
+        1e-12,
+        "q̄ = qd",
+    );
+}
+
+#[test]
+fn nsolve_bad_input_exits_2_naming_the_definition() {
+    let cases: [(&str, &str, &[&str]); 4] = [
+        (
+            "ns_size.toml",
+            "solver = \"evaluate\"\n[define]\nr = \"nsolve([x; y; x], [x, y], [1; 1])\"\n",
+            &["`define.r`", "3×1", "2 unknown(s)", "square"],
+        ),
+        (
+            "ns_singular.toml",
+            "solver = \"evaluate\"\n[define]\nr = \"nsolve([x - y; 2*x - 2*y], [x, y], [1; 0])\"\n",
+            &["`define.r`", "singular", "σ_min = 0.000e0", "start elsewhere"],
+        ),
+        (
+            "ns_none.toml",
+            "solver = \"evaluate\"\n[define]\nr = \"nsolve(x^2 + 1, x, 0.5)\"\n",
+            &["`define.r`", "no convergence from x0 = (0.500000)", "‖f‖ = 1.000e0"],
+        ),
+        (
+            "ns_budget.toml",
+            "solver = \"evaluate\"\n[define]\nr = \"nsolve([a; b; c; d; e1; f; g1; h; i], [a, b, c, d, e1, f, g1, h, i], zeros(9, 1), ones(9, 1))\"\n",
+            &["`define.r`", "2^9 starts", "budget of 256", "stage: the grid of starts"],
+        ),
+    ];
+    for (name, text, want) in cases {
+        let err = fails(name, text);
+        for w in want {
+            assert!(err.contains(w), "{name}: missing {w:?} in {err}");
+        }
+    }
+}

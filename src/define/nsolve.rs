@@ -313,57 +313,57 @@ impl<'c, 'a> Problem<'c, 'a> {
         let tol = FTOL * s.f.norm().max(1.0);
         for iter in 0..MAX_ITER {
             let r = s.f.norm();
-            let step = match newton_step(&s) {
-                Ok(dx) => dx,
-                Err(_) if r <= tol => {
-                    return Ok(Root {
-                        x,
-                        residual: r,
-                        iterations: iter,
-                    })
-                }
-                Err((smin, smax)) => {
-                    return Err(Stop::Singular {
-                        x,
-                        iter,
-                        smin,
-                        smax,
-                    })
-                }
-            };
+            if r <= tol {
+                return self.polish(x, s, iter);
+            }
+            let step = newton_step(&s).map_err(|(smin, smax)| Stop::Singular {
+                x: x.clone(),
+                iter,
+                smin,
+                smax,
+            })?;
             let Some((xn, sn)) = self.damped(&x, &step, r)? else {
-                if r <= tol {
-                    return Ok(Root {
-                        x,
-                        residual: r,
-                        iterations: iter,
-                    });
-                }
                 return Err(Stop::Stalled {
                     x,
                     iter,
                     residual: r,
                 });
             };
-            let small = (&xn - &x).norm() <= 1e-12 * (1.0 + x.norm());
             (x, s) = (xn, sn);
-            if s.f.norm() <= tol && (small || r <= tol) {
-                return Ok(Root {
-                    residual: s.f.norm(),
-                    x,
-                    iterations: iter + 1,
-                });
-            }
         }
         let residual = s.f.norm();
         if residual <= tol {
-            return Ok(Root {
-                x,
-                residual,
-                iterations: MAX_ITER,
-            });
+            return self.polish(x, s, MAX_ITER);
         }
         Err(Stop::NoConvergence { x, residual })
+    }
+
+    /// A converged x, after one more full Newton step when it lowers ‖f‖ (one
+    /// evaluation: the root to rounding).
+    fn polish(&self, x: DVector<f64>, s: Sample, iter: usize) -> Result<Root, Stop> {
+        let r = s.f.norm();
+        if r > 0.0 {
+            if let Ok(dx) = newton_step(&s) {
+                let xn = &x + dx;
+                match self.sample(&xn) {
+                    Ok(sn) if sn.f.norm() < r => {
+                        let residual = sn.f.norm();
+                        return Ok(Root {
+                            x: xn,
+                            residual,
+                            iterations: iter + 1,
+                        });
+                    }
+                    Ok(_) | Err(Stop::Eval(_)) => {}
+                    Err(stop) => return Err(stop),
+                }
+            }
+        }
+        Ok(Root {
+            x,
+            residual: r,
+            iterations: iter,
+        })
     }
 
     /// x + t Δx for the first t = 1, ½, … that decreases ‖f‖ enough; `None` when none
