@@ -24,7 +24,7 @@ fn name(pos: usize, n: &str) -> SyntaxTree {
     tree(pos, AstKind::Name(n.to_string(), None))
 }
 
-fn bin(op: BinOp, a: SyntaxTree, b: SyntaxTree) -> SyntaxTree {
+pub(crate) fn bin(op: BinOp, a: SyntaxTree, b: SyntaxTree) -> SyntaxTree {
     let pos = a.pos;
     tree(pos, AstKind::Bin(op, Box::new(a), Box::new(b)))
 }
@@ -39,7 +39,7 @@ fn transpose(a: SyntaxTree) -> SyntaxTree {
     tree(pos, AstKind::Transpose(Box::new(a)))
 }
 
-fn call(pos: usize, f: &str, args: Vec<SyntaxTree>) -> SyntaxTree {
+pub(crate) fn call(pos: usize, f: &str, args: Vec<SyntaxTree>) -> SyntaxTree {
     tree(pos, AstKind::Call(f.to_string(), None, args))
 }
 

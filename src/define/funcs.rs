@@ -49,6 +49,9 @@ pub enum Func {
     Interaction,
     NSolve,
     At,
+    Grasp,
+    InternalForces,
+    LoadShare,
 }
 
 /// Names, functions and accepted numbers of arguments (min, max).
@@ -94,6 +97,9 @@ pub const FUNCTIONS: &[(&str, Func, usize, usize)] = &[
     ("interaction", Func::Interaction, 3, 4),
     ("nsolve", Func::NSolve, 3, 4),
     ("at", Func::At, 3, 3),
+    ("grasp", Func::Grasp, 1, 2),
+    ("internal_forces", Func::InternalForces, 1, 1),
+    ("load_share", Func::LoadShare, 2, 3),
 ];
 
 /// The function called `name`.

@@ -25,6 +25,7 @@ pub mod error;
 pub mod eval;
 pub mod exact;
 pub(crate) mod funcs;
+pub(crate) mod grasp;
 pub(crate) mod jet;
 pub(crate) mod neval;
 pub(crate) mod nlinalg;

@@ -710,7 +710,7 @@ fn names(xs: &[Var]) -> String {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     //! Against closed forms and an independent root finder: the roots satisfy f within
     //! 1e-10, the cubic's roots are the companion-matrix roots of
     //! [`crate::numerics::roots::real_poly_roots`], a polynomial system's four roots are
@@ -749,7 +749,8 @@ mod tests {
         }
     }
 
-    fn run(defs: &[(&str, &str)]) -> Result<Vec<Evaluation>, DefineError> {
+    /// Evaluates `defs` without a robot, with the symbols p = 2 and w (no value).
+    pub(crate) fn run(defs: &[(&str, &str)]) -> Result<Vec<Evaluation>, DefineError> {
         let model = Bare(HashMap::from([(Var::param("p"), 2.0)]));
         let defs: Vec<Definition> = defs.iter().map(|(k, t)| Definition::new(k, t)).collect();
         evaluate(&defs, &model)

@@ -11,6 +11,7 @@ use super::beyond;
 use super::builtins::Builtins;
 use super::error::{DefineError, Dims, Fail};
 use super::funcs::{self, Func};
+use super::grasp;
 use super::nsolve;
 use super::syntax::{self, AstKind, BinOp, SyntaxTree};
 use crate::symbolic::Var;
@@ -614,6 +615,13 @@ impl Resolver<'_> {
             }
             Func::Interaction => return self.resolve(&beyond::interaction_tree(args, pos)),
             Func::NSolve | Func::At => return self.nsolve(f, args, pos),
+            Func::Grasp => {
+                let p = self.resolve(&args[0])?;
+                return grasp::grasp_node(&p, grasp::rigid(args.get(1))?, pos);
+            }
+            Func::InternalForces | Func::LoadShare => {
+                return self.resolve(&grasp::rewrite(f.name(), args, pos))
+            }
             _ => {}
         }
         let sizes = matches!(f, Func::Eye | Func::Zeros | Func::Ones);
