@@ -421,3 +421,16 @@ fn nsolve_bad_input_exits_2_naming_the_definition() {
         }
     }
 }
+
+/// The grasp worked example passes its hand-computed expectations (G, zero net wrench of
+/// the internal forces, half the weight per grip).
+#[test]
+fn grasp_fixture_checks() {
+    let out = solve()
+        .args(["--check", "tests/fixtures/beyond/grasp.toml"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    assert!(text.contains("4 checks: 4 passed, 0 failed"), "{text}");
+}
