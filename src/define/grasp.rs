@@ -81,26 +81,12 @@ pub fn grasp_node(p: &Node, rigid: bool, pos: usize) -> Result<Node, Fail> {
     for j in 0..n {
         let mo = moment(j);
         for (i, row) in rows.iter_mut().enumerate() {
-            for c in 0..per {
-                row.push(match (i < d, c < d) {
-                    (true, true) => {
-                        if i == c {
-                            one()
-                        } else {
-                            zero()
-                        }
-                    }
-                    (true, false) => zero(),
-                    (false, true) => mo[i - d][c].clone(),
-                    (false, false) => {
-                        if i - d == c - d {
-                            one()
-                        } else {
-                            zero()
-                        }
-                    }
-                });
-            }
+            // Force rows: [I, 0]; moment rows: [moment, I].
+            row.extend((0..per).map(|c| match (i < d, c < d) {
+                (true, true) | (false, false) if i == c => one(),
+                (false, true) => mo[i - d][c].clone(),
+                _ => zero(),
+            }));
         }
     }
     Ok(Node {

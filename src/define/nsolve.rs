@@ -417,7 +417,7 @@ fn jets_at(
 fn newton_step(s: &Sample) -> Result<DVector<f64>, (f64, f64)> {
     let sv = s.jac.clone().svd(false, false).singular_values;
     let (smax, smin) = (sv.max(), sv.min());
-    if !(smax > 0.0) || smin <= SING * smax {
+    if !smax.is_finite() || smax <= 0.0 || smin <= SING * smax {
         return Err((smin, smax));
     }
     s.jac.clone().lu().solve(&(-&s.f)).ok_or((smin, smax))
@@ -504,7 +504,7 @@ impl Problem<'_, '_> {
     /// Every root in the box from the grid of starts.
     fn search(&self, lo: &DVector<f64>, hi: &DVector<f64>, pos: usize) -> Result<Vec<Root>, Fail> {
         let k = lo.len();
-        if let Some(i) = (0..k).find(|&i| !(lo[i] < hi[i])) {
+        if let Some(i) = (0..k).find(|&i| lo[i] >= hi[i]) {
             return Err(Fail::new(pos, format!("nsolve(f, x, lo, hi): the box needs lo < hi in every unknown, but lo({}) = {} and hi({}) = {}", i + 1, lo[i], i + 1, hi[i])));
         }
         let p = points_per_unknown(k).ok_or_else(|| {
@@ -628,7 +628,7 @@ impl Problem<'_, '_> {
         let v = jets_at(self.ctx, &self.trial, self.f, x, vars)?;
         let k = self.unknowns.len();
         let g = |i: usize, a: usize| v.data[i].g.get(a).copied().unwrap_or(0.0);
-        let jx = DMatrix::from_fn(k, k, |i, a| g(i, a));
+        let jx = DMatrix::from_fn(k, k, &g);
         let jp = DMatrix::from_fn(k, params.len(), |i, a| g(i, k + a));
         let dxdp = jx.lu().solve(&(-jp)).ok_or_else(|| Fail::new(pos, "nsolve(): the Jacobian ∂f/∂x is singular at the root, so the root has no derivative"))?;
         Ok(DMatrix::from_fn(k, outer.len(), |i, a| {
