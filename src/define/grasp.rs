@@ -18,15 +18,15 @@
 
 use super::beyond::{bin, call};
 use super::error::{Dims, Fail};
-use super::program::{Node, NodeKind};
 use super::syntax::{AstKind, BinOp, SyntaxTree};
 
-fn scalar(pos: usize, kind: NodeKind) -> Node {
-    Node {
-        pos,
-        dims: Dims::scalar(),
-        kind,
-    }
+/// One entry of G: a constant, or ± the entry (i, j) of P (0-based).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum GraspEntry {
+    Zero,
+    One,
+    P(usize, usize),
+    MinusP(usize, usize),
 }
 
 /// The kind of contact named by the option of `grasp(P, kind)`.
@@ -42,58 +42,46 @@ pub fn rigid(option: Option<&SyntaxTree>) -> Result<bool, Fail> {
     }
 }
 
-/// G of the contacts at the columns of `p` (2×N planar, 3×N spatial).
-pub fn grasp_node(p: &Node, rigid: bool, pos: usize) -> Result<Node, Fail> {
-    let Some((d, n)) = p.dims.known().filter(|(d, _)| *d == 2 || *d == 3) else {
+/// The rows of G for the contacts at the columns of a P of shape `p` (2×N planar, 3×N
+/// spatial), entry by entry.
+pub fn layout(p: Dims, rigid: bool, pos: usize) -> Result<Vec<Vec<GraspEntry>>, Fail> {
+    let Some((d, n)) = p.known().filter(|(d, _)| *d == 2 || *d == 3) else {
         return Err(Fail::shapes(
             pos,
             format!(
-                "grasp(P): P holds the contact points as columns, 2×N (planar) or 3×N (spatial) of a known size, not {}",
-                p.dims
+                "grasp(P): P holds the contact points as columns, 2×N (planar) or 3×N (spatial) of a known size, not {p}"
             ),
-            &[p.dims],
+            &[p],
         ));
     };
-    let r = |i: usize, j: usize| {
-        scalar(
-            pos,
-            NodeKind::Index(Box::new(p.clone()), vec![i + 1, j + 1]),
-        )
-    };
-    let zero = || scalar(pos, NodeKind::Num(0.0, "0".into()));
-    let one = || scalar(pos, NodeKind::Num(1.0, "1".into()));
-    let neg = |x: Node| scalar(pos, NodeKind::Neg(Box::new(x)));
+    use GraspEntry::{MinusP as M, One, Zero, P};
     // The moment rows of one contact at r_j: [r]× (spatial) or [−r_y, r_x] (planar).
-    let moment = |j: usize| -> Vec<Vec<Node>> {
+    let moment = |j: usize| -> Vec<Vec<GraspEntry>> {
         if d == 2 {
-            vec![vec![neg(r(1, j)), r(0, j)]]
+            vec![vec![M(1, j), P(0, j)]]
         } else {
             vec![
-                vec![zero(), neg(r(2, j)), r(1, j)],
-                vec![r(2, j), zero(), neg(r(0, j))],
-                vec![neg(r(1, j)), r(0, j), zero()],
+                vec![Zero, M(2, j), P(1, j)],
+                vec![P(2, j), Zero, M(0, j)],
+                vec![M(1, j), P(0, j), Zero],
             ]
         }
     };
     let m = if d == 2 { 1 } else { 3 };
     let per = if rigid { d + m } else { d };
-    let mut rows: Vec<Vec<Node>> = (0..d + m).map(|_| Vec::with_capacity(n * per)).collect();
+    let mut rows: Vec<Vec<GraspEntry>> = vec![Vec::with_capacity(n * per); d + m];
     for j in 0..n {
         let mo = moment(j);
         for (i, row) in rows.iter_mut().enumerate() {
             // Force rows: [I, 0]; moment rows: [moment, I].
             row.extend((0..per).map(|c| match (i < d, c < d) {
-                (true, true) | (false, false) if i == c => one(),
-                (false, true) => mo[i - d][c].clone(),
-                _ => zero(),
+                (true, true) | (false, false) if i == c => One,
+                (false, true) => mo[i - d][c],
+                _ => Zero,
             }));
         }
     }
-    Ok(Node {
-        pos,
-        dims: Dims::new(d + m, n * per),
-        kind: NodeKind::Matrix(rows),
-    })
+    Ok(rows)
 }
 
 /// `internal_forces(G)` → `null(G)`; `load_share(G, w)` → `pinv(G)*w`;

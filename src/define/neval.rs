@@ -398,8 +398,7 @@ impl NCtx<'_> {
         match f {
             Func::SupNorm => return self.sup_norm(&args[0], pos),
             Func::Rank => return self.rank(&args[0], pos),
-            Func::NSolve => return super::nsolve::eval(self, args, pos),
-            Func::At => return super::nsolve::at(self, args, pos),
+            Func::NSolve | Func::At => return self.nsolve(f, args, pos),
             _ => {}
         }
         let vals: Vec<JMat> = args
@@ -565,4 +564,39 @@ fn atan2(y: &Jet2, x: &Jet2, pos: usize) -> Result<Jet2, Fail> {
     let fxx = 2.0 * x.v * y.v / r4;
     let fxy = (y.v * y.v - x.v * x.v) / r4;
     Ok(y.lift2(x, y.v.atan2(x.v), [fy, fx], [fyy, fxy, fxx]))
+}
+
+impl NCtx<'_> {
+    /// `nsolve` and `at` ([`super::nsolve`]): f evaluated again, with jets over the
+    /// variables asked for, at the trial model that replaces the state's.
+    fn nsolve(&self, func: Func, args: &[Node], pos: usize) -> Result<JMat, Fail> {
+        let NodeKind::Vector(unknowns) = &args[1].kind else {
+            return Err(Fail::new(pos, "nsolve(f, x, …): x lists the unknowns"));
+        };
+        let rest: Vec<JMat> = args[2..]
+            .iter()
+            .map(|a| self.eval(a))
+            .collect::<Result<_, _>>()?;
+        let f = |m: &dyn Builtins, vars: Vec<Var>| -> Result<JMat, Fail> {
+            let models: Vec<&dyn Builtins> = (0..self.models.len())
+                .map(|s| if s == self.state { m } else { self.models[s] })
+                .collect();
+            let mut inner = NCtx::new(self.prog, &models, self.store, self.state, self.key);
+            inner.vars = vars;
+            inner.order = 1;
+            inner.eval(&args[0])
+        };
+        let call = super::nsolve::Call {
+            unknowns,
+            model: self.model(),
+            outer: &self.vars,
+            order: self.order,
+            f: &f,
+            methods: &self.methods,
+        };
+        match func {
+            Func::At => super::nsolve::at(&call, &rest[0], pos),
+            _ => super::nsolve::solve(&call, &rest, pos),
+        }
+    }
 }

@@ -24,8 +24,6 @@ use nalgebra::{DMatrix, DVector};
 use super::builtins::{Arg, Builtins, Signature, Tangent};
 use super::error::{Dims, Fail, FailKind};
 use super::jet::{JMat, Jet2};
-use super::neval::NCtx;
-use super::program::{Node, NodeKind};
 use crate::symbolic::{compile_set, CompiledSet, Expr, Var, VarKind};
 
 /// Newton steps from one start.
@@ -212,6 +210,20 @@ impl Builtins for Trial<'_> {
     }
 }
 
+/// What an `nsolve`/`at` call needs from the numeric evaluator (which owns f): its
+/// variables, the model at the state, the outer derivatives asked for, and f's jets over
+/// given variables (order 1) with another model in place of the state's.
+pub(crate) struct Call<'a> {
+    pub unknowns: &'a [Var],
+    pub model: &'a dyn Builtins,
+    /// The differentiation variables of the enclosing evaluation and their order.
+    pub outer: &'a [Var],
+    pub order: usize,
+    #[allow(clippy::type_complexity)]
+    pub f: &'a dyn Fn(&dyn Builtins, Vec<Var>) -> Result<JMat, Fail>,
+    pub methods: &'a RefCell<Vec<String>>,
+}
+
 /// f and ∂f/∂x at one point.
 struct Sample {
     f: DVector<f64>,
@@ -249,9 +261,8 @@ struct Root {
 }
 
 /// One nsolve call: f, its unknowns, the context and the count of evaluations.
-struct Problem<'c, 'a> {
-    ctx: &'c NCtx<'a>,
-    f: &'c Node,
+struct Problem<'c> {
+    call: &'c Call<'c>,
     unknowns: &'c [Var],
     trial: Trial<'c>,
     evals: RefCell<usize>,
@@ -274,7 +285,7 @@ fn fmt_point(x: &DVector<f64>) -> String {
     format!("({})", v.join(", "))
 }
 
-impl<'c, 'a> Problem<'c, 'a> {
+impl Problem<'_> {
     /// f and its Jacobian at x (jets over the unknowns), or the failure there.
     fn sample(&self, x: &DVector<f64>) -> Result<Sample, Stop> {
         {
@@ -284,7 +295,7 @@ impl<'c, 'a> Problem<'c, 'a> {
             }
             *e += 1;
         }
-        let v = jets_at(self.ctx, &self.trial, self.f, x, self.unknowns.to_vec())
+        let v = jets_at(self.call, &self.trial, x, self.unknowns.to_vec())
             .map_err(|f| Stop::Eval(self.at_point(f, x)))?;
         let k = self.unknowns.len();
         shape(Dims::new(v.rows, v.cols), k, &[], self.pos).map_err(Stop::Eval)?;
@@ -390,27 +401,9 @@ impl<'c, 'a> Problem<'c, 'a> {
 
 /// The jets of `f` over `vars` (order 1) with the unknowns of `trial` at x: every
 /// definition f reads is evaluated again there.
-fn jets_at(
-    ctx: &NCtx,
-    trial: &Trial,
-    f: &Node,
-    x: &DVector<f64>,
-    vars: Vec<Var>,
-) -> Result<JMat, Fail> {
+fn jets_at(call: &Call, trial: &Trial, x: &DVector<f64>, vars: Vec<Var>) -> Result<JMat, Fail> {
     trial.x.borrow_mut().copy_from_slice(x.as_slice());
-    let models: Vec<&dyn Builtins> = (0..ctx.models.len())
-        .map(|s| {
-            if s == ctx.state {
-                trial as &dyn Builtins
-            } else {
-                ctx.models[s]
-            }
-        })
-        .collect();
-    let mut inner = NCtx::new(ctx.prog, &models, ctx.store, ctx.state, ctx.key);
-    inner.vars = vars;
-    inner.order = 1;
-    inner.eval(f)
+    (call.f)(trial, vars)
 }
 
 /// Δx with J Δx = −f, or (σ_min, σ_max) when J is singular.
@@ -428,16 +421,9 @@ fn point(m: &JMat) -> DVector<f64> {
     DVector::from_iterator(m.data.len(), m.data.iter().map(|j| j.v))
 }
 
-/// `nsolve(f, x, x0)` and `nsolve(f, x, lo, hi)` at the context's state.
-pub(crate) fn eval(ctx: &NCtx, args: &[Node], pos: usize) -> Result<JMat, Fail> {
-    let NodeKind::Vector(unknowns) = &args[1].kind else {
-        return Err(Fail::new(pos, "nsolve(f, x, …): x lists the unknowns"));
-    };
-    let k = unknowns.len();
-    let rest: Vec<JMat> = args[2..]
-        .iter()
-        .map(|a| ctx.eval(a))
-        .collect::<Result<_, _>>()?;
+/// `nsolve(f, x, x0)` (`rest` = [x0]) and `nsolve(f, x, lo, hi)` (`rest` = [lo, hi]).
+pub(crate) fn solve(call: &Call, rest: &[JMat], pos: usize) -> Result<JMat, Fail> {
+    let k = call.unknowns.len();
     let dims: Vec<Dims> = rest.iter().map(|m| Dims::new(m.rows, m.cols)).collect();
     shape(Dims::unknown(), k, &dims, pos)?;
     let budget = if rest.len() == 1 {
@@ -446,10 +432,9 @@ pub(crate) fn eval(ctx: &NCtx, args: &[Node], pos: usize) -> Result<JMat, Fail> 
         MAX_EVALS
     };
     let p = Problem {
-        ctx,
-        f: &args[0],
-        unknowns,
-        trial: Trial::new(ctx.models[ctx.state], unknowns),
+        call,
+        unknowns: call.unknowns,
+        trial: Trial::new(call.model, call.unknowns),
         evals: RefCell::new(0),
         budget,
         pos,
@@ -462,11 +447,11 @@ pub(crate) fn eval(ctx: &NCtx, args: &[Node], pos: usize) -> Result<JMat, Fail> 
     p.result(&roots, pos)
 }
 
-impl Problem<'_, '_> {
+impl Problem<'_> {
     /// The root from one start, or the error that says why there is none.
     fn single(&self, x0: &DVector<f64>, pos: usize) -> Result<Root, Fail> {
         let r = self.newton(x0).map_err(|s| self.stop_message(s, x0, pos))?;
-        self.ctx.methods.borrow_mut().push(format!(
+        self.call.methods.borrow_mut().push(format!(
             "nsolve: damped Newton from x0 = {} converged in {} iterations ({} evaluations of f), ‖f‖ = {:.3e}",
             fmt_point(x0),
             r.iterations,
@@ -500,7 +485,7 @@ impl Problem<'_, '_> {
     }
 }
 
-impl Problem<'_, '_> {
+impl Problem<'_> {
     /// Every root in the box from the grid of starts.
     fn search(&self, lo: &DVector<f64>, hi: &DVector<f64>, pos: usize) -> Result<Vec<Root>, Fail> {
         let k = lo.len();
@@ -547,7 +532,7 @@ impl Problem<'_, '_> {
             .iter()
             .map(|r| format!("{} (‖f‖ = {:.3e})", fmt_point(&r.x), r.residual))
             .collect();
-        self.ctx.methods.borrow_mut().push(format!(
+        self.call.methods.borrow_mut().push(format!(
             "nsolve: {} root(s) in the box from {starts} starts ({p} per unknown, {} evaluations of f, {failed} starts without a root): {}",
             roots.len(), self.evals.borrow(), list.join("; ")
         ));
@@ -594,16 +579,16 @@ fn add_root(roots: &mut Vec<Root>, r: Root, width: f64) {
     }
 }
 
-impl Problem<'_, '_> {
+impl Problem<'_> {
     /// The roots as the columns of a k × r matrix; with derivatives asked by an outer
     /// jacobian, ∂x/∂p = −(∂f/∂x)⁻¹ ∂f/∂p at each root.
     fn result(&self, roots: &[Root], pos: usize) -> Result<JMat, Fail> {
         let k = self.unknowns.len();
         let mut out = JMat::from_fn(k, roots.len(), |i, j| Jet2::c(roots[j].x[i]));
-        if self.ctx.vars.is_empty() {
+        if self.call.outer.is_empty() {
             return Ok(out);
         }
-        if self.ctx.order >= 2 {
+        if self.call.order >= 2 {
             return Err(Fail::new(pos, "nsolve(): second derivatives of a root (a hessian through nsolve) are not computed; differentiate f instead"));
         }
         for (j, r) in roots.iter().enumerate() {
@@ -617,7 +602,7 @@ impl Problem<'_, '_> {
 
     /// ∂x/∂p (k × the outer variables; zero for an outer variable that is an unknown).
     fn implicit(&self, x: &DVector<f64>, pos: usize) -> Result<DMatrix<f64>, Fail> {
-        let outer = &self.ctx.vars;
+        let outer = &self.call.outer;
         let params: Vec<Var> = outer
             .iter()
             .copied()
@@ -625,7 +610,7 @@ impl Problem<'_, '_> {
             .collect();
         let mut vars = self.unknowns.to_vec();
         vars.extend(&params);
-        let v = jets_at(self.ctx, &self.trial, self.f, x, vars)?;
+        let v = jets_at(self.call, &self.trial, x, vars)?;
         let k = self.unknowns.len();
         let g = |i: usize, a: usize| v.data[i].g.get(a).copied().unwrap_or(0.0);
         let jx = DMatrix::from_fn(k, k, &g);
@@ -643,11 +628,8 @@ impl Problem<'_, '_> {
 /// `at(f, x, v)`: f with the variables x at the numbers v (every definition f reads
 /// evaluated again there), e.g. `at(p, q, qE)` the tip at a root. Under an outer
 /// jacobian, the chain rule d f(v(p), p)/dp = ∂f/∂x ∂v/∂p + ∂f/∂p (first order).
-pub(crate) fn at(ctx: &NCtx, args: &[Node], pos: usize) -> Result<JMat, Fail> {
-    let NodeKind::Vector(xs) = &args[1].kind else {
-        return Err(Fail::new(pos, "at(f, x, v): x lists the variables"));
-    };
-    let v = ctx.eval(&args[2])?;
+pub(crate) fn at(call: &Call, v: &JMat, pos: usize) -> Result<JMat, Fail> {
+    let xs = call.unknowns;
     let k = xs.len();
     if v.data.len() != k || (v.rows != 1 && v.cols != 1) {
         let d = Dims::new(v.rows, v.cols);
@@ -659,22 +641,22 @@ pub(crate) fn at(ctx: &NCtx, args: &[Node], pos: usize) -> Result<JMat, Fail> {
             &[d],
         ));
     }
-    if ctx.order >= 2 {
+    if call.order >= 2 {
         return Err(Fail::new(
             pos,
             "at(): second derivatives through at() are not computed",
         ));
     }
-    let outer = &ctx.vars;
+    let outer = call.outer;
     let params: Vec<Var> = outer.iter().copied().filter(|w| !xs.contains(w)).collect();
     let mut vars = xs.to_vec();
     vars.extend(&params);
-    let trial = Trial::new(ctx.models[ctx.state], xs);
-    let e = jets_at(ctx, &trial, &args[0], &point(&v), vars).map_err(|f| {
+    let trial = Trial::new(call.model, xs);
+    let e = jets_at(call, &trial, &point(v), vars).map_err(|f| {
         let message = format!(
             "at(): with {} = {}: {}",
             names(xs),
-            fmt_point(&point(&v)),
+            fmt_point(&point(v)),
             f.message
         );
         Fail { message, ..f }

@@ -615,10 +615,7 @@ impl Resolver<'_> {
             }
             Func::Interaction => return self.resolve(&beyond::interaction_tree(args, pos)),
             Func::NSolve | Func::At => return self.nsolve(f, args, pos),
-            Func::Grasp => {
-                let p = self.resolve(&args[0])?;
-                return grasp::grasp_node(&p, grasp::rigid(args.get(1))?, pos);
-            }
+            Func::Grasp => return self.grasp(args, pos),
             Func::InternalForces | Func::LoadShare => {
                 return self.resolve(&grasp::rewrite(f.name(), args, pos))
             }
@@ -831,6 +828,34 @@ impl Resolver<'_> {
             ));
         }
         Ok((vars, bound))
+    }
+}
+
+impl Resolver<'_> {
+    /// `grasp(P[, kind])`: the matrix of [`grasp::layout`] over the entries of P.
+    fn grasp(&self, args: &[SyntaxTree], pos: usize) -> Result<Node, Fail> {
+        let p = self.resolve(&args[0])?;
+        let rows = grasp::layout(p.dims, grasp::rigid(args.get(1))?, pos)?;
+        let scalar = |kind| node(pos, Dims::scalar(), kind);
+        let entry =
+            |i: usize, j: usize| scalar(NodeKind::Index(Box::new(p.clone()), vec![i + 1, j + 1]));
+        let nodes: Vec<Vec<Node>> = rows
+            .iter()
+            .map(|r| {
+                r.iter()
+                    .map(|e| match *e {
+                        grasp::GraspEntry::Zero => scalar(NodeKind::Num(0.0, "0".into())),
+                        grasp::GraspEntry::One => scalar(NodeKind::Num(1.0, "1".into())),
+                        grasp::GraspEntry::P(i, j) => entry(i, j),
+                        grasp::GraspEntry::MinusP(i, j) => {
+                            scalar(NodeKind::Neg(Box::new(entry(i, j))))
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let d = Dims::new(rows.len(), rows[0].len());
+        Ok(node(pos, d, NodeKind::Matrix(nodes)))
     }
 }
 
