@@ -51,6 +51,11 @@ pub enum Func {
     Max,
     Sign,
     Step,
+    NSolve,
+    At,
+    Grasp,
+    InternalForces,
+    LoadShare,
 }
 
 /// Names, functions and accepted numbers of arguments (min, max).
@@ -98,6 +103,11 @@ pub const FUNCTIONS: &[(&str, Func, usize, usize)] = &[
     ("max", Func::Max, 2, 2),
     ("sign", Func::Sign, 1, 1),
     ("step", Func::Step, 1, 1),
+    ("nsolve", Func::NSolve, 3, 4),
+    ("at", Func::At, 3, 3),
+    ("grasp", Func::Grasp, 1, 2),
+    ("internal_forces", Func::InternalForces, 1, 1),
+    ("load_share", Func::LoadShare, 2, 3),
 ];
 
 /// The function called `name`.
@@ -140,6 +150,7 @@ impl Func {
     pub fn numeric_only(self) -> bool {
         use Func::*;
         matches!(self, Pinv | Dls | Rank | Norm | Eig | Svd | SupNorm | Cond)
+            || matches!(self, NSolve | At)
     }
 }
 

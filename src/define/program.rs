@@ -11,6 +11,8 @@ use super::beyond;
 use super::builtins::Builtins;
 use super::error::{DefineError, Dims, Fail};
 use super::funcs::{self, Func};
+use super::grasp;
+use super::nsolve;
 use super::syntax::{self, AstKind, BinOp, SyntaxTree};
 use crate::symbolic::Var;
 
@@ -128,6 +130,7 @@ impl Program {
                 current: i,
                 states,
                 n: model.dof(),
+                locals: Default::default(),
             };
             let node = r
                 .resolve(&h.ast)
@@ -332,6 +335,8 @@ struct Resolver<'a> {
     current: usize,
     states: &'a [String],
     n: usize,
+    /// Names bound inside an `nsolve` call (its new unknowns), innermost last.
+    locals: std::cell::RefCell<Vec<(String, Var)>>,
 }
 
 fn node(pos: usize, dims: Dims, kind: NodeKind) -> Node {
@@ -384,6 +389,9 @@ impl Resolver<'_> {
 
     /// A bare name.
     fn name(&self, n: &str, st: Option<&str>, pos: usize) -> Result<Node, Fail> {
+        if let Some((_, v)) = self.locals.borrow().iter().rev().find(|(l, _)| l == n) {
+            return Ok(node(pos, Dims::scalar(), NodeKind::Var(*v)));
+        }
         if self.heads.iter().any(|h| h.name == n) {
             return self.definition(n, st, pos);
         }
@@ -614,6 +622,11 @@ impl Resolver<'_> {
                 return self.resolve(&beyond::dt_tree(&args[0], dims, self.n, pos)?);
             }
             Func::Interaction => return self.resolve(&beyond::interaction_tree(args, pos)),
+            Func::NSolve | Func::At => return self.nsolve(f, args, pos),
+            Func::Grasp => return self.grasp(args, pos),
+            Func::InternalForces | Func::LoadShare => {
+                return self.resolve(&grasp::rewrite(f.name(), args, pos))
+            }
             _ => {}
         }
         let sizes = matches!(f, Func::Eye | Func::Zeros | Func::Ones);
@@ -758,6 +771,99 @@ impl Resolver<'_> {
             let d = funcs::call(Func::Solve, &[m.dims, rhs.dims], &[], 0, pos)?;
             Ok(node(pos, d, NodeKind::Call(Func::Solve, vec![m, rhs])))
         }
+    }
+}
+
+impl Resolver<'_> {
+    /// `nsolve(f, x, x0)` / `nsolve(f, x, lo, hi)`: the unknowns x as a list of
+    /// variables (q, components, symbols, or new names bound while f is resolved); the
+    /// starts or bounds are resolved without them.
+    fn nsolve(&self, func: Func, args: &[SyntaxTree], pos: usize) -> Result<Node, Fail> {
+        let (vars, bound) = self.unknowns(&args[1])?;
+        let depth = self.locals.borrow().len();
+        self.locals.borrow_mut().extend(bound);
+        let f = self.resolve(&args[0]);
+        self.locals.borrow_mut().truncate(depth);
+        let f = f?;
+        let rest: Vec<Node> = args[2..]
+            .iter()
+            .map(|a| self.resolve(a))
+            .collect::<Result<_, _>>()?;
+        let dims: Vec<Dims> = rest.iter().map(|r| r.dims).collect();
+        let d = if func == Func::At {
+            nsolve::shape(Dims::new(vars.len(), 1), vars.len(), &dims, pos)?;
+            f.dims
+        } else {
+            nsolve::shape(f.dims, vars.len(), &dims, pos)?
+        };
+        let x = node(
+            args[1].pos,
+            Dims::new(vars.len(), 1),
+            NodeKind::Vector(vars),
+        );
+        let mut all = vec![f, x];
+        all.extend(rest);
+        Ok(node(pos, d, NodeKind::Call(func, all)))
+    }
+
+    /// The variables of an `nsolve`/`at` list: q, components and symbols as they are,
+    /// other new names bound as unknowns (returned to bind while f is resolved).
+    #[allow(clippy::type_complexity)]
+    fn unknowns(&self, list: &SyntaxTree) -> Result<(Vec<Var>, Vec<(String, Var)>), Fail> {
+        let items: Vec<&SyntaxTree> = match &list.kind {
+            AstKind::Matrix(rows) => rows.iter().flatten().collect(),
+            _ => vec![list],
+        };
+        let mut vars = Vec::new();
+        let mut bound = Vec::new();
+        for a in items {
+            match &a.kind {
+                AstKind::Name(n, None)
+                    if !self.heads.iter().any(|h| &h.name == n)
+                        && reserved(n, self.model).is_none() =>
+                {
+                    let v = Var::free(n);
+                    bound.push((n.clone(), v));
+                    vars.push(v);
+                }
+                _ => vars.extend(self.variables(a)?),
+            }
+        }
+        if vars.iter().collect::<BTreeSet<_>>().len() != vars.len() {
+            return Err(Fail::new(
+                list.pos,
+                "nsolve(f, x, …): an unknown is listed twice",
+            ));
+        }
+        Ok((vars, bound))
+    }
+}
+
+impl Resolver<'_> {
+    /// `grasp(P[, kind])`: the matrix of [`grasp::layout`] over the entries of P.
+    fn grasp(&self, args: &[SyntaxTree], pos: usize) -> Result<Node, Fail> {
+        let p = self.resolve(&args[0])?;
+        let rows = grasp::layout(p.dims, grasp::rigid(args.get(1))?, pos)?;
+        let scalar = |kind| node(pos, Dims::scalar(), kind);
+        let entry =
+            |i: usize, j: usize| scalar(NodeKind::Index(Box::new(p.clone()), vec![i + 1, j + 1]));
+        let nodes: Vec<Vec<Node>> = rows
+            .iter()
+            .map(|r| {
+                r.iter()
+                    .map(|e| match *e {
+                        grasp::GraspEntry::Zero => scalar(NodeKind::Num(0.0, "0".into())),
+                        grasp::GraspEntry::One => scalar(NodeKind::Num(1.0, "1".into())),
+                        grasp::GraspEntry::P(i, j) => entry(i, j),
+                        grasp::GraspEntry::MinusP(i, j) => {
+                            scalar(NodeKind::Neg(Box::new(entry(i, j))))
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let d = Dims::new(rows.len(), rows[0].len());
+        Ok(node(pos, d, NodeKind::Matrix(nodes)))
     }
 }
 
