@@ -29,6 +29,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use streams::{Stop, Streams};
 
+/// The allocator: a report is built from many small short-lived allocations (exact
+/// numbers, expression terms, strings), which mimalloc serves faster than the system's.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// How one file ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Kind {
