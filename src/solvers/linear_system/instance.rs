@@ -45,7 +45,11 @@ pub(crate) fn section(
     let var = variants(inst, ffw, integral).map_err(analysis_error)?;
     let mut sec = Section::new("instance", "Numeric instance");
     if free_used {
-        let values: Vec<String> = inst
+        // In display order (kind, then name), not by interned id: a batch interns
+        // symbols in the order of the files before this one.
+        let mut named: Vec<_> = inst.iter().collect();
+        named.sort_by_key(|(v, _)| v.kind());
+        let values: Vec<String> = named
             .iter()
             .map(|(v, x)| format!("{} = {}", v.name(), x))
             .collect();

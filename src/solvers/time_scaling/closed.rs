@@ -171,19 +171,19 @@ pub(super) fn exact(problem: &Problem, n: &Num) -> anyhow::Result<Expr> {
 
 /// q₀ substituted into an expression of the chain: revolute joints by their exact
 /// angle, prismatic ones by their exact value.
-pub(super) fn at_start(e: &Expr, start: &[Start]) -> anyhow::Result<Expr> {
+pub(super) fn at_start(e: &Expr, start: &[JointStart]) -> anyhow::Result<Expr> {
     let mut out = e.clone();
     for (i, s) in start.iter().enumerate() {
         let j = i as u16 + 1;
         out = match s {
-            Start::Angle(a) => out.subst_angle(j, a),
-            Start::Value(v) => out.subst(Var::q(j), v)?,
+            JointStart::Angle(a) => out.subst_angle(j, a),
+            JointStart::Value(v) => out.subst(Var::q(j), v)?,
         };
     }
     Ok(out)
 }
 
-pub(super) enum Start {
+pub(super) enum JointStart {
     Angle(crate::symbolic::Angle),
     Value(Expr),
 }
@@ -193,7 +193,7 @@ pub(super) enum Start {
 pub(super) fn start_and_span(
     problem: &Problem,
     robot: &RobotSection,
-) -> anyhow::Result<(Vec<Start>, Vec<Expr>)> {
+) -> anyhow::Result<(Vec<JointStart>, Vec<Expr>)> {
     let tr = problem
         .doc
         .trajectory
@@ -213,11 +213,11 @@ pub(super) fn start_and_span(
                     Err(_) => return Err(e),
                 },
             });
-            start.push(Start::Angle(x));
+            start.push(JointStart::Angle(x));
         } else {
             let (x, y) = (exact(problem, &a[i])?, exact(problem, &b[i])?);
             span.push(&y - &x);
-            start.push(Start::Value(x));
+            start.push(JointStart::Value(x));
         }
     }
     Ok((start, span))

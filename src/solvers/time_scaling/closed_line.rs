@@ -159,7 +159,7 @@ fn line_terms(
     model: &lagrange::Model,
     i: usize,
     dir: &[Expr],
-    start: &[closed::Start],
+    start: &[closed::JointStart],
 ) -> anyhow::Result<(Expr, Expr)> {
     let mut m = Expr::zero();
     let mut c = Expr::zero();
