@@ -165,77 +165,88 @@ fn or(a: Option<usize>, b: Option<usize>) -> Option<usize> {
 
 /// The shape of `a op b`.
 pub fn binary(op: BinOp, a: Dims, b: Dims, pos: usize) -> Result<Dims, Fail> {
-    let c = op.symbol();
     match op {
-        BinOp::Add | BinOp::Sub => {
-            if differ(a.rows, b.rows) || differ(a.cols, b.cols) {
-                let hint = if a.is_scalar() || b.is_scalar() {
-                    " (a scalar plus a matrix: multiply the scalar by eye(n) or ones(m, n))"
-                } else {
-                    ""
-                };
-                let verb = if op == BinOp::Add { "add" } else { "subtract" };
-                return Err(Fail::shapes(
-                    pos,
-                    format!("`{c}` cannot {verb} a {a} and a {b} matrix{hint}"),
-                    &[a, b],
-                ));
-            }
-            Ok(Dims {
-                rows: or(a.rows, b.rows),
-                cols: or(a.cols, b.cols),
-            })
-        }
-        BinOp::Mul => {
-            if a.is_scalar() {
-                return Ok(b);
-            }
-            if b.is_scalar() {
-                return Ok(a);
-            }
-            if differ(a.cols, b.rows) {
-                return Err(Fail::shapes(
-                    pos,
-                    format!(
-                        "`*` multiplies a {a} by a {b} matrix: the inner sizes {} and {} differ",
-                        a.cols.unwrap_or(0),
-                        b.rows.unwrap_or(0)
-                    ),
-                    &[a, b],
-                ));
-            }
-            match (a.known(), b.known()) {
-                (Some(_), Some(_)) => Ok(Dims {
-                    rows: a.rows,
-                    cols: b.cols,
-                }),
-                _ => Ok(Dims::unknown()),
-            }
-        }
+        BinOp::Add | BinOp::Sub => sum_shape(op, a, b, pos),
+        BinOp::Mul => product_shape(a, b, pos),
         BinOp::Div => {
             if b.known().is_some() && !b.is_scalar() {
                 return Err(Fail::shapes(pos, format!("`/` divides by a {b} matrix: only division by a scalar is defined (use inv(B) or solve(B, x))"), &[a, b]));
             }
             Ok(a)
         }
-        BinOp::Pow => {
-            if b.known().is_some() && !b.is_scalar() {
-                return Err(Fail::shapes(
-                    pos,
-                    format!("`^` needs a scalar exponent, not a {b} matrix"),
-                    &[a, b],
-                ));
-            }
-            if differ(a.rows, a.cols) {
-                return Err(Fail::shapes(
-                    pos,
-                    format!("`^` raises a {a} matrix to a power: only square matrices have powers"),
-                    &[a],
-                ));
-            }
-            Ok(a)
-        }
+        BinOp::Pow => power_shape(a, b, pos),
     }
+}
+
+/// A ± B: equal shapes.
+fn sum_shape(op: BinOp, a: Dims, b: Dims, pos: usize) -> Result<Dims, Fail> {
+    if differ(a.rows, b.rows) || differ(a.cols, b.cols) {
+        let hint = if a.is_scalar() || b.is_scalar() {
+            " (a scalar plus a matrix: multiply the scalar by eye(n) or ones(m, n))"
+        } else {
+            ""
+        };
+        let verb = if op == BinOp::Add { "add" } else { "subtract" };
+        return Err(Fail::shapes(
+            pos,
+            format!(
+                "`{}` cannot {verb} a {a} and a {b} matrix{hint}",
+                op.symbol()
+            ),
+            &[a, b],
+        ));
+    }
+    Ok(Dims {
+        rows: or(a.rows, b.rows),
+        cols: or(a.cols, b.cols),
+    })
+}
+
+/// A B: a scalar times anything, else the inner sizes agree; the shape is rows(A) × cols(B).
+fn product_shape(a: Dims, b: Dims, pos: usize) -> Result<Dims, Fail> {
+    if a.is_scalar() {
+        return Ok(b);
+    }
+    if b.is_scalar() {
+        return Ok(a);
+    }
+    if differ(a.cols, b.rows) {
+        return Err(Fail::shapes(
+            pos,
+            format!(
+                "`*` multiplies a {a} by a {b} matrix: the inner sizes {} and {} differ",
+                a.cols.unwrap_or(0),
+                b.rows.unwrap_or(0)
+            ),
+            &[a, b],
+        ));
+    }
+    match (a.known(), b.known()) {
+        (Some(_), Some(_)) => Ok(Dims {
+            rows: a.rows,
+            cols: b.cols,
+        }),
+        _ => Ok(Dims::unknown()),
+    }
+}
+
+/// A^k: a scalar exponent of a square matrix.
+fn power_shape(a: Dims, b: Dims, pos: usize) -> Result<Dims, Fail> {
+    if b.known().is_some() && !b.is_scalar() {
+        return Err(Fail::shapes(
+            pos,
+            format!("`^` needs a scalar exponent, not a {b} matrix"),
+            &[a, b],
+        ));
+    }
+    if differ(a.rows, a.cols) {
+        return Err(Fail::shapes(
+            pos,
+            format!("`^` raises a {a} matrix to a power: only square matrices have powers"),
+            &[a],
+        ));
+    }
+    Ok(a)
 }
 
 /// Requires a square matrix.

@@ -504,72 +504,12 @@ pub(crate) fn elementwise(f: Func, vals: &[JMat], pos: usize) -> Result<JMat, Fa
     let a = &vals[0];
     let mut out = Vec::with_capacity(a.data.len());
     for (k, x) in a.data.iter().enumerate() {
-        let v = x.v;
-        let outside = |what: &str| Err(Fail::new(pos, format!("{}() of {v}: {what}", f.name())));
+        let outside = |what: &str| Fail::new(pos, format!("{}() of {}: {what}", f.name(), x.v));
         let y = match f {
-            Func::Sqrt if v < 0.0 => return outside("the argument is negative"),
-            Func::Sqrt if v == 0.0 && !x.is_constant() => {
-                return outside("sqrt has no derivative at 0")
-            }
-            Func::Sqrt if v == 0.0 => Jet2::c(0.0),
-            Func::Sqrt => x.sqrt(),
-            Func::Sin => x.lift(v.sin(), v.cos(), -v.sin()),
-            Func::Cos => x.lift(v.cos(), -v.sin(), -v.cos()),
-            Func::Tan => {
-                let c = v.cos();
-                if c.abs() < 1e-300 {
-                    return outside("tan is infinite there");
-                }
-                let t = v.tan();
-                x.lift(t, 1.0 + t * t, 2.0 * t * (1.0 + t * t))
-            }
-            Func::Asin | Func::Acos if v.abs() > 1.0 => {
-                return outside("the argument is outside [-1, 1]")
-            }
-            Func::Asin | Func::Acos if v.abs() == 1.0 && !x.is_constant() => {
-                return outside("no derivative at ±1")
-            }
-            Func::Asin => x.lift(
-                v.asin(),
-                1.0 / (1.0 - v * v).sqrt(),
-                v / (1.0 - v * v).powf(1.5),
-            ),
-            Func::Acos => x.lift(
-                v.acos(),
-                -1.0 / (1.0 - v * v).sqrt(),
-                -v / (1.0 - v * v).powf(1.5),
-            ),
-            Func::Atan => x.lift(
-                v.atan(),
-                1.0 / (1.0 + v * v),
-                -2.0 * v / (1.0 + v * v).powi(2),
-            ),
-            Func::Exp => x.lift(v.exp(), v.exp(), v.exp()),
-            Func::Ln if v <= 0.0 => return outside("the argument is not positive"),
-            Func::Ln => x.lift(v.ln(), 1.0 / v, -1.0 / (v * v)),
-            Func::Abs if v == 0.0 && !x.is_constant() => {
-                return outside("abs has no derivative at 0")
-            }
-            Func::Abs => x.lift(v.abs(), v.signum(), 0.0),
-            Func::Sign | Func::Step if v == 0.0 && !x.is_constant() => {
-                return outside("the jump at 0 has no derivative")
-            }
-            Func::Sign => x.lift(sign(v), 0.0, 0.0),
-            Func::Step => x.lift(if v >= 0.0 { 1.0 } else { 0.0 }, 0.0, 0.0),
-            Func::Min | Func::Max => {
-                let y = &vals[1].data[k];
-                let first = (v <= y.v) == (f == Func::Min);
-                if v == y.v && !x.is_constant() && x != y {
-                    return outside("the two branches meet there with different derivatives");
-                }
-                if first {
-                    x.clone()
-                } else {
-                    y.clone()
-                }
-            }
             Func::Atan2 => atan2(x, &vals[1].data[k], pos)?,
-            _ => unreachable!("elementwise functions only"),
+            Func::Min | Func::Max => extremum(f, x, &vals[1].data[k]).map_err(outside)?,
+            Func::Asin | Func::Acos | Func::Atan => inverse_trig(f, x).map_err(outside)?,
+            _ => unary(f, x).map_err(outside)?,
         };
         out.push(y);
     }
@@ -578,6 +518,73 @@ pub(crate) fn elementwise(f: Func, vals: &[JMat], pos: usize) -> Result<JMat, Fa
         cols: a.cols,
         data: out,
     })
+}
+
+/// sqrt, sin, cos, tan, exp, ln, abs, sign and step of one jet entry: f(v), f′(v), f″(v);
+/// the error says why the value or its derivative does not exist.
+fn unary(f: Func, x: &Jet2) -> Result<Jet2, &'static str> {
+    let v = x.v;
+    Ok(match f {
+        Func::Sqrt if v < 0.0 => return Err("the argument is negative"),
+        Func::Sqrt if v == 0.0 && !x.is_constant() => return Err("sqrt has no derivative at 0"),
+        Func::Sqrt if v == 0.0 => Jet2::c(0.0),
+        Func::Sqrt => x.sqrt(),
+        Func::Sin => x.lift(v.sin(), v.cos(), -v.sin()),
+        Func::Cos => x.lift(v.cos(), -v.sin(), -v.cos()),
+        Func::Tan if v.cos().abs() < 1e-300 => return Err("tan is infinite there"),
+        Func::Tan => {
+            let t = v.tan();
+            x.lift(t, 1.0 + t * t, 2.0 * t * (1.0 + t * t))
+        }
+        Func::Exp => x.lift(v.exp(), v.exp(), v.exp()),
+        Func::Ln if v <= 0.0 => return Err("the argument is not positive"),
+        Func::Ln => x.lift(v.ln(), 1.0 / v, -1.0 / (v * v)),
+        Func::Abs if v == 0.0 && !x.is_constant() => return Err("abs has no derivative at 0"),
+        Func::Abs => x.lift(v.abs(), v.signum(), 0.0),
+        Func::Sign | Func::Step if v == 0.0 && !x.is_constant() => {
+            return Err("the jump at 0 has no derivative")
+        }
+        Func::Sign => x.lift(sign(v), 0.0, 0.0),
+        Func::Step => x.lift(if v >= 0.0 { 1.0 } else { 0.0 }, 0.0, 0.0),
+        _ => unreachable!("elementwise functions only"),
+    })
+}
+
+/// asin, acos, atan of one jet entry: d asin = 1/√(1 − v²), d acos = −1/√(1 − v²),
+/// d atan = 1/(1 + v²), with their second derivatives.
+fn inverse_trig(f: Func, x: &Jet2) -> Result<Jet2, &'static str> {
+    let v = x.v;
+    Ok(match f {
+        Func::Asin | Func::Acos if v.abs() > 1.0 => return Err("the argument is outside [-1, 1]"),
+        Func::Asin | Func::Acos if v.abs() == 1.0 && !x.is_constant() => {
+            return Err("no derivative at ±1")
+        }
+        Func::Asin => x.lift(
+            v.asin(),
+            1.0 / (1.0 - v * v).sqrt(),
+            v / (1.0 - v * v).powf(1.5),
+        ),
+        Func::Acos => x.lift(
+            v.acos(),
+            -1.0 / (1.0 - v * v).sqrt(),
+            -v / (1.0 - v * v).powf(1.5),
+        ),
+        _ => x.lift(
+            v.atan(),
+            1.0 / (1.0 + v * v),
+            -2.0 * v / (1.0 + v * v).powi(2),
+        ),
+    })
+}
+
+/// min(x, y) or max(x, y) of one entry: the branch taken at the values, refused where
+/// the two meet with different derivatives.
+fn extremum(f: Func, x: &Jet2, y: &Jet2) -> Result<Jet2, &'static str> {
+    if x.v == y.v && !x.is_constant() && x != y {
+        return Err("the two branches meet there with different derivatives");
+    }
+    let first = (x.v <= y.v) == (f == Func::Min);
+    Ok(if first { x.clone() } else { y.clone() })
 }
 
 /// atan2(y, x) with ∂/∂y = x/r², ∂/∂x = −y/r² and their second partials.

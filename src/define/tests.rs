@@ -322,6 +322,38 @@ fn pinv_null_rank_against_the_svd() {
     close(&mat(&out, "D"), &dls, 1e-12);
 }
 
+/// eig(M) (ascending), svd(J) (descending), norm(J) = σ_max and the Frobenius norm.
+fn spectra_against_nalgebra(out: &[Evaluation], m: &DMatrix<f64>, j: &DMatrix<f64>) {
+    let mut ev: Vec<f64> = m
+        .clone()
+        .symmetric_eigen()
+        .eigenvalues
+        .iter()
+        .copied()
+        .collect();
+    ev.sort_by(f64::total_cmp);
+    close(
+        &mat(out, "eM"),
+        &DMatrix::from_column_slice(2, 1, &ev),
+        1e-12,
+    );
+    let mut sv: Vec<f64> = j
+        .clone()
+        .svd(false, false)
+        .singular_values
+        .iter()
+        .copied()
+        .collect();
+    sv.sort_by(|a, b| b.total_cmp(a));
+    close(
+        &mat(out, "sJ"),
+        &DMatrix::from_column_slice(2, 1, &sv),
+        1e-12,
+    );
+    assert!((mat(out, "nJ")[(0, 0)] - sv[0]).abs() < 1e-12);
+    assert!((mat(out, "fJ")[(0, 0)] - j.norm()).abs() < 1e-12);
+}
+
 #[test]
 fn matrix_functions_against_nalgebra() {
     let list = [
@@ -349,34 +381,7 @@ fn matrix_functions_against_nalgebra() {
     close(&mat(&out, "Mi"), &m.clone().try_inverse().unwrap(), 1e-12);
     assert!((mat(&out, "dM")[(0, 0)] - m.determinant()).abs() < 1e-12);
     assert!((mat(&out, "tM")[(0, 0)] - m.trace()).abs() < 1e-12);
-    let mut ev: Vec<f64> = m
-        .clone()
-        .symmetric_eigen()
-        .eigenvalues
-        .iter()
-        .copied()
-        .collect();
-    ev.sort_by(f64::total_cmp);
-    close(
-        &mat(&out, "eM"),
-        &DMatrix::from_column_slice(2, 1, &ev),
-        1e-12,
-    );
-    let mut sv: Vec<f64> = j
-        .clone()
-        .svd(false, false)
-        .singular_values
-        .iter()
-        .copied()
-        .collect();
-    sv.sort_by(|a, b| b.total_cmp(a));
-    close(
-        &mat(&out, "sJ"),
-        &DMatrix::from_column_slice(2, 1, &sv),
-        1e-12,
-    );
-    assert!((mat(&out, "nJ")[(0, 0)] - sv[0]).abs() < 1e-12);
-    assert!((mat(&out, "fJ")[(0, 0)] - j.norm()).abs() < 1e-12);
+    spectra_against_nalgebra(&out, &m, &j);
     let g = m0.mat(&m0.table["g"], &|e| e.clone());
     close(
         &mat(&out, "x"),

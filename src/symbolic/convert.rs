@@ -308,38 +308,42 @@ impl Linear {
     }
 }
 
+fn nonlinear_angle() -> SymbolicError {
+    SymbolicError::new(
+        "cos/sin arguments must be integer combinations of joint angles plus a constant",
+    )
+}
+
+/// The argument of cos/sin as Σ k_j θ_j + α; a symbol-free part that is not a plain
+/// π-rational (π², asin(0.5), sqrt(2)) becomes the exact rational of its value.
 fn linear(ast: &Ast, sy: &Symbols) -> Result<Linear, SymbolicError> {
-    let nonlinear = || {
-        SymbolicError::new(
-            "cos/sin arguments must be integer combinations of joint angles plus a constant",
-        )
-    };
-    let result = match ast {
+    let result = match linear_terms(ast, sy) {
+        Err(_) if ast.symbols().is_empty() => {
+            let c = to_expr(ast, sy)?
+                .as_constant()
+                .ok_or_else(nonlinear_angle)?;
+            let q = match c.as_rational() {
+                Some(q) => q.clone(),
+                None => BigRational::from_float(c.to_f64()).ok_or_else(nonlinear_angle)?,
+            };
+            Ok(Linear::constant(Angle::rational(q)))
+        }
+        r => r,
+    }?;
+    if !result.offset.to_f64().is_finite() {
+        return Err(SymbolicError::new(
+            "the constant angle is too large to turn into a rotation (|α| > 1e308 rad)",
+        ));
+    }
+    Ok(result)
+}
+
+/// Sums, differences, rational multiples and quotients of angles.
+fn linear_terms(ast: &Ast, sy: &Symbols) -> Result<Linear, SymbolicError> {
+    match ast {
         Ast::Num(_, text) => Ok(Linear::constant(Angle::rational(decimal(text)?))),
         Ast::Pi => Ok(Linear::constant(Angle::pi_times(1, 1))),
-        Ast::Sym(name) => match sy.var(name)?.joint_q() {
-            None if sy.angle_symbols => {
-                let j = sy.var(name)?.angle_index().ok_or_else(|| {
-                    SymbolicError::new(format!("cos/sin of `{name}`: not an angle"))
-                })?;
-                let mut l = Linear::constant(Angle::rational(BigRational::zero()));
-                l.joints.insert(j, BigRational::one());
-                Ok(l)
-            }
-            Some(j) => {
-                if let Some(false) = sy.revolute.as_ref().map(|r| r[j as usize - 1]) {
-                    return Err(SymbolicError::new(format!(
-                        "cos/sin of `{name}`: joint {j} is prismatic"
-                    )));
-                }
-                let mut l = Linear::constant(Angle::rational(BigRational::zero()));
-                l.joints.insert(j, BigRational::one());
-                Ok(l)
-            }
-            None => Err(SymbolicError::new(format!(
-                "cos/sin of `{name}`: only joint angles may appear inside cos/sin"
-            ))),
-        },
+        Ast::Sym(name) => linear_symbol(name, sy),
         Ast::Neg(a) => Ok(linear(a, sy)?.scale(&-BigRational::one())),
         Ast::Add(a, b) => Ok(linear(a, sy)?.plus(linear(b, sy)?)),
         Ast::Sub(a, b) => Ok(linear(a, sy)?.plus(linear(b, sy)?.scale(&-BigRational::one()))),
@@ -350,40 +354,41 @@ fn linear(ast: &Ast, sy: &Symbols) -> Result<Linear, SymbolicError> {
             } else if let Some(q) = lb.as_rational().cloned() {
                 Ok(la.scale(&q))
             } else {
-                Err(nonlinear())
+                Err(nonlinear_angle())
             }
         }
-        Ast::Div(a, b) => {
-            let lb = linear(b, sy)?;
-            match lb.as_rational() {
-                Some(q) if !q.is_zero() => Ok(linear(a, sy)?.scale(&q.recip())),
-                _ => Err(nonlinear()),
-            }
-        }
-        Ast::Pow(..) | Ast::Call(..) => Err(nonlinear()),
-    };
-    // A symbol-free part that is not a plain π-rational (π², asin(0.5), sqrt(2)):
-    // the exact rational of its value.
-    let result = match result {
-        Err(_) if ast.symbols().is_empty() => {
-            let c = to_expr(ast, sy)?
-                .as_constant()
-                .expect("symbol-free is constant");
-            let q = match c.as_rational() {
-                Some(q) => q.clone(),
-                None => BigRational::from_float(c.to_f64()).ok_or_else(nonlinear)?,
-            };
-            Ok(Linear::constant(Angle::rational(q)))
-        }
-        r => r,
-    }?;
-    let x = result.offset.to_f64();
-    if !x.is_finite() {
-        return Err(SymbolicError::new(
-            "the constant angle is too large to turn into a rotation (|α| > 1e308 rad)",
-        ));
+        Ast::Div(a, b) => match linear(b, sy)?.as_rational() {
+            Some(q) if !q.is_zero() => Ok(linear(a, sy)?.scale(&q.recip())),
+            _ => Err(nonlinear_angle()),
+        },
+        Ast::Pow(..) | Ast::Call(..) => Err(nonlinear_angle()),
     }
-    Ok(result)
+}
+
+/// One angle: a revolute joint's θ_j, or a declared angle symbol where they are allowed.
+fn linear_symbol(name: &str, sy: &Symbols) -> Result<Linear, SymbolicError> {
+    let index = match sy.var(name)?.joint_q() {
+        Some(j) => {
+            if let Some(false) = sy.revolute.as_ref().map(|r| r[j as usize - 1]) {
+                return Err(SymbolicError::new(format!(
+                    "cos/sin of `{name}`: joint {j} is prismatic"
+                )));
+            }
+            j
+        }
+        None if sy.angle_symbols => sy
+            .var(name)?
+            .angle_index()
+            .ok_or_else(|| SymbolicError::new(format!("cos/sin of `{name}`: not an angle")))?,
+        None => {
+            return Err(SymbolicError::new(format!(
+                "cos/sin of `{name}`: only joint angles may appear inside cos/sin"
+            )))
+        }
+    };
+    let mut l = Linear::constant(Angle::rational(BigRational::zero()));
+    l.joints.insert(index, BigRational::one());
+    Ok(l)
 }
 
 /// cos(k·θ + α) = cos(k·θ) cos α − sin(k·θ) sin α,

@@ -209,13 +209,41 @@ pub fn command_items(
     x: &DVector<f64>,
     mass: Option<&DMatrix<f64>>,
 ) -> (Vec<f64>, Option<bool>) {
-    let several = ctx.tasks.len() > 1;
     let sym = ctx.level.symbol();
     with_unit(
         sec.push(ctx.level.command_key(), sym, vecv(x)),
         command_unit(ctx, 0..ctx.n),
     );
     sec.push("norm", &format!("‖{sym}‖"), Value::Scalar(x.norm()));
+    let errs = task_error_items(ctx, sec, x);
+    if let (Level::Velocity, Some(m)) = (ctx.level, mass) {
+        sec.push(
+            "kinetic_energy",
+            "T = ½ q̇ᵀ M q̇",
+            Value::Scalar(0.5 * x.dot(&(m * x))),
+        )
+        .unit("J");
+    }
+    sec.push(
+        "half_norm_squared",
+        &format!("½‖{sym}‖²"),
+        Value::Scalar(0.5 * x.norm_squared()),
+    );
+    let feasible = ctx
+        .bounds
+        .as_ref()
+        .map(|b| (0..ctx.n).all(|i| x[i] >= b.lower[i] - 1e-9 && x[i] <= b.upper[i] + 1e-9));
+    if let Some(f) = feasible {
+        sec.push("feasible", "within the bounds", Value::Bool(f));
+    }
+    (errs, feasible)
+}
+
+/// Per task the realized J x + drift and the error e = b − J x (with its norm when there
+/// are several), then ‖e‖ of all tasks stacked; returns each task's ‖e‖.
+fn task_error_items(ctx: &Ctx, sec: &mut Section, x: &DVector<f64>) -> Vec<f64> {
+    let several = ctx.tasks.len() > 1;
+    let sym = ctx.level.symbol();
     let mut errs = Vec::new();
     let mut stacked_err = Vec::new();
     for (k, t) in ctx.tasks.iter().enumerate() {
@@ -242,37 +270,14 @@ pub fn command_items(
         errs.push(e.norm());
         stacked_err.extend(e.iter().copied());
     }
+    let label = if several {
+        "‖e‖ (all tasks)"
+    } else {
+        "‖e‖"
+    };
     let total = DVector::from_vec(stacked_err).norm();
-    sec.push(
-        "error_norm",
-        if several {
-            "‖e‖ (all tasks)"
-        } else {
-            "‖e‖"
-        },
-        Value::Scalar(total),
-    );
-    if let (Level::Velocity, Some(m)) = (ctx.level, mass) {
-        sec.push(
-            "kinetic_energy",
-            "T = ½ q̇ᵀ M q̇",
-            Value::Scalar(0.5 * x.dot(&(m * x))),
-        )
-        .unit("J");
-    }
-    sec.push(
-        "half_norm_squared",
-        &format!("½‖{sym}‖²"),
-        Value::Scalar(0.5 * x.norm_squared()),
-    );
-    let feasible = ctx
-        .bounds
-        .as_ref()
-        .map(|b| (0..ctx.n).all(|i| x[i] >= b.lower[i] - 1e-9 && x[i] <= b.upper[i] + 1e-9));
-    if let Some(f) = feasible {
-        sec.push("feasible", "within the bounds", Value::Bool(f));
-    }
-    (errs, feasible)
+    sec.push("error_norm", label, Value::Scalar(total));
+    errs
 }
 
 /// The comparison table of the schemes and the smallest command.
