@@ -11,7 +11,7 @@ use crate::algorithms::kinematics::jacobian_point;
 use crate::model::RobotModel;
 use crate::numerics::ode::{Dopri5, OdeError, Stats, Tolerances};
 use crate::numerics::svd::sigma_min;
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::{DMatrix, DVector, DVectorViewMut, Vector3};
 use std::fmt;
 
 /// The robot being controlled: forward dynamics `q̈ = M(q)⁻¹ (τ + τ_ext − c(q, q̇) − g(q))`.
@@ -108,25 +108,32 @@ impl RobotPlant {
         &self.ext
     }
 
-    /// q̈ into `qdd` (CRBA for M, Newton–Euler with q̈ = 0 for c + g, Cholesky solve).
+    /// q̈ into `qdd` (CRBA for M, Newton–Euler with q̈ = 0 for c + g, both from one pass
+    /// of the joint transforms at q; Cholesky solve in place). Allocates nothing.
     /// Returns false if M(q) is not positive definite.
     pub fn acceleration(&mut self, q: &[f64], qd: &[f64], tau: &[f64], qdd: &mut [f64]) -> bool {
-        dynamics::mass_matrix_in(&self.model, &mut self.ws, q, &mut self.mass);
-        dynamics::rnea_in(
+        self.ws.set_transforms(&self.model, q);
+        dynamics::mass_matrix_at(&self.model, &mut self.ws, &mut self.mass);
+        dynamics::rnea_at(
             &self.model,
             &mut self.ws,
-            q,
             qd,
             &self.zero,
             &self.model.gravity,
             &mut self.bias,
         );
-        let Some(chol) = self.mass.clone().cholesky() else {
+        // The factor overwrites M's storage, which the next call refills entirely.
+        let n = tau.len();
+        let mass = std::mem::replace(&mut self.mass, DMatrix::zeros(0, 0));
+        let Some(chol) = mass.cholesky() else {
+            self.mass = DMatrix::zeros(n, n);
             return false;
         };
-        let rhs = DVector::from_iterator(tau.len(), tau.iter().zip(&self.bias).map(|(t, b)| t - b));
-        let x = chol.solve(&rhs);
-        qdd.copy_from_slice(x.as_slice());
+        for ((x, t), b) in qdd.iter_mut().zip(tau).zip(&self.bias) {
+            *x = t - b;
+        }
+        chol.solve_mut(&mut DVectorViewMut::from_slice(qdd, n));
+        self.mass = chol.unpack_dirty();
         true
     }
 }

@@ -88,8 +88,15 @@ impl Workspace {
         Workspace { links }
     }
 
-    /// Relative transforms `(R_i, p_i) = pre_i · motion_i(q_i) · post_i` for all links.
-    fn set_transforms(&mut self, model: &RobotModel, q: &[f64]) {
+    /// Relative transforms `(R_i, p_i) = pre_i · motion_i(q_i) · post_i` for all links:
+    /// the one pass over q that [`rnea_at`] and [`mass_matrix_at`] read (so that M(q)
+    /// and c + g at the same q share it).
+    pub fn set_transforms(&mut self, model: &RobotModel, q: &[f64]) {
+        assert!(
+            q.len() == model.dof() && self.links.len() == q.len(),
+            "transforms: q and the workspace must have {} entries",
+            model.dof()
+        );
         for ((link, joint), &qi) in self.links.iter_mut().zip(&model.joints).zip(q) {
             let (rm, pm) = match joint.kind {
                 JointKind::Revolute => {
@@ -157,12 +164,25 @@ pub fn rnea_in(
     gravity: &Vector3<f64>,
     tau: &mut [f64],
 ) {
+    ws.set_transforms(model, q);
+    rnea_at(model, ws, qd, qdd, gravity, tau);
+}
+
+/// [`rnea_in`] at the q of the last [`Workspace::set_transforms`] (the transform pass
+/// not repeated): the same operations in the same order, so the same numbers.
+pub fn rnea_at(
+    model: &RobotModel,
+    ws: &mut Workspace,
+    qd: &[f64],
+    qdd: &[f64],
+    gravity: &Vector3<f64>,
+    tau: &mut [f64],
+) {
     let n = model.dof();
     assert!(
-        q.len() == n && qd.len() == n && qdd.len() == n && tau.len() == n && ws.links.len() == n,
-        "rnea: q, q̇, q̈, τ and the workspace must all have {n} entries"
+        qd.len() == n && qdd.len() == n && tau.len() == n && ws.links.len() == n,
+        "rnea: q̇, q̈, τ and the workspace must all have {n} entries"
     );
-    ws.set_transforms(model, q);
     let (mut w, mut dw, mut a) = (Vector3::zeros(), Vector3::zeros(), -gravity);
     for i in 0..n {
         let joint = &model.joints[i];
@@ -268,12 +288,18 @@ pub fn velocity_terms(model: &RobotModel, q: &DVector<f64>, qd: &DVector<f64>) -
 /// `S = (z, z × r)` revolute or `(0, z)` prismatic) is carried down the chain and
 /// `M_ji = M_ij = S_jᵀ F` for j ≤ i.
 pub fn mass_matrix_in(model: &RobotModel, ws: &mut Workspace, q: &[f64], m: &mut DMatrix<f64>) {
+    ws.set_transforms(model, q);
+    mass_matrix_at(model, ws, m);
+}
+
+/// [`mass_matrix_in`] at the q of the last [`Workspace::set_transforms`] (the
+/// transform pass not repeated): the same operations, so the same numbers.
+pub fn mass_matrix_at(model: &RobotModel, ws: &mut Workspace, m: &mut DMatrix<f64>) {
     let n = model.dof();
     assert!(
-        q.len() == n && m.nrows() == n && m.ncols() == n && ws.links.len() == n,
-        "mass_matrix: q, M and the workspace must have {n} entries"
+        m.nrows() == n && m.ncols() == n && ws.links.len() == n,
+        "mass_matrix: M and the workspace must have {n} entries"
     );
-    ws.set_transforms(model, q);
     for (link, body) in ws.links.iter_mut().zip(&model.bodies) {
         let c = body.com;
         link.mass = body.mass;

@@ -99,15 +99,27 @@ pub struct StepModel<'a> {
     slots: &'a [BuiltinSlot],
     values: Vec<Option<DMatrix<f64>>>,
     ws: Option<Workspace>,
+    /// Forward kinematics at the current q, shared by `p`, `J`, `Jdot`, `J_point` and
+    /// `p_point` (computed on the first of them at each state).
+    chain: Option<ChainState>,
+    chain_current: bool,
+    /// Zeros and a result of length n (for c and g).
+    zero: Vec<f64>,
+    column: Vec<f64>,
 }
 
 impl<'a> StepModel<'a> {
     pub fn new(model: &'a RobotModel, slots: &'a [BuiltinSlot]) -> Self {
+        let n = model.dof();
         StepModel {
             model: Some(model),
             slots,
             values: vec![None; slots.len()],
             ws: Some(Workspace::new(model)),
+            chain: None,
+            chain_current: false,
+            zero: vec![0.0; n],
+            column: vec![0.0; n],
         }
     }
 
@@ -118,18 +130,24 @@ impl<'a> StepModel<'a> {
             slots: &[],
             values: Vec::new(),
             ws: None,
+            chain: None,
+            chain_current: false,
+            zero: Vec::new(),
+            column: Vec::new(),
         }
     }
 
     /// Forgets the values of the previous state.
     pub fn clear(&mut self) {
         self.values.iter_mut().for_each(|v| *v = None);
+        self.chain_current = false;
     }
 
     /// BuiltinSlot `i` at (q, q̇), computed on first use at this state.
     pub fn value(&mut self, i: usize, q: &[f64], qd: &[f64]) -> Result<&DMatrix<f64>, String> {
         if self.values[i].is_none() {
-            let m = self.compute(&self.slots[i].clone(), q, qd)?;
+            let slots = self.slots;
+            let m = self.compute(&slots[i], q, qd)?;
             if m.iter().any(|x| !x.is_finite()) {
                 return Err("a value that is not a finite number".into());
             }
@@ -147,6 +165,17 @@ impl<'a> StepModel<'a> {
         tau
     }
 
+    /// The forward kinematics at q, computed once per state.
+    fn chain(&mut self, model: &RobotModel, q: &[f64]) -> &ChainState {
+        match &mut self.chain {
+            Some(st) if self.chain_current => {}
+            Some(st) => st.update(model, q),
+            None => self.chain = Some(ChainState::new(model, &DVector::from_column_slice(q))),
+        }
+        self.chain_current = true;
+        self.chain.as_ref().expect("just set")
+    }
+
     fn compute(&mut self, s: &BuiltinSlot, q: &[f64], qd: &[f64]) -> Result<DMatrix<f64>, String> {
         let model = self.model.expect("a model for state-dependent slots");
         let planar = model.chain == ChainKind::Planar;
@@ -158,10 +187,10 @@ impl<'a> StepModel<'a> {
                 link,
                 point,
             } => {
-                let st = ChainState::new(model, &DVector::from_column_slice(q));
+                let st = self.chain(model, q);
                 let x = st.frames[*link].apply(point);
                 return Ok(if *jacobian {
-                    jacobian_at(&st, model, *link, &x)
+                    jacobian_at(st, model, *link, &x)
                         .linear
                         .rows(0, k)
                         .into_owned()
@@ -171,18 +200,28 @@ impl<'a> StepModel<'a> {
             }
         };
         let n = model.dof();
-        let ws = self.ws.as_mut().expect("a workspace with the model");
-        let zero = vec![0.0; n];
-        let mut v = vec![0.0; n];
         match name {
             "M" => {
+                let ws = self.ws.as_mut().expect("a workspace with the model");
                 let mut m = DMatrix::zeros(n, n);
                 dynamics::mass_matrix_in(model, ws, q, &mut m);
-                return Ok(m);
+                Ok(m)
             }
-            "c" => dynamics::rnea_in(model, ws, q, qd, &zero, &Vector3::zeros(), &mut v),
-            "g" => dynamics::rnea_in(model, ws, q, &zero, &zero, &model.gravity, &mut v),
-            "Jdot" => return Ok(jacobian_dot(model, q, qd, planar)),
+            "c" | "g" => Ok(self.bias(model, name == "g", q, qd)),
+            "p" => {
+                let p = self.chain(model, q).tool.p;
+                Ok(DMatrix::from_fn(k, 1, |i, _| p[i]))
+            }
+            "J" => {
+                let st = self.chain(model, q);
+                let j = jacobian_at(st, model, n - 1, &st.tool.p);
+                Ok(if planar {
+                    j.linear.rows(0, 2).into_owned()
+                } else {
+                    j.stacked()
+                })
+            }
+            "Jdot" => Ok(jacobian_dot_at(model, self.chain(model, q), qd, planar)),
             _ => {
                 let fast = Fast {
                     model,
@@ -190,12 +229,23 @@ impl<'a> StepModel<'a> {
                     qd: DVector::from_column_slice(qd),
                     qdd: DVector::zeros(n),
                 };
-                return fast
-                    .value(name, &[], planar)?
-                    .ok_or_else(|| format!("`{name}` has no numeric routine"));
+                fast.value(name, &[], planar)?
+                    .ok_or_else(|| format!("`{name}` has no numeric routine"))
             }
         }
-        Ok(DMatrix::from_column_slice(n, 1, &v))
+    }
+
+    /// `g(q)` (Newton–Euler at q̇ = q̈ = 0 with gravity) or `c(q, q̇)` (q̈ = 0, no
+    /// gravity), n×1.
+    fn bias(&mut self, model: &RobotModel, gravity: bool, q: &[f64], qd: &[f64]) -> DMatrix<f64> {
+        let ws = self.ws.as_mut().expect("a workspace with the model");
+        let (v, zero) = (&mut self.column, &self.zero);
+        if gravity {
+            dynamics::rnea_in(model, ws, q, zero, zero, &model.gravity, v);
+        } else {
+            dynamics::rnea_in(model, ws, q, qd, zero, &Vector3::zeros(), v);
+        }
+        DMatrix::from_column_slice(v.len(), 1, v)
     }
 }
 
@@ -205,9 +255,14 @@ impl<'a> StepModel<'a> {
 /// `d/dt (z_i × (p − o_i)) = ż_i × (p − o_i) + z_i × (ṗ − ȯ_i)`, `d/dt z_i = ż_i`;
 /// prismatic `d/dt z_i = ż_i`, no angular part.
 pub fn jacobian_dot(model: &RobotModel, q: &[f64], qd: &[f64], planar: bool) -> DMatrix<f64> {
-    let n = model.dof();
     let st = ChainState::new(model, &DVector::from_column_slice(q));
-    let motion = body_motions(model, &st, qd, &vec![0.0; n]);
+    jacobian_dot_at(model, &st, qd, planar)
+}
+
+/// [`jacobian_dot`] from the forward kinematics `st` at q.
+fn jacobian_dot_at(model: &RobotModel, st: &ChainState, qd: &[f64], planar: bool) -> DMatrix<f64> {
+    let n = model.dof();
+    let motion = body_motions(model, st, qd, &vec![0.0; n]);
     let p = st.tool.p;
     let (v_p, _) = motion[n - 1].point(&st.frames[n - 1].p, &p);
     let mut out = DMatrix::zeros(6, n);

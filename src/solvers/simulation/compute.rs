@@ -57,6 +57,29 @@ pub struct UserController<'a> {
     z: Vec<f64>,
     /// The first failure of the law, kept to explain a run that stops.
     pub failure: Option<StepError>,
+    /// The state (t, q, q̇, z) the program was last moved to, bit for bit: an accepted
+    /// step's record is taken at the integrator's last stage, and the values the
+    /// program keeps for that state serve it again.
+    at_state: StateKey,
+}
+
+/// A state (t, q, q̇, z) compared bit for bit.
+#[derive(Debug, Clone, PartialEq)]
+struct StateKey(Vec<u64>);
+
+impl StateKey {
+    /// Refills `self` with (t, q, q̇, z); whether it changed (the empty key matches no
+    /// state).
+    fn update(&mut self, t: f64, parts: [&[f64]; 3]) -> bool {
+        let len = 1 + parts.iter().map(|p| p.len()).sum::<usize>();
+        let bits = std::iter::once(t).chain(parts.into_iter().flatten().copied());
+        let same = self.0.len() == len && self.0.iter().zip(bits.clone()).all(|(a, b)| *a == b.to_bits());
+        if !same {
+            self.0.clear();
+            self.0.extend(bits.map(f64::to_bits));
+        }
+        !same
+    }
 }
 
 impl<'a> UserController<'a> {
@@ -66,11 +89,16 @@ impl<'a> UserController<'a> {
             z: law.states.iter().flat_map(|s| s.initial.clone()).collect(),
             law,
             failure: None,
+            at_state: StateKey(Vec::new()),
         }
     }
 
-    /// Moves the program to (t, q, q̇, z), with the profile's values when it has one.
+    /// Moves the program to (t, q, q̇, z), with the profile's values when it has one
+    /// (nothing to do when it is there already).
     fn at(&mut self, t: f64, q: &[f64], qd: &[f64]) {
+        if !self.at_state.update(t, [q, qd, &self.z]) {
+            return;
+        }
         self.eval.set_state(t, q, qd);
         if let Some(p) = &self.law.profile {
             for (i, v) in profile_at(p, t).into_iter().enumerate() {
@@ -97,6 +125,21 @@ impl<'a> UserController<'a> {
         }
     }
 
+    /// Entry `i` at the current state copied into `out` (its length), recording the
+    /// first failure; false where it fails.
+    fn value_into(&mut self, i: usize, out: &mut [f64]) -> bool {
+        match self.eval.get(i) {
+            Ok(m) => {
+                out.copy_from_slice(m.as_slice());
+                true
+            }
+            Err(e) => {
+                self.failure.get_or_insert(e);
+                false
+            }
+        }
+    }
+
     /// `reference − actual` for the entry `i` (q_d or qdot_d), empty without it.
     fn tracking_error(&mut self, i: Option<usize>, x: &[f64]) -> Vec<f64> {
         let Some(v) = i.and_then(|i| self.value(i)) else {
@@ -109,13 +152,7 @@ impl<'a> UserController<'a> {
 impl FeedbackLaw for UserController<'_> {
     fn torque(&mut self, t: f64, q: &[f64], qd: &[f64], tau: &mut [f64]) -> bool {
         self.at(t, q, qd);
-        match self.value(self.law.tau) {
-            Some(v) => {
-                tau.copy_from_slice(&v);
-                true
-            }
-            None => false,
-        }
+        self.value_into(self.law.tau, tau)
     }
 
     fn observe(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Sample {
@@ -163,11 +200,11 @@ impl FeedbackLaw for UserController<'_> {
     fn state_rates(&mut self, dz: &mut [f64]) -> bool {
         let mut at = 0;
         for s in &self.law.states {
-            let Some(r) = self.value(s.rate) else {
+            let k = s.initial.len();
+            if !self.value_into(s.rate, &mut dz[at..at + k]) {
                 return false;
-            };
-            dz[at..at + r.len()].copy_from_slice(&r);
-            at += r.len();
+            }
+            at += k;
         }
         true
     }
