@@ -758,12 +758,17 @@ impl State<'_> {
                     .map_err(|m| Fail::new(*pos, m))?
                     .clone(),
             ),
+            // A 1×1 definition is read as a number (the scalar paths, no allocation).
             Op::Entry(j) => match &self.memo[*j] {
+                Some(m) if m.len() == 1 => V::S(m[0]),
                 Some(m) => V::Shared(m.clone()),
                 None => {
                     let v = Rc::new(self.op(&prog.entries[*j].op, prog)?.matrix());
                     self.memo[*j] = Some(v.clone());
-                    V::Shared(v)
+                    match v.len() {
+                        1 => V::S(v[0]),
+                        _ => V::Shared(v),
+                    }
                 }
             },
             Op::Neg(x) => match self.op(x, prog)? {
