@@ -7,7 +7,7 @@
 
 use crate::algorithms::control::{decomposition_det, Controller, TorqueLaw};
 use crate::algorithms::dynamics::{self, Workspace};
-use crate::algorithms::kinematics::jacobian_point;
+use crate::algorithms::kinematics::{jacobian_at, ChainState};
 use crate::model::RobotModel;
 use crate::numerics::ode::{Dopri5, OdeError, Stats, Tolerances};
 use crate::numerics::svd::sigma_min;
@@ -28,6 +28,8 @@ pub struct RobotPlant {
     bias: Vec<f64>,
     zero: Vec<f64>,
     ext: Vec<f64>,
+    /// Forward kinematics at the last contact point's q (allocated on first use).
+    chain: Option<ChainState>,
 }
 
 /// What acts on the plant besides the commanded torque.
@@ -63,6 +65,7 @@ impl RobotPlant {
             bias: vec![0.0; n],
             zero: vec![0.0; n],
             ext: vec![0.0; n],
+            chain: None,
             model,
         }
     }
@@ -95,8 +98,13 @@ impl RobotPlant {
             match &d.what {
                 External::Torque(v) => self.ext.iter_mut().zip(v).for_each(|(e, x)| *e += x),
                 External::Force { link, point, force } => {
-                    let j =
-                        jacobian_point(&self.model, &DVector::from_column_slice(q), *link, point);
+                    // jacobian_point, over the plant's own forward-kinematics buffers.
+                    let st = self.chain.get_or_insert_with(|| {
+                        ChainState::new(&self.model, &DVector::from_column_slice(q))
+                    });
+                    st.update(&self.model, q);
+                    let x = st.frames[*link].apply(point);
+                    let j = jacobian_at(st, &self.model, *link, &x);
                     for (i, e) in self.ext.iter_mut().enumerate() {
                         *e += (0..force.len())
                             .map(|r| j.linear[(r, i)] * force[r])
