@@ -3,6 +3,8 @@
 //! the numeric model (CRBA for M, Newton–Euler for c and g, forward kinematics for the
 //! rest; J̇ from the body velocities, never by differences).
 
+use std::rc::Rc;
+
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::robot::Fast;
@@ -97,7 +99,8 @@ impl StepRegressor {
 pub struct StepModel<'a> {
     model: Option<&'a RobotModel>,
     slots: &'a [BuiltinSlot],
-    values: Vec<Option<DMatrix<f64>>>,
+    /// The slots' values at this state, shared with the evaluator without a copy.
+    values: Vec<Option<Rc<DMatrix<f64>>>>,
     ws: Option<Workspace>,
     /// Forward kinematics at the current q, shared by `p`, `J`, `Jdot`, `J_point` and
     /// `p_point` (computed on the first of them at each state).
@@ -144,14 +147,19 @@ impl<'a> StepModel<'a> {
     }
 
     /// BuiltinSlot `i` at (q, q̇), computed on first use at this state.
-    pub fn value(&mut self, i: usize, q: &[f64], qd: &[f64]) -> Result<&DMatrix<f64>, String> {
+    pub fn value(
+        &mut self,
+        i: usize,
+        q: &[f64],
+        qd: &[f64],
+    ) -> Result<&Rc<DMatrix<f64>>, String> {
         if self.values[i].is_none() {
             let slots = self.slots;
             let m = self.compute(&slots[i], q, qd)?;
             if m.iter().any(|x| !x.is_finite()) {
                 return Err("a value that is not a finite number".into());
             }
-            self.values[i] = Some(m);
+            self.values[i] = Some(Rc::new(m));
         }
         Ok(self.values[i].as_ref().expect("just set"))
     }

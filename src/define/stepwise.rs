@@ -752,7 +752,7 @@ impl State<'_> {
             Op::Qd(i) => V::S(self.qd[*i]),
             Op::QVec => col(&self.q),
             Op::QdVec => col(&self.qd),
-            Op::BuiltinSlot(s, pos) => V::M(
+            Op::BuiltinSlot(s, pos) => V::Shared(
                 self.model
                     .value(*s, &self.q, &self.qd)
                     .map_err(|m| Fail::new(*pos, m))?
