@@ -926,6 +926,9 @@ fn call<'p>(f: Func, vals: Vec<V<'p>>, fro: bool, pos: usize) -> Result<V<'p>, F
     if let Some(y) = scalar_function(f, &vals) {
         return Ok(V::S(y));
     }
+    if matches!(f, Func::Inv | Func::Solve) {
+        return Ok(V::M(inverse_values(f, &vals, pos)?));
+    }
     let j: Vec<JMat> = vals.iter().map(|v| JMat::from_values(&v.view())).collect();
     let scalar = |x: f64| DMatrix::from_element(1, 1, x);
     if f.is_elementwise() {
@@ -944,6 +947,53 @@ fn call<'p>(f: Func, vals: Vec<V<'p>>, fro: bool, pos: usize) -> Result<V<'p>, F
         Func::Skew => nlinalg::skew(&j[0]).values(),
         _ => unreachable!("constant sizes (eye, zeros, ones) are folded at compilation"),
     }))
+}
+
+/// `inv(A)` and `solve(A, B)` on numbers: the language's regularity check (σ_min, the
+/// same message), then [`gauss_jordan`] on the values without building jets.
+fn inverse_values(f: Func, vals: &[V], pos: usize) -> Result<DMatrix<f64>, Fail> {
+    let a = vals[0].view();
+    let what = if f == Func::Inv { "inv()" } else { "solve(A, b)" };
+    nlinalg::check_regular(what, &JMat::from_values(&a), pos)?;
+    let n = a.nrows();
+    let b = match f {
+        Func::Inv => DMatrix::identity(n, n),
+        _ => vals[1].view().into_owned(),
+    };
+    Ok(gauss_jordan(&a, &b))
+}
+
+/// A⁻¹ B by Gauss–Jordan elimination of [A | B] with partial pivoting: the operations
+/// of `nlinalg::eliminate` on constant jets, in the same order (so the same numbers).
+fn gauss_jordan(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
+    let (n, m) = (a.nrows(), b.ncols());
+    let mut rows: Vec<Vec<f64>> = (0..n)
+        .map(|i| {
+            (0..n)
+                .map(|j| a[(i, j)])
+                .chain((0..m).map(|j| b[(i, j)]))
+                .collect()
+        })
+        .collect();
+    for col in 0..n {
+        let p = (col..n)
+            .max_by(|&x, &y| rows[x][col].abs().total_cmp(&rows[y][col].abs()))
+            .expect("a column");
+        rows.swap(col, p);
+        let inv = 1.0 / rows[col][col];
+        rows[col].iter_mut().for_each(|x| *x *= inv);
+        let pivot = rows[col].clone();
+        for (i, row) in rows.iter_mut().enumerate() {
+            if i == col || row[col] == 0.0 {
+                continue;
+            }
+            let f = row[col];
+            for (x, p) in row.iter_mut().zip(&pivot) {
+                *x -= f * p;
+            }
+        }
+    }
+    DMatrix::from_fn(n, m, |i, j| rows[i][n + j])
 }
 
 /// The common scalar functions of numbers inside their domains, without allocating;
@@ -1046,6 +1096,35 @@ mod tests {
         ev.set_state(0.3, &[0.0; 3], &[0.0; 3]);
         assert_eq!(ev.get(1).unwrap().as_slice(), &[-2.0, -8.0, -18.0]);
         assert!((ev.get(2).unwrap()[0] - (0.6f64).sin().powi(2)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn inverse_on_numbers_is_bit_for_bit_the_jet_elimination() {
+        // Pivot ties, zero entries (rows skipped), a row swap, a 3×3 and a 2-column B;
+        // then a singular A: the same message.
+        let cases = [
+            (DMatrix::from_row_slice(2, 2, &[0.3, -1.7, 2.9, 0.11]), 2),
+            (DMatrix::from_row_slice(2, 2, &[1.0, 2.0, -1.0, 0.0]), 2),
+            (
+                DMatrix::from_row_slice(3, 3, &[0.0, 2.0, 1.0, 1.0, 0.0, -3.0, 0.7, 1.0 / 3.0, 0.0]),
+                1,
+            ),
+        ];
+        for (a, cols) in cases {
+            let n = a.nrows();
+            let b = DMatrix::from_fn(n, cols, |i, j| (i as f64 + 1.0) / (j as f64 + 7.0));
+            let inv = inverse_values(Func::Inv, &[V::R(&a)], 0).unwrap();
+            let want = nlinalg::inv(&JMat::from_values(&a), 0).unwrap().values();
+            assert_eq!(inv.as_slice(), want.as_slice(), "inv of {a}");
+            let x = inverse_values(Func::Solve, &[V::R(&a), V::R(&b)], 0).unwrap();
+            let (ja, jb) = (JMat::from_values(&a), JMat::from_values(&b));
+            let want = nlinalg::solve(&ja, &jb, 0).unwrap().values();
+            assert_eq!(x.as_slice(), want.as_slice(), "solve with {a}");
+        }
+        let singular = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 4.0]);
+        let got = inverse_values(Func::Inv, &[V::R(&singular)], 3).unwrap_err();
+        let want = nlinalg::inv(&JMat::from_values(&singular), 3).unwrap_err();
+        assert_eq!(format!("{got:?}"), format!("{want:?}"));
     }
 
     #[test]
