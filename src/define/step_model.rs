@@ -147,12 +147,7 @@ impl<'a> StepModel<'a> {
     }
 
     /// BuiltinSlot `i` at (q, q̇), computed on first use at this state.
-    pub fn value(
-        &mut self,
-        i: usize,
-        q: &[f64],
-        qd: &[f64],
-    ) -> Result<&Rc<DMatrix<f64>>, String> {
+    pub fn value(&mut self, i: usize, q: &[f64], qd: &[f64]) -> Result<&Rc<DMatrix<f64>>, String> {
         if self.values[i].is_none() {
             let slots = self.slots;
             let m = self.compute(&slots[i], q, qd)?;

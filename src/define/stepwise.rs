@@ -953,7 +953,11 @@ fn call<'p>(f: Func, vals: Vec<V<'p>>, fro: bool, pos: usize) -> Result<V<'p>, F
 /// same message), then [`gauss_jordan`] on the values without building jets.
 fn inverse_values(f: Func, vals: &[V], pos: usize) -> Result<DMatrix<f64>, Fail> {
     let a = vals[0].view();
-    let what = if f == Func::Inv { "inv()" } else { "solve(A, b)" };
+    let what = if f == Func::Inv {
+        "inv()"
+    } else {
+        "solve(A, b)"
+    };
     nlinalg::check_regular(what, &JMat::from_values(&a), pos)?;
     let n = a.nrows();
     let b = match f {
@@ -1106,7 +1110,11 @@ mod tests {
             (DMatrix::from_row_slice(2, 2, &[0.3, -1.7, 2.9, 0.11]), 2),
             (DMatrix::from_row_slice(2, 2, &[1.0, 2.0, -1.0, 0.0]), 2),
             (
-                DMatrix::from_row_slice(3, 3, &[0.0, 2.0, 1.0, 1.0, 0.0, -3.0, 0.7, 1.0 / 3.0, 0.0]),
+                DMatrix::from_row_slice(
+                    3,
+                    3,
+                    &[0.0, 2.0, 1.0, 1.0, 0.0, -3.0, 0.7, 1.0 / 3.0, 0.0],
+                ),
                 1,
             ),
         ];

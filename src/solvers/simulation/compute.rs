@@ -73,7 +73,12 @@ impl StateKey {
     fn update(&mut self, t: f64, parts: [&[f64]; 3]) -> bool {
         let len = 1 + parts.iter().map(|p| p.len()).sum::<usize>();
         let bits = std::iter::once(t).chain(parts.into_iter().flatten().copied());
-        let same = self.0.len() == len && self.0.iter().zip(bits.clone()).all(|(a, b)| *a == b.to_bits());
+        let same = self.0.len() == len
+            && self
+                .0
+                .iter()
+                .zip(bits.clone())
+                .all(|(a, b)| *a == b.to_bits());
         if !same {
             self.0.clear();
             self.0.extend(bits.map(f64::to_bits));
