@@ -64,6 +64,9 @@ struct Link {
 #[derive(Debug, Clone)]
 pub struct Workspace {
     links: Vec<Link>,
+    /// The q the transforms of `links` were last set for (bit for bit; empty: none), so
+    /// that the parts M q̈, c and g at one q cost one set of transforms, not three.
+    at: Vec<u64>,
 }
 
 impl Workspace {
@@ -85,11 +88,19 @@ impl Workspace {
                 inertia: Matrix3::zeros(),
             })
             .collect();
-        Workspace { links }
+        Workspace {
+            links,
+            at: Vec::new(),
+        }
     }
 
     /// Relative transforms `(R_i, p_i) = pre_i · motion_i(q_i) · post_i` for all links.
     fn set_transforms(&mut self, model: &RobotModel, q: &[f64]) {
+        if self.at.len() == q.len() && self.at.iter().zip(q).all(|(b, x)| *b == x.to_bits()) {
+            return;
+        }
+        self.at.clear();
+        self.at.extend(q.iter().map(|x| x.to_bits()));
         for ((link, joint), &qi) in self.links.iter_mut().zip(&model.joints).zip(q) {
             let (rm, pm) = match joint.kind {
                 JointKind::Revolute => {

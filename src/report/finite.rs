@@ -42,9 +42,10 @@ fn prints_non_finite(t: &str) -> bool {
 /// Numbers that reached a text: labels, notes, text items and text cells. The value
 /// reported is NaN (which of the two it was is lost in the text).
 fn texts(r: &Report) -> Option<NonFinite> {
-    let hit = |place: String, t: &str| {
-        prints_non_finite(t).then_some(NonFinite {
-            place,
+    // The place is written only for the text that holds one (a report has many).
+    let hit = |place: &dyn Fn() -> String, t: &str| {
+        prints_non_finite(t).then(|| NonFinite {
+            place: place(),
             value: f64::NAN,
         })
     };
@@ -53,10 +54,9 @@ fn texts(r: &Report) -> Option<NonFinite> {
             Value::Text(t) => t.as_str(),
             _ => "",
         };
-        hit(
-            format!("the text of `{path}`"),
-            &format!("{} {text}", item.label),
-        )
+        // The label and the text are words apart: each is scanned on its own.
+        let place = || format!("the text of `{path}`");
+        hit(&place, &item.label).or_else(|| hit(&place, text))
     });
     item_texts
         .or_else(|| {
@@ -70,20 +70,22 @@ fn texts(r: &Report) -> Option<NonFinite> {
                         Cell::Text(t) => Some(t.as_str()),
                         Cell::Num(_) => None,
                     }));
-                texts.find_map(|t| hit(format!("a text of section `{}`", s.id), t))
+                texts.find_map(|t| hit(&|| format!("a text of section `{}`", s.id), t))
             })
         })
         .or_else(|| {
             r.notes
                 .iter()
-                .find_map(|n| hit("a note of the report".into(), n))
+                .find_map(|n| hit(&|| "a note of the report".into(), n))
         })
 }
 
-fn bad(place: String, xs: impl IntoIterator<Item = f64>) -> Option<NonFinite> {
-    xs.into_iter()
-        .find(|x| !x.is_finite())
-        .map(|value| NonFinite { place, value })
+/// The first non-finite of `xs`, at the place `place()` names (written only then).
+fn bad(place: impl FnOnce() -> String, xs: impl IntoIterator<Item = f64>) -> Option<NonFinite> {
+    xs.into_iter().find(|x| !x.is_finite()).map(|value| NonFinite {
+        place: place(),
+        value,
+    })
 }
 
 /// Item values (numbers of scalars, vectors, matrices) and factor exponents.
@@ -94,8 +96,8 @@ fn items(r: &Report) -> Option<NonFinite> {
             _ => Vec::new(),
         };
         let exponents = item.factor.exponents().unwrap_or_default();
-        bad(format!("`{path}`"), numbers)
-            .or_else(|| bad(format!("the factor of `{path}`"), exponents.into_values()))
+        bad(|| format!("`{path}`"), numbers)
+            .or_else(|| bad(|| format!("the factor of `{path}`"), exponents.into_values()))
     })
 }
 
@@ -105,7 +107,7 @@ fn tables(r: &Report) -> Option<NonFinite> {
             t.rows.iter().enumerate().find_map(|(i, row)| {
                 row.iter().enumerate().find_map(|(j, c)| match c {
                     Cell::Num(x) => bad(
-                        format!(
+                        || format!(
                             "table `{}.{}`, row {}, column `{}`",
                             s.id,
                             t.id,
@@ -123,12 +125,12 @@ fn tables(r: &Report) -> Option<NonFinite> {
 
 fn series(r: &Report) -> Option<NonFinite> {
     r.series.iter().find_map(|s| {
-        bad(format!("the abscissa of plot `{}`", s.id), s.x.clone())
-            .or_else(|| bad(format!("a bound of plot `{}`", s.id), s.bounds.clone()))
+        bad(|| format!("the abscissa of plot `{}`", s.id), s.x.iter().copied())
+            .or_else(|| bad(|| format!("a bound of plot `{}`", s.id), s.bounds.iter().copied()))
             .or_else(|| {
                 s.lines.iter().find_map(|l| {
                     bad(
-                        format!("line `{}` of plot `{}`", l.label, s.id),
+                        || format!("line `{}` of plot `{}`", l.label, s.id),
                         l.y.iter().copied(),
                     )
                 })

@@ -74,74 +74,116 @@ impl GridSample {
     }
 }
 
+/// Which parts of a sample an objective reads: all of them, or g(q) only (M q″ and
+/// c(q, q′) are then left at zero and not computed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Need {
+    All,
+    Gravity,
+}
+
 /// Evaluates the motion at any normalized instant.
 pub struct Sampler<'m> {
     pub model: &'m RobotModel,
     ws: Workspace,
     pub shape: Shape,
     pub geometry: Geometry,
+    /// n zeros: the q̇ or q̈ of the RNEA passes that leave it out.
+    zeros: Vec<f64>,
+}
+
+impl GridSample {
+    /// A sample of n joints with every part zero.
+    fn zeros(n: usize) -> GridSample {
+        let z = || DVector::zeros(n);
+        GridSample {
+            piece: 0,
+            tau: 0.0,
+            q: z(),
+            qp: z(),
+            qpp: z(),
+            inertial: z(),
+            velocity: z(),
+            gravity: z(),
+        }
+    }
 }
 
 impl Sampler<'_> {
     /// The sample at τ in `piece`; `guess` seeds the inverse kinematics of a Cartesian path.
-    fn at(&mut self, piece: usize, tau: f64, guess: &DVector<f64>) -> Option<GridSample> {
-        let n = self.model.dof();
+    fn at(&mut self, piece: usize, tau: f64, guess: Option<&DVector<f64>>) -> Option<GridSample> {
+        let mut s = GridSample::zeros(self.model.dof());
+        self.fill(piece, tau, guess, Need::All, &mut s)?;
+        Some(s)
+    }
+
+    /// Writes the sample at τ in `piece` into `s` (its parts `need` asks for); `None`
+    /// where the path cannot be followed.
+    fn fill(
+        &mut self,
+        piece: usize,
+        tau: f64,
+        guess: Option<&DVector<f64>>,
+        need: Need,
+        s: &mut GridSample,
+    ) -> Option<()> {
         let tm = self.shape.eval_piece(piece, tau);
-        let (q, qp, qpp) = match &self.geometry {
-            Geometry::Joint { q0, dq } => (q0 + dq * tm.s, dq * tm.ds, dq * tm.dds),
+        (s.piece, s.tau) = (piece, tau);
+        match &self.geometry {
+            Geometry::Joint { q0, dq } => {
+                for i in 0..dq.len() {
+                    s.q[i] = q0[i] + dq[i] * tm.s;
+                    s.qp[i] = dq[i] * tm.ds;
+                    s.qpp[i] = dq[i] * tm.dds;
+                }
+            }
             Geometry::Cartesian { p0, dp, .. } => {
+                let n = self.model.dof();
                 let target = p0 + dp * tm.s;
-                let q = inverse_position(self.model, &target, guess)?;
+                let q = inverse_position(self.model, &target, guess?)?;
                 let (j, _, _) = task_terms(self.model, "position", &q, &DVector::zeros(n))?;
                 let lu = j.lu();
                 let qp = lu.solve(&(dp * tm.ds))?;
                 let (_, jdqd, _) = task_terms(self.model, "position", &q, &qp)?;
-                let qpp = lu.solve(&(dp * tm.dds - jdqd))?;
-                (q, qp, qpp)
+                s.qpp = lu.solve(&(dp * tm.dds - jdqd))?;
+                (s.q, s.qp) = (q, qp);
             }
-        };
-        let z = vec![0.0; n];
-        let zero_g = Vector3::zeros();
-        let mut inertial = DVector::zeros(n);
-        let mut velocity = DVector::zeros(n);
-        let mut gravity = DVector::zeros(n);
-        dynamics::rnea_in(
-            self.model,
-            &mut self.ws,
-            q.as_slice(),
-            &z,
-            qpp.as_slice(),
-            &zero_g,
-            inertial.as_mut_slice(),
-        );
-        dynamics::rnea_in(
-            self.model,
-            &mut self.ws,
-            q.as_slice(),
-            qp.as_slice(),
-            &z,
-            &zero_g,
-            velocity.as_mut_slice(),
-        );
-        dynamics::rnea_in(
-            self.model,
-            &mut self.ws,
-            q.as_slice(),
-            &z,
-            &z,
-            &self.model.gravity,
-            gravity.as_mut_slice(),
-        );
-        Some(GridSample {
-            piece,
-            tau,
-            q,
-            qp,
-            qpp,
-            inertial,
-            velocity,
-            gravity,
-        })
+        }
+        self.parts(need, s);
+        Some(())
+    }
+
+    /// M(q) q″, c(q, q′) (when `need` is all) and g(q) of a sample whose q, q′, q″ are set.
+    fn parts(&mut self, need: Need, s: &mut GridSample) {
+        let (model, z, zero_g) = (self.model, &self.zeros, Vector3::zeros());
+        let (q, qp, qpp) = (s.q.as_slice(), s.qp.as_slice(), s.qpp.as_slice());
+        if need == Need::All {
+            let ws = &mut self.ws;
+            dynamics::rnea_in(model, ws, q, z, qpp, &zero_g, s.inertial.as_mut_slice());
+            dynamics::rnea_in(model, ws, q, qp, z, &zero_g, s.velocity.as_mut_slice());
+        } else {
+            s.inertial.fill(0.0);
+            s.velocity.fill(0.0);
+        }
+        let g = &model.gravity;
+        dynamics::rnea_in(model, &mut self.ws, q, z, z, g, s.gravity.as_mut_slice());
+    }
+}
+
+/// The seed of the inverse kinematics at τ: the q of the nearest grid sample (a
+/// Cartesian path only; `None` on a joint-space line, which needs none, or without a
+/// grid).
+fn nearest_q<'g>(
+    geometry: &Geometry,
+    grid: &'g [GridSample],
+    tau: f64,
+) -> Option<&'g DVector<f64>> {
+    match geometry {
+        Geometry::Joint { .. } => None,
+        Geometry::Cartesian { .. } => grid
+            .iter()
+            .min_by(|a, b| (a.tau - tau).abs().total_cmp(&(b.tau - tau).abs()))
+            .map(|s| &s.q),
     }
 }
 
@@ -207,27 +249,45 @@ impl Binding {
 pub struct Motion<'m> {
     pub sampler: Sampler<'m>,
     pub grid: Vec<GridSample>,
+    /// The sample a refinement evaluates its objective on, reused from one step to the
+    /// next.
+    scratch: GridSample,
 }
 
 impl Motion<'_> {
     /// The sample at (piece, τ), seeded from the nearest grid sample; `None` where the
     /// path cannot be followed or the sample is not finite.
     pub fn at(&mut self, piece: usize, tau: f64) -> Option<GridSample> {
-        let guess = match &self.sampler.geometry {
-            Geometry::Joint { q0, .. } => q0.clone(),
-            Geometry::Cartesian { .. } => self
-                .grid
-                .iter()
-                .min_by(|a, b| (a.tau - tau).abs().total_cmp(&(b.tau - tau).abs()))
-                .map(|s| s.q.clone())?,
-        };
+        let guess = nearest_q(&self.sampler.geometry, &self.grid, tau);
         self.sampler
-            .at(piece, tau, &guess)
+            .at(piece, tau, guess)
             .filter(|s| s.non_finite_part().is_none())
     }
 
+    /// `f` at (piece, τ), from the parts it needs of the sample there (∞ where
+    /// [`Motion::at`] has no sample), without keeping the sample.
+    fn value_at(
+        &mut self,
+        piece: usize,
+        tau: f64,
+        need: Need,
+        f: &dyn Fn(&GridSample) -> f64,
+    ) -> f64 {
+        let guess = nearest_q(&self.sampler.geometry, &self.grid, tau);
+        let s = &mut self.scratch;
+        match self.sampler.fill(piece, tau, guess, need, s) {
+            Some(()) if s.non_finite_part().is_none() => f(s),
+            _ => f64::INFINITY,
+        }
+    }
+
     /// Refines the minimum of `f` around grid index k (within its piece).
-    fn refine(&mut self, k: usize, f: &dyn Fn(&GridSample) -> f64) -> (f64, GridSample) {
+    fn refine(
+        &mut self,
+        k: usize,
+        need: Need,
+        f: &dyn Fn(&GridSample) -> f64,
+    ) -> (f64, GridSample) {
         let piece = self.grid[k].piece;
         let lo = if k > 0 && self.grid[k - 1].piece == piece {
             self.grid[k - 1].tau
@@ -239,7 +299,7 @@ impl Motion<'_> {
         } else {
             self.grid[k].tau
         };
-        let mut eval = |t: f64| self.at(piece, t).map_or(f64::INFINITY, |s| f(&s));
+        let mut eval = |t: f64| self.value_at(piece, t, need, f);
         let (t, v) = golden(lo, hi, &mut eval);
         let s = self.at(piece, t).unwrap_or_else(|| self.grid[k].clone());
         let grid_v = f(&self.grid[k]);
@@ -253,7 +313,7 @@ impl Motion<'_> {
     /// The minimum of `f` over the motion: the grid's local minima (a plateau counts
     /// once, by its first point) within 5 % of the best grid value, at most
     /// [`MAX_CANDIDATES`] of them, each refined.
-    fn minimize(&mut self, f: &dyn Fn(&GridSample) -> f64) -> (f64, GridSample) {
+    fn minimize(&mut self, need: Need, f: &dyn Fn(&GridSample) -> f64) -> (f64, GridSample) {
         let vals: Vec<f64> = self.grid.iter().map(f).collect();
         let best = vals.iter().copied().fold(f64::INFINITY, f64::min);
         if !best.is_finite() {
@@ -275,7 +335,7 @@ impl Motion<'_> {
         candidates.sort_unstable();
         let mut out: Option<(f64, GridSample)> = None;
         for k in candidates {
-            let r = self.refine(k, f);
+            let r = self.refine(k, need, f);
             // Ties (a bound active over an interval) keep the earliest instant.
             if out.as_ref().is_none_or(|o| r.0 < o.0 - 1e-12 * o.0.abs()) {
                 out = Some(r);
@@ -292,7 +352,7 @@ impl Motion<'_> {
         let n = self.sampler.model.dof();
         (0..n)
             .map(|i| {
-                let (neg, s) = self.minimize(&|s: &GridSample| -s.gravity[i].abs());
+                let (neg, s) = self.minimize(Need::Gravity, &|s: &GridSample| -s.gravity[i].abs());
                 (-neg, s)
             })
             .collect()
@@ -318,7 +378,7 @@ impl Motion<'_> {
 
     /// The minimum time under the bounds `u` (gravity already checked).
     pub fn binding(&mut self, u: &[f64]) -> Result<Binding, TimingError> {
-        let (x_max, sample) = self.minimize(&|s: &GridSample| h(s, u).0);
+        let (x_max, sample) = self.minimize(Need::All, &|s: &GridSample| h(s, u).0);
         if x_max == f64::INFINITY {
             return Err(TimingError::NoDynamicTorque);
         }
@@ -354,7 +414,7 @@ impl Motion<'_> {
         let n = self.sampler.model.dof();
         let mut out = Vec::with_capacity(n);
         for i in 0..n {
-            let (neg, s) = self.minimize(&|s: &GridSample| -s.torque(i, t_total).abs());
+            let (neg, s) = self.minimize(Need::All, &|s: &GridSample| -s.torque(i, t_total).abs());
             if !neg.is_finite() {
                 return Err(TimingError::TorqueRange { t_total, joint: i });
             }
@@ -399,6 +459,7 @@ impl<'m> Motion<'m> {
             ws: Workspace::new(model),
             shape,
             geometry,
+            zeros: vec![0.0; model.dof()],
         };
         let mut grid = Vec::new();
         let mut guess = q0.clone();
@@ -406,7 +467,7 @@ impl<'m> Motion<'m> {
             let m = ((samples as f64 * (b - a)).ceil() as usize).max(8);
             for j in 0..=m {
                 let t = a + (b - a) * j as f64 / m as f64;
-                let Some(s) = sampler.at(k, t, &guess) else {
+                let Some(s) = sampler.at(k, t, Some(&guess)) else {
                     return Err(TimingError::PathSingular { at: t, last: guess });
                 };
                 if let Some(part) = s.non_finite_part() {
@@ -429,7 +490,12 @@ impl<'m> Motion<'m> {
                 });
             }
         }
-        Ok(Motion { sampler, grid })
+        let scratch = GridSample::zeros(model.dof());
+        Ok(Motion {
+            sampler,
+            grid,
+            scratch,
+        })
     }
 
     /// The samples at t/T = 0, 0.1, …, 1 and at the `extra` instants, in order (an
