@@ -26,8 +26,15 @@ pub struct Cli {
     /// reported on its own (several at once, see --jobs), in the order given; a bad file
     /// (or any failure while solving it) is reported with its name without stopping the
     /// others.
-    #[arg(required = true, value_name = "FILE")]
+    #[arg(required_unless_present = "files_from", value_name = "FILE")]
     pub files: Vec<PathBuf>,
+
+    /// Read the problem files' names from LIST instead of the command line: one path per
+    /// line (`-` reads the list from standard input); blank lines and lines starting
+    /// with `#` are skipped. The list is read as the batch goes, so a batch of any
+    /// length runs in constant memory. Always a batch, even of one file or none.
+    #[arg(long, value_name = "LIST", conflicts_with = "files")]
+    pub files_from: Option<PathBuf>,
 
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]

@@ -11,6 +11,7 @@
 
 mod cli;
 mod commands;
+mod file_list;
 mod grade;
 mod ordered;
 mod progress;
@@ -23,6 +24,7 @@ use serde_json::json;
 use solve::check::{self, CheckRow};
 use solve::error::InputError;
 use solve::report::{self, checks, files, json::Batch, RenderOptions, Report};
+use std::borrow::Cow;
 use std::cell::{Cell, RefCell};
 use std::panic::{self, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
@@ -98,7 +100,13 @@ struct Context<'a> {
     answers: Option<(String, toml::Table)>,
     /// How the `--check` table is laid out on this output.
     style: checks::Style,
+    /// Whether the run is a batch (several files, or a `--files-from` list).
+    batch: bool,
 }
+
+/// A problem file of the batch: its path, or why a line of a `--files-from` list names
+/// none.
+type Name<'a> = Result<Cow<'a, Path>, String>;
 
 /// What the writing of the outputs (in argument order, on one thread) keeps.
 struct Emitter {
@@ -163,10 +171,11 @@ fn start(cli: &Cli, streams: &mut Streams) -> Result<u8, Stop> {
             width: streams::width(),
             colour: streams::colour(),
         },
+        batch: cli.files_from.is_some() || cli.files.len() > 1,
     };
     let mut emitter = Emitter {
         guard: files::Guard::new(&inputs),
-        batch: (cli.format == Format::Json && cli.files.len() > 1).then(Batch::default),
+        batch: (cli.format == Format::Json && ctx.batch).then(Batch::default),
         document_open: false,
         worst: 0,
         counts: [0; 5],
@@ -178,6 +187,9 @@ fn start(cli: &Cli, streams: &mut Streams) -> Result<u8, Stop> {
 fn option_error(cli: &Cli) -> Option<&'static str> {
     if cli.csv.is_some() && cli.files.len() > 1 {
         return Some("--csv writes one file: give a single problem file");
+    }
+    if cli.files_from.is_some() && (cli.csv.is_some() || cli.plot.is_some()) {
+        return Some("--plot and --csv take the problem files on the command line, not --files-from");
     }
     if cli.files.iter().filter(|p| is_stdin(p)).count() > 1 {
         return Some("standard input (`-`) holds one problem file: give `-` once");
@@ -196,18 +208,50 @@ fn is_stdin(p: &Path) -> bool {
 /// The name standard input goes by in messages and reports.
 const STDIN_NAME: &str = "<stdin>";
 
-/// Handles the files (in parallel, written in order); returns the worst status. A
-/// closed output ends the run with the worst status of the files written so far.
+/// Handles the files of the command line or of the `--files-from` list (read as the
+/// batch goes); returns the worst status.
 fn run_all(ctx: &Context, em: &mut Emitter, streams: &mut Streams) -> Result<u8, Stop> {
-    let files = &ctx.cli.files;
-    let bar = ctx.cli.format != Format::Json && !ctx.cli.quiet && files.len() > 1;
-    streams.progress = bar.then(|| progress::Bar::new(files.len() as u64, "files"));
-    let run = ordered::run(
-        files.len(),
+    let Some(list) = &ctx.cli.files_from else {
+        let files = &ctx.cli.files;
+        let names = files.iter().map(|p| Ok(Cow::Borrowed(p.as_path())));
+        return run_names(ctx, em, streams, names, Some(files.len()));
+    };
+    match file_list::FileList::open(list) {
+        Ok(list) => run_names(ctx, em, streams, list.map(|e| e.map(Cow::Owned)), None),
+        Err(e) => {
+            streams.err(&format!("error: {e}\n"))?;
+            Ok(2)
+        }
+    }
+}
+
+/// Handles the files (in parallel, written in order; `n` of them when known); returns
+/// the worst status. A closed output ends the run with the worst status of the files
+/// written so far.
+fn run_names<'a>(
+    ctx: &Context,
+    em: &mut Emitter,
+    streams: &mut Streams,
+    names: impl Iterator<Item = Name<'a>> + Send,
+    n: Option<usize>,
+) -> Result<u8, Stop> {
+    let bar = ctx.cli.format != Format::Json && !ctx.cli.quiet && ctx.batch;
+    streams.progress = bar.then(|| match n {
+        Some(n) => progress::Bar::new(n as u64, "files"),
+        None => progress::Bar::open_ended("files"),
+    });
+    let run = ordered::run_stream(
+        names,
         cli::jobs(ctx.cli.jobs),
-        |i| process(ctx, &files[i]),
-        |i, out| {
-            let out = write_planned(ctx, em, &files[i], out);
+        |_, name| match name {
+            Ok(file) => process(ctx, file),
+            Err(e) => failed(ctx, list_name(ctx), Vec::new(), e.clone()),
+        },
+        |i, name, out| {
+            let out = match &name {
+                Ok(file) => write_planned(ctx, em, file, out),
+                Err(_) => out,
+            };
             em.worst = em.worst.max(out.kind.status());
             em.counts[out.kind as usize] += 1;
             emit(ctx, em, streams, i, out)?;
@@ -220,17 +264,24 @@ fn run_all(ctx: &Context, em: &mut Emitter, streams: &mut Streams) -> Result<u8,
         Err(Stop::Closed) => return Ok(em.worst),
         other => other?,
     }
+    let none = em.counts.iter().sum::<usize>() == 0;
     let end = match &em.batch {
         _ if ctx.cli.quiet => String::new(),
+        Some(b) if none => b.empty().to_string(),
         Some(b) => b.close().to_string(),
         None if em.document_open => document_end(ctx.cli.format, ctx.cli.latex_fragment),
-        None if ctx.cli.check && files.len() > 1 && is_text(ctx.cli.format) => summary(&em.counts),
+        None if ctx.cli.check && ctx.batch && is_text(ctx.cli.format) => summary(&em.counts),
         None => String::new(),
     };
     match streams.out(&end) {
         Err(Stop::Closed) => Ok(em.worst),
         other => other.map(|()| em.worst),
     }
+}
+
+/// The `--files-from` list, which names the error of a line that names no file.
+fn list_name<'c>(ctx: &'c Context) -> &'c Path {
+    ctx.cli.files_from.as_deref().unwrap_or(Path::new("-"))
 }
 
 /// Writes the files `--plot` and `--csv` planned for one problem file (in argument
@@ -268,11 +319,10 @@ fn is_text(f: Format) -> bool {
 
 /// The head of a LaTeX or HTML document (none for a LaTeX fragment).
 fn document_head(ctx: &Context, first: &str) -> String {
-    let n = ctx.cli.files.len();
-    let title = if n > 1 {
-        format!("solve: {n} problem files")
-    } else {
-        first.to_string()
+    let title = match &ctx.cli.files_from {
+        Some(list) => format!("solve: the problem files of {}", list.display()),
+        None if ctx.batch => format!("solve: {} problem files", ctx.cli.files.len()),
+        None => first.to_string(),
     };
     match ctx.cli.format {
         Format::Latex if !ctx.cli.latex_fragment => report::latex::preamble(&title),
@@ -298,7 +348,7 @@ fn emit(
     out: FileOutput,
 ) -> Result<(), Stop> {
     let quiet = ctx.cli.quiet;
-    if !quiet && is_text(ctx.cli.format) && ctx.cli.files.len() > 1 && i > 0 {
+    if !quiet && is_text(ctx.cli.format) && ctx.batch && i > 0 {
         streams.out("\n")?;
     }
     for m in out.messages.iter().filter(|_| !quiet) {
@@ -395,7 +445,7 @@ fn panicked(name: &str, what: &str, with: &str) -> String {
 fn failed(ctx: &Context, file: &Path, messages: Vec<String>, error: String) -> FileOutput {
     let name = file.display().to_string();
     let shown = if is_stdin(file) { STDIN_NAME } else { &name };
-    let batch = ctx.cli.files.len() > 1;
+    let batch = ctx.batch;
     let body = match ctx.cli.format {
         Format::Json => Body::Json(report::json::to_value(&report::json::ErrorDoc::new(
             shown, &error,

@@ -1,16 +1,18 @@
-//! Parallel batches with output in the order of the arguments, in bounded memory.
+//! Parallel batches with output in the order of the items, in bounded memory.
 //!
-//! `jobs` workers (a rayon pool) take items in order from a shared counter; the
-//! calling thread receives the results and hands them to `emit` in item order, each
-//! dropped once emitted. A worker waits before taking item `i` while
-//! `i ≥ emitted + window`, so at most `window` results are ever held (done but not yet
-//! emitted, or in progress): memory does not grow with the number of items. The item
-//! due next is always in progress or done (items are taken in order), so the wait
-//! cannot deadlock. When `emit` stops the run (a closed pipe), no further item is
-//! started and the items in progress are finished and dropped.
+//! `jobs` workers (a rayon pool) take items in order from a shared source (a range of
+//! indices, or a streamed list of names read as the workers ask for them); the calling
+//! thread receives the results and hands them to `emit` in item order, each dropped
+//! once emitted. A worker waits before taking item `i` while `i ≥ emitted + window`,
+//! so at most `window` results are ever held (done but not yet emitted, or in
+//! progress) and at most `window` items have been read from the source ahead of the
+//! output: memory does not grow with the number of items. The item due next is always
+//! in progress or done (items are taken in order), so the wait cannot deadlock. When
+//! `emit` stops the run (a closed pipe), no further item is started and the items in
+//! progress are finished and dropped.
 
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Condvar, Mutex};
 
 /// Results held at most per worker (done and waiting for an earlier one, or running).
@@ -45,6 +47,28 @@ impl Progress {
     }
 }
 
+/// The items not yet taken, and the index of the next one.
+struct Source<I> {
+    next: usize,
+    items: I,
+}
+
+impl<I: Iterator> Source<I> {
+    /// The next item and its index, once it is inside the window; `None` at the end of
+    /// the items or when the run stopped. The source stays locked while its worker
+    /// waits: the others would wait for a later item anyway.
+    fn take(source: &Mutex<Self>, progress: &Progress, window: usize) -> Option<(usize, I::Item)> {
+        let mut s = source.lock().unwrap_or_else(|e| e.into_inner());
+        let i = s.next;
+        if !progress.wait_for(i, window) {
+            return None;
+        }
+        let item = s.items.next()?;
+        s.next += 1;
+        Some((i, item))
+    }
+}
+
 /// Runs `work(i)` for `i` in `0..n` on `jobs` threads and calls `emit(i, result)` on
 /// the calling thread in the order of `i`; the first error of `emit` stops the run and
 /// is returned. One job runs everything on the calling thread.
@@ -57,29 +81,57 @@ pub fn run<T, E>(
 where
     T: Send,
 {
+    run_stream(0..n, jobs, |i, _| work(i), |i, _, t| emit(i, t))
+}
+
+/// [`run`] over the items of an iterator, read only as the workers take them (at most
+/// the window ahead of the output): `work(i, &item)` on the workers, `emit(i, item,
+/// result)` on the calling thread in the order of the items.
+pub fn run_stream<S, T, E>(
+    items: impl Iterator<Item = S> + Send,
+    jobs: usize,
+    work: impl Fn(usize, &S) -> T + Sync,
+    mut emit: impl FnMut(usize, S, T) -> Result<(), E>,
+) -> Result<(), E>
+where
+    S: Send,
+    T: Send,
+{
+    let mut items = items.peekable();
     // One job or one item: in order on this thread, without starting a pool (its
     // threads cost about 1.5 ms of a 4 ms run); no thread to be had: the same.
-    let pool = match (jobs > 1 && n > 1)
-        .then(|| rayon::ThreadPoolBuilder::new().num_threads(jobs).build())
-    {
+    let first = items.next();
+    let single = jobs <= 1 || items.peek().is_none();
+    let pool = match (!single).then(|| rayon::ThreadPoolBuilder::new().num_threads(jobs).build()) {
         Some(Ok(pool)) => pool,
-        _ => return (0..n).try_for_each(|i| emit(i, work(i))),
+        _ => {
+            return first.into_iter().chain(items).enumerate().try_for_each(|(i, s)| {
+                let t = work(i, &s);
+                emit(i, s, t)
+            })
+        }
     };
     let window = jobs * WINDOW_PER_JOB;
-    let next = AtomicUsize::new(0);
+    let source = Mutex::new(Source {
+        next: 0,
+        items: first.into_iter().chain(items).peekable(),
+    });
     let progress = Progress {
         emitted: Mutex::new(0),
         moved: Condvar::new(),
         stop: AtomicBool::new(false),
     };
-    let (tx, rx) = mpsc::channel::<(usize, T)>();
+    let (tx, rx) = mpsc::channel::<(usize, S, T)>();
     pool.in_place_scope(|scope| {
         for _ in 0..jobs {
             let tx = tx.clone();
-            let (next, progress, work) = (&next, &progress, &work);
+            let (source, progress, work) = (&source, &progress, &work);
             scope.spawn(move |_| loop {
-                let i = next.fetch_add(1, Ordering::AcqRel);
-                if i >= n || !progress.wait_for(i, window) || tx.send((i, work(i))).is_err() {
+                let Some((i, s)) = Source::take(source, progress, window) else {
+                    break;
+                };
+                let t = work(i, &s);
+                if tx.send((i, s, t)).is_err() {
                     break;
                 }
             });
@@ -92,17 +144,17 @@ where
 }
 
 /// Receives the results and emits them in order (a reorder buffer of at most `window`).
-fn emit_in_order<T, E>(
-    rx: mpsc::Receiver<(usize, T)>,
-    emit: &mut impl FnMut(usize, T) -> Result<(), E>,
+fn emit_in_order<S, T, E>(
+    rx: mpsc::Receiver<(usize, S, T)>,
+    emit: &mut impl FnMut(usize, S, T) -> Result<(), E>,
     progress: &Progress,
 ) -> Result<(), E> {
     let mut pending = BTreeMap::new();
     let mut due = 0;
-    for (i, t) in rx {
-        pending.insert(i, t);
-        while let Some(t) = pending.remove(&due) {
-            emit(due, t)?;
+    for (i, s, t) in rx {
+        pending.insert(i, (s, t));
+        while let Some((s, t)) = pending.remove(&due) {
+            emit(due, s, t)?;
             due += 1;
             progress.advance(due);
         }

@@ -23,8 +23,20 @@ pub struct Bar {
 impl Bar {
     /// A hidden bar for `n` items, named `what` (`files`, `students`).
     pub fn new(n: u64, what: &str) -> Bar {
-        let bar = ProgressBar::with_draw_target(Some(n), ProgressDrawTarget::hidden());
-        let template = format!("{{bar:40}} {{pos}}/{{len}} {what} ({{elapsed}}, {{eta}} left)");
+        Bar::of(Some(n), what)
+    }
+
+    /// A hidden counter of items whose number is not known beforehand (a streamed list).
+    pub fn open_ended(what: &str) -> Bar {
+        Bar::of(None, what)
+    }
+
+    fn of(n: Option<u64>, what: &str) -> Bar {
+        let bar = ProgressBar::with_draw_target(n, ProgressDrawTarget::hidden());
+        let template = match n {
+            Some(_) => format!("{{bar:40}} {{pos}}/{{len}} {what} ({{elapsed}}, {{eta}} left)"),
+            None => format!("{{pos}} {what} ({{elapsed}})"),
+        };
         if let Ok(style) = ProgressStyle::with_template(&template) {
             bar.set_style(style);
         }

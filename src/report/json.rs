@@ -417,6 +417,11 @@ impl Batch {
         out
     }
 
+    /// The whole document of a batch without runs (an empty `--files-from` list).
+    pub fn empty(&self) -> &'static str {
+        "{\n  \"runs\": [],\n  \"schema\": \"solve-batch/1\"\n}\n"
+    }
+
     /// The text after the last run (a batch has at least one).
     pub fn close(&self) -> &'static str {
         "\n  ],\n  \"schema\": \"solve-batch/1\"\n}\n"

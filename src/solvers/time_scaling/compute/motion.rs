@@ -461,10 +461,12 @@ impl<'m> Motion<'m> {
             geometry,
             zeros: vec![0.0; model.dof()],
         };
-        let mut grid = Vec::new();
+        let per_piece = |(a, b): (f64, f64)| ((samples as f64 * (b - a)).ceil() as usize).max(8);
+        let pieces = shape.pieces();
+        let mut grid = Vec::with_capacity(pieces.iter().map(|p| per_piece(*p) + 1).sum());
         let mut guess = q0.clone();
-        for (k, (a, b)) in shape.pieces().into_iter().enumerate() {
-            let m = ((samples as f64 * (b - a)).ceil() as usize).max(8);
+        for (k, (a, b)) in pieces.into_iter().enumerate() {
+            let m = per_piece((a, b));
             for j in 0..=m {
                 let t = a + (b - a) * j as f64 / m as f64;
                 let Some(s) = sampler.at(k, t, Some(&guess)) else {
