@@ -1,8 +1,12 @@
 #!/usr/bin/env bash
 # Batch benchmarks of issue 16, whole process, measured with /usr/bin/time -v:
 #   1. `solve --check` over 1 000 and 10 000 problem files (the shipped files copied
-#      over and over): wall time, CPU time, peak memory (maximum resident set size);
-#   2. `solve grade` of 500 students × 7 exercises (each student's answers are the
+#      over and over): wall time, CPU time, peak memory (maximum resident set size),
+#      each with the names on the command line and with the same names in a list
+#      (`--files-from LIST`);
+#   2. the per-file fixed cost: 1 000 and 10 000 copies of one light file (LIGHT),
+#      names on the command line and in a list;
+#   3. `solve grade` of 500 students × 7 exercises (each student's answers are the
 #      problems' own [expect] blocks; every 5th student misses one exercise).
 # Prints the load average before and after each run: the machine may be shared.
 # Usage: bench/batch.sh [--jobs N] (default: the number of cores). Files go to a
@@ -27,7 +31,7 @@ measure() { # name, command...
     /Elapsed \(wall clock\)/ { n = split($2, t, ":"); wall = (n == 3 ? t[1]*3600 + t[2]*60 + t[3] : t[1]*60 + t[2]) }
     /User time/ { user = $2 } /System time/ { sys = $2 }
     /Maximum resident set size/ { rss = $2 / 1024 }
-    END { printf "%-44s wall %6.2f s  cpu %6.2f s  peak %6.1f MiB  load %s -> %s\n", name, wall, user + sys, rss, before, after }' "$tmp/time.txt"
+    END { printf "%-56s wall %6.2f s  cpu %6.2f s  peak %6.1f MiB  load %s -> %s\n", name, wall, user + sys, rss, before, after }' "$tmp/time.txt"
 }
 
 copies() { # n, folder: n problem files copied from the shipped ones
@@ -42,10 +46,25 @@ copies() { # n, folder: n problem files copied from the shipped ones
   done
 }
 
+light=problems/feb2023_ex1.toml
+same() { # n, folder: n copies of the light file
+  mkdir -p "$2"
+  local i
+  for i in $(seq "$1"); do cp "$light" "$2/light_$i.toml"; done
+}
+
 echo "cores: $(nproc), --jobs $jobs"
 for n in 1000 10000; do
   copies "$n" "$tmp/check$n"
+  printf '%s\n' "$tmp/check$n"/*.toml >"$tmp/list$n.txt"
   measure "solve --check, $n files" "$bin" --check --jobs "$jobs" "$tmp/check$n"/*.toml
+  measure "solve --check --files-from, $n files" "$bin" --check --jobs "$jobs" --files-from "$tmp/list$n.txt"
+done
+for n in 1000 10000; do
+  same "$n" "$tmp/light$n"
+  printf '%s\n' "$tmp/light$n"/*.toml >"$tmp/light$n.txt"
+  measure "solve --check, $n x $(basename "$light")" "$bin" --check --jobs "$jobs" "$tmp/light$n"/*.toml
+  measure "solve --check --files-from, $n x $(basename "$light")" "$bin" --check --jobs "$jobs" --files-from "$tmp/light$n.txt"
 done
 
 exercises=(apr2016_ex1 apr2019_ex1_a feb2023_ex1 jul2020_ex1 jul2024_ex2 jun2021_ex1 sep2016_ex1)

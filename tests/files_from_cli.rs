@@ -5,8 +5,7 @@
 
 mod common;
 use common::{scratch_file, solve};
-use std::io::Write;
-use std::process::{Output, Stdio};
+use std::process::Output;
 
 const AREA: &str = "files_from";
 
@@ -23,21 +22,12 @@ fn run(args: &[&str]) -> Output {
 
 /// `solve ARGS --files-from -` with `list` on standard input.
 fn run_stdin(args: &[&str], list: &str) -> Output {
-    let mut child = solve()
+    solve()
         .args(args)
         .args(["--files-from", "-"])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("solve starts");
-    child
-        .stdin
-        .take()
-        .expect("stdin is piped")
-        .write_all(list.as_bytes())
-        .expect("the list is written");
-    child.wait_with_output().expect("solve ends")
+        .write_stdin(list)
+        .output()
+        .expect("solve runs")
 }
 
 fn text(b: &[u8]) -> String {
