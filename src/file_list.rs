@@ -38,7 +38,9 @@ impl FileList {
             let name = path.display().to_string();
             match File::open(path) {
                 Ok(f) if f.metadata().is_ok_and(|m| m.is_dir()) => {
-                    return Err(format!("{name}: --files-from: a folder, not a list of files"))
+                    return Err(format!(
+                        "{name}: --files-from: a folder, not a list of files"
+                    ))
                 }
                 Ok(f) => (name, Box::new(BufReader::new(f))),
                 Err(e) => return Err(format!("{name}: --files-from: cannot read the list: {e}")),
@@ -163,13 +165,19 @@ mod tests {
     fn a_dash_and_an_overlong_line_are_errors_of_their_rows() {
         let got = list(b"-\na.toml\n");
         assert_eq!(got.len(), 2);
-        assert!(got[0].as_ref().unwrap_err().contains("L: line 1: `-`"), "{got:?}");
+        assert!(
+            got[0].as_ref().unwrap_err().contains("L: line 1: `-`"),
+            "{got:?}"
+        );
         assert_eq!(got[1], Ok(PathBuf::from("a.toml")));
         let mut long = vec![b'x'; MAX_LINE + 10];
         long.extend_from_slice(b"\na.toml\n");
         let got = list(&long);
         assert_eq!(got.len(), 1, "the list ends at a line past the budget");
-        assert!(got[0].as_ref().unwrap_err().contains("longer than"), "{got:?}");
+        assert!(
+            got[0].as_ref().unwrap_err().contains("longer than"),
+            "{got:?}"
+        );
     }
 
     #[test]

@@ -189,7 +189,9 @@ fn option_error(cli: &Cli) -> Option<&'static str> {
         return Some("--csv writes one file: give a single problem file");
     }
     if cli.files_from.is_some() && (cli.csv.is_some() || cli.plot.is_some()) {
-        return Some("--plot and --csv take the problem files on the command line, not --files-from");
+        return Some(
+            "--plot and --csv take the problem files on the command line, not --files-from",
+        );
     }
     if cli.files.iter().filter(|p| is_stdin(p)).count() > 1 {
         return Some("standard input (`-`) holds one problem file: give `-` once");

@@ -105,10 +105,14 @@ where
     let pool = match (!single).then(|| rayon::ThreadPoolBuilder::new().num_threads(jobs).build()) {
         Some(Ok(pool)) => pool,
         _ => {
-            return first.into_iter().chain(items).enumerate().try_for_each(|(i, s)| {
-                let t = work(i, &s);
-                emit(i, s, t)
-            })
+            return first
+                .into_iter()
+                .chain(items)
+                .enumerate()
+                .try_for_each(|(i, s)| {
+                    let t = work(i, &s);
+                    emit(i, s, t)
+                })
         }
     };
     let window = jobs * WINDOW_PER_JOB;
@@ -218,6 +222,35 @@ mod tests {
             most.load(Ordering::SeqCst) <= 2 * WINDOW_PER_JOB,
             "{most:?}"
         );
+    }
+
+    #[test]
+    fn a_streamed_source_is_read_at_most_the_window_ahead_of_the_output() {
+        let read = AtomicUsize::new(0);
+        let items = (0..2_000).inspect(|_| {
+            read.fetch_add(1, Ordering::SeqCst);
+        });
+        let mut ahead = 0;
+        let r: Result<(), ()> = run_stream(
+            items,
+            2,
+            |i, s| {
+                // The first item is slow: the others wait for it within the window.
+                if i == 0 {
+                    std::thread::sleep(std::time::Duration::from_millis(50));
+                }
+                *s
+            },
+            |i, s, t| {
+                assert_eq!((i, s), (t, t));
+                ahead = ahead.max(read.load(Ordering::SeqCst) - i);
+                Ok(())
+            },
+        );
+        assert!(r.is_ok());
+        assert_eq!(read.load(Ordering::SeqCst), 2_000);
+        // At most the window (held results) and the one being taken.
+        assert!(ahead <= 2 * WINDOW_PER_JOB + 1, "{ahead} items read ahead");
     }
 
     #[test]

@@ -93,12 +93,19 @@ fn a_missing_file_in_the_list_is_reported_on_its_row_and_the_batch_goes_on() {
     let listed = run_stdin(&["--check"], &names.join("\n"));
     assert_same(&on_line, &listed);
     let out = text(&listed.stdout);
-    assert!(out.contains("feb2023_ex1") && out.contains("sep2019_ex2"), "{out}");
+    assert!(
+        out.contains("feb2023_ex1") && out.contains("sep2019_ex2"),
+        "{out}"
+    );
     assert!(
         out.contains("3 files: 2 passed, 0 failed, 1 could not be solved"),
         "{out}"
     );
-    assert!(text(&listed.stderr).contains(missing), "{}", text(&listed.stderr));
+    assert!(
+        text(&listed.stderr).contains(missing),
+        "{}",
+        text(&listed.stderr)
+    );
 }
 
 #[test]
@@ -121,7 +128,10 @@ fn a_dash_in_the_list_is_an_error_of_its_row() {
     let out = run_stdin(&["--check"], &format!("{}\n-\n", FILES[0]));
     assert_eq!(out.status.code(), Some(2));
     let err = text(&out.stderr);
-    assert!(err.contains("<stdin>: line 2: `-` (standard input) cannot be listed"), "{err}");
+    assert!(
+        err.contains("<stdin>: line 2: `-` (standard input) cannot be listed"),
+        "{err}"
+    );
     assert!(
         text(&out.stdout).contains("2 files: 1 passed, 0 failed, 1 could not be solved"),
         "{}",
@@ -159,7 +169,10 @@ fn a_missing_list_and_conflicting_options_are_bad_input() {
     let out = run(&["--check", "--files-from", "no/such/list.txt"]);
     assert_eq!(out.status.code(), Some(2));
     let err = text(&out.stderr);
-    assert!(err.contains("no/such/list.txt: --files-from: cannot read the list"), "{err}");
+    assert!(
+        err.contains("no/such/list.txt: --files-from: cannot read the list"),
+        "{err}"
+    );
     assert!(out.stdout.is_empty());
     let list = scratch_file(AREA, "conflict.txt", FILES[0]);
     let l = list.to_str().unwrap();
@@ -167,6 +180,10 @@ fn a_missing_list_and_conflicting_options_are_bad_input() {
     assert_eq!(out.status.code(), Some(2), "names and a list together");
     let out = run(&["--files-from", l, "--plot", "out_dir_never_written"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("not --files-from"), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("not --files-from"),
+        "{}",
+        text(&out.stderr)
+    );
     assert!(!std::path::Path::new("out_dir_never_written").exists());
 }

@@ -82,10 +82,12 @@ fn texts(r: &Report) -> Option<NonFinite> {
 
 /// The first non-finite of `xs`, at the place `place()` names (written only then).
 fn bad(place: impl FnOnce() -> String, xs: impl IntoIterator<Item = f64>) -> Option<NonFinite> {
-    xs.into_iter().find(|x| !x.is_finite()).map(|value| NonFinite {
-        place: place(),
-        value,
-    })
+    xs.into_iter()
+        .find(|x| !x.is_finite())
+        .map(|value| NonFinite {
+            place: place(),
+            value,
+        })
 }
 
 /// Item values (numbers of scalars, vectors, matrices) and factor exponents.
@@ -96,8 +98,12 @@ fn items(r: &Report) -> Option<NonFinite> {
             _ => Vec::new(),
         };
         let exponents = item.factor.exponents().unwrap_or_default();
-        bad(|| format!("`{path}`"), numbers)
-            .or_else(|| bad(|| format!("the factor of `{path}`"), exponents.into_values()))
+        bad(|| format!("`{path}`"), numbers).or_else(|| {
+            bad(
+                || format!("the factor of `{path}`"),
+                exponents.into_values(),
+            )
+        })
     })
 }
 
@@ -107,13 +113,15 @@ fn tables(r: &Report) -> Option<NonFinite> {
             t.rows.iter().enumerate().find_map(|(i, row)| {
                 row.iter().enumerate().find_map(|(j, c)| match c {
                     Cell::Num(x) => bad(
-                        || format!(
-                            "table `{}.{}`, row {}, column `{}`",
-                            s.id,
-                            t.id,
-                            i + 1,
-                            t.columns.get(j).map_or("?", String::as_str)
-                        ),
+                        || {
+                            format!(
+                                "table `{}.{}`, row {}, column `{}`",
+                                s.id,
+                                t.id,
+                                i + 1,
+                                t.columns.get(j).map_or("?", String::as_str)
+                            )
+                        },
                         [*x],
                     ),
                     Cell::Text(_) => None,
@@ -125,16 +133,24 @@ fn tables(r: &Report) -> Option<NonFinite> {
 
 fn series(r: &Report) -> Option<NonFinite> {
     r.series.iter().find_map(|s| {
-        bad(|| format!("the abscissa of plot `{}`", s.id), s.x.iter().copied())
-            .or_else(|| bad(|| format!("a bound of plot `{}`", s.id), s.bounds.iter().copied()))
-            .or_else(|| {
-                s.lines.iter().find_map(|l| {
-                    bad(
-                        || format!("line `{}` of plot `{}`", l.label, s.id),
-                        l.y.iter().copied(),
-                    )
-                })
+        bad(
+            || format!("the abscissa of plot `{}`", s.id),
+            s.x.iter().copied(),
+        )
+        .or_else(|| {
+            bad(
+                || format!("a bound of plot `{}`", s.id),
+                s.bounds.iter().copied(),
+            )
+        })
+        .or_else(|| {
+            s.lines.iter().find_map(|l| {
+                bad(
+                    || format!("line `{}` of plot `{}`", l.label, s.id),
+                    l.y.iter().copied(),
+                )
             })
+        })
     })
 }
 
