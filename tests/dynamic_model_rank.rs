@@ -14,13 +14,13 @@
 //! must also equal the entries at the states (1e-9 relative).
 //!
 //! When some λ of a combination is a rational function of the known symbols, the
-//! parametrization keeps the known symbols in Y and says it is minimal over the
-//! rationals (`over_known` false): its count is then compared with the rank of W with
-//! the known symbols varying with the state (their monomials are then independent
-//! functions). Measured on 221 such robots (before the DH arms of 3 and 4 joints lost
-//! their decimal angles to fit the debug build): 629 of the 663 parametrizations are over
-//! R(known) and all minimal; 34 fall back, 8 of them 1 or 2 above the rank over R(known)
-//! (`the_fallback_is_not_minimal_over_the_reals`, ignored: the remaining gap).
+//! parametrization rewrites the chosen basis in reduced echelon form over Q(known)
+//! (polynomial entries), so every parametrization here is minimal over R(known)
+//! (`over_known`, asserted for every robot: the over-Q fallback, which keeps the known
+//! symbols in Y, is never used). Before that step, 34 of 663 parametrizations of 221
+//! such robots fell back, 8 of them 1 or 2 coefficients above the rank over R(known)
+//! (`a_rational_multiplier_is_still_minimal_over_the_reals`); on the 201 robots here,
+//! 24 need the reduced basis.
 
 use nalgebra::DMatrix;
 use solve::algorithms::lagrange::derive;
@@ -306,8 +306,9 @@ fn check(
     );
 }
 
-/// Derives the model of `robot` and checks the parametrizations of M q̈, g and τ.
-fn check_robot(robot: &Robot, rng: &mut Rng) {
+/// Derives the model of `robot` and checks the parametrizations of M q̈, g and τ
+/// (each minimal over R(known): the over-Q fallback is never needed); their counts.
+fn check_robot(robot: &Robot, rng: &mut Rng) -> Vec<usize> {
     let problem =
         parse_str("random.toml", &robot.text).unwrap_or_else(|e| panic!("{e}\n{}", robot.text));
     let r = problem.doc.robot.as_ref().unwrap();
@@ -320,6 +321,7 @@ fn check_robot(robot: &Robot, rng: &mut Rng) {
         known: &known,
     };
     let budget = Budget::new("linear parametrization", linear::BUDGET);
+    let mut counts = Vec::new();
     for (what, entries) in [
         ("M q̈", model.m_qdd()),
         ("g", model.g.clone()),
@@ -328,8 +330,11 @@ fn check_robot(robot: &Robot, rng: &mut Rng) {
         let p = linear::parametrize(&entries, &split, &budget)
             .unwrap_or_else(|e| panic!("{what}: {e}\n{}", robot.text));
         assert!(p.verified, "{what}: not verified\n{}", robot.text);
+        assert!(p.over_known, "{what}: the over-Q fallback\n{}", robot.text);
         check(what, &entries, &p, robot, model.n, rng);
+        counts.push(p.coefficients.len());
     }
+    counts
 }
 
 /// The reproducer of issue 14: a 2R DH arm with α₂ = −5π/6 and gravity along y
@@ -381,14 +386,12 @@ fn random_dh_parametrizations_are_minimal() {
     }
 }
 
-/// The remaining gap of issue 14, item 1 (ignored): a 2R modified-DH arm with θ = 0.3
-/// and symbolic a1, d2 whose M q̈ needs a λ rational in the known symbols; the fallback
-/// reports 7 coefficients (minimal over Q with a1, d2 in Y) where 6 suffice over
-/// R(a1, d2). Minimal over the reals needs Y (or the coefficients) rational in the
-/// known symbols.
+/// The gap of issue 14, item 3 (ignored until the reduced basis): a 2R modified-DH arm
+/// with θ = 0.3 and symbolic a1, d2 whose M q̈ needs a λ rational in d2 with the greedy
+/// basis; the over-Q fallback reported 7 coefficients (a1, d2 in Y) where 6 suffice
+/// over R(a1, d2). Now minimal over R(known) for M q̈, g and τ (count = numeric rank).
 #[test]
-#[ignore = "issue 14 item 1: the over-Q fallback is not minimal over R(known)"]
-fn the_fallback_is_not_minimal_over_the_reals() {
+fn a_rational_multiplier_is_still_minimal_over_the_reals() {
     let text = "solver = \"dynamic_model\"\n[symbols]\nJ1y = \"p\"\nJ1z = \"p\"\na1 = \"p\"\nc1z = \"p\"\nc2x = \"p\"\nc2y = \"p\"\nd2 = \"p\"\ng0 = \"p\"\nm1 = \"p\"\nm2 = \"p\"\n[robot]\ntype = \"dh\"\nconvention = \"modified\"\ngravity = [0, \"-g0\", 0]\nlinks = [\n  { joint = \"R\", a = \"a1\", alpha = \"5*pi/6\", d = 0.112, theta = 0.3, mass = \"m1\", com = [0.201, -0.046, \"c1z\"], inertia = [0.138, \"J1y\", \"J1z\"] },\n  { joint = \"R\", a = 0.306, alpha = \"pi/3\", d = \"d2\", theta = 0.3, mass = \"m2\", com = [\"c2x\", \"c2y\", 0.246], inertia = [0.338, 0.056, 0.33] },\n]\n";
     let mut r = Robot::new();
     for k in [
@@ -398,20 +401,6 @@ fn the_fallback_is_not_minimal_over_the_reals() {
     }
     r.known = vec!["a1".into(), "d2".into(), "g0".into()];
     r.text = text.into();
-    let problem = parse_str("gap.toml", &r.text).unwrap();
-    let mut chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap()).unwrap();
-    let (model, _) = derive(&mut chain).unwrap();
-    let known: Vec<Var> = r.known.iter().map(|k| Var::param(k)).collect();
-    let is_dynamic = |v: Var| v.is_param() && !known.contains(&v);
-    let split = Split {
-        is_dynamic: &is_dynamic,
-        known: &known,
-    };
-    let budget = Budget::new("linear parametrization", linear::BUDGET);
-    let p = linear::parametrize(&model.m_qdd(), &split, &budget).unwrap();
-    assert!(
-        p.over_known,
-        "the fallback was used: {} coefficients",
-        p.coefficients.len()
-    );
+    let counts = check_robot(&r, &mut Rng(0x2468_ace0_1357_9bdf));
+    assert_eq!(counts[0], 6, "M q̈: {counts:?}");
 }

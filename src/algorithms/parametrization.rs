@@ -17,14 +17,19 @@
 //! `Y a + rest = f` is verified exactly. Independent at a point ⇒ independent over K;
 //! spanning ⇒ verified; so the number of coefficients is the rank over the reals of
 //! the stacked regressor, i.e. minimal. When a λ is not a polynomial (or the point was
-//! special three times), the known symbols are moved into Y instead (minimal over the
+//! special three times), the same span gets another basis: the chosen P in reduced
+//! echelon form over Q(known) (Gauss–Jordan over [`RatFun`]); when every entry of it
+//! is a polynomial, each P is Σ_k P[pivot_k] row_k with polynomial multipliers, and
+//! the count is still the rank over R(known). Only when that fails too (a reduced row
+//! that is not polynomial, or floating coefficients, whose zero tests the rational
+//! elimination cannot make) are the known symbols moved into Y (minimal over the
 //! numbers, where every λ is a number and the elimination always succeeds) and the
 //! result says so.
 
 #![allow(clippy::needless_range_loop)] // index loops over Y's rows and columns
 
 use crate::symbolic::linalg::det;
-use crate::symbolic::ratfun::exact_div;
+use crate::symbolic::ratfun::{exact_div, RatFun};
 use crate::symbolic::{Budget, Expr, Harmonic, Monomial, Number, SymbolicError, Var};
 use std::cell::RefCell;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
@@ -245,6 +250,9 @@ pub fn parametrize(
         if let Some(p) = attempt(entries, split, seed, true, budget)? {
             return Ok(p);
         }
+    }
+    if let Some(p) = attempt_reduced(entries, split, budget)? {
+        return Ok(p);
     }
     attempt(entries, split, 0, false, budget)?.ok_or_else(|| {
         SymbolicError::new("the terms could not be written as Y a (the exact check failed)")
@@ -562,6 +570,139 @@ fn cramer(
     Ok(same(&combine(&out, basis, budget)?, p).then_some(out))
 }
 
+/// A vector over the dynamic monomials with entries in Q[known].
+type PolyVec = BTreeMap<Monomial, Expr>;
+
+/// The basis rows in reduced echelon form over Q(known), every entry a polynomial in
+/// the known symbols: row k is 1 at its pivot monomial and 0 at the other pivots.
+struct Reduced {
+    pivots: Vec<Monomial>,
+    rows: Vec<PolyVec>,
+}
+
+type RatVec = BTreeMap<Monomial, RatFun>;
+
+/// The next pivot among the unpivoted rows: a number if there is one, else the entry
+/// with the fewest terms (so the reduced rows stay polynomial when they can).
+fn choose_pivot(rows: &[RatVec], done: &[bool]) -> Option<(usize, Monomial)> {
+    let entries = rows.iter().enumerate().filter(|(i, _)| !done[*i]);
+    entries
+        .flat_map(|(i, row)| row.iter().map(move |(m, x)| (i, m, x)))
+        .min_by_key(|(i, _, x)| {
+            let number = x.as_expr().is_some_and(Expr::is_constant);
+            (!number, x.num.len() + x.den.len(), *i)
+        })
+        .map(|(i, m, _)| (i, m.clone()))
+}
+
+/// `row −= x · pivot_row` over Q(known).
+fn eliminate(
+    row: &mut RatVec,
+    x: &RatFun,
+    pivot_row: &RatVec,
+    budget: &Budget,
+) -> Result<(), SymbolicError> {
+    for (k, e) in pivot_row {
+        budget.spend(((x.num.len() + x.den.len()) * (e.num.len() + e.den.len())) as u64 + 1)?;
+        let slot = row
+            .entry(k.clone())
+            .or_insert_with(|| RatFun::from(Expr::zero()));
+        *slot = &*slot - &(x * e);
+    }
+    row.retain(|_, e| !e.is_zero());
+    Ok(())
+}
+
+/// Gauss–Jordan elimination of `rows` (independent over Q(known), exact coefficients)
+/// over the rational functions of the known symbols; Some when every entry of the
+/// reduced rows is a polynomial. Then any polynomial v in their span is
+/// Σ_k v[pivot_k] row_k with polynomial multipliers.
+fn reduce_over_known(
+    rows: Vec<PolyVec>,
+    budget: &Budget,
+) -> Result<Option<Reduced>, SymbolicError> {
+    let to_rat = |r: PolyVec| r.into_iter().map(|(m, e)| (m, RatFun::from(e))).collect();
+    let mut rows: Vec<RatVec> = rows.into_iter().map(to_rat).collect();
+    let n = rows.len();
+    let (mut done, mut pivots) = (vec![false; n], vec![Monomial::one(); n]);
+    for _ in 0..n {
+        let Some((i, m)) = choose_pivot(&rows, &done) else {
+            return Ok(None);
+        };
+        let inv = rows[i][&m].inv()?;
+        let pivot_row: RatVec = rows[i].iter().map(|(k, x)| (k.clone(), x * &inv)).collect();
+        for (j, row) in rows.iter_mut().enumerate() {
+            if let Some(x) = row.get(&m).filter(|_| j != i).cloned() {
+                eliminate(row, &x, &pivot_row, budget)?;
+            }
+        }
+        (rows[i], done[i], pivots[i]) = (pivot_row, true, m);
+    }
+    let polynomial = |r: RatVec| -> Option<PolyVec> {
+        r.into_iter()
+            .map(|(m, x)| Some((m, x.as_expr()?.clone())))
+            .collect()
+    };
+    let rows: Option<Vec<PolyVec>> = rows.into_iter().map(polynomial).collect();
+    Ok(rows.map(|rows| Reduced { pivots, rows }))
+}
+
+/// The parametrization over R(known) when some λ of the chosen basis is a rational
+/// function of the known symbols: the same span (rank over Q(known) from the greedy
+/// basis), its basis replaced by the reduced echelon rows over Q[known]
+/// ([`reduce_over_known`]), so every λ_k is the polynomial v[pivot_k]. None when a
+/// reduced row is not polynomial or the exact check fails.
+fn attempt_reduced(
+    entries: &[Expr],
+    split: &Split,
+    budget: &Budget,
+) -> Result<Option<Parametrization>, SymbolicError> {
+    let point = Point::new(split.known, 0);
+    let (cands, rest) = candidates(entries, split, true);
+    let basis = choose_basis(&cands, split, &point, budget)?;
+    let vecs: Vec<PolyVec> = basis.shapes.iter().map(|b| poly_vector(b, split)).collect();
+    if vecs.iter().flat_map(|v| v.values()).any(Expr::has_float) {
+        return Ok(None); // floating zero tests: the greedy basis or the fallback over Q
+    }
+    let Some(reduced) = reduce_over_known(vecs, budget)? else {
+        return Ok(None);
+    };
+    let coefficients: Vec<Expr> = reduced
+        .rows
+        .iter()
+        .map(|row| {
+            row.iter()
+                .fold(Expr::zero(), |acc, (m, e)| acc + e.mul_monomial(m))
+        })
+        .collect();
+    let p = coefficients.len();
+    let mut y = vec![vec![Expr::zero(); p]; entries.len()];
+    for c in &cands {
+        let pv = poly_vector(&c.inner, split);
+        for (k, m) in reduced.pivots.iter().enumerate() {
+            if let Some(l) = pv.get(m) {
+                y[c.entry][k] += c.outer.mul_within(l, budget)?;
+            }
+        }
+    }
+    for i in 0..entries.len() {
+        let mut total = rest[i].clone();
+        for k in 0..p {
+            total += y[i][k].mul_within(&coefficients[k], budget)?;
+        }
+        if !same(&total, &entries[i]) {
+            return Ok(None);
+        }
+    }
+    Ok(Some(Parametrization {
+        coefficients,
+        y,
+        rest,
+        verified: true,
+        over_known: true,
+    }))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -627,6 +768,17 @@ mod tests {
         let p = run(&f, &[]);
         assert!(p.verified);
         assert_eq!(p.coefficients.len(), 12);
+    }
+
+    /// x + a y and a x + y with x chosen first: a x + y = (a − 1/a) x + (x + a y)/a
+    /// is rational in a, so the basis becomes its reduced form {x, y} over Q(a): two
+    /// coefficients over R(a), not the fallback over Q.
+    #[test]
+    fn a_rational_multiplier_gets_the_reduced_basis() {
+        let f = [ex("x*q1"), ex("(x + a*y)*q2"), ex("(a*x + y)*q1^2")];
+        let p = run(&f, &[Var::param("a")]);
+        assert!(p.verified && p.over_known);
+        assert_eq!(p.coefficients, vec![ex("x"), ex("y")]);
     }
 
     /// A parametrization past its budget is an error naming the stage, not a hang.
