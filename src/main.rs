@@ -24,6 +24,7 @@ use solve::check::{self, CheckRow};
 use solve::error::InputError;
 use solve::report::{self, checks, files, json::Batch, RenderOptions, Report};
 use std::cell::{Cell, RefCell};
+use std::io::IsTerminal;
 use std::panic::{self, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -113,6 +114,8 @@ struct Emitter {
 fn main() -> ExitCode {
     let cli = Cli::parse_from(cli::protect_files(std::env::args_os().collect()));
     install_panic_hook();
+    interrupt_on_ctrl_c();
+    solve::symbolic::set_progress_lines(std::io::stderr().is_terminal() && !cli.quiet);
     let mut streams = Streams::default();
     let run = match &cli.command {
         Some(command) => commands::run(command, &mut streams),
@@ -123,12 +126,47 @@ fn main() -> ExitCode {
         Err(Stop::Closed) => 0,
         Err(Stop::Failed) => 2,
     };
+    let status = if solve::interrupt::requested() {
+        solve::interrupt::STATUS
+    } else {
+        status
+    };
     ExitCode::from(if streams.stderr_failed {
         status.max(2)
     } else {
         status
     })
 }
+
+/// How long a stage that does not check the interrupt flag may run on after Ctrl-C
+/// before the process exits anyway.
+const INTERRUPT_GRACE: std::time::Duration = std::time::Duration::from_secs(3);
+
+/// Ctrl-C (SIGINT): a thread receives it and requests the stop ([`solve::interrupt`]):
+/// the symbolic stages end with an error naming the stage, a batch starts no further
+/// file, and the run exits 130; a stage that does not check the flag is ended after
+/// [`INTERRUPT_GRACE`].
+#[cfg(unix)]
+fn interrupt_on_ctrl_c() {
+    use signal_hook::{consts::SIGINT, iterator::Signals};
+    let Ok(mut signals) = Signals::new([SIGINT]) else {
+        return; // no handler: Ctrl-C ends the process as by default
+    };
+    let _ = std::thread::Builder::new().spawn(move || {
+        if signals.forever().next().is_some() {
+            solve::interrupt::request();
+            std::thread::sleep(INTERRUPT_GRACE);
+            eprintln!(
+                "solve: interrupted (Ctrl-C): the running stage did not stop within {} s",
+                INTERRUPT_GRACE.as_secs()
+            );
+            std::process::exit(solve::interrupt::STATUS.into());
+        }
+    });
+}
+
+#[cfg(not(unix))]
+fn interrupt_on_ctrl_c() {}
 
 /// Checks the options, then runs every file.
 fn start(cli: &Cli, streams: &mut Streams) -> Result<u8, Stop> {
@@ -205,8 +243,10 @@ fn run_all(ctx: &Context, em: &mut Emitter, streams: &mut Streams) -> Result<u8,
     let run = ordered::run(
         files.len(),
         cli::jobs(ctx.cli.jobs),
-        |i| process(ctx, &files[i]),
+        // After Ctrl-C no file is started (None) and none is reported.
+        |i| (!solve::interrupt::requested()).then(|| process(ctx, &files[i])),
         |i, out| {
+            let Some(out) = out else { return Ok(()) };
             let out = write_planned(ctx, em, &files[i], out);
             em.worst = em.worst.max(out.kind.status());
             em.counts[out.kind as usize] += 1;
@@ -222,11 +262,19 @@ fn run_all(ctx: &Context, em: &mut Emitter, streams: &mut Streams) -> Result<u8,
     }
     let end = match &em.batch {
         _ if ctx.cli.quiet => String::new(),
+        Some(b) if em.counts.iter().sum::<usize>() == 0 => format!("{}{}", b.open(), b.close()),
         Some(b) => b.close().to_string(),
         None if em.document_open => document_end(ctx.cli.format, ctx.cli.latex_fragment),
         None if ctx.cli.check && files.len() > 1 && is_text(ctx.cli.format) => summary(&em.counts),
         None => String::new(),
     };
+    if solve::interrupt::requested() && files.len() > 1 {
+        let done: usize = em.counts.iter().sum();
+        let n = files.len();
+        streams.err(&format!(
+            "solve: interrupted (Ctrl-C): {done} of {n} files reported, the others not started\n"
+        ))?;
+    }
     match streams.out(&end) {
         Err(Stop::Closed) => Ok(em.worst),
         other => other.map(|()| em.worst),

@@ -89,6 +89,15 @@ pub struct Budget {
 /// Long stages report their progress on stderr after this time.
 pub const PROGRESS_AFTER: Duration = Duration::from_secs(1);
 
+static PROGRESS_LINES: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Whether [`Budget::with_progress`] stages print their progress lines: the binary
+/// turns them on when standard error is a terminal and `--quiet` is not given (as the
+/// batch's bar); off by default, so tests and library callers stay silent.
+pub fn set_progress_lines(on: bool) {
+    PROGRESS_LINES.store(on, std::sync::atomic::Ordering::Relaxed);
+}
+
 impl Budget {
     /// An allowance of `limit` units for the stage named `stage` (e.g. "Lagrangian").
     pub fn new(stage: &'static str, limit: u64) -> Self {
@@ -114,7 +123,8 @@ impl Budget {
     /// message when the allowance runs out, and printed on stderr in a long stage.
     pub fn at(&self, place: impl Into<String>) {
         let place = place.into();
-        if let Some(after) = self.progress_after {
+        let shown = PROGRESS_LINES.load(std::sync::atomic::Ordering::Relaxed);
+        if let Some(after) = self.progress_after.filter(|_| shown) {
             let t = self.start.elapsed();
             if t >= after {
                 eprintln!(
@@ -133,8 +143,12 @@ impl Budget {
         self.stage
     }
 
-    /// Spends `n` units; an error naming the stage once the allowance is used up.
+    /// Spends `n` units; an error naming the stage once the allowance is used up, or
+    /// once an interrupt ([`crate::interrupt`]) was requested.
     pub fn spend(&self, n: u64) -> Result<(), SymbolicError> {
+        if crate::interrupt::requested() {
+            return Err(self.interrupted());
+        }
         match self.left.get().checked_sub(n) {
             Some(rest) => {
                 self.left.set(rest);
@@ -155,6 +169,24 @@ impl Budget {
                 )))
             }
         }
+    }
+
+    /// The error of an interrupted stage: its name, how far it got, the time and the
+    /// share of the budget spent.
+    fn interrupted(&self) -> SymbolicError {
+        let place = self.place.borrow();
+        let got = if place.is_empty() {
+            String::new()
+        } else {
+            format!(" at {place}")
+        };
+        SymbolicError::new(format!(
+            "interrupted (Ctrl-C) in the {} stage{got}, after {:.1} s and {:.0} % of its \
+             budget",
+            self.stage,
+            self.start.elapsed().as_secs_f64(),
+            100.0 * self.spent() as f64 / self.limit.max(1) as f64
+        ))
     }
 
     /// Units spent so far.

@@ -28,7 +28,8 @@ pub const MODEL_HINT: &str =
 /// A stage that ran out of its [`Budget`] (or out of the f64 range): exit 2, naming the
 /// stage, with what to change.
 pub fn over_budget(e: SymbolicError, hint: &str) -> anyhow::Error {
-    crate::error::unsolvable(e.message, Some(hint.to_string()))
+    let interrupted = crate::interrupt::requested(); // Ctrl-C: nothing to change
+    crate::error::unsolvable(e.message, (!interrupted).then(|| hint.to_string()))
 }
 
 /// Reads the problem's values as exact expressions.
