@@ -546,7 +546,17 @@ fn bad_input_exits_2_naming_the_key() {
         (
             "calls = [\"M\", \"g\"]",
             "calls = [\"M\", \"g\"]\nsteps = 1",
-            &[":15:9:", "expected a boolean"],
+            &[":15:9:", "`newton_euler.steps`", "expected a boolean"],
+        ),
+        (
+            "calls = [\"M\", \"g\"]",
+            "calls = [\"M\", \"g\"]\ngravity = \"yes\"",
+            &["`newton_euler.gravity`", "expected a boolean"],
+        ),
+        (
+            "calls = [\"M\", \"g\"]",
+            "calls = [\"M\", \"g\"]\ntrace = 1",
+            &["`newton_euler.trace`"],
         ),
         (
             "calls = [\"M\", \"g\"]",

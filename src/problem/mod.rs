@@ -329,11 +329,10 @@ pub fn syntax_error(file: &str, text: &str, e: &toml::de::Error) -> InputError {
 fn toml_error(file: &str, text: &str, e: &toml::de::Error) -> InputError {
     let message = e.message().trim().to_string();
     let position = e.span().map(|s| line_col(text, s.start));
-    let key = message
-        .strip_prefix("unknown field `")
-        .and_then(|r| r.split('`').next())
-        .unwrap_or("")
-        .to_string();
+    let key = match message.strip_prefix("unknown field `") {
+        Some(r) => r.split('`').next().unwrap_or("").to_string(),
+        None => e.span().map_or(String::new(), |s| key_at(text, s.start)),
+    };
     let hint = if message.starts_with("unknown field") {
         Some("remove the key or correct its spelling (the README lists every key)".into())
     } else if message.starts_with("missing field") {
@@ -347,6 +346,35 @@ fn toml_error(file: &str, text: &str, e: &toml::de::Error) -> InputError {
         position,
         message,
         hint,
+    }
+}
+
+/// The dotted key whose value starts at byte `offset` (`newton_euler.gravity` for
+/// `gravity = "yes"` under `[newton_euler]`): the key before the last `=` of its line
+/// and the last table header above; empty inside an inline table or array, or when the
+/// value is not on its key's line.
+fn key_at(text: &str, offset: usize) -> String {
+    let Some(before) = text.get(..offset) else {
+        return String::new();
+    };
+    let start = before.rfind('\n').map_or(0, |i| i + 1);
+    let Some(eq) = before[start..].rfind('=') else {
+        return String::new();
+    };
+    let key = before[start..start + eq].trim();
+    let bare = |c: char| c.is_alphanumeric() || "_-.".contains(c);
+    if key.is_empty() || !key.chars().all(bare) {
+        return String::new();
+    }
+    let header = before[..start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim());
+    match header {
+        Some(table) if !table.is_empty() => format!("{table}.{key}"),
+        _ => key.to_string(),
     }
 }
 
