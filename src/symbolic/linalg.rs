@@ -59,8 +59,14 @@ impl StageBudget {
         self.work
     }
 
-    /// Spends `products` term products.
+    /// Spends `products` term products; an error past the budget or after Ctrl-C.
     pub fn charge(&mut self, products: u64) -> Result<(), SymbolicError> {
+        if crate::interrupt::requested() {
+            return Err(SymbolicError::new(format!(
+                "interrupted (Ctrl-C) in the symbolic {} after {} term products",
+                self.stage, self.work
+            )));
+        }
         self.work = self.work.saturating_add(products);
         if self.work > self.max_work {
             return Err(SymbolicError::new(format!(
