@@ -126,8 +126,8 @@ fn main() -> ExitCode {
         Err(Stop::Closed) => 0,
         Err(Stop::Failed) => 2,
     };
-    let status = if solve::interrupt::requested() {
-        solve::interrupt::STATUS
+    let status = if solve::symbolic::interrupt::requested() {
+        solve::symbolic::interrupt::STATUS
     } else {
         status
     };
@@ -142,7 +142,7 @@ fn main() -> ExitCode {
 /// before the process exits anyway.
 const INTERRUPT_GRACE: std::time::Duration = std::time::Duration::from_secs(3);
 
-/// Ctrl-C (SIGINT): a thread receives it and requests the stop ([`solve::interrupt`]):
+/// Ctrl-C (SIGINT): a thread receives it and requests the stop ([`solve::symbolic::interrupt`]):
 /// the symbolic stages end with an error naming the stage, a batch starts no further
 /// file, and the run exits 130; a stage that does not check the flag is ended after
 /// [`INTERRUPT_GRACE`].
@@ -154,13 +154,13 @@ fn interrupt_on_ctrl_c() {
     };
     let _ = std::thread::Builder::new().spawn(move || {
         if signals.forever().next().is_some() {
-            solve::interrupt::request();
+            solve::symbolic::interrupt::request();
             std::thread::sleep(INTERRUPT_GRACE);
             eprintln!(
                 "solve: interrupted (Ctrl-C): the running stage did not stop within {} s",
                 INTERRUPT_GRACE.as_secs()
             );
-            std::process::exit(solve::interrupt::STATUS.into());
+            std::process::exit(solve::symbolic::interrupt::STATUS.into());
         }
     });
 }
@@ -244,7 +244,7 @@ fn run_all(ctx: &Context, em: &mut Emitter, streams: &mut Streams) -> Result<u8,
         files.len(),
         cli::jobs(ctx.cli.jobs),
         // After Ctrl-C no file is started (None) and none is reported.
-        |i| (!solve::interrupt::requested()).then(|| process(ctx, &files[i])),
+        |i| (!solve::symbolic::interrupt::requested()).then(|| process(ctx, &files[i])),
         |i, out| {
             let Some(out) = out else { return Ok(()) };
             let out = write_planned(ctx, em, &files[i], out);
@@ -268,7 +268,7 @@ fn run_all(ctx: &Context, em: &mut Emitter, streams: &mut Streams) -> Result<u8,
         None if ctx.cli.check && files.len() > 1 && is_text(ctx.cli.format) => summary(&em.counts),
         None => String::new(),
     };
-    if solve::interrupt::requested() && files.len() > 1 {
+    if solve::symbolic::interrupt::requested() && files.len() > 1 {
         let done: usize = em.counts.iter().sum();
         let n = files.len();
         streams.err(&format!(

@@ -28,6 +28,9 @@ fn interrupted(args: &[&str]) -> (Option<i32>, String, String, Duration) {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
+    // Read both streams while the child runs (a full pipe would block it).
+    let out = reader(child.stdout.take().unwrap());
+    let err = reader(child.stderr.take().unwrap());
     std::thread::sleep(BEFORE);
     let kill = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
@@ -37,20 +40,16 @@ fn interrupted(args: &[&str]) -> (Option<i32>, String, String, Duration) {
     let sent = Instant::now();
     let status = wait(&mut child, sent);
     let took = sent.elapsed();
-    let (mut out, mut err) = (String::new(), String::new());
-    child
-        .stdout
-        .take()
-        .unwrap()
-        .read_to_string(&mut out)
-        .unwrap();
-    child
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut err)
-        .unwrap();
-    (status, out, err, took)
+    (status, out.join().unwrap(), err.join().unwrap(), took)
+}
+
+/// A thread that reads all of a stream of the child.
+fn reader(mut r: impl Read + Send + 'static) -> std::thread::JoinHandle<String> {
+    std::thread::spawn(move || {
+        let mut s = String::new();
+        r.read_to_string(&mut s).unwrap();
+        s
+    })
 }
 
 /// Waits for the child at most 4 × [`AFTER`] (then kills it: the test fails on time).

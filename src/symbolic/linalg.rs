@@ -61,7 +61,7 @@ impl StageBudget {
 
     /// Spends `products` term products; an error past the budget or after Ctrl-C.
     pub fn charge(&mut self, products: u64) -> Result<(), SymbolicError> {
-        if crate::interrupt::requested() {
+        if crate::symbolic::interrupt::requested() {
             return Err(SymbolicError::new(format!(
                 "interrupted (Ctrl-C) in the symbolic {} after {} term products",
                 self.stage, self.work

@@ -27,6 +27,7 @@ pub mod convert;
 pub mod eval;
 pub mod expr;
 pub mod grammar;
+pub mod interrupt;
 pub mod linalg;
 pub mod number;
 pub mod order;
@@ -144,9 +145,9 @@ impl Budget {
     }
 
     /// Spends `n` units; an error naming the stage once the allowance is used up, or
-    /// once an interrupt ([`crate::interrupt`]) was requested.
+    /// once an interrupt ([`crate::symbolic::interrupt`]) was requested.
     pub fn spend(&self, n: u64) -> Result<(), SymbolicError> {
-        if crate::interrupt::requested() {
+        if crate::symbolic::interrupt::requested() {
             return Err(self.interrupted());
         }
         match self.left.get().checked_sub(n) {

@@ -28,7 +28,7 @@ pub const MODEL_HINT: &str =
 /// A stage that ran out of its [`Budget`] (or out of the f64 range): exit 2, naming the
 /// stage, with what to change.
 pub fn over_budget(e: SymbolicError, hint: &str) -> anyhow::Error {
-    let interrupted = crate::interrupt::requested(); // Ctrl-C: nothing to change
+    let interrupted = crate::symbolic::interrupt::requested(); // Ctrl-C: nothing to change
     crate::error::unsolvable(e.message, (!interrupted).then(|| hint.to_string()))
 }
 

@@ -1,6 +1,6 @@
 //! Ctrl-C (SIGINT) as a request to stop: the binary's signal thread sets one flag,
 //! and the stages that can run long check it where they already count their work
-//! (the symbolic [`Budget`](crate::symbolic::Budget) at every term product, the batch
+//! (the symbolic [`Budget`](super::Budget) at every term product, the batch
 //! loop before it starts a file), so an interrupted derivation ends with an error that
 //! names the stage and how far it got, and the run exits with [`STATUS`].
 
