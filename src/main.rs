@@ -26,6 +26,7 @@ use solve::error::InputError;
 use solve::report::{self, checks, files, json::Batch, RenderOptions, Report};
 use std::borrow::Cow;
 use std::cell::{Cell, RefCell};
+use std::io::IsTerminal;
 use std::panic::{self, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -121,6 +122,8 @@ struct Emitter {
 fn main() -> ExitCode {
     let cli = Cli::parse_from(cli::protect_files(std::env::args_os().collect()));
     install_panic_hook();
+    interrupt_on_ctrl_c();
+    solve::symbolic::set_progress_lines(std::io::stderr().is_terminal() && !cli.quiet);
     let mut streams = Streams::default();
     let run = match &cli.command {
         Some(command) => commands::run(command, &mut streams),
@@ -131,12 +134,47 @@ fn main() -> ExitCode {
         Err(Stop::Closed) => 0,
         Err(Stop::Failed) => 2,
     };
+    let status = if solve::symbolic::interrupt::requested() {
+        solve::symbolic::interrupt::STATUS
+    } else {
+        status
+    };
     ExitCode::from(if streams.stderr_failed {
         status.max(2)
     } else {
         status
     })
 }
+
+/// How long a stage that does not check the interrupt flag may run on after Ctrl-C
+/// before the process exits anyway.
+const INTERRUPT_GRACE: std::time::Duration = std::time::Duration::from_secs(3);
+
+/// Ctrl-C (SIGINT): a thread receives it and requests the stop ([`solve::symbolic::interrupt`]):
+/// the symbolic stages end with an error naming the stage, a batch starts no further
+/// file, and the run exits 130; a stage that does not check the flag is ended after
+/// [`INTERRUPT_GRACE`].
+#[cfg(unix)]
+fn interrupt_on_ctrl_c() {
+    use signal_hook::{consts::SIGINT, iterator::Signals};
+    let Ok(mut signals) = Signals::new([SIGINT]) else {
+        return; // no handler: Ctrl-C ends the process as by default
+    };
+    let _ = std::thread::Builder::new().spawn(move || {
+        if signals.forever().next().is_some() {
+            solve::symbolic::interrupt::request();
+            std::thread::sleep(INTERRUPT_GRACE);
+            eprintln!(
+                "solve: interrupted (Ctrl-C): the running stage did not stop within {} s",
+                INTERRUPT_GRACE.as_secs()
+            );
+            std::process::exit(solve::symbolic::interrupt::STATUS.into());
+        }
+    });
+}
+
+#[cfg(not(unix))]
+fn interrupt_on_ctrl_c() {}
 
 /// Checks the options, then runs every file.
 fn start(cli: &Cli, streams: &mut Streams) -> Result<u8, Stop> {
@@ -245,11 +283,15 @@ fn run_names<'a>(
     let run = ordered::run_stream(
         names,
         cli::jobs(ctx.cli.jobs),
-        |_, name| match name {
-            Ok(file) => process(ctx, file),
-            Err(e) => failed(ctx, list_name(ctx), Vec::new(), e.clone()),
+        // After Ctrl-C no file is started (None) and none is reported.
+        |_, name| {
+            (!solve::symbolic::interrupt::requested()).then(|| match name {
+                Ok(file) => process(ctx, file),
+                Err(e) => failed(ctx, list_name(ctx), Vec::new(), e.clone()),
+            })
         },
         |i, name, out| {
+            let Some(out) = out else { return Ok(()) };
             let out = match &name {
                 Ok(file) => write_planned(ctx, em, file, out),
                 Err(_) => out,
@@ -275,6 +317,13 @@ fn run_names<'a>(
         None if ctx.cli.check && ctx.batch && is_text(ctx.cli.format) => summary(&em.counts),
         None => String::new(),
     };
+    if solve::symbolic::interrupt::requested() && ctx.batch {
+        let done: usize = em.counts.iter().sum();
+        let of = n.map(|n| format!(" of {n}")).unwrap_or_default();
+        streams.err(&format!(
+            "solve: interrupted (Ctrl-C): {done}{of} files reported, the others not started\n"
+        ))?;
+    }
     match streams.out(&end) {
         Err(Stop::Closed) => Ok(em.worst),
         other => other.map(|()| em.worst),
