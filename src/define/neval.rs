@@ -624,6 +624,8 @@ impl NCtx<'_> {
         let call = super::nsolve::Call {
             unknowns,
             model: self.model(),
+            state: self.state,
+            cache: &self.store.compiled,
             outer: &self.vars,
             order: self.order,
             f: &f,

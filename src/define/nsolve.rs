@@ -80,11 +80,27 @@ pub fn shape(f: Dims, k: usize, rest: &[Dims], pos: usize) -> Result<Dims, Fail>
 
 /// Exact forms of a built-in compiled for one list of derivative variables: the value
 /// then ∂/∂wrt[a], each rows × cols, row-major.
-struct Compiled {
+pub(crate) struct Compiled {
     set: CompiledSet,
     inputs: Vec<Var>,
     rows: usize,
     cols: usize,
+}
+
+/// What identifies a compiled built-in: the state, the name, its arguments (their
+/// debug text, empty without arguments), the derivative variables and the order.
+type CacheKey = (usize, String, String, Vec<Var>, usize);
+
+/// The compiled exact forms of one evaluation of a program, shared by every [`Trial`]
+/// of it (an `at` inside an `nsolve` builds a new trial at each sample): the exact form
+/// of a built-in depends on the state's model, never on the trial point.
+#[derive(Default)]
+pub(crate) struct CompileCache(RefCell<HashMap<CacheKey, Rc<Compiled>>>);
+
+impl std::fmt::Debug for CompileCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "CompileCache({} entries)", self.0.borrow().len())
+    }
 }
 
 /// The model at a trial point of the unknowns: their numbers replace the state's, and a
@@ -95,11 +111,13 @@ pub(crate) struct Trial<'a> {
     unknowns: &'a [Var],
     x: RefCell<Vec<f64>>,
     moves_builtins: bool,
-    cache: RefCell<HashMap<String, Rc<Compiled>>>,
+    state: usize,
+    cache: &'a CompileCache,
 }
 
 impl<'a> Trial<'a> {
-    fn new(inner: &'a dyn Builtins, unknowns: &'a [Var]) -> Self {
+    fn new(call: &'a Call<'a>, unknowns: &'a [Var]) -> Self {
+        let inner = call.model;
         let moves_builtins = unknowns
             .iter()
             .any(|v| !matches!(v.kind(), VarKind::Free(_)));
@@ -108,7 +126,8 @@ impl<'a> Trial<'a> {
             unknowns,
             x: RefCell::new(vec![0.0; unknowns.len()]),
             moves_builtins,
-            cache: RefCell::default(),
+            state: call.state,
+            cache: call.cache,
         }
     }
 
@@ -119,8 +138,13 @@ impl<'a> Trial<'a> {
         wrt: &[Var],
         order: usize,
     ) -> Result<Rc<Compiled>, String> {
-        let key = format!("{name}|{args:?}|{wrt:?}|{order}");
-        if let Some(c) = self.cache.borrow().get(&key) {
+        let text = if args.is_empty() {
+            String::new()
+        } else {
+            format!("{args:?}")
+        };
+        let key = (self.state, name.to_string(), text, wrt.to_vec(), order);
+        if let Some(c) = self.cache.0.borrow().get(&key) {
             return Ok(c.clone());
         }
         let rows = self
@@ -145,7 +169,7 @@ impl<'a> Trial<'a> {
             rows: r,
             cols: c,
         });
-        self.cache.borrow_mut().insert(key, out.clone());
+        self.cache.0.borrow_mut().insert(key, out.clone());
         Ok(out)
     }
 }
@@ -216,6 +240,9 @@ impl Builtins for Trial<'_> {
 pub(crate) struct Call<'a> {
     pub unknowns: &'a [Var],
     pub model: &'a dyn Builtins,
+    /// The state of `model` and the compiled built-ins of this evaluation.
+    pub state: usize,
+    pub cache: &'a CompileCache,
     /// The differentiation variables of the enclosing evaluation and their order.
     pub outer: &'a [Var],
     pub order: usize,
@@ -434,7 +461,7 @@ pub(crate) fn solve(call: &Call, rest: &[JMat], pos: usize) -> Result<JMat, Fail
     let p = Problem {
         call,
         unknowns: call.unknowns,
-        trial: Trial::new(call.model, call.unknowns),
+        trial: Trial::new(call, call.unknowns),
         evals: RefCell::new(0),
         budget,
         pos,
@@ -651,7 +678,7 @@ pub(crate) fn at(call: &Call, v: &JMat, pos: usize) -> Result<JMat, Fail> {
     let params: Vec<Var> = outer.iter().copied().filter(|w| !xs.contains(w)).collect();
     let mut vars = xs.to_vec();
     vars.extend(&params);
-    let trial = Trial::new(call.model, xs);
+    let trial = Trial::new(call, xs);
     let e = jets_at(call, &trial, &point(v), vars).map_err(|f| {
         let message = format!(
             "at(): with {} = {}: {}",

@@ -34,12 +34,15 @@ impl Slot {
 #[derive(Debug, Default)]
 pub(crate) struct Store {
     slots: Vec<Vec<Option<Slot>>>,
+    /// The built-ins compiled for `nsolve`/`at` trial points, shared by their calls.
+    pub compiled: super::nsolve::CompileCache,
 }
 
 impl Store {
     pub fn new(entries: usize, states: usize) -> Self {
         Store {
             slots: vec![vec![None; states]; entries],
+            compiled: Default::default(),
         }
     }
 

@@ -375,12 +375,47 @@ pub fn rest_state(ss: &StateSpace) -> Option<DVector<f64>> {
 
 /// One RK4 step of ẋ = A x + c.
 pub fn rk4_step(ss: &StateSpace, x: &DVector<f64>, h: f64) -> DVector<f64> {
-    let f = |x: &DVector<f64>| &ss.a * x + &ss.c;
-    let k1 = f(x);
-    let k2 = f(&(x + &k1 * (h / 2.0)));
-    let k3 = f(&(x + &k2 * (h / 2.0)));
-    let k4 = f(&(x + &k3 * h));
-    x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+    let mut out = DVector::zeros(x.len());
+    Rk4::new(x.len()).step(ss, x, h, &mut out);
+    out
+}
+
+/// The stages of an RK4 step, kept between steps so that a response allocates nothing
+/// per step; the same operations in the same order as k = A x + c, x + k h/2, …
+struct Rk4 {
+    k: [DVector<f64>; 4],
+    y: DVector<f64>,
+}
+
+impl Rk4 {
+    fn new(n: usize) -> Self {
+        let z = || DVector::zeros(n);
+        Rk4 {
+            k: [z(), z(), z(), z()],
+            y: z(),
+        }
+    }
+
+    /// out = x + (k1 + 2 k2 + 2 k3 + k4) h/6 with k1 = f(x), k2 = f(x + k1 h/2),
+    /// k3 = f(x + k2 h/2), k4 = f(x + k3 h), f(x) = A x + c.
+    fn step(&mut self, ss: &StateSpace, x: &DVector<f64>, h: f64, out: &mut DVector<f64>) {
+        let f = |y: &DVector<f64>, k: &mut DVector<f64>| {
+            ss.a.mul_to(y, k);
+            *k += &ss.c;
+        };
+        let [k1, k2, k3, k4] = &mut self.k;
+        f(x, k1);
+        self.y.zip_zip_apply(x, k1, |y, x, k| *y = x + k * (h / 2.0));
+        f(&self.y, k2);
+        self.y.zip_zip_apply(x, k2, |y, x, k| *y = x + k * (h / 2.0));
+        f(&self.y, k3);
+        self.y.zip_zip_apply(x, k3, |y, x, k| *y = x + k * h);
+        f(&self.y, k4);
+        for i in 0..x.len() {
+            let sum = k1[i] + k2[i] * 2.0 + k3[i] * 2.0 + k4[i];
+            out[i] = x[i] + sum * (h / 6.0);
+        }
+    }
 }
 
 /// The simulated response: stored times and states (finite), and where it diverged.
@@ -398,9 +433,11 @@ pub fn simulate(ss: &StateSpace, duration: f64, h: f64, limit: f64) -> Response 
     let h = duration / steps as f64;
     let every = (steps / 2000).max(1);
     let mut x = DVector::zeros(ss.a.nrows());
+    let mut next = x.clone();
+    let mut rk4 = Rk4::new(x.len());
     let (mut t, mut xs) = (vec![0.0], vec![x.clone()]);
     for k in 1..=steps {
-        let next = rk4_step(ss, &x, h);
+        rk4.step(ss, &x, h, &mut next);
         let norm = next.amax();
         if !norm.is_finite() || next.iter().any(|v| !v.is_finite()) || norm > limit {
             if t.last() != Some(&((k - 1) as f64 * h)) {
@@ -410,7 +447,7 @@ pub fn simulate(ss: &StateSpace, duration: f64, h: f64, limit: f64) -> Response 
             let diverged = Some((k as f64 * h, norm.is_finite().then_some(norm)));
             return Response { t, x: xs, diverged };
         }
-        x = next;
+        std::mem::swap(&mut x, &mut next);
         if k % every == 0 || k == steps {
             t.push(k as f64 * h);
             xs.push(x.clone());
