@@ -130,8 +130,14 @@ impl std::ops::Mul for &RatFun {
     /// (a/b)(c/d) = (a c)/(b d), cancelling a with d and c with b first when one
     /// divides the other.
     fn mul(self, o: &RatFun) -> RatFun {
+        if is_one(&self.den) && is_one(&o.den) {
+            return normalise(&self.num * &o.num, Expr::one());
+        }
         let cross = |n: &Expr, d: &Expr| {
-            if let Some(q) = exact_div(n, d) {
+            if is_one(d) {
+                // n / 1 = n: the exact division would rebuild n term by term.
+                (n.clone(), Expr::one())
+            } else if let Some(q) = exact_div(n, d) {
                 (q, Expr::one())
             } else if let Some(q) = exact_div(d, n) {
                 (Expr::one(), q)
@@ -155,9 +161,18 @@ impl std::ops::Neg for &RatFun {
     }
 }
 
+/// `e = 1` without building a constant to compare with.
+fn is_one(e: &Expr) -> bool {
+    e.len() == 1 && e.is_constant() && e.terms().all(|(_, c)| c.is_one())
+}
+
 fn normalise(num: Expr, den: Expr) -> RatFun {
     if num.is_zero() {
         return RatFun::from(Expr::zero());
+    }
+    if is_one(&den) {
+        // A polynomial: scaling by 1/1 would copy every term unchanged.
+        return RatFun { num, den };
     }
     if let Some(c) = den.as_constant() {
         let inv = c.inv().expect("non-zero denominator");
