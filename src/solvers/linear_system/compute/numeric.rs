@@ -399,7 +399,10 @@ impl Rk4 {
     /// out = x + (k1 + 2 k2 + 2 k3 + k4) h/6 with k1 = f(x), k2 = f(x + k1 h/2),
     /// k3 = f(x + k2 h/2), k4 = f(x + k3 h), f(x) = A x + c.
     fn step(&mut self, ss: &StateSpace, x: &DVector<f64>, h: f64, out: &mut DVector<f64>) {
-        let f = |y: &DVector<f64>, k: &mut DVector<f64>| affine(&ss.a, &ss.c, y, k);
+        let f = |y: &DVector<f64>, k: &mut DVector<f64>| {
+            ss.a.mul_to(y, k);
+            *k += &ss.c;
+        };
         let [k1, k2, k3, k4] = &mut self.k;
         f(x, k1);
         self.y.zip_zip_apply(x, k1, |y, x, k| *y = x + k * (h / 2.0));
@@ -413,21 +416,6 @@ impl Rk4 {
             out[i] = x[i] + sum * (h / 6.0);
         }
     }
-}
-
-/// k = A y + c, summed as nalgebra's product sums (column by column: a₀ y₀, then
-/// a_j y_j + the sum, then + c), so the numbers are those of `&a * y + &c`.
-fn affine(a: &DMatrix<f64>, c: &DVector<f64>, y: &DVector<f64>, k: &mut DVector<f64>) {
-    let n = k.len();
-    let (a, y, k) = (a.as_slice(), y.as_slice(), k.as_mut_slice());
-    for (j, (col, &yj)) in a.chunks_exact(n).zip(y).enumerate() {
-        if j == 0 {
-            k.iter_mut().zip(col).for_each(|(k, &a)| *k = a * yj);
-        } else {
-            k.iter_mut().zip(col).for_each(|(k, &a)| *k += a * yj);
-        }
-    }
-    k.iter_mut().zip(c.iter()).for_each(|(k, &c)| *k += c);
 }
 
 /// The simulated response: stored times and states (finite), and where it diverged.
