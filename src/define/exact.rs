@@ -30,7 +30,10 @@ pub struct ExactMatrix {
 /// its number is π wherever the definition is evaluated at the state, see
 /// [`super::builtins::number`]), folded into the exact angle inside cos/sin.
 pub(crate) fn pi_var() -> Var {
-    Var::param("pi")
+    // Interned once: the interner only grows, so the id stays valid (and `number`
+    // asks for it at every variable of a numeric evaluation).
+    static PI: std::sync::OnceLock<Var> = std::sync::OnceLock::new();
+    *PI.get_or_init(|| Var::param("pi"))
 }
 
 pub(crate) fn zero() -> RatFun {

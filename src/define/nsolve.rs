@@ -16,7 +16,6 @@
 //! ∂x/∂p = −(∂f/∂x)⁻¹ ∂f/∂p (first order).
 
 use std::cell::RefCell;
-use std::collections::HashMap;
 use std::rc::Rc;
 
 use nalgebra::{DMatrix, DVector};
@@ -89,13 +88,37 @@ pub(crate) struct Compiled {
 
 /// What identifies a compiled built-in: the state, the name, its arguments (their
 /// debug text, empty without arguments), the derivative variables and the order.
-type CacheKey = (usize, String, String, Vec<Var>, usize);
+struct CacheKey {
+    state: usize,
+    name: String,
+    args: String,
+    wrt: Vec<Var>,
+    order: usize,
+}
 
 /// The compiled exact forms of one evaluation of a program, shared by every [`Trial`]
 /// of it (an `at` inside an `nsolve` builds a new trial at each sample): the exact form
-/// of a built-in depends on the state's model, never on the trial point.
+/// of a built-in depends on the state's model, never on the trial point. A short list
+/// (a few built-ins per program), searched without building a key.
 #[derive(Default)]
-pub(crate) struct CompileCache(RefCell<HashMap<CacheKey, Rc<Compiled>>>);
+pub(crate) struct CompileCache(RefCell<Vec<(CacheKey, Rc<Compiled>)>>);
+
+impl CompileCache {
+    fn find(
+        &self,
+        state: usize,
+        name: &str,
+        args: &str,
+        wrt: &[Var],
+        order: usize,
+    ) -> Option<Rc<Compiled>> {
+        let list = self.0.borrow();
+        let hit = list.iter().find(|(k, _)| {
+            k.state == state && k.order == order && k.name == name && k.wrt == wrt && k.args == args
+        });
+        hit.map(|(_, c)| c.clone())
+    }
+}
 
 impl std::fmt::Debug for CompileCache {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -143,9 +166,8 @@ impl<'a> Trial<'a> {
         } else {
             format!("{args:?}")
         };
-        let key = (self.state, name.to_string(), text, wrt.to_vec(), order);
-        if let Some(c) = self.cache.0.borrow().get(&key) {
-            return Ok(c.clone());
+        if let Some(c) = self.cache.find(self.state, name, &text, wrt, order) {
+            return Ok(c);
         }
         let rows = self
             .inner
@@ -169,7 +191,14 @@ impl<'a> Trial<'a> {
             rows: r,
             cols: c,
         });
-        self.cache.0.borrow_mut().insert(key, out.clone());
+        let key = CacheKey {
+            state: self.state,
+            name: name.to_string(),
+            args: text,
+            wrt: wrt.to_vec(),
+            order,
+        };
+        self.cache.0.borrow_mut().push((key, out.clone()));
         Ok(out)
     }
 }

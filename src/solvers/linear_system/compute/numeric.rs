@@ -405,9 +405,11 @@ impl Rk4 {
         };
         let [k1, k2, k3, k4] = &mut self.k;
         f(x, k1);
-        self.y.zip_zip_apply(x, k1, |y, x, k| *y = x + k * (h / 2.0));
+        self.y
+            .zip_zip_apply(x, k1, |y, x, k| *y = x + k * (h / 2.0));
         f(&self.y, k2);
-        self.y.zip_zip_apply(x, k2, |y, x, k| *y = x + k * (h / 2.0));
+        self.y
+            .zip_zip_apply(x, k2, |y, x, k| *y = x + k * (h / 2.0));
         f(&self.y, k3);
         self.y.zip_zip_apply(x, k3, |y, x, k| *y = x + k * h);
         f(&self.y, k4);
