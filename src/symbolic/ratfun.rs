@@ -247,6 +247,10 @@ pub fn exact_div(num: &Expr, den: &Expr) -> Option<Expr> {
     if !den.is_polynomial() || den.is_zero() {
         return None;
     }
+    if is_one(den) {
+        // num / 1: the division below would rebuild num term by term.
+        return Some(num.clone());
+    }
     let mut by_h: BTreeMap<&Harmonic, Expr> = BTreeMap::new();
     for ((m, h), c) in num.terms() {
         by_h.entry(h)
