@@ -79,7 +79,7 @@ pub fn shape(f: Dims, k: usize, rest: &[Dims], pos: usize) -> Result<Dims, Fail>
 
 /// Exact forms of a built-in compiled for one list of derivative variables: the value
 /// then ∂/∂wrt[a], each rows × cols, row-major.
-pub(crate) struct Compiled {
+struct Compiled {
     set: CompiledSet,
     inputs: Vec<Var>,
     rows: usize,
