@@ -68,7 +68,16 @@ const TOL: f64 = 1e-12;
 /// symbols at `values`; returns whether the derivation went floating.
 fn agrees_with_the_numeric_model(path: &str, values: &BTreeMap<String, f64>) -> bool {
     let text = std::fs::read_to_string(path).unwrap();
-    let problem = parse_str(path, &text).unwrap();
+    text_agrees_with_the_numeric_model(path, &text, values)
+}
+
+/// [`agrees_with_the_numeric_model`] for a problem file's text.
+fn text_agrees_with_the_numeric_model(
+    path: &str,
+    text: &str,
+    values: &BTreeMap<String, f64>,
+) -> bool {
+    let problem = parse_str(path, text).unwrap();
     let r = problem.doc.robot.as_ref().unwrap();
     let mut chain = sym_chain(&problem, r).unwrap();
     let (model, floating) = derive(&mut chain).unwrap();
@@ -154,4 +163,78 @@ fn the_budget_message_says_how_far_the_derivation_got() {
         e.message.contains("the Christoffel symbols of M(q) ("),
         "{e}"
     );
+}
+
+/// Issue 14: the 7R modified-DH arm with full numeric inertia tensors (6-digit data,
+/// floating point) is derived within the solvers' allowance and agrees with the numeric
+/// model to 1e-12. Release builds only: the debug build derives it in about 20 s.
+#[test]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "about 20 s in a debug build; run with --release"
+)]
+fn the_franka_7r_is_derived_and_agrees_with_the_numeric_model() {
+    let none = BTreeMap::new();
+    assert!(agrees_with_the_numeric_model(
+        "bench/franka7r_model.toml",
+        &none
+    ));
+}
+
+/// A random standard-DH arm of `n` revolute joints: twists from the course's set and
+/// generic decimals, lengths, masses, centres of mass and full inertia tensors as
+/// 6-digit decimals (the data of a data sheet).
+fn random_dh_arm(n: usize, rng: &mut Rng) -> String {
+    let mut links = Vec::new();
+    for _ in 0..n {
+        let alpha = match rng.below(4) {
+            0 => "0".to_string(),
+            1 => "pi/2".to_string(),
+            2 => "-pi/2".to_string(),
+            _ => format!("{:.6}", rng.range(-3.0, 3.0)),
+        };
+        let (ixx, iyy, izz) = (
+            rng.range(0.01, 0.1),
+            rng.range(0.01, 0.1),
+            rng.range(0.01, 0.1),
+        );
+        let (ixy, ixz, iyz) = (
+            rng.range(-0.003, 0.003),
+            rng.range(-0.003, 0.003),
+            rng.range(-0.003, 0.003),
+        );
+        links.push(format!(
+            "  {{ joint = \"R\", a = {:.6}, alpha = \"{alpha}\", d = {:.6}, mass = {:.6}, \
+             com = [{:.6}, {:.6}, {:.6}], inertia = [[{ixx:.6}, {ixy:.6}, {ixz:.6}], \
+             [{ixy:.6}, {iyy:.6}, {iyz:.6}], [{ixz:.6}, {iyz:.6}, {izz:.6}]] }},",
+            rng.range(-0.5, 0.5),
+            rng.range(-0.4, 0.4),
+            rng.range(0.5, 5.0),
+            rng.range(-0.1, 0.1),
+            rng.range(-0.1, 0.1),
+            rng.range(-0.1, 0.1),
+        ));
+    }
+    format!(
+        "title = \"random DH arm\"\nsolver = \"dynamic_model\"\n[robot]\ntype = \"dh\"\n\
+         gravity = [0, 0, -9.81]\nlinks = [\n{}\n]\n",
+        links.join("\n")
+    )
+}
+
+/// Issue 14: random 5R and 6R DH arms (generic decimals, full inertia tensors) are
+/// derived within the allowance and agree with the numeric model to 1e-12; in a release
+/// build also two 7R arms.
+#[test]
+fn random_dh_arms_agree_with_the_numeric_model() {
+    let mut rng = Rng(0x5eed_0014_0007_0001);
+    let sizes: &[usize] = if cfg!(debug_assertions) {
+        &[5]
+    } else {
+        &[5, 6, 6, 7, 7]
+    };
+    for &n in sizes {
+        let text = random_dh_arm(n, &mut rng);
+        text_agrees_with_the_numeric_model(&format!("random {n}R"), &text, &BTreeMap::new());
+    }
 }

@@ -169,20 +169,31 @@ pub fn lagrange(chain: &SymChain, budget: &Budget) -> Result<Model, SymbolicErro
     }
     budget.spend(n as u64 * u.weight())?;
     let g: Vec<Expr> = (0..n).map(|i| u.diff(q(i))).collect();
-    // What follows is linear in the size of M (∂M/∂q, Christoffel symbols, S, the
-    // exact skew check, the printing): charged here, once, at about its cost.
+    // What follows is linear in the size of M, n passes each (∂M/∂q, Christoffel
+    // symbols, S, c, the exact skew check, the printing): charged here, once, at about
+    // its cost (measured on a 7R with 35 000 terms in M and g: about the cost of the
+    // products before it).
     let size: u64 = m.iter().flatten().chain(&g).map(Expr::weight).sum();
     budget.at(format!(
         "the Christoffel symbols of M(q) ({} terms in M and g)",
         m.iter().flatten().chain(&g).map(Expr::len).sum::<usize>()
     ));
-    budget.spend(4 * (n * n) as u64 * size)?;
+    budget.spend(CHRISTOFFEL_PASSES * n as u64 * size)?;
     let mut model = from_inertia(m, g);
     model.links = links;
     model.kinetic = kinetic;
     model.potential = potential;
     Ok(model)
 }
+
+/// The passes over M and g per joint charged for the terms after M (∂M/∂q, Christoffel
+/// symbols, S, c, the skew check, the printing).
+const CHRISTOFFEL_PASSES: u64 = 8;
+
+/// The allowance of [`derive`] (the solvers' derivation), in the units of [`BUDGET`]: a
+/// 7R arm with full numeric inertia tensors (35 000 terms in M and g) spends about
+/// 3 000 000 of it.
+pub const DERIVATION_BUDGET: u64 = 3 * BUDGET;
 
 /// Numeric data with coefficients of at most this many bits (integers, π/12 multiples,
 /// fractions such as 3/4 or 0.25) are derived exactly with the whole allowance.
@@ -194,13 +205,13 @@ const EXACT_FIRST: u64 = 8;
 
 /// The model as the solvers derive it: exact where the data are exact or symbolic;
 /// where every datum is a number, some of them decimals or generic angles whose exact
-/// fractions grow past 1/[`EXACT_FIRST`] of the allowance, in floating point (the chain
+/// fractions grow past 1/[`EXACT_FIRST`] of [`BUDGET`], in floating point (the chain
 /// is replaced by its floating version). Symbolic models stay exact: their linear
 /// parametrization decides independence by exact elimination. Returns whether floats
 /// were used; an error naming the stage and how far it got when the model exceeds
-/// [`BUDGET`].
+/// [`DERIVATION_BUDGET`].
 pub fn derive(chain: &mut SymChain) -> Result<(Model, bool), SymbolicError> {
-    let budget = Budget::new("Lagrangian derivation", BUDGET).with_progress();
+    let budget = Budget::new("Lagrangian derivation", DERIVATION_BUDGET).with_progress();
     if chain.max_bits() <= SHORT_BITS || chain.has_symbols() {
         return Ok((lagrange(chain, &budget)?, false));
     }

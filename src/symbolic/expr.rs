@@ -609,6 +609,37 @@ impl Expr {
         }
     }
 
+    /// The sum of `terms` (keys in any order, repeated keys added): a stable sort, then
+    /// the values of each key added in their given order, exactly as [`Expr::add_term`]
+    /// would add them one by one (the same result, floating-point rounding and zero
+    /// tests included), and the map built from the sorted run in one pass.
+    pub(crate) fn from_terms(mut terms: Vec<(Key, Number)>) -> Expr {
+        terms.sort_by(|a, b| a.0.cmp(&b.0));
+        let mut run: Vec<(Key, Number)> = Vec::with_capacity(terms.len());
+        for (k, c) in terms {
+            if c.is_zero() {
+                continue;
+            }
+            match run.last_mut() {
+                // A key whose sum cancelled starts again from the next value.
+                Some(last) if last.0 == k && last.1.is_zero() => last.1 = c,
+                Some(last) if last.0 == k => last.1 = &last.1 + &c,
+                _ => {
+                    if run.last().is_some_and(|l| l.1.is_zero()) {
+                        run.pop();
+                    }
+                    run.push((k, c));
+                }
+            }
+        }
+        if run.last().is_some_and(|l| l.1.is_zero()) {
+            run.pop();
+        }
+        Expr {
+            terms: run.into_iter().collect(),
+        }
+    }
+
     /// `self += c · o`.
     pub fn add_scaled(&mut self, o: &Expr, c: &Number) {
         for (k, v) in &o.terms {
@@ -639,13 +670,13 @@ impl Expr {
 
     /// Product, term by term, with product-to-sum on the harmonics.
     pub fn mul_expr(&self, o: &Expr) -> Expr {
-        let mut out = Expr::zero();
+        let mut out = Vec::with_capacity(2 * self.len() * o.len());
         for a in &self.terms {
             for b in &o.terms {
-                out.add_term_product(a, b, false);
+                push_term_product(&mut out, a, b, false);
             }
         }
-        out
+        Expr::from_terms(out)
     }
 
     /// The same expression with floating-point coefficients ([`Number::to_float`]).
@@ -701,40 +732,14 @@ impl Expr {
     /// product of two terms does not depend on their order) with half the products.
     pub fn square(&self) -> Expr {
         let terms: Vec<_> = self.terms.iter().collect();
-        let mut out = Expr::zero();
+        let mut out = Vec::with_capacity(self.len() * (self.len() + 1));
         for (i, &a) in terms.iter().enumerate() {
-            out.add_term_product(a, a, false);
+            push_term_product(&mut out, a, a, false);
             for &b in &terms[i + 1..] {
-                out.add_term_product(a, b, true);
+                push_term_product(&mut out, a, b, true);
             }
         }
-        out
-    }
-
-    /// `self += (2 if doubled) · t1 · t2` for terms t1, t2 (product-to-sum on the
-    /// harmonics).
-    fn add_term_product(
-        &mut self,
-        (k1, c1): (&Key, &Number),
-        (k2, c2): (&Key, &Number),
-        doubled: bool,
-    ) {
-        let ((m1, h1), (m2, h2)) = (k1, k2);
-        let m = m1.mul(m2);
-        let c = c1 * c2;
-        let (halved, hs) = h1.mul(h2);
-        let c = match (halved, doubled) {
-            (true, false) => c.scale(&rat(1, 2)),
-            (false, true) => c.scale(&rat(2, 1)),
-            _ => c,
-        };
-        let [(ha, sa), (hb, sb)] = hs;
-        if sb != 0 {
-            self.add_term((m.clone(), hb), if sb > 0 { c.clone() } else { -&c });
-        }
-        if sa != 0 {
-            self.add_term((m, ha), if sa > 0 { c } else { -c });
-        }
+        Expr::from_terms(out)
     }
 
     /// `e^n`, by repeated squaring.
@@ -756,11 +761,11 @@ impl Expr {
     /// ∂e/∂v. For an angle v = θ_j (a joint q_j or an angle symbol) also through the
     /// harmonics: ∂cos(k·θ)/∂θ_j = −k_j sin(k·θ), ∂sin(k·θ)/∂θ_j = k_j cos(k·θ).
     pub fn diff(&self, v: Var) -> Expr {
-        let mut out = Expr::zero();
+        let mut out = Vec::new();
         let joint = v.angle_index();
         for ((m, h), c) in &self.terms {
             if let Some((e, dm)) = m.diff(v) {
-                out.add_term((dm, h.clone()), c.scale(&rat(e as i64, 1)));
+                out.push(((dm, h.clone()), c.scale(&rat(e as i64, 1))));
             }
             if let (Some(j), Some(k)) = (joint, h.freq()) {
                 let kj = k.coeff(j) as i64;
@@ -770,11 +775,11 @@ impl Expr {
                         Harmonic::Sin(k) => (Harmonic::Cos(k.clone()), kj),
                         Harmonic::One => unreachable!(),
                     };
-                    out.add_term((m.clone(), dh), c.scale(&rat(s, 1)));
+                    out.push(((m.clone(), dh), c.scale(&rat(s, 1))));
                 }
             }
         }
-        out
+        Expr::from_terms(out)
     }
 
     /// Time derivative along a joint trajectory:
@@ -884,21 +889,85 @@ impl Expr {
     }
 }
 
+/// `out += (2 if doubled) · t1 · t2` for terms t1, t2 (product-to-sum on the
+/// harmonics), as unsorted terms for [`Expr::from_terms`].
+fn push_term_product(
+    out: &mut Vec<(Key, Number)>,
+    (k1, c1): (&Key, &Number),
+    (k2, c2): (&Key, &Number),
+    doubled: bool,
+) {
+    let ((m1, h1), (m2, h2)) = (k1, k2);
+    let m = m1.mul(m2);
+    let c = c1 * c2;
+    let (halved, hs) = h1.mul(h2);
+    let c = match (halved, doubled) {
+        (true, false) => c.scale(&rat(1, 2)),
+        (false, true) => c.scale(&rat(2, 1)),
+        _ => c,
+    };
+    let [(ha, sa), (hb, sb)] = hs;
+    if sb != 0 {
+        out.push(((m.clone(), hb), if sb > 0 { c.clone() } else { -&c }));
+    }
+    if sa != 0 {
+        out.push(((m, ha), if sa > 0 { c } else { -c }));
+    }
+}
+
 // --- std::ops for &Expr and Expr ---
+
+impl Expr {
+    /// `self += o` (`self −= o` when `negate`): term by term into the map when `o` is
+    /// small, else one merge of the two sorted maps (each common key's value is
+    /// `self`'s plus `o`'s, as [`Expr::add_term`] adds it).
+    fn add_expr(&mut self, o: &Expr, negate: bool) {
+        let value = |v: &Number| if negate { -v } else { v.clone() };
+        if o.terms.len() * 16 < self.terms.len() {
+            for (k, v) in &o.terms {
+                self.add_term(k.clone(), value(v));
+            }
+            return;
+        }
+        let mut mine = std::mem::take(&mut self.terms).into_iter().peekable();
+        let mut theirs = o.terms.iter().peekable();
+        let mut out: Vec<(Key, Number)> = Vec::with_capacity(mine.len() + theirs.len());
+        loop {
+            let order = match (mine.peek(), theirs.peek()) {
+                (None, None) => break,
+                (Some(_), None) => std::cmp::Ordering::Less,
+                (None, Some(_)) => std::cmp::Ordering::Greater,
+                (Some(a), Some(b)) => a.0.cmp(b.0),
+            };
+            match order {
+                std::cmp::Ordering::Less => out.extend(mine.next()),
+                std::cmp::Ordering::Greater => {
+                    let (k, v) = theirs.next().expect("peeked");
+                    out.push((k.clone(), value(v)));
+                }
+                std::cmp::Ordering::Equal => {
+                    let (k, a) = mine.next().expect("peeked");
+                    let (_, b) = theirs.next().expect("peeked");
+                    let sum = &a + &value(b);
+                    if !sum.is_zero() {
+                        out.push((k, sum));
+                    }
+                }
+            }
+        }
+        self.terms = out.into_iter().collect();
+    }
+}
 
 impl std::ops::AddAssign<&Expr> for Expr {
     fn add_assign(&mut self, o: &Expr) {
-        for (k, v) in &o.terms {
-            self.add_term(k.clone(), v.clone());
-        }
+        self.add_expr(o, false);
     }
 }
 
 impl std::ops::SubAssign<&Expr> for Expr {
     fn sub_assign(&mut self, o: &Expr) {
-        for (k, v) in &o.terms {
-            self.add_term(k.clone(), -v);
-        }
+        self.add_expr(o, true);
     }
 }
 

@@ -82,42 +82,39 @@ impl ProductForm {
             angles: block_angles(&blocks),
             terms: BTreeMap::new(),
         };
-        let mut cache: HashMap<Freq, (TrigPoly, TrigPoly)> = HashMap::new();
+        let mut coords: HashMap<&Freq, Vec<(u16, i64)>> = HashMap::new();
+        for ((_, h), _) in e.terms() {
+            if let Some(k) = h.freq() {
+                coords.entry(k).or_insert_with(|| coordinates(&blocks, k));
+            }
+        }
         // The terms of one monomial are consecutive (sorted by monomial first): their
-        // trig parts are collected together, then stored once.
+        // harmonics are converted together, then stored once.
         let mut run: Option<&Monomial> = None;
-        let mut acc: HashMap<TrigMono, Number> = HashMap::new();
+        let mut items: Vec<Item> = Vec::new();
         for ((m, h), c) in e.terms() {
             if run != Some(m) {
                 if let Some(prev) = run {
-                    out.store(prev, &mut acc);
+                    out.store(prev, std::mem::take(&mut items));
                 }
                 run = Some(m);
             }
-            let (k, sin) = match h {
-                Harmonic::One => {
-                    accumulate(&mut acc, TrigMono::default(), c.clone());
-                    continue;
-                }
-                Harmonic::Cos(k) => (k, false),
-                Harmonic::Sin(k) => (k, true),
-            };
-            let pair = cache
-                .entry(k.clone())
-                .or_insert_with(|| expand(&coordinates(&blocks, k)));
-            for (t, n) in if sin { &pair.1 } else { &pair.0 } {
-                accumulate(&mut acc, t.clone(), times_integer(c, n));
-            }
+            items.push(match h {
+                Harmonic::One => (&[][..], false, c.clone()),
+                Harmonic::Cos(k) => (&coords[k][..], false, c.clone()),
+                Harmonic::Sin(k) => (&coords[k][..], true, c.clone()),
+            });
         }
         if let Some(prev) = run {
-            out.store(prev, &mut acc);
+            out.store(prev, items);
         }
         out
     }
 
-    /// Stores the collected trig parts of the monomial `m` (dropping zero sums).
-    fn store(&mut self, m: &Monomial, acc: &mut HashMap<TrigMono, Number>) {
-        for (t, c) in acc.drain() {
+    /// Stores the trig parts of the harmonics `items` of the monomial `m` (dropping
+    /// zero sums).
+    fn store(&mut self, m: &Monomial, items: Vec<Item>) {
+        for (t, c) in convert(items) {
             if !c.is_zero() {
                 self.terms.insert((m.clone(), t), c);
             }
@@ -188,12 +185,98 @@ impl ProductForm {
     }
 }
 
-/// `acc[t] += c`.
-fn accumulate(acc: &mut HashMap<TrigMono, Number>, t: TrigMono, c: Number) {
-    match acc.get_mut(&t) {
-        Some(old) => *old = &*old + &c,
-        None => {
-            acc.insert(t, c);
+/// One harmonic of a monomial's group: its coordinates `(angle index, n_i)` over the
+/// basis angles (sorted, from some angle on), sine (`true`) or cosine, and its
+/// coefficient: `c · cos(Σ n_i φ_i)` or `c · sin(Σ n_i φ_i)`.
+type Item<'a> = (&'a [(u16, i64)], bool, Number);
+
+/// The normal form of a sum of harmonics `items`, one basis angle at a time: with φ the
+/// first angle present and ρ the rest of a frequency,
+///   cos(nφ + ρ) = cos(nφ) cos ρ − sin(nφ) sin ρ,  sin(nφ + ρ) = sin(nφ) cos ρ + cos(nφ) sin ρ,
+/// so `Σ items = Σ_m T_m(c_φ) A_m + s_φ U_{m−1}(c_φ) B_m` with A_m, B_m sums of
+/// harmonics of the later angles (gathered over n = ±m, like ones merged), converted
+/// the same way. Like terms cancel at each angle before the next is expanded, so the
+/// work follows the size of the result, not of the fully expanded harmonics.
+fn convert(items: Vec<Item>) -> BTreeMap<TrigMono, Number> {
+    let mut out: BTreeMap<TrigMono, Number> = BTreeMap::new();
+    let Some(a) = items.iter().filter_map(|i| i.0.first()).map(|f| f.0).min() else {
+        // Only constants: cos 0 = 1, sin 0 = 0.
+        let mut sum = Number::zero();
+        for (_, _, c) in items.iter().filter(|i| !i.1) {
+            sum = &sum + c;
+        }
+        if !sum.is_zero() {
+            out.insert(TrigMono::default(), sum);
+        }
+        return out;
+    };
+    for (m, (cos_part, sin_part)) in split_first_angle(items, a) {
+        let (tc, ts) = multiple_angle(a, m as i64);
+        add_products(&mut out, &tc, convert(merged(cos_part)));
+        if m > 0 {
+            add_products(&mut out, &ts, convert(merged(sin_part)));
+        }
+    }
+    out.retain(|_, c| !c.is_zero());
+    out
+}
+
+/// The harmonics grouped by m = |n| of the angle `a`: `(A_m, B_m)`, the factors of
+/// cos(mφ) and of sin(mφ) (sin(−mφ) = −sin(mφ)).
+fn split_first_angle(items: Vec<Item>, a: u16) -> BTreeMap<u64, (Vec<Item>, Vec<Item>)> {
+    let mut groups: BTreeMap<u64, (Vec<Item>, Vec<Item>)> = BTreeMap::new();
+    for (coords, sin, c) in items {
+        let Some(&(_, n)) = coords.first().filter(|f| f.0 == a) else {
+            groups.entry(0).or_default().0.push((coords, sin, c));
+            continue;
+        };
+        let rest = &coords[1..];
+        let g = groups.entry(n.unsigned_abs()).or_default();
+        let signed = if n < 0 { -&c } else { c.clone() };
+        if sin {
+            g.0.push((rest, true, c));
+            g.1.push((rest, false, signed));
+        } else {
+            g.0.push((rest, false, c));
+            g.1.push((rest, true, -signed));
+        }
+    }
+    groups
+}
+
+/// Like harmonics (same coordinates and kind) added, in a stable order.
+fn merged(mut items: Vec<Item>) -> Vec<Item> {
+    items.sort_by(|x, y| (x.0, x.1).cmp(&(y.0, y.1)));
+    let mut out: Vec<Item> = Vec::with_capacity(items.len());
+    for (coords, sin, c) in items {
+        match out.last_mut() {
+            Some(last) if last.0 == coords && last.1 == sin => last.2 = &last.2 + &c,
+            _ => out.push((coords, sin, c)),
+        }
+    }
+    out.retain(|i| !i.2.is_zero());
+    out
+}
+
+/// `out += poly · rest` for a polynomial in the factors of one angle and the normal
+/// form `rest` of the later angles.
+fn add_products(
+    out: &mut BTreeMap<TrigMono, Number>,
+    poly: &TrigPoly,
+    rest: BTreeMap<TrigMono, Number>,
+) {
+    for (t, n) in poly {
+        for (r, c) in &rest {
+            let c = times_integer(c, n);
+            match out.entry(t.append(r)) {
+                std::collections::btree_map::Entry::Vacant(v) => {
+                    v.insert(c);
+                }
+                std::collections::btree_map::Entry::Occupied(mut o) => {
+                    let s = o.get() + &c;
+                    *o.get_mut() = s;
+                }
+            }
         }
     }
 }
@@ -288,20 +371,6 @@ fn coordinates(blocks: &[Vec<u16>], k: &Freq) -> Vec<(u16, i64)> {
     out
 }
 
-/// `(cos, sin)` of Σ n_i φ_i as polynomials in the trig factors (normal form).
-fn expand(coords: &[(u16, i64)]) -> (TrigPoly, TrigPoly) {
-    let mut cos: TrigPoly = vec![(TrigMono::default(), BigInt::one())];
-    let mut sin: TrigPoly = Vec::new();
-    for &(i, n) in coords {
-        let (ca, sa) = multiple_angle(i, n);
-        // cos(A + B) = cos A cos B − sin A sin B, sin(A + B) = sin A cos B + cos A sin B.
-        let c = sub(&times(&cos, &ca), &times(&sin, &sa));
-        let s = add(&times(&sin, &ca), &times(&cos, &sa));
-        (cos, sin) = (c, s);
-    }
-    (cos, sin)
-}
-
 /// cos(n φ_i) = T_|n|(c_i), sin(n φ_i) = sign(n) s_i U_{|n|−1}(c_i).
 fn multiple_angle(i: u16, n: i64) -> (TrigPoly, TrigPoly) {
     let m = n.unsigned_abs() as usize;
@@ -343,38 +412,6 @@ fn multiple_angle(i: u16, n: i64) -> (TrigPoly, TrigPoly) {
             .collect()
     };
     (poly(&t, 0, &BigInt::one()), poly(&u0, 1, &sign))
-}
-
-/// Product of polynomials in disjoint angles (`a`'s angles all before `b`'s).
-fn times(a: &TrigPoly, b: &TrigPoly) -> TrigPoly {
-    let mut out = Vec::with_capacity(a.len() * b.len());
-    for (ma, ca) in a {
-        for (mb, cb) in b {
-            out.push((ma.append(mb), ca * cb));
-        }
-    }
-    out
-}
-
-fn combine(a: &TrigPoly, b: &TrigPoly, sign: i32) -> TrigPoly {
-    let mut map: BTreeMap<TrigMono, BigInt> = a.iter().cloned().collect();
-    for (m, c) in b {
-        let e = map.entry(m.clone()).or_default();
-        if sign > 0 {
-            *e += c;
-        } else {
-            *e -= c;
-        }
-    }
-    map.into_iter().filter(|(_, c)| !c.is_zero()).collect()
-}
-
-fn add(a: &TrigPoly, b: &TrigPoly) -> TrigPoly {
-    combine(a, b, 1)
-}
-
-fn sub(a: &TrigPoly, b: &TrigPoly) -> TrigPoly {
-    combine(a, b, -1)
 }
 
 #[cfg(test)]

@@ -26,9 +26,10 @@ use crate::symbolic::{Angle, Budget, Expr, SymbolicError};
 /// with the linear passes after it (∂M/∂q, Christoffel symbols, printing) charged at
 /// their size. Measured (CPU of the whole process, issue 14): the shipped exercises use
 /// at most 10 000 units; the Puma 560 with its data-sheet numbers 0.1 s, with 17-digit
-/// decimals (floating point) 0.18 s, with its 60 inertial parameters symbolic 0.77 s; a
-/// 7R arm with full numeric inertia tensors (35 000 terms in M and g) ends in an error
-/// naming the stage and how far it got after 0.76 s.
+/// decimals (floating point) 0.18 s, with its 60 inertial parameters symbolic 0.77 s. The
+/// solvers' derivation gets three times this
+/// ([`crate::algorithms::lagrange::DERIVATION_BUDGET`]): a 7R arm with full numeric
+/// inertia tensors (35 000 terms in M and g) spends about 3 000 000.
 pub const BUDGET: u64 = 2_000_000;
 
 /// A 3-vector of expressions.
