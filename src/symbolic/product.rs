@@ -210,28 +210,37 @@ fn convert(items: Vec<Item>) -> BTreeMap<TrigMono, Number> {
         }
         return out;
     };
-    for (m, (cos_part, sin_part)) in split_first_angle(items, a) {
+    for (m, (cos_part, sin_part, both_signs)) in split_first_angle(items, a) {
         let (tc, ts) = multiple_angle(a, m as i64);
-        add_products(&mut out, &tc, convert(merged(cos_part)));
+        // Harmonics of one sign of n keep distinct rests: only ±m can repeat one.
+        let merge = |part| if both_signs { merged(part) } else { part };
+        add_products(&mut out, &tc, convert(merge(cos_part)));
         if m > 0 {
-            add_products(&mut out, &ts, convert(merged(sin_part)));
+            add_products(&mut out, &ts, convert(merge(sin_part)));
         }
     }
     out.retain(|_, c| !c.is_zero());
     out
 }
 
+/// The groups of [`split_first_angle`]: A_m, B_m and whether both n = m and n = −m
+/// occurred.
+type Groups<'a> = BTreeMap<u64, (Vec<Item<'a>>, Vec<Item<'a>>, bool)>;
+
 /// The harmonics grouped by m = |n| of the angle `a`: `(A_m, B_m)`, the factors of
-/// cos(mφ) and of sin(mφ) (sin(−mφ) = −sin(mφ)).
-fn split_first_angle(items: Vec<Item>, a: u16) -> BTreeMap<u64, (Vec<Item>, Vec<Item>)> {
-    let mut groups: BTreeMap<u64, (Vec<Item>, Vec<Item>)> = BTreeMap::new();
+/// cos(mφ) and of sin(mφ) (sin(−mφ) = −sin(mφ)), from distinct harmonics.
+fn split_first_angle(items: Vec<Item>, a: u16) -> Groups {
+    let mut groups: Groups = BTreeMap::new();
+    let mut signs: BTreeMap<u64, i64> = BTreeMap::new();
     for (coords, sin, c) in items {
         let Some(&(_, n)) = coords.first().filter(|f| f.0 == a) else {
             groups.entry(0).or_default().0.push((coords, sin, c));
             continue;
         };
         let rest = &coords[1..];
+        let seen = *signs.entry(n.unsigned_abs()).or_insert(n.signum());
         let g = groups.entry(n.unsigned_abs()).or_default();
+        g.2 |= seen != n.signum();
         let signed = if n < 0 { -&c } else { c.clone() };
         if sin {
             g.0.push((rest, true, c));
