@@ -26,9 +26,14 @@
 //! odd in n), products over the basis angles by the addition formulas, then like terms
 //! collected. Every s² is written 1 − c², so each sine factor has power 0 or 1: the
 //! expression is a unique sum of `coefficient · monomial · Π c_i^{p_i} s_i^{e_i}`,
-//! e_i ∈ {0, 1}. The map back ([`ProductForm::to_expr`]) multiplies the factors out in
-//! the ring and gives the identical canonical expression (a property test checks it;
-//! floating-point coefficients come back up to their rounding).
+//! e_i ∈ {0, 1}. The harmonics of one monomial are converted one basis angle at a time
+//! (`convert`): like terms of the later angles cancel before the next angle's Chebyshev
+//! polynomials multiply them, so the work follows the size of the result (a 7R arm's
+//! 35 000 harmonics in M and g convert in a fraction of a second, where expanding every
+//! harmonic fully took tens of seconds). The map back ([`ProductForm::to_expr`])
+//! multiplies the factors out in the ring and gives the identical canonical expression
+//! (a property test checks it; floating-point coefficients come back up to their
+//! rounding).
 
 use num_bigint::BigInt;
 use num_rational::BigRational;
