@@ -287,17 +287,7 @@ impl Controller {
         let q_v = DVector::from_column_slice(q);
         let a = match &self.law {
             TorqueLaw::PdGravity { q_d, kp, kd } => {
-                let zero = vec![0.0; n];
-                dynamics::rnea_in(
-                    &self.model,
-                    &mut self.ws,
-                    q,
-                    &zero,
-                    &zero,
-                    &self.model.gravity,
-                    &mut self.bias,
-                );
-                let g = DVector::from_column_slice(&self.bias);
+                let g = gravity_in(&self.model, &mut self.ws, &mut self.bias, q);
                 let tau = kp * (q_d - &q_v) - kd * &qd_v + g;
                 return Some(Command { tau, task });
             }
@@ -348,6 +338,13 @@ impl Controller {
         );
         Some(Command { tau, task })
     }
+}
+
+/// ĝ(q) = rnea(q, 0, 0) of the controller's model, through its workspace and buffer.
+fn gravity_in(model: &RobotModel, ws: &mut Workspace, bias: &mut [f64], q: &[f64]) -> DVector<f64> {
+    let zero = vec![0.0; q.len()];
+    dynamics::rnea_in(model, ws, q, &zero, &zero, &model.gravity, bias);
+    DVector::from_column_slice(bias)
 }
 
 /// A copy of `model` whose body masses and inertias are scaled by `scale[i]` (centres of

@@ -8,7 +8,7 @@
 use std::collections::BTreeSet;
 
 use super::beyond;
-use super::builtins::Builtins;
+use super::builtins::{Builtins, Signature};
 use super::error::{DefineError, Dims, Fail};
 use super::funcs::{self, Func};
 use super::grasp;
@@ -538,6 +538,8 @@ impl Resolver<'_> {
 
 impl Resolver<'_> {
     /// `name(args)`: a function, a built-in with arguments, or an index.
+    /// `n(args)`: a function of the language, a built-in with arguments, or an index
+    /// into a definition, in that order.
     fn call(
         &self,
         n: &str,
@@ -546,49 +548,83 @@ impl Resolver<'_> {
         pos: usize,
     ) -> Result<Node, Fail> {
         if let Some((f, lo, hi)) = funcs::lookup(n) {
-            if st.is_some() {
-                return Err(Fail::new(
-                    pos,
-                    format!("`{n}` is a function, not a definition: `@` does not apply"),
-                ));
-            }
-            if args.len() < lo || args.len() > hi {
-                let want = if lo == hi {
-                    lo.to_string()
-                } else {
-                    format!("{lo} or {hi}")
-                };
-                return Err(Fail::new(
-                    pos,
-                    format!("{n}() takes {want} arguments, not {}", args.len()),
-                ));
-            }
-            return self.function(f, args, pos);
+            return self.function_call(n, st, (f, lo, hi), args, pos);
         }
         if let Some(sig) = self.model.signature(n).filter(|s| s.args > 0) {
-            if args.len() != sig.args {
-                return Err(Fail::new(
-                    pos,
-                    format!(
-                        "the built-in {n}() takes {} arguments, not {}",
-                        sig.args,
-                        args.len()
-                    ),
-                ));
-            }
-            let args: Vec<Node> = args
-                .iter()
-                .map(|a| self.resolve(a))
-                .collect::<Result<_, _>>()?;
-            if let Some(a) = args.iter().find(|a| state_dependent(a, self.done)) {
-                return Err(Fail::new(a.pos, format!("the arguments of {n}() must not depend on the state (q, q̇, q̈, t or a built-in)")));
-            }
-            return Ok(node(
+            return self.builtin_call(n, sig, args, pos);
+        }
+        self.index_call(n, st, args, pos)
+    }
+
+    /// A function of the language with `lo..=hi` arguments (no `@state`).
+    fn function_call(
+        &self,
+        n: &str,
+        st: Option<&str>,
+        (f, lo, hi): (Func, usize, usize),
+        args: &[SyntaxTree],
+        pos: usize,
+    ) -> Result<Node, Fail> {
+        if st.is_some() {
+            return Err(Fail::new(
                 pos,
-                Dims::new(sig.rows, sig.cols),
-                NodeKind::Builtin(n.to_string(), args),
+                format!("`{n}` is a function, not a definition: `@` does not apply"),
             ));
         }
+        if args.len() < lo || args.len() > hi {
+            let want = if lo == hi {
+                lo.to_string()
+            } else {
+                format!("{lo} or {hi}")
+            };
+            return Err(Fail::new(
+                pos,
+                format!("{n}() takes {want} arguments, not {}", args.len()),
+            ));
+        }
+        self.function(f, args, pos)
+    }
+
+    /// A built-in with arguments (`sig.args` of them, none depending on the state).
+    fn builtin_call(
+        &self,
+        n: &str,
+        sig: Signature,
+        args: &[SyntaxTree],
+        pos: usize,
+    ) -> Result<Node, Fail> {
+        if args.len() != sig.args {
+            return Err(Fail::new(
+                pos,
+                format!(
+                    "the built-in {n}() takes {} arguments, not {}",
+                    sig.args,
+                    args.len()
+                ),
+            ));
+        }
+        let args: Vec<Node> = args
+            .iter()
+            .map(|a| self.resolve(a))
+            .collect::<Result<_, _>>()?;
+        if let Some(a) = args.iter().find(|a| state_dependent(a, self.done)) {
+            return Err(Fail::new(a.pos, format!("the arguments of {n}() must not depend on the state (q, q̇, q̈, t or a built-in)")));
+        }
+        Ok(node(
+            pos,
+            Dims::new(sig.rows, sig.cols),
+            NodeKind::Builtin(n.to_string(), args),
+        ))
+    }
+
+    /// `A(i)`, `A(i, j)` or a slice of a definition.
+    fn index_call(
+        &self,
+        n: &str,
+        st: Option<&str>,
+        args: &[SyntaxTree],
+        pos: usize,
+    ) -> Result<Node, Fail> {
         let target = self.name(n, st, pos)?;
         if args.is_empty() || args.len() > 2 {
             return Err(Fail::new(

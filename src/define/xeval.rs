@@ -266,18 +266,7 @@ impl XCtx<'_> {
 
 impl XCtx<'_> {
     fn call(&mut self, f: Func, args: &[Node], pos: usize) -> Result<ExactMatrix, Fail> {
-        if f.numeric_only()
-            || matches!(
-                f,
-                Func::Tan
-                    | Func::Asin
-                    | Func::Acos
-                    | Func::Atan
-                    | Func::Atan2
-                    | Func::Exp
-                    | Func::Ln
-            )
-        {
+        if numeric_here(f) {
             return Err(Fail::not_exact(
                 pos,
                 format!("{}() is computed numerically", f.name()),
@@ -295,7 +284,6 @@ impl XCtx<'_> {
         funcs::call(f, &dims, &ints, 0, pos)?;
         let b = &mut self.budget;
         let a = &vals[0];
-        let one = || RatFun::from(Expr::one());
         Ok(match f {
             Func::Sqrt => a.map(|x| exact::sqrt(x, pos))?,
             Func::Abs => a.map(|x| exact::abs(x, pos))?,
@@ -308,22 +296,7 @@ impl XCtx<'_> {
             Func::Minors => xlinalg::minors(b, a, ints[1].unwrap_or(1), pos)?,
             Func::LeadingMinors => xlinalg::leading_minors(b, a, pos)?,
             Func::Solve => xlinalg::solve(b, a, &vals[1], pos)?,
-            Func::Eye => {
-                ExactMatrix::from_fn(ints[0].unwrap_or(1), ints[0].unwrap_or(1), |i, j| {
-                    if i == j {
-                        one()
-                    } else {
-                        zero()
-                    }
-                })
-            }
-            Func::Zeros | Func::Ones => {
-                let (r, c) = (
-                    ints[0].unwrap_or(1),
-                    ints.get(1).copied().flatten().or(ints[0]).unwrap_or(1),
-                );
-                ExactMatrix::from_fn(r, c, |_, _| if f == Func::Ones { one() } else { zero() })
-            }
+            Func::Eye | Func::Zeros | Func::Ones => constant_matrix(f, &ints),
             Func::Diag => diag(a),
             Func::Skew => skew(a),
             _ => {
@@ -469,4 +442,28 @@ pub(crate) fn values(x: &ExactMatrix, value: &dyn Fn(Var) -> Option<f64>) -> Opt
         }
     }
     Some(out)
+}
+
+/// The functions without an exact form here (computed numerically): the numeric-only
+/// ones and the transcendental functions other than sin and cos.
+fn numeric_here(f: Func) -> bool {
+    f.numeric_only()
+        || matches!(
+            f,
+            Func::Tan | Func::Asin | Func::Acos | Func::Atan | Func::Atan2 | Func::Exp | Func::Ln
+        )
+}
+
+/// `eye(n)`, `zeros(r[, c])`, `ones(r[, c])` from their integer arguments.
+fn constant_matrix(f: Func, ints: &[Option<usize>]) -> ExactMatrix {
+    let one = || RatFun::from(Expr::one());
+    if f == Func::Eye {
+        let n = ints[0].unwrap_or(1);
+        return ExactMatrix::from_fn(n, n, |i, j| if i == j { one() } else { zero() });
+    }
+    let (r, c) = (
+        ints[0].unwrap_or(1),
+        ints.get(1).copied().flatten().or(ints[0]).unwrap_or(1),
+    );
+    ExactMatrix::from_fn(r, c, |_, _| if f == Func::Ones { one() } else { zero() })
 }

@@ -201,7 +201,6 @@ impl Dopri5 {
     where
         F: FnMut(f64, &[f64], &mut [f64]),
     {
-        let n = self.y.len();
         let mut reject = false;
         loop {
             let mut h = self.h.min(self.max_step);
@@ -212,35 +211,8 @@ impl Dopri5 {
             if h <= 1e-14 * self.t.abs().max(1.0) {
                 return Err(OdeError::StepTooSmall { t: self.t, h });
             }
-            self.k[0].copy_from_slice(&self.dy);
-            for s in 1..7 {
-                for i in 0..n {
-                    let mut acc = 0.0;
-                    for (j, a) in A[s].iter().enumerate().take(s) {
-                        acc += a * self.k[j][i];
-                    }
-                    self.y_stage[i] = self.y[i] + h * acc;
-                }
-                if s == 6 {
-                    // Stage 7 is evaluated at the 5th-order solution itself.
-                    self.y_new.copy_from_slice(&self.y_stage);
-                }
-                f(self.t + C[s] * h, &self.y_stage, &mut self.k[s]);
-                self.stats.evaluations += 1;
-            }
-            let mut err = 0.0;
-            let mut finite = true;
-            for i in 0..n {
-                let mut e = 0.0;
-                for (j, ej) in E.iter().enumerate() {
-                    e += ej * self.k[j][i];
-                }
-                let sc = self.scale(self.y[i], self.y_new[i]);
-                let r = h * e / sc;
-                err += r * r;
-                finite &= self.y_new[i].is_finite() && self.k[6][i].is_finite();
-            }
-            let err = (err / n.max(1) as f64).sqrt();
+            self.stages(f, h);
+            let (err, finite) = self.error_norm(h);
             if !finite || !err.is_finite() {
                 self.stats.rejected += 1;
                 self.h = h * 0.2;
@@ -265,6 +237,50 @@ impl Dopri5 {
             reject = true;
             self.h = h * fac.min(1.0);
         }
+    }
+
+    /// The Dormand–Prince stages k_s = f(t + c_s h, y + h Σ_j a_sj k_j), s = 2..7 (k_1
+    /// is the last accepted derivative; stage 7 is at the 5th-order solution y_new).
+    fn stages<F>(&mut self, f: &mut F, h: f64)
+    where
+        F: FnMut(f64, &[f64], &mut [f64]),
+    {
+        let n = self.y.len();
+        self.k[0].copy_from_slice(&self.dy);
+        for s in 1..7 {
+            for i in 0..n {
+                let mut acc = 0.0;
+                for (j, a) in A[s].iter().enumerate().take(s) {
+                    acc += a * self.k[j][i];
+                }
+                self.y_stage[i] = self.y[i] + h * acc;
+            }
+            if s == 6 {
+                // Stage 7 is evaluated at the 5th-order solution itself.
+                self.y_new.copy_from_slice(&self.y_stage);
+            }
+            f(self.t + C[s] * h, &self.y_stage, &mut self.k[s]);
+            self.stats.evaluations += 1;
+        }
+    }
+
+    /// The scaled RMS norm of the embedded error estimate h Σ_j e_j k_j, and whether the
+    /// new solution and its derivative are finite.
+    fn error_norm(&self, h: f64) -> (f64, bool) {
+        let n = self.y.len();
+        let mut err = 0.0;
+        let mut finite = true;
+        for i in 0..n {
+            let mut e = 0.0;
+            for (j, ej) in E.iter().enumerate() {
+                e += ej * self.k[j][i];
+            }
+            let sc = self.scale(self.y[i], self.y_new[i]);
+            let r = h * e / sc;
+            err += r * r;
+            finite &= self.y_new[i].is_finite() && self.k[6][i].is_finite();
+        }
+        ((err / n.max(1) as f64).sqrt(), finite)
     }
 }
 

@@ -643,15 +643,7 @@ fn integration_section(c: &Ctx) -> Section {
 /// (plus the last step).
 fn series(c: &Ctx, u: &Units) -> Vec<Series> {
     let n = c.model.dof();
-    let samples = &c.traj.samples;
-    let mut keep = Vec::new();
-    let mut next = 0.0;
-    for (i, s) in samples.iter().enumerate() {
-        if s.t >= next || i + 1 == samples.len() {
-            keep.push(s);
-            next = s.t + c.output_interval * (1.0 - 1e-9);
-        }
-    }
+    let keep = every_interval(&c.traj.samples, c.output_interval);
     let x: Vec<f64> = keep.iter().map(|s| s.t).collect();
     let lines = |label: &dyn Fn(usize) -> String, k: usize, f: &dyn Fn(&Sample, usize) -> f64| {
         (0..k)
@@ -709,6 +701,19 @@ fn series(c: &Ctx, u: &Units) -> Vec<Series> {
         ));
     }
     out
+}
+
+/// The samples at least `interval` apart (from the first), and the last one.
+fn every_interval(samples: &[Sample], interval: f64) -> Vec<&Sample> {
+    let mut keep = Vec::new();
+    let mut next = 0.0;
+    for (i, s) in samples.iter().enumerate() {
+        if s.t >= next || i + 1 == samples.len() {
+            keep.push(s);
+            next = s.t + interval * (1.0 - 1e-9);
+        }
+    }
+    keep
 }
 
 /// τ_ext over time, when something acts on the plant.
