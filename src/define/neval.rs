@@ -187,7 +187,14 @@ impl<'a> NCtx<'a> {
             return Ok(m.clone());
         }
         let m = match &slot.exact {
-            Some(x) => self.exact_jets(x, pos)?,
+            Some(x) => {
+                let cache = &self.store.compiled;
+                let has_vars = || !x.vars().is_empty();
+                match cache.constant_jets((j, s), has_vars, || self.exact_jets(x, pos))? {
+                    Some(m) => m,
+                    None => self.exact_jets(x, pos)?,
+                }
+            }
             None => self.eval(&self.prog.entries[j].node)?,
         };
         self.memo.borrow_mut().insert(j, m.clone());

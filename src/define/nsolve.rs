@@ -101,7 +101,12 @@ struct CacheKey {
 /// of a built-in depends on the state's model, never on the trial point. A short list
 /// (a few built-ins per program), searched without building a key.
 #[derive(Default)]
-pub(crate) struct CompileCache(RefCell<Vec<(CacheKey, Rc<Compiled>)>>);
+pub(crate) struct CompileCache(
+    RefCell<Vec<(CacheKey, Rc<Compiled>)>>,
+    /// The jets of exact definitions by (entry, state): `Some` for a definition without
+    /// variables (constant jets, the same at every trial point), `None` for one with.
+    RefCell<Vec<((usize, usize), Option<JMat>)>>,
+);
 
 impl CompileCache {
     fn find(
@@ -117,6 +122,25 @@ impl CompileCache {
             k.state == state && k.order == order && k.name == name && k.wrt == wrt && k.args == args
         });
         hit.map(|(_, c)| c.clone())
+    }
+}
+
+impl CompileCache {
+    /// The jets of the exact definition (entry j, state s) when they do not depend on
+    /// any variable, computed once by `jets` (the same numbers at every trial point);
+    /// `None` when the definition has variables (its jets are computed at each point).
+    pub(crate) fn constant_jets(
+        &self,
+        key: (usize, usize),
+        has_vars: impl FnOnce() -> bool,
+        jets: impl FnOnce() -> Result<JMat, Fail>,
+    ) -> Result<Option<JMat>, Fail> {
+        if let Some((_, m)) = self.1.borrow().iter().find(|(k, _)| *k == key) {
+            return Ok(m.clone());
+        }
+        let m = if has_vars() { None } else { Some(jets()?) };
+        self.1.borrow_mut().push((key, m.clone()));
+        Ok(m)
     }
 }
 
@@ -462,14 +486,44 @@ fn jets_at(call: &Call, trial: &Trial, x: &DVector<f64>, vars: Vec<Var>) -> Resu
     (call.f)(trial, vars)
 }
 
-/// Δx with J Δx = −f, or (σ_min, σ_max) when J is singular.
+/// Δx with J Δx = −f, or (σ_min, σ_max) when J is singular. The SVD that decides
+/// singularity (σ_min ≤ [`SING`] σ_max) runs only when the LU's inverse does not
+/// already prove J far from singular ([`clearly_regular`]); Δx is the LU's solve either
+/// way, so the step is the same to the bit.
 fn newton_step(s: &Sample) -> Result<DVector<f64>, (f64, f64)> {
+    let lu = s.jac.clone().lu();
+    if clearly_regular(&s.jac, &lu) {
+        if let Some(dx) = lu.solve(&(-&s.f)) {
+            return Ok(dx);
+        }
+    }
     let sv = s.jac.clone().svd(false, false).singular_values;
     let (smax, smin) = (sv.max(), sv.min());
     if !smax.is_finite() || smax <= 0.0 || smin <= SING * smax {
         return Err((smin, smax));
     }
-    s.jac.clone().lu().solve(&(-&s.f)).ok_or((smin, smax))
+    lu.solve(&(-&s.f)).ok_or((smin, smax))
+}
+
+/// Whether the square matrix A is certainly not singular in the sense of [`SING`]:
+/// finite, with an inverse X from its LU such that ‖I − X A‖_F ≤ ½. Then
+/// ‖A v‖ ≥ ½/‖X‖₂ for every unit v, so σ_min ≥ ½/‖X‖_F, and σ_max ≤ ‖A‖_F: the ratio
+/// σ_min/σ_max ≥ ½/(‖X‖_F ‖A‖_F) is required to exceed 10³ · [`SING`], a margin far
+/// above the rounding of the SVD (a few ε σ_max) that would otherwise decide.
+fn clearly_regular(a: &DMatrix<f64>, lu: &nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>) -> bool {
+    let k = a.nrows();
+    if k == 0 || a.ncols() != k || a.iter().any(|x| !x.is_finite()) {
+        return false;
+    }
+    let Some(x) = lu.try_inverse() else {
+        return false;
+    };
+    if x.iter().any(|v| !v.is_finite()) {
+        return false;
+    }
+    let residual = (DMatrix::identity(k, k) - &x * a).norm();
+    let (na, nx) = (a.norm(), x.norm());
+    residual <= 0.5 && na > 0.0 && 0.5 / (nx * na) > 1e3 * SING
 }
 
 /// A matrix's entries as a vector of k numbers.
@@ -918,5 +972,50 @@ pub(crate) mod tests {
             assert!(p == super::MAX_POINTS || (p + 1).pow(k as u32) > super::MAX_STARTS);
         }
         assert!(super::points_per_unknown(9).is_none());
+    }
+
+    /// The SVD's verdict on J: σ_min > SING σ_max (and σ_max finite, positive).
+    fn svd_regular(a: &nalgebra::DMatrix<f64>) -> bool {
+        let sv = a.clone().svd(false, false).singular_values;
+        let (smax, smin) = (sv.max(), sv.min());
+        smax.is_finite() && smax > 0.0 && smin > super::SING * smax
+    }
+
+    #[test]
+    fn the_lu_certificate_never_overrules_the_svd() {
+        // A = R(θ) diag(1, s) R(φ)ᵀ ⊕ (a 2×2 block) with σ_min/σ_max = s from 1 to
+        // 1e-17: the certificate may only say "regular" where the SVD does, and it does
+        // so for the well-conditioned ones (where the SVD is skipped).
+        use nalgebra::{DMatrix, DVector};
+        let rot = |t: f64| DMatrix::from_row_slice(2, 2, &[t.cos(), -t.sin(), t.sin(), t.cos()]);
+        let mut certified = 0;
+        for e in 0..=34 {
+            let s = 10f64.powf(-(e as f64) / 2.0);
+            for (t, p) in [(0.3, 1.1), (2.0, -0.7), (0.0, 0.0)] {
+                let d = DMatrix::from_diagonal(&DVector::from_vec(vec![3.0, 3.0 * s]));
+                let a = rot(t) * d * rot(p).transpose();
+                let lu = a.clone().lu();
+                let c = super::clearly_regular(&a, &lu);
+                assert!(!c || svd_regular(&a), "s = {s:e}: certified but singular");
+                certified += usize::from(c);
+                if c {
+                    let b = DVector::from_vec(vec![1.0, -2.0]);
+                    let sample = super::Sample {
+                        f: b.clone(),
+                        jac: a.clone(),
+                    };
+                    let dx = super::newton_step(&sample).expect("regular");
+                    assert_eq!(dx, a.clone().lu().solve(&(-&b)).unwrap());
+                }
+            }
+        }
+        assert!(certified >= 3 * 15, "{certified}");
+        let sing = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 4.0]);
+        assert!(!super::clearly_regular(&sing, &sing.clone().lu()));
+        let sample = super::Sample {
+            f: DVector::from_vec(vec![1.0, 1.0]),
+            jac: sing,
+        };
+        assert!(super::newton_step(&sample).is_err());
     }
 }
