@@ -31,6 +31,31 @@ fn scaled(a: &[f64], s: f64) -> Vec<f64> {
     a.iter().map(|x| s * x).collect()
 }
 
+/// `*a = plus(a, b, 1.0)` in place (a sum over the common length, as the zip of
+/// [`plus`]).
+fn accumulate(a: &mut Vec<f64>, b: &[f64]) {
+    if b.is_empty() {
+        return;
+    }
+    if a.is_empty() {
+        a.extend(b.iter().map(|y| 1.0 * y));
+        return;
+    }
+    a.truncate(b.len());
+    for (x, y) in a.iter_mut().zip(b) {
+        *x += 1.0 * y;
+    }
+}
+
+/// `plus(&scaled(a, sa), b, sb)` without the intermediate vector: the same products
+/// and sums, so the same numbers.
+fn scaled_plus(a: &[f64], sa: f64, b: &[f64], sb: f64) -> Vec<f64> {
+    if a.is_empty() || b.is_empty() {
+        return plus(&scaled(a, sa), b, sb);
+    }
+    a.iter().zip(b).map(|(x, y)| sa * x + sb * y).collect()
+}
+
 impl Jet2 {
     /// A constant.
     pub fn c(v: f64) -> Self {
@@ -73,6 +98,13 @@ impl Jet2 {
         }
     }
 
+    /// `*self = self.add(o)` in place: the same sums, without new vectors.
+    pub fn add_assign(&mut self, o: &Jet2) {
+        self.v += o.v;
+        accumulate(&mut self.g, &o.g);
+        accumulate(&mut self.h, &o.h);
+    }
+
     pub fn sub(&self, o: &Jet2) -> Jet2 {
         Jet2 {
             v: self.v - o.v,
@@ -100,11 +132,12 @@ impl Jet2 {
         if o.g.is_empty() {
             return self.scale(o.v);
         }
-        let g = plus(&scaled(&self.g, o.v), &o.g, self.v);
+        // a' b + a b' (in one pass: the products and sum of `plus(scaled(..))`).
+        let g = scaled_plus(&self.g, o.v, &o.g, self.v);
         let h = if self.h.is_empty() && o.h.is_empty() {
             Vec::new()
         } else {
-            let mut h = plus(&scaled(&self.h, o.v), &o.h, self.v);
+            let mut h = scaled_plus(&self.h, o.v, &o.h, self.v);
             if h.is_empty() {
                 h = vec![0.0; g.len() * g.len()];
             }
@@ -351,7 +384,7 @@ impl JMat {
                 if (a.v == 0.0 && a.g.is_empty()) || (b.v == 0.0 && b.g.is_empty()) {
                     continue;
                 }
-                s = s.add(&a.mul(b));
+                s.add_assign(&a.mul(b));
             }
             s
         })
