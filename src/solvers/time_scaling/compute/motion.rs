@@ -290,24 +290,45 @@ impl Motion<'_> {
     ) -> (f64, GridSample) {
         let piece = self.grid[k].piece;
         let lo = if k > 0 && self.grid[k - 1].piece == piece {
-            self.grid[k - 1].tau
+            k - 1
         } else {
-            self.grid[k].tau
+            k
         };
         let hi = if k + 1 < self.grid.len() && self.grid[k + 1].piece == piece {
-            self.grid[k + 1].tau
+            k + 1
         } else {
-            self.grid[k].tau
+            k
         };
-        let mut eval = |t: f64| self.value_at(piece, t, need, f);
-        let (t, v) = golden(lo, hi, &mut eval);
-        let s = self.at(piece, t).unwrap_or_else(|| self.grid[k].clone());
+        let (t_lo, t_hi) = (self.grid[lo].tau, self.grid[hi].tau);
+        let mut eval = |t: f64| match self.grid_twin(piece, t, [lo, hi]) {
+            Some(j) => f(&self.grid[j]),
+            None => self.value_at(piece, t, need, f),
+        };
+        let (t, v) = golden(t_lo, t_hi, &mut eval);
         let grid_v = f(&self.grid[k]);
         if grid_v <= v {
-            (grid_v, self.grid[k].clone())
-        } else {
-            (v, s)
+            return (grid_v, self.grid[k].clone());
         }
+        let s = match self.grid_twin(piece, t, [lo, hi]) {
+            Some(j) => self.grid[j].clone(),
+            None => self.at(piece, t).unwrap_or_else(|| self.grid[k].clone()),
+        };
+        (v, s)
+    }
+
+    /// The grid sample among `candidates` that a fresh sample at (piece, τ) would
+    /// repeat bit for bit: on a joint-space line a sample depends on (piece, τ) alone
+    /// (no inverse kinematics, no seed), and the grid's samples are finite, so `f` of it
+    /// is what [`Motion::value_at`] would give. `None` on a Cartesian path (its samples
+    /// depend on the seed) or at another instant.
+    fn grid_twin(&self, piece: usize, tau: f64, candidates: [usize; 2]) -> Option<usize> {
+        if !matches!(self.sampler.geometry, Geometry::Joint { .. }) {
+            return None;
+        }
+        candidates.into_iter().find(|&j| {
+            let g = &self.grid[j];
+            g.piece == piece && g.tau.to_bits() == tau.to_bits()
+        })
     }
 
     /// The minimum of `f` over the motion: the grid's local minima (a plateau counts
@@ -523,6 +544,36 @@ impl<'m> Motion<'m> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// What [`Motion::refine`] relies on to reuse grid samples: on a joint-space line a
+    /// fresh sample at a grid instant is the grid's sample, bit for bit, in every part
+    /// an objective may read.
+    #[test]
+    fn a_grid_instant_resamples_to_the_grid_sample_bit_for_bit() {
+        use crate::solvers::time_scaling::input::{self, Case};
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/apr2023_ex6.toml");
+        let problem = crate::problem::load(std::path::Path::new(path)).expect("shipped");
+        let env = crate::problem::Env::new(&problem, &|_| 1.0).expect("numbers");
+        let inp = input::read(&env).expect("input");
+        let Case::Shaped { shape, samples, .. } = inp.case else {
+            panic!("a fixed shape");
+        };
+        let (q0, dq) = (inp.q0.clone(), &inp.q1 - &inp.q0);
+        let geometry = Geometry::Joint { q0, dq };
+        let mut m = Motion::new(&inp.model, shape, geometry, samples, &inp.q0, &inp.q1)
+            .expect("a motion");
+        let all = |s: &GridSample| s.torque(0, 0.7) * 3.0 + s.torque(1, 0.7);
+        let gravity = |s: &GridSample| s.gravity[0] * 3.0 - s.gravity[1];
+        for k in [0, 1, m.grid.len() / 2, m.grid.len() - 1] {
+            let (piece, tau) = (m.grid[k].piece, m.grid[k].tau);
+            let fresh = m.at(piece, tau).expect("on the path");
+            assert_eq!(format!("{fresh:?}"), format!("{:?}", m.grid[k]), "k = {k}");
+            let g = &m.grid[k];
+            let (want_all, want_g) = (all(g).to_bits(), gravity(g).to_bits());
+            assert_eq!(m.value_at(piece, tau, Need::All, &all).to_bits(), want_all);
+            assert_eq!(m.value_at(piece, tau, Need::Gravity, &gravity).to_bits(), want_g);
+        }
+    }
 
     #[test]
     fn x_bound_picks_the_side_of_the_bound() {
