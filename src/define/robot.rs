@@ -21,6 +21,7 @@
 
 use std::cell::OnceCell;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::rc::Rc;
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
@@ -326,12 +327,19 @@ impl ChainShape {
 /// derivative and no J̇ never derives it).
 pub struct LazyChain<'a> {
     pub shape: ChainShape,
-    build: Box<dyn Fn() -> Result<Chain, String> + 'a>,
-    cell: OnceCell<Result<Chain, String>>,
+    build: Box<dyn Fn() -> Result<Rc<Chain>, String> + 'a>,
+    cell: OnceCell<Result<Rc<Chain>, String>>,
 }
 
 impl<'a> LazyChain<'a> {
     pub fn new(shape: ChainShape, build: impl Fn() -> Result<Chain, String> + 'a) -> Self {
+        LazyChain::shared(shape, move || build().map(Rc::new))
+    }
+
+    /// A chain derived on first use by `build`, which may hand out a chain shared with
+    /// other evaluations of the same file (its Lagrangian model, derived on first use,
+    /// shared with it).
+    pub fn shared(shape: ChainShape, build: impl Fn() -> Result<Rc<Chain>, String> + 'a) -> Self {
         LazyChain {
             shape,
             build: Box::new(build),
@@ -342,7 +350,7 @@ impl<'a> LazyChain<'a> {
     /// An already derived chain.
     pub fn ready(shape: ChainShape, chain: Chain) -> Self {
         let cell = OnceCell::new();
-        let _ = cell.set(Ok(chain));
+        let _ = cell.set(Ok(Rc::new(chain)));
         LazyChain {
             shape,
             build: Box::new(|| Err("unreachable".into())),
@@ -351,10 +359,10 @@ impl<'a> LazyChain<'a> {
     }
 
     fn get(&self) -> Result<&Chain, String> {
-        self.cell
-            .get_or_init(|| (self.build)())
-            .as_ref()
-            .map_err(Clone::clone)
+        match self.cell.get_or_init(|| (self.build)()) {
+            Ok(c) => Ok(c),
+            Err(e) => Err(e.clone()),
+        }
     }
 }
 

@@ -14,11 +14,13 @@
 pub mod input;
 pub mod report;
 
+use std::cell::RefCell;
 use std::collections::HashMap;
+use std::rc::Rc;
 
 use nalgebra::DVector;
 
-use crate::define::robot::{Fast, LazyChain, Robot};
+use crate::define::robot::{Chain, Fast, LazyChain, Robot};
 use crate::define::{Builtins, DefineError, Evaluation, Program};
 use crate::error::InputError;
 use crate::problem::{Env, Problem};
@@ -35,12 +37,7 @@ pub fn numeric(env: &Env) -> anyhow::Result<Report> {
         Some(r) => Some(crate::problem::robot::build(env, r)?),
         None => None,
     };
-    let lazy = shape(problem).map(|s| {
-        LazyChain::new(s, move || match chain(problem) {
-            Ok(c) => c.ok_or_else(|| "no [robot]".to_string()),
-            Err(e) => Err(e.to_string()),
-        })
-    });
+    let lazy = shape(problem).map(|s| LazyChain::shared(s, move || shared_chain(problem)));
     let n = lazy.as_ref().map_or(0, |c| c.shape.n);
     let fast = |v: &HashMap<Var, f64>| {
         let m = model.as_ref()?;
@@ -62,6 +59,34 @@ pub fn numeric(env: &Env) -> anyhow::Result<Report> {
     Ok(Report {
         sections: vec![s],
         ..Default::default()
+    })
+}
+
+thread_local! {
+    /// The exact chain of the last file evaluated numerically on this thread, with the
+    /// file's name and text it was derived from: the parametric driver runs [`numeric`]
+    /// at many points of the symbols, and the chain (its Lagrangian model derived on
+    /// first use, inside it) depends on the file alone, so it is derived once per file.
+    static LAST_CHAIN: RefCell<Option<(String, String, ChainResult)>> = const { RefCell::new(None) };
+}
+
+type ChainResult = Result<Rc<Chain>, String>;
+
+/// The exact chain of `problem` ([`chain`]), derived once per file and thread.
+fn shared_chain(problem: &Problem) -> ChainResult {
+    LAST_CHAIN.with(|last| {
+        if let Some((file, text, r)) = &*last.borrow() {
+            if *file == problem.file && *text == problem.text {
+                return r.clone();
+            }
+        }
+        let r = match chain(problem) {
+            Ok(c) => c.map(Rc::new).ok_or_else(|| "no [robot]".to_string()),
+            Err(e) => Err(e.to_string()),
+        };
+        let key = (problem.file.clone(), problem.text.clone());
+        *last.borrow_mut() = Some((key.0, key.1, r.clone()));
+        r
     })
 }
 
@@ -148,4 +173,43 @@ fn run(
     let prog = Program::compile(&table.defs, &robots[0], &table.states).map_err(fail)?;
     let models: Vec<&dyn Builtins> = robots.iter().map(|r| r as &dyn Builtins).collect();
     prog.evaluate(&models).map_err(fail)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn problem(text: &str) -> Problem {
+        crate::problem::parse_str("chain.toml", text).expect("a problem")
+    }
+
+    const TWO_R: &str = r#"
+title = "2R"
+solver = "evaluate"
+[symbols]
+l1 = { description = "length" }
+[robot]
+type = "planar"
+gravity = [0, -9.81]
+links = [{ joint = "R", length = "l1", mass = 1 }, { joint = "R", length = 1, mass = 1 }]
+[configuration]
+q = [0.1, 0.2]
+[define]
+J2 = "J"
+"#;
+
+    #[test]
+    fn the_chain_is_derived_once_per_file_and_thread() {
+        let a = problem(TWO_R);
+        let first = shared_chain(&a).expect("a chain");
+        let again = shared_chain(&problem(TWO_R)).expect("a chain");
+        assert!(
+            Rc::ptr_eq(&first, &again),
+            "same file, same text: one chain"
+        );
+        let other = problem(&TWO_R.replace("length = 1,", "length = 2,"));
+        let changed = shared_chain(&other).expect("a chain");
+        assert!(!Rc::ptr_eq(&first, &changed), "another text: derived again");
+        assert!(Rc::ptr_eq(&changed, &shared_chain(&other).unwrap()));
+    }
 }
