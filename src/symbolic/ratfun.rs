@@ -131,7 +131,9 @@ impl std::ops::Mul for &RatFun {
     /// divides the other.
     fn mul(self, o: &RatFun) -> RatFun {
         if is_one(&self.den) && is_one(&o.den) {
-            return normalise(&self.num * &o.num, Expr::one());
+            let scaled =
+                constant_times(&self.num, &o.num).or_else(|| constant_times(&o.num, &self.num));
+            return normalise(scaled.unwrap_or_else(|| &self.num * &o.num), Expr::one());
         }
         let cross = |n: &Expr, d: &Expr| {
             if is_one(d) {
@@ -159,6 +161,18 @@ impl std::ops::Neg for &RatFun {
             den: self.den.clone(),
         }
     }
+}
+
+/// `c · e` for an exact non-zero constant c and an e without floating-point
+/// coefficients, by scaling e's coefficients: the product `c · e` term by term (each
+/// coefficient the exact product, no term cancels, no key changes), without sorting
+/// the products again. `None` when c is not such a constant.
+fn constant_times(c: &Expr, e: &Expr) -> Option<Expr> {
+    if c.len() != 1 || !c.is_constant() {
+        return None;
+    }
+    let k = c.as_constant()?;
+    (!k.is_float() && !k.is_zero() && !e.has_float()).then(|| e.scale(&k))
 }
 
 /// `e = 1` without building a constant to compare with.
@@ -295,6 +309,26 @@ mod tests {
 
     fn ex(s: &str) -> Expr {
         parse_expr(s, &Symbols::default()).unwrap()
+    }
+
+    #[test]
+    fn a_constant_factor_scales_as_the_full_product_does() {
+        let polys = [
+            "x^2*cos(q1) - 3/7*y + 1",
+            "sin(q1 + q2)*x - cos(2*q1)",
+            "5",
+            "-x",
+        ];
+        for c in ["1", "-1", "2/3", "-7", "12345678901234567890123/3"] {
+            for p in polys {
+                let (a, b) = (RatFun::from(ex(c)), RatFun::from(ex(p)));
+                let full = RatFun::from(ex(c).mul_expr(&ex(p)));
+                for got in [&a * &b, &b * &a] {
+                    assert_eq!(got, full, "{c} · {p}");
+                    assert_eq!(format!("{got:?}"), format!("{full:?}"), "{c} · {p}");
+                }
+            }
+        }
     }
 
     fn rf(n: &str, d: &str) -> RatFun {
