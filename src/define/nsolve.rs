@@ -105,8 +105,12 @@ pub(crate) struct CompileCache(
     RefCell<Vec<(CacheKey, Rc<Compiled>)>>,
     /// The jets of exact definitions by (entry, state): `Some` for a definition without
     /// variables (constant jets, the same at every trial point), `None` for one with.
-    RefCell<Vec<((usize, usize), Option<JMat>)>>,
+    RefCell<Vec<ConstantJets>>,
 );
+
+/// (entry, state) and the constant jets of that exact definition (`None`: it has
+/// variables).
+type ConstantJets = ((usize, usize), Option<JMat>);
 
 impl CompileCache {
     fn find(

@@ -560,8 +560,8 @@ mod tests {
         };
         let (q0, dq) = (inp.q0.clone(), &inp.q1 - &inp.q0);
         let geometry = Geometry::Joint { q0, dq };
-        let mut m = Motion::new(&inp.model, shape, geometry, samples, &inp.q0, &inp.q1)
-            .expect("a motion");
+        let mut m =
+            Motion::new(&inp.model, shape, geometry, samples, &inp.q0, &inp.q1).expect("a motion");
         let all = |s: &GridSample| s.torque(0, 0.7) * 3.0 + s.torque(1, 0.7);
         let gravity = |s: &GridSample| s.gravity[0] * 3.0 - s.gravity[1];
         for k in [0, 1, m.grid.len() / 2, m.grid.len() - 1] {
@@ -571,7 +571,10 @@ mod tests {
             let g = &m.grid[k];
             let (want_all, want_g) = (all(g).to_bits(), gravity(g).to_bits());
             assert_eq!(m.value_at(piece, tau, Need::All, &all).to_bits(), want_all);
-            assert_eq!(m.value_at(piece, tau, Need::Gravity, &gravity).to_bits(), want_g);
+            assert_eq!(
+                m.value_at(piece, tau, Need::Gravity, &gravity).to_bits(),
+                want_g
+            );
         }
     }
 
