@@ -389,6 +389,9 @@ pub fn validate(report: &Report, exps: &[Expectation], file: &str) -> Result<(),
     };
     for e in exps {
         let Some(item) = report.item(&e.path) else {
+            if not_computed(report, &e.path).is_some() {
+                continue; // the check fails with the section's message
+            }
             return Err(unknown_path(report, &e.path, &err));
         };
         if e.span.is_some() && !matches!(item.value, Value::ExprVector(_)) {
@@ -419,6 +422,17 @@ pub fn validate(report: &Report, exps: &[Expectation], file: &str) -> Result<(),
         }
     }
     Ok(())
+}
+
+/// The message of the section a path names when its stage was not computed
+/// ([`crate::report::Section::not_computed`]).
+fn not_computed<'r>(report: &'r Report, path: &str) -> Option<&'r str> {
+    let (sec, _) = path.split_once('.')?;
+    report
+        .sections
+        .iter()
+        .find(|s| s.id == sec)?
+        .not_computed_message()
 }
 
 /// The error for an expectation path that names no result.
@@ -538,6 +552,10 @@ fn check_one(
     };
     let Some(item) = report.item(&e.path) else {
         row.computed = "—".into();
+        if let Some(why) = not_computed(report, &e.path) {
+            row.note = Some(why.to_string());
+            return row;
+        }
         let known: Vec<String> = report.items().map(|(p, _)| p).collect();
         row.note = Some(format!(
             "no result `{}` (results: {})",

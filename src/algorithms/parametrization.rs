@@ -28,6 +28,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops over Y's rows and columns
 
+use crate::symbolic::expr::Key;
 use crate::symbolic::linalg::det;
 use crate::symbolic::ratfun::{exact_div, RatFun};
 use crate::symbolic::{Budget, Expr, Harmonic, Monomial, Number, SymbolicError, Var};
@@ -75,12 +76,12 @@ impl Split<'_> {
     }
 }
 
-/// A candidate: entry i, the q-part `outer`, the dynamic part `inner` of its parameter
-/// polynomial.
+/// A candidate: entry i, the q-part `outer`, the dynamic part of its parameter
+/// polynomial (`inner`, an index into [`Candidates::inners`]).
 struct Cand {
     entry: usize,
     outer: Expr,
-    inner: Expr,
+    inner: usize,
 }
 
 /// Splits `p` (a polynomial in parameters) into its normalized dynamic shape:
@@ -246,17 +247,38 @@ pub fn parametrize(
     split: &Split,
     budget: &Budget,
 ) -> Result<Parametrization, SymbolicError> {
+    let over_known = candidates(entries, split, true);
     for seed in 0..3 {
-        if let Some(p) = attempt(entries, split, seed, true, budget)? {
-            return Ok(p);
+        if let Some(found) = attempt(entries, &over_known, split, seed, budget)? {
+            return Ok(found.with(over_known.rest, true));
         }
     }
-    if let Some(p) = attempt_reduced(entries, split, budget)? {
-        return Ok(p);
+    if let Some(found) = attempt_reduced(entries, &over_known, split, budget)? {
+        return Ok(found.with(over_known.rest, true));
     }
-    attempt(entries, split, 0, false, budget)?.ok_or_else(|| {
+    let over_q = candidates(entries, split, false);
+    let found = attempt(entries, &over_q, split, 0, budget)?.ok_or_else(|| {
         SymbolicError::new("the terms could not be written as Y a (the exact check failed)")
-    })
+    })?;
+    Ok(found.with(over_q.rest, false))
+}
+
+/// A basis and its regressor, verified (`Y a + rest = f`).
+struct Found {
+    coefficients: Vec<Expr>,
+    y: Vec<Vec<Expr>>,
+}
+
+impl Found {
+    fn with(self, rest: Vec<Expr>, over_known: bool) -> Parametrization {
+        Parametrization {
+            coefficients: self.coefficients,
+            y: self.y,
+            rest,
+            verified: true,
+            over_known,
+        }
+    }
 }
 
 /// [`parametrize`] with the symbols `known` in Y and every other symbol a dynamic
@@ -275,9 +297,29 @@ pub fn parametrize_with_known(
     parametrize(entries, &split, budget)
 }
 
+/// The candidates of every entry, their distinct parameter polynomials (in order of
+/// first appearance) and normalized shapes, and the parts free of dynamic parameters:
+/// computed once for the attempts of one parametrization.
+struct Candidates {
+    cands: Vec<Cand>,
+    inners: Vec<Expr>,
+    /// The distinct normalized shapes of `inners` in order of first appearance, and
+    /// whether each mixes several known monomials ([`normalize`]).
+    shapes: Vec<(Expr, bool)>,
+    rest: Vec<Expr>,
+}
+
 /// The candidates of every entry and the parts free of dynamic parameters. Over Q
 /// (`over_known` false) the known symbols go to the outer part.
-fn candidates(entries: &[Expr], split: &Split, over_known: bool) -> (Vec<Cand>, Vec<Expr>) {
+///
+/// A term belongs to `rest` exactly when its monomial has no dynamic parameter, so the
+/// entry is first partitioned term by term ([`dynamic_part`]: for numeric data the whole
+/// entry is `rest` and nothing is split); only the dynamic terms are grouped by their
+/// outer part. The groups, their order and `rest` are those of splitting the whole
+/// entry and then each inner part (a group with no dynamic term gives no candidate,
+/// and `outer · free` is the free terms themselves: `outer` has coefficient 1 and the
+/// harmonic of the group, `free` none).
+fn candidates(entries: &[Expr], split: &Split, over_known: bool) -> Candidates {
     let inner_var = |v: Var| {
         if over_known {
             v.is_param()
@@ -286,56 +328,89 @@ fn candidates(entries: &[Expr], split: &Split, over_known: bool) -> (Vec<Cand>, 
         }
     };
     let mut cands = Vec::new();
-    let mut rest = vec![Expr::zero(); entries.len()];
+    let mut ids: HashMap<Expr, usize> = HashMap::new();
+    let mut rest = Vec::with_capacity(entries.len());
     for (i, e) in entries.iter().enumerate() {
-        let mut parts = e.split(inner_var);
+        let (dynamic, free) = dynamic_part(e, split);
+        rest.push(free);
+        if dynamic.is_zero() {
+            continue;
+        }
+        let mut parts = dynamic.split(inner_var);
         // Constant functions of q first, then by degree, then display order: the
         // coefficients are numbered by first appearance, as the course numbers them.
-        let key = |o: &Expr| o.terms().next().map(|(k, _)| k.clone()).expect("one term");
-        let rank = |o: &Expr| {
-            let (m, h) = key(o);
-            let deg: u32 = m
+        parts.sort_by_cached_key(|(outer, _)| {
+            let key = outer.terms().next().map(|(k, _)| k).expect("one term");
+            let deg: u32 = key
+                .0
                 .factors()
                 .iter()
                 .filter(|f| f.0.joint_q().is_some())
                 .map(|f| f.1)
                 .sum();
-            (h != Harmonic::One, deg)
-        };
-        parts.sort_by(|a, b| {
-            rank(&a.0)
-                .cmp(&rank(&b.0))
-                .then_with(|| crate::symbolic::order::term_order(&key(&a.0), &key(&b.0)))
+            let rank = (key.1 != Harmonic::One, deg);
+            (rank, crate::symbolic::order::term_key(key))
         });
         for (outer, inner) in parts {
-            let (dynamic, free) = dynamic_part(&inner, split);
-            if !free.is_zero() {
-                rest[i] += &outer * &free;
-            }
-            if !dynamic.is_zero() {
-                cands.push(Cand {
-                    entry: i,
-                    outer,
-                    inner: dynamic,
-                });
-            }
+            let next = ids.len();
+            let inner = *ids.entry(inner).or_insert(next);
+            cands.push(Cand {
+                entry: i,
+                outer,
+                inner,
+            });
         }
     }
-    (cands, rest)
+    let mut inners = vec![Expr::zero(); ids.len()];
+    for (e, k) in ids {
+        inners[k] = e;
+    }
+    let shapes = distinct_shapes(&inners, split);
+    Candidates {
+        cands,
+        inners,
+        shapes,
+        rest,
+    }
 }
 
-/// `p = dynamic + free`: the terms with a dynamic parameter, and the others.
-fn dynamic_part(p: &Expr, split: &Split) -> (Expr, Expr) {
-    let (mut dynamic, mut free) = (Expr::zero(), Expr::zero());
-    for ((m, h), c) in p.terms() {
-        let t = Expr::term(c.clone(), m.clone(), h.clone());
-        if split.has_dynamic(m) {
-            dynamic += t;
-        } else {
-            free += t;
+/// The distinct normalized shapes of `inners`, in order of first appearance (the order
+/// of the candidates: `inners` are numbered by first appearance).
+fn distinct_shapes(inners: &[Expr], split: &Split) -> Vec<(Expr, bool)> {
+    let mut seen: std::collections::HashSet<Expr> = Default::default();
+    let mut shapes = Vec::new();
+    for inner in inners {
+        let (b, mixed) = normalize(inner, split);
+        if seen.insert(b.clone()) {
+            shapes.push((b, mixed));
         }
     }
-    (dynamic, free)
+    shapes
+}
+
+/// `p = dynamic + free`: the terms with a dynamic parameter, and the others (the
+/// coefficients unchanged).
+fn dynamic_part(p: &Expr, split: &Split) -> (Expr, Expr) {
+    let dynamic_terms = p.terms.keys().filter(|(m, _)| split.has_dynamic(m)).count();
+    if dynamic_terms == 0 {
+        return (Expr::zero(), p.clone()); // numeric data: the whole entry
+    }
+    if dynamic_terms == p.len() {
+        return (p.clone(), Expr::zero());
+    }
+    let (dynamic, free): (Vec<_>, Vec<_>) = p
+        .terms
+        .iter()
+        .map(|(k, c)| (k.clone(), c.clone()))
+        .partition(|((m, _), _)| split.has_dynamic(m));
+    (
+        Expr {
+            terms: dynamic.into_iter().collect(),
+        },
+        Expr {
+            terms: free.into_iter().collect(),
+        },
+    )
 }
 
 /// The chosen basis: the shapes in order of first appearance and the echelon form of
@@ -345,25 +420,14 @@ struct Basis {
     echelon: Echelon<Monomial>,
 }
 
-/// Distinct normalized shapes in order of first appearance; the basis is picked
-/// greedily in order of simplicity and then renumbered by first appearance.
+/// The basis among the distinct normalized `shapes` (in order of first appearance):
+/// picked greedily in order of simplicity and then renumbered by first appearance.
 fn choose_basis(
-    cands: &[Cand],
+    shapes: &[(Expr, bool)],
     split: &Split,
     point: &Point,
     budget: &Budget,
 ) -> Result<Basis, SymbolicError> {
-    let mut shapes: Vec<(Expr, bool)> = Vec::new();
-    let mut seen: std::collections::HashSet<&Expr> = Default::default();
-    let mut normalized = Vec::new();
-    for c in cands {
-        normalized.push(normalize(&c.inner, split));
-    }
-    for (b, mixed) in &normalized {
-        if seen.insert(b) {
-            shapes.push((b.clone(), *mixed));
-        }
-    }
     let mut order: Vec<usize> = (0..shapes.len()).collect();
     order.sort_by_key(|&k| (shapes[k].1, shapes[k].0.len(), k));
     let mut probe = Echelon::new();
@@ -384,49 +448,68 @@ fn choose_basis(
     })
 }
 
+/// The greedy basis at the test point number `seed` and the regressor by
+/// [`express`]; None when some λ is not a polynomial or the check fails.
 fn attempt(
     entries: &[Expr],
+    cands: &Candidates,
     split: &Split,
     seed: i64,
-    over_known: bool,
     budget: &Budget,
-) -> Result<Option<Parametrization>, SymbolicError> {
+) -> Result<Option<Found>, SymbolicError> {
     let point = Point::new(split.known, seed);
-    let (cands, rest) = candidates(entries, split, over_known);
-    let basis = choose_basis(&cands, split, &point, budget)?;
-    let n = entries.len();
-    let p = basis.shapes.len();
-    let mut y = vec![vec![Expr::zero(); p]; n];
-    let mut cache: HashMap<&Expr, Vec<(usize, Expr)>> = HashMap::new();
-    for c in &cands {
-        if !cache.contains_key(&c.inner) {
-            match express(&c.inner, &basis, split, &point, budget)? {
-                Some(l) => cache.insert(&c.inner, l),
+    let basis = choose_basis(&cands.shapes, split, &point, budget)?;
+    let mut y = Regressor::new(entries.len(), basis.shapes.len());
+    // λ of each distinct inner, in order of first need (as the candidates come).
+    let mut cache: Vec<Option<Vec<(usize, Expr)>>> = vec![None; cands.inners.len()];
+    for c in &cands.cands {
+        if cache[c.inner].is_none() {
+            match express(&cands.inners[c.inner], &basis, split, &point, budget)? {
+                Some(l) => cache[c.inner] = Some(l),
                 None => return Ok(None),
             };
         }
-        for (k, l) in &cache[&c.inner] {
-            y[c.entry][*k] += c.outer.mul_within(l, budget)?;
+        for (k, l) in cache[c.inner].as_ref().expect("just computed") {
+            y.add(c.entry, *k, c.outer.mul_within(l, budget)?);
         }
     }
-    for i in 0..n {
-        let mut total = rest[i].clone();
-        for k in 0..p {
-            total += y[i][k].mul_within(&basis.shapes[k], budget)?;
-        }
-        if !same(&total, &entries[i]) {
-            return Ok(None);
-        }
+    let y = y.finish();
+    if !spans(entries, &cands.rest, &y, &basis.shapes, budget)? {
+        return Ok(None);
     }
     // Independence is exact at the test point (the echelon form kept only independent
     // vectors); spanning is the verified identity.
-    Ok(Some(Parametrization {
+    Ok(Some(Found {
         coefficients: basis.shapes,
         y,
-        rest,
-        verified: true,
-        over_known,
     }))
+}
+
+/// Y being summed: the terms added to each entry, in order, collected at the end by
+/// [`Expr::from_terms`] (the same sums, in the same order, as adding each product to
+/// the entry in turn, without re-merging a growing entry for every candidate).
+struct Regressor {
+    terms: Vec<Vec<Vec<(Key, Number)>>>,
+}
+
+impl Regressor {
+    fn new(rows: usize, cols: usize) -> Self {
+        Regressor {
+            terms: vec![vec![Vec::new(); cols]; rows],
+        }
+    }
+
+    /// `Y[i][k] += x`.
+    fn add(&mut self, i: usize, k: usize, x: Expr) {
+        self.terms[i][k].extend(x.terms);
+    }
+
+    fn finish(self) -> Vec<Vec<Expr>> {
+        self.terms
+            .into_iter()
+            .map(|row| row.into_iter().map(Expr::from_terms).collect())
+            .collect()
+    }
 }
 
 /// Writes `p = Σ λ_k basis_k` with λ ∈ Q[known], or None (not in the span at the
@@ -462,9 +545,43 @@ fn express(
     cramer(p, &involved, basis, split, point, budget)
 }
 
+/// `Y a + rest = f`, entry by entry ([`same`]); an entry without any term of Y is
+/// compared with its `rest` as it is (numeric data: `rest` is the whole entry).
+fn spans(
+    entries: &[Expr],
+    rest: &[Expr],
+    y: &[Vec<Expr>],
+    coefficients: &[Expr],
+    budget: &Budget,
+) -> Result<bool, SymbolicError> {
+    for (i, f) in entries.iter().enumerate() {
+        if y[i].iter().all(Expr::is_zero) {
+            if !same(&rest[i], f) {
+                return Ok(false);
+            }
+            continue;
+        }
+        // rest + Σ_k Y_ik a_k, summed in this order by one collection.
+        let mut terms: Vec<(Key, Number)> = rest[i]
+            .terms()
+            .map(|(k, c)| (k.clone(), c.clone()))
+            .collect();
+        for (yk, a) in y[i].iter().zip(coefficients) {
+            terms.extend(yk.mul_within(a, budget)?.terms);
+        }
+        if !same(&Expr::from_terms(terms), f) {
+            return Ok(false);
+        }
+    }
+    Ok(true)
+}
+
 /// `a = b`: exactly for exact coefficients; for floating ones, every coefficient of
 /// a − b [negligible](negligible) against the largest of a and b.
 fn same(a: &Expr, b: &Expr) -> bool {
+    if a == b {
+        return true;
+    }
     let scale = magnitude(a.terms().chain(b.terms()).map(|(_, c)| c));
     (a - b).terms().all(|(_, c)| negligible(c, scale))
 }
@@ -654,12 +771,12 @@ fn reduce_over_known(
 /// reduced row is not polynomial or the exact check fails.
 fn attempt_reduced(
     entries: &[Expr],
+    cands: &Candidates,
     split: &Split,
     budget: &Budget,
-) -> Result<Option<Parametrization>, SymbolicError> {
+) -> Result<Option<Found>, SymbolicError> {
     let point = Point::new(split.known, 0);
-    let (cands, rest) = candidates(entries, split, true);
-    let basis = choose_basis(&cands, split, &point, budget)?;
+    let basis = choose_basis(&cands.shapes, split, &point, budget)?;
     let vecs: Vec<PolyVec> = basis.shapes.iter().map(|b| poly_vector(b, split)).collect();
     if vecs.iter().flat_map(|v| v.values()).any(Expr::has_float) {
         return Ok(None); // floating zero tests: the greedy basis or the fallback over Q
@@ -675,32 +792,20 @@ fn attempt_reduced(
                 .fold(Expr::zero(), |acc, (m, e)| acc + e.mul_monomial(m))
         })
         .collect();
-    let p = coefficients.len();
-    let mut y = vec![vec![Expr::zero(); p]; entries.len()];
-    for c in &cands {
-        let pv = poly_vector(&c.inner, split);
+    let mut y = Regressor::new(entries.len(), coefficients.len());
+    let pvs: Vec<PolyVec> = cands.inners.iter().map(|e| poly_vector(e, split)).collect();
+    for c in &cands.cands {
         for (k, m) in reduced.pivots.iter().enumerate() {
-            if let Some(l) = pv.get(m) {
-                y[c.entry][k] += c.outer.mul_within(l, budget)?;
+            if let Some(l) = pvs[c.inner].get(m) {
+                y.add(c.entry, k, c.outer.mul_within(l, budget)?);
             }
         }
     }
-    for i in 0..entries.len() {
-        let mut total = rest[i].clone();
-        for k in 0..p {
-            total += y[i][k].mul_within(&coefficients[k], budget)?;
-        }
-        if !same(&total, &entries[i]) {
-            return Ok(None);
-        }
+    let y = y.finish();
+    if !spans(entries, &cands.rest, &y, &coefficients, budget)? {
+        return Ok(None);
     }
-    Ok(Some(Parametrization {
-        coefficients,
-        y,
-        rest,
-        verified: true,
-        over_known: true,
-    }))
+    Ok(Some(Found { coefficients, y }))
 }
 
 #[cfg(test)]

@@ -34,4 +34,11 @@ pub struct DynamicModelSection {
     pub inertia: Option<NumMat>,
     /// Factorizations S(q, q̇) to test, by name: S q̇ = c and Ṁ − 2S skew-symmetric.
     pub factorizations: Option<Spanned<BTreeMap<String, NumMat>>>,
+    /// The work allowance of the linear parametrizations (term products and elimination
+    /// steps, default 20 000 000): past it the model is still reported and the section
+    /// says the parametrizations were not computed.
+    pub parametrization_budget: Option<Spanned<i64>>,
+    /// The work allowance of the elimination of g(q) = 0 (default 2 000 000),
+    /// with the same behaviour.
+    pub equilibria_budget: Option<Spanned<i64>>,
 }

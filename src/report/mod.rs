@@ -265,6 +265,31 @@ impl Section {
         }
     }
 
+    /// A section whose stage ended before its result (over its work allowance): one
+    /// text item `error` = "not computed: `why`"; an `[expect]` of the section fails
+    /// with that message.
+    pub fn not_computed(id: &str, title: &str, why: &str) -> Self {
+        let mut s = Section::new(id, title);
+        s.push(
+            "error",
+            "status",
+            Value::Text(format!("not computed: {why}")),
+        );
+        s
+    }
+
+    /// The message of a section made by [`Section::not_computed`].
+    pub fn not_computed_message(&self) -> Option<&str> {
+        match self.items.as_slice() {
+            [Item {
+                key,
+                value: Value::Text(t),
+                ..
+            }] if key == "error" && t.starts_with("not computed: ") => Some(t),
+            _ => None,
+        }
+    }
+
     /// Adds an item without factor or unit.
     pub fn push(&mut self, key: &str, label: &str, value: Value) -> &mut Item {
         self.items.push(Item {

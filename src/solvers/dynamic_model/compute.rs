@@ -7,26 +7,56 @@
 //! - the minimal linear parametrizations M q̈ = Y_M a_M, g = Y_g a_g, τ = Y a;
 //! - the open-loop equilibria g(q) = 0 (exact, or numeric with the symbols' values).
 //!
-//! A stage that exceeds its allowance returns [`Failure`], naming the stage.
+//! The derivation past its allowance returns [`Failure`], naming the stage; a later
+//! stage (parametrizations, equilibria) past its allowance keeps the model: its result
+//! is the message ([`Stage`]), the report says the section was not computed. An
+//! interrupt (Ctrl-C) ends the run in every stage.
 
 use super::equilibria::{self, Equilibria, Joints, Mode};
 use super::given::{leading_minors, positive_definite, InertiaVerdict};
-use super::input::{Factorization, GivenInput, RobotInput};
+use super::input::{Factorization, GivenInput, ModelOptions, RobotInput};
 use crate::algorithms::lagrange::{self, Model};
 use crate::algorithms::parametrization::{self, Parametrization};
 use crate::symbolic::sign::Assumptions;
-use crate::symbolic::{Budget, Expr, SymbolicError, Var};
+use crate::symbolic::{interrupt, Budget, Expr, SymbolicError, Var};
 use std::collections::{BTreeSet, HashMap};
 
-/// What ran out of its allowance.
+/// What ended the run: the derivation over its allowance, or an interrupt.
 #[derive(Debug)]
 pub enum Failure {
     /// The Lagrangian derivation.
     Model(SymbolicError),
-    /// A linear parametrization.
+    /// A linear parametrization (interrupted).
     Parametrization(SymbolicError),
-    /// The elimination of g(q) = 0.
+    /// The elimination of g(q) = 0 (interrupted).
     Equilibria(SymbolicError),
+}
+
+/// The result of a stage after the derivation: `Err` holds the message of the allowance
+/// that ended it (the stage named, how far it got, what to change).
+pub type Stage<T> = Result<T, String>;
+
+/// What to change when the parametrization is too large.
+pub(super) const PARAMETRIZATION_HINT: &str =
+    "raise `parametrization_budget` in [dynamic_model], give \
+     some symbols numbers (write the value in [robot]), or set `parametrization = false`";
+
+/// What to change when the equilibria are too large to eliminate.
+pub(super) const EQUILIBRIA_HINT: &str = "raise `equilibria_budget` in [dynamic_model], give the \
+     symbols values of moderate size (rescale the units), or set `equilibria = false`";
+
+/// A later stage's result kept as a [`Stage`] (the message with `hint`), except an
+/// interrupt, which ends the run as `wrap` of the error.
+fn kept<T>(
+    r: Result<T, SymbolicError>,
+    hint: &str,
+    wrap: fn(SymbolicError) -> Failure,
+) -> Result<Stage<T>, Failure> {
+    match r {
+        Ok(x) => Ok(Ok(x)),
+        Err(e) if interrupt::requested() => Err(wrap(e)),
+        Err(e) => Ok(Err(format!("{}; {hint}", e.message))),
+    }
 }
 
 /// The three parametrizations: M q̈ = Y_M a_M, g = Y_g a_g, τ = Y a.
@@ -53,8 +83,8 @@ pub struct Output {
     pub factorizations: Option<Vec<Checked>>,
     /// A given M(q): can it be an inertia matrix?
     pub definiteness: Option<Inertia>,
-    pub parametrizations: Option<Parametrizations>,
-    pub equilibria: Option<OpenLoopEquilibria>,
+    pub parametrizations: Option<Stage<Parametrizations>>,
+    pub equilibria: Option<Stage<OpenLoopEquilibria>>,
 }
 
 /// A given factorization S(q, q̇), checked: S q̇ = c and Ṁ − 2S skew-symmetric.
@@ -81,7 +111,8 @@ pub fn robot(input: &RobotInput) -> Result<Output, Failure> {
     let (model, floating) = lagrange::derive(&mut chain).map_err(Failure::Model)?;
     let tau = generalized_forces(&model, input.friction.as_deref());
     let parametrizations = if input.options.parametrization {
-        Some(parametrize(&model, &tau, &input.known)?)
+        let p = parametrize(&model, &tau, &input.known, &input.options);
+        Some(kept(p, PARAMETRIZATION_HINT, Failure::Parametrization)?)
     } else {
         None
     };
@@ -90,7 +121,8 @@ pub fn robot(input: &RobotInput) -> Result<Output, Failure> {
             revolute: &input.revolute,
             limits: &input.limits,
         };
-        Some(equilibria(&model, &joints, &input.values)?)
+        let e = equilibria(&model, &joints, &input.values, &input.options);
+        Some(kept(e, EQUILIBRIA_HINT, Failure::Equilibria)?)
     } else {
         None
     };
@@ -111,7 +143,8 @@ pub fn given(input: &GivenInput) -> Result<Output, Failure> {
     let model = lagrange::from_inertia(input.m.clone(), vec![Expr::zero(); n]);
     let tau = generalized_forces(&model, input.friction.as_deref());
     let parametrizations = if input.options.parametrization {
-        Some(parametrize(&model, &tau, &input.known)?)
+        let p = parametrize(&model, &tau, &input.known, &input.options);
+        Some(kept(p, PARAMETRIZATION_HINT, Failure::Parametrization)?)
     } else {
         None
     };
@@ -164,35 +197,38 @@ fn generalized_forces(model: &Model, friction: Option<&[Expr]>) -> Vec<Expr> {
 }
 
 /// M q̈ = Y_M a_M, g = Y_g a_g and τ = Y a, with the `known` symbols in Y (one
-/// allowance for the three).
+/// allowance for the three, `parametrization_budget`).
 fn parametrize(
     model: &Model,
     tau: &[Expr],
     known: &BTreeSet<String>,
-) -> Result<Parametrizations, Failure> {
+    options: &ModelOptions,
+) -> Result<Parametrizations, SymbolicError> {
     let known: Vec<Var> = known.iter().map(|k| Var::param(k)).collect();
-    let budget = Budget::new("linear parametrization", parametrization::BUDGET);
-    let one = |entries: &[Expr]| {
+    let budget = Budget::new("linear parametrization", options.parametrization_budget);
+    let one = |what: &str, entries: &[Expr]| {
+        budget.at(what);
         parametrization::parametrize_with_known(entries, &known, &budget)
-            .map_err(Failure::Parametrization)
     };
     Ok(Parametrizations {
-        m: one(&model.m_qdd())?,
-        g: one(&model.g)?,
-        tau: one(tau)?,
+        m: one("M q̈ = Y_M a_M (1 of 3)", &model.m_qdd())?,
+        g: one("g = Y_g a_g (2 of 3)", &model.g)?,
+        tau: one("τ = Y a (3 of 3)", tau)?,
     })
 }
 
-/// g(q) = 0: exactly, or numerically when every symbol of g has a value.
+/// g(q) = 0: exactly, or numerically when every symbol of g has a value (within
+/// `equilibria_budget`).
 fn equilibria(
     model: &Model,
     joints: &Joints,
     values: &HashMap<Var, Expr>,
-) -> Result<OpenLoopEquilibria, Failure> {
+    options: &ModelOptions,
+) -> Result<OpenLoopEquilibria, SymbolicError> {
     let (g, numeric) = gravity_at_values(model, values);
     let mode = if numeric { Mode::Numeric } else { Mode::Exact };
-    let budget = Budget::new("equilibria elimination", equilibria::BUDGET);
-    let solutions = equilibria::solve(&g, joints, mode, &budget).map_err(Failure::Equilibria)?;
+    let budget = Budget::new("equilibria elimination", options.equilibria_budget);
+    let solutions = equilibria::solve(&g, joints, mode, &budget)?;
     Ok(OpenLoopEquilibria { solutions, numeric })
 }
 

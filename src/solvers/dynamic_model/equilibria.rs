@@ -556,6 +556,11 @@ fn branch(ctx: &mut Ctx, mut b: Branch, depth: usize) -> Result<bool, SymbolicEr
     if depth > 64 {
         return Ok(false);
     }
+    ctx.budget.at(format!(
+        "depth {depth} of the elimination ({} equations left, {} solutions so far)",
+        b.eqs.len(),
+        ctx.solutions.len()
+    ));
     ctx.budget
         .spend(1 + b.eqs.iter().map(|(_, e)| e.weight()).sum::<u64>())?;
     let Some(eqs) = live_equations(ctx, std::mem::take(&mut b.eqs))? else {

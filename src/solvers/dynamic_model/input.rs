@@ -10,7 +10,8 @@
 
 #![allow(clippy::needless_range_loop)] // index loops over the entries of M
 
-use super::MAX_JOINTS;
+use super::{equilibria, MAX_JOINTS};
+use crate::algorithms::parametrization;
 use crate::error::InputError;
 use crate::model::exact::{self, SymChain};
 use crate::model::JointKind;
@@ -31,6 +32,10 @@ pub struct ModelOptions {
     pub parametrization: bool,
     /// The open-loop equilibria g(q) = 0 (robots only).
     pub equilibria: bool,
+    /// The work allowance of the three parametrizations (`parametrization_budget`).
+    pub parametrization_budget: u64,
+    /// The work allowance of the elimination of g(q) = 0 (`equilibria_budget`).
+    pub equilibria_budget: u64,
 }
 
 /// A named factorization S(q, q̇) to test.
@@ -83,6 +88,18 @@ pub fn read(problem: &Problem) -> anyhow::Result<ModelInput> {
         christoffel: opts.and_then(|o| o.christoffel).unwrap_or(true),
         parametrization: opts.and_then(|o| o.parametrization).unwrap_or(true),
         equilibria: opts.and_then(|o| o.equilibria).unwrap_or(true),
+        parametrization_budget: read_budget(
+            problem,
+            "parametrization_budget",
+            opts.and_then(|o| o.parametrization_budget.as_ref()),
+            parametrization::BUDGET,
+        )?,
+        equilibria_budget: read_budget(
+            problem,
+            "equilibria_budget",
+            opts.and_then(|o| o.equilibria_budget.as_ref()),
+            equilibria::BUDGET,
+        )?,
     };
     if let Some(m) = opts.and_then(|o| o.inertia.as_ref()) {
         if problem.doc.robot.is_some() {
@@ -187,6 +204,10 @@ fn given(
             "equilibria",
             opts.is_some_and(|o| o.equilibria == Some(true)),
         ),
+        (
+            "equilibria_budget",
+            opts.is_some_and(|o| o.equilibria_budget.is_some()),
+        ),
     ] {
         if set {
             return Err(problem
@@ -222,6 +243,33 @@ fn given(
         factorizations,
         options,
     })
+}
+
+/// A work allowance (`parametrization_budget`, `equilibria_budget`): a positive
+/// integer, `default` when absent.
+fn read_budget(
+    problem: &Problem,
+    key: &str,
+    value: Option<&Spanned<i64>>,
+    default: u64,
+) -> Result<u64, InputError> {
+    let Some(v) = value else {
+        return Ok(default);
+    };
+    u64::try_from(*v.get_ref())
+        .ok()
+        .filter(|&b| b > 0)
+        .ok_or_else(|| {
+            problem.error(
+                &format!("dynamic_model.{key}"),
+                v.span(),
+                format!("the budget must be a positive integer, got {}", v.get_ref()),
+                Some(format!(
+                    "write a number of work units such as `{key} = {default}` (the default), \
+                     or remove the key"
+                )),
+            )
+        })
 }
 
 /// `known`: declared symbols only (`list_them`: the hint lists the declared ones).

@@ -44,19 +44,12 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
     }
 }
 
-/// A stage over its allowance: exit 2, naming the stage, with what to change.
+/// The derivation over its allowance (exit 2, naming the stage, with what to change),
+/// or an interrupt in any stage.
 fn failure(f: Failure) -> anyhow::Error {
     match f {
         Failure::Model(e) => over_budget(e, MODEL_HINT),
-        Failure::Parametrization(e) => over_budget(e, PARAMETRIZATION_HINT),
-        Failure::Equilibria(e) => over_budget(e, EQUILIBRIA_HINT),
+        Failure::Parametrization(e) => over_budget(e, compute::PARAMETRIZATION_HINT),
+        Failure::Equilibria(e) => over_budget(e, compute::EQUILIBRIA_HINT),
     }
 }
-
-/// What to change when the parametrization is too large.
-const PARAMETRIZATION_HINT: &str = "give some symbols numbers (write the value in [robot]), \
-     or set `parametrization = false` in [dynamic_model]";
-
-/// What to change when the equilibria are too large to eliminate.
-const EQUILIBRIA_HINT: &str = "give the symbols values of moderate size (rescale the \
-     units), or set `equilibria = false` in [dynamic_model]";

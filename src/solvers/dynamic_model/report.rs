@@ -5,7 +5,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops over T and its inverse
 
-use super::compute::{Checked, Inertia, OpenLoopEquilibria, Output, Parametrizations};
+use super::compute::{Checked, Inertia, OpenLoopEquilibria, Output, Parametrizations, Stage};
 use super::equilibria::{self, JointValue, Method};
 use super::given::InertiaVerdict;
 use super::input::{GivenInput, RobotInput};
@@ -46,10 +46,13 @@ pub fn robot(input: &RobotInput, out: &Output) -> Report {
     if let Some(p) = &out.parametrizations {
         report
             .sections
-            .push(parametrization_section(p, &input.known));
+            .push(parametrization_or_note(p, &input.known));
     }
     if let Some(e) = &out.equilibria {
-        report.sections.push(equilibria_section(e, model.n));
+        report.sections.push(match e {
+            Ok(e) => equilibria_section(e, model.n),
+            Err(why) => Section::not_computed("equilibria", EQUILIBRIA_TITLE, why),
+        });
     }
     report
         .notes
@@ -79,7 +82,7 @@ pub fn given(input: &GivenInput, out: &Output) -> Report {
     if let Some(p) = &out.parametrizations {
         report
             .sections
-            .push(parametrization_section(p, &input.known));
+            .push(parametrization_or_note(p, &input.known));
     }
     report.notes.push(
         "Given M(q): c_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i), S_ij = Σ_k c_ijk q̇_k, \
@@ -101,9 +104,20 @@ fn friction_section(f: &[Expr]) -> Section {
     s
 }
 
+const PARAMETRIZATION_TITLE: &str = "Linear parametrization";
+const EQUILIBRIA_TITLE: &str = "Open-loop equilibria g(q) = 0";
+
+/// The parametrization section, or the note that the stage was not computed.
+fn parametrization_or_note(p: &Stage<Parametrizations>, known: &BTreeSet<String>) -> Section {
+    match p {
+        Ok(p) => parametrization_section(p, known),
+        Err(why) => Section::not_computed("parametrization", PARAMETRIZATION_TITLE, why),
+    }
+}
+
 /// M q̈ = Y_M a_M, g = Y_g a_g, τ = Y a and the notes on the basis.
 fn parametrization_section(p: &Parametrizations, known: &BTreeSet<String>) -> Section {
-    let mut s = Section::new("parametrization", "Linear parametrization");
+    let mut s = Section::new("parametrization", PARAMETRIZATION_TITLE);
     let known_text = if known.is_empty() {
         "none".to_string()
     } else {
@@ -136,7 +150,7 @@ fn parametrization_section(p: &Parametrizations, known: &BTreeSet<String>) -> Se
 /// The open-loop equilibria g(q) = 0.
 fn equilibria_section(eq: &OpenLoopEquilibria, n: usize) -> Section {
     let (e, numeric) = (&eq.solutions, eq.numeric);
-    let mut s = Section::new("equilibria", "Open-loop equilibria g(q) = 0");
+    let mut s = Section::new("equilibria", EQUILIBRIA_TITLE);
     s.push("method", "method", Value::Text(method_text(&e.method)));
     s.push(
         "identically_zero",
