@@ -536,6 +536,20 @@ fn short(v: &toml::Value) -> String {
     }
 }
 
+/// The failing row of an expectation whose path names no result: the message of its
+/// section when that was not computed, else the list of the results.
+fn missing(report: &Report, mut row: CheckRow) -> CheckRow {
+    row.computed = "—".into();
+    row.note = Some(match not_computed(report, &row.path) {
+        Some(why) => why.to_string(),
+        None => {
+            let known: Vec<String> = report.items().map(|(p, _)| p).collect();
+            format!("no result `{}` (results: {})", row.path, known.join(", "))
+        }
+    });
+    row
+}
+
 fn check_one(
     report: &Report,
     e: &Expectation,
@@ -551,18 +565,7 @@ fn check_one(
         note: None,
     };
     let Some(item) = report.item(&e.path) else {
-        row.computed = "—".into();
-        if let Some(why) = not_computed(report, &e.path) {
-            row.note = Some(why.to_string());
-            return row;
-        }
-        let known: Vec<String> = report.items().map(|(p, _)| p).collect();
-        row.note = Some(format!(
-            "no result `{}` (results: {})",
-            e.path,
-            known.join(", ")
-        ));
-        return row;
+        return missing(report, row);
     };
     if let Some(f) = &e.factor {
         row.expected = format!("{}{}", format::factor_prefix(f), row.expected);
