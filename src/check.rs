@@ -389,6 +389,9 @@ pub fn validate(report: &Report, exps: &[Expectation], file: &str) -> Result<(),
     };
     for e in exps {
         let Some(item) = report.item(&e.path) else {
+            if not_computed(report, &e.path).is_some() {
+                continue; // the check fails with the section's message
+            }
             return Err(unknown_path(report, &e.path, &err));
         };
         if e.span.is_some() && !matches!(item.value, Value::ExprVector(_)) {
@@ -419,6 +422,17 @@ pub fn validate(report: &Report, exps: &[Expectation], file: &str) -> Result<(),
         }
     }
     Ok(())
+}
+
+/// The message of the section a path names when its stage was not computed
+/// ([`crate::report::Section::not_computed`]).
+fn not_computed<'r>(report: &'r Report, path: &str) -> Option<&'r str> {
+    let (sec, _) = path.split_once('.')?;
+    report
+        .sections
+        .iter()
+        .find(|s| s.id == sec)?
+        .not_computed_message()
 }
 
 /// The error for an expectation path that names no result.
@@ -522,6 +536,20 @@ fn short(v: &toml::Value) -> String {
     }
 }
 
+/// The failing row of an expectation whose path names no result: the message of its
+/// section when that was not computed, else the list of the results.
+fn missing(report: &Report, mut row: CheckRow) -> CheckRow {
+    row.computed = "—".into();
+    row.note = Some(match not_computed(report, &row.path) {
+        Some(why) => why.to_string(),
+        None => {
+            let known: Vec<String> = report.items().map(|(p, _)| p).collect();
+            format!("no result `{}` (results: {})", row.path, known.join(", "))
+        }
+    });
+    row
+}
+
 fn check_one(
     report: &Report,
     e: &Expectation,
@@ -537,14 +565,7 @@ fn check_one(
         note: None,
     };
     let Some(item) = report.item(&e.path) else {
-        row.computed = "—".into();
-        let known: Vec<String> = report.items().map(|(p, _)| p).collect();
-        row.note = Some(format!(
-            "no result `{}` (results: {})",
-            e.path,
-            known.join(", ")
-        ));
-        return row;
+        return missing(report, row);
     };
     if let Some(f) = &e.factor {
         row.expected = format!("{}{}", format::factor_prefix(f), row.expected);
