@@ -515,10 +515,51 @@ pub fn check(report: &Report, exps: &[Expectation], digits: usize) -> Vec<CheckR
         .collect()
 }
 
+/// The expected value as the check table prints it: a string as written, anything else
+/// as TOML writes it.
 fn short(v: &toml::Value) -> String {
     match v {
         toml::Value::String(s) => s.clone(),
-        other => other.to_string(),
+        other => {
+            let mut out = String::new();
+            match write_plain(other, &mut out) {
+                Some(()) => out,
+                None => other.to_string(),
+            }
+        }
+    }
+}
+
+/// TOML's text of a value made of finite numbers, booleans and arrays of them (what
+/// `toml::Value`'s `Display` writes, without building its document); `None` for any
+/// other value.
+fn write_plain(v: &toml::Value, out: &mut String) -> Option<()> {
+    use std::fmt::Write as _;
+    match v {
+        toml::Value::Integer(i) => write!(out, "{i}").ok(),
+        toml::Value::Float(x) if x.is_finite() => {
+            // toml_write: `-0.0`/`0.0` for zeros, `.0` after an integral value.
+            match (*x == 0.0, x % 1.0 == 0.0) {
+                (true, _) if x.is_sign_negative() => out.push_str("-0.0"),
+                (true, _) => out.push_str("0.0"),
+                (false, true) => write!(out, "{x}.0").ok()?,
+                (false, false) => write!(out, "{x}").ok()?,
+            }
+            Some(())
+        }
+        toml::Value::Boolean(b) => write!(out, "{b}").ok(),
+        toml::Value::Array(a) => {
+            out.push('[');
+            for (i, x) in a.iter().enumerate() {
+                if i > 0 {
+                    out.push_str(", ");
+                }
+                write_plain(x, out)?;
+            }
+            out.push(']');
+            Some(())
+        }
+        _ => None,
     }
 }
 
@@ -1076,6 +1117,25 @@ fn expr_equal(expected: &toml::Value, computed_infix: &str, notes: &mut Vec<Stri
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn plain_values_are_written_as_toml_writes_them() {
+        let t: toml::Table = toml::from_str(
+            "a = [[-0.7071, 0, -0.7071], [2.1213, 1.4142, 0.7071]]\nb = 1e-4\nc = -0.0\n\
+             d = 3.0\ne = [1e300, -2.5e-12, 12345678901234567890.0, true, []]\nf = 0\n\
+             g = [[], [[1]], 0.1]\nh = 1.5e17\ni = -7\nj = false\n",
+        )
+        .unwrap();
+        for (k, v) in &t {
+            let mut out = String::new();
+            assert_eq!(write_plain(v, &mut out), Some(()), "{k}");
+            assert_eq!(out, v.to_string(), "{k}");
+        }
+        let s: toml::Table = toml::from_str("a = [\"x\", 1]\nb = { c = 1 }\nc = nan\n").unwrap();
+        for (k, v) in &s {
+            assert_eq!(write_plain(v, &mut String::new()), None, "{k}");
+        }
+    }
     use crate::report::Section;
 
     fn report() -> Report {

@@ -653,8 +653,8 @@ fn expectations(
     answers: Option<&(String, toml::Table)>,
 ) -> Result<Option<(String, Vec<check::Expectation>)>, InputError> {
     let (file, table) = match (answers, &problem.doc.expect) {
-        (Some((f, t)), _) => (f.clone(), t.clone()),
-        (None, Some(t)) => (problem.file.clone(), t.clone()),
+        (Some((f, t)), _) => (f, t),
+        (None, Some(t)) => (&problem.file, t),
         (None, None) if cli.allow_no_expect => return Ok(None),
         (None, None) => {
             return Err(InputError {
@@ -670,8 +670,8 @@ fn expectations(
             })
         }
     };
-    let exps = check::expectations(&table, &file)?;
-    Ok(Some((file, exps)))
+    let exps = check::expectations(table, file)?;
+    Ok(Some((file.clone(), exps)))
 }
 
 fn run_file(

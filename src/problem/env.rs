@@ -11,7 +11,7 @@
 //! all when the symbols are carried exactly ([`Env::new`]).
 
 use super::sign::Signs;
-use super::{MatOrDiag, Num, NumVec, Problem, Symbol};
+use super::{MatOrDiag, Num, NumVec, Problem, Raw, Symbol};
 use crate::error::InputError;
 use crate::symbolic::grammar::{short, Ast};
 use std::cell::Cell;
@@ -149,7 +149,7 @@ impl<'p> Env<'p> {
                 })?;
                 let uses = ast.symbols();
                 if uses.iter().all(|n| self.values.contains_key(n)) {
-                    let v = self.num(num, &format!("symbols.{}.value", s.name))?;
+                    let v = self.eval_ast(&ast, num, &|| format!("symbols.{}.value", s.name))?;
                     self.values.insert(s.name.clone(), v);
                     if uses.iter().any(|n| self.probed.contains(n)) {
                         self.probed.insert(s.name.clone());
@@ -264,12 +264,20 @@ impl<'p> Env<'p> {
     /// every admissible value, accepted when it holds for all, and otherwise checked at
     /// the probe numbers only in a numeric run ([`Env::probing`]).
     pub fn bounded(&self, n: &Num, key: &str, what: &str, bound: Bound) -> Result<f64, InputError> {
-        let v = self.num(n, key)?;
-        let ast = n
-            .ast()
-            .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?;
-        let free = self.probe_symbols(&ast);
-        if free.is_empty() {
+        // A number literal uses no symbol: no expression to read (once) or sign to infer.
+        let ast = match &n.raw {
+            Raw::Number(_) => None,
+            Raw::Text(_) => Some(
+                n.ast()
+                    .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?,
+            ),
+        };
+        let v = match &ast {
+            Some(ast) => self.eval_ast(ast, n, &|| key.to_string())?,
+            None => self.num(n, key)?,
+        };
+        let free = ast.as_ref().map_or(Vec::new(), |a| self.probe_symbols(a));
+        let Some(ast) = ast.filter(|_| !free.is_empty()) else {
             if bound.holds(v) {
                 return Ok(v);
             }
@@ -279,7 +287,7 @@ impl<'p> Env<'p> {
                 format!("{what} must be {}, got {}", bound.text(), short(v)),
                 Some(format!("give a value {}", bound.text())),
             ));
-        }
+        };
         let signs = self.ast_signs(&ast, 0);
         if bound.refuted(signs) {
             return Err(self.problem.error(
@@ -315,17 +323,28 @@ impl<'p> Env<'p> {
 
     /// Evaluates one value; `key` names it in errors. Rejects non-finite results.
     pub fn num(&self, n: &Num, key: &str) -> Result<f64, InputError> {
+        self.num_keyed(n, &|| key.to_string())
+    }
+
+    /// [`Env::num`] with the key written only for an error (`key()`).
+    fn num_keyed(&self, n: &Num, key: &dyn Fn() -> String) -> Result<f64, InputError> {
+        // A finite number literal is its own value (what its expression evaluates to).
+        if let Raw::Number(v) = n.raw {
+            if v.is_finite() {
+                return Ok(v);
+            }
+        }
         let ast = n
             .ast()
-            .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?;
+            .map_err(|m| self.problem.error(&key(), n.span.clone(), m, None))?;
         self.eval_ast(&ast, n, key)
     }
 
-    fn eval_ast(&self, ast: &Ast, n: &Num, key: &str) -> Result<f64, InputError> {
+    fn eval_ast(&self, ast: &Ast, n: &Num, key: &dyn Fn() -> String) -> Result<f64, InputError> {
         let uses = ast.symbols();
         if let Some(undeclared) = uses.iter().find(|s| !self.values.contains_key(*s)) {
             return Err(self.problem.error(
-                key,
+                &key(),
                 n.span.clone(),
                 format!(
                     "`{n}` uses the undeclared symbol `{}`",
@@ -342,7 +361,7 @@ impl<'p> Env<'p> {
         }
         let v = ast.eval(&|s| self.values.get(s).copied()).map_err(|m| {
             self.problem.error(
-                key,
+                &key(),
                 n.span.clone(),
                 format!("`{n}` is not a finite number: {m}"),
                 None,
@@ -350,7 +369,7 @@ impl<'p> Env<'p> {
         })?;
         if !v.is_finite() {
             return Err(self.problem.error(
-                key,
+                &key(),
                 n.span.clone(),
                 format!(
                     "`{n}` {}",
@@ -385,7 +404,7 @@ impl<'p> Env<'p> {
         v.get_ref()
             .iter()
             .enumerate()
-            .map(|(i, n)| self.num(n, &format!("{key}[{i}]")))
+            .map(|(i, n)| self.num_keyed(n, &|| format!("{key}[{i}]")))
             .collect()
     }
 
@@ -407,7 +426,7 @@ impl<'p> Env<'p> {
                     ));
                 }
                 for (i, x) in d.iter().enumerate() {
-                    out[i][i] = self.num(x, &format!("{key}[{i}]"))?;
+                    out[i][i] = self.num_keyed(x, &|| format!("{key}[{i}]"))?;
                 }
             }
             MatOrDiag::Full(rows, span) => {
@@ -421,7 +440,7 @@ impl<'p> Env<'p> {
                 }
                 for (i, r) in rows.iter().enumerate() {
                     for (j, x) in r.iter().enumerate() {
-                        out[i][j] = self.num(x, &format!("{key}[{i}][{j}]"))?;
+                        out[i][j] = self.num_keyed(x, &|| format!("{key}[{i}][{j}]"))?;
                     }
                 }
             }

@@ -60,53 +60,109 @@ pub fn check_size(file: &str, len: u64) -> Result<(), InputError> {
 
 /// Refuses an array longer than [`MAX_ARRAY_LEN`] or a string longer than
 /// [`MAX_TEXT_CHARS`] anywhere in the parsed document, naming its key path.
-pub fn check_document(file: &str, doc: &toml::Table) -> Result<(), InputError> {
-    // An explicit stack: the walk cannot overflow however deep the nesting.
-    let mut stack: Vec<(String, &toml::Value)> =
-        doc.iter().map(|(k, v)| (k.clone(), v)).collect::<Vec<_>>();
-    while let Some((key, v)) = stack.pop() {
+pub fn check_document(file: &str, doc: &toml_edit::Table) -> Result<(), InputError> {
+    // An explicit stack, depth first: the walk cannot overflow however deep the nesting.
+    // The key path is kept as segments (`path[..depth]`) and written only for an error.
+    let mut stack: Vec<(usize, Seg, Node)> = Vec::new();
+    push_table(&mut stack, 0, doc.iter());
+    let mut path: Vec<Seg> = Vec::new();
+    while let Some((depth, seg, node)) = stack.pop() {
+        path.truncate(depth);
+        path.push(seg);
         let too_long = |message: String, hint: &str| InputError {
             file: file.into(),
-            key: key.clone(),
+            key: path_text(&path),
             position: None,
             message,
             hint: Some(format!("{hint}; see \"Limits\" in the README")),
         };
-        match v {
-            toml::Value::Array(a) => {
-                if a.len() > MAX_ARRAY_LEN {
-                    return Err(too_long(
-                        format!(
-                            "the array has {} entries, more than the limit of {MAX_ARRAY_LEN}",
-                            a.len()
-                        ),
-                        "give at most that many entries",
-                    ));
+        let (len, text) = match node {
+            Node::Item(toml_edit::Item::Value(v)) | Node::Value(v) => match v {
+                toml_edit::Value::Array(a) => {
+                    let items = a.iter().map(Node::Value).enumerate();
+                    stack.extend(items.map(|(i, x)| (depth + 1, Seg::Index(i), x)));
+                    (a.len(), None)
                 }
-                stack.extend(
-                    a.iter()
-                        .enumerate()
-                        .map(|(i, x)| (format!("{key}[{i}]"), x)),
-                );
-            }
-            toml::Value::Table(t) => {
-                stack.extend(t.iter().map(|(k, x)| (format!("{key}.{k}"), x)));
-            }
-            toml::Value::String(s) if s.len() > MAX_TEXT_CHARS => {
-                let n = s.chars().count();
-                if n > MAX_TEXT_CHARS {
-                    return Err(too_long(
-                        format!(
-                            "the string has {n} characters, more than the limit of {MAX_TEXT_CHARS}"
-                        ),
-                        "shorten it (an expression can use declared symbols for its parts)",
-                    ));
+                toml_edit::Value::InlineTable(t) => {
+                    let items = t
+                        .iter()
+                        .map(|(k, x)| (depth + 1, Seg::Key(k), Node::Value(x)));
+                    stack.extend(items);
+                    (0, None)
                 }
+                toml_edit::Value::String(s) => (0, Some(s.value().as_str())),
+                _ => (0, None),
+            },
+            Node::Item(toml_edit::Item::Table(t)) | Node::Table(t) => {
+                push_table(&mut stack, depth + 1, t.iter());
+                (0, None)
             }
-            _ => {}
+            Node::Item(toml_edit::Item::ArrayOfTables(a)) => {
+                let items = a.iter().map(Node::Table).enumerate();
+                stack.extend(items.map(|(i, x)| (depth + 1, Seg::Index(i), x)));
+                (a.len(), None)
+            }
+            Node::Item(toml_edit::Item::None) => (0, None),
+        };
+        if len > MAX_ARRAY_LEN {
+            return Err(too_long(
+                format!("the array has {len} entries, more than the limit of {MAX_ARRAY_LEN}"),
+                "give at most that many entries",
+            ));
+        }
+        if let Some(s) = text.filter(|s| s.len() > MAX_TEXT_CHARS) {
+            let n = s.chars().count();
+            if n > MAX_TEXT_CHARS {
+                return Err(too_long(
+                    format!(
+                        "the string has {n} characters, more than the limit of {MAX_TEXT_CHARS}"
+                    ),
+                    "shorten it (an expression can use declared symbols for its parts)",
+                ));
+            }
         }
     }
     Ok(())
+}
+
+/// One step of a key path: a key of a table, or an index into an array.
+#[derive(Clone, Copy)]
+enum Seg<'a> {
+    Key(&'a str),
+    Index(usize),
+}
+
+/// A node of the parsed document: a table entry, or a value inside an array or an inline
+/// table.
+#[derive(Clone, Copy)]
+enum Node<'a> {
+    Item(&'a toml_edit::Item),
+    Value(&'a toml_edit::Value),
+    Table(&'a toml_edit::Table),
+}
+
+fn push_table<'a>(
+    stack: &mut Vec<(usize, Seg<'a>, Node<'a>)>,
+    depth: usize,
+    entries: impl Iterator<Item = (&'a str, &'a toml_edit::Item)>,
+) {
+    stack.extend(entries.map(|(k, x)| (depth, Seg::Key(k), Node::Item(x))));
+}
+
+/// `a.b[2].c`, as messages name a key.
+fn path_text(path: &[Seg]) -> String {
+    let mut out = String::new();
+    for (i, seg) in path.iter().enumerate() {
+        match seg {
+            Seg::Key(k) if i == 0 => out.push_str(k),
+            Seg::Key(k) => {
+                out.push('.');
+                out.push_str(k);
+            }
+            Seg::Index(n) => out.push_str(&format!("[{n}]")),
+        }
+    }
+    out
 }
 
 /// The limits on counts that the schema knows: symbols, links, samples.
@@ -150,4 +206,34 @@ pub fn check_counts(p: &Problem) -> Result<(), InputError> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn key_of(text: &str) -> String {
+        let doc = toml_edit::ImDocument::parse(text).unwrap();
+        check_document("f.toml", doc.as_table()).unwrap_err().key
+    }
+
+    #[test]
+    fn the_key_path_of_a_refused_value_is_written_as_messages_name_it() {
+        let long = format!("\"{}\"", "x".repeat(MAX_TEXT_CHARS + 1));
+        let many = vec!["1"; MAX_ARRAY_LEN + 1].join(", ");
+        let t = format!("a = 1\n[[s]]\nb = 2\n[[s]]\nq = [[1, 2], [3, {{ c = {long} }}]]\n");
+        assert_eq!(key_of(&t), "s[1].q[1][1].c");
+        assert_eq!(key_of(&format!("[x.y]\nz = [{many}]\n")), "x.y.z");
+        assert_eq!(
+            key_of(&format!("p = {long}\n[t]\nu = {{ v = [{many}] }}\n")),
+            "t.u.v"
+        );
+        let ok = format!(
+            "a = [{}]\nb = \"{}\"\n",
+            vec!["1"; MAX_ARRAY_LEN].join(","),
+            "é".repeat(MAX_TEXT_CHARS)
+        );
+        let doc = toml_edit::ImDocument::parse(ok.as_str()).unwrap();
+        assert!(check_document("f.toml", doc.as_table()).is_ok());
+    }
 }

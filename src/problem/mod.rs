@@ -241,13 +241,16 @@ pub fn read_text(path: &std::path::Path, file: &str) -> Result<String, InputErro
 /// Parses the text of a problem file; `file` names it in messages.
 pub fn parse_str(file: &str, text: &str) -> Result<Problem, InputError> {
     limits::check_size(file, text.len() as u64)?;
-    // Syntax first, so that a syntax error says so; then the limits and the schema.
-    let table = text
-        .parse::<toml::Table>()
-        .map_err(|e| syntax_error(file, text, &e))?;
-    limits::check_document(file, &table)?;
-    drop(table);
-    let doc: ProblemFile = toml::from_str(text).map_err(|e| toml_error(file, text, &e))?;
+    // Syntax first, so that a syntax error says so; then the limits and the schema. The
+    // text is parsed once: the limits walk the parsed document, which is then
+    // deserialized (what `toml::from_str` does after its own parse).
+    let parsed = toml_edit::ImDocument::parse(text).map_err(|e| {
+        let e = toml_edit::de::Error::from(e);
+        syntax_message(file, text, e.message(), e.span())
+    })?;
+    limits::check_document(file, parsed.as_table())?;
+    let doc = ProblemFile::deserialize(toml_edit::de::Deserializer::from(parsed))
+        .map_err(|e| error_at(file, text, e.message(), e.span()))?;
     let mut symbols = Vec::new();
     for (name, decl) in &doc.symbols {
         let bad = name.is_empty()
@@ -290,9 +293,13 @@ pub fn parse_str(file: &str, text: &str) -> Result<Problem, InputError> {
 /// parser reports with an empty or unrelated message, even in a comment), what the
 /// character is.
 pub fn syntax_error(file: &str, text: &str, e: &toml::de::Error) -> InputError {
-    let mut err = toml_error(file, text, e);
-    let at = e
-        .span()
+    syntax_message(file, text, e.message(), e.span())
+}
+
+/// [`syntax_error`] from the parser's message and span.
+fn syntax_message(file: &str, text: &str, message: &str, span: Option<Range<usize>>) -> InputError {
+    let mut err = error_at(file, text, message, span.clone());
+    let at = span
         .and_then(|s| text.get(s.start..))
         .and_then(|r| r.chars().next());
     let parser = err.message.replace('\n', "; ");
@@ -325,13 +332,14 @@ pub fn syntax_error(file: &str, text: &str, e: &toml::de::Error) -> InputError {
     err
 }
 
-/// Turns a TOML error into an [`InputError`] with the key it names and its position.
-fn toml_error(file: &str, text: &str, e: &toml::de::Error) -> InputError {
-    let message = e.message().trim().to_string();
-    let position = e.span().map(|s| line_col(text, s.start));
+/// Turns a TOML error (its message and span) into an [`InputError`] with the key it
+/// names and its position.
+fn error_at(file: &str, text: &str, message: &str, span: Option<Range<usize>>) -> InputError {
+    let message = message.trim().to_string();
+    let position = span.as_ref().map(|s| line_col(text, s.start));
     let key = match message.strip_prefix("unknown field `") {
         Some(r) => r.split('`').next().unwrap_or("").to_string(),
-        None => e.span().map_or(String::new(), |s| key_at(text, s.start)),
+        None => span.map_or(String::new(), |s| key_at(text, s.start)),
     };
     let hint = if message.starts_with("unknown field") {
         Some("remove the key or correct its spelling (the README lists every key)".into())

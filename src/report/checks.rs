@@ -69,6 +69,19 @@ fn verdict(row: &CheckRow) -> &'static str {
 
 /// The terminal table: `file: title`, the grid, and the summary line.
 pub fn table(file: &str, title: &str, rows: &[CheckRow], style: Style) -> String {
+    let grid = match style {
+        Style {
+            width: None,
+            colour: false,
+        } => plain_grid(&rows.iter().map(cells).collect::<Vec<_>>()),
+        _ => None,
+    };
+    let grid = grid.unwrap_or_else(|| comfy_grid(rows, style));
+    format!("{file}: {title}\n{grid}\n{}\n", summary(rows))
+}
+
+/// The grid drawn by comfy-table (any width, colours).
+fn comfy_grid(rows: &[CheckRow], style: Style) -> String {
     let mut t = Grid::new();
     t.load_preset(presets::UTF8_FULL_CONDENSED)
         .set_header(COLUMNS.to_vec());
@@ -101,7 +114,77 @@ pub fn table(file: &str, title: &str, rows: &[CheckRow], style: Style) -> String
             GridCell::new(note),
         ]);
     }
-    format!("{file}: {title}\n{t}\n{}\n", summary(rows))
+    t.to_string()
+}
+
+/// The grid comfy-table draws with the preset `UTF8_FULL_CONDENSED`, no width limit and
+/// no colours (every column as wide as its widest cell, one space either side), drawn
+/// directly; `None` when a cell holds a character whose terminal width is not one
+/// column (a line break, a combining mark, a wide character), left to comfy-table.
+fn plain_grid(rows: &[[String; 6]]) -> Option<String> {
+    let width = |s: &str| s.chars().all(one_column).then(|| s.chars().count());
+    let mut w = [0usize; 6];
+    for (wi, c) in w.iter_mut().zip(COLUMNS) {
+        *wi = width(c)?.max(1); // comfy-table: at least one column
+    }
+    for row in rows {
+        for (wi, c) in w.iter_mut().zip(row) {
+            *wi = (*wi).max(width(c)?);
+        }
+    }
+    let cols: usize = w.iter().map(|x| x + 3).sum::<usize>() + 2;
+    let mut out = String::with_capacity((rows.len() + 4) * cols * 3);
+    rule(&mut out, &w, ['┌', '─', '┬', '┐']);
+    grid_line(&mut out, &w, COLUMNS);
+    rule(&mut out, &w, ['╞', '═', '╪', '╡']);
+    for row in rows {
+        grid_line(&mut out, &w, row.iter().map(String::as_str));
+    }
+    rule(&mut out, &w, ['└', '─', '┴', '┘']);
+    out.pop(); // comfy-table's text ends without a line break
+    Some(out)
+}
+
+/// Whether a character takes exactly one terminal column (conservatively: printable
+/// Latin, Greek, punctuation, super- and subscripts, arrows and mathematical operators,
+/// the characters the check table holds).
+fn one_column(c: char) -> bool {
+    matches!(c,
+        ' '..='~'
+        | '\u{a1}'..='\u{ac}'
+        | '\u{ae}'..='\u{2ff}'
+        | '\u{370}'..='\u{377}'
+        | '\u{37a}'..='\u{37f}'
+        | '\u{384}'..='\u{3ff}'
+        | '\u{2010}'..='\u{2027}'
+        | '\u{2030}'..='\u{205e}'
+        | '\u{2070}'..='\u{209c}'
+        | '\u{2190}'..='\u{21ff}'
+        | '\u{2200}'..='\u{22ff}')
+}
+
+/// A horizontal rule: left corner, line, crossing, right corner.
+fn rule(out: &mut String, w: &[usize; 6], [left, line, cross, right]: [char; 4]) {
+    out.push(left);
+    for (i, wi) in w.iter().enumerate() {
+        if i > 0 {
+            out.push(cross);
+        }
+        out.extend(std::iter::repeat_n(line, wi + 2));
+    }
+    out.push(right);
+    out.push('\n');
+}
+
+/// One line of cells, each padded to its column's width.
+fn grid_line<'a>(out: &mut String, w: &[usize; 6], cells: impl IntoIterator<Item = &'a str>) {
+    out.push('│');
+    for (i, (wi, c)) in w.iter().zip(cells).enumerate() {
+        out.push_str(if i > 0 { "┆ " } else { " " });
+        out.push_str(c);
+        out.extend(std::iter::repeat_n(' ', wi - c.chars().count() + 1));
+    }
+    out.push_str("│\n");
 }
 
 /// A Markdown section: `### file: title`, a pipe table and the summary line.
@@ -221,6 +304,31 @@ mod tests {
         );
         assert!(coloured.contains("\u{1b}["), "{coloured}");
         assert!(plain.ends_with("2 checks: 1 passed, 1 failed\n"));
+    }
+
+    #[test]
+    fn the_plain_grid_is_the_one_comfy_table_draws() {
+        let mut rows = rows();
+        rows[1].expected = "m·l² · [1.0, 2] — ≥ × … α θ".into();
+        rows.push(CheckRow {
+            path: "x.y".into(),
+            expected: "(1/(m·l²)) · [[0.6316, -0.6316]]".into(),
+            computed: "τ₁ → q̈".into(),
+            difference: Some(0.0),
+            pass: true,
+            note: Some("factor not checked; two lines\nhere".into()),
+        });
+        let plain = Style::default();
+        for n in 0..=rows.len() {
+            let cells: Vec<[String; 6]> = rows[..n].iter().map(cells).collect();
+            let drawn = plain_grid(&cells);
+            let expected = comfy_grid(&rows[..n], plain);
+            match n {
+                // A combining dot and a line break: left to comfy-table.
+                3 => assert_eq!(drawn, None),
+                _ => assert_eq!(drawn.as_deref(), Some(expected.as_str()), "{n} rows"),
+            }
+        }
     }
 
     #[test]
