@@ -14,8 +14,49 @@ use super::sign::Signs;
 use super::{MatOrDiag, Num, NumVec, Problem, Raw, Symbol};
 use crate::error::InputError;
 use crate::symbolic::grammar::{short, Ast};
-use std::cell::Cell;
-use std::collections::{BTreeMap, BTreeSet};
+use std::cell::{Cell, RefCell};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::rc::Rc;
+
+/// An expression of the file read once, with the symbols it uses.
+#[derive(Debug)]
+struct Parsed {
+    ast: Ast,
+    uses: BTreeSet<String>,
+}
+
+/// Most expressions a thread keeps read ([`parsed`]); past it the cache starts over, so
+/// that a batch's memory does not grow with its files.
+const PARSED_CACHE: usize = 4096;
+
+thread_local! {
+    /// The expressions read so far by this thread, by text: the parametric driver
+    /// evaluates the same values at many points, each in a new [`Env`].
+    static PARSED: RefCell<HashMap<String, Rc<Parsed>>> = RefCell::new(HashMap::new());
+}
+
+/// A value's expression and symbols, read once per thread (`Err`: [`Num::ast`]'s message).
+fn parsed(n: &Num) -> Result<Rc<Parsed>, String> {
+    let super::Raw::Text(text) = &n.raw else {
+        let ast = n.ast()?;
+        let uses = ast.symbols();
+        return Ok(Rc::new(Parsed { ast, uses }));
+    };
+    if let Some(p) = PARSED.with(|c| c.borrow().get(text.as_str()).cloned()) {
+        return Ok(p);
+    }
+    let ast = n.ast()?;
+    let uses = ast.symbols();
+    let p = Rc::new(Parsed { ast, uses });
+    PARSED.with(|c| {
+        let mut c = c.borrow_mut();
+        if c.len() >= PARSED_CACHE {
+            c.clear();
+        }
+        c.insert(text.clone(), Rc::clone(&p));
+    });
+    Ok(p)
+}
 
 /// Binds every symbol to a number and evaluates the file's values.
 #[derive(Debug, Clone)]
@@ -144,12 +185,12 @@ impl<'p> Env<'p> {
             let mut rest = Vec::new();
             for s in pending {
                 let num = s.value.as_ref().expect("pending symbols have values");
-                let ast = num.ast().map_err(|m| {
+                let p = parsed(num).map_err(|m| {
                     problem.error(&format!("symbols.{}", s.name), num.span.clone(), m, None)
                 })?;
-                let uses = ast.symbols();
+                let uses = &p.uses;
                 if uses.iter().all(|n| self.values.contains_key(n)) {
-                    let v = self.eval_ast(&ast, num, &|| format!("symbols.{}.value", s.name))?;
+                    let v = self.eval_ast(&p, num, &|| format!("symbols.{}.value", s.name))?;
                     self.values.insert(s.name.clone(), v);
                     if uses.iter().any(|n| self.probed.contains(n)) {
                         self.probed.insert(s.name.clone());
@@ -264,34 +305,65 @@ impl<'p> Env<'p> {
     /// every admissible value, accepted when it holds for all, and otherwise checked at
     /// the probe numbers only in a numeric run ([`Env::probing`]).
     pub fn bounded(&self, n: &Num, key: &str, what: &str, bound: Bound) -> Result<f64, InputError> {
+        self.bounded_at(n, || key.to_string(), what, bound)
+    }
+
+    /// [`Env::bounded`] with the key written only for an error (`key()`).
+    pub fn bounded_at(
+        &self,
+        n: &Num,
+        key: impl Fn() -> String,
+        what: &str,
+        bound: Bound,
+    ) -> Result<f64, InputError> {
         // A number literal uses no symbol: no expression to read (once) or sign to infer.
-        let ast = match &n.raw {
+        let p = match &n.raw {
             Raw::Number(_) => None,
-            Raw::Text(_) => Some(
-                n.ast()
-                    .map_err(|m| self.problem.error(key, n.span.clone(), m, None))?,
-            ),
+            Raw::Text(_) => {
+                Some(parsed(n).map_err(|m| self.problem.error(&key(), n.span.clone(), m, None))?)
+            }
         };
-        let v = match &ast {
-            Some(ast) => self.eval_ast(ast, n, &|| key.to_string())?,
-            None => self.num(n, key)?,
+        let v = match &p {
+            Some(p) => self.eval_ast(p, n, &key)?,
+            None => self.num_keyed(n, &key)?,
         };
-        let free = ast.as_ref().map_or(Vec::new(), |a| self.probe_symbols(a));
-        let Some(ast) = ast.filter(|_| !free.is_empty()) else {
+        let free: Vec<String> = p.as_ref().map_or(Vec::new(), |p| {
+            p.uses
+                .iter()
+                .filter(|s| self.probed.contains(*s))
+                .cloned()
+                .collect()
+        });
+        let p = p.filter(|_| !free.is_empty());
+        let Some(ast) = p.as_ref().map(|p| &p.ast) else {
             if bound.holds(v) {
                 return Ok(v);
             }
             return Err(self.problem.error(
-                key,
+                &key(),
                 n.span.clone(),
                 format!("{what} must be {}, got {}", bound.text(), short(v)),
                 Some(format!("give a value {}", bound.text())),
             ));
         };
-        let signs = self.ast_signs(&ast, 0);
+        self.bounded_by_signs(ast, v, (n, &key), what, bound, &free)
+    }
+
+    /// The part of [`Env::bounded_at`] for a value `v` whose expression uses the free
+    /// symbols `free`: decided by their declared signs, else at the probe numbers.
+    fn bounded_by_signs(
+        &self,
+        ast: &Ast,
+        v: f64,
+        (n, key): (&Num, &dyn Fn() -> String),
+        what: &str,
+        bound: Bound,
+        free: &[String],
+    ) -> Result<f64, InputError> {
+        let signs = self.ast_signs(ast, 0);
         if bound.refuted(signs) {
             return Err(self.problem.error(
-                key,
+                &key(),
                 n.span.clone(),
                 format!(
                     "{what} must be {}, but `{}` is not, for every value of {} that [symbols] allows",
@@ -306,7 +378,7 @@ impl<'p> Env<'p> {
             return Ok(v);
         }
         Err(self.problem.error(
-            key,
+            &key(),
             n.span.clone(),
             format!(
                 "{what} must be {}, got `{}` = {}",
@@ -327,6 +399,10 @@ impl<'p> Env<'p> {
     }
 
     /// [`Env::num`] with the key written only for an error (`key()`).
+    pub fn num_at(&self, n: &Num, key: impl Fn() -> String) -> Result<f64, InputError> {
+        self.num_keyed(n, &key)
+    }
+
     fn num_keyed(&self, n: &Num, key: &dyn Fn() -> String) -> Result<f64, InputError> {
         // A finite number literal is its own value (what its expression evaluates to).
         if let Raw::Number(v) = n.raw {
@@ -334,14 +410,12 @@ impl<'p> Env<'p> {
                 return Ok(v);
             }
         }
-        let ast = n
-            .ast()
-            .map_err(|m| self.problem.error(&key(), n.span.clone(), m, None))?;
-        self.eval_ast(&ast, n, key)
+        let p = parsed(n).map_err(|m| self.problem.error(&key(), n.span.clone(), m, None))?;
+        self.eval_ast(&p, n, key)
     }
 
-    fn eval_ast(&self, ast: &Ast, n: &Num, key: &dyn Fn() -> String) -> Result<f64, InputError> {
-        let uses = ast.symbols();
+    fn eval_ast(&self, p: &Parsed, n: &Num, key: &dyn Fn() -> String) -> Result<f64, InputError> {
+        let (ast, uses) = (&p.ast, &p.uses);
         if let Some(undeclared) = uses.iter().find(|s| !self.values.contains_key(*s)) {
             return Err(self.problem.error(
                 &key(),
@@ -465,6 +539,22 @@ mod tests {
         assert_eq!(env.values["l"], 1.0);
         assert_eq!(env.values["m"], 3.0);
         assert_eq!(p.free_symbols(), vec!["m"]);
+    }
+
+    #[test]
+    fn expressions_are_read_once_per_thread_within_a_bound() {
+        let n = |t: &str| Num {
+            raw: Raw::Text(t.into()),
+            span: 0..0,
+        };
+        let a = parsed(&n("2*x + 1")).unwrap();
+        assert!(Rc::ptr_eq(&a, &parsed(&n("2*x + 1")).unwrap()));
+        assert_eq!(a.uses, BTreeSet::from(["x".to_string()]));
+        assert_eq!(parsed(&n("2*")).unwrap_err(), n("2*").ast().unwrap_err());
+        for i in 0..=PARSED_CACHE {
+            parsed(&n(&format!("x + {i}"))).unwrap();
+        }
+        assert!(PARSED.with(|c| c.borrow().len()) <= PARSED_CACHE);
     }
 
     fn problem(symbols: &str) -> Problem {

@@ -76,34 +76,7 @@ pub fn check_document(file: &str, doc: &toml_edit::Table) -> Result<(), InputErr
             message,
             hint: Some(format!("{hint}; see \"Limits\" in the README")),
         };
-        let (len, text) = match node {
-            Node::Item(toml_edit::Item::Value(v)) | Node::Value(v) => match v {
-                toml_edit::Value::Array(a) => {
-                    let items = a.iter().map(Node::Value).enumerate();
-                    stack.extend(items.map(|(i, x)| (depth + 1, Seg::Index(i), x)));
-                    (a.len(), None)
-                }
-                toml_edit::Value::InlineTable(t) => {
-                    let items = t
-                        .iter()
-                        .map(|(k, x)| (depth + 1, Seg::Key(k), Node::Value(x)));
-                    stack.extend(items);
-                    (0, None)
-                }
-                toml_edit::Value::String(s) => (0, Some(s.value().as_str())),
-                _ => (0, None),
-            },
-            Node::Item(toml_edit::Item::Table(t)) | Node::Table(t) => {
-                push_table(&mut stack, depth + 1, t.iter());
-                (0, None)
-            }
-            Node::Item(toml_edit::Item::ArrayOfTables(a)) => {
-                let items = a.iter().map(Node::Table).enumerate();
-                stack.extend(items.map(|(i, x)| (depth + 1, Seg::Index(i), x)));
-                (a.len(), None)
-            }
-            Node::Item(toml_edit::Item::None) => (0, None),
-        };
+        let (len, text) = expand(&mut stack, depth, node);
         if len > MAX_ARRAY_LEN {
             return Err(too_long(
                 format!("the array has {len} entries, more than the limit of {MAX_ARRAY_LEN}"),
@@ -123,6 +96,43 @@ pub fn check_document(file: &str, doc: &toml_edit::Table) -> Result<(), InputErr
         }
     }
     Ok(())
+}
+
+/// Pushes the children of `node` (at `depth + 1`); returns its length as an array (0
+/// otherwise) and its text as a string.
+fn expand<'a>(
+    stack: &mut Vec<(usize, Seg<'a>, Node<'a>)>,
+    depth: usize,
+    node: Node<'a>,
+) -> (usize, Option<&'a str>) {
+    match node {
+        Node::Item(toml_edit::Item::Value(v)) | Node::Value(v) => match v {
+            toml_edit::Value::Array(a) => {
+                let items = a.iter().map(Node::Value).enumerate();
+                stack.extend(items.map(|(i, x)| (depth + 1, Seg::Index(i), x)));
+                (a.len(), None)
+            }
+            toml_edit::Value::InlineTable(t) => {
+                let items = t
+                    .iter()
+                    .map(|(k, x)| (depth + 1, Seg::Key(k), Node::Value(x)));
+                stack.extend(items);
+                (0, None)
+            }
+            toml_edit::Value::String(s) => (0, Some(s.value().as_str())),
+            _ => (0, None),
+        },
+        Node::Item(toml_edit::Item::Table(t)) | Node::Table(t) => {
+            push_table(stack, depth + 1, t.iter());
+            (0, None)
+        }
+        Node::Item(toml_edit::Item::ArrayOfTables(a)) => {
+            let items = a.iter().map(Node::Table).enumerate();
+            stack.extend(items.map(|(i, x)| (depth + 1, Seg::Index(i), x)));
+            (a.len(), None)
+        }
+        Node::Item(toml_edit::Item::None) => (0, None),
+    }
 }
 
 /// One step of a key path: a key of a table, or an index into an array.

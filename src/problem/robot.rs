@@ -174,36 +174,43 @@ fn joint_kind(env: &Env, j: &Name, i: usize) -> Result<JointKind, InputError> {
     }
 }
 
-fn opt(env: &Env, n: &Option<Num>, key: &str) -> Result<f64, InputError> {
-    n.as_ref().map_or(Ok(0.0), |n| env.num(n, key))
+fn opt(env: &Env, n: &Option<Num>, key: impl Fn() -> String) -> Result<f64, InputError> {
+    n.as_ref().map_or(Ok(0.0), |n| env.num_at(n, key))
 }
 
 /// An optional value that must be ≥ 0 (0 when omitted), checked symbolically when it
 /// uses free symbols ([`Env::bounded`]).
-fn non_negative(env: &Env, n: &Option<Num>, key: &str, what: &str) -> Result<f64, InputError> {
-    n.as_ref()
-        .map_or(Ok(0.0), |n| env.bounded(n, key, what, Bound::NonNegative))
+fn non_negative(
+    env: &Env,
+    n: &Option<Num>,
+    key: impl Fn() -> String,
+    what: &str,
+) -> Result<f64, InputError> {
+    n.as_ref().map_or(Ok(0.0), |n| {
+        env.bounded_at(n, key, what, Bound::NonNegative)
+    })
 }
 
 fn misplaced(
     env: &Env,
     n: &Option<Num>,
-    key: &str,
+    key: impl Fn() -> String,
     robot: &str,
     use_: &str,
 ) -> Result<(), InputError> {
-    match n {
-        Some(n) => Err(env.problem.error(
-            key,
-            n.span.clone(),
-            format!(
-                "a {robot} link has no `{}`",
-                key.rsplit('.').next().unwrap_or(key)
-            ),
-            Some(use_.into()),
-        )),
-        None => Ok(()),
-    }
+    let Some(n) = n else {
+        return Ok(());
+    };
+    let key = &key();
+    Err(env.problem.error(
+        key,
+        n.span.clone(),
+        format!(
+            "a {robot} link has no `{}`",
+            key.rsplit('.').next().unwrap_or(key)
+        ),
+        Some(use_.into()),
+    ))
 }
 
 fn planar_link(
@@ -215,15 +222,15 @@ fn planar_link(
     let k = |name: &str| format!("robot.links[{i}].{name}");
     let s = l.get_ref();
     let dh_hint = "planar links take `length` and `angle`; use type = \"dh\" for a DH table";
-    misplaced(env, &s.a, &k("a"), "planar", dh_hint)?;
-    misplaced(env, &s.alpha, &k("alpha"), "planar", dh_hint)?;
-    misplaced(env, &s.d, &k("d"), "planar", dh_hint)?;
-    misplaced(env, &s.theta, &k("theta"), "planar", dh_hint)?;
-    let length = non_negative(env, &s.length, &k("length"), "length")?;
-    let mass = non_negative(env, &s.mass, &k("mass"), "mass")?;
+    misplaced(env, &s.a, || k("a"), "planar", dh_hint)?;
+    misplaced(env, &s.alpha, || k("alpha"), "planar", dh_hint)?;
+    misplaced(env, &s.d, || k("d"), "planar", dh_hint)?;
+    misplaced(env, &s.theta, || k("theta"), "planar", dh_hint)?;
+    let length = non_negative(env, &s.length, || k("length"), "length")?;
+    let mass = non_negative(env, &s.mass, || k("mass"), "mass")?;
     let com = match &s.com {
         None => Vector2::zeros(),
-        Some(NumOrVec::One(n)) => Vector2::new(env.num(n, &k("com"))?, 0.0),
+        Some(NumOrVec::One(n)) => Vector2::new(env.num_at(n, || k("com"))?, 0.0),
         Some(NumOrVec::Many(v, span)) => {
             if v.len() != 2 {
                 return Err(env.problem.error(
@@ -233,13 +240,16 @@ fn planar_link(
                     Some("give the distance along the link, or [along, across]".into()),
                 ));
             }
-            Vector2::new(env.num(&v[0], &k("com[0]"))?, env.num(&v[1], &k("com[1]"))?)
+            Vector2::new(
+                env.num_at(&v[0], || k("com[0]"))?,
+                env.num_at(&v[1], || k("com[1]"))?,
+            )
         }
     };
     let inertia = match &s.inertia {
         None => 0.0,
         Some(MatOrDiag::Scalar(n)) => env
-            .bounded(n, &k("inertia"), "inertia", Bound::NonNegative)
+            .bounded_at(n, || k("inertia"), "inertia", Bound::NonNegative)
             .map_err(|mut e| {
                 e.hint = Some("give the barycentric moment of inertia about z (≥ 0)".into());
                 e
@@ -257,7 +267,7 @@ fn planar_link(
     Ok(PlanarLink {
         kind,
         length,
-        angle: opt(env, &s.angle, &k("angle"))?,
+        angle: opt(env, &s.angle, || k("angle"))?,
         mass,
         com,
         inertia,
@@ -273,15 +283,15 @@ fn dh_link(
     let k = |name: &str| format!("robot.links[{i}].{name}");
     let s = l.get_ref();
     let hint = "DH links take `a`, `alpha`, `d`, `theta`; use type = \"planar\" for a planar chain";
-    misplaced(env, &s.length, &k("length"), "DH", hint)?;
-    misplaced(env, &s.angle, &k("angle"), "DH", hint)?;
-    let mass = non_negative(env, &s.mass, &k("mass"), "mass")?;
+    misplaced(env, &s.length, || k("length"), "DH", hint)?;
+    misplaced(env, &s.angle, || k("angle"), "DH", hint)?;
+    let mass = non_negative(env, &s.mass, || k("mass"), "mass")?;
     let com = match &s.com {
         None => Vector3::zeros(),
         Some(NumOrVec::Many(v, _)) if v.len() == 3 => Vector3::new(
-            env.num(&v[0], &k("com[0]"))?,
-            env.num(&v[1], &k("com[1]"))?,
-            env.num(&v[2], &k("com[2]"))?,
+            env.num_at(&v[0], || k("com[0]"))?,
+            env.num_at(&v[1], || k("com[1]"))?,
+            env.num_at(&v[2], || k("com[2]"))?,
         ),
         Some(c) => {
             return Err(env.problem.error(
@@ -299,10 +309,10 @@ fn dh_link(
     let (mass, com, inertia) = dh_payload(env, s.payload.as_ref(), i, (mass, com, inertia))?;
     Ok(DhLink {
         kind,
-        a: opt(env, &s.a, &k("a"))?,
-        alpha: opt(env, &s.alpha, &k("alpha"))?,
-        d: opt(env, &s.d, &k("d"))?,
-        theta: opt(env, &s.theta, &k("theta"))?,
+        a: opt(env, &s.a, || k("a"))?,
+        alpha: opt(env, &s.alpha, || k("alpha"))?,
+        d: opt(env, &s.d, || k("d"))?,
+        theta: opt(env, &s.theta, || k("theta"))?,
         mass,
         com,
         inertia,
@@ -392,12 +402,13 @@ fn planar_payload(
         return Ok((mass, com, inertia));
     };
     let k = |name: &str| format!("robot.links[{i}].payload.{name}");
-    let pm = non_negative(env, &Some(p.mass.clone()), &k("mass"), "mass")?;
+    let pm = non_negative(env, &Some(p.mass.clone()), || k("mass"), "mass")?;
     let at = match &p.at {
-        NumOrVec::One(n) => Vector2::new(env.num(n, &k("at"))?, 0.0),
-        NumOrVec::Many(v, _) if v.len() == 2 => {
-            Vector2::new(env.num(&v[0], &k("at[0]"))?, env.num(&v[1], &k("at[1]"))?)
-        }
+        NumOrVec::One(n) => Vector2::new(env.num_at(n, || k("at"))?, 0.0),
+        NumOrVec::Many(v, _) if v.len() == 2 => Vector2::new(
+            env.num_at(&v[0], || k("at[0]"))?,
+            env.num_at(&v[1], || k("at[1]"))?,
+        ),
         NumOrVec::Many(v, span) => {
             return Err(env.problem.error(
                 &k("at"),
@@ -410,7 +421,7 @@ fn planar_payload(
     let pi = match &p.inertia {
         None => 0.0,
         Some(MatOrDiag::Scalar(n)) => {
-            non_negative(env, &Some(n.clone()), &k("inertia"), "inertia")?
+            non_negative(env, &Some(n.clone()), || k("inertia"), "inertia")?
         }
         Some(m) => {
             return Err(env.problem.error(
@@ -441,12 +452,12 @@ fn dh_payload(
         return Ok((mass, com, inertia));
     };
     let k = |name: &str| format!("robot.links[{i}].payload.{name}");
-    let pm = non_negative(env, &Some(p.mass.clone()), &k("mass"), "mass")?;
+    let pm = non_negative(env, &Some(p.mass.clone()), || k("mass"), "mass")?;
     let at = match &p.at {
         NumOrVec::Many(v, _) if v.len() == 3 => Vector3::new(
-            env.num(&v[0], &k("at[0]"))?,
-            env.num(&v[1], &k("at[1]"))?,
-            env.num(&v[2], &k("at[2]"))?,
+            env.num_at(&v[0], || k("at[0]"))?,
+            env.num_at(&v[1], || k("at[1]"))?,
+            env.num_at(&v[2], || k("at[2]"))?,
         ),
         other => {
             return Err(env.problem.error(

@@ -3,7 +3,7 @@
 //! never to produce NaN or ±∞; if one slips through, the run refuses to print that
 //! report rather than show `NaN`, `inf` or a JSON `null` where a number belongs.
 
-use super::{Cell, Report, Value};
+use super::{Cell, Factor, Report, Value};
 
 /// Where a non-finite number sits in a report, and what it is.
 #[derive(Debug, Clone, PartialEq)]
@@ -35,8 +35,10 @@ pub fn first_non_finite(r: &Report) -> Option<NonFinite> {
 
 /// Whether a text holds a non-finite number as Rust prints it (`NaN`, `inf`, `-inf`).
 fn prints_non_finite(t: &str) -> bool {
-    t.split(|c: char| !c.is_alphanumeric())
-        .any(|w| w == "NaN" || w == "inf")
+    // Most texts hold neither word: only those are split into words.
+    (t.contains("NaN") || t.contains("inf"))
+        && t.split(|c: char| !c.is_alphanumeric())
+            .any(|w| w == "NaN" || w == "inf")
 }
 
 /// Numbers that reached a text: labels, notes, text items and text cells. The value
@@ -49,14 +51,16 @@ fn texts(r: &Report) -> Option<NonFinite> {
             value: f64::NAN,
         })
     };
-    let item_texts = r.items().find_map(|(path, item)| {
-        let text = match &item.value {
-            Value::Text(t) => t.as_str(),
-            _ => "",
-        };
-        // The label and the text are words apart: each is scanned on its own.
-        let place = || format!("the text of `{path}`");
-        hit(&place, &item.label).or_else(|| hit(&place, text))
+    let item_texts = r.sections.iter().find_map(|s| {
+        s.items.iter().find_map(|item| {
+            let text = match &item.value {
+                Value::Text(t) => t.as_str(),
+                _ => "",
+            };
+            // The label and the text are words apart: each is scanned on its own.
+            let place = || format!("the text of `{}.{}`", s.id, item.key);
+            hit(&place, &item.label).or_else(|| hit(&place, text))
+        })
     });
     item_texts
         .or_else(|| {
@@ -90,19 +94,24 @@ fn bad(place: impl FnOnce() -> String, xs: impl IntoIterator<Item = f64>) -> Opt
         })
 }
 
-/// Item values (numbers of scalars, vectors, matrices) and factor exponents.
+/// Item values (numbers of scalars, vectors, matrices) and factor exponents, scanned in
+/// place (nothing is copied or written unless a number is not finite).
 fn items(r: &Report) -> Option<NonFinite> {
-    r.items().find_map(|(path, item)| {
-        let numbers = match &item.value {
-            Value::Scalar(_) | Value::Vector(_) | Value::Matrix(_) => item.value.numbers(),
-            _ => Vec::new(),
-        };
-        let exponents = item.factor.exponents().unwrap_or_default();
-        bad(|| format!("`{path}`"), numbers).or_else(|| {
-            bad(
-                || format!("the factor of `{path}`"),
-                exponents.into_values(),
-            )
+    r.sections.iter().find_map(|s| {
+        s.items.iter().find_map(|item| {
+            let path = || format!("{}.{}", s.id, item.key);
+            let numbers: &mut dyn Iterator<Item = f64> = match &item.value {
+                Value::Scalar(x) => &mut std::iter::once(*x),
+                Value::Vector(v) => &mut v.iter().copied(),
+                Value::Matrix(m) => &mut m.iter().flatten().copied(),
+                _ => &mut std::iter::empty(),
+            };
+            let exponents: &mut dyn Iterator<Item = f64> = match &item.factor {
+                Factor::Monomial(m) => &mut m.values().map(|e| f64::from(*e) / 2.0),
+                Factor::NotMonomial => &mut std::iter::empty(),
+            };
+            bad(|| format!("`{}`", path()), numbers)
+                .or_else(|| bad(|| format!("the factor of `{}`", path()), exponents))
         })
     })
 }

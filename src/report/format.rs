@@ -8,17 +8,28 @@ use super::{Cell, Factor, Item, Value};
 /// only 16 mean anything); non-finite values print as `inf`, `-inf`, `NaN` (the report
 /// guard keeps them from any output).
 pub fn num(x: f64, digits: usize) -> String {
+    let mut s = String::new();
+    write_num(&mut s, x, digits);
+    s
+}
+
+/// [`num`], appended to `out`.
+fn write_num(out: &mut String, x: f64, digits: usize) {
+    use std::fmt::Write as _;
+    // Writing to a String cannot fail.
     if !x.is_finite() {
-        return format!("{x}");
+        let _ = write!(out, "{x}");
+        return;
     }
     if x.abs() >= LARGE {
-        return format!("{:.*e}", digits, x);
+        let _ = write!(out, "{:.*e}", digits, x);
+        return;
     }
-    let s = format!("{:.*}", digits, x);
-    if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
-        s[1..].to_string()
-    } else {
-        s
+    let start = out.len();
+    let _ = write!(out, "{:.*}", digits, x);
+    let s = &out[start..];
+    if s.starts_with('-') && s[1..].bytes().all(|c| c == b'0' || c == b'.') {
+        out.remove(start);
     }
 }
 
@@ -39,20 +50,38 @@ pub fn scalar(x: f64, digits: usize) -> String {
 
 /// `(a, b, c)`.
 pub fn vector(v: &[f64], digits: usize) -> String {
-    let parts: Vec<String> = v.iter().map(|x| num(*x, digits)).collect();
-    format!("({})", parts.join(", "))
+    let mut out = String::with_capacity(v.len() * (digits + 5) + 2);
+    out.push('(');
+    write_list(&mut out, v, digits);
+    out.push(')');
+    out
+}
+
+/// `a, b, c` appended to `out`.
+fn write_list(out: &mut String, v: &[f64], digits: usize) {
+    for (i, x) in v.iter().enumerate() {
+        if i > 0 {
+            out.push_str(", ");
+        }
+        write_num(out, *x, digits);
+    }
 }
 
 /// `[[a, b], [c, d]]` on one line.
 pub fn matrix_inline(m: &[Vec<f64>], digits: usize) -> String {
-    let rows: Vec<String> = m
-        .iter()
-        .map(|r| {
-            let c: Vec<String> = r.iter().map(|x| num(*x, digits)).collect();
-            format!("[{}]", c.join(", "))
-        })
-        .collect();
-    format!("[{}]", rows.join(", "))
+    let n: usize = m.iter().map(Vec::len).sum();
+    let mut out = String::with_capacity(n * (digits + 5) + 4 * m.len() + 2);
+    out.push('[');
+    for (i, r) in m.iter().enumerate() {
+        if i > 0 {
+            out.push_str(", ");
+        }
+        out.push('[');
+        write_list(&mut out, r, digits);
+        out.push(']');
+    }
+    out.push(']');
+    out
 }
 
 /// The prefix a factor puts before numbers: `m·l² · `, `(1/l) · `, or nothing.
@@ -129,6 +158,12 @@ mod tests {
         assert_eq!(num(-0.0, 2), "0.00");
         assert_eq!(num(-0.12346, 4), "-0.1235");
         assert_eq!(num(f64::INFINITY, 4), "inf");
+        assert_eq!(vector(&[-0.0, 1.0, -1e-9], 2), "(0.00, 1.00, 0.00)");
+        assert_eq!(
+            matrix_inline(&[vec![1.0, -0.5], vec![], vec![2e16]], 1),
+            "[[1.0, -0.5], [], [2.0e16]]"
+        );
+        assert_eq!(matrix_inline(&[], 1), "[]");
     }
 
     #[test]

@@ -407,17 +407,31 @@ impl Runs {
         }
         let xb = item.value.numbers();
         let numbers = |r: Option<&Report>| r.and_then(|r| r.item(path)).map(|i| i.value.numbers());
-        let mut halves = BTreeMap::new();
+        // The exponents by symbol, in the order of `free` (sorted, as a map's keys are).
+        let mut halves: Vec<(&String, i32)> = Vec::with_capacity(free.len());
         for (s, probe) in free.iter().zip(&self.probes) {
             match numbers(probe.as_ref()).and_then(|xs| exponent(&xb, &xs)) {
-                Some(e) => halves.insert(s.clone(), e),
+                Some(e) => halves.push((s, e)),
                 None => return Verdict::Not(None),
             };
         }
         let power = |at: &Point| -> f64 {
             halves
                 .iter()
-                .map(|(s, e)| at.get(s).map_or(1.0, |x| x.powf(*e as f64 / 2.0)))
+                .map(|(s, e)| at.get(*s).map_or(1.0, |x| x.powf(*e as f64 / 2.0)))
+                .product()
+        };
+        // At a point where one symbol alone is scaled: the other factors are 1.0 (exact).
+        let power_of = |symbol: &str, x: f64| -> f64 {
+            halves
+                .iter()
+                .map(|(s, e)| {
+                    if *s == symbol {
+                        x.powf(*e as f64 / 2.0)
+                    } else {
+                        1.0
+                    }
+                })
                 .product()
         };
         let agrees = |scale: f64, xc: Option<Vec<f64>>| {
@@ -427,11 +441,10 @@ impl Runs {
         if !agrees(power(&self.ratios), numbers(self.check.as_ref())) {
             return Verdict::Not(None);
         }
-        let factor = Factor::from_halves(halves.clone());
+        let factor = Factor::from_halves(halves.iter().map(|(s, e)| ((*s).clone(), *e)).collect());
         for far in &self.far {
-            let at: Point = [(far.symbol.clone(), far.scale)].into();
-            let Some(w) = numbers(Some(&far.report)).and_then(|xc| worst(&xb, power(&at), &xc))
-            else {
+            let scale = power_of(&far.symbol, far.scale);
+            let Some(w) = numbers(Some(&far.report)).and_then(|xc| worst(&xb, scale, &xc)) else {
                 return Verdict::Not(None);
             };
             if !w.agrees {
