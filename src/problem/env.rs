@@ -25,14 +25,19 @@ struct Parsed {
     uses: BTreeSet<String>,
 }
 
-/// Most expressions a thread keeps read ([`parsed`]); past it the cache starts over, so
-/// that a batch's memory does not grow with its files.
-const PARSED_CACHE: usize = 4096;
+/// Most expressions, and most bytes of their texts, a thread keeps read ([`parsed`]);
+/// past either the cache starts over, so that a batch's memory does not grow with its
+/// files (a file's expressions hold a few hundred bytes; the limit of one is 10 000).
+const PARSED_CACHE: usize = 1024;
+const PARSED_CACHE_BYTES: usize = 64 << 10;
+
+/// The expressions read so far by one thread, by text, and the bytes of those texts.
+type ParsedCache = (HashMap<String, Rc<Parsed>>, usize);
 
 thread_local! {
-    /// The expressions read so far by this thread, by text: the parametric driver
-    /// evaluates the same values at many points, each in a new [`Env`].
-    static PARSED: RefCell<HashMap<String, Rc<Parsed>>> = RefCell::new(HashMap::new());
+    /// The expressions read so far by this thread: the parametric driver evaluates the
+    /// same values at many points, each in a new [`Env`].
+    static PARSED: RefCell<ParsedCache> = RefCell::new((HashMap::new(), 0));
 }
 
 /// A value's expression and symbols, read once per thread (`Err`: [`Num::ast`]'s message).
@@ -42,18 +47,20 @@ fn parsed(n: &Num) -> Result<Rc<Parsed>, String> {
         let uses = ast.symbols();
         return Ok(Rc::new(Parsed { ast, uses }));
     };
-    if let Some(p) = PARSED.with(|c| c.borrow().get(text.as_str()).cloned()) {
+    if let Some(p) = PARSED.with(|c| c.borrow().0.get(text.as_str()).cloned()) {
         return Ok(p);
     }
     let ast = n.ast()?;
     let uses = ast.symbols();
     let p = Rc::new(Parsed { ast, uses });
     PARSED.with(|c| {
-        let mut c = c.borrow_mut();
-        if c.len() >= PARSED_CACHE {
-            c.clear();
+        let (map, bytes) = &mut *c.borrow_mut();
+        if map.len() >= PARSED_CACHE || *bytes + text.len() > PARSED_CACHE_BYTES {
+            map.clear();
+            *bytes = 0;
         }
-        c.insert(text.clone(), Rc::clone(&p));
+        *bytes += text.len();
+        map.insert(text.clone(), Rc::clone(&p));
     });
     Ok(p)
 }
@@ -554,7 +561,13 @@ mod tests {
         for i in 0..=PARSED_CACHE {
             parsed(&n(&format!("x + {i}"))).unwrap();
         }
-        assert!(PARSED.with(|c| c.borrow().len()) <= PARSED_CACHE);
+        assert!(PARSED.with(|c| c.borrow().0.len()) <= PARSED_CACHE);
+        let long = "x".repeat(7000);
+        for i in 0..10 {
+            parsed(&n(&format!("{long} + {i}"))).unwrap();
+        }
+        let bytes = PARSED.with(|c| c.borrow().1);
+        assert!(bytes <= PARSED_CACHE_BYTES, "{bytes}");
     }
 
     fn problem(symbols: &str) -> Problem {
