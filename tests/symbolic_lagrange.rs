@@ -7,8 +7,15 @@
 
 #![allow(clippy::needless_range_loop)] // index loops read as the textbook sums
 
-use solve::symbolic::{parse_expr, to_text, Expr, Symbols, Var};
+use solve::algorithms::lagrange::{lagrange_with, Energies};
+use solve::model::exact::use_absolute_coordinates;
+use solve::problem::parse_str;
+use solve::problem::robot::exact::sym_chain;
+use solve::symbolic::{parse_expr, to_text, Budget, Expr, Symbols, Var};
 use std::time::Instant;
+
+mod dynamic_model_support;
+use dynamic_model_support::Rng;
 
 struct Dynamics {
     m: Vec<Vec<Expr>>,
@@ -129,4 +136,110 @@ fn planar_6r_timing() {
         sq.len(),
         t0.elapsed().as_secs_f64() * 1e3
     );
+}
+
+/// A random exact robot of `n` joints: planar (relative or absolute coordinates) or
+/// DH (standard or modified), R and P joints, exact constant angles (some with
+/// irrational cosines), lengths, masses, centres of mass and inertias as symbols or
+/// small rationals, sometimes a payload. Returns the problem text and whether to use
+/// absolute coordinates.
+fn random_exact_robot(n: usize, rng: &mut Rng) -> (String, bool) {
+    let planar = rng.coin();
+    let mut symbols = Vec::new();
+    let mut value = |rng: &mut Rng, name: String| -> String {
+        if rng.coin() {
+            symbols.push(format!("{name} = \"a parameter\""));
+            format!("\"{name}\"")
+        } else {
+            format!("\"{}/{}\"", 1 + rng.below(9), 1 + rng.below(4))
+        }
+    };
+    let angles = ["0", "pi/2", "-pi/2", "pi/3", "pi/4", "-5*pi/6"];
+    let mut links = Vec::new();
+    for i in 1..=n {
+        let joint = if rng.below(3) == 0 { "P" } else { "R" };
+        let mass = value(rng, format!("m{i}"));
+        let place = if planar {
+            let length = value(rng, format!("l{i}"));
+            let com = format!("[{}, {}]", value(rng, format!("rx{i}")), value(rng, format!("ry{i}")));
+            let inertia = value(rng, format!("I{i}"));
+            format!(
+                "length = {length}, angle = \"{}\", com = {com}, inertia = {inertia}",
+                rng.pick(&angles)
+            )
+        } else {
+            let (a, d) = (value(rng, format!("a{i}")), value(rng, format!("d{i}")));
+            let com = format!(
+                "[{}, {}, {}]",
+                value(rng, format!("rx{i}")),
+                value(rng, format!("ry{i}")),
+                value(rng, format!("rz{i}"))
+            );
+            let inertia = format!(
+                "[{}, {}, {}]",
+                value(rng, format!("Ixx{i}")),
+                value(rng, format!("Iyy{i}")),
+                value(rng, format!("Izz{i}"))
+            );
+            format!(
+                "a = {a}, d = {d}, alpha = \"{}\", theta = \"{}\", com = {com}, inertia = {inertia}",
+                rng.pick(&angles),
+                rng.pick(&angles)
+            )
+        };
+        let payload = if rng.below(4) == 0 {
+            let at = if planar { "[\"1/2\", 0]" } else { "[0, \"1/2\", 0]" };
+            format!(", payload = {{ mass = {}, at = {at} }}", value(rng, format!("mp{i}")))
+        } else {
+            String::new()
+        };
+        links.push(format!("  {{ joint = \"{joint}\", mass = {mass}, {place}{payload} }},"));
+    }
+    let (kind, gravity) = if planar {
+        ("type = \"planar\"", "[0, \"-g0\"]")
+    } else if rng.coin() {
+        ("type = \"dh\"\nconvention = \"modified\"", "[0, 0, \"-g0\"]")
+    } else {
+        ("type = \"dh\"", "[\"g0\", 0, 0]")
+    };
+    symbols.push("g0 = \"a parameter\"".into());
+    let text = format!(
+        "solver = \"dynamic_model\"\n[symbols]\n{}\n[robot]\n{kind}\ngravity = {gravity}\n\
+         links = [\n{}\n]\n",
+        symbols.join("\n"),
+        links.join("\n")
+    );
+    (text, planar && rng.coin())
+}
+
+/// The energies carried by the momentum (what the solvers use) give exactly the model
+/// of the products of the velocities: T_i, U_i, M, c and g equal as expressions, on
+/// random exact robots of 2 to 5 joints (R and P, planar in relative and absolute
+/// coordinates, standard and modified DH, symbolic and rational data, payloads).
+#[test]
+fn the_energies_by_momentum_give_the_same_exact_model() {
+    let mut rng = Rng(0x5eed_0014_de01_0001);
+    let (mut absolute, mut prismatic) = (0, 0);
+    for round in 0..24 {
+        let n = 2 + round % 4;
+        let (text, abs) = random_exact_robot(n, &mut rng);
+        let problem = parse_str("random.toml", &text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        let mut chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap())
+            .unwrap_or_else(|e| panic!("{e}\n{text}"));
+        if abs {
+            use_absolute_coordinates(&mut chain);
+            absolute += 1;
+        }
+        prismatic += text.contains("\"P\"") as usize;
+        let budget = || Budget::new("test", 50_000_000);
+        let new = lagrange_with(&chain, &budget(), Energies::Momentum).unwrap();
+        let old = lagrange_with(&chain, &budget(), Energies::Squares).unwrap();
+        assert_eq!(new.kinetic, old.kinetic, "T, round {round}:\n{text}");
+        assert_eq!(new.potential, old.potential, "U, round {round}:\n{text}");
+        assert_eq!(new.m, old.m, "M, round {round}:\n{text}");
+        assert_eq!(new.c, old.c, "c, round {round}:\n{text}");
+        assert_eq!(new.g, old.g, "g, round {round}:\n{text}");
+        assert!(new.m[n - 1][n - 1] != Expr::zero(), "round {round}: a model");
+    }
+    assert!(absolute >= 3 && prismatic >= 8, "{absolute} absolute, {prismatic} with P");
 }

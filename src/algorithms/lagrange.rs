@@ -10,7 +10,11 @@
 //!   inertia I_Oi about the frame origin) with the velocity v_oi of the frame origin:
 //!   `T_i = ½ m_i v_oiᵀ v_oi + v_oiᵀ (ω_i × R_i h_i) + ½ ω_iᵀ R_i I_Oi R_iᵀ ω_i`,
 //!   `U_i = −gᵀ (m_i p_oi + R_i h_i)`, so that a rational centre of mass or a payload
-//!   keeps the model polynomial;
+//!   keeps the model polynomial; T_i is computed as `½ Σ_j r_j S_jᵀ (L_i, K_i)`, the
+//!   momentum `L_i = m_i v_oi + ω_i × h_i`, `K_i = I_Oi ω_i + h_i × v_oi` of body i
+//!   carried inward one joint at a time and projected on each joint axis S_j (r_j its
+//!   rate), which multiplies by one joint's cos/sin per step instead of squaring the
+//!   velocities (the same function: the same exact model, [`Energies`]);
 //! - `M_jk = ∂²T/∂q̇_j∂q̇_k`, Christoffel symbols
 //!   `c_ijk = ½ (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)`, `S_ij = Σ_k c_ijk q̇_k`,
 //!   `c = S q̇`, `g_i = ∂U/∂q_i`.
@@ -139,34 +143,37 @@ pub fn kinematics(chain: &SymChain, budget: &Budget) -> Result<Vec<LinkKinematic
     Ok(out)
 }
 
+/// How [`lagrange_with`] computes the kinetic energies T_i: two routes to the same
+/// functions, hence (exact data) the same canonical model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Energies {
+    /// `T_i = ½ Σ_j r_j S_jᵀ h_i`, the momentum h_i carried inward one joint at a time
+    /// ([`kinetic_energy_by_momentum`]): what [`lagrange`] uses.
+    Momentum,
+    /// `T_i = ½ m vᵀv + vᵀ(ω × h) + ½ ωᵀ I_O ω`, the products of the body-frame
+    /// velocities ([`kinetic_energy`]): the reference of the tests.
+    Squares,
+}
+
 /// The Lagrangian model: energies, M, Christoffel symbols, S, c and g; an error when
 /// the expansion exceeds `budget`.
 pub fn lagrange(chain: &SymChain, budget: &Budget) -> Result<Model, SymbolicError> {
+    lagrange_with(chain, budget, Energies::Momentum)
+}
+
+/// [`lagrange`] with the energies computed by `route`.
+pub fn lagrange_with(
+    chain: &SymChain,
+    budget: &Budget,
+    route: Energies,
+) -> Result<Model, SymbolicError> {
     let n = chain.joints.len();
     budget.at(format!("the kinematics of the {n} links"));
     let links = kinematics(chain, budget)?;
-    budget.at(format!("the body-frame velocities of the {n} links"));
-    let velocities = body_velocities(chain, budget)?;
-    let mut kinetic = Vec::with_capacity(n);
-    let mut potential = Vec::with_capacity(n);
-    for (i, ((l, b), (w, v))) in links.iter().zip(&chain.bodies).zip(&velocities).enumerate() {
-        budget.at(format!("the energies of link {} of {n}", i + 1));
-        kinetic.push(kinetic_energy(w, v, b, budget)?);
-        potential.push(potential_energy(l, b, &chain.gravity, budget)?);
-    }
+    let (kinetic, potential) = energies(chain, &links, route, budget)?;
     let t = kinetic.iter().fold(Expr::zero(), |acc, x| acc + x);
     let u = potential.iter().fold(Expr::zero(), |acc, x| acc + x);
-    let mut m = vec![vec![Expr::zero(); n]; n];
-    for i in 0..n {
-        budget.at(format!("row {} of {n} of M(q) = ∂²T/∂q̇²", i + 1));
-        budget.spend(t.weight())?;
-        let dti = t.diff(qd(i));
-        for j in i..n {
-            budget.spend(dti.weight())?;
-            m[i][j] = dti.diff(qd(j));
-            m[j][i] = m[i][j].clone();
-        }
-    }
+    let m = hessian(&t, n, budget)?;
     budget.spend(n as u64 * u.weight())?;
     let g: Vec<Expr> = (0..n).map(|i| u.diff(q(i))).collect();
     // What follows is linear in the size of M, n passes each (∂M/∂q, Christoffel
@@ -184,6 +191,45 @@ pub fn lagrange(chain: &SymChain, budget: &Budget) -> Result<Model, SymbolicErro
     model.kinetic = kinetic;
     model.potential = potential;
     Ok(model)
+}
+
+/// The energies T_i (by `route`) and U_i of every link.
+fn energies(
+    chain: &SymChain,
+    links: &[LinkKinematics],
+    route: Energies,
+    budget: &Budget,
+) -> Result<(Vec<Expr>, Vec<Expr>), SymbolicError> {
+    let n = chain.joints.len();
+    budget.at(format!("the body-frame velocities of the {n} links"));
+    let velocities = body_velocities(chain, budget)?;
+    let mut kinetic = Vec::with_capacity(n);
+    let mut potential = Vec::with_capacity(n);
+    for (i, ((l, b), wv)) in links.iter().zip(&chain.bodies).zip(&velocities).enumerate() {
+        budget.at(format!("the energies of link {} of {n}", i + 1));
+        kinetic.push(match route {
+            Energies::Momentum => kinetic_energy_by_momentum(chain, i, wv, budget)?,
+            Energies::Squares => kinetic_energy(&wv.0, &wv.1, b, budget)?,
+        });
+        potential.push(potential_energy(l, b, &chain.gravity, budget)?);
+    }
+    Ok((kinetic, potential))
+}
+
+/// `M_jk = ∂²T/∂q̇_j∂q̇_k`, symmetric.
+fn hessian(t: &Expr, n: usize, budget: &Budget) -> Result<Vec<Vec<Expr>>, SymbolicError> {
+    let mut m = vec![vec![Expr::zero(); n]; n];
+    for i in 0..n {
+        budget.at(format!("row {} of {n} of M(q) = ∂²T/∂q̇²", i + 1));
+        budget.spend(t.weight())?;
+        let dti = t.diff(qd(i));
+        for j in i..n {
+            budget.spend(dti.weight())?;
+            m[i][j] = dti.diff(qd(j));
+            m[j][i] = m[i][j].clone();
+        }
+    }
+    Ok(m)
 }
 
 /// The passes over M and g per joint charged for the terms after M (∂M/∂q, Christoffel
@@ -321,44 +367,74 @@ fn kinetic_energy(w: &V3, v: &V3, b: &SymBody, budget: &Budget) -> Result<Expr, 
     Ok(trans + coupling + rot)
 }
 
+/// The spatial momentum of a body about its frame origin, in its frame's axes:
+/// `L = ∂T/∂v = m v + ω × h`, `K = ∂T/∂ω = I_O ω + h × v` (so `T = ½ (vᵀL + ωᵀK)`).
+fn momentum(w: &V3, v: &V3, b: &SymBody, budget: &Budget) -> Result<(V3, V3), SymbolicError> {
+    let mut l = cross(w, &b.first, budget)?;
+    for k in 0..3 {
+        if !v[k].is_zero() && !b.mass.is_zero() {
+            l[k] += mul(&b.mass, &v[k], budget)?;
+        }
+    }
+    let k = add3(&mat_vec(&b.inertia_o, w, budget)?, &cross(&b.first, v, budget)?);
+    Ok((l, k))
+}
+
+/// A momentum `(L, K)` in the axes of the frame `f = (R, p)` carried to its parent
+/// frame: `L' = R L`, `K' = R K + p × L'`.
+fn to_parent(f: &SymFrame, (l, k): (V3, V3), budget: &Budget) -> Result<(V3, V3), SymbolicError> {
+    if *f == SymFrame::identity() {
+        return Ok((l, k));
+    }
+    let l = mat_vec(&f.r, &l, budget)?;
+    let k = add3(&mat_vec(&f.r, &k, budget)?, &cross(&f.p, &l, budget)?);
+    Ok((l, k))
+}
+
+/// `T_i = ½ Σ_j r_j ∂T_i/∂r_j` over the joint rates r_j (q̇_j, or q̇_j − q̇_p in
+/// absolute coordinates), with `∂T_i/∂r_j = S_jᵀ (L, K)`: the momentum of body i
+/// ([`momentum`]) carried inward one frame at a time (post, motion, pre of each joint:
+/// one joint angle per step) and projected on joint j's axis (K for a revolute joint,
+/// L for a prismatic one). Equal to [`kinetic_energy`] (the same function), without
+/// the products of the velocities with themselves.
+fn kinetic_energy_by_momentum(
+    chain: &SymChain,
+    i: usize,
+    (w, v): &(V3, V3),
+    budget: &Budget,
+) -> Result<Expr, SymbolicError> {
+    let mut h = momentum(w, v, &chain.bodies[i], budget)?;
+    let mut parts = Vec::with_capacity(i + 1);
+    for (l, j) in chain.joints[..=i].iter().enumerate().rev() {
+        h = to_parent(&j.post, h, budget)?;
+        let along = match j.kind {
+            JointKind::Revolute => &h.1,
+            JointKind::Prismatic => &h.0,
+        };
+        let p = dot(&j.axis, along, budget)?;
+        let rate = match j.kind {
+            JointKind::Revolute => joint_rate(l, j).0,
+            JointKind::Prismatic => Expr::var(qd(l)),
+        };
+        parts.push(mul(&rate, &p, budget)?);
+        if l > 0 {
+            h = to_parent(&joint_motion(l, j), h, budget)?;
+            h = to_parent(&j.pre, h, budget)?;
+        }
+    }
+    Ok(Expr::sum_of(parts).scale(&Number::ratio(1, 2)))
+}
+
 /// The model terms that follow from a given inertia matrix M(q) (symmetric, n × n) and
 /// gravity vector g(q): Christoffel symbols, S, c = S q̇. Links and energies are empty.
 pub fn from_inertia(m: Vec<Vec<Expr>>, g: Vec<Expr>) -> Model {
     let n = m.len();
-    let half = Number::ratio(1, 2);
-    // ∂M_ij/∂q_k, once per unordered pair (i, j).
-    let mut dm = vec![vec![Vec::new(); n]; n];
-    for i in 0..n {
-        for j in i..n {
-            let d: Vec<Expr> = (0..n).map(|k| m[i][j].diff(q(k))).collect();
-            dm[j][i] = d.clone();
-            dm[i][j] = d;
-        }
-    }
-    let mut christoffel = vec![vec![vec![Expr::zero(); n]; n]; n];
-    for i in 0..n {
-        for j in 0..n {
-            for k in j..n {
-                let c = (&(&dm[i][j][k] + &dm[i][k][j]) - &dm[j][k][i]).scale(&half);
-                christoffel[i][k][j] = c.clone();
-                christoffel[i][j][k] = c;
-            }
-        }
-    }
-    let mut s = vec![vec![Expr::zero(); n]; n];
-    let mut c = vec![Expr::zero(); n];
-    for i in 0..n {
-        for j in 0..n {
-            for k in 0..n {
-                if !christoffel[i][j][k].is_zero() {
-                    s[i][j] += &christoffel[i][j][k] * &Expr::var(qd(k));
-                }
-            }
-            if !s[i][j].is_zero() {
-                c[i] += &s[i][j] * &Expr::var(qd(j));
-            }
-        }
-    }
+    let christoffel = christoffel_symbols(&partials(&m));
+    let s: Vec<Vec<Expr>> = christoffel
+        .iter()
+        .map(|ci| ci.iter().map(|cij| times_rates(cij)).collect())
+        .collect();
+    let c = s.iter().map(|si| times_rates(si)).collect();
     Model {
         n,
         links: Vec::new(),
@@ -370,6 +446,45 @@ pub fn from_inertia(m: Vec<Vec<Expr>>, g: Vec<Expr>) -> Model {
         c,
         g,
     }
+}
+
+/// `∂M_ij/∂q_k` (`[i][j][k]`), once per unordered pair (i, j).
+fn partials(m: &[Vec<Expr>]) -> Vec<Vec<Vec<Expr>>> {
+    let n = m.len();
+    let mut dm = vec![vec![Vec::new(); n]; n];
+    for i in 0..n {
+        for j in i..n {
+            let d: Vec<Expr> = (0..n).map(|k| m[i][j].diff(q(k))).collect();
+            dm[j][i] = d.clone();
+            dm[i][j] = d;
+        }
+    }
+    dm
+}
+
+/// `c_ijk = ½ (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)` (`[i][j][k]`), once per
+/// unordered pair (j, k).
+fn christoffel_symbols(dm: &[Vec<Vec<Expr>>]) -> Vec<Vec<Vec<Expr>>> {
+    let n = dm.len();
+    let half = Number::ratio(1, 2);
+    let mut christoffel = vec![vec![vec![Expr::zero(); n]; n]; n];
+    for i in 0..n {
+        for j in 0..n {
+            for k in j..n {
+                let (a, b, d) = (&dm[i][j][k], &dm[i][k][j], &dm[j][k][i]);
+                let c = Expr::sum_difference_scaled(a, b, d, &half);
+                christoffel[i][k][j] = c.clone();
+                christoffel[i][j][k] = c;
+            }
+        }
+    }
+    christoffel
+}
+
+/// `Σ_k x_k q̇_k` (S_ij = Σ_k c_ijk q̇_k, c_i = Σ_j S_ij q̇_j), the parts added in
+/// the order of k.
+fn times_rates(x: &[Expr]) -> Expr {
+    Expr::sum_of(x.iter().enumerate().map(|(k, e)| e.mul_var(qd(k))))
 }
 
 impl Model {

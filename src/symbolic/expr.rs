@@ -25,6 +25,8 @@ use std::sync::{OnceLock, RwLock};
 use super::number::{rat, Number};
 use super::{Budget, SymbolicError};
 
+mod packed;
+
 /// A variable: an interned id (copyable, cheap to compare).
 ///
 /// Ids encode the kind in the top two bits: joint positions, velocities and
@@ -668,8 +670,39 @@ impl Expr {
         }
     }
 
-    /// Product, term by term, with product-to-sum on the harmonics.
+    /// `e · v` for a variable v: the same as `e * Expr::var(v)`, without the products.
+    pub fn mul_var(&self, v: Var) -> Expr {
+        self.mul_monomial(&Monomial::var(v))
+    }
+
+    /// `Σ parts`, equal to adding them one by one to 0 (each key's values added in the
+    /// given order), with one sort.
+    pub fn sum_of(parts: impl IntoIterator<Item = Expr>) -> Expr {
+        Expr::from_terms(parts.into_iter().flat_map(|e| e.terms).collect())
+    }
+
+    /// `((a + b) − d) · c`, key by key with the very operations of the operators (the
+    /// same sums and zero tests), in two merges and one map.
+    pub fn sum_difference_scaled(a: &Expr, b: &Expr, d: &Expr, c: &Number) -> Expr {
+        fn own(e: &Expr, negate: bool) -> Vec<(&Key, Number)> {
+            let value = |v: &Number| if negate { -v } else { v.clone() };
+            e.terms.iter().map(|(k, v)| (k, value(v))).collect()
+        }
+        let ab = merge_sums(own(a, false), own(b, false));
+        let abd = merge_sums(ab, own(d, true));
+        Expr {
+            terms: abd.into_iter().map(|(k, v)| (k.clone(), &v * c)).collect(),
+        }
+    }
+
+    /// Product, term by term, with product-to-sum on the harmonics (over inline keys,
+    /// [`packed`], when they fit).
     pub fn mul_expr(&self, o: &Expr) -> Expr {
+        packed::mul(self, o).unwrap_or_else(|| self.mul_general(o))
+    }
+
+    /// [`Expr::mul_expr`] over [`Key`]s (any key).
+    fn mul_general(&self, o: &Expr) -> Expr {
         let mut out = Vec::with_capacity(2 * self.len() * o.len());
         for a in &self.terms {
             for b in &o.terms {
@@ -731,6 +764,11 @@ impl Expr {
     /// `e²` = Σ t_i² + 2 Σ_{i<j} t_i t_j: the same canonical result as `e · e` (the
     /// product of two terms does not depend on their order) with half the products.
     pub fn square(&self) -> Expr {
+        packed::square(self).unwrap_or_else(|| self.square_general())
+    }
+
+    /// [`Expr::square`] over [`Key`]s (any key).
+    fn square_general(&self) -> Expr {
         let terms: Vec<_> = self.terms.iter().collect();
         let mut out = Vec::with_capacity(self.len() * (self.len() + 1));
         for (i, &a) in terms.iter().enumerate() {
@@ -887,6 +925,34 @@ impl Expr {
         }
         self.scale(&Number::rational(q.clone()))
     }
+}
+
+/// The key-by-key sum of two sorted runs of terms (`x_k + y_k`, dropped when zero), as
+/// [`Expr::add_expr`] adds one map to another.
+fn merge_sums<'a>(x: Vec<(&'a Key, Number)>, y: Vec<(&'a Key, Number)>) -> Vec<(&'a Key, Number)> {
+    let mut out = Vec::with_capacity(x.len() + y.len());
+    let (mut x, mut y) = (x.into_iter().peekable(), y.into_iter().peekable());
+    loop {
+        let order = match (x.peek(), y.peek()) {
+            (None, None) => break,
+            (Some(_), None) => std::cmp::Ordering::Less,
+            (None, Some(_)) => std::cmp::Ordering::Greater,
+            (Some(a), Some(b)) => a.0.cmp(b.0),
+        };
+        match order {
+            std::cmp::Ordering::Less => out.extend(x.next()),
+            std::cmp::Ordering::Greater => out.extend(y.next()),
+            std::cmp::Ordering::Equal => {
+                let (k, a) = x.next().expect("peeked");
+                let (_, b) = y.next().expect("peeked");
+                let sum = &a + &b;
+                if !sum.is_zero() {
+                    out.push((k, sum));
+                }
+            }
+        }
+    }
+    out
 }
 
 /// `out += (2 if doubled) · t1 · t2` for terms t1, t2 (product-to-sum on the
@@ -1185,6 +1251,53 @@ mod tests {
             &acc + &(&e.diff(v) * &Expr::var(w))
         });
         assert_eq!(e.dt(), by_vars);
+    }
+
+    /// A random expression: terms with up to 3 of q̇1..q̇3, a, b as factors and a
+    /// harmonic over up to 4 angles, coefficients small rationals or floats.
+    fn random_expr(seed: &mut u64, terms: usize, float: bool) -> Expr {
+        let mut next = |n: u64| {
+            *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (*seed >> 33) % n
+        };
+        let vars = [Var::qd(1), Var::qd(2), Var::qd(3), Var::param("a"), Var::param("b")];
+        let mut e = Expr::zero();
+        for _ in 0..terms {
+            let m = Monomial::from_factors((0..next(4)).map(|_| (vars[next(5) as usize], 1)));
+            let pairs: Vec<(u16, i32)> =
+                (1..=4).map(|j| (j, next(5) as i32 - 2)).filter(|p| p.1 != 0).collect();
+            let h = match (Freq::new(pairs), next(3)) {
+                (None, _) | (_, 0) => Harmonic::One,
+                (Some((k, _)), 1) => Harmonic::Cos(k),
+                (Some((k, _)), _) => Harmonic::Sin(k),
+            };
+            let c = if float {
+                Number::float((next(2001) as f64 - 1000.0) / 7.0)
+            } else {
+                Number::ratio(next(21) as i64 - 10, 1 + next(5) as i64)
+            };
+            e.add_term((m, h), c);
+        }
+        e
+    }
+
+    /// The products over inline keys equal the general ones exactly (floating-point
+    /// coefficients bit for bit), on random expressions with cancelling terms.
+    #[test]
+    fn packed_products_equal_the_general_ones() {
+        let mut seed = 7;
+        for round in 0..60 {
+            let float = round % 2 == 0;
+            let a = random_expr(&mut seed, 1 + round % 23, float);
+            let b = random_expr(&mut seed, 1 + round % 17, round % 3 == 0);
+            let packed = packed::mul(&a, &b).expect("the keys fit");
+            assert_eq!(packed, a.mul_general(&b), "round {round}");
+            assert_eq!(packed::square(&a).unwrap(), a.square_general(), "round {round}");
+        }
+        // A key past the inline arrays takes the general path.
+        let long = Expr::cos(&(1..=9).map(|j| (j, 1)).collect::<Vec<_>>());
+        assert!(packed::mul(&long, &long).is_none());
+        assert_eq!(long.square(), long.mul_general(&long));
     }
 
     #[test]
