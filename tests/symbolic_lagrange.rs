@@ -161,7 +161,11 @@ fn random_exact_robot(n: usize, rng: &mut Rng) -> (String, bool) {
         let mass = value(rng, format!("m{i}"));
         let place = if planar {
             let length = value(rng, format!("l{i}"));
-            let com = format!("[{}, {}]", value(rng, format!("rx{i}")), value(rng, format!("ry{i}")));
+            let com = format!(
+                "[{}, {}]",
+                value(rng, format!("rx{i}")),
+                value(rng, format!("ry{i}"))
+            );
             let inertia = value(rng, format!("I{i}"));
             format!(
                 "length = {length}, angle = \"{}\", com = {com}, inertia = {inertia}",
@@ -188,17 +192,29 @@ fn random_exact_robot(n: usize, rng: &mut Rng) -> (String, bool) {
             )
         };
         let payload = if rng.below(4) == 0 {
-            let at = if planar { "[\"1/2\", 0]" } else { "[0, \"1/2\", 0]" };
-            format!(", payload = {{ mass = {}, at = {at} }}", value(rng, format!("mp{i}")))
+            let at = if planar {
+                "[\"1/2\", 0]"
+            } else {
+                "[0, \"1/2\", 0]"
+            };
+            format!(
+                ", payload = {{ mass = {}, at = {at} }}",
+                value(rng, format!("mp{i}"))
+            )
         } else {
             String::new()
         };
-        links.push(format!("  {{ joint = \"{joint}\", mass = {mass}, {place}{payload} }},"));
+        links.push(format!(
+            "  {{ joint = \"{joint}\", mass = {mass}, {place}{payload} }},"
+        ));
     }
     let (kind, gravity) = if planar {
         ("type = \"planar\"", "[0, \"-g0\"]")
     } else if rng.coin() {
-        ("type = \"dh\"\nconvention = \"modified\"", "[0, 0, \"-g0\"]")
+        (
+            "type = \"dh\"\nconvention = \"modified\"",
+            "[0, 0, \"-g0\"]",
+        )
     } else {
         ("type = \"dh\"", "[\"g0\", 0, 0]")
     };
@@ -239,7 +255,13 @@ fn the_energies_by_momentum_give_the_same_exact_model() {
         assert_eq!(new.m, old.m, "M, round {round}:\n{text}");
         assert_eq!(new.c, old.c, "c, round {round}:\n{text}");
         assert_eq!(new.g, old.g, "g, round {round}:\n{text}");
-        assert!(new.m[n - 1][n - 1] != Expr::zero(), "round {round}: a model");
+        assert!(
+            new.m[n - 1][n - 1] != Expr::zero(),
+            "round {round}: a model"
+        );
     }
-    assert!(absolute >= 3 && prismatic >= 8, "{absolute} absolute, {prismatic} with P");
+    assert!(
+        absolute >= 3 && prismatic >= 8,
+        "{absolute} absolute, {prismatic} with P"
+    );
 }

@@ -376,7 +376,10 @@ fn momentum(w: &V3, v: &V3, b: &SymBody, budget: &Budget) -> Result<(V3, V3), Sy
             l[k] += mul(&b.mass, &v[k], budget)?;
         }
     }
-    let k = add3(&mat_vec(&b.inertia_o, w, budget)?, &cross(&b.first, v, budget)?);
+    let k = add3(
+        &mat_vec(&b.inertia_o, w, budget)?,
+        &cross(&b.first, v, budget)?,
+    );
     Ok((l, k))
 }
 
@@ -448,31 +451,29 @@ pub fn from_inertia(m: Vec<Vec<Expr>>, g: Vec<Expr>) -> Model {
     }
 }
 
-/// `∂M_ij/∂q_k` (`[i][j][k]`), once per unordered pair (i, j).
+/// `∂M_ij/∂q_k` for i ≤ j (`[i][j − i][k]`, M is symmetric).
 fn partials(m: &[Vec<Expr>]) -> Vec<Vec<Vec<Expr>>> {
     let n = m.len();
-    let mut dm = vec![vec![Vec::new(); n]; n];
-    for i in 0..n {
-        for j in i..n {
-            let d: Vec<Expr> = (0..n).map(|k| m[i][j].diff(q(k))).collect();
-            dm[j][i] = d.clone();
-            dm[i][j] = d;
-        }
-    }
-    dm
+    (0..n)
+        .map(|i| {
+            (i..n)
+                .map(|j| (0..n).map(|k| m[i][j].diff(q(k))).collect())
+                .collect()
+        })
+        .collect()
 }
 
 /// `c_ijk = ½ (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)` (`[i][j][k]`), once per
-/// unordered pair (j, k).
+/// unordered pair (j, k), from the partials of [`partials`].
 fn christoffel_symbols(dm: &[Vec<Vec<Expr>>]) -> Vec<Vec<Vec<Expr>>> {
     let n = dm.len();
+    let d = |i: usize, j: usize, k: usize| &dm[i.min(j)][i.max(j) - i.min(j)][k];
     let half = Number::ratio(1, 2);
     let mut christoffel = vec![vec![vec![Expr::zero(); n]; n]; n];
     for i in 0..n {
         for j in 0..n {
             for k in j..n {
-                let (a, b, d) = (&dm[i][j][k], &dm[i][k][j], &dm[j][k][i]);
-                let c = Expr::sum_difference_scaled(a, b, d, &half);
+                let c = Expr::sum_difference_scaled(d(i, j, k), d(i, k, j), d(j, k, i), &half);
                 christoffel[i][k][j] = c.clone();
                 christoffel[i][j][k] = c;
             }
@@ -484,7 +485,7 @@ fn christoffel_symbols(dm: &[Vec<Vec<Expr>>]) -> Vec<Vec<Vec<Expr>>> {
 /// `Σ_k x_k q̇_k` (S_ij = Σ_k c_ijk q̇_k, c_i = Σ_j S_ij q̇_j), the parts added in
 /// the order of k.
 fn times_rates(x: &[Expr]) -> Expr {
-    Expr::sum_of(x.iter().enumerate().map(|(k, e)| e.mul_var(qd(k))))
+    Expr::sum_times_vars(x.iter().enumerate().map(|(k, e)| (e, qd(k))))
 }
 
 impl Model {

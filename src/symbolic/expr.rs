@@ -615,9 +615,26 @@ impl Expr {
     /// the values of each key added in their given order, exactly as [`Expr::add_term`]
     /// would add them one by one (the same result, floating-point rounding and zero
     /// tests included), and the map built from the sorted run in one pass.
-    pub(crate) fn from_terms(mut terms: Vec<(Key, Number)>) -> Expr {
+    pub(crate) fn from_terms(terms: Vec<(Key, Number)>) -> Expr {
+        if let Some(order) = packed::stable_order(&terms) {
+            let mut slots: Vec<Option<(Key, Number)>> = terms.into_iter().map(Some).collect();
+            let sorted = order
+                .into_iter()
+                .map(|i| slots[i as usize].take().expect("once"));
+            return Expr::from_sorted(sorted);
+        }
+        Expr::from_terms_by_keys(terms)
+    }
+
+    /// [`Expr::from_terms`] by a stable sort of the [`Key`]s themselves (any key).
+    fn from_terms_by_keys(mut terms: Vec<(Key, Number)>) -> Expr {
         terms.sort_by(|a, b| a.0.cmp(&b.0));
-        let mut run: Vec<(Key, Number)> = Vec::with_capacity(terms.len());
+        Expr::from_sorted(terms.into_iter())
+    }
+
+    /// [`Expr::from_terms`] of terms already in stable key order.
+    fn from_sorted(terms: impl Iterator<Item = (Key, Number)>) -> Expr {
+        let mut run: Vec<(Key, Number)> = Vec::with_capacity(terms.size_hint().0);
         for (k, c) in terms {
             if c.is_zero() {
                 continue;
@@ -670,9 +687,19 @@ impl Expr {
         }
     }
 
-    /// `e · v` for a variable v: the same as `e * Expr::var(v)`, without the products.
-    pub fn mul_var(&self, v: Var) -> Expr {
-        self.mul_monomial(&Monomial::var(v))
+    /// `Σ_k e_k · v_k` for variables v_k: the same as adding the products one by one
+    /// to 0, with one sort.
+    pub fn sum_times_vars<'a>(parts: impl IntoIterator<Item = (&'a Expr, Var)>) -> Expr {
+        let mut terms = Vec::new();
+        for (e, v) in parts {
+            let x = Monomial::var(v);
+            terms.extend(
+                e.terms
+                    .iter()
+                    .map(|((m, h), c)| ((m.mul(&x), h.clone()), c.clone())),
+            );
+        }
+        Expr::from_terms(terms)
     }
 
     /// `Σ parts`, equal to adding them one by one to 0 (each key's values added in the
@@ -709,7 +736,7 @@ impl Expr {
                 push_term_product(&mut out, a, b, false);
             }
         }
-        Expr::from_terms(out)
+        Expr::from_terms_by_keys(out)
     }
 
     /// The same expression with floating-point coefficients ([`Number::to_float`]).
@@ -777,7 +804,7 @@ impl Expr {
                 push_term_product(&mut out, a, b, true);
             }
         }
-        Expr::from_terms(out)
+        Expr::from_terms_by_keys(out)
     }
 
     /// `e^n`, by repeated squaring.
@@ -843,7 +870,8 @@ impl Expr {
             _ => c.scale(&rat(k, 1)),
         };
         // Term by term: ∂/∂q_j (powers and harmonics) · q̇_j and ∂/∂q̇_j · q̈_j.
-        let mut out = Expr::zero();
+        // The terms in the order add_term would take them, summed by from_terms.
+        let mut out = Vec::with_capacity(2 * self.len());
         for ((m, h), c) in &self.terms {
             for &(v, _) in &m.0 {
                 let w = match (v.joint_q(), v.joint_qd()) {
@@ -852,7 +880,7 @@ impl Expr {
                     _ => continue,
                 };
                 let (e, dm) = m.diff(v).expect("v is a factor of m");
-                out.add_term((dm.mul(&Monomial::var(w)), h.clone()), times(c, e as i64));
+                out.push(((dm.mul(&Monomial::var(w)), h.clone()), times(c, e as i64)));
             }
             if let Some(k) = h.freq() {
                 for &(j, kj) in k.pairs().iter().filter(|p| !is_symbol_angle(p.0)) {
@@ -861,11 +889,11 @@ impl Expr {
                         Harmonic::Sin(k) => (Harmonic::Cos(k.clone()), kj as i64),
                         Harmonic::One => unreachable!(),
                     };
-                    out.add_term((m.mul(&Monomial::var(Var::qd(j))), dh), times(c, s));
+                    out.push(((m.mul(&Monomial::var(Var::qd(j))), dh), times(c, s)));
                 }
             }
         }
-        out
+        Expr::from_terms(out)
     }
 
     /// Collects coefficients: `e = Σ_i outer_i · inner_i`, where `inner_i` are
@@ -874,18 +902,31 @@ impl Expr {
     /// harmonic. Example: with dynamic parameters inner, `M q̈ = Σ outer_i(q, q̈) ·
     /// inner_i(params)`. Sorted by outer key.
     pub fn split(&self, is_inner: impl Fn(Var) -> bool) -> Vec<(Expr, Expr)> {
-        let mut groups: BTreeMap<Key, Expr> = BTreeMap::new();
-        for ((m, h), c) in &self.terms {
-            let (inner, outer) = m.partition(&is_inner);
-            groups
-                .entry((outer, h.clone()))
-                .or_default()
-                .add_term((inner, Harmonic::One), c.clone());
+        // Each term gives one (outer, inner) pair, a different one per term (m is the
+        // product of its two parts): the groups add nothing, one sort builds them.
+        let mut parts: Vec<(Key, Monomial, &Number)> = self
+            .terms
+            .iter()
+            .map(|((m, h), c)| {
+                let (inner, outer) = m.partition(&is_inner);
+                ((outer, h.clone()), inner, c)
+            })
+            .collect();
+        parts.sort_by(|a, b| a.0.cmp(&b.0));
+        let mut out: Vec<(Expr, Expr)> = Vec::new();
+        let mut parts = parts.into_iter().peekable();
+        while let Some((key, inner, c)) = parts.next() {
+            let mut terms = vec![((inner, Harmonic::One), c.clone())];
+            while let Some((_, inner, c)) = parts.next_if(|p| p.0 == key) {
+                terms.push(((inner, Harmonic::One), c.clone()));
+            }
+            let (m, h) = key;
+            let inner = Expr {
+                terms: terms.into_iter().collect(),
+            };
+            out.push((Expr::term(Number::one(), m, h), inner));
         }
-        groups
-            .into_iter()
-            .map(|((m, h), inner)| (Expr::term(Number::one(), m, h), inner))
-            .collect()
+        out
     }
 
     /// Content: the greatest common monomial factor of all terms (1 for 0).
@@ -1257,15 +1298,25 @@ mod tests {
     /// harmonic over up to 4 angles, coefficients small rationals or floats.
     fn random_expr(seed: &mut u64, terms: usize, float: bool) -> Expr {
         let mut next = |n: u64| {
-            *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            *seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (*seed >> 33) % n
         };
-        let vars = [Var::qd(1), Var::qd(2), Var::qd(3), Var::param("a"), Var::param("b")];
+        let vars = [
+            Var::qd(1),
+            Var::qd(2),
+            Var::qd(3),
+            Var::param("a"),
+            Var::param("b"),
+        ];
         let mut e = Expr::zero();
         for _ in 0..terms {
             let m = Monomial::from_factors((0..next(4)).map(|_| (vars[next(5) as usize], 1)));
-            let pairs: Vec<(u16, i32)> =
-                (1..=4).map(|j| (j, next(5) as i32 - 2)).filter(|p| p.1 != 0).collect();
+            let pairs: Vec<(u16, i32)> = (1..=4)
+                .map(|j| (j, next(5) as i32 - 2))
+                .filter(|p| p.1 != 0)
+                .collect();
             let h = match (Freq::new(pairs), next(3)) {
                 (None, _) | (_, 0) => Harmonic::One,
                 (Some((k, _)), 1) => Harmonic::Cos(k),
@@ -1286,13 +1337,36 @@ mod tests {
     #[test]
     fn packed_products_equal_the_general_ones() {
         let mut seed = 7;
+        let mut packed_rounds = 0;
         for round in 0..60 {
             let float = round % 2 == 0;
-            let a = random_expr(&mut seed, 1 + round % 23, float);
-            let b = random_expr(&mut seed, 1 + round % 17, round % 3 == 0);
-            let packed = packed::mul(&a, &b).expect("the keys fit");
-            assert_eq!(packed, a.mul_general(&b), "round {round}");
-            assert_eq!(packed::square(&a).unwrap(), a.square_general(), "round {round}");
+            let a = random_expr(&mut seed, 8 + round % 23, float);
+            let b = random_expr(&mut seed, 8 + round % 17, round % 3 == 0);
+            if let Some(packed) = packed::mul(&a, &b) {
+                assert_eq!(packed, a.mul_general(&b), "round {round}");
+                assert_eq!(
+                    packed::square(&a).unwrap(),
+                    a.square_general(),
+                    "round {round}"
+                );
+                packed_rounds += 1;
+            }
+        }
+        assert!(packed_rounds >= 50, "{packed_rounds} rounds packed");
+        // Sums of unsorted terms with repeated and cancelling keys.
+        for round in 0..30 {
+            let a = random_expr(&mut seed, 13 + round, round % 2 == 0);
+            let b = random_expr(&mut seed, 13 + round, round % 3 == 0);
+            let mut terms: Vec<(Key, Number)> = Vec::new();
+            for (x, y) in a.terms().zip(b.terms()).chain(b.terms().zip(a.terms())) {
+                terms.push((x.0.clone(), x.1.clone()));
+                terms.push((y.0.clone(), -y.1));
+            }
+            assert_eq!(
+                Expr::from_terms(terms.clone()),
+                Expr::from_terms_by_keys(terms),
+                "round {round}"
+            );
         }
         // A key past the inline arrays takes the general path.
         let long = Expr::cos(&(1..=9).map(|j| (j, 1)).collect::<Vec<_>>());

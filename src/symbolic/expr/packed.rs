@@ -18,9 +18,12 @@ use crate::symbolic::number::{rat, Number};
 use std::cmp::Ordering;
 
 /// The most factors of a packed monomial.
-const PM: usize = 6;
+const PM: usize = 8;
 /// The most angles of a packed frequency.
 const PF: usize = 8;
+/// Products of fewer term pairs (and sums of fewer terms) take the general path: packing
+/// costs more than it saves there.
+const SMALL: usize = 48;
 
 /// A term key in fixed arrays: `mono[..nm]` are the monomial's factors, `freq[..nf]`
 /// the frequency's `(angle, k)` pairs, `tag` 0 for 1, 1 for cos, 2 for sin.
@@ -272,17 +275,69 @@ impl Products {
     }
 }
 
-/// The packed terms of an expression (None when one does not fit).
-fn pack(e: &Expr) -> Option<Vec<(PackedKey, &Number)>> {
-    e.terms
+/// The packed terms of an expression, the most factors and angles of one, and the
+/// distinct variables and angles of all (None when a key does not fit).
+struct Packed<'a> {
+    terms: Vec<(PackedKey, &'a Number)>,
+    nm: usize,
+    nf: usize,
+    vars: Vec<Var>,
+    angles: Vec<u16>,
+}
+
+fn pack(e: &Expr) -> Option<Packed<'_>> {
+    let terms: Vec<_> = e
+        .terms
         .iter()
         .map(|(k, c)| PackedKey::of(k).map(|p| (p, c)))
-        .collect()
+        .collect::<Option<_>>()?;
+    let nm = terms.iter().map(|t| t.0.nm as usize).max().unwrap_or(0);
+    let nf = terms.iter().map(|t| t.0.nf as usize).max().unwrap_or(0);
+    let mut vars: Vec<Var> = terms
+        .iter()
+        .flat_map(|t| t.0.mono().iter().map(|f| f.0))
+        .collect();
+    let mut angles: Vec<u16> = terms
+        .iter()
+        .flat_map(|t| t.0.freq().iter().map(|p| p.0))
+        .collect();
+    vars.sort_unstable();
+    vars.dedup();
+    angles.sort_unstable();
+    angles.dedup();
+    Some(Packed {
+        terms,
+        nm,
+        nf,
+        vars,
+        angles,
+    })
+}
+
+/// The size of the union of two sorted, distinct lists.
+fn union_len<T: Ord>(a: &[T], b: &[T]) -> usize {
+    let common = a.iter().filter(|x| b.binary_search(x).is_ok()).count();
+    a.len() + b.len() - common
+}
+
+/// Whether every product of terms of `a` and `b` fits (so that the packed path does not
+/// give up half way): by the longest keys, or by the variables and angles of all.
+fn fits(a: &Packed, b: &Packed) -> bool {
+    let mono = a.nm + b.nm <= PM || union_len(&a.vars, &b.vars) <= PM;
+    let freq = a.nf + b.nf <= PF || union_len(&a.angles, &b.angles) <= PF;
+    mono && freq
 }
 
 /// `a · b` as [`Expr::mul_expr`] computes it (None: a key does not fit).
 pub(super) fn mul(a: &Expr, b: &Expr) -> Option<Expr> {
-    let (pa, pb) = (pack(a)?, pack(b)?);
+    if a.len() * b.len() < SMALL {
+        return None;
+    }
+    let (a, b) = (pack(a)?, pack(b)?);
+    if !fits(&a, &b) {
+        return None;
+    }
+    let (pa, pb) = (a.terms, b.terms);
     let mut out = Products::with_capacity(2 * pa.len() * pb.len());
     for (ka, ca) in &pa {
         for (kb, cb) in &pb {
@@ -294,7 +349,14 @@ pub(super) fn mul(a: &Expr, b: &Expr) -> Option<Expr> {
 
 /// `e²` as [`Expr::square`] computes it (None: a key does not fit).
 pub(super) fn square(e: &Expr) -> Option<Expr> {
-    let p = pack(e)?;
+    if e.len() * e.len() < SMALL {
+        return None;
+    }
+    let e = pack(e)?;
+    if !fits(&e, &e) {
+        return None;
+    }
+    let p = e.terms;
     let mut out = Products::with_capacity(p.len() * (p.len() + 1));
     for (i, (ka, ca)) in p.iter().enumerate() {
         out.product((ka, ca), (ka, ca), false)?;
@@ -303,4 +365,18 @@ pub(super) fn square(e: &Expr) -> Option<Expr> {
         }
     }
     Some(out.sum())
+}
+
+/// The stable key order of `terms` (their positions, sorted by key, ties in the given
+/// order), by their packed keys; None when a key does not fit.
+pub(super) fn stable_order(terms: &[(Key, Number)]) -> Option<Vec<u32>> {
+    if terms.len() < SMALL {
+        return None;
+    }
+    let mut keys: Vec<(PackedKey, u32)> = Vec::with_capacity(terms.len());
+    for (i, (k, _)) in terms.iter().enumerate() {
+        keys.push((PackedKey::of(k)?, i as u32));
+    }
+    keys.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.cmp(&b.1)));
+    Some(keys.into_iter().map(|(_, i)| i).collect())
 }
