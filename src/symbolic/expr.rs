@@ -634,28 +634,8 @@ impl Expr {
 
     /// [`Expr::from_terms`] of terms already in stable key order.
     fn from_sorted(terms: impl Iterator<Item = (Key, Number)>) -> Expr {
-        let mut run: Vec<(Key, Number)> = Vec::with_capacity(terms.size_hint().0);
-        for (k, c) in terms {
-            if c.is_zero() {
-                continue;
-            }
-            match run.last_mut() {
-                // A key whose sum cancelled starts again from the next value.
-                Some(last) if last.0 == k && last.1.is_zero() => last.1 = c,
-                Some(last) if last.0 == k => last.1 = &last.1 + &c,
-                _ => {
-                    if run.last().is_some_and(|l| l.1.is_zero()) {
-                        run.pop();
-                    }
-                    run.push((k, c));
-                }
-            }
-        }
-        if run.last().is_some_and(|l| l.1.is_zero()) {
-            run.pop();
-        }
         Expr {
-            terms: run.into_iter().collect(),
+            terms: sum_runs(terms, |a, b| a == b).into_iter().collect(),
         }
     }
 
@@ -966,6 +946,36 @@ impl Expr {
         }
         self.scale(&Number::rational(q.clone()))
     }
+}
+
+/// The sum of terms in stable key order (`same` tells equal keys): each key's values
+/// added in their order, zero values skipped, a key whose sum cancelled started again
+/// from its next value and dropped when it ends at zero (as [`Expr::add_term`] adds
+/// them one by one).
+fn sum_runs<K>(
+    terms: impl Iterator<Item = (K, Number)>,
+    same: impl Fn(&K, &K) -> bool,
+) -> Vec<(K, Number)> {
+    let mut run: Vec<(K, Number)> = Vec::with_capacity(terms.size_hint().0);
+    for (k, c) in terms {
+        if c.is_zero() {
+            continue;
+        }
+        match run.last_mut() {
+            Some(last) if same(&last.0, &k) && last.1.is_zero() => last.1 = c,
+            Some(last) if same(&last.0, &k) => last.1 = &last.1 + &c,
+            _ => {
+                if run.last().is_some_and(|l| l.1.is_zero()) {
+                    run.pop();
+                }
+                run.push((k, c));
+            }
+        }
+    }
+    if run.last().is_some_and(|l| l.1.is_zero()) {
+        run.pop();
+    }
+    run
 }
 
 /// The key-by-key sum of two sorted runs of terms (`x_k + y_k`, dropped when zero), as

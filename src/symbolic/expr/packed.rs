@@ -249,26 +249,12 @@ impl Products {
     fn sum(mut self) -> Expr {
         self.keys
             .sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.cmp(&b.1)));
-        let mut run: Vec<(PackedKey, Number)> = Vec::with_capacity(self.keys.len() / 2);
-        for &(k, i) in &self.keys {
-            let c = std::mem::replace(&mut self.values[i as usize], Number::zero());
-            if c.is_zero() {
-                continue;
-            }
-            match run.last_mut() {
-                Some(last) if last.0.cmp(&k).is_eq() && last.1.is_zero() => last.1 = c,
-                Some(last) if last.0.cmp(&k).is_eq() => last.1 = &last.1 + &c,
-                _ => {
-                    if run.last().is_some_and(|l| l.1.is_zero()) {
-                        run.pop();
-                    }
-                    run.push((k, c));
-                }
-            }
-        }
-        if run.last().is_some_and(|l| l.1.is_zero()) {
-            run.pop();
-        }
+        let values = &mut self.values;
+        let sorted = self.keys.iter().map(|&(k, i)| {
+            let c = std::mem::replace(&mut values[i as usize], Number::zero());
+            (k, c)
+        });
+        let run = super::sum_runs(sorted, |a: &PackedKey, b| a.cmp(b).is_eq());
         Expr {
             terms: run.into_iter().map(|(k, c)| (k.key(), c)).collect(),
         }
