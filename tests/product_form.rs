@@ -8,6 +8,7 @@
 use solve::algorithms::lagrange::derive;
 use solve::problem::parse_str;
 use solve::problem::robot::exact::sym_chain;
+use solve::symbolic::product::ProductForms;
 use solve::symbolic::{
     compile, parse_expr, to_notations_in, Expr, ProductForm, Symbols, TextOptions, TrigForm, Var,
 };
@@ -85,6 +86,30 @@ fn product_form_of_every_shipped_model_is_exact() {
         }
         for (i, e) in model.g.iter().enumerate() {
             check_entry(&file, &format!("g{}", i + 1), e);
+        }
+    }
+}
+
+/// The report converts through one [`ProductForms`] (pieces of M, the Christoffel
+/// symbols and g reused in S, c, M q̈ and τ): in the report's order, every entry's
+/// product form equals the direct conversion, on every shipped model.
+#[test]
+fn shared_conversion_equals_the_direct_one_on_every_shipped_model() {
+    for file in robot_files() {
+        let text = std::fs::read_to_string(&file).unwrap();
+        let problem = parse_str(&file, &text).unwrap();
+        let mut chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap()).unwrap();
+        let (model, _) = derive(&mut chain).unwrap();
+        let mut entries: Vec<&Expr> = model.m.iter().flatten().collect();
+        entries.extend(model.christoffel.iter().flatten().flatten());
+        entries.extend(&model.c);
+        entries.extend(model.s.iter().flatten());
+        entries.extend(&model.g);
+        let (m_qdd, tau) = (model.m_qdd(), model.tau());
+        entries.extend(m_qdd.iter().chain(&tau));
+        let mut forms = ProductForms::new();
+        for (i, e) in entries.into_iter().enumerate() {
+            assert_eq!(forms.of(e), ProductForm::of(e), "{file}: entry {i}");
         }
     }
 }

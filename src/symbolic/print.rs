@@ -30,7 +30,7 @@ use std::sync::atomic::{AtomicU8, Ordering};
 use super::expr::{Expr, Freq, Harmonic, Monomial, Var, VarKind};
 use super::number::{float_text, Number};
 use super::order::harmonic_key;
-use super::product::{ProductForm, TrigMono};
+use super::product::{ProductForm, ProductForms, TrigMono};
 use super::ratfun::RatFun;
 
 /// Options of the course text notation.
@@ -126,11 +126,32 @@ pub fn to_notations_with(e: &Expr, opts: &TextOptions) -> Notations {
 /// [`to_text_with`], [`to_infix`] and [`to_latex`]; the product form prints the
 /// [`ProductForm`] of `e` (its infix parses back to `e` itself).
 pub fn to_notations_in(e: &Expr, opts: &TextOptions, form: TrigForm) -> Notations {
+    notations_by(e, opts, form, ProductForm::of)
+}
+
+/// [`to_notations_in`] with the product forms converted by `forms`, which reuses the
+/// pieces that the expressions printed before share with `e` (the same notations).
+pub fn to_notations_using(
+    e: &Expr,
+    opts: &TextOptions,
+    form: TrigForm,
+    forms: &mut ProductForms,
+) -> Notations {
+    notations_by(e, opts, form, |e| forms.of(e))
+}
+
+/// The notations of `e` in `form`, its product form (where printed) by `product_form`.
+fn notations_by(
+    e: &Expr,
+    opts: &TextOptions,
+    form: TrigForm,
+    product_form: impl FnOnce(&Expr) -> ProductForm,
+) -> Notations {
     let product = match form {
         _ if e.is_polynomial() => None,
         TrigForm::Harmonic => None,
-        TrigForm::Product => Some(ProductForm::of(e)),
-        TrigForm::Auto => Some(ProductForm::of(e)).filter(|p| p.len() < e.len()),
+        TrigForm::Product => Some(product_form(e)),
+        TrigForm::Auto => Some(product_form(e)).filter(|p| p.len() < e.len()),
     };
     match &product {
         Some(p) => View::of_product(p, true).notations(opts),

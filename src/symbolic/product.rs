@@ -40,7 +40,7 @@ use num_rational::BigRational;
 use num_traits::{One, Zero};
 use std::collections::{BTreeMap, HashMap};
 
-use super::expr::{Expr, Freq, Harmonic, Monomial, Var};
+use super::expr::{Expr, Freq, Harmonic, Key, Monomial, Var, VarKind};
 use super::number::Number;
 
 /// A product of trig factors of the basis angles: sorted `(angle index, sin power, cos
@@ -76,53 +76,20 @@ type TrigPoly = Vec<(TrigMono, BigInt)>;
 #[derive(Clone, PartialEq, Debug)]
 pub struct ProductForm {
     angles: Vec<Freq>,
-    terms: BTreeMap<(Monomial, TrigMono), Number>,
+    terms: Terms,
 }
 
 impl ProductForm {
     /// The product form of `e` in the basis chosen from its frequencies (module docs).
     pub fn of(e: &Expr) -> ProductForm {
         let blocks = choose_blocks(e);
-        let mut out = ProductForm {
+        ProductForm {
             angles: block_angles(&blocks),
-            terms: BTreeMap::new(),
-        };
-        let mut coords: HashMap<&Freq, Vec<(u16, i64)>> = HashMap::new();
-        for ((_, h), _) in e.terms() {
-            if let Some(k) = h.freq() {
-                coords.entry(k).or_insert_with(|| coordinates(&blocks, k));
-            }
-        }
-        // The terms of one monomial are consecutive (sorted by monomial first): their
-        // harmonics are converted together, then stored once.
-        let mut run: Option<&Monomial> = None;
-        let mut items: Vec<Item> = Vec::new();
-        for ((m, h), c) in e.terms() {
-            if run != Some(m) {
-                if let Some(prev) = run {
-                    out.store(prev, std::mem::take(&mut items));
-                }
-                run = Some(m);
-            }
-            items.push(match h {
-                Harmonic::One => (&[][..], false, c.clone()),
-                Harmonic::Cos(k) => (&coords[k][..], false, c.clone()),
-                Harmonic::Sin(k) => (&coords[k][..], true, c.clone()),
-            });
-        }
-        if let Some(prev) = run {
-            out.store(prev, items);
-        }
-        out
-    }
-
-    /// Stores the trig parts of the harmonics `items` of the monomial `m` (dropping
-    /// zero sums).
-    fn store(&mut self, m: &Monomial, items: Vec<Item>) {
-        for (t, c) in convert(items) {
-            if !c.is_zero() {
-                self.terms.insert((m.clone(), t), c);
-            }
+            terms: in_basis(
+                &e.terms().map(|((m, h), c)| (m, h, c)).collect::<Vec<_>>(),
+                &blocks,
+            )
+            .0,
         }
     }
 
@@ -189,6 +156,304 @@ impl ProductForm {
         sum
     }
 }
+
+/// Product forms of many expressions that share pieces, such as the entries of one
+/// model's M, Christoffel symbols, S = Σ_k c_ijk q̇_k, c and τ = M q̈ + c + g: each
+/// expression is cut by its velocity monomials, `e = Σ_v v · e_v` (v a product of q̇_j,
+/// q̈_j; e_v free of them), and the product form of each piece e_v is converted once
+/// and reused wherever the same piece, or an exact multiple of it, comes back
+/// (c_ijk + c_ikj = 2 c_ijk in c). Reuse gives the identical result: the product form
+/// of e is the sum of those of its pieces times their velocity monomials (the
+/// conversion goes monomial by monomial); the conversion is linear, exactly so for
+/// exact coefficients and for floats scaled by a power of two (the only factor taken
+/// for floats); and a piece converted over basis angles that all belong to another
+/// basis has the same coordinates, converted in the same order, there (the basis
+/// angles are independent, so the coordinates are unique, and every basis lists its
+/// angles in the order of [`Freq`]).
+#[derive(Default)]
+pub struct ProductForms {
+    /// The pieces converted so far, by the hash of their keys (coefficients left out,
+    /// so that a multiple of a piece finds it).
+    pieces: HashMap<u64, Vec<Piece>>,
+}
+
+/// A converted piece: its terms and its product forms over the bases met so far.
+struct Piece {
+    terms: Vec<(Key, Number)>,
+    forms: Vec<Converted>,
+}
+
+/// A piece's product form over the basis angles its harmonics' coordinates use (in
+/// basis order; angle indices into `angles`).
+struct Converted {
+    angles: Vec<Freq>,
+    terms: Vec<(Monomial, TrigMono, Number)>,
+}
+
+/// A piece as cut from an expression: `(monomial, harmonic, coefficient)` sorted by
+/// monomial and harmonic.
+type Cut<'a> = Vec<(Monomial, &'a Harmonic, &'a Number)>;
+
+impl ProductForms {
+    /// No piece converted yet.
+    pub fn new() -> ProductForms {
+        ProductForms::default()
+    }
+
+    /// The product form of `e`, identical to [`ProductForm::of`], from the pieces
+    /// already converted where they fit.
+    pub fn of(&mut self, e: &Expr) -> ProductForm {
+        let blocks = choose_blocks(e);
+        let angles = block_angles(&blocks);
+        let mut terms: Vec<((Monomial, TrigMono), Number)> = Vec::new();
+        for (v, cut) in velocity_pieces(e) {
+            let (found, ratio) = self.converted(&cut, &blocks, &angles);
+            let index: Vec<u16> = (found.angles.iter())
+                .map(|a| angles.iter().position(|b| b == a).expect("a basis angle") as u16)
+                .collect();
+            for (m, t, c) in &found.terms {
+                let t = TrigMono(
+                    t.0.iter()
+                        .map(|&(i, s, p)| (index[i as usize], s, p))
+                        .collect(),
+                );
+                let c = ratio.as_ref().map_or_else(|| c.clone(), |r| c.scale(r));
+                terms.push(((m.mul(&v), t), c));
+            }
+        }
+        ProductForm {
+            angles,
+            terms: terms.into_iter().collect(),
+        }
+    }
+
+    /// The product form of the piece `cut` over angles that all are in `angles`, and
+    /// the factor (none for 1) that takes the converted piece to `cut`; converted over
+    /// `blocks` when no such piece was converted yet.
+    fn converted(
+        &mut self,
+        cut: &Cut,
+        blocks: &[Vec<u16>],
+        angles: &[Freq],
+    ) -> (&Converted, Option<BigRational>) {
+        let hash = shape_hash(cut);
+        let fits = |c: &Converted| c.angles.iter().all(|a| angles.contains(a));
+        let pieces = self.pieces.entry(hash).or_default();
+        let mut multiple = None;
+        for (i, p) in pieces.iter().enumerate() {
+            if let Some(r) = ratio(cut, &p.terms) {
+                multiple = Some((i, r));
+                if p.forms.iter().any(fits) {
+                    break;
+                }
+            }
+        }
+        let (i, r) = match multiple {
+            Some((i, r)) if pieces[i].forms.iter().any(fits) => (i, r),
+            _ => {
+                let refs: Vec<_> = cut.iter().map(|(m, h, c)| (m, *h, *c)).collect();
+                let (terms, used) = in_basis(&refs, blocks);
+                let form = converted(terms, &used, angles);
+                let one = BigRational::one();
+                match multiple {
+                    Some((i, r)) if r.is_one() => {
+                        pieces[i].forms.push(form);
+                        (i, r)
+                    }
+                    _ => {
+                        let owned = cut
+                            .iter()
+                            .map(|(m, h, c)| ((m.clone(), (*h).clone()), (*c).clone()));
+                        pieces.push(Piece {
+                            terms: owned.collect(),
+                            forms: vec![form],
+                        });
+                        (pieces.len() - 1, one)
+                    }
+                }
+            }
+        };
+        let found = pieces[i]
+            .forms
+            .iter()
+            .rev()
+            .find(|c| fits(c))
+            .expect("converted");
+        (found, (!r.is_one()).then_some(r))
+    }
+}
+
+/// The hash of a piece's keys (monomials and harmonics, in order).
+fn shape_hash(cut: &Cut) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = FxHasher::default();
+    for (m, k, _) in cut {
+        m.hash(&mut h);
+        k.hash(&mut h);
+    }
+    cut.len().hash(&mut h);
+    h.finish()
+}
+
+/// A small multiplicative hasher for [`shape_hash`] (the keys are short integer lists).
+#[derive(Default)]
+struct FxHasher(u64);
+
+impl std::hash::Hasher for FxHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+
+    fn write_u32(&mut self, x: u32) {
+        self.write_u64(x as u64);
+    }
+
+    fn write_u16(&mut self, x: u16) {
+        self.write_u64(x as u64);
+    }
+
+    fn write_i32(&mut self, x: i32) {
+        self.write_u64(x as u32 as u64);
+    }
+
+    fn write_usize(&mut self, x: usize) {
+        self.write_u64(x as u64);
+    }
+}
+
+/// The factor r with `cut = r · piece` term by term when the keys agree and r is exact
+/// for the conversion: any rational when every coefficient is exact, ±2^k (|k| ≤ 16)
+/// when every coefficient is a float, 1 otherwise.
+fn ratio(cut: &Cut, piece: &[(Key, Number)]) -> Option<BigRational> {
+    if cut.len() != piece.len() {
+        return None;
+    }
+    let (_, _, c0) = cut.first()?;
+    let x0 = &piece[0].1;
+    let r = if *c0 == x0 {
+        BigRational::one()
+    } else if let (Some(a), Some(b)) = (c0.as_rational(), x0.as_rational()) {
+        a / b
+    } else if c0.is_float() && x0.is_float() {
+        let r = c0.to_f64() / x0.to_f64();
+        let bits = r.abs().to_bits();
+        let (exponent, mantissa) = (bits >> 52, bits & ((1 << 52) - 1));
+        if mantissa != 0 || exponent.abs_diff(1023) > 16 {
+            return None;
+        }
+        BigRational::from_float(r)?
+    } else {
+        return None;
+    };
+    // A float ratio is ±2^k by construction; exact coefficients take any rational.
+    let exact = cut.iter().all(|t| !t.2.is_float());
+    let floats = cut.iter().all(|t| t.2.is_float());
+    if !(r.is_one() || exact || floats) {
+        return None;
+    }
+    let same = cut.iter().zip(piece).all(|((m, h, c), ((pm, ph), x))| {
+        m == pm
+            && *h == ph
+            && (if r.is_one() {
+                **c == *x
+            } else {
+                **c == x.scale(&r)
+            })
+    });
+    same.then_some(r)
+}
+
+/// The converted form of `terms` over the angles `used` (indices into `angles`).
+fn converted(terms: Terms, used: &[u16], angles: &[Freq]) -> Converted {
+    let at = |i: u16| used.binary_search(&i).expect("a used angle") as u16;
+    Converted {
+        angles: used.iter().map(|&i| angles[i as usize].clone()).collect(),
+        terms: terms
+            .into_iter()
+            .map(|((m, t), c)| {
+                let t = TrigMono(t.0.iter().map(|&(i, s, p)| (at(i), s, p)).collect());
+                (m, t, c)
+            })
+            .collect(),
+    }
+}
+
+/// `e = Σ_v v · e_v`: the velocity monomials v (products of q̇_j, q̈_j) and their
+/// pieces e_v, in the order of v.
+fn velocity_pieces(e: &Expr) -> Vec<(Monomial, Cut<'_>)> {
+    let velocity = |v: Var| matches!(v.kind(), VarKind::Qd(_) | VarKind::Qdd(_));
+    let mut pieces: BTreeMap<Monomial, Cut> = BTreeMap::new();
+    for ((m, h), c) in e.terms() {
+        let (v, rest) = m.partition(velocity);
+        pieces.entry(v).or_default().push((rest, h, c));
+    }
+    let mut out: Vec<(Monomial, Cut)> = pieces.into_iter().collect();
+    for (_, cut) in &mut out {
+        cut.sort_by(|a, b| (&a.0, a.1).cmp(&(&b.0, b.1)));
+    }
+    out
+}
+
+/// The terms of a product form over the basis angles of `blocks` (any basis whose
+/// angles span the frequencies), from `(monomial, harmonic, coefficient)` sorted by
+/// monomial then harmonic, and the indices of the angles that the coordinates of the
+/// harmonics use (sorted).
+fn in_basis(e: &[(&Monomial, &Harmonic, &Number)], blocks: &[Vec<u16>]) -> (Terms, Vec<u16>) {
+    let mut terms = Terms::new();
+    let mut coords: HashMap<&Freq, Vec<(u16, i64)>> = HashMap::new();
+    for (_, h, _) in e {
+        if let Some(k) = h.freq() {
+            coords.entry(k).or_insert_with(|| coordinates(blocks, k));
+        }
+    }
+    // The terms of one monomial are consecutive: their harmonics are converted
+    // together, then stored once.
+    let mut run: Option<&Monomial> = None;
+    let mut items: Vec<Item> = Vec::new();
+    for &(m, h, c) in e {
+        if run != Some(m) {
+            if let Some(prev) = run {
+                store(&mut terms, prev, std::mem::take(&mut items));
+            }
+            run = Some(m);
+        }
+        items.push(match h {
+            Harmonic::One => (&[][..], false, c.clone()),
+            Harmonic::Cos(k) => (&coords[k][..], false, c.clone()),
+            Harmonic::Sin(k) => (&coords[k][..], true, c.clone()),
+        });
+    }
+    if let Some(prev) = run {
+        store(&mut terms, prev, items);
+    }
+    let mut used: Vec<u16> = coords.values().flatten().map(|x| x.0).collect();
+    used.sort_unstable();
+    used.dedup();
+    (terms, used)
+}
+
+/// Stores the trig parts of the harmonics `items` of the monomial `m` (dropping zero
+/// sums).
+fn store(terms: &mut Terms, m: &Monomial, items: Vec<Item>) {
+    for (t, c) in convert(items) {
+        if !c.is_zero() {
+            terms.insert((m.clone(), t), c);
+        }
+    }
+}
+
+/// The terms of a product form: `(monomial, trig factors) → coefficient`.
+type Terms = BTreeMap<(Monomial, TrigMono), Number>;
 
 /// One harmonic of a monomial's group: its coordinates `(angle index, n_i)` over the
 /// basis angles (sorted, from some angle on), sine (`true`) or cosine, and its
@@ -307,37 +572,29 @@ fn times_integer(c: &Number, n: &BigInt) -> Number {
 }
 
 /// The joints inside the harmonics of `e`, with the number of terms of each frequency.
-fn frequencies(e: &Expr) -> (Vec<u16>, BTreeMap<&Freq, u64>) {
-    let mut joints: Vec<u16> = Vec::new();
-    let mut freqs: BTreeMap<&Freq, u64> = BTreeMap::new();
+fn frequencies(e: &Expr) -> (Vec<u16>, Vec<(&Freq, u64)>) {
+    let mut freqs: HashMap<&Freq, u64, std::hash::BuildHasherDefault<FxHasher>> =
+        HashMap::default();
     for ((_, h), _) in e.terms() {
         if let Some(k) = h.freq() {
             *freqs.entry(k).or_default() += 1;
-            for &(j, _) in k.pairs() {
-                if let Err(i) = joints.binary_search(&j) {
-                    joints.insert(i, j);
-                }
-            }
         }
     }
-    (joints, freqs)
+    let mut joints: Vec<u16> = freqs
+        .keys()
+        .flat_map(|k| k.pairs().iter().map(|p| p.0))
+        .collect();
+    joints.sort_unstable();
+    joints.dedup();
+    (joints, freqs.into_iter().collect())
 }
 
 /// The blocks of the basis (module docs): consecutive runs of the joints present,
 /// joined greedily at each boundary while the weight W strictly decreases.
 fn choose_blocks(e: &Expr) -> Vec<Vec<u16>> {
     let (joints, freqs) = frequencies(e);
-    let weight = |blocks: &[Vec<u16>]| -> u64 {
-        freqs
-            .iter()
-            .map(|(k, n)| {
-                n * coordinates(blocks, k)
-                    .iter()
-                    .map(|x| x.1.unsigned_abs())
-                    .sum::<u64>()
-            })
-            .sum()
-    };
+    let weight =
+        |blocks: &[Vec<u16>]| -> u64 { freqs.iter().map(|(k, n)| n * degree(blocks, k)).sum() };
     let mut blocks: Vec<Vec<u16>> = joints.iter().map(|&j| vec![j]).collect();
     let mut w = weight(&blocks);
     let mut i = 0;
@@ -354,6 +611,18 @@ fn choose_blocks(e: &Expr) -> Vec<Vec<u16>> {
         }
     }
     blocks
+}
+
+/// Σ_i |n_i| over the coordinates of k·θ ([`coordinates`] without the list).
+fn degree(blocks: &[Vec<u16>], k: &Freq) -> u64 {
+    let mut sum = 0;
+    for b in blocks {
+        for (i, &j) in b.iter().enumerate() {
+            let next = b.get(i + 1).map_or(0, |&j2| k.coeff(j2));
+            sum += (k.coeff(j) as i64 - next as i64).unsigned_abs();
+        }
+    }
+    sum
 }
 
 /// φ_i of every block, in block order.
@@ -511,6 +780,75 @@ mod tests {
             prop_assert_eq!(parse_expr(&n.infix, &Symbols::default()).unwrap(), e.clone());
             prop_assert_eq!(n.terms, p.len());
         }
+    }
+
+    /// Sums of pieces times velocity monomials (S_ij = Σ_k c_ijk q̇_k, c_i with 2 c_ijk,
+    /// τ = M q̈ + c + g), exact and in floating point.
+    fn assembled(xs: &[Expr]) -> Vec<Expr> {
+        let v = |i: u16| Expr::qd(i + 2);
+        let s = xs
+            .iter()
+            .zip(0..)
+            .fold(Expr::zero(), |a, (x, k)| a + x * &v(k));
+        let two = Number::int(2);
+        let mut c = &(&xs[0] * &v(0)) * &v(0);
+        c += &(&(&xs[1].scale(&two) * &v(0)) * &v(1));
+        c += &(&(&xs[2] * &v(1)) * &v(1));
+        let tau = &(&(&xs[0] * &Expr::qdd(1)) + &c) + &xs[2];
+        let mut out = vec![
+            s,
+            c,
+            tau,
+            xs[1].scale(&two),
+            xs[0].scale(&Number::ratio(1, 2)),
+        ];
+        out.extend(out.clone().iter().map(Expr::to_float));
+        out
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(100))]
+
+        /// Product forms assembled from converted pieces equal the direct conversion,
+        /// whatever was converted before (pieces first, or the sums first).
+        #[test]
+        fn shared_pieces_give_the_direct_product_form(
+            xs in prop::collection::vec(random_expr(), 3),
+            pieces_first in any::<bool>(),
+        ) {
+            let mut forms = ProductForms::new();
+            let sums = assembled(&xs);
+            let mut all: Vec<&Expr> = xs.iter().chain(&sums).collect();
+            if !pieces_first {
+                all.reverse();
+            }
+            for e in all {
+                prop_assert_eq!(forms.of(e), ProductForm::of(e));
+            }
+        }
+    }
+
+    #[test]
+    fn a_piece_is_reused_only_where_its_angles_are_basis_angles() {
+        // x alone converts over q2, q2 + q3; in y over q2, q3 it converts again.
+        let x = ex("a*cos(q2)*cos(q2 + q3) + b*cos(q2 + q3)^2");
+        let y = &(&x * &Expr::qd(1)) + &ex("qd2*(cos(q3)^7 + cos(q2)^7)");
+        let angles = |e: &Expr| -> Vec<Vec<(u16, i32)>> {
+            let p = ProductForm::of(e);
+            p.angles().iter().map(|k| k.pairs().to_vec()).collect()
+        };
+        assert_eq!(angles(&x), vec![vec![(2, 1)], vec![(2, 1), (3, 1)]]);
+        assert_eq!(angles(&y), vec![vec![(2, 1)], vec![(3, 1)]]);
+        let mut forms = ProductForms::new();
+        for e in [&x, &y, &y, &x] {
+            assert_eq!(forms.of(e), ProductForm::of(e));
+        }
+        let pieces: Vec<&Piece> = forms.pieces.values().flatten().collect();
+        assert_eq!(pieces.len(), 2, "x and the piece of q̇2 in y");
+        assert!(
+            pieces.iter().any(|p| p.forms.len() == 2),
+            "x over both bases"
+        );
     }
 
     #[test]

@@ -13,7 +13,9 @@ use crate::algorithms::lagrange::Model;
 use crate::algorithms::parametrization::Parametrization;
 use crate::model::exact::{self, SymChain};
 use crate::report::{Cell, Expression, Report, Section, Table, TermCounts, Value};
-use crate::symbolic::{Expr, RatFun, TrigForm};
+use crate::symbolic::print::to_notations_using;
+use crate::symbolic::product::ProductForms;
+use crate::symbolic::{trig_form, Expr, RatFun, TextOptions, TrigForm};
 use num_traits::Zero;
 use std::collections::BTreeSet;
 
@@ -21,32 +23,33 @@ use std::collections::BTreeSet;
 pub fn robot(input: &RobotInput, out: &Output) -> Report {
     let model = &out.model;
     let mut report = Report::default();
+    let pr = &mut Printer::default();
     report
         .sections
-        .push(kinematics_section(&input.chain, model));
-    report.sections.push(energy_section(model));
+        .push(kinematics_section(&input.chain, model, pr));
+    report.sections.push(energy_section(model, pr));
     report
         .sections
-        .push(inertia_section(model, "Inertia matrix"));
+        .push(inertia_section(model, "Inertia matrix", pr));
     report
         .sections
-        .push(coriolis_section(model, input.options.christoffel));
+        .push(coriolis_section(model, input.options.christoffel, pr));
     let mut grav = Section::new("gravity", "Gravity vector g(q) = (∂U/∂q)ᵀ");
-    push_counted_vector(&mut grav, "g", "g(q)", &model.g);
+    push_counted_vector(&mut grav, "g", "g(q)", &model.g, pr);
     report.sections.push(grav);
     if let Some(f) = &input.friction {
-        report.sections.push(friction_section(f));
+        report.sections.push(friction_section(f, pr));
     }
     if input.absolute {
         report.sections.push(coordinates_section(&input.chain));
     }
     if let Some(f) = &out.factorizations {
-        report.sections.push(factorizations_section(f));
+        report.sections.push(factorizations_section(f, pr));
     }
     if let Some(p) = &out.parametrizations {
         report
             .sections
-            .push(parametrization_section(p, &input.known));
+            .push(parametrization_section(p, &input.known, pr));
     }
     if let Some(e) = &out.equilibria {
         report.sections.push(equilibria_section(e, model.n));
@@ -61,25 +64,26 @@ pub fn robot(input: &RobotInput, out: &Output) -> Report {
 pub fn given(input: &GivenInput, out: &Output) -> Report {
     let model = &out.model;
     let mut report = Report::default();
+    let pr = &mut Printer::default();
     report
         .sections
-        .push(inertia_section(model, "Inertia matrix (given)"));
+        .push(inertia_section(model, "Inertia matrix (given)", pr));
     if let Some(d) = &out.definiteness {
-        report.sections.push(definiteness_section(d));
+        report.sections.push(definiteness_section(d, pr));
     }
     report
         .sections
-        .push(coriolis_section(model, input.options.christoffel));
+        .push(coriolis_section(model, input.options.christoffel, pr));
     if let Some(f) = &out.factorizations {
-        report.sections.push(factorizations_section(f));
+        report.sections.push(factorizations_section(f, pr));
     }
     if let Some(f) = &input.friction {
-        report.sections.push(friction_section(f));
+        report.sections.push(friction_section(f, pr));
     }
     if let Some(p) = &out.parametrizations {
         report
             .sections
-            .push(parametrization_section(p, &input.known));
+            .push(parametrization_section(p, &input.known, pr));
     }
     report.notes.push(
         "Given M(q): c_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i), S_ij = Σ_k c_ijk q̇_k, \
@@ -89,20 +93,24 @@ pub fn given(input: &GivenInput, out: &Output) -> Report {
     report
 }
 
-fn inertia_section(model: &Model, title: &str) -> Section {
+fn inertia_section(model: &Model, title: &str, pr: &mut Printer) -> Section {
     let mut inertia = Section::new("inertia", title);
-    push_counted_matrix(&mut inertia, "M", "M(q)", &model.m);
+    push_counted_matrix(&mut inertia, "M", "M(q)", &model.m, pr);
     inertia
 }
 
-fn friction_section(f: &[Expr]) -> Section {
+fn friction_section(f: &[Expr], pr: &mut Printer) -> Section {
     let mut s = Section::new("friction", "Viscous friction F_v q̇");
-    s.push("f", "F_v q̇", expr_vector(f));
+    s.push("f", "F_v q̇", expr_vector(f, pr));
     s
 }
 
 /// M q̈ = Y_M a_M, g = Y_g a_g, τ = Y a and the notes on the basis.
-fn parametrization_section(p: &Parametrizations, known: &BTreeSet<String>) -> Section {
+fn parametrization_section(
+    p: &Parametrizations,
+    known: &BTreeSet<String>,
+    pr: &mut Printer,
+) -> Section {
     let mut s = Section::new("parametrization", "Linear parametrization");
     let known_text = if known.is_empty() {
         "none".to_string()
@@ -115,7 +123,7 @@ fn parametrization_section(p: &Parametrizations, known: &BTreeSet<String>) -> Se
         ("g", "g(q) = Y_g(q) a_g", "g", &p.g),
         ("", "τ = Y(q, q̇, q̈) a", "τ", &p.tau),
     ] {
-        push_parametrization(&mut s, p, suffix, label, what);
+        push_parametrization(&mut s, p, suffix, label, what, pr);
         over_q |= !p.over_known;
     }
     s.notes.push(format!(
@@ -166,14 +174,14 @@ fn equilibria_section(eq: &OpenLoopEquilibria, n: usize) -> Section {
 }
 
 /// For each named S: S q̇ = c and the skew property.
-fn factorizations_section(checked: &[Checked]) -> Section {
+fn factorizations_section(checked: &[Checked], pr: &mut Printer) -> Section {
     let mut s = Section::new(
         "factorizations",
         "Given factorizations S(q, q̇): c = S q̇ and Ṁ − 2S skew-symmetric (exact)",
     );
     for c in checked {
         let name = &c.name;
-        s.push(name, &format!("{name}(q, q̇)"), expr_matrix(&c.s));
+        s.push(name, &format!("{name}(q, q̇)"), expr_matrix(&c.s, pr));
         s.push(
             &format!("{name}_factorizes"),
             &format!("{name} q̇ = c(q, q̇)"),
@@ -189,7 +197,7 @@ fn factorizations_section(checked: &[Checked]) -> Section {
 }
 
 /// Whether a given M can be an inertia matrix: Sylvester's minors and the verdict.
-fn definiteness_section(d: &Inertia) -> Section {
+fn definiteness_section(d: &Inertia, pr: &mut Printer) -> Section {
     let mut s = Section::new(
         "definiteness",
         "Can M(q) be an inertia matrix? (symmetric, positive definite for all q)",
@@ -199,7 +207,7 @@ fn definiteness_section(d: &Inertia) -> Section {
     s.push(
         "minors",
         "leading principal minors Δ_k (Sylvester: M ≻ 0 iff every Δ_k > 0)",
-        expr_vector(&d.minors),
+        expr_vector(&d.minors, pr),
     );
     match d.verdict.clone() {
         Some(InertiaVerdict::Always) => {
@@ -242,6 +250,29 @@ pub fn expression(e: &Expr) -> Expression {
     Expression::of_expr(e)
 }
 
+/// The printer of one report: the product forms of its entries share their pieces
+/// (the Christoffel symbols in S, c and τ; M in M q̈ and τ), converted once
+/// ([`ProductForms`]); the notations are those of [`Expression::of_expr`].
+#[derive(Default)]
+struct Printer(ProductForms);
+
+impl Printer {
+    /// The expression `e` in the three notations and the number of terms printed.
+    fn counted(&mut self, e: &Expr) -> (Expression, usize) {
+        let n = to_notations_using(e, &TextOptions::default(), trig_form(), &mut self.0);
+        let expression = Expression {
+            text: n.text,
+            infix: n.infix,
+            latex: n.latex,
+        };
+        (expression, n.terms)
+    }
+
+    fn expression(&mut self, e: &Expr) -> Expression {
+        self.counted(e).0
+    }
+}
+
 fn ratfun_expression(r: &RatFun) -> Expression {
     Expression {
         text: r.to_text(),
@@ -250,25 +281,25 @@ fn ratfun_expression(r: &RatFun) -> Expression {
     }
 }
 
-fn expr_vector(v: &[Expr]) -> Value {
-    Value::ExprVector(v.iter().map(expression).collect())
+fn expr_vector(v: &[Expr], pr: &mut Printer) -> Value {
+    Value::ExprVector(v.iter().map(|e| pr.expression(e)).collect())
 }
 
 /// A matrix of expressions; an entry equal to its transposed one (M, the Christoffel
 /// matrices) reuses that entry's print.
-fn expr_matrix(m: &[Vec<Expr>]) -> Value {
-    counted_matrix(m).0
+fn expr_matrix(m: &[Vec<Expr>], pr: &mut Printer) -> Value {
+    counted_matrix(m, pr).0
 }
 
 /// [`expr_matrix`] and the number of printed terms of each entry.
-fn counted_matrix(m: &[Vec<Expr>]) -> (Value, Vec<Vec<usize>>) {
+fn counted_matrix(m: &[Vec<Expr>], pr: &mut Printer) -> (Value, Vec<Vec<usize>>) {
     let mut rows: Vec<Vec<(Expression, usize)>> = Vec::with_capacity(m.len());
     for (i, r) in m.iter().enumerate() {
         let mut row = Vec::with_capacity(r.len());
         for (j, e) in r.iter().enumerate() {
             let mirror = (j < i && j < rows.len() && i < m[j].len() && m[j][i] == *e)
                 .then(|| rows[j][i].clone());
-            row.push(mirror.unwrap_or_else(|| Expression::of_expr_counted(e)));
+            row.push(mirror.unwrap_or_else(|| pr.counted(e)));
         }
         rows.push(row);
     }
@@ -285,8 +316,8 @@ fn counted_matrix(m: &[Vec<Expr>]) -> (Value, Vec<Vec<usize>>) {
 
 /// Pushes the matrix `m` with its printed terms per entry (JSON `terms`) and a note on
 /// its size.
-fn push_counted_matrix(s: &mut Section, key: &str, label: &str, m: &[Vec<Expr>]) {
-    let (value, counts) = counted_matrix(m);
+fn push_counted_matrix(s: &mut Section, key: &str, label: &str, m: &[Vec<Expr>], pr: &mut Printer) {
+    let (value, counts) = counted_matrix(m, pr);
     let harmonic: Vec<Vec<usize>> = m
         .iter()
         .map(|r| r.iter().map(Expr::len).collect())
@@ -297,9 +328,8 @@ fn push_counted_matrix(s: &mut Section, key: &str, label: &str, m: &[Vec<Expr>])
 
 /// Pushes the vector `v` with its printed terms per entry (JSON `terms`) and a note on
 /// its size.
-fn push_counted_vector(s: &mut Section, key: &str, label: &str, v: &[Expr]) {
-    let (value, counts): (Vec<Expression>, Vec<usize>) =
-        v.iter().map(Expression::of_expr_counted).unzip();
+fn push_counted_vector(s: &mut Section, key: &str, label: &str, v: &[Expr], pr: &mut Printer) {
+    let (value, counts): (Vec<Expression>, Vec<usize>) = v.iter().map(|e| pr.counted(e)).unzip();
     let harmonic: Vec<usize> = v.iter().map(Expr::len).collect();
     s.notes.push(size_note(
         label,
@@ -404,24 +434,24 @@ fn coordinates_section(chain: &SymChain) -> Section {
 }
 
 /// The vector `v / den` (a rational centre of mass, or that of a link with a payload).
-fn over(v: &[Expr], den: &Expr) -> Value {
+fn over(v: &[Expr], den: &Expr, pr: &mut Printer) -> Value {
     if den.as_constant().is_some_and(|c| c.is_one()) {
-        return expr_vector(v);
+        return expr_vector(v, pr);
     }
     Value::ExprVector(
         v.iter()
             .map(|x| match RatFun::new(x.clone(), den.clone()) {
                 Ok(r) => match r.as_expr() {
-                    Some(e) => expression(e),
+                    Some(e) => pr.expression(e),
                     None => ratfun_expression(&r),
                 },
-                Err(_) => expression(x),
+                Err(_) => pr.expression(x),
             })
             .collect(),
     )
 }
 
-fn kinematics_section(chain: &SymChain, model: &Model) -> Section {
+fn kinematics_section(chain: &SymChain, model: &Model, pr: &mut Printer) -> Section {
     let mut s = Section::new("kinematics", "Kinematics of the centres of mass");
     let dims = if chain.planar { 2 } else { 3 };
     for (i, l) in model.links.iter().enumerate() {
@@ -429,37 +459,37 @@ fn kinematics_section(chain: &SymChain, model: &Model) -> Section {
         s.push(
             &format!("p_c{i}"),
             &format!("p_c{i}(q)"),
-            over(&l.p_c[..dims], &l.com_den),
+            over(&l.p_c[..dims], &l.com_den, pr),
         );
         s.push(
             &format!("v_c{i}"),
             &format!("v_c{i}(q, q̇)"),
-            over(&l.v_c[..dims], &l.com_den),
+            over(&l.v_c[..dims], &l.com_den, pr),
         );
         if chain.planar {
             s.push(
                 &format!("omega{i}"),
                 &format!("ω_{i}"),
-                Value::Expr(expression(&l.omega[2])),
+                Value::Expr(pr.expression(&l.omega[2])),
             );
         } else {
             s.push(
                 &format!("omega{i}"),
                 &format!("ω_{i}"),
-                expr_vector(&l.omega),
+                expr_vector(&l.omega, pr),
             );
         }
     }
     s
 }
 
-fn energy_section(model: &Model) -> Section {
+fn energy_section(model: &Model, pr: &mut Printer) -> Section {
     let mut s = Section::new("energy", "Kinetic and potential energy");
     for (i, t) in model.kinetic.iter().enumerate() {
         s.push(
             &format!("T{}", i + 1),
             &format!("T_{}", i + 1),
-            Value::Expr(expression(t)),
+            Value::Expr(pr.expression(t)),
         )
         .unit("J");
     }
@@ -467,16 +497,17 @@ fn energy_section(model: &Model) -> Section {
         s.push(
             &format!("U{}", i + 1),
             &format!("U_{}", i + 1),
-            Value::Expr(expression(u)),
+            Value::Expr(pr.expression(u)),
         )
         .unit("J");
     }
     let u = model.potential.iter().fold(Expr::zero(), |a, x| a + x);
-    s.push("U", "U(q)", Value::Expr(expression(&u))).unit("J");
+    s.push("U", "U(q)", Value::Expr(pr.expression(&u)))
+        .unit("J");
     s
 }
 
-fn coriolis_section(model: &Model, christoffel: bool) -> Section {
+fn coriolis_section(model: &Model, christoffel: bool, pr: &mut Printer) -> Section {
     let mut s = Section::new(
         "coriolis",
         "Coriolis and centrifugal terms c(q, q̇) = S(q, q̇) q̇",
@@ -486,12 +517,12 @@ fn coriolis_section(model: &Model, christoffel: bool) -> Section {
             s.push(
                 &format!("C{}", i + 1),
                 &format!("C_{}(q)  (c_{} = q̇ᵀ C_{} q̇)", i + 1, i + 1, i + 1),
-                expr_matrix(model.christoffel_matrix(i)),
+                expr_matrix(model.christoffel_matrix(i), pr),
             );
         }
     }
-    push_counted_vector(&mut s, "c", "c(q, q̇)", &model.c);
-    s.push("S", "S(q, q̇)", expr_matrix(&model.s));
+    push_counted_vector(&mut s, "c", "c(q, q̇)", &model.c, pr);
+    s.push("S", "S(q, q̇)", expr_matrix(&model.s, pr));
     s.push(
         "skew",
         "Ṁ − 2S skew-symmetric (exact)",
@@ -508,6 +539,7 @@ fn push_parametrization(
     suffix: &str,
     label: &str,
     what: &str,
+    pr: &mut Printer,
 ) {
     let key = |name: &str| {
         if suffix.is_empty() {
@@ -522,13 +554,13 @@ fn push_parametrization(
         &format!("number of coefficients of {what}"),
         Value::Int(p.coefficients.len() as i64),
     );
-    s.push(&a, &a, expr_vector(&p.coefficients));
-    s.push(&y, &format!("{y}  ({label})"), expr_matrix(&p.y));
+    s.push(&a, &a, expr_vector(&p.coefficients, pr));
+    s.push(&y, &format!("{y}  ({label})"), expr_matrix(&p.y, pr));
     if p.rest.iter().any(|e| !e.is_zero()) {
         s.push(
             &key("rest"),
             &format!("part of {what} without dynamic parameters"),
-            expr_vector(&p.rest),
+            expr_vector(&p.rest, pr),
         );
     }
     s.push(
