@@ -571,58 +571,48 @@ fn times_integer(c: &Number, n: &BigInt) -> Number {
     }
 }
 
-/// The joints inside the harmonics of `e`, with the number of terms of each frequency.
-fn frequencies(e: &Expr) -> (Vec<u16>, Vec<(&Freq, u64)>) {
-    let mut freqs: HashMap<&Freq, u64, std::hash::BuildHasherDefault<FxHasher>> =
-        HashMap::default();
+/// The joints inside the harmonics of `e`, sorted.
+fn joints(e: &Expr) -> Vec<u16> {
+    let mut joints: Vec<u16> = Vec::new();
     for ((_, h), _) in e.terms() {
-        if let Some(k) = h.freq() {
-            *freqs.entry(k).or_default() += 1;
+        for &(j, _) in h.freq().map_or(&[][..], |k| k.pairs()) {
+            if let Err(i) = joints.binary_search(&j) {
+                joints.insert(i, j);
+            }
         }
     }
-    let mut joints: Vec<u16> = freqs
-        .keys()
-        .flat_map(|k| k.pairs().iter().map(|p| p.0))
-        .collect();
-    joints.sort_unstable();
-    joints.dedup();
-    (joints, freqs.into_iter().collect())
+    joints
 }
 
 /// The blocks of the basis (module docs): consecutive runs of the joints present,
-/// joined greedily at each boundary while the weight W strictly decreases.
+/// joined greedily at each boundary while the weight W strictly decreases. W is a sum
+/// over the boundaries (the term of joint j_i is |k_{j_i} − k_{j_{i+1}}| when j_{i+1}
+/// is in its block, |k_{j_i}| when not), so each boundary is decided on its own: joined
+/// when Σ_terms |k_{j_i} − k_{j_{i+1}}| < Σ_terms |k_{j_i}|.
 fn choose_blocks(e: &Expr) -> Vec<Vec<u16>> {
-    let (joints, freqs) = frequencies(e);
-    let weight =
-        |blocks: &[Vec<u16>]| -> u64 { freqs.iter().map(|(k, n)| n * degree(blocks, k)).sum() };
-    let mut blocks: Vec<Vec<u16>> = joints.iter().map(|&j| vec![j]).collect();
-    let mut w = weight(&blocks);
-    let mut i = 0;
-    while i + 1 < blocks.len() {
-        let mut joined = blocks.clone();
-        let next = joined.remove(i + 1);
-        joined[i].extend(next);
-        let wj = weight(&joined);
-        if wj < w {
-            blocks = joined;
-            w = wj;
-        } else {
-            i += 1;
+    let joints = joints(e);
+    let boundaries = joints.len().saturating_sub(1);
+    let (mut apart, mut joined) = (vec![0u64; boundaries], vec![0u64; boundaries]);
+    let mut k = vec![0i64; joints.len()];
+    for ((_, h), _) in e.terms() {
+        let Some(f) = h.freq() else { continue };
+        k.fill(0);
+        for &(j, c) in f.pairs() {
+            k[joints.binary_search(&j).expect("a joint present")] = c as i64;
+        }
+        for b in 0..boundaries {
+            apart[b] += k[b].unsigned_abs();
+            joined[b] += (k[b] - k[b + 1]).unsigned_abs();
+        }
+    }
+    let mut blocks: Vec<Vec<u16>> = Vec::new();
+    for (i, &j) in joints.iter().enumerate() {
+        match blocks.last_mut() {
+            Some(block) if joined[i - 1] < apart[i - 1] => block.push(j),
+            _ => blocks.push(vec![j]),
         }
     }
     blocks
-}
-
-/// Σ_i |n_i| over the coordinates of k·θ ([`coordinates`] without the list).
-fn degree(blocks: &[Vec<u16>], k: &Freq) -> u64 {
-    let mut sum = 0;
-    for b in blocks {
-        for (i, &j) in b.iter().enumerate() {
-            let next = b.get(i + 1).map_or(0, |&j2| k.coeff(j2));
-            sum += (k.coeff(j) as i64 - next as i64).unsigned_abs();
-        }
-    }
-    sum
 }
 
 /// φ_i of every block, in block order.
@@ -825,6 +815,44 @@ mod tests {
             for e in all {
                 prop_assert_eq!(forms.of(e), ProductForm::of(e));
             }
+        }
+    }
+
+    /// The greedy joining as first written: whole weights W compared at each boundary.
+    fn blocks_by_whole_weights(e: &Expr) -> Vec<Vec<u16>> {
+        let weight = |blocks: &[Vec<u16>]| -> u64 {
+            (e.terms().filter_map(|((_, h), _)| h.freq()))
+                .map(|k| {
+                    coordinates(blocks, k)
+                        .iter()
+                        .map(|x| x.1.unsigned_abs())
+                        .sum::<u64>()
+                })
+                .sum()
+        };
+        let mut blocks: Vec<Vec<u16>> = joints(e).iter().map(|&j| vec![j]).collect();
+        let mut i = 0;
+        while i + 1 < blocks.len() {
+            let mut joined = blocks.clone();
+            let next = joined.remove(i + 1);
+            joined[i].extend(next);
+            if weight(&joined) < weight(&blocks) {
+                blocks = joined;
+            } else {
+                i += 1;
+            }
+        }
+        blocks
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+
+        /// Deciding each boundary on its own chooses the blocks of the whole-weight greedy.
+        #[test]
+        fn boundaries_decide_as_the_whole_weight(e in random_expr(), f in random_expr()) {
+            let e = &(&e * &f) + &e;
+            prop_assert_eq!(choose_blocks(&e), blocks_by_whole_weights(&e));
         }
     }
 
