@@ -40,13 +40,21 @@ pub fn task_dim(model: &RobotModel) -> usize {
 
 /// The position task at (q, q̇), from one forward-kinematics pass.
 pub fn position_task(model: &RobotModel, q: &[f64], qd: &[f64]) -> TaskState {
+    task_at(
+        model,
+        &ChainState::new(model, &DVector::from_column_slice(q)),
+        qd,
+    )
+}
+
+/// [`position_task`] from the forward kinematics `s` at q.
+fn task_at(model: &RobotModel, s: &ChainState, qd: &[f64]) -> TaskState {
     let n = model.dof();
     let m = task_dim(model);
-    let s = ChainState::new(model, &DVector::from_column_slice(q));
     let x = s.tool.p;
-    let jac = jacobian_at(&s, model, n - 1, &x);
+    let jac = jacobian_at(s, model, n - 1, &x);
     let zero = vec![0.0; n];
-    let motion = body_motions(model, &s, qd, &zero)[n - 1];
+    let motion = body_motions(model, s, qd, &zero)[n - 1];
     let (_, acc) = motion.point(&s.frames[n - 1].p, &x);
     TaskState {
         p: DVector::from_fn(m, |i, _| x[i]),
@@ -258,6 +266,8 @@ pub struct Controller {
     pub law: TorqueLaw,
     ws: Workspace,
     bias: Vec<f64>,
+    /// The forward kinematics of the last task evaluated, updated in place.
+    chain: Option<ChainState>,
 }
 
 impl Controller {
@@ -266,6 +276,7 @@ impl Controller {
         Controller {
             ws: Workspace::new(&model),
             bias: vec![0.0; n],
+            chain: None,
             model,
             law,
         }
@@ -278,11 +289,29 @@ impl Controller {
             .then(|| position_task(&self.model, q, qd))
     }
 
+    /// [`Controller::task`] over the controller's own forward-kinematics buffers
+    /// (updated in place: the same numbers as a fresh pass).
+    fn task_in_place(&mut self, q: &[f64], qd: &[f64]) -> Option<TaskState> {
+        if !self.law.has_task() {
+            return None;
+        }
+        let st = match &mut self.chain {
+            Some(st) => {
+                st.update(&self.model, q);
+                st
+            }
+            None => self
+                .chain
+                .insert(ChainState::new(&self.model, &DVector::from_column_slice(q))),
+        };
+        Some(task_at(&self.model, st, qd))
+    }
+
     /// The torque command at (q, q̇). `None` when the law is undefined there (a singular
     /// J_r or J Jᵀ).
     pub fn command(&mut self, q: &[f64], qd: &[f64]) -> Option<Command> {
         let n = q.len();
-        let task = self.task(q, qd);
+        let task = self.task_in_place(q, qd);
         let qd_v = DVector::from_column_slice(qd);
         let q_v = DVector::from_column_slice(q);
         let a = match &self.law {

@@ -161,11 +161,16 @@ impl<'a> StepModel<'a> {
 
     /// `M(q) x + c(q, q̇) + g(q)` by one Newton–Euler pass with q̈ = x.
     pub fn inverse_dynamics(&mut self, q: &[f64], qd: &[f64], x: &[f64]) -> DMatrix<f64> {
+        let mut tau = DMatrix::zeros(q.len(), 1);
+        self.inverse_dynamics_into(q, qd, x, tau.as_mut_slice());
+        tau
+    }
+
+    /// [`StepModel::inverse_dynamics`] into `tau` (length n), allocating nothing.
+    pub fn inverse_dynamics_into(&mut self, q: &[f64], qd: &[f64], x: &[f64], tau: &mut [f64]) {
         let model = self.model.expect("a model for the state");
         let ws = self.ws.as_mut().expect("a workspace with the model");
-        let mut tau = DMatrix::zeros(q.len(), 1);
-        dynamics::rnea_in(model, ws, q, qd, x, &model.gravity, tau.as_mut_slice());
-        tau
+        dynamics::rnea_in(model, ws, q, qd, x, &model.gravity, tau);
     }
 
     /// The forward kinematics at q, computed once per state.

@@ -28,6 +28,8 @@ use super::step_model::{BuiltinSlot, StepModel, StepRegressor};
 use super::syntax::BinOp;
 use super::{neval, nlinalg, spectral};
 
+mod flat;
+
 use crate::model::RobotModel;
 use crate::symbolic::{Expr, Var, VarKind};
 
@@ -41,8 +43,9 @@ enum Op {
     Qd(usize),
     QVec,
     QdVec,
-    /// A built-in's value at the state (its slot, the position of its name).
-    BuiltinSlot(usize, usize),
+    /// A built-in's value at the state (its slot, the position of its name, its static
+    /// shape).
+    BuiltinSlot(usize, usize, Option<(usize, usize)>),
     /// An earlier definition.
     Entry(usize),
     /// A value the caller sets at each state.
@@ -59,8 +62,9 @@ enum Op {
     Matrix(Vec<(Op, usize, usize)>, usize, usize),
     /// The entry (row, col), 0-based.
     Index(Box<Op>, usize, usize),
-    /// A function, with `norm(A, 'fro')` flagged, at its position.
-    Call(Func, Vec<Op>, bool, usize),
+    /// A function, with `norm(A, 'fro')` flagged, at its position, with the static
+    /// shape of its value.
+    Call(Func, Vec<Op>, bool, usize, Option<(usize, usize)>),
 }
 
 /// One compiled definition.
@@ -80,6 +84,9 @@ pub struct StepProgram {
     n: usize,
     /// The regressor behind `Y` and `a_Y`, when the program was given one.
     regressor: Option<StepRegressor>,
+    /// The program flattened for evaluation without allocation (`None`: the tree
+    /// interpreter evaluates it).
+    flat: Option<flat::Flat>,
 }
 
 /// A definition that failed at a state: which, when, why.
@@ -136,6 +143,7 @@ impl StepProgram {
             slots: Vec::new(),
             n: shape.n,
             regressor,
+            flat: None,
         };
         for (i, e) in prog.entries.iter().enumerate() {
             let fail = |f: Fail| DefineError::from_fail(&e.key, &e.text, None, f);
@@ -161,6 +169,7 @@ impl StepProgram {
             });
         }
         out.check_regressor_order()?;
+        out.flat = flat::Flat::build(&out);
         Ok(out)
     }
 
@@ -227,18 +236,34 @@ impl StepProgram {
         false
     }
 
-    /// An evaluator over `model` (the controller's model).
+    /// An evaluator over `model` (the controller's model): the flattened program where
+    /// it has one, else the tree interpreter.
     pub fn evaluator<'a>(&'a self, model: &'a RobotModel) -> StepEval<'a> {
+        let engine = match &self.flat {
+            Some(f) => Engine::Flat(Box::new(f.machine(self, model))),
+            None => Engine::Tree(self.tree(model)),
+        };
+        StepEval { prog: self, engine }
+    }
+
+    /// An evaluator by the tree interpreter (the reference the flattened program is
+    /// checked against).
+    #[cfg(test)]
+    fn tree_evaluator<'a>(&'a self, model: &'a RobotModel) -> StepEval<'a> {
         StepEval {
             prog: self,
-            st: State {
-                model: StepModel::new(model, &self.slots),
-                t: 0.0,
-                q: vec![0.0; self.n],
-                qd: vec![0.0; self.n],
-                memo: vec![None; self.entries.len()],
-                y: None,
-            },
+            engine: Engine::Tree(self.tree(model)),
+        }
+    }
+
+    fn tree<'a>(&'a self, model: &'a RobotModel) -> State<'a> {
+        State {
+            model: StepModel::new(model, &self.slots),
+            t: 0.0,
+            q: vec![0.0; self.n],
+            qd: vec![0.0; self.n],
+            memo: vec![None; self.entries.len()],
+            y: None,
         }
     }
 
@@ -394,7 +419,10 @@ impl Lower<'_> {
                     _ => Op::Entry(j),
                 }
             }
-            NodeKind::Builtin(name, args) => self.builtin(name, args, pos, out)?,
+            NodeKind::Builtin(name, args) => match self.builtin(name, args, pos, out)? {
+                Op::BuiltinSlot(s, p, _) => Op::BuiltinSlot(s, p, n.dims.known()),
+                other => other,
+            },
             NodeKind::Neg(x) => Op::Neg(bx(self.node(x, out)?)),
             NodeKind::Transpose(x) => Op::Transpose(bx(self.node(x, out)?)),
             NodeKind::Bin(op, l, r) => match self.fused(n, out)? {
@@ -413,7 +441,10 @@ impl Lower<'_> {
                 debug_assert!(i < r && j < c);
                 Op::Index(bx(self.node(x, out)?), i, j)
             }
-            NodeKind::Call(f, args) => self.call(*f, args, pos, out)?,
+            NodeKind::Call(f, args) => match self.call(*f, args, pos, out)? {
+                Op::Call(f, a, fro, p, _) => Op::Call(f, a, fro, p, n.dims.known()),
+                other => other,
+            },
             NodeKind::Diff(f, ..) => return Err(per_step(f.name(), pos)),
             NodeKind::Subs(..) => return Err(per_step("subs", pos)),
         })
@@ -508,7 +539,7 @@ impl Lower<'_> {
             .filter(|a| !matches!(a.kind, NodeKind::Text(_)))
             .map(|a| self.node(a, out))
             .collect::<Result<_, _>>()?;
-        Ok(Op::Call(f, ops, fro, pos))
+        Ok(Op::Call(f, ops, fro, pos, None))
     }
 
     /// A built-in: its slot; the arguments of `J_point`/`p_point` are constants.
@@ -539,7 +570,7 @@ impl Lower<'_> {
             }
             _ => unreachable!("built-ins take 0 or 2 arguments"),
         };
-        Ok(Op::BuiltinSlot(out.slot(slot), pos))
+        Ok(Op::BuiltinSlot(out.slot(slot), pos, None))
     }
 }
 
@@ -621,13 +652,22 @@ struct State<'a> {
 /// A [`StepProgram`] bound to a model, at one state at a time.
 pub struct StepEval<'a> {
     prog: &'a StepProgram,
-    st: State<'a>,
+    engine: Engine<'a>,
+}
+
+/// How a [`StepEval`] evaluates: the flattened program or the tree interpreter.
+enum Engine<'a> {
+    Flat(Box<flat::Machine<'a>>),
+    Tree(State<'a>),
 }
 
 impl StepEval<'_> {
     /// Moves to the state (t, q, q̇): forgets every value of the previous one.
     pub fn set_state(&mut self, t: f64, q: &[f64], qd: &[f64]) {
-        let st = &mut self.st;
+        let st = match &mut self.engine {
+            Engine::Flat(m) => return m.set_state(t, q, qd),
+            Engine::Tree(st) => st,
+        };
         st.t = t;
         st.q.copy_from_slice(q);
         st.qd.copy_from_slice(qd);
@@ -637,34 +677,51 @@ impl StepEval<'_> {
     }
 
     /// Sets input `i` (entry `i`, in the order given to [`StepProgram::compile`]) at the
-    /// current state.
-    pub fn set_input(&mut self, i: usize, value: DMatrix<f64>) {
-        self.st.memo[i] = Some(Rc::new(value));
+    /// current state to `value` (its entries column by column).
+    pub fn set_input(&mut self, i: usize, value: &[f64]) {
+        let (r, c) = self.prog.entries[i].dims;
+        match &mut self.engine {
+            Engine::Flat(m) => m.set_input(i, value),
+            Engine::Tree(st) => st.memo[i] = Some(Rc::new(DMatrix::from_column_slice(r, c, value))),
+        }
     }
 
-    /// Definition `i` at the current state.
-    pub fn get(&mut self, i: usize) -> Result<&DMatrix<f64>, StepError> {
-        if self.st.memo[i].is_none() {
-            let e = &self.prog.entries[i];
-            let v = self.st.op(&e.op, self.prog).map_err(|f| StepError {
-                error: DefineError::from_fail(&e.key, &e.text, None, f),
-                t: self.st.t,
-            })?;
-            let v = v.matrix();
-            if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
-                return Err(StepError {
-                    error: DefineError::from_fail(
-                        &e.key,
-                        &e.text,
-                        None,
-                        Fail::new(0, format!("the value is not a finite number ({bad})")),
-                    ),
-                    t: self.st.t,
+    /// Definition `i` at the current state, its entries column by column (the shape
+    /// is [`StepProgram::dims`]).
+    pub fn get(&mut self, i: usize) -> Result<&[f64], StepError> {
+        let e = &self.prog.entries[i];
+        let (st, t) = match &mut self.engine {
+            Engine::Flat(m) => {
+                let t = m.time();
+                return m.get(i).map_err(|f| StepError {
+                    error: DefineError::from_fail(&e.key, &e.text, None, f),
+                    t,
                 });
             }
-            self.st.memo[i] = Some(Rc::new(v));
+            Engine::Tree(st) => {
+                let t = st.t;
+                (st, t)
+            }
+        };
+        let fail = |f: Fail| StepError {
+            error: DefineError::from_fail(&e.key, &e.text, None, f),
+            t,
+        };
+        if st.memo[i].is_none() {
+            let v = st.op(&e.op, self.prog).map_err(fail)?.matrix();
+            if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
+                let f = Fail::new(0, format!("the value is not a finite number ({bad})"));
+                return Err(fail(f));
+            }
+            st.memo[i] = Some(Rc::new(v));
         }
-        Ok(self.st.memo[i].as_deref().expect("just set"))
+        Ok(st.memo[i].as_deref().expect("just set").as_slice())
+    }
+
+    /// [`StepEval::get`] as a matrix of its shape.
+    pub fn get_matrix(&mut self, i: usize) -> Result<DMatrix<f64>, StepError> {
+        let (r, c) = self.prog.entries[i].dims;
+        self.get(i).map(|v| DMatrix::from_column_slice(r, c, v))
     }
 }
 
@@ -752,7 +809,7 @@ impl State<'_> {
             Op::Qd(i) => V::S(self.qd[*i]),
             Op::QVec => col(&self.q),
             Op::QdVec => col(&self.qd),
-            Op::BuiltinSlot(s, pos) => V::Shared(
+            Op::BuiltinSlot(s, pos, _) => V::Shared(
                 self.model
                     .value(*s, &self.q, &self.qd)
                     .map_err(|m| Fail::new(*pos, m))?
@@ -785,7 +842,7 @@ impl State<'_> {
             }
             Op::Matrix(blocks, nr, nc) => V::M(self.literal(blocks, (*nr, *nc), prog)?),
             Op::Index(x, i, j) => V::S(self.op(x, prog)?.view()[(*i, *j)]),
-            Op::Call(f, args, fro, pos) => self.call(*f, args, *fro, *pos, prog)?,
+            Op::Call(f, args, fro, pos, _) => self.call(*f, args, *fro, *pos, prog)?,
         })
     }
 
@@ -866,7 +923,7 @@ fn binary<'p>(op: BinOp, l: V<'p>, r: V<'p>, pos: usize) -> Result<V<'p>, Fail> 
             BinOp::Mul => a * b,
             BinOp::Div if b == 0.0 => return Err(Fail::new(pos, "division by zero")),
             BinOp::Div => a / b,
-            BinOp::Pow => power(DMatrix::from_element(1, 1, a), b, pos)?[0],
+            BinOp::Pow => scalar_power(a, b, pos)?,
         }));
     }
     let (ls, rs) = (l.scalar(), r.scalar());
@@ -887,22 +944,10 @@ fn binary<'p>(op: BinOp, l: V<'p>, r: V<'p>, pos: usize) -> Result<V<'p>, Fail> 
 /// `a^e`: a scalar to any power (a non-integer one of a positive base), a square
 /// matrix to an integer power (negative: of its inverse), as the language defines it.
 fn power(a: DMatrix<f64>, e: f64, pos: usize) -> Result<DMatrix<f64>, Fail> {
-    let int = (e.fract() == 0.0 && e.abs() <= 1000.0).then_some(e as i32);
     if a.len() == 1 {
-        let x = a[0];
-        let y = match int {
-            Some(k) if k < 0 && x == 0.0 => return Err(Fail::new(pos, "a negative power of zero")),
-            Some(k) => x.powi(k),
-            None if x > 0.0 => x.powf(e),
-            None => {
-                return Err(Fail::new(
-                    pos,
-                    format!("a non-integer power of the non-positive number {x}"),
-                ))
-            }
-        };
-        return Ok(DMatrix::from_element(1, 1, y));
+        return Ok(DMatrix::from_element(1, 1, scalar_power(a[0], e, pos)?));
     }
+    let int = (e.fract() == 0.0 && e.abs() <= 1000.0).then_some(e as i32);
     let Some(k) = int else {
         return Err(Fail::new(
             pos,
@@ -919,6 +964,23 @@ fn power(a: DMatrix<f64>, e: f64, pos: usize) -> Result<DMatrix<f64>, Fail> {
         out = &out * &base;
     }
     Ok(out)
+}
+
+/// `x^e` of a number: an integer power (a negative one of a non-zero base), a
+/// non-integer one of a positive base.
+fn scalar_power(x: f64, e: f64, pos: usize) -> Result<f64, Fail> {
+    let int = (e.fract() == 0.0 && e.abs() <= 1000.0).then_some(e as i32);
+    Ok(match int {
+        Some(k) if k < 0 && x == 0.0 => return Err(Fail::new(pos, "a negative power of zero")),
+        Some(k) => x.powi(k),
+        None if x > 0.0 => x.powf(e),
+        None => {
+            return Err(Fail::new(
+                pos,
+                format!("a non-integer power of the non-positive number {x}"),
+            ))
+        }
+    })
 }
 
 /// A function on numbers, through the language's own rules (domains, singularity).
@@ -1081,8 +1143,8 @@ mod tests {
             + dynamics::gravity(&m, &qv)
             + &qv * 2.0;
         for k in ["fused", "plain"] {
-            let got = ev.get(p.index(k).unwrap()).unwrap();
-            assert!((got - &want).norm() < 1e-12, "{k}: {got} vs {want}");
+            let got = ev.get_matrix(p.index(k).unwrap()).unwrap();
+            assert!((&got - &want).norm() < 1e-12, "{k}: {got} vs {want}");
         }
     }
 
@@ -1098,7 +1160,7 @@ mod tests {
         let m = arm();
         let mut ev = p.evaluator(&m);
         ev.set_state(0.3, &[0.0; 3], &[0.0; 3]);
-        assert_eq!(ev.get(1).unwrap().as_slice(), &[-2.0, -8.0, -18.0]);
+        assert_eq!(ev.get(1).unwrap(), &[-2.0, -8.0, -18.0]);
         assert!((ev.get(2).unwrap()[0] - (0.6f64).sin().powi(2)).abs() < 1e-15);
     }
 
@@ -1147,5 +1209,248 @@ mod tests {
             let e = StepProgram::compile(&defs, &[], &shape(), &BTreeMap::new()).unwrap_err();
             assert!(e.message.contains(what), "{text}: {}", e.message);
         }
+    }
+
+    /// A small deterministic generator of random laws (xorshift).
+    struct Laws {
+        seed: u64,
+        /// The earlier definitions: name and shape.
+        defs: Vec<(String, (usize, usize))>,
+    }
+
+    const SHAPES: [(usize, usize); 6] = [(1, 1), (3, 1), (3, 3), (1, 3), (2, 3), (2, 1)];
+
+    impl Laws {
+        fn next(&mut self, k: usize) -> usize {
+            self.seed ^= self.seed << 13;
+            self.seed ^= self.seed >> 7;
+            self.seed ^= self.seed << 17;
+            (self.seed % k as u64) as usize
+        }
+
+        fn number(&mut self) -> String {
+            format!("({})", (self.next(2001) as f64 - 1000.0) / 397.0)
+        }
+
+        /// An earlier definition of this shape, if any.
+        fn earlier(&mut self, shape: (usize, usize)) -> Option<String> {
+            let same: Vec<String> = self
+                .defs
+                .iter()
+                .filter(|d| d.1 == shape)
+                .map(|d| d.0.clone())
+                .collect();
+            if same.is_empty() {
+                return None;
+            }
+            Some(same[self.next(same.len())].clone())
+        }
+
+        fn pick(&mut self, options: &[String]) -> String {
+            options[self.next(options.len())].clone()
+        }
+
+        /// A random expression of `shape`.
+        fn expr(&mut self, shape: (usize, usize), depth: usize) -> String {
+            if depth == 0 || self.next(4) == 0 {
+                return self.leaf(shape);
+            }
+            let d = depth - 1;
+            let s = (1, 1);
+            let any = SHAPES[self.next(SHAPES.len())];
+            let mut options = vec![
+                format!("({} + {})", self.expr(shape, d), self.expr(shape, d)),
+                format!("({} - {})", self.expr(shape, d), self.expr(shape, d)),
+                format!("({}*{})", self.expr(s, d), self.expr(shape, d)),
+                format!("({}/{})", self.expr(shape, d), self.expr(s, d)),
+                format!("-({})", self.expr(shape, d)),
+                format!("({})'", self.expr((shape.1, shape.0), d)),
+            ];
+            if any.0 == shape.0 && shape.1 == 1 && any.1 != 1 {
+                options.push(format!(
+                    "({}*{})",
+                    self.expr(any, d),
+                    self.expr((any.1, 1), d)
+                ));
+            }
+            match shape {
+                (1, 1) => {
+                    for f in ["sin", "cos", "sqrt", "exp", "atan", "abs", "ln"] {
+                        options.push(format!("{f}({})", self.expr(s, d)));
+                    }
+                    options.push(format!("atan2({}, {})", self.expr(s, d), self.expr(s, d)));
+                    options.push(format!("{}^2", self.expr(s, d)));
+                    options.push(format!("det({})", self.expr((3, 3), d)));
+                    options.push(format!("trace({})", self.expr((3, 3), d)));
+                    options.push(format!("norm({})", self.expr((3, 1), d)));
+                    options.push(format!(
+                        "({}*{})",
+                        self.expr((1, 3), d),
+                        self.expr((3, 1), d)
+                    ));
+                }
+                (3, 1) => {
+                    options.push(format!(
+                        "(inv({})*{})",
+                        self.expr((3, 3), d),
+                        self.expr((3, 1), d)
+                    ));
+                    options.push(format!(
+                        "solve({}, {})",
+                        self.expr((3, 3), d),
+                        self.expr((3, 1), d)
+                    ));
+                    options.push(format!(
+                        "[{}; {}; {}]",
+                        self.expr(s, d),
+                        self.expr(s, d),
+                        self.expr(s, d)
+                    ));
+                    options.push(format!("(M*{} + c + g)", self.expr((3, 1), d)));
+                    options.push(format!("sin({})", self.expr((3, 1), d)));
+                }
+                (3, 3) => {
+                    options.push(format!("inv({})", self.expr((3, 3), d)));
+                    options.push(format!(
+                        "({}*{})",
+                        self.expr((3, 3), d),
+                        self.expr((3, 3), d)
+                    ));
+                    options.push(format!(
+                        "({}*{})",
+                        self.expr((3, 1), d),
+                        self.expr((1, 3), d)
+                    ));
+                    options.push(format!(
+                        "({}'*{})",
+                        self.expr((2, 3), d),
+                        self.expr((2, 3), d)
+                    ));
+                    options.push(format!("diag({})", self.expr((3, 1), d)));
+                    options.push(format!("{}^2", self.expr((3, 3), d)));
+                    options.push(format!(
+                        "(pinv({})*{})",
+                        self.expr((2, 3), d),
+                        self.expr((2, 3), d)
+                    ));
+                }
+                (2, 1) => {
+                    options.push(format!("[{}; {}]", self.expr(s, d), self.expr(s, d)));
+                    options.push(format!(
+                        "({}*{})",
+                        self.expr((2, 3), d),
+                        self.expr((3, 1), d)
+                    ));
+                }
+                (2, 3) => {
+                    let (a, b) = (self.expr((1, 3), d), self.expr((1, 3), d));
+                    options.push(format!("[{a}; {b}]"));
+                    let (a, b, c) = (
+                        self.expr((2, 1), d),
+                        self.expr((2, 1), d),
+                        self.expr((2, 1), d),
+                    );
+                    options.push(format!("[{a}, {b}, {c}]"));
+                }
+                _ => {}
+            }
+            self.pick(&options)
+        }
+
+        fn leaf(&mut self, shape: (usize, usize)) -> String {
+            if let Some(e) = self.earlier(shape).filter(|_| self.next(2) == 0) {
+                return e;
+            }
+            let num = self.number();
+            let mut options: Vec<String> = match shape {
+                (1, 1) => vec![num, "t".into(), "q1".into(), "qd3".into(), "q2".into()],
+                (3, 1) => vec!["q".into(), "qdot".into(), "c".into(), "g".into()],
+                (3, 3) => vec!["M".into(), "eye(3)".into()],
+                (1, 3) => vec!["q'".into(), "[t, 1, q3]".into()],
+                (2, 3) => vec!["J".into(), "Jdot".into(), "J_point(2, 0.5)".into()],
+                (2, 1) => vec!["p".into(), format!("[{num}; t]")],
+                (r, c) => vec![format!("({})'", self.leaf((c, r)))],
+            };
+            // An entry of an earlier definition.
+            if !self.defs.is_empty() && shape == (1, 1) {
+                let k = self.next(self.defs.len());
+                let (name, (r, c)) = self.defs[k].clone();
+                options.push(format!(
+                    "{name}({}, {})",
+                    1 + self.next(r),
+                    1 + self.next(c)
+                ));
+            }
+            self.pick(&options)
+        }
+    }
+
+    /// Every value (or error) of the program by both engines at a few states.
+    fn both_engines(p: &StepProgram, m: &RobotModel, law: &mut Laws) -> usize {
+        let (mut flat, mut tree) = (p.evaluator(m), p.tree_evaluator(m));
+        let mut values = 0;
+        for _ in 0..3 {
+            let t = law.next(1000) as f64 / 250.0;
+            let q: Vec<f64> = (0..3)
+                .map(|_| (law.next(2001) as f64 - 1000.0) / 300.0)
+                .collect();
+            let qd: Vec<f64> = (0..3)
+                .map(|_| (law.next(2001) as f64 - 1000.0) / 300.0)
+                .collect();
+            flat.set_state(t, &q, &qd);
+            tree.set_state(t, &q, &qd);
+            for i in (0..p.entries.len()).rev().chain(0..p.entries.len()) {
+                match (flat.get(i), tree.get(i)) {
+                    (Ok(a), Ok(b)) => {
+                        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                        assert_eq!(bits(a), bits(b), "{}: {a:?} vs {b:?}", p.entries[i].text);
+                        values += 1;
+                    }
+                    (a, b) => assert_eq!(
+                        format!("{:?}", a.map(|v| v.to_vec())),
+                        format!("{:?}", b.map(|v| v.to_vec())),
+                        "{}",
+                        p.entries[i].text
+                    ),
+                }
+            }
+        }
+        values
+    }
+
+    #[test]
+    fn the_flattened_program_is_bit_for_bit_the_tree_interpreter_on_random_laws() {
+        // 300 random programs of 6 definitions each over the 3R arm: sums, products of
+        // every shape, literals, indexing, transposes, the scalar functions (inside and
+        // outside their domains), inv/solve (singular ones too), det, norm, pinv, powers,
+        // the fused M x + c + g, built-ins. Every value is the same bits and every error
+        // the same message.
+        let m = arm();
+        let mut law = Laws {
+            seed: 0x9E37_79B9_7F4A_7C15,
+            defs: Vec::new(),
+        };
+        let (mut programs, mut values) = (0, 0);
+        for _ in 0..300 {
+            law.defs.clear();
+            let mut defs = Vec::new();
+            for k in 0..6 {
+                let shape = SHAPES[law.next(SHAPES.len())];
+                let text = law.expr(shape, 3);
+                let name = format!("d{k}");
+                defs.push(Definition::new(&name, &text));
+                law.defs.push((name, shape));
+            }
+            let Ok(p) = StepProgram::compile(&defs, &[], &shape(), &BTreeMap::new()) else {
+                continue; // a constant outside a domain (sqrt, ln, inv) at compilation
+            };
+            assert!(p.flat.is_some(), "flattened: {defs:?}");
+            programs += 1;
+            values += both_engines(&p, &m, &mut law);
+        }
+        assert!(
+            programs > 100 && values > 2000,
+            "{programs} programs, {values} values"
+        );
     }
 }

@@ -10,7 +10,6 @@ use crate::algorithms::closed_loop::{
 };
 use crate::algorithms::control::{scaled_model, Controller};
 use crate::define::stepwise::{StepError, StepEval};
-use nalgebra::DMatrix;
 
 /// Why a run failed.
 #[derive(Debug, Clone, PartialEq)]
@@ -107,14 +106,13 @@ impl<'a> UserController<'a> {
         self.eval.set_state(t, q, qd);
         if let Some(p) = &self.law.profile {
             for (i, v) in profile_at(p, t).into_iter().enumerate() {
-                self.eval.set_input(i, DMatrix::from_vec(v.len(), 1, v));
+                self.eval.set_input(i, &v);
             }
         }
         let mut at = 0;
         for s in &self.law.states {
             let k = s.initial.len();
-            let z = DMatrix::from_column_slice(s.dims.0, s.dims.1, &self.z[at..at + k]);
-            self.eval.set_input(s.input, z);
+            self.eval.set_input(s.input, &self.z[at..at + k]);
             at += k;
         }
     }
@@ -122,7 +120,7 @@ impl<'a> UserController<'a> {
     /// Entry `i` at the current state as numbers, recording the first failure.
     fn value(&mut self, i: usize) -> Option<Vec<f64>> {
         match self.eval.get(i) {
-            Ok(m) => Some(m.iter().copied().collect()),
+            Ok(m) => Some(m.to_vec()),
             Err(e) => {
                 self.failure.get_or_insert(e);
                 None
@@ -135,7 +133,7 @@ impl<'a> UserController<'a> {
     fn value_into(&mut self, i: usize, out: &mut [f64]) -> bool {
         match self.eval.get(i) {
             Ok(m) => {
-                out.copy_from_slice(m.as_slice());
+                out.copy_from_slice(m);
                 true
             }
             Err(e) => {

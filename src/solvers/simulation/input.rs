@@ -1178,15 +1178,14 @@ fn state_initials(
     ev.set_state(0.0, q0, qd0);
     if let Some(p) = profile {
         for (i, v) in profile_at(p, 0.0).into_iter().enumerate() {
-            ev.set_input(i, DMatrix::from_vec(v.len(), 1, v));
+            ev.set_input(i, &v);
         }
     }
     specs
         .iter()
         .map(|s| {
             let i = program.index(&s.name).expect("compiled");
-            ev.get(i)
-                .cloned()
+            ev.get_matrix(i)
                 .map_err(|e| origins.error(ctx.env.problem, &e.error, None))
         })
         .collect()
