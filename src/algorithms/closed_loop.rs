@@ -341,7 +341,7 @@ pub trait FeedbackLaw {
 
 impl FeedbackLaw for Controller {
     fn torque(&mut self, _t: f64, q: &[f64], qd: &[f64], tau: &mut [f64]) -> bool {
-        match self.command(q, qd) {
+        match self.command_at(q, qd) {
             Some(c) => {
                 tau.copy_from_slice(c.tau.as_slice());
                 true
@@ -352,8 +352,8 @@ impl FeedbackLaw for Controller {
 
     fn observe(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Sample {
         let n = q.len();
-        let (tau, task) = match self.command(q, qd) {
-            Some(c) => (c.tau.iter().copied().collect::<Vec<_>>(), c.task),
+        let (tau, task) = match self.command_at(q, qd) {
+            Some(c) => (c.tau.iter().copied().collect::<Vec<_>>(), c.task.clone()),
             None => (vec![f64::NAN; n], self.task(q, qd)),
         };
         let error = self.law.errors(q, task.as_ref());

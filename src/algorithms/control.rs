@@ -268,6 +268,9 @@ pub struct Controller {
     bias: Vec<f64>,
     /// The forward kinematics of the last task evaluated, updated in place.
     chain: Option<ChainState>,
+    /// The last command and the (q, q̇) it was computed at, bit for bit.
+    last: Option<Command>,
+    last_at: Vec<u64>,
 }
 
 impl Controller {
@@ -277,6 +280,8 @@ impl Controller {
             ws: Workspace::new(&model),
             bias: vec![0.0; n],
             chain: None,
+            last: None,
+            last_at: Vec::new(),
             model,
             law,
         }
@@ -287,6 +292,21 @@ impl Controller {
         self.law
             .has_task()
             .then(|| position_task(&self.model, q, qd))
+    }
+
+    /// [`Controller::command`], kept: a call at the (q, q̇) of the previous one (bit for
+    /// bit; the integrator's last stage is the state its step records) returns the
+    /// command computed there.
+    pub fn command_at(&mut self, q: &[f64], qd: &[f64]) -> Option<&Command> {
+        let bits = q.iter().chain(qd).map(|x| x.to_bits());
+        let same = self.last_at.len() == q.len() + qd.len()
+            && self.last_at.iter().copied().eq(bits.clone());
+        if !same {
+            self.last = self.command(q, qd);
+            self.last_at.clear();
+            self.last_at.extend(bits);
+        }
+        self.last.as_ref()
     }
 
     /// [`Controller::task`] over the controller's own forward-kinematics buffers

@@ -241,7 +241,7 @@ impl StepProgram {
     pub fn evaluator<'a>(&'a self, model: &'a RobotModel) -> StepEval<'a> {
         let engine = match &self.flat {
             Some(f) => Engine::Flat(Box::new(f.machine(self, model))),
-            None => Engine::Tree(self.tree(model)),
+            None => Engine::Tree(Box::new(self.tree(model))),
         };
         StepEval { prog: self, engine }
     }
@@ -252,7 +252,7 @@ impl StepProgram {
     fn tree_evaluator<'a>(&'a self, model: &'a RobotModel) -> StepEval<'a> {
         StepEval {
             prog: self,
-            engine: Engine::Tree(self.tree(model)),
+            engine: Engine::Tree(Box::new(self.tree(model))),
         }
     }
 
@@ -658,7 +658,7 @@ pub struct StepEval<'a> {
 /// How a [`StepEval`] evaluates: the flattened program or the tree interpreter.
 enum Engine<'a> {
     Flat(Box<flat::Machine<'a>>),
-    Tree(State<'a>),
+    Tree(Box<State<'a>>),
 }
 
 impl StepEval<'_> {
