@@ -1273,88 +1273,67 @@ mod tests {
                     self.expr((any.1, 1), d)
                 ));
             }
-            match shape {
-                (1, 1) => {
-                    for f in ["sin", "cos", "sqrt", "exp", "atan", "abs", "ln"] {
-                        options.push(format!("{f}({})", self.expr(s, d)));
-                    }
-                    options.push(format!("atan2({}, {})", self.expr(s, d), self.expr(s, d)));
-                    options.push(format!("{}^2", self.expr(s, d)));
-                    options.push(format!("det({})", self.expr((3, 3), d)));
-                    options.push(format!("trace({})", self.expr((3, 3), d)));
-                    options.push(format!("norm({})", self.expr((3, 1), d)));
-                    options.push(format!(
-                        "({}*{})",
-                        self.expr((1, 3), d),
-                        self.expr((3, 1), d)
-                    ));
-                }
-                (3, 1) => {
-                    options.push(format!(
-                        "(inv({})*{})",
-                        self.expr((3, 3), d),
-                        self.expr((3, 1), d)
-                    ));
-                    options.push(format!(
-                        "solve({}, {})",
-                        self.expr((3, 3), d),
-                        self.expr((3, 1), d)
-                    ));
-                    options.push(format!(
-                        "[{}; {}; {}]",
-                        self.expr(s, d),
-                        self.expr(s, d),
-                        self.expr(s, d)
-                    ));
-                    options.push(format!("(M*{} + c + g)", self.expr((3, 1), d)));
-                    options.push(format!("sin({})", self.expr((3, 1), d)));
-                }
-                (3, 3) => {
-                    options.push(format!("inv({})", self.expr((3, 3), d)));
-                    options.push(format!(
-                        "({}*{})",
-                        self.expr((3, 3), d),
-                        self.expr((3, 3), d)
-                    ));
-                    options.push(format!(
-                        "({}*{})",
-                        self.expr((3, 1), d),
-                        self.expr((1, 3), d)
-                    ));
-                    options.push(format!(
-                        "({}'*{})",
-                        self.expr((2, 3), d),
-                        self.expr((2, 3), d)
-                    ));
-                    options.push(format!("diag({})", self.expr((3, 1), d)));
-                    options.push(format!("{}^2", self.expr((3, 3), d)));
-                    options.push(format!(
-                        "(pinv({})*{})",
-                        self.expr((2, 3), d),
-                        self.expr((2, 3), d)
-                    ));
-                }
-                (2, 1) => {
-                    options.push(format!("[{}; {}]", self.expr(s, d), self.expr(s, d)));
-                    options.push(format!(
-                        "({}*{})",
-                        self.expr((2, 3), d),
-                        self.expr((3, 1), d)
-                    ));
-                }
-                (2, 3) => {
-                    let (a, b) = (self.expr((1, 3), d), self.expr((1, 3), d));
-                    options.push(format!("[{a}; {b}]"));
-                    let (a, b, c) = (
-                        self.expr((2, 1), d),
-                        self.expr((2, 1), d),
-                        self.expr((2, 1), d),
-                    );
-                    options.push(format!("[{a}, {b}, {c}]"));
-                }
-                _ => {}
-            }
+            options.extend(self.shaped(shape, d));
             self.pick(&options)
+        }
+
+        /// The options particular to a shape: templates whose `{}` are filled in order
+        /// with random expressions of the shapes listed.
+        fn shaped(&mut self, shape: (usize, usize), d: usize) -> Vec<String> {
+            type Shapes = &'static [(usize, usize)];
+            const S: (usize, usize) = (1, 1);
+            const V: (usize, usize) = (3, 1);
+            const M: (usize, usize) = (3, 3);
+            const R: (usize, usize) = (1, 3);
+            const J: (usize, usize) = (2, 3);
+            const P: (usize, usize) = (2, 1);
+            let templates: &[(&str, Shapes)] = match shape {
+                S => &[
+                    ("sin({})", &[S]),
+                    ("cos({})", &[S]),
+                    ("sqrt({})", &[S]),
+                    ("exp({})", &[S]),
+                    ("atan({})", &[S]),
+                    ("abs({})", &[S]),
+                    ("ln({})", &[S]),
+                    ("atan2({}, {})", &[S, S]),
+                    ("{}^2", &[S]),
+                    ("det({})", &[M]),
+                    ("trace({})", &[M]),
+                    ("norm({})", &[V]),
+                    ("({}*{})", &[R, V]),
+                ],
+                V => &[
+                    ("(inv({})*{})", &[M, V]),
+                    ("solve({}, {})", &[M, V]),
+                    ("[{}; {}; {}]", &[S, S, S]),
+                    ("(M*{} + c + g)", &[V]),
+                    ("sin({})", &[V]),
+                ],
+                M => &[
+                    ("inv({})", &[M]),
+                    ("({}*{})", &[M, M]),
+                    ("({}*{})", &[V, R]),
+                    ("({}'*{})", &[J, J]),
+                    ("diag({})", &[V]),
+                    ("{}^2", &[M]),
+                    ("(pinv({})*{})", &[J, J]),
+                ],
+                P => &[("[{}; {}]", &[S, S]), ("({}*{})", &[J, V])],
+                J => &[("[{}; {}]", &[R, R]), ("[{}, {}, {}]", &[P, P, P])],
+                _ => &[],
+            };
+            templates
+                .iter()
+                .map(|(t, shapes)| {
+                    let mut out = t.to_string();
+                    for sh in shapes.iter() {
+                        let e = self.expr(*sh, d);
+                        out = out.replacen("{}", &e, 1);
+                    }
+                    out
+                })
+                .collect()
         }
 
         fn leaf(&mut self, shape: (usize, usize)) -> String {

@@ -245,21 +245,29 @@ impl Builder<'_> {
             }
             Op::Transpose(x) => self.transpose(x, code)?,
             Op::Bin(b, l, r, pos) => self.binary(*b, l, r, *pos, code)?,
-            Op::Matrix(blocks, nr, nc) => {
-                let mut slots = Vec::with_capacity(blocks.len());
-                for (b, r0, c0) in blocks {
-                    slots.push((self.op(b, code)?, *r0, *c0));
-                }
-                let out = self.alloc(*nr, *nc);
-                code.push(Ins::Literal { blocks: slots, out });
-                out
-            }
+            Op::Matrix(blocks, nr, nc) => self.literal(blocks, (*nr, *nc), code)?,
             Op::Index(x, i, j) => {
                 let x = self.op(x, code)?;
                 Self::scalar(x.off + j * x.rows + i)
             }
             Op::Call(f, args, fro, pos, dims) => self.call(*f, args, *fro, *pos, *dims, code)?,
         })
+    }
+
+    /// A literal's blocks (in order), then the literal.
+    fn literal(
+        &mut self,
+        blocks: &[(Op, usize, usize)],
+        (nr, nc): (usize, usize),
+        code: &mut Vec<Ins>,
+    ) -> Option<Slot> {
+        let mut slots = Vec::with_capacity(blocks.len());
+        for (b, r0, c0) in blocks {
+            slots.push((self.op(b, code)?, *r0, *c0));
+        }
+        let out = self.alloc(nr, nc);
+        code.push(Ins::Literal { blocks: slots, out });
+        Some(out)
     }
 
     fn regressor(&mut self, v: &Op, w: &Op, pos: usize, code: &mut Vec<Ins>) -> Option<Slot> {
