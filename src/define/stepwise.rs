@@ -916,15 +916,7 @@ impl State<'_> {
 /// `l op r` on numbers (shapes checked by the static pass).
 fn binary<'p>(op: BinOp, l: V<'p>, r: V<'p>, pos: usize) -> Result<V<'p>, Fail> {
     if let (V::S(a), V::S(b)) = (&l, &r) {
-        let (a, b) = (*a, *b);
-        return Ok(V::S(match op {
-            BinOp::Add => a + b,
-            BinOp::Sub => a - b,
-            BinOp::Mul => a * b,
-            BinOp::Div if b == 0.0 => return Err(Fail::new(pos, "division by zero")),
-            BinOp::Div => a / b,
-            BinOp::Pow => scalar_power(a, b, pos)?,
-        }));
+        return Ok(V::S(scalar_binary(op, *a, *b, pos)?));
     }
     let (ls, rs) = (l.scalar(), r.scalar());
     Ok(V::M(match op {
@@ -939,6 +931,18 @@ fn binary<'p>(op: BinOp, l: V<'p>, r: V<'p>, pos: usize) -> Result<V<'p>, Fail> 
         BinOp::Div => &*l.view() / rs.expect("a scalar divisor"),
         BinOp::Pow => power(l.matrix(), rs.expect("a scalar exponent"), pos)?,
     }))
+}
+
+/// `a op b` on two numbers.
+fn scalar_binary(op: BinOp, a: f64, b: f64, pos: usize) -> Result<f64, Fail> {
+    Ok(match op {
+        BinOp::Add => a + b,
+        BinOp::Sub => a - b,
+        BinOp::Mul => a * b,
+        BinOp::Div if b == 0.0 => return Err(Fail::new(pos, "division by zero")),
+        BinOp::Div => a / b,
+        BinOp::Pow => scalar_power(a, b, pos)?,
+    })
 }
 
 /// `a^e`: a scalar to any power (a non-integer one of a positive base), a square

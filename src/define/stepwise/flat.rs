@@ -18,7 +18,7 @@
 
 use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut};
 
-use super::{call, nlinalg, scalar_function, scalar_power, JMat, Op, StepProgram, V};
+use super::{call, nlinalg, scalar_binary, scalar_function, JMat, Op, StepProgram, V};
 use crate::define::error::Fail;
 use crate::define::funcs::Func;
 use crate::define::step_model::StepModel;
@@ -532,15 +532,7 @@ impl Machine<'_> {
             &mut hi[..out.len()],
         );
         if a.len() == 1 && b.len() == 1 {
-            let (x, y) = (a[0], b[0]);
-            o[0] = match op {
-                BinOp::Add => x + y,
-                BinOp::Sub => x - y,
-                BinOp::Mul => x * y,
-                BinOp::Div if y == 0.0 => return Err(Fail::new(pos, "division by zero")),
-                BinOp::Div => x / y,
-                BinOp::Pow => scalar_power(x, y, pos)?,
-            };
+            o[0] = scalar_binary(op, a[0], b[0], pos)?;
             return Ok(());
         }
         match op {
