@@ -53,12 +53,24 @@ pub use ratfun::RatFun;
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SymbolicError {
     pub message: String,
+    /// The error is a [`Budget`] used up (the expressions grew past the stage's
+    /// allowance), not a property of the data.
+    pub over_budget: bool,
 }
 
 impl SymbolicError {
     pub fn new(message: impl Into<String>) -> Self {
         SymbolicError {
             message: message.into(),
+            over_budget: false,
+        }
+    }
+
+    /// A stage over its allowance ([`Budget::spend`]).
+    pub fn over_budget(message: impl Into<String>) -> Self {
+        SymbolicError {
+            over_budget: true,
+            ..SymbolicError::new(message)
         }
     }
 }
@@ -163,7 +175,7 @@ impl Budget {
                 } else {
                     format!("; it got to {place}")
                 };
-                Err(SymbolicError::new(format!(
+                Err(SymbolicError::over_budget(format!(
                     "the {} stage needs more than its budget of {} term products (the \
                      expressions grow too large){got}",
                     self.stage, self.limit

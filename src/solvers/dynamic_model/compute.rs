@@ -26,9 +26,9 @@ use std::collections::{BTreeSet, HashMap};
 pub enum Failure {
     /// The Lagrangian derivation.
     Model(SymbolicError),
-    /// A linear parametrization (interrupted).
+    /// A linear parametrization (interrupted, or an error of the data).
     Parametrization(SymbolicError),
-    /// The elimination of g(q) = 0 (interrupted).
+    /// The elimination of g(q) = 0 (interrupted, or an error of the data).
     Equilibria(SymbolicError),
 }
 
@@ -45,8 +45,14 @@ pub(super) const PARAMETRIZATION_HINT: &str =
 pub(super) const EQUILIBRIA_HINT: &str = "raise `equilibria_budget` in [dynamic_model], give the \
      symbols values of moderate size (rescale the units), or set `equilibria = false`";
 
-/// A later stage's result kept as a [`Stage`] (the message with `hint`), except an
-/// interrupt, which ends the run as `wrap` of the error.
+/// What to change when the data cannot be solved for equilibria (values outside double
+/// precision).
+pub(super) const EQUILIBRIA_DATA_HINT: &str = "give the symbols values of moderate size \
+     (rescale the units), or set `equilibria = false` in [dynamic_model]";
+
+/// A later stage's result kept as a [`Stage`] (the message with `hint`) when the stage
+/// ran over its allowance; an interrupt, or an error of the data (e.g. values outside
+/// double precision), ends the run as `wrap` of the error.
 fn kept<T>(
     r: Result<T, SymbolicError>,
     hint: &str,
@@ -54,7 +60,7 @@ fn kept<T>(
 ) -> Result<Stage<T>, Failure> {
     match r {
         Ok(x) => Ok(Ok(x)),
-        Err(e) if interrupt::requested() => Err(wrap(e)),
+        Err(e) if interrupt::requested() || !e.over_budget => Err(wrap(e)),
         Err(e) => Ok(Err(format!("{}; {hint}", e.message))),
     }
 }

@@ -45,11 +45,12 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
 }
 
 /// The derivation over its allowance (exit 2, naming the stage, with what to change),
-/// or an interrupt in any stage.
+/// an interrupt in any stage, or data a later stage cannot compute with.
 fn failure(f: Failure) -> anyhow::Error {
     match f {
         Failure::Model(e) => over_budget(e, MODEL_HINT),
         Failure::Parametrization(e) => over_budget(e, compute::PARAMETRIZATION_HINT),
-        Failure::Equilibria(e) => over_budget(e, compute::EQUILIBRIA_HINT),
+        Failure::Equilibria(e) if e.over_budget => over_budget(e, compute::EQUILIBRIA_HINT),
+        Failure::Equilibria(e) => over_budget(e, compute::EQUILIBRIA_DATA_HINT),
     }
 }
