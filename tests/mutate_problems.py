@@ -834,6 +834,11 @@ WORKER = {}
 
 
 def worker_init(seed, binary, top, counter):
+    # The parent's SIGTERM handler (sys.exit, so that it removes the sandbox) must not be
+    # inherited: Pool.terminate sends SIGTERM, and a worker blocked on the task queue's
+    # lock never runs a Python handler, so terminate waited for it for ever (seen once in
+    # CI). The parent removes every worker's sandbox itself.
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     with counter.get_lock():
         counter.value += 1
         n = counter.value
