@@ -537,7 +537,6 @@ impl Resolver<'_> {
 }
 
 impl Resolver<'_> {
-    /// `name(args)`: a function, a built-in with arguments, or an index.
     /// `n(args)`: a function of the language, a built-in with arguments, or an index
     /// into a definition, in that order.
     fn call(

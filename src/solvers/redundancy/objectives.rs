@@ -360,10 +360,8 @@ fn torque_objective(
     Ok((tau, qdd))
 }
 
-/// The table of control efforts, the smallest ‖τ‖ and ‖q̈‖, the hardest-working joint.
-fn comparison(lq: &Lq, summary: &[Effort]) -> Section {
-    let n = lq.n;
-    let mut cmp = Section::new("comparison", "Control efforts at the joint level");
+/// One row per objective: τ, ‖τ‖, q̈, ‖q̈‖.
+fn effort_table(n: usize, summary: &[Effort]) -> Table {
     let mut table = Table {
         id: "efforts".into(),
         title: String::new(),
@@ -382,7 +380,14 @@ fn comparison(lq: &Lq, summary: &[Effort]) -> Section {
         row.push(Cell::Num(qdd.norm()));
         table.rows.push(row);
     }
-    cmp.tables.push(table);
+    table
+}
+
+/// The table of control efforts, the smallest ‖τ‖ and ‖q̈‖, the hardest-working joint.
+fn comparison(lq: &Lq, summary: &[Effort]) -> Section {
+    let n = lq.n;
+    let mut cmp = Section::new("comparison", "Control efforts at the joint level");
+    cmp.tables.push(effort_table(n, summary));
     let smallest = |f: fn(&Effort) -> f64| {
         summary
             .iter()
