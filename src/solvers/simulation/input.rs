@@ -929,13 +929,7 @@ fn user_law(
         regressor: regressor.as_ref().map(|r| r.step.clone()),
     };
     let initial = state_initials(&ctx, &defs, &specs, &inputs, &origins, &profile, start)?;
-    for (s, z0) in specs.iter().zip(&initial) {
-        inputs.push((s.name.as_str(), z0.nrows(), z0.ncols()));
-        let rate = format!("{}_dot", s.name);
-        defs.push(Definition::new(&rate, &s.rate.0));
-        let key = format!("controller.states.{}.rate", s.name);
-        origins.keys.push((rate, key, s.rate.1.clone()));
-    }
+    let inputs = state_rates(&specs, &initial, inputs, &mut defs, &mut origins);
     let program = ctx.compile(&defs, &inputs, &origins)?;
     check_sizes(p, &program, n, &origins)?;
     let states = check_states(p, &program, &specs, &initial, &origins)?;
@@ -968,6 +962,25 @@ fn user_law(
     };
     check_reference_start(env, &law, model, start.nominal, &origins)?;
     Ok(law)
+}
+
+/// Each state z as an input of its z(0) shape, and its rate ż = `z_dot` as a definition
+/// keyed `controller.states.<z>.rate`.
+fn state_rates<'a>(
+    specs: &'a [StateSpec],
+    initial: &[DMatrix<f64>],
+    mut inputs: Vec<(&'a str, usize, usize)>,
+    defs: &mut Vec<Definition>,
+    origins: &mut Origins,
+) -> Vec<(&'a str, usize, usize)> {
+    for (s, z0) in specs.iter().zip(initial) {
+        inputs.push((s.name.as_str(), z0.nrows(), z0.ncols()));
+        let rate = format!("{}_dot", s.name);
+        defs.push(Definition::new(&rate, &s.rate.0));
+        let key = format!("controller.states.{}.rate", s.name);
+        origins.keys.push((rate, key, s.rate.1.clone()));
+    }
+    inputs
 }
 
 /// The definitions of a written law in evaluation order (constants, the reference, the
