@@ -916,7 +916,7 @@ fn user_law(
     let n = model.dof();
     let (mut defs, mut origins, profile) = law_definitions(env, c, tau, start)?;
     let specs = read_states(p, c)?;
-    let mut inputs: Vec<(&str, usize, usize)> = match profile {
+    let inputs: Vec<(&str, usize, usize)> = match profile {
         Some(_) => PROFILE_INPUTS.iter().map(|k| (*k, n, 1)).collect(),
         None => Vec::new(),
     };
