@@ -596,18 +596,16 @@ fn the_progress_bar_is_for_terminals_only() {
     if !has_script {
         return;
     }
-    // Enough files for more than a second in a debug build on one job.
-    let mut files: Vec<String> = Vec::new();
-    while files.len() < 300 {
-        files.extend(
-            std::fs::read_dir("problems")
-                .unwrap()
-                .map(|e| e.unwrap().path().display().to_string())
-                .filter(|p| p.ends_with(".toml")),
-        );
-    }
+    // Enough work for more than a second in a debug build on one job (the bar shows at
+    // the first file finished after a second): three heavy shipped files, about 6 s
+    // in all in a debug build (instead of 340 light files, about 35 s per run).
+    let list = [
+        "problems/jun2022_ex3_equilibrium.toml",
+        "problems/jul2010_ex1.toml",
+        "problems/feb2021_ex3_null_space.toml",
+    ]
+    .join(" ");
     let bin = env!("CARGO_BIN_EXE_solve");
-    let list = files.join(" ");
     let on_tty = |format: &str| {
         let cmd = format!("{bin} --check --jobs 1 --format {format} {list} > /dev/null");
         let out = std::process::Command::new("script")
