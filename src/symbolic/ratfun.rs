@@ -265,6 +265,14 @@ pub fn exact_div(num: &Expr, den: &Expr) -> Option<Expr> {
         // num / 1: the division below would rebuild num term by term.
         return Some(num.clone());
     }
+    if !leads_divisible(num, den) {
+        return None;
+    }
+    divide_per_harmonic(num, den)
+}
+
+/// `num / den` per harmonic of `num` (`den` a non-zero polynomial), None when inexact.
+fn divide_per_harmonic(num: &Expr, den: &Expr) -> Option<Expr> {
     let mut by_h: BTreeMap<&Harmonic, Expr> = BTreeMap::new();
     for ((m, h), c) in num.terms() {
         by_h.entry(h)
@@ -278,6 +286,25 @@ pub fn exact_div(num: &Expr, den: &Expr) -> Option<Expr> {
         out += &(&q * &hx);
     }
     Some(out)
+}
+
+/// Whether the lexicographically leading monomial of every harmonic's part of `num`
+/// is a multiple of the leading monomial of `den` (a polynomial): the first step of
+/// each [`poly_div`] of [`exact_div`], which fails (`None`) where this is false. Read
+/// off the terms without copying them, so that a division that cannot be exact costs
+/// no rebuilt polynomials.
+fn leads_divisible(num: &Expr, den: &Expr) -> bool {
+    let Some(ld) = den.terms().max_by(|a, b| lex_cmp(&a.0 .0, &b.0 .0)) else {
+        return false;
+    };
+    let mut leads: BTreeMap<&Harmonic, &Monomial> = BTreeMap::new();
+    for ((m, h), _) in num.terms() {
+        let lead = leads.entry(h).or_insert(m);
+        if lex_cmp(m, lead) == Ordering::Greater {
+            *lead = m;
+        }
+    }
+    leads.values().all(|m| m.div(&ld.0 .0).is_some())
 }
 
 /// Exact multivariate division of polynomials (None when den ∤ num).
@@ -346,6 +373,43 @@ mod tests {
         );
         assert_eq!(rf("m3*dc3", "2*m3 + 2*m4").den, ex("m3 + m4"));
         assert!(RatFun::new(ex("1"), ex("0")).is_err());
+    }
+
+    #[test]
+    fn the_leading_monomial_test_only_skips_divisions_that_fail() {
+        // Products of factors (exact quotients) and perturbed ones (inexact), divided
+        // both ways by every factor: the screened division equals the full one.
+        let factors = [
+            "x - 1",
+            "x*y + 2",
+            "y^2 - x",
+            "a + b",
+            "3*a*x - 1/2",
+            "x",
+            "2",
+        ];
+        let mut cases = Vec::new();
+        for f in factors {
+            for g in factors {
+                let p = ex(&format!("({f})*({g})"));
+                cases.push(p.clone());
+                cases.push(&p + &ex("y"));
+                cases.push(p.mul_expr(&ex("cos(q1)")));
+                cases.push(&p.mul_expr(&ex("sin(q1 + q2)")) + &ex(g).mul_expr(&ex("cos(q1)")));
+            }
+        }
+        let mut exact = 0;
+        for num in &cases {
+            for d in factors.iter().map(|f| ex(f)).chain(cases.iter().cloned()) {
+                if !d.is_polynomial() || d.is_zero() || is_one(&d) {
+                    continue;
+                }
+                let full = divide_per_harmonic(num, &d);
+                assert_eq!(exact_div(num, &d), full, "{num:?} / {d:?}");
+                exact += usize::from(full.is_some());
+            }
+        }
+        assert!(exact > 100 && exact < cases.len() * (cases.len() + 7) / 2, "{exact}");
     }
 
     #[test]
