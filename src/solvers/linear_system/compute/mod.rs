@@ -7,4 +7,5 @@ pub mod analysis;
 pub mod closed_loop;
 pub mod instance;
 pub mod numeric;
+mod rk4;
 pub mod stages;

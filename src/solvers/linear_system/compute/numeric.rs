@@ -1,6 +1,6 @@
 //! The closed loop at a numeric instance: the state matrix, its eigenvalues and their
 //! verdict, the exact Routh count at the instance, and the step response by fixed-step
-//! RK4 (one step function, one driver) that stops when the state diverges.
+//! RK4 ([`super::rk4`]) that stops when the state diverges.
 //!
 //! State x = (q, q̇, z): q̈ = M̄⁻¹(b + B K_I z − D̄ q̇ − K̄ q), ż = r_I − C_I q − C_vI q̇,
 //! so ẋ = A x + c.
@@ -18,6 +18,8 @@ use crate::symbolic::routh::{sign_changes, Event};
 use crate::symbolic::sign::{number_sign, Assumptions, Sign};
 use crate::symbolic::Expr;
 use nalgebra::{Complex, DMatrix, DVector, Schur, SVD};
+
+pub use super::rk4::{rk4_step, simulate, Response};
 
 /// ẋ = A x + c at an instance.
 pub struct StateSpace {
@@ -371,95 +373,6 @@ pub fn decide(eig: &EigenVerdict, routh: Option<&ExactRouth>) -> (Spectrum, &'st
 pub fn rest_state(ss: &StateSpace) -> Option<DVector<f64>> {
     let x = ss.a.clone().lu().solve(&(-&ss.c))?;
     x.iter().all(|v| v.is_finite()).then_some(x)
-}
-
-/// One RK4 step of ẋ = A x + c.
-pub fn rk4_step(ss: &StateSpace, x: &DVector<f64>, h: f64) -> DVector<f64> {
-    let mut out = DVector::zeros(x.len());
-    Rk4::new(x.len()).step(ss, x, h, &mut out);
-    out
-}
-
-/// The stages of an RK4 step, kept between steps so that a response allocates nothing
-/// per step; the same operations in the same order as k = A x + c, x + k h/2, …
-struct Rk4 {
-    k: [DVector<f64>; 4],
-    y: DVector<f64>,
-}
-
-impl Rk4 {
-    fn new(n: usize) -> Self {
-        let z = || DVector::zeros(n);
-        Rk4 {
-            k: [z(), z(), z(), z()],
-            y: z(),
-        }
-    }
-
-    /// out = x + (k1 + 2 k2 + 2 k3 + k4) h/6 with k1 = f(x), k2 = f(x + k1 h/2),
-    /// k3 = f(x + k2 h/2), k4 = f(x + k3 h), f(x) = A x + c.
-    fn step(&mut self, ss: &StateSpace, x: &DVector<f64>, h: f64, out: &mut DVector<f64>) {
-        let f = |y: &DVector<f64>, k: &mut DVector<f64>| {
-            ss.a.mul_to(y, k);
-            *k += &ss.c;
-        };
-        let [k1, k2, k3, k4] = &mut self.k;
-        f(x, k1);
-        self.y
-            .zip_zip_apply(x, k1, |y, x, k| *y = x + k * (h / 2.0));
-        f(&self.y, k2);
-        self.y
-            .zip_zip_apply(x, k2, |y, x, k| *y = x + k * (h / 2.0));
-        f(&self.y, k3);
-        self.y.zip_zip_apply(x, k3, |y, x, k| *y = x + k * h);
-        f(&self.y, k4);
-        for i in 0..x.len() {
-            let sum = k1[i] + k2[i] * 2.0 + k3[i] * 2.0 + k4[i];
-            out[i] = x[i] + sum * (h / 6.0);
-        }
-    }
-}
-
-/// The simulated response: stored times and states (finite), and where it diverged.
-pub struct Response {
-    pub t: Vec<f64>,
-    pub x: Vec<DVector<f64>>,
-    /// (time [s], |x|∞ or None when not finite) of the first state past the limit.
-    pub diverged: Option<(f64, Option<f64>)>,
-}
-
-/// The response from rest at the origin over [0, duration] (at most ~2000 stored
-/// samples); stops at the first state that is not finite or has |x|∞ > `limit`.
-pub fn simulate(ss: &StateSpace, duration: f64, h: f64, limit: f64) -> Response {
-    let steps = (duration / h).ceil().max(1.0) as usize;
-    let h = duration / steps as f64;
-    let every = (steps / 2000).max(1);
-    let mut x = DVector::zeros(ss.a.nrows());
-    let mut next = x.clone();
-    let mut rk4 = Rk4::new(x.len());
-    let (mut t, mut xs) = (vec![0.0], vec![x.clone()]);
-    for k in 1..=steps {
-        rk4.step(ss, &x, h, &mut next);
-        let norm = next.amax();
-        if !norm.is_finite() || next.iter().any(|v| !v.is_finite()) || norm > limit {
-            if t.last() != Some(&((k - 1) as f64 * h)) {
-                t.push((k - 1) as f64 * h);
-                xs.push(x.clone());
-            }
-            let diverged = Some((k as f64 * h, norm.is_finite().then_some(norm)));
-            return Response { t, x: xs, diverged };
-        }
-        std::mem::swap(&mut x, &mut next);
-        if k % every == 0 || k == steps {
-            t.push(k as f64 * h);
-            xs.push(x.clone());
-        }
-    }
-    Response {
-        t,
-        x: xs,
-        diverged: None,
-    }
 }
 
 #[cfg(test)]
