@@ -265,7 +265,7 @@ pub fn exact_div(num: &Expr, den: &Expr) -> Option<Expr> {
         // num / 1: the division below would rebuild num term by term.
         return Some(num.clone());
     }
-    if !leads_divisible(num, den) {
+    if !ends_divisible(num, den) {
         return None;
     }
     divide_per_harmonic(num, den)
@@ -288,23 +288,30 @@ fn divide_per_harmonic(num: &Expr, den: &Expr) -> Option<Expr> {
     Some(out)
 }
 
-/// Whether the lexicographically leading monomial of every harmonic's part of `num`
-/// is a multiple of the leading monomial of `den` (a polynomial): the first step of
-/// each [`poly_div`] of [`exact_div`], which fails (`None`) where this is false. Read
-/// off the terms without copying them, so that a division that cannot be exact costs
-/// no rebuilt polynomials.
-fn leads_divisible(num: &Expr, den: &Expr) -> bool {
-    let Some(ld) = den.terms().max_by(|a, b| lex_cmp(&a.0 .0, &b.0 .0)) else {
+/// Whether the lexicographically first and last monomials of every harmonic's part of
+/// `num` are multiples of those of `den` (a non-zero polynomial). Lex is a monomial
+/// order, so in a product den · q the first monomial is first(den) · first(q) and the
+/// last last(den) · last(q): where this is false no part is a multiple of `den`, and
+/// [`exact_div`] is `None` without rebuilding the parts and dividing them. Read off
+/// the terms without copying them.
+fn ends_divisible(num: &Expr, den: &Expr) -> bool {
+    let lex = |a: &&Monomial, b: &&Monomial| lex_cmp(a, b);
+    let monomials = || den.terms().map(|((m, _), _)| m);
+    let (Some(first), Some(last)) = (monomials().max_by(lex), monomials().min_by(lex)) else {
         return false;
     };
-    let mut leads: BTreeMap<&Harmonic, &Monomial> = BTreeMap::new();
+    let mut ends: BTreeMap<&Harmonic, (&Monomial, &Monomial)> = BTreeMap::new();
     for ((m, h), _) in num.terms() {
-        let lead = leads.entry(h).or_insert(m);
-        if lex_cmp(m, lead) == Ordering::Greater {
-            *lead = m;
+        let (hi, lo) = ends.entry(h).or_insert((m, m));
+        if lex_cmp(m, hi) == Ordering::Greater {
+            *hi = m;
+        }
+        if lex_cmp(m, lo) == Ordering::Less {
+            *lo = m;
         }
     }
-    leads.values().all(|m| m.div(&ld.0 .0).is_some())
+    ends.values()
+        .all(|(hi, lo)| hi.div(first).is_some() && lo.div(last).is_some())
 }
 
 /// Exact multivariate division of polynomials (None when den ∤ num).
@@ -376,7 +383,7 @@ mod tests {
     }
 
     #[test]
-    fn the_leading_monomial_test_only_skips_divisions_that_fail() {
+    fn the_end_monomial_test_only_skips_divisions_that_fail() {
         // Products of factors (exact quotients) and perturbed ones (inexact), divided
         // both ways by every factor: the screened division equals the full one.
         let factors = [
@@ -398,7 +405,7 @@ mod tests {
                 cases.push(&p.mul_expr(&ex("sin(q1 + q2)")) + &ex(g).mul_expr(&ex("cos(q1)")));
             }
         }
-        let mut exact = 0;
+        let (mut exact, mut screened) = (0, 0);
         for num in &cases {
             for d in factors.iter().map(|f| ex(f)).chain(cases.iter().cloned()) {
                 if !d.is_polynomial() || d.is_zero() || is_one(&d) {
@@ -407,9 +414,11 @@ mod tests {
                 let full = divide_per_harmonic(num, &d);
                 assert_eq!(exact_div(num, &d), full, "{num:?} / {d:?}");
                 exact += usize::from(full.is_some());
+                screened += usize::from(!ends_divisible(num, &d));
             }
         }
-        assert!(exact > 100 && exact < cases.len() * (cases.len() + 7) / 2, "{exact}");
+        assert!(exact > 100, "{exact} exact divisions");
+        assert!(screened > 1000, "{screened} screened out");
     }
 
     #[test]
