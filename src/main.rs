@@ -121,6 +121,7 @@ struct Emitter {
 
 fn main() -> ExitCode {
     let cli = Cli::parse_from(cli::protect_files(std::env::args_os().collect()));
+    release_freed_memory();
     install_panic_hook();
     interrupt_on_ctrl_c();
     solve::symbolic::set_progress_lines(std::io::stderr().is_terminal() && !cli.quiet);
@@ -144,6 +145,22 @@ fn main() -> ExitCode {
     } else {
         status
     })
+}
+
+/// Returns the memory freed so far to the system. The parse of the command line copies
+/// every argument a few times (clap's raw and parsed values: about 350 bytes per name
+/// beyond the name that stays) and frees the copies when it ends, but mimalloc keeps
+/// the freed pages for the main thread, while a batch builds its reports on the worker
+/// threads: 10 000 names on the command line would add about 3.5 MB to the batch's
+/// peak.
+fn release_freed_memory() {
+    extern "C" {
+        /// mimalloc's `void mi_collect(bool force)`.
+        fn mi_collect(force: bool);
+    }
+    // SAFETY: mimalloc, the global allocator (linked by the `mimalloc` crate), exports
+    // `mi_collect`; it only returns free pages, whatever the state of the heap.
+    unsafe { mi_collect(true) }
 }
 
 /// How long a stage that does not check the interrupt flag may run on after Ctrl-C
@@ -734,5 +751,29 @@ mod tests {
         assert!(r.is_err());
         let what = PANIC.with(|p| p.borrow_mut().take()).unwrap();
         assert!(what.starts_with("boom 42 at src/main.rs:"), "{what}");
+    }
+
+    /// The resident memory of this process [bytes] (Linux).
+    #[cfg(target_os = "linux")]
+    fn resident() -> usize {
+        let statm = std::fs::read_to_string("/proc/self/statm").unwrap();
+        let pages: usize = statm.split_whitespace().nth(1).unwrap().parse().unwrap();
+        pages * 4096
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn freed_small_blocks_are_returned_to_the_system() {
+        // 400 000 names' worth of small blocks (as clap's copies of the arguments),
+        // touched, then freed on this thread: the pages stay resident until collected.
+        let blocks: Vec<Vec<u8>> = (0..400_000).map(|i| vec![i as u8; 56]).collect();
+        let full = resident();
+        drop(blocks);
+        release_freed_memory();
+        let after = resident();
+        assert!(
+            after + 16_000_000 < full,
+            "{full} bytes resident with the blocks, {after} after"
+        );
     }
 }
