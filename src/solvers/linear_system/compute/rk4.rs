@@ -238,7 +238,10 @@ mod tests {
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         a.t.len() == b.t.len()
             && bits(&a.t) == bits(&b.t)
-            && a.x.iter().zip(&b.x).all(|(x, y)| bits(x.as_slice()) == bits(y.as_slice()))
+            && a.x
+                .iter()
+                .zip(&b.x)
+                .all(|(x, y)| bits(x.as_slice()) == bits(y.as_slice()))
             && a.diverged.map(|(t, n)| (t.to_bits(), n.map(f64::to_bits)))
                 == b.diverged.map(|(t, n)| (t.to_bits(), n.map(f64::to_bits)))
     }
@@ -257,7 +260,10 @@ mod tests {
                 diverged += usize::from(fast.diverged.is_some());
             }
         }
-        assert!(diverged > 10 && diverged < 150, "{diverged} of 200 diverged");
+        assert!(
+            diverged > 10 && diverged < 150,
+            "{diverged} of 200 diverged"
+        );
     }
 
     #[test]
