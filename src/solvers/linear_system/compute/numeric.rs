@@ -19,7 +19,8 @@ use crate::symbolic::sign::{number_sign, Assumptions, Sign};
 use crate::symbolic::Expr;
 use nalgebra::{Complex, DMatrix, DVector, Schur, SVD};
 
-pub use super::rk4::{rk4_step, simulate, Response};
+pub use super::rk4::Response;
+use super::rk4::{self, System};
 
 /// ẋ = A x + c at an instance.
 pub struct StateSpace {
@@ -373,6 +374,26 @@ pub fn decide(eig: &EigenVerdict, routh: Option<&ExactRouth>) -> (Spectrum, &'st
 pub fn rest_state(ss: &StateSpace) -> Option<DVector<f64>> {
     let x = ss.a.clone().lu().solve(&(-&ss.c))?;
     x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+impl StateSpace {
+    fn system(&self) -> System<'_> {
+        System {
+            a: &self.a,
+            c: &self.c,
+        }
+    }
+}
+
+/// One RK4 step of ẋ = A x + c.
+pub fn rk4_step(ss: &StateSpace, x: &DVector<f64>, h: f64) -> DVector<f64> {
+    rk4::rk4_step(ss.system(), x, h)
+}
+
+/// The response from rest at the origin over [0, duration] (at most ~2000 stored
+/// samples); stops at the first state that is not finite or has |x|∞ > `limit`.
+pub fn simulate(ss: &StateSpace, duration: f64, h: f64, limit: f64) -> Response {
+    rk4::simulate(ss.system(), duration, h, limit)
 }
 
 #[cfg(test)]

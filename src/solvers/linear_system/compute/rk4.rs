@@ -7,8 +7,7 @@
 //! column: ((a_i1 y_1 + a_i2 y_2) + a_i3 y_3) + …, then + c_i, so the response has the
 //! same bits whichever stepper runs.
 
-use super::numeric::StateSpace;
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
 
 /// The largest state run by the fixed-size stepper.
 const MAX_FIXED: usize = 8;
@@ -21,8 +20,15 @@ pub struct Response {
     pub diverged: Option<(f64, Option<f64>)>,
 }
 
+/// ẋ = A x + c: the state matrix and the constant input.
+#[derive(Clone, Copy)]
+pub struct System<'a> {
+    pub a: &'a DMatrix<f64>,
+    pub c: &'a DVector<f64>,
+}
+
 /// One RK4 step of ẋ = A x + c.
-pub fn rk4_step(ss: &StateSpace, x: &DVector<f64>, h: f64) -> DVector<f64> {
+pub fn rk4_step(ss: System, x: &DVector<f64>, h: f64) -> DVector<f64> {
     let mut out = DVector::zeros(x.len());
     Dynamic::new(ss).step(x, h, &mut out);
     out
@@ -30,7 +36,7 @@ pub fn rk4_step(ss: &StateSpace, x: &DVector<f64>, h: f64) -> DVector<f64> {
 
 /// The response from rest at the origin over [0, duration] (at most ~2000 stored
 /// samples); stops at the first state that is not finite or has |x|∞ > `limit`.
-pub fn simulate(ss: &StateSpace, duration: f64, h: f64, limit: f64) -> Response {
+pub fn simulate(ss: System, duration: f64, h: f64, limit: f64) -> Response {
     macro_rules! fixed {
         ($($n:literal)*) => {
             match ss.a.nrows() {
@@ -102,7 +108,7 @@ struct Fixed<const N: usize> {
 }
 
 impl<const N: usize> Fixed<N> {
-    fn new(ss: &StateSpace) -> Self {
+    fn new(ss: System) -> Self {
         let mut cols = [[0.0; N]; N];
         for (j, col) in cols.iter_mut().enumerate() {
             col.copy_from_slice(ss.a.column(j).as_slice());
@@ -156,13 +162,13 @@ impl<const N: usize> Stepper for Fixed<N> {
 /// Any state: the stages kept between steps so that a response allocates nothing per
 /// step; A y by nalgebra's `mul_to` (its `gemv`).
 struct Dynamic<'a> {
-    ss: &'a StateSpace,
+    ss: System<'a>,
     k: [DVector<f64>; 4],
     y: DVector<f64>,
 }
 
 impl<'a> Dynamic<'a> {
-    fn new(ss: &'a StateSpace) -> Self {
+    fn new(ss: System<'a>) -> Self {
         let z = || DVector::zeros(ss.a.nrows());
         Dynamic {
             ss,
@@ -187,7 +193,7 @@ impl Stepper for Dynamic<'_> {
         let ss = self.ss;
         let f = |y: &DVector<f64>, k: &mut DVector<f64>| {
             ss.a.mul_to(y, k);
-            *k += &ss.c;
+            *k += ss.c;
         };
         let [k1, k2, k3, k4] = &mut self.k;
         f(x, k1);
@@ -209,7 +215,6 @@ impl Stepper for Dynamic<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::DMatrix;
 
     /// A reproducible stream of numbers in [-1, 1) (xorshift).
     struct Rng(u64);
@@ -223,7 +228,7 @@ mod tests {
         }
     }
 
-    fn random_ss(rng: &mut Rng, n: usize) -> StateSpace {
+    fn random_ss(rng: &mut Rng, n: usize) -> (DMatrix<f64>, DVector<f64>) {
         // Damped: A − 2·n·I keeps most responses bounded, a few entries scaled up so
         // that some diverge.
         let a = DMatrix::from_fn(n, n, |i, j| {
@@ -231,7 +236,7 @@ mod tests {
             rng.next() * scale - if i == j { 2.0 * n as f64 } else { 0.0 }
         });
         let c = DVector::from_fn(n, |_, _| rng.next() * 5.0);
-        StateSpace { a, c, n: n / 2 }
+        (a, c)
     }
 
     fn same_bits(a: &Response, b: &Response) -> bool {
@@ -252,10 +257,11 @@ mod tests {
         let mut diverged = 0;
         for n in 1..=MAX_FIXED {
             for _ in 0..25 {
-                let ss = random_ss(&mut rng, n);
+                let (a, c) = random_ss(&mut rng, n);
+                let ss = System { a: &a, c: &c };
                 let (duration, h) = (1.0 + 4.0 * rng.next().abs(), 1e-3 + 0.05 * rng.next().abs());
-                let fast = simulate(&ss, duration, h, 1e3);
-                let slow = drive(Dynamic::new(&ss), duration, h, 1e3);
+                let fast = simulate(ss, duration, h, 1e3);
+                let slow = drive(Dynamic::new(ss), duration, h, 1e3);
                 assert!(same_bits(&fast, &slow), "n = {n}");
                 diverged += usize::from(fast.diverged.is_some());
             }
@@ -269,9 +275,10 @@ mod tests {
     #[test]
     fn a_state_past_the_fixed_size_runs_on_nalgebra() {
         let mut rng = Rng(7);
-        let ss = random_ss(&mut rng, MAX_FIXED + 2);
-        let r = simulate(&ss, 2.0, 1e-2, 1e6);
-        let one = rk4_step(&ss, &DVector::zeros(MAX_FIXED + 2), 2.0 / 200.0);
+        let (a, c) = random_ss(&mut rng, MAX_FIXED + 2);
+        let ss = System { a: &a, c: &c };
+        let r = simulate(ss, 2.0, 1e-2, 1e6);
+        let one = rk4_step(ss, &DVector::zeros(MAX_FIXED + 2), 2.0 / 200.0);
         assert_eq!(r.x[1].as_slice(), one.as_slice());
     }
 
