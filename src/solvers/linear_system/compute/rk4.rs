@@ -120,17 +120,14 @@ impl<const N: usize> Fixed<N> {
 
     /// A y + c, A y column by column as `gemv` sums it.
     fn f(&self, y: &[f64; N]) -> [f64; N] {
-        let mut k = [0.0; N];
-        for i in 0..N {
-            k[i] = self.cols[0][i] * y[0];
-        }
-        for j in 1..N {
-            for i in 0..N {
-                k[i] += self.cols[j][i] * y[j];
+        let mut k: [f64; N] = std::array::from_fn(|i| self.cols[0][i] * y[0]);
+        for (col, yj) in self.cols.iter().zip(y).skip(1) {
+            for (ki, aij) in k.iter_mut().zip(col) {
+                *ki += aij * yj;
             }
         }
-        for i in 0..N {
-            k[i] += self.c[i];
+        for (ki, ci) in k.iter_mut().zip(&self.c) {
+            *ki += ci;
         }
         k
     }
