@@ -265,6 +265,14 @@ pub fn exact_div(num: &Expr, den: &Expr) -> Option<Expr> {
         // num / 1: the division below would rebuild num term by term.
         return Some(num.clone());
     }
+    if !ends_divisible(num, den) {
+        return None;
+    }
+    divide_per_harmonic(num, den)
+}
+
+/// `num / den` per harmonic of `num` (`den` a non-zero polynomial), None when inexact.
+fn divide_per_harmonic(num: &Expr, den: &Expr) -> Option<Expr> {
     let mut by_h: BTreeMap<&Harmonic, Expr> = BTreeMap::new();
     for ((m, h), c) in num.terms() {
         by_h.entry(h)
@@ -278,6 +286,32 @@ pub fn exact_div(num: &Expr, den: &Expr) -> Option<Expr> {
         out += &(&q * &hx);
     }
     Some(out)
+}
+
+/// Whether the lexicographically first and last monomials of every harmonic's part of
+/// `num` are multiples of those of `den` (a non-zero polynomial). Lex is a monomial
+/// order, so in a product den · q the first monomial is first(den) · first(q) and the
+/// last last(den) · last(q): where this is false no part is a multiple of `den`, and
+/// [`exact_div`] is `None` without rebuilding the parts and dividing them. Read off
+/// the terms without copying them.
+fn ends_divisible(num: &Expr, den: &Expr) -> bool {
+    let lex = |a: &&Monomial, b: &&Monomial| lex_cmp(a, b);
+    let monomials = || den.terms().map(|((m, _), _)| m);
+    let (Some(first), Some(last)) = (monomials().max_by(lex), monomials().min_by(lex)) else {
+        return false;
+    };
+    let mut ends: BTreeMap<&Harmonic, (&Monomial, &Monomial)> = BTreeMap::new();
+    for ((m, h), _) in num.terms() {
+        let (hi, lo) = ends.entry(h).or_insert((m, m));
+        if lex_cmp(m, hi) == Ordering::Greater {
+            *hi = m;
+        }
+        if lex_cmp(m, lo) == Ordering::Less {
+            *lo = m;
+        }
+    }
+    ends.values()
+        .all(|(hi, lo)| hi.div(first).is_some() && lo.div(last).is_some())
 }
 
 /// Exact multivariate division of polynomials (None when den ∤ num).
@@ -346,6 +380,45 @@ mod tests {
         );
         assert_eq!(rf("m3*dc3", "2*m3 + 2*m4").den, ex("m3 + m4"));
         assert!(RatFun::new(ex("1"), ex("0")).is_err());
+    }
+
+    #[test]
+    fn the_end_monomial_test_only_skips_divisions_that_fail() {
+        // Products of factors (exact quotients) and perturbed ones (inexact), divided
+        // both ways by every factor: the screened division equals the full one.
+        let factors = [
+            "x - 1",
+            "x*y + 2",
+            "y^2 - x",
+            "a + b",
+            "3*a*x - 1/2",
+            "x",
+            "2",
+        ];
+        let mut cases = Vec::new();
+        for f in factors {
+            for g in factors {
+                let p = ex(&format!("({f})*({g})"));
+                cases.push(p.clone());
+                cases.push(&p + &ex("y"));
+                cases.push(p.mul_expr(&ex("cos(q1)")));
+                cases.push(&p.mul_expr(&ex("sin(q1 + q2)")) + &ex(g).mul_expr(&ex("cos(q1)")));
+            }
+        }
+        let (mut exact, mut screened) = (0, 0);
+        for num in &cases {
+            for d in factors.iter().map(|f| ex(f)).chain(cases.iter().cloned()) {
+                if !d.is_polynomial() || d.is_zero() || is_one(&d) {
+                    continue;
+                }
+                let full = divide_per_harmonic(num, &d);
+                assert_eq!(exact_div(num, &d), full, "{num:?} / {d:?}");
+                exact += usize::from(full.is_some());
+                screened += usize::from(!ends_divisible(num, &d));
+            }
+        }
+        assert!(exact > 100, "{exact} exact divisions");
+        assert!(screened > 1000, "{screened} screened out");
     }
 
     #[test]
