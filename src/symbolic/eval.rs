@@ -281,15 +281,26 @@ impl Compiled {
 /// Several expressions compiled together for fast f64 evaluation: every distinct
 /// frequency k·θ of all of them gets one `sin_cos` per evaluation (g(q) and its
 /// Jacobian share most of theirs), then each output sums its terms.
+///
+/// Flattened: the harmonic values of a point are one array `[1, cos θ_0, sin θ_0,
+/// cos θ_1, …]` ([`CompiledSet::harmonics`]), and each term is its coefficient, the
+/// slot of its harmonic in that array and its factors, so an output is one loop
+/// `Σ_t c_t Π x_i^e_i · h[slot_t]` over its terms in the order of [`Compiled::eval`]
+/// (the same products and sums, bit for bit: `p · 1 = p`).
 #[derive(Clone, Debug)]
 pub struct CompiledSet {
     n_inputs: usize,
     /// θ_f = Σ k x[i] over `angles[freqs[f]]`.
     freqs: Vec<Range<usize>>,
     angles: Vec<(u32, f64)>,
-    /// Per output: (frequency index, or None for the constant harmonic; its terms).
-    outputs: Vec<Vec<(Option<usize>, Range<usize>)>>,
-    terms: Vec<Term>,
+    /// Output o sums the terms `ends[o]..ends[o + 1]` (`ends[0] = 0`).
+    ends: Vec<usize>,
+    coefs: Vec<f64>,
+    /// The slot of each term's harmonic: 0 for 1, 1 + 2f for cos θ_f, 2 + 2f for sin θ_f.
+    slots: Vec<u32>,
+    /// Term t's factors are `factors[factor_ends[t]..factor_ends[t + 1]]` (empty
+    /// `factors`: no term has any, and `factor_ends` is not kept).
+    factor_ends: Vec<u32>,
     factors: Vec<(u32, i32)>,
 }
 
@@ -301,16 +312,16 @@ pub fn compile_set(es: &[Expr], vars: &[Var]) -> Result<CompiledSet, SymbolicErr
         n_inputs: vars.len(),
         freqs: Vec::new(),
         angles: Vec::new(),
-        outputs: Vec::new(),
-        terms: Vec::new(),
+        ends: vec![0],
+        coefs: Vec::new(),
+        slots: Vec::new(),
+        factor_ends: vec![0],
         factors: Vec::new(),
     };
     let mut slots: HashMap<&Freq, usize> = HashMap::new();
     for e in es {
-        let by_freq = by_frequency(e);
-        let mut groups = Vec::new();
-        for (k, terms) in by_freq {
-            let slot = match k {
+        for (k, terms) in by_frequency(e) {
+            let f = match k {
                 None => None,
                 Some(k) => Some(match slots.get(k) {
                     Some(&f) => f,
@@ -325,22 +336,19 @@ pub fn compile_set(es: &[Expr], vars: &[Var]) -> Result<CompiledSet, SymbolicErr
                     }
                 }),
             };
-            let t0 = out.terms.len();
             for (m, kind, c) in terms {
-                let f0 = out.factors.len();
                 for &(v, p) in m.factors() {
                     out.factors.push((idx(v)?, p as i32));
                 }
-                let factors = f0..out.factors.len();
-                out.terms.push(Term {
-                    coef: c.to_f64(),
-                    kind,
-                    factors,
-                });
+                out.factor_ends.push(out.factors.len() as u32);
+                out.coefs.push(c.to_f64());
+                out.slots.push(f.map_or(0, |f| 2 * f as u32 + kind as u32));
             }
-            groups.push((slot, t0..out.terms.len()));
         }
-        out.outputs.push(groups);
+        out.ends.push(out.coefs.len());
+    }
+    if out.factors.is_empty() {
+        out.factor_ends = Vec::new();
     }
     Ok(out)
 }
@@ -348,12 +356,12 @@ pub fn compile_set(es: &[Expr], vars: &[Var]) -> Result<CompiledSet, SymbolicErr
 impl CompiledSet {
     /// The number of outputs.
     pub fn len(&self) -> usize {
-        self.outputs.len()
+        self.ends.len() - 1
     }
 
     /// No outputs.
     pub fn is_empty(&self) -> bool {
-        self.outputs.is_empty()
+        self.len() == 0
     }
 
     /// Every output at `x`, in the order compiled.
@@ -361,44 +369,62 @@ impl CompiledSet {
     /// # Panics
     /// When `x` is shorter than the input list.
     pub fn eval(&self, x: &[f64]) -> Vec<f64> {
+        let mut h = Vec::new();
+        self.harmonics(x, &mut h);
+        let mut out = Vec::with_capacity(self.len());
+        self.eval_outputs(x, &h, 0..self.len(), &mut out);
+        out
+    }
+
+    /// The harmonic values at `x` into `h`: `[1, cos θ_0, sin θ_0, cos θ_1, …]`, one
+    /// `sin_cos` per distinct frequency.
+    ///
+    /// # Panics
+    /// When `x` is shorter than the input list.
+    pub fn harmonics(&self, x: &[f64], h: &mut Vec<f64>) {
         assert!(
             x.len() >= self.n_inputs,
             "CompiledSet::eval: too few inputs"
         );
-        let sc: Vec<(f64, f64)> = self
-            .freqs
-            .iter()
-            .map(|r| {
-                let theta: f64 = self.angles[r.clone()]
-                    .iter()
-                    .map(|&(i, k)| k * x[i as usize])
-                    .sum();
-                theta.sin_cos()
-            })
-            .collect();
-        let term = |t: &Term, (s, c): (f64, f64)| {
-            let mut p = t.coef;
-            for &(i, e) in &self.factors[t.factors.clone()] {
-                p *= x[i as usize].powi(e);
-            }
-            match t.kind {
-                0 => p,
-                1 => p * c,
-                _ => p * s,
-            }
-        };
-        let output = |groups: &Vec<(Option<usize>, Range<usize>)>| -> f64 {
+        h.clear();
+        h.push(1.0);
+        for r in &self.freqs {
+            let theta: f64 = self.angles[r.clone()]
+                .iter()
+                .map(|&(i, k)| k * x[i as usize])
+                .sum();
+            let (s, c) = theta.sin_cos();
+            h.push(c);
+            h.push(s);
+        }
+    }
+
+    /// The outputs `which` at `x` appended to `out`, with `h` the harmonic values at
+    /// `x` ([`CompiledSet::harmonics`]): each the sum of its terms in order.
+    ///
+    /// # Panics
+    /// When `x` is shorter than the input list or `h` is not of this set.
+    pub fn eval_outputs(&self, x: &[f64], h: &[f64], which: Range<usize>, out: &mut Vec<f64>) {
+        assert!(x.len() >= self.n_inputs && h.len() == 1 + 2 * self.freqs.len());
+        for o in which {
+            let ts = self.ends[o]..self.ends[o + 1];
             let mut total = 0.0;
-            // Term by term in the order of `Compiled::eval`: the same sums, bit for bit.
-            for (slot, ts) in groups {
-                let h = slot.map_or((0.0, 1.0), |f| sc[f]);
-                for t in &self.terms[ts.clone()] {
-                    total += term(t, h);
+            if self.factors.is_empty() {
+                for (c, s) in self.coefs[ts.clone()].iter().zip(&self.slots[ts]) {
+                    total += c * h[*s as usize];
+                }
+            } else {
+                for t in ts {
+                    let mut p = self.coefs[t];
+                    let fs = self.factor_ends[t] as usize..self.factor_ends[t + 1] as usize;
+                    for &(i, e) in &self.factors[fs] {
+                        p *= x[i as usize].powi(e);
+                    }
+                    total += p * h[self.slots[t] as usize];
                 }
             }
-            total
-        };
-        self.outputs.iter().map(output).collect()
+            out.push(total);
+        }
     }
 }
 
@@ -492,5 +518,98 @@ mod tests {
             .unwrap_err()
             .message
             .contains("no value"));
+    }
+
+    /// A pseudo-random expression in q1..q3, qd1 and a: sums of rational or decimal
+    /// coefficients × powers × cos/sin of integer combinations of the angles.
+    fn random_expr(seed: &mut u64) -> Expr {
+        let mut next = |m: u64| {
+            *seed ^= *seed << 13;
+            *seed ^= *seed >> 7;
+            *seed ^= *seed << 17;
+            *seed % m
+        };
+        let mut terms = Vec::new();
+        for _ in 0..1 + next(12) {
+            let mut t = match next(3) {
+                0 => format!("{}/{}", next(19) as i64 - 9, 1 + next(7)),
+                1 => format!("{}.{:03}", next(5), next(1000)),
+                _ => "-1.25e-3".to_string(),
+            };
+            for v in ["q1", "q3", "qd1", "a"] {
+                if next(4) == 0 {
+                    t += &format!("*{v}^{}", 1 + next(3));
+                }
+            }
+            let angle: Vec<String> = (1..=3)
+                .map(|j| format!("{}*q{j}", next(5) as i64 - 2))
+                .collect();
+            match next(3) {
+                0 => {}
+                1 => t += &format!("*cos({})", angle.join(" + ")),
+                _ => t += &format!("*sin({})", angle.join(" + ")),
+            }
+            terms.push(t);
+        }
+        ex(&terms.join(" + "))
+    }
+
+    /// Σ c Π x^e cos/sin(k·x) term by term from the expression itself, and Σ |term|.
+    fn direct(e: &Expr, vars: &[Var], x: &[f64]) -> (f64, f64) {
+        let at = |v: Var| x[vars.iter().position(|w| *w == v).unwrap()];
+        let (mut total, mut size) = (0.0, 0.0);
+        for ((m, h), c) in e.terms() {
+            let mut t = c.to_f64();
+            for &(v, p) in m.factors() {
+                t *= at(v).powi(p as i32);
+            }
+            if let Some(k) = h.freq() {
+                let theta: f64 = k
+                    .pairs()
+                    .iter()
+                    .map(|&(j, kj)| kj as f64 * at(Var::of_angle(j)))
+                    .sum();
+                t *= if matches!(h, Harmonic::Cos(_)) {
+                    theta.cos()
+                } else {
+                    theta.sin()
+                };
+            }
+            total += t;
+            size += t.abs();
+        }
+        (total, size.max(1e-300))
+    }
+
+    /// Each output of a compiled set equals the expression compiled alone, bit for bit
+    /// (the same products and sums in the same order), on random expressions and points;
+    /// a subset of outputs from shared harmonics equals the same outputs of `eval`.
+    #[test]
+    fn compiled_sets_evaluate_as_each_expression_alone_bit_for_bit() {
+        let vars = [Var::q(1), Var::q(2), Var::q(3), Var::qd(1), Var::param("a")];
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        for case in 0..200 {
+            let es: Vec<Expr> = (0..1 + case % 5).map(|_| random_expr(&mut seed)).collect();
+            let set = compile_set(&es, &vars).unwrap();
+            assert_eq!(set.len(), es.len());
+            for p in 0..5 {
+                let x: Vec<f64> = (0..5)
+                    .map(|i| 0.37 * (case * 5 + p + i) as f64 - 3.1)
+                    .collect();
+                let all = set.eval(&x);
+                for (e, y) in es.iter().zip(&all) {
+                    let alone = compile(e, &vars).unwrap().eval(&x);
+                    assert_eq!(y.to_bits(), alone.to_bits(), "{e} at {x:?}");
+                    let (want, size) = direct(e, &vars, &x);
+                    assert!((want - y).abs() <= 1e-12 * size, "{e}: {y} vs {want}");
+                }
+                let mut h = Vec::new();
+                set.harmonics(&x, &mut h);
+                let mut tail = Vec::new();
+                set.eval_outputs(&x, &h, es.len() / 2..es.len(), &mut tail);
+                let bits = |v: &[f64]| v.iter().map(|y| y.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&tail), bits(&all[es.len() / 2..]));
+            }
+        }
     }
 }

@@ -1334,7 +1334,6 @@ fn multistart_in(g: &[Expr], joints: &Joints, present: &[u16]) -> (Vec<Vec<f64>>
         with_jacobian.extend(vars.iter().map(|v| e.diff(*v)));
     }
     let sys = Newton {
-        f: compile_set(g, &vars).expect("q only"),
         fj: compile_set(&with_jacobian, &vars).expect("q only"),
         m: g.len(),
         n,
@@ -1379,52 +1378,80 @@ fn multistart_in(g: &[Expr], joints: &Joints, present: &[u16]) -> (Vec<Vec<f64>>
     (sols, starts.len(), singular)
 }
 
-/// g(q) = 0 as m equations in n unknowns, compiled once: g alone (line search) and g
-/// with its Jacobian (one `sin_cos` per distinct harmonic for both).
+/// g(q) = 0 as m equations in n unknowns, compiled once: g and its Jacobian in one
+/// set (outputs 0..m, then row by row), one `sin_cos` per distinct harmonic and point,
+/// shared by g at a trial point and, once the step is taken, the Jacobian there.
 struct Newton {
-    f: CompiledSet,
     fj: CompiledSet,
     m: usize,
     n: usize,
     scale: f64,
 }
 
+/// g at a point and the harmonic values it used ([`CompiledSet::harmonics`]).
+struct AtPoint {
+    g: DVector<f64>,
+    h: Vec<f64>,
+}
+
 impl Newton {
-    fn residual(&self, x: &[f64]) -> DVector<f64> {
-        DVector::from_vec(self.f.eval(x))
+    /// g(x), keeping the harmonics for [`Newton::jacobian`] at the same x.
+    fn residual(&self, x: &[f64]) -> AtPoint {
+        let mut h = Vec::new();
+        self.fj.harmonics(x, &mut h);
+        let mut g = Vec::with_capacity(self.m);
+        self.fj.eval_outputs(x, &h, 0..self.m, &mut g);
+        AtPoint {
+            g: DVector::from_vec(g),
+            h,
+        }
+    }
+
+    /// The Jacobian at x from the harmonics of [`Newton::residual`] at x.
+    fn jacobian(&self, x: &[f64], at: &AtPoint) -> DMatrix<f64> {
+        let (m, n) = (self.m, self.n);
+        let mut all = Vec::with_capacity(m * n);
+        self.fj.eval_outputs(x, &at.h, m..m + m * n, &mut all);
+        DMatrix::from_fn(m, n, |i, k| all[i * n + k])
     }
 
     /// g(x) and its Jacobian.
     fn eval(&self, x: &[f64]) -> (DVector<f64>, DMatrix<f64>) {
-        let all = self.fj.eval(x);
-        let (m, n) = (self.m, self.n);
-        let jx = DMatrix::from_fn(m, n, |i, k| all[m + i * n + k]);
-        (DVector::from_column_slice(&all[..m]), jx)
+        let at = self.residual(x);
+        let jx = self.jacobian(x, &at);
+        (at.g, jx)
     }
 
     /// Levenberg–Marquardt from `x0` (60 steps at most): the root, if it converged.
+    /// g and the Jacobian at the current x are kept across a rejected step (x stays),
+    /// and g at an accepted trial point is g at the new x: the same values the steps
+    /// would recompute, bit for bit (one compiled set, the same sums).
     fn solve(&self, x0: &[f64]) -> Option<DVector<f64>> {
         let n = self.n;
         let mut x = DVector::from_column_slice(x0);
+        let mut at = self.residual(x.as_slice());
+        let mut jx: Option<DMatrix<f64>> = None;
         let mut mu = 1e-6;
         for _ in 0..60 {
-            let (fx, jx) = self.eval(x.as_slice());
+            let fx = &at.g;
             if fx.norm() <= 1e-14 * self.scale {
                 break;
             }
-            let a = jx.transpose() * &jx + DMatrix::identity(n, n) * mu;
-            let Some(dx) = a.lu().solve(&(jx.transpose() * &fx)) else {
+            let j = jx.get_or_insert_with(|| self.jacobian(x.as_slice(), &at));
+            let a = j.transpose() * &*j + DMatrix::identity(n, n) * mu;
+            let Some(dx) = a.lu().solve(&(j.transpose() * fx)) else {
                 break;
             };
             let xn = &x - dx;
-            if self.residual(xn.as_slice()).norm() < fx.norm() {
-                x = xn;
+            let trial = self.residual(xn.as_slice());
+            if trial.g.norm() < fx.norm() {
+                (x, at, jx) = (xn, trial, None);
                 mu = (mu * 0.3).max(1e-15);
             } else {
                 mu *= 10.0;
             }
         }
-        (self.residual(x.as_slice()).norm() <= 1e-12 * self.scale).then_some(x)
+        (at.g.norm() <= 1e-12 * self.scale).then_some(x)
     }
 }
 
