@@ -32,6 +32,7 @@ use crate::symbolic::expr::Key;
 use crate::symbolic::linalg::det;
 use crate::symbolic::ratfun::{exact_div, RatFun};
 use crate::symbolic::{Budget, Expr, Harmonic, Monomial, Number, SymbolicError, Var};
+use std::borrow::Cow;
 use std::cell::RefCell;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 
@@ -80,27 +81,91 @@ impl Split<'_> {
 /// polynomial (`inner`, an index into [`Candidates::inners`]).
 struct Cand {
     entry: usize,
-    outer: Expr,
+    /// The key of the unit-coefficient term `outer` (kept as a key: one map per
+    /// candidate is not allocated).
+    outer: Key,
     inner: usize,
+}
+
+/// `outer · l` as terms (`outer` a unit term, `l` free of harmonics, as every
+/// multiplier is): `(m_outer m, h_outer) c` per term `m c` of `l`, the terms and
+/// coefficients of `Expr::term(1, outer) · l`, spending its [`Expr::product_cost`].
+/// A multiplier with a harmonic takes the general product.
+fn times_outer(
+    outer: &Key,
+    l: &Expr,
+    budget: &Budget,
+) -> Result<Vec<(Key, Number)>, SymbolicError> {
+    if l.terms().any(|((_, h), _)| *h != Harmonic::One) {
+        let o = Expr::term(Number::one(), outer.0.clone(), outer.1.clone());
+        return Ok(o.mul_within(l, budget)?.terms.into_iter().collect());
+    }
+    let f = 1 + (Number::one().bits() + l.max_bits()) / 64;
+    budget.spend((l.len() as u64).saturating_mul(f * f))?;
+    Ok(l.terms()
+        .map(|((m, _), c)| ((outer.0.mul(m), outer.1.clone()), c.clone()))
+        .collect())
+}
+
+/// [`Expr::split`] with the outer parts as keys: `e = Σ_i outer_i · inner_i`, the
+/// groups sorted by outer key, the same groups and inner polynomials.
+fn split_keys(e: &Expr, is_inner: impl Fn(Var) -> bool) -> Vec<(Key, Expr)> {
+    let mut parts: Vec<(Key, Monomial, &Number)> = e
+        .terms()
+        .map(|((m, h), c)| {
+            let (inner, outer) = m.partition(&is_inner);
+            ((outer, h.clone()), inner, c)
+        })
+        .collect();
+    parts.sort_by(|a, b| a.0.cmp(&b.0));
+    let mut out: Vec<(Key, Expr)> = Vec::new();
+    let mut parts = parts.into_iter().peekable();
+    while let Some((key, inner, c)) = parts.next() {
+        let mut terms = vec![((inner, Harmonic::One), c.clone())];
+        while let Some((_, inner, c)) = parts.next_if(|p| p.0 == key) {
+            terms.push(((inner, Harmonic::One), c.clone()));
+        }
+        let inner = Expr {
+            terms: terms.into_iter().collect(),
+        };
+        out.push((key, inner));
+    }
+    out
 }
 
 /// Splits `p` (a polynomial in parameters) into its normalized dynamic shape:
 /// `p = λ · b` with λ a rational times a known monomial and b with positive display-first
 /// coefficient; also whether b mixes several known monomials.
 fn normalize(p: &Expr, split: &Split) -> (Expr, bool) {
+    if only_dynamic(p, split) {
+        // No known symbol: the known content is 1 and every term's known part is 1.
+        return (p.scale(&lead_inverse(p)), false);
+    }
     let content = p.monomial_content();
     let (known_part, _) = content.partition(|v| !split.dynamic(v));
     let b = p.div_monomial(&known_part).expect("content divides");
-    // Rational content and sign from the first term in display order.
-    let mut terms: Vec<_> = b.terms().collect();
-    terms.sort_by_cached_key(|t| crate::symbolic::order::term_key(t.0));
-    let lead = terms[0].1.clone();
-    let b = b.scale(&lead.inv().expect("a term's coefficient is non-zero"));
+    let b = b.scale(&lead_inverse(&b));
     let groups = b
         .terms()
         .map(|((m, _), _)| m.partition(|v| !split.dynamic(v)).0)
         .collect::<BTreeSet<Monomial>>();
     (b, groups.len() > 1)
+}
+
+/// The inverse of the coefficient of `b`'s first term in display order (its rational
+/// content and sign).
+fn lead_inverse(b: &Expr) -> Number {
+    let first = b
+        .terms()
+        .min_by_key(|t| crate::symbolic::order::term_key(t.0));
+    let lead = first.expect("a shape has terms").1;
+    lead.inv().expect("a term's coefficient is non-zero")
+}
+
+/// Every variable of `p` is a dynamic parameter.
+fn only_dynamic(p: &Expr, split: &Split) -> bool {
+    p.terms()
+        .all(|((m, _), _)| m.factors().iter().all(|f| split.dynamic(f.0)))
 }
 
 /// Exact test values of the known symbols, with their powers computed once.
@@ -303,10 +368,44 @@ pub fn parametrize_with_known(
 struct Candidates {
     cands: Vec<Cand>,
     inners: Vec<Expr>,
-    /// The distinct normalized shapes of `inners` in order of first appearance, and
-    /// whether each mixes several known monomials ([`normalize`]).
-    shapes: Vec<(Expr, bool)>,
+    /// The [`support`] of each of `inners`.
+    supports: Vec<u64>,
+    /// The distinct normalized shapes of `inners` in order of first appearance.
+    shapes: Vec<Shape>,
     rest: Vec<Expr>,
+    /// No entry has a floating coefficient: every identity is checked exactly.
+    exact: bool,
+}
+
+/// A normalized parameter polynomial ([`normalize`]): whether it mixes several known
+/// monomials, and its [`support`] (that of the inners it normalizes).
+struct Shape {
+    b: Expr,
+    mixed: bool,
+    support: u64,
+}
+
+/// A hash of the dynamic monomials of `p` (the set of the dynamic parts of its
+/// monomials). For exact coefficients p = λ b with λ ≠ 0 free of dynamic parameters
+/// implies the same set for p and b (the coefficient of a dynamic monomial in λ b is λ
+/// times that of b, a product of non-zero polynomials over a field), so a basis element
+/// of another support is no multiple of p.
+fn support(p: &Expr, split: &Split) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    if only_dynamic(p, split) {
+        // The monomials themselves, distinct and in order (p has no harmonic).
+        h.write_usize(p.len());
+        p.terms().for_each(|((m, _), _)| m.hash(&mut h));
+        return h.finish();
+    }
+    let dynamic: BTreeSet<Monomial> = p
+        .terms()
+        .map(|((m, _), _)| m.partition(|v| split.dynamic(v)).0)
+        .collect();
+    h.write_usize(dynamic.len());
+    dynamic.iter().for_each(|m| m.hash(&mut h));
+    h.finish()
 }
 
 /// The candidates of every entry and the parts free of dynamic parameters. Over Q
@@ -328,7 +427,7 @@ fn candidates(entries: &[Expr], split: &Split, over_known: bool) -> Candidates {
         }
     };
     let mut cands = Vec::new();
-    let mut ids: HashMap<Expr, usize> = HashMap::new();
+    let mut ids: HashMap<ByKeys, usize> = HashMap::new();
     let mut rest = Vec::with_capacity(entries.len());
     for (i, e) in entries.iter().enumerate() {
         let (dynamic, free) = dynamic_part(e, split);
@@ -336,11 +435,10 @@ fn candidates(entries: &[Expr], split: &Split, over_known: bool) -> Candidates {
         if dynamic.is_zero() {
             continue;
         }
-        let mut parts = dynamic.split(inner_var);
+        let mut parts = split_keys(&dynamic, inner_var);
         // Constant functions of q first, then by degree, then display order: the
         // coefficients are numbered by first appearance, as the course numbers them.
-        parts.sort_by_cached_key(|(outer, _)| {
-            let key = outer.terms().next().map(|(k, _)| k).expect("one term");
+        parts.sort_by_cached_key(|(key, _)| {
             let deg: u32 = key
                 .0
                 .factors()
@@ -353,7 +451,7 @@ fn candidates(entries: &[Expr], split: &Split, over_known: bool) -> Candidates {
         });
         for (outer, inner) in parts {
             let next = ids.len();
-            let inner = *ids.entry(inner).or_insert(next);
+            let inner = *ids.entry(ByKeys(inner)).or_insert(next);
             cands.push(Cand {
                 entry: i,
                 outer,
@@ -363,26 +461,44 @@ fn candidates(entries: &[Expr], split: &Split, over_known: bool) -> Candidates {
     }
     let mut inners = vec![Expr::zero(); ids.len()];
     for (e, k) in ids {
-        inners[k] = e;
+        inners[k] = e.0;
     }
-    let shapes = distinct_shapes(&inners, split);
+    let supports: Vec<u64> = inners.iter().map(|p| support(p, split)).collect();
+    let shapes = distinct_shapes(&inners, &supports, split);
     Candidates {
         cands,
         inners,
+        supports,
         shapes,
         rest,
+        exact: !entries.iter().any(Expr::has_float),
+    }
+}
+
+/// An expression as a hash key hashed by its term keys only (equality stays that of
+/// the expressions): hashing the monomials is cheap, the big rationals are not, and
+/// distinct parameter polynomials seldom share every monomial.
+#[derive(PartialEq, Eq)]
+struct ByKeys(Expr);
+
+impl std::hash::Hash for ByKeys {
+    fn hash<H: std::hash::Hasher>(&self, h: &mut H) {
+        h.write_usize(self.0.len());
+        for (k, _) in self.0.terms() {
+            k.hash(h);
+        }
     }
 }
 
 /// The distinct normalized shapes of `inners`, in order of first appearance (the order
 /// of the candidates: `inners` are numbered by first appearance).
-fn distinct_shapes(inners: &[Expr], split: &Split) -> Vec<(Expr, bool)> {
-    let mut seen: std::collections::HashSet<Expr> = Default::default();
+fn distinct_shapes(inners: &[Expr], supports: &[u64], split: &Split) -> Vec<Shape> {
+    let mut seen: std::collections::HashSet<ByKeys> = Default::default();
     let mut shapes = Vec::new();
-    for inner in inners {
+    for (inner, &support) in inners.iter().zip(supports) {
         let (b, mixed) = normalize(inner, split);
-        if seen.insert(b.clone()) {
-            shapes.push((b, mixed));
+        if seen.insert(ByKeys(b.clone())) {
+            shapes.push(Shape { b, mixed, support });
         }
     }
     shapes
@@ -390,13 +506,13 @@ fn distinct_shapes(inners: &[Expr], split: &Split) -> Vec<(Expr, bool)> {
 
 /// `p = dynamic + free`: the terms with a dynamic parameter, and the others (the
 /// coefficients unchanged).
-fn dynamic_part(p: &Expr, split: &Split) -> (Expr, Expr) {
+fn dynamic_part<'e>(p: &'e Expr, split: &Split) -> (Cow<'e, Expr>, Expr) {
     let dynamic_terms = p.terms.keys().filter(|(m, _)| split.has_dynamic(m)).count();
     if dynamic_terms == 0 {
-        return (Expr::zero(), p.clone()); // numeric data: the whole entry
+        return (Cow::Owned(Expr::zero()), p.clone()); // numeric data: the whole entry
     }
     if dynamic_terms == p.len() {
-        return (p.clone(), Expr::zero());
+        return (Cow::Borrowed(p), Expr::zero()); // every term: no copy
     }
     let (dynamic, free): (Vec<_>, Vec<_>) = p
         .terms
@@ -404,9 +520,9 @@ fn dynamic_part(p: &Expr, split: &Split) -> (Expr, Expr) {
         .map(|(k, c)| (k.clone(), c.clone()))
         .partition(|((m, _), _)| split.has_dynamic(m));
     (
-        Expr {
+        Cow::Owned(Expr {
             terms: dynamic.into_iter().collect(),
-        },
+        }),
         Expr {
             terms: free.into_iter().collect(),
         },
@@ -417,33 +533,38 @@ fn dynamic_part(p: &Expr, split: &Split) -> (Expr, Expr) {
 /// their vectors at the point (its combinations refer to positions in the basis).
 struct Basis {
     shapes: Vec<Expr>,
+    /// The [`support`] of each of `shapes`.
+    supports: Vec<u64>,
     echelon: Echelon<Monomial>,
 }
 
 /// The basis among the distinct normalized `shapes` (in order of first appearance):
 /// picked greedily in order of simplicity and then renumbered by first appearance.
 fn choose_basis(
-    shapes: &[(Expr, bool)],
+    shapes: &[Shape],
     split: &Split,
     point: &Point,
     budget: &Budget,
 ) -> Result<Basis, SymbolicError> {
     let mut order: Vec<usize> = (0..shapes.len()).collect();
-    order.sort_by_key(|&k| (shapes[k].1, shapes[k].0.len(), k));
+    order.sort_by_key(|&k| (shapes[k].mixed, shapes[k].b.len(), k));
     let mut probe = Echelon::new();
-    let mut chosen: Vec<usize> = Vec::new();
+    let mut chosen: Vec<(usize, Sparse<Monomial>)> = Vec::new();
     for k in order {
-        if probe.insert(k, &vector(&shapes[k].0, split, point), budget)? {
-            chosen.push(k);
+        let v = vector(&shapes[k].b, split, point);
+        if probe.insert(k, &v, budget)? {
+            chosen.push((k, v));
         }
     }
-    chosen.sort(); // numbered by first appearance
+    chosen.sort_by_key(|c| c.0); // numbered by first appearance
     let mut echelon = Echelon::new();
-    for (pos, &k) in chosen.iter().enumerate() {
-        echelon.insert(pos, &vector(&shapes[k].0, split, point), budget)?;
+    for (pos, (_, v)) in chosen.iter().enumerate() {
+        echelon.insert(pos, v, budget)?;
     }
+    let chosen: Vec<usize> = chosen.into_iter().map(|c| c.0).collect();
     Ok(Basis {
-        shapes: chosen.iter().map(|&k| shapes[k].0.clone()).collect(),
+        shapes: chosen.iter().map(|&k| shapes[k].b.clone()).collect(),
+        supports: chosen.iter().map(|&k| shapes[k].support).collect(),
         echelon,
     })
 }
@@ -464,17 +585,31 @@ fn attempt(
     let mut cache: Vec<Option<Vec<(usize, Expr)>>> = vec![None; cands.inners.len()];
     for c in &cands.cands {
         if cache[c.inner].is_none() {
-            match express(&cands.inners[c.inner], &basis, split, &point, budget)? {
+            let support = cands.exact.then_some(cands.supports[c.inner]);
+            match express(
+                &cands.inners[c.inner],
+                support,
+                &basis,
+                split,
+                &point,
+                budget,
+            )? {
                 Some(l) => cache[c.inner] = Some(l),
                 None => return Ok(None),
             };
         }
         for (k, l) in cache[c.inner].as_ref().expect("just computed") {
-            y.add(c.entry, *k, c.outer.mul_within(l, budget)?);
+            y.add(c.entry, *k, times_outer(&c.outer, l, budget)?);
         }
     }
     let y = y.finish();
-    if !spans(entries, &cands.rest, &y, &basis.shapes, budget)? {
+    // Spanning: with exact coefficients every λ was checked exactly (Σ_k λ_k a_k equals
+    // the inner of its candidates), the candidates partition the entry's dynamic terms
+    // (entry = Σ outer · inner + rest), so Y a + rest = entry holds exactly and the sum
+    // need not be formed again; with floating ones the whole sum is compared.
+    if cands.exact {
+        debug_assert!(spans_unbudgeted(entries, &cands.rest, &y, &basis.shapes));
+    } else if !spans(entries, &cands.rest, &y, &basis.shapes, budget)? {
         return Ok(None);
     }
     // Independence is exact at the test point (the echelon form kept only independent
@@ -499,9 +634,9 @@ impl Regressor {
         }
     }
 
-    /// `Y[i][k] += x`.
-    fn add(&mut self, i: usize, k: usize, x: Expr) {
-        self.terms[i][k].extend(x.terms);
+    /// `Y[i][k] += x` (x's terms).
+    fn add(&mut self, i: usize, k: usize, x: Vec<(Key, Number)>) {
+        self.terms[i][k].extend(x);
     }
 
     fn finish(self) -> Vec<Vec<Expr>> {
@@ -513,9 +648,11 @@ impl Regressor {
 }
 
 /// Writes `p = Σ λ_k basis_k` with λ ∈ Q[known], or None (not in the span at the
-/// point, or a λ that is not a polynomial).
+/// point, or a λ that is not a polynomial). `support`: p's [`support`] when the
+/// coefficients are exact (a basis element of another support is no multiple of p).
 fn express(
     p: &Expr,
+    support: Option<u64>,
     basis: &Basis,
     split: &Split,
     point: &Point,
@@ -523,6 +660,9 @@ fn express(
 ) -> Result<Option<Vec<(usize, Expr)>>, SymbolicError> {
     // Shortcut: p is a multiple of one basis element.
     for (k, b) in basis.shapes.iter().enumerate() {
+        if support.is_some_and(|s| s != basis.supports[k]) {
+            continue;
+        }
         if let Some(l) = exact_div(p, b) {
             if l.vars().iter().all(|v| !split.dynamic(*v)) && same(&l.mul_within(b, budget)?, p) {
                 return Ok(Some(vec![(k, l)]));
@@ -574,6 +714,17 @@ fn spans(
         }
     }
     Ok(true)
+}
+
+/// [`spans`] without an allowance (the debug check of the exact case).
+fn spans_unbudgeted(
+    entries: &[Expr],
+    rest: &[Expr],
+    y: &[Vec<Expr>],
+    coefficients: &[Expr],
+) -> bool {
+    let unlimited = Budget::new("check", u64::MAX);
+    spans(entries, rest, y, coefficients, &unlimited).unwrap_or(false)
 }
 
 /// `a = b`: exactly for exact coefficients; for floating ones, every coefficient of
@@ -797,7 +948,7 @@ fn attempt_reduced(
     for c in &cands.cands {
         for (k, m) in reduced.pivots.iter().enumerate() {
             if let Some(l) = pvs[c.inner].get(m) {
-                y.add(c.entry, k, c.outer.mul_within(l, budget)?);
+                y.add(c.entry, k, times_outer(&c.outer, l, budget)?);
             }
         }
     }
