@@ -265,3 +265,34 @@ fn the_energies_by_momentum_give_the_same_exact_model() {
         "{absolute} absolute, {prismatic} with P"
     );
 }
+
+/// c computed from the Christoffel symbols as `Σ_j c_ijj q̇_j² + Σ_{j<k} 2 c_ijk q̇_j q̇_k`
+/// (what the derivation does) equals `Σ_j S_ij q̇_j`
+/// (the textbook route c = S q̇, in one sum), exactly and with floating-point data bit for bit,
+/// on random robots of 2 to 5 joints (R and P, planar and DH, symbolic and rational
+/// data, the same robots in floating point).
+#[test]
+fn c_from_the_christoffel_symbols_equals_s_times_the_rates() {
+    let mut rng = Rng(0x5eed_0014_de0d_0002);
+    for round in 0..24 {
+        let n = 2 + round % 4;
+        let (text, abs) = random_exact_robot(n, &mut rng);
+        let problem = parse_str("random.toml", &text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        let mut chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap())
+            .unwrap_or_else(|e| panic!("{e}\n{text}"));
+        if abs {
+            use_absolute_coordinates(&mut chain);
+        }
+        let float = chain.to_float();
+        for chain in [chain, float] {
+            let budget = Budget::new("test", 50_000_000);
+            let model = lagrange_with(&chain, &budget, Energies::Momentum).unwrap();
+            for i in 0..n {
+                let rates = (0..n).map(|j| (&model.s[i][j], Var::qd(j as u16 + 1)));
+                let by_s = Expr::sum_times_vars(rates);
+                assert_eq!(model.c[i], by_s, "c[{i}], round {round}:\n{text}");
+            }
+            assert!(model.skew_symmetric(), "round {round}");
+        }
+    }
+}

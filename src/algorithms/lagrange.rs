@@ -27,7 +27,8 @@ use crate::model::chain::{self, JointVariable};
 use crate::model::exact::{dot, mat_vec, mat_vec_t, mul, zero3, SymBody, SymChain, SymFrame};
 use crate::model::exact::{SymJoint, M3, V3};
 use crate::model::JointKind;
-use crate::symbolic::{Budget, Expr, Number, SymbolicError, Var};
+use crate::symbolic::expr::Key;
+use crate::symbolic::{Budget, Expr, Monomial, Number, SymbolicError, Var};
 
 pub use crate::model::exact::BUDGET;
 
@@ -303,6 +304,14 @@ fn add3(a: &V3, b: &V3) -> V3 {
     std::array::from_fn(|k| &a[k] + &b[k])
 }
 
+/// `a + b` for owned vectors: each sum adds the smaller into the larger (the same
+/// sums as [`add3`]: addition of numbers commutes exactly), without copying either.
+fn add3_owned(a: V3, b: V3) -> V3 {
+    let [a0, a1, a2] = a;
+    let [b0, b1, b2] = b;
+    [a0 + b0, a1 + b1, a2 + b2]
+}
+
 /// The velocities in the axes of a frame `f = (R, p)` fixed in the current one:
 /// `ω' = Rᵀ ω`, `v' = Rᵀ (v + ω × p)`.
 fn through(f: &SymFrame, w: &V3, v: &V3, budget: &Budget) -> Result<(V3, V3), SymbolicError> {
@@ -376,9 +385,9 @@ fn momentum(w: &V3, v: &V3, b: &SymBody, budget: &Budget) -> Result<(V3, V3), Sy
             l[k] += mul(&b.mass, &v[k], budget)?;
         }
     }
-    let k = add3(
-        &mat_vec(&b.inertia_o, w, budget)?,
-        &cross(&b.first, v, budget)?,
+    let k = add3_owned(
+        mat_vec(&b.inertia_o, w, budget)?,
+        cross(&b.first, v, budget)?,
     );
     Ok((l, k))
 }
@@ -390,7 +399,7 @@ fn to_parent(f: &SymFrame, (l, k): (V3, V3), budget: &Budget) -> Result<(V3, V3)
         return Ok((l, k));
     }
     let l = mat_vec(&f.r, &l, budget)?;
-    let k = add3(&mat_vec(&f.r, &k, budget)?, &cross(&f.p, &l, budget)?);
+    let k = add3_owned(mat_vec(&f.r, &k, budget)?, cross(&f.p, &l, budget)?);
     Ok((l, k))
 }
 
@@ -437,7 +446,11 @@ pub fn from_inertia(m: Vec<Vec<Expr>>, g: Vec<Expr>) -> Model {
         .iter()
         .map(|ci| ci.iter().map(|cij| times_rates(cij)).collect())
         .collect();
-    let c = s.iter().map(|si| times_rates(si)).collect();
+    let c = if rate_free(&christoffel) {
+        christoffel.iter().map(|ci| quadratic_form(ci)).collect()
+    } else {
+        s.iter().map(|si| times_rates(si)).collect()
+    };
     Model {
         n,
         links: Vec::new(),
@@ -486,6 +499,40 @@ fn christoffel_symbols(dm: &[Vec<Vec<Expr>>]) -> Vec<Vec<Vec<Expr>>> {
 /// the order of k.
 fn times_rates(x: &[Expr]) -> Expr {
     Expr::sum_times_vars(x.iter().enumerate().map(|(k, e)| (e, qd(k))))
+}
+
+/// Whether no Christoffel symbol contains a joint rate (M = M(q), as derived): then the
+/// terms of `c_ijk q̇_k q̇_j` of different pairs {j, k} never share a key.
+fn rate_free(christoffel: &[Vec<Vec<Expr>>]) -> bool {
+    christoffel.iter().flatten().flatten().all(|e| {
+        e.terms()
+            .all(|((m, _), _)| m.factors().iter().all(|f| f.0.joint_qd().is_none()))
+    })
+}
+
+/// `c_i = q̇ᵀ C_i q̇ = Σ_j c_ijj q̇_j² + Σ_{j<k} (c_ijk + c_ikj) q̇_j q̇_k` for rate-free
+/// symbols ([`rate_free`]): the model `times_rates(S_i)` gives, with half the term
+/// products. There each key of S_ij is one of c_ijk's (k distinct), so the key of
+/// `q̇_j q̇_k` (j < k) gets c_ijk (from S_ij) plus c_ikj = c_ijk (from S_ik), in that
+/// order, here `v + v` with the same operands; the terms are generated in key order
+/// where the symbols' monomials hold no variable before the rates (sorted in one pass).
+fn quadratic_form(ci: &[Vec<Expr>]) -> Expr {
+    let n = ci.len();
+    let mut terms = Vec::new();
+    for j in 0..n {
+        let push = |terms: &mut Vec<(Key, Number)>, k: usize, double: bool| {
+            let rates = Monomial::from_factors([(qd(j), 1), (qd(k), 1)]);
+            terms.extend(ci[j][k].terms().map(|((m, h), v)| {
+                let v = if double { v + v } else { v.clone() };
+                ((m.mul(&rates), h.clone()), v)
+            }));
+        };
+        for k in j + 1..n {
+            push(&mut terms, k, true);
+        }
+        push(&mut terms, j, false);
+    }
+    Expr::from_terms(terms)
 }
 
 impl Model {

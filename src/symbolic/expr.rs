@@ -616,6 +616,12 @@ impl Expr {
     /// would add them one by one (the same result, floating-point rounding and zero
     /// tests included), and the map built from the sorted run in one pass.
     pub(crate) fn from_terms(terms: Vec<(Key, Number)>) -> Expr {
+        if strictly_sorted(&terms) {
+            // Distinct keys in order, none zero: the sum is the run itself.
+            return Expr {
+                terms: terms.into_iter().collect(),
+            };
+        }
         if let Some(order) = packed::stable_order(&terms) {
             let mut slots: Vec<Option<(Key, Number)>> = terms.into_iter().map(Some).collect();
             let sorted = order
@@ -705,7 +711,37 @@ impl Expr {
     /// Product, term by term, with product-to-sum on the harmonics (over inline keys,
     /// [`packed`], when they fit).
     pub fn mul_expr(&self, o: &Expr) -> Expr {
+        if let Some(c) = o.as_single_constant() {
+            return self.times_constant(c, false);
+        }
+        if let Some(c) = self.as_single_constant() {
+            return o.times_constant(c, true);
+        }
         packed::mul(self, o).unwrap_or_else(|| self.mul_general(o))
+    }
+
+    /// The coefficient when `self` is one constant term `c` (c ≠ 0).
+    fn as_single_constant(&self) -> Option<&Number> {
+        let mut it = self.terms.iter();
+        match (it.next(), it.next()) {
+            (Some(((m, Harmonic::One), c)), None) if m.is_one() => Some(c),
+            _ => None,
+        }
+    }
+
+    /// `self · c` (`c · self` when `left`) for a constant c: what [`Expr::mul_general`]
+    /// computes (each key kept, its value `v · c` or `c · v`, a product that rounds to
+    /// zero dropped), without sorting the keys again.
+    fn times_constant(&self, c: &Number, left: bool) -> Expr {
+        let product = |v: &Number| if left { c * v } else { v * c };
+        Expr {
+            terms: self
+                .terms
+                .iter()
+                .map(|(k, v)| (k.clone(), product(v)))
+                .filter(|t| !t.1.is_zero())
+                .collect(),
+        }
     }
 
     /// [`Expr::mul_expr`] over [`Key`]s (any key).
@@ -946,6 +982,12 @@ impl Expr {
         }
         self.scale(&Number::rational(q.clone()))
     }
+}
+
+/// Whether the keys of `terms` strictly increase and no value is zero (checked up to
+/// the first key out of order, so an unsorted run costs a few comparisons).
+fn strictly_sorted(terms: &[(Key, Number)]) -> bool {
+    terms.windows(2).all(|w| w[0].0 < w[1].0) && terms.iter().all(|t| !t.1.is_zero())
 }
 
 /// The sum of terms in stable key order (`same` tells equal keys): each key's values
@@ -1382,6 +1424,33 @@ mod tests {
         let long = Expr::cos(&(1..=9).map(|j| (j, 1)).collect::<Vec<_>>());
         assert!(packed::mul(&long, &long).is_none());
         assert_eq!(long.square(), long.mul_general(&long));
+    }
+
+    /// A product with one constant term keeps the keys and multiplies the values in
+    /// the order of the general product (floats bit for bit, a product that underflows
+    /// dropped), on either side.
+    #[test]
+    fn products_by_a_constant_equal_the_general_ones() {
+        let mut seed = 11;
+        let constants = [
+            Number::one(),
+            -Number::one(),
+            Number::ratio(3, 7),
+            Number::float(0.3),
+            Number::float(-1.5e-200),
+        ];
+        for round in 0..20 {
+            let a = random_expr(&mut seed, 5 + round * 3, round % 2 == 0);
+            for c in &constants {
+                let k = Expr::constant(c.clone());
+                assert_eq!(a.mul_expr(&k), a.mul_general(&k), "round {round}, {c:?}");
+                assert_eq!(k.mul_expr(&a), k.mul_general(&a), "round {round}, {c:?}");
+            }
+            let tiny = random_expr(&mut seed, 1, true).scale(&Number::float(1e-200));
+            if tiny.as_single_constant().is_some() {
+                assert_eq!(a.mul_expr(&tiny), a.mul_general(&tiny), "round {round}");
+            }
+        }
     }
 
     #[test]
