@@ -518,7 +518,7 @@ fn rate_free(christoffel: &[Vec<Vec<Expr>>]) -> bool {
 /// where the symbols' monomials hold no variable before the rates (sorted in one pass).
 fn quadratic_form(ci: &[Vec<Expr>]) -> Expr {
     let n = ci.len();
-    let mut terms = Vec::new();
+    let mut terms = Vec::with_capacity(ci.iter().flatten().map(Expr::len).sum());
     for j in 0..n {
         let push = |terms: &mut Vec<(Key, Number)>, k: usize, double: bool| {
             let rates = Monomial::from_factors([(qd(j), 1), (qd(k), 1)]);
@@ -578,11 +578,12 @@ impl Model {
 
     /// M(q) q̈, entry by entry.
     pub fn m_qdd(&self) -> Vec<Expr> {
+        // Adding the products M_ij q̈_j one by one to 0, in one sum.
         (0..self.n)
             .map(|i| {
-                (0..self.n).fold(Expr::zero(), |acc, j| {
-                    acc + &self.m[i][j] * &Expr::var(Var::qdd(j as u16 + 1))
-                })
+                Expr::sum_times_vars(
+                    (0..self.n).map(|j| (&self.m[i][j], Var::qdd(j as u16 + 1))),
+                )
             })
             .collect()
     }

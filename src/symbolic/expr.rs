@@ -657,9 +657,12 @@ impl Expr {
         if c.is_zero() {
             return Expr::zero();
         }
-        Expr {
-            terms: self.terms.iter().map(|(k, v)| (k.clone(), v * c)).collect(),
+        // A copy of the map scaled in place: the keys stay in order.
+        let mut out = self.clone();
+        for v in out.terms.values_mut() {
+            *v = &*v * c;
         }
+        out
     }
 
     /// `e · m` for a monomial m.
@@ -676,7 +679,8 @@ impl Expr {
     /// `Σ_k e_k · v_k` for variables v_k: the same as adding the products one by one
     /// to 0, with one sort.
     pub fn sum_times_vars<'a>(parts: impl IntoIterator<Item = (&'a Expr, Var)>) -> Expr {
-        let mut terms = Vec::new();
+        let parts: Vec<(&Expr, Var)> = parts.into_iter().collect();
+        let mut terms = Vec::with_capacity(parts.iter().map(|p| p.0.len()).sum());
         for (e, v) in parts {
             let x = Monomial::var(v);
             terms.extend(
@@ -733,15 +737,19 @@ impl Expr {
     /// computes (each key kept, its value `v · c` or `c · v`, a product that rounds to
     /// zero dropped), without sorting the keys again.
     fn times_constant(&self, c: &Number, left: bool) -> Expr {
-        let product = |v: &Number| if left { c * v } else { v * c };
-        Expr {
-            terms: self
-                .terms
-                .iter()
-                .map(|(k, v)| (k.clone(), product(v)))
-                .filter(|t| !t.1.is_zero())
-                .collect(),
+        if c.is_one() {
+            return self.clone();
         }
+        let mut out = self.clone();
+        let mut zeros = false;
+        for v in out.terms.values_mut() {
+            *v = if left { c * &*v } else { &*v * c };
+            zeros |= v.is_zero();
+        }
+        if zeros {
+            out.terms.retain(|_, v| !v.is_zero());
+        }
+        out
     }
 
     /// [`Expr::mul_expr`] over [`Key`]s (any key).
@@ -1158,9 +1166,7 @@ impl std::ops::Mul for &Expr {
 impl std::ops::Neg for &Expr {
     type Output = Expr;
     fn neg(self) -> Expr {
-        Expr {
-            terms: self.terms.iter().map(|(k, v)| (k.clone(), -v)).collect(),
-        }
+        -self.clone()
     }
 }
 
