@@ -550,10 +550,7 @@ impl Model {
             (i..n).all(|j| {
                 if m[i][j] == m[j][i] {
                     // N_ij + N_ji = 2 (Ṁ_ij − S_ij − S_ji) for a symmetric M.
-                    let mut r = m[i][j].dt();
-                    r -= &s[i][j];
-                    r -= &s[j][i];
-                    r.is_zero()
+                    Expr::difference_is_zero(&m[i][j].dt(), &s[i][j], &s[j][i])
                 } else {
                     let nij = &m[i][j].dt() - &s[i][j].scale(&two);
                     let nji = &m[j][i].dt() - &s[j][i].scale(&two);

@@ -712,6 +712,34 @@ impl Expr {
         }
     }
 
+    /// Whether `a − b − c` is zero, as `r = a.clone(); r -= b; r -= c; r.is_zero()`
+    /// decides it (each key's value `(a_k − b_k) − c_k` by the same operations and zero
+    /// tests, a cancelled key started again from −c_k), in one pass over the three
+    /// maps without building r: false at the first key that stays non-zero.
+    pub fn difference_is_zero(a: &Expr, b: &Expr, c: &Expr) -> bool {
+        let mut a = a.terms.iter().peekable();
+        let (mut b, mut c) = (b.terms.iter().peekable(), c.terms.iter().peekable());
+        loop {
+            let firsts = [a.peek(), b.peek(), c.peek()];
+            let Some(key) = firsts.into_iter().flatten().map(|t| t.0).min() else {
+                return true;
+            };
+            let mut x: Option<Number> = a.next_if(|t| t.0 == key).map(|t| t.1.clone());
+            for it in [&mut b, &mut c] {
+                if let Some((_, v)) = it.next_if(|t| t.0 == key) {
+                    let minus = -v;
+                    x = match x {
+                        Some(x) => Some(&x + &minus).filter(|s| !s.is_zero()),
+                        None => Some(minus),
+                    };
+                }
+            }
+            if x.is_some() {
+                return false;
+            }
+        }
+    }
+
     /// Product, term by term, with product-to-sum on the harmonics (over inline keys,
     /// [`packed`], when they fit).
     pub fn mul_expr(&self, o: &Expr) -> Expr {
@@ -1457,6 +1485,35 @@ mod tests {
                 assert_eq!(a.mul_expr(&tiny), a.mul_general(&tiny), "round {round}");
             }
         }
+    }
+
+    /// The one-pass test of `a − b − c = 0` decides as the subtractions do, on random
+    /// expressions (exact and floating) and on differences that do cancel.
+    #[test]
+    fn the_difference_test_agrees_with_the_subtractions() {
+        let mut seed = 23;
+        let (mut zero, mut other) = (0, 0);
+        for round in 0..80 {
+            let float = round % 2 == 0;
+            let b = random_expr(&mut seed, 3 + round % 11, float);
+            let c = random_expr(&mut seed, 2 + round % 7, round % 3 == 0);
+            let a = match round % 4 {
+                0 => random_expr(&mut seed, 5, float),
+                1 => &c + &b,
+                2 => &(&b + &c) + &random_expr(&mut seed, 1, float),
+                _ => &b + &c,
+            };
+            let mut r = a.clone();
+            r -= &b;
+            r -= &c;
+            assert_eq!(Expr::difference_is_zero(&a, &b, &c), r.is_zero(), "round {round}");
+            if r.is_zero() {
+                zero += 1;
+            } else {
+                other += 1;
+            }
+        }
+        assert!(zero >= 20 && other >= 20, "{zero} zero, {other} not");
     }
 
     #[test]
