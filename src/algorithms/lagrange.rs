@@ -578,9 +578,7 @@ impl Model {
         // Adding the products M_ij q̈_j one by one to 0, in one sum.
         (0..self.n)
             .map(|i| {
-                Expr::sum_times_vars(
-                    (0..self.n).map(|j| (&self.m[i][j], Var::qdd(j as u16 + 1))),
-                )
+                Expr::sum_times_vars((0..self.n).map(|j| (&self.m[i][j], Var::qdd(j as u16 + 1))))
             })
             .collect()
     }

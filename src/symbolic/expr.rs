@@ -1506,7 +1506,11 @@ mod tests {
             let mut r = a.clone();
             r -= &b;
             r -= &c;
-            assert_eq!(Expr::difference_is_zero(&a, &b, &c), r.is_zero(), "round {round}");
+            assert_eq!(
+                Expr::difference_is_zero(&a, &b, &c),
+                r.is_zero(),
+                "round {round}"
+            );
             if r.is_zero() {
                 zero += 1;
             } else {
