@@ -8,7 +8,7 @@
 #![allow(clippy::needless_range_loop)] // index loops read as the textbook sums
 
 use solve::algorithms::lagrange::{lagrange_with, Energies};
-use solve::model::exact::use_absolute_coordinates;
+use solve::model::exact::{use_absolute_coordinates, SymChain};
 use solve::problem::parse_str;
 use solve::problem::robot::exact::sym_chain;
 use solve::symbolic::{parse_expr, to_text, Budget, Expr, Symbols, Var};
@@ -228,6 +228,19 @@ fn random_exact_robot(n: usize, rng: &mut Rng) -> (String, bool) {
     (text, planar && rng.coin())
 }
 
+/// A [`random_exact_robot`] as an exact chain (in absolute coordinates when it says
+/// so): its text, whether absolute, the chain.
+fn random_exact_chain(n: usize, rng: &mut Rng) -> (String, bool, SymChain) {
+    let (text, abs) = random_exact_robot(n, rng);
+    let problem = parse_str("random.toml", &text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    let mut chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap())
+        .unwrap_or_else(|e| panic!("{e}\n{text}"));
+    if abs {
+        use_absolute_coordinates(&mut chain);
+    }
+    (text, abs, chain)
+}
+
 /// The energies carried by the momentum (what the solvers use) give exactly the model
 /// of the products of the velocities: T_i, U_i, M, c and g equal as expressions, on
 /// random exact robots of 2 to 5 joints (R and P, planar in relative and absolute
@@ -238,14 +251,8 @@ fn the_energies_by_momentum_give_the_same_exact_model() {
     let (mut absolute, mut prismatic) = (0, 0);
     for round in 0..24 {
         let n = 2 + round % 4;
-        let (text, abs) = random_exact_robot(n, &mut rng);
-        let problem = parse_str("random.toml", &text).unwrap_or_else(|e| panic!("{e}\n{text}"));
-        let mut chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap())
-            .unwrap_or_else(|e| panic!("{e}\n{text}"));
-        if abs {
-            use_absolute_coordinates(&mut chain);
-            absolute += 1;
-        }
+        let (text, abs, chain) = random_exact_chain(n, &mut rng);
+        absolute += abs as usize;
         prismatic += text.contains("\"P\"") as usize;
         let budget = || Budget::new("test", 50_000_000);
         let new = lagrange_with(&chain, &budget(), Energies::Momentum).unwrap();
@@ -276,13 +283,7 @@ fn c_from_the_christoffel_symbols_equals_s_times_the_rates() {
     let mut rng = Rng(0x5eed_0014_de0d_0002);
     for round in 0..24 {
         let n = 2 + round % 4;
-        let (text, abs) = random_exact_robot(n, &mut rng);
-        let problem = parse_str("random.toml", &text).unwrap_or_else(|e| panic!("{e}\n{text}"));
-        let mut chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap())
-            .unwrap_or_else(|e| panic!("{e}\n{text}"));
-        if abs {
-            use_absolute_coordinates(&mut chain);
-        }
+        let (text, _, chain) = random_exact_chain(n, &mut rng);
         let float = chain.to_float();
         for chain in [chain, float] {
             let budget = Budget::new("test", 50_000_000);
