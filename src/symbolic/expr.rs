@@ -616,6 +616,12 @@ impl Expr {
     /// would add them one by one (the same result, floating-point rounding and zero
     /// tests included), and the map built from the sorted run in one pass.
     pub(crate) fn from_terms(terms: Vec<(Key, Number)>) -> Expr {
+        if strictly_sorted(&terms) {
+            // Distinct keys in order, none zero: the sum is the run itself.
+            return Expr {
+                terms: terms.into_iter().collect(),
+            };
+        }
         if let Some(order) = packed::stable_order(&terms) {
             let mut slots: Vec<Option<(Key, Number)>> = terms.into_iter().map(Some).collect();
             let sorted = order
@@ -651,9 +657,12 @@ impl Expr {
         if c.is_zero() {
             return Expr::zero();
         }
-        Expr {
-            terms: self.terms.iter().map(|(k, v)| (k.clone(), v * c)).collect(),
+        // A copy of the map scaled in place: the keys stay in order.
+        let mut out = self.clone();
+        for v in out.terms.values_mut() {
+            *v = &*v * c;
         }
+        out
     }
 
     /// `e · m` for a monomial m.
@@ -670,7 +679,8 @@ impl Expr {
     /// `Σ_k e_k · v_k` for variables v_k: the same as adding the products one by one
     /// to 0, with one sort.
     pub fn sum_times_vars<'a>(parts: impl IntoIterator<Item = (&'a Expr, Var)>) -> Expr {
-        let mut terms = Vec::new();
+        let parts: Vec<(&Expr, Var)> = parts.into_iter().collect();
+        let mut terms = Vec::with_capacity(parts.iter().map(|p| p.0.len()).sum());
         for (e, v) in parts {
             let x = Monomial::var(v);
             terms.extend(
@@ -702,10 +712,72 @@ impl Expr {
         }
     }
 
+    /// Whether `a − b − c` is zero, as `r = a.clone(); r -= b; r -= c; r.is_zero()`
+    /// decides it (each key's value `(a_k − b_k) − c_k` by the same operations and zero
+    /// tests, a cancelled key started again from −c_k), in one pass over the three
+    /// maps without building r: false at the first key that stays non-zero.
+    pub fn difference_is_zero(a: &Expr, b: &Expr, c: &Expr) -> bool {
+        let mut a = a.terms.iter().peekable();
+        let (mut b, mut c) = (b.terms.iter().peekable(), c.terms.iter().peekable());
+        loop {
+            let firsts = [a.peek(), b.peek(), c.peek()];
+            let Some(key) = firsts.into_iter().flatten().map(|t| t.0).min() else {
+                return true;
+            };
+            let mut x: Option<Number> = a.next_if(|t| t.0 == key).map(|t| t.1.clone());
+            for it in [&mut b, &mut c] {
+                if let Some((_, v)) = it.next_if(|t| t.0 == key) {
+                    let minus = -v;
+                    x = match x {
+                        Some(x) => Some(&x + &minus).filter(|s| !s.is_zero()),
+                        None => Some(minus),
+                    };
+                }
+            }
+            if x.is_some() {
+                return false;
+            }
+        }
+    }
+
     /// Product, term by term, with product-to-sum on the harmonics (over inline keys,
     /// [`packed`], when they fit).
     pub fn mul_expr(&self, o: &Expr) -> Expr {
+        if let Some(c) = o.as_single_constant() {
+            return self.times_constant(c, false);
+        }
+        if let Some(c) = self.as_single_constant() {
+            return o.times_constant(c, true);
+        }
         packed::mul(self, o).unwrap_or_else(|| self.mul_general(o))
+    }
+
+    /// The coefficient when `self` is one constant term `c` (c ≠ 0).
+    fn as_single_constant(&self) -> Option<&Number> {
+        let mut it = self.terms.iter();
+        match (it.next(), it.next()) {
+            (Some(((m, Harmonic::One), c)), None) if m.is_one() => Some(c),
+            _ => None,
+        }
+    }
+
+    /// `self · c` (`c · self` when `left`) for a constant c: what [`Expr::mul_general`]
+    /// computes (each key kept, its value `v · c` or `c · v`, a product that rounds to
+    /// zero dropped), without sorting the keys again.
+    fn times_constant(&self, c: &Number, left: bool) -> Expr {
+        if c.is_one() {
+            return self.clone();
+        }
+        let mut out = self.clone();
+        let mut zeros = false;
+        for v in out.terms.values_mut() {
+            *v = if left { c * &*v } else { &*v * c };
+            zeros |= v.is_zero();
+        }
+        if zeros {
+            out.terms.retain(|_, v| !v.is_zero());
+        }
+        out
     }
 
     /// [`Expr::mul_expr`] over [`Key`]s (any key).
@@ -948,6 +1020,12 @@ impl Expr {
     }
 }
 
+/// Whether the keys of `terms` strictly increase and no value is zero (checked up to
+/// the first key out of order, so an unsorted run costs a few comparisons).
+fn strictly_sorted(terms: &[(Key, Number)]) -> bool {
+    terms.windows(2).all(|w| w[0].0 < w[1].0) && terms.iter().all(|t| !t.1.is_zero())
+}
+
 /// The sum of terms in stable key order (`same` tells equal keys): each key's values
 /// added in their order, zero values skipped, a key whose sum cancelled started again
 /// from its next value and dropped when it ends at zero (as [`Expr::add_term`] adds
@@ -1116,9 +1194,7 @@ impl std::ops::Mul for &Expr {
 impl std::ops::Neg for &Expr {
     type Output = Expr;
     fn neg(self) -> Expr {
-        Expr {
-            terms: self.terms.iter().map(|(k, v)| (k.clone(), -v)).collect(),
-        }
+        -self.clone()
     }
 }
 
@@ -1382,6 +1458,66 @@ mod tests {
         let long = Expr::cos(&(1..=9).map(|j| (j, 1)).collect::<Vec<_>>());
         assert!(packed::mul(&long, &long).is_none());
         assert_eq!(long.square(), long.mul_general(&long));
+    }
+
+    /// A product with one constant term keeps the keys and multiplies the values in
+    /// the order of the general product (floats bit for bit, a product that underflows
+    /// dropped), on either side.
+    #[test]
+    fn products_by_a_constant_equal_the_general_ones() {
+        let mut seed = 11;
+        let constants = [
+            Number::one(),
+            -Number::one(),
+            Number::ratio(3, 7),
+            Number::float(0.3),
+            Number::float(-1.5e-200),
+        ];
+        for round in 0..20 {
+            let a = random_expr(&mut seed, 5 + round * 3, round % 2 == 0);
+            for c in &constants {
+                let k = Expr::constant(c.clone());
+                assert_eq!(a.mul_expr(&k), a.mul_general(&k), "round {round}, {c:?}");
+                assert_eq!(k.mul_expr(&a), k.mul_general(&a), "round {round}, {c:?}");
+            }
+            let tiny = random_expr(&mut seed, 1, true).scale(&Number::float(1e-200));
+            if tiny.as_single_constant().is_some() {
+                assert_eq!(a.mul_expr(&tiny), a.mul_general(&tiny), "round {round}");
+            }
+        }
+    }
+
+    /// The one-pass test of `a − b − c = 0` decides as the subtractions do, on random
+    /// expressions (exact and floating) and on differences that do cancel.
+    #[test]
+    fn the_difference_test_agrees_with_the_subtractions() {
+        let mut seed = 23;
+        let (mut zero, mut other) = (0, 0);
+        for round in 0..80 {
+            let float = round % 2 == 0;
+            let b = random_expr(&mut seed, 3 + round % 11, float);
+            let c = random_expr(&mut seed, 2 + round % 7, round % 3 == 0);
+            let a = match round % 4 {
+                0 => random_expr(&mut seed, 5, float),
+                1 => &c + &b,
+                2 => &(&b + &c) + &random_expr(&mut seed, 1, float),
+                _ => &b + &c,
+            };
+            let mut r = a.clone();
+            r -= &b;
+            r -= &c;
+            assert_eq!(
+                Expr::difference_is_zero(&a, &b, &c),
+                r.is_zero(),
+                "round {round}"
+            );
+            if r.is_zero() {
+                zero += 1;
+            } else {
+                other += 1;
+            }
+        }
+        assert!(zero >= 20 && other >= 20, "{zero} zero, {other} not");
     }
 
     #[test]
