@@ -190,6 +190,7 @@ fn start(cli: &Cli, streams: &mut Streams) -> Result<u8, Stop> {
         return Ok(2);
     }
     solve::symbolic::set_trig_form(cli.trig.into());
+    solve::report::set_printed(printed_notations(cli));
     // Only a run that writes files needs its inputs resolved (a stat of every file).
     let writes = cli.plot.is_some() || cli.csv.is_some();
     let inputs: Vec<PathBuf> = cli
@@ -219,6 +220,18 @@ fn start(cli: &Cli, streams: &mut Streams) -> Result<u8, Stop> {
         counts: [0; 5],
     };
     run_all(&ctx, &mut emitter, streams)
+}
+
+/// The notations of expressions the run prints: a table's text, LaTeX's LaTeX; JSON,
+/// HTML (its MathML falls back on the infix and the text) and `--check` (it compares
+/// the infix) all three.
+fn printed_notations(cli: &Cli) -> report::NotationSet {
+    match cli.format {
+        _ if cli.check => report::NotationSet::ALL,
+        Format::Table | Format::Markdown => report::NotationSet::TEXT,
+        Format::Latex => report::NotationSet::LATEX,
+        Format::Json | Format::Html => report::NotationSet::ALL,
+    }
 }
 
 /// Options that cannot go together, or with these files.

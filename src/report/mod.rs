@@ -17,9 +17,11 @@ pub mod notation;
 pub mod plot;
 pub mod table;
 
+pub use crate::symbolic::print::NotationSet;
 pub use factor::Factor;
 use schemars::JsonSchema;
 use serde::Serialize;
+use std::sync::atomic::{AtomicU8, Ordering};
 
 /// A solver's whole answer for one problem file.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -136,6 +138,28 @@ impl Expression {
                 latex: r.to_latex(),
             },
         }
+    }
+}
+
+/// The notations of the expressions this run prints, for the whole process ([`printed`]).
+static PRINTED: AtomicU8 = AtomicU8::new(0b111);
+
+/// Sets the notations the run prints (`--format table` the text, `latex` the LaTeX,
+/// JSON, HTML and `--check` all three), once before any solving. A report builder may
+/// then leave the other notations of its large expressions empty (the dynamic model's
+/// printer does); every notation is built unless set.
+pub fn set_printed(set: NotationSet) {
+    let bits = u8::from(set.text) | u8::from(set.infix) << 1 | u8::from(set.latex) << 2;
+    PRINTED.store(bits, Ordering::Relaxed);
+}
+
+/// The notations the run prints ([`set_printed`]; all three unless set).
+pub fn printed() -> NotationSet {
+    let bits = PRINTED.load(Ordering::Relaxed);
+    NotationSet {
+        text: bits & 1 != 0,
+        infix: bits & 2 != 0,
+        latex: bits & 4 != 0,
     }
 }
 

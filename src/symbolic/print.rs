@@ -79,6 +79,37 @@ pub struct Notations {
     pub terms: usize,
 }
 
+/// Which of the three notations a [`Notations`] is built with: a run prints one format
+/// (a table its text, LaTeX its LaTeX, JSON all three), and an unbuilt notation is left
+/// empty. A built notation is the same string whatever else is built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NotationSet {
+    pub text: bool,
+    pub infix: bool,
+    pub latex: bool,
+}
+
+impl NotationSet {
+    /// The three notations.
+    pub const ALL: NotationSet = NotationSet {
+        text: true,
+        infix: true,
+        latex: true,
+    };
+    /// The course text only (`--format table`, `markdown`).
+    pub const TEXT: NotationSet = NotationSet {
+        text: true,
+        infix: false,
+        latex: false,
+    };
+    /// LaTeX only (`--format latex`).
+    pub const LATEX: NotationSet = NotationSet {
+        text: false,
+        infix: false,
+        latex: true,
+    };
+}
+
 /// How [`to_notations`] prints the harmonics of an expression (`--trig`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum TrigForm {
@@ -126,25 +157,29 @@ pub fn to_notations_with(e: &Expr, opts: &TextOptions) -> Notations {
 /// [`to_text_with`], [`to_infix`] and [`to_latex`]; the product form prints the
 /// [`ProductForm`] of `e` (its infix parses back to `e` itself).
 pub fn to_notations_in(e: &Expr, opts: &TextOptions, form: TrigForm) -> Notations {
-    notations_by(e, opts, form, ProductForm::of)
+    notations_by(e, opts, form, NotationSet::ALL, ProductForm::of)
 }
 
-/// [`to_notations_in`] with the product forms converted by `forms`, which reuses the
-/// pieces that the expressions printed before share with `e` (the same notations).
-pub fn to_notations_using(
+/// [`to_notations_in`] building only the notations of `set` (the others empty), with the
+/// product forms converted by `forms`, which reuses the pieces that the expressions
+/// printed before share with `e` (the same notations).
+pub fn to_notations_only(
     e: &Expr,
     opts: &TextOptions,
     form: TrigForm,
+    set: NotationSet,
     forms: &mut ProductForms,
 ) -> Notations {
-    notations_by(e, opts, form, |e| forms.of(e))
+    notations_by(e, opts, form, set, |e| forms.of(e))
 }
 
-/// The notations of `e` in `form`, its product form (where printed) by `product_form`.
+/// The notations `set` of `e` in `form`, its product form (where printed) by
+/// `product_form`.
 fn notations_by(
     e: &Expr,
     opts: &TextOptions,
     form: TrigForm,
+    set: NotationSet,
     product_form: impl FnOnce(&Expr) -> ProductForm,
 ) -> Notations {
     let product = match form {
@@ -154,8 +189,8 @@ fn notations_by(
         TrigForm::Auto => Some(product_form(e)).filter(|p| p.len() < e.len()),
     };
     match &product {
-        Some(p) => View::of_product(p, true).notations(opts),
-        None => View::new(e, true).notations(opts),
+        Some(p) => View::of_product(p, set.latex).notations(opts, set),
+        None => View::new(e, set.latex).notations(opts, set),
     }
 }
 
@@ -367,15 +402,23 @@ impl<'a> View<'a> {
         }
     }
 
-    /// The three notations, sharing one grouping.
-    fn notations(&self, opts: &TextOptions) -> Notations {
+    /// The notations of `set` (the others empty), text and LaTeX sharing one grouping.
+    fn notations(&self, opts: &TextOptions, set: NotationSet) -> Notations {
         let mut text = String::new();
         let mut latex = String::new();
         let mut infix = String::new();
-        let groups = self.groups();
-        self.render_groups(&groups, &mut text, Notation::Text(opts.unicode_dots));
-        self.render_groups(&groups, &mut latex, Notation::Latex);
-        self.infix(&mut infix);
+        if set.text || set.latex {
+            let groups = self.groups();
+            if set.text {
+                self.render_groups(&groups, &mut text, Notation::Text(opts.unicode_dots));
+            }
+            if set.latex {
+                self.render_groups(&groups, &mut latex, Notation::Latex);
+            }
+        }
+        if set.infix {
+            self.infix(&mut infix);
+        }
         Notations {
             text,
             infix,

@@ -13,7 +13,7 @@ use crate::algorithms::lagrange::Model;
 use crate::algorithms::parametrization::Parametrization;
 use crate::model::exact::{self, SymChain};
 use crate::report::{Cell, Expression, Report, Section, Table, TermCounts, Value};
-use crate::symbolic::print::to_notations_using;
+use crate::symbolic::print::{to_notations_only, NotationSet};
 use crate::symbolic::product::ProductForms;
 use crate::symbolic::{trig_form, Expr, RatFun, TextOptions, TrigForm};
 use num_traits::Zero;
@@ -270,14 +270,27 @@ pub fn expression(e: &Expr) -> Expression {
 
 /// The printer of one report: the product forms of its entries share their pieces
 /// (the Christoffel symbols in S, c and τ; M in M q̈ and τ), converted once
-/// ([`ProductForms`]); the notations are those of [`Expression::of_expr`].
-#[derive(Default)]
-struct Printer(ProductForms);
+/// ([`ProductForms`]); the notations are those of [`Expression::of_expr`], built only
+/// where the run prints them ([`crate::report::printed`]; the others empty).
+struct Printer {
+    forms: ProductForms,
+    set: NotationSet,
+}
+
+impl Default for Printer {
+    fn default() -> Printer {
+        Printer {
+            forms: ProductForms::default(),
+            set: crate::report::printed(),
+        }
+    }
+}
 
 impl Printer {
-    /// The expression `e` in the three notations and the number of terms printed.
+    /// The expression `e` in the printed notations and the number of terms printed.
     fn counted(&mut self, e: &Expr) -> (Expression, usize) {
-        let n = to_notations_using(e, &TextOptions::default(), trig_form(), &mut self.0);
+        let opts = TextOptions::default();
+        let n = to_notations_only(e, &opts, trig_form(), self.set, &mut self.forms);
         let expression = Expression {
             text: n.text,
             infix: n.infix,
