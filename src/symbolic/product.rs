@@ -295,7 +295,11 @@ fn shape_hash(cut: &Cut) -> u64 {
     h.finish()
 }
 
-/// A small multiplicative hasher for [`shape_hash`] (the keys are short integer lists).
+/// [`FxHasher`] as the hasher of a map.
+type Fx = std::hash::BuildHasherDefault<FxHasher>;
+
+/// A small multiplicative hasher for [`shape_hash`] and the maps of frequencies (the
+/// keys are short integer lists).
 #[derive(Default)]
 struct FxHasher(u64);
 
@@ -399,7 +403,9 @@ fn velocity_pieces(e: &Expr) -> Vec<(Monomial, Cut<'_>)> {
     }
     let mut out: Vec<(Monomial, Cut)> = pieces.into_iter().collect();
     for (_, cut) in &mut out {
-        cut.sort_by(|a, b| (&a.0, a.1).cmp(&(&b.0, b.1)));
+        // The keys of one piece are distinct (v · rest is a key of e): an unstable sort
+        // gives the one order.
+        cut.sort_unstable_by(|a, b| (&a.0, a.1).cmp(&(&b.0, b.1)));
     }
     out
 }
@@ -410,7 +416,7 @@ fn velocity_pieces(e: &Expr) -> Vec<(Monomial, Cut<'_>)> {
 /// harmonics use (sorted).
 fn in_basis(e: &[(&Monomial, &Harmonic, &Number)], blocks: &[Vec<u16>]) -> (Terms, Vec<u16>) {
     let mut terms = Terms::new();
-    let mut coords: HashMap<&Freq, Vec<(u16, i64)>> = HashMap::new();
+    let mut coords: HashMap<&Freq, Vec<(u16, i64)>, Fx> = HashMap::default();
     for (_, h, _) in e {
         if let Some(k) = h.freq() {
             coords.entry(k).or_insert_with(|| coordinates(blocks, k));
@@ -853,6 +859,43 @@ mod tests {
         fn boundaries_decide_as_the_whole_weight(e in random_expr(), f in random_expr()) {
             let e = &(&e * &f) + &e;
             prop_assert_eq!(choose_blocks(&e), blocks_by_whole_weights(&e));
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(100))]
+
+        /// The notations built on demand (a subset, through a shared cache) are the
+        /// strings of the eager three, the others empty, in every trig form, exact and
+        /// in floating point.
+        #[test]
+        fn notations_on_demand_equal_the_eager_ones(
+            xs in prop::collection::vec(random_expr(), 3),
+        ) {
+            use crate::symbolic::print::{to_notations_only, NotationSet};
+            let sets = [
+                NotationSet::TEXT,
+                NotationSet::LATEX,
+                NotationSet::ALL,
+                NotationSet { text: false, infix: true, latex: false },
+            ];
+            let opts = TextOptions::default();
+            let mut all: Vec<Expr> = xs.clone();
+            all.extend(assembled(&xs));
+            for form in [TrigForm::Auto, TrigForm::Product, TrigForm::Harmonic] {
+                for set in sets {
+                    let mut forms = ProductForms::new();
+                    for e in &all {
+                        let eager = to_notations_in(e, &opts, form);
+                        let only = to_notations_only(e, &opts, form, set, &mut forms);
+                        let pick = |on: bool, s: &str| if on { s.to_string() } else { String::new() };
+                        prop_assert_eq!(&only.text, &pick(set.text, &eager.text));
+                        prop_assert_eq!(&only.infix, &pick(set.infix, &eager.infix));
+                        prop_assert_eq!(&only.latex, &pick(set.latex, &eager.latex));
+                        prop_assert_eq!(only.terms, eager.terms);
+                    }
+                }
+            }
         }
     }
 
