@@ -17,7 +17,7 @@
 
 use std::collections::{BTreeSet, HashMap};
 
-use super::compute::{self, Solution};
+use super::compute;
 use super::input::{self, Case, Profile, Space};
 use crate::algorithms::lagrange;
 use crate::algorithms::trajectory::Shape;
@@ -120,14 +120,21 @@ pub(super) fn first_point_with<'p>(
         .find_map(|p| run(Env::new(problem, &|n| p.get(n).copied().unwrap_or(1.0)).ok()?))
 }
 
-/// The env and the numeric T_min there, when the shape is bounded and feasible.
+/// The env and the numeric T_min there, when the shape is bounded and feasible (a
+/// point already run, by the parametric driver or here, looked up in
+/// [`compute::memo`]).
 fn at(env: Env<'_>) -> Option<(Env<'_>, f64)> {
     let input = input::read(&env).ok()?;
-    let t = match compute::run(&input).ok()? {
-        Solution::Shaped(s) => s.bounded.as_ref()?.b.t_min(),
-        _ => return None,
+    let key = compute::memo::key(&input);
+    let t = match compute::memo::lookup(&key) {
+        Some(t) => t,
+        None => {
+            let t = compute::memo::t_min(&compute::run(&input));
+            compute::memo::record(key, t);
+            t
+        }
     };
-    t.is_finite().then_some((env, t))
+    t.map(|t| (env, t))
 }
 
 /// σ″(0) of the shape, exactly, as numerator and denominator, for a fixed shape along

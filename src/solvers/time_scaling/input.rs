@@ -49,12 +49,14 @@ impl Space {
 }
 
 /// `[scaling]`: the duration T [s] (> 0) and its own bound, if any.
+#[derive(Debug)]
 pub struct ScalingInput {
     pub duration: f64,
     pub torque: Option<Vec<f64>>,
 }
 
 /// The case the file asks for, with the inputs only that case uses.
+#[derive(Debug)]
 pub enum Case {
     /// Start = goal: the robot rests.
     Rest,
@@ -73,7 +75,8 @@ pub enum Case {
     },
 }
 
-/// The typed input of the solver.
+/// The typed input of the solver (`Debug`: the key of [`super::compute::memo`]).
+#[derive(Debug)]
 pub struct Input {
     pub model: RobotModel,
     /// q(0), q(T) [rad | m].

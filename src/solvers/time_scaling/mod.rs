@@ -47,7 +47,12 @@ pub use input::DEFAULT_SAMPLES;
 /// built.
 pub fn solve(env: &Env) -> anyhow::Result<Report> {
     let input = input::read(env)?;
-    let solution = compute::run(&input).map_err(|e| unsolvable(e.to_string(), e.hint()))?;
+    let solution = compute::run(&input);
+    if env.problem.symbols.iter().any(|s| s.value.is_none()) {
+        // A parametric run: the closed-form section may ask for this point again.
+        compute::memo::record(compute::memo::key(&input), compute::memo::t_min(&solution));
+    }
+    let solution = solution.map_err(|e| unsolvable(e.to_string(), e.hint()))?;
     let report = report::build(&input, &solution);
     ensure_finite(first_non_finite(&report))?;
     Ok(report)

@@ -3,6 +3,7 @@
 //! minimum-time line.
 
 pub mod line;
+pub mod memo;
 pub mod motion;
 
 use super::error::TimingError;
