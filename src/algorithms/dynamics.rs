@@ -11,7 +11,7 @@
 //! [`ChainState`] and serve as independent cross-checks.
 
 use crate::algorithms::kinematics::{body_motions, jacobian_at, ChainState};
-use crate::model::{skew, JointKind, RobotModel};
+use crate::model::{skew, Body, JointKind, RobotModel};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use std::fmt;
 
@@ -57,6 +57,9 @@ struct Link {
     mass: f64,
     h: Vector3<f64>,
     inertia: Matrix3<f64>,
+    /// The body's own (mass, h, rotational inertia about the body origin): where the
+    /// composite values start (constant).
+    own: (f64, Vector3<f64>, Matrix3<f64>),
 }
 
 /// Preallocated scratch for [`rnea_in`] and [`mass_matrix_in`]; build once per model
@@ -67,16 +70,20 @@ pub struct Workspace {
     /// The q the transforms of `links` were last set for (bit for bit; empty: none), so
     /// that the parts M q̈, c and g at one q cost one set of transforms, not three.
     at: Vec<u64>,
+    /// Whether the model's constant numbers the Newton–Euler passes read (axes, offsets,
+    /// joint origins, masses, centres of mass, inertias) are all finite.
+    finite: bool,
 }
 
 impl Workspace {
     /// Scratch sized for `model` (one entry per joint), with the constant joint data
     /// (axis `z = post_iᵀ axis_i`, offset `r = post_iᵀ p_post`) precomputed.
     pub fn new(model: &RobotModel) -> Self {
-        let links = model
+        let links: Vec<Link> = model
             .joints
             .iter()
-            .map(|j| Link {
+            .zip(&model.bodies)
+            .map(|(j, body)| Link {
                 z: j.post.r.transpose() * j.axis,
                 r: j.post.r.transpose() * j.post.p,
                 rot: Matrix3::identity(),
@@ -86,12 +93,30 @@ impl Workspace {
                 mass: 0.0,
                 h: Vector3::zeros(),
                 inertia: Matrix3::zeros(),
+                own: own_inertia(body),
             })
             .collect();
+        let v = |v: &Vector3<f64>| v.iter().all(|x| x.is_finite());
+        let finite = model.joints.iter().all(|j| v(&j.pre.p))
+            && links.iter().all(|l: &Link| v(&l.z) && v(&l.r))
+            && model.bodies.iter().all(|b| {
+                b.mass.is_finite() && v(&b.com) && b.inertia.iter().all(|x| x.is_finite())
+            });
         Workspace {
             links,
             at: Vec::new(),
+            finite,
         }
+    }
+
+    /// Whether every number the Newton–Euler passes read at the current transforms is
+    /// finite (so that a product with a zero is a zero).
+    fn transforms_finite(&self) -> bool {
+        self.finite
+            && self
+                .links
+                .iter()
+                .all(|l| l.rot.iter().all(|x| x.is_finite()) && l.pos.iter().all(|x| x.is_finite()))
     }
 
     /// Relative transforms `(R_i, p_i) = pre_i · motion_i(q_i) · post_i` for all links:
@@ -121,6 +146,16 @@ impl Workspace {
             link.pos = joint.pre.r * pm + joint.pre.p;
         }
     }
+}
+
+/// A body's mass m, first moment `h = m c` and rotational inertia about the body origin
+/// `Ī = I_c + m (|c|² 1 − c cᵀ)` (Steiner), body coordinates: the start of the
+/// composite-rigid-body recursion.
+fn own_inertia(body: &Body) -> (f64, Vector3<f64>, Matrix3<f64>) {
+    let c = body.com;
+    let inertia =
+        body.inertia + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * body.mass;
+    (body.mass, c * body.mass, inertia)
 }
 
 /// Rodrigues' formula written out entry by entry, `R = c 1 + s [a]× + (1 − c) a aᵀ`
@@ -227,6 +262,15 @@ pub fn rnea_at(
         link.f = f;
         link.n = body.inertia * dw + w.cross(&(body.inertia * w)) + c.cross(&f);
     }
+    backward(model, ws, tau);
+}
+
+/// The backward pass of Newton–Euler over the body wrenches `(F_i, N_i)` the forward pass
+/// left in `ws`: `f_i = F_i + R_{i+1} f_{i+1}`,
+/// `n_i = N_i + R_{i+1} n_{i+1} + p_{i+1} × R_{i+1} f_{i+1}`, `τ_i` their projection.
+#[inline]
+fn backward(model: &RobotModel, ws: &Workspace, tau: &mut [f64]) {
+    let n = model.dof();
     let (mut f, mut m) = (Vector3::zeros(), Vector3::zeros());
     for i in (0..n).rev() {
         let link = &ws.links[i];
@@ -241,6 +285,85 @@ pub fn rnea_at(
         }
         tau[i] = project(model.joints[i].kind, link, &m, &f);
     }
+}
+
+/// Whether every entry of τ is finite and not zero: where [`inertial_at`] and
+/// [`gravity_at`] are known to equal [`rnea_at`] bit for bit.
+fn all_nonzero_finite(tau: &[f64]) -> bool {
+    tau.iter().all(|t| t.is_finite() && *t != 0.0)
+}
+
+/// `M(q) q̈` at the q of the last [`Workspace::set_transforms`]: [`rnea_at`] with q̇ = 0
+/// and no gravity, the terms of ω (identically zero) left out. Every other operation is
+/// rnea_at's, in its order; a left-out term is a product with a zero of finite factors
+/// (±0), and adding ±0 or multiplying by a zero changes a result only in the sign of a
+/// zero (+, −, × only, no division). So where the numbers read are finite and the
+/// returned τ has no zero and no non-finite entry it is rnea_at's, bit for bit, and the
+/// function returns true; else it returns false and `tau` is unspecified (the caller
+/// runs [`rnea_at`]).
+pub fn inertial_at(model: &RobotModel, ws: &mut Workspace, qdd: &[f64], tau: &mut [f64]) -> bool {
+    let n = model.dof();
+    assert!(
+        qdd.len() == n && tau.len() == n && ws.links.len() == n,
+        "rnea: q̈, τ and the workspace must all have {n} entries"
+    );
+    if !ws.transforms_finite() {
+        return false;
+    }
+    let (mut dw, mut a) = (Vector3::zeros(), Vector3::zeros());
+    for i in 0..n {
+        let (joint, body, link) = (&model.joints[i], &model.bodies[i], &mut ws.links[i]);
+        let rt = link.rot.transpose();
+        let z = link.z;
+        match joint.kind {
+            JointKind::Revolute => {
+                let a_o = a + dw.cross(&joint.pre.p);
+                dw = rt * dw + z * qdd[i];
+                a = rt * a_o + dw.cross(&link.r);
+            }
+            JointKind::Prismatic => {
+                let a_p = a + dw.cross(&link.pos);
+                dw = rt * dw;
+                a = rt * a_p + z * qdd[i];
+            }
+        }
+        let c = body.com;
+        let f = (a + dw.cross(&c)) * body.mass;
+        link.f = f;
+        link.n = body.inertia * dw + c.cross(&f);
+    }
+    backward(model, ws, tau);
+    all_nonzero_finite(tau)
+}
+
+/// `g(q)` for the gravitational acceleration `gravity` [m/s², base frame] at the q of the
+/// last [`Workspace::set_transforms`]: [`rnea_at`] with q̇ = q̈ = 0, the terms of ω and ω̇
+/// (identically zero) left out; true, and rnea_at's τ bit for bit, under the terms of
+/// [`inertial_at`].
+pub fn gravity_at(
+    model: &RobotModel,
+    ws: &mut Workspace,
+    gravity: &Vector3<f64>,
+    tau: &mut [f64],
+) -> bool {
+    let n = model.dof();
+    assert!(
+        tau.len() == n && ws.links.len() == n,
+        "rnea: τ and the workspace must have {n} entries"
+    );
+    if !ws.transforms_finite() {
+        return false;
+    }
+    let mut a = -gravity;
+    for i in 0..n {
+        let (body, link) = (&model.bodies[i], &mut ws.links[i]);
+        a = link.rot.transpose() * a;
+        let f = a * body.mass;
+        link.f = f;
+        link.n = body.com.cross(&f);
+    }
+    backward(model, ws, tau);
+    all_nonzero_finite(tau)
 }
 
 /// Inverse dynamics `τ = M(q) q̈ + c(q, q̇) + g(q)` (n-vector) with the model's gravity,
@@ -312,12 +435,8 @@ pub fn mass_matrix_at(model: &RobotModel, ws: &mut Workspace, m: &mut DMatrix<f6
         m.nrows() == n && m.ncols() == n && ws.links.len() == n,
         "mass_matrix: M and the workspace must have {n} entries"
     );
-    for (link, body) in ws.links.iter_mut().zip(&model.bodies) {
-        let c = body.com;
-        link.mass = body.mass;
-        link.h = c * body.mass;
-        link.inertia =
-            body.inertia + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * body.mass;
+    for link in ws.links.iter_mut() {
+        (link.mass, link.h, link.inertia) = link.own;
     }
     for i in (1..n).rev() {
         let (parents, rest) = ws.links.split_at_mut(i);
@@ -649,5 +768,147 @@ mod tests {
             mass_matrix_in(&model, &mut ws, &q, &mut mm);
             assert_eq!(mm, mass_matrix(&model, &qv));
         }
+    }
+    /// A number in (−scale, scale), exactly zero one time in five, from `next`.
+    fn sometimes_zero(next: &mut dyn FnMut() -> f64, scale: f64) -> f64 {
+        match (next() * 5.0) as u32 {
+            0 => 0.0,
+            _ => scale * (2.0 * next() - 1.0),
+        }
+    }
+
+    /// A random robot of 1–6 joints (planar or DH, R or P, some data exactly zero so
+    /// that parts vanish) from the generator `next` (uniform in [0, 1)).
+    fn random_robot(next: &mut dyn FnMut() -> f64) -> RobotModel {
+        use crate::model::build::{dh, DhConvention, DhLink};
+        let n = 1 + (next() * 6.0) as usize;
+        let kind = |u: f64| match u < 0.3 {
+            true => JointKind::Prismatic,
+            false => JointKind::Revolute,
+        };
+        let gz = sometimes_zero(next, 10.0);
+        let g = [0.0, -9.81];
+        if next() < 0.5 {
+            let links: Vec<PlanarLink> = (0..n)
+                .map(|_| PlanarLink {
+                    kind: kind(next()),
+                    length: sometimes_zero(next, 2.0),
+                    angle: sometimes_zero(next, 3.0),
+                    mass: sometimes_zero(next, 5.0).abs(),
+                    com: Vector2::new(sometimes_zero(next, 1.0), sometimes_zero(next, 1.0)),
+                    inertia: sometimes_zero(next, 1.0).abs(),
+                })
+                .collect();
+            return planar(&links, Vector2::new(gz, g[n % 2]));
+        }
+        let links: Vec<DhLink> = (0..n)
+            .map(|_| {
+                let mut v = || sometimes_zero(next, 1.0);
+                let com = Vector3::new(v(), v(), v());
+                let d = Vector3::new(v().abs(), v().abs(), v().abs());
+                DhLink {
+                    kind: kind(next()),
+                    a: sometimes_zero(next, 1.0),
+                    alpha: [0.0, std::f64::consts::FRAC_PI_2, 3.0 * next()]
+                        [(next() * 3.0) as usize],
+                    d: sometimes_zero(next, 1.0),
+                    theta: sometimes_zero(next, 3.0),
+                    mass: sometimes_zero(next, 5.0).abs(),
+                    com,
+                    inertia: Matrix3::from_diagonal(&d),
+                }
+            })
+            .collect();
+        let conv = [DhConvention::Standard, DhConvention::Modified][n % 2];
+        dh(
+            &links,
+            conv,
+            Vector3::new(0.0, gz, g[n % 2]),
+            Vector3::zeros(),
+        )
+    }
+
+    /// The shortcuts give rnea_at's τ bit for bit wherever they claim to (and decline
+    /// where a part has a zero), on 3 000 random robots and states; q̈ with exact zeros
+    /// and zero gravity among them.
+    #[test]
+    fn the_shortcuts_give_the_general_pass_bit_for_bit() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut hits, mut declined) = ([0; 2], [0; 2]);
+        for _ in 0..3000 {
+            let model = random_robot(&mut next);
+            let n = model.dof();
+            let mut ws = Workspace::new(&model);
+            let zero = vec![0.0; n];
+            let q: Vec<f64> = (0..n).map(|_| 6.0 * next() - 3.0).collect();
+            let qdd: Vec<f64> = (0..n)
+                .map(|_| {
+                    if next() < 0.1 {
+                        0.0
+                    } else {
+                        4.0 * next() - 2.0
+                    }
+                })
+                .collect();
+            ws.set_transforms(&model, &q);
+            let (mut fast, mut general) = (vec![0.0; n], vec![0.0; n]);
+            rnea_at(
+                &model,
+                &mut ws,
+                &zero,
+                &qdd,
+                &Vector3::zeros(),
+                &mut general,
+            );
+            if inertial_at(&model, &mut ws, &qdd, &mut fast) {
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&fast), bits(&general), "M q̈ of {model:?} at {q:?}");
+                hits[0] += 1;
+            } else {
+                assert!(general.iter().any(|t| *t == 0.0), "declined {general:?}");
+                declined[0] += 1;
+            }
+            let g = model.gravity;
+            rnea_at(&model, &mut ws, &zero, &zero, &g, &mut general);
+            if gravity_at(&model, &mut ws, &g, &mut fast) {
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&fast), bits(&general), "g of {model:?} at {q:?}");
+                hits[1] += 1;
+            } else {
+                assert!(general.iter().any(|t| *t == 0.0), "declined {general:?}");
+                declined[1] += 1;
+            }
+        }
+        // Not vacuous: most states take the shortcut, and zero parts decline it.
+        assert!(hits.iter().all(|h| *h > 1000), "{hits:?}");
+        assert!(declined.iter().all(|d| *d > 100), "{declined:?}");
+    }
+
+    /// A shortcut declines transforms that are not finite (a product with a zero is then
+    /// not a zero).
+    #[test]
+    fn the_shortcuts_decline_non_finite_transforms() {
+        let model = planar(
+            &[PlanarLink {
+                kind: JointKind::Revolute,
+                length: 1.0,
+                angle: 0.0,
+                mass: 1.0,
+                com: Vector2::new(0.5, 0.0),
+                inertia: 0.1,
+            }],
+            Vector2::new(0.0, -9.81),
+        );
+        let mut ws = Workspace::new(&model);
+        ws.set_transforms(&model, &[f64::INFINITY]);
+        let mut tau = [0.0];
+        assert!(!inertial_at(&model, &mut ws, &[1.0], &mut tau));
+        assert!(!gravity_at(&model, &mut ws, &model.gravity, &mut tau));
     }
 }

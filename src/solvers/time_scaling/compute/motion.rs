@@ -90,6 +90,33 @@ pub struct Sampler<'m> {
     pub geometry: Geometry,
     /// n zeros: the q̇ or q̈ of the RNEA passes that leave it out.
     zeros: Vec<f64>,
+    /// The shortcuts of the passes M(q) q″ and g(q) ([`dynamics::inertial_at`],
+    /// [`dynamics::gravity_at`]).
+    inertial: Shortcut,
+    gravity: Shortcut,
+}
+
+/// A pass's shortcut, tried until it has missed [`Shortcut::MISSES`] times (a part that
+/// is identically zero, a joint off gravity, a coasting phase): it gives the general
+/// pass's numbers or none, so whether it is tried changes no number, only the time.
+#[derive(Debug, Clone, Copy, Default)]
+struct Shortcut {
+    misses: u32,
+}
+
+impl Shortcut {
+    const MISSES: u32 = 8;
+
+    /// Whether `fast` ran and gave the numbers (it runs while it has missed fewer than
+    /// [`Shortcut::MISSES`] times); where not, the caller runs the general pass.
+    fn served(&mut self, fast: impl FnOnce() -> bool) -> bool {
+        if self.misses >= Self::MISSES {
+            return false;
+        }
+        let hit = fast();
+        self.misses += u32::from(!hit);
+        hit
+    }
 }
 
 impl GridSample {
@@ -153,20 +180,34 @@ impl Sampler<'_> {
         Some(())
     }
 
-    /// M(q) q″, c(q, q′) (when `need` is all) and g(q) of a sample whose q, q′, q″ are set.
+    /// M(q) q″, c(q, q′) (when `need` is all) and g(q) of a sample whose q, q′, q″ are set:
+    /// three Newton–Euler passes over one set of transforms, the first and the last by
+    /// their shortcuts where those give the general pass's numbers.
     fn parts(&mut self, need: Need, s: &mut GridSample) {
         let (model, z, zero_g) = (self.model, &self.zeros, Vector3::zeros());
-        let (q, qp, qpp) = (s.q.as_slice(), s.qp.as_slice(), s.qpp.as_slice());
+        let (qp, qpp) = (s.qp.as_slice(), s.qpp.as_slice());
+        let ws = &mut self.ws;
+        ws.set_transforms(model, s.q.as_slice());
         if need == Need::All {
-            let ws = &mut self.ws;
-            dynamics::rnea_in(model, ws, q, z, qpp, &zero_g, s.inertial.as_mut_slice());
-            dynamics::rnea_in(model, ws, q, qp, z, &zero_g, s.velocity.as_mut_slice());
+            let tau = s.inertial.as_mut_slice();
+            if !self
+                .inertial
+                .served(|| dynamics::inertial_at(model, ws, qpp, tau))
+            {
+                dynamics::rnea_at(model, ws, z, qpp, &zero_g, tau);
+            }
+            dynamics::rnea_at(model, ws, qp, z, &zero_g, s.velocity.as_mut_slice());
         } else {
             s.inertial.fill(0.0);
             s.velocity.fill(0.0);
         }
-        let g = &model.gravity;
-        dynamics::rnea_in(model, &mut self.ws, q, z, z, g, s.gravity.as_mut_slice());
+        let (g, tau) = (&model.gravity, s.gravity.as_mut_slice());
+        if !self
+            .gravity
+            .served(|| dynamics::gravity_at(model, ws, g, tau))
+        {
+            dynamics::rnea_at(model, ws, z, z, g, tau);
+        }
     }
 }
 
@@ -481,6 +522,8 @@ impl<'m> Motion<'m> {
             shape,
             geometry,
             zeros: vec![0.0; model.dof()],
+            inertial: Shortcut::default(),
+            gravity: Shortcut::default(),
         };
         let per_piece = |(a, b): (f64, f64)| ((samples as f64 * (b - a)).ceil() as usize).max(8);
         let pieces = shape.pieces();
