@@ -311,20 +311,20 @@ pub fn inertial_at(model: &RobotModel, ws: &mut Workspace, qdd: &[f64], tau: &mu
         return false;
     }
     let (mut dw, mut a) = (Vector3::zeros(), Vector3::zeros());
-    for i in 0..n {
-        let (joint, body, link) = (&model.joints[i], &model.bodies[i], &mut ws.links[i]);
+    let parts = model.joints.iter().zip(&model.bodies).zip(qdd);
+    for (((joint, body), &qdd_i), link) in parts.zip(ws.links.iter_mut()) {
         let rt = link.rot.transpose();
         let z = link.z;
         match joint.kind {
             JointKind::Revolute => {
                 let a_o = a + dw.cross(&joint.pre.p);
-                dw = rt * dw + z * qdd[i];
+                dw = rt * dw + z * qdd_i;
                 a = rt * a_o + dw.cross(&link.r);
             }
             JointKind::Prismatic => {
                 let a_p = a + dw.cross(&link.pos);
                 dw = rt * dw;
-                a = rt * a_p + z * qdd[i];
+                a = rt * a_p + z * qdd_i;
             }
         }
         let c = body.com;
@@ -355,8 +355,7 @@ pub fn gravity_at(
         return false;
     }
     let mut a = -gravity;
-    for i in 0..n {
-        let (body, link) = (&model.bodies[i], &mut ws.links[i]);
+    for (body, link) in model.bodies.iter().zip(ws.links.iter_mut()) {
         a = link.rot.transpose() * a;
         let f = a * body.mass;
         link.f = f;
@@ -871,7 +870,7 @@ mod tests {
                 assert_eq!(bits(&fast), bits(&general), "M q̈ of {model:?} at {q:?}");
                 hits[0] += 1;
             } else {
-                assert!(general.iter().any(|t| *t == 0.0), "declined {general:?}");
+                assert!(general.contains(&0.0), "declined {general:?}");
                 declined[0] += 1;
             }
             let g = model.gravity;
@@ -881,7 +880,7 @@ mod tests {
                 assert_eq!(bits(&fast), bits(&general), "g of {model:?} at {q:?}");
                 hits[1] += 1;
             } else {
-                assert!(general.iter().any(|t| *t == 0.0), "declined {general:?}");
+                assert!(general.contains(&0.0), "declined {general:?}");
                 declined[1] += 1;
             }
         }
