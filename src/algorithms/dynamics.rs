@@ -827,6 +827,26 @@ mod tests {
         )
     }
 
+    /// Shortcut `k`'s verdict: where it claims τ, rnea_at's bits; where it declines, a
+    /// zero entry of rnea_at's τ (the random data are finite).
+    fn tally(
+        k: usize,
+        hit: bool,
+        fast: &[f64],
+        general: &[f64],
+        hits: &mut [u32; 2],
+        declined: &mut [u32; 2],
+    ) {
+        if hit {
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(fast), bits(general), "shortcut {k}");
+            hits[k] += 1;
+        } else {
+            assert!(general.contains(&0.0), "shortcut {k} declined {general:?}");
+            declined[k] += 1;
+        }
+    }
+
     /// The shortcuts give rnea_at's τ bit for bit wherever they claim to (and decline
     /// where a part has a zero), on 3 000 random robots and states; q̈ with exact zeros
     /// and zero gravity among them.
@@ -839,7 +859,7 @@ mod tests {
             state ^= state << 17;
             (state >> 11) as f64 / (1u64 << 53) as f64
         };
-        let (mut hits, mut declined) = ([0; 2], [0; 2]);
+        let (mut hits, mut declined) = ([0u32; 2], [0u32; 2]);
         for _ in 0..3000 {
             let model = random_robot(&mut next);
             let n = model.dof();
@@ -865,24 +885,12 @@ mod tests {
                 &Vector3::zeros(),
                 &mut general,
             );
-            if inertial_at(&model, &mut ws, &qdd, &mut fast) {
-                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(&fast), bits(&general), "M q̈ of {model:?} at {q:?}");
-                hits[0] += 1;
-            } else {
-                assert!(general.contains(&0.0), "declined {general:?}");
-                declined[0] += 1;
-            }
+            let hit = inertial_at(&model, &mut ws, &qdd, &mut fast);
+            tally(0, hit, &fast, &general, &mut hits, &mut declined);
             let g = model.gravity;
             rnea_at(&model, &mut ws, &zero, &zero, &g, &mut general);
-            if gravity_at(&model, &mut ws, &g, &mut fast) {
-                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(&fast), bits(&general), "g of {model:?} at {q:?}");
-                hits[1] += 1;
-            } else {
-                assert!(general.contains(&0.0), "declined {general:?}");
-                declined[1] += 1;
-            }
+            let hit = gravity_at(&model, &mut ws, &g, &mut fast);
+            tally(1, hit, &fast, &general, &mut hits, &mut declined);
         }
         // Not vacuous: most states take the shortcut, and zero parts decline it.
         assert!(hits.iter().all(|h| *h > 1000), "{hits:?}");
