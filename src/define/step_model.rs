@@ -3,8 +3,6 @@
 //! the numeric model (CRBA for M, Newton–Euler for c and g, forward kinematics for the
 //! rest; J̇ from the body velocities, never by differences).
 
-use std::rc::Rc;
-
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::robot::Fast;
@@ -99,8 +97,10 @@ impl StepRegressor {
 pub struct StepModel<'a> {
     model: Option<&'a RobotModel>,
     slots: &'a [BuiltinSlot],
-    /// The slots' values at this state, shared with the evaluator without a copy.
-    values: Vec<Option<Rc<DMatrix<f64>>>>,
+    /// The slots' values, kept from state to state (M, c and g are refilled in place).
+    values: Vec<DMatrix<f64>>,
+    /// Whether each slot's value is the one at this state.
+    fresh: Vec<bool>,
     ws: Option<Workspace>,
     /// Forward kinematics at the current q, shared by `p`, `J`, `Jdot`, `J_point` and
     /// `p_point` (computed on the first of them at each state).
@@ -117,7 +117,8 @@ impl<'a> StepModel<'a> {
         StepModel {
             model: Some(model),
             slots,
-            values: vec![None; slots.len()],
+            values: vec![DMatrix::zeros(0, 0); slots.len()],
+            fresh: vec![false; slots.len()],
             ws: Some(Workspace::new(model)),
             chain: None,
             chain_current: false,
@@ -132,6 +133,7 @@ impl<'a> StepModel<'a> {
             model: None,
             slots: &[],
             values: Vec::new(),
+            fresh: Vec::new(),
             ws: None,
             chain: None,
             chain_current: false,
@@ -142,21 +144,58 @@ impl<'a> StepModel<'a> {
 
     /// Forgets the values of the previous state.
     pub fn clear(&mut self) {
-        self.values.iter_mut().for_each(|v| *v = None);
+        self.fresh.iter_mut().for_each(|v| *v = false);
         self.chain_current = false;
     }
 
     /// BuiltinSlot `i` at (q, q̇), computed on first use at this state.
-    pub fn value(&mut self, i: usize, q: &[f64], qd: &[f64]) -> Result<&Rc<DMatrix<f64>>, String> {
-        if self.values[i].is_none() {
+    pub fn value(&mut self, i: usize, q: &[f64], qd: &[f64]) -> Result<&DMatrix<f64>, String> {
+        if !self.fresh[i] {
             let slots = self.slots;
-            let m = self.compute(&slots[i], q, qd)?;
-            if m.iter().any(|x| !x.is_finite()) {
+            let mut m = std::mem::replace(&mut self.values[i], DMatrix::zeros(0, 0));
+            let done = self.compute_in_place(&slots[i], q, qd, &mut m);
+            if !done {
+                m = self.compute(&slots[i], q, qd)?;
+            }
+            let finite = m.iter().all(|x| x.is_finite());
+            self.values[i] = m;
+            if !finite {
                 return Err("a value that is not a finite number".into());
             }
-            self.values[i] = Some(Rc::new(m));
+            self.fresh[i] = true;
         }
-        Ok(self.values[i].as_ref().expect("just set"))
+        Ok(&self.values[i])
+    }
+
+    /// M, c or g into the slot's own buffer `m` (already of their shape after the first
+    /// state: no allocation), by the routines [`StepModel::compute`] runs; false for
+    /// the other slots.
+    fn compute_in_place(
+        &mut self,
+        s: &BuiltinSlot,
+        q: &[f64],
+        qd: &[f64],
+        m: &mut DMatrix<f64>,
+    ) -> bool {
+        let (Some(model), BuiltinSlot::Named(name)) = (self.model, s) else {
+            return false;
+        };
+        let n = model.dof();
+        let ws = self.ws.as_mut().expect("a workspace with the model");
+        match name.as_str() {
+            "M" if m.shape() == (n, n) => dynamics::mass_matrix_in(model, ws, q, m),
+            "c" | "g" if m.shape() == (n, 1) => {
+                let zero = &self.zero;
+                let v = m.as_mut_slice();
+                if name == "g" {
+                    dynamics::rnea_in(model, ws, q, zero, zero, &model.gravity, v);
+                } else {
+                    dynamics::rnea_in(model, ws, q, qd, zero, &Vector3::zeros(), v);
+                }
+            }
+            _ => return false,
+        }
+        true
     }
 
     /// `M(q) x + c(q, q̇) + g(q)` by one Newton–Euler pass with q̈ = x.

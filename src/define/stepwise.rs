@@ -809,7 +809,7 @@ impl State<'_> {
             Op::Qd(i) => V::S(self.qd[*i]),
             Op::QVec => col(&self.q),
             Op::QdVec => col(&self.qd),
-            Op::BuiltinSlot(s, pos, _) => V::Shared(
+            Op::BuiltinSlot(s, pos, _) => V::M(
                 self.model
                     .value(*s, &self.q, &self.qd)
                     .map_err(|m| Fail::new(*pos, m))?
@@ -1399,6 +1399,36 @@ mod tests {
             }
         }
         values
+    }
+
+    #[test]
+    fn repeated_subexpressions_are_computed_once_with_the_same_bits() {
+        // cos(th), sin(th), R' and R'*e recur across definitions (as in a law written in
+        // a rotating frame): each is computed once per state, and every definition has
+        // the tree interpreter's bits, whichever definition is asked first.
+        let p = compile(&[
+            ("th", "pi/2 + 2*t"),
+            ("pd", "[cos(th); sin(th); cos(th)*sin(th)]"),
+            ("pd_dot", "[-sin(th); cos(th); q1]"),
+            ("Rt", "[cos(th), -sin(th), 0; sin(th), cos(th), 0; 0, 0, 1]"),
+            ("e", "Rt'*(pd - q)"),
+            ("edot", "Rt'*(pd_dot - J'*p) + Rt'*e"),
+            (
+                "tau",
+                "M*(Rt*edot - Rt'*e) + c + g + Rt'*e + [cos(th); -sin(th); 1]",
+            ),
+        ]);
+        let flat = p.flat.as_ref().expect("flattened");
+        let shared = flat.shared_count(p.entries.len());
+        assert!(shared >= 5, "{shared} shared instructions");
+        let m = arm();
+        let mut law = Laws {
+            seed: 0x1234_5678_9ABC_DEF1,
+            defs: Vec::new(),
+        };
+        for _ in 0..20 {
+            assert!(both_engines(&p, &m, &mut law) > 0);
+        }
     }
 
     #[test]

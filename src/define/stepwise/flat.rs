@@ -123,6 +123,34 @@ struct Builder<'p> {
     defs: Vec<FlatDef>,
     tableau: usize,
     pivot: usize,
+    /// Every infallible instruction emitted so far, by what it computes, with where it
+    /// is (common subexpressions: see [`Builder::emit`]).
+    seen: Vec<(Key, Place, Slot)>,
+    /// Instructions computed by more than one definition, each moved to a definition of
+    /// its own (index `prog.entries.len() + k`), run at most once per state.
+    shared: Vec<FlatDef>,
+}
+
+/// What an infallible instruction computes: its operation and operand slots (an
+/// instruction that cannot fail, so computing it once gives every reader the same bits
+/// and no error moves).
+#[derive(Clone, Debug, PartialEq)]
+enum Key {
+    Neg(Slot),
+    Transpose(Slot),
+    /// `+`, `-` or `*`.
+    Bin(BinOp, Slot, Slot),
+    Literal(Vec<(Slot, usize, usize)>, (usize, usize)),
+    /// sin, cos, exp, atan or abs of a number.
+    Scalar(Func, Slot),
+}
+
+/// Where an instruction of [`Builder::seen`] is: in a definition's code (definition,
+/// position), or moved to a shared definition.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Place {
+    Inline(usize, usize),
+    Shared(usize),
 }
 
 impl Flat {
@@ -136,6 +164,8 @@ impl Flat {
             defs: Vec::new(),
             tableau: 0,
             pivot: 0,
+            seen: Vec::new(),
+            shared: Vec::new(),
         };
         for e in &prog.entries {
             let mut code = Vec::new();
@@ -151,6 +181,7 @@ impl Flat {
             }
             b.defs.push(FlatDef { code, value });
         }
+        b.defs.append(&mut b.shared);
         Some(Flat {
             defs: b.defs,
             init: b.init,
@@ -158,6 +189,13 @@ impl Flat {
             tableau: b.tableau,
             pivot: b.pivot,
         })
+    }
+
+    /// How many instructions are shared between definitions (`entries`: the
+    /// program's definitions, which come first).
+    #[cfg(test)]
+    pub(super) fn shared_count(&self, entries: usize) -> usize {
+        self.defs.len() - entries
     }
 
     /// A machine over `model` at no state yet.
@@ -239,9 +277,12 @@ impl Builder<'_> {
             Op::Regressor(v, w, pos) => self.regressor(v, w, *pos, code)?,
             Op::Neg(x) => {
                 let x = self.op(x, code)?;
-                let out = self.alloc(x.rows, x.cols);
-                code.push(Ins::Neg { x, out });
-                out
+                self.emit(
+                    Key::Neg(x),
+                    (x.rows, x.cols),
+                    |out| Ins::Neg { x, out },
+                    code,
+                )
             }
             Op::Transpose(x) => self.transpose(x, code)?,
             Op::Bin(b, l, r, pos) => self.binary(*b, l, r, *pos, code)?,
@@ -265,9 +306,9 @@ impl Builder<'_> {
         for (b, r0, c0) in blocks {
             slots.push((self.op(b, code)?, *r0, *c0));
         }
-        let out = self.alloc(nr, nc);
-        code.push(Ins::Literal { blocks: slots, out });
-        Some(out)
+        let key = Key::Literal(slots.clone(), (nr, nc));
+        let make = |out| Ins::Literal { blocks: slots, out };
+        Some(self.emit(key, (nr, nc), make, code))
     }
 
     fn regressor(&mut self, v: &Op, w: &Op, pos: usize, code: &mut Vec<Ins>) -> Option<Slot> {
@@ -295,9 +336,8 @@ impl Builder<'_> {
                 cols: x.rows,
             });
         }
-        let out = self.alloc(x.cols, x.rows);
-        code.push(Ins::Transpose { x, out });
-        Some(out)
+        let make = |out| Ins::Transpose { x, out };
+        Some(self.emit(Key::Transpose(x), (x.cols, x.rows), make, code))
     }
 
     /// `l op r` with the shape of its value (`None` for shapes the interpreter would
@@ -321,8 +361,12 @@ impl Builder<'_> {
             BinOp::Div | BinOp::Pow if r.len() == 1 => (l.rows, l.cols),
             _ => return None,
         };
+        let make = |out| Ins::Bin { op, l, r, pos, out };
+        if matches!(op, BinOp::Add | BinOp::Sub | BinOp::Mul) {
+            return Some(self.emit(Key::Bin(op, l, r), shape, make, code));
+        }
         let out = self.alloc(shape.0, shape.1);
-        code.push(Ins::Bin { op, l, r, pos, out });
+        code.push(make(out));
         Some(out)
     }
 
@@ -351,15 +395,70 @@ impl Builder<'_> {
             self.tableau = self.tableau.max(a.rows * width);
             self.pivot = self.pivot.max(width);
         }
-        let out = self.alloc(r, c);
-        code.push(Ins::Call {
+        let pure = matches!(
+            f,
+            Func::Sin | Func::Cos | Func::Exp | Func::Atan | Func::Abs
+        );
+        let scalar = match slots.as_slice() {
+            [x] if pure && x.len() == 1 && (r, c) == (1, 1) => Some(*x),
+            _ => None,
+        };
+        let make = |out| Ins::Call {
             f,
             args: slots,
             fro,
             pos,
             out,
-        });
+        };
+        if let Some(x) = scalar {
+            return Some(self.emit(Key::Scalar(f, x), (1, 1), make, code));
+        }
+        let out = self.alloc(r, c);
+        code.push(make(out));
         Some(out)
+    }
+
+    /// An infallible instruction computing `key` into a new slot of `shape` (`make`
+    /// builds it for its slot), emitted once: where an earlier one computes the same
+    /// operation on the same slots, that one moves to a shared definition, ensured at
+    /// both places (its operands are computed before either place, so they hold the
+    /// same values at both), and its slot is the value.
+    fn emit(
+        &mut self,
+        key: Key,
+        shape: (usize, usize),
+        make: impl FnOnce(Slot) -> Ins,
+        code: &mut Vec<Ins>,
+    ) -> Slot {
+        let base = self.prog.entries.len();
+        let Some(k) = self.seen.iter().position(|(s, ..)| *s == key) else {
+            let out = self.alloc(shape.0, shape.1);
+            let place = Place::Inline(self.defs.len(), code.len());
+            self.seen.push((key, place, out));
+            code.push(make(out));
+            return out;
+        };
+        let (_, place, out) = self.seen[k];
+        let h = match place {
+            Place::Shared(h) => h,
+            Place::Inline(d, at) => {
+                let h = self.shared.len();
+                let home = if d == self.defs.len() {
+                    &mut code[at]
+                } else {
+                    &mut self.defs[d].code[at]
+                };
+                let ins = std::mem::replace(home, Ins::Ensure(base + h));
+                self.shared.push(FlatDef {
+                    code: vec![ins],
+                    value: out,
+                });
+                self.seen[k].1 = Place::Shared(h);
+                h
+            }
+        };
+        code.push(Ins::Ensure(base + h));
+        out
     }
 }
 
@@ -546,11 +645,7 @@ impl Machine<'_> {
                 .for_each(|(o, (x, y))| *o = x - y),
             BinOp::Mul if a.len() == 1 => o.iter_mut().zip(b).for_each(|(o, y)| *o = y * a[0]),
             BinOp::Mul if b.len() == 1 => o.iter_mut().zip(a).for_each(|(o, x)| *o = x * b[0]),
-            BinOp::Mul => {
-                let av = DMatrixView::from_slice(a, l.rows, l.cols);
-                let bv = DMatrixView::from_slice(b, r.rows, r.cols);
-                av.mul_to(&bv, &mut DMatrixViewMut::from_slice(o, out.rows, out.cols));
-            }
+            BinOp::Mul => product(a, l, b, r, o),
             BinOp::Div if b[0] == 0.0 => return Err(Fail::new(pos, "division by zero")),
             BinOp::Div => o.iter_mut().zip(a).for_each(|(o, x)| *o = x / b[0]),
             BinOp::Pow => {
@@ -605,6 +700,32 @@ impl Machine<'_> {
             v => o.copy_from_slice(v.view().as_slice()),
         }
         Ok(())
+    }
+}
+
+/// `A B` into `o` (A `l`, B `r`, column-major): nalgebra's own product, operation for
+/// operation. Where some dimension of A or of the product is at most 5 (all the shapes
+/// of a robot's law), nalgebra's gemm runs column by column the gemv
+/// `y = (1·a_0) b_0j`, then `y = (1·a_k) b_kj + 1·y` for k = 1, 2, …; multiplying by 1
+/// is exact, so the loop below gives the same bits without the views and the stride
+/// bookkeeping. Larger products go through nalgebra (matrixmultiply, another order).
+fn product(a: &[f64], l: Slot, b: &[f64], r: Slot, o: &mut [f64]) {
+    let (m, k) = (l.rows, l.cols);
+    if m > 5 && k > 5 && r.cols > 5 || k == 0 {
+        let av = DMatrixView::from_slice(a, m, k);
+        let bv = DMatrixView::from_slice(b, r.rows, r.cols);
+        av.mul_to(&bv, &mut DMatrixViewMut::from_slice(o, m, r.cols));
+        return;
+    }
+    for (oj, bj) in o.chunks_exact_mut(m).zip(b.chunks_exact(k)) {
+        for (y, x) in oj.iter_mut().zip(&a[..m]) {
+            *y = x * bj[0];
+        }
+        for (ak, bk) in a.chunks_exact(m).zip(bj).skip(1) {
+            for (y, x) in oj.iter_mut().zip(ak) {
+                *y = x * bk + *y;
+            }
+        }
     }
 }
 
@@ -719,4 +840,40 @@ fn certainly_regular(a: &[f64], n: usize, tab: &[f64], width: usize, first: usiz
         }
     }
     r2 <= 0.25
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_small_product_is_bit_for_bit_nalgebras() {
+        // Every shape from 1×1·1×1 to 7×7·7×7 (the larger ones through nalgebra's
+        // matrixmultiply path), entries of mixed signs and magnitudes, zeros and −0.
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            match seed % 11 {
+                0 => 0.0,
+                1 => -0.0,
+                k => ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 10f64.powi(k as i32 - 6),
+            }
+        };
+        for m in 1..=7 {
+            for k in 1..=7 {
+                for n in 1..=7 {
+                    let a = DMatrix::from_fn(m, k, |_, _| next());
+                    let b = DMatrix::from_fn(k, n, |_, _| next());
+                    let want = &a * &b;
+                    let mut o = vec![f64::NAN; m * n];
+                    let slot = |rows, cols| Slot { off: 0, rows, cols };
+                    product(a.as_slice(), slot(m, k), b.as_slice(), slot(k, n), &mut o);
+                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&o), bits(want.as_slice()), "{m}×{k} · {k}×{n}");
+                }
+            }
+        }
+    }
 }
