@@ -193,7 +193,54 @@ impl<'a> StepModel<'a> {
                     dynamics::rnea_in(model, ws, q, qd, zero, &Vector3::zeros(), v);
                 }
             }
+            "p" | "J" | "Jdot" => return self.kinematics_in_place(model, name, q, qd, m),
             _ => return false,
+        }
+        true
+    }
+
+    /// `p`, `J` or `Jdot` into `m` when it has their shape (after the first state): the
+    /// values [`StepModel::compute`] gives, copied from the same routines without the
+    /// intermediate matrices.
+    fn kinematics_in_place(
+        &mut self,
+        model: &RobotModel,
+        name: &str,
+        q: &[f64],
+        qd: &[f64],
+        m: &mut DMatrix<f64>,
+    ) -> bool {
+        let n = model.dof();
+        let planar = model.chain == ChainKind::Planar;
+        let rows = match name {
+            "p" if planar => 2,
+            "p" => 3,
+            _ if planar => 2,
+            _ => 6,
+        };
+        if m.shape() != (rows, if name == "p" { 1 } else { n }) {
+            return false;
+        }
+        self.chain(model, q);
+        let st = self.chain.as_ref().expect("just set");
+        match name {
+            "p" => m
+                .iter_mut()
+                .zip(st.tool.p.iter())
+                .for_each(|(o, x)| *o = *x),
+            "J" => {
+                let j = jacobian_at(st, model, n - 1, &st.tool.p);
+                m.rows_mut(0, rows.min(3))
+                    .copy_from(&j.linear.rows(0, rows.min(3)));
+                if rows == 6 {
+                    m.rows_mut(3, 3).copy_from(&j.angular);
+                }
+            }
+            _ => jacobian_dot_columns(model, st, qd, &self.zero, |i, lin, ang| {
+                for r in 0..rows {
+                    m[(r, i)] = if r < 3 { lin[r] } else { ang[r - 3] };
+                }
+            }),
         }
         true
     }
@@ -309,10 +356,31 @@ pub fn jacobian_dot(model: &RobotModel, q: &[f64], qd: &[f64], planar: bool) -> 
 /// [`jacobian_dot`] from the forward kinematics `st` at q.
 fn jacobian_dot_at(model: &RobotModel, st: &ChainState, qd: &[f64], planar: bool) -> DMatrix<f64> {
     let n = model.dof();
-    let motion = body_motions(model, st, qd, &vec![0.0; n]);
+    let mut out = DMatrix::zeros(6, n);
+    jacobian_dot_columns(model, st, qd, &vec![0.0; n], |i, lin, ang| {
+        out.fixed_view_mut::<3, 1>(0, i).copy_from(&lin);
+        out.fixed_view_mut::<3, 1>(3, i).copy_from(&ang);
+    });
+    if planar {
+        out.rows(0, 2).into_owned()
+    } else {
+        out
+    }
+}
+
+/// The columns (i, linear part, angular part) of [`jacobian_dot`] given to `put`
+/// (`zero`: n zeros, the q̈ of the body motions).
+fn jacobian_dot_columns(
+    model: &RobotModel,
+    st: &ChainState,
+    qd: &[f64],
+    zero: &[f64],
+    mut put: impl FnMut(usize, Vector3<f64>, Vector3<f64>),
+) {
+    let n = model.dof();
+    let motion = body_motions(model, st, qd, zero);
     let p = st.tool.p;
     let (v_p, _) = motion[n - 1].point(&st.frames[n - 1].p, &p);
-    let mut out = DMatrix::zeros(6, n);
     for i in 0..n {
         let (omega, v_o) = match i {
             0 => (Vector3::zeros(), Vector3::zeros()),
@@ -330,13 +398,7 @@ fn jacobian_dot_at(model: &RobotModel, st: &ChainState, qd: &[f64], planar: bool
             ),
             JointKind::Prismatic => (z_dot, Vector3::zeros()),
         };
-        out.fixed_view_mut::<3, 1>(0, i).copy_from(&lin);
-        out.fixed_view_mut::<3, 1>(3, i).copy_from(&ang);
-    }
-    if planar {
-        out.rows(0, 2).into_owned()
-    } else {
-        out
+        put(i, lin, ang);
     }
 }
 
@@ -364,6 +426,56 @@ mod tests {
             ],
             Vector2::new(0.0, -9.81),
         )
+    }
+
+    fn spatial() -> RobotModel {
+        use crate::model::build::{dh, DhConvention, DhLink};
+        let link = |kind, a: f64, alpha: f64| DhLink {
+            kind,
+            a,
+            alpha,
+            d: 0.2,
+            theta: 0.1,
+            mass: 1.5,
+            com: Vector3::new(-0.3, 0.05, 0.1),
+            inertia: nalgebra::Matrix3::new(0.2, 0.01, 0.0, 0.01, 0.3, 0.02, 0.0, 0.02, 0.1),
+        };
+        dh(
+            &[
+                link(JointKind::Revolute, 0.0, 1.2),
+                link(JointKind::Prismatic, 0.7, -0.4),
+                link(JointKind::Revolute, 0.5, 0.0),
+            ],
+            DhConvention::Standard,
+            Vector3::new(0.0, 0.0, -9.81),
+            Vector3::new(0.1, 0.0, 0.05),
+        )
+    }
+
+    #[test]
+    fn built_ins_refilled_in_place_are_the_bits_of_a_fresh_computation() {
+        // M, c, g, p, J and Jdot at a run of states: the slot refilled in its buffer
+        // (every state after the first) against a fresh model's first computation, on a
+        // planar arm with a prismatic joint and a spatial DH chain.
+        let names = ["M", "c", "g", "p", "J", "Jdot"];
+        let slots: Vec<BuiltinSlot> = names.iter().map(|s| BuiltinSlot::named(s)).collect();
+        for m in [arm(), spatial()] {
+            let mut kept = StepModel::new(&m, &slots);
+            for k in 0..12 {
+                let x = k as f64;
+                let q = [0.3 * x - 1.0, (0.7 * x).sin(), 2.0 - 0.4 * x];
+                let qd = [(1.3 * x).cos(), 0.2 * x - 1.1, -0.5];
+                kept.clear();
+                let mut fresh = StepModel::new(&m, &slots);
+                for (i, name) in names.iter().enumerate() {
+                    let a = kept.value(i, &q, &qd).unwrap().clone();
+                    let b = fresh.value(i, &q, &qd).unwrap();
+                    let bits = |v: &DMatrix<f64>| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(a.shape(), b.shape(), "{name}");
+                    assert_eq!(bits(&a), bits(b), "{name} at state {k}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -533,6 +533,8 @@ impl Machine<'_> {
     fn exec(&mut self, ins: &Ins) -> Result<(), Fail> {
         let n = self.flat.n;
         match ins {
+            // The flag tested here: most readers find the definition done.
+            Ins::Ensure(j) if self.done[*j] => {}
             Ins::Ensure(j) => return self.run(*j),
             Ins::Input => return Err(Fail::new(0, "an input without a value at this state")),
             Ins::Builtin { slot, pos, out } => {
@@ -761,7 +763,7 @@ fn inverse(
             row[n + m + j] = if i == j { 1.0 } else { 0.0 };
         }
     }
-    eliminate(&mut tab[..n * width], n, width, &mut pivot[..width]);
+    nlinalg::gauss_jordan_rows(&mut tab[..n * width], n, width, &mut pivot[..width]);
     if !certainly_regular(av, n, tab, width, n + m) {
         let what = if f == Func::Inv {
             "inv()"
@@ -780,66 +782,10 @@ fn inverse(
     Ok(())
 }
 
-/// [`super::gauss_jordan`]'s elimination on a row-major tableau of `n` rows of `width`.
-fn eliminate(tab: &mut [f64], n: usize, width: usize, pivot: &mut [f64]) {
-    for col in 0..n {
-        let p = (col..n)
-            .max_by(|&x, &y| {
-                tab[x * width + col]
-                    .abs()
-                    .total_cmp(&tab[y * width + col].abs())
-            })
-            .expect("a column");
-        if p != col {
-            for k in 0..width {
-                tab.swap(col * width + k, p * width + k);
-            }
-        }
-        let inv = 1.0 / tab[col * width + col];
-        tab[col * width..(col + 1) * width]
-            .iter_mut()
-            .for_each(|x| *x *= inv);
-        pivot.copy_from_slice(&tab[col * width..(col + 1) * width]);
-        for i in 0..n {
-            let row = &mut tab[i * width..(i + 1) * width];
-            if i == col || row[col] == 0.0 {
-                continue;
-            }
-            let f = row[col];
-            for (x, p) in row.iter_mut().zip(pivot.iter()) {
-                *x -= f * p;
-            }
-        }
-    }
-}
-
-/// Whether A (n×n, column-major) is proven regular in the language's sense
-/// (σ_min > n ε σ_max) by X ≈ A⁻¹ (the tableau's columns from `first`): with
-/// R = A X − I, ‖R‖_F ≤ 1/2 gives σ_min(A) ≥ (1 − ‖R‖₂)/‖X‖₂ ≥ 0.49/‖X‖_F (rounding
-/// of R below 1e-5 under the next bound), σ_max ≤ ‖A‖_F, and ‖A‖_F ‖X‖_F ≤ 1e10 then
-/// puts σ_min/σ_max ≥ 4.9e-11, far above n ε for n ≤ 1000. False (the SVD decides)
-/// otherwise, non-finite values included.
+/// Whether A (n×n, column-major) is proven regular by X ≈ A⁻¹ (the tableau's columns
+/// from `first`): [`nlinalg::regular_by_inverse`].
 fn certainly_regular(a: &[f64], n: usize, tab: &[f64], width: usize, first: usize) -> bool {
-    let x = |i: usize, j: usize| tab[i * width + first + j];
-    let norm_a = a.iter().map(|v| v * v).sum::<f64>().sqrt();
-    let norm_x = (0..n)
-        .flat_map(|i| (0..n).map(move |j| (i, j)))
-        .map(|(i, j)| x(i, j) * x(i, j))
-        .sum::<f64>()
-        .sqrt();
-    let bound = norm_a * norm_x;
-    if n > 1000 || bound.is_nan() || bound > 1e10 {
-        return false;
-    }
-    let mut r2 = 0.0;
-    for i in 0..n {
-        for j in 0..n {
-            let s: f64 = (0..n).map(|k| a[k * n + i] * x(k, j)).sum();
-            let d = s - if i == j { 1.0 } else { 0.0 };
-            r2 += d * d;
-        }
-    }
-    r2 <= 0.25
+    nlinalg::regular_by_inverse(a, n, |i, j| tab[i * width + first + j])
 }
 
 #[cfg(test)]
