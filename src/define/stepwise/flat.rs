@@ -725,7 +725,7 @@ fn product(a: &[f64], l: Slot, b: &[f64], r: Slot, o: &mut [f64]) {
         }
         for (ak, bk) in a.chunks_exact(m).zip(bj).skip(1) {
             for (y, x) in oj.iter_mut().zip(ak) {
-                *y = x * bk + *y;
+                *y += x * bk; // y + ab = ab + y: IEEE addition commutes
             }
         }
     }
