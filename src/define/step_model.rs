@@ -3,8 +3,6 @@
 //! the numeric model (CRBA for M, Newton–Euler for c and g, forward kinematics for the
 //! rest; J̇ from the body velocities, never by differences).
 
-use std::rc::Rc;
-
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::robot::Fast;
@@ -99,8 +97,10 @@ impl StepRegressor {
 pub struct StepModel<'a> {
     model: Option<&'a RobotModel>,
     slots: &'a [BuiltinSlot],
-    /// The slots' values at this state, shared with the evaluator without a copy.
-    values: Vec<Option<Rc<DMatrix<f64>>>>,
+    /// The slots' values, kept from state to state (M, c and g are refilled in place).
+    values: Vec<DMatrix<f64>>,
+    /// Whether each slot's value is the one at this state.
+    fresh: Vec<bool>,
     ws: Option<Workspace>,
     /// Forward kinematics at the current q, shared by `p`, `J`, `Jdot`, `J_point` and
     /// `p_point` (computed on the first of them at each state).
@@ -117,7 +117,8 @@ impl<'a> StepModel<'a> {
         StepModel {
             model: Some(model),
             slots,
-            values: vec![None; slots.len()],
+            values: vec![DMatrix::zeros(0, 0); slots.len()],
+            fresh: vec![false; slots.len()],
             ws: Some(Workspace::new(model)),
             chain: None,
             chain_current: false,
@@ -132,6 +133,7 @@ impl<'a> StepModel<'a> {
             model: None,
             slots: &[],
             values: Vec::new(),
+            fresh: Vec::new(),
             ws: None,
             chain: None,
             chain_current: false,
@@ -142,21 +144,105 @@ impl<'a> StepModel<'a> {
 
     /// Forgets the values of the previous state.
     pub fn clear(&mut self) {
-        self.values.iter_mut().for_each(|v| *v = None);
+        self.fresh.iter_mut().for_each(|v| *v = false);
         self.chain_current = false;
     }
 
     /// BuiltinSlot `i` at (q, q̇), computed on first use at this state.
-    pub fn value(&mut self, i: usize, q: &[f64], qd: &[f64]) -> Result<&Rc<DMatrix<f64>>, String> {
-        if self.values[i].is_none() {
+    pub fn value(&mut self, i: usize, q: &[f64], qd: &[f64]) -> Result<&DMatrix<f64>, String> {
+        if !self.fresh[i] {
             let slots = self.slots;
-            let m = self.compute(&slots[i], q, qd)?;
-            if m.iter().any(|x| !x.is_finite()) {
+            let mut m = std::mem::replace(&mut self.values[i], DMatrix::zeros(0, 0));
+            let done = self.compute_in_place(&slots[i], q, qd, &mut m);
+            if !done {
+                m = self.compute(&slots[i], q, qd)?;
+            }
+            let finite = m.iter().all(|x| x.is_finite());
+            self.values[i] = m;
+            if !finite {
                 return Err("a value that is not a finite number".into());
             }
-            self.values[i] = Some(Rc::new(m));
+            self.fresh[i] = true;
         }
-        Ok(self.values[i].as_ref().expect("just set"))
+        Ok(&self.values[i])
+    }
+
+    /// M, c or g into the slot's own buffer `m` (already of their shape after the first
+    /// state: no allocation), by the routines [`StepModel::compute`] runs; false for
+    /// the other slots.
+    fn compute_in_place(
+        &mut self,
+        s: &BuiltinSlot,
+        q: &[f64],
+        qd: &[f64],
+        m: &mut DMatrix<f64>,
+    ) -> bool {
+        let (Some(model), BuiltinSlot::Named(name)) = (self.model, s) else {
+            return false;
+        };
+        let n = model.dof();
+        let ws = self.ws.as_mut().expect("a workspace with the model");
+        match name.as_str() {
+            "M" if m.shape() == (n, n) => dynamics::mass_matrix_in(model, ws, q, m),
+            "c" | "g" if m.shape() == (n, 1) => {
+                let zero = &self.zero;
+                let v = m.as_mut_slice();
+                if name == "g" {
+                    dynamics::rnea_in(model, ws, q, zero, zero, &model.gravity, v);
+                } else {
+                    dynamics::rnea_in(model, ws, q, qd, zero, &Vector3::zeros(), v);
+                }
+            }
+            "p" | "J" | "Jdot" => return self.kinematics_in_place(model, name, q, qd, m),
+            _ => return false,
+        }
+        true
+    }
+
+    /// `p`, `J` or `Jdot` into `m` when it has their shape (after the first state): the
+    /// values [`StepModel::compute`] gives, copied from the same routines without the
+    /// intermediate matrices.
+    fn kinematics_in_place(
+        &mut self,
+        model: &RobotModel,
+        name: &str,
+        q: &[f64],
+        qd: &[f64],
+        m: &mut DMatrix<f64>,
+    ) -> bool {
+        let n = model.dof();
+        let planar = model.chain == ChainKind::Planar;
+        let rows = match name {
+            "p" if planar => 2,
+            "p" => 3,
+            _ if planar => 2,
+            _ => 6,
+        };
+        if m.shape() != (rows, if name == "p" { 1 } else { n }) {
+            return false;
+        }
+        self.chain(model, q);
+        let st = self.chain.as_ref().expect("just set");
+        match name {
+            "p" => m
+                .iter_mut()
+                .zip(st.tool.p.iter())
+                .for_each(|(o, x)| *o = *x),
+            "J" => {
+                let j = jacobian_at(st, model, n - 1, &st.tool.p);
+                m.rows_mut(0, rows.min(3))
+                    .copy_from(&j.linear.rows(0, rows.min(3)));
+                if rows == 6 {
+                    m.rows_mut(3, 3).copy_from(&j.angular);
+                }
+            }
+            _ => jacobian_dot_columns(model, st, qd, &self.zero, |i, lin, ang| {
+                for r in 0..rows {
+                    m[(r, i)] = if r < 3 { lin[r] } else { ang[r - 3] };
+                }
+            }),
+        }
+        true
     }
 
     /// `M(q) x + c(q, q̇) + g(q)` by one Newton–Euler pass with q̈ = x.
@@ -270,10 +356,31 @@ pub fn jacobian_dot(model: &RobotModel, q: &[f64], qd: &[f64], planar: bool) -> 
 /// [`jacobian_dot`] from the forward kinematics `st` at q.
 fn jacobian_dot_at(model: &RobotModel, st: &ChainState, qd: &[f64], planar: bool) -> DMatrix<f64> {
     let n = model.dof();
-    let motion = body_motions(model, st, qd, &vec![0.0; n]);
+    let mut out = DMatrix::zeros(6, n);
+    jacobian_dot_columns(model, st, qd, &vec![0.0; n], |i, lin, ang| {
+        out.fixed_view_mut::<3, 1>(0, i).copy_from(&lin);
+        out.fixed_view_mut::<3, 1>(3, i).copy_from(&ang);
+    });
+    if planar {
+        out.rows(0, 2).into_owned()
+    } else {
+        out
+    }
+}
+
+/// The columns (i, linear part, angular part) of [`jacobian_dot`] given to `put`
+/// (`zero`: n zeros, the q̈ of the body motions).
+fn jacobian_dot_columns(
+    model: &RobotModel,
+    st: &ChainState,
+    qd: &[f64],
+    zero: &[f64],
+    mut put: impl FnMut(usize, Vector3<f64>, Vector3<f64>),
+) {
+    let n = model.dof();
+    let motion = body_motions(model, st, qd, zero);
     let p = st.tool.p;
     let (v_p, _) = motion[n - 1].point(&st.frames[n - 1].p, &p);
-    let mut out = DMatrix::zeros(6, n);
     for i in 0..n {
         let (omega, v_o) = match i {
             0 => (Vector3::zeros(), Vector3::zeros()),
@@ -291,13 +398,7 @@ fn jacobian_dot_at(model: &RobotModel, st: &ChainState, qd: &[f64], planar: bool
             ),
             JointKind::Prismatic => (z_dot, Vector3::zeros()),
         };
-        out.fixed_view_mut::<3, 1>(0, i).copy_from(&lin);
-        out.fixed_view_mut::<3, 1>(3, i).copy_from(&ang);
-    }
-    if planar {
-        out.rows(0, 2).into_owned()
-    } else {
-        out
+        put(i, lin, ang);
     }
 }
 
@@ -325,6 +426,56 @@ mod tests {
             ],
             Vector2::new(0.0, -9.81),
         )
+    }
+
+    fn spatial() -> RobotModel {
+        use crate::model::build::{dh, DhConvention, DhLink};
+        let link = |kind, a: f64, alpha: f64| DhLink {
+            kind,
+            a,
+            alpha,
+            d: 0.2,
+            theta: 0.1,
+            mass: 1.5,
+            com: Vector3::new(-0.3, 0.05, 0.1),
+            inertia: nalgebra::Matrix3::new(0.2, 0.01, 0.0, 0.01, 0.3, 0.02, 0.0, 0.02, 0.1),
+        };
+        dh(
+            &[
+                link(JointKind::Revolute, 0.0, 1.2),
+                link(JointKind::Prismatic, 0.7, -0.4),
+                link(JointKind::Revolute, 0.5, 0.0),
+            ],
+            DhConvention::Standard,
+            Vector3::new(0.0, 0.0, -9.81),
+            Vector3::new(0.1, 0.0, 0.05),
+        )
+    }
+
+    #[test]
+    fn built_ins_refilled_in_place_are_the_bits_of_a_fresh_computation() {
+        // M, c, g, p, J and Jdot at a run of states: the slot refilled in its buffer
+        // (every state after the first) against a fresh model's first computation, on a
+        // planar arm with a prismatic joint and a spatial DH chain.
+        let names = ["M", "c", "g", "p", "J", "Jdot"];
+        let slots: Vec<BuiltinSlot> = names.iter().map(|s| BuiltinSlot::named(s)).collect();
+        for m in [arm(), spatial()] {
+            let mut kept = StepModel::new(&m, &slots);
+            for k in 0..12 {
+                let x = k as f64;
+                let q = [0.3 * x - 1.0, (0.7 * x).sin(), 2.0 - 0.4 * x];
+                let qd = [(1.3 * x).cos(), 0.2 * x - 1.1, -0.5];
+                kept.clear();
+                let mut fresh = StepModel::new(&m, &slots);
+                for (i, name) in names.iter().enumerate() {
+                    let a = kept.value(i, &q, &qd).unwrap().clone();
+                    let b = fresh.value(i, &q, &qd).unwrap();
+                    let bits = |v: &DMatrix<f64>| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(a.shape(), b.shape(), "{name}");
+                    assert_eq!(bits(&a), bits(b), "{name} at state {k}");
+                }
+            }
+        }
     }
 
     #[test]
