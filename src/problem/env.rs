@@ -31,13 +31,15 @@ struct Parsed {
 const PARSED_CACHE: usize = 1024;
 const PARSED_CACHE_BYTES: usize = 64 << 10;
 
-/// The expressions read so far by one thread, by text, and the bytes of those texts.
-type ParsedCache = (HashMap<String, Rc<Parsed>>, usize);
+/// The expressions of the file being read by one thread, by text, the bytes of those
+/// texts and the file's number ([`super::files_read`]).
+type ParsedCache = (HashMap<String, Rc<Parsed>>, usize, u64);
 
 thread_local! {
-    /// The expressions read so far by this thread: the parametric driver evaluates the
-    /// same values at many points, each in a new [`Env`].
-    static PARSED: RefCell<ParsedCache> = RefCell::new((HashMap::new(), 0));
+    /// The expressions of the file this thread is reading: the parametric driver
+    /// evaluates the same values at many points, each in a new [`Env`]. It starts over
+    /// with each file, so no file reuses an earlier one's work.
+    static PARSED: RefCell<ParsedCache> = RefCell::new((HashMap::new(), 0, 0));
 }
 
 /// A value's expression and symbols, read once per thread (`Err`: [`Num::ast`]'s message).
@@ -47,17 +49,25 @@ fn parsed(n: &Num) -> Result<Rc<Parsed>, String> {
         let uses = ast.symbols();
         return Ok(Rc::new(Parsed { ast, uses }));
     };
-    if let Some(p) = PARSED.with(|c| c.borrow().0.get(text.as_str()).cloned()) {
+    let file = super::files_read();
+    let hit = PARSED.with(|c| {
+        let c = c.borrow();
+        (c.2 == file)
+            .then(|| c.0.get(text.as_str()).cloned())
+            .flatten()
+    });
+    if let Some(p) = hit {
         return Ok(p);
     }
     let ast = n.ast()?;
     let uses = ast.symbols();
     let p = Rc::new(Parsed { ast, uses });
     PARSED.with(|c| {
-        let (map, bytes) = &mut *c.borrow_mut();
-        if map.len() >= PARSED_CACHE || *bytes + text.len() > PARSED_CACHE_BYTES {
+        let (map, bytes, of) = &mut *c.borrow_mut();
+        if *of != file || map.len() >= PARSED_CACHE || *bytes + text.len() > PARSED_CACHE_BYTES {
             map.clear();
             *bytes = 0;
+            *of = file;
         }
         *bytes += text.len();
         map.insert(text.clone(), Rc::clone(&p));

@@ -192,6 +192,19 @@ pub struct Problem {
 /// Names that cannot be declared as symbols.
 const RESERVED: &[&str] = &["pi", "e", "t", "s"];
 
+thread_local! {
+    /// How many problem files this thread has read ([`parse_str`]).
+    static FILES_READ: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// The number of problem files read so far on this thread: the caches that serve the
+/// many runs of one file (the parametric driver's points) start over when it changes,
+/// so that no file of a batch reuses what an earlier one computed (a batch of copies
+/// of one file costs what a batch of different files costs).
+pub fn files_read() -> u64 {
+    FILES_READ.with(std::cell::Cell::get)
+}
+
 /// Reads and parses a problem file (at most [`limits::MAX_FILE_BYTES`] of UTF-8 text).
 pub fn load(path: &std::path::Path) -> Result<Problem, InputError> {
     let file = path.display().to_string();
@@ -240,6 +253,7 @@ pub fn read_text(path: &std::path::Path, file: &str) -> Result<String, InputErro
 
 /// Parses the text of a problem file; `file` names it in messages.
 pub fn parse_str(file: &str, text: &str) -> Result<Problem, InputError> {
+    FILES_READ.with(|n| n.set(n.get().wrapping_add(1)));
     limits::check_size(file, text.len() as u64)?;
     // Syntax first, so that a syntax error says so; then the limits and the schema. The
     // text is parsed once: the limits walk the parsed document, which is then
