@@ -143,6 +143,7 @@ fn residual_solve(problem: &Problem) -> anyhow::Result<Report> {
 /// `solver = "time_scaling"`: numeric through the parametric driver, then the closed
 /// forms of symbolic data.
 fn time_scaling_all(problem: &Problem) -> anyhow::Result<Report> {
+    time_scaling::forget_runs();
     let mut report = parametric::numeric(problem, time_scaling::solve)?;
     report.sections.extend(time_scaling::closed_form(problem)?);
     Ok(report)

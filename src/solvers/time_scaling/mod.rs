@@ -32,6 +32,12 @@
 pub mod closed;
 mod closed_line;
 mod compute;
+
+/// Forgets the runs remembered for the closed-form search ([`compute::memo`]): called at
+/// the start of each problem file, so the memo serves the runs of one file only.
+pub fn forget_runs() {
+    compute::memo::forget_all();
+}
 mod error;
 mod input;
 mod report;

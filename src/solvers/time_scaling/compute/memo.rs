@@ -8,8 +8,8 @@
 //! the same T_min or the same failure: it is looked up here instead of solved again.
 //! The key is the input's `Debug` text (f64 in its shortest round-trip form, so
 //! `-0.0` and `0.0` differ and equal keys mean equal bits). At most [`MAX_ENTRIES`]
-//! are kept, then the memo starts over, so memory stays flat over a batch; it also starts
-//! over with each problem file ([`crate::problem::files_read`]), so that no file of a
+//! are kept, then the memo starts over, so memory stays flat over a batch; the solver
+//! empties it at the start of each problem file ([`forget_all`]), so that no file of a
 //! batch reuses the runs of an earlier one (a batch of copies costs what distinct files
 //! cost).
 
@@ -23,8 +23,8 @@ use std::collections::HashMap;
 pub const MAX_ENTRIES: usize = 256;
 
 thread_local! {
-    /// The runs of the file this thread is solving, and that file's number.
-    static MEMO: RefCell<(HashMap<String, Option<f64>>, u64)> = RefCell::new((HashMap::new(), 0));
+    /// The runs of the file this thread is solving.
+    static MEMO: RefCell<HashMap<String, Option<f64>>> = RefCell::new(HashMap::new());
 }
 
 /// The key of a run: its whole input, exactly.
@@ -44,12 +44,10 @@ pub fn t_min(solution: &Result<Solution<'_>, TimingError>) -> Option<f64> {
 
 /// Remembers the outcome of the run of input `key`.
 pub fn record(key: String, t: Option<f64>) {
-    let file = crate::problem::files_read();
     MEMO.with(|m| {
-        let (m, of) = &mut *m.borrow_mut();
-        if *of != file || m.len() >= MAX_ENTRIES {
+        let mut m = m.borrow_mut();
+        if m.len() >= MAX_ENTRIES {
             m.clear();
-            *of = file;
         }
         m.insert(key, t);
     });
@@ -57,27 +55,25 @@ pub fn record(key: String, t: Option<f64>) {
 
 /// The remembered outcome of the run of input `key`, if it ran.
 pub fn lookup(key: &str) -> Option<Option<f64>> {
-    let file = crate::problem::files_read();
-    MEMO.with(|m| {
-        let (m, of) = &*m.borrow();
-        (*of == file).then(|| m.get(key).copied()).flatten()
-    })
+    MEMO.with(|m| m.borrow().get(key).copied())
+}
+
+/// Forgets every run (at the start of a problem file).
+pub fn forget_all() {
+    MEMO.with(|m| m.borrow_mut().clear());
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// A run is remembered for the rest of its file and forgotten once the thread reads
-    /// another problem file.
+    /// A run is remembered until the memo is emptied (at the next file).
     #[test]
-    fn the_memo_lasts_one_file() {
-        let text = std::fs::read_to_string("problems/feb2023_ex1.toml").unwrap();
-        crate::problem::parse_str("a.toml", &text).unwrap();
+    fn the_memo_lasts_until_forgotten() {
         record("run".into(), Some(2.5));
         assert_eq!(lookup("run"), Some(Some(2.5)));
         assert_eq!(lookup("other"), None);
-        crate::problem::parse_str("b.toml", &text).unwrap();
+        forget_all();
         assert_eq!(lookup("run"), None, "a new file starts over");
     }
 }
