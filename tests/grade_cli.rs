@@ -596,15 +596,15 @@ fn the_progress_bar_is_for_terminals_only() {
     if !has_script {
         return;
     }
-    // Enough work for more than a second in a debug build on one job (the bar shows at
-    // the first file finished after a second): three heavy shipped files, about 6 s
-    // in all in a debug build (instead of 340 light files, about 35 s per run).
-    let list = [
-        "problems/jun2022_ex3_equilibrium.toml",
-        "problems/jul2010_ex1.toml",
-        "problems/feb2021_ex3_null_space.toml",
-    ]
-    .join(" ");
+    // More than a second of work before the bar may show (two heavy shipped files,
+    // about 4 s in a debug build), then light files whose ticks draw it: a few
+    // seconds in all instead of hundreds of light files.
+    let mut files = vec![
+        "problems/apr2023_ex6_symbolic.toml",
+        "problems/sep2024_ex5_symbolic.toml",
+    ];
+    files.extend(["problems/feb2023_ex1.toml"; 40]);
+    let list = files.join(" ");
     let bin = env!("CARGO_BIN_EXE_solve");
     let on_tty = |format: &str| {
         let cmd = format!("{bin} --check --jobs 1 --format {format} {list} > /dev/null");
