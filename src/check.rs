@@ -236,18 +236,19 @@ fn expectation_table(
             }
         }
     }
-    match (span, known) {
-        (true, known) => e.span = Some(known.unwrap_or_default()),
-        (false, Some(k)) if !k.is_empty() => {
-            return Err(err(
-                &key("known"),
-                "`known` goes with compare = \"span\"".into(),
-            ))
-        }
-        (false, _) => {}
-    }
+    e.span = span_comparison(span, known).map_err(|m| err(&key("known"), m))?;
     check_bands(&e).map_err(|m| err(&key("partial"), m))?;
     Ok(e)
+}
+
+/// The `known` symbols of a `compare = "span"` expectation (`None`: compared by value);
+/// `known` without `compare = "span"` is refused.
+fn span_comparison(span: bool, known: Option<Vec<String>>) -> Result<Option<Vec<String>>, String> {
+    match (span, known) {
+        (true, known) => Ok(Some(known.unwrap_or_default())),
+        (false, Some(k)) if !k.is_empty() => Err("`known` goes with compare = \"span\"".into()),
+        (false, _) => Ok(None),
+    }
 }
 
 /// Points: a finite number ≥ 0.

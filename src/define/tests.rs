@@ -256,6 +256,12 @@ fn mat(out: &[Evaluation], key: &str) -> DMatrix<f64> {
     num(out, key)
 }
 
+/// The number of singular values of `m` above 1e-10.
+fn numeric_rank(m: &DMatrix<f64>) -> usize {
+    let svd = m.clone().svd(false, false);
+    svd.singular_values.iter().filter(|s| **s > 1e-10).count()
+}
+
 #[test]
 fn pinv_null_rank_against_the_svd() {
     let list = [
@@ -287,22 +293,13 @@ fn pinv_null_rank_against_the_svd() {
     }
     for (a, n, r) in [("A", "NA", "rA"), ("B", "NB", "rB")] {
         let m = mat(&out, a);
-        let svd = m.clone().svd(false, false);
-        let rank = svd.singular_values.iter().filter(|s| **s > 1e-10).count();
+        let rank = numeric_rank(&m);
         assert_eq!(mat(&out, r)[(0, 0)] as usize, rank);
         let nb = mat(&out, n);
         assert_eq!(nb.ncols(), 3 - rank);
         assert!((&m * &nb).abs().max() < 1e-12);
         // The exact basis is not normalized: its columns are independent.
-        assert_eq!(
-            nb.clone()
-                .svd(false, false)
-                .singular_values
-                .iter()
-                .filter(|s| **s > 1e-10)
-                .count(),
-            3 - rank
-        );
+        assert_eq!(numeric_rank(&nb), 3 - rank);
     }
     // A numeric null space (J is numeric) is orthonormal.
     let jb = mat(&out, "JB");

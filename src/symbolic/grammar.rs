@@ -352,37 +352,7 @@ impl Parser {
             Tok::Name(name) => {
                 if self.peek_op() == Some('(') {
                     self.pos += 1;
-                    let Some(&(_, arity)) = FUNCTIONS.iter().find(|(f, _)| *f == name) else {
-                        return Err(ParseError {
-                            message: format!(
-                                "unknown function `{}` (known: {})",
-                                echo(&name),
-                                FUNCTIONS.iter().map(|f| f.0).collect::<Vec<_>>().join(", ")
-                            ),
-                            offset: off,
-                        });
-                    };
-                    let (first, mut depth) = self.nested(Self::expr)?;
-                    let mut args = vec![first];
-                    while self.peek_op() == Some(',') {
-                        self.pos += 1;
-                        let (a, d) = self.nested(Self::expr)?;
-                        depth = depth.max(d);
-                        args.push(a);
-                    }
-                    depth += 1;
-                    self.deep(depth)?;
-                    self.expect_op(')')?;
-                    if args.len() != arity {
-                        return Err(ParseError {
-                            message: format!(
-                                "`{name}` takes {arity} argument(s), got {}",
-                                args.len()
-                            ),
-                            offset: off,
-                        });
-                    }
-                    Ok((Ast::Call(name, args), depth))
+                    self.call(name, off)
                 } else if name == "pi" {
                     Ok((Ast::Pi, 1))
                 } else {
@@ -394,6 +364,39 @@ impl Parser {
                 offset: off,
             }),
         }
+    }
+
+    /// A call `name(arg, …)` after its `(`: a known function with its number of
+    /// arguments (`off`: where the name starts, for the messages).
+    fn call(&mut self, name: String, off: usize) -> Result<Node, ParseError> {
+        let Some(&(_, arity)) = FUNCTIONS.iter().find(|(f, _)| *f == name) else {
+            return Err(ParseError {
+                message: format!(
+                    "unknown function `{}` (known: {})",
+                    echo(&name),
+                    FUNCTIONS.iter().map(|f| f.0).collect::<Vec<_>>().join(", ")
+                ),
+                offset: off,
+            });
+        };
+        let (first, mut depth) = self.nested(Self::expr)?;
+        let mut args = vec![first];
+        while self.peek_op() == Some(',') {
+            self.pos += 1;
+            let (a, d) = self.nested(Self::expr)?;
+            depth = depth.max(d);
+            args.push(a);
+        }
+        depth += 1;
+        self.deep(depth)?;
+        self.expect_op(')')?;
+        if args.len() != arity {
+            return Err(ParseError {
+                message: format!("`{name}` takes {arity} argument(s), got {}", args.len()),
+                offset: off,
+            });
+        }
+        Ok((Ast::Call(name, args), depth))
     }
 }
 

@@ -391,15 +391,7 @@ fn sensor(
             format!("velocity of {}", nm.names[a])
         }
         (None, None, Some(sp)) => {
-            let Some(spring) = springs.iter().find(|x| &x.name == sp.get_ref()) else {
-                let known: Vec<&str> = springs.iter().map(|x| x.name.as_str()).collect();
-                return Err(rd.problem.error(
-                    &format!("{key}.spring_force"),
-                    sp.span(),
-                    format!("unknown spring `{}`", sp.get_ref()),
-                    Some(format!("use one of: {}", known.join(", "))),
-                ));
-            };
+            let spring = spring_named(nm, sp, key, springs)?;
             let w = &gain * &spring.k;
             c[spring.a] += &w;
             bodies.insert(spring.a);
@@ -425,6 +417,27 @@ fn sensor(
         bodies,
         what,
     })
+}
+
+/// The spring a sensor reads (`sensor.spring_force`), by name.
+fn spring_named<'s>(
+    nm: &Names,
+    sp: &crate::problem::Name,
+    key: &str,
+    springs: &'s [Spring],
+) -> Result<&'s Spring, InputError> {
+    springs
+        .iter()
+        .find(|x| &x.name == sp.get_ref())
+        .ok_or_else(|| {
+            let known: Vec<&str> = springs.iter().map(|x| x.name.as_str()).collect();
+            nm.rd.problem.error(
+                &format!("{key}.spring_force"),
+                sp.span(),
+                format!("unknown spring `{}`", sp.get_ref()),
+                Some(format!("use one of: {}", known.join(", "))),
+            )
+        })
 }
 
 /// `[[control]] law`: which of K_P, K_I, K_D the law has.
@@ -546,15 +559,7 @@ fn law(
     j: usize,
 ) -> Result<ActuatorLaw, InputError> {
     let key = format!("control[{j}]");
-    let found = plant.names.iter().position(|b| b == c.actuator.get_ref());
-    let actuator = found.ok_or_else(|| {
-        rd.problem.error(
-            &format!("{key}.actuator"),
-            c.actuator.span(),
-            format!("unknown body `{}`", c.actuator.get_ref()),
-            Some(format!("use one of: {}", plant.names.join(", "))),
-        )
-    })?;
+    let actuator = actuator_of(rd, plant, c, &key)?;
     let sensor = measurement(rd, plant, &c.measurement, &format!("{key}.measurement"))?;
     let kind = law_kind(rd, c, &key)?;
     let gain = |letter: char, v: &Option<Num>, k: &str| gain(rd, c, &key, kind, letter, v, k);
@@ -567,12 +572,7 @@ fn law(
     };
     let r = optional_ratfun(rd, &c.reference, &format!("{key}.reference"))?;
     let ff = optional_ratfun(rd, &c.feedforward, &format!("{key}.feedforward"))?;
-    let mut feedback = Vec::new();
-    for (i, t) in c.feedback.iter().enumerate() {
-        let fk = format!("{key}.feedback[{i}]");
-        let si = measurement(rd, plant, &t.measurement, &format!("{fk}.measurement"))?;
-        feedback.push((si, rd.expr(&t.gain, &format!("{fk}.gain"))?));
-    }
+    let feedback = extra_feedback(rd, plant, c, &key)?;
     let (kp, kd) = if designed {
         let d = Design {
             rd,
@@ -602,6 +602,40 @@ fn law(
         feedback,
         designed,
     })
+}
+
+/// The body a law acts on (`control[j].actuator`), by name.
+fn actuator_of(
+    rd: &Reader,
+    plant: &MechanicalSystem,
+    c: &ControlDecl,
+    key: &str,
+) -> Result<usize, InputError> {
+    let found = plant.names.iter().position(|b| b == c.actuator.get_ref());
+    found.ok_or_else(|| {
+        rd.problem.error(
+            &format!("{key}.actuator"),
+            c.actuator.span(),
+            format!("unknown body `{}`", c.actuator.get_ref()),
+            Some(format!("use one of: {}", plant.names.join(", "))),
+        )
+    })
+}
+
+/// The extra feedback terms of a law (`control[j].feedback`): measurement and gain.
+fn extra_feedback(
+    rd: &Reader,
+    plant: &MechanicalSystem,
+    c: &ControlDecl,
+    key: &str,
+) -> Result<Vec<(usize, Expr)>, InputError> {
+    let mut feedback = Vec::new();
+    for (i, t) in c.feedback.iter().enumerate() {
+        let fk = format!("{key}.feedback[{i}]");
+        let si = measurement(rd, plant, &t.measurement, &format!("{fk}.measurement"))?;
+        feedback.push((si, rd.expr(&t.gain, &format!("{fk}.gain"))?));
+    }
+    Ok(feedback)
 }
 
 /// A gain the law `kind` has (`letter`) or has not: required or refused accordingly.
