@@ -107,32 +107,6 @@ fn times_outer(
         .collect())
 }
 
-/// [`Expr::split`] with the outer parts as keys: `e = Σ_i outer_i · inner_i`, the
-/// groups sorted by outer key, the same groups and inner polynomials.
-fn split_keys(e: &Expr, is_inner: impl Fn(Var) -> bool) -> Vec<(Key, Expr)> {
-    let mut parts: Vec<(Key, Monomial, &Number)> = e
-        .terms()
-        .map(|((m, h), c)| {
-            let (inner, outer) = m.partition(&is_inner);
-            ((outer, h.clone()), inner, c)
-        })
-        .collect();
-    parts.sort_by(|a, b| a.0.cmp(&b.0));
-    let mut out: Vec<(Key, Expr)> = Vec::new();
-    let mut parts = parts.into_iter().peekable();
-    while let Some((key, inner, c)) = parts.next() {
-        let mut terms = vec![((inner, Harmonic::One), c.clone())];
-        while let Some((_, inner, c)) = parts.next_if(|p| p.0 == key) {
-            terms.push(((inner, Harmonic::One), c.clone()));
-        }
-        let inner = Expr {
-            terms: terms.into_iter().collect(),
-        };
-        out.push((key, inner));
-    }
-    out
-}
-
 /// Splits `p` (a polynomial in parameters) into its normalized dynamic shape:
 /// `p = λ · b` with λ a rational times a known monomial and b with positive display-first
 /// coefficient; also whether b mixes several known monomials.
@@ -435,7 +409,7 @@ fn candidates(entries: &[Expr], split: &Split, over_known: bool) -> Candidates {
         if dynamic.is_zero() {
             continue;
         }
-        let mut parts = split_keys(&dynamic, inner_var);
+        let mut parts = dynamic.split_keys(inner_var);
         // Constant functions of q first, then by degree, then display order: the
         // coefficients are numbered by first appearance, as the course numbers them.
         parts.sort_by_cached_key(|(key, _)| {

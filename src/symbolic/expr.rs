@@ -954,6 +954,15 @@ impl Expr {
     /// harmonic. Example: with dynamic parameters inner, `M q̈ = Σ outer_i(q, q̈) ·
     /// inner_i(params)`. Sorted by outer key.
     pub fn split(&self, is_inner: impl Fn(Var) -> bool) -> Vec<(Expr, Expr)> {
+        self.split_keys(is_inner)
+            .into_iter()
+            .map(|((m, h), inner)| (Expr::term(Number::one(), m, h), inner))
+            .collect()
+    }
+
+    /// [`Expr::split`] with the outer parts as keys (no one-term expression built per
+    /// group): the same groups, sorted by outer key, and the same inner polynomials.
+    pub fn split_keys(&self, is_inner: impl Fn(Var) -> bool) -> Vec<(Key, Expr)> {
         // Each term gives one (outer, inner) pair, a different one per term (m is the
         // product of its two parts): the groups add nothing, one sort builds them.
         let mut parts: Vec<(Key, Monomial, &Number)> = self
@@ -965,18 +974,17 @@ impl Expr {
             })
             .collect();
         parts.sort_by(|a, b| a.0.cmp(&b.0));
-        let mut out: Vec<(Expr, Expr)> = Vec::new();
+        let mut out: Vec<(Key, Expr)> = Vec::new();
         let mut parts = parts.into_iter().peekable();
         while let Some((key, inner, c)) = parts.next() {
             let mut terms = vec![((inner, Harmonic::One), c.clone())];
             while let Some((_, inner, c)) = parts.next_if(|p| p.0 == key) {
                 terms.push(((inner, Harmonic::One), c.clone()));
             }
-            let (m, h) = key;
             let inner = Expr {
                 terms: terms.into_iter().collect(),
             };
-            out.push((Expr::term(Number::one(), m, h), inner));
+            out.push((key, inner));
         }
         out
     }
