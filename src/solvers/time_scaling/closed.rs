@@ -120,6 +120,19 @@ pub(super) fn first_point_with<'p>(
         .find_map(|p| run(Env::new(problem, &|n| p.get(n).copied().unwrap_or(1.0)).ok()?))
 }
 
+/// Whether the search for a check point may run the solver at `values`: every free
+/// symbol at a value of [`SCALES`] or such a value times [`SECOND_POINT`] (the points of
+/// [`first_point_with`] and their second points). Only such runs are worth remembering
+/// for it ([`compute::memo`]); whether a run is remembered changes no number.
+pub(super) fn may_ask(problem: &Problem, values: &std::collections::BTreeMap<String, f64>) -> bool {
+    let listed = |v: f64| SCALES.iter().any(|&k| v == k || v == k * SECOND_POINT);
+    problem
+        .symbols
+        .iter()
+        .filter(|s| s.value.is_none())
+        .all(|s| values.get(&s.name).is_some_and(|&v| listed(v)))
+}
+
 /// The env and the numeric T_min there, when the shape is bounded and feasible (a
 /// point already run, by the parametric driver or here, looked up in
 /// [`compute::memo`]).
@@ -430,5 +443,28 @@ mod tests {
         let v = ast.eval(&|_| None).unwrap();
         assert!((v - 10f64.sqrt()).abs() < 1e-15);
         assert_eq!(m.text, "max(2, sqrt(10), 3)");
+    }
+
+    /// Every point the search may ask for, first or second, is one the solver
+    /// remembers; the parametric driver's probe point is not.
+    #[test]
+    fn the_points_of_the_search_are_remembered() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/problems/apr2023_ex6_symbolic.toml"
+        );
+        let problem = crate::problem::load(std::path::Path::new(path)).expect("shipped");
+        let asked = std::cell::Cell::new(0);
+        let none = first_point_with(&problem, &|env| {
+            assert!(may_ask(&problem, &env.values), "{:?}", env.values);
+            let second = Env::new(&problem, &|n| env.values[n] * SECOND_POINT).expect("env");
+            assert!(may_ask(&problem, &second.values), "{:?}", second.values);
+            asked.set(asked.get() + 1);
+            None
+        });
+        assert!(none.is_none());
+        assert_eq!(asked.get(), 5 * (problem.free_symbols().len() + 1));
+        let probe = Env::new(&problem, &|_| crate::solvers::parametric::PROBE).expect("env");
+        assert!(!may_ask(&problem, &probe.values));
     }
 }

@@ -54,8 +54,10 @@ pub use input::DEFAULT_SAMPLES;
 pub fn solve(env: &Env) -> anyhow::Result<Report> {
     let input = input::read(env)?;
     let solution = compute::run(&input);
-    if env.problem.symbols.iter().any(|s| s.value.is_none()) {
-        // A parametric run: the closed-form section may ask for this point again.
+    if env.problem.symbols.iter().any(|s| s.value.is_none())
+        && closed::may_ask(env.problem, &env.values)
+    {
+        // A parametric run at a point the closed-form section may ask for again.
         compute::memo::record(compute::memo::key(&input), compute::memo::t_min(&solution));
     }
     let solution = solution.map_err(|e| unsolvable(e.to_string(), e.hint()))?;

@@ -2,9 +2,11 @@
 //! case, a fixed shape (its grid, where the bound binds, the peaks, `[scaling]`) and the
 //! minimum-time line.
 
+mod kept;
 pub mod line;
 pub mod memo;
 pub mod motion;
+mod task;
 
 use super::error::TimingError;
 use super::input::{Case, Input, ScalingInput, Space};

@@ -3,12 +3,13 @@
 //! (x_max = 1/T_min²), the torque peaks at a duration and the gravity check.
 
 use super::super::error::TimingError;
+use super::kept::{Found, KeptSamples};
+use super::task::TaskKinematics;
 use crate::algorithms::dynamics::{self, Workspace};
-use crate::algorithms::kinematics::{self, task_terms};
+use crate::algorithms::kinematics;
 use crate::algorithms::trajectory::Shape;
 use crate::model::{ChainKind, RobotModel};
 use crate::numerics::interval;
-use crate::numerics::newton;
 use crate::numerics::optimize::golden;
 use nalgebra::{DVector, Vector3};
 
@@ -50,6 +51,13 @@ pub struct GridSample {
 impl GridSample {
     /// The first part of the sample that is not a finite number, by name.
     fn non_finite_part(&self) -> Option<&'static str> {
+        // x − x is 0 for a finite x and NaN otherwise; a sum of zeros is 0.
+        let finite = |v: &DVector<f64>| v.as_slice().iter().fold(0.0, |a, x| a + (x - x)) == 0.0;
+        let parts = [&self.q, &self.qp, &self.qpp];
+        let more = [&self.inertial, &self.velocity, &self.gravity];
+        if parts.into_iter().chain(more).all(finite) {
+            return None;
+        }
         [
             ("q", &self.q),
             ("q′ = dq/dτ", &self.qp),
@@ -85,6 +93,8 @@ pub enum Need {
 /// Evaluates the motion at any normalized instant.
 pub struct Sampler<'m> {
     pub model: &'m RobotModel,
+    /// p, J and J̇q̇ of a Cartesian path, one forward-kinematics pass per configuration.
+    task: TaskKinematics<'m>,
     ws: Workspace,
     pub shape: Shape,
     pub geometry: Geometry,
@@ -165,13 +175,12 @@ impl Sampler<'_> {
                 }
             }
             Geometry::Cartesian { p0, dp, .. } => {
-                let n = self.model.dof();
                 let target = p0 + dp * tm.s;
-                let q = inverse_position(self.model, &target, guess?)?;
-                let (j, _, _) = task_terms(self.model, "position", &q, &DVector::zeros(n))?;
-                let lu = j.lu();
+                let task = &self.task;
+                let q = task.inverse_position(&target, guess?)?;
+                let lu = task.jacobian(&q).lu();
                 let qp = lu.solve(&(dp * tm.ds))?;
-                let (_, jdqd, _) = task_terms(self.model, "position", &q, &qp)?;
+                let jdqd = task.drift(&q, &qp);
                 s.qpp = lu.solve(&(dp * tm.dds - jdqd))?;
                 (s.q, s.qp) = (q, qp);
             }
@@ -237,23 +246,6 @@ pub fn task_position(model: &RobotModel, q: &DVector<f64>) -> DVector<f64> {
     }
 }
 
-/// Newton's method for f(q) = p from `guess` (square position Jacobian).
-fn inverse_position(
-    model: &RobotModel,
-    target: &DVector<f64>,
-    guess: &DVector<f64>,
-) -> Option<DVector<f64>> {
-    let n = model.dof();
-    let scale = 1.0 + target.norm();
-    newton::square(
-        |q| target - task_position(model, q),
-        |q| task_terms(model, "position", q, &DVector::zeros(n)).map(|t| t.0),
-        guess,
-        (1e-14 * scale, 1e-10 * scale),
-        50,
-    )
-}
-
 /// The largest x = 1/T² that keeps |a x + g| ≤ u (u > |g|); ∞ when a = 0.
 fn x_bound(a: f64, g: f64, u: f64) -> f64 {
     if a == 0.0 || a.is_nan() {
@@ -290,9 +282,8 @@ impl Binding {
 pub struct Motion<'m> {
     pub sampler: Sampler<'m>,
     pub grid: Vec<GridSample>,
-    /// The sample a refinement evaluates its objective on, reused from one step to the
-    /// next.
-    scratch: GridSample,
+    /// The samples the refinements have evaluated.
+    kept: KeptSamples,
 }
 
 impl Motion<'_> {
@@ -306,7 +297,8 @@ impl Motion<'_> {
     }
 
     /// `f` at (piece, τ), from the parts it needs of the sample there (∞ where
-    /// [`Motion::at`] has no sample), without keeping the sample.
+    /// [`Motion::at`] has no sample), the sample kept for the next refinement
+    /// ([`KeptSamples`]).
     fn value_at(
         &mut self,
         piece: usize,
@@ -314,11 +306,31 @@ impl Motion<'_> {
         need: Need,
         f: &dyn Fn(&GridSample) -> f64,
     ) -> f64 {
+        match self.kept.find(piece, tau, need) {
+            Found::Finite(s) => return f(s),
+            Found::Nothing => return f64::INFINITY,
+            Found::Missing => {}
+        }
         let guess = nearest_q(&self.sampler.geometry, &self.grid, tau);
-        let s = &mut self.scratch;
-        match self.sampler.fill(piece, tau, guess, need, s) {
-            Some(()) if s.non_finite_part().is_none() => f(s),
+        let mut s = GridSample::zeros(self.sampler.model.dof());
+        let filled = self
+            .sampler
+            .fill(piece, tau, guess, need, &mut s)
+            .map(|()| s);
+        let v = match &filled {
+            Some(s) if s.non_finite_part().is_none() => f(s),
             _ => f64::INFINITY,
+        };
+        self.kept.keep(piece, tau, need, filled);
+        v
+    }
+
+    /// [`Motion::at`], from the kept samples where one was computed with all parts.
+    fn kept_or_at(&mut self, piece: usize, tau: f64) -> Option<GridSample> {
+        match self.kept.find(piece, tau, Need::All) {
+            Found::Finite(s) => Some(s.clone()),
+            Found::Nothing => None,
+            Found::Missing => self.at(piece, tau),
         }
     }
 
@@ -352,7 +364,9 @@ impl Motion<'_> {
         }
         let s = match self.grid_twin(piece, t, [lo, hi]) {
             Some(j) => self.grid[j].clone(),
-            None => self.at(piece, t).unwrap_or_else(|| self.grid[k].clone()),
+            None => self
+                .kept_or_at(piece, t)
+                .unwrap_or_else(|| self.grid[k].clone()),
         };
         (v, s)
     }
@@ -518,6 +532,7 @@ impl<'m> Motion<'m> {
     ) -> Result<Self, TimingError> {
         let mut sampler = Sampler {
             model,
+            task: TaskKinematics::new(model),
             ws: Workspace::new(model),
             shape,
             geometry,
@@ -528,22 +543,20 @@ impl<'m> Motion<'m> {
         let per_piece = |(a, b): (f64, f64)| ((samples as f64 * (b - a)).ceil() as usize).max(8);
         let pieces = shape.pieces();
         let mut grid = Vec::with_capacity(pieces.iter().map(|p| per_piece(*p) + 1).sum());
-        let mut guess = q0.clone();
         for (k, (a, b)) in pieces.into_iter().enumerate() {
             let m = per_piece((a, b));
             for j in 0..=m {
                 let t = a + (b - a) * j as f64 / m as f64;
-                let Some(s) = sampler.at(k, t, Some(&guess)) else {
-                    return Err(TimingError::PathSingular { at: t, last: guess });
+                // The seed: the q of the last sample (q0 before the first).
+                let guess = grid.last().map_or(q0, |s: &GridSample| &s.q);
+                let Some(s) = sampler.at(k, t, Some(guess)) else {
+                    let last = guess.clone();
+                    return Err(TimingError::PathSingular { at: t, last });
                 };
                 if let Some(part) = s.non_finite_part() {
-                    return Err(TimingError::PathNonFinite {
-                        part,
-                        at: t,
-                        last: guess,
-                    });
+                    let last = guess.clone();
+                    return Err(TimingError::PathNonFinite { part, at: t, last });
                 }
-                guess = s.q.clone();
                 grid.push(s);
             }
         }
@@ -556,11 +569,10 @@ impl<'m> Motion<'m> {
                 });
             }
         }
-        let scratch = GridSample::zeros(model.dof());
         Ok(Motion {
             sampler,
             grid,
-            scratch,
+            kept: KeptSamples::default(),
         })
     }
 
@@ -618,6 +630,97 @@ mod tests {
                 m.value_at(piece, tau, Need::Gravity, &gravity).to_bits(),
                 want_g
             );
+        }
+    }
+
+    /// The motion of a shipped file along its own geometry (joint or Cartesian).
+    fn shipped(name: &str) -> (crate::solvers::time_scaling::input::Input, Vec<f64>) {
+        use crate::solvers::time_scaling::input;
+        let path = format!("{}/problems/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        let problem = crate::problem::load(std::path::Path::new(&path)).expect("shipped");
+        let env = crate::problem::Env::new(&problem, &|_| 1.0).expect("numbers");
+        let inp = input::read(&env).expect("input");
+        let u = inp
+            .torque
+            .clone()
+            .unwrap_or_else(|| vec![1e3; inp.model.dof()]);
+        (inp, u)
+    }
+
+    /// The old route of [`Motion::value_at`]: a fresh sample every time.
+    fn fresh_value(
+        m: &mut Motion,
+        piece: usize,
+        tau: f64,
+        need: Need,
+        f: &dyn Fn(&GridSample) -> f64,
+    ) -> f64 {
+        let guess = nearest_q(&m.sampler.geometry, &m.grid, tau).cloned();
+        let mut s = GridSample::zeros(m.sampler.model.dof());
+        match m.sampler.fill(piece, tau, guess.as_ref(), need, &mut s) {
+            Some(()) if s.non_finite_part().is_none() => f(&s),
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// Kept samples give a fresh sample's value bit for bit, for either need, in any
+    /// order of instants (repeated ones among them), on a joint-space line and on a
+    /// Cartesian path; and the sample a refinement ends on is the fresh one.
+    #[test]
+    fn kept_samples_give_fresh_values_bit_for_bit() {
+        use crate::solvers::time_scaling::input::Case;
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for name in ["apr2023_ex6", "jan2022_ex3", "sep2024_ex5", "apr2021_ex3"] {
+            let (inp, u) = shipped(name);
+            let Case::Shaped {
+                shape,
+                space,
+                samples,
+                ..
+            } = inp.case
+            else {
+                panic!("{name}: a fixed shape");
+            };
+            let geometry = crate::solvers::time_scaling::compute::geometry(&inp, space);
+            let mut m = Motion::new(&inp.model, shape, geometry, samples, &inp.q0, &inp.q1)
+                .expect("a motion");
+            let pool: Vec<(usize, f64)> = (0..40)
+                .map(|_| {
+                    let k = (next() * m.grid.len() as f64) as usize;
+                    (m.grid[k].piece, m.grid[k].tau + 1e-3 * (next() - 0.5))
+                })
+                .collect();
+            let (mut hits, n) = (0, inp.model.dof());
+            for round in 0..600 {
+                let (piece, tau) = pool[(next() * pool.len() as f64) as usize];
+                let (i, t) = ((next() * n as f64) as usize, 0.5 + next());
+                let need = if next() < 0.5 {
+                    Need::All
+                } else {
+                    Need::Gravity
+                };
+                let h_u = |s: &GridSample| h(s, &u).0;
+                let peak = |s: &GridSample| -s.torque(i, t).abs();
+                let grav = |s: &GridSample| -s.gravity[i].abs();
+                let f: &dyn Fn(&GridSample) -> f64 = match (need, round % 2) {
+                    (Need::Gravity, _) => &grav,
+                    (Need::All, 0) => &h_u,
+                    _ => &peak,
+                };
+                hits += usize::from(!matches!(m.kept.find(piece, tau, need), Found::Missing));
+                let kept = m.value_at(piece, tau, need, f);
+                let fresh = fresh_value(&mut m, piece, tau, need, f);
+                assert_eq!(kept.to_bits(), fresh.to_bits(), "{name} at {tau}");
+                let (a, b) = (m.kept_or_at(piece, tau), m.at(piece, tau));
+                assert_eq!(format!("{a:?}"), format!("{b:?}"), "{name} at {tau}");
+            }
+            assert!(hits > 300, "{name}: {hits} kept samples served");
         }
     }
 
