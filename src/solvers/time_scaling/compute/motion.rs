@@ -3,7 +3,6 @@
 //! (x_max = 1/T_min²), the torque peaks at a duration and the gravity check.
 
 use super::super::error::TimingError;
-use super::kept::{Found, KeptSamples};
 use super::task::TaskKinematics;
 use crate::algorithms::dynamics::{self, Workspace};
 use crate::algorithms::kinematics;
@@ -51,8 +50,8 @@ pub struct GridSample {
 impl GridSample {
     /// The first part of the sample that is not a finite number, by name.
     fn non_finite_part(&self) -> Option<&'static str> {
-        // x − x is 0 for a finite x and NaN otherwise; a sum of zeros is 0.
-        let finite = |v: &DVector<f64>| v.as_slice().iter().fold(0.0, |a, x| a + (x - x)) == 0.0;
+        // The common case first, over plain slices: every part finite.
+        let finite = |v: &DVector<f64>| v.as_slice().iter().all(|x| x.is_finite());
         let parts = [&self.q, &self.qp, &self.qpp];
         let more = [&self.inertial, &self.velocity, &self.gravity];
         if parts.into_iter().chain(more).all(finite) {
@@ -282,8 +281,9 @@ impl Binding {
 pub struct Motion<'m> {
     pub sampler: Sampler<'m>,
     pub grid: Vec<GridSample>,
-    /// The samples the refinements have evaluated.
-    kept: KeptSamples,
+    /// The sample a refinement evaluates its objective on, reused from one step to the
+    /// next.
+    scratch: GridSample,
 }
 
 impl Motion<'_> {
@@ -297,8 +297,7 @@ impl Motion<'_> {
     }
 
     /// `f` at (piece, τ), from the parts it needs of the sample there (∞ where
-    /// [`Motion::at`] has no sample), the sample kept for the next refinement
-    /// ([`KeptSamples`]).
+    /// [`Motion::at`] has no sample), without keeping the sample.
     fn value_at(
         &mut self,
         piece: usize,
@@ -306,31 +305,11 @@ impl Motion<'_> {
         need: Need,
         f: &dyn Fn(&GridSample) -> f64,
     ) -> f64 {
-        match self.kept.find(piece, tau, need) {
-            Found::Finite(s) => return f(s),
-            Found::Nothing => return f64::INFINITY,
-            Found::Missing => {}
-        }
         let guess = nearest_q(&self.sampler.geometry, &self.grid, tau);
-        let mut s = GridSample::zeros(self.sampler.model.dof());
-        let filled = self
-            .sampler
-            .fill(piece, tau, guess, need, &mut s)
-            .map(|()| s);
-        let v = match &filled {
-            Some(s) if s.non_finite_part().is_none() => f(s),
+        let s = &mut self.scratch;
+        match self.sampler.fill(piece, tau, guess, need, s) {
+            Some(()) if s.non_finite_part().is_none() => f(s),
             _ => f64::INFINITY,
-        };
-        self.kept.keep(piece, tau, need, filled);
-        v
-    }
-
-    /// [`Motion::at`], from the kept samples where one was computed with all parts.
-    fn kept_or_at(&mut self, piece: usize, tau: f64) -> Option<GridSample> {
-        match self.kept.find(piece, tau, Need::All) {
-            Found::Finite(s) => Some(s.clone()),
-            Found::Nothing => None,
-            Found::Missing => self.at(piece, tau),
         }
     }
 
@@ -364,9 +343,7 @@ impl Motion<'_> {
         }
         let s = match self.grid_twin(piece, t, [lo, hi]) {
             Some(j) => self.grid[j].clone(),
-            None => self
-                .kept_or_at(piece, t)
-                .unwrap_or_else(|| self.grid[k].clone()),
+            None => self.at(piece, t).unwrap_or_else(|| self.grid[k].clone()),
         };
         (v, s)
     }
@@ -569,10 +546,11 @@ impl<'m> Motion<'m> {
                 });
             }
         }
+        let scratch = GridSample::zeros(model.dof());
         Ok(Motion {
             sampler,
             grid,
-            kept: KeptSamples::default(),
+            scratch,
         })
     }
 
@@ -630,97 +608,6 @@ mod tests {
                 m.value_at(piece, tau, Need::Gravity, &gravity).to_bits(),
                 want_g
             );
-        }
-    }
-
-    /// The motion of a shipped file along its own geometry (joint or Cartesian).
-    fn shipped(name: &str) -> (crate::solvers::time_scaling::input::Input, Vec<f64>) {
-        use crate::solvers::time_scaling::input;
-        let path = format!("{}/problems/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-        let problem = crate::problem::load(std::path::Path::new(&path)).expect("shipped");
-        let env = crate::problem::Env::new(&problem, &|_| 1.0).expect("numbers");
-        let inp = input::read(&env).expect("input");
-        let u = inp
-            .torque
-            .clone()
-            .unwrap_or_else(|| vec![1e3; inp.model.dof()]);
-        (inp, u)
-    }
-
-    /// The old route of [`Motion::value_at`]: a fresh sample every time.
-    fn fresh_value(
-        m: &mut Motion,
-        piece: usize,
-        tau: f64,
-        need: Need,
-        f: &dyn Fn(&GridSample) -> f64,
-    ) -> f64 {
-        let guess = nearest_q(&m.sampler.geometry, &m.grid, tau).cloned();
-        let mut s = GridSample::zeros(m.sampler.model.dof());
-        match m.sampler.fill(piece, tau, guess.as_ref(), need, &mut s) {
-            Some(()) if s.non_finite_part().is_none() => f(&s),
-            _ => f64::INFINITY,
-        }
-    }
-
-    /// Kept samples give a fresh sample's value bit for bit, for either need, in any
-    /// order of instants (repeated ones among them), on a joint-space line and on a
-    /// Cartesian path; and the sample a refinement ends on is the fresh one.
-    #[test]
-    fn kept_samples_give_fresh_values_bit_for_bit() {
-        use crate::solvers::time_scaling::input::Case;
-        let mut seed = 0x2545_F491_4F6C_DD1Du64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
-        for name in ["apr2023_ex6", "jan2022_ex3", "sep2024_ex5", "apr2021_ex3"] {
-            let (inp, u) = shipped(name);
-            let Case::Shaped {
-                shape,
-                space,
-                samples,
-                ..
-            } = inp.case
-            else {
-                panic!("{name}: a fixed shape");
-            };
-            let geometry = crate::solvers::time_scaling::compute::geometry(&inp, space);
-            let mut m = Motion::new(&inp.model, shape, geometry, samples, &inp.q0, &inp.q1)
-                .expect("a motion");
-            let pool: Vec<(usize, f64)> = (0..40)
-                .map(|_| {
-                    let k = (next() * m.grid.len() as f64) as usize;
-                    (m.grid[k].piece, m.grid[k].tau + 1e-3 * (next() - 0.5))
-                })
-                .collect();
-            let (mut hits, n) = (0, inp.model.dof());
-            for round in 0..600 {
-                let (piece, tau) = pool[(next() * pool.len() as f64) as usize];
-                let (i, t) = ((next() * n as f64) as usize, 0.5 + next());
-                let need = if next() < 0.5 {
-                    Need::All
-                } else {
-                    Need::Gravity
-                };
-                let h_u = |s: &GridSample| h(s, &u).0;
-                let peak = |s: &GridSample| -s.torque(i, t).abs();
-                let grav = |s: &GridSample| -s.gravity[i].abs();
-                let f: &dyn Fn(&GridSample) -> f64 = match (need, round % 2) {
-                    (Need::Gravity, _) => &grav,
-                    (Need::All, 0) => &h_u,
-                    _ => &peak,
-                };
-                hits += usize::from(!matches!(m.kept.find(piece, tau, need), Found::Missing));
-                let kept = m.value_at(piece, tau, need, f);
-                let fresh = fresh_value(&mut m, piece, tau, need, f);
-                assert_eq!(kept.to_bits(), fresh.to_bits(), "{name} at {tau}");
-                let (a, b) = (m.kept_or_at(piece, tau), m.at(piece, tau));
-                assert_eq!(format!("{a:?}"), format!("{b:?}"), "{name} at {tau}");
-            }
-            assert!(hits > 300, "{name}: {hits} kept samples served");
         }
     }
 
