@@ -5,6 +5,7 @@
 pub mod line;
 pub mod memo;
 pub mod motion;
+mod task;
 
 use super::error::TimingError;
 use super::input::{Case, Input, ScalingInput, Space};

@@ -3,12 +3,12 @@
 //! (x_max = 1/T_min²), the torque peaks at a duration and the gravity check.
 
 use super::super::error::TimingError;
+use super::task::TaskKinematics;
 use crate::algorithms::dynamics::{self, Workspace};
-use crate::algorithms::kinematics::{self, task_terms};
+use crate::algorithms::kinematics;
 use crate::algorithms::trajectory::Shape;
 use crate::model::{ChainKind, RobotModel};
 use crate::numerics::interval;
-use crate::numerics::newton;
 use crate::numerics::optimize::golden;
 use nalgebra::{DVector, Vector3};
 
@@ -50,6 +50,13 @@ pub struct GridSample {
 impl GridSample {
     /// The first part of the sample that is not a finite number, by name.
     fn non_finite_part(&self) -> Option<&'static str> {
+        // The common case first, over plain slices: every part finite.
+        let finite = |v: &DVector<f64>| v.as_slice().iter().all(|x| x.is_finite());
+        let parts = [&self.q, &self.qp, &self.qpp];
+        let more = [&self.inertial, &self.velocity, &self.gravity];
+        if parts.into_iter().chain(more).all(finite) {
+            return None;
+        }
         [
             ("q", &self.q),
             ("q′ = dq/dτ", &self.qp),
@@ -85,6 +92,8 @@ pub enum Need {
 /// Evaluates the motion at any normalized instant.
 pub struct Sampler<'m> {
     pub model: &'m RobotModel,
+    /// p, J and J̇q̇ of a Cartesian path, one forward-kinematics pass per configuration.
+    task: TaskKinematics<'m>,
     ws: Workspace,
     pub shape: Shape,
     pub geometry: Geometry,
@@ -165,13 +174,12 @@ impl Sampler<'_> {
                 }
             }
             Geometry::Cartesian { p0, dp, .. } => {
-                let n = self.model.dof();
                 let target = p0 + dp * tm.s;
-                let q = inverse_position(self.model, &target, guess?)?;
-                let (j, _, _) = task_terms(self.model, "position", &q, &DVector::zeros(n))?;
-                let lu = j.lu();
+                let task = &self.task;
+                let q = task.inverse_position(&target, guess?)?;
+                let lu = task.jacobian(&q).lu();
                 let qp = lu.solve(&(dp * tm.ds))?;
-                let (_, jdqd, _) = task_terms(self.model, "position", &q, &qp)?;
+                let jdqd = task.drift(&q, &qp);
                 s.qpp = lu.solve(&(dp * tm.dds - jdqd))?;
                 (s.q, s.qp) = (q, qp);
             }
@@ -235,23 +243,6 @@ pub fn task_position(model: &RobotModel, q: &DVector<f64>) -> DVector<f64> {
         ChainKind::Planar => DVector::from_vec(vec![p.x, p.y]),
         ChainKind::Spatial => DVector::from_vec(vec![p.x, p.y, p.z]),
     }
-}
-
-/// Newton's method for f(q) = p from `guess` (square position Jacobian).
-fn inverse_position(
-    model: &RobotModel,
-    target: &DVector<f64>,
-    guess: &DVector<f64>,
-) -> Option<DVector<f64>> {
-    let n = model.dof();
-    let scale = 1.0 + target.norm();
-    newton::square(
-        |q| target - task_position(model, q),
-        |q| task_terms(model, "position", q, &DVector::zeros(n)).map(|t| t.0),
-        guess,
-        (1e-14 * scale, 1e-10 * scale),
-        50,
-    )
 }
 
 /// The largest x = 1/T² that keeps |a x + g| ≤ u (u > |g|); ∞ when a = 0.
@@ -518,6 +509,7 @@ impl<'m> Motion<'m> {
     ) -> Result<Self, TimingError> {
         let mut sampler = Sampler {
             model,
+            task: TaskKinematics::new(model),
             ws: Workspace::new(model),
             shape,
             geometry,
@@ -528,22 +520,20 @@ impl<'m> Motion<'m> {
         let per_piece = |(a, b): (f64, f64)| ((samples as f64 * (b - a)).ceil() as usize).max(8);
         let pieces = shape.pieces();
         let mut grid = Vec::with_capacity(pieces.iter().map(|p| per_piece(*p) + 1).sum());
-        let mut guess = q0.clone();
         for (k, (a, b)) in pieces.into_iter().enumerate() {
             let m = per_piece((a, b));
             for j in 0..=m {
                 let t = a + (b - a) * j as f64 / m as f64;
-                let Some(s) = sampler.at(k, t, Some(&guess)) else {
-                    return Err(TimingError::PathSingular { at: t, last: guess });
+                // The seed: the q of the last sample (q0 before the first).
+                let guess = grid.last().map_or(q0, |s: &GridSample| &s.q);
+                let Some(s) = sampler.at(k, t, Some(guess)) else {
+                    let last = guess.clone();
+                    return Err(TimingError::PathSingular { at: t, last });
                 };
                 if let Some(part) = s.non_finite_part() {
-                    return Err(TimingError::PathNonFinite {
-                        part,
-                        at: t,
-                        last: guess,
-                    });
+                    let last = guess.clone();
+                    return Err(TimingError::PathNonFinite { part, at: t, last });
                 }
-                guess = s.q.clone();
                 grid.push(s);
             }
         }
