@@ -152,7 +152,7 @@ fn flatten(
         let path = if prefix.is_empty() {
             k.clone()
         } else {
-            format!("{prefix}.{k}")
+            [prefix, ".", k].concat()
         };
         match v {
             toml::Value::Table(inner) if inner.contains_key("value") => {
@@ -610,13 +610,11 @@ fn check_one(
         return missing(report, row);
     };
     if let Some(f) = &e.factor {
-        row.expected = format!("{}{}", format::factor_prefix(f), row.expected);
+        row.expected.insert_str(0, &format::factor_prefix(f));
     }
-    row.computed = format!(
-        "{}{}",
-        format::factor_prefix(&item.factor),
-        format::value_inline(&item.value, digits.max(6))
-    );
+    row.computed = format::factor_prefix(&item.factor);
+    row.computed
+        .push_str(&format::value_inline(&item.value, digits.max(6)));
     let mut notes = Vec::new();
     let factor_ok = factor_matches(e, item, &mut notes);
     let value_ok = match &item.value {
@@ -691,7 +689,7 @@ fn numbers_match(
         ));
         return false;
     }
-    let d = max_difference(&xs, &v.numbers());
+    let d = max_difference(&xs, &v.flat_numbers());
     if d.is_finite() {
         *difference = Some(d);
     } else {

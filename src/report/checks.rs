@@ -122,7 +122,13 @@ fn comfy_grid(rows: &[CheckRow], style: Style) -> String {
 /// directly; `None` when a cell holds a character whose terminal width is not one
 /// column (a line break, a combining mark, a wide character), left to comfy-table.
 fn plain_grid(rows: &[[String; 6]]) -> Option<String> {
-    let width = |s: &str| s.chars().all(one_column).then(|| s.chars().count());
+    let width = |s: &str| {
+        // Printable ASCII (most cells) is one column a byte; anything else by character.
+        if s.bytes().all(|b| (b' '..=b'~').contains(&b)) {
+            return Some(s.len());
+        }
+        s.chars().all(one_column).then(|| s.chars().count())
+    };
     let mut w = [0usize; 6];
     for (wi, c) in w.iter_mut().zip(COLUMNS) {
         *wi = width(c)?.max(1); // comfy-table: at least one column
@@ -182,9 +188,20 @@ fn grid_line<'a>(out: &mut String, w: &[usize; 6], cells: impl IntoIterator<Item
     for (i, (wi, c)) in w.iter().zip(cells).enumerate() {
         out.push_str(if i > 0 { "┆ " } else { " " });
         out.push_str(c);
-        out.extend(std::iter::repeat_n(' ', wi - c.chars().count() + 1));
+        pad(out, wi - c.chars().count() + 1);
     }
     out.push_str("│\n");
+}
+
+/// `n` spaces.
+fn pad(out: &mut String, n: usize) {
+    const SPACES: &str = "                                                                ";
+    let mut left = n;
+    while left > 0 {
+        let k = left.min(SPACES.len());
+        out.push_str(&SPACES[..k]);
+        left -= k;
+    }
 }
 
 /// A Markdown section: `### file: title`, a pipe table and the summary line.
@@ -328,6 +345,22 @@ mod tests {
                 3 => assert_eq!(drawn, None),
                 _ => assert_eq!(drawn.as_deref(), Some(expected.as_str()), "{n} rows"),
             }
+        }
+    }
+
+    #[test]
+    fn ascii_controls_and_wide_padding_as_comfy_table_draws_them() {
+        let mut rows = rows();
+        // A 150-column cell pads the others past the 64 spaces of one `pad` step.
+        rows[0].note = Some("n".repeat(150));
+        let grid: Vec<[String; 6]> = rows.iter().map(cells).collect();
+        let expected = comfy_grid(&rows, Style::default());
+        assert_eq!(plain_grid(&grid).as_deref(), Some(expected.as_str()));
+        for control in ['\t', '\u{7f}', '\u{1b}'] {
+            let mut rows = rows.clone();
+            rows[0].computed = format!("a{control}b");
+            let grid: Vec<[String; 6]> = rows.iter().map(cells).collect();
+            assert_eq!(plain_grid(&grid), None, "{control:?}");
         }
     }
 

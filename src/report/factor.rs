@@ -119,7 +119,7 @@ impl Factor {
             Factor::Monomial(m) => {
                 // Conventional order: masses before lengths (m·l², as the course writes).
                 let mut names: Vec<&String> = m.keys().collect();
-                names.sort_by_key(|n| (!n.starts_with('m'), n.to_string()));
+                names.sort_by_key(|n| (!n.starts_with('m'), *n));
                 let num: Vec<String> = names
                     .iter()
                     .filter(|n| m[**n] > 0)
@@ -192,6 +192,32 @@ fn collect(ast: &Ast, weight: i32, m: &mut BTreeMap<String, i32>) -> Result<(), 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The printed order (masses first, then by name) is the order of the former sort
+    /// key, which copied each name into a String per comparison.
+    #[test]
+    fn names_sort_as_with_owned_keys() {
+        let pool = [
+            "m", "m1", "m2", "l", "l1", "a", "mu", "I", "g0", "k", "M", "x_m",
+        ];
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..500 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let m: BTreeMap<String, i32> = pool
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| s >> (i * 2) & 3 != 0)
+                .map(|(i, n)| (n.to_string(), (s >> (i * 3 + 20) & 7) as i32 - 3))
+                .collect();
+            let mut old: Vec<&String> = m.keys().collect();
+            old.sort_by_key(|n| (!n.starts_with('m'), n.to_string()));
+            let mut new: Vec<&String> = m.keys().collect();
+            new.sort_by_key(|n| (!n.starts_with('m'), *n));
+            assert_eq!(old, new);
+        }
+    }
 
     #[test]
     fn parse_and_print() {

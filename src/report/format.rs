@@ -90,11 +90,12 @@ pub fn factor_prefix(f: &Factor) -> String {
         Factor::NotMonomial => String::new(),
         _ if f.is_one() => String::new(),
         Factor::Monomial(_) => {
-            let t = f.text();
+            let mut t = f.text();
             if t.contains('/') {
-                format!("({t}) · ")
+                ["(", &t, ") · "].concat()
             } else {
-                format!("{t} · ")
+                t.push_str(" · ");
+                t
             }
         }
     }

@@ -205,6 +205,19 @@ impl Value {
         }
     }
 
+    /// [`Value::numbers`] without a copy where the value holds them flat (a scalar, a
+    /// vector); a matrix's rows are joined into a new vector.
+    pub fn flat_numbers(&self) -> std::borrow::Cow<'_, [f64]> {
+        use std::borrow::Cow;
+        match self {
+            Value::Scalar(x) => Cow::Borrowed(std::slice::from_ref(x)),
+            Value::Vector(v) => Cow::Borrowed(v),
+            Value::Matrix(m) => Cow::Owned(m.iter().flatten().copied().collect()),
+            Value::Int(i) => Cow::Owned(vec![*i as f64]),
+            _ => Cow::Borrowed(&[]),
+        }
+    }
+
     /// Rebuilds a numeric value of the same shape from flattened numbers.
     pub fn with_numbers(&self, xs: &[f64]) -> Value {
         match self {
@@ -275,7 +288,7 @@ impl Report {
         self.sections.iter().flat_map(|s| {
             s.items
                 .iter()
-                .map(move |i| (format!("{}.{}", s.id, i.key), i))
+                .map(move |i| ([s.id.as_str(), ".", i.key.as_str()].concat(), i))
         })
     }
 }
@@ -351,5 +364,55 @@ pub struct RenderOptions {
 impl Default for RenderOptions {
     fn default() -> Self {
         RenderOptions { digits: 4 }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// xorshift64: reproducible pseudo-random numbers for the tests.
+    fn next(state: &std::cell::Cell<u64>) -> u64 {
+        let mut x = state.get();
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        state.set(x);
+        x
+    }
+
+    #[test]
+    fn flat_numbers_are_the_numbers_of_every_kind_of_value() {
+        let s = std::cell::Cell::new(0x9e37_79b9_7f4a_7c15u64);
+        for _ in 0..200 {
+            let x = || f64::from_bits(next(&s)); // any bits: NaN, inf, -0.0, ...
+            let (r, c) = (1 + (next(&s) % 4) as usize, (next(&s) % 4) as usize);
+            let values = [
+                Value::Scalar(x()),
+                Value::Vector((0..c).map(|_| x()).collect()),
+                Value::Matrix((0..r).map(|_| (0..c).map(|_| x()).collect()).collect()),
+                Value::Int(next(&s) as i64),
+                Value::Bool(true),
+                Value::Text("x".into()),
+            ];
+            for v in &values {
+                let old: Vec<u64> = v.numbers().iter().map(|x| x.to_bits()).collect();
+                let new: Vec<u64> = v.flat_numbers().iter().map(|x| x.to_bits()).collect();
+                assert_eq!(old, new, "{v:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn item_paths_are_section_dot_key() {
+        let mut r = Report::default();
+        let mut a = Section::new("kinematics", "K");
+        a.push("J", "J", Value::Scalar(1.0));
+        a.push("J_pinv", "J#", Value::Scalar(2.0));
+        let mut b = Section::new("torque", "T");
+        b.push("tau", "τ", Value::Scalar(3.0));
+        r.sections = vec![a, b];
+        let paths: Vec<String> = r.items().map(|(p, _)| p).collect();
+        assert_eq!(paths, ["kinematics.J", "kinematics.J_pinv", "torque.tau"]);
     }
 }

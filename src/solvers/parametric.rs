@@ -24,6 +24,7 @@
 use crate::error::{InputError, Unsolvable};
 use crate::problem::{Env, Problem};
 use crate::report::{Factor, Report};
+use std::borrow::Cow;
 use std::cell::Cell;
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
@@ -400,13 +401,14 @@ impl Runs {
     /// One item's verdict: exponents from the probe runs, verified at the check point
     /// and at every far run; at a base point other than every symbol at 1 its numbers
     /// become the coefficients of the factor.
-    fn factor(&self, path: &str, free: &[String]) -> Verdict {
+    fn factor<'a>(&'a self, path: &str, free: &[String]) -> Verdict {
         let item = self.base.item(path).expect("path from the report");
         if !item.value.is_numeric() {
             return Verdict::Skip;
         }
-        let xb = item.value.numbers();
-        let numbers = |r: Option<&Report>| r.and_then(|r| r.item(path)).map(|i| i.value.numbers());
+        let xb = item.value.flat_numbers();
+        let numbers =
+            |r: Option<&'a Report>| r.and_then(|r| r.item(path)).map(|i| i.value.flat_numbers());
         // The exponents by symbol, in the order of `free` (sorted, as a map's keys are).
         let mut halves: Vec<(&String, i32)> = Vec::with_capacity(free.len());
         for (s, probe) in free.iter().zip(&self.probes) {
@@ -434,7 +436,7 @@ impl Runs {
                 })
                 .product()
         };
-        let agrees = |scale: f64, xc: Option<Vec<f64>>| {
+        let agrees = |scale: f64, xc: Option<Cow<[f64]>>| {
             xc.and_then(|xc| worst(&xb, scale, &xc))
                 .is_some_and(|w| w.agrees)
         };

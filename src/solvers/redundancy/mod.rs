@@ -29,7 +29,7 @@ pub mod user;
 use crate::error::unsolvable;
 use crate::model::{JointKind, RobotModel};
 use crate::problem::Env;
-use crate::report::{Cell, Report};
+use crate::report::{Cell, Report, Value};
 
 pub use input::numbers;
 pub use objectives::SINGULAR_RATIO;
@@ -128,14 +128,33 @@ pub fn solve(env: &Env) -> anyhow::Result<Report> {
     finite(report)
 }
 
+/// The first number of a numeric value that is not finite, in the order of
+/// [`Value::numbers`].
+fn first_bad(v: &Value) -> Option<f64> {
+    let bad = |x: &&f64| !x.is_finite();
+    match v {
+        Value::Scalar(x) => Some(*x).filter(|x| !x.is_finite()),
+        Value::Vector(xs) => xs.iter().find(bad).copied(),
+        Value::Matrix(rows) => rows.iter().flatten().find(bad).copied(),
+        // An integer (as f64) is always finite; other values hold no numbers.
+        _ => None,
+    }
+}
+
 /// The last guard: a number that overflowed or is undefined (NaN) never reaches the
 /// output; the run ends in exit 2 naming the first result that is not finite.
 fn finite(report: Report) -> anyhow::Result<Report> {
     let bad = |x: &f64| !x.is_finite();
-    let item = report.items().find_map(|(path, i)| {
-        let x = *i.value.numbers().iter().find(|x| bad(x))?;
-        Some((format!("`{path}` ({})", i.label), x))
-    });
+    // The path and label are written only for the item that holds one (a run has many
+    // items, and the parametric driver runs the solver several times per file).
+    let item = || {
+        report.sections.iter().find_map(|s| {
+            s.items.iter().find_map(|i| {
+                let x = first_bad(&i.value)?;
+                Some((format!("`{}.{}` ({})", s.id, i.key, i.label), x))
+            })
+        })
+    };
     let cell = || {
         report.sections.iter().find_map(|s| {
             s.tables.iter().find_map(|t| {
@@ -148,7 +167,7 @@ fn finite(report: Report) -> anyhow::Result<Report> {
             })
         })
     };
-    let Some((what, x)) = item.or_else(cell) else {
+    let Some((what, x)) = item().or_else(cell) else {
         return Ok(report);
     };
     Err(unsolvable(
@@ -163,4 +182,83 @@ fn finite(report: Report) -> anyhow::Result<Report> {
         ),
         Some("check the magnitudes of the inputs (lengths, configuration, desired values, weights, gains) or rescale them, e.g. other units".into()),
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::Section;
+
+    /// The former search: every item's path and numbers built, the first non-finite one.
+    fn old_first(report: &Report) -> Option<(String, f64)> {
+        report.items().find_map(|(path, i)| {
+            let x = *i.value.numbers().iter().find(|x| !x.is_finite())?;
+            Some((format!("`{path}` ({})", i.label), x))
+        })
+    }
+
+    #[test]
+    fn the_first_non_finite_item_is_the_one_the_former_search_found() {
+        let specials = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
+        let s = std::cell::Cell::new(0x853c_49e6_748f_ea9bu64);
+        let rnd = || {
+            let mut x = s.get();
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            s.set(x);
+            x
+        };
+        let (mut hits, mut clean) = (0, 0);
+        for _ in 0..500 {
+            let mut report = Report::default();
+            for si in 0..1 + rnd() % 3 {
+                let mut sec = Section::new(&format!("s{}", si % 2), "S");
+                for k in 0..rnd() % 4 {
+                    let x = || match rnd() % 12 {
+                        0 => specials[(rnd() % 3) as usize],
+                        _ => (rnd() % 1000) as f64 / 7.0,
+                    };
+                    let value = match rnd() % 5 {
+                        0 => Value::Scalar(x()),
+                        1 => Value::Vector((0..rnd() % 4).map(|_| x()).collect()),
+                        2 => Value::Matrix(
+                            (0..1 + rnd() % 3)
+                                .map(|_| (0..1 + rnd() % 3).map(|_| x()).collect())
+                                .collect(),
+                        ),
+                        3 => Value::Int(rnd() as i64),
+                        _ => Value::Text("t".into()),
+                    };
+                    sec.push(&format!("k{}", k % 3), &format!("label {k}"), value);
+                }
+                report.sections.push(sec);
+            }
+            let want = old_first(&report);
+            let got = finite(report);
+            match want {
+                None => {
+                    assert!(got.is_ok());
+                    clean += 1;
+                }
+                Some((what, x)) => {
+                    let e = got.expect_err("a non-finite item");
+                    let msg = &e
+                        .downcast_ref::<crate::error::Unsolvable>()
+                        .expect("unsolvable")
+                        .message;
+                    assert!(
+                        msg.starts_with(&format!("{what} is not a finite number")),
+                        "{msg}"
+                    );
+                    assert_eq!(msg.contains("undefined"), x.is_nan(), "{msg}");
+                    hits += 1;
+                }
+            }
+        }
+        assert!(
+            hits > 100 && clean > 100,
+            "{hits} hits, {clean} clean reports"
+        );
+    }
 }

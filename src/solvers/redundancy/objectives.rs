@@ -247,25 +247,28 @@ fn objective(
     weights: &mut Section,
 ) -> anyhow::Result<(Section, Effort)> {
     let letter = char::from(b'A' + (idx as u8 % 26)).to_string();
-    let mut sec = Section::new(name, &format!("{letter}: {title}"));
+    // Labels by concatenation (the formatting machinery costs more than the copies, and
+    // every parametric run builds them again).
+    let l = letter.as_str();
+    let mut sec = Section::new(name, &[l, ": ", title].concat());
     let (tau, qdd) = match name {
         "torque" | "weighted_torque" => torque_objective(lq, name, &mut sec)?,
         _ => acceleration_objective(lq, name, &mut sec, weights)?,
     };
     // Relative task error, dimensionless: 0 when the task is realized exactly.
     let err = (&lq.j * &qdd - &lq.b).norm() / lq.b.norm().max(f64::MIN_POSITIVE);
-    sec.push("tau", &format!("τ_{letter}"), Value::from(&tau))
+    sec.push("tau", &["τ_", l].concat(), Value::from(&tau))
         .unit(&lq.torque_unit);
-    sec.push("qddot", &format!("q̈_{letter}"), Value::from(&qdd))
+    sec.push("qddot", &["q̈_", l].concat(), Value::from(&qdd))
         .unit(&lq.acc_unit);
     sec.push(
         "tau_norm",
-        &format!("‖τ_{letter}‖"),
+        &["‖τ_", l, "‖"].concat(),
         Value::Scalar(tau.norm()),
     );
     sec.push(
         "qddot_norm",
-        &format!("‖q̈_{letter}‖"),
+        &["‖q̈_", l, "‖"].concat(),
         Value::Scalar(qdd.norm()),
     );
     sec.push(
