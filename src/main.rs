@@ -208,6 +208,9 @@ fn start(cli: &Cli, streams: &mut Streams) -> Result<u8, Stop> {
     }
     solve::symbolic::set_trig_form(cli.trig.into());
     solve::report::set_printed(printed_notations(cli));
+    // A file's parallel sections use --jobs threads; one file's results are left to exit.
+    solve::symbolic::process::set_threads(cli::jobs(cli.jobs));
+    solve::symbolic::process::set_single_run(cli.files_from.is_none() && cli.files.len() == 1);
     // Only a run that writes files needs its inputs resolved (a stat of every file).
     let writes = cli.plot.is_some() || cli.csv.is_some();
     let inputs: Vec<PathBuf> = cli

@@ -71,11 +71,11 @@ fn ctrl_c_ends_a_long_derivation_with_its_stage_and_exit_130() {
     assert!(took <= AFTER, "took {took:?} after SIGINT");
     assert!(
         err.contains(
-            "interrupted (Ctrl-C) in the Lagrangian derivation stage at the energies of link"
+            "interrupted (Ctrl-C) in the Lagrangian derivation stage at the kinematics and \
+             the energies of the 7 links, after "
         ),
         "{err}"
     );
-    assert!(err.contains(" of 7, after "), "{err}");
     assert!(
         !err.contains("hint:"),
         "nothing to change in the file: {err}"

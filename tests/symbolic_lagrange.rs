@@ -7,7 +7,9 @@
 
 #![allow(clippy::needless_range_loop)] // index loops read as the textbook sums
 
-use solve::algorithms::lagrange::{lagrange_with, Energies};
+use solve::algorithms::lagrange::{
+    lagrange_on, lagrange_with, Energies, LinkKinematics, Model, Threads,
+};
 use solve::model::exact::{use_absolute_coordinates, SymChain};
 use solve::problem::parse_str;
 use solve::problem::robot::exact::sym_chain;
@@ -294,6 +296,126 @@ fn c_from_the_christoffel_symbols_equals_s_times_the_rates() {
                 assert_eq!(model.c[i], by_s, "c[{i}], round {round}:\n{text}");
             }
             assert!(model.skew_symmetric(), "round {round}");
+        }
+    }
+}
+
+// --- the parallel route (issue 14) ----------------------------------------------------
+
+/// `f` on a pool of two threads (whatever the machine), so that the parallel sections
+/// really run side by side.
+fn on_two_threads<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    pool.install(f)
+}
+
+/// Every part of two models equal as expressions (floating coefficients bit for bit:
+/// `Number` compares the doubles, all finite and non-zero).
+fn assert_same_model(a: &Model, b: &Model, what: &str) {
+    assert_eq!(a.kinetic, b.kinetic, "T, {what}");
+    assert_eq!(a.potential, b.potential, "U, {what}");
+    assert_eq!(a.m, b.m, "M, {what}");
+    assert_eq!(a.christoffel, b.christoffel, "Christoffel symbols, {what}");
+    assert_eq!(a.s, b.s, "S, {what}");
+    assert_eq!(a.c, b.c, "c, {what}");
+    assert_eq!(a.g, b.g, "g, {what}");
+    for (k, (la, lb)) in a.links.iter().zip(&b.links).enumerate() {
+        let parts = |l: &LinkKinematics| {
+            (
+                l.p_c.clone(),
+                l.v_c.clone(),
+                l.p_o.clone(),
+                l.omega.clone(),
+                l.r.clone(),
+            )
+        };
+        assert!(parts(la) == parts(lb), "link {k}, {what}");
+    }
+}
+
+/// The derivation with its sections split across two threads gives the model of the
+/// sequential route, Expr-equal (bit for bit in floating point), with the same spend of
+/// the budget: random exact robots of 2 to 6 joints (R and P, planar and DH, symbolic
+/// and rational data, payloads) and the same robots in floating point, by both energy
+/// routes.
+#[test]
+fn the_parallel_route_gives_the_sequential_model() {
+    let mut rng = Rng(0x5eed_0014_0a4a_0003);
+    for round in 0..24 {
+        let n = 2 + round % 5;
+        let (text, _, chain) = random_exact_chain(n, &mut rng);
+        let float = chain.to_float();
+        for (chain, kind) in [(chain, "exact"), (float, "floating")] {
+            let route = if round % 3 == 0 {
+                Energies::Squares
+            } else {
+                Energies::Momentum
+            };
+            let (b1, b2) = (
+                Budget::new("test", 50_000_000),
+                Budget::new("test", 50_000_000),
+            );
+            let one = lagrange_on(&chain, &b1, route, Threads::One).unwrap();
+            let all = on_two_threads(|| lagrange_on(&chain, &b2, route, Threads::All)).unwrap();
+            let what = format!("{kind}, round {round}:\n{text}");
+            assert_same_model(&one, &all, &what);
+            assert_eq!(b1.spent(), b2.spent(), "spend, {what}");
+            assert!(one.skew_symmetric(), "{what}");
+        }
+    }
+}
+
+/// The 6R Puma 560 with its data-sheet parameters (floating, thousands of terms per
+/// entry): the parallel route's model equals the sequential one.
+#[test]
+fn the_parallel_route_gives_the_sequential_puma_560() {
+    let text =
+        std::fs::read_to_string("tests/fixtures/dynamic_model/puma560_data_sheet.toml").unwrap();
+    let problem = parse_str("puma560.toml", &text).unwrap();
+    let chain = sym_chain(&problem, problem.doc.robot.as_ref().unwrap())
+        .unwrap()
+        .to_float();
+    let budget = || Budget::new("test", 50_000_000);
+    let one = lagrange_on(&chain, &budget(), Energies::Momentum, Threads::One).unwrap();
+    let all = on_two_threads(|| lagrange_on(&chain, &budget(), Energies::Momentum, Threads::All))
+        .unwrap();
+    assert!(
+        one.m[0][0].len() > 50,
+        "a large model: {} terms",
+        one.m[0][0].len()
+    );
+    assert_same_model(&one, &all, "Puma 560");
+}
+
+/// Whether a derivation runs out of its budget does not depend on the threads: on
+/// robots whose whole derivation spends S units, limits from S/20 to S − 1 fail on
+/// both routes with the same message (the place is set before each parallel section),
+/// and the limit S passes on both.
+#[test]
+fn the_budget_decides_alike_on_one_thread_and_on_two() {
+    let mut rng = Rng(0x5eed_0014_b0d6_0004);
+    for round in 0..6 {
+        let (text, _, chain) = random_exact_chain(4 + round % 3, &mut rng);
+        let total = Budget::new("test", u64::MAX);
+        lagrange_on(&chain, &total, Energies::Momentum, Threads::One).unwrap();
+        let s = total.spent();
+        for limit in [s / 20, s / 5, s / 2, s - s / 10, s - 1, s] {
+            let run = |threads| {
+                let budget = Budget::new("Lagrangian derivation", limit);
+                let r = lagrange_on(&chain, &budget, Energies::Momentum, threads);
+                r.map(|_| ()).map_err(|e| (e.message, e.over_budget))
+            };
+            let one = run(Threads::One);
+            let all = on_two_threads(|| run(Threads::All));
+            assert_eq!(one, all, "limit {limit} of {s}, round {round}:\n{text}");
+            assert_eq!(
+                one.is_ok(),
+                limit >= s,
+                "limit {limit} of {s}, round {round}"
+            );
         }
     }
 }

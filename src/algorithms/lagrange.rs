@@ -28,6 +28,7 @@ use crate::model::exact::{dot, mat_vec, mat_vec_t, mul, zero3, SymBody, SymChain
 use crate::model::exact::{SymJoint, M3, V3};
 use crate::model::JointKind;
 use crate::symbolic::expr::Key;
+use crate::symbolic::process;
 use crate::symbolic::{Budget, Expr, Monomial, Number, SymbolicError, Var};
 
 pub use crate::model::exact::BUDGET;
@@ -49,6 +50,19 @@ pub struct LinkKinematics {
     pub omega: V3,
     /// Orientation R_i of body frame i.
     pub r: M3,
+}
+
+impl LinkKinematics {
+    /// The terms of its vectors and matrix (the size of the work that uses it).
+    pub fn terms(&self) -> usize {
+        let vectors = [&self.p_c, &self.v_c, &self.p_o, &self.v_o, &self.omega];
+        vectors
+            .into_iter()
+            .flatten()
+            .chain(self.r.iter().flatten())
+            .map(Expr::len)
+            .sum()
+    }
 }
 
 /// The whole symbolic model.
@@ -156,6 +170,41 @@ pub enum Energies {
     Squares,
 }
 
+/// Where the derivation's independent pieces run (the energies of each link, the rows
+/// of M, the partials, the Christoffel symbols, S and c per row): the same operations
+/// on the same operands either way, and every sum across pieces folded in the order of
+/// the pieces, so the model is the same, bit for bit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Threads {
+    /// Everything on the calling thread, in order.
+    One,
+    /// A section is split across the threads ([`process::split`]) when it is large
+    /// enough ([`PARALLEL_TERMS`], [`PARALLEL_JOINTS`]): the solvers' choice.
+    Auto,
+    /// Every section split (the tests of the parallel route).
+    All,
+}
+
+impl Threads {
+    /// Whether a section of `size` (at least `min` to be worth it) runs in parallel.
+    fn split(self, size: usize, min: usize) -> bool {
+        match self {
+            Threads::One => false,
+            Threads::Auto => process::split(size, min),
+            Threads::All => true,
+        }
+    }
+}
+
+/// Terms in a section's operands below which it stays on one thread: the shipped
+/// models (planar 2R–4R, the DH 3R) stay sequential, so a batch of them costs no more
+/// CPU per file; the 6R and 7R arms (thousands of terms per link) are split.
+pub const PARALLEL_TERMS: usize = 2_000;
+
+/// Joints from which the kinematics and the body-frame velocities (sequential
+/// recursions, sizes not known before they run) are computed side by side.
+pub const PARALLEL_JOINTS: usize = 5;
+
 /// The Lagrangian model: energies, M, Christoffel symbols, S, c and g; an error when
 /// the expansion exceeds `budget`.
 pub fn lagrange(chain: &SymChain, budget: &Budget) -> Result<Model, SymbolicError> {
@@ -168,15 +217,31 @@ pub fn lagrange_with(
     budget: &Budget,
     route: Energies,
 ) -> Result<Model, SymbolicError> {
+    lagrange_on(chain, budget, route, Threads::Auto)
+}
+
+/// [`lagrange_with`] with its sections run as `threads` says (the same model).
+pub fn lagrange_on(
+    chain: &SymChain,
+    budget: &Budget,
+    route: Energies,
+    threads: Threads,
+) -> Result<Model, SymbolicError> {
     let n = chain.joints.len();
-    budget.at(format!("the kinematics of the {n} links"));
-    let links = kinematics(chain, budget)?;
-    let (kinetic, potential) = energies(chain, &links, route, budget)?;
+    let (links, kinetic, potential) = energies(chain, route, budget, threads)?;
     let t = kinetic.iter().fold(Expr::zero(), |acc, x| acc + x);
     let u = potential.iter().fold(Expr::zero(), |acc, x| acc + x);
-    let m = hessian(&t, n, budget)?;
-    budget.spend(n as u64 * u.weight())?;
-    let g: Vec<Expr> = (0..n).map(|i| u.diff(q(i))).collect();
+    budget.at(format!("M(q) = ∂²T/∂q̇² and g(q) = ∂U/∂q ({n} rows)"));
+    let (m, g) = process::join(
+        threads.split(t.len(), PARALLEL_TERMS),
+        || hessian(&t, n, budget, threads),
+        || -> Result<Vec<Expr>, SymbolicError> {
+            budget.spend(n as u64 * u.weight())?;
+            Ok((0..n).map(|i| u.diff(q(i))).collect())
+        },
+    );
+    let (m, g) = (m?, g?);
+    drop((t, u));
     // What follows is linear in the size of M, n passes each (∂M/∂q, Christoffel
     // symbols, S, c, the exact skew check, the printing): charged here, once, at about
     // its cost (measured on a 7R with 35 000 terms in M and g: about the cost of the
@@ -187,47 +252,84 @@ pub fn lagrange_with(
         m.iter().flatten().chain(&g).map(Expr::len).sum::<usize>()
     ));
     budget.spend(CHRISTOFFEL_PASSES * n as u64 * size)?;
-    let mut model = from_inertia(m, g);
+    let mut model = from_inertia_on(m, g, threads);
     model.links = links;
     model.kinetic = kinetic;
     model.potential = potential;
     Ok(model)
 }
 
-/// The energies T_i (by `route`) and U_i of every link.
+/// The kinematics of the links and the energies T_i (by `route`) and U_i of every link:
+/// the kinematics (then U_i) beside the body-frame velocities (then T_i), the links'
+/// energies side by side.
+#[allow(clippy::type_complexity)]
 fn energies(
     chain: &SymChain,
-    links: &[LinkKinematics],
     route: Energies,
     budget: &Budget,
-) -> Result<(Vec<Expr>, Vec<Expr>), SymbolicError> {
+    threads: Threads,
+) -> Result<(Vec<LinkKinematics>, Vec<Expr>, Vec<Expr>), SymbolicError> {
     let n = chain.joints.len();
-    budget.at(format!("the body-frame velocities of the {n} links"));
-    let velocities = body_velocities(chain, budget)?;
-    let mut kinetic = Vec::with_capacity(n);
-    let mut potential = Vec::with_capacity(n);
-    for (i, ((l, b), wv)) in links.iter().zip(&chain.bodies).zip(&velocities).enumerate() {
-        budget.at(format!("the energies of link {} of {n}", i + 1));
-        kinetic.push(match route {
-            Energies::Momentum => kinetic_energy_by_momentum(chain, i, wv, budget)?,
-            Energies::Squares => kinetic_energy(&wv.0, &wv.1, b, budget)?,
-        });
-        potential.push(potential_energy(l, b, &chain.gravity, budget)?);
-    }
-    Ok((kinetic, potential))
+    budget.at(format!("the kinematics and the energies of the {n} links"));
+    let (links, kinetic) = process::join(
+        threads.split(n, PARALLEL_JOINTS),
+        || -> Result<_, SymbolicError> {
+            let links = kinematics(chain, budget)?;
+            let size = links.iter().map(LinkKinematics::terms).sum();
+            let potential = process::map(n, threads.split(size, PARALLEL_TERMS), |i| {
+                potential_energy(&links[i], &chain.bodies[i], &chain.gravity, budget)
+            })?;
+            Ok((links, potential))
+        },
+        || -> Result<_, SymbolicError> {
+            let velocities = body_velocities(chain, budget)?;
+            let size = velocities
+                .iter()
+                .flat_map(|(w, v)| w.iter().chain(v))
+                .map(Expr::len);
+            process::map(n, threads.split(size.sum(), PARALLEL_TERMS), |i| {
+                let t = match route {
+                    Energies::Momentum => {
+                        kinetic_energy_by_momentum(chain, i, &velocities[i], budget)
+                    }
+                    Energies::Squares => {
+                        let (w, v) = &velocities[i];
+                        kinetic_energy(w, v, &chain.bodies[i], budget)
+                    }
+                };
+                budget.done(&format!("T of link {} of {n}", i + 1));
+                t
+            })
+        },
+    );
+    let ((links, potential), kinetic) = (links?, kinetic?);
+    Ok((links, kinetic, potential))
 }
 
-/// `M_jk = ∂²T/∂q̇_j∂q̇_k`, symmetric.
-fn hessian(t: &Expr, n: usize, budget: &Budget) -> Result<Vec<Vec<Expr>>, SymbolicError> {
-    let mut m = vec![vec![Expr::zero(); n]; n];
-    for i in 0..n {
-        budget.at(format!("row {} of {n} of M(q) = ∂²T/∂q̇²", i + 1));
+/// `M_jk = ∂²T/∂q̇_j∂q̇_k`, symmetric: the rows j side by side.
+fn hessian(
+    t: &Expr,
+    n: usize,
+    budget: &Budget,
+    threads: Threads,
+) -> Result<Vec<Vec<Expr>>, SymbolicError> {
+    let rows = process::map(n, threads.split(t.len(), PARALLEL_TERMS), |i| {
         budget.spend(t.weight())?;
         let dti = t.diff(qd(i));
-        for j in i..n {
-            budget.spend(dti.weight())?;
-            m[i][j] = dti.diff(qd(j));
-            m[j][i] = m[i][j].clone();
+        let row = (i..n)
+            .map(|j| {
+                budget.spend(dti.weight())?;
+                Ok(dti.diff(qd(j)))
+            })
+            .collect::<Result<Vec<_>, SymbolicError>>();
+        budget.done(&format!("row {} of {n}", i + 1));
+        row
+    })?;
+    let mut m = vec![vec![Expr::zero(); n]; n];
+    for (i, row) in rows.into_iter().enumerate() {
+        for (j, e) in (i..n).zip(row) {
+            m[j][i] = e.clone();
+            m[i][j] = e;
         }
     }
     Ok(m)
@@ -440,16 +542,21 @@ fn kinetic_energy_by_momentum(
 /// The model terms that follow from a given inertia matrix M(q) (symmetric, n × n) and
 /// gravity vector g(q): Christoffel symbols, S, c = S q̇. Links and energies are empty.
 pub fn from_inertia(m: Vec<Vec<Expr>>, g: Vec<Expr>) -> Model {
+    from_inertia_on(m, g, Threads::Auto)
+}
+
+/// [`from_inertia`] with its rows run as `threads` says (the same terms).
+pub fn from_inertia_on(m: Vec<Vec<Expr>>, g: Vec<Expr>, threads: Threads) -> Model {
     let n = m.len();
-    let christoffel = christoffel_symbols(&partials(&m));
-    let s: Vec<Vec<Expr>> = christoffel
-        .iter()
-        .map(|ci| ci.iter().map(|cij| times_rates(cij)).collect())
-        .collect();
+    let par = threads.split(m.iter().flatten().map(Expr::len).sum(), PARALLEL_TERMS);
+    let christoffel = christoffel_symbols(&partials(&m, par), par);
+    let s: Vec<Vec<Expr>> = process::each(n, par, |i| {
+        christoffel[i].iter().map(|cij| times_rates(cij)).collect()
+    });
     let c = if rate_free(&christoffel) {
-        christoffel.iter().map(|ci| quadratic_form(ci)).collect()
+        process::each(n, par, |i| quadratic_form(&christoffel[i]))
     } else {
-        s.iter().map(|si| times_rates(si)).collect()
+        process::each(n, par, |i| times_rates(&s[i]))
     };
     Model {
         n,
@@ -464,35 +571,38 @@ pub fn from_inertia(m: Vec<Vec<Expr>>, g: Vec<Expr>) -> Model {
     }
 }
 
-/// `∂M_ij/∂q_k` for i ≤ j (`[i][j − i][k]`, M is symmetric).
-fn partials(m: &[Vec<Expr>]) -> Vec<Vec<Vec<Expr>>> {
+/// `∂M_ij/∂q_k` for i ≤ j (`[i][j − i][k]`, M is symmetric), the pairs (i, j) side by
+/// side when `par`.
+fn partials(m: &[Vec<Expr>], par: bool) -> Vec<Vec<Vec<Expr>>> {
     let n = m.len();
-    (0..n)
-        .map(|i| {
-            (i..n)
-                .map(|j| (0..n).map(|k| m[i][j].diff(q(k))).collect())
-                .collect()
-        })
-        .collect()
+    let pairs: Vec<(usize, usize)> = (0..n).flat_map(|i| (i..n).map(move |j| (i, j))).collect();
+    let mut all = process::each(pairs.len(), par, |p| {
+        let (i, j) = pairs[p];
+        (0..n).map(|k| m[i][j].diff(q(k))).collect::<Vec<_>>()
+    })
+    .into_iter();
+    (0..n).map(|i| all.by_ref().take(n - i).collect()).collect()
 }
 
 /// `c_ijk = ½ (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)` (`[i][j][k]`), once per
-/// unordered pair (j, k), from the partials of [`partials`].
-fn christoffel_symbols(dm: &[Vec<Vec<Expr>>]) -> Vec<Vec<Vec<Expr>>> {
+/// unordered pair (j, k), from the partials of [`partials`]; the rows i side by side
+/// when `par`.
+fn christoffel_symbols(dm: &[Vec<Vec<Expr>>], par: bool) -> Vec<Vec<Vec<Expr>>> {
     let n = dm.len();
     let d = |i: usize, j: usize, k: usize| &dm[i.min(j)][i.max(j) - i.min(j)][k];
     let half = Number::ratio(1, 2);
-    let mut christoffel = vec![vec![vec![Expr::zero(); n]; n]; n];
-    for i in 0..n {
+    let row = |i: usize| {
+        let mut ci = vec![vec![Expr::zero(); n]; n];
         for j in 0..n {
             for k in j..n {
                 let c = Expr::sum_difference_scaled(d(i, j, k), d(i, k, j), d(j, k, i), &half);
-                christoffel[i][k][j] = c.clone();
-                christoffel[i][j][k] = c;
+                ci[k][j] = c.clone();
+                ci[j][k] = c;
             }
         }
-    }
-    christoffel
+        ci
+    };
+    process::each(n, par, row)
 }
 
 /// `Σ_k x_k q̇_k` (S_ij = Σ_k c_ijk q̇_k, c_i = Σ_j S_ij q̇_j), the parts added in
@@ -541,12 +651,13 @@ impl Model {
         self.skew_with(&self.s)
     }
 
-    /// Ṁ − 2S is skew-symmetric for a given factorization S (n × n), checked exactly.
+    /// Ṁ − 2S is skew-symmetric for a given factorization S (n × n), checked exactly
+    /// (the rows side by side for a large M).
     pub fn skew_with(&self, s: &[Vec<Expr>]) -> bool {
         let n = self.n;
         let two = Number::int(2);
         let m = &self.m;
-        (0..n).all(|i| {
+        let row = |i: usize| {
             (i..n).all(|j| {
                 if m[i][j] == m[j][i] {
                     // N_ij + N_ji = 2 (Ṁ_ij − S_ij − S_ji) for a symmetric M.
@@ -557,7 +668,12 @@ impl Model {
                     (&nij + &nji).is_zero()
                 }
             })
-        })
+        };
+        let size = m.iter().flatten().map(Expr::len).sum();
+        if !process::split(size, PARALLEL_TERMS) {
+            return (0..n).all(row);
+        }
+        process::each(n, true, row).into_iter().all(|r| r)
     }
 
     /// S q̇ = c(q, q̇) exactly: S is a factorization of the velocity terms.

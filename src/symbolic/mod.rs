@@ -15,12 +15,14 @@
 //! - [`linalg`]: determinants and Cramer solves of small polynomial matrices;
 //! - [`sign`]: signs under declared positive symbols, simplified inequalities;
 //! - [`routh`]: Routh tables with symbolic entries and their special cases;
-//! - [`Budget`]: the work allowance of a growing stage (expansion, elimination).
+//! - [`Budget`]: the work allowance of a growing stage (expansion, elimination);
+//! - [`process`]: the threads of the parallel sections (`--jobs`), the single-file run.
 //!
 //! See ARCHITECTURE.md, "The exact symbolic core".
 
-use std::cell::{Cell, RefCell};
 use std::fmt;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 pub mod convert;
@@ -32,6 +34,7 @@ pub mod linalg;
 pub mod number;
 pub mod order;
 pub mod print;
+pub mod process;
 pub mod product;
 pub mod ratfun;
 pub mod routh;
@@ -87,13 +90,21 @@ impl std::error::Error for SymbolicError {}
 /// ring: one product of two terms, or one operation of an exact elimination). Every
 /// stage that can grow spends from one, so that a hostile input ends in an error that
 /// names the stage instead of running for minutes.
+///
+/// A budget is shared by the threads of a parallel section (it is `Sync`): whether the
+/// stage runs out does not depend on the interleaving. Each piece spends the same
+/// amounts whatever the order, so the running total crosses the limit in every
+/// interleaving or in none (it crosses iff the whole stage needs more than the limit);
+/// only the moment it is crossed, and the piece that sees it, differ. The message names
+/// the place set by [`Budget::at`] before the section (the pieces do not set it), so its
+/// text does not depend on the interleaving either.
 #[derive(Debug)]
 pub struct Budget {
     stage: &'static str,
     limit: u64,
-    left: Cell<u64>,
+    left: AtomicU64,
     /// How far the stage got ([`Budget::at`]), for the message when it runs out.
-    place: RefCell<String>,
+    place: Mutex<String>,
     start: Instant,
     /// Progress goes to stderr once the stage has run this long (None: never).
     progress_after: Option<Duration>,
@@ -117,8 +128,8 @@ impl Budget {
         Budget {
             stage,
             limit,
-            left: Cell::new(limit),
-            place: RefCell::new(String::new()),
+            left: AtomicU64::new(limit),
+            place: Mutex::new(String::new()),
             start: Instant::now(),
             progress_after: None,
         }
@@ -136,19 +147,43 @@ impl Budget {
     /// message when the allowance runs out, and printed on stderr in a long stage.
     pub fn at(&self, place: impl Into<String>) {
         let place = place.into();
-        let shown = PROGRESS_LINES.load(std::sync::atomic::Ordering::Relaxed);
-        if let Some(after) = self.progress_after.filter(|_| shown) {
-            let t = self.start.elapsed();
-            if t >= after {
-                eprintln!(
-                    "solve: {}: {place} ({:.1} s, {:.0} % of the budget)",
-                    self.stage,
-                    t.as_secs_f64(),
-                    100.0 * self.spent() as f64 / self.limit.max(1) as f64
-                );
-            }
+        self.progress(&place);
+        *self.place() = place;
+    }
+
+    /// A progress line for a piece of a parallel section (`"link 5 of 7 done"`), after
+    /// the section's place, without changing the place the message names.
+    pub fn done(&self, piece: &str) {
+        if self.showing() {
+            let line = format!("{}: {piece}", self.place());
+            self.progress(&line);
         }
-        *self.place.borrow_mut() = place;
+    }
+
+    /// Whether this stage prints progress lines now.
+    fn showing(&self) -> bool {
+        PROGRESS_LINES.load(Ordering::Relaxed)
+            && self
+                .progress_after
+                .is_some_and(|after| self.start.elapsed() >= after)
+    }
+
+    /// The progress line `solve: <stage>: <what>` on stderr, once the stage has run for
+    /// its delay (when progress lines are on).
+    fn progress(&self, what: &str) {
+        if self.showing() {
+            eprintln!(
+                "solve: {}: {what} ({:.1} s, {:.0} % of the budget)",
+                self.stage,
+                self.start.elapsed().as_secs_f64(),
+                100.0 * self.spent() as f64 / self.limit.max(1) as f64
+            );
+        }
+    }
+
+    /// The place, locked (a piece that panicked while holding it left a string).
+    fn place(&self) -> MutexGuard<'_, String> {
+        self.place.lock().unwrap_or_else(|e| e.into_inner())
     }
 
     /// The stage's name.
@@ -162,14 +197,16 @@ impl Budget {
         if crate::symbolic::interrupt::requested() {
             return Err(self.interrupted());
         }
-        match self.left.get().checked_sub(n) {
-            Some(rest) => {
-                self.left.set(rest);
-                Ok(())
-            }
-            None => {
-                self.left.set(0);
-                let place = self.place.borrow();
+        let left = self
+            .left
+            .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |left| {
+                left.checked_sub(n)
+            });
+        match left {
+            Ok(_) => Ok(()),
+            Err(_) => {
+                self.left.store(0, Ordering::Relaxed);
+                let place = self.place();
                 let got = if place.is_empty() {
                     String::new()
                 } else {
@@ -187,7 +224,7 @@ impl Budget {
     /// The error of an interrupted stage: its name, how far it got, the time and the
     /// share of the budget spent.
     fn interrupted(&self) -> SymbolicError {
-        let place = self.place.borrow();
+        let place = self.place();
         let got = if place.is_empty() {
             String::new()
         } else {
@@ -204,7 +241,7 @@ impl Budget {
 
     /// Units spent so far.
     pub fn spent(&self) -> u64 {
-        self.limit - self.left.get()
+        self.limit - self.left.load(Ordering::Relaxed)
     }
 }
 

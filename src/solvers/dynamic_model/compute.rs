@@ -17,6 +17,7 @@ use super::given::{leading_minors, positive_definite, InertiaVerdict};
 use super::input::{Factorization, GivenInput, ModelOptions, RobotInput};
 use crate::algorithms::lagrange::{self, Model};
 use crate::algorithms::parametrization::{self, Parametrization};
+use crate::symbolic::process;
 use crate::symbolic::sign::Assumptions;
 use crate::symbolic::{interrupt, Budget, Expr, SymbolicError, Var};
 use std::collections::{BTreeSet, HashMap};
@@ -111,27 +112,41 @@ pub struct Inertia {
     pub verdict: Option<InertiaVerdict>,
 }
 
-/// The model of a robot, its parametrizations and its equilibria.
+/// The model of a robot, its parametrizations and its equilibria (the two side by
+/// side for a large model: separate budgets, so the same results and messages).
 pub fn robot(input: &RobotInput) -> Result<Output, Failure> {
     let mut chain = input.chain.clone();
     let (model, floating) = lagrange::derive(&mut chain).map_err(Failure::Model)?;
     let tau = generalized_forces(&model, input.friction.as_deref());
-    let parametrizations = if input.options.parametrization {
-        let p = parametrize(&model, &tau, &input.known, &input.options);
-        Some(kept(p, PARAMETRIZATION_HINT, Failure::Parametrization)?)
-    } else {
-        None
-    };
-    let equilibria = if input.options.equilibria {
-        let joints = Joints {
-            revolute: &input.revolute,
-            limits: &input.limits,
-        };
-        let e = equilibria(&model, &joints, &input.values, &input.options);
-        Some(kept(e, EQUILIBRIA_HINT, Failure::Equilibria)?)
-    } else {
-        None
-    };
+    let size = model
+        .m
+        .iter()
+        .flatten()
+        .chain(&model.g)
+        .map(Expr::len)
+        .sum();
+    let (parametrizations, equilibria) = process::join(
+        process::split(size, lagrange::PARALLEL_TERMS),
+        || {
+            let p = input.options.parametrization;
+            p.then(|| parametrize(&model, &tau, &input.known, &input.options))
+        },
+        || {
+            let joints = Joints {
+                revolute: &input.revolute,
+                limits: &input.limits,
+            };
+            let e = input.options.equilibria;
+            e.then(|| equilibria(&model, &joints, &input.values, &input.options))
+        },
+    );
+    // A failure of the parametrizations ends the run before the equilibria's.
+    let parametrizations = parametrizations
+        .map(|p| kept(p, PARAMETRIZATION_HINT, Failure::Parametrization))
+        .transpose()?;
+    let equilibria = equilibria
+        .map(|e| kept(e, EQUILIBRIA_HINT, Failure::Equilibria))
+        .transpose()?;
     Ok(Output {
         factorizations: check_factorizations(&model, input.factorizations.as_deref()),
         model,

@@ -24,6 +24,7 @@ pub use report::expression;
 use crate::problem::robot::exact::{over_budget, MODEL_HINT};
 use crate::problem::Problem;
 use crate::report::Report;
+use crate::symbolic::process;
 use compute::Failure;
 use input::ModelInput;
 
@@ -35,12 +36,26 @@ pub fn solve(problem: &Problem) -> anyhow::Result<Report> {
     match input::read(problem)? {
         ModelInput::Robot(input) => {
             let out = compute::robot(&input).map_err(failure)?;
-            Ok(report::robot(&input, &out))
+            let report = report::robot(&input, &out);
+            leave(out);
+            Ok(report)
         }
         ModelInput::Given(input) => {
             let out = compute::given(&input).map_err(failure)?;
-            Ok(report::given(&input, &out))
+            let report = report::given(&input, &out);
+            leave(out);
+            Ok(report)
         }
+    }
+}
+
+/// Frees the results, except in a single file's run ([`process::single_run`]): the
+/// process ends right after printing the report, and freeing the model's hundreds of
+/// thousands of terms one by one would cost about as much as printing them. Never in
+/// a batch: its memory stays flat.
+fn leave(out: compute::Output) {
+    if process::single_run() {
+        std::mem::forget(out);
     }
 }
 
