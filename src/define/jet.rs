@@ -9,31 +9,55 @@
 
 use nalgebra::DMatrix;
 
+mod grad;
+pub use grad::Grad;
+#[cfg(test)]
+mod old_route;
+
 /// A number with its first (`g`, length n) and second (`h`, n×n row-major) derivatives;
 /// empty vectors mean zero derivatives of that order (a constant has both empty; a
-/// first-order jet has an empty `h`).
+/// first-order jet has an empty `h`). The gradient is inline up to [`grad::INLINE`]
+/// entries (no allocation per operation).
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Jet2 {
     pub v: f64,
-    pub g: Vec<f64>,
+    pub g: Grad,
     pub h: Vec<f64>,
 }
 
-fn plus(a: &[f64], b: &[f64], sb: f64) -> Vec<f64> {
+/// The storage of a jet's derivatives: the gradient's [`Grad`] or the Hessian's
+/// `Vec<f64>` (the same slice operations on either, so the same numbers).
+trait Buf: std::ops::DerefMut<Target = [f64]> + Extend<f64> + FromIterator<f64> {
+    fn keep(&mut self, n: usize);
+}
+
+impl Buf for Vec<f64> {
+    fn keep(&mut self, n: usize) {
+        self.truncate(n);
+    }
+}
+
+impl Buf for Grad {
+    fn keep(&mut self, n: usize) {
+        self.truncate(n);
+    }
+}
+
+fn plus<T: Buf>(a: &[f64], b: &[f64], sb: f64) -> T {
     match (a.is_empty(), b.is_empty()) {
-        (_, true) => a.to_vec(),
+        (_, true) => a.iter().copied().collect(),
         (true, false) => b.iter().map(|y| sb * y).collect(),
         _ => a.iter().zip(b).map(|(x, y)| x + sb * y).collect(),
     }
 }
 
-fn scaled(a: &[f64], s: f64) -> Vec<f64> {
+fn scaled<T: Buf>(a: &[f64], s: f64) -> T {
     a.iter().map(|x| s * x).collect()
 }
 
 /// `*a = plus(a, b, 1.0)` in place (a sum over the common length, as the zip of
 /// [`plus`]).
-fn accumulate(a: &mut Vec<f64>, b: &[f64]) {
+fn accumulate<T: Buf>(a: &mut T, b: &[f64]) {
     if b.is_empty() {
         return;
     }
@@ -41,7 +65,7 @@ fn accumulate(a: &mut Vec<f64>, b: &[f64]) {
         a.extend(b.iter().map(|y| 1.0 * y));
         return;
     }
-    a.truncate(b.len());
+    a.keep(b.len());
     for (x, y) in a.iter_mut().zip(b) {
         *x += 1.0 * y;
     }
@@ -49,9 +73,9 @@ fn accumulate(a: &mut Vec<f64>, b: &[f64]) {
 
 /// `plus(&scaled(a, sa), b, sb)` without the intermediate vector: the same products
 /// and sums, so the same numbers.
-fn scaled_plus(a: &[f64], sa: f64, b: &[f64], sb: f64) -> Vec<f64> {
+fn scaled_plus<T: Buf>(a: &[f64], sa: f64, b: &[f64], sb: f64) -> T {
     if a.is_empty() || b.is_empty() {
-        return plus(&scaled(a, sa), b, sb);
+        return plus(&scaled::<Vec<f64>>(a, sa), b, sb);
     }
     a.iter().zip(b).map(|(x, y)| sa * x + sb * y).collect()
 }
@@ -61,14 +85,14 @@ impl Jet2 {
     pub fn c(v: f64) -> Self {
         Jet2 {
             v,
-            g: Vec::new(),
+            g: Grad::new(),
             h: Vec::new(),
         }
     }
 
     /// The variable number `i` of `n`, with derivatives up to `order`.
     pub fn var(v: f64, i: usize, n: usize, order: usize) -> Self {
-        let mut g = vec![0.0; n];
+        let mut g = Grad::zeros(n);
         g[i] = 1.0;
         let h = if order >= 2 {
             vec![0.0; n * n]
@@ -133,11 +157,11 @@ impl Jet2 {
             return self.scale(o.v);
         }
         // a' b + a b' (in one pass: the products and sum of `plus(scaled(..))`).
-        let g = scaled_plus(&self.g, o.v, &o.g, self.v);
+        let g: Grad = scaled_plus(&self.g, o.v, &o.g, self.v);
         let h = if self.h.is_empty() && o.h.is_empty() {
             Vec::new()
         } else {
-            let mut h = scaled_plus(&self.h, o.v, &o.h, self.v);
+            let mut h: Vec<f64> = scaled_plus(&self.h, o.v, &o.h, self.v);
             if h.is_empty() {
                 h = vec![0.0; g.len() * g.len()];
             }
@@ -163,7 +187,7 @@ impl Jet2 {
             Vec::new()
         } else {
             let n = self.g.len();
-            let mut h = scaled(&self.h, d1);
+            let mut h: Vec<f64> = scaled(&self.h, d1);
             for i in 0..n {
                 for j in 0..n {
                     h[i * n + j] += d2 * self.g[i] * self.g[j];
@@ -234,9 +258,9 @@ impl Jet2 {
             return Jet2::c(0.0);
         }
         let g = if self.h.is_empty() {
-            Vec::new()
+            Grad::new()
         } else {
-            self.h[i * n..(i + 1) * n].to_vec()
+            self.h[i * n..(i + 1) * n].iter().copied().collect()
         };
         Jet2 {
             v: self.g[i],
@@ -260,7 +284,7 @@ impl Jet2 {
         };
         Jet2 {
             v: self.v,
-            g: self.g[..m].to_vec(),
+            g: self.g[..m].iter().copied().collect(),
             h,
         }
     }

@@ -82,7 +82,11 @@ pub fn sym_eigenvalues(a: &JMat, pos: usize) -> Result<Vec<Jet2>, Fail> {
             }
             h
         };
-        out.push(Jet2 { v: lam[i], g, h });
+        out.push(Jet2 {
+            v: lam[i],
+            g: g.into(),
+            h,
+        });
     }
     Ok(out)
 }
