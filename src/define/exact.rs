@@ -158,15 +158,22 @@ pub(crate) fn mul(b: &mut StageBudget, x: &RatFun, y: &RatFun, pos: usize) -> Re
     b.mul_ratfun(x, y).map_err(|e| Fail::new(pos, e.message))
 }
 
-/// a + b under the budget.
-pub(crate) fn add(b: &mut StageBudget, x: &RatFun, y: &RatFun, pos: usize) -> Result<RatFun, Fail> {
+/// `a + b` under the budget with `a` taken by value (a running sum): what [`add`]
+/// returns, without copying the sum at each term.
+pub(crate) fn add_into(
+    b: &mut StageBudget,
+    x: RatFun,
+    y: &RatFun,
+    pos: usize,
+) -> Result<RatFun, Fail> {
     if x.is_zero() {
         return Ok(y.clone());
     }
     if y.is_zero() {
-        return Ok(x.clone());
+        return Ok(x);
     }
-    b.add_ratfun(x, y).map_err(|e| Fail::new(pos, e.message))
+    b.add_ratfun_into(x, y)
+        .map_err(|e| Fail::new(pos, e.message))
 }
 
 /// The matrix product.
@@ -182,7 +189,11 @@ pub(crate) fn matmul(
             let mut s = zero();
             for k in 0..x.cols {
                 let p = mul(b, x.at(i, k), y.at(k, j), pos)?;
-                s = add(b, &s, &p, pos)?;
+                s = if s.is_zero() {
+                    p
+                } else {
+                    add_into(b, s, &p, pos)?
+                };
             }
             out.push(s);
         }
@@ -417,7 +428,7 @@ fn subst_expr(
         }
         if !c.is_zero() {
             let t = mul(b, &RatFun::from(c.clone()), &power, pos)?;
-            out = add(b, &out, &t, pos)?;
+            out = add_into(b, out, &t, pos)?;
         }
     }
     Ok(out)

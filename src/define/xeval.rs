@@ -174,7 +174,14 @@ impl XCtx<'_> {
                 let s = if op == BinOp::Add { 1 } else { -1 };
                 let mut out = a.clone();
                 for (x, y) in out.entries.iter_mut().zip(&b.entries) {
-                    *x = exact::add(bud, x, &if s > 0 { y.clone() } else { -y }, pos)?;
+                    let minus;
+                    let y = if s > 0 {
+                        y
+                    } else {
+                        minus = -y;
+                        &minus
+                    };
+                    *x = exact::add_into(bud, std::mem::replace(x, exact::zero()), y, pos)?;
                 }
                 Ok(out)
             }

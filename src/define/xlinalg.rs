@@ -8,7 +8,7 @@
 //! A⁻¹ = adj(P) diag(D) / det P, so every determinant is fraction-free.
 
 use super::error::Fail;
-use super::exact::{add, mul, zero, ExactMatrix};
+use super::exact::{add_into, mul, zero, ExactMatrix};
 use crate::symbolic::linalg::{self, StageBudget};
 use crate::symbolic::{Expr, RatFun};
 
@@ -246,5 +246,5 @@ pub fn rank(b: &mut StageBudget, a: &ExactMatrix, pos: usize) -> Result<usize, F
 
 /// trace A.
 pub fn trace(b: &mut StageBudget, a: &ExactMatrix, pos: usize) -> Result<RatFun, Fail> {
-    (0..a.rows).try_fold(zero(), |s, i| add(b, &s, a.at(i, i), pos))
+    (0..a.rows).try_fold(zero(), |s, i| add_into(b, s, a.at(i, i), pos))
 }

@@ -124,6 +124,18 @@ impl StageBudget {
         Ok(p)
     }
 
+    /// [`StageBudget::add_ratfun`] with `a` taken by value (its numerator reused when
+    /// the denominators are equal): the same charge, sum and size checks.
+    pub fn add_ratfun_into(&mut self, a: RatFun, b: &RatFun) -> Result<RatFun, SymbolicError> {
+        let (an, ad, bn, bd) = (a.num.len(), a.den.len(), b.num.len(), b.den.len());
+        let products = ((an * bd + ad * bn + ad * bd) as u64) * 2;
+        self.charge(products.saturating_mul(ratfun_weight(&a, b)))?;
+        let p = a.add_into(b);
+        self.size(&p.num)?;
+        self.size(&p.den)?;
+        Ok(p)
+    }
+
     /// e[v := by] for a polynomial `by`, every power and product charged (a declared
     /// value substituted into the model).
     pub fn subst(&mut self, e: &Expr, v: Var, by: &Expr) -> Result<Expr, SymbolicError> {

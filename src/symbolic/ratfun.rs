@@ -118,6 +118,20 @@ impl std::ops::Add for &RatFun {
     }
 }
 
+impl RatFun {
+    /// `self + o`, reusing `self`'s numerator when the denominators are equal (a sum
+    /// accumulated term by term): the same merge of the terms as `&self + o`, so the
+    /// same rational function.
+    pub fn add_into(self, o: &RatFun) -> RatFun {
+        if self.den == o.den {
+            let RatFun { mut num, den } = self;
+            num += &o.num;
+            return normalise(num, den);
+        }
+        &self + o
+    }
+}
+
 impl std::ops::Sub for &RatFun {
     type Output = RatFun;
     fn sub(self, o: &RatFun) -> RatFun {
@@ -433,5 +447,65 @@ mod tests {
         assert_eq!(a.powi(-2).unwrap(), rf("(y + 1)^2", "x^2"));
         let d = a.diff(Var::param("y"));
         assert_eq!(d, rf("-x", "(y + 1)^2"));
+    }
+
+    /// Random polynomial texts over x, y, q1, q2 (exact and decimal coefficients).
+    fn random_poly(seed: &mut u64) -> String {
+        let mut next = |n: u64| {
+            *seed ^= *seed << 13;
+            *seed ^= *seed >> 7;
+            *seed ^= *seed << 17;
+            *seed % n
+        };
+        let coefs = [
+            "1",
+            "-2",
+            "3/7",
+            "-1/3",
+            "0.25",
+            "1.5e-3",
+            "12345678901234567890",
+        ];
+        let factors = [
+            "",
+            "*x",
+            "*y^2",
+            "*x*y",
+            "*cos(q1)",
+            "*sin(q1 + q2)",
+            "*x*cos(q2)",
+        ];
+        let terms: Vec<String> = (0..1 + next(5))
+            .map(|_| {
+                let c = coefs[next(coefs.len() as u64) as usize];
+                format!("{c}{}", factors[next(factors.len() as u64) as usize])
+            })
+            .collect();
+        terms.join(" + ")
+    }
+
+    #[test]
+    fn a_sum_into_its_first_term_equals_the_sum_by_reference() {
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let dens = ["1", "x + 1", "2*y", "x*y - 3"];
+        let mut same_den = 0;
+        for k in 0..600 {
+            let (da, db) = (dens[k % 4], dens[(k / 4) % 4]);
+            let a = rf(&random_poly(&mut seed), da);
+            let b = rf(&random_poly(&mut seed), db);
+            same_den += usize::from(a.den == b.den);
+            let old = &a + &b;
+            let new = a.clone().add_into(&b);
+            assert_eq!(format!("{new:?}"), format!("{old:?}"), "{a:?} + {b:?}");
+            let mut budgets = [
+                crate::symbolic::linalg::StageBudget::new("t", 1_000, 40),
+                crate::symbolic::linalg::StageBudget::new("t", 1_000, 40),
+            ];
+            let old = budgets[0].add_ratfun(&a, &b).map_err(|e| e.message);
+            let new = budgets[1].add_ratfun_into(a, &b).map_err(|e| e.message);
+            assert_eq!(format!("{new:?}"), format!("{old:?}"));
+            assert_eq!(budgets[0].spent(), budgets[1].spent());
+        }
+        assert!(same_den > 100, "{same_den} sums over one denominator");
     }
 }
