@@ -9,55 +9,31 @@
 
 use nalgebra::DMatrix;
 
-mod grad;
-pub use grad::Grad;
-#[cfg(test)]
-mod old_route;
-
 /// A number with its first (`g`, length n) and second (`h`, n×n row-major) derivatives;
 /// empty vectors mean zero derivatives of that order (a constant has both empty; a
-/// first-order jet has an empty `h`). The gradient is inline up to [`grad::INLINE`]
-/// entries (no allocation per operation).
+/// first-order jet has an empty `h`).
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Jet2 {
     pub v: f64,
-    pub g: Grad,
+    pub g: Vec<f64>,
     pub h: Vec<f64>,
 }
 
-/// The storage of a jet's derivatives: the gradient's [`Grad`] or the Hessian's
-/// `Vec<f64>` (the same slice operations on either, so the same numbers).
-trait Buf: std::ops::DerefMut<Target = [f64]> + Extend<f64> + FromIterator<f64> {
-    fn keep(&mut self, n: usize);
-}
-
-impl Buf for Vec<f64> {
-    fn keep(&mut self, n: usize) {
-        self.truncate(n);
-    }
-}
-
-impl Buf for Grad {
-    fn keep(&mut self, n: usize) {
-        self.truncate(n);
-    }
-}
-
-fn plus<T: Buf>(a: &[f64], b: &[f64], sb: f64) -> T {
+fn plus(a: &[f64], b: &[f64], sb: f64) -> Vec<f64> {
     match (a.is_empty(), b.is_empty()) {
-        (_, true) => a.iter().copied().collect(),
+        (_, true) => a.to_vec(),
         (true, false) => b.iter().map(|y| sb * y).collect(),
         _ => a.iter().zip(b).map(|(x, y)| x + sb * y).collect(),
     }
 }
 
-fn scaled<T: Buf>(a: &[f64], s: f64) -> T {
+fn scaled(a: &[f64], s: f64) -> Vec<f64> {
     a.iter().map(|x| s * x).collect()
 }
 
 /// `*a = plus(a, b, 1.0)` in place (a sum over the common length, as the zip of
 /// [`plus`]).
-fn accumulate<T: Buf>(a: &mut T, b: &[f64]) {
+fn accumulate(a: &mut Vec<f64>, b: &[f64]) {
     if b.is_empty() {
         return;
     }
@@ -65,7 +41,7 @@ fn accumulate<T: Buf>(a: &mut T, b: &[f64]) {
         a.extend(b.iter().map(|y| 1.0 * y));
         return;
     }
-    a.keep(b.len());
+    a.truncate(b.len());
     for (x, y) in a.iter_mut().zip(b) {
         *x += 1.0 * y;
     }
@@ -73,9 +49,9 @@ fn accumulate<T: Buf>(a: &mut T, b: &[f64]) {
 
 /// `plus(&scaled(a, sa), b, sb)` without the intermediate vector: the same products
 /// and sums, so the same numbers.
-fn scaled_plus<T: Buf>(a: &[f64], sa: f64, b: &[f64], sb: f64) -> T {
+fn scaled_plus(a: &[f64], sa: f64, b: &[f64], sb: f64) -> Vec<f64> {
     if a.is_empty() || b.is_empty() {
-        return plus(&scaled::<Vec<f64>>(a, sa), b, sb);
+        return plus(&scaled(a, sa), b, sb);
     }
     a.iter().zip(b).map(|(x, y)| sa * x + sb * y).collect()
 }
@@ -85,14 +61,14 @@ impl Jet2 {
     pub fn c(v: f64) -> Self {
         Jet2 {
             v,
-            g: Grad::new(),
+            g: Vec::new(),
             h: Vec::new(),
         }
     }
 
     /// The variable number `i` of `n`, with derivatives up to `order`.
     pub fn var(v: f64, i: usize, n: usize, order: usize) -> Self {
-        let mut g = Grad::zeros(n);
+        let mut g = vec![0.0; n];
         g[i] = 1.0;
         let h = if order >= 2 {
             vec![0.0; n * n]
@@ -157,11 +133,11 @@ impl Jet2 {
             return self.scale(o.v);
         }
         // a' b + a b' (in one pass: the products and sum of `plus(scaled(..))`).
-        let g: Grad = scaled_plus(&self.g, o.v, &o.g, self.v);
+        let g = scaled_plus(&self.g, o.v, &o.g, self.v);
         let h = if self.h.is_empty() && o.h.is_empty() {
             Vec::new()
         } else {
-            let mut h: Vec<f64> = scaled_plus(&self.h, o.v, &o.h, self.v);
+            let mut h = scaled_plus(&self.h, o.v, &o.h, self.v);
             if h.is_empty() {
                 h = vec![0.0; g.len() * g.len()];
             }
@@ -187,7 +163,7 @@ impl Jet2 {
             Vec::new()
         } else {
             let n = self.g.len();
-            let mut h: Vec<f64> = scaled(&self.h, d1);
+            let mut h = scaled(&self.h, d1);
             for i in 0..n {
                 for j in 0..n {
                     h[i * n + j] += d2 * self.g[i] * self.g[j];
@@ -258,9 +234,9 @@ impl Jet2 {
             return Jet2::c(0.0);
         }
         let g = if self.h.is_empty() {
-            Grad::new()
+            Vec::new()
         } else {
-            self.h[i * n..(i + 1) * n].iter().copied().collect()
+            self.h[i * n..(i + 1) * n].to_vec()
         };
         Jet2 {
             v: self.g[i],
@@ -284,7 +260,7 @@ impl Jet2 {
         };
         Jet2 {
             v: self.v,
-            g: self.g[..m].iter().copied().collect(),
+            g: self.g[..m].to_vec(),
             h,
         }
     }

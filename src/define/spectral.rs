@@ -82,11 +82,7 @@ pub fn sym_eigenvalues(a: &JMat, pos: usize) -> Result<Vec<Jet2>, Fail> {
             }
             h
         };
-        out.push(Jet2 {
-            v: lam[i],
-            g: g.into(),
-            h,
-        });
+        out.push(Jet2 { v: lam[i], g, h });
     }
     Ok(out)
 }
