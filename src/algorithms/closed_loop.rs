@@ -7,8 +7,8 @@
 
 use crate::algorithms::control::{decomposition_det, Controller, TorqueLaw};
 use crate::algorithms::dynamics::{self, Workspace};
-use crate::algorithms::kinematics::{jacobian_at, ChainState};
-use crate::model::RobotModel;
+use crate::algorithms::kinematics::ChainState;
+use crate::model::{JointKind, RobotModel};
 use crate::numerics::ode::{Dopri5, OdeError, Stats, Tolerances};
 use crate::numerics::svd::sigma_min;
 use nalgebra::{DMatrix, DVector, DVectorViewMut, Vector3};
@@ -104,11 +104,9 @@ impl RobotPlant {
                     });
                     st.update(&self.model, q);
                     let x = st.frames[*link].apply(point);
-                    let j = jacobian_at(st, &self.model, *link, &x);
                     for (i, e) in self.ext.iter_mut().enumerate() {
-                        *e += (0..force.len())
-                            .map(|r| j.linear[(r, i)] * force[r])
-                            .sum::<f64>();
+                        let col = linear_column(st, &self.model, *link, &x, i);
+                        *e += (0..force.len()).map(|r| col[r] * force[r]).sum::<f64>();
                     }
                 }
             }
@@ -120,7 +118,23 @@ impl RobotPlant {
     /// of the joint transforms at q; Cholesky solve in place). Allocates nothing.
     /// Returns false if M(q) is not positive definite.
     pub fn acceleration(&mut self, q: &[f64], qd: &[f64], tau: &[f64], qdd: &mut [f64]) -> bool {
-        self.ws.set_transforms(&self.model, q);
+        self.acceleration_sharing(q, qd, tau, qdd, None)
+    }
+
+    /// [`RobotPlant::acceleration`], the joint transforms at q taken from `shared` when
+    /// it holds them (the workspace of a model whose joints are, bit for bit, the
+    /// plant's: [`dynamics::same_joints`]); the same numbers.
+    pub fn acceleration_sharing(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+        qdd: &mut [f64],
+        shared: Option<&Workspace>,
+    ) -> bool {
+        if !shared.is_some_and(|w| self.ws.adopt_transforms(w, q)) {
+            self.ws.set_transforms(&self.model, q);
+        }
         dynamics::mass_matrix_at(&self.model, &mut self.ws, &mut self.mass);
         dynamics::rnea_at(
             &self.model,
@@ -143,6 +157,27 @@ impl RobotPlant {
         chol.solve_mut(&mut DVectorViewMut::from_slice(qdd, n));
         self.mass = chol.unpack_dirty();
         true
+    }
+}
+
+/// Column `i` of the linear part of
+/// [`jacobian_at`](crate::algorithms::kinematics::jacobian_at)`(st, model, body, x)`, the same
+/// numbers without the matrices: revolute `z_i × (x − o_i)`, prismatic `z_i`, zero for
+/// `i > body`.
+fn linear_column(
+    st: &ChainState,
+    model: &RobotModel,
+    body: usize,
+    x: &Vector3<f64>,
+    i: usize,
+) -> Vector3<f64> {
+    if i > body {
+        return Vector3::zeros();
+    }
+    let z = st.axes[i];
+    match model.joints[i].kind {
+        JointKind::Revolute => z.cross(&(x - st.origins[i])),
+        JointKind::Prismatic => z,
     }
 }
 
@@ -337,6 +372,12 @@ pub trait FeedbackLaw {
         let _ = dz;
         true
     }
+    /// The law's model and its dynamics workspace (with the joint transforms of the
+    /// last q it computed dynamics at), for the plant to take the transforms from
+    /// when its joints are the same; none by default.
+    fn dynamics_workspace(&self) -> Option<(&RobotModel, &Workspace)> {
+        None
+    }
 }
 
 impl FeedbackLaw for Controller {
@@ -380,6 +421,10 @@ impl FeedbackLaw for Controller {
         }
     }
 
+    fn dynamics_workspace(&self) -> Option<(&RobotModel, &Workspace)> {
+        Some((&self.model, self.workspace()))
+    }
+
     fn converged(&self, s: &Sample, tol: f64) -> bool {
         let m = crate::algorithms::control::task_dim(&self.model);
         let n = s.q.len();
@@ -405,6 +450,9 @@ struct ClosedLoop<'a, L> {
     events: Vec<f64>,
     tau: Vec<f64>,
     mass_ok: bool,
+    /// Whether the law's model has the plant's joints bit for bit (so the plant takes
+    /// the law's joint transforms at the same q).
+    share: bool,
 }
 
 impl<L: FeedbackLaw> ClosedLoop<'_, L> {
@@ -424,7 +472,12 @@ impl<L: FeedbackLaw> ClosedLoop<'_, L> {
             self.tau.iter_mut().zip(ext).for_each(|(a, e)| *a += e);
         }
         dy[..n].copy_from_slice(qd);
-        if !self.plant.acceleration(q, qd, &self.tau, &mut dy[n..2 * n]) {
+        let shared = match self.share {
+            true => self.controller.dynamics_workspace().map(|(_, w)| w),
+            false => None,
+        };
+        let qdd = &mut dy[n..2 * n];
+        if !self.plant.acceleration_sharing(q, qd, &self.tau, qdd, shared) {
             self.mass_ok = false;
             dy.iter_mut().for_each(|x| *x = f64::NAN);
         }
@@ -504,6 +557,9 @@ pub fn simulate<L: FeedbackLaw>(
     y0.extend(controller.initial_states());
     plant.phase = 0;
     let events = plant.events();
+    let share = controller
+        .dynamics_workspace()
+        .is_some_and(|(m, _)| dynamics::same_joints(m, &plant.model));
     let mut cl = ClosedLoop {
         n,
         plant,
@@ -512,6 +568,7 @@ pub fn simulate<L: FeedbackLaw>(
         events,
         tau: vec![0.0; n],
         mass_ok: true,
+        share,
     };
     let first = cl.sample(0.0, &y0);
     check_start(cl.controller, &first, &y0, opts)?;
@@ -581,4 +638,98 @@ fn run_steps<L: FeedbackLaw>(
         }
     }
     Ok(Stop::Horizon)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::algorithms::dynamics::tests::{random_robot, uniform};
+    use crate::algorithms::kinematics::jacobian_at;
+
+    /// A law that keeps its workspace to itself: the plant sets its own transforms.
+    struct Private(Controller);
+
+    impl FeedbackLaw for Private {
+        fn torque(&mut self, t: f64, q: &[f64], qd: &[f64], tau: &mut [f64]) -> bool {
+            self.0.torque(t, q, qd, tau)
+        }
+        fn observe(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Sample {
+            self.0.observe(t, q, qd)
+        }
+        fn converged(&self, s: &Sample, tol: f64) -> bool {
+            self.0.converged(s, tol)
+        }
+    }
+
+    /// The plant on the law's transforms runs the trajectory of the plant on its own,
+    /// bit for bit (every sample's Debug text, which prints every f64 exactly), under
+    /// computed torque and PD + gravity on 20 random robots with a heavier plant.
+    #[test]
+    fn shared_transforms_leave_the_trajectory_unchanged() {
+        let mut next = uniform(0x1234_5678_9abc_def1);
+        let opts = Options {
+            horizon: 0.5,
+            tol: Tolerances {
+                rtol: 1e-8,
+                atol: 1e-11,
+            },
+            max_step: 0.02,
+            torque_limit: None,
+            tolerance: 1e-6,
+            stop_at_convergence: false,
+            singular_threshold: 1e-6,
+            max_steps: 5000,
+        };
+        let mut shared = 0;
+        for k in 0..20 {
+            let model = random_robot(&mut next);
+            let n = model.dof();
+            let q0: Vec<f64> = (0..n).map(|_| 2.0 * next() - 1.0).collect();
+            let q_d = DVector::from_fn(n, |_, _| 2.0 * next() - 1.0);
+            let (kp, kd) = (DMatrix::identity(n, n) * 25.0, DMatrix::identity(n, n) * 10.0);
+            let law = match k % 2 {
+                0 => TorqueLaw::ComputedTorque { q_d, kp, kd },
+                _ => TorqueLaw::PdGravity { q_d, kp, kd },
+            };
+            let scale = vec![1.2; n];
+            let heavy = crate::algorithms::control::scaled_model(&model, &scale);
+            let run = |private: bool| {
+                let mut plant = RobotPlant::new(heavy.clone());
+                let c = Controller::new(model.clone(), law.clone());
+                let qd0 = vec![0.0; n];
+                let out = match private {
+                    true => simulate(&mut plant, &mut Private(c), &q0, &qd0, &opts),
+                    false => simulate(&mut plant, &mut { c }, &q0, &qd0, &opts),
+                };
+                format!("{out:?}")
+            };
+            let (a, b) = (run(false), run(true));
+            assert_eq!(a, b, "robot {k}");
+            shared += usize::from(a.contains("samples"));
+        }
+        assert!(shared > 10, "{shared} runs went through");
+    }
+
+    /// [`linear_column`] is the linear part of jacobian_at, bit for bit, on 1 000 random
+    /// planar and DH robots, states, bodies and points.
+    #[test]
+    fn linear_columns_are_the_jacobians_bits() {
+        let mut next = uniform(0x9e37_79b9_7f4a_7c15);
+        for _ in 0..1000 {
+            let model = random_robot(&mut next);
+            let n = model.dof();
+            let q: Vec<f64> = (0..n).map(|_| 6.0 * next() - 3.0).collect();
+            let st = ChainState::new(&model, &DVector::from_vec(q));
+            let body = ((next() * n as f64) as usize).min(n - 1);
+            let point = Vector3::new(next() - 0.5, next() - 0.5, next() - 0.5);
+            let x = st.frames[body].apply(&point);
+            let j = jacobian_at(&st, &model, body, &x);
+            for i in 0..n {
+                let col = linear_column(&st, &model, body, &x, i);
+                for r in 0..3 {
+                    assert_eq!(col[r].to_bits(), j.linear[(r, i)].to_bits());
+                }
+            }
+        }
+    }
 }

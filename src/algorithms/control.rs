@@ -287,6 +287,11 @@ impl Controller {
         }
     }
 
+    /// The dynamics workspace, at the q of the last command that ran Newton–Euler.
+    pub fn workspace(&self) -> &Workspace {
+        &self.ws
+    }
+
     /// The task at (q, q̇) if the law has one.
     pub fn task(&self, q: &[f64], qd: &[f64]) -> Option<TaskState> {
         self.law
@@ -389,10 +394,12 @@ impl Controller {
     }
 }
 
-/// ĝ(q) = rnea(q, 0, 0) of the controller's model, through its workspace and buffer.
+/// ĝ(q) = rnea(q, 0, 0) of the controller's model, through its workspace and buffer
+/// (rnea's bits: [`dynamics::gravity_or_rnea_at`]).
 fn gravity_in(model: &RobotModel, ws: &mut Workspace, bias: &mut [f64], q: &[f64]) -> DVector<f64> {
     let zero = vec![0.0; q.len()];
-    dynamics::rnea_in(model, ws, q, &zero, &zero, &model.gravity, bias);
+    ws.set_transforms(model, q);
+    dynamics::gravity_or_rnea_at(model, ws, &zero, &model.gravity, bias);
     DVector::from_column_slice(bias)
 }
 

@@ -148,6 +148,62 @@ impl Workspace {
     }
 }
 
+impl Workspace {
+    /// Takes the transforms of `other` when they were set at `q` (bit for bit), for a
+    /// model whose joints are, bit for bit, those of `other`'s model (the caller's
+    /// promise: [`same_joints`]): the numbers [`Workspace::set_transforms`] would compute
+    /// here, without the pass. Returns false (nothing changed) when `other` is at
+    /// another q.
+    pub fn adopt_transforms(&mut self, other: &Workspace, q: &[f64]) -> bool {
+        let at_q = other.at.len() == q.len()
+            && self.links.len() == q.len()
+            && other.at.iter().zip(q).all(|(b, x)| *b == x.to_bits());
+        if !at_q {
+            return false;
+        }
+        for (mine, theirs) in self.links.iter_mut().zip(&other.links) {
+            mine.rot = theirs.rot;
+            mine.pos = theirs.pos;
+        }
+        self.at.clone_from(&other.at);
+        true
+    }
+}
+
+/// Whether the joints of `a` and `b` (kind, placements, axes) are equal bit for bit: then
+/// [`Workspace::set_transforms`] gives both models the same transforms at every q.
+pub fn same_joints(a: &RobotModel, b: &RobotModel) -> bool {
+    let bits = |j: &crate::model::Joint| -> Vec<u64> {
+        let frames = [&j.pre, &j.post];
+        frames
+            .iter()
+            .flat_map(|f| f.r.iter().chain(f.p.iter()))
+            .chain(j.axis.iter())
+            .map(|x| x.to_bits())
+            .collect()
+    };
+    a.joints.len() == b.joints.len()
+        && a.joints
+            .iter()
+            .zip(&b.joints)
+            .all(|(x, y)| x.kind == y.kind && bits(x) == bits(y))
+}
+
+/// `g(q)` into `tau` at the q of the last [`Workspace::set_transforms`]: by the shortcut
+/// [`gravity_at`] where it is known to give [`rnea_at`]'s bits, else by [`rnea_at`] with
+/// q̇ = q̈ = `zero` (n zeros): rnea_at's τ bit for bit either way.
+pub fn gravity_or_rnea_at(
+    model: &RobotModel,
+    ws: &mut Workspace,
+    zero: &[f64],
+    gravity: &Vector3<f64>,
+    tau: &mut [f64],
+) {
+    if !gravity_at(model, ws, gravity, tau) {
+        rnea_at(model, ws, zero, zero, gravity, tau);
+    }
+}
+
 /// A body's mass m, first moment `h = m c` and rotational inertia about the body origin
 /// `Ī = I_c + m (|c|² 1 − c cᵀ)` (Steiner), body coordinates: the start of the
 /// composite-rigid-body recursion.
@@ -644,7 +700,7 @@ pub fn potential_energy(model: &RobotModel, q: &DVector<f64>) -> f64 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::model::build::{planar, PlanarLink};
     use nalgebra::Vector2;
@@ -778,7 +834,7 @@ mod tests {
 
     /// A random robot of 1–6 joints (planar or DH, R or P, some data exactly zero so
     /// that parts vanish) from the generator `next` (uniform in [0, 1)).
-    fn random_robot(next: &mut dyn FnMut() -> f64) -> RobotModel {
+    pub(crate) fn random_robot(next: &mut dyn FnMut() -> f64) -> RobotModel {
         use crate::model::build::{dh, DhConvention, DhLink};
         let n = 1 + (next() * 6.0) as usize;
         let kind = |u: f64| match u < 0.3 {
@@ -895,6 +951,80 @@ mod tests {
         // Not vacuous: most states take the shortcut, and zero parts decline it.
         assert!(hits.iter().all(|h| *h > 1000), "{hits:?}");
         assert!(declined.iter().all(|d| *d > 100), "{declined:?}");
+    }
+
+    /// xorshift64: uniform numbers in [0, 1) from a fixed seed.
+    pub(crate) fn uniform(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// Transforms adopted from the workspace of a model with the same joints (masses
+    /// scaled) give M and τ bit for bit as the model's own pass; another q is declined;
+    /// [`gravity_or_rnea_at`] is rnea_at's g; on 1 000 random robots and states.
+    #[test]
+    fn adopted_transforms_give_the_own_pass_bit_for_bit() {
+        let mut next = uniform(0x2545_f491_4f6c_dd1d);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for _ in 0..1000 {
+            let model = random_robot(&mut next);
+            let n = model.dof();
+            let scale: Vec<f64> = (0..n).map(|_| 0.5 + next()).collect();
+            let other = crate::algorithms::control::scaled_model(&model, &scale);
+            assert!(same_joints(&model, &other));
+            let q: Vec<f64> = (0..n).map(|_| 6.0 * next() - 3.0).collect();
+            let qd: Vec<f64> = (0..n).map(|_| 4.0 * next() - 2.0).collect();
+            let (mut theirs, mut own, mut mine) = (
+                Workspace::new(&other),
+                Workspace::new(&model),
+                Workspace::new(&model),
+            );
+            theirs.set_transforms(&other, &q);
+            let moved: Vec<f64> = q.iter().map(|x| x + 1.0).collect();
+            assert!(!mine.adopt_transforms(&theirs, &moved));
+            assert!(mine.adopt_transforms(&theirs, &q));
+            own.set_transforms(&model, &q);
+            let (mut a, mut b) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+            mass_matrix_at(&model, &mut mine, &mut a);
+            mass_matrix_at(&model, &mut own, &mut b);
+            assert_eq!(bits(a.as_slice()), bits(b.as_slice()));
+            let (mut ta, mut tb, zero) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            let g = model.gravity;
+            rnea_at(&model, &mut mine, &qd, &zero, &g, &mut ta);
+            rnea_at(&model, &mut own, &qd, &zero, &g, &mut tb);
+            assert_eq!(bits(&ta), bits(&tb));
+            gravity_or_rnea_at(&model, &mut mine, &zero, &g, &mut ta);
+            rnea_at(&model, &mut own, &zero, &zero, &g, &mut tb);
+            assert_eq!(bits(&ta), bits(&tb));
+        }
+    }
+
+    /// Joints that differ in one placement number, or only in the sign of a zero, are
+    /// not the same joints.
+    #[test]
+    fn same_joints_compares_bits() {
+        let link = |length| PlanarLink {
+            kind: JointKind::Revolute,
+            length,
+            angle: 0.0,
+            mass: 1.0,
+            com: Vector2::new(0.5, 0.0),
+            inertia: 0.1,
+        };
+        let g = Vector2::new(0.0, -9.81);
+        let a = planar(&[link(1.0), link(0.0)], g);
+        assert!(same_joints(&a, &a.clone()));
+        assert!(!same_joints(&a, &planar(&[link(0.5), link(0.0)], g)));
+        assert!(!same_joints(&a, &planar(&[link(1.0)], g)));
+        let mut b = a.clone();
+        b.joints[0].axis.x = -b.joints[0].axis.x;
+        assert_eq!(a.joints[0].axis.x, 0.0);
+        assert!(!same_joints(&a, &b));
     }
 
     /// A shortcut declines transforms that are not finite (a product with a zero is then

@@ -142,6 +142,12 @@ impl<'a> StepModel<'a> {
         }
     }
 
+    /// The model and its dynamics workspace (at the q of the last M, c, g or inverse
+    /// dynamics computed), when there is a model.
+    pub fn dynamics_workspace(&self) -> Option<(&RobotModel, &Workspace)> {
+        self.model.zip(self.ws.as_ref())
+    }
+
     /// Forgets the values of the previous state.
     pub fn clear(&mut self) {
         self.fresh.iter_mut().for_each(|v| *v = false);
@@ -188,7 +194,8 @@ impl<'a> StepModel<'a> {
                 let zero = &self.zero;
                 let v = m.as_mut_slice();
                 if name == "g" {
-                    dynamics::rnea_in(model, ws, q, zero, zero, &model.gravity, v);
+                    ws.set_transforms(model, q);
+                    dynamics::gravity_or_rnea_at(model, ws, zero, &model.gravity, v);
                 } else {
                     dynamics::rnea_in(model, ws, q, qd, zero, &Vector3::zeros(), v);
                 }
@@ -335,7 +342,8 @@ impl<'a> StepModel<'a> {
         let ws = self.ws.as_mut().expect("a workspace with the model");
         let (v, zero) = (&mut self.column, &self.zero);
         if gravity {
-            dynamics::rnea_in(model, ws, q, zero, zero, &model.gravity, v);
+            ws.set_transforms(model, q);
+            dynamics::gravity_or_rnea_at(model, ws, zero, &model.gravity, v);
         } else {
             dynamics::rnea_in(model, ws, q, qd, zero, &Vector3::zeros(), v);
         }

@@ -30,6 +30,7 @@ use super::{neval, nlinalg, spectral};
 
 mod flat;
 
+use crate::algorithms::dynamics::Workspace;
 use crate::model::RobotModel;
 use crate::symbolic::{Expr, Var, VarKind};
 
@@ -674,6 +675,15 @@ impl StepEval<'_> {
         st.memo.iter_mut().for_each(|m| *m = None);
         st.y = None;
         st.model.clear();
+    }
+
+    /// The model of the built-ins and its dynamics workspace, at the q of the last
+    /// built-in that ran Newton–Euler or the CRBA (none without a model).
+    pub fn dynamics_workspace(&self) -> Option<(&RobotModel, &Workspace)> {
+        match &self.engine {
+            Engine::Flat(m) => m.step_model().dynamics_workspace(),
+            Engine::Tree(st) => st.model.dynamics_workspace(),
+        }
     }
 
     /// Sets input `i` (entry `i`, in the order given to [`StepProgram::compile`]) at the

@@ -489,6 +489,11 @@ impl Machine<'_> {
         self.model.clear();
     }
 
+    /// The built-ins' model of the machine.
+    pub(super) fn step_model(&self) -> &StepModel<'_> {
+        &self.model
+    }
+
     /// The time of the state [s].
     pub(super) fn time(&self) -> f64 {
         self.arena[0]

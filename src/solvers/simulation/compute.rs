@@ -9,7 +9,9 @@ use crate::algorithms::closed_loop::{
     simulate, FeedbackLaw, RobotPlant, Sample, SimError, Trajectory,
 };
 use crate::algorithms::control::{scaled_model, Controller};
+use crate::algorithms::dynamics::Workspace;
 use crate::define::stepwise::{StepError, StepEval};
+use crate::model::RobotModel;
 
 /// Why a run failed.
 #[derive(Debug, Clone, PartialEq)]
@@ -197,6 +199,10 @@ impl FeedbackLaw for UserController<'_> {
 
     fn set_states(&mut self, z: &[f64]) {
         self.z.copy_from_slice(z);
+    }
+
+    fn dynamics_workspace(&self) -> Option<(&RobotModel, &Workspace)> {
+        self.eval.dynamics_workspace()
     }
 
     /// Each state's rate at the current state, in the layout of z.
