@@ -102,7 +102,7 @@ impl RobotPlant {
                     let st = self.chain.get_or_insert_with(|| {
                         ChainState::new(&self.model, &DVector::from_column_slice(q))
                     });
-                    st.update(&self.model, q);
+                    st.update_turns(&self.model, q, self.ws.turns_at(q));
                     let x = st.frames[*link].apply(point);
                     for (i, e) in self.ext.iter_mut().enumerate() {
                         let col = linear_column(st, &self.model, *link, &x, i);
@@ -112,6 +112,15 @@ impl RobotPlant {
             }
         }
         &self.ext
+    }
+
+    /// The joint transforms at q: taken from `shared` when it holds them (see
+    /// [`RobotPlant::acceleration_sharing`]), else computed (nothing done when the
+    /// plant's workspace is at q already).
+    fn set_transforms(&mut self, q: &[f64], shared: Option<&Workspace>) {
+        if !shared.is_some_and(|w| self.ws.adopt_transforms(w, q)) {
+            self.ws.set_transforms(&self.model, q);
+        }
     }
 
     /// q̈ into `qdd` (CRBA for M, Newton–Euler with q̈ = 0 for c + g, both from one pass
@@ -132,9 +141,7 @@ impl RobotPlant {
         qdd: &mut [f64],
         shared: Option<&Workspace>,
     ) -> bool {
-        if !shared.is_some_and(|w| self.ws.adopt_transforms(w, q)) {
-            self.ws.set_transforms(&self.model, q);
-        }
+        self.set_transforms(q, shared);
         dynamics::mass_matrix_at(&self.model, &mut self.ws, &mut self.mass);
         dynamics::rnea_at(
             &self.model,
@@ -467,17 +474,22 @@ impl<L: FeedbackLaw> ClosedLoop<'_, L> {
             dy[2 * n..].iter_mut().for_each(|x| *x = f64::NAN);
         }
         saturate(&mut self.tau, self.limit);
-        if !self.plant.disturbances.is_empty() {
-            let ext = self.plant.external(q, &self.events);
-            self.tau.iter_mut().zip(ext).for_each(|(a, e)| *a += e);
-        }
-        dy[..n].copy_from_slice(qd);
         let shared = match self.share {
             true => self.controller.dynamics_workspace().map(|(_, w)| w),
             false => None,
         };
+        if !self.plant.disturbances.is_empty() {
+            // The transforms first: the contact's kinematics takes their sin/cos.
+            self.plant.set_transforms(q, shared);
+            let ext = self.plant.external(q, &self.events);
+            self.tau.iter_mut().zip(ext).for_each(|(a, e)| *a += e);
+        }
+        dy[..n].copy_from_slice(qd);
         let qdd = &mut dy[n..2 * n];
-        if !self.plant.acceleration_sharing(q, qd, &self.tau, qdd, shared) {
+        if !self
+            .plant
+            .acceleration_sharing(q, qd, &self.tau, qdd, shared)
+        {
             self.mass_ok = false;
             dy.iter_mut().for_each(|x| *x = f64::NAN);
         }
@@ -580,13 +592,27 @@ pub fn simulate<L: FeedbackLaw>(
         opts.max_step,
     )
     .map_err(SimError::Ode)?;
-    let mut samples = vec![first];
+    let mut samples = Vec::with_capacity(history_capacity(opts));
+    samples.push(first);
     let stop = run_steps(&mut cl, &mut ode, &mut samples, opts)?;
     Ok(Trajectory {
         samples,
         stop,
         stats: ode.stats,
     })
+}
+
+/// Samples to reserve for a run: steps are at most `max_step` long, so the run to the
+/// horizon takes at least horizon / max_step of them (within the step budget), plus
+/// the initial state; at most 4096 (about 1 MB) for a run that stops early at
+/// convergence.
+fn history_capacity(opts: &Options) -> usize {
+    const RESERVED: usize = 4096;
+    let least = (opts.horizon / opts.max_step).ceil();
+    match least.is_finite() && least > 0.0 {
+        true => (least as usize).min(opts.max_steps).min(RESERVED) + 1,
+        false => 1,
+    }
 }
 
 /// The step loop of [`simulate`]: one accepted step per sample, to the horizon, the
@@ -686,7 +712,10 @@ mod tests {
             let n = model.dof();
             let q0: Vec<f64> = (0..n).map(|_| 2.0 * next() - 1.0).collect();
             let q_d = DVector::from_fn(n, |_, _| 2.0 * next() - 1.0);
-            let (kp, kd) = (DMatrix::identity(n, n) * 25.0, DMatrix::identity(n, n) * 10.0);
+            let (kp, kd) = (
+                DMatrix::identity(n, n) * 25.0,
+                DMatrix::identity(n, n) * 10.0,
+            );
             let law = match k % 2 {
                 0 => TorqueLaw::ComputedTorque { q_d, kp, kd },
                 _ => TorqueLaw::PdGravity { q_d, kp, kd },

@@ -320,9 +320,12 @@ impl Controller {
         if !self.law.has_task() {
             return None;
         }
+        // The joint transforms first (command's Newton–Euler reads them at this q), so
+        // that forward kinematics takes their sin/cos.
+        self.ws.set_transforms(&self.model, q);
         let st = match &mut self.chain {
             Some(st) => {
-                st.update(&self.model, q);
+                st.update_turns(&self.model, q, self.ws.turns_at(q));
                 st
             }
             None => self

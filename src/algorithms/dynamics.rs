@@ -70,6 +70,8 @@ pub struct Workspace {
     /// The q the transforms of `links` were last set for (bit for bit; empty: none), so
     /// that the parts M q̈, c and g at one q cost one set of transforms, not three.
     at: Vec<u64>,
+    /// `q_i.sin_cos()` of each revolute joint at `at` ((0, 1) for prismatic joints).
+    turns: Vec<(f64, f64)>,
     /// Whether the model's constant numbers the Newton–Euler passes read (axes, offsets,
     /// joint origins, masses, centres of mass, inertias) are all finite.
     finite: bool,
@@ -103,6 +105,7 @@ impl Workspace {
                 b.mass.is_finite() && v(&b.com) && b.inertia.iter().all(|x| x.is_finite())
             });
         Workspace {
+            turns: vec![(0.0, 1.0); links.len()],
             links,
             at: Vec::new(),
             finite,
@@ -129,15 +132,17 @@ impl Workspace {
             "transforms: q and the workspace must have {} entries",
             model.dof()
         );
-        if self.at.len() == q.len() && self.at.iter().zip(q).all(|(b, x)| *b == x.to_bits()) {
+        if self.is_at(q) {
             return;
         }
         self.at.clear();
         self.at.extend(q.iter().map(|x| x.to_bits()));
-        for ((link, joint), &qi) in self.links.iter_mut().zip(&model.joints).zip(q) {
+        let parts = self.links.iter_mut().zip(&mut self.turns);
+        for (((link, turn), joint), &qi) in parts.zip(&model.joints).zip(q) {
             let (rm, pm) = match joint.kind {
                 JointKind::Revolute => {
-                    let rm = rodrigues(&joint.axis, qi);
+                    *turn = qi.sin_cos();
+                    let rm = rodrigues(&joint.axis, *turn);
                     (rm, rm * joint.post.p)
                 }
                 JointKind::Prismatic => (Matrix3::identity(), joint.post.p + joint.axis * qi),
@@ -155,18 +160,27 @@ impl Workspace {
     /// here, without the pass. Returns false (nothing changed) when `other` is at
     /// another q.
     pub fn adopt_transforms(&mut self, other: &Workspace, q: &[f64]) -> bool {
-        let at_q = other.at.len() == q.len()
-            && self.links.len() == q.len()
-            && other.at.iter().zip(q).all(|(b, x)| *b == x.to_bits());
-        if !at_q {
+        if self.links.len() != q.len() || !other.is_at(q) {
             return false;
         }
         for (mine, theirs) in self.links.iter_mut().zip(&other.links) {
             mine.rot = theirs.rot;
             mine.pos = theirs.pos;
         }
+        self.turns.clone_from(&other.turns);
         self.at.clone_from(&other.at);
         true
+    }
+
+    /// `q_i.sin_cos()` of the revolute joints at `q` when the transforms were set at
+    /// `q` (bit for bit), for [`ChainState::update_turns`]; None at another q.
+    pub fn turns_at(&self, q: &[f64]) -> Option<&[(f64, f64)]> {
+        self.is_at(q).then_some(self.turns.as_slice())
+    }
+
+    /// Whether the transforms were last set at `q`, bit for bit.
+    fn is_at(&self, q: &[f64]) -> bool {
+        self.at.len() == q.len() && self.at.iter().zip(q).all(|(b, x)| *b == x.to_bits())
     }
 }
 
@@ -215,10 +229,9 @@ fn own_inertia(body: &Body) -> (f64, Vector3<f64>, Matrix3<f64>) {
 }
 
 /// Rodrigues' formula written out entry by entry, `R = c 1 + s [a]× + (1 − c) a aᵀ`
-/// for the unit axis a and angle θ [rad] (c = cos θ, s = sin θ).
+/// for the unit axis a and angle θ [rad] (`(s, c) = θ.sin_cos()`).
 #[inline]
-fn rodrigues(a: &Vector3<f64>, theta: f64) -> Matrix3<f64> {
-    let (s, c) = theta.sin_cos();
+fn rodrigues(a: &Vector3<f64>, (s, c): (f64, f64)) -> Matrix3<f64> {
     let v = 1.0 - c;
     let (x, y, z) = (a.x, a.y, a.z);
     Matrix3::new(
@@ -781,7 +794,7 @@ pub(crate) mod tests {
     #[test]
     fn rodrigues_matches_the_model_rotation() {
         let a = Vector3::new(0.3, -0.5, 0.8).normalize();
-        let r = rodrigues(&a, 1.234);
+        let r = rodrigues(&a, 1.234f64.sin_cos());
         assert!((r - crate::model::rotation_matrix(&a, 1.234)).amax() < 1e-15);
     }
 
@@ -966,7 +979,9 @@ pub(crate) mod tests {
 
     /// Transforms adopted from the workspace of a model with the same joints (masses
     /// scaled) give M and τ bit for bit as the model's own pass; another q is declined;
-    /// [`gravity_or_rnea_at`] is rnea_at's g; on 1 000 random robots and states.
+    /// [`gravity_or_rnea_at`] is rnea_at's g; forward kinematics from the adopted
+    /// sin/cos is a fresh pass's (Debug text: every f64 exactly); on 1 000 random
+    /// robots and states.
     #[test]
     fn adopted_transforms_give_the_own_pass_bit_for_bit() {
         let mut next = uniform(0x2545_f491_4f6c_dd1d);
@@ -1001,6 +1016,10 @@ pub(crate) mod tests {
             gravity_or_rnea_at(&model, &mut mine, &zero, &g, &mut ta);
             rnea_at(&model, &mut own, &zero, &zero, &g, &mut tb);
             assert_eq!(bits(&ta), bits(&tb));
+            let fresh = ChainState::new(&model, &DVector::from_vec(q.clone()));
+            let mut kept = ChainState::new(&model, &DVector::from_vec(moved));
+            kept.update_turns(&model, &q, mine.turns_at(&q));
+            assert_eq!(format!("{kept:?}"), format!("{fresh:?}"));
         }
     }
 

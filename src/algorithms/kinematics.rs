@@ -44,6 +44,13 @@ impl ChainState {
 
     /// Recomputes the state at `q` in place (no allocation once sized for `model`).
     pub fn update(&mut self, model: &RobotModel, q: &[f64]) {
+        self.update_turns(model, q, None);
+    }
+
+    /// [`ChainState::update`] with the revolute joints' `q_i.sin_cos()` given in
+    /// `turns` (entry i for joint i; others unread) where the caller has them (the
+    /// dynamics workspace at the same q): the same numbers without the sin/cos pass.
+    pub fn update_turns(&mut self, model: &RobotModel, q: &[f64], turns: Option<&[(f64, f64)]>) {
         let n = model.dof();
         assert_eq!(
             q.len(),
@@ -58,7 +65,10 @@ impl ChainState {
         self.coms.resize(n, Vector3::zeros());
         let mut x = Frame::identity();
         for (i, (joint, body)) in model.joints.iter().zip(&model.bodies).enumerate() {
-            let motion = joint.motion(q[i]);
+            let motion = match (turns, joint.kind) {
+                (Some(t), JointKind::Revolute) => joint.turn(t[i]),
+                _ => joint.motion(q[i]),
+            };
             let Ok((j, next)) = chain::step(&x, &joint.pre, &motion, &joint.post, &());
             self.axes[i] = j.r * joint.axis;
             self.origins[i] = j.p;

@@ -270,7 +270,10 @@ impl<'a> StepModel<'a> {
     fn chain(&mut self, model: &RobotModel, q: &[f64]) -> &ChainState {
         match &mut self.chain {
             Some(st) if self.chain_current => {}
-            Some(st) => st.update(model, q),
+            Some(st) => {
+                let turns = self.ws.as_ref().and_then(|w| w.turns_at(q));
+                st.update_turns(model, q, turns);
+            }
             None => self.chain = Some(ChainState::new(model, &DVector::from_column_slice(q))),
         }
         self.chain_current = true;

@@ -120,6 +120,12 @@ impl Joint {
         chain::motion(&self.axis, value)
     }
 
+    /// [`Joint::motion`] of a revolute joint from the (sin q, cos q) of its angle q (the
+    /// pair `q.sin_cos()`, which `motion` computes itself): the same frame.
+    pub fn turn(&self, (sin, cos): (f64, f64)) -> Frame {
+        chain::motion(&self.axis, JointVariable::Turn { cos, sin })
+    }
+
     /// `pre · motion(q) · post`: the body frame in the parent body frame.
     pub fn transform(&self, q: f64) -> Frame {
         self.pre.compose(&self.motion(q)).compose(&self.post)
