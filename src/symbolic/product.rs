@@ -72,11 +72,24 @@ impl TrigMono {
 type TrigPoly = Vec<(TrigMono, BigInt)>;
 
 /// An expression in product form: `Σ c · monomial · Π c_i^p s_i^e` over the basis
-/// angles [`ProductForm::angles`].
-#[derive(Clone, PartialEq, Debug)]
+/// angles [`ProductForm::angles`]. Its terms have distinct keys and are stored in no
+/// particular order (a printer sorts them in its display order): two product forms are
+/// equal when they have the same angles and the same set of terms.
+#[derive(Clone, Debug)]
 pub struct ProductForm {
     angles: Vec<Freq>,
     terms: Terms,
+}
+
+impl PartialEq for ProductForm {
+    fn eq(&self, o: &ProductForm) -> bool {
+        fn sorted(p: &ProductForm) -> Vec<&((Monomial, TrigMono), Number)> {
+            let mut t: Vec<_> = p.terms.iter().collect();
+            t.sort_unstable_by(|a, b| a.0.cmp(&b.0));
+            t
+        }
+        self.angles == o.angles && self.len() == o.len() && sorted(self) == sorted(o)
+    }
 }
 
 impl ProductForm {
@@ -98,7 +111,8 @@ impl ProductForm {
         &self.angles
     }
 
-    /// The terms `(monomial, trig factors, coefficient)`, in storage order.
+    /// The terms `(monomial, trig factors, coefficient)`, in storage order (no
+    /// particular one).
     pub fn terms(&self) -> impl Iterator<Item = (&Monomial, &TrigMono, &Number)> {
         self.terms.iter().map(|((m, t), c)| (m, t, c))
     }
@@ -221,10 +235,8 @@ impl ProductForms {
                 terms.push(((m.mul(&v), t), c));
             }
         }
-        ProductForm {
-            angles,
-            terms: terms.into_iter().collect(),
-        }
+        // Distinct keys: v differs between pieces, (m, t) within one.
+        ProductForm { angles, terms }
     }
 
     /// The product form of the piece `cut` over angles that all are in `angles`, and
@@ -396,12 +408,25 @@ fn converted(terms: Terms, used: &[u16], angles: &[Freq]) -> Converted {
 /// pieces e_v, in the order of v.
 fn velocity_pieces(e: &Expr) -> Vec<(Monomial, Cut<'_>)> {
     let velocity = |v: Var| matches!(v.kind(), VarKind::Qd(_) | VarKind::Qdd(_));
-    let mut pieces: BTreeMap<Monomial, Cut> = BTreeMap::new();
+    // Keyed by v's factors (the order of Monomial), looked up without a copy.
+    let mut pieces: BTreeMap<Vec<(Var, u32)>, Cut> = BTreeMap::new();
     for ((m, h), c) in e.terms() {
-        let (v, rest) = m.partition(velocity);
-        pieces.entry(v).or_default().push((rest, h, c));
+        let (v, rest) = if m.factors().iter().all(|f| velocity(f.0)) {
+            (None, Monomial::one())
+        } else {
+            let (v, rest) = m.partition(velocity);
+            (Some(v), rest)
+        };
+        let factors = v.as_ref().unwrap_or(m).factors();
+        let cut = match pieces.get_mut(factors) {
+            Some(cut) => cut,
+            None => pieces.entry(factors.to_vec()).or_default(),
+        };
+        cut.push((rest, h, c));
     }
-    let mut out: Vec<(Monomial, Cut)> = pieces.into_iter().collect();
+    let mut out: Vec<(Monomial, Cut)> = (pieces.into_iter())
+        .map(|(v, cut)| (Monomial(v), cut))
+        .collect();
     for (_, cut) in &mut out {
         // The keys of one piece are distinct (v · rest is a key of e): an unstable sort
         // gives the one order.
@@ -453,13 +478,15 @@ fn in_basis(e: &[(&Monomial, &Harmonic, &Number)], blocks: &[Vec<u16>]) -> (Term
 fn store(terms: &mut Terms, m: &Monomial, items: Vec<Item>) {
     for (t, c) in convert(items) {
         if !c.is_zero() {
-            terms.insert((m.clone(), t), c);
+            terms.push(((m.clone(), t), c));
         }
     }
 }
 
-/// The terms of a product form: `(monomial, trig factors) → coefficient`.
-type Terms = BTreeMap<(Monomial, TrigMono), Number>;
+/// The terms of a product form: `(monomial, trig factors)` and the coefficient, with
+/// distinct keys ([`in_basis`] stores them sorted: the monomials in the order of the
+/// expression's keys, the trig factors of each in the order of [`convert`]).
+type Terms = Vec<((Monomial, TrigMono), Number)>;
 
 /// One harmonic of a monomial's group: its coordinates `(angle index, n_i)` over the
 /// basis angles (sorted, from some angle on), sine (`true`) or cosine, and its
@@ -599,17 +626,9 @@ fn choose_blocks(e: &Expr) -> Vec<Vec<u16>> {
     let joints = joints(e);
     let boundaries = joints.len().saturating_sub(1);
     let (mut apart, mut joined) = (vec![0u64; boundaries], vec![0u64; boundaries]);
-    let mut k = vec![0i64; joints.len()];
     for ((_, h), _) in e.terms() {
         let Some(f) = h.freq() else { continue };
-        k.fill(0);
-        for &(j, c) in f.pairs() {
-            k[joints.binary_search(&j).expect("a joint present")] = c as i64;
-        }
-        for b in 0..boundaries {
-            apart[b] += k[b].unsigned_abs();
-            joined[b] += (k[b] - k[b + 1]).unsigned_abs();
-        }
+        boundary_weights(&joints, f, &mut apart, &mut joined);
     }
     let mut blocks: Vec<Vec<u16>> = Vec::new();
     for (i, &j) in joints.iter().enumerate() {
@@ -619,6 +638,37 @@ fn choose_blocks(e: &Expr) -> Vec<Vec<u16>> {
         }
     }
     blocks
+}
+
+/// Adds one frequency's terms to the weights of the boundaries: `apart[b] += |k_b|`,
+/// `joined[b] += |k_b − k_{b+1}|` (k_b the coefficient of the b-th joint present),
+/// from its non-zero coefficients only (the same integer sums as over every b).
+fn boundary_weights(joints: &[u16], f: &Freq, apart: &mut [u64], joined: &mut [u64]) {
+    let boundaries = apart.len();
+    let mut prev: Option<(usize, i64)> = None;
+    for &(j, c) in f.pairs() {
+        let b = joints.binary_search(&j).expect("a joint present");
+        let c = c as i64;
+        match prev {
+            Some((pb, pc)) if pb + 1 == b => joined[pb] += (pc - c).unsigned_abs(),
+            _ => {
+                // k_{b−1} = 0 and, when there is one, k_{pb+1} = 0.
+                if let Some((pb, pc)) = prev {
+                    joined[pb] += pc.unsigned_abs();
+                }
+                if b > 0 {
+                    joined[b - 1] += c.unsigned_abs();
+                }
+            }
+        }
+        if b < boundaries {
+            apart[b] += c.unsigned_abs();
+        }
+        prev = Some((b, c));
+    }
+    if let Some((pb, pc)) = prev.filter(|p| p.0 < boundaries) {
+        joined[pb] += pc.unsigned_abs();
+    }
 }
 
 /// φ_i of every block, in block order.

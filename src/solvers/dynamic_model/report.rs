@@ -17,13 +17,22 @@ use crate::symbolic::print::{to_notations_only, NotationSet};
 use crate::symbolic::product::ProductForms;
 use crate::symbolic::{trig_form, Expr, RatFun, TextOptions, TrigForm};
 use num_traits::Zero;
-use std::collections::BTreeSet;
+use rayon::prelude::*;
+use std::collections::{BTreeSet, HashMap};
 
 /// The report of a robot's model.
 pub fn robot(input: &RobotInput, out: &Output) -> Report {
+    robot_in(input, out, crate::report::printed(), PARALLEL_TERMS)
+}
+
+/// [`robot`] with the notations `set`, its entries printed ahead in parallel when they
+/// hold at least `parallel_from` terms ([`Printer::prepare`]).
+fn robot_in(input: &RobotInput, out: &Output, set: NotationSet, parallel_from: usize) -> Report {
     let model = &out.model;
     let mut report = Report::default();
-    let pr = &mut Printer::default();
+    let pr = &mut Printer::new(set);
+    // Ṁ − 2S skew is decided beside the printing.
+    let skew = pr.prepare(plan(input, out), parallel_from, || model.skew_symmetric());
     report
         .sections
         .push(kinematics_section(&input.chain, model, pr));
@@ -33,7 +42,7 @@ pub fn robot(input: &RobotInput, out: &Output) -> Report {
         .push(inertia_section(model, "Inertia matrix", pr));
     report
         .sections
-        .push(coriolis_section(model, input.options.christoffel, pr));
+        .push(coriolis_section(model, input.options.christoffel, skew, pr));
     let mut grav = Section::new("gravity", "Gravity vector g(q) = (∂U/∂q)ᵀ");
     push_counted_vector(&mut grav, "g", "g(q)", &model.g, pr);
     report.sections.push(grav);
@@ -60,6 +69,10 @@ pub fn robot(input: &RobotInput, out: &Output) -> Report {
     report
         .notes
         .extend(derivation_notes(out.floating, &input.revolute));
+    debug_assert!(
+        pr.ready.is_empty(),
+        "an entry printed ahead is not in the report"
+    );
     report
 }
 
@@ -67,16 +80,17 @@ pub fn robot(input: &RobotInput, out: &Output) -> Report {
 pub fn given(input: &GivenInput, out: &Output) -> Report {
     let model = &out.model;
     let mut report = Report::default();
-    let pr = &mut Printer::default();
+    let pr = &mut Printer::new(crate::report::printed());
     report
         .sections
         .push(inertia_section(model, "Inertia matrix (given)", pr));
     if let Some(d) = &out.definiteness {
         report.sections.push(definiteness_section(d, pr));
     }
+    let skew = model.skew_symmetric();
     report
         .sections
-        .push(coriolis_section(model, input.options.christoffel, pr));
+        .push(coriolis_section(model, input.options.christoffel, skew, pr));
     if let Some(f) = &out.factorizations {
         report.sections.push(factorizations_section(f, pr));
     }
@@ -271,37 +285,146 @@ pub fn expression(e: &Expr) -> Expression {
 /// The printer of one report: the product forms of its entries share their pieces
 /// (the Christoffel symbols in S, c and τ; M in M q̈ and τ), converted once
 /// ([`ProductForms`]); the notations are those of [`Expression::of_expr`], built only
-/// where the run prints them ([`crate::report::printed`]; the others empty).
+/// where the run prints them ([`crate::report::printed`]; the others empty). A large
+/// report's entries are printed ahead, in parallel ([`Printer::prepare`]).
 struct Printer {
     forms: ProductForms,
     set: NotationSet,
+    /// The notations printed ahead, by the address of their expression (which the
+    /// report borrows, unchanged, until it is built).
+    ready: HashMap<usize, (Expression, usize)>,
 }
 
-impl Default for Printer {
-    fn default() -> Printer {
-        Printer {
-            forms: ProductForms::default(),
-            set: crate::report::printed(),
-        }
-    }
-}
+/// The fewest terms (harmonic form, summed over the planned entries) for which a
+/// report prints its entries in parallel: below it (every shipped problem file) one
+/// thread prints them with one cache, so a batch's per-file work does not grow.
+const PARALLEL_TERMS: usize = 100_000;
 
 impl Printer {
+    fn new(set: NotationSet) -> Printer {
+        Printer {
+            forms: ProductForms::default(),
+            set,
+            ready: HashMap::new(),
+        }
+    }
+
+    /// Prints the entries of `groups` ahead when they hold at least `parallel_from`
+    /// terms: one task per group (rayon, largest first), each with its own
+    /// [`ProductForms`] (the entries of a group share their pieces), and `beside` as
+    /// one more task; returns what `beside` returns (run alone otherwise). A cache
+    /// returns what [`crate::symbolic::product::ProductForm::of`] returns, so each
+    /// notation is the string the sequential printer builds.
+    fn prepare<T: Send>(
+        &mut self,
+        mut groups: Vec<Vec<&Expr>>,
+        parallel_from: usize,
+        beside: impl FnOnce() -> T + Send,
+    ) -> T {
+        let size = |g: &Vec<&Expr>| g.iter().map(|e| e.len()).sum::<usize>();
+        if groups.iter().map(size).sum::<usize>() < parallel_from {
+            return beside();
+        }
+        groups.sort_by_cached_key(|g| std::cmp::Reverse(size(g)));
+        let set = self.set;
+        let (t, printed) = rayon::join(beside, || {
+            groups
+                .par_iter()
+                .with_max_len(1)
+                .map(|g| {
+                    let mut forms = ProductForms::default();
+                    let at = |e: &Expr| e as *const Expr as usize;
+                    (g.iter())
+                        .map(|e| (at(e), counted_with(e, set, &mut forms)))
+                        .collect::<Vec<_>>()
+                })
+                .collect::<Vec<_>>()
+        });
+        self.ready.extend(printed.into_iter().flatten());
+        t
+    }
+
     /// The expression `e` in the printed notations and the number of terms printed.
     fn counted(&mut self, e: &Expr) -> (Expression, usize) {
-        let opts = TextOptions::default();
-        let n = to_notations_only(e, &opts, trig_form(), self.set, &mut self.forms);
-        let expression = Expression {
-            text: n.text,
-            infix: n.infix,
-            latex: n.latex,
-        };
-        (expression, n.terms)
+        match self.ready.remove(&(e as *const Expr as usize)) {
+            Some(ready) => ready,
+            None => counted_with(e, self.set, &mut self.forms),
+        }
     }
 
     fn expression(&mut self, e: &Expr) -> Expression {
         self.counted(e).0
     }
+}
+
+/// `e` in the notations `set` (the product forms through `forms`) and the number of
+/// terms printed.
+fn counted_with(e: &Expr, set: NotationSet, forms: &mut ProductForms) -> (Expression, usize) {
+    let n = to_notations_only(e, &TextOptions::default(), trig_form(), set, forms);
+    let expression = Expression {
+        text: n.text,
+        infix: n.infix,
+        latex: n.latex,
+    };
+    (expression, n.terms)
+}
+
+/// The entries of a robot's report in groups that share pieces: per link its
+/// kinematics and energies; per row i of the model M_ij (j ≥ i), C_i, S_i·, c_i, g_i
+/// and the entries i of the parametrizations (M q̈, g, τ and their Y). An entry left
+/// out (a mirrored one, a quotient) prints in the report's order as before.
+fn plan<'o>(input: &RobotInput, out: &'o Output) -> Vec<Vec<&'o Expr>> {
+    let model = &out.model;
+    let dims = if input.chain.planar { 2 } else { 3 };
+    let mut groups: Vec<Vec<&Expr>> = Vec::new();
+    for (i, l) in model.links.iter().enumerate() {
+        let mut g: Vec<&Expr> = Vec::new();
+        if l.com_den.as_constant().is_some_and(|c| c.is_one()) {
+            g.extend(l.p_c[..dims].iter().chain(&l.v_c[..dims]));
+        }
+        g.extend(if input.chain.planar {
+            &l.omega[2..3]
+        } else {
+            &l.omega[..]
+        });
+        g.extend(
+            model
+                .kinetic
+                .get(i)
+                .into_iter()
+                .chain(model.potential.get(i)),
+        );
+        groups.push(g);
+    }
+    for i in 0..model.n {
+        let mut g: Vec<&Expr> = Vec::new();
+        g.extend(unmirrored(&model.m, i));
+        g.extend(model.g.get(i));
+        if input.options.christoffel {
+            let ci = model.christoffel_matrix(i);
+            g.extend((0..ci.len()).flat_map(|j| unmirrored(ci, j)));
+        }
+        g.extend(unmirrored(&model.s, i));
+        g.extend(model.c.get(i));
+        if let Some(Ok(p)) = &out.parametrizations {
+            for p in [&p.m, &p.g, &p.tau] {
+                g.extend(p.rest.get(i).into_iter().filter(|e| !e.is_zero()));
+                g.extend(unmirrored(&p.y, i));
+            }
+        }
+        groups.push(g);
+    }
+    groups
+}
+
+/// The entries of row i of `m` that [`counted_matrix`] prints (not those equal to
+/// their transposed one, which reuse its print).
+fn unmirrored(m: &[Vec<Expr>], i: usize) -> impl Iterator<Item = &Expr> {
+    let row = m.get(i).map_or(&[][..], |r| &r[..]);
+    row.iter()
+        .enumerate()
+        .filter(move |&(j, e)| !(j < i && i < m[j].len() && m[j][i] == *e))
+        .map(|(_, e)| e)
 }
 
 fn ratfun_expression(r: &RatFun) -> Expression {
@@ -538,7 +661,8 @@ fn energy_section(model: &Model, pr: &mut Printer) -> Section {
     s
 }
 
-fn coriolis_section(model: &Model, christoffel: bool, pr: &mut Printer) -> Section {
+/// The Coriolis section; `skew`: whether Ṁ − 2S is skew-symmetric.
+fn coriolis_section(model: &Model, christoffel: bool, skew: bool, pr: &mut Printer) -> Section {
     let mut s = Section::new(
         "coriolis",
         "Coriolis and centrifugal terms c(q, q̇) = S(q, q̇) q̇",
@@ -554,11 +678,7 @@ fn coriolis_section(model: &Model, christoffel: bool, pr: &mut Printer) -> Secti
     }
     push_counted_vector(&mut s, "c", "c(q, q̇)", &model.c, pr);
     s.push("S", "S(q, q̇)", expr_matrix(&model.s, pr));
-    s.push(
-        "skew",
-        "Ṁ − 2S skew-symmetric (exact)",
-        Value::Bool(model.skew_symmetric()),
-    );
+    s.push("skew", "Ṁ − 2S skew-symmetric (exact)", Value::Bool(skew));
     s
 }
 
@@ -742,5 +862,108 @@ fn joint_expression(v: &JointValue) -> Expression {
             infix: "any".into(),
             latex: "\\text{any}".into(),
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{compute, input};
+    use super::*;
+
+    /// The robot report of the problem `text`, printed ahead in parallel (every entry)
+    /// and in order on one thread; `None` for a given M or a file that does not solve.
+    fn both(file: &str, text: &str) -> Option<(Report, Report)> {
+        let problem = crate::problem::parse_str(file, text).ok()?;
+        let input::ModelInput::Robot(input) = input::read(&problem).ok()? else {
+            return None;
+        };
+        let out = compute::robot(&input).ok()?;
+        let all = NotationSet::ALL;
+        Some((
+            robot_in(&input, &out, all, 0),
+            robot_in(&input, &out, all, usize::MAX),
+        ))
+    }
+
+    /// A small deterministic generator (64-bit LCG, high bits).
+    struct Lcg(u64);
+
+    impl Lcg {
+        fn below(&mut self, n: u64) -> u64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 33) % n
+        }
+
+        /// A decimal with three digits in [lo, lo + span).
+        fn decimal(&mut self, lo: f64, span: f64) -> String {
+            format!("{}", lo + (self.below(1000) as f64) * span / 1000.0)
+        }
+    }
+
+    /// A random numeric DH arm of `n` joints (R or P, exact constant angles, 3-digit
+    /// decimals, sometimes a symbolic mass), as a problem file.
+    fn random_dh(rng: &mut Lcg, n: usize) -> String {
+        const ANGLES: [&str; 5] = ["0", "\"pi/2\"", "\"-pi/2\"", "\"pi/3\"", "\"pi\""];
+        let mut links = Vec::new();
+        for i in 1..=n {
+            let joint = if rng.below(4) == 0 { "P" } else { "R" };
+            let alpha = ANGLES[rng.below(5) as usize];
+            let (a, d) = (rng.decimal(0.0, 0.5), rng.decimal(-0.3, 0.6));
+            let mass = match rng.below(3) {
+                0 => format!("\"m{i}\""),
+                _ => rng.decimal(0.5, 4.0),
+            };
+            let com: Vec<String> = (0..3).map(|_| rng.decimal(-0.1, 0.2)).collect();
+            let inertia: Vec<String> = (0..3).map(|_| rng.decimal(0.01, 0.1)).collect();
+            links.push(format!(
+                "{{ joint = \"{joint}\", a = {a}, alpha = {alpha}, d = {d}, mass = {mass}, \
+                 com = [{}], inertia = [{}] }}",
+                com.join(", "),
+                inertia.join(", ")
+            ));
+        }
+        let convention = ["standard", "modified"][rng.below(2) as usize];
+        let symbols: String = (1..=n).map(|i| format!("m{i} = \"a mass\"\n")).collect();
+        format!(
+            "solver = \"dynamic_model\"\n[symbols]\n{symbols}[robot]\ntype = \"dh\"\n\
+             convention = \"{convention}\"\ngravity = [0, 0, -9.81]\nlinks = [\n{}\n]\n",
+            links.join(",\n")
+        )
+    }
+
+    #[test]
+    fn parallel_reports_equal_the_sequential_ones_on_random_arms() {
+        let mut rng = Lcg(14);
+        let mut solved = 0;
+        for k in 0..16 {
+            let text = random_dh(&mut rng, 2 + k % 3);
+            if let Some((parallel, sequential)) = both("random.toml", &text) {
+                assert!(parallel == sequential, "parallel print differs:\n{text}");
+                solved += 1;
+            }
+        }
+        assert!(solved >= 12, "only {solved} of 16 random arms solved");
+    }
+
+    #[test]
+    fn parallel_reports_equal_the_sequential_ones_on_the_shipped_files() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/problems");
+        let mut robots = 0;
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            let text = std::fs::read_to_string(&path).unwrap();
+            if !text.contains("solver = \"dynamic_model\"") {
+                continue;
+            }
+            let name = path.display().to_string();
+            if let Some((parallel, sequential)) = both(&name, &text) {
+                assert!(parallel == sequential, "parallel print differs: {name}");
+                robots += 1;
+            }
+        }
+        assert!(robots >= 20, "only {robots} shipped robots");
     }
 }
