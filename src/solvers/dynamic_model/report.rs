@@ -14,6 +14,7 @@ use crate::algorithms::parametrization::Parametrization;
 use crate::model::exact::{self, SymChain};
 use crate::report::{Cell, Expression, Report, Section, Table, TermCounts, Value};
 use crate::symbolic::print::{to_notations_only, NotationSet};
+use crate::symbolic::process;
 use crate::symbolic::product::ProductForms;
 use crate::symbolic::{trig_form, Expr, RatFun, TextOptions, TrigForm};
 use num_traits::Zero;
@@ -322,7 +323,8 @@ impl Printer {
         beside: impl FnOnce() -> T + Send,
     ) -> T {
         let size = |g: &Vec<&Expr>| g.iter().map(|e| e.len()).sum::<usize>();
-        if groups.iter().map(size).sum::<usize>() < parallel_from {
+        // One thread (`--jobs 1`, or a batch's pool of one) prints them in order.
+        if !process::split(groups.iter().map(size).sum(), parallel_from) {
             return beside();
         }
         groups.sort_by_cached_key(|g| std::cmp::Reverse(size(g)));
