@@ -661,15 +661,7 @@ fn bounds_used(
     obj: &ObjectiveSection,
     b: &BoundsSpec,
 ) -> Result<(), InputError> {
-    let p = env.problem;
-    let refuse = |(key, span): (&str, std::ops::Range<usize>), msg: &str, hint: &str| {
-        Err(p.error(
-            &format!("objective.bounds.{key}"),
-            span,
-            msg,
-            Some(hint.to_string()),
-        ))
-    };
+    let refuse = |key, msg: &str, hint: &str| Err(bound_error(env, key, msg, hint));
     two_sided(env, b)?;
     let GivenBounds {
         vel,
@@ -716,6 +708,21 @@ fn bounds_used(
         );
     }
     Ok(())
+}
+
+/// The error of `[objective.bounds] key` (at `span`): `msg`, with the fix `hint`.
+fn bound_error(
+    env: &Env,
+    (key, span): (&str, std::ops::Range<usize>),
+    msg: &str,
+    hint: &str,
+) -> InputError {
+    env.problem.error(
+        &format!("objective.bounds.{key}"),
+        span,
+        msg,
+        Some(hint.to_string()),
+    )
 }
 
 /// `x_min` without `x_max` (or the reverse) is refused: every bound is two-sided.

@@ -110,6 +110,27 @@ pub fn task_section(ctx: &Ctx) -> Section {
 }
 
 /// The items of task k.
+/// The task errors e = r_d − r, ė = ṙ_d − J q̇, ë = r̈_d − (J q̈ + J̇ q̇), those given.
+fn push_errors(tsec: &mut Section, t: &Task, s: &str, lab: &str) {
+    if let Some(e) = &t.error {
+        tsec.push(&format!("e{s}"), &format!("e{lab} = r_d − r"), vecv(e));
+    }
+    if let Some(e) = &t.edot {
+        tsec.push(
+            &format!("edot{s}"),
+            &format!("ė{lab} = ṙ_d − J{lab} q̇"),
+            vecv(e),
+        );
+    }
+    if let Some(e) = &t.eddot {
+        tsec.push(
+            &format!("eddot{s}"),
+            &format!("ë{lab} = r̈_d − (J{lab} q̈ + J̇{lab} q̇)"),
+            vecv(e),
+        );
+    }
+}
+
 fn push_task(ctx: &Ctx, tsec: &mut Section, k: usize, t: &Task) {
     let several = ctx.tasks.len() > 1;
     let sym = ctx.level.symbol();
@@ -144,23 +165,7 @@ fn push_task(ctx: &Ctx, tsec: &mut Section, k: usize, t: &Task) {
             vecv(&t.drift),
         );
     }
-    if let Some(e) = &t.error {
-        tsec.push(&format!("e{s}"), &format!("e{lab} = r_d − r"), vecv(e));
-    }
-    if let Some(e) = &t.edot {
-        tsec.push(
-            &format!("edot{s}"),
-            &format!("ė{lab} = ṙ_d − J{lab} q̇"),
-            vecv(e),
-        );
-    }
-    if let Some(e) = &t.eddot {
-        tsec.push(
-            &format!("eddot{s}"),
-            &format!("ë{lab} = r̈_d − (J{lab} q̈ + J̇{lab} q̇)"),
-            vecv(e),
-        );
-    }
+    push_errors(tsec, t, &s, &lab);
     tsec.push(
         &format!("b{s}"),
         &format!("b{lab} (J{lab} {sym} = b{lab})"),

@@ -15,7 +15,7 @@
 //! | `sns` | saturation in the null space under the joint bounds of the level |
 
 use super::bounds;
-use super::context::{command_unit, mass_matrix, stacked, Ctx};
+use super::context::{command_unit, mass_matrix, stacked, Bounds, Ctx, Gradient};
 use super::gradient;
 use super::input;
 use super::report::{
@@ -70,28 +70,36 @@ pub fn solve(
         gradient: None,
         bounds: None,
     };
-    ctx.gradient = match &obj.gradient {
-        Some(g) => {
-            let sizes = (ctx.tasks.len(), n);
-            let g = input::gradient(env, obj, g, ctx.model.as_ref(), sizes)?;
-            Some(gradient::gradient(&ctx, &g)?)
-        }
-        None => None,
-    };
+    ctx.gradient = objective_gradient(&ctx)?;
     let (v, kv) = input::null_space(env, obj, level, ctx.n)?;
     ctx.x0 = null_vector(&ctx, v, kv);
-    ctx.bounds = match &obj.bounds {
-        Some(b) => match input::bounds(env, b, level, (&ctx.q, &ctx.qd))? {
-            Some(b) => Some(
-                bounds::level_bounds(&b, level, &ctx.q, &ctx.qd)
-                    .map_err(|e| input::failure(env, level, &e))?,
-            ),
-            None => None,
-        },
-        None => None,
-    };
+    ctx.bounds = joint_bounds(&ctx)?;
     input::decomposition_is_used(env, obj, schemes)?;
     run(&ctx, schemes)
+}
+
+/// The gradient of the objective H(q) at q, when `[objective] gradient` is given.
+fn objective_gradient(ctx: &Ctx) -> anyhow::Result<Option<Gradient>> {
+    let Some(g) = &ctx.obj.gradient else {
+        return Ok(None);
+    };
+    let sizes = (ctx.tasks.len(), ctx.n);
+    let g = input::gradient(ctx.env, ctx.obj, g, ctx.model.as_ref(), sizes)?;
+    Ok(Some(gradient::gradient(ctx, &g)?))
+}
+
+/// The joint bounds at the level (position, velocity or acceleration), when
+/// `[objective] bounds` gives any.
+fn joint_bounds(ctx: &Ctx) -> anyhow::Result<Option<Bounds>> {
+    let (env, level) = (ctx.env, ctx.level);
+    let Some(b) = &ctx.obj.bounds else {
+        return Ok(None);
+    };
+    let Some(b) = input::bounds(env, b, level, (&ctx.q, &ctx.qd))? else {
+        return Ok(None);
+    };
+    let b = bounds::level_bounds(&b, level, &ctx.q, &ctx.qd);
+    Ok(Some(b.map_err(|e| input::failure(env, level, &e))?))
 }
 
 fn run(ctx: &Ctx, schemes: &toml::Spanned<Vec<SchemeSpec>>) -> anyhow::Result<Report> {

@@ -641,6 +641,14 @@ fn integration_section(c: &Ctx) -> Section {
 
 /// The time series for `--plot` and `--csv`, sampled every `output_interval` seconds
 /// (plus the last step).
+/// The torque plot's bounds ±τ_max when every joint has the same limit (none else).
+fn torque_bounds(c: &Ctx) -> Vec<f64> {
+    match &c.opts.torque_limit {
+        Some(l) if l.iter().all(|x| *x == l[0]) => vec![l[0], -l[0]],
+        _ => vec![],
+    }
+}
+
 fn series(c: &Ctx, u: &Units) -> Vec<Series> {
     let n = c.model.dof();
     let keep = every_interval(&c.traj.samples, c.output_interval);
@@ -678,16 +686,12 @@ fn series(c: &Ctx, u: &Units) -> Vec<Series> {
             vec![],
         ),
     ];
-    let bounds = match &c.opts.torque_limit {
-        Some(l) if l.iter().all(|x| *x == l[0]) => vec![l[0], -l[0]],
-        _ => vec![],
-    };
     out.push(mk(
         "tau",
         "joint torques",
         format!("τ [{}]", u.tau),
         lines(&|i| format!("tau{}", i + 1), n, &|s, i| s.tau[i]),
-        bounds,
+        torque_bounds(c),
     ));
     out.extend(error_series(c, u, &keep));
     out.extend(tau_ext_series(u, &keep));
@@ -736,6 +740,26 @@ fn tau_ext_series(u: &Units, keep: &[&Sample]) -> Option<Series> {
 }
 
 /// The regulated errors over time and, for the decomposition, |det J12|.
+/// The names of the error components: the task's e_x, e_y, e_z (and the joint target's
+/// e_qk), a law's own e1, e2, …, or the joints' e_q1, e_q2, ….
+fn error_labels(c: &Ctx, n: usize) -> Vec<String> {
+    if c.law.has_task() {
+        let m = control::task_dim(c.model);
+        let mut l: Vec<String> = ["e_x", "e_y", "e_z"][..m]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        if let Some((k, _)) = c.law.joint_target() {
+            l.push(format!("e_q{}", k + 1));
+        }
+        l
+    } else if let Some(k) = c.law.error_len() {
+        (1..=k).map(|i| format!("e{i}")).collect()
+    } else {
+        (1..=n).map(|i| format!("e_q{i}")).collect()
+    }
+}
+
 fn error_series(c: &Ctx, u: &Units, keep: &[&Sample]) -> Vec<Series> {
     let n = c.model.dof();
     let x: Vec<f64> = keep.iter().map(|s| s.t).collect();
@@ -749,21 +773,7 @@ fn error_series(c: &Ctx, u: &Units, keep: &[&Sample]) -> Vec<Series> {
         bounds: Vec::new(),
     };
     let mut out = Vec::new();
-    let m = control::task_dim(c.model);
-    let labels: Vec<String> = if c.law.has_task() {
-        let mut l: Vec<String> = ["e_x", "e_y", "e_z"][..m]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-        if let Some((k, _)) = c.law.joint_target() {
-            l.push(format!("e_q{}", k + 1));
-        }
-        l
-    } else if let Some(k) = c.law.error_len() {
-        (1..=k).map(|i| format!("e{i}")).collect()
-    } else {
-        (1..=n).map(|i| format!("e_q{i}")).collect()
-    };
+    let labels = error_labels(c, n);
     if keep[0].error.is_empty() {
         return out;
     }
