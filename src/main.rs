@@ -301,6 +301,20 @@ fn run_all(ctx: &Context, em: &mut Emitter, streams: &mut Streams) -> Result<u8,
 /// Handles the files (in parallel, written in order; `n` of them when known); returns
 /// the worst status. A closed output ends the run with the worst status of the files
 /// written so far.
+/// What closes the output of a run: the batch document's end (or its empty form), the
+/// end of a single document, or the `--check` summary of a text batch.
+fn run_end(ctx: &Context, em: &Emitter) -> String {
+    let none = em.counts.iter().sum::<usize>() == 0;
+    match &em.batch {
+        _ if ctx.cli.quiet => String::new(),
+        Some(b) if none => b.empty().to_string(),
+        Some(b) => b.close().to_string(),
+        None if em.document_open => document_end(ctx.cli.format, ctx.cli.latex_fragment),
+        None if ctx.cli.check && ctx.batch && is_text(ctx.cli.format) => summary(&em.counts),
+        None => String::new(),
+    }
+}
+
 fn run_names<'a>(
     ctx: &Context,
     em: &mut Emitter,
@@ -341,15 +355,7 @@ fn run_names<'a>(
         Err(Stop::Closed) => return Ok(em.worst),
         other => other?,
     }
-    let none = em.counts.iter().sum::<usize>() == 0;
-    let end = match &em.batch {
-        _ if ctx.cli.quiet => String::new(),
-        Some(b) if none => b.empty().to_string(),
-        Some(b) => b.close().to_string(),
-        None if em.document_open => document_end(ctx.cli.format, ctx.cli.latex_fragment),
-        None if ctx.cli.check && ctx.batch && is_text(ctx.cli.format) => summary(&em.counts),
-        None => String::new(),
-    };
+    let end = run_end(ctx, em);
     if solve::symbolic::interrupt::requested() && ctx.batch {
         let done: usize = em.counts.iter().sum();
         let of = n.map(|n| format!(" of {n}")).unwrap_or_default();
