@@ -120,7 +120,9 @@ struct Emitter {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse_from(cli::protect_files(std::env::args_os().collect()));
+    let args = std::env::args_os().collect();
+    commit_later_arenas_eagerly();
+    let cli = Cli::parse_from(cli::protect_files(args));
     release_freed_memory();
     install_panic_hook();
     interrupt_on_ctrl_c();
@@ -145,6 +147,26 @@ fn main() -> ExitCode {
     } else {
         status
     })
+}
+
+/// Memory beyond the allocator's first arena is committed whole when reserved, in
+/// transparent huge pages where the system grants them. The first arena (64 MiB, the
+/// `MI_DEFAULT_ARENA_RESERVE` of `.cargo/config.toml`), reserved by the first
+/// allocation, stays committed page by page as used: a batch of any length fits in it
+/// and keeps its small peak. A model that needs hundreds of MB (a 7R arm: about 375 MB)
+/// then takes its memory in 2 MiB pages instead of 4 KiB faults: about 97 000 page
+/// faults fewer, a fifth of its CPU.
+fn commit_later_arenas_eagerly() {
+    extern "C" {
+        /// mimalloc's `void mi_option_set(mi_option_t option, long value)`.
+        fn mi_option_set(option: i32, value: std::ffi::c_long);
+    }
+    /// `mi_option_arena_eager_commit` in mimalloc's `mi_option_t` (v2).
+    const ARENA_EAGER_COMMIT: i32 = 4;
+    // SAFETY: mimalloc, the global allocator (linked by the `mimalloc` crate), exports
+    // `mi_option_set`; options may be set at any time and are read when an arena is
+    // reserved.
+    unsafe { mi_option_set(ARENA_EAGER_COMMIT, 1) }
 }
 
 /// Returns the memory freed so far to the system. The parse of the command line copies
