@@ -37,7 +37,7 @@
 
 use num_bigint::BigInt;
 use num_rational::BigRational;
-use num_traits::{One, Zero};
+use num_traits::{One, ToPrimitive, Zero};
 use std::collections::{BTreeMap, HashMap};
 
 use super::expr::{Expr, Freq, Harmonic, Key, Monomial, Var, VarKind};
@@ -191,9 +191,11 @@ pub struct ProductForms {
     pieces: HashMap<u64, Vec<Piece>>,
 }
 
-/// A converted piece: its terms and its product forms over the bases met so far.
+/// A converted piece: its terms, the block weights of its keys ([`Weights`]) and its
+/// product forms over the bases met so far.
 struct Piece {
     terms: Vec<(Key, Number)>,
+    weights: Weights,
     forms: Vec<Converted>,
 }
 
@@ -215,13 +217,24 @@ impl ProductForms {
     }
 
     /// The product form of `e`, identical to [`ProductForm::of`], from the pieces
-    /// already converted where they fit.
+    /// already converted where they fit. The blocks come from the weights of the
+    /// pieces (a converted piece keeps those of its keys), not from a pass over `e`.
     pub fn of(&mut self, e: &Expr) -> ProductForm {
-        let blocks = choose_blocks(e);
+        let cuts = velocity_pieces(e);
+        let mut looks: Vec<Lookup> = cuts.iter().map(|(_, cut)| self.lookup(cut)).collect();
+        let fresh: Vec<Option<Weights>> = (cuts.iter().zip(&looks))
+            .map(|((_, cut), l)| l.matches.is_empty().then(|| cut_weights(cut)))
+            .collect();
+        let blocks = {
+            let parts: Vec<&Weights> = (looks.iter().zip(&fresh))
+                .map(|(l, w)| w.as_ref().unwrap_or_else(|| self.weights(l)))
+                .collect();
+            Weights::sum(&parts).blocks()
+        };
         let angles = block_angles(&blocks);
         let mut terms: Vec<((Monomial, TrigMono), Number)> = Vec::new();
-        for (v, cut) in velocity_pieces(e) {
-            let (found, ratio) = self.converted(&cut, &blocks, &angles);
+        for (((v, cut), look), fresh) in cuts.iter().zip(&mut looks).zip(fresh) {
+            let (found, ratio) = self.converted(cut, look, fresh, &blocks, &angles);
             let index: Vec<u16> = (found.angles.iter())
                 .map(|a| angles.iter().position(|b| b == a).expect("a basis angle") as u16)
                 .collect();
@@ -231,56 +244,80 @@ impl ProductForms {
                         .map(|&(i, s, p)| (index[i as usize], s, p))
                         .collect(),
                 );
-                let c = ratio.as_ref().map_or_else(|| c.clone(), |r| c.scale(r));
-                terms.push(((m.mul(&v), t), c));
+                let c = ratio.as_ref().map_or_else(|| c.clone(), |r| r.times(c));
+                terms.push(((m.mul(v), t), c));
             }
         }
         // Distinct keys: v differs between pieces, (m, t) within one.
         ProductForm { angles, terms }
     }
 
+    /// The pieces converted so far that `cut` is a multiple of ([`ratio`]), in the
+    /// order they were stored.
+    fn lookup(&self, cut: &Cut) -> Lookup {
+        let hash = shape_hash(cut);
+        let bucket = self.pieces.get(&hash).map_or(&[][..], |p| &p[..]);
+        let matches = (bucket.iter().enumerate())
+            .filter_map(|(i, p)| ratio(cut, &p.terms).map(|r| (i, r)))
+            .collect();
+        Lookup {
+            hash,
+            stored: bucket.len(),
+            matches,
+        }
+    }
+
+    /// The weights of the keys of a looked-up piece (its first match).
+    fn weights(&self, look: &Lookup) -> &Weights {
+        &self.pieces[&look.hash][look.matches[0].0].weights
+    }
+
     /// The product form of the piece `cut` over angles that all are in `angles`, and
-    /// the factor (none for 1) that takes the converted piece to `cut`; converted over
-    /// `blocks` when no such piece was converted yet.
+    /// the factor (none for 1) that takes the converted piece to `cut`: the first match
+    /// of `look` with such a form, else converted over `blocks` (and stored with the
+    /// last match when that is `cut` itself, else as a new piece of weights `fresh`).
     fn converted(
         &mut self,
         cut: &Cut,
+        look: &mut Lookup,
+        fresh: Option<Weights>,
         blocks: &[Vec<u16>],
         angles: &[Freq],
-    ) -> (&Converted, Option<BigRational>) {
-        let hash = shape_hash(cut);
-        let fits = |c: &Converted| c.angles.iter().all(|a| angles.contains(a));
-        let pieces = self.pieces.entry(hash).or_default();
-        let mut multiple = None;
-        for (i, p) in pieces.iter().enumerate() {
-            if let Some(r) = ratio(cut, &p.terms) {
-                multiple = Some((i, r));
-                if p.forms.iter().any(fits) {
-                    break;
-                }
-            }
+    ) -> (&Converted, Option<Factor>) {
+        if self.pieces.get(&look.hash).map_or(0, Vec::len) != look.stored {
+            // A piece stored since the lookup (by an earlier piece of the same
+            // expression) may be a match.
+            *look = self.lookup(cut);
         }
-        let (i, r) = match multiple {
-            Some((i, r)) if pieces[i].forms.iter().any(fits) => (i, r),
-            _ => {
+        let fits = |c: &Converted| c.angles.iter().all(|a| angles.contains(a));
+        let pieces = self.pieces.entry(look.hash).or_default();
+        let fitting = (look.matches.iter()).find(|(i, _)| pieces[*i].forms.iter().any(fits));
+        let (i, r) = match fitting {
+            Some((i, r)) => (*i, r.clone()),
+            None => {
                 let refs: Vec<_> = cut.iter().map(|(m, h, c)| (m, *h, *c)).collect();
                 let (terms, used) = in_basis(&refs, blocks);
                 let form = converted(terms, &used, angles);
-                let one = BigRational::one();
-                match multiple {
+                match look.matches.last() {
                     Some((i, r)) if r.is_one() => {
-                        pieces[i].forms.push(form);
-                        (i, r)
+                        pieces[*i].forms.push(form);
+                        (*i, r.clone())
                     }
-                    _ => {
+                    last => {
+                        let weights = match (fresh, last) {
+                            (Some(w), _) => w,
+                            (None, Some((i, _))) => pieces[*i].weights.clone(),
+                            (None, None) => cut_weights(cut),
+                        };
                         let owned = cut
                             .iter()
                             .map(|(m, h, c)| ((m.clone(), (*h).clone()), (*c).clone()));
                         pieces.push(Piece {
                             terms: owned.collect(),
+                            weights,
                             forms: vec![form],
                         });
-                        (pieces.len() - 1, one)
+                        (pieces.len() - 1, BigRational::one())
                     }
                 }
             }
@@ -291,7 +328,44 @@ impl ProductForms {
             .rev()
             .find(|c| fits(c))
             .expect("converted");
-        (found, (!r.is_one()).then_some(r))
+        (found, (!r.is_one()).then(|| Factor::new(r)))
+    }
+}
+
+/// The matches of a piece among those converted ([`ProductForms::lookup`]): its hash,
+/// the number of pieces stored under it then, and the matches `(index, factor)`.
+struct Lookup {
+    hash: u64,
+    stored: usize,
+    matches: Vec<(usize, BigRational)>,
+}
+
+/// The block weights of a piece's keys.
+fn cut_weights(cut: &Cut) -> Weights {
+    Weights::of(cut.iter().filter_map(|x| x.1.freq()))
+}
+
+/// A rational factor that takes a converted piece to a multiple of it, with its f64
+/// value for floating-point coefficients (computed once, not once per term).
+struct Factor {
+    q: BigRational,
+    f: f64,
+}
+
+impl Factor {
+    fn new(q: BigRational) -> Factor {
+        let f = q.to_f64().unwrap_or(f64::NAN);
+        Factor { q, f }
+    }
+
+    /// `c · q`, identical to [`Number::scale`] (which multiplies a float by the same
+    /// f64 of q).
+    fn times(&self, c: &Number) -> Number {
+        if c.is_float() {
+            Number::float(c.to_f64() * self.f)
+        } else {
+            c.scale(&self.q)
+        }
     }
 }
 
@@ -377,16 +451,12 @@ fn ratio(cut: &Cut, piece: &[(Key, Number)]) -> Option<BigRational> {
     if !(r.is_one() || exact || floats) {
         return None;
     }
+    let one = r.is_one();
+    let r = Factor::new(r);
     let same = cut.iter().zip(piece).all(|((m, h, c), ((pm, ph), x))| {
-        m == pm
-            && *h == ph
-            && (if r.is_one() {
-                **c == *x
-            } else {
-                **c == x.scale(&r)
-            })
+        m == pm && *h == ph && (if one { **c == *x } else { **c == r.times(x) })
     });
-    same.then_some(r)
+    same.then_some(r.q)
 }
 
 /// The converted form of `terms` over the angles `used` (indices into `angles`).
@@ -605,10 +675,16 @@ fn times_integer(c: &Number, n: &BigInt) -> Number {
 }
 
 /// The joints inside the harmonics of `e`, sorted.
+#[cfg(test)]
 fn joints(e: &Expr) -> Vec<u16> {
+    joints_of(e.terms().filter_map(|((_, h), _)| h.freq()))
+}
+
+/// The joints of the frequencies `freqs`, sorted.
+fn joints_of<'f>(freqs: impl Iterator<Item = &'f Freq>) -> Vec<u16> {
     let mut joints: Vec<u16> = Vec::new();
-    for ((_, h), _) in e.terms() {
-        for &(j, _) in h.freq().map_or(&[][..], |k| k.pairs()) {
+    for k in freqs {
+        for &(j, _) in k.pairs() {
             if let Err(i) = joints.binary_search(&j) {
                 joints.insert(i, j);
             }
@@ -623,28 +699,97 @@ fn joints(e: &Expr) -> Vec<u16> {
 /// is in its block, |k_{j_i}| when not), so each boundary is decided on its own: joined
 /// when Σ_terms |k_{j_i} − k_{j_{i+1}}| < Σ_terms |k_{j_i}|.
 fn choose_blocks(e: &Expr) -> Vec<Vec<u16>> {
-    let joints = joints(e);
-    let boundaries = joints.len().saturating_sub(1);
-    let (mut apart, mut joined) = (vec![0u64; boundaries], vec![0u64; boundaries]);
-    for ((_, h), _) in e.terms() {
-        let Some(f) = h.freq() else { continue };
-        boundary_weights(&joints, f, &mut apart, &mut joined);
-    }
-    let mut blocks: Vec<Vec<u16>> = Vec::new();
-    for (i, &j) in joints.iter().enumerate() {
-        match blocks.last_mut() {
-            Some(block) if joined[i - 1] < apart[i - 1] => block.push(j),
-            _ => blocks.push(vec![j]),
-        }
-    }
-    blocks
+    Weights::of(e.terms().filter_map(|((_, h), _)| h.freq())).blocks()
 }
 
-/// Adds one frequency's terms to the weights of the boundaries: `apart[b] += |k_b|`,
+/// The sums over a set of frequencies that decide the blocks ([`choose_blocks`]): the
+/// joints present (sorted), `abs[b] = Σ |k_b|` for each (k_b the coefficient of the
+/// b-th joint present) and `joined[b] = Σ |k_b − k_{b+1}|` for each boundary. They add
+/// up over the pieces of an expression ([`Weights::sum`]), so a piece's are computed
+/// once ([`ProductForms`]).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+struct Weights {
+    joints: Vec<u16>,
+    abs: Vec<u64>,
+    joined: Vec<u64>,
+}
+
+impl Weights {
+    /// The weights of the frequencies `freqs` (a frequency once per term).
+    fn of<'f>(freqs: impl Iterator<Item = &'f Freq>) -> Weights {
+        let freqs: Vec<&Freq> = freqs.collect();
+        let joints = joints_of(freqs.iter().copied());
+        let n = joints.len();
+        let (mut abs, mut joined) = (vec![0u64; n], vec![0u64; n.saturating_sub(1)]);
+        for f in freqs {
+            boundary_weights(&joints, f, &mut abs, &mut joined);
+        }
+        Weights {
+            joints,
+            abs,
+            joined,
+        }
+    }
+
+    /// The weights of the union of the terms of `parts` (pieces with distinct terms):
+    /// over the union of their joints, a part without one of the two joints of a
+    /// boundary has coefficient 0 there, so it adds its Σ |k| of the other joint.
+    fn sum(parts: &[&Weights]) -> Weights {
+        let mut joints: Vec<u16> = parts
+            .iter()
+            .flat_map(|w| w.joints.iter().copied())
+            .collect();
+        joints.sort_unstable();
+        joints.dedup();
+        let n = joints.len();
+        let (mut abs, mut joined) = (vec![0u64; n], vec![0u64; n.saturating_sub(1)]);
+        let mut pos: Vec<usize> = Vec::new();
+        for w in parts {
+            pos.clear();
+            pos.extend(
+                w.joints
+                    .iter()
+                    .map(|j| joints.binary_search(j).expect("a joint")),
+            );
+            for (a, &p) in pos.iter().enumerate() {
+                abs[p] += w.abs[a];
+                // The boundary before p, when the part's previous joint is not at p − 1.
+                if p > 0 && !(a > 0 && pos[a - 1] + 1 == p) {
+                    joined[p - 1] += w.abs[a];
+                }
+                if p + 1 < n {
+                    joined[p] += match pos.get(a + 1) {
+                        Some(&next) if next == p + 1 => w.joined[a],
+                        _ => w.abs[a],
+                    };
+                }
+            }
+        }
+        Weights {
+            joints,
+            abs,
+            joined,
+        }
+    }
+
+    /// The blocks: a boundary joined when that makes W strictly smaller.
+    fn blocks(&self) -> Vec<Vec<u16>> {
+        let mut blocks: Vec<Vec<u16>> = Vec::new();
+        for (i, &j) in self.joints.iter().enumerate() {
+            match blocks.last_mut() {
+                Some(block) if self.joined[i - 1] < self.abs[i - 1] => block.push(j),
+                _ => blocks.push(vec![j]),
+            }
+        }
+        blocks
+    }
+}
+
+/// Adds one frequency's terms to the weights: `abs[b] += |k_b|`,
 /// `joined[b] += |k_b − k_{b+1}|` (k_b the coefficient of the b-th joint present),
 /// from its non-zero coefficients only (the same integer sums as over every b).
-fn boundary_weights(joints: &[u16], f: &Freq, apart: &mut [u64], joined: &mut [u64]) {
-    let boundaries = apart.len();
+fn boundary_weights(joints: &[u16], f: &Freq, abs: &mut [u64], joined: &mut [u64]) {
+    let boundaries = joined.len();
     let mut prev: Option<(usize, i64)> = None;
     for &(j, c) in f.pairs() {
         let b = joints.binary_search(&j).expect("a joint present");
@@ -661,9 +806,7 @@ fn boundary_weights(joints: &[u16], f: &Freq, apart: &mut [u64], joined: &mut [u
                 }
             }
         }
-        if b < boundaries {
-            apart[b] += c.unsigned_abs();
-        }
+        abs[b] += c.unsigned_abs();
         prev = Some((b, c));
     }
     if let Some((pb, pc)) = prev.filter(|p| p.0 < boundaries) {
@@ -945,6 +1088,24 @@ mod tests {
                         prop_assert_eq!(only.terms, eager.terms);
                     }
                 }
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+
+        /// The weights summed over an expression's velocity pieces are those of the
+        /// whole expression (so are its blocks).
+        #[test]
+        fn piece_weights_sum_to_the_whole(xs in prop::collection::vec(random_expr(), 3)) {
+            for e in xs.iter().chain(&assembled(&xs)) {
+                let cuts = velocity_pieces(e);
+                let parts: Vec<Weights> = cuts.iter().map(|(_, c)| cut_weights(c)).collect();
+                let sum = Weights::sum(&parts.iter().collect::<Vec<_>>());
+                let whole = Weights::of(e.terms().filter_map(|((_, h), _)| h.freq()));
+                prop_assert_eq!(&sum, &whole);
+                prop_assert_eq!(sum.blocks(), blocks_by_whole_weights(e));
             }
         }
     }
