@@ -37,7 +37,7 @@
 
 use num_bigint::BigInt;
 use num_rational::BigRational;
-use num_traits::{One, ToPrimitive, Zero};
+use num_traits::{One, Signed, ToPrimitive, Zero};
 use std::collections::{BTreeMap, HashMap};
 
 use super::expr::{Expr, Freq, Harmonic, Key, Monomial, Var, VarKind};
@@ -62,7 +62,8 @@ impl TrigMono {
 
     /// Product of factors of disjoint angles, `self`'s all before `o`'s.
     fn append(&self, o: &TrigMono) -> TrigMono {
-        let mut v = self.0.clone();
+        let mut v = Vec::with_capacity(self.0.len() + o.0.len());
+        v.extend_from_slice(&self.0);
         v.extend_from_slice(&o.0);
         TrigMono(v)
     }
@@ -641,15 +642,21 @@ fn merged(mut items: Vec<Item>) -> Vec<Item> {
 }
 
 /// `out += poly · rest` for a polynomial in the factors of one angle and the normal
-/// form `rest` of the later angles.
+/// form `rest` of the later angles (`rest` itself when `out` is empty and `poly` is 1:
+/// the group m = 0 comes first).
 fn add_products(
     out: &mut BTreeMap<TrigMono, Number>,
     poly: &TrigPoly,
     rest: BTreeMap<TrigMono, Number>,
 ) {
+    if out.is_empty() && poly.len() == 1 && poly[0].0.is_one() && poly[0].1.is_one() {
+        *out = rest;
+        return;
+    }
     for (t, n) in poly {
+        let n = Multiplier::of(n);
         for (r, c) in &rest {
-            let c = times_integer(c, n);
+            let c = n.times(c);
             match out.entry(t.append(r)) {
                 std::collections::btree_map::Entry::Vacant(v) => {
                     v.insert(c);
@@ -663,14 +670,31 @@ fn add_products(
     }
 }
 
-/// `c · n` for an integer n (±1 without a multiplication).
-fn times_integer(c: &Number, n: &BigInt) -> Number {
-    if n.is_one() {
-        c.clone()
-    } else if (-n).is_one() {
-        -c
-    } else {
-        c.scale(&BigRational::from_integer(n.clone()))
+/// An integer factor of a Chebyshev polynomial, decided once per polynomial term.
+enum Multiplier {
+    One,
+    MinusOne,
+    Other(Factor),
+}
+
+impl Multiplier {
+    fn of(n: &BigInt) -> Multiplier {
+        if n.is_one() {
+            Multiplier::One
+        } else if n.is_negative() && n.magnitude().is_one() {
+            Multiplier::MinusOne
+        } else {
+            Multiplier::Other(Factor::new(BigRational::from_integer(n.clone())))
+        }
+    }
+
+    /// `c · n` (±1 without a multiplication), identical to `c.scale(n)`.
+    fn times(&self, c: &Number) -> Number {
+        match self {
+            Multiplier::One => c.clone(),
+            Multiplier::MinusOne => -c,
+            Multiplier::Other(f) => f.times(c),
+        }
     }
 }
 
