@@ -84,6 +84,9 @@ pub struct Model {
     pub c: Vec<Expr>,
     /// g(q) [N·m | N].
     pub g: Vec<Expr>,
+    /// Ṁ − 2S skew-symmetric, decided from ∂M/∂q while they were at hand
+    /// ([`skew_by_partials`]); None: [`Model::skew_symmetric`] decides it from Ṁ.
+    skew: Option<bool>,
 }
 
 fn qd(i: usize) -> Var {
@@ -549,7 +552,10 @@ pub fn from_inertia(m: Vec<Vec<Expr>>, g: Vec<Expr>) -> Model {
 pub fn from_inertia_on(m: Vec<Vec<Expr>>, g: Vec<Expr>, threads: Threads) -> Model {
     let n = m.len();
     let par = threads.split(m.iter().flatten().map(Expr::len).sum(), PARALLEL_TERMS);
-    let christoffel = christoffel_symbols(&partials(&m, par), par);
+    let dm = partials(&m, par);
+    let christoffel = christoffel_symbols(&dm, par);
+    let skew = skew_by_partials(&m, &dm, &christoffel, par);
+    drop(dm);
     let s: Vec<Vec<Expr>> = process::each(n, par, |i| {
         christoffel[i].iter().map(|cij| times_rates(cij)).collect()
     });
@@ -568,6 +574,7 @@ pub fn from_inertia_on(m: Vec<Vec<Expr>>, g: Vec<Expr>, threads: Threads) -> Mod
         s,
         c,
         g,
+        skew,
     }
 }
 
@@ -603,6 +610,45 @@ fn christoffel_symbols(dm: &[Vec<Vec<Expr>>], par: bool) -> Vec<Vec<Vec<Expr>>> 
         ci
     };
     process::each(n, par, row)
+}
+
+/// Ṁ − 2S skew-symmetric for the S of the Christoffel symbols, decided as
+/// [`Model::skew_with`] decides it but from the partials `dm` ([`partials`]) instead of
+/// Ṁ: None (undecided) unless M is symmetric and no monomial of M holds a joint
+/// variable (q_j only inside harmonics, no q̇, as for revolute arms). Then a term
+/// `c m h(k·θ)` of M_ij gives Ṁ_ij the terms `±k_j c m q̇_j h'` and ∂M_ij/∂q_j the
+/// term `±k_j c m h'` (the same coefficient operation), distinct terms distinct keys;
+/// S_ij = Σ_k c_ijk q̇_k with rate-free symbols keeps c_ijk's values at the keys times
+/// q̇_k. So the value of `Ṁ_ij − S_ij − S_ji` at the key `(m q̇_k, h)` is computed by
+/// the same operations as that of `∂M_ij/∂q_k − c_ijk − c_jik` at `(m, h)`: the test
+/// key by key is the same, without forming Ṁ (or multiplying by the rates).
+fn skew_by_partials(
+    m: &[Vec<Expr>],
+    dm: &[Vec<Vec<Expr>>],
+    christoffel: &[Vec<Vec<Expr>>],
+    par: bool,
+) -> Option<bool> {
+    let n = m.len();
+    let no_joint_factor = m.iter().flatten().all(|e| {
+        e.terms()
+            .all(|((mono, _), _)| mono.factors().iter().all(|f| !f.0.is_joint()))
+    });
+    let symmetric = (0..n).all(|i| (i + 1..n).all(|j| m[i][j] == m[j][i]));
+    if !(no_joint_factor && symmetric) {
+        return None;
+    }
+    let row = |i: usize| {
+        (i..n).all(|j| {
+            (0..n).all(|k| {
+                let (cijk, cjik) = (&christoffel[i][j][k], &christoffel[j][i][k]);
+                Expr::difference_is_zero(&dm[i][j - i][k], cijk, cjik)
+            })
+        })
+    };
+    if !par {
+        return Some((0..n).all(row));
+    }
+    Some(process::each(n, true, row).into_iter().all(|r| r))
 }
 
 /// `Σ_k x_k q̇_k` (S_ij = Σ_k c_ijk q̇_k, c_i = Σ_j S_ij q̇_j), the parts added in
@@ -646,9 +692,11 @@ fn quadratic_form(ci: &[Vec<Expr>]) -> Expr {
 }
 
 impl Model {
-    /// Ṁ − 2S is skew-symmetric, checked exactly: N = Ṁ − 2S, N + Nᵀ = 0.
+    /// Ṁ − 2S is skew-symmetric, checked exactly: N = Ṁ − 2S, N + Nᵀ = 0 (decided
+    /// during the derivation where it could be, [`skew_by_partials`]; M and S as
+    /// derived).
     pub fn skew_symmetric(&self) -> bool {
-        self.skew_with(&self.s)
+        self.skew.unwrap_or_else(|| self.skew_with(&self.s))
     }
 
     /// Ṁ − 2S is skew-symmetric for a given factorization S (n × n), checked exactly
@@ -721,6 +769,11 @@ mod tests {
 
     /// R, P, R, R planar chain with numeric data (the P joint turned by π/2).
     fn chain() -> SymChain {
+        chain_with(JointKind::Prismatic)
+    }
+
+    /// [`chain`] with its second joint of kind `second`.
+    fn chain_with(second: JointKind) -> SymChain {
         let link = |kind, length: Expr, angle: Angle, k: i64| {
             let r = |p: i64, q: i64| RatFun::from(num(p, q));
             let mut inertia: [[RatFun; 3]; 3] =
@@ -737,7 +790,7 @@ mod tests {
         planar(
             &[
                 link(JointKind::Revolute, num(13, 10), Angle::pi_times(0, 1), 0),
-                link(JointKind::Prismatic, num(1, 2), Angle::pi_times(1, 2), 1),
+                link(second, num(1, 2), Angle::pi_times(1, 2), 1),
                 link(JointKind::Revolute, num(9, 10), Angle::pi_times(0, 1), 2),
                 link(JointKind::Revolute, Expr::zero(), Angle::pi_times(0, 1), 3),
             ],
@@ -761,6 +814,42 @@ mod tests {
         compile(e, &vars)
             .expect("all variables listed")
             .eval(&inputs)
+    }
+
+    /// The skew test from the partials decides as the one from Ṁ (exact and floating
+    /// data, a perturbed Christoffel symbol that makes S not skew, one thread or the
+    /// rows side by side), and leaves an M with a joint variable in a monomial (the
+    /// prismatic joint of [`chain`]) to it.
+    #[test]
+    fn the_skew_test_from_the_partials_agrees_with_the_one_from_m_dot() {
+        for float in [false, true] {
+            let mut rev = chain_with(JointKind::Revolute);
+            if float {
+                rev = rev.to_float();
+            }
+            let model = lagrange(&rev, &budget()).unwrap();
+            assert_eq!(model.m[0][0].has_float(), float);
+            let dm = partials(&model.m, false);
+            for par in [false, true] {
+                let by_partials = skew_by_partials(&model.m, &dm, &model.christoffel, par);
+                assert_eq!(by_partials, Some(model.skew_with(&model.s)));
+            }
+            assert_eq!(model.skew, Some(true));
+            let mut ch = model.christoffel.clone();
+            ch[1][2][0] += &Expr::constant(if float {
+                Number::float(1e-3)
+            } else {
+                Number::ratio(1, 1000)
+            });
+            let s: Vec<Vec<Expr>> = (ch.iter())
+                .map(|ci| ci.iter().map(|cij| times_rates(cij)).collect())
+                .collect();
+            assert!(!model.skew_with(&s));
+            assert_eq!(skew_by_partials(&model.m, &dm, &ch, true), Some(false));
+        }
+        let model = lagrange(&chain(), &budget()).unwrap();
+        assert_eq!(model.skew, None);
+        assert!(model.skew_symmetric());
     }
 
     #[test]
