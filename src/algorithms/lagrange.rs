@@ -751,9 +751,21 @@ impl Model {
     pub fn tau(&self) -> Vec<Expr> {
         self.m_qdd()
             .into_iter()
-            .zip(self.c.iter().zip(&self.g))
-            .map(|(a, (c, g))| a + c + g)
+            .enumerate()
+            .map(|(i, a)| self.plus_c_g(i, a))
             .collect()
+    }
+
+    /// [`Model::tau`] from M q̈ already formed ([`Model::m_qdd`]): the same sums.
+    pub fn tau_from(&self, m_qdd: &[Expr]) -> Vec<Expr> {
+        (m_qdd.iter().enumerate())
+            .map(|(i, a)| self.plus_c_g(i, a.clone()))
+            .collect()
+    }
+
+    /// `(M q̈)_i + c_i + g_i`, added in this order.
+    fn plus_c_g(&self, i: usize, m_qdd: Expr) -> Expr {
+        m_qdd + &self.c[i] + &self.g[i]
     }
 }
 

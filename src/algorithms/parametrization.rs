@@ -286,6 +286,18 @@ pub fn parametrize(
     split: &Split,
     budget: &Budget,
 ) -> Result<Parametrization, SymbolicError> {
+    if !entries.iter().any(|e| has_dynamic_term(e, split)) {
+        return Ok(without_parameters(entries.to_vec()));
+    }
+    by_elimination(entries, split, budget)
+}
+
+/// [`parametrize`] by the candidates and the elimination (any entries).
+fn by_elimination(
+    entries: &[Expr],
+    split: &Split,
+    budget: &Budget,
+) -> Result<Parametrization, SymbolicError> {
     let over_known = candidates(entries, split, true);
     for seed in 0..3 {
         if let Some(found) = attempt(entries, &over_known, split, seed, budget)? {
@@ -300,6 +312,25 @@ pub fn parametrize(
         SymbolicError::new("the terms could not be written as Y a (the exact check failed)")
     })?;
     Ok(found.with(over_q.rest, false))
+}
+
+/// Some term of `e` has a dynamic parameter in its monomial (a term `rest` would not
+/// take, [`dynamic_part`]).
+fn has_dynamic_term(e: &Expr, split: &Split) -> bool {
+    e.terms().any(|((m, _), _)| split.has_dynamic(m))
+}
+
+/// The parametrization of entries without any dynamic parameter (numeric data): no
+/// coefficient, Y with no column, the entries themselves as `rest`, verified (what the
+/// general route finds there: no candidate, an empty basis, `rest = f` term by term).
+fn without_parameters(entries: Vec<Expr>) -> Parametrization {
+    Parametrization {
+        coefficients: Vec::new(),
+        y: vec![Vec::new(); entries.len()],
+        rest: entries,
+        verified: true,
+        over_known: true,
+    }
 }
 
 /// A basis and its regressor, verified (`Y a + rest = f`).
@@ -328,12 +359,31 @@ pub fn parametrize_with_known(
     known: &[Var],
     budget: &Budget,
 ) -> Result<Parametrization, SymbolicError> {
+    with_known(known, |split| parametrize(entries, split, budget))
+}
+
+/// `f` of the split with the symbols `known` known and every other symbol dynamic.
+fn with_known<T>(known: &[Var], f: impl FnOnce(&Split) -> T) -> T {
     let is_dynamic = |v: Var| v.is_param() && !known.contains(&v);
-    let split = Split {
+    f(&Split {
         is_dynamic: &is_dynamic,
         known,
-    };
-    parametrize(entries, &split, budget)
+    })
+}
+
+/// [`parametrize_with_known`] of entries it may keep: entries without any dynamic
+/// parameter become `rest` as they are (no copy).
+pub fn parametrize_owned_with_known(
+    entries: Vec<Expr>,
+    known: &[Var],
+    budget: &Budget,
+) -> Result<Parametrization, SymbolicError> {
+    with_known(known, |split| {
+        if !entries.iter().any(|e| has_dynamic_term(e, split)) {
+            return Ok(without_parameters(entries));
+        }
+        parametrize(&entries, split, budget)
+    })
 }
 
 /// The candidates of every entry, their distinct parameter polynomials (in order of
@@ -1022,6 +1072,39 @@ mod tests {
         };
         let e = parametrize(&f, &split, &Budget::new("linear parametrization", 3)).unwrap_err();
         assert!(e.message.contains("linear parametrization stage"), "{e}");
+    }
+
+    /// Entries without dynamic parameters (numeric data, exact or floating, known
+    /// symbols) get what the elimination gives them, without it; one dynamic term
+    /// anywhere takes the elimination.
+    #[test]
+    fn numeric_entries_skip_the_elimination_with_its_result() {
+        let known = [Var::param("a")];
+        let float = ex("0.3*qdd1*cos(q1) + 1.7*qd2^2").to_float();
+        let cases = [
+            vec![
+                ex("qdd1*cos(q2) + 3/7*qd1*qd2"),
+                float.clone(),
+                Expr::zero(),
+            ],
+            vec![ex("a*qdd1*sin(q1 + q2)"), ex("2*a^2")],
+            vec![float, ex("m*qd1")],
+        ];
+        for (i, entries) in cases.iter().enumerate() {
+            let unlimited = Budget::new("test", BUDGET);
+            let fast = parametrize_with_known(entries, &known, &unlimited).unwrap();
+            let owned = parametrize_owned_with_known(entries.clone(), &known, &unlimited);
+            let general = with_known(&known, |split| {
+                assert_eq!(has_dynamic_term(&entries[1], split), i == 2);
+                by_elimination(entries, split, &unlimited)
+            });
+            for p in [owned.unwrap(), general.unwrap()] {
+                assert_eq!(p.coefficients, fast.coefficients, "case {i}");
+                assert_eq!((&p.y, &p.rest), (&fast.y, &fast.rest), "case {i}");
+                assert_eq!((p.verified, p.over_known), (fast.verified, fast.over_known));
+            }
+            assert_eq!(fast.coefficients.is_empty(), i < 2, "case {i}");
+        }
     }
 
     /// Parts free of dynamic parameters go to `rest`: (1 + m) q1 + m q2 needs one

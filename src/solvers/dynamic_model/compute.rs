@@ -117,7 +117,8 @@ pub struct Inertia {
 pub fn robot(input: &RobotInput) -> Result<Output, Failure> {
     let mut chain = input.chain.clone();
     let (model, floating) = lagrange::derive(&mut chain).map_err(Failure::Model)?;
-    let tau = generalized_forces(&model, input.friction.as_deref());
+    let m_qdd = model.m_qdd();
+    let tau = generalized_forces(&model, &m_qdd, input.friction.as_deref());
     let size = model
         .m
         .iter()
@@ -129,7 +130,7 @@ pub fn robot(input: &RobotInput) -> Result<Output, Failure> {
         process::split(size, lagrange::PARALLEL_TERMS),
         || {
             let p = input.options.parametrization;
-            p.then(|| parametrize(&model, &tau, &input.known, &input.options))
+            p.then(|| parametrize(&model, m_qdd, &tau, &input.known, &input.options))
         },
         || {
             let joints = Joints {
@@ -162,9 +163,10 @@ pub fn robot(input: &RobotInput) -> Result<Output, Failure> {
 pub fn given(input: &GivenInput) -> Result<Output, Failure> {
     let n = input.m.len();
     let model = lagrange::from_inertia(input.m.clone(), vec![Expr::zero(); n]);
-    let tau = generalized_forces(&model, input.friction.as_deref());
+    let m_qdd = model.m_qdd();
+    let tau = generalized_forces(&model, &m_qdd, input.friction.as_deref());
     let parametrizations = if input.options.parametrization {
-        let p = parametrize(&model, &tau, &input.known, &input.options);
+        let p = parametrize(&model, m_qdd, &tau, &input.known, &input.options);
         Some(kept(p, PARAMETRIZATION_HINT, Failure::Parametrization)?)
     } else {
         None
@@ -206,9 +208,10 @@ fn sylvester(m: &[Vec<Expr>], positive: &Assumptions) -> Inertia {
     }
 }
 
-/// τ = M(q) q̈ + c(q, q̇) + g(q), plus the viscous friction F_v q̇ when given.
-fn generalized_forces(model: &Model, friction: Option<&[Expr]>) -> Vec<Expr> {
-    let mut tau = model.tau();
+/// τ = M(q) q̈ + c(q, q̇) + g(q) (M q̈ given), plus the viscous friction F_v q̇ when
+/// given.
+fn generalized_forces(model: &Model, m_qdd: &[Expr], friction: Option<&[Expr]>) -> Vec<Expr> {
+    let mut tau = model.tau_from(m_qdd);
     if let Some(f) = friction {
         for (t, f) in tau.iter_mut().zip(f) {
             *t += f;
@@ -217,10 +220,12 @@ fn generalized_forces(model: &Model, friction: Option<&[Expr]>) -> Vec<Expr> {
     tau
 }
 
-/// M q̈ = Y_M a_M, g = Y_g a_g and τ = Y a, with the `known` symbols in Y (one
-/// allowance for the three, `parametrization_budget`).
+/// M q̈ = Y_M a_M (`m_qdd`, kept as `rest` when numeric), g = Y_g a_g and τ = Y a,
+/// with the `known` symbols in Y (one allowance for the three,
+/// `parametrization_budget`).
 fn parametrize(
     model: &Model,
+    m_qdd: Vec<Expr>,
     tau: &[Expr],
     known: &BTreeSet<String>,
     options: &ModelOptions,
@@ -231,8 +236,10 @@ fn parametrize(
         budget.at(what);
         parametrization::parametrize_with_known(entries, &known, &budget)
     };
+    budget.at("M q̈ = Y_M a_M (1 of 3)");
+    let m = parametrization::parametrize_owned_with_known(m_qdd, &known, &budget)?;
     Ok(Parametrizations {
-        m: one("M q̈ = Y_M a_M (1 of 3)", &model.m_qdd())?,
+        m,
         g: one("g = Y_g a_g (2 of 3)", &model.g)?,
         tau: one("τ = Y a (3 of 3)", tau)?,
     })
