@@ -218,6 +218,26 @@ impl Value {
         }
     }
 
+    /// [`Value::flat_numbers`] with a matrix's rows (or an integer) written into `buf`,
+    /// which a caller reading many values reuses, rather than into a new vector.
+    pub fn flat_numbers_in<'a>(&'a self, buf: &'a mut Vec<f64>) -> &'a [f64] {
+        match self {
+            Value::Scalar(x) => std::slice::from_ref(x),
+            Value::Vector(v) => v,
+            Value::Matrix(m) => {
+                buf.clear();
+                buf.extend(m.iter().flatten().copied());
+                buf
+            }
+            Value::Int(i) => {
+                buf.clear();
+                buf.push(*i as f64);
+                buf
+            }
+            _ => &[],
+        }
+    }
+
     /// Rebuilds a numeric value of the same shape from flattened numbers.
     pub fn with_numbers(&self, xs: &[f64]) -> Value {
         match self {
@@ -399,6 +419,13 @@ mod tests {
                 let old: Vec<u64> = v.numbers().iter().map(|x| x.to_bits()).collect();
                 let new: Vec<u64> = v.flat_numbers().iter().map(|x| x.to_bits()).collect();
                 assert_eq!(old, new, "{v:?}");
+                let mut buf = vec![x(); (next(&s) % 5) as usize]; // stale contents
+                let into: Vec<u64> = v
+                    .flat_numbers_in(&mut buf)
+                    .iter()
+                    .map(|x| x.to_bits())
+                    .collect();
+                assert_eq!(old, into, "{v:?}");
             }
         }
     }

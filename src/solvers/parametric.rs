@@ -24,7 +24,6 @@
 use crate::error::{InputError, Unsolvable};
 use crate::problem::{Env, Problem};
 use crate::report::{Factor, Report};
-use std::borrow::Cow;
 use std::cell::Cell;
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
@@ -315,8 +314,9 @@ impl Runs {
     fn report(mut self, free: &[String], failed_at_ones: Option<&anyhow::Error>) -> Report {
         self.base.symbols = free.to_vec();
         let paths: Vec<String> = self.base.items().map(|(p, _)| p).collect();
+        let mut buf = Vec::new();
         for path in paths {
-            let factor = self.factor(&path, free);
+            let factor = self.factor(&path, free, &mut buf);
             let (f, numbers) = match factor {
                 Verdict::Monomial(f, numbers) => (f, numbers),
                 Verdict::Not(note) => {
@@ -400,19 +400,19 @@ enum Verdict {
 impl Runs {
     /// One item's verdict: exponents from the probe runs, verified at the check point
     /// and at every far run; at a base point other than every symbol at 1 its numbers
-    /// become the coefficients of the factor.
-    fn factor<'a>(&'a self, path: &str, free: &[String]) -> Verdict {
+    /// become the coefficients of the factor. `buf` holds a run's numbers where they are
+    /// not flat in its report (a matrix's rows), reused from item to item.
+    fn factor(&self, path: &str, free: &[String], buf: &mut Vec<f64>) -> Verdict {
         let item = self.base.item(path).expect("path from the report");
         if !item.value.is_numeric() {
             return Verdict::Skip;
         }
         let xb = item.value.flat_numbers();
-        let numbers =
-            |r: Option<&'a Report>| r.and_then(|r| r.item(path)).map(|i| i.value.flat_numbers());
+        let numbers = run_numbers;
         // The exponents by symbol, in the order of `free` (sorted, as a map's keys are).
         let mut halves: Vec<(&String, i32)> = Vec::with_capacity(free.len());
         for (s, probe) in free.iter().zip(&self.probes) {
-            match numbers(probe.as_ref()).and_then(|xs| exponent(&xb, &xs)) {
+            match numbers(probe.as_ref(), path, buf).and_then(|xs| exponent(&xb, xs)) {
                 Some(e) => halves.push((s, e)),
                 None => return Verdict::Not(None),
             };
@@ -436,17 +436,18 @@ impl Runs {
                 })
                 .product()
         };
-        let agrees = |scale: f64, xc: Option<Cow<[f64]>>| {
-            xc.and_then(|xc| worst(&xb, scale, &xc))
-                .is_some_and(|w| w.agrees)
-        };
-        if !agrees(power(&self.ratios), numbers(self.check.as_ref())) {
+        let at_check = numbers(self.check.as_ref(), path, buf);
+        let agrees = at_check
+            .and_then(|xc| worst(&xb, power(&self.ratios), xc))
+            .is_some_and(|w| w.agrees);
+        if !agrees {
             return Verdict::Not(None);
         }
-        let factor = Factor::from_halves(halves.iter().map(|(s, e)| ((*s).clone(), *e)).collect());
+        let factor = monomial(&halves);
         for far in &self.far {
             let scale = power_of(&far.symbol, far.scale);
-            let Some(w) = numbers(Some(&far.report)).and_then(|xc| worst(&xb, scale, &xc)) else {
+            let at_far = numbers(Some(&far.report), path, buf);
+            let Some(w) = at_far.and_then(|xc| worst(&xb, scale, xc)) else {
                 return Verdict::Not(None);
             };
             if !w.agrees {
@@ -489,6 +490,22 @@ impl Runs {
             w.computed
         )
     }
+}
+
+/// A run's numbers of the item at `path` (written into `buf` when not flat).
+fn run_numbers<'r>(r: Option<&'r Report>, path: &str, buf: &'r mut Vec<f64>) -> Option<&'r [f64]> {
+    r.and_then(|r| r.item(path))
+        .map(|i| i.value.flat_numbers_in(buf))
+}
+
+/// The factor of the non-zero exponents (what [`Factor::from_halves`] keeps), built in
+/// one map: the symbols are distinct.
+fn monomial(halves: &[(&String, i32)]) -> Factor {
+    let mut m = BTreeMap::new();
+    for (s, e) in halves.iter().filter(|(_, e)| *e != 0) {
+        m.insert((*s).clone(), *e);
+    }
+    Factor::Monomial(m)
 }
 
 /// A probe value with at most six significant digits.
