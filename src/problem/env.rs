@@ -344,15 +344,10 @@ impl<'p> Env<'p> {
             Some(p) => self.eval_ast(p, n, &key)?,
             None => self.num_keyed(n, &key)?,
         };
-        let free: Vec<String> = p.as_ref().map_or(Vec::new(), |p| {
-            p.uses
-                .iter()
-                .filter(|s| self.probed.contains(*s))
-                .cloned()
-                .collect()
-        });
-        let p = p.filter(|_| !free.is_empty());
-        let Some(ast) = p.as_ref().map(|p| &p.ast) else {
+        // Only a value that uses a free symbol is checked under the signs (the list of
+        // those symbols is written only for an error's message).
+        let p = p.filter(|p| p.uses.iter().any(|s| self.probed.contains(s)));
+        let Some(p) = p else {
             if bound.holds(v) {
                 return Ok(v);
             }
@@ -363,21 +358,30 @@ impl<'p> Env<'p> {
                 Some(format!("give a value {}", bound.text())),
             ));
         };
-        self.bounded_by_signs(ast, v, (n, &key), what, bound, &free)
+        self.bounded_by_signs(&p, v, (n, &key), what, bound)
     }
 
-    /// The part of [`Env::bounded_at`] for a value `v` whose expression uses the free
-    /// symbols `free`: decided by their declared signs, else at the probe numbers.
+    /// The part of [`Env::bounded_at`] for a value `v` whose expression `p` uses free
+    /// symbols: decided by their declared signs, else at the probe numbers.
     fn bounded_by_signs(
         &self,
-        ast: &Ast,
+        p: &Parsed,
         v: f64,
         (n, key): (&Num, &dyn Fn() -> String),
         what: &str,
         bound: Bound,
-        free: &[String],
     ) -> Result<f64, InputError> {
-        let signs = self.ast_signs(ast, 0);
+        let signs = self.ast_signs(&p.ast, 0);
+        // The free symbols it uses, in order, for the messages.
+        let free = || {
+            let names: Vec<&str> = p
+                .uses
+                .iter()
+                .filter(|s| self.probed.contains(*s))
+                .map(String::as_str)
+                .collect();
+            names.join(", ")
+        };
         if bound.refuted(signs) {
             return Err(self.problem.error(
                 &key(),
@@ -386,7 +390,7 @@ impl<'p> Env<'p> {
                     "{what} must be {}, but `{}` is not, for every value of {} that [symbols] allows",
                     bound.text(),
                     n.echo(),
-                    free.join(", ")
+                    free()
                 ),
                 Some("correct the expression, or declare the signs of its symbols".into()),
             ));
@@ -405,7 +409,7 @@ impl<'p> Env<'p> {
             ),
             Some(format!(
                 "declare the signs of {} (`positive = true`) or give them values",
-                free.join(", ")
+                free()
             )),
         ))
     }
