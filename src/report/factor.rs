@@ -52,13 +52,12 @@ impl Factor {
     /// Plain text: `m·l²`, `1/l`, `m/l`, `1/(m·l²)`, `l^(1/2)`.
     pub fn text(&self) -> String {
         self.render(
-            &|name, e| {
-                if e == 2 {
-                    name.to_string()
-                } else if e % 2 == 0 {
-                    format!("{name}{}", superscript(e / 2))
-                } else {
-                    format!("{name}^({e}/2)")
+            &|out, name, e| {
+                out.push_str(name);
+                match e {
+                    2 => {}
+                    e if e % 2 == 0 => superscript(out, e / 2),
+                    e => push_fmt(out, format_args!("^({e}/2)")),
                 }
             },
             "·",
@@ -68,13 +67,12 @@ impl Factor {
     /// Infix that the expression grammar reads back: `m*l^2`, `1/l`.
     pub fn infix(&self) -> String {
         self.render(
-            &|name, e| {
-                if e == 2 {
-                    name.to_string()
-                } else if e % 2 == 0 {
-                    format!("{name}^{}", e / 2)
-                } else {
-                    format!("{name}^({e}/2)")
+            &|out, name, e| {
+                out.push_str(name);
+                match e {
+                    2 => {}
+                    e if e % 2 == 0 => push_fmt(out, format_args!("^{}", e / 2)),
+                    e => push_fmt(out, format_args!("^({e}/2)")),
                 }
             },
             "*",
@@ -113,44 +111,67 @@ impl Factor {
         }
     }
 
-    fn render(&self, term: &dyn Fn(&str, i32) -> String, times: &str) -> String {
-        match self {
-            Factor::NotMonomial => "(not a monomial)".into(),
-            Factor::Monomial(m) => {
-                // Conventional order: masses before lengths (m·l², as the course writes).
-                let mut names: Vec<&String> = m.keys().collect();
-                names.sort_by_key(|n| (!n.starts_with('m'), *n));
-                let num: Vec<String> = names
-                    .iter()
-                    .filter(|n| m[**n] > 0)
-                    .map(|n| term(n, m[*n]))
-                    .collect();
-                let den: Vec<String> = names
-                    .iter()
-                    .filter(|n| m[**n] < 0)
-                    .map(|n| term(n, -m[*n]))
-                    .collect();
-                let num_s = if num.is_empty() {
-                    "1".to_string()
-                } else {
-                    num.join(times)
-                };
-                match den.len() {
-                    0 => num_s,
-                    1 => format!("{num_s}/{}", den[0]),
-                    _ => format!("{num_s}/({})", den.join(times)),
+    /// The numerator's powers joined by `times`, then `/` and the denominator's (in
+    /// parentheses when there are several), each written by `term(out, name, halves)`;
+    /// masses before lengths (m·l², as the course writes), each group by name.
+    fn render(&self, term: &dyn Fn(&mut String, &str, i32), times: &str) -> String {
+        let Factor::Monomial(m) = self else {
+            return "(not a monomial)".into();
+        };
+        // The printed order: names starting with `m`, then the others, each by name (the
+        // map's order).
+        let ordered = || {
+            let masses = m.iter().filter(|(n, _)| n.starts_with('m'));
+            masses.chain(m.iter().filter(|(n, _)| !n.starts_with('m')))
+        };
+        let mut out = String::new();
+        let mut numerator = false;
+        for (n, e) in ordered().filter(|(_, e)| **e > 0) {
+            if numerator {
+                out.push_str(times);
+            }
+            numerator = true;
+            term(&mut out, n, *e);
+        }
+        if !numerator {
+            out.push('1');
+        }
+        let den = || ordered().filter(|(_, e)| **e < 0);
+        match den().count() {
+            0 => {}
+            1 => {
+                out.push('/');
+                den().for_each(|(n, e)| term(&mut out, n, -e));
+            }
+            _ => {
+                out.push_str("/(");
+                for (i, (n, e)) in den().enumerate() {
+                    if i > 0 {
+                        out.push_str(times);
+                    }
+                    term(&mut out, n, -e);
                 }
+                out.push(')');
             }
         }
+        out
     }
 }
 
-fn superscript(n: i32) -> String {
+/// Appends formatted text to `out` (writing to a String cannot fail).
+fn push_fmt(out: &mut String, args: std::fmt::Arguments) {
+    use std::fmt::Write as _;
+    let _ = out.write_fmt(args);
+}
+
+/// Appends `n` in superscript digits (`²`, `¹²`).
+fn superscript(out: &mut String, n: i32) {
     const DIGITS: [char; 10] = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
-    n.to_string()
-        .chars()
-        .map(|c| DIGITS[c.to_digit(10).unwrap_or(0) as usize])
-        .collect()
+    out.extend(
+        n.to_string()
+            .chars()
+            .map(|c| DIGITS[c.to_digit(10).unwrap_or(0) as usize]),
+    );
 }
 
 /// Adds `weight` (in halves) × the exponents of `ast` into `m`.
@@ -193,6 +214,14 @@ fn collect(ast: &Ast, weight: i32, m: &mut BTreeMap<String, i32>) -> Result<(), 
 mod tests {
     use super::*;
 
+    /// xorshift64: the next of a reproducible sequence of pseudo-random numbers.
+    fn next(s: &mut u64) -> u64 {
+        *s ^= *s << 13;
+        *s ^= *s >> 7;
+        *s ^= *s << 17;
+        *s
+    }
+
     /// The printed order (masses first, then by name) is the order of the former sort
     /// key, which copied each name into a String per comparison.
     #[test]
@@ -202,9 +231,7 @@ mod tests {
         ];
         let mut s = 0x2545_f491_4f6c_dd1du64;
         for _ in 0..500 {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
+            let s = next(&mut s);
             let m: BTreeMap<String, i32> = pool
                 .iter()
                 .enumerate()
@@ -217,6 +244,76 @@ mod tests {
             new.sort_by_key(|n| (!n.starts_with('m'), *n));
             assert_eq!(old, new);
         }
+    }
+
+    /// The former renderer (a string per term, joined), the reference of the one that
+    /// writes into one string.
+    fn old_render(f: &Factor, times: &str, infix: bool) -> String {
+        let term = |name: &str, e: i32| {
+            const DIGITS: [char; 10] = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
+            if e == 2 {
+                name.to_string()
+            } else if e % 2 == 0 && infix {
+                format!("{name}^{}", e / 2)
+            } else if e % 2 == 0 {
+                let sup: String = (e / 2)
+                    .to_string()
+                    .chars()
+                    .map(|c| DIGITS[c.to_digit(10).unwrap_or(0) as usize])
+                    .collect();
+                format!("{name}{sup}")
+            } else {
+                format!("{name}^({e}/2)")
+            }
+        };
+        let Factor::Monomial(m) = f else {
+            return "(not a monomial)".into();
+        };
+        let mut names: Vec<&String> = m.keys().collect();
+        names.sort_by_key(|n| (!n.starts_with('m'), *n));
+        let num: Vec<String> = names
+            .iter()
+            .filter(|n| m[**n] > 0)
+            .map(|n| term(n, m[*n]))
+            .collect();
+        let den: Vec<String> = names
+            .iter()
+            .filter(|n| m[**n] < 0)
+            .map(|n| term(n, -m[*n]))
+            .collect();
+        let num_s = if num.is_empty() {
+            "1".to_string()
+        } else {
+            num.join(times)
+        };
+        match den.len() {
+            0 => num_s,
+            1 => format!("{num_s}/{}", den[0]),
+            _ => format!("{num_s}/({})", den.join(times)),
+        }
+    }
+
+    #[test]
+    fn text_and_infix_are_the_former_renderer_s() {
+        let pool = ["m", "m1", "l", "l1", "a", "mu", "I", "g0", "M", "x_m"];
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..2000 {
+            // A quarter of the names, each with halves from -24 to 24 (zeros dropped, as
+            // from_halves does).
+            let mut m = BTreeMap::new();
+            for n in pool {
+                let r = next(&mut seed);
+                if r & 3 == 0 {
+                    m.insert(n.to_string(), ((r >> 8) % 49) as i32 - 24);
+                }
+            }
+            let f = Factor::from_halves(m);
+            assert_eq!(f.text(), old_render(&f, "·", false), "{f:?}");
+            assert_eq!(f.infix(), old_render(&f, "*", true), "{f:?}");
+        }
+        let not = Factor::NotMonomial;
+        assert_eq!(not.text(), old_render(&not, "·", false));
+        assert_eq!(not.infix(), old_render(&not, "*", true));
     }
 
     #[test]
