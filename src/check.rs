@@ -83,7 +83,7 @@ pub fn expectations(table: &toml::Table, file: &str) -> Result<Vec<Expectation>,
         tolerance = as_tolerance(t).map_err(|m| err("expect.tolerance", m))?;
     }
     let mut out = Vec::new();
-    flatten(table, "", tolerance, &mut out, &err)?;
+    flatten(table, "", tolerance, (&mut out, &mut Vec::new()), &err)?;
     if out.is_empty() {
         return Err(InputError {
             hint: Some(
@@ -138,13 +138,20 @@ fn max_difference(expected: &[f64], computed: &[f64]) -> f64 {
 
 type ErrFn<'a> = dyn Fn(&str, String) -> InputError + 'a;
 
+/// The factors read so far from one `[expect]` block, by text: a block repeats a few
+/// factors (`m*l`, `1/l`) over many results, each read once.
+type Factors = Vec<(String, Factor)>;
+
+/// Appends the expectations of table `t` (at `prefix`) to `out.0`; `out.1` holds the
+/// factors read so far.
 fn flatten(
     t: &toml::Table,
     prefix: &str,
     tolerance: f64,
-    out: &mut Vec<Expectation>,
+    out: (&mut Vec<Expectation>, &mut Factors),
     err: &ErrFn,
 ) -> Result<(), InputError> {
+    let (out, factors) = out;
     for (k, v) in t {
         if prefix.is_empty() && k == "tolerance" {
             continue;
@@ -156,7 +163,7 @@ fn flatten(
         };
         match v {
             toml::Value::Table(inner) if inner.contains_key("value") => {
-                out.push(expectation_table(inner, &path, tolerance, err)?)
+                out.push(expectation_table(inner, &path, tolerance, factors, err)?)
             }
             toml::Value::Table(inner) if inner.is_empty() => {
                 return Err(err(
@@ -164,7 +171,9 @@ fn flatten(
                     "an empty table: nothing to compare".into(),
                 ))
             }
-            toml::Value::Table(inner) => flatten(inner, &path, tolerance, out, err)?,
+            toml::Value::Table(inner) => {
+                flatten(inner, &path, tolerance, (&mut *out, &mut *factors), err)?
+            }
             _ if ungradable_value(v).is_some() => {
                 let what = ungradable_value(v).unwrap_or_default();
                 return Err(err(&format!("expect.{path}"), what));
@@ -190,6 +199,7 @@ fn expectation_table(
     inner: &toml::Table,
     path: &str,
     tolerance: f64,
+    factors: &mut Factors,
     err: &ErrFn,
 ) -> Result<Expectation, InputError> {
     let key = |k: &str| format!("expect.{path}.{k}");
@@ -217,7 +227,7 @@ fn expectation_table(
             }
             ("known", v) => known = Some(symbol_names(v).map_err(|m| err(&key("known"), m))?),
             ("factor", toml::Value::String(s)) => {
-                e.factor = Some(Factor::parse(s).map_err(|m| err(&key("factor"), m))?)
+                e.factor = Some(read_factor(s, factors).map_err(|m| err(&key("factor"), m))?)
             }
             ("tolerance", x) => {
                 e.tolerance = as_tolerance(x).map_err(|m| err(&key("tolerance"), m))?
@@ -239,6 +249,16 @@ fn expectation_table(
     e.span = span_comparison(span, known).map_err(|m| err(&key("known"), m))?;
     check_bands(&e).map_err(|m| err(&key("partial"), m))?;
     Ok(e)
+}
+
+/// [`Factor::parse`] of `text`, read once per block (`factors`).
+fn read_factor(text: &str, factors: &mut Factors) -> Result<Factor, String> {
+    if let Some((_, f)) = factors.iter().find(|(t, _)| t == text) {
+        return Ok(f.clone());
+    }
+    let f = Factor::parse(text)?;
+    factors.push((text.to_string(), f.clone()));
+    Ok(f)
 }
 
 /// The `known` symbols of a `compare = "span"` expectation (`None`: compared by value);
