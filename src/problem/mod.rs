@@ -225,11 +225,15 @@ pub fn read_text(path: &std::path::Path, file: &str) -> Result<String, InputErro
             .then(|| "`-` is not read as standard input: give the path of a file".into()),
     };
     let f = std::fs::File::open(path).map_err(cannot)?;
+    let mut known = 0;
     if let Ok(meta) = f.metadata() {
         limits::check_size(file, meta.len())?;
+        known = meta.len();
     }
-    // A stream (no size known beforehand) is read up to one byte past the limit.
-    let mut bytes = Vec::new();
+    // A stream (no size known beforehand) is read up to one byte past the limit. A file
+    // of known size is read into room for it and one byte more: one read of the text and
+    // one that finds its end (an empty buffer costs a probe read and regrowths).
+    let mut bytes = Vec::with_capacity(known as usize + 1);
     f.take(limits::MAX_FILE_BYTES + 1)
         .read_to_end(&mut bytes)
         .map_err(cannot)?;
