@@ -5,7 +5,6 @@
 //! link (the lecture's link 1). Lengths in m, angles in rad, linear velocities in m/s,
 //! angular velocities in rad/s, accelerations in m/s² and rad/s².
 
-use crate::model::chain;
 use crate::model::{ChainKind, Frame, JointKind, RobotModel};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
@@ -69,20 +68,44 @@ impl ChainState {
                 (Some(t), JointKind::Revolute) => joint.turn(t[i]),
                 _ => joint.motion(q[i]),
             };
-            let Ok((j, next)) = chain::step(&x, &joint.pre, &motion, &joint.post, &());
+            let j = compose(&x, &joint.pre);
+            let next = compose(&compose(&j, &motion), &joint.post);
             self.axes[i] = j.r * joint.axis;
             self.origins[i] = j.p;
             x = next;
             self.frames[i] = x;
             self.coms[i] = x.apply(&body.com);
         }
-        self.tool = x.compose(&model.tool);
+        self.tool = compose(&x, &model.tool);
     }
 
     /// Number of joints n.
     pub fn dof(&self) -> usize {
         self.frames.len()
     }
+}
+
+/// [`Frame::compose`]`(a, b)` bit for bit (so [`crate::model::chain::step`]'s
+/// frames), with the products that cannot change `a`'s entries skipped:
+/// `a.r · b.r = a.r` where `b.r` is the identity, `a.r · b.p + a.p = a.p` where `b.p`
+/// is zero (a planar joint's `post`, a revolute motion's translation, a prismatic
+/// motion's rotation). A sum of one entry with products by zero is that entry exactly
+/// when the entry is finite and not −0 (−0 + 0 = +0), so the shortcut is taken only
+/// then.
+fn compose(a: &Frame, b: &Frame) -> Frame {
+    // Finite and not −0: adding a ±0 leaves it unchanged (and a product with it by 0 is ±0).
+    let kept = |v: &f64| v.is_finite() && v.to_bits() != (-0.0f64).to_bits();
+    let rot_kept = a.r.iter().all(kept);
+    let identity = (0..3).all(|i| (0..3).all(|k| b.r[(i, k)] == f64::from(u8::from(i == k))));
+    let r = match rot_kept && identity {
+        true => a.r,
+        false => a.r * b.r,
+    };
+    let p = match rot_kept && b.p.iter().all(|v| *v == 0.0) && a.p.iter().all(kept) {
+        true => a.p,
+        false => a.r * b.p + a.p,
+    };
+    Frame { r, p }
 }
 
 /// Forward kinematics: the body frames `X_1 … X_n` in the base frame,
@@ -342,6 +365,7 @@ pub fn task_terms(
 mod tests {
     use super::*;
     use crate::model::build::{planar, PlanarLink};
+    use crate::model::chain;
     use nalgebra::{Vector2, Vector3};
 
     fn two_r(l1: f64, l2: f64) -> RobotModel {
@@ -400,6 +424,57 @@ mod tests {
         let ey = -l1 * q[0].sin() * qd[0].powi(2) - l2 * (q[0] + q[1]).sin() * w12 * w12;
         assert!((lin - Vector3::new(ex, ey, 0.0)).norm() < 1e-14);
         assert!(ang.norm() < 1e-15);
+    }
+
+    /// The walk along the chain as [`chain::step`] takes it, every product computed.
+    fn stepped_frames(model: &RobotModel, q: &[f64]) -> Vec<Frame> {
+        let mut x = Frame::identity();
+        let mut out = Vec::new();
+        for (joint, &qi) in model.joints.iter().zip(q) {
+            let motion = joint.motion(qi);
+            let Ok((j, next)) = chain::step(&x, &joint.pre, &motion, &joint.post, &());
+            out.extend([j, next]);
+            x = next;
+        }
+        out.push(x.compose(&model.tool));
+        out
+    }
+
+    /// [`ChainState::update`] (the shortcuts of [`compose`]) gives [`chain::step`]'s
+    /// frames, axes and origins bit for bit on 3 000 random planar and DH robots, at
+    /// random q with entries exactly 0, −0, ±π/2 and ±π among them (where −0 entries
+    /// arise and the shortcut must not be taken).
+    #[test]
+    fn shortcut_frames_are_the_stepped_frames_bits() {
+        use crate::algorithms::dynamics::tests::{random_robot, uniform};
+        use std::f64::consts::{FRAC_PI_2, PI};
+        let mut next = uniform(0x0123_4567_89ab_cdef);
+        let bits =
+            |f: &Frame| -> Vec<u64> { f.r.iter().chain(f.p.iter()).map(|x| x.to_bits()).collect() };
+        let special = [0.0, -0.0, FRAC_PI_2, -FRAC_PI_2, PI, -PI];
+        let mut shortcut = 0;
+        for _ in 0..3000 {
+            let model = random_robot(&mut next);
+            let n = model.dof();
+            let q: Vec<f64> = (0..n)
+                .map(|_| match next() < 0.4 {
+                    true => special[((next() * 6.0) as usize).min(5)],
+                    false => 8.0 * next() - 4.0,
+                })
+                .collect();
+            let s = ChainState::new(&model, &DVector::from_vec(q.clone()));
+            let old = stepped_frames(&model, &q);
+            for (i, joint) in model.joints.iter().enumerate() {
+                let (j, x) = (&old[2 * i], &old[2 * i + 1]);
+                assert_eq!(bits(&s.frames[i]), bits(x), "frame {i} at {q:?}");
+                let axis = j.r * joint.axis;
+                assert_eq!(s.axes[i].map(f64::to_bits), axis.map(f64::to_bits));
+                assert_eq!(s.origins[i].map(f64::to_bits), j.p.map(f64::to_bits));
+                shortcut += usize::from(joint.post.r == Matrix3::identity());
+            }
+            assert_eq!(bits(&s.tool), bits(&old[2 * n]));
+        }
+        assert!(shortcut > 1000, "{shortcut} joints with an identity post");
     }
 
     #[test]
