@@ -990,7 +990,12 @@ mod tests {
             }).sum::<f64>();
             prop_assert!((p.eval_f64(values) - h).abs() <= 1e-12 * bound);
             let n = to_notations_in(&e, &TextOptions::default(), TrigForm::Product);
-            prop_assert_eq!(parse_expr(&n.infix, &Symbols::default()).unwrap(), e.clone());
+            // The parser reads at most MAX_TEXT_CHARS (as a problem file's entry): a
+            // longer product form (a few harmonics of high order in four angles can
+            // give one) is checked by the round trip above only.
+            if n.infix.chars().count() <= crate::symbolic::grammar::MAX_TEXT_CHARS {
+                prop_assert_eq!(parse_expr(&n.infix, &Symbols::default()).unwrap(), e.clone());
+            }
             prop_assert_eq!(n.terms, p.len());
         }
     }
