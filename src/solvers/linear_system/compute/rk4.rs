@@ -63,7 +63,21 @@ trait Stepper {
 
 /// |x|∞ as nalgebra's `amax` folds it (f64::max from |x_1|, so a NaN is passed over).
 fn amax(x: &[f64]) -> f64 {
-    x.iter().skip(1).fold(x[0].abs(), |m, v| m.max(v.abs()))
+    let mut m = x[0].abs();
+    for v in &x[1..] {
+        m = m.max(v.abs());
+    }
+    m
+}
+
+/// Whether a step's state stops the response: |x|∞ (`norm`) not finite or beyond
+/// `limit`, or a component not finite (a NaN, which [`amax`] passes over).
+fn stops(v: &[f64], norm: f64, limit: f64) -> bool {
+    let mut finite = norm.is_finite();
+    for x in v {
+        finite &= x.is_finite();
+    }
+    !finite || norm > limit
 }
 
 /// The fixed-step loop: `steps` steps of duration / steps, every `steps / 2000`-th
@@ -76,11 +90,13 @@ fn drive<S: Stepper>(mut rk4: S, duration: f64, h: f64, limit: f64) -> Response 
     let mut next = x.clone();
     let store = |x: &S::X| DVector::from_column_slice(S::view(x));
     let (mut t, mut xs) = (vec![0.0], vec![store(&x)]);
+    // Steps left before the next stored state (`k % every == 0` without a division).
+    let mut until_store = every;
     for k in 1..=steps {
         rk4.step(&x, h, &mut next);
         let v = S::view(&next);
         let norm = amax(v);
-        if !norm.is_finite() || v.iter().any(|v| !v.is_finite()) || norm > limit {
+        if stops(v, norm, limit) {
             if t.last() != Some(&((k - 1) as f64 * h)) {
                 t.push((k - 1) as f64 * h);
                 xs.push(store(&x));
@@ -89,7 +105,9 @@ fn drive<S: Stepper>(mut rk4: S, duration: f64, h: f64, limit: f64) -> Response 
             return Response { t, x: xs, diverged };
         }
         std::mem::swap(&mut x, &mut next);
-        if k % every == 0 || k == steps {
+        until_store -= 1;
+        if until_store == 0 || k == steps {
+            until_store = every;
             t.push(k as f64 * h);
             xs.push(store(&x));
         }
@@ -118,16 +136,24 @@ impl<const N: usize> Fixed<N> {
         Fixed { cols, c }
     }
 
-    /// A y + c, A y column by column as `gemv` sums it.
+    /// A y + c, A y column by column as `gemv` sums it. Plain index loops over the
+    /// constant N (no iterator adapters for the optimizer to see through, so the loops
+    /// unroll in every build profile); the same products and sums in the same order.
+    #[allow(clippy::needless_range_loop)]
+    #[inline]
     fn f(&self, y: &[f64; N]) -> [f64; N] {
-        let mut k: [f64; N] = std::array::from_fn(|i| self.cols[0][i] * y[0]);
-        for (col, yj) in self.cols.iter().zip(y).skip(1) {
-            for (ki, aij) in k.iter_mut().zip(col) {
-                *ki += aij * yj;
+        let mut k = [0.0; N];
+        for i in 0..N {
+            k[i] = self.cols[0][i] * y[0];
+        }
+        for j in 1..N {
+            let (col, yj) = (&self.cols[j], y[j]);
+            for i in 0..N {
+                k[i] += col[i] * yj;
             }
         }
-        for (ki, ci) in k.iter_mut().zip(&self.c) {
-            *ki += ci;
+        for i in 0..N {
+            k[i] += self.c[i];
         }
         k
     }
