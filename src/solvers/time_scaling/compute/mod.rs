@@ -2,7 +2,6 @@
 //! case, a fixed shape (its grid, where the bound binds, the peaks, `[scaling]`) and the
 //! minimum-time line.
 
-mod instants;
 pub mod line;
 pub mod memo;
 pub mod motion;

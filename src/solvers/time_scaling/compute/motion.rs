@@ -3,7 +3,6 @@
 //! (x_max = 1/T_min²), the torque peaks at a duration and the gravity check.
 
 use super::super::error::TimingError;
-use super::instants::{Instants, Known};
 use super::task::TaskKinematics;
 use crate::algorithms::dynamics::{self, Workspace};
 use crate::algorithms::kinematics;
@@ -193,15 +192,23 @@ impl Sampler<'_> {
     /// three Newton–Euler passes over one set of transforms, the first and the last by
     /// their shortcuts where those give the general pass's numbers.
     fn parts(&mut self, need: Need, s: &mut GridSample) {
+        let (model, z, zero_g) = (self.model, &self.zeros, Vector3::zeros());
+        let (qp, qpp) = (s.qp.as_slice(), s.qpp.as_slice());
+        let ws = &mut self.ws;
+        ws.set_transforms(model, s.q.as_slice());
         if need == Need::All {
-            self.dynamic_parts(s);
+            let tau = s.inertial.as_mut_slice();
+            if !self
+                .inertial
+                .served(|| dynamics::inertial_at(model, ws, qpp, tau))
+            {
+                dynamics::rnea_at(model, ws, z, qpp, &zero_g, tau);
+            }
+            dynamics::rnea_at(model, ws, qp, z, &zero_g, s.velocity.as_mut_slice());
         } else {
             s.inertial.fill(0.0);
             s.velocity.fill(0.0);
         }
-        let (model, z) = (self.model, &self.zeros);
-        let ws = &mut self.ws;
-        ws.set_transforms(model, s.q.as_slice());
         let (g, tau) = (&model.gravity, s.gravity.as_mut_slice());
         if !self
             .gravity
@@ -209,23 +216,6 @@ impl Sampler<'_> {
         {
             dynamics::rnea_at(model, ws, z, z, g, tau);
         }
-    }
-
-    /// M(q) q″ (by its shortcut where it gives the general pass's numbers) and c(q, q′)
-    /// of a sample whose q, q′, q″ are set.
-    fn dynamic_parts(&mut self, s: &mut GridSample) {
-        let (model, z, zero_g) = (self.model, &self.zeros, Vector3::zeros());
-        let (qp, qpp) = (s.qp.as_slice(), s.qpp.as_slice());
-        let ws = &mut self.ws;
-        ws.set_transforms(model, s.q.as_slice());
-        let tau = s.inertial.as_mut_slice();
-        if !self
-            .inertial
-            .served(|| dynamics::inertial_at(model, ws, qpp, tau))
-        {
-            dynamics::rnea_at(model, ws, z, qpp, &zero_g, tau);
-        }
-        dynamics::rnea_at(model, ws, qp, z, &zero_g, s.velocity.as_mut_slice());
     }
 }
 
@@ -294,16 +284,16 @@ pub struct Motion<'m> {
     /// The sample a refinement evaluates its objective on, reused from one step to the
     /// next.
     scratch: GridSample,
-    /// The samples computed off the grid, by instant ([`Instants`]).
-    instants: Instants,
 }
 
 impl Motion<'_> {
     /// The sample at (piece, τ), seeded from the nearest grid sample; `None` where the
     /// path cannot be followed or the sample is not finite.
     pub fn at(&mut self, piece: usize, tau: f64) -> Option<GridSample> {
-        self.sample(piece, tau, Need::All)
-            .then(|| self.scratch.clone())
+        let guess = nearest_q(&self.sampler.geometry, &self.grid, tau);
+        self.sampler
+            .at(piece, tau, guess)
+            .filter(|s| s.non_finite_part().is_none())
     }
 
     /// `f` at (piece, τ), from the parts it needs of the sample there (∞ where
@@ -315,33 +305,12 @@ impl Motion<'_> {
         need: Need,
         f: &dyn Fn(&GridSample) -> f64,
     ) -> f64 {
-        match self.sample(piece, tau, need) {
-            true => f(&self.scratch),
-            false => f64::INFINITY,
-        }
-    }
-
-    /// Writes the sample at (piece, τ), seeded from the nearest grid sample, into the
-    /// scratch sample (the parts `need` asks for, the others zero): read from the
-    /// samples already computed at that instant ([`Instants`]) or computed and kept
-    /// there. False where the path cannot be followed or the sample is not finite.
-    fn sample(&mut self, piece: usize, tau: f64, need: Need) -> bool {
+        let guess = nearest_q(&self.sampler.geometry, &self.grid, tau);
         let s = &mut self.scratch;
-        let computed = match self.instants.find(piece, tau, need, s) {
-            Known::Sample => return true,
-            Known::Missing => return false,
-            Known::GravityOnly => {
-                self.sampler.dynamic_parts(s);
-                Some(())
-            }
-            Known::Unknown => {
-                let guess = nearest_q(&self.sampler.geometry, &self.grid, tau);
-                self.sampler.fill(piece, tau, guess, need, s)
-            }
-        };
-        let ok = computed.is_some() && s.non_finite_part().is_none();
-        self.instants.keep(piece, tau, need, ok.then_some(&*s));
-        ok
+        match self.sampler.fill(piece, tau, guess, need, s) {
+            Some(()) if s.non_finite_part().is_none() => f(s),
+            _ => f64::INFINITY,
+        }
     }
 
     /// Refines the minimum of `f` around grid index k (within its piece).
@@ -582,7 +551,6 @@ impl<'m> Motion<'m> {
             sampler,
             grid,
             scratch,
-            instants: Instants::default(),
         })
     }
 
@@ -640,68 +608,6 @@ mod tests {
                 m.value_at(piece, tau, Need::Gravity, &gravity).to_bits(),
                 want_g
             );
-        }
-    }
-
-    /// What [`Motion::sample`] relies on: a sample read back from the instants already
-    /// computed has the bits of a fresh one, whichever parts were asked for first, on
-    /// joint-space lines (one and two pieces) and on a Cartesian path (its seed from the
-    /// nearest grid sample), at grid instants, between them, and asked for again.
-    #[test]
-    fn samples_read_back_by_instant_have_the_bits_of_fresh_ones() {
-        use crate::solvers::time_scaling::input::{self, Case};
-        for file in ["apr2023_ex6", "apr2020_ex9", "sep2024_ex5", "jan2022_ex3"] {
-            let path = format!("{}/problems/{file}.toml", env!("CARGO_MANIFEST_DIR"));
-            let problem = crate::problem::load(std::path::Path::new(&path)).expect("shipped");
-            let env = crate::problem::Env::new(&problem, &|_| 1.0).expect("numbers");
-            let inp = input::read(&env).expect("input");
-            let Case::Shaped {
-                shape,
-                space,
-                samples,
-                ..
-            } = inp.case
-            else {
-                panic!("{file}: a fixed shape");
-            };
-            let motion = || {
-                let geometry = super::super::geometry(&inp, space);
-                Motion::new(&inp.model, shape, geometry, samples, &inp.q0, &inp.q1)
-                    .expect("a motion")
-            };
-            let (mut m, mut fresh) = (motion(), motion());
-            let pieces = shape.pieces();
-            let mut x = 0x2545_f491_4f6c_dd1d_u64;
-            let mut asked = Vec::new();
-            for k in 0..300 {
-                x ^= x << 13;
-                x ^= x >> 7;
-                x ^= x << 17;
-                let piece = (x % pieces.len() as u64) as usize;
-                let (a, b) = pieces[piece];
-                let tau = match k % 5 {
-                    0 => m.grid[(x >> 8) as usize % m.grid.len()].tau.clamp(a, b),
-                    1 if !asked.is_empty() => asked[(x >> 8) as usize % asked.len()],
-                    _ => a + (b - a) * ((x >> 11) as f64 / (1u64 << 53) as f64),
-                };
-                asked.push(tau);
-                let need = if (x >> 3).is_multiple_of(3) {
-                    Need::All
-                } else {
-                    Need::Gravity
-                };
-                let got = m
-                    .sample(piece, tau, need)
-                    .then(|| format!("{:?}", m.scratch));
-                let guess = nearest_q(&fresh.sampler.geometry, &fresh.grid, tau);
-                let mut s = GridSample::zeros(inp.model.dof());
-                let want = fresh
-                    .sampler
-                    .fill(piece, tau, guess, need, &mut s)
-                    .filter(|()| s.non_finite_part().is_none())
-                    .map(|()| format!("{s:?}"));
-                assert_eq!(got, want, "{file}: piece {piece}, τ = {tau}, {need:?}");
-            }
         }
     }
 
