@@ -11,6 +11,7 @@ pub mod algorithms;
 pub mod check;
 pub mod define;
 pub mod error;
+pub mod fxhash;
 pub mod model;
 pub mod numerics;
 pub mod problem;

@@ -42,6 +42,7 @@ use std::collections::{BTreeMap, HashMap};
 
 use super::expr::{Expr, Freq, Harmonic, Key, Monomial, Var, VarKind};
 use super::number::Number;
+use crate::fxhash::{Fx, FxHasher};
 
 /// A product of trig factors of the basis angles: sorted `(angle index, sin power, cos
 /// power)` with sin power 0 or 1 and at least one power positive; empty for 1 (so that
@@ -380,46 +381,6 @@ fn shape_hash(cut: &Cut) -> u64 {
     }
     cut.len().hash(&mut h);
     h.finish()
-}
-
-/// [`FxHasher`] as the hasher of a map.
-type Fx = std::hash::BuildHasherDefault<FxHasher>;
-
-/// A small multiplicative hasher for [`shape_hash`] and the maps of frequencies (the
-/// keys are short integer lists).
-#[derive(Default)]
-struct FxHasher(u64);
-
-impl std::hash::Hasher for FxHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u64(b as u64);
-        }
-    }
-
-    fn write_u64(&mut self, x: u64) {
-        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
-
-    fn write_u32(&mut self, x: u32) {
-        self.write_u64(x as u64);
-    }
-
-    fn write_u16(&mut self, x: u16) {
-        self.write_u64(x as u64);
-    }
-
-    fn write_i32(&mut self, x: i32) {
-        self.write_u64(x as u32 as u64);
-    }
-
-    fn write_usize(&mut self, x: usize) {
-        self.write_u64(x as u64);
-    }
 }
 
 /// The factor r with `cut = r · piece` term by term when the keys agree and r is exact
