@@ -7,10 +7,12 @@ use super::task::TaskKinematics;
 use crate::algorithms::dynamics::{self, Workspace};
 use crate::algorithms::kinematics;
 use crate::algorithms::trajectory::Shape;
+use crate::fxhash::Fx;
 use crate::model::{ChainKind, RobotModel};
 use crate::numerics::interval;
 use crate::numerics::optimize::golden;
 use nalgebra::{DVector, Vector3};
+use std::collections::HashMap;
 
 /// Relative slack under which a bound counts as active (ties, constant-torque phases).
 pub const ACTIVE: f64 = 1e-9;
@@ -284,6 +286,83 @@ pub struct Motion<'m> {
     /// The sample a refinement evaluates its objective on, reused from one step to the
     /// next.
     scratch: GridSample,
+    /// The off-grid samples of a joint-space line already computed.
+    memo: Memo,
+}
+
+/// The off-grid samples of a joint-space line, by (piece, τ bit for bit): there a sample
+/// depends on (piece, τ) alone (no inverse kinematics, no seed), so the refinements of
+/// the several objectives (g per joint, the bound, the peaks per joint), whose golden
+/// sections often probe the same instants, read a sample computed once instead of
+/// running the passes again. The parts are kept in one flat buffer (6n numbers a
+/// sample, in the order of [`Memo::parts`]); at most [`Memo::MAX`] samples are kept
+/// (then no more are added), so the memo's size is bounded whatever the grid.
+#[derive(Default)]
+struct Memo {
+    /// (piece, τ bits) → (index of the sample, the parts it holds).
+    index: HashMap<(usize, u64), (usize, Need), Fx>,
+    numbers: Vec<f64>,
+}
+
+impl Memo {
+    const MAX: usize = 4096;
+
+    /// The parts of a sample in the memo's order.
+    fn parts(s: &mut GridSample) -> [&mut DVector<f64>; 6] {
+        let GridSample {
+            q,
+            qp,
+            qpp,
+            inertial,
+            velocity,
+            gravity,
+            ..
+        } = s;
+        [q, qp, qpp, inertial, velocity, gravity]
+    }
+
+    /// Writes the sample at (piece, τ) into `s` when one with the parts `need` asks for
+    /// is kept (true), else leaves `s` as it was (false).
+    fn get(&self, piece: usize, tau: f64, need: Need, s: &mut GridSample) -> bool {
+        let Some(&(k, held)) = self.index.get(&(piece, tau.to_bits())) else {
+            return false;
+        };
+        if need == Need::All && held == Need::Gravity {
+            return false;
+        }
+        let n = s.q.len();
+        let kept = &self.numbers[6 * n * k..6 * n * (k + 1)];
+        for (part, from) in Memo::parts(s).into_iter().zip(kept.chunks_exact(n)) {
+            part.as_mut_slice().copy_from_slice(from);
+        }
+        (s.piece, s.tau) = (piece, tau);
+        if need == Need::Gravity {
+            s.inertial.fill(0.0);
+            s.velocity.fill(0.0);
+        }
+        true
+    }
+
+    /// Keeps `s` (filled for `need`), replacing a sample at the same instant with fewer
+    /// parts; nothing once [`Memo::MAX`] samples are kept.
+    fn put(&mut self, s: &mut GridSample, need: Need) {
+        let n = s.q.len();
+        let key = (s.piece, s.tau.to_bits());
+        let k = match self.index.get(&key) {
+            Some(&(k, _)) => k,
+            None if self.index.len() < Self::MAX => {
+                let k = self.index.len();
+                self.numbers.resize(6 * n * (k + 1), 0.0);
+                k
+            }
+            None => return,
+        };
+        self.index.insert(key, (k, need));
+        let slot = &mut self.numbers[6 * n * k..6 * n * (k + 1)];
+        for (part, to) in Memo::parts(s).into_iter().zip(slot.chunks_exact_mut(n)) {
+            to.copy_from_slice(part.as_slice());
+        }
+    }
 }
 
 impl Motion<'_> {
@@ -291,9 +370,20 @@ impl Motion<'_> {
     /// path cannot be followed or the sample is not finite.
     pub fn at(&mut self, piece: usize, tau: f64) -> Option<GridSample> {
         let guess = nearest_q(&self.sampler.geometry, &self.grid, tau);
-        self.sampler
-            .at(piece, tau, guess)
-            .filter(|s| s.non_finite_part().is_none())
+        let mut s = GridSample::zeros(self.sampler.model.dof());
+        let joint_line = self.joint_line();
+        if !(joint_line && self.memo.get(piece, tau, Need::All, &mut s)) {
+            self.sampler.fill(piece, tau, guess, Need::All, &mut s)?;
+            if joint_line {
+                self.memo.put(&mut s, Need::All);
+            }
+        }
+        Some(s).filter(|s| s.non_finite_part().is_none())
+    }
+
+    /// Whether the motion is a joint-space line (its samples depend on (piece, τ) alone).
+    fn joint_line(&self) -> bool {
+        matches!(self.sampler.geometry, Geometry::Joint { .. })
     }
 
     /// `f` at (piece, τ), from the parts it needs of the sample there (∞ where
@@ -305,9 +395,19 @@ impl Motion<'_> {
         need: Need,
         f: &dyn Fn(&GridSample) -> f64,
     ) -> f64 {
+        let joint_line = self.joint_line();
         let guess = nearest_q(&self.sampler.geometry, &self.grid, tau);
         let s = &mut self.scratch;
-        match self.sampler.fill(piece, tau, guess, need, s) {
+        let filled = if joint_line && self.memo.get(piece, tau, need, s) {
+            Some(())
+        } else {
+            let filled = self.sampler.fill(piece, tau, guess, need, s);
+            if joint_line && filled.is_some() {
+                self.memo.put(s, need);
+            }
+            filled
+        };
+        match filled {
             Some(()) if s.non_finite_part().is_none() => f(s),
             _ => f64::INFINITY,
         }
@@ -551,6 +651,7 @@ impl<'m> Motion<'m> {
             sampler,
             grid,
             scratch,
+            memo: Memo::default(),
         })
     }
 
@@ -609,6 +710,90 @@ mod tests {
                 want_g
             );
         }
+    }
+
+    /// The motion of the shipped `apr2023_ex6` (a PR arm, a joint-space cubic).
+    fn shipped_motion(inp: &crate::solvers::time_scaling::input::Input) -> Motion<'_> {
+        use crate::solvers::time_scaling::input::Case;
+        let Case::Shaped { shape, samples, .. } = inp.case else {
+            panic!("a fixed shape");
+        };
+        let (q0, dq) = (inp.q0.clone(), &inp.q1 - &inp.q0);
+        let geometry = Geometry::Joint { q0, dq };
+        Motion::new(&inp.model, shape, geometry, samples, &inp.q0, &inp.q1).expect("a motion")
+    }
+
+    fn shipped_input() -> crate::solvers::time_scaling::input::Input {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/apr2023_ex6.toml");
+        let problem = crate::problem::load(std::path::Path::new(path)).expect("shipped");
+        let env = crate::problem::Env::new(&problem, &|_| 1.0).expect("numbers");
+        crate::solvers::time_scaling::input::read(&env).expect("input")
+    }
+
+    /// The memo of off-grid samples changes no number: over 600 requests at 150 instants
+    /// (each asked several times, for g alone or for every part, in a scrambled order),
+    /// `value_at` and `at` give what a fresh sample gives, bit for bit.
+    #[test]
+    fn memoized_samples_equal_fresh_ones_bit_for_bit() {
+        let inp = shipped_input();
+        let mut m = shipped_motion(&inp);
+        let all = |s: &GridSample| s.torque(0, 0.7) * 3.0 + s.torque(1, 0.7);
+        let gravity = |s: &GridSample| s.gravity[0] * 3.0 - s.gravity[1];
+        let mut x = 12345u64;
+        for r in 0..600 {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let tau = ((x >> 33) % 150) as f64 / 149.0 * 0.999 + 0.0004;
+            let mut fresh = GridSample::zeros(2);
+            let need = if x.is_multiple_of(3) {
+                Need::Gravity
+            } else {
+                Need::All
+            };
+            m.sampler
+                .fill(0, tau, None, need, &mut fresh)
+                .expect("on the path");
+            let (f, got) = match need {
+                Need::All => (all(&fresh), m.value_at(0, tau, need, &all)),
+                Need::Gravity => (gravity(&fresh), m.value_at(0, tau, need, &gravity)),
+            };
+            assert_eq!(got.to_bits(), f.to_bits(), "request {r} at {tau}");
+            if x.is_multiple_of(7) {
+                m.sampler
+                    .fill(0, tau, None, Need::All, &mut fresh)
+                    .expect("on the path");
+                let at = m.at(0, tau).expect("finite");
+                assert_eq!(
+                    format!("{at:?}"),
+                    format!("{fresh:?}"),
+                    "request {r} at {tau}"
+                );
+            }
+        }
+        assert!(m.memo.index.len() <= 150);
+    }
+
+    /// The memo keeps at most [`Memo::MAX`] samples, and past that the samples are still
+    /// right.
+    #[test]
+    fn the_memo_is_bounded() {
+        let inp = shipped_input();
+        let mut m = shipped_motion(&inp);
+        let all = |s: &GridSample| s.torque(0, 0.7) + s.torque(1, 0.7);
+        for k in 0..Memo::MAX + 100 {
+            let tau = (k as f64 + 0.5) / (Memo::MAX + 100) as f64;
+            let v = m.value_at(0, tau, Need::All, &all);
+            if k >= Memo::MAX {
+                let mut fresh = GridSample::zeros(2);
+                m.sampler
+                    .fill(0, tau, None, Need::All, &mut fresh)
+                    .expect("on the path");
+                assert_eq!(v.to_bits(), all(&fresh).to_bits());
+            }
+        }
+        assert_eq!(m.memo.index.len(), Memo::MAX);
+        assert_eq!(m.memo.numbers.len(), 6 * 2 * Memo::MAX);
     }
 
     #[test]
