@@ -10,9 +10,12 @@
 //! preallocated [`Workspace`]; the Jacobian-based routines work in base coordinates from a
 //! [`ChainState`] and serve as independent cross-checks.
 
+mod planar;
+
 use crate::algorithms::kinematics::{body_motions, jacobian_at, ChainState};
 use crate::model::{skew, Body, JointKind, RobotModel};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use planar::{planar_constants, planar_pose, planar_rnea_at};
 use std::fmt;
 
 /// A dynamics computation that has no answer.
@@ -75,6 +78,19 @@ pub struct Workspace {
     /// Whether the model's constant numbers the Newton–Euler passes read (axes, offsets,
     /// joint origins, masses, centres of mass, inertias) are all finite.
     finite: bool,
+    /// Whether those constants lie in the x–y plane of their body frames
+    /// ([`planar_constants`]): with a planar pose and gravity, [`rnea_at`] tries
+    /// [`planar_rnea_at`].
+    planar_model: bool,
+    /// Whether the transforms at `at` are finite rotations about z with translations in
+    /// the x–y plane ([`planar_pose`]); `None`: not yet looked at (it is, at the first
+    /// [`rnea_at`] at this q that may use it).
+    planar_pose: Option<bool>,
+    /// How often [`planar_rnea_at`] gave τ and how often it declined (a τ_i exactly zero:
+    /// c(q, q̇) of a joint the motion leaves still, say): it is tried while it declines
+    /// rarely ([`Workspace::try_planar`]), so a caller whose τ always has a zero pays
+    /// for a few tries only. Whether it is tried changes no number, only the time.
+    planar_tally: (u32, u32),
 }
 
 impl Workspace {
@@ -104,11 +120,15 @@ impl Workspace {
             && model.bodies.iter().all(|b| {
                 b.mass.is_finite() && v(&b.com) && b.inertia.iter().all(|x| x.is_finite())
             });
+        let planar_model = finite && planar_constants(model, &links);
         Workspace {
             turns: vec![(0.0, 1.0); links.len()],
             links,
             at: Vec::new(),
             finite,
+            planar_model,
+            planar_pose: Some(false),
+            planar_tally: (0, 0),
         }
     }
 
@@ -150,6 +170,10 @@ impl Workspace {
             link.rot = joint.pre.r * rm * joint.post.r;
             link.pos = joint.pre.r * pm + joint.pre.p;
         }
+        self.planar_pose = match self.planar_model {
+            true => None,
+            false => Some(false),
+        };
     }
 }
 
@@ -169,6 +193,10 @@ impl Workspace {
         }
         self.turns.clone_from(&other.turns);
         self.at.clone_from(&other.at);
+        self.planar_pose = match self.planar_model {
+            true => other.planar_pose,
+            false => Some(false),
+        };
         true
     }
 
@@ -176,6 +204,18 @@ impl Workspace {
     /// `q` (bit for bit), for [`ChainState::update_turns`]; None at another q.
     pub fn turns_at(&self, q: &[f64]) -> Option<&[(f64, f64)]> {
         self.is_at(q).then_some(self.turns.as_slice())
+    }
+
+    /// Whether [`rnea_at`] tries the planar pass: a planar chain in a planar pose, and
+    /// the pass declined at most 8 times or at most once in 4 tries.
+    fn try_planar(&mut self) -> bool {
+        let (hits, misses) = self.planar_tally;
+        if !(misses < 8 || misses <= hits / 3) {
+            return false;
+        }
+        *self
+            .planar_pose
+            .get_or_insert_with(|| self.links.iter().all(planar_pose))
     }
 
     /// Whether the transforms were last set at `q`, bit for bit.
@@ -285,7 +325,9 @@ pub fn rnea_in(
 }
 
 /// [`rnea_in`] at the q of the last [`Workspace::set_transforms`] (the transform pass
-/// not repeated): the same operations in the same order, so the same numbers.
+/// not repeated): the same operations in the same order, so the same numbers. A planar
+/// chain in a planar pose (and gravity in its plane) goes by [`planar_rnea_at`] where
+/// that gives these numbers (every τ_i finite and not zero).
 pub fn rnea_at(
     model: &RobotModel,
     ws: &mut Workspace,
@@ -299,6 +341,30 @@ pub fn rnea_at(
         qd.len() == n && qdd.len() == n && tau.len() == n && ws.links.len() == n,
         "rnea: q̇, q̈, τ and the workspace must all have {n} entries"
     );
+    if ws.try_planar() && gravity.z == 0.0 {
+        let hit = planar_rnea_at(model, ws, qd, qdd, gravity, tau);
+        let (hits, misses) = &mut ws.planar_tally;
+        match hit {
+            true => *hits = hits.saturating_add(1),
+            false => *misses = misses.saturating_add(1),
+        }
+        if hit {
+            return;
+        }
+    }
+    general_rnea_at(model, ws, qd, qdd, gravity, tau);
+}
+
+/// The general pass of [`rnea_at`] (3-vectors throughout).
+fn general_rnea_at(
+    model: &RobotModel,
+    ws: &mut Workspace,
+    qd: &[f64],
+    qdd: &[f64],
+    gravity: &Vector3<f64>,
+    tau: &mut [f64],
+) {
+    let n = model.dof();
     let (mut w, mut dw, mut a) = (Vector3::zeros(), Vector3::zeros(), -gravity);
     for i in 0..n {
         let joint = &model.joints[i];

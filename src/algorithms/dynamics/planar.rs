@@ -1,0 +1,305 @@
+//! The Newton–Euler pass of a planar chain: [`rnea_at`]'s operations with the terms that
+//! are products with an exact zero left out, for a chain whose every constant and
+//! transform lies in the x–y plane of its frames (joint axes along z for R, in the plane
+//! for P; rotations about z; translations, centres of mass and gravity in the plane;
+//! inertias without x–z or y–z products). There ω and ω̇ have only a z component, and
+//! velocities, accelerations and forces only x and y: the pass keeps a scalar for each
+//! angular quantity and two numbers for each linear one (a quarter of the arithmetic).
+//!
+//! Every kept operation is the general pass's, in its order (nalgebra's cross products
+//! `a_y b_z − a_z b_y, …`, matrix–vector products column by column, dot products
+//! `(a_x b_x + a_y b_y) + a_z b_z`). A left-out term is a product of finite numbers with
+//! an exact zero (±0), and adding ±0 or multiplying by a zero changes a result only in
+//! the sign of a zero (+, −, × only, no division). So where the numbers read are finite
+//! and the returned τ has no zero and no non-finite entry it is rnea_at's, bit for bit;
+//! else the function returns false and the caller runs the general pass (the same rule
+//! as the shortcuts [`super::inertial_at`] and [`super::gravity_at`]).
+
+use super::{all_nonzero_finite, Link, Workspace};
+use crate::model::{JointKind, RobotModel};
+use nalgebra::{Matrix3, Vector3};
+
+/// Whether the model's constants lie in the plane (see the module header): revolute axes
+/// `(0, 0, z)`, prismatic axes `(x, y, 0)`, joint origins, offsets and centres of mass
+/// with z = 0, inertias with `I_xz = I_yz = 0`. The transforms are checked per q by
+/// [`planar_pose`].
+pub(super) fn planar_constants(model: &RobotModel, links: &[Link]) -> bool {
+    let parts = model.joints.iter().zip(&model.bodies).zip(links);
+    parts.into_iter().all(|((joint, body), link)| {
+        let axis = match joint.kind {
+            JointKind::Revolute => {
+                link.z.x == 0.0 && link.z.y == 0.0 && link.r.z == 0.0 && joint.pre.p.z == 0.0
+            }
+            JointKind::Prismatic => link.z.z == 0.0,
+        };
+        let i = &body.inertia;
+        let inertia = i[(0, 2)] == 0.0 && i[(1, 2)] == 0.0 && i[(2, 0)] == 0.0 && i[(2, 1)] == 0.0;
+        axis && inertia && body.com.z == 0.0
+    })
+}
+
+/// Whether a link's transform is a finite rotation about z (`R_xz = R_yz = R_zx = R_zy =
+/// 0`; `R_zz` any) with a finite translation in the plane (the entries that are not zero
+/// are the ones the planar pass reads).
+pub(super) fn planar_pose(link: &Link) -> bool {
+    let (r, p) = (&link.rot, &link.pos);
+    let pattern =
+        r[(0, 2)] == 0.0 && r[(1, 2)] == 0.0 && r[(2, 0)] == 0.0 && r[(2, 1)] == 0.0 && p.z == 0.0;
+    let read = [
+        r[(0, 0)],
+        r[(0, 1)],
+        r[(1, 0)],
+        r[(1, 1)],
+        r[(2, 2)],
+        p.x,
+        p.y,
+    ];
+    pattern && read.iter().all(|x| x.is_finite())
+}
+
+/// The angular (z) and linear (x, y) state of the forward recursion at one body.
+#[derive(Clone, Copy)]
+struct Planar {
+    /// ω_z, ω̇_z.
+    w: f64,
+    dw: f64,
+    /// The acceleration of the body origin (x, y).
+    a: [f64; 2],
+}
+
+impl Planar {
+    /// `a + ω̇ × p + ω × (ω × p)` for p in the plane: the acceleration of the point p.
+    fn point(&self, p: &Vector3<f64>) -> [f64; 2] {
+        let (w, dw, a) = (self.w, self.dw, self.a);
+        [
+            (a[0] + -(dw * p.y)) + -(w * (w * p.x)),
+            (a[1] + dw * p.x) + w * -(w * p.y),
+        ]
+    }
+}
+
+/// `Rᵀ v` for a rotation about z and v in the plane (the general product's column order).
+fn rotate_back(r: &Matrix3<f64>, v: [f64; 2]) -> [f64; 2] {
+    [
+        r[(0, 0)] * v[0] + r[(1, 0)] * v[1],
+        r[(0, 1)] * v[0] + r[(1, 1)] * v[1],
+    ]
+}
+
+/// `R v` for a rotation about z and v in the plane.
+fn rotate(r: &Matrix3<f64>, v: [f64; 2]) -> [f64; 2] {
+    [
+        r[(0, 0)] * v[0] + r[(0, 1)] * v[1],
+        r[(1, 0)] * v[0] + r[(1, 1)] * v[1],
+    ]
+}
+
+/// [`super::rnea_at`] of a planar chain in a planar pose with gravity in the plane (the
+/// caller's checks): true and rnea_at's τ bit for bit, or false (τ unspecified).
+pub(super) fn planar_rnea_at(
+    model: &RobotModel,
+    ws: &mut Workspace,
+    qd: &[f64],
+    qdd: &[f64],
+    gravity: &Vector3<f64>,
+    tau: &mut [f64],
+) -> bool {
+    let mut s = Planar {
+        w: 0.0,
+        dw: 0.0,
+        a: [-gravity.x, -gravity.y],
+    };
+    let parts = model
+        .joints
+        .iter()
+        .zip(&model.bodies)
+        .zip(qd.iter().zip(qdd));
+    for (((joint, body), (&qd_i, &qdd_i)), link) in parts.zip(ws.links.iter_mut()) {
+        let (r22, z) = (link.rot[(2, 2)], link.z);
+        s = match joint.kind {
+            JointKind::Revolute => {
+                let a_o = s.point(&joint.pre.p);
+                let w = r22 * s.w + z.z * qd_i;
+                let dw = r22 * s.dw + z.z * qdd_i;
+                let t = rotate_back(&link.rot, a_o);
+                let r = link.r;
+                let a = [
+                    (t[0] + -(dw * r.y)) + -(w * (w * r.x)),
+                    (t[1] + dw * r.x) + w * -(w * r.y),
+                ];
+                Planar { w, dw, a }
+            }
+            JointKind::Prismatic => {
+                let a_p = s.point(&link.pos);
+                let (w, dw) = (r22 * s.w, r22 * s.dw);
+                let t = rotate_back(&link.rot, a_p);
+                let cross = [-(w * (z.y * qd_i)) * 2.0, (w * (z.x * qd_i)) * 2.0];
+                let a = [
+                    (t[0] + cross[0]) + z.x * qdd_i,
+                    (t[1] + cross[1]) + z.y * qdd_i,
+                ];
+                Planar { w, dw, a }
+            }
+        };
+        let c = body.com;
+        let a_c = s.point(&c);
+        let f = [a_c[0] * body.mass, a_c[1] * body.mass];
+        link.f = Vector3::new(f[0], f[1], 0.0);
+        let n = body.inertia[(2, 2)] * s.dw + (c.x * f[1] - c.y * f[0]);
+        link.n = Vector3::new(0.0, 0.0, n);
+    }
+    backward(model, ws, tau);
+    all_nonzero_finite(tau)
+}
+
+/// The backward pass over the planar wrenches the forward pass left in `ws` (forces in
+/// `f.x, f.y`, moments in `n.z`): [`super::backward`]'s operations without the zero terms.
+fn backward(model: &RobotModel, ws: &Workspace, tau: &mut [f64]) {
+    let n = model.dof();
+    let (mut f, mut m) = ([0.0; 2], 0.0);
+    for i in (0..n).rev() {
+        let link = &ws.links[i];
+        if i + 1 < n {
+            let child = &ws.links[i + 1];
+            let fc = rotate(&child.rot, f);
+            let p = child.pos;
+            m = (link.n.z + child.rot[(2, 2)] * m) + (p.x * fc[1] - p.y * fc[0]);
+            f = [link.f.x + fc[0], link.f.y + fc[1]];
+        } else {
+            f = [link.f.x, link.f.y];
+            m = link.n.z;
+        }
+        let z = link.z;
+        tau[i] = match model.joints[i].kind {
+            JointKind::Revolute => z.z * (m + (link.r.x * f[1] - link.r.y * f[0])),
+            JointKind::Prismatic => z.x * f[0] + z.y * f[1],
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::tests::{random_robot, uniform};
+    use super::super::{general_rnea_at, rnea_at, Workspace};
+    use super::planar_rnea_at;
+    use crate::model::RobotModel;
+    use nalgebra::{Matrix3, Vector3};
+
+    /// A state entry: zero one time in eight, else uniform in (−scale, scale).
+    fn entry(next: &mut dyn FnMut() -> f64, scale: f64) -> f64 {
+        if next() < 0.125 {
+            0.0
+        } else {
+            scale * (2.0 * next() - 1.0)
+        }
+    }
+
+    /// A random DH chain of 1–6 joints in the x–y plane (α = 0, d = 0, centres of mass
+    /// with z = 0, gravity in the plane; R joints, and P joints, whose z axis takes the
+    /// chain out of the plane): its body frames sit at the far end of each link, so the
+    /// offsets r of the joint origins are not zero, unlike a planar chain's.
+    fn planar_dh(next: &mut dyn FnMut() -> f64) -> RobotModel {
+        use crate::model::build::{dh, DhConvention, DhLink};
+        use crate::model::JointKind;
+        let n = 1 + (next() * 6.0) as usize;
+        let links: Vec<DhLink> = (0..n)
+            .map(|_| DhLink {
+                kind: match next() < 0.1 {
+                    true => JointKind::Prismatic,
+                    false => JointKind::Revolute,
+                },
+                a: entry(next, 1.5),
+                alpha: 0.0,
+                d: 0.0,
+                theta: entry(next, 3.0),
+                mass: entry(next, 5.0).abs(),
+                com: Vector3::new(entry(next, 1.0), entry(next, 1.0), 0.0),
+                inertia: Matrix3::from_diagonal(&Vector3::new(
+                    next(),
+                    next(),
+                    entry(next, 1.0).abs(),
+                )),
+            })
+            .collect();
+        let conv = [DhConvention::Standard, DhConvention::Modified][n % 2];
+        let g = Vector3::new(entry(next, 10.0), entry(next, 10.0), 0.0);
+        dh(&links, conv, g, Vector3::zeros())
+    }
+
+    /// On 4 000 random robots and states (planar chains, DH chains in the plane and
+    /// spatial ones, R and P, exact
+    /// zeros in the data and the state, gravity or none): wherever the planar pass claims
+    /// τ it is the general pass's bit for bit, and wherever it declines the general τ has
+    /// a zero; rnea_at always gives the general pass's bits.
+    #[test]
+    fn the_planar_pass_gives_the_general_pass_bit_for_bit() {
+        let mut next = uniform(0x2545_f491_4f6c_dd1d);
+        let (mut hits, mut declined, mut spatial) = (0, 0, 0);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for _ in 0..4000 {
+            let mut model = match next() < 0.3 {
+                true => planar_dh(&mut next),
+                false => random_robot(&mut next),
+            };
+            // Body origins off the joint origins (offsets r ≠ 0), which no builder makes.
+            if next() < 0.3 {
+                for j in &mut model.joints {
+                    j.post.p = Vector3::new(entry(&mut next, 1.0), entry(&mut next, 1.0), 0.0);
+                }
+            }
+            let n = model.dof();
+            let mut ws = Workspace::new(&model);
+            let q: Vec<f64> = (0..n).map(|_| 6.0 * next() - 3.0).collect();
+            let qd: Vec<f64> = (0..n).map(|_| entry(&mut next, 3.0)).collect();
+            let qdd: Vec<f64> = (0..n).map(|_| entry(&mut next, 5.0)).collect();
+            let g = match next() < 0.25 {
+                true => Vector3::zeros(),
+                false => model.gravity,
+            };
+            ws.set_transforms(&model, &q);
+            let (mut fast, mut general, mut public) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            general_rnea_at(&model, &mut ws, &qd, &qdd, &g, &mut general);
+            rnea_at(&model, &mut ws, &qd, &qdd, &g, &mut public);
+            assert_eq!(bits(&public), bits(&general));
+            if !(ws.try_planar() && g.z == 0.0) {
+                spatial += 1;
+                continue;
+            }
+            if planar_rnea_at(&model, &mut ws, &qd, &qdd, &g, &mut fast) {
+                assert_eq!(
+                    bits(&fast),
+                    bits(&general),
+                    "{model:?} at {q:?}, {qd:?}, {qdd:?}"
+                );
+                hits += 1;
+            } else {
+                assert!(general.contains(&0.0), "declined {general:?}");
+                declined += 1;
+            }
+        }
+        // Not vacuous: most planar states take the pass, zeros decline it, and spatial
+        // chains are never offered it.
+        assert!(
+            hits > 1000 && declined > 50 && spatial > 1000,
+            "{hits} {declined} {spatial}"
+        );
+    }
+
+    /// Transforms adopted from a planar workspace keep the planar pass (and its bits).
+    #[test]
+    fn adopted_transforms_keep_the_planar_pass() {
+        let mut next = uniform(7);
+        let mut adopted = 0;
+        for _ in 0..400 {
+            let model = random_robot(&mut next);
+            let n = model.dof();
+            let (mut a, mut b) = (Workspace::new(&model), Workspace::new(&model));
+            let q: Vec<f64> = (0..n).map(|_| 6.0 * next() - 3.0).collect();
+            a.set_transforms(&model, &q);
+            assert!(b.adopt_transforms(&a, &q));
+            assert_eq!(a.try_planar(), b.try_planar());
+            adopted += usize::from(b.try_planar());
+        }
+        assert!(adopted > 100, "{adopted}");
+    }
+}
