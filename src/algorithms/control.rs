@@ -21,6 +21,8 @@ use crate::algorithms::kinematics::{body_motions, jacobian_at, ChainState};
 use crate::model::{ChainKind, RobotModel};
 use nalgebra::{DMatrix, DVector};
 
+mod in_place;
+
 /// End-effector position task at one state: `p = f(q)` [m], `J = ∂f/∂q` (m×n) and the
 /// drift `J̇(q, q̇) q̇` [m/s²], m = 2 (planar) or 3.
 #[derive(Debug, Clone, PartialEq)]
@@ -258,7 +260,8 @@ pub struct Command {
     pub task: Option<TaskState>,
 }
 
-/// A control law bound to the controller's model, with scratch for the dynamics.
+/// A control law bound to the controller's model, with scratch for the dynamics and
+/// the task laws.
 #[derive(Debug, Clone)]
 pub struct Controller {
     /// The model the controller believes in (M̂, ĉ, ĝ).
@@ -268,19 +271,29 @@ pub struct Controller {
     bias: Vec<f64>,
     /// The forward kinematics of the last task evaluated, updated in place.
     chain: Option<ChainState>,
-    /// The last command and the (q, q̇) it was computed at, bit for bit.
-    last: Option<Command>,
+    /// The buffers of the task laws' accelerations.
+    scratch: in_place::Scratch,
+    /// The last command (refilled in place), whether the law was defined there, and the
+    /// (q, q̇) it was computed at, bit for bit (empty: no command kept).
+    last: Command,
+    defined: bool,
     last_at: Vec<u64>,
 }
 
 impl Controller {
     pub fn new(model: RobotModel, law: TorqueLaw) -> Self {
-        let n = model.dof();
+        let (n, m) = (model.dof(), task_dim(&model));
+        let task = law.has_task().then(|| empty_task(n, m));
         Controller {
             ws: Workspace::new(&model),
             bias: vec![0.0; n],
             chain: None,
-            last: None,
+            scratch: in_place::Scratch::default(),
+            last: Command {
+                tau: DVector::zeros(n),
+                task,
+            },
+            defined: false,
             last_at: Vec::new(),
             model,
             law,
@@ -301,25 +314,35 @@ impl Controller {
 
     /// [`Controller::command`], kept: a call at the (q, q̇) of the previous one (bit for
     /// bit; the integrator's last stage is the state its step records) returns the
-    /// command computed there.
+    /// command computed there. The command is refilled in place (no allocation).
     pub fn command_at(&mut self, q: &[f64], qd: &[f64]) -> Option<&Command> {
         let bits = q.iter().chain(qd).map(|x| x.to_bits());
         let same = self.last_at.len() == q.len() + qd.len()
             && self.last_at.iter().copied().eq(bits.clone());
         if !same {
-            self.last = self.command(q, qd);
+            self.defined = self.refill(q, qd);
             self.last_at.clear();
             self.last_at.extend(bits);
         }
-        self.last.as_ref()
+        self.defined.then_some(&self.last)
     }
 
-    /// [`Controller::task`] over the controller's own forward-kinematics buffers
-    /// (updated in place: the same numbers as a fresh pass).
-    fn task_in_place(&mut self, q: &[f64], qd: &[f64]) -> Option<TaskState> {
+    /// The torque command at (q, q̇). `None` when the law is undefined there (a singular
+    /// J_r or J Jᵀ).
+    pub fn command(&mut self, q: &[f64], qd: &[f64]) -> Option<Command> {
+        self.command_at(q, qd).cloned()
+    }
+
+    /// [`Controller::task`] into the kept command's task, over the controller's own
+    /// forward-kinematics buffers (updated in place: the same numbers as a fresh pass).
+    fn task_in_place(&mut self, q: &[f64], qd: &[f64]) {
         if !self.law.has_task() {
-            return None;
+            self.last.task = None;
+            return;
         }
+        let (n, m) = (self.model.dof(), task_dim(&self.model));
+        // Sized at construction; made here too should `law` have been changed since.
+        let task = self.last.task.get_or_insert_with(|| empty_task(n, m));
         // The joint transforms first (command's Newton–Euler reads them at this q), so
         // that forward kinematics takes their sin/cos.
         self.ws.set_transforms(&self.model, q);
@@ -332,37 +355,44 @@ impl Controller {
                 .chain
                 .insert(ChainState::new(&self.model, &DVector::from_column_slice(q))),
         };
-        Some(task_at(&self.model, st, qd))
+        self.scratch.fill_task(&self.model, st, qd, task);
     }
 
-    /// The torque command at (q, q̇). `None` when the law is undefined there (a singular
-    /// J_r or J Jᵀ).
-    pub fn command(&mut self, q: &[f64], qd: &[f64]) -> Option<Command> {
-        let n = q.len();
-        let task = self.task_in_place(q, qd);
-        let qd_v = DVector::from_column_slice(qd);
-        let q_v = DVector::from_column_slice(q);
-        let a = match &self.law {
+    /// The command at (q, q̇) into `self.last`; false where the law is undefined.
+    fn refill(&mut self, q: &[f64], qd: &[f64]) -> bool {
+        self.task_in_place(q, qd);
+        let task = self.last.task.as_ref();
+        let sc = &mut self.scratch;
+        let ok = match &self.law {
             TorqueLaw::PdGravity { q_d, kp, kd } => {
+                let (qd_v, q_v) = (
+                    DVector::from_column_slice(qd),
+                    DVector::from_column_slice(q),
+                );
                 let g = gravity_in(&self.model, &mut self.ws, &mut self.bias, q);
-                let tau = kp * (q_d - &q_v) - kd * &qd_v + g;
-                return Some(Command { tau, task });
+                self.last.tau = kp * (q_d - &q_v) - kd * &qd_v + g;
+                return true;
             }
-            TorqueLaw::ComputedTorque { q_d, kp, kd } => kp * (q_d - &q_v) - kd * &qd_v,
+            TorqueLaw::ComputedTorque { q_d, kp, kd } => {
+                let (qd_v, q_v) = (
+                    DVector::from_column_slice(qd),
+                    DVector::from_column_slice(q),
+                );
+                let a = kp * (q_d - &q_v) - kd * &qd_v;
+                sc.a.clear();
+                sc.a.extend(a.iter());
+                true
+            }
             TorqueLaw::Cartesian {
                 p_d,
                 kp,
                 kd,
                 kv,
                 joint,
-            } => cartesian_acceleration(
-                task.as_ref().expect("task law"),
-                q,
-                qd,
-                p_d,
-                (kp, kd, kv),
-                *joint,
-            )?,
+            } => {
+                let task = task.expect("task law");
+                sc.cartesian(task, (q, qd), p_d, (kp, kd, kv), *joint)
+            }
             TorqueLaw::JointDecomposition {
                 p_d,
                 kp,
@@ -371,29 +401,28 @@ impl Controller {
                 target,
                 kp_joint,
                 kd_joint,
-            } => decomposition_acceleration(
-                task.as_ref().expect("task law"),
-                q,
-                qd,
-                p_d,
-                kp,
-                kd,
-                (*joint, *target, *kp_joint, *kd_joint),
-                1.0,
-            )?,
+            } => {
+                let task = task.expect("task law");
+                let gains = (*joint, *target, *kp_joint, *kd_joint);
+                sc.decomposition(task, (q, qd), p_d, (kp, kd), gains, 1.0)
+            }
         };
-        // τ = M̂(q) a + ĉ(q, q̇) + ĝ(q), by Newton–Euler with q̈ = a.
-        let mut tau = DVector::zeros(n);
-        dynamics::rnea_in(
-            &self.model,
-            &mut self.ws,
-            q,
-            qd,
-            a.as_slice(),
-            &self.model.gravity,
-            tau.as_mut_slice(),
-        );
-        Some(Command { tau, task })
+        if ok {
+            // τ = M̂(q) a + ĉ(q, q̇) + ĝ(q), by Newton–Euler with q̈ = a.
+            let tau = self.last.tau.as_mut_slice();
+            let (model, ws) = (&self.model, &mut self.ws);
+            dynamics::rnea_in(model, ws, q, qd, &sc.a, &model.gravity, tau);
+        }
+        ok
+    }
+}
+
+/// A zero task for n joints and m task coordinates (buffers to refill).
+fn empty_task(n: usize, m: usize) -> TaskState {
+    TaskState {
+        p: DVector::zeros(m),
+        j: DMatrix::zeros(m, n),
+        jdot_qdot: DVector::zeros(m),
     }
 }
 

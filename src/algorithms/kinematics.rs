@@ -254,12 +254,26 @@ pub fn body_motions(
     qd: &[f64],
     qdd: &[f64],
 ) -> Vec<BodyMotion> {
+    let mut out = Vec::with_capacity(model.dof());
+    body_motions_into(model, state, qd, qdd, &mut out);
+    out
+}
+
+/// [`body_motions`] into `out` (cleared first): the same numbers, no allocation once
+/// `out` has held n motions (the controller's task at every integrator stage).
+pub fn body_motions_into(
+    model: &RobotModel,
+    state: &ChainState,
+    qd: &[f64],
+    qdd: &[f64],
+    out: &mut Vec<BodyMotion>,
+) {
     let n = model.dof();
     assert!(
         qd.len() == n && qdd.len() == n,
         "qd, qdd must have {n} entries"
     );
-    let mut out = Vec::with_capacity(n);
+    out.clear();
     let mut prev = BodyMotion {
         omega: Vector3::zeros(),
         alpha: Vector3::zeros(),
@@ -298,7 +312,6 @@ pub fn body_motions(
         prev = next;
         p_prev = p;
     }
-    out
 }
 
 /// `J̇(q, q̇) q̇` for the point `point_in_body` [m] of body `body`: the (linear [m/s²],
