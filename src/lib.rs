@@ -11,7 +11,6 @@ pub mod algorithms;
 pub mod check;
 pub mod define;
 pub mod error;
-pub mod fxhash;
 pub mod model;
 pub mod numerics;
 pub mod problem;

@@ -11,10 +11,12 @@
 //! - [`optimize`]: golden-section search;
 //! - [`newton`]: Newton's method for square systems;
 //! - [`boxqp`]: the weighted minimum-norm split of a load under box bounds;
-//! - [`interval`]: the interval of x allowed by lower ≤ a x + c ≤ upper.
+//! - [`interval`]: the interval of x allowed by lower ≤ a x + c ≤ upper;
+//! - [`fxhash`]: a small hasher for maps keyed by a few integers.
 
 pub mod blocks;
 pub mod boxqp;
+pub mod fxhash;
 pub mod interval;
 pub mod jet;
 pub mod newton;

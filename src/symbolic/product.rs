@@ -42,7 +42,7 @@ use std::collections::{BTreeMap, HashMap};
 
 use super::expr::{Expr, Freq, Harmonic, Key, Monomial, Var, VarKind};
 use super::number::Number;
-use crate::fxhash::{Fx, FxHasher};
+use crate::numerics::fxhash::{Fx, FxHasher};
 
 /// A product of trig factors of the basis angles: sorted `(angle index, sin power, cos
 /// power)` with sin power 0 or 1 and at least one power positive; empty for 1 (so that
