@@ -417,29 +417,8 @@ impl Resolver<'_> {
                 NodeKind::Builtin(n.to_string(), Vec::new()),
             ));
         }
-        let vector = |f: fn(u16) -> Var| NodeKind::Vector((1..=self.n as u16).map(f).collect());
-        let n_dims = Dims::new(self.n, 1);
-        match n {
-            "q" => return Ok(node(pos, n_dims, vector(Var::q))),
-            "qdot" => return Ok(node(pos, n_dims, vector(Var::qd))),
-            "qddot" => return Ok(node(pos, n_dims, vector(Var::qdd))),
-            "t" => return Ok(node(pos, Dims::scalar(), NodeKind::Var(Var::free("t")))),
-            "pi" => return Ok(node(pos, Dims::scalar(), NodeKind::Pi)),
-            _ => {}
-        }
-        if let Some(v) = component(n, self.n) {
-            return Ok(node(pos, Dims::scalar(), NodeKind::Var(v)));
-        }
-        if component(n, usize::MAX).is_some() {
-            let message = if self.n == 0 {
-                format!(
-                    "`{n}` is a joint variable and this file has no robot (q1…, qd1…, \
-                     qdd1… come from the joints of a [robot] section: declare one)"
-                )
-            } else {
-                format!("`{n}`: the robot has {} joints", self.n)
-            };
-            return Err(Fail::new(pos, message));
+        if let Some(state) = self.state_name(n, pos) {
+            return state;
         }
         if self.model.is_parameter(n) {
             return Ok(node(pos, Dims::scalar(), NodeKind::Var(Var::param(n))));
@@ -448,6 +427,34 @@ impl Resolver<'_> {
             return Err(Fail::new(pos, format!("`{n}` is a function: write {n}(…)")));
         }
         Err(Fail::new(pos, self.unknown(n)))
+    }
+
+    /// The state's names: q, q̇, q̈ (n-vectors), their components q1…, qd1…, qdd1… (an
+    /// error past the robot's joints), t and π; `None` for any other name.
+    fn state_name(&self, n: &str, pos: usize) -> Option<Result<Node, Fail>> {
+        let vector = |f: fn(u16) -> Var| NodeKind::Vector((1..=self.n as u16).map(f).collect());
+        let n_dims = Dims::new(self.n, 1);
+        match n {
+            "q" => return Some(Ok(node(pos, n_dims, vector(Var::q)))),
+            "qdot" => return Some(Ok(node(pos, n_dims, vector(Var::qd)))),
+            "qddot" => return Some(Ok(node(pos, n_dims, vector(Var::qdd)))),
+            "t" => return Some(Ok(node(pos, Dims::scalar(), NodeKind::Var(Var::free("t"))))),
+            "pi" => return Some(Ok(node(pos, Dims::scalar(), NodeKind::Pi))),
+            _ => {}
+        }
+        if let Some(v) = component(n, self.n) {
+            return Some(Ok(node(pos, Dims::scalar(), NodeKind::Var(v))));
+        }
+        component(n, usize::MAX)?;
+        let message = if self.n == 0 {
+            format!(
+                "`{n}` is a joint variable and this file has no robot (q1…, qd1…, \
+                 qdd1… come from the joints of a [robot] section: declare one)"
+            )
+        } else {
+            format!("`{n}`: the robot has {} joints", self.n)
+        };
+        Some(Err(Fail::new(pos, message)))
     }
 
     fn unknown(&self, n: &str) -> String {

@@ -490,19 +490,7 @@ pub fn transfer(
     let ys: Vec<Expr> = (0..n)
         .map(|i| &sensor.c[i] + &(&sensor.cv[i] * &s))
         .collect();
-    let open: Vec<Vec<Expr>> = (0..n)
-        .map(|i| {
-            (0..n)
-                .map(|j| {
-                    &(&(&plant.m[i][j] * &(&s * &s)) + &(&plant.d[i][j] * &s)) + &plant.k[i][j]
-                })
-                .collect()
-        })
-        .collect();
-    let mut ea = vec![zero(); n];
-    ea[law.actuator] = RatFun::from(Expr::one());
-    let mut budget = StageBudget::stage("transfer function P(s)");
-    let plant_tf = linear_form_within(&open, &ea, &ys, &mut budget)?;
+    let plant_tf = plant_transfer(plant, law, &ys, &s)?;
     let mut controller = rf(&law.kp);
     if let Some(ki) = &law.ki {
         controller = &controller + &RatFun::new(ki.clone(), s.clone())?;
@@ -520,6 +508,41 @@ pub fn transfer(
     let closed = linear_form_within(&lp.matrix(&s), &g, &ys, &mut budget)?;
     // W_e = 1 − N/d = (d − N)/d, built at once (one normalisation).
     let error = RatFun::new(&closed.den - &closed.num, closed.den.clone())?;
+    let (step_error, ramp_error) = final_value_errors(&error);
+    Ok(Transfer {
+        plant: plant_tf,
+        controller,
+        closed,
+        error,
+        step_error,
+        ramp_error,
+    })
+}
+
+/// P(s) = y(s)/u(s) of the open plant: (M s² + D s + K) q = e_a u, y = (C + C_v s) q.
+fn plant_transfer(
+    plant: &MechanicalSystem,
+    law: &ActuatorLaw,
+    ys: &[Expr],
+    s: &Expr,
+) -> Result<RatFun, SymbolicError> {
+    let n = plant.names.len();
+    let open: Vec<Vec<Expr>> = (0..n)
+        .map(|i| {
+            (0..n)
+                .map(|j| &(&(&plant.m[i][j] * &(s * s)) + &(&plant.d[i][j] * s)) + &plant.k[i][j])
+                .collect()
+        })
+        .collect();
+    let mut ea = vec![zero(); n];
+    ea[law.actuator] = RatFun::from(Expr::one());
+    let mut budget = StageBudget::stage("transfer function P(s)");
+    linear_form_within(&open, &ea, ys, &mut budget)
+}
+
+/// The final-value errors of W_e = N_e/d_e: the step error N_e(0)/d_e(0) and, where
+/// that is zero, the ramp error N_e′(0)/d_e(0) (`None` where a value is undefined).
+fn final_value_errors(error: &RatFun) -> (Option<RatFun>, Option<RatFun>) {
     let (n0, d0) = (at_zero(&error.num), at_zero(&error.den));
     let step_error = RatFun::new(n0.clone(), d0.clone()).ok();
     let ramp_error = if n0.is_zero() {
@@ -531,14 +554,7 @@ pub fn transfer(
     } else {
         None
     };
-    Ok(Transfer {
-        plant: plant_tf,
-        controller,
-        closed,
-        error,
-        step_error,
-        ramp_error,
-    })
+    (step_error, ramp_error)
 }
 
 /// The constant feedforward u_ffw (one per law) with C q̄ = r at the equilibrium:
