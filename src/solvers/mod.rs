@@ -141,12 +141,16 @@ fn residual_solve(problem: &Problem) -> anyhow::Result<Report> {
 }
 
 /// `solver = "time_scaling"`: numeric through the parametric driver, then the closed
-/// forms of symbolic data.
+/// forms of symbolic data. The runs and motions remembered for the file are forgotten
+/// before (no file reuses another's) and after (their memory is given back).
 fn time_scaling_all(problem: &Problem) -> anyhow::Result<Report> {
     time_scaling::forget_runs();
-    let mut report = parametric::numeric(problem, time_scaling::solve)?;
-    report.sections.extend(time_scaling::closed_form(problem)?);
-    Ok(report)
+    let report = parametric::numeric(problem, time_scaling::solve).and_then(|mut report| {
+        report.sections.extend(time_scaling::closed_form(problem)?);
+        Ok(report)
+    });
+    time_scaling::forget_runs();
+    report
 }
 
 /// `solver = "evaluate"`: only the definitions.

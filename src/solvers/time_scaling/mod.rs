@@ -33,8 +33,9 @@ pub mod closed;
 mod closed_line;
 mod compute;
 
-/// Forgets the runs remembered for the closed-form search ([`compute::memo`]): called at
-/// the start of each problem file, so the memo serves the runs of one file only.
+/// Forgets the runs remembered for the closed-form search and the motions kept for
+/// later runs ([`compute::memo`]): called at the start and the end of each problem
+/// file, so that they serve the runs of one file only.
 pub fn forget_runs() {
     compute::memo::forget_all();
 }

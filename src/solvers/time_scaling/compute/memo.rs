@@ -58,9 +58,11 @@ pub fn lookup(key: &str) -> Option<Option<f64>> {
     MEMO.with(|m| m.borrow().get(key).copied())
 }
 
-/// Forgets every run (at the start of a problem file).
+/// Forgets every run and every kept motion ([`super::motion::forget_motions`]) (at the
+/// start of a problem file).
 pub fn forget_all() {
     MEMO.with(|m| m.borrow_mut().clear());
+    super::motion::forget_motions();
 }
 
 #[cfg(test)]

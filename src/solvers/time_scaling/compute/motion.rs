@@ -21,6 +21,7 @@ const MAX_CANDIDATES: usize = 6;
 
 /// The motion's geometry: a straight line in joint space or of the end-effector position
 /// (p(T) = p1 is the goal's position; dp = p1 − p0).
+#[derive(Debug)]
 pub enum Geometry {
     Joint {
         q0: DVector<f64>,
@@ -288,6 +289,103 @@ pub struct Motion<'m> {
     scratch: GridSample,
     /// The off-grid samples of a joint-space line already computed.
     memo: Memo,
+    /// The key of the motion's input ([`Motion::new`]): where the grid and the memo go
+    /// when the motion is dropped ([`keep`]).
+    key: Option<String>,
+}
+
+/// A motion's samples, kept from one run of a file to the next ([`keep`]).
+struct Samples {
+    grid: Vec<GridSample>,
+    memo: Memo,
+}
+
+impl Samples {
+    /// About how many bytes the samples hold: each grid sample's six vectors of n
+    /// numbers (a heap block of at least 16 bytes each) and the memo's buffers.
+    fn bytes(&self) -> usize {
+        let n = self.grid.first().map_or(0, |s| s.q.len());
+        let sample = std::mem::size_of::<GridSample>() + 6 * (8 * n).max(16);
+        let entry = std::mem::size_of::<((usize, u64), (usize, Need))>() + 1;
+        sample * self.grid.len()
+            + 8 * self.memo.numbers.capacity()
+            + entry * self.memo.index.capacity()
+    }
+}
+
+/// Most bytes of kept samples per thread (2 MiB: a 2R arm's grid of 401 samples is
+/// about 100 kB): past it the oldest motions are forgotten, and a motion larger than it
+/// is not kept.
+const MAX_KEPT_BYTES: usize = 2 << 20;
+
+thread_local! {
+    /// The samples of the motions this thread built for the file it is solving, by
+    /// their input's key, oldest first.
+    static KEPT: std::cell::RefCell<Vec<(String, Samples)>> = const {
+        std::cell::RefCell::new(Vec::new())
+    };
+}
+
+/// The key of a motion's input: all of it, exactly (f64 in their shortest round-trip
+/// form, so equal keys mean equal bits). [`Motion::new`] is a function of these alone
+/// (no clock, no randomness, no state; the shortcuts' tallies change times, not
+/// numbers), so two motions of one key have the same grid and the same off-grid
+/// samples, bit for bit.
+fn key(
+    model: &RobotModel,
+    shape: &Shape,
+    geometry: &Geometry,
+    samples: usize,
+    q0: &DVector<f64>,
+    q1: &DVector<f64>,
+) -> String {
+    format!("{model:?}|{shape:?}|{geometry:?}|{samples}|{q0:?}|{q1:?}")
+}
+
+/// Keeps the samples of a dropped motion of input `key` for a later motion of the same
+/// input in this file (the parametric driver's runs at probe points that leave the
+/// robot and the path as they were and change a bound only, the closed-form search's
+/// runs at the driver's points), within [`MAX_KEPT_BYTES`].
+fn keep(key: String, samples: Samples) {
+    let size = samples.bytes();
+    if size > MAX_KEPT_BYTES {
+        return;
+    }
+    KEPT.with(|k| {
+        let mut kept = k.borrow_mut();
+        let mut total: usize = kept.iter().map(|(_, s)| s.bytes()).sum::<usize>() + size;
+        while total > MAX_KEPT_BYTES {
+            let (_, oldest) = kept.remove(0);
+            total -= oldest.bytes();
+        }
+        kept.push((key, samples));
+    });
+}
+
+/// The kept samples of input `key`, taken out (a motion gives them back when dropped).
+fn take_kept(key: &str) -> Option<Samples> {
+    KEPT.with(|k| {
+        let mut kept = k.borrow_mut();
+        let at = kept.iter().position(|(k, _)| k == key)?;
+        Some(kept.remove(at).1)
+    })
+}
+
+/// Forgets every kept motion (at the start of a problem file, so that no file of a
+/// batch reuses the samples of an earlier one: a batch of copies costs what distinct
+/// files cost).
+pub fn forget_motions() {
+    KEPT.with(|k| k.borrow_mut().clear());
+}
+
+impl Drop for Motion<'_> {
+    fn drop(&mut self) {
+        if let Some(key) = self.key.take() {
+            let grid = std::mem::take(&mut self.grid);
+            let memo = std::mem::take(&mut self.memo);
+            keep(key, Samples { grid, memo });
+        }
+    }
 }
 
 /// The off-grid samples of a joint-space line, by (piece, τ bit for bit): there a sample
@@ -617,8 +715,37 @@ impl<'m> Motion<'m> {
             inertial: Shortcut::default(),
             gravity: Shortcut::default(),
         };
+        let key = key(model, &shape, &sampler.geometry, samples, q0, q1);
+        let scratch = GridSample::zeros(model.dof());
+        if let Some(Samples { grid, memo }) = take_kept(&key) {
+            let key = Some(key);
+            return Ok(Motion {
+                sampler,
+                grid,
+                scratch,
+                memo,
+                key,
+            });
+        }
+        let grid = Self::grid(&mut sampler, samples, q0, q1)?;
+        Ok(Motion {
+            sampler,
+            grid,
+            scratch,
+            memo: Memo::default(),
+            key: Some(key),
+        })
+    }
+
+    /// The grid of [`Motion::new`]; the errors of a path that cannot be followed.
+    fn grid(
+        sampler: &mut Sampler<'m>,
+        samples: usize,
+        q0: &DVector<f64>,
+        q1: &DVector<f64>,
+    ) -> Result<Vec<GridSample>, TimingError> {
         let per_piece = |(a, b): (f64, f64)| ((samples as f64 * (b - a)).ceil() as usize).max(8);
-        let pieces = shape.pieces();
+        let pieces = sampler.shape.pieces();
         let mut grid = Vec::with_capacity(pieces.iter().map(|p| per_piece(*p) + 1).sum());
         for (k, (a, b)) in pieces.into_iter().enumerate() {
             let m = per_piece((a, b));
@@ -646,13 +773,7 @@ impl<'m> Motion<'m> {
                 });
             }
         }
-        let scratch = GridSample::zeros(model.dof());
-        Ok(Motion {
-            sampler,
-            grid,
-            scratch,
-            memo: Memo::default(),
-        })
+        Ok(grid)
     }
 
     /// The samples at t/T = 0, 0.1, …, 1 and at the `extra` instants, in order (an
@@ -794,6 +915,68 @@ mod tests {
         }
         assert_eq!(m.memo.index.len(), Memo::MAX);
         assert_eq!(m.memo.numbers.len(), 6 * 2 * Memo::MAX);
+    }
+
+    /// A motion of an input already built in this file takes the kept grid and memo,
+    /// which are the fresh motion's bit for bit; another input (a mass changed in its
+    /// last bit) builds its own.
+    #[test]
+    fn a_kept_motion_is_the_fresh_one_bit_for_bit() {
+        forget_motions();
+        let mut inp = shipped_input();
+        let all = |s: &GridSample| s.torque(0, 0.7) * 3.0 + s.torque(1, 0.7);
+        let taus = [0.013, 0.25, 0.5004, 0.77];
+        let mut first = shipped_motion(&inp);
+        let values: Vec<u64> = taus
+            .iter()
+            .map(|&t| first.value_at(0, t, Need::All, &all).to_bits())
+            .collect();
+        let grid = format!("{:?}", first.grid);
+        drop(first);
+        let mut again = shipped_motion(&inp);
+        assert_eq!(again.memo.index.len(), taus.len(), "the kept memo");
+        assert_eq!(format!("{:?}", again.grid), grid);
+        for (&t, v) in taus.iter().zip(&values) {
+            assert_eq!(again.value_at(0, t, Need::All, &all).to_bits(), *v);
+        }
+        drop(again);
+        forget_motions();
+        let fresh = shipped_motion(&inp);
+        assert!(fresh.memo.index.is_empty(), "forgotten at a new file");
+        assert_eq!(format!("{:?}", fresh.grid), grid);
+        drop(fresh);
+        let m = &mut inp.model.bodies[1].mass;
+        *m = f64::from_bits(m.to_bits() + 1);
+        let other = shipped_motion(&inp);
+        assert!(other.memo.index.is_empty(), "another input builds its own");
+        assert_ne!(format!("{:?}", other.grid), grid);
+        forget_motions();
+    }
+
+    /// The kept motions of a thread hold at most [`MAX_KEPT_BYTES`] bytes: the oldest
+    /// go first, and one larger than the bound is not kept.
+    #[test]
+    fn kept_motions_stay_within_their_bound() {
+        forget_motions();
+        let samples = |k: usize| Samples {
+            grid: vec![GridSample::zeros(2); k],
+            memo: Memo::default(),
+        };
+        let each = MAX_KEPT_BYTES / (samples(1).bytes() * 3);
+        for i in 0..10 {
+            keep(format!("motion {i}"), samples(each));
+            let total: usize = KEPT.with(|k| k.borrow().iter().map(|(_, s)| s.bytes()).sum());
+            assert!(total <= MAX_KEPT_BYTES, "after {i}: {total}");
+        }
+        assert!(take_kept("motion 0").is_none(), "the oldest went first");
+        assert!(take_kept("motion 9").is_some(), "the newest is kept");
+        keep(
+            "huge".into(),
+            samples(MAX_KEPT_BYTES / samples(1).bytes() + 1),
+        );
+        assert!(take_kept("huge").is_none());
+        forget_motions();
+        assert!(take_kept("motion 8").is_none(), "forgotten");
     }
 
     #[test]
