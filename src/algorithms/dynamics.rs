@@ -15,7 +15,7 @@ mod planar;
 use crate::algorithms::kinematics::{body_motions, jacobian_at, ChainState};
 use crate::model::{skew, Body, JointKind, RobotModel};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
-use planar::{planar_constants, planar_pose, planar_rnea_at};
+use planar::{planar_constants, planar_mass_matrix_at, planar_pose, planar_rnea_at};
 use std::fmt;
 
 /// A dynamics computation that has no answer.
@@ -91,6 +91,9 @@ pub struct Workspace {
     /// rarely ([`Workspace::try_planar`]), so a caller whose τ always has a zero pays
     /// for a few tries only. Whether it is tried changes no number, only the time.
     planar_tally: (u32, u32),
+    /// The same tally for [`planar_mass_matrix_at`] (which declines where an entry of M
+    /// is exactly zero: a prismatic joint across a revolute one, say).
+    planar_mass_tally: (u32, u32),
 }
 
 impl Workspace {
@@ -129,6 +132,7 @@ impl Workspace {
             planar_model,
             planar_pose: Some(false),
             planar_tally: (0, 0),
+            planar_mass_tally: (0, 0),
         }
     }
 
@@ -209,7 +213,12 @@ impl Workspace {
     /// Whether [`rnea_at`] tries the planar pass: a planar chain in a planar pose, and
     /// the pass declined at most 8 times or at most once in 4 tries.
     fn try_planar(&mut self) -> bool {
-        let (hits, misses) = self.planar_tally;
+        self.planar_allowed(self.planar_tally)
+    }
+
+    /// Whether a planar pass of tally `(hits, misses)` is tried: a planar chain in a
+    /// planar pose, and the pass declined at most 8 times or at most once in 4 tries.
+    fn planar_allowed(&mut self, (hits, misses): (u32, u32)) -> bool {
         if !(misses < 8 || misses <= hits / 3) {
             return false;
         }
@@ -343,16 +352,20 @@ pub fn rnea_at(
     );
     if ws.try_planar() && gravity.z == 0.0 {
         let hit = planar_rnea_at(model, ws, qd, qdd, gravity, tau);
-        let (hits, misses) = &mut ws.planar_tally;
-        match hit {
-            true => *hits = hits.saturating_add(1),
-            false => *misses = misses.saturating_add(1),
-        }
+        count(&mut ws.planar_tally, hit);
         if hit {
             return;
         }
     }
     general_rnea_at(model, ws, qd, qdd, gravity, tau);
+}
+
+/// One more hit or miss of a planar pass.
+fn count((hits, misses): &mut (u32, u32), hit: bool) {
+    match hit {
+        true => *hits = hits.saturating_add(1),
+        false => *misses = misses.saturating_add(1),
+    }
 }
 
 /// The general pass of [`rnea_at`] (3-vectors throughout).
@@ -562,13 +575,28 @@ pub fn mass_matrix_in(model: &RobotModel, ws: &mut Workspace, q: &[f64], m: &mut
 }
 
 /// [`mass_matrix_in`] at the q of the last [`Workspace::set_transforms`] (the
-/// transform pass not repeated): the same operations, so the same numbers.
+/// transform pass not repeated): the same operations, so the same numbers. A planar
+/// chain in a planar pose goes by [`planar_mass_matrix_at`] where that gives these
+/// numbers (every entry of M finite and not zero).
 pub fn mass_matrix_at(model: &RobotModel, ws: &mut Workspace, m: &mut DMatrix<f64>) {
     let n = model.dof();
     assert!(
         m.nrows() == n && m.ncols() == n && ws.links.len() == n,
         "mass_matrix: M and the workspace must have {n} entries"
     );
+    if ws.planar_allowed(ws.planar_mass_tally) {
+        let hit = planar_mass_matrix_at(model, ws, m);
+        count(&mut ws.planar_mass_tally, hit);
+        if hit {
+            return;
+        }
+    }
+    general_mass_matrix_at(model, ws, m);
+}
+
+/// The general pass of [`mass_matrix_at`] (3-vectors and 3×3 matrices throughout).
+fn general_mass_matrix_at(model: &RobotModel, ws: &mut Workspace, m: &mut DMatrix<f64>) {
+    let n = model.dof();
     for link in ws.links.iter_mut() {
         (link.mass, link.h, link.inertia) = link.own;
     }

@@ -534,7 +534,7 @@ mod tests {
             f64::NEG_INFINITY,
             f64::NAN,
         ];
-        let mut entry = |next: &mut dyn FnMut() -> f64| match next() < 0.3 {
+        let entry = |next: &mut dyn FnMut() -> f64| match next() < 0.3 {
             true => special[((next() * 7.0) as usize).min(6)],
             false => 4.0 * next() - 2.0,
         };

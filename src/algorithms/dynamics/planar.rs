@@ -177,6 +177,89 @@ fn backward(model: &RobotModel, ws: &Workspace, tau: &mut [f64]) {
     }
 }
 
+/// [`super::mass_matrix_at`] of a planar chain in a planar pose (the caller's checks):
+/// true and the general pass's M bit for bit, or false (M unspecified). The composite
+/// bodies keep their mass, first moment (x, y) and the z–z inertia about their origin
+/// (the x–z and y–z inertias and h_z are exact zeros there, and no entry of M reads the
+/// others); the column wrenches keep (f_x, f_y, n_z). Every kept operation is the general
+/// pass's in its order, so where every entry of M is finite and not zero it is the
+/// general M's (the module header's rule).
+pub(super) fn planar_mass_matrix_at(
+    model: &RobotModel,
+    ws: &mut Workspace,
+    m: &mut nalgebra::DMatrix<f64>,
+) -> bool {
+    let n = model.dof();
+    for link in ws.links.iter_mut() {
+        (link.mass, link.h, link.inertia) = link.own;
+    }
+    for i in (1..n).rev() {
+        let (parents, rest) = ws.links.split_at_mut(i);
+        composite(&rest[0], &mut parents[i - 1]);
+    }
+    for i in 0..n {
+        let (mut f, mut nz) = column_wrench(model.joints[i].kind, &ws.links[i]);
+        m[(i, i)] = project_planar(model.joints[i].kind, &ws.links[i], nz, f);
+        for j in (0..i).rev() {
+            let child = &ws.links[j + 1];
+            let fr = rotate(&child.rot, f);
+            let p = child.pos;
+            nz = child.rot[(2, 2)] * nz + (p.x * fr[1] - p.y * fr[0]);
+            f = fr;
+            let mij = project_planar(model.joints[j].kind, &ws.links[j], nz, f);
+            m[(i, j)] = mij;
+            m[(j, i)] = mij;
+        }
+    }
+    m.iter().all(|x| x.is_finite() && *x != 0.0)
+}
+
+/// The child's composite body added to its parent's: mass, `h += R h_c + p m_c` in
+/// (x, y), and the z–z entry of `R Ī_c Rᵀ + (2 p·R h_c + m_c |p|²) 1` (the outer
+/// products' z–z entries are the zero p_z's).
+fn composite(child: &Link, parent: &mut Link) {
+    let (r, p, mc) = (&child.rot, child.pos, child.mass);
+    let rh = rotate(r, [child.h.x, child.h.y]);
+    parent.mass += mc;
+    parent.h.x += rh[0] + p.x * mc;
+    parent.h.y += rh[1] + p.y * mc;
+    let r22 = r[(2, 2)];
+    let rir = (r22 * child.inertia[(2, 2)]) * r22;
+    let dot = p.x * rh[0] + p.y * rh[1];
+    let norm = p.x * p.x + p.y * p.y;
+    parent.inertia[(2, 2)] += rir + (2.0 * dot + mc * norm);
+}
+
+/// The wrench `F = I^c S` of a joint's unit motion on its composite body, as (f_x, f_y)
+/// and n_z: revolute `S = (z, z × r)`, prismatic `S = (0, z)`.
+fn column_wrench(kind: JointKind, link: &Link) -> ([f64; 2], f64) {
+    let (z, h, mass) = (link.z, link.h, link.mass);
+    match kind {
+        JointKind::Revolute => {
+            let r = link.r;
+            let v = [-(z.z * r.y), z.z * r.x];
+            let hw = [h.y * z.z, -(h.x * z.z)];
+            let f = [v[0] * mass - hw[0], v[1] * mass - hw[1]];
+            let nz = link.inertia[(2, 2)] * z.z + (h.x * v[1] - h.y * v[0]);
+            (f, nz)
+        }
+        JointKind::Prismatic => {
+            let f = [z.x * mass, z.y * mass];
+            (f, h.x * z.y - h.y * z.x)
+        }
+    }
+}
+
+/// [`super::project`] of a planar wrench: revolute `z_z (n_z + r × f)`, prismatic
+/// `z_x f_x + z_y f_y`.
+fn project_planar(kind: JointKind, link: &Link, nz: f64, f: [f64; 2]) -> f64 {
+    let z = link.z;
+    match kind {
+        JointKind::Revolute => z.z * (nz + (link.r.x * f[1] - link.r.y * f[0])),
+        JointKind::Prismatic => z.x * f[0] + z.y * f[1],
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::tests::{random_robot, uniform};
@@ -226,6 +309,22 @@ mod tests {
         dh(&links, conv, g, Vector3::zeros())
     }
 
+    /// A planar DH chain (three times in ten) or a planar or spatial random robot, its
+    /// body origins moved off the joint origins (offsets r ≠ 0, which no builder makes)
+    /// three times in ten.
+    fn mixed_robot(next: &mut dyn FnMut() -> f64) -> RobotModel {
+        let mut model = match next() < 0.3 {
+            true => planar_dh(next),
+            false => random_robot(next),
+        };
+        if next() < 0.3 {
+            for j in &mut model.joints {
+                j.post.p = Vector3::new(entry(next, 1.0), entry(next, 1.0), 0.0);
+            }
+        }
+        model
+    }
+
     /// On 4 000 random robots and states (planar chains, DH chains in the plane and
     /// spatial ones, R and P, exact
     /// zeros in the data and the state, gravity or none): wherever the planar pass claims
@@ -237,16 +336,7 @@ mod tests {
         let (mut hits, mut declined, mut spatial) = (0, 0, 0);
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         for _ in 0..4000 {
-            let mut model = match next() < 0.3 {
-                true => planar_dh(&mut next),
-                false => random_robot(&mut next),
-            };
-            // Body origins off the joint origins (offsets r ≠ 0), which no builder makes.
-            if next() < 0.3 {
-                for j in &mut model.joints {
-                    j.post.p = Vector3::new(entry(&mut next, 1.0), entry(&mut next, 1.0), 0.0);
-                }
-            }
+            let model = mixed_robot(&mut next);
             let n = model.dof();
             let mut ws = Workspace::new(&model);
             let q: Vec<f64> = (0..n).map(|_| 6.0 * next() - 3.0).collect();
@@ -281,6 +371,53 @@ mod tests {
         // chains are never offered it.
         assert!(
             hits > 1000 && declined > 50 && spatial > 1000,
+            "{hits} {declined} {spatial}"
+        );
+    }
+
+    /// On 4 000 random robots (planar chains, DH chains in the plane, spatial ones, body
+    /// origins off the joint axes among them) at random q with exact zeros: wherever the
+    /// planar CRBA claims M it is the general pass's bit for bit, wherever it declines
+    /// the general M has a zero, and mass_matrix_at always gives the general bits.
+    #[test]
+    fn the_planar_mass_matrix_is_the_general_one_bit_for_bit() {
+        use super::super::{general_mass_matrix_at, mass_matrix_at};
+        use super::planar_mass_matrix_at;
+        use nalgebra::DMatrix;
+        let mut next = uniform(0x9e37_79b9_7f4a_7c15);
+        let (mut hits, mut declined, mut spatial) = (0, 0, 0);
+        let bits = |m: &DMatrix<f64>| m.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for _ in 0..4000 {
+            let model = mixed_robot(&mut next);
+            let n = model.dof();
+            let mut ws = Workspace::new(&model);
+            let q: Vec<f64> = (0..n).map(|_| entry(&mut next, 3.0)).collect();
+            ws.set_transforms(&model, &q);
+            let (mut fast, mut general, mut public) = (
+                DMatrix::zeros(n, n),
+                DMatrix::zeros(n, n),
+                DMatrix::zeros(n, n),
+            );
+            general_mass_matrix_at(&model, &mut ws, &mut general);
+            mass_matrix_at(&model, &mut ws, &mut public);
+            assert_eq!(bits(&public), bits(&general));
+            if !ws.try_planar() {
+                spatial += 1;
+                continue;
+            }
+            if planar_mass_matrix_at(&model, &mut ws, &mut fast) {
+                assert_eq!(bits(&fast), bits(&general), "{model:?} at {q:?}");
+                hits += 1;
+            } else {
+                assert!(
+                    general.iter().any(|x| *x == 0.0 || !x.is_finite()),
+                    "declined {general}"
+                );
+                declined += 1;
+            }
+        }
+        assert!(
+            hits > 1000 && declined > 20 && spatial > 1000,
             "{hits} {declined} {spatial}"
         );
     }
