@@ -68,72 +68,21 @@ impl ChainState {
                 (Some(t), JointKind::Revolute) => joint.turn(t[i]),
                 _ => joint.motion(q[i]),
             };
-            let j = compose(&x, &joint.pre);
-            let next = compose(&compose(&j, &motion), &joint.post);
+            let j = x.compose(&joint.pre);
+            let next = j.compose(&motion).compose(&joint.post);
             self.axes[i] = j.r * joint.axis;
             self.origins[i] = j.p;
             x = next;
             self.frames[i] = x;
             self.coms[i] = x.apply(&body.com);
         }
-        self.tool = compose(&x, &model.tool);
+        self.tool = x.compose(&model.tool);
     }
 
     /// Number of joints n.
     pub fn dof(&self) -> usize {
         self.frames.len()
     }
-}
-
-/// [`Frame::compose`]`(a, b)` bit for bit (so [`crate::model::chain::step`]'s
-/// frames), with the products that cannot change `a`'s entries skipped:
-/// `a.r · b.r = a.r` where `b.r` is the identity, `a.r · b.p + a.p = a.p` where `b.p`
-/// is zero (a planar joint's `post`, a revolute motion's translation, a prismatic
-/// motion's rotation). A sum of one entry with products by zero is that entry exactly
-/// when the entry is finite and not −0 (−0 + 0 = +0), so the shortcut is taken only
-/// then.
-fn compose(a: &Frame, b: &Frame) -> Frame {
-    let identity = bits_equal(b.r.as_slice(), &IDENTITY_BITS);
-    let zero_p = b.p.iter().fold(true, |all, v| all & (*v == 0.0));
-    let rot_kept = (identity || zero_p) && all_kept(a.r.as_slice());
-    let r = match rot_kept && identity {
-        true => a.r,
-        false => a.r * b.r,
-    };
-    let p = match rot_kept && zero_p && all_kept(a.p.as_slice()) {
-        true => a.p,
-        false => a.r * b.p + a.p,
-    };
-    Frame { r, p }
-}
-
-/// The bits of the 3×3 identity, column-major.
-const IDENTITY_BITS: [u64; 9] = {
-    let (one, zero) = (0x3FF0_0000_0000_0000, 0);
-    [one, zero, zero, zero, one, zero, zero, zero, one]
-};
-
-/// Whether `v` holds, bit for bit, the numbers of `bits` (a −0 where `bits` has a +0
-/// fails: [`compose`] then multiplies, which gives the same numbers), every entry
-/// looked at (no early exit, so the test is a few vector operations).
-#[inline]
-fn bits_equal(v: &[f64], bits: &[u64; 9]) -> bool {
-    v.iter()
-        .zip(bits)
-        .fold(true, |all, (x, b)| all & (x.to_bits() == *b))
-}
-
-/// Whether every entry of `v` is finite and not −0: adding a ±0 to it leaves it
-/// unchanged (and a product with it by 0 is ±0). Every entry looked at, as in
-/// [`bits_equal`].
-#[inline]
-fn all_kept(v: &[f64]) -> bool {
-    const EXPONENT: u64 = 0x7FF0_0000_0000_0000;
-    const NEGATIVE_ZERO: u64 = 0x8000_0000_0000_0000;
-    v.iter().fold(true, |all, x| {
-        let b = x.to_bits();
-        all & (b & EXPONENT != EXPONENT) & (b != NEGATIVE_ZERO)
-    })
 }
 
 /// Forward kinematics: the body frames `X_1 … X_n` in the base frame,
@@ -481,19 +430,17 @@ mod tests {
         out
     }
 
-    /// [`ChainState::update`] (the shortcuts of [`compose`]) gives [`chain::step`]'s
-    /// frames, axes and origins bit for bit on 3 000 random planar and DH robots, at
-    /// random q with entries exactly 0, −0, ±π/2 and ±π among them (where −0 entries
-    /// arise and the shortcut must not be taken).
+    /// [`ChainState::update`] gives [`chain::step`]'s frames, axes and origins bit for
+    /// bit on 3 000 random planar and DH robots, at random q with entries exactly 0, −0,
+    /// ±π/2 and ±π among them.
     #[test]
-    fn shortcut_frames_are_the_stepped_frames_bits() {
+    fn chain_state_frames_are_the_stepped_frames_bits() {
         use crate::algorithms::dynamics::tests::{random_robot, uniform};
         use std::f64::consts::{FRAC_PI_2, PI};
         let mut next = uniform(0x0123_4567_89ab_cdef);
         let bits =
             |f: &Frame| -> Vec<u64> { f.r.iter().chain(f.p.iter()).map(|x| x.to_bits()).collect() };
         let special = [0.0, -0.0, FRAC_PI_2, -FRAC_PI_2, PI, -PI];
-        let mut shortcut = 0;
         for _ in 0..3000 {
             let model = random_robot(&mut next);
             let n = model.dof();
@@ -511,61 +458,9 @@ mod tests {
                 let axis = j.r * joint.axis;
                 assert_eq!(s.axes[i].map(f64::to_bits), axis.map(f64::to_bits));
                 assert_eq!(s.origins[i].map(f64::to_bits), j.p.map(f64::to_bits));
-                shortcut += usize::from(joint.post.r == Matrix3::identity());
             }
             assert_eq!(bits(&s.tool), bits(&old[2 * n]));
         }
-        assert!(shortcut > 1000, "{shortcut} joints with an identity post");
-    }
-
-    /// [`compose`] is [`Frame::compose`] bit for bit on 20 000 pairs of frames whose
-    /// entries are often 0, −0, ±1, ±∞ or NaN, the right one's rotation often the
-    /// identity (or with −0 off its diagonal) and its translation often ±0.
-    #[test]
-    fn compose_is_frame_compose_bit_for_bit() {
-        use crate::algorithms::dynamics::tests::uniform;
-        let mut next = uniform(0x5eed_c0de);
-        let special = [
-            0.0,
-            -0.0,
-            1.0,
-            -1.0,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NAN,
-        ];
-        let entry = |next: &mut dyn FnMut() -> f64| match next() < 0.3 {
-            true => special[((next() * 7.0) as usize).min(6)],
-            false => 4.0 * next() - 2.0,
-        };
-        let bits =
-            |f: &Frame| -> Vec<u64> { f.r.iter().chain(f.p.iter()).map(|x| x.to_bits()).collect() };
-        let mut taken = 0;
-        for _ in 0..20_000 {
-            let a = Frame {
-                r: Matrix3::from_fn(|_, _| entry(&mut next)),
-                p: Vector3::from_fn(|_, _| entry(&mut next)),
-            };
-            let mut b = Frame {
-                r: Matrix3::from_fn(|_, _| entry(&mut next)),
-                p: Vector3::from_fn(|_, _| entry(&mut next)),
-            };
-            if next() < 0.5 {
-                let off = if next() < 0.2 { -0.0 } else { 0.0 };
-                b.r = Matrix3::from_fn(|i, k| if i == k { 1.0 } else { off });
-            }
-            if next() < 0.5 {
-                b.p = Vector3::from_fn(|_, _| if next() < 0.5 { 0.0 } else { -0.0 });
-            }
-            let identity = bits_equal(b.r.as_slice(), &IDENTITY_BITS);
-            taken += usize::from(identity && all_kept(a.r.as_slice()));
-            assert_eq!(
-                bits(&compose(&a, &b)),
-                bits(&a.compose(&b)),
-                "{a:?} · {b:?}"
-            );
-        }
-        assert!(taken > 100, "the shortcut taken {taken} times");
     }
 
     #[test]
