@@ -289,39 +289,27 @@ pub struct Motion<'m> {
     scratch: GridSample,
     /// The off-grid samples of a joint-space line already computed.
     memo: Memo,
-    /// The key of the motion's input ([`Motion::new`]): where the grid and the memo go
-    /// when the motion is dropped ([`keep`]).
+    /// The key of the motion's input ([`Motion::new`]): where the grid goes when the
+    /// motion is dropped ([`keep`]).
     key: Option<String>,
 }
 
-/// A motion's samples, kept from one run of a file to the next ([`keep`]).
-struct Samples {
-    grid: Vec<GridSample>,
-    memo: Memo,
+/// About how many bytes a grid holds: each sample's six vectors of n numbers (a heap
+/// block of at least 16 bytes each) beside the sample itself.
+fn grid_bytes(grid: &[GridSample]) -> usize {
+    let n = grid.first().map_or(0, |s| s.q.len());
+    (std::mem::size_of::<GridSample>() + 6 * (8 * n).max(16)) * grid.len()
 }
 
-impl Samples {
-    /// About how many bytes the samples hold: each grid sample's six vectors of n
-    /// numbers (a heap block of at least 16 bytes each) and the memo's buffers.
-    fn bytes(&self) -> usize {
-        let n = self.grid.first().map_or(0, |s| s.q.len());
-        let sample = std::mem::size_of::<GridSample>() + 6 * (8 * n).max(16);
-        let entry = std::mem::size_of::<((usize, u64), (usize, Need))>() + 1;
-        sample * self.grid.len()
-            + 8 * self.memo.numbers.capacity()
-            + entry * self.memo.index.capacity()
-    }
-}
-
-/// Most bytes of kept samples per thread (2 MiB: a 2R arm's grid of 401 samples is
-/// about 100 kB): past it the oldest motions are forgotten, and a motion larger than it
-/// is not kept.
-const MAX_KEPT_BYTES: usize = 2 << 20;
+/// Most bytes of kept grids per thread (1 MiB: a 2R arm's grid of 401 samples is about
+/// 100 kB; a batch runs one thread per job, so the bound is per job): past it the
+/// oldest grids are forgotten, and a grid larger than it is not kept.
+const MAX_KEPT_BYTES: usize = 1 << 20;
 
 thread_local! {
-    /// The samples of the motions this thread built for the file it is solving, by
-    /// their input's key, oldest first.
-    static KEPT: std::cell::RefCell<Vec<(String, Samples)>> = const {
+    /// The grids of the motions this thread built for the file it is solving, by their
+    /// input's key, oldest first.
+    static KEPT: std::cell::RefCell<Vec<(String, Vec<GridSample>)>> = const {
         std::cell::RefCell::new(Vec::new())
     };
 }
@@ -329,8 +317,7 @@ thread_local! {
 /// The key of a motion's input: all of it, exactly (f64 in their shortest round-trip
 /// form, so equal keys mean equal bits). [`Motion::new`] is a function of these alone
 /// (no clock, no randomness, no state; the shortcuts' tallies change times, not
-/// numbers), so two motions of one key have the same grid and the same off-grid
-/// samples, bit for bit.
+/// numbers), so two motions of one key have the same grid, bit for bit.
 fn key(
     model: &RobotModel,
     shape: &Shape,
@@ -342,28 +329,30 @@ fn key(
     format!("{model:?}|{shape:?}|{geometry:?}|{samples}|{q0:?}|{q1:?}")
 }
 
-/// Keeps the samples of a dropped motion of input `key` for a later motion of the same
+/// Keeps the grid of a dropped motion of input `key` for a later motion of the same
 /// input in this file (the parametric driver's runs at probe points that leave the
 /// robot and the path as they were and change a bound only, the closed-form search's
-/// runs at the driver's points), within [`MAX_KEPT_BYTES`].
-fn keep(key: String, samples: Samples) {
-    let size = samples.bytes();
+/// runs at the driver's points), within [`MAX_KEPT_BYTES`]. The off-grid samples of
+/// the refinements are not kept: they depend on the bound, and holding them would
+/// take several times the memory for about 1 % of a batch.
+fn keep(key: String, grid: Vec<GridSample>) {
+    let size = grid_bytes(&grid);
     if size > MAX_KEPT_BYTES {
         return;
     }
     KEPT.with(|k| {
         let mut kept = k.borrow_mut();
-        let mut total: usize = kept.iter().map(|(_, s)| s.bytes()).sum::<usize>() + size;
+        let mut total: usize = kept.iter().map(|(_, g)| grid_bytes(g)).sum::<usize>() + size;
         while total > MAX_KEPT_BYTES {
             let (_, oldest) = kept.remove(0);
-            total -= oldest.bytes();
+            total -= grid_bytes(&oldest);
         }
-        kept.push((key, samples));
+        kept.push((key, grid));
     });
 }
 
-/// The kept samples of input `key`, taken out (a motion gives them back when dropped).
-fn take_kept(key: &str) -> Option<Samples> {
+/// The kept grid of input `key`, taken out (a motion gives it back when dropped).
+fn take_kept(key: &str) -> Option<Vec<GridSample>> {
     KEPT.with(|k| {
         let mut kept = k.borrow_mut();
         let at = kept.iter().position(|(k, _)| k == key)?;
@@ -381,9 +370,7 @@ pub fn forget_motions() {
 impl Drop for Motion<'_> {
     fn drop(&mut self) {
         if let Some(key) = self.key.take() {
-            let grid = std::mem::take(&mut self.grid);
-            let memo = std::mem::take(&mut self.memo);
-            keep(key, Samples { grid, memo });
+            keep(key, std::mem::take(&mut self.grid));
         }
     }
 }
@@ -717,17 +704,10 @@ impl<'m> Motion<'m> {
         };
         let key = key(model, &shape, &sampler.geometry, samples, q0, q1);
         let scratch = GridSample::zeros(model.dof());
-        if let Some(Samples { grid, memo }) = take_kept(&key) {
-            let key = Some(key);
-            return Ok(Motion {
-                sampler,
-                grid,
-                scratch,
-                memo,
-                key,
-            });
-        }
-        let grid = Self::grid(&mut sampler, samples, q0, q1)?;
+        let grid = match take_kept(&key) {
+            Some(grid) => grid,
+            None => Self::grid(&mut sampler, samples, q0, q1)?,
+        };
         Ok(Motion {
             sampler,
             grid,
@@ -917,12 +897,13 @@ mod tests {
         assert_eq!(m.memo.numbers.len(), 6 * 2 * Memo::MAX);
     }
 
-    /// A motion of an input already built in this file takes the kept grid and memo,
-    /// which are the fresh motion's bit for bit; another input (a mass changed in its
-    /// last bit) builds its own.
+    /// A motion of an input already built in this file takes the kept grid, which is
+    /// the fresh motion's bit for bit (and its samples give the same values); another
+    /// input (a mass changed in its last bit) builds its own.
     #[test]
     fn a_kept_motion_is_the_fresh_one_bit_for_bit() {
         forget_motions();
+        let kept = || KEPT.with(|k| k.borrow().len());
         let mut inp = shipped_input();
         let all = |s: &GridSample| s.torque(0, 0.7) * 3.0 + s.torque(1, 0.7);
         let taus = [0.013, 0.25, 0.5004, 0.77];
@@ -933,47 +914,44 @@ mod tests {
             .collect();
         let grid = format!("{:?}", first.grid);
         drop(first);
+        assert_eq!(kept(), 1, "the grid kept on drop");
         let mut again = shipped_motion(&inp);
-        assert_eq!(again.memo.index.len(), taus.len(), "the kept memo");
+        assert_eq!(kept(), 0, "the kept grid taken");
         assert_eq!(format!("{:?}", again.grid), grid);
         for (&t, v) in taus.iter().zip(&values) {
             assert_eq!(again.value_at(0, t, Need::All, &all).to_bits(), *v);
         }
         drop(again);
         forget_motions();
+        assert_eq!(kept(), 0, "forgotten at a new file");
         let fresh = shipped_motion(&inp);
-        assert!(fresh.memo.index.is_empty(), "forgotten at a new file");
         assert_eq!(format!("{:?}", fresh.grid), grid);
         drop(fresh);
         let m = &mut inp.model.bodies[1].mass;
         *m = f64::from_bits(m.to_bits() + 1);
         let other = shipped_motion(&inp);
-        assert!(other.memo.index.is_empty(), "another input builds its own");
+        assert_eq!(kept(), 1, "another input builds its own");
         assert_ne!(format!("{:?}", other.grid), grid);
+        drop(other);
         forget_motions();
     }
 
-    /// The kept motions of a thread hold at most [`MAX_KEPT_BYTES`] bytes: the oldest
-    /// go first, and one larger than the bound is not kept.
+    /// The kept grids of a thread hold at most [`MAX_KEPT_BYTES`] bytes: the oldest go
+    /// first, and one larger than the bound is not kept.
     #[test]
     fn kept_motions_stay_within_their_bound() {
         forget_motions();
-        let samples = |k: usize| Samples {
-            grid: vec![GridSample::zeros(2); k],
-            memo: Memo::default(),
-        };
-        let each = MAX_KEPT_BYTES / (samples(1).bytes() * 3);
+        let grid = |k: usize| vec![GridSample::zeros(2); k];
+        let one = grid_bytes(&grid(1));
+        let each = MAX_KEPT_BYTES / (one * 3);
         for i in 0..10 {
-            keep(format!("motion {i}"), samples(each));
-            let total: usize = KEPT.with(|k| k.borrow().iter().map(|(_, s)| s.bytes()).sum());
+            keep(format!("motion {i}"), grid(each));
+            let total: usize = KEPT.with(|k| k.borrow().iter().map(|(_, g)| grid_bytes(g)).sum());
             assert!(total <= MAX_KEPT_BYTES, "after {i}: {total}");
         }
         assert!(take_kept("motion 0").is_none(), "the oldest went first");
         assert!(take_kept("motion 9").is_some(), "the newest is kept");
-        keep(
-            "huge".into(),
-            samples(MAX_KEPT_BYTES / samples(1).bytes() + 1),
-        );
+        keep("huge".into(), grid(MAX_KEPT_BYTES / one + 1));
         assert!(take_kept("huge").is_none());
         forget_motions();
         assert!(take_kept("motion 8").is_none(), "forgotten");
