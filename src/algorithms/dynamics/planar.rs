@@ -10,7 +10,11 @@
 //! `a_y b_z − a_z b_y, …`, matrix–vector products column by column, dot products
 //! `(a_x b_x + a_y b_y) + a_z b_z`). A left-out term is a product of finite numbers with
 //! an exact zero (±0), and adding ±0 or multiplying by a zero changes a result only in
-//! the sign of a zero (+, −, × only, no division). So where the numbers read are finite
+//! the sign of a zero (+, −, × only, no division) — provided the general pass's own
+//! intermediate numbers are finite, for a zero times an overflowed ∞ is NaN there. So
+//! the passes run only where every number they read (constants, transforms, q̇, q̈,
+//! gravity) is at most [`MODERATE`] in size: then no sum of products along a chain of
+//! any practical length comes near overflow. Where the numbers read are moderate
 //! and the returned τ has no zero and no non-finite entry it is rnea_at's, bit for bit;
 //! else the function returns false and the caller runs the general pass (the same rule
 //! as the shortcuts [`super::inertial_at`] and [`super::gravity_at`]).
@@ -18,6 +22,17 @@
 use super::{all_nonzero_finite, Link, Workspace};
 use crate::model::{JointKind, RobotModel};
 use nalgebra::{Matrix3, Vector3};
+
+/// The largest magnitude of a number the planar passes read: products of up to five
+/// such numbers summed over a chain stay far below f64's overflow (1.8e308), so every
+/// intermediate number of the general passes is finite, as the module header needs.
+/// Beyond it (a prismatic joint at q = 1e308, say) the general passes run.
+const MODERATE: f64 = 1e40;
+
+/// Whether |x| ≤ [`MODERATE`] (false for ∞ and NaN).
+fn moderate(x: f64) -> bool {
+    x.abs() <= MODERATE
+}
 
 /// Whether the model's constants lie in the plane (see the module header): revolute axes
 /// `(0, 0, z)`, prismatic axes `(x, y, 0)`, joint origins, offsets and centres of mass
@@ -34,13 +49,21 @@ pub(super) fn planar_constants(model: &RobotModel, links: &[Link]) -> bool {
         };
         let i = &body.inertia;
         let inertia = i[(0, 2)] == 0.0 && i[(1, 2)] == 0.0 && i[(2, 0)] == 0.0 && i[(2, 1)] == 0.0;
-        axis && inertia && body.com.z == 0.0
+        let (mass, h, own) = &link.own;
+        let read = [link.z, link.r, joint.pre.p, body.com, *h];
+        let sizes = read
+            .iter()
+            .flat_map(|v| v.iter())
+            .chain(i.iter())
+            .chain(own.iter());
+        let moderate = moderate(*mass) && moderate(body.mass) && sizes.copied().all(moderate);
+        axis && inertia && body.com.z == 0.0 && moderate
     })
 }
 
-/// Whether a link's transform is a finite rotation about z (`R_xz = R_yz = R_zx = R_zy =
-/// 0`; `R_zz` any) with a finite translation in the plane (the entries that are not zero
-/// are the ones the planar pass reads).
+/// Whether a link's transform is a rotation about z (`R_xz = R_yz = R_zx = R_zy = 0`;
+/// `R_zz` any) with a translation in the plane, every entry the planar passes read
+/// moderate ([`MODERATE`]).
 pub(super) fn planar_pose(link: &Link) -> bool {
     let (r, p) = (&link.rot, &link.pos);
     let pattern =
@@ -54,7 +77,7 @@ pub(super) fn planar_pose(link: &Link) -> bool {
         p.x,
         p.y,
     ];
-    pattern && read.iter().all(|x| x.is_finite())
+    pattern && read.into_iter().all(moderate)
 }
 
 /// The angular (z) and linear (x, y) state of the forward recursion at one body.
@@ -104,6 +127,10 @@ pub(super) fn planar_rnea_at(
     gravity: &Vector3<f64>,
     tau: &mut [f64],
 ) -> bool {
+    let g = [gravity.x, gravity.y];
+    if !qd.iter().chain(qdd).chain(&g).copied().all(moderate) {
+        return false;
+    }
     let mut s = Planar {
         w: 0.0,
         dw: 0.0,
@@ -420,6 +447,41 @@ mod tests {
             hits > 1000 && declined > 20 && spatial > 1000,
             "{hits} {declined} {spatial}"
         );
+    }
+
+    /// Where the general passes overflow (a prismatic joint at q = −1e308: their
+    /// products of a zero with an overflowed ∞ give NaN), the planar passes are not
+    /// taken, so M and τ stay the general passes' bits.
+    #[test]
+    fn overflowing_numbers_keep_the_general_passes() {
+        use super::super::{general_mass_matrix_at, mass_matrix_at};
+        use crate::model::build::{planar, PlanarLink};
+        use crate::model::JointKind;
+        use nalgebra::{DMatrix, Vector2};
+        let link = |angle: f64| PlanarLink {
+            kind: JointKind::Prismatic,
+            length: 0.0,
+            angle,
+            mass: 1.0,
+            com: Vector2::zeros(),
+            inertia: 0.0,
+        };
+        let h = std::f64::consts::FRAC_PI_2;
+        let model = planar(&[link(0.0), link(h), link(-h), link(h)], Vector2::zeros());
+        let q = [0.0, -1e308, 0.0, 0.0];
+        let mut ws = Workspace::new(&model);
+        ws.set_transforms(&model, &q);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let (mut fast, mut general) = (DMatrix::zeros(4, 4), DMatrix::zeros(4, 4));
+        mass_matrix_at(&model, &mut ws, &mut fast);
+        general_mass_matrix_at(&model, &mut ws, &mut general);
+        assert_eq!(bits(fast.as_slice()), bits(general.as_slice()));
+        assert!(general.iter().any(|x| !x.is_finite()), "the case overflows");
+        let qd = [1.0, 2.0, 3.0, 4.0];
+        let (mut t1, mut t2) = ([0.0; 4], [0.0; 4]);
+        rnea_at(&model, &mut ws, &qd, &qd, &model.gravity, &mut t1);
+        general_rnea_at(&model, &mut ws, &qd, &qd, &model.gravity, &mut t2);
+        assert_eq!(bits(&t1), bits(&t2));
     }
 
     /// Transforms adopted from a planar workspace keep the planar pass (and its bits).
