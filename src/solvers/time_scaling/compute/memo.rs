@@ -58,8 +58,8 @@ pub fn lookup(key: &str) -> Option<Option<f64>> {
     MEMO.with(|m| m.borrow().get(key).copied())
 }
 
-/// Forgets every run and every kept motion ([`super::motion::forget_motions`]) (at the
-/// start of a problem file).
+/// Forgets every run and every kept motion grid ([`super::motion::forget_motions`]) (at
+/// the start and the end of a problem file).
 pub fn forget_all() {
     MEMO.with(|m| m.borrow_mut().clear());
     super::motion::forget_motions();

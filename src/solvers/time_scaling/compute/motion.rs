@@ -1,6 +1,7 @@
 //! The motion of a fixed shape timed by T: the grid of normalized samples (q, q′, q″ and
 //! the torque parts), its refinement by golden-section search, where the bound binds
-//! (x_max = 1/T_min²), the torque peaks at a duration and the gravity check.
+//! (x_max = 1/T_min²), the torque peaks at a duration and the gravity check; and the
+//! grids kept for a file's later runs of the same motion input ([`forget_motions`]).
 
 use super::super::error::TimingError;
 use super::task::TaskKinematics;
@@ -360,9 +361,9 @@ fn take_kept(key: &str) -> Option<Vec<GridSample>> {
     })
 }
 
-/// Forgets every kept motion (at the start of a problem file, so that no file of a
-/// batch reuses the samples of an earlier one: a batch of copies costs what distinct
-/// files cost).
+/// Forgets every kept grid (at the start of a problem file, so that no file of a batch
+/// reuses the grids of an earlier one — a batch of copies costs what distinct files
+/// cost — and at its end, so that their memory is given back).
 pub fn forget_motions() {
     KEPT.with(|k| k.borrow_mut().clear());
 }
