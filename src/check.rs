@@ -27,6 +27,7 @@
 use crate::error::InputError;
 use crate::report::{format, Expression, Factor, Report, Value};
 use crate::symbolic::grammar as expr;
+use crate::symbolic::postfix::Postfix;
 use std::collections::{BTreeMap, BTreeSet};
 
 /// Default absolute tolerance for numbers.
@@ -840,17 +841,50 @@ impl Sampler {
     }
 }
 
-/// Five random points (every symbol in [0.6, 1.6)) at which expressions are compared.
-fn random_points(names: &BTreeSet<String>) -> Vec<BTreeMap<&str, f64>> {
+/// Five random points (every symbol in [0.6, 1.6)) at which expressions are compared,
+/// each the values of `names` in their (sorted) order.
+fn random_points(names: &BTreeSet<String>) -> Vec<Vec<f64>> {
     let mut rng = Sampler(0x9e37_79b9_7f4a_7c15);
     (0..5)
-        .map(|_| {
-            names
-                .iter()
-                .map(|n| (n.as_str(), rng.next(0.6, 10_000)))
-                .collect()
-        })
+        .map(|_| names.iter().map(|_| rng.next(0.6, 10_000)).collect())
         .collect()
+}
+
+/// Expressions evaluated at sample points of the symbols `names`: each compiled once
+/// against them ([`Postfix`]: the tree evaluator's bits without a lookup by name at
+/// every leaf), the tree evaluator asked only where the compiled form has no value,
+/// for its message.
+struct AtPoints<'a> {
+    names: Vec<&'a str>,
+    stack: Vec<f64>,
+}
+
+impl<'a> AtPoints<'a> {
+    fn new(names: &'a BTreeSet<String>) -> Self {
+        AtPoints {
+            names: names.iter().map(String::as_str).collect(),
+            stack: Vec::new(),
+        }
+    }
+
+    fn compile(&self, ast: &expr::Ast) -> Option<Postfix> {
+        Postfix::compile(ast, &self.names)
+    }
+
+    /// `ast` (compiled as `fast`) at the point `values`: [`expr::Ast::eval`]'s value or
+    /// error.
+    fn eval(
+        &mut self,
+        ast: &expr::Ast,
+        fast: &Option<Postfix>,
+        values: &[f64],
+    ) -> Result<f64, String> {
+        if let Some(v) = fast.as_ref().and_then(|p| p.eval(values, &mut self.stack)) {
+            return Ok(v);
+        }
+        let names = &self.names;
+        ast.eval(&|s| names.iter().position(|n| *n == s).map(|i| values[i]))
+    }
 }
 
 /// The expression texts of an expected list (strings or integers), or a note.
@@ -912,18 +946,20 @@ fn samples(
         .iter()
         .map(|k| (k.as_str(), rng.next(0.5, 100_000)))
         .collect();
+    let mut at = AtPoints::new(&names);
+    let fast: Vec<Option<Postfix>> = asts.iter().map(|a| at.compile(a)).collect();
     let mut a = nalgebra::DMatrix::<f64>::zeros(rows, asts.len());
     for r in 0..rows {
-        let values: BTreeMap<&str, f64> = names
+        let values: Vec<f64> = names
             .iter()
             .map(|n| {
                 let v = fixed.get(n.as_str()).copied();
-                (n.as_str(), v.unwrap_or_else(|| rng.next(0.5, 100_000)))
+                v.unwrap_or_else(|| rng.next(0.5, 100_000))
             })
             .collect();
-        for (c, ast) in asts.iter().enumerate() {
-            a[(r, c)] = ast
-                .eval(&|s| values.get(s).copied())
+        for (c, (ast, fast)) in asts.iter().zip(&fast).enumerate() {
+            a[(r, c)] = at
+                .eval(ast, fast, &values)
                 .map_err(|err| format!("cannot evaluate: {err}"))?;
         }
     }
@@ -1058,6 +1094,40 @@ fn products(y: &[Vec<String>], a: &[String]) -> Result<Vec<Vec<(expr::Ast, expr:
         .collect()
 }
 
+/// The compiled forms of each term's two factors, row by row.
+fn compiled_terms(
+    at: &AtPoints,
+    rows: &[Vec<(expr::Ast, expr::Ast)>],
+) -> Vec<Vec<(Option<Postfix>, Option<Postfix>)>> {
+    rows.iter()
+        .map(|row| {
+            row.iter()
+                .map(|(y, a)| (at.compile(y), at.compile(a)))
+                .collect()
+        })
+        .collect()
+}
+
+/// Σ y a over the terms of a row at the point `values`, and Σ |y a|.
+fn term_sum(
+    at: &mut AtPoints,
+    terms: &[(expr::Ast, expr::Ast)],
+    fast: &[(Option<Postfix>, Option<Postfix>)],
+    values: &[f64],
+) -> Result<(f64, f64), String> {
+    let mut value = |ast, fast, values| {
+        at.eval(ast, fast, values)
+            .map_err(|e| format!("cannot evaluate: {e}"))
+    };
+    terms
+        .iter()
+        .zip(fast)
+        .try_fold((0.0, 0.0), |(s, m), ((y, a), (fy, fa))| {
+            let t = value(y, fy, values)? * value(a, fa, values)?;
+            Ok((s + t, m + t.abs()))
+        })
+}
+
 /// Two lists of sums of products agree entry by entry at five random points.
 fn same_functions(
     left: &[Vec<(expr::Ast, expr::Ast)>],
@@ -1070,17 +1140,12 @@ fn same_functions(
         .flatten()
         .flat_map(|(y, a)| y.symbols().into_iter().chain(a.symbols()))
         .collect();
+    let mut at = AtPoints::new(&names);
+    let (fl, fr) = (compiled_terms(&at, left), compiled_terms(&at, right));
     for values in random_points(&names) {
-        let look = |s: &str| values.get(s).copied();
-        let sum = |terms: &[(expr::Ast, expr::Ast)]| -> Result<(f64, f64), String> {
-            terms.iter().try_fold((0.0, 0.0), |(s, m), (y, a)| {
-                let t = y.eval(&look).map_err(|e| format!("cannot evaluate: {e}"))?
-                    * a.eval(&look).map_err(|e| format!("cannot evaluate: {e}"))?;
-                Ok((s + t, m + t.abs()))
-            })
-        };
         for (i, (l, r)) in left.iter().zip(right).enumerate() {
-            let ((x, sx), (y, sy)) = (sum(l)?, sum(r)?);
+            let (x, sx) = term_sum(&mut at, &l[..], &fl[i], &values)?;
+            let (y, sy) = term_sum(&mut at, &r[..], &fr[i], &values)?;
             if !(x.is_finite() && y.is_finite()) {
                 return Err(format!(
                     "row {} of Y {basis} is not a finite number at a sample point",
@@ -1124,9 +1189,10 @@ fn expr_equal(expected: &toml::Value, computed_infix: &str, notes: &mut Vec<Stri
         }
     };
     let names: BTreeSet<String> = a.symbols().union(&b.symbols()).cloned().collect();
+    let mut at = AtPoints::new(&names);
+    let (fa, fb) = (at.compile(&a), at.compile(&b));
     for values in random_points(&names) {
-        let look = |s: &str| values.get(s).copied();
-        match (a.eval(&look), b.eval(&look)) {
+        match (at.eval(&a, &fa, &values), at.eval(&b, &fb, &values)) {
             (Ok(x), Ok(y)) if !x.is_finite() || !y.is_finite() => {
                 let which = if x.is_finite() {
                     computed_infix

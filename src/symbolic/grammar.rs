@@ -474,7 +474,7 @@ pub fn short(x: f64) -> String {
 
 /// `x^y` over the reals: integer exponents by repeated multiplication, a negative base
 /// only with an integer exponent, 0 only with a positive one.
-fn power(x: f64, y: f64) -> Result<f64, String> {
+pub(crate) fn power(x: f64, y: f64) -> Result<f64, String> {
     if x == 0.0 && y < 0.0 {
         return Err(format!("division by zero (0^{})", short(y)));
     }
@@ -494,7 +494,7 @@ fn power(x: f64, y: f64) -> Result<f64, String> {
 
 /// A function of the grammar at `x` (and `y`, the second argument of `atan2`), refused
 /// outside its real domain.
-fn call(f: &str, x: f64, y: Option<f64>) -> Result<f64, String> {
+pub(crate) fn call(f: &str, x: f64, y: Option<f64>) -> Result<f64, String> {
     let domain = |ok: bool, what: &str| {
         if ok {
             Ok(())

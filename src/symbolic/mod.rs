@@ -7,6 +7,7 @@
 //! - [`grammar`]: the one expression grammar of the problem files (`"m*l^2/12"`), its
 //!   parser into an [`grammar::Ast`] and its floating-point evaluation;
 //! - [`convert`]: from that grammar's [`grammar::Ast`] into the canonical ring;
+//! - [`postfix`]: a grammar expression compiled for evaluation at many points;
 //! - [`order`]: the display order of terms, shared by the printers and the quotients;
 //! - [`print`](mod@print): course text notation, LaTeX and re-parseable infix;
 //! - [`product`]: the product form of the harmonics (`c2 s23`), for printing;
@@ -33,6 +34,7 @@ pub mod interrupt;
 pub mod linalg;
 pub mod number;
 pub mod order;
+pub mod postfix;
 pub mod print;
 pub mod process;
 pub mod product;
