@@ -264,15 +264,19 @@ fn start(cli: &Cli, streams: &mut Streams) -> Result<u8, Stop> {
     run_all(&ctx, &mut emitter, streams)
 }
 
-/// The notations of expressions the run prints: a table's text, LaTeX's LaTeX; JSON,
-/// HTML (its MathML falls back on the infix and the text) and `--check` (it compares
-/// the infix) all three.
+/// The notations of expressions the run prints: a table's text, LaTeX's LaTeX; JSON and
+/// HTML (its MathML falls back on the infix and the text) all three; `--check` also the
+/// infix, which it compares, and the text, which its table shows in every format.
 fn printed_notations(cli: &Cli) -> report::NotationSet {
-    match cli.format {
-        _ if cli.check => report::NotationSet::ALL,
+    let set = match cli.format {
         Format::Table | Format::Markdown => report::NotationSet::TEXT,
         Format::Latex => report::NotationSet::LATEX,
         Format::Json | Format::Html => report::NotationSet::ALL,
+    };
+    report::NotationSet {
+        text: set.text || cli.check,
+        infix: set.infix || cli.check,
+        latex: set.latex,
     }
 }
 

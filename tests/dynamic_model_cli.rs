@@ -61,6 +61,19 @@ fn check_accepts_the_official_basis_by_span() {
         .stdout(predicate::str::contains("spans differ"));
 }
 
+/// `--check` builds the notations it needs whatever the format prints: the infix it
+/// compares and the course text its table shows (a LaTeX or Markdown check table too).
+#[test]
+fn check_tables_show_the_computed_text_in_every_format() {
+    for format in ["table", "markdown", "latex", "json", "html"] {
+        solve()
+            .args(["--check", "--format", format, "problems/feb2021_ex1.toml"])
+            .assert()
+            .success()
+            .stdout(predicate::str::contains("dc4 g0 m4 c124"));
+    }
+}
+
 #[test]
 fn latex_and_json_carry_the_same_expressions() {
     solve()

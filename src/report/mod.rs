@@ -145,9 +145,10 @@ impl Expression {
 static PRINTED: AtomicU8 = AtomicU8::new(0b111);
 
 /// Sets the notations the run prints (`--format table` the text, `latex` the LaTeX,
-/// JSON, HTML and `--check` all three), once before any solving. A report builder may
-/// then leave the other notations of its large expressions empty (the dynamic model's
-/// printer does); every notation is built unless set.
+/// JSON and HTML all three; `--check` adds the infix it compares and the text its
+/// table shows), once before any solving. A report builder may then leave the other
+/// notations of its large expressions empty (the dynamic model's printer does); every
+/// notation is built unless set.
 pub fn set_printed(set: NotationSet) {
     let bits = u8::from(set.text) | u8::from(set.infix) << 1 | u8::from(set.latex) << 2;
     PRINTED.store(bits, Ordering::Relaxed);
