@@ -346,3 +346,36 @@ fn long_expressions_are_echoed_shortened() {
     assert!(err.contains(&shortened), "{err}");
     assert!(!err.contains(&long), "{err}");
 }
+
+/// `π` in an expression is `pi`, as docs/problem-files.md says (it was read as an
+/// undeclared symbol named π): the file solves to the same report as with `pi`.
+#[test]
+fn pi_written_as_the_greek_letter_is_pi() {
+    let text = std::fs::read_to_string("problems/feb2023_ex1.toml").unwrap();
+    let greek = text.replace(
+        r#"q = ["pi/4", "-pi/2", "pi/2"]"#,
+        r#"q = ["π/4", "−π/2", "π/2"]"#,
+    );
+    assert_ne!(greek, text);
+    let p = scratch("greek_pi.toml", &greek);
+    let run = |path: &std::path::Path| {
+        let out = solve()
+            .args(["--format", "json"])
+            .arg(path)
+            .output()
+            .unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let mut doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        doc["file"] = serde_json::Value::Null;
+        doc
+    };
+    assert_eq!(
+        run(&p),
+        run(std::path::Path::new("problems/feb2023_ex1.toml"))
+    );
+}

@@ -134,6 +134,16 @@ impl fmt::Display for Tok {
     }
 }
 
+/// The characters `start..end` of `text` (whose characters are `chars`; offsets count
+/// characters) as a string: a copy of the slice where every character is one byte.
+fn piece(text: &str, chars: &[char], start: usize, end: usize) -> String {
+    if text.len() == chars.len() {
+        text[start..end].to_string()
+    } else {
+        chars[start..end].iter().collect()
+    }
+}
+
 fn lex(text: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
     let bytes: Vec<char> = text.chars().collect();
     let mut out = Vec::new();
@@ -143,15 +153,19 @@ fn lex(text: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
         if c.is_whitespace() {
             i += 1;
         } else if c.is_ascii_digit() || c == '.' {
-            let (tok, end) = lex_number(&bytes, i)?;
+            let (tok, end) = lex_number(text, &bytes, i)?;
             out.push((tok, i));
             i = end;
+        } else if c == 'π' {
+            // Before the names: π is alphabetic, and the grammar reads it as `pi`.
+            out.push((Tok::Name("pi".into()), i));
+            i += 1;
         } else if c.is_alphabetic() || c == '_' {
             let start = i;
             while i < bytes.len() && (bytes[i].is_alphanumeric() || bytes[i] == '_') {
                 i += 1;
             }
-            out.push((Tok::Name(bytes[start..i].iter().collect()), start));
+            out.push((Tok::Name(piece(text, &bytes, start, i)), start));
         } else if "+-*/^(),".contains(c) {
             out.push((Tok::Op(c), i));
             i += 1;
@@ -160,9 +174,6 @@ fn lex(text: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
             i += 1;
         } else if c == '−' {
             out.push((Tok::Op('-'), i));
-            i += 1;
-        } else if c == 'π' {
-            out.push((Tok::Name("pi".into()), i));
             i += 1;
         } else {
             return Err(ParseError {
@@ -176,7 +187,7 @@ fn lex(text: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
 
 /// The number literal starting at `start` (digits and points, an optional exponent) and
 /// the index after it; a literal beyond ±1.8e308 is refused.
-fn lex_number(bytes: &[char], start: usize) -> Result<(Tok, usize), ParseError> {
+fn lex_number(text: &str, bytes: &[char], start: usize) -> Result<(Tok, usize), ParseError> {
     let mut i = start;
     while i < bytes.len() && (bytes[i].is_ascii_digit() || bytes[i] == '.') {
         i += 1;
@@ -193,7 +204,7 @@ fn lex_number(bytes: &[char], start: usize) -> Result<(Tok, usize), ParseError> 
             }
         }
     }
-    let s: String = bytes[start..i].iter().collect();
+    let s = piece(text, bytes, start, i);
     let v: f64 = s.parse().map_err(|_| ParseError {
         message: format!("`{}` is not a number", echo(&s)),
         offset: start,
@@ -571,6 +582,19 @@ mod tests {
         assert!((ev("sqrt(2)/2") - 0.5f64.sqrt()).abs() < 1e-15);
         assert_eq!(ev("1e-3 * 1000"), 1.0);
         assert_eq!(ev("atan2(1, 1) * 4 / pi"), 1.0);
+    }
+
+    /// Names and numbers read the same from a text with characters of more than one
+    /// byte (π, ·, −) as from its ASCII spelling, and offsets still count characters.
+    #[test]
+    fn names_and_numbers_after_wide_characters() {
+        assert_eq!(
+            parse("π·l_1 − 2.5e-1*m2").unwrap(),
+            parse("pi*l_1 - 2.5e-1*m2").unwrap()
+        );
+        let err = parse("π·l_1 + 1e999").unwrap_err();
+        assert_eq!(err.offset, 8);
+        assert!(err.message.contains("`1e999`"), "{}", err.message);
     }
 
     #[test]
