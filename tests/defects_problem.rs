@@ -362,15 +362,9 @@ fn pi_written_as_the_greek_letter_is_pi() {
         let out = solve()
             .args(["--format", "json"])
             .arg(path)
-            .output()
-            .unwrap();
-        assert_eq!(
-            out.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let mut doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            .assert()
+            .success();
+        let mut doc: serde_json::Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
         doc["file"] = serde_json::Value::Null;
         doc
     };
