@@ -132,11 +132,14 @@ impl Expression {
     pub fn of_ratfun(r: &crate::symbolic::RatFun) -> Self {
         match r.as_expr() {
             Some(e) => Expression::of_expr(e),
-            None => Expression {
-                text: r.to_text(),
-                infix: r.to_infix(),
-                latex: r.to_latex(),
-            },
+            None => {
+                let n = r.notations();
+                Expression {
+                    text: n.text,
+                    infix: n.infix,
+                    latex: n.latex,
+                }
+            }
         }
     }
 }

@@ -195,25 +195,102 @@ fn notations_by(
 }
 
 impl RatFun {
-    /// Text notation: `num` or `(num)/(den)`.
+    /// Text notation: `num` or `(num)/(den)` ([`RatFun::notations`]).
     pub fn to_text(&self) -> String {
-        self.print(to_text, |n, d| format!("({n})/({d})"))
+        self.notations().text
     }
-    /// LaTeX: `\frac{num}{den}`.
+    /// LaTeX: `\\frac{num}{den}` ([`RatFun::notations`]).
     pub fn to_latex(&self) -> String {
-        self.print(to_latex, |n, d| format!("\\frac{{{n}}}{{{d}}}"))
+        self.notations().latex
     }
-    /// Infix: `(num)/(den)`, re-parseable with [`super::convert::to_ratfun`].
+    /// Infix: `(num)/(den)` ([`RatFun::notations`]), re-parseable with
+    /// [`super::convert::to_ratfun`].
     pub fn to_infix(&self) -> String {
-        self.print(to_infix, |n, d| format!("({n})/({d})"))
+        self.notations().infix
     }
 
-    fn print(&self, f: fn(&Expr) -> String, frac: fn(String, String) -> String) -> String {
-        match self.as_expr() {
-            Some(e) => f(e),
-            None => frac(f(&self.num), f(&self.den)),
+    /// The three notations in the process's [`trig_form`]: a polynomial as
+    /// [`to_notations`] prints it; a fraction with both parts in one form (under
+    /// [`TrigForm::Auto`] the product form where the two parts have fewer terms in it
+    /// together), and in the product form both parts divided by the rational content of
+    /// the denominator ([`content`]: `c2² (…)/(l2² c1² c2⁴)`, not `(16 c2² (…)/3)/(16
+    /// l2² c1² c2⁴/3)`).
+    pub fn notations(&self) -> Notations {
+        self.notations_in(trig_form())
+    }
+
+    /// [`RatFun::notations`] in the trig form `form`.
+    pub fn notations_in(&self, form: TrigForm) -> Notations {
+        let opts = TextOptions::default();
+        if let Some(e) = self.as_expr() {
+            return to_notations_in(e, &opts, form);
+        }
+        let (n, d) = match self.product_parts(form) {
+            Some((pn, pd, k)) => (
+                part_notations(&self.num, &pn, &k, &opts),
+                part_notations(&self.den, &pd, &k, &opts),
+            ),
+            None => (
+                to_notations_in(&self.num, &opts, TrigForm::Harmonic),
+                to_notations_in(&self.den, &opts, TrigForm::Harmonic),
+            ),
+        };
+        Notations {
+            text: format!("({})/({})", n.text, d.text),
+            infix: format!("({})/({})", n.infix, d.infix),
+            latex: format!("\\frac{{{}}}{{{}}}", n.latex, d.latex),
+            terms: n.terms + d.terms,
         }
     }
+
+    /// The product forms to print the parts in, both divided by the denominator's
+    /// [`content`] (and the factor 1/content they are multiplied by); `None` for the
+    /// harmonic form.
+    fn product_parts(&self, form: TrigForm) -> Option<(ProductForm, ProductForm, BigRational)> {
+        let (num, den) = (&self.num, &self.den);
+        if form == TrigForm::Harmonic || num.is_polynomial() && den.is_polynomial() {
+            return None;
+        }
+        let (pn, pd) = (ProductForm::of(num), ProductForm::of(den));
+        if form == TrigForm::Auto && pn.len() + pd.len() >= num.len() + den.len() {
+            return None;
+        }
+        Some(match content(&pd).map(|k| k.recip()) {
+            Some(k) => (pn.scaled(&k), pd.scaled(&k), k),
+            None => (pn, pd, BigRational::one()),
+        })
+    }
+}
+
+/// One part `e` of a fraction, times `k`, printed from its product form `p` (already
+/// times k); a polynomial part as the harmonic printer prints it, as
+/// [`to_notations_in`] does.
+fn part_notations(e: &Expr, p: &ProductForm, k: &BigRational, opts: &TextOptions) -> Notations {
+    if e.is_polynomial() {
+        let scaled = e.scale_rational(k);
+        return View::new(&scaled, true).notations(opts, NotationSet::ALL);
+    }
+    View::of_product(p, true).notations(opts, NotationSet::ALL)
+}
+
+/// The rational content of a product form's coefficients, the factor both parts of a
+/// fraction are divided by: the coefficient itself for one term, else the positive
+/// gcd of the numerators over the lcm of the denominators; `None` when it is 1 or a
+/// coefficient is not rational.
+fn content(p: &ProductForm) -> Option<BigRational> {
+    let mut coefs = Vec::with_capacity(p.len());
+    for (_, _, c) in p.terms() {
+        coefs.push(c.as_rational()?.clone());
+    }
+    let k = match coefs.as_slice() {
+        [one] => one.clone(),
+        _ => {
+            let num = coefs.iter().fold(BigInt::zero(), |g, c| g.gcd(c.numer()));
+            let den = coefs.iter().fold(BigInt::one(), |l, c| l.lcm(c.denom()));
+            BigRational::new(num, den)
+        }
+    };
+    (!k.is_one() && !k.is_zero()).then_some(k)
 }
 
 impl std::fmt::Display for Expr {
@@ -1235,5 +1312,36 @@ mod tests {
         assert_eq!(r.to_text(), "(dc3 m3)/(m3 + m4)");
         assert_eq!(r.to_latex(), "\\frac{d_{c3} m_{3}}{m_{3} + m_{4}}");
         assert_eq!(r.to_infix(), "(dc3*m3)/(m3 + m4)");
+    }
+
+    /// A fraction prints both parts in one trig form, the product form where the two
+    /// parts are shorter in it, divided by the denominator's rational content; its
+    /// infix reads back as the same function.
+    #[test]
+    fn a_fraction_prints_in_one_form_without_a_common_constant() {
+        // (v cos²q1)/q2: 2 + 1 harmonic terms, 1 + 1 in the product form.
+        let r = RatFun::new(ex("v/2 + v*cos(2*q1)/2"), ex("q2")).unwrap();
+        assert_eq!(r.to_text(), "(v c1^2)/(q2)");
+        // 2 q2 c1 / (2 − 2 c1² + 2 q2² c1²): the content 2 divides out.
+        let r = RatFun::new(
+            ex("2*q2*cos(q1)"),
+            ex("1 + q2^2 - cos(2*q1) + q2^2*cos(2*q1)"),
+        )
+        .unwrap();
+        assert_eq!(r.to_text(), "(q2 c1)/(1 - c1^2 + q2^2 c1^2)");
+        let back = crate::symbolic::convert::to_ratfun(
+            &crate::symbolic::grammar::parse(&r.to_infix()).unwrap(),
+            &crate::symbolic::convert::Symbols::default(),
+        )
+        .unwrap();
+        assert!(back.equals(&r), "{} reads back as {}", r.to_infix(), back);
+        // A one-term denominator gets coefficient 1.
+        let r = RatFun::new(ex("cos(q2)^2"), ex("16/3*l*cos(q1)^2*cos(q2)^4")).unwrap();
+        assert_eq!(r.to_text(), "(3 c2^2/16)/(l c1^2 c2^4)");
+        // In the harmonic form (--trig harmonic) nothing is rescaled.
+        let r = RatFun::new(ex("v/2 + v*cos(2*q1)/2"), ex("q2")).unwrap();
+        let h = r.notations_in(TrigForm::Harmonic).text;
+        assert_eq!(h, "(v/2 + v cos(2 q1)/2)/(q2)");
+        assert_eq!(r.notations_in(TrigForm::Product).text, "(v c1^2)/(q2)");
     }
 }

@@ -119,6 +119,19 @@ impl ProductForm {
         self.terms.iter().map(|((m, t), c)| (m, t, c))
     }
 
+    /// The product form of `k e` from that of `e`: the same angles, each coefficient
+    /// times k (the basis depends on the frequencies only).
+    pub fn scaled(&self, k: &BigRational) -> ProductForm {
+        ProductForm {
+            angles: self.angles.clone(),
+            terms: self
+                .terms
+                .iter()
+                .map(|(key, c)| (key.clone(), c.scale(k)))
+                .collect(),
+        }
+    }
+
     /// Number of terms.
     pub fn len(&self) -> usize {
         self.terms.len()

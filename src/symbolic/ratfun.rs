@@ -206,6 +206,14 @@ fn normalise(num: Expr, den: Expr) -> RatFun {
         let inv = c.inv().expect("non-zero denominator");
         return RatFun::from(num.scale(&inv));
     }
+    // Equal parts (a quotient that `exact_div` does not take: a denominator with
+    // harmonics): x/x = 1, −x/x = −1.
+    if num == den {
+        return RatFun::from(Expr::one());
+    }
+    if num == -&den {
+        return RatFun::from(Expr::constant(Number::int(-1)));
+    }
     // Common monomial factor.
     let g = num.monomial_content().gcd(&den.monomial_content());
     let (mut num, mut den) = if g.is_one() {
@@ -272,8 +280,11 @@ fn lex_cmp(a: &Monomial, b: &Monomial) -> Ordering {
 /// `num / den` when it is exact and `den` has no harmonics: num = Σ_h p_h · h and
 /// den · q = num ⇔ each p_h is divisible, so divide per harmonic.
 pub fn exact_div(num: &Expr, den: &Expr) -> Option<Expr> {
-    if !den.is_polynomial() || den.is_zero() {
+    if den.is_zero() {
         return None;
+    }
+    if !den.is_polynomial() {
+        return polynomial_quotient(num, den);
     }
     if is_one(den) {
         // num / 1: the division below would rebuild num term by term.
@@ -300,6 +311,49 @@ fn divide_per_harmonic(num: &Expr, den: &Expr) -> Option<Expr> {
         out += &(&q * &hx);
     }
     Some(out)
+}
+
+/// `num / den` for a `den` with harmonics, when the quotient is a polynomial k (no
+/// harmonics): with num = Σ_h p_h h and den = Σ_h d_h h, num = k den ⇔ p_h = k d_h for
+/// every harmonic h, so k = p_h / d_h for the harmonic h of den's first term, and
+/// k den = num is checked. Lex is a monomial order, so the first and last monomials
+/// of p_h are multiples of those of d_h where k exists: that test, which reads the
+/// terms without copying them, rejects most pairs. A quotient with harmonics of its
+/// own is not found (`None`).
+fn polynomial_quotient(num: &Expr, den: &Expr) -> Option<Expr> {
+    let ((_, h), _) = den.terms().next()?;
+    let ((nh, nl), (dh, dl)) = (lex_ends(num, h)?, lex_ends(den, h)?);
+    nh.div(dh)?;
+    nl.div(dl)?;
+    let part = |e: &Expr| {
+        let mut p = Expr::zero();
+        for ((m, _), c) in e.terms().filter(|((_, g), _)| g == h) {
+            p.add_term((m.clone(), Harmonic::One), c.clone());
+        }
+        p
+    };
+    let k = poly_div(&part(num), &part(den))?;
+    (&k * den == *num).then_some(k)
+}
+
+/// The lexicographically first and last monomials of the terms of `e` with harmonic
+/// `h` (`None` when there are none).
+fn lex_ends<'e>(e: &'e Expr, h: &Harmonic) -> Option<(&'e Monomial, &'e Monomial)> {
+    let mut ms = e.terms().filter(|((_, g), _)| g == h).map(|((m, _), _)| m);
+    let first = ms.next()?;
+    Some(ms.fold((first, first), |(hi, lo), m| {
+        let hi = if lex_cmp(m, hi) == Ordering::Greater {
+            m
+        } else {
+            hi
+        };
+        let lo = if lex_cmp(m, lo) == Ordering::Less {
+            m
+        } else {
+            lo
+        };
+        (hi, lo)
+    }))
 }
 
 /// Whether the lexicographically first and last monomials of every harmonic's part of
@@ -357,6 +411,39 @@ mod tests {
 
     fn ex(s: &str) -> Expr {
         parse_expr(s, &Symbols::default()).unwrap()
+    }
+
+    #[test]
+    fn equal_parts_cancel_whatever_their_harmonics() {
+        let x = ex("a + b*cos(2*q1) - q2*cos(2*q1)");
+        assert_eq!(
+            RatFun::new(x.clone(), x.clone()).unwrap(),
+            RatFun::from(Expr::one())
+        );
+        let minus = RatFun::new(-&x, x.clone()).unwrap();
+        assert_eq!(minus.as_expr(), Some(&Expr::constant(Number::int(-1))));
+        // A quotient that is not ±1 keeps both parts (no polynomial gcd).
+        let other = RatFun::new(ex("a"), x.clone()).unwrap();
+        assert!(other.as_expr().is_none());
+    }
+
+    /// `(w1 d)/d = w1` for a denominator with harmonics (`vdot_closed` of 5 Feb 2013,
+    /// Ex. 1: the closed loop's v̇ = w1): a polynomial quotient is found per harmonic
+    /// and checked; a product with a harmonic factor is left as it is.
+    #[test]
+    fn a_polynomial_quotient_of_a_denominator_with_harmonics_cancels() {
+        let d = ex("m2*q2^2 + (I1 + I2 + d^2*m2)*cos(q1)^2 - 2*d*m2*q2*cos(q1)^2");
+        let k = ex("w1 + 3*q2 - w1^2/2");
+        let r = RatFun::new(&k * &d, d.clone()).unwrap();
+        assert_eq!(r.as_expr(), Some(&k));
+        let r = RatFun::new(d.clone(), &k * &d).unwrap();
+        assert_eq!(r, RatFun::new(Expr::one(), k.clone()).unwrap());
+        // (k d + 1)/d and (cos q2 · d)/d have no polynomial quotient.
+        let r = RatFun::new(&(&k * &d) + &Expr::one(), d.clone()).unwrap();
+        assert!(r.as_expr().is_none());
+        let r = RatFun::new(&ex("cos(q2)") * &d, d.clone()).unwrap();
+        assert!(r.as_expr().is_none());
+        assert!(exact_div(&(&k * &d), &Expr::zero()).is_none());
     }
 
     #[test]

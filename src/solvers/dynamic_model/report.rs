@@ -430,11 +430,7 @@ fn unmirrored(m: &[Vec<Expr>], i: usize) -> impl Iterator<Item = &Expr> {
 }
 
 fn ratfun_expression(r: &RatFun) -> Expression {
-    Expression {
-        text: r.to_text(),
-        infix: r.to_infix(),
-        latex: r.to_latex(),
-    }
+    Expression::of_ratfun(r)
 }
 
 fn expr_vector(v: &[Expr], pr: &mut Printer) -> Value {

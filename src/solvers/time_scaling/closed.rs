@@ -345,22 +345,18 @@ pub(super) fn point_text(problem: &Problem, env: &Env) -> String {
 fn push_items(s: &mut Section, ratios: &[Ratio]) {
     let roots: Vec<Expression> = ratios
         .iter()
-        .map(|r| Expression {
-            text: format!("√({})", r.r.to_text()),
-            infix: format!("sqrt({})", r.r.to_infix()),
-            latex: format!("\\sqrt{{{}}}", r.r.to_latex()),
+        .map(|r| {
+            let n = r.r.notations();
+            Expression {
+                text: format!("√({})", n.text),
+                infix: format!("sqrt({})", n.infix),
+                latex: format!("\\sqrt{{{}}}", n.latex),
+            }
         })
         .collect();
     let joints: Vec<String> = ratios.iter().map(|r| (r.joint + 1).to_string()).collect();
     let t_min = maximum(&roots);
-    let squares = ratios
-        .iter()
-        .map(|r| Expression {
-            text: r.r.to_text(),
-            infix: r.r.to_infix(),
-            latex: r.r.to_latex(),
-        })
-        .collect();
+    let squares = ratios.iter().map(|r| Expression::of_ratfun(&r.r)).collect();
     s.push(
         "T_joint_squared",
         &format!("T_i² at t = 0, joints {}", joints.join(", ")),
@@ -390,11 +386,7 @@ fn scaling_factor(problem: &Problem, ratios: &[Ratio]) -> anyhow::Result<Option<
     let mut out = Vec::new();
     for r in ratios {
         let k2 = r.r.div(&d2)?;
-        out.push(Expression {
-            text: k2.to_text(),
-            infix: k2.to_infix(),
-            latex: k2.to_latex(),
-        });
+        out.push(Expression::of_ratfun(&k2));
     }
     Ok(Some(out))
 }
