@@ -101,8 +101,10 @@ impl std::fmt::Display for ResidualSimError {
     }
 }
 
-/// The step budget of one simulation.
-pub const MAX_STEPS: usize = 200_000;
+/// The step budget of one simulation: the closed-loop simulator's
+/// ([`crate::algorithms::closed_loop::MAX_STEPS`]); the shipped files need at most 93,
+/// and 200 000 let a 10⁹ N contact force spin a 2R arm for 10 s of CPU (the fuzz).
+pub const MAX_STEPS: usize = 50_000;
 /// The most samples kept for plots and CSV (besides the instants of interest).
 const MAX_SAMPLES: usize = 500;
 
