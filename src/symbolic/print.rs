@@ -1314,6 +1314,16 @@ mod tests {
         assert_eq!(r.to_infix(), "(dc3*m3)/(m3 + m4)");
     }
 
+    /// The infix of `r` parses back to the same rational function.
+    fn reads_back(r: &RatFun) {
+        let back = crate::symbolic::convert::to_ratfun(
+            &crate::symbolic::grammar::parse(&r.to_infix()).unwrap(),
+            &crate::symbolic::convert::Symbols::default(),
+        )
+        .unwrap();
+        assert!(back.equals(r), "{} reads back as {}", r.to_infix(), back);
+    }
+
     /// A fraction prints both parts in one trig form, the product form where the two
     /// parts are shorter in it, divided by the denominator's rational content; its
     /// infix reads back as the same function.
@@ -1329,15 +1339,15 @@ mod tests {
         )
         .unwrap();
         assert_eq!(r.to_text(), "(q2 c1)/(1 - c1^2 + q2^2 c1^2)");
-        let back = crate::symbolic::convert::to_ratfun(
-            &crate::symbolic::grammar::parse(&r.to_infix()).unwrap(),
-            &crate::symbolic::convert::Symbols::default(),
-        )
-        .unwrap();
-        assert!(back.equals(&r), "{} reads back as {}", r.to_infix(), back);
+        reads_back(&r);
         // A one-term denominator gets coefficient 1.
         let r = RatFun::new(ex("cos(q2)^2"), ex("16/3*l*cos(q1)^2*cos(q2)^4")).unwrap();
         assert_eq!(r.to_text(), "(3 c2^2/16)/(l c1^2 c2^4)");
+        reads_back(&r);
+        // A polynomial numerator over a product-form denominator is rescaled with it.
+        let r = RatFun::new(ex("6*x + 3"), ex("3*cos(q1)^2*sin(q2)")).unwrap();
+        assert_eq!(r.to_text(), "(1 + 2 x)/(c1^2 s2)");
+        reads_back(&r);
         // In the harmonic form (--trig harmonic) nothing is rescaled.
         let r = RatFun::new(ex("v/2 + v*cos(2*q1)/2"), ex("q2")).unwrap();
         let h = r.notations_in(TrigForm::Harmonic).text;

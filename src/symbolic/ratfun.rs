@@ -3,10 +3,12 @@
 //!
 //! Owns [`RatFun`] and its cheap normalisation: common monomial factors cancel, the
 //! denominator's leading term (in display order) gets coefficient 1, and when one side
-//! divides the other exactly (multivariate division of polynomials, per harmonic of the
-//! numerator) the quotient replaces it; sums over a denominator that divides the other
-//! use it as the common denominator. No general polynomial gcd: `(x² − 1)/(x − 1)`
-//! becomes `x + 1`, but `(x y − x)/(y² − 1)` keeps its common factor `y − 1`.
+//! divides the other exactly the quotient replaces it (multivariate division of
+//! polynomials, per harmonic of the numerator, by a harmonic-free side; by a side with
+//! harmonics, a quotient without harmonics: `(k d)/d = k`, `x/x = 1`); sums over a
+//! denominator that divides the other use it as the common denominator. No general
+//! polynomial gcd: `(x² − 1)/(x − 1)` becomes `x + 1`, but `(x y − x)/(y² − 1)` keeps
+//! its common factor `y − 1`.
 
 use std::cmp::Ordering;
 use std::collections::BTreeMap;
@@ -206,14 +208,6 @@ fn normalise(num: Expr, den: Expr) -> RatFun {
         let inv = c.inv().expect("non-zero denominator");
         return RatFun::from(num.scale(&inv));
     }
-    // Equal parts (a quotient that `exact_div` does not take: a denominator with
-    // harmonics): x/x = 1, −x/x = −1.
-    if num == den {
-        return RatFun::from(Expr::one());
-    }
-    if num == -&den {
-        return RatFun::from(Expr::constant(Number::int(-1)));
-    }
     // Common monomial factor.
     let g = num.monomial_content().gcd(&den.monomial_content());
     let (mut num, mut den) = if g.is_one() {
@@ -277,8 +271,9 @@ fn lex_cmp(a: &Monomial, b: &Monomial) -> Ordering {
     }
 }
 
-/// `num / den` when it is exact and `den` has no harmonics: num = Σ_h p_h · h and
-/// den · q = num ⇔ each p_h is divisible, so divide per harmonic.
+/// `num / den` when it is exact: for a `den` without harmonics, num = Σ_h p_h · h and
+/// den · q = num ⇔ each p_h is divisible, so divide per harmonic; for a `den` with
+/// harmonics, only a quotient without harmonics ([`polynomial_quotient`]).
 pub fn exact_div(num: &Expr, den: &Expr) -> Option<Expr> {
     if den.is_zero() {
         return None;

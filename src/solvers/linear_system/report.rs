@@ -41,10 +41,11 @@ pub fn ratfun_value(r: &RatFun) -> Expression {
         d if !d.starts_with('(') && d.contains([' ', '/']) => format!("({d})"),
         d => d,
     };
+    let n = r.notations();
     Expression {
         text: format!("{}/{den}", wrap(&r.num)),
-        infix: r.to_infix(),
-        latex: r.to_latex(),
+        infix: n.infix,
+        latex: n.latex,
     }
 }
 
