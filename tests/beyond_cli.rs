@@ -269,15 +269,7 @@ fn calibration_recovers_the_lengths_exactly_and_within_the_covariance() {
 }
 
 fn fails(name: &str, text: &str) -> String {
-    let f = common::scratch_file("beyond", name, text);
-    let out = solve().arg(&f).output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr).to_string();
-    assert_eq!(out.status.code(), Some(2), "{name}: {err}");
-    assert!(
-        !err.contains("NaN") && !err.contains("inf ") && !err.contains("panick"),
-        "{name}: {err}"
-    );
-    err
+    common::fails_with_2("beyond", name, text)
 }
 
 #[test]

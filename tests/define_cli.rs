@@ -188,15 +188,7 @@ fn fails(name: &str, define: &str) -> String {
 
 /// Runs the problem `text`; requires exit 2 and returns stderr.
 fn fails_text(name: &str, text: &str) -> String {
-    let f = common::scratch_file("define", &format!("{name}.toml"), text);
-    let out = solve().arg(&f).output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr).to_string();
-    assert_eq!(out.status.code(), Some(2), "{name}: {err}");
-    assert!(
-        !err.contains("NaN") && !err.contains("inf ") && !err.contains("panick"),
-        "{name}: {err}"
-    );
-    err
+    common::fails_with_2("define", &format!("{name}.toml"), text)
 }
 
 #[test]

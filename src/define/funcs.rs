@@ -56,6 +56,8 @@ pub enum Func {
     Grasp,
     InternalForces,
     LoadShare,
+    Lp,
+    Feasible,
 }
 
 /// Names, functions and accepted numbers of arguments (min, max).
@@ -108,6 +110,8 @@ pub const FUNCTIONS: &[(&str, Func, usize, usize)] = &[
     ("grasp", Func::Grasp, 1, 2),
     ("internal_forces", Func::InternalForces, 1, 1),
     ("load_share", Func::LoadShare, 2, 3),
+    ("lp", Func::Lp, 3, 3),
+    ("feasible", Func::Feasible, 2, 2),
 ];
 
 /// The function called `name`.
@@ -150,7 +154,7 @@ impl Func {
     pub fn numeric_only(self) -> bool {
         use Func::*;
         matches!(self, Pinv | Dls | Rank | Norm | Eig | Svd | SupNorm | Cond)
-            || matches!(self, NSolve | At)
+            || matches!(self, NSolve | At | Lp | Feasible)
     }
 }
 
@@ -310,22 +314,7 @@ pub fn call(
         Det | Trace => square(f, a, pos).map(|_| Dims::scalar()),
         LeadingMinors => square(f, a, pos).map(|n| d(n, Some(1))),
         Eig => square(f, a, pos).map(|n| d(n, None)),
-        Pinv => {
-            if let Some(w) = args.get(1) {
-                let n = square(f, *w, pos)?;
-                if differ(n, a.cols) {
-                    return Err(Fail::shapes(
-                        pos,
-                        format!(
-                            "pinv(A, W): W must be {c}×{c} for a {a} matrix A, not {w}",
-                            c = a.cols.unwrap_or(0)
-                        ),
-                        &[a, *w],
-                    ));
-                }
-            }
-            Ok(d(a.cols, a.rows))
-        }
+        Pinv => pinv(a, args.get(1), pos),
         Dls => scalar_arg(f, "the damping λ", args[1], pos).map(|_| d(a.cols, a.rows)),
         Rank | Norm | SupNorm | Cond => Ok(Dims::scalar()),
         Svd => Ok(d(a.rows.zip(a.cols).map(|(r, c)| r.min(c)), Some(1))),
@@ -335,10 +324,32 @@ pub fn call(
         Zeros | Ones => Ok(d(ints[0], ints.get(1).copied().flatten().or(ints[0]))),
         Diag => diag(a, pos),
         Solve => solve(a, args[1], pos),
+        Lp | Feasible => linear_program(f, args, pos),
         Skew | Grad | Hessian | Jacobian | Subs => calculus(f, args, wrt, pos),
         InverseDynamics | ForwardDynamics => Ok(a),
         _ => Ok(a),
     }
+}
+
+/// The shape of `pinv(A)` or `pinv(A, W)` (W square, one row per column of A).
+fn pinv(a: Dims, w: Option<&Dims>, pos: usize) -> Result<Dims, Fail> {
+    if let Some(w) = w {
+        let n = square(Func::Pinv, *w, pos)?;
+        if differ(n, a.cols) {
+            return Err(Fail::shapes(
+                pos,
+                format!(
+                    "pinv(A, W): W must be {c}×{c} for a {a} matrix A, not {w}",
+                    c = a.cols.unwrap_or(0)
+                ),
+                &[a, *w],
+            ));
+        }
+    }
+    Ok(Dims {
+        rows: a.cols,
+        cols: a.rows,
+    })
 }
 
 /// The shapes of skew, grad, hessian, jacobian and subs.
@@ -443,6 +454,43 @@ fn solve(a: Dims, b: Dims, pos: usize) -> Result<Dims, Fail> {
     Ok(Dims {
         rows: n,
         cols: b.cols,
+    })
+}
+
+/// The shapes of `lp(c, A, b)` (c a k-vector, A m×k, b m×1; the maximiser k×1) and
+/// `feasible(A, b)` (1×1).
+fn linear_program(f: Func, args: &[Dims], pos: usize) -> Result<Dims, Fail> {
+    let (c, rest) = match f {
+        Func::Lp => (Some(args[0]), &args[1..]),
+        _ => (None, args),
+    };
+    let (a, b) = (rest[0], rest[1]);
+    let name = if f == Func::Lp {
+        "lp(c, A, b)"
+    } else {
+        "feasible(A, b)"
+    };
+    if differ(b.cols, Some(1)) || differ(a.rows, b.rows) {
+        return Err(Fail::shapes(
+            pos,
+            format!("{name}: b must be a column with one entry per row of A, not {b} for a {a} matrix A"),
+            &[a, b],
+        ));
+    }
+    let Some(c) = c else {
+        return Ok(Dims::scalar());
+    };
+    let k = if c.rows == Some(1) { c.cols } else { c.rows };
+    if (c.known().is_some() && !c.is_vector()) || differ(k, a.cols) {
+        return Err(Fail::shapes(
+            pos,
+            format!("{name}: c must be a vector with one entry per column of A, not {c} for a {a} matrix A"),
+            &[c, a],
+        ));
+    }
+    Ok(Dims {
+        rows: a.cols.or(k),
+        cols: Some(1),
     })
 }
 

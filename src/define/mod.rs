@@ -27,6 +27,7 @@ pub mod exact;
 pub(crate) mod funcs;
 pub(crate) mod grasp;
 pub(crate) mod jet;
+pub(crate) mod linprog;
 pub(crate) mod neval;
 pub(crate) mod nlinalg;
 pub(crate) mod nsolve;

@@ -450,6 +450,8 @@ impl NCtx<'_> {
             Func::Diag => nlinalg::diag(a),
             Func::Skew => nlinalg::skew(a),
             Func::Cond => super::beyond::cond(a, pos)?,
+            Func::Lp => super::linprog::lp(&vals, pos, &self.methods)?,
+            Func::Feasible => super::linprog::feasible(&vals, pos)?,
             _ => unreachable!("handled by the resolver or above: {f:?}"),
         })
     }

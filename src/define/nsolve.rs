@@ -355,18 +355,18 @@ struct Problem<'c> {
 }
 
 fn fmt_point(x: &DVector<f64>) -> String {
-    let v: Vec<String> = x
-        .iter()
-        .map(|y| {
-            let s = format!("{y:.6}");
-            if s == "-0.000000" {
-                "0.000000".to_string()
-            } else {
-                s
-            }
-        })
-        .collect();
+    let v: Vec<String> = x.iter().map(|&y| fmt_number(y)).collect();
     format!("({})", v.join(", "))
+}
+
+/// A number of a note: six decimals, no negative zero.
+pub(super) fn fmt_number(y: f64) -> String {
+    let s = format!("{y:.6}");
+    if s == "-0.000000" {
+        "0.000000".to_string()
+    } else {
+        s
+    }
 }
 
 impl Problem<'_> {

@@ -12,6 +12,7 @@
 //! - [`newton`]: Newton's method for square systems;
 //! - [`boxqp`]: the weighted minimum-norm split of a load under box bounds;
 //! - [`interval`]: the interval of x allowed by lower ≤ a x + c ≤ upper;
+//! - [`lp`]: small dense linear programs (two-phase simplex, Bland's rule);
 //! - [`fxhash`]: a small hasher for maps keyed by a few integers.
 
 pub mod blocks;
@@ -19,6 +20,7 @@ pub mod boxqp;
 pub mod fxhash;
 pub mod interval;
 pub mod jet;
+pub mod lp;
 pub mod newton;
 pub mod ode;
 pub mod optimize;

@@ -47,3 +47,21 @@ pub fn json_item<'a>(v: &'a serde_json::Value, path: &str) -> &'a serde_json::Va
         .find(|i| i["path"] == path)
         .unwrap_or_else(|| panic!("{path} missing"))
 }
+
+/// Writes `text` to the scratch file `<area>/<name>`, runs `solve` on it, requires exit
+/// status 2 and a message free of NaN, infinities and panics, and returns stderr.
+pub fn fails_with_2(area: &str, name: &str, text: &str) -> String {
+    let f = scratch_file(area, name, text);
+    let out = solve()
+        .arg(&f)
+        .timeout(std::time::Duration::from_secs(60))
+        .output()
+        .expect("the binary runs");
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+    assert!(
+        !err.contains("NaN") && !err.contains("inf ") && !err.contains("panick"),
+        "{name}: {err}"
+    );
+    err
+}
