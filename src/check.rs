@@ -729,7 +729,7 @@ fn expressions_match(
     notes: &mut Vec<String>,
 ) -> bool {
     match v {
-        Value::Expr(x) => expr_equal(&e.value, &x.infix, notes),
+        Value::Expr(x) => expr_equal(&e.value, &x.infix, e.tolerance, notes),
         Value::ExprVector(v) if e.span.is_some() => {
             let known = e.span.as_deref().unwrap_or_default();
             let computed: Vec<&str> = v.iter().map(|x| x.infix.as_str()).collect();
@@ -739,7 +739,7 @@ fn expressions_match(
             toml::Value::Array(a) if a.len() == v.len() => a
                 .iter()
                 .zip(v)
-                .all(|(ev, x)| expr_equal(ev, &x.infix, notes)),
+                .all(|(ev, x)| expr_equal(ev, &x.infix, e.tolerance, notes)),
             _ => {
                 notes.push(format!("expected an array of {} expressions", v.len()));
                 false
@@ -752,7 +752,7 @@ fn expressions_match(
                 }
                 _ => false,
             },
-            None => expr_matrix_equal(&e.value, m, notes),
+            None => expr_matrix_equal(&e.value, m, e.tolerance, notes),
         },
         _ => false,
     }
@@ -762,6 +762,7 @@ fn expressions_match(
 fn expr_matrix_equal(
     expected: &toml::Value,
     m: &[Vec<Expression>],
+    tolerance: f64,
     notes: &mut Vec<String>,
 ) -> bool {
     let flat: Vec<&str> = m.iter().flatten().map(|x| x.infix.as_str()).collect();
@@ -777,7 +778,9 @@ fn expr_matrix_equal(
                 .iter()
                 .flat_map(|r| r.as_array().expect("checked above"))
                 .collect();
-            exp.iter().zip(flat).all(|(ev, x)| expr_equal(ev, x, notes))
+            exp.iter()
+                .zip(flat)
+                .all(|(ev, x)| expr_equal(ev, x, tolerance, notes))
         }
         _ => {
             notes.push("expected a matrix of expressions of the same shape".into());
@@ -838,6 +841,29 @@ impl Sampler {
         self.0 ^= self.0 >> 7;
         self.0 ^= self.0 << 17;
         lo + (self.0 % steps) as f64 / steps as f64
+    }
+}
+
+/// An expected number and a computed exact number (their values, then their texts):
+/// equal within the absolute `tolerance`.
+fn numbers_equal(
+    values: (Result<f64, String>, Result<f64, String>),
+    (exp_text, computed_infix): (&str, &str),
+    tolerance: f64,
+    notes: &mut Vec<String>,
+) -> bool {
+    match values {
+        (Ok(x), Ok(y)) if (x - y).abs() <= tolerance => true,
+        (Ok(_), Ok(y)) if y.is_finite() => {
+            notes.push(format!(
+                "`{exp_text}` differs from `{computed_infix}` = {y} by more than {tolerance:e}"
+            ));
+            false
+        }
+        _ => {
+            notes.push(format!("`{computed_infix}` is not a finite number"));
+            false
+        }
     }
 }
 
@@ -1164,8 +1190,16 @@ fn same_functions(
 }
 
 /// Expression equality at random points: both sides evaluated with the same random
-/// values (in [0.6, 1.6]) for every symbol either uses, five times.
-fn expr_equal(expected: &toml::Value, computed_infix: &str, notes: &mut Vec<String>) -> bool {
+/// values (in [0.6, 1.6]) for every symbol either uses, five times. An exact number (no
+/// symbols on either side) expected as a TOML number is a number: equal within the
+/// absolute `tolerance`, like every other number (`-(30 - sqrt(1203))/120` passes
+/// `0.039` at 5e-4).
+fn expr_equal(
+    expected: &toml::Value,
+    computed_infix: &str,
+    tolerance: f64,
+    notes: &mut Vec<String>,
+) -> bool {
     let exp_text = match expected {
         toml::Value::String(s) => s.clone(),
         toml::Value::Integer(i) => i.to_string(),
@@ -1191,6 +1225,11 @@ fn expr_equal(expected: &toml::Value, computed_infix: &str, notes: &mut Vec<Stri
     let names: BTreeSet<String> = a.symbols().union(&b.symbols()).cloned().collect();
     let mut at = AtPoints::new(&names);
     let (fa, fb) = (at.compile(&a), at.compile(&b));
+    let number = matches!(expected, toml::Value::Integer(_) | toml::Value::Float(_));
+    if number && names.is_empty() {
+        let values = (at.eval(&a, &fa, &[]), at.eval(&b, &fb, &[]));
+        return numbers_equal(values, (&exp_text, computed_infix), tolerance, notes);
+    }
     for values in random_points(&names) {
         match (at.eval(&a, &fa, &values), at.eval(&b, &fb, &values)) {
             (Ok(x), Ok(y)) if !x.is_finite() || !y.is_finite() => {
@@ -1223,6 +1262,35 @@ fn expr_equal(expected: &toml::Value, computed_infix: &str, notes: &mut Vec<Stri
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_exact_number_expected_as_a_number_is_compared_within_the_tolerance() {
+        let mut notes = Vec::new();
+        let x = "-(30 - sqrt(1203))/120"; // 0.0390357…
+        assert!(expr_equal(&toml::Value::Float(0.039), x, 5e-4, &mut notes));
+        assert!(!expr_equal(&toml::Value::Float(0.039), x, 1e-6, &mut notes));
+        assert!(notes[0].contains("by more than 1e-6"), "{notes:?}");
+        // As a string it is an expression: equal only to rounding.
+        assert!(!expr_equal(
+            &toml::Value::String("0.039".into()),
+            x,
+            5e-4,
+            &mut notes
+        ));
+        // With a symbol, a number is compared at random points, whatever the tolerance.
+        assert!(!expr_equal(
+            &toml::Value::Float(1.0),
+            "1 + 1e-6*m",
+            1e-3,
+            &mut notes
+        ));
+        assert!(!expr_equal(
+            &toml::Value::Float(f64::NAN),
+            "1",
+            1e9,
+            &mut notes
+        ));
+    }
 
     #[test]
     fn plain_values_are_written_as_toml_writes_them() {
