@@ -58,6 +58,8 @@ pub enum Func {
     LoadShare,
     Lp,
     Feasible,
+    ArgMax,
+    ArgMin,
 }
 
 /// Names, functions and accepted numbers of arguments (min, max).
@@ -112,6 +114,8 @@ pub const FUNCTIONS: &[(&str, Func, usize, usize)] = &[
     ("load_share", Func::LoadShare, 2, 3),
     ("lp", Func::Lp, 3, 3),
     ("feasible", Func::Feasible, 2, 2),
+    ("argmax", Func::ArgMax, 4, 4),
+    ("argmin", Func::ArgMin, 4, 4),
 ];
 
 /// The function called `name`.
@@ -154,7 +158,7 @@ impl Func {
     pub fn numeric_only(self) -> bool {
         use Func::*;
         matches!(self, Pinv | Dls | Rank | Norm | Eig | Svd | SupNorm | Cond)
-            || matches!(self, NSolve | At | Lp | Feasible)
+            || matches!(self, NSolve | At | Lp | Feasible | ArgMax | ArgMin)
     }
 }
 

@@ -24,6 +24,7 @@ pub mod builtins;
 pub mod error;
 pub mod eval;
 pub mod exact;
+pub(crate) mod extremum;
 pub(crate) mod funcs;
 pub(crate) mod grasp;
 pub(crate) mod jet;

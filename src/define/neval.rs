@@ -405,7 +405,9 @@ impl NCtx<'_> {
         match f {
             Func::SupNorm => return self.sup_norm(&args[0], pos),
             Func::Rank => return self.rank(&args[0], pos),
-            Func::NSolve | Func::At => return self.nsolve(f, args, pos),
+            Func::NSolve | Func::At | Func::ArgMax | Func::ArgMin => {
+                return self.nsolve(f, args, pos)
+            }
             _ => {}
         }
         let vals: Vec<JMat> = args
@@ -642,6 +644,8 @@ impl NCtx<'_> {
         };
         match func {
             Func::At => super::nsolve::at(&call, &rest[0], pos),
+            Func::ArgMax => super::extremum::search(&call, &rest, true, pos),
+            Func::ArgMin => super::extremum::search(&call, &rest, false, pos),
             _ => super::nsolve::solve(&call, &rest, pos),
         }
     }

@@ -352,6 +352,8 @@ struct Problem<'c> {
     evals: RefCell<usize>,
     budget: usize,
     pos: usize,
+    /// The function called, for messages (`nsolve`, `argmax`, …).
+    name: &'static str,
 }
 
 fn fmt_point(x: &DVector<f64>) -> String {
@@ -366,6 +368,21 @@ pub(super) fn fmt_number(y: f64) -> String {
         "0.000000".to_string()
     } else {
         s
+    }
+}
+
+impl<'c> Problem<'c> {
+    /// A problem over the call's unknowns, no evaluation made yet.
+    fn new(call: &'c Call<'c>, name: &'static str, budget: usize, pos: usize) -> Self {
+        Problem {
+            call,
+            unknowns: call.unknowns,
+            trial: Trial::new(call, call.unknowns),
+            evals: RefCell::new(0),
+            budget,
+            pos,
+            name,
+        }
     }
 }
 
@@ -390,13 +407,33 @@ impl Problem<'_> {
         Ok(Sample { f, jac })
     }
 
+    /// A scalar f and its gradient at x (the probe of [`ScalarProbe`]).
+    fn scalar_sample(&self, x: &DVector<f64>) -> Result<(f64, DVector<f64>), Stop> {
+        {
+            let mut e = self.evals.borrow_mut();
+            if *e >= self.budget {
+                return Err(Stop::Budget);
+            }
+            *e += 1;
+        }
+        let v = jets_at(self.call, &self.trial, x, self.unknowns.to_vec())
+            .map_err(|f| Stop::Eval(self.at_point(f, x)))?;
+        let [y] = v.data.as_slice() else {
+            let m = format!("f must be a scalar, not a {}×{} matrix", v.rows, v.cols);
+            return Err(Stop::Eval(Fail::new(self.pos, m)));
+        };
+        let k = self.unknowns.len();
+        let g = DVector::from_fn(k, |a, _| y.g.get(a).copied().unwrap_or(0.0));
+        Ok((y.v, g))
+    }
+
     fn at_point(&self, f: Fail, x: &DVector<f64>) -> Fail {
         let message = match f.kind {
             FailKind::Missing => format!(
-                "nsolve() is numeric: {} (give it a value, `value = …` in [symbols], or make it an unknown)",
-                f.message
+                "{}() is numeric: {} (give it a value, `value = …` in [symbols], or make it an unknown)",
+                self.name, f.message
             ),
-            _ => format!("nsolve(): at the trial point x = {}: {}", fmt_point(x), f.message),
+            _ => format!("{}(): at the trial point x = {}: {}", self.name, fmt_point(x), f.message),
         };
         Fail { message, ..f }
     }
@@ -545,14 +582,7 @@ pub(crate) fn solve(call: &Call, rest: &[JMat], pos: usize) -> Result<JMat, Fail
     } else {
         MAX_EVALS
     };
-    let p = Problem {
-        call,
-        unknowns: call.unknowns,
-        trial: Trial::new(call, call.unknowns),
-        evals: RefCell::new(0),
-        budget,
-        pos,
-    };
+    let p = Problem::new(call, "nsolve", budget, pos);
     let roots = if rest.len() == 1 {
         vec![p.single(&point(&rest[0]), pos)?]
     } else {
@@ -603,9 +633,7 @@ impl Problem<'_> {
     /// Every root in the box from the grid of starts.
     fn search(&self, lo: &DVector<f64>, hi: &DVector<f64>, pos: usize) -> Result<Vec<Root>, Fail> {
         let k = lo.len();
-        if let Some(i) = (0..k).find(|&i| lo[i] >= hi[i]) {
-            return Err(Fail::new(pos, format!("nsolve(f, x, lo, hi): the box needs lo < hi in every unknown, but lo({}) = {} and hi({}) = {}", i + 1, lo[i], i + 1, hi[i])));
-        }
+        box_in_order("nsolve", lo, hi, pos)?;
         let p = points_per_unknown(k).ok_or_else(|| {
             Fail::new(pos, format!("nsolve(f, x, lo, hi): a grid of 2 points per unknown has 2^{k} starts, over the budget of {MAX_STARTS} (stage: the grid of starts): give a start x0 instead, or fewer unknowns"))
         })?;
@@ -652,6 +680,59 @@ impl Problem<'_> {
         ));
         Ok(roots)
     }
+}
+
+/// Why a probe gave no value: the evaluation budget, or a failure of f at the point
+/// (`Fail::kind` says whether it is a domain error there or an error of the file).
+pub(super) enum ProbeStop {
+    Budget,
+    Eval(Fail),
+}
+
+/// A scalar f of the call's unknowns, evaluated with its gradient at trial points
+/// within a budget of evaluations (the optimiser of [`super::extremum`]).
+pub(super) struct ScalarProbe<'c>(Problem<'c>);
+
+impl<'c> ScalarProbe<'c> {
+    pub(super) fn new(call: &'c Call<'c>, name: &'static str, budget: usize, pos: usize) -> Self {
+        ScalarProbe(Problem::new(call, name, budget, pos))
+    }
+
+    /// f(x) and ∇f(x).
+    pub(super) fn at(&self, x: &DVector<f64>) -> Result<(f64, DVector<f64>), ProbeStop> {
+        self.0.scalar_sample(x).map_err(|s| match s {
+            Stop::Eval(f) => ProbeStop::Eval(f),
+            _ => ProbeStop::Budget,
+        })
+    }
+
+    /// Adds a note to the report.
+    pub(super) fn note(&self, text: String) {
+        self.0.call.methods.borrow_mut().push(text);
+    }
+
+    /// Evaluations so far.
+    pub(super) fn evals(&self) -> usize {
+        *self.0.evals.borrow()
+    }
+}
+
+/// Requires lo < hi in every unknown of the box of `name(f, x, lo, hi)`.
+pub(super) fn box_in_order(
+    name: &str,
+    lo: &DVector<f64>,
+    hi: &DVector<f64>,
+    pos: usize,
+) -> Result<(), Fail> {
+    match (0..lo.len()).find(|&i| lo[i] >= hi[i]) {
+        Some(i) => Err(Fail::new(pos, format!("{name}(f, x, lo, hi): the box needs lo < hi in every unknown, but lo({}) = {} and hi({}) = {}", i + 1, lo[i], i + 1, hi[i]))),
+        None => Ok(()),
+    }
+}
+
+/// A point of a note, `(x1, x2, …)` with six decimals.
+pub(super) fn point_text(x: &DVector<f64>) -> String {
+    fmt_point(x)
 }
 
 /// p with p^k ≤ [`MAX_STARTS`], p ≤ [`MAX_POINTS`]; `None` when even p = 2 is over.

@@ -10,6 +10,7 @@ use std::collections::BTreeSet;
 use super::beyond;
 use super::builtins::{Builtins, Signature};
 use super::error::{DefineError, Dims, Fail};
+use super::extremum;
 use super::funcs::{self, Func};
 use super::grasp;
 use super::nsolve;
@@ -664,7 +665,9 @@ impl Resolver<'_> {
                 return self.resolve(&beyond::dt_tree(&args[0], dims, self.n, pos)?);
             }
             Func::Interaction => return self.resolve(&beyond::interaction_tree(args, pos)),
-            Func::NSolve | Func::At => return self.nsolve(f, args, pos),
+            Func::NSolve | Func::At | Func::ArgMax | Func::ArgMin => {
+                return self.nsolve(f, args, pos)
+            }
             Func::Grasp => return self.grasp(args, pos),
             Func::InternalForces | Func::LoadShare => {
                 return self.resolve(&grasp::rewrite(f.name(), args, pos))
@@ -832,11 +835,13 @@ impl Resolver<'_> {
             .map(|a| self.resolve(a))
             .collect::<Result<_, _>>()?;
         let dims: Vec<Dims> = rest.iter().map(|r| r.dims).collect();
-        let d = if func == Func::At {
-            nsolve::shape(Dims::new(vars.len(), 1), vars.len(), &dims, pos)?;
-            f.dims
-        } else {
-            nsolve::shape(f.dims, vars.len(), &dims, pos)?
+        let d = match func {
+            Func::At => {
+                nsolve::shape(Dims::new(vars.len(), 1), vars.len(), &dims, pos)?;
+                f.dims
+            }
+            Func::ArgMax | Func::ArgMin => extremum::shape(func, f.dims, vars.len(), &dims, pos)?,
+            _ => nsolve::shape(f.dims, vars.len(), &dims, pos)?,
         };
         let x = node(
             args[1].pos,
