@@ -6,7 +6,8 @@
 //!   ∂²λ_i/∂x_a∂x_b = v_iᵀ A_ab v_i + 2 Σ_{j≠i} (v_jᵀ A_a v_i)(v_jᵀ A_b v_i) / (λ_i − λ_j);
 //! singular values are σ_i = √λ_i(A Aᵀ) (or of Aᵀ A), so they inherit these. A
 //! repeated eigenvalue, a zero singular value or a rank change has no derivative: an
-//! error when derivatives are asked for.
+//! error when derivatives are asked for. ‖A‖₂ = σ_max needs only σ_max simple and
+//! positive (A may be rank deficient).
 
 use nalgebra::{DMatrix, DVector};
 
@@ -40,51 +41,71 @@ pub fn sym_eigenvalues(a: &JMat, pos: usize) -> Result<Vec<Jet2>, Fail> {
     if a.is_constant() {
         return Ok(lam.into_iter().map(Jet2::c).collect());
     }
+    (0..lam.len())
+        .map(|i| eigenvalue_jet(a, &lam, &v, i, pos))
+        .collect()
+}
+
+/// The largest eigenvalue of a symmetric matrix of jets: only it has to be simple.
+pub fn sym_largest_eigenvalue(a: &JMat, pos: usize) -> Result<Jet2, Fail> {
+    let (lam, v) = sym_eigen(&a.values(), pos)?;
+    let Some(&top) = lam.last() else {
+        return Ok(Jet2::c(0.0));
+    };
+    if a.is_constant() {
+        return Ok(Jet2::c(top));
+    }
+    eigenvalue_jet(a, &lam, &v, lam.len() - 1, pos)
+}
+
+/// λ_i (simple) with its derivatives: the formulas of the module header over the
+/// eigenvectors `v` (columns) of the values.
+fn eigenvalue_jet(
+    a: &JMat,
+    lam: &[f64],
+    v: &DMatrix<f64>,
+    i: usize,
+    pos: usize,
+) -> Result<Jet2, Fail> {
     let (n, order) = a.order();
     let scale = lam.iter().fold(1.0f64, |s, x| s.max(x.abs()));
+    if let Some(j) = (0..lam.len()).find(|&j| j != i && (lam[i] - lam[j]).abs() <= 1e-10 * scale) {
+        return Err(Fail::new(
+            pos,
+            format!(
+                "the eigenvalue {:.6} is repeated (λ{} = λ{}): it has no derivative here",
+                lam[i],
+                i + 1,
+                j + 1
+            ),
+        ));
+    }
     let vi = |i: usize| DVector::from_fn(v.nrows(), |r, _| v[(r, i)]);
     let firsts: Vec<DMatrix<f64>> = (0..n).map(|k| a.partial(k)).collect();
-    let mut out = Vec::with_capacity(lam.len());
-    for i in 0..lam.len() {
-        if let Some(j) =
-            (0..lam.len()).find(|&j| j != i && (lam[i] - lam[j]).abs() <= 1e-10 * scale)
-        {
-            return Err(Fail::new(
-                pos,
-                format!(
-                    "the eigenvalue {:.6} is repeated (λ{} = λ{}): it has no derivative here",
-                    lam[i],
-                    i + 1,
-                    j + 1
-                ),
-            ));
-        }
-        let x = vi(i);
-        // c[k][j] = v_jᵀ A_k v_i.
-        let c: Vec<Vec<f64>> = firsts
-            .iter()
-            .map(|ak| (0..lam.len()).map(|j| vi(j).dot(&(ak * &x))).collect())
-            .collect();
-        let g: Vec<f64> = (0..n).map(|k| c[k][i]).collect();
-        let h = if order < 2 {
-            Vec::new()
-        } else {
-            let mut h = vec![0.0; n * n];
-            for p in 0..n {
-                for q in 0..n {
-                    let apq = a.partial2(p, q, n);
-                    let mut s = x.dot(&(&apq * &x));
-                    for j in (0..lam.len()).filter(|&j| j != i) {
-                        s += 2.0 * c[p][j] * c[q][j] / (lam[i] - lam[j]);
-                    }
-                    h[p * n + q] = s;
+    let x = vi(i);
+    // c[k][j] = v_jᵀ A_k v_i.
+    let c: Vec<Vec<f64>> = firsts
+        .iter()
+        .map(|ak| (0..lam.len()).map(|j| vi(j).dot(&(ak * &x))).collect())
+        .collect();
+    let g: Vec<f64> = (0..n).map(|k| c[k][i]).collect();
+    let h = if order < 2 {
+        Vec::new()
+    } else {
+        let mut h = vec![0.0; n * n];
+        for p in 0..n {
+            for q in 0..n {
+                let apq = a.partial2(p, q, n);
+                let mut s = x.dot(&(&apq * &x));
+                for j in (0..lam.len()).filter(|&j| j != i) {
+                    s += 2.0 * c[p][j] * c[q][j] / (lam[i] - lam[j]);
                 }
+                h[p * n + q] = s;
             }
-            h
-        };
-        out.push(Jet2 { v: lam[i], g, h });
-    }
-    Ok(out)
+        }
+        h
+    };
+    Ok(Jet2 { v: lam[i], g, h })
 }
 
 /// Eigenvalues: a sorted column for symmetric values; otherwise (constant matrices
@@ -161,8 +182,21 @@ pub fn norm(a: &JMat, fro: bool, pos: usize) -> Result<Jet2, Fail> {
         }
         return Ok(if s.v == 0.0 { Jet2::c(0.0) } else { s.sqrt() });
     }
-    let s = svd(a, pos)?;
-    Ok(s.data.into_iter().next().unwrap_or_else(|| Jet2::c(0.0)))
+    if a.is_constant() {
+        let s = svd(a, pos)?;
+        return Ok(s.data.into_iter().next().unwrap_or_else(|| Jet2::c(0.0)));
+    }
+    // σ_max = √λ_max(A Aᵀ) (or of Aᵀ A): smaller singular values may be 0.
+    let g = if a.rows <= a.cols {
+        a.matmul(&a.transpose())
+    } else {
+        a.transpose().matmul(a)
+    };
+    let top = sym_largest_eigenvalue(&g, pos)?;
+    if top.v <= 0.0 {
+        return Err(Fail::new(pos, "norm() of a zero matrix has no derivative"));
+    }
+    Ok(top.sqrt())
 }
 
 /// The numerical rank: singular values above max(m, n)·ε·σ_max.
@@ -238,4 +272,45 @@ pub fn pinv_svd(a: &JMat, pos: usize) -> Result<JMat, Fail> {
         p += v.column(k) * u.column(k).transpose() / sk;
     }
     Ok(JMat::from_values(&p))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A(x) = [[3x, 0], [0, 0]] (rank 1) at x = 2, one variable of order 2.
+    fn rank_one() -> JMat {
+        let x = Jet2::var(2.0, 0, 1, 2);
+        let z = Jet2::c(0.0);
+        JMat {
+            rows: 2,
+            cols: 2,
+            data: vec![x.scale(3.0), z.clone(), z.clone(), z],
+        }
+    }
+
+    #[test]
+    fn the_norm_of_a_rank_deficient_matrix_has_the_derivative_of_its_largest_singular_value() {
+        let n = norm(&rank_one(), false, 0).expect("σ_max = 6 is simple");
+        // ‖A‖₂ = 3x: value 6, derivative 3, second derivative 0 (tolerance: rounding).
+        assert!(
+            (n.v - 6.0).abs() < 1e-12 && (n.g[0] - 3.0).abs() < 1e-12,
+            "{n:?}"
+        );
+        assert!(n.h[0].abs() < 1e-9, "{n:?}");
+        // Every singular value, the zero one included, has no derivative.
+        assert!(svd(&rank_one(), 0).is_err());
+    }
+
+    #[test]
+    fn a_repeated_largest_singular_value_still_has_no_derivative() {
+        let x = Jet2::var(2.0, 0, 1, 1);
+        let a = JMat {
+            rows: 2,
+            cols: 2,
+            data: vec![x.clone(), Jet2::c(0.0), Jet2::c(0.0), x],
+        };
+        let e = norm(&a, false, 0).expect_err("σ1 = σ2 = 2");
+        assert!(e.message.contains("repeated"), "{}", e.message);
+    }
 }
