@@ -844,6 +844,16 @@ impl Sampler {
     }
 }
 
+/// The text of an expected expression: a string, or a number as TOML writes it.
+fn expected_text(expected: &toml::Value) -> Option<String> {
+    match expected {
+        toml::Value::String(s) => Some(s.clone()),
+        toml::Value::Integer(i) => Some(i.to_string()),
+        toml::Value::Float(x) => Some(format!("{x:?}")),
+        _ => None,
+    }
+}
+
 /// An expected number and a computed exact number (their values, then their texts):
 /// equal within the absolute `tolerance`.
 fn numbers_equal(
@@ -1200,14 +1210,9 @@ fn expr_equal(
     tolerance: f64,
     notes: &mut Vec<String>,
 ) -> bool {
-    let exp_text = match expected {
-        toml::Value::String(s) => s.clone(),
-        toml::Value::Integer(i) => i.to_string(),
-        toml::Value::Float(x) => format!("{x:?}"),
-        _ => {
-            notes.push("expected an expression string".into());
-            return false;
-        }
+    let Some(exp_text) = expected_text(expected) else {
+        notes.push("expected an expression string".into());
+        return false;
     };
     let (a, b) = match (expr::parse(&exp_text), expr::parse(computed_infix)) {
         (Ok(a), Ok(b)) => (a, b),
