@@ -104,3 +104,13 @@ fn bad_boxes_shapes_symbols_and_derivatives_exit_2() {
     let e = fails("grad", "m = \"grad(argmax(k*x - x^2, x, -1, 1), k)\"\n");
     assert!(e.contains("argmax() has no derivative here"), "{e}");
 }
+
+#[test]
+fn the_largest_gravity_gradient_of_the_rp_arm_is_k_at_the_longest_reach() {
+    // ‖∂g/∂q‖ over q1 ∈ [−π, π], q2 ∈ [d, L] peaks at K_L = (m1 d + m2 L) g0 where
+    // s1 = 0 (∂g/∂q = diag(±K_L, 0) there, rank 1), at the spot-check values.
+    let doc = common::json_report("problems/jun2020_ex3.toml");
+    let k_l = (2.0 * 0.4 + 1.5 * 1.2) * 9.81;
+    let alpha = value(&doc, "define.alpha_min");
+    assert!((alpha - k_l).abs() < 1e-9 * k_l, "{alpha} vs {k_l}");
+}
