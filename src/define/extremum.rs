@@ -16,7 +16,9 @@ use nalgebra::DVector;
 use super::error::{Dims, Fail, FailKind};
 use super::funcs::Func;
 use super::jet::{JMat, Jet2};
-use super::nsolve::{point_text, Call, ProbeStop, ScalarProbe};
+use super::nsolve::{
+    fmt_point, point, points_per_unknown, points_shape, Call, ProbeStop, ScalarProbe,
+};
 
 /// Grid points in all at most.
 pub const MAX_GRID: usize = 2049;
@@ -46,22 +48,7 @@ pub fn shape(func: Func, f: Dims, k: usize, rest: &[Dims], pos: usize) -> Result
             &[f],
         ));
     }
-    for (what, d) in ["the lower bound lo", "the upper bound hi"]
-        .iter()
-        .zip(rest)
-    {
-        let n = d
-            .known()
-            .filter(|(r, c)| *r == 1 || *c == 1)
-            .map(|(r, c)| r * c);
-        if d.known().is_some() && n != Some(k) {
-            return Err(Fail::shapes(
-                pos,
-                format!("{name}(f, x, lo, hi): {what} is a {d} matrix but x names {k} unknown(s)"),
-                &[*d],
-            ));
-        }
-    }
+    points_shape(name, k, rest, pos)?;
     Ok(Dims::new(k, 1))
 }
 
@@ -71,10 +58,10 @@ pub(crate) fn search(call: &Call, rest: &[JMat], maximize: bool, pos: usize) -> 
     if !call.outer.is_empty() {
         return Err(Fail::new(pos, format!("{name}() has no derivative here (the optimum can jump between points): use it outside grad, jacobian and hessian")));
     }
-    let (lo, hi) = (column(&rest[0]), column(&rest[1]));
+    let (lo, hi) = (point(&rest[0]), point(&rest[1]));
     let k = lo.len();
     super::nsolve::box_in_order(name, &lo, &hi, pos)?;
-    let p = points_per_unknown(k).ok_or_else(|| {
+    let p = points_per_unknown(k, MAX_POINTS, MAX_GRID).ok_or_else(|| {
         Fail::new(pos, format!("{name}(f, x, lo, hi): a grid of 2 points per unknown has 2^{k} points, over the budget of {MAX_GRID}: fewer unknowns"))
     })?;
     let probe = ScalarProbe::new(call, name, MAX_EVALS, pos);
@@ -98,20 +85,6 @@ pub(crate) fn search(call: &Call, rest: &[JMat], maximize: bool, pos: usize) -> 
     let x = s.at(&u);
     s.note(&x, f, p);
     Ok(JMat::from_fn(k, 1, |i, _| Jet2::c(x[i])))
-}
-
-fn column(m: &JMat) -> DVector<f64> {
-    DVector::from_iterator(m.data.len(), m.data.iter().map(|j| j.v))
-}
-
-/// The largest p with p^k ≤ [`MAX_GRID`] (at most [`MAX_POINTS`]); `None` below 2.
-fn points_per_unknown(k: usize) -> Option<usize> {
-    let fits = |p: usize| p.checked_pow(k as u32).is_some_and(|n| n <= MAX_GRID);
-    let mut p = 1;
-    while p < MAX_POINTS && fits(p + 1) {
-        p += 1;
-    }
-    (p >= 2).then_some(p)
 }
 
 /// One search: the probe, the box and the direction (sign · f is maximised).
@@ -220,7 +193,7 @@ impl Search<'_, '_> {
             "{}: {kind} f = {} at x = {} ({bound}), from a grid of {} points ({p} per unknown, the bounds included) and projected gradient steps from the {STARTS} best ({} evaluations of f); numerical, not certified: a peak narrower than the grid spacing can be missed",
             self.name,
             super::nsolve::fmt_number(self.sign * f),
-            point_text(x),
+            fmt_point(x),
             p.pow(k as u32),
             self.probe.evals()
         ));

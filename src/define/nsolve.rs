@@ -44,11 +44,6 @@ const SING: f64 = 1e-13;
 /// number r of roots known only after the search), checking f against the k unknowns
 /// and the starts or bounds against k.
 pub fn shape(f: Dims, k: usize, rest: &[Dims], pos: usize) -> Result<Dims, Fail> {
-    let entries = |d: Dims| {
-        d.known()
-            .filter(|(r, c)| *r == 1 || *c == 1)
-            .map(|(r, c)| r * c)
-    };
     if f.known().is_some() && entries(f) != Some(k) {
         return Err(Fail::shapes(
             pos,
@@ -56,6 +51,23 @@ pub fn shape(f: Dims, k: usize, rest: &[Dims], pos: usize) -> Result<Dims, Fail>
             &[f],
         ));
     }
+    points_shape("nsolve", k, rest, pos)?;
+    Ok(Dims {
+        rows: Some(k),
+        cols: (rest.len() == 1).then_some(1),
+    })
+}
+
+/// The number of entries of a known vector shape (a row or a column).
+fn entries(d: Dims) -> Option<usize> {
+    d.known()
+        .filter(|(r, c)| *r == 1 || *c == 1)
+        .map(|(r, c)| r * c)
+}
+
+/// Requires each of `rest` (a start x0, or the bounds lo and hi) of `name(f, x, …)` to be
+/// a vector of the k unknowns.
+pub(super) fn points_shape(name: &str, k: usize, rest: &[Dims], pos: usize) -> Result<(), Fail> {
     let names = ["the start x0", "the lower bound lo", "the upper bound hi"];
     for (i, d) in rest.iter().enumerate() {
         let what = if rest.len() == 1 {
@@ -66,15 +78,12 @@ pub fn shape(f: Dims, k: usize, rest: &[Dims], pos: usize) -> Result<Dims, Fail>
         if d.known().is_some() && entries(*d) != Some(k) {
             return Err(Fail::shapes(
                 pos,
-                format!("nsolve(): {what} is a {d} matrix but x names {k} unknown(s) (give a {k}×1 column)"),
+                format!("{name}(): {what} is a {d} matrix but x names {k} unknown(s) (give a {k}×1 column)"),
                 &[*d],
             ));
         }
     }
-    Ok(Dims {
-        rows: Some(k),
-        cols: (rest.len() == 1).then_some(1),
-    })
+    Ok(())
 }
 
 /// Exact forms of a built-in compiled for one list of derivative variables: the value
@@ -356,7 +365,8 @@ struct Problem<'c> {
     name: &'static str,
 }
 
-fn fmt_point(x: &DVector<f64>) -> String {
+/// A point of a note, `(x1, x2, …)` with six decimals.
+pub(super) fn fmt_point(x: &DVector<f64>) -> String {
     let v: Vec<String> = x.iter().map(|&y| fmt_number(y)).collect();
     format!("({})", v.join(", "))
 }
@@ -389,15 +399,7 @@ impl<'c> Problem<'c> {
 impl Problem<'_> {
     /// f and its Jacobian at x (jets over the unknowns), or the failure there.
     fn sample(&self, x: &DVector<f64>) -> Result<Sample, Stop> {
-        {
-            let mut e = self.evals.borrow_mut();
-            if *e >= self.budget {
-                return Err(Stop::Budget);
-            }
-            *e += 1;
-        }
-        let v = jets_at(self.call, &self.trial, x, self.unknowns.to_vec())
-            .map_err(|f| Stop::Eval(self.at_point(f, x)))?;
+        let v = self.jets(x)?;
         let k = self.unknowns.len();
         shape(Dims::new(v.rows, v.cols), k, &[], self.pos).map_err(Stop::Eval)?;
         let f = DVector::from_iterator(v.data.len(), v.data.iter().map(|j| j.v));
@@ -409,15 +411,7 @@ impl Problem<'_> {
 
     /// A scalar f and its gradient at x (the probe of [`ScalarProbe`]).
     fn scalar_sample(&self, x: &DVector<f64>) -> Result<(f64, DVector<f64>), Stop> {
-        {
-            let mut e = self.evals.borrow_mut();
-            if *e >= self.budget {
-                return Err(Stop::Budget);
-            }
-            *e += 1;
-        }
-        let v = jets_at(self.call, &self.trial, x, self.unknowns.to_vec())
-            .map_err(|f| Stop::Eval(self.at_point(f, x)))?;
+        let v = self.jets(x)?;
         let [y] = v.data.as_slice() else {
             let m = format!("f must be a scalar, not a {}×{} matrix", v.rows, v.cols);
             return Err(Stop::Eval(Fail::new(self.pos, m)));
@@ -425,6 +419,19 @@ impl Problem<'_> {
         let k = self.unknowns.len();
         let g = DVector::from_fn(k, |a, _| y.g.get(a).copied().unwrap_or(0.0));
         Ok((y.v, g))
+    }
+
+    /// f at x with jets over the unknowns, counted against the budget.
+    fn jets(&self, x: &DVector<f64>) -> Result<JMat, Stop> {
+        {
+            let mut e = self.evals.borrow_mut();
+            if *e >= self.budget {
+                return Err(Stop::Budget);
+            }
+            *e += 1;
+        }
+        jets_at(self.call, &self.trial, x, self.unknowns.to_vec())
+            .map_err(|f| Stop::Eval(self.at_point(f, x)))
     }
 
     fn at_point(&self, f: Fail, x: &DVector<f64>) -> Fail {
@@ -568,7 +575,8 @@ fn clearly_regular(a: &DMatrix<f64>, lu: &nalgebra::LU<f64, nalgebra::Dyn, nalge
 }
 
 /// A matrix's entries as a vector of k numbers.
-fn point(m: &JMat) -> DVector<f64> {
+/// The values of a vector of jets.
+pub(super) fn point(m: &JMat) -> DVector<f64> {
     DVector::from_iterator(m.data.len(), m.data.iter().map(|j| j.v))
 }
 
@@ -634,7 +642,7 @@ impl Problem<'_> {
     fn search(&self, lo: &DVector<f64>, hi: &DVector<f64>, pos: usize) -> Result<Vec<Root>, Fail> {
         let k = lo.len();
         box_in_order("nsolve", lo, hi, pos)?;
-        let p = points_per_unknown(k).ok_or_else(|| {
+        let p = points_per_unknown(k, MAX_POINTS, MAX_STARTS).ok_or_else(|| {
             Fail::new(pos, format!("nsolve(f, x, lo, hi): a grid of 2 points per unknown has 2^{k} starts, over the budget of {MAX_STARTS} (stage: the grid of starts): give a start x0 instead, or fewer unknowns"))
         })?;
         let starts = p.pow(k as u32);
@@ -730,19 +738,11 @@ pub(super) fn box_in_order(
     }
 }
 
-/// A point of a note, `(x1, x2, …)` with six decimals.
-pub(super) fn point_text(x: &DVector<f64>) -> String {
-    fmt_point(x)
-}
-
-/// p with p^k ≤ [`MAX_STARTS`], p ≤ [`MAX_POINTS`]; `None` when even p = 2 is over.
-fn points_per_unknown(k: usize) -> Option<usize> {
+/// The largest p ≤ `per_unknown` with p^k ≤ `total` (grid points per unknown of a box
+/// of k unknowns); `None` when even p = 2 is over.
+pub(super) fn points_per_unknown(k: usize, per_unknown: usize, total: usize) -> Option<usize> {
     let mut p = 1usize;
-    while p < MAX_POINTS
-        && (p + 1)
-            .checked_pow(k as u32)
-            .is_some_and(|s| s <= MAX_STARTS)
-    {
+    while p < per_unknown && (p + 1).checked_pow(k as u32).is_some_and(|s| s <= total) {
         p += 1;
     }
     (p >= 2).then_some(p)
@@ -1052,11 +1052,11 @@ pub(crate) mod tests {
     #[test]
     fn the_grid_has_at_most_the_stated_starts() {
         for k in 1..=8 {
-            let p = super::points_per_unknown(k).unwrap();
+            let p = super::points_per_unknown(k, super::MAX_POINTS, super::MAX_STARTS).unwrap();
             assert!(p.pow(k as u32) <= super::MAX_STARTS, "{k}: {p}");
             assert!(p == super::MAX_POINTS || (p + 1).pow(k as u32) > super::MAX_STARTS);
         }
-        assert!(super::points_per_unknown(9).is_none());
+        assert!(super::points_per_unknown(9, super::MAX_POINTS, super::MAX_STARTS).is_none());
     }
 
     /// The SVD's verdict on J: σ_min > SING σ_max (and σ_max finite, positive).
