@@ -8,8 +8,9 @@
 //! cannot cycle, and a pivot budget bounds the work anyway. Every row of [A | b] is
 //! divided by its largest magnitude first (the polyhedron is the same), so the
 //! tolerances below are relative to each row's scale. The optimum found is a vertex
-//! of the optimal face where the polyhedron has vertices; the caller's check that
-//! A x ≤ b holds at the answer guards the arithmetic.
+//! of the optimal face where the polyhedron has vertices. Every answer is checked
+//! against A x ≤ b itself (within [`ACCURACY`] of each row's scale): a violated row is an
+//! error, not a wrong point.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -19,6 +20,8 @@ pub const MAX_VARS: usize = 200;
 
 /// A reduced cost or a scaled residual this small counts as 0.
 const EPS: f64 = 1e-11;
+/// The largest violation of a scaled row accepted at an answer.
+pub const ACCURACY: f64 = 1e-7;
 /// Phase 1 minima above this (the rows are scaled to magnitude 1) mean "infeasible".
 const FEASIBILITY: f64 = 1e-9;
 
@@ -54,6 +57,8 @@ pub enum LpError {
     Budget { pivots: usize },
     /// An entry is NaN or infinite.
     NonFinite,
+    /// The answer violates row `row` (0-based) by `by` of the row's scale.
+    Inaccurate { row: usize, by: f64 },
 }
 
 impl std::fmt::Display for LpError {
@@ -68,6 +73,11 @@ impl std::fmt::Display for LpError {
                 "the simplex method stopped after {pivots} pivots without an answer (degenerate or badly scaled constraints)"
             ),
             LpError::NonFinite => write!(f, "an entry of c, A or b is not a finite number"),
+            LpError::Inaccurate { row, by } => write!(
+                f,
+                "the simplex answer violates row {} of A x ≤ b by {by:.3e} of the row's scale (nearly degenerate or badly scaled constraints)",
+                row + 1
+            ),
         }
     }
 }
@@ -96,7 +106,7 @@ pub fn maximize(
             return Ok(LpOutcome::Unbounded);
         }
     }
-    let x = t.point(a.ncols());
+    let x = checked(a, b, t.point(a.ncols()))?;
     Ok(LpOutcome::Optimal(Optimum {
         value: c.dot(&x),
         active: active_rows(a, b, &x),
@@ -108,7 +118,27 @@ pub fn maximize(
 /// A point of {x : A x ≤ b}, or `None` when it is empty.
 pub fn feasible_point(a: &DMatrix<f64>, b: &DVector<f64>) -> Result<Option<DVector<f64>>, LpError> {
     check(a, b)?;
-    Ok(Tableau::phase_one(a, b)?.map(|t| t.point(a.ncols())))
+    Tableau::phase_one(a, b)?
+        .map(|t| checked(a, b, t.point(a.ncols())))
+        .transpose()
+}
+
+/// x, when it satisfies A x ≤ b within [`ACCURACY`] of every row's scale.
+fn checked(a: &DMatrix<f64>, b: &DVector<f64>, x: DVector<f64>) -> Result<DVector<f64>, LpError> {
+    match violation(a, b, &x) {
+        Some((row, by)) if by > ACCURACY => Err(LpError::Inaccurate { row, by }),
+        _ => Ok(x),
+    }
+}
+
+/// The most violated row of A x ≤ b at x and its violation relative to the row's scale.
+fn violation(a: &DMatrix<f64>, b: &DVector<f64>, x: &DVector<f64>) -> Option<(usize, f64)> {
+    (0..a.nrows())
+        .filter_map(|i| {
+            let s = row_scale(a, b, i);
+            (s > 0.0).then(|| (i, ((a.row(i) * x)[0] - b[i]) / s))
+        })
+        .max_by(|p, q| p.1.total_cmp(&q.1))
 }
 
 fn check(a: &DMatrix<f64>, b: &DVector<f64>) -> Result<(), LpError> {
@@ -449,6 +479,20 @@ mod tests {
         assert!(
             (o.x[0] - 3.0).abs() < 1e-12 && (o.x[1] + 4.0).abs() < 1e-12,
             "{o:?}"
+        );
+    }
+
+    #[test]
+    fn an_answer_outside_a_row_is_refused() {
+        let a = DMatrix::from_row_slice(2, 1, &[1.0, -1.0]);
+        let b = DVector::from_column_slice(&[2.0, 0.0]);
+        let inside = DVector::from_column_slice(&[1.0]);
+        assert_eq!(checked(&a, &b, inside.clone()), Ok(inside));
+        // x = 2.5 breaks x ≤ 2 by 0.5 of that row's scale 2: 0.25.
+        let outside = DVector::from_column_slice(&[2.5]);
+        assert_eq!(
+            checked(&a, &b, outside),
+            Err(LpError::Inaccurate { row: 0, by: 0.25 })
         );
     }
 
