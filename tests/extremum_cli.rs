@@ -6,11 +6,9 @@ mod common;
 
 const RP: &str = "problems/sep2017_ex1.toml";
 
+/// The first number of the item at `path`.
 fn value(doc: &serde_json::Value, path: &str) -> f64 {
-    let v = &common::json_item(doc, path)["value"];
-    v.as_f64()
-        .or_else(|| v.as_array().and_then(|a| a[0].as_f64()))
-        .unwrap_or_else(|| panic!("{path}: {v}"))
+    common::json_numbers(doc, path)[0]
 }
 
 /// h(q2) = ((q2 + L2/2)/(I1 + m2 (L2²/12 + q2²)))² with m2 = 1, L2 = 0.5 (the official).

@@ -15,13 +15,6 @@ fn solve() -> Command {
     c
 }
 
-fn values(doc: &serde_json::Value, path: &str) -> Vec<f64> {
-    match &common::json_item(doc, path)["value"] {
-        serde_json::Value::Array(a) => a.iter().map(|x| x.as_f64().unwrap()).collect(),
-        x => vec![x.as_f64().unwrap()],
-    }
-}
-
 /// {λ ≥ 0 : |a_i λ + b_i| ≤ U_i for every i} by intersecting one interval per joint
 /// (a_i = 0: all λ or none), as (lower, upper); empty when lower > upper.
 fn interval(a: &[f64], b: &[f64], u: &[f64]) -> (f64, f64) {
@@ -44,17 +37,17 @@ fn interval(a: &[f64], b: &[f64], u: &[f64]) -> (f64, f64) {
 fn the_largest_stopping_rate_matches_the_interval_intersection() {
     let doc = common::json_report(STOP);
     for case in ["case1", "case2", "case3"] {
-        let a = values(&doc, &format!("define.{case}.a"));
-        let b = values(&doc, &format!("define.{case}.b"));
-        let u = values(&doc, &format!("define.{case}.Umax"));
+        let a = common::json_numbers(&doc, &format!("define.{case}.a"));
+        let b = common::json_numbers(&doc, &format!("define.{case}.b"));
+        let u = common::json_numbers(&doc, &format!("define.{case}.Umax"));
         let (lo, hi) = interval(&a, &b, &u);
-        let ok = values(&doc, &format!("define.{case}.stoppable"))[0];
+        let ok = common::json_numbers(&doc, &format!("define.{case}.stoppable"))[0];
         assert_eq!(ok, if lo <= hi { 1.0 } else { 0.0 }, "{case}: [{lo}, {hi}]");
         if case == "case1" {
-            let lambda = values(&doc, "define.case1.lambda")[0];
+            let lambda = common::json_numbers(&doc, "define.case1.lambda")[0];
             // Tolerance: both are a few divisions of the same numbers.
             assert!((lambda - hi).abs() <= 1e-9 * hi, "{lambda} vs {hi}");
-            let cmd = values(&doc, "define.case1.u");
+            let cmd = common::json_numbers(&doc, "define.case1.u");
             for i in 0..3 {
                 assert!(cmd[i].abs() <= u[i] * (1.0 + 1e-12), "u = {cmd:?}");
             }

@@ -65,3 +65,17 @@ pub fn fails_with_2(area: &str, name: &str, text: &str) -> String {
     );
     err
 }
+
+/// The numbers of the JSON item at `path` (a scalar, a vector or a matrix, flattened by
+/// rows).
+pub fn json_numbers(v: &serde_json::Value, path: &str) -> Vec<f64> {
+    fn flat(x: &serde_json::Value, out: &mut Vec<f64>) {
+        match x {
+            serde_json::Value::Array(a) => a.iter().for_each(|y| flat(y, out)),
+            y => out.push(y.as_f64().unwrap_or_else(|| panic!("not a number: {y}"))),
+        }
+    }
+    let mut out = Vec::new();
+    flat(&json_item(v, path)["value"], &mut out);
+    out
+}
